@@ -1,0 +1,261 @@
+//! Defuzzifiers: integral ones that sample the aggregated fuzzy set at an explicit
+//! resolution, and weighted ones that combine the activated terms directly.
+
+use std::fmt;
+use std::str::FromStr;
+
+use super::op::{is_eq, is_ge, is_gt, is_le, is_lt};
+
+/// fuzzylite 6's resolution when a file names an integral defuzzifier without one.
+pub const DEFAULT_RESOLUTION: usize = 100;
+
+/// How a weighted defuzzifier reads a term's value.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WeightedKind {
+    /// Takagi–Sugeno when the first activated term is `Constant` or `Linear`, else Tsukamoto.
+    Automatic,
+    TakagiSugeno,
+    Tsukamoto,
+}
+
+/// The closed set of defuzzifiers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Defuzzifier {
+    /// Midpoint-rule centroid with the given number of samples.
+    Centroid(usize),
+    Bisector(usize),
+    SmallestOfMaximum(usize),
+    MeanOfMaximum(usize),
+    LargestOfMaximum(usize),
+    WeightedAverage(WeightedKind),
+    WeightedSum(WeightedKind),
+}
+
+impl Defuzzifier {
+    /// The `.fll` token of the defuzzifier's class.
+    pub fn name(self) -> &'static str {
+        match self {
+            Defuzzifier::Centroid(_) => "Centroid",
+            Defuzzifier::Bisector(_) => "Bisector",
+            Defuzzifier::SmallestOfMaximum(_) => "SmallestOfMaximum",
+            Defuzzifier::MeanOfMaximum(_) => "MeanOfMaximum",
+            Defuzzifier::LargestOfMaximum(_) => "LargestOfMaximum",
+            Defuzzifier::WeightedAverage(_) => "WeightedAverage",
+            Defuzzifier::WeightedSum(_) => "WeightedSum",
+        }
+    }
+
+    /// The resolution of an integral defuzzifier.
+    pub fn resolution(self) -> Option<usize> {
+        match self {
+            Defuzzifier::Centroid(r)
+            | Defuzzifier::Bisector(r)
+            | Defuzzifier::SmallestOfMaximum(r)
+            | Defuzzifier::MeanOfMaximum(r)
+            | Defuzzifier::LargestOfMaximum(r) => Some(r),
+            _ => None,
+        }
+    }
+
+    /// The same defuzzifier at another resolution (weighted ones are unchanged).
+    pub fn with_resolution(self, r: usize) -> Self {
+        match self {
+            Defuzzifier::Centroid(_) => Defuzzifier::Centroid(r),
+            Defuzzifier::Bisector(_) => Defuzzifier::Bisector(r),
+            Defuzzifier::SmallestOfMaximum(_) => Defuzzifier::SmallestOfMaximum(r),
+            Defuzzifier::MeanOfMaximum(_) => Defuzzifier::MeanOfMaximum(r),
+            Defuzzifier::LargestOfMaximum(_) => Defuzzifier::LargestOfMaximum(r),
+            w => w,
+        }
+    }
+
+    /// Whether it samples the aggregated fuzzy set (needs aggregation and implication).
+    pub fn is_integral(self) -> bool {
+        self.resolution().is_some()
+    }
+
+    /// Defuzzifies the fuzzy set `mu` on `[min, max]` (integral defuzzifiers only; weighted
+    /// ones are computed by the evaluator from the activated terms).
+    pub fn integrate(self, min: f64, max: f64, mu: impl Fn(f64) -> f64) -> f64 {
+        let Some(n) = self.resolution() else {
+            return f64::NAN;
+        };
+        if !(min + max).is_finite() || n == 0 {
+            return f64::NAN;
+        }
+        let dx = (max - min) / n as f64;
+        match self {
+            Defuzzifier::Centroid(_) => {
+                let (mut area, mut moment) = (0.0, 0.0);
+                for i in 0..n {
+                    let x = min + (i as f64 + 0.5) * dx;
+                    let y = mu(x);
+                    moment += y * x;
+                    area += y;
+                }
+                moment / area
+            }
+            Defuzzifier::Bisector(_) => {
+                // Accumulate from both ends, always extending the smaller side; the final
+                // inverse-weighted average compensates the last half-step.
+                let (mut left_area, mut right_area) = (0.0, 0.0);
+                let (mut x_left, mut x_right) = (min, max);
+                let (mut left, mut right) = (0usize, 0usize);
+                for _ in 0..n {
+                    if is_le(left_area, right_area) {
+                        x_left = min + (left as f64 + 0.5) * dx;
+                        left_area += mu(x_left);
+                        left += 1;
+                    } else {
+                        x_right = max - (right as f64 + 0.5) * dx;
+                        right_area += mu(x_right);
+                        right += 1;
+                    }
+                }
+                (left_area * x_right + right_area * x_left) / (left_area + right_area)
+            }
+            Defuzzifier::SmallestOfMaximum(_) => {
+                let (mut ymax, mut xs) = (-1.0, min);
+                for i in 0..n {
+                    let x = min + (i as f64 + 0.5) * dx;
+                    let y = mu(x);
+                    if is_gt(y, ymax) {
+                        ymax = y;
+                        xs = x;
+                    }
+                }
+                xs
+            }
+            Defuzzifier::LargestOfMaximum(_) => {
+                let (mut ymax, mut xl) = (-1.0, max);
+                for i in 0..n {
+                    let x = min + (i as f64 + 0.5) * dx;
+                    let y = mu(x);
+                    if is_ge(y, ymax) {
+                        ymax = y;
+                        xl = x;
+                    }
+                }
+                xl
+            }
+            Defuzzifier::MeanOfMaximum(_) => {
+                // The mean of the first plateau of maximum membership.
+                let (mut ymax, mut xs, mut xl) = (-1.0, min, max);
+                let mut same_plateau = false;
+                for i in 0..n {
+                    let x = min + (i as f64 + 0.5) * dx;
+                    let y = mu(x);
+                    if is_gt(y, ymax) {
+                        ymax = y;
+                        xs = x;
+                        xl = x;
+                        same_plateau = true;
+                    } else if is_eq(y, ymax) && same_plateau {
+                        xl = x;
+                    } else if is_lt(y, ymax) {
+                        same_plateau = false;
+                    }
+                }
+                (xl + xs) / 2.0
+            }
+            Defuzzifier::WeightedAverage(_) | Defuzzifier::WeightedSum(_) => f64::NAN,
+        }
+    }
+}
+
+impl fmt::Display for Defuzzifier {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Defuzzifier::WeightedAverage(k) | Defuzzifier::WeightedSum(k) => {
+                f.write_str(self.name())?;
+                match k {
+                    WeightedKind::Automatic => Ok(()),
+                    WeightedKind::TakagiSugeno => f.write_str(" TakagiSugeno"),
+                    WeightedKind::Tsukamoto => f.write_str(" Tsukamoto"),
+                }
+            }
+            d => write!(f, "{} {}", d.name(), d.resolution().unwrap_or(DEFAULT_RESOLUTION)),
+        }
+    }
+}
+
+impl FromStr for Defuzzifier {
+    type Err = String;
+    /// Parses `Centroid 200`, `MeanOfMaximum`, `WeightedAverage TakagiSugeno`, ….
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let parts: Vec<&str> = s.split_whitespace().collect();
+        let Some(&name) = parts.first() else {
+            return Err("empty defuzzifier".into());
+        };
+        if parts.len() > 2 {
+            return Err(format!("defuzzifier {name}: unexpected `{}`", parts[2]));
+        }
+        let integral = |f: fn(usize) -> Defuzzifier| -> Result<Defuzzifier, String> {
+            match parts.get(1) {
+                None => Ok(f(DEFAULT_RESOLUTION)),
+                Some(r) => match r.parse::<usize>() {
+                    Ok(n) if n > 0 => Ok(f(n)),
+                    _ => Err(format!("defuzzifier {name}: expected a positive resolution, found `{r}`")),
+                },
+            }
+        };
+        let weighted = |f: fn(WeightedKind) -> Defuzzifier| -> Result<Defuzzifier, String> {
+            match parts.get(1).copied() {
+                None | Some("Automatic") => Ok(f(WeightedKind::Automatic)),
+                Some("TakagiSugeno") => Ok(f(WeightedKind::TakagiSugeno)),
+                Some("Tsukamoto") => Ok(f(WeightedKind::Tsukamoto)),
+                Some(k) => Err(format!(
+                    "defuzzifier {name}: expected Automatic, TakagiSugeno or Tsukamoto, found `{k}`"
+                )),
+            }
+        };
+        match name {
+            "Centroid" => integral(Defuzzifier::Centroid),
+            "Bisector" => integral(Defuzzifier::Bisector),
+            "SmallestOfMaximum" => integral(Defuzzifier::SmallestOfMaximum),
+            "MeanOfMaximum" => integral(Defuzzifier::MeanOfMaximum),
+            "LargestOfMaximum" => integral(Defuzzifier::LargestOfMaximum),
+            "WeightedAverage" => weighted(Defuzzifier::WeightedAverage),
+            "WeightedSum" => weighted(Defuzzifier::WeightedSum),
+            other => Err(format!(
+                "unknown defuzzifier `{other}` (expected one of: Centroid, Bisector, SmallestOfMaximum, MeanOfMaximum, LargestOfMaximum, WeightedAverage, WeightedSum)"
+            )),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn centroid_of_a_symmetric_set_is_its_centre() {
+        let c = Defuzzifier::Centroid(200).integrate(0.0, 1.0, |x| 1.0 - (2.0 * x - 1.0).abs());
+        assert!((c - 0.5).abs() < 1e-12);
+        let b = Defuzzifier::Bisector(200).integrate(0.0, 1.0, |x| 1.0 - (2.0 * x - 1.0).abs());
+        assert!((b - 0.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn maxima() {
+        let mu = |x: f64| if (0.2..=0.4).contains(&x) { 1.0 } else { 0.1 };
+        let som = Defuzzifier::SmallestOfMaximum(100).integrate(0.0, 1.0, mu);
+        let lom = Defuzzifier::LargestOfMaximum(100).integrate(0.0, 1.0, mu);
+        let mom = Defuzzifier::MeanOfMaximum(100).integrate(0.0, 1.0, mu);
+        assert!((som - 0.205).abs() < 1e-12 && (lom - 0.395).abs() < 1e-12 && (mom - 0.3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn tokens_round_trip() {
+        for d in [
+            Defuzzifier::Centroid(200),
+            Defuzzifier::MeanOfMaximum(500),
+            Defuzzifier::WeightedAverage(WeightedKind::TakagiSugeno),
+            Defuzzifier::WeightedSum(WeightedKind::Automatic),
+        ] {
+            assert_eq!(d.to_string().parse::<Defuzzifier>().unwrap(), d);
+        }
+        assert!("Centroid 0".parse::<Defuzzifier>().is_err());
+        assert!("Middle".parse::<Defuzzifier>().is_err());
+    }
+}

@@ -1,0 +1,533 @@
+//! The engine (variables and rule blocks: plain data, what the file formats read and write)
+//! and its [`Evaluator`] (the mutable state of inference and the hot loop).
+//!
+//! An evaluator runs fuzzylite's cycle: clear the output fuzzy sets; activate each enabled
+//! block's rules in order (each rule's degree is `weight · antecedent`, and it fires when that
+//! is at least [`MACHEPS`](super::op::MACHEPS)); defuzzify every output. Rules may read an
+//! output's fuzzy set as it stands at that moment (chained engines such as Laundry).
+//!
+//! When the engine is a grid knowledge base (see [`GridIndex`]) the evaluator takes the fast
+//! path, which visits only the rules whose terms all cover the input.
+
+use super::activation::Activation;
+use super::defuzz::{Defuzzifier, WeightedKind};
+use super::grid::GridIndex;
+use super::hedge::Hedge;
+use super::norm::TNorm;
+use super::op::{bound, is_gt};
+use super::rule::{Antecedent, Names, RuleBlock, VarRef};
+use super::term::Shape;
+use super::variable::{InputVariable, NoRuleFired, OutputVariable};
+
+/// A fuzzy inference engine.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Engine {
+    pub name: String,
+    pub description: String,
+    pub inputs: Vec<InputVariable>,
+    pub outputs: Vec<OutputVariable>,
+    pub blocks: Vec<RuleBlock>,
+}
+
+/// The inference model an engine implements, as `qfi kb show` reports it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EngineKind {
+    Mamdani,
+    Larsen,
+    TakagiSugeno,
+    Tsukamoto,
+    Hybrid,
+    Unknown,
+}
+
+impl std::fmt::Display for EngineKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            EngineKind::Mamdani => "Mamdani",
+            EngineKind::Larsen => "Larsen",
+            EngineKind::TakagiSugeno => "TakagiSugeno",
+            EngineKind::Tsukamoto => "Tsukamoto",
+            EngineKind::Hybrid => "Hybrid",
+            EngineKind::Unknown => "Unknown",
+        })
+    }
+}
+
+impl Engine {
+    /// The names the rule language resolves against.
+    pub fn names(&self) -> Names<'_> {
+        Names { inputs: &self.inputs, outputs: &self.outputs }
+    }
+
+    /// Index of the input called `name`.
+    pub fn input_index(&self, name: &str) -> Option<usize> {
+        self.inputs.iter().position(|v| v.name == name)
+    }
+
+    /// Index of the output called `name`.
+    pub fn output_index(&self, name: &str) -> Option<usize> {
+        self.outputs.iter().position(|v| v.name == name)
+    }
+
+    /// Total number of rules.
+    pub fn rule_count(&self) -> usize {
+        self.blocks.iter().map(|b| b.rules.len()).sum()
+    }
+
+    /// Checks what evaluation relies on, so that a loaded engine never fails at run time:
+    /// unique names, finite ranges, terms that exist, operators where the rules need them.
+    pub fn validate(&self) -> Result<(), String> {
+        let mut seen = std::collections::HashSet::new();
+        for name in self.inputs.iter().map(|v| &v.name).chain(self.outputs.iter().map(|v| &v.name)) {
+            if !is_identifier(name) {
+                return Err(format!("variable name `{name}` is not a valid identifier (letters, digits, `_`, `.`)"));
+            }
+            if !seen.insert(name.as_str()) {
+                return Err(format!("variable `{name}` is defined twice"));
+            }
+        }
+        let ranges = self
+            .inputs
+            .iter()
+            .map(|v| (&v.name, v.min, v.max, &v.terms))
+            .chain(self.outputs.iter().map(|v| (&v.name, v.min, v.max, &v.terms)));
+        for (name, min, max, terms) in ranges {
+            if min.is_nan() || max.is_nan() || min > max {
+                return Err(format!("variable `{name}`: range [{min}, {max}] is not an interval"));
+            }
+            let mut tn = std::collections::HashSet::new();
+            for t in terms {
+                if !is_identifier(&t.name) {
+                    return Err(format!("variable `{name}`: term name `{}` is not a valid identifier", t.name));
+                }
+                if !tn.insert(t.name.as_str()) {
+                    return Err(format!("variable `{name}`: term `{}` is defined twice", t.name));
+                }
+                if let Shape::Linear(c) = &t.shape
+                    && c.len() != self.inputs.len()
+                    && c.len() != self.inputs.len() + 1
+                {
+                    return Err(format!(
+                        "variable `{name}`: Linear term `{}` has {} coefficients, expected {} or {} (one per input, then the constant)",
+                        t.name,
+                        c.len(),
+                        self.inputs.len(),
+                        self.inputs.len() + 1
+                    ));
+                }
+            }
+        }
+        for out in &self.outputs {
+            if let Some(d) = out.defuzzifier
+                && d.is_integral()
+                && out.aggregation.is_none()
+                && !out.terms.is_empty()
+            {
+                return Err(format!(
+                    "output `{}`: defuzzifier {} needs an aggregation operator",
+                    out.name,
+                    d.name()
+                ));
+            }
+        }
+        for b in &self.blocks {
+            let label = if b.name.is_empty() { "rule block".to_string() } else { format!("rule block `{}`", b.name) };
+            for r in &b.rules {
+                let (and, or) = r.antecedent.uses();
+                if and && b.conjunction.is_none() {
+                    return Err(format!("{label}: a rule uses `and` but the block has no conjunction"));
+                }
+                if or && b.disjunction.is_none() {
+                    return Err(format!("{label}: a rule uses `or` but the block has no disjunction"));
+                }
+                if !r.weight.is_finite() {
+                    return Err(format!("{label}: rule weight {} is not finite", r.weight));
+                }
+                for p in r.antecedent.propositions() {
+                    let (n_vars, n_terms) = match p.var {
+                        VarRef::Input(i) => (self.inputs.len() > i, self.inputs.get(i).map_or(0, |v| v.terms.len())),
+                        VarRef::Output(i) => (self.outputs.len() > i, self.outputs.get(i).map_or(0, |v| v.terms.len())),
+                    };
+                    if !n_vars || p.term.is_some_and(|t| t >= n_terms) {
+                        return Err(format!("{label}: a proposition refers to a missing variable or term"));
+                    }
+                }
+                for c in &r.consequent {
+                    let Some(out) = self.outputs.get(c.output) else {
+                        return Err(format!("{label}: a conclusion refers to a missing output"));
+                    };
+                    if c.term >= out.terms.len() {
+                        return Err(format!("{label}: a conclusion refers to a missing term of `{}`", out.name));
+                    }
+                    if out.defuzzifier.is_some_and(|d| d.is_integral()) && b.implication.is_none() {
+                        return Err(format!(
+                            "{label}: output `{}` is defuzzified by {} but the block has no implication operator",
+                            out.name,
+                            out.defuzzifier.map_or("", |d| d.name())
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Classifies the engine by its outputs' defuzzifiers and terms and its implication.
+    pub fn kind(&self) -> EngineKind {
+        let mut kinds = Vec::new();
+        for out in &self.outputs {
+            let k = match out.defuzzifier {
+                Some(d) if d.is_integral() => {
+                    let products = self
+                        .blocks
+                        .iter()
+                        .filter(|b| b.rules.iter().any(|r| r.consequent.iter().any(|c| self.outputs[c.output].name == out.name)))
+                        .all(|b| b.implication == Some(TNorm::AlgebraicProduct));
+                    if products { EngineKind::Larsen } else { EngineKind::Mamdani }
+                }
+                Some(Defuzzifier::WeightedAverage(k)) | Some(Defuzzifier::WeightedSum(k)) => match k {
+                    WeightedKind::TakagiSugeno => EngineKind::TakagiSugeno,
+                    WeightedKind::Tsukamoto => EngineKind::Tsukamoto,
+                    WeightedKind::Automatic => {
+                        if out.terms.iter().all(|t| matches!(t.shape, Shape::Constant(_) | Shape::Linear(_))) {
+                            EngineKind::TakagiSugeno
+                        } else {
+                            EngineKind::Tsukamoto
+                        }
+                    }
+                },
+                _ => EngineKind::Unknown,
+            };
+            if !kinds.contains(&k) {
+                kinds.push(k);
+            }
+        }
+        match kinds.as_slice() {
+            [k] => *k,
+            [] => EngineKind::Unknown,
+            _ => EngineKind::Hybrid,
+        }
+    }
+
+    /// An evaluator that takes the grid fast path when the engine allows it.
+    pub fn evaluator(&self) -> Evaluator<'_> {
+        let mut e = Evaluator::general(self);
+        e.grid = GridIndex::build(self);
+        e
+    }
+}
+
+/// Letters, digits, `_` and `.`, not starting with a digit (fuzzylite's valid names).
+pub fn is_identifier(s: &str) -> bool {
+    let mut chars = s.chars();
+    match chars.next() {
+        Some(c) if c.is_ascii_alphabetic() || c == '_' => {}
+        _ => return false,
+    }
+    chars.all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '.')
+}
+
+/// One activated term in an output's fuzzy set.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Activated {
+    pub term: usize,
+    pub degree: f64,
+    pub implication: Option<TNorm>,
+}
+
+/// Evaluates an [`Engine`]: holds the crisp values, the output fuzzy sets and previous values.
+/// Reusing one evaluator allocates nothing per evaluation.
+#[derive(Debug, Clone)]
+pub struct Evaluator<'e> {
+    engine: &'e Engine,
+    inputs: Vec<f64>,
+    outputs: Vec<f64>,
+    previous: Vec<f64>,
+    fuzzy: Vec<Vec<Activated>>,
+    degrees: Vec<f64>,
+    order: Vec<usize>,
+    raw: Vec<Option<f64>>,
+    pub(crate) grid: Option<GridIndex>,
+}
+
+impl<'e> Evaluator<'e> {
+    /// An evaluator that always scans every rule (the reference path).
+    pub fn general(engine: &'e Engine) -> Self {
+        Evaluator {
+            engine,
+            inputs: vec![f64::NAN; engine.inputs.len()],
+            outputs: vec![f64::NAN; engine.outputs.len()],
+            previous: vec![f64::NAN; engine.outputs.len()],
+            fuzzy: vec![Vec::new(); engine.outputs.len()],
+            degrees: Vec::new(),
+            order: Vec::new(),
+            raw: vec![None; engine.outputs.len()],
+            grid: None,
+        }
+    }
+
+    /// The engine being evaluated.
+    pub fn engine(&self) -> &'e Engine {
+        self.engine
+    }
+
+    /// Whether evaluation takes the grid fast path.
+    pub fn uses_grid(&self) -> bool {
+        self.grid.is_some()
+    }
+
+    /// Forgets previous output values (for `lock-previous`) and fuzzy sets.
+    pub fn reset(&mut self) {
+        self.outputs.iter_mut().for_each(|v| *v = f64::NAN);
+        self.previous.iter_mut().for_each(|v| *v = f64::NAN);
+        self.fuzzy.iter_mut().for_each(Vec::clear);
+    }
+
+    /// Sets the inputs (in input order; extra values are ignored, missing ones are NaN), runs
+    /// one inference cycle and returns the outputs in output order.
+    pub fn evaluate(&mut self, inputs: &[f64]) -> &[f64] {
+        let engine = self.engine;
+        for (i, var) in engine.inputs.iter().enumerate() {
+            let x = inputs.get(i).copied().unwrap_or(f64::NAN);
+            self.inputs[i] = if var.lock_range { bound(x, var.min, var.max) } else { x };
+        }
+        if let Some(mut grid) = self.grid.take() {
+            let mut raw = std::mem::take(&mut self.raw);
+            if grid.evaluate(engine, &self.inputs, &mut raw) {
+                for (j, r) in raw.iter().enumerate() {
+                    self.finish_output(j, *r);
+                }
+            } else {
+                self.run_general();
+            }
+            self.raw = raw;
+            self.grid = Some(grid);
+        } else {
+            self.run_general();
+        }
+        &self.outputs
+    }
+
+    /// The current output values.
+    pub fn outputs(&self) -> &[f64] {
+        &self.outputs
+    }
+
+    fn run_general(&mut self) {
+        let engine = self.engine;
+        for f in &mut self.fuzzy {
+            f.clear();
+        }
+        for block in engine.blocks.iter().filter(|b| b.enabled) {
+            self.activate_block(block);
+        }
+        for j in 0..engine.outputs.len() {
+            let out = &engine.outputs[j];
+            if !out.enabled {
+                continue;
+            }
+            let raw = if self.fuzzy[j].is_empty() { None } else { Some(self.defuzzify(j)) };
+            self.finish_output(j, raw);
+        }
+    }
+
+    /// Applies the no-rule-fired policy (`raw` is `None` when no rule fired), lock-range and
+    /// the previous-value bookkeeping.
+    fn finish_output(&mut self, j: usize, raw: Option<f64>) {
+        let out = &self.engine.outputs[j];
+        if !out.enabled {
+            return;
+        }
+        let current = self.outputs[j];
+        if current.is_finite() {
+            self.previous[j] = current;
+        }
+        let value = match raw {
+            Some(v) => v,
+            None => match out.no_rule_fired {
+                NoRuleFired::Value(v) => v,
+                NoRuleFired::HoldPrevious(v) => {
+                    if self.previous[j].is_nan() { v } else { self.previous[j] }
+                }
+                NoRuleFired::MidRange => 0.5 * (out.min + out.max),
+            },
+        };
+        self.outputs[j] = if out.lock_range { bound(value, out.min, out.max) } else { value };
+    }
+
+    fn activate_block(&mut self, block: &RuleBlock) {
+        let n = block.rules.len();
+        self.degrees.clear();
+        match block.activation {
+            Activation::General => {
+                for rule in &block.rules {
+                    let d = rule.weight * self.antecedent(block, &rule.antecedent);
+                    self.trigger(block, rule, d);
+                }
+            }
+            Activation::Threshold { comparison, value } => {
+                for rule in &block.rules {
+                    let d = rule.weight * self.antecedent(block, &rule.antecedent);
+                    if comparison.holds(d, value) {
+                        self.trigger(block, rule, d);
+                    }
+                }
+            }
+            Activation::First { n: count, threshold } | Activation::Last { n: count, threshold } => {
+                let forward = matches!(block.activation, Activation::First { .. });
+                let mut fired = 0;
+                for k in 0..n {
+                    let rule = &block.rules[if forward { k } else { n - 1 - k }];
+                    let d = rule.weight * self.antecedent(block, &rule.antecedent);
+                    if fired < count && is_gt(d, 0.0) && super::op::is_ge(d, threshold) {
+                        self.trigger(block, rule, d);
+                        fired += 1;
+                    }
+                }
+            }
+            Activation::Highest(count) | Activation::Lowest(count) => {
+                for rule in &block.rules {
+                    let d = rule.weight * self.antecedent(block, &rule.antecedent);
+                    self.degrees.push(d);
+                }
+                self.order.clear();
+                self.order.extend((0..n).filter(|&k| is_gt(self.degrees[k], 0.0)));
+                let degrees = &self.degrees;
+                if matches!(block.activation, Activation::Highest(_)) {
+                    self.order.sort_by(|&a, &b| degrees[b].total_cmp(&degrees[a]));
+                } else {
+                    self.order.sort_by(|&a, &b| degrees[a].total_cmp(&degrees[b]));
+                }
+                for k in 0..count.min(self.order.len()) {
+                    let idx = self.order[k];
+                    let d = self.degrees[idx];
+                    self.trigger(block, &block.rules[idx], d);
+                }
+            }
+            Activation::Proportional => {
+                let mut sum = 0.0;
+                for rule in &block.rules {
+                    let d = rule.weight * self.antecedent(block, &rule.antecedent);
+                    self.degrees.push(d);
+                    sum += d;
+                }
+                if sum > 0.0 {
+                    for k in 0..n {
+                        let d = self.degrees[k] / sum;
+                        self.trigger(block, &block.rules[k], d);
+                    }
+                }
+            }
+        }
+    }
+
+    #[inline]
+    fn trigger(&mut self, block: &RuleBlock, rule: &super::rule::Rule, degree: f64) {
+        if !is_gt(degree, 0.0) {
+            return;
+        }
+        // fuzzylite applies each conclusion's hedges to the running degree, so the hedges of
+        // one conclusion carry over to the next ones (`Consequent::modify`); the reference
+        // data (sugeno_tip_calculator) depends on it.
+        let mut d = degree;
+        for c in &rule.consequent {
+            if !self.engine.outputs[c.output].enabled {
+                continue;
+            }
+            d = Hedge::apply_all(&c.hedges, d);
+            self.fuzzy[c.output].push(Activated { term: c.term, degree: d, implication: block.implication });
+        }
+    }
+
+    fn antecedent(&self, block: &RuleBlock, a: &Antecedent) -> f64 {
+        match a {
+            Antecedent::Is(p) => {
+                if p.hedges.last() == Some(&Hedge::Any) {
+                    return Hedge::apply_all(&p.hedges, f64::NAN);
+                }
+                let term = p.term.unwrap_or(0);
+                let mu = match p.var {
+                    VarRef::Input(i) => {
+                        let var = &self.engine.inputs[i];
+                        if !var.enabled {
+                            return 0.0;
+                        }
+                        var.terms[term].membership(self.inputs[i])
+                    }
+                    VarRef::Output(i) => {
+                        let var = &self.engine.outputs[i];
+                        if !var.enabled {
+                            return 0.0;
+                        }
+                        // The degree of a term in the output's current fuzzy set.
+                        let mut r = 0.0;
+                        for act in self.fuzzy[i].iter().filter(|a| a.term == term) {
+                            r = match var.aggregation {
+                                Some(s) => s.compute(r, act.degree),
+                                None => r + act.degree,
+                            };
+                        }
+                        r
+                    }
+                };
+                Hedge::apply_all(&p.hedges, mu)
+            }
+            Antecedent::And(l, r) => {
+                let (a, b) = (self.antecedent(block, l), self.antecedent(block, r));
+                block.conjunction.map_or(f64::NAN, |t| t.compute(a, b))
+            }
+            Antecedent::Or(l, r) => {
+                let (a, b) = (self.antecedent(block, l), self.antecedent(block, r));
+                block.disjunction.map_or(f64::NAN, |s| s.compute(a, b))
+            }
+        }
+    }
+
+    fn defuzzify(&self, j: usize) -> f64 {
+        let out = &self.engine.outputs[j];
+        let fuzzy = &self.fuzzy[j];
+        let Some(defuzzifier) = out.defuzzifier else {
+            return f64::NAN;
+        };
+        match defuzzifier {
+            Defuzzifier::WeightedAverage(kind) | Defuzzifier::WeightedSum(kind) => {
+                let kind = match kind {
+                    WeightedKind::Automatic => match out.terms[fuzzy[0].term].shape {
+                        Shape::Constant(_) | Shape::Linear(_) => WeightedKind::TakagiSugeno,
+                        _ => WeightedKind::Tsukamoto,
+                    },
+                    k => k,
+                };
+                let (mut sum, mut weights) = (0.0, 0.0);
+                for a in fuzzy {
+                    let term = &out.terms[a.term];
+                    let z = if kind == WeightedKind::TakagiSugeno {
+                        term.consequent_value(a.degree, &self.inputs)
+                    } else {
+                        term.tsukamoto(a.degree, &self.inputs)
+                    };
+                    sum += a.degree * z;
+                    weights += a.degree;
+                }
+                if matches!(defuzzifier, Defuzzifier::WeightedAverage(_)) { sum / weights } else { sum }
+            }
+            integral => {
+                let Some(agg) = out.aggregation else {
+                    return f64::NAN;
+                };
+                integral.integrate(out.min, out.max, |x| {
+                    let mut mu = 0.0;
+                    for a in fuzzy {
+                        let m = out.terms[a.term].membership(x);
+                        let activated = match a.implication {
+                            Some(t) => t.compute(m, a.degree),
+                            None => f64::NAN,
+                        };
+                        mu = agg.compute(mu, activated);
+                    }
+                    mu
+                })
+            }
+        }
+    }
+}

@@ -1,0 +1,661 @@
+//! MATLAB's Fuzzy Inference System format (`.fis`), with fuzzylite's and Octave's extensions:
+//! the extra membership functions (`rampmf`, `cosinemf`, `spikemf`, `concavemf`,
+//! `discretemf`), the operators (`einstein_product`, …) and hedges coded in the fractional part
+//! of a rule's term index (`.05` somewhat, `.2` very, `.3` extremely, `.4` very very, `.01`
+//! seldom, `.99` any; a negative index means `not`).
+//!
+//! A `.fis` cannot hold a defuzzifier's resolution: the reader uses
+//! [`DEFAULT_RESOLUTION`](crate::fuzzy::defuzz::DEFAULT_RESOLUTION) unless told otherwise
+//! (`--resolution`), and the writer records it in a comment that the reader honours.
+
+use std::fmt::Write as _;
+
+use super::FormatError;
+use crate::fuzzy::defuzz::{DEFAULT_RESOLUTION, Defuzzifier, WeightedKind};
+use crate::fuzzy::engine::Engine;
+use crate::fuzzy::hedge::Hedge;
+use crate::fuzzy::norm::{SNorm, TNorm};
+use crate::fuzzy::op::{fmt_scalar, parse_scalar};
+use crate::fuzzy::rule::{Antecedent, Conclusion, Proposition, Rule, RuleBlock, VarRef};
+use crate::fuzzy::term::{Shape, ShapeKind, Term};
+use crate::fuzzy::variable::{InputVariable, NoRuleFired, OutputVariable};
+
+/// qfi's extension lines keep what `.fis` cannot: `% qfi: resolution=200`, and per variable
+/// `% qfi: Output1 default=nan lock-previous=true lock-range=false defuzzifier=Centroid:200`.
+/// Other readers see comments.
+const EXT_TAG: &str = "% qfi: ";
+
+fn tnorm_from(s: &str) -> Result<Option<TNorm>, String> {
+    Ok(Some(match s {
+        "" | "none" => return Ok(None),
+        "min" => TNorm::Minimum,
+        "prod" | "algebraic_product" => TNorm::AlgebraicProduct,
+        "bounded_difference" => TNorm::BoundedDifference,
+        "drastic_product" => TNorm::DrasticProduct,
+        "einstein_product" => TNorm::EinsteinProduct,
+        "hamacher_product" => TNorm::HamacherProduct,
+        "nilpotent_minimum" => TNorm::NilpotentMinimum,
+        other => return Err(format!("unknown t-norm `{other}` (expected min, prod, bounded_difference, drastic_product, einstein_product, hamacher_product or nilpotent_minimum)")),
+    }))
+}
+
+fn tnorm_to(t: Option<TNorm>) -> &'static str {
+    match t {
+        None => "",
+        Some(TNorm::Minimum) => "min",
+        Some(TNorm::AlgebraicProduct) => "prod",
+        Some(TNorm::BoundedDifference) => "bounded_difference",
+        Some(TNorm::DrasticProduct) => "drastic_product",
+        Some(TNorm::EinsteinProduct) => "einstein_product",
+        Some(TNorm::HamacherProduct) => "hamacher_product",
+        Some(TNorm::NilpotentMinimum) => "nilpotent_minimum",
+    }
+}
+
+fn snorm_from(s: &str) -> Result<Option<SNorm>, String> {
+    Ok(Some(match s {
+        "" | "none" => return Ok(None),
+        "max" => SNorm::Maximum,
+        "probor" | "algebraic_sum" => SNorm::AlgebraicSum,
+        "bounded_sum" => SNorm::BoundedSum,
+        "drastic_sum" => SNorm::DrasticSum,
+        "einstein_sum" => SNorm::EinsteinSum,
+        "hamacher_sum" => SNorm::HamacherSum,
+        "nilpotent_maximum" => SNorm::NilpotentMaximum,
+        "normalized_sum" => SNorm::NormalizedSum,
+        "sum" | "unbounded_sum" => SNorm::UnboundedSum,
+        other => return Err(format!("unknown s-norm `{other}` (expected max, probor, bounded_sum, drastic_sum, einstein_sum, hamacher_sum, nilpotent_maximum, normalized_sum or sum)")),
+    }))
+}
+
+fn snorm_to(s: Option<SNorm>) -> &'static str {
+    match s {
+        None => "",
+        Some(SNorm::Maximum) => "max",
+        Some(SNorm::AlgebraicSum) => "probor",
+        Some(SNorm::BoundedSum) => "bounded_sum",
+        Some(SNorm::DrasticSum) => "drastic_sum",
+        Some(SNorm::EinsteinSum) => "einstein_sum",
+        Some(SNorm::HamacherSum) => "hamacher_sum",
+        Some(SNorm::NilpotentMaximum) => "nilpotent_maximum",
+        Some(SNorm::NormalizedSum) => "normalized_sum",
+        Some(SNorm::UnboundedSum) => "sum",
+    }
+}
+
+/// MATLAB's parameter order → fuzzylite's.
+fn term_from(name: String, mf: &str, p: &[f64]) -> Result<Term, String> {
+    let need = |n: usize| -> Result<(), String> {
+        if p.len() < n { Err(format!("{mf} needs {n} parameters, found {}", p.len())) } else { Ok(()) }
+    };
+    let height = |n: usize| -> Vec<f64> { p.get(n).map(|h| vec![*h]).unwrap_or_default() };
+    let (kind, params) = match mf {
+        "trimf" => (ShapeKind::Triangle, p.to_vec()),
+        "trapmf" => (ShapeKind::Trapezoid, p.to_vec()),
+        "rectmf" => (ShapeKind::Rectangle, p.to_vec()),
+        "gaussmf" => {
+            need(2)?;
+            (ShapeKind::Gaussian, [vec![p[1], p[0]], height(2)].concat())
+        }
+        "gauss2mf" => {
+            need(4)?;
+            (ShapeKind::GaussianProduct, [vec![p[1], p[0], p[3], p[2]], height(4)].concat())
+        }
+        "gbellmf" => {
+            need(3)?;
+            (ShapeKind::Bell, [vec![p[2], p[0], p[1]], height(3)].concat())
+        }
+        "sigmf" => {
+            need(2)?;
+            (ShapeKind::Sigmoid, [vec![p[1], p[0]], height(2)].concat())
+        }
+        "dsigmf" | "psigmf" => {
+            need(4)?;
+            let kind = if mf == "dsigmf" { ShapeKind::SigmoidDifference } else { ShapeKind::SigmoidProduct };
+            (kind, [vec![p[1], p[0], p[2], p[3]], height(4)].concat())
+        }
+        "pimf" => (ShapeKind::PiShape, p.to_vec()),
+        "smf" => (ShapeKind::SShape, p.to_vec()),
+        "zmf" => (ShapeKind::ZShape, p.to_vec()),
+        "rampmf" => (ShapeKind::Ramp, p.to_vec()),
+        "cosinemf" => (ShapeKind::Cosine, p.to_vec()),
+        "spikemf" => (ShapeKind::Spike, p.to_vec()),
+        "concavemf" => (ShapeKind::Concave, p.to_vec()),
+        "discretemf" => (ShapeKind::Discrete, p.to_vec()),
+        "constant" => (ShapeKind::Constant, p.to_vec()),
+        "linear" => (ShapeKind::Linear, p.to_vec()),
+        other => {
+            return Err(format!(
+                "unsupported membership function `{other}` (expected trimf, trapmf, rectmf, gaussmf, gauss2mf, gbellmf, sigmf, dsigmf, psigmf, pimf, smf, zmf, rampmf, cosinemf, spikemf, concavemf, discretemf, constant or linear)"
+            ));
+        }
+    };
+    Term::from_params(name, kind, &params)
+}
+
+/// fuzzylite's → MATLAB's parameter order.
+fn term_to(t: &Term) -> (&'static str, Vec<f64>) {
+    let h = if t.height != 1.0 { vec![t.height] } else { vec![] };
+    let with_h = |v: Vec<f64>| [v, h.clone()].concat();
+    match &t.shape {
+        Shape::Triangle { .. } => ("trimf", t.params()),
+        Shape::Trapezoid { .. } => ("trapmf", t.params()),
+        Shape::Rectangle { .. } => ("rectmf", t.params()),
+        Shape::Gaussian { mean, sd } => ("gaussmf", with_h(vec![*sd, *mean])),
+        Shape::GaussianProduct { mean_a, sd_a, mean_b, sd_b } => ("gauss2mf", with_h(vec![*sd_a, *mean_a, *sd_b, *mean_b])),
+        Shape::Bell { center, width, slope } => ("gbellmf", with_h(vec![*width, *slope, *center])),
+        Shape::Sigmoid { inflection, slope } => ("sigmf", with_h(vec![*slope, *inflection])),
+        Shape::SigmoidDifference { left, rising, falling, right } => ("dsigmf", with_h(vec![*rising, *left, *falling, *right])),
+        Shape::SigmoidProduct { left, rising, falling, right } => ("psigmf", with_h(vec![*rising, *left, *falling, *right])),
+        Shape::PiShape { .. } => ("pimf", t.params()),
+        Shape::SShape { .. } => ("smf", t.params()),
+        Shape::ZShape { .. } => ("zmf", t.params()),
+        Shape::Ramp { .. } => ("rampmf", t.params()),
+        Shape::Cosine { .. } => ("cosinemf", t.params()),
+        Shape::Spike { .. } => ("spikemf", t.params()),
+        Shape::Concave { .. } => ("concavemf", t.params()),
+        Shape::Discrete(_) => ("discretemf", t.params()),
+        Shape::Constant(_) => ("constant", t.params()),
+        Shape::Linear(_) => ("linear", t.params()),
+    }
+}
+
+/// Keeps the characters fuzzylite keeps in a name (letters, digits, `_`, `.`).
+fn valid_name(s: &str) -> String {
+    let mut n: String = s.chars().filter(|c| c.is_ascii_alphanumeric() || *c == '_' || *c == '.').collect();
+    if n.is_empty() || n.starts_with(|c: char| c.is_ascii_digit()) {
+        n.insert(0, '_');
+    }
+    n
+}
+
+fn unquote(s: &str) -> &str {
+    let s = s.trim();
+    s.strip_prefix('\'').and_then(|x| x.strip_suffix('\'')).unwrap_or(s)
+}
+
+fn numbers(s: &str, what: &str) -> Result<Vec<f64>, String> {
+    let inner = s.trim();
+    let inner = inner
+        .strip_prefix('[')
+        .and_then(|x| x.strip_suffix(']'))
+        .ok_or_else(|| format!("{what}: expected `[numbers]`, found `{s}`"))?;
+    inner
+        .split(|c: char| c.is_whitespace() || c == ',')
+        .filter(|t| !t.is_empty())
+        .map(|t| parse_scalar(t).ok_or_else(|| format!("{what}: expected a number, found `{t}`")))
+        .collect()
+}
+
+#[derive(Default)]
+struct VarDoc {
+    name: String,
+    range: Option<(f64, f64)>,
+    mfs: Vec<(usize, Term)>,
+    line: usize,
+}
+
+/// Parses `.fis` text.
+pub fn parse(text: &str) -> Result<Engine, FormatError> {
+    #[derive(PartialEq)]
+    enum Sec {
+        None,
+        System,
+        Input(usize),
+        Output(usize),
+        Rules,
+    }
+    let mut sec = Sec::None;
+    let mut system: Vec<(usize, String, String)> = Vec::new();
+    let mut inputs: Vec<VarDoc> = Vec::new();
+    let mut outputs: Vec<VarDoc> = Vec::new();
+    let mut rule_lines: Vec<(usize, String)> = Vec::new();
+    let mut resolution = None;
+    let mut extensions: Vec<(usize, String, String, String)> = Vec::new();
+    let mut saw_system = false;
+    for (idx, raw) in text.lines().enumerate() {
+        let ln = idx + 1;
+        if let Some(ext) = raw.trim().strip_prefix(EXT_TAG) {
+            let mut words = ext.split_whitespace();
+            match words.next() {
+                Some(w) if w.starts_with("resolution=") => {
+                    resolution = w["resolution=".len()..].parse::<usize>().ok().filter(|&n| n > 0);
+                }
+                Some(section) => {
+                    for kv in words {
+                        if let Some((k, v)) = kv.split_once('=') {
+                            extensions.push((ln, section.to_string(), k.to_string(), v.to_string()));
+                        }
+                    }
+                }
+                None => {}
+            }
+            continue;
+        }
+        let line = raw.split(['#', '%']).next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        if line.starts_with('[') {
+            let head = line.trim_start_matches('[').trim_end_matches(']').trim();
+            let index = |prefix: &str| -> Option<usize> { head.strip_prefix(prefix).and_then(|n| n.parse::<usize>().ok()).filter(|&n| n > 0) };
+            sec = if head == "System" {
+                saw_system = true;
+                Sec::System
+            } else if head == "Rules" {
+                Sec::Rules
+            } else if let Some(n) = index("Input") {
+                if n != inputs.len() + 1 {
+                    return Err(FormatError::at(ln, format!("expected [Input{}], found [{head}]", inputs.len() + 1)));
+                }
+                inputs.push(VarDoc { line: ln, ..VarDoc::default() });
+                Sec::Input(n - 1)
+            } else if let Some(n) = index("Output") {
+                if n != outputs.len() + 1 {
+                    return Err(FormatError::at(ln, format!("expected [Output{}], found [{head}]", outputs.len() + 1)));
+                }
+                outputs.push(VarDoc { line: ln, ..VarDoc::default() });
+                Sec::Output(n - 1)
+            } else {
+                return Err(FormatError::at(ln, format!("unknown section [{head}] (expected [System], [InputN], [OutputN] or [Rules])")));
+            };
+            continue;
+        }
+        if sec == Sec::Rules {
+            rule_lines.push((ln, line.to_string()));
+            continue;
+        }
+        let (key, value) = line
+            .split_once('=')
+            .map(|(k, v)| (k.trim(), v.trim()))
+            .ok_or_else(|| FormatError::at(ln, format!("expected `Key=Value`, found `{line}`")))?;
+        let err = |m: String| FormatError::at(ln, m);
+        match sec {
+            Sec::None => return Err(err(format!("`{key}` before the first section (expected [System])"))),
+            Sec::System => system.push((ln, key.to_string(), unquote(value).to_string())),
+            Sec::Input(i) | Sec::Output(i) => {
+                let var = if let Sec::Input(_) = sec { &mut inputs[i] } else { &mut outputs[i] };
+                match key {
+                    "Name" => var.name = valid_name(unquote(value)),
+                    "Range" => {
+                        let r = numbers(value, "Range").map_err(err)?;
+                        match r.as_slice() {
+                            [a, b] => var.range = Some((*a, *b)),
+                            _ => return Err(err(format!("Range: expected `[MIN MAX]`, found `{value}`"))),
+                        }
+                    }
+                    "NumMFs" => {
+                        value.parse::<usize>().map_err(|_| err(format!("NumMFs: expected a count, found `{value}`")))?;
+                    }
+                    k if k.starts_with("MF") => {
+                        let n = k[2..].parse::<usize>().map_err(|_| err(format!("expected `MFn=`, found `{k}`")))?;
+                        // 'name':'type',[params]
+                        let (name, rest) = value
+                            .split_once(':')
+                            .ok_or_else(|| err(format!("MF{n}: expected `'name':'type',[parameters]`")))?;
+                        let (kind, params) = rest
+                            .split_once(',')
+                            .ok_or_else(|| err(format!("MF{n}: expected `'type',[parameters]` after the name")))?;
+                        let p = numbers(params, &format!("MF{n}")).map_err(err)?;
+                        let term = term_from(valid_name(unquote(name)), unquote(kind), &p).map_err(|m| err(format!("MF{n}: {m}")))?;
+                        var.mfs.push((n, term));
+                    }
+                    _ => {}
+                }
+            }
+            Sec::Rules => unreachable!("handled above"),
+        }
+    }
+    if !saw_system {
+        return Err(FormatError::whole("no [System] section"));
+    }
+    let sys = |key: &str| system.iter().find(|(_, k, _)| k == key).map(|(l, _, v)| (*l, v.as_str()));
+    let (_, kind) = sys("Type").unwrap_or((0, "mamdani"));
+    let kind = kind.to_ascii_lowercase();
+    if !matches!(kind.as_str(), "mamdani" | "sugeno" | "tsukamoto" | "hybrid" | "larsen") {
+        let ln = sys("Type").map_or(0, |(l, _)| l);
+        return Err(FormatError::at(ln, format!("Type: expected mamdani, sugeno, tsukamoto or hybrid, found `{kind}`")));
+    }
+    let op = |key: &str| -> Result<String, FormatError> { Ok(sys(key).map(|(_, v)| v.to_string()).unwrap_or_default()) };
+    let at = |key: &str, m: String| FormatError::at(sys(key).map_or(0, |(l, _)| l), format!("{key}: {m}"));
+    let and = tnorm_from(&op("AndMethod")?).map_err(|m| at("AndMethod", m))?;
+    let or = snorm_from(&op("OrMethod")?).map_err(|m| at("OrMethod", m))?;
+    let imp = tnorm_from(&op("ImpMethod")?).map_err(|m| at("ImpMethod", m))?;
+    let agg = snorm_from(&op("AggMethod")?).map_err(|m| at("AggMethod", m))?;
+    let defuzz = op("DefuzzMethod")?;
+    let res = resolution.unwrap_or(DEFAULT_RESOLUTION);
+
+    let mut engine = Engine { name: valid_name(sys("Name").map_or("fis", |(_, v)| v)), ..Engine::default() };
+    let finish = |v: VarDoc, what: &str| -> Result<(String, f64, f64, Vec<Term>), FormatError> {
+        let (min, max) = v.range.ok_or_else(|| FormatError::at(v.line, format!("{what} `{}` has no Range", v.name)))?;
+        let mut mfs = v.mfs;
+        mfs.sort_by_key(|(n, _)| *n);
+        for (k, (n, _)) in mfs.iter().enumerate() {
+            if *n != k + 1 {
+                return Err(FormatError::at(v.line, format!("{what} `{}`: expected MF{}, found MF{n}", v.name, k + 1)));
+            }
+        }
+        let name = if v.name.is_empty() { format!("{what}{}", v.line) } else { v.name };
+        Ok((name, min, max, mfs.into_iter().map(|(_, t)| t).collect()))
+    };
+    for v in inputs {
+        let (name, min, max, terms) = finish(v, "input")?;
+        let mut var = InputVariable::new(name, min, max);
+        var.terms = terms;
+        engine.inputs.push(var);
+    }
+    for v in outputs {
+        let (name, min, max, terms) = finish(v, "output")?;
+        let mut var = OutputVariable::new(name, min, max);
+        let weighted = terms.iter().all(|t| matches!(t.shape, Shape::Constant(_) | Shape::Linear(_)));
+        let defuzzifier = match (kind.as_str(), defuzz.as_str()) {
+            ("tsukamoto", "wtsum") => Defuzzifier::WeightedSum(WeightedKind::Tsukamoto),
+            ("tsukamoto", _) => Defuzzifier::WeightedAverage(WeightedKind::Tsukamoto),
+            (_, "wtsum") => Defuzzifier::WeightedSum(if weighted { WeightedKind::TakagiSugeno } else { WeightedKind::Automatic }),
+            ("sugeno", _) | (_, "wtaver") => {
+                Defuzzifier::WeightedAverage(if weighted { WeightedKind::TakagiSugeno } else { WeightedKind::Automatic })
+            }
+            // A hybrid .fis keeps one DefuzzMethod; its Takagi–Sugeno outputs are recognised
+            // by their terms.
+            (_, _) if weighted => Defuzzifier::WeightedAverage(WeightedKind::TakagiSugeno),
+            (_, "centroid") => Defuzzifier::Centroid(res),
+            (_, "bisector") => Defuzzifier::Bisector(res),
+            (_, "mom") => Defuzzifier::MeanOfMaximum(res),
+            (_, "som") => Defuzzifier::SmallestOfMaximum(res),
+            (_, "lom") => Defuzzifier::LargestOfMaximum(res),
+            (_, other) => {
+                return Err(at("DefuzzMethod", format!("expected centroid, bisector, mom, som, lom, wtaver or wtsum, found `{other}`")));
+            }
+        };
+        var.aggregation = if defuzzifier.is_integral() { agg.or(Some(SNorm::Maximum)) } else { None };
+        var.defuzzifier = Some(defuzzifier);
+        var.terms = terms;
+        engine.outputs.push(var);
+    }
+    let integral = engine.outputs.iter().any(|o| o.defuzzifier.is_some_and(|d| d.is_integral()));
+    let mut block = RuleBlock {
+        conjunction: and,
+        disjunction: or,
+        implication: if integral { imp.or(Some(TNorm::Minimum)) } else { None },
+        ..RuleBlock::default()
+    };
+    for (ln, line) in rule_lines {
+        block.rules.push(parse_rule(&line, &engine).map_err(|m| FormatError::at(ln, m))?);
+    }
+    engine.blocks.push(block);
+    for (ln, section, key, value) in extensions {
+        apply_extension(&mut engine, &section, &key, &value).map_err(|m| FormatError::at(ln, m))?;
+    }
+    Ok(engine)
+}
+
+fn apply_extension(engine: &mut Engine, section: &str, key: &str, value: &str) -> Result<(), String> {
+    let flag = |v: &str| match v {
+        "true" => Ok(true),
+        "false" => Ok(false),
+        _ => Err(format!("qfi extension {section} {key}: expected true or false, found `{v}`")),
+    };
+    let number = |v: &str| parse_scalar(v).ok_or_else(|| format!("qfi extension {section} {key}: expected a number, found `{v}`"));
+    let index = |prefix: &str, n: usize| -> Option<usize> {
+        section.strip_prefix(prefix).and_then(|k| k.parse::<usize>().ok()).filter(|&k| k >= 1 && k <= n).map(|k| k - 1)
+    };
+    if let Some(i) = index("Input", engine.inputs.len()) {
+        match key {
+            "lock-range" => engine.inputs[i].lock_range = flag(value)?,
+            _ => return Err(format!("qfi extension {section}: unknown key `{key}`")),
+        }
+        return Ok(());
+    }
+    let Some(o) = index("Output", engine.outputs.len()) else {
+        return Err(format!("qfi extension: unknown section `{section}`"));
+    };
+    let out = &mut engine.outputs[o];
+    match key {
+        "lock-range" => out.lock_range = flag(value)?,
+        "default" => {
+            let v = number(value)?;
+            out.no_rule_fired = match out.no_rule_fired {
+                NoRuleFired::HoldPrevious(_) => NoRuleFired::HoldPrevious(v),
+                _ => NoRuleFired::Value(v),
+            };
+        }
+        "lock-previous" => {
+            let v = out.no_rule_fired.default_value(out.min, out.max);
+            out.no_rule_fired = if flag(value)? { NoRuleFired::HoldPrevious(v) } else { NoRuleFired::Value(v) };
+        }
+        "defuzzifier" => {
+            let d: Defuzzifier = value.replace(':', " ").parse()?;
+            out.aggregation = if d.is_integral() { out.aggregation.or(Some(SNorm::Maximum)) } else { None };
+            out.defuzzifier = Some(d);
+        }
+        "aggregation" => out.aggregation = if value == "none" { None } else { Some(value.parse()?) },
+        _ => return Err(format!("qfi extension {section}: unknown key `{key}`")),
+    }
+    Ok(())
+}
+
+/// Decodes `2.3` → term 2 with `extremely`; negative → `not`.
+fn decode_index(x: f64) -> Result<(Option<usize>, Vec<Hedge>), String> {
+    let neg = x < 0.0;
+    let a = x.abs();
+    let index = a.floor();
+    let code = ((a - index) * 100.0).round() as i64;
+    let mut hedges = Vec::new();
+    if neg {
+        hedges.push(Hedge::Not);
+    }
+    match code {
+        0 => {}
+        5 => hedges.push(Hedge::Somewhat),
+        20 => hedges.push(Hedge::Very),
+        30 => hedges.push(Hedge::Extremely),
+        40 => hedges.extend([Hedge::Very, Hedge::Very]),
+        1 => hedges.push(Hedge::Seldom),
+        99 => hedges.push(Hedge::Any),
+        _ => return Err(format!("unknown hedge code .{code:02} in `{x}` (expected .05, .2, .3, .4, .01 or .99)")),
+    }
+    let index = if index == 0.0 { None } else { Some(index as usize) };
+    Ok((index, hedges))
+}
+
+fn parse_rule(line: &str, engine: &Engine) -> Result<Rule, String> {
+    let (lhs, connective) = line.rsplit_once(':').ok_or("rule: expected `inputs, outputs (weight) : connective`")?;
+    let connective = connective.trim();
+    let and = match connective {
+        "1" => true,
+        "2" => false,
+        other => return Err(format!("rule connective: expected 1 (and) or 2 (or), found `{other}`")),
+    };
+    let (lhs, weight) = lhs.split_once('(').ok_or("rule: expected `(weight)`")?;
+    let weight = weight.trim().strip_suffix(')').ok_or("rule: expected `)` after the weight")?;
+    let weight = parse_scalar(weight).filter(|w| w.is_finite()).ok_or_else(|| format!("rule weight: expected a number, found `{weight}`"))?;
+    let (ins, outs) = lhs.split_once(',').ok_or("rule: expected `,` between inputs and outputs")?;
+    let nums = |s: &str| -> Result<Vec<f64>, String> {
+        s.split_whitespace().map(|t| parse_scalar(t).filter(|x| x.is_finite()).ok_or_else(|| format!("rule: expected a term index, found `{t}`"))).collect()
+    };
+    let ins = nums(ins)?;
+    let outs = nums(outs)?;
+    if ins.len() != engine.inputs.len() {
+        return Err(format!("rule: expected {} input indices, found {}", engine.inputs.len(), ins.len()));
+    }
+    if outs.len() != engine.outputs.len() {
+        return Err(format!("rule: expected {} output indices, found {}", engine.outputs.len(), outs.len()));
+    }
+    let mut antecedent: Option<Antecedent> = None;
+    for (i, x) in ins.iter().enumerate() {
+        let (idx, hedges) = decode_index(*x)?;
+        let term = match idx {
+            None if hedges.last() == Some(&Hedge::Any) => None,
+            None => continue,
+            Some(t) if t <= engine.inputs[i].terms.len() => Some(t - 1),
+            Some(t) => return Err(format!("rule: input `{}` has {} terms, found index {t}", engine.inputs[i].name, engine.inputs[i].terms.len())),
+        };
+        let p = Antecedent::Is(Proposition { var: VarRef::Input(i), hedges, term });
+        antecedent = Some(match antecedent {
+            None => p,
+            Some(prev) if and => Antecedent::And(Box::new(prev), Box::new(p)),
+            Some(prev) => Antecedent::Or(Box::new(prev), Box::new(p)),
+        });
+    }
+    let antecedent = antecedent.ok_or("rule: no input term is used")?;
+    let mut consequent = Vec::new();
+    for (o, x) in outs.iter().enumerate() {
+        let (idx, hedges) = decode_index(*x)?;
+        let Some(t) = idx else { continue };
+        if t > engine.outputs[o].terms.len() {
+            return Err(format!("rule: output `{}` has {} terms, found index {t}", engine.outputs[o].name, engine.outputs[o].terms.len()));
+        }
+        if hedges.contains(&Hedge::Any) || hedges.contains(&Hedge::Not) {
+            return Err(format!("rule: hedge code in output index `{x}` is not allowed in a consequent"));
+        }
+        consequent.push(Conclusion { output: o, hedges, term: t - 1 });
+    }
+    if consequent.is_empty() {
+        return Err("rule: no output term is set".into());
+    }
+    Ok(Rule { antecedent, consequent, weight })
+}
+
+fn encode_index(term: Option<usize>, hedges: &[Hedge]) -> Result<String, String> {
+    let (neg, rest) = match hedges.first() {
+        Some(Hedge::Not) => (true, &hedges[1..]),
+        _ => (false, hedges),
+    };
+    let code = match rest {
+        [] => 0.0,
+        [Hedge::Somewhat] => 0.05,
+        [Hedge::Very] => 0.2,
+        [Hedge::Extremely] => 0.3,
+        [Hedge::Very, Hedge::Very] => 0.4,
+        [Hedge::Seldom] => 0.01,
+        [Hedge::Any] => 0.99,
+        _ => return Err(format!("hedges {hedges:?} have no .fis code")),
+    };
+    let v = term.map_or(0.0, |t| (t + 1) as f64) + code;
+    Ok(format!("{}{v:.2}", if neg { "-" } else { "" }))
+}
+
+/// Writes `.fis` text. Rules that the format cannot express (nested `and`/`or`, an input used
+/// twice, output variables in antecedents, hedges without a code) are written as comments with
+/// the reason.
+pub fn to_string(engine: &Engine) -> String {
+    let kinds: Vec<&str> = engine
+        .outputs
+        .iter()
+        .map(|o| match o.defuzzifier {
+            Some(Defuzzifier::WeightedAverage(WeightedKind::Tsukamoto)) | Some(Defuzzifier::WeightedSum(WeightedKind::Tsukamoto)) => "tsukamoto",
+            Some(d) if !d.is_integral() => "sugeno",
+            _ => "mamdani",
+        })
+        .collect();
+    let kind = match kinds.first() {
+        Some(k) if kinds.iter().all(|x| x == k) => *k,
+        Some(_) => "hybrid",
+        None => "mamdani",
+    };
+    let first_block = engine.blocks.first();
+    let and = engine.blocks.iter().find_map(|b| b.conjunction).or(first_block.and_then(|b| b.conjunction));
+    let or = engine.blocks.iter().find_map(|b| b.disjunction);
+    let imp = engine.blocks.iter().find_map(|b| b.implication);
+    let agg = engine.outputs.iter().find_map(|o| o.aggregation);
+    let defuzz = engine.outputs.iter().find_map(|o| o.defuzzifier);
+    let defuzz_name = match defuzz {
+        Some(Defuzzifier::Centroid(_)) => "centroid",
+        Some(Defuzzifier::Bisector(_)) => "bisector",
+        Some(Defuzzifier::MeanOfMaximum(_)) => "mom",
+        Some(Defuzzifier::SmallestOfMaximum(_)) => "som",
+        Some(Defuzzifier::LargestOfMaximum(_)) => "lom",
+        Some(Defuzzifier::WeightedSum(_)) => "wtsum",
+        Some(Defuzzifier::WeightedAverage(_)) | None => "wtaver",
+    };
+    let mut s = String::new();
+    let _ = writeln!(s, "% Written by qfi {}", env!("CARGO_PKG_VERSION"));
+    if let Some(r) = engine.outputs.iter().find_map(|o| o.defuzzifier.and_then(|d| d.resolution())) {
+        let _ = writeln!(s, "{EXT_TAG}resolution={r}");
+    }
+    for (i, v) in engine.inputs.iter().enumerate() {
+        if v.lock_range {
+            let _ = writeln!(s, "{EXT_TAG}Input{} lock-range=true", i + 1);
+        }
+    }
+    for (i, v) in engine.outputs.iter().enumerate() {
+        let _ = write!(
+            s,
+            "{EXT_TAG}Output{} default={} lock-previous={} lock-range={} aggregation={}",
+            i + 1,
+            fmt_scalar(v.no_rule_fired.default_value(v.min, v.max)),
+            matches!(v.no_rule_fired, NoRuleFired::HoldPrevious(_)),
+            v.lock_range,
+            v.aggregation.map_or("none".to_string(), |a| a.to_string()),
+        );
+        if let Some(d) = v.defuzzifier {
+            let _ = write!(s, " defuzzifier={}", d.to_string().replace(' ', ":"));
+        }
+        s.push('\n');
+    }
+    let rules: Vec<(&RuleBlock, &Rule)> = engine.blocks.iter().flat_map(|b| b.rules.iter().map(move |r| (b, r))).collect();
+    let _ = writeln!(s, "\n[System]\nName='{}'\nType='{kind}'\nVersion=2.0", engine.name);
+    let _ = writeln!(s, "NumInputs={}\nNumOutputs={}\nNumRules={}", engine.inputs.len(), engine.outputs.len(), rules.len());
+    let _ = writeln!(
+        s,
+        "AndMethod='{}'\nOrMethod='{}'\nImpMethod='{}'\nAggMethod='{}'\nDefuzzMethod='{defuzz_name}'",
+        tnorm_to(and),
+        snorm_to(or),
+        tnorm_to(imp),
+        snorm_to(agg)
+    );
+    let write_var = |s: &mut String, head: String, name: &str, min: f64, max: f64, terms: &[Term]| {
+        let _ = writeln!(s, "\n[{head}]\nName='{name}'\nRange=[{} {}]\nNumMFs={}", fmt_scalar(min), fmt_scalar(max), terms.len());
+        for (k, t) in terms.iter().enumerate() {
+            let (mf, p) = term_to(t);
+            let p: Vec<String> = p.iter().map(|x| fmt_scalar(*x)).collect();
+            let _ = writeln!(s, "MF{}='{}':'{mf}',[{}]", k + 1, t.name, p.join(" "));
+        }
+    };
+    for (i, v) in engine.inputs.iter().enumerate() {
+        write_var(&mut s, format!("Input{}", i + 1), &v.name, v.min, v.max, &v.terms);
+    }
+    for (i, v) in engine.outputs.iter().enumerate() {
+        write_var(&mut s, format!("Output{}", i + 1), &v.name, v.min, v.max, &v.terms);
+    }
+    s.push_str("\n[Rules]\n");
+    for (_, r) in rules {
+        match rule_line(r, engine) {
+            Ok(line) => {
+                let _ = writeln!(s, "{line}");
+            }
+            Err(why) => {
+                let _ = writeln!(s, "% not expressible in .fis ({why}): {}", r.to_text(&engine.names()));
+            }
+        }
+    }
+    s
+}
+
+fn rule_line(r: &Rule, engine: &Engine) -> Result<String, String> {
+    let (uses_and, uses_or) = r.antecedent.uses();
+    if uses_and && uses_or {
+        return Err("mixes and/or".into());
+    }
+    let mut ins: Vec<Option<String>> = vec![None; engine.inputs.len()];
+    for p in r.antecedent.propositions() {
+        let VarRef::Input(i) = p.var else {
+            return Err("an output variable in the antecedent".into());
+        };
+        if ins[i].is_some() {
+            return Err("an input used twice".into());
+        }
+        ins[i] = Some(encode_index(p.term, &p.hedges)?);
+    }
+    let mut outs: Vec<Option<String>> = vec![None; engine.outputs.len()];
+    for c in &r.consequent {
+        if outs[c.output].is_some() {
+            return Err("an output concluded twice".into());
+        }
+        outs[c.output] = Some(encode_index(Some(c.term), &c.hedges)?);
+    }
+    let zero = || "0".to_string();
+    let ins: Vec<String> = ins.into_iter().map(|x| x.unwrap_or_else(zero)).collect();
+    let outs: Vec<String> = outs.into_iter().map(|x| x.unwrap_or_else(zero)).collect();
+    Ok(format!("{}, {} ({}) : {}", ins.join(" "), outs.join(" "), fmt_scalar(r.weight), if uses_or { 2 } else { 1 }))
+}

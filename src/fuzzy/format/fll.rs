@@ -1,0 +1,284 @@
+//! FuzzyLite Language (`.fll`), fuzzylite 6's native engine format.
+//!
+//! ```text
+//! Engine: name
+//! InputVariable: e
+//!   enabled: true
+//!   range: -1.000 1.000
+//!   lock-range: false
+//!   term: N Triangle -2 -1 0
+//! OutputVariable: kp
+//!   aggregation: none
+//!   defuzzifier: WeightedAverage TakagiSugeno
+//!   default: nan
+//!   lock-previous: false
+//!   term: low Constant 1
+//! RuleBlock: gains
+//!   conjunction: AlgebraicProduct
+//!   implication: none
+//!   activation: General
+//!   rule: if e is N then kp is low
+//! ```
+//! The reader also takes fuzzylite 5's spellings (`accumulation:`, `lock-valid:`, an
+//! implication written as `activation:`). Numbers are written in shortest round-trip form, so
+//! an engine written and read back evaluates identically.
+
+use std::fmt::Write as _;
+
+use super::FormatError;
+use crate::fuzzy::activation::Activation;
+use crate::fuzzy::defuzz::Defuzzifier;
+use crate::fuzzy::engine::Engine;
+use crate::fuzzy::norm::{SNorm, TNorm};
+use crate::fuzzy::op::{fmt_scalar, parse_scalar};
+use crate::fuzzy::rule::{Rule, RuleBlock};
+use crate::fuzzy::term::{ShapeKind, Term};
+use crate::fuzzy::variable::{InputVariable, NoRuleFired, OutputVariable};
+
+enum Section {
+    None,
+    Engine,
+    Input(usize),
+    Output(usize),
+    Block(usize),
+}
+
+/// Parses `.fll` text.
+pub fn parse(text: &str) -> Result<Engine, FormatError> {
+    let mut engine = Engine::default();
+    let mut section = Section::None;
+    let mut pending_rules: Vec<(usize, usize, String)> = Vec::new();
+    let mut lock_previous: Vec<bool> = Vec::new();
+    let mut default_value: Vec<f64> = Vec::new();
+    let mut seen_engine = false;
+    for (idx, raw_line) in text.lines().enumerate() {
+        let ln = idx + 1;
+        let line = raw_line.split('#').next().unwrap_or("").trim();
+        if line.is_empty() {
+            continue;
+        }
+        let (key, value) = match line.split_once(':') {
+            Some((k, v)) => (k.trim(), v.trim()),
+            None => return Err(FormatError::at(ln, format!("expected `key: value`, found `{line}`"))),
+        };
+        let err = |m: String| FormatError::at(ln, m);
+        match key {
+            "Engine" => {
+                if seen_engine {
+                    return Err(err("a second `Engine:` section".into()));
+                }
+                seen_engine = true;
+                engine.name = value.to_string();
+                section = Section::Engine;
+                continue;
+            }
+            "InputVariable" => {
+                engine.inputs.push(InputVariable::new(value, f64::NEG_INFINITY, f64::INFINITY));
+                section = Section::Input(engine.inputs.len() - 1);
+                continue;
+            }
+            "OutputVariable" => {
+                engine.outputs.push(OutputVariable::new(value, f64::NEG_INFINITY, f64::INFINITY));
+                lock_previous.push(false);
+                default_value.push(f64::NAN);
+                section = Section::Output(engine.outputs.len() - 1);
+                continue;
+            }
+            "RuleBlock" => {
+                engine.blocks.push(RuleBlock { name: value.to_string(), ..RuleBlock::default() });
+                section = Section::Block(engine.blocks.len() - 1);
+                continue;
+            }
+            _ => {}
+        }
+        match section {
+            Section::None => {
+                return Err(err(format!(
+                    "`{key}:` outside a section (expected Engine:, InputVariable:, OutputVariable: or RuleBlock: first)"
+                )));
+            }
+            Section::Engine => match key {
+                "description" => engine.description = value.to_string(),
+                _ => return Err(err(format!("unknown Engine key `{key}` (expected description)"))),
+            },
+            Section::Input(i) => {
+                let v = &mut engine.inputs[i];
+                match key {
+                    "description" => v.description = value.to_string(),
+                    "enabled" => v.enabled = parse_bool(value).map_err(err)?,
+                    "range" => (v.min, v.max) = parse_range(value).map_err(err)?,
+                    "lock-range" => v.lock_range = parse_bool(value).map_err(err)?,
+                    "term" => v.terms.push(parse_term(value).map_err(err)?),
+                    _ => {
+                        return Err(err(format!(
+                            "unknown InputVariable key `{key}` (expected description, enabled, range, lock-range or term)"
+                        )));
+                    }
+                }
+            }
+            Section::Output(o) => {
+                let v = &mut engine.outputs[o];
+                match key {
+                    "description" => v.description = value.to_string(),
+                    "enabled" => v.enabled = parse_bool(value).map_err(err)?,
+                    "range" => (v.min, v.max) = parse_range(value).map_err(err)?,
+                    "lock-range" => v.lock_range = parse_bool(value).map_err(err)?,
+                    "aggregation" | "accumulation" => v.aggregation = parse_snorm(value).map_err(err)?,
+                    "defuzzifier" => {
+                        v.defuzzifier = if value == "none" { None } else { Some(value.parse::<Defuzzifier>().map_err(err)?) }
+                    }
+                    "default" => {
+                        default_value[o] =
+                            parse_scalar(value).ok_or_else(|| err(format!("default: expected a number or nan, found `{value}`")))?
+                    }
+                    "lock-previous" | "lock-valid" => lock_previous[o] = parse_bool(value).map_err(err)?,
+                    "term" => v.terms.push(parse_term(value).map_err(err)?),
+                    _ => {
+                        return Err(err(format!(
+                            "unknown OutputVariable key `{key}` (expected description, enabled, range, lock-range, aggregation, defuzzifier, default, lock-previous or term)"
+                        )));
+                    }
+                }
+            }
+            Section::Block(b) => {
+                let rb = &mut engine.blocks[b];
+                match key {
+                    "description" => rb.description = value.to_string(),
+                    "enabled" => rb.enabled = parse_bool(value).map_err(err)?,
+                    "conjunction" => rb.conjunction = parse_tnorm(value).map_err(err)?,
+                    "disjunction" => rb.disjunction = parse_snorm(value).map_err(err)?,
+                    "implication" => rb.implication = parse_tnorm(value).map_err(err)?,
+                    "activation" => {
+                        // fuzzylite 5 wrote the implication operator here.
+                        if let Ok(t) = value.parse::<TNorm>() {
+                            rb.implication = Some(t);
+                        } else {
+                            rb.activation = value.parse::<Activation>().map_err(err)?;
+                        }
+                    }
+                    "rule" => pending_rules.push((ln, b, value.to_string())),
+                    _ => {
+                        return Err(err(format!(
+                            "unknown RuleBlock key `{key}` (expected description, enabled, conjunction, disjunction, implication, activation or rule)"
+                        )));
+                    }
+                }
+            }
+        }
+    }
+    if engine.inputs.is_empty() && engine.outputs.is_empty() && engine.blocks.is_empty() && !seen_engine {
+        return Err(FormatError::whole("no engine found (expected `Engine: NAME` and variables)"));
+    }
+    for (o, out) in engine.outputs.iter_mut().enumerate() {
+        out.no_rule_fired =
+            if lock_previous[o] { NoRuleFired::HoldPrevious(default_value[o]) } else { NoRuleFired::Value(default_value[o]) };
+    }
+    for (ln, b, text) in pending_rules {
+        let rule = Rule::parse(&text, &engine.names()).map_err(|m| FormatError::at(ln, m))?;
+        engine.blocks[b].rules.push(rule);
+    }
+    Ok(engine)
+}
+
+fn parse_bool(s: &str) -> Result<bool, String> {
+    match s {
+        "true" => Ok(true),
+        "false" => Ok(false),
+        _ => Err(format!("expected true or false, found `{s}`")),
+    }
+}
+
+fn parse_range(s: &str) -> Result<(f64, f64), String> {
+    let parts: Vec<&str> = s.split_whitespace().collect();
+    match parts.as_slice() {
+        [a, b] => match (parse_scalar(a), parse_scalar(b)) {
+            (Some(min), Some(max)) => Ok((min, max)),
+            _ => Err(format!("range: expected two numbers, found `{s}`")),
+        },
+        _ => Err(format!("range: expected `MIN MAX`, found `{s}`")),
+    }
+}
+
+fn parse_tnorm(s: &str) -> Result<Option<TNorm>, String> {
+    if s == "none" || s.is_empty() { Ok(None) } else { s.parse().map(Some) }
+}
+
+fn parse_snorm(s: &str) -> Result<Option<SNorm>, String> {
+    if s == "none" || s.is_empty() { Ok(None) } else { s.parse().map(Some) }
+}
+
+fn parse_term(s: &str) -> Result<Term, String> {
+    let mut parts = s.split_whitespace();
+    let name = parts.next().ok_or("term: expected `NAME SHAPE PARAMETERS…`")?;
+    let kind: ShapeKind = parts.next().ok_or_else(|| format!("term {name}: expected a shape after the name"))?.parse()?;
+    let mut params = Vec::new();
+    for p in parts {
+        params.push(parse_scalar(p).ok_or_else(|| format!("term {name}: expected a number, found `{p}`"))?);
+    }
+    Term::from_params(name, kind, &params).map_err(|m| format!("term {name}: {m}"))
+}
+
+fn opt_name<T: std::fmt::Display>(x: Option<T>) -> String {
+    x.map_or_else(|| "none".to_string(), |v| v.to_string())
+}
+
+fn write_term(s: &mut String, t: &Term) {
+    let _ = write!(s, "  term: {} {}", t.name, t.kind());
+    for p in t.params() {
+        let _ = write!(s, " {}", fmt_scalar(p));
+    }
+    s.push('\n');
+}
+
+/// Writes `.fll` text.
+pub fn to_string(engine: &Engine) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "Engine: {}", engine.name);
+    if !engine.description.is_empty() {
+        let _ = writeln!(s, "description: {}", one_line(&engine.description));
+    }
+    for v in &engine.inputs {
+        let _ = writeln!(s, "InputVariable: {}", v.name);
+        if !v.description.is_empty() {
+            let _ = writeln!(s, "  description: {}", one_line(&v.description));
+        }
+        let _ = writeln!(s, "  enabled: {}", v.enabled);
+        let _ = writeln!(s, "  range: {} {}", fmt_scalar(v.min), fmt_scalar(v.max));
+        let _ = writeln!(s, "  lock-range: {}", v.lock_range);
+        v.terms.iter().for_each(|t| write_term(&mut s, t));
+    }
+    for v in &engine.outputs {
+        let _ = writeln!(s, "OutputVariable: {}", v.name);
+        if !v.description.is_empty() {
+            let _ = writeln!(s, "  description: {}", one_line(&v.description));
+        }
+        let _ = writeln!(s, "  enabled: {}", v.enabled);
+        let _ = writeln!(s, "  range: {} {}", fmt_scalar(v.min), fmt_scalar(v.max));
+        let _ = writeln!(s, "  lock-range: {}", v.lock_range);
+        let _ = writeln!(s, "  aggregation: {}", opt_name(v.aggregation));
+        let _ = writeln!(s, "  defuzzifier: {}", opt_name(v.defuzzifier));
+        let _ = writeln!(s, "  default: {}", fmt_scalar(v.no_rule_fired.default_value(v.min, v.max)));
+        let _ = writeln!(s, "  lock-previous: {}", matches!(v.no_rule_fired, NoRuleFired::HoldPrevious(_)));
+        v.terms.iter().for_each(|t| write_term(&mut s, t));
+    }
+    let names = engine.names();
+    for b in &engine.blocks {
+        let _ = writeln!(s, "RuleBlock: {}", b.name);
+        if !b.description.is_empty() {
+            let _ = writeln!(s, "  description: {}", one_line(&b.description));
+        }
+        let _ = writeln!(s, "  enabled: {}", b.enabled);
+        let _ = writeln!(s, "  conjunction: {}", opt_name(b.conjunction));
+        let _ = writeln!(s, "  disjunction: {}", opt_name(b.disjunction));
+        let _ = writeln!(s, "  implication: {}", opt_name(b.implication));
+        let _ = writeln!(s, "  activation: {}", b.activation);
+        for r in &b.rules {
+            let _ = writeln!(s, "  rule: {}", r.to_text(&names));
+        }
+    }
+    s
+}
+
+fn one_line(s: &str) -> String {
+    s.replace(['\n', '\r', '#'], " ")
+}

@@ -1,0 +1,219 @@
+//! The grid fast path.
+//!
+//! A knowledge base built by SCO is a grid: each rule is a conjunction with exactly one term of
+//! every input, and its consequents are Takagi–Sugeno terms. For an input vector only the rules
+//! whose terms all have non-zero membership can fire (every t-norm has `T(a, 0) = 0`), and with
+//! triangular partitions that is at most 2ⁿ cells. [`GridIndex`] maps each cell (one term per
+//! input) to its rule, and evaluation enumerates only the cells of the non-zero terms, instead
+//! of scanning every rule.
+//!
+//! The result is the general path's to rounding (the sums run in another order); the tests
+//! hold it to 1e-12. An input that is NaN sends that evaluation down the general path, since
+//! `Minimum` ignores NaN operands and the cells could not be enumerated.
+
+use super::activation::Activation;
+use super::defuzz::{Defuzzifier, WeightedKind};
+use super::engine::Engine;
+use super::norm::TNorm;
+use super::op::is_gt;
+use super::rule::{Antecedent, VarRef};
+use super::term::Shape;
+
+/// Cells beyond this many are not indexed (the table would cost more than it saves).
+const MAX_CELLS: usize = 1 << 22;
+const NO_RULE: u32 = u32::MAX;
+
+/// The cell → rule table of a grid knowledge base, with its scratch buffers.
+#[derive(Debug, Clone)]
+pub struct GridIndex {
+    block: usize,
+    strides: Vec<usize>,
+    cells: Vec<u32>,
+    conjunction: Option<TNorm>,
+    /// Per output: `Some(true)` for a weighted average, `Some(false)` for a weighted sum,
+    /// `None` when no rule concludes on it.
+    averages: Vec<Option<bool>>,
+    // Scratch: the non-zero terms of every input, flattened, and an odometer over them.
+    active: Vec<(u32, f64)>,
+    starts: Vec<usize>,
+    counters: Vec<usize>,
+    sums: Vec<(f64, f64, bool)>,
+}
+
+impl GridIndex {
+    /// Indexes `engine` when it is a grid knowledge base, else `None`.
+    pub fn build(engine: &Engine) -> Option<GridIndex> {
+        let enabled: Vec<usize> =
+            (0..engine.blocks.len()).filter(|&b| engine.blocks[b].enabled && !engine.blocks[b].rules.is_empty()).collect();
+        let [block] = enabled.as_slice() else {
+            return None;
+        };
+        let rb = &engine.blocks[*block];
+        if rb.activation != Activation::General || engine.inputs.is_empty() {
+            return None;
+        }
+        if engine.inputs.iter().any(|v| !v.enabled || v.terms.is_empty()) {
+            return None;
+        }
+        let n_in = engine.inputs.len();
+        let mut strides = vec![0usize; n_in];
+        let mut size = 1usize;
+        for i in (0..n_in).rev() {
+            strides[i] = size;
+            size = size.checked_mul(engine.inputs[i].terms.len())?;
+            if size > MAX_CELLS {
+                return None;
+            }
+        }
+        let mut cells = vec![NO_RULE; size];
+        let mut concluded = vec![false; engine.outputs.len()];
+        for (r, rule) in rb.rules.iter().enumerate() {
+            let mut terms = vec![usize::MAX; n_in];
+            if !collect_conjunction(&rule.antecedent, &mut terms) || terms.contains(&usize::MAX) {
+                return None;
+            }
+            let cell: usize = terms.iter().zip(&strides).map(|(t, s)| t * s).sum();
+            if cells[cell] != NO_RULE {
+                return None;
+            }
+            cells[cell] = u32::try_from(r).ok()?;
+            for c in &rule.consequent {
+                if !c.hedges.is_empty() || !engine.outputs[c.output].enabled {
+                    return None;
+                }
+                concluded[c.output] = true;
+            }
+        }
+        let mut averages = Vec::with_capacity(engine.outputs.len());
+        for (j, out) in engine.outputs.iter().enumerate() {
+            if !concluded[j] {
+                averages.push(None);
+                continue;
+            }
+            let average = match out.defuzzifier {
+                Some(Defuzzifier::WeightedAverage(k)) if k != WeightedKind::Tsukamoto => true,
+                Some(Defuzzifier::WeightedSum(k)) if k != WeightedKind::Tsukamoto => false,
+                _ => return None,
+            };
+            if !out.terms.iter().all(|t| matches!(t.shape, Shape::Constant(_) | Shape::Linear(_))) {
+                return None;
+            }
+            averages.push(Some(average));
+        }
+        Some(GridIndex {
+            block: *block,
+            strides,
+            cells,
+            conjunction: rb.conjunction,
+            averages,
+            active: Vec::new(),
+            starts: vec![0; n_in + 1],
+            counters: vec![0; n_in],
+            sums: vec![(0.0, 0.0, false); engine.outputs.len()],
+        })
+    }
+
+    /// Number of cells in the table (the product of the inputs' term counts).
+    pub fn cells(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// Evaluates the (already range-locked) inputs; `raw[j]` is `None` when no rule concluding
+    /// on output `j` fired. Falls back to the general path's semantics for NaN inputs by
+    /// reporting `false`.
+    pub(crate) fn evaluate(&mut self, engine: &Engine, inputs: &[f64], raw: &mut [Option<f64>]) -> bool {
+        if inputs.iter().any(|x| x.is_nan()) {
+            return false;
+        }
+        let rb = &engine.blocks[self.block];
+        self.active.clear();
+        for (i, var) in engine.inputs.iter().enumerate() {
+            self.starts[i] = self.active.len();
+            for (t, term) in var.terms.iter().enumerate() {
+                let mu = term.membership(inputs[i]);
+                if mu != 0.0 {
+                    self.active.push((t as u32, mu));
+                }
+            }
+            if self.active.len() == self.starts[i] {
+                // No term of this input covers the value: no rule can fire.
+                self.starts[engine.inputs.len()] = self.active.len();
+                return self.finish(raw, true);
+            }
+        }
+        let n_in = engine.inputs.len();
+        self.starts[n_in] = self.active.len();
+        self.sums.iter_mut().for_each(|s| *s = (0.0, 0.0, false));
+        self.counters.iter_mut().for_each(|c| *c = 0);
+        loop {
+            let mut cell = 0usize;
+            let mut degree = f64::NAN;
+            for i in 0..n_in {
+                let (t, mu) = self.active[self.starts[i] + self.counters[i]];
+                cell += t as usize * self.strides[i];
+                degree = if i == 0 {
+                    mu
+                } else {
+                    match self.conjunction {
+                        Some(tn) => tn.compute(degree, mu),
+                        None => f64::NAN,
+                    }
+                };
+            }
+            let r = self.cells[cell];
+            if r != NO_RULE {
+                let rule = &rb.rules[r as usize];
+                let d = rule.weight * degree;
+                if is_gt(d, 0.0) {
+                    for c in &rule.consequent {
+                        let z = engine.outputs[c.output].terms[c.term].consequent_value(d, inputs);
+                        let s = &mut self.sums[c.output];
+                        s.0 += d * z;
+                        s.1 += d;
+                        s.2 = true;
+                    }
+                }
+            }
+            // Advance the odometer, last input fastest.
+            let mut i = n_in;
+            loop {
+                if i == 0 {
+                    return self.finish(raw, false);
+                }
+                i -= 1;
+                self.counters[i] += 1;
+                if self.starts[i] + self.counters[i] < self.starts[i + 1] {
+                    break;
+                }
+                self.counters[i] = 0;
+            }
+        }
+    }
+
+    fn finish(&mut self, raw: &mut [Option<f64>], nothing_fired: bool) -> bool {
+        for (j, r) in raw.iter_mut().enumerate() {
+            let (wz, w, fired) = self.sums[j];
+            *r = match self.averages[j] {
+                Some(average) if fired && !nothing_fired => Some(if average { wz / w } else { wz }),
+                _ => None,
+            };
+        }
+        true
+    }
+}
+
+/// Collects `var is term` propositions of a pure conjunction over inputs; `false` when the
+/// antecedent is anything else (an `or`, a hedge, an output variable, an input twice).
+fn collect_conjunction(a: &Antecedent, terms: &mut [usize]) -> bool {
+    match a {
+        Antecedent::Is(p) => match (p.var, p.term) {
+            (VarRef::Input(i), Some(t)) if p.hedges.is_empty() && terms[i] == usize::MAX => {
+                terms[i] = t;
+                true
+            }
+            _ => false,
+        },
+        Antecedent::And(l, r) => collect_conjunction(l, terms) && collect_conjunction(r, terms),
+        Antecedent::Or(..) => false,
+    }
+}

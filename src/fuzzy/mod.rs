@@ -1,0 +1,37 @@
+//! The fuzzy inference engine.
+//!
+//! An [`Engine`] is plain data: [`InputVariable`]s and [`OutputVariable`]s with their
+//! [`Term`]s, and [`RuleBlock`]s of [`Rule`]s with the operators ([`TNorm`], [`SNorm`]),
+//! [`Hedge`]s, [`Activation`] method and, per output, [`Defuzzifier`]. The formats in
+//! [`format`] read and write it. An [`Evaluator`] holds the mutable state of inference and runs
+//! it: the general path scans every rule; for grid knowledge bases (what SCO builds) the
+//! [`grid`] fast path visits only the rules that can fire.
+//!
+//! The numerics follow fuzzylite 6 wherever it defines them (tolerant comparisons in [`op`],
+//! the midpoint centroid, the 1e-6 firing threshold, hedges that accumulate across the
+//! conclusions of one rule), so that fuzzylite's reference data reproduces to 1e-9.
+//!
+//! Adding a term shape: a variant in [`ShapeKind`] and [`Shape`] (name, arity, parameter
+//! order), its membership in `Shape::unit_membership`, and its `.fis` name in
+//! [`format::fis`]; the `.fll` and JSON formats pick it up by name.
+
+pub mod activation;
+pub mod defuzz;
+pub mod engine;
+pub mod format;
+pub mod grid;
+pub mod hedge;
+pub mod norm;
+pub mod op;
+pub mod rule;
+pub mod term;
+pub mod variable;
+
+pub use activation::{Activation, Comparison};
+pub use defuzz::{Defuzzifier, WeightedKind};
+pub use engine::{Engine, EngineKind, Evaluator};
+pub use hedge::Hedge;
+pub use norm::{SNorm, TNorm};
+pub use rule::{Antecedent, Conclusion, Proposition, Rule, RuleBlock, VarRef};
+pub use term::{Shape, ShapeKind, Term};
+pub use variable::{InputVariable, NoRuleFired, OutputVariable};
