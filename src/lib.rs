@@ -8,4 +8,5 @@
 //!
 //! The binary `qfi` is a thin layer over this library (see `src/cli/`).
 
+pub mod cli;
 pub mod fuzzy;

@@ -1,3 +1,17 @@
-fn main() {
-    println!("Hello, world!");
+//! The `qfi` binary: parse the command line, run the library, map errors to exit codes
+//! (0 ok, 1 failure, 2 bad input or usage).
+
+use std::process::ExitCode;
+
+use clap::Parser;
+
+fn main() -> ExitCode {
+    let cli = qfi::cli::Cli::parse();
+    match qfi::cli::run(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("qfi: {}", e.message);
+            ExitCode::from(e.code)
+        }
+    }
 }

@@ -88,21 +88,21 @@ impl FromStr for Activation {
         let count = |i: usize| -> Result<usize, String> {
             match parts.get(i) {
                 None => Ok(1),
-                Some(v) => v.parse::<usize>().map_err(|_| format!("activation {}: expected a rule count, found `{v}`", parts[0])),
+                Some(v) => v
+                    .parse::<usize>()
+                    .map_err(|_| format!("activation {}: expected a rule count, found `{v}`", parts[0])),
             }
         };
         let number = |i: usize, default: f64| -> Result<f64, String> {
             match parts.get(i) {
                 None => Ok(default),
-                Some(v) => parse_scalar(v).ok_or_else(|| format!("activation {}: expected a number, found `{v}`", parts[0])),
+                Some(v) => {
+                    parse_scalar(v).ok_or_else(|| format!("activation {}: expected a number, found `{v}`", parts[0]))
+                }
             }
         };
         let max_parts = |n: usize| -> Result<(), String> {
-            if parts.len() > n {
-                Err(format!("activation {}: unexpected `{}`", parts[0], parts[n]))
-            } else {
-                Ok(())
-            }
+            if parts.len() > n { Err(format!("activation {}: unexpected `{}`", parts[0], parts[n])) } else { Ok(()) }
         };
         match parts.first().copied() {
             None | Some("none") | Some("General") => {

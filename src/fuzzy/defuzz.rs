@@ -204,9 +204,9 @@ impl FromStr for Defuzzifier {
                 None | Some("Automatic") => Ok(f(WeightedKind::Automatic)),
                 Some("TakagiSugeno") => Ok(f(WeightedKind::TakagiSugeno)),
                 Some("Tsukamoto") => Ok(f(WeightedKind::Tsukamoto)),
-                Some(k) => Err(format!(
-                    "defuzzifier {name}: expected Automatic, TakagiSugeno or Tsukamoto, found `{k}`"
-                )),
+                Some(k) => {
+                    Err(format!("defuzzifier {name}: expected Automatic, TakagiSugeno or Tsukamoto, found `{k}`"))
+                }
             }
         };
         match name {

@@ -123,11 +123,7 @@ impl Engine {
                 && out.aggregation.is_none()
                 && !out.terms.is_empty()
             {
-                return Err(format!(
-                    "output `{}`: defuzzifier {} needs an aggregation operator",
-                    out.name,
-                    d.name()
-                ));
+                return Err(format!("output `{}`: defuzzifier {} needs an aggregation operator", out.name, d.name()));
             }
         }
         for b in &self.blocks {
@@ -181,7 +177,9 @@ impl Engine {
                     let products = self
                         .blocks
                         .iter()
-                        .filter(|b| b.rules.iter().any(|r| r.consequent.iter().any(|c| self.outputs[c.output].name == out.name)))
+                        .filter(|b| {
+                            b.rules.iter().any(|r| r.consequent.iter().any(|c| self.outputs[c.output].name == out.name))
+                        })
                         .all(|b| b.implication == Some(TNorm::AlgebraicProduct));
                     if products { EngineKind::Larsen } else { EngineKind::Mamdani }
                 }
@@ -347,7 +345,11 @@ impl<'e> Evaluator<'e> {
             None => match out.no_rule_fired {
                 NoRuleFired::Value(v) => v,
                 NoRuleFired::HoldPrevious(v) => {
-                    if self.previous[j].is_nan() { v } else { self.previous[j] }
+                    if self.previous[j].is_nan() {
+                        v
+                    } else {
+                        self.previous[j]
+                    }
                 }
                 NoRuleFired::MidRange => 0.5 * (out.min + out.max),
             },
@@ -452,7 +454,7 @@ impl<'e> Evaluator<'e> {
                         if !var.enabled {
                             return 0.0;
                         }
-                        var.terms[term].membership(self.inputs[i])
+                        self.membership(&var.terms[term], self.inputs[i])
                     }
                     VarRef::Output(i) => {
                         let var = &self.engine.outputs[i];
@@ -483,6 +485,25 @@ impl<'e> Evaluator<'e> {
         }
     }
 
+    /// A term's membership, with `Function` terms seeing the engine's current values.
+    #[inline]
+    fn membership(&self, term: &super::term::Term, x: f64) -> f64 {
+        match term.formula() {
+            None => term.membership(x),
+            Some(f) => {
+                let engine = self.engine;
+                let lookup = |name: &str| -> Option<f64> {
+                    if let Some(i) = engine.input_index(name) {
+                        Some(self.inputs[i])
+                    } else {
+                        engine.output_index(name).map(|j| self.outputs[j])
+                    }
+                };
+                term.height * f.eval(x, &lookup)
+            }
+        }
+    }
+
     fn defuzzify(&self, j: usize) -> f64 {
         let out = &self.engine.outputs[j];
         let fuzzy = &self.fuzzy[j];
@@ -501,7 +522,9 @@ impl<'e> Evaluator<'e> {
                 let (mut sum, mut weights) = (0.0, 0.0);
                 for a in fuzzy {
                     let term = &out.terms[a.term];
-                    let z = if kind == WeightedKind::TakagiSugeno {
+                    let z = if term.formula().is_some() {
+                        self.membership(term, a.degree)
+                    } else if kind == WeightedKind::TakagiSugeno {
                         term.consequent_value(a.degree, &self.inputs)
                     } else {
                         term.tsukamoto(a.degree, &self.inputs)
@@ -518,7 +541,7 @@ impl<'e> Evaluator<'e> {
                 integral.integrate(out.min, out.max, |x| {
                     let mut mu = 0.0;
                     for a in fuzzy {
-                        let m = out.terms[a.term].membership(x);
+                        let m = self.membership(&out.terms[a.term], x);
                         let activated = match a.implication {
                             Some(t) => t.compute(m, a.degree),
                             None => f64::NAN,

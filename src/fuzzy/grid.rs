@@ -15,9 +15,40 @@ use super::activation::Activation;
 use super::defuzz::{Defuzzifier, WeightedKind};
 use super::engine::Engine;
 use super::norm::TNorm;
-use super::op::is_gt;
+use super::op::{MACHEPS, is_gt};
 use super::rule::{Antecedent, VarRef};
 use super::term::Shape;
+
+#[derive(Debug, Clone)]
+struct SortedSupports {
+    order: Vec<u32>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+}
+
+impl SortedSupports {
+    fn build(terms: &[super::term::Term]) -> Option<SortedSupports> {
+        let mut spans: Vec<(u32, f64, f64)> = Vec::with_capacity(terms.len());
+        for (t, term) in terms.iter().enumerate() {
+            let (a, b) = term.support()?;
+            if a.is_nan() || b.is_nan() || a > b {
+                return None;
+            }
+            // fuzzylite's comparisons treat values within MACHEPS of a vertex as on it, so a
+            // membership can be non-zero (even slightly negative) just outside the support.
+            spans.push((t as u32, a - 2.0 * MACHEPS, b + 2.0 * MACHEPS));
+        }
+        spans.sort_by(|x, y| x.1.total_cmp(&y.1));
+        if spans.windows(2).any(|w| w[1].2 < w[0].2) {
+            return None;
+        }
+        Some(SortedSupports {
+            order: spans.iter().map(|s| s.0).collect(),
+            lo: spans.iter().map(|s| s.1).collect(),
+            hi: spans.iter().map(|s| s.2).collect(),
+        })
+    }
+}
 
 /// Cells beyond this many are not indexed (the table would cost more than it saves).
 const MAX_CELLS: usize = 1 << 22;
@@ -33,6 +64,10 @@ pub struct GridIndex {
     /// Per output: `Some(true)` for a weighted average, `Some(false)` for a weighted sum,
     /// `None` when no rule concludes on it.
     averages: Vec<Option<bool>>,
+    /// Per input, when its terms have bounded supports ordered by both ends: the terms in
+    /// that order with their (tolerance-widened) supports, so the covering terms are found by
+    /// binary search instead of evaluating every term.
+    sorted: Vec<Option<SortedSupports>>,
     // Scratch: the non-zero terms of every input, flattened, and an odometer over them.
     active: Vec<(u32, f64)>,
     starts: Vec<usize>,
@@ -43,8 +78,9 @@ pub struct GridIndex {
 impl GridIndex {
     /// Indexes `engine` when it is a grid knowledge base, else `None`.
     pub fn build(engine: &Engine) -> Option<GridIndex> {
-        let enabled: Vec<usize> =
-            (0..engine.blocks.len()).filter(|&b| engine.blocks[b].enabled && !engine.blocks[b].rules.is_empty()).collect();
+        let enabled: Vec<usize> = (0..engine.blocks.len())
+            .filter(|&b| engine.blocks[b].enabled && !engine.blocks[b].rules.is_empty())
+            .collect();
         let [block] = enabled.as_slice() else {
             return None;
         };
@@ -106,6 +142,7 @@ impl GridIndex {
             cells,
             conjunction: rb.conjunction,
             averages,
+            sorted: engine.inputs.iter().map(|v| SortedSupports::build(&v.terms)).collect(),
             active: Vec::new(),
             starts: vec![0; n_in + 1],
             counters: vec![0; n_in],
@@ -129,10 +166,28 @@ impl GridIndex {
         self.active.clear();
         for (i, var) in engine.inputs.iter().enumerate() {
             self.starts[i] = self.active.len();
-            for (t, term) in var.terms.iter().enumerate() {
-                let mu = term.membership(inputs[i]);
-                if mu != 0.0 {
-                    self.active.push((t as u32, mu));
+            let x = inputs[i];
+            match &self.sorted[i] {
+                Some(sup) => {
+                    let first = sup.hi.partition_point(|&h| h < x);
+                    for k in first..sup.order.len() {
+                        if sup.lo[k] > x {
+                            break;
+                        }
+                        let t = sup.order[k];
+                        let mu = var.terms[t as usize].membership(x);
+                        if mu != 0.0 {
+                            self.active.push((t, mu));
+                        }
+                    }
+                }
+                None => {
+                    for (t, term) in var.terms.iter().enumerate() {
+                        let mu = term.membership(x);
+                        if mu != 0.0 {
+                            self.active.push((t as u32, mu));
+                        }
+                    }
                 }
             }
             if self.active.len() == self.starts[i] {

@@ -16,9 +16,12 @@
 //! [`format::fis`]; the `.fll` and JSON formats pick it up by name.
 
 pub mod activation;
+pub mod batch;
 pub mod defuzz;
 pub mod engine;
 pub mod format;
+pub mod function;
+pub mod gallery;
 pub mod grid;
 pub mod hedge;
 pub mod norm;

@@ -1,7 +1,6 @@
 //! T-norms (conjunction, implication) and s-norms (disjunction, aggregation), as fuzzylite
 //! defines them. Each enum's variant names are the `.fll` tokens.
 
-
 use super::op::{is_eq, is_gt, is_lt};
 
 macro_rules! token_enum {

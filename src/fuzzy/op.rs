@@ -98,10 +98,7 @@ pub fn parse_scalar(s: &str) -> Option<f64> {
     }
     // Rust's parser also accepts "inf"/"nan" spellings handled above; reject anything else
     // that is not a plain decimal number.
-    if !t
-        .bytes()
-        .all(|b| b.is_ascii_digit() || matches!(b, b'.' | b'-' | b'+' | b'e' | b'E'))
-    {
+    if !t.bytes().all(|b| b.is_ascii_digit() || matches!(b, b'.' | b'-' | b'+' | b'e' | b'E')) {
         return None;
     }
     t.parse::<f64>().ok()

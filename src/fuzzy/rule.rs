@@ -128,10 +128,7 @@ impl Rule {
         if tokens[0] != "if" {
             return Err(format!("rule must start with `if`, found `{}`", tokens[0]));
         }
-        let then = tokens
-            .iter()
-            .position(|t| *t == "then")
-            .ok_or_else(|| "rule has no `then`".to_string())?;
+        let then = tokens.iter().position(|t| *t == "then").ok_or_else(|| "rule has no `then`".to_string())?;
         let with = tokens.iter().position(|t| *t == "with");
         let (cons_end, weight) = match with {
             Some(w) if w > then => {

@@ -8,6 +8,7 @@
 use std::fmt;
 use std::str::FromStr;
 
+use super::function::Formula;
 use super::op::{is_eq, is_ge, is_gt, is_le, is_lt, scale};
 
 /// The closed set of term shapes.
@@ -32,11 +33,12 @@ pub enum ShapeKind {
     Discrete,
     Constant,
     Linear,
+    Function,
 }
 
 impl ShapeKind {
     /// Every shape, in a fixed order.
-    pub const ALL: [ShapeKind; 19] = [
+    pub const ALL: [ShapeKind; 20] = [
         ShapeKind::Triangle,
         ShapeKind::Trapezoid,
         ShapeKind::Rectangle,
@@ -56,6 +58,7 @@ impl ShapeKind {
         ShapeKind::Discrete,
         ShapeKind::Constant,
         ShapeKind::Linear,
+        ShapeKind::Function,
     ];
 
     /// The `.fll` / JSON token.
@@ -80,6 +83,7 @@ impl ShapeKind {
             ShapeKind::Discrete => "Discrete",
             ShapeKind::Constant => "Constant",
             ShapeKind::Linear => "Linear",
+            ShapeKind::Function => "Function",
         }
     }
 
@@ -103,7 +107,7 @@ impl ShapeKind {
             | ShapeKind::SigmoidDifference
             | ShapeKind::SigmoidProduct
             | ShapeKind::PiShape => 4,
-            ShapeKind::Discrete | ShapeKind::Linear => return None,
+            ShapeKind::Discrete | ShapeKind::Linear | ShapeKind::Function => return None,
         })
     }
 }
@@ -117,38 +121,91 @@ impl fmt::Display for ShapeKind {
 impl FromStr for ShapeKind {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        ShapeKind::ALL
-            .iter()
-            .copied()
-            .find(|k| k.name() == s)
-            .ok_or_else(|| {
-                format!(
-                    "unknown term shape `{s}` (expected one of: {})",
-                    ShapeKind::ALL.map(|k| k.name()).join(", ")
-                )
-            })
+        ShapeKind::ALL.iter().copied().find(|k| k.name() == s).ok_or_else(|| {
+            format!("unknown term shape `{s}` (expected one of: {})", ShapeKind::ALL.map(|k| k.name()).join(", "))
+        })
     }
 }
 
 /// A shape with its parameters, in fuzzylite's parameter order.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
-    Triangle { a: f64, b: f64, c: f64 },
-    Trapezoid { a: f64, b: f64, c: f64, d: f64 },
-    Rectangle { start: f64, end: f64 },
-    Gaussian { mean: f64, sd: f64 },
-    GaussianProduct { mean_a: f64, sd_a: f64, mean_b: f64, sd_b: f64 },
-    Bell { center: f64, width: f64, slope: f64 },
-    Sigmoid { inflection: f64, slope: f64 },
-    SigmoidDifference { left: f64, rising: f64, falling: f64, right: f64 },
-    SigmoidProduct { left: f64, rising: f64, falling: f64, right: f64 },
-    PiShape { bottom_left: f64, top_left: f64, top_right: f64, bottom_right: f64 },
-    SShape { start: f64, end: f64 },
-    ZShape { start: f64, end: f64 },
-    Ramp { start: f64, end: f64 },
-    Cosine { center: f64, width: f64 },
-    Spike { center: f64, width: f64 },
-    Concave { inflection: f64, end: f64 },
+    Triangle {
+        a: f64,
+        b: f64,
+        c: f64,
+    },
+    Trapezoid {
+        a: f64,
+        b: f64,
+        c: f64,
+        d: f64,
+    },
+    Rectangle {
+        start: f64,
+        end: f64,
+    },
+    Gaussian {
+        mean: f64,
+        sd: f64,
+    },
+    GaussianProduct {
+        mean_a: f64,
+        sd_a: f64,
+        mean_b: f64,
+        sd_b: f64,
+    },
+    Bell {
+        center: f64,
+        width: f64,
+        slope: f64,
+    },
+    Sigmoid {
+        inflection: f64,
+        slope: f64,
+    },
+    SigmoidDifference {
+        left: f64,
+        rising: f64,
+        falling: f64,
+        right: f64,
+    },
+    SigmoidProduct {
+        left: f64,
+        rising: f64,
+        falling: f64,
+        right: f64,
+    },
+    PiShape {
+        bottom_left: f64,
+        top_left: f64,
+        top_right: f64,
+        bottom_right: f64,
+    },
+    SShape {
+        start: f64,
+        end: f64,
+    },
+    ZShape {
+        start: f64,
+        end: f64,
+    },
+    Ramp {
+        start: f64,
+        end: f64,
+    },
+    Cosine {
+        center: f64,
+        width: f64,
+    },
+    Spike {
+        center: f64,
+        width: f64,
+    },
+    Concave {
+        inflection: f64,
+        end: f64,
+    },
     /// Points `(x, y)` sorted by `x`, linearly interpolated.
     Discrete(Vec<(f64, f64)>),
     /// Takagi–Sugeno zero-order consequent.
@@ -156,6 +213,8 @@ pub enum Shape {
     /// Takagi–Sugeno first-order consequent: one coefficient per input variable, in input
     /// order, then optionally the constant term.
     Linear(Vec<f64>),
+    /// fuzzylite's `Function`: a formula of `x` and the engine's variables.
+    Function(Formula),
 }
 
 /// A named term of a linguistic variable.
@@ -204,32 +263,20 @@ impl Term {
                     ShapeKind::Trapezoid => Shape::Trapezoid { a: p[0], b: p[1], c: p[2], d: p[3] },
                     ShapeKind::Rectangle => Shape::Rectangle { start: p[0], end: p[1] },
                     ShapeKind::Gaussian => Shape::Gaussian { mean: p[0], sd: p[1] },
-                    ShapeKind::GaussianProduct => Shape::GaussianProduct {
-                        mean_a: p[0],
-                        sd_a: p[1],
-                        mean_b: p[2],
-                        sd_b: p[3],
-                    },
+                    ShapeKind::GaussianProduct => {
+                        Shape::GaussianProduct { mean_a: p[0], sd_a: p[1], mean_b: p[2], sd_b: p[3] }
+                    }
                     ShapeKind::Bell => Shape::Bell { center: p[0], width: p[1], slope: p[2] },
                     ShapeKind::Sigmoid => Shape::Sigmoid { inflection: p[0], slope: p[1] },
-                    ShapeKind::SigmoidDifference => Shape::SigmoidDifference {
-                        left: p[0],
-                        rising: p[1],
-                        falling: p[2],
-                        right: p[3],
-                    },
-                    ShapeKind::SigmoidProduct => Shape::SigmoidProduct {
-                        left: p[0],
-                        rising: p[1],
-                        falling: p[2],
-                        right: p[3],
-                    },
-                    ShapeKind::PiShape => Shape::PiShape {
-                        bottom_left: p[0],
-                        top_left: p[1],
-                        top_right: p[2],
-                        bottom_right: p[3],
-                    },
+                    ShapeKind::SigmoidDifference => {
+                        Shape::SigmoidDifference { left: p[0], rising: p[1], falling: p[2], right: p[3] }
+                    }
+                    ShapeKind::SigmoidProduct => {
+                        Shape::SigmoidProduct { left: p[0], rising: p[1], falling: p[2], right: p[3] }
+                    }
+                    ShapeKind::PiShape => {
+                        Shape::PiShape { bottom_left: p[0], top_left: p[1], top_right: p[2], bottom_right: p[3] }
+                    }
                     ShapeKind::SShape => Shape::SShape { start: p[0], end: p[1] },
                     ShapeKind::ZShape => Shape::ZShape { start: p[0], end: p[1] },
                     ShapeKind::Ramp => Shape::Ramp { start: p[0], end: p[1] },
@@ -237,10 +284,13 @@ impl Term {
                     ShapeKind::Spike => Shape::Spike { center: p[0], width: p[1] },
                     ShapeKind::Concave => Shape::Concave { inflection: p[0], end: p[1] },
                     ShapeKind::Constant => Shape::Constant(p[0]),
-                    ShapeKind::Discrete | ShapeKind::Linear => unreachable!("variable arity"),
+                    ShapeKind::Discrete | ShapeKind::Linear | ShapeKind::Function => unreachable!("variable arity"),
                 }
             }
             None if kind == ShapeKind::Linear => Shape::Linear(p.to_vec()),
+            None if kind == ShapeKind::Function => {
+                return Err("term Function takes a formula, not numeric parameters".into());
+            }
             None => {
                 if p.len() < 2 {
                     return Err(format!("term Discrete needs at least one (x, y) pair, found {} values", p.len()));
@@ -259,6 +309,19 @@ impl Term {
             }
         };
         Ok(Term { name: name.into(), shape, height })
+    }
+
+    /// A `Function` term from its formula text.
+    pub fn function(name: impl Into<String>, formula: &str) -> Result<Self, String> {
+        Ok(Term { name: name.into(), shape: Shape::Function(Formula::parse(formula)?), height: 1.0 })
+    }
+
+    /// The formula of a `Function` term.
+    pub fn formula(&self) -> Option<&Formula> {
+        match &self.shape {
+            Shape::Function(f) => Some(f),
+            _ => None,
+        }
     }
 
     /// The shape's kind (its file-format token).
@@ -289,6 +352,7 @@ impl Term {
             Shape::Discrete(xy) => xy.iter().flat_map(|&(x, y)| [x, y]).collect(),
             Shape::Constant(v) => return vec![*v],
             Shape::Linear(c) => return c.clone(),
+            Shape::Function(_) => return Vec::new(),
         };
         if self.height != 1.0 {
             p.push(self.height);
@@ -322,7 +386,11 @@ impl Term {
     pub fn is_monotonic(&self) -> bool {
         matches!(
             self.shape,
-            Shape::Ramp { .. } | Shape::Sigmoid { .. } | Shape::SShape { .. } | Shape::ZShape { .. } | Shape::Concave { .. }
+            Shape::Ramp { .. }
+                | Shape::Sigmoid { .. }
+                | Shape::SShape { .. }
+                | Shape::ZShape { .. }
+                | Shape::Concave { .. }
         )
     }
 
@@ -392,6 +460,7 @@ impl Shape {
             Shape::Discrete(_) => ShapeKind::Discrete,
             Shape::Constant(_) => ShapeKind::Constant,
             Shape::Linear(_) => ShapeKind::Linear,
+            Shape::Function(_) => ShapeKind::Function,
         }
     }
 
@@ -538,6 +607,8 @@ impl Shape {
             // A first-order consequent has no membership of its own; without inputs it is its
             // constant term.
             Shape::Linear(ref c) => c.last().copied().unwrap_or(0.0),
+            // Without an engine a formula sees only `x`.
+            Shape::Function(ref f) => f.eval(x, &|_| None),
         }
     }
 }
@@ -599,7 +670,7 @@ mod tests {
 
     #[test]
     fn params_round_trip_for_every_kind() {
-        for kind in ShapeKind::ALL {
+        for kind in ShapeKind::ALL.into_iter().filter(|k| *k != ShapeKind::Function) {
             let n = kind.arity().unwrap_or(4);
             let p: Vec<f64> = (0..n).map(|i| i as f64 + 0.5).collect();
             let term = t(kind, &p);

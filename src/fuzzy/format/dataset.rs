@@ -52,7 +52,13 @@ impl Dataset {
                     }
                 } else {
                     self.columns.iter().position(|c| c == name).ok_or_else(|| {
-                        FormatError::at(1, format!("header has no column for {what} variable `{name}` (columns: {})", self.columns.join(" ")))
+                        FormatError::at(
+                            1,
+                            format!(
+                                "header has no column for {what} variable `{name}` (columns: {})",
+                                self.columns.join(" ")
+                            ),
+                        )
                     })
                 }
             })
@@ -88,7 +94,11 @@ pub fn parse_fld(text: &str) -> Result<Dataset, FormatError> {
 
 /// Parses CSV text with a header row.
 pub fn parse_csv(text: &str) -> Result<Dataset, FormatError> {
-    let mut reader = csv::ReaderBuilder::new().has_headers(true).trim(csv::Trim::All).comment(Some(b'#')).from_reader(text.as_bytes());
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        .comment(Some(b'#'))
+        .from_reader(text.as_bytes());
     let headers = reader.headers().map_err(|e| FormatError::at(1, format!("bad CSV header: {e}")))?.clone();
     let mut ds = Dataset { columns: headers.iter().map(str::to_string).collect(), rows: Vec::new() };
     if ds.columns.iter().all(|c| parse_scalar(c).is_some()) && !ds.columns.is_empty() {
@@ -155,12 +165,7 @@ pub fn input_grid(engine: &Engine, values: usize) -> Vec<Vec<f64>> {
     let mut counters = vec![0usize; n];
     loop {
         rows.push(
-            engine
-                .inputs
-                .iter()
-                .zip(&counters)
-                .map(|(v, &k)| v.min + k as f64 * (v.max - v.min) / steps)
-                .collect(),
+            engine.inputs.iter().zip(&counters).map(|(v, &k)| v.min + k as f64 * (v.max - v.min) / steps).collect(),
         );
         let mut i = n;
         loop {

@@ -35,7 +35,11 @@ fn tnorm_from(s: &str) -> Result<Option<TNorm>, String> {
         "einstein_product" => TNorm::EinsteinProduct,
         "hamacher_product" => TNorm::HamacherProduct,
         "nilpotent_minimum" => TNorm::NilpotentMinimum,
-        other => return Err(format!("unknown t-norm `{other}` (expected min, prod, bounded_difference, drastic_product, einstein_product, hamacher_product or nilpotent_minimum)")),
+        other => {
+            return Err(format!(
+                "unknown t-norm `{other}` (expected min, prod, bounded_difference, drastic_product, einstein_product, hamacher_product or nilpotent_minimum)"
+            ));
+        }
     }))
 }
 
@@ -64,7 +68,11 @@ fn snorm_from(s: &str) -> Result<Option<SNorm>, String> {
         "nilpotent_maximum" => SNorm::NilpotentMaximum,
         "normalized_sum" => SNorm::NormalizedSum,
         "sum" | "unbounded_sum" => SNorm::UnboundedSum,
-        other => return Err(format!("unknown s-norm `{other}` (expected max, probor, bounded_sum, drastic_sum, einstein_sum, hamacher_sum, nilpotent_maximum, normalized_sum or sum)")),
+        other => {
+            return Err(format!(
+                "unknown s-norm `{other}` (expected max, probor, bounded_sum, drastic_sum, einstein_sum, hamacher_sum, nilpotent_maximum, normalized_sum or sum)"
+            ));
+        }
     }))
 }
 
@@ -142,11 +150,17 @@ fn term_to(t: &Term) -> (&'static str, Vec<f64>) {
         Shape::Trapezoid { .. } => ("trapmf", t.params()),
         Shape::Rectangle { .. } => ("rectmf", t.params()),
         Shape::Gaussian { mean, sd } => ("gaussmf", with_h(vec![*sd, *mean])),
-        Shape::GaussianProduct { mean_a, sd_a, mean_b, sd_b } => ("gauss2mf", with_h(vec![*sd_a, *mean_a, *sd_b, *mean_b])),
+        Shape::GaussianProduct { mean_a, sd_a, mean_b, sd_b } => {
+            ("gauss2mf", with_h(vec![*sd_a, *mean_a, *sd_b, *mean_b]))
+        }
         Shape::Bell { center, width, slope } => ("gbellmf", with_h(vec![*width, *slope, *center])),
         Shape::Sigmoid { inflection, slope } => ("sigmf", with_h(vec![*slope, *inflection])),
-        Shape::SigmoidDifference { left, rising, falling, right } => ("dsigmf", with_h(vec![*rising, *left, *falling, *right])),
-        Shape::SigmoidProduct { left, rising, falling, right } => ("psigmf", with_h(vec![*rising, *left, *falling, *right])),
+        Shape::SigmoidDifference { left, rising, falling, right } => {
+            ("dsigmf", with_h(vec![*rising, *left, *falling, *right]))
+        }
+        Shape::SigmoidProduct { left, rising, falling, right } => {
+            ("psigmf", with_h(vec![*rising, *left, *falling, *right]))
+        }
         Shape::PiShape { .. } => ("pimf", t.params()),
         Shape::SShape { .. } => ("smf", t.params()),
         Shape::ZShape { .. } => ("zmf", t.params()),
@@ -157,6 +171,7 @@ fn term_to(t: &Term) -> (&'static str, Vec<f64>) {
         Shape::Discrete(_) => ("discretemf", t.params()),
         Shape::Constant(_) => ("constant", t.params()),
         Shape::Linear(_) => ("linear", t.params()),
+        Shape::Function(_) => ("function", Vec::new()),
     }
 }
 
@@ -238,7 +253,9 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
         }
         if line.starts_with('[') {
             let head = line.trim_start_matches('[').trim_end_matches(']').trim();
-            let index = |prefix: &str| -> Option<usize> { head.strip_prefix(prefix).and_then(|n| n.parse::<usize>().ok()).filter(|&n| n > 0) };
+            let index = |prefix: &str| -> Option<usize> {
+                head.strip_prefix(prefix).and_then(|n| n.parse::<usize>().ok()).filter(|&n| n > 0)
+            };
             sec = if head == "System" {
                 saw_system = true;
                 Sec::System
@@ -257,7 +274,10 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                 outputs.push(VarDoc { line: ln, ..VarDoc::default() });
                 Sec::Output(n - 1)
             } else {
-                return Err(FormatError::at(ln, format!("unknown section [{head}] (expected [System], [InputN], [OutputN] or [Rules])")));
+                return Err(FormatError::at(
+                    ln,
+                    format!("unknown section [{head}] (expected [System], [InputN], [OutputN] or [Rules])"),
+                ));
             };
             continue;
         }
@@ -285,7 +305,9 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                         }
                     }
                     "NumMFs" => {
-                        value.parse::<usize>().map_err(|_| err(format!("NumMFs: expected a count, found `{value}`")))?;
+                        value
+                            .parse::<usize>()
+                            .map_err(|_| err(format!("NumMFs: expected a count, found `{value}`")))?;
                     }
                     k if k.starts_with("MF") => {
                         let n = k[2..].parse::<usize>().map_err(|_| err(format!("expected `MFn=`, found `{k}`")))?;
@@ -296,8 +318,14 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                         let (kind, params) = rest
                             .split_once(',')
                             .ok_or_else(|| err(format!("MF{n}: expected `'type',[parameters]` after the name")))?;
-                        let p = numbers(params, &format!("MF{n}")).map_err(err)?;
-                        let term = term_from(valid_name(unquote(name)), unquote(kind), &p).map_err(|m| err(format!("MF{n}: {m}")))?;
+                        let term = if unquote(kind) == "function" {
+                            let text = params.trim().trim_start_matches('[').trim_end_matches(']');
+                            Term::function(valid_name(unquote(name)), text).map_err(|m| err(format!("MF{n}: {m}")))?
+                        } else {
+                            let p = numbers(params, &format!("MF{n}")).map_err(err)?;
+                            term_from(valid_name(unquote(name)), unquote(kind), &p)
+                                .map_err(|m| err(format!("MF{n}: {m}")))?
+                        };
                         var.mfs.push((n, term));
                     }
                     _ => {}
@@ -314,9 +342,13 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
     let kind = kind.to_ascii_lowercase();
     if !matches!(kind.as_str(), "mamdani" | "sugeno" | "tsukamoto" | "hybrid" | "larsen") {
         let ln = sys("Type").map_or(0, |(l, _)| l);
-        return Err(FormatError::at(ln, format!("Type: expected mamdani, sugeno, tsukamoto or hybrid, found `{kind}`")));
+        return Err(FormatError::at(
+            ln,
+            format!("Type: expected mamdani, sugeno, tsukamoto or hybrid, found `{kind}`"),
+        ));
     }
-    let op = |key: &str| -> Result<String, FormatError> { Ok(sys(key).map(|(_, v)| v.to_string()).unwrap_or_default()) };
+    let op =
+        |key: &str| -> Result<String, FormatError> { Ok(sys(key).map(|(_, v)| v.to_string()).unwrap_or_default()) };
     let at = |key: &str, m: String| FormatError::at(sys(key).map_or(0, |(l, _)| l), format!("{key}: {m}"));
     let and = tnorm_from(&op("AndMethod")?).map_err(|m| at("AndMethod", m))?;
     let or = snorm_from(&op("OrMethod")?).map_err(|m| at("OrMethod", m))?;
@@ -351,10 +383,14 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
         let defuzzifier = match (kind.as_str(), defuzz.as_str()) {
             ("tsukamoto", "wtsum") => Defuzzifier::WeightedSum(WeightedKind::Tsukamoto),
             ("tsukamoto", _) => Defuzzifier::WeightedAverage(WeightedKind::Tsukamoto),
-            (_, "wtsum") => Defuzzifier::WeightedSum(if weighted { WeightedKind::TakagiSugeno } else { WeightedKind::Automatic }),
-            ("sugeno", _) | (_, "wtaver") => {
-                Defuzzifier::WeightedAverage(if weighted { WeightedKind::TakagiSugeno } else { WeightedKind::Automatic })
+            (_, "wtsum") => {
+                Defuzzifier::WeightedSum(if weighted { WeightedKind::TakagiSugeno } else { WeightedKind::Automatic })
             }
+            ("sugeno", _) | (_, "wtaver") => Defuzzifier::WeightedAverage(if weighted {
+                WeightedKind::TakagiSugeno
+            } else {
+                WeightedKind::Automatic
+            }),
             // A hybrid .fis keeps one DefuzzMethod; its Takagi–Sugeno outputs are recognised
             // by their terms.
             (_, _) if weighted => Defuzzifier::WeightedAverage(WeightedKind::TakagiSugeno),
@@ -364,7 +400,10 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
             (_, "som") => Defuzzifier::SmallestOfMaximum(res),
             (_, "lom") => Defuzzifier::LargestOfMaximum(res),
             (_, other) => {
-                return Err(at("DefuzzMethod", format!("expected centroid, bisector, mom, som, lom, wtaver or wtsum, found `{other}`")));
+                return Err(at(
+                    "DefuzzMethod",
+                    format!("expected centroid, bisector, mom, som, lom, wtaver or wtsum, found `{other}`"),
+                ));
             }
         };
         var.aggregation = if defuzzifier.is_integral() { agg.or(Some(SNorm::Maximum)) } else { None };
@@ -395,7 +434,9 @@ fn apply_extension(engine: &mut Engine, section: &str, key: &str, value: &str) -
         "false" => Ok(false),
         _ => Err(format!("qfi extension {section} {key}: expected true or false, found `{v}`")),
     };
-    let number = |v: &str| parse_scalar(v).ok_or_else(|| format!("qfi extension {section} {key}: expected a number, found `{v}`"));
+    let number = |v: &str| {
+        parse_scalar(v).ok_or_else(|| format!("qfi extension {section} {key}: expected a number, found `{v}`"))
+    };
     let index = |prefix: &str, n: usize| -> Option<usize> {
         section.strip_prefix(prefix).and_then(|k| k.parse::<usize>().ok()).filter(|&k| k >= 1 && k <= n).map(|k| k - 1)
     };
@@ -468,10 +509,18 @@ fn parse_rule(line: &str, engine: &Engine) -> Result<Rule, String> {
     };
     let (lhs, weight) = lhs.split_once('(').ok_or("rule: expected `(weight)`")?;
     let weight = weight.trim().strip_suffix(')').ok_or("rule: expected `)` after the weight")?;
-    let weight = parse_scalar(weight).filter(|w| w.is_finite()).ok_or_else(|| format!("rule weight: expected a number, found `{weight}`"))?;
+    let weight = parse_scalar(weight)
+        .filter(|w| w.is_finite())
+        .ok_or_else(|| format!("rule weight: expected a number, found `{weight}`"))?;
     let (ins, outs) = lhs.split_once(',').ok_or("rule: expected `,` between inputs and outputs")?;
     let nums = |s: &str| -> Result<Vec<f64>, String> {
-        s.split_whitespace().map(|t| parse_scalar(t).filter(|x| x.is_finite()).ok_or_else(|| format!("rule: expected a term index, found `{t}`"))).collect()
+        s.split_whitespace()
+            .map(|t| {
+                parse_scalar(t)
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| format!("rule: expected a term index, found `{t}`"))
+            })
+            .collect()
     };
     let ins = nums(ins)?;
     let outs = nums(outs)?;
@@ -488,7 +537,13 @@ fn parse_rule(line: &str, engine: &Engine) -> Result<Rule, String> {
             None if hedges.last() == Some(&Hedge::Any) => None,
             None => continue,
             Some(t) if t <= engine.inputs[i].terms.len() => Some(t - 1),
-            Some(t) => return Err(format!("rule: input `{}` has {} terms, found index {t}", engine.inputs[i].name, engine.inputs[i].terms.len())),
+            Some(t) => {
+                return Err(format!(
+                    "rule: input `{}` has {} terms, found index {t}",
+                    engine.inputs[i].name,
+                    engine.inputs[i].terms.len()
+                ));
+            }
         };
         let p = Antecedent::Is(Proposition { var: VarRef::Input(i), hedges, term });
         antecedent = Some(match antecedent {
@@ -503,7 +558,11 @@ fn parse_rule(line: &str, engine: &Engine) -> Result<Rule, String> {
         let (idx, hedges) = decode_index(*x)?;
         let Some(t) = idx else { continue };
         if t > engine.outputs[o].terms.len() {
-            return Err(format!("rule: output `{}` has {} terms, found index {t}", engine.outputs[o].name, engine.outputs[o].terms.len()));
+            return Err(format!(
+                "rule: output `{}` has {} terms, found index {t}",
+                engine.outputs[o].name,
+                engine.outputs[o].terms.len()
+            ));
         }
         if hedges.contains(&Hedge::Any) || hedges.contains(&Hedge::Not) {
             return Err(format!("rule: hedge code in output index `{x}` is not allowed in a consequent"));
@@ -543,7 +602,8 @@ pub fn to_string(engine: &Engine) -> String {
         .outputs
         .iter()
         .map(|o| match o.defuzzifier {
-            Some(Defuzzifier::WeightedAverage(WeightedKind::Tsukamoto)) | Some(Defuzzifier::WeightedSum(WeightedKind::Tsukamoto)) => "tsukamoto",
+            Some(Defuzzifier::WeightedAverage(WeightedKind::Tsukamoto))
+            | Some(Defuzzifier::WeightedSum(WeightedKind::Tsukamoto)) => "tsukamoto",
             Some(d) if !d.is_integral() => "sugeno",
             _ => "mamdani",
         })
@@ -593,9 +653,11 @@ pub fn to_string(engine: &Engine) -> String {
         }
         s.push('\n');
     }
-    let rules: Vec<(&RuleBlock, &Rule)> = engine.blocks.iter().flat_map(|b| b.rules.iter().map(move |r| (b, r))).collect();
+    let rules: Vec<(&RuleBlock, &Rule)> =
+        engine.blocks.iter().flat_map(|b| b.rules.iter().map(move |r| (b, r))).collect();
     let _ = writeln!(s, "\n[System]\nName='{}'\nType='{kind}'\nVersion=2.0", engine.name);
-    let _ = writeln!(s, "NumInputs={}\nNumOutputs={}\nNumRules={}", engine.inputs.len(), engine.outputs.len(), rules.len());
+    let _ =
+        writeln!(s, "NumInputs={}\nNumOutputs={}\nNumRules={}", engine.inputs.len(), engine.outputs.len(), rules.len());
     let _ = writeln!(
         s,
         "AndMethod='{}'\nOrMethod='{}'\nImpMethod='{}'\nAggMethod='{}'\nDefuzzMethod='{defuzz_name}'",
@@ -605,10 +667,19 @@ pub fn to_string(engine: &Engine) -> String {
         snorm_to(agg)
     );
     let write_var = |s: &mut String, head: String, name: &str, min: f64, max: f64, terms: &[Term]| {
-        let _ = writeln!(s, "\n[{head}]\nName='{name}'\nRange=[{} {}]\nNumMFs={}", fmt_scalar(min), fmt_scalar(max), terms.len());
+        let _ = writeln!(
+            s,
+            "\n[{head}]\nName='{name}'\nRange=[{} {}]\nNumMFs={}",
+            fmt_scalar(min),
+            fmt_scalar(max),
+            terms.len()
+        );
         for (k, t) in terms.iter().enumerate() {
             let (mf, p) = term_to(t);
-            let p: Vec<String> = p.iter().map(|x| fmt_scalar(*x)).collect();
+            let mut p: Vec<String> = p.iter().map(|x| fmt_scalar(*x)).collect();
+            if let Some(f) = t.formula() {
+                p = vec![f.to_string()];
+            }
             let _ = writeln!(s, "MF{}='{}':'{mf}',[{}]", k + 1, t.name, p.join(" "));
         }
     };

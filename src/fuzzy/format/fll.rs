@@ -125,11 +125,12 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                     "lock-range" => v.lock_range = parse_bool(value).map_err(err)?,
                     "aggregation" | "accumulation" => v.aggregation = parse_snorm(value).map_err(err)?,
                     "defuzzifier" => {
-                        v.defuzzifier = if value == "none" { None } else { Some(value.parse::<Defuzzifier>().map_err(err)?) }
+                        v.defuzzifier =
+                            if value == "none" { None } else { Some(value.parse::<Defuzzifier>().map_err(err)?) }
                     }
                     "default" => {
-                        default_value[o] =
-                            parse_scalar(value).ok_or_else(|| err(format!("default: expected a number or nan, found `{value}`")))?
+                        default_value[o] = parse_scalar(value)
+                            .ok_or_else(|| err(format!("default: expected a number or nan, found `{value}`")))?
                     }
                     "lock-previous" | "lock-valid" => lock_previous[o] = parse_bool(value).map_err(err)?,
                     "term" => v.terms.push(parse_term(value).map_err(err)?),
@@ -170,8 +171,11 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
         return Err(FormatError::whole("no engine found (expected `Engine: NAME` and variables)"));
     }
     for (o, out) in engine.outputs.iter_mut().enumerate() {
-        out.no_rule_fired =
-            if lock_previous[o] { NoRuleFired::HoldPrevious(default_value[o]) } else { NoRuleFired::Value(default_value[o]) };
+        out.no_rule_fired = if lock_previous[o] {
+            NoRuleFired::HoldPrevious(default_value[o])
+        } else {
+            NoRuleFired::Value(default_value[o])
+        };
     }
     for (ln, b, text) in pending_rules {
         let rule = Rule::parse(&text, &engine.names()).map_err(|m| FormatError::at(ln, m))?;
@@ -210,7 +214,12 @@ fn parse_snorm(s: &str) -> Result<Option<SNorm>, String> {
 fn parse_term(s: &str) -> Result<Term, String> {
     let mut parts = s.split_whitespace();
     let name = parts.next().ok_or("term: expected `NAME SHAPE PARAMETERS…`")?;
-    let kind: ShapeKind = parts.next().ok_or_else(|| format!("term {name}: expected a shape after the name"))?.parse()?;
+    let kind: ShapeKind =
+        parts.next().ok_or_else(|| format!("term {name}: expected a shape after the name"))?.parse()?;
+    if kind == ShapeKind::Function {
+        let formula = parts.collect::<Vec<_>>().join(" ");
+        return Term::function(name, &formula).map_err(|m| format!("term {name}: {m}"));
+    }
     let mut params = Vec::new();
     for p in parts {
         params.push(parse_scalar(p).ok_or_else(|| format!("term {name}: expected a number, found `{p}`"))?);
@@ -224,6 +233,9 @@ fn opt_name<T: std::fmt::Display>(x: Option<T>) -> String {
 
 fn write_term(s: &mut String, t: &Term) {
     let _ = write!(s, "  term: {} {}", t.name, t.kind());
+    if let Some(f) = t.formula() {
+        let _ = write!(s, " {f}");
+    }
     for p in t.params() {
         let _ = write!(s, " {}", fmt_scalar(p));
     }

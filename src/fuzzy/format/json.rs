@@ -80,7 +80,8 @@ impl Num {
     fn get(&self, field: &str) -> Result<f64, String> {
         match self {
             Num::F(x) => Ok(*x),
-            Num::S(s) => parse_scalar(s).ok_or_else(|| format!("{field}: expected a number, \"nan\", \"inf\" or \"-inf\", found \"{s}\"")),
+            Num::S(s) => parse_scalar(s)
+                .ok_or_else(|| format!("{field}: expected a number, \"nan\", \"inf\" or \"-inf\", found \"{s}\"")),
         }
     }
 }
@@ -115,7 +116,10 @@ struct EngineDoc {
 struct TermDoc {
     name: String,
     shape: String,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     params: Vec<Num>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    formula: Option<String>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     height: Option<Num>,
 }
@@ -184,7 +188,8 @@ fn general() -> String {
 pub fn parse(text: &str) -> Result<KbDocument, FormatError> {
     // Check the header first, so that a file of another version fails with that message
     // rather than with whatever field changed.
-    let value: serde_json::Value = serde_json::from_str(text).map_err(|e| FormatError::at(e.line(), format!("invalid JSON: {e}")))?;
+    let value: serde_json::Value =
+        serde_json::from_str(text).map_err(|e| FormatError::at(e.line(), format!("invalid JSON: {e}")))?;
     match value.get("format").and_then(|f| f.as_str()) {
         Some(FORMAT) => {}
         Some(other) => return Err(FormatError::whole(format!("format: expected \"{FORMAT}\", found \"{other}\""))),
@@ -212,6 +217,11 @@ fn terms_from(docs: Vec<TermDoc>, field: &str) -> Result<Vec<Term>, String> {
         .map(|(k, t)| {
             let f = format!("{field}.terms[{k}]");
             let kind: ShapeKind = t.shape.parse().map_err(|e| format!("{f}.shape: {e}"))?;
+            if kind == ShapeKind::Function {
+                let formula =
+                    t.formula.as_deref().ok_or_else(|| format!("{f}.formula: a Function term needs a formula"))?;
+                return Term::function(t.name, formula).map_err(|e| format!("{f}.formula: {e}"));
+            }
             let mut params = t.params.iter().map(|p| p.get(&format!("{f}.params"))).collect::<Result<Vec<_>, _>>()?;
             if let Some(h) = &t.height {
                 params.push(h.get(&format!("{f}.height"))?);
@@ -226,7 +236,8 @@ fn from_doc(doc: Doc) -> Result<KbDocument, String> {
     let mut engine = Engine { name: e.name, description: e.description, ..Engine::default() };
     for (i, v) in e.inputs.into_iter().enumerate() {
         let f = format!("engine.inputs[{i}]");
-        let mut var = InputVariable::new(v.name, v.range[0].get(&format!("{f}.range"))?, v.range[1].get(&format!("{f}.range"))?);
+        let mut var =
+            InputVariable::new(v.name, v.range[0].get(&format!("{f}.range"))?, v.range[1].get(&format!("{f}.range"))?);
         var.description = v.description;
         var.enabled = v.enabled;
         var.lock_range = v.lock_range;
@@ -235,7 +246,8 @@ fn from_doc(doc: Doc) -> Result<KbDocument, String> {
     }
     for (i, v) in e.outputs.into_iter().enumerate() {
         let f = format!("engine.outputs[{i}]");
-        let mut var = OutputVariable::new(v.name, v.range[0].get(&format!("{f}.range"))?, v.range[1].get(&format!("{f}.range"))?);
+        let mut var =
+            OutputVariable::new(v.name, v.range[0].get(&format!("{f}.range"))?, v.range[1].get(&format!("{f}.range"))?);
         var.description = v.description;
         var.enabled = v.enabled;
         var.lock_range = v.lock_range;
@@ -283,14 +295,18 @@ fn terms_doc(terms: &[Term]) -> Vec<TermDoc> {
         .iter()
         .map(|t| {
             let mut params = t.params();
-            let height = if t.kind().arity().is_some() && params.len() > t.kind().arity().unwrap_or(0) {
-                params.pop().map(Num::of)
-            } else if t.kind() == ShapeKind::Discrete && params.len() % 2 == 1 {
-                params.pop().map(Num::of)
-            } else {
-                None
+            let has_height = match t.kind().arity() {
+                Some(n) => params.len() > n,
+                None => t.kind() == ShapeKind::Discrete && params.len() % 2 == 1,
             };
-            TermDoc { name: t.name.clone(), shape: t.kind().to_string(), params: params.into_iter().map(Num::of).collect(), height }
+            let height = if has_height { params.pop().map(Num::of) } else { None };
+            TermDoc {
+                name: t.name.clone(),
+                shape: t.kind().to_string(),
+                params: params.into_iter().map(Num::of).collect(),
+                formula: t.formula().map(|f| f.to_string()),
+                height,
+            }
         })
         .collect()
 }

@@ -1,0 +1,49 @@
+//! Fuzzy engine speed: the 729-rule grid KB (fast path and general path) and fuzzylite's
+//! Mamdani examples. `benches/vs_fuzzylite.sh` compares the same engines with fuzzylite itself.
+
+use std::hint::black_box;
+use std::path::Path;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use qfi::fuzzy::format::{ReadOptions, read_engine};
+use qfi::fuzzy::gallery::{grid_kb, random_inputs};
+use qfi::fuzzy::{Engine, Evaluator};
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+
+const EXAMPLES: &str = "/usr/share/doc/fuzzylite/examples";
+
+fn per_eval(c: &mut Criterion, name: &str, mut ev: Evaluator<'_>, rows: &[Vec<f64>]) {
+    let mut k = 0;
+    c.bench_function(name, |b| {
+        b.iter(|| {
+            k = (k + 1) % rows.len();
+            black_box(ev.evaluate(black_box(&rows[k]))[0])
+        })
+    });
+}
+
+fn grid(c: &mut Criterion) {
+    let engine = grid_kb(9);
+    let rows = random_inputs(&engine, 10_000, &mut StdRng::seed_from_u64(1));
+    per_eval(c, "grid729/fast_path", engine.evaluator(), &rows);
+    per_eval(c, "grid729/general_path", Evaluator::general(&engine), &rows);
+}
+
+fn examples(c: &mut Criterion) {
+    for case in ["mamdani/SimpleDimmer", "mamdani/octave/mamdani_tip_calculator", "hybrid/tipper"] {
+        let path = Path::new(EXAMPLES).join(format!("{case}.fll"));
+        let engine: Engine = match read_engine(&path, ReadOptions::default()) {
+            Ok(e) => e,
+            Err(e) => {
+                eprintln!("skipping {case}: {e} (apt-get install fuzzylite)");
+                continue;
+            }
+        };
+        let rows = random_inputs(&engine, 1_000, &mut StdRng::seed_from_u64(2));
+        per_eval(c, case, engine.evaluator(), &rows);
+    }
+}
+
+criterion_group!(benches, grid, examples);
+criterion_main!(benches);

@@ -1,0 +1,370 @@
+//! `qfi kb show | eval | check | bench | convert`.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use clap::{Args, Subcommand};
+use serde_json::json;
+
+use super::{CliError, emit};
+use crate::fuzzy::batch;
+use crate::fuzzy::format::dataset::{self, Dataset};
+use crate::fuzzy::format::{EngineFormat, ReadOptions, engine_to_string, json as kbjson, read_engine};
+use crate::fuzzy::grid::GridIndex;
+use crate::fuzzy::op::fmt_scalar;
+use crate::fuzzy::{Engine, Evaluator};
+
+#[derive(Debug, Subcommand)]
+pub enum KbCommand {
+    /// Variables, terms, rule counts and engine type of a knowledge base.
+    Show(ShowArgs),
+    /// Evaluate on rows of inputs; writes `.fld` rows (inputs, then outputs).
+    Eval(EvalArgs),
+    /// Evaluate the inputs of a `.fld` and compare with its outputs (exit 1 on mismatch).
+    Check(CheckArgs),
+    /// Time evaluation alone (no parsing or printing).
+    Bench(BenchArgs),
+    /// Convert between .json (native), .fis (MATLAB) and .fll (fuzzylite), by extension.
+    Convert(ConvertArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct KbFile {
+    /// Knowledge base: .json (native), .fll (fuzzylite) or .fis (MATLAB).
+    pub file: PathBuf,
+    /// Resolution of integral defuzzifiers (overrides the file; .fis files need it).
+    #[arg(long)]
+    pub resolution: Option<usize>,
+}
+
+impl KbFile {
+    fn load(&self) -> Result<Engine, CliError> {
+        if self.resolution == Some(0) {
+            return Err(CliError::bad("--resolution: expected a positive number of samples"));
+        }
+        Ok(read_engine(&self.file, ReadOptions { resolution: self.resolution })?)
+    }
+}
+
+#[derive(Debug, Args)]
+pub struct ShowArgs {
+    #[command(flatten)]
+    pub kb: KbFile,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct EvalArgs {
+    #[command(flatten)]
+    pub kb: KbFile,
+    /// Inputs: CSV with a header, or `.fld` (space-separated, header line). Without it, the
+    /// grid over the input ranges that fuzzylite's exporter writes.
+    #[arg(long)]
+    pub input: Option<PathBuf>,
+    /// Number of grid points when no --input is given (as fuzzylite's `-values`).
+    #[arg(long, default_value_t = 1024)]
+    pub values: usize,
+    /// Decimal places in the output.
+    #[arg(long, default_value_t = 9)]
+    pub decimals: usize,
+    /// Write to this file instead of stdout.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    #[command(flatten)]
+    pub kb: KbFile,
+    /// Reference dataset (`.fld`: inputs then expected outputs).
+    #[arg(long)]
+    pub against: PathBuf,
+    /// Largest absolute difference accepted.
+    #[arg(long, default_value_t = 1e-6)]
+    pub tolerance: f64,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    pub kb: KbFile,
+    /// Inputs (CSV or `.fld`).
+    #[arg(long)]
+    pub input: PathBuf,
+    /// Passes over the inputs.
+    #[arg(long, default_value_t = 10)]
+    pub runs: usize,
+    /// Force the general path (scan every rule) even for a grid knowledge base.
+    #[arg(long)]
+    pub general: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct ConvertArgs {
+    /// Source knowledge base.
+    pub input: PathBuf,
+    /// Destination; its extension picks the format.
+    pub output: PathBuf,
+    /// Resolution of integral defuzzifiers (a .fis source does not store one).
+    #[arg(long)]
+    pub resolution: Option<usize>,
+}
+
+pub fn run(cmd: KbCommand) -> Result<(), CliError> {
+    match cmd {
+        KbCommand::Show(a) => show(a),
+        KbCommand::Eval(a) => eval(a),
+        KbCommand::Check(a) => check(a),
+        KbCommand::Bench(a) => bench(a),
+        KbCommand::Convert(a) => convert(a),
+    }
+}
+
+fn show(a: ShowArgs) -> Result<(), CliError> {
+    let engine = a.kb.load()?;
+    let grid = GridIndex::build(&engine);
+    let grid_cells: usize = engine.inputs.iter().map(|v| v.terms.len()).product();
+    let active_rules: usize =
+        engine.blocks.iter().filter(|b| b.enabled).flat_map(|b| &b.rules).filter(|r| r.weight != 0.0).count();
+    let names = engine.names();
+    if a.json {
+        let terms = |ts: &[crate::fuzzy::Term]| -> Vec<serde_json::Value> {
+            ts.iter()
+                .map(|t| match t.formula() {
+                    Some(f) => json!({"name": t.name, "shape": t.kind().name(), "formula": f.text()}),
+                    None => json!({"name": t.name, "shape": t.kind().name(), "params": t.params().iter().map(|p| fmt_scalar(*p)).collect::<Vec<_>>()}),
+                })
+                .collect()
+        };
+        let v = json!({
+            "file": a.kb.file.display().to_string(),
+            "name": engine.name,
+            "engine_type": engine.kind().to_string(),
+            "inputs": engine.inputs.iter().map(|v| json!({
+                "name": v.name, "range": [fmt_scalar(v.min), fmt_scalar(v.max)], "terms": terms(&v.terms)
+            })).collect::<Vec<_>>(),
+            "outputs": engine.outputs.iter().map(|v| json!({
+                "name": v.name, "range": [fmt_scalar(v.min), fmt_scalar(v.max)],
+                "defuzzifier": v.defuzzifier.map(|d| d.to_string()),
+                "aggregation": v.aggregation.map(|s| s.to_string()),
+                "terms": terms(&v.terms)
+            })).collect::<Vec<_>>(),
+            "blocks": engine.blocks.iter().map(|b| json!({
+                "name": b.name, "enabled": b.enabled, "rules": b.rules.len(),
+                "conjunction": b.conjunction.map(|t| t.to_string()),
+                "disjunction": b.disjunction.map(|s| s.to_string()),
+                "implication": b.implication.map(|t| t.to_string()),
+                "activation": b.activation.to_string(),
+            })).collect::<Vec<_>>(),
+            "rule_count": engine.rule_count(),
+            "active_rule_count": active_rules,
+            "grid_cells": grid_cells,
+            "grid_fast_path": grid.is_some(),
+        });
+        return emit(None, &format!("{v}\n"));
+    }
+    let mut s = String::new();
+    let _ = writeln!(s, "{}: {} engine `{}`", a.kb.file.display(), engine.kind(), engine.name);
+    for v in &engine.inputs {
+        let _ = writeln!(
+            s,
+            "  input  {:<16} [{}, {}]  {} terms",
+            v.name,
+            fmt_scalar(v.min),
+            fmt_scalar(v.max),
+            v.terms.len()
+        );
+        for t in &v.terms {
+            let _ = writeln!(s, "         {:<16} {} {}", t.name, t.kind(), term_params(t));
+        }
+    }
+    for v in &engine.outputs {
+        let _ = writeln!(
+            s,
+            "  output {:<16} [{}, {}]  {} terms, {}",
+            v.name,
+            fmt_scalar(v.min),
+            fmt_scalar(v.max),
+            v.terms.len(),
+            v.defuzzifier.map_or("no defuzzifier".to_string(), |d| d.to_string())
+        );
+        for t in &v.terms {
+            let _ = writeln!(s, "         {:<16} {} {}", t.name, t.kind(), term_params(t));
+        }
+    }
+    for b in &engine.blocks {
+        let _ = writeln!(
+            s,
+            "  rule block `{}`: {} rules, conjunction {}, disjunction {}, implication {}, activation {}",
+            b.name,
+            b.rules.len(),
+            b.conjunction.map_or("none".into(), |t| t.to_string()),
+            b.disjunction.map_or("none".into(), |t| t.to_string()),
+            b.implication.map_or("none".into(), |t| t.to_string()),
+            b.activation
+        );
+        for r in b.rules.iter().take(10) {
+            let _ = writeln!(s, "    {}", r.to_text(&names));
+        }
+        if b.rules.len() > 10 {
+            let _ = writeln!(s, "    … {} more", b.rules.len() - 10);
+        }
+    }
+    let _ = writeln!(
+        s,
+        "  rules: {} ({} active) of a {}-cell grid; grid fast path: {}",
+        engine.rule_count(),
+        active_rules,
+        grid_cells,
+        if grid.is_some() { "yes" } else { "no" }
+    );
+    emit(None, &s)
+}
+
+fn term_params(t: &crate::fuzzy::Term) -> String {
+    match t.formula() {
+        Some(f) => f.to_string(),
+        None => t.params().iter().map(|p| fmt_scalar(*p)).collect::<Vec<_>>().join(" "),
+    }
+}
+
+fn load_inputs(engine: &Engine, path: Option<&Path>, values: usize) -> Result<Vec<Vec<f64>>, CliError> {
+    match path {
+        Some(p) => {
+            let ds = dataset::read_dataset(p)?;
+            batch::input_rows(engine, &ds).map_err(|e| CliError::from(e.in_file(p)))
+        }
+        None => Ok(dataset::input_grid(engine, values)),
+    }
+}
+
+fn eval(a: EvalArgs) -> Result<(), CliError> {
+    let engine = a.kb.load()?;
+    if a.decimals > 17 {
+        return Err(CliError::bad("--decimals: expected at most 17"));
+    }
+    let rows = load_inputs(&engine, a.input.as_deref(), a.values)?;
+    let out = batch::evaluate_rows(&engine, &rows);
+    let columns: Vec<String> =
+        engine.inputs.iter().map(|v| v.name.clone()).chain(engine.outputs.iter().map(|v| v.name.clone())).collect();
+    emit(a.out.as_deref(), &dataset::to_fld(&columns, &out, a.decimals))
+}
+
+fn check(a: CheckArgs) -> Result<(), CliError> {
+    let engine = a.kb.load()?;
+    if a.tolerance.is_nan() || a.tolerance < 0.0 {
+        return Err(CliError::bad("--tolerance: expected a non-negative number"));
+    }
+    let ds: Dataset = dataset::read_dataset(&a.against)?;
+    let report = batch::check(&engine, &ds, a.tolerance).map_err(|e| CliError::from(e.in_file(&a.against)))?;
+    if a.json {
+        let v = json!({
+            "file": a.kb.file.display().to_string(),
+            "against": a.against.display().to_string(),
+            "rows": report.rows,
+            "tolerance": report.tolerance,
+            "max_abs_error": report.max_abs_error,
+            "mismatches": report.mismatches.len(),
+            "first_mismatches": report.mismatches.iter().take(20).map(|m| json!({
+                "row": m.row + 1, "output": m.output, "expected": fmt_scalar(m.expected), "actual": fmt_scalar(m.actual)
+            })).collect::<Vec<_>>(),
+        });
+        emit(None, &format!("{v}\n"))?;
+    } else {
+        let mut s = format!(
+            "{} rows, {} outputs: max abs error {:.3e}, {} mismatches (tolerance {:e})\n",
+            report.rows,
+            engine.outputs.len(),
+            report.max_abs_error,
+            report.mismatches.len(),
+            report.tolerance
+        );
+        for m in report.mismatches.iter().take(20) {
+            let _ = writeln!(
+                s,
+                "  row {}: {} expected {} got {}",
+                m.row + 1,
+                m.output,
+                fmt_scalar(m.expected),
+                fmt_scalar(m.actual)
+            );
+        }
+        if report.mismatches.len() > 20 {
+            let _ = writeln!(s, "  … {} more", report.mismatches.len() - 20);
+        }
+        emit(None, &s)?;
+    }
+    if report.mismatches.is_empty() {
+        Ok(())
+    } else {
+        Err(CliError::failed(format!(
+            "{} values differ from {} by more than {:e}",
+            report.mismatches.len(),
+            a.against.display(),
+            a.tolerance
+        )))
+    }
+}
+
+fn bench(a: BenchArgs) -> Result<(), CliError> {
+    let engine = a.kb.load()?;
+    if a.runs == 0 {
+        return Err(CliError::bad("--runs: expected at least 1"));
+    }
+    let rows = load_inputs(&engine, Some(&a.input), 0)?;
+    let ev = if a.general { Evaluator::general(&engine) } else { engine.evaluator() };
+    let r = batch::bench(ev, &rows, a.runs);
+    if a.json {
+        let v = json!({
+            "file": a.kb.file.display().to_string(),
+            "rows": rows.len(),
+            "runs": a.runs,
+            "evaluations": r.evaluations,
+            "seconds": r.seconds,
+            "ns_per_eval": r.ns_per_eval,
+            "grid_fast_path": r.grid_fast_path,
+        });
+        emit(None, &format!("{v}\n"))
+    } else {
+        emit(
+            None,
+            &format!(
+                "{} evaluations in {:.6} s: ns_per_eval {:.1} ({} path)\n",
+                r.evaluations,
+                r.seconds,
+                r.ns_per_eval,
+                if r.grid_fast_path { "grid" } else { "general" }
+            ),
+        )
+    }
+}
+
+fn convert(a: ConvertArgs) -> Result<(), CliError> {
+    let target = EngineFormat::from_path(&a.output)?;
+    let src = KbFile { file: a.input.clone(), resolution: a.resolution };
+    let engine = src.load()?;
+    let text = if target == EngineFormat::Json {
+        // Keep the source's provenance when it is a native KB; else record the conversion.
+        let mut doc = match EngineFormat::from_path(&a.input)? {
+            EngineFormat::Json => kbjson::parse(&crate::fuzzy::format::read_text(&a.input)?)
+                .map_err(|e| CliError::from(e.in_file(&a.input)))?,
+            _ => kbjson::KbDocument::new(engine.clone()),
+        };
+        if doc.provenance.method.is_empty() {
+            doc.provenance.method = format!("converted from {}", a.input.display());
+        }
+        doc.engine = engine;
+        kbjson::to_string(&doc)
+    } else {
+        engine_to_string(&engine, target)
+    };
+    emit(Some(&a.output), &text)
+}

@@ -1,0 +1,71 @@
+//! Command-line definitions and dispatch, one file per subcommand. No algorithm lives here:
+//! each command turns its flags into library calls and prints the result.
+
+pub mod kb;
+
+use clap::{Parser, Subcommand};
+
+use crate::fuzzy::format::FormatError;
+
+/// Robust intelligent control with quantum fuzzy inference.
+#[derive(Debug, Parser)]
+#[command(name = "qfi", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Knowledge bases: show, evaluate, check against reference data, benchmark, convert.
+    #[command(subcommand)]
+    Kb(kb::KbCommand),
+}
+
+/// A command's failure: the message (one line) and the exit code.
+#[derive(Debug)]
+pub struct CliError {
+    pub code: u8,
+    pub message: String,
+}
+
+impl CliError {
+    /// Bad input or usage (exit code 2).
+    pub fn bad(message: impl Into<String>) -> Self {
+        CliError { code: 2, message: message.into() }
+    }
+
+    /// The command ran but its outcome is a failure (exit code 1).
+    pub fn failed(message: impl Into<String>) -> Self {
+        CliError { code: 1, message: message.into() }
+    }
+}
+
+impl From<FormatError> for CliError {
+    fn from(e: FormatError) -> Self {
+        CliError::bad(e.to_string())
+    }
+}
+
+/// Runs a parsed command line.
+pub fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Kb(cmd) => kb::run(cmd),
+    }
+}
+
+/// Writes `text` to `path` atomically, or to stdout when `path` is `None`.
+pub fn emit(path: Option<&std::path::Path>, text: &str) -> Result<(), CliError> {
+    match path {
+        Some(p) => crate::fuzzy::format::write_atomic(p, text.as_bytes())
+            .map_err(|e| CliError::failed(format!("{}: cannot write: {e}", p.display()))),
+        None => {
+            use std::io::Write;
+            let mut out = std::io::stdout().lock();
+            // A closed pipe (`| head`) is not an error worth reporting.
+            let _ = out.write_all(text.as_bytes());
+            let _ = out.flush();
+            Ok(())
+        }
+    }
+}
