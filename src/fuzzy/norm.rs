@@ -136,7 +136,8 @@ impl SNorm {
                     1.0
                 }
             }
-            SNorm::NormalizedSum => (a + b) / 1.0f64.max(a.max(b)),
+            // fuzzylite 6: the sum normalised by itself when it exceeds 1.
+            SNorm::NormalizedSum => (a + b) / 1.0f64.max(a + b),
             SNorm::UnboundedSum => a + b,
         }
     }

@@ -1,8 +1,8 @@
 //! Rules and rule blocks, and the rule language shared by every text format:
 //! `if A is very x and (B is y or C is not z) then K is k1 and L is l2 with 0.5`.
 //!
-//! `and` and `or` have equal precedence and associate to the left, as in fuzzylite
-//! (`a or b and c` is `(a or b) and c`); parentheses group.
+//! `and` binds tighter than `or`, and both associate to the left, as in fuzzylite
+//! (`a or b and c` is `a or (b and c)`); parentheses group.
 
 use std::fmt::Write as _;
 
@@ -197,17 +197,28 @@ fn write_antecedent(a: &Antecedent, names: &Names<'_>, s: &mut String) {
             }
         }
         Antecedent::And(l, r) | Antecedent::Or(l, r) => {
-            write_antecedent(l, names, s);
-            s.push_str(if matches!(a, Antecedent::And(..)) { " and " } else { " or " });
-            // Left-associative: only a compound right operand needs parentheses.
-            if matches!(**r, Antecedent::Is(_)) {
-                write_antecedent(r, names, s);
-            } else {
-                s.push('(');
-                write_antecedent(r, names, s);
-                s.push(')');
-            }
+            let and = matches!(a, Antecedent::And(..));
+            // Parenthesise exactly where the parser would otherwise build another tree.
+            let left_parens = and && matches!(**l, Antecedent::Or(..));
+            let right_parens = match **r {
+                Antecedent::Is(_) => false,
+                Antecedent::And(..) => and,
+                Antecedent::Or(..) => true,
+            };
+            write_group(l, left_parens, names, s);
+            s.push_str(if and { " and " } else { " or " });
+            write_group(r, right_parens, names, s);
         }
+    }
+}
+
+fn write_group(a: &Antecedent, parens: bool, names: &Names<'_>, s: &mut String) {
+    if parens {
+        s.push('(');
+        write_antecedent(a, names, s);
+        s.push(')');
+    } else {
+        write_antecedent(a, names, s);
     }
 }
 
@@ -222,21 +233,24 @@ impl<'t> AntecedentParser<'t, '_> {
         self.tokens.get(self.pos).copied()
     }
 
+    /// `conjunction (or conjunction)*`
     fn expression(&mut self) -> Result<Antecedent, String> {
+        let mut left = self.conjunction()?;
+        while self.peek() == Some("or") {
+            self.pos += 1;
+            let right = self.conjunction()?;
+            left = Antecedent::Or(Box::new(left), Box::new(right));
+        }
+        Ok(left)
+    }
+
+    /// `primary (and primary)*`
+    fn conjunction(&mut self) -> Result<Antecedent, String> {
         let mut left = self.primary()?;
-        while let Some(op) = self.peek() {
-            let and = match op {
-                "and" => true,
-                "or" => false,
-                _ => break,
-            };
+        while self.peek() == Some("and") {
             self.pos += 1;
             let right = self.primary()?;
-            left = if and {
-                Antecedent::And(Box::new(left), Box::new(right))
-            } else {
-                Antecedent::Or(Box::new(left), Box::new(right))
-            };
+            left = Antecedent::And(Box::new(left), Box::new(right));
         }
         Ok(left)
     }

@@ -367,7 +367,7 @@ impl Term {
         if x.is_nan() {
             return f64::NAN;
         }
-        self.height * self.shape.unit_membership(x)
+        self.shape.membership(x, self.height)
     }
 
     /// The value a Takagi–Sugeno consequent contributes for activation `w`: the constant, the
@@ -464,63 +464,66 @@ impl Shape {
         }
     }
 
-    /// Membership of a non-NaN `x` at height 1. The branches follow fuzzylite's tolerant
-    /// comparisons exactly, so that values on a vertex match its reference data.
+    /// Membership of a non-NaN `x` at height `h`. The branches follow fuzzylite's tolerant
+    /// comparisons exactly, so that values on a vertex match its reference data, and `h` enters
+    /// each formula where fuzzylite puts it (`h * (x - a) / (b - a)` rounds differently from
+    /// `h * ((x - a) / (b - a))`, and a hedge such as `seldom` turns a degree of 1 + 2⁻⁵² into
+    /// NaN).
     #[inline]
-    fn unit_membership(&self, x: f64) -> f64 {
+    fn membership(&self, x: f64, h: f64) -> f64 {
         match *self {
             Shape::Triangle { a, b, c } => {
                 if is_lt(x, a) || is_gt(x, c) {
-                    0.0
+                    h * 0.0
                 } else if is_eq(x, b) {
-                    1.0
+                    h
                 } else if is_lt(x, b) {
-                    if a == f64::NEG_INFINITY { 1.0 } else { (x - a) / (b - a) }
+                    if a == f64::NEG_INFINITY { h } else { h * (x - a) / (b - a) }
                 } else if c == f64::INFINITY {
-                    1.0
+                    h
                 } else {
-                    (c - x) / (c - b)
+                    h * (c - x) / (c - b)
                 }
             }
             Shape::Trapezoid { a, b, c, d } => {
                 if is_lt(x, a) || is_gt(x, d) {
-                    0.0
+                    h * 0.0
                 } else if is_lt(x, b) {
-                    if a == f64::NEG_INFINITY { 1.0 } else { ((x - a) / (b - a)).min(1.0) }
+                    if a == f64::NEG_INFINITY { h } else { h * ((x - a) / (b - a)).min(1.0) }
                 } else if is_le(x, c) {
-                    1.0
+                    h
                 } else if is_lt(x, d) {
-                    if d == f64::INFINITY { 1.0 } else { (d - x) / (d - c) }
+                    if d == f64::INFINITY { h } else { h * (d - x) / (d - c) }
                 } else if d == f64::INFINITY {
-                    1.0
+                    h
                 } else {
-                    0.0
+                    h * 0.0
                 }
             }
             Shape::Rectangle { start, end } => {
                 if is_ge(x, start) && is_le(x, end) {
-                    1.0
+                    h
                 } else {
-                    0.0
+                    h * 0.0
                 }
             }
-            Shape::Gaussian { mean, sd } => (-(x - mean) * (x - mean) / (2.0 * sd * sd)).exp(),
+            Shape::Gaussian { mean, sd } => h * (-(x - mean) * (x - mean) / (2.0 * sd * sd)).exp(),
             Shape::GaussianProduct { mean_a, sd_a, mean_b, sd_b } => {
                 let a = if is_lt(x, mean_a) { (-(x - mean_a) * (x - mean_a) / (2.0 * sd_a * sd_a)).exp() } else { 1.0 };
                 let b = if is_gt(x, mean_b) { (-(x - mean_b) * (x - mean_b) / (2.0 * sd_b * sd_b)).exp() } else { 1.0 };
-                a * b
+                h * a * b
             }
-            Shape::Bell { center, width, slope } => 1.0 / (1.0 + ((x - center) / width).abs().powf(2.0 * slope)),
-            Shape::Sigmoid { inflection, slope } => 1.0 / (1.0 + (-slope * (x - inflection)).exp()),
+            Shape::Bell { center, width, slope } => h * (1.0 / (1.0 + ((x - center) / width).abs().powf(2.0 * slope))),
+            Shape::Sigmoid { inflection, slope } => h / (1.0 + (-slope * (x - inflection)).exp()),
             Shape::SigmoidDifference { left, rising, falling, right } => {
                 let a = 1.0 / (1.0 + (-rising * (x - left)).exp());
                 let b = 1.0 / (1.0 + (-falling * (x - right)).exp());
-                (a - b).abs()
+                h * (a - b).abs()
             }
             Shape::SigmoidProduct { left, rising, falling, right } => {
                 let a = 1.0 + (-rising * (x - left)).exp();
                 let b = 1.0 + (-falling * (x - right)).exp();
-                1.0 / (a * b)
+                h / (a * b)
             }
             Shape::PiShape { bottom_left, top_left, top_right, bottom_right } => {
                 let s = if is_le(x, bottom_left) {
@@ -541,74 +544,74 @@ impl Shape {
                 } else {
                     0.0
                 };
-                s * z
+                h * s * z
             }
             Shape::SShape { start, end } => {
                 if is_le(x, start) {
-                    0.0
+                    h * 0.0
                 } else if is_le(x, 0.5 * (start + end)) {
-                    2.0 * ((x - start) / (end - start)).powi(2)
+                    h * (2.0 * ((x - start) / (end - start)).powi(2))
                 } else if is_lt(x, end) {
-                    1.0 - 2.0 * ((x - end) / (end - start)).powi(2)
+                    h * (1.0 - 2.0 * ((x - end) / (end - start)).powi(2))
                 } else {
-                    1.0
+                    h
                 }
             }
             Shape::ZShape { start, end } => {
                 if is_le(x, start) {
-                    1.0
+                    h
                 } else if is_le(x, 0.5 * (start + end)) {
-                    1.0 - 2.0 * ((x - start) / (end - start)).powi(2)
+                    h * (1.0 - 2.0 * ((x - start) / (end - start)).powi(2))
                 } else if is_lt(x, end) {
-                    2.0 * ((x - end) / (end - start)).powi(2)
+                    h * (2.0 * ((x - end) / (end - start)).powi(2))
                 } else {
-                    0.0
+                    h * 0.0
                 }
             }
             Shape::Ramp { start, end } => {
                 if is_eq(start, end) {
-                    0.0
+                    h * 0.0
                 } else if is_lt(start, end) {
                     if is_le(x, start) {
-                        0.0
+                        h * 0.0
                     } else if is_ge(x, end) {
-                        1.0
+                        h
                     } else {
-                        (x - start) / (end - start)
+                        h * (x - start) / (end - start)
                     }
                 } else if is_ge(x, start) {
-                    0.0
+                    h * 0.0
                 } else if is_le(x, end) {
-                    1.0
+                    h
                 } else {
-                    (start - x) / (start - end)
+                    h * (start - x) / (start - end)
                 }
             }
             Shape::Cosine { center, width } => {
                 if is_lt(x, center - 0.5 * width) || is_gt(x, center + 0.5 * width) {
-                    0.0
+                    h * 0.0
                 } else {
-                    0.5 * (1.0 + (2.0 / width * std::f64::consts::PI * (x - center)).cos())
+                    h * (0.5 * (1.0 + (2.0 / width * std::f64::consts::PI * (x - center)).cos()))
                 }
             }
-            Shape::Spike { center, width } => (-(10.0 / width * (x - center)).abs()).exp(),
+            Shape::Spike { center, width } => h * (-(10.0 / width * (x - center)).abs()).exp(),
             Shape::Concave { inflection, end } => {
                 if is_le(inflection, end) {
                     if is_lt(x, end) {
-                        return (end - inflection) / (2.0 * end - inflection - x);
+                        return h * (end - inflection) / (2.0 * end - inflection - x);
                     }
                 } else if is_gt(x, end) {
-                    return (inflection - end) / (inflection - 2.0 * end + x);
+                    return h * (inflection - end) / (inflection - 2.0 * end + x);
                 }
-                1.0
+                h
             }
-            Shape::Discrete(ref xy) => discrete(xy, x),
+            Shape::Discrete(ref xy) => h * discrete(xy, x),
             Shape::Constant(v) => v,
             // A first-order consequent has no membership of its own; without inputs it is its
             // constant term.
             Shape::Linear(ref c) => c.last().copied().unwrap_or(0.0),
             // Without an engine a formula sees only `x`.
-            Shape::Function(ref f) => f.eval(x, &|_| None),
+            Shape::Function(ref f) => h * f.eval(x, &|_| None),
         }
     }
 }
