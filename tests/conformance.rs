@@ -1,0 +1,135 @@
+//! Conformance with fuzzylite's reference data: every example engine that Debian's `fuzzylite`
+//! package installs with a `.fld` reproduces it to 1e-6, on the general path and on whatever
+//! path `Engine::evaluator` picks. A case that cannot match is pinned to its exact mismatch
+//! counts, with the reason.
+
+mod common;
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use qfi::fuzzy::format::dataset::read_dataset;
+use qfi::fuzzy::format::{ReadOptions, read_engine};
+
+const TOLERANCE: f64 = 1e-6;
+
+/// (case, output) → mismatching rows that are expected, and why.
+fn pinned() -> BTreeMap<(&'static str, &'static str), (usize, &'static str)> {
+    // Debian ships fuzzylite 6.0, whose Tsukamoto inverses of Sigmoid, SShape/ZShape and
+    // Concave were wrong (fixed in fuzzylite 7, commit 06f346b7 "Fix: Bugs in Tsukamoto
+    // terms", Oct 2024). qfi implements the fixed inverses: the fuzzylite-7 copy of this case
+    // in ../shared matches every row (see `shared_cases_match_exactly`). Ramps is unaffected.
+    const WHY: &str = "fuzzylite 6.0 Tsukamoto inverse bug, fixed in fuzzylite 7";
+    BTreeMap::from([
+        (("tsukamoto/tsukamoto", "Sigmoids"), (104, WHY)),
+        (("tsukamoto/tsukamoto", "ZSShapes"), (512, WHY)),
+        (("tsukamoto/tsukamoto", "Concaves"), (1024, WHY)),
+    ])
+}
+
+fn case_name(root: &Path, fll: &Path) -> String {
+    fll.strip_prefix(root).unwrap().with_extension("").to_string_lossy().into_owned()
+}
+
+fn check_dir(root: &Path, pins: &BTreeMap<(&str, &str), (usize, &str)>) -> Vec<String> {
+    let cases: Vec<PathBuf> = common::fll_with_fld(root);
+    assert!(!cases.is_empty(), "no .fll/.fld pairs under {}", root.display());
+    let mut problems = Vec::new();
+    for fll in &cases {
+        let name = case_name(root, fll);
+        let engine = match read_engine(fll, ReadOptions::default()) {
+            Ok(e) => e,
+            Err(e) => {
+                problems.push(format!("{name}: cannot load: {e}"));
+                continue;
+            }
+        };
+        let ds = read_dataset(&fll.with_extension("fld")).unwrap();
+        for grid in [false, true] {
+            for (output, count, max_err) in common::mismatches(&engine, &ds, TOLERANCE, grid) {
+                let expected = pins.get(&(name.as_str(), output.as_str())).map_or(0, |p| p.0);
+                if count != expected {
+                    problems.push(format!(
+                        "{name} / {output} ({} path): {count} mismatching rows, expected {expected} (max |Δ| {max_err:.2e})",
+                        if grid { "chosen" } else { "general" }
+                    ));
+                }
+            }
+        }
+    }
+    problems
+}
+
+#[test]
+fn debian_fuzzylite_examples_reproduce_their_fld() {
+    let root = Path::new(common::DEBIAN_EXAMPLES);
+    if !common::require(root, "Debian's fuzzylite examples (apt-get install fuzzylite)") {
+        return;
+    }
+    let cases = common::fll_with_fld(root);
+    assert_eq!(cases.len(), 18, "Debian's fuzzylite 6.0 package installs 18 engines with reference data");
+    let problems = check_dir(root, &pinned());
+    assert!(problems.is_empty(), "conformance failures:\n{}", problems.join("\n"));
+}
+
+#[test]
+fn shared_cases_match_exactly() {
+    // ../shared holds fuzzylite's C++ examples as of fuzzylite 7 (tsukamoto.fld regenerated).
+    let root = common::shared_dir().join("fuzzylite-cases").join("fuzzylite-cpp");
+    if !common::require(&root, "../shared/fuzzylite-cases") {
+        return;
+    }
+    let problems = check_dir(&root, &BTreeMap::new());
+    assert!(problems.is_empty(), "conformance failures:\n{}", problems.join("\n"));
+}
+
+#[test]
+fn fis_copies_match_when_given_the_resolution() {
+    // The .fld files were generated from the .fll; a .fis cannot hold the resolution of an
+    // integral defuzzifier, so it is supplied from the .fll.
+    let root = Path::new(common::DEBIAN_EXAMPLES);
+    if !common::require(root, "Debian's fuzzylite examples (apt-get install fuzzylite)") {
+        return;
+    }
+    // Cases a .fis cannot express, with the reason.
+    let unsupported: BTreeMap<&str, &str> = BTreeMap::from([
+        ("mamdani/Laundry", "rules read output variables (chained engine)"),
+        ("mamdani/SimpleDimmerChained", "rules read output variables (chained engine)"),
+        ("mamdani/SimpleDimmerInverse", "two outputs with different resolutions (Centroid 200 and 500)"),
+        ("takagi-sugeno/approximation", "lock-previous and Function terms"),
+    ]);
+    let mut problems = Vec::new();
+    let mut checked = 0;
+    for fll in common::fll_with_fld(root) {
+        let fis = fll.with_extension("fis");
+        let name = case_name(root, &fll);
+        if !fis.exists() {
+            continue;
+        }
+        let from_fll = read_engine(&fll, ReadOptions::default()).unwrap();
+        let resolution = from_fll.outputs.iter().find_map(|o| o.defuzzifier.and_then(|d| d.resolution()));
+        let result = read_engine(&fis, ReadOptions { resolution });
+        let ds = read_dataset(&fll.with_extension("fld")).unwrap();
+        let bad: Vec<String> = match &result {
+            Ok(engine) => common::mismatches(engine, &ds, TOLERANCE, true)
+                .into_iter()
+                .filter(|(output, count, _)| {
+                    let pinned = pinned().get(&(name.as_str(), output.as_str())).map_or(0, |p| p.0);
+                    *count != pinned
+                })
+                .map(|(o, c, m)| format!("{o}: {c} rows (max |Δ| {m:.2e})"))
+                .collect(),
+            Err(e) => vec![format!("cannot load: {e}")],
+        };
+        match (unsupported.get(name.as_str()), bad.is_empty()) {
+            (None, true) => checked += 1,
+            (None, false) => problems.push(format!("{name}.fis: {}", bad.join("; "))),
+            (Some(_), false) => {}
+            (Some(why), true) => {
+                problems.push(format!("{name}.fis now matches; remove it from the unsupported list ({why})"))
+            }
+        }
+    }
+    assert!(problems.is_empty(), "{}", problems.join("\n"));
+    assert!(checked >= 12, "only {checked} .fis cases checked");
+}
