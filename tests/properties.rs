@@ -12,7 +12,8 @@ use qfi::fuzzy::{Engine, Evaluator, SNorm, Shape, TNorm, Term};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 
-const CASES: u32 = 2_500;
+/// Per parser property: arbitrary bytes and mutated files make 10,000 cases between them.
+const CASES: u32 = 5_000;
 
 fn sample_texts() -> Vec<(EngineFormat, String)> {
     let mut rng = StdRng::seed_from_u64(7);

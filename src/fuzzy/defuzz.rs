@@ -74,26 +74,52 @@ impl Defuzzifier {
         self.resolution().is_some()
     }
 
+    /// The abscissae an integral defuzzifier samples: the midpoints of `n` equal cells of
+    /// `[min, max]` (fuzzylite's midpoint rule).
+    pub fn sample_points(min: f64, max: f64, n: usize) -> Vec<f64> {
+        let dx = (max - min) / n as f64;
+        (0..n).map(|i| min + (i as f64 + 0.5) * dx).collect()
+    }
+
     /// Defuzzifies the fuzzy set `mu` on `[min, max]` (integral defuzzifiers only; weighted
     /// ones are computed by the evaluator from the activated terms).
     pub fn integrate(self, min: f64, max: f64, mu: impl Fn(f64) -> f64) -> f64 {
         let Some(n) = self.resolution() else {
             return f64::NAN;
         };
+        let xs = Self::sample_points(min, max, n);
+        let ys: Vec<f64> = xs.iter().map(|&x| mu(x)).collect();
+        self.reduce(min, max, &xs, &ys, 0..n)
+    }
+
+    /// Defuzzifies sampled memberships `ys` at [`sample_points`](Self::sample_points) `xs`;
+    /// `ys` is zero outside `support` (the Centroid sums only there).
+    pub fn reduce(self, min: f64, max: f64, xs: &[f64], ys: &[f64], support: std::ops::Range<usize>) -> f64 {
+        let n = xs.len().min(ys.len());
         if !(min + max).is_finite() || n == 0 {
             return f64::NAN;
         }
         let dx = (max - min) / n as f64;
         match self {
             Defuzzifier::Centroid(_) => {
-                let (mut area, mut moment) = (0.0, 0.0);
-                for i in 0..n {
-                    let x = min + (i as f64 + 0.5) * dx;
-                    let y = mu(x);
-                    moment += y * x;
-                    area += y;
+                // Four partial sums: the loop is latency-bound otherwise. The result differs
+                // from a single running sum by rounding only (~1e-16 relative).
+                let (xs, ys) =
+                    (&xs[support.start.min(n)..support.end.min(n)], &ys[support.start.min(n)..support.end.min(n)]);
+                let (mut a, mut m) = ([0.0f64; 4], [0.0f64; 4]);
+                let chunks = xs.len() / 4;
+                for c in 0..chunks {
+                    for k in 0..4 {
+                        let (x, y) = (xs[4 * c + k], ys[4 * c + k]);
+                        m[k] += y * x;
+                        a[k] += y;
+                    }
                 }
-                moment / area
+                for i in 4 * chunks..xs.len() {
+                    m[0] += ys[i] * xs[i];
+                    a[0] += ys[i];
+                }
+                ((m[0] + m[1]) + (m[2] + m[3])) / ((a[0] + a[1]) + (a[2] + a[3]))
             }
             Defuzzifier::Bisector(_) => {
                 // Accumulate from both ends, always extending the smaller side; the final
@@ -104,59 +130,54 @@ impl Defuzzifier {
                 for _ in 0..n {
                     if is_le(left_area, right_area) {
                         x_left = min + (left as f64 + 0.5) * dx;
-                        left_area += mu(x_left);
+                        left_area += ys[left];
                         left += 1;
                     } else {
                         x_right = max - (right as f64 + 0.5) * dx;
-                        right_area += mu(x_right);
+                        right_area += ys[n - 1 - right];
                         right += 1;
                     }
                 }
                 (left_area * x_right + right_area * x_left) / (left_area + right_area)
             }
             Defuzzifier::SmallestOfMaximum(_) => {
-                let (mut ymax, mut xs) = (-1.0, min);
+                let (mut ymax, mut xs_) = (-1.0, min);
                 for i in 0..n {
-                    let x = min + (i as f64 + 0.5) * dx;
-                    let y = mu(x);
-                    if is_gt(y, ymax) {
-                        ymax = y;
-                        xs = x;
+                    if is_gt(ys[i], ymax) {
+                        ymax = ys[i];
+                        xs_ = xs[i];
                     }
                 }
-                xs
+                xs_
             }
             Defuzzifier::LargestOfMaximum(_) => {
                 let (mut ymax, mut xl) = (-1.0, max);
                 for i in 0..n {
-                    let x = min + (i as f64 + 0.5) * dx;
-                    let y = mu(x);
-                    if is_ge(y, ymax) {
-                        ymax = y;
-                        xl = x;
+                    if is_ge(ys[i], ymax) {
+                        ymax = ys[i];
+                        xl = xs[i];
                     }
                 }
                 xl
             }
             Defuzzifier::MeanOfMaximum(_) => {
                 // The mean of the first plateau of maximum membership.
-                let (mut ymax, mut xs, mut xl) = (-1.0, min, max);
+                let (mut ymax, mut xs_, mut xl) = (-1.0, min, max);
                 let mut same_plateau = false;
                 for i in 0..n {
-                    let x = min + (i as f64 + 0.5) * dx;
-                    let y = mu(x);
+                    let y = ys[i];
                     if is_gt(y, ymax) {
                         ymax = y;
-                        xs = x;
-                        xl = x;
+                        xs_ = xs[i];
+                        xl = xs[i];
                         same_plateau = true;
                     } else if is_eq(y, ymax) && same_plateau {
-                        xl = x;
+                        xl = xs[i];
                     } else if is_lt(y, ymax) {
                         same_plateau = false;
                     }
                 }
-                (xl + xs) / 2.0
+                (xl + xs_) / 2.0
             }
             Defuzzifier::WeightedAverage(_) | Defuzzifier::WeightedSum(_) => f64::NAN,
         }

@@ -245,13 +245,20 @@ pub struct Evaluator<'e> {
     degrees: Vec<f64>,
     order: Vec<usize>,
     raw: Vec<Option<f64>>,
+    /// Per output with an integral defuzzifier: the abscissae it samples, and each term's
+    /// memberships there.
+    samples: Vec<Vec<f64>>,
+    tables: Vec<Vec<Option<TermTable>>>,
+    /// Scratch for integral defuzzification: the aggregated set and one activated term.
+    ys: Vec<f64>,
+    ms: Vec<f64>,
     pub(crate) grid: Option<GridIndex>,
 }
 
 impl<'e> Evaluator<'e> {
     /// An evaluator that always scans every rule (the reference path).
     pub fn general(engine: &'e Engine) -> Self {
-        Evaluator {
+        let mut ev = Evaluator {
             engine,
             inputs: vec![f64::NAN; engine.inputs.len()],
             outputs: vec![f64::NAN; engine.outputs.len()],
@@ -260,8 +267,26 @@ impl<'e> Evaluator<'e> {
             degrees: Vec::new(),
             order: Vec::new(),
             raw: vec![None; engine.outputs.len()],
+            samples: engine
+                .outputs
+                .iter()
+                .map(|o| match o.defuzzifier.and_then(|d| d.resolution()) {
+                    Some(n) if (o.min + o.max).is_finite() => Defuzzifier::sample_points(o.min, o.max, n),
+                    _ => Vec::new(),
+                })
+                .collect(),
+            tables: Vec::new(),
+            ys: Vec::new(),
+            ms: Vec::new(),
             grid: None,
-        }
+        };
+        ev.tables = engine
+            .outputs
+            .iter()
+            .zip(&ev.samples)
+            .map(|(o, xs)| o.terms.iter().map(|t| TermTable::build(t, xs)).collect())
+            .collect();
+        ev
     }
 
     /// The engine being evaluated.
@@ -289,17 +314,15 @@ impl<'e> Evaluator<'e> {
             let x = inputs.get(i).copied().unwrap_or(f64::NAN);
             self.inputs[i] = if var.lock_range { bound(x, var.min, var.max) } else { x };
         }
-        if let Some(mut grid) = self.grid.take() {
-            let mut raw = std::mem::take(&mut self.raw);
-            if grid.evaluate(engine, &self.inputs, &mut raw) {
-                for (j, r) in raw.iter().enumerate() {
-                    self.finish_output(j, *r);
-                }
-            } else {
-                self.run_general();
+        let on_grid = match self.grid.as_mut() {
+            Some(grid) => grid.evaluate(engine, &self.inputs, &mut self.raw),
+            None => false,
+        };
+        if on_grid {
+            for j in 0..self.raw.len() {
+                let r = self.raw[j];
+                self.finish_output(j, r);
             }
-            self.raw = raw;
-            self.grid = Some(grid);
         } else {
             self.run_general();
         }
@@ -504,7 +527,7 @@ impl<'e> Evaluator<'e> {
         }
     }
 
-    fn defuzzify(&self, j: usize) -> f64 {
+    fn defuzzify(&mut self, j: usize) -> f64 {
         let out = &self.engine.outputs[j];
         let fuzzy = &self.fuzzy[j];
         let Some(defuzzifier) = out.defuzzifier else {
@@ -534,23 +557,107 @@ impl<'e> Evaluator<'e> {
                 }
                 if matches!(defuzzifier, Defuzzifier::WeightedAverage(_)) { sum / weights } else { sum }
             }
-            integral => {
-                let Some(agg) = out.aggregation else {
-                    return f64::NAN;
-                };
-                integral.integrate(out.min, out.max, |x| {
-                    let mut mu = 0.0;
-                    for a in fuzzy {
-                        let m = self.membership(&out.terms[a.term], x);
-                        let activated = match a.implication {
-                            Some(t) => t.compute(m, a.degree),
-                            None => f64::NAN,
-                        };
-                        mu = agg.compute(mu, activated);
-                    }
-                    mu
-                })
-            }
+            integral => self.integral(j, integral),
         }
+    }
+}
+
+impl Evaluator<'_> {
+    /// Integral defuzzification of output `j`. A term's memberships at the sampled abscissae
+    /// do not change between evaluations, so they are tabulated once; each activated term then
+    /// costs an implication and an aggregation per sample, and only where its membership is
+    /// non-zero. Skipping its zeros is exact: every implication of 0 is 0, and `S(y, 0) = y`
+    /// for every s-norm but NilpotentMaximum (which jumps to 1 within 1e-6 of 1), so for that
+    /// one, and for a NaN degree, the whole range is visited. Formulas (`Function` terms) read
+    /// the engine's state and are evaluated afresh.
+    fn integral(&mut self, j: usize, defuzzifier: Defuzzifier) -> f64 {
+        let engine = self.engine;
+        let out = &engine.outputs[j];
+        let Some(agg) = out.aggregation else {
+            return f64::NAN;
+        };
+        let xs = &self.samples[j];
+        let n = xs.len();
+        if n == 0 {
+            return f64::NAN;
+        }
+        let mut ys = std::mem::take(&mut self.ys);
+        let mut ms = std::mem::take(&mut self.ms);
+        ys.clear();
+        ys.resize(n, 0.0);
+        let skip_zeros = agg != super::norm::SNorm::NilpotentMaximum;
+        let (mut lo, mut hi) = (n, 0);
+        let mut valid = true;
+        for a in &self.fuzzy[j] {
+            let Some(imp) = a.implication else {
+                valid = false;
+                break;
+            };
+            let (values, range): (&[f64], std::ops::Range<usize>) = match &self.tables[j][a.term] {
+                Some(t) => (&t.values, if skip_zeros && !a.degree.is_nan() { t.nonzero.clone() } else { 0..n }),
+                None => {
+                    ms.clear();
+                    ms.extend(xs.iter().map(|&x| self.membership(&out.terms[a.term], x)));
+                    (&ms, 0..n)
+                }
+            };
+            accumulate(&mut ys[range.clone()], &values[range.clone()], a.degree, imp, agg);
+            lo = lo.min(range.start);
+            hi = hi.max(range.end);
+        }
+        let result = if valid { defuzzifier.reduce(out.min, out.max, xs, &ys, lo..hi.max(lo)) } else { f64::NAN };
+        self.ys = ys;
+        self.ms = ms;
+        result
+    }
+}
+
+/// `y = S(y, T(m, d))` over the samples, with the commonest operator pairs monomorphised so
+/// the loop has no branch per sample (the formulas are `TNorm::compute` / `SNorm::compute`'s).
+#[inline]
+fn accumulate(ys: &mut [f64], ms: &[f64], d: f64, imp: TNorm, agg: super::norm::SNorm) {
+    use super::norm::SNorm;
+    #[inline(always)]
+    fn run(ys: &mut [f64], ms: &[f64], d: f64, imp: impl Fn(f64, f64) -> f64, agg: impl Fn(f64, f64) -> f64) {
+        for (y, m) in ys.iter_mut().zip(ms) {
+            *y = agg(*y, imp(*m, d));
+        }
+    }
+    macro_rules! with_agg {
+        ($imp:expr) => {
+            match agg {
+                SNorm::Maximum => run(ys, ms, d, $imp, |a: f64, b: f64| a.max(b)),
+                SNorm::AlgebraicSum => run(ys, ms, d, $imp, |a: f64, b: f64| a + b - a * b),
+                other => run(ys, ms, d, $imp, |a: f64, b: f64| other.compute(a, b)),
+            }
+        };
+    }
+    match imp {
+        TNorm::Minimum => with_agg!(|m: f64, d: f64| m.min(d)),
+        TNorm::AlgebraicProduct => with_agg!(|m: f64, d: f64| m * d),
+        other => with_agg!(|m: f64, d: f64| other.compute(m, d)),
+    }
+}
+
+/// A term's memberships at an output's sample points, and the index range outside which they
+/// are exactly zero.
+#[derive(Debug, Clone)]
+struct TermTable {
+    values: Vec<f64>,
+    nonzero: std::ops::Range<usize>,
+}
+
+impl TermTable {
+    /// Tables up to this many samples per term (larger resolutions are sampled on the fly).
+    const MAX_SAMPLES: usize = 1 << 16;
+
+    fn build(term: &super::term::Term, xs: &[f64]) -> Option<TermTable> {
+        if xs.is_empty() || xs.len() > Self::MAX_SAMPLES || term.formula().is_some() {
+            return None;
+        }
+        let values: Vec<f64> = xs.iter().map(|&x| term.membership(x)).collect();
+        let start = values.iter().position(|&m| m != 0.0).unwrap_or(values.len());
+        let end = values.iter().rposition(|&m| m != 0.0).map_or(start, |i| i + 1);
+        Some(TermTable { values, nonzero: start..end })
     }
 }

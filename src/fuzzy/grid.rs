@@ -50,6 +50,13 @@ impl SortedSupports {
     }
 }
 
+/// A Takagi–Sugeno consequent, resolved once.
+#[derive(Debug, Clone)]
+enum Consequent {
+    Constant(f64),
+    Linear(Vec<f64>),
+}
+
 /// Cells beyond this many are not indexed (the table would cost more than it saves).
 const MAX_CELLS: usize = 1 << 22;
 const NO_RULE: u32 = u32::MAX;
@@ -57,10 +64,13 @@ const NO_RULE: u32 = u32::MAX;
 /// The cell → rule table of a grid knowledge base, with its scratch buffers.
 #[derive(Debug, Clone)]
 pub struct GridIndex {
-    block: usize,
     strides: Vec<usize>,
     cells: Vec<u32>,
     conjunction: Option<TNorm>,
+    /// Per rule: its weight and the range of its conclusions in `conclusions`.
+    rules: Vec<(f64, u32, u32)>,
+    /// Flattened conclusions: the output, and the constant (or the linear coefficients).
+    conclusions: Vec<(usize, Consequent)>,
     /// Per output: `Some(true)` for a weighted average, `Some(false)` for a weighted sum,
     /// `None` when no rule concludes on it.
     averages: Vec<Option<bool>>,
@@ -102,6 +112,8 @@ impl GridIndex {
             }
         }
         let mut cells = vec![NO_RULE; size];
+        let mut rules = Vec::with_capacity(rb.rules.len());
+        let mut conclusions = Vec::new();
         let mut concluded = vec![false; engine.outputs.len()];
         for (r, rule) in rb.rules.iter().enumerate() {
             let mut terms = vec![usize::MAX; n_in];
@@ -113,12 +125,20 @@ impl GridIndex {
                 return None;
             }
             cells[cell] = u32::try_from(r).ok()?;
+            let start = u32::try_from(conclusions.len()).ok()?;
             for c in &rule.consequent {
                 if !c.hedges.is_empty() || !engine.outputs[c.output].enabled {
                     return None;
                 }
                 concluded[c.output] = true;
+                let z = match &engine.outputs[c.output].terms[c.term].shape {
+                    Shape::Constant(v) => Consequent::Constant(*v),
+                    Shape::Linear(coef) => Consequent::Linear(coef.clone()),
+                    _ => return None,
+                };
+                conclusions.push((c.output, z));
             }
+            rules.push((rule.weight, start, u32::try_from(conclusions.len()).ok()?));
         }
         let mut averages = Vec::with_capacity(engine.outputs.len());
         for (j, out) in engine.outputs.iter().enumerate() {
@@ -137,10 +157,11 @@ impl GridIndex {
             averages.push(Some(average));
         }
         Some(GridIndex {
-            block: *block,
             strides,
             cells,
             conjunction: rb.conjunction,
+            rules,
+            conclusions,
             averages,
             sorted: engine.inputs.iter().map(|v| SortedSupports::build(&v.terms)).collect(),
             active: Vec::new(),
@@ -162,7 +183,6 @@ impl GridIndex {
         if inputs.iter().any(|x| x.is_nan()) {
             return false;
         }
-        let rb = &engine.blocks[self.block];
         self.active.clear();
         for (i, var) in engine.inputs.iter().enumerate() {
             self.starts[i] = self.active.len();
@@ -217,12 +237,15 @@ impl GridIndex {
             }
             let r = self.cells[cell];
             if r != NO_RULE {
-                let rule = &rb.rules[r as usize];
-                let d = rule.weight * degree;
+                let (weight, from, to) = self.rules[r as usize];
+                let d = weight * degree;
                 if is_gt(d, 0.0) {
-                    for c in &rule.consequent {
-                        let z = engine.outputs[c.output].terms[c.term].consequent_value(d, inputs);
-                        let s = &mut self.sums[c.output];
+                    for (output, z) in &self.conclusions[from as usize..to as usize] {
+                        let z = match z {
+                            Consequent::Constant(v) => *v,
+                            Consequent::Linear(c) => super::term::linear(c, inputs),
+                        };
+                        let s = &mut self.sums[*output];
                         s.0 += d * z;
                         s.1 += d;
                         s.2 = true;
