@@ -612,8 +612,9 @@ impl Evaluator<'_> {
     }
 }
 
-/// `y = S(y, T(m, d))` over the samples, with the commonest operator pairs monomorphised so
-/// the loop has no branch per sample (the formulas are `TNorm::compute` / `SNorm::compute`'s).
+/// `y = S(y, T(m, d))` over the samples, monomorphised for every operator pair so the loop
+/// has no branch on the operators per sample (63 small loops; the formulas are
+/// `TNorm::compute` / `SNorm::compute` with the variant fixed).
 #[inline]
 fn accumulate(ys: &mut [f64], ms: &[f64], d: f64, imp: TNorm, agg: super::norm::SNorm) {
     use super::norm::SNorm;
@@ -624,18 +625,30 @@ fn accumulate(ys: &mut [f64], ms: &[f64], d: f64, imp: TNorm, agg: super::norm::
         }
     }
     macro_rules! with_agg {
-        ($imp:expr) => {
+        ($t:expr) => {
             match agg {
-                SNorm::Maximum => run(ys, ms, d, $imp, |a: f64, b: f64| a.max(b)),
-                SNorm::AlgebraicSum => run(ys, ms, d, $imp, |a: f64, b: f64| a + b - a * b),
-                other => run(ys, ms, d, $imp, |a: f64, b: f64| other.compute(a, b)),
+                SNorm::Maximum => run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::Maximum.compute(a, b)),
+                SNorm::AlgebraicSum => run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::AlgebraicSum.compute(a, b)),
+                SNorm::BoundedSum => run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::BoundedSum.compute(a, b)),
+                SNorm::DrasticSum => run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::DrasticSum.compute(a, b)),
+                SNorm::EinsteinSum => run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::EinsteinSum.compute(a, b)),
+                SNorm::HamacherSum => run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::HamacherSum.compute(a, b)),
+                SNorm::NilpotentMaximum => {
+                    run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::NilpotentMaximum.compute(a, b))
+                }
+                SNorm::NormalizedSum => run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::NormalizedSum.compute(a, b)),
+                SNorm::UnboundedSum => run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::UnboundedSum.compute(a, b)),
             }
         };
     }
     match imp {
-        TNorm::Minimum => with_agg!(|m: f64, d: f64| m.min(d)),
-        TNorm::AlgebraicProduct => with_agg!(|m: f64, d: f64| m * d),
-        other => with_agg!(|m: f64, d: f64| other.compute(m, d)),
+        TNorm::Minimum => with_agg!(TNorm::Minimum),
+        TNorm::AlgebraicProduct => with_agg!(TNorm::AlgebraicProduct),
+        TNorm::BoundedDifference => with_agg!(TNorm::BoundedDifference),
+        TNorm::DrasticProduct => with_agg!(TNorm::DrasticProduct),
+        TNorm::EinsteinProduct => with_agg!(TNorm::EinsteinProduct),
+        TNorm::HamacherProduct => with_agg!(TNorm::HamacherProduct),
+        TNorm::NilpotentMinimum => with_agg!(TNorm::NilpotentMinimum),
     }
 }
 
