@@ -133,3 +133,19 @@ fn fis_copies_match_when_given_the_resolution() {
     assert!(problems.is_empty(), "{}", problems.join("\n"));
     assert!(checked >= 12, "only {checked} .fis cases checked");
 }
+
+#[test]
+fn the_rust_grid_kb_is_the_reference_grid_kb() {
+    // benches/ generate the 729-rule KB in Rust; it must be the engine of
+    // ../shared/bench/make_grid_kb.py 9, whose outputs grid729.fld holds.
+    let fld = common::shared_dir().join("bench").join("grid729.fld");
+    if !common::require(&fld, "../shared/bench/grid729.fld") {
+        return;
+    }
+    let ds = read_dataset(&fld).unwrap();
+    let engine = qfi::fuzzy::gallery::grid_kb(9);
+    assert!(engine.evaluator().uses_grid());
+    let report = qfi::fuzzy::batch::check(&engine, &ds, TOLERANCE).unwrap();
+    assert_eq!(report.rows, 10_000);
+    assert!(report.mismatches.is_empty(), "{} mismatches, max |Δ| {}", report.mismatches.len(), report.max_abs_error);
+}

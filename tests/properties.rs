@@ -279,11 +279,8 @@ fn conversions_preserve_behaviour() {
         }
         let back = through(&through(&json, EngineFormat::Fis), EngineFormat::Fll);
         let d = max_diff(&back, original, &rows, false);
-        if d == 0.0 {
-            via_fis += 1;
-        } else if original.blocks[0].activation == qfi::fuzzy::Activation::General {
-            panic!("{name}: fll → json → fis → fll differs by {d}\n{fis_text}");
-        }
+        assert_eq!(d, 0.0, "{name}: fll → json → fis → fll differs by {d}\n{fis_text}");
+        via_fis += 1;
     }
     assert!(via_fis >= 30, "only {via_fis} engines went through .fis unchanged");
 }

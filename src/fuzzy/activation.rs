@@ -170,3 +170,76 @@ mod tests {
         assert!("Sometimes".parse::<Activation>().is_err());
     }
 }
+
+/// The order in which C++'s `std::priority_queue` (libstdc++'s heap algorithms) pops the
+/// `items` pushed in order, for the strict weak order `less` (the greatest first). fuzzylite's
+/// Highest and Lowest activations use one, so rules of equal degree fire in its order; emulating
+/// it keeps ties identical to fuzzylite. `heap` is scratch; the order is written to `order`.
+pub fn priority_queue_order(
+    items: &[usize],
+    less: impl Fn(usize, usize) -> bool,
+    heap: &mut Vec<usize>,
+    order: &mut Vec<usize>,
+) {
+    fn sift_up(h: &mut [usize], mut hole: usize, top: usize, value: usize, less: &impl Fn(usize, usize) -> bool) {
+        while hole > top {
+            let parent = (hole - 1) / 2;
+            if !less(h[parent], value) {
+                break;
+            }
+            h[hole] = h[parent];
+            hole = parent;
+        }
+        h[hole] = value;
+    }
+    fn adjust(h: &mut [usize], len: usize, value: usize, less: &impl Fn(usize, usize) -> bool) {
+        let (top, mut hole) = (0usize, 0usize);
+        let mut second = 0usize;
+        while len >= 1 && second < (len - 1) / 2 {
+            second = 2 * (second + 1);
+            if less(h[second], h[second - 1]) {
+                second -= 1;
+            }
+            h[hole] = h[second];
+            hole = second;
+        }
+        if len >= 2 && len.is_multiple_of(2) && second == (len - 2) / 2 {
+            second = 2 * (second + 1);
+            h[hole] = h[second - 1];
+            hole = second - 1;
+        }
+        sift_up(h, hole, top, value, less);
+    }
+    heap.clear();
+    order.clear();
+    for &x in items {
+        heap.push(x);
+        let last = heap.len() - 1;
+        sift_up(heap, last, 0, x, &less);
+    }
+    while let Some(&top) = heap.first() {
+        order.push(top);
+        let len = heap.len();
+        if len > 1 {
+            let value = heap[len - 1];
+            heap[len - 1] = heap[0];
+            adjust(heap, len - 1, value, &less);
+        }
+        heap.pop();
+    }
+}
+
+#[cfg(test)]
+mod heap_tests {
+    use super::priority_queue_order;
+
+    #[test]
+    fn pops_greatest_first() {
+        let d = [0.3, 0.9, 0.5, 0.9, 0.1, 0.5];
+        let (mut heap, mut order) = (Vec::new(), Vec::new());
+        priority_queue_order(&[0, 1, 2, 3, 4, 5], |a, b| d[a] < d[b], &mut heap, &mut order);
+        let degrees: Vec<f64> = order.iter().map(|&i| d[i]).collect();
+        assert_eq!(degrees, vec![0.9, 0.9, 0.5, 0.5, 0.3, 0.1]);
+        assert_eq!(order.len(), 6);
+    }
+}

@@ -9,7 +9,7 @@
 //! When the engine is a grid knowledge base (see [`GridIndex`]) the evaluator takes the fast
 //! path, which visits only the rules whose terms all cover the input.
 
-use super::activation::Activation;
+use super::activation::{Activation, priority_queue_order};
 use super::defuzz::{Defuzzifier, WeightedKind};
 use super::grid::GridIndex;
 use super::hedge::Hedge;
@@ -244,6 +244,8 @@ pub struct Evaluator<'e> {
     fuzzy: Vec<Vec<Activated>>,
     degrees: Vec<f64>,
     order: Vec<usize>,
+    heap: Vec<usize>,
+    fired: Vec<usize>,
     raw: Vec<Option<f64>>,
     /// Per output with an integral defuzzifier: the abscissae it samples, and each term's
     /// memberships there.
@@ -266,6 +268,8 @@ impl<'e> Evaluator<'e> {
             fuzzy: vec![Vec::new(); engine.outputs.len()],
             degrees: Vec::new(),
             order: Vec::new(),
+            heap: Vec::new(),
+            fired: Vec::new(),
             raw: vec![None; engine.outputs.len()],
             samples: engine
                 .outputs
@@ -417,17 +421,22 @@ impl<'e> Evaluator<'e> {
                 }
                 self.order.clear();
                 self.order.extend((0..n).filter(|&k| is_gt(self.degrees[k], 0.0)));
+                // Rules of equal degree fire in the order fuzzylite's std::priority_queue
+                // pops them.
                 let degrees = &self.degrees;
+                let (candidates, heap) = (std::mem::take(&mut self.order), &mut self.heap);
+                let mut order = std::mem::take(&mut self.fired);
                 if matches!(block.activation, Activation::Highest(_)) {
-                    self.order.sort_by(|&a, &b| degrees[b].total_cmp(&degrees[a]));
+                    priority_queue_order(&candidates, |a, b| degrees[a] < degrees[b], heap, &mut order);
                 } else {
-                    self.order.sort_by(|&a, &b| degrees[a].total_cmp(&degrees[b]));
+                    priority_queue_order(&candidates, |a, b| degrees[a] > degrees[b], heap, &mut order);
                 }
-                for k in 0..count.min(self.order.len()) {
-                    let idx = self.order[k];
+                self.order = candidates;
+                for &idx in order.iter().take(count) {
                     let d = self.degrees[idx];
                     self.trigger(block, &block.rules[idx], d);
                 }
+                self.fired = order;
             }
             Activation::Proportional => {
                 let mut sum = 0.0;
@@ -628,7 +637,9 @@ fn accumulate(ys: &mut [f64], ms: &[f64], d: f64, imp: TNorm, agg: super::norm::
         ($t:expr) => {
             match agg {
                 SNorm::Maximum => run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::Maximum.compute(a, b)),
-                SNorm::AlgebraicSum => run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::AlgebraicSum.compute(a, b)),
+                SNorm::AlgebraicSum => {
+                    run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::AlgebraicSum.compute(a, b))
+                }
                 SNorm::BoundedSum => run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::BoundedSum.compute(a, b)),
                 SNorm::DrasticSum => run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::DrasticSum.compute(a, b)),
                 SNorm::EinsteinSum => run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::EinsteinSum.compute(a, b)),
@@ -636,8 +647,12 @@ fn accumulate(ys: &mut [f64], ms: &[f64], d: f64, imp: TNorm, agg: super::norm::
                 SNorm::NilpotentMaximum => {
                     run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::NilpotentMaximum.compute(a, b))
                 }
-                SNorm::NormalizedSum => run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::NormalizedSum.compute(a, b)),
-                SNorm::UnboundedSum => run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::UnboundedSum.compute(a, b)),
+                SNorm::NormalizedSum => {
+                    run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::NormalizedSum.compute(a, b))
+                }
+                SNorm::UnboundedSum => {
+                    run(ys, ms, d, |m, d| $t.compute(m, d), |a, b| SNorm::UnboundedSum.compute(a, b))
+                }
             }
         };
     }

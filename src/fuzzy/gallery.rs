@@ -245,8 +245,10 @@ pub fn random_engine(rng: &mut impl Rng, model: RandomModel, index: usize) -> En
         conjunction: Some(pick(rng, tnorms)),
         disjunction: Some(pick(rng, &BOUNDED_SNORMS)),
         implication: if model == RandomModel::Mamdani { Some(pick(rng, tnorms)) } else { None },
-        activation: match rng.random_range(0..12) {
+        activation: match rng.random_range(0..14) {
             0 => Activation::Proportional,
+            4 => Activation::Highest(rng.random_range(1..=3)),
+            5 => Activation::Lowest(rng.random_range(1..=3)),
             1 => Activation::First { n: rng.random_range(1..=3), threshold: 0.1 * rng.random_range(0..5) as f64 },
             2 => Activation::Last { n: rng.random_range(1..=3), threshold: 0.1 * rng.random_range(0..5) as f64 },
             3 => Activation::Threshold {

@@ -3,7 +3,7 @@
 //! An [`Engine`] is plain data: [`InputVariable`]s and [`OutputVariable`]s with their
 //! [`Term`]s, and [`RuleBlock`]s of [`Rule`]s with the operators ([`TNorm`], [`SNorm`]),
 //! [`Hedge`]s, [`Activation`] method and, per output, [`Defuzzifier`]. The formats in
-//! [`format`] read and write it. An [`Evaluator`] holds the mutable state of inference and runs
+//! [`format`](mod@format) read and write it. An [`Evaluator`] holds the mutable state of inference and runs
 //! it: the general path scans every rule; for grid knowledge bases (what SCO builds) the
 //! [`grid`] fast path visits only the rules that can fire.
 //!

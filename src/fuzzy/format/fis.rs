@@ -5,7 +5,7 @@
 //! seldom, `.99` any; a negative index means `not`).
 //!
 //! A `.fis` cannot hold a defuzzifier's resolution: the reader uses
-//! [`DEFAULT_RESOLUTION`](crate::fuzzy::defuzz::DEFAULT_RESOLUTION) unless told otherwise
+//! [`DEFAULT_RESOLUTION`] unless told otherwise
 //! (`--resolution`), and the writer records it in a comment that the reader honours.
 
 use std::fmt::Write as _;
@@ -21,7 +21,8 @@ use crate::fuzzy::term::{Shape, ShapeKind, Term};
 use crate::fuzzy::variable::{InputVariable, NoRuleFired, OutputVariable};
 
 /// qfi's extension lines keep what `.fis` cannot: `% qfi: resolution=200`, and per variable
-/// `% qfi: Output1 default=nan lock-previous=true lock-range=false defuzzifier=Centroid:200`.
+/// `% qfi: Output1 default=nan lock-previous=true lock-range=false defuzzifier=Centroid:200`,
+/// and the rule block's activation method, `% qfi: Rules activation=Highest:2`.
 /// Other readers see comments.
 const EXT_TAG: &str = "% qfi: ";
 
@@ -447,6 +448,16 @@ fn apply_extension(engine: &mut Engine, section: &str, key: &str, value: &str) -
         }
         return Ok(());
     }
+    if section == "Rules" {
+        match key {
+            "activation" => {
+                let a: crate::fuzzy::activation::Activation = value.replace(':', " ").parse()?;
+                engine.blocks.iter_mut().for_each(|b| b.activation = a);
+            }
+            _ => return Err(format!("qfi extension {section}: unknown key `{key}`")),
+        }
+        return Ok(());
+    }
     let Some(o) = index("Output", engine.outputs.len()) else {
         return Err(format!("qfi extension: unknown section `{section}`"));
     };
@@ -688,6 +699,9 @@ pub fn to_string(engine: &Engine) -> String {
     }
     for (i, v) in engine.outputs.iter().enumerate() {
         write_var(&mut s, format!("Output{}", i + 1), &v.name, v.min, v.max, &v.terms);
+    }
+    if let Some(b) = engine.blocks.iter().find(|b| b.activation != crate::fuzzy::activation::Activation::General) {
+        let _ = writeln!(s, "{EXT_TAG}Rules activation={}", b.activation.to_string().replace(' ', ":"));
     }
     s.push_str("\n[Rules]\n");
     for (_, r) in rules {
