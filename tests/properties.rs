@@ -274,7 +274,7 @@ fn conversions_preserve_behaviour() {
         // .fis holds one block's operators and no chained rules; where it can hold the
         // engine, fll → json → fis → fll evaluates identically.
         let fis_text = engine_to_string(&json, EngineFormat::Fis);
-        if fis_text.contains("not expressible") || original.blocks.len() != 1 {
+        if fis_text.contains("not expressible") {
             continue;
         }
         let back = through(&through(&json, EngineFormat::Fis), EngineFormat::Fll);

@@ -182,9 +182,7 @@ fn show(a: ShowArgs) -> Result<(), CliError> {
             fmt_scalar(v.max),
             v.terms.len()
         );
-        for t in &v.terms {
-            let _ = writeln!(s, "         {:<16} {} {}", t.name, t.kind(), term_params(t));
-        }
+        write_terms(&mut s, &v.terms);
     }
     for v in &engine.outputs {
         let _ = writeln!(
@@ -196,9 +194,7 @@ fn show(a: ShowArgs) -> Result<(), CliError> {
             v.terms.len(),
             v.defuzzifier.map_or("no defuzzifier".to_string(), |d| d.to_string())
         );
-        for t in &v.terms {
-            let _ = writeln!(s, "         {:<16} {} {}", t.name, t.kind(), term_params(t));
-        }
+        write_terms(&mut s, &v.terms);
     }
     for b in &engine.blocks {
         let _ = writeln!(
@@ -227,6 +223,12 @@ fn show(a: ShowArgs) -> Result<(), CliError> {
         if grid.is_some() { "yes" } else { "no" }
     );
     emit(None, &s)
+}
+
+fn write_terms(s: &mut String, terms: &[crate::fuzzy::Term]) {
+    for t in terms {
+        let _ = writeln!(s, "         {:<16} {} {}", t.name, t.kind(), term_params(t));
+    }
 }
 
 fn term_params(t: &crate::fuzzy::Term) -> String {

@@ -109,25 +109,11 @@ pub fn random_term<R: Rng>(rng: &mut R, name: String, lo: f64, hi: f64) -> Term 
         }
         v
     };
-    let kinds = [
-        ShapeKind::Triangle,
-        ShapeKind::Trapezoid,
-        ShapeKind::Rectangle,
-        ShapeKind::Gaussian,
-        ShapeKind::GaussianProduct,
-        ShapeKind::Bell,
-        ShapeKind::Sigmoid,
-        ShapeKind::SigmoidDifference,
-        ShapeKind::SigmoidProduct,
-        ShapeKind::PiShape,
-        ShapeKind::SShape,
-        ShapeKind::ZShape,
-        ShapeKind::Ramp,
-        ShapeKind::Cosine,
-        ShapeKind::Spike,
-        ShapeKind::Concave,
-        ShapeKind::Discrete,
-    ];
+    // Every membership-function shape (not the consequent-only ones).
+    let kinds: Vec<ShapeKind> = ShapeKind::ALL
+        .into_iter()
+        .filter(|k| !matches!(k, ShapeKind::Constant | ShapeKind::Linear | ShapeKind::Function))
+        .collect();
     let kind = pick(rng, &kinds);
     let p: Vec<f64> = match kind {
         ShapeKind::Triangle => sorted(rng, 3),

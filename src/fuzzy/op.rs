@@ -56,31 +56,28 @@ pub fn bound(x: f64, min: f64, max: f64) -> f64 {
     }
 }
 
+/// fuzzylite's spelling of a non-finite scalar.
+fn special(x: f64) -> Option<&'static str> {
+    if x.is_nan() {
+        Some("nan")
+    } else if x == f64::INFINITY {
+        Some("inf")
+    } else if x == f64::NEG_INFINITY {
+        Some("-inf")
+    } else {
+        None
+    }
+}
+
 /// Formats a scalar so that parsing it back gives the same `f64` (shortest round-trip form),
 /// with fuzzylite's spelling of the special values.
 pub fn fmt_scalar(x: f64) -> String {
-    if x.is_nan() {
-        "nan".into()
-    } else if x == f64::INFINITY {
-        "inf".into()
-    } else if x == f64::NEG_INFINITY {
-        "-inf".into()
-    } else {
-        format!("{x}")
-    }
+    special(x).map_or_else(|| format!("{x}"), str::to_string)
 }
 
 /// Formats a scalar as a `.fld` field: fixed point with `decimals` places, `nan`, `inf`, `-inf`.
 pub fn fmt_fixed(x: f64, decimals: usize) -> String {
-    if x.is_nan() {
-        "nan".into()
-    } else if x == f64::INFINITY {
-        "inf".into()
-    } else if x == f64::NEG_INFINITY {
-        "-inf".into()
-    } else {
-        format!("{x:.decimals$}")
-    }
+    special(x).map_or_else(|| format!("{x:.decimals$}"), str::to_string)
 }
 
 /// Parses a scalar the way fuzzylite writes them: decimal numbers, `nan`, `inf`, `-inf`

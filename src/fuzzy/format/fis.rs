@@ -624,10 +624,37 @@ pub fn to_string(engine: &Engine) -> String {
         Some(_) => "hybrid",
         None => "mamdani",
     };
-    let first_block = engine.blocks.first();
-    let and = engine.blocks.iter().find_map(|b| b.conjunction).or(first_block.and_then(|b| b.conjunction));
+    // One [System] holds one set of operators: the blocks' must agree where they matter
+    // (an unused `and`, or the implication of a block with only Takagi–Sugeno conclusions,
+    // does not).
+    let and = engine.blocks.iter().find_map(|b| b.conjunction);
     let or = engine.blocks.iter().find_map(|b| b.disjunction);
-    let imp = engine.blocks.iter().find_map(|b| b.implication);
+    let integral_block = |b: &RuleBlock| {
+        b.rules
+            .iter()
+            .flat_map(|r| &r.consequent)
+            .any(|c| engine.outputs[c.output].defuzzifier.is_some_and(|d| d.is_integral()))
+    };
+    let imp = engine.blocks.iter().filter(|b| integral_block(b)).find_map(|b| b.implication);
+    let mut conflicts = Vec::new();
+    for b in &engine.blocks {
+        let (uses_and, uses_or) = b.rules.iter().fold((false, false), |(a, o), r| {
+            let (ra, ro) = r.antecedent.uses();
+            (a || ra, o || ro)
+        });
+        if (uses_and && b.conjunction != and) || (uses_or && b.disjunction != or) {
+            conflicts.push("rule blocks with different and/or operators");
+        }
+        if integral_block(b) && b.implication != imp {
+            conflicts.push("rule blocks with different implications");
+        }
+        if b.activation != engine.blocks[0].activation {
+            conflicts.push("rule blocks with different activation methods");
+        }
+        if !b.enabled {
+            conflicts.push("a disabled rule block");
+        }
+    }
     let agg = engine.outputs.iter().find_map(|o| o.aggregation);
     let defuzz = engine.outputs.iter().find_map(|o| o.defuzzifier);
     let defuzz_name = match defuzz {
@@ -702,6 +729,11 @@ pub fn to_string(engine: &Engine) -> String {
     }
     if let Some(b) = engine.blocks.iter().find(|b| b.activation != crate::fuzzy::activation::Activation::General) {
         let _ = writeln!(s, "{EXT_TAG}Rules activation={}", b.activation.to_string().replace(' ', ":"));
+    }
+    conflicts.sort_unstable();
+    conflicts.dedup();
+    for c in conflicts {
+        let _ = writeln!(s, "% not expressible in .fis ({c}): one set of operators is written");
     }
     s.push_str("\n[Rules]\n");
     for (_, r) in rules {
