@@ -5,8 +5,14 @@
 //!
 //! - [`fuzzy`]: the fuzzy inference engine (Mamdani, Larsen, Takagi–Sugeno, Tsukamoto), its
 //!   file formats (`.fll`, `.fis`, native JSON, `.fld` datasets) and the grid fast path.
+//! - [`plant`]: plants (the cart-pole in two forms) and integrators (RK4, RK45).
+//! - [`control`]: the controller seam; PID, fuzzy PID, force replay.
+//! - [`sim`]: situations S0–S4, the closed-loop runner and its metrics, reports.
 //!
 //! The binary `qfi` is a thin layer over this library (see `src/cli/`).
 
 pub mod cli;
+pub mod control;
 pub mod fuzzy;
+pub mod plant;
+pub mod sim;

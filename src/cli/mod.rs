@@ -2,6 +2,10 @@
 //! each command turns its flags into library calls and prints the result.
 
 pub mod kb;
+pub mod plot;
+pub mod report;
+pub mod simulate;
+pub mod situation;
 
 use clap::{Parser, Subcommand};
 
@@ -20,6 +24,13 @@ pub enum Command {
     /// Knowledge bases: show, evaluate, check against reference data, benchmark, convert.
     #[command(subcommand)]
     Kb(kb::KbCommand),
+    /// One closed-loop run of a plant in a situation under a controller.
+    Simulate(simulate::SimulateArgs),
+    /// Monte Carlo table: situations × controllers × seeds.
+    Report(report::ReportArgs),
+    /// Situations: show a definition, list the built-in ones.
+    #[command(subcommand)]
+    Situation(situation::SituationCommand),
 }
 
 /// A command's failure: the message (one line) and the exit code.
@@ -51,6 +62,9 @@ impl From<FormatError> for CliError {
 pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Kb(cmd) => kb::run(cmd),
+        Command::Simulate(a) => simulate::run(a),
+        Command::Report(a) => report::run(a),
+        Command::Situation(cmd) => situation::run(cmd),
     }
 }
 

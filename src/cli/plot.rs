@@ -1,0 +1,17 @@
+//! Plots of runs (plotters): SVG, or PNG with a system TrueType font.
+
+use std::path::Path;
+
+use super::CliError;
+use crate::sim::Trace;
+
+pub fn check_extension(path: &Path) -> Result<(), CliError> {
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("svg") | Some("png") => Ok(()),
+        _ => Err(CliError::bad(format!("--plot {}: expected a .svg or .png file", path.display()))),
+    }
+}
+
+pub fn run_plot(path: &Path, title: &str, trace: &Trace) -> Result<(), String> {
+    crate::sim::plot::plot_run(path, title, trace)
+}

@@ -1,0 +1,96 @@
+//! `qfi report`: the Monte Carlo table.
+
+use clap::Args;
+use serde_json::json;
+
+use super::{CliError, emit};
+use crate::control::ControllerSpec;
+use crate::sim::report::{markdown, run_report};
+
+/// The controllers a report compares when none are named: the shipped baselines.
+pub const DEFAULT_CONTROLLERS: [&str; 2] = ["pid:kb/cartpole/pid-hand.json", "fc:kb/demo/gain-schedule.json"];
+
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// Plant: cartpole or cartpole-physical.
+    #[arg(long, default_value = "cartpole")]
+    pub plant: String,
+    /// Comma-separated situations (presets or files).
+    #[arg(long, default_value = "S1,S2,S3,S4", value_delimiter = ',')]
+    pub situations: Vec<String>,
+    /// Controllers to compare (one SPEC per value; repeat the flag or list them).
+    #[arg(long = "controllers", num_args = 1.., value_name = "SPEC")]
+    pub controllers: Vec<String>,
+    /// Number of seeds per cell (seeds first-seed .. first-seed+N-1).
+    #[arg(long, default_value_t = 20)]
+    pub seeds: u64,
+    /// First seed.
+    #[arg(long, default_value_t = super::simulate::DEFAULT_SEED)]
+    pub seed: u64,
+    /// Override one situation field in every situation (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Sweep one situation field: KEY=START:END:STEP (e.g. delay=0:0.06:0.005).
+    #[arg(long)]
+    pub sweep: Option<String>,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn parse_sweep(s: &str) -> Result<(String, Vec<f64>), CliError> {
+    let bad = || CliError::bad(format!("--sweep `{s}`: expected KEY=START:END:STEP with STEP > 0"));
+    let (key, range) = s.split_once('=').ok_or_else(bad)?;
+    let parts: Vec<f64> = range.split(':').map(|p| p.parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad())?;
+    let [a, b, step] = parts[..] else { return Err(bad()) };
+    if !(step > 0.0 && a.is_finite() && b.is_finite() && b >= a) {
+        return Err(bad());
+    }
+    let n = ((b - a) / step + 1e-9).floor() as usize;
+    if n > 10_000 {
+        return Err(CliError::bad(format!("--sweep `{s}`: {n} values is too many")));
+    }
+    // Rounded to the step's precision so that e.g. 0.035 is a whole number of samples.
+    Ok((key.to_string(), (0..=n).map(|k| ((a + k as f64 * step) * 1e12).round() / 1e12).collect()))
+}
+
+pub fn run(a: ReportArgs) -> Result<(), CliError> {
+    let model = super::simulate::plant_model(&a.plant)?;
+    if a.seeds == 0 {
+        return Err(CliError::bad("--seeds: expected at least 1"));
+    }
+    let names: Vec<String> =
+        if a.controllers.is_empty() { DEFAULT_CONTROLLERS.map(String::from).to_vec() } else { a.controllers.clone() };
+    let controllers: Vec<ControllerSpec> = names.iter().map(|c| ControllerSpec::load(c)).collect::<Result<_, _>>()?;
+    let sweep = a.sweep.as_deref().map(parse_sweep).transpose()?;
+    let mut situations = Vec::new();
+    for name in &a.situations {
+        let base = super::simulate::situation(name, &a.set, None)?;
+        match &sweep {
+            None => situations.push((base, None)),
+            Some((key, values)) => {
+                for v in values {
+                    let mut s = base.clone();
+                    s.set(&format!("{key}={v}")).map_err(CliError::bad)?;
+                    situations.push((s, Some((key.clone(), *v))));
+                }
+            }
+        }
+    }
+    let seeds: Vec<u64> = (a.seed..a.seed + a.seeds).collect();
+    let rows = run_report(model, &situations, &controllers, &seeds).map_err(CliError::bad)?;
+    if a.json {
+        let v = json!({
+            "plant": a.plant,
+            "seeds": seeds.len(),
+            "first_seed": a.seed,
+            "sweep": a.sweep,
+            "rows": rows,
+        });
+        emit(None, &format!("{v}\n"))
+    } else {
+        let head =
+            format!("# {} — {} seeds per cell (seeds {}–{})\n\n", a.plant, seeds.len(), a.seed, a.seed + a.seeds - 1);
+        emit(None, &(head + &markdown(&rows)))
+    }
+}

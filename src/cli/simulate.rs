@@ -1,0 +1,126 @@
+//! `qfi simulate`: one closed-loop run.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use serde_json::json;
+
+use super::{CliError, emit};
+use crate::control::ControllerSpec;
+use crate::plant::CartPoleModel;
+use crate::sim::{Situation, simulate_cartpole};
+
+/// The default seed of every random routine (recorded in every output).
+pub const DEFAULT_SEED: u64 = 1;
+
+#[derive(Debug, Args)]
+pub struct SimulateArgs {
+    /// Plant: cartpole (the paper's equations, default) or cartpole-physical.
+    #[arg(long, default_value = "cartpole")]
+    pub plant: String,
+    /// Situation: S0, S1, S2, S3, S4 or a FILE.json.
+    #[arg(long, default_value = "S0")]
+    pub situation: String,
+    /// Controller: pid:KP,KD,KI | pid:GAINS.json | fc:KB.json | replay:FORCES.csv.
+    #[arg(long)]
+    pub controller: String,
+    /// Override the situation's duration (s).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Override one situation field (repeatable): plant.m=0.2, init.theta0_deg=5, delay=0.01, …
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Seed of the disturbance and sensor noise.
+    #[arg(long, default_value_t = DEFAULT_SEED)]
+    pub seed: u64,
+    /// Write the per-sample record (t,theta,dtheta,z,dz,u, controller signals) as CSV.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Plot θ, z, u and the gains to an .svg or .png file.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Parses `--plant`.
+pub fn plant_model(name: &str) -> Result<CartPoleModel, CliError> {
+    match name {
+        "cartpole" => Ok(CartPoleModel::Paper),
+        "cartpole-physical" => Ok(CartPoleModel::Physical),
+        other => {
+            Err(CliError::bad(format!("--plant: unknown plant `{other}` (expected cartpole or cartpole-physical)")))
+        }
+    }
+}
+
+/// The situation with `--set` overrides (and a duration) applied.
+pub fn situation(name: &str, sets: &[String], duration: Option<f64>) -> Result<Situation, CliError> {
+    let mut s = Situation::load(name).map_err(|e| CliError::bad(format!("--situation: {e}")))?;
+    if let Some(d) = duration {
+        s.set(&format!("duration={d}")).map_err(CliError::bad)?;
+    }
+    for kv in sets {
+        s.set(kv).map_err(CliError::bad)?;
+    }
+    Ok(s)
+}
+
+pub fn run(a: SimulateArgs) -> Result<(), CliError> {
+    let model = plant_model(&a.plant)?;
+    let s = situation(&a.situation, &a.set, a.duration)?;
+    let spec = ControllerSpec::load(&a.controller)?;
+    if let Some(p) = &a.plot {
+        super::plot::check_extension(p)?;
+    }
+    let mut controller = spec.instantiate(s.ts, s.plant.u_max).map_err(CliError::bad)?;
+    let record = a.out.is_some() || a.plot.is_some();
+    let out = simulate_cartpole(&s, model, controller.as_mut(), a.seed, record);
+    if let (Some(path), Some(trace)) = (&a.out, &out.trace) {
+        emit(Some(path), &trace.to_csv())?;
+    }
+    if let (Some(path), Some(trace)) = (&a.plot, &out.trace) {
+        let title = format!("{} · {} · {} · seed {}", a.plant, s.name, spec.label(), a.seed);
+        super::plot::run_plot(path, &title, trace).map_err(CliError::failed)?;
+    }
+    let m = &out.metrics;
+    if a.json {
+        let v = json!({
+            "plant": a.plant,
+            "situation": s.name,
+            "controller": spec.label(),
+            "seed": a.seed,
+            "metrics": m,
+        });
+        emit(None, &format!("{v}\n"))
+    } else {
+        let status = match m.failure {
+            Some(f) => format!(
+                "FAILED ({}) at t = {:.3} s; metrics cover the run up to then",
+                serde_json::to_value(f).unwrap_or_default().as_str().unwrap_or("?"),
+                m.t_end
+            ),
+            None => format!("ran {:.3} s{}", m.t_end, if m.settled { ", settled" } else { ", not settled" }),
+        };
+        emit(
+            None,
+            &format!(
+                "{} / {} / {} / seed {}: {status}\n  ISE {:.6} rad²·s  IAE {:.6} rad·s  ISE(θ̇) {:.6}  IAE(θ̇) {:.6}\n  max |θ| {:.3}°  final |θ| {:.3}°  effort {:.4} N²·s  entropy plant {:.6}  controller {:.6}\n",
+                a.plant,
+                s.name,
+                spec.label(),
+                a.seed,
+                m.ise,
+                m.iae,
+                m.ise_dtheta,
+                m.iae_dtheta,
+                m.max_abs_theta_deg,
+                m.final_abs_theta_deg,
+                m.control_effort,
+                m.entropy_plant,
+                m.entropy_controller
+            ),
+        )
+    }
+}

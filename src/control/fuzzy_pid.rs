@@ -1,0 +1,57 @@
+//! The fuzzy PID: a knowledge base maps `(e, ė, ∫e)` to the gain schedule `(kp, kd, ki)`
+//! (paper §4: the FC controls the variation of the PID's gains). Input and output scaling live
+//! in the KB (its ranges, with `lock-range`).
+
+use super::pid::{GainSchedule, Gains};
+use crate::fuzzy::{Engine, Evaluator};
+
+/// A knowledge base as a gain schedule.
+#[derive(Debug, Clone)]
+pub struct FuzzyGains<'e> {
+    ev: Evaluator<'e>,
+    inputs: [usize; 3],
+    outputs: [usize; 3],
+    x: Vec<f64>,
+}
+
+impl<'e> FuzzyGains<'e> {
+    /// Uses `kb`'s variables named `e`, `de`, `ie` and `kp`, `kd`, `ki` (else its first three
+    /// inputs and outputs, in order).
+    pub fn new(kb: &'e Engine) -> Result<Self, String> {
+        if kb.inputs.len() < 3 || kb.outputs.len() < 3 {
+            return Err(format!(
+                "knowledge base `{}` has {} inputs and {} outputs; a fuzzy PID needs (e, de, ie) → (kp, kd, ki)",
+                kb.name,
+                kb.inputs.len(),
+                kb.outputs.len()
+            ));
+        }
+        let pick = |names: [&str; 3], find: &dyn Fn(&str) -> Option<usize>| -> [usize; 3] {
+            match (find(names[0]), find(names[1]), find(names[2])) {
+                (Some(a), Some(b), Some(c)) => [a, b, c],
+                _ => [0, 1, 2],
+            }
+        };
+        Ok(FuzzyGains {
+            ev: kb.evaluator(),
+            inputs: pick(["e", "de", "ie"], &|n| kb.input_index(n)),
+            outputs: pick(["kp", "kd", "ki"], &|n| kb.output_index(n)),
+            x: vec![f64::NAN; kb.inputs.len()],
+        })
+    }
+}
+
+impl GainSchedule for FuzzyGains<'_> {
+    #[inline]
+    fn gains(&mut self, e: f64, de: f64, ie: f64) -> Gains {
+        self.x[self.inputs[0]] = e;
+        self.x[self.inputs[1]] = de;
+        self.x[self.inputs[2]] = ie;
+        let y = self.ev.evaluate(&self.x);
+        Gains { kp: y[self.outputs[0]], kd: y[self.outputs[1]], ki: y[self.outputs[2]] }
+    }
+
+    fn reset(&mut self) {
+        self.ev.reset();
+    }
+}

@@ -1,0 +1,142 @@
+//! The PID inside every controller (DESIGN §4): `e = θ_ref − θ_meas` with `θ_ref = 0`, `ė`
+//! through a first-order derivative filter with time constant `Tf = 0.05 s`, `∫e` by the
+//! rectangle rule, `u = kp·e + kd·ė + ki·∫e` clipped to `±u_max`. The filter is part of the
+//! fixed measurement chain, not a design parameter.
+
+use serde::{Deserialize, Serialize};
+
+use super::Controller;
+
+/// The derivative filter's time constant (s).
+pub const DERIVATIVE_FILTER_TF: f64 = 0.05;
+
+/// PID gains.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gains {
+    pub kp: f64,
+    pub kd: f64,
+    pub ki: f64,
+}
+
+/// Error, filtered derivative and integral from the sampled error.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PidChain {
+    ts: f64,
+    tf: f64,
+    prev_e: Option<f64>,
+    pub e: f64,
+    pub de: f64,
+    pub ie: f64,
+}
+
+impl PidChain {
+    /// A chain sampled every `ts` seconds.
+    pub fn new(ts: f64) -> Self {
+        PidChain { ts, tf: DERIVATIVE_FILTER_TF, prev_e: None, e: 0.0, de: 0.0, ie: 0.0 }
+    }
+
+    /// Takes the next error sample. The derivative is `s/(Tf·s + 1)` discretised by backward
+    /// Euler, `ė_k = (Tf·ė_{k−1} + e_k − e_{k−1}) / (Tf + Ts)`, starting at rest (no kick on the
+    /// first sample); the integral is `∫e_k = ∫e_{k−1} + Ts·e_k`.
+    #[inline]
+    pub fn update(&mut self, e: f64) {
+        let prev = self.prev_e.unwrap_or(e);
+        self.de = (self.tf * self.de + (e - prev)) / (self.tf + self.ts);
+        self.ie += self.ts * e;
+        self.e = e;
+        self.prev_e = Some(e);
+    }
+
+    pub fn reset(&mut self) {
+        *self = PidChain::new(self.ts);
+    }
+}
+
+/// Where a PID's gains come from at each sample.
+pub trait GainSchedule {
+    /// The gains for the current `(e, ė, ∫e)`.
+    fn gains(&mut self, e: f64, de: f64, ie: f64) -> Gains;
+    fn reset(&mut self) {}
+    /// Names of extra signals (beyond kp, kd, ki) the schedule records, e.g. per-FC gains.
+    fn signal_names(&self) -> Vec<String> {
+        Vec::new()
+    }
+    fn signals(&self, _out: &mut Vec<f64>) {}
+}
+
+/// Fixed gains: the classical PID.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixedGains(pub Gains);
+
+impl GainSchedule for FixedGains {
+    #[inline]
+    fn gains(&mut self, _e: f64, _de: f64, _ie: f64) -> Gains {
+        self.0
+    }
+}
+
+/// A PID acting on the first measured output (θ) with a gain schedule.
+#[derive(Debug, Clone)]
+pub struct PidController<G: GainSchedule> {
+    pub schedule: G,
+    pub chain: PidChain,
+    pub u_max: f64,
+    pub reference: f64,
+    gains: Gains,
+}
+
+impl<G: GainSchedule> PidController<G> {
+    pub fn new(schedule: G, ts: f64, u_max: f64) -> Self {
+        PidController {
+            schedule,
+            chain: PidChain::new(ts),
+            u_max,
+            reference: 0.0,
+            gains: Gains { kp: 0.0, kd: 0.0, ki: 0.0 },
+        }
+    }
+
+    /// The gains used at the last sample.
+    pub fn gains(&self) -> Gains {
+        self.gains
+    }
+}
+
+impl<G: GainSchedule> Controller for PidController<G> {
+    #[inline]
+    fn control(&mut self, _t: f64, y: &[f64], u: &mut [f64]) {
+        self.chain.update(self.reference - y[0]);
+        let c = &self.chain;
+        let g = self.schedule.gains(c.e, c.de, c.ie);
+        self.gains = g;
+        let raw = g.kp * c.e + g.kd * c.de + g.ki * c.ie;
+        // A NaN command (e.g. a KB with no rule firing) applies no force rather than poisoning
+        // the plant.
+        u[0] = if raw.is_nan() { 0.0 } else { raw.clamp(-self.u_max, self.u_max) };
+    }
+
+    fn reset(&mut self) {
+        self.chain.reset();
+        self.schedule.reset();
+        self.gains = Gains { kp: 0.0, kd: 0.0, ki: 0.0 };
+    }
+
+    fn signal_names(&self) -> Vec<String> {
+        let mut v: Vec<String> = ["kp", "kd", "ki"].map(String::from).to_vec();
+        v.extend(self.schedule.signal_names());
+        v
+    }
+
+    fn signals(&self, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend([self.gains.kp, self.gains.kd, self.gains.ki]);
+        let mut extra = Vec::new();
+        self.schedule.signals(&mut extra);
+        out.extend(extra);
+    }
+
+    fn kd_and_de(&self) -> Option<(f64, f64)> {
+        Some((self.gains.kd, self.chain.de))
+    }
+}

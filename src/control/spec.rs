@@ -1,0 +1,102 @@
+//! Controller specifications as the command line writes them (DESIGN §3):
+//! `pid:KP,KD,KI` or `pid:GAINS.json` · `fc:KB.json` · `replay:FORCES.csv`
+//! (`qfi:KB1.json,KB2.json[:corr][@CONFIG.json]` arrives with the QFI gate).
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use super::pid::{FixedGains, Gains, PidController};
+use super::{Controller, FuzzyGains, Replay};
+use crate::fuzzy::Engine;
+use crate::fuzzy::format::{FormatError, ReadOptions, read_engine, read_text};
+
+/// A parsed and loaded controller specification.
+#[derive(Debug, Clone)]
+pub enum ControllerSpec {
+    Pid { gains: Gains, source: String },
+    Fuzzy { kb: Box<Engine>, path: PathBuf },
+    Replay { replay: Replay, path: PathBuf },
+}
+
+#[derive(Deserialize)]
+struct GainsFile {
+    kp: f64,
+    kd: f64,
+    ki: f64,
+}
+
+impl ControllerSpec {
+    /// Parses `SPEC` and loads the files it names. Errors name the spec or file and what was
+    /// expected.
+    pub fn load(spec: &str) -> Result<Self, FormatError> {
+        let bad = |m: String| FormatError::whole(format!("controller `{spec}`: {m}"));
+        let (kind, arg) = spec
+            .split_once(':')
+            .ok_or_else(|| bad("expected KIND:ARGUMENT with KIND one of pid, fc, replay, qfi".into()))?;
+        if arg.is_empty() {
+            return Err(bad(format!("nothing after `{kind}:`")));
+        }
+        match kind {
+            "pid" => {
+                let gains = if arg.ends_with(".json") {
+                    let path = Path::new(arg);
+                    let text = read_text(path)?;
+                    let g: GainsFile = serde_json::from_str(&text).map_err(|e| {
+                        FormatError::at(e.line(), format!("expected {{\"kp\": …, \"kd\": …, \"ki\": …}}: {e}"))
+                            .in_file(path)
+                    })?;
+                    Gains { kp: g.kp, kd: g.kd, ki: g.ki }
+                } else {
+                    let parts: Vec<&str> = arg.split(',').collect();
+                    let nums: Option<Vec<f64>> = parts.iter().map(|p| p.trim().parse::<f64>().ok()).collect();
+                    match nums.as_deref() {
+                        Some([kp, kd, ki]) => Gains { kp: *kp, kd: *kd, ki: *ki },
+                        _ => {
+                            return Err(bad(format!(
+                                "expected pid:KP,KD,KI (three numbers) or pid:GAINS.json, found `{arg}`"
+                            )));
+                        }
+                    }
+                };
+                if ![gains.kp, gains.kd, gains.ki].iter().all(|g| g.is_finite()) {
+                    return Err(bad("gains must be finite numbers".into()));
+                }
+                Ok(ControllerSpec::Pid { gains, source: arg.to_string() })
+            }
+            "fc" => {
+                let path = PathBuf::from(arg);
+                let kb = read_engine(&path, ReadOptions::default())?;
+                // Check it can be a gain schedule now rather than in the loop.
+                FuzzyGains::new(&kb).map_err(|m| FormatError::whole(format!("{}: {m}", path.display())))?;
+                Ok(ControllerSpec::Fuzzy { kb: Box::new(kb), path })
+            }
+            "replay" => {
+                let path = PathBuf::from(arg);
+                Ok(ControllerSpec::Replay { replay: Replay::read(&path)?, path })
+            }
+            "qfi" => {
+                Err(bad("the QFI controller is not available in this build yet (it arrives with the QFI gate)".into()))
+            }
+            other => Err(bad(format!("unknown controller kind `{other}` (expected pid, fc, replay or qfi)"))),
+        }
+    }
+
+    /// A fresh controller sampled every `ts` with force limit `u_max`.
+    pub fn instantiate(&self, ts: f64, u_max: f64) -> Result<Box<dyn Controller + '_>, String> {
+        Ok(match self {
+            ControllerSpec::Pid { gains, .. } => Box::new(PidController::new(FixedGains(*gains), ts, u_max)),
+            ControllerSpec::Fuzzy { kb, .. } => Box::new(PidController::new(FuzzyGains::new(kb)?, ts, u_max)),
+            ControllerSpec::Replay { replay, .. } => Box::new(replay.clone()),
+        })
+    }
+
+    /// A short label (`pid:…`, `fc:kb1.json`, …) for reports.
+    pub fn label(&self) -> String {
+        match self {
+            ControllerSpec::Pid { source, .. } => format!("pid:{source}"),
+            ControllerSpec::Fuzzy { path, .. } => format!("fc:{}", path.display()),
+            ControllerSpec::Replay { path, .. } => format!("replay:{}", path.display()),
+        }
+    }
+}

@@ -1,0 +1,324 @@
+//! Situations: the plant's parameters, initial state, disturbance, control-error delay,
+//! sensor noise and timing, as data. S0–S4 are built in (DESIGN §4); any other is a JSON file.
+//! S1 and S2 are the only situations a design step may see; S3 and S4 are test-only.
+
+use rand::{Rng, RngExt};
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+
+use crate::plant::CartPoleParams;
+
+/// The random force on the cart, drawn once per control sample.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum Disturbance {
+    None,
+    /// N(0, σ²).
+    Gaussian {
+        sigma: f64,
+    },
+    /// Rayleigh with the given scale (positive, mean `scale·√(π/2)`).
+    Rayleigh {
+        scale: f64,
+    },
+    /// Uniform on `[low, high]`.
+    Uniform {
+        low: f64,
+        high: f64,
+    },
+}
+
+impl Disturbance {
+    /// One draw.
+    #[inline]
+    pub fn sample(&self, rng: &mut impl Rng) -> f64 {
+        match *self {
+            Disturbance::None => 0.0,
+            Disturbance::Gaussian { sigma } => Normal::new(0.0, sigma).map_or(0.0, |n| n.sample(rng)),
+            // Inverse CDF: F⁻¹(p) = σ·√(−2 ln(1 − p)).
+            Disturbance::Rayleigh { scale } => scale * (-2.0 * (1.0 - rng.random::<f64>()).ln()).sqrt(),
+            Disturbance::Uniform { low, high } => low + (high - low) * rng.random::<f64>(),
+        }
+    }
+
+    fn check(&self) -> Result<(), String> {
+        let ok = match *self {
+            Disturbance::None => true,
+            Disturbance::Gaussian { sigma } => sigma.is_finite() && sigma >= 0.0,
+            Disturbance::Rayleigh { scale } => scale.is_finite() && scale >= 0.0,
+            Disturbance::Uniform { low, high } => low.is_finite() && high.is_finite() && low <= high,
+        };
+        if ok { Ok(()) } else { Err(format!("disturbance: invalid parameters {self:?}")) }
+    }
+}
+
+/// Initial state.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Init {
+    pub theta0_deg: f64,
+    pub dtheta0: f64,
+    pub z0: f64,
+    pub dz0: f64,
+}
+
+/// A control situation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Situation {
+    pub name: String,
+    /// `nominal`, `design` (may be used to build controllers) or `contingency` (test only).
+    pub role: String,
+    #[serde(default)]
+    pub description: String,
+    pub plant: CartPoleParams,
+    pub init: Init,
+    pub disturbance: Disturbance,
+    /// Delay of the control error (s): a whole number of control samples.
+    pub delay: f64,
+    /// Angle-sensor noise: `θ_meas = θ + sensor_noise·n`, `n ~ N(0, 1)`.
+    pub sensor_noise: f64,
+    /// Run length (s).
+    pub duration: f64,
+    /// Integration step (s).
+    pub dt: f64,
+    /// Control sample period (s): a whole number of integration steps.
+    pub ts: f64,
+    /// The pole has fallen beyond this angle (degrees).
+    pub fail_theta_deg: f64,
+}
+
+impl Situation {
+    /// The nominal plant with the paper's initial state, no disturbance, delay or noise.
+    fn base(name: &str, role: &str, description: &str) -> Situation {
+        Situation {
+            name: name.into(),
+            role: role.into(),
+            description: description.into(),
+            plant: CartPoleParams::default(),
+            init: Init { theta0_deg: 10.0, dtheta0: 0.1, z0: 0.0, dz0: 0.0 },
+            disturbance: Disturbance::None,
+            delay: 0.0,
+            sensor_noise: 0.0,
+            duration: 20.0,
+            dt: 0.001,
+            ts: 0.005,
+            fail_theta_deg: 45.0,
+        }
+    }
+
+    /// The built-in situations S0–S4 (DESIGN §4).
+    pub fn preset(name: &str) -> Option<Situation> {
+        Some(match name {
+            "S0" => Situation::base("S0", "nominal", "nominal plant, no disturbance, delay or sensor noise"),
+            "S1" => Situation {
+                disturbance: Disturbance::Gaussian { sigma: 1.0 },
+                ..Situation::base("S1", "design", "design situation of KB1: Gaussian force, sigma 1 N")
+            },
+            "S2" => Situation {
+                disturbance: Disturbance::Rayleigh { scale: 1.0 },
+                ..Situation::base(
+                    "S2",
+                    "design",
+                    "design situation of KB2: Rayleigh force, scale 1 N (positive, biased)",
+                )
+            },
+            "S3" => Situation {
+                disturbance: Disturbance::Uniform { low: -2.0, high: 2.0 },
+                delay: 0.03,
+                sensor_noise: 0.015,
+                ..Situation::base(
+                    "S3",
+                    "contingency",
+                    "test only: uniform force on [-2, 2] N, control-error delay 0.03 s, angle-sensor noise 0.015",
+                )
+            },
+            "S4" => {
+                let mut s = Situation {
+                    disturbance: Disturbance::Gaussian { sigma: 1.5 },
+                    delay: 0.02,
+                    sensor_noise: 0.01,
+                    ..Situation::base(
+                        "S4",
+                        "contingency",
+                        "test only: Gaussian force sigma 1.5 N, delay 0.02 s, sensor noise 0.01, pole m 0.2 kg, l 0.4 m, k 0.8, theta0 12 deg",
+                    )
+                };
+                s.plant.m = 0.2;
+                s.plant.l = 0.4;
+                s.plant.k = 0.8;
+                s.init.theta0_deg = 12.0;
+                s
+            }
+            _ => return None,
+        })
+    }
+
+    /// The preset names.
+    pub const PRESETS: [&'static str; 5] = ["S0", "S1", "S2", "S3", "S4"];
+
+    /// A preset by name, or a JSON file.
+    pub fn load(spec: &str) -> Result<Situation, String> {
+        if let Some(s) = Situation::preset(spec) {
+            return Ok(s);
+        }
+        if !spec.ends_with(".json") {
+            return Err(format!("unknown situation `{spec}` (expected S0, S1, S2, S3, S4 or a FILE.json)"));
+        }
+        let path = std::path::Path::new(spec);
+        let text = crate::fuzzy::format::read_text(path).map_err(|e| e.to_string())?;
+        let s: Situation = serde_json::from_str(&text).map_err(|e| format!("{spec}:{}: {e}", e.line()))?;
+        s.check().map_err(|e| format!("{spec}: {e}"))?;
+        Ok(s)
+    }
+
+    /// Number of integration steps per control sample.
+    pub fn substeps(&self) -> usize {
+        (self.ts / self.dt).round() as usize
+    }
+
+    /// Number of control samples in the run.
+    pub fn samples(&self) -> usize {
+        (self.duration / self.ts).round() as usize
+    }
+
+    /// The control-error delay in samples.
+    pub fn delay_samples(&self) -> usize {
+        (self.delay / self.ts).round() as usize
+    }
+
+    /// Checks every field once, so the simulation loop never meets a bad value.
+    pub fn check(&self) -> Result<(), String> {
+        self.plant.check()?;
+        self.disturbance.check()?;
+        let pos = |name: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{name}: expected a positive number, found {v}"))
+            }
+        };
+        pos("dt", self.dt)?;
+        pos("ts", self.ts)?;
+        pos("duration", self.duration)?;
+        pos("fail_theta_deg", self.fail_theta_deg)?;
+        let whole = |v: f64| (v - v.round()).abs() < 1e-9 * v.abs().max(1.0);
+        if !whole(self.ts / self.dt) || self.substeps() == 0 {
+            return Err(format!("ts: {} s is not a whole number of integration steps dt = {} s", self.ts, self.dt));
+        }
+        if !(self.delay.is_finite() && self.delay >= 0.0 && whole(self.delay / self.ts)) {
+            return Err(format!("delay: {} s is not a whole number of control samples ts = {} s", self.delay, self.ts));
+        }
+        if !(self.sensor_noise.is_finite() && self.sensor_noise >= 0.0) {
+            return Err(format!("sensor_noise: expected a non-negative number, found {}", self.sensor_noise));
+        }
+        if self.samples() == 0 {
+            return Err(format!("duration: {} s is shorter than one control sample", self.duration));
+        }
+        let init = [self.init.theta0_deg, self.init.dtheta0, self.init.z0, self.init.dz0];
+        if !init.iter().all(|v| v.is_finite()) {
+            return Err("init: expected finite numbers".into());
+        }
+        Ok(())
+    }
+
+    /// Applies `KEY=VALUE` (`plant.m=0.2`, `init.theta0_deg=5`, `delay=0.01`,
+    /// `disturbance.sigma=2`, `disturbance.kind=uniform`, …), then checks the result.
+    pub fn set(&mut self, assignment: &str) -> Result<(), String> {
+        let (key, value) =
+            assignment.split_once('=').ok_or_else(|| format!("--set `{assignment}`: expected KEY=VALUE"))?;
+        let mut doc = serde_json::to_value(&*self).map_err(|e| e.to_string())?;
+        let mut slot = &mut doc;
+        let parts: Vec<&str> = key.split('.').collect();
+        for (i, part) in parts.iter().enumerate() {
+            let known: Vec<String> = slot.as_object().map(|o| o.keys().cloned().collect()).unwrap_or_default();
+            let next = slot.as_object_mut().and_then(|o| o.get_mut(*part));
+            match next {
+                Some(v) => slot = v,
+                None => {
+                    let prefix = parts[..i].join(".");
+                    let list = known
+                        .iter()
+                        .map(|k| if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") })
+                        .collect::<Vec<_>>();
+                    return Err(format!("--set: unknown key `{key}` (known here: {})", list.join(", ")));
+                }
+            }
+        }
+        *slot = match slot {
+            serde_json::Value::Number(_) => serde_json::Value::from(
+                value
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite())
+                    .ok_or_else(|| format!("--set {key}: expected a number, found `{value}`"))?,
+            ),
+            serde_json::Value::String(_) => serde_json::Value::from(value),
+            serde_json::Value::Object(_) => return Err(format!("--set: `{key}` is a group; name one of its fields")),
+            _ => return Err(format!("--set: `{key}` cannot be set")),
+        };
+        // Switching the disturbance kind keeps the fields that kind needs, with zero defaults.
+        if key == "disturbance.kind" {
+            let d = doc.get_mut("disturbance").and_then(|d| d.as_object_mut());
+            if let Some(d) = d {
+                let needed: &[&str] = match value {
+                    "gaussian" => &["sigma"],
+                    "rayleigh" => &["scale"],
+                    "uniform" => &["low", "high"],
+                    "none" => &[],
+                    other => {
+                        return Err(format!(
+                            "--set disturbance.kind: expected none, gaussian, rayleigh or uniform, found `{other}`"
+                        ));
+                    }
+                };
+                d.retain(|k, _| k == "kind" || needed.contains(&k.as_str()));
+                for f in needed {
+                    d.entry(f.to_string()).or_insert(serde_json::Value::from(0.0));
+                }
+            }
+        }
+        let updated: Situation = serde_json::from_value(doc).map_err(|e| format!("--set {key}: {e}"))?;
+        updated.check().map_err(|e| format!("--set {key}={value}: {e}"))?;
+        *self = updated;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn presets_are_valid_and_as_designed() {
+        for name in Situation::PRESETS {
+            let s = Situation::preset(name).unwrap();
+            s.check().unwrap();
+            assert_eq!(s.samples(), 4000);
+            assert_eq!(s.substeps(), 5);
+        }
+        let s3 = Situation::preset("S3").unwrap();
+        assert_eq!(s3.delay_samples(), 6);
+        assert_eq!(s3.role, "contingency");
+        let s4 = Situation::preset("S4").unwrap();
+        assert_eq!((s4.plant.m, s4.plant.l, s4.plant.k, s4.init.theta0_deg), (0.2, 0.4, 0.8, 12.0));
+    }
+
+    #[test]
+    fn set_overrides_and_rejects() {
+        let mut s = Situation::preset("S1").unwrap();
+        s.set("plant.m=0.3").unwrap();
+        assert_eq!(s.plant.m, 0.3);
+        s.set("init.theta0_deg=5").unwrap();
+        s.set("delay=0.01").unwrap();
+        assert_eq!(s.delay_samples(), 2);
+        s.set("disturbance.kind=uniform").unwrap();
+        s.set("disturbance.high=1").unwrap();
+        assert_eq!(s.disturbance, Disturbance::Uniform { low: 0.0, high: 1.0 });
+        assert!(s.set("plant.mass=1").unwrap_err().contains("unknown key `plant.mass`"));
+        assert!(s.set("plant.m=heavy").unwrap_err().contains("expected a number"));
+        assert!(s.set("delay=0.0123").unwrap_err().contains("whole number of control samples"));
+        assert!(s.set("plant.m=-1").unwrap_err().contains("positive"));
+        assert!(s.set("nokey").unwrap_err().contains("KEY=VALUE"));
+    }
+}
