@@ -45,5 +45,11 @@ fn examples(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, grid, examples);
+criterion_group! {
+    name = benches;
+    // No HTML plots: criterion would draw them with this crate's plotters build, whose text
+    // needs a registered font.
+    config = Criterion::default().without_plots();
+    targets = grid, examples
+}
 criterion_main!(benches);

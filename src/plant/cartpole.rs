@@ -89,13 +89,27 @@ pub const S_Z: usize = 5;
 /// The cart-pole plant.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CartPole {
-    pub params: CartPoleParams,
-    pub model: CartPoleModel,
+    params: CartPoleParams,
+    model: CartPoleModel,
+    // Derived once: the hot loop multiplies instead of dividing (divisions sit on the RK4
+    // stages' critical path).
+    inv_mass: f64,
+    m_over_mass: f64,
+    ml: f64,
 }
 
 impl CartPole {
     pub fn new(params: CartPoleParams, model: CartPoleModel) -> Self {
-        CartPole { params, model }
+        let mass = params.m_c + params.m;
+        CartPole { params, model, inv_mass: 1.0 / mass, m_over_mass: params.m / mass, ml: params.m * params.l }
+    }
+
+    pub fn params(&self) -> &CartPoleParams {
+        &self.params
+    }
+
+    pub fn model(&self) -> CartPoleModel {
+        self.model
     }
 
     /// Mechanical energy of the physical model (conserved when `k = a1 = a2 = 0`, `F = 0`):
@@ -122,22 +136,23 @@ impl Plant for CartPole {
     #[inline]
     fn derivative(&self, _t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
         let p = &self.params;
-        let mm = p.m_c + p.m;
         let (th, dth, z, dz) = (x[THETA], x[DTHETA], x[Z], x[DZ]);
         let force = u[0];
-        let (s, c) = th.sin_cos();
-        let denom = p.l * (4.0 / 3.0 - p.m * c * c / mm);
-        let ml = p.m * p.l;
+        let (s, c) = super::trig::sin_cos(th);
+        let inv_denom = 1.0 / (p.l * (4.0 / 3.0 - self.m_over_mass * c * c));
+        let ml = self.ml;
         let (ddth, ddz) = match self.model {
             CartPoleModel::Paper => {
-                let ddth = (p.g * s + c * (force + p.a1 * dz + p.a2 * z - ml * dth * dth * s) / mm - p.k * dth) / denom;
-                let ddz = (force - p.a1 * dz - p.a2 * z + ml * (dth * dth * s - ddth * c)) / mm;
+                let ddth = (p.g * s + c * (force + p.a1 * dz + p.a2 * z - ml * dth * dth * s) * self.inv_mass
+                    - p.k * dth)
+                    * inv_denom;
+                let ddz = (force - p.a1 * dz - p.a2 * z + ml * (dth * dth * s - ddth * c)) * self.inv_mass;
                 (ddth, ddz)
             }
             CartPoleModel::Physical => {
                 let f = force - p.a1 * dz - p.a2 * z;
-                let ddth = (p.g * s + c * (f - ml * dth * dth * s) / mm - p.k * dth) / denom;
-                let ddz = (f - ml * (dth * dth * s - ddth * c)) / mm;
+                let ddth = (p.g * s + c * (f - ml * dth * dth * s) * self.inv_mass - p.k * dth) * inv_denom;
+                let ddz = (f - ml * (dth * dth * s - ddth * c)) * self.inv_mass;
                 (ddth, ddz)
             }
         };
@@ -146,7 +161,7 @@ impl Plant for CartPole {
         dx[Z] = dz;
         dx[DZ] = ddz;
         // Eq. (5): sin 2θ = 2 sinθ cosθ.
-        dx[S_THETA] = (p.k * dth * dth + ml * dth * dth * dth * (2.0 * s * c) / mm) / denom;
+        dx[S_THETA] = (p.k * dth * dth + ml * dth * dth * dth * (2.0 * s * c) * self.inv_mass) * inv_denom;
         dx[S_Z] = p.a1 * dz * dz;
     }
 }

@@ -6,6 +6,7 @@
 
 pub mod cartpole;
 pub mod integrator;
+pub mod trig;
 
 pub use cartpole::{CartPole, CartPoleModel, CartPoleParams};
 pub use integrator::{Integrator, Rk4, Rk45, StepOutcome};

@@ -1,0 +1,208 @@
+//! `qfi simulate | report | situation` from the command line: the pinned regression run, JSON
+//! keys, CSV and plots, and one-line errors with exit code 2.
+
+use std::process::{Command, Output};
+
+fn qfi(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_qfi")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn pid_on_s1_matches_its_golden_metrics() {
+    let o = qfi(&[
+        "simulate",
+        "--situation",
+        "S1",
+        "--controller",
+        "pid:kb/cartpole/pid-hand.json",
+        "--seed",
+        "1",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let got: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let golden: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/simulate-pid-s1.json")).unwrap(),
+    )
+    .unwrap();
+    for key in ["plant", "situation", "controller", "seed"] {
+        assert_eq!(got[key], golden[key], "{key}");
+    }
+    let (g, e) = (got["metrics"].as_object().unwrap(), golden["metrics"].as_object().unwrap());
+    assert_eq!(g.keys().collect::<Vec<_>>(), e.keys().collect::<Vec<_>>());
+    for (k, ev) in e {
+        match (g[k].as_f64(), ev.as_f64()) {
+            (Some(a), Some(b)) => assert!((a - b).abs() <= 1e-9 * b.abs().max(1e-12), "{k}: {a} vs golden {b}"),
+            _ => assert_eq!(&g[k], ev, "{k}"),
+        }
+    }
+    assert_eq!(golden["metrics"]["failed"], false);
+    assert_eq!(golden["metrics"]["settled"], true);
+}
+
+#[test]
+fn simulate_json_has_the_design_keys() {
+    let o = qfi(&["simulate", "--situation", "S3", "--controller", "fc:kb/demo/gain-schedule.json", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    for key in ["plant", "situation", "controller", "seed", "metrics"] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    for key in [
+        "ise",
+        "iae",
+        "ise_dtheta",
+        "iae_dtheta",
+        "max_abs_theta_deg",
+        "final_abs_theta_deg",
+        "control_effort",
+        "entropy_plant",
+        "entropy_controller",
+        "failed",
+        "failure",
+        "settled",
+    ] {
+        assert!(v["metrics"].get(key).is_some(), "missing metrics.{key}");
+    }
+}
+
+#[test]
+fn simulate_writes_csv_and_plots() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("run.csv");
+    let svg = dir.path().join("run.svg");
+    let png = dir.path().join("run.png");
+    for plot in [&svg, &png] {
+        let o = qfi(&[
+            "simulate",
+            "--plant",
+            "cartpole",
+            "--situation",
+            "S1",
+            "--controller",
+            "fc:kb/demo/gain-schedule.json",
+            "--duration",
+            "2",
+            "--out",
+            csv.to_str().unwrap(),
+            "--plot",
+            plot.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let text = std::fs::read_to_string(&csv).unwrap();
+    assert!(text.starts_with("t,theta,dtheta,z,dz,u,kp,kd,ki\n"));
+    assert_eq!(text.lines().count(), 1 + 401);
+    let svg_text = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        svg_text.contains("<svg") && svg_text.contains("seed 1") && svg_text.contains("fc:kb/demo/gain-schedule.json")
+    );
+    let png_bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&png_bytes[..8], b"\x89PNG\r\n\x1a\n");
+    let names: Vec<String> =
+        std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert!(names.iter().all(|n| !n.contains(".tmp")), "{names:?}");
+}
+
+#[test]
+fn report_json_rows() {
+    let o = qfi(&["report", "--situations", "S1,S3", "--seeds", "3", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4);
+    for r in rows {
+        for key in [
+            "situation",
+            "controller",
+            "seeds",
+            "failures",
+            "ise_mean",
+            "ise_sd",
+            "iae_mean",
+            "iae_sd",
+            "entropy_plant_mean",
+            "control_effort_mean",
+        ] {
+            assert!(r.get(key).is_some(), "missing {key}");
+        }
+        assert_eq!(r["seeds"], 3);
+    }
+    let md = stdout(&qfi(&["report", "--situations", "S1", "--seeds", "2", "--sweep", "delay=0:0.01:0.005"]));
+    assert_eq!(md.lines().filter(|l| l.starts_with("| 0")).count(), 6, "{md}");
+}
+
+#[test]
+fn situation_show_and_list() {
+    let o = qfi(&["situation", "show", "S4", "--json"]);
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["plant"]["m"], 0.2);
+    assert_eq!(v["init"]["theta0_deg"], 12.0);
+    assert_eq!(v["disturbance"]["kind"], "gaussian");
+    // A shown situation is a situation file.
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("s4.json");
+    std::fs::write(&f, stdout(&o)).unwrap();
+    let a = qfi(&["simulate", "--situation", "S4", "--controller", "pid:100,10,5", "--json"]);
+    let b = qfi(&["simulate", "--situation", f.to_str().unwrap(), "--controller", "pid:100,10,5", "--json"]);
+    let (a, b): (serde_json::Value, serde_json::Value) =
+        (serde_json::from_str(&stdout(&a)).unwrap(), serde_json::from_str(&stdout(&b)).unwrap());
+    assert_eq!(a["metrics"], b["metrics"]);
+    assert_eq!(stdout(&qfi(&["situation", "list"])).lines().count(), 5);
+}
+
+#[test]
+fn bad_input_is_one_line_and_exit_code_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing_col = dir.path().join("forces.csv");
+    std::fs::write(&missing_col, "time,force\n0,1\n").unwrap();
+    let nan = dir.path().join("nan.csv");
+    std::fs::write(&nan, "t,u\n0,1\n0.5,nan\n").unwrap();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (vec!["--situation".into(), "S9".into(), "--controller".into(), "pid:1,2,3".into()], "unknown situation `S9`"),
+        (
+            vec!["--set".into(), "plant.mass=1".into(), "--controller".into(), "pid:1,2,3".into()],
+            "unknown key `plant.mass`",
+        ),
+        (
+            vec!["--set".into(), "plant.m=heavy".into(), "--controller".into(), "pid:1,2,3".into()],
+            "plant.m: expected a number",
+        ),
+        (
+            vec!["--set".into(), "delay=0.001".into(), "--controller".into(), "pid:1,2,3".into()],
+            "whole number of control samples",
+        ),
+        (vec!["--controller".into(), "pid:1,2".into()], "expected pid:KP,KD,KI"),
+        (vec!["--controller".into(), "pd:1,2,3".into()], "unknown controller kind `pd`"),
+        (vec!["--controller".into(), "fc:missing.json".into()], "missing.json: cannot read"),
+        (vec!["--controller".into(), format!("replay:{}", missing_col.display())], "expected a column `t`"),
+        (vec!["--controller".into(), format!("replay:{}", nan.display())], "row 2: t and u must be finite numbers"),
+        (vec!["--plant".into(), "segway".into(), "--controller".into(), "pid:1,2,3".into()], "unknown plant `segway`"),
+        (
+            vec!["--controller".into(), "pid:1,2,3".into(), "--plot".into(), "x.gif".into()],
+            "expected a .svg or .png file",
+        ),
+    ];
+    for (args, expected) in cases {
+        let mut full = vec!["simulate".to_string()];
+        full.extend(args);
+        let full: Vec<&str> = full.iter().map(String::as_str).collect();
+        let o = qfi(&full);
+        assert_eq!(o.status.code(), Some(2), "{full:?}: {}", stderr(&o));
+        let err = stderr(&o);
+        assert_eq!(err.lines().count(), 1, "{full:?}: {err}");
+        assert!(err.contains(expected), "{full:?}: expected `{expected}` in `{err}`");
+    }
+    let o = qfi(&["report", "--sweep", "delay=0:1", "--seeds", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("KEY=START:END:STEP"));
+}
