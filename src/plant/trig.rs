@@ -3,6 +3,9 @@
 //! `cos` for |x| < 2¹⁹·π/2 (checked in the tests); larger or non-finite arguments go to `std`.
 //! `f64::sin_cos` is two separate library calls, most of the cost of a cart-pole step.
 
+// The constants are fdlibm's, as published (more digits than an f64 holds).
+#![allow(clippy::excessive_precision)]
+
 // π/2 in three pieces of 33 bits (fdlibm's pio2_1, pio2_2, pio2_3): k·piece is exact for
 // |k| < 2²⁰.
 const PIO2_1: f64 = 1.570_796_326_734_125_614_17e0;
