@@ -53,7 +53,7 @@ fn kernel_cos(x: f64) -> f64 {
 /// `(sin x, cos x)`.
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    if !(x.abs() < 823_550.0) {
+    if x.is_nan() || x.abs() >= 823_550.0 {
         return x.sin_cos();
     }
     if x.abs() <= std::f64::consts::FRAC_PI_4 {
