@@ -265,3 +265,19 @@ fn linearised_closed_loop_predicts_the_decay_rate() {
     );
     eprintln!("decay rate: simulated {slope:.5}/s, linear theory {predicted:.5}/s");
 }
+
+#[test]
+fn rk4_and_rk45_closed_loops_agree() {
+    use qfi::sim::{IntegratorKind, simulate_cartpole_with};
+    let s = Situation::preset("S1").unwrap();
+    let run = |kind| {
+        let mut c = PidController::new(FixedGains(Gains { kp: 100.0, kd: 10.0, ki: 5.0 }), s.ts, s.plant.u_max);
+        simulate_cartpole_with(&s, CartPoleModel::Paper, &mut c, 3, false, kind).metrics
+    };
+    let (a, b) = (run(IntegratorKind::Rk4), run(IntegratorKind::Rk45 { rtol: 1e-10, atol: 1e-12 }));
+    for (name, x, y) in
+        [("ise", a.ise, b.ise), ("iae", a.iae, b.iae), ("entropy_plant", a.entropy_plant, b.entropy_plant)]
+    {
+        assert!((x - y).abs() <= 1e-7 * x.abs(), "{name}: RK4 {x} vs RK45 {y}");
+    }
+}

@@ -8,7 +8,7 @@ use serde_json::json;
 use super::{CliError, emit};
 use crate::control::ControllerSpec;
 use crate::plant::CartPoleModel;
-use crate::sim::{Situation, simulate_cartpole};
+use crate::sim::{IntegratorKind, Situation, simulate_cartpole_with};
 
 /// The default seed of every random routine (recorded in every output).
 pub const DEFAULT_SEED: u64 = 1;
@@ -39,6 +39,9 @@ pub struct SimulateArgs {
     /// Plot θ, z, u and the gains to an .svg or .png file.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Integrator: rk4 (fixed 1-ms steps, the default) or rk45 (adaptive, rtol 1e-9).
+    #[arg(long, default_value = "rk4")]
+    pub integrator: String,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -76,7 +79,12 @@ pub fn run(a: SimulateArgs) -> Result<(), CliError> {
     }
     let mut controller = spec.instantiate(s.ts, s.plant.u_max).map_err(CliError::bad)?;
     let record = a.out.is_some() || a.plot.is_some();
-    let out = simulate_cartpole(&s, model, controller.as_mut(), a.seed, record);
+    let integrator = match a.integrator.as_str() {
+        "rk4" => IntegratorKind::Rk4,
+        "rk45" => IntegratorKind::Rk45 { rtol: 1e-9, atol: 1e-12 },
+        other => return Err(CliError::bad(format!("--integrator: expected rk4 or rk45, found `{other}`"))),
+    };
+    let out = simulate_cartpole_with(&s, model, controller.as_mut(), a.seed, record, integrator);
     if let (Some(path), Some(trace)) = (&a.out, &out.trace) {
         emit(Some(path), &trace.to_csv())?;
     }
@@ -91,6 +99,7 @@ pub fn run(a: SimulateArgs) -> Result<(), CliError> {
             "situation": s.name,
             "controller": spec.label(),
             "seed": a.seed,
+            "integrator": a.integrator,
             "metrics": m,
         });
         emit(None, &format!("{v}\n"))

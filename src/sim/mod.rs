@@ -6,5 +6,5 @@ pub mod report;
 pub mod run;
 pub mod situation;
 
-pub use run::{Failure, Metrics, RunOutput, Trace, simulate_cartpole};
+pub use run::{Failure, IntegratorKind, Metrics, RunOutput, Trace, simulate_cartpole, simulate_cartpole_with};
 pub use situation::{Disturbance, Init, Situation};

@@ -13,7 +13,7 @@ use serde::Serialize;
 use super::situation::Situation;
 use crate::control::Controller;
 use crate::plant::cartpole::{DTHETA, DZ, S_THETA, S_Z, THETA, Z};
-use crate::plant::{CartPole, CartPoleModel, Integrator, Rk4, StepOutcome};
+use crate::plant::{CartPole, CartPoleModel, Integrator, Rk4, Rk45, StepOutcome};
 
 /// Why a run failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -81,8 +81,18 @@ fn sensor_seed(seed: u64) -> u64 {
     seed ^ 0x9E37_79B9_7F4A_7C15
 }
 
-/// Simulates the cart-pole in `situation` under `controller`; records the trace when asked.
-/// The situation must have passed [`Situation::check`].
+/// Which integrator advances the plant over each `dt`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum IntegratorKind {
+    /// Classical RK4 at `dt` (DESIGN §4; the default).
+    #[default]
+    Rk4,
+    /// Dormand–Prince RK45 with adaptive sub-steps inside each `dt`, to these tolerances.
+    Rk45 { rtol: f64, atol: f64 },
+}
+
+/// Simulates the cart-pole in `situation` under `controller` with RK4; records the trace when
+/// asked. The situation must have passed [`Situation::check`].
 pub fn simulate_cartpole(
     situation: &Situation,
     model: CartPoleModel,
@@ -90,9 +100,25 @@ pub fn simulate_cartpole(
     seed: u64,
     record: bool,
 ) -> RunOutput {
+    simulate_cartpole_with(situation, model, controller, seed, record, IntegratorKind::Rk4)
+}
+
+/// [`simulate_cartpole`] with a choice of integrator.
+pub fn simulate_cartpole_with(
+    situation: &Situation,
+    model: CartPoleModel,
+    controller: &mut dyn Controller,
+    seed: u64,
+    record: bool,
+    integrator: IntegratorKind,
+) -> RunOutput {
     let plant = CartPole::new(situation.plant, model);
-    let mut rk4 = Rk4::new(6);
-    run(&plant, &mut rk4, situation, controller, seed, record)
+    match integrator {
+        IntegratorKind::Rk4 => run(&plant, &mut Rk4::new(6), situation, controller, seed, record),
+        IntegratorKind::Rk45 { rtol, atol } => {
+            run(&plant, &mut Rk45::new(6, rtol, atol), situation, controller, seed, record)
+        }
+    }
 }
 
 fn run<I: Integrator>(
