@@ -8,6 +8,7 @@
 //! - [`plant`]: plants (the cart-pole in two forms) and integrators (RK4, RK45).
 //! - [`control`]: the controller seam; PID, fuzzy PID, force replay.
 //! - [`sim`]: situations S0–S4, the closed-loop runner and its metrics, reports.
+//! - [`sco`]: the soft computing optimizer: the GA engine, design criteria, the GA-tuned PID.
 //!
 //! The binary `qfi` is a thin layer over this library (see `src/cli/`).
 
@@ -15,4 +16,5 @@ pub mod cli;
 pub mod control;
 pub mod fuzzy;
 pub mod plant;
+pub mod sco;
 pub mod sim;

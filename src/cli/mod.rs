@@ -4,6 +4,7 @@
 pub mod kb;
 pub mod plot;
 pub mod report;
+pub mod sco;
 pub mod simulate;
 pub mod situation;
 
@@ -26,6 +27,9 @@ pub enum Command {
     Kb(kb::KbCommand),
     /// One closed-loop run of a plant in a situation under a controller.
     Simulate(simulate::SimulateArgs),
+    /// The soft computing optimizer: GA-tuned PID (teaching signals and KB chains follow).
+    #[command(subcommand)]
+    Sco(sco::ScoCommand),
     /// Monte Carlo table: situations × controllers × seeds.
     Report(report::ReportArgs),
     /// Situations: show a definition, list the built-in ones.
@@ -64,6 +68,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Kb(cmd) => kb::run(cmd),
         Command::Simulate(a) => simulate::run(a),
         Command::Report(a) => report::run(a),
+        Command::Sco(cmd) => sco::run(cmd),
         Command::Situation(cmd) => situation::run(cmd),
     }
 }

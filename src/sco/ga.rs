@@ -1,0 +1,607 @@
+//! The one genetic-algorithm engine of the SCO chain.
+//!
+//! Real-coded genomes within bounds (integer genes are reals rounded on use), tournament
+//! selection, SBX or BLX-α crossover, polynomial or Gaussian mutation, elitism. Fitness is a
+//! trait and is minimised; it is evaluated in parallel (rayon) and collected in population
+//! order, so a seed gives the same run whatever the number of threads. Each generation draws
+//! from its own generator, seeded from the run's seed and the generation number, so a run
+//! resumed from a checkpoint (population, fitness, statistics) continues exactly as an
+//! uninterrupted one would.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+use rand_distr::{Distribution, StandardNormal};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// One gene's domain.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Gene {
+    Real {
+        lo: f64,
+        hi: f64,
+    },
+    /// An integer in `[lo, hi]`, carried as a real and rounded by [`Gene::decode`].
+    Int {
+        lo: i64,
+        hi: i64,
+    },
+}
+
+impl Gene {
+    fn range(&self) -> (f64, f64) {
+        match *self {
+            Gene::Real { lo, hi } => (lo, hi),
+            // Half a unit beyond each end so both end values are as likely as the others.
+            Gene::Int { lo, hi } => (lo as f64 - 0.499_999, hi as f64 + 0.499_999),
+        }
+    }
+
+    /// The gene's value as the problem sees it.
+    pub fn decode(&self, x: f64) -> f64 {
+        match *self {
+            Gene::Real { .. } => x,
+            Gene::Int { lo, hi } => x.round().clamp(lo as f64, hi as f64),
+        }
+    }
+
+    fn clamp(&self, x: f64) -> f64 {
+        let (lo, hi) = self.range();
+        x.clamp(lo, hi)
+    }
+}
+
+/// A problem: its genes and its fitness (lower is better).
+pub trait Fitness: Sync {
+    fn genes(&self) -> &[Gene];
+    /// The fitness of a genome (already decoded: integer genes are whole numbers).
+    fn evaluate(&self, genome: &[f64]) -> f64;
+    /// Identifies the problem in checkpoints, so a checkpoint of another problem is refused.
+    fn fingerprint(&self) -> String;
+}
+
+/// Crossover operators.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Crossover {
+    /// Simulated binary crossover with distribution index `eta`.
+    Sbx { eta: f64 },
+    /// Blend crossover BLX-α.
+    Blx { alpha: f64 },
+}
+
+/// Mutation operators.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase")]
+pub enum Mutation {
+    /// Polynomial mutation with distribution index `eta`.
+    Polynomial { eta: f64 },
+    /// Gaussian noise of `sigma` times the gene's range.
+    Gaussian { sigma: f64 },
+}
+
+/// The engine's parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GaConfig {
+    pub population: usize,
+    pub generations: usize,
+    pub tournament: usize,
+    pub crossover: Crossover,
+    pub crossover_rate: f64,
+    pub mutation: Mutation,
+    /// Per-gene mutation probability (`None`: one over the number of genes).
+    pub mutation_rate: Option<f64>,
+    /// Best individuals copied unchanged into the next generation.
+    pub elitism: usize,
+    pub seed: u64,
+    /// Stop when the best fitness is at or below this.
+    pub target: Option<f64>,
+    /// Stop after this many generations without improvement of the best.
+    pub stall: Option<usize>,
+    /// Stop after this much wall time (checked between generations).
+    #[serde(with = "opt_secs")]
+    pub time_budget: Option<Duration>,
+}
+
+mod opt_secs {
+    use serde::{Deserialize, Deserializer, Serializer};
+    use std::time::Duration;
+
+    pub fn serialize<S: Serializer>(d: &Option<Duration>, s: S) -> Result<S::Ok, S::Error> {
+        match d {
+            Some(d) => s.serialize_some(&d.as_secs_f64()),
+            None => s.serialize_none(),
+        }
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Duration>, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.filter(|s| s.is_finite() && *s >= 0.0).map(Duration::from_secs_f64))
+    }
+}
+
+impl Default for GaConfig {
+    fn default() -> Self {
+        GaConfig {
+            population: 40,
+            generations: 50,
+            tournament: 3,
+            crossover: Crossover::Sbx { eta: 15.0 },
+            crossover_rate: 0.9,
+            mutation: Mutation::Polynomial { eta: 20.0 },
+            mutation_rate: None,
+            elitism: 2,
+            seed: 1,
+            target: None,
+            stall: None,
+            time_budget: None,
+        }
+    }
+}
+
+impl GaConfig {
+    /// Checks the parameters once, before any evaluation.
+    pub fn check(&self, genes: &[Gene]) -> Result<(), String> {
+        if self.population < 2 {
+            return Err(format!("population: expected at least 2, found {}", self.population));
+        }
+        if self.tournament == 0 || self.tournament > self.population {
+            return Err(format!("tournament: expected 1..={}, found {}", self.population, self.tournament));
+        }
+        if self.elitism >= self.population {
+            return Err(format!(
+                "elitism: expected fewer than the population ({}), found {}",
+                self.population, self.elitism
+            ));
+        }
+        if !(0.0..=1.0).contains(&self.crossover_rate) {
+            return Err(format!("crossover rate: expected 0..1, found {}", self.crossover_rate));
+        }
+        if let Some(r) = self.mutation_rate
+            && !(0.0..=1.0).contains(&r)
+        {
+            return Err(format!("mutation rate: expected 0..1, found {r}"));
+        }
+        let ok = match self.crossover {
+            Crossover::Sbx { eta } => eta.is_finite() && eta >= 0.0,
+            Crossover::Blx { alpha } => alpha.is_finite() && alpha >= 0.0,
+        } && match self.mutation {
+            Mutation::Polynomial { eta } => eta.is_finite() && eta >= 0.0,
+            Mutation::Gaussian { sigma } => sigma.is_finite() && sigma > 0.0,
+        };
+        if !ok {
+            return Err("crossover/mutation parameters must be finite and non-negative".into());
+        }
+        if genes.is_empty() {
+            return Err("the problem has no genes".into());
+        }
+        for (i, g) in genes.iter().enumerate() {
+            let sane = match *g {
+                Gene::Real { lo, hi } => lo.is_finite() && hi.is_finite() && lo <= hi,
+                Gene::Int { lo, hi } => lo <= hi,
+            };
+            if !sane {
+                return Err(format!("gene {i}: bounds {g:?} are not an interval"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Statistics of one generation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Generation {
+    pub generation: usize,
+    pub best: f64,
+    pub mean: f64,
+    pub evaluations: usize,
+}
+
+/// Why a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    Generations,
+    Target,
+    Stall,
+    TimeBudget,
+    Interrupted,
+}
+
+/// The state of a run: what a checkpoint holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GaState {
+    /// Generations completed (the population is generation `generation`'s).
+    pub generation: usize,
+    pub population: Vec<Vec<f64>>,
+    pub fitness: Vec<f64>,
+    pub best: Vec<f64>,
+    pub best_fitness: f64,
+    pub stalled: usize,
+    pub evaluations: usize,
+    pub history: Vec<Generation>,
+}
+
+/// A finished run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GaResult {
+    pub state: GaState,
+    pub reason: StopReason,
+    /// The best genome, decoded.
+    pub best: Vec<f64>,
+}
+
+/// Sees each generation (progress bars, logs).
+pub trait Observer {
+    fn on_generation(&mut self, _state: &GaState, _config: &GaConfig) {}
+    fn on_finish(&mut self, _result: &GaResult) {}
+}
+
+/// Observes nothing.
+pub struct Silent;
+impl Observer for Silent {}
+
+/// Checkpointing: where, and the interrupt flag (set by Ctrl-C).
+#[derive(Debug, Clone, Default)]
+pub struct RunControl {
+    pub checkpoint: Option<PathBuf>,
+    pub interrupt: Option<Arc<AtomicBool>>,
+    /// Stop after this many generations in this call (tests use it to simulate a kill).
+    pub stop_after: Option<usize>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct Checkpoint {
+    format: String,
+    version: u32,
+    fingerprint: String,
+    config: GaConfig,
+    state: GaState,
+}
+
+const CHECKPOINT_FORMAT: &str = "qfi-ga-checkpoint";
+
+/// Reads a checkpoint, refusing one of another problem or configuration.
+pub fn read_checkpoint(path: &Path, problem: &str, config: &GaConfig) -> Result<Option<GaState>, String> {
+    if !path.exists() {
+        return Ok(None);
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read checkpoint: {e}", path.display()))?;
+    let c: Checkpoint = serde_json::from_str(&text)
+        .map_err(|e| format!("{}:{}: not a GA checkpoint: {e}", path.display(), e.line()))?;
+    if c.format != CHECKPOINT_FORMAT || c.version != 1 {
+        return Err(format!("{}: not a qfi GA checkpoint (format {} version {})", path.display(), c.format, c.version));
+    }
+    if c.fingerprint != problem {
+        return Err(format!("{}: checkpoint of another problem ({}), not of {problem}", path.display(), c.fingerprint));
+    }
+    let mut a = c.config.clone();
+    let mut b = config.clone();
+    // The stop rules may change between sessions (run longer, stall later); the operators may not.
+    for x in [&mut a, &mut b] {
+        x.generations = 0;
+        x.target = None;
+        x.stall = None;
+        x.time_budget = None;
+    }
+    if a != b {
+        return Err(format!("{}: checkpoint made with other GA settings ({:?})", path.display(), c.config));
+    }
+    if c.state.population.len() != config.population || c.state.fitness.len() != config.population {
+        return Err(format!("{}: checkpoint population does not match", path.display()));
+    }
+    Ok(Some(c.state))
+}
+
+fn write_checkpoint(path: &Path, problem: &str, config: &GaConfig, state: &GaState) -> Result<(), String> {
+    let c = Checkpoint {
+        format: CHECKPOINT_FORMAT.into(),
+        version: 1,
+        fingerprint: problem.to_string(),
+        config: config.clone(),
+        state: state.clone(),
+    };
+    let text = serde_json::to_string(&c).map_err(|e| e.to_string())?;
+    if let Some(dir) = path.parent() {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    crate::fuzzy::format::write_atomic(path, text.as_bytes())
+        .map_err(|e| format!("{}: cannot write checkpoint: {e}", path.display()))
+}
+
+fn generation_rng(seed: u64, generation: usize) -> StdRng {
+    // SplitMix-style mixing, so neighbouring seeds and generations give unrelated streams.
+    let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15u64.wrapping_mul(generation as u64 + 1));
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    StdRng::seed_from_u64(z ^ (z >> 31))
+}
+
+fn decode(genes: &[Gene], x: &[f64]) -> Vec<f64> {
+    genes.iter().zip(x).map(|(g, v)| g.decode(*v)).collect()
+}
+
+fn evaluate_all<F: Fitness>(problem: &F, population: &[Vec<f64>]) -> Vec<f64> {
+    let genes = problem.genes();
+    population
+        .par_iter()
+        .map(|x| {
+            let f = problem.evaluate(&decode(genes, x));
+            // NaN would break the ordering: treat it as the worst possible.
+            if f.is_nan() { f64::INFINITY } else { f }
+        })
+        .collect()
+}
+
+fn tournament(rng: &mut StdRng, fitness: &[f64], k: usize) -> usize {
+    let mut best = rng.random_range(0..fitness.len());
+    for _ in 1..k {
+        let c = rng.random_range(0..fitness.len());
+        if fitness[c] < fitness[best] {
+            best = c;
+        }
+    }
+    best
+}
+
+fn crossover(rng: &mut StdRng, op: Crossover, genes: &[Gene], a: &[f64], b: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let (mut c1, mut c2) = (a.to_vec(), b.to_vec());
+    for (i, g) in genes.iter().enumerate() {
+        let (x1, x2) = (a[i], b[i]);
+        match op {
+            Crossover::Sbx { eta } => {
+                if rng.random_bool(0.5) && (x1 - x2).abs() > 1e-14 {
+                    let u: f64 = rng.random();
+                    let beta = if u <= 0.5 {
+                        (2.0 * u).powf(1.0 / (eta + 1.0))
+                    } else {
+                        (1.0 / (2.0 * (1.0 - u))).powf(1.0 / (eta + 1.0))
+                    };
+                    c1[i] = g.clamp(0.5 * ((1.0 + beta) * x1 + (1.0 - beta) * x2));
+                    c2[i] = g.clamp(0.5 * ((1.0 - beta) * x1 + (1.0 + beta) * x2));
+                }
+            }
+            Crossover::Blx { alpha } => {
+                let (lo, hi) = (x1.min(x2), x1.max(x2));
+                let d = hi - lo;
+                let (l, h) = (lo - alpha * d, hi + alpha * d);
+                c1[i] = g.clamp(l + (h - l) * rng.random::<f64>());
+                c2[i] = g.clamp(l + (h - l) * rng.random::<f64>());
+            }
+        }
+    }
+    (c1, c2)
+}
+
+fn mutate(rng: &mut StdRng, op: Mutation, rate: f64, genes: &[Gene], x: &mut [f64]) {
+    for (i, g) in genes.iter().enumerate() {
+        if !rng.random_bool(rate) {
+            continue;
+        }
+        let (lo, hi) = g.range();
+        let span = hi - lo;
+        if span <= 0.0 {
+            continue;
+        }
+        x[i] = match op {
+            Mutation::Polynomial { eta } => {
+                let u: f64 = rng.random();
+                let d = if u < 0.5 {
+                    (2.0 * u).powf(1.0 / (eta + 1.0)) - 1.0
+                } else {
+                    1.0 - (2.0 * (1.0 - u)).powf(1.0 / (eta + 1.0))
+                };
+                g.clamp(x[i] + d * span)
+            }
+            Mutation::Gaussian { sigma } => {
+                let n: f64 = StandardNormal.sample(rng);
+                g.clamp(x[i] + sigma * span * n)
+            }
+        };
+    }
+}
+
+fn stats(generation: usize, fitness: &[f64], evaluations: usize) -> Generation {
+    let best = fitness.iter().copied().fold(f64::INFINITY, f64::min);
+    let finite: Vec<f64> = fitness.iter().copied().filter(|f| f.is_finite()).collect();
+    let mean = if finite.is_empty() { f64::INFINITY } else { finite.iter().sum::<f64>() / finite.len() as f64 };
+    Generation { generation, best, mean, evaluations }
+}
+
+/// Runs (or resumes) the GA. `seeds` are genomes placed in the initial population (e.g. a
+/// known controller), clamped to the bounds.
+pub fn run<F: Fitness>(
+    problem: &F,
+    config: &GaConfig,
+    seeds: &[Vec<f64>],
+    control: &RunControl,
+    observer: &mut dyn Observer,
+) -> Result<GaResult, String> {
+    let genes = problem.genes();
+    config.check(genes)?;
+    let n = genes.len();
+    let fingerprint = problem.fingerprint();
+    let started = Instant::now();
+    let resumed = match &control.checkpoint {
+        Some(p) => read_checkpoint(p, &fingerprint, config)?,
+        None => None,
+    };
+    let mut state = match resumed {
+        Some(s) => s,
+        None => {
+            let mut rng = generation_rng(config.seed, 0);
+            let mut population: Vec<Vec<f64>> = seeds
+                .iter()
+                .take(config.population)
+                .map(|s| genes.iter().zip(s).map(|(g, v)| g.clamp(*v)).collect())
+                .collect();
+            while population.len() < config.population {
+                population.push(
+                    genes
+                        .iter()
+                        .map(|g| {
+                            let (lo, hi) = g.range();
+                            lo + (hi - lo) * rng.random::<f64>()
+                        })
+                        .collect(),
+                );
+            }
+            let fitness = evaluate_all(problem, &population);
+            let best_i = (0..fitness.len()).min_by(|&a, &b| fitness[a].total_cmp(&fitness[b])).unwrap_or(0);
+            let s0 = stats(0, &fitness, config.population);
+            GaState {
+                generation: 0,
+                best: population[best_i].clone(),
+                best_fitness: fitness[best_i],
+                population,
+                fitness,
+                stalled: 0,
+                evaluations: config.population,
+                history: vec![s0],
+            }
+        }
+    };
+    observer.on_generation(&state, config);
+    let rate = config.mutation_rate.unwrap_or(1.0 / n as f64);
+    let mut ran_here = 0usize;
+    let reason = loop {
+        if config.target.is_some_and(|t| state.best_fitness <= t) {
+            break StopReason::Target;
+        }
+        if config.stall.is_some_and(|s| state.stalled >= s) {
+            break StopReason::Stall;
+        }
+        if state.generation >= config.generations {
+            break StopReason::Generations;
+        }
+        if config.time_budget.is_some_and(|b| started.elapsed() >= b) {
+            break StopReason::TimeBudget;
+        }
+        if control.interrupt.as_ref().is_some_and(|f| f.load(Ordering::SeqCst))
+            || control.stop_after.is_some_and(|k| ran_here >= k)
+        {
+            break StopReason::Interrupted;
+        }
+        let g = state.generation + 1;
+        let mut rng = generation_rng(config.seed, g);
+        // Elites first, in fitness order (ties by index: deterministic).
+        let mut order: Vec<usize> = (0..config.population).collect();
+        order.sort_by(|&a, &b| state.fitness[a].total_cmp(&state.fitness[b]).then(a.cmp(&b)));
+        let mut next: Vec<Vec<f64>> = order.iter().take(config.elitism).map(|&i| state.population[i].clone()).collect();
+        let mut next_fitness: Vec<Option<f64>> =
+            order.iter().take(config.elitism).map(|&i| Some(state.fitness[i])).collect();
+        while next.len() < config.population {
+            let (p1, p2) = (
+                tournament(&mut rng, &state.fitness, config.tournament),
+                tournament(&mut rng, &state.fitness, config.tournament),
+            );
+            let (mut c1, mut c2) = if rng.random_bool(config.crossover_rate) {
+                crossover(&mut rng, config.crossover, genes, &state.population[p1], &state.population[p2])
+            } else {
+                (state.population[p1].clone(), state.population[p2].clone())
+            };
+            mutate(&mut rng, config.mutation, rate, genes, &mut c1);
+            mutate(&mut rng, config.mutation, rate, genes, &mut c2);
+            next.push(c1);
+            next_fitness.push(None);
+            if next.len() < config.population {
+                next.push(c2);
+                next_fitness.push(None);
+            }
+        }
+        // Evaluate the new individuals only (elites keep their fitness).
+        let fresh: Vec<usize> = (0..config.population).filter(|&i| next_fitness[i].is_none()).collect();
+        let fresh_pop: Vec<Vec<f64>> = fresh.iter().map(|&i| next[i].clone()).collect();
+        let values = evaluate_all(problem, &fresh_pop);
+        for (k, &i) in fresh.iter().enumerate() {
+            next_fitness[i] = Some(values[k]);
+        }
+        let fitness: Vec<f64> = next_fitness.into_iter().map(|f| f.unwrap_or(f64::INFINITY)).collect();
+        state.evaluations += fresh.len();
+        let best_i = (0..fitness.len()).min_by(|&a, &b| fitness[a].total_cmp(&fitness[b]).then(a.cmp(&b))).unwrap_or(0);
+        if fitness[best_i] < state.best_fitness {
+            let improved = state.best_fitness - fitness[best_i] > 1e-12 * state.best_fitness.abs().max(1e-300);
+            state.best_fitness = fitness[best_i];
+            state.best = next[best_i].clone();
+            state.stalled = if improved { 0 } else { state.stalled + 1 };
+        } else {
+            state.stalled += 1;
+        }
+        state.population = next;
+        state.fitness = fitness;
+        state.generation = g;
+        state.history.push(stats(g, &state.fitness, state.evaluations));
+        ran_here += 1;
+        if let Some(p) = &control.checkpoint {
+            write_checkpoint(p, &fingerprint, config, &state)?;
+        }
+        observer.on_generation(&state, config);
+    };
+    if let Some(p) = &control.checkpoint {
+        write_checkpoint(p, &fingerprint, config, &state)?;
+    }
+    let result = GaResult { best: decode(genes, &state.best), state, reason };
+    observer.on_finish(&result);
+    Ok(result)
+}
+
+/// An [`Observer`] that draws a progress bar (generation, best and mean fitness) on stderr,
+/// and optionally appends each generation to a CSV log.
+pub struct Progress {
+    bar: indicatif::ProgressBar,
+    log: Option<std::fs::File>,
+}
+
+impl Progress {
+    /// A bar labelled `what`; hidden when `quiet` or stderr is not a terminal.
+    pub fn new(what: &str, generations: usize, quiet: bool, log: Option<&Path>) -> Result<Self, String> {
+        let bar =
+            if quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(generations as u64) };
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{prefix} [{bar:30}] gen {pos}/{len} {msg} ({elapsed}, eta {eta})")
+                .map_err(|e| e.to_string())?
+                .progress_chars("=> "),
+        );
+        bar.set_prefix(what.to_string());
+        let log = match log {
+            Some(p) => {
+                use std::io::Write;
+                let fresh = !p.exists();
+                let mut f = std::fs::OpenOptions::new()
+                    .create(true)
+                    .append(true)
+                    .open(p)
+                    .map_err(|e| format!("{}: cannot write log: {e}", p.display()))?;
+                if fresh {
+                    writeln!(f, "generation,best,mean,evaluations").map_err(|e| e.to_string())?;
+                }
+                Some(f)
+            }
+            None => None,
+        };
+        Ok(Progress { bar, log })
+    }
+}
+
+impl Observer for Progress {
+    fn on_generation(&mut self, state: &GaState, _config: &GaConfig) {
+        let last = state.history.last();
+        self.bar.set_position(state.generation as u64);
+        if let Some(g) = last {
+            self.bar.set_message(format!("best {:.6e} mean {:.6e}", g.best, g.mean));
+            if let Some(f) = self.log.as_mut() {
+                use std::io::Write;
+                let _ = writeln!(f, "{},{},{},{}", g.generation, g.best, g.mean, g.evaluations);
+            }
+        }
+    }
+
+    fn on_finish(&mut self, result: &GaResult) {
+        self.bar.finish_with_message(format!("best {:.6e} ({:?})", result.state.best_fitness, result.reason));
+    }
+}

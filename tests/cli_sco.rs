@@ -1,0 +1,80 @@
+//! `qfi sco pid` from the command line.
+
+use std::process::{Command, Output};
+
+fn qfi(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_qfi")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
+}
+
+#[test]
+fn sco_pid_writes_a_gains_file_with_provenance_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("pid.json");
+    let ck = dir.path().join("ck");
+    let args = |gens: &str| {
+        vec![
+            "sco".to_string(),
+            "pid".into(),
+            "--situation".into(),
+            "S1".into(),
+            "--criterion".into(),
+            "ise+0.001*control_effort".into(),
+            "--noise-seeds".into(),
+            "1".into(),
+            "--population".into(),
+            "8".into(),
+            "--generations".into(),
+            gens.into(),
+            "--checkpoint".into(),
+            ck.display().to_string(),
+            "--quiet".into(),
+            "--out".into(),
+            out.display().to_string(),
+        ]
+    };
+    let run = |gens: &str| {
+        let a = args(gens);
+        let a: Vec<&str> = a.iter().map(String::as_str).collect();
+        qfi(&a)
+    };
+    let o = run("2");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(doc["format"], "qfi-gains");
+    for k in ["kp", "kd", "ki"] {
+        assert!(doc[k].as_f64().unwrap() >= 0.0);
+    }
+    let p = &doc["provenance"];
+    assert_eq!(p["situation"], "S1");
+    assert_eq!(p["seed"], 1);
+    assert_eq!(p["generations"], 2);
+    assert_eq!(p["history"].as_array().unwrap().len(), 3);
+    // Resuming from the checkpoint continues the same run for more generations.
+    let o = run("4");
+    assert!(o.status.success());
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    assert_eq!(doc["provenance"]["generations"], 4);
+    assert_eq!(doc["provenance"]["evaluations"], 8 + 4 * 6);
+    // The written gains drive a simulation.
+    let o = qfi(&["simulate", "--situation", "S1", "--controller", &format!("pid:{}", out.display()), "--json"]);
+    assert!(o.status.success());
+}
+
+#[test]
+fn sco_pid_refuses_bad_input_and_test_situations() {
+    for (args, expected) in [
+        (vec!["--situation", "S3"], "test-only (contingency) situation"),
+        (vec!["--criterion", "ise+speed"], "unknown term `speed`"),
+        (vec!["--max-gains", "1,2"], "--max-gains"),
+        (vec!["--population", "1"], "population"),
+        (vec!["--noise-seeds", "0"], "--noise-seeds"),
+    ] {
+        let mut full = vec!["sco", "pid", "--quiet", "--generations", "1"];
+        full.extend(args);
+        let o = qfi(&full);
+        assert_eq!(o.status.code(), Some(2), "{full:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(expected), "expected `{expected}` in `{err}`");
+    }
+}

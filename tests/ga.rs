@@ -1,0 +1,143 @@
+//! The GA engine: known optima, elitism, reproducibility across thread counts, and a killed
+//! then resumed run that ends where an uninterrupted one does.
+
+use qfi::sco::ga::{self, Fitness, GaConfig, Gene, RunControl, Silent, StopReason};
+
+struct Function {
+    name: &'static str,
+    genes: Vec<Gene>,
+    f: fn(&[f64]) -> f64,
+}
+
+impl Fitness for Function {
+    fn genes(&self) -> &[Gene] {
+        &self.genes
+    }
+    fn evaluate(&self, x: &[f64]) -> f64 {
+        (self.f)(x)
+    }
+    fn fingerprint(&self) -> String {
+        format!("{} {:?}", self.name, self.genes)
+    }
+}
+
+fn sphere(x: &[f64]) -> f64 {
+    x.iter().map(|v| v * v).sum()
+}
+
+fn rosenbrock(x: &[f64]) -> f64 {
+    x.windows(2).map(|w| 100.0 * (w[1] - w[0] * w[0]).powi(2) + (1.0 - w[0]).powi(2)).sum()
+}
+
+fn rastrigin(x: &[f64]) -> f64 {
+    10.0 * x.len() as f64 + x.iter().map(|v| v * v - 10.0 * (2.0 * std::f64::consts::PI * v).cos()).sum::<f64>()
+}
+
+fn real(n: usize, lo: f64, hi: f64) -> Vec<Gene> {
+    vec![Gene::Real { lo, hi }; n]
+}
+
+fn solve(p: &Function, population: usize, generations: usize, seed: u64) -> ga::GaResult {
+    let config = GaConfig { population, generations, seed, ..GaConfig::default() };
+    ga::run(p, &config, &[], &RunControl::default(), &mut Silent).unwrap()
+}
+
+#[test]
+fn finds_known_optima_for_every_seed() {
+    // Seeds 1–10 reach (worst seen): sphere 3e-7, Rosenbrock 9e-5, Rastrigin 1.2e-7.
+    for seed in 1..=10 {
+        let s = solve(&Function { name: "sphere", genes: real(5, -5.0, 5.0), f: sphere }, 60, 200, seed);
+        assert!(s.state.best_fitness < 1e-6, "seed {seed}: sphere {}", s.state.best_fitness);
+        let r = solve(&Function { name: "rosenbrock", genes: real(2, -2.0, 2.0), f: rosenbrock }, 60, 300, seed);
+        assert!(r.state.best_fitness < 1e-3, "seed {seed}: rosenbrock {}", r.state.best_fitness);
+        assert!(r.best.iter().all(|v| (v - 1.0).abs() < 0.05), "seed {seed}: rosenbrock at {:?}", r.best);
+        let g = solve(&Function { name: "rastrigin", genes: real(3, -5.12, 5.12), f: rastrigin }, 120, 300, seed);
+        assert!(g.state.best_fitness < 1e-2, "seed {seed}: rastrigin {}", g.state.best_fitness);
+        assert!(g.best.iter().all(|v| v.abs() < 0.01), "seed {seed}: rastrigin at {:?}", g.best);
+    }
+}
+
+#[test]
+fn integer_genes_are_whole_numbers_within_bounds() {
+    fn f(x: &[f64]) -> f64 {
+        assert!(x[0].fract() == 0.0 && (2.0..=9.0).contains(&x[0]), "{x:?}");
+        (x[0] - 7.0).powi(2) + x[1] * x[1]
+    }
+    let p = Function { name: "int", genes: vec![Gene::Int { lo: 2, hi: 9 }, Gene::Real { lo: -1.0, hi: 1.0 }], f };
+    let r = solve(&p, 30, 60, 3);
+    assert_eq!(r.best[0], 7.0);
+}
+
+#[test]
+fn elitism_never_lowers_the_best() {
+    let r = solve(&Function { name: "rastrigin", genes: real(4, -5.12, 5.12), f: rastrigin }, 30, 80, 9);
+    for w in r.state.history.windows(2) {
+        assert!(
+            w[1].best <= w[0].best,
+            "best rose from {} to {} at generation {}",
+            w[0].best,
+            w[1].best,
+            w[1].generation
+        );
+    }
+    assert_eq!(r.state.history.len(), 81);
+}
+
+#[test]
+fn a_seed_gives_the_same_run_with_one_or_two_threads() {
+    let p = Function { name: "rosenbrock", genes: real(3, -2.0, 2.0), f: rosenbrock };
+    let run_with = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| solve(&p, 40, 50, 11))
+    };
+    let (a, b) = (run_with(1), run_with(2));
+    assert_eq!(a.state, b.state);
+    assert_ne!(solve(&p, 40, 50, 12).state, a.state, "another seed, another run");
+}
+
+#[test]
+fn a_killed_and_resumed_run_ends_as_an_uninterrupted_one() {
+    let p = Function { name: "rastrigin", genes: real(3, -5.12, 5.12), f: rastrigin };
+    let config = GaConfig { population: 30, generations: 25, seed: 5, ..GaConfig::default() };
+    let whole = ga::run(&p, &config, &[], &RunControl::default(), &mut Silent).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let checkpoint = dir.path().join("ga.json");
+    let killed = RunControl { checkpoint: Some(checkpoint.clone()), interrupt: None, stop_after: Some(9) };
+    let first = ga::run(&p, &config, &[], &killed, &mut Silent).unwrap();
+    assert_eq!(first.reason, StopReason::Interrupted);
+    assert_eq!(first.state.generation, 9);
+    let resume = RunControl { checkpoint: Some(checkpoint.clone()), interrupt: None, stop_after: None };
+    let rest = ga::run(&p, &config, &[], &resume, &mut Silent).unwrap();
+    assert_eq!(rest.reason, StopReason::Generations);
+    assert_eq!(rest.state, whole.state);
+    // A checkpoint of another problem, or of other GA settings, is refused.
+    let other = Function { name: "sphere", genes: real(3, -5.12, 5.12), f: sphere };
+    let err = ga::run(&other, &config, &[], &resume, &mut Silent).unwrap_err();
+    assert!(err.contains("another problem"), "{err}");
+    let other_config = GaConfig { tournament: 5, ..config.clone() };
+    let err = ga::run(&p, &other_config, &[], &resume, &mut Silent).unwrap_err();
+    assert!(err.contains("other GA settings"), "{err}");
+    std::fs::write(&checkpoint, "{ not json").unwrap();
+    let err = ga::run(&p, &config, &[], &resume, &mut Silent).unwrap_err();
+    assert!(err.contains("not a GA checkpoint"), "{err}");
+}
+
+#[test]
+fn bad_settings_are_refused_before_any_evaluation() {
+    let p = Function { name: "sphere", genes: real(2, -1.0, 1.0), f: |_| panic!("evaluated") };
+    for (config, expected) in [
+        (GaConfig { population: 1, ..GaConfig::default() }, "population"),
+        (GaConfig { tournament: 0, ..GaConfig::default() }, "tournament"),
+        (GaConfig { elitism: 40, ..GaConfig::default() }, "elitism"),
+        (GaConfig { crossover_rate: 1.5, ..GaConfig::default() }, "crossover rate"),
+    ] {
+        let err = ga::run(&p, &config, &[], &RunControl::default(), &mut Silent).unwrap_err();
+        assert!(err.contains(expected), "{err}");
+    }
+    let bad = Function { name: "bad", genes: vec![Gene::Real { lo: 1.0, hi: -1.0 }], f: sphere };
+    assert!(
+        ga::run(&bad, &GaConfig::default(), &[], &RunControl::default(), &mut Silent)
+            .unwrap_err()
+            .contains("not an interval")
+    );
+}
