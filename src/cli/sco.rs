@@ -16,6 +16,29 @@ use crate::sco::{Criterion, GaConfig, RunControl, StopReason};
 pub enum ScoCommand {
     /// The GA-tuned fixed-gain PID baseline for a design situation and criterion.
     Pid(PidArgs),
+    /// The teaching signal: a GA-found step-coded gain schedule and the samples it produces.
+    Teach(TeachArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct TeachArgs {
+    #[command(flatten)]
+    pub design: DesignArgs,
+    /// Time segments of the step-coded schedule (one gain triple each).
+    #[arg(long, default_value_t = 10)]
+    pub segments: usize,
+    /// Seed the GA's first population with this PID's gains in every segment (a gains file),
+    /// so the schedule found is at least as good as that fixed PID.
+    #[arg(long)]
+    pub start_from: Option<PathBuf>,
+    #[command(flatten)]
+    pub ga: GaArgs,
+    /// Write the teaching signal CSV here (t,e,de,ie,kp,kd,ki; metadata as # comments).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// GA settings shared by the SCO commands.
@@ -82,8 +105,9 @@ impl GaArgs {
     }
 }
 
+/// What a design step optimises, and on what.
 #[derive(Debug, Args)]
-pub struct PidArgs {
+pub struct DesignArgs {
     /// Plant: cartpole or cartpole-physical.
     #[arg(long, default_value = "cartpole")]
     pub plant: String,
@@ -106,6 +130,12 @@ pub struct PidArgs {
     /// Let a design step see a test-only situation (for experiments; never for shipped results).
     #[arg(long)]
     pub allow_test_situation: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct PidArgs {
+    #[command(flatten)]
+    pub design: DesignArgs,
     #[command(flatten)]
     pub ga: GaArgs,
     /// Write the gains file here (atomically).
@@ -119,28 +149,119 @@ pub struct PidArgs {
 pub fn run(cmd: ScoCommand) -> Result<(), CliError> {
     match cmd {
         ScoCommand::Pid(a) => pid(a),
+        ScoCommand::Teach(a) => teach(a),
+    }
+}
+
+/// The validated design inputs.
+struct Design {
+    model: crate::plant::CartPoleModel,
+    situation: crate::sim::Situation,
+    criterion: Criterion,
+    max: [f64; 3],
+    noise: Vec<u64>,
+}
+
+impl DesignArgs {
+    fn load(&self) -> Result<Design, CliError> {
+        let model = super::simulate::plant_model(&self.plant)?;
+        let situation = super::simulate::situation(&self.situation, &self.set, None)?;
+        if situation.role == "contingency" && !self.allow_test_situation {
+            return Err(CliError::bad(format!(
+                "--situation {}: a test-only (contingency) situation; design steps may not see it (--allow-test-situation overrides, for experiments only)",
+                situation.name
+            )));
+        }
+        let criterion: Criterion = self.criterion.parse().map_err(CliError::bad)?;
+        let max: [f64; 3] = match self.max_gains.as_slice() {
+            [p, d, i] if [p, d, i].iter().all(|v| v.is_finite() && **v > 0.0) => [*p, *d, *i],
+            _ => return Err(CliError::bad("--max-gains: expected three positive numbers KP,KD,KI")),
+        };
+        if self.noise_seeds == 0 {
+            return Err(CliError::bad("--noise-seeds: expected at least 1"));
+        }
+        Ok(Design { model, situation, criterion, max, noise: (1..=self.noise_seeds).collect() })
+    }
+}
+
+fn interrupted(generation: usize, checkpoint: &Option<PathBuf>) -> CliError {
+    CliError::failed(format!(
+        "interrupted after generation {generation}; {}",
+        match checkpoint {
+            Some(d) => format!("run the same command to resume from {}", d.display()),
+            None => "nothing was written (use --checkpoint DIR to make runs resumable)".into(),
+        }
+    ))
+}
+
+fn teach(a: TeachArgs) -> Result<(), CliError> {
+    let Design { model, situation, criterion, max, noise } = a.design.load()?;
+    if a.segments == 0 || a.segments > situation.samples() {
+        return Err(CliError::bad(format!("--segments: expected 1..={}", situation.samples())));
+    }
+    let config = a.ga.config()?;
+    let problem =
+        crate::sco::teach::Teaching::new(situation.clone(), model, criterion.clone(), noise.clone(), a.segments, max);
+    config.check(crate::sco::Fitness::genes(&problem)).map_err(CliError::bad)?;
+    let control = a.ga.control("sco-teach");
+    let mut progress = Progress::new("sco teach", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
+        .map_err(CliError::bad)?;
+    let mut start = Vec::new();
+    if let Some(path) = &a.start_from {
+        let spec = crate::control::ControllerSpec::load(&format!("pid:{}", path.display()))?;
+        if let crate::control::ControllerSpec::Pid { gains, .. } = spec {
+            start.push((0..a.segments).flat_map(|_| [gains.kp, gains.kd, gains.ki]).collect::<Vec<f64>>());
+        }
+    }
+    let result = ga::run(&problem, &config, &start, &control, &mut progress).map_err(CliError::bad)?;
+    if result.reason == StopReason::Interrupted {
+        return Err(interrupted(result.state.generation, &a.ga.checkpoint));
+    }
+    let mut ts = problem.signal(&result.best, result.state.best_fitness);
+    if let Some(m) = ts.meta.iter_mut().find(|(k, _)| k == "plant") {
+        m.1 = a.design.plant.clone();
+    }
+    if let Some(p) = &a.start_from {
+        ts.meta.push(("start_from".into(), p.display().to_string()));
+    }
+    ts.meta.push(("seed".into(), config.seed.to_string()));
+    ts.meta.push(("generations".into(), result.state.generation.to_string()));
+    ts.meta.push(("schedule".into(), serde_json::to_string(&problem.schedule(&result.best)).unwrap_or_default()));
+    emit(Some(&a.out), &ts.to_csv())?;
+    let v = json!({
+        "out": a.out.display().to_string(),
+        "situation": situation.name,
+        "criterion": criterion.to_string(),
+        "seed": config.seed,
+        "noise_seeds": noise,
+        "segments": a.segments,
+        "fitness": result.state.best_fitness,
+        "rows": ts.rows.len(),
+        "stop": result.reason,
+        "schedule": problem.schedule(&result.best),
+    });
+    if a.json {
+        emit(None, &format!("{v}\n"))
+    } else {
+        emit(
+            None,
+            &format!(
+                "teaching signal for {} / {}: fitness {:.6e} over noise seeds {:?}; {} samples written to {} (seed {})\n",
+                situation.name,
+                criterion,
+                result.state.best_fitness,
+                noise,
+                ts.rows.len(),
+                a.out.display(),
+                config.seed
+            ),
+        )
     }
 }
 
 fn pid(a: PidArgs) -> Result<(), CliError> {
-    let model = super::simulate::plant_model(&a.plant)?;
-    let situation = super::simulate::situation(&a.situation, &a.set, None)?;
-    if situation.role == "contingency" && !a.allow_test_situation {
-        return Err(CliError::bad(format!(
-            "--situation {}: a test-only (contingency) situation; design steps may not see it (--allow-test-situation overrides, for experiments only)",
-            situation.name
-        )));
-    }
-    let criterion: Criterion = a.criterion.parse().map_err(CliError::bad)?;
-    let max: [f64; 3] = match a.max_gains.as_slice() {
-        [p, d, i] if [p, d, i].iter().all(|v| v.is_finite() && **v > 0.0) => [*p, *d, *i],
-        _ => return Err(CliError::bad("--max-gains: expected three positive numbers KP,KD,KI")),
-    };
-    if a.noise_seeds == 0 {
-        return Err(CliError::bad("--noise-seeds: expected at least 1"));
-    }
+    let Design { model, situation, criterion, max, noise } = a.design.load()?;
     let config = a.ga.config()?;
-    let noise: Vec<u64> = (1..=a.noise_seeds).collect();
     let problem = PidTuning::new(situation.clone(), model, criterion.clone(), noise.clone(), max);
     config.check(&problem.genes).map_err(CliError::bad)?;
     let control = a.ga.control("sco-pid");
@@ -157,7 +278,7 @@ fn pid(a: PidArgs) -> Result<(), CliError> {
         "provenance": {
             "tool": format!("qfi {}", env!("CARGO_PKG_VERSION")),
             "method": "GA-tuned fixed-gain PID (qfi sco pid)",
-            "plant": a.plant,
+            "plant": a.design.plant,
             "situation": situation.name,
             "criterion": criterion.to_string(),
             "noise_seeds": noise,
@@ -171,14 +292,7 @@ fn pid(a: PidArgs) -> Result<(), CliError> {
         }
     });
     if result.reason == StopReason::Interrupted {
-        return Err(CliError::failed(format!(
-            "interrupted after generation {}; {}",
-            result.state.generation,
-            match &a.ga.checkpoint {
-                Some(d) => format!("run the same command to resume from {}", d.display()),
-                None => "nothing was written (use --checkpoint DIR to make runs resumable)".into(),
-            }
-        )));
+        return Err(interrupted(result.state.generation, &a.ga.checkpoint));
     }
     if let Some(out) = &a.out {
         emit(Some(out), &(serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"))?;
@@ -190,7 +304,7 @@ fn pid(a: PidArgs) -> Result<(), CliError> {
             None,
             &format!(
                 "GA-PID on {} / {} / {}: kp {kp:.4} kd {kd:.4} ki {ki:.4}, fitness {:.6e} ({:?} after {} generations, {} evaluations, seed {})\n",
-                a.plant,
+                a.design.plant,
                 situation.name,
                 criterion,
                 result.state.best_fitness,

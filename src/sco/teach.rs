@@ -1,0 +1,230 @@
+//! The teaching signal (DESIGN §6.1): a GA finds a step-coded gain schedule K(t) — one
+//! (kp, kd, ki) per time segment — that minimises the criterion on the plant model, averaged
+//! over noise seeds. The teaching signal is what that schedule's PID sees and does: the samples
+//! (e, ė, ∫e) → (kp, kd, ki) of its runs. A TS can also be measured elsewhere (same columns).
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use super::criterion::Criterion;
+use super::ga::{Fitness, Gene};
+use crate::control::{Controller, Gains, PidChain};
+use crate::fuzzy::format::FormatError;
+use crate::fuzzy::format::dataset::read_dataset;
+use crate::fuzzy::op::fmt_scalar;
+use crate::plant::CartPoleModel;
+use crate::sim::{Situation, simulate_cartpole};
+
+/// A PID whose gains follow a time schedule: segment `k` covers `[k·T, (k+1)·T)`.
+#[derive(Debug, Clone)]
+pub struct ScheduledPid {
+    pub segments: Vec<Gains>,
+    pub segment: f64,
+    chain: PidChain,
+    u_max: f64,
+    gains: Gains,
+}
+
+impl ScheduledPid {
+    pub fn new(segments: Vec<Gains>, segment: f64, ts: f64, u_max: f64) -> Self {
+        let first = segments.first().copied().unwrap_or(Gains { kp: 0.0, kd: 0.0, ki: 0.0 });
+        ScheduledPid { segments, segment, chain: PidChain::new(ts), u_max, gains: first }
+    }
+}
+
+impl Controller for ScheduledPid {
+    fn control(&mut self, t: f64, y: &[f64], u: &mut [f64]) {
+        self.chain.update(-y[0]);
+        let k = ((t / self.segment + 1e-9).floor() as usize).min(self.segments.len().saturating_sub(1));
+        self.gains = self.segments[k];
+        let c = &self.chain;
+        let raw = self.gains.kp * c.e + self.gains.kd * c.de + self.gains.ki * c.ie;
+        u[0] = if raw.is_nan() { 0.0 } else { raw.clamp(-self.u_max, self.u_max) };
+    }
+
+    fn reset(&mut self) {
+        self.chain.reset();
+        self.gains = self.segments.first().copied().unwrap_or(Gains { kp: 0.0, kd: 0.0, ki: 0.0 });
+    }
+
+    fn signal_names(&self) -> Vec<String> {
+        ["kp", "kd", "ki", "e", "de", "ie"].map(String::from).to_vec()
+    }
+
+    fn signals(&self, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend([self.gains.kp, self.gains.kd, self.gains.ki, self.chain.e, self.chain.de, self.chain.ie]);
+    }
+
+    fn kd_and_de(&self) -> Option<(f64, f64)> {
+        Some((self.gains.kd, self.chain.de))
+    }
+}
+
+/// Finding the schedule.
+pub struct Teaching {
+    pub situation: Situation,
+    pub model: CartPoleModel,
+    pub criterion: Criterion,
+    pub seeds: Vec<u64>,
+    pub segments: usize,
+    genes: Vec<Gene>,
+}
+
+impl Teaching {
+    /// `segments` equal segments over the run; gains within `[0, max]`.
+    pub fn new(
+        situation: Situation,
+        model: CartPoleModel,
+        criterion: Criterion,
+        seeds: Vec<u64>,
+        segments: usize,
+        max: [f64; 3],
+    ) -> Self {
+        let genes = (0..segments).flat_map(|_| max.map(|hi| Gene::Real { lo: 0.0, hi })).collect();
+        Teaching { situation, model, criterion, seeds, segments, genes }
+    }
+
+    /// Segment length (s).
+    pub fn segment(&self) -> f64 {
+        self.situation.duration / self.segments as f64
+    }
+
+    /// The schedule a genome encodes.
+    pub fn schedule(&self, x: &[f64]) -> Vec<Gains> {
+        x.chunks_exact(3).map(|g| Gains { kp: g[0], kd: g[1], ki: g[2] }).collect()
+    }
+
+    fn controller(&self, x: &[f64]) -> ScheduledPid {
+        ScheduledPid::new(self.schedule(x), self.segment(), self.situation.ts, self.situation.plant.u_max)
+    }
+
+    /// The teaching signal of a schedule: every sample of its runs on every seed.
+    pub fn signal(&self, x: &[f64], fitness: f64) -> TeachingSignal {
+        let mut rows = Vec::new();
+        for &seed in &self.seeds {
+            let mut c = self.controller(x);
+            let out = simulate_cartpole(&self.situation, self.model, &mut c, seed, true);
+            if let Some(tr) = out.trace {
+                let col = |n: &str| tr.columns.iter().position(|c| c == n).unwrap_or(0);
+                let idx = ["t", "e", "de", "ie", "kp", "kd", "ki"].map(col);
+                // The last row repeats the final state without a new sample.
+                let n = tr.rows.len().saturating_sub(usize::from(!out.metrics.failed));
+                rows.extend(tr.rows[..n].iter().map(|r| idx.map(|i| r[i])));
+            }
+        }
+        TeachingSignal {
+            rows,
+            meta: vec![
+                ("plant".into(), format!("{:?}", self.model)),
+                ("situation".into(), self.situation.name.clone()),
+                ("criterion".into(), self.criterion.to_string()),
+                ("noise_seeds".into(), format!("{:?}", self.seeds)),
+                ("segments".into(), self.segments.to_string()),
+                ("fitness".into(), fmt_scalar(fitness)),
+            ],
+        }
+    }
+}
+
+impl Fitness for Teaching {
+    fn genes(&self) -> &[Gene] {
+        &self.genes
+    }
+
+    fn evaluate(&self, x: &[f64]) -> f64 {
+        let s = &self.situation;
+        self.seeds
+            .iter()
+            .map(|&seed| {
+                let mut c = self.controller(x);
+                let m = simulate_cartpole(s, self.model, &mut c, seed, false).metrics;
+                self.criterion.penalised(&m, s.duration)
+            })
+            .sum::<f64>()
+            / self.seeds.len() as f64
+    }
+
+    fn fingerprint(&self) -> String {
+        format!(
+            "teaching model={:?} criterion={} seeds={:?} segments={} genes={:?} situation={}",
+            self.model,
+            self.criterion,
+            self.seeds,
+            self.segments,
+            self.genes,
+            serde_json::to_string(&self.situation).unwrap_or_default()
+        )
+    }
+}
+
+/// Samples `(t, e, ė, ∫e) → (kp, kd, ki)`, with `key: value` metadata.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TeachingSignal {
+    pub rows: Vec<[f64; 7]>,
+    pub meta: Vec<(String, String)>,
+}
+
+/// The columns of a teaching-signal CSV.
+pub const TS_COLUMNS: [&str; 7] = ["t", "e", "de", "ie", "kp", "kd", "ki"];
+
+impl TeachingSignal {
+    /// CSV: `# key: value` header comments, then `t,e,de,ie,kp,kd,ki` rows.
+    pub fn to_csv(&self) -> String {
+        let mut s = String::new();
+        for (k, v) in &self.meta {
+            let _ = writeln!(s, "# {k}: {v}");
+        }
+        s.push_str(&TS_COLUMNS.join(","));
+        s.push('\n');
+        for r in &self.rows {
+            let fields: Vec<String> = r.iter().map(|v| fmt_scalar(*v)).collect();
+            s.push_str(&fields.join(","));
+            s.push('\n');
+        }
+        s
+    }
+
+    /// Reads a TS CSV (ours, or measured elsewhere with the same columns): every column
+    /// present, every value finite, at least `min_rows` rows.
+    pub fn read(path: &Path, min_rows: usize) -> Result<Self, FormatError> {
+        let ds = read_dataset(path)?;
+        let mut idx = [0usize; 7];
+        for (k, name) in TS_COLUMNS.iter().enumerate() {
+            idx[k] = ds.columns.iter().position(|c| c == name).ok_or_else(|| {
+                FormatError::at(1, format!("teaching signal needs columns {} (missing `{name}`)", TS_COLUMNS.join(",")))
+                    .in_file(path)
+            })?;
+        }
+        let mut rows = Vec::with_capacity(ds.rows.len());
+        for (r, row) in ds.rows.iter().enumerate() {
+            let v = idx.map(|i| row[i]);
+            if let Some(bad) = v.iter().position(|x| !x.is_finite()) {
+                return Err(FormatError::whole(format!(
+                    "{}: data row {}: `{}` is {} (a teaching signal must be finite)",
+                    path.display(),
+                    r + 1,
+                    TS_COLUMNS[bad],
+                    v[bad]
+                )));
+            }
+            rows.push(v);
+        }
+        if rows.len() < min_rows {
+            return Err(FormatError::whole(format!(
+                "{}: {} rows, a teaching signal needs at least {min_rows}",
+                path.display(),
+                rows.len()
+            )));
+        }
+        let text = std::fs::read_to_string(path).unwrap_or_default();
+        let meta = text
+            .lines()
+            .take_while(|l| l.starts_with('#'))
+            .filter_map(|l| {
+                l.trim_start_matches('#').split_once(':').map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
+            })
+            .collect();
+        Ok(TeachingSignal { rows, meta })
+    }
+}
