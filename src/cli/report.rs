@@ -7,8 +7,9 @@ use super::{CliError, emit};
 use crate::control::ControllerSpec;
 use crate::sim::report::{markdown, run_report};
 
-/// The controllers a report compares when none are named: the shipped baselines.
-pub const DEFAULT_CONTROLLERS: [&str; 2] = ["pid:kb/cartpole/pid-hand.json", "fc:kb/demo/gain-schedule.json"];
+/// The controllers a report compares when none are named: the GA-PID baseline, FC1 and FC2.
+pub const DEFAULT_CONTROLLERS: [&str; 3] =
+    ["pid:kb/cartpole/pid-s1.json", "fc:kb/cartpole/kb1.json", "fc:kb/cartpole/kb2.json"];
 
 #[derive(Debug, Args)]
 pub struct ReportArgs {

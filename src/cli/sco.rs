@@ -18,6 +18,55 @@ pub enum ScoCommand {
     Pid(PidArgs),
     /// The teaching signal: a GA-found step-coded gain schedule and the samples it produces.
     Teach(TeachArgs),
+    /// The SCO chain: a fuzzy PID knowledge base from a teaching signal.
+    Train(TrainArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct TrainArgs {
+    /// Teaching signal CSV (t,e,de,ie,kp,kd,ki), from `sco teach` or measured.
+    #[arg(long)]
+    pub ts: PathBuf,
+    /// Write the KB (native JSON) here, atomically, only when the whole chain finished.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// FIS model of the KB.
+    #[arg(long, default_value = "sugeno")]
+    pub model: String,
+    /// Most terms per input (2..=9).
+    #[arg(long, default_value_t = 9)]
+    pub max_mfs: usize,
+    /// Rule-rating threshold level TL as a fraction of the best rule's rating (default: the
+    /// largest TL that keeps 99.5 % of all firing).
+    #[arg(long)]
+    pub threshold: Option<f64>,
+    /// Consequent levels GA2 chooses among.
+    #[arg(long, default_value_t = 25)]
+    pub levels: usize,
+    /// GA3's fitness: error or mutual-information.
+    #[arg(long, default_value = "error")]
+    pub refine: String,
+    /// Epochs of BP on the Sugeno consequents.
+    #[arg(long, default_value_t = 300)]
+    pub bp_epochs: usize,
+    /// Generations of GA1, GA2, GA3.
+    #[arg(long, value_delimiter = ',', default_value = "25,40,40")]
+    pub stage_generations: Vec<usize>,
+    #[arg(long, default_value_t = 30)]
+    pub population: usize,
+    #[arg(long, default_value_t = super::simulate::DEFAULT_SEED)]
+    pub seed: u64,
+    /// TS rows (evenly strided) that score GA candidates.
+    #[arg(long, default_value_t = 3000)]
+    pub max_rows: usize,
+    /// Checkpoint directory (one file per GA stage); the same command resumes.
+    #[arg(long)]
+    pub checkpoint: Option<PathBuf>,
+    #[arg(long)]
+    pub quiet: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -150,6 +199,7 @@ pub fn run(cmd: ScoCommand) -> Result<(), CliError> {
     match cmd {
         ScoCommand::Pid(a) => pid(a),
         ScoCommand::Teach(a) => teach(a),
+        ScoCommand::Train(a) => train(a),
     }
 }
 
@@ -226,6 +276,7 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
     }
     ts.meta.push(("seed".into(), config.seed.to_string()));
     ts.meta.push(("generations".into(), result.state.generation.to_string()));
+    ts.meta.push(("segment_s".into(), crate::fuzzy::op::fmt_scalar(problem.segment())));
     ts.meta.push(("schedule".into(), serde_json::to_string(&problem.schedule(&result.best)).unwrap_or_default()));
     emit(Some(&a.out), &ts.to_csv())?;
     let v = json!({
@@ -254,6 +305,109 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
                 ts.rows.len(),
                 a.out.display(),
                 config.seed
+            ),
+        )
+    }
+}
+
+fn train(a: TrainArgs) -> Result<(), CliError> {
+    use crate::sco::train::{Refine, StageControl, TrainConfig, document, fnv1a64, to_engine};
+    if a.model != "sugeno" {
+        return Err(CliError::bad(format!(
+            "--model {}: this build trains zero-order Sugeno KBs only (mamdani and tsukamoto are not built yet)",
+            a.model
+        )));
+    }
+    let refine = match a.refine.as_str() {
+        "error" => Refine::Error,
+        "mutual-information" => Refine::MutualInformation,
+        other => return Err(CliError::bad(format!("--refine: expected error or mutual-information, found `{other}`"))),
+    };
+    let generations: [usize; 3] = match a.stage_generations.as_slice() {
+        [x, y, z] => [*x, *y, *z],
+        _ => return Err(CliError::bad("--stage-generations: expected three numbers G1,G2,G3")),
+    };
+    let config = TrainConfig {
+        max_mfs: a.max_mfs,
+        threshold: a.threshold,
+        levels: a.levels,
+        refine,
+        bp_epochs: a.bp_epochs,
+        generations,
+        ga: GaConfig {
+            population: a.population,
+            seed: a.seed,
+            elitism: 2.min(a.population.saturating_sub(1)),
+            ..GaConfig::default()
+        },
+        max_rows: a.max_rows,
+    };
+    config.check().map_err(CliError::bad)?;
+    config.ga.check(&[crate::sco::Gene::Real { lo: 0.0, hi: 1.0 }]).map_err(CliError::bad)?;
+    let ts = crate::sco::teach::TeachingSignal::read(&a.ts, 10)?;
+    let ts_bytes = std::fs::read(&a.ts).map_err(|e| CliError::bad(format!("{}: cannot read: {e}", a.ts.display())))?;
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let flag = interrupt.clone();
+    let _ = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+    });
+    let checkpoint = a.checkpoint.clone();
+    let control = move |stage: &str| RunControl {
+        checkpoint: checkpoint.as_ref().map(|d| d.join(format!("{stage}.json"))),
+        interrupt: Some(interrupt.clone()),
+        stop_after: None,
+    };
+    let quiet = a.quiet || a.json;
+    let mut observer = |stage: &str, generations: usize| -> Box<dyn crate::sco::Observer> {
+        match Progress::new(stage, generations, quiet, None) {
+            Ok(p) => Box::new(p),
+            Err(_) => Box::new(ga::Silent),
+        }
+    };
+    let started = std::time::Instant::now();
+    let outcome = crate::sco::train::train(&ts, &config, StageControl { control: &control, observer: &mut observer })
+        .map_err(CliError::bad)?;
+    let Some((grid, report)) = outcome else {
+        return Err(interrupted(0, &a.checkpoint));
+    };
+    let name = a.out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "kb".into());
+    let engine = to_engine(&grid, &name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '_', "_"));
+    engine.validate().map_err(|e| CliError::failed(format!("the trained KB is invalid: {e}")))?;
+    let mut doc = document(engine, &report, &ts, &fnv1a64(&ts_bytes), &config);
+    doc.provenance.extra.insert("seconds".into(), json!(started.elapsed().as_secs_f64()));
+    emit(Some(&a.out), &crate::fuzzy::format::json::to_string(&doc))?;
+    let summary = json!({
+        "out": a.out.display().to_string(),
+        "terms": report.terms,
+        "grid_cells": report.grid_cells,
+        "kept_rules": report.kept_rules,
+        "threshold": report.threshold,
+        "error": {"ga1": report.error_ga1, "rating": report.error_rating, "ga2": report.error_ga2, "ga3": report.error_ga3, "bp": report.error_bp, "engine": report.error_engine},
+        "seed": a.seed,
+        "seconds": started.elapsed().as_secs_f64(),
+    });
+    if a.json {
+        emit(None, &format!("{summary}\n"))
+    } else {
+        emit(
+            None,
+            &format!(
+                "KB {}: terms {:?}, {} of {} grid rules kept (TL {:.4}); error GA1 {:.4} → rating {:.4} → GA2 {:.4} → GA3 {:.4} → BP {:.4} (engine {:.4}); {:.1} s, seed {}\n",
+                a.out.display(),
+                report.terms,
+                report.kept_rules,
+                report.grid_cells,
+                report.threshold,
+                report.error_ga1,
+                report.error_rating,
+                report.error_ga2,
+                report.error_ga3,
+                report.error_bp,
+                report.error_engine,
+                started.elapsed().as_secs_f64(),
+                a.seed
             ),
         )
     }

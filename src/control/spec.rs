@@ -1,5 +1,6 @@
 //! Controller specifications as the command line writes them (DESIGN §3):
-//! `pid:KP,KD,KI` or `pid:GAINS.json` · `fc:KB.json` · `replay:FORCES.csv`
+//! `pid:KP,KD,KI` or `pid:GAINS.json` · `fc:KB.json` · `replay:FORCES.csv` ·
+//! `schedule:TS.csv` (the gain schedule a teaching signal was made with)
 //! (`qfi:KB1.json,KB2.json[:corr][@CONFIG.json]` arrives with the QFI gate).
 
 use std::path::{Path, PathBuf};
@@ -14,9 +15,25 @@ use crate::fuzzy::format::{FormatError, ReadOptions, read_engine, read_text};
 /// A parsed and loaded controller specification.
 #[derive(Debug, Clone)]
 pub enum ControllerSpec {
-    Pid { gains: Gains, source: String },
-    Fuzzy { kb: Box<Engine>, path: PathBuf },
-    Replay { replay: Replay, path: PathBuf },
+    Pid {
+        gains: Gains,
+        source: String,
+    },
+    Fuzzy {
+        kb: Box<Engine>,
+        path: PathBuf,
+    },
+    Replay {
+        replay: Replay,
+        path: PathBuf,
+    },
+    /// The gain schedule a teaching signal was made with (its `schedule` and `segment_s`
+    /// metadata), as a controller.
+    Schedule {
+        segments: Vec<Gains>,
+        segment: f64,
+        path: PathBuf,
+    },
 }
 
 #[derive(Deserialize)]
@@ -75,10 +92,31 @@ impl ControllerSpec {
                 let path = PathBuf::from(arg);
                 Ok(ControllerSpec::Replay { replay: Replay::read(&path)?, path })
             }
+            "schedule" => {
+                let path = PathBuf::from(arg);
+                let ts = crate::sco::teach::TeachingSignal::read(&path, 1)?;
+                let meta = |k: &str| ts.meta.iter().find(|(key, _)| key == k).map(|(_, v)| v.clone());
+                let missing = || {
+                    FormatError::whole(format!(
+                        "{}: no `schedule` and `segment_s` metadata (not written by `qfi sco teach`)",
+                        path.display()
+                    ))
+                };
+                let segments: Vec<Gains> =
+                    serde_json::from_str(&meta("schedule").ok_or_else(missing)?).map_err(|_| missing())?;
+                let segment: f64 = meta("segment_s")
+                    .and_then(|v| v.parse().ok())
+                    .filter(|v: &f64| v.is_finite() && *v > 0.0)
+                    .ok_or_else(missing)?;
+                if segments.is_empty() {
+                    return Err(missing());
+                }
+                Ok(ControllerSpec::Schedule { segments, segment, path })
+            }
             "qfi" => {
                 Err(bad("the QFI controller is not available in this build yet (it arrives with the QFI gate)".into()))
             }
-            other => Err(bad(format!("unknown controller kind `{other}` (expected pid, fc, replay or qfi)"))),
+            other => Err(bad(format!("unknown controller kind `{other}` (expected pid, fc, replay, schedule or qfi)"))),
         }
     }
 
@@ -88,6 +126,9 @@ impl ControllerSpec {
             ControllerSpec::Pid { gains, .. } => Box::new(PidController::new(FixedGains(*gains), ts, u_max)),
             ControllerSpec::Fuzzy { kb, .. } => Box::new(PidController::new(FuzzyGains::new(kb)?, ts, u_max)),
             ControllerSpec::Replay { replay, .. } => Box::new(replay.clone()),
+            ControllerSpec::Schedule { segments, segment, .. } => {
+                Box::new(crate::sco::teach::ScheduledPid::new(segments.clone(), *segment, ts, u_max))
+            }
         })
     }
 
@@ -97,6 +138,7 @@ impl ControllerSpec {
             ControllerSpec::Pid { source, .. } => format!("pid:{source}"),
             ControllerSpec::Fuzzy { path, .. } => format!("fc:{}", path.display()),
             ControllerSpec::Replay { path, .. } => format!("replay:{}", path.display()),
+            ControllerSpec::Schedule { path, .. } => format!("schedule:{}", path.display()),
         }
     }
 }

@@ -1,0 +1,764 @@
+//! The SCO chain (paper §2 D, §4 I; DESIGN §6): from a teaching signal to a fuzzy PID
+//! knowledge base.
+//!
+//! 1. **GA1** chooses the number of terms of each input (2 … `max_mfs`) and where their peaks
+//!    sit: triangular partitions of the input's range in the TS. A candidate is scored by the
+//!    error of the grid KB whose consequents are the firing-weighted means of the TS outputs.
+//! 2. **Rule rating** sums every grid rule's firing over the TS and drops the rules under the
+//!    threshold level TL (a fraction of the best-rated rule's total; automatic: the smallest
+//!    TL that keeps 99.5 % of all firing).
+//! 3. **GA2** chooses each kept rule's consequents among `levels` values spanning the TS's
+//!    outputs (integer genes).
+//! 4. **GA3** refines the term peaks and the consequents as real numbers; its fitness is the
+//!    approximation error or (`--refine mutual-information`) minus the mutual information
+//!    between the KB's outputs and the TS's.
+//! 5. **BP** runs gradient descent (Adam) on the Sugeno consequents.
+//!
+//! Errors are root-mean-square, each output's divided by its range in the TS, summed. The KB
+//! evaluates with the same engine the controllers use; the final error is measured with it.
+
+// Three inputs and three outputs, indexed together throughout.
+#![allow(clippy::needless_range_loop)]
+
+use serde::Serialize;
+
+use super::ga::{self, Fitness, GaConfig, Gene, Observer, RunControl};
+use super::teach::TeachingSignal;
+use crate::fuzzy::format::json::{KbDocument, Provenance};
+use crate::fuzzy::{
+    Activation, Antecedent, Conclusion, Defuzzifier, Engine, InputVariable, NoRuleFired, OutputVariable, Proposition,
+    Rule, RuleBlock, SNorm, Shape, TNorm, Term, VarRef, WeightedKind,
+};
+
+const INPUTS: [&str; 3] = ["e", "de", "ie"];
+const OUTPUTS: [&str; 3] = ["kp", "kd", "ki"];
+
+/// How stage 4 scores a candidate.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Refine {
+    Error,
+    MutualInformation,
+}
+
+/// The chain's settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainConfig {
+    pub max_mfs: usize,
+    /// TL as a fraction of the best rule's rating; `None`: automatic.
+    pub threshold: Option<f64>,
+    pub levels: usize,
+    pub refine: Refine,
+    pub bp_epochs: usize,
+    /// Generations of GA1, GA2, GA3 (population and operators from `ga`).
+    pub generations: [usize; 3],
+    pub ga: GaConfig,
+    /// At most this many TS rows (evenly strided) score GA candidates; BP and the final error
+    /// use all.
+    pub max_rows: usize,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            max_mfs: 9,
+            threshold: None,
+            levels: 25,
+            refine: Refine::Error,
+            bp_epochs: 300,
+            generations: [25, 40, 40],
+            ga: GaConfig { population: 30, ..GaConfig::default() },
+            max_rows: 3000,
+        }
+    }
+}
+
+impl TrainConfig {
+    pub fn check(&self) -> Result<(), String> {
+        if !(2..=9).contains(&self.max_mfs) {
+            return Err(format!("--max-mfs: expected 2..=9, found {}", self.max_mfs));
+        }
+        if let Some(t) = self.threshold
+            && !(t.is_finite() && (0.0..1.0).contains(&t))
+        {
+            return Err(format!("--threshold: expected a fraction in [0, 1), found {t}"));
+        }
+        if self.levels < 2 {
+            return Err(format!("--levels: expected at least 2, found {}", self.levels));
+        }
+        if self.max_rows < 10 {
+            return Err("max rows: expected at least 10".into());
+        }
+        Ok(())
+    }
+}
+
+/// The TS as arrays, with the ranges of its columns.
+#[derive(Debug, Clone)]
+pub struct Data {
+    pub x: Vec<[f64; 3]>,
+    pub y: Vec<[f64; 3]>,
+    pub x_range: [(f64, f64); 3],
+    pub y_range: [(f64, f64); 3],
+    pub y_mean: [f64; 3],
+}
+
+impl Data {
+    pub fn new(ts: &TeachingSignal) -> Result<Data, String> {
+        if ts.rows.len() < 10 {
+            return Err(format!("the teaching signal has {} rows; the chain needs at least 10", ts.rows.len()));
+        }
+        let x: Vec<[f64; 3]> = ts.rows.iter().map(|r| [r[1], r[2], r[3]]).collect();
+        let y: Vec<[f64; 3]> = ts.rows.iter().map(|r| [r[4], r[5], r[6]]).collect();
+        let range = |v: &[[f64; 3]], j: usize| {
+            let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(r[j]), b.max(r[j])));
+            if hi - lo < 1e-9 { (lo - 1e-3, hi + 1e-3) } else { (lo, hi) }
+        };
+        let n = y.len() as f64;
+        Ok(Data {
+            x_range: [0, 1, 2].map(|j| range(&x, j)),
+            y_range: [0, 1, 2].map(|j| range(&y, j)),
+            y_mean: [0, 1, 2].map(|j| y.iter().map(|r| r[j]).sum::<f64>() / n),
+            x,
+            y,
+        })
+    }
+
+    fn strided(&self, max_rows: usize) -> Data {
+        let stride = self.x.len().div_ceil(max_rows).max(1);
+        let pick = |v: &Vec<[f64; 3]>| v.iter().step_by(stride).copied().collect();
+        Data { x: pick(&self.x), y: pick(&self.y), ..self.clone() }
+    }
+}
+
+/// A grid KB under construction: term peaks per input, kept cells and their consequents.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grid {
+    pub peaks: [Vec<f64>; 3],
+    /// Kept cells (`None`: all) and, per cell of the full grid, its consequents.
+    pub kept: Option<Vec<bool>>,
+    pub z: Vec<[f64; 3]>,
+    pub default: [f64; 3],
+}
+
+impl Grid {
+    /// Uniform partitions with `n` terms per input over the data's ranges, every cell kept, the
+    /// firing-weighted means of the data as consequents.
+    pub fn uniform(data: &Data, n: [usize; 3]) -> Grid {
+        let peaks =
+            [0, 1, 2].map(|i| peaks_from(data.x_range[i].0, data.x_range[i].1, n[i].max(2), &vec![1.0; n[i].max(2)]));
+        let cells = peaks.iter().map(Vec::len).product();
+        Grid { peaks, kept: None, z: vec![data.y_mean; cells], default: data.y_mean }.with_mean_consequents(data)
+    }
+
+    /// Number of cells of the full grid.
+    pub fn cells(&self) -> usize {
+        self.peaks.iter().map(Vec::len).product()
+    }
+
+    fn cell(&self, k: [usize; 3]) -> usize {
+        (k[0] * self.peaks[1].len() + k[1]) * self.peaks[2].len() + k[2]
+    }
+
+    /// The (at most two) terms covering `x`, with their memberships, as the engine computes
+    /// them for a partition of triangles (x clamped to the range, as lock-range does).
+    fn cover(peaks: &[f64], x: f64) -> [(usize, f64); 2] {
+        let n = peaks.len();
+        let x = x.clamp(peaks[0], peaks[n - 1]);
+        let k = peaks.partition_point(|&p| p <= x).clamp(1, n - 1) - 1;
+        let (a, b) = (peaks[k], peaks[k + 1]);
+        [(k, (b - x) / (b - a)), (k + 1, (x - a) / (b - a))]
+    }
+
+    /// Calls `f(cell, weight)` for the cells that fire at `x`.
+    fn fire(&self, x: &[f64; 3], mut f: impl FnMut(usize, f64)) {
+        let c = [0, 1, 2].map(|i| Grid::cover(&self.peaks[i], x[i]));
+        for a in c[0] {
+            for b in c[1] {
+                for d in c[2] {
+                    let w = a.1 * b.1 * d.1;
+                    // The engine's firing threshold.
+                    if w >= 1e-6 {
+                        f(self.cell([a.0, b.0, d.0]), w);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The KB's outputs at `x`.
+    pub fn predict(&self, x: &[f64; 3]) -> [f64; 3] {
+        let (mut num, mut den) = ([0.0; 3], 0.0);
+        self.fire(x, |cell, w| {
+            if self.kept.as_ref().is_none_or(|k| k[cell]) {
+                for j in 0..3 {
+                    num[j] += w * self.z[cell][j];
+                }
+                den += w;
+            }
+        });
+        if den > 0.0 { num.map(|n| n / den) } else { self.default }
+    }
+
+    /// Σ RMS error / range over the outputs.
+    pub fn error(&self, data: &Data) -> f64 {
+        let mut sq = [0.0; 3];
+        for (x, y) in data.x.iter().zip(&data.y) {
+            let p = self.predict(x);
+            for j in 0..3 {
+                sq[j] += (p[j] - y[j]).powi(2);
+            }
+        }
+        let n = data.x.len() as f64;
+        (0..3).map(|j| (sq[j] / n).sqrt() / (data.y_range[j].1 - data.y_range[j].0)).sum()
+    }
+
+    /// Each grid rule's rating: its firing summed over the data.
+    pub fn rating(&self, data: &Data) -> Vec<f64> {
+        self.rate(data).0
+    }
+
+    /// Per-cell firing sums over the data, and the firing-weighted means of the outputs.
+    fn rate(&self, data: &Data) -> (Vec<f64>, Vec<[f64; 3]>) {
+        let n = self.cells();
+        let (mut sum, mut zs) = (vec![0.0; n], vec![[0.0; 3]; n]);
+        for (x, y) in data.x.iter().zip(&data.y) {
+            self.fire(x, |cell, w| {
+                sum[cell] += w;
+                for j in 0..3 {
+                    zs[cell][j] += w * y[j];
+                }
+            });
+        }
+        let means = (0..n).map(|c| if sum[c] > 0.0 { zs[c].map(|v| v / sum[c]) } else { self.default }).collect();
+        (sum, means)
+    }
+
+    /// The grid with the firing-weighted means as consequents.
+    fn with_mean_consequents(mut self, data: &Data) -> Grid {
+        self.z = self.rate(data).1;
+        self
+    }
+}
+
+fn peaks_from(lo: f64, hi: f64, n: usize, gaps: &[f64]) -> Vec<f64> {
+    let total: f64 = gaps[..n - 1].iter().sum();
+    let mut p = Vec::with_capacity(n);
+    let mut acc = 0.0;
+    p.push(lo);
+    for g in &gaps[..n - 2] {
+        acc += g;
+        p.push(lo + (hi - lo) * acc / total);
+    }
+    p.push(hi);
+    p
+}
+
+/// GA1's problem: term counts and peak spacing.
+struct Ga1<'a> {
+    data: &'a Data,
+    max_mfs: usize,
+    genes: Vec<Gene>,
+}
+
+impl Ga1<'_> {
+    fn grid(&self, x: &[f64]) -> Grid {
+        let per = self.max_mfs;
+        let peaks = [0, 1, 2].map(|i| {
+            let n = x[i * per] as usize;
+            let gaps = &x[i * per + 1..(i + 1) * per];
+            peaks_from(self.data.x_range[i].0, self.data.x_range[i].1, n, gaps)
+        });
+        let g = Grid { peaks, kept: None, z: Vec::new(), default: self.data.y_mean };
+        let cells = g.cells();
+        Grid { z: vec![self.data.y_mean; cells], ..g }.with_mean_consequents(self.data)
+    }
+}
+
+impl Fitness for Ga1<'_> {
+    fn genes(&self) -> &[Gene] {
+        &self.genes
+    }
+    fn evaluate(&self, x: &[f64]) -> f64 {
+        self.grid(x).error(self.data)
+    }
+    fn fingerprint(&self) -> String {
+        format!("sco-ga1 rows={} max_mfs={} ranges={:?}", self.data.x.len(), self.max_mfs, self.data.x_range)
+    }
+}
+
+/// GA2's problem: consequent levels of the kept cells.
+struct Ga2<'a> {
+    data: &'a Data,
+    base: Grid,
+    cells: Vec<usize>,
+    levels: Vec<[f64; 3]>,
+    genes: Vec<Gene>,
+}
+
+impl Ga2<'_> {
+    fn grid(&self, x: &[f64]) -> Grid {
+        let mut g = self.base.clone();
+        for (k, &c) in self.cells.iter().enumerate() {
+            for j in 0..3 {
+                g.z[c][j] = self.levels[x[3 * k + j] as usize][j];
+            }
+        }
+        g
+    }
+}
+
+impl Fitness for Ga2<'_> {
+    fn genes(&self) -> &[Gene] {
+        &self.genes
+    }
+    fn evaluate(&self, x: &[f64]) -> f64 {
+        self.grid(x).error(self.data)
+    }
+    fn fingerprint(&self) -> String {
+        format!("sco-ga2 rows={} cells={:?} levels={}", self.data.x.len(), self.cells, self.levels.len())
+    }
+}
+
+/// GA3's problem: interior peaks and consequents as reals.
+struct Ga3<'a> {
+    data: &'a Data,
+    base: Grid,
+    cells: Vec<usize>,
+    refine: Refine,
+    genes: Vec<Gene>,
+}
+
+impl Ga3<'_> {
+    fn interior(&self) -> usize {
+        self.base.peaks.iter().map(|p| p.len() - 2).sum()
+    }
+
+    fn grid(&self, x: &[f64]) -> Grid {
+        let mut g = self.base.clone();
+        let mut k = 0;
+        for i in 0..3 {
+            let n = g.peaks[i].len();
+            // Genes are positions in (0, 1) between the neighbours' current peaks, applied in
+            // order so the partition stays sorted.
+            for m in 1..n - 1 {
+                let (a, b) = (g.peaks[i][m - 1], self.base.peaks[i][m + 1]);
+                g.peaks[i][m] = a + (b - a) * x[k];
+                k += 1;
+            }
+        }
+        for &c in &self.cells {
+            for j in 0..3 {
+                g.z[c][j] = x[k];
+                k += 1;
+            }
+        }
+        g
+    }
+}
+
+impl Fitness for Ga3<'_> {
+    fn genes(&self) -> &[Gene] {
+        &self.genes
+    }
+    fn evaluate(&self, x: &[f64]) -> f64 {
+        let g = self.grid(x);
+        match self.refine {
+            Refine::Error => g.error(self.data),
+            Refine::MutualInformation => -mutual_information(&g, self.data),
+        }
+    }
+    fn fingerprint(&self) -> String {
+        format!(
+            "sco-ga3 rows={} cells={:?} refine={:?} peaks={:?}",
+            self.data.x.len(),
+            self.cells,
+            self.refine,
+            self.base.peaks
+        )
+    }
+}
+
+/// Σ over outputs of the mutual information (bits) between the KB's output and the TS's,
+/// from 16×16 histograms over the TS's range.
+pub fn mutual_information(g: &Grid, data: &Data) -> f64 {
+    const B: usize = 16;
+    let mut total = 0.0;
+    for j in 0..3 {
+        let (lo, hi) = data.y_range[j];
+        let bin = |v: f64| (((v - lo) / (hi - lo) * B as f64).floor().clamp(0.0, (B - 1) as f64)) as usize;
+        let mut joint = [[0.0f64; B]; B];
+        for (x, y) in data.x.iter().zip(&data.y) {
+            let p = g.predict(x)[j];
+            joint[bin(p)][bin(y[j])] += 1.0;
+        }
+        let n = data.x.len() as f64;
+        let (mut pa, mut pb) = ([0.0; B], [0.0; B]);
+        for a in 0..B {
+            for b in 0..B {
+                pa[a] += joint[a][b] / n;
+                pb[b] += joint[a][b] / n;
+            }
+        }
+        for a in 0..B {
+            for b in 0..B {
+                let p = joint[a][b] / n;
+                if p > 0.0 {
+                    total += p * (p / (pa[a] * pb[b])).log2();
+                }
+            }
+        }
+    }
+    total
+}
+
+/// Adam on the consequents of the kept cells (the Sugeno parameters); returns the error after
+/// each epoch.
+pub fn backprop(g: &mut Grid, cells: &[usize], data: &Data, epochs: usize) -> Vec<f64> {
+    let n = data.x.len() as f64;
+    let scale = data.y_range.map(|(lo, hi)| hi - lo);
+    let lr = 0.01;
+    let (b1, b2, eps) = (0.9, 0.999, 1e-12);
+    let idx: std::collections::HashMap<usize, usize> = cells.iter().enumerate().map(|(k, &c)| (c, k)).collect();
+    let mut m = vec![[0.0; 3]; cells.len()];
+    let mut v = vec![[0.0; 3]; cells.len()];
+    let mut history = Vec::with_capacity(epochs);
+    for epoch in 1..=epochs {
+        let mut grad = vec![[0.0; 3]; cells.len()];
+        for (x, y) in data.x.iter().zip(&data.y) {
+            let mut fired: [(usize, f64); 8] = [(0, 0.0); 8];
+            let mut count = 0;
+            let mut den = 0.0;
+            g.fire(x, |cell, w| {
+                if g.kept.as_ref().is_none_or(|k| k[cell]) && count < 8 {
+                    fired[count] = (cell, w);
+                    count += 1;
+                    den += w;
+                }
+            });
+            if den <= 0.0 {
+                continue;
+            }
+            let p = g.predict(x);
+            for &(cell, w) in &fired[..count] {
+                if let Some(&k) = idx.get(&cell) {
+                    for j in 0..3 {
+                        // d/dz of the scaled squared error.
+                        grad[k][j] += 2.0 * (p[j] - y[j]) * (w / den) / (n * scale[j] * scale[j]);
+                    }
+                }
+            }
+        }
+        for (k, &c) in cells.iter().enumerate() {
+            for j in 0..3 {
+                let gr = grad[k][j];
+                m[k][j] = b1 * m[k][j] + (1.0 - b1) * gr;
+                v[k][j] = b2 * v[k][j] + (1.0 - b2) * gr * gr;
+                let mh = m[k][j] / (1.0 - b1.powi(epoch as i32));
+                let vh = v[k][j] / (1.0 - b2.powi(epoch as i32));
+                g.z[c][j] -= lr * scale[j] * mh / (vh.sqrt() + eps);
+            }
+        }
+        history.push(g.error(data));
+    }
+    history
+}
+
+/// The GA stage runs (observer per stage, checkpoint files per stage).
+pub struct StageControl<'a> {
+    pub control: &'a dyn Fn(&str) -> RunControl,
+    pub observer: &'a mut dyn FnMut(&str, usize) -> Box<dyn Observer>,
+}
+
+/// What the chain did, stage by stage.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrainReport {
+    pub terms: [usize; 3],
+    pub grid_cells: usize,
+    pub kept_rules: usize,
+    pub threshold: f64,
+    pub error_ga1: f64,
+    pub error_rating: f64,
+    pub error_ga2: f64,
+    pub error_ga3: f64,
+    pub error_bp: f64,
+    /// The final error measured with the engine on the whole TS.
+    pub error_engine: f64,
+    pub history: serde_json::Value,
+    pub interrupted: bool,
+}
+
+/// Runs the chain. `None` when a stage was interrupted (its checkpoint lets the same call
+/// resume).
+pub fn train(
+    ts: &TeachingSignal,
+    config: &TrainConfig,
+    stages: StageControl<'_>,
+) -> Result<Option<(Grid, TrainReport)>, String> {
+    config.check()?;
+    let full = Data::new(ts)?;
+    let data = full.strided(config.max_rows);
+    let stage_config = |k: usize| GaConfig {
+        generations: config.generations[k],
+        seed: config.ga.seed.wrapping_add(k as u64),
+        ..config.ga.clone()
+    };
+
+    // GA1.
+    let per = config.max_mfs;
+    let mut genes = Vec::new();
+    for _ in 0..3 {
+        genes.push(Gene::Int { lo: 2, hi: per as i64 });
+        genes.extend(std::iter::repeat_n(Gene::Real { lo: 0.3, hi: 1.0 }, per - 1));
+    }
+    let ga1 = Ga1 { data: &data, max_mfs: per, genes };
+    // Start from uniform partitions of every size.
+    let seeds: Vec<Vec<f64>> = (2..=per)
+        .map(|n| (0..3).flat_map(|_| std::iter::once(n as f64).chain(std::iter::repeat_n(1.0, per - 1))).collect())
+        .collect();
+    let c1 = stage_config(0);
+    let r1 =
+        ga::run(&ga1, &c1, &seeds, &(stages.control)("ga1"), (stages.observer)("GA1 terms", c1.generations).as_mut())?;
+    if r1.reason == super::StopReason::Interrupted {
+        return Ok(None);
+    }
+    let grid1 = ga1.grid(&r1.best);
+    let error_ga1 = grid1.error(&data);
+
+    // Rule rating on the whole TS.
+    let (rating, means) = grid1.rate(&full);
+    let best = rating.iter().copied().fold(0.0, f64::max);
+    let threshold = match config.threshold {
+        Some(t) => t,
+        None => {
+            // The largest TL that keeps 99.5 % of the firing mass.
+            let total: f64 = rating.iter().sum();
+            let mut sorted: Vec<f64> = rating.clone();
+            sorted.sort_by(|a, b| b.total_cmp(a));
+            let mut acc = 0.0;
+            let mut tl = 0.0;
+            for r in sorted {
+                acc += r;
+                tl = r / best.max(1e-300);
+                if acc >= 0.995 * total {
+                    break;
+                }
+            }
+            tl
+        }
+    };
+    let kept = keep_rules(&rating, threshold);
+    let cells: Vec<usize> = (0..kept.len()).filter(|&c| kept[c]).collect();
+    if cells.is_empty() {
+        return Err("rule rating kept no rule (lower --threshold)".into());
+    }
+    let mut grid = Grid { kept: Some(kept), z: means, ..grid1 };
+    let error_rating = grid.error(&data);
+
+    // GA2: consequent levels.
+    let levels: Vec<[f64; 3]> = (0..config.levels)
+        .map(|k| full.y_range.map(|(lo, hi)| lo + (hi - lo) * k as f64 / (config.levels - 1) as f64))
+        .collect();
+    let nearest = |j: usize, v: f64| {
+        let (lo, hi) = full.y_range[j];
+        (((v - lo) / (hi - lo) * (config.levels - 1) as f64).round()).clamp(0.0, (config.levels - 1) as f64)
+    };
+    let ga2 = Ga2 {
+        data: &data,
+        base: grid.clone(),
+        cells: cells.clone(),
+        levels: levels.clone(),
+        genes: vec![Gene::Int { lo: 0, hi: config.levels as i64 - 1 }; 3 * cells.len()],
+    };
+    let start2: Vec<f64> =
+        cells.iter().flat_map(|&c| (0..3).map(move |j| (c, j))).map(|(c, j)| nearest(j, grid.z[c][j])).collect();
+    let c2 = stage_config(1);
+    let r2 = ga::run(
+        &ga2,
+        &c2,
+        &[start2],
+        &(stages.control)("ga2"),
+        (stages.observer)("GA2 rules", c2.generations).as_mut(),
+    )?;
+    if r2.reason == super::StopReason::Interrupted {
+        return Ok(None);
+    }
+    grid = ga2.grid(&r2.best);
+    let error_ga2 = grid.error(&data);
+
+    // GA3: refine peaks and consequents.
+    let interior: usize = grid.peaks.iter().map(|p| p.len() - 2).sum();
+    let mut genes3 = vec![Gene::Real { lo: 0.05, hi: 0.95 }; interior];
+    for _ in &cells {
+        for j in 0..3 {
+            genes3.push(Gene::Real { lo: full.y_range[j].0, hi: full.y_range[j].1 });
+        }
+    }
+    let ga3 = Ga3 { data: &data, base: grid.clone(), cells: cells.clone(), refine: config.refine, genes: genes3 };
+    let mut start3 = Vec::with_capacity(ga3.genes.len());
+    for i in 0..3 {
+        let p = &grid.peaks[i];
+        for m in 1..p.len() - 1 {
+            start3.push(((p[m] - p[m - 1]) / (p[m + 1] - p[m - 1])).clamp(0.05, 0.95));
+        }
+    }
+    for &c in &cells {
+        start3.extend(grid.z[c]);
+    }
+    debug_assert_eq!(ga3.interior(), interior);
+    let c3 = stage_config(2);
+    let r3 = ga::run(
+        &ga3,
+        &c3,
+        &[start3],
+        &(stages.control)("ga3"),
+        (stages.observer)("GA3 refine", c3.generations).as_mut(),
+    )?;
+    if r3.reason == super::StopReason::Interrupted {
+        return Ok(None);
+    }
+    grid = ga3.grid(&r3.best);
+    let error_ga3 = grid.error(&data);
+
+    // BP on the whole TS.
+    let bp = backprop(&mut grid, &cells, &full, config.bp_epochs);
+    let error_bp = grid.error(&full);
+
+    let engine = to_engine(&grid, "kb");
+    let error_engine = engine_error(&engine, &full);
+    let history = serde_json::json!({
+        "ga1": r1.state.history.iter().map(|g| [g.best, g.mean]).collect::<Vec<_>>(),
+        "ga2": r2.state.history.iter().map(|g| [g.best, g.mean]).collect::<Vec<_>>(),
+        "ga3": r3.state.history.iter().map(|g| [g.best, g.mean]).collect::<Vec<_>>(),
+        "bp": bp,
+    });
+    let report = TrainReport {
+        terms: [0, 1, 2].map(|i| grid.peaks[i].len()),
+        grid_cells: grid.cells(),
+        kept_rules: cells.len(),
+        threshold,
+        error_ga1,
+        error_rating,
+        error_ga2,
+        error_ga3,
+        error_bp,
+        error_engine,
+        history,
+        interrupted: false,
+    };
+    Ok(Some((grid, report)))
+}
+
+/// The rules rule rating keeps: those that fired at all and whose rating is at least `tl`
+/// times the best rating.
+pub fn keep_rules(rating: &[f64], tl: f64) -> Vec<bool> {
+    let best = rating.iter().copied().fold(0.0, f64::max);
+    rating.iter().map(|&r| r > 0.0 && r >= tl * best).collect()
+}
+
+/// The error of an engine on the TS (Σ RMS / range), evaluated by the engine itself.
+pub fn engine_error(engine: &Engine, data: &Data) -> f64 {
+    let mut ev = engine.evaluator();
+    let mut sq = [0.0; 3];
+    for (x, y) in data.x.iter().zip(&data.y) {
+        let p = ev.evaluate(x);
+        for j in 0..3 {
+            sq[j] += (p[j] - y[j]).powi(2);
+        }
+    }
+    let n = data.x.len() as f64;
+    (0..3).map(|j| (sq[j] / n).sqrt() / (data.y_range[j].1 - data.y_range[j].0)).sum()
+}
+
+/// The grid as a Takagi–Sugeno engine: triangular partitions (inputs locked to their range),
+/// one constant per kept rule and output, product conjunction; when no kept rule fires an
+/// output takes the TS's mean.
+pub fn to_engine(g: &Grid, name: &str) -> Engine {
+    let mut engine = Engine { name: name.to_string(), ..Engine::default() };
+    for i in 0..3 {
+        let p = &g.peaks[i];
+        let n = p.len();
+        let mut v = InputVariable::new(INPUTS[i], p[0], p[n - 1]);
+        v.lock_range = true;
+        for k in 0..n {
+            let a = if k == 0 { p[0] - (p[1] - p[0]) } else { p[k - 1] };
+            let c = if k == n - 1 { p[n - 1] + (p[n - 1] - p[n - 2]) } else { p[k + 1] };
+            v.terms.push(Term::new(format!("T{k}"), Shape::Triangle { a, b: p[k], c }));
+        }
+        engine.inputs.push(v);
+    }
+    let cells: Vec<usize> = (0..g.cells()).filter(|&c| g.kept.as_ref().is_none_or(|k| k[c])).collect();
+    for j in 0..3 {
+        let (lo, hi) =
+            cells.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &c| (a.min(g.z[c][j]), b.max(g.z[c][j])));
+        let mut v = OutputVariable::new(OUTPUTS[j], lo.min(g.default[j]), hi.max(g.default[j]));
+        v.defuzzifier = Some(Defuzzifier::WeightedAverage(WeightedKind::TakagiSugeno));
+        v.no_rule_fired = NoRuleFired::Value(g.default[j]);
+        for (r, &c) in cells.iter().enumerate() {
+            v.terms.push(Term::new(format!("r{r}"), Shape::Constant(g.z[c][j])));
+        }
+        engine.outputs.push(v);
+    }
+    let (n1, n2) = (g.peaks[1].len(), g.peaks[2].len());
+    let mut block = RuleBlock {
+        name: "gains".into(),
+        conjunction: Some(TNorm::AlgebraicProduct),
+        disjunction: Some(SNorm::Maximum),
+        activation: Activation::General,
+        ..RuleBlock::default()
+    };
+    let is = |var: usize, term: usize| {
+        Antecedent::Is(Proposition { var: VarRef::Input(var), hedges: vec![], term: Some(term) })
+    };
+    for (r, &c) in cells.iter().enumerate() {
+        let k = [c / (n1 * n2), (c / n2) % n1, c % n2];
+        block.rules.push(Rule {
+            antecedent: Antecedent::And(
+                Box::new(Antecedent::And(Box::new(is(0, k[0])), Box::new(is(1, k[1])))),
+                Box::new(is(2, k[2])),
+            ),
+            consequent: (0..3).map(|j| Conclusion { output: j, hedges: vec![], term: r }).collect(),
+            weight: 1.0,
+        });
+    }
+    engine.blocks.push(block);
+    engine
+}
+
+/// A native KB document with the chain's provenance.
+pub fn document(
+    engine: Engine,
+    report: &TrainReport,
+    ts: &TeachingSignal,
+    ts_hash: &str,
+    config: &TrainConfig,
+) -> KbDocument {
+    let mut extra = serde_json::Map::new();
+    extra.insert("teaching_signal".into(), serde_json::json!({"hash_fnv1a64": ts_hash, "rows": ts.rows.len(), "meta": ts.meta.iter().map(|(k, v)| (k.clone(), v.clone())).collect::<std::collections::BTreeMap<_, _>>()}));
+    extra.insert("chain".into(), serde_json::to_value(report).unwrap_or_default());
+    extra.insert(
+        "settings".into(),
+        serde_json::json!({"max_mfs": config.max_mfs, "threshold": config.threshold, "levels": config.levels, "refine": config.refine, "bp_epochs": config.bp_epochs, "generations": config.generations, "population": config.ga.population, "max_rows": config.max_rows}),
+    );
+    let criterion = ts.meta.iter().find(|(k, _)| k == "criterion").map(|(_, v)| v.clone());
+    KbDocument {
+        provenance: Provenance {
+            tool: format!("qfi {}", env!("CARGO_PKG_VERSION")),
+            method: "SCO chain: GA1 terms, rule rating, GA2 rules, GA3 refinement, BP (qfi sco train)".into(),
+            seed: Some(config.ga.seed),
+            criterion,
+            extra,
+        },
+        engine,
+    }
+}
+
+/// FNV-1a (64-bit) of a file's bytes, as hex: the TS's identity in the provenance.
+pub fn fnv1a64(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}

@@ -1,0 +1,157 @@
+//! The SCO chain: rule rating, BP, the engine it writes, and the command.
+
+use qfi::sco::teach::TeachingSignal;
+use qfi::sco::train::{Data, Grid, backprop, engine_error, keep_rules, to_engine};
+use std::process::Command;
+
+/// A TS whose samples sit in known cells of a 3×3×3 grid on [-1, 1]³.
+fn hand_ts() -> TeachingSignal {
+    let mut rows = Vec::new();
+    // Many samples at the centre, a few at one corner, one at another.
+    for k in 0..100 {
+        let t = k as f64 * 0.005;
+        rows.push([t, 0.0, 0.0, 0.0, 10.0, 1.0, 0.1]);
+    }
+    for k in 0..10 {
+        rows.push([k as f64, 1.0, 1.0, 1.0, 20.0, 2.0, 0.2]);
+    }
+    rows.push([99.0, -1.0, -1.0, -1.0, 30.0, 3.0, 0.3]);
+    TeachingSignal { rows, meta: vec![] }
+}
+
+#[test]
+fn rule_rating_drops_exactly_the_rules_under_the_threshold() {
+    let data = Data::new(&hand_ts()).unwrap();
+    let g = Grid::uniform(&data, [3, 3, 3]);
+    let rating = g.rating(&data);
+    // Each sample sits on a vertex: it fires one cell with weight 1.
+    let centre = (3 + 1) * 3 + 1;
+    let corner = 26;
+    let origin = 0;
+    assert_eq!(rating[centre], 100.0);
+    assert_eq!(rating[corner], 10.0);
+    assert_eq!(rating[origin], 1.0);
+    assert_eq!(rating.iter().filter(|&&r| r > 0.0).count(), 3);
+    let kept = |tl: f64| -> Vec<usize> {
+        keep_rules(&rating, tl).iter().enumerate().filter(|(_, k)| **k).map(|(c, _)| c).collect()
+    };
+    assert_eq!(kept(0.0), vec![origin, centre, corner]);
+    assert_eq!(kept(0.01), vec![origin, centre, corner]);
+    assert_eq!(kept(0.011), vec![centre, corner]);
+    assert_eq!(kept(0.1), vec![centre, corner]);
+    assert_eq!(kept(0.1001), vec![centre]);
+}
+
+#[test]
+fn bp_lowers_the_approximation_error_and_the_engine_agrees() {
+    // y = 5 + 3e − 2de + ie² sampled on a lattice: not exactly representable by the grid.
+    let mut rows = Vec::new();
+    for a in 0..21 {
+        for b in 0..21 {
+            for c in 0..5 {
+                let (e, de, ie) = (-1.0 + a as f64 * 0.1, -1.0 + b as f64 * 0.1, -1.0 + c as f64 * 0.5);
+                rows.push([0.0, e, de, ie, 5.0 + 3.0 * e - 2.0 * de + ie * ie, 1.0 + e * de, 2.0 - ie]);
+            }
+        }
+    }
+    let data = Data::new(&TeachingSignal { rows, meta: vec![] }).unwrap();
+    let mut g = Grid::uniform(&data, [4, 4, 3]);
+    let before = g.error(&data);
+    let cells: Vec<usize> = (0..g.cells()).collect();
+    let history = backprop(&mut g, &cells, &data, 200);
+    let after = g.error(&data);
+    assert!(after < 0.2 * before, "BP: {before} → {after}");
+    eprintln!("BP: {before} → {after}; history {:?}", history.iter().step_by(20).collect::<Vec<_>>());
+    // Adam may wobble, but it ends at (within 1 % of) the lowest error it reached.
+    let lowest = history.iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(after <= 1.01 * lowest, "BP ended at {after}, having reached {lowest}");
+    // The engine written from the grid computes what the grid predicts.
+    let engine = to_engine(&g, "t");
+    assert!(engine.evaluator().uses_grid());
+    let e = engine_error(&engine, &data);
+    assert!((e - after).abs() < 1e-6, "engine {e} vs grid {after}");
+}
+
+#[test]
+fn sco_train_builds_a_kb_and_refuses_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let qfi = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_qfi")).current_dir(env!("CARGO_MANIFEST_DIR")).args(args).output().unwrap()
+    };
+    // A small teaching signal from a short GA.
+    let ts = dir.path().join("ts.csv");
+    let o = qfi(&[
+        "sco",
+        "teach",
+        "--situation",
+        "S1",
+        "--segments",
+        "2",
+        "--noise-seeds",
+        "1",
+        "--population",
+        "6",
+        "--generations",
+        "1",
+        "--quiet",
+        "--out",
+        ts.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let kb = dir.path().join("kb.json");
+    let o = qfi(&[
+        "sco",
+        "train",
+        "--ts",
+        ts.to_str().unwrap(),
+        "--out",
+        kb.to_str().unwrap(),
+        "--stage-generations",
+        "2,2,2",
+        "--population",
+        "8",
+        "--bp-epochs",
+        "5",
+        "--quiet",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["kept_rules"].as_u64().unwrap() >= 1);
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&kb).unwrap()).unwrap();
+    assert_eq!(doc["format"], "qfi-kb");
+    let p = &doc["provenance"];
+    assert!(p["teaching_signal"]["hash_fnv1a64"].as_str().unwrap().len() == 16);
+    assert_eq!(p["seed"], 1);
+    assert!(p["chain"]["history"]["ga1"].as_array().unwrap().len() == 3);
+    // The KB is a controller.
+    let o = qfi(&[
+        "simulate",
+        "--situation",
+        "S1",
+        "--controller",
+        &format!("fc:{}", kb.display()),
+        "--duration",
+        "2",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Bad teaching signals and settings: one line, exit 2, no KB written.
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "t,e,de,ie,kp,kd\n0,0,0,0,1,2\n").unwrap();
+    let out = dir.path().join("never.json");
+    for args in [
+        vec!["--ts", bad.to_str().unwrap()],
+        vec!["--ts", ts.to_str().unwrap(), "--max-mfs", "12"],
+        vec!["--ts", ts.to_str().unwrap(), "--threshold", "1.5"],
+        vec!["--ts", ts.to_str().unwrap(), "--model", "mamdani"],
+        vec!["--ts", ts.to_str().unwrap(), "--refine", "vibes"],
+    ] {
+        let mut full = vec!["sco", "train", "--out", out.to_str().unwrap(), "--quiet"];
+        full.extend(args);
+        let o = qfi(&full);
+        assert_eq!(o.status.code(), Some(2), "{full:?}");
+        assert_eq!(String::from_utf8_lossy(&o.stderr).lines().count(), 1);
+        assert!(!out.exists());
+    }
+}
