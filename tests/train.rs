@@ -124,6 +124,45 @@ fn sco_train_builds_a_kb_and_refuses_bad_input() {
     assert!(p["teaching_signal"]["hash_fnv1a64"].as_str().unwrap().len() == 16);
     assert_eq!(p["seed"], 1);
     assert!(p["chain"]["history"]["ga1"].as_array().unwrap().len() == 3);
+    // With a checkpoint, the same command resumes (here: from finished stages) to the same KB.
+    let ck = dir.path().join("ck");
+    let kb_a = dir.path().join("a.json");
+    let kb_b = dir.path().join("b.json");
+    for out in [&kb_a, &kb_b] {
+        let o = qfi(&[
+            "sco",
+            "train",
+            "--ts",
+            ts.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--stage-generations",
+            "2,2,2",
+            "--population",
+            "8",
+            "--bp-epochs",
+            "5",
+            "--quiet",
+            "--checkpoint",
+            ck.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    }
+    // (The engine is named after its file.)
+    let unnamed = |mut e: serde_json::Value| {
+        e.as_object_mut().unwrap().remove("name");
+        e
+    };
+    let engine = |p: &std::path::Path| {
+        unnamed(
+            serde_json::from_str::<serde_json::Value>(&std::fs::read_to_string(p).unwrap()).unwrap()["engine"].clone(),
+        )
+    };
+    assert!(engine(&kb_a) == engine(&kb_b), "resuming changed the KB");
+    assert!(engine(&kb_a) == unnamed(doc["engine"].clone()), "checkpointing changed the KB");
+    for stage in ["ga1", "ga2", "ga3"] {
+        assert!(ck.join(format!("{stage}.json")).exists(), "no {stage} checkpoint");
+    }
     // The KB is a controller.
     let o = qfi(&[
         "simulate",
