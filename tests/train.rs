@@ -163,6 +163,42 @@ fn sco_train_builds_a_kb_and_refuses_bad_input() {
     for stage in ["ga1", "ga2", "ga3"] {
         assert!(ck.join(format!("{stage}.json")).exists(), "no {stage} checkpoint");
     }
+    // Mamdani and Tsukamoto KBs from the same TS.
+    for (model, kind) in [("mamdani", "Mamdani"), ("tsukamoto", "Tsukamoto")] {
+        let out = dir.path().join(format!("{model}.json"));
+        let o = qfi(&[
+            "sco",
+            "train",
+            "--ts",
+            ts.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--model",
+            model,
+            "--stage-generations",
+            "1,1,1",
+            "--population",
+            "4",
+            "--max-rows",
+            "300",
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{model}: {}", String::from_utf8_lossy(&o.stderr));
+        let o = qfi(&["kb", "show", out.to_str().unwrap(), "--json"]);
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["engine_type"], kind);
+        let o = qfi(&[
+            "simulate",
+            "--situation",
+            "S1",
+            "--controller",
+            &format!("fc:{}", out.display()),
+            "--duration",
+            "1",
+            "--json",
+        ]);
+        assert!(o.status.success(), "{model}: {}", String::from_utf8_lossy(&o.stderr));
+    }
     // The KB is a controller.
     let o = qfi(&[
         "simulate",
@@ -183,7 +219,7 @@ fn sco_train_builds_a_kb_and_refuses_bad_input() {
         vec!["--ts", bad.to_str().unwrap()],
         vec!["--ts", ts.to_str().unwrap(), "--max-mfs", "12"],
         vec!["--ts", ts.to_str().unwrap(), "--threshold", "1.5"],
-        vec!["--ts", ts.to_str().unwrap(), "--model", "mamdani"],
+        vec!["--ts", ts.to_str().unwrap(), "--model", "larsen"],
         vec!["--ts", ts.to_str().unwrap(), "--refine", "vibes"],
     ] {
         let mut full = vec!["sco", "train", "--out", out.to_str().unwrap(), "--quiet"];

@@ -30,7 +30,7 @@ pub struct TrainArgs {
     /// Write the KB (native JSON) here, atomically, only when the whole chain finished.
     #[arg(long)]
     pub out: PathBuf,
-    /// FIS model of the KB.
+    /// FIS model of the KB: sugeno (zero-order), mamdani or tsukamoto.
     #[arg(long, default_value = "sugeno")]
     pub model: String,
     /// Most terms per input (2..=9).
@@ -311,13 +311,13 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
 }
 
 fn train(a: TrainArgs) -> Result<(), CliError> {
-    use crate::sco::train::{Refine, StageControl, TrainConfig, document, fnv1a64, to_engine};
-    if a.model != "sugeno" {
-        return Err(CliError::bad(format!(
-            "--model {}: this build trains zero-order Sugeno KBs only (mamdani and tsukamoto are not built yet)",
-            a.model
-        )));
-    }
+    use crate::sco::train::{Model, Refine, StageControl, TrainConfig, document, fnv1a64};
+    let model = match a.model.as_str() {
+        "sugeno" => Model::Sugeno,
+        "mamdani" => Model::Mamdani,
+        "tsukamoto" => Model::Tsukamoto,
+        other => return Err(CliError::bad(format!("--model: expected sugeno, mamdani or tsukamoto, found `{other}`"))),
+    };
     let refine = match a.refine.as_str() {
         "error" => Refine::Error,
         "mutual-information" => Refine::MutualInformation,
@@ -328,6 +328,7 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
         _ => return Err(CliError::bad("--stage-generations: expected three numbers G1,G2,G3")),
     };
     let config = TrainConfig {
+        model,
         max_mfs: a.max_mfs,
         threshold: a.threshold,
         levels: a.levels,
@@ -369,11 +370,11 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
     let started = std::time::Instant::now();
     let outcome = crate::sco::train::train(&ts, &config, StageControl { control: &control, observer: &mut observer })
         .map_err(CliError::bad)?;
-    let Some((grid, report)) = outcome else {
+    let Some((mut engine, report)) = outcome else {
         return Err(interrupted(0, &a.checkpoint));
     };
     let name = a.out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "kb".into());
-    let engine = to_engine(&grid, &name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '_', "_"));
+    engine.name = name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '_', "_");
     engine.validate().map_err(|e| CliError::failed(format!("the trained KB is invalid: {e}")))?;
     let mut doc = document(engine, &report, &ts, &fnv1a64(&ts_bytes), &config);
     doc.provenance.extra.insert("seconds".into(), json!(started.elapsed().as_secs_f64()));
@@ -394,8 +395,9 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
         emit(
             None,
             &format!(
-                "KB {}: terms {:?}, {} of {} grid rules kept (TL {:.4}); error GA1 {:.4} → rating {:.4} → GA2 {:.4} → GA3 {:.4} → BP {:.4} (engine {:.4}); {:.1} s, seed {}\n",
+                "KB {} ({:?}): terms {:?}, {} of {} grid rules kept (TL {:.4}); error GA1 {:.4} → rating {:.4} → GA2 {:.4} → GA3 {:.4} → BP {} (engine {:.4}); {:.1} s, seed {}\n",
                 a.out.display(),
+                config.model,
                 report.terms,
                 report.kept_rules,
                 report.grid_cells,
@@ -404,7 +406,7 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
                 report.error_rating,
                 report.error_ga2,
                 report.error_ga3,
-                report.error_bp,
+                if config.model == Model::Sugeno { format!("{:.4}", report.error_bp) } else { "n/a".to_string() },
                 report.error_engine,
                 started.elapsed().as_secs_f64(),
                 a.seed

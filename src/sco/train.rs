@@ -33,6 +33,19 @@ use crate::fuzzy::{
 const INPUTS: [&str; 3] = ["e", "de", "ie"];
 const OUTPUTS: [&str; 3] = ["kp", "kd", "ki"];
 
+/// The FIS model of the KB (the paper's Stage 1 choice).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Model {
+    /// Zero-order Takagi–Sugeno: a constant per rule and output (the default).
+    Sugeno,
+    /// Mamdani: triangular output terms at the consequent levels, min implication, max
+    /// aggregation, centroid.
+    Mamdani,
+    /// Tsukamoto: monotonic (ramp) output terms from the output's TS mean to each level.
+    Tsukamoto,
+}
+
 /// How stage 4 scores a candidate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -44,6 +57,7 @@ pub enum Refine {
 /// The chain's settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainConfig {
+    pub model: Model,
     pub max_mfs: usize,
     /// TL as a fraction of the best rule's rating; `None`: automatic.
     pub threshold: Option<f64>,
@@ -61,6 +75,7 @@ pub struct TrainConfig {
 impl Default for TrainConfig {
     fn default() -> Self {
         TrainConfig {
+            model: Model::Sugeno,
             max_mfs: 9,
             threshold: None,
             levels: 25,
@@ -494,7 +509,7 @@ pub fn train(
     ts: &TeachingSignal,
     config: &TrainConfig,
     stages: StageControl<'_>,
-) -> Result<Option<(Grid, TrainReport)>, String> {
+) -> Result<Option<(Engine, TrainReport)>, String> {
     config.check()?;
     let full = Data::new(ts)?;
     let data = full.strided(config.max_rows);
@@ -554,6 +569,22 @@ pub fn train(
     }
     let mut grid = Grid { kept: Some(kept), z: means, ..grid1 };
     let error_rating = grid.error(&data);
+    if config.model != Model::Sugeno {
+        let mut stages = stages;
+        let done = train_levels(&full, &data, grid, &cells, config, &mut stages, &stage_config)?;
+        return Ok(done.map(|(engine, mut report, history)| {
+            report.error_ga1 = error_ga1;
+            report.error_rating = error_rating;
+            report.threshold = threshold;
+            report.history = serde_json::json!({
+                "ga1": r1.state.history.iter().map(|g| [g.best, g.mean]).collect::<Vec<_>>(),
+                "ga2": history.0,
+                "ga3": history.1,
+                "bp": "not applicable: BP tunes Sugeno consequents",
+            });
+            (engine, report)
+        }));
+    }
 
     // GA2: consequent levels.
     let levels: Vec<[f64; 3]> = (0..config.levels)
@@ -646,7 +677,190 @@ pub fn train(
         history,
         interrupted: false,
     };
-    Ok(Some((grid, report)))
+    Ok(Some((engine, report)))
+}
+
+type StageHistory = (Vec<[f64; 2]>, Vec<[f64; 2]>);
+
+/// GA2 and GA3 for Mamdani and Tsukamoto KBs: consequents are level indices, candidates are
+/// scored by the engine of that model on the TS (no BP: it tunes Sugeno consequents).
+fn train_levels(
+    full: &Data,
+    data: &Data,
+    grid: Grid,
+    cells: &[usize],
+    config: &TrainConfig,
+    stages: &mut StageControl<'_>,
+    stage_config: &dyn Fn(usize) -> GaConfig,
+) -> Result<Option<(Engine, TrainReport, StageHistory)>, String> {
+    let nearest = |j: usize, v: f64| {
+        let (lo, hi) = full.y_range[j];
+        (((v - lo) / (hi - lo) * (config.levels - 1) as f64).round()).clamp(0.0, (config.levels - 1) as f64)
+    };
+    let problem =
+        LevelKb { full, data, base: grid.clone(), cells: cells.to_vec(), config, with_peaks: false, genes: Vec::new() };
+    let ga2 = LevelKb { genes: vec![Gene::Int { lo: 0, hi: config.levels as i64 - 1 }; 3 * cells.len()], ..problem };
+    let start2: Vec<f64> =
+        cells.iter().flat_map(|&c| (0..3).map(move |j| (c, j))).map(|(c, j)| nearest(j, grid.z[c][j])).collect();
+    let c2 = stage_config(1);
+    let r2 = ga::run(
+        &ga2,
+        &c2,
+        std::slice::from_ref(&start2),
+        &(stages.control)("ga2"),
+        (stages.observer)("GA2 rules", c2.generations).as_mut(),
+    )?;
+    if r2.reason == super::StopReason::Interrupted {
+        return Ok(None);
+    }
+    let error_ga2 = ga2.evaluate(&r2.best);
+    // GA3: the interior peaks (positions between neighbours) and the level indices together.
+    let interior: usize = grid.peaks.iter().map(|p| p.len() - 2).sum();
+    let mut genes3 = vec![Gene::Real { lo: 0.05, hi: 0.95 }; interior];
+    genes3.extend(vec![Gene::Int { lo: 0, hi: config.levels as i64 - 1 }; 3 * cells.len()]);
+    let ga3 = LevelKb { with_peaks: true, genes: genes3, ..ga2 };
+    let mut start3 = Vec::new();
+    for i in 0..3 {
+        let p = &grid.peaks[i];
+        for m in 1..p.len() - 1 {
+            start3.push(((p[m] - p[m - 1]) / (p[m + 1] - p[m - 1])).clamp(0.05, 0.95));
+        }
+    }
+    start3.extend(r2.best.iter().copied());
+    let c3 = stage_config(2);
+    let r3 = ga::run(
+        &ga3,
+        &c3,
+        &[start3],
+        &(stages.control)("ga3"),
+        (stages.observer)("GA3 refine", c3.generations).as_mut(),
+    )?;
+    if r3.reason == super::StopReason::Interrupted {
+        return Ok(None);
+    }
+    let error_ga3 = ga3.evaluate(&r3.best);
+    let engine = ga3.engine(&r3.best);
+    let error_engine = engine_error(&engine, full);
+    let report = TrainReport {
+        terms: [0, 1, 2].map(|i| grid.peaks[i].len()),
+        grid_cells: grid.cells(),
+        kept_rules: cells.len(),
+        threshold: 0.0,
+        error_ga1: 0.0,
+        error_rating: 0.0,
+        error_ga2,
+        error_ga3,
+        error_bp: error_ga3,
+        error_engine,
+        history: serde_json::Value::Null,
+        interrupted: false,
+    };
+    let hist = |r: &ga::GaResult| r.state.history.iter().map(|g| [g.best, g.mean]).collect::<Vec<_>>();
+    Ok(Some((engine, report, (hist(&r2), hist(&r3)))))
+}
+
+/// A Mamdani or Tsukamoto candidate: level indices (and, in GA3, peak positions).
+struct LevelKb<'a> {
+    full: &'a Data,
+    data: &'a Data,
+    base: Grid,
+    cells: Vec<usize>,
+    config: &'a TrainConfig,
+    with_peaks: bool,
+    genes: Vec<Gene>,
+}
+
+impl LevelKb<'_> {
+    fn engine(&self, x: &[f64]) -> Engine {
+        let mut g = self.base.clone();
+        let mut k = 0;
+        if self.with_peaks {
+            for i in 0..3 {
+                let n = g.peaks[i].len();
+                for m in 1..n - 1 {
+                    let (a, b) = (g.peaks[i][m - 1], self.base.peaks[i][m + 1]);
+                    g.peaks[i][m] = a + (b - a) * x[k];
+                    k += 1;
+                }
+            }
+        }
+        let idx: Vec<[usize; 3]> =
+            (0..self.cells.len()).map(|r| [0, 1, 2].map(|j| x[k + 3 * r + j] as usize)).collect();
+        to_level_engine(&g, &self.cells, &idx, self.config.model, self.config.levels, self.full)
+    }
+}
+
+impl Fitness for LevelKb<'_> {
+    fn genes(&self) -> &[Gene] {
+        &self.genes
+    }
+    fn evaluate(&self, x: &[f64]) -> f64 {
+        engine_error(&self.engine(x), self.data)
+    }
+    fn fingerprint(&self) -> String {
+        format!(
+            "sco-levels model={:?} peaks={} rows={} cells={:?} levels={} {:?}",
+            self.config.model,
+            self.with_peaks,
+            self.data.x.len(),
+            self.cells,
+            self.config.levels,
+            self.base.peaks
+        )
+    }
+}
+
+/// A Mamdani or Tsukamoto engine: the grid's inputs, `levels` output terms per output, and for
+/// each kept cell the level indices of its consequents.
+pub fn to_level_engine(
+    g: &Grid,
+    cells: &[usize],
+    idx: &[[usize; 3]],
+    model: Model,
+    levels: usize,
+    data: &Data,
+) -> Engine {
+    let mut engine =
+        to_engine(&Grid { kept: Some((0..g.cells()).map(|c| cells.contains(&c)).collect()), ..g.clone() }, "kb");
+    for j in 0..3 {
+        let (lo, hi) = data.y_range[j];
+        let step = (hi - lo) / (levels - 1) as f64;
+        let out = &mut engine.outputs[j];
+        out.terms.clear();
+        match model {
+            Model::Mamdani => {
+                out.min = lo - step;
+                out.max = hi + step;
+                out.aggregation = Some(SNorm::Maximum);
+                out.defuzzifier = Some(Defuzzifier::Centroid(100));
+                for k in 0..levels {
+                    let c = lo + step * k as f64;
+                    out.terms.push(Term::new(format!("L{k}"), Shape::Triangle { a: c - step, b: c, c: c + step }));
+                }
+            }
+            Model::Tsukamoto | Model::Sugeno => {
+                out.min = lo;
+                out.max = hi;
+                out.aggregation = None;
+                out.defuzzifier = Some(Defuzzifier::WeightedAverage(WeightedKind::Tsukamoto));
+                for k in 0..levels {
+                    out.terms.push(Term::new(
+                        format!("L{k}"),
+                        Shape::Ramp { start: data.y_mean[j], end: lo + step * k as f64 },
+                    ));
+                }
+            }
+        }
+    }
+    if model == Model::Mamdani {
+        engine.blocks[0].implication = Some(TNorm::Minimum);
+    }
+    for (r, rule) in engine.blocks[0].rules.iter_mut().enumerate() {
+        for c in &mut rule.consequent {
+            c.term = idx[r][c.output].min(levels - 1);
+        }
+    }
+    engine
 }
 
 /// The rules rule rating keeps: those that fired at all and whose rating is at least `tl`
@@ -738,7 +952,7 @@ pub fn document(
     extra.insert("chain".into(), serde_json::to_value(report).unwrap_or_default());
     extra.insert(
         "settings".into(),
-        serde_json::json!({"max_mfs": config.max_mfs, "threshold": config.threshold, "levels": config.levels, "refine": config.refine, "bp_epochs": config.bp_epochs, "generations": config.generations, "population": config.ga.population, "max_rows": config.max_rows}),
+        serde_json::json!({"model": config.model, "max_mfs": config.max_mfs, "threshold": config.threshold, "levels": config.levels, "refine": config.refine, "bp_epochs": config.bp_epochs, "generations": config.generations, "population": config.ga.population, "max_rows": config.max_rows}),
     );
     let criterion = ts.meta.iter().find(|(k, _)| k == "criterion").map(|(_, v)| v.clone());
     KbDocument {
