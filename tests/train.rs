@@ -214,9 +214,19 @@ fn sco_train_builds_a_kb_and_refuses_bad_input() {
     // Bad teaching signals and settings: one line, exit 2, no KB written.
     let bad = dir.path().join("bad.csv");
     std::fs::write(&bad, "t,e,de,ie,kp,kd\n0,0,0,0,1,2\n").unwrap();
+    let nan = dir.path().join("nan.csv");
+    std::fs::write(&nan, "t,e,de,ie,kp,kd,ki\n0,0,0,0,1,2,3\n0.005,0,nan,0,1,2,3\n").unwrap();
+    let short = dir.path().join("short.csv");
+    std::fs::write(&short, "t,e,de,ie,kp,kd,ki\n0,0,0,0,1,2,3\n").unwrap();
+    let foreign = dir.path().join("foreign");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("ga1.json"), "{\"format\": \"something else\"}").unwrap();
     let out = dir.path().join("never.json");
     for args in [
         vec!["--ts", bad.to_str().unwrap()],
+        vec!["--ts", nan.to_str().unwrap()],
+        vec!["--ts", short.to_str().unwrap()],
+        vec!["--ts", ts.to_str().unwrap(), "--checkpoint", foreign.to_str().unwrap()],
         vec!["--ts", ts.to_str().unwrap(), "--max-mfs", "12"],
         vec!["--ts", ts.to_str().unwrap(), "--threshold", "1.5"],
         vec!["--ts", ts.to_str().unwrap(), "--model", "larsen"],
