@@ -1,8 +1,8 @@
 //! The teaching signal: the scheduled PID, the TS file format and its validation.
 
-use qfi::control::{FixedGains, Gains, PidController};
+use qfi::control::{FixedGains, Gains, PidController, ScheduledPid};
 use qfi::plant::CartPoleModel;
-use qfi::sco::teach::{ScheduledPid, TeachingSignal};
+use qfi::sco::teach::TeachingSignal;
 use qfi::sim::{Situation, simulate_cartpole};
 use std::process::Command;
 

@@ -90,6 +90,19 @@ pub struct TeachArgs {
     pub json: bool,
 }
 
+/// A flag Ctrl-C sets: the first stops a GA after its current generation (with a checkpoint,
+/// the same command resumes); a second kills as usual.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let flag = interrupt.clone();
+    let _ = ctrlc::set_handler(move || {
+        if flag.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+    });
+    interrupt
+}
+
 /// GA settings shared by the SCO commands.
 #[derive(Debug, Args)]
 pub struct GaArgs {
@@ -347,13 +360,7 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
     config.ga.check(&[crate::sco::Gene::Real { lo: 0.0, hi: 1.0 }]).map_err(CliError::bad)?;
     let ts = crate::sco::teach::TeachingSignal::read(&a.ts, 10)?;
     let ts_bytes = std::fs::read(&a.ts).map_err(|e| CliError::bad(format!("{}: cannot read: {e}", a.ts.display())))?;
-    let interrupt = Arc::new(AtomicBool::new(false));
-    let flag = interrupt.clone();
-    let _ = ctrlc::set_handler(move || {
-        if flag.swap(true, Ordering::SeqCst) {
-            std::process::exit(130);
-        }
-    });
+    let interrupt = interrupt_flag();
     let checkpoint = a.checkpoint.clone();
     let control = move |stage: &str| RunControl {
         checkpoint: checkpoint.as_ref().map(|d| d.join(format!("{stage}.json"))),

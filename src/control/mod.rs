@@ -1,5 +1,6 @@
 //! Controllers: the one seam ([`Controller::control`]) that the fixed-gain PID, the fuzzy PID,
-//! the QFI controller, force replay and a remote robot all sit behind.
+//! the time-scheduled PID of a teaching signal, the QFI controller, force replay and a remote
+//! robot all sit behind.
 //!
 //! Every PID-based controller shares the fixed measurement chain of [`pid::PidChain`]
 //! (error, filtered derivative, integral) and differs only in where its gains come from: a
@@ -8,11 +9,13 @@
 pub mod fuzzy_pid;
 pub mod pid;
 pub mod replay;
+pub mod schedule;
 pub mod spec;
 
 pub use fuzzy_pid::FuzzyGains;
 pub use pid::{FixedGains, GainSchedule, Gains, PidChain, PidController};
 pub use replay::Replay;
+pub use schedule::ScheduledPid;
 pub use spec::ControllerSpec;
 
 /// A sampled controller.

@@ -94,23 +94,7 @@ impl ControllerSpec {
             }
             "schedule" => {
                 let path = PathBuf::from(arg);
-                let ts = crate::sco::teach::TeachingSignal::read(&path, 1)?;
-                let meta = |k: &str| ts.meta.iter().find(|(key, _)| key == k).map(|(_, v)| v.clone());
-                let missing = || {
-                    FormatError::whole(format!(
-                        "{}: no `schedule` and `segment_s` metadata (not written by `qfi sco teach`)",
-                        path.display()
-                    ))
-                };
-                let segments: Vec<Gains> =
-                    serde_json::from_str(&meta("schedule").ok_or_else(missing)?).map_err(|_| missing())?;
-                let segment: f64 = meta("segment_s")
-                    .and_then(|v| v.parse().ok())
-                    .filter(|v: &f64| v.is_finite() && *v > 0.0)
-                    .ok_or_else(missing)?;
-                if segments.is_empty() {
-                    return Err(missing());
-                }
+                let (segments, segment) = super::schedule::read_schedule(&path)?;
                 Ok(ControllerSpec::Schedule { segments, segment, path })
             }
             "qfi" => {
@@ -127,7 +111,7 @@ impl ControllerSpec {
             ControllerSpec::Fuzzy { kb, .. } => Box::new(PidController::new(FuzzyGains::new(kb)?, ts, u_max)),
             ControllerSpec::Replay { replay, .. } => Box::new(replay.clone()),
             ControllerSpec::Schedule { segments, segment, .. } => {
-                Box::new(crate::sco::teach::ScheduledPid::new(segments.clone(), *segment, ts, u_max))
+                Box::new(super::ScheduledPid::new(segments.clone(), *segment, ts, u_max))
             }
         })
     }
