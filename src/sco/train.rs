@@ -335,6 +335,38 @@ impl Fitness for Ga2<'_> {
     }
 }
 
+/// GA3's encoding of the interior peaks: each as a position in (0.05, 0.95) between its
+/// neighbours.
+fn peak_positions(g: &Grid) -> Vec<f64> {
+    let mut x = Vec::new();
+    for p in &g.peaks {
+        for m in 1..p.len() - 1 {
+            x.push(((p[m] - p[m - 1]) / (p[m + 1] - p[m - 1])).clamp(0.05, 0.95));
+        }
+    }
+    x
+}
+
+/// Decodes [`peak_positions`] into `g` (applied in order, so the partition stays sorted);
+/// returns how many genes it read.
+fn place_peaks(g: &mut Grid, base: &Grid, x: &[f64]) -> usize {
+    let mut k = 0;
+    for i in 0..3 {
+        for m in 1..g.peaks[i].len() - 1 {
+            let (a, b) = (g.peaks[i][m - 1], base.peaks[i][m + 1]);
+            g.peaks[i][m] = a + (b - a) * x[k];
+            k += 1;
+        }
+    }
+    k
+}
+
+/// The index of the consequent level nearest to `v` for output `j`.
+fn nearest_level(data: &Data, levels: usize, j: usize, v: f64) -> f64 {
+    let (lo, hi) = data.y_range[j];
+    (((v - lo) / (hi - lo) * (levels - 1) as f64).round()).clamp(0.0, (levels - 1) as f64)
+}
+
 /// GA3's problem: interior peaks and consequents as reals.
 struct Ga3<'a> {
     data: &'a Data,
@@ -345,23 +377,9 @@ struct Ga3<'a> {
 }
 
 impl Ga3<'_> {
-    fn interior(&self) -> usize {
-        self.base.peaks.iter().map(|p| p.len() - 2).sum()
-    }
-
     fn grid(&self, x: &[f64]) -> Grid {
         let mut g = self.base.clone();
-        let mut k = 0;
-        for i in 0..3 {
-            let n = g.peaks[i].len();
-            // Genes are positions in (0, 1) between the neighbours' current peaks, applied in
-            // order so the partition stays sorted.
-            for m in 1..n - 1 {
-                let (a, b) = (g.peaks[i][m - 1], self.base.peaks[i][m + 1]);
-                g.peaks[i][m] = a + (b - a) * x[k];
-                k += 1;
-            }
-        }
+        let mut k = place_peaks(&mut g, &self.base, x);
         for &c in &self.cells {
             for j in 0..3 {
                 g.z[c][j] = x[k];
@@ -590,10 +608,7 @@ pub fn train(
     let levels: Vec<[f64; 3]> = (0..config.levels)
         .map(|k| full.y_range.map(|(lo, hi)| lo + (hi - lo) * k as f64 / (config.levels - 1) as f64))
         .collect();
-    let nearest = |j: usize, v: f64| {
-        let (lo, hi) = full.y_range[j];
-        (((v - lo) / (hi - lo) * (config.levels - 1) as f64).round()).clamp(0.0, (config.levels - 1) as f64)
-    };
+    let nearest = |j: usize, v: f64| nearest_level(&full, config.levels, j, v);
     let ga2 = Ga2 {
         data: &data,
         base: grid.clone(),
@@ -626,17 +641,10 @@ pub fn train(
         }
     }
     let ga3 = Ga3 { data: &data, base: grid.clone(), cells: cells.clone(), refine: config.refine, genes: genes3 };
-    let mut start3 = Vec::with_capacity(ga3.genes.len());
-    for i in 0..3 {
-        let p = &grid.peaks[i];
-        for m in 1..p.len() - 1 {
-            start3.push(((p[m] - p[m - 1]) / (p[m + 1] - p[m - 1])).clamp(0.05, 0.95));
-        }
-    }
+    let mut start3 = peak_positions(&grid);
     for &c in &cells {
         start3.extend(grid.z[c]);
     }
-    debug_assert_eq!(ga3.interior(), interior);
     let c3 = stage_config(2);
     let r3 = ga::run(
         &ga3,
@@ -693,10 +701,7 @@ fn train_levels(
     stages: &mut StageControl<'_>,
     stage_config: &dyn Fn(usize) -> GaConfig,
 ) -> Result<Option<(Engine, TrainReport, StageHistory)>, String> {
-    let nearest = |j: usize, v: f64| {
-        let (lo, hi) = full.y_range[j];
-        (((v - lo) / (hi - lo) * (config.levels - 1) as f64).round()).clamp(0.0, (config.levels - 1) as f64)
-    };
+    let nearest = |j: usize, v: f64| nearest_level(full, config.levels, j, v);
     let problem =
         LevelKb { full, data, base: grid.clone(), cells: cells.to_vec(), config, with_peaks: false, genes: Vec::new() };
     let ga2 = LevelKb { genes: vec![Gene::Int { lo: 0, hi: config.levels as i64 - 1 }; 3 * cells.len()], ..problem };
@@ -719,13 +724,7 @@ fn train_levels(
     let mut genes3 = vec![Gene::Real { lo: 0.05, hi: 0.95 }; interior];
     genes3.extend(vec![Gene::Int { lo: 0, hi: config.levels as i64 - 1 }; 3 * cells.len()]);
     let ga3 = LevelKb { with_peaks: true, genes: genes3, ..ga2 };
-    let mut start3 = Vec::new();
-    for i in 0..3 {
-        let p = &grid.peaks[i];
-        for m in 1..p.len() - 1 {
-            start3.push(((p[m] - p[m - 1]) / (p[m + 1] - p[m - 1])).clamp(0.05, 0.95));
-        }
-    }
+    let mut start3 = peak_positions(&grid);
     start3.extend(r2.best.iter().copied());
     let c3 = stage_config(2);
     let r3 = ga::run(
@@ -773,17 +772,7 @@ struct LevelKb<'a> {
 impl LevelKb<'_> {
     fn engine(&self, x: &[f64]) -> Engine {
         let mut g = self.base.clone();
-        let mut k = 0;
-        if self.with_peaks {
-            for i in 0..3 {
-                let n = g.peaks[i].len();
-                for m in 1..n - 1 {
-                    let (a, b) = (g.peaks[i][m - 1], self.base.peaks[i][m + 1]);
-                    g.peaks[i][m] = a + (b - a) * x[k];
-                    k += 1;
-                }
-            }
-        }
+        let k = if self.with_peaks { place_peaks(&mut g, &self.base, x) } else { 0 };
         let idx: Vec<[usize; 3]> =
             (0..self.cells.len()).map(|r| [0, 1, 2].map(|j| x[k + 3 * r + j] as usize)).collect();
         to_level_engine(&g, &self.cells, &idx, self.config.model, self.config.levels, self.full)
