@@ -240,3 +240,58 @@ fn sco_train_builds_a_kb_and_refuses_bad_input() {
         assert!(!out.exists());
     }
 }
+
+#[test]
+fn an_interrupted_train_exits_1_and_leaves_only_its_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let ts = dir.path().join("ts.csv");
+    let o = Command::new(env!("CARGO_BIN_EXE_qfi"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args([
+            "sco",
+            "teach",
+            "--situation",
+            "S1",
+            "--segments",
+            "2",
+            "--noise-seeds",
+            "1",
+            "--population",
+            "4",
+            "--generations",
+            "1",
+            "--quiet",
+            "--out",
+        ])
+        .arg(&ts)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let kb = dir.path().join("kb.json");
+    let ck = dir.path().join("ck");
+    // Far more generations than can run before the interrupt.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_qfi"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(["sco", "train", "--stage-generations", "100000,10,10", "--population", "6", "--quiet", "--ts"])
+        .arg(&ts)
+        .arg("--out")
+        .arg(&kb)
+        .arg("--checkpoint")
+        .arg(&ck)
+        .spawn()
+        .unwrap();
+    // Wait until GA1 has checkpointed at least one generation, then Ctrl-C.
+    let checkpoint = ck.join("ga1.json");
+    let start = std::time::Instant::now();
+    while !checkpoint.exists() && start.elapsed() < std::time::Duration::from_secs(60) {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(checkpoint.exists(), "no checkpoint appeared");
+    let killed = Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert!(killed.success());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(1), "an interrupted train exits 1");
+    assert!(!kb.exists(), "an interrupted train wrote a KB");
+    let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&checkpoint).unwrap()).unwrap();
+    assert!(saved["state"]["generation"].as_u64().unwrap() >= 1);
+}

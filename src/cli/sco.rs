@@ -247,9 +247,10 @@ impl DesignArgs {
     }
 }
 
-fn interrupted(generation: usize, checkpoint: &Option<PathBuf>) -> CliError {
+fn interrupted(generation: Option<usize>, checkpoint: &Option<PathBuf>) -> CliError {
     CliError::failed(format!(
-        "interrupted after generation {generation}; {}",
+        "interrupted{}; {}",
+        generation.map_or(String::new(), |g| format!(" after generation {g}")),
         match checkpoint {
             Some(d) => format!("run the same command to resume from {}", d.display()),
             None => "nothing was written (use --checkpoint DIR to make runs resumable)".into(),
@@ -278,7 +279,7 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
     }
     let result = ga::run(&problem, &config, &start, &control, &mut progress).map_err(CliError::bad)?;
     if result.reason == StopReason::Interrupted {
-        return Err(interrupted(result.state.generation, &a.ga.checkpoint));
+        return Err(interrupted(Some(result.state.generation), &a.ga.checkpoint));
     }
     let mut ts = problem.signal(&result.best, result.state.best_fitness);
     if let Some(m) = ts.meta.iter_mut().find(|(k, _)| k == "plant") {
@@ -378,7 +379,7 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
     let outcome = crate::sco::train::train(&ts, &config, StageControl { control: &control, observer: &mut observer })
         .map_err(CliError::bad)?;
     let Some((mut engine, report)) = outcome else {
-        return Err(interrupted(0, &a.checkpoint));
+        return Err(interrupted(None, &a.checkpoint));
     };
     let name = a.out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "kb".into());
     engine.name = name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '_', "_");
@@ -455,7 +456,7 @@ fn pid(a: PidArgs) -> Result<(), CliError> {
         }
     });
     if result.reason == StopReason::Interrupted {
-        return Err(interrupted(result.state.generation, &a.ga.checkpoint));
+        return Err(interrupted(Some(result.state.generation), &a.ga.checkpoint));
     }
     if let Some(out) = &a.out {
         emit(Some(out), &(serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"))?;
