@@ -8,13 +8,17 @@
 //! - [`plant`]: plants (the cart-pole in two forms) and integrators (RK4, RK45).
 //! - [`control`]: the controller seam; PID, fuzzy PID, force replay.
 //! - [`sim`]: situations S0–S4, the closed-loop runner and its metrics, reports.
-//! - [`sco`]: the soft computing optimizer: the GA engine, design criteria, the GA-tuned PID.
+//! - [`sco`]: the soft computing optimizer: the GA engine, criteria, GA-PID, teaching signals,
+//!   the KB chain.
+//! - [`quantum`]: a small state-vector simulator; [`gate`]: the QFI gate built on it.
 //!
 //! The binary `qfi` is a thin layer over this library (see `src/cli/`).
 
 pub mod cli;
 pub mod control;
 pub mod fuzzy;
+pub mod gate;
 pub mod plant;
+pub mod quantum;
 pub mod sco;
 pub mod sim;

@@ -1,6 +1,7 @@
 //! Command-line definitions and dispatch, one file per subcommand. No algorithm lives here:
 //! each command turns its flags into library calls and prints the result.
 
+pub mod gate;
 pub mod kb;
 pub mod plot;
 pub mod report;
@@ -25,6 +26,8 @@ pub enum Command {
     /// Knowledge bases: show, evaluate, check against reference data, benchmark, convert.
     #[command(subcommand)]
     Kb(kb::KbCommand),
+    /// The QFI gate alone on recorded FC outputs (`--trace`: every stage).
+    Gate(gate::GateArgs),
     /// One closed-loop run of a plant in a situation under a controller.
     Simulate(simulate::SimulateArgs),
     /// The soft computing optimizer: GA-tuned PID (teaching signals and KB chains follow).
@@ -67,6 +70,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
     match cli.command {
         Command::Kb(cmd) => kb::run(cmd),
         Command::Simulate(a) => simulate::run(a),
+        Command::Gate(a) => gate::run(a),
         Command::Report(a) => report::run(a),
         Command::Sco(cmd) => sco::run(cmd),
         Command::Situation(cmd) => situation::run(cmd),

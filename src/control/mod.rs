@@ -8,12 +8,14 @@
 
 pub mod fuzzy_pid;
 pub mod pid;
+pub mod qfi;
 pub mod replay;
 pub mod schedule;
 pub mod spec;
 
 pub use fuzzy_pid::FuzzyGains;
 pub use pid::{FixedGains, GainSchedule, Gains, PidChain, PidController};
+pub use qfi::QfiController;
 pub use replay::Replay;
 pub use schedule::ScheduledPid;
 pub use spec::ControllerSpec;

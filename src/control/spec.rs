@@ -34,6 +34,14 @@ pub enum ControllerSpec {
         segment: f64,
         path: PathBuf,
     },
+    /// `qfi:KB1.json,KB2.json[,…][:correlation][@CONFIG.json]`.
+    Qfi {
+        kbs: Vec<Engine>,
+        paths: Vec<PathBuf>,
+        correlation: crate::gate::Correlation,
+        config: Option<crate::gate::GateConfig>,
+        text: String,
+    },
 }
 
 #[derive(Deserialize)]
@@ -98,7 +106,44 @@ impl ControllerSpec {
                 Ok(ControllerSpec::Schedule { segments, segment, path })
             }
             "qfi" => {
-                Err(bad("the QFI controller is not available in this build yet (it arrives with the QFI gate)".into()))
+                let (rest, config_path) = match arg.split_once('@') {
+                    Some((r, c)) => (r, Some(PathBuf::from(c))),
+                    None => (arg, None),
+                };
+                let (list, correlation) = match rest.rsplit_once(':') {
+                    Some((l, c)) => (l, c.parse::<crate::gate::Correlation>().map_err(&bad)?),
+                    None => (rest, crate::gate::Correlation::Spatial),
+                };
+                let paths: Vec<PathBuf> = list.split(',').filter(|p| !p.is_empty()).map(PathBuf::from).collect();
+                if paths.is_empty() {
+                    return Err(bad("expected qfi:KB1.json,KB2.json[:correlation][@CONFIG.json]".into()));
+                }
+                let mut kbs = Vec::new();
+                for p in &paths {
+                    let kb = read_engine(p, ReadOptions::default())?;
+                    FuzzyGains::new(&kb).map_err(|m| FormatError::whole(format!("{}: {m}", p.display())))?;
+                    kbs.push(kb);
+                }
+                let config = match &config_path {
+                    None => None,
+                    Some(c) => {
+                        let text = read_text(c)?;
+                        let mut cfg: crate::gate::GateConfig = serde_json::from_str(&text)
+                            .map_err(|e| FormatError::at(e.line(), e.to_string()).in_file(c))?;
+                        if rest.contains(':') {
+                            cfg.correlation = correlation;
+                        }
+                        Some(cfg)
+                    }
+                };
+                let probe = config.clone().unwrap_or_else(|| {
+                    crate::gate::GateConfig::defaults(
+                        correlation,
+                        super::qfi::output_ranges(&kbs.iter().collect::<Vec<_>>()),
+                    )
+                });
+                probe.check_structure(kbs.len()).map_err(&bad)?;
+                Ok(ControllerSpec::Qfi { kbs, paths, correlation, config, text: spec.to_string() })
             }
             other => Err(bad(format!("unknown controller kind `{other}` (expected pid, fc, replay, schedule or qfi)"))),
         }
@@ -113,6 +158,13 @@ impl ControllerSpec {
             ControllerSpec::Schedule { segments, segment, .. } => {
                 Box::new(super::ScheduledPid::new(segments.clone(), *segment, ts, u_max))
             }
+            ControllerSpec::Qfi { kbs, correlation, config, .. } => {
+                let refs: Vec<&Engine> = kbs.iter().collect();
+                let cfg = config.clone().unwrap_or_else(|| {
+                    crate::gate::GateConfig::defaults(*correlation, super::qfi::output_ranges(&refs))
+                });
+                Box::new(super::QfiController::new(&refs, cfg, ts, u_max)?)
+            }
         })
     }
 
@@ -123,6 +175,7 @@ impl ControllerSpec {
             ControllerSpec::Fuzzy { path, .. } => format!("fc:{}", path.display()),
             ControllerSpec::Replay { path, .. } => format!("replay:{}", path.display()),
             ControllerSpec::Schedule { path, .. } => format!("schedule:{}", path.display()),
+            ControllerSpec::Qfi { text, .. } => text.clone(),
         }
     }
 }

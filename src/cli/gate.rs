@@ -1,0 +1,104 @@
+//! `qfi gate`: the QFI gate alone, on recorded FC outputs.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use super::{CliError, emit};
+use crate::fuzzy::format::dataset::{read_dataset, to_csv};
+use crate::gate::{Correlation, Gate, GateConfig};
+
+#[derive(Debug, Args)]
+pub struct GateArgs {
+    /// CSV of FC outputs: columns kp1,kd1,ki1,kp2,kd2,ki2[,…] (and optionally t).
+    #[arg(long)]
+    pub input: PathBuf,
+    /// spatial, temporal, spacetime or spacetime4.
+    #[arg(long, default_value = "spatial")]
+    pub correlation: String,
+    /// A gate config (JSON); without it, the defaults with ranges from the data.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Sample period of the rows (s).
+    #[arg(long, default_value_t = 0.005)]
+    pub ts: f64,
+    /// Print every stage of every row (JSON lines) instead of the fused gains.
+    #[arg(long)]
+    pub trace: bool,
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+pub fn run(a: GateArgs) -> Result<(), CliError> {
+    let correlation: Correlation = a.correlation.parse().map_err(|e| CliError::bad(format!("--correlation: {e}")))?;
+    let ds = read_dataset(&a.input)?;
+    let mut fcs = 0;
+    while ds.columns.iter().any(|c| c == &format!("kp{}", fcs + 1)) {
+        fcs += 1;
+    }
+    if fcs == 0 {
+        return Err(CliError::bad(format!(
+            "{}: expected columns kp1,kd1,ki1,kp2,… (found {})",
+            a.input.display(),
+            ds.columns.join(",")
+        )));
+    }
+    let mut cols = Vec::new();
+    for i in 1..=fcs {
+        for g in ["kp", "kd", "ki"] {
+            let name = format!("{g}{i}");
+            let c = ds.columns.iter().position(|c| *c == name).ok_or_else(|| {
+                CliError::bad(format!(
+                    "{}:1: expected a column `{name}` (columns kp1,kd1,ki1,… for every FC)",
+                    a.input.display()
+                ))
+            })?;
+            cols.push(c);
+        }
+    }
+    let rows: Vec<Vec<[f64; 3]>> = ds
+        .rows
+        .iter()
+        .map(|r| (0..fcs).map(|i| [r[cols[3 * i]], r[cols[3 * i + 1]], r[cols[3 * i + 2]]]).collect())
+        .collect();
+    let config = match &a.config {
+        Some(p) => {
+            let text = crate::fuzzy::format::read_text(p)?;
+            let mut c: GateConfig =
+                serde_json::from_str(&text).map_err(|e| CliError::bad(format!("{}:{}: {e}", p.display(), e.line())))?;
+            c.correlation = correlation;
+            c
+        }
+        None => {
+            let mut ranges = [(f64::INFINITY, f64::NEG_INFINITY); 3];
+            for r in &rows {
+                for k in r {
+                    for g in 0..3 {
+                        if k[g].is_finite() {
+                            ranges[g] = (ranges[g].0.min(k[g]), ranges[g].1.max(k[g]));
+                        }
+                    }
+                }
+            }
+            for r in &mut ranges {
+                if !(r.1 > r.0) {
+                    *r = (r.0.min(0.0), r.0.max(0.0) + 1.0);
+                }
+            }
+            GateConfig::defaults(correlation, ranges)
+        }
+    };
+    config.check(fcs, a.ts).map_err(CliError::bad)?;
+    let mut gate = Gate::new(config, fcs, a.ts);
+    if a.trace {
+        let mut s = String::new();
+        for (k, r) in rows.iter().enumerate() {
+            let (out, stages) = gate.fuse_traced(r);
+            s.push_str(&serde_json::json!({"row": k + 1, "fused": out, "stages": {"kp": stages[0], "kd": stages[1], "ki": stages[2]}}).to_string());
+            s.push('\n');
+        }
+        return emit(a.out.as_deref(), &s);
+    }
+    let fused: Vec<Vec<f64>> = rows.iter().map(|r| gate.fuse(r).to_vec()).collect();
+    emit(a.out.as_deref(), &to_csv(&["kp".into(), "kd".into(), "ki".into()], &fused))
+}

@@ -1,0 +1,317 @@
+//! The QFI gate (paper §3, §4 I; DESIGN §7): fuses the gain outputs of several fuzzy
+//! controllers, one gain type at a time (kp with kp, …):
+//!
+//! 1. normalise each FC's gain to [0, 1] by its range;
+//! 2. encode it as a qubit `√(1−p)|0⟩ + √p|1⟩`, with `p` the normalised gain (`direct`) or its
+//!    empirical distribution function over a sliding window (`histogram`);
+//! 3. correlate: `spatial` (every FC now), `temporal` (every FC now and Δt earlier),
+//!    `spacetime` (FC1 now, FC2 Δt earlier, alternating) or `spacetime4` (every FC now and Δt
+//!    earlier in one register);
+//! 4. superpose: the register's product state;
+//! 5. the oracle marks the basis state of maximum amplitude (the "intelligent state");
+//! 6. interference (diffusion) and measurement (`argmax`, or `sampled` with a seeded
+//!    generator);
+//! 7. decode and scale: `Q_g · P_max` (the selected state's probability in the superposition,
+//!    the default), `Q_g · P_after` (its probability after interference) or the classical
+//!    value of the measured state (the mean normalised gain of the qubits it sets to 1).
+//!
+//! Worked check (spatial, direct): k̄ = 0.8 and 0.6 give P(00) = 0.08, P(01) = 0.12 (qubit 0
+//! set), P(10) = 0.32, P(11) = 0.48; the selected state is |11⟩ and the output `0.48·Q`.
+
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use serde::{Deserialize, Serialize};
+
+use crate::quantum::StateVector;
+
+/// Step 2.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Encoding {
+    Direct,
+    Histogram,
+}
+
+/// Step 3.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Correlation {
+    Spatial,
+    Temporal,
+    SpaceTime,
+    SpaceTime4,
+}
+
+impl std::str::FromStr for Correlation {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "spatial" => Ok(Correlation::Spatial),
+            "temporal" => Ok(Correlation::Temporal),
+            "spacetime" => Ok(Correlation::SpaceTime),
+            "spacetime4" => Ok(Correlation::SpaceTime4),
+            other => {
+                Err(format!("unknown correlation `{other}` (expected spatial, temporal, spacetime or spacetime4)"))
+            }
+        }
+    }
+}
+
+/// Step 6.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Measurement {
+    Argmax,
+    Sampled,
+}
+
+/// Step 7.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Decoding {
+    Pmax,
+    Amplified,
+    Classical,
+}
+
+/// The gate's options (the QFI config file).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GateConfig {
+    pub encoding: Encoding,
+    /// Samples in the histogram window.
+    #[serde(default = "default_window")]
+    pub window: usize,
+    pub correlation: Correlation,
+    /// Δt of the temporal correlations, in seconds (a whole number of control samples).
+    pub dt: f64,
+    pub measurement: Measurement,
+    pub decoding: Decoding,
+    /// Normalisation range of each gain (kp, kd, ki).
+    pub ranges: [(f64, f64); 3],
+    /// Scaling factor Q_g of each gain.
+    pub q: [f64; 3],
+    /// Seed of sampled measurements.
+    #[serde(default)]
+    pub seed: u64,
+}
+
+fn default_window() -> usize {
+    40
+}
+
+impl GateConfig {
+    /// The defaults: direct encoding, the given correlation, Δt = 0.05 s, argmax, `Q·P_max`,
+    /// with ranges and scaling factors from the FCs' output ranges (`Q_g` = the range's top).
+    pub fn defaults(correlation: Correlation, ranges: [(f64, f64); 3]) -> Self {
+        GateConfig {
+            encoding: Encoding::Direct,
+            window: default_window(),
+            correlation,
+            dt: 0.05,
+            measurement: Measurement::Argmax,
+            decoding: Decoding::Pmax,
+            q: ranges.map(|r| r.1),
+            ranges,
+            seed: 1,
+        }
+    }
+
+    /// Checks the options for `fcs` controllers sampled every `ts` seconds.
+    pub fn check(&self, fcs: usize, ts: f64) -> Result<(), String> {
+        self.check_structure(fcs)?;
+        let steps = self.dt / ts;
+        if (steps - steps.round()).abs() > 1e-9 {
+            return Err(format!("dt: {} s is not a whole number of control samples ({ts} s)", self.dt));
+        }
+        Ok(())
+    }
+
+    /// The checks that do not depend on the sample period.
+    pub fn check_structure(&self, fcs: usize) -> Result<(), String> {
+        if fcs == 0 {
+            return Err("the QFI gate needs at least one FC".into());
+        }
+        if matches!(self.correlation, Correlation::Spatial | Correlation::SpaceTime) && fcs < 2 {
+            return Err(format!("{:?} correlation needs at least 2 FCs, found {fcs}", self.correlation));
+        }
+        let qubits = self.qubits(fcs);
+        if qubits > 16 {
+            return Err(format!("{fcs} FCs with {:?} correlation make {qubits} qubits (at most 16)", self.correlation));
+        }
+        if !(self.dt.is_finite() && self.dt >= 0.0) {
+            return Err(format!("dt: expected a non-negative number of seconds, found {}", self.dt));
+        }
+        if self.encoding == Encoding::Histogram && self.window < 2 {
+            return Err("window: expected at least 2 samples".into());
+        }
+        for (g, (lo, hi)) in self.ranges.iter().enumerate() {
+            if !(lo.is_finite() && hi.is_finite() && hi > lo) {
+                return Err(format!("ranges[{g}]: expected LOW < HIGH, found [{lo}, {hi}]"));
+            }
+        }
+        if !self.q.iter().all(|q| q.is_finite() && *q >= 0.0) {
+            return Err("q: scaling factors must be finite and non-negative".into());
+        }
+        Ok(())
+    }
+
+    /// Register size for `fcs` controllers.
+    pub fn qubits(&self, fcs: usize) -> usize {
+        match self.correlation {
+            Correlation::Spatial | Correlation::SpaceTime => fcs,
+            Correlation::Temporal | Correlation::SpaceTime4 => 2 * fcs,
+        }
+    }
+}
+
+/// What one gate evaluation did, stage by stage (`qfi gate --trace`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Stage {
+    pub normalised: Vec<f64>,
+    /// P(|1⟩) of each qubit of the register.
+    pub qubits: Vec<f64>,
+    pub superposed: Vec<f64>,
+    pub marked: usize,
+    pub after_oracle: Vec<f64>,
+    pub after_interference: Vec<f64>,
+    pub measured: usize,
+    pub decoded: f64,
+    pub output: f64,
+}
+
+/// The gate with its memory (past normalised gains for temporal correlations and histograms).
+#[derive(Debug)]
+pub struct Gate {
+    pub config: GateConfig,
+    lag: usize,
+    /// Per gain, per FC: the past normalised gains, newest last.
+    history: [Vec<Vec<f64>>; 3],
+    rng: StdRng,
+}
+
+impl Gate {
+    /// A gate for `fcs` controllers sampled every `ts`; the config must have passed `check`.
+    pub fn new(config: GateConfig, fcs: usize, ts: f64) -> Self {
+        let lag = (config.dt / ts).round() as usize;
+        let rng = StdRng::seed_from_u64(config.seed);
+        Gate { config, lag, history: std::array::from_fn(|_| vec![Vec::new(); fcs]), rng }
+    }
+
+    pub fn reset(&mut self) {
+        self.history.iter_mut().for_each(|h| h.iter_mut().for_each(Vec::clear));
+        self.rng = StdRng::seed_from_u64(self.config.seed);
+    }
+
+    /// Fuses one sample: `gains[i]` = (kp, kd, ki) of FC i. Returns the fused gains.
+    pub fn fuse(&mut self, gains: &[[f64; 3]]) -> [f64; 3] {
+        let mut out = [0.0; 3];
+        for (g, o) in out.iter_mut().enumerate() {
+            *o = self.fuse_gain(g, gains, None);
+        }
+        out
+    }
+
+    /// [`Gate::fuse`] recording every stage.
+    pub fn fuse_traced(&mut self, gains: &[[f64; 3]]) -> ([f64; 3], [Stage; 3]) {
+        let mut stages: [Option<Stage>; 3] = [None, None, None];
+        let mut out = [0.0; 3];
+        for g in 0..3 {
+            out[g] = self.fuse_gain(g, gains, Some(&mut stages[g]));
+        }
+        (out, stages.map(|s| s.unwrap_or_else(unreachable_stage)))
+    }
+
+    fn fuse_gain(&mut self, g: usize, gains: &[[f64; 3]], trace: Option<&mut Option<Stage>>) -> f64 {
+        let (lo, hi) = self.config.ranges[g];
+        let keep = self.lag.max(self.config.window) + 1;
+        let mut normalised = Vec::with_capacity(gains.len());
+        for (i, k) in gains.iter().enumerate() {
+            let v = k[g];
+            let kbar = if v.is_finite() { ((v - lo) / (hi - lo)).clamp(0.0, 1.0) } else { 0.0 };
+            let h = &mut self.history[g][i];
+            h.push(kbar);
+            if h.len() > keep {
+                h.remove(0);
+            }
+            normalised.push(kbar);
+        }
+        let encode = |h: &Vec<f64>, back: usize| -> f64 {
+            // The sample `back` steps ago (the oldest kept while the history is short).
+            let idx = h.len().saturating_sub(1 + back);
+            let v = h[idx];
+            match self.config.encoding {
+                Encoding::Direct => v,
+                Encoding::Histogram => {
+                    let w = &h[h.len().saturating_sub(self.config.window)..];
+                    w.iter().filter(|&&x| x <= v).count() as f64 / w.len() as f64
+                }
+            }
+        };
+        let fcs = gains.len();
+        let hist = &self.history[g];
+        let p: Vec<f64> = match self.config.correlation {
+            Correlation::Spatial => (0..fcs).map(|i| encode(&hist[i], 0)).collect(),
+            Correlation::Temporal => (0..fcs).flat_map(|i| [encode(&hist[i], 0), encode(&hist[i], self.lag)]).collect(),
+            Correlation::SpaceTime => {
+                (0..fcs).map(|i| encode(&hist[i], if i % 2 == 1 { self.lag } else { 0 })).collect()
+            }
+            Correlation::SpaceTime4 => {
+                (0..fcs).map(|i| encode(&hist[i], 0)).chain((0..fcs).map(|i| encode(&hist[i], self.lag))).collect()
+            }
+        };
+        let qubits: Vec<(f64, f64)> = p.iter().map(|&x| ((1.0 - x).max(0.0).sqrt(), x.max(0.0).sqrt())).collect();
+        let mut state = StateVector::product(&qubits);
+        let superposed = state.probabilities();
+        let marked = state.argmax();
+        let p_max = superposed[marked];
+        state.oracle(&[marked]);
+        let after_oracle = state.probabilities();
+        state.diffusion();
+        let after = state.probabilities();
+        let measured = match self.config.measurement {
+            Measurement::Argmax => {
+                let m = state.argmax();
+                if after[m] <= after[marked] + 1e-15 { marked } else { m }
+            }
+            Measurement::Sampled => state.sample(&mut self.rng),
+        };
+        let decoded = match self.config.decoding {
+            Decoding::Pmax => p_max,
+            Decoding::Amplified => after[measured],
+            Decoding::Classical => {
+                let ones: Vec<f64> = (0..p.len()).filter(|q| measured >> q & 1 == 1).map(|q| p[q]).collect();
+                if ones.is_empty() { 0.0 } else { ones.iter().sum::<f64>() / ones.len() as f64 }
+            }
+        };
+        let output = self.config.q[g] * decoded;
+        if let Some(t) = trace {
+            *t = Some(Stage {
+                normalised,
+                qubits: p,
+                superposed,
+                marked,
+                after_oracle,
+                after_interference: after,
+                measured,
+                decoded,
+                output,
+            });
+        }
+        output
+    }
+}
+
+fn unreachable_stage() -> Stage {
+    Stage {
+        normalised: Vec::new(),
+        qubits: Vec::new(),
+        superposed: Vec::new(),
+        marked: 0,
+        after_oracle: Vec::new(),
+        after_interference: Vec::new(),
+        measured: 0,
+        decoded: f64::NAN,
+        output: f64::NAN,
+    }
+}

@@ -1,0 +1,190 @@
+//! The state-vector simulator and the QFI gate.
+
+use qfi::gate::{Correlation, Decoding, Encoding, Gate, GateConfig, Measurement};
+use qfi::quantum::{C64, StateVector};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+
+/// The matrix of a gate, column by column (the gate applied to each basis state).
+fn columns(n: usize, gate: &dyn Fn(&mut StateVector)) -> Vec<Vec<C64>> {
+    (0..1 << n)
+        .map(|j| {
+            let mut s = StateVector::basis(n, j);
+            gate(&mut s);
+            s.amplitudes().to_vec()
+        })
+        .collect()
+}
+
+fn assert_unitary(name: &str, n: usize, gate: &dyn Fn(&mut StateVector)) {
+    let cols = columns(n, gate);
+    for (a, ca) in cols.iter().enumerate() {
+        for (b, cb) in cols.iter().enumerate() {
+            let dot = ca.iter().zip(cb).fold(C64::ZERO, |acc, (x, y)| acc + x.conj() * *y);
+            let expect = if a == b { 1.0 } else { 0.0 };
+            assert!((dot.re - expect).abs() < 1e-12 && dot.im.abs() < 1e-12, "{name}: <{a}|{b}> = {dot:?}");
+        }
+    }
+}
+
+#[test]
+fn every_gate_is_unitary_and_preserves_the_norm() {
+    for n in 1..=4 {
+        for q in 0..n {
+            assert_unitary("H", n, &|s| s.h(q));
+            assert_unitary("Ry", n, &|s| s.ry(q, 0.7 + q as f64));
+        }
+        assert_unitary("H^n", n, &|s| s.h_all());
+        assert_unitary("oracle", n, &|s| s.oracle(&[1, (1 << n) - 1]));
+        assert_unitary("diffusion", n, &|s| s.diffusion());
+    }
+    let mut rng = StdRng::seed_from_u64(3);
+    let qubits: Vec<(f64, f64)> = (0..6)
+        .map(|_| {
+            let p: f64 = rng.random();
+            ((1.0 - p).sqrt(), p.sqrt())
+        })
+        .collect();
+    let mut s = StateVector::product(&qubits);
+    assert!((s.norm_sqr() - 1.0).abs() < 1e-12);
+    s.h_all();
+    s.oracle(&[5]);
+    s.diffusion();
+    s.ry(2, 1.1);
+    assert!((s.norm_sqr() - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn walsh_hadamard_equals_the_tensor_product_for_n_up_to_10() {
+    let mut rng = StdRng::seed_from_u64(9);
+    for n in 1..=10 {
+        let len = 1usize << n;
+        let amps: Vec<C64> =
+            (0..len).map(|_| C64::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0))).collect();
+        let mut fast = StateVector::from_amplitudes(amps.clone()).unwrap();
+        fast.h_all();
+        // (H^⊗n)_{ij} = (−1)^{popcount(i & j)} / √N.
+        let norm = 1.0 / (len as f64).sqrt();
+        for i in 0..len {
+            let mut acc = C64::ZERO;
+            for (j, a) in amps.iter().enumerate() {
+                let sign = if (i & j).count_ones() % 2 == 0 { 1.0 } else { -1.0 };
+                acc = acc + a.scale(sign * norm);
+            }
+            let d = acc - fast.amplitudes()[i];
+            assert!(d.norm_sqr().sqrt() < 1e-12, "n = {n}, i = {i}");
+        }
+        // And qubit by qubit.
+        let mut slow = StateVector::from_amplitudes(amps).unwrap();
+        (0..n).for_each(|q| slow.h(q));
+        for (a, b) in slow.amplitudes().iter().zip(fast.amplitudes()) {
+            assert!((*a - *b).norm_sqr().sqrt() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn partial_trace_of_a_product_state_is_the_factor() {
+    let s = StateVector::product(&[((0.2f64).sqrt(), (0.8f64).sqrt()), ((0.4f64).sqrt(), (0.6f64).sqrt())]);
+    let rho = s.density();
+    assert!((rho.trace().re - 1.0).abs() < 1e-12);
+    let r1 = rho.partial_trace(&[1]);
+    assert!((r1.m[0].re - 0.4).abs() < 1e-12 && (r1.m[3].re - 0.6).abs() < 1e-12);
+    assert!((r1.m[1].re - (0.24f64).sqrt()).abs() < 1e-12);
+}
+
+fn config(correlation: Correlation, decoding: Decoding) -> GateConfig {
+    GateConfig {
+        encoding: Encoding::Direct,
+        window: 4,
+        correlation,
+        dt: 0.01,
+        measurement: Measurement::Argmax,
+        decoding,
+        ranges: [(0.0, 10.0); 3],
+        q: [2.0, 3.0, 4.0],
+        seed: 1,
+    }
+}
+
+#[test]
+fn the_gate_gives_the_hand_computed_outputs() {
+    // k̄ = 0.8 and 0.6 for kp: spatial P(11) = 0.48 is the selected state.
+    let fc = [[8.0, 5.0, 1.0], [6.0, 5.0, 9.0]];
+    let mut gate = Gate::new(config(Correlation::Spatial, Decoding::Pmax), 2, 0.005);
+    let (out, stages) = gate.fuse_traced(&fc);
+    let kp = &stages[0];
+    assert_eq!(kp.normalised, vec![0.8, 0.6]);
+    for (a, b) in kp.superposed.iter().zip([0.08, 0.32, 0.12, 0.48]) {
+        assert!((a - b).abs() < 1e-12, "{:?}", kp.superposed);
+    }
+    assert_eq!(kp.marked, 3);
+    assert!((out[0] - 2.0 * 0.48).abs() < 1e-12);
+    // kd: both at 0.5, all states 0.25, the first is selected.
+    assert!((out[1] - 3.0 * 0.25).abs() < 1e-12);
+    // ki: 0.1 and 0.9: P(10 in b1b0 = qubit 1 set) = 0.9·0.9 = 0.81.
+    assert!((out[2] - 4.0 * 0.81).abs() < 1e-12);
+    // After the oracle and the diffusion: α ↦ 2·mean − α with the marked amplitude negated.
+    let amps: Vec<f64> = [0.08f64, 0.32, 0.12, 0.48].iter().map(|p| p.sqrt()).collect();
+    let flipped = [amps[0], amps[1], amps[2], -amps[3]];
+    let mean = flipped.iter().sum::<f64>() / 4.0;
+    let after: Vec<f64> = flipped.iter().map(|a| (2.0 * mean - a).powi(2)).collect();
+    for (a, b) in kp.after_interference.iter().zip(&after) {
+        assert!((a - b).abs() < 1e-12);
+    }
+    // Amplified decoding reports the measured state's probability after interference.
+    let mut g2 = Gate::new(config(Correlation::Spatial, Decoding::Amplified), 2, 0.005);
+    let (o2, s2) = g2.fuse_traced(&fc);
+    assert!((o2[0] - 2.0 * s2[0].after_interference[s2[0].measured]).abs() < 1e-12);
+    // Classical decoding: the mean k̄ of the qubits the measured state sets.
+    let mut g3 = Gate::new(config(Correlation::Spatial, Decoding::Classical), 2, 0.005);
+    let (o3, s3) = g3.fuse_traced(&fc);
+    let m = s3[0].measured;
+    let ones: Vec<f64> = (0..2).filter(|q| m >> q & 1 == 1).map(|q| s3[0].qubits[q]).collect();
+    let expect = if ones.is_empty() { 0.0 } else { ones.iter().sum::<f64>() / ones.len() as f64 };
+    assert!((o3[0] - 2.0 * expect).abs() < 1e-12);
+}
+
+#[test]
+fn temporal_correlations_see_the_past_and_probabilities_sum_to_one() {
+    // Δt = 0.01 s = 2 samples of 5 ms.
+    for corr in [Correlation::Temporal, Correlation::SpaceTime, Correlation::SpaceTime4, Correlation::Spatial] {
+        let mut gate = Gate::new(config(corr, Decoding::Pmax), 2, 0.005);
+        let series = [[[1.0; 3], [2.0; 3]], [[3.0; 3], [4.0; 3]], [[5.0; 3], [6.0; 3]], [[7.0; 3], [8.0; 3]]];
+        for (k, fc) in series.iter().enumerate() {
+            let (_, stages) = gate.fuse_traced(fc);
+            for st in &stages {
+                for p in [&st.superposed, &st.after_oracle, &st.after_interference] {
+                    assert!(
+                        (p.iter().sum::<f64>() - 1.0).abs() < 1e-12,
+                        "{corr:?}: probabilities sum to {}",
+                        p.iter().sum::<f64>()
+                    );
+                }
+            }
+            let q = &stages[0].qubits;
+            let back = |i: usize| series[k.saturating_sub(2)][i][0] / 10.0;
+            let now = |i: usize| series[k][i][0] / 10.0;
+            let expect: Vec<f64> = match corr {
+                Correlation::Spatial => vec![now(0), now(1)],
+                Correlation::Temporal => vec![now(0), back(0), now(1), back(1)],
+                Correlation::SpaceTime => vec![now(0), back(1)],
+                Correlation::SpaceTime4 => vec![now(0), now(1), back(0), back(1)],
+            };
+            for (a, b) in q.iter().zip(&expect) {
+                assert!((a - b).abs() < 1e-12, "{corr:?} sample {k}: {q:?} vs {expect:?}");
+            }
+        }
+    }
+}
+
+#[test]
+fn bad_gate_configs_are_refused() {
+    let c = config(Correlation::Spatial, Decoding::Pmax);
+    assert!(c.check(1, 0.005).unwrap_err().contains("needs at least 2 FCs"));
+    assert!(GateConfig { dt: -1.0, ..c.clone() }.check(2, 0.005).unwrap_err().contains("dt"));
+    assert!(GateConfig { dt: 0.0123, ..c.clone() }.check(2, 0.005).unwrap_err().contains("whole number"));
+    assert!(GateConfig { ranges: [(1.0, 1.0); 3], ..c.clone() }.check(2, 0.005).unwrap_err().contains("LOW < HIGH"));
+    assert!(GateConfig { correlation: Correlation::Temporal, ..c }.check(9, 0.005).unwrap_err().contains("qubits"));
+    assert!("timely".parse::<Correlation>().is_err());
+}
