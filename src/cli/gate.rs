@@ -81,7 +81,7 @@ pub fn run(a: GateArgs) -> Result<(), CliError> {
                 }
             }
             for r in &mut ranges {
-                if !(r.1 > r.0) {
+                if r.1.is_nan() || r.0.is_nan() || r.1 <= r.0 {
                     *r = (r.0.min(0.0), r.0.max(0.0) + 1.0);
                 }
             }
