@@ -118,7 +118,7 @@ fn report_json_rows() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     let rows = v["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 6);
+    assert_eq!(rows.len(), 12);
     for r in rows {
         for key in [
             "situation",
@@ -137,7 +137,7 @@ fn report_json_rows() {
         assert_eq!(r["seeds"], 3);
     }
     let md = stdout(&qfi(&["report", "--situations", "S1", "--seeds", "2", "--sweep", "delay=0:0.01:0.005"]));
-    assert_eq!(md.lines().filter(|l| l.starts_with("| 0")).count(), 9, "{md}");
+    assert_eq!(md.lines().filter(|l| l.starts_with("| 0")).count(), 18, "{md}");
 }
 
 #[test]

@@ -7,9 +7,16 @@ use super::{CliError, emit};
 use crate::control::ControllerSpec;
 use crate::sim::report::{markdown, run_report};
 
-/// The controllers a report compares when none are named: the GA-PID baseline, FC1 and FC2.
-pub const DEFAULT_CONTROLLERS: [&str; 3] =
-    ["pid:kb/cartpole/pid-s1.json", "fc:kb/cartpole/kb1.json", "fc:kb/cartpole/kb2.json"];
+/// The controllers a report compares when none are named: the GA-PID baseline, FC1, FC2 and
+/// QFI over FC1 and FC2 with each correlation (default gate settings).
+pub const DEFAULT_CONTROLLERS: [&str; 6] = [
+    "pid:kb/cartpole/pid-s1.json",
+    "fc:kb/cartpole/kb1.json",
+    "fc:kb/cartpole/kb2.json",
+    "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json:spatial",
+    "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json:temporal",
+    "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json:spacetime",
+];
 
 #[derive(Debug, Args)]
 pub struct ReportArgs {
