@@ -78,3 +78,44 @@ fn sco_pid_refuses_bad_input_and_test_situations() {
         assert!(err.contains(expected), "expected `{expected}` in `{err}`");
     }
 }
+
+#[test]
+fn sco_qfi_writes_a_gate_config_the_qfi_controller_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("qfi.json");
+    let o = qfi(&[
+        "sco",
+        "qfi",
+        "--kbs",
+        "kb/cartpole/kb1.json,kb/cartpole/kb2.json",
+        "--situations",
+        "S1",
+        "--noise-seeds",
+        "1",
+        "--population",
+        "6",
+        "--generations",
+        "1",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.with_extension("provenance.json").exists());
+    let spec = format!("qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@{}", out.display());
+    let o = qfi(&["simulate", "--situation", "S1", "--controller", &spec, "--duration", "1", "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let both = "kb/cartpole/kb1.json,kb/cartpole/kb2.json";
+    for (args, expected) in [
+        (vec!["--kbs", both, "--situations", "S3"], "test-only"),
+        (vec!["--kbs", both, "--correlation", "timely"], "unknown correlation"),
+        (vec!["--kbs", "kb/cartpole/kb1.json"], "at least 2"),
+    ] {
+        let mut full = vec!["sco", "qfi", "--quiet", "--generations", "1"];
+        full.extend(args);
+        let o = qfi(&full);
+        assert_eq!(o.status.code(), Some(2), "{full:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(expected), "expected `{expected}` in `{err}`");
+    }
+}

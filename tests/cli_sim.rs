@@ -118,7 +118,7 @@ fn report_json_rows() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     let rows = v["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 12);
+    assert_eq!(rows.len(), 14);
     for r in rows {
         for key in [
             "situation",
@@ -137,7 +137,7 @@ fn report_json_rows() {
         assert_eq!(r["seeds"], 3);
     }
     let md = stdout(&qfi(&["report", "--situations", "S1", "--seeds", "2", "--sweep", "delay=0:0.01:0.005"]));
-    assert_eq!(md.lines().filter(|l| l.starts_with("| 0")).count(), 18, "{md}");
+    assert_eq!(md.lines().filter(|l| l.starts_with("| 0")).count(), 21, "{md}");
 }
 
 #[test]
@@ -205,4 +205,32 @@ fn bad_input_is_one_line_and_exit_code_2() {
     let o = qfi(&["report", "--sweep", "delay=0:1", "--seeds", "1"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("KEY=START:END:STEP"));
+}
+
+/// Every shipped controller × situation, seeds 1–3: ISE, IAE and failures pinned to 1e-9.
+/// Regenerate on purpose (and review the diff) with the command in tests/golden/README.md.
+#[test]
+fn the_report_matches_its_golden_file() {
+    let o = qfi(&["report", "--seeds", "3", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let got: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let golden: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/golden/report-cartpole.json")).unwrap(),
+    )
+    .unwrap();
+    let (g, e) = (got["rows"].as_array().unwrap(), golden["rows"].as_array().unwrap());
+    assert_eq!(g.len(), e.len(), "rows");
+    for (a, b) in g.iter().zip(e) {
+        let cell = format!("{} / {}", b["situation"], b["controller"]);
+        assert_eq!(a["situation"], b["situation"]);
+        assert_eq!(a["controller"], b["controller"]);
+        assert_eq!(a["failures"], b["failures"], "{cell}: failures");
+        assert_eq!(a["settled"], b["settled"], "{cell}: settled");
+        for key in ["ise_mean", "iae_mean"] {
+            match (a[key].as_f64(), b[key].as_f64()) {
+                (Some(x), Some(y)) => assert!((x - y).abs() <= 1e-9 * y.abs(), "{cell}: {key} {x} vs golden {y}"),
+                (x, y) => assert_eq!(x, y, "{cell}: {key}"),
+            }
+        }
+    }
 }

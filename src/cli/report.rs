@@ -8,14 +8,16 @@ use crate::control::ControllerSpec;
 use crate::sim::report::{markdown, run_report};
 
 /// The controllers a report compares when none are named: the GA-PID baseline, FC1, FC2 and
-/// QFI over FC1 and FC2 with each correlation (default gate settings).
-pub const DEFAULT_CONTROLLERS: [&str; 6] = [
+/// QFI over FC1 and FC2 with each correlation (default gate settings) and with the settings
+/// `qfi sco qfi` chose on S1 and S2.
+pub const DEFAULT_CONTROLLERS: [&str; 7] = [
     "pid:kb/cartpole/pid-s1.json",
     "fc:kb/cartpole/kb1.json",
     "fc:kb/cartpole/kb2.json",
     "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json:spatial",
     "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json:temporal",
     "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json:spacetime",
+    "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@kb/cartpole/qfi.json",
 ];
 
 #[derive(Debug, Args)]

@@ -20,6 +20,38 @@ pub enum ScoCommand {
     Teach(TeachArgs),
     /// The SCO chain: a fuzzy PID knowledge base from a teaching signal.
     Train(TrainArgs),
+    /// The QFI gate's settings for a set of KBs, by GA on the design situations.
+    Qfi(QfiArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct QfiArgs {
+    /// The knowledge bases to fuse (comma-separated).
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub kbs: Vec<PathBuf>,
+    /// Design situations (never S3/S4).
+    #[arg(long, value_delimiter = ',', default_value = "S1,S2")]
+    pub situations: Vec<String>,
+    #[arg(long, default_value = "cartpole")]
+    pub plant: String,
+    /// Criterion to minimise, averaged over situations and noise seeds.
+    #[arg(long, default_value = "ise")]
+    pub criterion: String,
+    #[arg(long, default_value_t = 3)]
+    pub noise_seeds: u64,
+    /// Fix the correlation (else the GA chooses it).
+    #[arg(long)]
+    pub correlation: Option<String>,
+    /// Largest Δt of temporal correlations, in control samples.
+    #[arg(long, default_value_t = 20)]
+    pub max_lag: i64,
+    #[command(flatten)]
+    pub ga: GaArgs,
+    /// Write the gate config here (atomically).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -213,6 +245,7 @@ pub fn run(cmd: ScoCommand) -> Result<(), CliError> {
         ScoCommand::Pid(a) => pid(a),
         ScoCommand::Teach(a) => teach(a),
         ScoCommand::Train(a) => train(a),
+        ScoCommand::Qfi(a) => qfi(a),
     }
 }
 
@@ -418,6 +451,99 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
                 report.error_engine,
                 started.elapsed().as_secs_f64(),
                 a.seed
+            ),
+        )
+    }
+}
+
+fn qfi(a: QfiArgs) -> Result<(), CliError> {
+    let model = super::simulate::plant_model(&a.plant)?;
+    let mut situations = Vec::new();
+    for name in &a.situations {
+        let s = super::simulate::situation(name, &[], None)?;
+        if s.role == "contingency" {
+            return Err(CliError::bad(format!(
+                "--situations {}: a test-only (contingency) situation; design steps may not see it",
+                s.name
+            )));
+        }
+        situations.push(s);
+    }
+    let criterion: Criterion = a.criterion.parse().map_err(CliError::bad)?;
+    let correlation = a
+        .correlation
+        .as_deref()
+        .map(str::parse::<crate::gate::Correlation>)
+        .transpose()
+        .map_err(|e| CliError::bad(format!("--correlation: {e}")))?;
+    if a.noise_seeds == 0 || a.max_lag < 1 {
+        return Err(CliError::bad("--noise-seeds and --max-lag: expected at least 1"));
+    }
+    let kbs: Vec<crate::fuzzy::Engine> =
+        a.kbs.iter().map(|p| crate::fuzzy::format::read_engine(p, Default::default())).collect::<Result<_, _>>()?;
+    let refs: Vec<&crate::fuzzy::Engine> = kbs.iter().collect();
+    let config = a.ga.config()?;
+    let noise: Vec<u64> = (1..=a.noise_seeds).collect();
+    let problem = crate::sco::qfi::QfiTuning::new(
+        refs,
+        situations.clone(),
+        model,
+        criterion.clone(),
+        noise.clone(),
+        correlation,
+        a.max_lag,
+    );
+    // Every correlation the GA may pick must fit the number of KBs.
+    let probe = problem.config(&[0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 1.0]);
+    probe.check_structure(kbs.len()).map_err(CliError::bad)?;
+    if kbs.len() < 2 && correlation.is_none() {
+        return Err(CliError::bad("--kbs: QFI needs at least 2 knowledge bases (or a --correlation that fits one)"));
+    }
+    config.check(crate::sco::Fitness::genes(&problem)).map_err(CliError::bad)?;
+    let control = a.ga.control("sco-qfi");
+    let mut progress = Progress::new("sco qfi", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
+        .map_err(CliError::bad)?;
+    // Start from the default settings with each correlation.
+    let ranges = crate::control::qfi::output_ranges(&kbs.iter().collect::<Vec<_>>());
+    let starts: Vec<Vec<f64>> =
+        (0..4).map(|c| vec![0.0, c as f64, 10.0, 0.0, ranges[0].1, ranges[1].1, ranges[2].1]).collect();
+    let result = ga::run(&problem, &config, &starts, &control, &mut progress).map_err(CliError::bad)?;
+    if result.reason == StopReason::Interrupted {
+        return Err(interrupted(Some(result.state.generation), &a.ga.checkpoint));
+    }
+    let best = problem.config(&result.best);
+    let doc = json!({
+        "encoding": best.encoding, "window": best.window, "correlation": best.correlation, "dt": best.dt,
+        "measurement": best.measurement, "decoding": best.decoding, "ranges": best.ranges, "q": best.q, "seed": best.seed,
+    });
+    if let Some(out) = &a.out {
+        // The gate config itself (a valid @CONFIG.json), with provenance beside it.
+        emit(Some(out), &(serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"))?;
+        let prov = json!({
+            "tool": format!("qfi {}", env!("CARGO_PKG_VERSION")),
+            "method": "GA over the QFI gate settings (qfi sco qfi)",
+            "kbs": a.kbs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
+            "situations": situations.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
+            "criterion": criterion.to_string(),
+            "noise_seeds": noise,
+            "seed": config.seed,
+            "fitness": result.state.best_fitness,
+            "generations": result.state.generation,
+            "history": result.state.history.iter().map(|g| [g.best, g.mean]).collect::<Vec<_>>(),
+        });
+        let prov_path = out.with_extension("provenance.json");
+        emit(Some(&prov_path), &(serde_json::to_string_pretty(&prov).unwrap_or_default() + "\n"))?;
+    }
+    if a.json {
+        emit(None, &format!("{}\n", json!({"config": doc, "fitness": result.state.best_fitness, "seed": config.seed})))
+    } else {
+        emit(
+            None,
+            &format!(
+                "QFI settings on {}: {doc}; fitness {:.6e} (seed {})\n",
+                a.situations.join(","),
+                result.state.best_fitness,
+                config.seed
             ),
         )
     }

@@ -5,6 +5,7 @@
 pub mod criterion;
 pub mod ga;
 pub mod pid;
+pub mod qfi;
 pub mod teach;
 pub mod train;
 
