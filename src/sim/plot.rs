@@ -102,7 +102,20 @@ where
         }
         v
     };
-    let palette = [BLUE, RED, GREEN, MAGENTA, CYAN, BLACK];
+    let palette = [
+        BLUE,
+        RED,
+        GREEN,
+        MAGENTA,
+        CYAN,
+        BLACK,
+        RGBColor(255, 140, 0),
+        RGBColor(128, 0, 128),
+        RGBColor(0, 128, 128),
+        RGBColor(128, 128, 0),
+        RGBColor(139, 69, 19),
+        RGBColor(112, 128, 144),
+    ];
     for (area, (label, lines, names)) in areas.iter().zip(&series) {
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for p in lines.iter().flatten() {
