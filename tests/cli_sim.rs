@@ -136,6 +136,26 @@ fn report_json_rows() {
         }
         assert_eq!(r["seeds"], 3);
     }
+    let dir = tempfile::tempdir().unwrap();
+    let (fig, curve) = (dir.path().join("fig.svg"), dir.path().join("curve.png"));
+    let o = qfi(&[
+        "report",
+        "--situations",
+        "S1",
+        "--seeds",
+        "2",
+        "--sweep",
+        "delay=0:0.01:0.005",
+        "--figure",
+        fig.to_str().unwrap(),
+        "--curve",
+        curve.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read_to_string(&fig).unwrap().contains("<svg"));
+    assert_eq!(&std::fs::read(&curve).unwrap()[..4], b"\x89PNG");
+    let o = qfi(&["report", "--situations", "S1", "--seeds", "1", "--curve", curve.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2), "--curve without --sweep");
     let md = stdout(&qfi(&["report", "--situations", "S1", "--seeds", "2", "--sweep", "delay=0:0.01:0.005"]));
     assert_eq!(md.lines().filter(|l| l.starts_with("| 0")).count(), 21, "{md}");
 }

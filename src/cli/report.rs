@@ -43,6 +43,17 @@ pub struct ReportArgs {
     /// Sweep one situation field: KEY=START:END:STEP (e.g. delay=0:0.06:0.005).
     #[arg(long)]
     pub sweep: Option<String>,
+    /// Draw θ, z and kp of one run (the first seed) of every controller, overlaid (the paper's
+    /// Fig. 12), to this .svg/.png.
+    #[arg(long)]
+    pub figure: Option<std::path::PathBuf>,
+    /// The situation of `--figure` (default: S3 when it is reported, else the first).
+    #[arg(long)]
+    pub figure_situation: Option<String>,
+    /// With --sweep: draw failure rate and mean ISE against the swept value, per controller (in
+    /// the first situation), to this .svg/.png.
+    #[arg(long)]
+    pub curve: Option<std::path::PathBuf>,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -87,8 +98,57 @@ pub fn run(a: ReportArgs) -> Result<(), CliError> {
             }
         }
     }
+    for p in [&a.figure, &a.curve].into_iter().flatten() {
+        super::plot::check_extension(p)?;
+    }
+    if a.curve.is_some() && sweep.is_none() {
+        return Err(CliError::bad("--curve needs --sweep KEY=START:END:STEP"));
+    }
     let seeds: Vec<u64> = (a.seed..a.seed + a.seeds).collect();
     let rows = run_report(model, &situations, &controllers, &seeds).map_err(CliError::bad)?;
+    if let Some(path) = &a.figure {
+        let name = a.figure_situation.clone().unwrap_or_else(|| {
+            if a.situations.iter().any(|s| s == "S3") { "S3".into() } else { a.situations[0].clone() }
+        });
+        let s = super::simulate::situation(&name, &a.set, None)?;
+        let mut runs = Vec::new();
+        for c in &controllers {
+            let mut ctl = c.instantiate(s.ts, s.plant.u_max).map_err(CliError::bad)?;
+            let out = crate::sim::simulate_cartpole(&s, model, ctl.as_mut(), a.seed, true);
+            let status = match out.metrics.failure {
+                Some(_) => format!(" (fell at {:.1} s)", out.metrics.t_end),
+                None => String::new(),
+            };
+            if let Some(t) = out.trace {
+                runs.push((format!("{}{status}", c.label()), t));
+            }
+        }
+        let title = format!("{} · {} · seed {}", a.plant, s.name, a.seed);
+        crate::sim::plot::plot_overlay(path, &title, &runs, &["theta", "z", "kp"]).map_err(CliError::failed)?;
+    }
+    if let (Some(path), Some((key, values))) = (&a.curve, &sweep) {
+        let first = &situations[0].0.name;
+        let mut fail_curves = Vec::new();
+        let mut ise_curves = Vec::new();
+        for c in &controllers {
+            let label = c.label();
+            let cells: Vec<&crate::sim::report::Row> =
+                rows.iter().filter(|r| r.controller == label && &r.situation == first).collect();
+            fail_curves.push((
+                label.clone(),
+                cells.iter().zip(values).map(|(r, v)| (*v, r.failures as f64 / r.seeds as f64)).collect(),
+            ));
+            ise_curves.push((label, cells.iter().zip(values).map(|(r, v)| (*v, r.ise_mean)).collect()));
+        }
+        let title = format!("{} · {} · {} seeds per point", a.plant, first, seeds.len());
+        crate::sim::plot::plot_curves(
+            path,
+            &title,
+            key,
+            &[("failure rate", fail_curves), ("mean ISE of runs that did not fail", ise_curves)],
+        )
+        .map_err(CliError::failed)?;
+    }
     if a.json {
         let v = json!({
             "plant": a.plant,
