@@ -222,6 +222,11 @@ fn bad_input_is_one_line_and_exit_code_2() {
         assert_eq!(err.lines().count(), 1, "{full:?}: {err}");
         assert!(err.contains(expected), "{full:?}: expected `{expected}` in `{err}`");
     }
+    let gate_csv = dir.path().join("gate.csv");
+    std::fs::write(&gate_csv, "kp1,kd1,kp2\n1,2,3\n").unwrap();
+    let o = qfi(&["gate", "--input", gate_csv.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("expected a column `ki1`"), "{}", stderr(&o));
     let o = qfi(&["report", "--sweep", "delay=0:1", "--seeds", "1"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("KEY=START:END:STEP"));

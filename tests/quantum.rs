@@ -179,6 +179,33 @@ fn temporal_correlations_see_the_past_and_probabilities_sum_to_one() {
 }
 
 #[test]
+fn histogram_encoding_uses_the_windows_distribution_function() {
+    // Window 4: the qubit's P(|1⟩) is the fraction of the last 4 normalised values ≤ the newest.
+    let mut gate = Gate::new(
+        GateConfig { encoding: Encoding::Histogram, ..config(Correlation::Spatial, Decoding::Pmax) },
+        2,
+        0.005,
+    );
+    let fc1 = [3.0, 1.0, 4.0, 1.5, 2.0];
+    let mut last = None;
+    for (k, v) in fc1.iter().enumerate() {
+        let (_, stages) = gate.fuse_traced(&[[*v; 3], [5.0; 3]]);
+        let window: Vec<f64> = fc1[k.saturating_sub(3)..=k].to_vec();
+        let expect = window.iter().filter(|&&x| x <= *v).count() as f64 / window.len() as f64;
+        assert!((stages[0].qubits[0] - expect).abs() < 1e-12, "sample {k}: {} vs {expect}", stages[0].qubits[0]);
+        // A constant signal's newest value is ≤ all of its window: P = 1.
+        assert_eq!(stages[0].qubits[1], 1.0);
+        last = Some(stages[0].clone());
+    }
+    // Amplitudes are the square roots of the probabilities, signed by the oracle.
+    let st = last.unwrap();
+    for (a, p) in st.amplitudes[0].iter().zip(&st.superposed) {
+        assert!((a * a - p).abs() < 1e-12);
+    }
+    assert!(st.amplitudes[1][st.marked] <= 0.0);
+}
+
+#[test]
 fn bad_gate_configs_are_refused() {
     let c = config(Correlation::Spatial, Decoding::Pmax);
     assert!(c.check(1, 0.005).unwrap_err().contains("needs at least 2 FCs"));

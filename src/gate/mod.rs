@@ -172,6 +172,8 @@ pub struct Stage {
     /// P(|1⟩) of each qubit of the register.
     pub qubits: Vec<f64>,
     pub superposed: Vec<f64>,
+    /// Amplitudes (real here) after each stage: superposition, oracle, interference.
+    pub amplitudes: [Vec<f64>; 3],
     pub marked: usize,
     pub after_oracle: Vec<f64>,
     pub after_interference: Vec<f64>,
@@ -262,13 +264,20 @@ impl Gate {
         };
         let qubits: Vec<(f64, f64)> = p.iter().map(|&x| ((1.0 - x).max(0.0).sqrt(), x.max(0.0).sqrt())).collect();
         let mut state = StateVector::product(&qubits);
+        let traced = trace.is_some();
+        let re = |s: &StateVector| -> Vec<f64> {
+            if traced { s.amplitudes().iter().map(|a| a.re).collect() } else { Vec::new() }
+        };
         let superposed = state.probabilities();
+        let a0 = re(&state);
         let marked = state.argmax();
         let p_max = superposed[marked];
         state.oracle(&[marked]);
         let after_oracle = state.probabilities();
+        let a1 = re(&state);
         state.diffusion();
         let after = state.probabilities();
+        let a2 = re(&state);
         let measured = match self.config.measurement {
             Measurement::Argmax => {
                 let m = state.argmax();
@@ -290,6 +299,7 @@ impl Gate {
                 normalised,
                 qubits: p,
                 superposed,
+                amplitudes: [a0, a1, a2],
                 marked,
                 after_oracle,
                 after_interference: after,
@@ -307,6 +317,7 @@ fn unreachable_stage() -> Stage {
         normalised: Vec::new(),
         qubits: Vec::new(),
         superposed: Vec::new(),
+        amplitudes: [Vec::new(), Vec::new(), Vec::new()],
         marked: 0,
         after_oracle: Vec::new(),
         after_interference: Vec::new(),

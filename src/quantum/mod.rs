@@ -102,6 +102,18 @@ impl StateVector {
         StateVector { n, amps }
     }
 
+    /// The tensor product `self ⊗ other`: `self`'s qubits keep their indices, `other`'s come
+    /// after them.
+    pub fn tensor(&self, other: &StateVector) -> StateVector {
+        let mut amps = Vec::with_capacity(self.amps.len() * other.amps.len());
+        for b in &other.amps {
+            for a in &self.amps {
+                amps.push(*a * *b);
+            }
+        }
+        StateVector { n: self.n + other.n, amps }
+    }
+
     pub fn qubits(&self) -> usize {
         self.n
     }
@@ -279,5 +291,12 @@ mod tests {
         }
         assert_eq!(s.argmax(), 3);
         assert!((p[3] - 0.48).abs() < 1e-15);
+        // The same state as a tensor product of one-qubit registers.
+        let a = StateVector::product(&[((0.2f64).sqrt(), (0.8f64).sqrt())]);
+        let b = StateVector::product(&[((0.4f64).sqrt(), (0.6f64).sqrt())]);
+        let t = a.tensor(&b);
+        for (x, y) in t.amplitudes().iter().zip(s.amplitudes()) {
+            assert!((*x - *y).norm_sqr() < 1e-30);
+        }
     }
 }
