@@ -1,7 +1,7 @@
 //! Controller specifications as the command line writes them (DESIGN §3):
 //! `pid:KP,KD,KI` or `pid:GAINS.json` · `fc:KB.json` · `replay:FORCES.csv` ·
-//! `schedule:TS.csv` (the gain schedule a teaching signal was made with)
-//! (`qfi:KB1.json,KB2.json[:corr][@CONFIG.json]` arrives with the QFI gate).
+//! `schedule:TS.csv` (the gain schedule a teaching signal was made with) ·
+//! `qfi:KB1.json,KB2.json[,…][:correlation][@CONFIG.json]` (the QFI controller).
 
 use std::path::{Path, PathBuf};
 
