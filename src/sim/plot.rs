@@ -53,25 +53,13 @@ fn column(trace: &Trace, name: &str) -> Option<Vec<(f64, f64)>> {
 /// Draws the run to `path` (`.svg` or `.png`), through a temporary file and a rename.
 pub fn plot_run(path: &Path, title: &str, trace: &Trace) -> Result<(), String> {
     ensure_font()?;
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "plot".into());
-    let tmp = dir.join(format!(".{stem}.tmp{}.{ext}", std::process::id()));
-    let size = (1100u32, 1000u32);
-    let result = match ext.as_str() {
-        "svg" => draw(SVGBackend::new(&tmp, size).into_drawing_area(), title, trace),
-        "png" => draw(BitMapBackend::new(&tmp, size).into_drawing_area(), title, trace),
-        _ => Err(format!("{}: expected a .svg or .png file", path.display())),
-    };
-    match result
-        .and_then(|()| std::fs::rename(&tmp, path).map_err(|e| format!("{}: cannot write: {e}", path.display())))
-    {
-        Ok(()) => Ok(()),
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(e)
+    write_through_temp(path, |p, ext| {
+        let size = (1100u32, 1000u32);
+        match ext {
+            "svg" => draw(SVGBackend::new(p, size).into_drawing_area(), title, trace),
+            _ => draw(BitMapBackend::new(p, size).into_drawing_area(), title, trace),
         }
-    }
+    })
 }
 
 fn draw<DB: DrawingBackend>(
