@@ -11,6 +11,7 @@
 //! - [`sco`]: the soft computing optimizer: the GA engine, criteria, GA-PID, teaching signals,
 //!   the KB chain.
 //! - [`quantum`]: a small state-vector simulator; [`gate`]: the QFI gate built on it.
+//! - [`link`]: the serial protocol (so far its codec).
 //!
 //! The binary `qfi` is a thin layer over this library (see `src/cli/`).
 
@@ -18,6 +19,7 @@ pub mod cli;
 pub mod control;
 pub mod fuzzy;
 pub mod gate;
+pub mod link;
 pub mod plant;
 pub mod quantum;
 pub mod sco;
