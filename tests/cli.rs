@@ -2,20 +2,8 @@
 
 mod common;
 
+use common::{qfi, stderr, stdout};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn qfi(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_qfi")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 const DEMO: &str = "kb/demo/gain-schedule.json";
 

@@ -1,19 +1,9 @@
 //! `qfi simulate | report | situation` from the command line: the pinned regression run, JSON
 //! keys, CSV and plots, and one-line errors with exit code 2.
 
-use std::process::{Command, Output};
+mod common;
 
-fn qfi(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_qfi")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+use common::{qfi, stderr, stdout};
 
 #[test]
 fn pid_on_s1_matches_its_golden_metrics() {

@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 
 use qfi::fuzzy::Engine;
 use qfi::fuzzy::format::dataset::Dataset;
@@ -72,4 +73,17 @@ pub fn mismatches(engine: &Engine, ds: &Dataset, tol: f64, grid: bool) -> Vec<(S
         }
     }
     engine.outputs.iter().zip(counts).map(|(o, (n, m))| (o.name.clone(), n, m)).collect()
+}
+
+/// Runs the built `qfi` in the repository root.
+pub fn qfi(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_qfi")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
+}
+
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
 }
