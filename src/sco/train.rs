@@ -22,7 +22,7 @@
 
 use serde::Serialize;
 
-use super::ga::{self, Fitness, GaConfig, Gene, Observer, RunControl};
+use super::ga::{self, Fitness, GaConfig, GaResult, Gene, Observer, RunControl};
 use super::teach::TeachingSignal;
 use crate::fuzzy::format::json::{KbDocument, Provenance};
 use crate::fuzzy::{
@@ -503,6 +503,23 @@ pub struct StageControl<'a> {
     pub observer: &'a mut dyn FnMut(&str, usize) -> Box<dyn Observer>,
 }
 
+impl StageControl<'_> {
+    /// Runs one GA stage under its own checkpoint (`key`) and progress (`label`); `None` when it
+    /// was interrupted.
+    fn run<F: Fitness>(
+        &mut self,
+        key: &str,
+        label: &str,
+        problem: &F,
+        config: &GaConfig,
+        seeds: &[Vec<f64>],
+    ) -> Result<Option<GaResult>, String> {
+        let result =
+            ga::run(problem, config, seeds, &(self.control)(key), (self.observer)(label, config.generations).as_mut())?;
+        Ok((result.reason != super::StopReason::Interrupted).then_some(result))
+    }
+}
+
 /// What the chain did, stage by stage.
 #[derive(Debug, Clone, Serialize)]
 pub struct TrainReport {
@@ -526,7 +543,7 @@ pub struct TrainReport {
 pub fn train(
     ts: &TeachingSignal,
     config: &TrainConfig,
-    stages: StageControl<'_>,
+    mut stages: StageControl<'_>,
 ) -> Result<Option<(Engine, TrainReport)>, String> {
     config.check()?;
     let full = Data::new(ts)?;
@@ -549,12 +566,9 @@ pub fn train(
     let seeds: Vec<Vec<f64>> = (2..=per)
         .map(|n| (0..3).flat_map(|_| std::iter::once(n as f64).chain(std::iter::repeat_n(1.0, per - 1))).collect())
         .collect();
-    let c1 = stage_config(0);
-    let r1 =
-        ga::run(&ga1, &c1, &seeds, &(stages.control)("ga1"), (stages.observer)("GA1 terms", c1.generations).as_mut())?;
-    if r1.reason == super::StopReason::Interrupted {
+    let Some(r1) = stages.run("ga1", "GA1 terms", &ga1, &stage_config(0), &seeds)? else {
         return Ok(None);
-    }
+    };
     let grid1 = ga1.grid(&r1.best);
     let error_ga1 = grid1.error(&data);
 
@@ -618,17 +632,9 @@ pub fn train(
     };
     let start2: Vec<f64> =
         cells.iter().flat_map(|&c| (0..3).map(move |j| (c, j))).map(|(c, j)| nearest(j, grid.z[c][j])).collect();
-    let c2 = stage_config(1);
-    let r2 = ga::run(
-        &ga2,
-        &c2,
-        &[start2],
-        &(stages.control)("ga2"),
-        (stages.observer)("GA2 rules", c2.generations).as_mut(),
-    )?;
-    if r2.reason == super::StopReason::Interrupted {
+    let Some(r2) = stages.run("ga2", "GA2 rules", &ga2, &stage_config(1), &[start2])? else {
         return Ok(None);
-    }
+    };
     grid = ga2.grid(&r2.best);
     let error_ga2 = grid.error(&data);
 
@@ -645,17 +651,9 @@ pub fn train(
     for &c in &cells {
         start3.extend(grid.z[c]);
     }
-    let c3 = stage_config(2);
-    let r3 = ga::run(
-        &ga3,
-        &c3,
-        &[start3],
-        &(stages.control)("ga3"),
-        (stages.observer)("GA3 refine", c3.generations).as_mut(),
-    )?;
-    if r3.reason == super::StopReason::Interrupted {
+    let Some(r3) = stages.run("ga3", "GA3 refine", &ga3, &stage_config(2), &[start3])? else {
         return Ok(None);
-    }
+    };
     grid = ga3.grid(&r3.best);
     let error_ga3 = grid.error(&data);
 
@@ -707,17 +705,9 @@ fn train_levels(
     let ga2 = LevelKb { genes: vec![Gene::Int { lo: 0, hi: config.levels as i64 - 1 }; 3 * cells.len()], ..problem };
     let start2: Vec<f64> =
         cells.iter().flat_map(|&c| (0..3).map(move |j| (c, j))).map(|(c, j)| nearest(j, grid.z[c][j])).collect();
-    let c2 = stage_config(1);
-    let r2 = ga::run(
-        &ga2,
-        &c2,
-        std::slice::from_ref(&start2),
-        &(stages.control)("ga2"),
-        (stages.observer)("GA2 rules", c2.generations).as_mut(),
-    )?;
-    if r2.reason == super::StopReason::Interrupted {
+    let Some(r2) = stages.run("ga2", "GA2 rules", &ga2, &stage_config(1), std::slice::from_ref(&start2))? else {
         return Ok(None);
-    }
+    };
     let error_ga2 = ga2.evaluate(&r2.best);
     // GA3: the interior peaks (positions between neighbours) and the level indices together.
     let interior: usize = grid.peaks.iter().map(|p| p.len() - 2).sum();
@@ -726,17 +716,9 @@ fn train_levels(
     let ga3 = LevelKb { with_peaks: true, genes: genes3, ..ga2 };
     let mut start3 = peak_positions(&grid);
     start3.extend(r2.best.iter().copied());
-    let c3 = stage_config(2);
-    let r3 = ga::run(
-        &ga3,
-        &c3,
-        &[start3],
-        &(stages.control)("ga3"),
-        (stages.observer)("GA3 refine", c3.generations).as_mut(),
-    )?;
-    if r3.reason == super::StopReason::Interrupted {
+    let Some(r3) = stages.run("ga3", "GA3 refine", &ga3, &stage_config(2), &[start3])? else {
         return Ok(None);
-    }
+    };
     let error_ga3 = ga3.evaluate(&r3.best);
     let engine = ga3.engine(&r3.best);
     let error_engine = engine_error(&engine, full);
