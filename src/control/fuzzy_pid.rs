@@ -43,7 +43,7 @@ impl<'e> FuzzyGains<'e> {
 
 impl GainSchedule for FuzzyGains<'_> {
     #[inline]
-    fn gains(&mut self, e: f64, de: f64, ie: f64) -> Gains {
+    fn gains(&mut self, _t: f64, e: f64, de: f64, ie: f64) -> Gains {
         self.x[self.inputs[0]] = e;
         self.x[self.inputs[1]] = de;
         self.x[self.inputs[2]] = ie;

@@ -15,9 +15,9 @@ pub mod spec;
 
 pub use fuzzy_pid::FuzzyGains;
 pub use pid::{FixedGains, GainSchedule, Gains, PidChain, PidController};
-pub use qfi::QfiController;
+pub use qfi::{QfiController, QfiGains};
 pub use replay::Replay;
-pub use schedule::ScheduledPid;
+pub use schedule::{ScheduledPid, TimeSchedule};
 pub use spec::ControllerSpec;
 
 /// A sampled controller.

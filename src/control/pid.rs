@@ -55,13 +55,14 @@ impl PidChain {
 
 /// Where a PID's gains come from at each sample.
 pub trait GainSchedule {
-    /// The gains for the current `(e, ė, ∫e)`.
-    fn gains(&mut self, e: f64, de: f64, ie: f64) -> Gains;
+    /// The gains at time `t` (s) for the current `(e, ė, ∫e)`.
+    fn gains(&mut self, t: f64, e: f64, de: f64, ie: f64) -> Gains;
     fn reset(&mut self) {}
     /// Names of extra signals (beyond kp, kd, ki) the schedule records, e.g. per-FC gains.
     fn signal_names(&self) -> Vec<String> {
         Vec::new()
     }
+    /// Appends the values of [`GainSchedule::signal_names`] to `out`.
     fn signals(&self, _out: &mut Vec<f64>) {}
 }
 
@@ -71,7 +72,7 @@ pub struct FixedGains(pub Gains);
 
 impl GainSchedule for FixedGains {
     #[inline]
-    fn gains(&mut self, _e: f64, _de: f64, _ie: f64) -> Gains {
+    fn gains(&mut self, _t: f64, _e: f64, _de: f64, _ie: f64) -> Gains {
         self.0
     }
 }
@@ -105,10 +106,10 @@ impl<G: GainSchedule> PidController<G> {
 
 impl<G: GainSchedule> Controller for PidController<G> {
     #[inline]
-    fn control(&mut self, _t: f64, y: &[f64], u: &mut [f64]) {
+    fn control(&mut self, t: f64, y: &[f64], u: &mut [f64]) {
         self.chain.update(self.reference - y[0]);
         let c = &self.chain;
-        let g = self.schedule.gains(c.e, c.de, c.ie);
+        let g = self.schedule.gains(t, c.e, c.de, c.ie);
         self.gains = g;
         let raw = g.kp * c.e + g.kd * c.de + g.ki * c.ie;
         // A NaN command (e.g. a KB with no rule firing) applies no force rather than poisoning
@@ -131,9 +132,7 @@ impl<G: GainSchedule> Controller for PidController<G> {
     fn signals(&self, out: &mut Vec<f64>) {
         out.clear();
         out.extend([self.gains.kp, self.gains.kd, self.gains.ki]);
-        let mut extra = Vec::new();
-        self.schedule.signals(&mut extra);
-        out.extend(extra);
+        self.schedule.signals(out);
     }
 
     fn kd_and_de(&self) -> Option<(f64, f64)> {

@@ -1,9 +1,8 @@
 //! The QFI controller: n fuzzy controllers compute their gain schedules from the same
 //! (e, ė, ∫e); the QFI gate fuses them, gain by gain, into the PID's gains.
 
-use super::Controller;
 use super::fuzzy_pid::FuzzyGains;
-use super::pid::{GainSchedule, Gains, PidChain};
+use super::pid::{GainSchedule, Gains, PidController};
 use crate::fuzzy::Engine;
 use crate::gate::{Gate, GateConfig};
 
@@ -19,70 +18,47 @@ pub fn output_ranges(kbs: &[&Engine]) -> [(f64, f64); 3] {
     r
 }
 
-/// The fused controller.
-pub struct QfiController<'e> {
+/// The fused gain schedule: every FC's gains for the same `(e, ė, ∫e)`, fused by the gate.
+pub struct QfiGains<'e> {
     fcs: Vec<FuzzyGains<'e>>,
     gate: Gate,
-    chain: PidChain,
-    u_max: f64,
-    gains: Gains,
     per_fc: Vec<[f64; 3]>,
 }
 
-impl<'e> QfiController<'e> {
-    /// The config must have passed [`GateConfig::check`] for `kbs.len()` FCs and `ts`.
-    pub fn new(kbs: &[&'e Engine], config: GateConfig, ts: f64, u_max: f64) -> Result<Self, String> {
+/// The fused controller: the PID with the fused gain schedule.
+pub type QfiController<'e> = PidController<QfiGains<'e>>;
+
+impl<'e> QfiGains<'e> {
+    /// The config must pass [`GateConfig::check`] for `kbs.len()` FCs and `ts`.
+    pub fn new(kbs: &[&'e Engine], config: GateConfig, ts: f64) -> Result<Self, String> {
         let fcs = kbs.iter().map(|kb| FuzzyGains::new(kb)).collect::<Result<Vec<_>, _>>()?;
         config.check(kbs.len(), ts)?;
         let n = fcs.len();
-        Ok(QfiController {
-            fcs,
-            gate: Gate::new(config, n, ts),
-            chain: PidChain::new(ts),
-            u_max,
-            gains: Gains { kp: 0.0, kd: 0.0, ki: 0.0 },
-            per_fc: vec![[0.0; 3]; n],
-        })
+        Ok(QfiGains { fcs, gate: Gate::new(config, n, ts), per_fc: vec![[0.0; 3]; n] })
     }
 }
 
-impl Controller for QfiController<'_> {
-    fn control(&mut self, _t: f64, y: &[f64], u: &mut [f64]) {
-        self.chain.update(-y[0]);
-        let c = &self.chain;
+impl GainSchedule for QfiGains<'_> {
+    fn gains(&mut self, t: f64, e: f64, de: f64, ie: f64) -> Gains {
         for (fc, out) in self.fcs.iter_mut().zip(self.per_fc.iter_mut()) {
-            let g = fc.gains(c.e, c.de, c.ie);
+            let g = fc.gains(t, e, de, ie);
             *out = [g.kp, g.kd, g.ki];
         }
         let [kp, kd, ki] = self.gate.fuse(&self.per_fc);
-        self.gains = Gains { kp, kd, ki };
-        let raw = kp * c.e + kd * c.de + ki * c.ie;
-        u[0] = if raw.is_nan() { 0.0 } else { raw.clamp(-self.u_max, self.u_max) };
+        Gains { kp, kd, ki }
     }
 
     fn reset(&mut self) {
-        self.chain.reset();
         self.gate.reset();
         self.fcs.iter_mut().for_each(|f| f.reset());
     }
 
+    /// Each FC's own gains: `kp1, kd1, ki1, kp2, …`.
     fn signal_names(&self) -> Vec<String> {
-        let mut v: Vec<String> = ["kp", "kd", "ki"].map(String::from).to_vec();
-        for i in 1..=self.fcs.len() {
-            v.extend(["kp", "kd", "ki"].map(|g| format!("{g}{i}")));
-        }
-        v
+        (1..=self.fcs.len()).flat_map(|i| ["kp", "kd", "ki"].map(|g| format!("{g}{i}"))).collect()
     }
 
     fn signals(&self, out: &mut Vec<f64>) {
-        out.clear();
-        out.extend([self.gains.kp, self.gains.kd, self.gains.ki]);
-        for g in &self.per_fc {
-            out.extend(g);
-        }
-    }
-
-    fn kd_and_de(&self) -> Option<(f64, f64)> {
-        Some((self.gains.kd, self.chain.de))
+        out.extend(self.per_fc.iter().flatten());
     }
 }

@@ -3,52 +3,45 @@
 
 use std::path::Path;
 
-use super::{Controller, Gains, PidChain};
+use super::{GainSchedule, Gains, PidController};
 use crate::fuzzy::format::{FormatError, read_text};
 
-/// A PID whose gains follow a time schedule: segment `k` covers `[k·T, (k+1)·T)`.
+/// Gains that follow a time schedule: segment `k` covers `[k·T, (k+1)·T)`. It records the
+/// `(e, ė, ∫e)` it saw as the signals `e, de, ie`, so a run of it is a teaching signal.
 #[derive(Debug, Clone)]
-pub struct ScheduledPid {
+pub struct TimeSchedule {
     pub segments: Vec<Gains>,
     pub segment: f64,
-    chain: PidChain,
-    u_max: f64,
-    gains: Gains,
+    seen: [f64; 3],
 }
 
-impl ScheduledPid {
-    pub fn new(segments: Vec<Gains>, segment: f64, ts: f64, u_max: f64) -> Self {
-        let first = segments.first().copied().unwrap_or(Gains { kp: 0.0, kd: 0.0, ki: 0.0 });
-        ScheduledPid { segments, segment, chain: PidChain::new(ts), u_max, gains: first }
+/// The PID behind a teaching signal.
+pub type ScheduledPid = PidController<TimeSchedule>;
+
+impl TimeSchedule {
+    pub fn new(segments: Vec<Gains>, segment: f64) -> Self {
+        TimeSchedule { segments, segment, seen: [0.0; 3] }
     }
 }
 
-impl Controller for ScheduledPid {
-    fn control(&mut self, t: f64, y: &[f64], u: &mut [f64]) {
-        self.chain.update(-y[0]);
+impl GainSchedule for TimeSchedule {
+    #[inline]
+    fn gains(&mut self, t: f64, e: f64, de: f64, ie: f64) -> Gains {
+        self.seen = [e, de, ie];
         let k = ((t / self.segment + 1e-9).floor() as usize).min(self.segments.len().saturating_sub(1));
-        self.gains = self.segments[k];
-        let c = &self.chain;
-        let raw = self.gains.kp * c.e + self.gains.kd * c.de + self.gains.ki * c.ie;
-        u[0] = if raw.is_nan() { 0.0 } else { raw.clamp(-self.u_max, self.u_max) };
+        self.segments.get(k).copied().unwrap_or(Gains { kp: 0.0, kd: 0.0, ki: 0.0 })
     }
 
     fn reset(&mut self) {
-        self.chain.reset();
-        self.gains = self.segments.first().copied().unwrap_or(Gains { kp: 0.0, kd: 0.0, ki: 0.0 });
+        self.seen = [0.0; 3];
     }
 
     fn signal_names(&self) -> Vec<String> {
-        ["kp", "kd", "ki", "e", "de", "ie"].map(String::from).to_vec()
+        ["e", "de", "ie"].map(String::from).to_vec()
     }
 
     fn signals(&self, out: &mut Vec<f64>) {
-        out.clear();
-        out.extend([self.gains.kp, self.gains.kd, self.gains.ki, self.chain.e, self.chain.de, self.chain.ie]);
-    }
-
-    fn kd_and_de(&self) -> Option<(f64, f64)> {
-        Some((self.gains.kd, self.chain.de))
+        out.extend(self.seen);
     }
 }
 

@@ -156,14 +156,14 @@ impl ControllerSpec {
             ControllerSpec::Fuzzy { kb, .. } => Box::new(PidController::new(FuzzyGains::new(kb)?, ts, u_max)),
             ControllerSpec::Replay { replay, .. } => Box::new(replay.clone()),
             ControllerSpec::Schedule { segments, segment, .. } => {
-                Box::new(super::ScheduledPid::new(segments.clone(), *segment, ts, u_max))
+                Box::new(PidController::new(super::TimeSchedule::new(segments.clone(), *segment), ts, u_max))
             }
             ControllerSpec::Qfi { kbs, correlation, config, .. } => {
                 let refs: Vec<&Engine> = kbs.iter().collect();
                 let cfg = config.clone().unwrap_or_else(|| {
                     crate::gate::GateConfig::defaults(*correlation, super::qfi::output_ranges(&refs))
                 });
-                Box::new(super::QfiController::new(&refs, cfg, ts, u_max)?)
+                Box::new(PidController::new(super::QfiGains::new(&refs, cfg, ts)?, ts, u_max))
             }
         })
     }

@@ -4,7 +4,7 @@
 
 use super::criterion::Criterion;
 use super::ga::{Fitness, Gene};
-use crate::control::QfiController;
+use crate::control::{PidController, QfiGains};
 use crate::fuzzy::Engine;
 use crate::gate::{Correlation, Decoding, Encoding, GateConfig, Measurement};
 use crate::plant::CartPoleModel;
@@ -71,9 +71,10 @@ impl<'e> QfiTuning<'e> {
         let mut n = 0;
         for s in &self.situations {
             for &seed in &self.seeds {
-                let Ok(mut c) = QfiController::new(&self.kbs, cfg.clone(), s.ts, s.plant.u_max) else {
+                let Ok(gains) = QfiGains::new(&self.kbs, cfg.clone(), s.ts) else {
                     return f64::INFINITY;
                 };
+                let mut c = PidController::new(gains, s.ts, s.plant.u_max);
                 let m = simulate_cartpole(s, self.model, &mut c, seed, false).metrics;
                 total += self.criterion.penalised(&m, s.duration);
                 n += 1;

@@ -8,7 +8,7 @@ use std::path::Path;
 
 use super::criterion::Criterion;
 use super::ga::{Fitness, Gene};
-use crate::control::{Gains, ScheduledPid};
+use crate::control::{Gains, PidController, ScheduledPid, TimeSchedule};
 use crate::fuzzy::format::FormatError;
 use crate::fuzzy::format::dataset::read_dataset;
 use crate::fuzzy::op::fmt_scalar;
@@ -50,7 +50,11 @@ impl Teaching {
     }
 
     fn controller(&self, x: &[f64]) -> ScheduledPid {
-        ScheduledPid::new(self.schedule(x), self.segment(), self.situation.ts, self.situation.plant.u_max)
+        PidController::new(
+            TimeSchedule::new(self.schedule(x), self.segment()),
+            self.situation.ts,
+            self.situation.plant.u_max,
+        )
     }
 
     /// The teaching signal of a schedule: every sample of its runs on every seed.
