@@ -4,7 +4,9 @@
 pub mod gate;
 pub mod kb;
 pub mod plot;
+pub mod remote;
 pub mod report;
+pub mod robot;
 pub mod sco;
 pub mod simulate;
 pub mod situation;
@@ -35,6 +37,10 @@ pub enum Command {
     Sco(sco::ScoCommand),
     /// Monte Carlo table: situations × controllers × seeds.
     Report(report::ReportArgs),
+    /// The robot firmware emulator behind a serial port or a pseudo-terminal (prints its path).
+    Robot(robot::RobotArgs),
+    /// The host side of the serial link: on-line control of a robot.
+    Remote(remote::RemoteArgs),
     /// Situations: show a definition, list the built-in ones.
     #[command(subcommand)]
     Situation(situation::SituationCommand),
@@ -74,6 +80,8 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Report(a) => report::run(a),
         Command::Sco(cmd) => sco::run(cmd),
         Command::Situation(cmd) => situation::run(cmd),
+        Command::Robot(a) => robot::run(a),
+        Command::Remote(a) => remote::run(a),
     }
 }
 

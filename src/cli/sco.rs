@@ -124,7 +124,7 @@ pub struct TeachArgs {
 
 /// A flag Ctrl-C sets: the first stops a GA after its current generation (with a checkpoint,
 /// the same command resumes); a second kills as usual.
-fn interrupt_flag() -> Arc<AtomicBool> {
+pub fn interrupt_flag() -> Arc<AtomicBool> {
     let interrupt = Arc::new(AtomicBool::new(false));
     let flag = interrupt.clone();
     let _ = ctrlc::set_handler(move || {

@@ -40,6 +40,11 @@ pub trait Controller {
     fn kd_and_de(&self) -> Option<(f64, f64)> {
         None
     }
+    /// The PID's gains and its `(e, ė, ∫e)` at the last sample; `None` for controllers without
+    /// a PID. The serial link sends the gains (`K` frames) and records the errors.
+    fn pid_state(&self) -> Option<(Gains, [f64; 3])> {
+        None
+    }
 }
 
 impl<C: Controller + ?Sized> Controller for Box<C> {
@@ -57,5 +62,8 @@ impl<C: Controller + ?Sized> Controller for Box<C> {
     }
     fn kd_and_de(&self) -> Option<(f64, f64)> {
         (**self).kd_and_de()
+    }
+    fn pid_state(&self) -> Option<(Gains, [f64; 3])> {
+        (**self).pid_state()
     }
 }

@@ -138,4 +138,8 @@ impl<G: GainSchedule> Controller for PidController<G> {
     fn kd_and_de(&self) -> Option<(f64, f64)> {
         Some((self.gains.kd, self.chain.de))
     }
+
+    fn pid_state(&self) -> Option<(Gains, [f64; 3])> {
+        Some((self.gains, [self.chain.e, self.chain.de, self.chain.ie]))
+    }
 }

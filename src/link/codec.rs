@@ -74,7 +74,13 @@ pub fn open(line: &str) -> Result<&str, FrameError> {
     let (body, hh) = line.rsplit_once('*').ok_or(FrameError::MissingChecksum)?;
     let expected = checksum(body.as_bytes());
     match u8::from_str_radix(hh, 16) {
-        Ok(v) if hh.len() == 2 && v == expected => Ok(body),
+        Ok(v)
+            if hh.len() == 2
+                && hh.bytes().all(|b| b.is_ascii_digit() || (b'A'..=b'F').contains(&b))
+                && v == expected =>
+        {
+            Ok(body)
+        }
         _ => Err(FrameError::BadChecksum { expected, found: hh.to_string() }),
     }
 }
@@ -244,17 +250,23 @@ impl LineFramer {
 
     /// Feeds bytes; returns the lines they complete.
     pub fn push(&mut self, bytes: &[u8]) -> Vec<Line> {
-        let mut out = Vec::new();
+        let mut out = std::collections::VecDeque::new();
+        self.push_into(bytes, &mut out);
+        out.into()
+    }
+
+    /// Feeds bytes; appends the lines they complete to `out`.
+    pub fn push_into(&mut self, bytes: &[u8], out: &mut std::collections::VecDeque<Line>) {
         for &b in bytes {
             if b == b'\n' {
                 if self.skipping {
                     self.skipping = false;
-                    out.push(Line::Overlong);
+                    out.push_back(Line::Overlong);
                 } else {
                     if self.buf.last() == Some(&b'\r') {
                         self.buf.pop();
                     }
-                    out.push(Line::Text(String::from_utf8_lossy(&self.buf).into_owned()));
+                    out.push_back(Line::Text(String::from_utf8_lossy(&self.buf).into_owned()));
                 }
                 self.buf.clear();
             } else if !self.skipping {
@@ -266,7 +278,6 @@ impl LineFramer {
                 }
             }
         }
-        out
     }
 }
 

@@ -3,8 +3,10 @@
 
 pub mod plot;
 pub mod report;
+pub mod rig;
 pub mod run;
 pub mod situation;
 
+pub use rig::Rig;
 pub use run::{Failure, IntegratorKind, Metrics, RunOutput, Trace, simulate_cartpole, simulate_cartpole_with};
 pub use situation::{Disturbance, Init, Situation};

@@ -1,0 +1,245 @@
+//! `qfi remote`: the host side of the serial link — on-line control of a robot (or the
+//! emulator) with any controller, a per-cycle record, statistics.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use clap::Args;
+use serde_json::json;
+
+use super::{CliError, emit};
+use crate::control::{Controller, ControllerSpec};
+use crate::link::codec::number;
+use crate::link::host::{Cycle, Host, HostOptions, LinkError, Send, SessionEnd, SessionMetrics};
+use crate::link::transport::{self, DEFAULT_BAUD, Transport};
+use crate::plant::CartPoleParams;
+
+#[derive(Debug, Args)]
+pub struct RemoteArgs {
+    /// The serial port (or pseudo-terminal) the robot is on.
+    #[arg(long)]
+    pub port: String,
+    /// Line speed (8N1).
+    #[arg(long, default_value_t = DEFAULT_BAUD)]
+    pub baud: u32,
+    /// Controller: pid:KP,KD,KI | pid:GAINS.json | fc:KB.json | schedule:TS.csv | qfi:KB1,KB2[:corr][@CONFIG].
+    #[arg(long)]
+    pub controller: String,
+    /// Control cycles to run (default: --duration worth of the robot's period).
+    #[arg(long)]
+    pub cycles: Option<u64>,
+    /// Session length in seconds of robot time, when --cycles is not given.
+    #[arg(long, default_value_t = 20.0)]
+    pub duration: f64,
+    /// The force limit the controller assumes (N).
+    #[arg(long, default_value_t = CartPoleParams::default().u_max)]
+    pub u_max: f64,
+    /// What to send each cycle: force (U frames) or gains (K frames, for the robot's own PID).
+    #[arg(long, default_value = "force")]
+    pub send: String,
+    /// Silence (ms) after which the host sends STOP and gives up (default: two robot periods).
+    #[arg(long)]
+    pub timeout_ms: Option<f64>,
+    /// How long to wait for the robot's HELLO (ms).
+    #[arg(long, default_value_t = 3000.0)]
+    pub handshake_ms: f64,
+    /// Start with `RESET KEY=VALUE …` (repeatable; e.g. seed=3, init.theta0_deg=5).
+    #[arg(long = "reset", value_name = "KEY=VALUE")]
+    pub reset: Vec<String>,
+    /// Write the per-cycle record (t,seq, sensors, u, controller signals, e,de,ie) as CSV: a
+    /// teaching signal `qfi sco train --ts` reads.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Turns `KEY=VALUE` flags into RESET parameters.
+pub fn reset_params(flags: &[String]) -> Result<Vec<(String, String)>, CliError> {
+    flags
+        .iter()
+        .map(|kv| match kv.split_once('=') {
+            Some((k, v)) if !k.is_empty() && !v.is_empty() && !kv.contains([' ', '*']) => Ok((k.into(), v.into())),
+            _ => Err(CliError::bad(format!("--reset `{kv}`: expected KEY=VALUE without spaces"))),
+        })
+        .collect()
+}
+
+/// The host options from the shared flags.
+pub fn host_options(send: &str, timeout_ms: Option<f64>, handshake_ms: f64) -> Result<HostOptions, CliError> {
+    let send = match send {
+        "force" => Send::Force,
+        "gains" => Send::Gains,
+        other => return Err(CliError::bad(format!("--send: expected force or gains, found `{other}`"))),
+    };
+    let ms = |name: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(Duration::from_secs_f64(v / 1000.0))
+        } else {
+            Err(CliError::bad(format!("--{name}: expected a positive number of milliseconds, found {v}")))
+        }
+    };
+    Ok(HostOptions {
+        silence: timeout_ms.map(|v| ms("timeout-ms", v)).transpose()?,
+        handshake: ms("handshake-ms", handshake_ms)?,
+        send,
+    })
+}
+
+/// Opens the port and shakes hands.
+pub fn connect(port: &str, baud: u32, opts: HostOptions) -> Result<Host<impl Transport>, CliError> {
+    if baud == 0 {
+        return Err(CliError::bad("--baud: expected a positive line speed"));
+    }
+    let p = transport::open(port, baud).map_err(CliError::bad)?;
+    Host::connect(p, opts).map_err(|e| CliError::failed(format!("remote on {port}: {e}")))
+}
+
+/// The per-cycle record.
+struct Record {
+    columns: Vec<String>,
+    rows: Vec<Vec<f64>>,
+    errors: bool,
+    signals: Vec<f64>,
+}
+
+impl Record {
+    fn new(sensors: usize, robot: &str, controller: &dyn Controller) -> Self {
+        let mut columns: Vec<String> = vec!["t".into(), "seq".into()];
+        if sensors == 4 && robot.starts_with("cartpole") {
+            columns.extend(["theta", "dtheta", "z", "dz"].map(String::from));
+        } else {
+            columns.extend((1..=sensors).map(|i| format!("y{i}")));
+        }
+        columns.push("u".into());
+        let names = controller.signal_names();
+        let errors = controller.pid_state().is_some() && !names.iter().any(|n| n == "e");
+        columns.extend(names);
+        if errors {
+            columns.extend(["e", "de", "ie"].map(String::from));
+        }
+        Record { columns, rows: Vec::new(), errors, signals: Vec::new() }
+    }
+
+    fn push(&mut self, c: &Cycle, controller: &dyn Controller) {
+        let mut row = vec![c.t, c.seq as f64];
+        row.extend_from_slice(c.y);
+        row.push(c.u);
+        controller.signals(&mut self.signals);
+        row.extend_from_slice(&self.signals);
+        if self.errors
+            && let Some((_, e)) = controller.pid_state()
+        {
+            row.extend(e);
+        }
+        self.rows.push(row);
+    }
+
+    fn csv(&self) -> String {
+        let mut s = self.columns.join(",");
+        s.push('\n');
+        for r in &self.rows {
+            s.push_str(&r.iter().map(|v| number(*v)).collect::<Vec<_>>().join(","));
+            s.push('\n');
+        }
+        s
+    }
+}
+
+pub fn run(a: RemoteArgs) -> Result<(), CliError> {
+    let spec = ControllerSpec::load(&a.controller)?;
+    let opts = host_options(&a.send, a.timeout_ms, a.handshake_ms)?;
+    let reset = reset_params(&a.reset)?;
+    if !(a.u_max.is_finite() && a.u_max > 0.0) {
+        return Err(CliError::bad(format!("--u-max: expected a positive force, found {}", a.u_max)));
+    }
+    if a.cycles == Some(0) || !(a.duration.is_finite() && a.duration > 0.0) {
+        return Err(CliError::bad("--cycles/--duration: expected a positive session length"));
+    }
+    let mut host = connect(&a.port, a.baud, opts)?;
+    host.set_interrupt(super::sco::interrupt_flag());
+    let mut controller = spec.instantiate(host.period(), a.u_max).map_err(CliError::bad)?;
+    let cycles = a.cycles.unwrap_or_else(|| (a.duration / host.period()).round().max(1.0) as u64);
+    let fail = |e: LinkError| CliError::failed(format!("remote on {}: {e}", a.port));
+    if !reset.is_empty() {
+        host.reset(&reset).map_err(fail)?;
+    }
+    let mut record = Record::new(host.info.sensors, &host.info.name, controller.as_ref());
+    let mut metrics = SessionMetrics::default();
+    let started = Instant::now();
+    let outcome = host.session(controller.as_mut(), cycles, &mut |c, ctl| {
+        metrics.push(c, ctl);
+        record.push(c, ctl);
+    });
+    let elapsed = started.elapsed().as_secs_f64();
+    if outcome.is_ok() {
+        host.stop();
+    }
+    // The record of what ran is kept even when the link failed.
+    if let Some(path) = &a.out {
+        emit(Some(path), &record.csv())?;
+    }
+    let end = outcome.map_err(fail)?;
+    let failure = match &end {
+        SessionEnd::Done => None,
+        SessionEnd::PlantFailed(why) => Some(why.as_str()),
+    };
+    let m = metrics.finish(failure);
+    let s = &host.stats;
+    let (bytes_in, bytes_out) = host.bytes();
+    let v = json!({
+        "port": a.port,
+        "baud": a.baud,
+        "robot": {
+            "name": host.info.name,
+            "version": host.info.version,
+            "sensors": host.info.sensors,
+            "actuators": host.info.actuators,
+            "period_ms": host.info.period_ms,
+        },
+        "controller": spec.label(),
+        "send": a.send,
+        "cycles": s.cycles,
+        "bad_frames": s.bad_frames,
+        "timeouts": s.timeouts,
+        "missed": s.missed,
+        "robot_resets": s.robot_resets,
+        "latency_us_p50": s.latency_us(0.5),
+        "latency_us_p99": s.latency_us(0.99),
+        "latency_us_max": s.latency_us(1.0),
+        "max_gap_ms": s.max_gap_ns as f64 / 1e6,
+        "bytes_in": bytes_in,
+        "bytes_out": bytes_out,
+        "elapsed_s": elapsed,
+        "cycle_period_ms": if s.cycles > 0 { elapsed * 1000.0 / s.cycles as f64 } else { f64::NAN },
+        "metrics": m,
+    });
+    if a.json {
+        emit(None, &format!("{v}\n"))
+    } else {
+        let status = match failure {
+            Some(why) => format!("robot reported {why}"),
+            None => "done".into(),
+        };
+        emit(
+            None,
+            &format!(
+                "remote on {} ({} v{}, {} ms): {} cycles, {status}; bad frames {}, missed {}, robot resets {}; host work p50 {:.1} µs p99 {:.1} µs\n  ISE {:.6} rad²·s  IAE {:.6} rad·s  max |θ| {:.3}°  (from the sensor frames)\n",
+                a.port,
+                host.info.name,
+                host.info.version,
+                host.info.period_ms,
+                s.cycles,
+                s.bad_frames,
+                s.missed,
+                s.robot_resets,
+                s.latency_us(0.5),
+                s.latency_us(0.99),
+                m.as_ref().map_or(f64::NAN, |m| m.ise),
+                m.as_ref().map_or(f64::NAN, |m| m.iae),
+                m.as_ref().map_or(f64::NAN, |m| m.max_abs_theta_deg),
+            ),
+        )
+    }
+}

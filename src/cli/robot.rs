@@ -1,0 +1,162 @@
+//! `qfi robot`: the robot firmware emulator behind a serial port or a pseudo-terminal.
+
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use clap::Args;
+use serde_json::json;
+
+use super::{CliError, emit};
+use crate::link::robot::{Faults, RobotOptions, run_robot};
+use crate::link::transport::{self, DEFAULT_BAUD};
+
+#[derive(Debug, Args)]
+pub struct RobotArgs {
+    /// Create a pseudo-terminal pair and serve its slave side (its path is printed first).
+    #[arg(long, conflicts_with = "port", required_unless_present = "port")]
+    pub pty: bool,
+    /// Serve a real serial port (8N1).
+    #[arg(long)]
+    pub port: Option<String>,
+    /// Line speed of --port, and of the wire timing with --wire.
+    #[arg(long, default_value_t = DEFAULT_BAUD)]
+    pub baud: u32,
+    /// Plant: cartpole (the paper's equations) or cartpole-physical.
+    #[arg(long, default_value = "cartpole")]
+    pub plant: String,
+    /// Situation: S0..S4 or a FILE.json (the robot's world: disturbance, delay, sensor noise).
+    #[arg(long, default_value = "S0")]
+    pub situation: String,
+    /// Override one situation field (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Seed of the disturbance and sensor noise (a `RESET seed=N` changes it per episode).
+    #[arg(long, default_value_t = super::simulate::DEFAULT_SEED)]
+    pub seed: u64,
+    /// Do not pace in real time: step as soon as each command arrives.
+    #[arg(long)]
+    pub fast: bool,
+    /// Give every frame its wire time at --baud (10 bits per byte), as a real UART does.
+    #[arg(long)]
+    pub wire: bool,
+    /// With --fast: how long to wait for a sample's command (ms; default a quarter period).
+    #[arg(long)]
+    pub reply_timeout_ms: Option<f64>,
+    /// Periods a missing command is held before the watchdog applies 0 N.
+    #[arg(long, default_value_t = 2)]
+    pub watchdog: u32,
+    /// Exit after this many sessions (default: serve until killed).
+    #[arg(long)]
+    pub sessions: Option<u64>,
+    /// Fault injection: probability that a frame (either way) gets one corrupted byte.
+    #[arg(long, default_value_t = 0.0)]
+    pub corrupt_rate: f64,
+    /// Fault injection: probability that a line (either way) is lost.
+    #[arg(long, default_value_t = 0.0)]
+    pub drop_rate: f64,
+    /// Fault injection: reboot once at this cycle.
+    #[arg(long)]
+    pub reset_at: Option<u64>,
+    /// Fault injection: go silent at this cycle.
+    #[arg(long)]
+    pub hang_at: Option<u64>,
+    /// Seed of the fault stream.
+    #[arg(long, default_value_t = 1)]
+    pub fault_seed: u64,
+    /// Write one CSV row per cycle (true state, sent measurement, applied command).
+    #[arg(long)]
+    pub log: Option<PathBuf>,
+    /// At exit, print the counters and the last episode's metrics as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn rate(name: &str, v: f64) -> Result<f64, CliError> {
+    if (0.0..=1.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(CliError::bad(format!("--{name}: expected a probability in [0, 1], found {v}")))
+    }
+}
+
+pub fn run(a: RobotArgs) -> Result<(), CliError> {
+    let model = super::simulate::plant_model(&a.plant)?;
+    let situation = super::simulate::situation(&a.situation, &a.set, None)?;
+    if a.baud == 0 {
+        return Err(CliError::bad("--baud: expected a positive line speed"));
+    }
+    let reply_timeout = match a.reply_timeout_ms {
+        Some(ms) if ms.is_finite() && ms > 0.0 => Duration::from_secs_f64(ms / 1000.0),
+        Some(ms) => return Err(CliError::bad(format!("--reply-timeout-ms: expected a positive number, found {ms}"))),
+        None => Duration::from_secs_f64(situation.ts / 4.0),
+    };
+    let o = RobotOptions {
+        name: a.plant.clone(),
+        situation,
+        model,
+        seed: a.seed,
+        fast: a.fast,
+        wire_baud: a.wire.then_some(a.baud),
+        reply_timeout,
+        watchdog: a.watchdog,
+        sessions: a.sessions,
+        faults: Faults {
+            corrupt_rate: rate("corrupt-rate", a.corrupt_rate)?,
+            drop_rate: rate("drop-rate", a.drop_rate)?,
+            reset_at: a.reset_at,
+            hang_at: a.hang_at,
+            seed: a.fault_seed,
+        },
+    };
+    let tmp_log = a.log.as_ref().map(|p| p.with_extension("csv.partial"));
+    let mut log_file = match &tmp_log {
+        Some(p) => Some(std::io::BufWriter::new(
+            std::fs::File::create(p).map_err(|e| CliError::bad(format!("{}: cannot write: {e}", p.display())))?,
+        )),
+        None => None,
+    };
+    let log: Option<&mut dyn Write> = log_file.as_mut().map(|w| w as &mut dyn Write);
+    let (stats, path) = if a.pty {
+        let (master, slave) = transport::pty_pair().map_err(CliError::failed)?;
+        let path = serialport::SerialPort::name(&slave).unwrap_or_default();
+        announce(&path);
+        // The slave stays open here, so the master reads nothing but EOF-free silence
+        // while no host has the port open.
+        let stats = run_robot(master, &o, log);
+        drop(slave);
+        (stats, path)
+    } else {
+        let path = a.port.clone().unwrap_or_default();
+        let port = transport::open(&path, a.baud).map_err(CliError::bad)?;
+        announce(&path);
+        (run_robot(port, &o, log), path)
+    };
+    if let (Some(mut w), Some(tmp), Some(dst)) = (log_file, tmp_log, a.log.as_ref()) {
+        w.flush().map_err(|e| CliError::failed(format!("{}: cannot write: {e}", tmp.display())))?;
+        std::fs::rename(&tmp, dst).map_err(|e| CliError::failed(format!("{}: cannot write: {e}", dst.display())))?;
+    }
+    let stats = stats.map_err(|e| CliError::failed(format!("robot on {path}: {e}")))?;
+    if a.json {
+        let mut v = serde_json::to_value(&stats).unwrap_or_default();
+        v["port"] = json!(path);
+        v["plant"] = json!(a.plant);
+        v["situation"] = json!(o.situation.name);
+        emit(None, &format!("{v}\n"))
+    } else {
+        emit(
+            None,
+            &format!(
+                "robot on {path}: {} sessions, {} cycles, {} bad frames received, {} corrupted and {} dropped sent\n",
+                stats.sessions, stats.cycles, stats.bad_frames, stats.corrupted_sent, stats.dropped_sent
+            ),
+        )
+    }
+}
+
+/// The port path, first on stdout, so that scripts can read it and connect.
+fn announce(path: &str) {
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{path}");
+    let _ = out.flush();
+}

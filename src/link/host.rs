@@ -1,0 +1,391 @@
+//! The host side of the link: handshake, the on-line control loop (sensor frame in, inference
+//! or QFI, command frame out), counters and latencies, `STOP` on silence, and `RESET` for
+//! per-episode evaluations.
+
+use std::io;
+use std::time::{Duration, Instant};
+
+use super::codec::{HostFrame, Line, RobotFrame};
+use super::robot::ERR_PLANT_FAILED;
+use super::transport::{LineLink, Received, Transport};
+use crate::control::Controller;
+use crate::sim::{Failure, Metrics};
+
+/// What the robot said about itself.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotInfo {
+    pub name: String,
+    pub version: String,
+    pub sensors: usize,
+    pub actuators: usize,
+    pub period_ms: u32,
+}
+
+/// What the host sends each cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Send {
+    /// `U seq u`: the force.
+    #[default]
+    Force,
+    /// `K seq kp kd ki`: the gains, for the robot's own PID.
+    Gains,
+}
+
+/// Host settings.
+#[derive(Debug, Clone)]
+pub struct HostOptions {
+    /// Silence after which the host sends `STOP` (default: two robot periods).
+    pub silence: Option<Duration>,
+    /// How long to wait for the robot's `HELLO`.
+    pub handshake: Duration,
+    pub send: Send,
+}
+
+impl Default for HostOptions {
+    fn default() -> Self {
+        HostOptions { silence: None, handshake: Duration::from_secs(3), send: Send::Force }
+    }
+}
+
+/// Why a session could not go on.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LinkError {
+    /// No (valid) `HELLO` from the robot.
+    Handshake(String),
+    /// Nothing for longer than the silence limit; `STOP` was sent.
+    Silent { cycle: u64, silence_ms: f64 },
+    /// The port went away.
+    Closed { cycle: u64, detail: String },
+    /// The robot reported an error other than a plant failure.
+    Robot { code: u32, text: String },
+    /// The controller cannot drive this robot.
+    Mismatch(String),
+    /// Ctrl-C.
+    Interrupted { cycle: u64 },
+}
+
+impl std::fmt::Display for LinkError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            LinkError::Handshake(why) => write!(f, "handshake failed: {why}"),
+            LinkError::Silent { cycle, silence_ms } => write!(
+                f,
+                "the robot went silent after cycle {cycle} (nothing for {silence_ms:.1} ms, more than two periods); sent STOP"
+            ),
+            LinkError::Closed { cycle, detail } => write!(f, "the port closed after cycle {cycle}: {detail}"),
+            LinkError::Robot { code, text } => write!(f, "the robot reported ERR {code}: {text}"),
+            LinkError::Mismatch(why) => f.write_str(why),
+            LinkError::Interrupted { cycle } => write!(f, "interrupted after cycle {cycle}; sent STOP"),
+        }
+    }
+}
+
+impl std::error::Error for LinkError {}
+
+/// Counters over the host's life.
+#[derive(Debug, Clone, Default)]
+pub struct HostStats {
+    /// Control cycles (sensor frames answered).
+    pub cycles: u64,
+    /// Lines that failed to decode (checksum, fields, overlong).
+    pub bad_frames: u64,
+    /// Silences longer than the limit.
+    pub timeouts: u64,
+    /// Sensor frames never seen (gaps in seq).
+    pub missed: u64,
+    /// `HELLO` banners in mid-session: robot reboots.
+    pub robot_resets: u64,
+    /// Host-side work per cycle (decode, control, encode, write), ns.
+    pub latency_ns: Vec<u64>,
+    /// The longest wait for a line within a session (ns).
+    pub max_gap_ns: u64,
+}
+
+impl HostStats {
+    /// The `q`-quantile of the per-cycle latency (µs), nearest rank.
+    pub fn latency_us(&self, q: f64) -> f64 {
+        if self.latency_ns.is_empty() {
+            return f64::NAN;
+        }
+        let mut v = self.latency_ns.clone();
+        v.sort_unstable();
+        let i = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
+        v[i] as f64 / 1000.0
+    }
+}
+
+/// One answered sensor frame.
+#[derive(Debug, Clone)]
+pub struct Cycle<'a> {
+    pub seq: u32,
+    /// The robot's time (s).
+    pub t: f64,
+    pub y: &'a [f64],
+    /// The command sent (the force, or the robot PID's force for these gains as far as the
+    /// host can compute it).
+    pub u: f64,
+}
+
+/// How a session ended without a link error.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SessionEnd {
+    /// The requested number of cycles ran.
+    Done,
+    /// The robot reported a plant failure (`pole_fell`, `diverged`).
+    PlantFailed(String),
+}
+
+/// The host end of a link.
+pub struct Host<T: Transport> {
+    link: LineLink<T>,
+    pub info: RobotInfo,
+    opts: HostOptions,
+    pub stats: HostStats,
+    /// The next sensor frame's seq.
+    expected: u32,
+    /// After a `RESET`: frames until the robot's acknowledging `HELLO` are leftovers of the old
+    /// episode.
+    restarting: bool,
+    interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+}
+
+impl<T: Transport> Host<T> {
+    /// Says `HELLO` (again every 250 ms) until the robot answers with its own.
+    pub fn connect(port: T, opts: HostOptions) -> Result<Self, LinkError> {
+        let mut link = LineLink::new(port);
+        let hello = HostFrame::Hello { version: env!("CARGO_PKG_VERSION").into() }.encode();
+        let give_up = Instant::now() + opts.handshake;
+        let closed = |e: io::Error| LinkError::Closed { cycle: 0, detail: e.to_string() };
+        let mut last_error = "no answer".to_string();
+        while Instant::now() < give_up {
+            link.send(&hello).map_err(closed)?;
+            let retry = (Instant::now() + Duration::from_millis(250)).min(give_up);
+            loop {
+                match link.next_line(retry).map_err(closed)? {
+                    Received::Timeout => break,
+                    Received::Line(Line::Text(t)) => match RobotFrame::decode(&t) {
+                        Ok(RobotFrame::Hello { name, version, sensors, actuators, period_ms }) => {
+                            if period_ms == 0 || actuators == 0 {
+                                return Err(LinkError::Handshake(format!(
+                                    "the robot announced period_ms {period_ms} and {actuators} actuators"
+                                )));
+                            }
+                            let info = RobotInfo { name, version, sensors, actuators, period_ms };
+                            return Ok(Host {
+                                link,
+                                info,
+                                opts,
+                                stats: HostStats::default(),
+                                expected: 0,
+                                restarting: false,
+                                interrupt: None,
+                            });
+                        }
+                        Ok(_) => {}
+                        Err(e) => last_error = format!("bad frame `{t}`: {e}"),
+                    },
+                    Received::Line(Line::Overlong) => last_error = "an overlong line".into(),
+                }
+            }
+        }
+        Err(LinkError::Handshake(format!(
+            "no HELLO from the robot within {:.1} s ({last_error})",
+            opts.handshake.as_secs_f64()
+        )))
+    }
+
+    /// Ctrl-C: the flag the loop checks every cycle.
+    pub fn set_interrupt(&mut self, flag: std::sync::Arc<std::sync::atomic::AtomicBool>) {
+        self.interrupt = Some(flag);
+    }
+
+    /// The robot's control period (s).
+    pub fn period(&self) -> f64 {
+        self.info.period_ms as f64 / 1000.0
+    }
+
+    fn silence(&self) -> Duration {
+        self.opts.silence.unwrap_or(Duration::from_millis(2 * self.info.period_ms as u64))
+    }
+
+    /// Sends `STOP` (best effort: the port may be gone).
+    pub fn stop(&mut self) {
+        let _ = self.link.send(&HostFrame::Stop.encode());
+    }
+
+    /// Sends `RESET key=value …`: the robot acknowledges with `HELLO` and starts a new episode
+    /// at seq 0.
+    pub fn reset(&mut self, params: &[(String, String)]) -> Result<(), LinkError> {
+        let cycle = self.stats.cycles;
+        self.link
+            .send(&HostFrame::Reset { params: params.to_vec() }.encode())
+            .map_err(|e| LinkError::Closed { cycle, detail: e.to_string() })?;
+        self.restarting = true;
+        self.expected = 0;
+        Ok(())
+    }
+
+    /// Runs `cycles` control cycles with `controller` (reset at the start and whenever the
+    /// robot reboots); `on_cycle` sees each one with the controller after it.
+    pub fn session(
+        &mut self,
+        controller: &mut dyn Controller,
+        cycles: u64,
+        on_cycle: &mut dyn FnMut(&Cycle, &dyn Controller),
+    ) -> Result<SessionEnd, LinkError> {
+        if self.info.actuators != 1 {
+            return Err(LinkError::Mismatch(format!(
+                "the robot `{}` has {} actuators; these controllers drive one",
+                self.info.name, self.info.actuators
+            )));
+        }
+        if self.info.sensors < 1 {
+            return Err(LinkError::Mismatch(format!("the robot `{}` announced no sensors", self.info.name)));
+        }
+        controller.reset();
+        let mut last_rx = Instant::now();
+        let mut u = [0.0f64];
+        let mut done = 0u64;
+        while done < cycles {
+            let cycle = self.stats.cycles;
+            if self.interrupt.as_ref().is_some_and(|f| f.load(std::sync::atomic::Ordering::SeqCst)) {
+                self.stop();
+                return Err(LinkError::Interrupted { cycle });
+            }
+            let line = match self.link.next_line(last_rx + self.silence()) {
+                Ok(Received::Line(l)) => l,
+                Ok(Received::Timeout) => {
+                    self.stats.timeouts += 1;
+                    self.stop();
+                    return Err(LinkError::Silent { cycle, silence_ms: last_rx.elapsed().as_secs_f64() * 1000.0 });
+                }
+                Err(e) => return Err(LinkError::Closed { cycle, detail: e.to_string() }),
+            };
+            let t0 = Instant::now();
+            self.stats.max_gap_ns = self.stats.max_gap_ns.max((t0 - last_rx).as_nanos() as u64);
+            last_rx = t0;
+            let text = match line {
+                Line::Text(t) => t,
+                Line::Overlong => {
+                    self.stats.bad_frames += 1;
+                    continue;
+                }
+            };
+            match RobotFrame::decode(&text) {
+                Err(_) => self.stats.bad_frames += 1,
+                Ok(RobotFrame::Sensors { seq, t_ms, y }) => {
+                    if self.restarting {
+                        // Frames of the old episode, sent before the robot read the RESET.
+                        continue;
+                    }
+                    if y.len() != self.info.sensors {
+                        self.stats.bad_frames += 1;
+                        continue;
+                    }
+                    if seq < self.expected {
+                        // An old frame (the robot's clock does not run backwards without a HELLO).
+                        self.stats.bad_frames += 1;
+                        continue;
+                    }
+                    self.stats.missed += u64::from(seq - self.expected);
+                    self.expected = seq + 1;
+                    let t = t_ms as f64 / 1000.0;
+                    controller.control(t, &y, &mut u);
+                    let frame = match (self.opts.send, controller.pid_state()) {
+                        (Send::Gains, Some((g, _))) => HostFrame::Gains { seq, kp: g.kp, kd: g.kd, ki: g.ki },
+                        (Send::Gains, None) => {
+                            return Err(LinkError::Mismatch(
+                                "--send gains needs a controller with a PID (pid, fc, schedule or qfi)".into(),
+                            ));
+                        }
+                        (Send::Force, _) => HostFrame::Command { seq, u: vec![u[0]] },
+                    };
+                    self.link.send(&frame.encode()).map_err(|e| LinkError::Closed { cycle, detail: e.to_string() })?;
+                    self.stats.latency_ns.push(t0.elapsed().as_nanos() as u64);
+                    self.stats.cycles += 1;
+                    done += 1;
+                    on_cycle(&Cycle { seq, t, y: &y, u: u[0] }, controller);
+                }
+                Ok(RobotFrame::Hello { name, sensors, actuators, .. }) => {
+                    if name != self.info.name || sensors != self.info.sensors || actuators != self.info.actuators {
+                        return Err(LinkError::Mismatch(format!(
+                            "a different robot answered mid-session (`{name}`, {sensors} sensors, {actuators} actuators)"
+                        )));
+                    }
+                    // A new episode from seq 0: the acknowledgement of our RESET, or a reboot.
+                    if !std::mem::take(&mut self.restarting) {
+                        self.stats.robot_resets += 1;
+                    }
+                    self.expected = 0;
+                    controller.reset();
+                }
+                Ok(RobotFrame::Error { code, text }) if code == ERR_PLANT_FAILED => {
+                    return Ok(SessionEnd::PlantFailed(text));
+                }
+                Ok(RobotFrame::Error { code, text }) => return Err(LinkError::Robot { code, text }),
+            }
+        }
+        Ok(SessionEnd::Done)
+    }
+
+    /// Bytes read and written.
+    pub fn bytes(&self) -> (u64, u64) {
+        (self.link.bytes_in, self.link.bytes_out)
+    }
+}
+
+/// The DESIGN §3 metrics of a session, from what the host sees: the sensor frames (θ, θ̇ the
+/// first two sensors) and the commands it sent, by the trapezoid rule between samples and the
+/// zero-order hold for the effort. The host does not know the plant, so `entropy_plant` is
+/// NaN (null in JSON); the emulator's own summary has it, from the true state.
+#[derive(Debug, Clone, Default)]
+pub struct SessionMetrics {
+    prev: Option<(f64, f64, f64, f64)>,
+    abs_theta: Vec<(f64, f64)>,
+    m: Option<Metrics>,
+}
+
+impl SessionMetrics {
+    pub fn push(&mut self, c: &Cycle, controller: &dyn Controller) {
+        let m = self.m.get_or_insert(Metrics { entropy_plant: f64::NAN, ..Metrics::default() });
+        let th = c.y[0];
+        let dth = c.y.get(1).copied().unwrap_or(0.0);
+        if let Some((t0, th0, dth0, u0)) = self.prev {
+            let h = c.t - t0;
+            m.ise += 0.5 * h * (th0 * th0 + th * th);
+            m.iae += 0.5 * h * (th0.abs() + th.abs());
+            m.ise_dtheta += 0.5 * h * (dth0 * dth0 + dth * dth);
+            m.iae_dtheta += 0.5 * h * (dth0.abs() + dth.abs());
+            m.control_effort += h * u0 * u0;
+            if let Some((kd, de)) = controller.kd_and_de() {
+                let rate = kd * de * de;
+                if rate.is_finite() {
+                    m.entropy_controller += rate * h;
+                }
+            }
+        }
+        if !c.u.is_finite() {
+            m.nan_commands += 1;
+        }
+        m.max_abs_theta_deg = m.max_abs_theta_deg.max(th.abs().to_degrees());
+        m.final_abs_theta_deg = th.abs().to_degrees();
+        m.t_end = c.t;
+        self.abs_theta.push((c.t, th.abs().to_degrees()));
+        self.prev = Some((c.t, th, dth, c.u));
+    }
+
+    /// The metrics; `failure` is the robot's report, if any.
+    pub fn finish(&self, failure: Option<&str>) -> Option<Metrics> {
+        let mut m = self.m.clone()?;
+        m.failed = failure.is_some();
+        m.failure = match failure {
+            Some("pole_fell") => Some(Failure::PoleFell),
+            Some("diverged") => Some(Failure::Diverged),
+            _ => None,
+        };
+        let t0 = self.abs_theta.first().map_or(0.0, |p| p.0);
+        let from = t0 + 0.8 * (m.t_end - t0);
+        m.settled = !m.failed && self.abs_theta.iter().filter(|p| p.0 >= from - 1e-12).all(|p| p.1 <= 1.0);
+        Some(m)
+    }
+}

@@ -1,0 +1,227 @@
+//! Byte transports behind one seam: real serial ports (8N1 at any baud, through `serialport`
+//! without libudev), pseudo-terminal pairs, and in-memory pipes for unit tests. [`LineLink`]
+//! turns a transport into a stream of lines with deadlines.
+
+use std::collections::VecDeque;
+use std::io::{self, Read, Write};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender, channel};
+use std::time::{Duration, Instant};
+
+use serialport::{DataBits, FlowControl, Parity, SerialPort, StopBits, TTYPort};
+
+use super::codec::{Line, LineFramer};
+
+/// The default line speed (DESIGN §9).
+pub const DEFAULT_BAUD: u32 = 115_200;
+
+/// The longest line either side accepts; longer ones are dropped and counted as bad frames.
+pub const MAX_LINE: usize = 512;
+
+/// A byte stream with a read timeout: a read that times out returns `ErrorKind::TimedOut`
+/// (or `WouldBlock`); end of stream or a hung-up port is an error or a zero-length read.
+pub trait Transport: Read + Write + Send {
+    fn set_read_timeout(&mut self, timeout: Duration) -> io::Result<()>;
+}
+
+impl Transport for TTYPort {
+    fn set_read_timeout(&mut self, timeout: Duration) -> io::Result<()> {
+        SerialPort::set_timeout(self, timeout).map_err(io::Error::from)
+    }
+}
+
+impl Transport for Box<dyn SerialPort> {
+    fn set_read_timeout(&mut self, timeout: Duration) -> io::Result<()> {
+        self.set_timeout(timeout).map_err(io::Error::from)
+    }
+}
+
+/// Opens a serial port (or a pseudo-terminal's slave side) 8N1, no flow control.
+pub fn open(path: &str, baud: u32) -> Result<TTYPort, String> {
+    serialport::new(path, baud)
+        .data_bits(DataBits::Eight)
+        .parity(Parity::None)
+        .stop_bits(StopBits::One)
+        .flow_control(FlowControl::None)
+        .timeout(Duration::from_millis(100))
+        .open_native()
+        .map_err(|e| format!("{path}: cannot open serial port at {baud} baud: {e}"))
+}
+
+/// A pseudo-terminal pair: `(master, slave)`; the slave's path is `slave.name()`. The side that
+/// emulates a device keeps both: holding the slave open keeps the master readable while no
+/// host has the port open.
+pub fn pty_pair() -> Result<(TTYPort, TTYPort), String> {
+    TTYPort::pair().map_err(|e| format!("cannot create a pseudo-terminal pair: {e}"))
+}
+
+/// One end of an in-memory byte pipe (tests).
+pub struct MemPipe {
+    rx: Receiver<Vec<u8>>,
+    tx: Sender<Vec<u8>>,
+    pending: VecDeque<u8>,
+    timeout: Duration,
+}
+
+/// Two connected in-memory ends.
+pub fn mem_pair() -> (MemPipe, MemPipe) {
+    let (a_tx, b_rx) = channel();
+    let (b_tx, a_rx) = channel();
+    let end = |rx, tx| MemPipe { rx, tx, pending: VecDeque::new(), timeout: Duration::from_millis(100) };
+    (end(a_rx, a_tx), end(b_rx, b_tx))
+}
+
+impl Read for MemPipe {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        if self.pending.is_empty() {
+            match self.rx.recv_timeout(self.timeout) {
+                Ok(bytes) => self.pending.extend(bytes),
+                Err(RecvTimeoutError::Timeout) => return Err(io::ErrorKind::TimedOut.into()),
+                Err(RecvTimeoutError::Disconnected) => return Ok(0),
+            }
+        }
+        let n = buf.len().min(self.pending.len());
+        for (slot, b) in buf.iter_mut().zip(self.pending.drain(..n)) {
+            *slot = b;
+        }
+        Ok(n)
+    }
+}
+
+impl Write for MemPipe {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.tx.send(buf.to_vec()).map_err(|_| io::Error::from(io::ErrorKind::BrokenPipe))?;
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Transport for MemPipe {
+    fn set_read_timeout(&mut self, timeout: Duration) -> io::Result<()> {
+        self.timeout = timeout;
+        Ok(())
+    }
+}
+
+/// What a read produced.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Received {
+    Line(Line),
+    /// The deadline passed first.
+    Timeout,
+}
+
+/// Lines over a transport, with byte counters.
+pub struct LineLink<T: Transport> {
+    port: T,
+    framer: LineFramer,
+    lines: VecDeque<Line>,
+    buf: [u8; 256],
+    timeout: Option<Duration>,
+    /// Bytes read and written so far.
+    pub bytes_in: u64,
+    pub bytes_out: u64,
+}
+
+/// Whether an I/O error means the other side is gone (as opposed to a timeout).
+pub fn is_closed(e: &io::Error) -> bool {
+    !matches!(e.kind(), io::ErrorKind::TimedOut | io::ErrorKind::WouldBlock | io::ErrorKind::Interrupted)
+}
+
+impl<T: Transport> LineLink<T> {
+    pub fn new(port: T) -> Self {
+        LineLink {
+            port,
+            framer: LineFramer::new(MAX_LINE),
+            lines: VecDeque::new(),
+            buf: [0; 256],
+            timeout: None,
+            bytes_in: 0,
+            bytes_out: 0,
+        }
+    }
+
+    /// The next line, or [`Received::Timeout`] once `deadline` has passed. An error means the
+    /// port is gone (a zero-length read is reported as `UnexpectedEof`).
+    pub fn next_line(&mut self, deadline: Instant) -> io::Result<Received> {
+        loop {
+            if let Some(line) = self.lines.pop_front() {
+                return Ok(Received::Line(line));
+            }
+            let now = Instant::now();
+            if now >= deadline {
+                return Ok(Received::Timeout);
+            }
+            // Wake at least every 100 ms, never later than the deadline.
+            let wait = (deadline - now).min(Duration::from_millis(100)).max(Duration::from_micros(50));
+            if self.timeout != Some(wait) {
+                self.port.set_read_timeout(wait)?;
+                self.timeout = Some(wait);
+            }
+            match self.port.read(&mut self.buf) {
+                Ok(0) => return Err(io::Error::new(io::ErrorKind::UnexpectedEof, "the other side closed the port")),
+                Ok(n) => {
+                    self.bytes_in += n as u64;
+                    self.framer.push_into(&self.buf[..n], &mut self.lines);
+                }
+                Err(e) if !is_closed(&e) => {}
+                Err(e) => return Err(e),
+            }
+        }
+    }
+
+    /// Writes one encoded frame (its newline included).
+    pub fn send(&mut self, line: &str) -> io::Result<()> {
+        self.send_bytes(line.as_bytes())
+    }
+
+    /// Writes raw bytes (fault injection writes altered frames).
+    pub fn send_bytes(&mut self, bytes: &[u8]) -> io::Result<()> {
+        self.port.write_all(bytes)?;
+        self.bytes_out += bytes.len() as u64;
+        Ok(())
+    }
+
+    /// The transport.
+    pub fn port_mut(&mut self) -> &mut T {
+        &mut self.port
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::link::codec::HostFrame;
+
+    #[test]
+    fn lines_cross_an_in_memory_pipe_with_deadlines() {
+        let (a, b) = mem_pair();
+        let (mut a, mut b) = (LineLink::new(a), LineLink::new(b));
+        let stop = HostFrame::Stop.encode();
+        let (first, rest) = stop.as_bytes().split_at(2);
+        a.send_bytes(first).unwrap();
+        a.send_bytes(rest).unwrap();
+        let got = b.next_line(Instant::now() + Duration::from_secs(1)).unwrap();
+        assert_eq!(got, Received::Line(Line::Text(stop.trim_end().to_string())));
+        let t0 = Instant::now();
+        assert_eq!(b.next_line(t0 + Duration::from_millis(30)).unwrap(), Received::Timeout);
+        assert!(t0.elapsed() >= Duration::from_millis(30));
+        drop(a);
+        assert!(b.next_line(Instant::now() + Duration::from_secs(1)).is_err());
+    }
+
+    #[test]
+    fn lines_cross_a_pseudo_terminal() {
+        let (master, _slave) = pty_pair().unwrap();
+        let path = _slave.name().unwrap();
+        let host = open(&path, DEFAULT_BAUD).unwrap();
+        let (mut robot, mut host) = (LineLink::new(master), LineLink::new(host));
+        host.send(&HostFrame::Stop.encode()).unwrap();
+        let got = robot.next_line(Instant::now() + Duration::from_secs(2)).unwrap();
+        assert_eq!(got, Received::Line(Line::Text(HostFrame::Stop.encode().trim_end().to_string())));
+        robot.send("S 1 5 0.1*00\n").unwrap();
+        let got = host.next_line(Instant::now() + Duration::from_secs(2)).unwrap();
+        assert_eq!(got, Received::Line(Line::Text("S 1 5 0.1*00".into())));
+    }
+}

@@ -1,0 +1,298 @@
+//! The serial link end to end: `qfi robot --pty` and `qfi remote` as two processes over a
+//! pseudo-terminal pair.
+
+mod common;
+
+use std::collections::HashMap;
+use std::io::{BufRead, BufReader, Read};
+use std::path::Path;
+use std::process::{Child, Command, Stdio};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use common::{qfi, stderr, stdout};
+use serde_json::Value;
+
+/// The link tests measure time; they run one at a time so that they do not load each other.
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn lock() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// A running emulator.
+struct Robot {
+    child: Child,
+    port: String,
+    out: BufReader<std::process::ChildStdout>,
+}
+
+impl Robot {
+    fn start(args: &[&str]) -> Robot {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_qfi"))
+            .args(["robot", "--pty", "--sessions", "1", "--json"])
+            .args(args)
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut out = BufReader::new(child.stdout.take().unwrap());
+        let mut port = String::new();
+        out.read_line(&mut port).unwrap();
+        let port = port.trim().to_string();
+        assert!(port.starts_with("/dev/"), "robot printed `{port}` instead of its port");
+        Robot { child, port, out }
+    }
+
+    /// Waits for the exit; the summary JSON.
+    fn finish(mut self) -> Value {
+        let status = self.child.wait().unwrap();
+        let mut rest = String::new();
+        self.out.read_to_string(&mut rest).unwrap();
+        let mut err = String::new();
+        self.child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+        assert!(status.success(), "robot failed: {err}");
+        serde_json::from_str(rest.trim()).unwrap_or_else(|e| panic!("robot summary `{rest}`: {e}"))
+    }
+}
+
+fn remote(port: &str, args: &[&str]) -> std::process::Output {
+    let mut a = vec!["remote", "--port", port];
+    a.extend_from_slice(args);
+    qfi(&a)
+}
+
+fn json(o: &std::process::Output) -> Value {
+    serde_json::from_str(stdout(o).trim()).unwrap_or_else(|e| panic!("{e}: {}{}", stdout(o), stderr(o)))
+}
+
+/// Rows of a CSV as maps column → value.
+fn csv_rows(path: &Path) -> Vec<HashMap<String, f64>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let head: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    r.records()
+        .map(|rec| head.iter().cloned().zip(rec.unwrap().iter().map(|v| v.parse::<f64>().unwrap())).collect())
+        .collect()
+}
+
+#[test]
+fn a_lockstep_session_reproduces_the_simulator_bit_for_bit() {
+    let _g = lock();
+    // Generous timeouts: this test is about the numbers, not the clock.
+    let sim = qfi(&["simulate", "--situation", "S1", "--controller", "fc:kb/cartpole/kb1.json", "--json"]);
+    let sim = json(&sim)["metrics"].clone();
+    for send in ["force", "gains"] {
+        let robot = Robot::start(&["--situation", "S1", "--fast", "--reply-timeout-ms", "2000"]);
+        let host = remote(
+            &robot.port,
+            &[
+                "--controller",
+                "fc:kb/cartpole/kb1.json",
+                "--cycles",
+                "4000",
+                "--timeout-ms",
+                "3000",
+                "--send",
+                send,
+                "--json",
+            ],
+        );
+        assert!(host.status.success(), "{}", stderr(&host));
+        let h = json(&host);
+        let r = robot.finish();
+        assert_eq!(h["cycles"], 4000);
+        assert_eq!(h["bad_frames"], 0);
+        assert_eq!(r["commands_applied"], 4000, "{send}");
+        // The robot's plant saw exactly the commands the simulator's controller computed.
+        for key in ["ise", "iae", "ise_dtheta", "control_effort", "entropy_plant", "max_abs_theta_deg", "t_end"] {
+            assert_eq!(r["metrics"][key], sim[key], "{send}: {key}");
+        }
+        // The host's own estimate from the sensor frames (5-ms trapezoids) is close to it.
+        let (hi, si) = (h["metrics"]["ise"].as_f64().unwrap(), sim["ise"].as_f64().unwrap());
+        assert!((hi - si).abs() < 1e-3 * si, "host ISE {hi} vs {si}");
+        assert!(h["metrics"]["entropy_plant"].is_null());
+    }
+}
+
+#[test]
+fn ten_thousand_cycles_with_corrupted_and_dropped_frames() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let (rlog, hout) = (dir.path().join("robot.csv"), dir.path().join("host.csv"));
+    let robot = Robot::start(&[
+        "--situation",
+        "S1",
+        "--fast",
+        "--corrupt-rate",
+        "0.05",
+        "--drop-rate",
+        "0.02",
+        "--fault-seed",
+        "7",
+        "--log",
+        rlog.to_str().unwrap(),
+    ]);
+    let host = remote(
+        &robot.port,
+        &[
+            "--controller",
+            "fc:kb/cartpole/kb1.json",
+            "--cycles",
+            "10000",
+            "--timeout-ms",
+            "2000",
+            "--out",
+            hout.to_str().unwrap(),
+            "--json",
+        ],
+    );
+    assert!(host.status.success(), "{}", stderr(&host));
+    let h = json(&host);
+    let r = robot.finish();
+    assert_eq!(h["cycles"], 10000);
+    assert_eq!(h["metrics"]["failed"], false);
+
+    let robot_rows = csv_rows(&rlog);
+    let host_rows = csv_rows(&hout);
+    assert_eq!(host_rows.len(), 10000);
+    let last = host_rows.last().unwrap()["seq"];
+    let before_last = robot_rows.iter().filter(|r| r["seq"] < last);
+    let (corrupted, dropped) =
+        before_last.fold((0u64, 0u64), |(c, d), r| (c + u64::from(r["sent"] == 2.0), d + u64::from(r["sent"] == 1.0)));
+    // Each corrupted sensor frame the host read was rejected and counted; lost and rejected
+    // ones are the gaps in seq.
+    assert!(corrupted > 300 && dropped > 100, "faults injected: {corrupted} corrupted, {dropped} dropped");
+    assert_eq!(h["bad_frames"], corrupted);
+    assert_eq!(h["missed"], dropped + corrupted);
+    // The robot rejected every corrupted command, and nothing else.
+    assert!(r["corrupted_received"].as_u64().unwrap() > 300);
+    assert_eq!(r["bad_frames"], r["corrupted_received"]);
+    // None applied: the host computed on exactly what the robot measured, and every command
+    // the robot applied as fresh is exactly the one the host sent for that sample.
+    let by_seq: HashMap<u64, &HashMap<String, f64>> = host_rows.iter().map(|r| (r["seq"] as u64, r)).collect();
+    let mut fresh = 0;
+    for rr in &robot_rows {
+        let Some(hr) = by_seq.get(&(rr["seq"] as u64)) else {
+            assert_ne!(rr["source"], 0.0, "seq {} applied a command the host never sent", rr["seq"]);
+            continue;
+        };
+        for (y, col) in [("y_theta", "theta"), ("y_dtheta", "dtheta"), ("y_z", "z"), ("y_dz", "dz")] {
+            assert_eq!(rr[y], hr[col], "seq {}: {col}", rr["seq"]);
+        }
+        if rr["source"] == 0.0 {
+            assert_eq!(rr["u"], hr["u"], "seq {}", rr["seq"]);
+            fresh += 1;
+        }
+    }
+    assert!(fresh > 8000, "{fresh} fresh commands");
+    // The record is a teaching signal: `sco train` reads its t,e,de,ie,kp,kd,ki.
+    let ts = qfi::sco::teach::TeachingSignal::read(&hout, 100).unwrap();
+    assert_eq!(ts.rows.len(), 10000);
+}
+
+#[test]
+fn a_silent_robot_gets_stop_within_two_periods_and_the_host_fails() {
+    let _g = lock();
+    // Real-time pacing (5-ms periods): the robot stops sending at cycle 200.
+    let robot = Robot::start(&["--situation", "S0", "--hang-at", "200"]);
+    let host = remote(&robot.port, &["--controller", "fc:kb/cartpole/kb1.json", "--cycles", "1000"]);
+    let r = robot.finish();
+    assert_eq!(host.status.code(), Some(1));
+    let err = stderr(&host);
+    assert!(err.contains("went silent after cycle 200") && err.contains("sent STOP"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    let after = r["stop_after_silence_ms"].as_f64().expect("the robot saw STOP");
+    assert!(after <= 10.0, "STOP came {after} ms after the first missing frame (two periods: 10 ms)");
+}
+
+#[test]
+fn a_port_that_closes_mid_run_ends_the_host_with_a_clear_message() {
+    let _g = lock();
+    let mut robot = Robot::start(&["--situation", "S0", "--fast"]);
+    let port = robot.port.clone();
+    let host = std::thread::spawn(move || {
+        remote(&port, &["--controller", "fc:kb/cartpole/kb1.json", "--cycles", "100000000", "--timeout-ms", "5000"])
+    });
+    std::thread::sleep(Duration::from_millis(700));
+    let t0 = Instant::now();
+    robot.child.kill().unwrap();
+    let _ = robot.child.wait();
+    let host = host.join().unwrap();
+    assert!(t0.elapsed() < Duration::from_secs(3), "the host noticed after {:?}", t0.elapsed());
+    assert_eq!(host.status.code(), Some(1));
+    let err = stderr(&host);
+    assert!(err.contains("port closed after cycle"), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+}
+
+#[test]
+fn a_robot_that_reboots_mid_session_is_picked_up_again() {
+    let _g = lock();
+    let robot = Robot::start(&["--situation", "S1", "--fast", "--reset-at", "1000", "--reply-timeout-ms", "1000"]);
+    let host = remote(
+        &robot.port,
+        &["--controller", "pid:kb/cartpole/pid-s1.json", "--cycles", "3000", "--timeout-ms", "2000", "--json"],
+    );
+    assert!(host.status.success(), "{}", stderr(&host));
+    let (h, r) = (json(&host), robot.finish());
+    assert_eq!(h["robot_resets"], 1);
+    assert_eq!(r["reboots"], 1);
+    assert_eq!(r["episodes"], 2);
+    assert_eq!(h["cycles"], 3000);
+    assert_eq!(r["commands_applied"], 3000);
+}
+
+#[test]
+fn reset_starts_an_episode_with_new_parameters() {
+    let _g = lock();
+    let sim = qfi(&[
+        "simulate",
+        "--situation",
+        "S1",
+        "--seed",
+        "9",
+        "--set",
+        "init.theta0_deg=5",
+        "--duration",
+        "5",
+        "--controller",
+        "pid:kb/cartpole/pid-s1.json",
+        "--json",
+    ]);
+    let robot = Robot::start(&["--situation", "S1", "--fast", "--reply-timeout-ms", "2000"]);
+    let host = remote(
+        &robot.port,
+        &[
+            "--controller",
+            "pid:kb/cartpole/pid-s1.json",
+            "--cycles",
+            "1000",
+            "--timeout-ms",
+            "3000",
+            "--reset",
+            "seed=9",
+            "--reset",
+            "init.theta0_deg=5",
+        ],
+    );
+    assert!(host.status.success(), "{}", stderr(&host));
+    let r = robot.finish();
+    assert_eq!(r["resets"], 1);
+    assert_eq!(r["metrics"]["ise"], json(&sim)["metrics"]["ise"]);
+}
+
+#[test]
+fn bad_link_input_is_one_line_and_exit_2() {
+    let o = qfi(&["remote", "--port", "/dev/does-not-exist", "--controller", "pid:1,1,1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("/dev/does-not-exist"), "{}", stderr(&o));
+    let o = qfi(&["robot", "--pty", "--corrupt-rate", "1.5"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--corrupt-rate"));
+    let o = qfi(&["remote", "--port", "/dev/null", "--controller", "pid:1,1,1", "--send", "volts"]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = qfi(&["remote", "--port", "/dev/null", "--controller", "pid:1,1,1", "--reset", "seed"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("KEY=VALUE"));
+}
