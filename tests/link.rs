@@ -28,9 +28,16 @@ struct Robot {
 }
 
 impl Robot {
+    /// One session, then a JSON summary.
     fn start(args: &[&str]) -> Robot {
+        let mut a = vec!["--sessions", "1"];
+        a.extend_from_slice(args);
+        Robot::serve(&a)
+    }
+
+    fn serve(args: &[&str]) -> Robot {
         let mut child = Command::new(env!("CARGO_BIN_EXE_qfi"))
-            .args(["robot", "--pty", "--sessions", "1", "--json"])
+            .args(["robot", "--pty", "--json"])
             .args(args)
             .current_dir(env!("CARGO_MANIFEST_DIR"))
             .stdout(Stdio::piped())
@@ -295,4 +302,123 @@ fn bad_link_input_is_one_line_and_exit_2() {
     let o = qfi(&["remote", "--port", "/dev/null", "--controller", "pid:1,1,1", "--reset", "seed"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("KEY=VALUE"));
+}
+
+fn data_lines(path: &Path) -> Vec<String> {
+    std::fs::read_to_string(path).map(|t| t.lines().skip(1).map(String::from).collect()).unwrap_or_default()
+}
+
+#[test]
+fn a_killed_remote_optimisation_resumes_without_losing_a_candidate() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let d = |name: &str| dir.path().join(name).to_str().unwrap().to_string();
+    let args = |ck: &str, best: &str| {
+        let mut v: Vec<String> = [
+            "--controller",
+            "fc:kb/cartpole/kb2.json",
+            "--optimize",
+            "kb",
+            "--episodes",
+            "--reset",
+            "seed=3",
+            "--cycles",
+            "200",
+            "--population",
+            "6",
+            "--generations",
+            "4",
+            "--timeout-ms",
+            "3000",
+            "--json",
+        ]
+        .map(String::from)
+        .to_vec();
+        v.extend(["--checkpoint".into(), ck.into(), "--best".into(), best.into()]);
+        v
+    };
+    let mut robot = Robot::serve(&["--situation", "S1", "--fast", "--reply-timeout-ms", "2000"]);
+    let run = |a: &[String]| {
+        let mut v = vec!["remote".to_string(), "--port".into(), robot.port.clone()];
+        v.extend_from_slice(a);
+        let mut c = Command::new(env!("CARGO_BIN_EXE_qfi"));
+        c.args(&v).current_dir(env!("CARGO_MANIFEST_DIR"));
+        c
+    };
+    // Uninterrupted.
+    let a = run(&args(&d("ck-a"), &d("best-a.json"))).output().unwrap();
+    assert!(a.status.success(), "{}", stderr(&a));
+    let a = json(&a);
+    // Killed (SIGKILL: no chance to clean up) once 9 candidates are in its log, then resumed.
+    let log_b = dir.path().join("ck-b").join("remote-evaluations.jsonl");
+    let mut b = run(&args(&d("ck-b"), &d("best-b.json"))).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
+    let t0 = Instant::now();
+    while data_lines(&log_b).len() < 9 {
+        assert!(t0.elapsed() < Duration::from_secs(60), "the optimisation made no progress");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    b.kill().unwrap();
+    b.wait().unwrap();
+    let before = data_lines(&log_b).len();
+    assert!(before >= 9 && before < a["judged_on_robot"].as_u64().unwrap() as usize, "killed after {before}");
+    let r = run(&args(&d("ck-b"), &d("best-b.json"))).output().unwrap();
+    assert!(r.status.success(), "{}", stderr(&r));
+    let r = json(&r);
+    let _ = robot.child.kill();
+    let _ = robot.child.wait();
+    // Ends as the uninterrupted run did, to the bit and the byte.
+    assert_eq!(r["best_fitness"], a["best_fitness"]);
+    assert_eq!(r["best"], a["best"]);
+    let (fa, fb) =
+        (std::fs::read_to_string(d("best-a.json")).unwrap(), std::fs::read_to_string(d("best-b.json")).unwrap());
+    let diff = fa.lines().zip(fb.lines()).find(|(x, y)| x != y);
+    assert!(fa == fb, "the best KBs differ: {diff:?}");
+    // No judged candidate was lost or judged twice: the logs hold the same candidates, and the
+    // resumed run asked the robot only about the rest.
+    let (mut la, mut lb) = (data_lines(&dir.path().join("ck-a").join("remote-evaluations.jsonl")), data_lines(&log_b));
+    la.sort();
+    lb.sort();
+    assert_eq!(la, lb);
+    assert_eq!(r["judged_on_robot"].as_u64().unwrap() as usize + before, la.len());
+}
+
+#[test]
+fn a_qfi_scale_optimisation_runs_while_the_robot_keeps_running() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let best = dir.path().join("qfi-best.json");
+    let robot = Robot::start(&["--situation", "S1", "--fast", "--reply-timeout-ms", "2000"]);
+    let spec = "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@kb/cartpole/qfi.json";
+    let host = remote(
+        &robot.port,
+        &[
+            "--controller",
+            spec,
+            "--optimize",
+            "qfi-scale",
+            "--cycles",
+            "300",
+            "--population",
+            "4",
+            "--generations",
+            "2",
+            "--timeout-ms",
+            "3000",
+            "--best",
+            best.to_str().unwrap(),
+            "--json",
+        ],
+    );
+    assert!(host.status.success(), "{}", stderr(&host));
+    let (h, r) = (json(&host), robot.finish());
+    assert_eq!(h["optimize"], "qfi-scale");
+    assert!(h["judged_on_robot"].as_u64().unwrap() >= 4);
+    assert!(h["best_fitness"].as_f64().unwrap() <= h["initial_fitness"].as_f64().unwrap());
+    // Continuous: the robot was never reset except after a fall.
+    assert_eq!(r["resets"], r["plant_failures"]);
+    assert_eq!(r["episodes"].as_u64().unwrap(), 1 + r["plant_failures"].as_u64().unwrap());
+    // The written config is a valid @CONFIG for the QFI controller.
+    let c = format!("qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@{}", best.display());
+    let sim = qfi(&["simulate", "--situation", "S1", "--duration", "2", "--controller", &c, "--json"]);
+    assert!(sim.status.success(), "{}", stderr(&sim));
 }

@@ -53,6 +53,23 @@ pub struct RemoteArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Remote optimisation: `kb` (GA2 over the rule consequents of the `fc:` KB) or `qfi-scale`
+    /// (the scaling factors of the `qfi:` controller), each candidate judged over --cycles
+    /// control cycles on the robot.
+    #[arg(long, value_name = "kb|qfi-scale")]
+    pub optimize: Option<String>,
+    /// With --optimize: start every candidate with `RESET` (and the --reset parameters), so that
+    /// each meets the same episode; without it the robot keeps running between candidates.
+    #[arg(long)]
+    pub episodes: bool,
+    /// With --optimize: the criterion to minimise (from the sensor frames; failures penalised).
+    #[arg(long, default_value = "ise")]
+    pub criterion: String,
+    /// With --optimize: write the best KB (kb) or QFI config (qfi-scale) here.
+    #[arg(long)]
+    pub best: Option<PathBuf>,
+    #[command(flatten, next_help_heading = "Remote optimisation (GA)")]
+    pub ga: super::sco::GaArgs,
 }
 
 /// Turns `KEY=VALUE` flags into RESET parameters.
@@ -148,6 +165,9 @@ impl Record {
 }
 
 pub fn run(a: RemoteArgs) -> Result<(), CliError> {
+    if a.optimize.is_some() {
+        return optimize(a);
+    }
     let spec = ControllerSpec::load(&a.controller)?;
     let opts = host_options(&a.send, a.timeout_ms, a.handshake_ms)?;
     let reset = reset_params(&a.reset)?;
@@ -239,6 +259,192 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
                 m.as_ref().map_or(f64::NAN, |m| m.ise),
                 m.as_ref().map_or(f64::NAN, |m| m.iae),
                 m.as_ref().map_or(f64::NAN, |m| m.max_abs_theta_deg),
+            ),
+        )
+    }
+}
+
+/// `--optimize kb|qfi-scale`: the GA with candidates judged on the robot.
+fn optimize(a: RemoteArgs) -> Result<(), CliError> {
+    use crate::link::tune::{Judging, RemoteTuning, Target};
+    use crate::sco::ga::{self, StopReason};
+
+    let what = a.optimize.clone().unwrap_or_default();
+    let spec = ControllerSpec::load(&a.controller)?;
+    let target = match (what.as_str(), &spec) {
+        ("kb", ControllerSpec::Fuzzy { kb, .. }) => Target::kb((**kb).clone()).map_err(CliError::bad)?,
+        ("qfi-scale", ControllerSpec::Qfi { kbs, correlation, config, .. }) => Target::QfiScale {
+            kbs: kbs.clone(),
+            config: config.clone().unwrap_or_else(|| {
+                crate::gate::GateConfig::defaults(
+                    *correlation,
+                    crate::control::qfi::output_ranges(&kbs.iter().collect::<Vec<_>>()),
+                )
+            }),
+        },
+        ("kb", _) => return Err(CliError::bad("--optimize kb: expected --controller fc:KB.json")),
+        ("qfi-scale", _) => return Err(CliError::bad("--optimize qfi-scale: expected --controller qfi:KB1,KB2[…]")),
+        (other, _) => return Err(CliError::bad(format!("--optimize: expected kb or qfi-scale, found `{other}`"))),
+    };
+    let criterion: crate::sco::Criterion = a.criterion.parse().map_err(CliError::bad)?;
+    if a.criterion.contains("entropy_plant") {
+        return Err(CliError::bad(
+            "--criterion: entropy_plant is not measured on a remote run (the host does not know the plant)",
+        ));
+    }
+    let opts = host_options(&a.send, a.timeout_ms, a.handshake_ms)?;
+    let reset = reset_params(&a.reset)?;
+    if a.cycles == Some(0) || !(a.duration.is_finite() && a.duration > 0.0) {
+        return Err(CliError::bad("--cycles/--duration: expected a positive length per candidate"));
+    }
+    let config = a.ga.config()?;
+    config.check(&target.genes()).map_err(CliError::bad)?;
+    let control = a.ga.control("remote-ga");
+    let interrupt = control.interrupt.clone().unwrap_or_default();
+    let mut host = connect(&a.port, a.baud, opts)?;
+    host.set_interrupt(interrupt.clone());
+    let cycles = a.cycles.unwrap_or_else(|| (a.duration / host.period()).round().max(1.0) as u64);
+    let judging =
+        Judging { cycles, criterion: criterion.clone(), episode: a.episodes.then(|| reset.clone()), u_max: a.u_max };
+    if !a.episodes && !reset.is_empty() {
+        host.reset(&reset).map_err(|e| CliError::failed(format!("remote on {}: {e}", a.port)))?;
+    }
+    let expected = config.population + config.generations * config.population.saturating_sub(config.elitism);
+    let bar = if a.ga.quiet || a.json {
+        indicatif::ProgressBar::hidden()
+    } else {
+        indicatif::ProgressBar::new(expected as u64)
+    };
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{prefix} [{bar:30}] {pos}/{len} candidates  {msg}  ({elapsed_precise}, eta {eta})",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(format!("remote {what}"));
+    let mut best_seen = f64::INFINITY;
+    let tick = bar.clone();
+    let on_eval = Box::new(move |f: f64, recalled: bool| {
+        best_seen = best_seen.min(f);
+        tick.inc(1);
+        tick.set_message(format!("best {best_seen:.6e}{}", if recalled { " (from the log)" } else { "" }));
+    });
+    let log_path = a.ga.checkpoint.as_ref().map(|d| d.join("remote-evaluations.jsonl"));
+    let target_ref = &target;
+    let problem = RemoteTuning::new(&mut host, target_ref, judging, log_path.as_deref(), interrupt, on_eval)
+        .map_err(CliError::bad)?;
+    // One candidate at a time: there is one robot.
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().map_err(|e| CliError::failed(e.to_string()))?;
+    let seeds = vec![target.initial()];
+    let outcome = pool.install(|| ga::run(&problem, &config, &seeds, &control, &mut crate::sco::ga::Silent));
+    bar.finish_and_clear();
+    let judged = problem.judged.load(std::sync::atomic::Ordering::SeqCst);
+    let recalled = problem.recalled.load(std::sync::atomic::Ordering::SeqCst);
+    let stopped = |why: String| {
+        CliError::failed(format!(
+            "remote optimisation on {} stopped: {why}; {}",
+            a.port,
+            match &a.ga.checkpoint {
+                Some(d) => format!("every judged candidate is in {}: run the same command to resume", d.display()),
+                None => "nothing was kept (use --checkpoint DIR to make runs resumable)".into(),
+            }
+        ))
+    };
+    let result = match outcome {
+        Err(_) if problem.error().is_some() => return Err(stopped(problem.error().unwrap_or_default())),
+        Err(e) => return Err(CliError::bad(e)),
+        Ok(r) if r.reason == StopReason::Interrupted => {
+            drop(problem);
+            host.stop();
+            return Err(super::sco::interrupted(Some(r.state.generation), &a.ga.checkpoint));
+        }
+        Ok(r) => r,
+    };
+    // The given controller's own score: the first individual of generation 0 (from the log).
+    let genes = target.genes();
+    let initial: Vec<f64> = genes.iter().zip(&seeds[0]).map(|(g, v)| g.decode(g.clamp(*v))).collect();
+    let initial_fitness = crate::sco::Fitness::evaluate(&problem, &initial);
+    drop(problem);
+    host.stop();
+    let best_fitness = result.state.best_fitness;
+    let improved = best_fitness < initial_fitness;
+    let provenance = json!({
+        "tool": format!("qfi {}", env!("CARGO_PKG_VERSION")),
+        "method": format!("remote optimisation ({what}) on robot `{}` over {}", host.info.name, a.port),
+        "controller": spec.label(),
+        "criterion": criterion.to_string(),
+        "cycles_per_candidate": cycles,
+        "episodes": a.episodes,
+        "reset": a.reset,
+        "seed": config.seed,
+        "initial_fitness": initial_fitness,
+        "best_fitness": best_fitness,
+        "improved": improved,
+        "generations": result.state.generation,
+        "evaluations": result.state.evaluations,
+        "stop": result.reason,
+        "history": result.state.history.iter().map(|g| json!([g.generation, g.best, g.mean])).collect::<Vec<_>>(),
+    });
+    if let Some(path) = &a.best {
+        let text = match &target {
+            Target::Kb { .. } => {
+                let kb = target.kb_of(&result.best).unwrap_or_else(|| unreachable!());
+                let mut doc = crate::fuzzy::format::json::KbDocument::new(kb);
+                doc.provenance.method = "remote optimisation of the rule consequents (qfi remote --optimize kb)".into();
+                doc.provenance.seed = Some(config.seed);
+                doc.provenance.criterion = Some(criterion.to_string());
+                if let serde_json::Value::Object(m) = provenance.clone() {
+                    doc.provenance.extra = m;
+                }
+                crate::fuzzy::format::json::to_string(&doc)
+            }
+            Target::QfiScale { .. } => {
+                let cfg = target.config_of(&result.best).unwrap_or_else(|| unreachable!());
+                let prov_path = path.with_extension("provenance.json");
+                emit(Some(&prov_path), &(serde_json::to_string_pretty(&provenance).unwrap_or_default() + "\n"))?;
+                serde_json::to_string_pretty(&cfg).unwrap_or_default() + "\n"
+            }
+        };
+        emit(Some(path), &text)?;
+    }
+    let s = &host.stats;
+    let v = json!({
+        "optimize": what,
+        "port": a.port,
+        "controller": spec.label(),
+        "seed": config.seed,
+        "cycles_per_candidate": cycles,
+        "episodes": a.episodes,
+        "initial_fitness": initial_fitness,
+        "best_fitness": best_fitness,
+        "improved": improved,
+        "best": result.best,
+        "generations": result.state.generation,
+        "evaluations": result.state.evaluations,
+        "judged_on_robot": judged,
+        "cached": recalled,
+        "stop": result.reason,
+        "cycles": s.cycles,
+        "bad_frames": s.bad_frames,
+        "timeouts": s.timeouts,
+        "missed": s.missed,
+        "latency_us_p50": s.latency_us(0.5),
+        "latency_us_p99": s.latency_us(0.99),
+    });
+    if a.json {
+        emit(None, &format!("{v}\n"))
+    } else {
+        emit(
+            None,
+            &format!(
+                "remote {what} on {}: best {best_fitness:.6e} vs the given controller's {initial_fitness:.6e} ({}); {} generations, {} candidates judged on the robot, {} answered from the evaluation log (repeats, or judged before a resume), seed {}\n",
+                a.port,
+                if improved { "better" } else { "no better: the given controller stays the best found" },
+                result.state.generation,
+                judged,
+                recalled,
+                config.seed
             ),
         )
     }

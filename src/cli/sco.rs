@@ -165,7 +165,7 @@ pub struct GaArgs {
 }
 
 impl GaArgs {
-    fn config(&self) -> Result<GaConfig, CliError> {
+    pub fn config(&self) -> Result<GaConfig, CliError> {
         if let Some(t) = self.time_budget
             && !(t.is_finite() && t > 0.0)
         {
@@ -182,7 +182,7 @@ impl GaArgs {
         })
     }
 
-    fn control(&self, name: &str) -> RunControl {
+    pub fn control(&self, name: &str) -> RunControl {
         let interrupt = Arc::new(AtomicBool::new(false));
         let flag = interrupt.clone();
         // A second Ctrl-C kills as usual; the first stops after the current generation.
@@ -280,7 +280,7 @@ impl DesignArgs {
     }
 }
 
-fn interrupted(generation: Option<usize>, checkpoint: &Option<PathBuf>) -> CliError {
+pub fn interrupted(generation: Option<usize>, checkpoint: &Option<PathBuf>) -> CliError {
     CliError::failed(format!(
         "interrupted{}; {}",
         generation.map_or(String::new(), |g| format!(" after generation {g}")),

@@ -151,7 +151,9 @@ pub struct Host<T: Transport> {
 
 impl<T: Transport> Host<T> {
     /// Says `HELLO` (again every 250 ms) until the robot answers with its own.
-    pub fn connect(port: T, opts: HostOptions) -> Result<Self, LinkError> {
+    pub fn connect(mut port: T, opts: HostOptions) -> Result<Self, LinkError> {
+        // Frames queued for an earlier host (even a HELLO acknowledging its RESET) are not ours.
+        port.discard_input().map_err(|e| LinkError::Closed { cycle: 0, detail: e.to_string() })?;
         let mut link = LineLink::new(port);
         let hello = HostFrame::Hello { version: env!("CARGO_PKG_VERSION").into() }.encode();
         let give_up = Instant::now() + opts.handshake;

@@ -7,3 +7,4 @@ pub mod codec;
 pub mod host;
 pub mod robot;
 pub mod transport;
+pub mod tune;

@@ -21,17 +21,28 @@ pub const MAX_LINE: usize = 512;
 /// (or `WouldBlock`); end of stream or a hung-up port is an error or a zero-length read.
 pub trait Transport: Read + Write + Send {
     fn set_read_timeout(&mut self, timeout: Duration) -> io::Result<()>;
+    /// Throws away bytes received but not read yet (a host does this before its `HELLO`, so
+    /// that frames queued for a previous host are not taken for answers).
+    fn discard_input(&mut self) -> io::Result<()> {
+        Ok(())
+    }
 }
 
 impl Transport for TTYPort {
     fn set_read_timeout(&mut self, timeout: Duration) -> io::Result<()> {
         SerialPort::set_timeout(self, timeout).map_err(io::Error::from)
     }
+    fn discard_input(&mut self) -> io::Result<()> {
+        SerialPort::clear(self, serialport::ClearBuffer::Input).map_err(io::Error::from)
+    }
 }
 
 impl Transport for Box<dyn SerialPort> {
     fn set_read_timeout(&mut self, timeout: Duration) -> io::Result<()> {
         self.set_timeout(timeout).map_err(io::Error::from)
+    }
+    fn discard_input(&mut self) -> io::Result<()> {
+        self.clear(serialport::ClearBuffer::Input).map_err(io::Error::from)
     }
 }
 
@@ -100,6 +111,11 @@ impl Write for MemPipe {
 impl Transport for MemPipe {
     fn set_read_timeout(&mut self, timeout: Duration) -> io::Result<()> {
         self.timeout = timeout;
+        Ok(())
+    }
+    fn discard_input(&mut self) -> io::Result<()> {
+        self.pending.clear();
+        while self.rx.try_recv().is_ok() {}
         Ok(())
     }
 }

@@ -51,7 +51,7 @@ impl Gene {
         }
     }
 
-    fn clamp(&self, x: f64) -> f64 {
+    pub fn clamp(&self, x: f64) -> f64 {
         let (lo, hi) = self.range();
         x.clamp(lo, hi)
     }
@@ -64,7 +64,16 @@ pub trait Fitness: Sync {
     fn evaluate(&self, genome: &[f64]) -> f64;
     /// Identifies the problem in checkpoints, so a checkpoint of another problem is refused.
     fn fingerprint(&self) -> String;
+    /// True when evaluations could not be completed (a lost link, Ctrl-C inside a long
+    /// evaluation): the run stops at once with [`ABORTED`], writing no checkpoint of the
+    /// half-evaluated generation.
+    fn aborted(&self) -> bool {
+        false
+    }
 }
+
+/// The error of a run whose problem [`Fitness::aborted`].
+pub const ABORTED: &str = "the evaluations were aborted";
 
 /// Crossover operators.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -452,6 +461,9 @@ pub fn run<F: Fitness>(
                 );
             }
             let fitness = evaluate_all(problem, &population);
+            if problem.aborted() {
+                return Err(ABORTED.into());
+            }
             let best_i = (0..fitness.len()).min_by(|&a, &b| fitness[a].total_cmp(&fitness[b])).unwrap_or(0);
             let s0 = stats(0, &fitness, config.population);
             GaState {
@@ -518,6 +530,9 @@ pub fn run<F: Fitness>(
         let fresh: Vec<usize> = (0..config.population).filter(|&i| next_fitness[i].is_none()).collect();
         let fresh_pop: Vec<Vec<f64>> = fresh.iter().map(|&i| next[i].clone()).collect();
         let values = evaluate_all(problem, &fresh_pop);
+        if problem.aborted() {
+            return Err(ABORTED.into());
+        }
         for (k, &i) in fresh.iter().enumerate() {
             next_fitness[i] = Some(values[k]);
         }

@@ -1,0 +1,426 @@
+//! Remote optimisation (paper §2 E, §5 L; Figs. 17–18): a GA whose every candidate is judged
+//! on the robot, over a number of control cycles while the robot keeps running, or per episode
+//! (a `RESET` with a fixed seed before each candidate, so that every candidate meets the same
+//! world and a run is reproducible).
+//!
+//! What the GA varies: for `kb`, the rule consequents of a KB (GA2 of the SCO chain: the
+//! constant of each Takagi–Sugeno rule, or the output term each rule concludes for KBs with
+//! shared terms); for `qfi-scale`, the QFI gate's scaling factors `Q_kp, Q_kd, Q_ki`.
+//!
+//! Every evaluated candidate is appended to an evaluation log (one JSON line, flushed and synced
+//! before the next candidate starts); a resumed run reads it back and asks the robot only about
+//! candidates it has not judged yet, so a run killed at any point loses at most the candidate
+//! in flight, and with per-episode evaluation ends exactly as an uninterrupted run would.
+
+use std::collections::HashMap;
+use std::io::{BufRead, Write};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+use serde_json::json;
+
+use super::host::{Host, LinkError, SessionEnd, SessionMetrics};
+use super::transport::Transport;
+use crate::control::{Controller, FuzzyGains, PidController, QfiGains};
+use crate::fuzzy::Engine;
+use crate::fuzzy::term::Shape;
+use crate::gate::GateConfig;
+use crate::sco::{Criterion, Fitness, Gene};
+
+/// What the GA may change.
+#[derive(Debug, Clone)]
+pub enum Target {
+    /// The rule consequents of one KB.
+    Kb { base: Engine, slots: Vec<Slot> },
+    /// The scaling factors of a QFI controller over these KBs.
+    QfiScale { kbs: Vec<Engine>, config: GateConfig },
+}
+
+/// One consequent the GA sets.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Slot {
+    /// The value of output `output`'s Constant term `term` (one rule's own consequent).
+    Constant { output: usize, term: usize },
+    /// Which of its output's terms conclusion `conclusion` of rule `rule` (block `block`) names.
+    Choice { block: usize, rule: usize, conclusion: usize },
+}
+
+impl Target {
+    /// The consequents of `kb` as genes: its Constant output terms when every output term is
+    /// one (Takagi–Sugeno KBs as `sco train` writes them), else each rule's term choice.
+    pub fn kb(kb: Engine) -> Result<Target, String> {
+        let all_constant = kb
+            .outputs
+            .iter()
+            .all(|o| !o.terms.is_empty() && o.terms.iter().all(|t| matches!(t.shape, Shape::Constant(_))));
+        let mut slots = Vec::new();
+        if all_constant {
+            for (j, o) in kb.outputs.iter().enumerate() {
+                slots.extend((0..o.terms.len()).map(|k| Slot::Constant { output: j, term: k }));
+            }
+        } else {
+            for (b, block) in kb.blocks.iter().enumerate() {
+                for (r, rule) in block.rules.iter().enumerate() {
+                    slots.extend((0..rule.consequent.len()).map(|c| Slot::Choice { block: b, rule: r, conclusion: c }));
+                }
+            }
+        }
+        if slots.is_empty() {
+            return Err(format!("KB `{}` has no rule consequents to optimise", kb.name));
+        }
+        Ok(Target::Kb { base: kb, slots })
+    }
+
+    /// The GA's genes.
+    pub fn genes(&self) -> Vec<Gene> {
+        match self {
+            Target::Kb { base, slots } => slots
+                .iter()
+                .map(|s| match *s {
+                    Slot::Constant { output, .. } => {
+                        let o = &base.outputs[output];
+                        Gene::Real { lo: o.min, hi: o.max }
+                    }
+                    Slot::Choice { block, rule, conclusion } => {
+                        let c = &base.blocks[block].rules[rule].consequent[conclusion];
+                        Gene::Int { lo: 0, hi: base.outputs[c.output].terms.len() as i64 - 1 }
+                    }
+                })
+                .collect(),
+            Target::QfiScale { config, .. } => {
+                config.ranges.map(|(_, hi)| Gene::Real { lo: 0.0, hi: 2.0 * hi.max(1e-9) }).to_vec()
+            }
+        }
+    }
+
+    /// The genome of the controller as given (the GA's first individual).
+    pub fn initial(&self) -> Vec<f64> {
+        match self {
+            Target::Kb { base, slots } => slots
+                .iter()
+                .map(|s| match *s {
+                    Slot::Constant { output, term } => match base.outputs[output].terms[term].shape {
+                        Shape::Constant(v) => v,
+                        _ => 0.0,
+                    },
+                    Slot::Choice { block, rule, conclusion } => {
+                        base.blocks[block].rules[rule].consequent[conclusion].term as f64
+                    }
+                })
+                .collect(),
+            Target::QfiScale { config, .. } => config.q.to_vec(),
+        }
+    }
+
+    /// The KB a genome encodes (`kb` only).
+    pub fn kb_of(&self, x: &[f64]) -> Option<Engine> {
+        let Target::Kb { base, slots } = self else { return None };
+        let mut kb = base.clone();
+        for (s, &v) in slots.iter().zip(x) {
+            match *s {
+                Slot::Constant { output, term } => kb.outputs[output].terms[term].shape = Shape::Constant(v),
+                Slot::Choice { block, rule, conclusion } => {
+                    kb.blocks[block].rules[rule].consequent[conclusion].term = v.round().max(0.0) as usize;
+                }
+            }
+        }
+        Some(kb)
+    }
+
+    /// The gate config a genome encodes (`qfi-scale` only).
+    pub fn config_of(&self, x: &[f64]) -> Option<GateConfig> {
+        let Target::QfiScale { config, .. } = self else { return None };
+        let mut c = config.clone();
+        c.q = [x[0], x[1], x[2]];
+        Some(c)
+    }
+
+    /// Runs `f` with the controller a genome encodes.
+    pub fn with_controller<R>(
+        &self,
+        x: &[f64],
+        ts: f64,
+        u_max: f64,
+        f: impl FnOnce(&mut dyn Controller) -> R,
+    ) -> Result<R, String> {
+        match self {
+            Target::Kb { .. } => {
+                let kb = self.kb_of(x).unwrap_or_else(|| unreachable!());
+                let mut c = PidController::new(FuzzyGains::new(&kb)?, ts, u_max);
+                Ok(f(&mut c))
+            }
+            Target::QfiScale { kbs, .. } => {
+                let refs: Vec<&Engine> = kbs.iter().collect();
+                let cfg = self.config_of(x).unwrap_or_else(|| unreachable!());
+                let mut c = PidController::new(QfiGains::new(&refs, cfg, ts)?, ts, u_max);
+                Ok(f(&mut c))
+            }
+        }
+    }
+
+    fn describe(&self) -> String {
+        match self {
+            Target::Kb { base, slots } => format!("kb {} with {} consequents", base.name, slots.len()),
+            Target::QfiScale { kbs, config } => format!(
+                "qfi-scale over {} with {:?}",
+                kbs.iter().map(|k| k.name.as_str()).collect::<Vec<_>>().join(","),
+                serde_json::to_string(config).unwrap_or_default()
+            ),
+        }
+    }
+}
+
+/// The evaluation log: one JSON line per judged candidate, after a header naming the problem.
+pub struct EvalLog {
+    path: PathBuf,
+    /// `None`: kept in memory only (no checkpoint directory).
+    file: Option<std::fs::File>,
+    known: HashMap<Vec<u64>, f64>,
+}
+
+const LOG_FORMAT: &str = "qfi-remote-evaluations";
+
+fn key(x: &[f64]) -> Vec<u64> {
+    x.iter().map(|v| v.to_bits()).collect()
+}
+
+impl EvalLog {
+    /// Opens (resuming) or creates the log; refuses one written for another problem. A last
+    /// line cut short by a kill is ignored (that candidate was not finished).
+    pub fn open(path: Option<&Path>, fingerprint: &str) -> Result<EvalLog, String> {
+        let Some(path) = path else {
+            return Ok(EvalLog { path: PathBuf::new(), file: None, known: HashMap::new() });
+        };
+        let shown = path.display();
+        let mut known = HashMap::new();
+        if path.exists() {
+            let f = std::fs::File::open(path).map_err(|e| format!("{shown}: {e}"))?;
+            let mut lines = std::io::BufReader::new(f).lines();
+            let header: serde_json::Value = lines
+                .next()
+                .and_then(|l| l.ok())
+                .and_then(|l| serde_json::from_str(&l).ok())
+                .ok_or_else(|| format!("{shown}:1: not a qfi remote evaluation log"))?;
+            if header["format"] != LOG_FORMAT {
+                return Err(format!("{shown}:1: not a qfi remote evaluation log"));
+            }
+            if header["fingerprint"] != fingerprint {
+                return Err(format!(
+                    "{shown}: this evaluation log belongs to another optimisation (different controller, cycles, criterion or episodes); use another --checkpoint directory"
+                ));
+            }
+            let all: Vec<String> = lines.map_while(Result::ok).collect();
+            for (i, line) in all.iter().enumerate() {
+                let v: serde_json::Value = match serde_json::from_str(line) {
+                    Ok(v) => v,
+                    Err(_) if i + 1 == all.len() => break,
+                    Err(e) => return Err(format!("{shown}:{}: {e}", i + 2)),
+                };
+                let genome: Option<Vec<f64>> =
+                    v["genome"].as_array().map(|a| a.iter().filter_map(|x| x.as_f64()).collect());
+                match (genome, v["fitness"].as_f64()) {
+                    (Some(g), Some(f)) => known.insert(key(&g), f),
+                    _ => return Err(format!("{shown}:{}: expected genome and fitness", i + 2)),
+                };
+            }
+        } else {
+            if let Some(dir) = path.parent() {
+                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+            }
+            let header = json!({"format": LOG_FORMAT, "version": 1, "fingerprint": fingerprint});
+            std::fs::write(path, format!("{header}\n")).map_err(|e| format!("{shown}: cannot write: {e}"))?;
+        }
+        let file = std::fs::OpenOptions::new().append(true).open(path).map_err(|e| format!("{shown}: {e}"))?;
+        Ok(EvalLog { path: path.to_path_buf(), file: Some(file), known })
+    }
+
+    /// The fitness of a candidate judged before.
+    pub fn get(&self, x: &[f64]) -> Option<f64> {
+        self.known.get(&key(x)).copied()
+    }
+
+    /// Candidates in the log.
+    pub fn len(&self) -> usize {
+        self.known.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.known.is_empty()
+    }
+
+    /// Records a judged candidate durably.
+    pub fn append(&mut self, x: &[f64], fitness: f64, details: serde_json::Value) -> Result<(), String> {
+        // NaN/inf are not JSON numbers: the GA sees them as +inf anyway.
+        let f = if fitness.is_finite() { fitness } else { f64::MAX };
+        let line = json!({"genome": x, "fitness": f, "details": details});
+        let shown = self.path.display();
+        if let Some(file) = self.file.as_mut() {
+            file.write_all(format!("{line}\n").as_bytes()).map_err(|e| format!("{shown}: {e}"))?;
+            file.sync_data().map_err(|e| format!("{shown}: {e}"))?;
+        }
+        self.known.insert(key(x), f);
+        Ok(())
+    }
+}
+
+/// How each candidate is judged.
+#[derive(Debug, Clone)]
+pub struct Judging {
+    /// Control cycles per candidate.
+    pub cycles: u64,
+    pub criterion: Criterion,
+    /// `Some(params)`: a `RESET` with these before every candidate; `None`: the robot keeps
+    /// running from candidate to candidate (a `RESET` only after a plant failure).
+    pub episode: Option<Vec<(String, String)>>,
+    pub u_max: f64,
+}
+
+/// The GA problem: candidates judged on the robot.
+pub struct RemoteTuning<'a, T: Transport> {
+    host: Mutex<&'a mut Host<T>>,
+    target: &'a Target,
+    judging: Judging,
+    genes: Vec<Gene>,
+    log: Mutex<EvalLog>,
+    interrupt: Arc<AtomicBool>,
+    error: Mutex<Option<String>>,
+    needs_reset: AtomicBool,
+    /// Candidates judged on the robot in this run, and answered from the log.
+    pub judged: AtomicU64,
+    pub recalled: AtomicU64,
+    on_eval: Mutex<Box<dyn FnMut(f64, bool) + Send + 'a>>,
+}
+
+impl<'a, T: Transport> RemoteTuning<'a, T> {
+    pub fn new(
+        host: &'a mut Host<T>,
+        target: &'a Target,
+        judging: Judging,
+        log_path: Option<&Path>,
+        interrupt: Arc<AtomicBool>,
+        on_eval: Box<dyn FnMut(f64, bool) + Send + 'a>,
+    ) -> Result<Self, String> {
+        let genes = target.genes();
+        let fingerprint = format!(
+            "remote {} robot={} period_ms={} cycles={} criterion={} episode={:?} u_max={}",
+            target.describe(),
+            host.info.name,
+            host.info.period_ms,
+            judging.cycles,
+            judging.criterion,
+            judging.episode,
+            judging.u_max
+        );
+        let log = EvalLog::open(log_path, &fingerprint)?;
+        Ok(RemoteTuning {
+            host: Mutex::new(host),
+            target,
+            judging,
+            genes,
+            log: Mutex::new(log),
+            interrupt,
+            error: Mutex::new(None),
+            needs_reset: AtomicBool::new(false),
+            judged: AtomicU64::new(0),
+            recalled: AtomicU64::new(0),
+            on_eval: Mutex::new(on_eval),
+        })
+    }
+
+    /// Why the run stopped early (a link error or Ctrl-C), if it did.
+    pub fn error(&self) -> Option<String> {
+        self.error.lock().ok().and_then(|e| e.clone())
+    }
+
+    fn fail(&self, why: String) -> f64 {
+        if let Ok(mut e) = self.error.lock()
+            && e.is_none()
+        {
+            *e = Some(why);
+        }
+        f64::INFINITY
+    }
+
+    /// Judges one candidate on the robot: the criterion (failures penalised) and its metrics.
+    fn judge(&self, host: &mut Host<T>, x: &[f64]) -> Result<(f64, serde_json::Value), LinkError> {
+        let j = &self.judging;
+        match &j.episode {
+            Some(params) => host.reset(params)?,
+            None if self.needs_reset.swap(false, Ordering::SeqCst) => host.reset(&[])?,
+            None => {}
+        }
+        let ts = host.period();
+        let mut metrics = SessionMetrics::default();
+        let end = self
+            .target
+            .with_controller(x, ts, j.u_max, |c| host.session(c, j.cycles, &mut |cy, ctl| metrics.push(cy, ctl)))
+            .map_err(LinkError::Mismatch)??;
+        let failure = match &end {
+            SessionEnd::Done => None,
+            SessionEnd::PlantFailed(why) => {
+                self.needs_reset.store(true, Ordering::SeqCst);
+                Some(why.clone())
+            }
+        };
+        let duration = j.cycles as f64 * ts;
+        let Some(m) = metrics.finish(failure.as_deref()) else {
+            return Ok((f64::INFINITY, json!({"failure": failure})));
+        };
+        // The host cannot see the plant's entropy: a criterion using it is refused up front.
+        let f = j.criterion.penalised(&m, duration);
+        Ok((f, json!({"ise": m.ise, "iae": m.iae, "failed": m.failed, "failure": failure, "t_end": m.t_end})))
+    }
+}
+
+impl<T: Transport> Fitness for RemoteTuning<'_, T> {
+    fn genes(&self) -> &[Gene] {
+        &self.genes
+    }
+
+    fn evaluate(&self, x: &[f64]) -> f64 {
+        if self.error().is_some() {
+            return f64::INFINITY;
+        }
+        if let Some(f) = self.log.lock().ok().and_then(|l| l.get(x)) {
+            self.recalled.fetch_add(1, Ordering::SeqCst);
+            if let Ok(mut cb) = self.on_eval.lock() {
+                cb(f, true);
+            }
+            return f;
+        }
+        if self.interrupt.load(Ordering::SeqCst) {
+            return self.fail("interrupted".into());
+        }
+        let Ok(mut host) = self.host.lock() else { return self.fail("the link is unusable".into()) };
+        match self.judge(&mut host, x) {
+            Ok((f, details)) => {
+                self.judged.fetch_add(1, Ordering::SeqCst);
+                if let Err(e) =
+                    self.log.lock().map_err(|_| "log lock".to_string()).and_then(|mut l| l.append(x, f, details))
+                {
+                    return self.fail(e);
+                }
+                if let Ok(mut cb) = self.on_eval.lock() {
+                    cb(f, false);
+                }
+                f
+            }
+            Err(e) => self.fail(e.to_string()),
+        }
+    }
+
+    fn fingerprint(&self) -> String {
+        format!(
+            "remote-tuning {} cycles={} episode={:?}",
+            self.target.describe(),
+            self.judging.cycles,
+            self.judging.episode
+        )
+    }
+
+    fn aborted(&self) -> bool {
+        self.error().is_some()
+    }
+}
