@@ -85,9 +85,17 @@ pub fn open(line: &str) -> Result<&str, FrameError> {
     }
 }
 
-/// A number as the link writes it (finite, shortest round-trip form).
+/// A number as the link writes it: the shortest text that reads back to the same bits, in
+/// exponent form for very small or large magnitudes (so that a line stays short: plain
+/// decimal `f64::MIN_POSITIVE` alone has 300 digits). Non-finite values are sent as 0.
 pub fn number(x: f64) -> String {
-    if x.is_finite() { format!("{x}") } else { "0".to_string() }
+    if !x.is_finite() {
+        "0".to_string()
+    } else if x != 0.0 && !(1e-5..1e16).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
 }
 
 fn parse_f64(kind: &'static str, s: &str) -> Result<f64, FrameError> {

@@ -1,0 +1,208 @@
+/* The firmware's control loop: see firmware.h. */
+#include "firmware.h"
+
+#include <string.h>
+
+/* The PID of DESIGN §4: e = -theta, derivative through 1/(Tf s + 1) with Tf = 0.05 s (backward
+ * Euler), integral by the rectangle rule, u clipped to +-u_max. */
+typedef struct {
+    double ts, de, ie, prev;
+    int started;
+    double kp, kd, ki;
+} pid;
+
+static double pid_step(pid *p, double theta, double u_max) {
+    const double tf = 0.05;
+    double e = 0.0 - theta, prev = p->started ? p->prev : e, u;
+    p->de = (tf * p->de + (e - prev)) / (tf + p->ts);
+    p->ie += p->ts * e;
+    p->prev = e;
+    p->started = 1;
+    u = p->kp * e + p->kd * p->de + p->ki * p->ie;
+    if (u != u) return 0.0;
+    return u > u_max ? u_max : (u < -u_max ? -u_max : u);
+}
+
+static void send(const fw_hal *h, const char *buf, size_t n) {
+    if (n) h->write(h->ctx, buf, n);
+}
+
+static void hello(const fw_config *c, const fw_hal *h) {
+    char buf[QFI_MAX_LINE];
+    send(h, buf, qfi_hello(buf, sizeof buf, c->name, "1.0", c->n_sensors, 1, c->period_ms));
+}
+
+enum { IDLE, RUN, FAILED };
+
+typedef struct {
+    const fw_config *c;
+    const fw_hal *h;
+    fw_stats *st;
+    qfi_rx rx;
+    qfi_command cmd;
+    char buf[QFI_MAX_LINE];
+    int state;
+    uint32_t seq;
+    unsigned missing;
+    double held;
+    uint64_t tick;
+    pid onboard;
+} fw;
+
+static void new_episode(fw *f) {
+    f->state = RUN;
+    f->seq = 0;
+    f->missing = 0;
+    f->held = 0.0;
+    memset(&f->onboard, 0, sizeof f->onboard);
+    f->onboard.ts = f->c->period_ms / 1000.0;
+    f->tick = f->h->micros(f->h->ctx);
+}
+
+/* HELLO, RESET or STOP (in f->cmd): returns 1 to return from fw_run. */
+static int session_command(fw *f) {
+    const fw_hal *h = f->h;
+    h->actuate(h->ctx, 0.0);
+    switch (f->cmd.kind) {
+    case QFI_HELLO:
+        f->st->sessions++;
+        hello(f->c, h);
+        h->restart(h->ctx, NULL);
+        new_episode(f);
+        return 0;
+    case QFI_RESET:
+        if (f->state == IDLE) return 0;
+        f->st->resets++;
+        if (h->restart(h->ctx, &f->cmd) != 0) {
+            send(h, f->buf, qfi_error(f->buf, sizeof f->buf, 3, "bad RESET parameter"));
+            h->restart(h->ctx, NULL);
+        }
+        hello(f->c, h);
+        new_episode(f);
+        return 0;
+    case QFI_STOP:
+        f->st->stops++;
+        f->state = IDLE;
+        return f->c->once;
+    default:
+        return 0;
+    }
+}
+
+/* Reads bytes until `until` (us) or a complete line of interest; returns its kind, QFI_NONE at
+ * the deadline, or -1 when the line is gone. */
+static int receive(fw *f, uint64_t until) {
+    const fw_hal *h = f->h;
+    for (;;) {
+        uint8_t b;
+        int r;
+        uint64_t now = h->micros(h->ctx);
+        qfi_kind k;
+        if (now >= until) return QFI_NONE;
+        r = h->read_byte(h->ctx, &b, (uint32_t)(until - now > 100000u ? 100000u : until - now));
+        if (r < 0) return -1;
+        if (r == 0) continue;
+        k = qfi_rx_byte(&f->rx, b, &f->cmd);
+        if (k != QFI_NONE && k != QFI_BAD) return k;
+    }
+}
+
+void fw_run(const fw_config *c, const fw_hal *h, fw_stats *st) {
+    fw f;
+    memset(&f, 0, sizeof f);
+    memset(st, 0, sizeof *st);
+    f.c = c;
+    f.h = h;
+    f.st = st;
+    f.state = IDLE;
+    qfi_rx_init(&f.rx);
+    for (;;) {
+        uint64_t period = (uint64_t)c->period_ms * 1000u;
+        int k, fresh = 0, pending = 0;
+        double u = 0.0;
+        if (f.state != RUN) {
+            k = receive(&f, h->micros(h->ctx) + 100000u);
+            if (k < 0) break;
+            if ((k == QFI_HELLO || k == QFI_STOP || k == QFI_RESET) && session_command(&f)) break;
+            continue;
+        }
+        /* One control cycle: measure, send, wait for this sample's command until the next tick. */
+        {
+            double y[16];
+            h->read_sensors(h->ctx, y);
+            if (h->failure(h->ctx)) {
+                st->failures++;
+                h->actuate(h->ctx, 0.0);
+                send(h, f.buf, qfi_error(f.buf, sizeof f.buf, 2, h->failure(h->ctx)));
+                f.state = FAILED;
+                continue;
+            }
+            send(h, f.buf, qfi_sensors(f.buf, sizeof f.buf, f.seq, f.seq * c->period_ms, y, c->n_sensors));
+            while (!fresh) {
+                k = receive(&f, f.tick + (c->fast && c->reply_timeout_ms ? c->reply_timeout_ms * 1000u : period));
+                if (k < 0) goto done;
+                if (k == QFI_NONE) break;
+                if ((k == QFI_FORCE || k == QFI_GAINS) && f.cmd.seq != f.seq) {
+                    st->stale++;
+                } else if (k == QFI_FORCE && f.cmd.n_u == 1) {
+                    fresh = 1;
+                    u = f.cmd.u[0];
+                } else if (k == QFI_GAINS) {
+                    fresh = 2;
+                    f.onboard.kp = f.cmd.kp;
+                    f.onboard.kd = f.cmd.kd;
+                    f.onboard.ki = f.cmd.ki;
+                } else if (k == QFI_HELLO || k == QFI_STOP || k == QFI_RESET) {
+                    pending = 1;
+                    break;
+                }
+            }
+            if (pending) {
+                if (session_command(&f)) goto done;
+                continue;
+            }
+            /* The onboard PID follows every sample, so that K frames find it where the host's is. */
+            {
+                double uo = pid_step(&f.onboard, y[0], c->u_max);
+                if (fresh == 2) u = uo;
+            }
+        }
+        if (fresh) {
+            f.missing = 0;
+            f.held = u;
+            st->applied++;
+        } else if (++f.missing <= c->watchdog) {
+            u = f.held;
+            st->held++;
+        } else {
+            u = 0.0; /* the watchdog */
+            st->watchdog_zero++;
+        }
+        if (u != u) u = 0.0;
+        u = u > c->u_max ? c->u_max : (u < -c->u_max ? -c->u_max : u);
+        h->actuate(h->ctx, u);
+        st->cycles++;
+        f.seq++;
+        if (c->fast) {
+            f.tick = h->micros(h->ctx);
+        } else {
+            /* Until the next tick, take what comes: late commands are stale. */
+            f.tick += period;
+            for (;;) {
+                k = receive(&f, f.tick);
+                if (k < 0) goto done;
+                if (k == QFI_NONE) break;
+                if (k == QFI_FORCE || k == QFI_GAINS) {
+                    st->stale++;
+                } else if (session_command(&f)) {
+                    goto done;
+                } else {
+                    break;
+                }
+            }
+        }
+    }
+done:
+    h->actuate(h->ctx, 0.0);
+    st->bad_frames = f.rx.bad_frames;
+}

@@ -1,0 +1,51 @@
+/*
+ * The firmware's control loop over a hardware abstraction: every period it reads the sensors,
+ * sends "S seq t_ms y...", waits (until the next tick) for that sample's "U" (force) or "K"
+ * (gains for the onboard PID), and drives the actuator. A missing command is held for
+ * `watchdog` periods, then the watchdog applies 0. "STOP" zeroes the actuator and waits for
+ * the next "HELLO"; "RESET" restarts the episode (acknowledged by "HELLO"); a plant failure is
+ * reported with "ERR 2 reason" and the actuator stays at 0 until RESET, STOP or HELLO.
+ */
+#ifndef QFI_FIRMWARE_H
+#define QFI_FIRMWARE_H
+
+#include "qfi_link.h"
+
+typedef struct {
+    /* Monotonic time in microseconds. */
+    uint64_t (*micros)(void *ctx);
+    /* Waits up to timeout_us for one received byte; returns 1 with *b set, 0 on timeout, -1 if the line is gone. */
+    int (*read_byte)(void *ctx, uint8_t *b, uint32_t timeout_us);
+    /* Sends bytes (blocking). */
+    void (*write)(void *ctx, const char *s, size_t n);
+    /* The sensors: n_sensors values (called once per period, at the sample). */
+    void (*read_sensors)(void *ctx, double *y);
+    /* Drives the actuator with u for the coming period. */
+    void (*actuate)(void *ctx, double u);
+    /* NULL while the plant is fine, else the reason ("pole_fell"); checked after each sample. */
+    const char *(*failure)(void *ctx);
+    /* A new episode; RESET's parameters (none for HELLO); returns 0, or -1 for a bad parameter. */
+    int (*restart)(void *ctx, const qfi_command *reset);
+    void *ctx;
+} fw_hal;
+
+typedef struct {
+    const char *name;
+    int n_sensors;
+    unsigned period_ms;
+    unsigned watchdog;  /* periods a missing command is held */
+    double u_max;
+    int fast;           /* host builds: step as soon as the command arrives */
+    unsigned reply_timeout_ms; /* with fast: how long to wait for a command (0: one period) */
+    int once;           /* host builds: return after the first STOP */
+} fw_config;
+
+typedef struct {
+    uint32_t cycles, applied, held, watchdog_zero, stale, stops, resets, sessions, failures;
+    uint32_t bad_frames;
+} fw_stats;
+
+/* Runs until the line is gone (or, with `once`, until the first STOP). */
+void fw_run(const fw_config *cfg, const fw_hal *hal, fw_stats *stats);
+
+#endif
