@@ -40,6 +40,9 @@ pub struct RemoteArgs {
     /// Silence (ms) after which the host sends STOP and gives up (default: two robot periods).
     #[arg(long)]
     pub timeout_ms: Option<f64>,
+    /// Busy-poll the port (one core at 100 %): the lowest, steadiest latency per cycle.
+    #[arg(long)]
+    pub spin: bool,
     /// How long to wait for the robot's HELLO (ms).
     #[arg(long, default_value_t = 3000.0)]
     pub handshake_ms: f64,
@@ -84,7 +87,12 @@ pub fn reset_params(flags: &[String]) -> Result<Vec<(String, String)>, CliError>
 }
 
 /// The host options from the shared flags.
-pub fn host_options(send: &str, timeout_ms: Option<f64>, handshake_ms: f64) -> Result<HostOptions, CliError> {
+pub fn host_options(
+    send: &str,
+    timeout_ms: Option<f64>,
+    handshake_ms: f64,
+    spin: bool,
+) -> Result<HostOptions, CliError> {
     let send = match send {
         "force" => Send::Force,
         "gains" => Send::Gains,
@@ -101,6 +109,7 @@ pub fn host_options(send: &str, timeout_ms: Option<f64>, handshake_ms: f64) -> R
         silence: timeout_ms.map(|v| ms("timeout-ms", v)).transpose()?,
         handshake: ms("handshake-ms", handshake_ms)?,
         send,
+        spin,
     })
 }
 
@@ -169,7 +178,7 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
         return optimize(a);
     }
     let spec = ControllerSpec::load(&a.controller)?;
-    let opts = host_options(&a.send, a.timeout_ms, a.handshake_ms)?;
+    let opts = host_options(&a.send, a.timeout_ms, a.handshake_ms, a.spin)?;
     let reset = reset_params(&a.reset)?;
     if !(a.u_max.is_finite() && a.u_max > 0.0) {
         return Err(CliError::bad(format!("--u-max: expected a positive force, found {}", a.u_max)));
@@ -228,6 +237,8 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
         "latency_us_p50": s.latency_us(0.5),
         "latency_us_p99": s.latency_us(0.99),
         "latency_us_max": s.latency_us(1.0),
+        "work_us_p50": s.work_us(0.5),
+        "work_us_p99": s.work_us(0.99),
         "max_gap_ms": s.max_gap_ns as f64 / 1e6,
         "bytes_in": bytes_in,
         "bytes_out": bytes_out,
@@ -292,7 +303,7 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
             "--criterion: entropy_plant is not measured on a remote run (the host does not know the plant)",
         ));
     }
-    let opts = host_options(&a.send, a.timeout_ms, a.handshake_ms)?;
+    let opts = host_options(&a.send, a.timeout_ms, a.handshake_ms, a.spin)?;
     let reset = reset_params(&a.reset)?;
     if a.cycles == Some(0) || !(a.duration.is_finite() && a.duration > 0.0) {
         return Err(CliError::bad("--cycles/--duration: expected a positive length per candidate"));

@@ -89,13 +89,20 @@ pub fn open(line: &str) -> Result<&str, FrameError> {
 /// exponent form for very small or large magnitudes (so that a line stays short: plain
 /// decimal `f64::MIN_POSITIVE` alone has 300 digits). Non-finite values are sent as 0.
 pub fn number(x: f64) -> String {
-    if !x.is_finite() {
-        "0".to_string()
+    let mut s = String::new();
+    push_number(&mut s, x);
+    s
+}
+
+/// Appends [`number`]`(x)` to `out`.
+pub fn push_number(out: &mut String, x: f64) {
+    let _ = if !x.is_finite() {
+        write!(out, "0")
     } else if x != 0.0 && !(1e-5..1e16).contains(&x.abs()) {
-        format!("{x:e}")
+        write!(out, "{x:e}")
     } else {
-        format!("{x}")
-    }
+        write!(out, "{x}")
+    };
 }
 
 fn parse_f64(kind: &'static str, s: &str) -> Result<f64, FrameError> {
@@ -114,9 +121,38 @@ fn parse_int<T: std::str::FromStr>(kind: &'static str, name: &str, s: &str) -> R
 fn numbers(values: &[f64]) -> String {
     let mut s = String::new();
     for v in values {
-        let _ = write!(s, " {}", number(*v));
+        s.push(' ');
+        push_number(&mut s, *v);
     }
     s
+}
+
+/// `U seq u…` into `out` (cleared first), without building a [`HostFrame`].
+pub fn command_into(out: &mut String, seq: u32, u: &[f64]) {
+    out.clear();
+    let _ = write!(out, "U {seq}");
+    for v in u {
+        out.push(' ');
+        push_number(out, *v);
+    }
+    seal_in_place(out);
+}
+
+/// `K seq kp kd ki` into `out` (cleared first).
+pub fn gains_into(out: &mut String, seq: u32, kp: f64, kd: f64, ki: f64) {
+    out.clear();
+    let _ = write!(out, "K {seq}");
+    for v in [kp, kd, ki] {
+        out.push(' ');
+        push_number(out, v);
+    }
+    seal_in_place(out);
+}
+
+/// Appends `*HH\n` to a frame body in `out`.
+fn seal_in_place(out: &mut String) {
+    let c = checksum(out.as_bytes());
+    let _ = writeln!(out, "*{c:02X}");
 }
 
 impl RobotFrame {
@@ -173,19 +209,29 @@ impl RobotFrame {
 impl HostFrame {
     /// The line, checksum and newline included.
     pub fn encode(&self) -> String {
-        seal(&match self {
-            HostFrame::Hello { version } => format!("HELLO qfi {version}"),
-            HostFrame::Command { seq, u } => format!("U {seq}{}", numbers(u)),
-            HostFrame::Gains { seq, kp, kd, ki } => format!("K {seq}{}", numbers(&[*kp, *kd, *ki])),
-            HostFrame::Stop => "STOP".to_string(),
-            HostFrame::Reset { params } => {
-                let mut s = "RESET".to_string();
-                for (k, v) in params {
-                    let _ = write!(s, " {k}={v}");
-                }
-                s
+        let mut out = String::with_capacity(64);
+        self.encode_into(&mut out);
+        out
+    }
+
+    /// [`HostFrame::encode`] into a reused buffer (cleared first): the control loop's path.
+    pub fn encode_into(&self, out: &mut String) {
+        out.clear();
+        match self {
+            HostFrame::Command { seq, u } => return command_into(out, *seq, u),
+            HostFrame::Gains { seq, kp, kd, ki } => return gains_into(out, *seq, *kp, *kd, *ki),
+            HostFrame::Hello { version } => {
+                let _ = write!(out, "HELLO qfi {version}");
             }
-        })
+            HostFrame::Stop => out.push_str("STOP"),
+            HostFrame::Reset { params } => {
+                out.push_str("RESET");
+                for (k, v) in params {
+                    let _ = write!(out, " {k}={v}");
+                }
+            }
+        }
+        seal_in_place(out);
     }
 
     /// Parses a line (without its line ending).

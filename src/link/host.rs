@@ -5,7 +5,7 @@
 use std::io;
 use std::time::{Duration, Instant};
 
-use super::codec::{HostFrame, Line, RobotFrame};
+use super::codec::{HostFrame, Line, RobotFrame, command_into, gains_into};
 use super::robot::ERR_PLANT_FAILED;
 use super::transport::{LineLink, Received, Transport};
 use crate::control::Controller;
@@ -39,11 +39,13 @@ pub struct HostOptions {
     /// How long to wait for the robot's `HELLO`.
     pub handshake: Duration,
     pub send: Send,
+    /// Busy-poll the port during sessions ([`LineLink::set_spin`]).
+    pub spin: bool,
 }
 
 impl Default for HostOptions {
     fn default() -> Self {
-        HostOptions { silence: None, handshake: Duration::from_secs(3), send: Send::Force }
+        HostOptions { silence: None, handshake: Duration::from_secs(3), send: Send::Force, spin: false }
     }
 }
 
@@ -95,23 +97,34 @@ pub struct HostStats {
     pub missed: u64,
     /// `HELLO` banners in mid-session: robot reboots.
     pub robot_resets: u64,
-    /// Host-side work per cycle (decode, control, encode, write), ns.
+    /// Host-side work per cycle: decode, control and encode (ns).
+    pub work_ns: Vec<u64>,
+    /// The same and the write into the port (ns).
     pub latency_ns: Vec<u64>,
     /// The longest wait for a line within a session (ns).
     pub max_gap_ns: u64,
 }
 
 impl HostStats {
-    /// The `q`-quantile of the per-cycle latency (µs), nearest rank.
+    /// The `q`-quantile of the per-cycle latency, write included (µs), nearest rank.
     pub fn latency_us(&self, q: f64) -> f64 {
-        if self.latency_ns.is_empty() {
-            return f64::NAN;
-        }
-        let mut v = self.latency_ns.clone();
-        v.sort_unstable();
-        let i = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
-        v[i] as f64 / 1000.0
+        quantile_us(&self.latency_ns, q)
     }
+
+    /// The `q`-quantile of the per-cycle work, write excluded (µs), nearest rank.
+    pub fn work_us(&self, q: f64) -> f64 {
+        quantile_us(&self.work_ns, q)
+    }
+}
+
+fn quantile_us(ns: &[u64], q: f64) -> f64 {
+    if ns.is_empty() {
+        return f64::NAN;
+    }
+    let mut v = ns.to_vec();
+    v.sort_unstable();
+    let i = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
+    v[i] as f64 / 1000.0
 }
 
 /// One answered sensor frame.
@@ -147,6 +160,8 @@ pub struct Host<T: Transport> {
     /// episode.
     restarting: bool,
     interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// The outgoing line, reused.
+    out: String,
 }
 
 impl<T: Transport> Host<T> {
@@ -173,6 +188,7 @@ impl<T: Transport> Host<T> {
                                 )));
                             }
                             let info = RobotInfo { name, version, sensors, actuators, period_ms };
+                            link.set_spin(opts.spin);
                             return Ok(Host {
                                 link,
                                 info,
@@ -181,6 +197,7 @@ impl<T: Transport> Host<T> {
                                 expected: 0,
                                 restarting: false,
                                 interrupt: None,
+                                out: String::with_capacity(64),
                             });
                         }
                         Ok(_) => {}
@@ -293,16 +310,17 @@ impl<T: Transport> Host<T> {
                     self.expected = seq + 1;
                     let t = t_ms as f64 / 1000.0;
                     controller.control(t, &y, &mut u);
-                    let frame = match (self.opts.send, controller.pid_state()) {
-                        (Send::Gains, Some((g, _))) => HostFrame::Gains { seq, kp: g.kp, kd: g.kd, ki: g.ki },
+                    match (self.opts.send, controller.pid_state()) {
+                        (Send::Gains, Some((g, _))) => gains_into(&mut self.out, seq, g.kp, g.kd, g.ki),
                         (Send::Gains, None) => {
                             return Err(LinkError::Mismatch(
                                 "--send gains needs a controller with a PID (pid, fc, schedule or qfi)".into(),
                             ));
                         }
-                        (Send::Force, _) => HostFrame::Command { seq, u: vec![u[0]] },
-                    };
-                    self.link.send(&frame.encode()).map_err(|e| LinkError::Closed { cycle, detail: e.to_string() })?;
+                        (Send::Force, _) => command_into(&mut self.out, seq, &u),
+                    }
+                    self.stats.work_ns.push(t0.elapsed().as_nanos() as u64);
+                    self.link.send(&self.out).map_err(|e| LinkError::Closed { cycle, detail: e.to_string() })?;
                     self.stats.latency_ns.push(t0.elapsed().as_nanos() as u64);
                     self.stats.cycles += 1;
                     done += 1;

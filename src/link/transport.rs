@@ -135,6 +135,9 @@ pub struct LineLink<T: Transport> {
     lines: VecDeque<Line>,
     buf: [u8; 256],
     timeout: Option<Duration>,
+    /// Busy-poll the port instead of sleeping in the kernel until data comes (see
+    /// [`LineLink::set_spin`]).
+    spin: bool,
     /// Bytes read and written so far.
     pub bytes_in: u64,
     pub bytes_out: u64,
@@ -153,6 +156,7 @@ impl<T: Transport> LineLink<T> {
             lines: VecDeque::new(),
             buf: [0; 256],
             timeout: None,
+            spin: false,
             bytes_in: 0,
             bytes_out: 0,
         }
@@ -170,7 +174,11 @@ impl<T: Transport> LineLink<T> {
                 return Ok(Received::Timeout);
             }
             // Wake at least every 100 ms, never later than the deadline.
-            let wait = (deadline - now).min(Duration::from_millis(100)).max(Duration::from_micros(50));
+            let wait = if self.spin {
+                Duration::ZERO
+            } else {
+                (deadline - now).min(Duration::from_millis(100)).max(Duration::from_micros(50))
+            };
             if self.timeout != Some(wait) {
                 self.port.set_read_timeout(wait)?;
                 self.timeout = Some(wait);
@@ -185,6 +193,13 @@ impl<T: Transport> LineLink<T> {
                 Err(e) => return Err(e),
             }
         }
+    }
+
+    /// Busy-polling: a read returns at once when nothing has arrived, and the caller polls
+    /// again. One core stays at 100 %, but the thread is on it, caches warm, when a frame
+    /// lands: the lowest and steadiest latency (as a real-time host would run).
+    pub fn set_spin(&mut self, spin: bool) {
+        self.spin = spin;
     }
 
     /// Writes one encoded frame (its newline included).
