@@ -29,7 +29,7 @@ fn qfi_run(c: &mut Criterion) {
     let s = Situation::preset("S1").unwrap();
     c.bench_function("qfi/20s_run_S1", |b| {
         b.iter(|| {
-            let mut ctl = spec.instantiate(s.ts, s.plant.u_max).unwrap();
+            let mut ctl = spec.instantiate(s.ts, s.plant.u_max()).unwrap();
             black_box(simulate_cartpole(&s, CartPoleModel::Paper, ctl.as_mut(), 1, false).metrics.ise)
         })
     });

@@ -29,7 +29,7 @@ fn closed_loop(c: &mut Criterion) {
         c.bench_function(&format!("cartpole/20s_pid_run_{name}"), |b| {
             b.iter(|| {
                 let mut pid =
-                    PidController::new(FixedGains(Gains { kp: 100.0, kd: 10.0, ki: 5.0 }), s.ts, s.plant.u_max);
+                    PidController::new(FixedGains(Gains { kp: 100.0, kd: 10.0, ki: 5.0 }), s.ts, s.plant.u_max());
                 black_box(simulate_cartpole(&s, CartPoleModel::Paper, &mut pid, 1, false).metrics.ise)
             })
         });

@@ -422,3 +422,24 @@ fn a_qfi_scale_optimisation_runs_while_the_robot_keeps_running() {
     let sim = qfi(&["simulate", "--situation", "S1", "--duration", "2", "--controller", &c, "--json"]);
     assert!(sim.status.success(), "{}", stderr(&sim));
 }
+
+#[test]
+fn the_inverted_pendulum_robot_runs_behind_the_link_as_in_the_simulator() {
+    let _g = lock();
+    let c = "pid:3,0.3,0.5";
+    for s in ["R1", "R3"] {
+        let sim = qfi(&["simulate", "--plant", "wip", "--situation", s, "--controller", c, "--json"]);
+        let sim = json(&sim)["metrics"].clone();
+        let robot = Robot::start(&["--plant", "wip", "--situation", s, "--fast", "--reply-timeout-ms", "2000"]);
+        let host = remote(&robot.port, &["--controller", c, "--cycles", "2000", "--timeout-ms", "3000", "--json"]);
+        assert!(host.status.success(), "{}", stderr(&host));
+        let (h, r) = (json(&host), robot.finish());
+        assert_eq!(h["robot"]["name"], "wip");
+        assert_eq!(r["situation"], s);
+        for key in ["ise", "iae", "failed", "t_end", "entropy_plant"] {
+            assert_eq!(r["metrics"][key], sim[key], "{s}: {key}");
+        }
+        // R3's 0.035-s delay: the robot reports the fall and the host says so.
+        assert_eq!(h["metrics"]["failed"], sim["failed"], "{s}");
+    }
+}

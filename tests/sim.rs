@@ -144,7 +144,7 @@ fn a_delay_of_n_samples_shifts_the_controller_input_by_n_samples() {
 fn the_same_seed_gives_the_same_bytes() {
     let s = Situation::preset("S3").unwrap();
     let csv = |seed: u64| {
-        let mut c = PidController::new(FixedGains(Gains { kp: 100.0, kd: 10.0, ki: 5.0 }), s.ts, s.plant.u_max);
+        let mut c = PidController::new(FixedGains(Gains { kp: 100.0, kd: 10.0, ki: 5.0 }), s.ts, s.plant.u_max());
         simulate_cartpole(&s, CartPoleModel::Paper, &mut c, seed, true).trace.unwrap().to_csv()
     };
     let (a, b, c) = (csv(7), csv(7), csv(8));
@@ -242,9 +242,9 @@ fn linearised_closed_loop_predicts_the_decay_rate() {
     s.init.theta0_deg = 0.2;
     s.init.dtheta0 = 0.0;
     s.duration = 80.0;
-    let mut c = PidController::new(FixedGains(Gains { kp, kd, ki }), ts, s.plant.u_max);
+    let mut c = PidController::new(FixedGains(Gains { kp, kd, ki }), ts, s.plant.u_max());
     let trace = simulate_cartpole(&s, CartPoleModel::Paper, &mut c, 1, true).trace.unwrap();
-    assert!(trace.rows.iter().all(|r| r[5].abs() < s.plant.u_max), "the command saturated: not the linear regime");
+    assert!(trace.rows.iter().all(|r| r[5].abs() < s.plant.u_max()), "the command saturated: not the linear regime");
     // Peaks of |θ| in the second half of the run, where the slowest mode dominates.
     let th: Vec<(f64, f64)> = trace.rows.iter().map(|r| (r[0], r[THETA + 1].abs())).collect();
     let peaks: Vec<(f64, f64)> = th
@@ -271,7 +271,7 @@ fn rk4_and_rk45_closed_loops_agree() {
     use qfi::sim::{IntegratorKind, simulate_cartpole_with};
     let s = Situation::preset("S1").unwrap();
     let run = |kind| {
-        let mut c = PidController::new(FixedGains(Gains { kp: 100.0, kd: 10.0, ki: 5.0 }), s.ts, s.plant.u_max);
+        let mut c = PidController::new(FixedGains(Gains { kp: 100.0, kd: 10.0, ki: 5.0 }), s.ts, s.plant.u_max());
         simulate_cartpole_with(&s, CartPoleModel::Paper, &mut c, 3, false, kind).metrics
     };
     let (a, b) = (run(IntegratorKind::Rk4), run(IntegratorKind::Rk45 { rtol: 1e-10, atol: 1e-12 }));

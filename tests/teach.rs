@@ -10,8 +10,8 @@ use std::process::Command;
 fn a_constant_schedule_is_the_fixed_pid() {
     let s = Situation::preset("S1").unwrap();
     let g = Gains { kp: 100.0, kd: 10.0, ki: 5.0 };
-    let mut fixed = PidController::new(FixedGains(g), s.ts, s.plant.u_max);
-    let mut scheduled = PidController::new(TimeSchedule::new(vec![g; 7], s.duration / 7.0), s.ts, s.plant.u_max);
+    let mut fixed = PidController::new(FixedGains(g), s.ts, s.plant.u_max());
+    let mut scheduled = PidController::new(TimeSchedule::new(vec![g; 7], s.duration / 7.0), s.ts, s.plant.u_max());
     let a = simulate_cartpole(&s, CartPoleModel::Paper, &mut fixed, 4, false).metrics;
     let b = simulate_cartpole(&s, CartPoleModel::Paper, &mut scheduled, 4, false).metrics;
     assert_eq!(a, b);
@@ -21,7 +21,7 @@ fn a_constant_schedule_is_the_fixed_pid() {
 fn a_schedule_switches_gains_at_segment_boundaries() {
     let s = Situation::preset("S0").unwrap();
     let segs = vec![Gains { kp: 100.0, kd: 10.0, ki: 5.0 }, Gains { kp: 80.0, kd: 12.0, ki: 1.0 }];
-    let mut c = PidController::new(TimeSchedule::new(segs, 10.0), s.ts, s.plant.u_max);
+    let mut c = PidController::new(TimeSchedule::new(segs, 10.0), s.ts, s.plant.u_max());
     let trace = simulate_cartpole(&s, CartPoleModel::Paper, &mut c, 1, true).trace.unwrap();
     let kp = trace.columns.iter().position(|c| c == "kp").unwrap();
     for r in &trace.rows[..trace.rows.len() - 1] {

@@ -31,9 +31,10 @@ pub struct RemoteArgs {
     /// Session length in seconds of robot time, when --cycles is not given.
     #[arg(long, default_value_t = 20.0)]
     pub duration: f64,
-    /// The force limit the controller assumes (N).
-    #[arg(long, default_value_t = CartPoleParams::default().u_max)]
-    pub u_max: f64,
+    /// The actuator limit the controller assumes [default: the emulator's plant by the robot's
+    /// HELLO name: 5 N for cartpole, 2 N·m for wip].
+    #[arg(long)]
+    pub u_max: Option<f64>,
     /// What to send each cycle: force (U frames) or gains (K frames, for the robot's own PID).
     #[arg(long, default_value = "force")]
     pub send: String,
@@ -113,6 +114,19 @@ pub fn host_options(
     })
 }
 
+/// `--u-max`, or the limit of the plant the robot names itself after.
+fn u_max_for(flag: Option<f64>, robot: &str) -> Result<f64, CliError> {
+    match (flag, robot) {
+        (Some(u), _) if u.is_finite() && u > 0.0 => Ok(u),
+        (Some(u), _) => Err(CliError::bad(format!("--u-max: expected a positive limit, found {u}"))),
+        (None, name) if name.starts_with("cartpole") => Ok(CartPoleParams::default().u_max),
+        (None, "wip") => Ok(crate::plant::WipParams::default().u_max),
+        (None, name) => Err(CliError::bad(format!(
+            "--u-max: the robot `{name}` is not one of qfi's plants; give its actuator limit"
+        ))),
+    }
+}
+
 /// Opens the port and shakes hands.
 pub fn connect(port: &str, baud: u32, opts: HostOptions) -> Result<Host<impl Transport>, CliError> {
     if baud == 0 {
@@ -180,15 +194,13 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
     let spec = ControllerSpec::load(&a.controller)?;
     let opts = host_options(&a.send, a.timeout_ms, a.handshake_ms, a.spin)?;
     let reset = reset_params(&a.reset)?;
-    if !(a.u_max.is_finite() && a.u_max > 0.0) {
-        return Err(CliError::bad(format!("--u-max: expected a positive force, found {}", a.u_max)));
-    }
     if a.cycles == Some(0) || !(a.duration.is_finite() && a.duration > 0.0) {
         return Err(CliError::bad("--cycles/--duration: expected a positive session length"));
     }
     let mut host = connect(&a.port, a.baud, opts)?;
     host.set_interrupt(super::sco::interrupt_flag());
-    let mut controller = spec.instantiate(host.period(), a.u_max).map_err(CliError::bad)?;
+    let u_max = u_max_for(a.u_max, &host.info.name)?;
+    let mut controller = spec.instantiate(host.period(), u_max).map_err(CliError::bad)?;
     let cycles = a.cycles.unwrap_or_else(|| (a.duration / host.period()).round().max(1.0) as u64);
     let fail = |e: LinkError| CliError::failed(format!("remote on {}: {e}", a.port));
     if !reset.is_empty() {
@@ -315,8 +327,12 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
     let mut host = connect(&a.port, a.baud, opts)?;
     host.set_interrupt(interrupt.clone());
     let cycles = a.cycles.unwrap_or_else(|| (a.duration / host.period()).round().max(1.0) as u64);
-    let judging =
-        Judging { cycles, criterion: criterion.clone(), episode: a.episodes.then(|| reset.clone()), u_max: a.u_max };
+    let judging = Judging {
+        cycles,
+        criterion: criterion.clone(),
+        episode: a.episodes.then(|| reset.clone()),
+        u_max: u_max_for(a.u_max, &host.info.name)?,
+    };
     if !a.episodes && !reset.is_empty() {
         host.reset(&reset).map_err(|e| CliError::failed(format!("remote on {}: {e}", a.port)))?;
     }

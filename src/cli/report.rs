@@ -25,8 +25,8 @@ pub struct ReportArgs {
     /// Plant: cartpole or cartpole-physical.
     #[arg(long, default_value = "cartpole")]
     pub plant: String,
-    /// Comma-separated situations (presets or files).
-    #[arg(long, default_value = "S1,S2,S3,S4", value_delimiter = ',')]
+    /// Comma-separated situations (presets or files) [default: S1,S2,S3,S4; R1,R2,R3 for wip].
+    #[arg(long, value_delimiter = ',')]
     pub situations: Vec<String>,
     /// Controllers to compare (one SPEC per value; repeat the flag or list them).
     #[arg(long = "controllers", num_args = 1.., value_name = "SPEC")]
@@ -75,8 +75,17 @@ fn parse_sweep(s: &str) -> Result<(String, Vec<f64>), CliError> {
     Ok((key.to_string(), (0..=n).map(|k| ((a + k as f64 * step) * 1e12).round() / 1e12).collect()))
 }
 
-pub fn run(a: ReportArgs) -> Result<(), CliError> {
+pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
     let model = super::simulate::plant_model(&a.plant)?;
+    if a.situations.is_empty() {
+        let d: &[&str] = if a.plant == "wip" { &["R1", "R2", "R3"] } else { &["S1", "S2", "S3", "S4"] };
+        a.situations = d.iter().map(|s| s.to_string()).collect();
+    }
+    if a.plant == "wip" && a.controllers.is_empty() {
+        return Err(CliError::bad(
+            "--controllers: the default controllers are the cart-pole's; name the robot's (e.g. pid:KP,KD,KI)",
+        ));
+    }
     if a.seeds == 0 {
         return Err(CliError::bad("--seeds: expected at least 1"));
     }
@@ -87,6 +96,7 @@ pub fn run(a: ReportArgs) -> Result<(), CliError> {
     let mut situations = Vec::new();
     for name in &a.situations {
         let base = super::simulate::situation(name, &a.set, None)?;
+        super::simulate::check_plant(&a.plant, &base)?;
         match &sweep {
             None => situations.push((base, None)),
             Some((key, values)) => {
@@ -113,7 +123,7 @@ pub fn run(a: ReportArgs) -> Result<(), CliError> {
         let s = super::simulate::situation(&name, &a.set, None)?;
         let mut runs = Vec::new();
         for c in &controllers {
-            let mut ctl = c.instantiate(s.ts, s.plant.u_max).map_err(CliError::bad)?;
+            let mut ctl = c.instantiate(s.ts, s.plant.u_max()).map_err(CliError::bad)?;
             let out = crate::sim::simulate_cartpole(&s, model, ctl.as_mut(), a.seed, true);
             let status = match out.metrics.failure {
                 Some(_) => format!(" (fell at {:.1} s)", out.metrics.t_end),

@@ -22,12 +22,14 @@ pub struct RobotArgs {
     /// Line speed of --port, and of the wire timing with --wire.
     #[arg(long, default_value_t = DEFAULT_BAUD)]
     pub baud: u32,
-    /// Plant: cartpole (the paper's equations) or cartpole-physical.
+    /// Plant: cartpole (the paper's equations), cartpole-physical, or wip (the inverted-pendulum
+    /// robot of Benchmarks 2–3).
     #[arg(long, default_value = "cartpole")]
     pub plant: String,
-    /// Situation: S0..S4 or a FILE.json (the robot's world: disturbance, delay, sensor noise).
-    #[arg(long, default_value = "S0")]
-    pub situation: String,
+    /// Situation: S0..S4 (cart-pole), R1..R3 (robot) or a FILE.json: the robot's world
+    /// (disturbance, delay, sensor noise) [default: S0, or R1 for wip].
+    #[arg(long)]
+    pub situation: Option<String>,
     /// Override one situation field (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -82,7 +84,9 @@ fn rate(name: &str, v: f64) -> Result<f64, CliError> {
 
 pub fn run(a: RobotArgs) -> Result<(), CliError> {
     let model = super::simulate::plant_model(&a.plant)?;
-    let situation = super::simulate::situation(&a.situation, &a.set, None)?;
+    let name = a.situation.clone().unwrap_or_else(|| super::simulate::default_situation(&a.plant).into());
+    let situation = super::simulate::situation(&name, &a.set, None)?;
+    super::simulate::check_plant(&a.plant, &situation)?;
     if a.baud == 0 {
         return Err(CliError::bad("--baud: expected a positive line speed"));
     }

@@ -262,6 +262,7 @@ impl DesignArgs {
     fn load(&self) -> Result<Design, CliError> {
         let model = super::simulate::plant_model(&self.plant)?;
         let situation = super::simulate::situation(&self.situation, &self.set, None)?;
+        super::simulate::check_plant(&self.plant, &situation)?;
         if situation.role == "contingency" && !self.allow_test_situation {
             return Err(CliError::bad(format!(
                 "--situation {}: a test-only (contingency) situation; design steps may not see it (--allow-test-situation overrides, for experiments only)",
@@ -461,6 +462,7 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
     let mut situations = Vec::new();
     for name in &a.situations {
         let s = super::simulate::situation(name, &[], None)?;
+        super::simulate::check_plant(&a.plant, &s)?;
         if s.role == "contingency" {
             return Err(CliError::bad(format!(
                 "--situations {}: a test-only (contingency) situation; design steps may not see it",

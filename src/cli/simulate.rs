@@ -15,12 +15,13 @@ pub const DEFAULT_SEED: u64 = 1;
 
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// Plant: cartpole (the paper's equations, default) or cartpole-physical.
+    /// Plant: cartpole (the paper's equations, default), cartpole-physical, or wip (the
+    /// inverted-pendulum robot of Benchmarks 2–3).
     #[arg(long, default_value = "cartpole")]
     pub plant: String,
-    /// Situation: S0, S1, S2, S3, S4 or a FILE.json.
-    #[arg(long, default_value = "S0")]
-    pub situation: String,
+    /// Situation: S0..S4 (cart-pole), R1..R3 (robot) or a FILE.json [default: S0, or R1 for wip].
+    #[arg(long)]
+    pub situation: Option<String>,
     /// Controller: pid:KP,KD,KI | pid:GAINS.json | fc:KB.json | replay:FORCES.csv.
     #[arg(long)]
     pub controller: String,
@@ -47,15 +48,35 @@ pub struct SimulateArgs {
     pub json: bool,
 }
 
-/// Parses `--plant`.
+/// Parses `--plant`: `cartpole` (the paper's equations), `cartpole-physical` or `wip` (the
+/// inverted-pendulum robot; its equations have no variants, the model is unused).
 pub fn plant_model(name: &str) -> Result<CartPoleModel, CliError> {
     match name {
-        "cartpole" => Ok(CartPoleModel::Paper),
+        "cartpole" | "wip" => Ok(CartPoleModel::Paper),
         "cartpole-physical" => Ok(CartPoleModel::Physical),
-        other => {
-            Err(CliError::bad(format!("--plant: unknown plant `{other}` (expected cartpole or cartpole-physical)")))
-        }
+        other => Err(CliError::bad(format!(
+            "--plant: unknown plant `{other}` (expected cartpole, cartpole-physical or wip)"
+        ))),
     }
+}
+
+/// Refuses a situation made for another plant than `--plant`.
+pub fn check_plant(plant: &str, s: &Situation) -> Result<(), CliError> {
+    let wants = if plant == "wip" { "wip" } else { "cartpole" };
+    if s.plant.kind() == wants {
+        return Ok(());
+    }
+    let presets = if wants == "wip" { Situation::ROBOT_PRESETS.join(", ") } else { Situation::PRESETS.join(", ") };
+    Err(CliError::bad(format!(
+        "--situation {}: a situation of the {} plant, not of --plant {plant} (its situations: {presets}, or a file)",
+        s.name,
+        s.plant.kind()
+    )))
+}
+
+/// The default situation of a plant.
+pub fn default_situation(plant: &str) -> &'static str {
+    if plant == "wip" { "R1" } else { "S0" }
 }
 
 /// The situation with `--set` overrides (and a duration) applied.
@@ -72,12 +93,14 @@ pub fn situation(name: &str, sets: &[String], duration: Option<f64>) -> Result<S
 
 pub fn run(a: SimulateArgs) -> Result<(), CliError> {
     let model = plant_model(&a.plant)?;
-    let s = situation(&a.situation, &a.set, a.duration)?;
+    let name = a.situation.clone().unwrap_or_else(|| default_situation(&a.plant).into());
+    let s = situation(&name, &a.set, a.duration)?;
+    check_plant(&a.plant, &s)?;
     let spec = ControllerSpec::load(&a.controller)?;
     if let Some(p) = &a.plot {
         super::plot::check_extension(p)?;
     }
-    let mut controller = spec.instantiate(s.ts, s.plant.u_max).map_err(CliError::bad)?;
+    let mut controller = spec.instantiate(s.ts, s.plant.u_max()).map_err(CliError::bad)?;
     let record = a.out.is_some() || a.plot.is_some();
     let integrator = match a.integrator.as_str() {
         "rk4" => IntegratorKind::Rk4,
@@ -115,7 +138,7 @@ pub fn run(a: SimulateArgs) -> Result<(), CliError> {
         emit(
             None,
             &format!(
-                "{} / {} / {} / seed {}: {status}\n  ISE {:.6} rad²·s  IAE {:.6} rad·s  ISE(θ̇) {:.6}  IAE(θ̇) {:.6}\n  max |θ| {:.3}°  final |θ| {:.3}°  effort {:.4} N²·s  entropy plant {:.6}  controller {:.6}\n",
+                "{} / {} / {} / seed {}: {status}\n  ISE {:.6} rad²·s  IAE {:.6} rad·s  ISE(θ̇) {:.6}  IAE(θ̇) {:.6}\n  max |θ| {:.3}°  final |θ| {:.3}°  effort {:.4} {}  entropy plant {:.6}  controller {:.6}\n",
                 a.plant,
                 s.name,
                 spec.label(),
@@ -127,6 +150,7 @@ pub fn run(a: SimulateArgs) -> Result<(), CliError> {
                 m.max_abs_theta_deg,
                 m.final_abs_theta_deg,
                 m.control_effort,
+                if s.plant.kind() == "wip" { "(N·m)²·s" } else { "N²·s" },
                 m.entropy_plant,
                 m.entropy_controller
             ),

@@ -15,7 +15,7 @@ pub enum SituationCommand {
 
 #[derive(Debug, Args)]
 pub struct ShowArgs {
-    /// S0, S1, S2, S3, S4 or a FILE.json.
+    /// S0..S4 (cart-pole), R1..R3 (robot) or a FILE.json.
     pub situation: String,
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -26,7 +26,7 @@ pub struct ShowArgs {
 
 #[derive(Debug, Args)]
 pub struct ListArgs {
-    /// Plant (only the cart-pole has situations so far).
+    /// Plant: cartpole (S0–S4) or wip (the robot: R1–R3).
     #[arg(long, default_value = "cartpole")]
     pub plant: String,
     #[arg(long)]
@@ -46,7 +46,8 @@ pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
         }
         SituationCommand::List(a) => {
             super::simulate::plant_model(&a.plant)?;
-            let all: Vec<Situation> = Situation::PRESETS.iter().filter_map(|n| Situation::preset(n)).collect();
+            let names: &[&str] = if a.plant == "wip" { &Situation::ROBOT_PRESETS } else { &Situation::PRESETS };
+            let all: Vec<Situation> = names.iter().filter_map(|n| Situation::preset(n)).collect();
             if a.json {
                 let v: Vec<serde_json::Value> = all
                     .iter()

@@ -32,7 +32,7 @@ use super::codec::{HostFrame, Line, RobotFrame, number};
 use super::transport::{LineLink, Received, Transport};
 use crate::control::{Controller, FixedGains, Gains, PidController};
 use crate::plant::cartpole::{DTHETA, DZ, THETA, Z};
-use crate::plant::{CartPole, CartPoleModel, Rk4};
+use crate::plant::{AnyPlant, CartPoleModel, Rk4};
 use crate::sim::{Failure, Metrics, Rig, Situation};
 
 /// The `ERR` code of a plant failure (the text says which).
@@ -265,10 +265,10 @@ impl<T: Transport> Emulator<'_, T> {
         }
         self.stats.episodes += 1;
         let episode = self.stats.episodes;
-        let plant = CartPole::new(s.plant, self.o.model);
+        let plant = AnyPlant::new(&s.plant, self.o.model);
         let mut rk4 = Rk4::new(6);
         let mut rig = Rig::new(&plant, &mut rk4, s, seed);
-        let mut onboard = PidController::new(FixedGains(Gains { kp: 0.0, kd: 0.0, ki: 0.0 }), s.ts, s.plant.u_max);
+        let mut onboard = PidController::new(FixedGains(Gains { kp: 0.0, kd: 0.0, ki: 0.0 }), s.ts, s.plant.u_max());
         let period = Duration::from_secs_f64(s.ts);
         let period_ms = (s.ts * 1000.0).round() as u64;
         let start = Instant::now();

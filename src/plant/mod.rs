@@ -7,9 +7,13 @@
 pub mod cartpole;
 pub mod integrator;
 pub mod trig;
+pub mod wip;
+
+use serde::{Deserialize, Serialize};
 
 pub use cartpole::{CartPole, CartPoleModel, CartPoleParams};
 pub use integrator::{Integrator, Rk4, Rk45, StepOutcome};
+pub use wip::{Wip, WipParams};
 
 /// A continuous-time plant `ẋ = f(t, x, u)`.
 pub trait Plant {
@@ -19,4 +23,99 @@ pub trait Plant {
     fn input_len(&self) -> usize;
     /// Writes `f(t, x, u)` into `dx`.
     fn derivative(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]);
+}
+
+/// A plant's parameters, as a situation file holds them: the cart-pole's (`m_c`, `m`, `l`, …)
+/// or the inverted-pendulum robot's (`m_b`, `m_w`, `r`, …), told apart by their fields.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum PlantParams {
+    CartPole(CartPoleParams),
+    Wip(WipParams),
+}
+
+impl<'de> Deserialize<'de> for PlantParams {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let v = serde_json::Value::deserialize(d)?;
+        let has = |k: &str| v.get(k).is_some();
+        if has("m_c") {
+            serde_json::from_value(v).map(PlantParams::CartPole).map_err(|e| D::Error::custom(format!("plant: {e}")))
+        } else if has("m_b") {
+            serde_json::from_value(v).map(PlantParams::Wip).map_err(|e| D::Error::custom(format!("plant: {e}")))
+        } else {
+            Err(D::Error::custom(
+                "plant: expected the cart-pole's parameters (m_c, m, l, k, a1, a2, g, u_max) or the robot's (m_b, m_w, r, l, i_b, i_w, b, g, u_max)",
+            ))
+        }
+    }
+}
+
+impl PlantParams {
+    /// The actuator limit (N for the cart-pole, N·m for the robot).
+    pub fn u_max(&self) -> f64 {
+        match self {
+            PlantParams::CartPole(p) => p.u_max,
+            PlantParams::Wip(p) => p.u_max,
+        }
+    }
+
+    pub fn check(&self) -> Result<(), String> {
+        match self {
+            PlantParams::CartPole(p) => p.check(),
+            PlantParams::Wip(p) => p.check(),
+        }
+    }
+
+    /// The cart-pole's parameters, if these are.
+    pub fn cart_pole(&self) -> Option<&CartPoleParams> {
+        match self {
+            PlantParams::CartPole(p) => Some(p),
+            PlantParams::Wip(_) => None,
+        }
+    }
+
+    /// `cartpole` or `wip`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            PlantParams::CartPole(_) => "cartpole",
+            PlantParams::Wip(_) => "wip",
+        }
+    }
+}
+
+/// Any of the plants a situation can hold, as one type (the simulation loop and the robot
+/// emulator are written once for it; the match costs one predictable branch per derivative).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum AnyPlant {
+    CartPole(CartPole),
+    Wip(Wip),
+}
+
+impl AnyPlant {
+    /// The plant of these parameters; `model` picks the cart-pole's equations.
+    pub fn new(params: &PlantParams, model: CartPoleModel) -> Self {
+        match *params {
+            PlantParams::CartPole(p) => AnyPlant::CartPole(CartPole::new(p, model)),
+            PlantParams::Wip(p) => AnyPlant::Wip(Wip::new(p)),
+        }
+    }
+}
+
+impl Plant for AnyPlant {
+    fn state_len(&self) -> usize {
+        6
+    }
+
+    fn input_len(&self) -> usize {
+        1
+    }
+
+    #[inline]
+    fn derivative(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
+        match self {
+            AnyPlant::CartPole(p) => p.derivative(t, x, u, dx),
+            AnyPlant::Wip(p) => p.derivative(t, x, u, dx),
+        }
+    }
 }

@@ -37,7 +37,7 @@ impl PidTuning {
         self.seeds
             .iter()
             .map(|&seed| {
-                let mut c = PidController::new(FixedGains(g), s.ts, s.plant.u_max);
+                let mut c = PidController::new(FixedGains(g), s.ts, s.plant.u_max());
                 let m = simulate_cartpole(s, self.model, &mut c, seed, false).metrics;
                 self.criterion.penalised(&m, s.duration)
             })

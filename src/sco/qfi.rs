@@ -74,7 +74,7 @@ impl<'e> QfiTuning<'e> {
                 let Ok(gains) = QfiGains::new(&self.kbs, cfg.clone(), s.ts) else {
                     return f64::INFINITY;
                 };
-                let mut c = PidController::new(gains, s.ts, s.plant.u_max);
+                let mut c = PidController::new(gains, s.ts, s.plant.u_max());
                 let m = simulate_cartpole(s, self.model, &mut c, seed, false).metrics;
                 total += self.criterion.penalised(&m, s.duration);
                 n += 1;

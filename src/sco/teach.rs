@@ -53,7 +53,7 @@ impl Teaching {
         PidController::new(
             TimeSchedule::new(self.schedule(x), self.segment()),
             self.situation.ts,
-            self.situation.plant.u_max,
+            self.situation.plant.u_max(),
         )
     }
 

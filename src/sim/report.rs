@@ -84,7 +84,7 @@ pub fn run_report(
         .par_iter()
         .map(|&(i, seed)| {
             let (s, _, c) = cells[i];
-            let mut controller = c.instantiate(s.ts, s.plant.u_max)?;
+            let mut controller = c.instantiate(s.ts, s.plant.u_max())?;
             Ok(simulate_cartpole(s, model, controller.as_mut(), seed, false).metrics)
         })
         .collect();

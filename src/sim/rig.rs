@@ -11,7 +11,7 @@ use rand_distr::{Distribution, StandardNormal};
 use super::run::{Failure, Metrics};
 use super::situation::Situation;
 use crate::plant::cartpole::{DTHETA, DZ, S_THETA, S_Z, THETA, Z};
-use crate::plant::{CartPole, Integrator, StepOutcome};
+use crate::plant::{AnyPlant, Integrator, StepOutcome};
 
 /// The seed of the sensor-noise stream, derived from the run's seed (the disturbance stream
 /// uses the seed itself), so that noise in one does not shift the other.
@@ -19,10 +19,10 @@ fn sensor_seed(seed: u64) -> u64 {
     seed ^ 0x9E37_79B9_7F4A_7C15
 }
 
-/// A cart-pole in a situation, advanced one control sample at a time. The situation must have
+/// A plant in a situation, advanced one control sample at a time. The situation must have
 /// passed [`Situation::check`]. Nothing here allocates after [`Rig::new`].
 pub struct Rig<'a, I: Integrator> {
-    plant: &'a CartPole,
+    plant: &'a AnyPlant,
     integrator: &'a mut I,
     s: &'a Situation,
     dist_rng: StdRng,
@@ -37,12 +37,13 @@ pub struct Rig<'a, I: Integrator> {
     m: Metrics,
     settle_max: f64,
     fail: f64,
+    u_max: f64,
 }
 
 impl<'a, I: Integrator> Rig<'a, I> {
     /// The plant at the situation's initial state; `seed` drives the disturbance and (on its
     /// own stream) the sensor noise.
-    pub fn new(plant: &'a CartPole, integrator: &'a mut I, s: &'a Situation, seed: u64) -> Self {
+    pub fn new(plant: &'a AnyPlant, integrator: &'a mut I, s: &'a Situation, seed: u64) -> Self {
         let x = [s.init.theta0_deg.to_radians(), s.init.dtheta0, s.init.z0, s.init.dz0, 0.0, 0.0];
         let m = Metrics { max_abs_theta_deg: x[THETA].abs().to_degrees(), ..Metrics::default() };
         Rig {
@@ -60,6 +61,7 @@ impl<'a, I: Integrator> Rig<'a, I> {
             m,
             settle_max: 0.0,
             fail: s.fail_theta_deg.to_radians(),
+            u_max: s.plant.u_max(),
         }
     }
 
@@ -105,7 +107,7 @@ impl<'a, I: Integrator> Rig<'a, I> {
             self.m.nan_commands += 1;
             0.0
         };
-        u.clamp(-self.s.plant.u_max, self.s.plant.u_max)
+        u.clamp(-self.u_max, self.u_max)
     }
 
     /// Adds the controller's entropy production rate `kd·ė²` over this sample (when finite).

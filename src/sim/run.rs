@@ -11,7 +11,7 @@ use super::rig::Rig;
 use super::situation::Situation;
 use crate::control::Controller;
 use crate::plant::cartpole::{DTHETA, DZ, THETA, Z};
-use crate::plant::{CartPole, CartPoleModel, Integrator, Rk4, Rk45};
+use crate::plant::{AnyPlant, CartPoleModel, Integrator, Rk4, Rk45};
 
 /// Why a run failed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -104,7 +104,7 @@ pub fn simulate_cartpole_with(
     record: bool,
     integrator: IntegratorKind,
 ) -> RunOutput {
-    let plant = CartPole::new(situation.plant, model);
+    let plant = AnyPlant::new(&situation.plant, model);
     match integrator {
         IntegratorKind::Rk4 => run(&plant, &mut Rk4::new(6), situation, controller, seed, record),
         IntegratorKind::Rk45 { rtol, atol } => {
@@ -114,7 +114,7 @@ pub fn simulate_cartpole_with(
 }
 
 fn run<I: Integrator>(
-    plant: &CartPole,
+    plant: &AnyPlant,
     integrator: &mut I,
     s: &Situation,
     controller: &mut dyn Controller,

@@ -6,7 +6,7 @@ use rand::{Rng, RngExt};
 use rand_distr::{Distribution, Normal};
 use serde::{Deserialize, Serialize};
 
-use crate::plant::CartPoleParams;
+use crate::plant::{CartPoleParams, PlantParams, WipParams};
 
 /// The random force on the cart, drawn once per control sample.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -71,7 +71,7 @@ pub struct Situation {
     pub role: String,
     #[serde(default)]
     pub description: String,
-    pub plant: CartPoleParams,
+    pub plant: PlantParams,
     pub init: Init,
     pub disturbance: Disturbance,
     /// Delay of the control error (s): a whole number of control samples.
@@ -95,7 +95,7 @@ impl Situation {
             name: name.into(),
             role: role.into(),
             description: description.into(),
-            plant: CartPoleParams::default(),
+            plant: PlantParams::CartPole(CartPoleParams::default()),
             init: Init { theta0_deg: 10.0, dtheta0: 0.1, z0: 0.0, dz0: 0.0 },
             disturbance: Disturbance::None,
             delay: 0.0,
@@ -144,18 +144,59 @@ impl Situation {
                         "test only: Gaussian force sigma 1.5 N, delay 0.02 s, sensor noise 0.01, pole m 0.2 kg, l 0.4 m, k 0.8, theta0 12 deg",
                     )
                 };
-                s.plant.m = 0.2;
-                s.plant.l = 0.4;
-                s.plant.k = 0.8;
+                s.plant = PlantParams::CartPole(CartPoleParams { m: 0.2, l: 0.4, k: 0.8, ..CartPoleParams::default() });
                 s.init.theta0_deg = 12.0;
                 s
             }
+            "R1" => Situation::robot(
+                "R1",
+                "design",
+                "robot, typical: initial angle 1 deg, the standard control delay 0.015 s, torque noise sigma 0.01 N m",
+                1.0,
+                0.015,
+            ),
+            "R2" => Situation::robot(
+                "R2",
+                "contingency",
+                "robot, test only: an unexpected initial angle of 5 deg (delay 0.015 s, torque noise sigma 0.01 N m)",
+                5.0,
+                0.015,
+            ),
+            "R3" => Situation::robot(
+                "R3",
+                "contingency",
+                "robot, test only: an unpredicted control delay of 0.035 s (initial angle 1 deg, torque noise sigma 0.01 N m)",
+                1.0,
+                0.035,
+            ),
             _ => return None,
         })
     }
 
-    /// The preset names.
+    /// The inverted-pendulum robot of Benchmarks 2 and 3 (paper §5 K–L): the paper's initial
+    /// angles (1°, 5°) and control delays (0.015 s, 0.035 s), a small random motor torque.
+    fn robot(name: &str, role: &str, description: &str, theta0_deg: f64, delay: f64) -> Situation {
+        Situation {
+            name: name.into(),
+            role: role.into(),
+            description: description.into(),
+            plant: PlantParams::Wip(WipParams::default()),
+            init: Init { theta0_deg, dtheta0: 0.0, z0: 0.0, dz0: 0.0 },
+            disturbance: Disturbance::Gaussian { sigma: 0.01 },
+            delay,
+            sensor_noise: 0.0,
+            duration: 10.0,
+            dt: 0.001,
+            ts: 0.005,
+            fail_theta_deg: 30.0,
+        }
+    }
+
+    /// The cart-pole's preset names.
     pub const PRESETS: [&'static str; 5] = ["S0", "S1", "S2", "S3", "S4"];
+
+    /// The robot's preset names.
+    pub const ROBOT_PRESETS: [&'static str; 3] = ["R1", "R2", "R3"];
 
     /// A preset by name, or a JSON file.
     pub fn load(spec: &str) -> Result<Situation, String> {
@@ -163,7 +204,9 @@ impl Situation {
             return Ok(s);
         }
         if !spec.ends_with(".json") {
-            return Err(format!("unknown situation `{spec}` (expected S0, S1, S2, S3, S4 or a FILE.json)"));
+            return Err(format!(
+                "unknown situation `{spec}` (expected S0, S1, S2, S3, S4, the robot's R1, R2, R3, or a FILE.json)"
+            ));
         }
         let path = std::path::Path::new(spec);
         let text = crate::fuzzy::format::read_text(path).map_err(|e| e.to_string())?;
@@ -301,14 +344,24 @@ mod tests {
         assert_eq!(s3.delay_samples(), 6);
         assert_eq!(s3.role, "contingency");
         let s4 = Situation::preset("S4").unwrap();
-        assert_eq!((s4.plant.m, s4.plant.l, s4.plant.k, s4.init.theta0_deg), (0.2, 0.4, 0.8, 12.0));
+        let p = s4.plant.cart_pole().unwrap();
+        assert_eq!((p.m, p.l, p.k, s4.init.theta0_deg), (0.2, 0.4, 0.8, 12.0));
+        for name in Situation::ROBOT_PRESETS {
+            let s = Situation::preset(name).unwrap();
+            s.check().unwrap();
+            assert_eq!(s.plant.kind(), "wip");
+        }
+        let r = |n| Situation::preset(n).unwrap();
+        assert_eq!((r("R1").delay_samples(), r("R2").delay_samples(), r("R3").delay_samples()), (3, 3, 7));
+        assert_eq!((r("R1").init.theta0_deg, r("R2").init.theta0_deg, r("R3").init.theta0_deg), (1.0, 5.0, 1.0));
+        assert_eq!((r("R1").role.as_str(), r("R2").role.as_str()), ("design", "contingency"));
     }
 
     #[test]
     fn set_overrides_and_rejects() {
         let mut s = Situation::preset("S1").unwrap();
         s.set("plant.m=0.3").unwrap();
-        assert_eq!(s.plant.m, 0.3);
+        assert_eq!(s.plant.cart_pole().unwrap().m, 0.3);
         s.set("init.theta0_deg=5").unwrap();
         s.set("delay=0.01").unwrap();
         assert_eq!(s.delay_samples(), 2);
