@@ -443,3 +443,56 @@ fn the_inverted_pendulum_robot_runs_behind_the_link_as_in_the_simulator() {
         assert_eq!(h["metrics"]["failed"], sim["failed"], "{s}");
     }
 }
+
+#[test]
+fn a_teaching_signal_found_on_the_robot_trains_a_kb() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let ts = dir.path().join("ts-robot.csv");
+    let robot = Robot::start(&["--plant", "wip", "--situation", "R1", "--fast", "--reply-timeout-ms", "2000"]);
+    let host = remote(
+        &robot.port,
+        &[
+            "--controller",
+            "pid:3,0.3,0.5",
+            "--optimize",
+            "teach",
+            "--episodes",
+            "--reset",
+            "seed=2",
+            "--cycles",
+            "600",
+            "--segments",
+            "3",
+            "--max-gains",
+            "30,3,30",
+            "--population",
+            "6",
+            "--generations",
+            "2",
+            "--timeout-ms",
+            "3000",
+            "--best",
+            ts.to_str().unwrap(),
+            "--json",
+        ],
+    );
+    assert!(host.status.success(), "{}", stderr(&host));
+    let (h, r) = (json(&host), robot.finish());
+    assert_eq!(h["optimize"], "teach");
+    // Every candidate and the recording run started with RESET.
+    assert_eq!(r["resets"].as_u64().unwrap(), h["judged_on_robot"].as_u64().unwrap() + 1);
+    let text = std::fs::read_to_string(&ts).unwrap();
+    assert!(text.contains("# source: control object: robot `wip`") && text.contains("# schedule: ["), "{text}");
+    let signal = qfi::sco::teach::TeachingSignal::read(&ts, 100).unwrap();
+    assert_eq!(signal.rows.len(), 600);
+    // The schedule replays, and the chain trains a KB from the robot's signal.
+    let kb = dir.path().join("kb.json");
+    let train = qfi(&["sco", "train", "--ts", ts.to_str().unwrap(), "--out", kb.to_str().unwrap(), "--quiet"]);
+    assert!(train.status.success(), "{}", stderr(&train));
+    for c in [format!("schedule:{}", ts.display()), format!("fc:{}", kb.display())] {
+        let o =
+            qfi(&["simulate", "--plant", "wip", "--situation", "R1", "--duration", "3", "--controller", &c, "--json"]);
+        assert!(o.status.success(), "{c}: {}", stderr(&o));
+    }
+}

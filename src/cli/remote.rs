@@ -69,9 +69,16 @@ pub struct RemoteArgs {
     /// With --optimize: the criterion to minimise (from the sensor frames; failures penalised).
     #[arg(long, default_value = "ise")]
     pub criterion: String,
-    /// With --optimize: write the best KB (kb) or QFI config (qfi-scale) here.
+    /// With --optimize: write the best KB (kb), QFI config (qfi-scale) or teaching signal
+    /// (teach: the best schedule's run on the robot, a TS for `qfi sco train`) here.
     #[arg(long)]
     pub best: Option<PathBuf>,
+    /// With --optimize teach: segments of the gain schedule over the --cycles of an episode.
+    #[arg(long, default_value_t = 10)]
+    pub segments: usize,
+    /// With --optimize teach: upper bounds of kp, kd, ki.
+    #[arg(long, value_delimiter = ',', value_name = "KP,KD,KI")]
+    pub max_gains: Vec<f64>,
     #[command(flatten, next_help_heading = "Remote optimisation (GA)")]
     pub ga: super::sco::GaArgs,
 }
@@ -305,10 +312,32 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
                 )
             }),
         },
+        ("teach", ControllerSpec::Pid { gains, .. }) => {
+            let max: [f64; 3] = match a.max_gains.as_slice() {
+                [p, d, i] if [p, d, i].iter().all(|v| v.is_finite() && **v > 0.0) => [*p, *d, *i],
+                _ => {
+                    return Err(CliError::bad(
+                        "--optimize teach: --max-gains KP,KD,KI (three positive numbers) is needed",
+                    ));
+                }
+            };
+            if !a.episodes {
+                return Err(CliError::bad("--optimize teach: a schedule runs from an episode's start: add --episodes"));
+            }
+            if a.segments == 0 {
+                return Err(CliError::bad("--segments: expected at least 1"));
+            }
+            // The segment length is set once the robot's period is known.
+            Target::Schedule { segments: a.segments, segment: 0.0, max, start: *gains }
+        }
+        ("teach", _) => return Err(CliError::bad("--optimize teach: expected --controller pid:KP,KD,KI (the start)")),
         ("kb", _) => return Err(CliError::bad("--optimize kb: expected --controller fc:KB.json")),
         ("qfi-scale", _) => return Err(CliError::bad("--optimize qfi-scale: expected --controller qfi:KB1,KB2[…]")),
-        (other, _) => return Err(CliError::bad(format!("--optimize: expected kb or qfi-scale, found `{other}`"))),
+        (other, _) => {
+            return Err(CliError::bad(format!("--optimize: expected kb, qfi-scale or teach, found `{other}`")));
+        }
     };
+    let mut target = target;
     let criterion: crate::sco::Criterion = a.criterion.parse().map_err(CliError::bad)?;
     if a.criterion.contains("entropy_plant") {
         return Err(CliError::bad(
@@ -327,6 +356,9 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
     let mut host = connect(&a.port, a.baud, opts)?;
     host.set_interrupt(interrupt.clone());
     let cycles = a.cycles.unwrap_or_else(|| (a.duration / host.period()).round().max(1.0) as u64);
+    if let Target::Schedule { segments, segment, .. } = &mut target {
+        *segment = cycles as f64 * host.period() / *segments as f64;
+    }
     let judging = Judging {
         cycles,
         criterion: criterion.clone(),
@@ -393,7 +425,6 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
     let initial: Vec<f64> = genes.iter().zip(&seeds[0]).map(|(g, v)| g.decode(g.clamp(*v))).collect();
     let initial_fitness = crate::sco::Fitness::evaluate(&problem, &initial);
     drop(problem);
-    host.stop();
     let best_fitness = result.state.best_fitness;
     let improved = best_fitness < initial_fitness;
     let provenance = json!({
@@ -426,6 +457,9 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
                 }
                 crate::fuzzy::format::json::to_string(&doc)
             }
+            Target::Schedule { segment, segments, .. } => {
+                teaching_signal(&mut host, &target, &result.best, &reset, cycles, &a, *segment, *segments, &provenance)?
+            }
             Target::QfiScale { .. } => {
                 let cfg = target.config_of(&result.best).unwrap_or_else(|| unreachable!());
                 let prov_path = path.with_extension("provenance.json");
@@ -435,6 +469,7 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
         };
         emit(Some(path), &text)?;
     }
+    host.stop();
     let s = &host.stats;
     let v = json!({
         "optimize": what,
@@ -475,4 +510,56 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
             ),
         )
     }
+}
+
+/// `--optimize teach`: the best schedule run once more on the robot (one episode), recorded as
+/// a teaching signal with its provenance.
+#[allow(clippy::too_many_arguments)]
+fn teaching_signal<T: Transport>(
+    host: &mut Host<T>,
+    target: &crate::link::tune::Target,
+    best: &[f64],
+    reset: &[(String, String)],
+    cycles: u64,
+    a: &RemoteArgs,
+    segment: f64,
+    segments: usize,
+    provenance: &serde_json::Value,
+) -> Result<String, CliError> {
+    let fail = |e: LinkError| CliError::failed(format!("remote on {}: recording the teaching signal: {e}", a.port));
+    host.reset(reset).map_err(fail)?;
+    let mut ts = crate::sco::teach::TeachingSignal::default();
+    let u_max = u_max_for(a.u_max, &host.info.name)?;
+    let period = host.period();
+    let end = target
+        .with_controller(best, period, u_max, |c| {
+            host.session(c, cycles, &mut |cy, ctl| {
+                if let Some((g, [e, de, ie])) = ctl.pid_state() {
+                    ts.rows.push([cy.t, e, de, ie, g.kp, g.kd, g.ki]);
+                }
+            })
+        })
+        .map_err(CliError::bad)?
+        .map_err(fail)?;
+    if let SessionEnd::PlantFailed(why) = end {
+        return Err(CliError::failed(format!(
+            "remote on {}: the best schedule's recording run ended with {why}; no teaching signal written",
+            a.port
+        )));
+    }
+    let schedule = target.schedule_of(best).unwrap_or_default();
+    ts.meta = vec![
+        (
+            "source".into(),
+            format!("control object: robot `{}` on {} (qfi remote --optimize teach)", host.info.name, a.port),
+        ),
+        ("criterion".into(), a.criterion.clone()),
+        ("reset".into(), a.reset.join(" ")),
+        ("seed".into(), a.ga.seed.to_string()),
+        ("fitness".into(), provenance["best_fitness"].to_string()),
+        ("segments".into(), segments.to_string()),
+        ("segment_s".into(), crate::fuzzy::op::fmt_scalar(segment)),
+        ("schedule".into(), serde_json::to_string(&schedule).unwrap_or_default()),
+    ];
+    Ok(ts.to_csv())
 }

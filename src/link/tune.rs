@@ -5,7 +5,9 @@
 //!
 //! What the GA varies: for `kb`, the rule consequents of a KB (GA2 of the SCO chain: the
 //! constant of each Takagi–Sugeno rule, or the output term each rule concludes for KBs with
-//! shared terms); for `qfi-scale`, the QFI gate's scaling factors `Q_kp, Q_kd, Q_ki`.
+//! shared terms); for `qfi-scale`, the QFI gate's scaling factors `Q_kp, Q_kd, Q_ki`; for
+//! `teach`, a step-coded PID gain schedule K(t) (as `sco teach` finds on the model), so that
+//! the teaching signal comes from the control object itself.
 //!
 //! Every evaluated candidate is appended to an evaluation log (one JSON line, flushed and synced
 //! before the next candidate starts); a resumed run reads it back and asks the robot only about
@@ -23,7 +25,7 @@ use serde_json::json;
 
 use super::host::{Host, LinkError, SessionEnd, SessionMetrics};
 use super::transport::Transport;
-use crate::control::{Controller, FuzzyGains, PidController, QfiGains};
+use crate::control::{Controller, FuzzyGains, Gains, PidController, QfiGains, TimeSchedule};
 use crate::fuzzy::Engine;
 use crate::fuzzy::term::Shape;
 use crate::gate::GateConfig;
@@ -36,6 +38,9 @@ pub enum Target {
     Kb { base: Engine, slots: Vec<Slot> },
     /// The scaling factors of a QFI controller over these KBs.
     QfiScale { kbs: Vec<Engine>, config: GateConfig },
+    /// A gain schedule: `segments` triples `(kp, kd, ki)`, each held `segment` seconds, within
+    /// `[0, max]`, starting from `start` everywhere.
+    Schedule { segments: usize, segment: f64, max: [f64; 3], start: Gains },
 }
 
 /// One consequent the GA sets.
@@ -92,6 +97,9 @@ impl Target {
             Target::QfiScale { config, .. } => {
                 config.ranges.map(|(_, hi)| Gene::Real { lo: 0.0, hi: 2.0 * hi.max(1e-9) }).to_vec()
             }
+            Target::Schedule { segments, max, .. } => {
+                (0..*segments).flat_map(|_| max.map(|hi| Gene::Real { lo: 0.0, hi })).collect()
+            }
         }
     }
 
@@ -111,7 +119,16 @@ impl Target {
                 })
                 .collect(),
             Target::QfiScale { config, .. } => config.q.to_vec(),
+            Target::Schedule { segments, start, .. } => {
+                (0..*segments).flat_map(|_| [start.kp, start.kd, start.ki]).collect()
+            }
         }
+    }
+
+    /// The gain schedule a genome encodes (`teach` only).
+    pub fn schedule_of(&self, x: &[f64]) -> Option<Vec<Gains>> {
+        let Target::Schedule { .. } = self else { return None };
+        Some(x.chunks_exact(3).map(|g| Gains { kp: g[0], kd: g[1], ki: g[2] }).collect())
     }
 
     /// The KB a genome encodes (`kb` only).
@@ -157,6 +174,11 @@ impl Target {
                 let mut c = PidController::new(QfiGains::new(&refs, cfg, ts)?, ts, u_max);
                 Ok(f(&mut c))
             }
+            Target::Schedule { segment, .. } => {
+                let schedule = self.schedule_of(x).unwrap_or_default();
+                let mut c = PidController::new(TimeSchedule::new(schedule, *segment), ts, u_max);
+                Ok(f(&mut c))
+            }
         }
     }
 
@@ -168,6 +190,9 @@ impl Target {
                 kbs.iter().map(|k| k.name.as_str()).collect::<Vec<_>>().join(","),
                 serde_json::to_string(config).unwrap_or_default()
             ),
+            Target::Schedule { segments, segment, max, start } => {
+                format!("teach {segments} segments of {segment} s, max {max:?}, start {start:?}")
+            }
         }
     }
 }
