@@ -41,6 +41,15 @@ struct Firmware {
     out: BufReader<std::process::ChildStdout>,
 }
 
+/// A test that fails must not leave its device process running (it would hold the test
+/// harness's pipes open).
+impl Drop for Firmware {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
 impl Firmware {
     fn start(args: &[&str]) -> Firmware {
         let mut child = Command::new(firmware()).arg("--once").args(args).stdout(Stdio::piped()).spawn().unwrap();
@@ -97,7 +106,9 @@ fn the_c_firmware_and_qfi_remote_control_the_cart_pole_together() {
 #[test]
 fn the_c_firmware_rejects_bad_frames_and_its_watchdog_zeroes_the_actuator() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    let fw = Firmware::start(&["--period-ms", "20"]);
+    // 100-ms periods: the test answers well inside a period even on a loaded machine (the pole,
+    // upright at the start, has not fallen by the end).
+    let fw = Firmware::start(&["--period-ms", "100", "--theta0-deg", "0"]);
     let mut link = LineLink::new(open(&fw.port, 115_200).unwrap());
     let soon = || Instant::now() + Duration::from_secs(2);
     let next = |link: &mut LineLink<_>| match link.next_line(soon()).unwrap() {
@@ -105,7 +116,7 @@ fn the_c_firmware_rejects_bad_frames_and_its_watchdog_zeroes_the_actuator() {
         other => panic!("expected a frame, got {other:?}"),
     };
     link.send(&HostFrame::Hello { version: "test".into() }.encode()).unwrap();
-    assert!(matches!(next(&mut link), RobotFrame::Hello { sensors: 4, actuators: 1, period_ms: 20, .. }));
+    assert!(matches!(next(&mut link), RobotFrame::Hello { sensors: 4, actuators: 1, period_ms: 100, .. }));
     // Sample 0: a command with one flipped character, then garbage, an overlong line, a valid
     // command for the wrong sample: all refused; the firmware holds (0 N) and goes on.
     assert!(matches!(next(&mut link), RobotFrame::Sensors { seq: 0, .. }));

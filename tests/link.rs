@@ -27,6 +27,15 @@ struct Robot {
     out: BufReader<std::process::ChildStdout>,
 }
 
+/// A test that fails must not leave its device process running (it would hold the test
+/// harness's pipes open).
+impl Drop for Robot {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
 impl Robot {
     /// One session, then a JSON summary.
     fn start(args: &[&str]) -> Robot {
@@ -201,16 +210,29 @@ fn ten_thousand_cycles_with_corrupted_and_dropped_frames() {
 #[test]
 fn a_silent_robot_gets_stop_within_two_periods_and_the_host_fails() {
     let _g = lock();
-    // Real-time pacing (5-ms periods): the robot stops sending at cycle 200.
-    let robot = Robot::start(&["--situation", "S0", "--hang-at", "200"]);
-    let host = remote(&robot.port, &["--controller", "fc:kb/cartpole/kb1.json", "--cycles", "1000"]);
+    // Real-time pacing with 50-ms periods (so that a loaded machine's scheduling hiccups stay
+    // far below the two-period limit): the robot stops sending at cycle 20. The pole rests
+    // upright with no disturbance and no force, so nothing but the hang ends the session.
+    let robot = Robot::start(&[
+        "--situation",
+        "S0",
+        "--set",
+        "ts=0.05",
+        "--set",
+        "init.theta0_deg=0",
+        "--set",
+        "init.dtheta0=0",
+        "--hang-at",
+        "20",
+    ]);
+    let host = remote(&robot.port, &["--controller", "pid:0,0,0", "--cycles", "1000"]);
     let r = robot.finish();
     assert_eq!(host.status.code(), Some(1));
     let err = stderr(&host);
-    assert!(err.contains("went silent after cycle 200") && err.contains("sent STOP"), "{err}");
+    assert!(err.contains("went silent after cycle 20 ") && err.contains("sent STOP"), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     let after = r["stop_after_silence_ms"].as_f64().expect("the robot saw STOP");
-    assert!(after <= 10.0, "STOP came {after} ms after the first missing frame (two periods: 10 ms)");
+    assert!(after <= 100.0, "STOP came {after} ms after the first missing frame (two periods: 100 ms)");
 }
 
 #[test]

@@ -14,6 +14,9 @@ use super::codec::{Line, LineFramer};
 /// The default line speed (DESIGN §9).
 pub const DEFAULT_BAUD: u32 = 115_200;
 
+/// How long a write may wait for room in the port's output queue.
+pub const WRITE_TIMEOUT: Duration = Duration::from_secs(2);
+
 /// The longest line either side accepts; longer ones are dropped and counted as bad frames.
 pub const MAX_LINE: usize = 512;
 
@@ -207,9 +210,26 @@ impl<T: Transport> LineLink<T> {
         self.send_bytes(line.as_bytes())
     }
 
-    /// Writes raw bytes (fault injection writes altered frames).
+    /// Writes raw bytes (fault injection writes altered frames). The port's timeout is the
+    /// read deadline's, so a write that finds the output queue full waits in short steps, up
+    /// to [`WRITE_TIMEOUT`] in all, before it counts as the port being gone.
     pub fn send_bytes(&mut self, bytes: &[u8]) -> io::Result<()> {
-        self.port.write_all(bytes)?;
+        let give_up = Instant::now() + WRITE_TIMEOUT;
+        let mut rest = bytes;
+        while !rest.is_empty() {
+            match self.port.write(rest) {
+                Ok(0) => return Err(io::Error::new(io::ErrorKind::WriteZero, "the port accepts no more bytes")),
+                Ok(n) => rest = &rest[n..],
+                Err(e) if !is_closed(&e) && Instant::now() < give_up => {}
+                Err(e) if !is_closed(&e) => {
+                    return Err(io::Error::new(
+                        io::ErrorKind::TimedOut,
+                        format!("nobody read the port for {} s", WRITE_TIMEOUT.as_secs_f64()),
+                    ));
+                }
+                Err(e) => return Err(e),
+            }
+        }
         self.bytes_out += bytes.len() as u64;
         Ok(())
     }
