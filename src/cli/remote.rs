@@ -22,7 +22,8 @@ pub struct RemoteArgs {
     /// Line speed (8N1).
     #[arg(long, default_value_t = DEFAULT_BAUD)]
     pub baud: u32,
-    /// Controller: pid:KP,KD,KI | pid:GAINS.json | fc:KB.json | schedule:TS.csv | qfi:KB1,KB2[:corr][@CONFIG].
+    /// Controller: `pid:KP,KD,KI`, `pid:GAINS.json`, `fc:KB.json`, `schedule:TS.csv` or
+    /// `qfi:KB1,KB2[:corr][@CONFIG]`.
     #[arg(long)]
     pub controller: String,
     /// Control cycles to run (default: --duration worth of the robot's period).

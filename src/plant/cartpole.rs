@@ -48,24 +48,16 @@ impl Default for CartPoleParams {
 impl CartPoleParams {
     /// Checks the parameters once, so the hot loop never sees a bad one.
     pub fn check(&self) -> Result<(), String> {
-        let positive = [
-            ("plant.m_c", self.m_c),
-            ("plant.m", self.m),
-            ("plant.l", self.l),
-            ("plant.g", self.g),
-            ("plant.u_max", self.u_max),
-        ];
-        for (name, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{name}: expected a positive number, found {v}"));
-            }
-        }
-        for (name, v) in [("plant.k", self.k), ("plant.a1", self.a1), ("plant.a2", self.a2)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("{name}: expected a non-negative number, found {v}"));
-            }
-        }
-        Ok(())
+        super::check_params(
+            &[
+                ("plant.m_c", self.m_c),
+                ("plant.m", self.m),
+                ("plant.l", self.l),
+                ("plant.g", self.g),
+                ("plant.u_max", self.u_max),
+            ],
+            &[("plant.k", self.k), ("plant.a1", self.a1), ("plant.a2", self.a2)],
+        )
     }
 }
 

@@ -25,6 +25,22 @@ pub trait Plant {
     fn derivative(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]);
 }
 
+/// Checks named parameters: the first list must be positive, the second non-negative (all
+/// finite); the error names the first that is not.
+pub(crate) fn check_params(positive: &[(&str, f64)], non_negative: &[(&str, f64)]) -> Result<(), String> {
+    for &(name, v) in positive {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(format!("{name}: expected a positive number, found {v}"));
+        }
+    }
+    for &(name, v) in non_negative {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(format!("{name}: expected a non-negative number, found {v}"));
+        }
+    }
+    Ok(())
+}
+
 /// A plant's parameters, as a situation file holds them: the cart-pole's (`m_c`, `m`, `l`, …)
 /// or the inverted-pendulum robot's (`m_b`, `m_w`, `r`, …), told apart by their fields.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -57,25 +57,17 @@ impl Default for WipParams {
 impl WipParams {
     /// Checks the parameters once, so the hot loop never sees a bad one.
     pub fn check(&self) -> Result<(), String> {
-        let positive = [
-            ("plant.m_b", self.m_b),
-            ("plant.m_w", self.m_w),
-            ("plant.r", self.r),
-            ("plant.l", self.l),
-            ("plant.g", self.g),
-            ("plant.u_max", self.u_max),
-        ];
-        for (name, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("{name}: expected a positive number, found {v}"));
-            }
-        }
-        for (name, v) in [("plant.i_b", self.i_b), ("plant.i_w", self.i_w), ("plant.b", self.b)] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("{name}: expected a non-negative number, found {v}"));
-            }
-        }
-        Ok(())
+        super::check_params(
+            &[
+                ("plant.m_b", self.m_b),
+                ("plant.m_w", self.m_w),
+                ("plant.r", self.r),
+                ("plant.l", self.l),
+                ("plant.g", self.g),
+                ("plant.u_max", self.u_max),
+            ],
+            &[("plant.i_b", self.i_b), ("plant.i_w", self.i_w), ("plant.b", self.b)],
+        )
     }
 }
 
