@@ -395,6 +395,9 @@ fn a_killed_remote_optimisation_resumes_without_losing_a_candidate() {
         (std::fs::read_to_string(d("best-a.json")).unwrap(), std::fs::read_to_string(d("best-b.json")).unwrap());
     let diff = fa.lines().zip(fb.lines()).find(|(x, y)| x != y);
     assert!(fa == fb, "the best KBs differ: {diff:?}");
+    // And it is a KB the tools read.
+    let show = qfi(&["kb", "show", &d("best-a.json")]);
+    assert!(show.status.success(), "{}", stderr(&show));
     // No judged candidate was lost or judged twice: the logs hold the same candidates, and the
     // resumed run asked the robot only about the rest.
     let (mut la, mut lb) = (data_lines(&dir.path().join("ck-a").join("remote-evaluations.jsonl")), data_lines(&log_b));

@@ -453,7 +453,11 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
                 doc.provenance.method = "remote optimisation of the rule consequents (qfi remote --optimize kb)".into();
                 doc.provenance.seed = Some(config.seed);
                 doc.provenance.criterion = Some(criterion.to_string());
-                if let serde_json::Value::Object(m) = provenance.clone() {
+                if let serde_json::Value::Object(mut m) = provenance.clone() {
+                    // The document's own fields, written once.
+                    for k in ["tool", "method", "seed", "criterion"] {
+                        m.remove(k);
+                    }
                     doc.provenance.extra = m;
                 }
                 crate::fuzzy::format::json::to_string(&doc)
