@@ -47,4 +47,12 @@ PY
   done
 done
 done
+echo
+echo "The same work with no port at all, after the same idle gap (examples/idle_work.rs): p50 p99 max (µs)"
+cargo build --release --quiet --example idle_work
+for c in fc qfi; do
+  for mode in sleep spin; do
+    echo "  $c, after 11 ms of $mode: $($pin_host target/release/examples/idle_work 11 2000 $mode $c);  back to back: $($pin_host target/release/examples/idle_work 0 2000 $mode $c)"
+  done
+done
 echo "targets: work p99 <= 20 µs; with --wire, period / wire time <= 1.2 (fast rows: a pty has no baud rate, the ratio is only the kernel's speed)"
