@@ -521,3 +521,36 @@ fn a_teaching_signal_found_on_the_robot_trains_a_kb() {
         assert!(o.status.success(), "{c}: {}", stderr(&o));
     }
 }
+
+#[test]
+fn a_robot_whose_host_died_keeps_serving_the_next_one() {
+    let _g = lock();
+    let mut robot = Robot::serve(&["--situation", "S1", "--fast", "--sessions", "2"]);
+    let port = robot.port.clone();
+    let mut first = Command::new(env!("CARGO_BIN_EXE_qfi"))
+        .args(["remote", "--port", &port, "--controller", "pid:kb/cartpole/pid-s1.json", "--cycles", "100000000"])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    first.kill().unwrap();
+    first.wait().unwrap();
+    // Nobody reads the port for longer than a write may wait: the robot's frames are lost, and
+    // the robot goes on.
+    std::thread::sleep(Duration::from_millis(2500));
+    let host = remote(
+        &port,
+        &["--controller", "pid:kb/cartpole/pid-s1.json", "--cycles", "500", "--timeout-ms", "2000", "--json"],
+    );
+    assert!(host.status.success(), "{}", stderr(&host));
+    assert_eq!(json(&host)["cycles"], 500);
+    let status = robot.child.wait().unwrap();
+    assert!(status.success());
+    let mut rest = String::new();
+    robot.out.read_to_string(&mut rest).unwrap();
+    let r: Value = serde_json::from_str(rest.trim()).unwrap();
+    assert_eq!(r["sessions"], 2);
+    assert!(r["frames_unread"].as_u64().unwrap() > 0, "{r}");
+}

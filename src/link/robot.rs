@@ -84,6 +84,8 @@ pub struct RobotStats {
     /// Control cycles over the robot's life.
     pub cycles: u64,
     pub frames_sent: u64,
+    /// Frames that could not be written because nobody read the port.
+    pub frames_unread: u64,
     pub corrupted_sent: u64,
     pub dropped_sent: u64,
     pub lines_received: u64,
@@ -160,8 +162,11 @@ pub fn run_robot<'o, T: Transport>(
     if (period_ms - period_ms.round()).abs() > 1e-9 || period_ms.round() < 1.0 {
         return Err(format!("ts: the link counts time in whole milliseconds; {} s is not", o.situation.ts));
     }
+    let mut link = LineLink::new(port);
+    // A frame nobody takes within two periods is lost, as on a wire with no one listening.
+    link.set_write_timeout(Duration::from_secs_f64((2.0 * o.situation.ts).max(0.01)));
     let mut e = Emulator {
-        link: LineLink::new(port),
+        link,
         o,
         rng: StdRng::seed_from_u64(o.faults.seed),
         stats: RobotStats { seed: o.seed, fault_seed: o.faults.seed, ..RobotStats::default() },
@@ -479,8 +484,16 @@ impl<T: Transport> Emulator<'_, T> {
             }
         }
         let t0 = Instant::now();
-        self.link.send_bytes(&bytes)?;
-        self.stats.frames_sent += 1;
+        match self.link.send_bytes(&bytes) {
+            Ok(()) => self.stats.frames_sent += 1,
+            // Nobody reads the port (no host, or a host that died): a UART's bytes would be
+            // lost on the wire; so are these, and the robot goes on.
+            Err(e) if e.kind() == io::ErrorKind::TimedOut => {
+                self.stats.frames_unread += 1;
+                return Ok(what);
+            }
+            Err(e) => return Err(e),
+        }
         if let Some(baud) = self.o.wire_baud {
             sleep_until(t0 + wire_time(bytes.len(), baud));
         }

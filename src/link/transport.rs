@@ -141,6 +141,7 @@ pub struct LineLink<T: Transport> {
     /// Busy-poll the port instead of sleeping in the kernel until data comes (see
     /// [`LineLink::set_spin`]).
     spin: bool,
+    write_timeout: Duration,
     /// Bytes read and written so far.
     pub bytes_in: u64,
     pub bytes_out: u64,
@@ -160,6 +161,7 @@ impl<T: Transport> LineLink<T> {
             buf: [0; 256],
             timeout: None,
             spin: false,
+            write_timeout: WRITE_TIMEOUT,
             bytes_in: 0,
             bytes_out: 0,
         }
@@ -205,6 +207,12 @@ impl<T: Transport> LineLink<T> {
         self.spin = spin;
     }
 
+    /// How long a write may wait for room in the output queue (default [`WRITE_TIMEOUT`]); then
+    /// it fails with `ErrorKind::TimedOut`, and what it had not written is lost.
+    pub fn set_write_timeout(&mut self, timeout: Duration) {
+        self.write_timeout = timeout;
+    }
+
     /// Writes one encoded frame (its newline included).
     pub fn send(&mut self, line: &str) -> io::Result<()> {
         self.send_bytes(line.as_bytes())
@@ -214,7 +222,7 @@ impl<T: Transport> LineLink<T> {
     /// read deadline's, so a write that finds the output queue full waits in short steps, up
     /// to [`WRITE_TIMEOUT`] in all, before it counts as the port being gone.
     pub fn send_bytes(&mut self, bytes: &[u8]) -> io::Result<()> {
-        let give_up = Instant::now() + WRITE_TIMEOUT;
+        let give_up = Instant::now() + self.write_timeout;
         let mut rest = bytes;
         while !rest.is_empty() {
             match self.port.write(rest) {
@@ -224,7 +232,7 @@ impl<T: Transport> LineLink<T> {
                 Err(e) if !is_closed(&e) => {
                     return Err(io::Error::new(
                         io::ErrorKind::TimedOut,
-                        format!("nobody read the port for {} s", WRITE_TIMEOUT.as_secs_f64()),
+                        format!("nobody read the port for {} s", self.write_timeout.as_secs_f64()),
                     ));
                 }
                 Err(e) => return Err(e),
