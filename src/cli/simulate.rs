@@ -92,6 +92,9 @@ pub fn situation(name: &str, sets: &[String], duration: Option<f64>) -> Result<S
 }
 
 pub fn run(a: SimulateArgs) -> Result<(), CliError> {
+    if a.plant == "manipulator" {
+        return run_arm(a);
+    }
     let model = plant_model(&a.plant)?;
     let name = a.situation.clone().unwrap_or_else(|| default_situation(&a.plant).into());
     let s = situation(&name, &a.set, a.duration)?;
@@ -153,6 +156,66 @@ pub fn run(a: SimulateArgs) -> Result<(), CliError> {
                 if s.plant.kind() == "wip" { "(N·m)²·s" } else { "N²·s" },
                 m.entropy_plant,
                 m.entropy_controller
+            ),
+        )
+    }
+}
+
+/// `--plant manipulator`: the 7-link arm under one PID per joint.
+fn run_arm(a: SimulateArgs) -> Result<(), CliError> {
+    use crate::control::{FixedGains, JointPids};
+    use crate::sim::arm::{ArmSituation, simulate_arm};
+    if !a.set.is_empty() || a.plot.is_some() || a.integrator != "rk4" {
+        return Err(CliError::bad(
+            "--plant manipulator: --set, --plot and --integrator are not available for the arm yet",
+        ));
+    }
+    let name = a.situation.clone().unwrap_or_else(|| "nominal".into());
+    let mut s = ArmSituation::load(&name).map_err(|e| CliError::bad(format!("--situation: {e}")))?;
+    if let Some(d) = a.duration {
+        s.duration = d;
+        s.check().map_err(|e| CliError::bad(format!("--duration: {e}")))?;
+    }
+    let spec = ControllerSpec::load(&a.controller)?;
+    let ControllerSpec::Pid { gains, .. } = &spec else {
+        return Err(CliError::bad(
+            "--controller: for the manipulator, pid:KP,KD,KI or pid:GAINS.json (the same PID on every joint)",
+        ));
+    };
+    let limits: Vec<f64> = s.arm.links.iter().map(|l| l.torque_max).collect();
+    let mut c = JointPids::new(vec![FixedGains(*gains); limits.len()], &s.target_q, &limits, s.ts);
+    let out = simulate_arm(&s, &mut c, a.seed, a.out.is_some());
+    if let (Some(path), Some(trace)) = (&a.out, &out.trace) {
+        emit(Some(path), &trace.to_csv())?;
+    }
+    let m = &out.metrics;
+    if a.json {
+        let v = json!({
+            "plant": "manipulator",
+            "situation": s.name,
+            "controller": spec.label(),
+            "seed": a.seed,
+            "metrics": m,
+        });
+        emit(None, &format!("{v}\n"))
+    } else {
+        emit(
+            None,
+            &format!(
+                "manipulator / {} / {} / seed {}: {}\n  position error {:.4} m  joint ISE {:.5} rad²·s  overshoot {:.1} %  settling {:.3} s  effort {:.1} N²·m²·s\n",
+                s.name,
+                spec.label(),
+                a.seed,
+                if m.failed {
+                    format!("FAILED (diverged) at t = {:.3} s", m.t_end)
+                } else {
+                    format!("ran {:.3} s", m.t_end)
+                },
+                m.position_error_m,
+                m.joint_ise,
+                100.0 * m.overshoot,
+                m.settling_time_s,
+                m.control_effort
             ),
         )
     }

@@ -26,7 +26,7 @@ pub struct ShowArgs {
 
 #[derive(Debug, Args)]
 pub struct ListArgs {
-    /// Plant: cartpole (S0–S4) or wip (the robot: R1–R3).
+    /// Plant: cartpole (S0–S4), wip (the robot: R1–R3) or manipulator.
     #[arg(long, default_value = "cartpole")]
     pub plant: String,
     #[arg(long)]
@@ -36,6 +36,17 @@ pub struct ListArgs {
 pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
     match cmd {
         SituationCommand::Show(a) => {
+            if let Some(s) = crate::sim::arm::ArmSituation::preset(&a.situation) {
+                let text = serde_json::to_string_pretty(&s).unwrap_or_default();
+                return emit(
+                    None,
+                    &if a.json {
+                        format!("{text}\n")
+                    } else {
+                        format!("{} ({}): {}\n{text}\n", s.name, s.role, s.description)
+                    },
+                );
+            }
             let s = super::simulate::situation(&a.situation, &a.set, None)?;
             let text = serde_json::to_string_pretty(&s).unwrap_or_default();
             if a.json {
@@ -44,21 +55,38 @@ pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
                 emit(None, &format!("{} ({}): {}\n{text}\n", s.name, s.role, s.description))
             }
         }
+        SituationCommand::List(a) if a.plant == "manipulator" => {
+            let all: Vec<crate::sim::arm::ArmSituation> = crate::sim::arm::ArmSituation::PRESETS
+                .iter()
+                .filter_map(|n| crate::sim::arm::ArmSituation::preset(n))
+                .collect();
+            let rows: Vec<(String, String, String)> =
+                all.into_iter().map(|s| (s.name, s.role, s.description)).collect();
+            list(&rows, a.json)
+        }
         SituationCommand::List(a) => {
             super::simulate::plant_model(&a.plant)?;
             let names: &[&str] = if a.plant == "wip" { &Situation::ROBOT_PRESETS } else { &Situation::PRESETS };
-            let all: Vec<Situation> = names.iter().filter_map(|n| Situation::preset(n)).collect();
-            if a.json {
-                let v: Vec<serde_json::Value> = all
-                    .iter()
-                    .map(|s| serde_json::json!({"name": s.name, "role": s.role, "description": s.description}))
-                    .collect();
-                emit(None, &format!("{}\n", serde_json::Value::from(v)))
-            } else {
-                let lines: String =
-                    all.iter().map(|s| format!("{:<4} {:<12} {}\n", s.name, s.role, s.description)).collect();
-                emit(None, &lines)
-            }
+            let rows: Vec<(String, String, String)> =
+                names.iter().filter_map(|n| Situation::preset(n)).map(|s| (s.name, s.role, s.description)).collect();
+            list(&rows, a.json)
         }
+    }
+}
+
+/// Name, role and description per situation, as text or JSON.
+fn list(rows: &[(String, String, String)], json: bool) -> Result<(), CliError> {
+    if json {
+        let v: Vec<serde_json::Value> = rows
+            .iter()
+            .map(
+                |(name, role, description)| serde_json::json!({"name": name, "role": role, "description": description}),
+            )
+            .collect();
+        emit(None, &format!("{}\n", serde_json::Value::from(v)))
+    } else {
+        let width = rows.iter().map(|r| r.0.len()).max().unwrap_or(4).max(4);
+        let lines: String = rows.iter().map(|(n, r, d)| format!("{n:<width$} {r:<12} {d}\n")).collect();
+        emit(None, &lines)
     }
 }

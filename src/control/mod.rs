@@ -14,7 +14,7 @@ pub mod schedule;
 pub mod spec;
 
 pub use fuzzy_pid::FuzzyGains;
-pub use pid::{FixedGains, GainSchedule, Gains, PidChain, PidController};
+pub use pid::{FixedGains, GainSchedule, Gains, JointPids, PidChain, PidController};
 pub use qfi::{QfiController, QfiGains};
 pub use replay::Replay;
 pub use schedule::{ScheduledPid, TimeSchedule};

@@ -143,3 +143,37 @@ impl<G: GainSchedule> Controller for PidController<G> {
         Some((self.gains, [self.chain.e, self.chain.de, self.chain.ie]))
     }
 }
+
+/// One PID per joint (the manipulator's decomposition): input `i` is joint `i`'s measured
+/// angle, output `i` its torque; each PID's reference is the joint's target.
+pub struct JointPids<G: GainSchedule> {
+    pub joints: Vec<PidController<G>>,
+}
+
+impl<G: GainSchedule> JointPids<G> {
+    /// `schedules[i]` drives joint `i`, aiming at `targets[i]`, limited to `limits[i]`.
+    pub fn new(schedules: Vec<G>, targets: &[f64], limits: &[f64], ts: f64) -> Self {
+        let joints = schedules
+            .into_iter()
+            .zip(targets.iter().zip(limits))
+            .map(|(g, (&target, &limit))| {
+                let mut p = PidController::new(g, ts, limit);
+                p.reference = target;
+                p
+            })
+            .collect();
+        JointPids { joints }
+    }
+}
+
+impl<G: GainSchedule> Controller for JointPids<G> {
+    fn control(&mut self, t: f64, y: &[f64], u: &mut [f64]) {
+        for (i, p) in self.joints.iter_mut().enumerate() {
+            p.control(t, &y[i..=i], &mut u[i..=i]);
+        }
+    }
+
+    fn reset(&mut self) {
+        self.joints.iter_mut().for_each(|p| p.reset());
+    }
+}

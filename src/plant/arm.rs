@@ -55,7 +55,7 @@ fn default_g() -> f64 {
 impl Default for ArmParams {
     /// The paper's arm: 7 links of 1 m and 1 kg in a vertical plane.
     fn default() -> Self {
-        let link = Link { length: 1.0, mass: 1.0, radius: 0.02, twist: 0.0, friction: 0.5, torque_max: 200.0 };
+        let link = Link { length: 1.0, mass: 1.0, radius: 0.02, twist: 0.0, friction: 0.5, torque_max: 500.0 };
         ArmParams { links: vec![link; 7], g: 9.81 }
     }
 }

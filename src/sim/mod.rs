@@ -1,6 +1,7 @@
 //! Simulation: situations (what the world does), the closed-loop runner (plant, sensors,
 //! delays, controller, actuator limits) and its metrics, and Monte Carlo reports.
 
+pub mod arm;
 pub mod plot;
 pub mod report;
 pub mod rig;

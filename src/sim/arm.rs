@@ -1,0 +1,257 @@
+//! The manipulator in its situations (DESIGN §10, paper §6): the arm moves from a start pose to
+//! a target pose under one PID per joint (decomposition), with random noise in the control
+//! channel s(t) or in the measurement d(t). The noise amplitudes were fixed here, before any
+//! controller was run in them: s(t) Gaussian with σ = 30 N·m on every joint's torque (the motors
+//! give 200 N·m), d(t) Gaussian with σ = 0.05 rad on every measured joint angle, both drawn once
+//! per control sample on their own seeded streams.
+
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+
+use super::run::Trace;
+use crate::control::Controller;
+use crate::plant::arm::{Arm, ArmParams};
+use crate::plant::{Integrator, Rk4, StepOutcome};
+
+/// A manipulator situation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmSituation {
+    pub name: String,
+    /// `nominal` (design), or `contingency` (test only).
+    pub role: String,
+    #[serde(default)]
+    pub description: String,
+    #[serde(default)]
+    pub arm: ArmParams,
+    /// Start pose (rad), at rest.
+    pub init_q: Vec<f64>,
+    /// Target pose (rad).
+    pub target_q: Vec<f64>,
+    /// s(t): σ of the Gaussian torque noise added to every joint's command (N·m).
+    pub control_noise: f64,
+    /// d(t): σ of the Gaussian noise on every measured joint angle (rad).
+    pub measurement_noise: f64,
+    pub duration: f64,
+    pub dt: f64,
+    pub ts: f64,
+}
+
+impl ArmSituation {
+    fn base(name: &str, role: &str, description: &str) -> ArmSituation {
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        ArmSituation {
+            name: name.into(),
+            role: role.into(),
+            description: description.into(),
+            arm: ArmParams::default(),
+            // Hanging straight down, then a raised, curled pose.
+            init_q: [-half_pi, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0].to_vec(),
+            target_q: [-half_pi + 0.6, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3].to_vec(),
+            control_noise: 0.0,
+            measurement_noise: 0.0,
+            duration: 10.0,
+            dt: 0.001,
+            ts: 0.005,
+        }
+    }
+
+    /// The built-in situations.
+    pub fn preset(name: &str) -> Option<ArmSituation> {
+        Some(match name {
+            "nominal" => ArmSituation::base("nominal", "nominal", "7-link arm, no noise (the design situation)"),
+            "control-noise" => ArmSituation {
+                control_noise: 30.0,
+                ..ArmSituation::base(
+                    "control-noise",
+                    "contingency",
+                    "test only: Gaussian noise sigma 30 N m on every joint's torque, s(t)",
+                )
+            },
+            "measurement-noise" => ArmSituation {
+                measurement_noise: 0.05,
+                ..ArmSituation::base(
+                    "measurement-noise",
+                    "contingency",
+                    "test only: Gaussian noise sigma 0.05 rad on every measured joint angle, d(t)",
+                )
+            },
+            _ => return None,
+        })
+    }
+
+    pub const PRESETS: [&'static str; 3] = ["nominal", "control-noise", "measurement-noise"];
+
+    /// A preset or a JSON file.
+    pub fn load(spec: &str) -> Result<ArmSituation, String> {
+        if let Some(s) = ArmSituation::preset(spec) {
+            return Ok(s);
+        }
+        if !spec.ends_with(".json") {
+            return Err(format!(
+                "unknown manipulator situation `{spec}` (expected nominal, control-noise, measurement-noise or a FILE.json)"
+            ));
+        }
+        let path = std::path::Path::new(spec);
+        let text = crate::fuzzy::format::read_text(path).map_err(|e| e.to_string())?;
+        let s: ArmSituation = serde_json::from_str(&text).map_err(|e| format!("{spec}:{}: {e}", e.line()))?;
+        s.check().map_err(|e| format!("{spec}: {e}"))?;
+        Ok(s)
+    }
+
+    pub fn substeps(&self) -> usize {
+        (self.ts / self.dt).round() as usize
+    }
+
+    pub fn samples(&self) -> usize {
+        (self.duration / self.ts).round() as usize
+    }
+
+    pub fn check(&self) -> Result<(), String> {
+        self.arm.check()?;
+        let n = self.arm.links.len();
+        for (name, v) in [("init_q", &self.init_q), ("target_q", &self.target_q)] {
+            if v.len() != n {
+                return Err(format!("{name}: expected {n} joint angles (one per link), found {}", v.len()));
+            }
+            if !v.iter().all(|x| x.is_finite()) {
+                return Err(format!("{name}: expected finite angles"));
+            }
+        }
+        crate::plant::check_params(
+            &[("duration", self.duration), ("dt", self.dt), ("ts", self.ts)],
+            &[("control_noise", self.control_noise), ("measurement_noise", self.measurement_noise)],
+        )?;
+        let k = self.ts / self.dt;
+        if (k - k.round()).abs() > 1e-9 * k.max(1.0) || self.substeps() == 0 {
+            return Err(format!("ts: {} s is not a whole number of integration steps dt = {} s", self.ts, self.dt));
+        }
+        if self.samples() == 0 {
+            return Err(format!("duration: {} s is shorter than one control sample", self.duration));
+        }
+        Ok(())
+    }
+}
+
+/// The criteria of a manipulator run (paper §6).
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct ArmMetrics {
+    /// |end effector − target end effector| at the end (m).
+    pub position_error_m: f64,
+    /// Σ over joints of ∫(q*ᵢ − qᵢ)² dt (rad²·s).
+    pub joint_ise: f64,
+    /// Largest overshoot past the target of any joint, as a fraction of its step.
+    pub overshoot: f64,
+    /// After this time every joint stays within 2 % of its step (0.01 rad at least) of its
+    /// target (s); the run's length if never.
+    pub settling_time_s: f64,
+    /// ∫Σuᵢ² dt of the applied (limited) torques (N²·m²·s).
+    pub control_effort: f64,
+    pub failed: bool,
+    /// null, or `diverged`.
+    pub failure: Option<String>,
+    pub t_end: f64,
+}
+
+/// A run's result.
+#[derive(Debug, Clone)]
+pub struct ArmRun {
+    pub metrics: ArmMetrics,
+    pub trace: Option<Trace>,
+}
+
+/// Runs the arm in `s` under `controller` (n inputs: the measured joint angles; n outputs: the
+/// joint torques). `seed` drives s(t); d(t) has its own stream derived from it.
+pub fn simulate_arm(s: &ArmSituation, controller: &mut dyn Controller, seed: u64, record: bool) -> ArmRun {
+    let arm = Arm::new(s.arm.clone());
+    let n = arm.joints();
+    let mut rk4 = Rk4::new(2 * n);
+    let mut ctl_rng = StdRng::seed_from_u64(seed);
+    let mut meas_rng = StdRng::seed_from_u64(seed ^ 0x5851_F42D_4C95_7F2D);
+    let mut x = vec![0.0; 2 * n];
+    x[..n].copy_from_slice(&s.init_q);
+    let step: Vec<f64> = s.target_q.iter().zip(&s.init_q).map(|(t, i)| t - i).collect();
+    let band: Vec<f64> = step.iter().map(|d| (0.02 * d.abs()).max(0.01)).collect();
+    let (mut y, mut u, mut input) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    let mut m = ArmMetrics::default();
+    controller.reset();
+    let mut trace = record.then(|| {
+        let mut columns = vec!["t".to_string()];
+        columns.extend((1..=n).map(|i| format!("q{i}")));
+        columns.extend((1..=n).map(|i| format!("u{i}")));
+        Trace { columns, rows: Vec::with_capacity(s.samples() + 1) }
+    });
+    let mut t = 0.0;
+    let mut last_outside = 0.0;
+    'samples: for k in 0..s.samples() {
+        t = k as f64 * s.ts;
+        for i in 0..n {
+            let noise: f64 = if s.measurement_noise > 0.0 {
+                s.measurement_noise * Distribution::<f64>::sample(&StandardNormal, &mut meas_rng)
+            } else {
+                0.0
+            };
+            y[i] = x[i] + noise;
+        }
+        controller.control(t, &y, &mut u);
+        for (i, link) in s.arm.links.iter().enumerate() {
+            let ui = if u[i].is_finite() { u[i] } else { 0.0 };
+            u[i] = ui.clamp(-link.torque_max, link.torque_max);
+            let noise: f64 = if s.control_noise > 0.0 {
+                s.control_noise * Distribution::<f64>::sample(&StandardNormal, &mut ctl_rng)
+            } else {
+                0.0
+            };
+            input[i] = u[i] + noise;
+        }
+        if let Some(tr) = trace.as_mut() {
+            let mut row = vec![t];
+            row.extend_from_slice(&x[..n]);
+            row.extend_from_slice(&u);
+            tr.rows.push(row);
+        }
+        for j in 0..s.substeps() {
+            let t0 = t + j as f64 * s.dt;
+            let e0: f64 = (0..n).map(|i| (s.target_q[i] - x[i]).powi(2)).sum();
+            // The plant limits the torque it is given (noise included) to what the motors give.
+            if rk4.step(&arm, t0, &mut x, &input, s.dt) != StepOutcome::Ok {
+                m.failed = true;
+                m.failure = Some("diverged".into());
+                m.t_end = t0;
+                break 'samples;
+            }
+            let e1: f64 = (0..n).map(|i| (s.target_q[i] - x[i]).powi(2)).sum();
+            m.joint_ise += 0.5 * s.dt * (e0 + e1);
+            m.control_effort += s.dt * u.iter().map(|v| v * v).sum::<f64>();
+            let t1 = t0 + s.dt;
+            for i in 0..n {
+                let e = s.target_q[i] - x[i];
+                if e.abs() > band[i] {
+                    last_outside = t1;
+                }
+                if step[i].abs() > 1e-12 {
+                    m.overshoot = m.overshoot.max(-e * step[i].signum() / step[i].abs());
+                }
+            }
+        }
+        t += s.ts;
+    }
+    if !m.failed {
+        m.t_end = t;
+    }
+    m.settling_time_s = last_outside;
+    let target = arm.end_effector(&s.target_q);
+    m.position_error_m =
+        if x.iter().all(|v| v.is_finite()) { (arm.end_effector(&x[..n]) - target).norm() } else { f64::NAN };
+    if let Some(tr) = trace.as_mut()
+        && !m.failed
+    {
+        let mut row = vec![m.t_end];
+        row.extend_from_slice(&x[..n]);
+        row.extend_from_slice(&u);
+        tr.rows.push(row);
+    }
+    ArmRun { metrics: m, trace }
+}
