@@ -91,7 +91,7 @@ fn bad_manipulator_input_is_one_line_and_exit_2() {
     let bad = one_link(dir.path(), 0.0, ", \"oops\": 1");
     let cases: Vec<(Vec<String>, &str)> = vec![
         (vec!["--situation".into(), bad], "unknown field `oops`"),
-        (vec!["--situation".into(), "S1".into()], "unknown manipulator situation `S1`"),
+        (vec!["--situation".into(), "S1".into()], "unknown situation `S1` (expected the manipulator's nominal"),
         (vec!["--controller".into(), "fc:kb/cartpole/kb1.json".into()], "pid:KP,KD,KI"),
     ];
     for (extra, want) in cases {

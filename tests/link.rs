@@ -438,7 +438,13 @@ fn a_qfi_scale_optimisation_runs_while_the_robot_keeps_running() {
     let (h, r) = (json(&host), robot.finish());
     assert_eq!(h["optimize"], "qfi-scale");
     assert!(h["judged_on_robot"].as_u64().unwrap() >= 4);
-    assert!(h["best_fitness"].as_f64().unwrap() <= h["initial_fitness"].as_f64().unwrap());
+    // The file holds the best genome's scaling factors, nothing else changed.
+    let written: Value = serde_json::from_str(&std::fs::read_to_string(&best).unwrap()).unwrap();
+    assert_eq!(written["q"], h["best"]);
+    let given: Value = serde_json::from_str(&std::fs::read_to_string("kb/cartpole/qfi.json").unwrap()).unwrap();
+    for key in ["correlation", "decoding", "encoding", "dt", "ranges"] {
+        assert_eq!(written[key], given[key], "{key}");
+    }
     // Continuous: the robot was never reset except after a fall.
     assert_eq!(r["resets"], r["plant_failures"]);
     assert_eq!(r["episodes"].as_u64().unwrap(), 1 + r["plant_failures"].as_u64().unwrap());

@@ -9,8 +9,7 @@ use serde_json::json;
 
 use super::{CliError, emit};
 use crate::control::{Controller, ControllerSpec};
-use crate::link::codec::number;
-use crate::link::host::{Cycle, Host, HostOptions, LinkError, Send, SessionEnd, SessionMetrics};
+use crate::link::host::{Cycle, Host, HostOptions, LinkError, Sending, SessionEnd, SessionMetrics};
 use crate::link::transport::{self, DEFAULT_BAUD, Transport};
 use crate::plant::CartPoleParams;
 
@@ -103,8 +102,8 @@ pub fn host_options(
     spin: bool,
 ) -> Result<HostOptions, CliError> {
     let send = match send {
-        "force" => Send::Force,
-        "gains" => Send::Gains,
+        "force" => Sending::Force,
+        "gains" => Sending::Gains,
         other => return Err(CliError::bad(format!("--send: expected force or gains, found `{other}`"))),
     };
     let ms = |name: &str, v: f64| {
@@ -185,13 +184,7 @@ impl Record {
     }
 
     fn csv(&self) -> String {
-        let mut s = self.columns.join(",");
-        s.push('\n');
-        for r in &self.rows {
-            s.push_str(&r.iter().map(|v| number(*v)).collect::<Vec<_>>().join(","));
-            s.push('\n');
-        }
-        s
+        crate::fuzzy::format::dataset::to_csv(&self.columns, &self.rows)
     }
 }
 
@@ -462,8 +455,8 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
                 }
                 crate::fuzzy::format::json::to_string(&doc)
             }
-            Target::Schedule { segment, segments, .. } => {
-                teaching_signal(&mut host, &target, &result.best, &reset, cycles, &a, *segment, *segments, &provenance)?
+            Target::Schedule { .. } => {
+                teaching_signal(&mut host, &target, &result.best, &reset, cycles, &a, &provenance)?
             }
             Target::QfiScale { .. } => {
                 let cfg = target.config_of(&result.best).unwrap_or_else(|| unreachable!());
@@ -519,7 +512,6 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
 
 /// `--optimize teach`: the best schedule run once more on the robot (one episode), recorded as
 /// a teaching signal with its provenance.
-#[allow(clippy::too_many_arguments)]
 fn teaching_signal<T: Transport>(
     host: &mut Host<T>,
     target: &crate::link::tune::Target,
@@ -527,10 +519,11 @@ fn teaching_signal<T: Transport>(
     reset: &[(String, String)],
     cycles: u64,
     a: &RemoteArgs,
-    segment: f64,
-    segments: usize,
     provenance: &serde_json::Value,
 ) -> Result<String, CliError> {
+    let crate::link::tune::Target::Schedule { segment, segments, .. } = *target else {
+        unreachable!("teaching_signal is called for --optimize teach")
+    };
     let fail = |e: LinkError| CliError::failed(format!("remote on {}: recording the teaching signal: {e}", a.port));
     host.reset(reset).map_err(fail)?;
     let mut ts = crate::sco::teach::TeachingSignal::default();

@@ -23,7 +23,7 @@ pub struct RobotInfo {
 
 /// What the host sends each cycle.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Send {
+pub enum Sending {
     /// `U seq u`: the force.
     #[default]
     Force,
@@ -38,14 +38,14 @@ pub struct HostOptions {
     pub silence: Option<Duration>,
     /// How long to wait for the robot's `HELLO`.
     pub handshake: Duration,
-    pub send: Send,
+    pub send: Sending,
     /// Busy-poll the port during sessions ([`LineLink::set_spin`]).
     pub spin: bool,
 }
 
 impl Default for HostOptions {
     fn default() -> Self {
-        HostOptions { silence: None, handshake: Duration::from_secs(3), send: Send::Force, spin: false }
+        HostOptions { silence: None, handshake: Duration::from_secs(3), send: Sending::Force, spin: false }
     }
 }
 
@@ -55,7 +55,7 @@ pub enum LinkError {
     /// No (valid) `HELLO` from the robot.
     Handshake(String),
     /// Nothing for longer than the silence limit; `STOP` was sent.
-    Silent { cycle: u64, silence_ms: f64 },
+    Silent { cycle: u64, silence_ms: f64, limit_ms: f64 },
     /// The port went away.
     Closed { cycle: u64, detail: String },
     /// The robot reported an error other than a plant failure.
@@ -70,9 +70,9 @@ impl std::fmt::Display for LinkError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             LinkError::Handshake(why) => write!(f, "handshake failed: {why}"),
-            LinkError::Silent { cycle, silence_ms } => write!(
+            LinkError::Silent { cycle, silence_ms, limit_ms } => write!(
                 f,
-                "the robot went silent after cycle {cycle} (nothing for {silence_ms:.1} ms, more than two periods); sent STOP"
+                "the robot went silent after cycle {cycle} (nothing for {silence_ms:.1} ms, over the {limit_ms:.0}-ms limit); sent STOP"
             ),
             LinkError::Closed { cycle, detail } => write!(f, "the port closed after cycle {cycle}: {detail}"),
             LinkError::Robot { code, text } => write!(f, "the robot reported ERR {code}: {text}"),
@@ -261,6 +261,11 @@ impl<T: Transport> Host<T> {
         if self.info.sensors < 1 {
             return Err(LinkError::Mismatch(format!("the robot `{}` announced no sensors", self.info.name)));
         }
+        if self.opts.send == Sending::Gains && controller.pid_state().is_none() {
+            return Err(LinkError::Mismatch(
+                "--send gains needs a controller with a PID (pid, fc, schedule or qfi)".into(),
+            ));
+        }
         controller.reset();
         let mut last_rx = Instant::now();
         let mut u = [0.0f64];
@@ -276,7 +281,11 @@ impl<T: Transport> Host<T> {
                 Ok(Received::Timeout) => {
                     self.stats.timeouts += 1;
                     self.stop();
-                    return Err(LinkError::Silent { cycle, silence_ms: last_rx.elapsed().as_secs_f64() * 1000.0 });
+                    return Err(LinkError::Silent {
+                        cycle,
+                        silence_ms: last_rx.elapsed().as_secs_f64() * 1000.0,
+                        limit_ms: self.silence().as_secs_f64() * 1000.0,
+                    });
                 }
                 Err(e) => return Err(LinkError::Closed { cycle, detail: e.to_string() }),
             };
@@ -311,13 +320,9 @@ impl<T: Transport> Host<T> {
                     let t = t_ms as f64 / 1000.0;
                     controller.control(t, &y, &mut u);
                     match (self.opts.send, controller.pid_state()) {
-                        (Send::Gains, Some((g, _))) => gains_into(&mut self.out, seq, g.kp, g.kd, g.ki),
-                        (Send::Gains, None) => {
-                            return Err(LinkError::Mismatch(
-                                "--send gains needs a controller with a PID (pid, fc, schedule or qfi)".into(),
-                            ));
-                        }
-                        (Send::Force, _) => command_into(&mut self.out, seq, &u),
+                        (Sending::Gains, Some((g, _))) => gains_into(&mut self.out, seq, g.kp, g.kd, g.ki),
+                        // Gains without a PID were refused before the loop.
+                        _ => command_into(&mut self.out, seq, &u),
                     }
                     self.stats.work_ns.push(t0.elapsed().as_nanos() as u64);
                     self.link.send(&self.out).map_err(|e| LinkError::Closed { cycle, detail: e.to_string() })?;

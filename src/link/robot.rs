@@ -184,10 +184,7 @@ pub fn run_robot<'o, T: Transport>(
     match outcome {
         Ok(()) => Ok(e.stats),
         // The host side went away for good: a device just stops.
-        Err(err) if o.sessions.is_none() => {
-            let _ = err;
-            Ok(e.stats)
-        }
+        Err(_) if o.sessions.is_none() => Ok(e.stats),
         Err(err) => Err(format!("port closed: {err}")),
     }
 }

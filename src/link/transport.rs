@@ -241,11 +241,6 @@ impl<T: Transport> LineLink<T> {
         self.bytes_out += bytes.len() as u64;
         Ok(())
     }
-
-    /// The transport.
-    pub fn port_mut(&mut self) -> &mut T {
-        &mut self.port
-    }
 }
 
 #[cfg(test)]

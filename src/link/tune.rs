@@ -316,6 +316,8 @@ pub struct RemoteTuning<'a, T: Transport> {
     pub judged: AtomicU64,
     pub recalled: AtomicU64,
     on_eval: Mutex<Box<dyn FnMut(f64, bool) + Send + 'a>>,
+    /// Names the problem in the evaluation log and the GA checkpoint alike.
+    fingerprint: String,
 }
 
 impl<'a, T: Transport> RemoteTuning<'a, T> {
@@ -339,6 +341,7 @@ impl<'a, T: Transport> RemoteTuning<'a, T> {
             judging.u_max
         );
         let log = EvalLog::open(log_path, &fingerprint)?;
+        let fingerprint = format!("remote-tuning {fingerprint}");
         Ok(RemoteTuning {
             host: Mutex::new(host),
             target,
@@ -351,6 +354,7 @@ impl<'a, T: Transport> RemoteTuning<'a, T> {
             judged: AtomicU64::new(0),
             recalled: AtomicU64::new(0),
             on_eval: Mutex::new(on_eval),
+            fingerprint,
         })
     }
 
@@ -437,12 +441,7 @@ impl<T: Transport> Fitness for RemoteTuning<'_, T> {
     }
 
     fn fingerprint(&self) -> String {
-        format!(
-            "remote-tuning {} cycles={} episode={:?}",
-            self.target.describe(),
-            self.judging.cycles,
-            self.judging.episode
-        )
+        self.fingerprint.clone()
     }
 
     fn aborted(&self) -> bool {

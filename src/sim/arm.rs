@@ -89,16 +89,11 @@ impl ArmSituation {
         if let Some(s) = ArmSituation::preset(spec) {
             return Ok(s);
         }
-        if !spec.ends_with(".json") {
-            return Err(format!(
-                "unknown manipulator situation `{spec}` (expected nominal, control-noise, measurement-noise or a FILE.json)"
-            ));
-        }
-        let path = std::path::Path::new(spec);
-        let text = crate::fuzzy::format::read_text(path).map_err(|e| e.to_string())?;
-        let s: ArmSituation = serde_json::from_str(&text).map_err(|e| format!("{spec}:{}: {e}", e.line()))?;
-        s.check().map_err(|e| format!("{spec}: {e}"))?;
-        Ok(s)
+        super::situation::load_file(
+            spec,
+            "the manipulator's nominal, control-noise, measurement-noise",
+            ArmSituation::check,
+        )
     }
 
     pub fn substeps(&self) -> usize {

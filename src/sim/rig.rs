@@ -38,6 +38,8 @@ pub struct Rig<'a, I: Integrator> {
     settle_max: f64,
     fail: f64,
     u_max: f64,
+    substeps: usize,
+    settle_from: f64,
 }
 
 impl<'a, I: Integrator> Rig<'a, I> {
@@ -62,6 +64,8 @@ impl<'a, I: Integrator> Rig<'a, I> {
             settle_max: 0.0,
             fail: s.fail_theta_deg.to_radians(),
             u_max: s.plant.u_max(),
+            substeps: s.substeps(),
+            settle_from: 0.8 * s.duration,
         }
     }
 
@@ -123,13 +127,12 @@ impl<'a, I: Integrator> Rig<'a, I> {
         if self.m.failed {
             return self.m.failure;
         }
-        let (dt, ts) = (self.s.dt, self.s.ts);
-        let settle_from = 0.8 * self.s.duration;
+        let (dt, ts, settle_from) = (self.s.dt, self.s.ts, self.settle_from);
         self.t = self.k as f64 * ts;
         self.u = u;
         self.input[0] = u + self.s.disturbance.sample(&mut self.dist_rng);
         let (m, x) = (&mut self.m, &mut self.x);
-        for j in 0..self.s.substeps() {
+        for j in 0..self.substeps {
             let t0 = self.t + j as f64 * dt;
             let (th0, dth0) = (x[THETA], x[DTHETA]);
             let outcome = self.integrator.step(self.plant, t0, x, &self.input, dt);

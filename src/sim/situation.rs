@@ -8,6 +8,23 @@ use serde::{Deserialize, Serialize};
 
 use crate::plant::{CartPoleParams, PlantParams, WipParams};
 
+/// A situation file (`FILE.json`, checked), for the situation kinds' `load`; `presets` names
+/// the built-in ones in the error for anything else.
+pub(crate) fn load_file<S: serde::de::DeserializeOwned>(
+    spec: &str,
+    presets: &str,
+    check: impl Fn(&S) -> Result<(), String>,
+) -> Result<S, String> {
+    if !spec.ends_with(".json") {
+        return Err(format!("unknown situation `{spec}` (expected {presets}, or a FILE.json)"));
+    }
+    let path = std::path::Path::new(spec);
+    let text = crate::fuzzy::format::read_text(path).map_err(|e| e.to_string())?;
+    let s: S = serde_json::from_str(&text).map_err(|e| format!("{spec}:{}: {e}", e.line()))?;
+    check(&s).map_err(|e| format!("{spec}: {e}"))?;
+    Ok(s)
+}
+
 /// The random force on the cart, drawn once per control sample.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
@@ -203,16 +220,7 @@ impl Situation {
         if let Some(s) = Situation::preset(spec) {
             return Ok(s);
         }
-        if !spec.ends_with(".json") {
-            return Err(format!(
-                "unknown situation `{spec}` (expected S0, S1, S2, S3, S4, the robot's R1, R2, R3, or a FILE.json)"
-            ));
-        }
-        let path = std::path::Path::new(spec);
-        let text = crate::fuzzy::format::read_text(path).map_err(|e| e.to_string())?;
-        let s: Situation = serde_json::from_str(&text).map_err(|e| format!("{spec}:{}: {e}", e.line()))?;
-        s.check().map_err(|e| format!("{spec}: {e}"))?;
-        Ok(s)
+        load_file(spec, "S0, S1, S2, S3, S4, the robot's R1, R2, R3", Situation::check)
     }
 
     /// Number of integration steps per control sample.
