@@ -1,11 +1,17 @@
-//! The manipulator's dynamics: one RK4 step (four forward-dynamics evaluations: RNEA for the
-//! bias forces, CRBA for the mass matrix, a Cholesky solve) of the 7-link arm, and the parts.
+//! The manipulator: one RK4 step (four forward-dynamics evaluations: RNEA for the bias forces,
+//! CRBA for the mass matrix, a Cholesky solve) of the 7-link arm and its parts, and one whole
+//! control iteration of the shipped controllers (issue 7's target: 7 FCs, 7 QFI gates and one
+//! dynamics step ≤ 20 µs). The control period is the integration step (1 ms), so one control
+//! iteration is one controller call and one RK4 step.
 
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use qfi::control::Controller;
+use qfi::control::arm::{ArmQfiConfig, ArmSpec, read_fc};
 use qfi::plant::arm::{Arm, ArmParams};
 use qfi::plant::{Integrator, Rk4};
+use qfi::sim::arm::ArmSituation;
 
 fn arm(c: &mut Criterion) {
     let arm = Arm::new(ArmParams::default());
@@ -29,11 +35,49 @@ fn arm(c: &mut Criterion) {
     });
 }
 
+/// One control iteration of `spec` in the nominal situation: the controller on a measured
+/// state, then one RK4 step of the arm under its torques. The state is reset every 1000
+/// iterations so the run stays near the arm's working region.
+fn iteration(c: &mut Criterion, name: &str, spec: &ArmSpec) {
+    let s = ArmSituation::preset("nominal").expect("nominal");
+    let arm = Arm::new(s.arm.clone());
+    let mut ctl = spec.instantiate(&s.joint_loop()).expect("controller");
+    let mut rk4 = Rk4::new(14);
+    let mut x = [0.0; 14];
+    x[..7].copy_from_slice(&s.init_q);
+    let (mut u, mut k) = ([0.0; 7], 0usize);
+    c.bench_function(name, |b| {
+        b.iter(|| {
+            if k % 1000 == 0 {
+                x = [0.0; 14];
+                x[..7].copy_from_slice(&s.init_q);
+                ctl.reset();
+            }
+            let t = (k % 1000) as f64 * s.ts;
+            ctl.control(t, black_box(&x[..7]), &mut u);
+            rk4.step(&arm, t, &mut x, &u, s.dt);
+            k += 1;
+            black_box(x[0])
+        })
+    });
+}
+
+fn control(c: &mut Criterion) {
+    let fc = "kb/manipulator/arm-fc.json";
+    let kbs = read_fc(std::path::Path::new(fc)).expect("the shipped arm-fc.json");
+    let cfg =
+        ArmQfiConfig::read(std::path::Path::new("kb/manipulator/arm-qfi.json")).expect("the shipped arm-qfi.json");
+    let fcs = ArmSpec::Fc { kbs: kbs.clone(), text: format!("fc:{fc}") };
+    let qfi = ArmSpec::Qfi { kbs, config: cfg, text: "qfi".into() };
+    iteration(c, "arm7/control_iteration/fc7", &fcs);
+    iteration(c, "arm7/control_iteration/qfi7", &qfi);
+}
+
 criterion_group! {
     name = benches;
     // No HTML plots: criterion would draw them with this crate's plotters build, whose text
     // needs a registered font.
     config = Criterion::default().without_plots();
-    targets = arm
+    targets = arm, control
 }
 criterion_main!(benches);

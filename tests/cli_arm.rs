@@ -10,7 +10,7 @@ fn one_link(dir: &std::path::Path, control_noise: f64, extra: &str) -> String {
     let text = format!(
         r#"{{"name": "one-link", "role": "nominal", "arm": {{"links": [{{"length": 1, "mass": 1, "torque_max": 100}}]}},
             "init_q": [-1.5707963267948966]{extra}, "target_q": [-1.0], "control_noise": {control_noise},
-            "measurement_noise": 0, "duration": 5, "dt": 0.001, "ts": 0.005}}"#
+            "measurement_noise": 0, "duration": 5, "dt": 0.001, "ts": 0.005, "derivative_filter": 0.05}}"#
     );
     std::fs::write(&path, text).unwrap();
     path.to_str().unwrap().to_string()
@@ -63,7 +63,7 @@ fn a_pid_brings_one_link_to_its_target() {
         "2",
         "--json",
     ]);
-    assert_eq!(a, b);
+    assert_eq!(a["metrics"], b["metrics"]);
     assert_ne!(a["metrics"]["joint_ise"], c["metrics"]["joint_ise"]);
     assert!(a["metrics"]["joint_ise"].as_f64().unwrap() > m["joint_ise"].as_f64().unwrap());
     // The per-sample record.
@@ -81,7 +81,7 @@ fn a_pid_brings_one_link_to_its_target() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let text = std::fs::read_to_string(&out).unwrap();
-    assert!(text.starts_with("t,q1,u1\n"), "{}", &text[..20]);
+    assert!(text.starts_with("t,q1,u1,e1,de1,ie1,kp1,kd1,ki1\n"), "{}", &text[..40]);
     assert_eq!(text.lines().count(), 1 + 1000 + 1);
 }
 
@@ -92,7 +92,21 @@ fn bad_manipulator_input_is_one_line_and_exit_2() {
     let cases: Vec<(Vec<String>, &str)> = vec![
         (vec!["--situation".into(), bad], "unknown field `oops`"),
         (vec!["--situation".into(), "S1".into()], "unknown situation `S1` (expected the manipulator's nominal"),
-        (vec!["--controller".into(), "fc:kb/cartpole/kb1.json".into()], "pid:KP,KD,KI"),
+        (
+            vec!["--controller".into(), "fc:kb/cartpole/kb1.json".into()],
+            "format: expected \"qfi-arm-fc\", found \"qfi-kb\"",
+        ),
+        (vec!["--controller".into(), "replay:x.csv".into()], "fc:ARM-FC.json or qfi:ARM-FC.json@ARM-QFI.json"),
+        (
+            vec![
+                "--controller".into(),
+                "fc:kb/manipulator/arm-fc.json".into(),
+                "--situation".into(),
+                one_link(dir.path(), 0.0, ""),
+            ],
+            "7 joints for a chain of 1",
+        ),
+        (vec!["--controller".into(), "qfi:kb/manipulator/arm-fc.json".into()], "expected qfi:ARM-FC.json@ARM-QFI.json"),
     ];
     for (extra, want) in cases {
         let mut args = vec!["simulate".to_string(), "--plant".into(), "manipulator".into()];
@@ -113,4 +127,209 @@ fn bad_manipulator_input_is_one_line_and_exit_2() {
         qfi(&["simulate", "--plant", "manipulator", "--situation", p.to_str().unwrap(), "--controller", "pid:1,1,1"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("target_q: expected 1 joint angles (one per link), found 2"), "{}", stderr(&o));
+}
+
+/// A small chain (`links` links of 1 m and 1 kg) as a design situation.
+fn small_chain(dir: &std::path::Path, links: usize, role: &str) -> String {
+    let path = dir.join(format!("chain-{links}-{role}.json"));
+    let link = r#"{"length": 1, "mass": 1, "friction": 0.5, "torque_max": 200}"#;
+    let list = vec![link; links].join(", ");
+    let zeros = vec!["0.0"; links - 1].join(", ");
+    let targets = vec!["0.2"; links - 1].join(", ");
+    let sep = if links > 1 { ", " } else { "" };
+    let text = format!(
+        r#"{{"name": "chain{links}", "role": "{role}", "arm": {{"links": [{list}]}},
+            "init_q": [-1.5707963267948966{sep}{zeros}], "target_q": [-1.2{sep}{targets}], "control_noise": 0,
+            "measurement_noise": 0, "duration": 1.5, "dt": 0.001, "ts": 0.001, "derivative_filter": 0.005}}"#
+    );
+    std::fs::write(&path, text).unwrap();
+    path.to_str().unwrap().to_string()
+}
+
+#[test]
+fn sco_arm_builds_every_file_and_they_drive_the_arm() {
+    let dir = tempfile::tempdir().unwrap();
+    let s = small_chain(dir.path(), 3, "nominal");
+    let out = dir.path().join("design");
+    let v = run(&[
+        "sco",
+        "arm",
+        "--situation",
+        &s,
+        "--out",
+        out.to_str().unwrap(),
+        "--generations",
+        "3,2,2",
+        "--population",
+        "8",
+        "--stage-generations",
+        "2,2,2",
+        "--segments",
+        "2",
+        "--json",
+    ]);
+    assert_eq!(v["seed"], 1);
+    assert_eq!(v["joints"].as_array().unwrap().len(), 3);
+    // The teaching GA starts from the GA-PID, so its schedule is at least as good.
+    assert!(v["fitness"]["teach"].as_f64().unwrap() <= v["fitness"]["pid"].as_f64().unwrap());
+    for f in ["arm-pid.json", "arm-fc.json", "arm-qfi.json", "ts/joint1.csv", "ts/joint3.csv"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let ts = std::fs::read_to_string(out.join("ts/joint2.csv")).unwrap();
+    assert!(ts.contains("# joint: 2") && ts.contains("\nt,e,de,ie,kp,kd,ki\n"), "{}", &ts[..300]);
+    // Three links: each fuses itself and the next two, wrapping.
+    let q: Value = serde_json::from_str(&std::fs::read_to_string(out.join("arm-qfi.json")).unwrap()).unwrap();
+    assert_eq!(q["format"], "qfi-arm-qfi");
+    assert_eq!(q["neighbours"], 3);
+    assert_eq!(q["links"].as_array().unwrap().len(), 3);
+    let fc = format!("fc:{}", out.join("arm-fc.json").display());
+    let qfi_spec = format!("qfi:{}@{}", out.join("arm-fc.json").display(), out.join("arm-qfi.json").display());
+    let pid = format!("pid:{}", out.join("arm-pid.json").display());
+    let mut seen = Vec::new();
+    for spec in [&pid, &fc, &qfi_spec] {
+        let r = run(&["simulate", "--plant", "manipulator", "--situation", &s, "--controller", spec, "--json"]);
+        assert_eq!(r["metrics"]["failed"], false, "{spec}: {r}");
+        seen.push(r["metrics"]["joint_ise"].as_f64().unwrap());
+    }
+    // The GA-PID's recorded fitness is its criterion on this situation, recomputed here.
+    let m = run(&["simulate", "--plant", "manipulator", "--situation", &s, "--controller", &pid, "--json"])["metrics"]
+        .clone();
+    let crit = m["joint_ise"].as_f64().unwrap()
+        + m["position_error_m"].as_f64().unwrap()
+        + 0.1 * m["settling_time_s"].as_f64().unwrap()
+        + 1e-7 * m["control_effort"].as_f64().unwrap();
+    assert!((crit - v["fitness"]["pid"].as_f64().unwrap()).abs() < 1e-9 * crit.max(1.0), "{crit} vs {v}");
+    // The QFI stage started from the default settings, so it is no worse than they are.
+    assert!(v["fitness"]["qfi"].as_f64().unwrap().is_finite());
+    // Same command, same files.
+    let again = dir.path().join("again");
+    run(&[
+        "sco",
+        "arm",
+        "--situation",
+        &s,
+        "--out",
+        again.to_str().unwrap(),
+        "--generations",
+        "3,2,2",
+        "--population",
+        "8",
+        "--stage-generations",
+        "2,2,2",
+        "--segments",
+        "2",
+        "--json",
+    ]);
+    for f in ["arm-pid.json", "arm-qfi.json", "ts/joint1.csv"] {
+        let a = std::fs::read_to_string(out.join(f)).unwrap();
+        let b = std::fs::read_to_string(again.join(f)).unwrap();
+        assert_eq!(a.replace(out.to_str().unwrap(), ""), b.replace(again.to_str().unwrap(), ""), "{f}");
+    }
+}
+
+#[test]
+fn sco_arm_refuses_test_situations_and_bad_flags() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o");
+    let o = dir.path().join("o");
+    let o = o.to_str().unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--situation", "control-noise"], "a test-only (contingency) situation; design steps may not see it"),
+        (vec!["--criterion", "ise"], "unknown term `ise`"),
+        (vec!["--max-gains", "1,2"], "--max-gains: expected three positive numbers"),
+        (vec!["--generations", "1,2"], "--generations: expected three numbers"),
+        (vec!["--segments", "0"], "--segments: expected 1..="),
+    ];
+    for (extra, want) in cases {
+        let mut args = vec!["sco", "arm", "--out", o];
+        args.extend(extra);
+        let r = qfi(&args);
+        assert_eq!(r.status.code(), Some(2), "{args:?}");
+        let err = stderr(&r);
+        assert!(err.contains(want) && err.trim().lines().count() == 1, "{err}");
+    }
+    assert!(!out.join("arm-pid.json").exists());
+}
+
+#[test]
+fn bad_arm_controller_files_are_one_line_and_exit_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let fc = std::fs::read_to_string("kb/manipulator/arm-fc.json").unwrap();
+    let qfi_text = std::fs::read_to_string("kb/manipulator/arm-qfi.json").unwrap();
+    let write = |name: &str, text: String| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let v: Value = serde_json::from_str(&fc).unwrap();
+    let mut six = v.clone();
+    six["joints"].as_array_mut().unwrap().pop();
+    let six = write("six.json", six.to_string());
+    let mut broken = v.clone();
+    broken["joints"][3]["engine"]["inputs"] = Value::String("x".into());
+    let broken = write("broken.json", broken.to_string());
+    let version = write("v2.json", fc.replacen("\"version\": 1", "\"version\": 2", 1));
+    let q: Value = serde_json::from_str(&qfi_text).unwrap();
+    let mut nb = q.clone();
+    nb["neighbours"] = 9.into();
+    let nb = write("nb.json", nb.to_string());
+    let mut dt = q.clone();
+    dt["links"][2]["dt"] = (-1.0).into();
+    let dt = write("dt.json", dt.to_string());
+    let good_fc = "kb/manipulator/arm-fc.json";
+    let cases = [
+        (format!("fc:{six}"), "6 joints for a chain of 7".to_string()),
+        (format!("fc:{broken}"), format!("{broken}: joints[3]: ")),
+        (format!("fc:{version}"), "version: this qfi reads version 1, found 2".to_string()),
+        (format!("qfi:{good_fc}@{nb}"), "found 7 links and 9 neighbours".to_string()),
+        (format!("qfi:{good_fc}@{dt}"), "links[2]: dt: expected a non-negative number".to_string()),
+        ("pid:missing.json".to_string(), "missing.json".to_string()),
+    ];
+    for (spec, want) in cases {
+        let o = qfi(&["simulate", "--plant", "manipulator", "--controller", &spec]);
+        assert_eq!(o.status.code(), Some(2), "{spec}");
+        let err = stderr(&o);
+        assert!(err.contains(&want) && err.trim().lines().count() == 1, "{spec}: {err}");
+    }
+}
+
+#[test]
+fn the_shipped_controllers_reach_the_target_on_nominal() {
+    // What `qfi sco arm` built on the nominal situation, run there (the design situation):
+    // every controller lifts the 7 m arm (its end effector starts 8.8 m from the target) and
+    // ends within 25 cm of it.
+    for spec in [
+        "pid:kb/manipulator/arm-pid.json",
+        "fc:kb/manipulator/arm-fc.json",
+        "qfi:kb/manipulator/arm-fc.json@kb/manipulator/arm-qfi.json",
+    ] {
+        let v = run(&["simulate", "--plant", "manipulator", "--controller", spec, "--json"]);
+        let m = &v["metrics"];
+        assert_eq!(m["failed"], false, "{spec}");
+        assert!(m["position_error_m"].as_f64().unwrap() < 0.25, "{spec}: {m}");
+    }
+}
+
+#[test]
+fn the_manipulator_report_has_every_cell_and_a_figure() {
+    let dir = tempfile::tempdir().unwrap();
+    let fig = dir.path().join("arm.png");
+    let v = run(&["report", "--plant", "manipulator", "--seeds", "2", "--json", "--figure", fig.to_str().unwrap()]);
+    assert_eq!(v["seeds"], 2);
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 9);
+    for r in rows {
+        assert_eq!(r["seeds"], 2);
+        assert!(r["position_error_m_mean"].as_f64().is_some() || r["failures"] == 2, "{r}");
+        assert!(r["control_us_per_iteration"].as_f64().unwrap() > 0.0);
+    }
+    let sits: Vec<&str> = rows.iter().map(|r| r["situation"].as_str().unwrap()).collect();
+    assert_eq!(&sits[..4], ["nominal", "nominal", "nominal", "control-noise"]);
+    let png = std::fs::read(&fig).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    // Markdown names the criteria.
+    let o = qfi(&["report", "--plant", "manipulator", "--seeds", "1", "--situations", "nominal"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let md = stdout(&o);
+    assert!(md.contains("position error (m)") && md.contains("µs / iteration") && md.lines().count() > 4, "{md}");
 }

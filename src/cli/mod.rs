@@ -8,6 +8,7 @@ pub mod remote;
 pub mod report;
 pub mod robot;
 pub mod sco;
+pub mod sco_arm;
 pub mod simulate;
 pub mod situation;
 

@@ -22,7 +22,7 @@ pub const DEFAULT_CONTROLLERS: [&str; 7] = [
 
 #[derive(Debug, Args)]
 pub struct ReportArgs {
-    /// Plant: cartpole or cartpole-physical.
+    /// Plant: cartpole, cartpole-physical, wip or manipulator.
     #[arg(long, default_value = "cartpole")]
     pub plant: String,
     /// Comma-separated situations (presets or files) [default: S1,S2,S3,S4; R1,R2,R3 for wip].
@@ -31,9 +31,10 @@ pub struct ReportArgs {
     /// Controllers to compare (one SPEC per value; repeat the flag or list them).
     #[arg(long = "controllers", num_args = 1.., value_name = "SPEC")]
     pub controllers: Vec<String>,
-    /// Number of seeds per cell (seeds first-seed .. first-seed+N-1).
-    #[arg(long, default_value_t = 20)]
-    pub seeds: u64,
+    /// Number of seeds per cell (seeds first-seed .. first-seed+N-1) [default: 20; 65 for the
+    /// manipulator, as in the paper].
+    #[arg(long)]
+    pub seeds: Option<u64>,
     /// First seed.
     #[arg(long, default_value_t = super::simulate::DEFAULT_SEED)]
     pub seed: u64,
@@ -75,7 +76,19 @@ fn parse_sweep(s: &str) -> Result<(String, Vec<f64>), CliError> {
     Ok((key.to_string(), (0..=n).map(|k| ((a + k as f64 * step) * 1e12).round() / 1e12).collect()))
 }
 
+/// The manipulator's controllers when none are named: the per-joint GA-PID, the seven FCs and
+/// QFI over neighbouring links, as `qfi sco arm` built them.
+pub const ARM_CONTROLLERS: [&str; 3] = [
+    "pid:kb/manipulator/arm-pid.json",
+    "fc:kb/manipulator/arm-fc.json",
+    "qfi:kb/manipulator/arm-fc.json@kb/manipulator/arm-qfi.json",
+];
+
 pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
+    if a.plant == "manipulator" {
+        return run_arm(a);
+    }
+    let n_seeds = a.seeds.unwrap_or(20);
     let model = super::simulate::plant_model(&a.plant)?;
     if a.situations.is_empty() {
         let d: &[&str] = if a.plant == "wip" { &["R1", "R2", "R3"] } else { &["S1", "S2", "S3", "S4"] };
@@ -86,7 +99,7 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
             "--controllers: the default controllers are the cart-pole's; name the robot's (e.g. pid:KP,KD,KI)",
         ));
     }
-    if a.seeds == 0 {
+    if n_seeds == 0 {
         return Err(CliError::bad("--seeds: expected at least 1"));
     }
     let names: Vec<String> =
@@ -114,7 +127,7 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
     if a.curve.is_some() && sweep.is_none() {
         return Err(CliError::bad("--curve needs --sweep KEY=START:END:STEP"));
     }
-    let seeds: Vec<u64> = (a.seed..a.seed + a.seeds).collect();
+    let seeds: Vec<u64> = (a.seed..a.seed + n_seeds).collect();
     let rows = run_report(model, &situations, &controllers, &seeds).map_err(CliError::bad)?;
     if let Some(path) = &a.figure {
         let name = a.figure_situation.clone().unwrap_or_else(|| {
@@ -170,7 +183,69 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
         emit(None, &format!("{v}\n"))
     } else {
         let head =
-            format!("# {} — {} seeds per cell (seeds {}–{})\n\n", a.plant, seeds.len(), a.seed, a.seed + a.seeds - 1);
+            format!("# {} — {} seeds per cell (seeds {}–{})\n\n", a.plant, seeds.len(), a.seed, a.seed + n_seeds - 1);
         emit(None, &(head + &markdown(&rows)))
+    }
+}
+
+/// `--plant manipulator`: FC vs QFC (and the GA-PID) over 65 seeds per situation.
+fn run_arm(a: ReportArgs) -> Result<(), CliError> {
+    use crate::control::arm::ArmSpec;
+    use crate::sim::arm::{ArmSituation, arm_markdown, run_arm_report, simulate_arm};
+    if !a.set.is_empty() || a.sweep.is_some() || a.curve.is_some() {
+        return Err(CliError::bad("--plant manipulator: --set, --sweep and --curve are not available for the arm"));
+    }
+    let n_seeds = a.seeds.unwrap_or(65);
+    if n_seeds == 0 {
+        return Err(CliError::bad("--seeds: expected at least 1"));
+    }
+    let names: Vec<String> =
+        if a.situations.is_empty() { ArmSituation::PRESETS.map(String::from).to_vec() } else { a.situations.clone() };
+    let situations: Vec<ArmSituation> = names
+        .iter()
+        .map(|n| ArmSituation::load(n).map_err(|e| CliError::bad(format!("--situations: {e}"))))
+        .collect::<Result<_, _>>()?;
+    let joints = situations[0].arm.links.len();
+    if let Some(s) = situations.iter().find(|s| s.arm.links.len() != joints) {
+        return Err(CliError::bad(format!(
+            "--situations: {} has {} joints, {} has {joints}; one report compares one chain",
+            s.name,
+            s.arm.links.len(),
+            situations[0].name
+        )));
+    }
+    let specs: Vec<String> =
+        if a.controllers.is_empty() { ARM_CONTROLLERS.map(String::from).to_vec() } else { a.controllers.clone() };
+    let controllers: Vec<ArmSpec> = specs.iter().map(|c| ArmSpec::load(c, joints)).collect::<Result<_, _>>()?;
+    if let Some(p) = &a.figure {
+        super::plot::check_extension(p)?;
+    }
+    let seeds: Vec<u64> = (a.seed..a.seed + n_seeds).collect();
+    let rows = run_arm_report(&situations, &controllers, &seeds).map_err(CliError::bad)?;
+    if let Some(path) = &a.figure {
+        let name = a.figure_situation.clone().unwrap_or_else(|| {
+            if names.iter().any(|s| s == "control-noise") { "control-noise".into() } else { names[0].clone() }
+        });
+        let s = ArmSituation::load(&name).map_err(|e| CliError::bad(format!("--figure-situation: {e}")))?;
+        let mut traces = Vec::new();
+        for c in &controllers {
+            let mut ctl = c.instantiate(&s.joint_loop()).map_err(CliError::bad)?;
+            let out = simulate_arm(&s, ctl.as_mut(), a.seed, true);
+            let label = format!("{} — error {:.3} m", c.label(), out.metrics.position_error_m);
+            if let Some(t) = out.trace {
+                traces.push((label, t));
+            }
+        }
+        let runs: Vec<(String, &crate::sim::Trace)> = traces.iter().map(|(l, t)| (l.clone(), t)).collect();
+        let title = format!("manipulator · {} · seed {}", s.name, a.seed);
+        crate::sim::plot::arm_figure(path, &title, &s, &runs).map_err(CliError::failed)?;
+    }
+    if a.json {
+        let v = json!({ "plant": "manipulator", "seeds": seeds.len(), "first_seed": a.seed, "rows": rows });
+        emit(None, &format!("{v}\n"))
+    } else {
+        let head =
+            format!("# manipulator — {} seeds per cell (seeds {}–{})\n\n", seeds.len(), a.seed, a.seed + n_seeds - 1);
+        emit(None, &(head + &arm_markdown(&rows)))
     }
 }

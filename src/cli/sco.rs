@@ -22,6 +22,8 @@ pub enum ScoCommand {
     Train(TrainArgs),
     /// The QFI gate's settings for a set of KBs, by GA on the design situations.
     Qfi(QfiArgs),
+    /// The manipulator's design: per-joint GA-PID, teaching signals, seven KBs, QFI gate.
+    Arm(super::sco_arm::ArmArgs),
 }
 
 #[derive(Debug, Args)]
@@ -246,6 +248,7 @@ pub fn run(cmd: ScoCommand) -> Result<(), CliError> {
         ScoCommand::Teach(a) => teach(a),
         ScoCommand::Train(a) => train(a),
         ScoCommand::Qfi(a) => qfi(a),
+        ScoCommand::Arm(a) => super::sco_arm::run(a),
     }
 }
 

@@ -161,14 +161,12 @@ pub fn run(a: SimulateArgs) -> Result<(), CliError> {
     }
 }
 
-/// `--plant manipulator`: the 7-link arm under one PID per joint.
+/// `--plant manipulator`: the 7-link arm under one controller per joint.
 fn run_arm(a: SimulateArgs) -> Result<(), CliError> {
-    use crate::control::{FixedGains, JointPids};
+    use crate::control::arm::ArmSpec;
     use crate::sim::arm::{ArmSituation, simulate_arm};
-    if !a.set.is_empty() || a.plot.is_some() || a.integrator != "rk4" {
-        return Err(CliError::bad(
-            "--plant manipulator: --set, --plot and --integrator are not available for the arm yet",
-        ));
+    if !a.set.is_empty() || a.integrator != "rk4" {
+        return Err(CliError::bad("--plant manipulator: --set and --integrator are not available for the arm"));
     }
     let name = a.situation.clone().unwrap_or_else(|| "nominal".into());
     let mut s = ArmSituation::load(&name).map_err(|e| CliError::bad(format!("--situation: {e}")))?;
@@ -176,17 +174,19 @@ fn run_arm(a: SimulateArgs) -> Result<(), CliError> {
         s.duration = d;
         s.check().map_err(|e| CliError::bad(format!("--duration: {e}")))?;
     }
-    let spec = ControllerSpec::load(&a.controller)?;
-    let ControllerSpec::Pid { gains, .. } = &spec else {
-        return Err(CliError::bad(
-            "--controller: for the manipulator, pid:KP,KD,KI or pid:GAINS.json (the same PID on every joint)",
-        ));
-    };
-    let limits: Vec<f64> = s.arm.links.iter().map(|l| l.torque_max).collect();
-    let mut c = JointPids::new(vec![FixedGains(*gains); limits.len()], &s.target_q, &limits, s.ts);
-    let out = simulate_arm(&s, &mut c, a.seed, a.out.is_some());
+    if let Some(p) = &a.plot {
+        super::plot::check_extension(p)?;
+    }
+    let spec = ArmSpec::load(&a.controller, s.arm.links.len())?;
+    let mut c = spec.instantiate(&s.joint_loop()).map_err(CliError::bad)?;
+    let out = simulate_arm(&s, c.as_mut(), a.seed, a.out.is_some() || a.plot.is_some());
     if let (Some(path), Some(trace)) = (&a.out, &out.trace) {
         emit(Some(path), &trace.to_csv())?;
+    }
+    if let (Some(path), Some(trace)) = (&a.plot, &out.trace) {
+        let title = format!("manipulator · {} · {} · seed {}", s.name, spec.label(), a.seed);
+        crate::sim::plot::arm_figure(path, &title, &s, &[(spec.label().to_string(), trace)])
+            .map_err(CliError::failed)?;
     }
     let m = &out.metrics;
     if a.json {
@@ -196,6 +196,7 @@ fn run_arm(a: SimulateArgs) -> Result<(), CliError> {
             "controller": spec.label(),
             "seed": a.seed,
             "metrics": m,
+            "control_us_per_iteration": 1e6 * out.control_seconds / out.samples.max(1) as f64,
         });
         emit(None, &format!("{v}\n"))
     } else {

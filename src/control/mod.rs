@@ -6,6 +6,7 @@
 //! (error, filtered derivative, integral) and differs only in where its gains come from: a
 //! [`GainSchedule`]. A fuzzy controller is the PID with a knowledge base as its schedule.
 
+pub mod arm;
 pub mod fuzzy_pid;
 pub mod pid;
 pub mod qfi;
@@ -14,7 +15,7 @@ pub mod schedule;
 pub mod spec;
 
 pub use fuzzy_pid::FuzzyGains;
-pub use pid::{FixedGains, GainSchedule, Gains, JointPids, PidChain, PidController};
+pub use pid::{FixedGains, GainSchedule, Gains, JointLoop, JointPids, PidChain, PidController};
 pub use qfi::{QfiController, QfiGains};
 pub use replay::Replay;
 pub use schedule::{ScheduledPid, TimeSchedule};

@@ -33,7 +33,12 @@ pub struct PidChain {
 impl PidChain {
     /// A chain sampled every `ts` seconds.
     pub fn new(ts: f64) -> Self {
-        PidChain { ts, tf: DERIVATIVE_FILTER_TF, prev_e: None, e: 0.0, de: 0.0, ie: 0.0 }
+        PidChain::with_filter(ts, DERIVATIVE_FILTER_TF)
+    }
+
+    /// A chain whose derivative filter has time constant `tf` (s).
+    pub fn with_filter(ts: f64, tf: f64) -> Self {
+        PidChain { ts, tf, prev_e: None, e: 0.0, de: 0.0, ie: 0.0 }
     }
 
     /// Takes the next error sample. The derivative is `s/(Tf·s + 1)` discretised by backward
@@ -49,7 +54,7 @@ impl PidChain {
     }
 
     pub fn reset(&mut self) {
-        *self = PidChain::new(self.ts);
+        *self = PidChain::with_filter(self.ts, self.tf);
     }
 }
 
@@ -144,6 +149,16 @@ impl<G: GainSchedule> Controller for PidController<G> {
     }
 }
 
+/// What every joint's loop needs besides its gains: the target angles, the torque limits, the
+/// sample period and the derivative filter's time constant.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointLoop {
+    pub targets: Vec<f64>,
+    pub limits: Vec<f64>,
+    pub ts: f64,
+    pub tf: f64,
+}
+
 /// One PID per joint (the manipulator's decomposition): input `i` is joint `i`'s measured
 /// angle, output `i` its torque; each PID's reference is the joint's target.
 pub struct JointPids<G: GainSchedule> {
@@ -151,13 +166,14 @@ pub struct JointPids<G: GainSchedule> {
 }
 
 impl<G: GainSchedule> JointPids<G> {
-    /// `schedules[i]` drives joint `i`, aiming at `targets[i]`, limited to `limits[i]`.
-    pub fn new(schedules: Vec<G>, targets: &[f64], limits: &[f64], ts: f64) -> Self {
+    /// `schedules[i]` drives joint `i` of `lp`.
+    pub fn new(schedules: Vec<G>, lp: &JointLoop) -> Self {
         let joints = schedules
             .into_iter()
-            .zip(targets.iter().zip(limits))
+            .zip(lp.targets.iter().zip(&lp.limits))
             .map(|(g, (&target, &limit))| {
-                let mut p = PidController::new(g, ts, limit);
+                let mut p = PidController::new(g, lp.ts, limit);
+                p.chain = PidChain::with_filter(lp.ts, lp.tf);
                 p.reference = target;
                 p
             })
@@ -176,4 +192,21 @@ impl<G: GainSchedule> Controller for JointPids<G> {
     fn reset(&mut self) {
         self.joints.iter_mut().for_each(|p| p.reset());
     }
+
+    fn signal_names(&self) -> Vec<String> {
+        joint_signal_names(self.joints.len())
+    }
+
+    fn signals(&self, out: &mut Vec<f64>) {
+        out.clear();
+        for p in &self.joints {
+            let (g, c) = (p.gains(), &p.chain);
+            out.extend([c.e, c.de, c.ie, g.kp, g.kd, g.ki]);
+        }
+    }
+}
+
+/// The signals of a per-joint controller: `e1, de1, ie1, kp1, kd1, ki1, e2, …`.
+pub fn joint_signal_names(joints: usize) -> Vec<String> {
+    (1..=joints).flat_map(|i| ["e", "de", "ie", "kp", "kd", "ki"].map(|v| format!("{v}{i}"))).collect()
 }

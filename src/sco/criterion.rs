@@ -43,26 +43,32 @@ impl Criterion {
     }
 }
 
+/// Parses `w₁*name₁+name₂+…` over `names`: each term's weight (1 when omitted) and index.
+pub fn parse_terms(s: &str, names: &[&str]) -> Result<Vec<(f64, usize)>, String> {
+    let mut terms = Vec::new();
+    for part in s.split('+') {
+        let part = part.trim();
+        let (w, name) = match part.split_once('*') {
+            Some((w, n)) => {
+                (w.trim().parse::<f64>().map_err(|_| format!("criterion `{s}`: bad weight `{w}`"))?, n.trim())
+            }
+            None => (1.0, part),
+        };
+        let Some(i) = names.iter().position(|t| *t == name) else {
+            return Err(format!("criterion `{s}`: unknown term `{name}` (expected a sum of {})", names.join(", ")));
+        };
+        if !w.is_finite() {
+            return Err(format!("criterion `{s}`: weights must be finite"));
+        }
+        terms.push((w, i));
+    }
+    Ok(terms)
+}
+
 impl FromStr for Criterion {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        let mut terms = Vec::new();
-        for part in s.split('+') {
-            let part = part.trim();
-            let (w, name) = match part.split_once('*') {
-                Some((w, n)) => {
-                    (w.trim().parse::<f64>().map_err(|_| format!("criterion `{s}`: bad weight `{w}`"))?, n.trim())
-                }
-                None => (1.0, part),
-            };
-            if !TERMS.contains(&name) {
-                return Err(format!("criterion `{s}`: unknown term `{name}` (expected a sum of {})", TERMS.join(", ")));
-            }
-            if !w.is_finite() {
-                return Err(format!("criterion `{s}`: weights must be finite"));
-            }
-            terms.push((w, name.to_string()));
-        }
+        let terms = parse_terms(s, &TERMS)?.into_iter().map(|(w, i)| (w, TERMS[i].to_string())).collect();
         Ok(Criterion { terms, text: s.to_string() })
     }
 }

@@ -2,6 +2,7 @@
 //! solves — the GA-tuned PID baseline ([`pid`]), the teaching signal ([`teach`]) and the KB
 //! chain ([`train`]: GA1 terms, rule rating, GA2 rules, GA3 refinement, BP).
 
+pub mod arm;
 pub mod criterion;
 pub mod ga;
 pub mod pid;

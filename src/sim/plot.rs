@@ -90,14 +90,15 @@ pub fn plot_curves(path: &Path, title: &str, x_label: &str, panels: &[(&str, Cur
     draw_panels(path, title, x_label, panels, true)
 }
 
-/// Draws stacked panels to `path` (`.svg` or `.png`) through a temporary file and a rename.
-fn draw_panels(
-    path: &Path,
-    title: &str,
-    x_label: &str,
-    panels: &[(&str, Curves)],
-    markers: bool,
-) -> Result<(), String> {
+/// Something drawable on any plotters backend.
+trait Figure {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, plotters::coord::Shift>) -> Result<(), String>
+    where
+        DB::ErrorType: 'static;
+}
+
+/// Draws `figure` to `path` (`.svg` or `.png`) through a temporary file and a rename.
+fn save<F: Figure>(path: &Path, size: (u32, u32), figure: &F) -> Result<(), String> {
     ensure_font()?;
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     if ext != "svg" && ext != "png" {
@@ -106,11 +107,10 @@ fn draw_panels(
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "plot".into());
     let tmp = dir.join(format!(".{stem}.tmp{}.{ext}", std::process::id()));
-    let size = (1100u32, 260 * panels.len() as u32 + 60);
     let drawn = if ext == "svg" {
-        draw(SVGBackend::new(&tmp, size).into_drawing_area(), title, x_label, panels, markers)
+        figure.draw(SVGBackend::new(&tmp, size).into_drawing_area())
     } else {
-        draw(BitMapBackend::new(&tmp, size).into_drawing_area(), title, x_label, panels, markers)
+        figure.draw(BitMapBackend::new(&tmp, size).into_drawing_area())
     };
     match drawn.and_then(|()| std::fs::rename(&tmp, path).map_err(|e| format!("{}: cannot write: {e}", path.display())))
     {
@@ -119,6 +119,175 @@ fn draw_panels(
             let _ = std::fs::remove_file(&tmp);
             Err(e)
         }
+    }
+}
+
+struct Panels<'a> {
+    title: &'a str,
+    x_label: &'a str,
+    panels: &'a [(&'a str, Curves)],
+    markers: bool,
+}
+
+impl Figure for Panels<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, plotters::coord::Shift>) -> Result<(), String>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(root, self.title, self.x_label, self.panels, self.markers)
+    }
+}
+
+/// Draws stacked panels to `path`.
+fn draw_panels(
+    path: &Path,
+    title: &str,
+    x_label: &str,
+    panels: &[(&str, Curves)],
+    markers: bool,
+) -> Result<(), String> {
+    let size = (1100u32, 260 * panels.len() as u32 + 60);
+    save(path, size, &Panels { title, x_label, panels, markers })
+}
+
+/// The manipulator's motion, like the paper's Fig. 21: for each run, the arm drawn at a few
+/// instants (lighter earlier) with the end effector's path and the target pose; below, every
+/// run's end-effector distance to its target against time.
+pub fn arm_figure(
+    path: &Path,
+    title: &str,
+    situation: &super::arm::ArmSituation,
+    runs: &[(String, &Trace)],
+) -> Result<(), String> {
+    let arm = crate::plant::arm::Arm::new(situation.arm.clone());
+    let n = arm.joints();
+    let target = arm.joint_positions(&situation.target_q);
+    let goal = target[n];
+    let mut figure = ArmFigure { title, runs: Vec::new(), target: target.iter().map(|p| (p.x, p.y)).collect() };
+    for (label, trace) in runs {
+        let cols: Option<Vec<usize>> =
+            (1..=n).map(|i| trace.columns.iter().position(|c| *c == format!("q{i}"))).collect();
+        let (Some(cols), Some(t)) = (cols, trace.columns.iter().position(|c| c == "t")) else {
+            return Err(format!("{label}: the trace has no joint angles q1…q{n}"));
+        };
+        let q = |r: &Vec<f64>| cols.iter().map(|&c| r[c]).collect::<Vec<f64>>();
+        let t_end = trace.rows.last().map_or(0.0, |r| r[t]);
+        let mut poses = Vec::new();
+        for at in [0.0, 0.1, 0.2, 0.35, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, t_end] {
+            if let Some(r) = trace.rows.iter().find(|r| r[t] >= at - 1e-9) {
+                poses.push((r[t], arm.joint_positions(&q(r)).iter().map(|p| (p.x, p.y)).collect()));
+            }
+        }
+        let ee: Vec<(f64, f64)> = trace.rows.iter().map(|r| arm.end_effector(&q(r))).map(|p| (p.x, p.y)).collect();
+        let dist: Vec<(f64, f64)> =
+            trace.rows.iter().map(|r| (r[t], (arm.end_effector(&q(r)) - goal).norm())).collect();
+        figure.runs.push(ArmPanel { label: label.clone(), poses, path: ee, distance: dist, t_end });
+    }
+    let size = (560 * runs.len().max(1) as u32, 900);
+    save(path, size, &figure)
+}
+
+struct ArmPanel {
+    label: String,
+    /// (t, joint positions from the base to the end effector).
+    poses: Vec<(f64, Vec<(f64, f64)>)>,
+    path: Vec<(f64, f64)>,
+    distance: Vec<(f64, f64)>,
+    t_end: f64,
+}
+
+struct ArmFigure<'a> {
+    title: &'a str,
+    runs: Vec<ArmPanel>,
+    target: Vec<(f64, f64)>,
+}
+
+impl Figure for ArmFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, plotters::coord::Shift>) -> Result<(), String>
+    where
+        DB::ErrorType: 'static,
+    {
+        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("plot: {e:?}");
+        root.fill(&WHITE).map_err(err)?;
+        let root = root.titled(self.title, ("sans-serif", 18)).map_err(err)?;
+        let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 * 2 / 3);
+        let reach: f64 =
+            self.target.windows(2).map(|w| ((w[1].0 - w[0].0).powi(2) + (w[1].1 - w[0].1).powi(2)).sqrt()).sum::<f64>();
+        let reach = reach.max(1e-6) * 1.05;
+        for (area, run) in top.split_evenly((1, self.runs.len().max(1))).iter().zip(&self.runs) {
+            let mut chart = ChartBuilder::on(area)
+                .caption(&run.label, ("sans-serif", 14))
+                .margin(10)
+                .x_label_area_size(30)
+                .y_label_area_size(40)
+                .build_cartesian_2d(-reach..reach, -reach..reach)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc("x (m)")
+                .y_desc("y (m)")
+                .label_style(("sans-serif", 12))
+                .draw()
+                .map_err(err)?;
+            chart
+                .draw_series(LineSeries::new(self.target.clone(), BLACK.stroke_width(2)))
+                .map_err(err)?
+                .label("target pose")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], BLACK));
+            let k = run.poses.len().max(2) - 1;
+            for (j, (_, pose)) in run.poses.iter().enumerate() {
+                let shade = 0.25 + 0.75 * j as f64 / k as f64;
+                let color = RGBColor(0, 0, 255).mix(shade);
+                chart.draw_series(LineSeries::new(pose.clone(), color.stroke_width(1))).map_err(err)?;
+                chart.draw_series(pose.iter().map(|p| Circle::new(*p, 2, color.filled()))).map_err(err)?;
+            }
+            chart
+                .draw_series(LineSeries::new(run.path.clone(), RED.stroke_width(1)))
+                .map_err(err)?
+                .label("end-effector path")
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], RED));
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::LowerRight)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 11))
+                .draw()
+                .map_err(err)?;
+        }
+        let curves: Curves = self.runs.iter().map(|r| (r.label.clone(), r.distance.clone())).collect();
+        let t_end = self.runs.iter().map(|r| r.t_end).fold(1e-9, f64::max);
+        let y_max = curves.iter().flat_map(|c| &c.1).map(|p| p.1).filter(|v| v.is_finite()).fold(1e-6, f64::max);
+        let mut chart = ChartBuilder::on(&bottom)
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..t_end, 0.0..y_max * 1.05)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("t (s)")
+            .y_desc("end-effector distance to target (m)")
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        for (k, (name, c)) in curves.iter().enumerate() {
+            let color = PALETTE[k % PALETTE.len()];
+            chart
+                .draw_series(LineSeries::new(c.iter().copied().filter(|p| p.1.is_finite()), color.stroke_width(1)))
+                .map_err(err)?
+                .label(name.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color));
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .draw()
+            .map_err(err)?;
+        root.present().map_err(err)?;
+        Ok(())
     }
 }
 

@@ -32,7 +32,8 @@ pub struct Row {
     pub control_effort_mean: f64,
 }
 
-fn mean_sd(v: &[f64]) -> (f64, f64) {
+/// Mean and sample standard deviation (NaN, NaN for no values).
+pub fn mean_sd(v: &[f64]) -> (f64, f64) {
     if v.is_empty() {
         return (f64::NAN, f64::NAN);
     }

@@ -1,0 +1,342 @@
+//! The manipulator's controllers (paper §6; DESIGN §10): one PID per joint whose gains come
+//! from fixed values, from the joint's own fuzzy controller, or from a QFI gate that fuses the
+//! gains of FC i, i+1, …, i+k−1 (indices wrap; k = 3 in the paper) for link i.
+//!
+//! Files:
+//! - `qfi-arm-gains` — per-joint fixed gains (the GA-PID baseline);
+//! - `qfi-arm-fc` — the seven KBs, each a native KB document, in joint order;
+//! - `qfi-arm-qfi` — one gate config per link, and how many neighbours each fuses.
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+use serde_json::{Value, json};
+
+use super::pid::{FixedGains, GainSchedule, Gains, JointLoop, JointPids, PidChain};
+use super::{Controller, ControllerSpec, FuzzyGains};
+use crate::fuzzy::Engine;
+use crate::fuzzy::format::json::KbDocument;
+use crate::fuzzy::format::{FormatError, read_text};
+use crate::gate::{Gate, GateConfig};
+
+pub const GAINS_FORMAT: &str = "qfi-arm-gains";
+pub const FC_FORMAT: &str = "qfi-arm-fc";
+pub const QFI_FORMAT: &str = "qfi-arm-qfi";
+
+/// Reads a JSON file and checks its `format` and `version` (1).
+fn read_doc(path: &Path, format: &str) -> Result<Value, FormatError> {
+    let text = read_text(path)?;
+    let v: Value = serde_json::from_str(&text)
+        .map_err(|e| FormatError::at(e.line(), format!("invalid JSON: {e}")).in_file(path))?;
+    let bad = |m: String| FormatError::whole(format!("{}: {m}", path.display()));
+    match v.get("format").and_then(Value::as_str) {
+        Some(f) if f == format => {}
+        Some(f) => return Err(bad(format!("format: expected \"{format}\", found \"{f}\""))),
+        None => return Err(bad(format!("format: missing (expected \"format\": \"{format}\")"))),
+    }
+    match v.get("version").and_then(Value::as_u64) {
+        Some(1) => Ok(v),
+        Some(n) => Err(bad(format!("version: this qfi reads version 1, found {n}"))),
+        None => Err(bad("version: missing (expected 1)".into())),
+    }
+}
+
+/// The per-joint gains file.
+pub fn gains_to_string(gains: &[Gains], provenance: Value) -> String {
+    let doc = json!({ "format": GAINS_FORMAT, "version": 1, "joints": gains, "provenance": provenance });
+    serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"
+}
+
+pub fn read_gains(path: &Path) -> Result<Vec<Gains>, FormatError> {
+    let v = read_doc(path, GAINS_FORMAT)?;
+    let gains: Vec<Gains> = serde_json::from_value(v.get("joints").cloned().unwrap_or(Value::Null)).map_err(|e| {
+        FormatError::whole(format!("{}: joints: expected [{{\"kp\", \"kd\", \"ki\"}}, …]: {e}", path.display()))
+    })?;
+    if let Some(i) = gains.iter().position(|g| ![g.kp, g.kd, g.ki].iter().all(|v| v.is_finite())) {
+        return Err(FormatError::whole(format!("{}: joints[{i}]: gains must be finite numbers", path.display())));
+    }
+    Ok(gains)
+}
+
+/// The seven-KB file: `{"format": "qfi-arm-fc", "version": 1, "joints": [KB document, …],
+/// "provenance": {…}}`.
+pub fn fc_to_string(docs: &[KbDocument], provenance: Value) -> String {
+    let joints: Vec<Value> = docs
+        .iter()
+        .map(|d| serde_json::from_str(&crate::fuzzy::format::json::to_string(d)).unwrap_or(Value::Null))
+        .collect();
+    let doc = json!({ "format": FC_FORMAT, "version": 1, "joints": joints, "provenance": provenance });
+    serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"
+}
+
+/// The KBs of a seven-KB file, each checked as a fuzzy PID.
+pub fn read_fc(path: &Path) -> Result<Vec<Engine>, FormatError> {
+    let v = read_doc(path, FC_FORMAT)?;
+    let bad = |m: String| FormatError::whole(format!("{}: {m}", path.display()));
+    let Some(joints) = v.get("joints").and_then(Value::as_array) else {
+        return Err(bad("joints: expected an array of KB documents, one per joint".into()));
+    };
+    if joints.is_empty() {
+        return Err(bad("joints: expected at least one KB".into()));
+    }
+    joints
+        .iter()
+        .enumerate()
+        .map(|(i, j)| {
+            let doc = crate::fuzzy::format::json::parse(&j.to_string())
+                .map_err(|e| bad(format!("joints[{i}]: {}", e.message)))?;
+            FuzzyGains::new(&doc.engine).map_err(|m| bad(format!("joints[{i}]: {m}")))?;
+            Ok(doc.engine)
+        })
+        .collect()
+}
+
+/// The QFI over neighbouring links: link i fuses FCs `i, i+1, …, i+neighbours−1` (mod n).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ArmQfiConfig {
+    pub neighbours: usize,
+    /// One gate config per link.
+    pub links: Vec<GateConfig>,
+}
+
+impl ArmQfiConfig {
+    /// FC indices link `i` of `n` fuses.
+    pub fn fused(&self, i: usize, n: usize) -> impl Iterator<Item = usize> {
+        (0..self.neighbours).map(move |k| (i + k) % n)
+    }
+
+    /// Every link with `base`'s options; link i normalises each gain by the union of its fused
+    /// FCs' output ranges and scales it by `multiplier × the top of FC i's own range`.
+    pub fn neighbours(kbs: &[&Engine], base: &GateConfig, multiplier: [f64; 3]) -> ArmQfiConfig {
+        let n = kbs.len();
+        let k = 3.min(n);
+        let links = (0..n)
+            .map(|i| {
+                let group: Vec<&Engine> = (0..k).map(|j| kbs[(i + j) % n]).collect();
+                let own = super::qfi::output_ranges(&[kbs[i]]);
+                let mut c = base.clone();
+                c.ranges = super::qfi::output_ranges(&group);
+                c.q = std::array::from_fn(|g| multiplier[g] * own[g].1);
+                c
+            })
+            .collect();
+        ArmQfiConfig { neighbours: k, links }
+    }
+
+    /// Checks the config against `joints` FCs sampled every `ts`.
+    pub fn check(&self, joints: usize, ts: f64) -> Result<(), String> {
+        if self.links.len() != joints {
+            return Err(format!("links: expected {joints} gate configs (one per joint), found {}", self.links.len()));
+        }
+        if self.neighbours == 0 || self.neighbours > joints {
+            return Err(format!("neighbours: expected 1..={joints}, found {}", self.neighbours));
+        }
+        for (i, c) in self.links.iter().enumerate() {
+            c.check(self.neighbours, ts).map_err(|e| format!("links[{i}]: {e}"))?;
+        }
+        Ok(())
+    }
+
+    pub fn to_file(&self, provenance: Value) -> String {
+        let doc = json!({
+            "format": QFI_FORMAT, "version": 1, "neighbours": self.neighbours, "links": self.links,
+            "provenance": provenance,
+        });
+        serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"
+    }
+
+    pub fn read(path: &Path) -> Result<ArmQfiConfig, FormatError> {
+        let mut v = read_doc(path, QFI_FORMAT)?;
+        if let Some(o) = v.as_object_mut() {
+            for k in ["format", "version", "provenance"] {
+                o.remove(k);
+            }
+        }
+        serde_json::from_value(v).map_err(|e| {
+            FormatError::whole(format!(
+                "{}: expected {{\"neighbours\": K, \"links\": [gate config, …]}}: {e}",
+                path.display()
+            ))
+        })
+    }
+}
+
+/// The QFI manipulator controller: every joint's FC on its own `(e, ė, ∫e)`, then link i's
+/// gains from the gate over its neighbours' gains.
+pub struct ArmQfi<'e> {
+    fcs: Vec<FuzzyGains<'e>>,
+    gates: Vec<Gate>,
+    groups: Vec<Vec<usize>>,
+    chains: Vec<PidChain>,
+    targets: Vec<f64>,
+    limits: Vec<f64>,
+    per_fc: Vec<[f64; 3]>,
+    fused_in: Vec<[f64; 3]>,
+    gains: Vec<Gains>,
+}
+
+impl<'e> ArmQfi<'e> {
+    pub fn new(kbs: &[&'e Engine], config: &ArmQfiConfig, lp: &JointLoop) -> Result<Self, String> {
+        let n = kbs.len();
+        let ts = lp.ts;
+        config.check(n, ts)?;
+        if lp.targets.len() != n || lp.limits.len() != n {
+            return Err(format!("{n} KBs for a chain of {} joints", lp.targets.len()));
+        }
+        let fcs = kbs.iter().map(|kb| FuzzyGains::new(kb)).collect::<Result<Vec<_>, _>>()?;
+        Ok(ArmQfi {
+            fcs,
+            gates: config.links.iter().map(|c| Gate::new(c.clone(), config.neighbours, ts)).collect(),
+            groups: (0..n).map(|i| config.fused(i, n).collect()).collect(),
+            chains: vec![PidChain::with_filter(ts, lp.tf); n],
+            targets: lp.targets.clone(),
+            limits: lp.limits.clone(),
+            per_fc: vec![[0.0; 3]; n],
+            fused_in: vec![[0.0; 3]; config.neighbours],
+            gains: vec![Gains { kp: 0.0, kd: 0.0, ki: 0.0 }; n],
+        })
+    }
+}
+
+impl Controller for ArmQfi<'_> {
+    // Joint i's chain, FC, gate, target and limit are indexed together.
+    #[allow(clippy::needless_range_loop)]
+    fn control(&mut self, t: f64, y: &[f64], u: &mut [f64]) {
+        for i in 0..self.fcs.len() {
+            let c = &mut self.chains[i];
+            c.update(self.targets[i] - y[i]);
+            let g = self.fcs[i].gains(t, c.e, c.de, c.ie);
+            self.per_fc[i] = [g.kp, g.kd, g.ki];
+        }
+        for i in 0..self.fcs.len() {
+            for (slot, &j) in self.fused_in.iter_mut().zip(&self.groups[i]) {
+                *slot = self.per_fc[j];
+            }
+            let [kp, kd, ki] = self.gates[i].fuse(&self.fused_in);
+            self.gains[i] = Gains { kp, kd, ki };
+            let c = &self.chains[i];
+            let raw = kp * c.e + kd * c.de + ki * c.ie;
+            u[i] = if raw.is_nan() { 0.0 } else { raw.clamp(-self.limits[i], self.limits[i]) };
+        }
+    }
+
+    fn reset(&mut self) {
+        self.chains.iter_mut().for_each(PidChain::reset);
+        self.fcs.iter_mut().for_each(|f| f.reset());
+        self.gates.iter_mut().for_each(Gate::reset);
+        self.gains.iter_mut().for_each(|g| *g = Gains { kp: 0.0, kd: 0.0, ki: 0.0 });
+    }
+
+    fn signal_names(&self) -> Vec<String> {
+        super::pid::joint_signal_names(self.fcs.len())
+    }
+
+    fn signals(&self, out: &mut Vec<f64>) {
+        out.clear();
+        for (c, g) in self.chains.iter().zip(&self.gains) {
+            out.extend([c.e, c.de, c.ie, g.kp, g.kd, g.ki]);
+        }
+    }
+}
+
+/// A manipulator controller as the command line writes it: `pid:KP,KD,KI` (every joint),
+/// `pid:ARM-GAINS.json` (per joint), `fc:ARM-FC.json`, `qfi:ARM-FC.json@ARM-QFI.json`.
+#[derive(Debug, Clone)]
+pub enum ArmSpec {
+    Pid { gains: Vec<Gains>, text: String },
+    Fc { kbs: Vec<Engine>, text: String },
+    Qfi { kbs: Vec<Engine>, config: ArmQfiConfig, text: String },
+}
+
+impl ArmSpec {
+    /// Parses and loads a spec for a chain of `joints` joints.
+    pub fn load(spec: &str, joints: usize) -> Result<ArmSpec, FormatError> {
+        let bad = |m: String| FormatError::whole(format!("controller `{spec}`: {m}"));
+        let count = |found: usize, what: &str| {
+            if found == joints { Ok(()) } else { Err(bad(format!("{what}: {found} joints for a chain of {joints}"))) }
+        };
+        let text = spec.to_string();
+        match spec.split_once(':') {
+            Some(("pid", arg)) if arg.ends_with(".json") && is_format(Path::new(arg), GAINS_FORMAT) => {
+                let gains = read_gains(Path::new(arg))?;
+                count(gains.len(), arg)?;
+                Ok(ArmSpec::Pid { gains, text })
+            }
+            Some(("pid", _)) => match ControllerSpec::load(spec)? {
+                ControllerSpec::Pid { gains, .. } => Ok(ArmSpec::Pid { gains: vec![gains; joints], text }),
+                _ => Err(bad("expected pid:KP,KD,KI or pid:ARM-GAINS.json".into())),
+            },
+            Some(("fc", arg)) => {
+                let kbs = read_fc(Path::new(arg))?;
+                count(kbs.len(), arg)?;
+                Ok(ArmSpec::Fc { kbs, text })
+            }
+            Some(("qfi", arg)) => {
+                let Some((fc, cfg)) = arg.split_once('@') else {
+                    return Err(bad("expected qfi:ARM-FC.json@ARM-QFI.json".into()));
+                };
+                let kbs = read_fc(Path::new(fc))?;
+                count(kbs.len(), fc)?;
+                let config = ArmQfiConfig::read(Path::new(cfg))?;
+                // The sample period is checked when the controller is made.
+                if config.links.len() != joints || config.neighbours == 0 || config.neighbours > joints {
+                    return Err(FormatError::whole(format!(
+                        "{cfg}: expected {joints} links and 1..={joints} neighbours, found {} links and {} neighbours",
+                        config.links.len(),
+                        config.neighbours
+                    )));
+                }
+                for (i, c) in config.links.iter().enumerate() {
+                    c.check_structure(config.neighbours).map_err(|e| FormatError::whole(format!("{cfg}: links[{i}]: {e}")))?;
+                }
+                Ok(ArmSpec::Qfi { kbs, config, text })
+            }
+            _ => Err(bad(
+                "for the manipulator expected pid:KP,KD,KI, pid:ARM-GAINS.json, fc:ARM-FC.json or qfi:ARM-FC.json@ARM-QFI.json"
+                    .into(),
+            )),
+        }
+    }
+
+    /// A fresh controller for the joint loop `lp`.
+    pub fn instantiate(&self, lp: &JointLoop) -> Result<Box<dyn Controller + '_>, String> {
+        Ok(match self {
+            ArmSpec::Pid { gains, .. } => Box::new(JointPids::new(gains.iter().map(|g| FixedGains(*g)).collect(), lp)),
+            ArmSpec::Fc { kbs, .. } => {
+                let fcs = kbs.iter().map(FuzzyGains::new).collect::<Result<Vec<_>, _>>()?;
+                Box::new(JointPids::new(fcs, lp))
+            }
+            ArmSpec::Qfi { kbs, config, .. } => {
+                let refs: Vec<&Engine> = kbs.iter().collect();
+                Box::new(ArmQfi::new(&refs, config, lp)?)
+            }
+        })
+    }
+
+    pub fn label(&self) -> &str {
+        match self {
+            ArmSpec::Pid { text, .. } | ArmSpec::Fc { text, .. } | ArmSpec::Qfi { text, .. } => text,
+        }
+    }
+
+    /// The files the spec names.
+    pub fn paths(&self) -> Vec<PathBuf> {
+        let arg = self.label().split_once(':').map_or("", |(_, a)| a);
+        arg.split('@').filter(|p| p.ends_with(".json")).map(PathBuf::from).collect()
+    }
+}
+
+/// Whether `path` is a JSON document of `format` (unreadable files are not).
+fn is_format(path: &Path, format: &str) -> bool {
+    read_text(path)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+        .is_some_and(|v| v.get("format").and_then(Value::as_str) == Some(format))
+}
+
+impl<G: GainSchedule> JointPids<G> {
+    /// The gains each joint used at the last sample.
+    pub fn joint_gains(&self) -> Vec<Gains> {
+        self.joints.iter().map(|p| p.gains()).collect()
+    }
+}
