@@ -20,7 +20,7 @@ use crate::sim::arm::ArmSituation;
 
 #[derive(Debug, Args)]
 pub struct ArmArgs {
-    /// Write arm-pid.json, arm-fc.json, arm-qfi.json and ts/joint<i>.csv into this directory.
+    /// Write arm-pid.json, arm-fc.json, arm-qfi.json and `ts/joint<i>.csv` into this directory.
     #[arg(long)]
     pub out: PathBuf,
     /// Design situation (a file whose role is not `contingency`, or `nominal`).
