@@ -333,3 +333,68 @@ fn the_manipulator_report_has_every_cell_and_a_figure() {
     let md = stdout(&o);
     assert!(md.contains("position error (m)") && md.contains("µs / iteration") && md.lines().count() > 4, "{md}");
 }
+
+#[test]
+fn a_chain_file_replaces_the_arm_and_bad_ones_are_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_string()
+    };
+    let link = |m: f64| format!(r#"{{"length": 0.5, "mass": {m}, "friction": 0.5, "torque_max": 500}}"#);
+    let light = write("light.json", &format!(r#"{{"links": [{}]}}"#, vec![link(0.5); 7].join(", ")));
+    let base =
+        run(&["simulate", "--plant", "manipulator", "--controller", "pid:kb/manipulator/arm-pid.json", "--json"]);
+    let v = run(&[
+        "simulate",
+        "--plant",
+        "manipulator",
+        "--chain",
+        &light,
+        "--controller",
+        "pid:kb/manipulator/arm-pid.json",
+        "--json",
+    ]);
+    assert_eq!(v["metrics"]["failed"], false);
+    assert_ne!(v["metrics"]["joint_ise"], base["metrics"]["joint_ise"]);
+    let cases = [
+        (
+            write("len.json", &format!(r#"{{"links": [{}]}}"#, link(1.0).replace("0.5,", "-1,"))),
+            "links[0].length: expected a positive number",
+        ),
+        (
+            write("mass.json", &format!(r#"{{"links": [{}]}}"#, vec![link(0.0); 7].join(", "))),
+            "links[0].mass: expected a positive number",
+        ),
+        (
+            write("three.json", &format!(r#"{{"links": [{}]}}"#, vec![link(1.0); 3].join(", "))),
+            "3 links, but situation nominal poses 7 joints",
+        ),
+        (write("none.json", r#"{"links": []}"#), "links: expected 1 to 32 links, found 0"),
+        (
+            write("limit.json", &format!(r#"{{"links": [{}]}}"#, vec![link(1.0).replace("500", "0"); 7].join(", "))),
+            "links[0].torque_max: expected a positive number",
+        ),
+    ];
+    for (path, want) in cases {
+        for cmd in [
+            vec!["simulate", "--controller", "pid:1,1,1"],
+            vec!["report", "--seeds", "1"],
+            vec!["sco", "arm", "--out", "x"],
+        ] {
+            let mut args = cmd.clone();
+            args.extend(["--plant", "manipulator", "--chain", &path]);
+            if cmd[0] == "sco" {
+                args.retain(|a| *a != "--plant" && *a != "manipulator");
+            }
+            let o = qfi(&args);
+            assert_eq!(o.status.code(), Some(2), "{args:?}");
+            let err = stderr(&o);
+            assert!(err.contains(want) && err.contains(&path) && err.trim().lines().count() == 1, "{args:?}: {err}");
+        }
+    }
+    let o = qfi(&["simulate", "--chain", &light, "--controller", "pid:1,1,1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--chain: only for --plant manipulator"));
+}

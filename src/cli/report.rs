@@ -25,6 +25,9 @@ pub struct ReportArgs {
     /// Plant: cartpole, cartpole-physical, wip or manipulator.
     #[arg(long, default_value = "cartpole")]
     pub plant: String,
+    /// Manipulator only: the chain from this JSON file in every situation.
+    #[arg(long)]
+    pub chain: Option<std::path::PathBuf>,
     /// Comma-separated situations (presets or files) [default: S1,S2,S3,S4; R1,R2,R3 for wip].
     #[arg(long, value_delimiter = ',')]
     pub situations: Vec<String>,
@@ -87,6 +90,9 @@ pub const ARM_CONTROLLERS: [&str; 3] = [
 pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
     if a.plant == "manipulator" {
         return run_arm(a);
+    }
+    if a.chain.is_some() {
+        return Err(CliError::bad("--chain: only for --plant manipulator"));
     }
     let n_seeds = a.seeds.unwrap_or(20);
     let model = super::simulate::plant_model(&a.plant)?;
@@ -201,10 +207,14 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
     }
     let names: Vec<String> =
         if a.situations.is_empty() { ArmSituation::PRESETS.map(String::from).to_vec() } else { a.situations.clone() };
-    let situations: Vec<ArmSituation> = names
-        .iter()
-        .map(|n| ArmSituation::load(n).map_err(|e| CliError::bad(format!("--situations: {e}"))))
-        .collect::<Result<_, _>>()?;
+    let load = |n: &str| -> Result<ArmSituation, CliError> {
+        let mut s = ArmSituation::load(n).map_err(|e| CliError::bad(format!("--situations: {e}")))?;
+        if let Some(c) = &a.chain {
+            s.use_chain(c).map_err(|e| CliError::bad(format!("--chain: {e}")))?;
+        }
+        Ok(s)
+    };
+    let situations: Vec<ArmSituation> = names.iter().map(|n| load(n)).collect::<Result<_, _>>()?;
     let joints = situations[0].arm.links.len();
     if let Some(s) = situations.iter().find(|s| s.arm.links.len() != joints) {
         return Err(CliError::bad(format!(
@@ -226,7 +236,7 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
         let name = a.figure_situation.clone().unwrap_or_else(|| {
             if names.iter().any(|s| s == "control-noise") { "control-noise".into() } else { names[0].clone() }
         });
-        let s = ArmSituation::load(&name).map_err(|e| CliError::bad(format!("--figure-situation: {e}")))?;
+        let s = load(&name)?;
         let mut traces = Vec::new();
         for c in &controllers {
             let mut ctl = c.instantiate(&s.joint_loop()).map_err(CliError::bad)?;

@@ -26,6 +26,9 @@ pub struct ArmArgs {
     /// Design situation (a file whose role is not `contingency`, or `nominal`).
     #[arg(long, default_value = "nominal")]
     pub situation: String,
+    /// The chain from this JSON file instead of the situation's.
+    #[arg(long)]
+    pub chain: Option<PathBuf>,
     /// Criterion to minimise: a sum of position_error_m, joint_ise, overshoot, settling_time_s,
     /// control_effort with optional weights.
     #[arg(long, default_value = "joint_ise+position_error_m+0.1*settling_time_s+1e-7*control_effort")]
@@ -69,7 +72,10 @@ pub struct ArmArgs {
 
 pub fn run(a: ArmArgs) -> Result<(), CliError> {
     let started = Instant::now();
-    let situation = ArmSituation::load(&a.situation).map_err(|e| CliError::bad(format!("--situation: {e}")))?;
+    let mut situation = ArmSituation::load(&a.situation).map_err(|e| CliError::bad(format!("--situation: {e}")))?;
+    if let Some(c) = &a.chain {
+        situation.use_chain(c).map_err(|e| CliError::bad(format!("--chain: {e}")))?;
+    }
     if situation.role == "contingency" && !a.allow_test_situation {
         return Err(CliError::bad(format!(
             "--situation {}: a test-only (contingency) situation; design steps may not see it (--allow-test-situation overrides, for experiments only)",

@@ -15,13 +15,18 @@ pub const DEFAULT_SEED: u64 = 1;
 
 #[derive(Debug, Args)]
 pub struct SimulateArgs {
-    /// Plant: cartpole (the paper's equations, default), cartpole-physical, or wip (the
-    /// inverted-pendulum robot of Benchmarks 2–3).
+    /// Plant: cartpole (the paper's equations, default), cartpole-physical, wip (the
+    /// inverted-pendulum robot of Benchmarks 2–3) or manipulator (the 7-DoF arm).
     #[arg(long, default_value = "cartpole")]
     pub plant: String,
-    /// Situation: S0..S4 (cart-pole), R1..R3 (robot) or a FILE.json [default: S0, or R1 for wip].
+    /// Situation: S0..S4 (cart-pole), R1..R3 (robot), nominal / control-noise /
+    /// measurement-noise (manipulator) or a FILE.json [default: S0, R1 for wip, nominal].
     #[arg(long)]
     pub situation: Option<String>,
+    /// Manipulator only: the chain (links, masses, lengths, friction, torque limits) from this
+    /// JSON file instead of the situation's.
+    #[arg(long)]
+    pub chain: Option<std::path::PathBuf>,
     /// Controller: pid:KP,KD,KI | pid:GAINS.json | fc:KB.json | replay:FORCES.csv.
     #[arg(long)]
     pub controller: String,
@@ -94,6 +99,9 @@ pub fn situation(name: &str, sets: &[String], duration: Option<f64>) -> Result<S
 pub fn run(a: SimulateArgs) -> Result<(), CliError> {
     if a.plant == "manipulator" {
         return run_arm(a);
+    }
+    if a.chain.is_some() {
+        return Err(CliError::bad("--chain: only for --plant manipulator"));
     }
     let model = plant_model(&a.plant)?;
     let name = a.situation.clone().unwrap_or_else(|| default_situation(&a.plant).into());
@@ -170,6 +178,9 @@ fn run_arm(a: SimulateArgs) -> Result<(), CliError> {
     }
     let name = a.situation.clone().unwrap_or_else(|| "nominal".into());
     let mut s = ArmSituation::load(&name).map_err(|e| CliError::bad(format!("--situation: {e}")))?;
+    if let Some(c) = &a.chain {
+        s.use_chain(c).map_err(|e| CliError::bad(format!("--chain: {e}")))?;
+    }
     if let Some(d) = a.duration {
         s.duration = d;
         s.check().map_err(|e| CliError::bad(format!("--duration: {e}")))?;

@@ -117,6 +117,23 @@ impl ArmSituation {
         }
     }
 
+    /// Puts the chain of a chain file in place of this situation's; its joint count must
+    /// match the situation's poses.
+    pub fn use_chain(&mut self, path: &std::path::Path) -> Result<(), String> {
+        let arm = ArmParams::load(path)?;
+        if arm.links.len() != self.init_q.len() {
+            return Err(format!(
+                "{}: {} links, but situation {} poses {} joints (give a situation file for this chain)",
+                path.display(),
+                arm.links.len(),
+                self.name,
+                self.init_q.len()
+            ));
+        }
+        self.arm = arm;
+        self.check()
+    }
+
     pub fn substeps(&self) -> usize {
         (self.ts / self.dt).round() as usize
     }
