@@ -4,6 +4,7 @@
 pub mod gate;
 pub mod kb;
 pub mod plot;
+pub mod quantum;
 pub mod remote;
 pub mod report;
 pub mod robot;
@@ -42,6 +43,9 @@ pub enum Command {
     Robot(robot::RobotArgs),
     /// The host side of the serial link: on-line control of a robot.
     Remote(remote::RemoteArgs),
+    /// Quantum-algorithm checks: Grover's search against its closed form.
+    #[command(subcommand)]
+    Quantum(quantum::QuantumCommand),
     /// Situations: show a definition, list the built-in ones.
     #[command(subcommand)]
     Situation(situation::SituationCommand),
@@ -81,6 +85,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Report(a) => report::run(a),
         Command::Sco(cmd) => sco::run(cmd),
         Command::Situation(cmd) => situation::run(cmd),
+        Command::Quantum(cmd) => quantum::run(cmd),
         Command::Robot(a) => robot::run(a),
         Command::Remote(a) => remote::run(a),
     }

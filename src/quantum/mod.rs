@@ -4,6 +4,8 @@
 //! mean), measurement probabilities and seeded sampling, and density matrices with partial
 //! traces for small registers. No dense 2ⁿ×2ⁿ matrix is formed on the hot path.
 
+pub mod grover;
+
 use std::ops::{Add, Mul, Sub};
 
 use rand::{Rng, RngExt};
@@ -55,6 +57,17 @@ impl Mul for C64 {
     fn mul(self, o: C64) -> C64 {
         C64 { re: self.re * o.re - self.im * o.im, im: self.re * o.im + self.im * o.re }
     }
+}
+
+/// Σ xᵢ with Neumaier's compensation (error O(ε) independent of the count).
+fn neumaier(xs: impl Iterator<Item = f64>) -> f64 {
+    let (mut sum, mut c) = (0.0f64, 0.0f64);
+    for x in xs {
+        let t = sum + x;
+        c += if sum.abs() >= x.abs() { (sum - t) + x } else { (x - t) + sum };
+        sum = t;
+    }
+    sum + c
 }
 
 /// The state of `n` qubits.
@@ -184,6 +197,17 @@ impl StateVector {
     pub fn diffusion(&mut self) {
         let len = self.amps.len() as f64;
         let mean = self.amps.iter().fold(C64::ZERO, |acc, a| acc + *a).scale(1.0 / len);
+        self.amps.iter_mut().for_each(|a| *a = mean.scale(2.0) - *a);
+    }
+
+    /// [`StateVector::diffusion`] with the mean as a compensated (Neumaier) sum: a plain
+    /// running sum over 2²⁰ amplitudes loses ~1e-10 per iteration, which Grover's hundreds of
+    /// iterations accumulate. (The QFI gate's registers of a few qubits keep the plain sum,
+    /// which their shipped settings were found with.)
+    pub fn diffusion_compensated(&mut self) {
+        let len = self.amps.len() as f64;
+        let (re, im) = (neumaier(self.amps.iter().map(|a| a.re)), neumaier(self.amps.iter().map(|a| a.im)));
+        let mean = C64::new(re, im).scale(1.0 / len);
         self.amps.iter_mut().for_each(|a| *a = mean.scale(2.0) - *a);
     }
 

@@ -84,6 +84,11 @@ pub fn plot_overlay(path: &Path, title: &str, runs: &[(String, Trace)], columns:
     draw_panels(path, title, "t (s)", &panels, false)
 }
 
+/// Curves of `y` against `x` as lines, in panels.
+pub fn plot_lines(path: &Path, title: &str, x_label: &str, panels: &[(&str, Curves)]) -> Result<(), String> {
+    draw_panels(path, title, x_label, panels, false)
+}
+
 /// Curves of `y` against `x` with their points marked, one per label, in panels (e.g. failure
 /// rate and ISE against the control delay).
 pub fn plot_curves(path: &Path, title: &str, x_label: &str, panels: &[(&str, Curves)]) -> Result<(), String> {
