@@ -24,3 +24,4 @@ pub mod plant;
 pub mod quantum;
 pub mod sco;
 pub mod sim;
+pub mod thermo;

@@ -14,6 +14,40 @@ pub enum QuantumCommand {
     /// Grover's search: success probability after each iteration, full state vector or the
     /// two-amplitude reduction, against the closed form.
     Grover(GroverArgs),
+    /// Locking of classical correlation (paper eq. 2 with U₁ = H^⊗n): Bob's information before
+    /// and after the one-bit message, and the quantum mutual information.
+    Locking(LockingArgs),
+    /// The work bound W_LB(α) = ΔF(α) − α⁻¹·D_KL(ρ₀ ‖ ρ_can,0(α)) and the α that maximises it.
+    Work(WorkArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct LockingArgs {
+    /// n (Alice's string has n bits, Bob holds n qubits); 1..=8.
+    #[arg(long)]
+    pub qubits: usize,
+    /// Also measure Bob in this many Haar-random bases and report the largest information.
+    #[arg(long, default_value_t = 0)]
+    pub random_bases: usize,
+    #[arg(long, default_value_t = super::simulate::DEFAULT_SEED)]
+    pub seed: u64,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct WorkArgs {
+    /// `{"initial": H0, "final": HT}`, each a square matrix (rows of numbers or [re, im]).
+    #[arg(long)]
+    pub hamiltonian: PathBuf,
+    /// `{"rho": matrix}` or `{"psi": vector}`.
+    #[arg(long)]
+    pub state: PathBuf,
+    /// Also evaluate the bound at these α (comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    pub alpha: Vec<f64>,
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -41,6 +75,97 @@ pub struct GroverArgs {
 pub fn run(cmd: QuantumCommand) -> Result<(), CliError> {
     match cmd {
         QuantumCommand::Grover(a) => grover(a),
+        QuantumCommand::Locking(a) => locking(a),
+        QuantumCommand::Work(a) => work(a),
+    }
+}
+
+fn locking(a: LockingArgs) -> Result<(), CliError> {
+    use crate::thermo::locking::{classical_mi, locking, random_unitary};
+    use rand::SeedableRng;
+    if !(1..=8).contains(&a.qubits) {
+        return Err(CliError::bad(format!("--qubits: expected 1..=8, found {}", a.qubits)));
+    }
+    let r = locking(a.qubits);
+    let mut rng = rand::rngs::StdRng::seed_from_u64(a.seed);
+    let d = 1 << a.qubits;
+    let random_max = (0..a.random_bases)
+        .map(|_| {
+            let v = random_unitary(d, &mut rng);
+            classical_mi(a.qubits, &|_| v.clone(), false)
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    if a.json {
+        let mut v = serde_json::to_value(&r).unwrap_or_default();
+        if a.random_bases > 0 {
+            v["random_bases"] = json!(a.random_bases);
+            v["random_bases_max_bits"] = json!(random_max);
+            v["seed"] = json!(a.seed);
+        }
+        emit(None, &format!("{v}\n"))
+    } else {
+        let extra = if a.random_bases > 0 {
+            format!("; best of {} random bases for Bob {random_max:.9} bits (seed {})", a.random_bases, a.seed)
+        } else {
+            String::new()
+        };
+        emit(
+            None,
+            &format!(
+                "locking, n = {}: Bob's information before the message {:.9} bits (n/2), after the one-bit message {:.9} bits (n + 1, counting it); quantum mutual information {:.9} bits (n){extra}\n",
+                r.n, r.i_before_bits, r.i_after_bits, r.quantum_mi_bits
+            ),
+        )
+    }
+}
+
+fn read_json(path: &std::path::Path) -> Result<serde_json::Value, CliError> {
+    let text = crate::fuzzy::format::read_text(path)?;
+    serde_json::from_str(&text)
+        .map_err(|e| CliError::bad(format!("{}:{}: invalid JSON: {e}", path.display(), e.line())))
+}
+
+fn work(a: WorkArgs) -> Result<(), CliError> {
+    use crate::thermo::{WorkProblem, matrix_from_json, state_from_json, von_neumann};
+    let h = read_json(&a.hamiltonian)?;
+    let in_h = |e: String| CliError::bad(format!("{}: {e}", a.hamiltonian.display()));
+    let get =
+        |k: &str| h.get(k).ok_or_else(|| in_h(format!("{k}: missing (expected {{\"initial\": H0, \"final\": HT}})")));
+    let h0 = matrix_from_json(get("initial")?, "initial").map_err(in_h)?;
+    let ht = matrix_from_json(get("final")?, "final").map_err(in_h)?;
+    let rho =
+        state_from_json(&read_json(&a.state)?).map_err(|e| CliError::bad(format!("{}: {e}", a.state.display())))?;
+    let p = WorkProblem::new(h0, ht, rho)
+        .map_err(|e| CliError::bad(format!("{} / {}: {e}", a.hamiltonian.display(), a.state.display())))?;
+    if let Some(x) = a.alpha.iter().find(|x| !(x.is_finite() && **x > 0.0)) {
+        return Err(CliError::bad(format!("--alpha: expected positive numbers, found {x}")));
+    }
+    let best = p.best_alpha();
+    let at_best = best.map(|b| p.bound(b));
+    let at: Vec<_> = a.alpha.iter().map(|&x| p.bound(x)).collect();
+    let s0 = von_neumann(&p.rho0);
+    let e0 = crate::thermo::trace_product(&p.rho0, &p.h0);
+    if a.json {
+        let v = json!({ "entropy_initial": s0, "energy_initial": e0, "best_alpha": best, "best": at_best, "at": at });
+        emit(None, &format!("{v}\n"))
+    } else {
+        let mut out = format!("S(ρ₀) = {s0:.9} nats, ⟨H₀⟩ = {e0:.9}\n");
+        match &at_best {
+            Some(b) => {
+                out += &format!(
+                    "largest bound at α = {:.9}: W_LB = {:.9} (ΔF {:.9}, α⁻¹·D_KL {:.9})\n",
+                    b.alpha, b.w_lb, b.delta_f, b.relative_entropy_term
+                )
+            }
+            None => out += "no finite maximising α (the supremum is at α → 0 or α → ∞)\n",
+        }
+        for b in &at {
+            out += &format!(
+                "α = {}: W_LB = {:.9} (ΔF {:.9}, α⁻¹·D_KL {:.9})\n",
+                b.alpha, b.w_lb, b.delta_f, b.relative_entropy_term
+            );
+        }
+        emit(None, &out)
     }
 }
 

@@ -59,15 +59,36 @@ impl Mul for C64 {
     }
 }
 
-/// Σ xᵢ with Neumaier's compensation (error O(ε) independent of the count).
-fn neumaier(xs: impl Iterator<Item = f64>) -> f64 {
-    let (mut sum, mut c) = (0.0f64, 0.0f64);
-    for x in xs {
-        let t = sum + x;
-        c += if sum.abs() >= x.abs() { (sum - t) + x } else { (x - t) + sum };
-        sum = t;
+/// Σ αᵢ with compensation (error O(ε) independent of the count), in one pass: Knuth's
+/// branch-free TwoSum on four interleaved lanes (re and im of even and odd amplitudes), so
+/// the loop is not bound by one addition's latency; the lanes are combined the same way.
+fn compensated_sum(amps: &[C64]) -> C64 {
+    #[inline(always)]
+    fn two_sum(s: &mut f64, c: &mut f64, x: f64) {
+        let t = *s + x;
+        let b = t - *s;
+        *c += (*s - (t - b)) + (x - b);
+        *s = t;
     }
-    sum + c
+    let (mut s, mut c) = ([0.0f64; 4], [0.0f64; 4]);
+    let mut pairs = amps.chunks_exact(2);
+    for p in &mut pairs {
+        two_sum(&mut s[0], &mut c[0], p[0].re);
+        two_sum(&mut s[1], &mut c[1], p[0].im);
+        two_sum(&mut s[2], &mut c[2], p[1].re);
+        two_sum(&mut s[3], &mut c[3], p[1].im);
+    }
+    if let [last] = pairs.remainder() {
+        two_sum(&mut s[0], &mut c[0], last.re);
+        two_sum(&mut s[1], &mut c[1], last.im);
+    }
+    let combine = |a: usize, b: usize| {
+        let (mut total, mut comp) = (0.0, c[a] + c[b]);
+        two_sum(&mut total, &mut comp, s[a]);
+        two_sum(&mut total, &mut comp, s[b]);
+        total + comp
+    };
+    C64::new(combine(0, 2), combine(1, 3))
 }
 
 /// The state of `n` qubits.
@@ -200,14 +221,13 @@ impl StateVector {
         self.amps.iter_mut().for_each(|a| *a = mean.scale(2.0) - *a);
     }
 
-    /// [`StateVector::diffusion`] with the mean as a compensated (Neumaier) sum: a plain
+    /// [`StateVector::diffusion`] with the mean as a compensated sum: a plain
     /// running sum over 2²⁰ amplitudes loses ~1e-10 per iteration, which Grover's hundreds of
     /// iterations accumulate. (The QFI gate's registers of a few qubits keep the plain sum,
     /// which their shipped settings were found with.)
     pub fn diffusion_compensated(&mut self) {
         let len = self.amps.len() as f64;
-        let (re, im) = (neumaier(self.amps.iter().map(|a| a.re)), neumaier(self.amps.iter().map(|a| a.im)));
-        let mean = C64::new(re, im).scale(1.0 / len);
+        let mean = compensated_sum(&self.amps).scale(1.0 / len);
         self.amps.iter_mut().for_each(|a| *a = mean.scale(2.0) - *a);
     }
 
