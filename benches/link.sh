@@ -27,7 +27,7 @@ session() { # robot-args... -- remote-args...
   wait "$pid"
 }
 printf '%-10s %-12s %8s %10s %10s %10s %10s %12s %12s %7s\n' controller mode cycles work_p50 work_p99 lat_p50 lat_p99 period_ms wire_ms ratio
-for spin in "" --spin; do
+for spin in "" --spin "--keep-warm-us 100"; do
 for name in fc1 qfi; do
   case $name in
     fc1) spec=fc:kb/cartpole/kb1.json ;;
@@ -36,7 +36,7 @@ for name in fc1 qfi; do
   for mode in fast wire; do
     if [ "$mode" = fast ]; then n=10000; extra=(--fast --reply-timeout-ms 2000); else n=$cycles; extra=(--fast --wire --reply-timeout-ms 2000); fi
     session "${extra[@]}" -- --controller "$spec" --cycles "$n" $spin > "$tmp/host.json"
-    python3 - "$tmp/host.json" "$name" "$mode$spin" <<'PY'
+    python3 - "$tmp/host.json" "$name" "$mode${spin:+ }${spin/--keep-warm-us 100/warm}" <<'PY'
 import json, sys
 d = json.load(open(sys.argv[1]))
 n = d["cycles"]
@@ -48,10 +48,11 @@ PY
 done
 done
 echo
-echo "The same work with no port at all, after the same idle gap (examples/idle_work.rs): p50 p99 max (µs)"
+echo "The same work with no port at all, after the same idle gap (examples/idle_work.rs; warm: sleep, then the"
+echo "last 1 ms spent repeating the work on a shadow controller every 100 µs): p50 p99 max (µs)"
 cargo build --release --quiet --example idle_work
 for c in fc qfi; do
-  for mode in sleep spin; do
+  for mode in sleep spin warm; do
     echo "  $c, after 11 ms of $mode: $($pin_host target/release/examples/idle_work 11 2000 $mode $c);  back to back: $($pin_host target/release/examples/idle_work 0 2000 $mode $c)"
   done
 done

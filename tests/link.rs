@@ -95,25 +95,24 @@ fn csv_rows(path: &Path) -> Vec<HashMap<String, f64>> {
 #[test]
 fn a_lockstep_session_reproduces_the_simulator_bit_for_bit() {
     let _g = lock();
-    // Generous timeouts: this test is about the numbers, not the clock.
-    let sim = qfi(&["simulate", "--situation", "S1", "--controller", "fc:kb/cartpole/kb1.json", "--json"]);
-    let sim = json(&sim)["metrics"].clone();
-    for send in ["force", "gains"] {
+    // Generous timeouts: this test is about the numbers, not the clock. The last two cases keep
+    // the working set warm on a shadow controller (FC and QFI, whose gate has memory): the
+    // real controller must not notice.
+    let qfi_spec = "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@kb/cartpole/qfi.json";
+    for (spec, send, warm) in [
+        ("fc:kb/cartpole/kb1.json", "force", false),
+        ("fc:kb/cartpole/kb1.json", "gains", false),
+        ("fc:kb/cartpole/kb1.json", "force", true),
+        (qfi_spec, "force", true),
+    ] {
+        let sim = qfi(&["simulate", "--situation", "S1", "--controller", spec, "--json"]);
+        let sim = json(&sim)["metrics"].clone();
         let robot = Robot::start(&["--situation", "S1", "--fast", "--reply-timeout-ms", "2000"]);
-        let host = remote(
-            &robot.port,
-            &[
-                "--controller",
-                "fc:kb/cartpole/kb1.json",
-                "--cycles",
-                "4000",
-                "--timeout-ms",
-                "3000",
-                "--send",
-                send,
-                "--json",
-            ],
-        );
+        let mut args = vec!["--controller", spec, "--cycles", "4000", "--timeout-ms", "3000", "--send", send, "--json"];
+        if warm {
+            args.extend(["--keep-warm-us", "50"]);
+        }
+        let host = remote(&robot.port, &args);
         assert!(host.status.success(), "{}", stderr(&host));
         let h = json(&host);
         let r = robot.finish();
@@ -122,7 +121,7 @@ fn a_lockstep_session_reproduces_the_simulator_bit_for_bit() {
         assert_eq!(r["commands_applied"], 4000, "{send}");
         // The robot's plant saw exactly the commands the simulator's controller computed.
         for key in ["ise", "iae", "ise_dtheta", "control_effort", "entropy_plant", "max_abs_theta_deg", "t_end"] {
-            assert_eq!(r["metrics"][key], sim[key], "{send}: {key}");
+            assert_eq!(r["metrics"][key], sim[key], "{spec} {send} warm {warm}: {key}");
         }
         // The host's own estimate from the sensor frames (5-ms trapezoids) is close to it.
         let (hi, si) = (h["metrics"]["ise"].as_f64().unwrap(), sim["ise"].as_f64().unwrap());

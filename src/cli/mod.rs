@@ -34,7 +34,7 @@ pub enum Command {
     Gate(gate::GateArgs),
     /// One closed-loop run of a plant in a situation under a controller.
     Simulate(simulate::SimulateArgs),
-    /// The soft computing optimizer: GA-tuned PID (teaching signals and KB chains follow).
+    /// The soft computing optimizer: GA-tuned PID, teaching signals, KB chains, QFI settings, the arm.
     #[command(subcommand)]
     Sco(sco::ScoCommand),
     /// Monte Carlo table: situations × controllers × seeds.
@@ -43,7 +43,7 @@ pub enum Command {
     Robot(robot::RobotArgs),
     /// The host side of the serial link: on-line control of a robot.
     Remote(remote::RemoteArgs),
-    /// Quantum-algorithm checks: Grover's search against its closed form.
+    /// Quantum checks: Grover against its closed form, locking of correlation, the work bound.
     #[command(subcommand)]
     Quantum(quantum::QuantumCommand),
     /// Situations: show a definition, list the built-in ones.

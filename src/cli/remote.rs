@@ -44,6 +44,11 @@ pub struct RemoteArgs {
     /// Busy-poll the port (one core at 100 %): the lowest, steadiest latency per cycle.
     #[arg(long)]
     pub spin: bool,
+    /// Keep the working set warm: while waiting for a frame, repeat the last cycle's work on a
+    /// shadow controller every this many µs (e.g. 100), so a frame after an idle gap does not
+    /// meet cold caches. Costs a few % of a core.
+    #[arg(long, value_name = "US")]
+    pub keep_warm_us: Option<f64>,
     /// How long to wait for the robot's HELLO (ms).
     #[arg(long, default_value_t = 3000.0)]
     pub handshake_ms: f64,
@@ -100,6 +105,7 @@ pub fn host_options(
     timeout_ms: Option<f64>,
     handshake_ms: f64,
     spin: bool,
+    keep_warm_us: Option<f64>,
 ) -> Result<HostOptions, CliError> {
     let send = match send {
         "force" => Sending::Force,
@@ -118,6 +124,7 @@ pub fn host_options(
         handshake: ms("handshake-ms", handshake_ms)?,
         send,
         spin,
+        keep_warm: keep_warm_us.map(|v| ms("keep-warm-us", v / 1000.0)).transpose()?,
     })
 }
 
@@ -193,7 +200,7 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
         return optimize(a);
     }
     let spec = ControllerSpec::load(&a.controller)?;
-    let opts = host_options(&a.send, a.timeout_ms, a.handshake_ms, a.spin)?;
+    let opts = host_options(&a.send, a.timeout_ms, a.handshake_ms, a.spin, a.keep_warm_us)?;
     let reset = reset_params(&a.reset)?;
     if a.cycles == Some(0) || !(a.duration.is_finite() && a.duration > 0.0) {
         return Err(CliError::bad("--cycles/--duration: expected a positive session length"));
@@ -202,6 +209,8 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
     host.set_interrupt(super::sco::interrupt_flag());
     let u_max = u_max_for(a.u_max, &host.info.name)?;
     let mut controller = spec.instantiate(host.period(), u_max).map_err(CliError::bad)?;
+    let mut shadow =
+        a.keep_warm_us.map(|_| spec.instantiate(host.period(), u_max)).transpose().map_err(CliError::bad)?;
     let cycles = a.cycles.unwrap_or_else(|| (a.duration / host.period()).round().max(1.0) as u64);
     let fail = |e: LinkError| CliError::failed(format!("remote on {}: {e}", a.port));
     if !reset.is_empty() {
@@ -210,10 +219,15 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
     let mut record = Record::new(host.info.sensors, &host.info.name, controller.as_ref());
     let mut metrics = SessionMetrics::default();
     let started = Instant::now();
-    let outcome = host.session(controller.as_mut(), cycles, &mut |c, ctl| {
-        metrics.push(c, ctl);
-        record.push(c, ctl);
-    });
+    let outcome = host.session_warm(
+        controller.as_mut(),
+        shadow.as_mut().map(|s| s.as_mut() as &mut dyn Controller),
+        cycles,
+        &mut |c, ctl| {
+            metrics.push(c, ctl);
+            record.push(c, ctl);
+        },
+    );
     let elapsed = started.elapsed().as_secs_f64();
     if outcome.is_ok() {
         host.stop();
@@ -338,7 +352,7 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
             "--criterion: entropy_plant is not measured on a remote run (the host does not know the plant)",
         ));
     }
-    let opts = host_options(&a.send, a.timeout_ms, a.handshake_ms, a.spin)?;
+    let opts = host_options(&a.send, a.timeout_ms, a.handshake_ms, a.spin, a.keep_warm_us)?;
     let reset = reset_params(&a.reset)?;
     if a.cycles == Some(0) || !(a.duration.is_finite() && a.duration > 0.0) {
         return Err(CliError::bad("--cycles/--duration: expected a positive length per candidate"));

@@ -2,7 +2,7 @@
 //! the per-joint teaching signals, the seven KBs, the QFI gate over neighbouring links — all
 //! on the design situation (nominal), each GA checkpointed.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
@@ -256,7 +256,7 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
     if a.json {
         return emit(None, &format!("{summary}\n"));
     }
-    let path = |f: &str| display(&a.out.join(f));
+    let path = |f: &str| a.out.join(f).display().to_string();
     emit(
         None,
         &format!(
@@ -268,7 +268,7 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
             r_pid.state.best_fitness,
             path("arm-pid.json"),
             r_teach.state.best_fitness,
-            display(&a.out.join("ts")),
+            path("ts"),
             chains.iter().map(|c| c["kept_rules"].to_string()).collect::<Vec<_>>().join("/"),
             path("arm-fc.json"),
             config.links[0].encoding,
@@ -279,10 +279,6 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
             path("arm-qfi.json"),
         ),
     )
-}
-
-fn display(p: &Path) -> String {
-    p.display().to_string()
 }
 
 fn history(r: &GaResult) -> Vec<[f64; 2]> {

@@ -7,7 +7,7 @@
 //! - `qfi-arm-fc` — the seven KBs, each a native KB document, in joint order;
 //! - `qfi-arm-qfi` — one gate config per link, and how many neighbours each fuses.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
@@ -318,12 +318,6 @@ impl ArmSpec {
             ArmSpec::Pid { text, .. } | ArmSpec::Fc { text, .. } | ArmSpec::Qfi { text, .. } => text,
         }
     }
-
-    /// The files the spec names.
-    pub fn paths(&self) -> Vec<PathBuf> {
-        let arg = self.label().split_once(':').map_or("", |(_, a)| a);
-        arg.split('@').filter(|p| p.ends_with(".json")).map(PathBuf::from).collect()
-    }
 }
 
 /// Whether `path` is a JSON document of `format` (unreadable files are not).
@@ -332,11 +326,4 @@ fn is_format(path: &Path, format: &str) -> bool {
         .ok()
         .and_then(|t| serde_json::from_str::<Value>(&t).ok())
         .is_some_and(|v| v.get("format").and_then(Value::as_str) == Some(format))
-}
-
-impl<G: GainSchedule> JointPids<G> {
-    /// The gains each joint used at the last sample.
-    pub fn joint_gains(&self) -> Vec<Gains> {
-        self.joints.iter().map(|p| p.gains()).collect()
-    }
 }

@@ -41,11 +41,20 @@ pub struct HostOptions {
     pub send: Sending,
     /// Busy-poll the port during sessions ([`LineLink::set_spin`]).
     pub spin: bool,
+    /// While waiting for a frame, repeat the last cycle's work on a shadow controller this
+    /// often ([`Host::session_warm`]).
+    pub keep_warm: Option<Duration>,
 }
 
 impl Default for HostOptions {
     fn default() -> Self {
-        HostOptions { silence: None, handshake: Duration::from_secs(3), send: Sending::Force, spin: false }
+        HostOptions {
+            silence: None,
+            handshake: Duration::from_secs(3),
+            send: Sending::Force,
+            spin: false,
+            keep_warm: None,
+        }
     }
 }
 
@@ -228,8 +237,15 @@ impl<T: Transport> Host<T> {
     }
 
     /// Sends `STOP` (best effort: the port may be gone).
+    ///
+    /// Sent three times: a line can be lost or corrupted on the wire like any other, and a
+    /// robot that missed its `STOP` would go on serving a host that has left (it only zeroes
+    /// its actuator by watchdog). A robot ends its session at the first and ignores the rest.
     pub fn stop(&mut self) {
-        let _ = self.link.send(&HostFrame::Stop.encode());
+        let stop = HostFrame::Stop.encode();
+        for _ in 0..3 {
+            let _ = self.link.send(&stop);
+        }
     }
 
     /// Sends `RESET key=value …`: the robot acknowledges with `HELLO` and starts a new episode
@@ -252,6 +268,21 @@ impl<T: Transport> Host<T> {
         cycles: u64,
         on_cycle: &mut dyn FnMut(&Cycle, &dyn Controller),
     ) -> Result<SessionEnd, LinkError> {
+        self.session_warm(controller, None, cycles, on_cycle)
+    }
+
+    /// [`Host::session`] keeping the working set warm: with `shadow` (a second controller of
+    /// the same spec, sharing its KBs) and [`HostOptions::keep_warm`] set, the host repeats the
+    /// last cycle's decode, control and encode on the shadow while it waits for the next frame,
+    /// so that frame finds code and data in cache instead of paying for an idle machine's cold
+    /// caches. The shadow's outputs go nowhere; the real controller is untouched.
+    pub fn session_warm(
+        &mut self,
+        controller: &mut dyn Controller,
+        mut shadow: Option<&mut dyn Controller>,
+        cycles: u64,
+        on_cycle: &mut dyn FnMut(&Cycle, &dyn Controller),
+    ) -> Result<SessionEnd, LinkError> {
         if self.info.actuators != 1 {
             return Err(LinkError::Mismatch(format!(
                 "the robot `{}` has {} actuators; these controllers drive one",
@@ -270,13 +301,28 @@ impl<T: Transport> Host<T> {
         let mut last_rx = Instant::now();
         let mut u = [0.0f64];
         let mut done = 0u64;
+        let every = self.opts.keep_warm;
+        let (mut last_text, mut shadow_u, mut shadow_out) = (String::new(), [0.0f64], String::new());
         while done < cycles {
             let cycle = self.stats.cycles;
             if self.interrupt.as_ref().is_some_and(|f| f.load(std::sync::atomic::Ordering::SeqCst)) {
                 self.stop();
                 return Err(LinkError::Interrupted { cycle });
             }
-            let line = match self.link.next_line(last_rx + self.silence()) {
+            let deadline = last_rx + self.silence();
+            let received = match (every, shadow.as_deref_mut()) {
+                (Some(every), Some(sh)) if !last_text.is_empty() => {
+                    let mut warm = || {
+                        if let Ok(RobotFrame::Sensors { seq, t_ms, y }) = RobotFrame::decode(&last_text) {
+                            sh.control(t_ms as f64 / 1000.0, &y, &mut shadow_u);
+                            command_into(&mut shadow_out, seq, &shadow_u);
+                        }
+                    };
+                    self.link.next_line_idle(deadline, Some((every, &mut warm)))
+                }
+                _ => self.link.next_line(deadline),
+            };
+            let line = match received {
                 Ok(Received::Line(l)) => l,
                 Ok(Received::Timeout) => {
                     self.stats.timeouts += 1;
@@ -330,6 +376,11 @@ impl<T: Transport> Host<T> {
                     self.stats.cycles += 1;
                     done += 1;
                     on_cycle(&Cycle { seq, t, y: &y, u: u[0] }, controller);
+                    if let Some(sh) = shadow.as_deref_mut() {
+                        // The shadow starts every wait from rest, so its integrators stay bounded.
+                        sh.reset();
+                        last_text = text;
+                    }
                 }
                 Ok(RobotFrame::Hello { name, sensors, actuators, .. }) => {
                     if name != self.info.name || sensors != self.info.sensors || actuators != self.info.actuators {

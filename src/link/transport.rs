@@ -170,7 +170,25 @@ impl<T: Transport> LineLink<T> {
     /// The next line, or [`Received::Timeout`] once `deadline` has passed. An error means the
     /// port is gone (a zero-length read is reported as `UnexpectedEof`).
     pub fn next_line(&mut self, deadline: Instant) -> io::Result<Received> {
+        self.next_line_idle(deadline, None)
+    }
+
+    /// [`LineLink::next_line`] that, while nothing has come, calls `idle.1` at least every
+    /// `idle.0` (reads wait no longer than that): the host keeps its working set warm there.
+    pub fn next_line_idle(
+        &mut self,
+        deadline: Instant,
+        mut idle: Option<(Duration, &mut dyn FnMut())>,
+    ) -> io::Result<Received> {
+        let mut next_idle = Instant::now();
         loop {
+            if let Some((every, f)) = idle.as_mut()
+                && self.lines.is_empty()
+                && Instant::now() >= next_idle
+            {
+                f();
+                next_idle = Instant::now() + *every;
+            }
             if let Some(line) = self.lines.pop_front() {
                 return Ok(Received::Line(line));
             }
@@ -179,11 +197,9 @@ impl<T: Transport> LineLink<T> {
                 return Ok(Received::Timeout);
             }
             // Wake at least every 100 ms, never later than the deadline.
-            let wait = if self.spin {
-                Duration::ZERO
-            } else {
-                (deadline - now).min(Duration::from_millis(100)).max(Duration::from_micros(50))
-            };
+            let longest = idle.as_ref().map_or(Duration::from_millis(100), |(every, _)| *every);
+            let wait =
+                if self.spin { Duration::ZERO } else { (deadline - now).min(longest).max(Duration::from_micros(50)) };
             if self.timeout != Some(wait) {
                 self.port.set_read_timeout(wait)?;
                 self.timeout = Some(wait);
