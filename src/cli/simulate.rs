@@ -27,9 +27,9 @@ pub struct SimulateArgs {
     /// JSON file instead of the situation's.
     #[arg(long)]
     pub chain: Option<std::path::PathBuf>,
-    /// Controller: pid:KP,KD,KI | pid:GAINS.json | fc:KB.json | replay:FORCES.csv |
-    /// schedule:TS.csv | qfi:KB1,KB2[:corr][@CONFIG]; for the manipulator pid:KP,KD,KI |
-    /// pid:ARM-GAINS.json | fc:ARM-FC.json | qfi:ARM-FC.json@ARM-QFI.json.
+    /// Controller: `pid:KP,KD,KI`, `pid:GAINS.json`, `fc:KB.json`, `replay:FORCES.csv`,
+    /// `schedule:TS.csv`, `qfi:KB1,KB2[:corr][@CONFIG]`; for the manipulator `pid:KP,KD,KI`,
+    /// `pid:ARM-GAINS.json`, `fc:ARM-FC.json`, `qfi:ARM-FC.json@ARM-QFI.json`.
     #[arg(long)]
     pub controller: String,
     /// Override the situation's duration (s).
