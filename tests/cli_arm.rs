@@ -398,3 +398,30 @@ fn a_chain_file_replaces_the_arm_and_bad_ones_are_one_line() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--chain: only for --plant manipulator"));
 }
+
+#[test]
+fn the_mean_gains_baseline_is_the_time_mean_of_qfcs_fused_gains_on_nominal() {
+    // kb/manipulator/arm-qfc-mean-gains.json must be what scripts/arm-mean-gains.py makes of a
+    // nominal QFC run (the README's baseline that separates fusion from gain level).
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("qfc.csv");
+    let spec = "qfi:kb/manipulator/arm-fc.json@kb/manipulator/arm-qfi.json";
+    let o = qfi(&["simulate", "--plant", "manipulator", "--controller", spec, "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let rows: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    let shipped: Value =
+        serde_json::from_str(&std::fs::read_to_string("kb/manipulator/arm-qfc-mean-gains.json").unwrap()).unwrap();
+    let joints = shipped["joints"].as_array().unwrap();
+    assert_eq!(joints.len(), 7);
+    for (i, j) in joints.iter().enumerate() {
+        for g in ["kp", "kd", "ki"] {
+            let c = head.iter().position(|h| *h == format!("{g}{}", i + 1)).unwrap();
+            let mean = rows.iter().map(|r| r[c]).sum::<f64>() / rows.len() as f64;
+            let got = j[g].as_f64().unwrap();
+            assert!((got - mean).abs() <= 1e-9 * mean.abs().max(1.0), "joint {} {g}: {got} vs {mean}", i + 1);
+        }
+    }
+}
