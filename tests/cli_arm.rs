@@ -150,24 +150,29 @@ fn small_chain(dir: &std::path::Path, links: usize, role: &str) -> String {
 fn sco_arm_builds_every_file_and_they_drive_the_arm() {
     let dir = tempfile::tempdir().unwrap();
     let s = small_chain(dir.path(), 3, "nominal");
+    let design = |out: &std::path::Path| {
+        let out = out.to_str().unwrap().to_string();
+        let args = [
+            "sco",
+            "arm",
+            "--situation",
+            &s,
+            "--out",
+            &out,
+            "--generations",
+            "3,2,2",
+            "--population",
+            "8",
+            "--stage-generations",
+            "2,2,2",
+            "--segments",
+            "2",
+            "--json",
+        ];
+        run(&args)
+    };
     let out = dir.path().join("design");
-    let v = run(&[
-        "sco",
-        "arm",
-        "--situation",
-        &s,
-        "--out",
-        out.to_str().unwrap(),
-        "--generations",
-        "3,2,2",
-        "--population",
-        "8",
-        "--stage-generations",
-        "2,2,2",
-        "--segments",
-        "2",
-        "--json",
-    ]);
+    let v = design(&out);
     assert_eq!(v["seed"], 1);
     assert_eq!(v["joints"].as_array().unwrap().len(), 3);
     // The teaching GA starts from the GA-PID, so its schedule is at least as good.
@@ -182,45 +187,32 @@ fn sco_arm_builds_every_file_and_they_drive_the_arm() {
     assert_eq!(q["format"], "qfi-arm-qfi");
     assert_eq!(q["neighbours"], 3);
     assert_eq!(q["links"].as_array().unwrap().len(), 3);
-    let fc = format!("fc:{}", out.join("arm-fc.json").display());
-    let qfi_spec = format!("qfi:{}@{}", out.join("arm-fc.json").display(), out.join("arm-qfi.json").display());
-    let pid = format!("pid:{}", out.join("arm-pid.json").display());
-    let mut seen = Vec::new();
-    for spec in [&pid, &fc, &qfi_spec] {
-        let r = run(&["simulate", "--plant", "manipulator", "--situation", &s, "--controller", spec, "--json"]);
-        assert_eq!(r["metrics"]["failed"], false, "{spec}: {r}");
-        seen.push(r["metrics"]["joint_ise"].as_f64().unwrap());
+    // Every file drives the arm, and the fitness recorded for the GA-PID and the QFI stage is the
+    // default criterion recomputed from a run of the written file: the files hold the best genomes.
+    let file = |f: &str| out.join(f).display().to_string();
+    let criterion = |m: &Value| {
+        m["joint_ise"].as_f64().unwrap()
+            + m["position_error_m"].as_f64().unwrap()
+            + 0.1 * m["settling_time_s"].as_f64().unwrap()
+            + 1e-7 * m["control_effort"].as_f64().unwrap()
+    };
+    for (spec, stage) in [
+        (format!("pid:{}", file("arm-pid.json")), Some("pid")),
+        (format!("fc:{}", file("arm-fc.json")), None),
+        (format!("qfi:{}@{}", file("arm-fc.json"), file("arm-qfi.json")), Some("qfi")),
+    ] {
+        let r = run(&["simulate", "--plant", "manipulator", "--situation", &s, "--controller", &spec, "--json"]);
+        let m = &r["metrics"];
+        assert_eq!(m["failed"], false, "{spec}: {r}");
+        if let Some(stage) = stage {
+            let (got, want) = (criterion(m), v["fitness"][stage].as_f64().unwrap());
+            assert!((got - want).abs() < 1e-9 * want.max(1.0), "{stage}: {got} vs recorded {want}");
+        }
     }
-    // The GA-PID's recorded fitness is its criterion on this situation, recomputed here.
-    let m = run(&["simulate", "--plant", "manipulator", "--situation", &s, "--controller", &pid, "--json"])["metrics"]
-        .clone();
-    let crit = m["joint_ise"].as_f64().unwrap()
-        + m["position_error_m"].as_f64().unwrap()
-        + 0.1 * m["settling_time_s"].as_f64().unwrap()
-        + 1e-7 * m["control_effort"].as_f64().unwrap();
-    assert!((crit - v["fitness"]["pid"].as_f64().unwrap()).abs() < 1e-9 * crit.max(1.0), "{crit} vs {v}");
-    // The QFI stage started from the default settings, so it is no worse than they are.
-    assert!(v["fitness"]["qfi"].as_f64().unwrap().is_finite());
     // Same command, same files.
     let again = dir.path().join("again");
-    run(&[
-        "sco",
-        "arm",
-        "--situation",
-        &s,
-        "--out",
-        again.to_str().unwrap(),
-        "--generations",
-        "3,2,2",
-        "--population",
-        "8",
-        "--stage-generations",
-        "2,2,2",
-        "--segments",
-        "2",
-        "--json",
-    ]);
-    for f in ["arm-pid.json", "arm-qfi.json", "ts/joint1.csv"] {
+    design(&again);
+    for f in ["arm-pid.json", "arm-fc.json", "arm-qfi.json", "ts/joint1.csv"] {
         let a = std::fs::read_to_string(out.join(f)).unwrap();
         let b = std::fs::read_to_string(again.join(f)).unwrap();
         assert_eq!(a.replace(out.to_str().unwrap(), ""), b.replace(again.to_str().unwrap(), ""), "{f}");

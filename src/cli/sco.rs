@@ -266,12 +266,7 @@ impl DesignArgs {
         let model = super::simulate::plant_model(&self.plant)?;
         let situation = super::simulate::situation(&self.situation, &self.set, None)?;
         super::simulate::check_plant(&self.plant, &situation)?;
-        if situation.role == "contingency" && !self.allow_test_situation {
-            return Err(CliError::bad(format!(
-                "--situation {}: a test-only (contingency) situation; design steps may not see it (--allow-test-situation overrides, for experiments only)",
-                situation.name
-            )));
-        }
+        design_only("--situation", &situation.name, &situation.role, Some(self.allow_test_situation))?;
         let criterion: Criterion = self.criterion.parse().map_err(CliError::bad)?;
         let max: [f64; 3] = match self.max_gains.as_slice() {
             [p, d, i] if [p, d, i].iter().all(|v| v.is_finite() && **v > 0.0) => [*p, *d, *i],
@@ -282,6 +277,18 @@ impl DesignArgs {
         }
         Ok(Design { model, situation, criterion, max, noise: (1..=self.noise_seeds).collect() })
     }
+}
+
+/// Refuses a test-only (`contingency`) situation to a design step. `allow`: `None` when the
+/// command has no `--allow-test-situation` (experiments only), else that flag.
+pub fn design_only(flag: &str, name: &str, role: &str, allow: Option<bool>) -> Result<(), CliError> {
+    if role != "contingency" || allow == Some(true) {
+        return Ok(());
+    }
+    Err(CliError::bad(format!(
+        "{flag} {name}: a test-only (contingency) situation; design steps may not see it{}",
+        if allow.is_some() { " (--allow-test-situation overrides, for experiments only)" } else { "" }
+    )))
 }
 
 pub fn interrupted(generation: Option<usize>, checkpoint: &Option<PathBuf>) -> CliError {
@@ -466,12 +473,7 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
     for name in &a.situations {
         let s = super::simulate::situation(name, &[], None)?;
         super::simulate::check_plant(&a.plant, &s)?;
-        if s.role == "contingency" {
-            return Err(CliError::bad(format!(
-                "--situations {}: a test-only (contingency) situation; design steps may not see it",
-                s.name
-            )));
-        }
+        design_only("--situations", &s.name, &s.role, None)?;
         situations.push(s);
     }
     let criterion: Criterion = a.criterion.parse().map_err(CliError::bad)?;

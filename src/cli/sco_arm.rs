@@ -76,12 +76,7 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
     if let Some(c) = &a.chain {
         situation.use_chain(c).map_err(|e| CliError::bad(format!("--chain: {e}")))?;
     }
-    if situation.role == "contingency" && !a.allow_test_situation {
-        return Err(CliError::bad(format!(
-            "--situation {}: a test-only (contingency) situation; design steps may not see it (--allow-test-situation overrides, for experiments only)",
-            situation.name
-        )));
-    }
+    super::sco::design_only("--situation", &situation.name, &situation.role, Some(a.allow_test_situation))?;
     let criterion: ArmCriterion = a.criterion.parse().map_err(CliError::bad)?;
     let max: [f64; 3] = match a.max_gains.as_slice() {
         [p, d, i] if [p, d, i].iter().all(|v| v.is_finite() && **v > 0.0) => [*p, *d, *i],
@@ -184,16 +179,18 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
         let mut ts = ts.clone();
         ts.meta.push(("seed".into(), a.seed.to_string()));
         let path = a.out.join("ts").join(format!("joint{}.csv", i + 1));
-        emit(Some(&path), &ts.to_csv())?;
-        ts_paths.push(path);
+        let csv = ts.to_csv();
+        emit(Some(&path), &csv)?;
+        ts_paths.push((path, fnv1a64(csv.as_bytes())));
     }
 
-    // 3. One KB per joint.
+    // 3. One KB per joint, each trained on its TS as written (read back, so that
+    //    `qfi sco train --ts ts/joint<i>.csv` with these settings rebuilds the same KB, and the
+    //    KB's provenance hashes the file's bytes).
     let mut docs = Vec::new();
     let mut chains = Vec::new();
-    for (i, path) in ts_paths.iter().enumerate() {
+    for (i, (path, hash)) in ts_paths.iter().enumerate() {
         let ts = crate::sco::teach::TeachingSignal::read(path, 10)?;
-        let bytes = std::fs::read(path).map_err(|e| CliError::bad(format!("{}: cannot read: {e}", path.display())))?;
         let config = train_config(i);
         let stage_control = |stage: &str| control(&format!("arm-joint{}-{stage}", i + 1));
         let mut observer = |stage: &str, generations: usize| -> Box<dyn crate::sco::Observer> {
@@ -211,7 +208,7 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
         engine.name = format!("joint{}", i + 1);
         engine.validate().map_err(|e| CliError::failed(format!("joint {}: the trained KB is invalid: {e}", i + 1)))?;
         chains.push(json!({"joint": i + 1, "kept_rules": report.kept_rules, "grid_cells": report.grid_cells, "error": report.error_engine}));
-        docs.push(document(engine, &report, &ts, &fnv1a64(&bytes), &config));
+        docs.push(document(engine, &report, &ts, hash, &config));
     }
     emit(
         Some(&a.out.join("arm-fc.json")),

@@ -23,11 +23,14 @@ pub const GAINS_FORMAT: &str = "qfi-arm-gains";
 pub const FC_FORMAT: &str = "qfi-arm-fc";
 pub const QFI_FORMAT: &str = "qfi-arm-qfi";
 
-/// Reads a JSON file and checks its `format` and `version` (1).
-fn read_doc(path: &Path, format: &str) -> Result<Value, FormatError> {
+/// A JSON file as a value.
+fn read_json(path: &Path) -> Result<Value, FormatError> {
     let text = read_text(path)?;
-    let v: Value = serde_json::from_str(&text)
-        .map_err(|e| FormatError::at(e.line(), format!("invalid JSON: {e}")).in_file(path))?;
+    serde_json::from_str(&text).map_err(|e| FormatError::at(e.line(), format!("invalid JSON: {e}")).in_file(path))
+}
+
+/// Checks a document's `format` and `version` (1).
+fn check_doc(v: Value, path: &Path, format: &str) -> Result<Value, FormatError> {
     let bad = |m: String| FormatError::whole(format!("{}: {m}", path.display()));
     match v.get("format").and_then(Value::as_str) {
         Some(f) if f == format => {}
@@ -41,6 +44,11 @@ fn read_doc(path: &Path, format: &str) -> Result<Value, FormatError> {
     }
 }
 
+/// Reads a JSON file and checks its `format` and `version` (1).
+fn read_doc(path: &Path, format: &str) -> Result<Value, FormatError> {
+    check_doc(read_json(path)?, path, format)
+}
+
 /// The per-joint gains file.
 pub fn gains_to_string(gains: &[Gains], provenance: Value) -> String {
     let doc = json!({ "format": GAINS_FORMAT, "version": 1, "joints": gains, "provenance": provenance });
@@ -48,7 +56,11 @@ pub fn gains_to_string(gains: &[Gains], provenance: Value) -> String {
 }
 
 pub fn read_gains(path: &Path) -> Result<Vec<Gains>, FormatError> {
-    let v = read_doc(path, GAINS_FORMAT)?;
+    gains_from_doc(&read_doc(path, GAINS_FORMAT)?, path)
+}
+
+/// The joints of a gains document already read (and its format checked).
+fn gains_from_doc(v: &Value, path: &Path) -> Result<Vec<Gains>, FormatError> {
     let gains: Vec<Gains> = serde_json::from_value(v.get("joints").cloned().unwrap_or(Value::Null)).map_err(|e| {
         FormatError::whole(format!("{}: joints: expected [{{\"kp\", \"kd\", \"ki\"}}, …]: {e}", path.display()))
     })?;
@@ -93,6 +105,7 @@ pub fn read_fc(path: &Path) -> Result<Vec<Engine>, FormatError> {
 
 /// The QFI over neighbouring links: link i fuses FCs `i, i+1, …, i+neighbours−1` (mod n).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct ArmQfiConfig {
     pub neighbours: usize,
     /// One gate config per link.
@@ -257,10 +270,20 @@ impl ArmSpec {
         };
         let text = spec.to_string();
         match spec.split_once(':') {
-            Some(("pid", arg)) if arg.ends_with(".json") && is_format(Path::new(arg), GAINS_FORMAT) => {
-                let gains = read_gains(Path::new(arg))?;
-                count(gains.len(), arg)?;
-                Ok(ArmSpec::Pid { gains, text })
+            Some(("pid", arg)) if arg.ends_with(".json") => {
+                // Per-joint gains, or one gains file for every joint (read by the cart-pole's
+                // loader, which names what it expected).
+                let path = Path::new(arg);
+                let v = read_json(path)?;
+                if v.get("format").and_then(Value::as_str) == Some(GAINS_FORMAT) {
+                    let gains = gains_from_doc(&check_doc(v, path, GAINS_FORMAT)?, path)?;
+                    count(gains.len(), arg)?;
+                    return Ok(ArmSpec::Pid { gains, text });
+                }
+                match ControllerSpec::load(spec)? {
+                    ControllerSpec::Pid { gains, .. } => Ok(ArmSpec::Pid { gains: vec![gains; joints], text }),
+                    _ => Err(bad("expected pid:KP,KD,KI or pid:ARM-GAINS.json".into())),
+                }
             }
             Some(("pid", _)) => match ControllerSpec::load(spec)? {
                 ControllerSpec::Pid { gains, .. } => Ok(ArmSpec::Pid { gains: vec![gains; joints], text }),
@@ -318,12 +341,4 @@ impl ArmSpec {
             ArmSpec::Pid { text, .. } | ArmSpec::Fc { text, .. } | ArmSpec::Qfi { text, .. } => text,
         }
     }
-}
-
-/// Whether `path` is a JSON document of `format` (unreadable files are not).
-fn is_format(path: &Path, format: &str) -> bool {
-    read_text(path)
-        .ok()
-        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
-        .is_some_and(|v| v.get("format").and_then(Value::as_str) == Some(format))
 }

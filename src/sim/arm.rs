@@ -262,9 +262,12 @@ pub fn simulate_arm(s: &ArmSituation, controller: &mut dyn Controller, seed: u64
             row.extend_from_slice(&signals);
             tr.rows.push(row);
         }
+        // Σ(q* − q)² at the start of the first substep; each substep's end is the next's start.
+        let mut e0: f64 = (0..n).map(|i| (s.target_q[i] - x[i]).powi(2)).sum();
+        // The held command's Σu², once per sample.
+        let u_sq: f64 = u.iter().map(|v| v * v).sum();
         for j in 0..s.substeps() {
             let t0 = t + j as f64 * s.dt;
-            let e0: f64 = (0..n).map(|i| (s.target_q[i] - x[i]).powi(2)).sum();
             // The plant limits the torque it is given (noise included) to what the motors give.
             if rk4.step(&arm, t0, &mut x, &input, s.dt) != StepOutcome::Ok {
                 m.failed = true;
@@ -274,7 +277,8 @@ pub fn simulate_arm(s: &ArmSituation, controller: &mut dyn Controller, seed: u64
             }
             let e1: f64 = (0..n).map(|i| (s.target_q[i] - x[i]).powi(2)).sum();
             m.joint_ise += 0.5 * s.dt * (e0 + e1);
-            m.control_effort += s.dt * u.iter().map(|v| v * v).sum::<f64>();
+            e0 = e1;
+            m.control_effort += s.dt * u_sq;
             let t1 = t0 + s.dt;
             for i in 0..n {
                 let e = s.target_q[i] - x[i];
