@@ -89,7 +89,7 @@ fn simulate_writes_csv_and_plots() {
         assert!(o.status.success(), "{}", stderr(&o));
     }
     let text = std::fs::read_to_string(&csv).unwrap();
-    assert!(text.starts_with("t,theta,dtheta,z,dz,u,kp,kd,ki\n"));
+    assert!(text.starts_with("t,theta,dtheta,z,dz,u,kp,kd,ki,saturated,no_rule1\n"), "{}", &text[..80]);
     assert_eq!(text.lines().count(), 1 + 401);
     let svg_text = std::fs::read_to_string(&svg).unwrap();
     assert!(
@@ -108,7 +108,7 @@ fn report_json_rows() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     let rows = v["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 14);
+    assert_eq!(rows.len(), 18);
     for r in rows {
         for key in [
             "situation",
@@ -147,7 +147,7 @@ fn report_json_rows() {
     let o = qfi(&["report", "--situations", "S1", "--seeds", "1", "--curve", curve.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "--curve without --sweep");
     let md = stdout(&qfi(&["report", "--situations", "S1", "--seeds", "2", "--sweep", "delay=0:0.01:0.005"]));
-    assert_eq!(md.lines().filter(|l| l.starts_with("| 0")).count(), 21, "{md}");
+    assert_eq!(md.lines().filter(|l| l.starts_with("| 0")).count(), 27, "{md}");
 }
 
 #[test]
@@ -222,11 +222,12 @@ fn bad_input_is_one_line_and_exit_code_2() {
     assert!(stderr(&o).contains("KEY=START:END:STEP"));
 }
 
-/// Every shipped controller × situation, seeds 1–3: ISE, IAE and failures pinned to 1e-9.
+/// Every shipped controller × situation, seeds 1–3 (they overlap the design seeds: a
+/// regression pin, not a result): ISE, IAE and failures pinned to 1e-9.
 /// Regenerate on purpose (and review the diff) with the command in tests/golden/README.md.
 #[test]
 fn the_report_matches_its_golden_file() {
-    let o = qfi(&["report", "--seeds", "3", "--json"]);
+    let o = qfi(&["report", "--seeds", "3", "--seed", "1", "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let got: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     let golden: serde_json::Value = serde_json::from_str(

@@ -179,22 +179,30 @@ fn temporal_correlations_see_the_past_and_probabilities_sum_to_one() {
 }
 
 #[test]
-fn histogram_encoding_uses_the_windows_distribution_function() {
-    // Window 4: the qubit's P(|1⟩) is the fraction of the last 4 normalised values ≤ the newest.
+fn histogram_encoding_uses_the_windows_mid_distribution_function() {
+    // Window 4: the qubit's P(|1⟩) is the fraction of the last 4 normalised values below the
+    // newest plus half the fraction equal to it (ties at mid-rank).
     let mut gate = Gate::new(
         GateConfig { encoding: Encoding::Histogram, ..config(Correlation::Spatial, Decoding::Pmax) },
         2,
         0.005,
     );
-    let fc1 = [3.0, 1.0, 4.0, 1.5, 2.0];
+    let fc1 = [3.0, 1.0, 4.0, 1.5, 2.0, 2.0];
+    // By hand: [3] → ½; [3, 1] → ¼; [3, 1, 4] → (2 + ½)/3; [3, 1, 4, 1.5] → (1 + ½)/4;
+    // [1, 4, 1.5, 2] → (2 + ½)/4; [4, 1.5, 2, 2] → (1 + 1)/4.
+    let by_hand = [0.5, 0.25, 2.5 / 3.0, 1.5 / 4.0, 2.5 / 4.0, 0.5];
     let mut last = None;
     for (k, v) in fc1.iter().enumerate() {
         let (_, stages) = gate.fuse_traced(&[[*v; 3], [5.0; 3]]);
-        let window: Vec<f64> = fc1[k.saturating_sub(3)..=k].to_vec();
-        let expect = window.iter().filter(|&&x| x <= *v).count() as f64 / window.len() as f64;
-        assert!((stages[0].qubits[0] - expect).abs() < 1e-12, "sample {k}: {} vs {expect}", stages[0].qubits[0]);
-        // A constant signal's newest value is ≤ all of its window: P = 1.
-        assert_eq!(stages[0].qubits[1], 1.0);
+        assert!(
+            (stages[0].qubits[0] - by_hand[k]).abs() < 1e-12,
+            "sample {k}: {} vs {}",
+            stages[0].qubits[0],
+            by_hand[k]
+        );
+        // A constant signal ties with its whole window: an even superposition, never a basis
+        // state (the old ECDF gave P = 1 here, and QFI of constant FCs a constant gain).
+        assert_eq!(stages[0].qubits[1], 0.5);
         last = Some(stages[0].clone());
     }
     // Amplitudes are the square roots of the probabilities, signed by the oracle.
@@ -203,6 +211,16 @@ fn histogram_encoding_uses_the_windows_distribution_function() {
         assert!((a * a - p).abs() < 1e-12);
     }
     assert!(st.amplitudes[1][st.marked] <= 0.0);
+    // The older ECDF rule, kept for configs tuned with it: P(x ≤ v), so a constant is p = 1.
+    let mut ecdf =
+        Gate::new(GateConfig { encoding: Encoding::Ecdf, ..config(Correlation::Spatial, Decoding::Pmax) }, 2, 0.005);
+    for (k, v) in fc1.iter().enumerate() {
+        let (_, stages) = ecdf.fuse_traced(&[[*v; 3], [5.0; 3]]);
+        let window = &fc1[k.saturating_sub(3)..=k];
+        let expect = window.iter().filter(|&&x| x <= *v).count() as f64 / window.len() as f64;
+        assert!((stages[0].qubits[0] - expect).abs() < 1e-12);
+        assert_eq!(stages[0].qubits[1], 1.0);
+    }
 }
 
 #[test]

@@ -150,7 +150,7 @@ fn the_same_seed_gives_the_same_bytes() {
     let (a, b, c) = (csv(7), csv(7), csv(8));
     assert_eq!(a, b);
     assert_ne!(a, c);
-    assert!(a.starts_with("t,theta,dtheta,z,dz,u,kp,kd,ki\n"));
+    assert!(a.starts_with("t,theta,dtheta,z,dz,u,kp,kd,ki,saturated\n"));
     assert_eq!(a.lines().count(), 1 + 4001);
 }
 

@@ -13,10 +13,11 @@ pub struct GateArgs {
     /// CSV of FC outputs: columns kp1,kd1,ki1,kp2,kd2,ki2[,…] (and optionally t).
     #[arg(long)]
     pub input: PathBuf,
-    /// spatial, temporal, spacetime or spacetime4.
-    #[arg(long, default_value = "spatial")]
-    pub correlation: String,
-    /// A gate config (JSON); without it, the defaults with ranges from the data.
+    /// spatial, temporal, spacetime or spacetime4 [default: the config file's, else spatial].
+    #[arg(long)]
+    pub correlation: Option<String>,
+    /// A gate config (JSON); without it, the defaults with ranges from the data. A
+    /// `--correlation` given with it replaces the file's.
     #[arg(long)]
     pub config: Option<PathBuf>,
     /// Sample period of the rows (s).
@@ -30,7 +31,13 @@ pub struct GateArgs {
 }
 
 pub fn run(a: GateArgs) -> Result<(), CliError> {
-    let correlation: Correlation = a.correlation.parse().map_err(|e| CliError::bad(format!("--correlation: {e}")))?;
+    let given: Option<Correlation> = a
+        .correlation
+        .as_deref()
+        .map(str::parse)
+        .transpose()
+        .map_err(|e| CliError::bad(format!("--correlation: {e}")))?;
+    let correlation = given.unwrap_or(Correlation::Spatial);
     let ds = read_dataset(&a.input)?;
     let mut fcs = 0;
     while ds.columns.iter().any(|c| c == &format!("kp{}", fcs + 1)) {
@@ -66,7 +73,9 @@ pub fn run(a: GateArgs) -> Result<(), CliError> {
             let text = crate::fuzzy::format::read_text(p)?;
             let mut c: GateConfig =
                 serde_json::from_str(&text).map_err(|e| CliError::bad(format!("{}:{}: {e}", p.display(), e.line())))?;
-            c.correlation = correlation;
+            if let Some(g) = given {
+                c.correlation = g;
+            }
             c
         }
         None => {

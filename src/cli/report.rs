@@ -7,10 +7,18 @@ use super::{CliError, emit};
 use crate::control::ControllerSpec;
 use crate::sim::report::{markdown, run_report};
 
-/// The controllers a report compares when none are named: the GA-PID baseline, FC1, FC2 and
-/// QFI over FC1 and FC2 with each correlation (default gate settings) and with the settings
-/// `qfi sco qfi` chose on S1 and S2.
-pub const DEFAULT_CONTROLLERS: [&str; 7] = [
+/// The first seed of a report: test seeds, disjoint from the design steps' noise seeds.
+pub const TEST_SEED: u64 = 100_001;
+
+/// Most seeds a report runs per cell.
+pub const MAX_SEEDS: u64 = 10_000_000;
+
+/// The controllers a report compares when none are named: the GA-PID baseline of S1, FC1,
+/// FC2, QFI over FC1 and FC2 with each correlation (default gate settings) and with the
+/// settings `qfi sco qfi` chose on S1 and S2, and the two baselines every QFI claim needs: a
+/// fixed PID at the tuned QFI's own time-mean gains (same situation and seed), and one PID
+/// designed by GA on S1 and S2 together with the criterion of the QFI design.
+pub const DEFAULT_CONTROLLERS: [&str; 9] = [
     "pid:kb/cartpole/pid-s1.json",
     "fc:kb/cartpole/kb1.json",
     "fc:kb/cartpole/kb2.json",
@@ -18,6 +26,8 @@ pub const DEFAULT_CONTROLLERS: [&str; 7] = [
     "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json:temporal",
     "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json:spacetime",
     "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@kb/cartpole/qfi.json",
+    "mean-gains:qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@kb/cartpole/qfi.json",
+    "pid:kb/cartpole/pid-s1s2.json",
 ];
 
 #[derive(Debug, Args)]
@@ -34,13 +44,21 @@ pub struct ReportArgs {
     /// Controllers to compare (one SPEC per value; repeat the flag or list them).
     #[arg(long = "controllers", num_args = 1.., value_name = "SPEC")]
     pub controllers: Vec<String>,
-    /// Number of seeds per cell (seeds first-seed .. first-seed+N-1) [default: 20; 65 for the
+    /// Number of seeds per cell (seeds first-seed .. first-seed+N-1) [default: 200; 65 for the
     /// manipulator, as in the paper].
     #[arg(long)]
     pub seeds: Option<u64>,
-    /// First seed.
-    #[arg(long, default_value_t = super::simulate::DEFAULT_SEED)]
-    pub seed: u64,
+    /// First seed [default: 100001, past the noise seeds every design step uses (1, 2, …), so
+    /// the table is measured on seeds the design never saw; 1 for the manipulator, whose
+    /// shipped results were measured on seeds 1–65]. A report warns when its seeds overlap
+    /// the design seeds its controllers' files record.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Compare every row with this controller on the same situation and seeds: Fisher's exact
+    /// test on failures, Mann–Whitney U on the ISE of the runs both kept up (two-sided, 5 %).
+    /// Added to the controllers when not among them.
+    #[arg(long, value_name = "SPEC")]
+    pub reference: Option<String>,
     /// Override one situation field in every situation (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
@@ -79,6 +97,32 @@ fn parse_sweep(s: &str) -> Result<(String, Vec<f64>), CliError> {
     Ok((key.to_string(), (0..=n).map(|k| ((a + k as f64 * step) * 1e12).round() / 1e12).collect()))
 }
 
+/// At least one seed, at most [`MAX_SEEDS`], and the last seed representable.
+fn check_seeds(n: u64, first: u64) -> Result<(), CliError> {
+    if n == 0 || n > MAX_SEEDS {
+        return Err(CliError::bad(format!("--seeds: expected 1..={MAX_SEEDS}, found {n}")));
+    }
+    if first.checked_add(n).is_none() {
+        return Err(CliError::bad(format!("--seed {first} with --seeds {n}: the seeds run past 2^64 − 1")));
+    }
+    Ok(())
+}
+
+/// Warns (stderr) for each controller whose files record design seeds among the test seeds.
+fn warn_design_seeds(controllers: &[ControllerSpec], seeds: &[u64]) {
+    let (Some(&lo), Some(&hi)) = (seeds.first(), seeds.last()) else { return };
+    for c in controllers {
+        let overlap: Vec<u64> = c.design_seeds().into_iter().filter(|s| (lo..=hi).contains(s)).collect();
+        if !overlap.is_empty() {
+            eprintln!(
+                "warning: {}: its design used seeds {:?} among this report's seeds {lo}–{hi}; those runs are not fresh (use --seed past them)",
+                c.label(),
+                overlap
+            );
+        }
+    }
+}
+
 /// The manipulator's controllers when none are named: the per-joint GA-PID, the seven FCs and
 /// QFI over neighbouring links, as `qfi sco arm` built them.
 pub const ARM_CONTROLLERS: [&str; 3] = [
@@ -94,7 +138,7 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
     if a.chain.is_some() {
         return Err(CliError::bad("--chain: only for --plant manipulator"));
     }
-    let n_seeds = a.seeds.unwrap_or(20);
+    let n_seeds = a.seeds.unwrap_or(200);
     let model = super::simulate::plant_model(&a.plant)?;
     if a.situations.is_empty() {
         let d: &[&str] = if a.plant == "wip" { &["R1", "R2", "R3"] } else { &["S1", "S2", "S3", "S4"] };
@@ -105,12 +149,25 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
             "--controllers: the default controllers are the cart-pole's; name the robot's (e.g. pid:KP,KD,KI)",
         ));
     }
-    if n_seeds == 0 {
-        return Err(CliError::bad("--seeds: expected at least 1"));
-    }
+    let first = a.seed.unwrap_or(TEST_SEED);
+    check_seeds(n_seeds, first)?;
     let names: Vec<String> =
         if a.controllers.is_empty() { DEFAULT_CONTROLLERS.map(String::from).to_vec() } else { a.controllers.clone() };
-    let controllers: Vec<ControllerSpec> = names.iter().map(|c| ControllerSpec::load(c)).collect::<Result<_, _>>()?;
+    let mut controllers: Vec<ControllerSpec> =
+        names.iter().map(|c| ControllerSpec::load(c)).collect::<Result<_, _>>()?;
+    let reference = match &a.reference {
+        None => None,
+        Some(r) => {
+            let spec = ControllerSpec::load(r).map_err(|e| CliError::bad(format!("--reference: {e}")))?;
+            Some(match controllers.iter().position(|c| c.label() == spec.label()) {
+                Some(i) => i,
+                None => {
+                    controllers.push(spec);
+                    controllers.len() - 1
+                }
+            })
+        }
+    };
     let sweep = a.sweep.as_deref().map(parse_sweep).transpose()?;
     let mut situations = Vec::new();
     for name in &a.situations {
@@ -133,8 +190,9 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
     if a.curve.is_some() && sweep.is_none() {
         return Err(CliError::bad("--curve needs --sweep KEY=START:END:STEP"));
     }
-    let seeds: Vec<u64> = (a.seed..a.seed + n_seeds).collect();
-    let rows = run_report(model, &situations, &controllers, &seeds).map_err(CliError::bad)?;
+    let seeds: Vec<u64> = (first..first + n_seeds).collect();
+    warn_design_seeds(&controllers, &seeds);
+    let rows = run_report(model, &situations, &controllers, &seeds, reference).map_err(CliError::bad)?;
     if let Some(path) = &a.figure {
         let name = a.figure_situation.clone().unwrap_or_else(|| {
             if a.situations.iter().any(|s| s == "S3") { "S3".into() } else { a.situations[0].clone() }
@@ -142,8 +200,7 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
         let s = super::simulate::situation(&name, &a.set, None)?;
         let mut runs = Vec::new();
         for c in &controllers {
-            let mut ctl = c.instantiate(s.ts, s.plant.u_max()).map_err(CliError::bad)?;
-            let out = crate::sim::simulate_cartpole(&s, model, ctl.as_mut(), a.seed, true);
+            let out = crate::sim::simulate_spec(&s, model, c, first, true).map_err(CliError::bad)?;
             let status = match out.metrics.failure {
                 Some(_) => format!(" (fell at {:.1} s)", out.metrics.t_end),
                 None => String::new(),
@@ -152,7 +209,7 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
                 runs.push((format!("{}{status}", c.label()), t));
             }
         }
-        let title = format!("{} · {} · seed {}", a.plant, s.name, a.seed);
+        let title = format!("{} · {} · seed {}", a.plant, s.name, first);
         crate::sim::plot::plot_overlay(path, &title, &runs, &["theta", "z", "kp"]).map_err(CliError::failed)?;
     }
     if let (Some(path), Some((key, values))) = (&a.curve, &sweep) {
@@ -182,14 +239,15 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
         let v = json!({
             "plant": a.plant,
             "seeds": seeds.len(),
-            "first_seed": a.seed,
+            "first_seed": first,
             "sweep": a.sweep,
+            "reference": reference.map(|r| controllers[r].label()),
             "rows": rows,
         });
         emit(None, &format!("{v}\n"))
     } else {
         let head =
-            format!("# {} — {} seeds per cell (seeds {}–{})\n\n", a.plant, seeds.len(), a.seed, a.seed + n_seeds - 1);
+            format!("# {} — {} seeds per cell (seeds {}–{})\n\n", a.plant, seeds.len(), first, first + n_seeds - 1);
         emit(None, &(head + &markdown(&rows)))
     }
 }
@@ -202,8 +260,10 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
         return Err(CliError::bad("--plant manipulator: --set, --sweep and --curve are not available for the arm"));
     }
     let n_seeds = a.seeds.unwrap_or(65);
-    if n_seeds == 0 {
-        return Err(CliError::bad("--seeds: expected at least 1"));
+    let first = a.seed.unwrap_or(super::simulate::DEFAULT_SEED);
+    check_seeds(n_seeds, first)?;
+    if a.reference.is_some() {
+        return Err(CliError::bad("--reference: not yet available for --plant manipulator"));
     }
     let names: Vec<String> =
         if a.situations.is_empty() { ArmSituation::PRESETS.map(String::from).to_vec() } else { a.situations.clone() };
@@ -230,7 +290,7 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
     if let Some(p) = &a.figure {
         super::plot::check_extension(p)?;
     }
-    let seeds: Vec<u64> = (a.seed..a.seed + n_seeds).collect();
+    let seeds: Vec<u64> = (first..first + n_seeds).collect();
     let rows = run_arm_report(&situations, &controllers, &seeds).map_err(CliError::bad)?;
     if let Some(path) = &a.figure {
         let name = a.figure_situation.clone().unwrap_or_else(|| {
@@ -240,22 +300,22 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
         let mut traces = Vec::new();
         for c in &controllers {
             let mut ctl = c.instantiate(&s.joint_loop()).map_err(CliError::bad)?;
-            let out = simulate_arm(&s, ctl.as_mut(), a.seed, true);
+            let out = simulate_arm(&s, ctl.as_mut(), first, true);
             let label = format!("{} — error {:.3} m", c.label(), out.metrics.position_error_m);
             if let Some(t) = out.trace {
                 traces.push((label, t));
             }
         }
         let runs: Vec<(String, &crate::sim::Trace)> = traces.iter().map(|(l, t)| (l.clone(), t)).collect();
-        let title = format!("manipulator · {} · seed {}", s.name, a.seed);
+        let title = format!("manipulator · {} · seed {}", s.name, first);
         crate::sim::plot::arm_figure(path, &title, &s, &runs).map_err(CliError::failed)?;
     }
     if a.json {
-        let v = json!({ "plant": "manipulator", "seeds": seeds.len(), "first_seed": a.seed, "rows": rows });
+        let v = json!({ "plant": "manipulator", "seeds": seeds.len(), "first_seed": first, "rows": rows });
         emit(None, &format!("{v}\n"))
     } else {
         let head =
-            format!("# manipulator — {} seeds per cell (seeds {}–{})\n\n", seeds.len(), a.seed, a.seed + n_seeds - 1);
+            format!("# manipulator — {} seeds per cell (seeds {}–{})\n\n", seeds.len(), first, first + n_seeds - 1);
         emit(None, &(head + &arm_markdown(&rows)))
     }
 }

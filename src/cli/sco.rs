@@ -47,6 +47,12 @@ pub struct QfiArgs {
     /// Largest Δt of temporal correlations, in control samples.
     #[arg(long, default_value_t = 20)]
     pub max_lag: i64,
+    /// Let the GA choose qfi's extensions too (`amplified` decoding: the selected state's
+    /// probability after interference, which is not in the paper). Without it the GA chooses
+    /// among the paper's options only (decoding Q·P_max or the measured state's classical
+    /// value).
+    #[arg(long)]
+    pub extensions: bool,
     #[command(flatten)]
     pub ga: GaArgs,
     /// Write the gate config here (atomically).
@@ -207,8 +213,9 @@ pub struct DesignArgs {
     /// Plant: cartpole or cartpole-physical.
     #[arg(long, default_value = "cartpole")]
     pub plant: String,
-    /// Design situation (S1 or S2, or a file whose role is not `contingency`).
-    #[arg(long, default_value = "S1")]
+    /// Design situation (S1 or S2, or a file whose role is not `contingency`); `sco pid` takes
+    /// a comma-separated list (`--situations S1,S2`: one PID, the criterion averaged over both).
+    #[arg(long, visible_alias = "situations", default_value = "S1")]
     pub situation: String,
     /// Criterion to minimise: a sum of ise, iae, ise_dtheta, iae_dtheta, control_effort,
     /// entropy_plant, entropy_controller, with optional weights (`ise+0.01*control_effort`).
@@ -217,8 +224,9 @@ pub struct DesignArgs {
     /// Noise seeds each candidate is judged on.
     #[arg(long, default_value_t = 3)]
     pub noise_seeds: u64,
-    /// Upper bounds of kp, kd, ki.
-    #[arg(long, value_delimiter = ',', default_value = "500,100,100")]
+    /// Upper bounds of kp, kd, ki [default: 1000,200,100 for `sco pid`, wide enough for the
+    /// gains the shipped KBs reach; 500,100,100 for `sco teach`].
+    #[arg(long, value_delimiter = ',')]
     pub max_gains: Vec<f64>,
     /// Override situation fields (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
@@ -255,29 +263,55 @@ pub fn run(cmd: ScoCommand) -> Result<(), CliError> {
 /// The validated design inputs.
 struct Design {
     model: crate::plant::CartPoleModel,
-    situation: crate::sim::Situation,
+    situations: Vec<crate::sim::Situation>,
     criterion: Criterion,
     max: [f64; 3],
     noise: Vec<u64>,
 }
 
 impl DesignArgs {
-    fn load(&self) -> Result<Design, CliError> {
+    /// `several`: whether `--situation` may list more than one; `max_default`: the gain bounds
+    /// without `--max-gains`.
+    fn load(&self, several: bool, max_default: [f64; 3]) -> Result<Design, CliError> {
         let model = super::simulate::plant_model(&self.plant)?;
-        let situation = super::simulate::situation(&self.situation, &self.set, None)?;
-        super::simulate::check_plant(&self.plant, &situation)?;
-        design_only("--situation", &situation.name, &situation.role, Some(self.allow_test_situation))?;
+        let names: Vec<&str> = self.situation.split(',').map(str::trim).collect();
+        if names.len() > 1 && !several {
+            return Err(CliError::bad(format!("--situation `{}`: expected one situation", self.situation)));
+        }
+        let mut situations = Vec::new();
+        for name in names {
+            if name.is_empty() {
+                return Err(CliError::bad(format!("--situation `{}`: an empty name", self.situation)));
+            }
+            let situation = super::simulate::situation(name, &self.set, None)?;
+            super::simulate::check_plant(&self.plant, &situation)?;
+            design_only("--situation", &situation.name, &situation.role, Some(self.allow_test_situation))?;
+            situations.push(situation);
+        }
+        if let Some(s) = situations.iter().find(|s| s.ts != situations[0].ts) {
+            return Err(CliError::bad(format!(
+                "--situation: {} samples every {} s and {} every {} s; one PID has one sample period",
+                situations[0].name, situations[0].ts, s.name, s.ts
+            )));
+        }
         let criterion: Criterion = self.criterion.parse().map_err(CliError::bad)?;
         let max: [f64; 3] = match self.max_gains.as_slice() {
+            [] => max_default,
             [p, d, i] if [p, d, i].iter().all(|v| v.is_finite() && **v > 0.0) => [*p, *d, *i],
             _ => return Err(CliError::bad("--max-gains: expected three positive numbers KP,KD,KI")),
         };
-        if self.noise_seeds == 0 {
-            return Err(CliError::bad("--noise-seeds: expected at least 1"));
+        if self.noise_seeds == 0 || self.noise_seeds > 10_000 {
+            return Err(CliError::bad("--noise-seeds: expected 1..=10000"));
         }
-        Ok(Design { model, situation, criterion, max, noise: (1..=self.noise_seeds).collect() })
+        Ok(Design { model, situations, criterion, max, noise: (1..=self.noise_seeds).collect() })
     }
 }
+
+/// `sco teach`'s gain bounds (those the shipped teaching signals were found in).
+const TEACH_MAX_GAINS: [f64; 3] = [500.0, 100.0, 100.0];
+/// `sco pid`'s gain bounds: above every gain the shipped KBs can output (kp ≤ 558, kd ≤ 115,
+/// ki ≤ 33), so the baseline can reach the gains the fuzzy controllers use.
+const PID_MAX_GAINS: [f64; 3] = [1000.0, 200.0, 100.0];
 
 /// Refuses a test-only (`contingency`) situation to a design step. `allow`: `None` when the
 /// command has no `--allow-test-situation` (experiments only), else that flag.
@@ -303,7 +337,8 @@ pub fn interrupted(generation: Option<usize>, checkpoint: &Option<PathBuf>) -> C
 }
 
 fn teach(a: TeachArgs) -> Result<(), CliError> {
-    let Design { model, situation, criterion, max, noise } = a.design.load()?;
+    let Design { model, mut situations, criterion, max, noise } = a.design.load(false, TEACH_MAX_GAINS)?;
+    let situation = situations.remove(0);
     if a.segments == 0 || a.segments > situation.samples() {
         return Err(CliError::bad(format!("--segments: expected 1..={}", situation.samples())));
     }
@@ -499,7 +534,8 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
         noise.clone(),
         correlation,
         a.max_lag,
-    );
+    )
+    .with_extensions(a.extensions);
     // Every correlation the GA may pick must fit the number of KBs.
     let probe = problem.config(&[0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 1.0]);
     probe.check_structure(kbs.len()).map_err(CliError::bad)?;
@@ -533,6 +569,8 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
             "situations": situations.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
             "criterion": criterion.to_string(),
             "noise_seeds": noise,
+            "design_seeds": noise,
+            "extensions": a.extensions,
             "seed": config.seed,
             "fitness": result.state.best_fitness,
             "generations": result.state.generation,
@@ -557,9 +595,10 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
 }
 
 fn pid(a: PidArgs) -> Result<(), CliError> {
-    let Design { model, situation, criterion, max, noise } = a.design.load()?;
+    let Design { model, situations, criterion, max, noise } = a.design.load(true, PID_MAX_GAINS)?;
+    let names: Vec<String> = situations.iter().map(|s| s.name.clone()).collect();
     let config = a.ga.config()?;
-    let problem = PidTuning::new(situation.clone(), model, criterion.clone(), noise.clone(), max);
+    let problem = PidTuning::new(situations, model, criterion.clone(), noise.clone(), max);
     config.check(&problem.genes).map_err(CliError::bad)?;
     let control = a.ga.control("sco-pid");
     let mut progress = Progress::new("sco pid", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
@@ -576,9 +615,12 @@ fn pid(a: PidArgs) -> Result<(), CliError> {
             "tool": format!("qfi {}", env!("CARGO_PKG_VERSION")),
             "method": "GA-tuned fixed-gain PID (qfi sco pid)",
             "plant": a.design.plant,
-            "situation": situation.name,
+            "situation": names.join(","),
+            "situations": names,
             "criterion": criterion.to_string(),
             "noise_seeds": noise,
+            "design_seeds": noise,
+            "max_gains": max,
             "seed": config.seed,
             "fitness": result.state.best_fitness,
             "stop": result.reason,
@@ -602,7 +644,7 @@ fn pid(a: PidArgs) -> Result<(), CliError> {
             &format!(
                 "GA-PID on {} / {} / {}: kp {kp:.4} kd {kd:.4} ki {ki:.4}, fitness {:.6e} ({:?} after {} generations, {} evaluations, seed {})\n",
                 a.design.plant,
-                situation.name,
+                names.join(","),
                 criterion,
                 result.state.best_fitness,
                 result.reason,

@@ -8,7 +8,7 @@ use serde_json::json;
 use super::{CliError, emit};
 use crate::control::ControllerSpec;
 use crate::plant::CartPoleModel;
-use crate::sim::{IntegratorKind, Situation, simulate_cartpole_with};
+use crate::sim::{IntegratorKind, Situation};
 
 /// The default seed of every random routine (recorded in every output).
 pub const DEFAULT_SEED: u64 = 1;
@@ -113,14 +113,13 @@ pub fn run(a: SimulateArgs) -> Result<(), CliError> {
     if let Some(p) = &a.plot {
         super::plot::check_extension(p)?;
     }
-    let mut controller = spec.instantiate(s.ts, s.plant.u_max()).map_err(CliError::bad)?;
     let record = a.out.is_some() || a.plot.is_some();
     let integrator = match a.integrator.as_str() {
         "rk4" => IntegratorKind::Rk4,
         "rk45" => IntegratorKind::Rk45 { rtol: 1e-9, atol: 1e-12 },
         other => return Err(CliError::bad(format!("--integrator: expected rk4 or rk45, found `{other}`"))),
     };
-    let out = simulate_cartpole_with(&s, model, controller.as_mut(), a.seed, record, integrator);
+    let out = crate::sim::simulate_spec_with(&s, model, &spec, a.seed, record, integrator).map_err(CliError::bad)?;
     if let (Some(path), Some(trace)) = (&a.out, &out.trace) {
         emit(Some(path), &trace.to_csv())?;
     }

@@ -2,6 +2,7 @@
 //! (paper §4: the FC controls the variation of the PID's gains). Input and output scaling live
 //! in the KB (its ranges, with `lock-range`).
 
+use super::SampleProbe;
 use super::pid::{GainSchedule, Gains};
 use crate::fuzzy::{Engine, Evaluator};
 
@@ -53,5 +54,9 @@ impl GainSchedule for FuzzyGains<'_> {
 
     fn reset(&mut self) {
         self.ev.reset();
+    }
+
+    fn probe(&self, p: &mut SampleProbe) {
+        p.fired.push(self.ev.rule_fired());
     }
 }

@@ -21,6 +21,26 @@ pub use replay::Replay;
 pub use schedule::{ScheduledPid, TimeSchedule};
 pub use spec::ControllerSpec;
 
+/// What a controller says about its last sample for the run's diagnostics (DESIGN §3.1).
+/// The caller clears it before each sample; controllers only append.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct SampleProbe {
+    /// Per fuzzy controller, in order: whether at least one of its rules fired.
+    pub fired: Vec<bool>,
+    /// Qubits the QFI gate encoded at this sample (over all gains), and how many of them had
+    /// a probability of exactly 0 or 1 (a qubit in a basis state carries no superposition).
+    pub qubits: usize,
+    pub qubits_at_bound: usize,
+}
+
+impl SampleProbe {
+    pub fn clear(&mut self) {
+        self.fired.clear();
+        self.qubits = 0;
+        self.qubits_at_bound = 0;
+    }
+}
+
 /// A sampled controller.
 pub trait Controller {
     /// Called at each control sample with the (possibly delayed and noisy) measurement `y`;
@@ -46,6 +66,8 @@ pub trait Controller {
     fn pid_state(&self) -> Option<(Gains, [f64; 3])> {
         None
     }
+    /// Appends what the last sample did inside (rules fired per FC, the gate's qubits).
+    fn probe(&self, _p: &mut SampleProbe) {}
 }
 
 impl<C: Controller + ?Sized> Controller for Box<C> {
@@ -66,5 +88,8 @@ impl<C: Controller + ?Sized> Controller for Box<C> {
     }
     fn pid_state(&self) -> Option<(Gains, [f64; 3])> {
         (**self).pid_state()
+    }
+    fn probe(&self, p: &mut SampleProbe) {
+        (**self).probe(p)
     }
 }

@@ -5,7 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::Controller;
+use super::{Controller, SampleProbe};
 
 /// The derivative filter's time constant (s).
 pub const DERIVATIVE_FILTER_TF: f64 = 0.05;
@@ -69,6 +69,8 @@ pub trait GainSchedule {
     }
     /// Appends the values of [`GainSchedule::signal_names`] to `out`.
     fn signals(&self, _out: &mut Vec<f64>) {}
+    /// Appends what the last call did inside (see [`SampleProbe`]).
+    fn probe(&self, _p: &mut SampleProbe) {}
 }
 
 /// Fixed gains: the classical PID.
@@ -146,6 +148,10 @@ impl<G: GainSchedule> Controller for PidController<G> {
 
     fn pid_state(&self) -> Option<(Gains, [f64; 3])> {
         Some((self.gains, [self.chain.e, self.chain.de, self.chain.ie]))
+    }
+
+    fn probe(&self, p: &mut SampleProbe) {
+        self.schedule.probe(p);
     }
 }
 

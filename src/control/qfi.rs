@@ -1,6 +1,7 @@
 //! The QFI controller: n fuzzy controllers compute their gain schedules from the same
 //! (e, ė, ∫e); the QFI gate fuses them, gain by gain, into the PID's gains.
 
+use super::SampleProbe;
 use super::fuzzy_pid::FuzzyGains;
 use super::pid::{GainSchedule, Gains, PidController};
 use crate::fuzzy::Engine;
@@ -60,5 +61,12 @@ impl GainSchedule for QfiGains<'_> {
 
     fn signals(&self, out: &mut Vec<f64>) {
         out.extend(self.per_fc.iter().flatten());
+    }
+
+    fn probe(&self, p: &mut SampleProbe) {
+        self.fcs.iter().for_each(|fc| fc.probe(p));
+        let (qubits, at_bound) = self.gate.last_qubits();
+        p.qubits += qubits;
+        p.qubits_at_bound += at_bound;
     }
 }

@@ -34,6 +34,13 @@ pub enum ControllerSpec {
         segment: f64,
         path: PathBuf,
     },
+    /// `mean-gains:SPEC`: a fixed PID at the time-mean gains SPEC applied over a run in the
+    /// same situation with the same seed (the baseline that tells gain scheduling from gain
+    /// level). It is defined by a run, so it runs through
+    /// [`simulate_spec`](crate::sim::run::simulate_spec), not [`ControllerSpec::instantiate`].
+    MeanGains {
+        inner: Box<ControllerSpec>,
+    },
     /// `qfi:KB1.json,KB2.json[,…][:correlation][@CONFIG.json]`.
     Qfi {
         kbs: Vec<Engine>,
@@ -56,9 +63,9 @@ impl ControllerSpec {
     /// expected.
     pub fn load(spec: &str) -> Result<Self, FormatError> {
         let bad = |m: String| FormatError::whole(format!("controller `{spec}`: {m}"));
-        let (kind, arg) = spec
-            .split_once(':')
-            .ok_or_else(|| bad("expected KIND:ARGUMENT with KIND one of pid, fc, replay, qfi".into()))?;
+        let (kind, arg) = spec.split_once(':').ok_or_else(|| {
+            bad("expected KIND:ARGUMENT with KIND one of pid, fc, replay, schedule, qfi, mean-gains".into())
+        })?;
         if arg.is_empty() {
             return Err(bad(format!("nothing after `{kind}:`")));
         }
@@ -145,7 +152,16 @@ impl ControllerSpec {
                 probe.check_structure(kbs.len()).map_err(&bad)?;
                 Ok(ControllerSpec::Qfi { kbs, paths, correlation, config, text: spec.to_string() })
             }
-            other => Err(bad(format!("unknown controller kind `{other}` (expected pid, fc, replay, schedule or qfi)"))),
+            "mean-gains" => {
+                let inner = ControllerSpec::load(arg)?;
+                if matches!(inner, ControllerSpec::Replay { .. }) {
+                    return Err(bad("a force replay has no PID gains to average".into()));
+                }
+                Ok(ControllerSpec::MeanGains { inner: Box::new(inner) })
+            }
+            other => Err(bad(format!(
+                "unknown controller kind `{other}` (expected pid, fc, replay, schedule, qfi or mean-gains)"
+            ))),
         }
     }
 
@@ -165,6 +181,12 @@ impl ControllerSpec {
                 });
                 Box::new(PidController::new(super::QfiGains::new(&refs, cfg, ts)?, ts, u_max))
             }
+            ControllerSpec::MeanGains { .. } => {
+                return Err(format!(
+                    "controller `{}`: a baseline defined by a simulated run of its SPEC; it runs in `qfi simulate` and `qfi report`, not on a robot",
+                    self.label()
+                ));
+            }
         })
     }
 
@@ -176,6 +198,69 @@ impl ControllerSpec {
             ControllerSpec::Replay { path, .. } => format!("replay:{}", path.display()),
             ControllerSpec::Schedule { path, .. } => format!("schedule:{}", path.display()),
             ControllerSpec::Qfi { text, .. } => text.clone(),
+            ControllerSpec::MeanGains { inner } => format!("mean-gains:{}", inner.label()),
         }
+    }
+
+    /// The files this spec reads (for provenance look-ups).
+    pub fn files(&self) -> Vec<PathBuf> {
+        match self {
+            ControllerSpec::Pid { source, .. } if source.ends_with(".json") => vec![PathBuf::from(source)],
+            ControllerSpec::Pid { .. } => Vec::new(),
+            ControllerSpec::Fuzzy { path, .. }
+            | ControllerSpec::Replay { path, .. }
+            | ControllerSpec::Schedule { path, .. } => vec![path.clone()],
+            ControllerSpec::Qfi { paths, text, .. } => {
+                let mut v = paths.clone();
+                if let Some((_, c)) = text.split_once('@') {
+                    let c = PathBuf::from(c);
+                    v.push(c.with_extension("provenance.json"));
+                    v.push(c);
+                }
+                v
+            }
+            ControllerSpec::MeanGains { inner } => inner.files(),
+        }
+    }
+
+    /// The noise seeds the design steps behind this controller saw, as their files record them
+    /// (`design_seeds`, or the older `noise_seeds`, anywhere in a file's provenance, and in a
+    /// KB's teaching-signal metadata). Files without provenance add nothing.
+    pub fn design_seeds(&self) -> Vec<u64> {
+        let mut seeds = Vec::new();
+        for f in self.files() {
+            let Ok(text) = std::fs::read_to_string(&f) else { continue };
+            let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { continue };
+            collect_seeds(&v, &mut seeds);
+        }
+        seeds.sort_unstable();
+        seeds.dedup();
+        seeds
+    }
+}
+
+/// Every `design_seeds` / `noise_seeds` list under `v` (as a JSON array of integers, or as the
+/// text of one, the way a teaching signal's `# noise_seeds: [1, 2, 3]` line is kept).
+fn collect_seeds(v: &serde_json::Value, out: &mut Vec<u64>) {
+    match v {
+        serde_json::Value::Object(map) => {
+            for (k, x) in map {
+                if k == "design_seeds" || k == "noise_seeds" {
+                    let list = match x {
+                        serde_json::Value::String(s) => {
+                            serde_json::from_str::<serde_json::Value>(s).unwrap_or_default()
+                        }
+                        other => other.clone(),
+                    };
+                    if let Some(a) = list.as_array() {
+                        out.extend(a.iter().filter_map(|n| n.as_u64()));
+                    }
+                } else {
+                    collect_seeds(x, out);
+                }
+            }
+        }
+        serde_json::Value::Array(a) => a.iter().for_each(|x| collect_seeds(x, out)),
+        _ => {}
     }
 }

@@ -255,6 +255,8 @@ pub struct Evaluator<'e> {
     ys: Vec<f64>,
     ms: Vec<f64>,
     pub(crate) grid: Option<GridIndex>,
+    /// Whether some rule fired for some output at the last evaluation.
+    fired_any: bool,
 }
 
 impl<'e> Evaluator<'e> {
@@ -283,6 +285,7 @@ impl<'e> Evaluator<'e> {
             ys: Vec::new(),
             ms: Vec::new(),
             grid: None,
+            fired_any: false,
         };
         ev.tables = engine
             .outputs
@@ -314,6 +317,7 @@ impl<'e> Evaluator<'e> {
     /// one inference cycle and returns the outputs in output order.
     pub fn evaluate(&mut self, inputs: &[f64]) -> &[f64] {
         let engine = self.engine;
+        self.fired_any = false;
         for (i, var) in engine.inputs.iter().enumerate() {
             let x = inputs.get(i).copied().unwrap_or(f64::NAN);
             self.inputs[i] = if var.lock_range { bound(x, var.min, var.max) } else { x };
@@ -336,6 +340,12 @@ impl<'e> Evaluator<'e> {
     /// The current output values.
     pub fn outputs(&self) -> &[f64] {
         &self.outputs
+    }
+
+    /// Whether at least one rule fired for at least one output at the last evaluation (when
+    /// none did, every output took its no-rule-fired policy's value).
+    pub fn rule_fired(&self) -> bool {
+        self.fired_any
     }
 
     fn run_general(&mut self) {
@@ -367,6 +377,7 @@ impl<'e> Evaluator<'e> {
         if current.is_finite() {
             self.previous[j] = current;
         }
+        self.fired_any |= raw.is_some();
         let value = match raw {
             Some(v) => v,
             None => match out.no_rule_fired {

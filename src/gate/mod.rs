@@ -3,7 +3,8 @@
 //!
 //! 1. normalise each FC's gain to [0, 1] by its range;
 //! 2. encode it as a qubit `√(1−p)|0⟩ + √p|1⟩`, with `p` the normalised gain (`direct`) or its
-//!    empirical distribution function over a sliding window (`histogram`);
+//!    mid-distribution function over a sliding window (`histogram`: the fraction of the
+//!    window below it plus half the fraction equal to it, so ties rank at mid-rank);
 //! 3. correlate: `spatial` (every FC now), `temporal` (every FC now and Δt earlier),
 //!    `spacetime` (FC1 now, FC2 Δt earlier, alternating) or `spacetime4` (every FC now and Δt
 //!    earlier in one register);
@@ -12,8 +13,12 @@
 //! 6. interference (diffusion) and measurement (`argmax`, or `sampled` with a seeded
 //!    generator);
 //! 7. decode and scale: `Q_g · P_max` (the selected state's probability in the superposition,
-//!    the default), `Q_g · P_after` (its probability after interference) or the classical
-//!    value of the measured state (the mean normalised gain of the qubits it sets to 1).
+//!    the paper's and the default), the classical value of the measured state (the mean
+//!    normalised gain of the qubits it sets to 1), or — a qfi extension, not in the paper —
+//!    `Q_g · P_after` (`amplified`: its probability after interference).
+//!
+//! The paper's configuration is spatial or temporal correlation, direct encoding and
+//! `Q · P_max`: [`GateConfig::defaults`].
 //!
 //! Worked check (spatial, direct): k̄ = 0.8 and 0.6 give P(00) = 0.08, P(01) = 0.12 (qubit 0
 //! set), P(10) = 0.32, P(11) = 0.48; the selected state is |11⟩ and the output `0.48·Q`.
@@ -28,8 +33,15 @@ use crate::quantum::StateVector;
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Encoding {
+    /// The normalised gain itself.
     Direct,
+    /// The mid-distribution function over the window (ties at mid-rank).
     Histogram,
+    /// The empirical distribution function over the window, `P(x ≤ v)`: ties rank at the top,
+    /// so a constant input or a new maximum encodes as p = 1 (a basis state). It was the
+    /// `histogram` rule before ties ranked at mid-rank, and is kept so that configs tuned with
+    /// it (the shipped manipulator's) reproduce.
+    Ecdf,
 }
 
 /// Step 3.
@@ -69,9 +81,21 @@ pub enum Measurement {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Decoding {
+    /// `Q · P_max`: the selected state's probability in the superposition (the paper's).
     Pmax,
+    /// A qfi extension, not in the paper: the selected state's probability after the
+    /// interference step.
     Amplified,
+    /// The classical value of the measured state.
     Classical,
+}
+
+impl Decoding {
+    /// Whether this is the paper's (or an option the published record describes) rather than
+    /// a qfi extension.
+    pub fn is_paper(self) -> bool {
+        !matches!(self, Decoding::Amplified)
+    }
 }
 
 /// The gate's options (the QFI config file).
@@ -142,7 +166,7 @@ impl GateConfig {
         if !(self.dt.is_finite() && self.dt >= 0.0) {
             return Err(format!("dt: expected a non-negative number of seconds, found {}", self.dt));
         }
-        if self.encoding == Encoding::Histogram && self.window < 2 {
+        if matches!(self.encoding, Encoding::Histogram | Encoding::Ecdf) && self.window < 2 {
             return Err("window: expected at least 2 samples".into());
         }
         for (g, (lo, hi)) in self.ranges.iter().enumerate() {
@@ -190,6 +214,8 @@ pub struct Gate {
     /// Per gain, per FC: the past normalised gains, newest last.
     history: [Vec<Vec<f64>>; 3],
     rng: StdRng,
+    /// The last fusion's qubits (over all gains) and how many were at p = 0 or p = 1.
+    last_qubits: (usize, usize),
 }
 
 impl Gate {
@@ -197,16 +223,23 @@ impl Gate {
     pub fn new(config: GateConfig, fcs: usize, ts: f64) -> Self {
         let lag = (config.dt / ts).round() as usize;
         let rng = StdRng::seed_from_u64(config.seed);
-        Gate { config, lag, history: std::array::from_fn(|_| vec![Vec::new(); fcs]), rng }
+        Gate { config, lag, history: std::array::from_fn(|_| vec![Vec::new(); fcs]), rng, last_qubits: (0, 0) }
     }
 
     pub fn reset(&mut self) {
         self.history.iter_mut().for_each(|h| h.iter_mut().for_each(Vec::clear));
         self.rng = StdRng::seed_from_u64(self.config.seed);
+        self.last_qubits = (0, 0);
+    }
+
+    /// The qubits the last fusion encoded (all gains) and how many had p exactly 0 or 1.
+    pub fn last_qubits(&self) -> (usize, usize) {
+        self.last_qubits
     }
 
     /// Fuses one sample: `gains[i]` = (kp, kd, ki) of FC i. Returns the fused gains.
     pub fn fuse(&mut self, gains: &[[f64; 3]]) -> [f64; 3] {
+        self.last_qubits = (0, 0);
         let mut out = [0.0; 3];
         for (g, o) in out.iter_mut().enumerate() {
             *o = self.fuse_gain(g, gains, None);
@@ -216,6 +249,7 @@ impl Gate {
 
     /// [`Gate::fuse`] recording every stage.
     pub fn fuse_traced(&mut self, gains: &[[f64; 3]]) -> ([f64; 3], [Stage; 3]) {
+        self.last_qubits = (0, 0);
         let mut stages: [Option<Stage>; 3] = [None, None, None];
         let mut out = [0.0; 3];
         for g in 0..3 {
@@ -245,6 +279,15 @@ impl Gate {
             match self.config.encoding {
                 Encoding::Direct => v,
                 Encoding::Histogram => {
+                    // The mid-distribution function over the window: P(x < v) + ½·P(x = v).
+                    // Ties rank at mid-rank, so a constant signal encodes as p = ½ (an even
+                    // superposition, not a basis state) and a new maximum as 1 − 1/(2w).
+                    let w = &h[h.len().saturating_sub(self.config.window)..];
+                    let below = w.iter().filter(|&&x| x < v).count() as f64;
+                    let equal = w.iter().filter(|&&x| x == v).count() as f64;
+                    (below + 0.5 * equal) / w.len() as f64
+                }
+                Encoding::Ecdf => {
                     let w = &h[h.len().saturating_sub(self.config.window)..];
                     w.iter().filter(|&&x| x <= v).count() as f64 / w.len() as f64
                 }
@@ -262,6 +305,8 @@ impl Gate {
                 (0..fcs).map(|i| encode(&hist[i], 0)).chain((0..fcs).map(|i| encode(&hist[i], self.lag))).collect()
             }
         };
+        self.last_qubits.0 += p.len();
+        self.last_qubits.1 += p.iter().filter(|&&x| x <= 0.0 || x >= 1.0).count();
         let qubits: Vec<(f64, f64)> = p.iter().map(|&x| ((1.0 - x).max(0.0).sqrt(), x.max(0.0).sqrt())).collect();
         let mut state = StateVector::product(&qubits);
         let traced = trace.is_some();

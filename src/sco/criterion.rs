@@ -1,5 +1,7 @@
 //! Design criteria: weighted sums of run metrics, written `ise+ise_dtheta`,
-//! `iae+iae_dtheta`, `ise+0.01*control_effort`, …, minimised.
+//! `iae+iae_dtheta`, `ise+0.01*control_effort`, …, minimised. The paper's thermodynamic
+//! criterion adds the controller's entropy production, `ise+2e-4*entropy_controller`.
+//! A criterion is parsed once; an unknown metric name is refused then.
 
 use std::fmt;
 use std::str::FromStr;
@@ -10,30 +12,37 @@ use crate::sim::Metrics;
 pub const TERMS: [&str; 7] =
     ["ise", "iae", "ise_dtheta", "iae_dtheta", "control_effort", "entropy_plant", "entropy_controller"];
 
-/// `Σ wᵢ·metricᵢ`.
+/// `Σ wᵢ·metricᵢ`, parsed once: each term is a weight and an index into [`TERMS`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Criterion {
-    terms: Vec<(f64, String)>,
+    terms: Vec<(f64, usize)>,
     text: String,
+}
+
+/// Metric `i` of [`TERMS`] of a run.
+#[inline]
+fn metric(m: &Metrics, i: usize) -> f64 {
+    match i {
+        0 => m.ise,
+        1 => m.iae,
+        2 => m.ise_dtheta,
+        3 => m.iae_dtheta,
+        4 => m.control_effort,
+        5 => m.entropy_plant,
+        6 => m.entropy_controller,
+        _ => unreachable!("criterion terms are indices into TERMS, checked when parsed"),
+    }
 }
 
 impl Criterion {
     /// The value for a run that did not fail.
     pub fn value(&self, m: &Metrics) -> f64 {
-        self.terms
-            .iter()
-            .map(|(w, name)| {
-                w * match name.as_str() {
-                    "ise" => m.ise,
-                    "iae" => m.iae,
-                    "ise_dtheta" => m.ise_dtheta,
-                    "iae_dtheta" => m.iae_dtheta,
-                    "control_effort" => m.control_effort,
-                    "entropy_plant" => m.entropy_plant,
-                    _ => m.entropy_controller,
-                }
-            })
-            .sum()
+        self.terms.iter().map(|&(w, i)| w * metric(m, i)).sum()
+    }
+
+    /// The terms as (weight, metric name).
+    pub fn terms(&self) -> impl Iterator<Item = (f64, &'static str)> + '_ {
+        self.terms.iter().map(|&(w, i)| (w, TERMS[i]))
     }
 
     /// The value with failures penalised: a run that fails at `t_end` of a `duration`-second
@@ -46,7 +55,7 @@ impl Criterion {
 /// Parses `w₁*name₁+name₂+…` over `names`: each term's weight (1 when omitted) and index.
 pub fn parse_terms(s: &str, names: &[&str]) -> Result<Vec<(f64, usize)>, String> {
     let mut terms = Vec::new();
-    for part in s.split('+') {
+    for part in split_terms(s) {
         let part = part.trim();
         let (w, name) = match part.split_once('*') {
             Some((w, n)) => {
@@ -65,16 +74,64 @@ pub fn parse_terms(s: &str, names: &[&str]) -> Result<Vec<(f64, usize)>, String>
     Ok(terms)
 }
 
+/// Splits `a+b+…` at its `+` signs, except the exponent sign of a weight (`1e+3*ise`).
+fn split_terms(s: &str) -> Vec<&str> {
+    let bytes = s.as_bytes();
+    let mut parts = Vec::new();
+    let mut start = 0;
+    for (i, &b) in bytes.iter().enumerate() {
+        if b != b'+' {
+            continue;
+        }
+        let term = s[start..i].trim_start();
+        let exponent = i >= 2
+            && matches!(bytes[i - 1], b'e' | b'E')
+            && (bytes[i - 2].is_ascii_digit() || bytes[i - 2] == b'.')
+            && !term.contains('*')
+            && term.starts_with(|c: char| c.is_ascii_digit() || c == '.' || c == '-');
+        if !exponent {
+            parts.push(&s[start..i]);
+            start = i + 1;
+        }
+    }
+    parts.push(&s[start..]);
+    parts
+}
+
 impl FromStr for Criterion {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        let terms = parse_terms(s, &TERMS)?.into_iter().map(|(w, i)| (w, TERMS[i].to_string())).collect();
-        Ok(Criterion { terms, text: s.to_string() })
+        Ok(Criterion { terms: parse_terms(s, &TERMS)?, text: s.to_string() })
     }
 }
 
 impl fmt::Display for Criterion {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(&self.text)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn weighted_sums_parse_once() {
+        let c: Criterion = "ise+2e-4*entropy_controller".parse().unwrap();
+        assert_eq!(c.terms().collect::<Vec<_>>(), vec![(1.0, "ise"), (2e-4, "entropy_controller")]);
+        let c: Criterion = "1e+3*iae + control_effort".parse().unwrap();
+        assert_eq!(c.terms().collect::<Vec<_>>(), vec![(1e3, "iae"), (1.0, "control_effort")]);
+        let m = Metrics { ise: 2.0, entropy_controller: 100.0, ..Metrics::default() };
+        let c: Criterion = "ise+0.5*entropy_controller".parse().unwrap();
+        assert_eq!(c.value(&m), 52.0);
+    }
+
+    #[test]
+    fn unknown_metrics_and_bad_weights_are_refused() {
+        for bad in ["ise+nosuch", "", "ise+", "x*ise", "inf*ise", "ise_sum"] {
+            assert!(bad.parse::<Criterion>().is_err(), "{bad}");
+        }
+        let e = "ise+entropy".parse::<Criterion>().unwrap_err();
+        assert!(e.contains("unknown term `entropy`") && !e.contains('\n'), "{e}");
     }
 }

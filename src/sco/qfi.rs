@@ -12,7 +12,9 @@ use crate::sim::{Situation, simulate_cartpole};
 
 const CORRELATIONS: [Correlation; 4] =
     [Correlation::Spatial, Correlation::Temporal, Correlation::SpaceTime, Correlation::SpaceTime4];
-const DECODINGS: [Decoding; 3] = [Decoding::Pmax, Decoding::Amplified, Decoding::Classical];
+/// The decodings of the published record; with extensions, also qfi's `amplified`.
+const PAPER_DECODINGS: [Decoding; 2] = [Decoding::Pmax, Decoding::Classical];
+const ALL_DECODINGS: [Decoding; 3] = [Decoding::Pmax, Decoding::Classical, Decoding::Amplified];
 
 /// The GA's problem: encoding, correlation (unless fixed), Δt, decoding and Q_g.
 pub struct QfiTuning<'e> {
@@ -24,6 +26,8 @@ pub struct QfiTuning<'e> {
     pub ranges: [(f64, f64); 3],
     /// A correlation the GA may not change.
     pub correlation: Option<Correlation>,
+    /// The decodings the GA chooses among: the paper's, or with qfi's extensions.
+    pub decodings: &'static [Decoding],
     genes: Vec<Gene>,
 }
 
@@ -39,14 +43,23 @@ impl<'e> QfiTuning<'e> {
         max_lag: i64,
     ) -> Self {
         let ranges = crate::control::qfi::output_ranges(&kbs);
+        let decodings: &'static [Decoding] = &PAPER_DECODINGS;
         let mut genes = vec![
             Gene::Int { lo: 0, hi: 1 },
             Gene::Int { lo: 0, hi: CORRELATIONS.len() as i64 - 1 },
             Gene::Int { lo: 1, hi: max_lag.max(1) },
-            Gene::Int { lo: 0, hi: DECODINGS.len() as i64 - 1 },
+            Gene::Int { lo: 0, hi: decodings.len() as i64 - 1 },
         ];
         genes.extend(ranges.map(|(_, hi)| Gene::Real { lo: 0.0, hi: 2.0 * hi.max(1e-9) }));
-        QfiTuning { kbs, situations, model, criterion, seeds, ranges, correlation, genes }
+        QfiTuning { kbs, situations, model, criterion, seeds, ranges, correlation, decodings, genes }
+    }
+
+    /// Lets the GA choose qfi's extensions too (`amplified` decoding), not only the paper's
+    /// options.
+    pub fn with_extensions(mut self, on: bool) -> Self {
+        self.decodings = if on { &ALL_DECODINGS } else { &PAPER_DECODINGS };
+        self.genes[3] = Gene::Int { lo: 0, hi: self.decodings.len() as i64 - 1 };
+        self
     }
 
     /// The gate config a genome encodes.
@@ -58,7 +71,7 @@ impl<'e> QfiTuning<'e> {
             correlation: self.correlation.unwrap_or(CORRELATIONS[x[1] as usize]),
             dt: x[2] * ts,
             measurement: Measurement::Argmax,
-            decoding: DECODINGS[x[3] as usize],
+            decoding: self.decodings[x[3] as usize],
             ranges: self.ranges,
             q: [x[4], x[5], x[6]],
             seed: 1,
@@ -95,12 +108,13 @@ impl Fitness for QfiTuning<'_> {
 
     fn fingerprint(&self) -> String {
         format!(
-            "qfi-tuning kbs={} situations={:?} criterion={} seeds={:?} correlation={:?} genes={:?}",
+            "qfi-tuning kbs={} situations={:?} criterion={} seeds={:?} correlation={:?} decodings={:?} genes={:?}",
             self.kbs.iter().map(|k| k.name.as_str()).collect::<Vec<_>>().join(","),
             self.situations.iter().map(|s| serde_json::to_string(s).unwrap_or_default()).collect::<Vec<_>>(),
             self.criterion,
             self.seeds,
             self.correlation,
+            self.decodings,
             self.genes
         )
     }

@@ -7,7 +7,11 @@ pub mod report;
 pub mod rig;
 pub mod run;
 pub mod situation;
+pub mod stats;
 
 pub use rig::Rig;
-pub use run::{Failure, IntegratorKind, Metrics, RunOutput, Trace, simulate_cartpole, simulate_cartpole_with};
+pub use run::{
+    Diagnostics, Failure, IntegratorKind, Metrics, RunOutput, Trace, simulate_cartpole, simulate_cartpole_with,
+    simulate_spec, simulate_spec_with,
+};
 pub use situation::{Disturbance, Init, Situation};

@@ -54,6 +54,21 @@ fn column(trace: &Trace, name: &str) -> Vec<(f64, f64)> {
     trace.rows.iter().map(|r| (r[t], if deg { r[c].to_degrees() } else { r[c] })).collect()
 }
 
+/// The mean of a 0/1 signal over the trailing `window` seconds, at every sample.
+fn moving_fraction(points: &[(f64, f64)], window: f64) -> Vec<(f64, f64)> {
+    let mut out = Vec::with_capacity(points.len());
+    let (mut start, mut sum) = (0usize, 0.0);
+    for (i, &(t, v)) in points.iter().enumerate() {
+        sum += v;
+        while points[start].0 < t - window + 1e-12 {
+            sum -= points[start].1;
+            start += 1;
+        }
+        out.push((t, sum / (i + 1 - start) as f64));
+    }
+    out
+}
+
 fn axis_label(column: &str) -> &str {
     match column {
         "theta" => "θ (deg)",
@@ -67,9 +82,25 @@ fn axis_label(column: &str) -> &str {
 pub fn plot_run(path: &Path, title: &str, trace: &Trace) -> Result<(), String> {
     let mut panels: Vec<(&str, Curves)> =
         ["theta", "z", "u"].iter().map(|c| (axis_label(c), vec![(c.to_string(), column(trace, c))])).collect();
-    let gains: Curves = trace.columns.iter().skip(6).map(|g| (g.clone(), column(trace, g))).collect();
+    let diagnostic = |c: &str| c == "saturated" || c.starts_with("no_rule");
+    let gains: Curves =
+        trace.columns.iter().skip(6).filter(|c| !diagnostic(c)).map(|g| (g.clone(), column(trace, g))).collect();
     if !gains.is_empty() {
         panels.push(("gains", gains));
+    }
+    // The diagnostics as fractions of the samples in a moving 0.5-s window, so that a
+    // controller that stops firing rules or sits on the force limit shows where it does.
+    let flags: Curves = trace
+        .columns
+        .iter()
+        .filter(|c| {
+            c.starts_with("no_rule")
+                || (c.as_str() == "saturated" && trace.columns.iter().any(|c| c.starts_with("no_rule")))
+        })
+        .map(|c| (c.clone(), moving_fraction(&column(trace, c), 0.5)))
+        .collect();
+    if !flags.is_empty() {
+        panels.push(("fraction over 0.5 s", flags));
     }
     draw_panels(path, title, "t (s)", &panels, false)
 }

@@ -5,9 +5,10 @@
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::run::{Metrics, simulate_cartpole};
+use super::run::{Metrics, simulate_spec};
 use super::situation::Situation;
-use crate::control::ControllerSpec;
+use super::stats::{Verdict, Z95, fisher_exact, mann_whitney, mean_ci95, wilson};
+use crate::control::{ControllerSpec, Gains};
 use crate::plant::CartPoleModel;
 
 /// One (situation, controller[, sweep value]) row.
@@ -20,16 +21,53 @@ pub struct Row {
     pub sweep: Option<(String, f64)>,
     pub seeds: usize,
     pub failures: usize,
+    /// The failure rate's 95 % Wilson score interval.
+    pub failure_ci95: [f64; 2],
     pub settled: usize,
-    /// Means and standard deviations over the runs that did not fail (NaN when all failed).
+    /// Means and standard deviations over the runs that did not fail (NaN when all failed),
+    /// with the 95 % interval of each mean (Student's t; NaN below two runs).
     pub ise_mean: f64,
     pub ise_sd: f64,
+    pub ise_ci95: [f64; 2],
     pub iae_mean: f64,
     pub iae_sd: f64,
+    pub iae_ci95: [f64; 2],
     pub max_abs_theta_deg_mean: f64,
     pub entropy_plant_mean: f64,
     pub entropy_controller_mean: f64,
     pub control_effort_mean: f64,
+    /// Diagnostics, means over all runs: per FC the fraction of samples where no rule fired;
+    /// the fraction with the command at its limit; the applied gains' time means and
+    /// within-run standard deviations; for QFI the fraction of qubits at p = 0 or 1.
+    pub no_rule_fraction_mean: Vec<f64>,
+    pub saturation_fraction_mean: f64,
+    pub gain_mean: Option<Gains>,
+    pub gain_sd_mean: Option<Gains>,
+    pub qubit_bound_fraction_mean: Option<f64>,
+    /// The comparison with `--reference` (absent on the reference's own rows).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reference: Option<Comparison>,
+}
+
+/// One test's outcome against the reference.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Test {
+    /// `fisher_exact` or `mann_whitney` (two-sided).
+    pub test: &'static str,
+    pub p: f64,
+    pub verdict: Verdict,
+    /// The runs the test used (for ISE: the seeds both controllers kept up).
+    pub runs: usize,
+}
+
+/// A row against the reference controller on the same situation and seeds.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Comparison {
+    pub controller: String,
+    /// Failure counts, Fisher's exact test.
+    pub failures: Test,
+    /// ISE of the seeds both kept up, Mann–Whitney U (`None` when no seed qualifies).
+    pub ise: Option<Test>,
 }
 
 /// Mean and sample standard deviation (NaN, NaN for no values).
@@ -47,99 +85,217 @@ pub fn mean_sd(v: &[f64]) -> (f64, f64) {
 pub fn summarise(situation: &str, controller: &str, sweep: Option<(String, f64)>, runs: &[Metrics]) -> Row {
     let ok: Vec<&Metrics> = runs.iter().filter(|m| !m.failed).collect();
     let col = |f: fn(&Metrics) -> f64| -> Vec<f64> { ok.iter().map(|m| f(m)).collect() };
-    let (ise_mean, ise_sd) = mean_sd(&col(|m| m.ise));
-    let (iae_mean, iae_sd) = mean_sd(&col(|m| m.iae));
+    let (ise, iae) = (col(|m| m.ise), col(|m| m.iae));
+    let (ise_mean, ise_sd) = mean_sd(&ise);
+    let (iae_mean, iae_sd) = mean_sd(&iae);
+    let failures = runs.len() - ok.len();
+    let pair = |(a, b): (f64, f64)| [a, b];
+    let all = |f: &dyn Fn(&Metrics) -> f64| -> f64 { mean_sd(&runs.iter().map(f).collect::<Vec<_>>()).0 };
+    let fcs = runs.iter().map(|m| m.no_rule_fraction.len()).max().unwrap_or(0);
+    let gains = |f: fn(&Metrics) -> Option<Gains>| -> Option<Gains> {
+        let v: Vec<Gains> = runs.iter().filter_map(f).collect();
+        (!v.is_empty()).then(|| {
+            let m = |g: fn(&Gains) -> f64| mean_sd(&v.iter().map(g).collect::<Vec<_>>()).0;
+            Gains { kp: m(|g| g.kp), kd: m(|g| g.kd), ki: m(|g| g.ki) }
+        })
+    };
+    let qubits: Vec<f64> = runs.iter().filter_map(|m| m.qubit_bound_fraction).collect();
     Row {
         situation: situation.to_string(),
         controller: controller.to_string(),
         sweep,
         seeds: runs.len(),
-        failures: runs.len() - ok.len(),
+        failures,
+        failure_ci95: pair(wilson(failures, runs.len(), Z95)),
         settled: runs.iter().filter(|m| m.settled).count(),
         ise_mean,
         ise_sd,
+        ise_ci95: pair(mean_ci95(&ise)),
         iae_mean,
         iae_sd,
+        iae_ci95: pair(mean_ci95(&iae)),
         max_abs_theta_deg_mean: mean_sd(&col(|m| m.max_abs_theta_deg)).0,
         entropy_plant_mean: mean_sd(&col(|m| m.entropy_plant)).0,
         entropy_controller_mean: mean_sd(&col(|m| m.entropy_controller)).0,
         control_effort_mean: mean_sd(&col(|m| m.control_effort)).0,
+        no_rule_fraction_mean: (0..fcs)
+            .map(|i| all(&|m: &Metrics| m.no_rule_fraction.get(i).copied().unwrap_or(f64::NAN)))
+            .collect(),
+        saturation_fraction_mean: all(&|m: &Metrics| m.saturation_fraction),
+        gain_mean: gains(|m| m.gain_mean),
+        gain_sd_mean: gains(|m| m.gain_sd),
+        qubit_bound_fraction_mean: (!qubits.is_empty()).then(|| mean_sd(&qubits).0),
+        reference: None,
     }
 }
 
-/// Runs every situation × controller × seed (in parallel) and summarises each cell.
+/// Compares the runs of a controller with the reference's runs on the same seeds (in the same
+/// order): Fisher's exact test on the failure counts, Mann–Whitney U on the ISE of the seeds
+/// both kept up. A verdict says better or worse only where its test does at 5 %.
+pub fn compare(runs: &[Metrics], reference: &[Metrics], reference_label: &str) -> Comparison {
+    let fails = |r: &[Metrics]| r.iter().filter(|m| m.failed).count();
+    let (fa, fb) = (fails(runs), fails(reference));
+    let p = fisher_exact(fa, runs.len() - fa, fb, reference.len() - fb);
+    let failures = Test {
+        test: "fisher_exact",
+        p,
+        verdict: Verdict::of(p, fa * reference.len() < fb * runs.len(), fa * reference.len() > fb * runs.len()),
+        runs: runs.len() + reference.len(),
+    };
+    let (x, y): (Vec<f64>, Vec<f64>) =
+        runs.iter().zip(reference).filter(|(a, b)| !a.failed && !b.failed).map(|(a, b)| (a.ise, b.ise)).unzip();
+    let ise = mann_whitney(&x, &y).map(|(u, p)| {
+        let half = 0.5 * (x.len() * y.len()) as f64;
+        Test { test: "mann_whitney", p, verdict: Verdict::of(p, u < half, u > half), runs: x.len() }
+    });
+    Comparison { controller: reference_label.to_string(), failures, ise }
+}
+
+/// Runs every situation × controller × seed (in parallel) and returns each cell's runs, in
+/// seed order: `cells[i * controllers.len() + j]` is situation `i` under controller `j`.
+pub fn run_cells(
+    model: CartPoleModel,
+    situations: &[(Situation, Option<(String, f64)>)],
+    controllers: &[ControllerSpec],
+    seeds: &[u64],
+) -> Result<Vec<Vec<Metrics>>, String> {
+    let cells = situations.len() * controllers.len();
+    let jobs: Vec<(usize, u64)> = (0..cells).flat_map(|i| seeds.iter().map(move |&seed| (i, seed))).collect();
+    let results: Vec<Metrics> = jobs
+        .par_iter()
+        .map(|&(i, seed)| {
+            let (s, c) = (&situations[i / controllers.len()].0, &controllers[i % controllers.len()]);
+            Ok(simulate_spec(s, model, c, seed, false)?.metrics)
+        })
+        .collect::<Result<_, String>>()?;
+    Ok(results.chunks(seeds.len().max(1)).map(<[Metrics]>::to_vec).collect())
+}
+
+/// Runs every situation × controller × seed (in parallel) and summarises each cell; with a
+/// reference (an index into `controllers`), every other row is compared with the reference's
+/// row of the same situation.
 pub fn run_report(
     model: CartPoleModel,
     situations: &[(Situation, Option<(String, f64)>)],
     controllers: &[ControllerSpec],
     seeds: &[u64],
+    reference: Option<usize>,
 ) -> Result<Vec<Row>, String> {
-    let mut cells = Vec::new();
-    for (s, sweep) in situations {
-        for c in controllers {
-            cells.push((s, sweep, c));
-        }
-    }
-    let jobs: Vec<(usize, u64)> = (0..cells.len()).flat_map(|i| seeds.iter().map(move |&seed| (i, seed))).collect();
-    let results: Result<Vec<Metrics>, String> = jobs
-        .par_iter()
-        .map(|&(i, seed)| {
-            let (s, _, c) = cells[i];
-            let mut controller = c.instantiate(s.ts, s.plant.u_max())?;
-            Ok(simulate_cartpole(s, model, controller.as_mut(), seed, false).metrics)
-        })
-        .collect();
-    let results = results?;
+    let cells = run_cells(model, situations, controllers, seeds)?;
+    let n = controllers.len();
     Ok(cells
         .iter()
         .enumerate()
-        .map(|(i, (s, sweep, c))| {
-            let runs = &results[i * seeds.len()..(i + 1) * seeds.len()];
-            summarise(&s.name, &c.label(), (*sweep).clone(), runs)
+        .map(|(i, runs)| {
+            let ((s, sweep), c) = (&situations[i / n], &controllers[i % n]);
+            let mut row = summarise(&s.name, &c.label(), sweep.clone(), runs);
+            if let Some(r) = reference.filter(|&r| r != i % n) {
+                row.reference = Some(compare(runs, &cells[i - i % n + r], &controllers[r].label()));
+            }
+            row
         })
         .collect())
 }
 
-fn pm(mean: f64, sd: f64) -> String {
-    if mean.is_nan() { "—".into() } else { format!("{mean:.5} ± {sd:.5}") }
+fn ci(mean: f64, ci: [f64; 2]) -> String {
+    if mean.is_nan() {
+        "—".into()
+    } else if ci[0].is_nan() {
+        format!("{mean:.5}")
+    } else {
+        format!("{mean:.5} [{:.5}, {:.5}]", ci[0], ci[1])
+    }
 }
 
 fn num(x: f64, decimals: usize) -> String {
     if x.is_nan() { "—".into() } else { format!("{x:.decimals$}") }
 }
 
+fn percent(x: f64) -> String {
+    if x.is_nan() { "—".into() } else { format!("{:.1} %", 100.0 * x) }
+}
+
+fn p_value(p: f64) -> String {
+    if p < 0.001 { "p < 0.001".into() } else { format!("p = {p:.3}") }
+}
+
+/// The comparison column: each test's verdict with its p-value.
+fn versus(r: &Row, has_reference: bool) -> String {
+    let Some(c) = &r.reference else {
+        return if has_reference { "reference".into() } else { String::new() };
+    };
+    let mut s = format!("failures: {} ({})", c.failures.verdict.as_str(), p_value(c.failures.p));
+    match &c.ise {
+        Some(t) => s.push_str(&format!("; ISE: {} ({}, {} runs)", t.verdict.as_str(), p_value(t.p), t.runs)),
+        None => s.push_str("; ISE: no seed both kept up"),
+    }
+    s
+}
+
 /// The report as a Markdown table.
 pub fn markdown(rows: &[Row]) -> String {
     let sweep = rows.iter().find_map(|r| r.sweep.as_ref().map(|(k, _)| k.clone()));
+    let reference = rows.iter().find_map(|r| r.reference.as_ref().map(|c| c.controller.clone()));
     let mut s = String::new();
     if let Some(k) = &sweep {
         s.push_str(&format!("| {k} "));
     }
-    s.push_str("| situation | controller | failures | settled | ISE (rad²·s) | IAE (rad·s) | max \\|θ\\| (°) | entropy plant | entropy controller | effort (N²·s) |\n");
+    s.push_str("| situation | controller | failures | failure rate [95 % CI] | settled | ISE (rad²·s) [95 % CI] | IAE (rad·s) [95 % CI] | max \\|θ\\| (°) | entropy plant | entropy controller | effort (N²·s) | no rule fired | saturated | kp sd / mean | qubits at 0 or 1 |");
+    if let Some(r) = &reference {
+        s.push_str(&format!(" vs {r} |"));
+    }
+    s.push('\n');
     if sweep.is_some() {
         s.push_str("|---");
     }
-    s.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    if reference.is_some() {
+        s.push_str("---|");
+    }
+    s.push('\n');
     for r in rows {
         if let Some((_, v)) = &r.sweep {
             s.push_str(&format!("| {v} "));
         }
+        let no_rule = if r.no_rule_fraction_mean.is_empty() {
+            "—".to_string()
+        } else {
+            r.no_rule_fraction_mean.iter().map(|&f| percent(f)).collect::<Vec<_>>().join(", ")
+        };
+        let kp_cv = match (r.gain_mean, r.gain_sd_mean) {
+            (Some(m), Some(sd)) if m.kp != 0.0 => percent(sd.kp / m.kp.abs()),
+            _ => "—".into(),
+        };
         s.push_str(&format!(
-            "| {} | {} | {}/{} | {}/{} | {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {}/{} | {}–{} | {}/{} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.situation,
             r.controller,
             r.failures,
             r.seeds,
+            percent(r.failure_ci95[0]),
+            percent(r.failure_ci95[1]),
             r.settled,
             r.seeds,
-            pm(r.ise_mean, r.ise_sd),
-            pm(r.iae_mean, r.iae_sd),
+            ci(r.ise_mean, r.ise_ci95),
+            ci(r.iae_mean, r.iae_ci95),
             num(r.max_abs_theta_deg_mean, 2),
             num(r.entropy_plant_mean, 4),
             num(r.entropy_controller_mean, 4),
             num(r.control_effort_mean, 3),
+            no_rule,
+            percent(r.saturation_fraction_mean),
+            kp_cv,
+            r.qubit_bound_fraction_mean.map_or("—".into(), percent),
         ));
+        if reference.is_some() {
+            s.push_str(&format!(" {} |", versus(r, true)));
+        }
+        s.push('\n');
     }
-    s.push_str("\nMeans ± standard deviations over the runs that did not fail; failures and settled (|θ| ≤ 1° over the last 20 %) out of the seeds run.\n");
+    s.push_str("\nISE and IAE: means over the runs that did not fail, with the mean's 95 % interval (Student's t); failure rate: the 95 % Wilson interval; settled: |θ| ≤ 1° over the last 20 % of the run. Diagnostics (means over all runs): the fraction of samples at which each FC fired no rule, the fraction with |u| at its limit, the applied kp's within-run standard deviation over its mean, and the QFI gate's qubits with probability 0 or 1.");
+    if reference.is_some() {
+        s.push_str(" Against the reference, on the same seeds: Fisher's exact test on failures, Mann–Whitney U on the ISE of the seeds both kept up, two-sided; `better` or `worse` only where p < 0.05.");
+    }
+    s.push('\n');
     s
 }

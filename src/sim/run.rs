@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use super::rig::Rig;
 use super::situation::Situation;
-use crate::control::Controller;
+use crate::control::{Controller, ControllerSpec, FixedGains, Gains, PidController, SampleProbe};
 use crate::plant::cartpole::{DTHETA, DZ, THETA, Z};
 use crate::plant::{AnyPlant, CartPoleModel, Integrator, Rk4, Rk45};
 
@@ -50,6 +50,87 @@ pub struct Metrics {
     pub settled: bool,
     /// Samples at which the controller produced no finite command (applied as 0 N).
     pub nan_commands: usize,
+    /// Per fuzzy controller: the fraction of samples at which none of its rules fired (it
+    /// then gave its no-rule-fired value). Empty for a controller without FCs.
+    pub no_rule_fraction: Vec<f64>,
+    /// The fraction of samples whose applied command was at the force limit.
+    pub saturation_fraction: f64,
+    /// The time means of the applied gains over the samples run (`None` without a PID): the
+    /// gains of the `mean-gains:` baseline.
+    pub gain_mean: Option<Gains>,
+    /// The within-run standard deviations of the applied gains (`None` without a PID).
+    pub gain_sd: Option<Gains>,
+    /// For QFI: the fraction of the gate's qubits whose probability was exactly 0 or 1 (no
+    /// superposition); `None` without a gate.
+    pub qubit_bound_fraction: Option<f64>,
+}
+
+/// Accumulates the per-sample diagnostics of a run (DESIGN §3.1) in one pass, allocating
+/// nothing after the first sample.
+#[derive(Debug, Clone, Default)]
+pub struct Diagnostics {
+    probe: SampleProbe,
+    samples: usize,
+    no_rule: Vec<usize>,
+    saturated: usize,
+    /// Welford's running mean and sum of squared deviations, per gain; `n` samples with a PID.
+    gains: [(f64, f64); 3],
+    gain_samples: usize,
+    qubits: usize,
+    qubits_at_bound: usize,
+}
+
+impl Diagnostics {
+    /// Records one sample: what `controller` did and the command applied (already saturated
+    /// to `±u_max`).
+    #[inline]
+    pub fn record(&mut self, controller: &dyn Controller, applied: f64, u_max: f64) {
+        self.samples += 1;
+        if applied.abs() >= u_max {
+            self.saturated += 1;
+        }
+        if let Some((g, _)) = controller.pid_state() {
+            self.gain_samples += 1;
+            let n = self.gain_samples as f64;
+            for (acc, x) in self.gains.iter_mut().zip([g.kp, g.kd, g.ki]) {
+                // Exact for constant gains: the mean of a fixed PID's gains is its gains.
+                let d = x - acc.0;
+                acc.0 += d / n;
+                acc.1 += d * (x - acc.0);
+            }
+        }
+        self.probe.clear();
+        controller.probe(&mut self.probe);
+        if self.no_rule.len() < self.probe.fired.len() {
+            self.no_rule.resize(self.probe.fired.len(), 0);
+        }
+        for (count, fired) in self.no_rule.iter_mut().zip(&self.probe.fired) {
+            *count += usize::from(!fired);
+        }
+        self.qubits += self.probe.qubits;
+        self.qubits_at_bound += self.probe.qubits_at_bound;
+    }
+
+    /// What the controller said at the last recorded sample.
+    pub fn probe(&self) -> &SampleProbe {
+        &self.probe
+    }
+
+    /// Writes the fractions and gain statistics into `m`.
+    pub fn finish(&self, m: &mut Metrics) {
+        let n = self.samples.max(1) as f64;
+        m.no_rule_fraction = self.no_rule.iter().map(|&c| c as f64 / n).collect();
+        m.saturation_fraction = self.saturated as f64 / n;
+        if self.gain_samples > 0 {
+            let [p, d, i] = self.gains;
+            m.gain_mean = Some(Gains { kp: p.0, kd: d.0, ki: i.0 });
+            let sd = |a: (f64, f64)| {
+                if self.gain_samples > 1 { (a.1 / (self.gain_samples - 1) as f64).max(0.0).sqrt() } else { 0.0 }
+            };
+            m.gain_sd = Some(Gains { kp: sd(p), kd: sd(d), ki: sd(i) });
+        }
+        m.qubit_bound_fraction = (self.qubits > 0).then(|| self.qubits_at_bound as f64 / self.qubits as f64);
+    }
 }
 
 /// The per-sample record of a run (the `--out` CSV).
@@ -81,6 +162,42 @@ pub enum IntegratorKind {
     Rk4,
     /// Dormand–Prince RK45 with adaptive sub-steps inside each `dt`, to these tolerances.
     Rk45 { rtol: f64, atol: f64 },
+}
+
+/// Runs the controller `spec` describes (a fresh instance) in `situation` with RK4. For
+/// `mean-gains:SPEC` it first runs SPEC with the same seed and then a fixed PID at the time
+/// means of the gains SPEC applied.
+pub fn simulate_spec(
+    situation: &Situation,
+    model: CartPoleModel,
+    spec: &ControllerSpec,
+    seed: u64,
+    record: bool,
+) -> Result<RunOutput, String> {
+    simulate_spec_with(situation, model, spec, seed, record, IntegratorKind::Rk4)
+}
+
+/// [`simulate_spec`] with a choice of integrator (used for both runs of `mean-gains:`).
+pub fn simulate_spec_with(
+    situation: &Situation,
+    model: CartPoleModel,
+    spec: &ControllerSpec,
+    seed: u64,
+    record: bool,
+    integrator: IntegratorKind,
+) -> Result<RunOutput, String> {
+    let (ts, u_max) = (situation.ts, situation.plant.u_max());
+    if let ControllerSpec::MeanGains { inner } = spec {
+        let first = simulate_spec_with(situation, model, inner, seed, false, integrator)?;
+        let gains = first
+            .metrics
+            .gain_mean
+            .ok_or_else(|| format!("controller `{}`: {} applied no PID gains", spec.label(), inner.label()))?;
+        let mut pid = PidController::new(FixedGains(gains), ts, u_max);
+        return Ok(simulate_cartpole_with(situation, model, &mut pid, seed, record, integrator));
+    }
+    let mut controller = spec.instantiate(ts, u_max)?;
+    Ok(simulate_cartpole_with(situation, model, controller.as_mut(), seed, record, integrator))
 }
 
 /// Simulates the cart-pole in `situation` under `controller` with RK4; records the trace when
@@ -126,15 +243,24 @@ fn run<I: Integrator>(
     let mut trace = record.then(|| {
         let mut columns: Vec<String> = ["t", "theta", "dtheta", "z", "dz", "u"].map(String::from).to_vec();
         columns.extend(controller.signal_names());
+        // The per-sample diagnostics: 1 where the applied command was at the force limit, and
+        // per FC 1 where none of its rules fired.
+        columns.push("saturated".into());
+        let mut probe = SampleProbe::default();
+        controller.probe(&mut probe);
+        columns.extend((1..=probe.fired.len()).map(|i| format!("no_rule{i}")));
         Trace { columns, rows: Vec::with_capacity(s.samples() + 1) }
     });
     let mut signals = Vec::new();
     let mut u = [0.0f64];
+    let mut diagnostics = Diagnostics::default();
+    let u_max = s.plant.u_max();
     for _ in 0..s.samples() {
         let t = rig.time();
         let y = rig.measure();
         controller.control(t, &y, &mut u);
         let applied = rig.saturate(u[0]);
+        diagnostics.record(controller, applied, u_max);
         if let Some((kd, de)) = controller.kd_and_de() {
             rig.add_controller_entropy(kd * de * de);
         }
@@ -143,13 +269,16 @@ fn run<I: Integrator>(
             let x = rig.state();
             let mut row = vec![t, x[THETA], x[DTHETA], x[Z], x[DZ], applied];
             row.extend_from_slice(&signals);
+            row.push(f64::from(u8::from(applied.abs() >= u_max)));
+            row.extend(diagnostics.probe().fired.iter().map(|&f| f64::from(u8::from(!f))));
             tr.rows.push(row);
         }
         if rig.step(applied).is_some() {
             break;
         }
     }
-    let (m, x, last_u) = rig.finish();
+    let (mut m, x, last_u) = rig.finish();
+    diagnostics.finish(&mut m);
     if let Some(tr) = trace.as_mut()
         && !m.failed
     {
@@ -157,6 +286,8 @@ fn run<I: Integrator>(
         controller.signals(&mut signals);
         let mut row = vec![m.t_end, x[THETA], x[DTHETA], x[Z], x[DZ], last_u];
         row.extend_from_slice(&signals);
+        row.push(f64::from(u8::from(last_u.abs() >= u_max)));
+        row.extend(diagnostics.probe().fired.iter().map(|&f| f64::from(u8::from(!f))));
         tr.rows.push(row);
     }
     RunOutput { metrics: m, trace }
