@@ -64,9 +64,19 @@ pub struct QfiArgs {
 
 #[derive(Debug, Args)]
 pub struct TrainArgs {
-    /// Teaching signal CSV (t,e,de,ie,kp,kd,ki), from `sco teach` or measured.
+    /// Teaching signal CSV (t,e,de,ie,kp,kd,ki), from `sco teach` or measured; several
+    /// (comma-separated) are merged, rows in the order given.
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub ts: Vec<PathBuf>,
+    /// Widen each input range beyond the TS's min/max by this fraction of its width on each
+    /// side.
+    #[arg(long, default_value_t = 0.0)]
+    pub margin: f64,
+    /// Complete the grid: cells no rated rule covers get the consequents of the nearest rated
+    /// rule, so some rule fires for every input (the paper keeps only the rated rules; where
+    /// none fires, its KB outputs the TS's mean gains, a constant). Sugeno only.
     #[arg(long)]
-    pub ts: PathBuf,
+    pub complete: bool,
     /// Write the KB (native JSON) here, atomically, only when the whole chain finished.
     #[arg(long)]
     pub out: PathBuf,
@@ -113,9 +123,26 @@ pub struct TrainArgs {
 pub struct TeachArgs {
     #[command(flatten)]
     pub design: DesignArgs,
+    /// How the genome codes the gains: `time` (the paper's step-coded K(t), one gain triple
+    /// per segment) or `state` (one gain triple per node of a grid over |e| × |ė|,
+    /// interpolated: K depends on the state, so the TS carries state).
+    #[arg(long, default_value = "time")]
+    pub coding: String,
     /// Time segments of the step-coded schedule (one gain triple each).
     #[arg(long, default_value_t = 10)]
     pub segments: usize,
+    /// `--coding state`: the |e| nodes (rad), increasing.
+    #[arg(long, value_delimiter = ',', default_value = "0,0.02,0.08,0.25")]
+    pub e_nodes: Vec<f64>,
+    /// `--coding state`: the |ė| nodes (rad/s), increasing.
+    #[arg(long, value_delimiter = ',', default_value = "0,0.1,0.4,1.5")]
+    pub de_nodes: Vec<f64>,
+    /// Variants of the design situation, KEY=V1,V2,… (repeatable; every combination is run):
+    /// e.g. `--variants init.theta0_deg=5,10,15 --variants init.dtheta0=-0.3,0.1,0.5`. Every
+    /// candidate is judged on all of them, and the teaching signal records all their runs, so
+    /// it covers more of the states the closed loop visits.
+    #[arg(long = "variants", value_name = "KEY=V1,V2,…")]
+    pub variants: Vec<String>,
     /// Seed the GA's first population with this PID's gains in every segment (a gains file),
     /// so the schedule found is at least as good as that fixed PID.
     #[arg(long)]
@@ -336,15 +363,63 @@ pub fn interrupted(generation: Option<usize>, checkpoint: &Option<PathBuf>) -> C
     ))
 }
 
+/// The design situation and every combination of the `--variants` values.
+fn variants(base: crate::sim::Situation, specs: &[String]) -> Result<Vec<crate::sim::Situation>, CliError> {
+    let mut out = vec![base];
+    for spec in specs {
+        let bad = || CliError::bad(format!("--variants `{spec}`: expected KEY=V1,V2,…"));
+        let (key, values) = spec.split_once('=').ok_or_else(bad)?;
+        let values: Vec<&str> = values.split(',').map(str::trim).filter(|v| !v.is_empty()).collect();
+        if values.is_empty() {
+            return Err(bad());
+        }
+        let mut next = Vec::new();
+        for s in &out {
+            for v in &values {
+                let mut s = s.clone();
+                s.set(&format!("{key}={v}")).map_err(|e| CliError::bad(format!("--variants: {e}")))?;
+                s.check().map_err(|e| CliError::bad(format!("--variants {key}={v}: {e}")))?;
+                design_only("--variants", &s.name, &s.role, None)?;
+                next.push(s);
+            }
+        }
+        if next.len() > 1000 {
+            return Err(CliError::bad(format!("--variants: {} combinations (at most 1000)", next.len())));
+        }
+        out = next;
+    }
+    Ok(out)
+}
+
 fn teach(a: TeachArgs) -> Result<(), CliError> {
+    use crate::sco::teach::Coding;
     let Design { model, mut situations, criterion, max, noise } = a.design.load(false, TEACH_MAX_GAINS)?;
     let situation = situations.remove(0);
-    if a.segments == 0 || a.segments > situation.samples() {
-        return Err(CliError::bad(format!("--segments: expected 1..={}", situation.samples())));
-    }
+    let coding = match a.coding.as_str() {
+        "time" => {
+            if a.segments == 0 || a.segments > situation.samples() {
+                return Err(CliError::bad(format!("--segments: expected 1..={}", situation.samples())));
+            }
+            Coding::Time { segments: a.segments }
+        }
+        "state" => {
+            crate::control::StateSchedule::new(
+                a.e_nodes.clone(),
+                a.de_nodes.clone(),
+                vec![crate::control::Gains { kp: 0.0, kd: 0.0, ki: 0.0 }; a.e_nodes.len() * a.de_nodes.len()],
+            )
+            .map_err(|e| CliError::bad(format!("--e-nodes/--de-nodes: {e}")))?;
+            if a.e_nodes.len() * a.de_nodes.len() > 400 {
+                return Err(CliError::bad("--e-nodes/--de-nodes: at most 400 nodes"));
+            }
+            Coding::State { e: a.e_nodes.clone(), de: a.de_nodes.clone() }
+        }
+        other => return Err(CliError::bad(format!("--coding: expected time or state, found `{other}`"))),
+    };
+    let runs = variants(situation.clone(), &a.variants)?;
     let config = a.ga.config()?;
-    let problem =
-        crate::sco::teach::Teaching::new(situation.clone(), model, criterion.clone(), noise.clone(), a.segments, max);
+    let triples = coding.triples();
+    let problem = crate::sco::teach::Teaching::new(runs, model, criterion.clone(), noise.clone(), coding, max);
     config.check(crate::sco::Fitness::genes(&problem)).map_err(CliError::bad)?;
     let control = a.ga.control("sco-teach");
     let mut progress = Progress::new("sco teach", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
@@ -353,7 +428,7 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
     if let Some(path) = &a.start_from {
         let spec = crate::control::ControllerSpec::load(&format!("pid:{}", path.display()))?;
         if let crate::control::ControllerSpec::Pid { gains, .. } = spec {
-            start.push((0..a.segments).flat_map(|_| [gains.kp, gains.kd, gains.ki]).collect::<Vec<f64>>());
+            start.push((0..triples).flat_map(|_| [gains.kp, gains.kd, gains.ki]).collect::<Vec<f64>>());
         }
     }
     let result = ga::run(&problem, &config, &start, &control, &mut progress).map_err(CliError::bad)?;
@@ -369,8 +444,10 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
     }
     ts.meta.push(("seed".into(), config.seed.to_string()));
     ts.meta.push(("generations".into(), result.state.generation.to_string()));
-    ts.meta.push(("segment_s".into(), crate::fuzzy::op::fmt_scalar(problem.segment())));
-    ts.meta.push(("schedule".into(), serde_json::to_string(&problem.schedule(&result.best)).unwrap_or_default()));
+    if !a.variants.is_empty() {
+        ts.meta.push(("variant_keys".into(), a.variants.join(" ")));
+    }
+    ts.meta.extend(problem.schedule_meta(&result.best));
     emit(Some(&a.out), &ts.to_csv())?;
     let v = json!({
         "out": a.out.display().to_string(),
@@ -378,7 +455,9 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
         "criterion": criterion.to_string(),
         "seed": config.seed,
         "noise_seeds": noise,
+        "coding": a.coding,
         "segments": a.segments,
+        "variants": problem.situations.len(),
         "fitness": result.state.best_fitness,
         "rows": ts.rows.len(),
         "stop": result.reason,
@@ -435,11 +514,26 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
             ..GaConfig::default()
         },
         max_rows: a.max_rows,
+        margin: a.margin,
+        complete: a.complete,
     };
     config.check().map_err(CliError::bad)?;
     config.ga.check(&[crate::sco::Gene::Real { lo: 0.0, hi: 1.0 }]).map_err(CliError::bad)?;
-    let ts = crate::sco::teach::TeachingSignal::read(&a.ts, 10)?;
-    let ts_bytes = std::fs::read(&a.ts).map_err(|e| CliError::bad(format!("{}: cannot read: {e}", a.ts.display())))?;
+    let mut ts = crate::sco::teach::TeachingSignal::default();
+    let mut ts_bytes = Vec::new();
+    for (k, path) in a.ts.iter().enumerate() {
+        let part = crate::sco::teach::TeachingSignal::read(path, if a.ts.len() == 1 { 10 } else { 1 })?;
+        ts_bytes
+            .extend(std::fs::read(path).map_err(|e| CliError::bad(format!("{}: cannot read: {e}", path.display())))?);
+        ts.rows.extend(part.rows);
+        if k == 0 {
+            ts.meta = part.meta;
+        }
+    }
+    if a.ts.len() > 1 {
+        ts.meta
+            .push(("merged_from".into(), a.ts.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" ")));
+    }
     let interrupt = interrupt_flag();
     let checkpoint = a.checkpoint.clone();
     let control = move |stage: &str| RunControl {
@@ -463,8 +557,7 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
     let name = a.out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "kb".into());
     engine.name = name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '_', "_");
     engine.validate().map_err(|e| CliError::failed(format!("the trained KB is invalid: {e}")))?;
-    let mut doc = document(engine, &report, &ts, &fnv1a64(&ts_bytes), &config);
-    doc.provenance.extra.insert("seconds".into(), json!(started.elapsed().as_secs_f64()));
+    let doc = document(engine, &report, &ts, &fnv1a64(&ts_bytes), &config);
     emit(Some(&a.out), &crate::fuzzy::format::json::to_string(&doc))?;
     let summary = json!({
         "out": a.out.display().to_string(),

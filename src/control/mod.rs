@@ -18,7 +18,7 @@ pub use fuzzy_pid::FuzzyGains;
 pub use pid::{FixedGains, GainSchedule, Gains, JointLoop, JointPids, PidChain, PidController};
 pub use qfi::{QfiController, QfiGains};
 pub use replay::Replay;
-pub use schedule::{ScheduledPid, TimeSchedule};
+pub use schedule::{ScheduledPid, StateSchedule, TeachSchedule, TimeSchedule};
 pub use spec::ControllerSpec;
 
 /// What a controller says about its last sample for the run's diagnostics (DESIGN §3.1).

@@ -27,11 +27,10 @@ pub enum ControllerSpec {
         replay: Replay,
         path: PathBuf,
     },
-    /// The gain schedule a teaching signal was made with (its `schedule` and `segment_s`
-    /// metadata), as a controller.
+    /// The gain schedule a teaching signal was made with (its `schedule` and `segment_s`, or
+    /// its `state_schedule` metadata), as a controller.
     Schedule {
-        segments: Vec<Gains>,
-        segment: f64,
+        schedule: super::TeachSchedule,
         path: PathBuf,
     },
     /// `mean-gains:SPEC`: a fixed PID at the time-mean gains SPEC applied over a run in the
@@ -109,8 +108,8 @@ impl ControllerSpec {
             }
             "schedule" => {
                 let path = PathBuf::from(arg);
-                let (segments, segment) = super::schedule::read_schedule(&path)?;
-                Ok(ControllerSpec::Schedule { segments, segment, path })
+                let schedule = super::schedule::read_teach_schedule(&path)?;
+                Ok(ControllerSpec::Schedule { schedule, path })
             }
             "qfi" => {
                 let (rest, config_path) = match arg.split_once('@') {
@@ -171,8 +170,11 @@ impl ControllerSpec {
             ControllerSpec::Pid { gains, .. } => Box::new(PidController::new(FixedGains(*gains), ts, u_max)),
             ControllerSpec::Fuzzy { kb, .. } => Box::new(PidController::new(FuzzyGains::new(kb)?, ts, u_max)),
             ControllerSpec::Replay { replay, .. } => Box::new(replay.clone()),
-            ControllerSpec::Schedule { segments, segment, .. } => {
+            ControllerSpec::Schedule { schedule: super::TeachSchedule::Time { segments, segment }, .. } => {
                 Box::new(PidController::new(super::TimeSchedule::new(segments.clone(), *segment), ts, u_max))
+            }
+            ControllerSpec::Schedule { schedule: super::TeachSchedule::State(s), .. } => {
+                Box::new(PidController::new(s.clone(), ts, u_max))
             }
             ControllerSpec::Qfi { kbs, correlation, config, .. } => {
                 let refs: Vec<&Engine> = kbs.iter().collect();

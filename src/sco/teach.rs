@@ -8,80 +8,147 @@ use std::path::Path;
 
 use super::criterion::Criterion;
 use super::ga::{Fitness, Gene};
-use crate::control::{Gains, PidController, ScheduledPid, TimeSchedule};
+use crate::control::{Gains, PidController, StateSchedule, TeachSchedule, TimeSchedule};
 use crate::fuzzy::format::FormatError;
 use crate::fuzzy::format::dataset::read_dataset;
 use crate::fuzzy::op::fmt_scalar;
 use crate::plant::CartPoleModel;
 use crate::sim::{Situation, simulate_cartpole};
 
+/// How the teaching GA's genome codes the gains.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Coding {
+    /// The paper's step-coded K(t): one gain triple per time segment. K is a function of time
+    /// only, the same in every run, so a KB trained on it can learn only an average.
+    Time { segments: usize },
+    /// A state schedule: one gain triple per node of a grid over |e| × |ė|, interpolated
+    /// ([`StateSchedule`]), so K depends on the state the loop is in, not on the clock.
+    State { e: Vec<f64>, de: Vec<f64> },
+}
+
+impl Coding {
+    /// Gain triples in the genome.
+    pub fn triples(&self) -> usize {
+        match self {
+            Coding::Time { segments } => *segments,
+            Coding::State { e, de } => e.len() * de.len(),
+        }
+    }
+}
+
 /// Finding the schedule.
 pub struct Teaching {
-    pub situation: Situation,
+    /// The design situation and its variants (initial states, …): every candidate runs in
+    /// each, with every noise seed, so the teaching signal covers the states they reach.
+    pub situations: Vec<Situation>,
     pub model: CartPoleModel,
     pub criterion: Criterion,
     pub seeds: Vec<u64>,
-    pub segments: usize,
+    pub coding: Coding,
     genes: Vec<Gene>,
 }
 
 impl Teaching {
-    /// `segments` equal segments over the run; gains within `[0, max]`.
+    /// Gains within `[0, max]`, coded as `coding` says; `situations` must not be empty.
     pub fn new(
-        situation: Situation,
+        situations: Vec<Situation>,
         model: CartPoleModel,
         criterion: Criterion,
         seeds: Vec<u64>,
-        segments: usize,
+        coding: Coding,
         max: [f64; 3],
     ) -> Self {
-        let genes = (0..segments).flat_map(|_| max.map(|hi| Gene::Real { lo: 0.0, hi })).collect();
-        Teaching { situation, model, criterion, seeds, segments, genes }
+        let genes = (0..coding.triples()).flat_map(|_| max.map(|hi| Gene::Real { lo: 0.0, hi })).collect();
+        Teaching { situations, model, criterion, seeds, coding, genes }
     }
 
-    /// Segment length (s).
+    /// Segment length (s) of a time coding (the first situation's duration over the segments).
     pub fn segment(&self) -> f64 {
-        self.situation.duration / self.segments as f64
+        match self.coding {
+            Coding::Time { segments } => self.situations[0].duration / segments as f64,
+            Coding::State { .. } => f64::NAN,
+        }
     }
 
-    /// The schedule a genome encodes.
+    /// The gain triples a genome encodes (per segment, or per node in row-major order).
     pub fn schedule(&self, x: &[f64]) -> Vec<Gains> {
         x.chunks_exact(3).map(|g| Gains { kp: g[0], kd: g[1], ki: g[2] }).collect()
     }
 
-    fn controller(&self, x: &[f64]) -> ScheduledPid {
-        PidController::new(
-            TimeSchedule::new(self.schedule(x), self.segment()),
-            self.situation.ts,
-            self.situation.plant.u_max(),
-        )
+    /// The gain schedule a genome encodes.
+    pub fn gain_schedule(&self, x: &[f64]) -> TeachSchedule {
+        match &self.coding {
+            Coding::Time { .. } => TeachSchedule::Time { segments: self.schedule(x), segment: self.segment() },
+            Coding::State { e, de } => TeachSchedule::State(
+                StateSchedule::new(e.clone(), de.clone(), self.schedule(x))
+                    .unwrap_or_else(|m| unreachable!("nodes checked when the coding was made: {m}")),
+            ),
+        }
     }
 
-    /// The teaching signal of a schedule: every sample of its runs on every seed.
-    pub fn signal(&self, x: &[f64], fitness: f64) -> TeachingSignal {
-        let mut rows = Vec::new();
-        for &seed in &self.seeds {
-            let mut c = self.controller(x);
-            let out = simulate_cartpole(&self.situation, self.model, &mut c, seed, true);
-            if let Some(tr) = out.trace {
-                let col = |n: &str| tr.columns.iter().position(|c| c == n).unwrap_or(0);
-                let idx = ["t", "e", "de", "ie", "kp", "kd", "ki"].map(col);
-                // The last row repeats the final state without a new sample.
-                let n = tr.rows.len().saturating_sub(usize::from(!out.metrics.failed));
-                rows.extend(tr.rows[..n].iter().map(|r| idx.map(|i| r[i])));
+    /// The schedule's metadata lines (`schedule` + `segment_s`, or `state_schedule`), which
+    /// `schedule:TS.csv` replays.
+    pub fn schedule_meta(&self, x: &[f64]) -> Vec<(String, String)> {
+        match self.gain_schedule(x) {
+            TeachSchedule::Time { segments, segment } => vec![
+                ("segment_s".into(), fmt_scalar(segment)),
+                ("schedule".into(), serde_json::to_string(&segments).unwrap_or_default()),
+            ],
+            TeachSchedule::State(s) => {
+                vec![("state_schedule".into(), serde_json::to_string(&s).unwrap_or_default())]
             }
         }
-        TeachingSignal {
-            rows,
-            meta: vec![
-                ("plant".into(), format!("{:?}", self.model)),
-                ("situation".into(), self.situation.name.clone()),
-                ("criterion".into(), self.criterion.to_string()),
-                ("noise_seeds".into(), format!("{:?}", self.seeds)),
-                ("segments".into(), self.segments.to_string()),
-                ("fitness".into(), fmt_scalar(fitness)),
-            ],
+    }
+
+    /// A run of the schedule `x` in situation `s` with noise `seed`.
+    fn run(&self, x: &[f64], s: &Situation, seed: u64, record: bool) -> crate::sim::RunOutput {
+        let (ts, u_max) = (s.ts, s.plant.u_max());
+        match self.gain_schedule(x) {
+            TeachSchedule::Time { segments, segment } => {
+                let mut c = PidController::new(TimeSchedule::new(segments, segment), ts, u_max);
+                simulate_cartpole(s, self.model, &mut c, seed, record)
+            }
+            TeachSchedule::State(sched) => {
+                let mut c = PidController::new(sched, ts, u_max);
+                simulate_cartpole(s, self.model, &mut c, seed, record)
+            }
         }
+    }
+
+    /// The teaching signal of a schedule: every sample of its runs in every situation variant
+    /// with every seed.
+    pub fn signal(&self, x: &[f64], fitness: f64) -> TeachingSignal {
+        let mut rows = Vec::new();
+        for s in &self.situations {
+            for &seed in &self.seeds {
+                let out = self.run(x, s, seed, true);
+                if let Some(tr) = out.trace {
+                    let col = |n: &str| tr.columns.iter().position(|c| c == n).unwrap_or(0);
+                    let idx = ["t", "e", "de", "ie", "kp", "kd", "ki"].map(col);
+                    // The last row repeats the final state without a new sample.
+                    let n = tr.rows.len().saturating_sub(usize::from(!out.metrics.failed));
+                    rows.extend(tr.rows[..n].iter().map(|r| idx.map(|i| r[i])));
+                }
+            }
+        }
+        let mut meta = vec![
+            ("plant".into(), format!("{:?}", self.model)),
+            ("situation".into(), self.situations[0].name.clone()),
+            ("criterion".into(), self.criterion.to_string()),
+            ("noise_seeds".into(), format!("{:?}", self.seeds)),
+        ];
+        match &self.coding {
+            Coding::Time { segments } => meta.push(("segments".into(), segments.to_string())),
+            Coding::State { e, de } => {
+                meta.push(("coding".into(), "state".into()));
+                meta.push(("nodes".into(), format!("e {e:?} × de {de:?}")));
+            }
+        }
+        if self.situations.len() > 1 {
+            meta.push(("variants".into(), self.situations.len().to_string()));
+        }
+        meta.push(("fitness".into(), fmt_scalar(fitness)));
+        TeachingSignal { rows, meta }
     }
 }
 
@@ -91,27 +158,29 @@ impl Fitness for Teaching {
     }
 
     fn evaluate(&self, x: &[f64]) -> f64 {
-        let s = &self.situation;
-        self.seeds
-            .iter()
-            .map(|&seed| {
-                let mut c = self.controller(x);
-                let m = simulate_cartpole(s, self.model, &mut c, seed, false).metrics;
-                self.criterion.penalised(&m, s.duration)
-            })
-            .sum::<f64>()
-            / self.seeds.len() as f64
+        let mut total = 0.0;
+        for s in &self.situations {
+            for &seed in &self.seeds {
+                let m = self.run(x, s, seed, false).metrics;
+                total += self.criterion.penalised(&m, s.duration);
+            }
+        }
+        total / (self.situations.len() * self.seeds.len()) as f64
     }
 
     fn fingerprint(&self) -> String {
+        let coding = match &self.coding {
+            Coding::Time { segments } => format!("segments={segments}"),
+            Coding::State { e, de } => format!("state e={e:?} de={de:?}"),
+        };
+        let defs: Vec<String> = self.situations.iter().map(|s| serde_json::to_string(s).unwrap_or_default()).collect();
         format!(
-            "teaching model={:?} criterion={} seeds={:?} segments={} genes={:?} situation={}",
+            "teaching model={:?} criterion={} seeds={:?} {coding} genes={:?} situation={}",
             self.model,
             self.criterion,
             self.seeds,
-            self.segments,
             self.genes,
-            serde_json::to_string(&self.situation).unwrap_or_default()
+            defs.join(" ")
         )
     }
 }

@@ -70,6 +70,14 @@ pub struct TrainConfig {
     /// At most this many TS rows (evenly strided) score GA candidates; BP and the final error
     /// use all.
     pub max_rows: usize,
+    /// Widen each input's range beyond the TS's by this fraction of its width on each side
+    /// (0: the TS's own min/max, the paper's chain).
+    pub margin: f64,
+    /// What the KB does where no rated rule covers the input: `false` keeps only the rated
+    /// rules (the paper's rule reduction; elsewhere every output is the TS's mean), `true`
+    /// completes the grid, giving every cell the consequents of the nearest rated rule, so
+    /// that some rule fires for every input (inputs are locked to their ranges).
+    pub complete: bool,
 }
 
 impl Default for TrainConfig {
@@ -84,6 +92,8 @@ impl Default for TrainConfig {
             generations: [25, 40, 40],
             ga: GaConfig { population: 30, ..GaConfig::default() },
             max_rows: 3000,
+            margin: 0.0,
+            complete: false,
         }
     }
 }
@@ -104,6 +114,12 @@ impl TrainConfig {
         if self.max_rows < 10 {
             return Err("max rows: expected at least 10".into());
         }
+        if !(self.margin.is_finite() && (0.0..=10.0).contains(&self.margin)) {
+            return Err(format!("--margin: expected a fraction in [0, 10], found {}", self.margin));
+        }
+        if self.complete && self.model != Model::Sugeno {
+            return Err("--complete: only for --model sugeno".into());
+        }
         Ok(())
     }
 }
@@ -120,6 +136,11 @@ pub struct Data {
 
 impl Data {
     pub fn new(ts: &TeachingSignal) -> Result<Data, String> {
+        Data::with_margin(ts, 0.0)
+    }
+
+    /// [`Data::new`] with every input range widened by `margin` of its width on each side.
+    pub fn with_margin(ts: &TeachingSignal, margin: f64) -> Result<Data, String> {
         if ts.rows.len() < 10 {
             return Err(format!("the teaching signal has {} rows; the chain needs at least 10", ts.rows.len()));
         }
@@ -130,8 +151,11 @@ impl Data {
             if hi - lo < 1e-9 { (lo - 1e-3, hi + 1e-3) } else { (lo, hi) }
         };
         let n = y.len() as f64;
+        let widen = |(lo, hi): (f64, f64)| {
+            if margin > 0.0 { (lo - margin * (hi - lo), hi + margin * (hi - lo)) } else { (lo, hi) }
+        };
         Ok(Data {
-            x_range: [0, 1, 2].map(|j| range(&x, j)),
+            x_range: [0, 1, 2].map(|j| widen(range(&x, j))),
             y_range: [0, 1, 2].map(|j| range(&y, j)),
             y_mean: [0, 1, 2].map(|j| y.iter().map(|r| r[j]).sum::<f64>() / n),
             x,
@@ -536,6 +560,38 @@ pub struct TrainReport {
     pub error_engine: f64,
     pub history: serde_json::Value,
     pub interrupted: bool,
+    /// Cells given the nearest rated rule's consequents by `complete` (0: none).
+    #[serde(skip_serializing_if = "is_zero")]
+    pub completed_cells: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
+/// Gives every cell that was not kept the consequents of the nearest kept cell (Euclidean
+/// distance in term-index space, each input's indices scaled to [0, 1]; ties go to the lower
+/// cell index) and keeps every cell. Returns how many cells were filled.
+pub fn complete_grid(grid: &mut Grid) -> usize {
+    let Some(kept) = grid.kept.take() else { return 0 };
+    let dims = [grid.peaks[0].len(), grid.peaks[1].len(), grid.peaks[2].len()];
+    let coords = |c: usize| {
+        let k = [c / (dims[1] * dims[2]), (c / dims[2]) % dims[1], c % dims[2]];
+        [0, 1, 2].map(|i| k[i] as f64 / (dims[i] - 1).max(1) as f64)
+    };
+    let rated: Vec<usize> = (0..kept.len()).filter(|&c| kept[c]).collect();
+    let mut filled = 0;
+    for c in 0..kept.len() {
+        if kept[c] || rated.is_empty() {
+            continue;
+        }
+        let x = coords(c);
+        let d2 = |r: usize| coords(r).iter().zip(&x).map(|(a, b)| (a - b) * (a - b)).sum::<f64>();
+        let nearest = rated.iter().copied().fold(rated[0], |best, r| if d2(r) < d2(best) { r } else { best });
+        grid.z[c] = grid.z[nearest];
+        filled += 1;
+    }
+    filled
 }
 
 /// Runs the chain. `None` when a stage was interrupted (its checkpoint lets the same call
@@ -546,7 +602,7 @@ pub fn train(
     mut stages: StageControl<'_>,
 ) -> Result<Option<(Engine, TrainReport)>, String> {
     config.check()?;
-    let full = Data::new(ts)?;
+    let full = Data::with_margin(ts, config.margin)?;
     let data = full.strided(config.max_rows);
     let stage_config = |k: usize| GaConfig {
         generations: config.generations[k],
@@ -660,6 +716,7 @@ pub fn train(
     // BP on the whole TS.
     let bp = backprop(&mut grid, &cells, &full, config.bp_epochs);
     let error_bp = grid.error(&full);
+    let completed_cells = if config.complete { complete_grid(&mut grid) } else { 0 };
 
     let engine = to_engine(&grid, "kb");
     let error_engine = engine_error(&engine, &full);
@@ -682,6 +739,7 @@ pub fn train(
         error_engine,
         history,
         interrupted: false,
+        completed_cells,
     };
     Ok(Some((engine, report)))
 }
@@ -735,6 +793,7 @@ fn train_levels(
         error_engine,
         history: serde_json::Value::Null,
         interrupted: false,
+        completed_cells: 0,
     };
     let hist = |r: &ga::GaResult| r.state.history.iter().map(|g| [g.best, g.mean]).collect::<Vec<_>>();
     Ok(Some((engine, report, (hist(&r2), hist(&r3)))))
@@ -925,6 +984,15 @@ pub fn document(
         "settings".into(),
         serde_json::json!({"model": config.model, "max_mfs": config.max_mfs, "threshold": config.threshold, "levels": config.levels, "refine": config.refine, "bp_epochs": config.bp_epochs, "generations": config.generations, "population": config.ga.population, "max_rows": config.max_rows}),
     );
+    if let Some(serde_json::Value::Object(settings)) = extra.get_mut("settings") {
+        // Only when used, so that KBs built without them keep their bytes.
+        if config.margin > 0.0 {
+            settings.insert("margin".into(), serde_json::json!(config.margin));
+        }
+        if config.complete {
+            settings.insert("complete".into(), serde_json::json!("nearest rated rule"));
+        }
+    }
     let criterion = ts.meta.iter().find(|(k, _)| k == "criterion").map(|(_, v)| v.clone());
     KbDocument {
         provenance: Provenance {
