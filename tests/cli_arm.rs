@@ -96,7 +96,10 @@ fn bad_manipulator_input_is_one_line_and_exit_2() {
             vec!["--controller".into(), "fc:kb/cartpole/kb1.json".into()],
             "format: expected \"qfi-arm-fc\", found \"qfi-kb\"",
         ),
-        (vec!["--controller".into(), "replay:x.csv".into()], "fc:ARM-FC.json or qfi:ARM-FC.json@ARM-QFI.json"),
+        (
+            vec!["--controller".into(), "replay:x.csv".into()],
+            "fc:ARM-FC.json, qfi:ARM-FC.json@ARM-QFI.json or mean-gains:SPEC",
+        ),
         (
             vec![
                 "--controller".into(),

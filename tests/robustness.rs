@@ -290,3 +290,55 @@ fn gate_config_keeps_its_correlation_unless_the_flag_is_given() {
     assert_eq!(count_qubits(&kept), 4, "{kept}");
     assert_eq!(count_qubits(&spatial), 2, "{spatial}");
 }
+
+#[test]
+fn the_arm_has_the_same_baselines_intervals_and_diagnostics() {
+    let arm = |c: &str| {
+        json(&[
+            "simulate",
+            "--plant",
+            "manipulator",
+            "--situation",
+            "control-noise",
+            "--controller",
+            c,
+            "--seed",
+            "3",
+            "--json",
+        ])
+    };
+    // mean-gains of a fixed per-joint PID is that PID.
+    let (a, b) = (arm("pid:kb/manipulator/arm-pid.json"), arm("mean-gains:pid:kb/manipulator/arm-pid.json"));
+    assert_eq!(a["metrics"], b["metrics"]);
+    assert_eq!(a["metrics"]["gain_mean"].as_array().unwrap().len(), 7);
+    // Seven FCs: one no-rule fraction each; QFC's gates have qubits.
+    let q = arm("qfi:kb/manipulator/arm-fc.json@kb/manipulator/arm-qfi.json");
+    assert_eq!(q["metrics"]["no_rule_fraction"].as_array().unwrap().len(), 7);
+    assert!(q["metrics"]["qubit_bound_fraction"].as_f64().is_some());
+    assert!(q["metrics"]["gain_sd"][0]["kp"].as_f64().unwrap() > 0.0);
+    let v = json(&[
+        "report",
+        "--plant",
+        "manipulator",
+        "--situations",
+        "control-noise",
+        "--seeds",
+        "6",
+        "--controllers",
+        "fc:kb/manipulator/arm-fc.json",
+        "--reference",
+        "pid:kb/manipulator/arm-pid.json",
+        "--json",
+    ]);
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    let fc = &rows[0];
+    assert_eq!(fc["no_rule_fraction_mean"].as_array().unwrap().len(), 7);
+    let c = fc["position_error_m_ci95"].as_array().unwrap();
+    let m = fc["position_error_m_mean"].as_f64().unwrap();
+    assert!(c[0].as_f64().unwrap() < m && m < c[1].as_f64().unwrap());
+    assert_eq!(fc["reference"]["failures"]["test"], "fisher_exact");
+    assert_eq!(fc["reference"]["position_error_m"]["test"], "mann_whitney");
+    assert_eq!(fc["reference"]["position_error_m"]["runs"], 6);
+    assert!(rows[1].get("reference").is_none());
+}

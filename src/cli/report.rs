@@ -110,14 +110,16 @@ fn check_seeds(n: u64, first: u64) -> Result<(), CliError> {
 
 /// Warns (stderr) for each controller whose files record design seeds among the test seeds.
 fn warn_design_seeds(controllers: &[ControllerSpec], seeds: &[u64]) {
+    warn_overlap(controllers.iter().map(|c| (c.label(), c.design_seeds())), seeds);
+}
+
+fn warn_overlap(controllers: impl Iterator<Item = (String, Vec<u64>)>, seeds: &[u64]) {
     let (Some(&lo), Some(&hi)) = (seeds.first(), seeds.last()) else { return };
-    for c in controllers {
-        let overlap: Vec<u64> = c.design_seeds().into_iter().filter(|s| (lo..=hi).contains(s)).collect();
+    for (label, design) in controllers {
+        let overlap: Vec<u64> = design.into_iter().filter(|s| (lo..=hi).contains(s)).collect();
         if !overlap.is_empty() {
             eprintln!(
-                "warning: {}: its design used seeds {:?} among this report's seeds {lo}–{hi}; those runs are not fresh (use --seed past them)",
-                c.label(),
-                overlap
+                "warning: {label}: its design used seeds {overlap:?} among this report's seeds {lo}–{hi}; those runs are not fresh (use --seed past them)"
             );
         }
     }
@@ -255,16 +257,14 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
 /// `--plant manipulator`: FC vs QFC (and the GA-PID) over 65 seeds per situation.
 fn run_arm(a: ReportArgs) -> Result<(), CliError> {
     use crate::control::arm::ArmSpec;
-    use crate::sim::arm::{ArmSituation, arm_markdown, run_arm_report, simulate_arm};
+    use crate::sim::arm::{ArmSituation, arm_markdown, run_arm_report};
     if !a.set.is_empty() || a.sweep.is_some() || a.curve.is_some() {
         return Err(CliError::bad("--plant manipulator: --set, --sweep and --curve are not available for the arm"));
     }
     let n_seeds = a.seeds.unwrap_or(65);
     let first = a.seed.unwrap_or(super::simulate::DEFAULT_SEED);
     check_seeds(n_seeds, first)?;
-    if a.reference.is_some() {
-        return Err(CliError::bad("--reference: not yet available for --plant manipulator"));
-    }
+
     let names: Vec<String> =
         if a.situations.is_empty() { ArmSituation::PRESETS.map(String::from).to_vec() } else { a.situations.clone() };
     let load = |n: &str| -> Result<ArmSituation, CliError> {
@@ -286,12 +286,26 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
     }
     let specs: Vec<String> =
         if a.controllers.is_empty() { ARM_CONTROLLERS.map(String::from).to_vec() } else { a.controllers.clone() };
-    let controllers: Vec<ArmSpec> = specs.iter().map(|c| ArmSpec::load(c, joints)).collect::<Result<_, _>>()?;
+    let mut controllers: Vec<ArmSpec> = specs.iter().map(|c| ArmSpec::load(c, joints)).collect::<Result<_, _>>()?;
+    let reference = match &a.reference {
+        None => None,
+        Some(r) => {
+            let spec = ArmSpec::load(r, joints).map_err(|e| CliError::bad(format!("--reference: {e}")))?;
+            Some(match controllers.iter().position(|c| c.label() == spec.label()) {
+                Some(i) => i,
+                None => {
+                    controllers.push(spec);
+                    controllers.len() - 1
+                }
+            })
+        }
+    };
     if let Some(p) = &a.figure {
         super::plot::check_extension(p)?;
     }
     let seeds: Vec<u64> = (first..first + n_seeds).collect();
-    let rows = run_arm_report(&situations, &controllers, &seeds).map_err(CliError::bad)?;
+    warn_overlap(controllers.iter().map(|c| (c.label().to_string(), c.design_seeds())), &seeds);
+    let rows = run_arm_report(&situations, &controllers, &seeds, reference).map_err(CliError::bad)?;
     if let Some(path) = &a.figure {
         let name = a.figure_situation.clone().unwrap_or_else(|| {
             if names.iter().any(|s| s == "control-noise") { "control-noise".into() } else { names[0].clone() }
@@ -299,8 +313,7 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
         let s = load(&name)?;
         let mut traces = Vec::new();
         for c in &controllers {
-            let mut ctl = c.instantiate(&s.joint_loop()).map_err(CliError::bad)?;
-            let out = simulate_arm(&s, ctl.as_mut(), first, true);
+            let out = crate::sim::arm::simulate_arm_spec(&s, c, first, true).map_err(CliError::bad)?;
             let label = format!("{} — error {:.3} m", c.label(), out.metrics.position_error_m);
             if let Some(t) = out.trace {
                 traces.push((label, t));
@@ -311,7 +324,13 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
         crate::sim::plot::arm_figure(path, &title, &s, &runs).map_err(CliError::failed)?;
     }
     if a.json {
-        let v = json!({ "plant": "manipulator", "seeds": seeds.len(), "first_seed": first, "rows": rows });
+        let v = json!({
+            "plant": "manipulator",
+            "seeds": seeds.len(),
+            "first_seed": first,
+            "reference": reference.map(|r| controllers[r].label().to_string()),
+            "rows": rows,
+        });
         emit(None, &format!("{v}\n"))
     } else {
         let head =

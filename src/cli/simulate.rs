@@ -173,7 +173,7 @@ pub fn run(a: SimulateArgs) -> Result<(), CliError> {
 /// `--plant manipulator`: the 7-link arm under one controller per joint.
 fn run_arm(a: SimulateArgs) -> Result<(), CliError> {
     use crate::control::arm::ArmSpec;
-    use crate::sim::arm::{ArmSituation, simulate_arm};
+    use crate::sim::arm::ArmSituation;
     if !a.set.is_empty() || a.integrator != "rk4" {
         return Err(CliError::bad("--plant manipulator: --set and --integrator are not available for the arm"));
     }
@@ -190,8 +190,8 @@ fn run_arm(a: SimulateArgs) -> Result<(), CliError> {
         super::plot::check_extension(p)?;
     }
     let spec = ArmSpec::load(&a.controller, s.arm.links.len())?;
-    let mut c = spec.instantiate(&s.joint_loop()).map_err(CliError::bad)?;
-    let out = simulate_arm(&s, c.as_mut(), a.seed, a.out.is_some() || a.plot.is_some());
+    let out = crate::sim::arm::simulate_arm_spec(&s, &spec, a.seed, a.out.is_some() || a.plot.is_some())
+        .map_err(CliError::bad)?;
     if let (Some(path), Some(trace)) = (&a.out, &out.trace) {
         emit(Some(path), &trace.to_csv())?;
     }

@@ -250,15 +250,41 @@ impl Controller for ArmQfi<'_> {
             out.extend([c.e, c.de, c.ie, g.kp, g.kd, g.ki]);
         }
     }
+
+    fn probe(&self, p: &mut crate::control::SampleProbe) {
+        self.fcs.iter().for_each(|fc| crate::control::GainSchedule::probe(fc, p));
+        for g in &self.gates {
+            let (qubits, at_bound) = g.last_qubits();
+            p.qubits += qubits;
+            p.qubits_at_bound += at_bound;
+        }
+    }
 }
 
 /// A manipulator controller as the command line writes it: `pid:KP,KD,KI` (every joint),
 /// `pid:ARM-GAINS.json` (per joint), `fc:ARM-FC.json`, `qfi:ARM-FC.json@ARM-QFI.json`.
 #[derive(Debug, Clone)]
 pub enum ArmSpec {
-    Pid { gains: Vec<Gains>, text: String },
-    Fc { kbs: Vec<Engine>, text: String },
-    Qfi { kbs: Vec<Engine>, config: ArmQfiConfig, text: String },
+    Pid {
+        gains: Vec<Gains>,
+        text: String,
+    },
+    Fc {
+        kbs: Vec<Engine>,
+        text: String,
+    },
+    Qfi {
+        kbs: Vec<Engine>,
+        config: ArmQfiConfig,
+        text: String,
+    },
+    /// `mean-gains:SPEC`: per joint, a fixed PID at the time-mean gains SPEC applied over a run
+    /// in the same situation with the same seed (run by
+    /// [`simulate_arm_spec`](crate::sim::arm::simulate_arm_spec)).
+    MeanGains {
+        inner: Box<ArmSpec>,
+        text: String,
+    },
 }
 
 impl ArmSpec {
@@ -269,6 +295,10 @@ impl ArmSpec {
             if found == joints { Ok(()) } else { Err(bad(format!("{what}: {found} joints for a chain of {joints}"))) }
         };
         let text = spec.to_string();
+        if let Some(inner) = spec.strip_prefix("mean-gains:") {
+            let inner = ArmSpec::load(inner, joints)?;
+            return Ok(ArmSpec::MeanGains { inner: Box::new(inner), text });
+        }
         match spec.split_once(':') {
             Some(("pid", arg)) if arg.ends_with(".json") => {
                 // Per-joint gains, or one gains file for every joint (read by the cart-pole's
@@ -315,7 +345,7 @@ impl ArmSpec {
                 Ok(ArmSpec::Qfi { kbs, config, text })
             }
             _ => Err(bad(
-                "for the manipulator expected pid:KP,KD,KI, pid:ARM-GAINS.json, fc:ARM-FC.json or qfi:ARM-FC.json@ARM-QFI.json"
+                "for the manipulator expected pid:KP,KD,KI, pid:ARM-GAINS.json, fc:ARM-FC.json, qfi:ARM-FC.json@ARM-QFI.json or mean-gains:SPEC"
                     .into(),
             )),
         }
@@ -333,12 +363,30 @@ impl ArmSpec {
                 let refs: Vec<&Engine> = kbs.iter().collect();
                 Box::new(ArmQfi::new(&refs, config, lp)?)
             }
+            ArmSpec::MeanGains { text, .. } => {
+                return Err(format!("controller `{text}`: a baseline defined by a simulated run of its SPEC"));
+            }
         })
+    }
+
+    /// The design seeds the spec's files record (see
+    /// [`ControllerSpec::design_seeds`](crate::control::ControllerSpec::design_seeds)).
+    pub fn design_seeds(&self) -> Vec<u64> {
+        let files: Vec<std::path::PathBuf> = self
+            .label()
+            .split([':', '@', ','])
+            .filter(|t| t.ends_with(".json"))
+            .map(std::path::PathBuf::from)
+            .collect();
+        super::spec::design_seeds_in(&files)
     }
 
     pub fn label(&self) -> &str {
         match self {
-            ArmSpec::Pid { text, .. } | ArmSpec::Fc { text, .. } | ArmSpec::Qfi { text, .. } => text,
+            ArmSpec::Pid { text, .. }
+            | ArmSpec::Fc { text, .. }
+            | ArmSpec::Qfi { text, .. }
+            | ArmSpec::MeanGains { text, .. } => text,
         }
     }
 }

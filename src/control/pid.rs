@@ -210,6 +210,10 @@ impl<G: GainSchedule> Controller for JointPids<G> {
             out.extend([c.e, c.de, c.ie, g.kp, g.kd, g.ki]);
         }
     }
+
+    fn probe(&self, p: &mut SampleProbe) {
+        self.joints.iter().for_each(|j| j.probe(p));
+    }
 }
 
 /// The signals of a per-joint controller: `e1, de1, ie1, kp1, kd1, ki1, e2, …`.

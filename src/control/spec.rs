@@ -229,16 +229,22 @@ impl ControllerSpec {
     /// (`design_seeds`, or the older `noise_seeds`, anywhere in a file's provenance, and in a
     /// KB's teaching-signal metadata). Files without provenance add nothing.
     pub fn design_seeds(&self) -> Vec<u64> {
-        let mut seeds = Vec::new();
-        for f in self.files() {
-            let Ok(text) = std::fs::read_to_string(&f) else { continue };
-            let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { continue };
-            collect_seeds(&v, &mut seeds);
-        }
-        seeds.sort_unstable();
-        seeds.dedup();
-        seeds
+        design_seeds_in(&self.files())
     }
+}
+
+/// The design seeds the JSON files among `files` record (see [`ControllerSpec::design_seeds`]),
+/// sorted and without repeats.
+pub fn design_seeds_in(files: &[PathBuf]) -> Vec<u64> {
+    let mut seeds = Vec::new();
+    for f in files {
+        let Ok(text) = std::fs::read_to_string(f) else { continue };
+        let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { continue };
+        collect_seeds(&v, &mut seeds);
+    }
+    seeds.sort_unstable();
+    seeds.dedup();
+    seeds
 }
 
 /// Every `design_seeds` / `noise_seeds` list under `v` (as a JSON array of integers, or as the

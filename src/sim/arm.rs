@@ -19,7 +19,8 @@ use serde::{Deserialize, Serialize};
 
 use super::report::mean_sd;
 use super::run::Trace;
-use crate::control::Controller;
+use super::stats::{Z95, mean_ci95, wilson};
+use crate::control::{Controller, Gains};
 use crate::plant::arm::{Arm, ArmParams};
 use crate::plant::{Integrator, Rk4, StepOutcome};
 
@@ -191,6 +192,93 @@ pub struct ArmMetrics {
     /// null, or `diverged`.
     pub failure: Option<String>,
     pub t_end: f64,
+    /// Diagnostics (as the cart-pole's): per FC the fraction of samples where none of its rules
+    /// fired (empty without FCs); the fraction of joint-samples whose torque was at its limit;
+    /// per joint the applied gains' time means and within-run standard deviations; for QFI the
+    /// fraction of the gates' qubits at p = 0 or 1.
+    pub no_rule_fraction: Vec<f64>,
+    pub saturation_fraction: f64,
+    pub gain_mean: Vec<Gains>,
+    pub gain_sd: Vec<Gains>,
+    pub qubit_bound_fraction: Option<f64>,
+}
+
+/// The per-joint diagnostics of an arm run, accumulated from the controller's signals
+/// (`e, de, ie, kp, kd, ki` per joint) and probe, allocating nothing after the first sample.
+#[derive(Debug, Default)]
+struct ArmDiagnostics {
+    samples: usize,
+    joint_samples: usize,
+    saturated: usize,
+    /// Welford's mean and sum of squared deviations per joint and gain.
+    gains: Vec<[(f64, f64); 3]>,
+    no_rule: Vec<usize>,
+    qubits: usize,
+    at_bound: usize,
+    probe: crate::control::SampleProbe,
+}
+
+impl ArmDiagnostics {
+    fn record(&mut self, controller: &dyn Controller, signals: &[f64], u: &[f64], limits: &[f64]) {
+        self.samples += 1;
+        self.joint_samples += u.len();
+        self.saturated += u.iter().zip(limits).filter(|(v, l)| v.abs() >= **l).count();
+        let joints = signals.len() / 6;
+        if self.gains.len() < joints {
+            self.gains.resize(joints, [(0.0, 0.0); 3]);
+        }
+        let n = self.samples as f64;
+        for (j, acc) in self.gains.iter_mut().enumerate().take(joints) {
+            for (g, a) in acc.iter_mut().enumerate() {
+                let x = signals[6 * j + 3 + g];
+                let d = x - a.0;
+                a.0 += d / n;
+                a.1 += d * (x - a.0);
+            }
+        }
+        self.probe.clear();
+        controller.probe(&mut self.probe);
+        if self.no_rule.len() < self.probe.fired.len() {
+            self.no_rule.resize(self.probe.fired.len(), 0);
+        }
+        for (c, f) in self.no_rule.iter_mut().zip(&self.probe.fired) {
+            *c += usize::from(!f);
+        }
+        self.qubits += self.probe.qubits;
+        self.at_bound += self.probe.qubits_at_bound;
+    }
+
+    fn finish(&self, m: &mut ArmMetrics) {
+        let n = self.samples.max(1) as f64;
+        m.no_rule_fraction = self.no_rule.iter().map(|&c| c as f64 / n).collect();
+        m.saturation_fraction = self.saturated as f64 / self.joint_samples.max(1) as f64;
+        let sd = |a: (f64, f64)| if self.samples > 1 { (a.1 / (self.samples - 1) as f64).max(0.0).sqrt() } else { 0.0 };
+        m.gain_mean = self.gains.iter().map(|[p, d, i]| Gains { kp: p.0, kd: d.0, ki: i.0 }).collect();
+        m.gain_sd = self.gains.iter().map(|&[p, d, i]| Gains { kp: sd(p), kd: sd(d), ki: sd(i) }).collect();
+        m.qubit_bound_fraction = (self.qubits > 0).then(|| self.at_bound as f64 / self.qubits as f64);
+    }
+}
+
+/// Runs the controller `spec` describes in `s` (see [`simulate_arm`]). For `mean-gains:SPEC`
+/// it first runs SPEC with the same seed, then one fixed PID per joint at the time means of
+/// the gains SPEC applied to that joint.
+pub fn simulate_arm_spec(
+    s: &ArmSituation,
+    spec: &crate::control::arm::ArmSpec,
+    seed: u64,
+    record: bool,
+) -> Result<ArmRun, String> {
+    use crate::control::arm::ArmSpec;
+    if let ArmSpec::MeanGains { inner, text } = spec {
+        let first = simulate_arm_spec(s, inner, seed, false)?;
+        if first.metrics.gain_mean.len() != s.arm.links.len() {
+            return Err(format!("controller `{text}`: {} applied no per-joint PID gains", inner.label()));
+        }
+        let pid = ArmSpec::Pid { gains: first.metrics.gain_mean, text: text.clone() };
+        return simulate_arm_spec(s, &pid, seed, record);
+    }
+    let mut controller = spec.instantiate(&s.joint_loop())?;
+    Ok(simulate_arm(s, controller.as_mut(), seed, record))
 }
 
 /// A run's result.
@@ -230,6 +318,8 @@ pub fn simulate_arm(s: &ArmSituation, controller: &mut dyn Controller, seed: u64
     let mut t = 0.0;
     let mut last_outside = 0.0;
     let (mut samples, mut control_seconds) = (0, 0.0);
+    let mut diagnostics = ArmDiagnostics::default();
+    let limits: Vec<f64> = s.arm.links.iter().map(|l| l.torque_max).collect();
     'samples: for k in 0..s.samples() {
         t = k as f64 * s.ts;
         for i in 0..n {
@@ -254,11 +344,12 @@ pub fn simulate_arm(s: &ArmSituation, controller: &mut dyn Controller, seed: u64
             };
             input[i] = u[i] + noise;
         }
+        controller.signals(&mut signals);
+        diagnostics.record(controller, &signals, &u, &limits);
         if let Some(tr) = trace.as_mut() {
             let mut row = vec![t];
             row.extend_from_slice(&x[..n]);
             row.extend_from_slice(&u);
-            controller.signals(&mut signals);
             row.extend_from_slice(&signals);
             tr.rows.push(row);
         }
@@ -296,6 +387,7 @@ pub fn simulate_arm(s: &ArmSituation, controller: &mut dyn Controller, seed: u64
         m.t_end = t;
     }
     m.settling_time_s = last_outside;
+    diagnostics.finish(&mut m);
     let target = arm.end_effector(&s.target_q);
     m.position_error_m =
         if x.iter().all(|v| v.is_finite()) { (arm.end_effector(&x[..n]) - target).norm() } else { f64::NAN };
@@ -333,6 +425,29 @@ pub struct ArmRow {
     /// Mean wall time of one control iteration (every joint's controller, µs) over all runs:
     /// machine-dependent, measured while the report ran.
     pub control_us_per_iteration: f64,
+    /// The failure rate's 95 % Wilson interval; the 95 % intervals (Student's t) of the mean
+    /// positioning error and joint ISE over the runs that did not fail.
+    pub failure_ci95: [f64; 2],
+    pub position_error_m_ci95: [f64; 2],
+    pub joint_ise_ci95: [f64; 2],
+    /// Diagnostics, means over all runs (see [`ArmMetrics`]).
+    pub no_rule_fraction_mean: Vec<f64>,
+    pub saturation_fraction_mean: f64,
+    pub qubit_bound_fraction_mean: Option<f64>,
+    /// Per joint: the mean of the applied kp's within-run sd over its time mean.
+    pub kp_sd_over_mean: Vec<f64>,
+    /// Against `--reference` on the same seeds (absent on the reference's own rows).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reference: Option<ArmComparison>,
+}
+
+/// A row against the reference controller: Fisher's exact test on failures, Mann–Whitney U on
+/// the positioning error of the seeds both finished.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ArmComparison {
+    pub controller: String,
+    pub failures: super::report::Test,
+    pub position_error_m: Option<super::report::Test>,
 }
 
 /// Summarises the runs of one cell.
@@ -350,6 +465,12 @@ pub fn summarise_arm(situation: &str, controller: &str, runs: &[ArmRun]) -> ArmR
     };
     let samples: usize = runs.iter().map(|r| r.samples).sum();
     let seconds: f64 = runs.iter().map(|r| r.control_seconds).sum();
+    let pair = |(a, b): (f64, f64)| [a, b];
+    let all =
+        |f: &dyn Fn(&ArmMetrics) -> f64| -> f64 { mean_sd(&runs.iter().map(|r| f(&r.metrics)).collect::<Vec<_>>()).0 };
+    let fcs = runs.iter().map(|r| r.metrics.no_rule_fraction.len()).min().unwrap_or(0);
+    let joints = runs.iter().map(|r| r.metrics.gain_mean.len()).min().unwrap_or(0);
+    let qubits: Vec<f64> = runs.iter().filter_map(|r| r.metrics.qubit_bound_fraction).collect();
     ArmRow {
         situation: situation.to_string(),
         controller: controller.to_string(),
@@ -365,7 +486,30 @@ pub fn summarise_arm(situation: &str, controller: &str, runs: &[ArmRun]) -> ArmR
         settling_time_s_mean: mean_sd(&col(|m| m.settling_time_s)).0,
         control_effort_mean: mean_sd(&col(|m| m.control_effort)).0,
         control_us_per_iteration: 1e6 * seconds / samples.max(1) as f64,
+        failure_ci95: pair(wilson(runs.len() - ok.len(), runs.len(), Z95)),
+        position_error_m_ci95: pair(mean_ci95(&col(|m| m.position_error_m))),
+        joint_ise_ci95: pair(mean_ci95(&col(|m| m.joint_ise))),
+        no_rule_fraction_mean: (0..fcs).map(|i| all(&|m: &ArmMetrics| m.no_rule_fraction[i])).collect(),
+        saturation_fraction_mean: all(&|m: &ArmMetrics| m.saturation_fraction),
+        qubit_bound_fraction_mean: (!qubits.is_empty()).then(|| mean_sd(&qubits).0),
+        kp_sd_over_mean: (0..joints)
+            .map(|j| {
+                all(&|m: &ArmMetrics| {
+                    m.gain_sd.get(j).zip(m.gain_mean.get(j)).map_or(f64::NAN, |(sd, mean)| sd.kp / mean.kp.abs())
+                })
+            })
+            .collect(),
+        reference: None,
     }
+}
+
+/// A row's runs against the reference's on the same seeds (see [`ArmComparison`]).
+pub fn compare_arm(runs: &[ArmRun], reference: &[ArmRun], label: &str) -> ArmComparison {
+    let pick = |r: &[ArmRun]| -> Vec<(bool, f64)> {
+        r.iter().map(|x| (x.metrics.failed, x.metrics.position_error_m)).collect()
+    };
+    let (failures, position_error_m) = super::report::compare_samples(&pick(runs), &pick(reference));
+    ArmComparison { controller: label.to_string(), failures, position_error_m }
 }
 
 /// Runs every situation × controller × seed (in parallel, each run seeded on its own) and
@@ -374,6 +518,7 @@ pub fn run_arm_report(
     situations: &[ArmSituation],
     controllers: &[crate::control::arm::ArmSpec],
     seeds: &[u64],
+    reference: Option<usize>,
 ) -> Result<Vec<ArmRow>, String> {
     use rayon::prelude::*;
     let cells: Vec<(&ArmSituation, &crate::control::arm::ArmSpec)> =
@@ -383,41 +528,92 @@ pub fn run_arm_report(
         .par_iter()
         .map(|&(i, seed)| {
             let (s, c) = cells[i];
-            let mut controller = c.instantiate(&s.joint_loop())?;
-            Ok(simulate_arm(s, controller.as_mut(), seed, false))
+            simulate_arm_spec(s, c, seed, false)
         })
         .collect::<Result<_, String>>()?;
+    let n = controllers.len();
+    let cell = |i: usize| &runs[i * seeds.len()..(i + 1) * seeds.len()];
     Ok(cells
         .iter()
         .enumerate()
-        .map(|(i, (s, c))| summarise_arm(&s.name, c.label(), &runs[i * seeds.len()..(i + 1) * seeds.len()]))
+        .map(|(i, (s, c))| {
+            let mut row = summarise_arm(&s.name, c.label(), cell(i));
+            if let Some(r) = reference.filter(|&r| r != i % n) {
+                row.reference = Some(compare_arm(cell(i), cell(i - i % n + r), controllers[r].label()));
+            }
+            row
+        })
         .collect())
 }
 
 /// The manipulator report as a Markdown table.
 pub fn arm_markdown(rows: &[ArmRow]) -> String {
     let num = |x: f64, d: usize| if x.is_nan() { "—".to_string() } else { format!("{x:.d$}") };
-    let pm = |m: f64, sd: f64, d: usize| if m.is_nan() { "—".to_string() } else { format!("{m:.d$} ± {sd:.d$}") };
+    let pct = |x: f64| if x.is_nan() { "—".to_string() } else { format!("{:.1} %", 100.0 * x) };
+    let ci = |m: f64, c: [f64; 2], d: usize| {
+        if m.is_nan() {
+            "—".to_string()
+        } else if c[0].is_nan() {
+            format!("{m:.d$}")
+        } else {
+            format!("{m:.d$} [{:.d$}, {:.d$}]", c[0], c[1])
+        }
+    };
+    let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
+    let p_value = |p: f64| if p < 0.001 { "p < 0.001".to_string() } else { format!("p = {p:.3}") };
+    let reference = rows.iter().find_map(|r| r.reference.as_ref().map(|c| c.controller.clone()));
     let mut s = String::from(
-        "| situation | controller | failures | position error (m) | median / worst (m) | joint ISE (rad²·s) | overshoot (%) | settling (s) | effort (N²·m²·s) | µs / iteration |\n|---|---|---|---|---|---|---|---|---|---|\n",
+        "| situation | controller | failures | position error (m) [95 % CI] | median / worst (m) | joint ISE (rad²·s) [95 % CI] | overshoot (%) | settling (s) | effort (N²·m²·s) | µs / iteration | no rule fired | saturated | kp sd / mean | qubits at 0 or 1 |",
     );
+    if let Some(r) = &reference {
+        s.push_str(&format!(" vs {r} |"));
+    }
+    s.push_str("\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    if reference.is_some() {
+        s.push_str("---|");
+    }
+    s.push('\n');
     for r in rows {
         s.push_str(&format!(
-            "| {} | {} | {}/{} | {} | {} / {} | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {}/{} | {} | {} / {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.situation,
             r.controller,
             r.failures,
             r.seeds,
-            pm(r.position_error_m_mean, r.position_error_m_sd, 4),
+            ci(r.position_error_m_mean, r.position_error_m_ci95, 4),
             num(r.position_error_m_median, 4),
             num(r.position_error_m_max, 4),
-            pm(r.joint_ise_mean, r.joint_ise_sd, 4),
+            ci(r.joint_ise_mean, r.joint_ise_ci95, 4),
             num(100.0 * r.overshoot_mean, 1),
             num(r.settling_time_s_mean, 2),
             num(r.control_effort_mean, 0),
             num(r.control_us_per_iteration, 2),
+            if r.no_rule_fraction_mean.is_empty() { "—".to_string() } else { pct(mean(&r.no_rule_fraction_mean)) },
+            pct(r.saturation_fraction_mean),
+            pct(mean(&r.kp_sd_over_mean)),
+            r.qubit_bound_fraction_mean.map_or("—".to_string(), pct),
         ));
+        if reference.is_some() {
+            match &r.reference {
+                None => s.push_str(" reference |"),
+                Some(c) => {
+                    let e = c.position_error_m.as_ref().map_or("no seed both finished".to_string(), |t| {
+                        format!("{} ({})", t.verdict.as_str(), p_value(t.p))
+                    });
+                    s.push_str(&format!(
+                        " failures: {} ({}); position error: {e} |",
+                        c.failures.verdict.as_str(),
+                        p_value(c.failures.p)
+                    ));
+                }
+            }
+        }
+        s.push('\n');
     }
-    s.push_str("\nMeans ± standard deviations over the runs that did not fail. Position error: end effector to the target's end effector at the end of the run. µs / iteration: wall time of one control iteration of every joint's controller, measured on this machine while the report ran.\n");
+    s.push_str("\nMeans over the runs that did not fail, with the mean's 95 % interval (Student's t). Position error: end effector to the target's end effector at the end of the run. µs / iteration: wall time of one control iteration of every joint's controller, measured on this machine while the report ran. Diagnostics (means over all runs and over the FCs or joints): the fraction of samples at which an FC fired no rule, the fraction of joint-samples with the torque at its limit, the applied kp's within-run standard deviation over its mean, the QFI gates' qubits at probability 0 or 1.");
+    if reference.is_some() {
+        s.push_str(" Against the reference, on the same seeds: Fisher's exact test on failures, Mann–Whitney U on the positioning error of the seeds both finished, two-sided; `better` or `worse` only where p < 0.05.");
+    }
+    s.push('\n');
     s
 }

@@ -133,7 +133,16 @@ pub fn summarise(situation: &str, controller: &str, sweep: Option<(String, f64)>
 /// order): Fisher's exact test on the failure counts, Mann–Whitney U on the ISE of the seeds
 /// both kept up. A verdict says better or worse only where its test does at 5 %.
 pub fn compare(runs: &[Metrics], reference: &[Metrics], reference_label: &str) -> Comparison {
-    let fails = |r: &[Metrics]| r.iter().filter(|m| m.failed).count();
+    let pick = |r: &[Metrics]| -> Vec<(bool, f64)> { r.iter().map(|m| (m.failed, m.ise)).collect() };
+    let (failures, ise) = compare_samples(&pick(runs), &pick(reference));
+    Comparison { controller: reference_label.to_string(), failures, ise }
+}
+
+/// The two tests on `(failed, metric)` per seed of a controller and of the reference (same
+/// seeds, same order): Fisher's exact test on the failure counts, and Mann–Whitney U on the
+/// metric of the seeds neither failed (`None` when there is none); lower is better.
+pub fn compare_samples(runs: &[(bool, f64)], reference: &[(bool, f64)]) -> (Test, Option<Test>) {
+    let fails = |r: &[(bool, f64)]| r.iter().filter(|m| m.0).count();
     let (fa, fb) = (fails(runs), fails(reference));
     let p = fisher_exact(fa, runs.len() - fa, fb, reference.len() - fb);
     let failures = Test {
@@ -143,12 +152,12 @@ pub fn compare(runs: &[Metrics], reference: &[Metrics], reference_label: &str) -
         runs: runs.len() + reference.len(),
     };
     let (x, y): (Vec<f64>, Vec<f64>) =
-        runs.iter().zip(reference).filter(|(a, b)| !a.failed && !b.failed).map(|(a, b)| (a.ise, b.ise)).unzip();
-    let ise = mann_whitney(&x, &y).map(|(u, p)| {
+        runs.iter().zip(reference).filter(|(a, b)| !a.0 && !b.0).map(|(a, b)| (a.1, b.1)).unzip();
+    let metric = mann_whitney(&x, &y).map(|(u, p)| {
         let half = 0.5 * (x.len() * y.len()) as f64;
         Test { test: "mann_whitney", p, verdict: Verdict::of(p, u < half, u > half), runs: x.len() }
     });
-    Comparison { controller: reference_label.to_string(), failures, ise }
+    (failures, metric)
 }
 
 /// Runs every situation × controller × seed (in parallel) and returns each cell's runs, in
