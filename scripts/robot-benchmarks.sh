@@ -74,15 +74,18 @@ fcs=()
 for i in 1 2 3 4 5 6; do fcs+=("fc:$out/fc$i.json"); done
 b3=("pid:$out/pid.json" "fc:$out/fc1.json" "fc:$out/fc4.json")
 for corr in spatial temporal spacetime; do b3+=("qfi:$out/fc1.json,$out/fc4.json@$out/qfi-$corr.json"); done
+# The baseline every QFI claim needs: a fixed PID at each QFI's own time-mean gains, run in the
+# same situation with the same seed.
+for corr in spatial temporal spacetime; do b3+=("mean-gains:qfi:$out/fc1.json,$out/fc4.json@$out/qfi-$corr.json"); done
 "$q" report --plant wip --situations R1,R2 --controllers "${fcs[@]}" --seeds "$seeds" --json > "$out/b2-model.json"
 "$q" report --plant wip --situations R1,R2 --controllers "${fcs[@]}" --seeds "$seeds" "${ROBOT_SET[@]}" --json > "$out/b2-robot.json"
 "$q" report --plant wip --situations R1,R3 --controllers "${b3[@]}" --seeds "$seeds" --json > "$out/b3-model.json"
 "$q" report --plant wip --situations R1,R3 --controllers "${b3[@]}" --seeds "$seeds" "${ROBOT_SET[@]}" --json > "$out/b3-robot.json"
-# The control error of one run (seed 1) of each Benchmark-3 controller on the robot (the
+# The control error of one run (the first seed) of each Benchmark-3 controller on the robot (the
 # paper's Figs. 17-18): θ, the distance rolled and kp, overlaid.
 mkdir -p docs
 for s in R1 R3; do
-  "$q" report --plant wip --situations "$s" --controllers "${b3[@]}" --seeds 1 "${ROBOT_SET[@]}" \
+  "$q" report --plant wip --situations "$s" --controllers "${b3[@]:0:6}" --seeds 1 "${ROBOT_SET[@]}" \
     --figure "docs/benchmark3-robot-$s.png" > /dev/null
 done
 python3 - "$out" "$seeds" <<'PY'
@@ -90,9 +93,10 @@ import json, re, sys
 out, seeds = sys.argv[1], sys.argv[2]
 def label(c):
     c = c.replace(out + "/", "")
-    m = re.match(r"qfi:fc1\.json,fc4\.json@qfi-(\w+)\.json", c)
+    m = re.match(r"(mean-gains:)?qfi:fc1\.json,fc4\.json@qfi-(\w+)\.json", c)
     if m:
-        return {"spatial": "QFI Q-S", "temporal": "QFI Q-T", "spacetime": "QFI Q-ST"}[m.group(1)] + " (FC1+FC4)"
+        name = {"spatial": "QFI Q-S", "temporal": "QFI Q-T", "spacetime": "QFI Q-ST"}[m.group(2)]
+        return f"PID at {name}'s mean gains" if m.group(1) else name + " (FC1+FC4)"
     return {"pid:pid.json": "GA-PID"}.get(c, re.sub(r"fc:fc(\d)\.json", r"FC\1", c))
 def cell(r):
     n = int(r["seeds"])
