@@ -23,5 +23,6 @@ pub mod link;
 pub mod plant;
 pub mod quantum;
 pub mod sco;
+pub mod shipped;
 pub mod sim;
 pub mod thermo;

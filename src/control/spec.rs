@@ -238,7 +238,7 @@ impl ControllerSpec {
 pub fn design_seeds_in(files: &[PathBuf]) -> Vec<u64> {
     let mut seeds = Vec::new();
     for f in files {
-        let Ok(text) = std::fs::read_to_string(f) else { continue };
+        let Ok(text) = read_text(f) else { continue };
         let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { continue };
         collect_seeds(&v, &mut seeds);
     }

@@ -119,8 +119,12 @@ pub fn engine_to_string(engine: &Engine, format: EngineFormat) -> String {
     }
 }
 
-/// Reads a whole file as UTF-8 text.
+/// Reads a whole file as UTF-8 text (a shipped `kb/` file not on disk from the built-in copy:
+/// [`crate::shipped`]).
 pub fn read_text(path: &Path) -> Result<String, FormatError> {
+    if let Some(text) = crate::shipped::get(path) {
+        return Ok(text.to_string());
+    }
     let bytes = std::fs::read(path).map_err(|e| FormatError::whole(format!("{}: cannot read: {e}", path.display())))?;
     String::from_utf8(bytes).map_err(|e| {
         let upto = &e.as_bytes()[..e.utf8_error().valid_up_to()];

@@ -1,0 +1,49 @@
+//! The shipped knowledge bases and controller configs (the source tree's `kb/`), built into the
+//! binary, so that the default controllers of `qfi report` and every `kb/…` path in the README
+//! work wherever `qfi` runs.
+//!
+//! The lookup rule: a relative path that starts with `kb/` (or `./kb/`) and does not exist as
+//! a file from the working directory is read from the built-in copy of that file. A file on
+//! disk always wins, so a user's own `kb/` (or an edited copy) is what gets read when it is
+//! there.
+
+use std::path::{Component, Path};
+
+/// `(path, contents)` of every shipped file.
+pub const FILES: &[(&str, &str)] = &[
+    ("kb/cartpole/kb1.json", include_str!("../kb/cartpole/kb1.json")),
+    ("kb/cartpole/kb2.json", include_str!("../kb/cartpole/kb2.json")),
+    ("kb/cartpole/pid-hand.json", include_str!("../kb/cartpole/pid-hand.json")),
+    ("kb/cartpole/pid-s1.json", include_str!("../kb/cartpole/pid-s1.json")),
+    ("kb/cartpole/pid-s1s2.json", include_str!("../kb/cartpole/pid-s1s2.json")),
+    ("kb/cartpole/pid-s2.json", include_str!("../kb/cartpole/pid-s2.json")),
+    ("kb/cartpole/qfi.json", include_str!("../kb/cartpole/qfi.json")),
+    ("kb/cartpole/qfi.provenance.json", include_str!("../kb/cartpole/qfi.provenance.json")),
+    ("kb/demo/gain-schedule.json", include_str!("../kb/demo/gain-schedule.json")),
+    ("kb/demo/samples.csv", include_str!("../kb/demo/samples.csv")),
+    ("kb/manipulator/arm-fc.json", include_str!("../kb/manipulator/arm-fc.json")),
+    ("kb/manipulator/arm-pid.json", include_str!("../kb/manipulator/arm-pid.json")),
+    ("kb/manipulator/arm-qfc-mean-gains.json", include_str!("../kb/manipulator/arm-qfc-mean-gains.json")),
+    ("kb/manipulator/arm-qfi.json", include_str!("../kb/manipulator/arm-qfi.json")),
+];
+
+/// The built-in copy of `path` under the rule above, or `None` (not a `kb/` path, not shipped,
+/// or a file of that name exists on disk).
+pub fn get(path: &Path) -> Option<&'static str> {
+    if path.exists() {
+        return None;
+    }
+    let parts: Vec<&str> = path
+        .components()
+        .filter(|c| !matches!(c, Component::CurDir))
+        .map(|c| match c {
+            Component::Normal(s) => s.to_str().unwrap_or("\u{0}"),
+            _ => "\u{0}",
+        })
+        .collect();
+    if parts.first() != Some(&"kb") {
+        return None;
+    }
+    let key = parts.join("/");
+    FILES.iter().find(|(p, _)| *p == key).map(|(_, text)| *text)
+}
