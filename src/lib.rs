@@ -5,13 +5,19 @@
 //!
 //! - [`fuzzy`]: the fuzzy inference engine (Mamdani, Larsen, Takagi–Sugeno, Tsukamoto), its
 //!   file formats (`.fll`, `.fis`, native JSON, `.fld` datasets) and the grid fast path.
-//! - [`plant`]: plants (the cart-pole in two forms) and integrators (RK4, RK45).
-//! - [`control`]: the controller seam; PID, fuzzy PID, force replay.
-//! - [`sim`]: situations S0–S4, the closed-loop runner and its metrics, reports.
+//! - [`plant`]: plants (the cart-pole in two forms, the wheeled inverted-pendulum robot, the
+//!   n-link manipulator) and integrators (RK4, RK45).
+//! - [`control`]: the controller seam; fixed PID, fuzzy PID, time and state gain schedules, the
+//!   QFI controller, the per-joint arm controllers, force replay, controller specs.
+//! - [`sim`]: situations, the closed-loop runners and their metrics and diagnostics, Monte
+//!   Carlo reports with intervals and tests ([`sim::stats`]), plots.
 //! - [`sco`]: the soft computing optimizer: the GA engine, criteria, GA-PID, teaching signals,
-//!   the KB chain.
-//! - [`quantum`]: a small state-vector simulator; [`gate`]: the QFI gate built on it.
-//! - [`link`]: the serial protocol (so far its codec).
+//!   the KB chain, the QFI gate's settings, the arm's design.
+//! - [`quantum`]: a small state-vector simulator; [`gate`]: the QFI gate built on it;
+//!   [`thermo`]: information-thermodynamic measures.
+//! - [`link`]: the serial protocol, transports, the robot emulator, the host and remote
+//!   optimisation.
+//! - [`shipped`]: the shipped `kb/` files, built in.
 //!
 //! The binary `qfi` is a thin layer over this library (see `src/cli/`).
 
