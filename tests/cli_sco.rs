@@ -1,10 +1,8 @@
 //! `qfi sco pid` from the command line.
 
-use std::process::{Command, Output};
+mod common;
 
-fn qfi(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_qfi")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
-}
+use common::qfi;
 
 #[test]
 fn sco_pid_writes_a_gains_file_with_provenance_and_resumes() {

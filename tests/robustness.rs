@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{qfi, stderr, stdout};
+use common::{qfi, qfi_in, stderr, stdout};
 
 const QFI: &str = "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@kb/cartpole/qfi.json";
 
@@ -348,32 +348,18 @@ fn the_arm_has_the_same_baselines_intervals_and_diagnostics() {
 #[test]
 fn the_shipped_kbs_are_found_outside_the_repository() {
     let dir = tempfile::tempdir().unwrap();
-    let run = |cwd: &std::path::Path| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_qfi"))
-            .current_dir(cwd)
-            .args(["report", "--situations", "S3", "--seeds", "2", "--json"])
-            .output()
-            .unwrap()
-    };
+    let run = |cwd: &std::path::Path| qfi_in(cwd, &["report", "--situations", "S3", "--seeds", "2", "--json"]);
     let (outside, inside) = (run(dir.path()), run(std::path::Path::new(env!("CARGO_MANIFEST_DIR"))));
     assert!(outside.status.success(), "{}", stderr(&outside));
     assert_eq!(stdout(&outside), stdout(&inside));
     // A file on disk wins over the built-in copy.
     std::fs::create_dir_all(dir.path().join("kb/cartpole")).unwrap();
     std::fs::write(dir.path().join("kb/cartpole/pid-s1.json"), r#"{"kp": 1, "kd": 2, "ki": 3}"#).unwrap();
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_qfi"))
-        .current_dir(dir.path())
-        .args(["simulate", "--controller", "pid:kb/cartpole/pid-s1.json", "--json"])
-        .output()
-        .unwrap();
+    let o = qfi_in(dir.path(), &["simulate", "--controller", "pid:kb/cartpole/pid-s1.json", "--json"]);
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(v["metrics"]["gain_mean"], serde_json::json!({"kp": 1.0, "kd": 2.0, "ki": 3.0}));
     // Not shipped, not on disk: the usual one-line error.
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_qfi"))
-        .current_dir(dir.path())
-        .args(["simulate", "--controller", "fc:kb/cartpole/nosuch.json"])
-        .output()
-        .unwrap();
+    let o = qfi_in(dir.path(), &["simulate", "--controller", "fc:kb/cartpole/nosuch.json"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("kb/cartpole/nosuch.json: cannot read"), "{}", stderr(&o));
 }

@@ -4,6 +4,10 @@ use qfi::sco::teach::TeachingSignal;
 use qfi::sco::train::{Data, Grid, backprop, engine_error, keep_rules, to_engine};
 use std::process::Command;
 
+mod common;
+
+use common::qfi;
+
 /// A TS whose samples sit in known cells of a 3×3×3 grid on [-1, 1]³.
 fn hand_ts() -> TeachingSignal {
     let mut rows = Vec::new();
@@ -75,9 +79,6 @@ fn bp_lowers_the_approximation_error_and_the_engine_agrees() {
 #[test]
 fn sco_train_builds_a_kb_and_refuses_bad_input() {
     let dir = tempfile::tempdir().unwrap();
-    let qfi = |args: &[&str]| {
-        Command::new(env!("CARGO_BIN_EXE_qfi")).current_dir(env!("CARGO_MANIFEST_DIR")).args(args).output().unwrap()
-    };
     // A small teaching signal from a short GA.
     let ts = dir.path().join("ts.csv");
     let o = qfi(&[

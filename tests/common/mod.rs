@@ -77,7 +77,12 @@ pub fn mismatches(engine: &Engine, ds: &Dataset, tol: f64, grid: bool) -> Vec<(S
 
 /// Runs the built `qfi` in the repository root.
 pub fn qfi(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_qfi")).args(args).current_dir(env!("CARGO_MANIFEST_DIR")).output().unwrap()
+    qfi_in(Path::new(env!("CARGO_MANIFEST_DIR")), args)
+}
+
+/// Runs the binary with `args` from the directory `dir`.
+pub fn qfi_in(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_qfi")).args(args).current_dir(dir).output().unwrap()
 }
 
 pub fn stdout(o: &Output) -> String {
