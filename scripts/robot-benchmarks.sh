@@ -3,7 +3,7 @@
 # emulator over a pseudo-terminal. Writes everything to target/robot-benchmarks/ and prints the
 # ISE tables (Markdown) that the README shows.
 #
-#   scripts/robot-benchmarks.sh [SEEDS]        (default 20 seeds per table cell)
+#   scripts/robot-benchmarks.sh [SEEDS]        (default 200 seeds per table cell)
 #
 # The "real robot" is the emulator with parameters the design model does not know (a heavier,
 # taller body, more bearing friction: ROBOT_SET below); "math modelling" means design on the
@@ -22,7 +22,7 @@
 # compared in R1 (delay 0.015 s) and R3 (unpredicted delay 0.035 s).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-seeds=${1:-20}
+seeds=${1:-200}
 cargo build --release --quiet
 q=target/release/qfi
 out=target/robot-benchmarks
@@ -103,7 +103,8 @@ def cell(r):
     f = int(r["failures"])
     if f == n:
         return f"fell {f}/{n}"
-    s = f'{r["ise_mean"]:.2e} ± {r["ise_sd"]:.1e}'
+    lo, hi = r["ise_ci95"]
+    s = f'{r["ise_mean"]:.2e}' + ("" if lo is None else f" [{lo:.2e}, {hi:.2e}]")
     return s + (f" (fell {f}/{n})" if f else "")
 def table(title, files, situations):
     cols = [(w, s) for w in files for s in situations]
@@ -112,7 +113,7 @@ def table(title, files, situations):
     for r in data[next(iter(files))]:
         if r["controller"] not in ctrls:
             ctrls.append(r["controller"])
-    print(f"\n{title} — ISE (rad²·s), mean ± sd over the runs that did not fall, {seeds} seeds\n")
+    print(f"\n{title} — ISE (rad²·s), mean [95 % CI] over the runs that did not fall, {seeds} seeds\n")
     print("| controller | " + " | ".join(f"{s} {w}" for w, s in cols) + " |")
     print("|---" * (len(cols) + 1) + "|")
     for c in ctrls:

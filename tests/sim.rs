@@ -281,3 +281,27 @@ fn rk4_and_rk45_closed_loops_agree() {
         assert!((x - y).abs() <= 1e-7 * x.abs(), "{name}: RK4 {x} vs RK45 {y}");
     }
 }
+
+/// A GA's fitness runs without diagnostics; its metrics are the full run's, bit for bit.
+#[test]
+fn metrics_only_runs_equal_full_runs() {
+    use qfi::control::ControllerSpec;
+    use qfi::sim::{simulate_cartpole_metrics, simulate_spec};
+    let s = Situation::preset("S3").unwrap();
+    let spec = ControllerSpec::load("qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@kb/cartpole/qfi.json").unwrap();
+    for seed in [100_001, 100_002] {
+        let full = simulate_spec(&s, CartPoleModel::Paper, &spec, seed, false).unwrap().metrics;
+        let mut c = spec.instantiate(s.ts, s.plant.u_max()).unwrap();
+        let bare = simulate_cartpole_metrics(&s, CartPoleModel::Paper, c.as_mut(), seed);
+        assert!(!full.no_rule_fraction.is_empty() && bare.no_rule_fraction.is_empty());
+        let strip = |m: &qfi::sim::Metrics| qfi::sim::Metrics {
+            no_rule_fraction: Vec::new(),
+            saturation_fraction: 0.0,
+            gain_mean: None,
+            gain_sd: None,
+            qubit_bound_fraction: None,
+            ..m.clone()
+        };
+        assert_eq!(strip(&full), bare);
+    }
+}

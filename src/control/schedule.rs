@@ -142,38 +142,9 @@ pub enum TeachSchedule {
     State(StateSchedule),
 }
 
-/// Reads the schedule a teaching signal records: a state schedule in its `# state_schedule:`
-/// line, else a time schedule in its `# schedule:` and `# segment_s:` lines.
+/// Reads the schedule a teaching signal records (one read of the file): a state schedule in its
+/// `# state_schedule:` line, else a time schedule in its `# schedule:` and `# segment_s:` lines.
 pub fn read_teach_schedule(path: &Path) -> Result<TeachSchedule, FormatError> {
-    let text = read_text(path)?;
-    let line = text
-        .lines()
-        .take_while(|l| l.starts_with('#'))
-        .find_map(|l| l.trim_start_matches('#').trim().strip_prefix("state_schedule:").map(|v| v.trim().to_string()));
-    if let Some(json) = line {
-        #[derive(serde::Deserialize)]
-        #[serde(deny_unknown_fields)]
-        struct Nodes {
-            e: Vec<f64>,
-            de: Vec<f64>,
-            gains: Vec<Gains>,
-        }
-        let n: Nodes = serde_json::from_str(&json).map_err(|e| {
-            FormatError::whole(format!(
-                "{}: `state_schedule`: expected {{\"e\", \"de\", \"gains\"}}: {e}",
-                path.display()
-            ))
-        })?;
-        return StateSchedule::new(n.e, n.de, n.gains)
-            .map(TeachSchedule::State)
-            .map_err(|m| FormatError::whole(format!("{}: {m}", path.display())));
-    }
-    let (segments, segment) = read_schedule(path)?;
-    Ok(TeachSchedule::Time { segments, segment })
-}
-
-/// Reads the schedule a teaching signal records in its `# schedule:` and `# segment_s:` lines.
-pub fn read_schedule(path: &Path) -> Result<(Vec<Gains>, f64), FormatError> {
     let text = read_text(path)?;
     let meta = |key: &str| {
         text.lines().take_while(|l| l.starts_with('#')).find_map(|l| {
@@ -184,12 +155,14 @@ pub fn read_schedule(path: &Path) -> Result<(Vec<Gains>, f64), FormatError> {
                 .map(|v| v.trim().to_string())
         })
     };
-    let missing = || {
-        FormatError::whole(format!(
-            "{}: no `schedule` and `segment_s` metadata (not written by `qfi sco teach`)",
-            path.display()
-        ))
-    };
+    let bad = |m: String| FormatError::whole(format!("{}: {m}", path.display()));
+    if let Some(json) = meta("state_schedule") {
+        let s: StateSchedule = serde_json::from_str(&json)
+            .map_err(|e| bad(format!("`state_schedule`: expected {{\"e\", \"de\", \"gains\"}}: {e}")))?;
+        // The same checks as a schedule built in code.
+        return StateSchedule::new(s.e, s.de, s.gains).map(TeachSchedule::State).map_err(bad);
+    }
+    let missing = || bad("no `schedule` and `segment_s` metadata (not written by `qfi sco teach`)".into());
     let segments: Vec<Gains> = serde_json::from_str(&meta("schedule").ok_or_else(missing)?).map_err(|_| missing())?;
     let segment: f64 = meta("segment_s")
         .and_then(|v| v.parse().ok())
@@ -198,5 +171,5 @@ pub fn read_schedule(path: &Path) -> Result<(Vec<Gains>, f64), FormatError> {
     if segments.is_empty() || !segments.iter().all(|g| [g.kp, g.kd, g.ki].iter().all(|v| v.is_finite())) {
         return Err(missing());
     }
-    Ok((segments, segment))
+    Ok(TeachSchedule::Time { segments, segment })
 }

@@ -7,7 +7,7 @@ use super::criterion::Criterion;
 use super::ga::{Fitness, Gene};
 use crate::control::{FixedGains, Gains, PidController};
 use crate::plant::CartPoleModel;
-use crate::sim::{Situation, simulate_cartpole};
+use crate::sim::{Situation, simulate_cartpole_metrics};
 
 /// Tuning a PID's (kp, kd, ki) on design situations.
 pub struct PidTuning {
@@ -38,7 +38,7 @@ impl PidTuning {
         for s in &self.situations {
             for &seed in &self.seeds {
                 let mut c = PidController::new(FixedGains(g), s.ts, s.plant.u_max());
-                let m = simulate_cartpole(s, self.model, &mut c, seed, false).metrics;
+                let m = simulate_cartpole_metrics(s, self.model, &mut c, seed);
                 total += self.criterion.penalised(&m, s.duration);
             }
         }

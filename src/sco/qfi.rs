@@ -8,7 +8,7 @@ use crate::control::{PidController, QfiGains};
 use crate::fuzzy::Engine;
 use crate::gate::{Correlation, Decoding, Encoding, GateConfig, Measurement};
 use crate::plant::CartPoleModel;
-use crate::sim::{Situation, simulate_cartpole};
+use crate::sim::{Situation, simulate_cartpole_metrics};
 
 const CORRELATIONS: [Correlation; 4] =
     [Correlation::Spatial, Correlation::Temporal, Correlation::SpaceTime, Correlation::SpaceTime4];
@@ -88,7 +88,7 @@ impl<'e> QfiTuning<'e> {
                     return f64::INFINITY;
                 };
                 let mut c = PidController::new(gains, s.ts, s.plant.u_max());
-                let m = simulate_cartpole(s, self.model, &mut c, seed, false).metrics;
+                let m = simulate_cartpole_metrics(s, self.model, &mut c, seed);
                 total += self.criterion.penalised(&m, s.duration);
                 n += 1;
             }

@@ -13,7 +13,7 @@ use crate::fuzzy::format::FormatError;
 use crate::fuzzy::format::dataset::read_dataset;
 use crate::fuzzy::op::fmt_scalar;
 use crate::plant::CartPoleModel;
-use crate::sim::{Situation, simulate_cartpole};
+use crate::sim::{Situation, simulate_cartpole, simulate_cartpole_metrics};
 
 /// How the teaching GA's genome codes the gains.
 #[derive(Debug, Clone, PartialEq)]
@@ -100,18 +100,14 @@ impl Teaching {
         }
     }
 
-    /// A run of the schedule `x` in situation `s` with noise `seed`.
-    fn run(&self, x: &[f64], s: &Situation, seed: u64, record: bool) -> crate::sim::RunOutput {
+    /// The PID of the schedule `x` in situation `s`.
+    fn controller(&self, x: &[f64], s: &Situation) -> Box<dyn crate::control::Controller> {
         let (ts, u_max) = (s.ts, s.plant.u_max());
         match self.gain_schedule(x) {
             TeachSchedule::Time { segments, segment } => {
-                let mut c = PidController::new(TimeSchedule::new(segments, segment), ts, u_max);
-                simulate_cartpole(s, self.model, &mut c, seed, record)
+                Box::new(PidController::new(TimeSchedule::new(segments, segment), ts, u_max))
             }
-            TeachSchedule::State(sched) => {
-                let mut c = PidController::new(sched, ts, u_max);
-                simulate_cartpole(s, self.model, &mut c, seed, record)
-            }
+            TeachSchedule::State(sched) => Box::new(PidController::new(sched, ts, u_max)),
         }
     }
 
@@ -121,7 +117,7 @@ impl Teaching {
         let mut rows = Vec::new();
         for s in &self.situations {
             for &seed in &self.seeds {
-                let out = self.run(x, s, seed, true);
+                let out = simulate_cartpole(s, self.model, self.controller(x, s).as_mut(), seed, true);
                 if let Some(tr) = out.trace {
                     let col = |n: &str| tr.columns.iter().position(|c| c == n).unwrap_or(0);
                     let idx = ["t", "e", "de", "ie", "kp", "kd", "ki"].map(col);
@@ -161,7 +157,7 @@ impl Fitness for Teaching {
         let mut total = 0.0;
         for s in &self.situations {
             for &seed in &self.seeds {
-                let m = self.run(x, s, seed, false).metrics;
+                let m = simulate_cartpole_metrics(s, self.model, self.controller(x, s).as_mut(), seed);
                 total += self.criterion.penalised(&m, s.duration);
             }
         }

@@ -18,7 +18,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use super::report::mean_sd;
-use super::run::Trace;
+use super::run::{Diagnostics, Trace};
 use super::stats::{Z95, mean_ci95, wilson};
 use crate::control::{Controller, Gains};
 use crate::plant::arm::{Arm, ArmParams};
@@ -203,62 +203,6 @@ pub struct ArmMetrics {
     pub qubit_bound_fraction: Option<f64>,
 }
 
-/// The per-joint diagnostics of an arm run, accumulated from the controller's signals
-/// (`e, de, ie, kp, kd, ki` per joint) and probe, allocating nothing after the first sample.
-#[derive(Debug, Default)]
-struct ArmDiagnostics {
-    samples: usize,
-    joint_samples: usize,
-    saturated: usize,
-    /// Welford's mean and sum of squared deviations per joint and gain.
-    gains: Vec<[(f64, f64); 3]>,
-    no_rule: Vec<usize>,
-    qubits: usize,
-    at_bound: usize,
-    probe: crate::control::SampleProbe,
-}
-
-impl ArmDiagnostics {
-    fn record(&mut self, controller: &dyn Controller, signals: &[f64], u: &[f64], limits: &[f64]) {
-        self.samples += 1;
-        self.joint_samples += u.len();
-        self.saturated += u.iter().zip(limits).filter(|(v, l)| v.abs() >= **l).count();
-        let joints = signals.len() / 6;
-        if self.gains.len() < joints {
-            self.gains.resize(joints, [(0.0, 0.0); 3]);
-        }
-        let n = self.samples as f64;
-        for (j, acc) in self.gains.iter_mut().enumerate().take(joints) {
-            for (g, a) in acc.iter_mut().enumerate() {
-                let x = signals[6 * j + 3 + g];
-                let d = x - a.0;
-                a.0 += d / n;
-                a.1 += d * (x - a.0);
-            }
-        }
-        self.probe.clear();
-        controller.probe(&mut self.probe);
-        if self.no_rule.len() < self.probe.fired.len() {
-            self.no_rule.resize(self.probe.fired.len(), 0);
-        }
-        for (c, f) in self.no_rule.iter_mut().zip(&self.probe.fired) {
-            *c += usize::from(!f);
-        }
-        self.qubits += self.probe.qubits;
-        self.at_bound += self.probe.qubits_at_bound;
-    }
-
-    fn finish(&self, m: &mut ArmMetrics) {
-        let n = self.samples.max(1) as f64;
-        m.no_rule_fraction = self.no_rule.iter().map(|&c| c as f64 / n).collect();
-        m.saturation_fraction = self.saturated as f64 / self.joint_samples.max(1) as f64;
-        let sd = |a: (f64, f64)| if self.samples > 1 { (a.1 / (self.samples - 1) as f64).max(0.0).sqrt() } else { 0.0 };
-        m.gain_mean = self.gains.iter().map(|[p, d, i]| Gains { kp: p.0, kd: d.0, ki: i.0 }).collect();
-        m.gain_sd = self.gains.iter().map(|&[p, d, i]| Gains { kp: sd(p), kd: sd(d), ki: sd(i) }).collect();
-        m.qubit_bound_fraction = (self.qubits > 0).then(|| self.at_bound as f64 / self.qubits as f64);
-    }
-}
-
 /// Runs the controller `spec` describes in `s` (see [`simulate_arm`]). For `mean-gains:SPEC`
 /// it first runs SPEC with the same seed, then one fixed PID per joint at the time means of
 /// the gains SPEC applied to that joint.
@@ -318,7 +262,7 @@ pub fn simulate_arm(s: &ArmSituation, controller: &mut dyn Controller, seed: u64
     let mut t = 0.0;
     let mut last_outside = 0.0;
     let (mut samples, mut control_seconds) = (0, 0.0);
-    let mut diagnostics = ArmDiagnostics::default();
+    let mut diagnostics = Diagnostics::default();
     let limits: Vec<f64> = s.arm.links.iter().map(|l| l.torque_max).collect();
     'samples: for k in 0..s.samples() {
         t = k as f64 * s.ts;
@@ -345,7 +289,9 @@ pub fn simulate_arm(s: &ArmSituation, controller: &mut dyn Controller, seed: u64
             input[i] = u[i] + noise;
         }
         controller.signals(&mut signals);
-        diagnostics.record(controller, &signals, &u, &limits);
+        // The signals are `e, de, ie, kp, kd, ki` per joint.
+        let gains = signals.chunks_exact(6).map(|c| Gains { kp: c[3], kd: c[4], ki: c[5] });
+        diagnostics.record(controller, gains, &u, &limits);
         if let Some(tr) = trace.as_mut() {
             let mut row = vec![t];
             row.extend_from_slice(&x[..n]);
@@ -387,7 +333,9 @@ pub fn simulate_arm(s: &ArmSituation, controller: &mut dyn Controller, seed: u64
         m.t_end = t;
     }
     m.settling_time_s = last_outside;
-    diagnostics.finish(&mut m);
+    let d = diagnostics.finish();
+    (m.no_rule_fraction, m.saturation_fraction, m.gain_mean, m.gain_sd, m.qubit_bound_fraction) =
+        (d.no_rule_fraction, d.saturation_fraction, d.gain_mean, d.gain_sd, d.qubit_bound_fraction);
     let target = arm.end_effector(&s.target_q);
     m.position_error_m =
         if x.iter().all(|v| v.is_finite()) { (arm.end_effector(&x[..n]) - target).norm() } else { f64::NAN };

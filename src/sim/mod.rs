@@ -11,7 +11,7 @@ pub mod stats;
 
 pub use rig::Rig;
 pub use run::{
-    Diagnostics, Failure, IntegratorKind, Metrics, RunOutput, Trace, simulate_cartpole, simulate_cartpole_with,
-    simulate_spec, simulate_spec_with,
+    Diagnostics, Failure, IntegratorKind, Metrics, RunOutput, Trace, simulate_cartpole, simulate_cartpole_metrics,
+    simulate_cartpole_with, simulate_spec, simulate_spec_with,
 };
 pub use situation::{Disturbance, Init, Situation};

@@ -88,18 +88,15 @@ pub fn plot_run(path: &Path, title: &str, trace: &Trace) -> Result<(), String> {
     if !gains.is_empty() {
         panels.push(("gains", gains));
     }
-    // The diagnostics as fractions of the samples in a moving 0.5-s window, so that a
+    // With FCs, the diagnostics as fractions of the samples in a moving 0.5-s window, so that a
     // controller that stops firing rules or sits on the force limit shows where it does.
-    let flags: Curves = trace
-        .columns
-        .iter()
-        .filter(|c| {
-            c.starts_with("no_rule")
-                || (c.as_str() == "saturated" && trace.columns.iter().any(|c| c.starts_with("no_rule")))
-        })
-        .map(|c| (c.clone(), moving_fraction(&column(trace, c), 0.5)))
-        .collect();
-    if !flags.is_empty() {
+    if trace.columns.iter().any(|c| c.starts_with("no_rule")) {
+        let flags: Curves = trace
+            .columns
+            .iter()
+            .filter(|c| diagnostic(c))
+            .map(|c| (c.clone(), moving_fraction(&column(trace, c), 0.5)))
+            .collect();
         panels.push(("fraction over 0.5 s", flags));
     }
     draw_panels(path, title, "t (s)", &panels, false)

@@ -66,38 +66,63 @@ pub struct Metrics {
 }
 
 /// Accumulates the per-sample diagnostics of a run (DESIGN §3.1) in one pass, allocating
-/// nothing after the first sample.
+/// nothing after the first sample. The cart-pole's loop and the arm's share it: one PID or one
+/// per joint, one actuator or one per joint.
 #[derive(Debug, Clone, Default)]
 pub struct Diagnostics {
     probe: SampleProbe,
     samples: usize,
     no_rule: Vec<usize>,
+    actuator_samples: usize,
     saturated: usize,
-    /// Welford's running mean and sum of squared deviations, per gain; `n` samples with a PID.
-    gains: [(f64, f64); 3],
+    /// Per PID: Welford's running mean and sum of squared deviations of each gain.
+    gains: Vec<[(f64, f64); 3]>,
     gain_samples: usize,
     qubits: usize,
     qubits_at_bound: usize,
 }
 
+/// What [`Diagnostics`] found over a run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunDiagnostics {
+    pub no_rule_fraction: Vec<f64>,
+    pub saturation_fraction: f64,
+    /// Per PID (empty without one).
+    pub gain_mean: Vec<Gains>,
+    pub gain_sd: Vec<Gains>,
+    pub qubit_bound_fraction: Option<f64>,
+}
+
 impl Diagnostics {
-    /// Records one sample: what `controller` did and the command applied (already saturated
-    /// to `±u_max`).
+    /// Records one sample: the gains each PID applied (none without a PID), what the
+    /// controller's probe says, and the applied commands against their limits.
     #[inline]
-    pub fn record(&mut self, controller: &dyn Controller, applied: f64, u_max: f64) {
+    pub fn record(
+        &mut self,
+        controller: &dyn Controller,
+        gains: impl IntoIterator<Item = Gains>,
+        applied: &[f64],
+        limits: &[f64],
+    ) {
         self.samples += 1;
-        if applied.abs() >= u_max {
-            self.saturated += 1;
-        }
-        if let Some((g, _)) = controller.pid_state() {
-            self.gain_samples += 1;
-            let n = self.gain_samples as f64;
-            for (acc, x) in self.gains.iter_mut().zip([g.kp, g.kd, g.ki]) {
+        self.actuator_samples += applied.len();
+        self.saturated += applied.iter().zip(limits).filter(|(u, l)| u.abs() >= **l).count();
+        let mut pids = 0;
+        let n = (self.gain_samples + 1) as f64;
+        for (k, g) in gains.into_iter().enumerate() {
+            if self.gains.len() <= k {
+                self.gains.push([(0.0, 0.0); 3]);
+            }
+            for (acc, x) in self.gains[k].iter_mut().zip([g.kp, g.kd, g.ki]) {
                 // Exact for constant gains: the mean of a fixed PID's gains is its gains.
                 let d = x - acc.0;
                 acc.0 += d / n;
                 acc.1 += d * (x - acc.0);
             }
+            pids += 1;
+        }
+        if pids > 0 {
+            self.gain_samples += 1;
         }
         self.probe.clear();
         controller.probe(&mut self.probe);
@@ -116,20 +141,30 @@ impl Diagnostics {
         &self.probe
     }
 
-    /// Writes the fractions and gain statistics into `m`.
-    pub fn finish(&self, m: &mut Metrics) {
+    /// The fractions and gain statistics.
+    pub fn finish(&self) -> RunDiagnostics {
         let n = self.samples.max(1) as f64;
-        m.no_rule_fraction = self.no_rule.iter().map(|&c| c as f64 / n).collect();
-        m.saturation_fraction = self.saturated as f64 / n;
-        if self.gain_samples > 0 {
-            let [p, d, i] = self.gains;
-            m.gain_mean = Some(Gains { kp: p.0, kd: d.0, ki: i.0 });
-            let sd = |a: (f64, f64)| {
-                if self.gain_samples > 1 { (a.1 / (self.gain_samples - 1) as f64).max(0.0).sqrt() } else { 0.0 }
-            };
-            m.gain_sd = Some(Gains { kp: sd(p), kd: sd(d), ki: sd(i) });
+        let sd = |a: (f64, f64)| {
+            if self.gain_samples > 1 { (a.1 / (self.gain_samples - 1) as f64).max(0.0).sqrt() } else { 0.0 }
+        };
+        RunDiagnostics {
+            no_rule_fraction: self.no_rule.iter().map(|&c| c as f64 / n).collect(),
+            saturation_fraction: self.saturated as f64 / self.actuator_samples.max(1) as f64,
+            gain_mean: self.gains.iter().map(|[p, d, i]| Gains { kp: p.0, kd: d.0, ki: i.0 }).collect(),
+            gain_sd: self.gains.iter().map(|&[p, d, i]| Gains { kp: sd(p), kd: sd(d), ki: sd(i) }).collect(),
+            qubit_bound_fraction: (self.qubits > 0).then(|| self.qubits_at_bound as f64 / self.qubits as f64),
         }
-        m.qubit_bound_fraction = (self.qubits > 0).then(|| self.qubits_at_bound as f64 / self.qubits as f64);
+    }
+}
+
+impl Metrics {
+    /// Takes a run's diagnostics (one PID).
+    fn set_diagnostics(&mut self, d: RunDiagnostics) {
+        self.no_rule_fraction = d.no_rule_fraction;
+        self.saturation_fraction = d.saturation_fraction;
+        self.gain_mean = d.gain_mean.first().copied();
+        self.gain_sd = d.gain_sd.first().copied();
+        self.qubit_bound_fraction = d.qubit_bound_fraction;
     }
 }
 
@@ -221,11 +256,43 @@ pub fn simulate_cartpole_with(
     record: bool,
     integrator: IntegratorKind,
 ) -> RunOutput {
+    let detail = if record { Detail::Trace } else { Detail::Diagnostics };
+    run_with(situation, model, controller, seed, detail, integrator)
+}
+
+/// The metrics of one RK4 run without the diagnostics or a trace: what a GA's fitness needs
+/// (the diagnostics cost about 2 % of a run, and a fitness never reads them). The metrics are
+/// those [`simulate_cartpole`] gives, bit for bit; the diagnostic fields stay empty.
+pub fn simulate_cartpole_metrics(
+    situation: &Situation,
+    model: CartPoleModel,
+    controller: &mut dyn Controller,
+    seed: u64,
+) -> Metrics {
+    run_with(situation, model, controller, seed, Detail::Metrics, IntegratorKind::Rk4).metrics
+}
+
+/// How much a run records besides its metrics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Detail {
+    Metrics,
+    Diagnostics,
+    Trace,
+}
+
+fn run_with(
+    situation: &Situation,
+    model: CartPoleModel,
+    controller: &mut dyn Controller,
+    seed: u64,
+    detail: Detail,
+    integrator: IntegratorKind,
+) -> RunOutput {
     let plant = AnyPlant::new(&situation.plant, model);
     match integrator {
-        IntegratorKind::Rk4 => run(&plant, &mut Rk4::new(6), situation, controller, seed, record),
+        IntegratorKind::Rk4 => run(&plant, &mut Rk4::new(6), situation, controller, seed, detail),
         IntegratorKind::Rk45 { rtol, atol } => {
-            run(&plant, &mut Rk45::new(6, rtol, atol), situation, controller, seed, record)
+            run(&plant, &mut Rk45::new(6, rtol, atol), situation, controller, seed, detail)
         }
     }
 }
@@ -236,11 +303,11 @@ fn run<I: Integrator>(
     s: &Situation,
     controller: &mut dyn Controller,
     seed: u64,
-    record: bool,
+    detail: Detail,
 ) -> RunOutput {
     let mut rig = Rig::new(plant, integrator, s, seed);
     controller.reset();
-    let mut trace = record.then(|| {
+    let mut trace = (detail == Detail::Trace).then(|| {
         let mut columns: Vec<String> = ["t", "theta", "dtheta", "z", "dz", "u"].map(String::from).to_vec();
         columns.extend(controller.signal_names());
         // The per-sample diagnostics: 1 where the applied command was at the force limit, and
@@ -253,14 +320,16 @@ fn run<I: Integrator>(
     });
     let mut signals = Vec::new();
     let mut u = [0.0f64];
-    let mut diagnostics = Diagnostics::default();
+    let mut diagnostics = (detail != Detail::Metrics).then(Diagnostics::default);
     let u_max = s.plant.u_max();
     for _ in 0..s.samples() {
         let t = rig.time();
         let y = rig.measure();
         controller.control(t, &y, &mut u);
         let applied = rig.saturate(u[0]);
-        diagnostics.record(controller, applied, u_max);
+        if let Some(d) = diagnostics.as_mut() {
+            d.record(controller, controller.pid_state().map(|(g, _)| g), &[applied], &[u_max]);
+        }
         if let Some((kd, de)) = controller.kd_and_de() {
             rig.add_controller_entropy(kd * de * de);
         }
@@ -270,7 +339,9 @@ fn run<I: Integrator>(
             let mut row = vec![t, x[THETA], x[DTHETA], x[Z], x[DZ], applied];
             row.extend_from_slice(&signals);
             row.push(f64::from(u8::from(applied.abs() >= u_max)));
-            row.extend(diagnostics.probe().fired.iter().map(|&f| f64::from(u8::from(!f))));
+            // A trace implies the diagnostics.
+            let fired = diagnostics.as_ref().map_or(&[][..], |d| &d.probe().fired[..]);
+            row.extend(fired.iter().map(|&f| f64::from(u8::from(!f))));
             tr.rows.push(row);
         }
         if rig.step(applied).is_some() {
@@ -278,7 +349,9 @@ fn run<I: Integrator>(
         }
     }
     let (mut m, x, last_u) = rig.finish();
-    diagnostics.finish(&mut m);
+    if let Some(d) = &diagnostics {
+        m.set_diagnostics(d.finish());
+    }
     if let Some(tr) = trace.as_mut()
         && !m.failed
     {
@@ -287,7 +360,8 @@ fn run<I: Integrator>(
         let mut row = vec![m.t_end, x[THETA], x[DTHETA], x[Z], x[DZ], last_u];
         row.extend_from_slice(&signals);
         row.push(f64::from(u8::from(last_u.abs() >= u_max)));
-        row.extend(diagnostics.probe().fired.iter().map(|&f| f64::from(u8::from(!f))));
+        let fired = diagnostics.as_ref().map_or(&[][..], |d| &d.probe().fired[..]);
+        row.extend(fired.iter().map(|&f| f64::from(u8::from(!f))));
         tr.rows.push(row);
     }
     RunOutput { metrics: m, trace }
