@@ -19,9 +19,9 @@
 //!   optimisation.
 //! - [`shipped`]: the shipped `kb/` files, built in.
 //!
-//! The binary `qfi` is a thin layer over this library (see `src/cli/`).
+//! The binary `qfi` (`src/main.rs`, `src/cli/`) is a thin layer over this library: it parses,
+//! validates, calls the library and prints.
 
-pub mod cli;
 pub mod control;
 pub mod fuzzy;
 pub mod gate;

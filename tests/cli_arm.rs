@@ -316,7 +316,8 @@ fn the_manipulator_report_has_every_cell_and_a_figure() {
     for r in rows {
         assert_eq!(r["seeds"], 2);
         assert!(r["position_error_m_mean"].as_f64().is_some() || r["failures"] == 2, "{r}");
-        assert!(r["control_us_per_iteration"].as_f64().unwrap() > 0.0);
+        // A report holds results: no wall-clock time, so the same seeds give the same bytes.
+        assert!(r.get("control_us_per_iteration").is_none(), "{r}");
     }
     let sits: Vec<&str> = rows.iter().map(|r| r["situation"].as_str().unwrap()).collect();
     assert_eq!(&sits[..4], ["nominal", "nominal", "nominal", "control-noise"]);
@@ -326,7 +327,9 @@ fn the_manipulator_report_has_every_cell_and_a_figure() {
     let o = qfi(&["report", "--plant", "manipulator", "--seeds", "1", "--situations", "nominal"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let md = stdout(&o);
-    assert!(md.contains("position error (m)") && md.contains("µs / iteration") && md.lines().count() > 4, "{md}");
+    assert!(md.contains("position error (m)") && !md.contains("µs") && md.lines().count() > 4, "{md}");
+    let again = qfi(&["report", "--plant", "manipulator", "--seeds", "1", "--situations", "nominal"]);
+    assert_eq!(stdout(&again), md, "the same seeds give the same bytes");
 }
 
 #[test]

@@ -5,8 +5,8 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::{CliError, emit};
-use crate::fuzzy::format::dataset::{read_dataset, to_csv};
-use crate::gate::{Correlation, Gate, GateConfig};
+use qfi::fuzzy::format::dataset::{read_dataset, to_csv};
+use qfi::gate::{Correlation, Gate, GateConfig};
 
 #[derive(Debug, Args)]
 pub struct GateArgs {
@@ -70,7 +70,7 @@ pub fn run(a: GateArgs) -> Result<(), CliError> {
         .collect();
     let config = match &a.config {
         Some(p) => {
-            let text = crate::fuzzy::format::read_text(p)?;
+            let text = qfi::fuzzy::format::read_text(p)?;
             let mut c: GateConfig =
                 serde_json::from_str(&text).map_err(|e| CliError::bad(format!("{}:{}: {e}", p.display(), e.line())))?;
             if let Some(g) = given {

@@ -7,12 +7,12 @@ use clap::{Args, Subcommand};
 use serde_json::json;
 
 use super::{CliError, emit};
-use crate::fuzzy::batch;
-use crate::fuzzy::format::dataset::{self, Dataset};
-use crate::fuzzy::format::{EngineFormat, ReadOptions, engine_to_string, json as kbjson, read_engine};
-use crate::fuzzy::grid::GridIndex;
-use crate::fuzzy::op::fmt_scalar;
-use crate::fuzzy::{Engine, Evaluator};
+use qfi::fuzzy::batch;
+use qfi::fuzzy::format::dataset::{self, Dataset};
+use qfi::fuzzy::format::{EngineFormat, ReadOptions, engine_to_string, json as kbjson, read_engine};
+use qfi::fuzzy::grid::GridIndex;
+use qfi::fuzzy::op::fmt_scalar;
+use qfi::fuzzy::{Engine, Evaluator};
 
 #[derive(Debug, Subcommand)]
 pub enum KbCommand {
@@ -130,13 +130,13 @@ pub fn run(cmd: KbCommand) -> Result<(), CliError> {
 
 fn show(a: ShowArgs) -> Result<(), CliError> {
     let engine = a.kb.load()?;
-    let grid = GridIndex::build(&engine);
+    let grid = GridIndex::build(&engine.inputs, &engine.outputs, &engine.blocks);
     let grid_cells: usize = engine.inputs.iter().map(|v| v.terms.len()).product();
     let active_rules: usize =
         engine.blocks.iter().filter(|b| b.enabled).flat_map(|b| &b.rules).filter(|r| r.weight != 0.0).count();
     let names = engine.names();
     if a.json {
-        let terms = |ts: &[crate::fuzzy::Term]| -> Vec<serde_json::Value> {
+        let terms = |ts: &[qfi::fuzzy::Term]| -> Vec<serde_json::Value> {
             ts.iter()
                 .map(|t| match t.formula() {
                     Some(f) => json!({"name": t.name, "shape": t.kind().name(), "formula": f.text()}),
@@ -225,13 +225,13 @@ fn show(a: ShowArgs) -> Result<(), CliError> {
     emit(None, &s)
 }
 
-fn write_terms(s: &mut String, terms: &[crate::fuzzy::Term]) {
+fn write_terms(s: &mut String, terms: &[qfi::fuzzy::Term]) {
     for t in terms {
         let _ = writeln!(s, "         {:<16} {} {}", t.name, t.kind(), term_params(t));
     }
 }
 
-fn term_params(t: &crate::fuzzy::Term) -> String {
+fn term_params(t: &qfi::fuzzy::Term) -> String {
     match t.formula() {
         Some(f) => f.to_string(),
         None => t.params().iter().map(|p| fmt_scalar(*p)).collect::<Vec<_>>().join(" "),
@@ -356,7 +356,7 @@ fn convert(a: ConvertArgs) -> Result<(), CliError> {
     let text = if target == EngineFormat::Json {
         // Keep the source's provenance when it is a native KB; else record the conversion.
         let mut doc = match EngineFormat::from_path(&a.input)? {
-            EngineFormat::Json => kbjson::parse(&crate::fuzzy::format::read_text(&a.input)?)
+            EngineFormat::Json => kbjson::parse(&qfi::fuzzy::format::read_text(&a.input)?)
                 .map_err(|e| CliError::from(e.in_file(&a.input)))?,
             _ => kbjson::KbDocument::new(engine.clone()),
         };

@@ -4,10 +4,12 @@
 pub mod gate;
 pub mod kb;
 pub mod plot;
+pub mod progress;
 pub mod quantum;
 pub mod remote;
 pub mod report;
 pub mod robot;
+pub mod runs;
 pub mod sco;
 pub mod sco_arm;
 pub mod simulate;
@@ -15,7 +17,7 @@ pub mod situation;
 
 use clap::{Parser, Subcommand};
 
-use crate::fuzzy::format::FormatError;
+use qfi::fuzzy::format::FormatError;
 
 /// Robust intelligent control with quantum fuzzy inference.
 #[derive(Debug, Parser)]
@@ -94,7 +96,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
 /// Writes `text` to `path` atomically, or to stdout when `path` is `None`.
 pub fn emit(path: Option<&std::path::Path>, text: &str) -> Result<(), CliError> {
     match path {
-        Some(p) => crate::fuzzy::format::write_atomic(p, text.as_bytes())
+        Some(p) => qfi::fuzzy::format::write_atomic(p, text.as_bytes())
             .map_err(|e| CliError::failed(format!("{}: cannot write: {e}", p.display()))),
         None => {
             use std::io::Write;

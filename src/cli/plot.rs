@@ -3,7 +3,7 @@
 use std::path::Path;
 
 use super::CliError;
-use crate::sim::Trace;
+use qfi::sim::Trace;
 
 pub fn check_extension(path: &Path) -> Result<(), CliError> {
     match path.extension().and_then(|e| e.to_str()) {
@@ -13,5 +13,5 @@ pub fn check_extension(path: &Path) -> Result<(), CliError> {
 }
 
 pub fn run_plot(path: &Path, title: &str, trace: &Trace) -> Result<(), String> {
-    crate::sim::plot::plot_run(path, title, trace)
+    qfi::sim::plot::plot_run(path, title, trace)
 }

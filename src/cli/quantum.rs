@@ -7,7 +7,7 @@ use clap::{Args, Subcommand};
 use serde_json::json;
 
 use super::{CliError, emit};
-use crate::quantum::grover::{Grover, MAX_FULL_QUBITS, Method};
+use qfi::quantum::grover::{Grover, MAX_FULL_QUBITS, Method};
 
 #[derive(Debug, Subcommand)]
 pub enum QuantumCommand {
@@ -81,7 +81,7 @@ pub fn run(cmd: QuantumCommand) -> Result<(), CliError> {
 }
 
 fn locking(a: LockingArgs) -> Result<(), CliError> {
-    use crate::thermo::locking::{classical_mi, locking, random_unitary};
+    use qfi::thermo::locking::{classical_mi, locking, random_unitary};
     use rand::SeedableRng;
     if !(1..=8).contains(&a.qubits) {
         return Err(CliError::bad(format!("--qubits: expected 1..=8, found {}", a.qubits)));
@@ -120,13 +120,13 @@ fn locking(a: LockingArgs) -> Result<(), CliError> {
 }
 
 fn read_json(path: &std::path::Path) -> Result<serde_json::Value, CliError> {
-    let text = crate::fuzzy::format::read_text(path)?;
+    let text = qfi::fuzzy::format::read_text(path)?;
     serde_json::from_str(&text)
         .map_err(|e| CliError::bad(format!("{}:{}: invalid JSON: {e}", path.display(), e.line())))
 }
 
 fn work(a: WorkArgs) -> Result<(), CliError> {
-    use crate::thermo::{WorkProblem, matrix_from_json, state_from_json, von_neumann};
+    use qfi::thermo::{WorkProblem, matrix_from_json, state_from_json, von_neumann};
     let h = read_json(&a.hamiltonian)?;
     let in_h = |e: String| CliError::bad(format!("{}: {e}", a.hamiltonian.display()));
     let get =
@@ -144,7 +144,7 @@ fn work(a: WorkArgs) -> Result<(), CliError> {
     let at_best = best.map(|b| p.bound(b));
     let at: Vec<_> = a.alpha.iter().map(|&x| p.bound(x)).collect();
     let s0 = von_neumann(&p.rho0);
-    let e0 = crate::thermo::trace_product(&p.rho0, &p.h0);
+    let e0 = qfi::thermo::trace_product(&p.rho0, &p.h0);
     if a.json {
         let v = json!({ "entropy_initial": s0, "energy_initial": e0, "best_alpha": best, "best": at_best, "at": at });
         emit(None, &format!("{v}\n"))
@@ -206,7 +206,7 @@ fn grover(a: GroverArgs) -> Result<(), CliError> {
             g.marked.len(),
             g.optimal_iterations()
         );
-        crate::sim::plot::plot_lines(path, &title, "iterations j", &[("success probability", curves)])
+        qfi::sim::plot::plot_lines(path, &title, "iterations j", &[("success probability", curves)])
             .map_err(CliError::failed)?;
     }
     if a.json {

@@ -8,10 +8,10 @@ use clap::Args;
 use serde_json::json;
 
 use super::{CliError, emit};
-use crate::control::{Controller, ControllerSpec};
-use crate::link::host::{Cycle, Host, HostOptions, LinkError, Sending, SessionEnd, SessionMetrics};
-use crate::link::transport::{self, DEFAULT_BAUD, Transport};
-use crate::plant::CartPoleParams;
+use qfi::control::{Controller, ControllerSpec};
+use qfi::link::host::{Cycle, Host, HostOptions, LinkError, Sending, SessionEnd, SessionMetrics};
+use qfi::link::transport::{self, DEFAULT_BAUD, Transport};
+use qfi::plant::CartPoleParams;
 
 #[derive(Debug, Args)]
 pub struct RemoteArgs {
@@ -134,7 +134,7 @@ fn u_max_for(flag: Option<f64>, robot: &str) -> Result<f64, CliError> {
         (Some(u), _) if u.is_finite() && u > 0.0 => Ok(u),
         (Some(u), _) => Err(CliError::bad(format!("--u-max: expected a positive limit, found {u}"))),
         (None, name) if name.starts_with("cartpole") => Ok(CartPoleParams::default().u_max),
-        (None, "wip") => Ok(crate::plant::WipParams::default().u_max),
+        (None, "wip") => Ok(qfi::plant::WipParams::default().u_max),
         (None, name) => Err(CliError::bad(format!(
             "--u-max: the robot `{name}` is not one of qfi's plants; give its actuator limit"
         ))),
@@ -191,7 +191,7 @@ impl Record {
     }
 
     fn csv(&self) -> String {
-        crate::fuzzy::format::dataset::to_csv(&self.columns, &self.rows)
+        qfi::fuzzy::format::dataset::to_csv(&self.columns, &self.rows)
     }
 }
 
@@ -206,7 +206,7 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
         return Err(CliError::bad("--cycles/--duration: expected a positive session length"));
     }
     let mut host = connect(&a.port, a.baud, opts)?;
-    host.set_interrupt(super::sco::interrupt_flag());
+    host.set_interrupt(super::runs::interrupt_flag());
     let u_max = u_max_for(a.u_max, &host.info.name)?;
     let mut controller = spec.instantiate(host.period(), u_max).map_err(CliError::bad)?;
     let mut shadow =
@@ -304,8 +304,8 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
 
 /// `--optimize kb|qfi-scale`: the GA with candidates judged on the robot.
 fn optimize(a: RemoteArgs) -> Result<(), CliError> {
-    use crate::link::tune::{Judging, RemoteTuning, Target};
-    use crate::sco::ga::{self, StopReason};
+    use qfi::link::tune::{Judging, RemoteTuning, Target};
+    use qfi::sco::ga::{self, StopReason};
 
     let what = a.optimize.clone().unwrap_or_default();
     let spec = ControllerSpec::load(&a.controller)?;
@@ -314,9 +314,9 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
         ("qfi-scale", ControllerSpec::Qfi { kbs, correlation, config, .. }) => Target::QfiScale {
             kbs: kbs.clone(),
             config: config.clone().unwrap_or_else(|| {
-                crate::gate::GateConfig::defaults(
+                qfi::gate::GateConfig::defaults(
                     *correlation,
-                    crate::control::qfi::output_ranges(&kbs.iter().collect::<Vec<_>>()),
+                    qfi::control::qfi::output_ranges(&kbs.iter().collect::<Vec<_>>()),
                 )
             }),
         },
@@ -346,7 +346,7 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
         }
     };
     let mut target = target;
-    let criterion: crate::sco::Criterion = a.criterion.parse().map_err(CliError::bad)?;
+    let criterion: qfi::sco::Criterion = a.criterion.parse().map_err(CliError::bad)?;
     if a.criterion.contains("entropy_plant") {
         return Err(CliError::bad(
             "--criterion: entropy_plant is not measured on a remote run (the host does not know the plant)",
@@ -404,7 +404,7 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
     // One candidate at a time: there is one robot.
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().map_err(|e| CliError::failed(e.to_string()))?;
     let seeds = vec![target.initial()];
-    let outcome = pool.install(|| ga::run(&problem, &config, &seeds, &control, &mut crate::sco::ga::Silent));
+    let outcome = pool.install(|| ga::run(&problem, &config, &seeds, &control, &mut qfi::sco::ga::Silent));
     bar.finish_and_clear();
     let judged = problem.judged.load(std::sync::atomic::Ordering::SeqCst);
     let recalled = problem.recalled.load(std::sync::atomic::Ordering::SeqCst);
@@ -424,14 +424,14 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
         Ok(r) if r.reason == StopReason::Interrupted => {
             drop(problem);
             host.stop();
-            return Err(super::sco::interrupted(Some(r.state.generation), &a.ga.checkpoint));
+            return Err(super::runs::interrupted(Some(r.state.generation), &a.ga.checkpoint));
         }
         Ok(r) => r,
     };
     // The given controller's own score: the first individual of generation 0 (from the log).
     let genes = target.genes();
     let initial: Vec<f64> = genes.iter().zip(&seeds[0]).map(|(g, v)| g.decode(g.clamp(*v))).collect();
-    let initial_fitness = crate::sco::Fitness::evaluate(&problem, &initial);
+    let initial_fitness = qfi::sco::Fitness::evaluate(&problem, &initial);
     drop(problem);
     let best_fitness = result.state.best_fitness;
     let improved = best_fitness < initial_fitness;
@@ -456,7 +456,7 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
         let text = match &target {
             Target::Kb { .. } => {
                 let kb = target.kb_of(&result.best).unwrap_or_else(|| unreachable!());
-                let mut doc = crate::fuzzy::format::json::KbDocument::new(kb);
+                let mut doc = qfi::fuzzy::format::json::KbDocument::new(kb);
                 doc.provenance.method = "remote optimisation of the rule consequents (qfi remote --optimize kb)".into();
                 doc.provenance.seed = Some(config.seed);
                 doc.provenance.criterion = Some(criterion.to_string());
@@ -467,7 +467,7 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
                     }
                     doc.provenance.extra = m;
                 }
-                crate::fuzzy::format::json::to_string(&doc)
+                qfi::fuzzy::format::json::to_string(&doc)
             }
             Target::Schedule { .. } => {
                 teaching_signal(&mut host, &target, &result.best, &reset, cycles, &a, &provenance)?
@@ -528,19 +528,19 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
 /// a teaching signal with its provenance.
 fn teaching_signal<T: Transport>(
     host: &mut Host<T>,
-    target: &crate::link::tune::Target,
+    target: &qfi::link::tune::Target,
     best: &[f64],
     reset: &[(String, String)],
     cycles: u64,
     a: &RemoteArgs,
     provenance: &serde_json::Value,
 ) -> Result<String, CliError> {
-    let crate::link::tune::Target::Schedule { segment, segments, .. } = *target else {
+    let qfi::link::tune::Target::Schedule { segment, segments, .. } = *target else {
         unreachable!("teaching_signal is called for --optimize teach")
     };
     let fail = |e: LinkError| CliError::failed(format!("remote on {}: recording the teaching signal: {e}", a.port));
     host.reset(reset).map_err(fail)?;
-    let mut ts = crate::sco::teach::TeachingSignal::default();
+    let mut ts = qfi::sco::teach::TeachingSignal::default();
     let u_max = u_max_for(a.u_max, &host.info.name)?;
     let period = host.period();
     let end = target
@@ -570,7 +570,7 @@ fn teaching_signal<T: Transport>(
         ("seed".into(), a.ga.seed.to_string()),
         ("fitness".into(), provenance["best_fitness"].to_string()),
         ("segments".into(), segments.to_string()),
-        ("segment_s".into(), crate::fuzzy::op::fmt_scalar(segment)),
+        ("segment_s".into(), qfi::fuzzy::op::fmt_scalar(segment)),
         ("schedule".into(), serde_json::to_string(&schedule).unwrap_or_default()),
     ];
     Ok(ts.to_csv())

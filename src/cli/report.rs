@@ -4,8 +4,9 @@ use clap::Args;
 use serde_json::json;
 
 use super::{CliError, emit};
-use crate::control::ControllerSpec;
-use crate::sim::report::{markdown, run_report};
+use qfi::control::ControllerSpec;
+use qfi::sim::report::{CartPoleLoop, run_report};
+use qfi::sim::scenario::Scenario;
 
 /// The first seed of a report: test seeds, disjoint from the design steps' noise seeds.
 pub const TEST_SEED: u64 = 100_001;
@@ -194,7 +195,8 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
     }
     let seeds: Vec<u64> = (first..first + n_seeds).collect();
     warn_design_seeds(&controllers, &seeds);
-    let rows = run_report(model, &situations, &controllers, &seeds, reference).map_err(CliError::bad)?;
+    let rows =
+        run_report(&CartPoleLoop { model }, &situations, &controllers, &seeds, reference).map_err(CliError::bad)?;
     if let Some(path) = &a.figure {
         let name = a.figure_situation.clone().unwrap_or_else(|| {
             if a.situations.iter().any(|s| s == "S3") { "S3".into() } else { a.situations[0].clone() }
@@ -202,7 +204,7 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
         let s = super::simulate::situation(&name, &a.set, None)?;
         let mut runs = Vec::new();
         for c in &controllers {
-            let out = crate::sim::simulate_spec(&s, model, c, first, true).map_err(CliError::bad)?;
+            let out = qfi::sim::simulate_spec(&s, model, c, first, true).map_err(CliError::bad)?;
             let status = match out.metrics.failure {
                 Some(_) => format!(" (fell at {:.1} s)", out.metrics.t_end),
                 None => String::new(),
@@ -212,7 +214,7 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
             }
         }
         let title = format!("{} · {} · seed {}", a.plant, s.name, first);
-        crate::sim::plot::plot_overlay(path, &title, &runs, &["theta", "z", "kp"]).map_err(CliError::failed)?;
+        qfi::sim::plot::plot_overlay(path, &title, &runs, &["theta", "z", "kp"]).map_err(CliError::failed)?;
     }
     if let (Some(path), Some((key, values))) = (&a.curve, &sweep) {
         let first = &situations[0].0.name;
@@ -220,7 +222,7 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
         let mut ise_curves = Vec::new();
         for c in &controllers {
             let label = c.label();
-            let cells: Vec<&crate::sim::report::Row> =
+            let cells: Vec<&qfi::sim::report::Row> =
                 rows.iter().filter(|r| r.controller == label && &r.situation == first).collect();
             fail_curves.push((
                 label.clone(),
@@ -229,7 +231,7 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
             ise_curves.push((label, cells.iter().zip(values).map(|(r, v)| (*v, r.ise_mean)).collect()));
         }
         let title = format!("{} · {} · {} seeds per point", a.plant, first, seeds.len());
-        crate::sim::plot::plot_curves(
+        qfi::sim::plot::plot_curves(
             path,
             &title,
             key,
@@ -250,14 +252,14 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
     } else {
         let head =
             format!("# {} — {} seeds per cell (seeds {}–{})\n\n", a.plant, seeds.len(), first, first + n_seeds - 1);
-        emit(None, &(head + &markdown(&rows)))
+        emit(None, &(head + &CartPoleLoop::markdown(&rows)))
     }
 }
 
 /// `--plant manipulator`: FC vs QFC (and the GA-PID) over 65 seeds per situation.
 fn run_arm(a: ReportArgs) -> Result<(), CliError> {
-    use crate::control::arm::ArmSpec;
-    use crate::sim::arm::{ArmSituation, arm_markdown, run_arm_report};
+    use qfi::control::arm::ArmSpec;
+    use qfi::sim::arm::{ArmSituation, ManipulatorLoop};
     if !a.set.is_empty() || a.sweep.is_some() || a.curve.is_some() {
         return Err(CliError::bad("--plant manipulator: --set, --sweep and --curve are not available for the arm"));
     }
@@ -305,7 +307,8 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
     }
     let seeds: Vec<u64> = (first..first + n_seeds).collect();
     warn_overlap(controllers.iter().map(|c| (c.label().to_string(), c.design_seeds())), &seeds);
-    let rows = run_arm_report(&situations, &controllers, &seeds, reference).map_err(CliError::bad)?;
+    let situations: Vec<(ArmSituation, Option<(String, f64)>)> = situations.into_iter().map(|s| (s, None)).collect();
+    let rows = run_report(&ManipulatorLoop, &situations, &controllers, &seeds, reference).map_err(CliError::bad)?;
     if let Some(path) = &a.figure {
         let name = a.figure_situation.clone().unwrap_or_else(|| {
             if names.iter().any(|s| s == "control-noise") { "control-noise".into() } else { names[0].clone() }
@@ -313,15 +316,15 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
         let s = load(&name)?;
         let mut traces = Vec::new();
         for c in &controllers {
-            let out = crate::sim::arm::simulate_arm_spec(&s, c, first, true).map_err(CliError::bad)?;
+            let out = qfi::sim::arm::simulate_arm_spec(&s, c, first, true).map_err(CliError::bad)?;
             let label = format!("{} — error {:.3} m", c.label(), out.metrics.position_error_m);
             if let Some(t) = out.trace {
                 traces.push((label, t));
             }
         }
-        let runs: Vec<(String, &crate::sim::Trace)> = traces.iter().map(|(l, t)| (l.clone(), t)).collect();
+        let runs: Vec<(String, &qfi::sim::Trace)> = traces.iter().map(|(l, t)| (l.clone(), t)).collect();
         let title = format!("manipulator · {} · seed {}", s.name, first);
-        crate::sim::plot::arm_figure(path, &title, &s, &runs).map_err(CliError::failed)?;
+        qfi::sim::plot::arm_figure(path, &title, &s, &runs).map_err(CliError::failed)?;
     }
     if a.json {
         let v = json!({
@@ -335,6 +338,6 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
     } else {
         let head =
             format!("# manipulator — {} seeds per cell (seeds {}–{})\n\n", seeds.len(), first, first + n_seeds - 1);
-        emit(None, &(head + &arm_markdown(&rows)))
+        emit(None, &(head + &ManipulatorLoop::markdown(&rows)))
     }
 }

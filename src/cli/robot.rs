@@ -8,8 +8,8 @@ use clap::Args;
 use serde_json::json;
 
 use super::{CliError, emit};
-use crate::link::robot::{Faults, RobotOptions, run_robot};
-use crate::link::transport::{self, DEFAULT_BAUD};
+use qfi::link::robot::{Faults, RobotOptions, run_robot};
+use qfi::link::transport::{self, DEFAULT_BAUD};
 
 #[derive(Debug, Args)]
 pub struct RobotArgs {

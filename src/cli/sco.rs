@@ -7,10 +7,13 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use clap::{Args, Subcommand};
 use serde_json::json;
 
+use super::runs::{design_only, interrupt_flag, interrupted};
 use super::{CliError, emit};
-use crate::sco::ga::{self, Progress};
-use crate::sco::pid::PidTuning;
-use crate::sco::{Criterion, GaConfig, RunControl, StopReason};
+use qfi::sco::ga;
+
+use super::progress::Progress;
+use qfi::sco::pid::PidTuning;
+use qfi::sco::{Criterion, GaConfig, RunControl, StopReason};
 
 #[derive(Debug, Subcommand)]
 pub enum ScoCommand {
@@ -157,19 +160,6 @@ pub struct TeachArgs {
     pub json: bool,
 }
 
-/// A flag Ctrl-C sets: the first stops a GA after its current generation (with a checkpoint,
-/// the same command resumes); a second kills as usual.
-pub fn interrupt_flag() -> Arc<AtomicBool> {
-    let interrupt = Arc::new(AtomicBool::new(false));
-    let flag = interrupt.clone();
-    let _ = ctrlc::set_handler(move || {
-        if flag.swap(true, Ordering::SeqCst) {
-            std::process::exit(130);
-        }
-    });
-    interrupt
-}
-
 /// GA settings shared by the SCO commands.
 #[derive(Debug, Args)]
 pub struct GaArgs {
@@ -289,8 +279,8 @@ pub fn run(cmd: ScoCommand) -> Result<(), CliError> {
 
 /// The validated design inputs.
 struct Design {
-    model: crate::plant::CartPoleModel,
-    situations: Vec<crate::sim::Situation>,
+    model: qfi::plant::CartPoleModel,
+    situations: Vec<qfi::sim::Situation>,
     criterion: Criterion,
     max: [f64; 3],
     noise: Vec<u64>,
@@ -340,31 +330,8 @@ const TEACH_MAX_GAINS: [f64; 3] = [500.0, 100.0, 100.0];
 /// ki ≤ 33), so the baseline can reach the gains the fuzzy controllers use.
 const PID_MAX_GAINS: [f64; 3] = [1000.0, 200.0, 100.0];
 
-/// Refuses a test-only (`contingency`) situation to a design step. `allow`: `None` when the
-/// command has no `--allow-test-situation` (experiments only), else that flag.
-pub fn design_only(flag: &str, name: &str, role: &str, allow: Option<bool>) -> Result<(), CliError> {
-    if role != "contingency" || allow == Some(true) {
-        return Ok(());
-    }
-    Err(CliError::bad(format!(
-        "{flag} {name}: a test-only (contingency) situation; design steps may not see it{}",
-        if allow.is_some() { " (--allow-test-situation overrides, for experiments only)" } else { "" }
-    )))
-}
-
-pub fn interrupted(generation: Option<usize>, checkpoint: &Option<PathBuf>) -> CliError {
-    CliError::failed(format!(
-        "interrupted{}; {}",
-        generation.map_or(String::new(), |g| format!(" after generation {g}")),
-        match checkpoint {
-            Some(d) => format!("run the same command to resume from {}", d.display()),
-            None => "nothing was written (use --checkpoint DIR to make runs resumable)".into(),
-        }
-    ))
-}
-
 /// The design situation and every combination of the `--variants` values.
-fn variants(base: crate::sim::Situation, specs: &[String]) -> Result<Vec<crate::sim::Situation>, CliError> {
+fn variants(base: qfi::sim::Situation, specs: &[String]) -> Result<Vec<qfi::sim::Situation>, CliError> {
     let mut out = vec![base];
     for spec in specs {
         let bad = || CliError::bad(format!("--variants `{spec}`: expected KEY=V1,V2,…"));
@@ -392,7 +359,7 @@ fn variants(base: crate::sim::Situation, specs: &[String]) -> Result<Vec<crate::
 }
 
 fn teach(a: TeachArgs) -> Result<(), CliError> {
-    use crate::sco::teach::Coding;
+    use qfi::sco::teach::Coding;
     let Design { model, mut situations, criterion, max, noise } = a.design.load(false, TEACH_MAX_GAINS)?;
     let situation = situations.remove(0);
     let coding = match a.coding.as_str() {
@@ -403,10 +370,10 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
             Coding::Time { segments: a.segments }
         }
         "state" => {
-            crate::control::StateSchedule::new(
+            qfi::control::StateSchedule::new(
                 a.e_nodes.clone(),
                 a.de_nodes.clone(),
-                vec![crate::control::Gains { kp: 0.0, kd: 0.0, ki: 0.0 }; a.e_nodes.len() * a.de_nodes.len()],
+                vec![qfi::control::Gains { kp: 0.0, kd: 0.0, ki: 0.0 }; a.e_nodes.len() * a.de_nodes.len()],
             )
             .map_err(|e| CliError::bad(format!("--e-nodes/--de-nodes: {e}")))?;
             if a.e_nodes.len() * a.de_nodes.len() > 400 {
@@ -419,15 +386,15 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
     let runs = variants(situation.clone(), &a.variants)?;
     let config = a.ga.config()?;
     let triples = coding.triples();
-    let problem = crate::sco::teach::Teaching::new(runs, model, criterion.clone(), noise.clone(), coding, max);
-    config.check(crate::sco::Fitness::genes(&problem)).map_err(CliError::bad)?;
+    let problem = qfi::sco::teach::Teaching::new(runs, model, criterion.clone(), noise.clone(), coding, max);
+    config.check(qfi::sco::Fitness::genes(&problem)).map_err(CliError::bad)?;
     let control = a.ga.control("sco-teach");
     let mut progress = Progress::new("sco teach", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
         .map_err(CliError::bad)?;
     let mut start = Vec::new();
     if let Some(path) = &a.start_from {
-        let spec = crate::control::ControllerSpec::load(&format!("pid:{}", path.display()))?;
-        if let crate::control::ControllerSpec::Pid { gains, .. } = spec {
+        let spec = qfi::control::ControllerSpec::load(&format!("pid:{}", path.display()))?;
+        if let qfi::control::ControllerSpec::Pid { gains, .. } = spec {
             start.push((0..triples).flat_map(|_| [gains.kp, gains.kd, gains.ki]).collect::<Vec<f64>>());
         }
     }
@@ -483,7 +450,7 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
 }
 
 fn train(a: TrainArgs) -> Result<(), CliError> {
-    use crate::sco::train::{Model, Refine, StageControl, TrainConfig, document, fnv1a64};
+    use qfi::sco::train::{Model, Refine, StageControl, TrainConfig, document, fnv1a64};
     let model = match a.model.as_str() {
         "sugeno" => Model::Sugeno,
         "mamdani" => Model::Mamdani,
@@ -518,11 +485,11 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
         complete: a.complete,
     };
     config.check().map_err(CliError::bad)?;
-    config.ga.check(&[crate::sco::Gene::Real { lo: 0.0, hi: 1.0 }]).map_err(CliError::bad)?;
-    let mut ts = crate::sco::teach::TeachingSignal::default();
+    config.ga.check(&[qfi::sco::Gene::Real { lo: 0.0, hi: 1.0 }]).map_err(CliError::bad)?;
+    let mut ts = qfi::sco::teach::TeachingSignal::default();
     let mut ts_bytes = Vec::new();
     for (k, path) in a.ts.iter().enumerate() {
-        let part = crate::sco::teach::TeachingSignal::read(path, if a.ts.len() == 1 { 10 } else { 1 })?;
+        let part = qfi::sco::teach::TeachingSignal::read(path, if a.ts.len() == 1 { 10 } else { 1 })?;
         ts_bytes
             .extend(std::fs::read(path).map_err(|e| CliError::bad(format!("{}: cannot read: {e}", path.display())))?);
         ts.rows.extend(part.rows);
@@ -542,14 +509,14 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
         stop_after: None,
     };
     let quiet = a.quiet || a.json;
-    let mut observer = |stage: &str, generations: usize| -> Box<dyn crate::sco::Observer> {
+    let mut observer = |stage: &str, generations: usize| -> Box<dyn qfi::sco::Observer> {
         match Progress::new(stage, generations, quiet, None) {
             Ok(p) => Box::new(p),
             Err(_) => Box::new(ga::Silent),
         }
     };
     let started = std::time::Instant::now();
-    let outcome = crate::sco::train::train(&ts, &config, StageControl { control: &control, observer: &mut observer })
+    let outcome = qfi::sco::train::train(&ts, &config, StageControl { control: &control, observer: &mut observer })
         .map_err(CliError::bad)?;
     let Some((mut engine, report)) = outcome else {
         return Err(interrupted(None, &a.checkpoint));
@@ -558,7 +525,7 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
     engine.name = name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '_', "_");
     engine.validate().map_err(|e| CliError::failed(format!("the trained KB is invalid: {e}")))?;
     let doc = document(engine, &report, &ts, &fnv1a64(&ts_bytes), &config);
-    emit(Some(&a.out), &crate::fuzzy::format::json::to_string(&doc))?;
+    emit(Some(&a.out), &qfi::fuzzy::format::json::to_string(&doc))?;
     let summary = json!({
         "out": a.out.display().to_string(),
         "terms": report.terms,
@@ -608,18 +575,18 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
     let correlation = a
         .correlation
         .as_deref()
-        .map(str::parse::<crate::gate::Correlation>)
+        .map(str::parse::<qfi::gate::Correlation>)
         .transpose()
         .map_err(|e| CliError::bad(format!("--correlation: {e}")))?;
     if a.noise_seeds == 0 || a.max_lag < 1 {
         return Err(CliError::bad("--noise-seeds and --max-lag: expected at least 1"));
     }
-    let kbs: Vec<crate::fuzzy::Engine> =
-        a.kbs.iter().map(|p| crate::fuzzy::format::read_engine(p, Default::default())).collect::<Result<_, _>>()?;
-    let refs: Vec<&crate::fuzzy::Engine> = kbs.iter().collect();
+    let kbs: Vec<qfi::fuzzy::Engine> =
+        a.kbs.iter().map(|p| qfi::fuzzy::format::read_engine(p, Default::default())).collect::<Result<_, _>>()?;
+    let refs: Vec<&qfi::fuzzy::Engine> = kbs.iter().collect();
     let config = a.ga.config()?;
     let noise: Vec<u64> = (1..=a.noise_seeds).collect();
-    let problem = crate::sco::qfi::QfiTuning::new(
+    let problem = qfi::sco::qfi::QfiTuning::new(
         refs,
         situations.clone(),
         model,
@@ -635,12 +602,12 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
     if kbs.len() < 2 && correlation.is_none() {
         return Err(CliError::bad("--kbs: QFI needs at least 2 knowledge bases (or a --correlation that fits one)"));
     }
-    config.check(crate::sco::Fitness::genes(&problem)).map_err(CliError::bad)?;
+    config.check(qfi::sco::Fitness::genes(&problem)).map_err(CliError::bad)?;
     let control = a.ga.control("sco-qfi");
     let mut progress = Progress::new("sco qfi", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
         .map_err(CliError::bad)?;
     // Start from the default settings with each correlation.
-    let ranges = crate::control::qfi::output_ranges(&kbs.iter().collect::<Vec<_>>());
+    let ranges = qfi::control::qfi::output_ranges(&kbs.iter().collect::<Vec<_>>());
     let starts: Vec<Vec<f64>> =
         (0..4).map(|c| vec![0.0, c as f64, 10.0, 0.0, ranges[0].1, ranges[1].1, ranges[2].1]).collect();
     let result = ga::run(&problem, &config, &starts, &control, &mut progress).map_err(CliError::bad)?;

@@ -8,15 +8,18 @@ use std::time::Instant;
 use clap::Args;
 use serde_json::{Value, json};
 
-use super::sco::{interrupt_flag, interrupted};
+use super::runs::{design_only, interrupt_flag, interrupted};
 use super::{CliError, emit};
-use crate::control::arm::{fc_to_string, gains_to_string};
-use crate::fuzzy::Engine;
-use crate::sco::arm::{ArmCriterion, ArmDesign, ArmPidTuning, ArmQfiTuning, ArmTeaching, joint_gains};
-use crate::sco::ga::{self, Progress};
-use crate::sco::train::{StageControl, TrainConfig, document, fnv1a64};
-use crate::sco::{Fitness, GaConfig, GaResult, RunControl, StopReason};
-use crate::sim::arm::ArmSituation;
+use qfi::control::arm::{fc_to_string, gains_to_string};
+use qfi::fuzzy::Engine;
+use qfi::sco::Criterion;
+use qfi::sco::arm::{ArmDesign, ArmPidTuning, ArmQfiTuning, ArmTeaching, joint_gains};
+use qfi::sco::ga;
+
+use super::progress::Progress;
+use qfi::sco::train::{StageControl, TrainConfig, document, fnv1a64};
+use qfi::sco::{Fitness, GaConfig, GaResult, RunControl, StopReason};
+use qfi::sim::arm::{ArmMetrics, ArmSituation};
 
 #[derive(Debug, Args)]
 pub struct ArmArgs {
@@ -76,8 +79,8 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
     if let Some(c) = &a.chain {
         situation.use_chain(c).map_err(|e| CliError::bad(format!("--chain: {e}")))?;
     }
-    super::sco::design_only("--situation", &situation.name, &situation.role, Some(a.allow_test_situation))?;
-    let criterion: ArmCriterion = a.criterion.parse().map_err(CliError::bad)?;
+    design_only("--situation", &situation.name, &situation.role, Some(a.allow_test_situation))?;
+    let criterion: Criterion<ArmMetrics> = a.criterion.parse().map_err(CliError::bad)?;
     let max: [f64; 3] = match a.max_gains.as_slice() {
         [p, d, i] if [p, d, i].iter().all(|v| v.is_finite() && **v > 0.0) => [*p, *d, *i],
         _ => return Err(CliError::bad("--max-gains: expected three positive numbers KP,KD,KI")),
@@ -113,7 +116,7 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
         },
         ..TrainConfig::default()
     };
-    ga_config(g_pid, 0).check(&[crate::sco::Gene::Real { lo: 0.0, hi: 1.0 }]).map_err(CliError::bad)?;
+    ga_config(g_pid, 0).check(&[qfi::sco::Gene::Real { lo: 0.0, hi: 1.0 }]).map_err(CliError::bad)?;
     train_config(0).check().map_err(CliError::bad)?;
     std::fs::create_dir_all(a.out.join("ts"))
         .map_err(|e| CliError::failed(format!("{}: cannot create: {e}", a.out.display())))?;
@@ -154,7 +157,7 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
 
     // 1. Per-joint GA-PID.
     let pid = ArmPidTuning::new(design.clone(), max);
-    let starts: Vec<Vec<f64>> = design.model_starts().iter().map(|g| crate::sco::arm::encode_gains(g)).collect();
+    let starts: Vec<Vec<f64>> = design.model_starts().iter().map(|g| qfi::sco::arm::encode_gains(g)).collect();
     let r_pid = run_ga("arm-pid", "arm GA-PID", &pid, &ga_config(g_pid, 0), &starts)?;
     let pid_gains = joint_gains(&r_pid.best);
     emit(
@@ -190,17 +193,17 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
     let mut docs = Vec::new();
     let mut chains = Vec::new();
     for (i, (path, hash)) in ts_paths.iter().enumerate() {
-        let ts = crate::sco::teach::TeachingSignal::read(path, 10)?;
+        let ts = qfi::sco::teach::TeachingSignal::read(path, 10)?;
         let config = train_config(i);
         let stage_control = |stage: &str| control(&format!("arm-joint{}-{stage}", i + 1));
-        let mut observer = |stage: &str, generations: usize| -> Box<dyn crate::sco::Observer> {
+        let mut observer = |stage: &str, generations: usize| -> Box<dyn qfi::sco::Observer> {
             match Progress::new(&format!("joint {} {stage}", i + 1), generations, quiet, None) {
                 Ok(p) => Box::new(p),
                 Err(_) => Box::new(ga::Silent),
             }
         };
         let outcome =
-            crate::sco::train::train(&ts, &config, StageControl { control: &stage_control, observer: &mut observer })
+            qfi::sco::train::train(&ts, &config, StageControl { control: &stage_control, observer: &mut observer })
                 .map_err(|e| CliError::failed(format!("joint {}: {e}", i + 1)))?;
         let Some((mut engine, report)) = outcome else {
             return Err(interrupted(None, &a.checkpoint));
@@ -289,7 +292,7 @@ trait ProblemRef {
         config: &GaConfig,
         starts: &[Vec<f64>],
         control: &RunControl,
-        observer: &mut dyn crate::sco::Observer,
+        observer: &mut dyn qfi::sco::Observer,
     ) -> Result<GaResult, CliError>;
 }
 
@@ -299,7 +302,7 @@ impl<F: Fitness> ProblemRef for F {
         config: &GaConfig,
         starts: &[Vec<f64>],
         control: &RunControl,
-        observer: &mut dyn crate::sco::Observer,
+        observer: &mut dyn qfi::sco::Observer,
     ) -> Result<GaResult, CliError> {
         config.check(self.genes()).map_err(CliError::bad)?;
         ga::run(self, config, starts, control, observer).map_err(CliError::bad)

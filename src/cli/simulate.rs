@@ -6,9 +6,9 @@ use clap::Args;
 use serde_json::json;
 
 use super::{CliError, emit};
-use crate::control::ControllerSpec;
-use crate::plant::CartPoleModel;
-use crate::sim::{IntegratorKind, Situation};
+use qfi::control::ControllerSpec;
+use qfi::plant::CartPoleModel;
+use qfi::sim::{IntegratorKind, Situation};
 
 /// The default seed of every random routine (recorded in every output).
 pub const DEFAULT_SEED: u64 = 1;
@@ -119,7 +119,7 @@ pub fn run(a: SimulateArgs) -> Result<(), CliError> {
         "rk45" => IntegratorKind::Rk45 { rtol: 1e-9, atol: 1e-12 },
         other => return Err(CliError::bad(format!("--integrator: expected rk4 or rk45, found `{other}`"))),
     };
-    let out = crate::sim::simulate_spec_with(&s, model, &spec, a.seed, record, integrator).map_err(CliError::bad)?;
+    let out = qfi::sim::simulate_spec_with(&s, model, &spec, a.seed, record, integrator).map_err(CliError::bad)?;
     if let (Some(path), Some(trace)) = (&a.out, &out.trace) {
         emit(Some(path), &trace.to_csv())?;
     }
@@ -172,8 +172,8 @@ pub fn run(a: SimulateArgs) -> Result<(), CliError> {
 
 /// `--plant manipulator`: the 7-link arm under one controller per joint.
 fn run_arm(a: SimulateArgs) -> Result<(), CliError> {
-    use crate::control::arm::ArmSpec;
-    use crate::sim::arm::ArmSituation;
+    use qfi::control::arm::ArmSpec;
+    use qfi::sim::arm::ArmSituation;
     if !a.set.is_empty() || a.integrator != "rk4" {
         return Err(CliError::bad("--plant manipulator: --set and --integrator are not available for the arm"));
     }
@@ -190,15 +190,14 @@ fn run_arm(a: SimulateArgs) -> Result<(), CliError> {
         super::plot::check_extension(p)?;
     }
     let spec = ArmSpec::load(&a.controller, s.arm.links.len())?;
-    let out = crate::sim::arm::simulate_arm_spec(&s, &spec, a.seed, a.out.is_some() || a.plot.is_some())
+    let out = qfi::sim::arm::simulate_arm_spec(&s, &spec, a.seed, a.out.is_some() || a.plot.is_some())
         .map_err(CliError::bad)?;
     if let (Some(path), Some(trace)) = (&a.out, &out.trace) {
         emit(Some(path), &trace.to_csv())?;
     }
     if let (Some(path), Some(trace)) = (&a.plot, &out.trace) {
         let title = format!("manipulator · {} · {} · seed {}", s.name, spec.label(), a.seed);
-        crate::sim::plot::arm_figure(path, &title, &s, &[(spec.label().to_string(), trace)])
-            .map_err(CliError::failed)?;
+        qfi::sim::plot::arm_figure(path, &title, &s, &[(spec.label().to_string(), trace)]).map_err(CliError::failed)?;
     }
     let m = &out.metrics;
     if a.json {
@@ -208,7 +207,6 @@ fn run_arm(a: SimulateArgs) -> Result<(), CliError> {
             "controller": spec.label(),
             "seed": a.seed,
             "metrics": m,
-            "control_us_per_iteration": 1e6 * out.control_seconds / out.samples.max(1) as f64,
         });
         emit(None, &format!("{v}\n"))
     } else {

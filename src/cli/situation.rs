@@ -3,7 +3,7 @@
 use clap::{Args, Subcommand};
 
 use super::{CliError, emit};
-use crate::sim::Situation;
+use qfi::sim::Situation;
 
 #[derive(Debug, Subcommand)]
 pub enum SituationCommand {
@@ -36,7 +36,7 @@ pub struct ListArgs {
 pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
     match cmd {
         SituationCommand::Show(a) => {
-            if let Some(s) = crate::sim::arm::ArmSituation::preset(&a.situation) {
+            if let Some(s) = qfi::sim::arm::ArmSituation::preset(&a.situation) {
                 let text = serde_json::to_string_pretty(&s).unwrap_or_default();
                 return emit(
                     None,
@@ -56,9 +56,9 @@ pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
             }
         }
         SituationCommand::List(a) if a.plant == "manipulator" => {
-            let all: Vec<crate::sim::arm::ArmSituation> = crate::sim::arm::ArmSituation::PRESETS
+            let all: Vec<qfi::sim::arm::ArmSituation> = qfi::sim::arm::ArmSituation::PRESETS
                 .iter()
-                .filter_map(|n| crate::sim::arm::ArmSituation::preset(n))
+                .filter_map(|n| qfi::sim::arm::ArmSituation::preset(n))
                 .collect();
             let rows: Vec<(String, String, String)> =
                 all.into_iter().map(|s| (s.name, s.role, s.description)).collect();

@@ -210,7 +210,7 @@ impl Engine {
     /// An evaluator that takes the grid fast path when the engine allows it.
     pub fn evaluator(&self) -> Evaluator<'_> {
         let mut e = Evaluator::general(self);
-        e.grid = GridIndex::build(self);
+        e.grid = GridIndex::build(&self.inputs, &self.outputs, &self.blocks);
         e
     }
 }
@@ -323,7 +323,7 @@ impl<'e> Evaluator<'e> {
             self.inputs[i] = if var.lock_range { bound(x, var.min, var.max) } else { x };
         }
         let on_grid = match self.grid.as_mut() {
-            Some(grid) => grid.evaluate(engine, &self.inputs, &mut self.raw),
+            Some(grid) => grid.evaluate(&engine.inputs, &self.inputs, &mut self.raw),
             None => false,
         };
         if on_grid {

@@ -13,11 +13,11 @@
 
 use super::activation::Activation;
 use super::defuzz::{Defuzzifier, WeightedKind};
-use super::engine::Engine;
 use super::norm::TNorm;
 use super::op::{MACHEPS, is_gt};
-use super::rule::{Antecedent, VarRef};
+use super::rule::{Antecedent, RuleBlock, VarRef};
 use super::term::Shape;
+use super::variable::{InputVariable, OutputVariable};
 
 #[derive(Debug, Clone)]
 struct SortedSupports {
@@ -86,27 +86,27 @@ pub struct GridIndex {
 }
 
 impl GridIndex {
-    /// Indexes `engine` when it is a grid knowledge base, else `None`.
-    pub fn build(engine: &Engine) -> Option<GridIndex> {
-        let enabled: Vec<usize> = (0..engine.blocks.len())
-            .filter(|&b| engine.blocks[b].enabled && !engine.blocks[b].rules.is_empty())
-            .collect();
+    /// Indexes an engine's variables and rule blocks when they form a grid knowledge base,
+    /// else `None`.
+    pub fn build(inputs: &[InputVariable], outputs: &[OutputVariable], blocks: &[RuleBlock]) -> Option<GridIndex> {
+        let enabled: Vec<usize> =
+            (0..blocks.len()).filter(|&b| blocks[b].enabled && !blocks[b].rules.is_empty()).collect();
         let [block] = enabled.as_slice() else {
             return None;
         };
-        let rb = &engine.blocks[*block];
-        if rb.activation != Activation::General || engine.inputs.is_empty() {
+        let rb = &blocks[*block];
+        if rb.activation != Activation::General || inputs.is_empty() {
             return None;
         }
-        if engine.inputs.iter().any(|v| !v.enabled || v.terms.is_empty()) {
+        if inputs.iter().any(|v| !v.enabled || v.terms.is_empty()) {
             return None;
         }
-        let n_in = engine.inputs.len();
+        let n_in = inputs.len();
         let mut strides = vec![0usize; n_in];
         let mut size = 1usize;
         for i in (0..n_in).rev() {
             strides[i] = size;
-            size = size.checked_mul(engine.inputs[i].terms.len())?;
+            size = size.checked_mul(inputs[i].terms.len())?;
             if size > MAX_CELLS {
                 return None;
             }
@@ -114,7 +114,7 @@ impl GridIndex {
         let mut cells = vec![NO_RULE; size];
         let mut rules = Vec::with_capacity(rb.rules.len());
         let mut conclusions = Vec::new();
-        let mut concluded = vec![false; engine.outputs.len()];
+        let mut concluded = vec![false; outputs.len()];
         for (r, rule) in rb.rules.iter().enumerate() {
             let mut terms = vec![usize::MAX; n_in];
             if !collect_conjunction(&rule.antecedent, &mut terms) || terms.contains(&usize::MAX) {
@@ -127,11 +127,11 @@ impl GridIndex {
             cells[cell] = u32::try_from(r).ok()?;
             let start = u32::try_from(conclusions.len()).ok()?;
             for c in &rule.consequent {
-                if !c.hedges.is_empty() || !engine.outputs[c.output].enabled {
+                if !c.hedges.is_empty() || !outputs[c.output].enabled {
                     return None;
                 }
                 concluded[c.output] = true;
-                let z = match &engine.outputs[c.output].terms[c.term].shape {
+                let z = match &outputs[c.output].terms[c.term].shape {
                     Shape::Constant(v) => Consequent::Constant(*v),
                     Shape::Linear(coef) => Consequent::Linear(coef.clone()),
                     _ => return None,
@@ -140,8 +140,8 @@ impl GridIndex {
             }
             rules.push((rule.weight, start, u32::try_from(conclusions.len()).ok()?));
         }
-        let mut averages = Vec::with_capacity(engine.outputs.len());
-        for (j, out) in engine.outputs.iter().enumerate() {
+        let mut averages = Vec::with_capacity(outputs.len());
+        for (j, out) in outputs.iter().enumerate() {
             if !concluded[j] {
                 averages.push(None);
                 continue;
@@ -163,11 +163,11 @@ impl GridIndex {
             rules,
             conclusions,
             averages,
-            sorted: engine.inputs.iter().map(|v| SortedSupports::build(&v.terms)).collect(),
+            sorted: inputs.iter().map(|v| SortedSupports::build(&v.terms)).collect(),
             active: Vec::new(),
             starts: vec![0; n_in + 1],
             counters: vec![0; n_in],
-            sums: vec![(0.0, 0.0, false); engine.outputs.len()],
+            sums: vec![(0.0, 0.0, false); outputs.len()],
         })
     }
 
@@ -179,12 +179,12 @@ impl GridIndex {
     /// Evaluates the (already range-locked) inputs; `raw[j]` is `None` when no rule concluding
     /// on output `j` fired. Falls back to the general path's semantics for NaN inputs by
     /// reporting `false`.
-    pub(crate) fn evaluate(&mut self, engine: &Engine, inputs: &[f64], raw: &mut [Option<f64>]) -> bool {
+    pub(crate) fn evaluate(&mut self, variables: &[InputVariable], inputs: &[f64], raw: &mut [Option<f64>]) -> bool {
         if inputs.iter().any(|x| x.is_nan()) {
             return false;
         }
         self.active.clear();
-        for (i, var) in engine.inputs.iter().enumerate() {
+        for (i, var) in variables.iter().enumerate() {
             self.starts[i] = self.active.len();
             let x = inputs[i];
             match &self.sorted[i] {
@@ -212,11 +212,11 @@ impl GridIndex {
             }
             if self.active.len() == self.starts[i] {
                 // No term of this input covers the value: no rule can fire.
-                self.starts[engine.inputs.len()] = self.active.len();
+                self.starts[variables.len()] = self.active.len();
                 return self.finish(raw, true);
             }
         }
-        let n_in = engine.inputs.len();
+        let n_in = variables.len();
         self.starts[n_in] = self.active.len();
         self.sums.iter_mut().for_each(|s| *s = (0.0, 0.0, false));
         self.counters.iter_mut().for_each(|c| *c = 0);

@@ -10,9 +10,7 @@
 //! The QFI gate's settings are found afterwards on the same design situation by
 //! [`ArmQfiTuning`].
 
-use std::fmt;
-use std::str::FromStr;
-
+use super::criterion::Criterion;
 use super::ga::{Fitness, Gene};
 use super::teach::TeachingSignal;
 use crate::control::arm::{ArmQfi, ArmQfiConfig};
@@ -22,48 +20,11 @@ use crate::fuzzy::op::fmt_scalar;
 use crate::gate::{Correlation, Decoding, Encoding, GateConfig, Measurement};
 use crate::sim::arm::{ArmMetrics, ArmSituation, simulate_arm};
 
-/// The metrics an arm criterion may combine.
-pub const ARM_TERMS: [&str; 5] = ["position_error_m", "joint_ise", "overshoot", "settling_time_s", "control_effort"];
-
-/// `Σ wᵢ·metricᵢ` over [`ARM_TERMS`], written like the cart-pole's (`joint_ise+0.1*overshoot`).
-#[derive(Debug, Clone, PartialEq)]
-pub struct ArmCriterion {
-    terms: Vec<(f64, usize)>,
-    text: String,
-}
-
-impl ArmCriterion {
-    /// The value of a run that did not fail.
-    pub fn value(&self, m: &ArmMetrics) -> f64 {
-        let v = [m.position_error_m, m.joint_ise, m.overshoot, m.settling_time_s, m.control_effort];
-        self.terms.iter().map(|&(w, i)| w * v[i]).sum()
-    }
-
-    /// Failures penalised above any run that survived: 1000 plus 1000 per second lost.
-    pub fn penalised(&self, m: &ArmMetrics, duration: f64) -> f64 {
-        let v = self.value(m);
-        if m.failed || !v.is_finite() { 1e3 + 1e3 * (duration - m.t_end).max(0.0) } else { v }
-    }
-}
-
-impl FromStr for ArmCriterion {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        Ok(ArmCriterion { terms: super::criterion::parse_terms(s, &ARM_TERMS)?, text: s.to_string() })
-    }
-}
-
-impl fmt::Display for ArmCriterion {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&self.text)
-    }
-}
-
 /// What every arm design problem shares: the situation, the criterion, the noise seeds.
 #[derive(Debug, Clone)]
 pub struct ArmDesign {
     pub situation: ArmSituation,
-    pub criterion: ArmCriterion,
+    pub criterion: Criterion<ArmMetrics>,
     pub seeds: Vec<u64>,
 }
 

@@ -1,59 +1,69 @@
 //! Design criteria: weighted sums of run metrics, written `ise+ise_dtheta`,
 //! `iae+iae_dtheta`, `ise+0.01*control_effort`, …, minimised. The paper's thermodynamic
 //! criterion adds the controller's entropy production, `ise+2e-4*entropy_controller`.
-//! A criterion is parsed once; an unknown metric name is refused then.
+//! A criterion is parsed once, against the metric names of its scenario's runs
+//! ([`RunMetrics::TERMS`]: the cart-pole's by default, the manipulator's for
+//! `Criterion<ArmMetrics>`); an unknown name is refused then.
 
 use std::fmt;
+use std::marker::PhantomData;
 use std::str::FromStr;
 
 use crate::sim::Metrics;
+use crate::sim::scenario::RunMetrics;
 
-/// The metrics a criterion may combine.
-pub const TERMS: [&str; 7] =
-    ["ise", "iae", "ise_dtheta", "iae_dtheta", "control_effort", "entropy_plant", "entropy_controller"];
-
-/// `Σ wᵢ·metricᵢ`, parsed once: each term is a weight and an index into [`TERMS`].
-#[derive(Debug, Clone, PartialEq)]
-pub struct Criterion {
+/// `Σ wᵢ·metricᵢ` over the metrics `M` names, parsed once: each term is a weight and an index
+/// into `M::TERMS`.
+pub struct Criterion<M: RunMetrics = Metrics> {
     terms: Vec<(f64, usize)>,
     text: String,
+    metrics: PhantomData<fn(&M)>,
 }
 
-/// Metric `i` of [`TERMS`] of a run.
-#[inline]
-fn metric(m: &Metrics, i: usize) -> f64 {
-    match i {
-        0 => m.ise,
-        1 => m.iae,
-        2 => m.ise_dtheta,
-        3 => m.iae_dtheta,
-        4 => m.control_effort,
-        5 => m.entropy_plant,
-        6 => m.entropy_controller,
-        _ => unreachable!("criterion terms are indices into TERMS, checked when parsed"),
-    }
-}
-
-impl Criterion {
+impl<M: RunMetrics> Criterion<M> {
     /// The value for a run that did not fail.
-    pub fn value(&self, m: &Metrics) -> f64 {
-        self.terms.iter().map(|&(w, i)| w * metric(m, i)).sum()
+    pub fn value(&self, m: &M) -> f64 {
+        self.terms.iter().map(|&(w, i)| w * m.term(i)).sum()
     }
 
     /// The terms as (weight, metric name).
     pub fn terms(&self) -> impl Iterator<Item = (f64, &'static str)> + '_ {
-        self.terms.iter().map(|&(w, i)| (w, TERMS[i]))
+        self.terms.iter().map(|&(w, i)| (w, M::TERMS[i]))
     }
 
     /// The value with failures penalised: a run that fails at `t_end` of a `duration`-second
-    /// run scores 1000 plus 1000 for each second it did not survive, above any run that did.
-    pub fn penalised(&self, m: &Metrics, duration: f64) -> f64 {
-        if m.failed { 1e3 + 1e3 * (duration - m.t_end).max(0.0) } else { self.value(m) }
+    /// run, or whose value is not finite, scores 1000 plus 1000 for each second it did not
+    /// survive, above any run that did.
+    pub fn penalised(&self, m: &M, duration: f64) -> f64 {
+        let penalty = || 1e3 + 1e3 * (duration - m.t_end()).max(0.0);
+        if m.failed() {
+            return penalty();
+        }
+        let v = self.value(m);
+        if v.is_finite() { v } else { penalty() }
+    }
+}
+
+impl<M: RunMetrics> Clone for Criterion<M> {
+    fn clone(&self) -> Self {
+        Criterion { terms: self.terms.clone(), text: self.text.clone(), metrics: PhantomData }
+    }
+}
+
+impl<M: RunMetrics> PartialEq for Criterion<M> {
+    fn eq(&self, other: &Self) -> bool {
+        self.terms == other.terms && self.text == other.text
+    }
+}
+
+impl<M: RunMetrics> fmt::Debug for Criterion<M> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Criterion").field("terms", &self.terms().collect::<Vec<_>>()).finish()
     }
 }
 
 /// Parses `w₁*name₁+name₂+…` over `names`: each term's weight (1 when omitted) and index.
-pub fn parse_terms(s: &str, names: &[&str]) -> Result<Vec<(f64, usize)>, String> {
+fn parse_terms(s: &str, names: &[&str]) -> Result<Vec<(f64, usize)>, String> {
     let mut terms = Vec::new();
     for part in split_terms(s) {
         let part = part.trim();
@@ -98,14 +108,14 @@ fn split_terms(s: &str) -> Vec<&str> {
     parts
 }
 
-impl FromStr for Criterion {
+impl<M: RunMetrics> FromStr for Criterion<M> {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        Ok(Criterion { terms: parse_terms(s, &TERMS)?, text: s.to_string() })
+        Ok(Criterion { terms: parse_terms(s, M::TERMS)?, text: s.to_string(), metrics: PhantomData })
     }
 }
 
-impl fmt::Display for Criterion {
+impl<M: RunMetrics> fmt::Display for Criterion<M> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(&self.text)
     }

@@ -17,9 +17,11 @@ use rand::rngs::StdRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use super::report::mean_sd;
-use super::run::{Diagnostics, Trace};
-use super::stats::{Z95, mean_ci95, wilson};
+use super::report::{ci, num, p_value, percent};
+use super::run::{Diagnostics, RunOutput, Trace};
+use super::scenario::{Cell, RunMetrics, Scenario};
+use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
+use crate::control::arm::ArmSpec;
 use crate::control::{Controller, Gains};
 use crate::plant::arm::{Arm, ArmParams};
 use crate::plant::{Integrator, Rk4, StepOutcome};
@@ -208,11 +210,10 @@ pub struct ArmMetrics {
 /// the gains SPEC applied to that joint.
 pub fn simulate_arm_spec(
     s: &ArmSituation,
-    spec: &crate::control::arm::ArmSpec,
+    spec: &ArmSpec,
     seed: u64,
     record: bool,
-) -> Result<ArmRun, String> {
-    use crate::control::arm::ArmSpec;
+) -> Result<RunOutput<ArmMetrics>, String> {
     if let ArmSpec::MeanGains { inner, text } = spec {
         let first = simulate_arm_spec(s, inner, seed, false)?;
         if first.metrics.gain_mean.len() != s.arm.links.len() {
@@ -225,20 +226,14 @@ pub fn simulate_arm_spec(
     Ok(simulate_arm(s, controller.as_mut(), seed, record))
 }
 
-/// A run's result.
-#[derive(Debug, Clone)]
-pub struct ArmRun {
-    pub metrics: ArmMetrics,
-    pub trace: Option<Trace>,
-    /// Control samples taken, and the wall time spent in the controller over them (s): the
-    /// paper's "time per control iteration" (machine-dependent, so not a metric).
-    pub samples: usize,
-    pub control_seconds: f64,
-}
-
 /// Runs the arm in `s` under `controller` (n inputs: the measured joint angles; n outputs: the
 /// joint torques). `seed` drives s(t); d(t) has its own stream derived from it.
-pub fn simulate_arm(s: &ArmSituation, controller: &mut dyn Controller, seed: u64, record: bool) -> ArmRun {
+pub fn simulate_arm(
+    s: &ArmSituation,
+    controller: &mut dyn Controller,
+    seed: u64,
+    record: bool,
+) -> RunOutput<ArmMetrics> {
     let arm = Arm::new(s.arm.clone());
     let n = arm.joints();
     let mut rk4 = Rk4::new(2 * n);
@@ -261,7 +256,6 @@ pub fn simulate_arm(s: &ArmSituation, controller: &mut dyn Controller, seed: u64
     let mut signals = Vec::new();
     let mut t = 0.0;
     let mut last_outside = 0.0;
-    let (mut samples, mut control_seconds) = (0, 0.0);
     let mut diagnostics = Diagnostics::default();
     let limits: Vec<f64> = s.arm.links.iter().map(|l| l.torque_max).collect();
     'samples: for k in 0..s.samples() {
@@ -274,10 +268,7 @@ pub fn simulate_arm(s: &ArmSituation, controller: &mut dyn Controller, seed: u64
             };
             y[i] = x[i] + noise;
         }
-        let started = std::time::Instant::now();
         controller.control(t, &y, &mut u);
-        control_seconds += started.elapsed().as_secs_f64();
-        samples += 1;
         for (i, link) in s.arm.links.iter().enumerate() {
             let ui = if u[i].is_finite() { u[i] } else { 0.0 };
             u[i] = ui.clamp(-link.torque_max, link.torque_max);
@@ -349,14 +340,17 @@ pub fn simulate_arm(s: &ArmSituation, controller: &mut dyn Controller, seed: u64
         row.extend_from_slice(&signals);
         tr.rows.push(row);
     }
-    ArmRun { metrics: m, trace, samples, control_seconds }
+    RunOutput { metrics: m, trace }
 }
 
-/// One (situation, controller) cell of the manipulator's Monte Carlo report.
+/// One (situation, controller[, sweep value]) cell of the manipulator's Monte Carlo report.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ArmRow {
     pub situation: String,
     pub controller: String,
+    /// The swept field and its value, when sweeping.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<(String, f64)>,
     pub seeds: usize,
     pub failures: usize,
     /// Mean and standard deviation over the runs that did not fail (NaN when all failed).
@@ -370,9 +364,6 @@ pub struct ArmRow {
     pub overshoot_mean: f64,
     pub settling_time_s_mean: f64,
     pub control_effort_mean: f64,
-    /// Mean wall time of one control iteration (every joint's controller, µs) over all runs:
-    /// machine-dependent, measured while the report ran.
-    pub control_us_per_iteration: f64,
     /// The failure rate's 95 % Wilson interval; the 95 % intervals (Student's t) of the mean
     /// positioning error and joint ISE over the runs that did not fail.
     pub failure_ci95: [f64; 2],
@@ -384,184 +375,186 @@ pub struct ArmRow {
     pub qubit_bound_fraction_mean: Option<f64>,
     /// Per joint: the mean of the applied kp's within-run sd over its time mean.
     pub kp_sd_over_mean: Vec<f64>,
-    /// Against `--reference` on the same seeds (absent on the reference's own rows).
+    /// Against `--reference` on the same seeds (absent on the reference's own rows): Fisher's
+    /// exact test on failures, Mann–Whitney U on the positioning error of the seeds both
+    /// finished.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub reference: Option<ArmComparison>,
+    pub reference: Option<Comparison>,
 }
 
-/// A row against the reference controller: Fisher's exact test on failures, Mann–Whitney U on
-/// the positioning error of the seeds both finished.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ArmComparison {
-    pub controller: String,
-    pub failures: super::report::Test,
-    pub position_error_m: Option<super::report::Test>,
-}
+/// The manipulator in its situations, one controller per joint (`joints` of them, from the
+/// situations' chain).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct ManipulatorLoop;
 
-/// Summarises the runs of one cell.
-pub fn summarise_arm(situation: &str, controller: &str, runs: &[ArmRun]) -> ArmRow {
-    let ok: Vec<&ArmMetrics> = runs.iter().map(|r| &r.metrics).filter(|m| !m.failed).collect();
-    let col = |f: fn(&ArmMetrics) -> f64| -> Vec<f64> { ok.iter().map(|m| f(m)).collect() };
-    let (pe_mean, pe_sd) = mean_sd(&col(|m| m.position_error_m));
-    let (ise_mean, ise_sd) = mean_sd(&col(|m| m.joint_ise));
-    let mut pe = col(|m| m.position_error_m);
-    pe.sort_by(f64::total_cmp);
-    let median = match pe.len() {
-        0 => f64::NAN,
-        n if n % 2 == 1 => pe[n / 2],
-        n => 0.5 * (pe[n / 2 - 1] + pe[n / 2]),
-    };
-    let samples: usize = runs.iter().map(|r| r.samples).sum();
-    let seconds: f64 = runs.iter().map(|r| r.control_seconds).sum();
-    let pair = |(a, b): (f64, f64)| [a, b];
-    let all =
-        |f: &dyn Fn(&ArmMetrics) -> f64| -> f64 { mean_sd(&runs.iter().map(|r| f(&r.metrics)).collect::<Vec<_>>()).0 };
-    let fcs = runs.iter().map(|r| r.metrics.no_rule_fraction.len()).min().unwrap_or(0);
-    let joints = runs.iter().map(|r| r.metrics.gain_mean.len()).min().unwrap_or(0);
-    let qubits: Vec<f64> = runs.iter().filter_map(|r| r.metrics.qubit_bound_fraction).collect();
-    ArmRow {
-        situation: situation.to_string(),
-        controller: controller.to_string(),
-        seeds: runs.len(),
-        failures: runs.len() - ok.len(),
-        position_error_m_mean: pe_mean,
-        position_error_m_sd: pe_sd,
-        position_error_m_median: median,
-        position_error_m_max: pe.last().copied().unwrap_or(f64::NAN),
-        joint_ise_mean: ise_mean,
-        joint_ise_sd: ise_sd,
-        overshoot_mean: mean_sd(&col(|m| m.overshoot)).0,
-        settling_time_s_mean: mean_sd(&col(|m| m.settling_time_s)).0,
-        control_effort_mean: mean_sd(&col(|m| m.control_effort)).0,
-        control_us_per_iteration: 1e6 * seconds / samples.max(1) as f64,
-        failure_ci95: pair(wilson(runs.len() - ok.len(), runs.len(), Z95)),
-        position_error_m_ci95: pair(mean_ci95(&col(|m| m.position_error_m))),
-        joint_ise_ci95: pair(mean_ci95(&col(|m| m.joint_ise))),
-        no_rule_fraction_mean: (0..fcs).map(|i| all(&|m: &ArmMetrics| m.no_rule_fraction[i])).collect(),
-        saturation_fraction_mean: all(&|m: &ArmMetrics| m.saturation_fraction),
-        qubit_bound_fraction_mean: (!qubits.is_empty()).then(|| mean_sd(&qubits).0),
-        kp_sd_over_mean: (0..joints)
-            .map(|j| {
-                all(&|m: &ArmMetrics| {
-                    m.gain_sd.get(j).zip(m.gain_mean.get(j)).map_or(f64::NAN, |(sd, mean)| sd.kp / mean.kp.abs())
+impl Scenario for ManipulatorLoop {
+    type Situation = ArmSituation;
+    type Spec = ArmSpec;
+    type Metrics = ArmMetrics;
+    type Row = ArmRow;
+    const COMPARED: &'static str = "position_error_m";
+
+    fn compared(m: &ArmMetrics) -> f64 {
+        m.position_error_m
+    }
+
+    fn situation_name(s: &ArmSituation) -> &str {
+        &s.name
+    }
+
+    fn label(spec: &ArmSpec) -> String {
+        spec.label().to_string()
+    }
+
+    fn run(&self, s: &ArmSituation, spec: &ArmSpec, seed: u64) -> Result<ArmMetrics, String> {
+        Ok(simulate_arm_spec(s, spec, seed, false)?.metrics)
+    }
+
+    fn summarise(cell: Cell<'_, Self>, runs: &[ArmMetrics], reference: Option<Comparison>) -> ArmRow {
+        let ok: Vec<&ArmMetrics> = runs.iter().filter(|m| !m.failed).collect();
+        let col = |f: fn(&ArmMetrics) -> f64| -> Vec<f64> { ok.iter().map(|m| f(m)).collect() };
+        let (pe_mean, pe_sd) = mean_sd(&col(|m| m.position_error_m));
+        let (ise_mean, ise_sd) = mean_sd(&col(|m| m.joint_ise));
+        let mut pe = col(|m| m.position_error_m);
+        pe.sort_by(f64::total_cmp);
+        let median = match pe.len() {
+            0 => f64::NAN,
+            n if n % 2 == 1 => pe[n / 2],
+            n => 0.5 * (pe[n / 2 - 1] + pe[n / 2]),
+        };
+        let pair = |(a, b): (f64, f64)| [a, b];
+        let all = |f: &dyn Fn(&ArmMetrics) -> f64| -> f64 { mean_sd(&runs.iter().map(f).collect::<Vec<_>>()).0 };
+        let fcs = runs.iter().map(|m| m.no_rule_fraction.len()).min().unwrap_or(0);
+        let joints = runs.iter().map(|m| m.gain_mean.len()).min().unwrap_or(0);
+        let qubits: Vec<f64> = runs.iter().filter_map(|m| m.qubit_bound_fraction).collect();
+        ArmRow {
+            situation: cell.situation.name.clone(),
+            controller: cell.spec.label().to_string(),
+            sweep: cell.sweep.cloned(),
+            seeds: runs.len(),
+            failures: runs.len() - ok.len(),
+            position_error_m_mean: pe_mean,
+            position_error_m_sd: pe_sd,
+            position_error_m_median: median,
+            position_error_m_max: pe.last().copied().unwrap_or(f64::NAN),
+            joint_ise_mean: ise_mean,
+            joint_ise_sd: ise_sd,
+            overshoot_mean: mean_sd(&col(|m| m.overshoot)).0,
+            settling_time_s_mean: mean_sd(&col(|m| m.settling_time_s)).0,
+            control_effort_mean: mean_sd(&col(|m| m.control_effort)).0,
+            failure_ci95: pair(wilson(runs.len() - ok.len(), runs.len(), Z95)),
+            position_error_m_ci95: pair(mean_ci95(&col(|m| m.position_error_m))),
+            joint_ise_ci95: pair(mean_ci95(&col(|m| m.joint_ise))),
+            no_rule_fraction_mean: (0..fcs).map(|i| all(&|m: &ArmMetrics| m.no_rule_fraction[i])).collect(),
+            saturation_fraction_mean: all(&|m: &ArmMetrics| m.saturation_fraction),
+            qubit_bound_fraction_mean: (!qubits.is_empty()).then(|| mean_sd(&qubits).0),
+            kp_sd_over_mean: (0..joints)
+                .map(|j| {
+                    all(&|m: &ArmMetrics| {
+                        m.gain_sd.get(j).zip(m.gain_mean.get(j)).map_or(f64::NAN, |(sd, mean)| sd.kp / mean.kp.abs())
+                    })
                 })
-            })
-            .collect(),
-        reference: None,
-    }
-}
-
-/// A row's runs against the reference's on the same seeds (see [`ArmComparison`]).
-pub fn compare_arm(runs: &[ArmRun], reference: &[ArmRun], label: &str) -> ArmComparison {
-    let pick = |r: &[ArmRun]| -> Vec<(bool, f64)> {
-        r.iter().map(|x| (x.metrics.failed, x.metrics.position_error_m)).collect()
-    };
-    let (failures, position_error_m) = super::report::compare_samples(&pick(runs), &pick(reference));
-    ArmComparison { controller: label.to_string(), failures, position_error_m }
-}
-
-/// Runs every situation × controller × seed (in parallel, each run seeded on its own) and
-/// summarises each cell.
-pub fn run_arm_report(
-    situations: &[ArmSituation],
-    controllers: &[crate::control::arm::ArmSpec],
-    seeds: &[u64],
-    reference: Option<usize>,
-) -> Result<Vec<ArmRow>, String> {
-    use rayon::prelude::*;
-    let cells: Vec<(&ArmSituation, &crate::control::arm::ArmSpec)> =
-        situations.iter().flat_map(|s| controllers.iter().map(move |c| (s, c))).collect();
-    let jobs: Vec<(usize, u64)> = (0..cells.len()).flat_map(|i| seeds.iter().map(move |&seed| (i, seed))).collect();
-    let runs: Vec<ArmRun> = jobs
-        .par_iter()
-        .map(|&(i, seed)| {
-            let (s, c) = cells[i];
-            simulate_arm_spec(s, c, seed, false)
-        })
-        .collect::<Result<_, String>>()?;
-    let n = controllers.len();
-    let cell = |i: usize| &runs[i * seeds.len()..(i + 1) * seeds.len()];
-    Ok(cells
-        .iter()
-        .enumerate()
-        .map(|(i, (s, c))| {
-            let mut row = summarise_arm(&s.name, c.label(), cell(i));
-            if let Some(r) = reference.filter(|&r| r != i % n) {
-                row.reference = Some(compare_arm(cell(i), cell(i - i % n + r), controllers[r].label()));
-            }
-            row
-        })
-        .collect())
-}
-
-/// The manipulator report as a Markdown table.
-pub fn arm_markdown(rows: &[ArmRow]) -> String {
-    let num = |x: f64, d: usize| if x.is_nan() { "—".to_string() } else { format!("{x:.d$}") };
-    let pct = |x: f64| if x.is_nan() { "—".to_string() } else { format!("{:.1} %", 100.0 * x) };
-    let ci = |m: f64, c: [f64; 2], d: usize| {
-        if m.is_nan() {
-            "—".to_string()
-        } else if c[0].is_nan() {
-            format!("{m:.d$}")
-        } else {
-            format!("{m:.d$} [{:.d$}, {:.d$}]", c[0], c[1])
+                .collect(),
+            reference,
         }
-    };
-    let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
-    let p_value = |p: f64| if p < 0.001 { "p < 0.001".to_string() } else { format!("p = {p:.3}") };
-    let reference = rows.iter().find_map(|r| r.reference.as_ref().map(|c| c.controller.clone()));
-    let mut s = String::from(
-        "| situation | controller | failures | position error (m) [95 % CI] | median / worst (m) | joint ISE (rad²·s) [95 % CI] | overshoot (%) | settling (s) | effort (N²·m²·s) | µs / iteration | no rule fired | saturated | kp sd / mean | qubits at 0 or 1 |",
-    );
-    if let Some(r) = &reference {
-        s.push_str(&format!(" vs {r} |"));
     }
-    s.push_str("\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
-    if reference.is_some() {
-        s.push_str("---|");
-    }
-    s.push('\n');
-    for r in rows {
-        s.push_str(&format!(
-            "| {} | {} | {}/{} | {} | {} / {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            r.situation,
-            r.controller,
-            r.failures,
-            r.seeds,
-            ci(r.position_error_m_mean, r.position_error_m_ci95, 4),
-            num(r.position_error_m_median, 4),
-            num(r.position_error_m_max, 4),
-            ci(r.joint_ise_mean, r.joint_ise_ci95, 4),
-            num(100.0 * r.overshoot_mean, 1),
-            num(r.settling_time_s_mean, 2),
-            num(r.control_effort_mean, 0),
-            num(r.control_us_per_iteration, 2),
-            if r.no_rule_fraction_mean.is_empty() { "—".to_string() } else { pct(mean(&r.no_rule_fraction_mean)) },
-            pct(r.saturation_fraction_mean),
-            pct(mean(&r.kp_sd_over_mean)),
-            r.qubit_bound_fraction_mean.map_or("—".to_string(), pct),
-        ));
-        if reference.is_some() {
-            match &r.reference {
-                None => s.push_str(" reference |"),
-                Some(c) => {
-                    let e = c.position_error_m.as_ref().map_or("no seed both finished".to_string(), |t| {
-                        format!("{} ({})", t.verdict.as_str(), p_value(t.p))
-                    });
-                    s.push_str(&format!(
-                        " failures: {} ({}); position error: {e} |",
-                        c.failures.verdict.as_str(),
-                        p_value(c.failures.p)
-                    ));
-                }
-            }
+
+    fn markdown(rows: &[ArmRow]) -> String {
+        let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
+        let sweep = rows.iter().find_map(|r| r.sweep.as_ref().map(|(k, _)| k.clone()));
+        let reference = rows.iter().find_map(|r| r.reference.as_ref().map(|c| c.controller.clone()));
+        let mut s = String::new();
+        if let Some(k) = &sweep {
+            s.push_str(&format!("| {k} "));
+        }
+        s.push_str(
+            "| situation | controller | failures | position error (m) [95 % CI] | median / worst (m) | joint ISE (rad²·s) [95 % CI] | overshoot (%) | settling (s) | effort (N²·m²·s) | no rule fired | saturated | kp sd / mean | qubits at 0 or 1 |",
+        );
+        if let Some(r) = &reference {
+            s.push_str(&format!(" vs {r} |"));
         }
         s.push('\n');
+        if sweep.is_some() {
+            s.push_str("|---");
+        }
+        s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        if reference.is_some() {
+            s.push_str("---|");
+        }
+        s.push('\n');
+        for r in rows {
+            if let Some((_, v)) = &r.sweep {
+                s.push_str(&format!("| {v} "));
+            }
+            s.push_str(&format!(
+                "| {} | {} | {}/{} | {} | {} / {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                r.situation,
+                r.controller,
+                r.failures,
+                r.seeds,
+                ci(r.position_error_m_mean, r.position_error_m_ci95, 4),
+                num(r.position_error_m_median, 4),
+                num(r.position_error_m_max, 4),
+                ci(r.joint_ise_mean, r.joint_ise_ci95, 4),
+                num(100.0 * r.overshoot_mean, 1),
+                num(r.settling_time_s_mean, 2),
+                num(r.control_effort_mean, 0),
+                if r.no_rule_fraction_mean.is_empty() {
+                    "—".to_string()
+                } else {
+                    percent(mean(&r.no_rule_fraction_mean))
+                },
+                percent(r.saturation_fraction_mean),
+                percent(mean(&r.kp_sd_over_mean)),
+                r.qubit_bound_fraction_mean.map_or("—".to_string(), percent),
+            ));
+            if reference.is_some() {
+                match &r.reference {
+                    None => s.push_str(" reference |"),
+                    Some(c) => {
+                        let e = c.on_metric.as_ref().map_or("no seed both finished".to_string(), |t| {
+                            format!("{} ({})", t.verdict.as_str(), p_value(t.p))
+                        });
+                        s.push_str(&format!(
+                            " failures: {} ({}); position error: {e} |",
+                            c.failures.verdict.as_str(),
+                            p_value(c.failures.p)
+                        ));
+                    }
+                }
+            }
+            s.push('\n');
+        }
+        s.push_str("\nMeans over the runs that did not fail, with the mean's 95 % interval (Student's t). Position error: end effector to the target's end effector at the end of the run. Diagnostics (means over all runs and over the FCs or joints): the fraction of samples at which an FC fired no rule, the fraction of joint-samples with the torque at its limit, the applied kp's within-run standard deviation over its mean, the QFI gates' qubits at probability 0 or 1. The time per control iteration is measured by `cargo bench --bench arm`, not here: a report holds results, the same bytes for the same seeds.");
+        if reference.is_some() {
+            s.push_str(" Against the reference, on the same seeds: Fisher's exact test on failures, Mann–Whitney U on the positioning error of the seeds both finished, two-sided; `better` or `worse` only where p < 0.05.");
+        }
+        s.push('\n');
+        s
     }
-    s.push_str("\nMeans over the runs that did not fail, with the mean's 95 % interval (Student's t). Position error: end effector to the target's end effector at the end of the run. µs / iteration: wall time of one control iteration of every joint's controller, measured on this machine while the report ran. Diagnostics (means over all runs and over the FCs or joints): the fraction of samples at which an FC fired no rule, the fraction of joint-samples with the torque at its limit, the applied kp's within-run standard deviation over its mean, the QFI gates' qubits at probability 0 or 1.");
-    if reference.is_some() {
-        s.push_str(" Against the reference, on the same seeds: Fisher's exact test on failures, Mann–Whitney U on the positioning error of the seeds both finished, two-sided; `better` or `worse` only where p < 0.05.");
+}
+
+impl RunMetrics for ArmMetrics {
+    const TERMS: &'static [&'static str] =
+        &["position_error_m", "joint_ise", "overshoot", "settling_time_s", "control_effort"];
+
+    #[inline]
+    fn term(&self, i: usize) -> f64 {
+        match i {
+            0 => self.position_error_m,
+            1 => self.joint_ise,
+            2 => self.overshoot,
+            3 => self.settling_time_s,
+            4 => self.control_effort,
+            _ => unreachable!("metric {i} is not one of the manipulator's {} terms", Self::TERMS.len()),
+        }
     }
-    s.push('\n');
-    s
+
+    fn failed(&self) -> bool {
+        self.failed
+    }
+
+    fn t_end(&self) -> f64 {
+        self.t_end
+    }
 }

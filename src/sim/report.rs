@@ -1,13 +1,17 @@
 //! Monte Carlo reports: situations × controllers × seeds (optionally swept over one situation
 //! field), run in parallel, each run seeded on its own so the table does not depend on the
-//! number of threads.
+//! number of threads. The driver ([`run_report`], [`run_cells`]) serves every
+//! [`Scenario`]; the cart-pole's row ([`Row`], [`markdown`]) is here, the manipulator's in
+//! [`super::arm`].
 
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::run::{Metrics, simulate_spec};
+use super::metrics::Metrics;
+use super::run::simulate_spec;
+use super::scenario::{Cell, RunMetrics, Scenario, Swept};
 use super::situation::Situation;
-use super::stats::{Verdict, Z95, fisher_exact, mann_whitney, mean_ci95, wilson};
+use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
 use crate::control::{ControllerSpec, Gains};
 use crate::plant::CartPoleModel;
 
@@ -47,38 +51,6 @@ pub struct Row {
     /// The comparison with `--reference` (absent on the reference's own rows).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub reference: Option<Comparison>,
-}
-
-/// One test's outcome against the reference.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Test {
-    /// `fisher_exact` or `mann_whitney` (two-sided).
-    pub test: &'static str,
-    pub p: f64,
-    pub verdict: Verdict,
-    /// The runs the test used (for ISE: the seeds both controllers kept up).
-    pub runs: usize,
-}
-
-/// A row against the reference controller on the same situation and seeds.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Comparison {
-    pub controller: String,
-    /// Failure counts, Fisher's exact test.
-    pub failures: Test,
-    /// ISE of the seeds both kept up, Mann–Whitney U (`None` when no seed qualifies).
-    pub ise: Option<Test>,
-}
-
-/// Mean and sample standard deviation (NaN, NaN for no values).
-pub fn mean_sd(v: &[f64]) -> (f64, f64) {
-    if v.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    let n = v.len() as f64;
-    let mean = v.iter().sum::<f64>() / n;
-    let var = if v.len() > 1 { v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0) } else { 0.0 };
-    (mean, var.sqrt())
 }
 
 /// Summarises the runs of one cell.
@@ -129,102 +101,114 @@ pub fn summarise(situation: &str, controller: &str, sweep: Option<(String, f64)>
     }
 }
 
-/// Compares the runs of a controller with the reference's runs on the same seeds (in the same
-/// order): Fisher's exact test on the failure counts, Mann–Whitney U on the ISE of the seeds
-/// both kept up. A verdict says better or worse only where its test does at 5 %.
-pub fn compare(runs: &[Metrics], reference: &[Metrics], reference_label: &str) -> Comparison {
-    let pick = |r: &[Metrics]| -> Vec<(bool, f64)> { r.iter().map(|m| (m.failed, m.ise)).collect() };
-    let (failures, ise) = compare_samples(&pick(runs), &pick(reference));
-    Comparison { controller: reference_label.to_string(), failures, ise }
-}
-
-/// The two tests on `(failed, metric)` per seed of a controller and of the reference (same
-/// seeds, same order): Fisher's exact test on the failure counts, and Mann–Whitney U on the
-/// metric of the seeds neither failed (`None` when there is none); lower is better.
-pub fn compare_samples(runs: &[(bool, f64)], reference: &[(bool, f64)]) -> (Test, Option<Test>) {
-    let fails = |r: &[(bool, f64)]| r.iter().filter(|m| m.0).count();
-    let (fa, fb) = (fails(runs), fails(reference));
-    let p = fisher_exact(fa, runs.len() - fa, fb, reference.len() - fb);
-    let failures = Test {
-        test: "fisher_exact",
-        p,
-        verdict: Verdict::of(p, fa * reference.len() < fb * runs.len(), fa * reference.len() > fb * runs.len()),
-        runs: runs.len() + reference.len(),
-    };
-    let (x, y): (Vec<f64>, Vec<f64>) =
-        runs.iter().zip(reference).filter(|(a, b)| !a.0 && !b.0).map(|(a, b)| (a.1, b.1)).unzip();
-    let metric = mann_whitney(&x, &y).map(|(u, p)| {
-        let half = 0.5 * (x.len() * y.len()) as f64;
-        Test { test: "mann_whitney", p, verdict: Verdict::of(p, u < half, u > half), runs: x.len() }
-    });
-    (failures, metric)
-}
-
-/// Runs every situation × controller × seed (in parallel) and returns each cell's runs, in
-/// seed order: `cells[i * controllers.len() + j]` is situation `i` under controller `j`.
-pub fn run_cells(
-    model: CartPoleModel,
-    situations: &[(Situation, Option<(String, f64)>)],
-    controllers: &[ControllerSpec],
+/// Runs every situation × controller × seed (in parallel, each run seeded on its own) and
+/// returns each cell's runs, in seed order: `cells[i * controllers.len() + j]` is situation `i`
+/// under controller `j`.
+pub fn run_cells<S: Scenario>(
+    scenario: &S,
+    situations: &[Swept<S::Situation>],
+    controllers: &[S::Spec],
     seeds: &[u64],
-) -> Result<Vec<Vec<Metrics>>, String> {
+) -> Result<Vec<Vec<S::Metrics>>, String> {
     let cells = situations.len() * controllers.len();
     let jobs: Vec<(usize, u64)> = (0..cells).flat_map(|i| seeds.iter().map(move |&seed| (i, seed))).collect();
-    let results: Vec<Metrics> = jobs
+    let results: Vec<S::Metrics> = jobs
         .par_iter()
         .map(|&(i, seed)| {
             let (s, c) = (&situations[i / controllers.len()].0, &controllers[i % controllers.len()]);
-            Ok(simulate_spec(s, model, c, seed, false)?.metrics)
+            scenario.run(s, c, seed)
         })
         .collect::<Result<_, String>>()?;
-    Ok(results.chunks(seeds.len().max(1)).map(<[Metrics]>::to_vec).collect())
+    let mut runs = results.into_iter();
+    Ok((0..cells).map(|_| runs.by_ref().take(seeds.len()).collect()).collect())
 }
 
 /// Runs every situation × controller × seed (in parallel) and summarises each cell; with a
 /// reference (an index into `controllers`), every other row is compared with the reference's
 /// row of the same situation.
-pub fn run_report(
-    model: CartPoleModel,
-    situations: &[(Situation, Option<(String, f64)>)],
-    controllers: &[ControllerSpec],
+pub fn run_report<S: Scenario>(
+    scenario: &S,
+    situations: &[Swept<S::Situation>],
+    controllers: &[S::Spec],
     seeds: &[u64],
     reference: Option<usize>,
-) -> Result<Vec<Row>, String> {
-    let cells = run_cells(model, situations, controllers, seeds)?;
+) -> Result<Vec<S::Row>, String> {
+    let cells = run_cells(scenario, situations, controllers, seeds)?;
     let n = controllers.len();
+    let pick = |r: &[S::Metrics]| -> Vec<(bool, f64)> { r.iter().map(|m| (m.failed(), S::compared(m))).collect() };
     Ok(cells
         .iter()
         .enumerate()
         .map(|(i, runs)| {
-            let ((s, sweep), c) = (&situations[i / n], &controllers[i % n]);
-            let mut row = summarise(&s.name, &c.label(), sweep.clone(), runs);
-            if let Some(r) = reference.filter(|&r| r != i % n) {
-                row.reference = Some(compare(runs, &cells[i - i % n + r], &controllers[r].label()));
-            }
-            row
+            let ((situation, sweep), spec) = (&situations[i / n], &controllers[i % n]);
+            let comparison = reference.filter(|&r| r != i % n).map(|r| {
+                Comparison::of(&pick(runs), &pick(&cells[i - i % n + r]), &S::label(&controllers[r]), S::COMPARED)
+            });
+            S::summarise(Cell { situation, sweep: sweep.as_ref(), spec }, runs, comparison)
         })
         .collect())
 }
 
-fn ci(mean: f64, ci: [f64; 2]) -> String {
-    if mean.is_nan() {
-        "—".into()
-    } else if ci[0].is_nan() {
-        format!("{mean:.5}")
-    } else {
-        format!("{mean:.5} [{:.5}, {:.5}]", ci[0], ci[1])
+/// The cart-pole (in either form) and the wheeled robot: every run with one plant model.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CartPoleLoop {
+    pub model: CartPoleModel,
+}
+
+impl Scenario for CartPoleLoop {
+    type Situation = Situation;
+    type Spec = ControllerSpec;
+    type Metrics = Metrics;
+    type Row = Row;
+    const COMPARED: &'static str = "ise";
+
+    fn compared(m: &Metrics) -> f64 {
+        m.ise
+    }
+
+    fn situation_name(s: &Situation) -> &str {
+        &s.name
+    }
+
+    fn label(spec: &ControllerSpec) -> String {
+        spec.label()
+    }
+
+    fn run(&self, s: &Situation, spec: &ControllerSpec, seed: u64) -> Result<Metrics, String> {
+        Ok(simulate_spec(s, self.model, spec, seed, false)?.metrics)
+    }
+
+    fn summarise(cell: Cell<'_, Self>, runs: &[Metrics], reference: Option<Comparison>) -> Row {
+        let mut row = summarise(&cell.situation.name, &cell.spec.label(), cell.sweep.cloned(), runs);
+        row.reference = reference;
+        row
+    }
+
+    fn markdown(rows: &[Row]) -> String {
+        markdown(rows)
     }
 }
 
-fn num(x: f64, decimals: usize) -> String {
+/// A mean with its interval, `d` decimals; `—` for NaN.
+pub(super) fn ci(mean: f64, ci: [f64; 2], d: usize) -> String {
+    if mean.is_nan() {
+        "—".into()
+    } else if ci[0].is_nan() {
+        format!("{mean:.d$}")
+    } else {
+        format!("{mean:.d$} [{:.d$}, {:.d$}]", ci[0], ci[1])
+    }
+}
+
+pub(super) fn num(x: f64, decimals: usize) -> String {
     if x.is_nan() { "—".into() } else { format!("{x:.decimals$}") }
 }
 
-fn percent(x: f64) -> String {
+pub(super) fn percent(x: f64) -> String {
     if x.is_nan() { "—".into() } else { format!("{:.1} %", 100.0 * x) }
 }
 
-fn p_value(p: f64) -> String {
+pub(super) fn p_value(p: f64) -> String {
     if p < 0.001 { "p < 0.001".into() } else { format!("p = {p:.3}") }
 }
 
@@ -234,7 +218,7 @@ fn versus(r: &Row, has_reference: bool) -> String {
         return if has_reference { "reference".into() } else { String::new() };
     };
     let mut s = format!("failures: {} ({})", c.failures.verdict.as_str(), p_value(c.failures.p));
-    match &c.ise {
+    match &c.on_metric {
         Some(t) => s.push_str(&format!("; ISE: {} ({}, {} runs)", t.verdict.as_str(), p_value(t.p), t.runs)),
         None => s.push_str("; ISE: no seed both kept up"),
     }
@@ -285,8 +269,8 @@ pub fn markdown(rows: &[Row]) -> String {
             percent(r.failure_ci95[1]),
             r.settled,
             r.seeds,
-            ci(r.ise_mean, r.ise_ci95),
-            ci(r.iae_mean, r.iae_ci95),
+            ci(r.ise_mean, r.ise_ci95, 5),
+            ci(r.iae_mean, r.iae_ci95, 5),
             num(r.max_abs_theta_deg_mean, 2),
             num(r.entropy_plant_mean, 4),
             num(r.entropy_controller_mean, 4),

@@ -8,7 +8,7 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, StandardNormal};
 
-use super::run::{Failure, Metrics};
+use super::metrics::{Failure, Metrics};
 use super::situation::Situation;
 use crate::plant::cartpole::{DTHETA, DZ, S_THETA, S_Z, THETA, Z};
 use crate::plant::{AnyPlant, Integrator, StepOutcome};

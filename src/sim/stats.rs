@@ -331,3 +331,75 @@ impl Verdict {
         }
     }
 }
+
+/// Mean and sample standard deviation (NaN, NaN for no values).
+pub fn mean_sd(v: &[f64]) -> (f64, f64) {
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let var = if v.len() > 1 { v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0) } else { 0.0 };
+    (mean, var.sqrt())
+}
+
+/// One test's outcome against the reference.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Test {
+    /// `fisher_exact` or `mann_whitney` (two-sided).
+    pub test: &'static str,
+    pub p: f64,
+    pub verdict: Verdict,
+    /// The runs the test used (for the metric: the seeds both controllers finished).
+    pub runs: usize,
+}
+
+/// A controller's runs against the reference's on the same situation and seeds: Fisher's
+/// exact test on the failure counts, and Mann–Whitney U on one metric (the scenario's compared
+/// metric: the cart-pole's ISE, the manipulator's positioning error) of the seeds both
+/// finished. Serialised as `{"controller", "failures", "<metric>"}`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Comparison {
+    /// The reference's label.
+    pub controller: String,
+    pub failures: Test,
+    /// The compared metric's name.
+    pub metric: &'static str,
+    /// `None` when no seed qualifies.
+    pub on_metric: Option<Test>,
+}
+
+impl serde::Serialize for Comparison {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut map = serializer.serialize_map(Some(3))?;
+        map.serialize_entry("controller", &self.controller)?;
+        map.serialize_entry("failures", &self.failures)?;
+        map.serialize_entry(self.metric, &self.on_metric)?;
+        map.end()
+    }
+}
+
+impl Comparison {
+    /// The two tests on `(failed, metric)` per seed of a controller and of the reference (same
+    /// seeds, same order); lower is better. A verdict says better or worse only where its test
+    /// does at 5 %.
+    pub fn of(runs: &[(bool, f64)], reference: &[(bool, f64)], label: &str, metric: &'static str) -> Comparison {
+        let fails = |r: &[(bool, f64)]| r.iter().filter(|m| m.0).count();
+        let (fa, fb) = (fails(runs), fails(reference));
+        let p = fisher_exact(fa, runs.len() - fa, fb, reference.len() - fb);
+        let failures = Test {
+            test: "fisher_exact",
+            p,
+            verdict: Verdict::of(p, fa * reference.len() < fb * runs.len(), fa * reference.len() > fb * runs.len()),
+            runs: runs.len() + reference.len(),
+        };
+        let (x, y): (Vec<f64>, Vec<f64>) =
+            runs.iter().zip(reference).filter(|(a, b)| !a.0 && !b.0).map(|(a, b)| (a.1, b.1)).unzip();
+        let on_metric = mann_whitney(&x, &y).map(|(u, p)| {
+            let half = 0.5 * (x.len() * y.len()) as f64;
+            Test { test: "mann_whitney", p, verdict: Verdict::of(p, u < half, u > half), runs: x.len() }
+        });
+        Comparison { controller: label.to_string(), failures, metric, on_metric }
+    }
+}
