@@ -5,7 +5,7 @@ use serde_json::json;
 
 use super::{CliError, emit};
 use qfi::control::ControllerSpec;
-use qfi::sim::report::{CartPoleLoop, run_report};
+use qfi::sim::report::{CartPoleLoop, Sweep, run_report};
 use qfi::sim::scenario::Scenario;
 
 /// The first seed of a report: test seeds, disjoint from the design steps' noise seeds.
@@ -82,22 +82,6 @@ pub struct ReportArgs {
     pub json: bool,
 }
 
-fn parse_sweep(s: &str) -> Result<(String, Vec<f64>), CliError> {
-    let bad = || CliError::bad(format!("--sweep `{s}`: expected KEY=START:END:STEP with STEP > 0"));
-    let (key, range) = s.split_once('=').ok_or_else(bad)?;
-    let parts: Vec<f64> = range.split(':').map(|p| p.parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad())?;
-    let [a, b, step] = parts[..] else { return Err(bad()) };
-    if !(step > 0.0 && a.is_finite() && b.is_finite() && b >= a) {
-        return Err(bad());
-    }
-    let n = ((b - a) / step + 1e-9).floor() as usize;
-    if n > 10_000 {
-        return Err(CliError::bad(format!("--sweep `{s}`: {n} values is too many")));
-    }
-    // Rounded to the step's precision so that e.g. 0.035 is a whole number of samples.
-    Ok((key.to_string(), (0..=n).map(|k| ((a + k as f64 * step) * 1e12).round() / 1e12).collect()))
-}
-
 /// At least one seed, at most [`MAX_SEEDS`], and the last seed representable.
 fn check_seeds(n: u64, first: u64) -> Result<(), CliError> {
     if n == 0 || n > MAX_SEEDS {
@@ -171,20 +155,15 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
             })
         }
     };
-    let sweep = a.sweep.as_deref().map(parse_sweep).transpose()?;
+    let sweep: Option<Sweep> =
+        a.sweep.as_deref().map(str::parse).transpose().map_err(|e| CliError::bad(format!("--sweep {e}")))?;
     let mut situations = Vec::new();
     for name in &a.situations {
         let base = super::simulate::situation(name, &a.set, None)?;
         super::simulate::check_plant(&a.plant, &base)?;
         match &sweep {
             None => situations.push((base, None)),
-            Some((key, values)) => {
-                for v in values {
-                    let mut s = base.clone();
-                    s.set(&format!("{key}={v}")).map_err(CliError::bad)?;
-                    situations.push((s, Some((key.clone(), *v))));
-                }
-            }
+            Some(sweep) => situations.extend(sweep.apply(&base).map_err(CliError::bad)?),
         }
     }
     for p in [&a.figure, &a.curve].into_iter().flatten() {
@@ -216,7 +195,7 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
         let title = format!("{} · {} · seed {}", a.plant, s.name, first);
         qfi::sim::plot::plot_overlay(path, &title, &runs, &["theta", "z", "kp"]).map_err(CliError::failed)?;
     }
-    if let (Some(path), Some((key, values))) = (&a.curve, &sweep) {
+    if let (Some(path), Some(Sweep { key, values })) = (&a.curve, &sweep) {
         let first = &situations[0].0.name;
         let mut fail_curves = Vec::new();
         let mut ise_curves = Vec::new();

@@ -12,8 +12,10 @@ use super::{CliError, emit};
 use qfi::sco::ga;
 
 use super::progress::Progress;
-use qfi::sco::pid::PidTuning;
+use qfi::control::{Gains, GainsFile};
+use qfi::sco::pid::{GainCoding, PidTuning};
 use qfi::sco::{Criterion, GaConfig, RunControl, StopReason};
+use qfi::sim::report::CartPoleLoop;
 
 #[derive(Debug, Subcommand)]
 pub enum ScoCommand {
@@ -402,19 +404,14 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
     if result.reason == StopReason::Interrupted {
         return Err(interrupted(Some(result.state.generation), &a.ga.checkpoint));
     }
-    let mut ts = problem.signal(&result.best, result.state.best_fitness);
-    if let Some(m) = ts.meta.iter_mut().find(|(k, _)| k == "plant") {
-        m.1 = a.design.plant.clone();
-    }
-    if let Some(p) = &a.start_from {
-        ts.meta.push(("start_from".into(), p.display().to_string()));
-    }
-    ts.meta.push(("seed".into(), config.seed.to_string()));
-    ts.meta.push(("generations".into(), result.state.generation.to_string()));
-    if !a.variants.is_empty() {
-        ts.meta.push(("variant_keys".into(), a.variants.join(" ")));
-    }
-    ts.meta.extend(problem.schedule_meta(&result.best));
+    let about = qfi::sco::teach::SignalProvenance {
+        plant: &a.design.plant,
+        start_from: a.start_from.as_deref(),
+        seed: config.seed,
+        generations: result.state.generation,
+        variant_keys: &a.variants,
+    };
+    let ts = problem.signal(&result.best, result.state.best_fitness, &about);
     emit(Some(&a.out), &ts.to_csv())?;
     let v = json!({
         "out": a.out.display().to_string(),
@@ -450,7 +447,7 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
 }
 
 fn train(a: TrainArgs) -> Result<(), CliError> {
-    use qfi::sco::train::{Model, Refine, StageControl, TrainConfig, document, fnv1a64};
+    use qfi::sco::train::{Model, Refine, StageControl, TrainConfig, document};
     let model = match a.model.as_str() {
         "sugeno" => Model::Sugeno,
         "mamdani" => Model::Mamdani,
@@ -486,21 +483,7 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
     };
     config.check().map_err(CliError::bad)?;
     config.ga.check(&[qfi::sco::Gene::Real { lo: 0.0, hi: 1.0 }]).map_err(CliError::bad)?;
-    let mut ts = qfi::sco::teach::TeachingSignal::default();
-    let mut ts_bytes = Vec::new();
-    for (k, path) in a.ts.iter().enumerate() {
-        let part = qfi::sco::teach::TeachingSignal::read(path, if a.ts.len() == 1 { 10 } else { 1 })?;
-        ts_bytes
-            .extend(std::fs::read(path).map_err(|e| CliError::bad(format!("{}: cannot read: {e}", path.display())))?);
-        ts.rows.extend(part.rows);
-        if k == 0 {
-            ts.meta = part.meta;
-        }
-    }
-    if a.ts.len() > 1 {
-        ts.meta
-            .push(("merged_from".into(), a.ts.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" ")));
-    }
+    let (ts, ts_hash) = qfi::control::TeachingSignal::read_all(&a.ts, 10)?;
     let interrupt = interrupt_flag();
     let checkpoint = a.checkpoint.clone();
     let control = move |stage: &str| RunControl {
@@ -524,7 +507,7 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
     let name = a.out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "kb".into());
     engine.name = name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '_', "_");
     engine.validate().map_err(|e| CliError::failed(format!("the trained KB is invalid: {e}")))?;
-    let doc = document(engine, &report, &ts, &fnv1a64(&ts_bytes), &config);
+    let doc = document(engine, &report, &ts, &ts_hash, &config);
     emit(Some(&a.out), &qfi::fuzzy::format::json::to_string(&doc))?;
     let summary = json!({
         "out": a.out.display().to_string(),
@@ -658,20 +641,17 @@ fn pid(a: PidArgs) -> Result<(), CliError> {
     let Design { model, situations, criterion, max, noise } = a.design.load(true, PID_MAX_GAINS)?;
     let names: Vec<String> = situations.iter().map(|s| s.name.clone()).collect();
     let config = a.ga.config()?;
-    let problem = PidTuning::new(situations, model, criterion.clone(), noise.clone(), max);
+    let problem =
+        PidTuning::new(CartPoleLoop { model }, situations, criterion.clone(), noise.clone(), max, GainCoding::Linear);
     config.check(&problem.genes).map_err(CliError::bad)?;
     let control = a.ga.control("sco-pid");
     let mut progress = Progress::new("sco pid", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
         .map_err(CliError::bad)?;
     let result = ga::run(&problem, &config, &[], &control, &mut progress).map_err(CliError::bad)?;
     let (kp, kd, ki) = (result.best[0], result.best[1], result.best[2]);
-    let doc = json!({
-        "format": "qfi-gains",
-        "version": 1,
-        "kp": kp,
-        "kd": kd,
-        "ki": ki,
-        "provenance": {
+    let doc = GainsFile::new(
+        Gains { kp, kd, ki },
+        json!({
             "tool": format!("qfi {}", env!("CARGO_PKG_VERSION")),
             "method": "GA-tuned fixed-gain PID (qfi sco pid)",
             "plant": a.design.plant,
@@ -688,16 +668,16 @@ fn pid(a: PidArgs) -> Result<(), CliError> {
             "evaluations": result.state.evaluations,
             "ga": config,
             "history": result.state.history.iter().map(|g| json!([g.generation, g.best, g.mean])).collect::<Vec<_>>(),
-        }
-    });
+        }),
+    );
     if result.reason == StopReason::Interrupted {
         return Err(interrupted(Some(result.state.generation), &a.ga.checkpoint));
     }
     if let Some(out) = &a.out {
-        emit(Some(out), &(serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"))?;
+        emit(Some(out), &doc.to_text())?;
     }
     if a.json {
-        emit(None, &format!("{doc}\n"))
+        emit(None, &format!("{}\n", serde_json::to_string(&doc).unwrap_or_default()))
     } else {
         emit(
             None,

@@ -13,7 +13,7 @@ use super::{CliError, emit};
 use qfi::control::arm::{fc_to_string, gains_to_string};
 use qfi::fuzzy::Engine;
 use qfi::sco::Criterion;
-use qfi::sco::arm::{ArmDesign, ArmPidTuning, ArmQfiTuning, ArmTeaching, joint_gains};
+use qfi::sco::arm::{ArmDesign, ArmQfiTuning, ArmTeaching, GAIN_CODING, pid_tuning};
 use qfi::sco::ga;
 
 use super::progress::Progress;
@@ -156,10 +156,10 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
     };
 
     // 1. Per-joint GA-PID.
-    let pid = ArmPidTuning::new(design.clone(), max);
-    let starts: Vec<Vec<f64>> = design.model_starts().iter().map(|g| qfi::sco::arm::encode_gains(g)).collect();
+    let pid = pid_tuning(&design, max);
+    let starts: Vec<Vec<f64>> = design.model_starts().iter().map(|g| GAIN_CODING.encode(g)).collect();
     let r_pid = run_ga("arm-pid", "arm GA-PID", &pid, &ga_config(g_pid, 0), &starts)?;
-    let pid_gains = joint_gains(&r_pid.best);
+    let pid_gains = pid.gains(&r_pid.best);
     emit(
         Some(&a.out.join("arm-pid.json")),
         &gains_to_string(
@@ -184,16 +184,17 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
         let path = a.out.join("ts").join(format!("joint{}.csv", i + 1));
         let csv = ts.to_csv();
         emit(Some(&path), &csv)?;
-        ts_paths.push((path, fnv1a64(csv.as_bytes())));
+        ts_paths.push((path, csv));
     }
 
-    // 3. One KB per joint, each trained on its TS as written (read back, so that
-    //    `qfi sco train --ts ts/joint<i>.csv` with these settings rebuilds the same KB, and the
-    //    KB's provenance hashes the file's bytes).
+    // 3. One KB per joint, each trained on its TS as written (parsed from the file's text, so
+    //    that `qfi sco train --ts ts/joint<i>.csv` with these settings rebuilds the same KB, and
+    //    the KB's provenance hashes the file's bytes).
     let mut docs = Vec::new();
     let mut chains = Vec::new();
-    for (i, (path, hash)) in ts_paths.iter().enumerate() {
-        let ts = qfi::sco::teach::TeachingSignal::read(path, 10)?;
+    for (i, (path, csv)) in ts_paths.iter().enumerate() {
+        let ts = qfi::control::TeachingSignal::parse(csv, path, 10)?;
+        let hash = &fnv1a64(csv.as_bytes());
         let config = train_config(i);
         let stage_control = |stage: &str| control(&format!("arm-joint{}-{stage}", i + 1));
         let mut observer = |stage: &str, generations: usize| -> Box<dyn qfi::sco::Observer> {

@@ -13,13 +13,15 @@ pub mod qfi;
 pub mod replay;
 pub mod schedule;
 pub mod spec;
+pub mod teaching;
 
 pub use fuzzy_pid::FuzzyGains;
 pub use pid::{FixedGains, GainSchedule, Gains, JointLoop, JointPids, PidChain, PidController};
 pub use qfi::{QfiController, QfiGains};
 pub use replay::Replay;
 pub use schedule::{ScheduledPid, StateSchedule, TeachSchedule, TimeSchedule};
-pub use spec::ControllerSpec;
+pub use spec::{ControllerSpec, GainsFile};
+pub use teaching::TeachingSignal;
 
 /// What a controller says about its last sample for the run's diagnostics (DESIGN §3.1).
 /// The caller clears it before each sample; controllers only append.

@@ -146,16 +146,14 @@ pub enum TeachSchedule {
 /// `# state_schedule:` line, else a time schedule in its `# schedule:` and `# segment_s:` lines.
 pub fn read_teach_schedule(path: &Path) -> Result<TeachSchedule, FormatError> {
     let text = read_text(path)?;
-    let meta = |key: &str| {
-        text.lines().take_while(|l| l.starts_with('#')).find_map(|l| {
-            l.trim_start_matches('#')
-                .trim()
-                .strip_prefix(key)
-                .and_then(|r| r.strip_prefix(':'))
-                .map(|v| v.trim().to_string())
-        })
-    };
-    let bad = |m: String| FormatError::whole(format!("{}: {m}", path.display()));
+    let meta = super::teaching::header_meta(&text);
+    teach_schedule_in(&|key| meta.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone()), path)
+}
+
+/// The schedule in a teaching signal's metadata (`meta(key)` gives a key's value); `origin`
+/// names the signal in errors.
+pub fn teach_schedule_in(meta: &dyn Fn(&str) -> Option<String>, origin: &Path) -> Result<TeachSchedule, FormatError> {
+    let bad = |m: String| FormatError::whole(format!("{}: {m}", origin.display()));
     if let Some(json) = meta("state_schedule") {
         let s: StateSchedule = serde_json::from_str(&json)
             .map_err(|e| bad(format!("`state_schedule`: expected {{\"e\", \"de\", \"gains\"}}: {e}")))?;

@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use super::pid::{FixedGains, Gains, PidController};
 use super::{Controller, FuzzyGains, Replay};
@@ -50,11 +50,54 @@ pub enum ControllerSpec {
     },
 }
 
-#[derive(Deserialize)]
-struct GainsFile {
-    kp: f64,
-    kd: f64,
-    ki: f64,
+/// The fixed-gain PID file (`qfi-gains`, version 1) that `qfi sco pid` writes and `pid:FILE.json`
+/// reads. Fields are declared in the order they are written (alphabetical, as the files have
+/// always been); a reader needs only `kp`, `kd`, `ki`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct GainsFile {
+    #[serde(default = "gains_format")]
+    pub format: String,
+    pub kd: f64,
+    pub ki: f64,
+    pub kp: f64,
+    /// How the gains were found (free JSON).
+    #[serde(default)]
+    pub provenance: serde_json::Value,
+    #[serde(default = "one")]
+    pub version: u32,
+}
+
+fn gains_format() -> String {
+    GainsFile::FORMAT.into()
+}
+
+fn one() -> u32 {
+    1
+}
+
+impl GainsFile {
+    pub const FORMAT: &'static str = "qfi-gains";
+
+    pub fn new(gains: Gains, provenance: serde_json::Value) -> Self {
+        GainsFile { format: Self::FORMAT.into(), kd: gains.kd, ki: gains.ki, kp: gains.kp, provenance, version: 1 }
+    }
+
+    pub fn gains(&self) -> Gains {
+        Gains { kp: self.kp, kd: self.kd, ki: self.ki }
+    }
+
+    /// The file's text: pretty JSON and a final newline.
+    pub fn to_text(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default() + "\n"
+    }
+
+    /// Reads a gains file; the error names the file and line.
+    pub fn read(path: &Path) -> Result<Self, FormatError> {
+        let text = read_text(path)?;
+        serde_json::from_str(&text).map_err(|e| {
+            FormatError::at(e.line(), format!("expected {{\"kp\": …, \"kd\": …, \"ki\": …}}: {e}")).in_file(path)
+        })
+    }
 }
 
 impl ControllerSpec {
@@ -71,13 +114,7 @@ impl ControllerSpec {
         match kind {
             "pid" => {
                 let gains = if arg.ends_with(".json") {
-                    let path = Path::new(arg);
-                    let text = read_text(path)?;
-                    let g: GainsFile = serde_json::from_str(&text).map_err(|e| {
-                        FormatError::at(e.line(), format!("expected {{\"kp\": …, \"kd\": …, \"ki\": …}}: {e}"))
-                            .in_file(path)
-                    })?;
-                    Gains { kp: g.kp, kd: g.kd, ki: g.ki }
+                    GainsFile::read(Path::new(arg))?.gains()
                 } else {
                     let parts: Vec<&str> = arg.split(',').collect();
                     let nums: Option<Vec<f64>> = parts.iter().map(|p| p.trim().parse::<f64>().ok()).collect();

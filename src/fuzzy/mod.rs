@@ -12,7 +12,7 @@
 //! conclusions of one rule), so that fuzzylite's reference data reproduces to 1e-9.
 //!
 //! Adding a term shape: a variant in [`ShapeKind`] and [`Shape`] (name, arity, parameter
-//! order), its membership in `Shape::unit_membership`, and its `.fis` name in
+//! order), its membership in `Shape::membership` (at height `h`), and its `.fis` name in
 //! [`format::fis`]; the `.fll` and JSON formats pick it up by name.
 
 pub mod activation;

@@ -1,7 +1,7 @@
 //! SCO for the manipulator (paper §6; DESIGN §10): decomposition into one fuzzy PID per joint.
 //!
-//! 1. **Per-joint GA-PID**: a GA finds each joint's fixed (kp, kd, ki) together (3n genes) on
-//!    the design situation. This is also the baseline the fuzzy controllers are compared with.
+//! 1. **Per-joint GA-PID** ([`pid_tuning`]): a GA finds each joint's fixed (kp, kd, ki)
+//!    together (3n genes) on the design situation. This is also the baseline the fuzzy controllers are compared with.
 //! 2. **Teaching signal**: a GA finds a step-coded schedule K_i(t) for every joint together
 //!    (3n genes per time segment), started from the GA-PID in every segment; the TS of joint i
 //!    is what its PID saw and did, `(e_i, ė_i, ∫e_i) → (kp_i, kd_i, ki_i)`.
@@ -12,13 +12,15 @@
 
 use super::criterion::Criterion;
 use super::ga::{Fitness, Gene};
-use super::teach::TeachingSignal;
+use super::pid::{GainCoding, PidTuning, mean_score};
+use super::qfi::{CORRELATIONS, gate_options, option_genes};
 use crate::control::arm::{ArmQfi, ArmQfiConfig};
-use crate::control::{FixedGains, Gains, JointPids, TimeSchedule};
+use crate::control::teaching::{TeachingSignal, samples_of};
+use crate::control::{Gains, JointPids, TimeSchedule};
 use crate::fuzzy::Engine;
 use crate::fuzzy::op::fmt_scalar;
-use crate::gate::{Correlation, Decoding, Encoding, GateConfig, Measurement};
-use crate::sim::arm::{ArmMetrics, ArmSituation, simulate_arm};
+use crate::gate::Decoding;
+use crate::sim::arm::{ArmMetrics, ArmSituation, ManipulatorLoop, simulate_arm};
 
 /// What every arm design problem shares: the situation, the criterion, the noise seeds.
 #[derive(Debug, Clone)]
@@ -40,14 +42,7 @@ impl ArmDesign {
 
     /// Mean penalised criterion of the controllers `make` builds, over the seeds.
     pub fn score<'c>(&self, make: &dyn Fn() -> Option<Box<dyn crate::control::Controller + 'c>>) -> f64 {
-        let s = &self.situation;
-        let mut total = 0.0;
-        for &seed in &self.seeds {
-            let Some(mut c) = make() else { return f64::INFINITY };
-            let m = simulate_arm(s, c.as_mut(), seed, false).metrics;
-            total += self.criterion.penalised(&m, s.duration);
-        }
-        total / self.seeds.len().max(1) as f64
+        mean_score(&ManipulatorLoop, std::slice::from_ref(&self.situation), &self.criterion, &self.seeds, &|_| make())
     }
 
     fn fingerprint(&self, what: &str) -> String {
@@ -63,22 +58,7 @@ impl ArmDesign {
 /// The gains of a 7-link arm span orders of magnitude (joint 1 moves ~100 kg·m², joint 7
 /// ~0.3), so the GAs search their logarithms: a gene is `log₁₀ k` within
 /// `[log₁₀(max·10⁻⁴), log₁₀ max]`.
-const SPAN_DECADES: f64 = 4.0;
-
-fn gain_genes(max: [f64; 3]) -> [Gene; 3] {
-    max.map(|hi| Gene::Real { lo: hi.log10() - SPAN_DECADES, hi: hi.log10() })
-}
-
-/// Gains of `n` joints from a genome `log kp₁, log kd₁, log ki₁, log kp₂, …`.
-pub fn joint_gains(x: &[f64]) -> Vec<Gains> {
-    x.chunks_exact(3).map(|g| Gains { kp: 10f64.powf(g[0]), kd: 10f64.powf(g[1]), ki: 10f64.powf(g[2]) }).collect()
-}
-
-/// The genome of `gains` (the inverse of [`joint_gains`]; zero gains go to the bottom of the
-/// range by clamping).
-pub fn encode_gains(gains: &[Gains]) -> Vec<f64> {
-    gains.iter().flat_map(|g| [g.kp, g.kd, g.ki].map(|k| k.max(1e-300).log10())).collect()
-}
+pub const GAIN_CODING: GainCoding = GainCoding::Log10 { decades: 4.0 };
 
 impl ArmDesign {
     /// Starting points from the model, as an engineer would tune each joint alone at the
@@ -110,36 +90,17 @@ impl ArmDesign {
     }
 }
 
-/// Stage 1: every joint's fixed gains, within `[0, max]`.
-pub struct ArmPidTuning {
-    pub design: ArmDesign,
-    genes: Vec<Gene>,
-}
-
-impl ArmPidTuning {
-    pub fn new(design: ArmDesign, max: [f64; 3]) -> Self {
-        let genes = (0..design.joints()).flat_map(|_| gain_genes(max)).collect();
-        ArmPidTuning { design, genes }
-    }
-
-    pub fn controller(&self, gains: &[Gains]) -> JointPids<FixedGains> {
-        JointPids::new(gains.iter().map(|g| FixedGains(*g)).collect(), &self.design.joint_loop())
-    }
-}
-
-impl Fitness for ArmPidTuning {
-    fn genes(&self) -> &[Gene] {
-        &self.genes
-    }
-
-    fn evaluate(&self, x: &[f64]) -> f64 {
-        let gains = joint_gains(x);
-        self.design.score(&|| Some(Box::new(self.controller(&gains))))
-    }
-
-    fn fingerprint(&self) -> String {
-        format!("arm-pid genes={:?} {}", self.genes, self.design.fingerprint("arm-pid"))
-    }
+/// Stage 1: every joint's fixed gains, within `[max·10⁻⁴, max]`, on the design situation:
+/// [`PidTuning`] in the manipulator's loop.
+pub fn pid_tuning(design: &ArmDesign, max: [f64; 3]) -> PidTuning<ManipulatorLoop> {
+    PidTuning::new(
+        ManipulatorLoop,
+        vec![design.situation.clone()],
+        design.criterion.clone(),
+        design.seeds.clone(),
+        max,
+        GAIN_CODING,
+    )
 }
 
 /// Stage 2: a step-coded schedule per joint; genome = segment-major, `[seg 0: joint 1 (kp,
@@ -153,7 +114,7 @@ pub struct ArmTeaching {
 impl ArmTeaching {
     pub fn new(design: ArmDesign, segments: usize, max: [f64; 3]) -> Self {
         let n = design.joints();
-        let genes = (0..segments * n).flat_map(|_| gain_genes(max)).collect();
+        let genes = (0..segments * n).flat_map(|_| GAIN_CODING.genes(max)).collect();
         ArmTeaching { design, segments, genes }
     }
 
@@ -164,13 +125,13 @@ impl ArmTeaching {
 
     /// The genome that holds `gains` in every segment.
     pub fn constant(&self, gains: &[Gains]) -> Vec<f64> {
-        (0..self.segments).flat_map(|_| encode_gains(gains)).collect()
+        (0..self.segments).flat_map(|_| GAIN_CODING.encode(gains)).collect()
     }
 
     /// Joint `i`'s schedule.
     pub fn schedule(&self, x: &[f64], joint: usize) -> Vec<Gains> {
         let n = self.design.joints();
-        (0..self.segments).map(|k| joint_gains(&x[3 * (k * n + joint)..3 * (k * n + joint) + 3])[0]).collect()
+        (0..self.segments).map(|k| GAIN_CODING.decode(&x[3 * (k * n + joint)..3 * (k * n + joint) + 3])[0]).collect()
     }
 
     pub fn controller(&self, x: &[f64]) -> JointPids<TimeSchedule> {
@@ -202,17 +163,10 @@ impl ArmTeaching {
             let mut c = self.controller(x);
             let run = simulate_arm(&self.design.situation, &mut c, seed, true);
             let Some(tr) = run.trace else { continue };
-            let col = |name: &str| tr.columns.iter().position(|c| c == name);
             for (i, ts) in out.iter_mut().enumerate() {
                 let names = ["e", "de", "ie", "kp", "kd", "ki"].map(|v| format!("{v}{}", i + 1));
-                let Some(idx) = names.iter().map(|c| col(c)).collect::<Option<Vec<usize>>>() else { continue };
-                // The last row repeats the final state without a new sample.
-                let rows = tr.rows.len().saturating_sub(usize::from(!run.metrics.failed));
-                ts.rows.extend(
-                    tr.rows[..rows]
-                        .iter()
-                        .map(|r| [r[0], r[idx[0]], r[idx[1]], r[idx[2]], r[idx[3]], r[idx[4]], r[idx[5]]]),
-                );
+                let columns = ["t", &names[0], &names[1], &names[2], &names[3], &names[4], &names[5]];
+                ts.rows.extend(samples_of(&tr.columns, &tr.rows, columns, run.metrics.failed).unwrap_or_default());
             }
         }
         out
@@ -233,8 +187,6 @@ impl Fitness for ArmTeaching {
     }
 }
 
-const CORRELATIONS: [Correlation; 4] =
-    [Correlation::Spatial, Correlation::Temporal, Correlation::SpaceTime, Correlation::SpaceTime4];
 const DECODINGS: [Decoding; 3] = [Decoding::Pmax, Decoding::Amplified, Decoding::Classical];
 
 /// Stage 4: the QFI gate over neighbouring links. Genes: encoding, correlation, Δt (samples),
@@ -248,15 +200,8 @@ pub struct ArmQfiTuning<'e> {
 
 impl<'e> ArmQfiTuning<'e> {
     pub fn new(design: ArmDesign, kbs: Vec<&'e Engine>, max_lag: i64) -> Self {
-        let genes = vec![
-            Gene::Int { lo: 0, hi: 1 },
-            Gene::Int { lo: 0, hi: CORRELATIONS.len() as i64 - 1 },
-            Gene::Int { lo: 1, hi: max_lag.max(1) },
-            Gene::Int { lo: 0, hi: DECODINGS.len() as i64 - 1 },
-            Gene::Real { lo: 0.0, hi: 3.0 },
-            Gene::Real { lo: 0.0, hi: 3.0 },
-            Gene::Real { lo: 0.0, hi: 3.0 },
-        ];
+        let mut genes = option_genes(max_lag, &DECODINGS).to_vec();
+        genes.extend([Gene::Real { lo: 0.0, hi: 3.0 }; 3]);
         ArmQfiTuning { design, kbs, genes }
     }
 
@@ -267,17 +212,7 @@ impl<'e> ArmQfiTuning<'e> {
 
     /// The config a genome encodes.
     pub fn config(&self, x: &[f64]) -> ArmQfiConfig {
-        let base = GateConfig {
-            encoding: if x[0] as usize == 0 { Encoding::Direct } else { Encoding::Histogram },
-            window: 40,
-            correlation: CORRELATIONS[x[1] as usize],
-            dt: x[2] * self.design.situation.ts,
-            measurement: Measurement::Argmax,
-            decoding: DECODINGS[x[3] as usize],
-            ranges: [(0.0, 1.0); 3],
-            q: [1.0; 3],
-            seed: 1,
-        };
+        let base = gate_options(x, self.design.situation.ts, None, &DECODINGS);
         ArmQfiConfig::neighbours(&self.kbs, &base, [x[4], x[5], x[6]])
     }
 }

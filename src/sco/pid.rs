@@ -1,69 +1,142 @@
-//! The GA-tuned fixed-gain PID: the baseline every fuzzy controller is compared with. Its
-//! fitness is the criterion of closed-loop runs of the plant model in one or several design
-//! situations, averaged over situations and noise seeds (so one PID can be designed on the
-//! same situations and criterion as a QFI controller).
+//! The GA-tuned fixed-gain PID, one per joint: the baseline every fuzzy controller is compared
+//! with. Its fitness is the criterion of closed-loop runs in one or several design situations,
+//! averaged over situations and noise seeds (so one PID can be designed on the same situations
+//! and criterion as a QFI controller). Generic over the [`Scenario`]: the cart-pole's one PID
+//! and the manipulator's one per joint are the same problem.
+
+use serde::Serialize;
 
 use super::criterion::Criterion;
 use super::ga::{Fitness, Gene};
-use crate::control::{FixedGains, Gains, PidController};
-use crate::plant::CartPoleModel;
-use crate::sim::{Situation, simulate_cartpole_metrics};
+use crate::control::{Controller, Gains};
+use crate::sim::report::CartPoleLoop;
+use crate::sim::scenario::Scenario;
 
-/// Tuning a PID's (kp, kd, ki) on design situations.
-pub struct PidTuning {
-    pub situations: Vec<Situation>,
-    pub model: CartPoleModel,
-    pub criterion: Criterion,
+/// Builds a fresh controller for a situation, or says it cannot (`None`).
+pub type MakeController<'a, 'c, Situation> = dyn Fn(&Situation) -> Option<Box<dyn Controller + 'c>> + 'a;
+
+/// The mean criterion (failures penalised) of the controllers `make` builds, over situations ×
+/// seeds: every candidate sees the same seeds (common random numbers). Infinite when `make`
+/// cannot build one.
+pub fn mean_score<'c, S: Scenario>(
+    scenario: &S,
+    situations: &[S::Situation],
+    criterion: &Criterion<S::Metrics>,
+    seeds: &[u64],
+    make: &MakeController<'_, 'c, S::Situation>,
+) -> f64 {
+    let mut total = 0.0;
+    let mut n = 0;
+    for s in situations {
+        for &seed in seeds {
+            let Some(mut c) = make(s) else { return f64::INFINITY };
+            let m = scenario.run_controller(s, c.as_mut(), seed);
+            total += criterion.penalised(&m, S::duration(s));
+            n += 1;
+        }
+    }
+    total / n.max(1) as f64
+}
+
+/// How a genome codes a gain.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum GainCoding {
+    /// The gain itself, within `[0, max]`.
+    Linear,
+    /// `log₁₀ k` within `[log₁₀ max − decades, log₁₀ max]`: for gains that span orders of
+    /// magnitude (a 7-link arm's joint 1 moves ~100 kg·m², its joint 7 ~0.3).
+    Log10 { decades: f64 },
+}
+
+impl GainCoding {
+    /// The three genes of one (kp, kd, ki) below `max`.
+    pub fn genes(self, max: [f64; 3]) -> [Gene; 3] {
+        match self {
+            GainCoding::Linear => max.map(|hi| Gene::Real { lo: 0.0, hi }),
+            GainCoding::Log10 { decades } => max.map(|hi| Gene::Real { lo: hi.log10() - decades, hi: hi.log10() }),
+        }
+    }
+
+    /// Gains from a genome `kp₁, kd₁, ki₁, kp₂, …`.
+    pub fn decode(self, x: &[f64]) -> Vec<Gains> {
+        let k = |v: f64| match self {
+            GainCoding::Linear => v,
+            GainCoding::Log10 { .. } => 10f64.powf(v),
+        };
+        x.chunks_exact(3).map(|g| Gains { kp: k(g[0]), kd: k(g[1]), ki: k(g[2]) }).collect()
+    }
+
+    /// The genome of `gains` (the inverse of [`GainCoding::decode`]; under `Log10` zero gains
+    /// go to the bottom of the range by clamping).
+    pub fn encode(self, gains: &[Gains]) -> Vec<f64> {
+        let k = |v: f64| match self {
+            GainCoding::Linear => v,
+            GainCoding::Log10 { .. } => v.max(1e-300).log10(),
+        };
+        gains.iter().flat_map(|g| [g.kp, g.kd, g.ki].map(k)).collect()
+    }
+}
+
+/// Tuning one fixed (kp, kd, ki) per joint on design situations.
+pub struct PidTuning<S: Scenario = CartPoleLoop> {
+    pub scenario: S,
+    pub situations: Vec<S::Situation>,
+    pub criterion: Criterion<S::Metrics>,
     /// Noise seeds every candidate is run with (the same for all: common random numbers).
     pub seeds: Vec<u64>,
+    pub coding: GainCoding,
     pub genes: Vec<Gene>,
 }
 
-impl PidTuning {
-    /// Gains bounded by `kp ≤ kp_max`, `kd ≤ kd_max`, `ki ≤ ki_max` (all ≥ 0).
+impl<S: Scenario> PidTuning<S> {
+    /// Gains of every joint bounded by `max` (`kp ≤ max[0]`, …) in `coding`; `situations` must
+    /// not be empty and share one chain (the first says how many joints).
     pub fn new(
-        situations: Vec<Situation>,
-        model: CartPoleModel,
-        criterion: Criterion,
+        scenario: S,
+        situations: Vec<S::Situation>,
+        criterion: Criterion<S::Metrics>,
         seeds: Vec<u64>,
         max: [f64; 3],
+        coding: GainCoding,
     ) -> Self {
-        let genes = max.iter().map(|&hi| Gene::Real { lo: 0.0, hi }).collect();
-        PidTuning { situations, model, criterion, seeds, genes }
+        let joints = situations.first().map_or(1, S::joints);
+        let genes = (0..joints).flat_map(|_| coding.genes(max)).collect();
+        PidTuning { scenario, situations, criterion, seeds, coding, genes }
     }
 
-    /// The criterion of gains `g` averaged over situations × seeds (failures penalised).
-    pub fn score(&self, g: Gains) -> f64 {
-        let mut total = 0.0;
-        for s in &self.situations {
-            for &seed in &self.seeds {
-                let mut c = PidController::new(FixedGains(g), s.ts, s.plant.u_max());
-                let m = simulate_cartpole_metrics(s, self.model, &mut c, seed);
-                total += self.criterion.penalised(&m, s.duration);
-            }
-        }
-        total / (self.situations.len() * self.seeds.len()) as f64
+    /// The gains a genome encodes, one per joint.
+    pub fn gains(&self, x: &[f64]) -> Vec<Gains> {
+        self.coding.decode(x)
+    }
+
+    /// The criterion of `gains` averaged over situations × seeds (failures penalised).
+    pub fn score(&self, gains: &[Gains]) -> f64 {
+        mean_score(&self.scenario, &self.situations, &self.criterion, &self.seeds, &|s| Some(S::fixed_pid(s, gains)))
     }
 }
 
-impl Fitness for PidTuning {
+impl<S: Scenario + std::fmt::Debug> Fitness for PidTuning<S>
+where
+    S::Situation: Serialize,
+{
     fn genes(&self) -> &[Gene] {
         &self.genes
     }
 
     fn evaluate(&self, x: &[f64]) -> f64 {
-        self.score(Gains { kp: x[0], kd: x[1], ki: x[2] })
+        self.score(&self.gains(x))
     }
 
     fn fingerprint(&self) -> String {
-        let names: Vec<&str> = self.situations.iter().map(|s| s.name.as_str()).collect();
+        let names: Vec<&str> = self.situations.iter().map(S::situation_name).collect();
         let defs: Vec<String> = self.situations.iter().map(|s| serde_json::to_string(s).unwrap_or_default()).collect();
         format!(
-            "pid-tuning model={:?} situation={} criterion={} seeds={:?} genes={:?} {}",
-            self.model,
+            "pid-tuning {:?} situation={} criterion={} seeds={:?} coding={:?} genes={:?} {}",
+            self.scenario,
             names.join(","),
             self.criterion,
             self.seeds,
+            self.coding,
             self.genes,
             defs.join(" ")
         )

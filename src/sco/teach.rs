@@ -3,17 +3,17 @@
 //! over noise seeds. The teaching signal is what that schedule's PID sees and does: the samples
 //! (e, ė, ∫e) → (kp, kd, ki) of its runs. A TS can also be measured elsewhere (same columns).
 
-use std::fmt::Write as _;
 use std::path::Path;
 
 use super::criterion::Criterion;
 use super::ga::{Fitness, Gene};
+use super::pid::mean_score;
+pub use crate::control::teaching::{TS_COLUMNS, TeachingSignal, samples_of};
 use crate::control::{Gains, PidController, StateSchedule, TeachSchedule, TimeSchedule};
-use crate::fuzzy::format::FormatError;
-use crate::fuzzy::format::dataset::read_dataset;
 use crate::fuzzy::op::fmt_scalar;
 use crate::plant::CartPoleModel;
-use crate::sim::{Situation, simulate_cartpole, simulate_cartpole_metrics};
+use crate::sim::report::CartPoleLoop;
+use crate::sim::{Situation, simulate_cartpole};
 
 /// How the teaching GA's genome codes the gains.
 #[derive(Debug, Clone, PartialEq)]
@@ -112,23 +112,20 @@ impl Teaching {
     }
 
     /// The teaching signal of a schedule: every sample of its runs in every situation variant
-    /// with every seed.
-    pub fn signal(&self, x: &[f64], fitness: f64) -> TeachingSignal {
+    /// with every seed, and its provenance as metadata (the schedule's own lines last, which
+    /// `schedule:TS.csv` replays).
+    pub fn signal(&self, x: &[f64], fitness: f64, about: &SignalProvenance<'_>) -> TeachingSignal {
         let mut rows = Vec::new();
         for s in &self.situations {
             for &seed in &self.seeds {
                 let out = simulate_cartpole(s, self.model, self.controller(x, s).as_mut(), seed, true);
                 if let Some(tr) = out.trace {
-                    let col = |n: &str| tr.columns.iter().position(|c| c == n).unwrap_or(0);
-                    let idx = ["t", "e", "de", "ie", "kp", "kd", "ki"].map(col);
-                    // The last row repeats the final state without a new sample.
-                    let n = tr.rows.len().saturating_sub(usize::from(!out.metrics.failed));
-                    rows.extend(tr.rows[..n].iter().map(|r| idx.map(|i| r[i])));
+                    rows.extend(samples_of(&tr.columns, &tr.rows, TS_COLUMNS, out.metrics.failed).unwrap_or_default());
                 }
             }
         }
         let mut meta = vec![
-            ("plant".into(), format!("{:?}", self.model)),
+            ("plant".into(), about.plant.to_string()),
             ("situation".into(), self.situations[0].name.clone()),
             ("criterion".into(), self.criterion.to_string()),
             ("noise_seeds".into(), format!("{:?}", self.seeds)),
@@ -144,8 +141,31 @@ impl Teaching {
             meta.push(("variants".into(), self.situations.len().to_string()));
         }
         meta.push(("fitness".into(), fmt_scalar(fitness)));
+        if let Some(p) = about.start_from {
+            meta.push(("start_from".into(), p.display().to_string()));
+        }
+        meta.push(("seed".into(), about.seed.to_string()));
+        meta.push(("generations".into(), about.generations.to_string()));
+        if !about.variant_keys.is_empty() {
+            meta.push(("variant_keys".into(), about.variant_keys.join(" ")));
+        }
+        meta.extend(self.schedule_meta(x));
         TeachingSignal { rows, meta }
     }
+}
+
+/// What a teaching signal records of how it was made, besides the problem itself.
+#[derive(Debug, Clone, Copy)]
+pub struct SignalProvenance<'a> {
+    /// The plant's name (`cartpole`, `wip`, …).
+    pub plant: &'a str,
+    /// The gains file the GA started from.
+    pub start_from: Option<&'a Path>,
+    /// The GA's seed and the generations it ran.
+    pub seed: u64,
+    pub generations: usize,
+    /// The `--variants` specs the situations were made from.
+    pub variant_keys: &'a [String],
 }
 
 impl Fitness for Teaching {
@@ -154,14 +174,8 @@ impl Fitness for Teaching {
     }
 
     fn evaluate(&self, x: &[f64]) -> f64 {
-        let mut total = 0.0;
-        for s in &self.situations {
-            for &seed in &self.seeds {
-                let m = simulate_cartpole_metrics(s, self.model, self.controller(x, s).as_mut(), seed);
-                total += self.criterion.penalised(&m, s.duration);
-            }
-        }
-        total / (self.situations.len() * self.seeds.len()) as f64
+        let make = |s: &Situation| Some(self.controller(x, s));
+        mean_score(&CartPoleLoop { model: self.model }, &self.situations, &self.criterion, &self.seeds, &make)
     }
 
     fn fingerprint(&self) -> String {
@@ -178,76 +192,5 @@ impl Fitness for Teaching {
             self.genes,
             defs.join(" ")
         )
-    }
-}
-
-/// Samples `(t, e, ė, ∫e) → (kp, kd, ki)`, with `key: value` metadata.
-#[derive(Debug, Clone, PartialEq, Default)]
-pub struct TeachingSignal {
-    pub rows: Vec<[f64; 7]>,
-    pub meta: Vec<(String, String)>,
-}
-
-/// The columns of a teaching-signal CSV.
-pub const TS_COLUMNS: [&str; 7] = ["t", "e", "de", "ie", "kp", "kd", "ki"];
-
-impl TeachingSignal {
-    /// CSV: `# key: value` header comments, then `t,e,de,ie,kp,kd,ki` rows.
-    pub fn to_csv(&self) -> String {
-        let mut s = String::new();
-        for (k, v) in &self.meta {
-            let _ = writeln!(s, "# {k}: {v}");
-        }
-        s.push_str(&TS_COLUMNS.join(","));
-        s.push('\n');
-        for r in &self.rows {
-            let fields: Vec<String> = r.iter().map(|v| fmt_scalar(*v)).collect();
-            s.push_str(&fields.join(","));
-            s.push('\n');
-        }
-        s
-    }
-
-    /// Reads a TS CSV (ours, or measured elsewhere with the same columns): every column
-    /// present, every value finite, at least `min_rows` rows.
-    pub fn read(path: &Path, min_rows: usize) -> Result<Self, FormatError> {
-        let ds = read_dataset(path)?;
-        let mut idx = [0usize; 7];
-        for (k, name) in TS_COLUMNS.iter().enumerate() {
-            idx[k] = ds.columns.iter().position(|c| c == name).ok_or_else(|| {
-                FormatError::at(1, format!("teaching signal needs columns {} (missing `{name}`)", TS_COLUMNS.join(",")))
-                    .in_file(path)
-            })?;
-        }
-        let mut rows = Vec::with_capacity(ds.rows.len());
-        for (r, row) in ds.rows.iter().enumerate() {
-            let v = idx.map(|i| row[i]);
-            if let Some(bad) = v.iter().position(|x| !x.is_finite()) {
-                return Err(FormatError::whole(format!(
-                    "{}: data row {}: `{}` is {} (a teaching signal must be finite)",
-                    path.display(),
-                    r + 1,
-                    TS_COLUMNS[bad],
-                    v[bad]
-                )));
-            }
-            rows.push(v);
-        }
-        if rows.len() < min_rows {
-            return Err(FormatError::whole(format!(
-                "{}: {} rows, a teaching signal needs at least {min_rows}",
-                path.display(),
-                rows.len()
-            )));
-        }
-        let text = std::fs::read_to_string(path).unwrap_or_default();
-        let meta = text
-            .lines()
-            .take_while(|l| l.starts_with('#'))
-            .filter_map(|l| {
-                l.trim_start_matches('#').split_once(':').map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
-            })
-            .collect();
-        Ok(TeachingSignal { rows, meta })
     }
 }

@@ -1006,12 +1006,4 @@ pub fn document(
     }
 }
 
-/// FNV-1a (64-bit) of a file's bytes, as hex: the TS's identity in the provenance.
-pub fn fnv1a64(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for b in bytes {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    format!("{h:016x}")
-}
+pub use crate::control::teaching::fnv1a64;

@@ -22,7 +22,7 @@ use super::run::{Diagnostics, RunOutput, Trace};
 use super::scenario::{Cell, RunMetrics, Scenario};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
 use crate::control::arm::ArmSpec;
-use crate::control::{Controller, Gains};
+use crate::control::{Controller, FixedGains, Gains};
 use crate::plant::arm::{Arm, ArmParams};
 use crate::plant::{Integrator, Rk4, StepOutcome};
 
@@ -531,6 +531,22 @@ impl Scenario for ManipulatorLoop {
         }
         s.push('\n');
         s
+    }
+
+    fn joints(s: &ArmSituation) -> usize {
+        s.arm.links.len()
+    }
+
+    fn duration(s: &ArmSituation) -> f64 {
+        s.duration
+    }
+
+    fn run_controller(&self, s: &ArmSituation, controller: &mut dyn Controller, seed: u64) -> ArmMetrics {
+        simulate_arm(s, controller, seed, false).metrics
+    }
+
+    fn fixed_pid(s: &ArmSituation, gains: &[Gains]) -> Box<dyn Controller> {
+        Box::new(crate::control::JointPids::new(gains.iter().map(|g| FixedGains(*g)).collect(), &s.joint_loop()))
     }
 }
 

@@ -8,11 +8,11 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::metrics::Metrics;
-use super::run::simulate_spec;
+use super::run::{simulate_cartpole_metrics, simulate_spec};
 use super::scenario::{Cell, RunMetrics, Scenario, Swept};
 use super::situation::Situation;
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
-use crate::control::{ControllerSpec, Gains};
+use crate::control::{Controller, ControllerSpec, FixedGains, Gains, PidController};
 use crate::plant::CartPoleModel;
 
 /// One (situation, controller[, sweep value]) row.
@@ -101,6 +101,53 @@ pub fn summarise(situation: &str, controller: &str, sweep: Option<(String, f64)>
     }
 }
 
+/// One situation field swept over a range: `KEY=START:END:STEP` (`delay=0:0.05:0.005`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sweep {
+    pub key: String,
+    /// START, START + STEP, … up to END, each rounded to 10⁻¹² (so that e.g. 0.035 is a whole
+    /// number of samples).
+    pub values: Vec<f64>,
+}
+
+impl Sweep {
+    /// The most values a sweep may have.
+    pub const MAX_VALUES: usize = 10_000;
+
+    /// The situation at every value of the sweep, each with the key and value it was set to.
+    pub fn apply(&self, base: &Situation) -> Result<Vec<Swept<Situation>>, String> {
+        self.values
+            .iter()
+            .map(|v| {
+                let mut s = base.clone();
+                s.set(&format!("{}={v}", self.key))?;
+                Ok((s, Some((self.key.clone(), *v))))
+            })
+            .collect()
+    }
+}
+
+impl std::str::FromStr for Sweep {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = || format!("`{s}`: expected KEY=START:END:STEP with STEP > 0");
+        let (key, range) = s.split_once('=').ok_or_else(bad)?;
+        let parts: Vec<f64> =
+            range.split(':').map(|p| p.parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad())?;
+        let [a, b, step] = parts[..] else { return Err(bad()) };
+        if !(step > 0.0 && a.is_finite() && b.is_finite() && b >= a) {
+            return Err(bad());
+        }
+        let n = ((b - a) / step + 1e-9).floor() as usize;
+        if n > Self::MAX_VALUES {
+            return Err(format!("`{s}`: {n} values is too many"));
+        }
+        let values = (0..=n).map(|k| ((a + k as f64 * step) * 1e12).round() / 1e12).collect();
+        Ok(Sweep { key: key.to_string(), values })
+    }
+}
+
 /// Runs every situation × controller × seed (in parallel, each run seeded on its own) and
 /// returns each cell's runs, in seed order: `cells[i * controllers.len() + j]` is situation `i`
 /// under controller `j`.
@@ -186,6 +233,22 @@ impl Scenario for CartPoleLoop {
 
     fn markdown(rows: &[Row]) -> String {
         markdown(rows)
+    }
+
+    fn joints(_: &Situation) -> usize {
+        1
+    }
+
+    fn duration(s: &Situation) -> f64 {
+        s.duration
+    }
+
+    fn run_controller(&self, s: &Situation, controller: &mut dyn Controller, seed: u64) -> Metrics {
+        simulate_cartpole_metrics(s, self.model, controller, seed)
+    }
+
+    fn fixed_pid(s: &Situation, gains: &[Gains]) -> Box<dyn Controller> {
+        Box::new(PidController::new(FixedGains(gains[0]), s.ts, s.plant.u_max()))
     }
 }
 

@@ -20,6 +20,7 @@
 //! the wheeled robot, one plant model for every run) and [`super::arm::ManipulatorLoop`].
 
 use super::stats::Comparison;
+use crate::control::{Controller, Gains};
 
 /// One run's metrics, as a criterion ([`crate::sco::Criterion`]) and a report read them.
 pub trait RunMetrics {
@@ -66,6 +67,20 @@ pub trait Scenario: Sync {
 
     /// The rows as a Markdown table with its notes.
     fn markdown(rows: &[Self::Row]) -> String;
+
+    /// The PIDs (one per joint) a controller drives in `situation`.
+    fn joints(situation: &Self::Situation) -> usize;
+
+    /// The run's length (s): a criterion's failure penalty counts the seconds a run lost.
+    fn duration(situation: &Self::Situation) -> f64;
+
+    /// One run of `controller` (reset first) in `situation`: the metrics a design step's
+    /// fitness needs (diagnostics may be left empty).
+    fn run_controller(&self, situation: &Self::Situation, controller: &mut dyn Controller, seed: u64) -> Self::Metrics;
+
+    /// A fixed-gain PID per joint (`gains.len() == joints`) at the situation's sample rate and
+    /// limits.
+    fn fixed_pid(situation: &Self::Situation, gains: &[Gains]) -> Box<dyn Controller>;
 }
 
 /// A situation and, when sweeping, the swept field with its value in it.

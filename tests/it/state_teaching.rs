@@ -2,7 +2,7 @@
 //! variants, merged teaching signals, and KBs whose behaviour where no rated rule covers the
 //! input is explicit (a completed grid) rather than a silent constant.
 
-mod common;
+use crate::common;
 
 use common::{qfi, stderr, stdout};
 use qfi::control::{Gains, StateSchedule};

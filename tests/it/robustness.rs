@@ -1,7 +1,7 @@
 //! The robustness work (issue 13): the report's intervals and tests against a reference, the
 //! per-run diagnostics, the built-in baselines and the criterion parser, from the command line.
 
-mod common;
+use crate::common;
 
 use common::{qfi, qfi_in, stderr, stdout};
 

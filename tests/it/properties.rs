@@ -2,7 +2,7 @@
 //! outputs stay in range; the grid fast path equals the general path; conversions between
 //! formats preserve behaviour.
 
-mod common;
+use crate::common;
 
 use proptest::prelude::*;
 use qfi::fuzzy::format::dataset::{parse_csv, parse_fld};

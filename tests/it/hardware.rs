@@ -1,10 +1,8 @@
 //! The link against a real robot (or any device speaking the protocol) on a serial port:
 //! `QFI_ROBOT_PORT=/dev/ttyUSB0 [QFI_ROBOT_BAUD=115200] [QFI_ROBOT_CONTROLLER=SPEC]
-//! cargo test --release --features hardware-tests --test hardware`. The default controller is
+//! cargo test --release --features hardware-tests --test it hardware::`. The default controller is
 //! `pid:0,0,0` (no force at all): the test checks the link, not the robot's balance.
-#![cfg(feature = "hardware-tests")]
-
-mod common;
+use crate::common;
 
 use common::{qfi, stderr, stdout};
 

@@ -4,7 +4,8 @@
 
 use qfi::control::{Controller, FixedGains, Gains, PidController};
 use qfi::plant::{Integrator, Plant, Rk4, StepOutcome};
-use qfi::sco::Criterion;
+use qfi::sco::pid::{GainCoding, PidTuning};
+use qfi::sco::{Criterion, GaConfig, RunControl};
 use qfi::sim::report::run_report;
 use qfi::sim::scenario::{Cell, RunMetrics, Scenario};
 use qfi::sim::stats::{Comparison, Verdict, Z95, wilson};
@@ -35,6 +36,7 @@ impl Plant for Pendulum {
 }
 
 // Step 2: its situation and metrics.
+#[derive(Serialize)]
 struct Situation {
     name: String,
     theta0: f64,
@@ -63,6 +65,7 @@ impl RunMetrics for Metrics {
 }
 
 // Step 3: the closed loop and the report row.
+#[derive(Debug)]
 struct PendulumLoop;
 
 const DT: f64 = 0.001;
@@ -97,17 +100,20 @@ impl Scenario for PendulumLoop {
     }
 
     fn run(&self, s: &Situation, gains: &Gains, seed: u64) -> Result<Metrics, String> {
+        Ok(self.run_controller(s, Self::fixed_pid(s, &[*gains]).as_mut(), seed))
+    }
+
+    fn run_controller(&self, s: &Situation, controller: &mut dyn Controller, seed: u64) -> Metrics {
         let plant = Pendulum { m: 1.0, l: 0.5, b: 0.01 };
-        let noise = Normal::new(0.0, s.sensor_noise).map_err(|e| e.to_string())?;
+        let noise = Normal::new(0.0, s.sensor_noise).expect("a finite, non-negative sigma");
         let mut rng = StdRng::seed_from_u64(seed);
-        let mut pid = PidController::new(FixedGains(*gains), TS, U_MAX);
-        pid.reset();
+        controller.reset();
         let (mut x, mut u) = ([s.theta0, 0.0], [0.0]);
         let mut m = Metrics { ise: 0.0, control_effort: 0.0, failed: false, t_end: DURATION };
         let substeps = (TS / DT).round() as usize;
         let mut rk4 = Rk4::new(2);
         for k in 0..(DURATION / TS).round() as usize {
-            pid.control(k as f64 * TS, &[x[0] + noise.sample(&mut rng)], &mut u);
+            controller.control(k as f64 * TS, &[x[0] + noise.sample(&mut rng)], &mut u);
             let applied = u[0].clamp(-U_MAX, U_MAX);
             for j in 0..substeps {
                 let t = k as f64 * TS + j as f64 * DT;
@@ -115,13 +121,25 @@ impl Scenario for PendulumLoop {
                 if fell {
                     m.failed = true;
                     m.t_end = t + DT;
-                    return Ok(m);
+                    return m;
                 }
                 m.ise += DT * x[0] * x[0];
                 m.control_effort += DT * applied * applied;
             }
         }
-        Ok(m)
+        m
+    }
+
+    fn joints(_: &Situation) -> usize {
+        1
+    }
+
+    fn duration(_: &Situation) -> f64 {
+        DURATION
+    }
+
+    fn fixed_pid(_: &Situation, gains: &[Gains]) -> Box<dyn Controller> {
+        Box::new(PidController::new(FixedGains(gains[0]), TS, U_MAX))
     }
 
     fn summarise(cell: Cell<'_, Self>, runs: &[Metrics], reference: Option<Comparison>) -> Row {
@@ -176,4 +194,22 @@ fn a_plant_outside_the_crate_gets_the_report_and_the_criterion() {
     let fell = PendulumLoop.run(&situations[0].0, &weak, 1).unwrap();
     assert!(c.penalised(&fell, DURATION) > 1e3);
     assert!("iae".parse::<Criterion<Metrics>>().is_err());
+}
+
+#[test]
+fn the_ga_pid_designs_the_new_plants_pid() {
+    let situations = vec![Situation { name: "design".into(), theta0: 0.2, sensor_noise: 0.002 }];
+    let criterion: Criterion<Metrics> = "ise+0.0001*control_effort".parse().unwrap();
+    let tuning =
+        PidTuning::new(PendulumLoop, situations, criterion, vec![1, 2], [100.0, 20.0, 20.0], GainCoding::Linear);
+    assert_eq!(tuning.genes.len(), 3);
+    let config = GaConfig { population: 16, generations: 8, seed: 7, ..GaConfig::default() };
+    let r = qfi::sco::ga::run(&tuning, &config, &[], &RunControl::default(), &mut qfi::sco::ga::Silent).unwrap();
+    let best = tuning.gains(&r.best)[0];
+    // The design holds the pendulum on every seed, and beats a hand-picked PID on its own
+    // criterion.
+    assert!(r.state.best_fitness < 1.0, "{best:?}: {}", r.state.best_fitness);
+    let hand = tuning.score(&[Gains { kp: 10.0, kd: 1.0, ki: 0.0 }]);
+    assert!(r.state.best_fitness < hand, "GA {} vs hand {hand}", r.state.best_fitness);
+    assert_eq!(tuning.score(&[best]), r.state.best_fitness);
 }

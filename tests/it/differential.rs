@@ -1,7 +1,7 @@
 //! Differential test against the live reference: random engines evaluated by qfi and by
 //! Debian's `fuzzylite` command on the same inputs.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Command;

@@ -1,6 +1,6 @@
 //! `--plant manipulator`: situations, the per-joint PID loop and its criteria.
 
-mod common;
+use crate::common;
 
 use common::{qfi, stderr, stdout};
 use serde_json::Value;

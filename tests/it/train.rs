@@ -4,7 +4,7 @@ use qfi::sco::teach::TeachingSignal;
 use qfi::sco::train::{Data, Grid, backprop, engine_error, keep_rules, to_engine};
 use std::process::Command;
 
-mod common;
+use crate::common;
 
 use common::qfi;
 

@@ -1,7 +1,7 @@
 //! Locking of classical correlation, the information-thermodynamic measures and the work bound
 //! (DESIGN §8, paper §3 G and appendix).
 
-mod common;
+use crate::common;
 
 use common::{qfi, stderr, stdout};
 use nalgebra::Complex;

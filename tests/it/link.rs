@@ -1,7 +1,7 @@
 //! The serial link end to end: `qfi robot --pty` and `qfi remote` as two processes over a
 //! pseudo-terminal pair.
 
-mod common;
+use crate::common;
 
 use std::collections::HashMap;
 use std::io::{BufRead, BufReader, Read};

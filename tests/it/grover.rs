@@ -1,7 +1,7 @@
 //! Grover's search (DESIGN §8): the full state vector and the two-amplitude reduction against
 //! sin²((2j+1)·asin(√(K/N))).
 
-mod common;
+use crate::common;
 
 use common::{qfi, stderr, stdout};
 use qfi::quantum::grover::{Grover, Method};

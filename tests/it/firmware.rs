@@ -1,7 +1,7 @@
 //! The reference firmware (`examples/firmware`, portable C) built for the host with `cc` and run
 //! against `qfi remote` over a pseudo-terminal: the two sides of the protocol tested together.
 
-mod common;
+use crate::common;
 
 use std::io::{BufRead, BufReader, Read};
 use std::path::PathBuf;

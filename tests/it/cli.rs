@@ -1,6 +1,6 @@
 //! The `qfi` binary: commands, JSON keys, exit codes, one-line errors, atomic writes.
 
-mod common;
+use crate::common;
 
 use common::{qfi, stderr, stdout};
 use std::path::{Path, PathBuf};

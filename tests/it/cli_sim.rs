@@ -1,7 +1,7 @@
 //! `qfi simulate | report | situation` from the command line: the pinned regression run, JSON
 //! keys, CSV and plots, and one-line errors with exit code 2.
 
-mod common;
+use crate::common;
 
 use common::{qfi, stderr, stdout};
 

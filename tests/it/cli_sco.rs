@@ -1,6 +1,6 @@
 //! `qfi sco pid` from the command line.
 
-mod common;
+use crate::common;
 
 use common::qfi;
 

@@ -3,7 +3,7 @@
 //! path `Engine::evaluator` picks. A case that cannot match is pinned to its exact mismatch
 //! counts, with the reason.
 
-mod common;
+use crate::common;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};

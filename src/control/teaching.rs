@@ -1,0 +1,163 @@
+//! The teaching signal (DESIGN §6.1): the samples `(t, e, ė, ∫e) → (kp, kd, ki)` of a PID whose
+//! gains a schedule set, with `key: value` metadata — what the KB chain learns from. One type
+//! for every source: built from a run's trace ([`samples_of`]: the simulator, the arm's joints,
+//! a robot session), written as CSV with `# key: value` header lines, read back in one read of
+//! each file together with the FNV-1a hash of its bytes (its identity in a KB's provenance),
+//! and carrying the gain schedule it was made with ([`TeachingSignal::schedule`]).
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use super::schedule::{TeachSchedule, teach_schedule_in};
+use crate::fuzzy::format::dataset::{parse_csv, parse_fld};
+use crate::fuzzy::format::{FormatError, read_text};
+use crate::fuzzy::op::fmt_scalar;
+
+/// Samples `(t, e, ė, ∫e) → (kp, kd, ki)`, with `key: value` metadata.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct TeachingSignal {
+    pub rows: Vec<[f64; 7]>,
+    pub meta: Vec<(String, String)>,
+}
+
+/// The columns of a teaching-signal CSV.
+pub const TS_COLUMNS: [&str; 7] = ["t", "e", "de", "ie", "kp", "kd", "ki"];
+
+/// The teaching-signal samples of a run's trace: the seven `columns` (named as the trace names
+/// them: `e`, … for one PID, `e3`, … for joint 3) of every control sample. A run that did not
+/// fail ends with a row that repeats the final state without a new sample; it is left out.
+/// `None` when a column is missing.
+pub fn samples_of(
+    trace_columns: &[String],
+    trace_rows: &[Vec<f64>],
+    columns: [&str; 7],
+    failed: bool,
+) -> Option<Vec<[f64; 7]>> {
+    let mut idx = [0usize; 7];
+    for (k, name) in columns.iter().enumerate() {
+        idx[k] = trace_columns.iter().position(|c| c == name)?;
+    }
+    let n = trace_rows.len().saturating_sub(usize::from(!failed));
+    Some(trace_rows[..n].iter().map(|r| idx.map(|i| r[i])).collect())
+}
+
+/// FNV-1a (64-bit) of bytes, as hex: a teaching signal's identity in a KB's provenance.
+pub fn fnv1a64(bytes: &[u8]) -> String {
+    format!("{:016x}", fnv1a64_continue(FNV_OFFSET, bytes))
+}
+
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+fn fnv1a64_continue(mut h: u64, bytes: &[u8]) -> u64 {
+    for b in bytes {
+        h ^= u64::from(*b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    h
+}
+
+/// The `# key: value` lines at the top of a teaching signal's text.
+pub fn header_meta(text: &str) -> Vec<(String, String)> {
+    text.lines()
+        .take_while(|l| l.starts_with('#'))
+        .filter_map(|l| {
+            l.trim_start_matches('#').split_once(':').map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
+        })
+        .collect()
+}
+
+impl TeachingSignal {
+    /// CSV: `# key: value` header comments, then `t,e,de,ie,kp,kd,ki` rows.
+    pub fn to_csv(&self) -> String {
+        let mut s = String::new();
+        for (k, v) in &self.meta {
+            let _ = writeln!(s, "# {k}: {v}");
+        }
+        s.push_str(&TS_COLUMNS.join(","));
+        s.push('\n');
+        for r in &self.rows {
+            let fields: Vec<String> = r.iter().map(|v| fmt_scalar(*v)).collect();
+            s.push_str(&fields.join(","));
+            s.push('\n');
+        }
+        s
+    }
+
+    /// Parses a TS's text (CSV, or `.fld` when `path` does not end in `.csv`; `path` names it
+    /// in errors): every column present, every value finite, at least `min_rows` rows.
+    pub fn parse(text: &str, path: &Path, min_rows: usize) -> Result<Self, FormatError> {
+        let is_csv = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+        let ds = if is_csv { parse_csv(text) } else { parse_fld(text) }.map_err(|e| e.in_file(path))?;
+        let mut idx = [0usize; 7];
+        for (k, name) in TS_COLUMNS.iter().enumerate() {
+            idx[k] = ds.columns.iter().position(|c| c == name).ok_or_else(|| {
+                FormatError::at(1, format!("teaching signal needs columns {} (missing `{name}`)", TS_COLUMNS.join(",")))
+                    .in_file(path)
+            })?;
+        }
+        let mut rows = Vec::with_capacity(ds.rows.len());
+        for (r, row) in ds.rows.iter().enumerate() {
+            let v = idx.map(|i| row[i]);
+            if let Some(bad) = v.iter().position(|x| !x.is_finite()) {
+                return Err(FormatError::whole(format!(
+                    "{}: data row {}: `{}` is {} (a teaching signal must be finite)",
+                    path.display(),
+                    r + 1,
+                    TS_COLUMNS[bad],
+                    v[bad]
+                )));
+            }
+            rows.push(v);
+        }
+        if rows.len() < min_rows {
+            return Err(FormatError::whole(format!(
+                "{}: {} rows, a teaching signal needs at least {min_rows}",
+                path.display(),
+                rows.len()
+            )));
+        }
+        Ok(TeachingSignal { rows, meta: header_meta(text) })
+    }
+
+    /// Reads a TS file (ours, or measured elsewhere with the same columns); see
+    /// [`TeachingSignal::parse`].
+    pub fn read(path: &Path, min_rows: usize) -> Result<Self, FormatError> {
+        Ok(TeachingSignal::read_all(&[path.to_path_buf()], min_rows)?.0)
+    }
+
+    /// Reads one TS or several merged (each file once): the rows of all in order, the first's
+    /// metadata (with `merged_from` naming every file when there are several), and the FNV-1a
+    /// hash of the files' bytes one after another. With several files each needs one row,
+    /// with one `min_rows`.
+    pub fn read_all(paths: &[PathBuf], min_rows: usize) -> Result<(Self, String), FormatError> {
+        let mut ts = TeachingSignal::default();
+        let mut hash = FNV_OFFSET;
+        for (k, path) in paths.iter().enumerate() {
+            let text = read_text(path)?;
+            hash = fnv1a64_continue(hash, text.as_bytes());
+            let part = TeachingSignal::parse(&text, path, if paths.len() == 1 { min_rows } else { 1 })?;
+            ts.rows.extend(part.rows);
+            if k == 0 {
+                ts.meta = part.meta;
+            }
+        }
+        if paths.len() > 1 {
+            ts.meta.push((
+                "merged_from".into(),
+                paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" "),
+            ));
+        }
+        Ok((ts, format!("{hash:016x}")))
+    }
+
+    /// The value of metadata `key`, if recorded.
+    pub fn meta(&self, key: &str) -> Option<&str> {
+        self.meta.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
+    }
+
+    /// The gain schedule the signal was made with (its `state_schedule`, or its `schedule` and
+    /// `segment_s` metadata); `origin` names it in errors.
+    pub fn schedule(&self, origin: &Path) -> Result<TeachSchedule, FormatError> {
+        teach_schedule_in(&|key| self.meta(key).map(str::to_string), origin)
+    }
+}

@@ -1,0 +1,32 @@
+//! The integration tests, one binary: each module is one area (the CLI, the formats, the
+//! link, …) on the helpers in `common`. `cargo test --release` runs them all;
+//! `cargo test --release --test it -- link::` runs one module.
+
+mod common;
+
+mod arm;
+mod arm_control;
+mod cli;
+mod cli_arm;
+mod cli_sco;
+mod cli_sim;
+mod codec;
+mod conformance;
+mod differential;
+mod firmware;
+mod ga;
+mod grover;
+#[cfg(feature = "hardware-tests")]
+mod hardware;
+mod link;
+mod malformed;
+mod pendulum_scenario;
+mod properties;
+mod quantum;
+mod quantum_checks;
+mod robustness;
+mod sim;
+mod state_teaching;
+mod stats;
+mod teach;
+mod train;
