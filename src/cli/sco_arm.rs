@@ -6,19 +6,14 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use serde_json::{Value, json};
-
-use super::runs::{design_only, interrupt_flag, interrupted};
-use super::{CliError, emit};
-use qfi::control::arm::{fc_to_string, gains_to_string};
-use qfi::fuzzy::Engine;
-use qfi::sco::Criterion;
-use qfi::sco::arm::{ArmDesign, ArmQfiTuning, ArmTeaching, GAIN_CODING, pid_tuning};
-use qfi::sco::ga;
+use serde_json::json;
 
 use super::progress::Progress;
-use qfi::sco::train::{StageControl, TrainConfig, document, fnv1a64};
-use qfi::sco::{Fitness, GaConfig, GaResult, RunControl, StopReason};
+use super::runs::{design_only, interrupt_flag, interrupted};
+use super::{CliError, emit};
+use qfi::sco::arm::{DesignError, DesignOutcome, DesignSettings, design};
+use qfi::sco::train::StageControl;
+use qfi::sco::{Criterion, RunControl, ga};
 use qfi::sim::arm::{ArmMetrics, ArmSituation};
 
 #[derive(Debug, Args)]
@@ -99,31 +94,18 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
     if a.segments == 0 || a.segments > situation.samples() {
         return Err(CliError::bad(format!("--segments: expected 1..={}", situation.samples())));
     }
-    let ga_config = |generations: usize, k: u64| GaConfig {
+    let settings = DesignSettings {
+        situation: situation.clone(),
+        criterion: criterion.clone(),
+        noise_seeds: a.noise_seeds,
+        max_gains: max,
+        segments: a.segments,
+        generations: [g_pid, g_teach, g_qfi],
         population: a.population,
-        generations,
-        seed: a.seed.wrapping_add(k),
-        elitism: 2.min(a.population.saturating_sub(1)),
-        ..GaConfig::default()
+        stage_generations,
+        max_lag: a.max_lag,
+        seed: a.seed,
     };
-    let train_config = |joint: usize| TrainConfig {
-        generations: stage_generations,
-        ga: GaConfig {
-            population: 30,
-            seed: a.seed.wrapping_add(100 + 10 * joint as u64),
-            elitism: 2,
-            ..GaConfig::default()
-        },
-        ..TrainConfig::default()
-    };
-    ga_config(g_pid, 0).check(&[qfi::sco::Gene::Real { lo: 0.0, hi: 1.0 }]).map_err(CliError::bad)?;
-    train_config(0).check().map_err(CliError::bad)?;
-    std::fs::create_dir_all(a.out.join("ts"))
-        .map_err(|e| CliError::failed(format!("{}: cannot create: {e}", a.out.display())))?;
-
-    let design =
-        ArmDesign { situation: situation.clone(), criterion: criterion.clone(), seeds: (1..=a.noise_seeds).collect() };
-    let n = design.joints();
     let interrupt = interrupt_flag();
     let control = |name: &str| RunControl {
         checkpoint: a.checkpoint.as_ref().map(|d| d.join(format!("{name}.json"))),
@@ -131,120 +113,24 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
         stop_after: None,
     };
     let quiet = a.quiet || a.json;
-    let run_ga = |name: &str, label: &str, problem: &dyn ProblemRef, config: &GaConfig, starts: &[Vec<f64>]| {
-        let mut progress = Progress::new(label, config.generations, quiet, None).map_err(CliError::bad)?;
-        let r = problem.run(config, starts, &control(name), &mut progress)?;
-        if r.reason == StopReason::Interrupted {
-            return Err(interrupted(Some(r.state.generation), &a.checkpoint));
+    let mut observer = |label: &str, generations: usize| -> Box<dyn qfi::sco::Observer> {
+        match Progress::new(label, generations, quiet, None) {
+            Ok(p) => Box::new(p),
+            Err(_) => Box::new(ga::Silent),
         }
-        Ok(r)
     };
-    let common = json!({
-        "tool": format!("qfi {}", env!("CARGO_PKG_VERSION")),
-        "plant": "manipulator",
-        "situation": situation.name,
-        "criterion": criterion.to_string(),
-        "noise_seeds": design.seeds,
-        "seed": a.seed,
-    });
-    let with = |extra: Value| {
-        let mut p = common.clone();
-        if let (Some(o), Some(e)) = (p.as_object_mut(), extra.as_object()) {
-            o.extend(e.clone());
-        }
-        p
-    };
-
-    // 1. Per-joint GA-PID.
-    let pid = pid_tuning(&design, max);
-    let starts: Vec<Vec<f64>> = design.model_starts().iter().map(|g| GAIN_CODING.encode(g)).collect();
-    let r_pid = run_ga("arm-pid", "arm GA-PID", &pid, &ga_config(g_pid, 0), &starts)?;
-    let pid_gains = pid.gains(&r_pid.best);
-    emit(
-        Some(&a.out.join("arm-pid.json")),
-        &gains_to_string(
-            &pid_gains,
-            with(json!({
-                "method": "GA-tuned fixed-gain PID per joint (qfi sco arm, stage 1)",
-                "fitness": r_pid.state.best_fitness,
-                "generations": r_pid.state.generation,
-                "history": history(&r_pid),
-            })),
-        ),
-    )?;
-
-    // 2. The teaching signals, from the GA-PID in every segment.
-    let teach = ArmTeaching::new(design.clone(), a.segments, max);
-    let r_teach = run_ga("arm-teach", "arm teaching", &teach, &ga_config(g_teach, 1), &[teach.constant(&pid_gains)])?;
-    let signals = teach.signals(&r_teach.best, r_teach.state.best_fitness);
-    let mut ts_paths = Vec::new();
-    for (i, ts) in signals.iter().enumerate() {
-        let mut ts = ts.clone();
-        ts.meta.push(("seed".into(), a.seed.to_string()));
-        let path = a.out.join("ts").join(format!("joint{}.csv", i + 1));
-        let csv = ts.to_csv();
-        emit(Some(&path), &csv)?;
-        ts_paths.push((path, csv));
-    }
-
-    // 3. One KB per joint, each trained on its TS as written (parsed from the file's text, so
-    //    that `qfi sco train --ts ts/joint<i>.csv` with these settings rebuilds the same KB, and
-    //    the KB's provenance hashes the file's bytes).
-    let mut docs = Vec::new();
-    let mut chains = Vec::new();
-    for (i, (path, csv)) in ts_paths.iter().enumerate() {
-        let ts = qfi::control::TeachingSignal::parse(csv, path, 10)?;
-        let hash = &fnv1a64(csv.as_bytes());
-        let config = train_config(i);
-        let stage_control = |stage: &str| control(&format!("arm-joint{}-{stage}", i + 1));
-        let mut observer = |stage: &str, generations: usize| -> Box<dyn qfi::sco::Observer> {
-            match Progress::new(&format!("joint {} {stage}", i + 1), generations, quiet, None) {
-                Ok(p) => Box::new(p),
-                Err(_) => Box::new(ga::Silent),
+    let outcome = design(&settings, &a.out, StageControl { control: &control, observer: &mut observer }).map_err(
+        |e| match e {
+            DesignError::Ga(m) => CliError::bad(m),
+            DesignError::Format(f) => CliError::from(f),
+            DesignError::Interrupted { generation } => interrupted(generation, &a.checkpoint),
+            e @ (DesignError::Create { .. } | DesignError::Write { .. } | DesignError::Joint { .. }) => {
+                CliError::failed(e.to_string())
             }
-        };
-        let outcome =
-            qfi::sco::train::train(&ts, &config, StageControl { control: &stage_control, observer: &mut observer })
-                .map_err(|e| CliError::failed(format!("joint {}: {e}", i + 1)))?;
-        let Some((mut engine, report)) = outcome else {
-            return Err(interrupted(None, &a.checkpoint));
-        };
-        engine.name = format!("joint{}", i + 1);
-        engine.validate().map_err(|e| CliError::failed(format!("joint {}: the trained KB is invalid: {e}", i + 1)))?;
-        chains.push(json!({"joint": i + 1, "kept_rules": report.kept_rules, "grid_cells": report.grid_cells, "error": report.error_engine}));
-        docs.push(document(engine, &report, &ts, hash, &config));
-    }
-    emit(
-        Some(&a.out.join("arm-fc.json")),
-        &fc_to_string(
-            &docs,
-            with(json!({
-                "method": "SCO per joint: GA teaching schedule from the GA-PID, then GA1, rule rating, GA2, GA3, BP (qfi sco arm, stages 2-3)",
-                "segments": a.segments,
-                "teaching_fitness": r_teach.state.best_fitness,
-                "teaching_history": history(&r_teach),
-                "joints": chains,
-            })),
-        ),
+        },
     )?;
-
-    // 4. The QFI gate over neighbouring links.
-    let kbs: Vec<Engine> = docs.into_iter().map(|d| d.engine).collect();
-    let refs: Vec<&Engine> = kbs.iter().collect();
-    let qfi = ArmQfiTuning::new(design.clone(), refs, a.max_lag);
-    let r_qfi = run_ga("arm-qfi", "arm QFI", &qfi, &ga_config(g_qfi, 2), &qfi.starts())?;
-    let config = qfi.config(&r_qfi.best);
-    emit(
-        Some(&a.out.join("arm-qfi.json")),
-        &config.to_file(with(json!({
-            "method": "GA over the QFI gate settings of every link: encoding, correlation, dt, decoding, Q multipliers (qfi sco arm, stage 4)",
-            "fitness": r_qfi.state.best_fitness,
-            "multipliers": &r_qfi.best[4..7],
-            "generations": r_qfi.state.generation,
-            "history": history(&r_qfi),
-        }))),
-    )?;
-
+    let DesignOutcome { pid: r_pid, teach: r_teach, qfi: r_qfi, pid_gains, chains, config } = outcome;
+    let n = chains.len();
     let summary = json!({
         "out": a.out.display().to_string(),
         "seed": a.seed,
@@ -280,32 +166,4 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
             path("arm-qfi.json"),
         ),
     )
-}
-
-fn history(r: &GaResult) -> Vec<[f64; 2]> {
-    r.state.history.iter().map(|g| [g.best, g.mean]).collect()
-}
-
-/// The GA over any of the arm's problems, behind one object-safe call.
-trait ProblemRef {
-    fn run(
-        &self,
-        config: &GaConfig,
-        starts: &[Vec<f64>],
-        control: &RunControl,
-        observer: &mut dyn qfi::sco::Observer,
-    ) -> Result<GaResult, CliError>;
-}
-
-impl<F: Fitness> ProblemRef for F {
-    fn run(
-        &self,
-        config: &GaConfig,
-        starts: &[Vec<f64>],
-        control: &RunControl,
-        observer: &mut dyn qfi::sco::Observer,
-    ) -> Result<GaResult, CliError> {
-        config.check(self.genes()).map_err(CliError::bad)?;
-        ga::run(self, config, starts, control, observer).map_err(CliError::bad)
-    }
 }

@@ -239,3 +239,252 @@ impl Fitness for ArmQfiTuning<'_> {
         )
     }
 }
+
+/// The settings of the manipulator's whole design ([`design`]).
+#[derive(Debug, Clone)]
+pub struct DesignSettings {
+    /// The design situation (never a test situation: the caller checks its role).
+    pub situation: ArmSituation,
+    pub criterion: Criterion<ArmMetrics>,
+    /// Every candidate is judged on noise seeds 1..=`noise_seeds`.
+    pub noise_seeds: u64,
+    /// Upper bounds of every joint's kp, kd, ki.
+    pub max_gains: [f64; 3],
+    /// Time segments of the teaching schedule.
+    pub segments: usize,
+    /// Generations of the GA-PID, teaching and QFI GAs, and their population.
+    pub generations: [usize; 3],
+    pub population: usize,
+    /// Generations of GA1, GA2, GA3 of each joint's KB chain.
+    pub stage_generations: [usize; 3],
+    /// Largest Δt of temporal correlations, in control samples.
+    pub max_lag: i64,
+    /// The GAs' seeds derive from it.
+    pub seed: u64,
+}
+
+/// Why [`design`] stopped short.
+#[derive(Debug, thiserror::Error)]
+pub enum DesignError {
+    /// A GA's settings, or a checkpoint of another problem, were refused.
+    #[error("{0}")]
+    Ga(String),
+    /// A teaching signal did not read back.
+    #[error(transparent)]
+    Format(#[from] crate::fuzzy::format::FormatError),
+    #[error("{}: cannot create: {message}", path.display())]
+    Create { path: std::path::PathBuf, message: String },
+    #[error("{}: cannot write: {message}", path.display())]
+    Write { path: std::path::PathBuf, message: String },
+    /// A joint's KB chain failed, or its KB did not validate.
+    #[error("joint {joint}: {message}")]
+    Joint { joint: usize, message: String },
+    /// Ctrl-C: after this generation of the running GA (none inside a KB chain).
+    #[error("interrupted")]
+    Interrupted { generation: Option<usize> },
+}
+
+/// What [`design`] found (its files are written by then).
+#[derive(Debug)]
+pub struct DesignOutcome {
+    pub pid: super::GaResult,
+    pub teach: super::GaResult,
+    pub qfi: super::GaResult,
+    pub pid_gains: Vec<Gains>,
+    /// Per joint: `{joint, kept_rules, grid_cells, error}` of its KB chain.
+    pub chains: Vec<serde_json::Value>,
+    pub config: ArmQfiConfig,
+}
+
+/// The manipulator's whole design on its design situation, into `out`: per-joint GA-PID →
+/// `arm-pid.json`; the teaching schedule's per-joint signals → `ts/joint<i>.csv`; one KB per
+/// joint from its signal as written → `arm-fc.json`; the QFI gate over neighbouring links →
+/// `arm-qfi.json`. `stages` names each GA's checkpoint (`arm-pid`, `arm-teach`,
+/// `arm-joint<i>-<stage>`, `arm-qfi`) and watches it (labels `arm GA-PID`, `joint <i> <stage>`,
+/// …). Every file is written atomically.
+pub fn design(
+    settings: &DesignSettings,
+    out: &std::path::Path,
+    stages: super::train::StageControl<'_>,
+) -> Result<DesignOutcome, DesignError> {
+    use super::train::{StageControl, TrainConfig, document, fnv1a64};
+    use super::{GaConfig, GaResult, StopReason};
+    use serde_json::{Value, json};
+
+    let StageControl { control, observer } = stages;
+    let ga_config = |generations: usize, k: u64| GaConfig {
+        population: settings.population,
+        generations,
+        seed: settings.seed.wrapping_add(k),
+        elitism: 2.min(settings.population.saturating_sub(1)),
+        ..GaConfig::default()
+    };
+    let train_config = |joint: usize| TrainConfig {
+        generations: settings.stage_generations,
+        ga: GaConfig {
+            population: 30,
+            seed: settings.seed.wrapping_add(100 + 10 * joint as u64),
+            elitism: 2,
+            ..GaConfig::default()
+        },
+        ..TrainConfig::default()
+    };
+    let [g_pid, g_teach, g_qfi] = settings.generations;
+    ga_config(g_pid, 0).check(&[Gene::Real { lo: 0.0, hi: 1.0 }]).map_err(DesignError::Ga)?;
+    train_config(0).check().map_err(DesignError::Ga)?;
+    let write = |file: &std::path::Path, text: &str| {
+        crate::fuzzy::format::write_atomic(file, text.as_bytes())
+            .map_err(|e| DesignError::Write { path: file.to_path_buf(), message: e.to_string() })
+    };
+    std::fs::create_dir_all(out.join("ts"))
+        .map_err(|e| DesignError::Create { path: out.to_path_buf(), message: e.to_string() })?;
+
+    let design = ArmDesign {
+        situation: settings.situation.clone(),
+        criterion: settings.criterion.clone(),
+        seeds: (1..=settings.noise_seeds).collect(),
+    };
+    let n = design.joints();
+    let run_ga = |observer: &mut dyn FnMut(&str, usize) -> Box<dyn super::Observer>,
+                  name: &str,
+                  label: &str,
+                  problem: &dyn DynFitness,
+                  config: &GaConfig,
+                  starts: &[Vec<f64>]|
+     -> Result<GaResult, DesignError> {
+        let mut watch = observer(label, config.generations);
+        let r = problem.run(config, starts, &control(name), watch.as_mut()).map_err(DesignError::Ga)?;
+        if r.reason == StopReason::Interrupted {
+            return Err(DesignError::Interrupted { generation: Some(r.state.generation) });
+        }
+        Ok(r)
+    };
+    let common = json!({
+        "tool": format!("qfi {}", env!("CARGO_PKG_VERSION")),
+        "plant": "manipulator",
+        "situation": design.situation.name,
+        "criterion": design.criterion.to_string(),
+        "noise_seeds": design.seeds,
+        "seed": settings.seed,
+    });
+    let with = |extra: Value| {
+        let mut p = common.clone();
+        if let (Some(o), Some(e)) = (p.as_object_mut(), extra.as_object()) {
+            o.extend(e.clone());
+        }
+        p
+    };
+    let history = |r: &GaResult| -> Vec<[f64; 2]> { r.state.history.iter().map(|g| [g.best, g.mean]).collect() };
+
+    // 1. Per-joint GA-PID.
+    let pid = pid_tuning(&design, settings.max_gains);
+    let starts: Vec<Vec<f64>> = design.model_starts().iter().map(|g| GAIN_CODING.encode(g)).collect();
+    let r_pid = run_ga(observer, "arm-pid", "arm GA-PID", &pid, &ga_config(g_pid, 0), &starts)?;
+    let pid_gains = pid.gains(&r_pid.best);
+    write(
+        &out.join("arm-pid.json"),
+        &crate::control::arm::gains_to_string(
+            &pid_gains,
+            with(json!({
+                "method": "GA-tuned fixed-gain PID per joint (qfi sco arm, stage 1)",
+                "fitness": r_pid.state.best_fitness,
+                "generations": r_pid.state.generation,
+                "history": history(&r_pid),
+            })),
+        ),
+    )?;
+
+    // 2. The teaching signals, from the GA-PID in every segment.
+    let teach = ArmTeaching::new(design.clone(), settings.segments, settings.max_gains);
+    let r_teach =
+        run_ga(observer, "arm-teach", "arm teaching", &teach, &ga_config(g_teach, 1), &[teach.constant(&pid_gains)])?;
+    let mut written = Vec::new();
+    for (i, mut ts) in teach.signals(&r_teach.best, r_teach.state.best_fitness).into_iter().enumerate() {
+        ts.meta.push(("seed".into(), settings.seed.to_string()));
+        let path = out.join("ts").join(format!("joint{}.csv", i + 1));
+        let csv = ts.to_csv();
+        write(&path, &csv)?;
+        written.push((path, csv));
+    }
+
+    // 3. One KB per joint, each trained on its TS as written (parsed from the file's text, so
+    //    that `qfi sco train --ts ts/joint<i>.csv` with these settings rebuilds the same KB, and
+    //    the KB's provenance hashes the file's bytes).
+    let mut docs = Vec::new();
+    let mut chains = Vec::new();
+    for (i, (path, csv)) in written.iter().enumerate() {
+        let ts = TeachingSignal::parse(csv, path, 10)?;
+        let config = train_config(i);
+        let stage_control = |stage: &str| control(&format!("arm-joint{}-{stage}", i + 1));
+        let mut joint_observer =
+            |stage: &str, generations: usize| observer(&format!("joint {} {stage}", i + 1), generations);
+        let outcome =
+            super::train::train(&ts, &config, StageControl { control: &stage_control, observer: &mut joint_observer })
+                .map_err(|message| DesignError::Joint { joint: i + 1, message })?;
+        let Some((mut engine, report)) = outcome else {
+            return Err(DesignError::Interrupted { generation: None });
+        };
+        engine.name = format!("joint{}", i + 1);
+        engine
+            .validate()
+            .map_err(|e| DesignError::Joint { joint: i + 1, message: format!("the trained KB is invalid: {e}") })?;
+        chains.push(json!({"joint": i + 1, "kept_rules": report.kept_rules, "grid_cells": report.grid_cells, "error": report.error_engine}));
+        docs.push(document(engine, &report, &ts, &fnv1a64(csv.as_bytes()), &config));
+    }
+    write(
+        &out.join("arm-fc.json"),
+        &crate::control::arm::fc_to_string(
+            &docs,
+            with(json!({
+                "method": "SCO per joint: GA teaching schedule from the GA-PID, then GA1, rule rating, GA2, GA3, BP (qfi sco arm, stages 2-3)",
+                "segments": settings.segments,
+                "teaching_fitness": r_teach.state.best_fitness,
+                "teaching_history": history(&r_teach),
+                "joints": chains,
+            })),
+        ),
+    )?;
+
+    // 4. The QFI gate over neighbouring links.
+    let kbs: Vec<Engine> = docs.into_iter().map(|d| d.engine).collect();
+    let refs: Vec<&Engine> = kbs.iter().collect();
+    let qfi = ArmQfiTuning::new(design.clone(), refs, settings.max_lag);
+    let r_qfi = run_ga(observer, "arm-qfi", "arm QFI", &qfi, &ga_config(g_qfi, 2), &qfi.starts())?;
+    let config = qfi.config(&r_qfi.best);
+    write(
+        &out.join("arm-qfi.json"),
+        &config.to_file(with(json!({
+            "method": "GA over the QFI gate settings of every link: encoding, correlation, dt, decoding, Q multipliers (qfi sco arm, stage 4)",
+            "fitness": r_qfi.state.best_fitness,
+            "multipliers": &r_qfi.best[4..7],
+            "generations": r_qfi.state.generation,
+            "history": history(&r_qfi),
+        }))),
+    )?;
+    debug_assert_eq!(chains.len(), n);
+    Ok(DesignOutcome { pid: r_pid, teach: r_teach, qfi: r_qfi, pid_gains, chains, config })
+}
+
+/// Any of the design's GA problems behind one object-safe call.
+trait DynFitness {
+    fn run(
+        &self,
+        config: &super::GaConfig,
+        starts: &[Vec<f64>],
+        control: &super::RunControl,
+        observer: &mut dyn super::Observer,
+    ) -> Result<super::GaResult, String>;
+}
+
+impl<F: Fitness> DynFitness for F {
+    fn run(
+        &self,
+        config: &super::GaConfig,
+        starts: &[Vec<f64>],
+        control: &super::RunControl,
+        observer: &mut dyn super::Observer,
+    ) -> Result<super::GaResult, String> {
+        config.check(self.genes())?;
+        super::ga::run(self, config, starts, control, observer)
+    }
+}
