@@ -358,7 +358,7 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
         return Err(CliError::bad("--cycles/--duration: expected a positive length per candidate"));
     }
     let config = a.ga.config()?;
-    config.check(&target.genes()).map_err(CliError::bad)?;
+    config.check_for(&target.genes()).map_err(|e| CliError::bad(e.to_string()))?;
     let control = a.ga.control("remote-ga");
     let interrupt = control.interrupt.clone().unwrap_or_default();
     let mut host = connect(&a.port, a.baud, opts)?;

@@ -389,7 +389,7 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
     let config = a.ga.config()?;
     let triples = coding.triples();
     let problem = qfi::sco::teach::Teaching::new(runs, model, criterion.clone(), noise.clone(), coding, max);
-    config.check(qfi::sco::Fitness::genes(&problem)).map_err(CliError::bad)?;
+    config.check_for(qfi::sco::Fitness::genes(&problem)).map_err(|e| CliError::bad(e.to_string()))?;
     let control = a.ga.control("sco-teach");
     let mut progress = Progress::new("sco teach", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
         .map_err(CliError::bad)?;
@@ -482,7 +482,7 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
         complete: a.complete,
     };
     config.check().map_err(CliError::bad)?;
-    config.ga.check(&[qfi::sco::Gene::Real { lo: 0.0, hi: 1.0 }]).map_err(CliError::bad)?;
+    config.ga.check().map_err(|e| CliError::bad(e.to_string()))?;
     let (ts, ts_hash) = qfi::control::TeachingSignal::read_all(&a.ts, 10)?;
     let interrupt = interrupt_flag();
     let checkpoint = a.checkpoint.clone();
@@ -585,7 +585,7 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
     if kbs.len() < 2 && correlation.is_none() {
         return Err(CliError::bad("--kbs: QFI needs at least 2 knowledge bases (or a --correlation that fits one)"));
     }
-    config.check(qfi::sco::Fitness::genes(&problem)).map_err(CliError::bad)?;
+    config.check_for(qfi::sco::Fitness::genes(&problem)).map_err(|e| CliError::bad(e.to_string()))?;
     let control = a.ga.control("sco-qfi");
     let mut progress = Progress::new("sco qfi", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
         .map_err(CliError::bad)?;
@@ -643,7 +643,7 @@ fn pid(a: PidArgs) -> Result<(), CliError> {
     let config = a.ga.config()?;
     let problem =
         PidTuning::new(CartPoleLoop { model }, situations, criterion.clone(), noise.clone(), max, GainCoding::Linear);
-    config.check(&problem.genes).map_err(CliError::bad)?;
+    config.check_for(&problem.genes).map_err(|e| CliError::bad(e.to_string()))?;
     let control = a.ga.control("sco-pid");
     let mut progress = Progress::new("sco pid", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
         .map_err(CliError::bad)?;

@@ -330,7 +330,7 @@ pub fn design(
         ..TrainConfig::default()
     };
     let [g_pid, g_teach, g_qfi] = settings.generations;
-    ga_config(g_pid, 0).check(&[Gene::Real { lo: 0.0, hi: 1.0 }]).map_err(DesignError::Ga)?;
+    ga_config(g_pid, 0).check().map_err(|e| DesignError::Ga(e.to_string()))?;
     train_config(0).check().map_err(DesignError::Ga)?;
     let write = |file: &std::path::Path, text: &str| {
         crate::fuzzy::format::write_atomic(file, text.as_bytes())
@@ -484,7 +484,6 @@ impl<F: Fitness> DynFitness for F {
         control: &super::RunControl,
         observer: &mut dyn super::Observer,
     ) -> Result<super::GaResult, String> {
-        config.check(self.genes())?;
         super::ga::run(self, config, starts, control, observer)
     }
 }

@@ -153,28 +153,58 @@ impl Default for GaConfig {
     }
 }
 
+/// A GA setting or a genome refused before any evaluation, with the offending value.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GaError {
+    #[error("population: expected at least 2, found {0}")]
+    Population(usize),
+    #[error("tournament: expected 1..={population}, found {found}")]
+    Tournament { population: usize, found: usize },
+    #[error("elitism: expected fewer than the population ({population}), found {found}")]
+    Elitism { population: usize, found: usize },
+    #[error("crossover rate: expected 0..1, found {0}")]
+    CrossoverRate(f64),
+    #[error("mutation rate: expected 0..1, found {0}")]
+    MutationRate(f64),
+    #[error("crossover/mutation parameters must be finite and non-negative")]
+    Operators,
+    #[error("the problem has no genes")]
+    NoGenes,
+    #[error("gene {index}: bounds {gene:?} are not an interval")]
+    Gene { index: usize, gene: Gene },
+}
+
+/// A [`GaConfig`] whose parameters passed [`GaConfig::check`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValidGaConfig(GaConfig);
+
+impl std::ops::Deref for ValidGaConfig {
+    type Target = GaConfig;
+    fn deref(&self) -> &GaConfig {
+        &self.0
+    }
+}
+
 impl GaConfig {
-    /// Checks the parameters once, before any evaluation.
-    pub fn check(&self, genes: &[Gene]) -> Result<(), String> {
+    /// Checks the parameters once, before any evaluation (the genome is checked by
+    /// [`check_genes`], when a problem is run).
+    pub fn check(&self) -> Result<ValidGaConfig, GaError> {
         if self.population < 2 {
-            return Err(format!("population: expected at least 2, found {}", self.population));
+            return Err(GaError::Population(self.population));
         }
         if self.tournament == 0 || self.tournament > self.population {
-            return Err(format!("tournament: expected 1..={}, found {}", self.population, self.tournament));
+            return Err(GaError::Tournament { population: self.population, found: self.tournament });
         }
         if self.elitism >= self.population {
-            return Err(format!(
-                "elitism: expected fewer than the population ({}), found {}",
-                self.population, self.elitism
-            ));
+            return Err(GaError::Elitism { population: self.population, found: self.elitism });
         }
         if !(0.0..=1.0).contains(&self.crossover_rate) {
-            return Err(format!("crossover rate: expected 0..1, found {}", self.crossover_rate));
+            return Err(GaError::CrossoverRate(self.crossover_rate));
         }
         if let Some(r) = self.mutation_rate
             && !(0.0..=1.0).contains(&r)
         {
-            return Err(format!("mutation rate: expected 0..1, found {r}"));
+            return Err(GaError::MutationRate(r));
         }
         let ok = match self.crossover {
             Crossover::Sbx { eta } => eta.is_finite() && eta >= 0.0,
@@ -184,22 +214,34 @@ impl GaConfig {
             Mutation::Gaussian { sigma } => sigma.is_finite() && sigma > 0.0,
         };
         if !ok {
-            return Err("crossover/mutation parameters must be finite and non-negative".into());
+            return Err(GaError::Operators);
         }
-        if genes.is_empty() {
-            return Err("the problem has no genes".into());
-        }
-        for (i, g) in genes.iter().enumerate() {
-            let sane = match *g {
-                Gene::Real { lo, hi } => lo.is_finite() && hi.is_finite() && lo <= hi,
-                Gene::Int { lo, hi } => lo <= hi,
-            };
-            if !sane {
-                return Err(format!("gene {i}: bounds {g:?} are not an interval"));
-            }
-        }
-        Ok(())
+        Ok(ValidGaConfig(self.clone()))
     }
+
+    /// [`GaConfig::check`], then [`check_genes`].
+    pub fn check_for(&self, genes: &[Gene]) -> Result<ValidGaConfig, GaError> {
+        let valid = self.check()?;
+        check_genes(genes)?;
+        Ok(valid)
+    }
+}
+
+/// A genome's genes: at least one, each an interval.
+pub fn check_genes(genes: &[Gene]) -> Result<(), GaError> {
+    if genes.is_empty() {
+        return Err(GaError::NoGenes);
+    }
+    for (index, g) in genes.iter().enumerate() {
+        let sane = match *g {
+            Gene::Real { lo, hi } => lo.is_finite() && hi.is_finite() && lo <= hi,
+            Gene::Int { lo, hi } => lo <= hi,
+        };
+        if !sane {
+            return Err(GaError::Gene { index, gene: *g });
+        }
+    }
+    Ok(())
 }
 
 /// Statistics of one generation.
@@ -432,7 +474,7 @@ pub fn run<F: Fitness>(
     observer: &mut dyn Observer,
 ) -> Result<GaResult, String> {
     let genes = problem.genes();
-    config.check(genes)?;
+    config.check_for(genes).map_err(|e| e.to_string())?;
     let n = genes.len();
     let fingerprint = problem.fingerprint();
     let started = Instant::now();

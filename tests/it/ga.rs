@@ -141,3 +141,19 @@ fn bad_settings_are_refused_before_any_evaluation() {
             .contains("not an interval")
     );
 }
+
+#[test]
+fn settings_are_checked_apart_from_the_genome() {
+    use qfi::sco::ga::{GaError, check_genes};
+    // No dummy gene needed to validate settings.
+    let valid = GaConfig::default().check().unwrap();
+    assert_eq!(valid.population, GaConfig::default().population);
+    let bad = GaConfig { population: 1, ..GaConfig::default() };
+    assert_eq!(bad.check().unwrap_err(), GaError::Population(1));
+    assert_eq!(bad.check().unwrap_err().to_string(), "population: expected at least 2, found 1");
+    let e = GaConfig { elitism: 40, ..GaConfig::default() }.check().unwrap_err();
+    assert_eq!(e, GaError::Elitism { population: 40, found: 40 });
+    assert_eq!(check_genes(&[]), Err(GaError::NoGenes));
+    let reversed = Gene::Real { lo: 1.0, hi: 0.0 };
+    assert_eq!(check_genes(&[Gene::Int { lo: 0, hi: 1 }, reversed]), Err(GaError::Gene { index: 1, gene: reversed }));
+}
