@@ -82,6 +82,32 @@ pub struct ReportArgs {
     pub json: bool,
 }
 
+/// Loads the controllers a report compares and its `--reference` (added to them when not
+/// among them, by label); the reference's index.
+fn controllers_and_reference<S: Scenario>(
+    names: &[String],
+    reference: Option<&str>,
+    load: &dyn Fn(&str) -> Result<S::Spec, CliError>,
+) -> Result<(Vec<S::Spec>, Option<usize>), CliError> {
+    let mut controllers: Vec<S::Spec> = names.iter().map(|c| load(c)).collect::<Result<_, _>>()?;
+    let Some(r) = reference else { return Ok((controllers, None)) };
+    let spec = load(r).map_err(|e| CliError::bad(format!("--reference: {}", e.message)))?;
+    let index = match controllers.iter().position(|c| S::label(c) == S::label(&spec)) {
+        Some(i) => i,
+        None => {
+            controllers.push(spec);
+            controllers.len() - 1
+        }
+    };
+    Ok((controllers, Some(index)))
+}
+
+/// The report's Markdown: a title line, then the scenario's table.
+fn markdown<S: Scenario>(plant: &str, seeds: &[u64], rows: &[S::Row]) -> String {
+    let (first, last) = (seeds.first().copied().unwrap_or(0), seeds.last().copied().unwrap_or(0));
+    format!("# {plant} — {} seeds per cell (seeds {first}–{last})\n\n", seeds.len()) + &S::markdown(rows)
+}
+
 /// At least one seed, at most [`MAX_SEEDS`], and the last seed representable.
 fn check_seeds(n: u64, first: u64) -> Result<(), CliError> {
     if n == 0 || n > MAX_SEEDS {
@@ -140,21 +166,8 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
     check_seeds(n_seeds, first)?;
     let names: Vec<String> =
         if a.controllers.is_empty() { DEFAULT_CONTROLLERS.map(String::from).to_vec() } else { a.controllers.clone() };
-    let mut controllers: Vec<ControllerSpec> =
-        names.iter().map(|c| ControllerSpec::load(c)).collect::<Result<_, _>>()?;
-    let reference = match &a.reference {
-        None => None,
-        Some(r) => {
-            let spec = ControllerSpec::load(r).map_err(|e| CliError::bad(format!("--reference: {e}")))?;
-            Some(match controllers.iter().position(|c| c.label() == spec.label()) {
-                Some(i) => i,
-                None => {
-                    controllers.push(spec);
-                    controllers.len() - 1
-                }
-            })
-        }
-    };
+    let (controllers, reference) =
+        controllers_and_reference::<CartPoleLoop>(&names, a.reference.as_deref(), &|c| Ok(ControllerSpec::load(c)?))?;
     let sweep: Option<Sweep> =
         a.sweep.as_deref().map(str::parse).transpose().map_err(|e| CliError::bad(format!("--sweep {e}")))?;
     let mut situations = Vec::new();
@@ -229,9 +242,7 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
         });
         emit(None, &format!("{v}\n"))
     } else {
-        let head =
-            format!("# {} — {} seeds per cell (seeds {}–{})\n\n", a.plant, seeds.len(), first, first + n_seeds - 1);
-        emit(None, &(head + &CartPoleLoop::markdown(&rows)))
+        emit(None, &markdown::<CartPoleLoop>(&a.plant, &seeds, &rows))
     }
 }
 
@@ -267,20 +278,8 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
     }
     let specs: Vec<String> =
         if a.controllers.is_empty() { ARM_CONTROLLERS.map(String::from).to_vec() } else { a.controllers.clone() };
-    let mut controllers: Vec<ArmSpec> = specs.iter().map(|c| ArmSpec::load(c, joints)).collect::<Result<_, _>>()?;
-    let reference = match &a.reference {
-        None => None,
-        Some(r) => {
-            let spec = ArmSpec::load(r, joints).map_err(|e| CliError::bad(format!("--reference: {e}")))?;
-            Some(match controllers.iter().position(|c| c.label() == spec.label()) {
-                Some(i) => i,
-                None => {
-                    controllers.push(spec);
-                    controllers.len() - 1
-                }
-            })
-        }
-    };
+    let (controllers, reference) =
+        controllers_and_reference::<ManipulatorLoop>(&specs, a.reference.as_deref(), &|c| Ok(ArmSpec::load(c, joints)?))?;
     if let Some(p) = &a.figure {
         super::plot::check_extension(p)?;
     }
@@ -315,8 +314,6 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
         });
         emit(None, &format!("{v}\n"))
     } else {
-        let head =
-            format!("# manipulator — {} seeds per cell (seeds {}–{})\n\n", seeds.len(), first, first + n_seeds - 1);
-        emit(None, &(head + &ManipulatorLoop::markdown(&rows)))
+        emit(None, &markdown::<ManipulatorLoop>("manipulator", &seeds, &rows))
     }
 }
