@@ -279,7 +279,9 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
     let specs: Vec<String> =
         if a.controllers.is_empty() { ARM_CONTROLLERS.map(String::from).to_vec() } else { a.controllers.clone() };
     let (controllers, reference) =
-        controllers_and_reference::<ManipulatorLoop>(&specs, a.reference.as_deref(), &|c| Ok(ArmSpec::load(c, joints)?))?;
+        controllers_and_reference::<ManipulatorLoop>(&specs, a.reference.as_deref(), &|c| {
+            Ok(ArmSpec::load(c, joints)?)
+        })?;
     if let Some(p) = &a.figure {
         super::plot::check_extension(p)?;
     }

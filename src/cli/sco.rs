@@ -447,7 +447,7 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
 }
 
 fn train(a: TrainArgs) -> Result<(), CliError> {
-    use qfi::sco::train::{Model, Refine, StageControl, TrainConfig, document};
+    use qfi::sco::train::{Model, Refine, StageControl, TrainConfig, TrainConfigError, document};
     let model = match a.model.as_str() {
         "sugeno" => Model::Sugeno,
         "mamdani" => Model::Mamdani,
@@ -481,7 +481,14 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
         margin: a.margin,
         complete: a.complete,
     };
-    config.check().map_err(CliError::bad)?;
+    config.check().map_err(|e| {
+        // The flag of each setting, as the user typed it.
+        let flag = format!("--{}", e.field().replace('_', "-"));
+        CliError::bad(match e {
+            TrainConfigError::CompleteNeedsSugeno => format!("{flag}: only for --model sugeno"),
+            e => e.to_string().replacen(e.field(), &flag, 1),
+        })
+    })?;
     config.ga.check().map_err(|e| CliError::bad(e.to_string()))?;
     let (ts, ts_hash) = qfi::control::TeachingSignal::read_all(&a.ts, 10)?;
     let interrupt = interrupt_flag();

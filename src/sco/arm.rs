@@ -331,7 +331,7 @@ pub fn design(
     };
     let [g_pid, g_teach, g_qfi] = settings.generations;
     ga_config(g_pid, 0).check().map_err(|e| DesignError::Ga(e.to_string()))?;
-    train_config(0).check().map_err(DesignError::Ga)?;
+    train_config(0).check().map_err(|e| DesignError::Ga(e.to_string()))?;
     let write = |file: &std::path::Path, text: &str| {
         crate::fuzzy::format::write_atomic(file, text.as_bytes())
             .map_err(|e| DesignError::Write { path: file.to_path_buf(), message: e.to_string() })

@@ -98,27 +98,58 @@ impl Default for TrainConfig {
     }
 }
 
+/// A [`TrainConfig`] setting out of its range, with the value found.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrainConfigError {
+    #[error("max_mfs: expected 2..=9, found {0}")]
+    MaxMfs(usize),
+    #[error("threshold: expected a fraction in [0, 1), found {0}")]
+    Threshold(f64),
+    #[error("levels: expected at least 2, found {0}")]
+    Levels(usize),
+    #[error("max_rows: expected at least 10, found {0}")]
+    MaxRows(usize),
+    #[error("margin: expected a fraction in [0, 10], found {0}")]
+    Margin(f64),
+    #[error("complete: only for the sugeno model")]
+    CompleteNeedsSugeno,
+}
+
+impl TrainConfigError {
+    /// The field of [`TrainConfig`] at fault.
+    pub fn field(&self) -> &'static str {
+        match self {
+            TrainConfigError::MaxMfs(_) => "max_mfs",
+            TrainConfigError::Threshold(_) => "threshold",
+            TrainConfigError::Levels(_) => "levels",
+            TrainConfigError::MaxRows(_) => "max_rows",
+            TrainConfigError::Margin(_) => "margin",
+            TrainConfigError::CompleteNeedsSugeno => "complete",
+        }
+    }
+}
+
 impl TrainConfig {
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), TrainConfigError> {
         if !(2..=9).contains(&self.max_mfs) {
-            return Err(format!("--max-mfs: expected 2..=9, found {}", self.max_mfs));
+            return Err(TrainConfigError::MaxMfs(self.max_mfs));
         }
         if let Some(t) = self.threshold
             && !(t.is_finite() && (0.0..1.0).contains(&t))
         {
-            return Err(format!("--threshold: expected a fraction in [0, 1), found {t}"));
+            return Err(TrainConfigError::Threshold(t));
         }
         if self.levels < 2 {
-            return Err(format!("--levels: expected at least 2, found {}", self.levels));
+            return Err(TrainConfigError::Levels(self.levels));
         }
         if self.max_rows < 10 {
-            return Err("max rows: expected at least 10".into());
+            return Err(TrainConfigError::MaxRows(self.max_rows));
         }
         if !(self.margin.is_finite() && (0.0..=10.0).contains(&self.margin)) {
-            return Err(format!("--margin: expected a fraction in [0, 10], found {}", self.margin));
+            return Err(TrainConfigError::Margin(self.margin));
         }
         if self.complete && self.model != Model::Sugeno {
-            return Err("--complete: only for --model sugeno".into());
+            return Err(TrainConfigError::CompleteNeedsSugeno);
         }
         Ok(())
     }
@@ -601,7 +632,7 @@ pub fn train(
     config: &TrainConfig,
     mut stages: StageControl<'_>,
 ) -> Result<Option<(Engine, TrainReport)>, String> {
-    config.check()?;
+    config.check().map_err(|e| e.to_string())?;
     let full = Data::with_margin(ts, config.margin)?;
     let data = full.strided(config.max_rows);
     let stage_config = |k: usize| GaConfig {
