@@ -9,8 +9,9 @@ use serde_json::json;
 
 use super::{CliError, emit};
 use qfi::control::{Controller, ControllerSpec};
-use qfi::link::host::{Cycle, Host, HostOptions, LinkError, Sending, SessionEnd, SessionMetrics};
+use qfi::link::host::{Host, HostOptions, LinkError, Record, Sending, SessionEnd, SessionMetrics};
 use qfi::link::transport::{self, DEFAULT_BAUD, Transport};
+use qfi::link::tune::{RecordError, RecordedSignal, teaching_signal};
 use qfi::plant::CartPoleParams;
 
 #[derive(Debug, Args)]
@@ -148,51 +149,6 @@ pub fn connect(port: &str, baud: u32, opts: HostOptions) -> Result<Host<impl Tra
     }
     let p = transport::open(port, baud).map_err(CliError::bad)?;
     Host::connect(p, opts).map_err(|e| CliError::failed(format!("remote on {port}: {e}")))
-}
-
-/// The per-cycle record.
-struct Record {
-    columns: Vec<String>,
-    rows: Vec<Vec<f64>>,
-    errors: bool,
-    signals: Vec<f64>,
-}
-
-impl Record {
-    fn new(sensors: usize, robot: &str, controller: &dyn Controller) -> Self {
-        let mut columns: Vec<String> = vec!["t".into(), "seq".into()];
-        if sensors == 4 && robot.starts_with("cartpole") {
-            columns.extend(["theta", "dtheta", "z", "dz"].map(String::from));
-        } else {
-            columns.extend((1..=sensors).map(|i| format!("y{i}")));
-        }
-        columns.push("u".into());
-        let names = controller.signal_names();
-        let errors = controller.pid_state().is_some() && !names.iter().any(|n| n == "e");
-        columns.extend(names);
-        if errors {
-            columns.extend(["e", "de", "ie"].map(String::from));
-        }
-        Record { columns, rows: Vec::new(), errors, signals: Vec::new() }
-    }
-
-    fn push(&mut self, c: &Cycle, controller: &dyn Controller) {
-        let mut row = vec![c.t, c.seq as f64];
-        row.extend_from_slice(c.y);
-        row.push(c.u);
-        controller.signals(&mut self.signals);
-        row.extend_from_slice(&self.signals);
-        if self.errors
-            && let Some((_, e)) = controller.pid_state()
-        {
-            row.extend(e);
-        }
-        self.rows.push(row);
-    }
-
-    fn csv(&self) -> String {
-        qfi::fuzzy::format::dataset::to_csv(&self.columns, &self.rows)
-    }
 }
 
 pub fn run(a: RemoteArgs) -> Result<(), CliError> {
@@ -470,7 +426,23 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
                 qfi::fuzzy::format::json::to_string(&doc)
             }
             Target::Schedule { .. } => {
-                teaching_signal(&mut host, &target, &result.best, &reset, cycles, &a, &provenance)?
+                let u_max = u_max_for(a.u_max, &host.info.name)?;
+                let fitness = provenance["best_fitness"].to_string();
+                let about = RecordedSignal {
+                    port: &a.port,
+                    criterion: &a.criterion,
+                    reset: &a.reset,
+                    seed: a.ga.seed,
+                    fitness: &fitness,
+                };
+                let ts =
+                    teaching_signal(&mut host, &target, &result.best, &reset, cycles, u_max, &about).map_err(|e| {
+                        match e {
+                            RecordError::Controller(m) => CliError::bad(m),
+                            e => CliError::failed(format!("remote on {}: {e}", a.port)),
+                        }
+                    })?;
+                ts.to_csv()
             }
             Target::QfiScale { .. } => {
                 let cfg = target.config_of(&result.best).unwrap_or_else(|| unreachable!());
@@ -522,56 +494,4 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
             ),
         )
     }
-}
-
-/// `--optimize teach`: the best schedule run once more on the robot (one episode), recorded as
-/// a teaching signal with its provenance.
-fn teaching_signal<T: Transport>(
-    host: &mut Host<T>,
-    target: &qfi::link::tune::Target,
-    best: &[f64],
-    reset: &[(String, String)],
-    cycles: u64,
-    a: &RemoteArgs,
-    provenance: &serde_json::Value,
-) -> Result<String, CliError> {
-    let qfi::link::tune::Target::Schedule { segment, segments, .. } = *target else {
-        unreachable!("teaching_signal is called for --optimize teach")
-    };
-    let fail = |e: LinkError| CliError::failed(format!("remote on {}: recording the teaching signal: {e}", a.port));
-    host.reset(reset).map_err(fail)?;
-    let mut ts = qfi::sco::teach::TeachingSignal::default();
-    let u_max = u_max_for(a.u_max, &host.info.name)?;
-    let period = host.period();
-    let end = target
-        .with_controller(best, period, u_max, |c| {
-            host.session(c, cycles, &mut |cy, ctl| {
-                if let Some((g, [e, de, ie])) = ctl.pid_state() {
-                    ts.rows.push([cy.t, e, de, ie, g.kp, g.kd, g.ki]);
-                }
-            })
-        })
-        .map_err(CliError::bad)?
-        .map_err(fail)?;
-    if let SessionEnd::PlantFailed(why) = end {
-        return Err(CliError::failed(format!(
-            "remote on {}: the best schedule's recording run ended with {why}; no teaching signal written",
-            a.port
-        )));
-    }
-    let schedule = target.schedule_of(best).unwrap_or_default();
-    ts.meta = vec![
-        (
-            "source".into(),
-            format!("control object: robot `{}` on {} (qfi remote --optimize teach)", host.info.name, a.port),
-        ),
-        ("criterion".into(), a.criterion.clone()),
-        ("reset".into(), a.reset.join(" ")),
-        ("seed".into(), a.ga.seed.to_string()),
-        ("fitness".into(), provenance["best_fitness"].to_string()),
-        ("segments".into(), segments.to_string()),
-        ("segment_s".into(), qfi::fuzzy::op::fmt_scalar(segment)),
-        ("schedule".into(), serde_json::to_string(&schedule).unwrap_or_default()),
-    ];
-    Ok(ts.to_csv())
 }

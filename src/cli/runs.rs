@@ -22,8 +22,8 @@ pub fn interrupt_flag() -> Arc<AtomicBool> {
 
 /// Refuses a test-only (`contingency`) situation to a design step. `allow`: `None` when the
 /// command has no `--allow-test-situation` (experiments only), else that flag.
-pub fn design_only(flag: &str, name: &str, role: &str, allow: Option<bool>) -> Result<(), CliError> {
-    if role != "contingency" || allow == Some(true) {
+pub fn design_only(flag: &str, name: &str, role: qfi::sim::Role, allow: Option<bool>) -> Result<(), CliError> {
+    if !role.is_test() || allow == Some(true) {
         return Ok(());
     }
     Err(CliError::bad(format!(

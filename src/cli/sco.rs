@@ -304,7 +304,7 @@ impl DesignArgs {
             }
             let situation = super::simulate::situation(name, &self.set, None)?;
             super::simulate::check_plant(&self.plant, &situation)?;
-            design_only("--situation", &situation.name, &situation.role, Some(self.allow_test_situation))?;
+            design_only("--situation", &situation.name, situation.role, Some(self.allow_test_situation))?;
             situations.push(situation);
         }
         if let Some(s) = situations.iter().find(|s| s.ts != situations[0].ts) {
@@ -348,7 +348,7 @@ fn variants(base: qfi::sim::Situation, specs: &[String]) -> Result<Vec<qfi::sim:
                 let mut s = s.clone();
                 s.set(&format!("{key}={v}")).map_err(|e| CliError::bad(format!("--variants: {e}")))?;
                 s.check().map_err(|e| CliError::bad(format!("--variants {key}={v}: {e}")))?;
-                design_only("--variants", &s.name, &s.role, None)?;
+                design_only("--variants", &s.name, s.role, None)?;
                 next.push(s);
             }
         }
@@ -558,7 +558,7 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
     for name in &a.situations {
         let s = super::simulate::situation(name, &[], None)?;
         super::simulate::check_plant(&a.plant, &s)?;
-        design_only("--situations", &s.name, &s.role, None)?;
+        design_only("--situations", &s.name, s.role, None)?;
         situations.push(s);
     }
     let criterion: Criterion = a.criterion.parse().map_err(CliError::bad)?;

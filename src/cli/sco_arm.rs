@@ -74,7 +74,7 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
     if let Some(c) = &a.chain {
         situation.use_chain(c).map_err(|e| CliError::bad(format!("--chain: {e}")))?;
     }
-    design_only("--situation", &situation.name, &situation.role, Some(a.allow_test_situation))?;
+    design_only("--situation", &situation.name, situation.role, Some(a.allow_test_situation))?;
     let criterion: Criterion<ArmMetrics> = a.criterion.parse().map_err(CliError::bad)?;
     let max: [f64; 3] = match a.max_gains.as_slice() {
         [p, d, i] if [p, d, i].iter().all(|v| v.is_finite() && **v > 0.0) => [*p, *d, *i],

@@ -61,14 +61,17 @@ pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
                 .filter_map(|n| qfi::sim::arm::ArmSituation::preset(n))
                 .collect();
             let rows: Vec<(String, String, String)> =
-                all.into_iter().map(|s| (s.name, s.role, s.description)).collect();
+                all.into_iter().map(|s| (s.name, s.role.to_string(), s.description)).collect();
             list(&rows, a.json)
         }
         SituationCommand::List(a) => {
             super::simulate::plant_model(&a.plant)?;
             let names: &[&str] = if a.plant == "wip" { &Situation::ROBOT_PRESETS } else { &Situation::PRESETS };
-            let rows: Vec<(String, String, String)> =
-                names.iter().filter_map(|n| Situation::preset(n)).map(|s| (s.name, s.role, s.description)).collect();
+            let rows: Vec<(String, String, String)> = names
+                .iter()
+                .filter_map(|n| Situation::preset(n))
+                .map(|s| (s.name, s.role.to_string(), s.description))
+                .collect();
             list(&rows, a.json)
         }
     }

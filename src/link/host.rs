@@ -465,3 +465,53 @@ impl SessionMetrics {
         Some(m)
     }
 }
+
+/// The per-cycle record of a session (`qfi remote --out`): time, sequence number, the robot's
+/// sensors (named for a 4-sensor cart-pole), the command, and what the controller says it did
+/// (its signals, and the PID's `e, de, ie` when it does not name them itself).
+pub struct Record {
+    pub columns: Vec<String>,
+    pub rows: Vec<Vec<f64>>,
+    errors: bool,
+    signals: Vec<f64>,
+}
+
+impl Record {
+    /// The columns for a robot of `sensors` sensors named `robot`, under `controller`.
+    pub fn new(sensors: usize, robot: &str, controller: &dyn Controller) -> Self {
+        let mut columns: Vec<String> = vec!["t".into(), "seq".into()];
+        if sensors == 4 && robot.starts_with("cartpole") {
+            columns.extend(["theta", "dtheta", "z", "dz"].map(String::from));
+        } else {
+            columns.extend((1..=sensors).map(|i| format!("y{i}")));
+        }
+        columns.push("u".into());
+        let names = controller.signal_names();
+        let errors = controller.pid_state().is_some() && !names.iter().any(|n| n == "e");
+        columns.extend(names);
+        if errors {
+            columns.extend(["e", "de", "ie"].map(String::from));
+        }
+        Record { columns, rows: Vec::new(), errors, signals: Vec::new() }
+    }
+
+    /// Appends one cycle.
+    pub fn push(&mut self, c: &Cycle, controller: &dyn Controller) {
+        let mut row = vec![c.t, c.seq as f64];
+        row.extend_from_slice(c.y);
+        row.push(c.u);
+        controller.signals(&mut self.signals);
+        row.extend_from_slice(&self.signals);
+        if self.errors
+            && let Some((_, e)) = controller.pid_state()
+        {
+            row.extend(e);
+        }
+        self.rows.push(row);
+    }
+
+    /// The record as CSV (shortest round-trip numbers).
+    pub fn csv(&self) -> String {
+        crate::fuzzy::format::dataset::to_csv(&self.columns, &self.rows)
+    }
+}

@@ -25,7 +25,7 @@ use serde_json::json;
 
 use super::host::{Host, LinkError, SessionEnd, SessionMetrics};
 use super::transport::Transport;
-use crate::control::{Controller, FuzzyGains, Gains, PidController, QfiGains, TimeSchedule};
+use crate::control::{Controller, FuzzyGains, Gains, PidController, QfiGains, TeachingSignal, TimeSchedule};
 use crate::fuzzy::Engine;
 use crate::fuzzy::term::Shape;
 use crate::gate::GateConfig;
@@ -447,4 +447,77 @@ impl<T: Transport> Fitness for RemoteTuning<'_, T> {
     fn aborted(&self) -> bool {
         self.error().is_some()
     }
+}
+
+/// What a teaching signal recorded on the robot says of its making.
+#[derive(Debug, Clone, Copy)]
+pub struct RecordedSignal<'a> {
+    /// The serial port the robot is on.
+    pub port: &'a str,
+    /// The criterion, reset parameters and GA seed of the optimisation.
+    pub criterion: &'a str,
+    pub reset: &'a [String],
+    pub seed: u64,
+    /// The best fitness the GA found, as it is printed.
+    pub fitness: &'a str,
+}
+
+/// Why [`teaching_signal`] recorded nothing.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordError {
+    /// The schedule could not be built into a controller.
+    #[error("{0}")]
+    Controller(String),
+    #[error("recording the teaching signal: {0}")]
+    Link(#[from] LinkError),
+    #[error("the best schedule's recording run ended with {0}; no teaching signal written")]
+    PlantFailed(String),
+}
+
+/// The teaching signal of a gain-schedule target's best genome, recorded on the robot: reset
+/// it (`reset`), run the schedule for `cycles` with force limit `u_max`, and keep every cycle's
+/// `(t, e, ė, ∫e) → (kp, kd, ki)`, with the schedule and `about` as metadata. A session the
+/// robot ends with a plant failure records nothing.
+pub fn teaching_signal<T: Transport>(
+    host: &mut Host<T>,
+    target: &Target,
+    best: &[f64],
+    reset: &[(String, String)],
+    cycles: u64,
+    u_max: f64,
+    about: &RecordedSignal<'_>,
+) -> Result<TeachingSignal, RecordError> {
+    let Target::Schedule { segment, segments, .. } = *target else {
+        return Err(RecordError::Controller("a teaching signal needs a gain-schedule target".into()));
+    };
+    host.reset(reset)?;
+    let mut ts = TeachingSignal::default();
+    let period = host.period();
+    let end = target
+        .with_controller(best, period, u_max, |c| {
+            host.session(c, cycles, &mut |cy, ctl| {
+                if let Some((g, [e, de, ie])) = ctl.pid_state() {
+                    ts.rows.push([cy.t, e, de, ie, g.kp, g.kd, g.ki]);
+                }
+            })
+        })
+        .map_err(RecordError::Controller)??;
+    if let SessionEnd::PlantFailed(why) = end {
+        return Err(RecordError::PlantFailed(why));
+    }
+    let schedule = target.schedule_of(best).unwrap_or_default();
+    ts.meta = vec![
+        (
+            "source".into(),
+            format!("control object: robot `{}` on {} (qfi remote --optimize teach)", host.info.name, about.port),
+        ),
+        ("criterion".into(), about.criterion.to_string()),
+        ("reset".into(), about.reset.join(" ")),
+        ("seed".into(), about.seed.to_string()),
+        ("fitness".into(), about.fitness.to_string()),
+        ("segments".into(), segments.to_string()),
+        ("segment_s".into(), crate::fuzzy::op::fmt_scalar(segment)),
+        ("schedule".into(), serde_json::to_string(&schedule).unwrap_or_default()),
+    ];
+    Ok(ts)
 }

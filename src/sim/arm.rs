@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 use super::report::{ci, num, p_value, percent};
 use super::run::{Diagnostics, RunOutput, Trace};
 use super::scenario::{Cell, RunMetrics, Scenario};
+use super::situation::Role;
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
 use crate::control::arm::ArmSpec;
 use crate::control::{Controller, FixedGains, Gains};
@@ -32,7 +33,7 @@ use crate::plant::{Integrator, Rk4, StepOutcome};
 pub struct ArmSituation {
     pub name: String,
     /// `nominal` (design), or `contingency` (test only).
-    pub role: String,
+    pub role: Role,
     #[serde(default)]
     pub description: String,
     #[serde(default)]
@@ -53,11 +54,11 @@ pub struct ArmSituation {
 }
 
 impl ArmSituation {
-    fn base(name: &str, role: &str, description: &str) -> ArmSituation {
+    fn base(name: &str, role: Role, description: &str) -> ArmSituation {
         let half_pi = std::f64::consts::FRAC_PI_2;
         ArmSituation {
             name: name.into(),
-            role: role.into(),
+            role,
             description: description.into(),
             arm: ArmParams::default(),
             // Hanging straight down, then a raised, curled pose.
@@ -75,12 +76,12 @@ impl ArmSituation {
     /// The built-in situations.
     pub fn preset(name: &str) -> Option<ArmSituation> {
         Some(match name {
-            "nominal" => ArmSituation::base("nominal", "nominal", "7-link arm, no noise (the design situation)"),
+            "nominal" => ArmSituation::base("nominal", Role::Nominal, "7-link arm, no noise (the design situation)"),
             "control-noise" => ArmSituation {
                 control_noise: 30.0,
                 ..ArmSituation::base(
                     "control-noise",
-                    "contingency",
+                    Role::Contingency,
                     "test only: Gaussian noise sigma 30 N m on every joint's torque, s(t)",
                 )
             },
@@ -88,7 +89,7 @@ impl ArmSituation {
                 measurement_noise: 0.05,
                 ..ArmSituation::base(
                     "measurement-noise",
-                    "contingency",
+                    Role::Contingency,
                     "test only: Gaussian noise sigma 0.05 rad on every measured joint angle, d(t)",
                 )
             },

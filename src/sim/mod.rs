@@ -17,4 +17,4 @@ pub use run::{
     Diagnostics, IntegratorKind, RunOutput, Trace, simulate_cartpole, simulate_cartpole_metrics,
     simulate_cartpole_with, simulate_spec, simulate_spec_with,
 };
-pub use situation::{Disturbance, Init, Situation};
+pub use situation::{Disturbance, Init, Role, Situation};

@@ -79,13 +79,45 @@ pub struct Init {
     pub dz0: f64,
 }
 
+/// What a situation is for. Design steps may use `nominal` and `design` situations; a
+/// `contingency` is a test situation (S3, S4, R2, the arm's noisy ones) that no design step
+/// sees. Any other value in a file is refused when it is read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Role {
+    Nominal,
+    Design,
+    Contingency,
+}
+
+impl Role {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Role::Nominal => "nominal",
+            Role::Design => "design",
+            Role::Contingency => "contingency",
+        }
+    }
+
+    /// A test-only situation.
+    pub fn is_test(self) -> bool {
+        self == Role::Contingency
+    }
+}
+
+impl std::fmt::Display for Role {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// A control situation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Situation {
     pub name: String,
     /// `nominal`, `design` (may be used to build controllers) or `contingency` (test only).
-    pub role: String,
+    pub role: Role,
     #[serde(default)]
     pub description: String,
     pub plant: PlantParams,
@@ -107,10 +139,10 @@ pub struct Situation {
 
 impl Situation {
     /// The nominal plant with the paper's initial state, no disturbance, delay or noise.
-    fn base(name: &str, role: &str, description: &str) -> Situation {
+    fn base(name: &str, role: Role, description: &str) -> Situation {
         Situation {
             name: name.into(),
-            role: role.into(),
+            role,
             description: description.into(),
             plant: PlantParams::CartPole(CartPoleParams::default()),
             init: Init { theta0_deg: 10.0, dtheta0: 0.1, z0: 0.0, dz0: 0.0 },
@@ -127,16 +159,16 @@ impl Situation {
     /// The built-in situations S0–S4 (DESIGN §4).
     pub fn preset(name: &str) -> Option<Situation> {
         Some(match name {
-            "S0" => Situation::base("S0", "nominal", "nominal plant, no disturbance, delay or sensor noise"),
+            "S0" => Situation::base("S0", Role::Nominal, "nominal plant, no disturbance, delay or sensor noise"),
             "S1" => Situation {
                 disturbance: Disturbance::Gaussian { sigma: 1.0 },
-                ..Situation::base("S1", "design", "design situation of KB1: Gaussian force, sigma 1 N")
+                ..Situation::base("S1", Role::Design, "design situation of KB1: Gaussian force, sigma 1 N")
             },
             "S2" => Situation {
                 disturbance: Disturbance::Rayleigh { scale: 1.0 },
                 ..Situation::base(
                     "S2",
-                    "design",
+                    Role::Design,
                     "design situation of KB2: Rayleigh force, scale 1 N (positive, biased)",
                 )
             },
@@ -146,7 +178,7 @@ impl Situation {
                 sensor_noise: 0.015,
                 ..Situation::base(
                     "S3",
-                    "contingency",
+                    Role::Contingency,
                     "test only: uniform force on [-2, 2] N, control-error delay 0.03 s, angle-sensor noise 0.015",
                 )
             },
@@ -157,7 +189,7 @@ impl Situation {
                     sensor_noise: 0.01,
                     ..Situation::base(
                         "S4",
-                        "contingency",
+                        Role::Contingency,
                         "test only: Gaussian force sigma 1.5 N, delay 0.02 s, sensor noise 0.01, pole m 0.2 kg, l 0.4 m, k 0.8, theta0 12 deg",
                     )
                 };
@@ -167,21 +199,21 @@ impl Situation {
             }
             "R1" => Situation::robot(
                 "R1",
-                "design",
+                Role::Design,
                 "robot, typical: initial angle 1 deg, the standard control delay 0.015 s, torque noise sigma 0.01 N m",
                 1.0,
                 0.015,
             ),
             "R2" => Situation::robot(
                 "R2",
-                "contingency",
+                Role::Contingency,
                 "robot, test only: an unexpected initial angle of 5 deg (delay 0.015 s, torque noise sigma 0.01 N m)",
                 5.0,
                 0.015,
             ),
             "R3" => Situation::robot(
                 "R3",
-                "contingency",
+                Role::Contingency,
                 "robot, test only: an unpredicted control delay of 0.035 s (initial angle 1 deg, torque noise sigma 0.01 N m)",
                 1.0,
                 0.035,
@@ -192,10 +224,10 @@ impl Situation {
 
     /// The inverted-pendulum robot of Benchmarks 2 and 3 (paper §5 K–L): the paper's initial
     /// angles (1°, 5°) and control delays (0.015 s, 0.035 s), a small random motor torque.
-    fn robot(name: &str, role: &str, description: &str, theta0_deg: f64, delay: f64) -> Situation {
+    fn robot(name: &str, role: Role, description: &str, theta0_deg: f64, delay: f64) -> Situation {
         Situation {
             name: name.into(),
-            role: role.into(),
+            role,
             description: description.into(),
             plant: PlantParams::Wip(WipParams::default()),
             init: Init { theta0_deg, dtheta0: 0.0, z0: 0.0, dz0: 0.0 },
@@ -350,7 +382,7 @@ mod tests {
         }
         let s3 = Situation::preset("S3").unwrap();
         assert_eq!(s3.delay_samples(), 6);
-        assert_eq!(s3.role, "contingency");
+        assert_eq!(s3.role, Role::Contingency);
         let s4 = Situation::preset("S4").unwrap();
         let p = s4.plant.cart_pole().unwrap();
         assert_eq!((p.m, p.l, p.k, s4.init.theta0_deg), (0.2, 0.4, 0.8, 12.0));
@@ -362,7 +394,7 @@ mod tests {
         let r = |n| Situation::preset(n).unwrap();
         assert_eq!((r("R1").delay_samples(), r("R2").delay_samples(), r("R3").delay_samples()), (3, 3, 7));
         assert_eq!((r("R1").init.theta0_deg, r("R2").init.theta0_deg, r("R3").init.theta0_deg), (1.0, 5.0, 1.0));
-        assert_eq!((r("R1").role.as_str(), r("R2").role.as_str()), ("design", "contingency"));
+        assert_eq!((r("R1").role, r("R2").role), (Role::Design, Role::Contingency));
     }
 
     #[test]

@@ -117,3 +117,21 @@ fn sco_qfi_writes_a_gate_config_the_qfi_controller_reads() {
         assert!(err.contains(expected), "expected `{expected}` in `{err}`");
     }
 }
+
+/// A role is one of `nominal`, `design`, `contingency`: a file saying `Contingency` (or any
+/// other spelling) was once taken for a design situation and slipped past the design-only
+/// guard; it is refused when read.
+#[test]
+fn a_situation_role_outside_the_three_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let s3 = qfi(&["situation", "show", "S3", "--json"]);
+    assert!(s3.status.success());
+    let text = String::from_utf8_lossy(&s3.stdout).replace("\"contingency\"", "\"Contingency\"");
+    let path = dir.path().join("s3-renamed.json");
+    std::fs::write(&path, text).unwrap();
+    let o = qfi(&["sco", "pid", "--quiet", "--generations", "1", "--situation", path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("Contingency") && err.contains("contingency"), "{err}");
+}
