@@ -10,6 +10,7 @@
 //! uniform rod (centre of mass at half its length) with a small radius for its axial inertia.
 //! Joints have viscous friction and a torque limit.
 
+use super::ParamError;
 use nalgebra::{Cholesky, DMatrix, DVector, Matrix3, Matrix6, Vector3, Vector6};
 use serde::{Deserialize, Serialize};
 
@@ -60,18 +61,33 @@ impl Default for ArmParams {
     }
 }
 
+/// Why a chain file was refused.
+#[derive(Debug, thiserror::Error)]
+pub enum ChainError {
+    #[error(transparent)]
+    Read(#[from] crate::fuzzy::format::FormatError),
+    #[error("{}:{line}: {message}", path.display())]
+    Json { path: std::path::PathBuf, line: usize, message: String },
+    #[error("{}: {source}", path.display())]
+    Invalid { path: std::path::PathBuf, source: ParamError },
+}
+
+impl From<ChainError> for String {
+    fn from(e: ChainError) -> String {
+        e.to_string()
+    }
+}
+
 /// Most joints a chain may have.
 pub const MAX_JOINTS: usize = 32;
 
 impl ArmParams {
     /// Every field checked once, each error naming the link and field.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), ParamError> {
         if self.links.is_empty() || self.links.len() > MAX_JOINTS {
-            return Err(format!("links: expected 1 to {MAX_JOINTS} links, found {}", self.links.len()));
+            return Err(ParamError::Links { max: MAX_JOINTS, found: self.links.len() });
         }
-        if !(self.g.is_finite() && self.g >= 0.0) {
-            return Err(format!("g: expected a non-negative number, found {}", self.g));
-        }
+        super::check_params(&[], &[("g", self.g)])?;
         for (i, l) in self.links.iter().enumerate() {
             let field = |name: &str| format!("links[{i}].{name}");
             super::check_params(
@@ -84,17 +100,21 @@ impl ArmParams {
                 &[(&field("friction"), l.friction)],
             )?;
             if !l.twist.is_finite() {
-                return Err(format!("{}: expected a finite angle, found {}", field("twist"), l.twist));
+                return Err(ParamError::NotFinite { field: field("twist"), found: l.twist });
             }
         }
         Ok(())
     }
 
     /// Reads a chain file; errors name the file and the field.
-    pub fn load(path: &std::path::Path) -> Result<ArmParams, String> {
-        let text = crate::fuzzy::format::read_text(path).map_err(|e| e.to_string())?;
-        let p: ArmParams = serde_json::from_str(&text).map_err(|e| format!("{}:{}: {e}", path.display(), e.line()))?;
-        p.check().map_err(|e| format!("{}: {e}", path.display()))?;
+    pub fn load(path: &std::path::Path) -> Result<ArmParams, ChainError> {
+        let text = crate::fuzzy::format::read_text(path)?;
+        let p: ArmParams = serde_json::from_str(&text).map_err(|e| ChainError::Json {
+            path: path.to_path_buf(),
+            line: e.line(),
+            message: e.to_string(),
+        })?;
+        p.check().map_err(|source| ChainError::Invalid { path: path.to_path_buf(), source })?;
         Ok(p)
     }
 }

@@ -47,7 +47,7 @@ impl Default for CartPoleParams {
 
 impl CartPoleParams {
     /// Checks the parameters once, so the hot loop never sees a bad one.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), super::ParamError> {
         super::check_params(
             &[
                 ("plant.m_c", self.m_c),

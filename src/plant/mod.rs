@@ -26,17 +26,37 @@ pub trait Plant {
     fn derivative(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]);
 }
 
+/// A plant parameter out of its range, naming the field and the value found.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ParamError {
+    #[error("{field}: expected a positive number, found {found}")]
+    NotPositive { field: String, found: f64 },
+    #[error("{field}: expected a non-negative number, found {found}")]
+    Negative { field: String, found: f64 },
+    #[error("{field}: expected a finite angle, found {found}")]
+    NotFinite { field: String, found: f64 },
+    #[error("links: expected 1 to {max} links, found {found}")]
+    Links { max: usize, found: usize },
+}
+
+/// While callers still speak `String` (the library moves to typed errors module by module).
+impl From<ParamError> for String {
+    fn from(e: ParamError) -> String {
+        e.to_string()
+    }
+}
+
 /// Checks named parameters: the first list must be positive, the second non-negative (all
 /// finite); the error names the first that is not.
-pub(crate) fn check_params(positive: &[(&str, f64)], non_negative: &[(&str, f64)]) -> Result<(), String> {
+pub(crate) fn check_params(positive: &[(&str, f64)], non_negative: &[(&str, f64)]) -> Result<(), ParamError> {
     for &(name, v) in positive {
         if !(v.is_finite() && v > 0.0) {
-            return Err(format!("{name}: expected a positive number, found {v}"));
+            return Err(ParamError::NotPositive { field: name.to_string(), found: v });
         }
     }
     for &(name, v) in non_negative {
         if !(v.is_finite() && v >= 0.0) {
-            return Err(format!("{name}: expected a non-negative number, found {v}"));
+            return Err(ParamError::Negative { field: name.to_string(), found: v });
         }
     }
     Ok(())
@@ -77,7 +97,7 @@ impl PlantParams {
         }
     }
 
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), ParamError> {
         match self {
             PlantParams::CartPole(p) => p.check(),
             PlantParams::Wip(p) => p.check(),

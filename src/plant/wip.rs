@@ -56,7 +56,7 @@ impl Default for WipParams {
 
 impl WipParams {
     /// Checks the parameters once, so the hot loop never sees a bad one.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), super::ParamError> {
         super::check_params(
             &[
                 ("plant.m_b", self.m_b),

@@ -150,7 +150,7 @@ fn bad_chains_are_refused_naming_the_field() {
     for (i, (text, want)) in cases.iter().enumerate() {
         let path = dir.path().join(format!("arm{i}.json"));
         std::fs::write(&path, text).unwrap();
-        let err = ArmParams::load(&path).unwrap_err();
+        let err = ArmParams::load(&path).unwrap_err().to_string();
         assert!(err.contains(want) && err.contains(&format!("arm{i}.json")), "{err}");
         assert_eq!(err.lines().count(), 1);
     }
