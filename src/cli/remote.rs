@@ -323,12 +323,8 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
     if let Target::Schedule { segments, segment, .. } = &mut target {
         *segment = cycles as f64 * host.period() / *segments as f64;
     }
-    let judging = Judging {
-        cycles,
-        criterion: criterion.clone(),
-        episode: a.episodes.then(|| reset.clone()),
-        u_max: u_max_for(a.u_max, &host.info.name)?,
-    };
+    let u_max = u_max_for(a.u_max, &host.info.name)?;
+    let judging = Judging { cycles, criterion: criterion.clone(), episode: a.episodes.then(|| reset.clone()), u_max };
     if !a.episodes && !reset.is_empty() {
         host.reset(&reset).map_err(|e| CliError::failed(format!("remote on {}: {e}", a.port)))?;
     }
@@ -426,7 +422,6 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
                 qfi::fuzzy::format::json::to_string(&doc)
             }
             Target::Schedule { .. } => {
-                let u_max = u_max_for(a.u_max, &host.info.name)?;
                 let fitness = provenance["best_fitness"].to_string();
                 let about = RecordedSignal {
                     port: &a.port,

@@ -482,12 +482,12 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
         complete: a.complete,
     };
     config.check().map_err(|e| {
-        // The flag of each setting, as the user typed it.
-        let flag = format!("--{}", e.field().replace('_', "-"));
-        CliError::bad(match e {
-            TrainConfigError::CompleteNeedsSugeno => format!("{flag}: only for --model sugeno"),
-            e => e.to_string().replacen(e.field(), &flag, 1),
-        })
+        // Each setting by the flag the user typed.
+        let requirement = match &e {
+            TrainConfigError::CompleteNeedsSugeno => "only for --model sugeno".to_string(),
+            other => other.requirement(),
+        };
+        CliError::bad(format!("--{}: {requirement}", e.field().replace('_', "-")))
     })?;
     config.ga.check().map_err(|e| CliError::bad(e.to_string()))?;
     let (ts, ts_hash) = qfi::control::TeachingSignal::read_all(&a.ts, 10)?;

@@ -146,13 +146,13 @@ pub enum TeachSchedule {
 /// `# state_schedule:` line, else a time schedule in its `# schedule:` and `# segment_s:` lines.
 pub fn read_teach_schedule(path: &Path) -> Result<TeachSchedule, FormatError> {
     let text = read_text(path)?;
-    let meta = super::teaching::header_meta(&text);
-    teach_schedule_in(&|key| meta.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone()), path)
+    teach_schedule_in(&super::teaching::header_meta(&text), path)
 }
 
-/// The schedule in a teaching signal's metadata (`meta(key)` gives a key's value); `origin`
-/// names the signal in errors.
-pub fn teach_schedule_in(meta: &dyn Fn(&str) -> Option<String>, origin: &Path) -> Result<TeachSchedule, FormatError> {
+/// The schedule in a teaching signal's `key: value` metadata; `origin` names the signal in
+/// errors.
+pub fn teach_schedule_in(meta: &[(String, String)], origin: &Path) -> Result<TeachSchedule, FormatError> {
+    let meta = |key: &str| meta.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone());
     let bad = |m: String| FormatError::whole(format!("{}: {m}", origin.display()));
     if let Some(json) = meta("state_schedule") {
         let s: StateSchedule = serde_json::from_str(&json)

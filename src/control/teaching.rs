@@ -9,7 +9,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::schedule::{TeachSchedule, teach_schedule_in};
-use crate::fuzzy::format::dataset::{parse_csv, parse_fld};
+use crate::fuzzy::format::dataset::parse_dataset;
 use crate::fuzzy::format::{FormatError, read_text};
 use crate::fuzzy::op::fmt_scalar;
 
@@ -86,8 +86,7 @@ impl TeachingSignal {
     /// Parses a TS's text (CSV, or `.fld` when `path` does not end in `.csv`; `path` names it
     /// in errors): every column present, every value finite, at least `min_rows` rows.
     pub fn parse(text: &str, path: &Path, min_rows: usize) -> Result<Self, FormatError> {
-        let is_csv = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-        let ds = if is_csv { parse_csv(text) } else { parse_fld(text) }.map_err(|e| e.in_file(path))?;
+        let ds = parse_dataset(text, path)?;
         let mut idx = [0usize; 7];
         for (k, name) in TS_COLUMNS.iter().enumerate() {
             idx[k] = ds.columns.iter().position(|c| c == name).ok_or_else(|| {
@@ -150,14 +149,65 @@ impl TeachingSignal {
         Ok((ts, format!("{hash:016x}")))
     }
 
-    /// The value of metadata `key`, if recorded.
-    pub fn meta(&self, key: &str) -> Option<&str> {
-        self.meta.iter().find(|(k, _)| k == key).map(|(_, v)| v.as_str())
-    }
-
     /// The gain schedule the signal was made with (its `state_schedule`, or its `schedule` and
     /// `segment_s` metadata); `origin` names it in errors.
     pub fn schedule(&self, origin: &Path) -> Result<TeachSchedule, FormatError> {
-        teach_schedule_in(&|key| self.meta(key).map(str::to_string), origin)
+        teach_schedule_in(&self.meta, origin)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::control::Gains;
+
+    fn signal(schedule: &[Gains]) -> TeachingSignal {
+        TeachingSignal {
+            rows: (0..12).map(|k| [k as f64 * 0.005, 0.1, -0.2, 0.01, 10.0 + k as f64, 2.0, 0.5]).collect(),
+            meta: vec![
+                ("situation".into(), "S1".into()),
+                ("segment_s".into(), "0.5".into()),
+                ("schedule".into(), serde_json::to_string(schedule).unwrap()),
+            ],
+        }
+    }
+
+    #[test]
+    fn a_signal_carries_its_schedule_through_its_csv() {
+        let gains = [Gains { kp: 70.0, kd: 7.0, ki: 0.5 }, Gains { kp: 90.0, kd: 9.0, ki: 1.0 }];
+        let ts = signal(&gains);
+        let back = TeachingSignal::parse(&ts.to_csv(), Path::new("ts.csv"), 10).unwrap();
+        assert_eq!(back, ts);
+        match back.schedule(Path::new("ts.csv")).unwrap() {
+            TeachSchedule::Time { segments, segment } => assert_eq!((segments, segment), (gains.to_vec(), 0.5)),
+            other => panic!("expected a time schedule, found {other:?}"),
+        }
+        let bare = TeachingSignal { meta: Vec::new(), ..ts };
+        assert!(bare.schedule(Path::new("ts.csv")).unwrap_err().to_string().contains("no `schedule`"));
+    }
+
+    #[test]
+    fn merged_files_are_read_once_and_hashed_as_one_stream() {
+        let dir = tempfile::tempdir().unwrap();
+        let (a, b) = (dir.path().join("a.csv"), dir.path().join("b.csv"));
+        let (ta, tb) = (signal(&[Gains { kp: 1.0, kd: 2.0, ki: 3.0 }]).to_csv(), signal(&[]).to_csv());
+        std::fs::write(&a, &ta).unwrap();
+        std::fs::write(&b, &tb).unwrap();
+        let (ts, hash) = TeachingSignal::read_all(&[a.clone(), b.clone()], 10).unwrap();
+        assert_eq!(hash, fnv1a64(format!("{ta}{tb}").as_bytes()));
+        assert_eq!(ts.rows.len(), 24);
+        assert_eq!(ts.meta.last().unwrap().0, "merged_from");
+        let (one, one_hash) = TeachingSignal::read_all(std::slice::from_ref(&a), 10).unwrap();
+        assert_eq!((one_hash, one.rows.len()), (fnv1a64(ta.as_bytes()), 12));
+    }
+
+    #[test]
+    fn samples_skip_the_final_repeat_row_of_a_run_that_did_not_fail() {
+        let columns: Vec<String> = ["t", "x", "e", "de", "ie", "kp", "kd", "ki"].map(String::from).to_vec();
+        let rows: Vec<Vec<f64>> = (0..3).map(|k| (0..8).map(|c| (10 * k + c) as f64).collect()).collect();
+        let kept = samples_of(&columns, &rows, TS_COLUMNS, false).unwrap();
+        assert_eq!(kept, vec![[0.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0], [10.0, 12.0, 13.0, 14.0, 15.0, 16.0, 17.0]]);
+        assert_eq!(samples_of(&columns, &rows, TS_COLUMNS, true).unwrap().len(), 3);
+        assert!(samples_of(&columns, &rows, ["t", "e1", "de", "ie", "kp", "kd", "ki"], false).is_none());
     }
 }

@@ -344,7 +344,6 @@ pub fn design(
         criterion: settings.criterion.clone(),
         seeds: (1..=settings.noise_seeds).collect(),
     };
-    let n = design.joints();
     let run_ga = |observer: &mut dyn FnMut(&str, usize) -> Box<dyn super::Observer>,
                   name: &str,
                   label: &str,
@@ -461,7 +460,6 @@ pub fn design(
             "history": history(&r_qfi),
         }))),
     )?;
-    debug_assert_eq!(chains.len(), n);
     Ok(DesignOutcome { pid: r_pid, teach: r_teach, qfi: r_qfi, pid_gains, chains, config })
 }
 

@@ -98,20 +98,16 @@ impl Default for TrainConfig {
     }
 }
 
-/// A [`TrainConfig`] setting out of its range, with the value found.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+/// A [`TrainConfig`] setting out of its range, with the value found. Shown as
+/// `field: requirement` (`max_mfs: expected 2..=9, found 12`).
+#[derive(Debug, Clone, PartialEq)]
 pub enum TrainConfigError {
-    #[error("max_mfs: expected 2..=9, found {0}")]
     MaxMfs(usize),
-    #[error("threshold: expected a fraction in [0, 1), found {0}")]
     Threshold(f64),
-    #[error("levels: expected at least 2, found {0}")]
     Levels(usize),
-    #[error("max_rows: expected at least 10, found {0}")]
     MaxRows(usize),
-    #[error("margin: expected a fraction in [0, 10], found {0}")]
     Margin(f64),
-    #[error("complete: only for the sugeno model")]
+    /// `complete` is only for the Sugeno model.
     CompleteNeedsSugeno,
 }
 
@@ -127,7 +123,27 @@ impl TrainConfigError {
             TrainConfigError::CompleteNeedsSugeno => "complete",
         }
     }
+
+    /// What the field must be, and what it was.
+    pub fn requirement(&self) -> String {
+        match self {
+            TrainConfigError::MaxMfs(n) => format!("expected 2..=9, found {n}"),
+            TrainConfigError::Threshold(t) => format!("expected a fraction in [0, 1), found {t}"),
+            TrainConfigError::Levels(n) => format!("expected at least 2, found {n}"),
+            TrainConfigError::MaxRows(n) => format!("expected at least 10, found {n}"),
+            TrainConfigError::Margin(m) => format!("expected a fraction in [0, 10], found {m}"),
+            TrainConfigError::CompleteNeedsSugeno => "only for the sugeno model".into(),
+        }
+    }
 }
+
+impl std::fmt::Display for TrainConfigError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.field(), self.requirement())
+    }
+}
+
+impl std::error::Error for TrainConfigError {}
 
 impl TrainConfig {
     pub fn check(&self) -> Result<(), TrainConfigError> {

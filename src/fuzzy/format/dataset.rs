@@ -130,9 +130,14 @@ fn push_row(ds: &mut Dataset, row: Vec<f64>, ln: usize) -> Result<(), FormatErro
 
 /// Reads a dataset: CSV for `.csv`, else `.fld`.
 pub fn read_dataset(path: &Path) -> Result<Dataset, FormatError> {
-    let text = read_text(path)?;
+    parse_dataset(&read_text(path)?, path)
+}
+
+/// Parses a dataset's text as [`read_dataset`] reads its file: CSV when `path` ends in `.csv`,
+/// else `.fld`; errors name `path`.
+pub fn parse_dataset(text: &str, path: &Path) -> Result<Dataset, FormatError> {
     let is_csv = path.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("csv"));
-    if is_csv { parse_csv(&text) } else { parse_fld(&text) }.map_err(|e| e.in_file(path))
+    if is_csv { parse_csv(text) } else { parse_fld(text) }.map_err(|e| e.in_file(path))
 }
 
 /// Writes `.fld` text: a header, then rows with `decimals` places.
