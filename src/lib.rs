@@ -17,11 +17,13 @@
 //!   [`thermo`]: information-thermodynamic measures.
 //! - [`link`]: the serial protocol, transports, the robot emulator, the host and remote
 //!   optimisation.
-//! - [`shipped`]: the shipped `kb/` files, built in.
+//! - [`shipped`]: the shipped `kb/` files, built in; [`choice`]: the error of a name outside a
+//!   closed set.
 //!
 //! The binary `qfi` (`src/main.rs`, `src/cli/`) is a thin layer over this library: it parses,
 //! validates, calls the library and prints.
 
+pub mod choice;
 pub mod control;
 pub mod fuzzy;
 pub mod gate;

@@ -108,11 +108,7 @@ pub fn host_options(
     spin: bool,
     keep_warm_us: Option<f64>,
 ) -> Result<HostOptions, CliError> {
-    let send = match send {
-        "force" => Sending::Force,
-        "gains" => Sending::Gains,
-        other => return Err(CliError::bad(format!("--send: expected force or gains, found `{other}`"))),
-    };
+    let send: Sending = send.parse().map_err(|e| CliError::bad(format!("--send: {e}")))?;
     let ms = |name: &str, v: f64| {
         if v.is_finite() && v > 0.0 {
             Ok(Duration::from_secs_f64(v / 1000.0))
@@ -260,8 +256,7 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
 
 /// `--optimize kb|qfi-scale`: the GA with candidates judged on the robot.
 fn optimize(a: RemoteArgs) -> Result<(), CliError> {
-    use qfi::link::tune::{Judging, RemoteTuning, Target};
-    use qfi::sco::ga::{self, StopReason};
+    use qfi::link::tune::{Judging, OptimizeError, Optimized, Target, kb_document, optimize};
 
     let what = a.optimize.clone().unwrap_or_default();
     let spec = ControllerSpec::load(&a.controller)?;
@@ -316,9 +311,7 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
     let config = a.ga.config()?;
     config.check_for(&target.genes()).map_err(|e| CliError::bad(e.to_string()))?;
     let control = a.ga.control("remote-ga");
-    let interrupt = control.interrupt.clone().unwrap_or_default();
     let mut host = connect(&a.port, a.baud, opts)?;
-    host.set_interrupt(interrupt.clone());
     let cycles = a.cycles.unwrap_or_else(|| (a.duration / host.period()).round().max(1.0) as u64);
     if let Target::Schedule { segments, segment, .. } = &mut target {
         *segment = cycles as f64 * host.period() / *segments as f64;
@@ -350,41 +343,26 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
         tick.set_message(format!("best {best_seen:.6e}{}", if recalled { " (from the log)" } else { "" }));
     });
     let log_path = a.ga.checkpoint.as_ref().map(|d| d.join("remote-evaluations.jsonl"));
-    let target_ref = &target;
-    let problem = RemoteTuning::new(&mut host, target_ref, judging, log_path.as_deref(), interrupt, on_eval)
-        .map_err(CliError::bad)?;
-    // One candidate at a time: there is one robot.
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().map_err(|e| CliError::failed(e.to_string()))?;
-    let seeds = vec![target.initial()];
-    let outcome = pool.install(|| ga::run(&problem, &config, &seeds, &control, &mut qfi::sco::ga::Silent));
+    let outcome = optimize(&mut host, &target, judging, &config, &control, log_path.as_deref(), on_eval);
     bar.finish_and_clear();
-    let judged = problem.judged.load(std::sync::atomic::Ordering::SeqCst);
-    let recalled = problem.recalled.load(std::sync::atomic::Ordering::SeqCst);
-    let stopped = |why: String| {
-        CliError::failed(format!(
-            "remote optimisation on {} stopped: {why}; {}",
-            a.port,
-            match &a.ga.checkpoint {
-                Some(d) => format!("every judged candidate is in {}: run the same command to resume", d.display()),
-                None => "nothing was kept (use --checkpoint DIR to make runs resumable)".into(),
-            }
-        ))
-    };
-    let result = match outcome {
-        Err(_) if problem.error().is_some() => return Err(stopped(problem.error().unwrap_or_default())),
-        Err(e) => return Err(CliError::bad(e)),
-        Ok(r) if r.reason == StopReason::Interrupted => {
-            drop(problem);
+    let Optimized { result, initial_fitness, judged, recalled } = match outcome {
+        Ok(o) => o,
+        Err(OptimizeError::Interrupted { generation }) => {
             host.stop();
-            return Err(super::runs::interrupted(Some(r.state.generation), &a.ga.checkpoint));
+            return Err(super::runs::interrupted(Some(generation), &a.ga.checkpoint));
         }
-        Ok(r) => r,
+        Err(OptimizeError::Setup(e)) => return Err(CliError::bad(e)),
+        Err(OptimizeError::Stopped(why)) => {
+            return Err(CliError::failed(format!(
+                "remote optimisation on {} stopped: {why}; {}",
+                a.port,
+                match &a.ga.checkpoint {
+                    Some(d) => format!("every judged candidate is in {}: run the same command to resume", d.display()),
+                    None => "nothing was kept (use --checkpoint DIR to make runs resumable)".into(),
+                }
+            )));
+        }
     };
-    // The given controller's own score: the first individual of generation 0 (from the log).
-    let genes = target.genes();
-    let initial: Vec<f64> = genes.iter().zip(&seeds[0]).map(|(g, v)| g.decode(g.clamp(*v))).collect();
-    let initial_fitness = qfi::sco::Fitness::evaluate(&problem, &initial);
-    drop(problem);
     let best_fitness = result.state.best_fitness;
     let improved = best_fitness < initial_fitness;
     let provenance = json!({
@@ -408,18 +386,7 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
         let text = match &target {
             Target::Kb { .. } => {
                 let kb = target.kb_of(&result.best).unwrap_or_else(|| unreachable!());
-                let mut doc = qfi::fuzzy::format::json::KbDocument::new(kb);
-                doc.provenance.method = "remote optimisation of the rule consequents (qfi remote --optimize kb)".into();
-                doc.provenance.seed = Some(config.seed);
-                doc.provenance.criterion = Some(criterion.to_string());
-                if let serde_json::Value::Object(mut m) = provenance.clone() {
-                    // The document's own fields, written once.
-                    for k in ["tool", "method", "seed", "criterion"] {
-                        m.remove(k);
-                    }
-                    doc.provenance.extra = m;
-                }
-                qfi::fuzzy::format::json::to_string(&doc)
+                qfi::fuzzy::format::json::to_string(&kb_document(kb, &provenance))
             }
             Target::Schedule { .. } => {
                 let fitness = provenance["best_fitness"].to_string();

@@ -5,6 +5,7 @@ use serde_json::json;
 
 use super::{CliError, emit};
 use qfi::control::ControllerSpec;
+use qfi::sim::PlantName;
 use qfi::sim::report::{CartPoleLoop, Sweep, run_report};
 use qfi::sim::scenario::Scenario;
 
@@ -145,19 +146,18 @@ pub const ARM_CONTROLLERS: [&str; 3] = [
 ];
 
 pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
-    if a.plant == "manipulator" {
+    if super::simulate::plant_name(&a.plant)? == PlantName::Manipulator {
         return run_arm(a);
     }
     if a.chain.is_some() {
         return Err(CliError::bad("--chain: only for --plant manipulator"));
     }
     let n_seeds = a.seeds.unwrap_or(200);
-    let model = super::simulate::plant_model(&a.plant)?;
+    let (plant, model) = super::simulate::plant_model(&a.plant)?;
     if a.situations.is_empty() {
-        let d: &[&str] = if a.plant == "wip" { &["R1", "R2", "R3"] } else { &["S1", "S2", "S3", "S4"] };
-        a.situations = d.iter().map(|s| s.to_string()).collect();
+        a.situations = plant.report_situations().iter().map(|s| s.to_string()).collect();
     }
-    if a.plant == "wip" && a.controllers.is_empty() {
+    if plant == PlantName::Wip && a.controllers.is_empty() {
         return Err(CliError::bad(
             "--controllers: the default controllers are the cart-pole's; name the robot's (e.g. pid:KP,KD,KI)",
         ));
@@ -173,7 +173,7 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
     let mut situations = Vec::new();
     for name in &a.situations {
         let base = super::simulate::situation(name, &a.set, None)?;
-        super::simulate::check_plant(&a.plant, &base)?;
+        super::simulate::check_plant(plant, &base)?;
         match &sweep {
             None => situations.push((base, None)),
             Some(sweep) => situations.extend(sweep.apply(&base).map_err(CliError::bad)?),

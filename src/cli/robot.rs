@@ -83,10 +83,10 @@ fn rate(name: &str, v: f64) -> Result<f64, CliError> {
 }
 
 pub fn run(a: RobotArgs) -> Result<(), CliError> {
-    let model = super::simulate::plant_model(&a.plant)?;
-    let name = a.situation.clone().unwrap_or_else(|| super::simulate::default_situation(&a.plant).into());
+    let (plant, model) = super::simulate::plant_model(&a.plant)?;
+    let name = a.situation.clone().unwrap_or_else(|| plant.default_situation().into());
     let situation = super::simulate::situation(&name, &a.set, None)?;
-    super::simulate::check_plant(&a.plant, &situation)?;
+    super::simulate::check_plant(plant, &situation)?;
     if a.baud == 0 {
         return Err(CliError::bad("--baud: expected a positive line speed"));
     }

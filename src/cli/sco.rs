@@ -292,7 +292,7 @@ impl DesignArgs {
     /// `several`: whether `--situation` may list more than one; `max_default`: the gain bounds
     /// without `--max-gains`.
     fn load(&self, several: bool, max_default: [f64; 3]) -> Result<Design, CliError> {
-        let model = super::simulate::plant_model(&self.plant)?;
+        let (plant, model) = super::simulate::plant_model(&self.plant)?;
         let names: Vec<&str> = self.situation.split(',').map(str::trim).collect();
         if names.len() > 1 && !several {
             return Err(CliError::bad(format!("--situation `{}`: expected one situation", self.situation)));
@@ -303,7 +303,7 @@ impl DesignArgs {
                 return Err(CliError::bad(format!("--situation `{}`: an empty name", self.situation)));
             }
             let situation = super::simulate::situation(name, &self.set, None)?;
-            super::simulate::check_plant(&self.plant, &situation)?;
+            super::simulate::check_plant(plant, &situation)?;
             design_only("--situation", &situation.name, situation.role, Some(self.allow_test_situation))?;
             situations.push(situation);
         }
@@ -387,8 +387,15 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
     };
     let runs = variants(situation.clone(), &a.variants)?;
     let config = a.ga.config()?;
-    let triples = coding.triples();
-    let problem = qfi::sco::teach::Teaching::new(runs, model, criterion.clone(), noise.clone(), coding, max);
+    let problem = qfi::sco::teach::Teaching::new(
+        CartPoleLoop { model },
+        runs,
+        criterion.clone(),
+        noise.clone(),
+        coding,
+        max,
+        GainCoding::Linear,
+    );
     config.check_for(qfi::sco::Fitness::genes(&problem)).map_err(|e| CliError::bad(e.to_string()))?;
     let control = a.ga.control("sco-teach");
     let mut progress = Progress::new("sco teach", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
@@ -397,7 +404,7 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
     if let Some(path) = &a.start_from {
         let spec = qfi::control::ControllerSpec::load(&format!("pid:{}", path.display()))?;
         if let qfi::control::ControllerSpec::Pid { gains, .. } = spec {
-            start.push((0..triples).flat_map(|_| [gains.kp, gains.kd, gains.ki]).collect::<Vec<f64>>());
+            start.push(problem.constant(&[gains]));
         }
     }
     let result = ga::run(&problem, &config, &start, &control, &mut progress).map_err(CliError::bad)?;
@@ -425,7 +432,7 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
         "fitness": result.state.best_fitness,
         "rows": ts.rows.len(),
         "stop": result.reason,
-        "schedule": problem.schedule(&result.best),
+        "schedule": problem.schedule(&result.best, 0),
     });
     if a.json {
         emit(None, &format!("{v}\n"))
@@ -448,17 +455,8 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
 
 fn train(a: TrainArgs) -> Result<(), CliError> {
     use qfi::sco::train::{Model, Refine, StageControl, TrainConfig, TrainConfigError, document};
-    let model = match a.model.as_str() {
-        "sugeno" => Model::Sugeno,
-        "mamdani" => Model::Mamdani,
-        "tsukamoto" => Model::Tsukamoto,
-        other => return Err(CliError::bad(format!("--model: expected sugeno, mamdani or tsukamoto, found `{other}`"))),
-    };
-    let refine = match a.refine.as_str() {
-        "error" => Refine::Error,
-        "mutual-information" => Refine::MutualInformation,
-        other => return Err(CliError::bad(format!("--refine: expected error or mutual-information, found `{other}`"))),
-    };
+    let model: Model = a.model.parse().map_err(|e| CliError::bad(format!("--model: {e}")))?;
+    let refine: Refine = a.refine.parse().map_err(|e| CliError::bad(format!("--refine: {e}")))?;
     let generations: [usize; 3] = match a.stage_generations.as_slice() {
         [x, y, z] => [*x, *y, *z],
         _ => return Err(CliError::bad("--stage-generations: expected three numbers G1,G2,G3")),
@@ -553,11 +551,11 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
 }
 
 fn qfi(a: QfiArgs) -> Result<(), CliError> {
-    let model = super::simulate::plant_model(&a.plant)?;
+    let (plant, model) = super::simulate::plant_model(&a.plant)?;
     let mut situations = Vec::new();
     for name in &a.situations {
         let s = super::simulate::situation(name, &[], None)?;
-        super::simulate::check_plant(&a.plant, &s)?;
+        super::simulate::check_plant(plant, &s)?;
         design_only("--situations", &s.name, s.role, None)?;
         situations.push(s);
     }
@@ -576,16 +574,17 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
     let refs: Vec<&qfi::fuzzy::Engine> = kbs.iter().collect();
     let config = a.ga.config()?;
     let noise: Vec<u64> = (1..=a.noise_seeds).collect();
-    let problem = qfi::sco::qfi::QfiTuning::new(
+    use qfi::sco::qfi::{ALL_DECODINGS, PAPER_DECODINGS, QfiTuning};
+    let problem = QfiTuning::new(
+        CartPoleLoop { model },
         refs,
         situations.clone(),
-        model,
         criterion.clone(),
         noise.clone(),
         correlation,
         a.max_lag,
-    )
-    .with_extensions(a.extensions);
+        if a.extensions { &ALL_DECODINGS } else { &PAPER_DECODINGS },
+    );
     // Every correlation the GA may pick must fit the number of KBs.
     let probe = problem.config(&[0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 1.0]);
     probe.check_structure(kbs.len()).map_err(CliError::bad)?;
@@ -597,18 +596,13 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
     let mut progress = Progress::new("sco qfi", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
         .map_err(CliError::bad)?;
     // Start from the default settings with each correlation.
-    let ranges = qfi::control::qfi::output_ranges(&kbs.iter().collect::<Vec<_>>());
-    let starts: Vec<Vec<f64>> =
-        (0..4).map(|c| vec![0.0, c as f64, 10.0, 0.0, ranges[0].1, ranges[1].1, ranges[2].1]).collect();
+    let starts = problem.starts();
     let result = ga::run(&problem, &config, &starts, &control, &mut progress).map_err(CliError::bad)?;
     if result.reason == StopReason::Interrupted {
         return Err(interrupted(Some(result.state.generation), &a.ga.checkpoint));
     }
     let best = problem.config(&result.best);
-    let doc = json!({
-        "encoding": best.encoding, "window": best.window, "correlation": best.correlation, "dt": best.dt,
-        "measurement": best.measurement, "decoding": best.decoding, "ranges": best.ranges, "q": best.q, "seed": best.seed,
-    });
+    let doc = serde_json::to_value(&best).unwrap_or_default();
     if let Some(out) = &a.out {
         // The gate config itself (a valid @CONFIG.json), with provenance beside it.
         emit(Some(out), &(serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"))?;

@@ -8,7 +8,7 @@ use serde_json::json;
 use super::{CliError, emit};
 use qfi::control::ControllerSpec;
 use qfi::plant::CartPoleModel;
-use qfi::sim::{IntegratorKind, Situation};
+use qfi::sim::{IntegratorKind, PlantName, Situation};
 
 /// The default seed of every random routine (recorded in every output).
 pub const DEFAULT_SEED: u64 = 1;
@@ -55,35 +55,37 @@ pub struct SimulateArgs {
     pub json: bool,
 }
 
-/// Parses `--plant`: `cartpole` (the paper's equations), `cartpole-physical` or `wip` (the
-/// inverted-pendulum robot; its equations have no variants, the model is unused).
-pub fn plant_model(name: &str) -> Result<CartPoleModel, CliError> {
-    match name {
-        "cartpole" | "wip" => Ok(CartPoleModel::Paper),
-        "cartpole-physical" => Ok(CartPoleModel::Physical),
-        other => Err(CliError::bad(format!(
-            "--plant: unknown plant `{other}` (expected cartpole, cartpole-physical or wip)"
-        ))),
-    }
+/// Parses `--plant`.
+pub fn plant_name(name: &str) -> Result<PlantName, CliError> {
+    name.parse().map_err(|e| CliError::bad(format!("--plant: {e}")))
+}
+
+/// Parses `--plant` for a command of the cart-pole's loop (the cart-pole in either form, or
+/// the wheeled robot, whose situations carry their own plant): its model.
+pub fn plant_model(name: &str) -> Result<(PlantName, CartPoleModel), CliError> {
+    let plant = plant_name(name)?;
+    let model = plant.model().ok_or_else(|| {
+        CliError::bad(format!("--plant {plant}: not for this command (expected cartpole, cartpole-physical or wip)"))
+    })?;
+    Ok((plant, model))
 }
 
 /// Refuses a situation made for another plant than `--plant`.
-pub fn check_plant(plant: &str, s: &Situation) -> Result<(), CliError> {
-    let wants = if plant == "wip" { "wip" } else { "cartpole" };
-    if s.plant.kind() == wants {
+pub fn check_plant(plant: PlantName, s: &Situation) -> Result<(), CliError> {
+    if s.plant.kind() == plant.situation_kind() {
         return Ok(());
     }
-    let presets = if wants == "wip" { Situation::ROBOT_PRESETS.join(", ") } else { Situation::PRESETS.join(", ") };
     Err(CliError::bad(format!(
-        "--situation {}: a situation of the {} plant, not of --plant {plant} (its situations: {presets}, or a file)",
+        "--situation {}: a situation of the {} plant, not of --plant {plant} (its situations: {}, or a file)",
         s.name,
-        s.plant.kind()
+        s.plant.kind(),
+        plant.presets().join(", ")
     )))
 }
 
-/// The default situation of a plant.
-pub fn default_situation(plant: &str) -> &'static str {
-    if plant == "wip" { "R1" } else { "S0" }
+/// Parses `--integrator`.
+pub fn integrator(name: &str) -> Result<IntegratorKind, CliError> {
+    name.parse().map_err(|e| CliError::bad(format!("--integrator: {e}")))
 }
 
 /// The situation with `--set` overrides (and a duration) applied.
@@ -99,26 +101,22 @@ pub fn situation(name: &str, sets: &[String], duration: Option<f64>) -> Result<S
 }
 
 pub fn run(a: SimulateArgs) -> Result<(), CliError> {
-    if a.plant == "manipulator" {
+    if plant_name(&a.plant)? == PlantName::Manipulator {
         return run_arm(a);
     }
     if a.chain.is_some() {
         return Err(CliError::bad("--chain: only for --plant manipulator"));
     }
-    let model = plant_model(&a.plant)?;
-    let name = a.situation.clone().unwrap_or_else(|| default_situation(&a.plant).into());
+    let (plant, model) = plant_model(&a.plant)?;
+    let name = a.situation.clone().unwrap_or_else(|| plant.default_situation().into());
     let s = situation(&name, &a.set, a.duration)?;
-    check_plant(&a.plant, &s)?;
+    check_plant(plant, &s)?;
     let spec = ControllerSpec::load(&a.controller)?;
     if let Some(p) = &a.plot {
         super::plot::check_extension(p)?;
     }
     let record = a.out.is_some() || a.plot.is_some();
-    let integrator = match a.integrator.as_str() {
-        "rk4" => IntegratorKind::Rk4,
-        "rk45" => IntegratorKind::Rk45 { rtol: 1e-9, atol: 1e-12 },
-        other => return Err(CliError::bad(format!("--integrator: expected rk4 or rk45, found `{other}`"))),
-    };
+    let integrator = integrator(&a.integrator)?;
     let out = qfi::sim::simulate_spec_with(&s, model, &spec, a.seed, record, integrator).map_err(CliError::bad)?;
     if let (Some(path), Some(trace)) = (&a.out, &out.trace) {
         emit(Some(path), &trace.to_csv())?;
@@ -174,7 +172,7 @@ pub fn run(a: SimulateArgs) -> Result<(), CliError> {
 fn run_arm(a: SimulateArgs) -> Result<(), CliError> {
     use qfi::control::arm::ArmSpec;
     use qfi::sim::arm::ArmSituation;
-    if !a.set.is_empty() || a.integrator != "rk4" {
+    if !a.set.is_empty() || integrator(&a.integrator)? != IntegratorKind::Rk4 {
         return Err(CliError::bad("--plant manipulator: --set and --integrator are not available for the arm"));
     }
     let name = a.situation.clone().unwrap_or_else(|| "nominal".into());

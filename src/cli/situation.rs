@@ -55,7 +55,7 @@ pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
                 emit(None, &format!("{} ({}): {}\n{text}\n", s.name, s.role, s.description))
             }
         }
-        SituationCommand::List(a) if a.plant == "manipulator" => {
+        SituationCommand::List(a) if super::simulate::plant_name(&a.plant)? == qfi::sim::PlantName::Manipulator => {
             let all: Vec<qfi::sim::arm::ArmSituation> = qfi::sim::arm::ArmSituation::PRESETS
                 .iter()
                 .filter_map(|n| qfi::sim::arm::ArmSituation::preset(n))
@@ -65,9 +65,9 @@ pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
             list(&rows, a.json)
         }
         SituationCommand::List(a) => {
-            super::simulate::plant_model(&a.plant)?;
-            let names: &[&str] = if a.plant == "wip" { &Situation::ROBOT_PRESETS } else { &Situation::PRESETS };
-            let rows: Vec<(String, String, String)> = names
+            let (plant, _) = super::simulate::plant_model(&a.plant)?;
+            let rows: Vec<(String, String, String)> = plant
+                .presets()
                 .iter()
                 .filter_map(|n| Situation::preset(n))
                 .map(|s| (s.name, s.role.to_string(), s.description))

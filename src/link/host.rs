@@ -31,6 +31,14 @@ pub enum Sending {
     Gains,
 }
 
+impl std::str::FromStr for Sending {
+    type Err = crate::choice::UnknownName;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        crate::choice::pick(s, &[("force", Sending::Force), ("gains", Sending::Gains)], &["force", "gains"])
+    }
+}
+
 /// Host settings.
 #[derive(Debug, Clone)]
 pub struct HostOptions {

@@ -449,6 +449,91 @@ impl<T: Transport> Fitness for RemoteTuning<'_, T> {
     }
 }
 
+/// What [`optimize`] found.
+#[derive(Debug)]
+pub struct Optimized {
+    pub result: crate::sco::GaResult,
+    /// The given controller's own score: the first individual of generation 0, from the log.
+    pub initial_fitness: f64,
+    /// Candidates judged on the robot in this run, and answered from the evaluation log
+    /// (repeats, or judged before a resume).
+    pub judged: u64,
+    pub recalled: u64,
+}
+
+/// Why [`optimize`] stopped short.
+#[derive(Debug, thiserror::Error)]
+pub enum OptimizeError {
+    /// The GA's settings, its checkpoint or the evaluation log were refused.
+    #[error("{0}")]
+    Setup(String),
+    /// The link failed while a candidate was judged (every judged candidate is in the log).
+    #[error("{0}")]
+    Stopped(String),
+    /// Ctrl-C, after this generation.
+    #[error("interrupted")]
+    Interrupted { generation: usize },
+}
+
+/// The remote optimisation: the GA over `target`'s genes, started from the given controller
+/// ([`Target::initial`]), every candidate judged on the robot as `judging` says, one at a time
+/// (there is one robot), each appended to the evaluation log at `log` (a resumed run asks the
+/// robot only about the others). `on_eval(fitness, from_log)` follows every candidate; the
+/// interrupt of `control` stops the run between candidates.
+pub fn optimize<'a, T: Transport>(
+    host: &'a mut Host<T>,
+    target: &'a Target,
+    judging: Judging,
+    config: &crate::sco::GaConfig,
+    control: &crate::sco::RunControl,
+    log: Option<&Path>,
+    on_eval: Box<dyn FnMut(f64, bool) + Send + 'a>,
+) -> Result<Optimized, OptimizeError> {
+    use crate::sco::ga::{Silent, StopReason, run};
+    let interrupt = control.interrupt.clone().unwrap_or_default();
+    host.set_interrupt(interrupt.clone());
+    let problem = RemoteTuning::new(host, target, judging, log, interrupt, on_eval).map_err(OptimizeError::Setup)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .map_err(|e| OptimizeError::Setup(format!("a thread pool: {e}")))?;
+    let starts = vec![target.initial()];
+    let result = match pool.install(|| run(&problem, config, &starts, control, &mut Silent)) {
+        Err(_) if problem.error().is_some() => return Err(OptimizeError::Stopped(problem.error().unwrap_or_default())),
+        Err(e) => return Err(OptimizeError::Setup(e)),
+        Ok(r) if r.reason == StopReason::Interrupted => {
+            return Err(OptimizeError::Interrupted { generation: r.state.generation });
+        }
+        Ok(r) => r,
+    };
+    let genes = target.genes();
+    let initial: Vec<f64> = genes.iter().zip(&starts[0]).map(|(g, v)| g.decode(g.clamp(*v))).collect();
+    let initial_fitness = problem.evaluate(&initial);
+    Ok(Optimized {
+        result,
+        initial_fitness,
+        judged: problem.judged.load(Ordering::SeqCst),
+        recalled: problem.recalled.load(Ordering::SeqCst),
+    })
+}
+
+/// The KB document of a `kb` target's best genome: its provenance fields from `provenance`
+/// (`method`, `seed`, `criterion` where the document has its own fields, the rest as extra).
+pub fn kb_document(kb: Engine, provenance: &serde_json::Value) -> crate::fuzzy::format::json::KbDocument {
+    let mut doc = crate::fuzzy::format::json::KbDocument::new(kb);
+    doc.provenance.method = "remote optimisation of the rule consequents (qfi remote --optimize kb)".into();
+    doc.provenance.seed = provenance["seed"].as_u64();
+    doc.provenance.criterion = provenance["criterion"].as_str().map(String::from);
+    if let serde_json::Value::Object(m) = provenance {
+        let mut m = m.clone();
+        for k in ["tool", "method", "seed", "criterion"] {
+            m.remove(k);
+        }
+        doc.provenance.extra = m;
+    }
+    doc
+}
+
 /// What a teaching signal recorded on the robot says of its making.
 #[derive(Debug, Clone, Copy)]
 pub struct RecordedSignal<'a> {

@@ -8,13 +8,14 @@ use super::pid::mean_score;
 use crate::control::{Controller, PidController, QfiGains};
 use crate::fuzzy::Engine;
 use crate::gate::{Correlation, Decoding, Encoding, GateConfig, Measurement};
-use crate::plant::CartPoleModel;
 use crate::sim::Situation;
 use crate::sim::report::CartPoleLoop;
+use crate::sim::scenario::Scenario;
 
-/// The decodings of the published record; with extensions, also qfi's `amplified`.
-const PAPER_DECODINGS: [Decoding; 2] = [Decoding::Pmax, Decoding::Classical];
-const ALL_DECODINGS: [Decoding; 3] = [Decoding::Pmax, Decoding::Classical, Decoding::Amplified];
+/// The decodings of the published record.
+pub const PAPER_DECODINGS: [Decoding; 2] = [Decoding::Pmax, Decoding::Classical];
+/// With qfi's extensions: also `amplified`.
+pub const ALL_DECODINGS: [Decoding; 3] = [Decoding::Pmax, Decoding::Classical, Decoding::Amplified];
 
 /// The correlations the option genes choose among.
 pub const CORRELATIONS: [Correlation; 4] =
@@ -48,68 +49,102 @@ pub fn gate_options(x: &[f64], ts: f64, correlation: Option<Correlation>, decodi
     }
 }
 
-/// The GA's problem: encoding, correlation (unless fixed), Δt, decoding and Q_g.
-pub struct QfiTuning<'e> {
+/// A plant family whose PIDs a QFI gate can drive: what the genome's three scaling genes
+/// are and what settings and controller a genome becomes. The cart-pole's one gate fuses every
+/// FC and its genes are the scaling factors Q_g themselves; the manipulator's gate per link
+/// fuses neighbouring joints' FCs and its genes multiply each joint's own range.
+pub trait QfiScenario: Scenario {
+    /// The QFI controller's settings (one gate's config, or one per link).
+    type Config: Clone;
+    /// The three scaling genes (for kp, kd, ki) and the values the default settings have.
+    fn scaling_genes(kbs: &[&Engine]) -> ([Gene; 3], [f64; 3]);
+    /// The settings of the options `base` ([`gate_options`]) with the scaling genes `q`.
+    fn qfi_config(kbs: &[&Engine], base: GateConfig, q: [f64; 3]) -> Self::Config;
+    /// A fresh QFI controller of `kbs` with `config` in `situation`; `None` when the settings
+    /// do not fit it.
+    fn qfi<'e>(
+        situation: &Self::Situation,
+        kbs: &[&'e Engine],
+        config: &Self::Config,
+    ) -> Option<Box<dyn Controller + 'e>>;
+}
+
+impl QfiScenario for CartPoleLoop {
+    type Config = GateConfig;
+
+    /// Q_g within `[0, 2·top of gain g's range]`, from the top.
+    fn scaling_genes(kbs: &[&Engine]) -> ([Gene; 3], [f64; 3]) {
+        let ranges = crate::control::qfi::output_ranges(kbs);
+        (ranges.map(|(_, hi)| Gene::Real { lo: 0.0, hi: 2.0 * hi.max(1e-9) }), ranges.map(|(_, hi)| hi))
+    }
+
+    fn qfi_config(kbs: &[&Engine], base: GateConfig, q: [f64; 3]) -> GateConfig {
+        GateConfig { ranges: crate::control::qfi::output_ranges(kbs), q, ..base }
+    }
+
+    fn qfi<'e>(s: &Situation, kbs: &[&'e Engine], config: &GateConfig) -> Option<Box<dyn Controller + 'e>> {
+        let gains = QfiGains::new(kbs, config.clone(), s.ts).ok()?;
+        Some(Box::new(PidController::new(gains, s.ts, s.plant.u_max())))
+    }
+}
+
+/// The GA's problem: encoding, correlation (unless fixed), Δt, decoding, and the three scaling
+/// genes of the [`QfiScenario`], on the design situations.
+pub struct QfiTuning<'e, S: QfiScenario = CartPoleLoop> {
+    pub scenario: S,
     pub kbs: Vec<&'e Engine>,
-    pub situations: Vec<Situation>,
-    pub model: CartPoleModel,
-    pub criterion: Criterion,
+    pub situations: Vec<S::Situation>,
+    pub criterion: Criterion<S::Metrics>,
     pub seeds: Vec<u64>,
-    pub ranges: [(f64, f64); 3],
     /// A correlation the GA may not change.
     pub correlation: Option<Correlation>,
-    /// The decodings the GA chooses among: the paper's, or with qfi's extensions.
+    /// The decodings the GA chooses among.
     pub decodings: &'static [Decoding],
     genes: Vec<Gene>,
 }
 
-impl<'e> QfiTuning<'e> {
-    /// Q_g within `[0, 2·top of gain g's range]`; Δt up to `max_lag` samples.
+impl<'e, S: QfiScenario> QfiTuning<'e, S> {
+    /// Δt up to `max_lag` samples; `situations` must not be empty.
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
+        scenario: S,
         kbs: Vec<&'e Engine>,
-        situations: Vec<Situation>,
-        model: CartPoleModel,
-        criterion: Criterion,
+        situations: Vec<S::Situation>,
+        criterion: Criterion<S::Metrics>,
         seeds: Vec<u64>,
         correlation: Option<Correlation>,
         max_lag: i64,
+        decodings: &'static [Decoding],
     ) -> Self {
-        let ranges = crate::control::qfi::output_ranges(&kbs);
-        let decodings: &'static [Decoding] = &PAPER_DECODINGS;
         let mut genes = option_genes(max_lag, decodings).to_vec();
-        genes.extend(ranges.map(|(_, hi)| Gene::Real { lo: 0.0, hi: 2.0 * hi.max(1e-9) }));
-        QfiTuning { kbs, situations, model, criterion, seeds, ranges, correlation, decodings, genes }
+        genes.extend(S::scaling_genes(&kbs).0);
+        QfiTuning { scenario, kbs, situations, criterion, seeds, correlation, decodings, genes }
     }
 
-    /// Lets the GA choose qfi's extensions too (`amplified` decoding), not only the paper's
-    /// options.
-    pub fn with_extensions(mut self, on: bool) -> Self {
-        self.decodings = if on { &ALL_DECODINGS } else { &PAPER_DECODINGS };
-        self.genes[3] = Gene::Int { lo: 0, hi: self.decodings.len() as i64 - 1 };
-        self
+    /// The genomes of the default settings with each correlation: direct encoding, Δt = 10
+    /// samples, the first decoding, the default scaling.
+    pub fn starts(&self) -> Vec<Vec<f64>> {
+        let q = S::scaling_genes(&self.kbs).1;
+        (0..CORRELATIONS.len()).map(|c| vec![0.0, c as f64, 10.0, 0.0, q[0], q[1], q[2]]).collect()
     }
 
-    /// The gate config a genome encodes.
-    pub fn config(&self, x: &[f64]) -> GateConfig {
-        let ts = self.situations.first().map_or(0.005, |s| s.ts);
-        GateConfig {
-            ranges: self.ranges,
-            q: [x[4], x[5], x[6]],
-            ..gate_options(x, ts, self.correlation, self.decodings)
-        }
+    /// The settings a genome encodes.
+    pub fn config(&self, x: &[f64]) -> S::Config {
+        let ts = self.situations.first().map_or(0.005, S::sample_period);
+        S::qfi_config(&self.kbs, gate_options(x, ts, self.correlation, self.decodings), [x[4], x[5], x[6]])
     }
 
     /// Mean criterion over situations × seeds (failures penalised).
-    pub fn score(&self, cfg: &GateConfig) -> f64 {
-        let make = |s: &Situation| -> Option<Box<dyn Controller + '_>> {
-            let gains = QfiGains::new(&self.kbs, cfg.clone(), s.ts).ok()?;
-            Some(Box::new(PidController::new(gains, s.ts, s.plant.u_max())))
-        };
-        mean_score(&CartPoleLoop { model: self.model }, &self.situations, &self.criterion, &self.seeds, &make)
+    pub fn score(&self, config: &S::Config) -> f64 {
+        let make = |s: &S::Situation| S::qfi(s, &self.kbs, config);
+        mean_score(&self.scenario, &self.situations, &self.criterion, &self.seeds, &make)
     }
 }
 
-impl Fitness for QfiTuning<'_> {
+impl<S: QfiScenario + std::fmt::Debug> Fitness for QfiTuning<'_, S>
+where
+    S::Situation: serde::Serialize,
+{
     fn genes(&self) -> &[Gene] {
         &self.genes
     }
@@ -120,7 +155,8 @@ impl Fitness for QfiTuning<'_> {
 
     fn fingerprint(&self) -> String {
         format!(
-            "qfi-tuning kbs={} situations={:?} criterion={} seeds={:?} correlation={:?} decodings={:?} genes={:?}",
+            "qfi-tuning {:?} kbs={} situations={:?} criterion={} seeds={:?} correlation={:?} decodings={:?} genes={:?}",
+            self.scenario,
             self.kbs.iter().map(|k| k.name.as_str()).collect::<Vec<_>>().join(","),
             self.situations.iter().map(|s| serde_json::to_string(s).unwrap_or_default()).collect::<Vec<_>>(),
             self.criterion,

@@ -7,13 +7,12 @@ use std::path::Path;
 
 use super::criterion::Criterion;
 use super::ga::{Fitness, Gene};
-use super::pid::mean_score;
+use super::pid::{GainCoding, mean_score};
 pub use crate::control::teaching::{TS_COLUMNS, TeachingSignal, samples_of};
-use crate::control::{Gains, PidController, StateSchedule, TeachSchedule, TimeSchedule};
+use crate::control::{Gains, StateSchedule, TeachSchedule, TimeSchedule};
 use crate::fuzzy::op::fmt_scalar;
-use crate::plant::CartPoleModel;
 use crate::sim::report::CartPoleLoop;
-use crate::sim::{Situation, simulate_cartpole};
+use crate::sim::scenario::{RunMetrics, Scenario};
 
 /// How the teaching GA's genome codes the gains.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,60 +35,86 @@ impl Coding {
     }
 }
 
-/// Finding the schedule.
-pub struct Teaching {
+/// Finding the schedule: one gain triple per time segment (or state node) for every joint of
+/// the scenario's PIDs, on its design situations. Generic over the [`Scenario`]: the
+/// cart-pole's one PID and the manipulator's one per joint are the same problem. The genome is
+/// segment-major: `[segment 0: joint 1 (kp, kd, ki), joint 2, …], [segment 1: …]`, each triple
+/// in the [`GainCoding`] given.
+pub struct Teaching<S: Scenario = CartPoleLoop> {
+    pub scenario: S,
     /// The design situation and its variants (initial states, …): every candidate runs in
-    /// each, with every noise seed, so the teaching signal covers the states they reach.
-    pub situations: Vec<Situation>,
-    pub model: CartPoleModel,
-    pub criterion: Criterion,
+    /// each, with every noise seed, so the teaching signal covers the states they reach. They
+    /// share one chain (the first says how many joints).
+    pub situations: Vec<S::Situation>,
+    pub criterion: Criterion<S::Metrics>,
     pub seeds: Vec<u64>,
     pub coding: Coding,
+    pub gain_coding: GainCoding,
+    joints: usize,
     genes: Vec<Gene>,
 }
 
-impl Teaching {
-    /// Gains within `[0, max]`, coded as `coding` says; `situations` must not be empty.
+impl<S: Scenario> Teaching<S> {
+    /// Gains below `max` in `gain_coding`, scheduled as `coding` says; `situations` must not
+    /// be empty.
     pub fn new(
-        situations: Vec<Situation>,
-        model: CartPoleModel,
-        criterion: Criterion,
+        scenario: S,
+        situations: Vec<S::Situation>,
+        criterion: Criterion<S::Metrics>,
         seeds: Vec<u64>,
         coding: Coding,
         max: [f64; 3],
+        gain_coding: GainCoding,
     ) -> Self {
-        let genes = (0..coding.triples()).flat_map(|_| max.map(|hi| Gene::Real { lo: 0.0, hi })).collect();
-        Teaching { situations, model, criterion, seeds, coding, genes }
+        let joints = situations.first().map_or(1, S::joints);
+        let genes = (0..coding.triples() * joints).flat_map(|_| gain_coding.genes(max)).collect();
+        Teaching { scenario, situations, criterion, seeds, coding, gain_coding, joints, genes }
+    }
+
+    /// The PIDs the schedule drives.
+    pub fn joints(&self) -> usize {
+        self.joints
     }
 
     /// Segment length (s) of a time coding (the first situation's duration over the segments).
     pub fn segment(&self) -> f64 {
         match self.coding {
-            Coding::Time { segments } => self.situations[0].duration / segments as f64,
+            Coding::Time { segments } => S::duration(&self.situations[0]) / segments as f64,
             Coding::State { .. } => f64::NAN,
         }
     }
 
-    /// The gain triples a genome encodes (per segment, or per node in row-major order).
-    pub fn schedule(&self, x: &[f64]) -> Vec<Gains> {
-        x.chunks_exact(3).map(|g| Gains { kp: g[0], kd: g[1], ki: g[2] }).collect()
+    /// The genome that holds `gains` (one per joint) in every segment or node.
+    pub fn constant(&self, gains: &[Gains]) -> Vec<f64> {
+        (0..self.coding.triples()).flat_map(|_| self.gain_coding.encode(gains)).collect()
     }
 
-    /// The gain schedule a genome encodes.
-    pub fn gain_schedule(&self, x: &[f64]) -> TeachSchedule {
+    /// Joint `joint`'s gain triples in a genome (per segment, or per node in row-major order).
+    pub fn schedule(&self, x: &[f64], joint: usize) -> Vec<Gains> {
+        let n = self.joints;
+        (0..self.coding.triples())
+            .map(|k| {
+                let at = 3 * (k * n + joint);
+                self.gain_coding.decode(&x[at..at + 3])[0]
+            })
+            .collect()
+    }
+
+    /// Joint `joint`'s gain schedule in a genome.
+    pub fn gain_schedule(&self, x: &[f64], joint: usize) -> TeachSchedule {
         match &self.coding {
-            Coding::Time { .. } => TeachSchedule::Time { segments: self.schedule(x), segment: self.segment() },
+            Coding::Time { .. } => TeachSchedule::Time { segments: self.schedule(x, joint), segment: self.segment() },
             Coding::State { e, de } => TeachSchedule::State(
-                StateSchedule::new(e.clone(), de.clone(), self.schedule(x))
+                StateSchedule::new(e.clone(), de.clone(), self.schedule(x, joint))
                     .unwrap_or_else(|m| unreachable!("nodes checked when the coding was made: {m}")),
             ),
         }
     }
 
-    /// The schedule's metadata lines (`schedule` + `segment_s`, or `state_schedule`), which
-    /// `schedule:TS.csv` replays.
-    pub fn schedule_meta(&self, x: &[f64]) -> Vec<(String, String)> {
-        match self.gain_schedule(x) {
+    /// Joint `joint`'s metadata lines of the schedule (`schedule` + `segment_s`, or
+    /// `state_schedule`), which `schedule:TS.csv` replays.
+    pub fn schedule_meta(&self, x: &[f64], joint: usize) -> Vec<(String, String)> {
+        match self.gain_schedule(x, joint) {
             TeachSchedule::Time { segments, segment } => vec![
                 ("segment_s".into(), fmt_scalar(segment)),
                 ("schedule".into(), serde_json::to_string(&segments).unwrap_or_default()),
@@ -100,36 +125,60 @@ impl Teaching {
         }
     }
 
-    /// The PID of the schedule `x` in situation `s`.
-    fn controller(&self, x: &[f64], s: &Situation) -> Box<dyn crate::control::Controller> {
-        let (ts, u_max) = (s.ts, s.plant.u_max());
-        match self.gain_schedule(x) {
-            TeachSchedule::Time { segments, segment } => {
-                Box::new(PidController::new(TimeSchedule::new(segments, segment), ts, u_max))
+    /// The PIDs of the schedule `x` in situation `s`.
+    pub fn controller(&self, x: &[f64], s: &S::Situation) -> Box<dyn crate::control::Controller> {
+        let joints = 0..self.joints;
+        match &self.coding {
+            Coding::Time { .. } => {
+                let segment = self.segment();
+                S::pid(s, joints.map(|j| TimeSchedule::new(self.schedule(x, j), segment)).collect())
             }
-            TeachSchedule::State(sched) => Box::new(PidController::new(sched, ts, u_max)),
+            Coding::State { .. } => S::pid(
+                s,
+                joints
+                    .map(|j| match self.gain_schedule(x, j) {
+                        TeachSchedule::State(sched) => sched,
+                        TeachSchedule::Time { .. } => unreachable!("a state coding"),
+                    })
+                    .collect(),
+            ),
         }
     }
 
-    /// The teaching signal of a schedule: every sample of its runs in every situation variant
-    /// with every seed, and its provenance as metadata (the schedule's own lines last, which
-    /// `schedule:TS.csv` replays).
-    pub fn signal(&self, x: &[f64], fitness: f64, about: &SignalProvenance<'_>) -> TeachingSignal {
-        let mut rows = Vec::new();
+    /// The teaching signals of a schedule, one per joint: every control sample of its runs in
+    /// every situation variant with every seed, and its provenance as metadata (the schedule's
+    /// own lines last, which `schedule:TS.csv` replays).
+    pub fn signals(&self, x: &[f64], fitness: f64, about: &SignalProvenance<'_>) -> Vec<TeachingSignal> {
+        let mut out: Vec<TeachingSignal> = (0..self.joints).map(|j| self.signal_meta(x, j, fitness, about)).collect();
         for s in &self.situations {
+            let columns: Vec<[String; 7]> = (0..self.joints).map(|j| S::signal_columns(s, j)).collect();
             for &seed in &self.seeds {
-                let out = simulate_cartpole(s, self.model, self.controller(x, s).as_mut(), seed, true);
-                if let Some(tr) = out.trace {
-                    rows.extend(samples_of(&tr.columns, &tr.rows, TS_COLUMNS, out.metrics.failed).unwrap_or_default());
+                let run = self.scenario.run_recorded(s, self.controller(x, s).as_mut(), seed);
+                let Some(tr) = run.trace else { continue };
+                for (ts, names) in out.iter_mut().zip(&columns) {
+                    let names = std::array::from_fn(|k| names[k].as_str());
+                    ts.rows.extend(samples_of(&tr.columns, &tr.rows, names, run.metrics.failed()).unwrap_or_default());
                 }
             }
         }
-        let mut meta = vec![
-            ("plant".into(), about.plant.to_string()),
-            ("situation".into(), self.situations[0].name.clone()),
+        out
+    }
+
+    /// The signal of a schedule with one PID (see [`Teaching::signals`]).
+    pub fn signal(&self, x: &[f64], fitness: f64, about: &SignalProvenance<'_>) -> TeachingSignal {
+        self.signals(x, fitness, about).swap_remove(0)
+    }
+
+    fn signal_meta(&self, x: &[f64], joint: usize, fitness: f64, about: &SignalProvenance<'_>) -> TeachingSignal {
+        let mut meta = vec![("plant".into(), about.plant.to_string())];
+        if self.joints > 1 {
+            meta.push(("joint".into(), (joint + 1).to_string()));
+        }
+        meta.extend([
+            ("situation".into(), S::situation_name(&self.situations[0]).to_string()),
             ("criterion".into(), self.criterion.to_string()),
             ("noise_seeds".into(), format!("{:?}", self.seeds)),
-        ];
+        ]);
         match &self.coding {
             Coding::Time { segments } => meta.push(("segments".into(), segments.to_string())),
             Coding::State { e, de } => {
@@ -149,8 +198,8 @@ impl Teaching {
         if !about.variant_keys.is_empty() {
             meta.push(("variant_keys".into(), about.variant_keys.join(" ")));
         }
-        meta.extend(self.schedule_meta(x));
-        TeachingSignal { rows, meta }
+        meta.extend(self.schedule_meta(x, joint));
+        TeachingSignal { rows: Vec::new(), meta }
     }
 }
 
@@ -168,14 +217,17 @@ pub struct SignalProvenance<'a> {
     pub variant_keys: &'a [String],
 }
 
-impl Fitness for Teaching {
+impl<S: Scenario + std::fmt::Debug> Fitness for Teaching<S>
+where
+    S::Situation: serde::Serialize,
+{
     fn genes(&self) -> &[Gene] {
         &self.genes
     }
 
     fn evaluate(&self, x: &[f64]) -> f64 {
-        let make = |s: &Situation| Some(self.controller(x, s));
-        mean_score(&CartPoleLoop { model: self.model }, &self.situations, &self.criterion, &self.seeds, &make)
+        let make = |s: &S::Situation| Some(self.controller(x, s));
+        mean_score(&self.scenario, &self.situations, &self.criterion, &self.seeds, &make)
     }
 
     fn fingerprint(&self) -> String {
@@ -185,10 +237,11 @@ impl Fitness for Teaching {
         };
         let defs: Vec<String> = self.situations.iter().map(|s| serde_json::to_string(s).unwrap_or_default()).collect();
         format!(
-            "teaching model={:?} criterion={} seeds={:?} {coding} genes={:?} situation={}",
-            self.model,
+            "teaching {:?} criterion={} seeds={:?} {coding} {:?} genes={:?} situation={}",
+            self.scenario,
             self.criterion,
             self.seeds,
+            self.gain_coding,
             self.genes,
             defs.join(" ")
         )

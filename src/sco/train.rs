@@ -46,12 +46,36 @@ pub enum Model {
     Tsukamoto,
 }
 
+impl std::str::FromStr for Model {
+    type Err = crate::choice::UnknownName;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        crate::choice::pick(
+            s,
+            &[("sugeno", Model::Sugeno), ("mamdani", Model::Mamdani), ("tsukamoto", Model::Tsukamoto)],
+            &["sugeno", "mamdani", "tsukamoto"],
+        )
+    }
+}
+
 /// How stage 4 scores a candidate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Refine {
     Error,
     MutualInformation,
+}
+
+impl std::str::FromStr for Refine {
+    type Err = crate::choice::UnknownName;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        crate::choice::pick(
+            s,
+            &[("error", Refine::Error), ("mutual-information", Refine::MutualInformation)],
+            &["error", "mutual-information"],
+        )
+    }
 }
 
 /// The chain's settings.

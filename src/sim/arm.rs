@@ -23,7 +23,7 @@ use super::scenario::{Cell, RunMetrics, Scenario};
 use super::situation::Role;
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
 use crate::control::arm::ArmSpec;
-use crate::control::{Controller, FixedGains, Gains};
+use crate::control::{Controller, GainSchedule, Gains};
 use crate::plant::arm::{Arm, ArmParams};
 use crate::plant::{Integrator, Rk4, StepOutcome};
 
@@ -542,12 +542,26 @@ impl Scenario for ManipulatorLoop {
         s.duration
     }
 
+    fn sample_period(s: &ArmSituation) -> f64 {
+        s.ts
+    }
+
     fn run_controller(&self, s: &ArmSituation, controller: &mut dyn Controller, seed: u64) -> ArmMetrics {
         simulate_arm(s, controller, seed, false).metrics
     }
 
-    fn fixed_pid(s: &ArmSituation, gains: &[Gains]) -> Box<dyn Controller> {
-        Box::new(crate::control::JointPids::new(gains.iter().map(|g| FixedGains(*g)).collect(), &s.joint_loop()))
+    fn run_recorded(&self, s: &ArmSituation, controller: &mut dyn Controller, seed: u64) -> RunOutput<ArmMetrics> {
+        simulate_arm(s, controller, seed, true)
+    }
+
+    fn signal_columns(_: &ArmSituation, joint: usize) -> [String; 7] {
+        let names = crate::control::pid::joint_signal_names(joint + 1);
+        let [e, de, ie, kp, kd, ki] = std::array::from_fn(|k| names[6 * joint + k].clone());
+        ["t".into(), e, de, ie, kp, kd, ki]
+    }
+
+    fn pid<'c, G: GainSchedule + 'c>(s: &ArmSituation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {
+        Box::new(crate::control::JointPids::new(schedules, &s.joint_loop()))
     }
 }
 

@@ -3,6 +3,7 @@
 
 pub mod arm;
 pub mod metrics;
+pub mod plant_name;
 pub mod plot;
 pub mod report;
 pub mod rig;
@@ -12,6 +13,7 @@ pub mod situation;
 pub mod stats;
 
 pub use metrics::{Failure, Metrics};
+pub use plant_name::PlantName;
 pub use rig::Rig;
 pub use run::{
     Diagnostics, IntegratorKind, RunOutput, Trace, simulate_cartpole, simulate_cartpole_metrics,

@@ -8,11 +8,11 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::metrics::Metrics;
-use super::run::{simulate_cartpole_metrics, simulate_spec};
+use super::run::{RunOutput, simulate_cartpole, simulate_cartpole_metrics, simulate_spec};
 use super::scenario::{Cell, RunMetrics, Scenario, Swept};
 use super::situation::Situation;
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
-use crate::control::{Controller, ControllerSpec, FixedGains, Gains, PidController};
+use crate::control::{Controller, ControllerSpec, GainSchedule, Gains, PidController};
 use crate::plant::CartPoleModel;
 
 /// One (situation, controller[, sweep value]) row.
@@ -243,12 +243,21 @@ impl Scenario for CartPoleLoop {
         s.duration
     }
 
+    fn sample_period(s: &Situation) -> f64 {
+        s.ts
+    }
+
     fn run_controller(&self, s: &Situation, controller: &mut dyn Controller, seed: u64) -> Metrics {
         simulate_cartpole_metrics(s, self.model, controller, seed)
     }
 
-    fn fixed_pid(s: &Situation, gains: &[Gains]) -> Box<dyn Controller> {
-        Box::new(PidController::new(FixedGains(gains[0]), s.ts, s.plant.u_max()))
+    fn run_recorded(&self, s: &Situation, controller: &mut dyn Controller, seed: u64) -> RunOutput {
+        simulate_cartpole(s, self.model, controller, seed, true)
+    }
+
+    fn pid<'c, G: GainSchedule + 'c>(s: &Situation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {
+        let Some(g) = schedules.into_iter().next() else { unreachable!("the cart-pole has one PID") };
+        Box::new(PidController::new(g, s.ts, s.plant.u_max()))
     }
 }
 

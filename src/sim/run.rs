@@ -146,6 +146,20 @@ pub enum IntegratorKind {
     Rk45 { rtol: f64, atol: f64 },
 }
 
+impl IntegratorKind {
+    /// The tolerances of `rk45` by name.
+    pub const RK45: IntegratorKind = IntegratorKind::Rk45 { rtol: 1e-9, atol: 1e-12 };
+}
+
+impl std::str::FromStr for IntegratorKind {
+    type Err = crate::choice::UnknownName;
+
+    /// `rk4`, or `rk45` at [`IntegratorKind::RK45`]'s tolerances.
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        crate::choice::pick(s, &[("rk4", IntegratorKind::Rk4), ("rk45", IntegratorKind::RK45)], &["rk4", "rk45"])
+    }
+}
+
 /// Runs the controller `spec` describes (a fresh instance) in `situation` with RK4. For
 /// `mean-gains:SPEC` it first runs SPEC with the same seed and then a fixed PID at the time
 /// means of the gains SPEC applied.

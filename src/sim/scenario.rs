@@ -19,8 +19,10 @@
 //! The implementations: [`super::report::CartPoleLoop`] (the cart-pole in its two forms and
 //! the wheeled robot, one plant model for every run) and [`super::arm::ManipulatorLoop`].
 
+use super::run::RunOutput;
 use super::stats::Comparison;
-use crate::control::{Controller, Gains};
+use crate::control::teaching::TS_COLUMNS;
+use crate::control::{Controller, FixedGains, GainSchedule, Gains};
 
 /// One run's metrics, as a criterion ([`crate::sco::Criterion`]) and a report read them.
 pub trait RunMetrics {
@@ -74,13 +76,45 @@ pub trait Scenario: Sync {
     /// The run's length (s): a criterion's failure penalty counts the seconds a run lost.
     fn duration(situation: &Self::Situation) -> f64;
 
+    /// The control sample period (s).
+    fn sample_period(situation: &Self::Situation) -> f64;
+
     /// One run of `controller` (reset first) in `situation`: the metrics a design step's
     /// fitness needs (diagnostics may be left empty).
     fn run_controller(&self, situation: &Self::Situation, controller: &mut dyn Controller, seed: u64) -> Self::Metrics;
 
-    /// A fixed-gain PID per joint (`gains.len() == joints`) at the situation's sample rate and
-    /// limits.
-    fn fixed_pid(situation: &Self::Situation, gains: &[Gains]) -> Box<dyn Controller>;
+    /// One run of `controller` (reset first) with its trace: every control sample of the
+    /// plant's state, the commands and the controller's signals. A teaching signal is read
+    /// from it ([`Scenario::signal_columns`]). Without an override the trace is `None`, and a
+    /// teaching GA on the plant gets no samples.
+    fn run_recorded(
+        &self,
+        situation: &Self::Situation,
+        controller: &mut dyn Controller,
+        seed: u64,
+    ) -> RunOutput<Self::Metrics> {
+        RunOutput { metrics: self.run_controller(situation, controller, seed), trace: None }
+    }
+
+    /// The trace columns `t, e, ė, ∫e, kp, kd, ki` of joint `joint` (from 0): the names a
+    /// PID's signals have in [`Scenario::run_recorded`]'s trace — `e`, … with one joint, `e3`,
+    /// … for joint 3 of several ([`crate::control::pid::joint_signal_names`]).
+    fn signal_columns(situation: &Self::Situation, joint: usize) -> [String; 7] {
+        let several = Self::joints(situation) > 1;
+        std::array::from_fn(|k| {
+            if k == 0 || !several { TS_COLUMNS[k].to_string() } else { format!("{}{}", TS_COLUMNS[k], joint + 1) }
+        })
+    }
+
+    /// A PID per joint (`schedules.len() == joints`), joint i's gains from `schedules[i]`, at
+    /// the situation's sample rate, references and limits.
+    fn pid<'c, G: GainSchedule + 'c>(situation: &Self::Situation, schedules: Vec<G>) -> Box<dyn Controller + 'c>;
+
+    /// A fixed-gain PID per joint (`gains.len() == joints`): [`Scenario::pid`] with
+    /// [`FixedGains`].
+    fn fixed_pid(situation: &Self::Situation, gains: &[Gains]) -> Box<dyn Controller> {
+        Self::pid(situation, gains.iter().map(|g| FixedGains(*g)).collect())
+    }
 }
 
 /// A situation and, when sweeping, the swept field with its value in it.

@@ -2,7 +2,7 @@
 //! pendulum balanced upright by a PID joins the closed-loop seam ([`Scenario`]) in this one file
 //! and gets the Monte Carlo report, its intervals and tests, and a design criterion for free.
 
-use qfi::control::{Controller, FixedGains, Gains, PidController};
+use qfi::control::{Controller, GainSchedule, Gains, PidController};
 use qfi::plant::{Integrator, Plant, Rk4, StepOutcome};
 use qfi::sco::pid::{GainCoding, PidTuning};
 use qfi::sco::{Criterion, GaConfig, RunControl};
@@ -138,8 +138,13 @@ impl Scenario for PendulumLoop {
         DURATION
     }
 
-    fn fixed_pid(_: &Situation, gains: &[Gains]) -> Box<dyn Controller> {
-        Box::new(PidController::new(FixedGains(gains[0]), TS, U_MAX))
+    fn sample_period(_: &Situation) -> f64 {
+        TS
+    }
+
+    fn pid<'c, G: GainSchedule + 'c>(_: &Situation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {
+        let Some(g) = schedules.into_iter().next() else { unreachable!("one joint") };
+        Box::new(PidController::new(g, TS, U_MAX))
     }
 
     fn summarise(cell: Cell<'_, Self>, runs: &[Metrics], reference: Option<Comparison>) -> Row {
