@@ -8,7 +8,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use qfi::control::Controller;
-use qfi::control::arm::{ArmQfiConfig, ArmSpec, read_fc};
+use qfi::control::{ControllerSpec, Drives};
 use qfi::plant::arm::{Arm, ArmParams};
 use qfi::plant::{Integrator, Rk4};
 use qfi::sim::arm::ArmSituation;
@@ -38,10 +38,10 @@ fn arm(c: &mut Criterion) {
 /// One control iteration of `spec` in the nominal situation: the controller on a measured
 /// state, then one RK4 step of the arm under its torques. The state is reset every 1000
 /// iterations so the run stays near the arm's working region.
-fn iteration(c: &mut Criterion, name: &str, spec: &ArmSpec) {
+fn iteration(c: &mut Criterion, name: &str, spec: &ControllerSpec) {
     let s = ArmSituation::preset("nominal").expect("nominal");
     let arm = Arm::new(s.arm.clone());
-    let mut ctl = spec.instantiate(&s.joint_loop()).expect("controller");
+    let mut ctl = spec.instantiate_joints(&s.joint_loop()).expect("controller");
     let mut rk4 = Rk4::new(14);
     let mut x = [0.0; 14];
     x[..7].copy_from_slice(&s.init_q);
@@ -63,12 +63,9 @@ fn iteration(c: &mut Criterion, name: &str, spec: &ArmSpec) {
 }
 
 fn control(c: &mut Criterion) {
-    let fc = "kb/manipulator/arm-fc.json";
-    let kbs = read_fc(std::path::Path::new(fc)).expect("the shipped arm-fc.json");
-    let cfg =
-        ArmQfiConfig::read(std::path::Path::new("kb/manipulator/arm-qfi.json")).expect("the shipped arm-qfi.json");
-    let fcs = ArmSpec::Fc { kbs: kbs.clone(), text: format!("fc:{fc}") };
-    let qfi = ArmSpec::Qfi { kbs, config: cfg, text: "qfi".into() };
+    let fcs = ControllerSpec::load("fc:kb/manipulator/arm-fc.json", Drives::Chain(7)).expect("the shipped arm-fc.json");
+    let qfi = ControllerSpec::load("qfi:kb/manipulator/arm-fc.json@kb/manipulator/arm-qfi.json", Drives::Chain(7))
+        .expect("the shipped arm files");
     iteration(c, "arm7/control_iteration/fc7", &fcs);
     iteration(c, "arm7/control_iteration/qfi7", &qfi);
 }

@@ -5,7 +5,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use qfi::control::ControllerSpec;
+use qfi::control::{ControllerSpec, Drives};
 use qfi::link::codec::{RobotFrame, command_into};
 
 fn cycle(c: &mut Criterion) {
@@ -26,7 +26,7 @@ fn cycle(c: &mut Criterion) {
             format!("qfi:{root}/kb/cartpole/kb1.json,{root}/kb/cartpole/kb2.json@{root}/kb/cartpole/qfi.json"),
         ),
     ] {
-        let spec = ControllerSpec::load(&spec).unwrap();
+        let spec = ControllerSpec::load(&spec, Drives::Loop).unwrap();
         let mut ctl = spec.instantiate(0.005, 5.0).unwrap();
         let mut out = String::with_capacity(64);
         let mut u = [0.0];

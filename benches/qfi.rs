@@ -4,7 +4,7 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use qfi::control::ControllerSpec;
+use qfi::control::{ControllerSpec, Drives};
 use qfi::gate::{Correlation, Gate, GateConfig};
 use qfi::plant::CartPoleModel;
 use qfi::sim::{Situation, simulate_cartpole};
@@ -24,8 +24,11 @@ fn gate(c: &mut Criterion) {
 
 fn qfi_run(c: &mut Criterion) {
     let root = env!("CARGO_MANIFEST_DIR");
-    let spec =
-        ControllerSpec::load(&format!("qfi:{root}/kb/cartpole/kb1.json,{root}/kb/cartpole/kb2.json:spatial")).unwrap();
+    let spec = ControllerSpec::load(
+        &format!("qfi:{root}/kb/cartpole/kb1.json,{root}/kb/cartpole/kb2.json:spatial"),
+        Drives::Loop,
+    )
+    .unwrap();
     let s = Situation::preset("S1").unwrap();
     c.bench_function("qfi/20s_run_S1", |b| {
         b.iter(|| {

@@ -11,7 +11,7 @@
 
 use std::time::{Duration, Instant};
 
-use qfi::control::ControllerSpec;
+use qfi::control::{ControllerSpec, Drives};
 use qfi::link::codec::{RobotFrame, command_into};
 
 fn main() {
@@ -27,7 +27,7 @@ fn main() {
         }
         _ => format!("fc:{root}/kb/cartpole/kb1.json"),
     };
-    let spec = ControllerSpec::load(&spec).unwrap_or_else(|e| panic!("{e}"));
+    let spec = ControllerSpec::load(&spec, Drives::Loop).unwrap_or_else(|e| panic!("{e}"));
     let mut ctl = spec.instantiate(0.005, 5.0).unwrap_or_else(|e| panic!("{e}"));
     let mut shadow = spec.instantiate(0.005, 5.0).unwrap_or_else(|e| panic!("{e}"));
     let (mut shadow_out, mut shadow_u) = (String::new(), [0.0]);

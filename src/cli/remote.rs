@@ -8,7 +8,7 @@ use clap::Args;
 use serde_json::json;
 
 use super::{CliError, emit};
-use qfi::control::{Controller, ControllerSpec};
+use qfi::control::{Controller, ControllerSpec, Drives};
 use qfi::link::host::{Host, HostOptions, LinkError, Record, Sending, SessionEnd, SessionMetrics};
 use qfi::link::transport::{self, DEFAULT_BAUD, Transport};
 use qfi::link::tune::{RecordError, RecordedSignal, teaching_signal};
@@ -151,7 +151,7 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
     if a.optimize.is_some() {
         return optimize(a);
     }
-    let spec = ControllerSpec::load(&a.controller)?;
+    let spec = ControllerSpec::load(&a.controller, Drives::Loop)?;
     let opts = host_options(&a.send, a.timeout_ms, a.handshake_ms, a.spin, a.keep_warm_us)?;
     let reset = reset_params(&a.reset)?;
     if a.cycles == Some(0) || !(a.duration.is_finite() && a.duration > 0.0) {
@@ -259,9 +259,9 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
     use qfi::link::tune::{Judging, OptimizeError, Optimized, Target, kb_document, optimize};
 
     let what = a.optimize.clone().unwrap_or_default();
-    let spec = ControllerSpec::load(&a.controller)?;
+    let spec = ControllerSpec::load(&a.controller, Drives::Loop)?;
     let target = match (what.as_str(), &spec) {
-        ("kb", ControllerSpec::Fuzzy { kb, .. }) => Target::kb((**kb).clone()).map_err(CliError::bad)?,
+        ("kb", ControllerSpec::Fuzzy { kbs, .. }) => Target::kb(kbs[0].clone()).map_err(CliError::bad)?,
         ("qfi-scale", ControllerSpec::Qfi { kbs, correlation, config, .. }) => Target::QfiScale {
             kbs: kbs.clone(),
             config: config.clone().unwrap_or_else(|| {
@@ -287,7 +287,7 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
                 return Err(CliError::bad("--segments: expected at least 1"));
             }
             // The segment length is set once the robot's period is known.
-            Target::Schedule { segments: a.segments, segment: 0.0, max, start: *gains }
+            Target::Schedule { segments: a.segments, segment: 0.0, max, start: gains[0] }
         }
         ("teach", _) => return Err(CliError::bad("--optimize teach: expected --controller pid:KP,KD,KI (the start)")),
         ("kb", _) => return Err(CliError::bad("--optimize kb: expected --controller fc:KB.json")),

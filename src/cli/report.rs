@@ -4,7 +4,7 @@ use clap::Args;
 use serde_json::json;
 
 use super::{CliError, emit};
-use qfi::control::ControllerSpec;
+use qfi::control::{ControllerSpec, Drives};
 use qfi::sim::PlantName;
 use qfi::sim::report::{CartPoleLoop, Sweep, run_report};
 use qfi::sim::scenario::Scenario;
@@ -85,15 +85,16 @@ pub struct ReportArgs {
 
 /// Loads the controllers a report compares and its `--reference` (added to them when not
 /// among them, by label); the reference's index.
-fn controllers_and_reference<S: Scenario>(
+fn controllers_and_reference(
     names: &[String],
     reference: Option<&str>,
-    load: &dyn Fn(&str) -> Result<S::Spec, CliError>,
-) -> Result<(Vec<S::Spec>, Option<usize>), CliError> {
-    let mut controllers: Vec<S::Spec> = names.iter().map(|c| load(c)).collect::<Result<_, _>>()?;
+    drives: Drives,
+) -> Result<(Vec<ControllerSpec>, Option<usize>), CliError> {
+    let mut controllers: Vec<ControllerSpec> =
+        names.iter().map(|c| ControllerSpec::load(c, drives)).collect::<Result<_, _>>()?;
     let Some(r) = reference else { return Ok((controllers, None)) };
-    let spec = load(r).map_err(|e| CliError::bad(format!("--reference: {}", e.message)))?;
-    let index = match controllers.iter().position(|c| S::label(c) == S::label(&spec)) {
+    let spec = ControllerSpec::load(r, drives).map_err(|e| CliError::bad(format!("--reference: {e}")))?;
+    let index = match controllers.iter().position(|c| c.label() == spec.label()) {
         Some(i) => i,
         None => {
             controllers.push(spec);
@@ -166,8 +167,7 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
     check_seeds(n_seeds, first)?;
     let names: Vec<String> =
         if a.controllers.is_empty() { DEFAULT_CONTROLLERS.map(String::from).to_vec() } else { a.controllers.clone() };
-    let (controllers, reference) =
-        controllers_and_reference::<CartPoleLoop>(&names, a.reference.as_deref(), &|c| Ok(ControllerSpec::load(c)?))?;
+    let (controllers, reference) = controllers_and_reference(&names, a.reference.as_deref(), Drives::Loop)?;
     let sweep: Option<Sweep> =
         a.sweep.as_deref().map(str::parse).transpose().map_err(|e| CliError::bad(format!("--sweep {e}")))?;
     let mut situations = Vec::new();
@@ -248,7 +248,6 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
 
 /// `--plant manipulator`: FC vs QFC (and the GA-PID) over 65 seeds per situation.
 fn run_arm(a: ReportArgs) -> Result<(), CliError> {
-    use qfi::control::arm::ArmSpec;
     use qfi::sim::arm::{ArmSituation, ManipulatorLoop};
     if !a.set.is_empty() || a.sweep.is_some() || a.curve.is_some() {
         return Err(CliError::bad("--plant manipulator: --set, --sweep and --curve are not available for the arm"));
@@ -278,10 +277,7 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
     }
     let specs: Vec<String> =
         if a.controllers.is_empty() { ARM_CONTROLLERS.map(String::from).to_vec() } else { a.controllers.clone() };
-    let (controllers, reference) =
-        controllers_and_reference::<ManipulatorLoop>(&specs, a.reference.as_deref(), &|c| {
-            Ok(ArmSpec::load(c, joints)?)
-        })?;
+    let (controllers, reference) = controllers_and_reference(&specs, a.reference.as_deref(), Drives::Chain(joints))?;
     if let Some(p) = &a.figure {
         super::plot::check_extension(p)?;
     }

@@ -402,9 +402,9 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
         .map_err(CliError::bad)?;
     let mut start = Vec::new();
     if let Some(path) = &a.start_from {
-        let spec = qfi::control::ControllerSpec::load(&format!("pid:{}", path.display()))?;
+        let spec = qfi::control::ControllerSpec::load(&format!("pid:{}", path.display()), qfi::control::Drives::Loop)?;
         if let qfi::control::ControllerSpec::Pid { gains, .. } = spec {
-            start.push(problem.constant(&[gains]));
+            start.push(problem.constant(&gains));
         }
     }
     let result = ga::run(&problem, &config, &start, &control, &mut progress).map_err(CliError::bad)?;

@@ -6,7 +6,7 @@ use clap::Args;
 use serde_json::json;
 
 use super::{CliError, emit};
-use qfi::control::ControllerSpec;
+use qfi::control::{ControllerSpec, Drives};
 use qfi::plant::CartPoleModel;
 use qfi::sim::{IntegratorKind, PlantName, Situation};
 
@@ -111,7 +111,7 @@ pub fn run(a: SimulateArgs) -> Result<(), CliError> {
     let name = a.situation.clone().unwrap_or_else(|| plant.default_situation().into());
     let s = situation(&name, &a.set, a.duration)?;
     check_plant(plant, &s)?;
-    let spec = ControllerSpec::load(&a.controller)?;
+    let spec = ControllerSpec::load(&a.controller, Drives::Loop)?;
     if let Some(p) = &a.plot {
         super::plot::check_extension(p)?;
     }
@@ -170,7 +170,6 @@ pub fn run(a: SimulateArgs) -> Result<(), CliError> {
 
 /// `--plant manipulator`: the 7-link arm under one controller per joint.
 fn run_arm(a: SimulateArgs) -> Result<(), CliError> {
-    use qfi::control::arm::ArmSpec;
     use qfi::sim::arm::ArmSituation;
     if !a.set.is_empty() || integrator(&a.integrator)? != IntegratorKind::Rk4 {
         return Err(CliError::bad("--plant manipulator: --set and --integrator are not available for the arm"));
@@ -187,7 +186,7 @@ fn run_arm(a: SimulateArgs) -> Result<(), CliError> {
     if let Some(p) = &a.plot {
         super::plot::check_extension(p)?;
     }
-    let spec = ArmSpec::load(&a.controller, s.arm.links.len())?;
+    let spec = ControllerSpec::load(&a.controller, Drives::Chain(s.arm.links.len()))?;
     let out = qfi::sim::arm::simulate_arm_spec(&s, &spec, a.seed, a.out.is_some() || a.plot.is_some())
         .map_err(CliError::bad)?;
     if let (Some(path), Some(trace)) = (&a.out, &out.trace) {

@@ -12,8 +12,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
-use super::pid::{FixedGains, GainSchedule, Gains, JointLoop, JointPids, PidChain};
-use super::{Controller, ControllerSpec, FuzzyGains};
+use super::pid::{GainSchedule, Gains, JointLoop, PidChain};
+use super::{Controller, FuzzyGains};
 use crate::fuzzy::Engine;
 use crate::fuzzy::format::json::KbDocument;
 use crate::fuzzy::format::{FormatError, read_text};
@@ -57,6 +57,17 @@ pub fn gains_to_string(gains: &[Gains], provenance: Value) -> String {
 
 pub fn read_gains(path: &Path) -> Result<Vec<Gains>, FormatError> {
     gains_from_doc(&read_doc(path, GAINS_FORMAT)?, path)
+}
+
+/// The per-joint gains of `path` when it is a `qfi-arm-gains` file (`None` for any other
+/// file, which a gains reader for one loop then reads).
+pub fn read_joint_gains(path: &Path) -> Result<Option<Vec<Gains>>, FormatError> {
+    let text = read_text(path)?;
+    let Ok(v) = serde_json::from_str::<Value>(&text) else { return Ok(None) };
+    if v.get("format").and_then(Value::as_str) != Some(GAINS_FORMAT) {
+        return Ok(None);
+    }
+    gains_from_doc(&check_doc(v, path, GAINS_FORMAT)?, path).map(Some)
 }
 
 /// The joints of a gains document already read (and its format checked).
@@ -257,136 +268,6 @@ impl Controller for ArmQfi<'_> {
             let (qubits, at_bound) = g.last_qubits();
             p.qubits += qubits;
             p.qubits_at_bound += at_bound;
-        }
-    }
-}
-
-/// A manipulator controller as the command line writes it: `pid:KP,KD,KI` (every joint),
-/// `pid:ARM-GAINS.json` (per joint), `fc:ARM-FC.json`, `qfi:ARM-FC.json@ARM-QFI.json`.
-#[derive(Debug, Clone)]
-pub enum ArmSpec {
-    Pid {
-        gains: Vec<Gains>,
-        text: String,
-    },
-    Fc {
-        kbs: Vec<Engine>,
-        text: String,
-    },
-    Qfi {
-        kbs: Vec<Engine>,
-        config: ArmQfiConfig,
-        text: String,
-    },
-    /// `mean-gains:SPEC`: per joint, a fixed PID at the time-mean gains SPEC applied over a run
-    /// in the same situation with the same seed (run by
-    /// [`simulate_arm_spec`](crate::sim::arm::simulate_arm_spec)).
-    MeanGains {
-        inner: Box<ArmSpec>,
-        text: String,
-    },
-}
-
-impl ArmSpec {
-    /// Parses and loads a spec for a chain of `joints` joints.
-    pub fn load(spec: &str, joints: usize) -> Result<ArmSpec, FormatError> {
-        let bad = |m: String| FormatError::whole(format!("controller `{spec}`: {m}"));
-        let count = |found: usize, what: &str| {
-            if found == joints { Ok(()) } else { Err(bad(format!("{what}: {found} joints for a chain of {joints}"))) }
-        };
-        let text = spec.to_string();
-        if let Some(inner) = spec.strip_prefix("mean-gains:") {
-            let inner = ArmSpec::load(inner, joints)?;
-            return Ok(ArmSpec::MeanGains { inner: Box::new(inner), text });
-        }
-        match spec.split_once(':') {
-            Some(("pid", arg)) if arg.ends_with(".json") => {
-                // Per-joint gains, or one gains file for every joint (read by the cart-pole's
-                // loader, which names what it expected).
-                let path = Path::new(arg);
-                let v = read_json(path)?;
-                if v.get("format").and_then(Value::as_str) == Some(GAINS_FORMAT) {
-                    let gains = gains_from_doc(&check_doc(v, path, GAINS_FORMAT)?, path)?;
-                    count(gains.len(), arg)?;
-                    return Ok(ArmSpec::Pid { gains, text });
-                }
-                match ControllerSpec::load(spec)? {
-                    ControllerSpec::Pid { gains, .. } => Ok(ArmSpec::Pid { gains: vec![gains; joints], text }),
-                    _ => Err(bad("expected pid:KP,KD,KI or pid:ARM-GAINS.json".into())),
-                }
-            }
-            Some(("pid", _)) => match ControllerSpec::load(spec)? {
-                ControllerSpec::Pid { gains, .. } => Ok(ArmSpec::Pid { gains: vec![gains; joints], text }),
-                _ => Err(bad("expected pid:KP,KD,KI or pid:ARM-GAINS.json".into())),
-            },
-            Some(("fc", arg)) => {
-                let kbs = read_fc(Path::new(arg))?;
-                count(kbs.len(), arg)?;
-                Ok(ArmSpec::Fc { kbs, text })
-            }
-            Some(("qfi", arg)) => {
-                let Some((fc, cfg)) = arg.split_once('@') else {
-                    return Err(bad("expected qfi:ARM-FC.json@ARM-QFI.json".into()));
-                };
-                let kbs = read_fc(Path::new(fc))?;
-                count(kbs.len(), fc)?;
-                let config = ArmQfiConfig::read(Path::new(cfg))?;
-                // The sample period is checked when the controller is made.
-                if config.links.len() != joints || config.neighbours == 0 || config.neighbours > joints {
-                    return Err(FormatError::whole(format!(
-                        "{cfg}: expected {joints} links and 1..={joints} neighbours, found {} links and {} neighbours",
-                        config.links.len(),
-                        config.neighbours
-                    )));
-                }
-                for (i, c) in config.links.iter().enumerate() {
-                    c.check_structure(config.neighbours).map_err(|e| FormatError::whole(format!("{cfg}: links[{i}]: {e}")))?;
-                }
-                Ok(ArmSpec::Qfi { kbs, config, text })
-            }
-            _ => Err(bad(
-                "for the manipulator expected pid:KP,KD,KI, pid:ARM-GAINS.json, fc:ARM-FC.json, qfi:ARM-FC.json@ARM-QFI.json or mean-gains:SPEC"
-                    .into(),
-            )),
-        }
-    }
-
-    /// A fresh controller for the joint loop `lp`.
-    pub fn instantiate(&self, lp: &JointLoop) -> Result<Box<dyn Controller + '_>, String> {
-        Ok(match self {
-            ArmSpec::Pid { gains, .. } => Box::new(JointPids::new(gains.iter().map(|g| FixedGains(*g)).collect(), lp)),
-            ArmSpec::Fc { kbs, .. } => {
-                let fcs = kbs.iter().map(FuzzyGains::new).collect::<Result<Vec<_>, _>>()?;
-                Box::new(JointPids::new(fcs, lp))
-            }
-            ArmSpec::Qfi { kbs, config, .. } => {
-                let refs: Vec<&Engine> = kbs.iter().collect();
-                Box::new(ArmQfi::new(&refs, config, lp)?)
-            }
-            ArmSpec::MeanGains { text, .. } => {
-                return Err(format!("controller `{text}`: a baseline defined by a simulated run of its SPEC"));
-            }
-        })
-    }
-
-    /// The design seeds the spec's files record (see
-    /// [`ControllerSpec::design_seeds`](crate::control::ControllerSpec::design_seeds)).
-    pub fn design_seeds(&self) -> Vec<u64> {
-        let files: Vec<std::path::PathBuf> = self
-            .label()
-            .split([':', '@', ','])
-            .filter(|t| t.ends_with(".json"))
-            .map(std::path::PathBuf::from)
-            .collect();
-        super::spec::design_seeds_in(&files)
-    }
-
-    pub fn label(&self) -> &str {
-        match self {
-            ArmSpec::Pid { text, .. }
-            | ArmSpec::Fc { text, .. }
-            | ArmSpec::Qfi { text, .. }
-            | ArmSpec::MeanGains { text, .. } => text,
         }
     }
 }

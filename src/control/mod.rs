@@ -20,7 +20,7 @@ pub use pid::{FixedGains, GainSchedule, Gains, JointLoop, JointPids, PidChain, P
 pub use qfi::{QfiController, QfiGains};
 pub use replay::Replay;
 pub use schedule::{ScheduledPid, StateSchedule, TeachSchedule, TimeSchedule};
-pub use spec::{ControllerSpec, GainsFile};
+pub use spec::{ControllerSpec, Drives, GainsFile};
 pub use teaching::TeachingSignal;
 
 /// What a controller says about its last sample for the run's diagnostics (DESIGN §3.1).

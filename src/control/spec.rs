@@ -12,15 +12,37 @@ use super::{Controller, FuzzyGains, Replay};
 use crate::fuzzy::Engine;
 use crate::fuzzy::format::{FormatError, ReadOptions, read_engine, read_text};
 
-/// A parsed and loaded controller specification.
+/// What a controller drives: one loop (the cart-pole, the wheeled robot) or a chain of joints
+/// (the manipulator, one PID per joint).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Drives {
+    Loop,
+    Chain(usize),
+}
+
+impl Drives {
+    /// The PIDs it drives.
+    pub fn joints(self) -> usize {
+        match self {
+            Drives::Loop => 1,
+            Drives::Chain(n) => n,
+        }
+    }
+}
+
+/// A parsed and loaded controller specification, for one loop or a chain of joints
+/// ([`ControllerSpec::load`] is told which: [`Drives`]).
 #[derive(Debug, Clone)]
 pub enum ControllerSpec {
+    /// `pid:KP,KD,KI` (every joint alike), `pid:GAINS.json` (a `qfi-gains` file: every joint
+    /// alike) or, for a chain, `pid:ARM-GAINS.json` (a `qfi-arm-gains` file: per joint).
     Pid {
-        gains: Gains,
+        gains: Vec<Gains>,
         source: String,
     },
+    /// `fc:KB.json` (one loop) or `fc:ARM-FC.json` (a `qfi-arm-fc` file: one KB per joint).
     Fuzzy {
-        kb: Box<Engine>,
+        kbs: Vec<Engine>,
         path: PathBuf,
     },
     Replay {
@@ -33,19 +55,28 @@ pub enum ControllerSpec {
         schedule: super::TeachSchedule,
         path: PathBuf,
     },
-    /// `mean-gains:SPEC`: a fixed PID at the time-mean gains SPEC applied over a run in the
-    /// same situation with the same seed (the baseline that tells gain scheduling from gain
-    /// level). It is defined by a run, so it runs through
-    /// [`simulate_spec`](crate::sim::run::simulate_spec), not [`ControllerSpec::instantiate`].
+    /// `mean-gains:SPEC`: a fixed PID (per joint) at the time-mean gains SPEC applied over a
+    /// run in the same situation with the same seed (the baseline that tells gain scheduling
+    /// from gain level). It is defined by a run, so it runs through
+    /// [`simulate_spec`](crate::sim::run::simulate_spec) or
+    /// [`simulate_arm_spec`](crate::sim::arm::simulate_arm_spec), not `instantiate`.
     MeanGains {
         inner: Box<ControllerSpec>,
     },
-    /// `qfi:KB1.json,KB2.json[,…][:correlation][@CONFIG.json]`.
+    /// `qfi:KB1.json,KB2.json[,…][:correlation][@CONFIG.json]`: one gate fusing the FCs of one
+    /// loop.
     Qfi {
         kbs: Vec<Engine>,
         paths: Vec<PathBuf>,
         correlation: crate::gate::Correlation,
         config: Option<crate::gate::GateConfig>,
+        text: String,
+    },
+    /// `qfi:ARM-FC.json@ARM-QFI.json`, for a chain: an FC per joint and a gate per link over
+    /// neighbouring joints' FCs.
+    LinkQfi {
+        kbs: Vec<Engine>,
+        config: super::arm::ArmQfiConfig,
         text: String,
     },
 }
@@ -100,10 +131,14 @@ impl GainsFile {
     }
 }
 
+/// The forms a chain's controller takes.
+const CHAIN_SPECS: &str = "for a chain of joints expected pid:KP,KD,KI, pid:ARM-GAINS.json, fc:ARM-FC.json, qfi:ARM-FC.json@ARM-QFI.json or mean-gains:SPEC";
+
 impl ControllerSpec {
-    /// Parses `SPEC` and loads the files it names. Errors name the spec or file and what was
-    /// expected.
-    pub fn load(spec: &str) -> Result<Self, FormatError> {
+    /// Parses `SPEC` for what it drives and loads the files it names. Errors name the spec or
+    /// file and what was expected.
+    pub fn load(spec: &str, drives: Drives) -> Result<Self, FormatError> {
+        let (chain, joints) = (matches!(drives, Drives::Chain(_)), drives.joints());
         let bad = |m: String| FormatError::whole(format!("controller `{spec}`: {m}"));
         let (kind, arg) = spec.split_once(':').ok_or_else(|| {
             bad("expected KIND:ARGUMENT with KIND one of pid, fc, replay, schedule, qfi, mean-gains".into())
@@ -111,15 +146,25 @@ impl ControllerSpec {
         if arg.is_empty() {
             return Err(bad(format!("nothing after `{kind}:`")));
         }
+        let count = |found: usize, what: &str| {
+            if found == joints { Ok(()) } else { Err(bad(format!("{what}: {found} joints for a chain of {joints}"))) }
+        };
         match kind {
             "pid" => {
                 let gains = if arg.ends_with(".json") {
-                    GainsFile::read(Path::new(arg))?.gains()
+                    let path = Path::new(arg);
+                    match super::arm::read_joint_gains(path)? {
+                        Some(gains) => {
+                            count(gains.len(), arg)?;
+                            gains
+                        }
+                        None => vec![GainsFile::read(path)?.gains(); joints],
+                    }
                 } else {
                     let parts: Vec<&str> = arg.split(',').collect();
                     let nums: Option<Vec<f64>> = parts.iter().map(|p| p.trim().parse::<f64>().ok()).collect();
                     match nums.as_deref() {
-                        Some([kp, kd, ki]) => Gains { kp: *kp, kd: *kd, ki: *ki },
+                        Some([kp, kd, ki]) => vec![Gains { kp: *kp, kd: *kd, ki: *ki }; joints],
                         _ => {
                             return Err(bad(format!(
                                 "expected pid:KP,KD,KI (three numbers) or pid:GAINS.json, found `{arg}`"
@@ -127,18 +172,24 @@ impl ControllerSpec {
                         }
                     }
                 };
-                if ![gains.kp, gains.kd, gains.ki].iter().all(|g| g.is_finite()) {
+                if !gains.iter().all(|g| [g.kp, g.kd, g.ki].iter().all(|v| v.is_finite())) {
                     return Err(bad("gains must be finite numbers".into()));
                 }
                 Ok(ControllerSpec::Pid { gains, source: arg.to_string() })
+            }
+            "fc" if chain => {
+                let kbs = super::arm::read_fc(Path::new(arg))?;
+                count(kbs.len(), arg)?;
+                Ok(ControllerSpec::Fuzzy { kbs, path: PathBuf::from(arg) })
             }
             "fc" => {
                 let path = PathBuf::from(arg);
                 let kb = read_engine(&path, ReadOptions::default())?;
                 // Check it can be a gain schedule now rather than in the loop.
                 FuzzyGains::new(&kb).map_err(|m| FormatError::whole(format!("{}: {m}", path.display())))?;
-                Ok(ControllerSpec::Fuzzy { kb: Box::new(kb), path })
+                Ok(ControllerSpec::Fuzzy { kbs: vec![kb], path })
             }
+            "replay" | "schedule" if chain => Err(bad(format!("`{kind}:` drives one loop; {CHAIN_SPECS}"))),
             "replay" => {
                 let path = PathBuf::from(arg);
                 Ok(ControllerSpec::Replay { replay: Replay::read(&path)?, path })
@@ -147,6 +198,27 @@ impl ControllerSpec {
                 let path = PathBuf::from(arg);
                 let schedule = super::schedule::read_teach_schedule(&path)?;
                 Ok(ControllerSpec::Schedule { schedule, path })
+            }
+            "qfi" if chain => {
+                let Some((fc, cfg)) = arg.split_once('@') else {
+                    return Err(bad("expected qfi:ARM-FC.json@ARM-QFI.json".into()));
+                };
+                let kbs = super::arm::read_fc(Path::new(fc))?;
+                count(kbs.len(), fc)?;
+                let config = super::arm::ArmQfiConfig::read(Path::new(cfg))?;
+                // The sample period is checked when the controller is made.
+                if config.links.len() != joints || config.neighbours == 0 || config.neighbours > joints {
+                    return Err(FormatError::whole(format!(
+                        "{cfg}: expected {joints} links and 1..={joints} neighbours, found {} links and {} neighbours",
+                        config.links.len(),
+                        config.neighbours
+                    )));
+                }
+                for (i, c) in config.links.iter().enumerate() {
+                    c.check_structure(config.neighbours)
+                        .map_err(|e| FormatError::whole(format!("{cfg}: links[{i}]: {e}")))?;
+                }
+                Ok(ControllerSpec::LinkQfi { kbs, config, text: spec.to_string() })
             }
             "qfi" => {
                 let (rest, config_path) = match arg.split_once('@') {
@@ -189,23 +261,31 @@ impl ControllerSpec {
                 Ok(ControllerSpec::Qfi { kbs, paths, correlation, config, text: spec.to_string() })
             }
             "mean-gains" => {
-                let inner = ControllerSpec::load(arg)?;
+                let inner = ControllerSpec::load(arg, drives)?;
                 if matches!(inner, ControllerSpec::Replay { .. }) {
                     return Err(bad("a force replay has no PID gains to average".into()));
                 }
                 Ok(ControllerSpec::MeanGains { inner: Box::new(inner) })
             }
+            other if chain => Err(bad(format!("unknown controller kind `{other}`; {CHAIN_SPECS}"))),
             other => Err(bad(format!(
                 "unknown controller kind `{other}` (expected pid, fc, replay, schedule, qfi or mean-gains)"
             ))),
         }
     }
 
-    /// A fresh controller sampled every `ts` with force limit `u_max`.
+    /// A fresh controller of one loop sampled every `ts` with force limit `u_max`.
     pub fn instantiate(&self, ts: f64, u_max: f64) -> Result<Box<dyn Controller + '_>, String> {
+        let one_loop = || format!("controller `{}`: a chain's controller, not one loop's", self.label());
         Ok(match self {
-            ControllerSpec::Pid { gains, .. } => Box::new(PidController::new(FixedGains(*gains), ts, u_max)),
-            ControllerSpec::Fuzzy { kb, .. } => Box::new(PidController::new(FuzzyGains::new(kb)?, ts, u_max)),
+            ControllerSpec::Pid { gains, .. } => match gains.as_slice() {
+                [g] => Box::new(PidController::new(FixedGains(*g), ts, u_max)),
+                _ => return Err(one_loop()),
+            },
+            ControllerSpec::Fuzzy { kbs, .. } => match kbs.as_slice() {
+                [kb] => Box::new(PidController::new(FuzzyGains::new(kb)?, ts, u_max)),
+                _ => return Err(one_loop()),
+            },
             ControllerSpec::Replay { replay, .. } => Box::new(replay.clone()),
             ControllerSpec::Schedule { schedule: super::TeachSchedule::Time { segments, segment }, .. } => {
                 Box::new(PidController::new(super::TimeSchedule::new(segments.clone(), *segment), ts, u_max))
@@ -220,11 +300,39 @@ impl ControllerSpec {
                 });
                 Box::new(PidController::new(super::QfiGains::new(&refs, cfg, ts)?, ts, u_max))
             }
+            ControllerSpec::LinkQfi { .. } => return Err(one_loop()),
             ControllerSpec::MeanGains { .. } => {
                 return Err(format!(
                     "controller `{}`: a baseline defined by a simulated run of its SPEC; it runs in `qfi simulate` and `qfi report`, not on a robot",
                     self.label()
                 ));
+            }
+        })
+    }
+
+    /// A fresh controller of every joint of the loop `lp` (a PID per joint, or the QFI over
+    /// neighbouring links).
+    pub fn instantiate_joints(&self, lp: &super::JointLoop) -> Result<Box<dyn Controller + '_>, String> {
+        Ok(match self {
+            ControllerSpec::Pid { gains, .. } => {
+                Box::new(super::JointPids::new(gains.iter().map(|g| FixedGains(*g)).collect(), lp))
+            }
+            ControllerSpec::Fuzzy { kbs, .. } => {
+                let fcs = kbs.iter().map(FuzzyGains::new).collect::<Result<Vec<_>, _>>()?;
+                Box::new(super::JointPids::new(fcs, lp))
+            }
+            ControllerSpec::LinkQfi { kbs, config, .. } => {
+                let refs: Vec<&Engine> = kbs.iter().collect();
+                Box::new(super::arm::ArmQfi::new(&refs, config, lp)?)
+            }
+            ControllerSpec::MeanGains { .. } => {
+                return Err(format!(
+                    "controller `{}`: a baseline defined by a simulated run of its SPEC",
+                    self.label()
+                ));
+            }
+            ControllerSpec::Replay { .. } | ControllerSpec::Schedule { .. } | ControllerSpec::Qfi { .. } => {
+                return Err(format!("controller `{}`: one loop's controller, not a chain's", self.label()));
             }
         })
     }
@@ -236,7 +344,7 @@ impl ControllerSpec {
             ControllerSpec::Fuzzy { path, .. } => format!("fc:{}", path.display()),
             ControllerSpec::Replay { path, .. } => format!("replay:{}", path.display()),
             ControllerSpec::Schedule { path, .. } => format!("schedule:{}", path.display()),
-            ControllerSpec::Qfi { text, .. } => text.clone(),
+            ControllerSpec::Qfi { text, .. } | ControllerSpec::LinkQfi { text, .. } => text.clone(),
             ControllerSpec::MeanGains { inner } => format!("mean-gains:{}", inner.label()),
         }
     }
@@ -257,6 +365,9 @@ impl ControllerSpec {
                     v.push(c);
                 }
                 v
+            }
+            ControllerSpec::LinkQfi { text, .. } => {
+                text.split([':', '@']).filter(|t| t.ends_with(".json")).map(PathBuf::from).collect()
             }
             ControllerSpec::MeanGains { inner } => inner.files(),
         }

@@ -73,17 +73,43 @@ const FUNCTIONS: &[(&str, usize)] = &[
     ("lt", 2),
 ];
 
+/// Why a formula did not parse.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum FormulaError {
+    #[error("empty formula")]
+    Empty,
+    #[error("unexpected character `{character}` in formula `{text}`")]
+    Character { character: char, text: String },
+    /// A token after a whole expression.
+    #[error("unexpected `{token}` in formula `{text}`")]
+    Trailing { token: String, text: String },
+    #[error("unexpected `{0}` in formula")]
+    Unexpected(String),
+    #[error("formula ends where a value was expected")]
+    Truncated,
+    #[error("expected `)` in formula")]
+    Unclosed,
+    #[error("bad number `{0}` in formula")]
+    Number(String),
+    #[error("unknown function `{0}` in formula")]
+    Function(String),
+    #[error("expected `,` or `)` in the arguments of `{0}`")]
+    Arguments(&'static str),
+    #[error("function `{name}` takes {arity} argument(s), found {found}")]
+    Arity { name: &'static str, arity: usize, found: usize },
+}
+
 impl Formula {
     /// Parses a formula.
-    pub fn parse(text: &str) -> Result<Formula, String> {
+    pub fn parse(text: &str) -> Result<Formula, FormulaError> {
         let tokens = tokenize(text)?;
         if tokens.is_empty() {
-            return Err("empty formula".into());
+            return Err(FormulaError::Empty);
         }
         let mut p = Parser { tokens: &tokens, pos: 0 };
         let expr = p.logical()?;
         if p.pos != tokens.len() {
-            return Err(format!("unexpected `{}` in formula `{text}`", tokens[p.pos]));
+            return Err(FormulaError::Trailing { token: tokens[p.pos].clone(), text: text.to_string() });
         }
         Ok(Formula { text: text.trim().to_string(), expr })
     }
@@ -196,7 +222,7 @@ fn eval(e: &Expr, x: f64, lookup: &dyn Fn(&str) -> Option<f64>) -> f64 {
     }
 }
 
-fn tokenize(text: &str) -> Result<Vec<String>, String> {
+fn tokenize(text: &str) -> Result<Vec<String>, FormulaError> {
     let mut out = Vec::new();
     let chars: Vec<char> = text.chars().collect();
     let mut i = 0;
@@ -234,7 +260,7 @@ fn tokenize(text: &str) -> Result<Vec<String>, String> {
             }
             out.push(chars[start..i].iter().collect());
         } else {
-            return Err(format!("unexpected character `{c}` in formula `{text}`"));
+            return Err(FormulaError::Character { character: c, text: text.to_string() });
         }
     }
     Ok(out)
@@ -259,7 +285,7 @@ impl Parser<'_> {
         }
     }
 
-    fn logical(&mut self) -> Result<Expr, String> {
+    fn logical(&mut self) -> Result<Expr, FormulaError> {
         let mut left = self.additive()?;
         loop {
             let op = match self.peek() {
@@ -273,7 +299,7 @@ impl Parser<'_> {
         }
     }
 
-    fn additive(&mut self) -> Result<Expr, String> {
+    fn additive(&mut self) -> Result<Expr, FormulaError> {
         let mut left = self.multiplicative()?;
         loop {
             let op = match self.peek() {
@@ -287,7 +313,7 @@ impl Parser<'_> {
         }
     }
 
-    fn multiplicative(&mut self) -> Result<Expr, String> {
+    fn multiplicative(&mut self) -> Result<Expr, FormulaError> {
         let mut left = self.unary()?;
         loop {
             let op = match self.peek() {
@@ -302,7 +328,7 @@ impl Parser<'_> {
         }
     }
 
-    fn unary(&mut self) -> Result<Expr, String> {
+    fn unary(&mut self) -> Result<Expr, FormulaError> {
         if self.eat("-") || self.eat("~") {
             return Ok(Expr::Neg(Box::new(self.unary()?)));
         }
@@ -315,7 +341,7 @@ impl Parser<'_> {
         self.power()
     }
 
-    fn power(&mut self) -> Result<Expr, String> {
+    fn power(&mut self) -> Result<Expr, FormulaError> {
         let base = self.primary()?;
         if self.eat("^") {
             let exp = self.unary()?;
@@ -324,25 +350,23 @@ impl Parser<'_> {
         Ok(base)
     }
 
-    fn primary(&mut self) -> Result<Expr, String> {
-        let tok = self.peek().ok_or("formula ends where a value was expected")?.to_string();
+    fn primary(&mut self) -> Result<Expr, FormulaError> {
+        let tok = self.peek().ok_or(FormulaError::Truncated)?.to_string();
         self.pos += 1;
         if tok == "(" {
             let e = self.logical()?;
             if !self.eat(")") {
-                return Err("expected `)` in formula".into());
+                return Err(FormulaError::Unclosed);
             }
             return Ok(e);
         }
         if tok.starts_with(|c: char| c.is_ascii_digit() || c == '.') {
-            return tok.parse::<f64>().map(Expr::Num).map_err(|_| format!("bad number `{tok}` in formula"));
+            return tok.parse::<f64>().map(Expr::Num).map_err(|_| FormulaError::Number(tok));
         }
         if tok.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
             if self.peek() == Some("(") {
-                let &(name, arity) = FUNCTIONS
-                    .iter()
-                    .find(|(n, _)| *n == tok)
-                    .ok_or_else(|| format!("unknown function `{tok}` in formula"))?;
+                let &(name, arity) =
+                    FUNCTIONS.iter().find(|(n, _)| *n == tok).ok_or_else(|| FormulaError::Function(tok.clone()))?;
                 self.pos += 1;
                 let mut args = Vec::new();
                 if !self.eat(")") {
@@ -352,18 +376,18 @@ impl Parser<'_> {
                             break;
                         }
                         if !self.eat(",") {
-                            return Err(format!("expected `,` or `)` in the arguments of `{name}`"));
+                            return Err(FormulaError::Arguments(name));
                         }
                     }
                 }
                 if args.len() != arity {
-                    return Err(format!("function `{name}` takes {arity} argument(s), found {}", args.len()));
+                    return Err(FormulaError::Arity { name, arity, found: args.len() });
                 }
                 return Ok(Expr::Call(name, args));
             }
             return Ok(Expr::Var(tok));
         }
-        Err(format!("unexpected `{tok}` in formula"))
+        Err(FormulaError::Unexpected(tok))
     }
 }
 

@@ -226,6 +226,27 @@ pub struct Term {
     pub height: f64,
 }
 
+/// Why a term could not be built from its parameters.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum TermError {
+    #[error("term {kind} needs {needs} parameter{}, found {found}", plural(*.needs))]
+    TooFew { kind: ShapeKind, needs: usize, found: usize },
+    #[error("term {kind} takes {takes} parameter{}{}, found {found}", plural(*.takes), if *.height { " and an optional height" } else { "" })]
+    TooMany { kind: ShapeKind, takes: usize, height: bool, found: usize },
+    #[error("term Function takes a formula, not numeric parameters")]
+    FunctionParameters,
+    #[error("term Discrete needs at least one (x, y) pair, found {0} values")]
+    DiscretePairs(usize),
+    #[error("term Discrete has a NaN abscissa")]
+    DiscreteNan,
+    #[error(transparent)]
+    Formula(#[from] super::function::FormulaError),
+}
+
+fn plural(n: usize) -> &'static str {
+    if n == 1 { "" } else { "s" }
+}
+
 impl Term {
     /// A term of height 1.
     pub fn new(name: impl Into<String>, shape: Shape) -> Self {
@@ -235,25 +256,16 @@ impl Term {
     /// Builds a term from the flat parameter list of the file formats: the shape's
     /// parameters, then optionally the height (for `Discrete`, an odd count means the last
     /// value is the height).
-    pub fn from_params(name: impl Into<String>, kind: ShapeKind, p: &[f64]) -> Result<Self, String> {
+    pub fn from_params(name: impl Into<String>, kind: ShapeKind, p: &[f64]) -> Result<Self, TermError> {
         let mut height = 1.0;
         let shape = match kind.arity() {
             Some(n) => {
                 if p.len() < n {
-                    return Err(format!(
-                        "term {kind} needs {n} parameter{}, found {}",
-                        if n == 1 { "" } else { "s" },
-                        p.len()
-                    ));
+                    return Err(TermError::TooFew { kind, needs: n, found: p.len() });
                 }
                 let with_height = !matches!(kind, ShapeKind::Constant);
                 if p.len() > n + usize::from(with_height) {
-                    return Err(format!(
-                        "term {kind} takes {n} parameter{}{}, found {}",
-                        if n == 1 { "" } else { "s" },
-                        if with_height { " and an optional height" } else { "" },
-                        p.len()
-                    ));
+                    return Err(TermError::TooMany { kind, takes: n, height: with_height, found: p.len() });
                 }
                 if p.len() == n + 1 {
                     height = p[n];
@@ -289,11 +301,11 @@ impl Term {
             }
             None if kind == ShapeKind::Linear => Shape::Linear(p.to_vec()),
             None if kind == ShapeKind::Function => {
-                return Err("term Function takes a formula, not numeric parameters".into());
+                return Err(TermError::FunctionParameters);
             }
             None => {
                 if p.len() < 2 {
-                    return Err(format!("term Discrete needs at least one (x, y) pair, found {} values", p.len()));
+                    return Err(TermError::DiscretePairs(p.len()));
                 }
                 let mut values = p;
                 if values.len() % 2 == 1 {
@@ -302,7 +314,7 @@ impl Term {
                 }
                 let mut xy: Vec<(f64, f64)> = values.chunks_exact(2).map(|c| (c[0], c[1])).collect();
                 if xy.iter().any(|(x, _)| x.is_nan()) {
-                    return Err("term Discrete has a NaN abscissa".into());
+                    return Err(TermError::DiscreteNan);
                 }
                 xy.sort_by(|a, b| a.0.total_cmp(&b.0));
                 Shape::Discrete(xy)
@@ -312,7 +324,7 @@ impl Term {
     }
 
     /// A `Function` term from its formula text.
-    pub fn function(name: impl Into<String>, formula: &str) -> Result<Self, String> {
+    pub fn function(name: impl Into<String>, formula: &str) -> Result<Self, super::function::FormulaError> {
         Ok(Term { name: name.into(), shape: Shape::Function(Formula::parse(formula)?), height: 1.0 })
     }
 

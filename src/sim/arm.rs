@@ -22,8 +22,7 @@ use super::run::{Diagnostics, RunOutput, Trace};
 use super::scenario::{Cell, RunMetrics, Scenario};
 use super::situation::Role;
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
-use crate::control::arm::ArmSpec;
-use crate::control::{Controller, GainSchedule, Gains};
+use crate::control::{Controller, ControllerSpec, GainSchedule, Gains};
 use crate::plant::arm::{Arm, ArmParams};
 use crate::plant::{Integrator, Rk4, StepOutcome};
 
@@ -211,19 +210,19 @@ pub struct ArmMetrics {
 /// the gains SPEC applied to that joint.
 pub fn simulate_arm_spec(
     s: &ArmSituation,
-    spec: &ArmSpec,
+    spec: &ControllerSpec,
     seed: u64,
     record: bool,
 ) -> Result<RunOutput<ArmMetrics>, String> {
-    if let ArmSpec::MeanGains { inner, text } = spec {
+    if let ControllerSpec::MeanGains { inner } = spec {
         let first = simulate_arm_spec(s, inner, seed, false)?;
         if first.metrics.gain_mean.len() != s.arm.links.len() {
-            return Err(format!("controller `{text}`: {} applied no per-joint PID gains", inner.label()));
+            return Err(format!("controller `{}`: {} applied no per-joint PID gains", spec.label(), inner.label()));
         }
-        let pid = ArmSpec::Pid { gains: first.metrics.gain_mean, text: text.clone() };
+        let pid = ControllerSpec::Pid { gains: first.metrics.gain_mean, source: spec.label() };
         return simulate_arm_spec(s, &pid, seed, record);
     }
-    let mut controller = spec.instantiate(&s.joint_loop())?;
+    let mut controller = spec.instantiate_joints(&s.joint_loop())?;
     Ok(simulate_arm(s, controller.as_mut(), seed, record))
 }
 
@@ -390,7 +389,7 @@ pub struct ManipulatorLoop;
 
 impl Scenario for ManipulatorLoop {
     type Situation = ArmSituation;
-    type Spec = ArmSpec;
+    type Spec = ControllerSpec;
     type Metrics = ArmMetrics;
     type Row = ArmRow;
     const COMPARED: &'static str = "position_error_m";
@@ -403,11 +402,11 @@ impl Scenario for ManipulatorLoop {
         &s.name
     }
 
-    fn label(spec: &ArmSpec) -> String {
-        spec.label().to_string()
+    fn label(spec: &ControllerSpec) -> String {
+        spec.label()
     }
 
-    fn run(&self, s: &ArmSituation, spec: &ArmSpec, seed: u64) -> Result<ArmMetrics, String> {
+    fn run(&self, s: &ArmSituation, spec: &ControllerSpec, seed: u64) -> Result<ArmMetrics, String> {
         Ok(simulate_arm_spec(s, spec, seed, false)?.metrics)
     }
 
@@ -430,7 +429,7 @@ impl Scenario for ManipulatorLoop {
         let qubits: Vec<f64> = runs.iter().filter_map(|m| m.qubit_bound_fraction).collect();
         ArmRow {
             situation: cell.situation.name.clone(),
-            controller: cell.spec.label().to_string(),
+            controller: cell.spec.label(),
             sweep: cell.sweep.cloned(),
             seeds: runs.len(),
             failures: runs.len() - ok.len(),

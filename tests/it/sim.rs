@@ -285,10 +285,11 @@ fn rk4_and_rk45_closed_loops_agree() {
 /// A GA's fitness runs without diagnostics; its metrics are the full run's, bit for bit.
 #[test]
 fn metrics_only_runs_equal_full_runs() {
-    use qfi::control::ControllerSpec;
+    use qfi::control::{ControllerSpec, Drives};
     use qfi::sim::{simulate_cartpole_metrics, simulate_spec};
     let s = Situation::preset("S3").unwrap();
-    let spec = ControllerSpec::load("qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@kb/cartpole/qfi.json").unwrap();
+    let spec = ControllerSpec::load("qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@kb/cartpole/qfi.json", Drives::Loop)
+        .unwrap();
     for seed in [100_001, 100_002] {
         let full = simulate_spec(&s, CartPoleModel::Paper, &spec, seed, false).unwrap().metrics;
         let mut c = spec.instantiate(s.ts, s.plant.u_max()).unwrap();

@@ -139,7 +139,7 @@ fn term_from(name: String, mf: &str, p: &[f64]) -> Result<Term, String> {
             ));
         }
     };
-    Term::from_params(name, kind, &params)
+    Term::from_params(name, kind, &params).map_err(|e| e.to_string())
 }
 
 /// fuzzylite's → MATLAB's parameter order.
