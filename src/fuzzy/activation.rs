@@ -4,6 +4,7 @@
 use std::fmt;
 use std::str::FromStr;
 
+use super::SyntaxError;
 use super::op::{fmt_scalar, is_eq, is_ge, is_gt, is_le, is_lt, parse_scalar};
 
 /// Comparison used by [`Activation::Threshold`].
@@ -81,28 +82,36 @@ impl fmt::Display for Activation {
 }
 
 impl FromStr for Activation {
-    type Err = String;
+    type Err = SyntaxError;
     /// Parses `General`, `Threshold >= 0.5`, `Highest 2`, `First 1 0.0`, … (`none` is General).
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let parts: Vec<&str> = s.split_whitespace().collect();
-        let count = |i: usize| -> Result<usize, String> {
+        let item = || format!("activation {}", parts[0]);
+        let count = |i: usize| -> Result<usize, SyntaxError> {
             match parts.get(i) {
                 None => Ok(1),
-                Some(v) => v
-                    .parse::<usize>()
-                    .map_err(|_| format!("activation {}: expected a rule count, found `{v}`", parts[0])),
+                Some(v) => v.parse::<usize>().map_err(|_| SyntaxError::Expected {
+                    item: item(),
+                    expected: "a rule count",
+                    found: v.to_string(),
+                }),
             }
         };
-        let number = |i: usize, default: f64| -> Result<f64, String> {
+        let number = |i: usize, default: f64| -> Result<f64, SyntaxError> {
             match parts.get(i) {
                 None => Ok(default),
-                Some(v) => {
-                    parse_scalar(v).ok_or_else(|| format!("activation {}: expected a number, found `{v}`", parts[0]))
-                }
+                Some(v) => parse_scalar(v).ok_or_else(|| SyntaxError::Expected {
+                    item: item(),
+                    expected: "a number",
+                    found: v.to_string(),
+                }),
             }
         };
-        let max_parts = |n: usize| -> Result<(), String> {
-            if parts.len() > n { Err(format!("activation {}: unexpected `{}`", parts[0], parts[n])) } else { Ok(()) }
+        let max_parts = |n: usize| -> Result<(), SyntaxError> {
+            match parts.get(n) {
+                Some(extra) => Err(SyntaxError::Unexpected { item: item(), found: extra.to_string() }),
+                None => Ok(()),
+            }
         };
         match parts.first().copied() {
             None | Some("none") | Some("General") => {
@@ -142,9 +151,11 @@ impl FromStr for Activation {
                 max_parts(vi + 1)?;
                 Ok(Activation::Threshold { comparison, value: number(vi, 0.0)? })
             }
-            Some(other) => Err(format!(
-                "unknown activation `{other}` (expected one of: General, Threshold, Highest, Lowest, First, Last, Proportional)"
-            )),
+            Some(other) => Err(SyntaxError::Unknown {
+                what: "activation",
+                found: other.to_string(),
+                expected: "General, Threshold, Highest, Lowest, First, Last, Proportional".into(),
+            }),
         }
     }
 }

@@ -4,6 +4,7 @@
 use std::fmt;
 use std::str::FromStr;
 
+use super::SyntaxError;
 use super::op::{is_eq, is_ge, is_gt, is_le, is_lt};
 
 /// fuzzylite 6's resolution when a file names an integral defuzzifier without one.
@@ -201,33 +202,40 @@ impl fmt::Display for Defuzzifier {
 }
 
 impl FromStr for Defuzzifier {
-    type Err = String;
+    type Err = SyntaxError;
     /// Parses `Centroid 200`, `MeanOfMaximum`, `WeightedAverage TakagiSugeno`, ….
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let parts: Vec<&str> = s.split_whitespace().collect();
         let Some(&name) = parts.first() else {
-            return Err("empty defuzzifier".into());
+            return Err(SyntaxError::Malformed("empty defuzzifier"));
         };
+        let item = || format!("defuzzifier {name}");
         if parts.len() > 2 {
-            return Err(format!("defuzzifier {name}: unexpected `{}`", parts[2]));
+            return Err(SyntaxError::Unexpected { item: item(), found: parts[2].into() });
         }
-        let integral = |f: fn(usize) -> Defuzzifier| -> Result<Defuzzifier, String> {
+        let integral = |f: fn(usize) -> Defuzzifier| -> Result<Defuzzifier, SyntaxError> {
             match parts.get(1) {
                 None => Ok(f(DEFAULT_RESOLUTION)),
                 Some(r) => match r.parse::<usize>() {
                     Ok(n) if n > 0 => Ok(f(n)),
-                    _ => Err(format!("defuzzifier {name}: expected a positive resolution, found `{r}`")),
+                    _ => Err(SyntaxError::Expected {
+                        item: item(),
+                        expected: "a positive resolution",
+                        found: r.to_string(),
+                    }),
                 },
             }
         };
-        let weighted = |f: fn(WeightedKind) -> Defuzzifier| -> Result<Defuzzifier, String> {
+        let weighted = |f: fn(WeightedKind) -> Defuzzifier| -> Result<Defuzzifier, SyntaxError> {
             match parts.get(1).copied() {
                 None | Some("Automatic") => Ok(f(WeightedKind::Automatic)),
                 Some("TakagiSugeno") => Ok(f(WeightedKind::TakagiSugeno)),
                 Some("Tsukamoto") => Ok(f(WeightedKind::Tsukamoto)),
-                Some(k) => {
-                    Err(format!("defuzzifier {name}: expected Automatic, TakagiSugeno or Tsukamoto, found `{k}`"))
-                }
+                Some(k) => Err(SyntaxError::Expected {
+                    item: item(),
+                    expected: "Automatic, TakagiSugeno or Tsukamoto",
+                    found: k.to_string(),
+                }),
             }
         };
         match name {
@@ -238,9 +246,11 @@ impl FromStr for Defuzzifier {
             "LargestOfMaximum" => integral(Defuzzifier::LargestOfMaximum),
             "WeightedAverage" => weighted(Defuzzifier::WeightedAverage),
             "WeightedSum" => weighted(Defuzzifier::WeightedSum),
-            other => Err(format!(
-                "unknown defuzzifier `{other}` (expected one of: Centroid, Bisector, SmallestOfMaximum, MeanOfMaximum, LargestOfMaximum, WeightedAverage, WeightedSum)"
-            )),
+            other => Err(SyntaxError::Unknown {
+                what: "defuzzifier",
+                found: other.to_string(),
+                expected: "Centroid, Bisector, SmallestOfMaximum, MeanOfMaximum, LargestOfMaximum, WeightedAverage, WeightedSum".into(),
+            }),
         }
     }
 }

@@ -53,6 +53,50 @@ impl std::fmt::Display for EngineKind {
     }
 }
 
+/// What [`Engine::validate`] found wrong.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InvalidEngine {
+    #[error("variable name `{0}` is not a valid identifier (letters, digits, `_`, `.`)")]
+    VariableName(String),
+    #[error("variable `{0}` is defined twice")]
+    DuplicateVariable(String),
+    #[error("variable `{variable}`: range [{min}, {max}] is not an interval")]
+    Range { variable: String, min: f64, max: f64 },
+    #[error("variable `{variable}`: term name `{term}` is not a valid identifier")]
+    TermName { variable: String, term: String },
+    #[error("variable `{variable}`: term `{term}` is defined twice")]
+    DuplicateTerm { variable: String, term: String },
+    #[error(
+        "variable `{variable}`: Linear term `{term}` has {found} coefficients, expected {inputs} or {} (one per input, then the constant)",
+        .inputs + 1
+    )]
+    LinearCoefficients { variable: String, term: String, found: usize, inputs: usize },
+    #[error("output `{output}`: defuzzifier {defuzzifier} needs an aggregation operator")]
+    NoAggregation { output: String, defuzzifier: &'static str },
+    /// A rule block (`rule block` or ``rule block `NAME` ``) and what is wrong in it.
+    #[error("{block}: {problem}")]
+    Block { block: String, problem: BlockProblem },
+}
+
+/// What is wrong in a rule block.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BlockProblem {
+    #[error("a rule uses `and` but the block has no conjunction")]
+    NoConjunction,
+    #[error("a rule uses `or` but the block has no disjunction")]
+    NoDisjunction,
+    #[error("rule weight {0} is not finite")]
+    Weight(f64),
+    #[error("a proposition refers to a missing variable or term")]
+    MissingProposition,
+    #[error("a conclusion refers to a missing output")]
+    MissingOutput,
+    #[error("a conclusion refers to a missing term of `{0}`")]
+    MissingTerm(String),
+    #[error("output `{output}` is defuzzified by {defuzzifier} but the block has no implication operator")]
+    NoImplication { output: String, defuzzifier: &'static str },
+}
+
 impl Engine {
     /// The names the rule language resolves against.
     pub fn names(&self) -> Names<'_> {
@@ -76,14 +120,14 @@ impl Engine {
 
     /// Checks what evaluation relies on, so that a loaded engine never fails at run time:
     /// unique names, finite ranges, terms that exist, operators where the rules need them.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), InvalidEngine> {
         let mut seen = std::collections::HashSet::new();
         for name in self.inputs.iter().map(|v| &v.name).chain(self.outputs.iter().map(|v| &v.name)) {
             if !is_identifier(name) {
-                return Err(format!("variable name `{name}` is not a valid identifier (letters, digits, `_`, `.`)"));
+                return Err(InvalidEngine::VariableName(name.clone()));
             }
             if !seen.insert(name.as_str()) {
-                return Err(format!("variable `{name}` is defined twice"));
+                return Err(InvalidEngine::DuplicateVariable(name.clone()));
             }
         }
         let ranges = self
@@ -93,27 +137,26 @@ impl Engine {
             .chain(self.outputs.iter().map(|v| (&v.name, v.min, v.max, &v.terms)));
         for (name, min, max, terms) in ranges {
             if min.is_nan() || max.is_nan() || min > max {
-                return Err(format!("variable `{name}`: range [{min}, {max}] is not an interval"));
+                return Err(InvalidEngine::Range { variable: name.clone(), min, max });
             }
             let mut tn = std::collections::HashSet::new();
             for t in terms {
                 if !is_identifier(&t.name) {
-                    return Err(format!("variable `{name}`: term name `{}` is not a valid identifier", t.name));
+                    return Err(InvalidEngine::TermName { variable: name.clone(), term: t.name.clone() });
                 }
                 if !tn.insert(t.name.as_str()) {
-                    return Err(format!("variable `{name}`: term `{}` is defined twice", t.name));
+                    return Err(InvalidEngine::DuplicateTerm { variable: name.clone(), term: t.name.clone() });
                 }
                 if let Shape::Linear(c) = &t.shape
                     && c.len() != self.inputs.len()
                     && c.len() != self.inputs.len() + 1
                 {
-                    return Err(format!(
-                        "variable `{name}`: Linear term `{}` has {} coefficients, expected {} or {} (one per input, then the constant)",
-                        t.name,
-                        c.len(),
-                        self.inputs.len(),
-                        self.inputs.len() + 1
-                    ));
+                    return Err(InvalidEngine::LinearCoefficients {
+                        variable: name.clone(),
+                        term: t.name.clone(),
+                        found: c.len(),
+                        inputs: self.inputs.len(),
+                    });
                 }
             }
         }
@@ -123,7 +166,7 @@ impl Engine {
                 && out.aggregation.is_none()
                 && !out.terms.is_empty()
             {
-                return Err(format!("output `{}`: defuzzifier {} needs an aggregation operator", out.name, d.name()));
+                return Err(InvalidEngine::NoAggregation { output: out.name.clone(), defuzzifier: d.name() });
             }
         }
         for b in &self.blocks {
@@ -131,13 +174,13 @@ impl Engine {
             for r in &b.rules {
                 let (and, or) = r.antecedent.uses();
                 if and && b.conjunction.is_none() {
-                    return Err(format!("{label}: a rule uses `and` but the block has no conjunction"));
+                    return Err(InvalidEngine::Block { block: label, problem: BlockProblem::NoConjunction });
                 }
                 if or && b.disjunction.is_none() {
-                    return Err(format!("{label}: a rule uses `or` but the block has no disjunction"));
+                    return Err(InvalidEngine::Block { block: label, problem: BlockProblem::NoDisjunction });
                 }
                 if !r.weight.is_finite() {
-                    return Err(format!("{label}: rule weight {} is not finite", r.weight));
+                    return Err(InvalidEngine::Block { block: label, problem: BlockProblem::Weight(r.weight) });
                 }
                 for p in r.antecedent.propositions() {
                     let (n_vars, n_terms) = match p.var {
@@ -145,22 +188,27 @@ impl Engine {
                         VarRef::Output(i) => (self.outputs.len() > i, self.outputs.get(i).map_or(0, |v| v.terms.len())),
                     };
                     if !n_vars || p.term.is_some_and(|t| t >= n_terms) {
-                        return Err(format!("{label}: a proposition refers to a missing variable or term"));
+                        return Err(InvalidEngine::Block { block: label, problem: BlockProblem::MissingProposition });
                     }
                 }
                 for c in &r.consequent {
                     let Some(out) = self.outputs.get(c.output) else {
-                        return Err(format!("{label}: a conclusion refers to a missing output"));
+                        return Err(InvalidEngine::Block { block: label, problem: BlockProblem::MissingOutput });
                     };
                     if c.term >= out.terms.len() {
-                        return Err(format!("{label}: a conclusion refers to a missing term of `{}`", out.name));
+                        return Err(InvalidEngine::Block {
+                            block: label,
+                            problem: BlockProblem::MissingTerm(out.name.clone()),
+                        });
                     }
                     if out.defuzzifier.is_some_and(|d| d.is_integral()) && b.implication.is_none() {
-                        return Err(format!(
-                            "{label}: output `{}` is defuzzified by {} but the block has no implication operator",
-                            out.name,
-                            out.defuzzifier.map_or("", |d| d.name())
-                        ));
+                        return Err(InvalidEngine::Block {
+                            block: label,
+                            problem: BlockProblem::NoImplication {
+                                output: out.name.clone(),
+                                defuzzifier: out.defuzzifier.map_or("", |d| d.name()),
+                            },
+                        });
                     }
                 }
             }

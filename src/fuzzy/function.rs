@@ -222,7 +222,10 @@ fn eval(e: &Expr, x: f64, lookup: &dyn Fn(&str) -> Option<f64>) -> f64 {
     }
 }
 
-fn tokenize(text: &str) -> Result<Vec<String>, FormulaError> {
+/// A formula's token: a number, a name, an operator or a parenthesis.
+type Token = String;
+
+fn tokenize(text: &str) -> Result<Vec<Token>, FormulaError> {
     let mut out = Vec::new();
     let chars: Vec<char> = text.chars().collect();
     let mut i = 0;

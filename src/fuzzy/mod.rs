@@ -27,6 +27,7 @@ pub mod hedge;
 pub mod norm;
 pub mod op;
 pub mod rule;
+pub mod syntax;
 pub mod term;
 pub mod variable;
 
@@ -36,5 +37,6 @@ pub use engine::{Engine, EngineKind, Evaluator};
 pub use hedge::Hedge;
 pub use norm::{SNorm, TNorm};
 pub use rule::{Antecedent, Conclusion, Proposition, Rule, RuleBlock, VarRef};
+pub use syntax::SyntaxError;
 pub use term::{Shape, ShapeKind, Term};
 pub use variable::{InputVariable, NoRuleFired, OutputVariable};

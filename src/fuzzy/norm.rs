@@ -26,16 +26,15 @@ macro_rules! token_enum {
         }
 
         impl std::str::FromStr for $name {
-            type Err = String;
+            type Err = $crate::fuzzy::SyntaxError;
             fn from_str(s: &str) -> Result<Self, Self::Err> {
                 match s {
                     $($token => Ok($name::$variant),)+
-                    _ => Err(format!(
-                        "unknown {} `{}` (expected one of: {})",
-                        stringify!($name),
-                        s,
-                        [$($token),+].join(", ")
-                    )),
+                    _ => Err($crate::fuzzy::SyntaxError::Unknown {
+                        what: stringify!($name),
+                        found: s.to_string(),
+                        expected: [$($token),+].join(", "),
+                    }),
                 }
             }
         }

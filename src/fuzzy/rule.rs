@@ -6,6 +6,7 @@
 
 use std::fmt::Write as _;
 
+use super::SyntaxError;
 use super::activation::Activation;
 use super::hedge::Hedge;
 use super::norm::{SNorm, TNorm};
@@ -118,17 +119,17 @@ pub struct Names<'a> {
 
 impl Rule {
     /// Parses rule text against the engine's variables.
-    pub fn parse(text: &str, names: &Names<'_>) -> Result<Rule, String> {
+    pub fn parse(text: &str, names: &Names<'_>) -> Result<Rule, SyntaxError> {
         let text = text.split('#').next().unwrap_or("");
         let spaced = text.replace('(', " ( ").replace(')', " ) ");
         let tokens: Vec<&str> = spaced.split_whitespace().collect();
         if tokens.is_empty() {
-            return Err("empty rule".into());
+            return Err(SyntaxError::Malformed("empty rule"));
         }
         if tokens[0] != "if" {
-            return Err(format!("rule must start with `if`, found `{}`", tokens[0]));
+            return Err(SyntaxError::Found { what: "rule must start with `if`".into(), found: tokens[0].into() });
         }
-        let then = tokens.iter().position(|t| *t == "then").ok_or_else(|| "rule has no `then`".to_string())?;
+        let then = tokens.iter().position(|t| *t == "then").ok_or(SyntaxError::Malformed("rule has no `then`"))?;
         let with = tokens.iter().position(|t| *t == "with");
         let (cons_end, weight) = match with {
             Some(w) if w > then => {
@@ -136,23 +137,33 @@ impl Rule {
                 match rest {
                     [v] => match parse_scalar(v) {
                         Some(x) if x.is_finite() => (w, x),
-                        _ => return Err(format!("rule weight must be a number, found `{v}`")),
+                        _ => {
+                            return Err(SyntaxError::Found {
+                                what: "rule weight must be a number".into(),
+                                found: v.to_string(),
+                            });
+                        }
                     },
-                    [] => return Err("rule has `with` but no weight".into()),
-                    _ => return Err(format!("unexpected `{}` after the rule weight", rest[1])),
+                    [] => return Err(SyntaxError::Malformed("rule has `with` but no weight")),
+                    _ => {
+                        return Err(SyntaxError::UnexpectedHere {
+                            found: rest[1].into(),
+                            place: "after the rule weight",
+                        });
+                    }
                 }
             }
-            Some(_) => return Err("`with` before `then`".into()),
+            Some(_) => return Err(SyntaxError::Malformed("`with` before `then`")),
             None => (tokens.len(), 1.0),
         };
         let ante_tokens = &tokens[1..then];
         if ante_tokens.is_empty() {
-            return Err("rule has an empty antecedent".into());
+            return Err(SyntaxError::Malformed("rule has an empty antecedent"));
         }
         let mut parser = AntecedentParser { tokens: ante_tokens, pos: 0, names };
         let antecedent = parser.expression()?;
         if parser.pos != ante_tokens.len() {
-            return Err(format!("unexpected `{}` in antecedent", ante_tokens[parser.pos]));
+            return Err(SyntaxError::UnexpectedHere { found: ante_tokens[parser.pos].into(), place: "in antecedent" });
         }
         let consequent = parse_consequent(&tokens[then + 1..cons_end], names)?;
         Ok(Rule { antecedent, consequent, weight })
@@ -234,7 +245,7 @@ impl<'t> AntecedentParser<'t, '_> {
     }
 
     /// `conjunction (or conjunction)*`
-    fn expression(&mut self) -> Result<Antecedent, String> {
+    fn expression(&mut self) -> Result<Antecedent, SyntaxError> {
         let mut left = self.conjunction()?;
         while self.peek() == Some("or") {
             self.pos += 1;
@@ -245,7 +256,7 @@ impl<'t> AntecedentParser<'t, '_> {
     }
 
     /// `primary (and primary)*`
-    fn conjunction(&mut self) -> Result<Antecedent, String> {
+    fn conjunction(&mut self) -> Result<Antecedent, SyntaxError> {
         let mut left = self.primary()?;
         while self.peek() == Some("and") {
             self.pos += 1;
@@ -255,9 +266,9 @@ impl<'t> AntecedentParser<'t, '_> {
         Ok(left)
     }
 
-    fn primary(&mut self) -> Result<Antecedent, String> {
+    fn primary(&mut self) -> Result<Antecedent, SyntaxError> {
         match self.peek() {
-            None => Err("antecedent ends where a proposition was expected".into()),
+            None => Err(SyntaxError::Malformed("antecedent ends where a proposition was expected")),
             Some("(") => {
                 self.pos += 1;
                 let inner = self.expression()?;
@@ -266,8 +277,8 @@ impl<'t> AntecedentParser<'t, '_> {
                         self.pos += 1;
                         Ok(inner)
                     }
-                    Some(t) => Err(format!("expected `)` in antecedent, found `{t}`")),
-                    None => Err("unbalanced `(` in antecedent".into()),
+                    Some(t) => Err(SyntaxError::Found { what: "expected `)` in antecedent".into(), found: t.into() }),
+                    None => Err(SyntaxError::Malformed("unbalanced `(` in antecedent")),
                 }
             }
             Some(name) => {
@@ -277,16 +288,26 @@ impl<'t> AntecedentParser<'t, '_> {
                 } else if let Some(i) = self.names.outputs.iter().position(|v| v.name == name) {
                     (VarRef::Output(i), &self.names.outputs[i].terms)
                 } else {
-                    return Err(format!("unknown variable `{name}` in antecedent"));
+                    return Err(SyntaxError::UnknownHere {
+                        what: "variable",
+                        found: name.into(),
+                        place: "in antecedent".into(),
+                    });
                 };
                 match self.peek() {
                     Some("is") => self.pos += 1,
-                    Some(t) => return Err(format!("expected `is` after `{name}`, found `{t}`")),
-                    None => return Err(format!("expected `is` after `{name}`")),
+                    Some(t) => {
+                        return Err(SyntaxError::Found {
+                            what: format!("expected `is` after `{name}`"),
+                            found: t.to_string(),
+                        });
+                    }
+                    None => return Err(SyntaxError::Missing(format!("`is` after `{name}`"))),
                 }
                 let mut hedges = Vec::new();
                 loop {
-                    let tok = self.peek().ok_or_else(|| format!("expected a term of `{name}` after `is`"))?;
+                    let tok =
+                        self.peek().ok_or_else(|| SyntaxError::Missing(format!("a term of `{name}` after `is`")))?;
                     if let Ok(h) = tok.parse::<Hedge>() {
                         self.pos += 1;
                         hedges.push(h);
@@ -295,10 +316,11 @@ impl<'t> AntecedentParser<'t, '_> {
                         }
                         continue;
                     }
-                    let t = terms
-                        .iter()
-                        .position(|t| t.name == tok)
-                        .ok_or_else(|| format!("unknown term `{tok}` of variable `{name}`"))?;
+                    let t = terms.iter().position(|t| t.name == tok).ok_or_else(|| SyntaxError::UnknownHere {
+                        what: "term",
+                        found: tok.into(),
+                        place: format!("of variable `{name}`"),
+                    })?;
                     self.pos += 1;
                     return Ok(Antecedent::Is(Proposition { var, hedges, term: Some(t) }));
                 }
@@ -307,38 +329,43 @@ impl<'t> AntecedentParser<'t, '_> {
     }
 }
 
-fn parse_consequent(tokens: &[&str], names: &Names<'_>) -> Result<Vec<Conclusion>, String> {
+fn parse_consequent(tokens: &[&str], names: &Names<'_>) -> Result<Vec<Conclusion>, SyntaxError> {
     if tokens.is_empty() {
-        return Err("rule has an empty consequent".into());
+        return Err(SyntaxError::Malformed("rule has an empty consequent"));
     }
     let mut out = Vec::new();
     let mut pos = 0;
     loop {
-        let name = tokens.get(pos).ok_or("consequent ends where an output variable was expected")?;
-        let output = names
-            .outputs
-            .iter()
-            .position(|v| v.name == *name)
-            .ok_or_else(|| format!("unknown output variable `{name}` in consequent"))?;
+        let name =
+            tokens.get(pos).ok_or(SyntaxError::Malformed("consequent ends where an output variable was expected"))?;
+        let output = names.outputs.iter().position(|v| v.name == *name).ok_or_else(|| SyntaxError::UnknownHere {
+            what: "output variable",
+            found: name.to_string(),
+            place: "in consequent".into(),
+        })?;
         pos += 1;
         match tokens.get(pos) {
             Some(&"is") => pos += 1,
-            Some(t) => return Err(format!("expected `is` after `{name}`, found `{t}`")),
-            None => return Err(format!("expected `is` after `{name}`")),
+            Some(t) => {
+                return Err(SyntaxError::Found { what: format!("expected `is` after `{name}`"), found: t.to_string() });
+            }
+            None => return Err(SyntaxError::Missing(format!("`is` after `{name}`"))),
         }
         let mut hedges = Vec::new();
         let term = loop {
-            let tok = tokens.get(pos).ok_or_else(|| format!("expected a term of `{name}` after `is`"))?;
+            let tok = tokens.get(pos).ok_or_else(|| SyntaxError::Missing(format!("a term of `{name}` after `is`")))?;
             pos += 1;
             match tok.parse::<Hedge>() {
-                Ok(Hedge::Any) => return Err("hedge `any` cannot be used in a consequent".into()),
+                Ok(Hedge::Any) => return Err(SyntaxError::Malformed("hedge `any` cannot be used in a consequent")),
                 Ok(h) => hedges.push(h),
                 Err(_) => {
-                    break names.outputs[output]
-                        .terms
-                        .iter()
-                        .position(|t| t.name == *tok)
-                        .ok_or_else(|| format!("unknown term `{tok}` of output variable `{name}`"))?;
+                    break names.outputs[output].terms.iter().position(|t| t.name == *tok).ok_or_else(|| {
+                        SyntaxError::UnknownHere {
+                            what: "term",
+                            found: tok.to_string(),
+                            place: format!("of output variable `{name}`"),
+                        }
+                    })?;
                 }
             }
         };
@@ -346,7 +373,12 @@ fn parse_consequent(tokens: &[&str], names: &Names<'_>) -> Result<Vec<Conclusion
         match tokens.get(pos) {
             None => return Ok(out),
             Some(&"and") => pos += 1,
-            Some(t) => return Err(format!("expected `and` or `with` in consequent, found `{t}`")),
+            Some(t) => {
+                return Err(SyntaxError::Found {
+                    what: "expected `and` or `with` in consequent".into(),
+                    found: t.to_string(),
+                });
+            }
         }
     }
 }

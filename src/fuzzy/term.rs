@@ -119,10 +119,12 @@ impl fmt::Display for ShapeKind {
 }
 
 impl FromStr for ShapeKind {
-    type Err = String;
+    type Err = super::SyntaxError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        ShapeKind::ALL.iter().copied().find(|k| k.name() == s).ok_or_else(|| {
-            format!("unknown term shape `{s}` (expected one of: {})", ShapeKind::ALL.map(|k| k.name()).join(", "))
+        ShapeKind::ALL.iter().copied().find(|k| k.name() == s).ok_or_else(|| super::SyntaxError::Unknown {
+            what: "term shape",
+            found: s.to_string(),
+            expected: ShapeKind::ALL.map(|k| k.name()).join(", "),
         })
     }
 }

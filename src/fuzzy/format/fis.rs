@@ -11,6 +11,7 @@
 use std::fmt::Write as _;
 
 use super::FormatError;
+use crate::fuzzy::SyntaxError;
 use crate::fuzzy::defuzz::{DEFAULT_RESOLUTION, Defuzzifier, WeightedKind};
 use crate::fuzzy::engine::Engine;
 use crate::fuzzy::hedge::Hedge;
@@ -93,9 +94,9 @@ fn snorm_to(s: Option<SNorm>) -> &'static str {
 }
 
 /// MATLAB's parameter order → fuzzylite's.
-fn term_from(name: String, mf: &str, p: &[f64]) -> Result<Term, String> {
-    let need = |n: usize| -> Result<(), String> {
-        if p.len() < n { Err(format!("{mf} needs {n} parameters, found {}", p.len())) } else { Ok(()) }
+fn term_from(name: String, mf: &str, p: &[f64]) -> Result<Term, SyntaxError> {
+    let need = |n: usize| -> Result<(), SyntaxError> {
+        if p.len() < n { Err(SyntaxError::Parameters { item: mf.into(), needs: n, found: p.len() }) } else { Ok(()) }
     };
     let height = |n: usize| -> Vec<f64> { p.get(n).map(|h| vec![*h]).unwrap_or_default() };
     let (kind, params) = match mf {
@@ -134,12 +135,14 @@ fn term_from(name: String, mf: &str, p: &[f64]) -> Result<Term, String> {
         "constant" => (ShapeKind::Constant, p.to_vec()),
         "linear" => (ShapeKind::Linear, p.to_vec()),
         other => {
-            return Err(format!(
-                "unsupported membership function `{other}` (expected trimf, trapmf, rectmf, gaussmf, gauss2mf, gbellmf, sigmf, dsigmf, psigmf, pimf, smf, zmf, rampmf, cosinemf, spikemf, concavemf, discretemf, constant or linear)"
-            ));
+            return Err(SyntaxError::Unsupported {
+                what: "membership function",
+                found: other.into(),
+                expected: "trimf, trapmf, rectmf, gaussmf, gauss2mf, gbellmf, sigmf, dsigmf, psigmf, pimf, smf, zmf, rampmf, cosinemf, spikemf, concavemf, discretemf, constant or linear",
+            });
         }
     };
-    Term::from_params(name, kind, &params).map_err(|e| e.to_string())
+    Ok(Term::from_params(name, kind, &params)?)
 }
 
 /// fuzzylite's → MATLAB's parameter order.
@@ -190,16 +193,14 @@ fn unquote(s: &str) -> &str {
     s.strip_prefix('\'').and_then(|x| x.strip_suffix('\'')).unwrap_or(s)
 }
 
-fn numbers(s: &str, what: &str) -> Result<Vec<f64>, String> {
+fn numbers(s: &str, what: &str) -> Result<Vec<f64>, SyntaxError> {
+    let expected = |expected, found: &str| SyntaxError::Expected { item: what.into(), expected, found: found.into() };
     let inner = s.trim();
-    let inner = inner
-        .strip_prefix('[')
-        .and_then(|x| x.strip_suffix(']'))
-        .ok_or_else(|| format!("{what}: expected `[numbers]`, found `{s}`"))?;
+    let inner = inner.strip_prefix('[').and_then(|x| x.strip_suffix(']')).ok_or_else(|| expected("`[numbers]`", s))?;
     inner
         .split(|c: char| c.is_whitespace() || c == ',')
         .filter(|t| !t.is_empty())
-        .map(|t| parse_scalar(t).ok_or_else(|| format!("{what}: expected a number, found `{t}`")))
+        .map(|t| parse_scalar(t).ok_or_else(|| expected("a number", t)))
         .collect()
 }
 
@@ -299,7 +300,7 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                 match key {
                     "Name" => var.name = valid_name(unquote(value)),
                     "Range" => {
-                        let r = numbers(value, "Range").map_err(err)?;
+                        let r = numbers(value, "Range").map_err(|e| FormatError::at(ln, e))?;
                         match r.as_slice() {
                             [a, b] => var.range = Some((*a, *b)),
                             _ => return Err(err(format!("Range: expected `[MIN MAX]`, found `{value}`"))),
@@ -323,7 +324,7 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                             let text = params.trim().trim_start_matches('[').trim_end_matches(']');
                             Term::function(valid_name(unquote(name)), text).map_err(|m| err(format!("MF{n}: {m}")))?
                         } else {
-                            let p = numbers(params, &format!("MF{n}")).map_err(err)?;
+                            let p = numbers(params, &format!("MF{n}")).map_err(|e| FormatError::at(ln, e))?;
                             term_from(valid_name(unquote(name)), unquote(kind), &p)
                                 .map_err(|m| err(format!("MF{n}: {m}")))?
                         };
@@ -429,22 +430,25 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
     Ok(engine)
 }
 
-fn apply_extension(engine: &mut Engine, section: &str, key: &str, value: &str) -> Result<(), String> {
+fn apply_extension(engine: &mut Engine, section: &str, key: &str, value: &str) -> Result<(), SyntaxError> {
+    let item = || format!("qfi extension {section} {key}");
     let flag = |v: &str| match v {
         "true" => Ok(true),
         "false" => Ok(false),
-        _ => Err(format!("qfi extension {section} {key}: expected true or false, found `{v}`")),
+        _ => Err(SyntaxError::Expected { item: item(), expected: "true or false", found: v.into() }),
     };
     let number = |v: &str| {
-        parse_scalar(v).ok_or_else(|| format!("qfi extension {section} {key}: expected a number, found `{v}`"))
+        parse_scalar(v).ok_or_else(|| SyntaxError::Expected { item: item(), expected: "a number", found: v.into() })
     };
+    let unknown_key =
+        || SyntaxError::UnknownIn { item: format!("qfi extension {section}"), what: "key", found: key.into() };
     let index = |prefix: &str, n: usize| -> Option<usize> {
         section.strip_prefix(prefix).and_then(|k| k.parse::<usize>().ok()).filter(|&k| k >= 1 && k <= n).map(|k| k - 1)
     };
     if let Some(i) = index("Input", engine.inputs.len()) {
         match key {
             "lock-range" => engine.inputs[i].lock_range = flag(value)?,
-            _ => return Err(format!("qfi extension {section}: unknown key `{key}`")),
+            _ => return Err(unknown_key()),
         }
         return Ok(());
     }
@@ -454,12 +458,12 @@ fn apply_extension(engine: &mut Engine, section: &str, key: &str, value: &str) -
                 let a: crate::fuzzy::activation::Activation = value.replace(':', " ").parse()?;
                 engine.blocks.iter_mut().for_each(|b| b.activation = a);
             }
-            _ => return Err(format!("qfi extension {section}: unknown key `{key}`")),
+            _ => return Err(unknown_key()),
         }
         return Ok(());
     }
     let Some(o) = index("Output", engine.outputs.len()) else {
-        return Err(format!("qfi extension: unknown section `{section}`"));
+        return Err(SyntaxError::UnknownIn { item: "qfi extension".into(), what: "section", found: section.into() });
     };
     let out = &mut engine.outputs[o];
     match key {
@@ -481,13 +485,13 @@ fn apply_extension(engine: &mut Engine, section: &str, key: &str, value: &str) -
             out.defuzzifier = Some(d);
         }
         "aggregation" => out.aggregation = if value == "none" { None } else { Some(value.parse()?) },
-        _ => return Err(format!("qfi extension {section}: unknown key `{key}`")),
+        _ => return Err(unknown_key()),
     }
     Ok(())
 }
 
 /// Decodes `2.3` → term 2 with `extremely`; negative → `not`.
-fn decode_index(x: f64) -> Result<(Option<usize>, Vec<Hedge>), String> {
+fn decode_index(x: f64) -> Result<(Option<usize>, Vec<Hedge>), SyntaxError> {
     let neg = x < 0.0;
     let a = x.abs();
     let index = a.floor();
@@ -504,42 +508,64 @@ fn decode_index(x: f64) -> Result<(Option<usize>, Vec<Hedge>), String> {
         40 => hedges.extend([Hedge::Very, Hedge::Very]),
         1 => hedges.push(Hedge::Seldom),
         99 => hedges.push(Hedge::Any),
-        _ => return Err(format!("unknown hedge code .{code:02} in `{x}` (expected .05, .2, .3, .4, .01 or .99)")),
+        _ => return Err(SyntaxError::HedgeCode { code, value: x }),
     }
     let index = if index == 0.0 { None } else { Some(index as usize) };
     Ok((index, hedges))
 }
 
-fn parse_rule(line: &str, engine: &Engine) -> Result<Rule, String> {
-    let (lhs, connective) = line.rsplit_once(':').ok_or("rule: expected `inputs, outputs (weight) : connective`")?;
+fn parse_rule(line: &str, engine: &Engine) -> Result<Rule, SyntaxError> {
+    let malformed = SyntaxError::Malformed;
+    let (lhs, connective) =
+        line.rsplit_once(':').ok_or(malformed("rule: expected `inputs, outputs (weight) : connective`"))?;
     let connective = connective.trim();
     let and = match connective {
         "1" => true,
         "2" => false,
-        other => return Err(format!("rule connective: expected 1 (and) or 2 (or), found `{other}`")),
+        other => {
+            return Err(SyntaxError::Expected {
+                item: "rule connective".into(),
+                expected: "1 (and) or 2 (or)",
+                found: other.into(),
+            });
+        }
     };
-    let (lhs, weight) = lhs.split_once('(').ok_or("rule: expected `(weight)`")?;
-    let weight = weight.trim().strip_suffix(')').ok_or("rule: expected `)` after the weight")?;
-    let weight = parse_scalar(weight)
-        .filter(|w| w.is_finite())
-        .ok_or_else(|| format!("rule weight: expected a number, found `{weight}`"))?;
-    let (ins, outs) = lhs.split_once(',').ok_or("rule: expected `,` between inputs and outputs")?;
-    let nums = |s: &str| -> Result<Vec<f64>, String> {
+    let (lhs, weight) = lhs.split_once('(').ok_or(malformed("rule: expected `(weight)`"))?;
+    let weight = weight.trim().strip_suffix(')').ok_or(malformed("rule: expected `)` after the weight"))?;
+    let weight = parse_scalar(weight).filter(|w| w.is_finite()).ok_or_else(|| SyntaxError::Expected {
+        item: "rule weight".into(),
+        expected: "a number",
+        found: weight.into(),
+    })?;
+    let (ins, outs) = lhs.split_once(',').ok_or(malformed("rule: expected `,` between inputs and outputs"))?;
+    let nums = |s: &str| -> Result<Vec<f64>, SyntaxError> {
         s.split_whitespace()
             .map(|t| {
-                parse_scalar(t)
-                    .filter(|x| x.is_finite())
-                    .ok_or_else(|| format!("rule: expected a term index, found `{t}`"))
+                parse_scalar(t).filter(|x| x.is_finite()).ok_or_else(|| SyntaxError::Expected {
+                    item: "rule".into(),
+                    expected: "a term index",
+                    found: t.into(),
+                })
             })
             .collect()
     };
     let ins = nums(ins)?;
     let outs = nums(outs)?;
     if ins.len() != engine.inputs.len() {
-        return Err(format!("rule: expected {} input indices, found {}", engine.inputs.len(), ins.len()));
+        return Err(SyntaxError::Count {
+            item: "rule",
+            expected: engine.inputs.len(),
+            what: "input indices",
+            found: ins.len(),
+        });
     }
     if outs.len() != engine.outputs.len() {
-        return Err(format!("rule: expected {} output indices, found {}", engine.outputs.len(), outs.len()));
+        return Err(SyntaxError::Count {
+            item: "rule",
+            expected: engine.outputs.len(),
+            what: "output indices",
+            found: outs.len(),
+        });
     }
     let mut antecedent: Option<Antecedent> = None;
     for (i, x) in ins.iter().enumerate() {
@@ -549,11 +575,12 @@ fn parse_rule(line: &str, engine: &Engine) -> Result<Rule, String> {
             None => continue,
             Some(t) if t <= engine.inputs[i].terms.len() => Some(t - 1),
             Some(t) => {
-                return Err(format!(
-                    "rule: input `{}` has {} terms, found index {t}",
-                    engine.inputs[i].name,
-                    engine.inputs[i].terms.len()
-                ));
+                return Err(SyntaxError::TermIndex {
+                    side: "input",
+                    variable: engine.inputs[i].name.clone(),
+                    terms: engine.inputs[i].terms.len(),
+                    index: t,
+                });
             }
         };
         let p = Antecedent::Is(Proposition { var: VarRef::Input(i), hedges, term });
@@ -563,30 +590,31 @@ fn parse_rule(line: &str, engine: &Engine) -> Result<Rule, String> {
             Some(prev) => Antecedent::Or(Box::new(prev), Box::new(p)),
         });
     }
-    let antecedent = antecedent.ok_or("rule: no input term is used")?;
+    let antecedent = antecedent.ok_or(malformed("rule: no input term is used"))?;
     let mut consequent = Vec::new();
     for (o, x) in outs.iter().enumerate() {
         let (idx, hedges) = decode_index(*x)?;
         let Some(t) = idx else { continue };
         if t > engine.outputs[o].terms.len() {
-            return Err(format!(
-                "rule: output `{}` has {} terms, found index {t}",
-                engine.outputs[o].name,
-                engine.outputs[o].terms.len()
-            ));
+            return Err(SyntaxError::TermIndex {
+                side: "output",
+                variable: engine.outputs[o].name.clone(),
+                terms: engine.outputs[o].terms.len(),
+                index: t,
+            });
         }
         if hedges.contains(&Hedge::Any) || hedges.contains(&Hedge::Not) {
-            return Err(format!("rule: hedge code in output index `{x}` is not allowed in a consequent"));
+            return Err(SyntaxError::ConsequentHedge(*x));
         }
         consequent.push(Conclusion { output: o, hedges, term: t - 1 });
     }
     if consequent.is_empty() {
-        return Err("rule: no output term is set".into());
+        return Err(malformed("rule: no output term is set"));
     }
     Ok(Rule { antecedent, consequent, weight })
 }
 
-fn encode_index(term: Option<usize>, hedges: &[Hedge]) -> Result<String, String> {
+fn encode_index(term: Option<usize>, hedges: &[Hedge]) -> Result<String, SyntaxError> {
     let (neg, rest) = match hedges.first() {
         Some(Hedge::Not) => (true, &hedges[1..]),
         _ => (false, hedges),
@@ -599,7 +627,7 @@ fn encode_index(term: Option<usize>, hedges: &[Hedge]) -> Result<String, String>
         [Hedge::Very, Hedge::Very] => 0.4,
         [Hedge::Seldom] => 0.01,
         [Hedge::Any] => 0.99,
-        _ => return Err(format!("hedges {hedges:?} have no .fis code")),
+        _ => return Err(SyntaxError::NoFisCode(hedges.to_vec())),
     };
     let v = term.map_or(0.0, |t| (t + 1) as f64) + code;
     Ok(format!("{}{v:.2}", if neg { "-" } else { "" }))
@@ -749,25 +777,26 @@ pub fn to_string(engine: &Engine) -> String {
     s
 }
 
-fn rule_line(r: &Rule, engine: &Engine) -> Result<String, String> {
+fn rule_line(r: &Rule, engine: &Engine) -> Result<String, SyntaxError> {
+    let malformed = SyntaxError::Malformed;
     let (uses_and, uses_or) = r.antecedent.uses();
     if uses_and && uses_or {
-        return Err("mixes and/or".into());
+        return Err(malformed("mixes and/or"));
     }
     let mut ins: Vec<Option<String>> = vec![None; engine.inputs.len()];
     for p in r.antecedent.propositions() {
         let VarRef::Input(i) = p.var else {
-            return Err("an output variable in the antecedent".into());
+            return Err(malformed("an output variable in the antecedent"));
         };
         if ins[i].is_some() {
-            return Err("an input used twice".into());
+            return Err(malformed("an input used twice"));
         }
         ins[i] = Some(encode_index(p.term, &p.hedges)?);
     }
     let mut outs: Vec<Option<String>> = vec![None; engine.outputs.len()];
     for c in &r.consequent {
         if outs[c.output].is_some() {
-            return Err("an output concluded twice".into());
+            return Err(malformed("an output concluded twice"));
         }
         outs[c.output] = Some(encode_index(Some(c.term), &c.hedges)?);
     }

@@ -26,6 +26,7 @@
 use std::fmt::Write as _;
 
 use super::FormatError;
+use crate::fuzzy::SyntaxError;
 use crate::fuzzy::activation::Activation;
 use crate::fuzzy::defuzz::Defuzzifier;
 use crate::fuzzy::engine::Engine;
@@ -62,6 +63,7 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
             None => return Err(FormatError::at(ln, format!("expected `key: value`, found `{line}`"))),
         };
         let err = |m: String| FormatError::at(ln, m);
+        let bad = |e: SyntaxError| FormatError::at(ln, e);
         match key {
             "Engine" => {
                 if seen_engine {
@@ -105,10 +107,10 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                 let v = &mut engine.inputs[i];
                 match key {
                     "description" => v.description = value.to_string(),
-                    "enabled" => v.enabled = parse_bool(value).map_err(err)?,
-                    "range" => (v.min, v.max) = parse_range(value).map_err(err)?,
-                    "lock-range" => v.lock_range = parse_bool(value).map_err(err)?,
-                    "term" => v.terms.push(parse_term(value).map_err(err)?),
+                    "enabled" => v.enabled = parse_bool(value).map_err(bad)?,
+                    "range" => (v.min, v.max) = parse_range(value).map_err(bad)?,
+                    "lock-range" => v.lock_range = parse_bool(value).map_err(bad)?,
+                    "term" => v.terms.push(parse_term(value).map_err(bad)?),
                     _ => {
                         return Err(err(format!(
                             "unknown InputVariable key `{key}` (expected description, enabled, range, lock-range or term)"
@@ -120,20 +122,20 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                 let v = &mut engine.outputs[o];
                 match key {
                     "description" => v.description = value.to_string(),
-                    "enabled" => v.enabled = parse_bool(value).map_err(err)?,
-                    "range" => (v.min, v.max) = parse_range(value).map_err(err)?,
-                    "lock-range" => v.lock_range = parse_bool(value).map_err(err)?,
-                    "aggregation" | "accumulation" => v.aggregation = parse_snorm(value).map_err(err)?,
+                    "enabled" => v.enabled = parse_bool(value).map_err(bad)?,
+                    "range" => (v.min, v.max) = parse_range(value).map_err(bad)?,
+                    "lock-range" => v.lock_range = parse_bool(value).map_err(bad)?,
+                    "aggregation" | "accumulation" => v.aggregation = parse_snorm(value).map_err(bad)?,
                     "defuzzifier" => {
                         v.defuzzifier =
-                            if value == "none" { None } else { Some(value.parse::<Defuzzifier>().map_err(err)?) }
+                            if value == "none" { None } else { Some(value.parse::<Defuzzifier>().map_err(bad)?) }
                     }
                     "default" => {
                         default_value[o] = parse_scalar(value)
                             .ok_or_else(|| err(format!("default: expected a number or nan, found `{value}`")))?
                     }
-                    "lock-previous" | "lock-valid" => lock_previous[o] = parse_bool(value).map_err(err)?,
-                    "term" => v.terms.push(parse_term(value).map_err(err)?),
+                    "lock-previous" | "lock-valid" => lock_previous[o] = parse_bool(value).map_err(bad)?,
+                    "term" => v.terms.push(parse_term(value).map_err(bad)?),
                     _ => {
                         return Err(err(format!(
                             "unknown OutputVariable key `{key}` (expected description, enabled, range, lock-range, aggregation, defuzzifier, default, lock-previous or term)"
@@ -145,16 +147,16 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                 let rb = &mut engine.blocks[b];
                 match key {
                     "description" => rb.description = value.to_string(),
-                    "enabled" => rb.enabled = parse_bool(value).map_err(err)?,
-                    "conjunction" => rb.conjunction = parse_tnorm(value).map_err(err)?,
-                    "disjunction" => rb.disjunction = parse_snorm(value).map_err(err)?,
-                    "implication" => rb.implication = parse_tnorm(value).map_err(err)?,
+                    "enabled" => rb.enabled = parse_bool(value).map_err(bad)?,
+                    "conjunction" => rb.conjunction = parse_tnorm(value).map_err(bad)?,
+                    "disjunction" => rb.disjunction = parse_snorm(value).map_err(bad)?,
+                    "implication" => rb.implication = parse_tnorm(value).map_err(bad)?,
                     "activation" => {
                         // fuzzylite 5 wrote the implication operator here.
                         if let Ok(t) = value.parse::<TNorm>() {
                             rb.implication = Some(t);
                         } else {
-                            rb.activation = value.parse::<Activation>().map_err(err)?;
+                            rb.activation = value.parse::<Activation>().map_err(bad)?;
                         }
                     }
                     "rule" => pending_rules.push((ln, b, value.to_string())),
@@ -184,47 +186,52 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
     Ok(engine)
 }
 
-fn parse_bool(s: &str) -> Result<bool, String> {
+fn parse_bool(s: &str) -> Result<bool, SyntaxError> {
     match s {
         "true" => Ok(true),
         "false" => Ok(false),
-        _ => Err(format!("expected true or false, found `{s}`")),
+        _ => Err(SyntaxError::Found { what: "expected true or false".into(), found: s.into() }),
     }
 }
 
-fn parse_range(s: &str) -> Result<(f64, f64), String> {
+fn parse_range(s: &str) -> Result<(f64, f64), SyntaxError> {
     let parts: Vec<&str> = s.split_whitespace().collect();
+    let expected = |expected| SyntaxError::Expected { item: "range".into(), expected, found: s.into() };
     match parts.as_slice() {
         [a, b] => match (parse_scalar(a), parse_scalar(b)) {
             (Some(min), Some(max)) => Ok((min, max)),
-            _ => Err(format!("range: expected two numbers, found `{s}`")),
+            _ => Err(expected("two numbers")),
         },
-        _ => Err(format!("range: expected `MIN MAX`, found `{s}`")),
+        _ => Err(expected("`MIN MAX`")),
     }
 }
 
-fn parse_tnorm(s: &str) -> Result<Option<TNorm>, String> {
+fn parse_tnorm(s: &str) -> Result<Option<TNorm>, SyntaxError> {
     if s == "none" || s.is_empty() { Ok(None) } else { s.parse().map(Some) }
 }
 
-fn parse_snorm(s: &str) -> Result<Option<SNorm>, String> {
+fn parse_snorm(s: &str) -> Result<Option<SNorm>, SyntaxError> {
     if s == "none" || s.is_empty() { Ok(None) } else { s.parse().map(Some) }
 }
 
-fn parse_term(s: &str) -> Result<Term, String> {
+fn parse_term(s: &str) -> Result<Term, SyntaxError> {
     let mut parts = s.split_whitespace();
-    let name = parts.next().ok_or("term: expected `NAME SHAPE PARAMETERS…`")?;
+    let name = parts.next().ok_or(SyntaxError::Malformed("term: expected `NAME SHAPE PARAMETERS…`"))?;
+    let place = || format!("term {name}");
     let kind: ShapeKind =
-        parts.next().ok_or_else(|| format!("term {name}: expected a shape after the name"))?.parse()?;
+        parts.next().ok_or_else(|| SyntaxError::Missing("a shape after the name".into()).at(place()))?.parse()?;
     if kind == ShapeKind::Function {
         let formula = parts.collect::<Vec<_>>().join(" ");
-        return Term::function(name, &formula).map_err(|m| format!("term {name}: {m}"));
+        return Term::function(name, &formula).map_err(|e| SyntaxError::from(e).at(place()));
     }
     let mut params = Vec::new();
     for p in parts {
-        params.push(parse_scalar(p).ok_or_else(|| format!("term {name}: expected a number, found `{p}`"))?);
+        params.push(
+            parse_scalar(p)
+                .ok_or_else(|| SyntaxError::Found { what: "expected a number".into(), found: p.into() }.at(place()))?,
+        );
     }
-    Term::from_params(name, kind, &params).map_err(|m| format!("term {name}: {m}"))
+    Term::from_params(name, kind, &params).map_err(|e| SyntaxError::from(e).at(place()))
 }
 
 fn opt_name<T: std::fmt::Display>(x: Option<T>) -> String {

@@ -16,6 +16,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::FormatError;
+use crate::fuzzy::SyntaxError;
 use crate::fuzzy::activation::Activation;
 use crate::fuzzy::defuzz::Defuzzifier;
 use crate::fuzzy::engine::Engine;
@@ -77,11 +78,13 @@ impl Num {
     fn of(x: f64) -> Num {
         if x.is_finite() { Num::F(x) } else { Num::S(crate::fuzzy::op::fmt_scalar(x)) }
     }
-    fn get(&self, field: &str) -> Result<f64, String> {
+    fn get(&self, field: &str) -> Result<f64, SyntaxError> {
         match self {
             Num::F(x) => Ok(*x),
-            Num::S(s) => parse_scalar(s)
-                .ok_or_else(|| format!("{field}: expected a number, \"nan\", \"inf\" or \"-inf\", found \"{s}\"")),
+            Num::S(s) => parse_scalar(s).ok_or_else(|| {
+                SyntaxError::ExpectedJson { expected: "a number, \"nan\", \"inf\" or \"-inf\"", found: s.clone() }
+                    .at(field)
+            }),
         }
     }
 }
@@ -204,34 +207,35 @@ pub fn parse(text: &str) -> Result<KbDocument, FormatError> {
     from_doc(doc).map_err(FormatError::whole)
 }
 
-fn norm<T: std::str::FromStr<Err = String>>(s: &Option<String>, field: &str) -> Result<Option<T>, String> {
+fn norm<T: std::str::FromStr<Err = SyntaxError>>(s: &Option<String>, field: &str) -> Result<Option<T>, SyntaxError> {
     match s.as_deref() {
         None | Some("none") => Ok(None),
-        Some(v) => v.parse().map(Some).map_err(|e| format!("{field}: {e}")),
+        Some(v) => v.parse().map(Some).map_err(|e: SyntaxError| e.at(field)),
     }
 }
 
-fn terms_from(docs: Vec<TermDoc>, field: &str) -> Result<Vec<Term>, String> {
+fn terms_from(docs: Vec<TermDoc>, field: &str) -> Result<Vec<Term>, SyntaxError> {
     docs.into_iter()
         .enumerate()
         .map(|(k, t)| {
             let f = format!("{field}.terms[{k}]");
-            let kind: ShapeKind = t.shape.parse().map_err(|e| format!("{f}.shape: {e}"))?;
+            let kind: ShapeKind = t.shape.parse().map_err(|e: SyntaxError| e.at(format!("{f}.shape")))?;
             if kind == ShapeKind::Function {
-                let formula =
-                    t.formula.as_deref().ok_or_else(|| format!("{f}.formula: a Function term needs a formula"))?;
-                return Term::function(t.name, formula).map_err(|e| format!("{f}.formula: {e}"));
+                let formula = t.formula.as_deref().ok_or_else(|| {
+                    SyntaxError::Malformed("a Function term needs a formula").at(format!("{f}.formula"))
+                })?;
+                return Term::function(t.name, formula).map_err(|e| SyntaxError::from(e).at(format!("{f}.formula")));
             }
             let mut params = t.params.iter().map(|p| p.get(&format!("{f}.params"))).collect::<Result<Vec<_>, _>>()?;
             if let Some(h) = &t.height {
                 params.push(h.get(&format!("{f}.height"))?);
             }
-            Term::from_params(t.name, kind, &params).map_err(|e| format!("{f}: {e}"))
+            Term::from_params(t.name, kind, &params).map_err(|e| SyntaxError::from(e).at(f))
         })
         .collect()
 }
 
-fn from_doc(doc: Doc) -> Result<KbDocument, String> {
+fn from_doc(doc: Doc) -> Result<KbDocument, SyntaxError> {
     let e = doc.engine;
     let mut engine = Engine { name: e.name, description: e.description, ..Engine::default() };
     for (i, v) in e.inputs.into_iter().enumerate() {
@@ -254,7 +258,7 @@ fn from_doc(doc: Doc) -> Result<KbDocument, String> {
         var.aggregation = norm::<SNorm>(&v.aggregation, &format!("{f}.aggregation"))?;
         var.defuzzifier = match v.defuzzifier.as_deref() {
             None | Some("none") => None,
-            Some(d) => Some(d.parse::<Defuzzifier>().map_err(|e| format!("{f}.defuzzifier: {e}"))?),
+            Some(d) => Some(d.parse::<Defuzzifier>().map_err(|e| e.at(format!("{f}.defuzzifier")))?),
         };
         let fallback = match &v.default {
             Some(n) => n.get(&format!("{f}.default"))?,
@@ -264,7 +268,8 @@ fn from_doc(doc: Doc) -> Result<KbDocument, String> {
             Num::S(s) if s == "hold-previous" => NoRuleFired::HoldPrevious(fallback),
             Num::S(s) if s == "mid-range" => NoRuleFired::MidRange,
             n => NoRuleFired::Value(n.get(&format!("{f}.no_rule_fired")).map_err(|_| {
-                format!("{f}.no_rule_fired: expected a number, \"nan\", \"hold-previous\" or \"mid-range\"")
+                SyntaxError::Missing("a number, \"nan\", \"hold-previous\" or \"mid-range\"".into())
+                    .at(format!("{f}.no_rule_fired"))
             })?),
         };
         var.terms = terms_from(v.terms, &f)?;
@@ -279,11 +284,11 @@ fn from_doc(doc: Doc) -> Result<KbDocument, String> {
             conjunction: norm::<TNorm>(&blk.conjunction, &format!("{f}.conjunction"))?,
             disjunction: norm::<SNorm>(&blk.disjunction, &format!("{f}.disjunction"))?,
             implication: norm::<TNorm>(&blk.implication, &format!("{f}.implication"))?,
-            activation: blk.activation.parse::<Activation>().map_err(|e| format!("{f}.activation: {e}"))?,
+            activation: blk.activation.parse::<Activation>().map_err(|e| e.at(format!("{f}.activation")))?,
             rules: Vec::new(),
         };
         for (r, text) in blk.rules.iter().enumerate() {
-            rb.rules.push(Rule::parse(text, &engine.names()).map_err(|e| format!("{f}.rules[{r}]: {e}"))?);
+            rb.rules.push(Rule::parse(text, &engine.names()).map_err(|e| e.at(format!("{f}.rules[{r}]")))?);
         }
         engine.blocks.push(rb);
     }

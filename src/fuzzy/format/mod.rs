@@ -23,13 +23,13 @@ pub struct FormatError {
 
 impl FormatError {
     /// An error at `line` (1-based) of the text being read.
-    pub fn at(line: usize, message: impl Into<String>) -> Self {
-        FormatError { path: None, line: Some(line), message: message.into() }
+    pub fn at(line: usize, message: impl fmt::Display) -> Self {
+        FormatError { path: None, line: Some(line), message: message.to_string() }
     }
 
     /// An error about the text as a whole.
-    pub fn whole(message: impl Into<String>) -> Self {
-        FormatError { path: None, line: None, message: message.into() }
+    pub fn whole(message: impl fmt::Display) -> Self {
+        FormatError { path: None, line: None, message: message.to_string() }
     }
 
     /// The same error, naming the file it came from.
