@@ -62,13 +62,13 @@ pub struct CliError {
 
 impl CliError {
     /// Bad input or usage (exit code 2).
-    pub fn bad(message: impl Into<String>) -> Self {
-        CliError { code: 2, message: message.into() }
+    pub fn bad(message: impl std::fmt::Display) -> Self {
+        CliError { code: 2, message: message.to_string() }
     }
 
     /// The command ran but its outcome is a failure (exit code 1).
-    pub fn failed(message: impl Into<String>) -> Self {
-        CliError { code: 1, message: message.into() }
+    pub fn failed(message: impl std::fmt::Display) -> Self {
+        CliError { code: 1, message: message.to_string() }
     }
 }
 

@@ -12,6 +12,6 @@ pub fn check_extension(path: &Path) -> Result<(), CliError> {
     }
 }
 
-pub fn run_plot(path: &Path, title: &str, trace: &Trace) -> Result<(), String> {
+pub fn run_plot(path: &Path, title: &str, trace: &Trace) -> Result<(), qfi::sim::plot::PlotError> {
     qfi::sim::plot::plot_run(path, title, trace)
 }

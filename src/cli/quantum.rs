@@ -128,11 +128,11 @@ fn read_json(path: &std::path::Path) -> Result<serde_json::Value, CliError> {
 fn work(a: WorkArgs) -> Result<(), CliError> {
     use qfi::thermo::{WorkProblem, matrix_from_json, state_from_json, von_neumann};
     let h = read_json(&a.hamiltonian)?;
-    let in_h = |e: String| CliError::bad(format!("{}: {e}", a.hamiltonian.display()));
+    let in_h = |e: &dyn std::fmt::Display| CliError::bad(format!("{}: {e}", a.hamiltonian.display()));
     let get =
-        |k: &str| h.get(k).ok_or_else(|| in_h(format!("{k}: missing (expected {{\"initial\": H0, \"final\": HT}})")));
-    let h0 = matrix_from_json(get("initial")?, "initial").map_err(in_h)?;
-    let ht = matrix_from_json(get("final")?, "final").map_err(in_h)?;
+        |k: &str| h.get(k).ok_or_else(|| in_h(&format!("{k}: missing (expected {{\"initial\": H0, \"final\": HT}})")));
+    let h0 = matrix_from_json(get("initial")?, "initial").map_err(|e| in_h(&e))?;
+    let ht = matrix_from_json(get("final")?, "final").map_err(|e| in_h(&e))?;
     let rho =
         state_from_json(&read_json(&a.state)?).map_err(|e| CliError::bad(format!("{}: {e}", a.state.display())))?;
     let p = WorkProblem::new(h0, ht, rho)

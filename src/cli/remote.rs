@@ -351,7 +351,14 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
             host.stop();
             return Err(super::runs::interrupted(Some(generation), &a.ga.checkpoint));
         }
-        Err(OptimizeError::Setup(e)) => return Err(CliError::bad(e)),
+        Err(OptimizeError::Log(qfi::link::tune::TuneError::OtherProblem(p))) => {
+            return Err(CliError::bad(format!(
+                "{}: this evaluation log belongs to another optimisation (different controller, cycles, criterion or episodes); use another --checkpoint directory",
+                p.display()
+            )));
+        }
+        Err(e @ (OptimizeError::Ga(_) | OptimizeError::Log(_))) => return Err(CliError::bad(e)),
+        Err(e @ OptimizeError::Pool(_)) => return Err(CliError::failed(e)),
         Err(OptimizeError::Stopped(why)) => {
             return Err(CliError::failed(format!(
                 "remote optimisation on {} stopped: {why}; {}",
@@ -400,7 +407,7 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
                 let ts =
                     teaching_signal(&mut host, &target, &result.best, &reset, cycles, u_max, &about).map_err(|e| {
                         match e {
-                            RecordError::Controller(m) => CliError::bad(m),
+                            e @ (RecordError::Controller(_) | RecordError::NotASchedule) => CliError::bad(e),
                             e => CliError::failed(format!("remote on {}: {e}", a.port)),
                         }
                     })?;

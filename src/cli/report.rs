@@ -176,7 +176,7 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
         super::simulate::check_plant(plant, &base)?;
         match &sweep {
             None => situations.push((base, None)),
-            Some(sweep) => situations.extend(sweep.apply(&base).map_err(CliError::bad)?),
+            Some(sweep) => situations.extend(sweep.apply(&base).map_err(|e| CliError::bad(e.flagged("--set")))?),
         }
     }
     for p in [&a.figure, &a.curve].into_iter().flatten() {

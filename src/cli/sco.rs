@@ -505,7 +505,10 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
     };
     let started = std::time::Instant::now();
     let outcome = qfi::sco::train::train(&ts, &config, StageControl { control: &control, observer: &mut observer })
-        .map_err(CliError::bad)?;
+        .map_err(|e| match e {
+            qfi::sco::train::TrainError::NoRuleKept => CliError::bad("rule rating kept no rule (lower --threshold)"),
+            e => CliError::bad(e),
+        })?;
     let Some((mut engine, report)) = outcome else {
         return Err(interrupted(None, &a.checkpoint));
     };

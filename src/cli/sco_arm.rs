@@ -121,12 +121,13 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
     };
     let outcome = design(&settings, &a.out, StageControl { control: &control, observer: &mut observer }).map_err(
         |e| match e {
-            DesignError::Ga(m) => CliError::bad(m),
+            e @ (DesignError::Ga(_) | DesignError::Train(_)) => CliError::bad(e),
             DesignError::Format(f) => CliError::from(f),
             DesignError::Interrupted { generation } => interrupted(generation, &a.checkpoint),
-            e @ (DesignError::Create { .. } | DesignError::Write { .. } | DesignError::Joint { .. }) => {
-                CliError::failed(e.to_string())
-            }
+            e @ (DesignError::Create { .. }
+            | DesignError::Write { .. }
+            | DesignError::Joint { .. }
+            | DesignError::InvalidKb { .. }) => CliError::failed(e),
         },
     )?;
     let DesignOutcome { pid: r_pid, teach: r_teach, qfi: r_qfi, pid_gains, chains, config } = outcome;

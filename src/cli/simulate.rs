@@ -92,10 +92,10 @@ pub fn integrator(name: &str) -> Result<IntegratorKind, CliError> {
 pub fn situation(name: &str, sets: &[String], duration: Option<f64>) -> Result<Situation, CliError> {
     let mut s = Situation::load(name).map_err(|e| CliError::bad(format!("--situation: {e}")))?;
     if let Some(d) = duration {
-        s.set(&format!("duration={d}")).map_err(CliError::bad)?;
+        s.set(&format!("duration={d}")).map_err(|e| CliError::bad(e.flagged("--set")))?;
     }
     for kv in sets {
-        s.set(kv).map_err(CliError::bad)?;
+        s.set(kv).map_err(|e| CliError::bad(e.flagged("--set")))?;
     }
     Ok(s)
 }

@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use super::pid::{GainSchedule, Gains, JointLoop, PidChain};
-use super::{Controller, FuzzyGains};
+use super::{Controller, ControllerError, FuzzyGains};
 use crate::fuzzy::Engine;
 use crate::fuzzy::format::json::KbDocument;
 use crate::fuzzy::format::{FormatError, read_text};
@@ -148,15 +148,15 @@ impl ArmQfiConfig {
     }
 
     /// Checks the config against `joints` FCs sampled every `ts`.
-    pub fn check(&self, joints: usize, ts: f64) -> Result<(), String> {
+    pub fn check(&self, joints: usize, ts: f64) -> Result<(), ControllerError> {
         if self.links.len() != joints {
-            return Err(format!("links: expected {joints} gate configs (one per joint), found {}", self.links.len()));
+            return Err(ControllerError::Links { joints, found: self.links.len() });
         }
         if self.neighbours == 0 || self.neighbours > joints {
-            return Err(format!("neighbours: expected 1..={joints}, found {}", self.neighbours));
+            return Err(ControllerError::Neighbours { joints, found: self.neighbours });
         }
-        for (i, c) in self.links.iter().enumerate() {
-            c.check(self.neighbours, ts).map_err(|e| format!("links[{i}]: {e}"))?;
+        for (link, c) in self.links.iter().enumerate() {
+            c.check(self.neighbours, ts).map_err(|source| ControllerError::Link { link, source })?;
         }
         Ok(())
     }
@@ -200,12 +200,12 @@ pub struct ArmQfi<'e> {
 }
 
 impl<'e> ArmQfi<'e> {
-    pub fn new(kbs: &[&'e Engine], config: &ArmQfiConfig, lp: &JointLoop) -> Result<Self, String> {
+    pub fn new(kbs: &[&'e Engine], config: &ArmQfiConfig, lp: &JointLoop) -> Result<Self, ControllerError> {
         let n = kbs.len();
         let ts = lp.ts;
         config.check(n, ts)?;
         if lp.targets.len() != n || lp.limits.len() != n {
-            return Err(format!("{n} KBs for a chain of {} joints", lp.targets.len()));
+            return Err(ControllerError::Chain { kbs: n, joints: lp.targets.len() });
         }
         let fcs = kbs.iter().map(|kb| FuzzyGains::new(kb)).collect::<Result<Vec<_>, _>>()?;
         Ok(ArmQfi {

@@ -18,14 +18,13 @@ pub struct FuzzyGains<'e> {
 impl<'e> FuzzyGains<'e> {
     /// Uses `kb`'s variables named `e`, `de`, `ie` and `kp`, `kd`, `ki` (else its first three
     /// inputs and outputs, in order).
-    pub fn new(kb: &'e Engine) -> Result<Self, String> {
+    pub fn new(kb: &'e Engine) -> Result<Self, super::ControllerError> {
         if kb.inputs.len() < 3 || kb.outputs.len() < 3 {
-            return Err(format!(
-                "knowledge base `{}` has {} inputs and {} outputs; a fuzzy PID needs (e, de, ie) → (kp, kd, ki)",
-                kb.name,
-                kb.inputs.len(),
-                kb.outputs.len()
-            ));
+            return Err(super::ControllerError::NotAFuzzyPid {
+                kb: kb.name.clone(),
+                inputs: kb.inputs.len(),
+                outputs: kb.outputs.len(),
+            });
         }
         let pick = |names: [&str; 3], find: &dyn Fn(&str) -> Option<usize>| -> [usize; 3] {
             match (find(names[0]), find(names[1]), find(names[2])) {

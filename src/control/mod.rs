@@ -7,6 +7,7 @@
 //! [`GainSchedule`]. A fuzzy controller is the PID with a knowledge base as its schedule.
 
 pub mod arm;
+pub mod error;
 pub mod fuzzy_pid;
 pub mod pid;
 pub mod qfi;
@@ -15,6 +16,7 @@ pub mod schedule;
 pub mod spec;
 pub mod teaching;
 
+pub use error::ControllerError;
 pub use fuzzy_pid::FuzzyGains;
 pub use pid::{FixedGains, GainSchedule, Gains, JointLoop, JointPids, PidChain, PidController};
 pub use qfi::{QfiController, QfiGains};

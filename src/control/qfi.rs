@@ -31,7 +31,7 @@ pub type QfiController<'e> = PidController<QfiGains<'e>>;
 
 impl<'e> QfiGains<'e> {
     /// The config must pass [`GateConfig::check`] for `kbs.len()` FCs and `ts`.
-    pub fn new(kbs: &[&'e Engine], config: GateConfig, ts: f64) -> Result<Self, String> {
+    pub fn new(kbs: &[&'e Engine], config: GateConfig, ts: f64) -> Result<Self, super::ControllerError> {
         let fcs = kbs.iter().map(|kb| FuzzyGains::new(kb)).collect::<Result<Vec<_>, _>>()?;
         config.check(kbs.len(), ts)?;
         let n = fcs.len();

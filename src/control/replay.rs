@@ -17,16 +17,17 @@ pub struct Replay {
 
 impl Replay {
     /// From `(t, u)` rows with strictly increasing, finite times and finite forces.
-    pub fn new(rows: Vec<(f64, f64)>) -> Result<Self, String> {
+    pub fn new(rows: Vec<(f64, f64)>) -> Result<Self, super::ControllerError> {
+        use super::ControllerError;
         if rows.is_empty() {
-            return Err("no rows (expected columns t,u)".into());
+            return Err(ControllerError::NoRows);
         }
-        for (k, (t, u)) in rows.iter().enumerate() {
+        for (k, &(t, u)) in rows.iter().enumerate() {
             if !t.is_finite() || !u.is_finite() {
-                return Err(format!("row {}: t and u must be finite numbers, found t={t}, u={u}", k + 1));
+                return Err(ControllerError::ReplayNotFinite { row: k + 1, t, u });
             }
-            if k > 0 && *t <= rows[k - 1].0 {
-                return Err(format!("row {}: times must increase, found {t} after {}", k + 1, rows[k - 1].0));
+            if k > 0 && t <= rows[k - 1].0 {
+                return Err(ControllerError::ReplayOrder { row: k + 1, t, previous: rows[k - 1].0 });
             }
         }
         Ok(Replay { times: rows.iter().map(|r| r.0).collect(), forces: rows.iter().map(|r| r.1).collect(), next: 0 })

@@ -83,17 +83,18 @@ fn locate(nodes: &[f64], x: f64) -> (usize, f64) {
 
 impl StateSchedule {
     /// Checks the nodes (finite, strictly increasing, at least two each) and the gain count.
-    pub fn new(e: Vec<f64>, de: Vec<f64>, gains: Vec<Gains>) -> Result<Self, String> {
+    pub fn new(e: Vec<f64>, de: Vec<f64>, gains: Vec<Gains>) -> Result<Self, super::ControllerError> {
+        use super::ControllerError;
         for (name, v) in [("e", &e), ("de", &de)] {
             if v.len() < 2 || !v.iter().all(|x| x.is_finite()) || v.windows(2).any(|w| w[1] <= w[0]) {
-                return Err(format!("state schedule: {name} nodes must be at least two finite, increasing numbers"));
+                return Err(ControllerError::Nodes(name));
             }
         }
         if gains.len() != e.len() * de.len() {
-            return Err(format!("state schedule: {} gain triples for {} × {} nodes", gains.len(), e.len(), de.len()));
+            return Err(ControllerError::GainCount { found: gains.len(), e: e.len(), de: de.len() });
         }
         if !gains.iter().all(|g| [g.kp, g.kd, g.ki].iter().all(|v| v.is_finite())) {
-            return Err("state schedule: gains must be finite".into());
+            return Err(ControllerError::GainsNotFinite);
         }
         Ok(StateSchedule { e, de, gains, seen: [0.0; 3] })
     }
@@ -158,7 +159,7 @@ pub fn teach_schedule_in(meta: &[(String, String)], origin: &Path) -> Result<Tea
         let s: StateSchedule = serde_json::from_str(&json)
             .map_err(|e| bad(format!("`state_schedule`: expected {{\"e\", \"de\", \"gains\"}}: {e}")))?;
         // The same checks as a schedule built in code.
-        return StateSchedule::new(s.e, s.de, s.gains).map(TeachSchedule::State).map_err(bad);
+        return StateSchedule::new(s.e, s.de, s.gains).map(TeachSchedule::State).map_err(|e| bad(e.to_string()));
     }
     let missing = || bad("no `schedule` and `segment_s` metadata (not written by `qfi sco teach`)".into());
     let segments: Vec<Gains> = serde_json::from_str(&meta("schedule").ok_or_else(missing)?).map_err(|_| missing())?;

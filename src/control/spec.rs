@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::pid::{FixedGains, Gains, PidController};
-use super::{Controller, FuzzyGains, Replay};
+use super::{Controller, ControllerError, FuzzyGains, Replay};
 use crate::fuzzy::Engine;
 use crate::fuzzy::format::{FormatError, ReadOptions, read_engine, read_text};
 
@@ -226,7 +226,7 @@ impl ControllerSpec {
                     None => (arg, None),
                 };
                 let (list, correlation) = match rest.rsplit_once(':') {
-                    Some((l, c)) => (l, c.parse::<crate::gate::Correlation>().map_err(&bad)?),
+                    Some((l, c)) => (l, c.parse::<crate::gate::Correlation>().map_err(|e| bad(e.to_string()))?),
                     None => (rest, crate::gate::Correlation::Spatial),
                 };
                 let paths: Vec<PathBuf> = list.split(',').filter(|p| !p.is_empty()).map(PathBuf::from).collect();
@@ -257,7 +257,7 @@ impl ControllerSpec {
                         super::qfi::output_ranges(&kbs.iter().collect::<Vec<_>>()),
                     )
                 });
-                probe.check_structure(kbs.len()).map_err(&bad)?;
+                probe.check_structure(kbs.len()).map_err(|e| bad(e.to_string()))?;
                 Ok(ControllerSpec::Qfi { kbs, paths, correlation, config, text: spec.to_string() })
             }
             "mean-gains" => {
@@ -275,8 +275,8 @@ impl ControllerSpec {
     }
 
     /// A fresh controller of one loop sampled every `ts` with force limit `u_max`.
-    pub fn instantiate(&self, ts: f64, u_max: f64) -> Result<Box<dyn Controller + '_>, String> {
-        let one_loop = || format!("controller `{}`: a chain's controller, not one loop's", self.label());
+    pub fn instantiate(&self, ts: f64, u_max: f64) -> Result<Box<dyn Controller + '_>, ControllerError> {
+        let one_loop = || ControllerError::NotOneLoop(self.label());
         Ok(match self {
             ControllerSpec::Pid { gains, .. } => match gains.as_slice() {
                 [g] => Box::new(PidController::new(FixedGains(*g), ts, u_max)),
@@ -301,18 +301,13 @@ impl ControllerSpec {
                 Box::new(PidController::new(super::QfiGains::new(&refs, cfg, ts)?, ts, u_max))
             }
             ControllerSpec::LinkQfi { .. } => return Err(one_loop()),
-            ControllerSpec::MeanGains { .. } => {
-                return Err(format!(
-                    "controller `{}`: a baseline defined by a simulated run of its SPEC; it runs in `qfi simulate` and `qfi report`, not on a robot",
-                    self.label()
-                ));
-            }
+            ControllerSpec::MeanGains { .. } => return Err(ControllerError::MeanGains(self.label())),
         })
     }
 
     /// A fresh controller of every joint of the loop `lp` (a PID per joint, or the QFI over
     /// neighbouring links).
-    pub fn instantiate_joints(&self, lp: &super::JointLoop) -> Result<Box<dyn Controller + '_>, String> {
+    pub fn instantiate_joints(&self, lp: &super::JointLoop) -> Result<Box<dyn Controller + '_>, ControllerError> {
         Ok(match self {
             ControllerSpec::Pid { gains, .. } => {
                 Box::new(super::JointPids::new(gains.iter().map(|g| FixedGains(*g)).collect(), lp))
@@ -325,14 +320,9 @@ impl ControllerSpec {
                 let refs: Vec<&Engine> = kbs.iter().collect();
                 Box::new(super::arm::ArmQfi::new(&refs, config, lp)?)
             }
-            ControllerSpec::MeanGains { .. } => {
-                return Err(format!(
-                    "controller `{}`: a baseline defined by a simulated run of its SPEC",
-                    self.label()
-                ));
-            }
+            ControllerSpec::MeanGains { .. } => return Err(ControllerError::MeanGainsInChain(self.label())),
             ControllerSpec::Replay { .. } | ControllerSpec::Schedule { .. } | ControllerSpec::Qfi { .. } => {
-                return Err(format!("controller `{}`: one loop's controller, not a chain's", self.label()));
+                return Err(ControllerError::NotAChain(self.label()));
             }
         })
     }

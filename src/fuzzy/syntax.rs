@@ -12,6 +12,9 @@ pub enum SyntaxError {
     /// A name outside its closed set (an operator, a shape, a defuzzifier, an activation).
     #[error("unknown {what} `{found}` (expected one of: {expected})")]
     Unknown { what: &'static str, found: String, expected: String },
+    /// A name outside a format's own closed set (`unknown t-norm `x` (expected min, …)`).
+    #[error("unknown {what} `{found}` (expected {expected})")]
+    NotOneOf { what: &'static str, found: String, expected: &'static str },
     /// A name the format does not support.
     #[error("unsupported {what} `{found}` (expected {expected})")]
     Unsupported { what: &'static str, found: String, expected: &'static str },

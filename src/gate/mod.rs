@@ -54,17 +54,38 @@ pub enum Correlation {
     SpaceTime4,
 }
 
+/// Why a gate config was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum GateError {
+    #[error("unknown correlation `{0}` (expected spatial, temporal, spacetime or spacetime4)")]
+    UnknownCorrelation(String),
+    #[error("dt: {dt} s is not a whole number of control samples ({ts} s)")]
+    Lag { dt: f64, ts: f64 },
+    #[error("the QFI gate needs at least one FC")]
+    NoFc,
+    #[error("{correlation:?} correlation needs at least 2 FCs, found {fcs}")]
+    TooFewFcs { correlation: Correlation, fcs: usize },
+    #[error("{fcs} FCs with {correlation:?} correlation make {qubits} qubits (at most 16)")]
+    TooManyQubits { fcs: usize, correlation: Correlation, qubits: usize },
+    #[error("dt: expected a non-negative number of seconds, found {0}")]
+    NegativeLag(f64),
+    #[error("window: expected at least 2 samples")]
+    Window,
+    #[error("ranges[{gain}]: expected LOW < HIGH, found [{lo}, {hi}]")]
+    Range { gain: usize, lo: f64, hi: f64 },
+    #[error("q: scaling factors must be finite and non-negative")]
+    Scaling,
+}
+
 impl std::str::FromStr for Correlation {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = GateError;
+    fn from_str(s: &str) -> Result<Self, GateError> {
         match s {
             "spatial" => Ok(Correlation::Spatial),
             "temporal" => Ok(Correlation::Temporal),
             "spacetime" => Ok(Correlation::SpaceTime),
             "spacetime4" => Ok(Correlation::SpaceTime4),
-            other => {
-                Err(format!("unknown correlation `{other}` (expected spatial, temporal, spacetime or spacetime4)"))
-            }
+            other => Err(GateError::UnknownCorrelation(other.to_string())),
         }
     }
 }
@@ -142,40 +163,40 @@ impl GateConfig {
     }
 
     /// Checks the options for `fcs` controllers sampled every `ts` seconds.
-    pub fn check(&self, fcs: usize, ts: f64) -> Result<(), String> {
+    pub fn check(&self, fcs: usize, ts: f64) -> Result<(), GateError> {
         self.check_structure(fcs)?;
         let steps = self.dt / ts;
         if (steps - steps.round()).abs() > 1e-9 {
-            return Err(format!("dt: {} s is not a whole number of control samples ({ts} s)", self.dt));
+            return Err(GateError::Lag { dt: self.dt, ts });
         }
         Ok(())
     }
 
     /// The checks that do not depend on the sample period.
-    pub fn check_structure(&self, fcs: usize) -> Result<(), String> {
+    pub fn check_structure(&self, fcs: usize) -> Result<(), GateError> {
         if fcs == 0 {
-            return Err("the QFI gate needs at least one FC".into());
+            return Err(GateError::NoFc);
         }
         if matches!(self.correlation, Correlation::Spatial | Correlation::SpaceTime) && fcs < 2 {
-            return Err(format!("{:?} correlation needs at least 2 FCs, found {fcs}", self.correlation));
+            return Err(GateError::TooFewFcs { correlation: self.correlation, fcs });
         }
         let qubits = self.qubits(fcs);
         if qubits > 16 {
-            return Err(format!("{fcs} FCs with {:?} correlation make {qubits} qubits (at most 16)", self.correlation));
+            return Err(GateError::TooManyQubits { fcs, correlation: self.correlation, qubits });
         }
         if !(self.dt.is_finite() && self.dt >= 0.0) {
-            return Err(format!("dt: expected a non-negative number of seconds, found {}", self.dt));
+            return Err(GateError::NegativeLag(self.dt));
         }
         if matches!(self.encoding, Encoding::Histogram | Encoding::Ecdf) && self.window < 2 {
-            return Err("window: expected at least 2 samples".into());
+            return Err(GateError::Window);
         }
-        for (g, (lo, hi)) in self.ranges.iter().enumerate() {
+        for (gain, &(lo, hi)) in self.ranges.iter().enumerate() {
             if !(lo.is_finite() && hi.is_finite() && hi > lo) {
-                return Err(format!("ranges[{g}]: expected LOW < HIGH, found [{lo}, {hi}]"));
+                return Err(GateError::Range { gain, lo, hi });
             }
         }
         if !self.q.iter().all(|q| q.is_finite() && *q >= 0.0) {
-            return Err("q: scaling factors must be finite and non-negative".into());
+            return Err(GateError::Scaling);
         }
         Ok(())
     }

@@ -150,17 +150,30 @@ struct Emulator<'o, T: Transport> {
     hung: bool,
 }
 
+/// Why the emulator stopped short.
+#[derive(Debug, thiserror::Error)]
+pub enum RobotError {
+    #[error(transparent)]
+    Situation(#[from] crate::sim::situation::SituationError),
+    #[error("ts: the link counts time in whole milliseconds; {0} s is not")]
+    Period(f64),
+    #[error("log: {0}")]
+    Log(io::Error),
+    #[error("port closed: {0}")]
+    Closed(io::Error),
+}
+
 /// Runs the emulator on `port` until the sessions are done or the port goes away (which ends
 /// it without an error when no session limit was set). `log` gets one CSV row per cycle.
 pub fn run_robot<'o, T: Transport>(
     port: T,
     o: &'o RobotOptions,
     log: Option<&'o mut dyn Write>,
-) -> Result<RobotStats, String> {
+) -> Result<RobotStats, RobotError> {
     o.situation.check()?;
     let period_ms = o.situation.ts * 1000.0;
     if (period_ms - period_ms.round()).abs() > 1e-9 || period_ms.round() < 1.0 {
-        return Err(format!("ts: the link counts time in whole milliseconds; {} s is not", o.situation.ts));
+        return Err(RobotError::Period(o.situation.ts));
     }
     let mut link = LineLink::new(port);
     // A frame nobody takes within two periods is lost, as on a wire with no one listening.
@@ -176,7 +189,7 @@ pub fn run_robot<'o, T: Transport>(
         hung: false,
     };
     if let Some(w) = e.log.as_mut() {
-        writeln!(w, "{LOG_COLUMNS}").map_err(|err| format!("log: {err}"))?;
+        writeln!(w, "{LOG_COLUMNS}").map_err(RobotError::Log)?;
     }
     let outcome = e.serve();
     e.stats.bytes_sent = e.link.bytes_out;
@@ -185,7 +198,7 @@ pub fn run_robot<'o, T: Transport>(
         Ok(()) => Ok(e.stats),
         // The host side went away for good: a device just stops.
         Err(_) if o.sessions.is_none() => Ok(e.stats),
-        Err(err) => Err(format!("port closed: {err}")),
+        Err(err) => Err(RobotError::Closed(err)),
     }
 }
 
@@ -243,7 +256,7 @@ impl<T: Transport> Emulator<'_, T> {
                 let applied = if k == "seed" {
                     v.parse().map(|s| seed = s).map_err(|_| format!("seed={v}: expected a whole number"))
                 } else {
-                    situation.set(&format!("{k}={v}"))
+                    situation.set(&format!("{k}={v}")).map_err(|e| e.to_string())
                 };
                 if let Err(err) = applied {
                     self.send_frame(

@@ -49,8 +49,17 @@ impl Transport for Box<dyn SerialPort> {
     }
 }
 
+/// A serial port that could not be opened.
+#[derive(Debug, thiserror::Error)]
+pub enum PortError {
+    #[error("{path}: cannot open serial port at {baud} baud: {source}")]
+    Open { path: String, baud: u32, source: serialport::Error },
+    #[error("cannot create a pseudo-terminal pair: {0}")]
+    Pty(serialport::Error),
+}
+
 /// Opens a serial port (or a pseudo-terminal's slave side) 8N1, no flow control.
-pub fn open(path: &str, baud: u32) -> Result<TTYPort, String> {
+pub fn open(path: &str, baud: u32) -> Result<TTYPort, PortError> {
     serialport::new(path, baud)
         .data_bits(DataBits::Eight)
         .parity(Parity::None)
@@ -58,14 +67,14 @@ pub fn open(path: &str, baud: u32) -> Result<TTYPort, String> {
         .flow_control(FlowControl::None)
         .timeout(Duration::from_millis(100))
         .open_native()
-        .map_err(|e| format!("{path}: cannot open serial port at {baud} baud: {e}"))
+        .map_err(|source| PortError::Open { path: path.to_string(), baud, source })
 }
 
 /// A pseudo-terminal pair: `(master, slave)`; the slave's path is `slave.name()`. The side that
 /// emulates a device keeps both: holding the slave open keeps the master readable while no
 /// host has the port open.
-pub fn pty_pair() -> Result<(TTYPort, TTYPort), String> {
-    TTYPort::pair().map_err(|e| format!("cannot create a pseudo-terminal pair: {e}"))
+pub fn pty_pair() -> Result<(TTYPort, TTYPort), PortError> {
+    TTYPort::pair().map_err(PortError::Pty)
 }
 
 /// One end of an in-memory byte pipe (tests).

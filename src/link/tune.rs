@@ -25,11 +25,36 @@ use serde_json::json;
 
 use super::host::{Host, LinkError, SessionEnd, SessionMetrics};
 use super::transport::Transport;
-use crate::control::{Controller, FuzzyGains, Gains, PidController, QfiGains, TeachingSignal, TimeSchedule};
+use crate::control::{
+    Controller, ControllerError, FuzzyGains, Gains, PidController, QfiGains, TeachingSignal, TimeSchedule,
+};
 use crate::fuzzy::Engine;
 use crate::fuzzy::term::Shape;
 use crate::gate::GateConfig;
 use crate::sco::{Criterion, Fitness, Gene};
+
+/// Why a remote optimisation could not be set up or go on.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TuneError {
+    #[error("KB `{0}` has no rule consequents to optimise")]
+    NoConsequents(String),
+    #[error(transparent)]
+    Controller(#[from] ControllerError),
+    /// The evaluation log could not be read, created or appended to.
+    #[error("{}: {message}", .path.display())]
+    LogIo { path: PathBuf, message: String },
+    #[error("{}: cannot write: {message}", .path.display())]
+    LogWrite { path: PathBuf, message: String },
+    #[error("{}:1: not a qfi remote evaluation log", .0.display())]
+    NotALog(PathBuf),
+    #[error(
+        "{}: this evaluation log belongs to another optimisation (different controller, cycles, criterion or episodes); use another checkpoint directory",
+        .0.display()
+    )]
+    OtherProblem(PathBuf),
+    #[error("{}:{line}: {message}", .path.display())]
+    LogLine { path: PathBuf, line: usize, message: String },
+}
 
 /// What the GA may change.
 #[derive(Debug, Clone)]
@@ -55,7 +80,7 @@ pub enum Slot {
 impl Target {
     /// The consequents of `kb` as genes: its Constant output terms when every output term is
     /// one (Takagi–Sugeno KBs as `sco train` writes them), else each rule's term choice.
-    pub fn kb(kb: Engine) -> Result<Target, String> {
+    pub fn kb(kb: Engine) -> Result<Target, TuneError> {
         let all_constant = kb
             .outputs
             .iter()
@@ -73,7 +98,7 @@ impl Target {
             }
         }
         if slots.is_empty() {
-            return Err(format!("KB `{}` has no rule consequents to optimise", kb.name));
+            return Err(TuneError::NoConsequents(kb.name.clone()));
         }
         Ok(Target::Kb { base: kb, slots })
     }
@@ -161,7 +186,7 @@ impl Target {
         ts: f64,
         u_max: f64,
         f: impl FnOnce(&mut dyn Controller) -> R,
-    ) -> Result<R, String> {
+    ) -> Result<R, ControllerError> {
         match self {
             Target::Kb { .. } => {
                 let kb = self.kb_of(x).unwrap_or_else(|| unreachable!());
@@ -214,50 +239,53 @@ fn key(x: &[f64]) -> Vec<u64> {
 impl EvalLog {
     /// Opens (resuming) or creates the log; refuses one written for another problem. A last
     /// line cut short by a kill is ignored (that candidate was not finished).
-    pub fn open(path: Option<&Path>, fingerprint: &str) -> Result<EvalLog, String> {
+    pub fn open(path: Option<&Path>, fingerprint: &str) -> Result<EvalLog, TuneError> {
         let Some(path) = path else {
             return Ok(EvalLog { path: PathBuf::new(), file: None, known: HashMap::new() });
         };
-        let shown = path.display();
+        let io = |p: &Path| {
+            let p = p.to_path_buf();
+            move |e: std::io::Error| TuneError::LogIo { path: p, message: e.to_string() }
+        };
+        let at_line = |line: usize, message: String| TuneError::LogLine { path: path.to_path_buf(), line, message };
         let mut known = HashMap::new();
         if path.exists() {
-            let f = std::fs::File::open(path).map_err(|e| format!("{shown}: {e}"))?;
+            let f = std::fs::File::open(path).map_err(io(path))?;
             let mut lines = std::io::BufReader::new(f).lines();
             let header: serde_json::Value = lines
                 .next()
                 .and_then(|l| l.ok())
                 .and_then(|l| serde_json::from_str(&l).ok())
-                .ok_or_else(|| format!("{shown}:1: not a qfi remote evaluation log"))?;
+                .ok_or_else(|| TuneError::NotALog(path.to_path_buf()))?;
             if header["format"] != LOG_FORMAT {
-                return Err(format!("{shown}:1: not a qfi remote evaluation log"));
+                return Err(TuneError::NotALog(path.to_path_buf()));
             }
             if header["fingerprint"] != fingerprint {
-                return Err(format!(
-                    "{shown}: this evaluation log belongs to another optimisation (different controller, cycles, criterion or episodes); use another --checkpoint directory"
-                ));
+                return Err(TuneError::OtherProblem(path.to_path_buf()));
             }
             let all: Vec<String> = lines.map_while(Result::ok).collect();
             for (i, line) in all.iter().enumerate() {
                 let v: serde_json::Value = match serde_json::from_str(line) {
                     Ok(v) => v,
                     Err(_) if i + 1 == all.len() => break,
-                    Err(e) => return Err(format!("{shown}:{}: {e}", i + 2)),
+                    Err(e) => return Err(at_line(i + 2, e.to_string())),
                 };
                 let genome: Option<Vec<f64>> =
                     v["genome"].as_array().map(|a| a.iter().filter_map(|x| x.as_f64()).collect());
                 match (genome, v["fitness"].as_f64()) {
                     (Some(g), Some(f)) => known.insert(key(&g), f),
-                    _ => return Err(format!("{shown}:{}: expected genome and fitness", i + 2)),
+                    _ => return Err(at_line(i + 2, "expected genome and fitness".into())),
                 };
             }
         } else {
             if let Some(dir) = path.parent() {
-                std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+                std::fs::create_dir_all(dir).map_err(io(dir))?;
             }
             let header = json!({"format": LOG_FORMAT, "version": 1, "fingerprint": fingerprint});
-            std::fs::write(path, format!("{header}\n")).map_err(|e| format!("{shown}: cannot write: {e}"))?;
+            std::fs::write(path, format!("{header}\n"))
+                .map_err(|e| TuneError::LogWrite { path: path.to_path_buf(), message: e.to_string() })?;
         }
-        let file = std::fs::OpenOptions::new().append(true).open(path).map_err(|e| format!("{shown}: {e}"))?;
+        let file = std::fs::OpenOptions::new().append(true).open(path).map_err(io(path))?;
         Ok(EvalLog { path: path.to_path_buf(), file: Some(file), known })
     }
 
@@ -276,14 +304,14 @@ impl EvalLog {
     }
 
     /// Records a judged candidate durably.
-    pub fn append(&mut self, x: &[f64], fitness: f64, details: serde_json::Value) -> Result<(), String> {
+    pub fn append(&mut self, x: &[f64], fitness: f64, details: serde_json::Value) -> Result<(), TuneError> {
         // NaN/inf are not JSON numbers: the GA sees them as +inf anyway.
         let f = if fitness.is_finite() { fitness } else { f64::MAX };
         let line = json!({"genome": x, "fitness": f, "details": details});
-        let shown = self.path.display();
+        let io = |e: std::io::Error| TuneError::LogIo { path: self.path.clone(), message: e.to_string() };
         if let Some(file) = self.file.as_mut() {
-            file.write_all(format!("{line}\n").as_bytes()).map_err(|e| format!("{shown}: {e}"))?;
-            file.sync_data().map_err(|e| format!("{shown}: {e}"))?;
+            file.write_all(format!("{line}\n").as_bytes()).map_err(io)?;
+            file.sync_data().map_err(io)?;
         }
         self.known.insert(key(x), f);
         Ok(())
@@ -328,7 +356,7 @@ impl<'a, T: Transport> RemoteTuning<'a, T> {
         log_path: Option<&Path>,
         interrupt: Arc<AtomicBool>,
         on_eval: Box<dyn FnMut(f64, bool) + Send + 'a>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, TuneError> {
         let genes = target.genes();
         let fingerprint = format!(
             "remote {} robot={} period_ms={} cycles={} criterion={} episode={:?} u_max={}",
@@ -385,7 +413,7 @@ impl<'a, T: Transport> RemoteTuning<'a, T> {
         let end = self
             .target
             .with_controller(x, ts, j.u_max, |c| host.session(c, j.cycles, &mut |cy, ctl| metrics.push(cy, ctl)))
-            .map_err(LinkError::Mismatch)??;
+            .map_err(|e| LinkError::Mismatch(e.to_string()))??;
         let failure = match &end {
             SessionEnd::Done => None,
             SessionEnd::PlantFailed(why) => {
@@ -426,9 +454,11 @@ impl<T: Transport> Fitness for RemoteTuning<'_, T> {
         match self.judge(&mut host, x) {
             Ok((f, details)) => {
                 self.judged.fetch_add(1, Ordering::SeqCst);
-                if let Err(e) =
-                    self.log.lock().map_err(|_| "log lock".to_string()).and_then(|mut l| l.append(x, f, details))
-                {
+                let appended = match self.log.lock() {
+                    Ok(mut log) => log.append(x, f, details).map_err(|e| e.to_string()),
+                    Err(_) => Err("the evaluation log is unusable".to_string()),
+                };
+                if let Err(e) = appended {
                     return self.fail(e);
                 }
                 if let Ok(mut cb) = self.on_eval.lock() {
@@ -464,9 +494,14 @@ pub struct Optimized {
 /// Why [`optimize`] stopped short.
 #[derive(Debug, thiserror::Error)]
 pub enum OptimizeError {
-    /// The GA's settings, its checkpoint or the evaluation log were refused.
-    #[error("{0}")]
-    Setup(String),
+    /// The GA's settings or its checkpoint were refused.
+    #[error(transparent)]
+    Ga(crate::sco::GaError),
+    /// The evaluation log was refused.
+    #[error(transparent)]
+    Log(#[from] TuneError),
+    #[error("a thread pool: {0}")]
+    Pool(String),
     /// The link failed while a candidate was judged (every judged candidate is in the log).
     #[error("{0}")]
     Stopped(String),
@@ -492,15 +527,13 @@ pub fn optimize<'a, T: Transport>(
     use crate::sco::ga::{Silent, StopReason, run};
     let interrupt = control.interrupt.clone().unwrap_or_default();
     host.set_interrupt(interrupt.clone());
-    let problem = RemoteTuning::new(host, target, judging, log, interrupt, on_eval).map_err(OptimizeError::Setup)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .map_err(|e| OptimizeError::Setup(format!("a thread pool: {e}")))?;
+    let problem = RemoteTuning::new(host, target, judging, log, interrupt, on_eval)?;
+    let pool =
+        rayon::ThreadPoolBuilder::new().num_threads(1).build().map_err(|e| OptimizeError::Pool(e.to_string()))?;
     let starts = vec![target.initial()];
     let result = match pool.install(|| run(&problem, config, &starts, control, &mut Silent)) {
         Err(_) if problem.error().is_some() => return Err(OptimizeError::Stopped(problem.error().unwrap_or_default())),
-        Err(e) => return Err(OptimizeError::Setup(e)),
+        Err(e) => return Err(OptimizeError::Ga(e)),
         Ok(r) if r.reason == StopReason::Interrupted => {
             return Err(OptimizeError::Interrupted { generation: r.state.generation });
         }
@@ -551,8 +584,10 @@ pub struct RecordedSignal<'a> {
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
     /// The schedule could not be built into a controller.
-    #[error("{0}")]
-    Controller(String),
+    #[error(transparent)]
+    Controller(#[from] ControllerError),
+    #[error("a teaching signal needs a gain-schedule target")]
+    NotASchedule,
     #[error("recording the teaching signal: {0}")]
     Link(#[from] LinkError),
     #[error("the best schedule's recording run ended with {0}; no teaching signal written")]
@@ -573,7 +608,7 @@ pub fn teaching_signal<T: Transport>(
     about: &RecordedSignal<'_>,
 ) -> Result<TeachingSignal, RecordError> {
     let Target::Schedule { segment, segments, .. } = *target else {
-        return Err(RecordError::Controller("a teaching signal needs a gain-schedule target".into()));
+        return Err(RecordError::NotASchedule);
     };
     host.reset(reset)?;
     let mut ts = TeachingSignal::default();

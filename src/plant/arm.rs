@@ -62,7 +62,7 @@ impl Default for ArmParams {
 }
 
 /// Why a chain file was refused.
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ChainError {
     #[error(transparent)]
     Read(#[from] crate::fuzzy::format::FormatError),

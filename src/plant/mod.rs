@@ -39,13 +39,6 @@ pub enum ParamError {
     Links { max: usize, found: usize },
 }
 
-/// While callers still speak `String` (the library moves to typed errors module by module).
-impl From<ParamError> for String {
-    fn from(e: ParamError) -> String {
-        e.to_string()
-    }
-}
-
 /// Checks named parameters: the first list must be positive, the second non-negative (all
 /// finite); the error names the first that is not.
 pub(crate) fn check_params(positive: &[(&str, f64)], non_negative: &[(&str, f64)]) -> Result<(), ParamError> {

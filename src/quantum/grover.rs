@@ -30,27 +30,43 @@ pub struct Grover {
     pub marked: Vec<usize>,
 }
 
+/// A search problem [`Grover::new`] refused (its text names the command line's flags, as the
+/// `quantum grover` command prints it).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum GroverError {
+    #[error("--qubits: expected 1..={limit} for the {method:?} method, found {qubits}")]
+    Qubits { limit: usize, method: Method, qubits: usize },
+    #[error("--marked: expected at least one marked state")]
+    NoneMarked,
+    #[error("--marked: state {state} is outside 0..{states} ({qubits} qubits)")]
+    Outside { state: usize, states: u64, qubits: usize },
+    #[error("--marked: state {0} is listed twice")]
+    Twice(usize),
+    #[error("--marked: every state is marked; there is nothing to search")]
+    AllMarked,
+}
+
 impl Grover {
     /// Checks the problem for `method`.
-    pub fn new(qubits: usize, marked: Vec<usize>, method: Method) -> Result<Grover, String> {
+    pub fn new(qubits: usize, marked: Vec<usize>, method: Method) -> Result<Grover, GroverError> {
         let limit = if method == Method::Full { MAX_FULL_QUBITS } else { 62 };
         if qubits == 0 || qubits > limit {
-            return Err(format!("--qubits: expected 1..={limit} for the {method:?} method, found {qubits}"));
+            return Err(GroverError::Qubits { limit, method, qubits });
         }
         let n_states = 1u64 << qubits;
         if marked.is_empty() {
-            return Err("--marked: expected at least one marked state".into());
+            return Err(GroverError::NoneMarked);
         }
         if let Some(&m) = marked.iter().find(|&&m| m as u64 >= n_states) {
-            return Err(format!("--marked: state {m} is outside 0..{n_states} ({qubits} qubits)"));
+            return Err(GroverError::Outside { state: m, states: n_states, qubits });
         }
         let mut sorted = marked.clone();
         sorted.sort_unstable();
         if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
-            return Err(format!("--marked: state {} is listed twice", w[0]));
+            return Err(GroverError::Twice(w[0]));
         }
         if sorted.len() as u64 == n_states {
-            return Err("--marked: every state is marked; there is nothing to search".into());
+            return Err(GroverError::AllMarked);
         }
         Ok(Grover { qubits, marked })
     }

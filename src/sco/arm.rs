@@ -106,8 +106,10 @@ pub struct DesignSettings {
 #[derive(Debug, thiserror::Error)]
 pub enum DesignError {
     /// A GA's settings, or a checkpoint of another problem, were refused.
-    #[error("{0}")]
-    Ga(String),
+    #[error(transparent)]
+    Ga(#[from] super::GaError),
+    #[error(transparent)]
+    Train(#[from] super::train::TrainConfigError),
     /// A teaching signal did not read back.
     #[error(transparent)]
     Format(#[from] crate::fuzzy::format::FormatError),
@@ -116,8 +118,10 @@ pub enum DesignError {
     #[error("{}: cannot write: {message}", path.display())]
     Write { path: std::path::PathBuf, message: String },
     /// A joint's KB chain failed, or its KB did not validate.
-    #[error("joint {joint}: {message}")]
-    Joint { joint: usize, message: String },
+    #[error("joint {joint}: {source}")]
+    Joint { joint: usize, source: super::train::TrainError },
+    #[error("joint {joint}: the trained KB is invalid: {source}")]
+    InvalidKb { joint: usize, source: crate::fuzzy::engine::InvalidEngine },
     /// Ctrl-C: after this generation of the running GA (none inside a KB chain).
     #[error("interrupted")]
     Interrupted { generation: Option<usize> },
@@ -169,8 +173,8 @@ pub fn design(
         ..TrainConfig::default()
     };
     let [g_pid, g_teach, g_qfi] = settings.generations;
-    ga_config(g_pid, 0).check().map_err(|e| DesignError::Ga(e.to_string()))?;
-    train_config(0).check().map_err(|e| DesignError::Ga(e.to_string()))?;
+    ga_config(g_pid, 0).check()?;
+    train_config(0).check()?;
     let write = |file: &std::path::Path, text: &str| {
         crate::fuzzy::format::write_atomic(file, text.as_bytes())
             .map_err(|e| DesignError::Write { path: file.to_path_buf(), message: e.to_string() })
@@ -276,14 +280,12 @@ pub fn design(
             |stage: &str, generations: usize| observer(&format!("joint {} {stage}", i + 1), generations);
         let outcome =
             super::train::train(&ts, &config, StageControl { control: &stage_control, observer: &mut joint_observer })
-                .map_err(|message| DesignError::Joint { joint: i + 1, message })?;
+                .map_err(|source| DesignError::Joint { joint: i + 1, source })?;
         let Some((mut engine, report)) = outcome else {
             return Err(DesignError::Interrupted { generation: None });
         };
         engine.name = format!("joint{}", i + 1);
-        engine
-            .validate()
-            .map_err(|e| DesignError::Joint { joint: i + 1, message: format!("the trained KB is invalid: {e}") })?;
+        engine.validate().map_err(|source| DesignError::InvalidKb { joint: i + 1, source })?;
         chains.push(json!({"joint": i + 1, "kept_rules": report.kept_rules, "grid_cells": report.grid_cells, "error": report.error_engine}));
         docs.push(document(engine, &report, &ts, &fnv1a64(csv.as_bytes()), &config));
     }
@@ -337,7 +339,7 @@ trait DynFitness {
         starts: &[Vec<f64>],
         control: &super::RunControl,
         observer: &mut dyn super::Observer,
-    ) -> Result<super::GaResult, String>;
+    ) -> Result<super::GaResult, super::GaError>;
 }
 
 impl<F: Fitness> DynFitness for F {
@@ -347,7 +349,7 @@ impl<F: Fitness> DynFitness for F {
         starts: &[Vec<f64>],
         control: &super::RunControl,
         observer: &mut dyn super::Observer,
-    ) -> Result<super::GaResult, String> {
+    ) -> Result<super::GaResult, super::GaError> {
         super::ga::run(self, config, starts, control, observer)
     }
 }

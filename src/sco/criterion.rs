@@ -62,22 +62,36 @@ impl<M: RunMetrics> fmt::Debug for Criterion<M> {
     }
 }
 
+/// A criterion that did not parse, with its text.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum CriterionError {
+    #[error("criterion `{criterion}`: bad weight `{weight}`")]
+    Weight { criterion: String, weight: String },
+    #[error("criterion `{criterion}`: unknown term `{term}` (expected a sum of {})", .terms.join(", "))]
+    Term { criterion: String, term: String, terms: Vec<&'static str> },
+    #[error("criterion `{0}`: weights must be finite")]
+    NotFinite(String),
+}
+
 /// Parses `w₁*name₁+name₂+…` over `names`: each term's weight (1 when omitted) and index.
-fn parse_terms(s: &str, names: &[&str]) -> Result<Vec<(f64, usize)>, String> {
+fn parse_terms(s: &str, names: &[&'static str]) -> Result<Vec<(f64, usize)>, CriterionError> {
     let mut terms = Vec::new();
     for part in split_terms(s) {
         let part = part.trim();
         let (w, name) = match part.split_once('*') {
-            Some((w, n)) => {
-                (w.trim().parse::<f64>().map_err(|_| format!("criterion `{s}`: bad weight `{w}`"))?, n.trim())
-            }
+            Some((w, n)) => (
+                w.trim()
+                    .parse::<f64>()
+                    .map_err(|_| CriterionError::Weight { criterion: s.into(), weight: w.into() })?,
+                n.trim(),
+            ),
             None => (1.0, part),
         };
         let Some(i) = names.iter().position(|t| *t == name) else {
-            return Err(format!("criterion `{s}`: unknown term `{name}` (expected a sum of {})", names.join(", ")));
+            return Err(CriterionError::Term { criterion: s.into(), term: name.into(), terms: names.to_vec() });
         };
         if !w.is_finite() {
-            return Err(format!("criterion `{s}`: weights must be finite"));
+            return Err(CriterionError::NotFinite(s.into()));
         }
         terms.push((w, i));
     }
@@ -109,8 +123,8 @@ fn split_terms(s: &str) -> Vec<&str> {
 }
 
 impl<M: RunMetrics> FromStr for Criterion<M> {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = CriterionError;
+    fn from_str(s: &str) -> Result<Self, CriterionError> {
         Ok(Criterion { terms: parse_terms(s, M::TERMS)?, text: s.to_string(), metrics: PhantomData })
     }
 }
@@ -141,7 +155,7 @@ mod tests {
         for bad in ["ise+nosuch", "", "ise+", "x*ise", "inf*ise", "ise_sum"] {
             assert!(bad.parse::<Criterion>().is_err(), "{bad}");
         }
-        let e = "ise+entropy".parse::<Criterion>().unwrap_err();
+        let e = "ise+entropy".parse::<Criterion>().unwrap_err().to_string();
         assert!(e.contains("unknown term `entropy`") && !e.contains('\n'), "{e}");
     }
 }

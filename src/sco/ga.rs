@@ -65,15 +65,12 @@ pub trait Fitness: Sync {
     /// Identifies the problem in checkpoints, so a checkpoint of another problem is refused.
     fn fingerprint(&self) -> String;
     /// True when evaluations could not be completed (a lost link, Ctrl-C inside a long
-    /// evaluation): the run stops at once with [`ABORTED`], writing no checkpoint of the
+    /// evaluation): the run stops at once with [`GaError::Aborted`], writing no checkpoint of the
     /// half-evaluated generation.
     fn aborted(&self) -> bool {
         false
     }
 }
-
-/// The error of a run whose problem [`Fitness::aborted`].
-pub const ABORTED: &str = "the evaluations were aborted";
 
 /// Crossover operators.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -172,6 +169,23 @@ pub enum GaError {
     NoGenes,
     #[error("gene {index}: bounds {gene:?} are not an interval")]
     Gene { index: usize, gene: Gene },
+    #[error("{}: cannot read checkpoint: {message}", .path.display())]
+    CheckpointRead { path: PathBuf, message: String },
+    #[error("{}:{line}: not a GA checkpoint: {message}", .path.display())]
+    NotACheckpoint { path: PathBuf, line: usize, message: String },
+    #[error("{}: not a qfi GA checkpoint (format {format} version {version})", .path.display())]
+    CheckpointFormat { path: PathBuf, format: String, version: u32 },
+    #[error("{}: checkpoint of another problem ({found}), not of {problem}", .path.display())]
+    OtherProblem { path: PathBuf, found: String, problem: String },
+    #[error("{}: checkpoint made with other GA settings ({settings:?})", .path.display())]
+    OtherSettings { path: PathBuf, settings: Box<GaConfig> },
+    #[error("{}: checkpoint population does not match", .0.display())]
+    CheckpointPopulation(PathBuf),
+    #[error("{}: cannot write checkpoint: {message}", .path.display())]
+    CheckpointWrite { path: PathBuf, message: String },
+    /// The problem said its evaluations could not be completed ([`Fitness::aborted`]).
+    #[error("the evaluations were aborted")]
+    Aborted,
 }
 
 /// A [`GaConfig`] whose parameters passed [`GaConfig::check`].
@@ -318,18 +332,26 @@ struct Checkpoint {
 const CHECKPOINT_FORMAT: &str = "qfi-ga-checkpoint";
 
 /// Reads a checkpoint, refusing one of another problem or configuration.
-pub fn read_checkpoint(path: &Path, problem: &str, config: &GaConfig) -> Result<Option<GaState>, String> {
+pub fn read_checkpoint(path: &Path, problem: &str, config: &GaConfig) -> Result<Option<GaState>, GaError> {
     if !path.exists() {
         return Ok(None);
     }
-    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: cannot read checkpoint: {e}", path.display()))?;
-    let c: Checkpoint = serde_json::from_str(&text)
-        .map_err(|e| format!("{}:{}: not a GA checkpoint: {e}", path.display(), e.line()))?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| GaError::CheckpointRead { path: path.to_path_buf(), message: e.to_string() })?;
+    let c: Checkpoint = serde_json::from_str(&text).map_err(|e| GaError::NotACheckpoint {
+        path: path.to_path_buf(),
+        line: e.line(),
+        message: e.to_string(),
+    })?;
     if c.format != CHECKPOINT_FORMAT || c.version != 1 {
-        return Err(format!("{}: not a qfi GA checkpoint (format {} version {})", path.display(), c.format, c.version));
+        return Err(GaError::CheckpointFormat { path: path.to_path_buf(), format: c.format, version: c.version });
     }
     if c.fingerprint != problem {
-        return Err(format!("{}: checkpoint of another problem ({}), not of {problem}", path.display(), c.fingerprint));
+        return Err(GaError::OtherProblem {
+            path: path.to_path_buf(),
+            found: c.fingerprint,
+            problem: problem.to_string(),
+        });
     }
     let mut a = c.config.clone();
     let mut b = config.clone();
@@ -341,15 +363,16 @@ pub fn read_checkpoint(path: &Path, problem: &str, config: &GaConfig) -> Result<
         x.time_budget = None;
     }
     if a != b {
-        return Err(format!("{}: checkpoint made with other GA settings ({:?})", path.display(), c.config));
+        return Err(GaError::OtherSettings { path: path.to_path_buf(), settings: Box::new(c.config) });
     }
     if c.state.population.len() != config.population || c.state.fitness.len() != config.population {
-        return Err(format!("{}: checkpoint population does not match", path.display()));
+        return Err(GaError::CheckpointPopulation(path.to_path_buf()));
     }
     Ok(Some(c.state))
 }
 
-fn write_checkpoint(path: &Path, problem: &str, config: &GaConfig, state: &GaState) -> Result<(), String> {
+fn write_checkpoint(path: &Path, problem: &str, config: &GaConfig, state: &GaState) -> Result<(), GaError> {
+    let failed = |message: String| GaError::CheckpointWrite { path: path.to_path_buf(), message };
     let c = Checkpoint {
         format: CHECKPOINT_FORMAT.into(),
         version: 1,
@@ -357,12 +380,11 @@ fn write_checkpoint(path: &Path, problem: &str, config: &GaConfig, state: &GaSta
         config: config.clone(),
         state: state.clone(),
     };
-    let text = serde_json::to_string(&c).map_err(|e| e.to_string())?;
+    let text = serde_json::to_string(&c).map_err(|e| failed(e.to_string()))?;
     if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|e| failed(format!("{}: {e}", dir.display())))?;
     }
-    crate::fuzzy::format::write_atomic(path, text.as_bytes())
-        .map_err(|e| format!("{}: cannot write checkpoint: {e}", path.display()))
+    crate::fuzzy::format::write_atomic(path, text.as_bytes()).map_err(|e| failed(e.to_string()))
 }
 
 fn generation_rng(seed: u64, generation: usize) -> StdRng {
@@ -472,9 +494,9 @@ pub fn run<F: Fitness>(
     seeds: &[Vec<f64>],
     control: &RunControl,
     observer: &mut dyn Observer,
-) -> Result<GaResult, String> {
+) -> Result<GaResult, GaError> {
     let genes = problem.genes();
-    config.check_for(genes).map_err(|e| e.to_string())?;
+    config.check_for(genes)?;
     let n = genes.len();
     let fingerprint = problem.fingerprint();
     let started = Instant::now();
@@ -504,7 +526,7 @@ pub fn run<F: Fitness>(
             }
             let fitness = evaluate_all(problem, &population);
             if problem.aborted() {
-                return Err(ABORTED.into());
+                return Err(GaError::Aborted);
             }
             let best_i = (0..fitness.len()).min_by(|&a, &b| fitness[a].total_cmp(&fitness[b])).unwrap_or(0);
             let s0 = stats(0, &fitness, config.population);
@@ -573,7 +595,7 @@ pub fn run<F: Fitness>(
         let fresh_pop: Vec<Vec<f64>> = fresh.iter().map(|&i| next[i].clone()).collect();
         let values = evaluate_all(problem, &fresh_pop);
         if problem.aborted() {
-            return Err(ABORTED.into());
+            return Err(GaError::Aborted);
         }
         for (k, &i) in fresh.iter().enumerate() {
             next_fitness[i] = Some(values[k]);

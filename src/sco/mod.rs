@@ -11,4 +11,4 @@ pub mod teach;
 pub mod train;
 
 pub use criterion::Criterion;
-pub use ga::{Crossover, Fitness, GaConfig, GaResult, Gene, Mutation, Observer, RunControl, StopReason};
+pub use ga::{Crossover, Fitness, GaConfig, GaError, GaResult, Gene, Mutation, Observer, RunControl, StopReason};

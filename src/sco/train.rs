@@ -22,7 +22,7 @@
 
 use serde::Serialize;
 
-use super::ga::{self, Fitness, GaConfig, GaResult, Gene, Observer, RunControl};
+use super::ga::{self, Fitness, GaConfig, GaError, GaResult, Gene, Observer, RunControl};
 use super::teach::TeachingSignal;
 use crate::fuzzy::format::json::{KbDocument, Provenance};
 use crate::fuzzy::{
@@ -205,15 +205,29 @@ pub struct Data {
     pub y_mean: [f64; 3],
 }
 
+/// Why the KB chain stopped.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrainError {
+    #[error(transparent)]
+    Config(#[from] TrainConfigError),
+    #[error("the teaching signal has {0} rows; the chain needs at least 10")]
+    TooFewRows(usize),
+    /// Stage 2 kept no rule at the threshold (a lower threshold keeps more).
+    #[error("rule rating kept no rule (lower the threshold)")]
+    NoRuleKept,
+    #[error(transparent)]
+    Ga(#[from] GaError),
+}
+
 impl Data {
-    pub fn new(ts: &TeachingSignal) -> Result<Data, String> {
+    pub fn new(ts: &TeachingSignal) -> Result<Data, TrainError> {
         Data::with_margin(ts, 0.0)
     }
 
     /// [`Data::new`] with every input range widened by `margin` of its width on each side.
-    pub fn with_margin(ts: &TeachingSignal, margin: f64) -> Result<Data, String> {
+    pub fn with_margin(ts: &TeachingSignal, margin: f64) -> Result<Data, TrainError> {
         if ts.rows.len() < 10 {
-            return Err(format!("the teaching signal has {} rows; the chain needs at least 10", ts.rows.len()));
+            return Err(TrainError::TooFewRows(ts.rows.len()));
         }
         let x: Vec<[f64; 3]> = ts.rows.iter().map(|r| [r[1], r[2], r[3]]).collect();
         let y: Vec<[f64; 3]> = ts.rows.iter().map(|r| [r[4], r[5], r[6]]).collect();
@@ -608,7 +622,7 @@ impl StageControl<'_> {
         problem: &F,
         config: &GaConfig,
         seeds: &[Vec<f64>],
-    ) -> Result<Option<GaResult>, String> {
+    ) -> Result<Option<GaResult>, GaError> {
         let result =
             ga::run(problem, config, seeds, &(self.control)(key), (self.observer)(label, config.generations).as_mut())?;
         Ok((result.reason != super::StopReason::Interrupted).then_some(result))
@@ -671,8 +685,8 @@ pub fn train(
     ts: &TeachingSignal,
     config: &TrainConfig,
     mut stages: StageControl<'_>,
-) -> Result<Option<(Engine, TrainReport)>, String> {
-    config.check().map_err(|e| e.to_string())?;
+) -> Result<Option<(Engine, TrainReport)>, TrainError> {
+    config.check()?;
     let full = Data::with_margin(ts, config.margin)?;
     let data = full.strided(config.max_rows);
     let stage_config = |k: usize| GaConfig {
@@ -724,7 +738,7 @@ pub fn train(
     let kept = keep_rules(&rating, threshold);
     let cells: Vec<usize> = (0..kept.len()).filter(|&c| kept[c]).collect();
     if cells.is_empty() {
-        return Err("rule rating kept no rule (lower --threshold)".into());
+        return Err(TrainError::NoRuleKept);
     }
     let mut grid = Grid { kept: Some(kept), z: means, ..grid1 };
     let error_rating = grid.error(&data);
@@ -827,7 +841,7 @@ fn train_levels(
     config: &TrainConfig,
     stages: &mut StageControl<'_>,
     stage_config: &dyn Fn(usize) -> GaConfig,
-) -> Result<Option<(Engine, TrainReport, StageHistory)>, String> {
+) -> Result<Option<(Engine, TrainReport, StageHistory)>, TrainError> {
     let nearest = |j: usize, v: f64| nearest_level(full, config.levels, j, v);
     let problem =
         LevelKb { full, data, base: grid.clone(), cells: cells.to_vec(), config, with_peaks: false, genes: Vec::new() };

@@ -20,9 +20,9 @@ use serde::{Deserialize, Serialize};
 use super::report::{ci, num, p_value, percent};
 use super::run::{Diagnostics, RunOutput, Trace};
 use super::scenario::{Cell, RunMetrics, Scenario};
-use super::situation::Role;
+use super::situation::{Role, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
-use crate::control::{Controller, ControllerSpec, GainSchedule, Gains};
+use crate::control::{Controller, ControllerError, ControllerSpec, GainSchedule, Gains};
 use crate::plant::arm::{Arm, ArmParams};
 use crate::plant::{Integrator, Rk4, StepOutcome};
 
@@ -99,7 +99,7 @@ impl ArmSituation {
     pub const PRESETS: [&'static str; 3] = ["nominal", "control-noise", "measurement-noise"];
 
     /// A preset or a JSON file.
-    pub fn load(spec: &str) -> Result<ArmSituation, String> {
+    pub fn load(spec: &str) -> Result<ArmSituation, SituationError> {
         if let Some(s) = ArmSituation::preset(spec) {
             return Ok(s);
         }
@@ -122,16 +122,15 @@ impl ArmSituation {
 
     /// Puts the chain of a chain file in place of this situation's; its joint count must
     /// match the situation's poses.
-    pub fn use_chain(&mut self, path: &std::path::Path) -> Result<(), String> {
+    pub fn use_chain(&mut self, path: &std::path::Path) -> Result<(), SituationError> {
         let arm = ArmParams::load(path)?;
         if arm.links.len() != self.init_q.len() {
-            return Err(format!(
-                "{}: {} links, but situation {} poses {} joints (give a situation file for this chain)",
-                path.display(),
-                arm.links.len(),
-                self.name,
-                self.init_q.len()
-            ));
+            return Err(SituationError::ChainMismatch {
+                file: path.to_path_buf(),
+                links: arm.links.len(),
+                situation: self.name.clone(),
+                joints: self.init_q.len(),
+            });
         }
         self.arm = arm;
         self.check()
@@ -145,15 +144,15 @@ impl ArmSituation {
         (self.duration / self.ts).round() as usize
     }
 
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), SituationError> {
         self.arm.check()?;
         let n = self.arm.links.len();
-        for (name, v) in [("init_q", &self.init_q), ("target_q", &self.target_q)] {
+        for (field, v) in [("init_q", &self.init_q), ("target_q", &self.target_q)] {
             if v.len() != n {
-                return Err(format!("{name}: expected {n} joint angles (one per link), found {}", v.len()));
+                return Err(SituationError::Pose { field, joints: n, found: v.len() });
             }
             if !v.iter().all(|x| x.is_finite()) {
-                return Err(format!("{name}: expected finite angles"));
+                return Err(SituationError::PoseNotFinite { field });
             }
         }
         crate::plant::check_params(
@@ -167,10 +166,10 @@ impl ArmSituation {
         )?;
         let k = self.ts / self.dt;
         if (k - k.round()).abs() > 1e-9 * k.max(1.0) || self.substeps() == 0 {
-            return Err(format!("ts: {} s is not a whole number of integration steps dt = {} s", self.ts, self.dt));
+            return Err(SituationError::Substeps { ts: self.ts, dt: self.dt });
         }
         if self.samples() == 0 {
-            return Err(format!("duration: {} s is shorter than one control sample", self.duration));
+            return Err(SituationError::Duration(self.duration));
         }
         Ok(())
     }
@@ -213,11 +212,11 @@ pub fn simulate_arm_spec(
     spec: &ControllerSpec,
     seed: u64,
     record: bool,
-) -> Result<RunOutput<ArmMetrics>, String> {
+) -> Result<RunOutput<ArmMetrics>, ControllerError> {
     if let ControllerSpec::MeanGains { inner } = spec {
         let first = simulate_arm_spec(s, inner, seed, false)?;
         if first.metrics.gain_mean.len() != s.arm.links.len() {
-            return Err(format!("controller `{}`: {} applied no per-joint PID gains", spec.label(), inner.label()));
+            return Err(ControllerError::NoJointGains { spec: spec.label(), inner: inner.label() });
         }
         let pid = ControllerSpec::Pid { gains: first.metrics.gain_mean, source: spec.label() };
         return simulate_arm_spec(s, &pid, seed, record);
@@ -406,7 +405,7 @@ impl Scenario for ManipulatorLoop {
         spec.label()
     }
 
-    fn run(&self, s: &ArmSituation, spec: &ControllerSpec, seed: u64) -> Result<ArmMetrics, String> {
+    fn run(&self, s: &ArmSituation, spec: &ControllerSpec, seed: u64) -> Result<ArmMetrics, ControllerError> {
         Ok(simulate_arm_spec(s, spec, seed, false)?.metrics)
     }
 

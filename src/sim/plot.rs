@@ -17,9 +17,26 @@ const FONT_PATHS: [&str; 5] = [
     "/Library/Fonts/Arial Unicode.ttf",
 ];
 
+/// Why a figure was not drawn.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum PlotError {
+    #[error("plots need a TrueType font: install fonts-dejavu-core (Debian) or set QFI_FONT=/path/to/font.ttf")]
+    NoFont,
+    #[error("{}: expected a .svg or .png file", .0.display())]
+    Extension(PathBuf),
+    #[error("{}: cannot write: {message}", path.display())]
+    Write { path: PathBuf, message: String },
+    /// The trace lacks the columns the figure draws.
+    #[error("{label}: the trace has no joint angles q1…q{joints}")]
+    NoJointAngles { label: String, joints: usize },
+    /// The drawing backend failed (its own description).
+    #[error("plot: {0}")]
+    Backend(String),
+}
+
 /// Registers a system font with plotters once.
-fn ensure_font() -> Result<(), String> {
-    static FONT: OnceLock<Result<(), String>> = OnceLock::new();
+fn ensure_font() -> Result<(), PlotError> {
+    static FONT: OnceLock<Result<(), PlotError>> = OnceLock::new();
     FONT.get_or_init(|| {
         let candidates: Vec<PathBuf> = std::env::var_os("QFI_FONT")
             .map(PathBuf::from)
@@ -35,7 +52,7 @@ fn ensure_font() -> Result<(), String> {
                 }
             }
         }
-        Err("plots need a TrueType font: install fonts-dejavu-core (Debian) or set QFI_FONT=/path/to/font.ttf".into())
+        Err(PlotError::NoFont)
     })
     .clone()
 }
@@ -79,7 +96,7 @@ fn axis_label(column: &str) -> &str {
 }
 
 /// One run: θ, z, u and (when the controller records them) its gain signals, stacked.
-pub fn plot_run(path: &Path, title: &str, trace: &Trace) -> Result<(), String> {
+pub fn plot_run(path: &Path, title: &str, trace: &Trace) -> Result<(), PlotError> {
     let mut panels: Vec<(&str, Curves)> =
         ["theta", "z", "u"].iter().map(|c| (axis_label(c), vec![(c.to_string(), column(trace, c))])).collect();
     let diagnostic = |c: &str| c == "saturated" || c.starts_with("no_rule");
@@ -104,7 +121,7 @@ pub fn plot_run(path: &Path, title: &str, trace: &Trace) -> Result<(), String> {
 
 /// Several runs overlaid, one panel per column (e.g. θ, z, kp of FC1, FC2 and QFI in S3: the
 /// paper's Fig. 12).
-pub fn plot_overlay(path: &Path, title: &str, runs: &[(String, Trace)], columns: &[&str]) -> Result<(), String> {
+pub fn plot_overlay(path: &Path, title: &str, runs: &[(String, Trace)], columns: &[&str]) -> Result<(), PlotError> {
     let panels: Vec<(&str, Curves)> = columns
         .iter()
         .map(|c| (axis_label(c), runs.iter().map(|(label, t)| (label.clone(), column(t, c))).collect()))
@@ -113,29 +130,29 @@ pub fn plot_overlay(path: &Path, title: &str, runs: &[(String, Trace)], columns:
 }
 
 /// Curves of `y` against `x` as lines, in panels.
-pub fn plot_lines(path: &Path, title: &str, x_label: &str, panels: &[(&str, Curves)]) -> Result<(), String> {
+pub fn plot_lines(path: &Path, title: &str, x_label: &str, panels: &[(&str, Curves)]) -> Result<(), PlotError> {
     draw_panels(path, title, x_label, panels, false)
 }
 
 /// Curves of `y` against `x` with their points marked, one per label, in panels (e.g. failure
 /// rate and ISE against the control delay).
-pub fn plot_curves(path: &Path, title: &str, x_label: &str, panels: &[(&str, Curves)]) -> Result<(), String> {
+pub fn plot_curves(path: &Path, title: &str, x_label: &str, panels: &[(&str, Curves)]) -> Result<(), PlotError> {
     draw_panels(path, title, x_label, panels, true)
 }
 
 /// Something drawable on any plotters backend.
 trait Figure {
-    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, plotters::coord::Shift>) -> Result<(), String>
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, plotters::coord::Shift>) -> Result<(), PlotError>
     where
         DB::ErrorType: 'static;
 }
 
 /// Draws `figure` to `path` (`.svg` or `.png`) through a temporary file and a rename.
-fn save<F: Figure>(path: &Path, size: (u32, u32), figure: &F) -> Result<(), String> {
+fn save<F: Figure>(path: &Path, size: (u32, u32), figure: &F) -> Result<(), PlotError> {
     ensure_font()?;
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     if ext != "svg" && ext != "png" {
-        return Err(format!("{}: expected a .svg or .png file", path.display()));
+        return Err(PlotError::Extension(path.to_path_buf()));
     }
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "plot".into());
@@ -145,8 +162,10 @@ fn save<F: Figure>(path: &Path, size: (u32, u32), figure: &F) -> Result<(), Stri
     } else {
         figure.draw(BitMapBackend::new(&tmp, size).into_drawing_area())
     };
-    match drawn.and_then(|()| std::fs::rename(&tmp, path).map_err(|e| format!("{}: cannot write: {e}", path.display())))
-    {
+    let renamed = |()| {
+        std::fs::rename(&tmp, path).map_err(|e| PlotError::Write { path: path.to_path_buf(), message: e.to_string() })
+    };
+    match drawn.and_then(renamed) {
         Ok(()) => Ok(()),
         Err(e) => {
             let _ = std::fs::remove_file(&tmp);
@@ -163,7 +182,7 @@ struct Panels<'a> {
 }
 
 impl Figure for Panels<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, plotters::coord::Shift>) -> Result<(), String>
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, plotters::coord::Shift>) -> Result<(), PlotError>
     where
         DB::ErrorType: 'static,
     {
@@ -178,7 +197,7 @@ fn draw_panels(
     x_label: &str,
     panels: &[(&str, Curves)],
     markers: bool,
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let size = (1100u32, 260 * panels.len() as u32 + 60);
     save(path, size, &Panels { title, x_label, panels, markers })
 }
@@ -191,7 +210,7 @@ pub fn arm_figure(
     title: &str,
     situation: &super::arm::ArmSituation,
     runs: &[(String, &Trace)],
-) -> Result<(), String> {
+) -> Result<(), PlotError> {
     let arm = crate::plant::arm::Arm::new(situation.arm.clone());
     let n = arm.joints();
     let target = arm.joint_positions(&situation.target_q);
@@ -201,7 +220,7 @@ pub fn arm_figure(
         let cols: Option<Vec<usize>> =
             (1..=n).map(|i| trace.columns.iter().position(|c| *c == format!("q{i}"))).collect();
         let (Some(cols), Some(t)) = (cols, trace.columns.iter().position(|c| c == "t")) else {
-            return Err(format!("{label}: the trace has no joint angles q1…q{n}"));
+            return Err(PlotError::NoJointAngles { label: label.clone(), joints: n });
         };
         let q = |r: &Vec<f64>| cols.iter().map(|&c| r[c]).collect::<Vec<f64>>();
         let t_end = trace.rows.last().map_or(0.0, |r| r[t]);
@@ -236,11 +255,11 @@ struct ArmFigure<'a> {
 }
 
 impl Figure for ArmFigure<'_> {
-    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, plotters::coord::Shift>) -> Result<(), String>
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, plotters::coord::Shift>) -> Result<(), PlotError>
     where
         DB::ErrorType: 'static,
     {
-        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("plot: {e:?}");
+        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| PlotError::Backend(format!("{e:?}"));
         root.fill(&WHITE).map_err(err)?;
         let root = root.titled(self.title, ("sans-serif", 18)).map_err(err)?;
         let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 * 2 / 3);
@@ -345,11 +364,11 @@ fn draw<DB: DrawingBackend>(
     x_label: &str,
     panels: &[(&str, Curves)],
     markers: bool,
-) -> Result<(), String>
+) -> Result<(), PlotError>
 where
     DB::ErrorType: 'static,
 {
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("plot: {e:?}");
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| PlotError::Backend(format!("{e:?}"));
     root.fill(&WHITE).map_err(err)?;
     let root = root.titled(title, ("sans-serif", 20)).map_err(err)?;
     let areas = root.split_evenly((panels.len(), 1));

@@ -10,9 +10,9 @@ use serde::Serialize;
 use super::metrics::Metrics;
 use super::run::{RunOutput, simulate_cartpole, simulate_cartpole_metrics, simulate_spec};
 use super::scenario::{Cell, RunMetrics, Scenario, Swept};
-use super::situation::Situation;
+use super::situation::{SetError, Situation};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
-use crate::control::{Controller, ControllerSpec, GainSchedule, Gains, PidController};
+use crate::control::{Controller, ControllerError, ControllerSpec, GainSchedule, Gains, PidController};
 use crate::plant::CartPoleModel;
 
 /// One (situation, controller[, sweep value]) row.
@@ -115,7 +115,7 @@ impl Sweep {
     pub const MAX_VALUES: usize = 10_000;
 
     /// The situation at every value of the sweep, each with the key and value it was set to.
-    pub fn apply(&self, base: &Situation) -> Result<Vec<Swept<Situation>>, String> {
+    pub fn apply(&self, base: &Situation) -> Result<Vec<Swept<Situation>>, SetError> {
         self.values
             .iter()
             .map(|v| {
@@ -127,11 +127,20 @@ impl Sweep {
     }
 }
 
-impl std::str::FromStr for Sweep {
-    type Err = String;
+/// A sweep that did not parse.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SweepError {
+    #[error("`{0}`: expected KEY=START:END:STEP with STEP > 0")]
+    Syntax(String),
+    #[error("`{spec}`: {values} values is too many")]
+    TooMany { spec: String, values: usize },
+}
 
-    fn from_str(s: &str) -> Result<Self, String> {
-        let bad = || format!("`{s}`: expected KEY=START:END:STEP with STEP > 0");
+impl std::str::FromStr for Sweep {
+    type Err = SweepError;
+
+    fn from_str(s: &str) -> Result<Self, SweepError> {
+        let bad = || SweepError::Syntax(s.to_string());
         let (key, range) = s.split_once('=').ok_or_else(bad)?;
         let parts: Vec<f64> =
             range.split(':').map(|p| p.parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad())?;
@@ -141,7 +150,7 @@ impl std::str::FromStr for Sweep {
         }
         let n = ((b - a) / step + 1e-9).floor() as usize;
         if n > Self::MAX_VALUES {
-            return Err(format!("`{s}`: {n} values is too many"));
+            return Err(SweepError::TooMany { spec: s.to_string(), values: n });
         }
         let values = (0..=n).map(|k| ((a + k as f64 * step) * 1e12).round() / 1e12).collect();
         Ok(Sweep { key: key.to_string(), values })
@@ -156,7 +165,7 @@ pub fn run_cells<S: Scenario>(
     situations: &[Swept<S::Situation>],
     controllers: &[S::Spec],
     seeds: &[u64],
-) -> Result<Vec<Vec<S::Metrics>>, String> {
+) -> Result<Vec<Vec<S::Metrics>>, ControllerError> {
     let cells = situations.len() * controllers.len();
     let jobs: Vec<(usize, u64)> = (0..cells).flat_map(|i| seeds.iter().map(move |&seed| (i, seed))).collect();
     let results: Vec<S::Metrics> = jobs
@@ -165,7 +174,7 @@ pub fn run_cells<S: Scenario>(
             let (s, c) = (&situations[i / controllers.len()].0, &controllers[i % controllers.len()]);
             scenario.run(s, c, seed)
         })
-        .collect::<Result<_, String>>()?;
+        .collect::<Result<_, ControllerError>>()?;
     let mut runs = results.into_iter();
     Ok((0..cells).map(|_| runs.by_ref().take(seeds.len()).collect()).collect())
 }
@@ -179,7 +188,7 @@ pub fn run_report<S: Scenario>(
     controllers: &[S::Spec],
     seeds: &[u64],
     reference: Option<usize>,
-) -> Result<Vec<S::Row>, String> {
+) -> Result<Vec<S::Row>, ControllerError> {
     let cells = run_cells(scenario, situations, controllers, seeds)?;
     let n = controllers.len();
     let pick = |r: &[S::Metrics]| -> Vec<(bool, f64)> { r.iter().map(|m| (m.failed(), S::compared(m))).collect() };
@@ -221,7 +230,7 @@ impl Scenario for CartPoleLoop {
         spec.label()
     }
 
-    fn run(&self, s: &Situation, spec: &ControllerSpec, seed: u64) -> Result<Metrics, String> {
+    fn run(&self, s: &Situation, spec: &ControllerSpec, seed: u64) -> Result<Metrics, ControllerError> {
         Ok(simulate_spec(s, self.model, spec, seed, false)?.metrics)
     }
 

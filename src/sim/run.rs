@@ -8,7 +8,7 @@
 use super::metrics::Metrics;
 use super::rig::Rig;
 use super::situation::Situation;
-use crate::control::{Controller, ControllerSpec, FixedGains, Gains, PidController, SampleProbe};
+use crate::control::{Controller, ControllerError, ControllerSpec, FixedGains, Gains, PidController, SampleProbe};
 use crate::plant::cartpole::{DTHETA, DZ, THETA, Z};
 use crate::plant::{AnyPlant, CartPoleModel, Integrator, Rk4, Rk45};
 
@@ -169,7 +169,7 @@ pub fn simulate_spec(
     spec: &ControllerSpec,
     seed: u64,
     record: bool,
-) -> Result<RunOutput, String> {
+) -> Result<RunOutput, ControllerError> {
     simulate_spec_with(situation, model, spec, seed, record, IntegratorKind::Rk4)
 }
 
@@ -181,14 +181,14 @@ pub fn simulate_spec_with(
     seed: u64,
     record: bool,
     integrator: IntegratorKind,
-) -> Result<RunOutput, String> {
+) -> Result<RunOutput, ControllerError> {
     let (ts, u_max) = (situation.ts, situation.plant.u_max());
     if let ControllerSpec::MeanGains { inner } = spec {
         let first = simulate_spec_with(situation, model, inner, seed, false, integrator)?;
         let gains = first
             .metrics
             .gain_mean
-            .ok_or_else(|| format!("controller `{}`: {} applied no PID gains", spec.label(), inner.label()))?;
+            .ok_or_else(|| ControllerError::NoGains { spec: spec.label(), inner: inner.label() })?;
         let mut pid = PidController::new(FixedGains(gains), ts, u_max);
         return Ok(simulate_cartpole_with(situation, model, &mut pid, seed, record, integrator));
     }

@@ -22,7 +22,7 @@
 use super::run::RunOutput;
 use super::stats::Comparison;
 use crate::control::teaching::TS_COLUMNS;
-use crate::control::{Controller, FixedGains, GainSchedule, Gains};
+use crate::control::{Controller, ControllerError, FixedGains, GainSchedule, Gains};
 
 /// One run's metrics, as a criterion ([`crate::sco::Criterion`]) and a report read them.
 pub trait RunMetrics {
@@ -61,7 +61,7 @@ pub trait Scenario: Sync {
     fn label(spec: &Self::Spec) -> String;
 
     /// One run of a fresh controller from `spec` in `situation`, noise drawn from `seed`.
-    fn run(&self, situation: &Self::Situation, spec: &Self::Spec, seed: u64) -> Result<Self::Metrics, String>;
+    fn run(&self, situation: &Self::Situation, spec: &Self::Spec, seed: u64) -> Result<Self::Metrics, ControllerError>;
 
     /// A cell's row from its runs (in seed order), with the comparison against the reference
     /// (none on the reference's own rows or without one).

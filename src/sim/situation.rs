@@ -8,20 +8,95 @@ use serde::{Deserialize, Serialize};
 
 use crate::plant::{CartPoleParams, PlantParams, WipParams};
 
+/// Why a situation was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SituationError {
+    #[error("unknown situation `{name}` (expected {presets}, or a FILE.json)")]
+    Unknown { name: String, presets: &'static str },
+    /// The file could not be read.
+    #[error(transparent)]
+    Read(#[from] crate::fuzzy::format::FormatError),
+    #[error("{file}:{line}: {message}")]
+    Json { file: String, line: usize, message: String },
+    /// A check failed on the situation a file holds.
+    #[error("{file}: {source}")]
+    InFile { file: String, source: Box<SituationError> },
+    #[error(transparent)]
+    Param(#[from] crate::plant::ParamError),
+    #[error(transparent)]
+    Chain(#[from] crate::plant::arm::ChainError),
+    #[error("disturbance: invalid parameters {0:?}")]
+    Disturbance(Disturbance),
+    #[error("ts: {ts} s is not a whole number of integration steps dt = {dt} s")]
+    Substeps { ts: f64, dt: f64 },
+    #[error("delay: {delay} s is not a whole number of control samples ts = {ts} s")]
+    Delay { delay: f64, ts: f64 },
+    #[error("duration: {0} s is shorter than one control sample")]
+    Duration(f64),
+    #[error("{0}: expected finite numbers")]
+    NotFinite(&'static str),
+    /// A pose with the wrong number of angles for the chain.
+    #[error("{field}: expected {joints} joint angles (one per link), found {found}")]
+    Pose { field: &'static str, joints: usize, found: usize },
+    #[error("{field}: expected finite angles")]
+    PoseNotFinite { field: &'static str },
+    /// A chain file whose links do not match the situation's poses.
+    #[error("{}: {links} links, but situation {situation} poses {joints} joints (give a situation file for this chain)", .file.display())]
+    ChainMismatch { file: std::path::PathBuf, links: usize, situation: String, joints: usize },
+}
+
+/// Why a `KEY=VALUE` assignment ([`Situation::set`]) was refused. Its text names the key;
+/// [`SetError::flagged`] puts the command line's flag in front.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SetError {
+    #[error("`{0}`: expected KEY=VALUE")]
+    NotAssignment(String),
+    #[error("unknown key `{key}` (known here: {})", .known.join(", "))]
+    UnknownKey { key: String, known: Vec<String> },
+    #[error("{key}: expected a number, found `{found}`")]
+    NotNumber { key: String, found: String },
+    #[error("`{0}` is a group; name one of its fields")]
+    Group(String),
+    #[error("`{0}` cannot be set")]
+    NotSettable(String),
+    #[error("disturbance.kind: expected none, gaussian, rayleigh or uniform, found `{0}`")]
+    DisturbanceKind(String),
+    /// The value does not fit the field.
+    #[error("{key}: {message}")]
+    Invalid { key: String, message: String },
+    /// The situation it makes fails its check.
+    #[error("{key}={value}: {source}")]
+    Check { key: String, value: String, source: SituationError },
+}
+
+impl SetError {
+    /// The message after a flag (`--set`), as the command line prints it.
+    pub fn flagged(&self, flag: &str) -> String {
+        match self {
+            SetError::UnknownKey { .. } | SetError::Group(_) | SetError::NotSettable(_) => format!("{flag}: {self}"),
+            _ => format!("{flag} {self}"),
+        }
+    }
+}
+
 /// A situation file (`FILE.json`, checked), for the situation kinds' `load`; `presets` names
 /// the built-in ones in the error for anything else.
 pub(crate) fn load_file<S: serde::de::DeserializeOwned>(
     spec: &str,
-    presets: &str,
-    check: impl Fn(&S) -> Result<(), String>,
-) -> Result<S, String> {
+    presets: &'static str,
+    check: impl Fn(&S) -> Result<(), SituationError>,
+) -> Result<S, SituationError> {
     if !spec.ends_with(".json") {
-        return Err(format!("unknown situation `{spec}` (expected {presets}, or a FILE.json)"));
+        return Err(SituationError::Unknown { name: spec.to_string(), presets });
     }
     let path = std::path::Path::new(spec);
-    let text = crate::fuzzy::format::read_text(path).map_err(|e| e.to_string())?;
-    let s: S = serde_json::from_str(&text).map_err(|e| format!("{spec}:{}: {e}", e.line()))?;
-    check(&s).map_err(|e| format!("{spec}: {e}"))?;
+    let text = crate::fuzzy::format::read_text(path)?;
+    let s: S = serde_json::from_str(&text).map_err(|e| SituationError::Json {
+        file: spec.to_string(),
+        line: e.line(),
+        message: e.to_string(),
+    })?;
+    check(&s).map_err(|e| SituationError::InFile { file: spec.to_string(), source: Box::new(e) })?;
     Ok(s)
 }
 
@@ -58,14 +133,14 @@ impl Disturbance {
         }
     }
 
-    fn check(&self) -> Result<(), String> {
+    fn check(&self) -> Result<(), SituationError> {
         let ok = match *self {
             Disturbance::None => true,
             Disturbance::Gaussian { sigma } => sigma.is_finite() && sigma >= 0.0,
             Disturbance::Rayleigh { scale } => scale.is_finite() && scale >= 0.0,
             Disturbance::Uniform { low, high } => low.is_finite() && high.is_finite() && low <= high,
         };
-        if ok { Ok(()) } else { Err(format!("disturbance: invalid parameters {self:?}")) }
+        if ok { Ok(()) } else { Err(SituationError::Disturbance(*self)) }
     }
 }
 
@@ -248,7 +323,7 @@ impl Situation {
     pub const ROBOT_PRESETS: [&'static str; 3] = ["R1", "R2", "R3"];
 
     /// A preset by name, or a JSON file.
-    pub fn load(spec: &str) -> Result<Situation, String> {
+    pub fn load(spec: &str) -> Result<Situation, SituationError> {
         if let Some(s) = Situation::preset(spec) {
             return Ok(s);
         }
@@ -271,14 +346,14 @@ impl Situation {
     }
 
     /// Checks every field once, so the simulation loop never meets a bad value.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), SituationError> {
         self.plant.check()?;
         self.disturbance.check()?;
         let pos = |name: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(format!("{name}: expected a positive number, found {v}"))
+                Err(crate::plant::ParamError::NotPositive { field: name.to_string(), found: v })
             }
         };
         pos("dt", self.dt)?;
@@ -287,30 +362,32 @@ impl Situation {
         pos("fail_theta_deg", self.fail_theta_deg)?;
         let whole = |v: f64| (v - v.round()).abs() < 1e-9 * v.abs().max(1.0);
         if !whole(self.ts / self.dt) || self.substeps() == 0 {
-            return Err(format!("ts: {} s is not a whole number of integration steps dt = {} s", self.ts, self.dt));
+            return Err(SituationError::Substeps { ts: self.ts, dt: self.dt });
         }
         if !(self.delay.is_finite() && self.delay >= 0.0 && whole(self.delay / self.ts)) {
-            return Err(format!("delay: {} s is not a whole number of control samples ts = {} s", self.delay, self.ts));
+            return Err(SituationError::Delay { delay: self.delay, ts: self.ts });
         }
         if !(self.sensor_noise.is_finite() && self.sensor_noise >= 0.0) {
-            return Err(format!("sensor_noise: expected a non-negative number, found {}", self.sensor_noise));
+            return Err(
+                crate::plant::ParamError::Negative { field: "sensor_noise".into(), found: self.sensor_noise }.into()
+            );
         }
         if self.samples() == 0 {
-            return Err(format!("duration: {} s is shorter than one control sample", self.duration));
+            return Err(SituationError::Duration(self.duration));
         }
         let init = [self.init.theta0_deg, self.init.dtheta0, self.init.z0, self.init.dz0];
         if !init.iter().all(|v| v.is_finite()) {
-            return Err("init: expected finite numbers".into());
+            return Err(SituationError::NotFinite("init"));
         }
         Ok(())
     }
 
     /// Applies `KEY=VALUE` (`plant.m=0.2`, `init.theta0_deg=5`, `delay=0.01`,
     /// `disturbance.sigma=2`, `disturbance.kind=uniform`, …), then checks the result.
-    pub fn set(&mut self, assignment: &str) -> Result<(), String> {
-        let (key, value) =
-            assignment.split_once('=').ok_or_else(|| format!("--set `{assignment}`: expected KEY=VALUE"))?;
-        let mut doc = serde_json::to_value(&*self).map_err(|e| e.to_string())?;
+    pub fn set(&mut self, assignment: &str) -> Result<(), SetError> {
+        let (key, value) = assignment.split_once('=').ok_or_else(|| SetError::NotAssignment(assignment.to_string()))?;
+        let invalid = |e: serde_json::Error| SetError::Invalid { key: key.to_string(), message: e.to_string() };
+        let mut doc = serde_json::to_value(&*self).map_err(invalid)?;
         let mut slot = &mut doc;
         let parts: Vec<&str> = key.split('.').collect();
         for (i, part) in parts.iter().enumerate() {
@@ -324,7 +401,7 @@ impl Situation {
                         .iter()
                         .map(|k| if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") })
                         .collect::<Vec<_>>();
-                    return Err(format!("--set: unknown key `{key}` (known here: {})", list.join(", ")));
+                    return Err(SetError::UnknownKey { key: key.to_string(), known: list });
                 }
             }
         }
@@ -334,11 +411,11 @@ impl Situation {
                     .parse::<f64>()
                     .ok()
                     .filter(|v| v.is_finite())
-                    .ok_or_else(|| format!("--set {key}: expected a number, found `{value}`"))?,
+                    .ok_or_else(|| SetError::NotNumber { key: key.to_string(), found: value.to_string() })?,
             ),
             serde_json::Value::String(_) => serde_json::Value::from(value),
-            serde_json::Value::Object(_) => return Err(format!("--set: `{key}` is a group; name one of its fields")),
-            _ => return Err(format!("--set: `{key}` cannot be set")),
+            serde_json::Value::Object(_) => return Err(SetError::Group(key.to_string())),
+            _ => return Err(SetError::NotSettable(key.to_string())),
         };
         // Switching the disturbance kind keeps the fields that kind needs, with zero defaults.
         if key == "disturbance.kind" {
@@ -349,11 +426,7 @@ impl Situation {
                     "rayleigh" => &["scale"],
                     "uniform" => &["low", "high"],
                     "none" => &[],
-                    other => {
-                        return Err(format!(
-                            "--set disturbance.kind: expected none, gaussian, rayleigh or uniform, found `{other}`"
-                        ));
-                    }
+                    other => return Err(SetError::DisturbanceKind(other.to_string())),
                 };
                 d.retain(|k, _| k == "kind" || needed.contains(&k.as_str()));
                 for f in needed {
@@ -361,8 +434,8 @@ impl Situation {
                 }
             }
         }
-        let updated: Situation = serde_json::from_value(doc).map_err(|e| format!("--set {key}: {e}"))?;
-        updated.check().map_err(|e| format!("--set {key}={value}: {e}"))?;
+        let updated: Situation = serde_json::from_value(doc).map_err(invalid)?;
+        updated.check().map_err(|source| SetError::Check { key: key.into(), value: value.into(), source })?;
         *self = updated;
         Ok(())
     }
@@ -408,10 +481,10 @@ mod tests {
         s.set("disturbance.kind=uniform").unwrap();
         s.set("disturbance.high=1").unwrap();
         assert_eq!(s.disturbance, Disturbance::Uniform { low: 0.0, high: 1.0 });
-        assert!(s.set("plant.mass=1").unwrap_err().contains("unknown key `plant.mass`"));
-        assert!(s.set("plant.m=heavy").unwrap_err().contains("expected a number"));
-        assert!(s.set("delay=0.0123").unwrap_err().contains("whole number of control samples"));
-        assert!(s.set("plant.m=-1").unwrap_err().contains("positive"));
-        assert!(s.set("nokey").unwrap_err().contains("KEY=VALUE"));
+        assert!(s.set("plant.mass=1").unwrap_err().to_string().contains("unknown key `plant.mass`"));
+        assert!(s.set("plant.m=heavy").unwrap_err().to_string().contains("expected a number"));
+        assert!(s.set("delay=0.0123").unwrap_err().to_string().contains("whole number of control samples"));
+        assert!(s.set("plant.m=-1").unwrap_err().to_string().contains("positive"));
+        assert!(s.set("nokey").unwrap_err().to_string().contains("KEY=VALUE"));
     }
 }

@@ -84,22 +84,50 @@ pub struct PovmTerms {
     pub p: Vec<f64>,
 }
 
+/// A matrix, state or measurement refused, naming it (`effects[2]`, `initial[0][1]`, `state`).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ThermoError {
+    #[error("{what}: expected {d}×{d}")]
+    Dimension { what: String, d: usize },
+    #[error("{what}: not positive semidefinite")]
+    NotPsd { what: String },
+    #[error("effects: they must sum to the identity")]
+    NotComplete,
+    #[error("{what}: expected a square matrix, found {rows}×{cols}")]
+    NotSquare { what: String, rows: usize, cols: usize },
+    #[error("{what}: not Hermitian (largest |M − M†| entry {deviation:.3e})")]
+    NotHermitian { what: String, deviation: f64 },
+    #[error("{what}: trace {trace}, expected 1")]
+    Trace { what: String, trace: f64 },
+    #[error("{what}: not positive semidefinite (eigenvalue {eigenvalue:.3e})")]
+    NegativeEigenvalue { what: String, eigenvalue: f64 },
+    #[error("dimensions: initial Hamiltonian {h0}, final {ht}, state {rho}: expected all equal")]
+    Dimensions { h0: usize, ht: usize, rho: usize },
+    /// A JSON value of the wrong shape: `WHAT: expected EXPECTED`.
+    #[error("{what}: expected {expected}")]
+    Json { what: String, expected: String },
+    #[error("expected {{\"rho\": [[…]]}} or {{\"psi\": […]}}")]
+    NoState,
+    #[error("psi: expected a non-zero vector")]
+    ZeroVector,
+}
+
 /// Checks the effects sum to the identity (1e-9) and measures `rho` with them.
-pub fn povm_terms(rho: &CMat, effects: &[CMat]) -> Result<PovmTerms, String> {
+pub fn povm_terms(rho: &CMat, effects: &[CMat]) -> Result<PovmTerms, ThermoError> {
     let d = rho.nrows();
     let mut sum = CMat::zeros(d, d);
     for (k, e) in effects.iter().enumerate() {
         if e.nrows() != d || e.ncols() != d {
-            return Err(format!("effects[{k}]: expected {d}×{d}"));
+            return Err(ThermoError::Dimension { what: format!("effects[{k}]"), d });
         }
         check_hermitian(e, &format!("effects[{k}]"))?;
         if eigen(e).0.iter().any(|&w| w < -1e-9) {
-            return Err(format!("effects[{k}]: not positive semidefinite"));
+            return Err(ThermoError::NotPsd { what: format!("effects[{k}]") });
         }
         sum += e;
     }
     if max_abs(&(sum - CMat::identity(d, d))) > 1e-9 {
-        return Err("effects: they must sum to the identity".into());
+        return Err(ThermoError::NotComplete);
     }
     let mut p = Vec::with_capacity(effects.len());
     let mut h_rho_x = 0.0;
@@ -120,27 +148,27 @@ pub fn max_abs(m: &CMat) -> f64 {
 }
 
 /// Refuses a non-Hermitian matrix, naming it.
-pub fn check_hermitian(m: &CMat, what: &str) -> Result<(), String> {
+pub fn check_hermitian(m: &CMat, what: &str) -> Result<(), ThermoError> {
     if m.nrows() != m.ncols() {
-        return Err(format!("{what}: expected a square matrix, found {}×{}", m.nrows(), m.ncols()));
+        return Err(ThermoError::NotSquare { what: what.into(), rows: m.nrows(), cols: m.ncols() });
     }
     let err = max_abs(&(m - m.adjoint()));
     if !err.is_finite() || err > 1e-9 {
-        return Err(format!("{what}: not Hermitian (largest |M − M†| entry {err:.3e})"));
+        return Err(ThermoError::NotHermitian { what: what.into(), deviation: err });
     }
     Ok(())
 }
 
 /// Refuses anything but a density matrix (Hermitian, PSD, trace 1, to 1e-9).
-pub fn check_density(m: &CMat, what: &str) -> Result<(), String> {
+pub fn check_density(m: &CMat, what: &str) -> Result<(), ThermoError> {
     check_hermitian(m, what)?;
     let tr = m.trace().re;
     if (tr - 1.0).abs() > 1e-9 {
-        return Err(format!("{what}: trace {tr}, expected 1"));
+        return Err(ThermoError::Trace { what: what.into(), trace: tr });
     }
     let min = eigen(m).0.into_iter().fold(f64::INFINITY, f64::min);
     if min < -1e-9 {
-        return Err(format!("{what}: not positive semidefinite (eigenvalue {min:.3e})"));
+        return Err(ThermoError::NegativeEigenvalue { what: what.into(), eigenvalue: min });
     }
     Ok(())
 }
@@ -166,17 +194,12 @@ pub struct WorkBound {
 }
 
 impl WorkProblem {
-    pub fn new(h0: CMat, ht: CMat, rho0: CMat) -> Result<WorkProblem, String> {
+    pub fn new(h0: CMat, ht: CMat, rho0: CMat) -> Result<WorkProblem, ThermoError> {
         check_hermitian(&h0, "initial Hamiltonian")?;
         check_hermitian(&ht, "final Hamiltonian")?;
         check_density(&rho0, "state")?;
         if h0.nrows() != ht.nrows() || h0.nrows() != rho0.nrows() {
-            return Err(format!(
-                "dimensions: initial Hamiltonian {}, final {}, state {}: expected all equal",
-                h0.nrows(),
-                ht.nrows(),
-                rho0.nrows()
-            ));
+            return Err(ThermoError::Dimensions { h0: h0.nrows(), ht: ht.nrows(), rho: rho0.nrows() });
         }
         let (e0, et) = (eigen(&h0).0, eigen(&ht).0);
         Ok(WorkProblem { h0, ht, rho0, e0, et })
@@ -258,21 +281,22 @@ impl WorkProblem {
 }
 
 /// Parses a matrix from JSON: rows of numbers or `[re, im]` pairs.
-pub fn matrix_from_json(v: &serde_json::Value, what: &str) -> Result<CMat, String> {
-    let rows = v.as_array().ok_or_else(|| format!("{what}: expected an array of rows"))?;
+pub fn matrix_from_json(v: &serde_json::Value, what: &str) -> Result<CMat, ThermoError> {
+    let json = |what: String, expected: String| ThermoError::Json { what, expected };
+    let rows = v.as_array().ok_or_else(|| json(what.into(), "an array of rows".into()))?;
     let n = rows.len();
     if n == 0 {
-        return Err(format!("{what}: expected at least one row"));
+        return Err(json(what.into(), "at least one row".into()));
     }
     let mut m = CMat::zeros(n, n);
     for (i, r) in rows.iter().enumerate() {
-        let r = r.as_array().ok_or_else(|| format!("{what}[{i}]: expected a row (array)"))?;
+        let r = r.as_array().ok_or_else(|| json(format!("{what}[{i}]"), "a row (array)".into()))?;
         if r.len() != n {
-            return Err(format!("{what}[{i}]: expected {n} entries (a square matrix), found {}", r.len()));
+            return Err(json(format!("{what}[{i}]"), format!("{n} entries (a square matrix), found {}", r.len())));
         }
         for (j, x) in r.iter().enumerate() {
             m[(i, j)] = complex_from_json(x)
-                .ok_or_else(|| format!("{what}[{i}][{j}]: expected a number or [re, im], found {x}"))?;
+                .ok_or_else(|| json(format!("{what}[{i}][{j}]"), format!("a number or [re, im], found {x}")))?;
         }
     }
     Ok(m)
@@ -288,21 +312,26 @@ fn complex_from_json(x: &serde_json::Value) -> Option<Complex<f64>> {
 }
 
 /// A state from JSON: `{"rho": matrix}` or `{"psi": vector}` (normalised here).
-pub fn state_from_json(v: &serde_json::Value) -> Result<CMat, String> {
+pub fn state_from_json(v: &serde_json::Value) -> Result<CMat, ThermoError> {
     if let Some(m) = v.get("rho") {
         return matrix_from_json(m, "rho");
     }
     let Some(psi) = v.get("psi").and_then(|p| p.as_array()) else {
-        return Err("expected {\"rho\": [[…]]} or {\"psi\": […]}".into());
+        return Err(ThermoError::NoState);
     };
     let amps: Vec<Complex<f64>> = psi
         .iter()
         .enumerate()
-        .map(|(i, x)| complex_from_json(x).ok_or_else(|| format!("psi[{i}]: expected a number or [re, im], found {x}")))
+        .map(|(i, x)| {
+            complex_from_json(x).ok_or_else(|| ThermoError::Json {
+                what: format!("psi[{i}]"),
+                expected: format!("a number or [re, im], found {x}"),
+            })
+        })
         .collect::<Result<_, _>>()?;
     let norm: f64 = amps.iter().map(|a| a.norm_sqr()).sum::<f64>().sqrt();
     if amps.is_empty() || norm <= 0.0 {
-        return Err("psi: expected a non-zero vector".into());
+        return Err(ThermoError::ZeroVector);
     }
     let v = nalgebra::DVector::from_iterator(amps.len(), amps.iter().map(|a| a / norm));
     Ok(&v * v.adjoint())

@@ -64,11 +64,11 @@ fn a_config_for_another_chain_is_refused() {
     let cfg = ArmQfiConfig::neighbours(&refs, &base, [1.0; 3]);
     let lp = JointLoop { targets: vec![0.0; 3], limits: vec![1.0; 3], ts: 0.001, tf: 0.005 };
     let three: Vec<&Engine> = refs[..3].to_vec();
-    let err = ArmQfi::new(&three, &cfg, &lp).err().unwrap();
+    let err = ArmQfi::new(&three, &cfg, &lp).err().unwrap().to_string();
     assert!(err.contains("links: expected 3 gate configs (one per joint), found 4"), "{err}");
     let mut bad = cfg.clone();
     bad.links[2].dt = 0.0015;
     let lp4 = JointLoop { targets: vec![0.0; 4], limits: vec![1.0; 4], ts: 0.001, tf: 0.005 };
-    let err = ArmQfi::new(&refs, &bad, &lp4).err().unwrap();
+    let err = ArmQfi::new(&refs, &bad, &lp4).err().unwrap().to_string();
     assert!(err.starts_with("links[2]: dt: 0.0015 s is not a whole number"), "{err}");
 }

@@ -113,13 +113,13 @@ fn a_killed_and_resumed_run_ends_as_an_uninterrupted_one() {
     // A checkpoint of another problem, or of other GA settings, is refused.
     let other = Function { name: "sphere", genes: real(3, -5.12, 5.12), f: sphere };
     let err = ga::run(&other, &config, &[], &resume, &mut Silent).unwrap_err();
-    assert!(err.contains("another problem"), "{err}");
+    assert!(err.to_string().contains("another problem"), "{err}");
     let other_config = GaConfig { tournament: 5, ..config.clone() };
     let err = ga::run(&p, &other_config, &[], &resume, &mut Silent).unwrap_err();
-    assert!(err.contains("other GA settings"), "{err}");
+    assert!(err.to_string().contains("other GA settings"), "{err}");
     std::fs::write(&checkpoint, "{ not json").unwrap();
     let err = ga::run(&p, &config, &[], &resume, &mut Silent).unwrap_err();
-    assert!(err.contains("not a GA checkpoint"), "{err}");
+    assert!(err.to_string().contains("not a GA checkpoint"), "{err}");
 }
 
 #[test]
@@ -132,12 +132,13 @@ fn bad_settings_are_refused_before_any_evaluation() {
         (GaConfig { crossover_rate: 1.5, ..GaConfig::default() }, "crossover rate"),
     ] {
         let err = ga::run(&p, &config, &[], &RunControl::default(), &mut Silent).unwrap_err();
-        assert!(err.contains(expected), "{err}");
+        assert!(err.to_string().contains(expected), "{err}");
     }
     let bad = Function { name: "bad", genes: vec![Gene::Real { lo: 1.0, hi: -1.0 }], f: sphere };
     assert!(
         ga::run(&bad, &GaConfig::default(), &[], &RunControl::default(), &mut Silent)
             .unwrap_err()
+            .to_string()
             .contains("not an interval")
     );
 }

@@ -53,7 +53,7 @@ fn bad_problems_are_refused() {
     ];
     for (n, marked, want) in cases {
         let err = Grover::new(n, marked, Method::Full).unwrap_err();
-        assert!(err.contains(want), "{err}");
+        assert!(err.to_string().contains(want), "{err}");
     }
     assert!(Grover::new(31, vec![0], Method::Reduced).is_ok());
 }

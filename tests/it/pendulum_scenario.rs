@@ -2,7 +2,7 @@
 //! pendulum balanced upright by a PID joins the closed-loop seam ([`Scenario`]) in this one file
 //! and gets the Monte Carlo report, its intervals and tests, and a design criterion for free.
 
-use qfi::control::{Controller, GainSchedule, Gains, PidController};
+use qfi::control::{Controller, ControllerError, GainSchedule, Gains, PidController};
 use qfi::plant::{Integrator, Plant, Rk4, StepOutcome};
 use qfi::sco::pid::{GainCoding, PidTuning};
 use qfi::sco::{Criterion, GaConfig, RunControl};
@@ -99,7 +99,7 @@ impl Scenario for PendulumLoop {
         format!("pid:{},{},{}", g.kp, g.kd, g.ki)
     }
 
-    fn run(&self, s: &Situation, gains: &Gains, seed: u64) -> Result<Metrics, String> {
+    fn run(&self, s: &Situation, gains: &Gains, seed: u64) -> Result<Metrics, ControllerError> {
         Ok(self.run_controller(s, Self::fixed_pid(s, &[*gains]).as_mut(), seed))
     }
 

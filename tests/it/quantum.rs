@@ -226,10 +226,22 @@ fn histogram_encoding_uses_the_windows_mid_distribution_function() {
 #[test]
 fn bad_gate_configs_are_refused() {
     let c = config(Correlation::Spatial, Decoding::Pmax);
-    assert!(c.check(1, 0.005).unwrap_err().contains("needs at least 2 FCs"));
-    assert!(GateConfig { dt: -1.0, ..c.clone() }.check(2, 0.005).unwrap_err().contains("dt"));
-    assert!(GateConfig { dt: 0.0123, ..c.clone() }.check(2, 0.005).unwrap_err().contains("whole number"));
-    assert!(GateConfig { ranges: [(1.0, 1.0); 3], ..c.clone() }.check(2, 0.005).unwrap_err().contains("LOW < HIGH"));
-    assert!(GateConfig { correlation: Correlation::Temporal, ..c }.check(9, 0.005).unwrap_err().contains("qubits"));
+    assert!(c.check(1, 0.005).unwrap_err().to_string().contains("needs at least 2 FCs"));
+    assert!(GateConfig { dt: -1.0, ..c.clone() }.check(2, 0.005).unwrap_err().to_string().contains("dt"));
+    assert!(GateConfig { dt: 0.0123, ..c.clone() }.check(2, 0.005).unwrap_err().to_string().contains("whole number"));
+    assert!(
+        GateConfig { ranges: [(1.0, 1.0); 3], ..c.clone() }
+            .check(2, 0.005)
+            .unwrap_err()
+            .to_string()
+            .contains("LOW < HIGH")
+    );
+    assert!(
+        GateConfig { correlation: Correlation::Temporal, ..c }
+            .check(9, 0.005)
+            .unwrap_err()
+            .to_string()
+            .contains("qubits")
+    );
     assert!("timely".parse::<Correlation>().is_err());
 }

@@ -88,7 +88,7 @@ fn entropies_and_the_povm_terms_meet_their_limits() {
     // A weak measurement lies between; the computational basis (not commuting) gives 0 < I ≤ H(p).
     let comp = povm_terms(&rho, &[diag(&[1.0, 0.0]), diag(&[0.0, 1.0])]).unwrap();
     assert!(comp.information > 0.0 && comp.information <= comp.h_p + 1e-12, "{comp:?}");
-    assert!(povm_terms(&rho, &[diag(&[1.0, 0.0])]).unwrap_err().contains("sum to the identity"));
+    assert!(povm_terms(&rho, &[diag(&[1.0, 0.0])]).unwrap_err().to_string().contains("sum to the identity"));
 }
 
 #[test]

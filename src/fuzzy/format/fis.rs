@@ -27,7 +27,7 @@ use crate::fuzzy::variable::{InputVariable, NoRuleFired, OutputVariable};
 /// Other readers see comments.
 const EXT_TAG: &str = "% qfi: ";
 
-fn tnorm_from(s: &str) -> Result<Option<TNorm>, String> {
+fn tnorm_from(s: &str) -> Result<Option<TNorm>, SyntaxError> {
     Ok(Some(match s {
         "" | "none" => return Ok(None),
         "min" => TNorm::Minimum,
@@ -38,9 +38,11 @@ fn tnorm_from(s: &str) -> Result<Option<TNorm>, String> {
         "hamacher_product" => TNorm::HamacherProduct,
         "nilpotent_minimum" => TNorm::NilpotentMinimum,
         other => {
-            return Err(format!(
-                "unknown t-norm `{other}` (expected min, prod, bounded_difference, drastic_product, einstein_product, hamacher_product or nilpotent_minimum)"
-            ));
+            return Err(SyntaxError::NotOneOf {
+                what: "t-norm",
+                found: other.into(),
+                expected: "min, prod, bounded_difference, drastic_product, einstein_product, hamacher_product or nilpotent_minimum",
+            });
         }
     }))
 }
@@ -58,7 +60,7 @@ fn tnorm_to(t: Option<TNorm>) -> &'static str {
     }
 }
 
-fn snorm_from(s: &str) -> Result<Option<SNorm>, String> {
+fn snorm_from(s: &str) -> Result<Option<SNorm>, SyntaxError> {
     Ok(Some(match s {
         "" | "none" => return Ok(None),
         "max" => SNorm::Maximum,
@@ -71,9 +73,11 @@ fn snorm_from(s: &str) -> Result<Option<SNorm>, String> {
         "normalized_sum" => SNorm::NormalizedSum,
         "sum" | "unbounded_sum" => SNorm::UnboundedSum,
         other => {
-            return Err(format!(
-                "unknown s-norm `{other}` (expected max, probor, bounded_sum, drastic_sum, einstein_sum, hamacher_sum, nilpotent_maximum, normalized_sum or sum)"
-            ));
+            return Err(SyntaxError::NotOneOf {
+                what: "s-norm",
+                found: other.into(),
+                expected: "max, probor, bounded_sum, drastic_sum, einstein_sum, hamacher_sum, nilpotent_maximum, normalized_sum or sum",
+            });
         }
     }))
 }
@@ -352,10 +356,10 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
     let op =
         |key: &str| -> Result<String, FormatError> { Ok(sys(key).map(|(_, v)| v.to_string()).unwrap_or_default()) };
     let at = |key: &str, m: String| FormatError::at(sys(key).map_or(0, |(l, _)| l), format!("{key}: {m}"));
-    let and = tnorm_from(&op("AndMethod")?).map_err(|m| at("AndMethod", m))?;
-    let or = snorm_from(&op("OrMethod")?).map_err(|m| at("OrMethod", m))?;
-    let imp = tnorm_from(&op("ImpMethod")?).map_err(|m| at("ImpMethod", m))?;
-    let agg = snorm_from(&op("AggMethod")?).map_err(|m| at("AggMethod", m))?;
+    let and = tnorm_from(&op("AndMethod")?).map_err(|m| at("AndMethod", m.to_string()))?;
+    let or = snorm_from(&op("OrMethod")?).map_err(|m| at("OrMethod", m.to_string()))?;
+    let imp = tnorm_from(&op("ImpMethod")?).map_err(|m| at("ImpMethod", m.to_string()))?;
+    let agg = snorm_from(&op("AggMethod")?).map_err(|m| at("AggMethod", m.to_string()))?;
     let defuzz = op("DefuzzMethod")?;
     let res = resolution.unwrap_or(DEFAULT_RESOLUTION);
 
