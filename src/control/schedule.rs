@@ -6,7 +6,7 @@
 use std::path::Path;
 
 use super::{GainSchedule, Gains, PidController};
-use crate::fuzzy::format::{FormatError, read_text};
+use crate::fuzzy::format::FormatError;
 
 /// Gains that follow a time schedule: segment `k` covers `[k·T, (k+1)·T)`. It records the
 /// `(e, ė, ∫e)` it saw as the signals `e, de, ie`, so a run of it is a teaching signal.
@@ -141,13 +141,6 @@ pub enum TeachSchedule {
     Time { segments: Vec<Gains>, segment: f64 },
     /// `# state_schedule:`.
     State(StateSchedule),
-}
-
-/// Reads the schedule a teaching signal records (one read of the file): a state schedule in its
-/// `# state_schedule:` line, else a time schedule in its `# schedule:` and `# segment_s:` lines.
-pub fn read_teach_schedule(path: &Path) -> Result<TeachSchedule, FormatError> {
-    let text = read_text(path)?;
-    teach_schedule_in(&super::teaching::header_meta(&text), path)
 }
 
 /// The schedule in a teaching signal's `key: value` metadata; `origin` names the signal in

@@ -196,7 +196,7 @@ impl ControllerSpec {
             }
             "schedule" => {
                 let path = PathBuf::from(arg);
-                let schedule = super::schedule::read_teach_schedule(&path)?;
+                let schedule = super::teaching::read_teach_schedule(&path)?;
                 Ok(ControllerSpec::Schedule { schedule, path })
             }
             "qfi" if chain => {

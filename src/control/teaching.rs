@@ -41,6 +41,13 @@ pub fn samples_of(
     Some(trace_rows[..n].iter().map(|r| idx.map(|i| r[i])).collect())
 }
 
+/// Reads the schedule a teaching signal records (one read of the file): a state schedule in its
+/// `# state_schedule:` line, else a time schedule in its `# schedule:` and `# segment_s:` lines.
+pub fn read_teach_schedule(path: &Path) -> Result<TeachSchedule, FormatError> {
+    let text = read_text(path)?;
+    teach_schedule_in(&header_meta(&text), path)
+}
+
 /// FNV-1a (64-bit) of bytes, as hex: a teaching signal's identity in a KB's provenance.
 pub fn fnv1a64(bytes: &[u8]) -> String {
     format!("{:016x}", fnv1a64_continue(FNV_OFFSET, bytes))

@@ -3,7 +3,6 @@
 //! ([`super::format`]) put it at its line in a [`super::format::FormatError`].
 
 use super::function::FormulaError;
-use super::hedge::Hedge;
 use super::term::TermError;
 
 /// A piece of KB text that did not parse.
@@ -57,9 +56,9 @@ pub enum SyntaxError {
     /// A `.fis` output index with a hedge code.
     #[error("rule: hedge code in output index `{0}` is not allowed in a consequent")]
     ConsequentHedge(f64),
-    /// Hedges the `.fis` format has no code for.
-    #[error("hedges {0:?} have no .fis code")]
-    NoFisCode(Vec<Hedge>),
+    /// Hedges the `.fis` format has no code for (as the rule lists them: `[Very, Seldom]`).
+    #[error("hedges {0} have no .fis code")]
+    NoFisCode(String),
     /// A structural problem of a fixed description (`empty rule`, `rule has no `then``).
     #[error("{0}")]
     Malformed(&'static str),

@@ -119,13 +119,13 @@ impl fmt::Display for ShapeKind {
 }
 
 impl FromStr for ShapeKind {
-    type Err = super::SyntaxError;
+    type Err = TermError;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        ShapeKind::ALL.iter().copied().find(|k| k.name() == s).ok_or_else(|| super::SyntaxError::Unknown {
-            what: "term shape",
-            found: s.to_string(),
-            expected: ShapeKind::ALL.map(|k| k.name()).join(", "),
-        })
+        ShapeKind::ALL
+            .iter()
+            .copied()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| TermError::UnknownShape { found: s.to_string() })
     }
 }
 
@@ -231,6 +231,8 @@ pub struct Term {
 /// Why a term could not be built from its parameters.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum TermError {
+    #[error("unknown term shape `{found}` (expected one of: {})", ShapeKind::ALL.map(|k| k.name()).join(", "))]
+    UnknownShape { found: String },
     #[error("term {kind} needs {needs} parameter{}, found {found}", plural(*.needs))]
     TooFew { kind: ShapeKind, needs: usize, found: usize },
     #[error("term {kind} takes {takes} parameter{}{}, found {found}", plural(*.takes), if *.height { " and an optional height" } else { "" })]

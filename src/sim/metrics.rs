@@ -3,7 +3,6 @@
 
 use serde::Serialize;
 
-use super::scenario::RunMetrics;
 use crate::control::Gains;
 
 /// Why a run failed.
@@ -56,31 +55,4 @@ pub struct Metrics {
     /// For QFI: the fraction of the gate's qubits whose probability was exactly 0 or 1 (no
     /// superposition); `None` without a gate.
     pub qubit_bound_fraction: Option<f64>,
-}
-
-impl RunMetrics for Metrics {
-    const TERMS: &'static [&'static str] =
-        &["ise", "iae", "ise_dtheta", "iae_dtheta", "control_effort", "entropy_plant", "entropy_controller"];
-
-    #[inline]
-    fn term(&self, i: usize) -> f64 {
-        match i {
-            0 => self.ise,
-            1 => self.iae,
-            2 => self.ise_dtheta,
-            3 => self.iae_dtheta,
-            4 => self.control_effort,
-            5 => self.entropy_plant,
-            6 => self.entropy_controller,
-            _ => unreachable!("metric {i} is not one of the cart-pole's {} terms", Self::TERMS.len()),
-        }
-    }
-
-    fn failed(&self) -> bool {
-        self.failed
-    }
-
-    fn t_end(&self) -> f64 {
-        self.t_end
-    }
 }

@@ -19,6 +19,7 @@
 //! The implementations: [`super::report::CartPoleLoop`] (the cart-pole in its two forms and
 //! the wheeled robot, one plant model for every run) and [`super::arm::ManipulatorLoop`].
 
+use super::metrics::Metrics;
 use super::run::RunOutput;
 use super::stats::Comparison;
 use crate::control::teaching::TS_COLUMNS;
@@ -126,4 +127,33 @@ pub struct Cell<'a, S: Scenario + ?Sized> {
     pub situation: &'a S::Situation,
     pub sweep: Option<&'a (String, f64)>,
     pub spec: &'a S::Spec,
+}
+
+/// The cart-pole's (and the wheeled robot's) metrics as a criterion reads them (here, beside
+/// the trait, so that `metrics` stays a leaf).
+impl RunMetrics for Metrics {
+    const TERMS: &'static [&'static str] =
+        &["ise", "iae", "ise_dtheta", "iae_dtheta", "control_effort", "entropy_plant", "entropy_controller"];
+
+    #[inline]
+    fn term(&self, i: usize) -> f64 {
+        match i {
+            0 => self.ise,
+            1 => self.iae,
+            2 => self.ise_dtheta,
+            3 => self.iae_dtheta,
+            4 => self.control_effort,
+            5 => self.entropy_plant,
+            6 => self.entropy_controller,
+            _ => unreachable!("metric {i} is not one of the cart-pole's {} terms", Self::TERMS.len()),
+        }
+    }
+
+    fn failed(&self) -> bool {
+        self.failed
+    }
+
+    fn t_end(&self) -> f64 {
+        self.t_end
+    }
 }

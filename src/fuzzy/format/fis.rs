@@ -631,7 +631,7 @@ fn encode_index(term: Option<usize>, hedges: &[Hedge]) -> Result<String, SyntaxE
         [Hedge::Very, Hedge::Very] => 0.4,
         [Hedge::Seldom] => 0.01,
         [Hedge::Any] => 0.99,
-        _ => return Err(SyntaxError::NoFisCode(hedges.to_vec())),
+        _ => return Err(SyntaxError::NoFisCode(format!("{hedges:?}"))),
     };
     let v = term.map_or(0.0, |t| (t + 1) as f64) + code;
     Ok(format!("{}{v:.2}", if neg { "-" } else { "" }))

@@ -23,7 +23,7 @@ use crate::fuzzy::engine::Engine;
 use crate::fuzzy::norm::{SNorm, TNorm};
 use crate::fuzzy::op::parse_scalar;
 use crate::fuzzy::rule::{Rule, RuleBlock};
-use crate::fuzzy::term::{ShapeKind, Term};
+use crate::fuzzy::term::{ShapeKind, Term, TermError};
 use crate::fuzzy::variable::{InputVariable, NoRuleFired, OutputVariable};
 
 /// The format tag every native KB carries.
@@ -219,7 +219,8 @@ fn terms_from(docs: Vec<TermDoc>, field: &str) -> Result<Vec<Term>, SyntaxError>
         .enumerate()
         .map(|(k, t)| {
             let f = format!("{field}.terms[{k}]");
-            let kind: ShapeKind = t.shape.parse().map_err(|e: SyntaxError| e.at(format!("{f}.shape")))?;
+            let kind: ShapeKind =
+                t.shape.parse().map_err(|e: TermError| SyntaxError::from(e).at(format!("{f}.shape")))?;
             if kind == ShapeKind::Function {
                 let formula = t.formula.as_deref().ok_or_else(|| {
                     SyntaxError::Malformed("a Function term needs a formula").at(format!("{f}.formula"))
