@@ -327,6 +327,23 @@ impl ControllerSpec {
         })
     }
 
+    /// What `mean-gains:SPEC` (this spec) stands for once SPEC has run: a fixed PID per joint at
+    /// `means`, the time-mean gains SPEC applied to each joint; an error when SPEC applied no
+    /// PID gains to every joint.
+    pub fn at_mean_gains(&self, means: Vec<Gains>, drives: Drives) -> Result<ControllerSpec, ControllerError> {
+        let ControllerSpec::MeanGains { inner } = self else {
+            unreachable!("at_mean_gains of `{}`, not a mean-gains: spec", self.label())
+        };
+        if means.len() != drives.joints() || means.is_empty() {
+            let (spec, inner) = (self.label(), inner.label());
+            return Err(match drives {
+                Drives::Loop => ControllerError::NoGains { spec, inner },
+                Drives::Chain(_) => ControllerError::NoJointGains { spec, inner },
+            });
+        }
+        Ok(ControllerSpec::Pid { gains: means, source: self.label() })
+    }
+
     /// A short label (`pid:…`, `fc:kb1.json`, …) for reports.
     pub fn label(&self) -> String {
         match self {

@@ -22,7 +22,7 @@ use super::run::{Diagnostics, RunOutput, Trace};
 use super::scenario::{Cell, RunMetrics, Scenario};
 use super::situation::{Role, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
-use crate::control::{Controller, ControllerError, ControllerSpec, GainSchedule, Gains};
+use crate::control::{Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains};
 use crate::plant::arm::{Arm, ArmParams};
 use crate::plant::{Integrator, Rk4, StepOutcome};
 
@@ -215,10 +215,7 @@ pub fn simulate_arm_spec(
 ) -> Result<RunOutput<ArmMetrics>, ControllerError> {
     if let ControllerSpec::MeanGains { inner } = spec {
         let first = simulate_arm_spec(s, inner, seed, false)?;
-        if first.metrics.gain_mean.len() != s.arm.links.len() {
-            return Err(ControllerError::NoJointGains { spec: spec.label(), inner: inner.label() });
-        }
-        let pid = ControllerSpec::Pid { gains: first.metrics.gain_mean, source: spec.label() };
+        let pid = spec.at_mean_gains(first.metrics.gain_mean, Drives::Chain(s.arm.links.len()))?;
         return simulate_arm_spec(s, &pid, seed, record);
     }
     let mut controller = spec.instantiate_joints(&s.joint_loop())?;

@@ -8,7 +8,7 @@
 use super::metrics::Metrics;
 use super::rig::Rig;
 use super::situation::Situation;
-use crate::control::{Controller, ControllerError, ControllerSpec, FixedGains, Gains, PidController, SampleProbe};
+use crate::control::{Controller, ControllerError, ControllerSpec, Drives, Gains, SampleProbe};
 use crate::plant::cartpole::{DTHETA, DZ, THETA, Z};
 use crate::plant::{AnyPlant, CartPoleModel, Integrator, Rk4, Rk45};
 
@@ -185,12 +185,8 @@ pub fn simulate_spec_with(
     let (ts, u_max) = (situation.ts, situation.plant.u_max());
     if let ControllerSpec::MeanGains { inner } = spec {
         let first = simulate_spec_with(situation, model, inner, seed, false, integrator)?;
-        let gains = first
-            .metrics
-            .gain_mean
-            .ok_or_else(|| ControllerError::NoGains { spec: spec.label(), inner: inner.label() })?;
-        let mut pid = PidController::new(FixedGains(gains), ts, u_max);
-        return Ok(simulate_cartpole_with(situation, model, &mut pid, seed, record, integrator));
+        let pid = spec.at_mean_gains(first.metrics.gain_mean.into_iter().collect(), Drives::Loop)?;
+        return simulate_spec_with(situation, model, &pid, seed, record, integrator);
     }
     let mut controller = spec.instantiate(ts, u_max)?;
     Ok(simulate_cartpole_with(situation, model, controller.as_mut(), seed, record, integrator))
