@@ -123,7 +123,7 @@ pub fn run(a: RobotArgs) -> Result<(), CliError> {
     let log: Option<&mut dyn Write> = log_file.as_mut().map(|w| w as &mut dyn Write);
     let (stats, path) = if a.pty {
         let (master, slave) = transport::pty_pair().map_err(CliError::failed)?;
-        let path = serialport::SerialPort::name(&slave).unwrap_or_default();
+        let path = transport::port_path(&slave);
         announce(&path);
         // The slave stays open here, so the master reads nothing but EOF-free silence
         // while no host has the port open.

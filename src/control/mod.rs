@@ -5,6 +5,9 @@
 //! Every PID-based controller shares the fixed measurement chain of [`pid::PidChain`]
 //! (error, filtered derivative, integral) and differs only in where its gains come from: a
 //! [`GainSchedule`]. A fuzzy controller is the PID with a knowledge base as its schedule.
+//!
+//! [`ControllerSpec`] reads every controller the command line names, for one loop or a chain of
+//! joints ([`Drives`]); a controller refused at construction is a [`ControllerError`].
 
 pub mod arm;
 pub mod error;

@@ -11,6 +11,9 @@
 //! the midpoint centroid, the 1e-6 firing threshold, hedges that accumulate across the
 //! conclusions of one rule), so that fuzzylite's reference data reproduces to 1e-9.
 //!
+//! A piece of KB text that does not parse is a [`SyntaxError`] (with the text found, nested
+//! in where it stood); the readers put it at its file and line in a [`format::FormatError`].
+//!
 //! Adding a term shape: a variant in [`ShapeKind`] and [`Shape`] (name, arity, parameter
 //! order), its membership in `Shape::membership` (at height `h`), and its `.fis` name in
 //! [`format::fis`]; the `.fll` and JSON formats pick it up by name.

@@ -77,6 +77,11 @@ pub fn pty_pair() -> Result<(TTYPort, TTYPort), PortError> {
     TTYPort::pair().map_err(PortError::Pty)
 }
 
+/// The path a host opens to reach `port` (a pseudo-terminal's slave side: `/dev/pts/N`).
+pub fn port_path(port: &TTYPort) -> String {
+    serialport::SerialPort::name(port).unwrap_or_default()
+}
+
 /// One end of an in-memory byte pipe (tests).
 pub struct MemPipe {
     rx: Receiver<Vec<u8>>,

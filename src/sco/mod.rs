@@ -1,6 +1,8 @@
 //! The soft computing optimizer (paper §2 D, §4 I): one GA engine ([`ga`]) and the problems it
-//! solves — the GA-tuned PID baseline ([`pid`]), the teaching signal ([`teach`]) and the KB
-//! chain ([`train`]: GA1 terms, rule rating, GA2 rules, GA3 refinement, BP).
+//! solves — the GA-tuned PID baseline ([`pid`]), the teaching signal ([`teach`]), the KB chain
+//! ([`train`]: GA1 terms, rule rating, GA2 rules, GA3 refinement, BP) and the QFI gate's
+//! settings ([`qfi`]). The PID, teaching and QFI problems are generic over the closed-loop
+//! seam ([`crate::sim::scenario::Scenario`]); [`arm`] runs them in the manipulator's loop.
 
 pub mod arm;
 pub mod criterion;

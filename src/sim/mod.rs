@@ -1,5 +1,8 @@
-//! Simulation: situations (what the world does), the closed-loop runner (plant, sensors,
-//! delays, controller, actuator limits) and its metrics, and Monte Carlo reports.
+//! Simulation: situations (what the world does), the closed-loop runners (plant, sensors,
+//! delays, controller, actuator limits) and their metrics, the seam every plant family's loop
+//! implements ([`scenario::Scenario`]: the cart-pole's and the robot's in [`report`], the
+//! manipulator's in [`arm`]), Monte Carlo reports, statistics and plots; [`PlantName`] is the
+//! closed set of plants a command line names.
 
 pub mod arm;
 pub mod metrics;
