@@ -256,13 +256,14 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
 
 /// `--optimize kb|qfi-scale`: the GA with candidates judged on the robot.
 fn optimize(a: RemoteArgs) -> Result<(), CliError> {
-    use qfi::link::tune::{Judging, OptimizeError, Optimized, Target, kb_document, optimize};
+    use qfi::link::tune::{Goal, Judging, OptimizeError, Optimized, Target, kb_document, optimize};
 
     let what = a.optimize.clone().unwrap_or_default();
+    let goal: Goal = what.parse().map_err(|e| CliError::bad(format!("--optimize: {e}")))?;
     let spec = ControllerSpec::load(&a.controller, Drives::Loop)?;
-    let target = match (what.as_str(), &spec) {
-        ("kb", ControllerSpec::Fuzzy { kbs, .. }) => Target::kb(kbs[0].clone()).map_err(CliError::bad)?,
-        ("qfi-scale", ControllerSpec::Qfi { kbs, correlation, config, .. }) => Target::QfiScale {
+    let target = match (goal, &spec) {
+        (Goal::Kb, ControllerSpec::Fuzzy { kbs, .. }) => Target::kb(kbs[0].clone()).map_err(CliError::bad)?,
+        (Goal::QfiScale, ControllerSpec::Qfi { kbs, correlation, config, .. }) => Target::QfiScale {
             kbs: kbs.clone(),
             config: config.clone().unwrap_or_else(|| {
                 qfi::gate::GateConfig::defaults(
@@ -271,7 +272,7 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
                 )
             }),
         },
-        ("teach", ControllerSpec::Pid { gains, .. }) => {
+        (Goal::Teach, ControllerSpec::Pid { gains, .. }) => {
             let max: [f64; 3] = match a.max_gains.as_slice() {
                 [p, d, i] if [p, d, i].iter().all(|v| v.is_finite() && **v > 0.0) => [*p, *d, *i],
                 _ => {
@@ -289,11 +290,12 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
             // The segment length is set once the robot's period is known.
             Target::Schedule { segments: a.segments, segment: 0.0, max, start: gains[0] }
         }
-        ("teach", _) => return Err(CliError::bad("--optimize teach: expected --controller pid:KP,KD,KI (the start)")),
-        ("kb", _) => return Err(CliError::bad("--optimize kb: expected --controller fc:KB.json")),
-        ("qfi-scale", _) => return Err(CliError::bad("--optimize qfi-scale: expected --controller qfi:KB1,KB2[…]")),
-        (other, _) => {
-            return Err(CliError::bad(format!("--optimize: expected kb, qfi-scale or teach, found `{other}`")));
+        (Goal::Teach, _) => {
+            return Err(CliError::bad("--optimize teach: expected --controller pid:KP,KD,KI (the start)"));
+        }
+        (Goal::Kb, _) => return Err(CliError::bad("--optimize kb: expected --controller fc:KB.json")),
+        (Goal::QfiScale, _) => {
+            return Err(CliError::bad("--optimize qfi-scale: expected --controller qfi:KB1,KB2[…]"));
         }
     };
     let mut target = target;

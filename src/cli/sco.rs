@@ -361,17 +361,18 @@ fn variants(base: qfi::sim::Situation, specs: &[String]) -> Result<Vec<qfi::sim:
 }
 
 fn teach(a: TeachArgs) -> Result<(), CliError> {
-    use qfi::sco::teach::Coding;
+    use qfi::sco::teach::{Coding, CodingKind};
     let Design { model, mut situations, criterion, max, noise } = a.design.load(false, TEACH_MAX_GAINS)?;
     let situation = situations.remove(0);
-    let coding = match a.coding.as_str() {
-        "time" => {
+    let kind: CodingKind = a.coding.parse().map_err(|e| CliError::bad(format!("--coding: {e}")))?;
+    let coding = match kind {
+        CodingKind::Time => {
             if a.segments == 0 || a.segments > situation.samples() {
                 return Err(CliError::bad(format!("--segments: expected 1..={}", situation.samples())));
             }
             Coding::Time { segments: a.segments }
         }
-        "state" => {
+        CodingKind::State => {
             qfi::control::StateSchedule::new(
                 a.e_nodes.clone(),
                 a.de_nodes.clone(),
@@ -383,7 +384,6 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
             }
             Coding::State { e: a.e_nodes.clone(), de: a.de_nodes.clone() }
         }
-        other => return Err(CliError::bad(format!("--coding: expected time or state, found `{other}`"))),
     };
     let runs = variants(situation.clone(), &a.variants)?;
     let config = a.ga.config()?;

@@ -56,6 +56,37 @@ pub enum TuneError {
     LogLine { path: PathBuf, line: usize, message: String },
 }
 
+/// What a remote optimisation tunes (`--optimize`): a KB's rule consequents, the QFI gate's
+/// scaling factors, or a gain schedule whose run on the robot is a teaching signal.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Goal {
+    Kb,
+    QfiScale,
+    Teach,
+}
+
+impl Goal {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Goal::Kb => "kb",
+            Goal::QfiScale => "qfi-scale",
+            Goal::Teach => "teach",
+        }
+    }
+}
+
+impl std::str::FromStr for Goal {
+    type Err = crate::choice::UnknownName;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        crate::choice::pick(
+            s,
+            &[("kb", Goal::Kb), ("qfi-scale", Goal::QfiScale), ("teach", Goal::Teach)],
+            &["kb", "qfi-scale", "teach"],
+        )
+    }
+}
+
 /// What the GA may change.
 #[derive(Debug, Clone)]
 pub enum Target {

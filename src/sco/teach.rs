@@ -25,6 +25,21 @@ pub enum Coding {
     State { e: Vec<f64>, de: Vec<f64> },
 }
 
+/// The two codings by name (`--coding time|state`), before their segments or nodes are known.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CodingKind {
+    Time,
+    State,
+}
+
+impl std::str::FromStr for CodingKind {
+    type Err = crate::choice::UnknownName;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        crate::choice::pick(s, &[("time", CodingKind::Time), ("state", CodingKind::State)], &["time", "state"])
+    }
+}
+
 impl Coding {
     /// Gain triples in the genome.
     pub fn triples(&self) -> usize {

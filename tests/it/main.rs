@@ -10,6 +10,7 @@ mod cli;
 mod cli_arm;
 mod cli_sco;
 mod cli_sim;
+mod closed_sets;
 mod codec;
 mod conformance;
 mod differential;
