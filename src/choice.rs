@@ -7,15 +7,15 @@
 pub struct UnknownName {
     pub found: String,
     /// The set's names.
-    pub expected: &'static [&'static str],
+    pub expected: Vec<&'static str>,
 }
 
 /// The member of `set` (name, value) named `name`.
-pub fn pick<T: Copy>(name: &str, set: &[(&'static str, T)], names: &'static [&'static str]) -> Result<T, UnknownName> {
+pub fn pick<T: Copy>(name: &str, set: &[(&'static str, T)]) -> Result<T, UnknownName> {
     set.iter()
         .find(|(n, _)| *n == name)
         .map(|(_, v)| *v)
-        .ok_or_else(|| UnknownName { found: name.into(), expected: names })
+        .ok_or_else(|| UnknownName { found: name.into(), expected: set.iter().map(|(n, _)| *n).collect() })
 }
 
 /// `a`, `a or b`, `a, b or c`.
@@ -33,9 +33,8 @@ mod tests {
 
     #[test]
     fn the_error_lists_the_set() {
-        const NAMES: [&str; 3] = ["a", "b", "c"];
-        assert_eq!(pick("b", &[("a", 1), ("b", 2), ("c", 3)], &NAMES), Ok(2));
-        let e = pick("d", &[("a", 1), ("b", 2), ("c", 3)], &NAMES).unwrap_err();
+        assert_eq!(pick("b", &[("a", 1), ("b", 2), ("c", 3)]), Ok(2));
+        let e = pick("d", &[("a", 1), ("b", 2), ("c", 3)]).unwrap_err();
         assert_eq!(e.to_string(), "expected a, b or c, found `d`");
         assert_eq!(or_list(&["x", "y"]), "x or y");
     }

@@ -353,12 +353,6 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
             host.stop();
             return Err(super::runs::interrupted(Some(generation), &a.ga.checkpoint));
         }
-        Err(OptimizeError::Log(qfi::link::tune::TuneError::OtherProblem(p))) => {
-            return Err(CliError::bad(format!(
-                "{}: this evaluation log belongs to another optimisation (different controller, cycles, criterion or episodes); use another --checkpoint directory",
-                p.display()
-            )));
-        }
         Err(e @ (OptimizeError::Ga(_) | OptimizeError::Log(_))) => return Err(CliError::bad(e)),
         Err(e @ OptimizeError::Pool(_)) => return Err(CliError::failed(e)),
         Err(OptimizeError::Stopped(why)) => {

@@ -104,6 +104,11 @@ fn controllers_and_reference(
     Ok((controllers, Some(index)))
 }
 
+/// The situations a plant's report covers by default.
+fn plant_situations(plant: PlantName) -> Vec<String> {
+    plant.report_situations().iter().map(|s| s.to_string()).collect()
+}
+
 /// The report's Markdown: a title line, then the scenario's table.
 fn markdown<S: Scenario>(plant: &str, seeds: &[u64], rows: &[S::Row]) -> String {
     let (first, last) = (seeds.first().copied().unwrap_or(0), seeds.last().copied().unwrap_or(0));
@@ -156,7 +161,7 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
     let n_seeds = a.seeds.unwrap_or(200);
     let (plant, model) = super::simulate::plant_model(&a.plant)?;
     if a.situations.is_empty() {
-        a.situations = plant.report_situations().iter().map(|s| s.to_string()).collect();
+        a.situations = plant_situations(plant);
     }
     if plant == PlantName::Wip && a.controllers.is_empty() {
         return Err(CliError::bad(
@@ -257,7 +262,7 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
     check_seeds(n_seeds, first)?;
 
     let names: Vec<String> =
-        if a.situations.is_empty() { ArmSituation::PRESETS.map(String::from).to_vec() } else { a.situations.clone() };
+        if a.situations.is_empty() { plant_situations(PlantName::Manipulator) } else { a.situations.clone() };
     let load = |n: &str| -> Result<ArmSituation, CliError> {
         let mut s = ArmSituation::load(n).map_err(|e| CliError::bad(format!("--situations: {e}")))?;
         if let Some(c) = &a.chain {

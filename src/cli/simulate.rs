@@ -174,7 +174,7 @@ fn run_arm(a: SimulateArgs) -> Result<(), CliError> {
     if !a.set.is_empty() || integrator(&a.integrator)? != IntegratorKind::Rk4 {
         return Err(CliError::bad("--plant manipulator: --set and --integrator are not available for the arm"));
     }
-    let name = a.situation.clone().unwrap_or_else(|| "nominal".into());
+    let name = a.situation.clone().unwrap_or_else(|| PlantName::Manipulator.default_situation().into());
     let mut s = ArmSituation::load(&name).map_err(|e| CliError::bad(format!("--situation: {e}")))?;
     if let Some(c) = &a.chain {
         s.use_chain(c).map_err(|e| CliError::bad(format!("--chain: {e}")))?;

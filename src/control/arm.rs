@@ -59,11 +59,10 @@ pub fn read_gains(path: &Path) -> Result<Vec<Gains>, FormatError> {
     gains_from_doc(&read_doc(path, GAINS_FORMAT)?, path)
 }
 
-/// The per-joint gains of `path` when it is a `qfi-arm-gains` file (`None` for any other
-/// file, which a gains reader for one loop then reads).
-pub fn read_joint_gains(path: &Path) -> Result<Option<Vec<Gains>>, FormatError> {
-    let text = read_text(path)?;
-    let Ok(v) = serde_json::from_str::<Value>(&text) else { return Ok(None) };
+/// The per-joint gains in `text` (of `path`) when it is a `qfi-arm-gains` file (`None` for any
+/// other text, which a gains reader for one loop then reads).
+pub fn joint_gains_in(text: &str, path: &Path) -> Result<Option<Vec<Gains>>, FormatError> {
+    let Ok(v) = serde_json::from_str::<Value>(text) else { return Ok(None) };
     if v.get("format").and_then(Value::as_str) != Some(GAINS_FORMAT) {
         return Ok(None);
     }

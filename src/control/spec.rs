@@ -124,8 +124,12 @@ impl GainsFile {
 
     /// Reads a gains file; the error names the file and line.
     pub fn read(path: &Path) -> Result<Self, FormatError> {
-        let text = read_text(path)?;
-        serde_json::from_str(&text).map_err(|e| {
+        Self::parse(&read_text(path)?, path)
+    }
+
+    /// A gains file's text (of `path`, which errors name).
+    pub fn parse(text: &str, path: &Path) -> Result<Self, FormatError> {
+        serde_json::from_str(text).map_err(|e| {
             FormatError::at(e.line(), format!("expected {{\"kp\": …, \"kd\": …, \"ki\": …}}: {e}")).in_file(path)
         })
     }
@@ -153,12 +157,13 @@ impl ControllerSpec {
             "pid" => {
                 let gains = if arg.ends_with(".json") {
                     let path = Path::new(arg);
-                    match super::arm::read_joint_gains(path)? {
+                    let text = read_text(path)?;
+                    match super::arm::joint_gains_in(&text, path)? {
                         Some(gains) => {
                             count(gains.len(), arg)?;
                             gains
                         }
-                        None => vec![GainsFile::read(path)?.gains(); joints],
+                        None => vec![GainsFile::parse(&text, path)?.gains(); joints],
                     }
                 } else {
                     let parts: Vec<&str> = arg.split(',').collect();
@@ -327,13 +332,15 @@ impl ControllerSpec {
         })
     }
 
-    /// What `mean-gains:SPEC` (this spec) stands for once SPEC has run: a fixed PID per joint at
-    /// `means`, the time-mean gains SPEC applied to each joint; an error when SPEC applied no
-    /// PID gains to every joint.
-    pub fn at_mean_gains(&self, means: Vec<Gains>, drives: Drives) -> Result<ControllerSpec, ControllerError> {
-        let ControllerSpec::MeanGains { inner } = self else {
-            unreachable!("at_mean_gains of `{}`, not a mean-gains: spec", self.label())
-        };
+    /// What `mean-gains:SPEC` (this spec) stands for once SPEC (`inner`) has run: a fixed PID
+    /// per joint at `means`, the time-mean gains SPEC applied to each joint; an error when SPEC
+    /// applied no PID gains to every joint.
+    pub fn at_mean_gains(
+        &self,
+        inner: &ControllerSpec,
+        means: Vec<Gains>,
+        drives: Drives,
+    ) -> Result<ControllerSpec, ControllerError> {
         if means.len() != drives.joints() || means.is_empty() {
             let (spec, inner) = (self.label(), inner.label());
             return Err(match drives {

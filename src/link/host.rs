@@ -35,7 +35,7 @@ impl std::str::FromStr for Sending {
     type Err = crate::choice::UnknownName;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        crate::choice::pick(s, &[("force", Sending::Force), ("gains", Sending::Gains)], &["force", "gains"])
+        crate::choice::pick(s, &[("force", Sending::Force), ("gains", Sending::Gains)])
     }
 }
 

@@ -79,11 +79,7 @@ impl std::str::FromStr for Goal {
     type Err = crate::choice::UnknownName;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        crate::choice::pick(
-            s,
-            &[("kb", Goal::Kb), ("qfi-scale", Goal::QfiScale), ("teach", Goal::Teach)],
-            &["kb", "qfi-scale", "teach"],
-        )
+        crate::choice::pick(s, &[("kb", Goal::Kb), ("qfi-scale", Goal::QfiScale), ("teach", Goal::Teach)])
     }
 }
 

@@ -59,11 +59,16 @@ impl GainCoding {
 
     /// Gains from a genome `kp₁, kd₁, ki₁, kp₂, …`.
     pub fn decode(self, x: &[f64]) -> Vec<Gains> {
+        x.chunks_exact(3).map(|g| self.decode_one([g[0], g[1], g[2]])).collect()
+    }
+
+    /// One (kp, kd, ki) from its three genes.
+    pub fn decode_one(self, g: [f64; 3]) -> Gains {
         let k = |v: f64| match self {
             GainCoding::Linear => v,
             GainCoding::Log10 { .. } => 10f64.powf(v),
         };
-        x.chunks_exact(3).map(|g| Gains { kp: k(g[0]), kd: k(g[1]), ki: k(g[2]) }).collect()
+        Gains { kp: k(g[0]), kd: k(g[1]), ki: k(g[2]) }
     }
 
     /// The genome of `gains` (the inverse of [`GainCoding::decode`]; under `Log10` zero gains

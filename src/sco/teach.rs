@@ -36,7 +36,7 @@ impl std::str::FromStr for CodingKind {
     type Err = crate::choice::UnknownName;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        crate::choice::pick(s, &[("time", CodingKind::Time), ("state", CodingKind::State)], &["time", "state"])
+        crate::choice::pick(s, &[("time", CodingKind::Time), ("state", CodingKind::State)])
     }
 }
 
@@ -110,7 +110,7 @@ impl<S: Scenario> Teaching<S> {
         (0..self.coding.triples())
             .map(|k| {
                 let at = 3 * (k * n + joint);
-                self.gain_coding.decode(&x[at..at + 3])[0]
+                self.gain_coding.decode_one([x[at], x[at + 1], x[at + 2]])
             })
             .collect()
     }
@@ -119,11 +119,15 @@ impl<S: Scenario> Teaching<S> {
     pub fn gain_schedule(&self, x: &[f64], joint: usize) -> TeachSchedule {
         match &self.coding {
             Coding::Time { .. } => TeachSchedule::Time { segments: self.schedule(x, joint), segment: self.segment() },
-            Coding::State { e, de } => TeachSchedule::State(
-                StateSchedule::new(e.clone(), de.clone(), self.schedule(x, joint))
-                    .unwrap_or_else(|m| unreachable!("nodes checked when the coding was made: {m}")),
-            ),
+            Coding::State { e, de } => TeachSchedule::State(self.state_schedule(e, de, x, joint)),
         }
+    }
+
+    /// Joint `joint`'s state schedule over the nodes `e` × `de` (checked when the coding was
+    /// made: the command line refuses bad nodes before a `Teaching` exists).
+    fn state_schedule(&self, e: &[f64], de: &[f64], x: &[f64], joint: usize) -> StateSchedule {
+        StateSchedule::new(e.to_vec(), de.to_vec(), self.schedule(x, joint))
+            .unwrap_or_else(|m| unreachable!("nodes checked when the coding was made: {m}"))
     }
 
     /// Joint `joint`'s metadata lines of the schedule (`schedule` + `segment_s`, or
@@ -148,15 +152,7 @@ impl<S: Scenario> Teaching<S> {
                 let segment = self.segment();
                 S::pid(s, joints.map(|j| TimeSchedule::new(self.schedule(x, j), segment)).collect())
             }
-            Coding::State { .. } => S::pid(
-                s,
-                joints
-                    .map(|j| match self.gain_schedule(x, j) {
-                        TeachSchedule::State(sched) => sched,
-                        TeachSchedule::Time { .. } => unreachable!("a state coding"),
-                    })
-                    .collect(),
-            ),
+            Coding::State { e, de } => S::pid(s, joints.map(|j| self.state_schedule(e, de, x, j)).collect()),
         }
     }
 

@@ -53,7 +53,6 @@ impl std::str::FromStr for Model {
         crate::choice::pick(
             s,
             &[("sugeno", Model::Sugeno), ("mamdani", Model::Mamdani), ("tsukamoto", Model::Tsukamoto)],
-            &["sugeno", "mamdani", "tsukamoto"],
         )
     }
 }
@@ -70,11 +69,7 @@ impl std::str::FromStr for Refine {
     type Err = crate::choice::UnknownName;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        crate::choice::pick(
-            s,
-            &[("error", Refine::Error), ("mutual-information", Refine::MutualInformation)],
-            &["error", "mutual-information"],
-        )
+        crate::choice::pick(s, &[("error", Refine::Error), ("mutual-information", Refine::MutualInformation)])
     }
 }
 

@@ -215,7 +215,7 @@ pub fn simulate_arm_spec(
 ) -> Result<RunOutput<ArmMetrics>, ControllerError> {
     if let ControllerSpec::MeanGains { inner } = spec {
         let first = simulate_arm_spec(s, inner, seed, false)?;
-        let pid = spec.at_mean_gains(first.metrics.gain_mean, Drives::Chain(s.arm.links.len()))?;
+        let pid = spec.at_mean_gains(inner, first.metrics.gain_mean, Drives::Chain(s.arm.links.len()))?;
         return simulate_arm_spec(s, &pid, seed, record);
     }
     let mut controller = spec.instantiate_joints(&s.joint_loop())?;
@@ -549,10 +549,9 @@ impl Scenario for ManipulatorLoop {
         simulate_arm(s, controller, seed, true)
     }
 
+    /// Always numbered: a one-link chain's PIDs are `JointPids` too.
     fn signal_columns(_: &ArmSituation, joint: usize) -> [String; 7] {
-        let names = crate::control::pid::joint_signal_names(joint + 1);
-        let [e, de, ie, kp, kd, ki] = std::array::from_fn(|k| names[6 * joint + k].clone());
-        ["t".into(), e, de, ie, kp, kd, ki]
+        super::scenario::joint_columns(Some(joint))
     }
 
     fn pid<'c, G: GainSchedule + 'c>(s: &ArmSituation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {

@@ -156,7 +156,7 @@ impl std::str::FromStr for IntegratorKind {
 
     /// `rk4`, or `rk45` at [`IntegratorKind::RK45`]'s tolerances.
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        crate::choice::pick(s, &[("rk4", IntegratorKind::Rk4), ("rk45", IntegratorKind::RK45)], &["rk4", "rk45"])
+        crate::choice::pick(s, &[("rk4", IntegratorKind::Rk4), ("rk45", IntegratorKind::RK45)])
     }
 }
 
@@ -185,7 +185,7 @@ pub fn simulate_spec_with(
     let (ts, u_max) = (situation.ts, situation.plant.u_max());
     if let ControllerSpec::MeanGains { inner } = spec {
         let first = simulate_spec_with(situation, model, inner, seed, false, integrator)?;
-        let pid = spec.at_mean_gains(first.metrics.gain_mean.into_iter().collect(), Drives::Loop)?;
+        let pid = spec.at_mean_gains(inner, first.metrics.gain_mean.into_iter().collect(), Drives::Loop)?;
         return simulate_spec_with(situation, model, &pid, seed, record, integrator);
     }
     let mut controller = spec.instantiate(ts, u_max)?;

@@ -101,10 +101,7 @@ pub trait Scenario: Sync {
     /// PID's signals have in [`Scenario::run_recorded`]'s trace — `e`, … with one joint, `e3`,
     /// … for joint 3 of several ([`crate::control::pid::joint_signal_names`]).
     fn signal_columns(situation: &Self::Situation, joint: usize) -> [String; 7] {
-        let several = Self::joints(situation) > 1;
-        std::array::from_fn(|k| {
-            if k == 0 || !several { TS_COLUMNS[k].to_string() } else { format!("{}{}", TS_COLUMNS[k], joint + 1) }
-        })
+        joint_columns((Self::joints(situation) > 1).then_some(joint))
     }
 
     /// A PID per joint (`schedules.len() == joints`), joint i's gains from `schedules[i]`, at
@@ -116,6 +113,15 @@ pub trait Scenario: Sync {
     fn fixed_pid(situation: &Self::Situation, gains: &[Gains]) -> Box<dyn Controller> {
         Self::pid(situation, gains.iter().map(|g| FixedGains(*g)).collect())
     }
+}
+
+/// The teaching-signal columns `t, e, ė, ∫e, kp, kd, ki` as a trace names them: bare for one
+/// PID (`None`), with the joint's number (from 1) for joint `j` of several.
+pub fn joint_columns(joint: Option<usize>) -> [String; 7] {
+    std::array::from_fn(|k| match joint {
+        Some(j) if k > 0 => format!("{}{}", TS_COLUMNS[k], j + 1),
+        _ => TS_COLUMNS[k].to_string(),
+    })
 }
 
 /// A situation and, when sweeping, the swept field with its value in it.
