@@ -373,16 +373,12 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
             Coding::Time { segments: a.segments }
         }
         CodingKind::State => {
-            qfi::control::StateSchedule::new(
-                a.e_nodes.clone(),
-                a.de_nodes.clone(),
-                vec![qfi::control::Gains { kp: 0.0, kd: 0.0, ki: 0.0 }; a.e_nodes.len() * a.de_nodes.len()],
-            )
-            .map_err(|e| CliError::bad(format!("--e-nodes/--de-nodes: {e}")))?;
+            let coding = Coding::State { e: a.e_nodes.clone(), de: a.de_nodes.clone() };
+            coding.check().map_err(|e| CliError::bad(format!("--e-nodes/--de-nodes: {e}")))?;
             if a.e_nodes.len() * a.de_nodes.len() > 400 {
                 return Err(CliError::bad("--e-nodes/--de-nodes: at most 400 nodes"));
             }
-            Coding::State { e: a.e_nodes.clone(), de: a.de_nodes.clone() }
+            coding
         }
     };
     let runs = variants(situation.clone(), &a.variants)?;
@@ -395,7 +391,8 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
         coding,
         max,
         GainCoding::Linear,
-    );
+    )
+    .map_err(|e| CliError::bad(format!("--e-nodes/--de-nodes: {e}")))?;
     config.check_for(qfi::sco::Fitness::genes(&problem)).map_err(|e| CliError::bad(e.to_string()))?;
     let control = a.ga.control("sco-teach");
     let mut progress = Progress::new("sco teach", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())

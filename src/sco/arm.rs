@@ -110,6 +110,9 @@ pub enum DesignError {
     Ga(#[from] super::GaError),
     #[error(transparent)]
     Train(#[from] super::train::TrainConfigError),
+    /// The teaching schedule's coding was refused.
+    #[error(transparent)]
+    Coding(#[from] crate::control::ControllerError),
     /// A teaching signal did not read back.
     #[error(transparent)]
     Format(#[from] crate::fuzzy::format::FormatError),
@@ -249,7 +252,7 @@ pub fn design(
         Coding::Time { segments: settings.segments },
         settings.max_gains,
         GAIN_CODING,
-    );
+    )?;
     let r_teach =
         run_ga(observer, "arm-teach", "arm teaching", &teach, &ga_config(g_teach, 1), &[teach.constant(&pid_gains)])?;
     let mut written = Vec::new();

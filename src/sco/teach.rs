@@ -41,6 +41,17 @@ impl std::str::FromStr for CodingKind {
 }
 
 impl Coding {
+    /// Checks a state coding's nodes (at least two finite, increasing ones on each axis).
+    pub fn check(&self) -> Result<(), crate::control::ControllerError> {
+        match self {
+            Coding::Time { .. } => Ok(()),
+            Coding::State { e, de } => {
+                let zero = Gains { kp: 0.0, kd: 0.0, ki: 0.0 };
+                StateSchedule::new(e.clone(), de.clone(), vec![zero; e.len() * de.len()]).map(|_| ())
+            }
+        }
+    }
+
     /// Gain triples in the genome.
     pub fn triples(&self) -> usize {
         match self {
@@ -70,8 +81,8 @@ pub struct Teaching<S: Scenario = CartPoleLoop> {
 }
 
 impl<S: Scenario> Teaching<S> {
-    /// Gains below `max` in `gain_coding`, scheduled as `coding` says; `situations` must not
-    /// be empty.
+    /// Gains below `max` in `gain_coding`, scheduled as `coding` says (refused when its nodes
+    /// are not [`Coding::check`]ed good); `situations` must not be empty.
     pub fn new(
         scenario: S,
         situations: Vec<S::Situation>,
@@ -80,10 +91,11 @@ impl<S: Scenario> Teaching<S> {
         coding: Coding,
         max: [f64; 3],
         gain_coding: GainCoding,
-    ) -> Self {
+    ) -> Result<Self, crate::control::ControllerError> {
+        coding.check()?;
         let joints = situations.first().map_or(1, S::joints);
         let genes = (0..coding.triples() * joints).flat_map(|_| gain_coding.genes(max)).collect();
-        Teaching { scenario, situations, criterion, seeds, coding, gain_coding, joints, genes }
+        Ok(Teaching { scenario, situations, criterion, seeds, coding, gain_coding, joints, genes })
     }
 
     /// The PIDs the schedule drives.
@@ -123,8 +135,8 @@ impl<S: Scenario> Teaching<S> {
         }
     }
 
-    /// Joint `joint`'s state schedule over the nodes `e` × `de` (checked when the coding was
-    /// made: the command line refuses bad nodes before a `Teaching` exists).
+    /// Joint `joint`'s state schedule over the nodes `e` × `de` (checked by [`Teaching::new`];
+    /// the genes are finite and the count is the nodes').
     fn state_schedule(&self, e: &[f64], de: &[f64], x: &[f64], joint: usize) -> StateSchedule {
         StateSchedule::new(e.to_vec(), de.to_vec(), self.schedule(x, joint))
             .unwrap_or_else(|m| unreachable!("nodes checked when the coding was made: {m}"))

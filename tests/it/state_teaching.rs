@@ -218,3 +218,28 @@ fn completed_grids_fire_everywhere_and_plain_ones_fall_back_to_the_mean() {
     let from = doc["provenance"]["teaching_signal"]["meta"]["merged_from"].as_str().unwrap();
     assert_eq!(from.split(' ').count(), 2);
 }
+
+#[test]
+fn a_teaching_problem_refuses_bad_state_nodes_instead_of_panicking_later() {
+    use qfi::plant::CartPoleModel;
+    use qfi::sco::pid::GainCoding;
+    use qfi::sco::teach::{Coding, Teaching};
+    use qfi::sim::Situation;
+    use qfi::sim::report::CartPoleLoop;
+    let make = |e: Vec<f64>| {
+        Teaching::new(
+            CartPoleLoop { model: CartPoleModel::Paper },
+            vec![Situation::preset("S1").unwrap()],
+            "ise".parse().unwrap(),
+            vec![1],
+            Coding::State { e, de: vec![0.0, 1.0] },
+            [100.0, 10.0, 10.0],
+            GainCoding::Linear,
+        )
+    };
+    let err = make(vec![0.5, 0.1]).err().expect("decreasing |e| nodes are refused").to_string();
+    assert!(err.contains("e nodes must be at least two finite, increasing numbers"), "{err}");
+    assert!(make(vec![f64::NAN, 1.0]).is_err());
+    let ok = make(vec![0.0, 0.1, 0.5]).expect("good nodes");
+    assert_eq!(qfi::sco::Fitness::genes(&ok).len(), 3 * 3 * 2);
+}
