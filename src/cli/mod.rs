@@ -72,8 +72,8 @@ impl CliError {
     }
 }
 
-impl From<FormatError> for CliError {
-    fn from(e: FormatError) -> Self {
+impl<P: std::fmt::Display> From<FormatError<P>> for CliError {
+    fn from(e: FormatError<P>) -> Self {
         CliError::bad(e.to_string())
     }
 }

@@ -177,7 +177,8 @@ fn grover(a: GroverArgs) -> Result<(), CliError> {
         "auto" => Method::Reduced,
         other => return Err(CliError::bad(format!("--method: expected auto, full or reduced, found `{other}`"))),
     };
-    let g = Grover::new(a.qubits, a.marked.clone(), method).map_err(CliError::bad)?;
+    // The library names the setting (`qubits: …`); the command line names its flag.
+    let g = Grover::new(a.qubits, a.marked.clone(), method).map_err(|e| CliError::bad(format!("--{e}")))?;
     let iterations = a.iterations.unwrap_or_else(|| g.optimal_iterations());
     if method == Method::Full && (iterations as f64) * g.states() > 1e12 {
         return Err(CliError::bad(format!(

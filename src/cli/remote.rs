@@ -164,7 +164,10 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
     let mut shadow =
         a.keep_warm_us.map(|_| spec.instantiate(host.period(), u_max)).transpose().map_err(CliError::bad)?;
     let cycles = a.cycles.unwrap_or_else(|| (a.duration / host.period()).round().max(1.0) as u64);
-    let fail = |e: LinkError| CliError::failed(format!("remote on {}: {e}", a.port));
+    let fail = |e: LinkError| match e {
+        LinkError::NoGainsToSend => CliError::bad(format!("--send gains: {e}")),
+        e => CliError::failed(format!("remote on {}: {e}", a.port)),
+    };
     if !reset.is_empty() {
         host.reset(&reset).map_err(fail)?;
     }

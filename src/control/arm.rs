@@ -13,10 +13,11 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
 use super::pid::{GainSchedule, Gains, JointLoop, PidChain};
-use super::{Controller, ControllerError, FuzzyGains};
+use super::{Controller, ControllerError, DocError, DocProblem, FuzzyGains};
 use crate::fuzzy::Engine;
 use crate::fuzzy::format::json::KbDocument;
-use crate::fuzzy::format::{FormatError, read_text};
+use crate::fuzzy::format::json::check_header;
+use crate::fuzzy::format::{FormatError, FormatProblem, read_text};
 use crate::gate::{Gate, GateConfig};
 
 pub const GAINS_FORMAT: &str = "qfi-arm-gains";
@@ -26,27 +27,14 @@ pub const QFI_FORMAT: &str = "qfi-arm-qfi";
 /// A JSON file as a value.
 fn read_json(path: &Path) -> Result<Value, FormatError> {
     let text = read_text(path)?;
-    serde_json::from_str(&text).map_err(|e| FormatError::at(e.line(), format!("invalid JSON: {e}")).in_file(path))
-}
-
-/// Checks a document's `format` and `version` (1).
-fn check_doc(v: Value, path: &Path, format: &str) -> Result<Value, FormatError> {
-    let bad = |m: String| FormatError::whole(format!("{}: {m}", path.display()));
-    match v.get("format").and_then(Value::as_str) {
-        Some(f) if f == format => {}
-        Some(f) => return Err(bad(format!("format: expected \"{format}\", found \"{f}\""))),
-        None => return Err(bad(format!("format: missing (expected \"format\": \"{format}\")"))),
-    }
-    match v.get("version").and_then(Value::as_u64) {
-        Some(1) => Ok(v),
-        Some(n) => Err(bad(format!("version: this qfi reads version 1, found {n}"))),
-        None => Err(bad("version: missing (expected 1)".into())),
-    }
+    serde_json::from_str(&text).map_err(|e| FormatError::at(e.line(), FormatProblem::Json(e.into())).in_file(path))
 }
 
 /// Reads a JSON file and checks its `format` and `version` (1).
-fn read_doc(path: &Path, format: &str) -> Result<Value, FormatError> {
-    check_doc(read_json(path)?, path, format)
+fn read_doc(path: &Path, format: &'static str) -> Result<Value, FormatError> {
+    let v = read_json(path)?;
+    check_header(&v, format, 1).map_err(|p| FormatError::whole(p).in_file(path))?;
+    Ok(v)
 }
 
 /// The per-joint gains file.
@@ -55,27 +43,27 @@ pub fn gains_to_string(gains: &[Gains], provenance: Value) -> String {
     serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"
 }
 
-pub fn read_gains(path: &Path) -> Result<Vec<Gains>, FormatError> {
+pub fn read_gains(path: &Path) -> Result<Vec<Gains>, DocError> {
     gains_from_doc(&read_doc(path, GAINS_FORMAT)?, path)
 }
 
 /// The per-joint gains in `text` (of `path`) when it is a `qfi-arm-gains` file (`None` for any
 /// other text, which a gains reader for one loop then reads).
-pub fn joint_gains_in(text: &str, path: &Path) -> Result<Option<Vec<Gains>>, FormatError> {
+pub fn joint_gains_in(text: &str, path: &Path) -> Result<Option<Vec<Gains>>, DocError> {
     let Ok(v) = serde_json::from_str::<Value>(text) else { return Ok(None) };
     if v.get("format").and_then(Value::as_str) != Some(GAINS_FORMAT) {
         return Ok(None);
     }
-    gains_from_doc(&check_doc(v, path, GAINS_FORMAT)?, path).map(Some)
+    check_header(&v, GAINS_FORMAT, 1).map_err(|p| DocError::whole(p).in_file(path))?;
+    gains_from_doc(&v, path).map(Some)
 }
 
 /// The joints of a gains document already read (and its format checked).
-fn gains_from_doc(v: &Value, path: &Path) -> Result<Vec<Gains>, FormatError> {
-    let gains: Vec<Gains> = serde_json::from_value(v.get("joints").cloned().unwrap_or(Value::Null)).map_err(|e| {
-        FormatError::whole(format!("{}: joints: expected [{{\"kp\", \"kd\", \"ki\"}}, …]: {e}", path.display()))
-    })?;
+fn gains_from_doc(v: &Value, path: &Path) -> Result<Vec<Gains>, DocError> {
+    let gains: Vec<Gains> = serde_json::from_value(v.get("joints").cloned().unwrap_or(Value::Null))
+        .map_err(|e| DocError::whole(DocProblem::JointGains(e.into())).in_file(path))?;
     if let Some(i) = gains.iter().position(|g| ![g.kp, g.kd, g.ki].iter().all(|v| v.is_finite())) {
-        return Err(FormatError::whole(format!("{}: joints[{i}]: gains must be finite numbers", path.display())));
+        return Err(DocError::whole(DocProblem::NonFiniteJoint(i)).in_file(path));
     }
     Ok(gains)
 }
@@ -92,22 +80,22 @@ pub fn fc_to_string(docs: &[KbDocument], provenance: Value) -> String {
 }
 
 /// The KBs of a seven-KB file, each checked as a fuzzy PID.
-pub fn read_fc(path: &Path) -> Result<Vec<Engine>, FormatError> {
+pub fn read_fc(path: &Path) -> Result<Vec<Engine>, DocError> {
     let v = read_doc(path, FC_FORMAT)?;
-    let bad = |m: String| FormatError::whole(format!("{}: {m}", path.display()));
+    let bad = |p: DocProblem| DocError::whole(p).in_file(path);
     let Some(joints) = v.get("joints").and_then(Value::as_array) else {
-        return Err(bad("joints: expected an array of KB documents, one per joint".into()));
+        return Err(bad(DocProblem::NoKbArray));
     };
     if joints.is_empty() {
-        return Err(bad("joints: expected at least one KB".into()));
+        return Err(bad(DocProblem::NoKb));
     }
     joints
         .iter()
         .enumerate()
         .map(|(i, j)| {
-            let doc = crate::fuzzy::format::json::parse(&j.to_string())
-                .map_err(|e| bad(format!("joints[{i}]: {}", e.message)))?;
-            FuzzyGains::new(&doc.engine).map_err(|m| bad(format!("joints[{i}]: {m}")))?;
+            let in_joint = |p: DocProblem| bad(DocProblem::Joint { joint: i, problem: Box::new(p) });
+            let doc = crate::fuzzy::format::json::parse(&j.to_string()).map_err(|e| in_joint((*e.problem).into()))?;
+            FuzzyGains::new(&doc.engine).map_err(|e| in_joint(e.into()))?;
             Ok(doc.engine)
         })
         .collect()
@@ -176,10 +164,8 @@ impl ArmQfiConfig {
             }
         }
         serde_json::from_value(v).map_err(|e| {
-            FormatError::whole(format!(
-                "{}: expected {{\"neighbours\": K, \"links\": [gate config, …]}}: {e}",
-                path.display()
-            ))
+            let expected = "{\"neighbours\": K, \"links\": [gate config, …]}";
+            FormatError::whole(FormatProblem::ShapeOf { expected, cause: e.into() }).in_file(path)
         })
     }
 }

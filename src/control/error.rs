@@ -1,5 +1,6 @@
 //! Why a controller could not be built from its parts.
 
+use crate::fuzzy::format::{Cause, FormatError, FormatProblem};
 use crate::gate::GateError;
 
 /// A controller refused at construction (the loop never meets a bad one).
@@ -50,4 +51,87 @@ pub enum ControllerError {
     NoGains { spec: String, inner: String },
     #[error("controller `{spec}`: {inner} applied no per-joint PID gains")]
     NoJointGains { spec: String, inner: String },
+}
+
+/// A control document (a gains file, the arm's FC and QFI files, a force replay, a teaching
+/// signal) or a controller spec that was refused, at its file and line.
+pub type DocError = FormatError<DocProblem>;
+
+/// What is wrong with a control document or a controller spec, carrying what was found.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DocProblem {
+    /// The file itself (unreadable, not JSON, another format's tag, a bad dataset or KB).
+    #[error(transparent)]
+    Format(#[from] FormatProblem),
+    #[error("controller `{spec}`: {problem}")]
+    Spec { spec: String, problem: SpecProblem },
+    /// A KB that cannot be a gain schedule, a replay out of order, a schedule that does not
+    /// hold, a gate config that does not fit.
+    #[error(transparent)]
+    Controller(#[from] ControllerError),
+    #[error("joints: expected [{{\"kp\", \"kd\", \"ki\"}}, …]: {0}")]
+    JointGains(Cause<serde_json::Error>),
+    #[error("joints[{0}]: gains must be finite numbers")]
+    NonFiniteJoint(usize),
+    #[error("joints: expected an array of KB documents, one per joint")]
+    NoKbArray,
+    #[error("joints: expected at least one KB")]
+    NoKb,
+    /// Joint `joint`'s KB of a chain's FC file.
+    #[error("joints[{joint}]: {problem}")]
+    Joint { joint: usize, problem: Box<DocProblem> },
+    /// A chain's QFI file for another number of joints.
+    #[error("expected {joints} links and 1..={joints} neighbours, found {links} links and {neighbours} neighbours")]
+    LinkCount { joints: usize, links: usize, neighbours: usize },
+    #[error("`state_schedule`: expected {{\"e\", \"de\", \"gains\"}}: {0}")]
+    StateSchedule(Cause<serde_json::Error>),
+    #[error("no `schedule` and `segment_s` metadata (not written by `qfi sco teach`)")]
+    NoSchedule,
+    #[error("teaching signal needs columns {} (missing `{missing}`)", columns.join(","))]
+    TsColumn { missing: &'static str, columns: &'static [&'static str] },
+    #[error("data row {row}: `{column}` is {value} (a teaching signal must be finite)")]
+    TsNotFinite { row: usize, column: &'static str, value: f64 },
+    #[error("{rows} rows, a teaching signal needs at least {needs}")]
+    TsShort { rows: usize, needs: usize },
+}
+
+impl From<FormatError> for DocError {
+    fn from(e: FormatError) -> Self {
+        e.widen()
+    }
+}
+
+/// The forms a chain's controller takes.
+pub const CHAIN_SPECS: &str = "for a chain of joints expected pid:KP,KD,KI, pid:ARM-GAINS.json, fc:ARM-FC.json, qfi:ARM-FC.json@ARM-QFI.json or mean-gains:SPEC";
+
+/// Why a controller spec (`KIND:ARGUMENT`) was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SpecProblem {
+    #[error("expected KIND:ARGUMENT with KIND one of pid, fc, replay, schedule, qfi, mean-gains")]
+    NoKind,
+    #[error("nothing after `{0}:`")]
+    NoArgument(String),
+    /// A file for another number of joints than the chain has.
+    #[error("{file}: {found} joints for a chain of {joints}")]
+    Joints { file: String, found: usize, joints: usize },
+    #[error("expected pid:KP,KD,KI (three numbers) or pid:GAINS.json, found `{0}`")]
+    PidArgument(String),
+    #[error("gains must be finite numbers")]
+    NonFinite,
+    /// `replay:` or `schedule:` for a chain.
+    #[error("`{0}:` drives one loop; {CHAIN_SPECS}", CHAIN_SPECS = CHAIN_SPECS)]
+    OneLoop(String),
+    #[error("expected qfi:ARM-FC.json@ARM-QFI.json")]
+    ChainQfi,
+    #[error("expected qfi:KB1.json,KB2.json[:correlation][@CONFIG.json]")]
+    Qfi,
+    /// A correlation name, or a gate config that does not fit the KBs.
+    #[error(transparent)]
+    Gate(#[from] GateError),
+    #[error("a force replay has no PID gains to average")]
+    ReplayGains,
+    #[error("unknown controller kind `{0}`; {CHAIN_SPECS}", CHAIN_SPECS = CHAIN_SPECS)]
+    UnknownChainKind(String),
+    #[error("unknown controller kind `{0}` (expected pid, fc, replay, schedule, qfi or mean-gains)")]
+    UnknownKind(String),
 }

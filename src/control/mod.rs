@@ -19,7 +19,7 @@ pub mod schedule;
 pub mod spec;
 pub mod teaching;
 
-pub use error::ControllerError;
+pub use error::{ControllerError, DocError, DocProblem, SpecProblem};
 pub use fuzzy_pid::FuzzyGains;
 pub use pid::{FixedGains, GainSchedule, Gains, JointLoop, JointPids, PidChain, PidController};
 pub use qfi::{QfiController, QfiGains};

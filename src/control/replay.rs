@@ -4,7 +4,8 @@
 use std::path::Path;
 
 use super::Controller;
-use crate::fuzzy::format::FormatError;
+use super::DocError;
+use crate::fuzzy::format::FormatProblem;
 use crate::fuzzy::format::dataset::read_dataset;
 
 /// A piecewise-constant force schedule.
@@ -34,17 +35,16 @@ impl Replay {
     }
 
     /// Reads a CSV with columns `t` and `u`.
-    pub fn read(path: &Path) -> Result<Self, FormatError> {
+    pub fn read(path: &Path) -> Result<Self, DocError> {
         let ds = read_dataset(path)?;
-        let col = |name: &str| {
+        let col = |name: &'static str| {
             ds.columns.iter().position(|c| c == name).ok_or_else(|| {
-                FormatError::at(1, format!("expected a column `{name}` (header: {})", ds.columns.join(",")))
-                    .in_file(path)
+                DocError::at(1, FormatProblem::NoColumn { name, columns: ds.columns.clone() }).in_file(path)
             })
         };
         let (ti, ui) = (col("t")?, col("u")?);
         let rows = ds.rows.iter().map(|r| (r[ti], r[ui])).collect();
-        Replay::new(rows).map_err(|m| FormatError::whole(format!("{}: {m}", path.display())))
+        Replay::new(rows).map_err(|e| DocError::whole(e).in_file(path))
     }
 
     /// The force at time `t` (0 before the first row).

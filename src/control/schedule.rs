@@ -5,8 +5,8 @@
 
 use std::path::Path;
 
+use super::{DocError, DocProblem};
 use super::{GainSchedule, Gains, PidController};
-use crate::fuzzy::format::FormatError;
 
 /// Gains that follow a time schedule: segment `k` covers `[k·T, (k+1)·T)`. It records the
 /// `(e, ė, ∫e)` it saw as the signals `e, de, ie`, so a run of it is a teaching signal.
@@ -145,16 +145,15 @@ pub enum TeachSchedule {
 
 /// The schedule in a teaching signal's `key: value` metadata; `origin` names the signal in
 /// errors.
-pub fn teach_schedule_in(meta: &[(String, String)], origin: &Path) -> Result<TeachSchedule, FormatError> {
+pub fn teach_schedule_in(meta: &[(String, String)], origin: &Path) -> Result<TeachSchedule, DocError> {
     let meta = |key: &str| meta.iter().find(|(k, _)| k == key).map(|(_, v)| v.clone());
-    let bad = |m: String| FormatError::whole(format!("{}: {m}", origin.display()));
+    let bad = |p: DocProblem| DocError::whole(p).in_file(origin);
     if let Some(json) = meta("state_schedule") {
-        let s: StateSchedule = serde_json::from_str(&json)
-            .map_err(|e| bad(format!("`state_schedule`: expected {{\"e\", \"de\", \"gains\"}}: {e}")))?;
+        let s: StateSchedule = serde_json::from_str(&json).map_err(|e| bad(DocProblem::StateSchedule(e.into())))?;
         // The same checks as a schedule built in code.
-        return StateSchedule::new(s.e, s.de, s.gains).map(TeachSchedule::State).map_err(|e| bad(e.to_string()));
+        return StateSchedule::new(s.e, s.de, s.gains).map(TeachSchedule::State).map_err(|e| bad(e.into()));
     }
-    let missing = || bad("no `schedule` and `segment_s` metadata (not written by `qfi sco teach`)".into());
+    let missing = || bad(DocProblem::NoSchedule);
     let segments: Vec<Gains> = serde_json::from_str(&meta("schedule").ok_or_else(missing)?).map_err(|_| missing())?;
     let segment: f64 = meta("segment_s")
         .and_then(|v| v.parse().ok())

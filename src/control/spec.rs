@@ -9,8 +9,9 @@ use serde::{Deserialize, Serialize};
 
 use super::pid::{FixedGains, Gains, PidController};
 use super::{Controller, ControllerError, FuzzyGains, Replay};
+use super::{DocError, DocProblem, SpecProblem};
 use crate::fuzzy::Engine;
-use crate::fuzzy::format::{FormatError, ReadOptions, read_engine, read_text};
+use crate::fuzzy::format::{FormatError, FormatProblem, ReadOptions, read_engine, read_text};
 
 /// What a controller drives: one loop (the cart-pole, the wheeled robot) or a chain of joints
 /// (the manipulator, one PID per joint).
@@ -130,28 +131,24 @@ impl GainsFile {
     /// A gains file's text (of `path`, which errors name).
     pub fn parse(text: &str, path: &Path) -> Result<Self, FormatError> {
         serde_json::from_str(text).map_err(|e| {
-            FormatError::at(e.line(), format!("expected {{\"kp\": …, \"kd\": …, \"ki\": …}}: {e}")).in_file(path)
+            let expected = "{\"kp\": …, \"kd\": …, \"ki\": …}";
+            FormatError::at(e.line(), FormatProblem::ShapeOf { expected, cause: e.into() }).in_file(path)
         })
     }
 }
 
-/// The forms a chain's controller takes.
-const CHAIN_SPECS: &str = "for a chain of joints expected pid:KP,KD,KI, pid:ARM-GAINS.json, fc:ARM-FC.json, qfi:ARM-FC.json@ARM-QFI.json or mean-gains:SPEC";
-
 impl ControllerSpec {
     /// Parses `SPEC` for what it drives and loads the files it names. Errors name the spec or
     /// file and what was expected.
-    pub fn load(spec: &str, drives: Drives) -> Result<Self, FormatError> {
+    pub fn load(spec: &str, drives: Drives) -> Result<Self, DocError> {
         let (chain, joints) = (matches!(drives, Drives::Chain(_)), drives.joints());
-        let bad = |m: String| FormatError::whole(format!("controller `{spec}`: {m}"));
-        let (kind, arg) = spec.split_once(':').ok_or_else(|| {
-            bad("expected KIND:ARGUMENT with KIND one of pid, fc, replay, schedule, qfi, mean-gains".into())
-        })?;
+        let bad = |problem: SpecProblem| DocError::whole(DocProblem::Spec { spec: spec.to_string(), problem });
+        let (kind, arg) = spec.split_once(':').ok_or_else(|| bad(SpecProblem::NoKind))?;
         if arg.is_empty() {
-            return Err(bad(format!("nothing after `{kind}:`")));
+            return Err(bad(SpecProblem::NoArgument(kind.into())));
         }
-        let count = |found: usize, what: &str| {
-            if found == joints { Ok(()) } else { Err(bad(format!("{what}: {found} joints for a chain of {joints}"))) }
+        let count = |found: usize, file: &str| {
+            if found == joints { Ok(()) } else { Err(bad(SpecProblem::Joints { file: file.into(), found, joints })) }
         };
         match kind {
             "pid" => {
@@ -171,14 +168,12 @@ impl ControllerSpec {
                     match nums.as_deref() {
                         Some([kp, kd, ki]) => vec![Gains { kp: *kp, kd: *kd, ki: *ki }; joints],
                         _ => {
-                            return Err(bad(format!(
-                                "expected pid:KP,KD,KI (three numbers) or pid:GAINS.json, found `{arg}`"
-                            )));
+                            return Err(bad(SpecProblem::PidArgument(arg.into())));
                         }
                     }
                 };
                 if !gains.iter().all(|g| [g.kp, g.kd, g.ki].iter().all(|v| v.is_finite())) {
-                    return Err(bad("gains must be finite numbers".into()));
+                    return Err(bad(SpecProblem::NonFinite));
                 }
                 Ok(ControllerSpec::Pid { gains, source: arg.to_string() })
             }
@@ -191,10 +186,10 @@ impl ControllerSpec {
                 let path = PathBuf::from(arg);
                 let kb = read_engine(&path, ReadOptions::default())?;
                 // Check it can be a gain schedule now rather than in the loop.
-                FuzzyGains::new(&kb).map_err(|m| FormatError::whole(format!("{}: {m}", path.display())))?;
+                FuzzyGains::new(&kb).map_err(|e| DocError::whole(e).in_file(&path))?;
                 Ok(ControllerSpec::Fuzzy { kbs: vec![kb], path })
             }
-            "replay" | "schedule" if chain => Err(bad(format!("`{kind}:` drives one loop; {CHAIN_SPECS}"))),
+            "replay" | "schedule" if chain => Err(bad(SpecProblem::OneLoop(kind.into()))),
             "replay" => {
                 let path = PathBuf::from(arg);
                 Ok(ControllerSpec::Replay { replay: Replay::read(&path)?, path })
@@ -206,22 +201,21 @@ impl ControllerSpec {
             }
             "qfi" if chain => {
                 let Some((fc, cfg)) = arg.split_once('@') else {
-                    return Err(bad("expected qfi:ARM-FC.json@ARM-QFI.json".into()));
+                    return Err(bad(SpecProblem::ChainQfi));
                 };
                 let kbs = super::arm::read_fc(Path::new(fc))?;
                 count(kbs.len(), fc)?;
                 let config = super::arm::ArmQfiConfig::read(Path::new(cfg))?;
                 // The sample period is checked when the controller is made.
                 if config.links.len() != joints || config.neighbours == 0 || config.neighbours > joints {
-                    return Err(FormatError::whole(format!(
-                        "{cfg}: expected {joints} links and 1..={joints} neighbours, found {} links and {} neighbours",
-                        config.links.len(),
-                        config.neighbours
-                    )));
+                    let (links, neighbours) = (config.links.len(), config.neighbours);
+                    let problem = DocProblem::LinkCount { joints, links, neighbours };
+                    return Err(DocError::whole(problem).in_file(Path::new(cfg)));
                 }
                 for (i, c) in config.links.iter().enumerate() {
-                    c.check_structure(config.neighbours)
-                        .map_err(|e| FormatError::whole(format!("{cfg}: links[{i}]: {e}")))?;
+                    c.check_structure(config.neighbours).map_err(|source| {
+                        DocError::whole(ControllerError::Link { link: i, source }).in_file(Path::new(cfg))
+                    })?;
                 }
                 Ok(ControllerSpec::LinkQfi { kbs, config, text: spec.to_string() })
             }
@@ -231,17 +225,17 @@ impl ControllerSpec {
                     None => (arg, None),
                 };
                 let (list, correlation) = match rest.rsplit_once(':') {
-                    Some((l, c)) => (l, c.parse::<crate::gate::Correlation>().map_err(|e| bad(e.to_string()))?),
+                    Some((l, c)) => (l, c.parse::<crate::gate::Correlation>().map_err(|e| bad(e.into()))?),
                     None => (rest, crate::gate::Correlation::Spatial),
                 };
                 let paths: Vec<PathBuf> = list.split(',').filter(|p| !p.is_empty()).map(PathBuf::from).collect();
                 if paths.is_empty() {
-                    return Err(bad("expected qfi:KB1.json,KB2.json[:correlation][@CONFIG.json]".into()));
+                    return Err(bad(SpecProblem::Qfi));
                 }
                 let mut kbs = Vec::new();
                 for p in &paths {
                     let kb = read_engine(p, ReadOptions::default())?;
-                    FuzzyGains::new(&kb).map_err(|m| FormatError::whole(format!("{}: {m}", p.display())))?;
+                    FuzzyGains::new(&kb).map_err(|e| DocError::whole(e).in_file(p))?;
                     kbs.push(kb);
                 }
                 let config = match &config_path {
@@ -249,7 +243,7 @@ impl ControllerSpec {
                     Some(c) => {
                         let text = read_text(c)?;
                         let mut cfg: crate::gate::GateConfig = serde_json::from_str(&text)
-                            .map_err(|e| FormatError::at(e.line(), e.to_string()).in_file(c))?;
+                            .map_err(|e| DocError::at(e.line(), FormatProblem::Shape(e.into())).in_file(c))?;
                         if rest.contains(':') {
                             cfg.correlation = correlation;
                         }
@@ -262,20 +256,18 @@ impl ControllerSpec {
                         super::qfi::output_ranges(&kbs.iter().collect::<Vec<_>>()),
                     )
                 });
-                probe.check_structure(kbs.len()).map_err(|e| bad(e.to_string()))?;
+                probe.check_structure(kbs.len()).map_err(|e| bad(e.into()))?;
                 Ok(ControllerSpec::Qfi { kbs, paths, correlation, config, text: spec.to_string() })
             }
             "mean-gains" => {
                 let inner = ControllerSpec::load(arg, drives)?;
                 if matches!(inner, ControllerSpec::Replay { .. }) {
-                    return Err(bad("a force replay has no PID gains to average".into()));
+                    return Err(bad(SpecProblem::ReplayGains));
                 }
                 Ok(ControllerSpec::MeanGains { inner: Box::new(inner) })
             }
-            other if chain => Err(bad(format!("unknown controller kind `{other}`; {CHAIN_SPECS}"))),
-            other => Err(bad(format!(
-                "unknown controller kind `{other}` (expected pid, fc, replay, schedule, qfi or mean-gains)"
-            ))),
+            other if chain => Err(bad(SpecProblem::UnknownChainKind(other.into()))),
+            other => Err(bad(SpecProblem::UnknownKind(other.into()))),
         }
     }
 

@@ -9,8 +9,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::schedule::{TeachSchedule, teach_schedule_in};
+use super::{DocError, DocProblem};
 use crate::fuzzy::format::dataset::parse_dataset;
-use crate::fuzzy::format::{FormatError, read_text};
+use crate::fuzzy::format::read_text;
 use crate::fuzzy::op::fmt_scalar;
 
 /// Samples `(t, e, ė, ∫e) → (kp, kd, ki)`, with `key: value` metadata.
@@ -43,7 +44,7 @@ pub fn samples_of(
 
 /// Reads the schedule a teaching signal records (one read of the file): a state schedule in its
 /// `# state_schedule:` line, else a time schedule in its `# schedule:` and `# segment_s:` lines.
-pub fn read_teach_schedule(path: &Path) -> Result<TeachSchedule, FormatError> {
+pub fn read_teach_schedule(path: &Path) -> Result<TeachSchedule, DocError> {
     let text = read_text(path)?;
     teach_schedule_in(&header_meta(&text), path)
 }
@@ -92,42 +93,32 @@ impl TeachingSignal {
 
     /// Parses a TS's text (CSV, or `.fld` when `path` does not end in `.csv`; `path` names it
     /// in errors): every column present, every value finite, at least `min_rows` rows.
-    pub fn parse(text: &str, path: &Path, min_rows: usize) -> Result<Self, FormatError> {
+    pub fn parse(text: &str, path: &Path, min_rows: usize) -> Result<Self, DocError> {
         let ds = parse_dataset(text, path)?;
         let mut idx = [0usize; 7];
         for (k, name) in TS_COLUMNS.iter().enumerate() {
             idx[k] = ds.columns.iter().position(|c| c == name).ok_or_else(|| {
-                FormatError::at(1, format!("teaching signal needs columns {} (missing `{name}`)", TS_COLUMNS.join(",")))
-                    .in_file(path)
+                DocError::at(1, DocProblem::TsColumn { missing: name, columns: &TS_COLUMNS }).in_file(path)
             })?;
         }
         let mut rows = Vec::with_capacity(ds.rows.len());
         for (r, row) in ds.rows.iter().enumerate() {
             let v = idx.map(|i| row[i]);
             if let Some(bad) = v.iter().position(|x| !x.is_finite()) {
-                return Err(FormatError::whole(format!(
-                    "{}: data row {}: `{}` is {} (a teaching signal must be finite)",
-                    path.display(),
-                    r + 1,
-                    TS_COLUMNS[bad],
-                    v[bad]
-                )));
+                let problem = DocProblem::TsNotFinite { row: r + 1, column: TS_COLUMNS[bad], value: v[bad] };
+                return Err(DocError::whole(problem).in_file(path));
             }
             rows.push(v);
         }
         if rows.len() < min_rows {
-            return Err(FormatError::whole(format!(
-                "{}: {} rows, a teaching signal needs at least {min_rows}",
-                path.display(),
-                rows.len()
-            )));
+            return Err(DocError::whole(DocProblem::TsShort { rows: rows.len(), needs: min_rows }).in_file(path));
         }
         Ok(TeachingSignal { rows, meta: header_meta(text) })
     }
 
     /// Reads a TS file (ours, or measured elsewhere with the same columns); see
     /// [`TeachingSignal::parse`].
-    pub fn read(path: &Path, min_rows: usize) -> Result<Self, FormatError> {
+    pub fn read(path: &Path, min_rows: usize) -> Result<Self, DocError> {
         Ok(TeachingSignal::read_all(&[path.to_path_buf()], min_rows)?.0)
     }
 
@@ -135,7 +126,7 @@ impl TeachingSignal {
     /// metadata (with `merged_from` naming every file when there are several), and the FNV-1a
     /// hash of the files' bytes one after another. With several files each needs one row,
     /// with one `min_rows`.
-    pub fn read_all(paths: &[PathBuf], min_rows: usize) -> Result<(Self, String), FormatError> {
+    pub fn read_all(paths: &[PathBuf], min_rows: usize) -> Result<(Self, String), DocError> {
         let mut ts = TeachingSignal::default();
         let mut hash = FNV_OFFSET;
         for (k, path) in paths.iter().enumerate() {
@@ -158,7 +149,7 @@ impl TeachingSignal {
 
     /// The gain schedule the signal was made with (its `state_schedule`, or its `schedule` and
     /// `segment_s` metadata); `origin` names it in errors.
-    pub fn schedule(&self, origin: &Path) -> Result<TeachSchedule, FormatError> {
+    pub fn schedule(&self, origin: &Path) -> Result<TeachSchedule, DocError> {
         teach_schedule_in(&self.meta, origin)
     }
 }

@@ -12,7 +12,9 @@
 //! conclusions of one rule), so that fuzzylite's reference data reproduces to 1e-9.
 //!
 //! A piece of KB text that does not parse is a [`SyntaxError`] (with the text found, nested
-//! in where it stood); the readers put it at its file and line in a [`format::FormatError`].
+//! in where it stood); the readers put it, or another [`format::FormatProblem`] (a section or
+//! column out of place, text that is not JSON), at its file and line in a
+//! [`format::FormatError`].
 //!
 //! Adding a term shape: a variant in [`ShapeKind`] and [`Shape`] (name, arity, parameter
 //! order), its membership in `Shape::membership` (at height `h`), and its `.fis` name in

@@ -9,6 +9,7 @@ use super::codec::{HostFrame, Line, RobotFrame, command_into, gains_into};
 use super::robot::ERR_PLANT_FAILED;
 use super::transport::{LineLink, Received, Transport};
 use crate::control::Controller;
+use crate::fuzzy::format::Cause;
 use crate::sim::{Failure, Metrics};
 
 /// What the robot said about itself.
@@ -67,39 +68,54 @@ impl Default for HostOptions {
 }
 
 /// Why a session could not go on.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LinkError {
-    /// No (valid) `HELLO` from the robot.
-    Handshake(String),
+    /// A `HELLO` the host cannot work with.
+    #[error("handshake failed: the robot announced period_ms {period_ms} and {actuators} actuators")]
+    BadHello { period_ms: u32, actuators: usize },
+    /// No valid `HELLO` from the robot within the handshake time.
+    #[error("handshake failed: no HELLO from the robot within {:.1} s ({last})", within.as_secs_f64())]
+    NoHello { within: Duration, last: Unanswered },
     /// Nothing for longer than the silence limit; `STOP` was sent.
+    #[error(
+        "the robot went silent after cycle {cycle} (nothing for {silence_ms:.1} ms, over the {limit_ms:.0}-ms limit); sent STOP"
+    )]
     Silent { cycle: u64, silence_ms: f64, limit_ms: f64 },
     /// The port went away.
-    Closed { cycle: u64, detail: String },
+    #[error("the port closed after cycle {cycle}: {cause}")]
+    Closed { cycle: u64, cause: Cause<io::Error> },
     /// The robot reported an error other than a plant failure.
+    #[error("the robot reported ERR {code}: {text}")]
     Robot { code: u32, text: String },
-    /// The controller cannot drive this robot.
-    Mismatch(String),
+    /// The controllers here drive one actuator.
+    #[error("the robot `{robot}` has {actuators} actuators; these controllers drive one")]
+    Actuators { robot: String, actuators: usize },
+    #[error("the robot `{robot}` announced no sensors")]
+    NoSensors { robot: String },
+    /// Sending gains ([`Sending::Gains`]) with a controller that has none.
+    #[error("sending gains needs a controller with a PID (pid, fc, schedule or qfi)")]
+    NoGainsToSend,
+    /// Another robot's `HELLO` in the middle of a session.
+    #[error("a different robot answered mid-session (`{name}`, {sensors} sensors, {actuators} actuators)")]
+    OtherRobot { name: String, sensors: usize, actuators: usize },
+    /// The controller could not be made for this robot's period.
+    #[error(transparent)]
+    Controller(#[from] crate::control::ControllerError),
     /// Ctrl-C.
+    #[error("interrupted after cycle {cycle}; sent STOP")]
     Interrupted { cycle: u64 },
 }
 
-impl std::fmt::Display for LinkError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            LinkError::Handshake(why) => write!(f, "handshake failed: {why}"),
-            LinkError::Silent { cycle, silence_ms, limit_ms } => write!(
-                f,
-                "the robot went silent after cycle {cycle} (nothing for {silence_ms:.1} ms, over the {limit_ms:.0}-ms limit); sent STOP"
-            ),
-            LinkError::Closed { cycle, detail } => write!(f, "the port closed after cycle {cycle}: {detail}"),
-            LinkError::Robot { code, text } => write!(f, "the robot reported ERR {code}: {text}"),
-            LinkError::Mismatch(why) => f.write_str(why),
-            LinkError::Interrupted { cycle } => write!(f, "interrupted after cycle {cycle}; sent STOP"),
-        }
-    }
+/// What the robot last sent while the host waited for its `HELLO`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum Unanswered {
+    #[error("no answer")]
+    Nothing,
+    #[error("bad frame `{frame}`: {error}")]
+    BadFrame { frame: String, error: super::codec::FrameError },
+    #[error("an overlong line")]
+    Overlong,
 }
-
-impl std::error::Error for LinkError {}
 
 /// Counters over the host's life.
 #[derive(Debug, Clone, Default)]
@@ -185,12 +201,12 @@ impl<T: Transport> Host<T> {
     /// Says `HELLO` (again every 250 ms) until the robot answers with its own.
     pub fn connect(mut port: T, opts: HostOptions) -> Result<Self, LinkError> {
         // Frames queued for an earlier host (even a HELLO acknowledging its RESET) are not ours.
-        port.discard_input().map_err(|e| LinkError::Closed { cycle: 0, detail: e.to_string() })?;
+        port.discard_input().map_err(|e| LinkError::Closed { cycle: 0, cause: e.into() })?;
         let mut link = LineLink::new(port);
         let hello = HostFrame::Hello { version: env!("CARGO_PKG_VERSION").into() }.encode();
         let give_up = Instant::now() + opts.handshake;
-        let closed = |e: io::Error| LinkError::Closed { cycle: 0, detail: e.to_string() };
-        let mut last_error = "no answer".to_string();
+        let closed = |e: io::Error| LinkError::Closed { cycle: 0, cause: e.into() };
+        let mut last = Unanswered::Nothing;
         while Instant::now() < give_up {
             link.send(&hello).map_err(closed)?;
             let retry = (Instant::now() + Duration::from_millis(250)).min(give_up);
@@ -200,9 +216,7 @@ impl<T: Transport> Host<T> {
                     Received::Line(Line::Text(t)) => match RobotFrame::decode(&t) {
                         Ok(RobotFrame::Hello { name, version, sensors, actuators, period_ms }) => {
                             if period_ms == 0 || actuators == 0 {
-                                return Err(LinkError::Handshake(format!(
-                                    "the robot announced period_ms {period_ms} and {actuators} actuators"
-                                )));
+                                return Err(LinkError::BadHello { period_ms, actuators });
                             }
                             let info = RobotInfo { name, version, sensors, actuators, period_ms };
                             link.set_spin(opts.spin);
@@ -218,16 +232,13 @@ impl<T: Transport> Host<T> {
                             });
                         }
                         Ok(_) => {}
-                        Err(e) => last_error = format!("bad frame `{t}`: {e}"),
+                        Err(error) => last = Unanswered::BadFrame { frame: t, error },
                     },
-                    Received::Line(Line::Overlong) => last_error = "an overlong line".into(),
+                    Received::Line(Line::Overlong) => last = Unanswered::Overlong,
                 }
             }
         }
-        Err(LinkError::Handshake(format!(
-            "no HELLO from the robot within {:.1} s ({last_error})",
-            opts.handshake.as_secs_f64()
-        )))
+        Err(LinkError::NoHello { within: opts.handshake, last })
     }
 
     /// Ctrl-C: the flag the loop checks every cycle.
@@ -262,7 +273,7 @@ impl<T: Transport> Host<T> {
         let cycle = self.stats.cycles;
         self.link
             .send(&HostFrame::Reset { params: params.to_vec() }.encode())
-            .map_err(|e| LinkError::Closed { cycle, detail: e.to_string() })?;
+            .map_err(|e| LinkError::Closed { cycle, cause: e.into() })?;
         self.restarting = true;
         self.expected = 0;
         Ok(())
@@ -292,18 +303,13 @@ impl<T: Transport> Host<T> {
         on_cycle: &mut dyn FnMut(&Cycle, &dyn Controller),
     ) -> Result<SessionEnd, LinkError> {
         if self.info.actuators != 1 {
-            return Err(LinkError::Mismatch(format!(
-                "the robot `{}` has {} actuators; these controllers drive one",
-                self.info.name, self.info.actuators
-            )));
+            return Err(LinkError::Actuators { robot: self.info.name.clone(), actuators: self.info.actuators });
         }
         if self.info.sensors < 1 {
-            return Err(LinkError::Mismatch(format!("the robot `{}` announced no sensors", self.info.name)));
+            return Err(LinkError::NoSensors { robot: self.info.name.clone() });
         }
         if self.opts.send == Sending::Gains && controller.pid_state().is_none() {
-            return Err(LinkError::Mismatch(
-                "--send gains needs a controller with a PID (pid, fc, schedule or qfi)".into(),
-            ));
+            return Err(LinkError::NoGainsToSend);
         }
         controller.reset();
         let mut last_rx = Instant::now();
@@ -341,7 +347,7 @@ impl<T: Transport> Host<T> {
                         limit_ms: self.silence().as_secs_f64() * 1000.0,
                     });
                 }
-                Err(e) => return Err(LinkError::Closed { cycle, detail: e.to_string() }),
+                Err(e) => return Err(LinkError::Closed { cycle, cause: e.into() }),
             };
             let t0 = Instant::now();
             self.stats.max_gap_ns = self.stats.max_gap_ns.max((t0 - last_rx).as_nanos() as u64);
@@ -379,7 +385,7 @@ impl<T: Transport> Host<T> {
                         _ => command_into(&mut self.out, seq, &u),
                     }
                     self.stats.work_ns.push(t0.elapsed().as_nanos() as u64);
-                    self.link.send(&self.out).map_err(|e| LinkError::Closed { cycle, detail: e.to_string() })?;
+                    self.link.send(&self.out).map_err(|e| LinkError::Closed { cycle, cause: e.into() })?;
                     self.stats.latency_ns.push(t0.elapsed().as_nanos() as u64);
                     self.stats.cycles += 1;
                     done += 1;
@@ -392,9 +398,7 @@ impl<T: Transport> Host<T> {
                 }
                 Ok(RobotFrame::Hello { name, sensors, actuators, .. }) => {
                     if name != self.info.name || sensors != self.info.sensors || actuators != self.info.actuators {
-                        return Err(LinkError::Mismatch(format!(
-                            "a different robot answered mid-session (`{name}`, {sensors} sensors, {actuators} actuators)"
-                        )));
+                        return Err(LinkError::OtherRobot { name, sensors, actuators });
                     }
                     // A new episode from seq 0: the acknowledgement of our RESET, or a reboot.
                     if !std::mem::take(&mut self.restarting) {

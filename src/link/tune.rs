@@ -440,7 +440,7 @@ impl<'a, T: Transport> RemoteTuning<'a, T> {
         let end = self
             .target
             .with_controller(x, ts, j.u_max, |c| host.session(c, j.cycles, &mut |cy, ctl| metrics.push(cy, ctl)))
-            .map_err(|e| LinkError::Mismatch(e.to_string()))??;
+            .map_err(LinkError::from)??;
         let failure = match &end {
             SessionEnd::Done => None,
             SessionEnd::PlantFailed(why) => {

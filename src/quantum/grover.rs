@@ -30,19 +30,19 @@ pub struct Grover {
     pub marked: Vec<usize>,
 }
 
-/// A search problem [`Grover::new`] refused (its text names the command line's flags, as the
-/// `quantum grover` command prints it).
+/// A search problem [`Grover::new`] refused; its text begins with the setting it is about
+/// (`qubits`, `marked`), which the command line spells as its flag.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum GroverError {
-    #[error("--qubits: expected 1..={limit} for the {method:?} method, found {qubits}")]
+    #[error("qubits: expected 1..={limit} for the {method:?} method, found {qubits}")]
     Qubits { limit: usize, method: Method, qubits: usize },
-    #[error("--marked: expected at least one marked state")]
+    #[error("marked: expected at least one marked state")]
     NoneMarked,
-    #[error("--marked: state {state} is outside 0..{states} ({qubits} qubits)")]
+    #[error("marked: state {state} is outside 0..{states} ({qubits} qubits)")]
     Outside { state: usize, states: u64, qubits: usize },
-    #[error("--marked: state {0} is listed twice")]
+    #[error("marked: state {0} is listed twice")]
     Twice(usize),
-    #[error("--marked: every state is marked; there is nothing to search")]
+    #[error("marked: every state is marked; there is nothing to search")]
     AllMarked,
 }
 

@@ -115,7 +115,7 @@ pub enum DesignError {
     Coding(#[from] crate::control::ControllerError),
     /// A teaching signal did not read back.
     #[error(transparent)]
-    Format(#[from] crate::fuzzy::format::FormatError),
+    Format(#[from] crate::control::DocError),
     #[error("{}: cannot create: {message}", path.display())]
     Create { path: std::path::PathBuf, message: String },
     #[error("{}: cannot write: {message}", path.display())]

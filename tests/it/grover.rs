@@ -44,10 +44,10 @@ fn several_marked_states_full_equals_reduced() {
 #[test]
 fn bad_problems_are_refused() {
     let cases = [
-        (0, vec![0], "--qubits: expected 1..=30"),
-        (31, vec![0], "--qubits: expected 1..=30 for the Full method, found 31"),
-        (3, vec![8], "--marked: state 8 is outside 0..8 (3 qubits)"),
-        (3, vec![1, 2, 1], "--marked: state 1 is listed twice"),
+        (0, vec![0], "qubits: expected 1..=30"),
+        (31, vec![0], "qubits: expected 1..=30 for the Full method, found 31"),
+        (3, vec![8], "marked: state 8 is outside 0..8 (3 qubits)"),
+        (3, vec![1, 2, 1], "marked: state 1 is listed twice"),
         (1, vec![0, 1], "every state is marked"),
         (3, vec![], "at least one marked state"),
     ];

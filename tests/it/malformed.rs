@@ -140,3 +140,35 @@ fn malformed_fis_json_and_datasets() {
     let e = parse_csv("1,2\n3,4\n").unwrap_err().to_string();
     assert_eq!(e, "1: expected a header row of column names, found numbers");
 }
+
+/// The errors are values a program can match, not only text: the place (line) and the problem
+/// with what was found.
+#[test]
+fn errors_carry_their_place_and_the_values_found() {
+    use qfi::control::{ControllerSpec, DocProblem, Drives, SpecProblem};
+    use qfi::fuzzy::format::FormatProblem;
+
+    let fis = "[System]\nName='x'\n[Input3]\n";
+    let e = parse_engine(fis, EngineFormat::Fis, ReadOptions::default()).unwrap_err();
+    assert_eq!(e.line, Some(3));
+    assert_eq!(*e.problem, FormatProblem::SectionOrder { expected: "Input1".into(), found: "Input3".into() });
+
+    let e = parse_fld("a b\n1 2\n1 2 3\n").unwrap_err();
+    assert_eq!((e.line, &*e.problem), (Some(3), &FormatProblem::RowWidth { expected: 2, found: 3 }));
+
+    let e =
+        parse_engine(r#"{"format": "qfi-kb", "version": 7}"#, EngineFormat::Json, ReadOptions::default()).unwrap_err();
+    assert_eq!(*e.problem, FormatProblem::WrongVersion { reads: 1, found: 7 });
+
+    let e = ControllerSpec::load("pid:1,2", Drives::Loop).unwrap_err();
+    let want = DocProblem::Spec { spec: "pid:1,2".into(), problem: SpecProblem::PidArgument("1,2".into()) };
+    assert_eq!((e.path.as_deref(), *e.problem), (None, want));
+
+    // A fuzzy reader's error keeps its file and line inside a control error.
+    let dir = tempfile::tempdir().unwrap();
+    let kb = dir.path().join("bad.fis");
+    std::fs::write(&kb, fis).unwrap();
+    let e = ControllerSpec::load(&format!("fc:{}", kb.display()), Drives::Loop).unwrap_err();
+    assert_eq!((e.path.as_deref(), e.line), (Some(kb.as_path()), Some(3)));
+    assert!(matches!(*e.problem, DocProblem::Format(FormatProblem::SectionOrder { .. })), "{e}");
+}

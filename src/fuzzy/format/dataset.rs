@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::{FormatError, read_text};
+use super::{FormatError, FormatProblem, read_text};
 use crate::fuzzy::engine::Engine;
 use crate::fuzzy::op::{fmt_fixed, parse_scalar};
 
@@ -38,7 +38,7 @@ impl Dataset {
         &self,
         names: impl Iterator<Item = &'a str>,
         offset: usize,
-        what: &str,
+        what: &'static str,
     ) -> Result<Vec<usize>, FormatError> {
         let width = self.width();
         names
@@ -48,16 +48,13 @@ impl Dataset {
                     if offset + k < width {
                         Ok(offset + k)
                     } else {
-                        Err(FormatError::whole(format!("dataset has {width} columns, too few for {what} `{name}`")))
+                        Err(FormatError::whole(FormatProblem::TooFewColumns { width, what, name: name.to_string() }))
                     }
                 } else {
                     self.columns.iter().position(|c| c == name).ok_or_else(|| {
                         FormatError::at(
                             1,
-                            format!(
-                                "header has no column for {what} variable `{name}` (columns: {})",
-                                self.columns.join(" ")
-                            ),
+                            FormatProblem::NoColumnFor { what, name: name.to_string(), columns: self.columns.clone() },
                         )
                     })
                 }
@@ -85,7 +82,7 @@ pub fn parse_fld(text: &str) -> Result<Dataset, FormatError> {
             }
             None => {
                 let bad = fields.iter().find(|f| parse_scalar(f).is_none()).unwrap_or(&"");
-                return Err(FormatError::at(ln, format!("expected a number, found `{bad}`")));
+                return Err(FormatError::at(ln, FormatProblem::NotANumber(bad.to_string())));
             }
         }
     }
@@ -99,20 +96,20 @@ pub fn parse_csv(text: &str) -> Result<Dataset, FormatError> {
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
         .from_reader(text.as_bytes());
-    let headers = reader.headers().map_err(|e| FormatError::at(1, format!("bad CSV header: {e}")))?.clone();
+    let headers = reader.headers().map_err(|e| FormatError::at(1, FormatProblem::CsvHeader(e.into())))?.clone();
     let mut ds = Dataset { columns: headers.iter().map(str::to_string).collect(), rows: Vec::new() };
     if ds.columns.iter().all(|c| parse_scalar(c).is_some()) && !ds.columns.is_empty() {
-        return Err(FormatError::at(1, "expected a header row of column names, found numbers"));
+        return Err(FormatError::at(1, FormatProblem::NumericHeader));
     }
     for rec in reader.records() {
         let rec = rec.map_err(|e| {
             let line = e.position().map_or(0, |p| p.line() as usize);
-            FormatError::at(line, format!("bad CSV row: {e}"))
+            FormatError::at(line, FormatProblem::CsvRow(e.into()))
         })?;
         let ln = rec.position().map_or(0, |p| p.line() as usize);
         let mut row = Vec::with_capacity(rec.len());
         for f in rec.iter() {
-            row.push(parse_scalar(f).ok_or_else(|| FormatError::at(ln, format!("expected a number, found `{f}`")))?);
+            row.push(parse_scalar(f).ok_or_else(|| FormatError::at(ln, FormatProblem::NotANumber(f.to_string())))?);
         }
         push_row(&mut ds, row, ln)?;
     }
@@ -122,7 +119,7 @@ pub fn parse_csv(text: &str) -> Result<Dataset, FormatError> {
 fn push_row(ds: &mut Dataset, row: Vec<f64>, ln: usize) -> Result<(), FormatError> {
     let width = ds.width();
     if (!ds.columns.is_empty() || !ds.rows.is_empty()) && row.len() != width {
-        return Err(FormatError::at(ln, format!("expected {width} values, found {}", row.len())));
+        return Err(FormatError::at(ln, FormatProblem::RowWidth { expected: width, found: row.len() }));
     }
     ds.rows.push(row);
     Ok(())

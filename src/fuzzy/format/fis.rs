@@ -10,7 +10,7 @@
 
 use std::fmt::Write as _;
 
-use super::FormatError;
+use super::{FormatError, FormatProblem};
 use crate::fuzzy::SyntaxError;
 use crate::fuzzy::defuzz::{DEFAULT_RESOLUTION, Defuzzifier, WeightedKind};
 use crate::fuzzy::engine::Engine;
@@ -269,21 +269,30 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                 Sec::Rules
             } else if let Some(n) = index("Input") {
                 if n != inputs.len() + 1 {
-                    return Err(FormatError::at(ln, format!("expected [Input{}], found [{head}]", inputs.len() + 1)));
+                    return Err(FormatError::at(
+                        ln,
+                        FormatProblem::SectionOrder {
+                            expected: format!("Input{}", inputs.len() + 1),
+                            found: head.into(),
+                        },
+                    ));
                 }
                 inputs.push(VarDoc { line: ln, ..VarDoc::default() });
                 Sec::Input(n - 1)
             } else if let Some(n) = index("Output") {
                 if n != outputs.len() + 1 {
-                    return Err(FormatError::at(ln, format!("expected [Output{}], found [{head}]", outputs.len() + 1)));
+                    return Err(FormatError::at(
+                        ln,
+                        FormatProblem::SectionOrder {
+                            expected: format!("Output{}", outputs.len() + 1),
+                            found: head.into(),
+                        },
+                    ));
                 }
                 outputs.push(VarDoc { line: ln, ..VarDoc::default() });
                 Sec::Output(n - 1)
             } else {
-                return Err(FormatError::at(
-                    ln,
-                    format!("unknown section [{head}] (expected [System], [InputN], [OutputN] or [Rules])"),
-                ));
+                return Err(FormatError::at(ln, FormatProblem::UnknownSection(head.into())));
             };
             continue;
         }
@@ -291,46 +300,59 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
             rule_lines.push((ln, line.to_string()));
             continue;
         }
-        let (key, value) = line
-            .split_once('=')
-            .map(|(k, v)| (k.trim(), v.trim()))
-            .ok_or_else(|| FormatError::at(ln, format!("expected `Key=Value`, found `{line}`")))?;
-        let err = |m: String| FormatError::at(ln, m);
+        let (key, value) = line.split_once('=').map(|(k, v)| (k.trim(), v.trim())).ok_or_else(|| {
+            FormatError::at(ln, SyntaxError::Found { what: "expected `Key=Value`".into(), found: line.into() })
+        })?;
+        let err = |e: SyntaxError| FormatError::at(ln, e);
         match sec {
-            Sec::None => return Err(err(format!("`{key}` before the first section (expected [System])"))),
+            Sec::None => return Err(FormatError::at(ln, FormatProblem::BeforeSystem { key: key.into() })),
             Sec::System => system.push((ln, key.to_string(), unquote(value).to_string())),
             Sec::Input(i) | Sec::Output(i) => {
                 let var = if let Sec::Input(_) = sec { &mut inputs[i] } else { &mut outputs[i] };
                 match key {
                     "Name" => var.name = valid_name(unquote(value)),
                     "Range" => {
-                        let r = numbers(value, "Range").map_err(|e| FormatError::at(ln, e))?;
+                        let r = numbers(value, "Range").map_err(err)?;
                         match r.as_slice() {
                             [a, b] => var.range = Some((*a, *b)),
-                            _ => return Err(err(format!("Range: expected `[MIN MAX]`, found `{value}`"))),
+                            _ => {
+                                return Err(err(SyntaxError::Expected {
+                                    item: "Range".into(),
+                                    expected: "`[MIN MAX]`",
+                                    found: value.into(),
+                                }));
+                            }
                         }
                     }
                     "NumMFs" => {
-                        value
-                            .parse::<usize>()
-                            .map_err(|_| err(format!("NumMFs: expected a count, found `{value}`")))?;
+                        value.parse::<usize>().map_err(|_| {
+                            err(SyntaxError::Expected {
+                                item: "NumMFs".into(),
+                                expected: "a count",
+                                found: value.into(),
+                            })
+                        })?;
                     }
                     k if k.starts_with("MF") => {
-                        let n = k[2..].parse::<usize>().map_err(|_| err(format!("expected `MFn=`, found `{k}`")))?;
+                        let n = k[2..]
+                            .parse::<usize>()
+                            .map_err(|_| err(SyntaxError::Found { what: "expected `MFn=`".into(), found: k.into() }))?;
                         // 'name':'type',[params]
-                        let (name, rest) = value
-                            .split_once(':')
-                            .ok_or_else(|| err(format!("MF{n}: expected `'name':'type',[parameters]`")))?;
-                        let (kind, params) = rest
-                            .split_once(',')
-                            .ok_or_else(|| err(format!("MF{n}: expected `'type',[parameters]` after the name")))?;
+                        let (name, rest) = value.split_once(':').ok_or_else(|| {
+                            err(SyntaxError::Missing("`'name':'type',[parameters]`".into()).at(format!("MF{n}")))
+                        })?;
+                        let (kind, params) = rest.split_once(',').ok_or_else(|| {
+                            err(SyntaxError::Missing("`'type',[parameters]` after the name".into())
+                                .at(format!("MF{n}")))
+                        })?;
                         let term = if unquote(kind) == "function" {
                             let text = params.trim().trim_start_matches('[').trim_end_matches(']');
-                            Term::function(valid_name(unquote(name)), text).map_err(|m| err(format!("MF{n}: {m}")))?
+                            Term::function(valid_name(unquote(name)), text)
+                                .map_err(|m| err(SyntaxError::from(m).at(format!("MF{n}"))))?
                         } else {
-                            let p = numbers(params, &format!("MF{n}")).map_err(|e| FormatError::at(ln, e))?;
+                            let p = numbers(params, &format!("MF{n}")).map_err(err)?;
                             term_from(valid_name(unquote(name)), unquote(kind), &p)
-                                .map_err(|m| err(format!("MF{n}: {m}")))?
+                                .map_err(|m| err(m.at(format!("MF{n}"))))?
                         };
                         var.mfs.push((n, term));
                     }
@@ -341,7 +363,7 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
         }
     }
     if !saw_system {
-        return Err(FormatError::whole("no [System] section"));
+        return Err(FormatError::whole(SyntaxError::Malformed("no [System] section")));
     }
     let sys = |key: &str| system.iter().find(|(_, k, _)| k == key).map(|(l, _, v)| (*l, v.as_str()));
     let (_, kind) = sys("Type").unwrap_or((0, "mamdani"));
@@ -350,27 +372,36 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
         let ln = sys("Type").map_or(0, |(l, _)| l);
         return Err(FormatError::at(
             ln,
-            format!("Type: expected mamdani, sugeno, tsukamoto or hybrid, found `{kind}`"),
+            SyntaxError::Expected {
+                item: "Type".into(),
+                expected: "mamdani, sugeno, tsukamoto or hybrid",
+                found: kind,
+            },
         ));
     }
     let op =
         |key: &str| -> Result<String, FormatError> { Ok(sys(key).map(|(_, v)| v.to_string()).unwrap_or_default()) };
-    let at = |key: &str, m: String| FormatError::at(sys(key).map_or(0, |(l, _)| l), format!("{key}: {m}"));
-    let and = tnorm_from(&op("AndMethod")?).map_err(|m| at("AndMethod", m.to_string()))?;
-    let or = snorm_from(&op("OrMethod")?).map_err(|m| at("OrMethod", m.to_string()))?;
-    let imp = tnorm_from(&op("ImpMethod")?).map_err(|m| at("ImpMethod", m.to_string()))?;
-    let agg = snorm_from(&op("AggMethod")?).map_err(|m| at("AggMethod", m.to_string()))?;
+    let at = |key: &str, e: SyntaxError| FormatError::at(sys(key).map_or(0, |(l, _)| l), e.at(key));
+    let and = tnorm_from(&op("AndMethod")?).map_err(|m| at("AndMethod", m))?;
+    let or = snorm_from(&op("OrMethod")?).map_err(|m| at("OrMethod", m))?;
+    let imp = tnorm_from(&op("ImpMethod")?).map_err(|m| at("ImpMethod", m))?;
+    let agg = snorm_from(&op("AggMethod")?).map_err(|m| at("AggMethod", m))?;
     let defuzz = op("DefuzzMethod")?;
     let res = resolution.unwrap_or(DEFAULT_RESOLUTION);
 
     let mut engine = Engine { name: valid_name(sys("Name").map_or("fis", |(_, v)| v)), ..Engine::default() };
-    let finish = |v: VarDoc, what: &str| -> Result<(String, f64, f64, Vec<Term>), FormatError> {
-        let (min, max) = v.range.ok_or_else(|| FormatError::at(v.line, format!("{what} `{}` has no Range", v.name)))?;
+    let finish = |v: VarDoc, what: &'static str| -> Result<(String, f64, f64, Vec<Term>), FormatError> {
+        let (min, max) = v
+            .range
+            .ok_or_else(|| FormatError::at(v.line, FormatProblem::NoRange { what, variable: v.name.clone() }))?;
         let mut mfs = v.mfs;
         mfs.sort_by_key(|(n, _)| *n);
         for (k, (n, _)) in mfs.iter().enumerate() {
             if *n != k + 1 {
-                return Err(FormatError::at(v.line, format!("{what} `{}`: expected MF{}, found MF{n}", v.name, k + 1)));
+                return Err(FormatError::at(
+                    v.line,
+                    FormatProblem::MfOrder { what, variable: v.name.clone(), expected: k + 1, found: *n },
+                ));
             }
         }
         let name = if v.name.is_empty() { format!("{what}{}", v.line) } else { v.name };
@@ -408,7 +439,10 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
             (_, other) => {
                 return Err(at(
                     "DefuzzMethod",
-                    format!("expected centroid, bisector, mom, som, lom, wtaver or wtsum, found `{other}`"),
+                    SyntaxError::Found {
+                        what: "expected centroid, bisector, mom, som, lom, wtaver or wtsum".into(),
+                        found: other.into(),
+                    },
                 ));
             }
         };

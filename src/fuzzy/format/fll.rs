@@ -25,7 +25,7 @@
 
 use std::fmt::Write as _;
 
-use super::FormatError;
+use super::{FormatError, FormatProblem};
 use crate::fuzzy::SyntaxError;
 use crate::fuzzy::activation::Activation;
 use crate::fuzzy::defuzz::Defuzzifier;
@@ -60,14 +60,19 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
         }
         let (key, value) = match line.split_once(':') {
             Some((k, v)) => (k.trim(), v.trim()),
-            None => return Err(FormatError::at(ln, format!("expected `key: value`, found `{line}`"))),
+            None => {
+                return Err(FormatError::at(
+                    ln,
+                    SyntaxError::Found { what: "expected `key: value`".into(), found: line.into() },
+                ));
+            }
         };
-        let err = |m: String| FormatError::at(ln, m);
+        let err = |p: FormatProblem| FormatError::at(ln, p);
         let bad = |e: SyntaxError| FormatError::at(ln, e);
         match key {
             "Engine" => {
                 if seen_engine {
-                    return Err(err("a second `Engine:` section".into()));
+                    return Err(bad(SyntaxError::Malformed("a second `Engine:` section")));
                 }
                 seen_engine = true;
                 engine.name = value.to_string();
@@ -95,13 +100,17 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
         }
         match section {
             Section::None => {
-                return Err(err(format!(
-                    "`{key}:` outside a section (expected Engine:, InputVariable:, OutputVariable: or RuleBlock: first)"
-                )));
+                return Err(err(FormatProblem::OutsideSection { key: key.into() }));
             }
             Section::Engine => match key {
                 "description" => engine.description = value.to_string(),
-                _ => return Err(err(format!("unknown Engine key `{key}` (expected description)"))),
+                _ => {
+                    return Err(bad(SyntaxError::NotOneOf {
+                        what: "Engine key",
+                        found: key.into(),
+                        expected: "description",
+                    }));
+                }
             },
             Section::Input(i) => {
                 let v = &mut engine.inputs[i];
@@ -112,9 +121,11 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                     "lock-range" => v.lock_range = parse_bool(value).map_err(bad)?,
                     "term" => v.terms.push(parse_term(value).map_err(bad)?),
                     _ => {
-                        return Err(err(format!(
-                            "unknown InputVariable key `{key}` (expected description, enabled, range, lock-range or term)"
-                        )));
+                        return Err(bad(SyntaxError::NotOneOf {
+                            what: "InputVariable key",
+                            found: key.into(),
+                            expected: "description, enabled, range, lock-range or term",
+                        }));
                     }
                 }
             }
@@ -131,15 +142,22 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                             if value == "none" { None } else { Some(value.parse::<Defuzzifier>().map_err(bad)?) }
                     }
                     "default" => {
-                        default_value[o] = parse_scalar(value)
-                            .ok_or_else(|| err(format!("default: expected a number or nan, found `{value}`")))?
+                        default_value[o] = parse_scalar(value).ok_or_else(|| {
+                            bad(SyntaxError::Expected {
+                                item: "default".into(),
+                                expected: "a number or nan",
+                                found: value.into(),
+                            })
+                        })?
                     }
                     "lock-previous" | "lock-valid" => lock_previous[o] = parse_bool(value).map_err(bad)?,
                     "term" => v.terms.push(parse_term(value).map_err(bad)?),
                     _ => {
-                        return Err(err(format!(
-                            "unknown OutputVariable key `{key}` (expected description, enabled, range, lock-range, aggregation, defuzzifier, default, lock-previous or term)"
-                        )));
+                        return Err(bad(SyntaxError::NotOneOf {
+                            what: "OutputVariable key",
+                            found: key.into(),
+                            expected: "description, enabled, range, lock-range, aggregation, defuzzifier, default, lock-previous or term",
+                        }));
                     }
                 }
             }
@@ -161,16 +179,20 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                     }
                     "rule" => pending_rules.push((ln, b, value.to_string())),
                     _ => {
-                        return Err(err(format!(
-                            "unknown RuleBlock key `{key}` (expected description, enabled, conjunction, disjunction, implication, activation or rule)"
-                        )));
+                        return Err(bad(SyntaxError::NotOneOf {
+                            what: "RuleBlock key",
+                            found: key.into(),
+                            expected: "description, enabled, conjunction, disjunction, implication, activation or rule",
+                        }));
                     }
                 }
             }
         }
     }
     if engine.inputs.is_empty() && engine.outputs.is_empty() && engine.blocks.is_empty() && !seen_engine {
-        return Err(FormatError::whole("no engine found (expected `Engine: NAME` and variables)"));
+        return Err(FormatError::whole(SyntaxError::Malformed(
+            "no engine found (expected `Engine: NAME` and variables)",
+        )));
     }
     for (o, out) in engine.outputs.iter_mut().enumerate() {
         out.no_rule_fired = if lock_previous[o] {

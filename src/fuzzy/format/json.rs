@@ -15,7 +15,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::FormatError;
+use super::{FormatError, FormatProblem};
 use crate::fuzzy::SyntaxError;
 use crate::fuzzy::activation::Activation;
 use crate::fuzzy::defuzz::Defuzzifier;
@@ -192,19 +192,24 @@ pub fn parse(text: &str) -> Result<KbDocument, FormatError> {
     // Check the header first, so that a file of another version fails with that message
     // rather than with whatever field changed.
     let value: serde_json::Value =
-        serde_json::from_str(text).map_err(|e| FormatError::at(e.line(), format!("invalid JSON: {e}")))?;
+        serde_json::from_str(text).map_err(|e| FormatError::at(e.line(), FormatProblem::Json(e.into())))?;
+    check_header(&value, FORMAT, u64::from(VERSION)).map_err(FormatError::whole)?;
+    let doc: Doc = serde_json::from_str(text).map_err(|e| FormatError::at(e.line(), FormatProblem::Shape(e.into())))?;
+    from_doc(doc).map_err(FormatError::whole)
+}
+
+/// Checks a versioned document's `format` tag and `version` (the one this qfi reads).
+pub fn check_header(value: &serde_json::Value, format: &'static str, reads: u64) -> Result<(), FormatProblem> {
     match value.get("format").and_then(|f| f.as_str()) {
-        Some(FORMAT) => {}
-        Some(other) => return Err(FormatError::whole(format!("format: expected \"{FORMAT}\", found \"{other}\""))),
-        None => return Err(FormatError::whole(format!("format: missing (expected \"format\": \"{FORMAT}\")"))),
+        Some(f) if f == format => {}
+        Some(found) => return Err(FormatProblem::WrongFormat { expected: format, found: found.to_string() }),
+        None => return Err(FormatProblem::NoFormat { expected: format }),
     }
     match value.get("version").and_then(|v| v.as_u64()) {
-        Some(v) if v == u64::from(VERSION) => {}
-        Some(v) => return Err(FormatError::whole(format!("version: this qfi reads version {VERSION}, found {v}"))),
-        None => return Err(FormatError::whole("version: missing or not a whole number")),
+        Some(v) if v == reads => Ok(()),
+        Some(found) => Err(FormatProblem::WrongVersion { reads, found }),
+        None => Err(FormatProblem::NoVersion { reads }),
     }
-    let doc: Doc = serde_json::from_str(text).map_err(|e| FormatError::at(e.line(), e.to_string()))?;
-    from_doc(doc).map_err(FormatError::whole)
 }
 
 fn norm<T: std::str::FromStr<Err = SyntaxError>>(s: &Option<String>, field: &str) -> Result<Option<T>, SyntaxError> {

@@ -10,26 +10,30 @@ pub mod json;
 
 use std::fmt;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
-use super::engine::Engine;
+use super::SyntaxError;
+use super::engine::{Engine, InvalidEngine};
 
-/// A malformed file: where, and what was expected.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct FormatError {
+/// A malformed file: where (file, line) and what is wrong. `P` is what can be wrong: the
+/// formats here use [`FormatProblem`]; a layer above that reads its own documents gives its own
+/// enum (with a `From<FormatProblem>` variant, so a fuzzy reader's error keeps its place).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FormatError<P = FormatProblem> {
     pub path: Option<PathBuf>,
     pub line: Option<usize>,
-    pub message: String,
+    pub problem: Box<P>,
 }
 
-impl FormatError {
+impl<P> FormatError<P> {
     /// An error at `line` (1-based) of the text being read.
-    pub fn at(line: usize, message: impl fmt::Display) -> Self {
-        FormatError { path: None, line: Some(line), message: message.to_string() }
+    pub fn at(line: usize, problem: impl Into<P>) -> Self {
+        FormatError { path: None, line: Some(line), problem: Box::new(problem.into()) }
     }
 
     /// An error about the text as a whole.
-    pub fn whole(message: impl fmt::Display) -> Self {
-        FormatError { path: None, line: None, message: message.to_string() }
+    pub fn whole(problem: impl Into<P>) -> Self {
+        FormatError { path: None, line: None, problem: Box::new(problem.into()) }
     }
 
     /// The same error, naming the file it came from.
@@ -37,9 +41,14 @@ impl FormatError {
         self.path = Some(path.to_path_buf());
         self
     }
+
+    /// The same place, the problem as a wider type.
+    pub fn widen<Q: From<P>>(self) -> FormatError<Q> {
+        FormatError { path: self.path, line: self.line, problem: Box::new((*self.problem).into()) }
+    }
 }
 
-impl fmt::Display for FormatError {
+impl<P: fmt::Display> fmt::Display for FormatError<P> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         if let Some(p) = &self.path {
             write!(f, "{}:", p.display())?;
@@ -50,11 +59,110 @@ impl fmt::Display for FormatError {
         if self.path.is_some() || self.line.is_some() {
             f.write_str(" ")?;
         }
-        f.write_str(&self.message)
+        self.problem.fmt(f)
     }
 }
 
-impl std::error::Error for FormatError {}
+impl<P: fmt::Debug + fmt::Display> std::error::Error for FormatError<P> {}
+
+/// A library's error under a problem (an I/O, JSON or CSV error), shared so the problem stays
+/// `Clone`; two are equal when they say the same.
+#[derive(Debug)]
+pub struct Cause<E>(pub Arc<E>);
+
+impl<E> Clone for Cause<E> {
+    fn clone(&self) -> Self {
+        Cause(Arc::clone(&self.0))
+    }
+}
+
+impl<E> From<E> for Cause<E> {
+    fn from(e: E) -> Self {
+        Cause(Arc::new(e))
+    }
+}
+
+impl<E: fmt::Display> fmt::Display for Cause<E> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl<E: fmt::Display> PartialEq for Cause<E> {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.to_string() == other.0.to_string()
+    }
+}
+
+/// What is wrong with a file in one of the formats here, carrying what was found.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FormatProblem {
+    #[error("cannot read: {0}")]
+    Unreadable(Cause<std::io::Error>),
+    #[error("file is not valid UTF-8 text")]
+    NotUtf8,
+    #[error("unknown knowledge-base format (expected a .json, .fll or .fis file)")]
+    UnknownFormat,
+    /// Text that is not JSON.
+    #[error("invalid JSON: {0}")]
+    Json(Cause<serde_json::Error>),
+    /// JSON of the wrong shape (serde names the field and what it expected).
+    #[error("{0}")]
+    Shape(Cause<serde_json::Error>),
+    /// JSON of the wrong shape for a document described as `expected`.
+    #[error("expected {expected}: {cause}")]
+    ShapeOf { expected: &'static str, cause: Cause<serde_json::Error> },
+    /// A versioned document's `format` tag names another format.
+    #[error("format: expected \"{expected}\", found \"{found}\"")]
+    WrongFormat { expected: &'static str, found: String },
+    #[error("format: missing (expected \"format\": \"{expected}\")")]
+    NoFormat { expected: &'static str },
+    #[error("version: this qfi reads version {reads}, found {found}")]
+    WrongVersion { reads: u64, found: u64 },
+    #[error("version: missing or not a whole number (expected {reads})")]
+    NoVersion { reads: u64 },
+    /// `.fis`: a key before `[System]`.
+    #[error("`{key}` before the first section (expected [System])")]
+    BeforeSystem { key: String },
+    /// `.fll`: a key before any section.
+    #[error("`{key}:` outside a section (expected Engine:, InputVariable:, OutputVariable: or RuleBlock: first)")]
+    OutsideSection { key: String },
+    /// `.fis`: `[InputN]`/`[OutputN]` out of order.
+    #[error("expected [{expected}], found [{found}]")]
+    SectionOrder { expected: String, found: String },
+    #[error("unknown section [{0}] (expected [System], [InputN], [OutputN] or [Rules])")]
+    UnknownSection(String),
+    /// `.fis`: a variable without `Range`.
+    #[error("{what} `{variable}` has no Range")]
+    NoRange { what: &'static str, variable: String },
+    /// `.fis`: membership functions not numbered 1, 2, …
+    #[error("{what} `{variable}`: expected MF{expected}, found MF{found}")]
+    MfOrder { what: &'static str, variable: String, expected: usize, found: usize },
+    /// A dataset without a header and too narrow for the engine.
+    #[error("dataset has {width} columns, too few for {what} `{name}`")]
+    TooFewColumns { width: usize, what: &'static str, name: String },
+    #[error("header has no column for {what} variable `{name}` (columns: {})", columns.join(" "))]
+    NoColumnFor { what: &'static str, name: String, columns: Vec<String> },
+    /// A dataset without a column a reader needs.
+    #[error("expected a column `{name}` (header: {})", columns.join(","))]
+    NoColumn { name: &'static str, columns: Vec<String> },
+    #[error("expected a number, found `{0}`")]
+    NotANumber(String),
+    #[error("bad CSV header: {0}")]
+    CsvHeader(Cause<csv::Error>),
+    #[error("bad CSV row: {0}")]
+    CsvRow(Cause<csv::Error>),
+    #[error("expected a header row of column names, found numbers")]
+    NumericHeader,
+    #[error("expected {expected} values, found {found}")]
+    RowWidth { expected: usize, found: usize },
+    /// A piece of KB text (a name, a rule, parameters) that did not parse.
+    #[error(transparent)]
+    Syntax(#[from] SyntaxError),
+    /// An engine that read but does not hold together.
+    #[error(transparent)]
+    Engine(#[from] InvalidEngine),
+}
 
 /// The engine file formats, chosen by extension.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -71,10 +179,7 @@ impl EngineFormat {
             Some("json") => Ok(EngineFormat::Json),
             Some("fll") => Ok(EngineFormat::Fll),
             Some("fis") => Ok(EngineFormat::Fis),
-            _ => Err(FormatError::whole(format!(
-                "{}: unknown knowledge-base format (expected a .json, .fll or .fis file)",
-                path.display()
-            ))),
+            _ => Err(FormatError::whole(FormatProblem::UnknownFormat).in_file(path)),
         }
     }
 }
@@ -125,11 +230,12 @@ pub fn read_text(path: &Path) -> Result<String, FormatError> {
     if let Some(text) = crate::shipped::get(path) {
         return Ok(text.to_string());
     }
-    let bytes = std::fs::read(path).map_err(|e| FormatError::whole(format!("{}: cannot read: {e}", path.display())))?;
+    let bytes =
+        std::fs::read(path).map_err(|e| FormatError::whole(FormatProblem::Unreadable(e.into())).in_file(path))?;
     String::from_utf8(bytes).map_err(|e| {
         let upto = &e.as_bytes()[..e.utf8_error().valid_up_to()];
         let line = upto.iter().filter(|&&b| b == b'\n').count() + 1;
-        FormatError::at(line, "file is not valid UTF-8 text").in_file(path)
+        FormatError::at(line, FormatProblem::NotUtf8).in_file(path)
     })
 }
 
