@@ -53,6 +53,8 @@ impl std::fmt::Display for EngineKind {
     }
 }
 
+pub use crate::limits::MAX_RESOLUTION;
+
 /// What [`Engine::validate`] found wrong.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum InvalidEngine {
@@ -60,8 +62,15 @@ pub enum InvalidEngine {
     VariableName(String),
     #[error("variable `{0}` is defined twice")]
     DuplicateVariable(String),
-    #[error("variable `{variable}`: range [{min}, {max}] is not an interval")]
+    #[error("variable `{variable}`: range [{min}, {max}] is not an interval (expected finite min < max)")]
     Range { variable: String, min: f64, max: f64 },
+    #[error("variable `{variable}`: term `{term}`: {problem}")]
+    Term { variable: String, term: String, problem: super::term::ShapeProblem },
+    /// A `Function` term reading a name that is no variable of the engine.
+    #[error("variable `{variable}`: term `{term}` reads `{name}`, which is no variable of the engine")]
+    FunctionVariable { variable: String, term: String, name: String },
+    #[error("output `{output}`: resolution {resolution} is outside 1..={max}", max = MAX_RESOLUTION)]
+    Resolution { output: String, resolution: usize },
     #[error("variable `{variable}`: term name `{term}` is not a valid identifier")]
     TermName { variable: String, term: String },
     #[error("variable `{variable}`: term `{term}` is defined twice")]
@@ -136,7 +145,7 @@ impl Engine {
             .map(|v| (&v.name, v.min, v.max, &v.terms))
             .chain(self.outputs.iter().map(|v| (&v.name, v.min, v.max, &v.terms)));
         for (name, min, max, terms) in ranges {
-            if min.is_nan() || max.is_nan() || min > max {
+            if !(min.is_finite() && max.is_finite() && min < max) {
                 return Err(InvalidEngine::Range { variable: name.clone(), min, max });
             }
             let mut tn = std::collections::HashSet::new();
@@ -146,6 +155,23 @@ impl Engine {
                 }
                 if !tn.insert(t.name.as_str()) {
                     return Err(InvalidEngine::DuplicateTerm { variable: name.clone(), term: t.name.clone() });
+                }
+                t.check().map_err(|problem| InvalidEngine::Term {
+                    variable: name.clone(),
+                    term: t.name.clone(),
+                    problem,
+                })?;
+                if let Shape::Function(f) = &t.shape
+                    && let Some(unknown) = f
+                        .variables()
+                        .into_iter()
+                        .find(|v| self.input_index(v).is_none() && self.output_index(v).is_none())
+                {
+                    return Err(InvalidEngine::FunctionVariable {
+                        variable: name.clone(),
+                        term: t.name.clone(),
+                        name: unknown.to_string(),
+                    });
                 }
                 if let Shape::Linear(c) = &t.shape
                     && c.len() != self.inputs.len()
@@ -161,6 +187,11 @@ impl Engine {
             }
         }
         for out in &self.outputs {
+            if let Some(r) = out.defuzzifier.and_then(|d| d.resolution())
+                && !(1..=MAX_RESOLUTION).contains(&r)
+            {
+                return Err(InvalidEngine::Resolution { output: out.name.clone(), resolution: r });
+            }
             if let Some(d) = out.defuzzifier
                 && d.is_integral()
                 && out.aggregation.is_none()

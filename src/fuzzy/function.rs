@@ -5,6 +5,7 @@
 //! `+ -`, unary `-` `~` `!`, the logical `and` / `or` (non-zero is true), parentheses, the
 //! constants `pi` and `e`, and the functions of `<cmath>`.
 
+use crate::limits::{MAX_FORMULA_TOKENS, MAX_NESTING};
 use std::fmt;
 
 /// A parsed formula and its source text.
@@ -97,6 +98,9 @@ pub enum FormulaError {
     Arguments(&'static str),
     #[error("function `{name}` takes {arity} argument(s), found {found}")]
     Arity { name: &'static str, arity: usize, found: usize },
+    /// Past one of [`crate::limits`].
+    #[error("formula has {found} {what}, over the limit of {max}")]
+    Limit { what: &'static str, found: usize, max: usize },
 }
 
 impl Formula {
@@ -105,6 +109,26 @@ impl Formula {
         let tokens = tokenize(text)?;
         if tokens.is_empty() {
             return Err(FormulaError::Empty);
+        }
+        // Bounded before parsing: the tree is no deeper than the formula has tokens, and the
+        // parser recurses on `(`.
+        if tokens.len() > MAX_FORMULA_TOKENS {
+            return Err(FormulaError::Limit { what: "tokens", found: tokens.len(), max: MAX_FORMULA_TOKENS });
+        }
+        let nesting = tokens
+            .iter()
+            .scan(0i64, |d, t| {
+                *d += i64::from(t == "(") - i64::from(t == ")");
+                Some(*d)
+            })
+            .max()
+            .unwrap_or(0);
+        if nesting > MAX_NESTING as i64 {
+            return Err(FormulaError::Limit {
+                what: "nesting of parentheses",
+                found: nesting as usize,
+                max: MAX_NESTING,
+            });
         }
         let mut p = Parser { tokens: &tokens, pos: 0 };
         let expr = p.logical()?;

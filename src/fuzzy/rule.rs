@@ -4,6 +4,7 @@
 //! `and` binds tighter than `or`, and both associate to the left, as in fuzzylite
 //! (`a or b and c` is `a or (b and c)`); parentheses group.
 
+use crate::limits::{MAX_NESTING, MAX_PROPOSITIONS};
 use std::fmt::Write as _;
 
 use super::SyntaxError;
@@ -159,6 +160,31 @@ impl Rule {
         let ante_tokens = &tokens[1..then];
         if ante_tokens.is_empty() {
             return Err(SyntaxError::Malformed("rule has an empty antecedent"));
+        }
+        // Bounded before parsing: the parser recurses on `(` and the tree's depth grows with
+        // every `and`/`or`.
+        let propositions = 1 + ante_tokens.iter().filter(|t| matches!(**t, "and" | "or")).count();
+        if propositions > MAX_PROPOSITIONS {
+            return Err(SyntaxError::Limit {
+                what: "propositions in a rule",
+                found: propositions,
+                max: MAX_PROPOSITIONS,
+            });
+        }
+        let nesting = ante_tokens
+            .iter()
+            .scan(0i64, |d, t| {
+                *d += i64::from(*t == "(") - i64::from(*t == ")");
+                Some(*d)
+            })
+            .max()
+            .unwrap_or(0);
+        if nesting > MAX_NESTING as i64 {
+            return Err(SyntaxError::Limit {
+                what: "nesting of parentheses",
+                found: nesting as usize,
+                max: MAX_NESTING,
+            });
         }
         let mut parser = AntecedentParser { tokens: ante_tokens, pos: 0, names };
         let antecedent = parser.expression()?;

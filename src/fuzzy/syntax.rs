@@ -59,6 +59,9 @@ pub enum SyntaxError {
     /// Hedges the `.fis` format has no code for (as the rule lists them: `[Very, Seldom]`).
     #[error("hedges {0} have no .fis code")]
     NoFisCode(String),
+    /// Past one of [`crate::limits`]: `WHAT: FOUND, over the limit of MAX`.
+    #[error("{what}: {found}, over the limit of {max}")]
+    Limit { what: &'static str, found: usize, max: usize },
     /// A structural problem of a fixed description (`empty rule`, `rule has no `then``).
     #[error("{0}")]
     Malformed(&'static str),

@@ -241,10 +241,25 @@ pub enum TermError {
     FunctionParameters,
     #[error("term Discrete needs at least one (x, y) pair, found {0} values")]
     DiscretePairs(usize),
+    #[error("term Discrete takes (x, y) pairs, found {0} values (the height goes in `height`)")]
+    DiscreteOdd(usize),
     #[error("term Discrete has a NaN abscissa")]
     DiscreteNan,
     #[error(transparent)]
     Formula(#[from] super::function::FormulaError),
+}
+
+/// What is wrong with a term's numbers ([`Term::check`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ShapeProblem {
+    #[error("parameter {index} is {value} (expected a finite number)")]
+    NotFinite { index: usize, value: f64 },
+    #[error("height {0} is outside [0, 1]")]
+    Height(f64),
+    #[error("parameters {} are out of order (expected {order})", params.iter().map(|v| crate::fuzzy::op::fmt_scalar(*v)).collect::<Vec<_>>().join(" "))]
+    Order { params: Vec<f64>, order: &'static str },
+    #[error("{0} is 0 (the membership would divide by zero)")]
+    ZeroWidth(&'static str),
 }
 
 fn plural(n: usize) -> &'static str {
@@ -343,6 +358,35 @@ impl Term {
     /// The shape's kind (its file-format token).
     pub fn kind(&self) -> ShapeKind {
         self.shape.kind()
+    }
+
+    /// Checks the numbers a membership needs: finite parameters, a height in [0, 1], the points
+    /// of a Triangle, Trapezoid or Rectangle in order, no zero width where the shape divides by
+    /// it. (A reversed Ramp, Sigmoid or Concave is a falling shape, and is fine.)
+    pub fn check(&self) -> Result<(), ShapeProblem> {
+        let params = self.params();
+        if let Some((index, &value)) = params.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(ShapeProblem::NotFinite { index, value });
+        }
+        if !(0.0..=1.0).contains(&self.height) {
+            return Err(ShapeProblem::Height(self.height));
+        }
+        let order =
+            |ok: bool, order| if ok { Ok(()) } else { Err(ShapeProblem::Order { params: params.clone(), order }) };
+        let nonzero = |w: f64, what| if w != 0.0 { Ok(()) } else { Err(ShapeProblem::ZeroWidth(what)) };
+        match self.shape {
+            Shape::Triangle { a, b, c } => order(a <= b && b <= c, "a <= b <= c"),
+            Shape::Trapezoid { a, b, c, d } => order(a <= b && b <= c && c <= d, "a <= b <= c <= d"),
+            Shape::Rectangle { start, end } => order(start <= end, "start <= end"),
+            Shape::Gaussian { sd, .. } => nonzero(sd, "the standard deviation"),
+            Shape::GaussianProduct { sd_a, sd_b, .. } => {
+                nonzero(sd_a, "the first standard deviation")?;
+                nonzero(sd_b, "the second standard deviation")
+            }
+            Shape::Bell { width, .. } => nonzero(width, "the width"),
+            Shape::Cosine { width, .. } | Shape::Spike { width, .. } => nonzero(width, "the width"),
+            _ => Ok(()),
+        }
     }
 
     /// The flat parameter list (the shape's parameters, then the height when it is not 1).

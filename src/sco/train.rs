@@ -228,7 +228,7 @@ impl Data {
         let y: Vec<[f64; 3]> = ts.rows.iter().map(|r| [r[4], r[5], r[6]]).collect();
         let range = |v: &[[f64; 3]], j: usize| {
             let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(r[j]), b.max(r[j])));
-            if hi - lo < 1e-9 { (lo - 1e-3, hi + 1e-3) } else { (lo, hi) }
+            spread(lo, hi)
         };
         let n = y.len() as f64;
         let widen = |(lo, hi): (f64, f64)| {
@@ -994,6 +994,12 @@ pub fn engine_error(engine: &Engine, data: &Data) -> f64 {
     (0..3).map(|j| (sq[j] / n).sqrt() / (data.y_range[j].1 - data.y_range[j].0)).sum()
 }
 
+/// `[lo, hi]`, or `[lo − 0.001, hi + 0.001]` when it is (nearly) a point: a variable's range is an
+/// interval of positive width (a constant column of the TS, a gain every rule agrees on).
+fn spread(lo: f64, hi: f64) -> (f64, f64) {
+    if hi - lo < 1e-9 { (lo - 1e-3, hi + 1e-3) } else { (lo, hi) }
+}
+
 /// The grid as a Takagi–Sugeno engine: triangular partitions (inputs locked to their range),
 /// one constant per kept rule and output, product conjunction; when no kept rule fires an
 /// output takes the TS's mean.
@@ -1015,7 +1021,8 @@ pub fn to_engine(g: &Grid, name: &str) -> Engine {
     for j in 0..3 {
         let (lo, hi) =
             cells.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &c| (a.min(g.z[c][j]), b.max(g.z[c][j])));
-        let mut v = OutputVariable::new(OUTPUTS[j], lo.min(g.default[j]), hi.max(g.default[j]));
+        let (lo, hi) = spread(lo.min(g.default[j]), hi.max(g.default[j]));
+        let mut v = OutputVariable::new(OUTPUTS[j], lo, hi);
         v.defuzzifier = Some(Defuzzifier::WeightedAverage(WeightedKind::TakagiSugeno));
         v.no_rule_fired = NoRuleFired::Value(g.default[j]);
         for (r, &c) in cells.iter().enumerate() {

@@ -19,6 +19,7 @@ mod ga;
 mod grover;
 #[cfg(feature = "hardware-tests")]
 mod hardware;
+mod hostile;
 mod link;
 mod malformed;
 mod pendulum_scenario;

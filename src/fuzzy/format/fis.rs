@@ -214,6 +214,8 @@ struct VarDoc {
     range: Option<(f64, f64)>,
     mfs: Vec<(usize, Term)>,
     line: usize,
+    /// `NumMFs=` and its line.
+    num_mfs: Option<(usize, usize)>,
 }
 
 /// Parses `.fis` text.
@@ -234,6 +236,7 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
     let mut resolution = None;
     let mut extensions: Vec<(usize, String, String, String)> = Vec::new();
     let mut saw_system = false;
+    let mut saw_rules = false;
     for (idx, raw) in text.lines().enumerate() {
         let ln = idx + 1;
         if let Some(ext) = raw.trim().strip_prefix(EXT_TAG) {
@@ -266,6 +269,7 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                 saw_system = true;
                 Sec::System
             } else if head == "Rules" {
+                saw_rules = true;
                 Sec::Rules
             } else if let Some(n) = index("Input") {
                 if n != inputs.len() + 1 {
@@ -325,13 +329,14 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                         }
                     }
                     "NumMFs" => {
-                        value.parse::<usize>().map_err(|_| {
+                        let n = value.parse::<usize>().map_err(|_| {
                             err(SyntaxError::Expected {
                                 item: "NumMFs".into(),
                                 expected: "a count",
                                 found: value.into(),
                             })
                         })?;
+                        var.num_mfs = Some((ln, n));
                     }
                     k if k.starts_with("MF") => {
                         let n = k[2..]
@@ -366,6 +371,31 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
         return Err(FormatError::whole(SyntaxError::Malformed("no [System] section")));
     }
     let sys = |key: &str| system.iter().find(|(_, k, _)| k == key).map(|(l, _, v)| (*l, v.as_str()));
+    // The counts [System] and the variables declare are the file's: MATLAB trusts them, so a
+    // file where they disagree with its sections is not read one way here and another there.
+    let declared = |key: &'static str, what: &'static str, found: usize| -> Result<(), FormatError> {
+        let Some((ln, v)) = sys(key) else { return Ok(()) };
+        let declared = v.parse::<usize>().map_err(|_| {
+            FormatError::at(ln, SyntaxError::Expected { item: key.into(), expected: "a count", found: v.into() })
+        })?;
+        if declared == found {
+            Ok(())
+        } else {
+            Err(FormatError::at(ln, FormatProblem::Count { key, declared, found, what }))
+        }
+    };
+    declared("NumInputs", "inputs", inputs.len())?;
+    declared("NumOutputs", "outputs", outputs.len())?;
+    for v in inputs.iter().chain(&outputs) {
+        if let Some((ln, declared)) = v.num_mfs
+            && declared != v.mfs.len()
+        {
+            return Err(FormatError::at(
+                ln,
+                FormatProblem::Count { key: "NumMFs", declared, found: v.mfs.len(), what: "MFs" },
+            ));
+        }
+    }
     let (_, kind) = sys("Type").unwrap_or((0, "mamdani"));
     let kind = kind.to_ascii_lowercase();
     if !matches!(kind.as_str(), "mamdani" | "sugeno" | "tsukamoto" | "hybrid" | "larsen") {
@@ -458,6 +488,10 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
         implication: if integral { imp.or(Some(TNorm::Minimum)) } else { None },
         ..RuleBlock::default()
     };
+    if !saw_rules {
+        return Err(FormatError::whole(SyntaxError::Malformed("no [Rules] section")));
+    }
+    declared("NumRules", "rules", rule_lines.len())?;
     for (ln, line) in rule_lines {
         block.rules.push(parse_rule(&line, &engine).map_err(|m| FormatError::at(ln, m))?);
     }

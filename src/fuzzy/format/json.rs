@@ -233,6 +233,10 @@ fn terms_from(docs: Vec<TermDoc>, field: &str) -> Result<Vec<Term>, SyntaxError>
                 return Term::function(t.name, formula).map_err(|e| SyntaxError::from(e).at(format!("{f}.formula")));
             }
             let mut params = t.params.iter().map(|p| p.get(&format!("{f}.params"))).collect::<Result<Vec<_>, _>>()?;
+            // In this format the height has its own field, so an odd count is a lost value.
+            if kind == ShapeKind::Discrete && params.len() % 2 == 1 {
+                return Err(SyntaxError::from(TermError::DiscreteOdd(params.len())).at(format!("{f}.params")));
+            }
             if let Some(h) = &t.height {
                 params.push(h.get(&format!("{f}.height"))?);
             }

@@ -138,6 +138,9 @@ pub enum FormatProblem {
     /// `.fis`: membership functions not numbered 1, 2, …
     #[error("{what} `{variable}`: expected MF{expected}, found MF{found}")]
     MfOrder { what: &'static str, variable: String, expected: usize, found: usize },
+    /// `.fis`: a count `[System]` (or a variable) declares that its sections do not have.
+    #[error("{key}={declared}, but the file has {found} {what}")]
+    Count { key: &'static str, declared: usize, found: usize, what: &'static str },
     /// A dataset without a header and too narrow for the engine.
     #[error("dataset has {width} columns, too few for {what} `{name}`")]
     TooFewColumns { width: usize, what: &'static str, name: String },
