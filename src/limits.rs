@@ -16,3 +16,22 @@ pub const MAX_NESTING: usize = 64;
 
 /// Tokens (numbers, names, operators, parentheses) in a `Function` formula.
 pub const MAX_FORMULA_TOKENS: usize = 1024;
+
+/// Control samples in one simulated run (`duration / ts`; a run's trace holds one row each:
+/// 2·10⁶ rows are under 0.5 GB).
+pub const MAX_SAMPLES: usize = 2_000_000;
+
+/// Integration steps in one simulated run (`duration / dt`: a few seconds of computing).
+pub const MAX_STEPS: usize = 100_000_000;
+
+/// Samples the QFI gate keeps per FC output (its `window`, and its lag `dt / ts`).
+pub const MAX_GATE_HISTORY: usize = 100_000;
+
+/// Quantisation levels of a gain in `sco train` (the paper's chain uses a few dozen).
+pub const MAX_LEVELS: usize = 1000;
+
+/// Rows of an input grid (`kb eval --values`, as fuzzylite's `-values`).
+pub const MAX_GRID_ROWS: usize = 10_000_000;
+
+/// Grover iterations (the success-probability curve holds one value per iteration).
+pub const MAX_GROVER_ITERATIONS: usize = 10_000_000;

@@ -63,6 +63,18 @@ pub fn run(a: GateArgs) -> Result<(), CliError> {
             cols.push(c);
         }
     }
+    // Recorded FC outputs are numbers; a NaN or ∞ here is a broken recording, not a signal.
+    if let Some((r, c)) =
+        ds.rows.iter().enumerate().find_map(|(r, row)| cols.iter().find(|&&c| !row[c].is_finite()).map(|&c| (r, c)))
+    {
+        return Err(CliError::bad(format!(
+            "{}: data row {}: `{}` is {} (expected finite FC outputs)",
+            a.input.display(),
+            r + 1,
+            ds.columns[c],
+            ds.rows[r][c]
+        )));
+    }
     let rows: Vec<Vec<[f64; 3]>> = ds
         .rows
         .iter()

@@ -244,6 +244,9 @@ fn load_inputs(engine: &Engine, path: Option<&Path>, values: usize) -> Result<Ve
             let ds = dataset::read_dataset(p)?;
             batch::input_rows(engine, &ds).map_err(|e| CliError::from(e.in_file(p)))
         }
+        None if !(1..=qfi::limits::MAX_GRID_ROWS).contains(&values) => {
+            Err(CliError::bad(format!("--values: expected 1..={}, found {values}", qfi::limits::MAX_GRID_ROWS)))
+        }
         None => Ok(dataset::input_grid(engine, values)),
     }
 }

@@ -180,6 +180,12 @@ fn grover(a: GroverArgs) -> Result<(), CliError> {
     // The library names the setting (`qubits: …`); the command line names its flag.
     let g = Grover::new(a.qubits, a.marked.clone(), method).map_err(|e| CliError::bad(format!("--{e}")))?;
     let iterations = a.iterations.unwrap_or_else(|| g.optimal_iterations());
+    if iterations > qfi::limits::MAX_GROVER_ITERATIONS {
+        return Err(CliError::bad(format!(
+            "--iterations: expected at most {}, found {iterations}",
+            qfi::limits::MAX_GROVER_ITERATIONS
+        )));
+    }
     if method == Method::Full && (iterations as f64) * g.states() > 1e12 {
         return Err(CliError::bad(format!(
             "--iterations: {iterations} iterations over 2^{} amplitudes is more than 10^12 amplitude updates; use --method reduced or fewer iterations (at most {MAX_FULL_QUBITS} qubits either way)",

@@ -75,6 +75,11 @@ pub enum GateError {
     Range { gain: usize, lo: f64, hi: f64 },
     #[error("q: scaling factors must be finite and non-negative")]
     Scaling,
+    #[error("ts: expected a positive number of seconds, found {0}")]
+    SamplePeriod(f64),
+    /// A window or lag longer than [`crate::limits::MAX_GATE_HISTORY`] samples.
+    #[error("{what}: {samples} samples, over the limit of {max}", max = crate::limits::MAX_GATE_HISTORY)]
+    History { what: &'static str, samples: f64 },
 }
 
 impl std::str::FromStr for Correlation {
@@ -165,9 +170,15 @@ impl GateConfig {
     /// Checks the options for `fcs` controllers sampled every `ts` seconds.
     pub fn check(&self, fcs: usize, ts: f64) -> Result<(), GateError> {
         self.check_structure(fcs)?;
+        if !(ts.is_finite() && ts > 0.0) {
+            return Err(GateError::SamplePeriod(ts));
+        }
         let steps = self.dt / ts;
         if (steps - steps.round()).abs() > 1e-9 {
             return Err(GateError::Lag { dt: self.dt, ts });
+        }
+        if steps.round() > crate::limits::MAX_GATE_HISTORY as f64 {
+            return Err(GateError::History { what: "dt / ts", samples: steps.round() });
         }
         Ok(())
     }
@@ -189,6 +200,9 @@ impl GateConfig {
         }
         if matches!(self.encoding, Encoding::Histogram | Encoding::Ecdf) && self.window < 2 {
             return Err(GateError::Window);
+        }
+        if self.window > crate::limits::MAX_GATE_HISTORY {
+            return Err(GateError::History { what: "window", samples: self.window as f64 });
         }
         for (gain, &(lo, hi)) in self.ranges.iter().enumerate() {
             if !(lo.is_finite() && hi.is_finite() && hi > lo) {

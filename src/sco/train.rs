@@ -148,7 +148,7 @@ impl TrainConfigError {
         match self {
             TrainConfigError::MaxMfs(n) => format!("expected 2..=9, found {n}"),
             TrainConfigError::Threshold(t) => format!("expected a fraction in [0, 1), found {t}"),
-            TrainConfigError::Levels(n) => format!("expected at least 2, found {n}"),
+            TrainConfigError::Levels(n) => format!("expected 2..={}, found {n}", crate::limits::MAX_LEVELS),
             TrainConfigError::MaxRows(n) => format!("expected at least 10, found {n}"),
             TrainConfigError::Margin(m) => format!("expected a fraction in [0, 10], found {m}"),
             TrainConfigError::CompleteNeedsSugeno => "only for the sugeno model".into(),
@@ -174,7 +174,7 @@ impl TrainConfig {
         {
             return Err(TrainConfigError::Threshold(t));
         }
-        if self.levels < 2 {
+        if !(2..=crate::limits::MAX_LEVELS).contains(&self.levels) {
             return Err(TrainConfigError::Levels(self.levels));
         }
         if self.max_rows < 10 {

@@ -168,10 +168,7 @@ impl ArmSituation {
         if (k - k.round()).abs() > 1e-9 * k.max(1.0) || self.substeps() == 0 {
             return Err(SituationError::Substeps { ts: self.ts, dt: self.dt });
         }
-        if self.samples() == 0 {
-            return Err(SituationError::Duration(self.duration));
-        }
-        Ok(())
+        crate::sim::situation::check_length(self.duration, self.ts, self.dt)
     }
 }
 

@@ -33,6 +33,15 @@ pub enum SituationError {
     Delay { delay: f64, ts: f64 },
     #[error("duration: {0} s is shorter than one control sample")]
     Duration(f64),
+    /// A run longer than [`crate::limits`] allow.
+    #[error(
+        "duration: {duration} s is {samples} control samples and {steps} integration steps, over the limit of {} samples or {} steps per run",
+        crate::limits::MAX_SAMPLES,
+        crate::limits::MAX_STEPS
+    )]
+    TooLong { duration: f64, samples: f64, steps: f64 },
+    #[error("delay: {delay} s is not shorter than the run ({duration} s)")]
+    DelayPastEnd { delay: f64, duration: f64 },
     #[error("{0}: expected finite numbers")]
     NotFinite(&'static str),
     /// A pose with the wrong number of angles for the chain.
@@ -184,6 +193,20 @@ impl std::fmt::Display for Role {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.as_str())
     }
+}
+
+/// Checks a run's length before it is run: at least one control sample of `ts` in `duration`,
+/// and no more samples or integration steps of `dt` than [`crate::limits`] allow.
+pub(crate) fn check_length(duration: f64, ts: f64, dt: f64) -> Result<(), SituationError> {
+    use crate::limits::{MAX_SAMPLES, MAX_STEPS};
+    if ts > duration * (1.0 + 1e-9) {
+        return Err(SituationError::Duration(duration));
+    }
+    let (samples, steps) = ((duration / ts).round(), (duration / dt).round());
+    if samples > MAX_SAMPLES as f64 || steps > MAX_STEPS as f64 {
+        return Err(SituationError::TooLong { duration, samples, steps });
+    }
+    Ok(())
 }
 
 /// A control situation.
@@ -372,8 +395,9 @@ impl Situation {
                 crate::plant::ParamError::Negative { field: "sensor_noise".into(), found: self.sensor_noise }.into()
             );
         }
-        if self.samples() == 0 {
-            return Err(SituationError::Duration(self.duration));
+        check_length(self.duration, self.ts, self.dt)?;
+        if self.delay >= self.duration {
+            return Err(SituationError::DelayPastEnd { delay: self.delay, duration: self.duration });
         }
         let init = [self.init.theta0_deg, self.init.dtheta0, self.init.z0, self.init.dz0];
         if !init.iter().all(|v| v.is_finite()) {

@@ -171,3 +171,60 @@ fn nesting_and_chains_are_bounded_not_stack_overflows() {
     let nested = function(format!("{}x{}", "(".repeat(60), ")".repeat(60)));
     parse_engine(&nested, EngineFormat::Json, ReadOptions::default()).unwrap();
 }
+
+/// Sizes and periods that crashed, aborted on allocation, ran for hours or panicked: refused
+/// in one line, exit 2, before anything runs.
+#[test]
+fn unbounded_sizes_and_bad_periods_are_refused_up_front() {
+    use crate::common::{qfi, stderr};
+    let dir = tempfile::tempdir().unwrap();
+    let gate_csv = dir.path().join("g.csv");
+    std::fs::write(&gate_csv, "kp1,kd1,ki1,kp2,kd2,ki2\n1,2,3,4,5,6\n").unwrap();
+    let gate_nan = dir.path().join("g2.csv");
+    std::fs::write(&gate_nan, "kp1,kd1,ki1,kp2,kd2,ki2\n1,2,3,4,5,6\nnan,inf,3,4,5,6\n").unwrap();
+    let ts = dir.path().join("ts.csv");
+    let mut text = String::from("t,e,de,ie,kp,kd,ki\n");
+    for k in 0..20 {
+        text.push_str(&format!("{},{},0.1,0,{},1,1\n", k as f64 * 0.01, 0.01 * k as f64, 10 + k));
+    }
+    std::fs::write(&ts, text).unwrap();
+    let (g, g2, t) = (gate_csv.to_str().unwrap(), gate_nan.to_str().unwrap(), ts.to_str().unwrap());
+    let out = dir.path().join("o.json");
+    let o = out.to_str().unwrap();
+    let pid = ["simulate", "--controller", "pid:120,12,30", "--set"];
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        ([&pid[..], &["delay=1e9"]].concat(), "delay: 1000000000 s is not shorter than the run (20 s)"),
+        ([&pid[..], &["delay=1e5"]].concat(), "delay: 100000 s is not shorter than the run"),
+        ([&pid[..], &["duration=1e9"]].concat(), "over the limit of 2000000 samples or 100000000 steps per run"),
+        ([&pid[..], &["dt=1e-12"]].concat(), "20000000000000 integration steps, over the limit"),
+        ([&pid[..], &["duration=0.004"]].concat(), "duration: 0.004 s is shorter than one control sample"),
+        (vec!["gate", "--input", g, "--ts", "0"], "ts: expected a positive number of seconds, found 0"),
+        (vec!["gate", "--input", g, "--ts", "nan"], "found NaN"),
+        (vec!["gate", "--input", g, "--ts", "1e-12"], "dt / ts: 50000000000 samples, over the limit of 100000"),
+        (vec!["gate", "--input", g2], "g2.csv: data row 2: `kp1` is NaN (expected finite FC outputs)"),
+        (vec!["sco", "train", "--ts", t, "--levels", "100000000", "--out", o], "--levels: expected 2..=1000"),
+        (vec!["kb", "eval", "kb/cartpole/kb1.json", "--values", "100000000000"], "--values: expected 1..=10000000"),
+        (
+            vec![
+                "quantum",
+                "grover",
+                "--qubits",
+                "10",
+                "--marked",
+                "1",
+                "--method",
+                "reduced",
+                "--iterations",
+                "1000000000000",
+            ],
+            "--iterations: expected at most 10000000",
+        ),
+    ];
+    for (args, want) in cases {
+        let r = qfi(&args);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {}", stderr(&r));
+        assert!(stderr(&r).contains(want), "{args:?}: {}", stderr(&r));
+        assert_eq!(stderr(&r).lines().count(), 1, "{}", stderr(&r));
+    }
+    assert!(!out.exists());
+}
