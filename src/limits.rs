@@ -35,3 +35,9 @@ pub const MAX_GRID_ROWS: usize = 10_000_000;
 
 /// Grover iterations (the success-probability curve holds one value per iteration).
 pub const MAX_GROVER_ITERATIONS: usize = 10_000_000;
+
+/// Sensors or actuators a robot may announce in its `HELLO`.
+pub const MAX_CHANNELS: usize = 64;
+
+/// The longest control period a robot may announce (ms).
+pub const MAX_PERIOD_MS: u32 = 60_000;

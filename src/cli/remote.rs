@@ -39,7 +39,8 @@ pub struct RemoteArgs {
     /// What to send each cycle: force (U frames) or gains (K frames, for the robot's own PID).
     #[arg(long, default_value = "force")]
     pub send: String,
-    /// Silence (ms) after which the host sends STOP and gives up (default: two robot periods).
+    /// Silence (ms) without a usable frame after which the host sends STOP and gives up
+    /// (default: ten robot periods and at least 50 ms).
     #[arg(long)]
     pub timeout_ms: Option<f64>,
     /// Busy-poll the port (one core at 100 %): the lowest, steadiest latency per cycle.
@@ -56,7 +57,7 @@ pub struct RemoteArgs {
     /// Start with `RESET KEY=VALUE …` (repeatable; e.g. seed=3, init.theta0_deg=5).
     #[arg(long = "reset", value_name = "KEY=VALUE")]
     pub reset: Vec<String>,
-    /// Write the per-cycle record (t,seq, sensors, u, controller signals, e,de,ie) as CSV: a
+    /// Write the per-cycle record (t, episode, seq, sensors, u, controller signals, e,de,ie) as CSV: a
     /// teaching signal `qfi sco train --ts` reads.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -191,10 +192,13 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
     if let Some(path) = &a.out {
         emit(Some(path), &record.csv())?;
     }
-    let end = outcome.map_err(fail)?;
+    let (end, error) = match outcome {
+        Ok(end) => (Some(end), None),
+        Err(e) => (None, Some(e)),
+    };
     let failure = match &end {
-        SessionEnd::Done => None,
-        SessionEnd::PlantFailed(why) => Some(why.as_str()),
+        Some(SessionEnd::PlantFailed(why)) => Some(why.as_str()),
+        _ => None,
     };
     let m = metrics.finish(failure);
     let s = &host.stats;
@@ -216,6 +220,8 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
         "timeouts": s.timeouts,
         "missed": s.missed,
         "robot_resets": s.robot_resets,
+        "bad_times": s.bad_times,
+        "episodes": metrics.episodes(),
         "latency_us_p50": s.latency_us(0.5),
         "latency_us_p99": s.latency_us(0.99),
         "latency_us_max": s.latency_us(1.0),
@@ -227,7 +233,16 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
         "elapsed_s": elapsed,
         "cycle_period_ms": if s.cycles > 0 { elapsed * 1000.0 / s.cycles as f64 } else { f64::NAN },
         "metrics": m,
+        "metrics_of": "the last episode",
+        "error": error.as_ref().map(|e| e.to_string()),
     });
+    if let Some(e) = error {
+        // The counters of a session that failed are still what happened: print them.
+        if a.json {
+            emit(None, &format!("{v}\n"))?;
+        }
+        return Err(fail(e));
+    }
     if a.json {
         emit(None, &format!("{v}\n"))
     } else {
@@ -238,7 +253,7 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
         emit(
             None,
             &format!(
-                "remote on {} ({} v{}, {} ms): {} cycles, {status}; bad frames {}, missed {}, robot resets {}; host work p50 {:.1} µs p99 {:.1} µs\n  ISE {:.6} rad²·s  IAE {:.6} rad·s  max |θ| {:.3}°  (from the sensor frames)\n",
+                "remote on {} ({} v{}, {} ms): {} cycles, {status}; bad frames {}, missed {}, robot resets {}; host work p50 {:.1} µs p99 {:.1} µs\n  ISE {:.6} rad²·s  IAE {:.6} rad·s  max |θ| {:.3}°  (from the sensor frames{})\n",
                 a.port,
                 host.info.name,
                 host.info.version,
@@ -252,6 +267,11 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
                 m.as_ref().map_or(f64::NAN, |m| m.ise),
                 m.as_ref().map_or(f64::NAN, |m| m.iae),
                 m.as_ref().map_or(f64::NAN, |m| m.max_abs_theta_deg),
+                if metrics.episodes() > 1 {
+                    format!(" of the last of {} episodes", metrics.episodes())
+                } else {
+                    String::new()
+                },
             ),
         )
     }

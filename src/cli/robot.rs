@@ -42,7 +42,9 @@ pub struct RobotArgs {
     /// Give every frame its wire time at --baud (10 bits per byte), as a real UART does.
     #[arg(long)]
     pub wire: bool,
-    /// With --fast: how long to wait for a sample's command (ms; default a quarter period).
+    /// With --fast (lockstep): how long to wait for a sample's command before holding the last
+    /// one (ms; default 1000: only a host that died is that slow; a frame the emulator itself
+    /// dropped or corrupted is not waited for)
     #[arg(long)]
     pub reply_timeout_ms: Option<f64>,
     /// Periods a missing command is held before the watchdog applies 0 N.
@@ -57,9 +59,9 @@ pub struct RobotArgs {
     /// Fault injection: probability that a line (either way) is lost.
     #[arg(long, default_value_t = 0.0)]
     pub drop_rate: f64,
-    /// Fault injection: reboot once at this cycle.
-    #[arg(long)]
-    pub reset_at: Option<u64>,
+    /// Fault injection: reboot at these cycles (counted over the robot's life; comma-separated).
+    #[arg(long, value_delimiter = ',')]
+    pub reset_at: Vec<u64>,
     /// Fault injection: go silent at this cycle.
     #[arg(long)]
     pub hang_at: Option<u64>,
@@ -93,7 +95,8 @@ pub fn run(a: RobotArgs) -> Result<(), CliError> {
     let reply_timeout = match a.reply_timeout_ms {
         Some(ms) if ms.is_finite() && ms > 0.0 => Duration::from_secs_f64(ms / 1000.0),
         Some(ms) => return Err(CliError::bad(format!("--reply-timeout-ms: expected a positive number, found {ms}"))),
-        None => Duration::from_secs_f64(situation.ts / 4.0),
+        // Lockstep waits for the host's answer; only a host that died takes this long.
+        None => Duration::from_secs(1),
     };
     let o = RobotOptions {
         name: a.plant.clone(),
@@ -108,7 +111,12 @@ pub fn run(a: RobotArgs) -> Result<(), CliError> {
         faults: Faults {
             corrupt_rate: rate("corrupt-rate", a.corrupt_rate)?,
             drop_rate: rate("drop-rate", a.drop_rate)?,
-            reset_at: a.reset_at,
+            reset_at: {
+                let mut at = a.reset_at.clone();
+                at.sort_unstable();
+                at.dedup();
+                at
+            },
             hang_at: a.hang_at,
             seed: a.fault_seed,
         },

@@ -43,7 +43,7 @@ impl std::str::FromStr for Sending {
 /// Host settings.
 #[derive(Debug, Clone)]
 pub struct HostOptions {
-    /// Silence after which the host sends `STOP` (default: two robot periods).
+    /// Silence after which the host sends `STOP` (default [`default_silence`]).
     pub silence: Option<Duration>,
     /// How long to wait for the robot's `HELLO`.
     pub handshake: Duration,
@@ -67,12 +67,34 @@ impl Default for HostOptions {
     }
 }
 
+/// Sensor frames the host may miss in a row (an episode's first frame is seq 0; a frame
+/// further on belongs to no plausible gap and is refused as a bad frame).
+pub const MAX_SEQ_GAP: u32 = 10_000;
+
+/// How much later than its seq allows a sensor frame's time may be (ms): the robot's clock may
+/// stall or jitter, not leap.
+pub const CLOCK_SLACK_MS: u64 = 1000;
+
+/// The silence limit unless told otherwise: ten robot periods, and at least 50 ms — a few lost
+/// frames and a loaded host's scheduling hiccup are not a hung robot, which this still catches
+/// within a twentieth of a second at the usual periods.
+pub fn default_silence(period_ms: u32) -> Duration {
+    Duration::from_millis((10 * u64::from(period_ms)).max(50))
+}
+
+/// Times a `RESET` is sent before the host gives up on its acknowledgement.
+const RESET_TRIES: u32 = 5;
+
 /// Why a session could not go on.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LinkError {
     /// A `HELLO` the host cannot work with.
-    #[error("handshake failed: the robot announced period_ms {period_ms} and {actuators} actuators")]
-    BadHello { period_ms: u32, actuators: usize },
+    #[error(
+        "handshake failed: the robot announced period_ms {period_ms}, {sensors} sensors and {actuators} actuators (expected 1..={} ms and 1..={} of each)",
+        crate::limits::MAX_PERIOD_MS,
+        crate::limits::MAX_CHANNELS
+    )]
+    BadHello { period_ms: u32, sensors: usize, actuators: usize },
     /// No valid `HELLO` from the robot within the handshake time.
     #[error("handshake failed: no HELLO from the robot within {:.1} s ({last})", within.as_secs_f64())]
     NoHello { within: Duration, last: Unanswered },
@@ -130,6 +152,9 @@ pub struct HostStats {
     pub missed: u64,
     /// `HELLO` banners in mid-session: robot reboots.
     pub robot_resets: u64,
+    /// Sensor frames refused for their time: not after the last one's, or further on than
+    /// their seq allows ([`CLOCK_SLACK_MS`]).
+    pub bad_times: u64,
     /// Host-side work per cycle: decode, control and encode (ns).
     pub work_ns: Vec<u64>,
     /// The same and the write into the port (ns).
@@ -163,6 +188,9 @@ fn quantile_us(ns: &[u64], q: f64) -> f64 {
 /// One answered sensor frame.
 #[derive(Debug, Clone)]
 pub struct Cycle<'a> {
+    /// The episode of the session it belongs to (0, then 1 after the first reboot or RESET, …):
+    /// its seq and time start again.
+    pub episode: u32,
     pub seq: u32,
     /// The robot's time (s).
     pub t: f64,
@@ -189,6 +217,11 @@ pub struct Host<T: Transport> {
     pub stats: HostStats,
     /// The next sensor frame's seq.
     expected: u32,
+    /// The episode (a count of mid-session `HELLO`s), and its last accepted frame's seq and time.
+    episode: u32,
+    last_frame: Option<(u32, u64)>,
+    /// The `RESET` awaiting its acknowledgement, and how often it was sent.
+    pending_reset: Option<(Vec<(String, String)>, u32)>,
     /// After a `RESET`: frames until the robot's acknowledging `HELLO` are leftovers of the old
     /// episode.
     restarting: bool,
@@ -215,8 +248,12 @@ impl<T: Transport> Host<T> {
                     Received::Timeout => break,
                     Received::Line(Line::Text(t)) => match RobotFrame::decode(&t) {
                         Ok(RobotFrame::Hello { name, version, sensors, actuators, period_ms }) => {
-                            if period_ms == 0 || actuators == 0 {
-                                return Err(LinkError::BadHello { period_ms, actuators });
+                            let channels = 1..=crate::limits::MAX_CHANNELS;
+                            if !(1..=crate::limits::MAX_PERIOD_MS).contains(&period_ms)
+                                || !channels.contains(&sensors)
+                                || !channels.contains(&actuators)
+                            {
+                                return Err(LinkError::BadHello { period_ms, sensors, actuators });
                             }
                             let info = RobotInfo { name, version, sensors, actuators, period_ms };
                             link.set_spin(opts.spin);
@@ -226,6 +263,9 @@ impl<T: Transport> Host<T> {
                                 opts,
                                 stats: HostStats::default(),
                                 expected: 0,
+                                episode: 0,
+                                last_frame: None,
+                                pending_reset: None,
                                 restarting: false,
                                 interrupt: None,
                                 out: String::with_capacity(64),
@@ -252,7 +292,7 @@ impl<T: Transport> Host<T> {
     }
 
     fn silence(&self) -> Duration {
-        self.opts.silence.unwrap_or(Duration::from_millis(2 * self.info.period_ms as u64))
+        self.opts.silence.unwrap_or(default_silence(self.info.period_ms))
     }
 
     /// Sends `STOP` (best effort: the port may be gone).
@@ -276,6 +316,7 @@ impl<T: Transport> Host<T> {
             .map_err(|e| LinkError::Closed { cycle, cause: e.into() })?;
         self.restarting = true;
         self.expected = 0;
+        self.pending_reset = Some((params.to_vec(), 1));
         Ok(())
     }
 
@@ -313,6 +354,10 @@ impl<T: Transport> Host<T> {
         }
         controller.reset();
         let mut last_rx = Instant::now();
+        // Silence is counted from the last frame that moved the session on: a robot that
+        // sends nothing but garbage, stale frames or a clock gone wrong is as stuck as one
+        // that sends nothing.
+        let mut last_good = last_rx;
         let mut u = [0.0f64];
         let mut done = 0u64;
         let every = self.opts.keep_warm;
@@ -323,7 +368,7 @@ impl<T: Transport> Host<T> {
                 self.stop();
                 return Err(LinkError::Interrupted { cycle });
             }
-            let deadline = last_rx + self.silence();
+            let deadline = last_good + self.silence();
             let received = match (every, shadow.as_deref_mut()) {
                 (Some(every), Some(sh)) if !last_text.is_empty() => {
                     let mut warm = || {
@@ -338,6 +383,16 @@ impl<T: Transport> Host<T> {
             };
             let line = match received {
                 Ok(Received::Line(l)) => l,
+                Ok(Received::Timeout) if self.pending_reset.as_ref().is_some_and(|(_, n)| *n < RESET_TRIES) => {
+                    // The RESET (or its acknowledgement) was lost: say it again.
+                    let (params, n) = self.pending_reset.take().unwrap_or_default();
+                    self.link
+                        .send(&HostFrame::Reset { params: params.clone() }.encode())
+                        .map_err(|e| LinkError::Closed { cycle, cause: e.into() })?;
+                    self.pending_reset = Some((params, n + 1));
+                    last_good = Instant::now();
+                    continue;
+                }
                 Ok(Received::Timeout) => {
                     self.stats.timeouts += 1;
                     self.stop();
@@ -370,13 +425,26 @@ impl<T: Transport> Host<T> {
                         self.stats.bad_frames += 1;
                         continue;
                     }
-                    if seq < self.expected {
-                        // An old frame (the robot's clock does not run backwards without a HELLO).
+                    // Seq counts on modulo 2³²; a frame before the expected one is old, and one
+                    // further on than MAX_SEQ_GAP comes from no plausible gap.
+                    let gap = seq.wrapping_sub(self.expected);
+                    if gap > MAX_SEQ_GAP {
                         self.stats.bad_frames += 1;
                         continue;
                     }
-                    self.stats.missed += u64::from(seq - self.expected);
-                    self.expected = seq + 1;
+                    // The robot's time runs forwards, by about a period per seq.
+                    if let Some((s0, t0)) = self.last_frame {
+                        let steps = u64::from(seq.wrapping_sub(s0));
+                        let most = steps.saturating_mul(self.info.period_ms as u64).saturating_add(CLOCK_SLACK_MS);
+                        if t_ms <= t0 || t_ms - t0 > most {
+                            self.stats.bad_times += 1;
+                            continue;
+                        }
+                    }
+                    self.last_frame = Some((seq, t_ms));
+                    last_good = t0;
+                    self.stats.missed += u64::from(gap);
+                    self.expected = seq.wrapping_add(1);
                     let t = t_ms as f64 / 1000.0;
                     controller.control(t, &y, &mut u);
                     match (self.opts.send, controller.pid_state()) {
@@ -389,7 +457,7 @@ impl<T: Transport> Host<T> {
                     self.stats.latency_ns.push(t0.elapsed().as_nanos() as u64);
                     self.stats.cycles += 1;
                     done += 1;
-                    on_cycle(&Cycle { seq, t, y: &y, u: u[0] }, controller);
+                    on_cycle(&Cycle { episode: self.episode, seq, t, y: &y, u: u[0] }, controller);
                     if let Some(sh) = shadow.as_deref_mut() {
                         // The shadow starts every wait from rest, so its integrators stay bounded.
                         sh.reset();
@@ -404,7 +472,11 @@ impl<T: Transport> Host<T> {
                     if !std::mem::take(&mut self.restarting) {
                         self.stats.robot_resets += 1;
                     }
+                    self.pending_reset = None;
                     self.expected = 0;
+                    self.last_frame = None;
+                    self.episode += 1;
+                    last_good = t0;
                     controller.reset();
                 }
                 Ok(RobotFrame::Error { code, text }) if code == ERR_PLANT_FAILED => {
@@ -431,10 +503,18 @@ pub struct SessionMetrics {
     prev: Option<(f64, f64, f64, f64)>,
     abs_theta: Vec<(f64, f64)>,
     m: Option<Metrics>,
+    /// The episode the metrics are of, and how many the session had.
+    episode: u32,
+    episodes: u32,
 }
 
 impl SessionMetrics {
+    /// Adds a cycle. The metrics are those of one episode, the last: a reboot or `RESET`
+    /// starts them again (its time starts again at 0, and another initial state is another run).
     pub fn push(&mut self, c: &Cycle, controller: &dyn Controller) {
+        if self.episodes == 0 || c.episode != self.episode {
+            *self = SessionMetrics { episode: c.episode, episodes: self.episodes + 1, ..SessionMetrics::default() };
+        }
         let m = self.m.get_or_insert(Metrics { entropy_plant: f64::NAN, ..Metrics::default() });
         let th = c.y[0];
         let dth = c.y.get(1).copied().unwrap_or(0.0);
@@ -460,6 +540,11 @@ impl SessionMetrics {
         m.t_end = c.t;
         self.abs_theta.push((c.t, th.abs().to_degrees()));
         self.prev = Some((c.t, th, dth, c.u));
+    }
+
+    /// How many episodes the cycles came in; the metrics are of the last.
+    pub fn episodes(&self) -> u32 {
+        self.episodes
     }
 
     /// The metrics; `failure` is the robot's report, if any.
@@ -491,7 +576,7 @@ pub struct Record {
 impl Record {
     /// The columns for a robot of `sensors` sensors named `robot`, under `controller`.
     pub fn new(sensors: usize, robot: &str, controller: &dyn Controller) -> Self {
-        let mut columns: Vec<String> = vec!["t".into(), "seq".into()];
+        let mut columns: Vec<String> = vec!["t".into(), "episode".into(), "seq".into()];
         if sensors == 4 && robot.starts_with("cartpole") {
             columns.extend(["theta", "dtheta", "z", "dz"].map(String::from));
         } else {
@@ -509,7 +594,7 @@ impl Record {
 
     /// Appends one cycle.
     pub fn push(&mut self, c: &Cycle, controller: &dyn Controller) {
-        let mut row = vec![c.t, c.seq as f64];
+        let mut row = vec![c.t, f64::from(c.episode), f64::from(c.seq)];
         row.extend_from_slice(c.y);
         row.push(c.u);
         controller.signals(&mut self.signals);

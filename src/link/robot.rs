@@ -11,15 +11,18 @@
 //! falls ends the episode with `ERR 2 pole_fell` and the robot waits, at 0 N, for `RESET`,
 //! `STOP` or `HELLO`.
 //!
-//! Paced in real time by default (one sample per period of the wall clock); `fast` steps as
-//! soon as the command arrives (waiting at most `reply_timeout`). `wire_baud` makes the
+//! Paced in real time by default (one sample per period of the wall clock); `fast` is lockstep:
+//! it steps as soon as the command arrives, and a frame it knows lost (its own injected drop or
+//! corruption, either way) it does not wait for, so a fast session is the same bytes every
+//! time; `reply_timeout` only bounds the wait for a host that has died. `wire_baud` makes the
 //! emulator's UART take the wire time of every frame (10 bits per byte), as a real one does;
 //! a pseudo-terminal alone moves bytes as fast as the kernel can.
 //!
 //! Fault injection (seeded, counted): a frame is corrupted with probability `corrupt_rate`
 //! (one byte changed in one bit, never into a line break: the case an XOR checksum always
-//! catches), a line is dropped with probability `drop_rate`, both in each direction; the robot
-//! reboots at cycle `reset_at` (a fresh `HELLO` and seq 0) or goes silent at `hang_at`.
+//! catches), a line is dropped with probability `drop_rate`, both in each direction (in
+//! lockstep, of the host's lines only its commands and gains); the robot
+//! reboots at the cycles `reset_at` (a fresh `HELLO` and seq 0) or goes silent at `hang_at`.
 
 use std::io::{self, Write};
 use std::time::{Duration, Instant};
@@ -47,8 +50,8 @@ pub struct Faults {
     pub corrupt_rate: f64,
     /// Probability that a line (either direction) is lost.
     pub drop_rate: f64,
-    /// Reboot once at this cycle (counted over the robot's life).
-    pub reset_at: Option<u64>,
+    /// Reboot at these cycles, in increasing order (counted over the robot's life).
+    pub reset_at: Vec<u64>,
     /// Go silent at this cycle.
     pub hang_at: Option<u64>,
     /// Seed of the fault stream.
@@ -65,7 +68,8 @@ pub struct RobotOptions {
     pub seed: u64,
     pub fast: bool,
     pub wire_baud: Option<u32>,
-    /// In `fast` mode, how long to wait for a sample's command.
+    /// In `fast` mode, how long to wait for a sample's command (a dead host's bound; a lost
+    /// frame is not waited for).
     pub reply_timeout: Duration,
     /// Periods a missing command is held before the watchdog applies 0 N.
     pub watchdog: u32,
@@ -280,6 +284,14 @@ impl<T: Transport> Emulator<'_, T> {
         }
         self.stats.episodes += 1;
         let episode = self.stats.episodes;
+        // The faults of an episode follow from the fault seed, the episode's seed and its place
+        // in the session: two sessions asked for the same thing meet the same faults, whatever
+        // ran on this robot before and however long the host took to say RESET.
+        self.rng = StdRng::seed_from_u64(episode_fault_seed(
+            self.o.faults.seed,
+            seed,
+            self.stats.episodes - self.session_first_episode,
+        ));
         let plant = AnyPlant::new(&s.plant, self.o.model);
         let mut rk4 = Rk4::new(6);
         let mut rig = Rig::new(&plant, &mut rk4, s, seed);
@@ -298,7 +310,7 @@ impl<T: Transport> Emulator<'_, T> {
                 self.stats.metrics = Some(episode_metrics(&rig));
                 return self.hang(due);
             }
-            if self.o.faults.reset_at == Some(cycle) && self.stats.reboots == 0 {
+            if self.o.faults.reset_at.get(self.stats.reboots as usize) == Some(&cycle) {
                 // A reboot: a fresh episode (no RESET parameters), announced by the boot banner.
                 self.stats.reboots += 1;
                 self.stats.metrics = Some(episode_metrics(&rig));
@@ -312,7 +324,10 @@ impl<T: Transport> Emulator<'_, T> {
             } else {
                 start + period.mul_f64((seq + 1) as f64)
             };
-            let heard = self.wait_command(seq as u32, deadline)?;
+            // In lockstep a frame the emulator dropped or corrupted itself gets no answer, and
+            // it knows so: it does not wait for one (waiting would make the run depend on time).
+            let heard =
+                if self.o.fast && sent != 0 { Heard::Nothing } else { self.wait_command(seq as u32, deadline)? };
             let t = rig.time();
             let fresh = match heard {
                 Heard::Force(_, u) => Some(u),
@@ -394,6 +409,9 @@ impl<T: Transport> Emulator<'_, T> {
                 Some(Heard::Force(s, u)) if s == seq => return Ok(Heard::Force(s, u)),
                 Some(Heard::Gains(s, g)) if s == seq => return Ok(Heard::Gains(s, g)),
                 Some(Heard::Force(..) | Heard::Gains(..)) => self.stats.stale_commands += 1,
+                // In lockstep the one line the host sends per frame is its answer: lost on the
+                // way (dropped, corrupted), it is not coming.
+                Some(Heard::Nothing) if self.o.fast => return Ok(Heard::Nothing),
                 Some(Heard::Nothing) => {}
                 Some(h) => return Ok(h),
             }
@@ -447,12 +465,16 @@ impl<T: Transport> Emulator<'_, T> {
             std::thread::sleep(wire_time(line.len() + 1, baud));
         }
         let f = &self.o.faults;
-        if f.drop_rate > 0.0 && self.rng.random::<f64>() < f.drop_rate {
+        // In lockstep the faults hit the data (the host's commands and gains), not the frames
+        // that open and close episodes and sessions: a lost STOP or RESET would make the
+        // session's course depend on the host's retry timing.
+        let faulty = !self.o.fast || line.starts_with(['U', 'K']);
+        if faulty && f.drop_rate > 0.0 && self.rng.random::<f64>() < f.drop_rate {
             self.stats.dropped_received += 1;
             return Ok(Some(Heard::Nothing));
         }
         let mut line = line.into_bytes();
-        if f.corrupt_rate > 0.0 && self.rng.random::<f64>() < f.corrupt_rate {
+        if faulty && f.corrupt_rate > 0.0 && self.rng.random::<f64>() < f.corrupt_rate {
             corrupt(&mut line, &mut self.rng);
             self.stats.corrupted_received += 1;
         }
@@ -532,6 +554,16 @@ fn sleep_until(t: Instant) {
 }
 
 /// Flips one bit of one byte so that it stays a byte of the same line (never `\n` or `\r`).
+/// The seed of an episode's fault stream: the fault seed, the episode's seed (a `RESET
+/// seed=N` sets it) and the episode's number in its session (1, 2, …), mixed (SplitMix64).
+fn episode_fault_seed(faults: u64, seed: u64, in_session: u64) -> u64 {
+    let mut z = faults ^ seed.rotate_left(21) ^ in_session.rotate_left(42);
+    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
 fn corrupt(line: &mut [u8], rng: &mut StdRng) {
     if line.is_empty() {
         return;

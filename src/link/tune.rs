@@ -430,17 +430,30 @@ impl<'a, T: Transport> RemoteTuning<'a, T> {
     /// Judges one candidate on the robot: the criterion (failures penalised) and its metrics.
     fn judge(&self, host: &mut Host<T>, x: &[f64]) -> Result<(f64, serde_json::Value), LinkError> {
         let j = &self.judging;
-        match &j.episode {
-            Some(params) => host.reset(params)?,
-            None if self.needs_reset.swap(false, Ordering::SeqCst) => host.reset(&[])?,
-            None => {}
-        }
         let ts = host.period();
-        let mut metrics = SessionMetrics::default();
-        let end = self
-            .target
-            .with_controller(x, ts, j.u_max, |c| host.session(c, j.cycles, &mut |cy, ctl| metrics.push(cy, ctl)))
-            .map_err(LinkError::from)??;
+        let mut tries = 0;
+        let (metrics, end) = loop {
+            match &j.episode {
+                Some(params) => host.reset(params)?,
+                None if self.needs_reset.swap(false, Ordering::SeqCst) => host.reset(&[])?,
+                None => {}
+            }
+            let mut metrics = SessionMetrics::default();
+            let end = self
+                .target
+                .with_controller(x, ts, j.u_max, |c| host.session(c, j.cycles, &mut |cy, ctl| metrics.push(cy, ctl)))
+                .map_err(LinkError::from)??;
+            tries += 1;
+            if metrics.episodes() <= 1 {
+                break (metrics, end);
+            }
+            // The robot rebooted while judging: the candidate ran part of an episode, then
+            // another from another state. It is judged again from a fresh episode, once.
+            self.needs_reset.store(true, Ordering::SeqCst);
+            if tries == 2 {
+                return Ok((f64::INFINITY, json!({"failure": "the robot rebooted twice during the judging"})));
+            }
+        };
         let failure = match &end {
             SessionEnd::Done => None,
             SessionEnd::PlantFailed(why) => {
@@ -454,6 +467,9 @@ impl<'a, T: Transport> RemoteTuning<'a, T> {
         };
         // The host cannot see the plant's entropy: a criterion using it is refused up front.
         let f = j.criterion.penalised(&m, duration);
+        // Metrics of well-ordered samples are never negative; a fitness that is (or is not a
+        // number) is not a result to keep.
+        let f = if f >= 0.0 { f } else { f64::INFINITY };
         Ok((f, json!({"ise": m.ise, "iae": m.iae, "failed": m.failed, "failure": failure, "t_end": m.t_end})))
     }
 }

@@ -207,10 +207,10 @@ fn ten_thousand_cycles_with_corrupted_and_dropped_frames() {
 }
 
 #[test]
-fn a_silent_robot_gets_stop_within_two_periods_and_the_host_fails() {
+fn a_silent_robot_gets_stop_within_the_silence_limit_and_the_host_fails() {
     let _g = lock();
-    // Real-time pacing with 50-ms periods (so that a loaded machine's scheduling hiccups stay
-    // far below the two-period limit): the robot stops sending at cycle 20. The pole rests
+    // Real-time pacing with 50-ms periods and a 100-ms silence limit (two periods, so that a
+    // loaded machine's scheduling hiccups stay far below it): the robot stops sending at cycle 20. The pole rests
     // upright with no disturbance and no force, so nothing but the hang ends the session.
     let robot = Robot::start(&[
         "--situation",
@@ -224,7 +224,7 @@ fn a_silent_robot_gets_stop_within_two_periods_and_the_host_fails() {
         "--hang-at",
         "20",
     ]);
-    let host = remote(&robot.port, &["--controller", "pid:0,0,0", "--cycles", "1000"]);
+    let host = remote(&robot.port, &["--controller", "pid:0,0,0", "--cycles", "1000", "--timeout-ms", "100"]);
     let r = robot.finish();
     assert_eq!(host.status.code(), Some(1));
     let err = stderr(&host);
@@ -530,7 +530,9 @@ fn a_teaching_signal_found_on_the_robot_trains_a_kb() {
 #[test]
 fn a_robot_whose_host_died_keeps_serving_the_next_one() {
     let _g = lock();
-    let mut robot = Robot::serve(&["--situation", "S1", "--fast", "--sessions", "2"]);
+    // A short reply timeout, so that the robot goes on sending while nobody answers (the
+    // default waits a second for a host that may only be slow).
+    let mut robot = Robot::serve(&["--situation", "S1", "--fast", "--reply-timeout-ms", "5", "--sessions", "2"]);
     let port = robot.port.clone();
     let mut first = Command::new(env!("CARGO_BIN_EXE_qfi"))
         .args(["remote", "--port", &port, "--controller", "pid:kb/cartpole/pid-s1.json", "--cycles", "100000000"])
@@ -558,4 +560,99 @@ fn a_robot_whose_host_died_keeps_serving_the_next_one() {
     let r: Value = serde_json::from_str(rest.trim()).unwrap();
     assert_eq!(r["sessions"], 2);
     assert!(r["frames_unread"].as_u64().unwrap() > 0, "{r}");
+}
+
+/// #15: a reboot mid-session made the host integrate across the restart of the robot's time
+/// (ISE −0.026, exit 0). The metrics are now the last episode's, and the record says which
+/// episode each row is of, its time increasing within each.
+#[test]
+fn a_reboot_gives_the_metrics_of_one_episode_never_negative_ones() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("host.csv");
+    let robot = Robot::start(&["--situation", "S1", "--fast", "--reset-at", "500"]);
+    let host = remote(
+        &robot.port,
+        &["--controller", "pid:120,12,30", "--cycles", "2000", "--json", "--out", out.to_str().unwrap()],
+    );
+    assert!(host.status.success(), "{}", stderr(&host));
+    let h = json(&host);
+    robot.finish();
+    assert_eq!((h["episodes"].as_u64(), h["robot_resets"].as_u64()), (Some(2), Some(1)), "{h}");
+    let m = &h["metrics"];
+    for k in ["ise", "iae", "ise_dtheta", "iae_dtheta", "control_effort", "t_end"] {
+        let v = m[k].as_f64().unwrap();
+        assert!(v.is_finite() && v >= 0.0, "{k} = {v}");
+    }
+    let rows = csv_rows(&out);
+    assert_eq!(rows.len(), 2000);
+    let last: Vec<_> = rows.iter().filter(|r| r["episode"] == 1.0).collect();
+    assert!(last.len() >= 1400, "{} rows in the second episode", last.len());
+    assert!((m["t_end"].as_f64().unwrap() - last.last().unwrap()["t"]).abs() < 1e-9);
+    for w in rows.windows(2) {
+        if w[0]["episode"] == w[1]["episode"] {
+            assert!(w[1]["t"] > w[0]["t"], "time not increasing within an episode");
+        }
+    }
+}
+
+/// #15: lockstep sessions differed from run to run (stale commands, 6 ISEs of 8). Two identical
+/// sessions under heavy faults and three reboots now give the same bytes, and every metric of
+/// the (last) episode is finite and non-negative.
+#[test]
+fn lockstep_sessions_under_faults_and_reboots_are_the_same_bytes() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    let run = |name: &str| {
+        let out = dir.path().join(name);
+        let robot = Robot::start(&[
+            "--situation",
+            "S1",
+            "--fast",
+            "--corrupt-rate",
+            "0.3",
+            "--drop-rate",
+            "0.2",
+            "--reset-at",
+            "4000,9000,15000",
+        ]);
+        let host = remote(
+            &robot.port,
+            &[
+                "--controller",
+                "pid:kb/cartpole/pid-s1.json",
+                "--cycles",
+                "20000",
+                "--json",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        );
+        assert!(host.status.success(), "{}", stderr(&host));
+        let r = robot.finish();
+        assert_eq!(r["reboots"], 3, "{r}");
+        (json(&host), std::fs::read(&out).unwrap())
+    };
+    let (h1, a) = run("a.csv");
+    let (h2, b) = run("b.csv");
+    assert!(a == b, "two identical lockstep sessions wrote different records");
+    assert_eq!(h1["metrics"], h2["metrics"]);
+    assert_eq!(h1["episodes"], 4);
+    for k in ["ise", "iae", "ise_dtheta", "iae_dtheta", "control_effort"] {
+        let v = h1["metrics"][k].as_f64().unwrap();
+        assert!(v.is_finite() && v >= 0.0, "{k} = {v}");
+    }
+    assert!(h1["bad_frames"].as_u64().unwrap() > 1000, "{h1}");
+}
+
+/// #15: paced sessions died at the README's own fault rates (a silence of two periods was
+/// the limit). The default limit has margin for lost frames and scheduling hiccups.
+#[test]
+fn a_paced_session_at_the_readme_fault_rates_completes() {
+    let _g = lock();
+    let robot = Robot::start(&["--situation", "S1", "--corrupt-rate", "0.05", "--drop-rate", "0.02"]);
+    let host = remote(&robot.port, &["--controller", "pid:kb/cartpole/pid-s1.json", "--cycles", "2000", "--json"]);
+    assert!(host.status.success(), "{}", stderr(&host));
+    assert_eq!(json(&host)["cycles"], 2000);
+    robot.finish();
 }

@@ -21,6 +21,7 @@ mod grover;
 mod hardware;
 mod hostile;
 mod link;
+mod link_faults;
 mod malformed;
 mod pendulum_scenario;
 mod properties;
