@@ -78,8 +78,66 @@ impl<P: std::fmt::Display> From<FormatError<P>> for CliError {
     }
 }
 
+/// The files a command will write, with the flag that names each (a directory for `sco arm`).
+fn outputs(command: &Command) -> Vec<(&'static str, &std::path::Path)> {
+    use std::path::{Path, PathBuf};
+    fn opt<'a>(flag: &'static str, p: &'a Option<PathBuf>) -> Option<(&'static str, &'a Path)> {
+        p.as_deref().map(|p| (flag, p))
+    }
+    let all: Vec<Option<(&'static str, &Path)>> = match command {
+        Command::Kb(kb::KbCommand::Eval(a)) => vec![opt("--out", &a.out)],
+        Command::Kb(kb::KbCommand::Convert(a)) => vec![Some(("OUTPUT", a.output.as_path()))],
+        Command::Gate(a) => vec![opt("--out", &a.out)],
+        Command::Simulate(a) => vec![opt("--out", &a.out), opt("--plot", &a.plot)],
+        Command::Report(a) => vec![opt("--figure", &a.figure), opt("--curve", &a.curve)],
+        Command::Sco(sco::ScoCommand::Pid(a)) => vec![opt("--out", &a.out), opt("--log", &a.ga.log)],
+        Command::Sco(sco::ScoCommand::Qfi(a)) => vec![opt("--out", &a.out), opt("--log", &a.ga.log)],
+        Command::Sco(sco::ScoCommand::Teach(a)) => vec![Some(("--out", a.out.as_path())), opt("--log", &a.ga.log)],
+        Command::Sco(sco::ScoCommand::Train(a)) => vec![Some(("--out", a.out.as_path()))],
+        Command::Sco(sco::ScoCommand::Arm(a)) => vec![Some(("--out", a.out.as_path()))],
+        Command::Quantum(quantum::QuantumCommand::Grover(a)) => vec![opt("--plot", &a.plot)],
+        Command::Robot(a) => vec![opt("--log", &a.log)],
+        Command::Remote(a) => vec![opt("--out", &a.out), opt("--best", &a.best)],
+        _ => Vec::new(),
+    };
+    all.into_iter().flatten().collect()
+}
+
+/// Refuses, before any work, an output that cannot be written: its directory missing or not
+/// writable, or the path a directory (a long run must not fail only at its end).
+fn check_outputs(command: &Command) -> Result<(), CliError> {
+    let arm_dir = matches!(command, Command::Sco(sco::ScoCommand::Arm(_)));
+    for (flag, path) in outputs(command) {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => std::path::Path::new("."),
+        };
+        if !arm_dir && path.is_dir() {
+            return Err(CliError::bad(format!("{flag}: {} is a directory", path.display())));
+        }
+        if !dir.is_dir() {
+            return Err(CliError::bad(format!("{flag}: {}: no directory {}", path.display(), dir.display())));
+        }
+        let probe = dir.join(format!(".qfi-probe-{}", std::process::id()));
+        match std::fs::File::create(&probe) {
+            Ok(_) => {
+                let _ = std::fs::remove_file(&probe);
+            }
+            Err(e) => {
+                return Err(CliError::bad(format!(
+                    "{flag}: {}: cannot write in {}: {e}",
+                    path.display(),
+                    dir.display()
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> Result<(), CliError> {
+    check_outputs(&cli.command)?;
     match cli.command {
         Command::Kb(cmd) => kb::run(cmd),
         Command::Simulate(a) => simulate::run(a),

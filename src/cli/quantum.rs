@@ -1,7 +1,6 @@
 //! `qfi quantum …`: the quantum-algorithm checks (DESIGN §8).
 
 use std::path::PathBuf;
-use std::time::Instant;
 
 use clap::{Args, Subcommand};
 use serde_json::json;
@@ -195,9 +194,7 @@ fn grover(a: GroverArgs) -> Result<(), CliError> {
     if let Some(p) = &a.plot {
         super::plot::check_extension(p)?;
     }
-    let started = Instant::now();
     let p = g.run(method, iterations);
-    let seconds = started.elapsed().as_secs_f64();
     let analytic: Vec<f64> = (0..=iterations).map(|j| g.analytic(j)).collect();
     let max_error = p.iter().zip(&analytic).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
     let last = p[iterations];
@@ -227,7 +224,6 @@ fn grover(a: GroverArgs) -> Result<(), CliError> {
             "success_probability": last,
             "analytic_probability": analytic[iterations],
             "max_abs_error": max_error,
-            "seconds": seconds,
             "curve": p.iter().zip(&analytic).enumerate().map(|(j, (x, y))| json!([j, x, y])).collect::<Vec<_>>(),
         });
         emit(None, &format!("{v}\n"))
@@ -235,7 +231,7 @@ fn grover(a: GroverArgs) -> Result<(), CliError> {
         emit(
             None,
             &format!(
-                "Grover, {} qubits, {} marked ({method:?}): after {iterations} iterations P(success) = {last:.12} (closed form {:.12}; largest difference over the run {max_error:.1e}); optimum {} iterations; {seconds:.3} s\n",
+                "Grover, {} qubits, {} marked ({method:?}): after {iterations} iterations P(success) = {last:.12} (closed form {:.12}; largest difference over the run {max_error:.1e}); optimum {} iterations\n",
                 a.qubits,
                 g.marked.len(),
                 analytic[iterations],

@@ -500,7 +500,6 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
             Err(_) => Box::new(ga::Silent),
         }
     };
-    let started = std::time::Instant::now();
     let outcome = qfi::sco::train::train(&ts, &config, StageControl { control: &control, observer: &mut observer })
         .map_err(|e| match e {
             qfi::sco::train::TrainError::NoRuleKept => CliError::bad("rule rating kept no rule (lower --threshold)"),
@@ -522,7 +521,6 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
         "threshold": report.threshold,
         "error": {"ga1": report.error_ga1, "rating": report.error_rating, "ga2": report.error_ga2, "ga3": report.error_ga3, "bp": report.error_bp, "engine": report.error_engine},
         "seed": a.seed,
-        "seconds": started.elapsed().as_secs_f64(),
     });
     if a.json {
         emit(None, &format!("{summary}\n"))
@@ -530,7 +528,7 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
         emit(
             None,
             &format!(
-                "KB {} ({:?}): terms {:?}, {} of {} grid rules kept (TL {:.4}); error GA1 {:.4} → rating {:.4} → GA2 {:.4} → GA3 {:.4} → BP {} (engine {:.4}); {:.1} s, seed {}\n",
+                "KB {} ({:?}): terms {:?}, {} of {} grid rules kept (TL {:.4}); error GA1 {:.4} → rating {:.4} → GA2 {:.4} → GA3 {:.4} → BP {} (engine {:.4}); seed {}\n",
                 a.out.display(),
                 config.model,
                 report.terms,
@@ -543,7 +541,6 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
                 report.error_ga3,
                 if config.model == Model::Sugeno { format!("{:.4}", report.error_bp) } else { "n/a".to_string() },
                 report.error_engine,
-                started.elapsed().as_secs_f64(),
                 a.seed
             ),
         )

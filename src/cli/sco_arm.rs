@@ -3,7 +3,6 @@
 //! on the design situation (nominal), each GA checkpointed.
 
 use std::path::PathBuf;
-use std::time::Instant;
 
 use clap::Args;
 use serde_json::json;
@@ -69,7 +68,6 @@ pub struct ArmArgs {
 }
 
 pub fn run(a: ArmArgs) -> Result<(), CliError> {
-    let started = Instant::now();
     let mut situation = ArmSituation::load(&a.situation).map_err(|e| CliError::bad(format!("--situation: {e}")))?;
     if let Some(c) = &a.chain {
         situation.use_chain(c).map_err(|e| CliError::bad(format!("--chain: {e}")))?;
@@ -139,7 +137,6 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
         "pid": pid_gains,
         "joints": chains,
         "qfi": {"correlation": config.links[0].correlation, "decoding": config.links[0].decoding, "encoding": config.links[0].encoding, "dt": config.links[0].dt, "multipliers": &r_qfi.best[4..7]},
-        "seconds": started.elapsed().as_secs_f64(),
     });
     if a.json {
         return emit(None, &format!("{summary}\n"));
@@ -148,11 +145,10 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
     emit(
         None,
         &format!(
-            "manipulator design on {} / {} (seed {}), {:.0} s:\n  GA-PID per joint   fitness {:.6e} → {}\n  teaching schedule  fitness {:.6e} → {}\n  {n} KBs ({} rules) → {}\n  QFI {:?}/{:?}/{:?}, Q × {:.3?}  fitness {:.6e} → {}\n",
+            "manipulator design on {} / {} (seed {}):\n  GA-PID per joint   fitness {:.6e} → {}\n  teaching schedule  fitness {:.6e} → {}\n  {n} KBs ({} rules) → {}\n  QFI {:?}/{:?}/{:?}, Q × {:.3?}  fitness {:.6e} → {}\n",
             situation.name,
             criterion,
             a.seed,
-            started.elapsed().as_secs_f64(),
             r_pid.state.best_fitness,
             path("arm-pid.json"),
             r_teach.state.best_fitness,

@@ -243,6 +243,19 @@ impl Data {
         })
     }
 
+    /// FNV-1a (64-bit) of every row's values (their bits): what a checkpoint of a GA on these
+    /// data is of, so that one made from another teaching signal is refused, not reused.
+    pub fn digest(&self) -> String {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for v in self.x.iter().zip(&self.y).flat_map(|(a, b)| a.iter().chain(b)) {
+            for b in v.to_bits().to_le_bytes() {
+                h ^= u64::from(b);
+                h = h.wrapping_mul(0x0100_0000_01b3);
+            }
+        }
+        format!("{h:016x}")
+    }
+
     fn strided(&self, max_rows: usize) -> Data {
         let stride = self.x.len().div_ceil(max_rows).max(1);
         let pick = |v: &Vec<[f64; 3]>| v.iter().step_by(stride).copied().collect();
@@ -402,7 +415,13 @@ impl Fitness for Ga1<'_> {
         self.grid(x).error(self.data)
     }
     fn fingerprint(&self) -> String {
-        format!("sco-ga1 rows={} max_mfs={} ranges={:?}", self.data.x.len(), self.max_mfs, self.data.x_range)
+        format!(
+            "sco-ga1 rows={} data={} max_mfs={} ranges={:?}",
+            self.data.x.len(),
+            self.data.digest(),
+            self.max_mfs,
+            self.data.x_range
+        )
     }
 }
 
@@ -435,7 +454,13 @@ impl Fitness for Ga2<'_> {
         self.grid(x).error(self.data)
     }
     fn fingerprint(&self) -> String {
-        format!("sco-ga2 rows={} cells={:?} levels={}", self.data.x.len(), self.cells, self.levels.len())
+        format!(
+            "sco-ga2 rows={} data={} cells={:?} levels={}",
+            self.data.x.len(),
+            self.data.digest(),
+            self.cells,
+            self.levels.len()
+        )
     }
 }
 
@@ -507,8 +532,9 @@ impl Fitness for Ga3<'_> {
     }
     fn fingerprint(&self) -> String {
         format!(
-            "sco-ga3 rows={} cells={:?} refine={:?} peaks={:?}",
+            "sco-ga3 rows={} data={} cells={:?} refine={:?} peaks={:?}",
             self.data.x.len(),
+            self.data.digest(),
             self.cells,
             self.refine,
             self.base.peaks
@@ -909,10 +935,11 @@ impl Fitness for LevelKb<'_> {
     }
     fn fingerprint(&self) -> String {
         format!(
-            "sco-levels model={:?} peaks={} rows={} cells={:?} levels={} {:?}",
+            "sco-levels model={:?} peaks={} rows={} data={} cells={:?} levels={} {:?}",
             self.config.model,
             self.with_peaks,
             self.data.x.len(),
+            self.data.digest(),
             self.cells,
             self.config.levels,
             self.base.peaks

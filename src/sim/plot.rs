@@ -259,7 +259,7 @@ impl Figure for ArmFigure<'_> {
     where
         DB::ErrorType: 'static,
     {
-        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| PlotError::Backend(format!("{e:?}"));
+        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| PlotError::Backend(e.to_string());
         root.fill(&WHITE).map_err(err)?;
         let root = root.titled(self.title, ("sans-serif", 18)).map_err(err)?;
         let (top, bottom) = root.split_vertically(root.dim_in_pixel().1 * 2 / 3);
@@ -368,7 +368,7 @@ fn draw<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| PlotError::Backend(format!("{e:?}"));
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| PlotError::Backend(e.to_string());
     root.fill(&WHITE).map_err(err)?;
     let root = root.titled(title, ("sans-serif", 20)).map_err(err)?;
     let areas = root.split_evenly((panels.len(), 1));

@@ -228,3 +228,56 @@ fn unbounded_sizes_and_bad_periods_are_refused_up_front() {
     }
     assert!(!out.exists());
 }
+
+/// Untidy edges (#15): an output that cannot be written is refused before the run, not after
+/// it; nothing already there is replaced first; converting a file onto itself is refused; a
+/// link stays a link; a killed writer's temporary file is cleaned up by the next write.
+#[test]
+fn outputs_are_checked_first_and_written_tidily() {
+    use crate::common::{qfi, stderr};
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let run_csv = d.join("run.csv");
+    std::fs::write(&run_csv, "kept\n").unwrap();
+    let missing = d.join("no/such/dir/x.json");
+    let (m, r) = (missing.to_str().unwrap(), run_csv.to_str().unwrap());
+    let bad_plot = d.join("no/p.png");
+    let cases: Vec<(Vec<&str>, String)> = vec![
+        (vec!["sco", "pid", "--situations", "S1", "--out", m], format!("--out: {m}: no directory")),
+        (vec!["sco", "train", "--ts", "x.csv", "--out", m], format!("--out: {m}: no directory")),
+        (
+            vec!["simulate", "--controller", "pid:120,12,30", "--out", r, "--plot", bad_plot.to_str().unwrap()],
+            "--plot:".to_string(),
+        ),
+        (vec!["sco", "train", "--ts", "x.csv", "--out", d.to_str().unwrap()], "is a directory".to_string()),
+    ];
+    for (args, want) in cases {
+        let o = qfi(&args);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(&want), "{args:?}: {}", stderr(&o));
+    }
+    assert_eq!(std::fs::read_to_string(&run_csv).unwrap(), "kept\n", "simulate replaced its --out before failing");
+
+    let kb = d.join("k.json");
+    std::fs::copy(concat!(env!("CARGO_MANIFEST_DIR"), "/kb/cartpole/kb1.json"), &kb).unwrap();
+    let before = std::fs::read(&kb).unwrap();
+    let link = d.join("same.json");
+    std::os::unix::fs::symlink(&kb, &link).unwrap();
+    for out in [&kb, &link] {
+        let o = qfi(&["kb", "convert", kb.to_str().unwrap(), out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains("is the input file"), "{}", stderr(&o));
+    }
+    assert_eq!(std::fs::read(&kb).unwrap(), before);
+
+    let real = d.join("real.fll");
+    let via = d.join("via.fll");
+    std::os::unix::fs::symlink("real.fll", &via).unwrap();
+    let stale = d.join(".real.fll.tmp999999999");
+    std::fs::write(&stale, "half").unwrap();
+    let o = qfi(&["kb", "convert", kb.to_str().unwrap(), via.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::symlink_metadata(&via).unwrap().file_type().is_symlink(), "the link was replaced");
+    assert!(std::fs::read_to_string(&real).unwrap().starts_with("Engine:"));
+    assert!(!stale.exists(), "a dead writer's temporary file was left");
+}

@@ -191,14 +191,18 @@ fn report_warns_when_test_seeds_overlap_design_seeds() {
 
 #[test]
 fn bad_seeds_criteria_and_situations_are_one_line_and_exit_2() {
+    // An output that could be written, so that the refusal is the setting's.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("x.csv");
+    let x = out.to_str().unwrap();
     for args in [
         vec!["report", "--seeds", "18446744073709551615"],
         vec!["report", "--seeds", "0"],
         vec!["report", "--seed", "18446744073709551615", "--seeds", "2"],
         vec!["sco", "pid", "--criterion", "ise+nosuch", "--quiet"],
-        vec!["sco", "teach", "--criterion", "entropy", "--out", "/nonexistent/x.csv", "--quiet"],
+        vec!["sco", "teach", "--criterion", "entropy", "--out", x, "--quiet"],
         vec!["sco", "pid", "--situations", "S1,S3", "--quiet"],
-        vec!["sco", "teach", "--situations", "S1,S2", "--out", "/nonexistent/x.csv", "--quiet"],
+        vec!["sco", "teach", "--situations", "S1,S2", "--out", x, "--quiet"],
         vec!["report", "--reference", "nosuch:1"],
     ] {
         let o = qfi(&args);

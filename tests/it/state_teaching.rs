@@ -125,18 +125,21 @@ fn a_state_coded_teaching_signal_varies_with_the_state_at_fixed_time() {
 
 #[test]
 fn variants_and_codings_are_checked() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ts.csv");
     for (args, want) in [
         (vec!["--variants", "init.theta0_deg"], "expected KEY=V1,V2"),
         (vec!["--variants", "nosuch=1,2"], "--variants"),
         (vec!["--coding", "clock"], "expected time or state"),
         (vec!["--coding", "state", "--e-nodes", "0,0"], "increasing"),
     ] {
-        let mut a = vec!["sco", "teach", "--quiet", "--out", "/nonexistent/ts.csv"];
+        let mut a = vec!["sco", "teach", "--quiet", "--out", out.to_str().unwrap()];
         a.extend(args.iter());
         let o = qfi(&a);
         assert_eq!(o.status.code(), Some(2), "{a:?}");
         let e = stderr(&o);
         assert!(e.contains(want) && e.trim_end().lines().count() == 1, "{a:?}: {e}");
+        assert!(!out.exists());
     }
 }
 

@@ -212,6 +212,35 @@ fn sco_train_builds_a_kb_and_refuses_bad_input() {
         "--json",
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // #15: the checkpoint of another teaching signal with the same rows and ranges (here the
+    // same rows in the opposite order) was reused, exit 0; it is refused.
+    let text = std::fs::read_to_string(&ts).unwrap();
+    let (head, rows): (Vec<&str>, Vec<&str>) = text.lines().partition(|l| l.starts_with('#') || l.starts_with('t'));
+    let reversed = dir.path().join("reversed.csv");
+    let body: Vec<&str> = rows.into_iter().rev().collect();
+    std::fs::write(&reversed, format!("{}\n{}\n", head.join("\n"), body.join("\n"))).unwrap();
+    let again = dir.path().join("again.json");
+    let o = qfi(&[
+        "sco",
+        "train",
+        "--ts",
+        reversed.to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+        "--stage-generations",
+        "2,2,2",
+        "--population",
+        "8",
+        "--bp-epochs",
+        "5",
+        "--quiet",
+        "--checkpoint",
+        ck.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("checkpoint of another problem"), "{err}");
+    assert!(!again.exists());
     // Bad teaching signals and settings: one line, exit 2, no KB written.
     let bad = dir.path().join("bad.csv");
     std::fs::write(&bad, "t,e,de,ie,kp,kd\n0,0,0,0,1,2\n").unwrap();

@@ -243,9 +243,20 @@ pub fn read_text(path: &Path) -> Result<String, FormatError> {
 }
 
 /// Writes `contents` to `path` through a temporary file in the same directory and a rename,
-/// so readers see either the old file or the whole new one.
+/// so readers see either the old file or the whole new one. A symbolic link stays a link: the
+/// file it points to is the one replaced. Temporary files that writers killed before their
+/// rename left beside it (of processes no longer running) are removed.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
     use std::io::Write;
+    let target;
+    let path = match std::fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => {
+            let link = std::fs::read_link(path)?;
+            target = if link.is_absolute() { link } else { path.parent().unwrap_or(Path::new(".")).join(link) };
+            target.as_path()
+        }
+        _ => path,
+    };
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -260,6 +271,24 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
+    } else {
+        remove_stale_temporaries(dir, &name);
     }
     result
+}
+
+/// Removes `.NAME.tmpPID` files in `dir` whose process is gone (Linux: no `/proc/PID`).
+fn remove_stale_temporaries(dir: &Path, name: &str) {
+    if !Path::new("/proc/self").exists() {
+        return;
+    }
+    let prefix = format!(".{name}.tmp");
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let file = e.file_name();
+        let Some(pid) = file.to_str().and_then(|f| f.strip_prefix(&prefix)) else { continue };
+        if !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()) && !Path::new("/proc").join(pid).exists() {
+            let _ = std::fs::remove_file(e.path());
+        }
+    }
 }
