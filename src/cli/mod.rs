@@ -63,13 +63,29 @@ pub struct CliError {
 impl CliError {
     /// Bad input or usage (exit code 2).
     pub fn bad(message: impl std::fmt::Display) -> Self {
-        CliError { code: 2, message: message.to_string() }
+        CliError { code: 2, message: one_line(message.to_string()) }
     }
 
     /// The command ran but its outcome is a failure (exit code 1).
     pub fn failed(message: impl std::fmt::Display) -> Self {
-        CliError { code: 1, message: message.to_string() }
+        CliError { code: 1, message: one_line(message.to_string()) }
     }
+}
+
+/// The most characters of an error message printed: a message quoting what it found (a line of
+/// a file, a token) stays readable when that is megabytes long.
+const MESSAGE_CHARS: usize = 600;
+
+/// `message` on one line, its middle elided past [`MESSAGE_CHARS`].
+fn one_line(message: String) -> String {
+    let message = if message.contains(['\n', '\r']) { message.replace(['\n', '\r'], " ") } else { message };
+    let n = message.chars().count();
+    if n <= MESSAGE_CHARS {
+        return message;
+    }
+    let head: String = message.chars().take(MESSAGE_CHARS / 2).collect();
+    let tail: String = message.chars().skip(n - MESSAGE_CHARS / 4).collect();
+    format!("{head} … ({} characters left out) … {tail}", n - MESSAGE_CHARS / 2 - MESSAGE_CHARS / 4)
 }
 
 impl<P: std::fmt::Display> From<FormatError<P>> for CliError {

@@ -64,10 +64,11 @@ pub struct RemoteArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
-    /// Remote optimisation: `kb` (GA2 over the rule consequents of the `fc:` KB) or `qfi-scale`
-    /// (the scaling factors of the `qfi:` controller), each candidate judged over --cycles
-    /// control cycles on the robot.
-    #[arg(long, value_name = "kb|qfi-scale")]
+    /// Remote optimisation: `kb` (GA2 over the rule consequents of the `fc:` KB), `qfi-scale`
+    /// (the scaling factors of the `qfi:` controller) or `teach` (a gain schedule found on the
+    /// robot, written as a teaching signal), each candidate judged over --cycles control cycles
+    /// on the robot.
+    #[arg(long, value_name = "kb|qfi-scale|teach")]
     pub optimize: Option<String>,
     /// With --optimize: start every candidate with `RESET` (and the --reset parameters), so that
     /// each meets the same episode; without it the robot keeps running between candidates.

@@ -281,3 +281,23 @@ fn outputs_are_checked_first_and_written_tidily() {
     assert!(std::fs::read_to_string(&real).unwrap().starts_with("Engine:"));
     assert!(!stale.exists(), "a dead writer's temporary file was left");
 }
+
+/// A 20-MB line was echoed whole in the error; a UTF-8 byte-order mark was accepted in a CSV
+/// but refused elsewhere.
+#[test]
+fn long_lines_are_elided_and_a_byte_order_mark_is_read_past() {
+    use crate::common::{qfi, stderr};
+    let dir = tempfile::tempdir().unwrap();
+    let big = dir.path().join("big.fll");
+    std::fs::write(&big, format!("Engine: x\nInputVariable: {}\n", "a".repeat(20_000_000))).unwrap();
+    let o = qfi(&["kb", "show", big.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.len() < 1000 && e.trim_end().lines().count() == 1, "{} bytes", e.len());
+    assert!(e.contains("characters left out"), "{e}");
+    let bom = dir.path().join("bom.json");
+    let kb = std::fs::read(concat!(env!("CARGO_MANIFEST_DIR"), "/kb/cartpole/kb1.json")).unwrap();
+    std::fs::write(&bom, [b"\xef\xbb\xbf".as_slice(), &kb].concat()).unwrap();
+    let o = qfi(&["kb", "show", bom.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}

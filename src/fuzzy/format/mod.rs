@@ -227,14 +227,19 @@ pub fn engine_to_string(engine: &Engine, format: EngineFormat) -> String {
     }
 }
 
-/// Reads a whole file as UTF-8 text (a shipped `kb/` file not on disk from the built-in copy:
-/// [`crate::shipped`]).
+/// Reads a whole file as UTF-8 text, without a byte-order mark (a shipped `kb/` file not on
+/// disk from the built-in copy: [`crate::shipped`]).
 pub fn read_text(path: &Path) -> Result<String, FormatError> {
     if let Some(text) = crate::shipped::get(path) {
         return Ok(text.to_string());
     }
     let bytes =
         std::fs::read(path).map_err(|e| FormatError::whole(FormatProblem::Unreadable(e.into())).in_file(path))?;
+    // A UTF-8 byte-order mark (as some editors and spreadsheets write) is not text.
+    let bytes = match bytes.strip_prefix(b"\xef\xbb\xbf") {
+        Some(rest) => rest.to_vec(),
+        None => bytes,
+    };
     String::from_utf8(bytes).map_err(|e| {
         let upto = &e.as_bytes()[..e.utf8_error().valid_up_to()];
         let line = upto.iter().filter(|&&b| b == b'\n').count() + 1;
