@@ -27,6 +27,7 @@ pub mod choice;
 pub mod control;
 pub mod fuzzy;
 pub mod gate;
+pub mod hash;
 pub mod limits;
 pub mod link;
 pub mod plant;

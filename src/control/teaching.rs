@@ -13,6 +13,7 @@ use super::{DocError, DocProblem};
 use crate::fuzzy::format::dataset::parse_dataset;
 use crate::fuzzy::format::read_text;
 use crate::fuzzy::op::fmt_scalar;
+use crate::hash::Fnv1a64;
 
 /// Samples `(t, e, ė, ∫e) → (kp, kd, ki)`, with `key: value` metadata.
 #[derive(Debug, Clone, PartialEq, Default)]
@@ -51,17 +52,9 @@ pub fn read_teach_schedule(path: &Path) -> Result<TeachSchedule, DocError> {
 
 /// FNV-1a (64-bit) of bytes, as hex: a teaching signal's identity in a KB's provenance.
 pub fn fnv1a64(bytes: &[u8]) -> String {
-    format!("{:016x}", fnv1a64_continue(FNV_OFFSET, bytes))
-}
-
-const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
-
-fn fnv1a64_continue(mut h: u64, bytes: &[u8]) -> u64 {
-    for b in bytes {
-        h ^= u64::from(*b);
-        h = h.wrapping_mul(0x0100_0000_01b3);
-    }
-    h
+    let mut h = Fnv1a64::default();
+    h.write(bytes);
+    h.hex()
 }
 
 /// The `# key: value` lines at the top of a teaching signal's text.
@@ -128,10 +121,10 @@ impl TeachingSignal {
     /// with one `min_rows`.
     pub fn read_all(paths: &[PathBuf], min_rows: usize) -> Result<(Self, String), DocError> {
         let mut ts = TeachingSignal::default();
-        let mut hash = FNV_OFFSET;
+        let mut hash = Fnv1a64::default();
         for (k, path) in paths.iter().enumerate() {
             let text = read_text(path)?;
-            hash = fnv1a64_continue(hash, text.as_bytes());
+            hash.write(text.as_bytes());
             let part = TeachingSignal::parse(&text, path, if paths.len() == 1 { min_rows } else { 1 })?;
             ts.rows.extend(part.rows);
             if k == 0 {
@@ -144,7 +137,7 @@ impl TeachingSignal {
                 paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" "),
             ));
         }
-        Ok((ts, format!("{hash:016x}")))
+        Ok((ts, hash.hex()))
     }
 
     /// The gain schedule the signal was made with (its `state_schedule`, or its `schedule` and

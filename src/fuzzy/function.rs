@@ -115,20 +115,9 @@ impl Formula {
         if tokens.len() > MAX_FORMULA_TOKENS {
             return Err(FormulaError::Limit { what: "tokens", found: tokens.len(), max: MAX_FORMULA_TOKENS });
         }
-        let nesting = tokens
-            .iter()
-            .scan(0i64, |d, t| {
-                *d += i64::from(t == "(") - i64::from(t == ")");
-                Some(*d)
-            })
-            .max()
-            .unwrap_or(0);
-        if nesting > MAX_NESTING as i64 {
-            return Err(FormulaError::Limit {
-                what: "nesting of parentheses",
-                found: nesting as usize,
-                max: MAX_NESTING,
-            });
+        let nesting = super::op::paren_depth(&tokens);
+        if nesting > MAX_NESTING {
+            return Err(FormulaError::Limit { what: "nesting of parentheses", found: nesting, max: MAX_NESTING });
         }
         let mut p = Parser { tokens: &tokens, pos: 0 };
         let expr = p.logical()?;

@@ -4,6 +4,24 @@
 //! are equal, and `<`, `<=`, `>`, `>=` follow from it. Term shapes, hedges and norms branch on
 //! these comparisons, so reproducing fuzzylite's reference data to 1e-9 means using them too.
 
+/// The deepest nesting of `(` in a token list (unbalanced `)` do not count below 0): what
+/// the rule and formula parsers bound before they recurse.
+pub fn paren_depth<S: AsRef<str>>(tokens: &[S]) -> usize {
+    let mut depth = 0usize;
+    let mut deepest = 0;
+    for t in tokens {
+        match t.as_ref() {
+            "(" => {
+                depth += 1;
+                deepest = deepest.max(depth);
+            }
+            ")" => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+    }
+    deepest
+}
+
 /// fuzzylite's comparison tolerance (`fuzzylite::macheps()`), and the minimum activation degree
 /// a rule needs to fire (`Rule::trigger` uses `Op::isGt(degree, 0.0)`).
 pub const MACHEPS: f64 = 1e-6;

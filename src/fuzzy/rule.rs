@@ -171,20 +171,9 @@ impl Rule {
                 max: MAX_PROPOSITIONS,
             });
         }
-        let nesting = ante_tokens
-            .iter()
-            .scan(0i64, |d, t| {
-                *d += i64::from(*t == "(") - i64::from(*t == ")");
-                Some(*d)
-            })
-            .max()
-            .unwrap_or(0);
-        if nesting > MAX_NESTING as i64 {
-            return Err(SyntaxError::Limit {
-                what: "nesting of parentheses",
-                found: nesting as usize,
-                max: MAX_NESTING,
-            });
+        let nesting = super::op::paren_depth(ante_tokens);
+        if nesting > MAX_NESTING {
+            return Err(SyntaxError::Limit { what: "nesting of parentheses", found: nesting, max: MAX_NESTING });
         }
         let mut parser = AntecedentParser { tokens: ante_tokens, pos: 0, names };
         let antecedent = parser.expression()?;

@@ -220,11 +220,9 @@ pub struct Host<T: Transport> {
     /// The episode (a count of mid-session `HELLO`s), and its last accepted frame's seq and time.
     episode: u32,
     last_frame: Option<(u32, u64)>,
-    /// The `RESET` awaiting its acknowledgement, and how often it was sent.
+    /// The `RESET` awaiting its acknowledgement, and how often it was sent: until the robot's
+    /// acknowledging `HELLO`, sensor frames are leftovers of the old episode.
     pending_reset: Option<(Vec<(String, String)>, u32)>,
-    /// After a `RESET`: frames until the robot's acknowledging `HELLO` are leftovers of the old
-    /// episode.
-    restarting: bool,
     interrupt: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     /// The outgoing line, reused.
     out: String,
@@ -266,7 +264,6 @@ impl<T: Transport> Host<T> {
                                 episode: 0,
                                 last_frame: None,
                                 pending_reset: None,
-                                restarting: false,
                                 interrupt: None,
                                 out: String::with_capacity(64),
                             });
@@ -314,7 +311,6 @@ impl<T: Transport> Host<T> {
         self.link
             .send(&HostFrame::Reset { params: params.to_vec() }.encode())
             .map_err(|e| LinkError::Closed { cycle, cause: e.into() })?;
-        self.restarting = true;
         self.expected = 0;
         self.pending_reset = Some((params.to_vec(), 1));
         Ok(())
@@ -417,7 +413,7 @@ impl<T: Transport> Host<T> {
             match RobotFrame::decode(&text) {
                 Err(_) => self.stats.bad_frames += 1,
                 Ok(RobotFrame::Sensors { seq, t_ms, y }) => {
-                    if self.restarting {
+                    if self.pending_reset.is_some() {
                         // Frames of the old episode, sent before the robot read the RESET.
                         continue;
                     }
@@ -469,10 +465,9 @@ impl<T: Transport> Host<T> {
                         return Err(LinkError::OtherRobot { name, sensors, actuators });
                     }
                     // A new episode from seq 0: the acknowledgement of our RESET, or a reboot.
-                    if !std::mem::take(&mut self.restarting) {
+                    if self.pending_reset.take().is_none() {
                         self.stats.robot_resets += 1;
                     }
-                    self.pending_reset = None;
                     self.expected = 0;
                     self.last_frame = None;
                     self.episode += 1;

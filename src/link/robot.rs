@@ -557,11 +557,8 @@ fn sleep_until(t: Instant) {
 /// The seed of an episode's fault stream: the fault seed, the episode's seed (a `RESET
 /// seed=N` sets it) and the episode's number in its session (1, 2, …), mixed (SplitMix64).
 fn episode_fault_seed(faults: u64, seed: u64, in_session: u64) -> u64 {
-    let mut z = faults ^ seed.rotate_left(21) ^ in_session.rotate_left(42);
-    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
+    use crate::hash::{GOLDEN, splitmix64};
+    splitmix64((faults ^ seed.rotate_left(21) ^ in_session.rotate_left(42)).wrapping_add(GOLDEN))
 }
 
 fn corrupt(line: &mut [u8], rng: &mut StdRng) {

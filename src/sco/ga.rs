@@ -389,10 +389,8 @@ fn write_checkpoint(path: &Path, problem: &str, config: &GaConfig, state: &GaSta
 
 fn generation_rng(seed: u64, generation: usize) -> StdRng {
     // SplitMix-style mixing, so neighbouring seeds and generations give unrelated streams.
-    let mut z = seed.wrapping_add(0x9E37_79B9_7F4A_7C15u64.wrapping_mul(generation as u64 + 1));
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    StdRng::seed_from_u64(z ^ (z >> 31))
+    use crate::hash::{GOLDEN, splitmix64};
+    StdRng::seed_from_u64(splitmix64(seed.wrapping_add(GOLDEN.wrapping_mul(generation as u64 + 1))))
 }
 
 fn decode(genes: &[Gene], x: &[f64]) -> Vec<f64> {

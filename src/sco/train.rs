@@ -246,14 +246,11 @@ impl Data {
     /// FNV-1a (64-bit) of every row's values (their bits): what a checkpoint of a GA on these
     /// data is of, so that one made from another teaching signal is refused, not reused.
     pub fn digest(&self) -> String {
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut h = crate::hash::Fnv1a64::default();
         for v in self.x.iter().zip(&self.y).flat_map(|(a, b)| a.iter().chain(b)) {
-            for b in v.to_bits().to_le_bytes() {
-                h ^= u64::from(b);
-                h = h.wrapping_mul(0x0100_0000_01b3);
-            }
+            h.write(&v.to_bits().to_le_bytes());
         }
-        format!("{h:016x}")
+        h.hex()
     }
 
     fn strided(&self, max_rows: usize) -> Data {

@@ -129,8 +129,8 @@ fn sco_train_builds_a_kb_and_refuses_bad_input() {
     let ck = dir.path().join("ck");
     let kb_a = dir.path().join("a.json");
     let kb_b = dir.path().join("b.json");
-    for out in [&kb_a, &kb_b] {
-        let o = qfi(&[
+    let checkpointed = |ts: &std::path::Path, out: &std::path::Path| {
+        qfi(&[
             "sco",
             "train",
             "--ts",
@@ -146,7 +146,10 @@ fn sco_train_builds_a_kb_and_refuses_bad_input() {
             "--quiet",
             "--checkpoint",
             ck.to_str().unwrap(),
-        ]);
+        ])
+    };
+    for out in [&kb_a, &kb_b] {
+        let o = checkpointed(&ts, out);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     // (The engine is named after its file.)
@@ -220,23 +223,7 @@ fn sco_train_builds_a_kb_and_refuses_bad_input() {
     let body: Vec<&str> = rows.into_iter().rev().collect();
     std::fs::write(&reversed, format!("{}\n{}\n", head.join("\n"), body.join("\n"))).unwrap();
     let again = dir.path().join("again.json");
-    let o = qfi(&[
-        "sco",
-        "train",
-        "--ts",
-        reversed.to_str().unwrap(),
-        "--out",
-        again.to_str().unwrap(),
-        "--stage-generations",
-        "2,2,2",
-        "--population",
-        "8",
-        "--bp-epochs",
-        "5",
-        "--quiet",
-        "--checkpoint",
-        ck.to_str().unwrap(),
-    ]);
+    let o = checkpointed(&reversed, &again);
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(err.contains("checkpoint of another problem"), "{err}");
