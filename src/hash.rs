@@ -20,6 +20,11 @@ impl Fnv1a64 {
         }
     }
 
+    /// The hash.
+    pub fn finish(&self) -> u64 {
+        self.0
+    }
+
     /// The hash as 16 hex digits.
     pub fn hex(&self) -> String {
         format!("{:016x}", self.0)

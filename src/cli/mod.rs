@@ -113,7 +113,7 @@ fn outputs(command: &Command) -> Vec<(&'static str, &std::path::Path)> {
         Command::Sco(sco::ScoCommand::Arm(a)) => vec![Some(("--out", a.out.as_path()))],
         Command::Quantum(quantum::QuantumCommand::Grover(a)) => vec![opt("--plot", &a.plot)],
         Command::Robot(a) => vec![opt("--log", &a.log)],
-        Command::Remote(a) => vec![opt("--out", &a.out), opt("--best", &a.best)],
+        Command::Remote(a) => vec![opt("--out", &a.out), opt("--best", &a.best), opt("--log", &a.ga.log)],
         _ => Vec::new(),
     };
     all.into_iter().flatten().collect()

@@ -280,7 +280,7 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
 
 /// `--optimize kb|qfi-scale`: the GA with candidates judged on the robot.
 fn optimize(a: RemoteArgs) -> Result<(), CliError> {
-    use qfi::link::tune::{Goal, Judging, OptimizeError, Optimized, Target, kb_document, optimize};
+    use qfi::link::tune::{Goal, Judging, OptimizeError, Optimized, Records, Target, kb_document, optimize};
 
     let what = a.optimize.clone().unwrap_or_default();
     let goal: Goal = what.parse().map_err(|e| CliError::bad(format!("--optimize: {e}")))?;
@@ -369,7 +369,12 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
         tick.set_message(format!("best {best_seen:.6e}{}", if recalled { " (from the log)" } else { "" }));
     });
     let log_path = a.ga.checkpoint.as_ref().map(|d| d.join("remote-evaluations.jsonl"));
-    let outcome = optimize(&mut host, &target, judging, &config, &control, log_path.as_deref(), on_eval);
+    // The candidate bar above is the one shown; this one is hidden and writes --log.
+    let mut generations =
+        super::progress::Progress::new(&format!("remote {what}"), config.generations, true, a.ga.log.as_deref())
+            .map_err(CliError::bad)?;
+    let records = Records { log: log_path.as_deref(), on_eval, observer: &mut generations };
+    let outcome = optimize(&mut host, &target, judging, &config, &control, records);
     bar.finish_and_clear();
     let Optimized { result, initial_fitness, judged, recalled } = match outcome {
         Ok(o) => o,

@@ -120,12 +120,15 @@ pub fn run(a: RobotArgs) -> Result<(), CliError> {
             hang_at: a.hang_at,
             seed: a.fault_seed,
         },
+        interrupt: Some(super::runs::interrupt_flag()),
     };
-    let tmp_log = a.log.as_ref().map(|p| p.with_extension("csv.partial"));
-    let mut log_file = match &tmp_log {
-        Some(p) => Some(std::io::BufWriter::new(
-            std::fs::File::create(p).map_err(|e| CliError::bad(format!("{}: cannot write: {e}", p.display())))?,
-        )),
+    // The log appears whole when the robot stops (after its sessions, when the port goes
+    // away, or on Ctrl-C/SIGTERM), never half-written.
+    let mut log_file = match &a.log {
+        Some(p) => Some(
+            qfi::fuzzy::format::AtomicFile::create(p)
+                .map_err(|e| CliError::bad(format!("{}: cannot write: {e}", p.display())))?,
+        ),
         None => None,
     };
     let log: Option<&mut dyn Write> = log_file.as_mut().map(|w| w as &mut dyn Write);
@@ -144,9 +147,8 @@ pub fn run(a: RobotArgs) -> Result<(), CliError> {
         announce(&path);
         (run_robot(port, &o, log), path)
     };
-    if let (Some(mut w), Some(tmp), Some(dst)) = (log_file, tmp_log, a.log.as_ref()) {
-        w.flush().map_err(|e| CliError::failed(format!("{}: cannot write: {e}", tmp.display())))?;
-        std::fs::rename(&tmp, dst).map_err(|e| CliError::failed(format!("{}: cannot write: {e}", dst.display())))?;
+    if let (Some(w), Some(dst)) = (log_file, a.log.as_ref()) {
+        w.commit().map_err(|e| CliError::failed(format!("{}: cannot write: {e}", dst.display())))?;
     }
     let stats = stats.map_err(|e| CliError::failed(format!("robot on {path}: {e}")))?;
     if a.json {

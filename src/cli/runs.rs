@@ -7,8 +7,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::CliError;
 
-/// A flag Ctrl-C sets: the first stops a GA after its current generation (with a checkpoint,
-/// the same command resumes); a second kills as usual.
+/// A flag Ctrl-C (or SIGTERM, SIGHUP: a batch system's stop) sets: the first stops a GA after
+/// its current generation (with a checkpoint, the same command resumes) and the robot emulator
+/// after its current wait; a second exits at once (130).
 pub fn interrupt_flag() -> Arc<AtomicBool> {
     let interrupt = Arc::new(AtomicBool::new(false));
     let flag = interrupt.clone();

@@ -25,6 +25,8 @@
 //! reboots at the cycles `reset_at` (a fresh `HELLO` and seq 0) or goes silent at `hang_at`.
 
 use std::io::{self, Write};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use rand::rngs::StdRng;
@@ -76,6 +78,8 @@ pub struct RobotOptions {
     /// Exit after this many sessions (`None`: run until the port goes away).
     pub sessions: Option<u64>,
     pub faults: Faults,
+    /// Set (Ctrl-C, SIGTERM), the emulator stops within a wait and returns what it counted.
+    pub interrupt: Option<Arc<AtomicBool>>,
 }
 
 /// What the emulator counted.
@@ -113,6 +117,8 @@ pub struct RobotStats {
     pub bytes_received: u64,
     /// The last episode's metrics, measured on the true plant state (DESIGN §3).
     pub metrics: Option<Metrics>,
+    /// Stopped by its interrupt, not by the host or the session count.
+    pub interrupted: bool,
 }
 
 /// The per-cycle log columns.
@@ -200,6 +206,7 @@ pub fn run_robot<'o, T: Transport>(
     e.stats.bytes_received = e.link.bytes_in;
     match outcome {
         Ok(()) => Ok(e.stats),
+        Err(_) if e.stats.interrupted => Ok(e.stats),
         // The host side went away for good: a device just stops.
         Err(_) if o.sessions.is_none() => Ok(e.stats),
         Err(err) => Err(RobotError::Closed(err)),
@@ -451,6 +458,10 @@ impl<T: Transport> Emulator<'_, T> {
 
     /// One line (faults applied), decoded: `None` at the deadline.
     fn receive(&mut self, deadline: Instant) -> io::Result<Option<Heard>> {
+        if self.o.interrupt.as_ref().is_some_and(|f| f.load(Ordering::SeqCst)) {
+            self.stats.interrupted = true;
+            return Err(io::Error::other("interrupted"));
+        }
         let line = match self.link.next_line(deadline)? {
             Received::Timeout => return Ok(None),
             Received::Line(Line::Overlong) => {

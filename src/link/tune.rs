@@ -553,28 +553,38 @@ pub enum OptimizeError {
     Interrupted { generation: usize },
 }
 
+/// Where a remote optimisation is recorded and who follows it.
+pub struct Records<'a> {
+    /// The evaluation log every judged candidate is appended to (a resumed run asks the robot
+    /// only about the others).
+    pub log: Option<&'a Path>,
+    /// Called after every candidate: `(fitness, from_log)`.
+    pub on_eval: Box<dyn FnMut(f64, bool) + Send + 'a>,
+    /// Sees every generation.
+    pub observer: &'a mut (dyn crate::sco::Observer + Send),
+}
+
 /// The remote optimisation: the GA over `target`'s genes, started from the given controller
 /// ([`Target::initial`]), every candidate judged on the robot as `judging` says, one at a time
-/// (there is one robot), each appended to the evaluation log at `log` (a resumed run asks the
-/// robot only about the others). `on_eval(fitness, from_log)` follows every candidate; the
-/// interrupt of `control` stops the run between candidates.
+/// (there is one robot), recorded as `records` says; the interrupt of `control` stops the run
+/// between candidates.
 pub fn optimize<'a, T: Transport>(
     host: &'a mut Host<T>,
     target: &'a Target,
     judging: Judging,
     config: &crate::sco::GaConfig,
     control: &crate::sco::RunControl,
-    log: Option<&Path>,
-    on_eval: Box<dyn FnMut(f64, bool) + Send + 'a>,
+    records: Records<'a>,
 ) -> Result<Optimized, OptimizeError> {
-    use crate::sco::ga::{Silent, StopReason, run};
+    use crate::sco::ga::{StopReason, run};
+    let Records { log, on_eval, observer } = records;
     let interrupt = control.interrupt.clone().unwrap_or_default();
     host.set_interrupt(interrupt.clone());
     let problem = RemoteTuning::new(host, target, judging, log, interrupt, on_eval)?;
     let pool =
         rayon::ThreadPoolBuilder::new().num_threads(1).build().map_err(|e| OptimizeError::Pool(e.to_string()))?;
     let starts = vec![target.initial()];
-    let result = match pool.install(|| run(&problem, config, &starts, control, &mut Silent)) {
+    let result = match pool.install(|| run(&problem, config, &starts, control, observer)) {
         Err(_) if problem.error().is_some() => return Err(OptimizeError::Stopped(problem.error().unwrap_or_default())),
         Err(e) => return Err(OptimizeError::Ga(e)),
         Ok(r) if r.reason == StopReason::Interrupted => {

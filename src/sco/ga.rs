@@ -181,6 +181,9 @@ pub enum GaError {
     OtherSettings { path: PathBuf, settings: Box<GaConfig> },
     #[error("{}: checkpoint population does not match", .0.display())]
     CheckpointPopulation(PathBuf),
+    /// A checkpoint whose state this problem cannot continue from (edited or damaged).
+    #[error("{}: checkpoint state: {what}", .path.display())]
+    CheckpointState { path: PathBuf, what: String },
     #[error("{}: cannot write checkpoint: {message}", .path.display())]
     CheckpointWrite { path: PathBuf, message: String },
     /// The problem said its evaluations could not be completed ([`Fitness::aborted`]).
@@ -290,6 +293,36 @@ pub struct GaState {
     pub stalled: usize,
     pub evaluations: usize,
     pub history: Vec<Generation>,
+}
+
+impl GaState {
+    /// Whether a run over `genes` can continue from this state: every genome (and the best)
+    /// has one value per gene, each finite and in the gene's range, and no fitness is NaN.
+    pub fn check(&self, genes: &[Gene]) -> Result<(), String> {
+        let genome = |what: &str, x: &[f64]| -> Result<(), String> {
+            if x.len() != genes.len() {
+                return Err(format!("{what} has {} genes, expected {}", x.len(), genes.len()));
+            }
+            for (i, (g, v)) in genes.iter().zip(x).enumerate() {
+                let (lo, hi) = g.range();
+                if !(v.is_finite() && (lo..=hi).contains(v)) {
+                    return Err(format!("{what}, gene {i}: {v} outside [{lo}, {hi}]"));
+                }
+            }
+            Ok(())
+        };
+        for (k, x) in self.population.iter().enumerate() {
+            genome(&format!("genome {k}"), x)?;
+        }
+        genome("the best genome", &self.best)?;
+        if let Some(k) = self.fitness.iter().position(|f| f.is_nan()) {
+            return Err(format!("fitness {k} is not a number"));
+        }
+        if self.best_fitness.is_nan() {
+            return Err("the best fitness is not a number".into());
+        }
+        Ok(())
+    }
 }
 
 /// A finished run.
@@ -499,7 +532,13 @@ pub fn run<F: Fitness>(
     let fingerprint = problem.fingerprint();
     let started = Instant::now();
     let resumed = match &control.checkpoint {
-        Some(p) => read_checkpoint(p, &fingerprint, config)?,
+        Some(p) => match read_checkpoint(p, &fingerprint, config)? {
+            Some(s) => {
+                s.check(genes).map_err(|what| GaError::CheckpointState { path: p.clone(), what })?;
+                Some(s)
+            }
+            None => None,
+        },
         None => None,
     };
     let mut state = match resumed {

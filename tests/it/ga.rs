@@ -122,6 +122,37 @@ fn a_killed_and_resumed_run_ends_as_an_uninterrupted_one() {
     assert!(err.to_string().contains("not a GA checkpoint"), "{err}");
 }
 
+/// #15 (found by tests/fuzz): a checkpoint whose genomes were cut short, or hold values out of
+/// their genes' ranges, panicked when the run continued (an index out of bounds in crossover).
+#[test]
+fn a_damaged_checkpoint_state_is_refused() {
+    let p = Function { name: "sphere", genes: real(3, -5.12, 5.12), f: sphere };
+    let config = GaConfig { population: 8, generations: 2, seed: 5, ..GaConfig::default() };
+    let dir = tempfile::tempdir().unwrap();
+    let checkpoint = dir.path().join("ga.json");
+    let first = RunControl { checkpoint: Some(checkpoint.clone()), interrupt: None, stop_after: Some(1) };
+    ga::run(&p, &config, &[], &first, &mut Silent).unwrap();
+    let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&checkpoint).unwrap()).unwrap();
+    let resume = RunControl { checkpoint: Some(checkpoint.clone()), interrupt: None, stop_after: None };
+    let damaged = |edit: &dyn Fn(&mut serde_json::Value)| {
+        let mut v = saved.clone();
+        edit(&mut v);
+        std::fs::write(&checkpoint, v.to_string()).unwrap();
+        ga::run(&p, &config, &[], &resume, &mut Silent).unwrap_err().to_string()
+    };
+    let e = damaged(&|v| {
+        v["state"]["population"][3].as_array_mut().unwrap().pop();
+    });
+    assert!(e.ends_with("checkpoint state: genome 3 has 2 genes, expected 3"), "{e}");
+    let e = damaged(&|v| v["state"]["population"][0][1] = serde_json::json!(7.5));
+    assert!(e.ends_with("checkpoint state: genome 0, gene 1: 7.5 outside [-5.12, 5.12]"), "{e}");
+    let e = damaged(&|v| v["state"]["best"] = serde_json::json!([0.0]));
+    assert!(e.ends_with("the best genome has 1 genes, expected 3"), "{e}");
+    // The undamaged checkpoint still resumes.
+    std::fs::write(&checkpoint, saved.to_string()).unwrap();
+    assert_eq!(ga::run(&p, &config, &[], &resume, &mut Silent).unwrap().state.generation, 2);
+}
+
 #[test]
 fn bad_settings_are_refused_before_any_evaluation() {
     let p = Function { name: "sphere", genes: real(2, -1.0, 1.0), f: |_| panic!("evaluated") };

@@ -271,6 +271,32 @@ fn a_robot_that_reboots_mid_session_is_picked_up_again() {
     assert_eq!(r["commands_applied"], 3000);
 }
 
+/// A robot is a server: it is stopped with Ctrl-C or SIGTERM, and its log is then whole (it
+/// was left as `log.csv.partial`).
+#[test]
+fn a_robot_stopped_by_a_signal_leaves_its_whole_log() {
+    let _g = lock();
+    let dir = tempfile::tempdir().unwrap();
+    for signal in ["-TERM", "-INT"] {
+        let log = dir.path().join(format!("log{signal}.csv"));
+        let robot = Robot::serve(&["--situation", "S1", "--fast", "--log", log.to_str().unwrap()]);
+        for cycles in ["300", "200"] {
+            let host = remote(&robot.port, &["--controller", "pid:kb/cartpole/pid-s1.json", "--cycles", cycles]);
+            assert!(host.status.success(), "{}", stderr(&host));
+        }
+        let killed = Command::new("kill").args([signal, &robot.child.id().to_string()]).status().unwrap();
+        assert!(killed.success());
+        let r = robot.finish();
+        assert_eq!(r["interrupted"], true);
+        assert_eq!(r["sessions"], 2);
+        let rows = data_lines(&log);
+        assert_eq!(rows.len(), 500, "{signal}: the log holds {} of the 500 cycles", rows.len());
+    }
+    let names: Vec<String> =
+        std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    assert_eq!(names.len(), 2, "left beside the logs: {names:?}");
+}
+
 #[test]
 fn reset_starts_an_episode_with_new_parameters() {
     let _g = lock();
@@ -358,7 +384,7 @@ fn a_killed_remote_optimisation_resumes_without_losing_a_candidate() {
         v.extend(["--checkpoint".into(), ck.into(), "--best".into(), best.into()]);
         v
     };
-    let mut robot = Robot::serve(&["--situation", "S1", "--fast", "--reply-timeout-ms", "2000"]);
+    let mut robot = Robot::serve(&["--situation", "S1", "--fast"]);
     let run = |a: &[String]| {
         let mut v = vec!["remote".to_string(), "--port".into(), robot.port.clone()];
         v.extend_from_slice(a);
@@ -366,10 +392,21 @@ fn a_killed_remote_optimisation_resumes_without_losing_a_candidate() {
         c.args(&v).current_dir(env!("CARGO_MANIFEST_DIR"));
         c
     };
-    // Uninterrupted.
-    let a = run(&args(&d("ck-a"), &d("best-a.json"))).output().unwrap();
+    // Uninterrupted, twice, the first with a log of its generations.
+    let a = run(&args(&d("ck-a"), &d("best-a.json"))).args(["--log", &d("ga.csv")]).output().unwrap();
     assert!(a.status.success(), "{}", stderr(&a));
     let a = json(&a);
+    let generations = csv_rows(&dir.path().join("ga.csv"));
+    assert_eq!(generations.iter().map(|g| g["generation"]).collect::<Vec<_>>(), [0.0, 1.0, 2.0, 3.0, 4.0]);
+    let best_of_log = generations.iter().map(|g| g["best"]).fold(f64::INFINITY, f64::min);
+    assert_eq!(best_of_log, a["best_fitness"].as_f64().unwrap());
+    let c = run(&args(&d("ck-c"), &d("best-c.json"))).output().unwrap();
+    assert!(c.status.success(), "{}", stderr(&c));
+    assert_eq!(
+        std::fs::read(d("best-c.json")).unwrap(),
+        std::fs::read(d("best-a.json")).unwrap(),
+        "two identical lockstep optimisations wrote different best KBs"
+    );
     // Killed (SIGKILL: no chance to clean up) once 9 candidates are in its log, then resumed.
     let log_b = dir.path().join("ck-b").join("remote-evaluations.jsonl");
     let mut b = run(&args(&d("ck-b"), &d("best-b.json"))).stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();

@@ -100,37 +100,9 @@ fn sco_train_builds_a_kb_and_refuses_bad_input() {
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let kb = dir.path().join("kb.json");
-    let o = qfi(&[
-        "sco",
-        "train",
-        "--ts",
-        ts.to_str().unwrap(),
-        "--out",
-        kb.to_str().unwrap(),
-        "--stage-generations",
-        "2,2,2",
-        "--population",
-        "8",
-        "--bp-epochs",
-        "5",
-        "--quiet",
-        "--json",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert!(v["kept_rules"].as_u64().unwrap() >= 1);
-    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&kb).unwrap()).unwrap();
-    assert_eq!(doc["format"], "qfi-kb");
-    let p = &doc["provenance"];
-    assert!(p["teaching_signal"]["hash_fnv1a64"].as_str().unwrap().len() == 16);
-    assert_eq!(p["seed"], 1);
-    assert!(p["chain"]["history"]["ga1"].as_array().unwrap().len() == 3);
-    // With a checkpoint, the same command resumes (here: from finished stages) to the same KB.
-    let ck = dir.path().join("ck");
-    let kb_a = dir.path().join("a.json");
-    let kb_b = dir.path().join("b.json");
-    let checkpointed = |ts: &std::path::Path, out: &std::path::Path| {
-        qfi(&[
+    // A short chain on it; `extra` flags added.
+    let train = |ts: &std::path::Path, out: &std::path::Path, extra: &[&str]| {
+        let mut args = vec![
             "sco",
             "train",
             "--ts",
@@ -144,10 +116,33 @@ fn sco_train_builds_a_kb_and_refuses_bad_input() {
             "--bp-epochs",
             "5",
             "--quiet",
-            "--checkpoint",
-            ck.to_str().unwrap(),
-        ])
+        ];
+        args.extend_from_slice(extra);
+        qfi(&args)
     };
+    let o = train(&ts, &kb, &["--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["kept_rules"].as_u64().unwrap() >= 1);
+    let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&kb).unwrap()).unwrap();
+    assert_eq!(doc["format"], "qfi-kb");
+    let p = &doc["provenance"];
+    assert!(p["teaching_signal"]["hash_fnv1a64"].as_str().unwrap().len() == 16);
+    assert_eq!(p["seed"], 1);
+    assert!(p["chain"]["history"]["ga1"].as_array().unwrap().len() == 3);
+    // The same seed again gives the same bytes (no time or host in the file; the KB is named
+    // after its file, so the same name in another directory).
+    std::fs::create_dir(dir.path().join("again")).unwrap();
+    let again = dir.path().join("again").join("kb.json");
+    let o = train(&ts, &again, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(std::fs::read(&kb).unwrap() == std::fs::read(&again).unwrap(), "the same train gave other bytes");
+    // With a checkpoint, the same command resumes (here: from finished stages) to the same KB.
+    let ck = dir.path().join("ck");
+    let kb_a = dir.path().join("a.json");
+    let kb_b = dir.path().join("b.json");
+    let checkpointed =
+        |ts: &std::path::Path, out: &std::path::Path| train(ts, out, &["--checkpoint", ck.to_str().unwrap()]);
     for out in [&kb_a, &kb_b] {
         let o = checkpointed(&ts, out);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

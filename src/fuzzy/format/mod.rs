@@ -253,33 +253,81 @@ pub fn read_text(path: &Path) -> Result<String, FormatError> {
 /// rename left beside it (of processes no longer running) are removed.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
     use std::io::Write;
-    let target;
-    let path = match std::fs::symlink_metadata(path) {
-        Ok(m) if m.file_type().is_symlink() => {
-            let link = std::fs::read_link(path)?;
-            target = if link.is_absolute() { link } else { path.parent().unwrap_or(Path::new(".")).join(link) };
-            target.as_path()
-        }
-        _ => path,
-    };
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(contents)?;
-        f.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    } else {
-        remove_stale_temporaries(dir, &name);
+    let mut f = AtomicFile::create(path)?;
+    f.write_all(contents)?;
+    f.commit()
+}
+
+/// A file written in a stream and seen whole or not at all: the bytes go to a temporary
+/// `.NAME.tmpPID` beside `path`, which [`commit`](Self::commit) syncs and renames onto it (as
+/// [`write_atomic`] does, symbolic links included). Dropped without a commit (an error, an
+/// unwinding panic), the temporary is removed; one a killed writer left is removed by the next
+/// commit beside it.
+pub struct AtomicFile {
+    out: Option<std::io::BufWriter<std::fs::File>>,
+    tmp: PathBuf,
+    path: PathBuf,
+}
+
+impl AtomicFile {
+    pub fn create(path: &Path) -> std::io::Result<AtomicFile> {
+        let path = match std::fs::symlink_metadata(path) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let link = std::fs::read_link(path)?;
+                if link.is_absolute() { link } else { path.parent().unwrap_or(Path::new(".")).join(link) }
+            }
+            _ => path.to_path_buf(),
+        };
+        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+        let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
+        let out = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+        Ok(AtomicFile { out: Some(out), tmp, path })
     }
-    result
+
+    /// The file the commit replaces (a link's target).
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Flushes, syncs and renames the temporary onto the path.
+    pub fn commit(mut self) -> std::io::Result<()> {
+        let Some(out) = self.out.take() else { return Ok(()) };
+        let result = out
+            .into_inner()
+            .map_err(|e| e.into_error())
+            .and_then(|f| f.sync_all())
+            .and_then(|()| std::fs::rename(&self.tmp, &self.path));
+        if result.is_err() {
+            let _ = std::fs::remove_file(&self.tmp);
+        } else {
+            let dir = match self.path.parent() {
+                Some(d) if !d.as_os_str().is_empty() => d,
+                _ => Path::new("."),
+            };
+            if let Some(name) = self.path.file_name() {
+                remove_stale_temporaries(dir, &name.to_string_lossy());
+            }
+        }
+        result
+    }
+}
+
+impl std::io::Write for AtomicFile {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.out.as_mut().map_or(Ok(0), |o| o.write(buf))
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.out.as_mut().map_or(Ok(()), |o| o.flush())
+    }
+}
+
+impl Drop for AtomicFile {
+    fn drop(&mut self) {
+        if self.out.take().is_some() {
+            let _ = std::fs::remove_file(&self.tmp);
+        }
+    }
 }
 
 /// Removes `.NAME.tmpPID` files in `dir` whose process is gone (Linux: no `/proc/PID`).
