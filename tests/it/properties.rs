@@ -277,7 +277,14 @@ fn conversions_preserve_behaviour() {
         if fis_text.contains("not expressible") {
             continue;
         }
-        let back = through(&through(&json, EngineFormat::Fis), EngineFormat::Fll);
+        // Every method named (#16: Octave refuses `ImpMethod=''`), and the same operators read back.
+        assert!(!fis_text.contains("Method=''"), "{name}: a method left empty\n{fis_text}");
+        let from_fis = through(&json, EngineFormat::Fis);
+        if let ([a], [b]) = (from_fis.blocks.as_slice(), json.blocks.as_slice()) {
+            let ops = |r: &qfi::fuzzy::RuleBlock| (r.conjunction, r.disjunction, r.implication);
+            assert_eq!(ops(a), ops(b), "{name}: the .fis changed the block's operators\n{fis_text}");
+        }
+        let back = through(&from_fis, EngineFormat::Fll);
         let d = max_diff(&back, original, &rows, false);
         assert_eq!(d, 0.0, "{name}: fll → json → fis → fll differs by {d}\n{fis_text}");
         via_fis += 1;

@@ -23,7 +23,8 @@ use crate::fuzzy::variable::{InputVariable, NoRuleFired, OutputVariable};
 
 /// qfi's extension lines keep what `.fis` cannot: `% qfi: resolution=200`, and per variable
 /// `% qfi: Output1 default=nan lock-previous=true lock-range=false defuzzifier=Centroid:200`,
-/// and the rule block's activation method, `% qfi: Rules activation=Highest:2`.
+/// and the rule block's activation method and the operators it has none of,
+/// `% qfi: Rules activation=Highest:2 conjunction=none`.
 /// Other readers see comments.
 const EXT_TAG: &str = "% qfi: ";
 
@@ -47,16 +48,15 @@ fn tnorm_from(s: &str) -> Result<Option<TNorm>, SyntaxError> {
     }))
 }
 
-fn tnorm_to(t: Option<TNorm>) -> &'static str {
+fn tnorm_to(t: TNorm) -> &'static str {
     match t {
-        None => "",
-        Some(TNorm::Minimum) => "min",
-        Some(TNorm::AlgebraicProduct) => "prod",
-        Some(TNorm::BoundedDifference) => "bounded_difference",
-        Some(TNorm::DrasticProduct) => "drastic_product",
-        Some(TNorm::EinsteinProduct) => "einstein_product",
-        Some(TNorm::HamacherProduct) => "hamacher_product",
-        Some(TNorm::NilpotentMinimum) => "nilpotent_minimum",
+        TNorm::Minimum => "min",
+        TNorm::AlgebraicProduct => "prod",
+        TNorm::BoundedDifference => "bounded_difference",
+        TNorm::DrasticProduct => "drastic_product",
+        TNorm::EinsteinProduct => "einstein_product",
+        TNorm::HamacherProduct => "hamacher_product",
+        TNorm::NilpotentMinimum => "nilpotent_minimum",
     }
 }
 
@@ -82,18 +82,17 @@ fn snorm_from(s: &str) -> Result<Option<SNorm>, SyntaxError> {
     }))
 }
 
-fn snorm_to(s: Option<SNorm>) -> &'static str {
+fn snorm_to(s: SNorm) -> &'static str {
     match s {
-        None => "",
-        Some(SNorm::Maximum) => "max",
-        Some(SNorm::AlgebraicSum) => "probor",
-        Some(SNorm::BoundedSum) => "bounded_sum",
-        Some(SNorm::DrasticSum) => "drastic_sum",
-        Some(SNorm::EinsteinSum) => "einstein_sum",
-        Some(SNorm::HamacherSum) => "hamacher_sum",
-        Some(SNorm::NilpotentMaximum) => "nilpotent_maximum",
-        Some(SNorm::NormalizedSum) => "normalized_sum",
-        Some(SNorm::UnboundedSum) => "sum",
+        SNorm::Maximum => "max",
+        SNorm::AlgebraicSum => "probor",
+        SNorm::BoundedSum => "bounded_sum",
+        SNorm::DrasticSum => "drastic_sum",
+        SNorm::EinsteinSum => "einstein_sum",
+        SNorm::HamacherSum => "hamacher_sum",
+        SNorm::NilpotentMaximum => "nilpotent_maximum",
+        SNorm::NormalizedSum => "normalized_sum",
+        SNorm::UnboundedSum => "sum",
     }
 }
 
@@ -530,6 +529,11 @@ fn apply_extension(engine: &mut Engine, section: &str, key: &str, value: &str) -
                 let a: crate::fuzzy::activation::Activation = value.replace(':', " ").parse()?;
                 engine.blocks.iter_mut().for_each(|b| b.activation = a);
             }
+            "conjunction" | "disjunction" if value != "none" => {
+                return Err(SyntaxError::Expected { item: item(), expected: "none", found: value.into() });
+            }
+            "conjunction" => engine.blocks.iter_mut().for_each(|b| b.conjunction = None),
+            "disjunction" => engine.blocks.iter_mut().for_each(|b| b.disjunction = None),
             _ => return Err(unknown_key()),
         }
         return Ok(());
@@ -796,13 +800,17 @@ pub fn to_string(engine: &Engine) -> String {
     let _ = writeln!(s, "\n[System]\nName='{}'\nType='{kind}'\nVersion=2.0", engine.name);
     let _ =
         writeln!(s, "NumInputs={}\nNumOutputs={}\nNumRules={}", engine.inputs.len(), engine.outputs.len(), rules.len());
+    // MATLAB and Octave need every method named: an operator the engine does not have is
+    // written as MATLAB's default (a Sugeno system's are `prod` and `sum`), which reads back
+    // as the same engine (an extension line says so where it would not).
+    let sugeno = kind != "mamdani";
     let _ = writeln!(
         s,
         "AndMethod='{}'\nOrMethod='{}'\nImpMethod='{}'\nAggMethod='{}'\nDefuzzMethod='{defuzz_name}'",
-        tnorm_to(and),
-        snorm_to(or),
-        tnorm_to(imp),
-        snorm_to(agg)
+        and.map_or("min", tnorm_to),
+        or.map_or("max", snorm_to),
+        imp.map_or(if sugeno { "prod" } else { "min" }, tnorm_to),
+        agg.map_or(if sugeno { "sum" } else { "max" }, snorm_to),
     );
     let write_var = |s: &mut String, head: String, name: &str, min: f64, max: f64, terms: &[Term]| {
         let _ = writeln!(
@@ -827,8 +835,18 @@ pub fn to_string(engine: &Engine) -> String {
     for (i, v) in engine.outputs.iter().enumerate() {
         write_var(&mut s, format!("Output{}", i + 1), &v.name, v.min, v.max, &v.terms);
     }
+    let mut rules_ext = String::new();
     if let Some(b) = engine.blocks.iter().find(|b| b.activation != crate::fuzzy::activation::Activation::General) {
-        let _ = writeln!(s, "{EXT_TAG}Rules activation={}", b.activation.to_string().replace(' ', ":"));
+        let _ = write!(rules_ext, " activation={}", b.activation.to_string().replace(' ', ":"));
+    }
+    if !engine.blocks.is_empty() && and.is_none() {
+        rules_ext.push_str(" conjunction=none");
+    }
+    if !engine.blocks.is_empty() && or.is_none() {
+        rules_ext.push_str(" disjunction=none");
+    }
+    if !rules_ext.is_empty() {
+        let _ = writeln!(s, "{EXT_TAG}Rules{rules_ext}");
     }
     conflicts.sort_unstable();
     conflicts.dedup();
