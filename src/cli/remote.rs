@@ -153,6 +153,17 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
     if a.optimize.is_some() {
         return optimize(a);
     }
+    // The optimisation's own outputs mean nothing to a plain session: refused, not ignored.
+    for (flag, given) in [
+        ("--log", a.ga.log.is_some()),
+        ("--checkpoint", a.ga.checkpoint.is_some()),
+        ("--best", a.best.is_some()),
+        ("--episodes", a.episodes),
+    ] {
+        if given {
+            return Err(CliError::bad(format!("{flag}: only with --optimize")));
+        }
+    }
     let spec = ControllerSpec::load(&a.controller, Drives::Loop)?;
     let opts = host_options(&a.send, a.timeout_ms, a.handshake_ms, a.spin, a.keep_warm_us)?;
     let reset = reset_params(&a.reset)?;

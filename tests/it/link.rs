@@ -346,6 +346,14 @@ fn bad_link_input_is_one_line_and_exit_2() {
     assert!(stderr(&o).contains("--corrupt-rate"));
     let o = qfi(&["remote", "--port", "/dev/null", "--controller", "pid:1,1,1", "--send", "volts"]);
     assert_eq!(o.status.code(), Some(2));
+    // #15: `remote --log F` without --optimize wrote nothing and said nothing.
+    for flag in [&["--log", "x.csv"][..], &["--best", "b.json"], &["--checkpoint", "ck"], &["--episodes"]] {
+        let mut args = vec!["remote", "--port", "/dev/null", "--controller", "pid:1,1,1"];
+        args.extend_from_slice(flag);
+        let o = qfi(&args);
+        assert_eq!(o.status.code(), Some(2));
+        assert_eq!(stderr(&o).trim(), format!("qfi: {}: only with --optimize", flag[0]));
+    }
     let o = qfi(&["remote", "--port", "/dev/null", "--controller", "pid:1,1,1", "--reset", "seed"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("KEY=VALUE"));
