@@ -111,12 +111,7 @@ pub fn run(a: RobotArgs) -> Result<(), CliError> {
         faults: Faults {
             corrupt_rate: rate("corrupt-rate", a.corrupt_rate)?,
             drop_rate: rate("drop-rate", a.drop_rate)?,
-            reset_at: {
-                let mut at = a.reset_at.clone();
-                at.sort_unstable();
-                at.dedup();
-                at
-            },
+            reset_at: a.reset_at.clone(),
             hang_at: a.hang_at,
             seed: a.fault_seed,
         },

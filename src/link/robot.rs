@@ -52,7 +52,7 @@ pub struct Faults {
     pub corrupt_rate: f64,
     /// Probability that a line (either direction) is lost.
     pub drop_rate: f64,
-    /// Reboot at these cycles, in increasing order (counted over the robot's life).
+    /// Reboot at these cycles (counted over the robot's life; any order).
     pub reset_at: Vec<u64>,
     /// Go silent at this cycle.
     pub hang_at: Option<u64>,
@@ -158,6 +158,8 @@ struct Emulator<'o, T: Transport> {
     /// The episode count when this session began.
     session_first_episode: u64,
     hung: bool,
+    /// The cycle of the last injected reboot.
+    rebooted_at: Option<u64>,
 }
 
 /// Why the emulator stopped short.
@@ -197,6 +199,7 @@ pub fn run_robot<'o, T: Transport>(
         session: 0,
         session_first_episode: 0,
         hung: false,
+        rebooted_at: None,
     };
     if let Some(w) = e.log.as_mut() {
         writeln!(w, "{LOG_COLUMNS}").map_err(RobotError::Log)?;
@@ -317,8 +320,10 @@ impl<T: Transport> Emulator<'_, T> {
                 self.stats.metrics = Some(episode_metrics(&rig));
                 return self.hang(due);
             }
-            if self.o.faults.reset_at.get(self.stats.reboots as usize) == Some(&cycle) {
+            // (The rebooted robot's first sample is at the same cycle: once per cycle.)
+            if self.o.faults.reset_at.contains(&cycle) && self.rebooted_at != Some(cycle) {
                 // A reboot: a fresh episode (no RESET parameters), announced by the boot banner.
+                self.rebooted_at = Some(cycle);
                 self.stats.reboots += 1;
                 self.stats.metrics = Some(episode_metrics(&rig));
                 return Ok(EpisodeEnd::Restart(Vec::new()));

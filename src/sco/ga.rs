@@ -364,8 +364,14 @@ struct Checkpoint {
 
 const CHECKPOINT_FORMAT: &str = "qfi-ga-checkpoint";
 
-/// Reads a checkpoint, refusing one of another problem or configuration.
-pub fn read_checkpoint(path: &Path, problem: &str, config: &GaConfig) -> Result<Option<GaState>, GaError> {
+/// Reads a checkpoint, refusing one of another problem or configuration, or whose state a run
+/// over `genes` cannot continue from ([`GaState::check`]).
+pub fn read_checkpoint(
+    path: &Path,
+    problem: &str,
+    config: &GaConfig,
+    genes: &[Gene],
+) -> Result<Option<GaState>, GaError> {
     if !path.exists() {
         return Ok(None);
     }
@@ -401,6 +407,7 @@ pub fn read_checkpoint(path: &Path, problem: &str, config: &GaConfig) -> Result<
     if c.state.population.len() != config.population || c.state.fitness.len() != config.population {
         return Err(GaError::CheckpointPopulation(path.to_path_buf()));
     }
+    c.state.check(genes).map_err(|what| GaError::CheckpointState { path: path.to_path_buf(), what })?;
     Ok(Some(c.state))
 }
 
@@ -532,13 +539,7 @@ pub fn run<F: Fitness>(
     let fingerprint = problem.fingerprint();
     let started = Instant::now();
     let resumed = match &control.checkpoint {
-        Some(p) => match read_checkpoint(p, &fingerprint, config)? {
-            Some(s) => {
-                s.check(genes).map_err(|what| GaError::CheckpointState { path: p.clone(), what })?;
-                Some(s)
-            }
-            None => None,
-        },
+        Some(p) => read_checkpoint(p, &fingerprint, config, genes)?,
         None => None,
     };
     let mut state = match resumed {

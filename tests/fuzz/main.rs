@@ -260,8 +260,9 @@ fn seed_of(path: impl AsRef<Path>) -> (String, Vec<u8>) {
 }
 
 /// Runs `qfi` to make a valid seed input.
-fn make(args: &[&str]) {
-    let o = common::qfi(args);
+fn make<S: AsRef<str>>(args: &[S]) {
+    let args: Vec<&str> = args.iter().map(AsRef::as_ref).collect();
+    let o = common::qfi(&args);
     assert!(o.status.success(), "qfi {}: {}", args.join(" "), common::stderr(&o));
 }
 
@@ -339,25 +340,8 @@ fn file_targets(corpus: &Path) -> Vec<Target> {
     }
     engines.sort();
     // Small native KBs: one trained here from a short teaching signal, and AllTerms converted.
-    make(&[
-        "sco",
-        "teach",
-        "--situation",
-        "S1",
-        "--segments",
-        "2",
-        "--noise-seeds",
-        "1",
-        "--population",
-        "4",
-        "--generations",
-        "1",
-        "--quiet",
-        "--out",
-        &c("ts.csv"),
-    ]);
-    let o = common::qfi(&short_train(&c("ts.csv"), &c("small.json")).iter().map(String::as_str).collect::<Vec<_>>());
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    common::short_teaching_signal(&corpus.join("ts.csv"));
+    make(&short_train(&c("ts.csv"), &c("small.json")));
     let all_terms =
         common::shared_dir().join("fuzzylite-cases/fuzzylite-cpp/mamdani/AllTerms.fll").to_str().unwrap().to_string();
     make(&["kb", "convert", &all_terms, &c("all-terms.json")]);
@@ -379,8 +363,7 @@ fn file_targets(corpus: &Path) -> Vec<Target> {
         &c("run.csv"),
     ]);
     std::fs::create_dir(corpus.join("ck")).unwrap();
-    let o = common::qfi(&short_pid("1", &c("ck")).iter().map(String::as_str).collect::<Vec<_>>());
-    assert!(o.status.success(), "{}", common::stderr(&o));
+    make(&short_pid("1", &c("ck")));
     let situations: Vec<(String, Vec<u8>)> = ["S1", "S3", "R1", "nominal"]
         .iter()
         .map(|s| {

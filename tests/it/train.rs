@@ -81,24 +81,7 @@ fn sco_train_builds_a_kb_and_refuses_bad_input() {
     let dir = tempfile::tempdir().unwrap();
     // A small teaching signal from a short GA.
     let ts = dir.path().join("ts.csv");
-    let o = qfi(&[
-        "sco",
-        "teach",
-        "--situation",
-        "S1",
-        "--segments",
-        "2",
-        "--noise-seeds",
-        "1",
-        "--population",
-        "6",
-        "--generations",
-        "1",
-        "--quiet",
-        "--out",
-        ts.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    common::short_teaching_signal(&ts);
     let kb = dir.path().join("kb.json");
     // A short chain on it; `extra` flags added.
     let train = |ts: &std::path::Path, out: &std::path::Path, extra: &[&str]| {
@@ -257,28 +240,7 @@ fn sco_train_builds_a_kb_and_refuses_bad_input() {
 fn an_interrupted_train_exits_1_and_leaves_only_its_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
     let ts = dir.path().join("ts.csv");
-    let o = Command::new(env!("CARGO_BIN_EXE_qfi"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args([
-            "sco",
-            "teach",
-            "--situation",
-            "S1",
-            "--segments",
-            "2",
-            "--noise-seeds",
-            "1",
-            "--population",
-            "4",
-            "--generations",
-            "1",
-            "--quiet",
-            "--out",
-        ])
-        .arg(&ts)
-        .output()
-        .unwrap();
-    assert!(o.status.success());
+    common::short_teaching_signal(&ts);
     let kb = dir.path().join("kb.json");
     let ck = dir.path().join("ck");
     // Far more generations than can run before the interrupt.

@@ -284,11 +284,6 @@ impl AtomicFile {
         Ok(AtomicFile { out: Some(out), tmp, path })
     }
 
-    /// The file the commit replaces (a link's target).
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
     /// Flushes, syncs and renames the temporary onto the path.
     pub fn commit(mut self) -> std::io::Result<()> {
         let Some(out) = self.out.take() else { return Ok(()) };

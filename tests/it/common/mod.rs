@@ -85,6 +85,28 @@ pub fn qfi_in(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_qfi")).args(args).current_dir(dir).output().unwrap()
 }
 
+/// A short teaching signal (S1, two segments, one generation of four) written to `out`.
+pub fn short_teaching_signal(out: &Path) {
+    let o = qfi(&[
+        "sco",
+        "teach",
+        "--situation",
+        "S1",
+        "--segments",
+        "2",
+        "--noise-seeds",
+        "1",
+        "--population",
+        "4",
+        "--generations",
+        "1",
+        "--quiet",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "sco teach: {}", stderr(&o));
+}
+
 pub fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
