@@ -7,7 +7,7 @@ use std::path::Path;
 use criterion::{Criterion, criterion_group, criterion_main};
 use qfi::fuzzy::format::{ReadOptions, read_engine};
 use qfi::fuzzy::gallery::{grid_kb, random_inputs};
-use qfi::fuzzy::{Engine, Evaluator};
+use qfi::fuzzy::{Engine, Evaluator, Semantics};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 
@@ -28,6 +28,9 @@ fn grid(c: &mut Criterion) {
     let rows = random_inputs(&engine, 10_000, &mut StdRng::seed_from_u64(1));
     per_eval(c, "grid729/fast_path", engine.evaluator(), &rows);
     per_eval(c, "grid729/general_path", Evaluator::general(&engine), &rows);
+    // The same KB under MATLAB's semantics (rules fire above 0, mid-range when none does).
+    let matlab = engine.with_semantics(Semantics::Matlab);
+    per_eval(c, "grid729/fast_path_matlab", matlab.evaluator(), &rows);
 }
 
 fn examples(c: &mut Criterion) {
@@ -42,6 +45,11 @@ fn examples(c: &mut Criterion) {
         };
         let rows = random_inputs(&engine, 1_000, &mut StdRng::seed_from_u64(2));
         per_eval(c, case, engine.evaluator(), &rows);
+        if case == "mamdani/SimpleDimmer" {
+            // As a .fis evaluates: 201 points with both ends, MATLAB's defuzzifier.
+            let matlab = engine.with_semantics(Semantics::Matlab);
+            per_eval(c, "mamdani/SimpleDimmer_matlab", matlab.evaluator(), &rows);
+        }
     }
 }
 

@@ -12,7 +12,7 @@ use qfi::fuzzy::format::dataset::{self, Dataset};
 use qfi::fuzzy::format::{EngineFormat, ReadOptions, engine_to_string, json as kbjson, read_engine};
 use qfi::fuzzy::grid::GridIndex;
 use qfi::fuzzy::op::fmt_scalar;
-use qfi::fuzzy::{Engine, Evaluator};
+use qfi::fuzzy::{Defuzzifier, Engine, Evaluator, NoRuleFired, Semantics};
 
 #[derive(Debug, Subcommand)]
 pub enum KbCommand {
@@ -32,9 +32,19 @@ pub enum KbCommand {
 pub struct KbFile {
     /// Knowledge base: .json (native), .fll (fuzzylite) or .fis (MATLAB).
     pub file: PathBuf,
-    /// Resolution of integral defuzzifiers (overrides the file; .fis files need it).
+    /// Resolution of integral defuzzifiers (overrides the file's): the number of cells whose
+    /// midpoints are sampled under fuzzylite's semantics, of points (both ends included) under
+    /// MATLAB's.
     #[arg(long)]
     pub resolution: Option<usize>,
+    /// Evaluate by fuzzylite's or MATLAB's conventions instead of the file's (a .fll is
+    /// fuzzylite's, a .fis MATLAB's, a .json names its own).
+    #[arg(long, value_parser = parse_semantics)]
+    pub semantics: Option<Semantics>,
+}
+
+fn parse_semantics(s: &str) -> Result<Semantics, String> {
+    s.parse::<Semantics>().map_err(|_| format!("expected fuzzylite or matlab, found `{s}`"))
 }
 
 impl KbFile {
@@ -42,7 +52,7 @@ impl KbFile {
         if self.resolution == Some(0) {
             return Err(CliError::bad("--resolution: expected a positive number of samples"));
         }
-        Ok(read_engine(&self.file, ReadOptions { resolution: self.resolution })?)
+        Ok(read_engine(&self.file, ReadOptions { resolution: self.resolution, semantics: self.semantics })?)
     }
 }
 
@@ -116,6 +126,12 @@ pub struct ConvertArgs {
     /// Resolution of integral defuzzifiers (a .fis source does not store one).
     #[arg(long)]
     pub resolution: Option<usize>,
+    /// Read the source by fuzzylite's or MATLAB's conventions instead of its own. The
+    /// destination's format decides how it is evaluated (a .fis by MATLAB's, a .fll by
+    /// fuzzylite's, a .json as the source): where that differs, the engine is converted and
+    /// what changes is measured and printed.
+    #[arg(long, value_parser = parse_semantics)]
+    pub semantics: Option<Semantics>,
 }
 
 pub fn run(cmd: KbCommand) -> Result<(), CliError> {
@@ -148,6 +164,7 @@ fn show(a: ShowArgs) -> Result<(), CliError> {
             "file": a.kb.file.display().to_string(),
             "name": engine.name,
             "engine_type": engine.kind().to_string(),
+            "semantics": engine.semantics.name(),
             "inputs": engine.inputs.iter().map(|v| json!({
                 "name": v.name, "range": [fmt_scalar(v.min), fmt_scalar(v.max)], "terms": terms(&v.terms)
             })).collect::<Vec<_>>(),
@@ -173,6 +190,7 @@ fn show(a: ShowArgs) -> Result<(), CliError> {
     }
     let mut s = String::new();
     let _ = writeln!(s, "{}: {} engine `{}`", a.kb.file.display(), engine.kind(), engine.name);
+    let _ = writeln!(s, "  semantics: {}", describe_semantics(&engine));
     for v in &engine.inputs {
         let _ = writeln!(
             s,
@@ -192,7 +210,7 @@ fn show(a: ShowArgs) -> Result<(), CliError> {
             fmt_scalar(v.min),
             fmt_scalar(v.max),
             v.terms.len(),
-            v.defuzzifier.map_or("no defuzzifier".to_string(), |d| d.to_string())
+            v.defuzzifier.map_or("no defuzzifier".to_string(), |d| describe_defuzzifier(&engine, d))
         );
         write_terms(&mut s, &v.terms);
     }
@@ -223,6 +241,24 @@ fn show(a: ShowArgs) -> Result<(), CliError> {
         if grid.is_some() { "yes" } else { "no" }
     );
     emit(None, &s)
+}
+
+/// The semantics and what it means for this engine, for `kb show`.
+fn describe_semantics(engine: &Engine) -> String {
+    match engine.semantics {
+        Semantics::Fuzzylite => "fuzzylite (output sets sampled at cell midpoints; rules fire above 1e-6)".into(),
+        Semantics::Matlab => {
+            "matlab (MATLAB's evalfis: output sets sampled at points with both ends; rules fire above 0; mid-range where no rule fires)".into()
+        }
+    }
+}
+
+fn describe_defuzzifier(engine: &Engine, d: Defuzzifier) -> String {
+    match (engine.semantics, d.resolution()) {
+        (Semantics::Matlab, Some(n)) => format!("{} at {n} points", d.name()),
+        (_, Some(n)) => format!("{} over {n} cells", d.name()),
+        _ => d.to_string(),
+    }
 }
 
 fn write_terms(s: &mut String, terms: &[qfi::fuzzy::Term]) {
@@ -364,8 +400,26 @@ fn convert(a: ConvertArgs) -> Result<(), CliError> {
             a.output.display()
         )));
     }
-    let src = KbFile { file: a.input.clone(), resolution: a.resolution };
-    let engine = src.load()?;
+    let src = KbFile { file: a.input.clone(), resolution: a.resolution, semantics: a.semantics };
+    let source = src.load()?;
+    let engine = match target {
+        EngineFormat::Fis => source.with_semantics(Semantics::Matlab),
+        EngineFormat::Fll => source.with_semantics(Semantics::Fuzzylite),
+        EngineFormat::Json => source.clone(),
+    };
+    if engine.semantics != source.semantics {
+        eprintln!("qfi: {}", semantics_change(&source, &engine, &a.input, &a.output));
+    }
+    if target == EngineFormat::Fis {
+        let gaps = qfi::fuzzy::format::fis::not_matlab(&engine);
+        if !gaps.is_empty() {
+            eprintln!(
+                "qfi: warning: {} holds what MATLAB does not read as qfi does: {}",
+                a.output.display(),
+                gaps.join("; ")
+            );
+        }
+    }
     let text = if target == EngineFormat::Json {
         // Keep the source's provenance when it is a native KB; else record the conversion.
         let mut doc = match EngineFormat::from_path(&a.input)? {
@@ -382,4 +436,84 @@ fn convert(a: ConvertArgs) -> Result<(), CliError> {
         engine_to_string(&engine, target)
     };
     emit(Some(&a.output), &text)
+}
+
+/// What converting `from` to `to` (another semantics) changes: the settings, and the outputs'
+/// largest differences measured on the grid `kb eval` evaluates without `--input`.
+fn semantics_change(from: &Engine, to: &Engine, src: &Path, dst: &Path) -> String {
+    const VALUES: usize = 1024;
+    let rows = dataset::input_grid(from, VALUES);
+    let (mut a, mut b) = (from.evaluator(), to.evaluator());
+    let mut worst = vec![(0.0f64, 0usize); from.outputs.len()];
+    for row in &rows {
+        let ya = a.evaluate(row).to_vec();
+        let yb = b.evaluate(row);
+        for (j, (x, y)) in ya.iter().zip(yb).enumerate() {
+            if x.is_nan() != y.is_nan() {
+                worst[j].1 += 1;
+            } else if !x.is_nan() {
+                worst[j].0 = worst[j].0.max((x - y).abs());
+            }
+        }
+    }
+    let mut changes = Vec::new();
+    for (o, p) in from.outputs.iter().zip(&to.outputs) {
+        if let (Some(d), Some(e)) = (o.defuzzifier, p.defuzzifier)
+            && let (Some(r), Some(q)) = (d.resolution(), e.resolution())
+        {
+            let unit = |s: Semantics| if s == Semantics::Matlab { "points" } else { "cells" };
+            changes.push(format!(
+                "{}: {} at {q} {} (was {r} {})",
+                o.name,
+                e.name(),
+                unit(to.semantics),
+                unit(from.semantics)
+            ));
+        }
+        if matches!(o.no_rule_fired, NoRuleFired::Value(v) if v.is_nan()) && p.no_rule_fired == NoRuleFired::MidRange {
+            changes.push(format!("{}: mid-range where no rule fires (was NaN)", o.name));
+        } else if to.semantics == Semantics::Matlab && p.no_rule_fired != NoRuleFired::MidRange {
+            changes.push(format!(
+                "{}: where no rule fires qfi keeps its default ({}) but MATLAB takes the middle of the range",
+                o.name,
+                match p.no_rule_fired {
+                    NoRuleFired::HoldPrevious(_) => "the previous value".to_string(),
+                    q => fmt_scalar(q.default_value(p.min, p.max)),
+                }
+            ));
+        }
+    }
+    changes.push(match to.semantics {
+        Semantics::Matlab => "rules fire above 0 (were above 1e-6)".to_string(),
+        Semantics::Fuzzylite => "rules fire above 1e-6 (were above 0)".to_string(),
+    });
+    let measured: Vec<String> = from
+        .outputs
+        .iter()
+        .zip(&worst)
+        .map(|(o, (d, nan))| {
+            let mut m = format!("{} by up to {d:.3e}", o.name);
+            if *nan > 0 {
+                let _ = write!(m, " and is NaN in one only in {nan} rows");
+            }
+            m
+        })
+        .collect();
+    let same = worst.iter().all(|(d, nan)| *d == 0.0 && *nan == 0);
+    let tool = |s: Semantics| if s == Semantics::Matlab { "MATLAB" } else { "fuzzylite" };
+    format!(
+        "{}: {} is evaluated as {} does it, {} as {} does: {}; on the {} inputs of `kb eval --values {VALUES}` {}",
+        if same { "note" } else { "warning" },
+        dst.display(),
+        tool(to.semantics),
+        src.display(),
+        tool(from.semantics),
+        changes.join(", "),
+        rows.len(),
+        if same {
+            "the outputs are the same".to_string()
+        } else {
+            format!("the outputs differ: {}", measured.join(", "))
+        }
+    )
 }

@@ -183,6 +183,62 @@ impl Defuzzifier {
             Defuzzifier::WeightedAverage(_) | Defuzzifier::WeightedSum(_) => f64::NAN,
         }
     }
+
+    /// Defuzzifies sampled memberships `ys` at MATLAB's points `xs` (both ends included) as
+    /// MATLAB's Fuzzy Logic Toolbox does; `ys` is zero outside `support`. `None` when the set is
+    /// empty (no membership above zero), where MATLAB returns the middle of the range.
+    ///
+    /// Centroid: Σμx/Σμ. Bisector: the first point where the running sum of μ reaches half of
+    /// the total. Mean of maximum: the mean of every point where μ equals its maximum (exactly).
+    /// Smallest / largest of maximum: of those points, the one of smallest / largest absolute
+    /// value (the first, in increasing x, of equal ones).
+    pub fn reduce_matlab(self, xs: &[f64], ys: &[f64], support: std::ops::Range<usize>) -> Option<f64> {
+        let n = xs.len().min(ys.len());
+        let (lo, hi) = (support.start.min(n), support.end.min(n).max(support.start.min(n)));
+        let (xs, ys) = (&xs[lo..hi], &ys[lo..hi]);
+        match self {
+            Defuzzifier::Centroid(_) => {
+                let (mut m, mut a) = (0.0, 0.0);
+                for (x, y) in xs.iter().zip(ys) {
+                    m += y * x;
+                    a += y;
+                }
+                (a > 0.0).then(|| m / a)
+            }
+            Defuzzifier::Bisector(_) => {
+                let total: f64 = ys.iter().sum();
+                if total.is_nan() || total <= 0.0 {
+                    return None;
+                }
+                let mut run = 0.0;
+                for (x, y) in xs.iter().zip(ys) {
+                    run += y;
+                    if run >= total / 2.0 {
+                        return Some(*x);
+                    }
+                }
+                xs.last().copied()
+            }
+            Defuzzifier::MeanOfMaximum(_) | Defuzzifier::SmallestOfMaximum(_) | Defuzzifier::LargestOfMaximum(_) => {
+                let ymax = ys.iter().copied().fold(0.0f64, f64::max);
+                if ymax <= 0.0 {
+                    return None;
+                }
+                let maxima = xs.iter().zip(ys).filter(|(_, y)| **y == ymax).map(|(x, _)| *x);
+                Some(match self {
+                    Defuzzifier::MeanOfMaximum(_) => {
+                        let (sum, count) = maxima.fold((0.0, 0usize), |(s, c), x| (s + x, c + 1));
+                        sum / count as f64
+                    }
+                    Defuzzifier::SmallestOfMaximum(_) => {
+                        maxima.reduce(|best, x| if x.abs() < best.abs() { x } else { best })?
+                    }
+                    _ => maxima.reduce(|best, x| if x.abs() > best.abs() { x } else { best })?,
+                })
+            }
+            Defuzzifier::WeightedAverage(_) | Defuzzifier::WeightedSum(_) => Some(f64::NAN),
+        }
+    }
 }
 
 impl fmt::Display for Defuzzifier {
@@ -274,6 +330,22 @@ mod tests {
         let lom = Defuzzifier::LargestOfMaximum(100).integrate(0.0, 1.0, mu);
         let mom = Defuzzifier::MeanOfMaximum(100).integrate(0.0, 1.0, mu);
         assert!((som - 0.205).abs() < 1e-12 && (lom - 0.395).abs() < 1e-12 && (mom - 0.3).abs() < 1e-12);
+    }
+
+    #[test]
+    fn matlab_reductions() {
+        // Points -1, -0.5, 0, 0.5, 1; two equal maxima at -0.5 and 1.
+        let xs = [-1.0, -0.5, 0.0, 0.5, 1.0];
+        let ys = [0.0, 1.0, 0.5, 0.25, 1.0];
+        let r = |d: Defuzzifier| d.reduce_matlab(&xs, &ys, 0..5).unwrap();
+        assert!((r(Defuzzifier::Centroid(5)) - (-0.5 + 0.125 + 1.0) / 2.75).abs() < 1e-15);
+        // Running sums 0, 1, 1.5, 1.75, 2.75: half is 1.375, first reached at 0.
+        assert_eq!(r(Defuzzifier::Bisector(5)), 0.0);
+        assert_eq!(r(Defuzzifier::MeanOfMaximum(5)), 0.25);
+        assert_eq!(r(Defuzzifier::SmallestOfMaximum(5)), -0.5);
+        assert_eq!(r(Defuzzifier::LargestOfMaximum(5)), 1.0);
+        assert_eq!(Defuzzifier::Centroid(5).reduce_matlab(&xs, &[0.0; 5], 0..5), None);
+        assert_eq!(Defuzzifier::LargestOfMaximum(5).reduce_matlab(&xs, &ys, 0..0), None);
     }
 
     #[test]

@@ -3,7 +3,8 @@
 //!
 //! An evaluator runs fuzzylite's cycle: clear the output fuzzy sets; activate each enabled
 //! block's rules in order (each rule's degree is `weight · antecedent`, and it fires when that
-//! is at least [`MACHEPS`](super::op::MACHEPS)); defuzzify every output. Rules may read an
+//! is above [`MACHEPS`](super::op::MACHEPS), or above 0 under MATLAB's [`Semantics`]);
+//! defuzzify every output. Rules may read an
 //! output's fuzzy set as it stands at that moment (chained engines such as Laundry).
 //!
 //! When the engine is a grid knowledge base (see [`GridIndex`]) the evaluator takes the fast
@@ -14,8 +15,9 @@ use super::defuzz::{Defuzzifier, WeightedKind};
 use super::grid::GridIndex;
 use super::hedge::Hedge;
 use super::norm::TNorm;
-use super::op::{bound, is_gt};
+use super::op::bound;
 use super::rule::{Antecedent, Names, RuleBlock, VarRef};
+use super::semantics::Semantics;
 use super::term::Shape;
 use super::variable::{InputVariable, NoRuleFired, OutputVariable};
 
@@ -27,6 +29,8 @@ pub struct Engine {
     pub inputs: Vec<InputVariable>,
     pub outputs: Vec<OutputVariable>,
     pub blocks: Vec<RuleBlock>,
+    /// Whose conventions the last steps of inference follow (see [`Semantics`]).
+    pub semantics: Semantics,
 }
 
 /// The inference model an engine implements, as `qfi kb show` reports it.
@@ -69,8 +73,8 @@ pub enum InvalidEngine {
     /// A `Function` term reading a name that is no variable of the engine.
     #[error("variable `{variable}`: term `{term}` reads `{name}`, which is no variable of the engine")]
     FunctionVariable { variable: String, term: String, name: String },
-    #[error("output `{output}`: resolution {resolution} is outside 1..={max}", max = MAX_RESOLUTION)]
-    Resolution { output: String, resolution: usize },
+    #[error("output `{output}`: resolution {resolution} is outside {min}..={max}", max = MAX_RESOLUTION)]
+    Resolution { output: String, resolution: usize, min: usize },
     #[error("variable `{variable}`: term name `{term}` is not a valid identifier")]
     TermName { variable: String, term: String },
     #[error("variable `{variable}`: term `{term}` is defined twice")]
@@ -188,9 +192,13 @@ impl Engine {
         }
         for out in &self.outputs {
             if let Some(r) = out.defuzzifier.and_then(|d| d.resolution())
-                && !(1..=MAX_RESOLUTION).contains(&r)
+                && !(self.semantics.min_resolution()..=MAX_RESOLUTION).contains(&r)
             {
-                return Err(InvalidEngine::Resolution { output: out.name.clone(), resolution: r });
+                return Err(InvalidEngine::Resolution {
+                    output: out.name.clone(),
+                    resolution: r,
+                    min: self.semantics.min_resolution(),
+                });
             }
             if let Some(d) = out.defuzzifier
                 && d.is_integral()
@@ -286,6 +294,29 @@ impl Engine {
         }
     }
 
+    /// The same engine under other semantics, with the settings that keep closest to its
+    /// numbers: integral defuzzifiers keep their sample spacing (fuzzylite's `n` cells are
+    /// MATLAB's `n + 1` points), and going to MATLAB an output with fuzzylite's NaN default
+    /// takes MATLAB's middle of the range when no rule fires. Where the two still differ, see
+    /// [`Semantics`].
+    pub fn with_semantics(&self, to: Semantics) -> Engine {
+        let mut e = self.clone();
+        if to == self.semantics {
+            return e;
+        }
+        for out in &mut e.outputs {
+            out.defuzzifier = out.defuzzifier.map(|d| match d.resolution() {
+                Some(r) => d.with_resolution(self.semantics.convert_resolution(to, r)),
+                None => d,
+            });
+            if to == Semantics::Matlab && matches!(out.no_rule_fired, NoRuleFired::Value(v) if v.is_nan()) {
+                out.no_rule_fired = NoRuleFired::MidRange;
+            }
+        }
+        e.semantics = to;
+        e
+    }
+
     /// An evaluator that takes the grid fast path when the engine allows it.
     pub fn evaluator(&self) -> Evaluator<'_> {
         let mut e = Evaluator::general(self);
@@ -356,7 +387,7 @@ impl<'e> Evaluator<'e> {
                 .outputs
                 .iter()
                 .map(|o| match o.defuzzifier.and_then(|d| d.resolution()) {
-                    Some(n) if (o.min + o.max).is_finite() => Defuzzifier::sample_points(o.min, o.max, n),
+                    Some(n) if (o.min + o.max).is_finite() => engine.semantics.sample_points(o.min, o.max, n),
                     _ => Vec::new(),
                 })
                 .collect(),
@@ -402,7 +433,7 @@ impl<'e> Evaluator<'e> {
             self.inputs[i] = if var.lock_range { bound(x, var.min, var.max) } else { x };
         }
         let on_grid = match self.grid.as_mut() {
-            Some(grid) => grid.evaluate(&engine.inputs, &self.inputs, &mut self.raw),
+            Some(grid) => grid.evaluate(&engine.inputs, &self.inputs, engine.semantics, &mut self.raw),
             None => false,
         };
         if on_grid {
@@ -440,7 +471,7 @@ impl<'e> Evaluator<'e> {
             if !out.enabled {
                 continue;
             }
-            let raw = if self.fuzzy[j].is_empty() { None } else { Some(self.defuzzify(j)) };
+            let raw = if self.fuzzy[j].is_empty() { None } else { self.defuzzify(j) };
             self.finish_output(j, raw);
         }
     }
@@ -498,7 +529,7 @@ impl<'e> Evaluator<'e> {
                 for k in 0..n {
                     let rule = &block.rules[if forward { k } else { n - 1 - k }];
                     let d = rule.weight * self.antecedent(block, &rule.antecedent);
-                    if fired < count && is_gt(d, 0.0) && super::op::is_ge(d, threshold) {
+                    if fired < count && self.engine.semantics.fires(d) && super::op::is_ge(d, threshold) {
                         self.trigger(block, rule, d);
                         fired += 1;
                     }
@@ -510,7 +541,8 @@ impl<'e> Evaluator<'e> {
                     self.degrees.push(d);
                 }
                 self.order.clear();
-                self.order.extend((0..n).filter(|&k| is_gt(self.degrees[k], 0.0)));
+                let semantics = self.engine.semantics;
+                self.order.extend((0..n).filter(|&k| semantics.fires(self.degrees[k])));
                 // Rules of equal degree fire in the order fuzzylite's std::priority_queue
                 // pops them.
                 let degrees = &self.degrees;
@@ -547,7 +579,7 @@ impl<'e> Evaluator<'e> {
 
     #[inline]
     fn trigger(&mut self, block: &RuleBlock, rule: &super::rule::Rule, degree: f64) {
-        if !is_gt(degree, 0.0) {
+        if !self.engine.semantics.fires(degree) {
             return;
         }
         // fuzzylite applies each conclusion's hedges to the running degree, so the hedges of
@@ -626,11 +658,13 @@ impl<'e> Evaluator<'e> {
         }
     }
 
-    fn defuzzify(&mut self, j: usize) -> f64 {
+    /// The output's value from its fuzzy set (some rule fired); `None` under MATLAB's semantics
+    /// when the set is empty or its weights sum to zero (then the no-rule-fired policy holds).
+    fn defuzzify(&mut self, j: usize) -> Option<f64> {
         let out = &self.engine.outputs[j];
         let fuzzy = &self.fuzzy[j];
         let Some(defuzzifier) = out.defuzzifier else {
-            return f64::NAN;
+            return Some(f64::NAN);
         };
         match defuzzifier {
             Defuzzifier::WeightedAverage(kind) | Defuzzifier::WeightedSum(kind) => {
@@ -654,7 +688,10 @@ impl<'e> Evaluator<'e> {
                     sum += a.degree * z;
                     weights += a.degree;
                 }
-                if matches!(defuzzifier, Defuzzifier::WeightedAverage(_)) { sum / weights } else { sum }
+                if self.engine.semantics == Semantics::Matlab && weights == 0.0 {
+                    return None;
+                }
+                Some(if matches!(defuzzifier, Defuzzifier::WeightedAverage(_)) { sum / weights } else { sum })
             }
             integral => self.integral(j, integral),
         }
@@ -669,16 +706,16 @@ impl Evaluator<'_> {
     /// for every s-norm but NilpotentMaximum (which jumps to 1 within 1e-6 of 1), so for that
     /// one, and for a NaN degree, the whole range is visited. Formulas (`Function` terms) read
     /// the engine's state and are evaluated afresh.
-    fn integral(&mut self, j: usize, defuzzifier: Defuzzifier) -> f64 {
+    fn integral(&mut self, j: usize, defuzzifier: Defuzzifier) -> Option<f64> {
         let engine = self.engine;
         let out = &engine.outputs[j];
         let Some(agg) = out.aggregation else {
-            return f64::NAN;
+            return Some(f64::NAN);
         };
         let xs = &self.samples[j];
         let n = xs.len();
         if n == 0 {
-            return f64::NAN;
+            return Some(f64::NAN);
         }
         let mut ys = std::mem::take(&mut self.ys);
         let mut ms = std::mem::take(&mut self.ms);
@@ -704,7 +741,11 @@ impl Evaluator<'_> {
             lo = lo.min(range.start);
             hi = hi.max(range.end);
         }
-        let result = if valid { defuzzifier.reduce(out.min, out.max, xs, &ys, lo..hi.max(lo)) } else { f64::NAN };
+        let result = match (valid, engine.semantics) {
+            (false, _) => Some(f64::NAN),
+            (true, Semantics::Fuzzylite) => Some(defuzzifier.reduce(out.min, out.max, xs, &ys, lo..hi.max(lo))),
+            (true, Semantics::Matlab) => defuzzifier.reduce_matlab(xs, &ys, lo..hi.max(lo)),
+        };
         self.ys = ys;
         self.ms = ms;
         result

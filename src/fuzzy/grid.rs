@@ -14,8 +14,9 @@
 use super::activation::Activation;
 use super::defuzz::{Defuzzifier, WeightedKind};
 use super::norm::TNorm;
-use super::op::{MACHEPS, is_gt};
+use super::op::MACHEPS;
 use super::rule::{Antecedent, RuleBlock, VarRef};
+use super::semantics::Semantics;
 use super::term::Shape;
 use super::variable::{InputVariable, OutputVariable};
 
@@ -179,7 +180,13 @@ impl GridIndex {
     /// Evaluates the (already range-locked) inputs; `raw[j]` is `None` when no rule concluding
     /// on output `j` fired. Falls back to the general path's semantics for NaN inputs by
     /// reporting `false`.
-    pub(crate) fn evaluate(&mut self, variables: &[InputVariable], inputs: &[f64], raw: &mut [Option<f64>]) -> bool {
+    pub(crate) fn evaluate(
+        &mut self,
+        variables: &[InputVariable],
+        inputs: &[f64],
+        semantics: Semantics,
+        raw: &mut [Option<f64>],
+    ) -> bool {
         if inputs.iter().any(|x| x.is_nan()) {
             return false;
         }
@@ -239,7 +246,7 @@ impl GridIndex {
             if r != NO_RULE {
                 let (weight, from, to) = self.rules[r as usize];
                 let d = weight * degree;
-                if is_gt(d, 0.0) {
+                if semantics.fires(d) {
                     for (output, z) in &self.conclusions[from as usize..to as usize] {
                         let z = match z {
                             Consequent::Constant(v) => *v,

@@ -9,7 +9,8 @@
 //!
 //! The numerics follow fuzzylite 6 wherever it defines them (tolerant comparisons in [`op`],
 //! the midpoint centroid, the 1e-6 firing threshold, hedges that accumulate across the
-//! conclusions of one rule), so that fuzzylite's reference data reproduces to 1e-9.
+//! conclusions of one rule), so that fuzzylite's reference data reproduces to 1e-9; an engine
+//! read from MATLAB's `.fis` is evaluated by MATLAB's conventions instead ([`semantics`]).
 //!
 //! A piece of KB text that does not parse is a [`SyntaxError`] (with the text found, nested
 //! in where it stood); the readers put it, or another [`format::FormatProblem`] (a section or
@@ -32,6 +33,7 @@ pub mod hedge;
 pub mod norm;
 pub mod op;
 pub mod rule;
+pub mod semantics;
 pub mod syntax;
 pub mod term;
 pub mod variable;
@@ -42,6 +44,7 @@ pub use engine::{Engine, EngineKind, Evaluator};
 pub use hedge::Hedge;
 pub use norm::{SNorm, TNorm};
 pub use rule::{Antecedent, Conclusion, Proposition, Rule, RuleBlock, VarRef};
+pub use semantics::Semantics;
 pub use syntax::SyntaxError;
 pub use term::{Shape, ShapeKind, Term};
 pub use variable::{InputVariable, NoRuleFired, OutputVariable};

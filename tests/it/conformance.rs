@@ -8,6 +8,7 @@ use crate::common;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use qfi::fuzzy::Semantics;
 use qfi::fuzzy::format::dataset::read_dataset;
 use qfi::fuzzy::format::{ReadOptions, read_engine};
 
@@ -108,7 +109,8 @@ fn fis_copies_match_when_given_the_resolution() {
         }
         let from_fll = read_engine(&fll, ReadOptions::default()).unwrap();
         let resolution = from_fll.outputs.iter().find_map(|o| o.defuzzifier.and_then(|d| d.resolution()));
-        let result = read_engine(&fis, ReadOptions { resolution });
+        // fuzzylite's .fis cases hold fuzzylite's numbers: read as fuzzylite reads a .fis.
+        let result = read_engine(&fis, ReadOptions { resolution, semantics: Some(Semantics::Fuzzylite) });
         let ds = read_dataset(&fll.with_extension("fld")).unwrap();
         let bad: Vec<String> = match &result {
             Ok(engine) => common::mismatches(engine, &ds, TOLERANCE, true)

@@ -73,7 +73,11 @@ fn ranges_must_be_finite_intervals() {
 #[test]
 fn resolutions_are_bounded_before_anything_is_allocated() {
     let good = kb(r#"{"name": "t", "shape": "Triangle", "params": [0, 0.5, 1]}"#);
-    let e = refused(&good, EngineFormat::Json, ReadOptions { resolution: Some(10_000_000_000_000) });
+    let e = refused(
+        &good,
+        EngineFormat::Json,
+        ReadOptions { resolution: Some(10_000_000_000_000), ..ReadOptions::default() },
+    );
     assert!(e.contains("output `y`: resolution 10000000000000 is outside 1..=1000000"), "{e}");
     let text = good.replace("Centroid 100", "MeanOfMaximum 4294967296");
     assert!(refused(&text, EngineFormat::Json, ReadOptions::default()).contains("resolution 4294967296"));

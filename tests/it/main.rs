@@ -23,6 +23,7 @@ mod hostile;
 mod link;
 mod link_faults;
 mod malformed;
+mod matlab;
 mod pendulum_scenario;
 mod properties;
 mod quantum;

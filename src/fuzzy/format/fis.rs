@@ -4,20 +4,24 @@
 //! of a rule's term index (`.05` somewhat, `.2` very, `.3` extremely, `.4` very very, `.01`
 //! seldom, `.99` any; a negative index means `not`).
 //!
-//! A `.fis` cannot hold a defuzzifier's resolution: the reader uses
-//! [`DEFAULT_RESOLUTION`] unless told otherwise
-//! (`--resolution`), and the writer records it in a comment that the reader honours.
+//! A `.fis` is evaluated as MATLAB evaluates it ([`Semantics::Matlab`]): output sets sampled at
+//! `NumPoints` points (a `[System]` key some writers add; MATLAB's 101 without it), the middle of
+//! an output's range when no rule fires. Read as fuzzylite reads it (`--semantics fuzzylite`), a
+//! `.fis` has fuzzylite's 100-cell resolution and NaN defaults. The writer records what a `.fis`
+//! cannot hold (a resolution other than the default, an engine of fuzzylite semantics, defaults,
+//! locks) in comments that the reader honours.
 
 use std::fmt::Write as _;
 
 use super::{FormatError, FormatProblem};
 use crate::fuzzy::SyntaxError;
-use crate::fuzzy::defuzz::{DEFAULT_RESOLUTION, Defuzzifier, WeightedKind};
+use crate::fuzzy::defuzz::{Defuzzifier, WeightedKind};
 use crate::fuzzy::engine::Engine;
 use crate::fuzzy::hedge::Hedge;
 use crate::fuzzy::norm::{SNorm, TNorm};
 use crate::fuzzy::op::{fmt_scalar, parse_scalar};
 use crate::fuzzy::rule::{Antecedent, Conclusion, Proposition, Rule, RuleBlock, VarRef};
+use crate::fuzzy::semantics::Semantics;
 use crate::fuzzy::term::{Shape, ShapeKind, Term};
 use crate::fuzzy::variable::{InputVariable, NoRuleFired, OutputVariable};
 
@@ -217,8 +221,14 @@ struct VarDoc {
     num_mfs: Option<(usize, usize)>,
 }
 
-/// Parses `.fis` text.
+/// Parses `.fis` text, under the semantics the file names (`% qfi: semantics=…`) or MATLAB's.
 pub fn parse(text: &str) -> Result<Engine, FormatError> {
+    parse_as(text, None)
+}
+
+/// Parses `.fis` text as the tool of `semantics` reads it (its default resolution and
+/// no-rule-fired value), or as [`parse`] does when `None`.
+pub fn parse_as(text: &str, semantics: Option<Semantics>) -> Result<Engine, FormatError> {
     #[derive(PartialEq)]
     enum Sec {
         None,
@@ -233,6 +243,7 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
     let mut outputs: Vec<VarDoc> = Vec::new();
     let mut rule_lines: Vec<(usize, String)> = Vec::new();
     let mut resolution = None;
+    let mut named_semantics = None;
     let mut extensions: Vec<(usize, String, String, String)> = Vec::new();
     let mut saw_system = false;
     let mut saw_rules = false;
@@ -243,6 +254,10 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
             match words.next() {
                 Some(w) if w.starts_with("resolution=") => {
                     resolution = w["resolution=".len()..].parse::<usize>().ok().filter(|&n| n > 0);
+                }
+                Some(w) if w.starts_with("semantics=") => {
+                    named_semantics =
+                        Some(w["semantics=".len()..].parse::<Semantics>().map_err(|e| FormatError::at(ln, e))?);
                 }
                 Some(section) => {
                     for kv in words {
@@ -416,9 +431,19 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
     let imp = tnorm_from(&op("ImpMethod")?).map_err(|m| at("ImpMethod", m))?;
     let agg = snorm_from(&op("AggMethod")?).map_err(|m| at("AggMethod", m))?;
     let defuzz = op("DefuzzMethod")?;
-    let res = resolution.unwrap_or(DEFAULT_RESOLUTION);
+    let semantics = semantics.or(named_semantics).unwrap_or(Semantics::Matlab);
+    let num_points = match sys("NumPoints") {
+        None => None,
+        Some((ln, v)) => Some(v.parse::<usize>().ok().filter(|&n| n >= 2).ok_or_else(|| {
+            FormatError::at(
+                ln,
+                SyntaxError::Expected { item: "NumPoints".into(), expected: "a count of at least 2", found: v.into() },
+            )
+        })?),
+    };
+    let res = resolution.or(num_points).unwrap_or(semantics.default_resolution());
 
-    let mut engine = Engine { name: valid_name(sys("Name").map_or("fis", |(_, v)| v)), ..Engine::default() };
+    let mut engine = Engine { name: valid_name(sys("Name").map_or("fis", |(_, v)| v)), semantics, ..Engine::default() };
     let finish = |v: VarDoc, what: &'static str| -> Result<(String, f64, f64, Vec<Term>), FormatError> {
         let (min, max) = v
             .range
@@ -445,6 +470,9 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
     for v in outputs {
         let (name, min, max, terms) = finish(v, "output")?;
         let mut var = OutputVariable::new(name, min, max);
+        if semantics == Semantics::Matlab {
+            var.no_rule_fired = NoRuleFired::MidRange;
+        }
         let weighted = terms.iter().all(|t| matches!(t.shape, Shape::Constant(_) | Shape::Linear(_)));
         let defuzzifier = match (kind.as_str(), defuzz.as_str()) {
             ("tsukamoto", "wtsum") => Defuzzifier::WeightedSum(WeightedKind::Tsukamoto),
@@ -544,6 +572,7 @@ fn apply_extension(engine: &mut Engine, section: &str, key: &str, value: &str) -
     let out = &mut engine.outputs[o];
     match key {
         "lock-range" => out.lock_range = flag(value)?,
+        "default" if value == "mid-range" => out.no_rule_fired = NoRuleFired::MidRange,
         "default" => {
             let v = number(value)?;
             out.no_rule_fired = match out.no_rule_fired {
@@ -553,7 +582,11 @@ fn apply_extension(engine: &mut Engine, section: &str, key: &str, value: &str) -
         }
         "lock-previous" => {
             let v = out.no_rule_fired.default_value(out.min, out.max);
-            out.no_rule_fired = if flag(value)? { NoRuleFired::HoldPrevious(v) } else { NoRuleFired::Value(v) };
+            out.no_rule_fired = match (flag(value)?, out.no_rule_fired) {
+                (true, _) => NoRuleFired::HoldPrevious(v),
+                (false, NoRuleFired::MidRange) => NoRuleFired::MidRange,
+                (false, _) => NoRuleFired::Value(v),
+            };
         }
         "defuzzifier" => {
             let d: Defuzzifier = value.replace(':', " ").parse()?;
@@ -772,7 +805,12 @@ pub fn to_string(engine: &Engine) -> String {
     };
     let mut s = String::new();
     let _ = writeln!(s, "% Written by qfi {}", env!("CARGO_PKG_VERSION"));
-    if let Some(r) = engine.outputs.iter().find_map(|o| o.defuzzifier.and_then(|d| d.resolution())) {
+    if engine.semantics != Semantics::Matlab {
+        let _ = writeln!(s, "{EXT_TAG}semantics={}", engine.semantics);
+    }
+    if let Some(r) = engine.outputs.iter().find_map(|o| o.defuzzifier.and_then(|d| d.resolution()))
+        && r != engine.semantics.default_resolution()
+    {
         let _ = writeln!(s, "{EXT_TAG}resolution={r}");
     }
     for (i, v) in engine.inputs.iter().enumerate() {
@@ -785,7 +823,10 @@ pub fn to_string(engine: &Engine) -> String {
             s,
             "{EXT_TAG}Output{} default={} lock-previous={} lock-range={} aggregation={}",
             i + 1,
-            fmt_scalar(v.no_rule_fired.default_value(v.min, v.max)),
+            match v.no_rule_fired {
+                NoRuleFired::MidRange => "mid-range".to_string(),
+                p => fmt_scalar(p.default_value(v.min, v.max)),
+            },
             matches!(v.no_rule_fired, NoRuleFired::HoldPrevious(_)),
             v.lock_range,
             v.aggregation.map_or("none".to_string(), |a| a.to_string()),
@@ -865,6 +906,89 @@ pub fn to_string(engine: &Engine) -> String {
         }
     }
     s
+}
+
+/// What in `engine`, written as `.fis`, MATLAB's Fuzzy Logic Toolbox does not read as qfi does:
+/// fuzzylite's extensions of the format (its types, operators, membership functions and hedge
+/// codes) and what only a `% qfi:` comment or a commented-out rule keeps. Empty when MATLAB
+/// evaluates the file as qfi does.
+pub fn not_matlab(engine: &Engine) -> Vec<String> {
+    let mut found = Vec::new();
+    let text = to_string(engine);
+    for line in text.lines() {
+        if let Some(v) = line.strip_prefix("Type='")
+            && !v.starts_with("mamdani")
+            && !v.starts_with("sugeno")
+        {
+            found.push(format!("Type='{}", v));
+        }
+    }
+    let matlab_t = |t: TNorm| matches!(t, TNorm::Minimum | TNorm::AlgebraicProduct);
+    for b in &engine.blocks {
+        for (what, t) in [("AndMethod", b.conjunction), ("ImpMethod", b.implication)] {
+            if let Some(t) = t.filter(|t| !matlab_t(*t)) {
+                found.push(format!("{what}='{}'", tnorm_to(t)));
+            }
+        }
+        if let Some(s) = b.disjunction.filter(|s| !matches!(s, SNorm::Maximum | SNorm::AlgebraicSum)) {
+            found.push(format!("OrMethod='{}'", snorm_to(s)));
+        }
+        if b.activation != crate::fuzzy::activation::Activation::General {
+            found.push(format!("activation {} (a qfi comment)", b.activation));
+        }
+    }
+    for o in &engine.outputs {
+        if let Some(a) =
+            o.aggregation.filter(|a| !matches!(a, SNorm::Maximum | SNorm::AlgebraicSum | SNorm::UnboundedSum))
+        {
+            found.push(format!("AggMethod='{}'", snorm_to(a)));
+        }
+        if o.lock_range {
+            found.push(format!("output `{}` locked to its range (a qfi comment)", o.name));
+        }
+        if !matches!(o.no_rule_fired, NoRuleFired::MidRange) {
+            found.push(format!(
+                "output `{}`: a value where no rule fires other than the middle of the range (a qfi comment)",
+                o.name
+            ));
+        }
+    }
+    for v in &engine.inputs {
+        if v.lock_range {
+            found.push(format!("input `{}` locked to its range (a qfi comment)", v.name));
+        }
+    }
+    let matlab_mfs = [
+        "trimf", "trapmf", "gaussmf", "gauss2mf", "gbellmf", "sigmf", "dsigmf", "psigmf", "pimf", "smf", "zmf",
+        "constant", "linear",
+    ];
+    let terms = engine
+        .inputs
+        .iter()
+        .map(|v| (&v.name, &v.terms))
+        .chain(engine.outputs.iter().map(|v| (&v.name, &v.terms)))
+        .flat_map(|(v, ts)| ts.iter().map(move |t| (v, t)));
+    for (v, t) in terms {
+        let (mf, _) = term_to(t);
+        if !matlab_mfs.contains(&mf) {
+            found.push(format!("`{v}` term `{}` ({mf})", t.name));
+        } else if t.height != 1.0 {
+            found.push(format!("`{v}` term `{}` of height {}", t.name, fmt_scalar(t.height)));
+        }
+    }
+    for r in engine.blocks.iter().flat_map(|b| &b.rules) {
+        let hedged = r.antecedent.propositions().iter().any(|p| p.hedges.iter().any(|h| *h != Hedge::Not))
+            || r.consequent.iter().any(|c| !c.hedges.is_empty());
+        if hedged {
+            found.push(format!("rule `{}`: a hedge", r.to_text(&engine.names())));
+        }
+    }
+    for line in text.lines().filter(|l| l.starts_with("% not expressible")) {
+        found.push(line.trim_start_matches("% ").to_string());
+    }
+    let mut seen = std::collections::HashSet::new();
+    found.retain(|f| seen.insert(f.clone()));
+    found
 }
 
 fn rule_line(r: &Rule, engine: &Engine) -> Result<String, SyntaxError> {

@@ -33,6 +33,7 @@ use crate::fuzzy::engine::Engine;
 use crate::fuzzy::norm::{SNorm, TNorm};
 use crate::fuzzy::op::{fmt_scalar, parse_scalar};
 use crate::fuzzy::rule::{Rule, RuleBlock};
+use crate::fuzzy::semantics::Semantics;
 use crate::fuzzy::term::{ShapeKind, Term};
 use crate::fuzzy::variable::{InputVariable, NoRuleFired, OutputVariable};
 
@@ -44,7 +45,12 @@ enum Section {
     Block(usize),
 }
 
-/// Parses `.fll` text.
+/// qfi's comment naming an engine's semantics when it is not fuzzylite's (fuzzylite reads a
+/// comment).
+const SEMANTICS_TAG: &str = "# qfi: semantics=";
+
+/// Parses `.fll` text (fuzzylite's semantics unless a `# qfi: semantics=matlab` line says
+/// otherwise).
 pub fn parse(text: &str) -> Result<Engine, FormatError> {
     let mut engine = Engine::default();
     let mut section = Section::None;
@@ -54,6 +60,10 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
     let mut seen_engine = false;
     for (idx, raw_line) in text.lines().enumerate() {
         let ln = idx + 1;
+        if let Some(value) = raw_line.trim().strip_prefix(SEMANTICS_TAG) {
+            engine.semantics = value.trim().parse::<Semantics>().map_err(|e| FormatError::at(ln, e))?;
+            continue;
+        }
         let line = raw_line.split('#').next().unwrap_or("").trim();
         if line.is_empty() {
             continue;
@@ -274,6 +284,9 @@ fn write_term(s: &mut String, t: &Term) {
 /// Writes `.fll` text.
 pub fn to_string(engine: &Engine) -> String {
     let mut s = String::new();
+    if engine.semantics != Semantics::Fuzzylite {
+        let _ = writeln!(s, "{SEMANTICS_TAG}{}", engine.semantics);
+    }
     let _ = writeln!(s, "Engine: {}", engine.name);
     if !engine.description.is_empty() {
         let _ = writeln!(s, "description: {}", one_line(&engine.description));

@@ -23,6 +23,7 @@ use crate::fuzzy::engine::Engine;
 use crate::fuzzy::norm::{SNorm, TNorm};
 use crate::fuzzy::op::parse_scalar;
 use crate::fuzzy::rule::{Rule, RuleBlock};
+use crate::fuzzy::semantics::Semantics;
 use crate::fuzzy::term::{ShapeKind, Term, TermError};
 use crate::fuzzy::variable::{InputVariable, NoRuleFired, OutputVariable};
 
@@ -106,6 +107,9 @@ struct EngineDoc {
     name: String,
     #[serde(default, skip_serializing_if = "String::is_empty")]
     description: String,
+    /// `"matlab"` or `"fuzzylite"` (the default, not written).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    semantics: Option<String>,
     #[serde(default)]
     inputs: Vec<InputDoc>,
     #[serde(default)]
@@ -247,7 +251,11 @@ fn terms_from(docs: Vec<TermDoc>, field: &str) -> Result<Vec<Term>, SyntaxError>
 
 fn from_doc(doc: Doc) -> Result<KbDocument, SyntaxError> {
     let e = doc.engine;
-    let mut engine = Engine { name: e.name, description: e.description, ..Engine::default() };
+    let semantics = match e.semantics.as_deref() {
+        None => Semantics::default(),
+        Some(s) => s.parse::<Semantics>().map_err(|err| err.at("engine.semantics"))?,
+    };
+    let mut engine = Engine { name: e.name, description: e.description, semantics, ..Engine::default() };
     for (i, v) in e.inputs.into_iter().enumerate() {
         let f = format!("engine.inputs[{i}]");
         let mut var =
@@ -333,6 +341,7 @@ pub fn to_string(doc: &KbDocument) -> String {
     let engine = EngineDoc {
         name: e.name.clone(),
         description: e.description.clone(),
+        semantics: (e.semantics != Semantics::default()).then(|| e.semantics.name().to_string()),
         inputs: e
             .inputs
             .iter()

@@ -14,6 +14,7 @@ use std::sync::Arc;
 
 use super::SyntaxError;
 use super::engine::{Engine, InvalidEngine};
+use super::semantics::Semantics;
 
 /// A malformed file: where (file, line) and what is wrong. `P` is what can be wrong: the
 /// formats here use [`FormatProblem`]; a layer above that reads its own documents gives its own
@@ -191,8 +192,11 @@ impl EngineFormat {
 #[derive(Debug, Clone, Copy, Default)]
 pub struct ReadOptions {
     /// Resolution of integral defuzzifiers when the file does not give one (`.fis`), or to
-    /// override the file's.
+    /// override the file's: cells under fuzzylite's semantics, points under MATLAB's.
     pub resolution: Option<usize>,
+    /// Evaluate under these semantics instead of the file's: a `.fis` is read as that tool
+    /// reads it; another engine is converted ([`Engine::with_semantics`]).
+    pub semantics: Option<Semantics>,
 }
 
 /// Reads an engine from text in the given format.
@@ -200,8 +204,11 @@ pub fn parse_engine(text: &str, format: EngineFormat, opts: ReadOptions) -> Resu
     let mut engine = match format {
         EngineFormat::Json => json::parse(text)?.engine,
         EngineFormat::Fll => fll::parse(text)?,
-        EngineFormat::Fis => fis::parse(text)?,
+        EngineFormat::Fis => fis::parse_as(text, opts.semantics)?,
     };
+    if let Some(s) = opts.semantics {
+        engine = engine.with_semantics(s);
+    }
     if let Some(r) = opts.resolution {
         for out in &mut engine.outputs {
             out.defuzzifier = out.defuzzifier.map(|d| d.with_resolution(r));
