@@ -586,3 +586,27 @@ fn kb_commands_name_honour_and_convert_the_semantics() {
         common::stderr(&o)
     );
 }
+
+#[test]
+fn a_controller_built_from_a_kb_evaluates_it_by_its_semantics() {
+    // KB1 as MATLAB evaluates it (a .fis, and the same engine as JSON with "semantics":
+    // "matlab") and as fuzzylite does, in one closed-loop run each: the two MATLAB forms give
+    // the same run to the bit; the rules that fire below 1e-6 make the fuzzylite run differ.
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("matlab-controller");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (fis, json) = (dir.join("kb1.fis"), dir.join("kb1-matlab.json"));
+    assert!(common::qfi(&["kb", "convert", "kb/cartpole/kb1.json", fis.to_str().unwrap()]).status.success());
+    assert!(common::qfi(&["kb", "convert", fis.to_str().unwrap(), json.to_str().unwrap()]).status.success());
+    let run = |kb: &str| -> serde_json::Value {
+        let c = format!("fc:{kb}");
+        let o = common::qfi(&["simulate", "--situation", "S1", "--controller", &c, "--seed", "7", "--json"]);
+        assert!(o.status.success(), "{}", common::stderr(&o));
+        serde_json::from_str::<serde_json::Value>(&common::stdout(&o)).unwrap()["metrics"].clone()
+    };
+    let (a, b, c) = (run(fis.to_str().unwrap()), run(json.to_str().unwrap()), run("kb/cartpole/kb1.json"));
+    assert_eq!(a, b);
+    assert_ne!(a["ise"], c["ise"]);
+    let (x, y) = (a["ise"].as_f64().unwrap(), c["ise"].as_f64().unwrap());
+    assert!((x - y).abs() < 1e-6 * y, "{x} vs {y}");
+}
