@@ -105,7 +105,10 @@ fn outputs(command: &Command) -> Vec<(&'static str, &std::path::Path)> {
         Command::Kb(kb::KbCommand::Convert(a)) => vec![Some(("OUTPUT", a.output.as_path()))],
         Command::Gate(a) => vec![opt("--out", &a.out)],
         Command::Simulate(a) => vec![opt("--out", &a.out), opt("--plot", &a.plot)],
-        Command::Report(a) => vec![opt("--figure", &a.figure), opt("--curve", &a.curve)],
+        Command::Report(a) => match &a.command {
+            Some(report::ReportCommand::Merge(m)) => vec![opt("--out", &m.out)],
+            None => vec![opt("--figure", &a.figure), opt("--curve", &a.curve), opt("--out", &a.out)],
+        },
         Command::Sco(sco::ScoCommand::Pid(a)) => vec![opt("--out", &a.out), opt("--log", &a.ga.log)],
         Command::Sco(sco::ScoCommand::Qfi(a)) => vec![opt("--out", &a.out), opt("--log", &a.ga.log)],
         Command::Sco(sco::ScoCommand::Teach(a)) => vec![Some(("--out", a.out.as_path())), opt("--log", &a.ga.log)],

@@ -56,3 +56,135 @@ pub struct Metrics {
     /// superposition); `None` without a gate.
     pub qubit_bound_fraction: Option<f64>,
 }
+
+impl Metrics {
+    /// The run as a flat list of numbers, every field exactly (non-finite values included):
+    /// what a sharded report's part file keeps per run ([`from_record`](Self::from_record)
+    /// reads it back). `None`s and the list's length are coded as counts.
+    pub fn to_record(&self) -> Vec<f64> {
+        let mut r = vec![
+            self.ise,
+            self.iae,
+            self.ise_dtheta,
+            self.iae_dtheta,
+            self.max_abs_theta_deg,
+            self.final_abs_theta_deg,
+            self.control_effort,
+            self.entropy_plant,
+            self.entropy_controller,
+            f64::from(u8::from(self.failed)),
+            match self.failure {
+                None => 0.0,
+                Some(Failure::PoleFell) => 1.0,
+                Some(Failure::Diverged) => 2.0,
+            },
+            self.t_end,
+            f64::from(u8::from(self.settled)),
+            self.nan_commands as f64,
+            self.saturation_fraction,
+        ];
+        for g in [self.gain_mean, self.gain_sd] {
+            match g {
+                Some(g) => r.extend([1.0, g.kp, g.kd, g.ki]),
+                None => r.push(0.0),
+            }
+        }
+        match self.qubit_bound_fraction {
+            Some(q) => r.extend([1.0, q]),
+            None => r.push(0.0),
+        }
+        r.push(self.no_rule_fraction.len() as f64);
+        r.extend(&self.no_rule_fraction);
+        r
+    }
+
+    /// Reads [`to_record`](Self::to_record)'s list; `None` when it is not one.
+    pub fn from_record(r: &[f64]) -> Option<Metrics> {
+        let mut it = r.iter().copied();
+        let mut next = || it.next();
+        let flag = |x: f64| match x {
+            0.0 => Some(false),
+            1.0 => Some(true),
+            _ => None,
+        };
+        let count = |x: f64| (x >= 0.0 && x.fract() == 0.0 && x <= 1e9).then_some(x as usize);
+        let mut m = Metrics {
+            ise: next()?,
+            iae: next()?,
+            ise_dtheta: next()?,
+            iae_dtheta: next()?,
+            max_abs_theta_deg: next()?,
+            final_abs_theta_deg: next()?,
+            control_effort: next()?,
+            entropy_plant: next()?,
+            entropy_controller: next()?,
+            ..Metrics::default()
+        };
+        m.failed = flag(next()?)?;
+        m.failure = match next()? {
+            0.0 => None,
+            1.0 => Some(Failure::PoleFell),
+            2.0 => Some(Failure::Diverged),
+            _ => return None,
+        };
+        m.t_end = next()?;
+        m.settled = flag(next()?)?;
+        m.nan_commands = count(next()?)?;
+        m.saturation_fraction = next()?;
+        let gains = |next: &mut dyn FnMut() -> Option<f64>| -> Option<Option<Gains>> {
+            Some(if flag(next()?)? { Some(Gains { kp: next()?, kd: next()?, ki: next()? }) } else { None })
+        };
+        m.gain_mean = gains(&mut next)?;
+        m.gain_sd = gains(&mut next)?;
+        m.qubit_bound_fraction = if flag(next()?)? { Some(next()?) } else { None };
+        let n = count(next()?)?;
+        m.no_rule_fraction = (0..n).map(|_| next()).collect::<Option<Vec<f64>>>()?;
+        next().is_none().then_some(m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_record_reads_back_the_same_run_to_the_bit() {
+        let full = Metrics {
+            ise: 0.1 + 0.2,
+            iae: f64::NAN,
+            ise_dtheta: f64::INFINITY,
+            iae_dtheta: -0.0,
+            max_abs_theta_deg: 1e-300,
+            final_abs_theta_deg: f64::NEG_INFINITY,
+            control_effort: 123.456,
+            entropy_plant: 5e-324,
+            entropy_controller: 1.0 / 3.0,
+            failed: true,
+            failure: Some(Failure::Diverged),
+            t_end: 7.25,
+            settled: false,
+            nan_commands: 3,
+            no_rule_fraction: vec![0.5, f64::NAN],
+            saturation_fraction: 0.01,
+            gain_mean: Some(Gains { kp: 1.0, kd: 2.0, ki: 3.0 }),
+            gain_sd: None,
+            qubit_bound_fraction: Some(0.0),
+        };
+        for m in [full, Metrics::default()] {
+            let text: Vec<String> = m.to_record().iter().map(|x| format!("{x:?}")).collect();
+            let back: Vec<f64> = text.iter().map(|t| t.parse().unwrap()).collect();
+            let r = Metrics::from_record(&back).unwrap();
+            assert_eq!(format!("{r:?}"), format!("{m:?}"));
+            assert_eq!(
+                r.to_record().iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
+                m.to_record().iter().map(|x| x.to_bits()).collect::<Vec<_>>()
+            );
+        }
+        let r = Metrics::default().to_record();
+        assert!(Metrics::from_record(&r[..r.len() - 1]).is_none());
+        assert!(Metrics::from_record(&[r.clone(), vec![1.0]].concat()).is_none());
+        let mut bad = r.clone();
+        bad[9] = 0.5;
+        assert!(Metrics::from_record(&bad).is_none());
+    }
+}

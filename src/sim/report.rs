@@ -179,6 +179,25 @@ pub fn run_cells<S: Scenario>(
     Ok((0..cells).map(|_| runs.by_ref().take(seeds.len()).collect()).collect())
 }
 
+/// Runs the given jobs (in parallel, each seeded on its own): job `j` is situation × controller
+/// cell `j / seeds.len()` (numbered as in [`run_cells`]) on seed `seeds[j % seeds.len()]`. A
+/// sharded report runs every N-th job of the whole list.
+pub fn run_jobs<S: Scenario>(
+    scenario: &S,
+    situations: &[Swept<S::Situation>],
+    controllers: &[S::Spec],
+    seeds: &[u64],
+    jobs: &[usize],
+) -> Result<Vec<S::Metrics>, ControllerError> {
+    jobs.par_iter()
+        .map(|&j| {
+            let (i, seed) = (j / seeds.len(), seeds[j % seeds.len()]);
+            let (s, c) = (&situations[i / controllers.len()].0, &controllers[i % controllers.len()]);
+            scenario.run(s, c, seed)
+        })
+        .collect()
+}
+
 /// Runs every situation × controller × seed (in parallel) and summarises each cell; with a
 /// reference (an index into `controllers`), every other row is compared with the reference's
 /// row of the same situation.
@@ -190,9 +209,20 @@ pub fn run_report<S: Scenario>(
     reference: Option<usize>,
 ) -> Result<Vec<S::Row>, ControllerError> {
     let cells = run_cells(scenario, situations, controllers, seeds)?;
+    Ok(summarise_cells::<S>(situations, controllers, &cells, reference))
+}
+
+/// Each cell's row from its runs (in seed order, numbered as in [`run_cells`]), compared with
+/// the reference's row of the same situation when there is a reference.
+pub fn summarise_cells<S: Scenario>(
+    situations: &[Swept<S::Situation>],
+    controllers: &[S::Spec],
+    cells: &[Vec<S::Metrics>],
+    reference: Option<usize>,
+) -> Vec<S::Row> {
     let n = controllers.len();
     let pick = |r: &[S::Metrics]| -> Vec<(bool, f64)> { r.iter().map(|m| (m.failed(), S::compared(m))).collect() };
-    Ok(cells
+    cells
         .iter()
         .enumerate()
         .map(|(i, runs)| {
@@ -202,7 +232,7 @@ pub fn run_report<S: Scenario>(
             });
             S::summarise(Cell { situation, sweep: sweep.as_ref(), spec }, runs, comparison)
         })
-        .collect())
+        .collect()
 }
 
 /// The cart-pole (in either form) and the wheeled robot: every run with one plant model.

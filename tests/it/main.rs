@@ -29,6 +29,7 @@ mod properties;
 mod quantum;
 mod quantum_checks;
 mod robustness;
+mod shard;
 mod sim;
 mod state_teaching;
 mod stats;

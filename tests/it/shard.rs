@@ -1,0 +1,155 @@
+//! Sharded reports: `report … --shard K/N --out PART.json` and `report merge`, which prints
+//! exactly what the unsharded report prints.
+
+use std::path::{Path, PathBuf};
+
+use super::common;
+
+fn dir(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn ok(args: &[&str]) -> String {
+    let o = common::qfi(args);
+    assert!(o.status.success(), "{args:?}: {}", common::stderr(&o));
+    common::stdout(&o)
+}
+
+/// A failure of exit code 2 with one `qfi: …` line containing `what`.
+fn refused(args: &[&str], what: &str) {
+    let o = common::qfi(args);
+    let err = common::stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+    assert!(err.starts_with("qfi: ") && err.trim_end().lines().count() == 1 && err.contains(what), "{args:?}: {err}");
+}
+
+#[test]
+fn merged_shards_print_exactly_the_unsharded_report() {
+    let d = dir("shard-report");
+    // Two situations (S3 swept over its delay), three controllers, a reference: the statistics
+    // and the tests of every row are in what is compared.
+    let work: Vec<String> = [
+        "report",
+        "--situations",
+        "S1,S3",
+        "--sweep",
+        "delay=0.02:0.04:0.02",
+        "--controllers",
+        "pid:kb/cartpole/pid-s1.json",
+        "fc:kb/cartpole/kb1.json",
+        "mean-gains:fc:kb/cartpole/kb1.json",
+        "--reference",
+        "pid:kb/cartpole/pid-s1s2.json",
+        "--seeds",
+        "25",
+    ]
+    .map(String::from)
+    .to_vec();
+    let with =
+        |extra: &[&str]| -> Vec<String> { work.iter().cloned().chain(extra.iter().map(|s| s.to_string())).collect() };
+    let run = |extra: &[&str]| -> String { ok(&with(extra).iter().map(String::as_str).collect::<Vec<_>>()) };
+    let (md, json) = (run(&[]), run(&["--json"]));
+    assert!(md.contains("| 0.04 | S3 |") && json.contains(r#""reference":"#), "{md}");
+    for n in [1usize, 2, 3, 7] {
+        let mut parts = Vec::new();
+        for k in 0..n {
+            let p = d.join(format!("n{n}-k{k}.json"));
+            let _ = run(&["--shard", &format!("{k}/{n}"), "--out", p.to_str().unwrap()]);
+            parts.push(p.to_str().unwrap().to_string());
+        }
+        // In any order.
+        parts.reverse();
+        let merge = |extra: &[&str]| -> String {
+            let args: Vec<&str> = ["report", "merge"]
+                .into_iter()
+                .chain(parts.iter().map(String::as_str))
+                .chain(extra.iter().copied())
+                .collect();
+            ok(&args)
+        };
+        assert_eq!(merge(&[]), md, "N = {n}");
+        assert_eq!(merge(&["--json"]), json, "N = {n}");
+        let out = d.join(format!("merged{n}.md"));
+        assert_eq!(merge(&["--out", out.to_str().unwrap()]), "");
+        assert_eq!(std::fs::read_to_string(&out).unwrap(), md);
+    }
+    // A rerun of one shard replaces its part with the same bytes.
+    let p = d.join("n3-k1.json");
+    let before = std::fs::read(&p).unwrap();
+    let _ = run(&["--shard", "1/3", "--out", p.to_str().unwrap()]);
+    assert_eq!(std::fs::read(&p).unwrap(), before);
+    assert_eq!(
+        std::fs::read_dir(&d)
+            .unwrap()
+            .filter(|e| e.as_ref().unwrap().file_name().to_string_lossy().contains(".tmp"))
+            .count(),
+        0
+    );
+
+    let part = |n: usize, k: usize| d.join(format!("n{n}-k{k}.json")).to_str().unwrap().to_string();
+    let (p30, p31, p32) = (part(3, 0), part(3, 1), part(3, 2));
+    refused(&["report", "merge", &p30, &p32], "shard 1/3 is missing");
+    refused(&["report", "merge", &p30, &p31, &p31, &p32], "shard 1/3 is given twice");
+    refused(&["report", "merge", &p30, &p31, &part(2, 1)], "a part of another report");
+    // The same flags with other seeds: another report.
+    let other = d.join("other.json");
+    let mut args = with(&["--shard", "0/3", "--out", other.to_str().unwrap()]);
+    let at = args.iter().position(|a| a == "25").unwrap();
+    args[at] = "26".into();
+    ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    refused(&["report", "merge", other.to_str().unwrap(), &p31, &p32], "a part of another report");
+    // A damaged part: one line, exit 2.
+    let broken = d.join("broken.json");
+    let text = std::fs::read_to_string(&p31).unwrap();
+    std::fs::write(&broken, text.replacen(r#""runs":[""#, r#""runs":["x"#, 1)).unwrap();
+    refused(&["report", "merge", &p30, broken.to_str().unwrap(), &p32], "runs[0]");
+    std::fs::write(&broken, &text[..text.len() / 2]).unwrap();
+    refused(&["report", "merge", &p30, broken.to_str().unwrap(), &p32], "invalid JSON");
+    refused(&["report", "merge", &p30, "kb/cartpole/kb1.json", &p32], "format");
+
+    refused(&with(&["--shard", "0/3"]).iter().map(String::as_str).collect::<Vec<_>>(), "needs --out");
+    for bad in ["3/3", "1", "a/b", "0/0"] {
+        refused(&with(&["--shard", bad, "--out", "x.json"]).iter().map(String::as_str).collect::<Vec<_>>(), "--shard");
+    }
+    refused(
+        &with(&["--shard", "0/2", "--out", "x.json", "--figure", "f.svg"])
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+        "--figure",
+    );
+}
+
+#[test]
+fn a_merge_refuses_parts_whose_files_changed_since() {
+    let d = dir("shard-changed");
+    let kb = d.join("pid.json");
+    std::fs::copy(Path::new(env!("CARGO_MANIFEST_DIR")).join("kb/cartpole/pid-s1.json"), &kb).unwrap();
+    let c = format!("pid:{}", kb.display());
+    let part = |k: usize| d.join(format!("p{k}.json")).to_str().unwrap().to_string();
+    for k in 0..2 {
+        ok(&[
+            "report",
+            "--situations",
+            "S1",
+            "--controllers",
+            &c,
+            "--seeds",
+            "10",
+            "--shard",
+            &format!("{k}/2"),
+            "--out",
+            &part(k),
+        ]);
+    }
+    let before = ok(&["report", "merge", &part(0), &part(1)]);
+    assert!(before.contains("S1"));
+    let text = std::fs::read_to_string(&kb).unwrap();
+    let changed = text.replacen("\"kp\": ", "\"kp\": 1", 1);
+    assert_ne!(changed, text);
+    std::fs::write(&kb, changed).unwrap();
+    refused(&["report", "merge", &part(0), &part(1)], "changed since the shards ran");
+}
