@@ -31,6 +31,7 @@ mod quantum_checks;
 mod robustness;
 mod shard;
 mod sim;
+mod slurm;
 mod state_teaching;
 mod stats;
 mod teach;
