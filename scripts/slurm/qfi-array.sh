@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# One share of a sharded qfi report, as a task of a Slurm array job: runs
+# One share of a sharded qfi report or map, as a task of a Slurm array job: runs
 #   $QFI ARGS… --shard $SLURM_ARRAY_TASK_ID/$QFI_SHARDS --out $QFI_OUT/part-$SLURM_ARRAY_TASK_ID.json
 # submit.sh sets QFI (the binary), QFI_OUT (the output directory) and QFI_SHARDS (N).
 #SBATCH --job-name=qfi-shard

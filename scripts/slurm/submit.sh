@@ -1,18 +1,19 @@
 #!/usr/bin/env bash
-# Runs a qfi report on a Slurm cluster as N shares and merges them.
+# Runs a qfi report or robustness map on a Slurm cluster as N shares and merges them.
 #
-#   scripts/slurm/submit.sh --out DIR --shards N [--partition P] [--qfi PATH] [--wait] -- report ARGS…
+#   scripts/slurm/submit.sh --out DIR --shards N [--partition P] [--qfi PATH] [--wait] -- report|map ARGS…
 #
 # Submits an array job (sbatch --array=0-(N-1), one share per task: qfi-array.sh) and a merge
 # job that runs when every task has succeeded (--dependency=afterok): it writes DIR/report.md
-# and DIR/report.json, exactly what `qfi report ARGS…` prints unsharded (and --json). Prints the
+# and DIR/report.json (DIR/map.md, DIR/map.json and the heat maps DIR/map.png for a map),
+# exactly what `qfi report ARGS…` prints unsharded (and --json). Prints the
 # two job ids. With --wait it returns when the merge has run, with its exit status. Jobs run in
 # the current directory, so relative paths in ARGS (kb/…) are read from here. A failed task can
 # be resubmitted alone (sbatch --array=K …); its part is replaced.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 out="" shards="" partition="" qfi="$(command -v qfi || true)" wait=""
-usage() { echo "usage: $0 --out DIR --shards N [--partition P] [--qfi PATH] [--wait] -- report ARGS…" >&2; exit 2; }
+usage() { echo "usage: $0 --out DIR --shards N [--partition P] [--qfi PATH] [--wait] -- report|map ARGS…" >&2; exit 2; }
 while [ $# -gt 0 ]; do
   case "$1" in
     --out) out="${2:?}"; shift 2 ;;
@@ -27,7 +28,7 @@ done
 [ -n "$out" ] && [ -n "$qfi" ] && [ $# -ge 1 ] || usage
 case "$shards" in ''|*[!0-9]*|0) echo "$0: --shards: expected a positive count, found '$shards'" >&2; exit 2 ;; esac
 command="$1"
-[ "$command" = report ] || { echo "$0: expected the report command, found '$command'" >&2; exit 2; }
+case "$command" in report|map) ;; *) echo "$0: expected report or map, found '$command'" >&2; exit 2 ;; esac
 qfi="$(cd "$(dirname "$qfi")" && pwd)/$(basename "$qfi")"
 mkdir -p "$out"
 out="$(cd "$out" && pwd)"
@@ -38,7 +39,8 @@ array=$(QFI="$qfi" QFI_OUT="$out" QFI_SHARDS="$shards" sbatch --parsable "${part
   --export=ALL "$here/qfi-array.sh" "$@")
 array="${array%%;*}"
 q() { printf '%q' "$1"; }
-merge="$(q "$qfi") $command merge $(q "$out")/part-*.json --out $(q "$out/$command.md") && $(q "$qfi") $command merge $(q "$out")/part-*.json --json --out $(q "$out/$command.json")"
+plot=""; [ "$command" = map ] && plot="--plot $(q "$out/map.png")"
+merge="$(q "$qfi") $command merge $(q "$out")/part-*.json --out $(q "$out/$command.md") $plot && $(q "$qfi") $command merge $(q "$out")/part-*.json --json --out $(q "$out/$command.json")"
 flags=(--parsable "${part[@]}" --dependency="afterok:$array" --kill-on-invalid-dep=yes --job-name="qfi-$command-merge" --output="$out/slurm-merge-%j.out")
 [ -n "$wait" ] && flags+=(--wait)
 echo "array job $array: $shards shares of qfi $* into $out"

@@ -3,6 +3,7 @@
 
 pub mod gate;
 pub mod kb;
+pub mod map;
 pub mod plot;
 pub mod progress;
 pub mod quantum;
@@ -12,6 +13,7 @@ pub mod robot;
 pub mod runs;
 pub mod sco;
 pub mod sco_arm;
+pub mod shard;
 pub mod simulate;
 pub mod situation;
 
@@ -41,6 +43,8 @@ pub enum Command {
     Sco(sco::ScoCommand),
     /// Monte Carlo table: situations × controllers × seeds.
     Report(report::ReportArgs),
+    /// Robustness map: failure rate and mean ISE of controllers on a 2-D grid of situation fields.
+    Map(map::MapArgs),
     /// The robot firmware emulator behind a serial port or a pseudo-terminal (prints its path).
     Robot(robot::RobotArgs),
     /// The host side of the serial link: on-line control of a robot.
@@ -106,8 +110,12 @@ fn outputs(command: &Command) -> Vec<(&'static str, &std::path::Path)> {
         Command::Gate(a) => vec![opt("--out", &a.out)],
         Command::Simulate(a) => vec![opt("--out", &a.out), opt("--plot", &a.plot)],
         Command::Report(a) => match &a.command {
-            Some(report::ReportCommand::Merge(m)) => vec![opt("--out", &m.out)],
-            None => vec![opt("--figure", &a.figure), opt("--curve", &a.curve), opt("--out", &a.out)],
+            Some(report::ReportCommand::Merge(m)) => vec![opt("--out", &m.parts.out)],
+            None => vec![opt("--figure", &a.figure), opt("--curve", &a.curve), opt("--out", &a.sharding.out)],
+        },
+        Command::Map(a) => match &a.command {
+            Some(map::MapCommand::Merge(m)) => vec![opt("--out", &m.parts.out), opt("--plot", &m.plot)],
+            None => vec![opt("--out", &a.sharding.out), opt("--plot", &a.plot)],
         },
         Command::Sco(sco::ScoCommand::Pid(a)) => vec![opt("--out", &a.out), opt("--log", &a.ga.log)],
         Command::Sco(sco::ScoCommand::Qfi(a)) => vec![opt("--out", &a.out), opt("--log", &a.ga.log)],
@@ -162,6 +170,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Simulate(a) => simulate::run(a),
         Command::Gate(a) => gate::run(a),
         Command::Report(a) => report::run(a),
+        Command::Map(a) => map::run(a),
         Command::Sco(cmd) => sco::run(cmd),
         Command::Situation(cmd) => situation::run(cmd),
         Command::Quantum(cmd) => quantum::run(cmd),

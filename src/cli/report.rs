@@ -6,11 +6,10 @@ use clap::{Args, Subcommand};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
-use super::{CliError, emit};
+use super::{CliError, emit, shard};
 use qfi::control::{ControllerSpec, Drives};
 use qfi::plant::CartPoleModel;
 use qfi::sim::PlantName;
-use qfi::sim::metrics::Metrics;
 use qfi::sim::report::{CartPoleLoop, Row, Sweep, run_jobs, run_report, summarise_cells};
 use qfi::sim::scenario::{Scenario, Swept};
 use qfi::sim::situation::Situation;
@@ -90,14 +89,8 @@ pub struct ReportArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
-    /// Run only share K of N (K = 0, …, N−1, as a Slurm array index): every N-th of the
-    /// (situation, controller, seed) runs, written to --out as a partial result that
-    /// `qfi report merge` joins with the other shares into exactly the unsharded output.
-    #[arg(long, value_name = "K/N")]
-    pub shard: Option<String>,
-    /// Write the table (with --json the JSON; with --shard the partial result) to this file.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub sharding: shard::ShardFlags,
 }
 
 #[derive(Debug, Subcommand)]
@@ -110,15 +103,8 @@ pub enum ReportCommand {
 
 #[derive(Debug, Args)]
 pub struct MergeArgs {
-    /// The part files, one per share, in any order.
-    #[arg(required = true)]
-    pub parts: Vec<PathBuf>,
-    /// Print one JSON object.
-    #[arg(long)]
-    pub json: bool,
-    /// Write to this file instead of stdout.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
+    #[command(flatten)]
+    pub parts: shard::MergeFlags,
 }
 
 /// What a report computes (its flags but the output ones), as a part file records it.
@@ -165,45 +151,13 @@ impl Work {
             figure_situation: None,
             curve: None,
             json,
-            shard: None,
-            out,
+            sharding: shard::ShardFlags { shard: None, out },
         }
     }
 }
 
 /// The tag of a sharded report's part file.
 const PART_FORMAT: &str = "qfi-report-part";
-const PART_VERSION: u32 = 1;
-
-/// A sharded report's part: what was run (the flags and a fingerprint of everything they
-/// loaded), which share, and the runs of that share, each as `JOB v₁ v₂ …` (the job's number,
-/// then [`Metrics::to_record`] in Rust's shortest exact notation).
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Part {
-    format: String,
-    version: u32,
-    work: Work,
-    fingerprint: String,
-    shard: usize,
-    shards: usize,
-    jobs: usize,
-    runs: Vec<String>,
-}
-
-/// The most shares a report may be cut into.
-const MAX_SHARDS: usize = 1_000_000;
-
-/// `K/N` with 0 ≤ K < N.
-fn parse_shard(s: &str) -> Result<(usize, usize), CliError> {
-    let bad = || CliError::bad(format!("--shard: expected K/N with 0 <= K < N <= {MAX_SHARDS}, found `{s}`"));
-    let (k, n) = s.split_once('/').ok_or_else(bad)?;
-    let (k, n) = (k.trim().parse::<usize>().map_err(|_| bad())?, n.trim().parse::<usize>().map_err(|_| bad())?);
-    if n == 0 || k >= n || n > MAX_SHARDS {
-        return Err(bad());
-    }
-    Ok((k, n))
-}
 
 /// Everything a cart-pole report runs, loaded from its flags.
 struct Plan {
@@ -220,13 +174,10 @@ impl Plan {
     /// their files held, the seeds, the model), so that parts of one report are known apart
     /// from parts of another, or of the same flags after a file changed.
     fn fingerprint(&self) -> String {
-        let mut h = qfi::hash::Fnv1a64::default();
-        let text = format!(
+        shard::fingerprint(&format!(
             "{:?}|{:?}|{:?}|{:?}|{:?}",
             self.model, self.situations, self.controllers, self.reference, self.seeds
-        );
-        h.write(text.as_bytes());
-        h.hex()
+        ))
     }
 }
 
@@ -303,53 +254,38 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
         return merge(m);
     }
     if super::simulate::plant_name(&a.plant)? == PlantName::Manipulator {
-        if a.shard.is_some() {
+        if a.sharding.shard.is_some() {
             return Err(CliError::bad(
                 "--shard: not available for --plant manipulator (its 65-run report runs in seconds)",
             ));
         }
         return run_arm(a);
     }
-    let shard = a.shard.as_deref().map(parse_shard).transpose()?;
+    let shard = a.sharding.shard.as_deref().map(shard::parse_shard).transpose()?;
     if shard.is_some() {
         if a.figure.is_some() || a.curve.is_some() {
             return Err(CliError::bad("--shard: --figure and --curve are drawn by the unsharded report"));
         }
-        if a.out.is_none() {
+        if a.sharding.out.is_none() {
             return Err(CliError::bad("--shard: needs --out PART.json, the partial result"));
         }
     }
     let work = Work::of(&a);
     let plan = plan(&mut a)?;
-    if let (Some((k, n)), Some(out)) = (shard, &a.out) {
+    if let (Some((k, n)), Some(out)) = (shard, &a.sharding.out) {
         let cells = plan.situations.len() * plan.controllers.len();
         let total = cells * plan.seeds.len();
-        let jobs: Vec<usize> = (k..total).step_by(n).collect();
-        let runs =
-            run_jobs(&CartPoleLoop { model: plan.model }, &plan.situations, &plan.controllers, &plan.seeds, &jobs)
-                .map_err(CliError::bad)?;
-        let runs = jobs
-            .iter()
-            .zip(&runs)
-            .map(|(j, m)| {
-                let values: Vec<String> = m.to_record().iter().map(|x| format!("{x:?}")).collect();
-                format!("{j} {}", values.join(" "))
-            })
-            .collect();
-        let part = Part {
-            format: PART_FORMAT.into(),
-            version: PART_VERSION,
-            work,
-            fingerprint: plan.fingerprint(),
-            shard: k,
-            shards: n,
-            jobs: total,
-            runs,
-        };
-        let mut text = serde_json::to_string(&part).map_err(|e| CliError::failed(e.to_string()))?;
-        text.push('\n');
-        emit(Some(out), &text)?;
-        eprintln!("qfi: shard {k}/{n}: {} of {total} runs written to {}", jobs.len(), out.display());
+        let jobs = shard::share(k, n, total);
+        let runs = run_jobs(
+            &CartPoleLoop { model: plan.model },
+            &plan.situations,
+            &plan.controllers,
+            &plan.seeds,
+            &jobs,
+            &|| {},
+        )
+        .map_err(CliError::bad)?;
+        shard::write_part(out, PART_FORMAT, work, plan.fingerprint(), (k, n), total, &jobs, &runs)?;
         return Ok(());
     }
     let rows = run_report(
@@ -469,101 +405,19 @@ fn output(a: &ReportArgs, plan: &Plan, rows: &[Row]) -> Result<(), CliError> {
     } else {
         markdown::<CartPoleLoop>(&a.plant, &plan.seeds, rows)
     };
-    emit(a.out.as_deref(), &text)
+    emit(a.sharding.out.as_deref(), &text)
 }
 
 /// `qfi report merge`: checks that the parts are the shares of one report, each once, reloads
 /// what it ran (which must still be what the shards loaded) and summarises the joined runs.
 fn merge(m: MergeArgs) -> Result<(), CliError> {
-    let mut parts: Vec<(PathBuf, Part)> = Vec::new();
-    for p in &m.parts {
-        let text = qfi::fuzzy::format::read_text(p)?;
-        let value: serde_json::Value = serde_json::from_str(&text)
-            .map_err(|e| CliError::bad(format!("{}:{}: invalid JSON: {e}", p.display(), e.line())))?;
-        qfi::fuzzy::format::json::check_header(&value, PART_FORMAT, u64::from(PART_VERSION))
-            .map_err(|e| CliError::bad(format!("{}: {e}", p.display())))?;
-        let part: Part = serde_json::from_value(value).map_err(|e| CliError::bad(format!("{}: {e}", p.display())))?;
-        parts.push((p.clone(), part));
-    }
-    let (first_path, first) = &parts[0];
-    let n = first.shards;
-    let mut seen: Vec<Option<&PathBuf>> = vec![None; n.min(MAX_SHARDS)];
-    for (p, part) in &parts {
-        if part.fingerprint != first.fingerprint
-            || part.work != first.work
-            || part.shards != n
-            || part.jobs != first.jobs
-        {
-            return Err(CliError::bad(format!(
-                "{}: a part of another report than {} (its flags, files or share count differ)",
-                p.display(),
-                first_path.display()
-            )));
-        }
-        match seen.get_mut(part.shard) {
-            None => return Err(CliError::bad(format!("{}: shard {} of {n} does not exist", p.display(), part.shard))),
-            Some(Some(other)) => {
-                return Err(CliError::bad(format!(
-                    "{}: shard {}/{n} is given twice ({} too)",
-                    p.display(),
-                    part.shard,
-                    other.display()
-                )));
-            }
-            Some(slot) => *slot = Some(p),
-        }
-    }
-    if let Some(k) = seen.iter().position(Option::is_none) {
-        let missing = seen.iter().filter(|s| s.is_none()).count();
-        return Err(CliError::bad(format!("shard {k}/{n} is missing ({missing} of {n} shares not given)")));
-    }
-    let mut a = first.work.clone().args(m.json, m.out.clone());
+    let m = m.parts;
+    let parts = shard::read_parts::<Work>(&m.parts, PART_FORMAT)?;
+    let mut a = parts[0].1.work.clone().args(m.json, m.out.clone());
     let plan = plan(&mut a)?;
-    if plan.fingerprint() != first.fingerprint {
-        return Err(CliError::bad(format!(
-            "{}: the situations' or controllers' files changed since the shards ran (or the merge runs in another directory)",
-            first_path.display()
-        )));
-    }
-    let per_cell = plan.seeds.len();
     let cells = plan.situations.len() * plan.controllers.len();
-    if cells * per_cell != first.jobs {
-        return Err(CliError::bad(format!(
-            "{}: {} jobs, but the report has {}",
-            first_path.display(),
-            first.jobs,
-            cells * per_cell
-        )));
-    }
-    let mut runs: Vec<Option<Metrics>> = vec![None; first.jobs];
-    for (p, part) in &parts {
-        let share = (part.shard..first.jobs).step_by(n).count();
-        if part.runs.len() != share {
-            return Err(CliError::bad(format!(
-                "{}: {} runs, but shard {}/{n} has {share}",
-                p.display(),
-                part.runs.len(),
-                part.shard
-            )));
-        }
-        for (r, line) in part.runs.iter().enumerate() {
-            let bad = || CliError::bad(format!("{}: runs[{r}]: expected `JOB` then the run's numbers", p.display()));
-            let mut words = line.split(' ');
-            let j = words.next().and_then(|w| w.parse::<usize>().ok()).ok_or_else(bad)?;
-            let values: Vec<f64> = words.map(|w| w.parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad())?;
-            if j >= first.jobs || j % n != part.shard || runs[j].is_some() {
-                return Err(CliError::bad(format!(
-                    "{}: runs[{r}]: job {j} is not one of shard {}/{n}'s",
-                    p.display(),
-                    part.shard
-                )));
-            }
-            runs[j] = Some(Metrics::from_record(&values).ok_or_else(bad)?);
-        }
-    }
-    let mut runs = runs.into_iter().map(|m| m.unwrap_or_default());
-    let cells: Vec<Vec<Metrics>> = (0..cells).map(|_| runs.by_ref().take(per_cell).collect()).collect();
-    let rows = summarise_cells::<CartPoleLoop>(&plan.situations, &plan.controllers, &cells, plan.reference);
+    let runs = shard::join_runs(&parts, &plan.fingerprint(), cells, plan.seeds.len())?;
+    let rows = summarise_cells::<CartPoleLoop>(&plan.situations, &plan.controllers, &runs, plan.reference);
     output(&a, &plan, &rows)
 }
 
@@ -631,8 +485,8 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
             "reference": reference.map(|r| controllers[r].label().to_string()),
             "rows": rows,
         });
-        emit(a.out.as_deref(), &format!("{v}\n"))
+        emit(a.sharding.out.as_deref(), &format!("{v}\n"))
     } else {
-        emit(a.out.as_deref(), &markdown::<ManipulatorLoop>("manipulator", &seeds, &rows))
+        emit(a.sharding.out.as_deref(), &markdown::<ManipulatorLoop>("manipulator", &seeds, &rows))
     }
 }

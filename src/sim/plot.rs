@@ -413,3 +413,129 @@ where
     root.present().map_err(err)?;
     Ok(())
 }
+
+/// One panel of a heat map: a label and the values on the grid, row-major (`y` outer).
+pub type HeatPanel = (String, Vec<f64>);
+
+/// A point marked on every panel of a heat map: a name, its (x, y), and whether it is a design
+/// point (a circle) or a test point (a cross).
+pub type HeatMark = (String, f64, f64, bool);
+
+/// The axes, scale and marks of [`heat_maps`].
+pub struct HeatMaps<'a> {
+    pub title: &'a str,
+    pub x_label: &'a str,
+    pub y_label: &'a str,
+    pub xs: &'a [f64],
+    pub ys: &'a [f64],
+    /// What the colour shows, and the value drawn darkest (white is 0).
+    pub value_label: &'a str,
+    pub max: f64,
+    /// Format a cell's value printed in it (cells are labelled when there are at most 400).
+    pub cell_text: fn(f64) -> String,
+    pub marks: &'a [HeatMark],
+}
+
+/// Heat maps side by side, one per panel, on the same grid and colour scale (white at 0 to
+/// dark red at `max`; grey where a value is NaN), with the marks on each.
+pub fn heat_maps(path: &Path, maps: &HeatMaps<'_>, panels: &[HeatPanel]) -> Result<(), PlotError> {
+    let cols = panels.len().clamp(1, 3);
+    let rows = panels.len().div_ceil(cols).max(1);
+    let size = (420 * cols as u32 + 40, 380 * rows as u32 + 70);
+    save(path, size, &Heat { maps, panels, grid: (rows, cols) })
+}
+
+struct Heat<'a> {
+    maps: &'a HeatMaps<'a>,
+    panels: &'a [HeatPanel],
+    grid: (usize, usize),
+}
+
+fn heat_colour(v: f64, max: f64) -> RGBColor {
+    if v.is_nan() {
+        return RGBColor(190, 190, 190);
+    }
+    let t = if max > 0.0 { (v / max).clamp(0.0, 1.0) } else { 0.0 };
+    // White → orange → dark red.
+    let (r, g, b) = if t < 0.5 {
+        let s = t / 0.5;
+        (255.0, 255.0 - 120.0 * s, 255.0 - 215.0 * s)
+    } else {
+        let s = (t - 0.5) / 0.5;
+        (255.0 - 125.0 * s, 135.0 - 135.0 * s, 40.0 - 40.0 * s)
+    };
+    RGBColor(r as u8, g as u8, b as u8)
+}
+
+impl Figure for Heat<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, plotters::coord::Shift>) -> Result<(), PlotError>
+    where
+        DB::ErrorType: 'static,
+    {
+        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| PlotError::Backend(e.to_string());
+        let m = self.maps;
+        root.fill(&WHITE).map_err(err)?;
+        let title = format!("{}  ·  colour: {} (white 0, dark red ≥ {})", m.title, m.value_label, m.max);
+        let root = root.titled(&title, ("sans-serif", 16)).map_err(err)?;
+        let half = |v: &[f64]| if v.len() > 1 { (v[1] - v[0]).abs() / 2.0 } else { 0.5 };
+        let (hx, hy) = (half(m.xs), half(m.ys));
+        let (x0, x1) = (m.xs[0] - hx, m.xs[m.xs.len() - 1] + hx);
+        let (y0, y1) = (m.ys[0] - hy, m.ys[m.ys.len() - 1] + hy);
+        let label_cells = m.xs.len() * m.ys.len() <= 400;
+        for (area, (label, values)) in root.split_evenly(self.grid).iter().zip(self.panels) {
+            let mut chart = ChartBuilder::on(area)
+                .caption(label, ("sans-serif", 13))
+                .margin(8)
+                .x_label_area_size(34)
+                .y_label_area_size(56)
+                .build_cartesian_2d(x0..x1, y0..y1)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .disable_mesh()
+                .x_desc(m.x_label)
+                .y_desc(m.y_label)
+                .label_style(("sans-serif", 12))
+                .draw()
+                .map_err(err)?;
+            let cells =
+                m.ys.iter().enumerate().flat_map(|(j, y)| m.xs.iter().enumerate().map(move |(i, x)| (i, j, *x, *y)));
+            chart
+                .draw_series(cells.clone().map(|(i, j, x, y)| {
+                    let v = values.get(j * m.xs.len() + i).copied().unwrap_or(f64::NAN);
+                    Rectangle::new([(x - hx, y - hy), (x + hx, y + hy)], heat_colour(v, m.max).filled())
+                }))
+                .map_err(err)?;
+            if label_cells {
+                chart
+                    .draw_series(cells.map(|(i, j, x, y)| {
+                        let v = values.get(j * m.xs.len() + i).copied().unwrap_or(f64::NAN);
+                        let style =
+                            ("sans-serif", 10).into_font().color(&BLACK).pos(plotters::style::text_anchor::Pos::new(
+                                plotters::style::text_anchor::HPos::Center,
+                                plotters::style::text_anchor::VPos::Center,
+                            ));
+                        Text::new((m.cell_text)(v), (x, y), style)
+                    }))
+                    .map_err(err)?;
+            }
+            for (name, x, y, design) in m.marks {
+                let p = (*x, *y);
+                if *design {
+                    chart.draw_series(std::iter::once(Circle::new(p, 7, BLUE.stroke_width(2)))).map_err(err)?;
+                } else {
+                    chart.draw_series(std::iter::once(Cross::new(p, 7, BLUE.stroke_width(2)))).map_err(err)?;
+                }
+                chart
+                    .draw_series(std::iter::once(Text::new(
+                        name.clone(),
+                        (*x + hx * 0.25, *y + hy * 0.35),
+                        ("sans-serif", 12).into_font().color(&BLUE),
+                    )))
+                    .map_err(err)?;
+            }
+        }
+        root.present().map_err(err)?;
+        Ok(())
+    }
+}

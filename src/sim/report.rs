@@ -181,19 +181,23 @@ pub fn run_cells<S: Scenario>(
 
 /// Runs the given jobs (in parallel, each seeded on its own): job `j` is situation × controller
 /// cell `j / seeds.len()` (numbered as in [`run_cells`]) on seed `seeds[j % seeds.len()]`. A
-/// sharded report runs every N-th job of the whole list.
+/// sharded report runs every N-th job of the whole list. `done` is called after each run (a
+/// progress bar).
 pub fn run_jobs<S: Scenario>(
     scenario: &S,
     situations: &[Swept<S::Situation>],
     controllers: &[S::Spec],
     seeds: &[u64],
     jobs: &[usize],
+    done: &(dyn Fn() + Sync),
 ) -> Result<Vec<S::Metrics>, ControllerError> {
     jobs.par_iter()
         .map(|&j| {
             let (i, seed) = (j / seeds.len(), seeds[j % seeds.len()]);
             let (s, c) = (&situations[i / controllers.len()].0, &controllers[i % controllers.len()]);
-            scenario.run(s, c, seed)
+            let m = scenario.run(s, c, seed);
+            done();
+            m
         })
         .collect()
 }

@@ -406,6 +406,13 @@ impl Situation {
         Ok(())
     }
 
+    /// The number at `KEY` (`delay`, `plant.m`, `init.theta0_deg`, …), as [`set`](Self::set)
+    /// names fields; `None` when there is none.
+    pub fn get(&self, key: &str) -> Option<f64> {
+        let doc = serde_json::to_value(self).ok()?;
+        key.split('.').try_fold(&doc, |v, part| v.get(part))?.as_f64()
+    }
+
     /// Applies `KEY=VALUE` (`plant.m=0.2`, `init.theta0_deg=5`, `delay=0.01`,
     /// `disturbance.sigma=2`, `disturbance.kind=uniform`, …), then checks the result.
     pub fn set(&mut self, assignment: &str) -> Result<(), SetError> {

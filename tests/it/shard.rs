@@ -93,14 +93,14 @@ fn merged_shards_print_exactly_the_unsharded_report() {
     let (p30, p31, p32) = (part(3, 0), part(3, 1), part(3, 2));
     refused(&["report", "merge", &p30, &p32], "shard 1/3 is missing");
     refused(&["report", "merge", &p30, &p31, &p31, &p32], "shard 1/3 is given twice");
-    refused(&["report", "merge", &p30, &p31, &part(2, 1)], "a part of another report");
+    refused(&["report", "merge", &p30, &p31, &part(2, 1)], "a part of another run");
     // The same flags with other seeds: another report.
     let other = d.join("other.json");
     let mut args = with(&["--shard", "0/3", "--out", other.to_str().unwrap()]);
     let at = args.iter().position(|a| a == "25").unwrap();
     args[at] = "26".into();
     ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
-    refused(&["report", "merge", other.to_str().unwrap(), &p31, &p32], "a part of another report");
+    refused(&["report", "merge", other.to_str().unwrap(), &p31, &p32], "a part of another run");
     // A damaged part: one line, exit 2.
     let broken = d.join("broken.json");
     let text = std::fs::read_to_string(&p31).unwrap();
@@ -152,4 +152,110 @@ fn a_merge_refuses_parts_whose_files_changed_since() {
     assert_ne!(changed, text);
     std::fs::write(&kb, changed).unwrap();
     refused(&["report", "merge", &part(0), &part(1)], "changed since the shards ran");
+}
+
+#[test]
+fn a_robustness_map_merges_to_the_unsharded_map_and_draws_it() {
+    let d = dir("shard-map");
+    let work = [
+        "map",
+        "--situation",
+        "S3",
+        "--controller",
+        "pid:kb/cartpole/pid-s1.json",
+        "--controller",
+        "fc:kb/cartpole/kb2.json",
+        "--x",
+        "delay=0:0.03:0.015",
+        "--y",
+        "sensor_noise=0:0.02:0.01",
+        "--seeds",
+        "12",
+    ];
+    let md = ok(&work);
+    let json = ok(&[&work[..], &["--json"]].concat());
+    assert!(
+        md.contains("## fc:kb/cartpole/kb2.json") && md.contains("| sensor_noise \\ delay | 0 | 0.015 | 0.03 |"),
+        "{md}"
+    );
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["cells"].as_array().unwrap().len(), 3 * 3 * 2);
+    // The cell at S3's delay (0.03) and noise 0.01 equals the report of S3 with that noise.
+    let cell = v["cells"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["controller"] == "fc:kb/cartpole/kb2.json" && c["x"] == 0.03 && c["y"] == 0.01)
+        .unwrap()
+        .clone();
+    let s3 = ok(&[
+        "report",
+        "--situations",
+        "S3",
+        "--set",
+        "sensor_noise=0.01",
+        "--controllers",
+        "fc:kb/cartpole/kb2.json",
+        "--seeds",
+        "12",
+        "--json",
+    ]);
+    let s3: serde_json::Value = serde_json::from_str(&s3).unwrap();
+    assert_eq!(cell["failures"], s3["rows"][0]["failures"]);
+    assert_eq!(cell["ise_mean"], s3["rows"][0]["ise_mean"]);
+    for n in [1usize, 3] {
+        let parts: Vec<String> = (0..n)
+            .map(|k| {
+                let p = d.join(format!("m{n}-{k}.json"));
+                ok(&[&work[..], &["--shard", &format!("{k}/{n}"), "--out", p.to_str().unwrap()]].concat());
+                p.to_str().unwrap().to_string()
+            })
+            .collect();
+        let merge = |extra: &[&str]| -> String {
+            ok(&["map", "merge"]
+                .into_iter()
+                .chain(parts.iter().map(String::as_str))
+                .chain(extra.iter().copied())
+                .collect::<Vec<_>>())
+        };
+        assert_eq!(merge(&[]), md, "N = {n}");
+        let png = d.join(format!("map{n}.png"));
+        assert_eq!(merge(&["--json", "--plot", png.to_str().unwrap()]), json, "N = {n}");
+        assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+    }
+    let svg = d.join("map.svg");
+    ok(&[&work[..], &["--plot", svg.to_str().unwrap(), "--metric", "ise", "--quiet"]].concat());
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        text.contains("S3") && text.contains("S1, S2") && text.contains("mean ISE"),
+        "marks and scale in the figure"
+    );
+    let p0 = d.join("m3-0.json").to_str().unwrap().to_string();
+    let p1 = d.join("m3-1.json").to_str().unwrap().to_string();
+    refused(&["map", "merge", &p0, &p1], "shard 2/3 is missing");
+    refused(&["report", "merge", &p0], "format");
+    refused(&[&work[..], &["--metric", "speed"]].concat(), "--metric");
+    refused(&["map", "--situation", "S3", "--controller", "pid:1,2,3", "--x", "delay=0:0.01:0.01"], "--y");
+    refused(
+        &["map", "--situation", "S3", "--controller", "pid:1,2,3", "--x", "delay=0:0.01:0.01", "--y", "delay=0:1:1"],
+        "same field",
+    );
+    refused(
+        &[
+            "map",
+            "--situation",
+            "S3",
+            "--controller",
+            "pid:1,2,3",
+            "--x",
+            "delay=0:1:0.001",
+            "--y",
+            "plant.m=0.1:0.2:0.0001",
+        ],
+        "cells",
+    );
+    refused(
+        &["map", "--situation", "S3", "--controller", "pid:1,2,3", "--x", "nonsense=0:1:1", "--y", "delay=0:0.01:0.01"],
+        "--x",
+    );
 }

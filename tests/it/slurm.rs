@@ -1,7 +1,8 @@
 //! A sharded report on a real Slurm: a one-node cluster on this machine (munged, slurmctld and
 //! slurmd started by the test with a configuration it writes, stopped by PID at the end), the
-//! report submitted through `scripts/slurm/submit.sh` as four array tasks and a dependent merge
-//! job, and the merged output compared with the unsharded report byte for byte. Without Slurm
+//! report and a robustness map each submitted through `scripts/slurm/submit.sh` as four array
+//! tasks and a dependent merge job, and the merged outputs compared with the unsharded ones byte
+//! for byte. Without Slurm
 //! installed (`apt-get install slurm-wlm munge`) the test says so and is skipped; it fails when
 //! `CI` is set.
 
@@ -127,7 +128,7 @@ fn cluster_cmd(dir: &Path, program: &str, args: &[&str]) -> Option<String> {
 }
 
 #[test]
-fn a_report_sharded_on_a_real_slurm_equals_the_unsharded_report() {
+fn a_report_and_a_map_sharded_on_a_real_slurm_equal_the_unsharded_ones() {
     if let Some(missing) = DAEMONS.iter().find(|d| find(d).is_none()) {
         let msg = format!("MISSING: Slurm ({missing}; apt-get install slurm-wlm munge)");
         if std::env::var_os("CI").is_some() {
@@ -171,6 +172,37 @@ fn a_report_sharded_on_a_real_slurm_equals_the_unsharded_report() {
     let json = common::stdout(&common::qfi(&[&work[..], &["--json"]].concat()));
     assert_eq!(std::fs::read_to_string(out.join("report.md")).unwrap(), md);
     assert_eq!(std::fs::read_to_string(out.join("report.json")).unwrap(), json);
+
+    // And a four-share robustness map, with its heat maps.
+    let map = [
+        "map",
+        "--situation",
+        "S3",
+        "--controller",
+        "pid:kb/cartpole/pid-s1.json",
+        "--controller",
+        "fc:kb/cartpole/kb1.json",
+        "--x",
+        "delay=0:0.03:0.01",
+        "--y",
+        "sensor_noise=0:0.02:0.01",
+        "--seeds",
+        "10",
+    ];
+    let out = dir.join("map");
+    let o = Command::new(root.join("scripts/slurm/submit.sh"))
+        .args(["--out", out.to_str().unwrap(), "--shards", "4", "--qfi", env!("CARGO_BIN_EXE_qfi"), "--wait", "--"])
+        .args(map)
+        .current_dir(root)
+        .env("SLURM_CONF", dir.join("slurm.conf"))
+        .output()
+        .unwrap();
+    let said = format!("{}{}", common::stdout(&o), common::stderr(&o));
+    assert!(o.status.success(), "submit.sh map: {said}\nlogs in {}", dir.display());
+    assert_eq!(std::fs::read_to_string(out.join("map.md")).unwrap(), common::stdout(&common::qfi(&map)));
+    let json = common::stdout(&common::qfi(&[&map[..], &["--json"]].concat()));
+    assert_eq!(std::fs::read_to_string(out.join("map.json")).unwrap(), json);
+    assert!(std::fs::read(out.join("map.png")).unwrap().starts_with(b"\x89PNG"));
     drop(cluster);
     let _ = std::fs::remove_dir_all(&dir);
 }
