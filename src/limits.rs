@@ -41,3 +41,8 @@ pub const MAX_CHANNELS: usize = 64;
 
 /// The longest control period a robot may announce (ms).
 pub const MAX_PERIOD_MS: u32 = 60_000;
+
+/// Most closed-loop runs one report or map holds (every run's metrics stay in memory until the
+/// table is made, about 250 bytes each, and a merge holds the parts' text as well): past it,
+/// a cluster's shares are the way, and the merge of so many runs would not fit either.
+pub const MAX_RUNS: usize = 10_000_000;

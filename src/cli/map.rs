@@ -166,6 +166,8 @@ fn plan(w: &Work, metric: &str, plot: Option<&std::path::Path>) -> Result<Plan, 
     }
     let controllers: Vec<ControllerSpec> =
         w.controllers.iter().map(|c| ControllerSpec::load(c, Drives::Loop)).collect::<Result<_, _>>()?;
+    let runs = situations.len().checked_mul(controllers.len()).and_then(|c| c.checked_mul(w.seeds as usize));
+    shard::check_runs(runs, "--seeds × cells × controllers")?;
     let seeds: Vec<u64> = (first..first + w.seeds).collect();
     Ok(Plan { model, plant, base, situations, controllers, x, y, seeds })
 }

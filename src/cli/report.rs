@@ -338,6 +338,8 @@ fn plan(a: &mut ReportArgs) -> Result<Plan, CliError> {
     if a.curve.is_some() && sweep.is_none() {
         return Err(CliError::bad("--curve needs --sweep KEY=START:END:STEP"));
     }
+    let runs = situations.len().checked_mul(controllers.len()).and_then(|c| c.checked_mul(n_seeds as usize));
+    shard::check_runs(runs, "--seeds × --situations × --controllers")?;
     let seeds: Vec<u64> = (first..first + n_seeds).collect();
     warn_design_seeds(&controllers, &seeds);
     Ok(Plan { model, situations, controllers, reference, seeds, sweep })

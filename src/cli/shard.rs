@@ -52,6 +52,17 @@ pub fn parse_shard(s: &str) -> Result<(usize, usize), CliError> {
     Ok((k, n))
 }
 
+/// Refuses a command of more than [`qfi::limits::MAX_RUNS`] runs (`what` lists its factors).
+pub fn check_runs(total: Option<usize>, what: &str) -> Result<usize, CliError> {
+    match total {
+        Some(t) if t <= qfi::limits::MAX_RUNS => Ok(t),
+        _ => Err(CliError::bad(format!(
+            "{what}: more than {} runs in one report (a merge holds them all; use fewer seeds or cells)",
+            qfi::limits::MAX_RUNS
+        ))),
+    }
+}
+
 /// The jobs of share `k` of `n` among `total`.
 pub fn share(k: usize, n: usize, total: usize) -> Vec<usize> {
     (k..total).step_by(n).collect()

@@ -111,6 +111,11 @@ fn merged_shards_print_exactly_the_unsharded_report() {
     refused(&["report", "merge", &p30, "kb/cartpole/kb1.json", &p32], "format");
 
     refused(&with(&["--shard", "0/3"]).iter().map(String::as_str).collect::<Vec<_>>(), "needs --out");
+    // More runs than one process holds (and a merge could join): refused before any run.
+    refused(
+        &["report", "--situations", "S1,S2", "--controllers", "pid:1,2,3", "--seeds", "6000000"],
+        "more than 10000000 runs",
+    );
     for bad in ["3/3", "1", "a/b", "0/0"] {
         refused(&with(&["--shard", bad, "--out", "x.json"]).iter().map(String::as_str).collect::<Vec<_>>(), "--shard");
     }
