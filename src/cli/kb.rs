@@ -470,17 +470,9 @@ fn semantics_change(from: &Engine, to: &Engine, src: &Path, dst: &Path) -> Strin
                 unit(from.semantics)
             ));
         }
+        // (An explicit default MATLAB does not have is in `fis::not_matlab`'s warning.)
         if matches!(o.no_rule_fired, NoRuleFired::Value(v) if v.is_nan()) && p.no_rule_fired == NoRuleFired::MidRange {
             changes.push(format!("{}: mid-range where no rule fires (was NaN)", o.name));
-        } else if to.semantics == Semantics::Matlab && p.no_rule_fired != NoRuleFired::MidRange {
-            changes.push(format!(
-                "{}: where no rule fires qfi keeps its default ({}) but MATLAB takes the middle of the range",
-                o.name,
-                match p.no_rule_fired {
-                    NoRuleFired::HoldPrevious(_) => "the previous value".to_string(),
-                    q => fmt_scalar(q.default_value(p.min, p.max)),
-                }
-            ));
         }
     }
     changes.push(match to.semantics {

@@ -27,8 +27,8 @@ pub struct MapArgs {
     /// The situation whose fields the map varies (a preset or a file).
     #[arg(long)]
     pub situation: Option<String>,
-    /// A controller (repeat for several, drawn side by side).
-    #[arg(long = "controller", value_name = "SPEC")]
+    /// The controllers (several after one flag, or the flag repeated), drawn side by side.
+    #[arg(long = "controller", num_args = 1.., value_name = "SPEC")]
     pub controllers: Vec<String>,
     /// The horizontal axis: a situation field and its values, KEY=START:END:STEP
     /// (e.g. delay=0:0.06:0.005).
@@ -136,9 +136,7 @@ fn plan(w: &Work, metric: &str, plot: Option<&std::path::Path>) -> Result<Plan, 
         return Err(CliError::bad("--plant manipulator: maps are for the cart-pole and the wheeled robot"));
     }
     let first = w.seed.unwrap_or(TEST_SEED);
-    if w.seeds == 0 || w.seeds > super::report::MAX_SEEDS || first.checked_add(w.seeds).is_none() {
-        return Err(CliError::bad(format!("--seeds: expected 1..={} seeds within 2^64", super::report::MAX_SEEDS)));
-    }
+    super::report::check_seeds(w.seeds, first)?;
     let (x, y) = (axis("--x", &w.x)?, axis("--y", &w.y)?);
     if x.key == y.key {
         return Err(CliError::bad(format!("--y: the same field as --x ({})", x.key)));
@@ -259,7 +257,7 @@ fn finish(
             .iter()
             .enumerate()
             .map(|(c, l)| {
-                let v = plan.y.values.iter().enumerate().flat_map(|(iy, _)| (0..nx).map(move |ix| (ix, iy)));
+                let v = (0..plan.y.values.len()).flat_map(|iy| (0..nx).map(move |ix| (ix, iy)));
                 (l.clone(), v.map(|(ix, iy)| value(at(c, ix, iy))).collect())
             })
             .collect();
@@ -352,10 +350,7 @@ fn finish(
 /// Where the plant's design situations (circles) and test situations (crosses) fall on the
 /// map's axes, for those inside its ranges.
 fn marks(plan: &Plan) -> Vec<qfi::sim::plot::HeatMark> {
-    let names: &[&str] = match plan.plant {
-        PlantName::Wip => &["R1", "R2", "R3"],
-        _ => &["S1", "S2", "S3", "S4"],
-    };
+    let names = plan.plant.report_situations();
     let (xs, ys) = (&plan.x.values, &plan.y.values);
     let inside = |v: f64, a: &[f64]| v >= a[0] - 1e-12 && v <= a[a.len() - 1] + 1e-12;
     let mut marks: Vec<qfi::sim::plot::HeatMark> = Vec::new();

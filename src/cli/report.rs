@@ -214,7 +214,7 @@ fn markdown<S: Scenario>(plant: &str, seeds: &[u64], rows: &[S::Row]) -> String 
 }
 
 /// At least one seed, at most [`MAX_SEEDS`], and the last seed representable.
-fn check_seeds(n: u64, first: u64) -> Result<(), CliError> {
+pub(super) fn check_seeds(n: u64, first: u64) -> Result<(), CliError> {
     if n == 0 || n > MAX_SEEDS {
         return Err(CliError::bad(format!("--seeds: expected 1..={MAX_SEEDS}, found {n}")));
     }

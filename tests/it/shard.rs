@@ -185,6 +185,10 @@ fn a_robustness_map_merges_to_the_unsharded_map_and_draws_it() {
     );
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     assert_eq!(v["cells"].as_array().unwrap().len(), 3 * 3 * 2);
+    // `--controller A B` (DESIGN §3.1's `--controller SPEC…`) is the flag given twice.
+    let mut listed: Vec<&str> = work.to_vec();
+    listed.remove(listed.iter().rposition(|w| *w == "--controller").unwrap());
+    assert_eq!(ok(&listed), md);
     // The cell at S3's delay (0.03) and noise 0.01 equals the report of S3 with that noise.
     let cell = v["cells"]
         .as_array()
