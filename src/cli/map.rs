@@ -1,7 +1,6 @@
 //! `qfi map`: the robustness map — failure rate and mean ISE of each controller on a 2-D grid of
 //! situation fields, as a table, JSON and heat maps; shardable like `qfi report`.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
@@ -201,22 +200,13 @@ pub fn run(mut a: MapArgs) -> Result<(), CliError> {
         Some((k, n)) => shard::share(k, n, total),
         None => (0..total).collect(),
     };
-    let bar = if a.quiet || !std::io::stderr().is_terminal() {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(jobs.len() as u64)
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("map [{bar:30}] {pos}/{len} runs ({per_sec}, eta {eta})")
-            .map_err(|e| CliError::failed(e.to_string()))?
-            .progress_chars("=> "),
-    );
+    let bar = super::progress::RunBar::new("map", jobs.len(), a.quiet).map_err(CliError::failed)?;
     let runs =
         run_jobs(&CartPoleLoop { model: plan.model }, &plan.situations, &plan.controllers, &plan.seeds, &jobs, &|| {
-            bar.inc(1)
+            bar.inc()
         })
         .map_err(CliError::bad)?;
-    bar.finish_and_clear();
+    bar.finish(jobs.len());
     if let (Some(k_n), Some(out)) = (shard, &out) {
         return shard::write_part(out, PART_FORMAT, work, plan.fingerprint(), k_n, total, &jobs, &runs);
     }

@@ -1,6 +1,9 @@
-//! The GA's progress bar: an observer the CLI attaches to a run.
+//! Progress on stderr: the GA's bar (an observer the CLI attaches to a run), and the bar and
+//! throughput line of the Monte Carlo commands.
 
+use std::io::IsTerminal;
 use std::path::Path;
+use std::time::Instant;
 
 use qfi::sco::ga;
 
@@ -58,4 +61,56 @@ impl ga::Observer for Progress {
     fn on_finish(&mut self, result: &ga::GaResult) {
         self.bar.finish_with_message(format!("best {:.6e} ({:?})", result.state.best_fitness, result.reason));
     }
+}
+
+/// The bar of a batch of closed-loop runs (`report`, `map`) and, at the end, the throughput
+/// line on stderr: runs, seconds, threads and runs per second. Neither reaches a result file,
+/// which stays the same bytes from run to run.
+pub struct RunBar {
+    bar: indicatif::ProgressBar,
+    what: &'static str,
+    start: Instant,
+    quiet: bool,
+}
+
+impl RunBar {
+    /// A bar over `runs` runs labelled `what`; drawn only on a terminal, silent when `quiet`.
+    pub fn new(what: &'static str, runs: usize, quiet: bool) -> Result<Self, String> {
+        let bar = if quiet || !std::io::stderr().is_terminal() {
+            indicatif::ProgressBar::hidden()
+        } else {
+            indicatif::ProgressBar::new(runs as u64)
+        };
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(&format!(
+                "{what} [{{bar:30}}] {{pos}}/{{len}} runs ({{per_sec}}, eta {{eta}})"
+            ))
+            .map_err(|e| e.to_string())?
+            .progress_chars("=> "),
+        );
+        Ok(RunBar { bar, what, start: Instant::now(), quiet })
+    }
+
+    /// One run done.
+    pub fn inc(&self) {
+        self.bar.inc(1);
+    }
+
+    /// Clears the bar and prints the throughput of `runs` runs.
+    pub fn finish(self, runs: usize) {
+        self.bar.finish_and_clear();
+        if !self.quiet {
+            eprintln!(
+                "{}",
+                throughput(self.what, runs, self.start.elapsed().as_secs_f64(), rayon::current_num_threads())
+            );
+        }
+    }
+}
+
+/// `report: 4000 runs in 2.31 s on 2 threads (1732 runs/s)`.
+pub fn throughput(what: &str, runs: usize, seconds: f64, threads: usize) -> String {
+    let rate = if seconds > 0.0 { runs as f64 / seconds } else { f64::INFINITY };
+    let plural = if threads == 1 { "" } else { "s" };
+    format!("{what}: {runs} runs in {seconds:.2} s on {threads} thread{plural} ({rate:.0} runs/s)")
 }

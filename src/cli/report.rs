@@ -10,7 +10,9 @@ use super::{CliError, emit, shard};
 use qfi::control::{ControllerSpec, Drives};
 use qfi::plant::CartPoleModel;
 use qfi::sim::PlantName;
-use qfi::sim::report::{CartPoleLoop, Row, Sweep, run_jobs, run_report, summarise_cells};
+use qfi::sim::report::{CartPoleLoop, Row, Sweep, run_jobs, run_report_observed, summarise_cells};
+
+use super::progress::RunBar;
 use qfi::sim::scenario::{Scenario, Swept};
 use qfi::sim::situation::Situation;
 
@@ -89,6 +91,9 @@ pub struct ReportArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// No progress bar and no throughput line on stderr.
+    #[arg(long)]
+    pub quiet: bool,
     #[command(flatten)]
     pub sharding: shard::ShardFlags,
 }
@@ -151,6 +156,7 @@ impl Work {
             figure_situation: None,
             curve: None,
             json,
+            quiet: true,
             sharding: shard::ShardFlags { shard: None, out },
         }
     }
@@ -276,26 +282,32 @@ pub fn run(mut a: ReportArgs) -> Result<(), CliError> {
         let cells = plan.situations.len() * plan.controllers.len();
         let total = cells * plan.seeds.len();
         let jobs = shard::share(k, n, total);
+        let bar = RunBar::new("report", jobs.len(), a.quiet).map_err(CliError::failed)?;
         let runs = run_jobs(
             &CartPoleLoop { model: plan.model },
             &plan.situations,
             &plan.controllers,
             &plan.seeds,
             &jobs,
-            &|| {},
+            &|| bar.inc(),
         )
         .map_err(CliError::bad)?;
+        bar.finish(jobs.len());
         shard::write_part(out, PART_FORMAT, work, plan.fingerprint(), (k, n), total, &jobs, &runs)?;
         return Ok(());
     }
-    let rows = run_report(
+    let total = plan.situations.len() * plan.controllers.len() * plan.seeds.len();
+    let bar = RunBar::new("report", total, a.quiet).map_err(CliError::failed)?;
+    let rows = run_report_observed(
         &CartPoleLoop { model: plan.model },
         &plan.situations,
         &plan.controllers,
         &plan.seeds,
         plan.reference,
+        &|| bar.inc(),
     )
     .map_err(CliError::bad)?;
+    bar.finish(total);
     draw(&a, &plan, &rows)?;
     output(&a, &plan, &rows)
 }
@@ -461,7 +473,11 @@ fn run_arm(a: ReportArgs) -> Result<(), CliError> {
     let seeds: Vec<u64> = (first..first + n_seeds).collect();
     warn_overlap(controllers.iter().map(|c| (c.label().to_string(), c.design_seeds())), &seeds);
     let situations: Vec<(ArmSituation, Option<(String, f64)>)> = situations.into_iter().map(|s| (s, None)).collect();
-    let rows = run_report(&ManipulatorLoop, &situations, &controllers, &seeds, reference).map_err(CliError::bad)?;
+    let total = situations.len() * controllers.len() * seeds.len();
+    let bar = RunBar::new("report", total, a.quiet).map_err(CliError::failed)?;
+    let rows = run_report_observed(&ManipulatorLoop, &situations, &controllers, &seeds, reference, &|| bar.inc())
+        .map_err(CliError::bad)?;
+    bar.finish(total);
     if let Some(path) = &a.figure {
         let name = a.figure_situation.clone().unwrap_or_else(|| {
             if names.iter().any(|s| s == "control-noise") { "control-noise".into() } else { names[0].clone() }

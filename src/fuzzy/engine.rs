@@ -406,6 +406,24 @@ impl<'e> Evaluator<'e> {
         ev
     }
 
+    /// The grid path without its three-input specialisation (the general grid loop), or the
+    /// general path when the engine is no grid: the reference the specialisation is tested
+    /// against, bit for bit.
+    #[doc(hidden)]
+    pub fn grid_loop(engine: &'e Engine) -> Self {
+        let mut e = engine.evaluator();
+        if let Some(g) = e.grid.as_mut() {
+            g.without_fast3();
+        }
+        e
+    }
+
+    /// Whether evaluation takes the three-input grid specialisation.
+    #[doc(hidden)]
+    pub fn uses_fast3(&self) -> bool {
+        self.grid.as_ref().is_some_and(GridIndex::has_fast3)
+    }
+
     /// The engine being evaluated.
     pub fn engine(&self) -> &'e Engine {
         self.engine

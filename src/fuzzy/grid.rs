@@ -79,6 +79,12 @@ pub struct GridIndex {
     /// that order with their (tolerance-widened) supports, so the covering terms are found by
     /// binary search instead of evaluating every term.
     sorted: Vec<Option<SortedSupports>>,
+    /// When every rule concludes on every output exactly once with a constant (the KBs SCO
+    /// builds): per rule its weight and its constants in output order, `1 + outputs` values a
+    /// rule, so a cell's conclusions are one contiguous read.
+    dense: Option<Vec<f64>>,
+    /// The three-input path over `dense`, when every input's supports are ordered.
+    fast3: Option<Fast3>,
     // Scratch: the non-zero terms of every input, flattened, and an odometer over them.
     active: Vec<(u32, f64)>,
     starts: Vec<usize>,
@@ -157,7 +163,10 @@ impl GridIndex {
             }
             averages.push(Some(average));
         }
-        Some(GridIndex {
+        let dense = dense_table(&rules, &conclusions, outputs.len());
+        let mut index = GridIndex {
+            dense,
+            fast3: None,
             strides,
             cells,
             conjunction: rb.conjunction,
@@ -169,7 +178,18 @@ impl GridIndex {
             starts: vec![0; n_in + 1],
             counters: vec![0; n_in],
             sums: vec![(0.0, 0.0, false); outputs.len()],
-        })
+        };
+        index.fast3 = Fast3::build(&index, inputs);
+        Some(index)
+    }
+
+    /// Drops the three-input specialisation (tests compare it with the general grid loop).
+    pub(crate) fn without_fast3(&mut self) {
+        self.fast3 = None;
+    }
+
+    pub(crate) fn has_fast3(&self) -> bool {
+        self.fast3.is_some()
     }
 
     /// Number of cells in the table (the product of the inputs' term counts).
@@ -189,6 +209,11 @@ impl GridIndex {
     ) -> bool {
         if inputs.iter().any(|x| x.is_nan()) {
             return false;
+        }
+        if let (Some(fast), Some(table)) = (self.fast3.as_mut(), self.dense.as_deref())
+            && fast.evaluate(variables, inputs, &self.cells, table, self.conjunction, semantics, raw).is_some()
+        {
+            return true;
         }
         self.active.clear();
         for (i, var) in variables.iter().enumerate() {
@@ -284,6 +309,195 @@ impl GridIndex {
             };
         }
         true
+    }
+}
+
+/// The flat table of [`GridIndex::dense`], when the rules allow it.
+fn dense_table(rules: &[(f64, u32, u32)], conclusions: &[(usize, Consequent)], outputs: usize) -> Option<Vec<f64>> {
+    let mut table = Vec::with_capacity(rules.len() * (1 + outputs));
+    for &(weight, from, to) in rules {
+        let row = table.len();
+        table.push(weight);
+        table.extend(std::iter::repeat_n(f64::NAN, outputs));
+        let mut seen = vec![false; outputs];
+        for (output, z) in &conclusions[from as usize..to as usize] {
+            match z {
+                Consequent::Constant(v) if !seen[*output] => {
+                    seen[*output] = true;
+                    table[row + 1 + output] = *v;
+                }
+                _ => return None,
+            }
+        }
+        if !seen.iter().all(|&s| s) {
+            return None;
+        }
+    }
+    Some(table)
+}
+
+/// One input of [`Fast3`]: its terms in support order with their tolerance-widened supports,
+/// their offsets in the cell table, and each term's triangle `[a, b, c, height]` (`None` for
+/// another shape, evaluated by its term).
+#[derive(Debug, Clone)]
+struct Axis {
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    term: Vec<u32>,
+    offset: Vec<u32>,
+    triangle: Vec<Option<[f64; 4]>>,
+}
+
+/// At most this many terms of one input may cover a value on the three-input path (a
+/// partition has two); more send the evaluation down the general grid loop.
+const COVER: usize = 4;
+
+/// The three-input grid with constant conclusions on every output (what SCO builds): the same
+/// sums as the general grid loop, in the same order, without its bookkeeping.
+#[derive(Debug, Clone)]
+struct Fast3 {
+    axes: [Axis; 3],
+    /// Per output: weighted average (`true`) or weighted sum.
+    averages: Vec<bool>,
+    wz: Vec<f64>,
+}
+
+impl Fast3 {
+    fn build(index: &GridIndex, inputs: &[InputVariable]) -> Option<Fast3> {
+        if inputs.len() != 3 || index.dense.is_none() {
+            return None;
+        }
+        let mut axes = Vec::with_capacity(3);
+        for (i, var) in inputs.iter().enumerate() {
+            let sup = index.sorted[i].as_ref()?;
+            let offset = sup.order.iter().map(|&t| u32::try_from(t as usize * index.strides[i]).ok());
+            axes.push(Axis {
+                lo: sup.lo.clone(),
+                hi: sup.hi.clone(),
+                term: sup.order.clone(),
+                offset: offset.collect::<Option<Vec<u32>>>()?,
+                triangle: sup
+                    .order
+                    .iter()
+                    .map(|&t| {
+                        let term = &var.terms[t as usize];
+                        match term.shape {
+                            Shape::Triangle { a, b, c } => Some([a, b, c, term.height]),
+                            _ => None,
+                        }
+                    })
+                    .collect(),
+            });
+        }
+        let averages = index.averages.iter().copied().collect::<Option<Vec<bool>>>()?;
+        let n_out = averages.len();
+        Some(Fast3 { axes: axes.try_into().ok()?, averages, wz: vec![0.0; n_out] })
+    }
+
+    /// The covering terms of `x` on `axis`: their cell offsets and memberships; `None` when
+    /// more than [`COVER`] cover it.
+    #[inline(always)]
+    fn cover(axis: &Axis, var: &InputVariable, x: f64, out: &mut [(u32, f64); COVER]) -> Option<usize> {
+        let mut n = 0;
+        // The first support reaching `x`: the supports' tops are sorted, so it is the count
+        // of those below `x` — branch-free over a few terms, a binary search over many.
+        let first = if axis.hi.len() <= 16 {
+            axis.hi.iter().map(|&h| usize::from(h < x)).sum()
+        } else {
+            axis.hi.partition_point(|&h| h < x)
+        };
+        for k in first..axis.lo.len() {
+            if axis.lo[k] > x {
+                break;
+            }
+            let mu = match axis.triangle[k] {
+                Some([a, b, c, h]) => super::term::triangle(x, a, b, c, h),
+                None => var.terms[axis.term[k] as usize].membership(x),
+            };
+            if mu != 0.0 {
+                *out.get_mut(n)? = (axis.offset[k], mu);
+                n += 1;
+            }
+        }
+        Some(n)
+    }
+
+    /// Evaluates non-NaN inputs into `raw` (`None` where no rule fired); `None` when an input
+    /// has more covering terms than this path holds.
+    #[inline]
+    #[allow(clippy::too_many_arguments)]
+    fn evaluate(
+        &mut self,
+        variables: &[InputVariable],
+        inputs: &[f64],
+        cells: &[u32],
+        table: &[f64],
+        conjunction: Option<TNorm>,
+        semantics: Semantics,
+        raw: &mut [Option<f64>],
+    ) -> Option<()> {
+        let mut cover = [[(0u32, 0.0f64); COVER]; 3];
+        let mut counts = [0usize; 3];
+        for i in 0..3 {
+            counts[i] = Self::cover(&self.axes[i], &variables[i], inputs[i], &mut cover[i])?;
+            if counts[i] == 0 {
+                raw.iter_mut().for_each(|r| *r = None);
+                return Some(());
+            }
+        }
+        let [a, b, c] = [&cover[0][..counts[0]], &cover[1][..counts[1]], &cover[2][..counts[2]]];
+        self.wz.iter_mut().for_each(|v| *v = 0.0);
+        let fired = match conjunction {
+            Some(TNorm::Minimum) => Self::sum(a, b, c, f64::min, cells, table, semantics, &mut self.wz),
+            Some(TNorm::AlgebraicProduct) => Self::sum(a, b, c, |x, y| x * y, cells, table, semantics, &mut self.wz),
+            Some(tn) => Self::sum(a, b, c, |x, y| tn.compute(x, y), cells, table, semantics, &mut self.wz),
+            None => Self::sum(a, b, c, |_, _| f64::NAN, cells, table, semantics, &mut self.wz),
+        };
+        for ((r, &wz), &average) in raw.iter_mut().zip(&self.wz).zip(&self.averages) {
+            *r = fired.map(|w| if average { wz / w } else { wz });
+        }
+        Some(())
+    }
+
+    /// Σ d·z per output and Σ d (the same for every output: every rule concludes on each
+    /// once) over the covered cells, last input fastest, the conjunction folded left: the
+    /// general loop's operations in its order. `None` when no rule fired.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn sum(
+        a: &[(u32, f64)],
+        b: &[(u32, f64)],
+        c: &[(u32, f64)],
+        tn: impl Fn(f64, f64) -> f64,
+        cells: &[u32],
+        table: &[f64],
+        semantics: Semantics,
+        wz: &mut [f64],
+    ) -> Option<f64> {
+        let n_out = wz.len();
+        let (mut w, mut fired) = (0.0, false);
+        for &(oa, ma) in a {
+            for &(ob, mb) in b {
+                let ab = (oa + ob) as usize;
+                let dab = tn(ma, mb);
+                for &(oc, mc) in c {
+                    let r = cells[ab + oc as usize];
+                    if r == NO_RULE {
+                        continue;
+                    }
+                    let row = &table[r as usize * (1 + n_out)..][..1 + n_out];
+                    let d = row[0] * tn(dab, mc);
+                    if semantics.fires(d) {
+                        for (s, &z) in wz.iter_mut().zip(&row[1..]) {
+                            *s += d * z;
+                        }
+                        w += d;
+                        fired = true;
+                    }
+                }
+            }
+        }
+        fired.then_some(w)
     }
 }
 

@@ -532,19 +532,7 @@ impl Shape {
     #[inline]
     fn membership(&self, x: f64, h: f64) -> f64 {
         match *self {
-            Shape::Triangle { a, b, c } => {
-                if is_lt(x, a) || is_gt(x, c) {
-                    h * 0.0
-                } else if is_eq(x, b) {
-                    h
-                } else if is_lt(x, b) {
-                    if a == f64::NEG_INFINITY { h } else { h * (x - a) / (b - a) }
-                } else if c == f64::INFINITY {
-                    h
-                } else {
-                    h * (c - x) / (c - b)
-                }
-            }
+            Shape::Triangle { a, b, c } => triangle(x, a, b, c, h),
             Shape::Trapezoid { a, b, c, d } => {
                 if is_lt(x, a) || is_gt(x, d) {
                     h * 0.0
@@ -709,6 +697,22 @@ fn discrete(xy: &[(f64, f64)], x: f64) -> f64 {
     let lo = xy[lower_bound - 1];
     let hi = xy[upper.min(xy.len() - 1)];
     scale(x, lo.0, hi.0, lo.1, hi.1)
+}
+
+/// fuzzylite's triangle of height `h` at a non-NaN `x` (the grid fast path calls it directly).
+#[inline(always)]
+pub(crate) fn triangle(x: f64, a: f64, b: f64, c: f64, h: f64) -> f64 {
+    if is_lt(x, a) || is_gt(x, c) {
+        h * 0.0
+    } else if is_eq(x, b) {
+        h
+    } else if is_lt(x, b) {
+        if a == f64::NEG_INFINITY { h } else { h * (x - a) / (b - a) }
+    } else if c == f64::INFINITY {
+        h
+    } else {
+        h * (c - x) / (c - b)
+    }
 }
 
 #[cfg(test)]

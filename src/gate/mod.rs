@@ -247,22 +247,41 @@ pub struct Gate {
     pub config: GateConfig,
     lag: usize,
     /// Per gain, per FC: the past normalised gains, newest last.
-    history: [Vec<Vec<f64>>; 3],
+    history: [Vec<History>; 3],
     rng: StdRng,
     /// The last fusion's qubits (over all gains) and how many were at p = 0 or p = 1.
     last_qubits: (usize, usize),
+    /// Scratch of [`Gate::fuse`]: the register's qubit probabilities, its real amplitudes
+    /// and its probabilities before and after interference (allocated once).
+    p: Vec<f64>,
+    amps: Vec<f64>,
+    before: Vec<f64>,
+    after: Vec<f64>,
 }
 
 impl Gate {
     /// A gate for `fcs` controllers sampled every `ts`; the config must have passed `check`.
     pub fn new(config: GateConfig, fcs: usize, ts: f64) -> Self {
         let lag = (config.dt / ts).round() as usize;
+        let keep = lag.max(config.window) + 1;
         let rng = StdRng::seed_from_u64(config.seed);
-        Gate { config, lag, history: std::array::from_fn(|_| vec![Vec::new(); fcs]), rng, last_qubits: (0, 0) }
+        let history = std::array::from_fn(|_| vec![History::new(keep); fcs]);
+        let states = 1usize << config.qubits(fcs).min(16);
+        Gate {
+            lag,
+            history,
+            rng,
+            last_qubits: (0, 0),
+            p: Vec::with_capacity(config.qubits(fcs)),
+            amps: vec![0.0; states],
+            before: vec![0.0; states],
+            after: vec![0.0; states],
+            config,
+        }
     }
 
     pub fn reset(&mut self) {
-        self.history.iter_mut().for_each(|h| h.iter_mut().for_each(Vec::clear));
+        self.history.iter_mut().for_each(|h| h.iter_mut().for_each(History::clear));
         self.rng = StdRng::seed_from_u64(self.config.seed);
         self.last_qubits = (0, 0);
     }
@@ -273,81 +292,149 @@ impl Gate {
     }
 
     /// Fuses one sample: `gains[i]` = (kp, kd, ki) of FC i. Returns the fused gains.
+    ///
+    /// The register is a product state of real amplitudes and stays real through the oracle
+    /// and the diffusion, so this computes the probabilities the state vector would hold
+    /// with the same operations in the same order, on real numbers in buffers allocated
+    /// once: equal to [`Gate::fuse_traced`] (which runs [`StateVector`]) to the bit.
     pub fn fuse(&mut self, gains: &[[f64; 3]]) -> [f64; 3] {
         self.last_qubits = (0, 0);
         let mut out = [0.0; 3];
         for (g, o) in out.iter_mut().enumerate() {
-            *o = self.fuse_gain(g, gains, None);
+            self.remember(g, gains);
+            let mut p = std::mem::take(&mut self.p);
+            self.encode_register(g, gains.len(), &mut p);
+            *o = self.config.q[g] * self.decide(&p);
+            self.p = p;
         }
         out
     }
 
-    /// [`Gate::fuse`] recording every stage.
+    /// [`Gate::fuse`] recording every stage, on the state vector (the reference path).
     pub fn fuse_traced(&mut self, gains: &[[f64; 3]]) -> ([f64; 3], [Stage; 3]) {
         self.last_qubits = (0, 0);
         let mut stages: [Option<Stage>; 3] = [None, None, None];
         let mut out = [0.0; 3];
         for g in 0..3 {
-            out[g] = self.fuse_gain(g, gains, Some(&mut stages[g]));
+            self.remember(g, gains);
+            let normalised = self.history[g].iter().map(|h| h.back(0)).collect();
+            let mut p = Vec::new();
+            self.encode_register(g, gains.len(), &mut p);
+            let stage = self.traced(g, normalised, p);
+            out[g] = stage.output;
+            stages[g] = Some(stage);
         }
         (out, stages.map(|s| s.unwrap_or_else(unreachable_stage)))
     }
 
-    fn fuse_gain(&mut self, g: usize, gains: &[[f64; 3]], trace: Option<&mut Option<Stage>>) -> f64 {
+    /// Step 1: normalises gain `g` of every FC into its history.
+    fn remember(&mut self, g: usize, gains: &[[f64; 3]]) {
         let (lo, hi) = self.config.ranges[g];
-        let keep = self.lag.max(self.config.window) + 1;
-        let mut normalised = Vec::with_capacity(gains.len());
-        for (i, k) in gains.iter().enumerate() {
+        for (k, h) in gains.iter().zip(self.history[g].iter_mut()) {
             let v = k[g];
             let kbar = if v.is_finite() { ((v - lo) / (hi - lo)).clamp(0.0, 1.0) } else { 0.0 };
-            let h = &mut self.history[g][i];
             h.push(kbar);
-            if h.len() > keep {
-                h.remove(0);
-            }
-            normalised.push(kbar);
         }
-        let encode = |h: &Vec<f64>, back: usize| -> f64 {
-            // The sample `back` steps ago (the oldest kept while the history is short).
-            let idx = h.len().saturating_sub(1 + back);
-            let v = h[idx];
-            match self.config.encoding {
+    }
+
+    /// Steps 2–3: the register's P(|1⟩) per qubit, into `p`; counts the qubits at 0 or 1.
+    fn encode_register(&mut self, g: usize, fcs: usize, p: &mut Vec<f64>) {
+        let (encoding, window, lag) = (self.config.encoding, self.config.window, self.lag);
+        let encode = |h: &History, back: usize| -> f64 {
+            let v = h.back(back);
+            let w = h.last(window);
+            match encoding {
                 Encoding::Direct => v,
                 Encoding::Histogram => {
                     // The mid-distribution function over the window: P(x < v) + ½·P(x = v).
                     // Ties rank at mid-rank, so a constant signal encodes as p = ½ (an even
                     // superposition, not a basis state) and a new maximum as 1 − 1/(2w).
-                    let w = &h[h.len().saturating_sub(self.config.window)..];
-                    let below = w.iter().filter(|&&x| x < v).count() as f64;
-                    let equal = w.iter().filter(|&&x| x == v).count() as f64;
-                    (below + 0.5 * equal) / w.len() as f64
+                    let (mut below, mut equal) = (0usize, 0usize);
+                    for &x in w {
+                        below += usize::from(x < v);
+                        equal += usize::from(x == v);
+                    }
+                    (below as f64 + 0.5 * equal as f64) / w.len() as f64
                 }
-                Encoding::Ecdf => {
-                    let w = &h[h.len().saturating_sub(self.config.window)..];
-                    w.iter().filter(|&&x| x <= v).count() as f64 / w.len() as f64
-                }
+                Encoding::Ecdf => w.iter().filter(|&&x| x <= v).count() as f64 / w.len() as f64,
             }
         };
-        let fcs = gains.len();
         let hist = &self.history[g];
-        let p: Vec<f64> = match self.config.correlation {
-            Correlation::Spatial => (0..fcs).map(|i| encode(&hist[i], 0)).collect(),
-            Correlation::Temporal => (0..fcs).flat_map(|i| [encode(&hist[i], 0), encode(&hist[i], self.lag)]).collect(),
-            Correlation::SpaceTime => {
-                (0..fcs).map(|i| encode(&hist[i], if i % 2 == 1 { self.lag } else { 0 })).collect()
+        p.clear();
+        match self.config.correlation {
+            Correlation::Spatial => p.extend((0..fcs).map(|i| encode(&hist[i], 0))),
+            Correlation::Temporal => {
+                for h in &hist[..fcs] {
+                    p.extend([encode(h, 0), encode(h, lag)]);
+                }
             }
+            Correlation::SpaceTime => p.extend((0..fcs).map(|i| encode(&hist[i], if i % 2 == 1 { lag } else { 0 }))),
             Correlation::SpaceTime4 => {
-                (0..fcs).map(|i| encode(&hist[i], 0)).chain((0..fcs).map(|i| encode(&hist[i], self.lag))).collect()
+                p.extend((0..fcs).map(|i| encode(&hist[i], 0)));
+                p.extend((0..fcs).map(|i| encode(&hist[i], lag)));
             }
-        };
+        }
         self.last_qubits.0 += p.len();
         self.last_qubits.1 += p.iter().filter(|&&x| x <= 0.0 || x >= 1.0).count();
+    }
+
+    /// Steps 4–7 on real amplitudes: the decoded value (before `Q_g`) of the register `p`.
+    fn decide(&mut self, p: &[f64]) -> f64 {
+        let len = 1usize << p.len();
+        let (amps, before, after) = (&mut self.amps[..len], &mut self.before[..len], &mut self.after[..len]);
+        // Step 4, as `StateVector::product`: qubit i is bit i, with amplitudes √(1−p), √p.
+        let mut qubit = [(0.0, 0.0); 16];
+        for (q, &x) in qubit.iter_mut().zip(p) {
+            *q = ((1.0 - x).max(0.0).sqrt(), x.max(0.0).sqrt());
+        }
+        let qubit = &qubit[..p.len()];
+        for (idx, (a, b)) in amps.iter_mut().zip(before.iter_mut()).enumerate() {
+            let mut v = 1.0;
+            for (i, &(a0, a1)) in qubit.iter().enumerate() {
+                v *= if idx >> i & 1 == 1 { a1 } else { a0 };
+            }
+            *a = v;
+            *b = v * v;
+        }
+        // Step 5: the oracle marks the state of maximum amplitude (`StateVector::argmax`).
+        let marked = argmax(before);
+        let p_max = before[marked];
+        amps[marked] *= -1.0;
+        // Step 6: diffusion α ↦ 2·mean − α, then the measurement.
+        let mean = amps.iter().fold(0.0, |acc, a| acc + a) * (1.0 / len as f64);
+        for (a, b) in amps.iter().zip(after.iter_mut()) {
+            let r = mean * 2.0 - a;
+            *b = r * r;
+        }
+        let measured = match self.config.measurement {
+            Measurement::Argmax => {
+                let m = argmax(after);
+                if after[m] <= after[marked] + 1e-15 { marked } else { m }
+            }
+            Measurement::Sampled => {
+                let total: f64 = after.iter().sum();
+                let mut u = rand::RngExt::random::<f64>(&mut self.rng) * total;
+                after
+                    .iter()
+                    .position(|&x| {
+                        u -= x;
+                        u < 0.0
+                    })
+                    .unwrap_or(len - 1)
+            }
+        };
+        match self.config.decoding {
+            Decoding::Pmax => p_max,
+            Decoding::Amplified => after[measured],
+            Decoding::Classical => classical(p, measured),
+        }
+    }
+
+    /// Steps 4–7 on the state vector, recording every stage.
+    fn traced(&mut self, g: usize, normalised: Vec<f64>, p: Vec<f64>) -> Stage {
         let qubits: Vec<(f64, f64)> = p.iter().map(|&x| ((1.0 - x).max(0.0).sqrt(), x.max(0.0).sqrt())).collect();
         let mut state = StateVector::product(&qubits);
-        let traced = trace.is_some();
-        let re = |s: &StateVector| -> Vec<f64> {
-            if traced { s.amplitudes().iter().map(|a| a.re).collect() } else { Vec::new() }
-        };
+        let re = |s: &StateVector| -> Vec<f64> { s.amplitudes().iter().map(|a| a.re).collect() };
         let superposed = state.probabilities();
         let a0 = re(&state);
         let marked = state.argmax();
@@ -368,28 +455,80 @@ impl Gate {
         let decoded = match self.config.decoding {
             Decoding::Pmax => p_max,
             Decoding::Amplified => after[measured],
-            Decoding::Classical => {
-                let ones: Vec<f64> = (0..p.len()).filter(|q| measured >> q & 1 == 1).map(|q| p[q]).collect();
-                if ones.is_empty() { 0.0 } else { ones.iter().sum::<f64>() / ones.len() as f64 }
-            }
+            Decoding::Classical => classical(&p, measured),
         };
-        let output = self.config.q[g] * decoded;
-        if let Some(t) = trace {
-            *t = Some(Stage {
-                normalised,
-                qubits: p,
-                superposed,
-                amplitudes: [a0, a1, a2],
-                marked,
-                after_oracle,
-                after_interference: after,
-                measured,
-                decoded,
-                output,
-            });
+        Stage {
+            normalised,
+            qubits: p,
+            superposed,
+            amplitudes: [a0, a1, a2],
+            marked,
+            after_oracle,
+            after_interference: after,
+            measured,
+            decoded,
+            output: self.config.q[g] * decoded,
         }
-        output
     }
+}
+
+/// The last `capacity` values of a signal, newest last, in a ring buffer written twice (at
+/// `i` and `i + capacity`), so the latest values are always one contiguous slice.
+#[derive(Debug, Clone)]
+struct History {
+    buf: Vec<f64>,
+    head: usize,
+    len: usize,
+}
+
+impl History {
+    fn new(capacity: usize) -> Self {
+        History { buf: vec![0.0; 2 * capacity.max(1)], head: 0, len: 0 }
+    }
+
+    fn clear(&mut self) {
+        self.head = 0;
+        self.len = 0;
+    }
+
+    fn push(&mut self, v: f64) {
+        let cap = self.buf.len() / 2;
+        self.buf[self.head] = v;
+        self.buf[self.head + cap] = v;
+        self.head = (self.head + 1) % cap;
+        self.len = (self.len + 1).min(cap);
+    }
+
+    /// The last `n` values (all of them while fewer are kept), oldest first.
+    fn last(&self, n: usize) -> &[f64] {
+        let end = self.head + self.buf.len() / 2;
+        &self.buf[end - n.min(self.len)..end]
+    }
+
+    /// The value `back` samples ago (the oldest kept while the history is shorter).
+    fn back(&self, back: usize) -> f64 {
+        let kept = self.last(self.len);
+        kept[kept.len().saturating_sub(1 + back)]
+    }
+}
+
+/// The basis state of largest probability, the lowest index on ties within 1e-15 (as
+/// [`StateVector::argmax`] scans).
+fn argmax(probabilities: &[f64]) -> usize {
+    let mut best = 0;
+    for (i, &x) in probabilities.iter().enumerate() {
+        if x > probabilities[best] + 1e-15 {
+            best = i;
+        }
+    }
+    best
+}
+
+/// The classical value of basis state `measured`: the mean P(|1⟩) of the qubits it sets.
+fn classical(p: &[f64], measured: usize) -> f64 {
+    let ones = || (0..p.len()).filter(|q| measured >> q & 1 == 1).map(|q| p[q]);
+    let count = ones().count();
+    if count == 0 { 0.0 } else { ones().sum::<f64>() / count as f64 }
 }
 
 fn unreachable_stage() -> Stage {

@@ -338,8 +338,7 @@ impl Grid {
                 sq[j] += (p[j] - y[j]).powi(2);
             }
         }
-        let n = data.x.len() as f64;
-        (0..3).map(|j| (sq[j] / n).sqrt() / (data.y_range[j].1 - data.y_range[j].0)).sum()
+        error_of(sq, data)
     }
 
     /// Each grid rule's rating: its firing summed over the data.
@@ -580,34 +579,23 @@ pub fn backprop(g: &mut Grid, cells: &[usize], data: &Data, epochs: usize) -> Ve
     let lr = 0.01;
     let (b1, b2, eps) = (0.9, 0.999, 1e-12);
     let idx: std::collections::HashMap<usize, usize> = cells.iter().enumerate().map(|(k, &c)| (c, k)).collect();
+    let firing = Firing::of(g, &idx, data);
     let mut m = vec![[0.0; 3]; cells.len()];
     let mut v = vec![[0.0; 3]; cells.len()];
+    let mut grad = vec![[0.0; 3]; cells.len()];
     let mut history = Vec::with_capacity(epochs);
     for epoch in 1..=epochs {
-        let mut grad = vec![[0.0; 3]; cells.len()];
-        for (x, y) in data.x.iter().zip(&data.y) {
-            let mut fired: [(usize, f64); 8] = [(0, 0.0); 8];
-            let mut count = 0;
-            let mut den = 0.0;
-            g.fire(x, |cell, w| {
-                if g.kept.as_ref().is_none_or(|k| k[cell]) && count < 8 {
-                    fired[count] = (cell, w);
-                    count += 1;
-                    den += w;
-                }
-            });
-            if den <= 0.0 {
-                continue;
+        grad.iter_mut().for_each(|gr| *gr = [0.0; 3]);
+        // One pass predicts every row with the consequents so far: the gradient of this
+        // epoch and the error after the previous one.
+        let sq = firing.pass(g, data, |k, w, den, p, y| {
+            for j in 0..3 {
+                // d/dz of the scaled squared error.
+                grad[k][j] += 2.0 * (p[j] - y[j]) * (w / den) / (n * scale[j] * scale[j]);
             }
-            let p = g.predict(x);
-            for &(cell, w) in &fired[..count] {
-                if let Some(&k) = idx.get(&cell) {
-                    for j in 0..3 {
-                        // d/dz of the scaled squared error.
-                        grad[k][j] += 2.0 * (p[j] - y[j]) * (w / den) / (n * scale[j] * scale[j]);
-                    }
-                }
-            }
+        });
+        if epoch > 1 {
+            history.push(error_of(sq, data));
         }
         for (k, &c) in cells.iter().enumerate() {
             for j in 0..3 {
@@ -619,9 +607,76 @@ pub fn backprop(g: &mut Grid, cells: &[usize], data: &Data, epochs: usize) -> Ve
                 g.z[c][j] -= lr * scale[j] * mh / (vh.sqrt() + eps);
             }
         }
-        history.push(g.error(data));
+    }
+    if epochs > 0 {
+        history.push(error_of(firing.pass(g, data, |_, _, _, _, _| {}), data));
     }
     history
+}
+
+/// [`Grid::error`] from the summed squared errors of each output.
+fn error_of(sq: [f64; 3], data: &Data) -> f64 {
+    let n = data.x.len() as f64;
+    (0..3).map(|j| (sq[j] / n).sqrt() / (data.y_range[j].1 - data.y_range[j].0)).sum()
+}
+
+/// What fires at every row of the data on a grid's kept cells, found once: back-propagation
+/// moves only the consequents, so the cells and their weights stay as they are.
+struct Firing {
+    /// Per row, the range of its cells in `cells`, and the sum of their weights.
+    rows: Vec<(u32, u32, f64)>,
+    /// Cell, its index among the trained cells (`u32::MAX`: not trained), weight.
+    cells: Vec<(u32, u32, f64)>,
+}
+
+impl Firing {
+    fn of(g: &Grid, trained: &std::collections::HashMap<usize, usize>, data: &Data) -> Firing {
+        let mut f = Firing { rows: Vec::with_capacity(data.x.len()), cells: Vec::new() };
+        for x in &data.x {
+            let from = f.cells.len() as u32;
+            let mut den = 0.0;
+            g.fire(x, |cell, w| {
+                if g.kept.as_ref().is_none_or(|k| k[cell]) {
+                    let k = trained.get(&cell).map_or(u32::MAX, |&k| k as u32);
+                    f.cells.push((cell as u32, k, w));
+                    den += w;
+                }
+            });
+            f.rows.push((from, f.cells.len() as u32, den));
+        }
+        f
+    }
+
+    /// Predicts every row as [`Grid::predict`] does (the same sums in the same order), calls
+    /// `each(k, w, den, prediction, target)` for each trained cell of a row where some cell
+    /// fired, and returns the squared errors summed per output as [`Grid::error`] sums them.
+    fn pass(&self, g: &Grid, data: &Data, mut each: impl FnMut(usize, f64, f64, &[f64; 3], &[f64; 3])) -> [f64; 3] {
+        let mut sq = [0.0; 3];
+        for (&(from, to, den), y) in self.rows.iter().zip(&data.y) {
+            let fired = &self.cells[from as usize..to as usize];
+            let p = if den > 0.0 {
+                let mut num = [0.0; 3];
+                for &(cell, _, w) in fired {
+                    for j in 0..3 {
+                        num[j] += w * g.z[cell as usize][j];
+                    }
+                }
+                let p = num.map(|v| v / den);
+                for &(_, k, w) in fired {
+                    if k != u32::MAX {
+                        each(k as usize, w, den, &p, y);
+                    }
+                }
+                p
+            } else {
+                g.default
+            };
+            for j in 0..3 {
+                sq[j] += (p[j] - y[j]).powi(2);
+            }
+        }
+        sq
+    }
 }
 
 /// The GA stage runs (observer per stage, checkpoint files per stage).

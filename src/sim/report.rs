@@ -166,16 +166,20 @@ pub fn run_cells<S: Scenario>(
     controllers: &[S::Spec],
     seeds: &[u64],
 ) -> Result<Vec<Vec<S::Metrics>>, ControllerError> {
+    run_cells_observed(scenario, situations, controllers, seeds, &|| {})
+}
+
+/// [`run_cells`], calling `done` after each run (a progress bar).
+pub fn run_cells_observed<S: Scenario>(
+    scenario: &S,
+    situations: &[Swept<S::Situation>],
+    controllers: &[S::Spec],
+    seeds: &[u64],
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<Vec<S::Metrics>>, ControllerError> {
     let cells = situations.len() * controllers.len();
-    let jobs: Vec<(usize, u64)> = (0..cells).flat_map(|i| seeds.iter().map(move |&seed| (i, seed))).collect();
-    let results: Vec<S::Metrics> = jobs
-        .par_iter()
-        .map(|&(i, seed)| {
-            let (s, c) = (&situations[i / controllers.len()].0, &controllers[i % controllers.len()]);
-            scenario.run(s, c, seed)
-        })
-        .collect::<Result<_, ControllerError>>()?;
-    let mut runs = results.into_iter();
+    let jobs: Vec<usize> = (0..cells * seeds.len()).collect();
+    let mut runs = run_jobs(scenario, situations, controllers, seeds, &jobs, done)?.into_iter();
     Ok((0..cells).map(|_| runs.by_ref().take(seeds.len()).collect()).collect())
 }
 
@@ -212,7 +216,19 @@ pub fn run_report<S: Scenario>(
     seeds: &[u64],
     reference: Option<usize>,
 ) -> Result<Vec<S::Row>, ControllerError> {
-    let cells = run_cells(scenario, situations, controllers, seeds)?;
+    run_report_observed(scenario, situations, controllers, seeds, reference, &|| {})
+}
+
+/// [`run_report`], calling `done` after each run (a progress bar).
+pub fn run_report_observed<S: Scenario>(
+    scenario: &S,
+    situations: &[Swept<S::Situation>],
+    controllers: &[S::Spec],
+    seeds: &[u64],
+    reference: Option<usize>,
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<S::Row>, ControllerError> {
+    let cells = run_cells_observed(scenario, situations, controllers, seeds, done)?;
     Ok(summarise_cells::<S>(situations, controllers, &cells, reference))
 }
 

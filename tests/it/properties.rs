@@ -291,3 +291,57 @@ fn conversions_preserve_behaviour() {
     }
     assert!(via_fis >= 30, "only {via_fis} engines went through .fis unchanged");
 }
+
+#[test]
+fn the_three_input_grid_path_is_the_grid_loop_to_the_bit() {
+    // The specialisation for three-input grids with constant conclusions (what SCO builds)
+    // must give the bits of the general grid loop, which the shipped results were made with:
+    // the shipped KBs on random inputs (in range, beyond it, on vertices), and the gallery's
+    // grids under every t-norm and with rule weights, under both semantics.
+    let root = env!("CARGO_MANIFEST_DIR");
+    let mut engines: Vec<Engine> = ["kb1", "kb2"]
+        .iter()
+        .map(|k| {
+            qfi::fuzzy::format::read_engine(format!("{root}/kb/cartpole/{k}.json").as_ref(), ReadOptions::default())
+                .unwrap()
+        })
+        .collect();
+    for n in [2, 3, 5, 9] {
+        for (k, t) in TNorm::ALL.iter().enumerate() {
+            let mut e = grid_kb(n);
+            e.blocks[0].conjunction = Some(*t);
+            for (r, rule) in e.blocks[0].rules.iter_mut().enumerate() {
+                rule.weight = 0.25 + ((r * 7 + k) % 4) as f64 * 0.25;
+            }
+            engines.push(e);
+        }
+    }
+    let matlab: Vec<Engine> = engines.iter().map(|e| e.with_semantics(qfi::fuzzy::Semantics::Matlab)).collect();
+    engines.extend(matlab);
+    let mut rng = StdRng::seed_from_u64(18);
+    for engine in &engines {
+        let mut rows = random_inputs(engine, 3_000, &mut rng);
+        // Every vertex combination of the first terms, and values beyond the ranges.
+        for i in 0..engine.inputs.len() {
+            for t in &engine.inputs[i].terms {
+                if let Shape::Triangle { a, b, c } = t.shape {
+                    for x in [a, b, c, b + 1e-7, b - 3e-7] {
+                        let mut row: Vec<f64> = engine.inputs.iter().map(|v| 0.5 * (v.min + v.max)).collect();
+                        row[i] = x;
+                        rows.push(row);
+                    }
+                }
+            }
+        }
+        rows.push(engine.inputs.iter().map(|v| v.max + 10.0).collect());
+        let (mut fast, mut reference) = (engine.evaluator(), Evaluator::grid_loop(engine));
+        assert!(fast.uses_fast3(), "{} must take the three-input path", engine.name);
+        assert!(!reference.uses_fast3() && reference.uses_grid());
+        for x in &rows {
+            let a: Vec<u64> = fast.evaluate(x).iter().map(|v| v.to_bits()).collect();
+            let b: Vec<u64> = reference.evaluate(x).iter().map(|v| v.to_bits()).collect();
+            assert_eq!(a, b, "{} at {x:?}", engine.name);
+            assert_eq!(fast.rule_fired(), reference.rule_fired());
+        }
+    }
+}

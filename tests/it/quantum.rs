@@ -245,3 +245,58 @@ fn bad_gate_configs_are_refused() {
     );
     assert!("timely".parse::<Correlation>().is_err());
 }
+
+#[test]
+fn the_gates_fast_path_is_the_state_vector_path_to_the_bit() {
+    // `Gate::fuse` computes the register on real numbers in reused buffers; `fuse_traced`
+    // runs the state vector. Every option, one to three FCs, series with ties, clamping
+    // (values outside the ranges), non-finite gains and constant stretches: the outputs and
+    // the qubit counts agree exactly, sample by sample.
+    let mut rng = StdRng::seed_from_u64(18);
+    let mut compared = 0;
+    for correlation in [Correlation::Spatial, Correlation::Temporal, Correlation::SpaceTime, Correlation::SpaceTime4] {
+        for encoding in [Encoding::Direct, Encoding::Histogram, Encoding::Ecdf] {
+            for measurement in [Measurement::Argmax, Measurement::Sampled] {
+                for decoding in [Decoding::Pmax, Decoding::Amplified, Decoding::Classical] {
+                    for fcs in 1..=3usize {
+                        let cfg =
+                            GateConfig { encoding, measurement, seed: rng.random(), ..config(correlation, decoding) };
+                        if cfg.check(fcs, 0.005).is_err() {
+                            continue;
+                        }
+                        let (mut fast, mut reference) =
+                            (Gate::new(cfg.clone(), fcs, 0.005), Gate::new(cfg, fcs, 0.005));
+                        for k in 0..300 {
+                            let gains: Vec<[f64; 3]> = (0..fcs)
+                                .map(|_| {
+                                    std::array::from_fn(|_| match rng.random_range(0..10) {
+                                        0 => 5.0,
+                                        1 => rng.random_range(-5.0..15.0),
+                                        2 if k % 50 == 7 => f64::NAN,
+                                        3 => (rng.random_range(0..5) as f64) * 2.5,
+                                        _ => rng.random_range(0.0..10.0),
+                                    })
+                                })
+                                .collect();
+                            let a = fast.fuse(&gains);
+                            let (b, _) = reference.fuse_traced(&gains);
+                            assert_eq!(
+                                a.map(f64::to_bits),
+                                b.map(f64::to_bits),
+                                "{:?} sample {k}: {a:?} vs {b:?}",
+                                fast.config
+                            );
+                            assert_eq!(fast.last_qubits(), reference.last_qubits());
+                            compared += 1;
+                        }
+                        fast.reset();
+                        reference.reset();
+                        let g = [[1.0, 2.0, 3.0]; 3];
+                        assert_eq!(fast.fuse(&g[..fcs]), reference.fuse_traced(&g[..fcs]).0);
+                    }
+                }
+            }
+        }
+    }
+    assert!(compared > 40_000, "{compared} samples compared");
+}
