@@ -447,11 +447,14 @@ impl Fast3 {
         }
         let [a, b, c] = [&cover[0][..counts[0]], &cover[1][..counts[1]], &cover[2][..counts[2]]];
         self.wz.iter_mut().for_each(|v| *v = 0.0);
-        let fired = match conjunction {
-            Some(TNorm::Minimum) => Self::sum(a, b, c, f64::min, cells, table, semantics, &mut self.wz),
-            Some(TNorm::AlgebraicProduct) => Self::sum(a, b, c, |x, y| x * y, cells, table, semantics, &mut self.wz),
-            Some(tn) => Self::sum(a, b, c, |x, y| tn.compute(x, y), cells, table, semantics, &mut self.wz),
-            None => Self::sum(a, b, c, |_, _| f64::NAN, cells, table, semantics, &mut self.wz),
+        let fired = if self.wz.len() == 3 {
+            // The usual gain schedule (kp, kd, ki): the sums stay in registers.
+            let mut wz = [0.0; 3];
+            let fired = Self::sum_with(a, b, c, conjunction, cells, table, semantics, &mut wz);
+            self.wz.copy_from_slice(&wz);
+            fired
+        } else {
+            Self::sum_with(a, b, c, conjunction, cells, table, semantics, &mut self.wz[..])
         };
         for ((r, &wz), &average) in raw.iter_mut().zip(&self.wz).zip(&self.averages) {
             *r = fired.map(|w| if average { wz / w } else { wz });
@@ -459,12 +462,33 @@ impl Fast3 {
         Some(())
     }
 
+    /// [`Fast3::sum`] with the conjunction resolved once, outside the loops.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn sum_with<O: Sums + ?Sized>(
+        a: &[(u32, f64)],
+        b: &[(u32, f64)],
+        c: &[(u32, f64)],
+        conjunction: Option<TNorm>,
+        cells: &[u32],
+        table: &[f64],
+        semantics: Semantics,
+        wz: &mut O,
+    ) -> Option<f64> {
+        match conjunction {
+            Some(TNorm::Minimum) => Self::sum(a, b, c, f64::min, cells, table, semantics, wz),
+            Some(TNorm::AlgebraicProduct) => Self::sum(a, b, c, |x, y| x * y, cells, table, semantics, wz),
+            Some(tn) => Self::sum(a, b, c, |x, y| tn.compute(x, y), cells, table, semantics, wz),
+            None => Self::sum(a, b, c, |_, _| f64::NAN, cells, table, semantics, wz),
+        }
+    }
+
     /// Σ d·z per output and Σ d (the same for every output: every rule concludes on each
     /// once) over the covered cells, last input fastest, the conjunction folded left: the
     /// general loop's operations in its order. `None` when no rule fired.
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
-    fn sum(
+    fn sum<O: Sums + ?Sized>(
         a: &[(u32, f64)],
         b: &[(u32, f64)],
         c: &[(u32, f64)],
@@ -472,9 +496,9 @@ impl Fast3 {
         cells: &[u32],
         table: &[f64],
         semantics: Semantics,
-        wz: &mut [f64],
+        wz: &mut O,
     ) -> Option<f64> {
-        let n_out = wz.len();
+        let n_out = wz.outputs();
         let (mut w, mut fired) = (0.0, false);
         for &(oa, ma) in a {
             for &(ob, mb) in b {
@@ -488,9 +512,7 @@ impl Fast3 {
                     let row = &table[r as usize * (1 + n_out)..][..1 + n_out];
                     let d = row[0] * tn(dab, mc);
                     if semantics.fires(d) {
-                        for (s, &z) in wz.iter_mut().zip(&row[1..]) {
-                            *s += d * z;
-                        }
+                        wz.add(d, &row[1..]);
                         w += d;
                         fired = true;
                     }
@@ -498,6 +520,39 @@ impl Fast3 {
             }
         }
         fired.then_some(w)
+    }
+}
+
+/// The per-output sums Σ d·z of [`Fast3`]: a fixed-size array (kept in registers) or a slice.
+trait Sums {
+    fn outputs(&self) -> usize;
+    /// Adds `d·z[j]` to output j's sum.
+    fn add(&mut self, d: f64, z: &[f64]);
+}
+
+impl<const N: usize> Sums for [f64; N] {
+    #[inline(always)]
+    fn outputs(&self) -> usize {
+        N
+    }
+    #[inline(always)]
+    fn add(&mut self, d: f64, z: &[f64]) {
+        for (s, &z) in self.iter_mut().zip(&z[..N]) {
+            *s += d * z;
+        }
+    }
+}
+
+impl Sums for [f64] {
+    #[inline(always)]
+    fn outputs(&self) -> usize {
+        self.len()
+    }
+    #[inline(always)]
+    fn add(&mut self, d: f64, z: &[f64]) {
+        for (s, &z) in self.iter_mut().zip(z) {
+            *s += d * z;
+        }
     }
 }
 

@@ -399,6 +399,11 @@ impl Gate {
         // Step 5: the oracle marks the state of maximum amplitude (`StateVector::argmax`).
         let marked = argmax(before);
         let p_max = before[marked];
+        if self.config.decoding == Decoding::Pmax && self.config.measurement == Measurement::Argmax {
+            // The paper's decoding reads the superposition; an argmax measurement draws
+            // nothing, so interference cannot change the output.
+            return p_max;
+        }
         amps[marked] *= -1.0;
         // Step 6: diffusion α ↦ 2·mean − α, then the measurement.
         let mean = amps.iter().fold(0.0, |acc, a| acc + a) * (1.0 / len as f64);
