@@ -210,8 +210,8 @@ impl GridIndex {
         if inputs.iter().any(|x| x.is_nan()) {
             return false;
         }
-        if let (Some(fast), Some(table)) = (self.fast3.as_mut(), self.dense.as_deref())
-            && fast.evaluate(variables, inputs, &self.cells, table, self.conjunction, semantics, raw).is_some()
+        if let Some(fast) = self.fast3.as_mut()
+            && fast.evaluate(variables, inputs, self.conjunction, semantics, raw).is_some()
         {
             return true;
         }
@@ -359,18 +359,35 @@ struct Fast3 {
     axes: [Axis; 3],
     /// Per output: weighted average (`true`) or weighted sum.
     averages: Vec<bool>,
+    /// Per cell: its rule's weight (NaN where no rule is: its degree is then NaN and does
+    /// not fire, as a rule of weight NaN does not) and constants, `1 + outputs` values a cell,
+    /// so a covered cell is one read, not a cell → rule → conclusions chain.
+    table: Vec<f64>,
     wz: Vec<f64>,
 }
 
+/// [`Fast3`]'s cell table is built up to this many values (8 MiB).
+const FAST3_TABLE: usize = 1 << 20;
+
 impl Fast3 {
     fn build(index: &GridIndex, inputs: &[InputVariable]) -> Option<Fast3> {
-        if inputs.len() != 3 || index.dense.is_none() {
+        let (Some(dense), 3) = (index.dense.as_deref(), inputs.len()) else {
             return None;
+        };
+        let width = 1 + index.averages.len();
+        if index.cells.len().checked_mul(width)? > FAST3_TABLE {
+            return None;
+        }
+        let mut table = vec![f64::NAN; index.cells.len() * width];
+        for (cell, &r) in index.cells.iter().enumerate() {
+            if r != NO_RULE {
+                table[cell * width..][..width].copy_from_slice(&dense[r as usize * width..][..width]);
+            }
         }
         let mut axes = Vec::with_capacity(3);
         for (i, var) in inputs.iter().enumerate() {
             let sup = index.sorted[i].as_ref()?;
-            let offset = sup.order.iter().map(|&t| u32::try_from(t as usize * index.strides[i]).ok());
+            let offset = sup.order.iter().map(|&t| u32::try_from(t as usize * index.strides[i] * width).ok());
             axes.push(Axis {
                 lo: sup.lo.clone(),
                 hi: sup.hi.clone(),
@@ -391,7 +408,7 @@ impl Fast3 {
         }
         let averages = index.averages.iter().copied().collect::<Option<Vec<bool>>>()?;
         let n_out = averages.len();
-        Some(Fast3 { axes: axes.try_into().ok()?, averages, wz: vec![0.0; n_out] })
+        Some(Fast3 { axes: axes.try_into().ok()?, averages, table, wz: vec![0.0; n_out] })
     }
 
     /// The covering terms of `x` on `axis`: their cell offsets and memberships; `None` when
@@ -430,12 +447,11 @@ impl Fast3 {
         &mut self,
         variables: &[InputVariable],
         inputs: &[f64],
-        cells: &[u32],
-        table: &[f64],
         conjunction: Option<TNorm>,
         semantics: Semantics,
         raw: &mut [Option<f64>],
     ) -> Option<()> {
+        let table = &self.table[..];
         let mut cover = [[(0u32, 0.0f64); COVER]; 3];
         let mut counts = [0usize; 3];
         for i in 0..3 {
@@ -450,11 +466,11 @@ impl Fast3 {
         let fired = if self.wz.len() == 3 {
             // The usual gain schedule (kp, kd, ki): the sums stay in registers.
             let mut wz = [0.0; 3];
-            let fired = Self::sum_with(a, b, c, conjunction, cells, table, semantics, &mut wz);
+            let fired = Self::sum_with(a, b, c, conjunction, table, semantics, &mut wz);
             self.wz.copy_from_slice(&wz);
             fired
         } else {
-            Self::sum_with(a, b, c, conjunction, cells, table, semantics, &mut self.wz[..])
+            Self::sum_with(a, b, c, conjunction, table, semantics, &mut self.wz[..])
         };
         for ((r, &wz), &average) in raw.iter_mut().zip(&self.wz).zip(&self.averages) {
             *r = fired.map(|w| if average { wz / w } else { wz });
@@ -470,16 +486,15 @@ impl Fast3 {
         b: &[(u32, f64)],
         c: &[(u32, f64)],
         conjunction: Option<TNorm>,
-        cells: &[u32],
         table: &[f64],
         semantics: Semantics,
         wz: &mut O,
     ) -> Option<f64> {
         match conjunction {
-            Some(TNorm::Minimum) => Self::sum(a, b, c, f64::min, cells, table, semantics, wz),
-            Some(TNorm::AlgebraicProduct) => Self::sum(a, b, c, |x, y| x * y, cells, table, semantics, wz),
-            Some(tn) => Self::sum(a, b, c, |x, y| tn.compute(x, y), cells, table, semantics, wz),
-            None => Self::sum(a, b, c, |_, _| f64::NAN, cells, table, semantics, wz),
+            Some(TNorm::Minimum) => Self::sum(a, b, c, f64::min, table, semantics, wz),
+            Some(TNorm::AlgebraicProduct) => Self::sum(a, b, c, |x, y| x * y, table, semantics, wz),
+            Some(tn) => Self::sum(a, b, c, |x, y| tn.compute(x, y), table, semantics, wz),
+            None => Self::sum(a, b, c, |_, _| f64::NAN, table, semantics, wz),
         }
     }
 
@@ -493,7 +508,6 @@ impl Fast3 {
         b: &[(u32, f64)],
         c: &[(u32, f64)],
         tn: impl Fn(f64, f64) -> f64,
-        cells: &[u32],
         table: &[f64],
         semantics: Semantics,
         wz: &mut O,
@@ -505,11 +519,7 @@ impl Fast3 {
                 let ab = (oa + ob) as usize;
                 let dab = tn(ma, mb);
                 for &(oc, mc) in c {
-                    let r = cells[ab + oc as usize];
-                    if r == NO_RULE {
-                        continue;
-                    }
-                    let row = &table[r as usize * (1 + n_out)..][..1 + n_out];
+                    let row = &table[ab + oc as usize..][..1 + n_out];
                     let d = row[0] * tn(dab, mc);
                     if semantics.fires(d) {
                         wz.add(d, &row[1..]);

@@ -22,7 +22,6 @@ use std::fmt;
 use std::str::FromStr;
 
 use super::SyntaxError;
-use super::op::is_gt;
 
 /// Which tool's conventions an engine is evaluated by.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Hash)]
@@ -89,11 +88,12 @@ impl Semantics {
         }
     }
 
-    /// Whether a rule of activation degree `d` fires.
+    /// Whether a rule of activation degree `d` fires: fuzzylite's `Op::isGt(d, 0)`, which for
+    /// any `d` (NaN included) is `d ≥ MACHEPS`, one comparison; MATLAB's `d > 0`.
     #[inline]
     pub fn fires(self, d: f64) -> bool {
         match self {
-            Semantics::Fuzzylite => is_gt(d, 0.0),
+            Semantics::Fuzzylite => d >= super::op::MACHEPS,
             Semantics::Matlab => d > 0.0,
         }
     }
@@ -133,6 +133,17 @@ impl FromStr for Semantics {
 
 #[cfg(test)]
 mod tests {
+    #[test]
+    fn fuzzylite_firing_is_its_tolerant_comparison() {
+        let e = crate::fuzzy::op::MACHEPS;
+        let mut ds = vec![0.0, -0.0, e, -e, f64::NAN, f64::INFINITY, f64::NEG_INFINITY, f64::MIN_POSITIVE, 1.0];
+        ds.extend([e * (1.0 - f64::EPSILON), e * (1.0 + f64::EPSILON), 0.5 * e, 2.0 * e, -0.5 * e]);
+        ds.extend((0..1000).map(|k| (k as f64 - 500.0) * 1e-8));
+        for d in ds {
+            assert_eq!(Semantics::Fuzzylite.fires(d), crate::fuzzy::op::is_gt(d, 0.0), "{d:e}");
+        }
+    }
+
     use super::*;
 
     #[test]

@@ -699,14 +699,24 @@ fn discrete(xy: &[(f64, f64)], x: f64) -> f64 {
     scale(x, lo.0, hi.0, lo.1, hi.1)
 }
 
-/// fuzzylite's triangle of height `h` at a non-NaN `x` (the grid fast path calls it directly).
+/// fuzzylite's triangle of height `h` at a non-NaN `x` (the grid fast path calls it directly):
+/// `x` outside `[a, c]` by [`MACHEPS`](super::op::MACHEPS) or more → 0, within it of `b` → `h`,
+/// else the sloped side.
+///
+/// fuzzylite writes the tests with its tolerant comparisons (`Op::isLt(x, a)`, …, three tests
+/// each); for a non-NaN `x` they reduce to one subtraction and comparison: `is_lt(x, q)` holds
+/// exactly when `q − x ≥ MACHEPS` (the difference's sign is the exact one's, and ±∞ and NaN
+/// operands fall on the same side), `is_gt(x, q)` when `x − q ≥ MACHEPS`, and once `is_eq(x, b)`
+/// is false `is_lt(x, b)` is `x < b`. The same branch is taken, so the same bits come out
+/// (`tests::triangle_equals_fuzzylites_comparisons`).
 #[inline(always)]
 pub(crate) fn triangle(x: f64, a: f64, b: f64, c: f64, h: f64) -> f64 {
-    if is_lt(x, a) || is_gt(x, c) {
+    use super::op::MACHEPS;
+    if a - x >= MACHEPS || x - c >= MACHEPS {
         h * 0.0
-    } else if is_eq(x, b) {
+    } else if x == b || (x - b).abs() < MACHEPS {
         h
-    } else if is_lt(x, b) {
+    } else if x < b {
         if a == f64::NEG_INFINITY { h } else { h * (x - a) / (b - a) }
     } else if c == f64::INFINITY {
         h
@@ -721,6 +731,51 @@ mod tests {
 
     fn t(kind: ShapeKind, p: &[f64]) -> Term {
         Term::from_params("t", kind, p).unwrap()
+    }
+
+    /// fuzzylite's triangle as written there, with its tolerant comparisons.
+    fn triangle_reference(x: f64, a: f64, b: f64, c: f64, h: f64) -> f64 {
+        if is_lt(x, a) || is_gt(x, c) {
+            h * 0.0
+        } else if is_eq(x, b) {
+            h
+        } else if is_lt(x, b) {
+            if a == f64::NEG_INFINITY { h } else { h * (x - a) / (b - a) }
+        } else if c == f64::INFINITY {
+            h
+        } else {
+            h * (c - x) / (c - b)
+        }
+    }
+
+    #[test]
+    fn triangle_equals_fuzzylites_comparisons() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand::rngs::StdRng::seed_from_u64(18);
+        let e = super::super::op::MACHEPS;
+        let specials = [f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 0.0, -0.0, f64::MIN_POSITIVE, 1e300];
+        let mut checked = 0;
+        for k in 0..200_000 {
+            let mut p = [rng.random_range(-2.0..2.0), 0.0, 0.0];
+            p[1] = p[0] + rng.random_range(0.0..1.0) * [1.0, 1e-7, 0.0][k % 3];
+            p[2] = p[1] + rng.random_range(0.0..1.0) * [1.0, 1e-6, 0.0][k % 5 % 3];
+            if k % 11 == 0 {
+                p[rng.random_range(0..3)] = specials[rng.random_range(0..specials.len())];
+            }
+            let h = [1.0, 0.5, 0.0][k % 7 % 3];
+            // Points on, within and just beyond the tolerance of every vertex, and anywhere.
+            let v = p[rng.random_range(0..3)];
+            let offsets = [0.0, e, -e, 0.999_999 * e, -1.000_001 * e, 1e-12, -1e-12];
+            for x in [v + offsets[rng.random_range(0..offsets.len())], rng.random_range(-3.0..3.0), specials[k % 2]] {
+                if x.is_nan() {
+                    continue;
+                }
+                let (fast, reference) = (triangle(x, p[0], p[1], p[2], h), triangle_reference(x, p[0], p[1], p[2], h));
+                assert!(fast.to_bits() == reference.to_bits(), "x = {x:e}, {p:?}, h = {h}: {fast} vs {reference}");
+                checked += 1;
+            }
+        }
+        assert!(checked > 500_000);
     }
 
     #[test]
