@@ -254,6 +254,12 @@ pub struct Gate {
     /// Scratch of [`Gate::fuse`]: the register's qubit probabilities, its real amplitudes
     /// and its probabilities before and after interference (allocated once).
     p: Vec<f64>,
+    /// Scratch: each qubit's amplitudes (√(1−p), √p).
+    qubit: Vec<(f64, f64)>,
+    /// For a full window, the encoding's value and amplitudes by rank (histogram: index
+    /// 2·below + equal; ecdf: the count), computed once with the same expressions: the same
+    /// bits without a division and two square roots per qubit.
+    ranks: Vec<(f64, f64, f64)>,
     amps: Vec<f64>,
     before: Vec<f64>,
     after: Vec<f64>,
@@ -273,6 +279,8 @@ impl Gate {
             rng,
             last_qubits: (0, 0),
             p: Vec::with_capacity(config.qubits(fcs)),
+            qubit: Vec::with_capacity(config.qubits(fcs)),
+            ranks: ranks(config.encoding, config.window),
             amps: vec![0.0; states],
             before: vec![0.0; states],
             after: vec![0.0; states],
@@ -302,10 +310,10 @@ impl Gate {
         let mut out = [0.0; 3];
         for (g, o) in out.iter_mut().enumerate() {
             self.remember(g, gains);
-            let mut p = std::mem::take(&mut self.p);
-            self.encode_register(g, gains.len(), &mut p);
-            *o = self.config.q[g] * self.decide(&p);
-            self.p = p;
+            let (mut p, mut qubit) = (std::mem::take(&mut self.p), std::mem::take(&mut self.qubit));
+            self.encode_register(g, gains.len(), &mut p, &mut qubit);
+            *o = self.config.q[g] * self.decide(&p, &qubit);
+            (self.p, self.qubit) = (p, qubit);
         }
         out
     }
@@ -319,7 +327,7 @@ impl Gate {
             self.remember(g, gains);
             let normalised = self.history[g].iter().map(|h| h.back(0)).collect();
             let mut p = Vec::new();
-            self.encode_register(g, gains.len(), &mut p);
+            self.encode_register(g, gains.len(), &mut p, &mut Vec::new());
             let stage = self.traced(g, normalised, p);
             out[g] = stage.output;
             stages[g] = Some(stage);
@@ -337,14 +345,16 @@ impl Gate {
         }
     }
 
-    /// Steps 2–3: the register's P(|1⟩) per qubit, into `p`; counts the qubits at 0 or 1.
-    fn encode_register(&mut self, g: usize, fcs: usize, p: &mut Vec<f64>) {
-        let (encoding, window, lag) = (self.config.encoding, self.config.window, self.lag);
-        let encode = |h: &History, back: usize| -> f64 {
+    /// Steps 2–3: the register's P(|1⟩) per qubit into `p` and its amplitudes into `qubit`;
+    /// counts the qubits at 0 or 1.
+    fn encode_register(&mut self, g: usize, fcs: usize, p: &mut Vec<f64>, qubit: &mut Vec<(f64, f64)>) {
+        let (encoding, window, lag, ranks) = (self.config.encoding, self.config.window, self.lag, &self.ranks);
+        let encode = |h: &History, back: usize| -> (f64, f64, f64) {
             let v = h.back(back);
             let w = h.last(window);
+            let full = w.len() == window && !ranks.is_empty();
             match encoding {
-                Encoding::Direct => v,
+                Encoding::Direct => with_amplitudes(v),
                 Encoding::Histogram => {
                     // The mid-distribution function over the window: P(x < v) + ½·P(x = v).
                     // Ties rank at mid-rank, so a constant signal encodes as p = ½ (an even
@@ -354,24 +364,33 @@ impl Gate {
                         below += usize::from(x < v);
                         equal += usize::from(x == v);
                     }
-                    (below as f64 + 0.5 * equal as f64) / w.len() as f64
+                    if full { ranks[2 * below + equal] } else { with_amplitudes(mid_rank(below, equal, w.len())) }
                 }
-                Encoding::Ecdf => w.iter().filter(|&&x| x <= v).count() as f64 / w.len() as f64,
+                Encoding::Ecdf => {
+                    let count = w.iter().filter(|&&x| x <= v).count();
+                    if full { ranks[count] } else { with_amplitudes(count as f64 / w.len() as f64) }
+                }
             }
         };
         let hist = &self.history[g];
         p.clear();
+        qubit.clear();
+        let mut push = |(x, a0, a1): (f64, f64, f64)| {
+            p.push(x);
+            qubit.push((a0, a1));
+        };
         match self.config.correlation {
-            Correlation::Spatial => p.extend((0..fcs).map(|i| encode(&hist[i], 0))),
+            Correlation::Spatial => (0..fcs).for_each(|i| push(encode(&hist[i], 0))),
             Correlation::Temporal => {
                 for h in &hist[..fcs] {
-                    p.extend([encode(h, 0), encode(h, lag)]);
+                    push(encode(h, 0));
+                    push(encode(h, lag));
                 }
             }
-            Correlation::SpaceTime => p.extend((0..fcs).map(|i| encode(&hist[i], if i % 2 == 1 { lag } else { 0 }))),
+            Correlation::SpaceTime => (0..fcs).for_each(|i| push(encode(&hist[i], if i % 2 == 1 { lag } else { 0 }))),
             Correlation::SpaceTime4 => {
-                p.extend((0..fcs).map(|i| encode(&hist[i], 0)));
-                p.extend((0..fcs).map(|i| encode(&hist[i], lag)));
+                (0..fcs).for_each(|i| push(encode(&hist[i], 0)));
+                (0..fcs).for_each(|i| push(encode(&hist[i], lag)));
             }
         }
         self.last_qubits.0 += p.len();
@@ -379,15 +398,10 @@ impl Gate {
     }
 
     /// Steps 4–7 on real amplitudes: the decoded value (before `Q_g`) of the register `p`.
-    fn decide(&mut self, p: &[f64]) -> f64 {
+    fn decide(&mut self, p: &[f64], qubit: &[(f64, f64)]) -> f64 {
         let len = 1usize << p.len();
         let (amps, before, after) = (&mut self.amps[..len], &mut self.before[..len], &mut self.after[..len]);
         // Step 4, as `StateVector::product`: qubit i is bit i, with amplitudes √(1−p), √p.
-        let mut qubit = [(0.0, 0.0); 16];
-        for (q, &x) in qubit.iter_mut().zip(p) {
-            *q = ((1.0 - x).max(0.0).sqrt(), x.max(0.0).sqrt());
-        }
-        let qubit = &qubit[..p.len()];
         for (idx, (a, b)) in amps.iter_mut().zip(before.iter_mut()).enumerate() {
             let mut v = 1.0;
             for (i, &(a0, a1)) in qubit.iter().enumerate() {
@@ -517,6 +531,32 @@ impl History {
     }
 }
 
+/// A qubit's P(|1⟩) with its amplitudes √(1−p), √p (as the state vector's product state takes
+/// them).
+fn with_amplitudes(p: f64) -> (f64, f64, f64) {
+    (p, (1.0 - p).max(0.0).sqrt(), p.max(0.0).sqrt())
+}
+
+/// The mid-distribution value of `below` values under and `equal` at the newest, of `len`.
+fn mid_rank(below: usize, equal: usize, len: usize) -> f64 {
+    (below as f64 + 0.5 * equal as f64) / len as f64
+}
+
+/// Largest window whose ranks are tabulated (a table of 2·window + 1 entries).
+const RANKED_WINDOW: usize = 4096;
+
+/// [`Gate::ranks`] for a full window of `window` values.
+fn ranks(encoding: Encoding, window: usize) -> Vec<(f64, f64, f64)> {
+    match encoding {
+        _ if window > RANKED_WINDOW => Vec::new(),
+        Encoding::Direct => Vec::new(),
+        // 2·below + equal = k: below = ⌊k/2⌋, equal = k mod 2 gives the same numerator
+        // below + ½·equal = k/2 exactly (and so the same quotient) as any other split of k.
+        Encoding::Histogram => (0..=2 * window).map(|k| with_amplitudes(mid_rank(k / 2, k % 2, window))).collect(),
+        Encoding::Ecdf => (0..=window).map(|c| with_amplitudes(c as f64 / window as f64)).collect(),
+    }
+}
+
 /// The basis state of largest probability, the lowest index on ties within 1e-15 (as
 /// [`StateVector::argmax`] scans).
 fn argmax(probabilities: &[f64]) -> usize {
@@ -548,5 +588,39 @@ fn unreachable_stage() -> Stage {
         measured: 0,
         decoded: f64::NAN,
         output: f64::NAN,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ranked_encodings_are_the_divisions_they_replace() {
+        // Every split of every rank of full windows of 2..=200 values (and the largest
+        // tabulated): the table holds the bits the encoding computes by division and roots.
+        for window in (2..=200).chain([RANKED_WINDOW]) {
+            let histogram = ranks(Encoding::Histogram, window);
+            for below in 0..=window {
+                for equal in 0..=window - below {
+                    let direct = with_amplitudes((below as f64 + 0.5 * equal as f64) / window as f64);
+                    let tabled = histogram[2 * below + equal];
+                    assert_eq!(
+                        [tabled.0, tabled.1, tabled.2].map(f64::to_bits),
+                        [direct.0, direct.1, direct.2].map(f64::to_bits),
+                        "window {window}, {below} below, {equal} equal"
+                    );
+                }
+            }
+            for (count, tabled) in ranks(Encoding::Ecdf, window).into_iter().enumerate() {
+                let direct = with_amplitudes(count as f64 / window as f64);
+                assert_eq!(
+                    [tabled.0, tabled.1, tabled.2].map(f64::to_bits),
+                    [direct.0, direct.1, direct.2].map(f64::to_bits)
+                );
+            }
+        }
+        assert!(ranks(Encoding::Histogram, RANKED_WINDOW + 1).is_empty());
+        assert!(ranks(Encoding::Direct, 40).is_empty());
     }
 }
