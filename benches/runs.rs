@@ -37,7 +37,7 @@ fn runs(c: &mut Criterion) {
     }
 }
 
-/// The `(e, ė, ∫e)` of every sample of one PID run in S1 (what an FC sees in the loop).
+/// The `(e, ė, ∫e)` of every sample of one KB2 run in S1 (what an FC sees in the loop).
 fn loop_inputs() -> Vec<[f64; 3]> {
     let s = Situation::preset("S1").unwrap();
     let spec = ControllerSpec::load(&at_root(FC), Drives::Loop).unwrap();
@@ -60,7 +60,9 @@ fn loop_inputs() -> Vec<[f64; 3]> {
 fn controller_work(c: &mut Criterion) {
     let inputs = loop_inputs();
     let root = env!("CARGO_MANIFEST_DIR");
-    let kb2 = read_engine(format!("{root}/kb/cartpole/kb2.json").as_ref(), ReadOptions::default()).unwrap();
+    let kb =
+        |name: &str| read_engine(format!("{root}/kb/cartpole/{name}.json").as_ref(), ReadOptions::default()).unwrap();
+    let (kb1, kb2) = (kb("kb1"), kb("kb2"));
     let mut ev = kb2.evaluator();
     let mut k = 0;
     c.bench_function("controller/kb2_eval_loop_inputs", |b| {
@@ -69,17 +71,20 @@ fn controller_work(c: &mut Criterion) {
             black_box(ev.evaluate(black_box(&inputs[k]))[0])
         })
     });
+    // What the gate fuses in the shipped QFI: FC1's and FC2's gains at those inputs.
+    let gains = |e: &qfi::fuzzy::Engine| -> Vec<[f64; 3]> {
+        let mut ev = e.evaluator();
+        inputs.iter().map(|x| <[f64; 3]>::try_from(ev.evaluate(x)).unwrap()).collect()
+    };
+    let fused: Vec<[[f64; 3]; 2]> = gains(&kb1).into_iter().zip(gains(&kb2)).map(|(a, b)| [a, b]).collect();
     let config: GateConfig =
         serde_json::from_str(&std::fs::read_to_string(format!("{root}/kb/cartpole/qfi.json")).unwrap()).unwrap();
     let mut gate = Gate::new(config, 2, 0.005);
     let mut k = 0;
     c.bench_function("controller/gate_shipped_2fc_3gains", |b| {
         b.iter(|| {
-            k = (k + 1) % inputs.len();
-            let x = inputs[k];
-            let g =
-                [[400.0 + 300.0 * x[0], 20.0 + 10.0 * x[1], 10.0 + 50.0 * x[2]], [300.0, 25.0 * (1.0 + x[0]), 12.0]];
-            black_box(gate.fuse(black_box(&g)))
+            k = (k + 1) % fused.len();
+            black_box(gate.fuse(black_box(&fused[k])))
         })
     });
 }

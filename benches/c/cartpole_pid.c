@@ -22,11 +22,10 @@ static void derivative(const double *x, double u, double *dx) {
     double s, c;
     sincos(x[0], &s, &c);
     const double inv_mass = 1.0 / (MC + M), m_over_mass = M / (MC + M), ml = M * L;
-    const double th = x[0], dth = x[1], z = x[2], dz = x[3];
+    const double dth = x[1], z = x[2], dz = x[3];
     const double inv_denom = 1.0 / (L * (4.0 / 3.0 - m_over_mass * c * c));
     const double ddth = (G * s + c * (u + A1 * dz + A2 * z - ml * dth * dth * s) * inv_mass - K * dth) * inv_denom;
     const double ddz = (u - A1 * dz - A2 * z + ml * (dth * dth * s - ddth * c)) * inv_mass;
-    (void)th;
     dx[0] = dth;
     dx[1] = ddth;
     dx[2] = dz;

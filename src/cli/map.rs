@@ -56,7 +56,7 @@ pub struct MapArgs {
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
-    /// No progress bar.
+    /// No progress bar and no throughput line on stderr.
     #[arg(long)]
     pub quiet: bool,
     #[command(flatten)]

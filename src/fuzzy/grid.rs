@@ -79,11 +79,8 @@ pub struct GridIndex {
     /// that order with their (tolerance-widened) supports, so the covering terms are found by
     /// binary search instead of evaluating every term.
     sorted: Vec<Option<SortedSupports>>,
-    /// When every rule concludes on every output exactly once with a constant (the KBs SCO
-    /// builds): per rule its weight and its constants in output order, `1 + outputs` values a
-    /// rule, so a cell's conclusions are one contiguous read.
-    dense: Option<Vec<f64>>,
-    /// The three-input path over `dense`, when every input's supports are ordered.
+    /// The three-input path, when every rule concludes on every output once with a constant
+    /// and every input's supports are ordered.
     fast3: Option<Fast3>,
     // Scratch: the non-zero terms of every input, flattened, and an odometer over them.
     active: Vec<(u32, f64)>,
@@ -165,7 +162,6 @@ impl GridIndex {
         }
         let dense = dense_table(&rules, &conclusions, outputs.len());
         let mut index = GridIndex {
-            dense,
             fast3: None,
             strides,
             cells,
@@ -179,7 +175,7 @@ impl GridIndex {
             counters: vec![0; n_in],
             sums: vec![(0.0, 0.0, false); outputs.len()],
         };
-        index.fast3 = Fast3::build(&index, inputs);
+        index.fast3 = dense.and_then(|d| Fast3::build(&index, inputs, &d));
         Some(index)
     }
 
@@ -312,7 +308,8 @@ impl GridIndex {
     }
 }
 
-/// The flat table of [`GridIndex::dense`], when the rules allow it.
+/// When every rule concludes on every output exactly once with a constant (the KBs SCO
+/// builds): per rule its weight and its constants in output order, `1 + outputs` values a rule.
 fn dense_table(rules: &[(f64, u32, u32)], conclusions: &[(usize, Consequent)], outputs: usize) -> Option<Vec<f64>> {
     let mut table = Vec::with_capacity(rules.len() * (1 + outputs));
     for &(weight, from, to) in rules {
@@ -370,10 +367,11 @@ struct Fast3 {
 const FAST3_TABLE: usize = 1 << 20;
 
 impl Fast3 {
-    fn build(index: &GridIndex, inputs: &[InputVariable]) -> Option<Fast3> {
-        let (Some(dense), 3) = (index.dense.as_deref(), inputs.len()) else {
+    /// Over the rules' [`dense_table`].
+    fn build(index: &GridIndex, inputs: &[InputVariable], dense: &[f64]) -> Option<Fast3> {
+        if inputs.len() != 3 {
             return None;
-        };
+        }
         let width = 1 + index.averages.len();
         if index.cells.len().checked_mul(width)? > FAST3_TABLE {
             return None;
@@ -442,7 +440,6 @@ impl Fast3 {
     /// Evaluates non-NaN inputs into `raw` (`None` where no rule fired); `None` when an input
     /// has more covering terms than this path holds.
     #[inline]
-    #[allow(clippy::too_many_arguments)]
     fn evaluate(
         &mut self,
         variables: &[InputVariable],
@@ -462,7 +459,6 @@ impl Fast3 {
             }
         }
         let [a, b, c] = [&cover[0][..counts[0]], &cover[1][..counts[1]], &cover[2][..counts[2]]];
-        self.wz.iter_mut().for_each(|v| *v = 0.0);
         let fired = if self.wz.len() == 3 {
             // The usual gain schedule (kp, kd, ki): the sums stay in registers.
             let mut wz = [0.0; 3];
@@ -470,6 +466,7 @@ impl Fast3 {
             self.wz.copy_from_slice(&wz);
             fired
         } else {
+            self.wz.iter_mut().for_each(|v| *v = 0.0);
             Self::sum_with(a, b, c, conjunction, table, semantics, &mut self.wz[..])
         };
         for ((r, &wz), &average) in raw.iter_mut().zip(&self.wz).zip(&self.averages) {

@@ -251,15 +251,15 @@ pub struct Gate {
     rng: StdRng,
     /// The last fusion's qubits (over all gains) and how many were at p = 0 or p = 1.
     last_qubits: (usize, usize),
-    /// Scratch of [`Gate::fuse`]: the register's qubit probabilities, its real amplitudes
-    /// and its probabilities before and after interference (allocated once).
-    p: Vec<f64>,
-    /// Scratch: each qubit's amplitudes (√(1−p), √p).
-    qubit: Vec<(f64, f64)>,
     /// For a full window, the encoding's value and amplitudes by rank (histogram: index
     /// 2·below + equal; ecdf: the count), computed once with the same expressions: the same
     /// bits without a division and two square roots per qubit.
     ranks: Vec<(f64, f64, f64)>,
+    /// Scratch of [`Gate::fuse`], allocated once: the register's P(|1⟩) per qubit and each
+    /// qubit's amplitudes (√(1−p), √p), the register's real amplitudes, and its probabilities
+    /// before and after interference.
+    p: Vec<f64>,
+    qubit: Vec<(f64, f64)>,
     amps: Vec<f64>,
     before: Vec<f64>,
     after: Vec<f64>,
@@ -326,9 +326,9 @@ impl Gate {
         for g in 0..3 {
             self.remember(g, gains);
             let normalised = self.history[g].iter().map(|h| h.back(0)).collect();
-            let mut p = Vec::new();
-            self.encode_register(g, gains.len(), &mut p, &mut Vec::new());
-            let stage = self.traced(g, normalised, p);
+            let (mut p, mut qubits) = (Vec::new(), Vec::new());
+            self.encode_register(g, gains.len(), &mut p, &mut qubits);
+            let stage = self.traced(g, normalised, p, &qubits);
             out[g] = stage.output;
             stages[g] = Some(stage);
         }
@@ -450,9 +450,8 @@ impl Gate {
     }
 
     /// Steps 4–7 on the state vector, recording every stage.
-    fn traced(&mut self, g: usize, normalised: Vec<f64>, p: Vec<f64>) -> Stage {
-        let qubits: Vec<(f64, f64)> = p.iter().map(|&x| ((1.0 - x).max(0.0).sqrt(), x.max(0.0).sqrt())).collect();
-        let mut state = StateVector::product(&qubits);
+    fn traced(&mut self, g: usize, normalised: Vec<f64>, p: Vec<f64>, qubits: &[(f64, f64)]) -> Stage {
+        let mut state = StateVector::product(qubits);
         let re = |s: &StateVector| -> Vec<f64> { s.amplitudes().iter().map(|a| a.re).collect() };
         let superposed = state.probabilities();
         let a0 = re(&state);
