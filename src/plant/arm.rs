@@ -347,9 +347,8 @@ pub struct Arm {
     /// Every twist is 0: the joint transforms have [`PLANAR`]'s zeros.
     planar: bool,
     /// Buffers of one evaluation, allocated once: the dynamics run 4,000 times a simulated
-    /// second and allocate nothing.
-    /// An arm shared between threads stays usable: an evaluation that finds the buffers in use
-    /// works in buffers of its own.
+    /// second and allocate nothing. An evaluation that finds them in use (an arm shared between
+    /// threads) works in buffers of its own.
     work: Mutex<Work>,
 }
 
@@ -360,7 +359,7 @@ impl Clone for Arm {
 }
 
 /// The buffers [`Arm`]'s algorithms work in.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug)]
 struct Work {
     xs: Vec<Xform>,
     /// RNEA's link velocities, accelerations and forces.
@@ -676,13 +675,22 @@ mod tests {
         assert_eq!(checked, 4 * 300 * 6);
     }
 
-    /// One arm shared by threads gives each the same dynamics as its own arm would.
+    /// One arm shared by threads, or whose buffers are in use, gives the same dynamics as an arm
+    /// of its own.
     #[test]
     fn an_arm_shared_between_threads_computes_what_one_alone_does() {
         let arm = Arm::new(ArmParams::default());
         let q = |k: usize| -> Vec<f64> { (0..7).map(|i| 0.1 * (k * 7 + i) as f64).collect() };
         let alone: Vec<Option<Vec<f64>>> =
             (0..200).map(|k| arm.forward_dynamics(&q(k), &q(k + 1), &q(k + 2))).collect();
+        // The buffers held elsewhere: the evaluation works in its own.
+        {
+            let _held = arm.work.lock().unwrap();
+            for (k, want) in alone.iter().enumerate().take(20) {
+                assert_eq!(&arm.forward_dynamics(&q(k), &q(k + 1), &q(k + 2)), want);
+                assert!(arm.work.try_lock().is_err());
+            }
+        }
         std::thread::scope(|s| {
             let handles: Vec<_> = (0..4)
                 .map(|_| {
