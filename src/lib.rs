@@ -17,6 +17,7 @@
 //!   [`thermo`]: information-thermodynamic measures.
 //! - [`link`]: the serial protocol, transports, the robot emulator, the host and remote
 //!   optimisation.
+//! - [`codegen`]: a knowledge base as portable C99 for the robot's board.
 //! - [`shipped`]: the shipped `kb/` files, built in; [`choice`]: the error of a name outside a
 //!   closed set.
 //!
@@ -24,6 +25,7 @@
 //! validates, calls the library and prints.
 
 pub mod choice;
+pub mod codegen;
 pub mod control;
 pub mod fuzzy;
 pub mod gate;

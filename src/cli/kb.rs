@@ -26,6 +26,24 @@ pub enum KbCommand {
     Bench(BenchArgs),
     /// Convert between .json (native), .fis (MATLAB) and .fll (fuzzylite), by extension.
     Convert(ConvertArgs),
+    /// Generate portable C99 (`DIR/NAME.h`, `DIR/NAME.c`) that evaluates the KB on a
+    /// microcontroller: `void NAME_eval(const double in[], double out[])`.
+    ExportC(ExportCArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ExportCArgs {
+    #[command(flatten)]
+    pub kb: KbFile,
+    /// Directory for NAME.h and NAME.c (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Prefix of the module's files and identifiers (default: the KB's name).
+    #[arg(long)]
+    pub name: Option<String>,
+    /// Arithmetic of the generated code (the interface stays double).
+    #[arg(long, default_value = "double")]
+    pub real: qfi::codegen::Real,
 }
 
 #[derive(Debug, Args)]
@@ -141,7 +159,33 @@ pub fn run(cmd: KbCommand) -> Result<(), CliError> {
         KbCommand::Check(a) => check(a),
         KbCommand::Bench(a) => bench(a),
         KbCommand::Convert(a) => convert(a),
+        KbCommand::ExportC(a) => export_c(a),
     }
+}
+
+fn export_c(a: ExportCArgs) -> Result<(), CliError> {
+    let engine = a.kb.load()?;
+    let module = qfi::codegen::kb::export(&engine, a.name.as_deref(), a.real)
+        .map_err(|e| CliError::bad(format!("{}: {e}", a.kb.file.display())))?;
+    std::fs::create_dir_all(&a.out).map_err(|e| CliError::failed(format!("--out: {}: {e}", a.out.display())))?;
+    let (h, c) = (a.out.join(format!("{}.h", module.name)), a.out.join(format!("{}.c", module.name)));
+    for (path, text) in [(&h, &module.header), (&c, &module.source)] {
+        qfi::fuzzy::format::write_atomic(path, text.as_bytes())
+            .map_err(|e| CliError::failed(format!("{}: {e}", path.display())))?;
+    }
+    let rules: usize = engine.blocks.iter().filter(|b| b.enabled).map(|b| b.rules.len()).sum();
+    emit(
+        None,
+        &format!(
+            "{}: {} inputs, {} outputs, {rules} rules, {} arithmetic -> {}, {}\n",
+            a.kb.file.display(),
+            engine.inputs.len(),
+            engine.outputs.len(),
+            a.real,
+            h.display(),
+            c.display()
+        ),
+    )
 }
 
 fn show(a: ShowArgs) -> Result<(), CliError> {

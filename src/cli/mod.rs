@@ -107,6 +107,7 @@ fn outputs(command: &Command) -> Vec<(&'static str, &std::path::Path)> {
     let all: Vec<Option<(&'static str, &Path)>> = match command {
         Command::Kb(kb::KbCommand::Eval(a)) => vec![opt("--out", &a.out)],
         Command::Kb(kb::KbCommand::Convert(a)) => vec![Some(("OUTPUT", a.output.as_path()))],
+        Command::Kb(kb::KbCommand::ExportC(a)) => vec![Some(("--out", a.out.as_path()))],
         Command::Gate(a) => vec![opt("--out", &a.out)],
         Command::Simulate(a) => vec![opt("--out", &a.out), opt("--plot", &a.plot)],
         Command::Report(a) => match &a.command {
@@ -133,7 +134,7 @@ fn outputs(command: &Command) -> Vec<(&'static str, &std::path::Path)> {
 /// Refuses, before any work, an output that cannot be written: its directory missing or not
 /// writable, or the path a directory (a long run must not fail only at its end).
 fn check_outputs(command: &Command) -> Result<(), CliError> {
-    let arm_dir = matches!(command, Command::Sco(sco::ScoCommand::Arm(_)));
+    let arm_dir = matches!(command, Command::Sco(sco::ScoCommand::Arm(_)) | Command::Kb(kb::KbCommand::ExportC(_)));
     for (flag, path) in outputs(command) {
         let dir = match path.parent() {
             Some(d) if !d.as_os_str().is_empty() => d,

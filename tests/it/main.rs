@@ -14,6 +14,7 @@ mod closed_sets;
 mod codec;
 mod conformance;
 mod differential;
+mod export_c;
 mod firmware;
 mod ga;
 mod grover;

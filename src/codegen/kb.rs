@@ -1,0 +1,878 @@
+//! A knowledge base as C: `void NAME_eval(const double in[], double out[])`.
+//!
+//! The function is the evaluator's general path written out for one engine: the inputs are
+//! range-locked, every term a rule reads is fuzzified once, each rule's degree is
+//! `weight · antecedent` with the block's operators and the hedges, a rule fires above the
+//! semantics' threshold, and each output is defuzzified with the activations in firing order.
+//! The membership functions, norms and hedges are fuzzylite's (with its tolerant comparisons),
+//! copied from [`crate::fuzzy`] operation for operation, so a `double` module gives the
+//! engine's numbers.
+//!
+//! Not expressed (refused with the feature named): integral defuzzifiers (Mamdani), activation
+//! methods other than `General`, rules that read an output's fuzzy set, `Function` terms, and
+//! `lock-previous` outputs (they keep state between evaluations, which `NAME_eval` has none of).
+
+use std::collections::BTreeSet;
+use std::fmt::Write;
+
+use super::{CModule, ExportError, Real, c_string, comment, is_c_identifier};
+use crate::fuzzy::{
+    Activation, Antecedent, Defuzzifier, Engine, Hedge, NoRuleFired, SNorm, Semantics, Shape, TNorm, Term, VarRef,
+    WeightedKind,
+};
+
+/// Generates the module `name` (the engine's name when `None`) for `engine`.
+pub fn export(engine: &Engine, name: Option<&str>, real: Real) -> Result<CModule, ExportError> {
+    let name = name.unwrap_or(&engine.name).to_string();
+    if !is_c_identifier(&name) {
+        return Err(ExportError::Name(name));
+    }
+    let mut g = Generator { engine, real, needs: BTreeSet::new(), body: String::new() };
+    g.check()?;
+    g.eval_body()?;
+    let header = g.header(&name);
+    let source = g.source(&name);
+    Ok(CModule { name, header, source })
+}
+
+fn unsupported(what: String) -> ExportError {
+    ExportError::Unsupported(what)
+}
+
+/// The C helpers, in an order where each comes after those it calls: name, what it calls,
+/// definition (`q_real`, `Q_C(x)` for a literal, `Q_FN` for the math functions).
+const HELPERS: &[(&str, &[&str], &str)] = &[
+    ("q_eq", &[], "static int q_eq(q_real a, q_real b) { return a == b || Q_FABS(a - b) < Q_EPS || (isnan(a) && isnan(b)); }"),
+    ("q_lt", &["q_eq"], "static int q_lt(q_real a, q_real b) { return !q_eq(a, b) && a < b; }"),
+    ("q_le", &["q_eq"], "static int q_le(q_real a, q_real b) { return q_eq(a, b) || a < b; }"),
+    ("q_gt", &["q_eq"], "static int q_gt(q_real a, q_real b) { return !q_eq(a, b) && a > b; }"),
+    ("q_ge", &["q_eq"], "static int q_ge(q_real a, q_real b) { return q_eq(a, b) || a > b; }"),
+    ("q_bound", &[], "static q_real q_bound(q_real x, q_real lo, q_real hi) { return x > hi ? hi : (x < lo ? lo : x); }"),
+    (
+        "q_triangle",
+        &["q_lt", "q_gt", "q_eq"],
+        "static q_real q_triangle(q_real x, q_real a, q_real b, q_real c, q_real h) {
+    if (q_lt(x, a) || q_gt(x, c)) return h * Q_C(0.0);
+    if (q_eq(x, b)) return h;
+    if (q_lt(x, b)) return a == -INFINITY ? h : h * (x - a) / (b - a);
+    if (c == INFINITY) return h;
+    return h * (c - x) / (c - b);
+}",
+    ),
+    (
+        "q_trapezoid",
+        &["q_lt", "q_gt", "q_le"],
+        "static q_real q_trapezoid(q_real x, q_real a, q_real b, q_real c, q_real d, q_real h) {
+    if (q_lt(x, a) || q_gt(x, d)) return h * Q_C(0.0);
+    if (q_lt(x, b)) return a == -INFINITY ? h : h * Q_FMIN((x - a) / (b - a), Q_C(1.0));
+    if (q_le(x, c)) return h;
+    if (q_lt(x, d)) return d == INFINITY ? h : h * (d - x) / (d - c);
+    if (d == INFINITY) return h;
+    return h * Q_C(0.0);
+}",
+    ),
+    (
+        "q_rectangle",
+        &["q_ge", "q_le"],
+        "static q_real q_rectangle(q_real x, q_real start, q_real end, q_real h) {
+    return q_ge(x, start) && q_le(x, end) ? h : h * Q_C(0.0);
+}",
+    ),
+    (
+        "q_gaussian",
+        &[],
+        "static q_real q_gaussian(q_real x, q_real mean, q_real sd, q_real h) {
+    return h * Q_EXP(-(x - mean) * (x - mean) / (Q_C(2.0) * sd * sd));
+}",
+    ),
+    (
+        "q_gaussian_product",
+        &["q_lt", "q_gt"],
+        "static q_real q_gaussian_product(q_real x, q_real mean_a, q_real sd_a, q_real mean_b, q_real sd_b, q_real h) {
+    q_real a = Q_C(1.0), b = Q_C(1.0);
+    if (q_lt(x, mean_a)) a = Q_EXP(-(x - mean_a) * (x - mean_a) / (Q_C(2.0) * sd_a * sd_a));
+    if (q_gt(x, mean_b)) b = Q_EXP(-(x - mean_b) * (x - mean_b) / (Q_C(2.0) * sd_b * sd_b));
+    return h * a * b;
+}",
+    ),
+    (
+        "q_bell",
+        &[],
+        "static q_real q_bell(q_real x, q_real center, q_real width, q_real slope, q_real h) {
+    return h * (Q_C(1.0) / (Q_C(1.0) + Q_POW(Q_FABS((x - center) / width), Q_C(2.0) * slope)));
+}",
+    ),
+    (
+        "q_sigmoid",
+        &[],
+        "static q_real q_sigmoid(q_real x, q_real inflection, q_real slope, q_real h) {
+    return h / (Q_C(1.0) + Q_EXP(-slope * (x - inflection)));
+}",
+    ),
+    (
+        "q_sigmoid_difference",
+        &[],
+        "static q_real q_sigmoid_difference(q_real x, q_real left, q_real rising, q_real falling, q_real right, q_real h) {
+    q_real a = Q_C(1.0) / (Q_C(1.0) + Q_EXP(-rising * (x - left)));
+    q_real b = Q_C(1.0) / (Q_C(1.0) + Q_EXP(-falling * (x - right)));
+    return h * Q_FABS(a - b);
+}",
+    ),
+    (
+        "q_sigmoid_product",
+        &[],
+        "static q_real q_sigmoid_product(q_real x, q_real left, q_real rising, q_real falling, q_real right, q_real h) {
+    q_real a = Q_C(1.0) + Q_EXP(-rising * (x - left));
+    q_real b = Q_C(1.0) + Q_EXP(-falling * (x - right));
+    return h / (a * b);
+}",
+    ),
+    (
+        "q_pi_shape",
+        &["q_le", "q_lt"],
+        "static q_real q_pi_shape(q_real x, q_real bl, q_real tl, q_real tr, q_real br, q_real h) {
+    q_real s, z, t;
+    if (q_le(x, bl)) {
+        s = Q_C(0.0);
+    } else if (q_le(x, Q_C(0.5) * (bl + tl))) {
+        t = (x - bl) / (tl - bl);
+        s = Q_C(2.0) * (t * t);
+    } else if (q_lt(x, tl)) {
+        t = (x - tl) / (tl - bl);
+        s = Q_C(1.0) - Q_C(2.0) * (t * t);
+    } else {
+        s = Q_C(1.0);
+    }
+    if (q_le(x, tr)) {
+        z = Q_C(1.0);
+    } else if (q_le(x, Q_C(0.5) * (tr + br))) {
+        t = (x - tr) / (br - tr);
+        z = Q_C(1.0) - Q_C(2.0) * (t * t);
+    } else if (q_lt(x, br)) {
+        t = (x - br) / (br - tr);
+        z = Q_C(2.0) * (t * t);
+    } else {
+        z = Q_C(0.0);
+    }
+    return h * s * z;
+}",
+    ),
+    (
+        "q_s_shape",
+        &["q_le", "q_lt"],
+        "static q_real q_s_shape(q_real x, q_real start, q_real end, q_real h) {
+    q_real t;
+    if (q_le(x, start)) return h * Q_C(0.0);
+    if (q_le(x, Q_C(0.5) * (start + end))) {
+        t = (x - start) / (end - start);
+        return h * (Q_C(2.0) * (t * t));
+    }
+    if (q_lt(x, end)) {
+        t = (x - end) / (end - start);
+        return h * (Q_C(1.0) - Q_C(2.0) * (t * t));
+    }
+    return h;
+}",
+    ),
+    (
+        "q_z_shape",
+        &["q_le", "q_lt"],
+        "static q_real q_z_shape(q_real x, q_real start, q_real end, q_real h) {
+    q_real t;
+    if (q_le(x, start)) return h;
+    if (q_le(x, Q_C(0.5) * (start + end))) {
+        t = (x - start) / (end - start);
+        return h * (Q_C(1.0) - Q_C(2.0) * (t * t));
+    }
+    if (q_lt(x, end)) {
+        t = (x - end) / (end - start);
+        return h * (Q_C(2.0) * (t * t));
+    }
+    return h * Q_C(0.0);
+}",
+    ),
+    (
+        "q_ramp",
+        &["q_eq", "q_lt", "q_le", "q_ge"],
+        "static q_real q_ramp(q_real x, q_real start, q_real end, q_real h) {
+    if (q_eq(start, end)) return h * Q_C(0.0);
+    if (q_lt(start, end)) {
+        if (q_le(x, start)) return h * Q_C(0.0);
+        if (q_ge(x, end)) return h;
+        return h * (x - start) / (end - start);
+    }
+    if (q_ge(x, start)) return h * Q_C(0.0);
+    if (q_le(x, end)) return h;
+    return h * (start - x) / (start - end);
+}",
+    ),
+    (
+        "q_cosine",
+        &["q_lt", "q_gt"],
+        "static q_real q_cosine(q_real x, q_real center, q_real width, q_real h) {
+    if (q_lt(x, center - Q_C(0.5) * width) || q_gt(x, center + Q_C(0.5) * width)) return h * Q_C(0.0);
+    return h * (Q_C(0.5) * (Q_C(1.0) + Q_COS(Q_C(2.0) / width * Q_C(3.141592653589793) * (x - center))));
+}",
+    ),
+    (
+        "q_spike",
+        &[],
+        "static q_real q_spike(q_real x, q_real center, q_real width, q_real h) {
+    return h * Q_EXP(-Q_FABS(Q_C(10.0) / width * (x - center)));
+}",
+    ),
+    (
+        "q_concave",
+        &["q_le", "q_lt", "q_gt"],
+        "static q_real q_concave(q_real x, q_real inflection, q_real end, q_real h) {
+    if (q_le(inflection, end)) {
+        if (q_lt(x, end)) return h * (end - inflection) / (Q_C(2.0) * end - inflection - x);
+    } else if (q_gt(x, end)) {
+        return h * (inflection - end) / (inflection - Q_C(2.0) * end + x);
+    }
+    return h;
+}",
+    ),
+    (
+        "q_discrete",
+        &["q_le", "q_ge", "q_eq"],
+        "static q_real q_discrete(const q_real *xs, const q_real *ys, int n, q_real x) {
+    int lo = 0, hi = 0;
+    if (q_le(x, xs[0])) return ys[0];
+    if (q_ge(x, xs[n - 1])) return ys[n - 1];
+    while (lo < n && xs[lo] < x) lo++;
+    if (q_eq(x, xs[lo])) return ys[lo];
+    hi = lo;
+    while (hi < n && xs[hi] <= x) hi++;
+    if (hi > n - 1) hi = n - 1;
+    lo -= 1;
+    return (ys[hi] - ys[lo]) / (xs[hi] - xs[lo]) * (x - xs[lo]) + ys[lo];
+}",
+    ),
+    ("q_t_minimum", &[], "static q_real q_t_minimum(q_real a, q_real b) { return Q_FMIN(a, b); }"),
+    ("q_t_algebraic_product", &[], "static q_real q_t_algebraic_product(q_real a, q_real b) { return a * b; }"),
+    (
+        "q_t_bounded_difference",
+        &[],
+        "static q_real q_t_bounded_difference(q_real a, q_real b) { return Q_FMAX(Q_C(0.0), a + b - Q_C(1.0)); }",
+    ),
+    (
+        "q_t_drastic_product",
+        &["q_eq"],
+        "static q_real q_t_drastic_product(q_real a, q_real b) { return q_eq(Q_FMAX(a, b), Q_C(1.0)) ? Q_FMIN(a, b) : Q_C(0.0); }",
+    ),
+    (
+        "q_t_einstein_product",
+        &[],
+        "static q_real q_t_einstein_product(q_real a, q_real b) { return (a * b) / (Q_C(2.0) - (a + b - a * b)); }",
+    ),
+    (
+        "q_t_hamacher_product",
+        &["q_eq"],
+        "static q_real q_t_hamacher_product(q_real a, q_real b) { return q_eq(a + b, Q_C(0.0)) ? Q_C(0.0) : (a * b) / (a + b - a * b); }",
+    ),
+    (
+        "q_t_nilpotent_minimum",
+        &["q_gt"],
+        "static q_real q_t_nilpotent_minimum(q_real a, q_real b) { return q_gt(a + b, Q_C(1.0)) ? Q_FMIN(a, b) : Q_C(0.0); }",
+    ),
+    ("q_s_maximum", &[], "static q_real q_s_maximum(q_real a, q_real b) { return Q_FMAX(a, b); }"),
+    ("q_s_algebraic_sum", &[], "static q_real q_s_algebraic_sum(q_real a, q_real b) { return a + b - a * b; }"),
+    ("q_s_bounded_sum", &[], "static q_real q_s_bounded_sum(q_real a, q_real b) { return Q_FMIN(Q_C(1.0), a + b); }"),
+    (
+        "q_s_drastic_sum",
+        &["q_eq"],
+        "static q_real q_s_drastic_sum(q_real a, q_real b) { return q_eq(Q_FMIN(a, b), Q_C(0.0)) ? Q_FMAX(a, b) : Q_C(1.0); }",
+    ),
+    ("q_s_einstein_sum", &[], "static q_real q_s_einstein_sum(q_real a, q_real b) { return (a + b) / (Q_C(1.0) + a * b); }"),
+    (
+        "q_s_hamacher_sum",
+        &["q_eq"],
+        "static q_real q_s_hamacher_sum(q_real a, q_real b) { return q_eq(a * b, Q_C(1.0)) ? Q_C(1.0) : (a + b - Q_C(2.0) * a * b) / (Q_C(1.0) - a * b); }",
+    ),
+    (
+        "q_s_nilpotent_maximum",
+        &["q_lt"],
+        "static q_real q_s_nilpotent_maximum(q_real a, q_real b) { return q_lt(a + b, Q_C(1.0)) ? Q_FMAX(a, b) : Q_C(1.0); }",
+    ),
+    (
+        "q_s_normalized_sum",
+        &[],
+        "static q_real q_s_normalized_sum(q_real a, q_real b) { return (a + b) / Q_FMAX(Q_C(1.0), a + b); }",
+    ),
+    ("q_s_unbounded_sum", &[], "static q_real q_s_unbounded_sum(q_real a, q_real b) { return a + b; }"),
+    ("q_h_not", &[], "static q_real q_h_not(q_real x) { return Q_C(1.0) - x; }"),
+    ("q_h_very", &[], "static q_real q_h_very(q_real x) { return x * x; }"),
+    ("q_h_somewhat", &[], "static q_real q_h_somewhat(q_real x) { return Q_SQRT(x); }"),
+    (
+        "q_h_extremely",
+        &["q_le"],
+        "static q_real q_h_extremely(q_real x) {
+    q_real y;
+    if (q_le(x, Q_C(0.5))) return Q_C(2.0) * x * x;
+    y = Q_C(1.0) - x;
+    return Q_C(1.0) - Q_C(2.0) * y * y;
+}",
+    ),
+    (
+        "q_h_seldom",
+        &["q_le"],
+        "static q_real q_h_seldom(q_real x) {
+    if (q_le(x, Q_C(0.5))) return Q_SQRT(Q_C(0.5) * x);
+    return Q_C(1.0) - Q_SQRT(Q_C(0.5) * (Q_C(1.0) - x));
+}",
+    ),
+    ("q_h_any", &[], "static q_real q_h_any(q_real x) { (void)x; return Q_C(1.0); }"),
+];
+
+fn tnorm_fn(t: TNorm) -> &'static str {
+    match t {
+        TNorm::Minimum => "q_t_minimum",
+        TNorm::AlgebraicProduct => "q_t_algebraic_product",
+        TNorm::BoundedDifference => "q_t_bounded_difference",
+        TNorm::DrasticProduct => "q_t_drastic_product",
+        TNorm::EinsteinProduct => "q_t_einstein_product",
+        TNorm::HamacherProduct => "q_t_hamacher_product",
+        TNorm::NilpotentMinimum => "q_t_nilpotent_minimum",
+    }
+}
+
+fn snorm_fn(s: SNorm) -> &'static str {
+    match s {
+        SNorm::Maximum => "q_s_maximum",
+        SNorm::AlgebraicSum => "q_s_algebraic_sum",
+        SNorm::BoundedSum => "q_s_bounded_sum",
+        SNorm::DrasticSum => "q_s_drastic_sum",
+        SNorm::EinsteinSum => "q_s_einstein_sum",
+        SNorm::HamacherSum => "q_s_hamacher_sum",
+        SNorm::NilpotentMaximum => "q_s_nilpotent_maximum",
+        SNorm::NormalizedSum => "q_s_normalized_sum",
+        SNorm::UnboundedSum => "q_s_unbounded_sum",
+    }
+}
+
+fn hedge_fn(h: Hedge) -> &'static str {
+    match h {
+        Hedge::Not => "q_h_not",
+        Hedge::Very => "q_h_very",
+        Hedge::Somewhat => "q_h_somewhat",
+        Hedge::Extremely => "q_h_extremely",
+        Hedge::Seldom => "q_h_seldom",
+        Hedge::Any => "q_h_any",
+    }
+}
+
+/// How an output's activations become its value.
+#[derive(Clone, Copy, PartialEq)]
+enum Weighted {
+    /// Takagi–Sugeno: each activated term's constant or linear function.
+    Sugeno,
+    /// Tsukamoto: the abscissa where a monotonic term reaches the activation.
+    Tsukamoto,
+}
+
+struct Generator<'e> {
+    engine: &'e Engine,
+    real: Real,
+    needs: BTreeSet<&'static str>,
+    body: String,
+}
+
+impl Generator<'_> {
+    fn lit(&self, x: f64) -> String {
+        self.real.lit(x)
+    }
+
+    fn need(&mut self, helper: &'static str) {
+        if self.needs.insert(helper)
+            && let Some((_, deps, _)) = HELPERS.iter().find(|(n, _, _)| *n == helper)
+        {
+            for d in deps.iter() {
+                self.need(d);
+            }
+        }
+    }
+
+    /// What the generator cannot express, before any code is written.
+    fn check(&self) -> Result<(), ExportError> {
+        let e = self.engine;
+        if e.inputs.is_empty() {
+            return Err(unsupported("the KB has no inputs".into()));
+        }
+        if e.outputs.is_empty() {
+            return Err(unsupported("the KB has no outputs".into()));
+        }
+        for v in &e.inputs {
+            for t in &v.terms {
+                check_term(&format!("input `{}`", v.name), t)?;
+            }
+        }
+        for o in e.outputs.iter().filter(|o| o.enabled) {
+            let what = format!("output `{}`", o.name);
+            if let NoRuleFired::HoldPrevious(_) = o.no_rule_fired {
+                return Err(unsupported(format!(
+                    "{what}: lock-previous (the output keeps its last value, state that NAME_eval has none of)"
+                )));
+            }
+            for t in &o.terms {
+                check_term(&what, t)?;
+            }
+            weighted(o)?;
+        }
+        for b in e.blocks.iter().filter(|b| b.enabled) {
+            if b.activation != Activation::General {
+                return Err(unsupported(format!("{}: activation {}", block_label(b), b.activation)));
+            }
+            for r in &b.rules {
+                if reads_output(&r.antecedent) {
+                    return Err(unsupported(format!(
+                        "{}: a rule reads an output's fuzzy set (chained inference)",
+                        block_label(b)
+                    )));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// The statements of `NAME_eval`.
+    fn eval_body(&mut self) -> Result<(), ExportError> {
+        let e = self.engine;
+        let mut b = String::new();
+        let _ = writeln!(b, "    q_real x[{}];", e.inputs.len());
+        let _ = writeln!(b, "    (void)x;");
+        for (i, v) in e.inputs.iter().enumerate() {
+            if v.lock_range {
+                self.need("q_bound");
+                let _ = writeln!(
+                    b,
+                    "    x[{i}] = q_bound((q_real)in[{i}], {}, {}); /* {} */",
+                    self.lit(v.min),
+                    self.lit(v.max),
+                    comment(&v.name)
+                );
+            } else {
+                let _ = writeln!(b, "    x[{i}] = (q_real)in[{i}]; /* {} */", comment(&v.name));
+            }
+        }
+        // The memberships the rules read, once each.
+        let mut used: BTreeSet<(usize, usize)> = BTreeSet::new();
+        for block in e.blocks.iter().filter(|b| b.enabled) {
+            for r in &block.rules {
+                collect_terms(&r.antecedent, e, &mut used);
+            }
+        }
+        let slots: Vec<(usize, usize)> = used.into_iter().collect();
+        if !slots.is_empty() {
+            let _ = writeln!(b, "    q_real m[{}];", slots.len());
+        }
+        for (k, &(i, t)) in slots.iter().enumerate() {
+            let term = &e.inputs[i].terms[t];
+            let call = self.membership(term, &format!("x[{i}]"));
+            let _ = writeln!(b, "    m[{k}] = isnan(x[{i}]) ? NAN : {call}; /* {}.{} */", e.inputs[i].name, term.name);
+        }
+        // Per output: Σ w·z, Σ w and the number of activations.
+        let kinds: Vec<Option<Weighted>> =
+            e.outputs.iter().map(|o| if o.enabled { weighted(o).ok() } else { None }).collect();
+        let concluded: Vec<bool> = (0..e.outputs.len())
+            .map(|j| {
+                e.outputs[j].enabled
+                    && e.blocks
+                        .iter()
+                        .filter(|b| b.enabled)
+                        .any(|b| b.rules.iter().any(|r| r.consequent.iter().any(|c| c.output == j)))
+            })
+            .collect();
+        let any_rule = e.blocks.iter().any(|b| b.enabled && !b.rules.is_empty());
+        for (j, &c) in concluded.iter().enumerate() {
+            if c {
+                let _ = writeln!(b, "    q_real s{j} = Q_C(0.0), w{j} = Q_C(0.0);");
+                let _ = writeln!(b, "    int n{j} = 0;");
+            }
+        }
+        if any_rule {
+            let _ = writeln!(b, "    q_real d;");
+        }
+        let threshold = match e.semantics {
+            Semantics::Fuzzylite => format!("d >= {}", self.lit(crate::fuzzy::op::MACHEPS)),
+            Semantics::Matlab => format!("d > {}", self.lit(0.0)),
+        };
+        let index = |i: usize, t: usize| slots.binary_search(&(i, t)).unwrap_or(0);
+        for block in e.blocks.iter().filter(|b| b.enabled) {
+            let _ = writeln!(b, "    /* {} */", comment(&block_label(block)));
+            for r in &block.rules {
+                let antecedent = self.antecedent(block, &r.antecedent, &index);
+                let degree =
+                    if r.weight == 1.0 { antecedent } else { format!("{} * {antecedent}", self.lit(r.weight)) };
+                let _ = writeln!(b, "    d = {degree};");
+                let _ = writeln!(b, "    if ({threshold}) {{");
+                for c in &r.consequent {
+                    let out = &e.outputs[c.output];
+                    if !out.enabled {
+                        continue;
+                    }
+                    for h in c.hedges.iter().rev() {
+                        self.need(hedge_fn(*h));
+                        let _ = writeln!(b, "        d = {}(d);", hedge_fn(*h));
+                    }
+                    let j = c.output;
+                    let z = self.conclusion(&out.terms[c.term], kinds[j])?;
+                    let _ = writeln!(b, "        s{j} += d * {z}; w{j} += d; n{j}++;");
+                }
+                let _ = writeln!(b, "    }}");
+            }
+        }
+        for (j, out) in e.outputs.iter().enumerate() {
+            if !out.enabled {
+                let _ = writeln!(b, "    out[{j}] = NAN; /* {} (disabled) */", comment(&out.name));
+                continue;
+            }
+            let fallback = match out.no_rule_fired {
+                NoRuleFired::Value(v) | NoRuleFired::HoldPrevious(v) => self.lit(v),
+                NoRuleFired::MidRange => format!("Q_C(0.5) * ({} + {})", self.lit(out.min), self.lit(out.max)),
+            };
+            let value = if concluded[j] {
+                let average = matches!(out.defuzzifier, Some(Defuzzifier::WeightedAverage(_)));
+                let raw = if out.defuzzifier.is_none() {
+                    "NAN".to_string()
+                } else if average {
+                    format!("s{j} / w{j}")
+                } else {
+                    format!("s{j}")
+                };
+                let empty = match e.semantics {
+                    Semantics::Fuzzylite => format!("n{j} == 0"),
+                    Semantics::Matlab if out.defuzzifier.is_some() => format!("n{j} == 0 || w{j} == Q_C(0.0)"),
+                    Semantics::Matlab => format!("n{j} == 0"),
+                };
+                format!("({empty}) ? {fallback} : {raw}")
+            } else {
+                fallback
+            };
+            let value = if out.lock_range {
+                self.need("q_bound");
+                format!("q_bound({value}, {}, {})", self.lit(out.min), self.lit(out.max))
+            } else {
+                value
+            };
+            let _ = writeln!(b, "    out[{j}] = (double)({value}); /* {} */", comment(&out.name));
+        }
+        self.body = b;
+        Ok(())
+    }
+
+    /// The C expression of an antecedent's degree.
+    fn antecedent(
+        &mut self,
+        block: &crate::fuzzy::RuleBlock,
+        a: &Antecedent,
+        index: &dyn Fn(usize, usize) -> usize,
+    ) -> String {
+        match a {
+            Antecedent::Is(p) => {
+                if p.hedges.last() == Some(&Hedge::Any) {
+                    return self.hedged(&p.hedges, "NAN".into());
+                }
+                let VarRef::Input(i) = p.var else {
+                    return "NAN".into();
+                };
+                if !self.engine.inputs[i].enabled {
+                    return self.lit(0.0);
+                }
+                let mu = format!("m[{}]", index(i, p.term.unwrap_or(0)));
+                self.hedged(&p.hedges, mu)
+            }
+            Antecedent::And(l, r) | Antecedent::Or(l, r) => {
+                let (l, r) = (self.antecedent(block, l, index), self.antecedent(block, r, index));
+                let f = match a {
+                    Antecedent::And(..) => block.conjunction.map(tnorm_fn),
+                    _ => block.disjunction.map(snorm_fn),
+                };
+                match f {
+                    Some(f) => {
+                        self.need(f);
+                        format!("{f}({l}, {r})")
+                    }
+                    None => "NAN".into(),
+                }
+            }
+        }
+    }
+
+    /// `hedges` applied right to left to `x`.
+    fn hedged(&mut self, hedges: &[Hedge], x: String) -> String {
+        hedges.iter().rev().fold(x, |acc, h| {
+            let f = hedge_fn(*h);
+            self.need(f);
+            format!("{f}({acc})")
+        })
+    }
+
+    /// A term's membership of `x` (not NaN) as a call.
+    fn membership(&mut self, term: &Term, x: &str) -> String {
+        let real = self.real;
+        let l = move |v: f64| real.lit(v);
+        let h = l(term.height);
+        let (f, args): (&'static str, Vec<f64>) = match term.shape {
+            Shape::Triangle { a, b, c } => ("q_triangle", vec![a, b, c]),
+            Shape::Trapezoid { a, b, c, d } => ("q_trapezoid", vec![a, b, c, d]),
+            Shape::Rectangle { start, end } => ("q_rectangle", vec![start, end]),
+            Shape::Gaussian { mean, sd } => ("q_gaussian", vec![mean, sd]),
+            Shape::GaussianProduct { mean_a, sd_a, mean_b, sd_b } => {
+                ("q_gaussian_product", vec![mean_a, sd_a, mean_b, sd_b])
+            }
+            Shape::Bell { center, width, slope } => ("q_bell", vec![center, width, slope]),
+            Shape::Sigmoid { inflection, slope } => ("q_sigmoid", vec![inflection, slope]),
+            Shape::SigmoidDifference { left, rising, falling, right } => {
+                ("q_sigmoid_difference", vec![left, rising, falling, right])
+            }
+            Shape::SigmoidProduct { left, rising, falling, right } => {
+                ("q_sigmoid_product", vec![left, rising, falling, right])
+            }
+            Shape::PiShape { bottom_left, top_left, top_right, bottom_right } => {
+                ("q_pi_shape", vec![bottom_left, top_left, top_right, bottom_right])
+            }
+            Shape::SShape { start, end } => ("q_s_shape", vec![start, end]),
+            Shape::ZShape { start, end } => ("q_z_shape", vec![start, end]),
+            Shape::Ramp { start, end } => ("q_ramp", vec![start, end]),
+            Shape::Cosine { center, width } => ("q_cosine", vec![center, width]),
+            Shape::Spike { center, width } => ("q_spike", vec![center, width]),
+            Shape::Concave { inflection, end } => ("q_concave", vec![inflection, end]),
+            Shape::Discrete(ref xy) => {
+                self.need("q_discrete");
+                let xs: Vec<String> = xy.iter().map(|p| l(p.0)).collect();
+                let ys: Vec<String> = xy.iter().map(|p| l(p.1)).collect();
+                return format!(
+                    "{h} * q_discrete((const q_real[]){{{}}}, (const q_real[]){{{}}}, {}, {x})",
+                    xs.join(", "),
+                    ys.join(", "),
+                    xy.len()
+                );
+            }
+            Shape::Constant(v) => return l(v),
+            Shape::Linear(ref c) => return l(c.last().copied().unwrap_or(0.0)),
+            // Refused by `check`.
+            Shape::Function(_) => return "NAN".into(),
+        };
+        self.need(f);
+        let args: Vec<String> = args.into_iter().map(l).collect();
+        format!("{f}({x}, {}, {h})", args.join(", "))
+    }
+
+    /// The value `z` an activated output term contributes at degree `d`.
+    fn conclusion(&mut self, term: &Term, kind: Option<Weighted>) -> Result<String, ExportError> {
+        let real = self.real;
+        let l = move |v: f64| real.lit(v);
+        Ok(match (kind, &term.shape) {
+            (_, Shape::Constant(v)) => l(*v),
+            (_, Shape::Linear(c)) => {
+                // Σ cᵢ·xᵢ over the inputs, then the constant (`term::linear`).
+                let n = self.engine.inputs.len();
+                let mut sum = l(0.0);
+                for (i, ci) in c.iter().take(n).enumerate() {
+                    sum = format!("({sum} + {} * x[{i}])", l(*ci));
+                }
+                if c.len() > n {
+                    sum = format!("({sum} + {})", l(c[c.len() - 1]));
+                }
+                sum
+            }
+            (Some(Weighted::Tsukamoto), shape) => {
+                let h = l(term.height);
+                match *shape {
+                    Shape::Ramp { start, end } => {
+                        format!("({} + ({} - {}) * d / {h})", l(start), l(end), l(start))
+                    }
+                    Shape::Sigmoid { inflection, slope } => {
+                        format!("({} + Q_LOG({h} / d - Q_C(1.0)) / -{})", l(inflection), l(slope))
+                    }
+                    Shape::Concave { inflection, end } => {
+                        format!(
+                            "({h} * ({} - {}) / d + Q_C(2.0) * {} - {})",
+                            l(inflection),
+                            l(end),
+                            l(end),
+                            l(inflection)
+                        )
+                    }
+                    Shape::SShape { start, end } => {
+                        let (a, b) = (l(start), l(end));
+                        format!(
+                            "((d / {h}) <= Q_C(0.5) ? {a} + ({b} - {a}) * Q_SQRT((d / {h}) / Q_C(2.0)) : {b} - ({b} - {a}) * Q_SQRT((Q_C(1.0) - d / {h}) / Q_C(2.0)))"
+                        )
+                    }
+                    Shape::ZShape { start, end } => {
+                        let (a, b) = (l(start), l(end));
+                        format!(
+                            "((d / {h}) >= Q_C(0.5) ? {a} + ({b} - {a}) * Q_SQRT((Q_C(1.0) - d / {h}) / Q_C(2.0)) : {b} - ({b} - {a}) * Q_SQRT((d / {h}) / Q_C(2.0)))"
+                        )
+                    }
+                    _ => self.degree_membership(term),
+                }
+            }
+            _ => self.degree_membership(term),
+        })
+    }
+
+    /// The membership of the activation degree `d` itself (fuzzylite's value of a
+    /// non-constant consequent).
+    fn degree_membership(&mut self, term: &Term) -> String {
+        let call = self.membership(term, "d");
+        format!("(isnan(d) ? NAN : {call})")
+    }
+
+    fn header(&self, name: &str) -> String {
+        let e = self.engine;
+        let guard = format!("{}_H", name.to_ascii_uppercase());
+        let mut h = String::new();
+        let _ = writeln!(
+            h,
+            "/* {name}.h: the fuzzy knowledge base `{}` as C99, generated by qfi {} ({} arithmetic).",
+            comment(&e.name),
+            env!("CARGO_PKG_VERSION"),
+            self.real
+        );
+        let _ = writeln!(h, " * Regenerate with `qfi kb export-c`; do not edit. */");
+        let _ = writeln!(h, "#ifndef {guard}\n#define {guard}\n");
+        let _ = writeln!(h, "#define {name}_INPUTS {}\n#define {name}_OUTPUTS {}\n", e.inputs.len(), e.outputs.len());
+        let _ = writeln!(h, "/* Names and ranges, in the order of in[] and out[]. */");
+        let _ = writeln!(h, "extern const char *const {name}_input_names[{name}_INPUTS];");
+        let _ = writeln!(h, "extern const double {name}_input_min[{name}_INPUTS];");
+        let _ = writeln!(h, "extern const double {name}_input_max[{name}_INPUTS];");
+        let _ = writeln!(h, "extern const char *const {name}_output_names[{name}_OUTPUTS];");
+        let _ = writeln!(h, "extern const double {name}_output_min[{name}_OUTPUTS];");
+        let _ = writeln!(h, "extern const double {name}_output_max[{name}_OUTPUTS];\n");
+        let _ = writeln!(h, "/* One inference: in[{name}_INPUTS] to out[{name}_OUTPUTS]. No state, no allocation. */");
+        let _ = writeln!(h, "void {name}_eval(const double in[], double out[]);\n");
+        let _ = writeln!(h, "#endif");
+        h
+    }
+
+    fn source(&self, name: &str) -> String {
+        let e = self.engine;
+        let mut s = String::new();
+        let _ = writeln!(s, "/* {name}.c: generated by qfi {}; do not edit. */", env!("CARGO_PKG_VERSION"));
+        let _ = writeln!(s, "#include <math.h>\n#include \"{name}.h\"\n");
+        match self.real {
+            Real::Double => s.push_str(
+                "typedef double q_real;\n#define Q_C(x) x\n#define Q_FABS fabs\n#define Q_EXP exp\n#define Q_POW pow\n\
+                 #define Q_SQRT sqrt\n#define Q_COS cos\n#define Q_LOG log\n#define Q_FMIN fmin\n#define Q_FMAX fmax\n",
+            ),
+            Real::Float => s.push_str(
+                "typedef float q_real;\n#define Q_C(x) x##f\n#define Q_FABS fabsf\n#define Q_EXP expf\n#define Q_POW powf\n\
+                 #define Q_SQRT sqrtf\n#define Q_COS cosf\n#define Q_LOG logf\n#define Q_FMIN fminf\n#define Q_FMAX fmaxf\n",
+            ),
+        }
+        let _ = writeln!(s, "#define Q_EPS {}\n", self.lit(crate::fuzzy::op::MACHEPS));
+        let names = |v: Vec<&str>| v.into_iter().map(c_string).collect::<Vec<_>>().join(", ");
+        let nums = |v: Vec<f64>| v.into_iter().map(|x| Real::Double.lit(x)).collect::<Vec<_>>().join(", ");
+        let _ = writeln!(
+            s,
+            "const char *const {name}_input_names[{name}_INPUTS] = {{{}}};",
+            names(e.inputs.iter().map(|v| v.name.as_str()).collect())
+        );
+        let _ = writeln!(
+            s,
+            "const double {name}_input_min[{name}_INPUTS] = {{{}}};",
+            nums(e.inputs.iter().map(|v| v.min).collect())
+        );
+        let _ = writeln!(
+            s,
+            "const double {name}_input_max[{name}_INPUTS] = {{{}}};",
+            nums(e.inputs.iter().map(|v| v.max).collect())
+        );
+        let _ = writeln!(
+            s,
+            "const char *const {name}_output_names[{name}_OUTPUTS] = {{{}}};",
+            names(e.outputs.iter().map(|v| v.name.as_str()).collect())
+        );
+        let _ = writeln!(
+            s,
+            "const double {name}_output_min[{name}_OUTPUTS] = {{{}}};",
+            nums(e.outputs.iter().map(|v| v.min).collect())
+        );
+        let _ = writeln!(
+            s,
+            "const double {name}_output_max[{name}_OUTPUTS] = {{{}}};\n",
+            nums(e.outputs.iter().map(|v| v.max).collect())
+        );
+        for (n, _, code) in HELPERS {
+            if self.needs.contains(n) {
+                let _ = writeln!(s, "{code}");
+            }
+        }
+        let _ = writeln!(s, "\nvoid {name}_eval(const double in[], double out[]) {{");
+        s.push_str(&self.body);
+        let _ = writeln!(s, "}}");
+        s
+    }
+}
+
+fn block_label(b: &crate::fuzzy::RuleBlock) -> String {
+    if b.name.is_empty() { "rule block".into() } else { format!("rule block `{}`", b.name) }
+}
+
+fn check_term(what: &str, t: &Term) -> Result<(), ExportError> {
+    match &t.shape {
+        Shape::Function(_) => Err(unsupported(format!("{what}: term `{}` is a Function (a formula)", t.name))),
+        Shape::Discrete(xy)
+            if xy.is_empty() || xy.iter().any(|p| p.0.is_nan()) || xy.windows(2).any(|w| w[1].0 < w[0].0) =>
+        {
+            Err(unsupported(format!("{what}: Discrete term `{}` whose abscissae are not in order", t.name)))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// How a weighted output reads its activations; an error for what is not generated.
+fn weighted(o: &crate::fuzzy::OutputVariable) -> Result<Weighted, ExportError> {
+    let what = format!("output `{}`", o.name);
+    let kind = match o.defuzzifier {
+        None => return Ok(Weighted::Sugeno),
+        Some(Defuzzifier::WeightedAverage(k)) | Some(Defuzzifier::WeightedSum(k)) => k,
+        Some(d) => {
+            return Err(unsupported(format!(
+                "{what}: defuzzifier {} (integral defuzzifiers are not generated yet)",
+                d.name()
+            )));
+        }
+    };
+    let sugeno = |t: &Term| matches!(t.shape, Shape::Constant(_) | Shape::Linear(_));
+    Ok(match kind {
+        WeightedKind::TakagiSugeno => Weighted::Sugeno,
+        WeightedKind::Tsukamoto => Weighted::Tsukamoto,
+        WeightedKind::Automatic if o.terms.iter().all(sugeno) => Weighted::Sugeno,
+        WeightedKind::Automatic if !o.terms.iter().any(sugeno) => Weighted::Tsukamoto,
+        WeightedKind::Automatic => {
+            return Err(unsupported(format!(
+                "{what}: Automatic weighted defuzzifier over both constant/linear and other terms (its kind depends on which fires first)"
+            )));
+        }
+    })
+}
+
+fn reads_output(a: &Antecedent) -> bool {
+    match a {
+        Antecedent::Is(p) => matches!(p.var, VarRef::Output(_)) && p.hedges.last() != Some(&Hedge::Any),
+        Antecedent::And(l, r) | Antecedent::Or(l, r) => reads_output(l) || reads_output(r),
+    }
+}
+
+fn collect_terms(a: &Antecedent, e: &Engine, used: &mut BTreeSet<(usize, usize)>) {
+    match a {
+        Antecedent::Is(p) => {
+            if p.hedges.last() == Some(&Hedge::Any) {
+                return;
+            }
+            if let VarRef::Input(i) = p.var
+                && e.inputs[i].enabled
+            {
+                used.insert((i, p.term.unwrap_or(0)));
+            }
+        }
+        Antecedent::And(l, r) | Antecedent::Or(l, r) => {
+            collect_terms(l, e, used);
+            collect_terms(r, e, used);
+        }
+    }
+}

@@ -1,0 +1,195 @@
+//! C code generation: a knowledge base as a portable C99 module ([`kb`]), for the robot's
+//! microcontroller.
+//!
+//! The generated code has no heap, no mutable globals and no library but `<math.h>`; it
+//! computes what [`Evaluator`](crate::fuzzy::Evaluator) computes, with the same operations in
+//! the same order, so that in `double` it gives the engine's numbers (the tests check 1e-12 on
+//! every shipped KB and fuzzylite's examples). In `float` the same code runs in single
+//! precision.
+
+pub mod kb;
+
+use std::fmt;
+
+/// The floating-point type of the generated arithmetic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Real {
+    #[default]
+    Double,
+    Float,
+}
+
+impl Real {
+    pub fn name(self) -> &'static str {
+        match self {
+            Real::Double => "double",
+            Real::Float => "float",
+        }
+    }
+
+    /// A C literal of this type for `x` (parenthesised when negative; `NAN`, `INFINITY`).
+    pub fn lit(self, x: f64) -> String {
+        let (text, negative) = match self {
+            Real::Double => (c_number(x, format!("{x:?}")), x.is_sign_negative()),
+            Real::Float => {
+                let f = x as f32;
+                let t = c_number(f as f64, format!("{f:?}"));
+                (if f.is_finite() { format!("{t}f") } else { t }, f.is_sign_negative())
+            }
+        };
+        if negative && !x.is_nan() { format!("({text})") } else { text }
+    }
+}
+
+/// `debug` (Rust's shortest round-trip form, which C reads back to the same value) with the
+/// non-finite values spelled as `<math.h>` does.
+fn c_number(x: f64, debug: String) -> String {
+    if x.is_nan() {
+        "NAN".into()
+    } else if x == f64::INFINITY {
+        "INFINITY".into()
+    } else if x == f64::NEG_INFINITY {
+        "-INFINITY".into()
+    } else {
+        debug
+    }
+}
+
+impl std::str::FromStr for Real {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "double" => Ok(Real::Double),
+            "float" => Ok(Real::Float),
+            _ => Err(format!("expected double or float, found `{s}`")),
+        }
+    }
+}
+
+impl fmt::Display for Real {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// A generated module: `NAME.h` and `NAME.c`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CModule {
+    pub name: String,
+    pub header: String,
+    pub source: String,
+}
+
+/// Why a module could not be generated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ExportError {
+    #[error(
+        "`{0}` is not a C identifier (letters, digits and `_`, not starting with a digit, no C keyword): give one with --name"
+    )]
+    Name(String),
+    /// A feature of the engine the generator does not express, named.
+    #[error("cannot export to C: {0}")]
+    Unsupported(String),
+}
+
+const C_KEYWORDS: &[&str] = &[
+    "auto",
+    "break",
+    "case",
+    "char",
+    "const",
+    "continue",
+    "default",
+    "do",
+    "double",
+    "else",
+    "enum",
+    "extern",
+    "float",
+    "for",
+    "goto",
+    "if",
+    "inline",
+    "int",
+    "long",
+    "register",
+    "restrict",
+    "return",
+    "short",
+    "signed",
+    "sizeof",
+    "static",
+    "struct",
+    "switch",
+    "typedef",
+    "union",
+    "unsigned",
+    "void",
+    "volatile",
+    "while",
+    "_Bool",
+    "_Complex",
+    "_Imaginary",
+];
+
+/// Whether `name` can prefix the module's identifiers (`NAME_eval`, `NAME_INPUTS`).
+pub fn is_c_identifier(name: &str) -> bool {
+    let mut chars = name.chars();
+    let first_ok = chars.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_');
+    first_ok && chars.all(|c| c.is_ascii_alphanumeric() || c == '_') && !C_KEYWORDS.contains(&name) && name.len() <= 31
+}
+
+/// A C string literal of `s` (names are identifiers, but escape anyway).
+pub(crate) fn c_string(s: &str) -> String {
+    let mut out = String::from("\"");
+    for c in s.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            c if c.is_ascii_graphic() || c == ' ' => out.push(c),
+            c => {
+                let mut buf = [0u8; 4];
+                for b in c.encode_utf8(&mut buf).bytes() {
+                    out.push_str(&format!("\\{b:03o}"));
+                }
+            }
+        }
+    }
+    out.push('"');
+    out
+}
+
+/// Text for a C comment (no `*/` inside, one line).
+pub(crate) fn comment(s: &str) -> String {
+    s.replace("*/", "* /").replace(['\n', '\r'], " ")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn literals_read_back_to_the_same_value() {
+        assert_eq!(Real::Double.lit(0.1), "0.1");
+        assert_eq!(Real::Double.lit(-0.5), "(-0.5)");
+        assert_eq!(Real::Double.lit(1e-6), "1e-6");
+        assert_eq!(Real::Double.lit(f64::NEG_INFINITY), "(-INFINITY)");
+        assert_eq!(Real::Double.lit(f64::NAN), "NAN");
+        assert_eq!(Real::Float.lit(0.1), "0.1f");
+        assert_eq!(Real::Float.lit(1e300), "INFINITY");
+        for x in [std::f64::consts::PI, -1076.860621759053, 5e-324, 1.7976931348623157e308, 123456789.0] {
+            let t = Real::Double.lit(x);
+            assert_eq!(t.trim_matches(['(', ')']).parse::<f64>().unwrap(), x, "{t}");
+        }
+    }
+
+    #[test]
+    fn c_identifiers() {
+        assert!(is_c_identifier("kb2"));
+        assert!(is_c_identifier("_x9"));
+        for bad in ["", "9kb", "kb.2", "double", "a-b", "kb é"] {
+            assert!(!is_c_identifier(bad), "{bad}");
+        }
+        assert_eq!(c_string("a\"b"), "\"a\\\"b\"");
+    }
+}
