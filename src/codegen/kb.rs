@@ -16,6 +16,7 @@ use std::collections::BTreeSet;
 use std::fmt::Write;
 
 use super::{CModule, ExportError, Real, c_string, comment, is_c_identifier};
+use crate::fuzzy::grid::GridIndex;
 use crate::fuzzy::{
     Activation, Antecedent, Defuzzifier, Engine, Hedge, NoRuleFired, SNorm, Semantics, Shape, TNorm, Term, VarRef,
     WeightedKind,
@@ -27,9 +28,13 @@ pub fn export(engine: &Engine, name: Option<&str>, real: Real) -> Result<CModule
     if !is_c_identifier(&name) {
         return Err(ExportError::Name(name));
     }
-    let mut g = Generator { engine, real, needs: BTreeSet::new(), body: String::new() };
+    let mut g = Generator { engine, real, needs: BTreeSet::new(), tables: String::new(), body: String::new() };
     g.check()?;
-    g.eval_body()?;
+    let grid = GridIndex::build(&engine.inputs, &engine.outputs, &engine.blocks);
+    match grid.as_ref().and_then(GridIndex::fast3_view) {
+        Some(v) if v.axes.iter().all(|a| a.triangle.iter().all(Option::is_some)) => g.grid_body(&v),
+        _ => g.eval_body()?,
+    }
     let header = g.header(&name);
     let source = g.source(&name);
     Ok(CModule { name, header, source })
@@ -57,6 +62,29 @@ const HELPERS: &[(&str, &[&str], &str)] = &[
     if (q_lt(x, b)) return a == -INFINITY ? h : h * (x - a) / (b - a);
     if (c == INFINITY) return h;
     return h * (c - x) / (c - b);
+}",
+    ),
+    (
+        "q_cover",
+        &["q_triangle"],
+        "/* The covering terms of x (supports sorted by both ends): their cell offsets and
+ * memberships; -1 when more than Q_COVER cover it. */
+static int q_cover(int n, const q_real *lo, const q_real *hi, const q_real (*tri)[4], const long *off, q_real x,
+                   long *o, q_real *mu) {
+    int first = 0, k, c = 0;
+    q_real m;
+    for (k = 0; k < n; k++) first += hi[k] < x;
+    for (k = first; k < n; k++) {
+        if (lo[k] > x) break;
+        m = q_triangle(x, tri[k][0], tri[k][1], tri[k][2], tri[k][3]);
+        if (m != Q_C(0.0)) {
+            if (c == Q_COVER) return -1;
+            o[c] = off[k];
+            mu[c] = m;
+            c++;
+        }
+    }
+    return c;
 }",
     ),
     (
@@ -375,6 +403,8 @@ struct Generator<'e> {
     engine: &'e Engine,
     real: Real,
     needs: BTreeSet<&'static str>,
+    /// Static tables the body reads (the grid path's).
+    tables: String,
     body: String,
 }
 
@@ -439,22 +469,7 @@ impl Generator<'_> {
     fn eval_body(&mut self) -> Result<(), ExportError> {
         let e = self.engine;
         let mut b = String::new();
-        let _ = writeln!(b, "    q_real x[{}];", e.inputs.len());
-        let _ = writeln!(b, "    (void)x;");
-        for (i, v) in e.inputs.iter().enumerate() {
-            if v.lock_range {
-                self.need("q_bound");
-                let _ = writeln!(
-                    b,
-                    "    x[{i}] = q_bound((q_real)in[{i}], {}, {}); /* {} */",
-                    self.lit(v.min),
-                    self.lit(v.max),
-                    comment(&v.name)
-                );
-            } else {
-                let _ = writeln!(b, "    x[{i}] = (q_real)in[{i}]; /* {} */", comment(&v.name));
-            }
-        }
+        self.lock_inputs(&mut b);
         // The memberships the rules read, once each.
         let mut used: BTreeSet<(usize, usize)> = BTreeSet::new();
         for block in e.blocks.iter().filter(|b| b.enabled) {
@@ -522,6 +537,36 @@ impl Generator<'_> {
                 let _ = writeln!(b, "    }}");
             }
         }
+        self.finish_outputs(&mut b, &concluded);
+        self.body = b;
+        Ok(())
+    }
+
+    /// `x[]`: the inputs, range-locked where the KB says so.
+    fn lock_inputs(&mut self, b: &mut String) {
+        let e = self.engine;
+        let _ = writeln!(b, "    q_real x[{}];", e.inputs.len());
+        let _ = writeln!(b, "    (void)x;");
+        for (i, v) in e.inputs.iter().enumerate() {
+            if v.lock_range {
+                self.need("q_bound");
+                let _ = writeln!(
+                    b,
+                    "    x[{i}] = q_bound((q_real)in[{i}], {}, {}); /* {} */",
+                    self.lit(v.min),
+                    self.lit(v.max),
+                    comment(&v.name)
+                );
+            } else {
+                let _ = writeln!(b, "    x[{i}] = (q_real)in[{i}]; /* {} */", comment(&v.name));
+            }
+        }
+    }
+
+    /// `out[]` from each output's sums `s`, `w` and activation count `n`: the weighted value,
+    /// or the no-rule-fired value, range-locked where the KB says so.
+    fn finish_outputs(&mut self, b: &mut String, concluded: &[bool]) {
+        let e = self.engine;
         for (j, out) in e.outputs.iter().enumerate() {
             if !out.enabled {
                 let _ = writeln!(b, "    out[{j}] = NAN; /* {} (disabled) */", comment(&out.name));
@@ -557,8 +602,130 @@ impl Generator<'_> {
             };
             let _ = writeln!(b, "    out[{j}] = (double)({value}); /* {} */", comment(&out.name));
         }
+    }
+
+    /// The statements of `NAME_eval` for a grid KB on the engine's three-input path: its
+    /// tables (each input's terms in support order, the cell table of weights and constants)
+    /// and its loops — the covering terms of each input, then only the cells they span, in
+    /// the engine's order. A NaN input, or more than [`COVER`](crate::fuzzy::grid::COVER)
+    /// terms covering one, takes the rules one by one from the same table (the general path).
+    fn grid_body(&mut self, v: &crate::fuzzy::grid::Fast3View<'_>) {
+        let e = self.engine;
+        let n_out = v.averages.len();
+        let width = 1 + n_out;
+        let real = self.real;
+        let list = |xs: &mut dyn Iterator<Item = String>| xs.collect::<Vec<_>>().join(", ");
+        let mut t = String::new();
+        let _ = writeln!(t, "#define Q_COVER {}", crate::fuzzy::grid::COVER);
+        for (i, a) in v.axes.iter().enumerate() {
+            let n = a.lo.len();
+            let _ = writeln!(t, "/* {}: terms in the order of their supports */", comment(&e.inputs[i].name));
+            let _ =
+                writeln!(t, "static const q_real q_lo{i}[{n}] = {{{}}};", list(&mut a.lo.iter().map(|&x| real.lit(x))));
+            let _ =
+                writeln!(t, "static const q_real q_hi{i}[{n}] = {{{}}};", list(&mut a.hi.iter().map(|&x| real.lit(x))));
+            let _ = writeln!(
+                t,
+                "static const long q_off{i}[{n}] = {{{}}};",
+                list(&mut a.offset.iter().map(|o| o.to_string()))
+            );
+            let tri = a.triangle.iter().map(|p| {
+                let p = p.unwrap_or([f64::NAN; 4]);
+                format!("{{{}}}", list(&mut p.iter().map(|&x| real.lit(x))))
+            });
+            let _ = writeln!(t, "static const q_real q_tri{i}[{n}][4] = {{{}}};", list(&mut tri.into_iter()));
+        }
+        let _ = writeln!(t, "/* per cell: the rule's weight (NAN: no rule) and its {n_out} constants */");
+        let _ = writeln!(t, "static const q_real q_cells[{}] = {{", v.table.len());
+        for row in v.table.chunks(width) {
+            let _ = writeln!(t, "    {},", list(&mut row.iter().map(|&x| real.lit(x))));
+        }
+        let _ = writeln!(t, "}};");
+        let _ = writeln!(t, "/* the cell of each rule, in rule order */");
+        let _ = writeln!(
+            t,
+            "static const long q_rule_cells[{}] = {{{}}};",
+            v.rule_cells.len(),
+            list(&mut v.rule_cells.iter().map(|c| c.to_string()))
+        );
+        self.need("q_triangle");
+        self.need("q_cover");
+        self.tables = t;
+
+        let tn = |me: &mut Self, a: &str, b: &str| -> String {
+            match v.conjunction {
+                Some(c) => {
+                    let f = tnorm_fn(c);
+                    me.need(f);
+                    format!("{f}({a}, {b})")
+                }
+                None => "NAN".into(),
+            }
+        };
+        let fires = match e.semantics {
+            Semantics::Fuzzylite => format!("d >= {}", self.lit(crate::fuzzy::op::MACHEPS)),
+            Semantics::Matlab => format!("d > {}", self.lit(0.0)),
+        };
+        let mut add = String::new();
+        for j in 0..n_out {
+            let _ = write!(add, " s{j} += d * row[{}]; w{j} += d; n{j}++;", 1 + j);
+        }
+        let n: Vec<usize> = v.axes.iter().map(|a| a.lo.len()).collect();
+        let mut b = String::new();
+        self.lock_inputs(&mut b);
+        for j in 0..n_out {
+            let _ = writeln!(b, "    q_real s{j} = Q_C(0.0), w{j} = Q_C(0.0);");
+            let _ = writeln!(b, "    int n{j} = 0;");
+        }
+        let _ = writeln!(b, "    q_real d;");
+        let _ =
+            writeln!(b, "    long o[3][Q_COVER];\n    q_real mu[3][Q_COVER];\n    int c[3] = {{-1, -1, -1}}, i, j, k;");
+        let _ = writeln!(b, "    int grid = !isnan(x[0]) && !isnan(x[1]) && !isnan(x[2]);");
+        let _ = writeln!(b, "    if (grid) c[0] = q_cover({}, q_lo0, q_hi0, q_tri0, q_off0, x[0], o[0], mu[0]);", n[0]);
+        let _ = writeln!(
+            b,
+            "    if (grid && c[0] > 0) c[1] = q_cover({}, q_lo1, q_hi1, q_tri1, q_off1, x[1], o[1], mu[1]);",
+            n[1]
+        );
+        let _ = writeln!(
+            b,
+            "    if (grid && c[0] > 0 && c[1] > 0) c[2] = q_cover({}, q_lo2, q_hi2, q_tri2, q_off2, x[2], o[2], mu[2]);",
+            n[2]
+        );
+        let _ = writeln!(b, "    /* no term covers an input: no rule fires; more than Q_COVER: the general path */");
+        let _ = writeln!(b, "    grid = grid && c[0] >= 0 && (c[0] == 0 || (c[1] >= 0 && (c[1] == 0 || c[2] >= 0)));");
+        let _ = writeln!(b, "    if (grid) {{");
+        let _ = writeln!(b, "        for (i = 0; i < c[0] && c[1] > 0 && c[2] > 0; i++) {{");
+        let _ = writeln!(b, "            for (j = 0; j < c[1]; j++) {{");
+        let _ = writeln!(b, "                long ab = o[0][i] + o[1][j];");
+        let dab = tn(self, "mu[0][i]", "mu[1][j]");
+        let _ = writeln!(b, "                q_real dab = {dab};");
+        let _ = writeln!(b, "                for (k = 0; k < c[2]; k++) {{");
+        let _ = writeln!(b, "                    const q_real *row = q_cells + ab + o[2][k];");
+        let d = tn(self, "dab", "mu[2][k]");
+        let _ = writeln!(b, "                    d = row[0] * {d};");
+        let _ = writeln!(b, "                    if ({fires}) {{{add} }}");
+        let _ = writeln!(b, "                }}\n            }}\n        }}");
+        let _ = writeln!(b, "    }} else {{");
+        let _ = writeln!(b, "        long r;");
+        let _ = writeln!(b, "        q_real m0[{}], m1[{}], m2[{}];", n[0], n[1], n[2]);
+        for (i, var) in e.inputs.iter().enumerate() {
+            for (k, term) in var.terms.iter().enumerate() {
+                let call = self.membership(term, &format!("x[{i}]"));
+                let _ = writeln!(b, "        m{i}[{k}] = isnan(x[{i}]) ? NAN : {call};");
+            }
+        }
+        let _ = writeln!(b, "        for (r = 0; r < {}; r++) {{", v.rule_cells.len());
+        let _ = writeln!(b, "            long cell = q_rule_cells[r];");
+        let _ = writeln!(b, "            const q_real *row = q_cells + cell * {width};");
+        let s = v.strides;
+        let ab = tn(self, &format!("m0[cell / {} % {}]", s[0], n[0]), &format!("m1[cell / {} % {}]", s[1], n[1]));
+        let abc = tn(self, &ab, &format!("m2[cell / {} % {}]", s[2], n[2]));
+        let _ = writeln!(b, "            d = row[0] * {abc};");
+        let _ = writeln!(b, "            if ({fires}) {{{add} }}");
+        let _ = writeln!(b, "        }}\n    }}");
+        self.finish_outputs(&mut b, &vec![true; n_out]);
         self.body = b;
-        Ok(())
     }
 
     /// The C expression of an antecedent's degree.
@@ -796,6 +963,7 @@ impl Generator<'_> {
             "const double {name}_output_max[{name}_OUTPUTS] = {{{}}};\n",
             nums(e.outputs.iter().map(|v| v.max).collect())
         );
+        s.push_str(&self.tables);
         for (n, _, code) in HELPERS {
             if self.needs.contains(n) {
                 let _ = writeln!(s, "{code}");

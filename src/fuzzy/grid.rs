@@ -188,6 +188,26 @@ impl GridIndex {
         self.fast3.is_some()
     }
 
+    /// The three-input path's tables, when it applies (for the C generator, which writes them
+    /// out and runs the same loops).
+    pub(crate) fn fast3_view(&self) -> Option<Fast3View<'_>> {
+        let f = self.fast3.as_ref()?;
+        fn axis(a: &Axis) -> AxisView<'_> {
+            AxisView { lo: &a.lo, hi: &a.hi, offset: &a.offset, triangle: &a.triangle }
+        }
+        let mut rules: Vec<(u32, usize)> =
+            self.cells.iter().enumerate().filter(|(_, r)| **r != NO_RULE).map(|(c, &r)| (r, c)).collect();
+        rules.sort_unstable();
+        Some(Fast3View {
+            axes: [axis(&f.axes[0]), axis(&f.axes[1]), axis(&f.axes[2])],
+            averages: &f.averages,
+            table: &f.table,
+            conjunction: self.conjunction,
+            strides: &self.strides,
+            rule_cells: rules.into_iter().map(|(_, c)| c).collect(),
+        })
+    }
+
     /// Number of cells in the table (the product of the inputs' term counts).
     pub fn cells(&self) -> usize {
         self.cells.len()
@@ -347,7 +367,30 @@ struct Axis {
 
 /// At most this many terms of one input may cover a value on the three-input path (a
 /// partition has two); more send the evaluation down the general grid loop.
-const COVER: usize = 4;
+pub(crate) const COVER: usize = 4;
+
+/// One input of the three-input path, read-only: its terms in support order with their
+/// widened supports, cell offsets and triangles.
+pub(crate) struct AxisView<'a> {
+    pub lo: &'a [f64],
+    pub hi: &'a [f64],
+    pub offset: &'a [u32],
+    pub triangle: &'a [Option<[f64; 4]>],
+}
+
+/// The three-input path's tables, read-only (see [`GridIndex::fast3_view`]).
+pub(crate) struct Fast3View<'a> {
+    pub axes: [AxisView<'a>; 3],
+    /// Per output: weighted average (`true`) or sum.
+    pub averages: &'a [bool],
+    /// Per cell: the rule's weight (NaN where no rule is) and its constants.
+    pub table: &'a [f64],
+    pub conjunction: Option<TNorm>,
+    /// Per input: the cell index's stride (the last input's is 1).
+    pub strides: &'a [usize],
+    /// The cell of each rule, in the block's rule order.
+    pub rule_cells: Vec<usize>,
+}
 
 /// The three-input grid with constant conclusions on every output (what SCO builds): the same
 /// sums as the general grid loop, in the same order, without its bookkeeping.

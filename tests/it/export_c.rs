@@ -69,6 +69,7 @@ fn inputs(kb: &Path, n: usize, seed: u64) -> (Vec<String>, Vec<Vec<f64>>) {
                     let span = hi - lo;
                     match k % 50 {
                         0 => f64::NAN,
+                        25 if rng.random_bool(0.5) => f64::NAN,
                         1..=5 => {
                             // A vertex of one of the terms, where fuzzylite's tolerant comparisons decide.
                             let params: Vec<f64> =
@@ -240,4 +241,88 @@ fn what_c_cannot_express_is_refused_on_one_line() {
         assert!(!dir.join("9bad.c").exists() && !dir.join("double.c").exists());
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Writes `engine` as native JSON into the test's scratch directory.
+fn write_kb(engine: &qfi::fuzzy::Engine, file: &str) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("export-c-kbs-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(file);
+    let text = qfi::fuzzy::format::engine_to_string(engine, qfi::fuzzy::format::EngineFormat::Json);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn grid_kbs_take_the_tables_and_fall_back_to_the_rules() {
+    use qfi::fuzzy::{Shape, TNorm};
+    // The 729-rule grid (the engine's three-input path), under both semantics; with the minimum
+    // as conjunction one NaN input leaves the others' degrees standing.
+    let mut grid = qfi::fuzzy::gallery::grid_kb(9);
+    let path = write_kb(&grid, "grid729.json");
+    let d = max_difference(&path, "double", 10_000);
+    assert!(d <= 1e-12, "grid729: {d:e}");
+    grid.blocks[0].conjunction = Some(TNorm::Minimum);
+    let d = max_difference(&write_kb(&grid, "grid729min.json"), "double", 10_000);
+    assert!(d <= 1e-12, "grid729 with minimum: {d:e}");
+    let matlab = grid.with_semantics(qfi::fuzzy::Semantics::Matlab);
+    let d = max_difference(&write_kb(&matlab, "grid729matlab.json"), "double", 10_000);
+    assert!(d <= 1e-12, "grid729 under MATLAB's semantics: {d:e}");
+    // Terms so wide that five cover every input: more than the tables' path takes, so the
+    // module scans the rules, as the engine's general path does.
+    let mut wide = qfi::fuzzy::gallery::grid_kb(5);
+    for v in &mut wide.inputs {
+        for (k, t) in v.terms.iter_mut().enumerate() {
+            let a = -1.5 + 0.01 * k as f64;
+            t.shape = Shape::Triangle { a, b: a + 1.5, c: a + 3.0 };
+        }
+    }
+    let path = write_kb(&wide, "wide.json");
+    assert!(wide.evaluator().uses_fast3(), "the wide grid is a three-input grid");
+    let d = max_difference(&path, "double", 10_000);
+    assert!(d <= 1e-12, "wide grid: {d:e}");
+}
+
+#[test]
+fn random_takagi_sugeno_engines_in_c_are_kb_eval_or_refused_by_name() {
+    use qfi::fuzzy::gallery::{RandomModel, random_engine};
+    let mut rng = StdRng::seed_from_u64(1919);
+    let (mut exported, mut refused) = (0, 0);
+    for k in 0..150 {
+        let mut engine = random_engine(&mut rng, RandomModel::TakagiSugeno, k);
+        if k % 3 == 0 {
+            engine = engine.with_semantics(qfi::fuzzy::Semantics::Matlab);
+        }
+        if k % 2 == 0 {
+            // Half of them without what the generator refuses, so that more of the shapes,
+            // norms and hedges are compiled.
+            for b in &mut engine.blocks {
+                b.activation = qfi::fuzzy::Activation::General;
+            }
+            for o in &mut engine.outputs {
+                if let qfi::fuzzy::NoRuleFired::HoldPrevious(v) = o.no_rule_fired {
+                    o.no_rule_fired = qfi::fuzzy::NoRuleFired::Value(v);
+                }
+            }
+        }
+        let path = write_kb(&engine, &format!("random{k}.json"));
+        let dir = tempfile_dir(&path, "probe");
+        let o = qfi(&["kb", "export-c", path.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--name", "kb"]);
+        std::fs::remove_dir_all(&dir).ok();
+        if o.status.success() {
+            let d = max_difference(&path, "double", 1_000);
+            assert!(d <= 1e-12, "random engine {k}: {d:e}");
+            exported += 1;
+        } else {
+            let err = stderr(&o);
+            assert_eq!(o.status.code(), Some(2), "random engine {k}: {err}");
+            assert!(
+                err.contains(": lock-previous") || err.contains(": activation ") || err.contains("Automatic weighted"),
+                "random engine {k}: {err}"
+            );
+            refused += 1;
+        }
+    }
+    eprintln!("random engines: {exported} exported, {refused} refused");
+    assert!(exported >= 60, "only {exported} of 150 random engines exported");
 }
