@@ -8,9 +8,16 @@
 //! copied from [`crate::fuzzy`] operation for operation, so a `double` module gives the
 //! engine's numbers.
 //!
-//! Not expressed (refused with the feature named): integral defuzzifiers (Mamdani), activation
-//! methods other than `General`, rules that read an output's fuzzy set, `Function` terms, and
-//! `lock-previous` outputs (they keep state between evaluations, which `NAME_eval` has none of).
+//! Integral defuzzifiers (Mamdani, Larsen) sample the output's range as the engine does, with
+//! each concluded term's memberships at the samples tabulated. Rules may read an output's
+//! fuzzy set as it stands (chained engines).
+//!
+//! Every activation method is generated (`Highest`/`Lowest` pop their rules in the order of
+//! fuzzylite's `std::priority_queue`, ties included).
+//!
+//! Not expressed (refused with the feature named): `Function` terms, resolutions above 4096,
+//! and `lock-previous` outputs (they keep state between evaluations, which `NAME_eval` has none
+//! of).
 
 use std::collections::BTreeSet;
 use std::fmt::Write;
@@ -277,6 +284,216 @@ static int q_cover(int n, const q_real *lo, const q_real *hi, const q_real (*tri
     return (ys[hi] - ys[lo]) / (xs[hi] - xs[lo]) * (x - xs[lo]) + ys[lo];
 }",
     ),
+    (
+        "q_centroid",
+        &[],
+        "/* fuzzylite's centroid over the samples lo..hi, in four partial sums as the engine adds. */
+static q_real q_centroid(const q_real *xs, const q_real *ys, int lo, int hi) {
+    q_real a[4] = {Q_C(0.0), Q_C(0.0), Q_C(0.0), Q_C(0.0)}, m[4] = {Q_C(0.0), Q_C(0.0), Q_C(0.0), Q_C(0.0)};
+    int len = hi - lo, chunks = (hi - lo) / 4, c, k, i;
+    const q_real *x = xs + lo, *y = ys + lo;
+    for (c = 0; c < chunks; c++) {
+        for (k = 0; k < 4; k++) {
+            m[k] += y[4 * c + k] * x[4 * c + k];
+            a[k] += y[4 * c + k];
+        }
+    }
+    for (i = 4 * chunks; i < len; i++) {
+        m[0] += y[i] * x[i];
+        a[0] += y[i];
+    }
+    return ((m[0] + m[1]) + (m[2] + m[3])) / ((a[0] + a[1]) + (a[2] + a[3]));
+}",
+    ),
+    (
+        "q_bisector",
+        &["q_le"],
+        "/* fuzzylite's bisector: areas from both ends, always extending the smaller. */
+static q_real q_bisector(const q_real *ys, int n, q_real min, q_real max) {
+    q_real dx = (max - min) / (q_real)n, la = Q_C(0.0), ra = Q_C(0.0), xl = min, xr = max;
+    int left = 0, right = 0, i;
+    for (i = 0; i < n; i++) {
+        if (q_le(la, ra)) {
+            xl = min + ((q_real)left + Q_C(0.5)) * dx;
+            la += ys[left];
+            left++;
+        } else {
+            xr = max - ((q_real)right + Q_C(0.5)) * dx;
+            ra += ys[n - 1 - right];
+            right++;
+        }
+    }
+    return (la * xr + ra * xl) / (la + ra);
+}",
+    ),
+    (
+        "q_som",
+        &["q_gt"],
+        "static q_real q_som(const q_real *xs, const q_real *ys, int n, q_real min) {
+    q_real ymax = Q_C(-1.0), x = min;
+    int i;
+    for (i = 0; i < n; i++) {
+        if (q_gt(ys[i], ymax)) {
+            ymax = ys[i];
+            x = xs[i];
+        }
+    }
+    return x;
+}",
+    ),
+    (
+        "q_lom",
+        &["q_ge"],
+        "static q_real q_lom(const q_real *xs, const q_real *ys, int n, q_real max) {
+    q_real ymax = Q_C(-1.0), x = max;
+    int i;
+    for (i = 0; i < n; i++) {
+        if (q_ge(ys[i], ymax)) {
+            ymax = ys[i];
+            x = xs[i];
+        }
+    }
+    return x;
+}",
+    ),
+    (
+        "q_mom",
+        &["q_gt", "q_eq", "q_lt"],
+        "/* fuzzylite's mean of maximum: the middle of the first plateau of the maximum. */
+static q_real q_mom(const q_real *xs, const q_real *ys, int n, q_real min, q_real max) {
+    q_real ymax = Q_C(-1.0), xs_ = min, xl = max;
+    int same = 0, i;
+    for (i = 0; i < n; i++) {
+        q_real y = ys[i];
+        if (q_gt(y, ymax)) {
+            ymax = y;
+            xs_ = xs[i];
+            xl = xs[i];
+            same = 1;
+        } else if (q_eq(y, ymax) && same) {
+            xl = xs[i];
+        } else if (q_lt(y, ymax)) {
+            same = 0;
+        }
+    }
+    return (xl + xs_) / Q_C(2.0);
+}",
+    ),
+    (
+        "q_m_centroid",
+        &[],
+        "/* MATLAB's centroid over lo..hi; 0 when the set is empty. */
+static int q_m_centroid(const q_real *xs, const q_real *ys, int lo, int hi, q_real *v) {
+    q_real m = Q_C(0.0), a = Q_C(0.0);
+    int i;
+    for (i = lo; i < hi; i++) {
+        m += ys[i] * xs[i];
+        a += ys[i];
+    }
+    if (!(a > Q_C(0.0))) return 0;
+    *v = m / a;
+    return 1;
+}",
+    ),
+    (
+        "q_m_bisector",
+        &[],
+        "/* MATLAB's bisector: the first point where the running sum reaches half the total. */
+static int q_m_bisector(const q_real *xs, const q_real *ys, int lo, int hi, q_real *v) {
+    q_real total = Q_C(0.0), run = Q_C(0.0);
+    int i;
+    for (i = lo; i < hi; i++) total += ys[i];
+    if (isnan(total) || total <= Q_C(0.0)) return 0;
+    for (i = lo; i < hi; i++) {
+        run += ys[i];
+        if (run >= total / Q_C(2.0)) {
+            *v = xs[i];
+            return 1;
+        }
+    }
+    *v = xs[hi - 1];
+    return 1;
+}",
+    ),
+    (
+        "q_m_maxima",
+        &[],
+        "/* MATLAB's maxima over lo..hi (mode 0: smallest |x|, 1: mean, 2: largest |x|). */
+static int q_m_maxima(const q_real *xs, const q_real *ys, int lo, int hi, int mode, q_real *v) {
+    q_real ymax = Q_C(0.0), sum = Q_C(0.0), best = Q_C(0.0);
+    int i, count = 0;
+    for (i = lo; i < hi; i++) ymax = Q_FMAX(ymax, ys[i]);
+    if (ymax <= Q_C(0.0)) return 0;
+    for (i = lo; i < hi; i++) {
+        if (ys[i] != ymax) continue;
+        if (count == 0) best = xs[i];
+        else if (mode == 0 && Q_FABS(xs[i]) < Q_FABS(best)) best = xs[i];
+        else if (mode == 2 && Q_FABS(xs[i]) > Q_FABS(best)) best = xs[i];
+        sum += xs[i];
+        count++;
+    }
+    *v = mode == 1 ? sum / (q_real)count : best;
+    return 1;
+}",
+    ),
+    (
+        "q_pq",
+        &[],
+        "/* The order std::priority_queue pops items (rule indices) by their degree: heap insertions
+ * and pops written as libstdc++ does them, so ties come out as fuzzylite fires them.
+ * less(a, b) is deg[a] < deg[b] (highest first) or deg[a] > deg[b] (lowest first). */
+static int q_less(const q_real *deg, int highest, int a, int b) { return highest ? deg[a] < deg[b] : deg[a] > deg[b]; }
+static void q_sift_up(const q_real *deg, int highest, int *h, int hole, int top, int value) {
+    while (hole > top) {
+        int parent = (hole - 1) / 2;
+        if (!q_less(deg, highest, h[parent], value)) break;
+        h[hole] = h[parent];
+        hole = parent;
+    }
+    h[hole] = value;
+}
+static void q_adjust(const q_real *deg, int highest, int *h, int len, int value) {
+    int hole = 0, second = 0;
+    while (len >= 1 && second < (len - 1) / 2) {
+        second = 2 * (second + 1);
+        if (q_less(deg, highest, h[second], h[second - 1])) second--;
+        h[hole] = h[second];
+        hole = second;
+    }
+    if (len >= 2 && len % 2 == 0 && second == (len - 2) / 2) {
+        second = 2 * (second + 1);
+        h[hole] = h[second - 1];
+        hole = second - 1;
+    }
+    q_sift_up(deg, highest, h, hole, 0, value);
+}
+static void q_pq_order(const q_real *deg, int highest, const int *items, int n, int *heap, int *order) {
+    int len = 0, i, k = 0;
+    for (i = 0; i < n; i++) {
+        heap[len++] = items[i];
+        q_sift_up(deg, highest, heap, len - 1, 0, items[i]);
+    }
+    while (len > 0) {
+        order[k++] = heap[0];
+        if (len > 1) {
+            int value = heap[len - 1];
+            heap[len - 1] = heap[0];
+            q_adjust(deg, highest, heap, len - 1, value);
+        }
+        len--;
+    }
+}",
+    ),
+    (
+        "q_pq_highest",
+        &["q_pq"],
+        "static void q_pq_highest(const q_real *deg, const int *items, int n, int *heap, int *order) { q_pq_order(deg, 1, items, n, heap, order); }",
+    ),
+    (
+        "q_pq_lowest",
+        &["q_pq"],
+        "static void q_pq_lowest(const q_real *deg, const int *items, int n, int *heap, int *order) { q_pq_order(deg, 0, items, n, heap, order); }",
+    ),
     ("q_t_minimum", &[], "static q_real q_t_minimum(q_real a, q_real b) { return Q_FMIN(a, b); }"),
     ("q_t_algebraic_product", &[], "static q_real q_t_algebraic_product(q_real a, q_real b) { return a * b; }"),
     (
@@ -397,7 +614,12 @@ enum Weighted {
     Sugeno,
     /// Tsukamoto: the abscissa where a monotonic term reaches the activation.
     Tsukamoto,
+    /// Mamdani, Larsen: the implied terms aggregated at the sample points, then reduced.
+    Integral(Defuzzifier),
 }
+
+/// The largest resolution generated (its tables are `resolution` values per concluded term).
+const MAX_C_RESOLUTION: usize = 4096;
 
 struct Generator<'e> {
     engine: &'e Engine,
@@ -449,19 +671,6 @@ impl Generator<'_> {
             }
             weighted(o)?;
         }
-        for b in e.blocks.iter().filter(|b| b.enabled) {
-            if b.activation != Activation::General {
-                return Err(unsupported(format!("{}: activation {}", block_label(b), b.activation)));
-            }
-            for r in &b.rules {
-                if reads_output(&r.antecedent) {
-                    return Err(unsupported(format!(
-                        "{}: a rule reads an output's fuzzy set (chained inference)",
-                        block_label(b)
-                    )));
-                }
-            }
-        }
         Ok(())
     }
 
@@ -499,11 +708,47 @@ impl Generator<'_> {
             })
             .collect();
         let any_rule = e.blocks.iter().any(|b| b.enabled && !b.rules.is_empty());
+        let samples: Vec<Vec<f64>> = e
+            .outputs
+            .iter()
+            .map(|o| match o.defuzzifier.and_then(|d| d.resolution()) {
+                Some(n) if (o.min + o.max).is_finite() && n <= MAX_C_RESOLUTION => {
+                    e.semantics.sample_points(o.min, o.max, n)
+                }
+                _ => Vec::new(),
+            })
+            .collect();
         for (j, &c) in concluded.iter().enumerate() {
-            if c {
+            if !c {
+                continue;
+            }
+            if let Some(Weighted::Integral(_)) = kinds[j] {
+                let n = samples[j].len();
+                let _ = writeln!(b, "    int n{j} = 0, bad{j} = 0;");
+                if n > 0 {
+                    let _ = writeln!(b, "    int lo{j} = {n}, hi{j} = 0, k{j};");
+                    let _ = writeln!(b, "    q_real ys{j}[{n}];");
+                    let _ = writeln!(b, "    for (k{j} = 0; k{j} < {n}; k{j}++) ys{j}[k{j}] = Q_C(0.0);");
+                    let _ = writeln!(b, "    (void)q_xs{j};");
+                    let xs = samples[j].iter().map(|&x| self.lit(x)).collect::<Vec<_>>().join(", ");
+                    let _ = writeln!(self.tables, "/* {}: the sample points */", comment(&e.outputs[j].name));
+                    let _ = writeln!(self.tables, "static const q_real q_xs{j}[{n}] = {{{xs}}};");
+                }
+            } else {
                 let _ = writeln!(b, "    q_real s{j} = Q_C(0.0), w{j} = Q_C(0.0);");
                 let _ = writeln!(b, "    int n{j} = 0;");
             }
+        }
+        let mut tabled: BTreeSet<(usize, usize)> = BTreeSet::new();
+        // The terms of outputs that rules read (chained inference): their running degree.
+        let mut read_sets: BTreeSet<(usize, usize)> = BTreeSet::new();
+        for block in e.blocks.iter().filter(|b| b.enabled) {
+            for r in &block.rules {
+                collect_output_terms(&r.antecedent, &mut read_sets);
+            }
+        }
+        for (o, t) in &read_sets {
+            let _ = writeln!(b, "    q_real f{o}_{t} = Q_C(0.0);");
         }
         if any_rule {
             let _ = writeln!(b, "    q_real d;");
@@ -515,12 +760,17 @@ impl Generator<'_> {
         let index = |i: usize, t: usize| slots.binary_search(&(i, t)).unwrap_or(0);
         for block in e.blocks.iter().filter(|b| b.enabled) {
             let _ = writeln!(b, "    /* {} */", comment(&block_label(block)));
+            let mut degrees = Vec::with_capacity(block.rules.len());
+            let mut triggers = Vec::with_capacity(block.rules.len());
             for r in &block.rules {
                 let antecedent = self.antecedent(block, &r.antecedent, &index);
-                let degree =
-                    if r.weight == 1.0 { antecedent } else { format!("{} * {antecedent}", self.lit(r.weight)) };
-                let _ = writeln!(b, "    d = {degree};");
-                let _ = writeln!(b, "    if ({threshold}) {{");
+                degrees.push(if r.weight == 1.0 {
+                    antecedent
+                } else {
+                    format!("{} * {antecedent}", self.lit(r.weight))
+                });
+                // The rule's conclusions at degree `d` (fuzzylite's `Rule::trigger`).
+                let mut t = String::new();
                 for c in &r.consequent {
                     let out = &e.outputs[c.output];
                     if !out.enabled {
@@ -528,18 +778,176 @@ impl Generator<'_> {
                     }
                     for h in c.hedges.iter().rev() {
                         self.need(hedge_fn(*h));
-                        let _ = writeln!(b, "        d = {}(d);", hedge_fn(*h));
+                        let _ = writeln!(t, "        d = {}(d);", hedge_fn(*h));
                     }
                     let j = c.output;
+                    if read_sets.contains(&(j, c.term)) {
+                        let term = c.term;
+                        let update = match out.aggregation {
+                            Some(agg) => {
+                                let f = snorm_fn(agg);
+                                self.need(f);
+                                format!("f{j}_{term} = {f}(f{j}_{term}, d);")
+                            }
+                            None => format!("f{j}_{term} += d;"),
+                        };
+                        let _ = writeln!(t, "        {update}");
+                    }
+                    if let Some(Weighted::Integral(_)) = kinds[j] {
+                        let acc = self.accumulate(j, c.term, block.implication, &samples[j], &mut tabled);
+                        let _ = writeln!(t, "        {acc}");
+                        continue;
+                    }
                     let z = self.conclusion(&out.terms[c.term], kinds[j])?;
-                    let _ = writeln!(b, "        s{j} += d * {z}; w{j} += d; n{j}++;");
+                    let _ = writeln!(t, "        s{j} += d * {z}; w{j} += d; n{j}++;");
                 }
-                let _ = writeln!(b, "    }}");
+                triggers.push(t);
             }
+            self.activate(&mut b, block, &degrees, &triggers, &threshold);
         }
-        self.finish_outputs(&mut b, &concluded);
+        self.finish_outputs(&mut b, &concluded, &kinds, &samples);
         self.body = b;
         Ok(())
+    }
+
+    /// A block's activation: which rules fire, in which order, at which degree (the
+    /// evaluator's `activate_block`). `degrees[k]` is rule k's degree expression, `triggers[k]`
+    /// its conclusions at degree `d`.
+    fn activate(
+        &mut self,
+        b: &mut String,
+        block: &crate::fuzzy::RuleBlock,
+        degrees: &[String],
+        triggers: &[String],
+        fires: &str,
+    ) {
+        let n = degrees.len();
+        let fire = |b: &mut String, k: usize| {
+            let _ = writeln!(b, "    if ({fires}) {{\n{}    }}", triggers[k]);
+        };
+        match block.activation {
+            Activation::General => {
+                for (k, deg) in degrees.iter().enumerate() {
+                    let _ = writeln!(b, "    d = {deg};");
+                    fire(b, k);
+                }
+            }
+            Activation::Threshold { comparison, value } => {
+                use crate::fuzzy::Comparison as C;
+                let (f, negate) = match comparison {
+                    C::Lt => ("q_lt", ""),
+                    C::Le => ("q_le", ""),
+                    C::Eq => ("q_eq", ""),
+                    C::Ne => ("q_eq", "!"),
+                    C::Ge => ("q_ge", ""),
+                    C::Gt => ("q_gt", ""),
+                };
+                self.need(f);
+                for (k, deg) in degrees.iter().enumerate() {
+                    let _ = writeln!(b, "    d = {deg};");
+                    let _ = writeln!(b, "    if ({negate}{f}(d, {})) {{", self.lit(value));
+                    fire(b, k);
+                    let _ = writeln!(b, "    }}");
+                }
+            }
+            Activation::First { n: count, threshold } | Activation::Last { n: count, threshold } => {
+                self.need("q_ge");
+                let _ = writeln!(b, "    {{\n    int fired = 0;");
+                let order: Vec<usize> = if matches!(block.activation, Activation::First { .. }) {
+                    (0..n).collect()
+                } else {
+                    (0..n).rev().collect()
+                };
+                for k in order {
+                    let _ = writeln!(b, "    d = {};", degrees[k]);
+                    let _ = writeln!(
+                        b,
+                        "    if (fired < {count} && {fires} && q_ge(d, {})) {{\n        fired++;",
+                        self.lit(threshold)
+                    );
+                    fire(b, k);
+                    let _ = writeln!(b, "    }}");
+                }
+                let _ = writeln!(b, "    (void)fired;\n    }}");
+            }
+            Activation::Proportional => {
+                let _ = writeln!(b, "    {{\n    q_real dg[{}], sum = Q_C(0.0);", n.max(1));
+                for (k, deg) in degrees.iter().enumerate() {
+                    let _ = writeln!(b, "    dg[{k}] = {deg};\n    sum += dg[{k}];");
+                }
+                let _ = writeln!(b, "    if (sum > Q_C(0.0)) {{");
+                for k in 0..n {
+                    let _ = writeln!(b, "    d = dg[{k}] / sum;");
+                    fire(b, k);
+                }
+                let _ = writeln!(b, "    }}\n    (void)dg;\n    }}");
+            }
+            Activation::Highest(count) | Activation::Lowest(count) => {
+                // Every degree first; the rules that fire, in the order fuzzylite's
+                // std::priority_queue pops them (ties included); the first `count` of them.
+                let highest = matches!(block.activation, Activation::Highest(_));
+                self.need(if highest { "q_pq_highest" } else { "q_pq_lowest" });
+                let m = n.max(1);
+                let _ =
+                    writeln!(b, "    {{\n    q_real dg[{m}];\n    int items[{m}], heap[{m}], order[{m}], ni = 0, r;");
+                for (k, deg) in degrees.iter().enumerate() {
+                    let _ = writeln!(b, "    dg[{k}] = {deg};");
+                    let _ = writeln!(b, "    d = dg[{k}];\n    if ({fires}) items[ni++] = {k};");
+                }
+                let f = if highest { "q_pq_highest" } else { "q_pq_lowest" };
+                let _ = writeln!(b, "    {f}(dg, items, ni, heap, order);");
+                let _ = writeln!(
+                    b,
+                    "    for (r = 0; r < ni && r < {count}; r++) {{\n    d = dg[order[r]];\n    switch (order[r]) {{"
+                );
+                for k in 0..n {
+                    let _ = writeln!(b, "    case {k}:");
+                    fire(b, k);
+                    let _ = writeln!(b, "    break;");
+                }
+                let _ = writeln!(b, "    default: break;\n    }}\n    }}\n    (void)heap;\n    }}");
+            }
+        }
+    }
+
+    /// One activation of term `t` of integral output `j` at degree `d`: `ys = S(ys, I(μ, d))`
+    /// over the samples where the term is not zero (all of them for a NaN degree or the
+    /// nilpotent maximum), as [`Evaluator`](crate::fuzzy::Evaluator) does, with the term's
+    /// memberships at the samples tabulated.
+    fn accumulate(
+        &mut self,
+        j: usize,
+        t: usize,
+        implication: Option<TNorm>,
+        xs: &[f64],
+        tabled: &mut BTreeSet<(usize, usize)>,
+    ) -> String {
+        let out = &self.engine.outputs[j];
+        let n = xs.len();
+        let (Some(imp), Some(agg)) = (implication, out.aggregation) else {
+            // fuzzylite's value without an implication (or aggregation) is NaN.
+            return format!("n{j}++; bad{j} = 1;");
+        };
+        if n == 0 {
+            return format!("n{j}++;");
+        }
+        let term = &out.terms[t];
+        let values: Vec<f64> = xs.iter().map(|&x| term.membership(x)).collect();
+        let start = values.iter().position(|&m| m != 0.0).unwrap_or(n);
+        let end = values.iter().rposition(|&m| m != 0.0).map_or(start, |i| i + 1);
+        if tabled.insert((j, t)) {
+            let list = values.iter().map(|&v| self.lit(v)).collect::<Vec<_>>().join(", ");
+            let _ = writeln!(self.tables, "/* {}.{} at the sample points */", comment(&out.name), comment(&term.name));
+            let _ = writeln!(self.tables, "static const q_real q_mt{j}_{t}[{n}] = {{{list}}};");
+        }
+        let (imp_f, agg_f) = (tnorm_fn(imp), snorm_fn(agg));
+        self.need(imp_f);
+        self.need(agg_f);
+        let (s, e) = if agg == SNorm::NilpotentMaximum { (0, n) } else { (start, end) };
+        format!(
+            "{{ int s = isnan(d) ? 0 : {s}, e = isnan(d) ? {n} : {e}, k; n{j}++; if (s < lo{j}) lo{j} = s; if (e > hi{j}) hi{j} = e; \
+             for (k = s; k < e; k++) ys{j}[k] = {agg_f}(ys{j}[k], {imp_f}(q_mt{j}_{t}[k], d)); }}"
+        )
     }
 
     /// `x[]`: the inputs, range-locked where the KB says so.
@@ -565,7 +973,7 @@ impl Generator<'_> {
 
     /// `out[]` from each output's sums `s`, `w` and activation count `n`: the weighted value,
     /// or the no-rule-fired value, range-locked where the KB says so.
-    fn finish_outputs(&mut self, b: &mut String, concluded: &[bool]) {
+    fn finish_outputs(&mut self, b: &mut String, concluded: &[bool], kinds: &[Option<Weighted>], samples: &[Vec<f64>]) {
         let e = self.engine;
         for (j, out) in e.outputs.iter().enumerate() {
             if !out.enabled {
@@ -576,7 +984,55 @@ impl Generator<'_> {
                 NoRuleFired::Value(v) | NoRuleFired::HoldPrevious(v) => self.lit(v),
                 NoRuleFired::MidRange => format!("Q_C(0.5) * ({} + {})", self.lit(out.min), self.lit(out.max)),
             };
-            let value = if concluded[j] {
+            let integral = match kinds.get(j) {
+                Some(Some(Weighted::Integral(d))) => Some(*d),
+                _ => None,
+            };
+            let value = if let (true, Some(d)) = (concluded[j], integral) {
+                let n = samples[j].len();
+                if n == 0 || out.aggregation.is_none() {
+                    format!("(n{j} == 0) ? {fallback} : NAN")
+                } else {
+                    let (min, max) = (self.lit(out.min), self.lit(out.max));
+                    let range = format!("lo{j}, hi{j} > lo{j} ? hi{j} : lo{j}");
+                    match e.semantics {
+                        Semantics::Fuzzylite => {
+                            let call = match d {
+                                Defuzzifier::Centroid(_) => format!("q_centroid(q_xs{j}, ys{j}, {range})"),
+                                Defuzzifier::Bisector(_) => format!("q_bisector(ys{j}, {n}, {min}, {max})"),
+                                Defuzzifier::SmallestOfMaximum(_) => format!("q_som(q_xs{j}, ys{j}, {n}, {min})"),
+                                Defuzzifier::LargestOfMaximum(_) => format!("q_lom(q_xs{j}, ys{j}, {n}, {max})"),
+                                _ => format!("q_mom(q_xs{j}, ys{j}, {n}, {min}, {max})"),
+                            };
+                            self.need(match d {
+                                Defuzzifier::Centroid(_) => "q_centroid",
+                                Defuzzifier::Bisector(_) => "q_bisector",
+                                Defuzzifier::SmallestOfMaximum(_) => "q_som",
+                                Defuzzifier::LargestOfMaximum(_) => "q_lom",
+                                _ => "q_mom",
+                            });
+                            format!("(n{j} == 0) ? {fallback} : bad{j} ? NAN : {call}")
+                        }
+                        Semantics::Matlab => {
+                            let (f, mode) = match d {
+                                Defuzzifier::Centroid(_) => ("q_m_centroid", None),
+                                Defuzzifier::Bisector(_) => ("q_m_bisector", None),
+                                Defuzzifier::SmallestOfMaximum(_) => ("q_m_maxima", Some(0)),
+                                Defuzzifier::MeanOfMaximum(_) => ("q_m_maxima", Some(1)),
+                                _ => ("q_m_maxima", Some(2)),
+                            };
+                            self.need(f);
+                            let mode = mode.map(|m| format!(", {m}")).unwrap_or_default();
+                            let _ = writeln!(b, "    q_real v{j} = Q_C(0.0);");
+                            let _ = writeln!(
+                                b,
+                                "    int ok{j} = n{j} > 0 && !bad{j} && {f}(q_xs{j}, ys{j}, {range}{mode}, &v{j});"
+                            );
+                            format!("(n{j} == 0) ? {fallback} : bad{j} ? NAN : ok{j} ? v{j} : {fallback}")
+                        }
+                    }
+                }
+            } else if concluded[j] {
                 let average = matches!(out.defuzzifier, Some(Defuzzifier::WeightedAverage(_)));
                 let raw = if out.defuzzifier.is_none() {
                     "NAN".to_string()
@@ -724,7 +1180,7 @@ impl Generator<'_> {
         let _ = writeln!(b, "            d = row[0] * {abc};");
         let _ = writeln!(b, "            if ({fires}) {{{add} }}");
         let _ = writeln!(b, "        }}\n    }}");
-        self.finish_outputs(&mut b, &vec![true; n_out]);
+        self.finish_outputs(&mut b, &vec![true; n_out], &[], &[]);
         self.body = b;
     }
 
@@ -740,8 +1196,15 @@ impl Generator<'_> {
                 if p.hedges.last() == Some(&Hedge::Any) {
                     return self.hedged(&p.hedges, "NAN".into());
                 }
-                let VarRef::Input(i) = p.var else {
-                    return "NAN".into();
+                let i = match p.var {
+                    VarRef::Input(i) => i,
+                    VarRef::Output(o) => {
+                        // The degree of the term in the output's fuzzy set as it stands.
+                        if !self.engine.outputs[o].enabled {
+                            return self.lit(0.0);
+                        }
+                        return self.hedged(&p.hedges, format!("f{o}_{}", p.term.unwrap_or(0)));
+                    }
                 };
                 if !self.engine.inputs[i].enabled {
                     return self.lit(0.0);
@@ -999,10 +1462,14 @@ fn weighted(o: &crate::fuzzy::OutputVariable) -> Result<Weighted, ExportError> {
         None => return Ok(Weighted::Sugeno),
         Some(Defuzzifier::WeightedAverage(k)) | Some(Defuzzifier::WeightedSum(k)) => k,
         Some(d) => {
-            return Err(unsupported(format!(
-                "{what}: defuzzifier {} (integral defuzzifiers are not generated yet)",
-                d.name()
-            )));
+            let n = d.resolution().unwrap_or(0);
+            if n > MAX_C_RESOLUTION {
+                return Err(unsupported(format!(
+                    "{what}: defuzzifier {} at resolution {n} (at most {MAX_C_RESOLUTION} samples are tabulated)",
+                    d.name()
+                )));
+            }
+            return Ok(Weighted::Integral(d));
         }
     };
     let sugeno = |t: &Term| matches!(t.shape, Shape::Constant(_) | Shape::Linear(_));
@@ -1019,10 +1486,19 @@ fn weighted(o: &crate::fuzzy::OutputVariable) -> Result<Weighted, ExportError> {
     })
 }
 
-fn reads_output(a: &Antecedent) -> bool {
+fn collect_output_terms(a: &Antecedent, read: &mut BTreeSet<(usize, usize)>) {
     match a {
-        Antecedent::Is(p) => matches!(p.var, VarRef::Output(_)) && p.hedges.last() != Some(&Hedge::Any),
-        Antecedent::And(l, r) | Antecedent::Or(l, r) => reads_output(l) || reads_output(r),
+        Antecedent::Is(p) => {
+            if let VarRef::Output(o) = p.var
+                && p.hedges.last() != Some(&Hedge::Any)
+            {
+                read.insert((o, p.term.unwrap_or(0)));
+            }
+        }
+        Antecedent::And(l, r) | Antecedent::Or(l, r) => {
+            collect_output_terms(l, read);
+            collect_output_terms(r, read);
+        }
     }
 }
 

@@ -172,13 +172,17 @@ fn a_float_module_stays_near_the_double_one() {
 }
 
 #[test]
-fn fuzzylites_examples_in_c_are_kb_eval_to_1e_12_or_refused_by_name() {
+fn fuzzylites_examples_and_cases_in_c_are_kb_eval_to_1e_12_or_refused_by_name() {
     let root = Path::new(common::DEBIAN_EXAMPLES);
     if !common::require(root, "Debian's fuzzylite examples (apt-get install fuzzylite)") {
         return;
     }
+    let shared = common::shared_dir().join("fuzzylite-cases");
+    if !common::require(&shared, "fuzzylite's and pyfuzzylite's cases in ../shared") {
+        return;
+    }
     let (mut exported, mut refused) = (Vec::new(), Vec::new());
-    for fll in common::fll_with_fld(root) {
+    for fll in common::fll_with_fld(root).into_iter().chain(common::fll_with_fld(&shared)) {
         let dir = tempfile_dir(&fll, "probe");
         let o = qfi(&["kb", "export-c", fll.to_str().unwrap(), "--out", dir.to_str().unwrap(), "--name", "kb"]);
         std::fs::remove_dir_all(&dir).ok();
@@ -196,18 +200,12 @@ fn fuzzylites_examples_in_c_are_kb_eval_to_1e_12_or_refused_by_name() {
         }
     }
     eprintln!("exported {} of fuzzylite's examples, refused {}", exported.len(), refused.len());
-    // Every Takagi–Sugeno and Tsukamoto example is expressible but the one whose output holds
-    // its previous value (state a stateless function has not); Mamdani ones are refused for
-    // their integral defuzzifiers, by name.
+    // Every example is expressible but the ones whose output holds its previous value (state a
+    // stateless function has not).
     for (f, err) in &refused {
-        let s = f.to_string_lossy();
-        if s.contains("takagi-sugeno") || s.contains("/tsukamoto/") {
-            assert!(err.contains(": lock-previous"), "{s}: {err}");
-        } else {
-            assert!(err.contains("(integral defuzzifiers are not generated yet)"), "{s}: {err}");
-        }
+        assert!(err.contains(": lock-previous"), "{}: {err}", f.display());
     }
-    assert!(exported.len() >= 7, "only {} examples exported", exported.len());
+    assert!(exported.len() >= 30, "only {} examples exported", exported.len());
 }
 
 #[test]
@@ -284,21 +282,19 @@ fn grid_kbs_take_the_tables_and_fall_back_to_the_rules() {
 }
 
 #[test]
-fn random_takagi_sugeno_engines_in_c_are_kb_eval_or_refused_by_name() {
+fn random_engines_in_c_are_kb_eval_or_refused_by_name() {
     use qfi::fuzzy::gallery::{RandomModel, random_engine};
     let mut rng = StdRng::seed_from_u64(1919);
     let (mut exported, mut refused) = (0, 0);
     for k in 0..150 {
-        let mut engine = random_engine(&mut rng, RandomModel::TakagiSugeno, k);
+        let model = if k % 5 < 2 { RandomModel::Mamdani } else { RandomModel::TakagiSugeno };
+        let mut engine = random_engine(&mut rng, model, k);
         if k % 3 == 0 {
             engine = engine.with_semantics(qfi::fuzzy::Semantics::Matlab);
         }
         if k % 2 == 0 {
             // Half of them without what the generator refuses, so that more of the shapes,
-            // norms and hedges are compiled.
-            for b in &mut engine.blocks {
-                b.activation = qfi::fuzzy::Activation::General;
-            }
+            // norms, hedges and activations are compiled.
             for o in &mut engine.outputs {
                 if let qfi::fuzzy::NoRuleFired::HoldPrevious(v) = o.no_rule_fired {
                     o.no_rule_fired = qfi::fuzzy::NoRuleFired::Value(v);
@@ -316,13 +312,10 @@ fn random_takagi_sugeno_engines_in_c_are_kb_eval_or_refused_by_name() {
         } else {
             let err = stderr(&o);
             assert_eq!(o.status.code(), Some(2), "random engine {k}: {err}");
-            assert!(
-                err.contains(": lock-previous") || err.contains(": activation ") || err.contains("Automatic weighted"),
-                "random engine {k}: {err}"
-            );
+            assert!(err.contains(": lock-previous") || err.contains("Automatic weighted"), "random engine {k}: {err}");
             refused += 1;
         }
     }
     eprintln!("random engines: {exported} exported, {refused} refused");
-    assert!(exported >= 60, "only {exported} of 150 random engines exported");
+    assert!(exported >= 100, "only {exported} of 150 random engines exported");
 }
