@@ -3,6 +3,8 @@
 # against qfi's own evaluator on the same inputs in one go: code size (`size` of the object:
 # text = code and tables) and time per evaluation, and the ratio. The inputs are the
 # (e, ė, ∫e) of a KB2 run in S1 (what an FC sees in the loop) from `qfi simulate --out`.
+# Then the whole shipped QFI controller from `qfi gate export-c`: its size and time per step
+# on that run's angles.
 #
 #   benches/export_c.sh [RUNS]     (passes over the inputs; default 200)
 set -euo pipefail
@@ -33,3 +35,9 @@ for kb in kb1 kb2; do
   c_ns=$(sed -E 's/^C +: ([0-9.]+) ns.*/\1/' "$tmp/c-$kb-double.txt")
   awk -v c="$c_ns" -v q="$q_ns" -v kb="$kb" 'BEGIN { printf "%s: qfi %.1f ns/eval, C (double) %.1f ns/eval; C / qfi = %.2f\n", kb, q, c, c / q }'
 done
+$qfi gate export-c kb/cartpole/qfi.json --kbs kb/cartpole/kb1.json,kb/cartpole/kb2.json --out "$tmp/qfi" > /dev/null
+cc -std=c99 -O2 -c -o "$tmp/qfi.o" "$tmp/qfi/qfi_controller.c"
+cc -std=c99 -O2 -o "$tmp/qfi-step" -I"$tmp/qfi" benches/c/qfi_step_bench.c "$tmp/qfi.o" -lm
+awk -F, 'NR == 1 { for (i = 1; i <= NF; i++) c[$i] = i; next } { printf "%.17g\n", $c["theta"] }' "$tmp/run.csv" > "$tmp/ys.txt"
+echo "QFI controller (2 FCs + gate + PID, double): object text $(size "$tmp/qfi.o" | awk 'NR == 2 { print $1 }') bytes"
+"$tmp/qfi-step" "$tmp/ys.txt" "$runs"

@@ -9,10 +9,13 @@ use qfi::fuzzy::format::dataset::{read_dataset, to_csv};
 use qfi::gate::{Correlation, Gate, GateConfig};
 
 #[derive(Debug, Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct GateArgs {
+    #[command(subcommand)]
+    pub command: Option<GateCommand>,
     /// CSV of FC outputs: columns kp1,kd1,ki1,kp2,kd2,ki2[,…] (and optionally t).
-    #[arg(long)]
-    pub input: PathBuf,
+    #[arg(long, required = true)]
+    pub input: Option<PathBuf>,
     /// spatial, temporal, spacetime or spacetime4 [default: the config file's, else spatial].
     #[arg(long)]
     pub correlation: Option<String>,
@@ -30,7 +33,75 @@ pub struct GateArgs {
     pub out: Option<PathBuf>,
 }
 
+#[derive(Debug, clap::Subcommand)]
+pub enum GateCommand {
+    /// Generate the whole QFI controller (FCs, gate, PID chain) as portable C99:
+    /// `DIR/NAME.h`, `DIR/NAME.c` with `NAME_init`, `NAME_step(state, measurement) -> u`.
+    ExportC(ExportCArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ExportCArgs {
+    /// The gate config (JSON), e.g. kb/cartpole/qfi.json.
+    pub config: PathBuf,
+    /// The FCs' KBs, comma-separated, in the gate's order.
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub kbs: Vec<PathBuf>,
+    /// Directory for NAME.h and NAME.c (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Prefix of the module's files and identifiers.
+    #[arg(long, default_value = "qfi_controller")]
+    pub name: String,
+    /// Control sample period (s).
+    #[arg(long, default_value_t = 0.005)]
+    pub ts: f64,
+    /// Force limit (N): the command is clipped to ±U_MAX.
+    #[arg(long, default_value_t = 5.0)]
+    pub u_max: f64,
+    /// Arithmetic of the generated code (the interface stays double).
+    #[arg(long, default_value = "double")]
+    pub real: qfi::codegen::Real,
+}
+
+fn export_c(a: ExportCArgs) -> Result<(), CliError> {
+    let text = std::fs::read_to_string(&a.config).map_err(|e| CliError::bad(format!("{}: {e}", a.config.display())))?;
+    let config: GateConfig =
+        serde_json::from_str(&text).map_err(|e| CliError::bad(format!("{}: {e}", a.config.display())))?;
+    let mut kbs = Vec::with_capacity(a.kbs.len());
+    for p in &a.kbs {
+        kbs.push(qfi::fuzzy::format::read_engine(p, qfi::fuzzy::format::ReadOptions::default())?);
+    }
+    let refs: Vec<&qfi::fuzzy::Engine> = kbs.iter().collect();
+    let module = qfi::codegen::gate::export(&config, &refs, &a.name, a.ts, a.u_max, a.real)
+        .map_err(|e| CliError::bad(format!("{}: {e}", a.config.display())))?;
+    std::fs::create_dir_all(&a.out).map_err(|e| CliError::failed(format!("--out: {}: {e}", a.out.display())))?;
+    let (h, c) = (a.out.join(format!("{}.h", module.name)), a.out.join(format!("{}.c", module.name)));
+    for (path, text) in [(&h, &module.header), (&c, &module.source)] {
+        qfi::fuzzy::format::write_atomic(path, text.as_bytes())
+            .map_err(|e| CliError::failed(format!("{}: {e}", path.display())))?;
+    }
+    emit(
+        None,
+        &format!(
+            "QFI controller over {} FCs, Ts {} s, |u| <= {} N, {} arithmetic -> {}, {}\n",
+            kbs.len(),
+            a.ts,
+            a.u_max,
+            a.real,
+            h.display(),
+            c.display()
+        ),
+    )
+}
+
 pub fn run(a: GateArgs) -> Result<(), CliError> {
+    if let Some(GateCommand::ExportC(e)) = a.command {
+        return export_c(e);
+    }
+    let Some(input) = a.input.clone() else {
+        return Err(CliError::bad("--input: expected the CSV of FC outputs"));
+    };
     let given: Option<Correlation> = a
         .correlation
         .as_deref()
@@ -38,7 +109,7 @@ pub fn run(a: GateArgs) -> Result<(), CliError> {
         .transpose()
         .map_err(|e| CliError::bad(format!("--correlation: {e}")))?;
     let correlation = given.unwrap_or(Correlation::Spatial);
-    let ds = read_dataset(&a.input)?;
+    let ds = read_dataset(&input)?;
     let mut fcs = 0;
     while ds.columns.iter().any(|c| c == &format!("kp{}", fcs + 1)) {
         fcs += 1;
@@ -46,7 +117,7 @@ pub fn run(a: GateArgs) -> Result<(), CliError> {
     if fcs == 0 {
         return Err(CliError::bad(format!(
             "{}: expected columns kp1,kd1,ki1,kp2,… (found {})",
-            a.input.display(),
+            input.display(),
             ds.columns.join(",")
         )));
     }
@@ -57,7 +128,7 @@ pub fn run(a: GateArgs) -> Result<(), CliError> {
             let c = ds.columns.iter().position(|c| *c == name).ok_or_else(|| {
                 CliError::bad(format!(
                     "{}:1: expected a column `{name}` (columns kp1,kd1,ki1,… for every FC)",
-                    a.input.display()
+                    input.display()
                 ))
             })?;
             cols.push(c);
@@ -69,7 +140,7 @@ pub fn run(a: GateArgs) -> Result<(), CliError> {
     {
         return Err(CliError::bad(format!(
             "{}: data row {}: `{}` is {} (expected finite FC outputs)",
-            a.input.display(),
+            input.display(),
             r + 1,
             ds.columns[c],
             ds.rows[r][c]

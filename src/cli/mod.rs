@@ -108,7 +108,10 @@ fn outputs(command: &Command) -> Vec<(&'static str, &std::path::Path)> {
         Command::Kb(kb::KbCommand::Eval(a)) => vec![opt("--out", &a.out)],
         Command::Kb(kb::KbCommand::Convert(a)) => vec![Some(("OUTPUT", a.output.as_path()))],
         Command::Kb(kb::KbCommand::ExportC(a)) => vec![Some(("--out", a.out.as_path()))],
-        Command::Gate(a) => vec![opt("--out", &a.out)],
+        Command::Gate(a) => match &a.command {
+            Some(gate::GateCommand::ExportC(e)) => vec![Some(("--out", e.out.as_path()))],
+            None => vec![opt("--out", &a.out)],
+        },
         Command::Simulate(a) => vec![opt("--out", &a.out), opt("--plot", &a.plot)],
         Command::Report(a) => match &a.command {
             Some(report::ReportCommand::Merge(m)) => vec![opt("--out", &m.parts.out)],
@@ -134,7 +137,8 @@ fn outputs(command: &Command) -> Vec<(&'static str, &std::path::Path)> {
 /// Refuses, before any work, an output that cannot be written: its directory missing or not
 /// writable, or the path a directory (a long run must not fail only at its end).
 fn check_outputs(command: &Command) -> Result<(), CliError> {
-    let arm_dir = matches!(command, Command::Sco(sco::ScoCommand::Arm(_)) | Command::Kb(kb::KbCommand::ExportC(_)));
+    let arm_dir = matches!(command, Command::Sco(sco::ScoCommand::Arm(_)) | Command::Kb(kb::KbCommand::ExportC(_)))
+        || matches!(command, Command::Gate(g) if g.command.is_some());
     for (flag, path) in outputs(command) {
         let dir = match path.parent() {
             Some(d) if !d.as_os_str().is_empty() => d,

@@ -35,16 +35,76 @@ pub fn export(engine: &Engine, name: Option<&str>, real: Real) -> Result<CModule
     if !is_c_identifier(&name) {
         return Err(ExportError::Name(name));
     }
-    let mut g = Generator { engine, real, needs: BTreeSet::new(), tables: String::new(), body: String::new() };
+    let g = generate(engine, "", real)?;
+    let header = g.header(&name);
+    let source = g.source(&name);
+    Ok(CModule { name, header, source })
+}
+
+/// The arithmetic's type and the math functions it calls (`q_real`, `Q_EXP`, …).
+pub(crate) fn prelude(real: Real) -> String {
+    let mut s = String::from(match real {
+        Real::Double => {
+            "typedef double q_real;\n#define Q_C(x) x\n#define Q_FABS fabs\n#define Q_EXP exp\n#define Q_POW pow\n\
+             #define Q_SQRT sqrt\n#define Q_COS cos\n#define Q_LOG log\n#define Q_FMIN fmin\n#define Q_FMAX fmax\n"
+        }
+        Real::Float => {
+            "typedef float q_real;\n#define Q_C(x) x##f\n#define Q_FABS fabsf\n#define Q_EXP expf\n#define Q_POW powf\n\
+             #define Q_SQRT sqrtf\n#define Q_COS cosf\n#define Q_LOG logf\n#define Q_FMIN fminf\n#define Q_FMAX fmaxf\n"
+        }
+    });
+    let _ = writeln!(s, "#define Q_EPS {}", real.lit(crate::fuzzy::op::MACHEPS));
+    let _ = writeln!(s, "#define Q_COVER {}\n", crate::fuzzy::grid::COVER);
+    s
+}
+
+/// The definitions of the helpers in `needs`, in an order where each follows those it calls.
+pub(crate) fn helpers(needs: &BTreeSet<&'static str>) -> String {
+    let mut s = String::new();
+    for (n, _, code) in HELPERS {
+        if needs.contains(n) {
+            let _ = writeln!(s, "{code}");
+        }
+    }
+    s
+}
+
+/// `engine` as `static void FUNCTION(const double in[], double out[])` with its tables named
+/// after `prefix`, and the helpers it needs: one of several KBs in one module.
+pub(crate) fn static_function(
+    engine: &Engine,
+    function: &str,
+    prefix: &str,
+    real: Real,
+) -> Result<(BTreeSet<&'static str>, String), ExportError> {
+    let g = generate(engine, prefix, real)?;
+    let text = format!(
+        "/* the KB `{}` */\n{}static void {function}(const double in[], double out[]) {{\n{}}}\n",
+        comment(&engine.name),
+        g.tables,
+        g.body
+    );
+    Ok((g.needs, text))
+}
+
+/// The checked engine's tables and body: the grid path's when the engine takes it with
+/// triangles only, else the rules one by one.
+fn generate<'e>(engine: &'e Engine, prefix: &str, real: Real) -> Result<Generator<'e>, ExportError> {
+    let mut g = Generator {
+        engine,
+        real,
+        needs: BTreeSet::new(),
+        prefix: prefix.into(),
+        tables: String::new(),
+        body: String::new(),
+    };
     g.check()?;
     let grid = GridIndex::build(&engine.inputs, &engine.outputs, &engine.blocks);
     match grid.as_ref().and_then(GridIndex::fast3_view) {
         Some(v) if v.axes.iter().all(|a| a.triangle.iter().all(Option::is_some)) => g.grid_body(&v),
         _ => g.eval_body()?,
     }
-    let header = g.header(&name);
-    let source = g.source(&name);
-    Ok(CModule { name, header, source })
+    Ok(g)
 }
 
 fn unsupported(what: String) -> ExportError {
@@ -625,6 +685,8 @@ struct Generator<'e> {
     engine: &'e Engine,
     real: Real,
     needs: BTreeSet<&'static str>,
+    /// Prefix of the static tables' names (several KBs share a module in `gate export-c`).
+    prefix: String,
     /// Static tables the body reads (the grid path's).
     tables: String,
     body: String,
@@ -729,10 +791,10 @@ impl Generator<'_> {
                     let _ = writeln!(b, "    int lo{j} = {n}, hi{j} = 0, k{j};");
                     let _ = writeln!(b, "    q_real ys{j}[{n}];");
                     let _ = writeln!(b, "    for (k{j} = 0; k{j} < {n}; k{j}++) ys{j}[k{j}] = Q_C(0.0);");
-                    let _ = writeln!(b, "    (void)q_xs{j};");
+                    let _ = writeln!(b, "    (void)q_{p}xs{j};", p = self.prefix);
                     let xs = samples[j].iter().map(|&x| self.lit(x)).collect::<Vec<_>>().join(", ");
                     let _ = writeln!(self.tables, "/* {}: the sample points */", comment(&e.outputs[j].name));
-                    let _ = writeln!(self.tables, "static const q_real q_xs{j}[{n}] = {{{xs}}};");
+                    let _ = writeln!(self.tables, "static const q_real q_{p}xs{j}[{n}] = {{{xs}}};", p = self.prefix);
                 }
             } else {
                 let _ = writeln!(b, "    q_real s{j} = Q_C(0.0), w{j} = Q_C(0.0);");
@@ -938,7 +1000,7 @@ impl Generator<'_> {
         if tabled.insert((j, t)) {
             let list = values.iter().map(|&v| self.lit(v)).collect::<Vec<_>>().join(", ");
             let _ = writeln!(self.tables, "/* {}.{} at the sample points */", comment(&out.name), comment(&term.name));
-            let _ = writeln!(self.tables, "static const q_real q_mt{j}_{t}[{n}] = {{{list}}};");
+            let _ = writeln!(self.tables, "static const q_real q_{p}mt{j}_{t}[{n}] = {{{list}}};", p = self.prefix);
         }
         let (imp_f, agg_f) = (tnorm_fn(imp), snorm_fn(agg));
         self.need(imp_f);
@@ -946,7 +1008,8 @@ impl Generator<'_> {
         let (s, e) = if agg == SNorm::NilpotentMaximum { (0, n) } else { (start, end) };
         format!(
             "{{ int s = isnan(d) ? 0 : {s}, e = isnan(d) ? {n} : {e}, k; n{j}++; if (s < lo{j}) lo{j} = s; if (e > hi{j}) hi{j} = e; \
-             for (k = s; k < e; k++) ys{j}[k] = {agg_f}(ys{j}[k], {imp_f}(q_mt{j}_{t}[k], d)); }}"
+             for (k = s; k < e; k++) ys{j}[k] = {agg_f}(ys{j}[k], {imp_f}(q_{p}mt{j}_{t}[k], d)); }}",
+            p = self.prefix
         )
     }
 
@@ -998,11 +1061,17 @@ impl Generator<'_> {
                     match e.semantics {
                         Semantics::Fuzzylite => {
                             let call = match d {
-                                Defuzzifier::Centroid(_) => format!("q_centroid(q_xs{j}, ys{j}, {range})"),
+                                Defuzzifier::Centroid(_) => {
+                                    format!("q_centroid(q_{p}xs{j}, ys{j}, {range})", p = self.prefix)
+                                }
                                 Defuzzifier::Bisector(_) => format!("q_bisector(ys{j}, {n}, {min}, {max})"),
-                                Defuzzifier::SmallestOfMaximum(_) => format!("q_som(q_xs{j}, ys{j}, {n}, {min})"),
-                                Defuzzifier::LargestOfMaximum(_) => format!("q_lom(q_xs{j}, ys{j}, {n}, {max})"),
-                                _ => format!("q_mom(q_xs{j}, ys{j}, {n}, {min}, {max})"),
+                                Defuzzifier::SmallestOfMaximum(_) => {
+                                    format!("q_som(q_{p}xs{j}, ys{j}, {n}, {min})", p = self.prefix)
+                                }
+                                Defuzzifier::LargestOfMaximum(_) => {
+                                    format!("q_lom(q_{p}xs{j}, ys{j}, {n}, {max})", p = self.prefix)
+                                }
+                                _ => format!("q_mom(q_{p}xs{j}, ys{j}, {n}, {min}, {max})", p = self.prefix),
                             };
                             self.need(match d {
                                 Defuzzifier::Centroid(_) => "q_centroid",
@@ -1026,7 +1095,8 @@ impl Generator<'_> {
                             let _ = writeln!(b, "    q_real v{j} = Q_C(0.0);");
                             let _ = writeln!(
                                 b,
-                                "    int ok{j} = n{j} > 0 && !bad{j} && {f}(q_xs{j}, ys{j}, {range}{mode}, &v{j});"
+                                "    int ok{j} = n{j} > 0 && !bad{j} && {f}(q_{p}xs{j}, ys{j}, {range}{mode}, &v{j});",
+                                p = self.prefix
                             );
                             format!("(n{j} == 0) ? {fallback} : bad{j} ? NAN : ok{j} ? v{j} : {fallback}")
                         }
@@ -1070,29 +1140,35 @@ impl Generator<'_> {
         let n_out = v.averages.len();
         let width = 1 + n_out;
         let real = self.real;
+        let p = self.prefix.clone();
         let list = |xs: &mut dyn Iterator<Item = String>| xs.collect::<Vec<_>>().join(", ");
         let mut t = String::new();
-        let _ = writeln!(t, "#define Q_COVER {}", crate::fuzzy::grid::COVER);
         for (i, a) in v.axes.iter().enumerate() {
             let n = a.lo.len();
             let _ = writeln!(t, "/* {}: terms in the order of their supports */", comment(&e.inputs[i].name));
-            let _ =
-                writeln!(t, "static const q_real q_lo{i}[{n}] = {{{}}};", list(&mut a.lo.iter().map(|&x| real.lit(x))));
-            let _ =
-                writeln!(t, "static const q_real q_hi{i}[{n}] = {{{}}};", list(&mut a.hi.iter().map(|&x| real.lit(x))));
             let _ = writeln!(
                 t,
-                "static const long q_off{i}[{n}] = {{{}}};",
+                "static const q_real q_{p}lo{i}[{n}] = {{{}}};",
+                list(&mut a.lo.iter().map(|&x| real.lit(x)))
+            );
+            let _ = writeln!(
+                t,
+                "static const q_real q_{p}hi{i}[{n}] = {{{}}};",
+                list(&mut a.hi.iter().map(|&x| real.lit(x)))
+            );
+            let _ = writeln!(
+                t,
+                "static const long q_{p}off{i}[{n}] = {{{}}};",
                 list(&mut a.offset.iter().map(|o| o.to_string()))
             );
-            let tri = a.triangle.iter().map(|p| {
-                let p = p.unwrap_or([f64::NAN; 4]);
-                format!("{{{}}}", list(&mut p.iter().map(|&x| real.lit(x))))
+            let tri = a.triangle.iter().map(|abch| {
+                let abch = abch.unwrap_or([f64::NAN; 4]);
+                format!("{{{}}}", list(&mut abch.iter().map(|&x| real.lit(x))))
             });
-            let _ = writeln!(t, "static const q_real q_tri{i}[{n}][4] = {{{}}};", list(&mut tri.into_iter()));
+            let _ = writeln!(t, "static const q_real q_{p}tri{i}[{n}][4] = {{{}}};", list(&mut tri.into_iter()));
         }
         let _ = writeln!(t, "/* per cell: the rule's weight (NAN: no rule) and its {n_out} constants */");
-        let _ = writeln!(t, "static const q_real q_cells[{}] = {{", v.table.len());
+        let _ = writeln!(t, "static const q_real q_{p}cells[{}] = {{", v.table.len());
         for row in v.table.chunks(width) {
             let _ = writeln!(t, "    {},", list(&mut row.iter().map(|&x| real.lit(x))));
         }
@@ -1100,7 +1176,7 @@ impl Generator<'_> {
         let _ = writeln!(t, "/* the cell of each rule, in rule order */");
         let _ = writeln!(
             t,
-            "static const long q_rule_cells[{}] = {{{}}};",
+            "static const long q_{p}rule_cells[{}] = {{{}}};",
             v.rule_cells.len(),
             list(&mut v.rule_cells.iter().map(|c| c.to_string()))
         );
@@ -1137,15 +1213,19 @@ impl Generator<'_> {
         let _ =
             writeln!(b, "    long o[3][Q_COVER];\n    q_real mu[3][Q_COVER];\n    int c[3] = {{-1, -1, -1}}, i, j, k;");
         let _ = writeln!(b, "    int grid = !isnan(x[0]) && !isnan(x[1]) && !isnan(x[2]);");
-        let _ = writeln!(b, "    if (grid) c[0] = q_cover({}, q_lo0, q_hi0, q_tri0, q_off0, x[0], o[0], mu[0]);", n[0]);
         let _ = writeln!(
             b,
-            "    if (grid && c[0] > 0) c[1] = q_cover({}, q_lo1, q_hi1, q_tri1, q_off1, x[1], o[1], mu[1]);",
+            "    if (grid) c[0] = q_cover({}, q_{p}lo0, q_{p}hi0, q_{p}tri0, q_{p}off0, x[0], o[0], mu[0]);",
+            n[0]
+        );
+        let _ = writeln!(
+            b,
+            "    if (grid && c[0] > 0) c[1] = q_cover({}, q_{p}lo1, q_{p}hi1, q_{p}tri1, q_{p}off1, x[1], o[1], mu[1]);",
             n[1]
         );
         let _ = writeln!(
             b,
-            "    if (grid && c[0] > 0 && c[1] > 0) c[2] = q_cover({}, q_lo2, q_hi2, q_tri2, q_off2, x[2], o[2], mu[2]);",
+            "    if (grid && c[0] > 0 && c[1] > 0) c[2] = q_cover({}, q_{p}lo2, q_{p}hi2, q_{p}tri2, q_{p}off2, x[2], o[2], mu[2]);",
             n[2]
         );
         let _ = writeln!(b, "    /* no term covers an input: no rule fires; more than Q_COVER: the general path */");
@@ -1157,7 +1237,7 @@ impl Generator<'_> {
         let dab = tn(self, "mu[0][i]", "mu[1][j]");
         let _ = writeln!(b, "                q_real dab = {dab};");
         let _ = writeln!(b, "                for (k = 0; k < c[2]; k++) {{");
-        let _ = writeln!(b, "                    const q_real *row = q_cells + ab + o[2][k];");
+        let _ = writeln!(b, "                    const q_real *row = q_{p}cells + ab + o[2][k];");
         let d = tn(self, "dab", "mu[2][k]");
         let _ = writeln!(b, "                    d = row[0] * {d};");
         let _ = writeln!(b, "                    if ({fires}) {{{add} }}");
@@ -1172,8 +1252,8 @@ impl Generator<'_> {
             }
         }
         let _ = writeln!(b, "        for (r = 0; r < {}; r++) {{", v.rule_cells.len());
-        let _ = writeln!(b, "            long cell = q_rule_cells[r];");
-        let _ = writeln!(b, "            const q_real *row = q_cells + cell * {width};");
+        let _ = writeln!(b, "            long cell = q_{p}rule_cells[r];");
+        let _ = writeln!(b, "            const q_real *row = q_{p}cells + cell * {width};");
         let s = v.strides;
         let ab = tn(self, &format!("m0[cell / {} % {}]", s[0], n[0]), &format!("m1[cell / {} % {}]", s[1], n[1]));
         let abc = tn(self, &ab, &format!("m2[cell / {} % {}]", s[2], n[2]));
@@ -1383,17 +1463,7 @@ impl Generator<'_> {
         let mut s = String::new();
         let _ = writeln!(s, "/* {name}.c: generated by qfi {}; do not edit. */", env!("CARGO_PKG_VERSION"));
         let _ = writeln!(s, "#include <math.h>\n#include \"{name}.h\"\n");
-        match self.real {
-            Real::Double => s.push_str(
-                "typedef double q_real;\n#define Q_C(x) x\n#define Q_FABS fabs\n#define Q_EXP exp\n#define Q_POW pow\n\
-                 #define Q_SQRT sqrt\n#define Q_COS cos\n#define Q_LOG log\n#define Q_FMIN fmin\n#define Q_FMAX fmax\n",
-            ),
-            Real::Float => s.push_str(
-                "typedef float q_real;\n#define Q_C(x) x##f\n#define Q_FABS fabsf\n#define Q_EXP expf\n#define Q_POW powf\n\
-                 #define Q_SQRT sqrtf\n#define Q_COS cosf\n#define Q_LOG logf\n#define Q_FMIN fminf\n#define Q_FMAX fmaxf\n",
-            ),
-        }
-        let _ = writeln!(s, "#define Q_EPS {}\n", self.lit(crate::fuzzy::op::MACHEPS));
+        s.push_str(&prelude(self.real));
         let names = |v: Vec<&str>| v.into_iter().map(c_string).collect::<Vec<_>>().join(", ");
         let nums = |v: Vec<f64>| v.into_iter().map(|x| Real::Double.lit(x)).collect::<Vec<_>>().join(", ");
         let _ = writeln!(
@@ -1427,11 +1497,7 @@ impl Generator<'_> {
             nums(e.outputs.iter().map(|v| v.max).collect())
         );
         s.push_str(&self.tables);
-        for (n, _, code) in HELPERS {
-            if self.needs.contains(n) {
-                let _ = writeln!(s, "{code}");
-            }
-        }
+        s.push_str(&helpers(&self.needs));
         let _ = writeln!(s, "\nvoid {name}_eval(const double in[], double out[]) {{");
         s.push_str(&self.body);
         let _ = writeln!(s, "}}");

@@ -7,6 +7,7 @@
 //! every shipped KB and fuzzylite's examples). In `float` the same code runs in single
 //! precision.
 
+pub mod gate;
 pub mod kb;
 
 use std::fmt;

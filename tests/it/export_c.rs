@@ -319,3 +319,145 @@ fn random_engines_in_c_are_kb_eval_or_refused_by_name() {
     eprintln!("random engines: {exported} exported, {refused} refused");
     assert!(exported >= 100, "only {exported} of 150 random engines exported");
 }
+
+/// A driver for a generated QFI controller: one measurement per line in, `u kp kd ki` out.
+fn controller_driver(name: &str) -> String {
+    format!(
+        r#"#include <stdio.h>
+#include <stdlib.h>
+#include "{name}.h"
+int main(void) {{
+    {name}_state s;
+    char word[64];
+    {name}_init(&s);
+    while (scanf("%63s", word) == 1) {{
+        double u = {name}_step(&s, strtod(word, NULL));
+        printf("%.17g %.17g %.17g %.17g\n", u, s.kp, s.kd, s.ki);
+    }}
+    return 0;
+}}
+"#
+    )
+}
+
+/// The generated controller and the library's on the same measurements: u and the fused
+/// gains of every sample, as (u, kp, kd, ki) rows of each.
+fn controller_outputs(config: &Path, ys: &[f64], tag: &str) -> (Vec<[f64; 4]>, Vec<[f64; 4]>) {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let (kb1, kb2) = (root.join("kb/cartpole/kb1.json"), root.join("kb/cartpole/kb2.json"));
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("export-c-gate-{tag}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let kbs = format!("{},{}", kb1.display(), kb2.display());
+    let o = qfi(&[
+        "gate",
+        "export-c",
+        config.to_str().unwrap(),
+        "--kbs",
+        &kbs,
+        "--out",
+        dir.to_str().unwrap(),
+        "--name",
+        "qfic",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::write(dir.join("driver.c"), controller_driver("qfic")).unwrap();
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    let o = Command::new(&cc)
+        .args([
+            "-std=c99",
+            "-Wall",
+            "-Wextra",
+            "-Werror",
+            "-pedantic",
+            "-O2",
+            "-o",
+            "driver",
+            "driver.c",
+            "qfic.c",
+            "-lm",
+        ])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "qfic.c does not build:\n{}", String::from_utf8_lossy(&o.stderr));
+    let input = dir.join("ys.txt");
+    std::fs::write(&input, ys.iter().map(|y| format!("{y:?}\n")).collect::<String>()).unwrap();
+    let out = Command::new(dir.join("driver")).stdin(std::fs::File::open(&input).unwrap()).output().unwrap();
+    assert!(out.status.success());
+    let c: Vec<[f64; 4]> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let v: Vec<f64> = l.split_whitespace().map(|w| w.parse().unwrap()).collect();
+            [v[0], v[1], v[2], v[3]]
+        })
+        .collect();
+    std::fs::remove_dir_all(&dir).ok();
+    let spec = qfi::control::ControllerSpec::load(
+        &format!("qfi:{},{}@{}", kb1.display(), kb2.display(), config.display()),
+        qfi::control::Drives::Loop,
+    )
+    .unwrap();
+    let mut ctl = spec.instantiate(0.005, 5.0).unwrap();
+    let mut signals = Vec::new();
+    let rust: Vec<[f64; 4]> = ys
+        .iter()
+        .enumerate()
+        .map(|(k, &y)| {
+            let mut u = [0.0];
+            ctl.control(k as f64 * 0.005, &[y, 0.0, 0.0, 0.0], &mut u);
+            ctl.signals(&mut signals);
+            [u[0], signals[0], signals[1], signals[2]]
+        })
+        .collect();
+    (c, rust)
+}
+
+#[test]
+fn the_generated_qfi_controller_steps_as_the_librarys() {
+    use rand_distr::{Distribution, Normal};
+    // A decaying swing with sensor noise and a few kicks that saturate the force.
+    let mut rng = StdRng::seed_from_u64(1919);
+    let noise = Normal::new(0.0, 0.015).unwrap();
+    let ys: Vec<f64> = (0..4000)
+        .map(|k| {
+            let t = k as f64 * 0.005;
+            let kick = if k % 900 == 450 { 0.6 } else { 0.0 };
+            0.17 * (-t / 4.0).exp() * (3.0 * t).cos() + noise.sample(&mut rng) + kick
+        })
+        .collect();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let shipped = root.join("kb/cartpole/qfi.json");
+    let mut configs = vec![("shipped".to_string(), shipped.clone())];
+    // The other encodings, correlations and decodings on the same FCs.
+    let text = std::fs::read_to_string(&shipped).unwrap();
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("export-c-configs-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (tag, from, to) in [
+        ("temporal-classical", ["\"spatial\"", "\"pmax\""], ["\"temporal\"", "\"classical\""]),
+        ("spacetime4-ecdf-amplified", ["\"spatial\"", "\"histogram\""], ["\"spacetime4\"", "\"ecdf\""]),
+        ("spacetime-direct-pmax-after-diffusion", ["\"spatial\"", "\"histogram\""], ["\"spacetime\"", "\"direct\""]),
+    ] {
+        let mut t = text.replace(from[0], to[0]).replace(from[1], to[1]);
+        if tag.contains("amplified") {
+            t = t.replace("\"pmax\"", "\"amplified\"");
+        }
+        let p = dir.join(format!("{tag}.json"));
+        std::fs::write(&p, t).unwrap();
+        configs.push((tag.to_string(), p));
+    }
+    for (tag, config) in &configs {
+        let (c, rust) = controller_outputs(config, &ys, tag);
+        assert_eq!(c.len(), rust.len(), "{tag}");
+        let mut saturated = 0;
+        for (k, (a, b)) in c.iter().zip(&rust).enumerate() {
+            for (j, (x, y)) in a.iter().zip(b).enumerate() {
+                let d = (x - y).abs() / y.abs().max(1.0);
+                assert!(d <= 1e-12, "{tag}: sample {k}, value {j} (u, kp, kd, ki): C {x}, qfi {y}");
+            }
+            saturated += usize::from(b[0].abs() == 5.0);
+        }
+        assert!(saturated > 0 && saturated < ys.len(), "{tag}: {saturated} saturated samples");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
