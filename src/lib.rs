@@ -17,7 +17,8 @@
 //!   [`thermo`]: information-thermodynamic measures.
 //! - [`link`]: the serial protocol, transports, the robot emulator, the host and remote
 //!   optimisation.
-//! - [`codegen`]: a knowledge base as portable C99 for the robot's board.
+//! - [`codegen`]: a knowledge base, or the whole QFI controller, as portable C99 for the
+//!   robot's board.
 //! - [`shipped`]: the shipped `kb/` files, built in; [`choice`]: the error of a name outside a
 //!   closed set.
 //!

@@ -1,5 +1,6 @@
-//! C code generation: a knowledge base as a portable C99 module ([`kb`]), for the robot's
-//! microcontroller.
+//! C code generation for the robot's microcontroller: a knowledge base as a portable C99
+//! module ([`kb`]), and the whole QFI controller — its FCs, the gate and the PID chain — as
+//! one ([`gate`]).
 //!
 //! The generated code has no heap, no mutable globals and no library but `<math.h>`; it
 //! computes what [`Evaluator`](crate::fuzzy::Evaluator) computes, with the same operations in
