@@ -11,6 +11,12 @@ typedef struct {
     double kp, kd, ki;
 } pid;
 
+/* NaN to 0, then +-u_max. */
+static double clip(double u, double u_max) {
+    if (u != u) return 0.0;
+    return u > u_max ? u_max : (u < -u_max ? -u_max : u);
+}
+
 static double pid_step(pid *p, double theta, double u_max) {
     const double tf = 0.05;
     double e = 0.0 - theta, prev = p->started ? p->prev : e, u;
@@ -19,8 +25,7 @@ static double pid_step(pid *p, double theta, double u_max) {
     p->prev = e;
     p->started = 1;
     u = p->kp * e + p->kd * p->de + p->ki * p->ie;
-    if (u != u) return 0.0;
-    return u > u_max ? u_max : (u < -u_max ? -u_max : u);
+    return clip(u, u_max);
 }
 
 static void send(const fw_hal *h, const char *buf, size_t n) {
@@ -47,15 +52,24 @@ typedef struct {
     double held;
     uint64_t tick;
     pid onboard;
+    int pid_mode; /* with a controller on board: a K frame switched to the board's PID */
 } fw;
 
 static void new_episode(fw *f) {
+    double kp = f->onboard.kp, kd = f->onboard.kd, ki = f->onboard.ki;
     f->state = RUN;
     f->seq = 0;
     f->missing = 0;
     f->held = 0.0;
     memset(&f->onboard, 0, sizeof f->onboard);
     f->onboard.ts = f->c->period_ms / 1000.0;
+    if (f->pid_mode) {
+        /* K's gains hold through RESET until the next session. */
+        f->onboard.kp = kp;
+        f->onboard.kd = kd;
+        f->onboard.ki = ki;
+    }
+    if (f->c->onboard) f->c->onboard->reset(f->c->onboard->state);
     f->tick = f->h->micros(f->h->ctx);
 }
 
@@ -66,6 +80,7 @@ static int session_command(fw *f) {
     switch (f->cmd.kind) {
     case QFI_HELLO:
         f->st->sessions++;
+        f->pid_mode = 0;
         hello(f->c, h);
         h->restart(h->ctx, NULL);
         new_episode(f);
@@ -107,6 +122,83 @@ static int receive(fw *f, uint64_t until) {
     }
 }
 
+/* Whatever has arrived, without waiting; as receive(). */
+static int receive_now(fw *f) {
+    const fw_hal *h = f->h;
+    for (;;) {
+        uint8_t b;
+        int r = h->read_byte(h->ctx, &b, 0);
+        qfi_kind k;
+        if (r < 0) return -1;
+        if (r == 0) return QFI_NONE;
+        k = qfi_rx_byte(&f->rx, b, &f->cmd);
+        if (k != QFI_NONE && k != QFI_BAD) return k;
+    }
+}
+
+/* Measures and reports a plant failure: returns 1 (the episode has ended) or 0. */
+static int failed(fw *f) {
+    const fw_hal *h = f->h;
+    if (!h->failure(h->ctx)) return 0;
+    f->st->failures++;
+    h->actuate(h->ctx, 0.0);
+    send(h, f->buf, qfi_error(f->buf, sizeof f->buf, 2, h->failure(h->ctx)));
+    f->state = FAILED;
+    return 1;
+}
+
+/* One sample with the controller on board: measure, step, actuate at once, then report and take
+ * the host's frames until the next tick (on fast host builds: what has arrived). Returns -1
+ * when the line is gone, 1 to return from fw_run, else 0. */
+static int onboard_cycle(fw *f) {
+    const fw_config *c = f->c;
+    const fw_hal *h = f->h;
+    const fw_onboard *ob = c->onboard;
+    double y[16], u, uo, kp = 0.0, kd = 0.0, ki = 0.0;
+    int k;
+    h->read_sensors(h->ctx, y);
+    if (failed(f)) return 0;
+    /* The board's PID follows every sample, so that a K frame finds it where a host's would be. */
+    uo = pid_step(&f->onboard, y[0], c->u_max);
+    if (f->pid_mode) {
+        u = uo;
+        kp = f->onboard.kp;
+        kd = f->onboard.kd;
+        ki = f->onboard.ki;
+        f->st->onboard_pid++;
+    } else {
+        u = ob->step(ob->state, y);
+        if (ob->gains) ob->gains(ob->state, &kp, &kd, &ki);
+        f->st->onboard++;
+    }
+    u = clip(u, c->u_max);
+    h->actuate(h->ctx, u);
+    if (c->log_every <= 1 || f->seq % c->log_every == 0) {
+        send(h, f->buf, qfi_sensors(f->buf, sizeof f->buf, f->seq, f->seq * c->period_ms, y, c->n_sensors));
+        send(h, f->buf, qfi_applied(f->buf, sizeof f->buf, f->seq, u, kp, kd, ki));
+    }
+    f->st->cycles++;
+    f->seq++;
+    f->tick += (uint64_t)c->period_ms * 1000u;
+    for (;;) {
+        k = c->fast ? receive_now(f) : receive(f, f->tick);
+        if (k < 0) return -1;
+        if (k == QFI_NONE) break;
+        if (k == QFI_GAINS) {
+            f->pid_mode = 1;
+            f->onboard.kp = f->cmd.kp;
+            f->onboard.kd = f->cmd.kd;
+            f->onboard.ki = f->cmd.ki;
+        } else if (k == QFI_FORCE) {
+            f->st->stale++;
+        } else {
+            return session_command(f);
+        }
+    }
+    if (c->fast) f->tick = h->micros(h->ctx);
+    return 0;
+}
+
 void fw_run(const fw_config *c, const fw_hal *h, fw_stats *st) {
     fw f;
     memset(&f, 0, sizeof f);
@@ -126,17 +218,16 @@ void fw_run(const fw_config *c, const fw_hal *h, fw_stats *st) {
             if ((k == QFI_HELLO || k == QFI_STOP || k == QFI_RESET) && session_command(&f)) break;
             continue;
         }
+        if (c->onboard) {
+            k = onboard_cycle(&f);
+            if (k) break;
+            continue;
+        }
         /* One control cycle: measure, send, wait for this sample's command until the next tick. */
         {
             double y[16];
             h->read_sensors(h->ctx, y);
-            if (h->failure(h->ctx)) {
-                st->failures++;
-                h->actuate(h->ctx, 0.0);
-                send(h, f.buf, qfi_error(f.buf, sizeof f.buf, 2, h->failure(h->ctx)));
-                f.state = FAILED;
-                continue;
-            }
+            if (failed(&f)) continue;
             send(h, f.buf, qfi_sensors(f.buf, sizeof f.buf, f.seq, f.seq * c->period_ms, y, c->n_sensors));
             while (!fresh) {
                 k = receive(&f, f.tick + (c->fast && c->reply_timeout_ms ? c->reply_timeout_ms * 1000u : period));
@@ -178,8 +269,7 @@ void fw_run(const fw_config *c, const fw_hal *h, fw_stats *st) {
             u = 0.0; /* the watchdog */
             st->watchdog_zero++;
         }
-        if (u != u) u = 0.0;
-        u = u > c->u_max ? c->u_max : (u < -c->u_max ? -c->u_max : u);
+        u = clip(u, c->u_max);
         h->actuate(h->ctx, u);
         st->cycles++;
         f.seq++;

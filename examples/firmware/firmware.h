@@ -5,6 +5,14 @@
  * `watchdog` periods, then the watchdog applies 0. "STOP" zeroes the actuator and waits for
  * the next "HELLO"; "RESET" restarts the episode (acknowledged by "HELLO"); a plant failure is
  * reported with "ERR 2 reason" and the actuator stays at 0 until RESET, STOP or HELLO.
+ *
+ * With a controller on board (fw_config.onboard, e.g. the module `qfi gate export-c` writes),
+ * the firmware closes the loop itself: every period it reads the sensors, steps that controller
+ * and actuates at once, then reports "S seq t_ms y..." and "A seq u kp kd ki" (every log_every-th
+ * sample). The host only supervises: HELLO starts a session (with the on-board controller from
+ * rest), RESET a new episode, STOP ends it; a "K seq kp kd ki" switches the board, from its next
+ * sample and through RESETs until the next HELLO, to its own PID at those gains (a fixed-gain
+ * baseline on the same board). "U" frames are not applied (counted as stale).
  */
 #ifndef QFI_FIRMWARE_H
 #define QFI_FIRMWARE_H
@@ -29,6 +37,17 @@ typedef struct {
     void *ctx;
 } fw_hal;
 
+/* A controller on board: the state is the caller's, e.g. a generated module's N_state with
+ * reset = N_init and step = N_step on the first sensor (the measured angle). */
+typedef struct {
+    void (*reset)(void *state);
+    /* One sample: the sensors in, the force out (the firmware clips it to +-u_max). */
+    double (*step)(void *state, const double *y);
+    /* The gains the last step used (reported in the A frame); NULL: reported as 0. */
+    void (*gains)(const void *state, double *kp, double *kd, double *ki);
+    void *state;
+} fw_onboard;
+
 typedef struct {
     const char *name;
     int n_sensors;
@@ -38,11 +57,14 @@ typedef struct {
     int fast;           /* host builds: step as soon as the command arrives */
     unsigned reply_timeout_ms; /* with fast: how long to wait for a command (0: one period) */
     int once;           /* host builds: return after the first STOP */
+    const fw_onboard *onboard; /* NULL: the host sends the commands */
+    unsigned log_every; /* with onboard: report every this many samples (0 or 1: every one) */
 } fw_config;
 
 typedef struct {
     uint32_t cycles, applied, held, watchdog_zero, stale, stops, resets, sessions, failures;
     uint32_t bad_frames;
+    uint32_t onboard, onboard_pid; /* samples the on-board controller, or the board's PID after K, drove */
 } fw_stats;
 
 /* Runs until the line is gone (or, with `once`, until the first STOP). */

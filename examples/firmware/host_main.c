@@ -1,12 +1,18 @@
 /*
  * The firmware built for a PC: the hardware abstraction is a pseudo-terminal (the "UART") and a
- * simulated cart-pole (the paper's equations (3)-(4), RK4 at 1 ms) in place of the motor and
- * encoders. Prints the pty's path, serves one host session at a time.
+ * simulated cart-pole (the paper's equations (3)-(5), RK4 at 1 ms, operation for operation as
+ * qfi's simulator computes it) in place of the motor and encoders. Prints the pty's path,
+ * serves one host session at a time.
  *
  *   ./firmware-host [--fast] [--reply-timeout-ms N] [--once] [--period-ms 5] [--theta0-deg 10]
- *                   [--watchdog 2]
+ *                   [--watchdog 2] [--log-every 1] [--duration 20]
  *
- * At exit (--once: after the first STOP) it prints its counters as one JSON line.
+ * Built with -DQFI_ONBOARD=NAME and a module NAME.h/NAME.c that `qfi gate export-c --name NAME`
+ * wrote, the controller runs on board (see firmware.h) and the host only supervises.
+ *
+ * At exit (--once: after the first STOP) it prints its counters as one JSON line, with the
+ * plant's own metrics of the last episode over its first --duration seconds (the DESIGN §3
+ * keys, integrated on the 1-ms grid as `qfi simulate` does; the host sees only the samples).
  */
 #define _DEFAULT_SOURCE
 #define _XOPEN_SOURCE 600
@@ -23,41 +29,182 @@
 
 #include "firmware.h"
 
+#ifdef QFI_ONBOARD
+/* The generated controller NAME: NAME.h declares NAME_state, NAME_init and NAME_step. */
+#define QFI_STR_(x) #x
+#define QFI_STR(x) QFI_STR_(x)
+#define QFI_CAT_(a, b) a##b
+#define QFI_CAT(a, b) QFI_CAT_(a, b)
+#include QFI_STR(QFI_ONBOARD.h)
+typedef QFI_CAT(QFI_ONBOARD, _state) onboard_state;
+static void onboard_reset(void *s) { QFI_CAT(QFI_ONBOARD, _init)((onboard_state *)s); }
+static double onboard_step(void *s, const double *y) {
+    return QFI_CAT(QFI_ONBOARD, _step)((onboard_state *)s, y[0]);
+}
+static void onboard_gains(const void *s, double *kp, double *kd, double *ki) {
+    const onboard_state *q = s;
+    *kp = q->kp;
+    *kd = q->kd;
+    *ki = q->ki;
+}
+#endif
+
+/* 180/pi and pi/180 as qfi's simulator (Rust's to_degrees / to_radians) rounds them. */
+#define DEG_PER_RAD 57.2957795130823208767981548141051703
+#define RAD_PER_DEG (3.14159265358979323846264338327950288 / 180.0)
+
+/* The plant's own account of an episode, as `qfi simulate` keeps it (DESIGN §3 keys). */
+typedef struct {
+    double ise, iae, ise_dtheta, iae_dtheta, control_effort, max_abs_theta_deg;
+    double final_abs_theta_deg, entropy_plant, t_end, settle_max;
+    const char *failure;
+    int done; /* the window (--duration) is over: the numbers are final */
+} plant_metrics;
+
 typedef struct {
     int master;
-    double x[4];     /* theta, dtheta, z, dz */
+    double x[6];     /* theta, dtheta, z, dz, S_theta, S_z */
     double theta0_deg;
     double u;
     int started;
     unsigned period_ms;
     const char *failed;
+    unsigned long k, samples; /* the episode's samples so far; the metrics' window */
+    plant_metrics m;
 } host;
 
-/* The paper's cart-pole (DESIGN §4): m_c 1, m 0.1, l 0.54, k 0.4, a1 0.1, a2 5, g 9.8. */
+/* sin and cos as qfi's plants compute them (src/plant/trig.rs): Cody-Waite reduction by pi/2,
+ * fdlibm's kernels on [-pi/4, pi/4]; the library's beyond 823550 and for NaN. */
+static double kernel_sin(double x) {
+    const double s1 = -1.66666666666666324348e-01, s2 = 8.33333333332248946124e-03,
+                 s3 = -1.98412698298579493134e-04, s4 = 2.75573137070700676789e-06,
+                 s5 = -2.50507602534068634195e-08, s6 = 1.58969099521155010221e-10;
+    double z = x * x, r = s2 + z * (s3 + z * (s4 + z * (s5 + z * s6)));
+    return x + z * x * (s1 + z * r);
+}
+
+static double kernel_cos(double x) {
+    const double c1 = 4.16666666666666019037e-02, c2 = -1.38888888888741095749e-03,
+                 c3 = 2.48015872894767294178e-05, c4 = -2.75573143513906633035e-07,
+                 c5 = 2.08757232129817482790e-09, c6 = -1.13596475577881948265e-11;
+    double z = x * x, r = z * (c1 + z * (c2 + z * (c3 + z * (c4 + z * (c5 + z * c6)))));
+    double qx = fabs(x) < 0.3 ? 0.0 : (fabs(x) > 0.78125 ? 0.28125 : 0.25 * z), hz = 0.5 * z - qx;
+    return (1.0 - qx) - (hz - z * r);
+}
+
+static void sin_cos(double x, double *s, double *c) {
+    const double pio2_1 = 1.57079632673412561417e+00, pio2_2 = 6.07710050630396597660e-11,
+                 pio2_3 = 2.02226624871116645580e-21, two_over_pi = 0.63661977236758134308,
+                 pi_4 = 0.78539816339744830962;
+    double k, r, ks, kc;
+    long long q;
+    if (x != x || fabs(x) >= 823550.0) {
+        *s = sin(x);
+        *c = cos(x);
+        return;
+    }
+    if (fabs(x) <= pi_4) {
+        *s = kernel_sin(x);
+        *c = kernel_cos(x);
+        return;
+    }
+    k = round(x * two_over_pi);
+    r = ((x - k * pio2_1) - k * pio2_2) - k * pio2_3;
+    ks = kernel_sin(r);
+    kc = kernel_cos(r);
+    q = ((long long)k % 4 + 4) % 4;
+    *s = q == 0 ? ks : (q == 1 ? kc : (q == 2 ? -ks : -kc));
+    *c = q == 0 ? kc : (q == 1 ? -ks : (q == 2 ? -kc : ks));
+}
+
+/* The paper's cart-pole (DESIGN §4): m_c 1, m 0.1, l 0.54, k 0.4, a1 0.1, a2 5, g 9.8, with the
+ * entropy production of eq. (5) as two more states, written as src/plant/cartpole.rs is. */
 static void deriv(const double *x, double f, double *dx) {
     const double mc = 1.0, m = 0.1, l = 0.54, k = 0.4, a1 = 0.1, a2 = 5.0, g = 9.8;
-    double th = x[0], dth = x[1], z = x[2], dz = x[3];
-    double s = sin(th), c = cos(th), mass = mc + m, ml = m * l;
-    double denom = l * (4.0 / 3.0 - m / mass * c * c);
-    double ddth = (g * s + c * (f + a1 * dz + a2 * z - ml * dth * dth * s) / mass - k * dth) / denom;
-    double ddz = (f - a1 * dz - a2 * z + ml * (dth * dth * s - ddth * c)) / mass;
+    const double mass = mc + m, inv_mass = 1.0 / mass, m_over_mass = m / mass, ml = m * l;
+    double th = x[0], dth = x[1], z = x[2], dz = x[3], s, c, inv_denom, ddth, ddz;
+    sin_cos(th, &s, &c);
+    inv_denom = 1.0 / (l * (4.0 / 3.0 - m_over_mass * c * c));
+    ddth = (g * s + c * (f + a1 * dz + a2 * z - ml * dth * dth * s) * inv_mass - k * dth) * inv_denom;
+    ddz = (f - a1 * dz - a2 * z + ml * (dth * dth * s - ddth * c)) * inv_mass;
     dx[0] = dth;
     dx[1] = ddth;
     dx[2] = dz;
     dx[3] = ddz;
+    dx[4] = (k * dth * dth + ml * dth * dth * dth * (2.0 * s * c) * inv_mass) * inv_denom;
+    dx[5] = a1 * dz * dz;
 }
 
-static void rk4(double *x, double f, double h) {
-    double k1[4], k2[4], k3[4], k4[4], t[4];
-    int i;
+/* One RK4 step; returns 0 if a state is no longer finite. */
+static int rk4(double *x, double f, double h) {
+    double k1[6], k2[6], k3[6], k4[6], t[6], h2 = 0.5 * h, h6 = h / 6.0;
+    int i, ok = 1;
     deriv(x, f, k1);
-    for (i = 0; i < 4; i++) t[i] = x[i] + 0.5 * h * k1[i];
+    for (i = 0; i < 6; i++) t[i] = x[i] + h2 * k1[i];
     deriv(t, f, k2);
-    for (i = 0; i < 4; i++) t[i] = x[i] + 0.5 * h * k2[i];
+    for (i = 0; i < 6; i++) t[i] = x[i] + h2 * k2[i];
     deriv(t, f, k3);
-    for (i = 0; i < 4; i++) t[i] = x[i] + h * k3[i];
+    for (i = 0; i < 6; i++) t[i] = x[i] + h * k3[i];
     deriv(t, f, k4);
-    for (i = 0; i < 4; i++) x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+    for (i = 0; i < 6; i++) {
+        x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        if (!isfinite(x[i])) ok = 0;
+    }
+    return ok;
+}
+
+/* The metrics' closing values at the end of the window (or the failure). */
+static void close_metrics(host *h) {
+    h->m.final_abs_theta_deg = fabs(h->x[0]) * DEG_PER_RAD;
+    h->m.entropy_plant = h->x[4] + h->x[5];
+    h->m.done = 1;
+}
+
+/* One period under the held command, 1-ms steps; inside the window the metrics follow each
+ * step (trapezoid rule on the grid, as qfi's Rig::step). */
+static void advance(host *h) {
+    const double dt = 0.001, ts = h->period_ms / 1000.0, fail = 45.0 * RAD_PER_DEG;
+    const double settle_from = 0.8 * ((double)h->samples * ts);
+    int metered = !h->m.done;
+    unsigned j;
+    double t = (double)h->k * ts;
+    for (j = 0; j < h->period_ms; j++) {
+        double t0 = t + (double)j * dt, t1 = t0 + dt, th0 = h->x[0], dth0 = h->x[1], th1, dth1;
+        if (!rk4(h->x, h->u, dt)) {
+            h->failed = "diverged";
+            if (metered) {
+                h->m.failure = h->failed;
+                h->m.t_end = t0;
+                close_metrics(h);
+            }
+            return;
+        }
+        th1 = h->x[0];
+        dth1 = h->x[1];
+        if (metered) {
+            h->m.ise += 0.5 * dt * (th0 * th0 + th1 * th1);
+            h->m.iae += 0.5 * dt * (fabs(th0) + fabs(th1));
+            h->m.ise_dtheta += 0.5 * dt * (dth0 * dth0 + dth1 * dth1);
+            h->m.iae_dtheta += 0.5 * dt * (fabs(dth0) + fabs(dth1));
+            h->m.control_effort += dt * h->u * h->u;
+            h->m.max_abs_theta_deg = fmax(h->m.max_abs_theta_deg, fabs(th1) * DEG_PER_RAD);
+            if (t1 >= settle_from - 1e-12) h->m.settle_max = fmax(h->m.settle_max, fabs(th1) * DEG_PER_RAD);
+        }
+        if (fabs(th1) > fail) {
+            h->failed = "pole_fell";
+            if (metered) {
+                h->m.failure = h->failed;
+                h->m.t_end = t1;
+                close_metrics(h);
+            }
+            return;
+        }
+    }
+    h->k++;
+    if (metered && h->k >= h->samples) {
+        h->m.t_end = (double)(h->k - 1) * ts + ts;
+        close_metrics(h);
+    }
 }
 
 static uint64_t micros(void *ctx) {
@@ -99,13 +246,9 @@ static void write_all(void *ctx, const char *s, size_t n) {
 static void read_sensors(void *ctx, double *y) {
     host *h = ctx;
     unsigned i;
-    if (h->started && !h->failed) {
-        for (i = 0; i < h->period_ms; i++) rk4(h->x, h->u, 0.001);
-        if (fabs(h->x[0]) > 45.0 * M_PI / 180.0) h->failed = "pole_fell";
-        if (!(h->x[0] == h->x[0])) h->failed = "diverged";
-    }
+    if (h->started && !h->failed) advance(h);
     h->started = 1;
-    memcpy(y, h->x, sizeof h->x);
+    for (i = 0; i < 4; i++) y[i] = h->x[i];
 }
 
 /* The motor driver: holds u until the next call. */
@@ -128,13 +271,18 @@ static int restart(void *ctx, const qfi_command *reset) {
             }
         }
     }
-    h->x[0] = theta0 * M_PI / 180.0;
+    h->x[0] = theta0 * RAD_PER_DEG;
     h->x[1] = 0.1;
     h->x[2] = 0.0;
     h->x[3] = 0.0;
+    h->x[4] = 0.0;
+    h->x[5] = 0.0;
     h->u = 0.0;
     h->started = 0;
     h->failed = NULL;
+    h->k = 0;
+    memset(&h->m, 0, sizeof h->m);
+    h->m.max_abs_theta_deg = fabs(h->x[0]) * DEG_PER_RAD;
     return 0;
 }
 
@@ -145,7 +293,17 @@ int main(int argc, char **argv) {
     fw_stats st;
     struct termios t;
     int i, slave;
-    const char *path;
+    const char *path, *onboard_name = NULL;
+    double duration = 20.0;
+#ifdef QFI_ONBOARD
+    static onboard_state ob_state;
+    fw_onboard ob;
+    ob.reset = onboard_reset;
+    ob.step = onboard_step;
+    ob.gains = onboard_gains;
+    ob.state = &ob_state;
+    onboard_name = QFI_STR(QFI_ONBOARD);
+#endif
     memset(&h, 0, sizeof h);
     memset(&c, 0, sizeof c);
     c.name = "cartpole-fw";
@@ -161,16 +319,33 @@ int main(int argc, char **argv) {
         else if (strcmp(argv[i], "--theta0-deg") == 0 && i + 1 < argc) h.theta0_deg = atof(argv[++i]);
         else if (strcmp(argv[i], "--reply-timeout-ms") == 0 && i + 1 < argc) c.reply_timeout_ms = (unsigned)atoi(argv[++i]);
         else if (strcmp(argv[i], "--watchdog") == 0 && i + 1 < argc) c.watchdog = (unsigned)atoi(argv[++i]);
+        else if (strcmp(argv[i], "--log-every") == 0 && i + 1 < argc) c.log_every = (unsigned)atoi(argv[++i]);
+        else if (strcmp(argv[i], "--duration") == 0 && i + 1 < argc) duration = atof(argv[++i]);
         else {
             fprintf(stderr, "firmware-host: unknown argument `%s`\n", argv[i]);
             return 2;
         }
     }
-    if (c.period_ms == 0) {
-        fprintf(stderr, "firmware-host: --period-ms must be positive\n");
+    if (c.period_ms == 0 || c.period_ms > 1000) {
+        fprintf(stderr, "firmware-host: --period-ms: expected 1..1000\n");
         return 2;
     }
+    if (!(duration > 0.0 && duration <= 1e6)) {
+        fprintf(stderr, "firmware-host: --duration: expected a positive number of seconds up to 1e6\n");
+        return 2;
+    }
+#ifdef QFI_ONBOARD
+    /* The generated controller was made for one period and one force limit. */
+    if (fabs(QFI_CAT(QFI_ONBOARD, _TS) * 1000.0 - c.period_ms) > 1e-9) {
+        fprintf(stderr, "firmware-host: --period-ms %u: the on-board controller %s was generated for %g ms\n",
+                c.period_ms, onboard_name, QFI_CAT(QFI_ONBOARD, _TS) * 1000.0);
+        return 2;
+    }
+    c.u_max = QFI_CAT(QFI_ONBOARD, _U_MAX);
+    c.onboard = &ob;
+#endif
     h.period_ms = c.period_ms;
+    h.samples = (unsigned long)floor(duration * 1000.0 / c.period_ms + 0.5);
     h.master = posix_openpt(O_RDWR | O_NOCTTY);
     if (h.master < 0 || grantpt(h.master) != 0 || unlockpt(h.master) != 0 || !(path = ptsname(h.master))) {
         perror("firmware-host: pseudo-terminal");
@@ -196,10 +371,23 @@ int main(int argc, char **argv) {
     hal.restart = restart;
     hal.ctx = &h;
     fw_run(&c, &hal, &st);
+    if (!h.m.done) close_metrics(&h); /* the session ended inside the window: the metrics so far */
+    if (!h.m.failure && h.m.t_end == 0.0) h.m.t_end = (double)h.k * (c.period_ms / 1000.0);
     printf("{\"cycles\":%u,\"applied\":%u,\"held\":%u,\"watchdog_zero\":%u,\"stale\":%u,\"stops\":%u,"
-           "\"resets\":%u,\"sessions\":%u,\"failures\":%u,\"bad_frames\":%u,\"theta_deg\":%.9g}\n",
+           "\"resets\":%u,\"sessions\":%u,\"failures\":%u,\"bad_frames\":%u,\"theta_deg\":%.9g,"
+           "\"onboard\":%s%s%s,\"onboard_samples\":%u,\"onboard_pid_samples\":%u,",
            st.cycles, st.applied, st.held, st.watchdog_zero, st.stale, st.stops, st.resets, st.sessions,
-           st.failures, st.bad_frames, h.x[0] * 180.0 / M_PI);
+           st.failures, st.bad_frames, h.x[0] * DEG_PER_RAD, onboard_name ? "\"" : "",
+           onboard_name ? onboard_name : "null", onboard_name ? "\"" : "", st.onboard, st.onboard_pid);
+    printf("\"plant\":{\"samples\":%lu,\"window_samples\":%lu,\"window_complete\":%s,\"metrics\":{"
+           "\"ise\":%.17g,\"iae\":%.17g,\"ise_dtheta\":%.17g,\"iae_dtheta\":%.17g,\"control_effort\":%.17g,"
+           "\"entropy_plant\":%.17g,\"max_abs_theta_deg\":%.17g,\"final_abs_theta_deg\":%.17g,"
+           "\"failed\":%s,\"failure\":%s%s%s,\"t_end\":%.17g,\"settled\":%s}}}\n",
+           h.k, h.samples, h.k >= h.samples || h.m.failure ? "true" : "false", h.m.ise, h.m.iae,
+           h.m.ise_dtheta, h.m.iae_dtheta, h.m.control_effort, h.m.entropy_plant, h.m.max_abs_theta_deg,
+           h.m.final_abs_theta_deg, h.m.failure ? "true" : "false", h.m.failure ? "\"" : "",
+           h.m.failure ? h.m.failure : "null", h.m.failure ? "\"" : "", h.m.t_end,
+           !h.m.failure && h.m.settle_max <= 1.0 ? "true" : "false");
     close(slave);
     return 0;
 }

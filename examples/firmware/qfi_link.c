@@ -162,12 +162,9 @@ size_t qfi_hello(char *buf, size_t cap, const char *name, const char *version, i
     return seal(buf, cap, (size_t)n);
 }
 
-size_t qfi_sensors(char *buf, size_t cap, uint32_t seq, uint32_t t_ms, const double *y, int n_y) {
+/* Appends " v1 ... vn" to the n bytes in buf and seals the frame (non-finite values as 0). */
+static size_t numbers(char *buf, size_t cap, size_t n, const double *y, int n_y) {
     int i, w;
-    size_t n;
-    w = snprintf(buf, cap, "S %lu %lu", (unsigned long)seq, (unsigned long)t_ms);
-    if (w < 0 || (size_t)w >= cap) return 0;
-    n = (size_t)w;
     for (i = 0; i < n_y; i++) {
         double v = (y[i] == y[i] && y[i] <= 1.7976931348623157e308 && y[i] >= -1.7976931348623157e308) ? y[i] : 0.0;
         if (n + 1 >= cap) return 0;
@@ -177,6 +174,23 @@ size_t qfi_sensors(char *buf, size_t cap, uint32_t seq, uint32_t t_ms, const dou
         n += (size_t)w;
     }
     return seal(buf, cap, n);
+}
+
+size_t qfi_sensors(char *buf, size_t cap, uint32_t seq, uint32_t t_ms, const double *y, int n_y) {
+    int w = snprintf(buf, cap, "S %lu %lu", (unsigned long)seq, (unsigned long)t_ms);
+    if (w < 0 || (size_t)w >= cap) return 0;
+    return numbers(buf, cap, (size_t)w, y, n_y);
+}
+
+size_t qfi_applied(char *buf, size_t cap, uint32_t seq, double u, double kp, double kd, double ki) {
+    double v[4];
+    int w = snprintf(buf, cap, "A %lu", (unsigned long)seq);
+    if (w < 0 || (size_t)w >= cap) return 0;
+    v[0] = u;
+    v[1] = kp;
+    v[2] = kd;
+    v[3] = ki;
+    return numbers(buf, cap, (size_t)w, v, 4);
 }
 
 size_t qfi_error(char *buf, size_t cap, unsigned code, const char *text) {

@@ -4,7 +4,8 @@
  * One frame per line, ASCII, fields separated by one space, numbers as decimal text, each
  * line ending "*HH\n" where HH is the XOR of the bytes before '*' in upper-case hex.
  * Robot -> host: "HELLO name version n_sensors n_actuators period_ms", "S seq t_ms y1 ... yn",
- * "ERR code text". Host -> robot: "HELLO qfi version", "U seq u1 ... um", "K seq kp kd ki",
+ * "ERR code text", and from a robot with its controller on board "A seq u kp kd ki" (what that
+ * controller applied at sample seq, with its gains). Host -> robot: "HELLO qfi version", "U seq u1 ... um", "K seq kp kd ki",
  * "STOP", "RESET [key=value ...]".
  *
  * No heap, no stdio: the core needs only <string.h>, <stdlib.h> (strtod, strtoul) and
@@ -64,6 +65,8 @@ uint8_t qfi_checksum(const char *body, size_t n);
 size_t qfi_hello(char *buf, size_t cap, const char *name, const char *version, int n_sensors,
                  int n_actuators, unsigned period_ms);
 size_t qfi_sensors(char *buf, size_t cap, uint32_t seq, uint32_t t_ms, const double *y, int n);
+/* "A seq u kp kd ki": the force an on-board controller applied at sample seq and its gains. */
+size_t qfi_applied(char *buf, size_t cap, uint32_t seq, double u, double kp, double kd, double ki);
 size_t qfi_error(char *buf, size_t cap, unsigned code, const char *text);
 
 #endif

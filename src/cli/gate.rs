@@ -75,12 +75,7 @@ fn export_c(a: ExportCArgs) -> Result<(), CliError> {
     let refs: Vec<&qfi::fuzzy::Engine> = kbs.iter().collect();
     let module = qfi::codegen::gate::export(&config, &refs, &a.name, a.ts, a.u_max, a.real)
         .map_err(|e| CliError::bad(format!("{}: {e}", a.config.display())))?;
-    std::fs::create_dir_all(&a.out).map_err(|e| CliError::failed(format!("--out: {}: {e}", a.out.display())))?;
-    let (h, c) = (a.out.join(format!("{}.h", module.name)), a.out.join(format!("{}.c", module.name)));
-    for (path, text) in [(&h, &module.header), (&c, &module.source)] {
-        qfi::fuzzy::format::write_atomic(path, text.as_bytes())
-            .map_err(|e| CliError::failed(format!("{}: {e}", path.display())))?;
-    }
+    let [h, c] = module.write(&a.out).map_err(|e| CliError::failed(format!("--out: {e}")))?;
     emit(
         None,
         &format!(

@@ -167,12 +167,7 @@ fn export_c(a: ExportCArgs) -> Result<(), CliError> {
     let engine = a.kb.load()?;
     let module = qfi::codegen::kb::export(&engine, a.name.as_deref(), a.real)
         .map_err(|e| CliError::bad(format!("{}: {e}", a.kb.file.display())))?;
-    std::fs::create_dir_all(&a.out).map_err(|e| CliError::failed(format!("--out: {}: {e}", a.out.display())))?;
-    let (h, c) = (a.out.join(format!("{}.h", module.name)), a.out.join(format!("{}.c", module.name)));
-    for (path, text) in [(&h, &module.header), (&c, &module.source)] {
-        qfi::fuzzy::format::write_atomic(path, text.as_bytes())
-            .map_err(|e| CliError::failed(format!("{}: {e}", path.display())))?;
-    }
+    let [h, c] = module.write(&a.out).map_err(|e| CliError::failed(format!("--out: {e}")))?;
     let rules: usize = engine.blocks.iter().filter(|b| b.enabled).map(|b| b.rules.len()).sum();
     emit(
         None,

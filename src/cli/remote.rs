@@ -9,7 +9,7 @@ use serde_json::json;
 
 use super::{CliError, emit};
 use qfi::control::{Controller, ControllerSpec, Drives};
-use qfi::link::host::{Host, HostOptions, LinkError, Record, Sending, SessionEnd, SessionMetrics};
+use qfi::link::host::{Host, HostOptions, LinkError, OnBoard, Record, Sending, SessionEnd, SessionMetrics};
 use qfi::link::transport::{self, DEFAULT_BAUD, Transport};
 use qfi::link::tune::{RecordError, RecordedSignal, teaching_signal};
 use qfi::plant::CartPoleParams;
@@ -24,8 +24,16 @@ pub struct RemoteArgs {
     pub baud: u32,
     /// Controller: `pid:KP,KD,KI`, `pid:GAINS.json`, `fc:KB.json`, `schedule:TS.csv` or
     /// `qfi:KB1,KB2[:corr][@CONFIG]`.
+    #[arg(long, required_unless_present = "onboard", conflicts_with = "onboard")]
+    pub controller: Option<String>,
+    /// The robot runs its own controller (firmware built with one `qfi gate export-c` wrote):
+    /// only supervise — start, log its `S`/`A` reports, `RESET`, `STOP`.
     #[arg(long)]
-    pub controller: String,
+    pub onboard: bool,
+    /// With --onboard: first send `K 0 KP KD KI` and `RESET`, so that the episode runs the
+    /// robot's own PID at these gains (the fixed-gain baseline on the same board).
+    #[arg(long, value_delimiter = ',', value_name = "KP,KD,KI", requires = "onboard")]
+    pub onboard_pid: Vec<f64>,
     /// Control cycles to run (default: --duration worth of the robot's period).
     #[arg(long)]
     pub cycles: Option<u64>,
@@ -151,6 +159,9 @@ pub fn connect(port: &str, baud: u32, opts: HostOptions) -> Result<Host<impl Tra
 
 pub fn run(a: RemoteArgs) -> Result<(), CliError> {
     if a.optimize.is_some() {
+        if a.onboard {
+            return Err(CliError::bad("--optimize: tunes a controller on the host; --onboard leaves it to the robot"));
+        }
         return optimize(a);
     }
     // The optimisation's own outputs mean nothing to a plain session: refused, not ignored.
@@ -164,12 +175,13 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
             return Err(CliError::bad(format!("{flag}: only with --optimize")));
         }
     }
-    let spec = ControllerSpec::load(&a.controller, Drives::Loop)?;
+    if a.onboard {
+        return supervise(a);
+    }
+    let spec = ControllerSpec::load(&controller_flag(&a)?, Drives::Loop)?;
     let opts = host_options(&a.send, a.timeout_ms, a.handshake_ms, a.spin, a.keep_warm_us)?;
     let reset = reset_params(&a.reset)?;
-    if a.cycles == Some(0) || !(a.duration.is_finite() && a.duration > 0.0) {
-        return Err(CliError::bad("--cycles/--duration: expected a positive session length"));
-    }
+    check_length(&a)?;
     let mut host = connect(&a.port, a.baud, opts)?;
     host.set_interrupt(super::runs::interrupt_flag());
     let u_max = u_max_for(a.u_max, &host.info.name)?;
@@ -204,15 +216,116 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
     if let Some(path) = &a.out {
         emit(Some(path), &record.csv())?;
     }
-    let (end, error) = match outcome {
-        Ok(end) => (Some(end), None),
-        Err(e) => (None, Some(e)),
-    };
-    let failure = match &end {
-        Some(SessionEnd::PlantFailed(why)) => Some(why.as_str()),
+    let failure = plant_failure(&outcome);
+    let m = metrics.finish(failure.as_deref());
+    let label = spec.label();
+    let send = a.send.clone();
+    report(
+        &a,
+        &host,
+        Session { label, send: Some(send), metrics: m, episodes: metrics.episodes(), elapsed },
+        outcome,
+        fail,
+    )
+}
+
+/// `--controller`, which clap requires unless `--onboard`.
+fn controller_flag(a: &RemoteArgs) -> Result<String, CliError> {
+    a.controller
+        .clone()
+        .ok_or_else(|| CliError::bad("--controller: name the controller (or --onboard for the robot's own)"))
+}
+
+fn check_length(a: &RemoteArgs) -> Result<(), CliError> {
+    if a.cycles == Some(0) || !(a.duration.is_finite() && a.duration > 0.0) {
+        return Err(CliError::bad("--cycles/--duration: expected a positive session length"));
+    }
+    Ok(())
+}
+
+/// The robot's plant failure, if that is how the session ended.
+fn plant_failure(outcome: &Result<SessionEnd, LinkError>) -> Option<String> {
+    match outcome {
+        Ok(SessionEnd::PlantFailed(why)) => Some(why.clone()),
         _ => None,
+    }
+}
+
+/// What a session ran and measured, for [`report`].
+struct Session {
+    label: String,
+    send: Option<String>,
+    metrics: Option<qfi::sim::Metrics>,
+    episodes: u32,
+    elapsed: f64,
+}
+
+/// `--onboard`: the robot closes the loop itself; the host starts it, takes its reports and
+/// stops it.
+fn supervise(a: RemoteArgs) -> Result<(), CliError> {
+    if a.keep_warm_us.is_some() {
+        return Err(CliError::bad("--keep-warm-us: there is no host-side controller to keep warm with --onboard"));
+    }
+    let pid = match a.onboard_pid.as_slice() {
+        [] => None,
+        [p, d, i] if [p, d, i].iter().all(|v| v.is_finite()) => Some((*p, *d, *i)),
+        _ => return Err(CliError::bad("--onboard-pid: expected KP,KD,KI (three finite numbers)")),
     };
-    let m = metrics.finish(failure);
+    let opts = host_options("force", a.timeout_ms, a.handshake_ms, a.spin, None)?;
+    let reset = reset_params(&a.reset)?;
+    check_length(&a)?;
+    let mut host = connect(&a.port, a.baud, opts)?;
+    host.set_interrupt(super::runs::interrupt_flag());
+    let cycles = a.cycles.unwrap_or_else(|| (a.duration / host.period()).round().max(1.0) as u64);
+    let fail = |e: LinkError| CliError::failed(format!("remote on {}: {e}", a.port));
+    if let Some((kp, kd, ki)) = pid {
+        // The board's PID from its next sample; the RESET then gives it a whole episode.
+        host.send_gains(0, kp, kd, ki).map_err(fail)?;
+        host.reset(&reset).map_err(fail)?;
+    } else if !reset.is_empty() {
+        host.reset(&reset).map_err(fail)?;
+    }
+    let mut record = Record::new(host.info.sensors, &host.info.name, &OnBoard::default());
+    let mut metrics = SessionMetrics::default();
+    let started = Instant::now();
+    let outcome = host.supervise(cycles, &mut |c, board| {
+        metrics.push(c, board);
+        record.push(c, board);
+    });
+    let elapsed = started.elapsed().as_secs_f64();
+    if outcome.is_ok() {
+        // Enough for a fast host build blocked on its reports to read the STOP.
+        let quiet = Duration::from_millis((3 * u64::from(host.info.period_ms)).max(50));
+        host.stop_and_drain(quiet, Duration::from_secs(2));
+    }
+    if let Some(path) = &a.out {
+        emit(Some(path), &record.csv())?;
+    }
+    let failure = plant_failure(&outcome);
+    let mut m = metrics.finish(failure.as_deref());
+    if let Some(m) = m.as_mut() {
+        // The host sees the board's gains, not its filtered derivative.
+        m.entropy_controller = f64::NAN;
+    }
+    let label = match pid {
+        Some((kp, kd, ki)) => format!("onboard-pid:{kp},{kd},{ki}"),
+        None => "onboard".into(),
+    };
+    report(&a, &host, Session { label, send: None, metrics: m, episodes: metrics.episodes(), elapsed }, outcome, fail)
+}
+
+/// Prints a session's summary (JSON with --json); a link error is still an error after it.
+fn report<T: Transport>(
+    a: &RemoteArgs,
+    host: &Host<T>,
+    run: Session,
+    outcome: Result<SessionEnd, LinkError>,
+    fail: impl Fn(LinkError) -> CliError,
+) -> Result<(), CliError> {
+    let failure = plant_failure(&outcome);
+    let failure = failure.as_deref();
+    let error = outcome.err();
+    let (m, elapsed) = (run.metrics, run.elapsed);
     let s = &host.stats;
     let (bytes_in, bytes_out) = host.bytes();
     let v = json!({
@@ -225,15 +338,16 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
             "actuators": host.info.actuators,
             "period_ms": host.info.period_ms,
         },
-        "controller": spec.label(),
-        "send": a.send,
+        "controller": run.label,
+        "onboard": a.onboard,
+        "send": run.send,
         "cycles": s.cycles,
         "bad_frames": s.bad_frames,
         "timeouts": s.timeouts,
         "missed": s.missed,
         "robot_resets": s.robot_resets,
         "bad_times": s.bad_times,
-        "episodes": metrics.episodes(),
+        "episodes": run.episodes,
         "latency_us_p50": s.latency_us(0.5),
         "latency_us_p99": s.latency_us(0.99),
         "latency_us_max": s.latency_us(1.0),
@@ -265,7 +379,7 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
         emit(
             None,
             &format!(
-                "remote on {} ({} v{}, {} ms): {} cycles, {status}; bad frames {}, missed {}, robot resets {}; host work p50 {:.1} µs p99 {:.1} µs\n  ISE {:.6} rad²·s  IAE {:.6} rad·s  max |θ| {:.3}°  (from the sensor frames{})\n",
+                "remote on {} ({} v{}, {} ms): {} cycles, {status}; bad frames {}, missed {}, robot resets {}; {}\n  ISE {:.6} rad²·s  IAE {:.6} rad·s  max |θ| {:.3}°  (from the sensor frames{})\n",
                 a.port,
                 host.info.name,
                 host.info.version,
@@ -274,16 +388,15 @@ pub fn run(a: RemoteArgs) -> Result<(), CliError> {
                 s.bad_frames,
                 s.missed,
                 s.robot_resets,
-                s.latency_us(0.5),
-                s.latency_us(0.99),
+                if a.onboard {
+                    format!("{} on board", run.label)
+                } else {
+                    format!("host work p50 {:.1} µs p99 {:.1} µs", s.latency_us(0.5), s.latency_us(0.99))
+                },
                 m.as_ref().map_or(f64::NAN, |m| m.ise),
                 m.as_ref().map_or(f64::NAN, |m| m.iae),
                 m.as_ref().map_or(f64::NAN, |m| m.max_abs_theta_deg),
-                if metrics.episodes() > 1 {
-                    format!(" of the last of {} episodes", metrics.episodes())
-                } else {
-                    String::new()
-                },
+                if run.episodes > 1 { format!(" of the last of {} episodes", run.episodes) } else { String::new() },
             ),
         )
     }
@@ -295,7 +408,7 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
 
     let what = a.optimize.clone().unwrap_or_default();
     let goal: Goal = what.parse().map_err(|e| CliError::bad(format!("--optimize: {e}")))?;
-    let spec = ControllerSpec::load(&a.controller, Drives::Loop)?;
+    let spec = ControllerSpec::load(&controller_flag(&a)?, Drives::Loop)?;
     let target = match (goal, &spec) {
         (Goal::Kb, ControllerSpec::Fuzzy { kbs, .. }) => Target::kb(kbs[0].clone()).map_err(CliError::bad)?,
         (Goal::QfiScale, ControllerSpec::Qfi { kbs, correlation, config, .. }) => Target::QfiScale {

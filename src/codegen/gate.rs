@@ -71,15 +71,7 @@ pub fn export(
         )?;
         needs.extend(n);
         fc_code.push_str(&f);
-        // As `FuzzyGains::new`: the variables named e, de, ie and kp, kd, ki, else the first three.
-        let pick = |names: [&str; 3], find: &dyn Fn(&str) -> Option<usize>| -> [usize; 3] {
-            match (find(names[0]), find(names[1]), find(names[2])) {
-                (Some(a), Some(b), Some(c)) => [a, b, c],
-                _ => [0, 1, 2],
-            }
-        };
-        let ins = pick(["e", "de", "ie"], &|n| kb.input_index(n));
-        let outs = pick(["kp", "kd", "ki"], &|n| kb.output_index(n));
+        let (ins, outs) = crate::control::fuzzy_pid::wiring(kb);
         wiring.push((kb.inputs.len(), kb.outputs.len(), ins, outs));
     }
     let lag = (config.dt / ts).round() as usize;

@@ -98,11 +98,11 @@ fn generate<'e>(engine: &'e Engine, prefix: &str, real: Real) -> Result<Generato
         tables: String::new(),
         body: String::new(),
     };
-    g.check()?;
+    let kinds = g.check()?;
     let grid = GridIndex::build(&engine.inputs, &engine.outputs, &engine.blocks);
     match grid.as_ref().and_then(GridIndex::fast3_view) {
         Some(v) if v.axes.iter().all(|a| a.triangle.iter().all(Option::is_some)) => g.grid_body(&v),
-        _ => g.eval_body()?,
+        _ => g.eval_body(&kinds)?,
     }
     Ok(g)
 }
@@ -707,8 +707,9 @@ impl Generator<'_> {
         }
     }
 
-    /// What the generator cannot express, before any code is written.
-    fn check(&self) -> Result<(), ExportError> {
+    /// What the generator cannot express, before any code is written; else how each output
+    /// reads its activations (`None` for a disabled one).
+    fn check(&self) -> Result<Vec<Option<Weighted>>, ExportError> {
         let e = self.engine;
         if e.inputs.is_empty() {
             return Err(unsupported("the KB has no inputs".into()));
@@ -721,7 +722,12 @@ impl Generator<'_> {
                 check_term(&format!("input `{}`", v.name), t)?;
             }
         }
-        for o in e.outputs.iter().filter(|o| o.enabled) {
+        let mut kinds = Vec::with_capacity(e.outputs.len());
+        for o in &e.outputs {
+            if !o.enabled {
+                kinds.push(None);
+                continue;
+            }
             let what = format!("output `{}`", o.name);
             if let NoRuleFired::HoldPrevious(_) = o.no_rule_fired {
                 return Err(unsupported(format!(
@@ -731,13 +737,13 @@ impl Generator<'_> {
             for t in &o.terms {
                 check_term(&what, t)?;
             }
-            weighted(o)?;
+            kinds.push(Some(weighted(o)?));
         }
-        Ok(())
+        Ok(kinds)
     }
 
-    /// The statements of `NAME_eval`.
-    fn eval_body(&mut self) -> Result<(), ExportError> {
+    /// The statements of `NAME_eval`, each output read as `kinds` says.
+    fn eval_body(&mut self, kinds: &[Option<Weighted>]) -> Result<(), ExportError> {
         let e = self.engine;
         let mut b = String::new();
         self.lock_inputs(&mut b);
@@ -758,8 +764,6 @@ impl Generator<'_> {
             let _ = writeln!(b, "    m[{k}] = isnan(x[{i}]) ? NAN : {call}; /* {}.{} */", e.inputs[i].name, term.name);
         }
         // Per output: Σ w·z, Σ w and the number of activations.
-        let kinds: Vec<Option<Weighted>> =
-            e.outputs.iter().map(|o| if o.enabled { weighted(o).ok() } else { None }).collect();
         let concluded: Vec<bool> = (0..e.outputs.len())
             .map(|j| {
                 e.outputs[j].enabled
@@ -867,7 +871,7 @@ impl Generator<'_> {
             }
             self.activate(&mut b, block, &degrees, &triggers, &threshold);
         }
-        self.finish_outputs(&mut b, &concluded, &kinds, &samples);
+        self.finish_outputs(&mut b, &concluded, kinds, &samples);
         self.body = b;
         Ok(())
     }

@@ -82,6 +82,20 @@ pub struct CModule {
     pub source: String,
 }
 
+impl CModule {
+    /// Writes `DIR/NAME.h` and `DIR/NAME.c` (the directory made if need be, each file whole or
+    /// not at all); returns their paths. An error names the path it failed on.
+    pub fn write(&self, dir: &std::path::Path) -> Result<[std::path::PathBuf; 2], String> {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        let paths = [dir.join(format!("{}.h", self.name)), dir.join(format!("{}.c", self.name))];
+        for (path, text) in paths.iter().zip([&self.header, &self.source]) {
+            crate::fuzzy::format::write_atomic(path, text.as_bytes())
+                .map_err(|e| format!("{}: {e}", path.display()))?;
+        }
+        Ok(paths)
+    }
+}
+
 /// Why a module could not be generated.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ExportError {

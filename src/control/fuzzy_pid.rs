@@ -26,19 +26,22 @@ impl<'e> FuzzyGains<'e> {
                 outputs: kb.outputs.len(),
             });
         }
-        let pick = |names: [&str; 3], find: &dyn Fn(&str) -> Option<usize>| -> [usize; 3] {
-            match (find(names[0]), find(names[1]), find(names[2])) {
-                (Some(a), Some(b), Some(c)) => [a, b, c],
-                _ => [0, 1, 2],
-            }
-        };
-        Ok(FuzzyGains {
-            ev: kb.evaluator(),
-            inputs: pick(["e", "de", "ie"], &|n| kb.input_index(n)),
-            outputs: pick(["kp", "kd", "ki"], &|n| kb.output_index(n)),
-            x: vec![f64::NAN; kb.inputs.len()],
-        })
+        let (inputs, outputs) = wiring(kb);
+        Ok(FuzzyGains { ev: kb.evaluator(), inputs, outputs, x: vec![f64::NAN; kb.inputs.len()] })
     }
+}
+
+/// How a KB is wired as a fuzzy PID: the indices of its inputs `e, de, ie` and outputs
+/// `kp, kd, ki` — the variables of those names, else the first three of each, in order. (The KB
+/// must have at least three of each.) What every FC of qfi and the C it is exported to use.
+pub fn wiring(kb: &Engine) -> ([usize; 3], [usize; 3]) {
+    let pick = |names: [&str; 3], find: &dyn Fn(&str) -> Option<usize>| -> [usize; 3] {
+        match (find(names[0]), find(names[1]), find(names[2])) {
+            (Some(a), Some(b), Some(c)) => [a, b, c],
+            _ => [0, 1, 2],
+        }
+    };
+    (pick(["e", "de", "ie"], &|n| kb.input_index(n)), pick(["kp", "kd", "ki"], &|n| kb.output_index(n)))
 }
 
 impl GainSchedule for FuzzyGains<'_> {

@@ -4,7 +4,8 @@
 //! ending `*HH\n` with HH the XOR of the bytes before `*` in upper-case hex (like NMEA).
 //!
 //! Robot → host: `HELLO name version n_sensors n_actuators period_ms`, `S seq t_ms y1 … yn`,
-//! `ERR code text`. Host → robot: `HELLO qfi version`, `U seq u1 … um`, `K seq kp kd ki`,
+//! `ERR code text`, and from a robot that runs its controller on board `A seq u kp kd ki` (what
+//! it applied at sample `seq`, with the gains it used). Host → robot: `HELLO qfi version`, `U seq u1 … um`, `K seq kp kd ki`,
 //! `STOP`, `RESET [key=value …]`. [`LineFramer`] cuts a byte stream into lines across partial
 //! reads and drops overlong lines.
 
@@ -13,9 +14,31 @@ use std::fmt::Write as _;
 /// A frame the robot sends.
 #[derive(Debug, Clone, PartialEq)]
 pub enum RobotFrame {
-    Hello { name: String, version: String, sensors: usize, actuators: usize, period_ms: u32 },
-    Sensors { seq: u32, t_ms: u64, y: Vec<f64> },
-    Error { code: u32, text: String },
+    Hello {
+        name: String,
+        version: String,
+        sensors: usize,
+        actuators: usize,
+        period_ms: u32,
+    },
+    Sensors {
+        seq: u32,
+        t_ms: u64,
+        y: Vec<f64>,
+    },
+    /// From a robot with its controller on board, after sample `seq`'s `S`: the force applied
+    /// and the gains the controller used.
+    Applied {
+        seq: u32,
+        u: f64,
+        kp: f64,
+        kd: f64,
+        ki: f64,
+    },
+    Error {
+        code: u32,
+        text: String,
+    },
 }
 
 /// A frame the host sends.
@@ -163,6 +186,7 @@ impl RobotFrame {
                 format!("HELLO {name} {version} {sensors} {actuators} {period_ms}")
             }
             RobotFrame::Sensors { seq, t_ms, y } => format!("S {seq} {t_ms}{}", numbers(y)),
+            RobotFrame::Applied { seq, u, kp, kd, ki } => format!("A {seq}{}", numbers(&[*u, *kp, *kd, *ki])),
             RobotFrame::Error { code, text } => format!("ERR {code} {}", text.replace(['*', '\n', '\r'], " ")),
         })
     }
@@ -195,6 +219,16 @@ impl RobotFrame {
                     y: f[3..].iter().map(|v| parse_f64("S", v)).collect::<Result<_, _>>()?,
                 })
             }
+            Some("A") => match f.as_slice() {
+                [_, seq, u, kp, kd, ki] => Ok(RobotFrame::Applied {
+                    seq: parse_int("A", "seq", seq)?,
+                    u: parse_f64("A", u)?,
+                    kp: parse_f64("A", kp)?,
+                    kd: parse_f64("A", kd)?,
+                    ki: parse_f64("A", ki)?,
+                }),
+                _ => Err(FrameError::Field { kind: "A", what: "expected seq u kp kd ki".into() }),
+            },
             Some("ERR") => {
                 if f.len() < 2 {
                     return Err(FrameError::Field { kind: "ERR", what: "expected code text".into() });
@@ -350,8 +384,12 @@ mod tests {
                 period_ms: 5,
             },
             RobotFrame::Sensors { seq: 7, t_ms: 35, y: vec![0.17453292519943295, -0.1, 0.0, 2.5e-7] },
+            RobotFrame::Applied { seq: 7, u: -4.999999999999999, kp: 81.25, kd: 1e-9, ki: 0.0 },
             RobotFrame::Error { code: 3, text: "watchdog fired".into() },
         ];
+        // An A frame has exactly its five fields.
+        assert!(RobotFrame::decode(seal("A 7 1 2 3").trim_end()).is_err());
+        assert!(RobotFrame::decode(seal("A 7 1 2 3 4 5").trim_end()).is_err());
         for f in robot {
             let line = f.encode();
             assert!(line.ends_with('\n'));

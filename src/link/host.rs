@@ -126,6 +126,15 @@ pub enum LinkError {
     /// Ctrl-C.
     #[error("interrupted after cycle {cycle}; sent STOP")]
     Interrupted { cycle: u64 },
+    /// A robot that reports `A` frames runs its own controller: commands from here are not
+    /// applied.
+    #[error("the robot `{robot}` runs its controller on board (it reports A frames); supervise it with --onboard")]
+    ControllerOnBoard { robot: String },
+    /// Supervising a robot that sends sensor frames but no `A` frames.
+    #[error(
+        "the robot `{robot}` reports no A frames after its sensor frames: it runs no controller on board (drive it with --controller)"
+    )]
+    NothingOnBoard { robot: String },
 }
 
 /// What the robot last sent while the host waited for its `HELLO`.
@@ -199,6 +208,40 @@ pub struct Cycle<'a> {
     /// host can compute it).
     pub u: f64,
 }
+
+/// What a robot with its controller on board reported at its last sample (`A` frames). A
+/// [`Controller`] only so that its sessions are recorded like the host's own ([`Record`],
+/// [`SessionMetrics`]): it computes nothing, and its `control` repeats the reported force.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct OnBoard {
+    pub u: f64,
+    pub kp: f64,
+    pub kd: f64,
+    pub ki: f64,
+}
+
+impl Controller for OnBoard {
+    fn control(&mut self, _t: f64, _y: &[f64], u: &mut [f64]) {
+        u.fill(self.u);
+    }
+
+    fn reset(&mut self) {
+        *self = OnBoard::default();
+    }
+
+    fn signal_names(&self) -> Vec<String> {
+        ["kp", "kd", "ki"].map(String::from).to_vec()
+    }
+
+    fn signals(&self, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend([self.kp, self.kd, self.ki]);
+    }
+}
+
+/// Sensor frames in a row without their `A` after which a supervised robot is taken to run no
+/// controller on board (a lost or corrupted line or two is not that).
+const MAX_UNANSWERED: u32 = 3;
 
 /// How a session ended without a link error.
 #[derive(Debug, Clone, PartialEq)]
@@ -377,70 +420,17 @@ impl<T: Transport> Host<T> {
                 }
                 _ => self.link.next_line(deadline),
             };
-            let line = match received {
-                Ok(Received::Line(l)) => l,
-                Ok(Received::Timeout) if self.pending_reset.as_ref().is_some_and(|(_, n)| *n < RESET_TRIES) => {
-                    // The RESET (or its acknowledgement) was lost: say it again.
-                    let (params, n) = self.pending_reset.take().unwrap_or_default();
-                    self.link
-                        .send(&HostFrame::Reset { params: params.clone() }.encode())
-                        .map_err(|e| LinkError::Closed { cycle, cause: e.into() })?;
-                    self.pending_reset = Some((params, n + 1));
-                    last_good = Instant::now();
-                    continue;
-                }
-                Ok(Received::Timeout) => {
-                    self.stats.timeouts += 1;
-                    self.stop();
-                    return Err(LinkError::Silent {
-                        cycle,
-                        silence_ms: last_rx.elapsed().as_secs_f64() * 1000.0,
-                        limit_ms: self.silence().as_secs_f64() * 1000.0,
-                    });
-                }
-                Err(e) => return Err(LinkError::Closed { cycle, cause: e.into() }),
+            let Some(text) = self.line_or_timeout(received, cycle, &mut last_rx, &mut last_good)? else {
+                continue;
             };
-            let t0 = Instant::now();
-            self.stats.max_gap_ns = self.stats.max_gap_ns.max((t0 - last_rx).as_nanos() as u64);
-            last_rx = t0;
-            let text = match line {
-                Line::Text(t) => t,
-                Line::Overlong => {
-                    self.stats.bad_frames += 1;
-                    continue;
-                }
-            };
+            let t0 = last_rx;
             match RobotFrame::decode(&text) {
                 Err(_) => self.stats.bad_frames += 1,
                 Ok(RobotFrame::Sensors { seq, t_ms, y }) => {
-                    if self.pending_reset.is_some() {
-                        // Frames of the old episode, sent before the robot read the RESET.
+                    if !self.accept_sensors(seq, t_ms, &y) {
                         continue;
                     }
-                    if y.len() != self.info.sensors {
-                        self.stats.bad_frames += 1;
-                        continue;
-                    }
-                    // Seq counts on modulo 2³²; a frame before the expected one is old, and one
-                    // further on than MAX_SEQ_GAP comes from no plausible gap.
-                    let gap = seq.wrapping_sub(self.expected);
-                    if gap > MAX_SEQ_GAP {
-                        self.stats.bad_frames += 1;
-                        continue;
-                    }
-                    // The robot's time runs forwards, by about a period per seq.
-                    if let Some((s0, t0)) = self.last_frame {
-                        let steps = u64::from(seq.wrapping_sub(s0));
-                        let most = steps.saturating_mul(self.info.period_ms as u64).saturating_add(CLOCK_SLACK_MS);
-                        if t_ms <= t0 || t_ms - t0 > most {
-                            self.stats.bad_times += 1;
-                            continue;
-                        }
-                    }
-                    self.last_frame = Some((seq, t_ms));
                     last_good = t0;
-                    self.stats.missed += u64::from(gap);
-                    self.expected = seq.wrapping_add(1);
                     let t = t_ms as f64 / 1000.0;
                     controller.control(t, &y, &mut u);
                     match (self.opts.send, controller.pid_state()) {
@@ -461,32 +451,209 @@ impl<T: Transport> Host<T> {
                     }
                 }
                 Ok(RobotFrame::Hello { name, sensors, actuators, .. }) => {
-                    if name != self.info.name || sensors != self.info.sensors || actuators != self.info.actuators {
-                        return Err(LinkError::OtherRobot { name, sensors, actuators });
-                    }
-                    // A new episode from seq 0: the acknowledgement of our RESET, or a reboot.
-                    if self.pending_reset.take().is_none() {
-                        self.stats.robot_resets += 1;
-                    }
-                    self.expected = 0;
-                    self.last_frame = None;
-                    self.episode += 1;
+                    self.new_episode(name, sensors, actuators)?;
                     last_good = t0;
                     controller.reset();
                 }
-                Ok(RobotFrame::Error { code, text }) if code == ERR_PLANT_FAILED => {
-                    return Ok(SessionEnd::PlantFailed(text));
+                Ok(RobotFrame::Applied { .. }) => {
+                    self.stop();
+                    return Err(LinkError::ControllerOnBoard { robot: self.info.name.clone() });
                 }
-                Ok(RobotFrame::Error { code, text }) => return Err(LinkError::Robot { code, text }),
+                Ok(RobotFrame::Error { code, text }) => return robot_error(code, text),
             }
         }
         Ok(SessionEnd::Done)
+    }
+
+    /// Supervises a robot that runs its controller on board (`fw_config.onboard` of the
+    /// reference firmware): sends nothing but takes its reports — each sample's `S` and then
+    /// its `A` — for `cycles` reported samples; `on_cycle` sees each one with what the board
+    /// said it applied. `STOP`, `RESET` ([`Host::reset`]) and `K` ([`Host::send_gains`]) are
+    /// the host's part. The checks on the sensor frames, the silence limit, reboots and
+    /// plant failures are [`Host::session`]'s.
+    pub fn supervise(
+        &mut self,
+        cycles: u64,
+        on_cycle: &mut dyn FnMut(&Cycle, &OnBoard),
+    ) -> Result<SessionEnd, LinkError> {
+        if self.info.actuators != 1 {
+            return Err(LinkError::Actuators { robot: self.info.name.clone(), actuators: self.info.actuators });
+        }
+        let mut board = OnBoard::default();
+        let (mut last_rx, mut done, mut unanswered) = (Instant::now(), 0u64, 0u32);
+        let mut last_good = last_rx;
+        // The last accepted sensor frame, awaiting its A.
+        let mut sample: Option<(u32, u64, Vec<f64>)> = None;
+        while done < cycles {
+            let cycle = self.stats.cycles;
+            if self.interrupt.as_ref().is_some_and(|f| f.load(std::sync::atomic::Ordering::SeqCst)) {
+                self.stop();
+                return Err(LinkError::Interrupted { cycle });
+            }
+            let received = self.link.next_line(last_good + self.silence());
+            let Some(text) = self.line_or_timeout(received, cycle, &mut last_rx, &mut last_good)? else {
+                continue;
+            };
+            match RobotFrame::decode(&text) {
+                Err(_) => self.stats.bad_frames += 1,
+                Ok(RobotFrame::Sensors { seq, t_ms, y }) => {
+                    if !self.accept_sensors(seq, t_ms, &y) {
+                        continue;
+                    }
+                    last_good = last_rx;
+                    if sample.replace((seq, t_ms, y)).is_some() {
+                        unanswered += 1;
+                        if unanswered >= MAX_UNANSWERED {
+                            self.stop();
+                            return Err(LinkError::NothingOnBoard { robot: self.info.name.clone() });
+                        }
+                    }
+                }
+                Ok(RobotFrame::Applied { seq, u, kp, kd, ki }) => {
+                    // An A whose sensor frame was lost or refused has nothing to pair with.
+                    let Some((_, t_ms, y)) = sample.take_if(|s| s.0 == seq) else {
+                        continue;
+                    };
+                    unanswered = 0;
+                    board = OnBoard { u, kp, kd, ki };
+                    self.stats.cycles += 1;
+                    done += 1;
+                    on_cycle(&Cycle { episode: self.episode, seq, t: t_ms as f64 / 1000.0, y: &y, u }, &board);
+                }
+                Ok(RobotFrame::Hello { name, sensors, actuators, .. }) => {
+                    self.new_episode(name, sensors, actuators)?;
+                    last_good = last_rx;
+                    sample = None;
+                    board.reset();
+                }
+                Ok(RobotFrame::Error { code, text }) => return robot_error(code, text),
+            }
+        }
+        Ok(SessionEnd::Done)
+    }
+
+    /// Sends `K seq kp kd ki`: to a robot with its controller on board, "run your own PID at
+    /// these gains from your next sample on" (until the next session's `HELLO`).
+    pub fn send_gains(&mut self, seq: u32, kp: f64, kd: f64, ki: f64) -> Result<(), LinkError> {
+        gains_into(&mut self.out, seq, kp, kd, ki);
+        let cycle = self.stats.cycles;
+        self.link.send(&self.out).map_err(|e| LinkError::Closed { cycle, cause: e.into() })
+    }
+
+    /// [`Host::stop`], then reads on until the robot has been quiet for `quiet` (at most
+    /// `limit`): a robot that runs on its own may be blocked writing its reports into a full
+    /// line and read the `STOP` only once they are taken.
+    pub fn stop_and_drain(&mut self, quiet: Duration, limit: Duration) {
+        self.stop();
+        let end = Instant::now() + limit;
+        while let Ok(Received::Line(_)) = self.link.next_line((Instant::now() + quiet).min(end)) {
+            if Instant::now() >= end {
+                break;
+            }
+        }
+    }
+
+    /// A received line as text, or `None` for one to skip (overlong, counted) or after
+    /// saying a lost `RESET` again; the silence limit ends the session.
+    fn line_or_timeout(
+        &mut self,
+        received: io::Result<Received>,
+        cycle: u64,
+        last_rx: &mut Instant,
+        last_good: &mut Instant,
+    ) -> Result<Option<String>, LinkError> {
+        let line = match received {
+            Ok(Received::Line(l)) => l,
+            Ok(Received::Timeout) if self.pending_reset.as_ref().is_some_and(|(_, n)| *n < RESET_TRIES) => {
+                // The RESET (or its acknowledgement) was lost: say it again.
+                let (params, n) = self.pending_reset.take().unwrap_or_default();
+                self.link
+                    .send(&HostFrame::Reset { params: params.clone() }.encode())
+                    .map_err(|e| LinkError::Closed { cycle, cause: e.into() })?;
+                self.pending_reset = Some((params, n + 1));
+                *last_good = Instant::now();
+                return Ok(None);
+            }
+            Ok(Received::Timeout) => {
+                self.stats.timeouts += 1;
+                self.stop();
+                return Err(LinkError::Silent {
+                    cycle,
+                    silence_ms: last_rx.elapsed().as_secs_f64() * 1000.0,
+                    limit_ms: self.silence().as_secs_f64() * 1000.0,
+                });
+            }
+            Err(e) => return Err(LinkError::Closed { cycle, cause: e.into() }),
+        };
+        let t0 = Instant::now();
+        self.stats.max_gap_ns = self.stats.max_gap_ns.max((t0 - *last_rx).as_nanos() as u64);
+        *last_rx = t0;
+        match line {
+            Line::Text(t) => Ok(Some(t)),
+            Line::Overlong => {
+                self.stats.bad_frames += 1;
+                Ok(None)
+            }
+        }
+    }
+
+    /// Whether a sensor frame moves the session on (counting why not); if so, the session
+    /// expects the next seq.
+    fn accept_sensors(&mut self, seq: u32, t_ms: u64, y: &[f64]) -> bool {
+        if self.pending_reset.is_some() {
+            // Frames of the old episode, sent before the robot read the RESET.
+            return false;
+        }
+        if y.len() != self.info.sensors {
+            self.stats.bad_frames += 1;
+            return false;
+        }
+        // Seq counts on modulo 2³²; a frame before the expected one is old, and one further on
+        // than MAX_SEQ_GAP comes from no plausible gap.
+        let gap = seq.wrapping_sub(self.expected);
+        if gap > MAX_SEQ_GAP {
+            self.stats.bad_frames += 1;
+            return false;
+        }
+        // The robot's time runs forwards, by about a period per seq.
+        if let Some((s0, t0)) = self.last_frame {
+            let steps = u64::from(seq.wrapping_sub(s0));
+            let most = steps.saturating_mul(self.info.period_ms as u64).saturating_add(CLOCK_SLACK_MS);
+            if t_ms <= t0 || t_ms - t0 > most {
+                self.stats.bad_times += 1;
+                return false;
+            }
+        }
+        self.last_frame = Some((seq, t_ms));
+        self.stats.missed += u64::from(gap);
+        self.expected = seq.wrapping_add(1);
+        true
+    }
+
+    /// A `HELLO` mid-session: a new episode from seq 0 — the acknowledgement of our `RESET`, or
+    /// a reboot — unless another robot answered.
+    fn new_episode(&mut self, name: String, sensors: usize, actuators: usize) -> Result<(), LinkError> {
+        if name != self.info.name || sensors != self.info.sensors || actuators != self.info.actuators {
+            return Err(LinkError::OtherRobot { name, sensors, actuators });
+        }
+        if self.pending_reset.take().is_none() {
+            self.stats.robot_resets += 1;
+        }
+        self.expected = 0;
+        self.last_frame = None;
+        self.episode += 1;
+        Ok(())
     }
 
     /// Bytes read and written.
     pub fn bytes(&self) -> (u64, u64) {
         (self.link.bytes_in, self.link.bytes_out)
     }
+}
+
+/// An `ERR` from the robot: a plant failure ends the session, anything else is an error.
+fn robot_error(code: u32, text: String) -> Result<SessionEnd, LinkError> {
+    if code == ERR_PLANT_FAILED { Ok(SessionEnd::PlantFailed(text)) } else { Err(LinkError::Robot { code, text }) }
 }
 
 /// The DESIGN §3 metrics of a session, from what the host sees: the sensor frames (θ, θ̇ the

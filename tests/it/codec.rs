@@ -29,6 +29,13 @@ fn robot_frame() -> impl Strategy<Value = RobotFrame> {
         ),
         (any::<u32>(), any::<u64>(), prop::collection::vec(finite(), 0..8))
             .prop_map(|(seq, t_ms, y)| RobotFrame::Sensors { seq, t_ms, y }),
+        (any::<u32>(), finite(), finite(), finite(), finite()).prop_map(|(seq, u, kp, kd, ki)| RobotFrame::Applied {
+            seq,
+            u,
+            kp,
+            kd,
+            ki
+        }),
         (any::<u32>(), prop::collection::vec(word(), 1..4))
             .prop_map(|(code, words)| RobotFrame::Error { code, text: words.join(" ") }),
     ]
