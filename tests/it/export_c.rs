@@ -155,11 +155,26 @@ fn tempfile_dir(kb: &Path, real: &str) -> PathBuf {
 #[test]
 fn the_shipped_kbs_in_c_are_kb_eval_to_1e_12() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    for kb in ["kb/cartpole/kb1.json", "kb/cartpole/kb2.json"] {
-        let d = max_difference(&root.join(kb), "double", 10_000);
-        eprintln!("{kb}: largest relative difference {d:e}");
-        assert!(d <= 1e-12, "{kb}: the C module differs from kb eval by {d:e}");
+    let mut kbs: Vec<PathBuf> =
+        ["kb/cartpole/kb1.json", "kb/cartpole/kb2.json", "kb/demo/gain-schedule.json"].map(|k| root.join(k)).to_vec();
+    // The manipulator's seven FCs, each a KB document of `kb/manipulator/arm-fc.json`.
+    let arm: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(root.join("kb/manipulator/arm-fc.json")).unwrap()).unwrap();
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("export-c-arm-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let joints = arm["joints"].as_array().unwrap();
+    assert_eq!(joints.len(), 7);
+    for (j, doc) in joints.iter().enumerate() {
+        let path = dir.join(format!("arm_joint{}.json", j + 1));
+        std::fs::write(&path, doc.to_string()).unwrap();
+        kbs.push(path);
     }
+    for kb in &kbs {
+        let d = max_difference(kb, "double", 10_000);
+        eprintln!("{}: largest relative difference {d:e}", kb.display());
+        assert!(d <= 1e-12, "{}: the C module differs from kb eval by {d:e}", kb.display());
+    }
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]
