@@ -180,6 +180,12 @@ static int onboard_cycle(fw *f) {
     f->st->cycles++;
     f->seq++;
     f->tick += (uint64_t)c->period_ms * 1000u;
+    if (!c->fast && h->micros(h->ctx) >= f->tick) {
+        /* This sample took longer than a period (a slow line): start the next one now and keep
+         * the period from there, rather than run the missed ticks back to back. */
+        f->st->overruns++;
+        f->tick = h->micros(h->ctx);
+    }
     for (;;) {
         k = c->fast ? receive_now(f) : receive(f, f->tick);
         if (k < 0) return -1;

@@ -65,6 +65,7 @@ typedef struct {
     uint32_t cycles, applied, held, watchdog_zero, stale, stops, resets, sessions, failures;
     uint32_t bad_frames;
     uint32_t onboard, onboard_pid; /* samples the on-board controller, or the board's PID after K, drove */
+    uint32_t overruns;  /* with onboard: samples that took longer than a period */
 } fw_stats;
 
 /* Runs until the line is gone (or, with `once`, until the first STOP). */

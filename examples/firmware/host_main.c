@@ -375,10 +375,10 @@ int main(int argc, char **argv) {
     if (!h.m.failure && h.m.t_end == 0.0) h.m.t_end = (double)h.k * (c.period_ms / 1000.0);
     printf("{\"cycles\":%u,\"applied\":%u,\"held\":%u,\"watchdog_zero\":%u,\"stale\":%u,\"stops\":%u,"
            "\"resets\":%u,\"sessions\":%u,\"failures\":%u,\"bad_frames\":%u,\"theta_deg\":%.9g,"
-           "\"onboard\":%s%s%s,\"onboard_samples\":%u,\"onboard_pid_samples\":%u,",
+           "\"onboard\":%s%s%s,\"onboard_samples\":%u,\"onboard_pid_samples\":%u,\"overruns\":%u,",
            st.cycles, st.applied, st.held, st.watchdog_zero, st.stale, st.stops, st.resets, st.sessions,
            st.failures, st.bad_frames, h.x[0] * DEG_PER_RAD, onboard_name ? "\"" : "",
-           onboard_name ? onboard_name : "null", onboard_name ? "\"" : "", st.onboard, st.onboard_pid);
+           onboard_name ? onboard_name : "null", onboard_name ? "\"" : "", st.onboard, st.onboard_pid, st.overruns);
     printf("\"plant\":{\"samples\":%lu,\"window_samples\":%lu,\"window_complete\":%s,\"metrics\":{"
            "\"ise\":%.17g,\"iae\":%.17g,\"ise_dtheta\":%.17g,\"iae_dtheta\":%.17g,\"control_effort\":%.17g,"
            "\"entropy_plant\":%.17g,\"max_abs_theta_deg\":%.17g,\"final_abs_theta_deg\":%.17g,"

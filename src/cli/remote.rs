@@ -263,8 +263,15 @@ struct Session {
 /// `--onboard`: the robot closes the loop itself; the host starts it, takes its reports and
 /// stops it.
 fn supervise(a: RemoteArgs) -> Result<(), CliError> {
+    // What only a host-side controller uses is refused, not ignored.
     if a.keep_warm_us.is_some() {
         return Err(CliError::bad("--keep-warm-us: there is no host-side controller to keep warm with --onboard"));
+    }
+    if a.send != "force" {
+        return Err(CliError::bad("--send: with --onboard the host sends no commands (K frames: --onboard-pid)"));
+    }
+    if a.u_max.is_some() {
+        return Err(CliError::bad("--u-max: with --onboard the board's controller applies its own limit"));
     }
     let pid = match a.onboard_pid.as_slice() {
         [] => None,

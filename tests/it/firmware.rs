@@ -346,6 +346,22 @@ fn an_onboard_board_in_real_time_logs_every_nth_sample_and_refuses_host_commands
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("reports no A frames"), "{}", stderr(&o));
     assert_eq!(stderr(&o).trim().lines().count(), 1);
+    // What only a host-side controller uses is refused before any port is opened: exit 2, one
+    // line naming the flag.
+    for (flags, named) in [
+        (&["--send", "gains"][..], "--send"),
+        (&["--u-max", "5"][..], "--u-max"),
+        (&["--keep-warm-us", "100"][..], "--keep-warm-us"),
+        (&["--onboard-pid", "1,2"][..], "--onboard-pid"),
+        (&["--optimize", "kb"][..], "--optimize"),
+        (&["--controller", "pid:1,0,0"][..], "--controller"),
+    ] {
+        let mut args = vec!["remote", "--port", "/nonexistent/port", "--onboard"];
+        args.extend_from_slice(flags);
+        let o = qfi(&args);
+        assert_eq!(o.status.code(), Some(2), "{flags:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(named), "{flags:?}: {}", stderr(&o));
+    }
     // A firmware generated for one period refuses another.
     let o = Command::new(firmware_qfi()).args(["--period-ms", "10"]).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
