@@ -396,7 +396,7 @@ fn report<T: Transport>(
                 s.missed,
                 s.robot_resets,
                 if a.onboard {
-                    format!("{} on board", run.label)
+                    format!("the controller on board ({})", run.label)
                 } else {
                     format!("host work p50 {:.1} µs p99 {:.1} µs", s.latency_us(0.5), s.latency_us(0.99))
                 },

@@ -367,7 +367,14 @@ pub struct Evaluator<'e> {
     pub(crate) grid: Option<GridIndex>,
     /// Whether some rule fired for some output at the last evaluation.
     fired_any: bool,
+    /// When every output is enabled and none keeps its previous value: per output, its
+    /// no-rule-fired value and its range if locked — [`Evaluator::finish_output`] with
+    /// nothing left to decide at an evaluation (the grid path's outputs).
+    plain: Option<Vec<PlainOutput>>,
 }
+
+/// An output's no-rule-fired value and its range when locked ([`Evaluator`]'s `plain`).
+type PlainOutput = (f64, Option<(f64, f64)>);
 
 impl<'e> Evaluator<'e> {
     /// An evaluator that always scans every rule (the reference path).
@@ -396,6 +403,19 @@ impl<'e> Evaluator<'e> {
             ms: Vec::new(),
             grid: None,
             fired_any: false,
+            plain: engine
+                .outputs
+                .iter()
+                .map(|o| {
+                    let none = match o.no_rule_fired {
+                        _ if !o.enabled => return None,
+                        NoRuleFired::Value(v) => v,
+                        NoRuleFired::HoldPrevious(_) => return None,
+                        NoRuleFired::MidRange => 0.5 * (o.min + o.max),
+                    };
+                    Some((none, o.lock_range.then_some((o.min, o.max))))
+                })
+                .collect(),
         };
         ev.tables = engine
             .outputs
@@ -455,9 +475,25 @@ impl<'e> Evaluator<'e> {
             None => false,
         };
         if on_grid {
-            for j in 0..self.raw.len() {
-                let r = self.raw[j];
-                self.finish_output(j, r);
+            match &self.plain {
+                Some(plain) => {
+                    // finish_output's steps with the policy resolved (no previous value is
+                    // kept, as none is ever read).
+                    for ((out, &raw), &(none, lock)) in self.outputs.iter_mut().zip(&self.raw).zip(plain) {
+                        self.fired_any |= raw.is_some();
+                        let value = raw.unwrap_or(none);
+                        *out = match lock {
+                            Some((lo, hi)) => bound(value, lo, hi),
+                            None => value,
+                        };
+                    }
+                }
+                None => {
+                    for j in 0..self.raw.len() {
+                        let r = self.raw[j];
+                        self.finish_output(j, r);
+                    }
+                }
             }
         } else {
             self.run_general();

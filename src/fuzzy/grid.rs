@@ -360,9 +360,19 @@ fn dense_table(rules: &[(f64, u32, u32)], conclusions: &[(usize, Consequent)], o
 struct Axis {
     lo: Vec<f64>,
     hi: Vec<f64>,
-    term: Vec<u32>,
     offset: Vec<u32>,
     triangle: Vec<Option<[f64; 4]>>,
+    /// The same per term, side by side: what [`Fast3::cover`] reads, one term at a time.
+    entries: Vec<Covering>,
+}
+
+/// One term of an [`Axis`], in support order.
+#[derive(Debug, Clone, Copy)]
+struct Covering {
+    lo: f64,
+    triangle: Option<[f64; 4]>,
+    term: u32,
+    offset: u32,
 }
 
 /// At most this many terms of one input may cover a value on the three-input path (a
@@ -429,23 +439,22 @@ impl Fast3 {
         for (i, var) in inputs.iter().enumerate() {
             let sup = index.sorted[i].as_ref()?;
             let offset = sup.order.iter().map(|&t| u32::try_from(t as usize * index.strides[i] * width).ok());
-            axes.push(Axis {
-                lo: sup.lo.clone(),
-                hi: sup.hi.clone(),
-                term: sup.order.clone(),
-                offset: offset.collect::<Option<Vec<u32>>>()?,
-                triangle: sup
-                    .order
-                    .iter()
-                    .map(|&t| {
-                        let term = &var.terms[t as usize];
-                        match term.shape {
-                            Shape::Triangle { a, b, c } => Some([a, b, c, term.height]),
-                            _ => None,
-                        }
-                    })
-                    .collect(),
-            });
+            let offset = offset.collect::<Option<Vec<u32>>>()?;
+            let triangle: Vec<Option<[f64; 4]>> = sup
+                .order
+                .iter()
+                .map(|&t| {
+                    let term = &var.terms[t as usize];
+                    match term.shape {
+                        Shape::Triangle { a, b, c } => Some([a, b, c, term.height]),
+                        _ => None,
+                    }
+                })
+                .collect();
+            let entries = (0..sup.order.len())
+                .map(|k| Covering { lo: sup.lo[k], triangle: triangle[k], term: sup.order[k], offset: offset[k] })
+                .collect();
+            axes.push(Axis { lo: sup.lo.clone(), hi: sup.hi.clone(), offset, triangle, entries });
         }
         let averages = index.averages.iter().copied().collect::<Option<Vec<bool>>>()?;
         let n_out = averages.len();
@@ -464,16 +473,16 @@ impl Fast3 {
         } else {
             axis.hi.partition_point(|&h| h < x)
         };
-        for k in first..axis.lo.len() {
-            if axis.lo[k] > x {
+        for e in axis.entries.get(first..)? {
+            if e.lo > x {
                 break;
             }
-            let mu = match axis.triangle[k] {
+            let mu = match e.triangle {
                 Some([a, b, c, h]) => super::term::triangle(x, a, b, c, h),
-                None => var.terms[axis.term[k] as usize].membership(x),
+                None => var.terms[e.term as usize].membership(x),
             };
             if mu != 0.0 {
-                *out.get_mut(n)? = (axis.offset[k], mu);
+                *out.get_mut(n)? = (e.offset, mu);
                 n += 1;
             }
         }

@@ -345,3 +345,60 @@ fn the_three_input_grid_path_is_the_grid_loop_to_the_bit() {
         }
     }
 }
+
+#[test]
+fn the_grid_paths_resolve_no_rule_and_lock_range_as_the_general_path() {
+    // The grid paths finish their outputs with the policy resolved once (no previous value is
+    // kept where none is read): the same bits as the general path's `finish_output` for every
+    // policy but lock-previous, with and without lock-range, under both semantics, where rules
+    // fire and where none does (inputs beyond every term).
+    use qfi::fuzzy::NoRuleFired;
+    let mut rng = StdRng::seed_from_u64(19);
+    for semantics in [qfi::fuzzy::Semantics::Fuzzylite, qfi::fuzzy::Semantics::Matlab] {
+        for (k, policy) in
+            [NoRuleFired::Value(f64::NAN), NoRuleFired::Value(-7.25), NoRuleFired::MidRange].iter().enumerate()
+        {
+            for lock in [false, true] {
+                let mut engine = grid_kb(3 + k).with_semantics(semantics);
+                for o in &mut engine.outputs {
+                    o.no_rule_fired = *policy;
+                    o.lock_range = lock;
+                    // A narrow range, so that lock-range clips the weighted averages.
+                    o.max = 0.5 * (o.min + o.max);
+                }
+                for v in &mut engine.inputs {
+                    v.lock_range = false;
+                }
+                let mut rows = random_inputs(&engine, 2_000, &mut rng);
+                rows.push(engine.inputs.iter().map(|v| v.max + 10.0).collect());
+                rows.push(engine.inputs.iter().map(|v| v.min - 10.0).collect());
+                let (mut grid, mut general) = (engine.evaluator(), Evaluator::general(&engine));
+                assert!(grid.uses_fast3());
+                let mut unfired = 0;
+                for x in &rows {
+                    let a: Vec<u64> = grid.evaluate(x).iter().map(|v| v.to_bits()).collect();
+                    let b: Vec<u64> = general.evaluate(x).iter().map(|v| v.to_bits()).collect();
+                    assert_eq!(
+                        grid.rule_fired(),
+                        general.rule_fired(),
+                        "{semantics:?} {policy:?} lock {lock} at {x:?}"
+                    );
+                    unfired += usize::from(!general.rule_fired());
+                    // The paths sum in different orders: equal bits where no rule fired or the
+                    // value is clipped, within rounding elsewhere.
+                    for (p, q) in a.iter().zip(&b) {
+                        let (p, q) = (f64::from_bits(*p), f64::from_bits(*q));
+                        assert!(
+                            p.to_bits() == q.to_bits() || (p - q).abs() <= 1e-12,
+                            "{semantics:?} {policy:?} lock {lock} at {x:?}: {p} vs {q}"
+                        );
+                        if !general.rule_fired() {
+                            assert_eq!(p.to_bits(), q.to_bits());
+                        }
+                    }
+                }
+                assert!(unfired >= 2, "the rows beyond every term fire no rule");
+            }
+        }
+    }
+}
