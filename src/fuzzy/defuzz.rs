@@ -108,17 +108,17 @@ impl Defuzzifier {
                 let (xs, ys) =
                     (&xs[support.start.min(n)..support.end.min(n)], &ys[support.start.min(n)..support.end.min(n)]);
                 let (mut a, mut m) = ([0.0f64; 4], [0.0f64; 4]);
-                let chunks = xs.len() / 4;
-                for c in 0..chunks {
+                let (xc, yc) = (xs.chunks_exact(4), ys.chunks_exact(4));
+                let (xr, yr) = (xc.remainder(), yc.remainder());
+                for (x, y) in xc.zip(yc) {
                     for k in 0..4 {
-                        let (x, y) = (xs[4 * c + k], ys[4 * c + k]);
-                        m[k] += y * x;
-                        a[k] += y;
+                        m[k] += y[k] * x[k];
+                        a[k] += y[k];
                     }
                 }
-                for i in 4 * chunks..xs.len() {
-                    m[0] += ys[i] * xs[i];
-                    a[0] += ys[i];
+                for (x, y) in xr.iter().zip(yr) {
+                    m[0] += y * x;
+                    a[0] += y;
                 }
                 ((m[0] + m[1]) + (m[2] + m[3])) / ((a[0] + a[1]) + (a[2] + a[3]))
             }

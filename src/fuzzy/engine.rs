@@ -778,6 +778,9 @@ impl Evaluator<'_> {
         let skip_zeros = agg != super::norm::SNorm::NilpotentMaximum;
         let (mut lo, mut hi) = (n, 0);
         let mut valid = true;
+        // Whether the aggregated set came from plain accumulations only (so far: the zeros it
+        // starts from), so that its values are numbers ≥ 0 and none is −0.
+        let mut clean = true;
         for a in &self.fuzzy[j] {
             let Some(imp) = a.implication else {
                 valid = false;
@@ -791,7 +794,16 @@ impl Evaluator<'_> {
                     (&ms, 0..n)
                 }
             };
-            accumulate(&mut ys[range.clone()], &values[range.clone()], a.degree, imp, agg);
+            let plain = clean
+                && a.degree > 0.0
+                && a.degree.is_finite()
+                && self.tables[j][a.term].as_ref().is_some_and(|t| t.plain);
+            if plain {
+                accumulate_plain(&mut ys[range.clone()], &values[range.clone()], a.degree, imp, agg);
+            } else {
+                accumulate(&mut ys[range.clone()], &values[range.clone()], a.degree, imp, agg);
+            }
+            clean &= plain;
             lo = lo.min(range.start);
             hi = hi.max(range.end);
         }
@@ -852,12 +864,40 @@ fn accumulate(ys: &mut [f64], ms: &[f64], d: f64, imp: TNorm, agg: super::norm::
     }
 }
 
-/// A term's memberships at an output's sample points, and the index range outside which they
-/// are exactly zero.
+/// [`accumulate`] when the term's memberships are numbers ≥ 0 with no −0, the degree is
+/// positive and finite, and the aggregated set so far came from such terms: then every
+/// implied value and every value of the set is a number ≥ 0 and never −0, so `min` and `max`
+/// have one answer that a comparison gives (no NaN to pass over, no pair of zeros to choose
+/// from), and the loop is written with comparisons, which vectorise. The other pairs are [`accumulate`]'s loops; the result
+/// is its bits (`tests::the_plain_accumulation_is_accumulate`).
+#[inline]
+fn accumulate_plain(ys: &mut [f64], ms: &[f64], d: f64, imp: TNorm, agg: super::norm::SNorm) {
+    use super::norm::SNorm;
+    #[inline(always)]
+    fn run(ys: &mut [f64], ms: &[f64], d: f64, imp: impl Fn(f64, f64) -> f64, agg: impl Fn(f64, f64) -> f64) {
+        for (y, m) in ys.iter_mut().zip(ms) {
+            *y = agg(*y, imp(*m, d));
+        }
+    }
+    let min = |m: f64, d: f64| if m < d { m } else { d };
+    let max = |y: f64, t: f64| if y > t { y } else { t };
+    let sum = |y: f64, t: f64| SNorm::AlgebraicSum.compute(y, t);
+    let prod = |m: f64, d: f64| TNorm::AlgebraicProduct.compute(m, d);
+    match (imp, agg) {
+        (TNorm::Minimum, SNorm::Maximum) => run(ys, ms, d, min, max),
+        (TNorm::Minimum, SNorm::AlgebraicSum) => run(ys, ms, d, min, sum),
+        (TNorm::AlgebraicProduct, SNorm::Maximum) => run(ys, ms, d, prod, max),
+        _ => accumulate(ys, ms, d, imp, agg),
+    }
+}
+
+/// A term's memberships at an output's sample points, the index range outside which they
+/// are exactly zero, and whether all are ≥ 0 and none is −0 ([`accumulate_plain`]).
 #[derive(Debug, Clone)]
 struct TermTable {
     values: Vec<f64>,
     nonzero: std::ops::Range<usize>,
+    plain: bool,
 }
 
 impl TermTable {
@@ -868,9 +908,91 @@ impl TermTable {
         if xs.is_empty() || xs.len() > Self::MAX_SAMPLES || term.formula().is_some() {
             return None;
         }
-        let values: Vec<f64> = xs.iter().map(|&x| term.membership(x)).collect();
+        Some(Self::build_from(xs.iter().map(|&x| term.membership(x)).collect()))
+    }
+
+    fn build_from(values: Vec<f64>) -> TermTable {
         let start = values.iter().position(|&m| m != 0.0).unwrap_or(values.len());
         let end = values.iter().rposition(|&m| m != 0.0).map_or(start, |i| i + 1);
-        Some(TermTable { values, nonzero: start..end })
+        let plain = values.iter().all(|m| *m >= 0.0 && m.to_bits() != (-0.0f64).to_bits());
+        TermTable { values, nonzero: start..end, plain }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fuzzy::norm::SNorm;
+    use rand::rngs::StdRng;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn the_plain_accumulation_is_accumulate() {
+        // Memberships ≥ 0 without −0 (zeros, ones, subnormals, values equal to the degree,
+        // runs of one value), positive finite degrees below, at and above 1, and aggregated
+        // sets built by earlier plain accumulations: every operator pair gives the bits of
+        // `accumulate`, term after term.
+        let mut rng = StdRng::seed_from_u64(18);
+        let imps = [
+            TNorm::Minimum,
+            TNorm::AlgebraicProduct,
+            TNorm::BoundedDifference,
+            TNorm::DrasticProduct,
+            TNorm::EinsteinProduct,
+            TNorm::HamacherProduct,
+            TNorm::NilpotentMinimum,
+        ];
+        let aggs = [
+            SNorm::Maximum,
+            SNorm::AlgebraicSum,
+            SNorm::BoundedSum,
+            SNorm::DrasticSum,
+            SNorm::EinsteinSum,
+            SNorm::HamacherSum,
+            SNorm::NilpotentMaximum,
+            SNorm::NormalizedSum,
+            SNorm::UnboundedSum,
+        ];
+        let mut cases = 0;
+        for &imp in &imps {
+            for &agg in &aggs {
+                for _ in 0..40 {
+                    let n = rng.random_range(1..70);
+                    let (mut plain, mut general) = (vec![0.0; n], vec![0.0; n]);
+                    for _ in 0..rng.random_range(1..6) {
+                        let d = match rng.random_range(0..5) {
+                            0 => 1.0,
+                            1 => f64::MIN_POSITIVE / 4.0,
+                            2 => rng.random_range(1.0..3.0),
+                            _ => rng.random::<f64>().max(1e-9),
+                        };
+                        let ms: Vec<f64> = (0..n)
+                            .map(|_| match rng.random_range(0..6) {
+                                0 => 0.0,
+                                1 => 1.0,
+                                2 => d,
+                                3 => 5e-324,
+                                _ => rng.random::<f64>(),
+                            })
+                            .collect();
+                        let table = TermTable::build_from(ms.clone());
+                        assert!(table.plain);
+                        accumulate_plain(&mut plain, &ms, d, imp, agg);
+                        accumulate(&mut general, &ms, d, imp, agg);
+                        assert_eq!(
+                            plain.iter().map(|y| y.to_bits()).collect::<Vec<_>>(),
+                            general.iter().map(|y| y.to_bits()).collect::<Vec<_>>(),
+                            "{imp:?} then {agg:?}, degree {d}"
+                        );
+                        cases += 1;
+                    }
+                }
+            }
+        }
+        assert!(cases > 7 * 9 * 40);
+        // What the plain loops may not see is kept from them.
+        for bad in [f64::NAN, -0.0, -0.5] {
+            assert!(!TermTable::build_from(vec![0.5, bad]).plain, "{bad}");
+        }
     }
 }
