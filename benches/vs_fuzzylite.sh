@@ -6,7 +6,7 @@
 # runs on a board: the same operations, memberships computed at each sample point rather than
 # tabulated; gcc -O2) on the same rows with benches/c/kb_eval_bench.c.
 #
-#   benches/vs_fuzzylite.sh [RUNS]        (default 10; needs `apt-get install fuzzylite`)
+#   benches/vs_fuzzylite.sh [RUNS]        (default 10; needs `apt-get install fuzzylite gcc`)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 runs=${1:-10}

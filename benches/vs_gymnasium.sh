@@ -3,7 +3,7 @@
 # in one go, and prints the ratio. gymnasium is installed from PyPI into a venv this script
 # makes (target/gym-venv, or $QFI_VENV).
 #
-#   benches/vs_gymnasium.sh [STEPS]     (default 200000)
+#   benches/vs_gymnasium.sh [STEPS]     (default 200000; needs python3-venv and access to PyPI)
 #
 # The two steps are not the same work: gymnasium's is one explicit-Euler step of its own
 # cart-pole (tau = 0.02 s) plus its Python environment machinery; qfi's is one RK4 step (four

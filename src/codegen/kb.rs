@@ -101,7 +101,7 @@ fn generate<'e>(engine: &'e Engine, prefix: &str, real: Real) -> Result<Generato
     let kinds = g.check()?;
     let grid = GridIndex::build(&engine.inputs, &engine.outputs, &engine.blocks);
     match grid.as_ref().and_then(GridIndex::fast3_view) {
-        Some(v) if v.axes.iter().all(|a| a.triangle.iter().all(Option::is_some)) => g.grid_body(&v),
+        Some(v) if v.axes.iter().all(|a| a.entries.iter().all(|e| e.triangle.is_some())) => g.grid_body(&v),
         _ => g.eval_body(&kinds)?,
     }
     Ok(g)
@@ -1148,12 +1148,12 @@ impl Generator<'_> {
         let list = |xs: &mut dyn Iterator<Item = String>| xs.collect::<Vec<_>>().join(", ");
         let mut t = String::new();
         for (i, a) in v.axes.iter().enumerate() {
-            let n = a.lo.len();
+            let n = a.entries.len();
             let _ = writeln!(t, "/* {}: terms in the order of their supports */", comment(&e.inputs[i].name));
             let _ = writeln!(
                 t,
                 "static const q_real q_{p}lo{i}[{n}] = {{{}}};",
-                list(&mut a.lo.iter().map(|&x| real.lit(x)))
+                list(&mut a.entries.iter().map(|e| real.lit(e.lo)))
             );
             let _ = writeln!(
                 t,
@@ -1163,10 +1163,10 @@ impl Generator<'_> {
             let _ = writeln!(
                 t,
                 "static const long q_{p}off{i}[{n}] = {{{}}};",
-                list(&mut a.offset.iter().map(|o| o.to_string()))
+                list(&mut a.entries.iter().map(|e| e.offset.to_string()))
             );
-            let tri = a.triangle.iter().map(|abch| {
-                let abch = abch.unwrap_or([f64::NAN; 4]);
+            let tri = a.entries.iter().map(|e| {
+                let abch = e.triangle.unwrap_or([f64::NAN; 4]);
                 format!("{{{}}}", list(&mut abch.iter().map(|&x| real.lit(x))))
             });
             let _ = writeln!(t, "static const q_real q_{p}tri{i}[{n}][4] = {{{}}};", list(&mut tri.into_iter()));
@@ -1206,7 +1206,7 @@ impl Generator<'_> {
         for j in 0..n_out {
             let _ = write!(add, " s{j} += d * row[{}]; w{j} += d; n{j}++;", 1 + j);
         }
-        let n: Vec<usize> = v.axes.iter().map(|a| a.lo.len()).collect();
+        let n: Vec<usize> = v.axes.iter().map(|a| a.entries.len()).collect();
         let mut b = String::new();
         self.lock_inputs(&mut b);
         for j in 0..n_out {

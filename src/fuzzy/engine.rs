@@ -868,8 +868,9 @@ fn accumulate(ys: &mut [f64], ms: &[f64], d: f64, imp: TNorm, agg: super::norm::
 /// positive and finite, and the aggregated set so far came from such terms: then every
 /// implied value and every value of the set is a number ≥ 0 and never −0, so `min` and `max`
 /// have one answer that a comparison gives (no NaN to pass over, no pair of zeros to choose
-/// from), and the loop is written with comparisons, which vectorise. The other pairs are [`accumulate`]'s loops; the result
-/// is its bits (`tests::the_plain_accumulation_is_accumulate`).
+/// from), and the loop is written with comparisons, which vectorise. The other pairs are
+/// [`accumulate`]'s loops; the result is its bits
+/// (`tests::the_plain_accumulation_is_accumulate`).
 #[inline]
 fn accumulate_plain(ys: &mut [f64], ms: &[f64], d: f64, imp: TNorm, agg: super::norm::SNorm) {
     use super::norm::SNorm;
@@ -933,29 +934,9 @@ mod tests {
         // sets built by earlier plain accumulations: every operator pair gives the bits of
         // `accumulate`, term after term.
         let mut rng = StdRng::seed_from_u64(18);
-        let imps = [
-            TNorm::Minimum,
-            TNorm::AlgebraicProduct,
-            TNorm::BoundedDifference,
-            TNorm::DrasticProduct,
-            TNorm::EinsteinProduct,
-            TNorm::HamacherProduct,
-            TNorm::NilpotentMinimum,
-        ];
-        let aggs = [
-            SNorm::Maximum,
-            SNorm::AlgebraicSum,
-            SNorm::BoundedSum,
-            SNorm::DrasticSum,
-            SNorm::EinsteinSum,
-            SNorm::HamacherSum,
-            SNorm::NilpotentMaximum,
-            SNorm::NormalizedSum,
-            SNorm::UnboundedSum,
-        ];
-        let mut cases = 0;
-        for &imp in &imps {
-            for &agg in &aggs {
+        let (imps, aggs) = (TNorm::ALL, SNorm::ALL);
+        for &imp in imps {
+            for &agg in aggs {
                 for _ in 0..40 {
                     let n = rng.random_range(1..70);
                     let (mut plain, mut general) = (vec![0.0; n], vec![0.0; n]);
@@ -984,12 +965,10 @@ mod tests {
                             general.iter().map(|y| y.to_bits()).collect::<Vec<_>>(),
                             "{imp:?} then {agg:?}, degree {d}"
                         );
-                        cases += 1;
                     }
                 }
             }
         }
-        assert!(cases > 7 * 9 * 40);
         // What the plain loops may not see is kept from them.
         for bad in [f64::NAN, -0.0, -0.5] {
             assert!(!TermTable::build_from(vec![0.5, bad]).plain, "{bad}");

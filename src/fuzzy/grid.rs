@@ -193,7 +193,7 @@ impl GridIndex {
     pub(crate) fn fast3_view(&self) -> Option<Fast3View<'_>> {
         let f = self.fast3.as_ref()?;
         fn axis(a: &Axis) -> AxisView<'_> {
-            AxisView { lo: &a.lo, hi: &a.hi, offset: &a.offset, triangle: &a.triangle }
+            AxisView { hi: &a.hi, entries: &a.entries }
         }
         let mut rules: Vec<(u32, usize)> =
             self.cells.iter().enumerate().filter(|(_, r)| **r != NO_RULE).map(|(c, &r)| (r, c)).collect();
@@ -353,39 +353,34 @@ fn dense_table(rules: &[(f64, u32, u32)], conclusions: &[(usize, Consequent)], o
     Some(table)
 }
 
-/// One input of [`Fast3`]: its terms in support order with their tolerance-widened supports,
-/// their offsets in the cell table, and each term's triangle `[a, b, c, height]` (`None` for
-/// another shape, evaluated by its term).
+/// One input of [`Fast3`]: the tops of its terms' tolerance-widened supports in support
+/// order (searched for the first covering term), and each term's record.
 #[derive(Debug, Clone)]
 struct Axis {
-    lo: Vec<f64>,
     hi: Vec<f64>,
-    offset: Vec<u32>,
-    triangle: Vec<Option<[f64; 4]>>,
-    /// The same per term, side by side: what [`Fast3::cover`] reads, one term at a time.
     entries: Vec<Covering>,
 }
 
-/// One term of an [`Axis`], in support order.
+/// One term of an [`Axis`], in support order: the bottom of its widened support, its triangle
+/// `[a, b, c, height]` (`None` for another shape, evaluated by its term), the term and its
+/// offset in the cell table.
 #[derive(Debug, Clone, Copy)]
-struct Covering {
-    lo: f64,
-    triangle: Option<[f64; 4]>,
-    term: u32,
-    offset: u32,
+pub(crate) struct Covering {
+    pub lo: f64,
+    pub triangle: Option<[f64; 4]>,
+    pub term: u32,
+    pub offset: u32,
 }
 
 /// At most this many terms of one input may cover a value on the three-input path (a
 /// partition has two); more send the evaluation down the general grid loop.
 pub(crate) const COVER: usize = 4;
 
-/// One input of the three-input path, read-only: its terms in support order with their
-/// widened supports, cell offsets and triangles.
+/// One input of the three-input path, read-only: its terms in support order, the tops of
+/// their widened supports and their records.
 pub(crate) struct AxisView<'a> {
-    pub lo: &'a [f64],
     pub hi: &'a [f64],
-    pub offset: &'a [u32],
-    pub triangle: &'a [Option<[f64; 4]>],
+    pub entries: &'a [Covering],
 }
 
 /// The three-input path's tables, read-only (see [`GridIndex::fast3_view`]).
@@ -440,21 +435,18 @@ impl Fast3 {
             let sup = index.sorted[i].as_ref()?;
             let offset = sup.order.iter().map(|&t| u32::try_from(t as usize * index.strides[i] * width).ok());
             let offset = offset.collect::<Option<Vec<u32>>>()?;
-            let triangle: Vec<Option<[f64; 4]>> = sup
-                .order
-                .iter()
-                .map(|&t| {
+            let entries = (0..sup.order.len())
+                .map(|k| {
+                    let t = sup.order[k];
                     let term = &var.terms[t as usize];
-                    match term.shape {
+                    let triangle = match term.shape {
                         Shape::Triangle { a, b, c } => Some([a, b, c, term.height]),
                         _ => None,
-                    }
+                    };
+                    Covering { lo: sup.lo[k], triangle, term: t, offset: offset[k] }
                 })
                 .collect();
-            let entries = (0..sup.order.len())
-                .map(|k| Covering { lo: sup.lo[k], triangle: triangle[k], term: sup.order[k], offset: offset[k] })
-                .collect();
-            axes.push(Axis { lo: sup.lo.clone(), hi: sup.hi.clone(), offset, triangle, entries });
+            axes.push(Axis { hi: sup.hi.clone(), entries });
         }
         let averages = index.averages.iter().copied().collect::<Option<Vec<bool>>>()?;
         let n_out = averages.len();
