@@ -520,6 +520,11 @@ impl<T: Transport> Fitness for RemoteTuning<'_, T> {
     fn aborted(&self) -> bool {
         self.error().is_some()
     }
+
+    /// Every run on the robot is a new measurement; its log recalls the genomes it judged.
+    fn repeatable(&self) -> bool {
+        false
+    }
 }
 
 /// What [`optimize`] found.

@@ -8,6 +8,7 @@
 //! resumed from a checkpoint (population, fitness, statistics) continues exactly as an
 //! uninterrupted one would.
 
+use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -69,6 +70,13 @@ pub trait Fitness: Sync {
     /// half-evaluated generation.
     fn aborted(&self) -> bool {
         false
+    }
+    /// True when a genome always gets the same fitness (a simulation, a fit to data): a
+    /// genome identical to one of the previous generation's, or to another of the same batch,
+    /// then takes that fitness without being run again, and the run is the same bits. False
+    /// for a physical plant, where every run is a new measurement.
+    fn repeatable(&self) -> bool {
+        true
     }
 }
 
@@ -291,6 +299,8 @@ pub struct GaState {
     pub best: Vec<f64>,
     pub best_fitness: f64,
     pub stalled: usize,
+    /// Individuals judged, those that took an identical genome's fitness included (see
+    /// [`Fitness::repeatable`]).
     pub evaluations: usize,
     pub history: Vec<Generation>,
 }
@@ -437,16 +447,49 @@ fn decode(genes: &[Gene], x: &[f64]) -> Vec<f64> {
     genes.iter().zip(x).map(|(g, v)| g.decode(*v)).collect()
 }
 
-fn evaluate_all<F: Fitness>(problem: &F, population: &[Vec<f64>]) -> Vec<f64> {
+/// The fitness of every genome of `population`, in its order. For a
+/// [`Fitness::repeatable`] problem a genome whose decoded genes are, bit for bit, those of a
+/// genome in `known` (genomes judged before, with their fitness) or of an earlier one of the
+/// batch takes that fitness instead of a new run: a converging population breeds many copies
+/// (a parent that neither crossover nor mutation changed, two copies of one parent crossed,
+/// integer genes rounding to the same values).
+fn evaluate_all<F: Fitness>(problem: &F, population: &[Vec<f64>], known: (&[Vec<f64>], &[f64])) -> Vec<f64> {
     let genes = problem.genes();
-    population
-        .par_iter()
-        .map(|x| {
-            let f = problem.evaluate(&decode(genes, x));
-            // NaN would break the ordering: treat it as the worst possible.
-            if f.is_nan() { f64::INFINITY } else { f }
+    let decoded: Vec<Vec<f64>> = population.iter().map(|x| decode(genes, x)).collect();
+    let judge = |x: &Vec<f64>| {
+        let f = problem.evaluate(x);
+        // NaN would break the ordering: treat it as the worst possible.
+        if f.is_nan() { f64::INFINITY } else { f }
+    };
+    if !problem.repeatable() {
+        return decoded.par_iter().map(judge).collect();
+    }
+    let bits = |x: &[f64]| -> Vec<u64> { x.iter().map(|v| v.to_bits()).collect() };
+    let mut seen: HashMap<Vec<u64>, Source> =
+        known.0.iter().zip(known.1).map(|(x, &f)| (bits(&decode(genes, x)), Source::Known(f))).collect();
+    let (mut sources, mut todo) = (Vec::with_capacity(decoded.len()), Vec::new());
+    for (i, x) in decoded.iter().enumerate() {
+        let source = *seen.entry(bits(x)).or_insert_with(|| {
+            todo.push(i);
+            Source::Run(todo.len() - 1)
+        });
+        sources.push(source);
+    }
+    let values: Vec<f64> = todo.par_iter().map(|&i| judge(&decoded[i])).collect();
+    sources
+        .into_iter()
+        .map(|s| match s {
+            Source::Known(f) => f,
+            Source::Run(k) => values[k],
         })
         .collect()
+}
+
+/// Where [`evaluate_all`] takes a genome's fitness from.
+#[derive(Clone, Copy)]
+enum Source {
+    Known(f64),
+    Run(usize),
 }
 
 fn tournament(rng: &mut StdRng, fitness: &[f64], k: usize) -> usize {
@@ -562,7 +605,7 @@ pub fn run<F: Fitness>(
                         .collect(),
                 );
             }
-            let fitness = evaluate_all(problem, &population);
+            let fitness = evaluate_all(problem, &population, (&[], &[]));
             if problem.aborted() {
                 return Err(GaError::Aborted);
             }
@@ -631,7 +674,7 @@ pub fn run<F: Fitness>(
         // Evaluate the new individuals only (elites keep their fitness).
         let fresh: Vec<usize> = (0..config.population).filter(|&i| next_fitness[i].is_none()).collect();
         let fresh_pop: Vec<Vec<f64>> = fresh.iter().map(|&i| next[i].clone()).collect();
-        let values = evaluate_all(problem, &fresh_pop);
+        let values = evaluate_all(problem, &fresh_pop, (&state.population, &state.fitness));
         if problem.aborted() {
             return Err(GaError::Aborted);
         }

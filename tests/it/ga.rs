@@ -95,6 +95,59 @@ fn a_seed_gives_the_same_run_with_one_or_two_threads() {
     assert_ne!(solve(&p, 40, 50, 12).state, a.state, "another seed, another run");
 }
 
+/// A problem that counts its runs, repeatable or not, and records the genomes it was given.
+struct Counted {
+    inner: Function,
+    repeatable: bool,
+    runs: std::sync::Mutex<Vec<Vec<f64>>>,
+}
+
+impl Fitness for Counted {
+    fn genes(&self) -> &[Gene] {
+        self.inner.genes()
+    }
+    fn evaluate(&self, x: &[f64]) -> f64 {
+        self.runs.lock().unwrap().push(x.to_vec());
+        self.inner.evaluate(x)
+    }
+    fn fingerprint(&self) -> String {
+        self.inner.fingerprint()
+    }
+    fn repeatable(&self) -> bool {
+        self.repeatable
+    }
+}
+
+#[test]
+fn a_genome_judged_before_is_not_run_again_and_the_run_is_the_same() {
+    fn mixed(x: &[f64]) -> f64 {
+        (x[0] - 7.0).powi(2) + (x[1] - 3.0).powi(2) + rastrigin(&x[2..])
+    }
+    let genes = vec![Gene::Int { lo: 2, hi: 9 }, Gene::Int { lo: 0, hi: 5 }, Gene::Real { lo: -5.12, hi: 5.12 }];
+    for (name, genes, f) in [
+        ("rastrigin", real(4, -5.12, 5.12), rastrigin as fn(&[f64]) -> f64),
+        ("mixed", genes, mixed as fn(&[f64]) -> f64),
+    ] {
+        let config = GaConfig { population: 30, generations: 40, seed: 4, ..GaConfig::default() };
+        let run = |repeatable: bool| {
+            let p = Counted { inner: Function { name, genes: genes.clone(), f }, repeatable, runs: Default::default() };
+            let r = ga::run(&p, &config, &[], &RunControl::default(), &mut Silent).unwrap();
+            (r, p.runs.into_inner().unwrap())
+        };
+        let ((every, all_runs), (memo, memo_runs)) = (run(false), run(true));
+        assert_eq!(memo.state, every.state, "{name}: the same run, generation by generation");
+        assert_eq!(memo.best, every.best, "{name}");
+        assert_eq!(all_runs.len(), 30 + 40 * 28, "{name}: without recall every new individual is run");
+        assert!(memo_runs.len() < all_runs.len(), "{name}: {} runs, {} with recall", all_runs.len(), memo_runs.len());
+        // Every genome it ran was one the unrecalled run ran too, and every genome the
+        // unrecalled run ran the recalling one ran at least once.
+        let key = |x: &Vec<f64>| x.iter().map(|v| v.to_bits()).collect::<Vec<u64>>();
+        let ran: std::collections::HashSet<_> = memo_runs.iter().map(key).collect();
+        let all: std::collections::HashSet<_> = all_runs.iter().map(key).collect();
+        assert_eq!(ran, all, "{name}");
+    }
+}
+
 #[test]
 fn a_killed_and_resumed_run_ends_as_an_uninterrupted_one() {
     let p = Function { name: "rastrigin", genes: real(3, -5.12, 5.12), f: rastrigin };
