@@ -1,0 +1,92 @@
+//! The design steps a user waits for (issue #18's last two rows): the SCO chain (`qfi sco
+//! train`) and the manipulator's whole design (`qfi sco arm`). Whole runs take seconds to
+//! minutes, so criterion times the same work at a smaller size, ten samples each: the chain on
+//! a 100,000-row teaching signal, and the arm's four design stages with each GA cut to one or
+//! two generations. `benches/sco_train.sh` times the chain on 10⁶ rows and `qfi sco arm` is
+//! timed whole (`benches/README.md`).
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use qfi::control::teaching::TeachingSignal;
+use qfi::sco::arm::{DesignSettings, design};
+use qfi::sco::train::{StageControl, TrainConfig, train};
+use qfi::sco::{RunControl, ga};
+use qfi::sim::arm::ArmSituation;
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+
+/// `rows` samples of damped swings from random starts under a state-dependent gain schedule:
+/// `(t, e, ė, ∫e) → (kp, kd, ki)`, smooth in |e| and |ė| as a state-coded teaching signal is.
+fn teaching_signal(rows: usize, seed: u64) -> TeachingSignal {
+    let mut rng = StdRng::seed_from_u64(seed);
+    let mut out = Vec::with_capacity(rows);
+    while out.len() < rows {
+        let (a, w, phase) =
+            (rng.random_range(0.05..0.3), rng.random_range(3.0..6.0), rng.random_range(0.0..std::f64::consts::TAU));
+        let mut ie = 0.0;
+        for k in 0..4000.min(rows - out.len()) {
+            let t = k as f64 * 5e-3;
+            let decay = (-0.8 * t).exp();
+            let e = a * decay * (w * t + phase).cos();
+            let de = -a * decay * (0.8 * (w * t + phase).cos() + w * (w * t + phase).sin());
+            ie += e * 5e-3;
+            let kp = 300.0 + 400.0 * (e.abs() / 0.3).min(1.0) + 50.0 * (de.abs() / 2.0).min(1.0);
+            let kd = 40.0 + 60.0 * (de.abs() / 2.0).min(1.0);
+            let ki = 10.0 + 30.0 * (1.0 - (e.abs() / 0.3).min(1.0));
+            out.push([t, e, de, ie, kp, kd, ki]);
+        }
+    }
+    TeachingSignal { rows: out, meta: Vec::new() }
+}
+
+fn silent(_: &str, _: usize) -> Box<dyn ga::Observer> {
+    Box::new(ga::Silent)
+}
+
+fn chain(c: &mut Criterion) {
+    let ts = teaching_signal(100_000, 1);
+    let config = TrainConfig::default();
+    c.bench_function("design/sco_train_100k_rows", |b| {
+        b.iter(|| {
+            let control = |_: &str| RunControl::default();
+            let mut observer = silent;
+            let out = train(black_box(&ts), &config, StageControl { control: &control, observer: &mut observer });
+            black_box(out.expect("the chain runs").expect("not interrupted").1.error_engine)
+        })
+    });
+}
+
+fn arm_design(c: &mut Criterion) {
+    let situation = ArmSituation::preset("nominal").expect("nominal");
+    let settings = DesignSettings {
+        situation,
+        criterion: "joint_ise+position_error_m+0.1*settling_time_s+1e-7*control_effort".parse().expect("criterion"),
+        noise_seeds: 1,
+        max_gains: [10000.0, 3000.0, 3000.0],
+        segments: 4,
+        generations: [2, 1, 1],
+        population: 32,
+        stage_generations: [2, 2, 2],
+        max_lag: 20,
+        seed: 1,
+    };
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    c.bench_function("design/sco_arm_short", |b| {
+        b.iter(|| {
+            let control = |_: &str| RunControl::default();
+            let mut observer = silent;
+            let out = design(&settings, dir.path(), StageControl { control: &control, observer: &mut observer });
+            black_box(out.expect("the design runs").qfi.state.best_fitness)
+        })
+    });
+}
+
+criterion_group! {
+    name = benches;
+    // No HTML plots: criterion would draw them with this crate's plotters build, whose text
+    // needs a registered font.
+    config = Criterion::default().without_plots().sample_size(10);
+    targets = chain, arm_design
+}
+criterion_main!(benches);
