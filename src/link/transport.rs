@@ -181,8 +181,8 @@ impl<T: Transport> LineLink<T> {
         }
     }
 
-    /// The next line, or [`Received::Timeout`] once `deadline` has passed. An error means the
-    /// port is gone (a zero-length read is reported as `UnexpectedEof`).
+    /// The next line, or [`Received::Timeout`] once `deadline` has passed and a last look at
+    /// the port found none. An error means the port is gone (a zero-length read is reported as `UnexpectedEof`).
     pub fn next_line(&mut self, deadline: Instant) -> io::Result<Received> {
         self.next_line_idle(deadline, None)
     }
@@ -195,6 +195,7 @@ impl<T: Transport> LineLink<T> {
         mut idle: Option<(Duration, &mut dyn FnMut())>,
     ) -> io::Result<Received> {
         let mut next_idle = Instant::now();
+        let mut last_look = false;
         loop {
             if let Some((every, f)) = idle.as_mut()
                 && self.lines.is_empty()
@@ -206,14 +207,21 @@ impl<T: Transport> LineLink<T> {
             if let Some(line) = self.lines.pop_front() {
                 return Ok(Received::Line(line));
             }
-            let now = Instant::now();
-            if now >= deadline {
+            if last_look {
                 return Ok(Received::Timeout);
             }
+            let now = Instant::now();
+            // Past the deadline, one more read that does not wait: a process held up past its
+            // deadline (descheduled on a loaded machine) must not call the other side silent
+            // while its lines wait in the port.
+            last_look = now >= deadline;
             // Wake at least every 100 ms, never later than the deadline.
             let longest = idle.as_ref().map_or(Duration::from_millis(100), |(every, _)| *every);
-            let wait =
-                if self.spin { Duration::ZERO } else { (deadline - now).min(longest).max(Duration::from_micros(50)) };
+            let wait = if self.spin || last_look {
+                Duration::ZERO
+            } else {
+                (deadline - now).min(longest).max(Duration::from_micros(50))
+            };
             if self.timeout != Some(wait) {
                 self.port.set_read_timeout(wait)?;
                 self.timeout = Some(wait);
@@ -293,6 +301,29 @@ mod tests {
         assert!(t0.elapsed() >= Duration::from_millis(30));
         drop(a);
         assert!(b.next_line(Instant::now() + Duration::from_secs(1)).is_err());
+    }
+
+    /// A host held up past its deadline (descheduled on a loaded machine) called a robot silent
+    /// whose line had been waiting in the port all along: it gave up without looking.
+    #[test]
+    fn a_line_waiting_when_the_deadline_has_passed_is_read_not_a_timeout() {
+        let (master, slave) = pty_pair().unwrap();
+        let host = open(&slave.name().unwrap(), DEFAULT_BAUD).unwrap();
+        let (mut robot, mut host) = (LineLink::new(master), LineLink::new(host));
+        for spin in [false, true] {
+            host.set_spin(spin);
+            let deadline = Instant::now();
+            robot.send("S 1 5 0.1*00\n").unwrap();
+            std::thread::sleep(Duration::from_millis(30));
+            let got = host.next_line(deadline).unwrap();
+            assert_eq!(got, Received::Line(Line::Text("S 1 5 0.1*00".into())), "spin {spin}");
+            assert_eq!(host.next_line(Instant::now()).unwrap(), Received::Timeout, "spin {spin}: nothing else came");
+        }
+        let (a, b) = mem_pair();
+        let (mut a, mut b) = (LineLink::new(a), LineLink::new(b));
+        let deadline = Instant::now();
+        a.send("S 2 5 0.1*00\n").unwrap();
+        assert_eq!(b.next_line(deadline).unwrap(), Received::Line(Line::Text("S 2 5 0.1*00".into())));
     }
 
     #[test]
