@@ -1,5 +1,6 @@
-//! Fuzzy engine speed: the 729-rule grid KB (fast path and general path) and fuzzylite's
-//! Mamdani examples. `benches/vs_fuzzylite.sh` compares the same engines with fuzzylite itself.
+//! Fuzzy engine speed: the 729-rule grid KB (fast path and general path) and the five of
+//! fuzzylite's examples that issue #18 compares with fuzzylite itself
+//! (`benches/vs_fuzzylite.sh`, on the same engines).
 
 use std::hint::black_box;
 use std::path::Path;
@@ -34,7 +35,14 @@ fn grid(c: &mut Criterion) {
 }
 
 fn examples(c: &mut Criterion) {
-    for case in ["mamdani/SimpleDimmer", "mamdani/octave/mamdani_tip_calculator", "hybrid/tipper"] {
+    let cases = [
+        "mamdani/SimpleDimmer",
+        "mamdani/octave/mamdani_tip_calculator",
+        "hybrid/tipper",
+        "mamdani/octave/investment_portfolio",
+        "mamdani/Laundry",
+    ];
+    for case in cases {
         let path = Path::new(EXAMPLES).join(format!("{case}.fll"));
         let engine: Engine = match read_engine(&path, ReadOptions::default()) {
             Ok(e) => e,
