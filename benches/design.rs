@@ -9,7 +9,7 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use qfi::control::teaching::TeachingSignal;
-use qfi::sco::arm::{DesignSettings, design};
+use qfi::sco::arm::{DEFAULT_CRITERION, DesignSettings, design};
 use qfi::sco::train::{StageControl, TrainConfig, train};
 use qfi::sco::{RunControl, ga};
 use qfi::sim::arm::ArmSituation;
@@ -61,7 +61,7 @@ fn arm_design(c: &mut Criterion) {
     let situation = ArmSituation::preset("nominal").expect("nominal");
     let settings = DesignSettings {
         situation,
-        criterion: "joint_ise+position_error_m+0.1*settling_time_s+1e-7*control_effort".parse().expect("criterion"),
+        criterion: DEFAULT_CRITERION.parse().expect("criterion"),
         noise_seeds: 1,
         max_gains: [10000.0, 3000.0, 3000.0],
         segments: 4,

@@ -16,7 +16,7 @@ mkdir -p "$dir"
 if [ ! -s "$dir/ts2.csv" ]; then
   "$qfi" sco teach --situation S2 --criterion iae+iae_dtheta --coding state \
     --variants init.theta0_deg=5,10,15 --variants init.dtheta0=-0.5,0.1,0.5 \
-    --start-from kb/cartpole/pid-s2.json --out "$dir/ts2.csv" 2>/dev/null
+    --start-from kb/cartpole/pid-s2.json --out "$dir/ts2.csv"
 fi
 # The header (provenance lines and the column names), then the samples repeated.
 awk -v want="$rows" '
@@ -27,7 +27,7 @@ awk -v want="$rows" '
 mv "$dir/ts-big.csv.tmp" "$dir/ts-big.csv"
 echo "teaching signal: $(( $(grep -vc "^#" "$dir/ts2.csv") - 1 )) rows, repeated to $rows"
 start=$(date +%s.%N)
-"$qfi" sco train --ts "$dir/ts-big.csv" --out "$dir/kb.json" 2>/dev/null
+"$qfi" sco train --ts "$dir/ts-big.csv" --out "$dir/kb.json"
 end=$(date +%s.%N)
 awk -v s="$start" -v e="$end" 'BEGIN { printf "sco train: %.1f s\n", e - s }'
 echo "KB md5: $(md5sum < "$dir/kb.json" | cut -d' ' -f1)"

@@ -28,7 +28,7 @@ pub struct ArmArgs {
     pub chain: Option<PathBuf>,
     /// Criterion to minimise: a sum of position_error_m, joint_ise, overshoot, settling_time_s,
     /// control_effort with optional weights.
-    #[arg(long, default_value = "joint_ise+position_error_m+0.1*settling_time_s+1e-7*control_effort")]
+    #[arg(long, default_value = qfi::sco::arm::DEFAULT_CRITERION)]
     pub criterion: String,
     /// Noise seeds each candidate is judged on (the nominal situation has no noise: 1 suffices).
     #[arg(long, default_value_t = 1)]

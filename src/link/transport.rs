@@ -182,7 +182,8 @@ impl<T: Transport> LineLink<T> {
     }
 
     /// The next line, or [`Received::Timeout`] once `deadline` has passed and a last look at
-    /// the port found none. An error means the port is gone (a zero-length read is reported as `UnexpectedEof`).
+    /// the port found none. An error means the port is gone (a zero-length read is reported as
+    /// `UnexpectedEof`).
     pub fn next_line(&mut self, deadline: Instant) -> io::Result<Received> {
         self.next_line_idle(deadline, None)
     }

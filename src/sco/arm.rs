@@ -30,6 +30,9 @@ use crate::sim::arm::{ArmMetrics, ArmSituation, ManipulatorLoop};
 /// `[log₁₀(max·10⁻⁴), log₁₀ max]`.
 pub const GAIN_CODING: GainCoding = GainCoding::Log10 { decades: 4.0 };
 
+/// The design's criterion unless told otherwise (`qfi sco arm --criterion`).
+pub const DEFAULT_CRITERION: &str = "joint_ise+position_error_m+0.1*settling_time_s+1e-7*control_effort";
+
 /// The decodings the arm's QFI GA chooses among (in this gene order).
 pub const DECODINGS: [Decoding; 3] = [Decoding::Pmax, Decoding::Amplified, Decoding::Classical];
 

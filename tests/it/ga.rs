@@ -137,7 +137,12 @@ fn a_genome_judged_before_is_not_run_again_and_the_run_is_the_same() {
         let ((every, all_runs), (memo, memo_runs)) = (run(false), run(true));
         assert_eq!(memo.state, every.state, "{name}: the same run, generation by generation");
         assert_eq!(memo.best, every.best, "{name}");
-        assert_eq!(all_runs.len(), 30 + 40 * 28, "{name}: without recall every new individual is run");
+        let new_each_generation = config.population - config.elitism;
+        assert_eq!(
+            all_runs.len(),
+            config.population + config.generations * new_each_generation,
+            "{name}: without recall every new individual is run"
+        );
         assert!(memo_runs.len() < all_runs.len(), "{name}: {} runs, {} with recall", all_runs.len(), memo_runs.len());
         // Every genome it ran was one the unrecalled run ran too, and every genome the
         // unrecalled run ran the recalling one ran at least once.
