@@ -7,7 +7,7 @@ use std::path::Path;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use qfi::fuzzy::format::{ReadOptions, read_engine};
-use qfi::fuzzy::gallery::{grid_kb, random_inputs};
+use qfi::fuzzy::gallery::{grid_inputs, grid_kb, random_inputs};
 use qfi::fuzzy::{Engine, Evaluator, Semantics};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -26,7 +26,7 @@ fn per_eval(c: &mut Criterion, name: &str, mut ev: Evaluator<'_>, rows: &[Vec<f6
 
 fn grid(c: &mut Criterion) {
     let engine = grid_kb(9);
-    let rows = random_inputs(&engine, 10_000, &mut StdRng::seed_from_u64(1));
+    let rows = grid_inputs(&engine, 10_000, 1);
     per_eval(c, "grid729/fast_path", engine.evaluator(), &rows);
     per_eval(c, "grid729/general_path", Evaluator::general(&engine), &rows);
     // The same KB under MATLAB's semantics (rules fire above 0, mid-range when none does).

@@ -11,19 +11,21 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 runs=${1:-10}
 examples=/usr/share/doc/fuzzylite/examples
-bench=../shared/bench
 command -v fuzzylite >/dev/null || { echo "fuzzylite not found: apt-get install fuzzylite" >&2; exit 2; }
-cargo build --release --quiet
+cargo build --release --quiet --bin qfi --example grid_kb
 qfi=target/release/qfi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
-# The 729-rule grid KB and 10,000 random inputs, written by the reference scripts.
-python3 "$bench/make_grid_kb.py" 9 >"$tmp/grid729.fll"
-python3 "$bench/make_inputs.py" 10000 1 >"$tmp/grid729-inputs.fld"
+# The 729-rule grid KB and 10,000 random inputs (seed 1): the engine and rows of the criterion
+# bench, written as files by the project's own generator.
+target/release/examples/grid_kb 9 10000 1 "$tmp" >/dev/null
+# With fuzzylite's outputs beside the inputs, as the examples' data are (its benchmark then
+# checks them, and prints the columns read below).
+fuzzylite -i "$tmp/grid729.fll" -if fll -o "$tmp/grid729.fld" -of fld -d "$tmp/grid729-inputs.fld" -decimals 9
 
 cases=(
-  "grid729 $tmp/grid729.fll $tmp/grid729-inputs.fld"
+  "grid729 $tmp/grid729.fll $tmp/grid729.fld"
   "SimpleDimmer $examples/mamdani/SimpleDimmer.fll $examples/mamdani/SimpleDimmer.fld"
   "mamdani_tip_calculator $examples/mamdani/octave/mamdani_tip_calculator.fll $examples/mamdani/octave/mamdani_tip_calculator.fld"
   "tipper(hybrid) $examples/hybrid/tipper.fll $examples/hybrid/tipper.fld"

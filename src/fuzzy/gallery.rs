@@ -1,7 +1,9 @@
-//! Engines built in code: the benchmark grid knowledge base (the same engine as
-//! `../shared/bench/make_grid_kb.py`), and random engines for differential testing.
+//! Engines built in code: the benchmark grid knowledge base with its inputs (what
+//! `benches/` time; `cargo run --release --example grid_kb` writes them as files), and random
+//! engines for differential testing.
 
-use rand::{Rng, RngExt};
+use rand::rngs::StdRng;
+use rand::{Rng, RngExt, SeedableRng};
 
 use super::activation::{Activation, Comparison};
 use super::defuzz::{Defuzzifier, WeightedKind};
@@ -14,7 +16,9 @@ use super::variable::{InputVariable, NoRuleFired, OutputVariable};
 
 /// The fuzzy PID gain-scheduling grid: inputs `e`, `de`, `ie` on [-1, 1] with `n` triangular
 /// terms each (a uniform partition), Takagi–Sugeno outputs `kp`, `kd`, `ki` on [0, 10] with
-/// `3n − 2` constants, and all `n³` rules with the consequents of `make_grid_kb.py`.
+/// `3n − 2` constants, and all `n³` rules. Rule `(i, j, k)` (the terms of `e`, `de`, `ie`)
+/// concludes `kp` is `c[(|i − n/2| + |j − n/2| + k) mod m]`, `kd` is `c[(i + 2j) mod m]` and
+/// `ki` is `c[(2k + ij) mod m]` with `m = 3n − 2`: fixed, and different for each output.
 pub fn grid_kb(n: usize) -> Engine {
     let n = n.max(2);
     let step = 2.0 / (n - 1) as f64;
@@ -67,6 +71,12 @@ pub fn grid_kb(n: usize) -> Engine {
     }
     engine.blocks.push(block);
     engine
+}
+
+/// The benchmark's inputs: `rows` vectors drawn uniformly from the inputs' ranges by a
+/// `StdRng` seeded with `seed` (the grid KB's speed figures use 10⁴ rows of seed 1).
+pub fn grid_inputs(engine: &Engine, rows: usize, seed: u64) -> Vec<Vec<f64>> {
+    random_inputs(engine, rows, &mut StdRng::seed_from_u64(seed))
 }
 
 /// `rows` input vectors drawn uniformly from the inputs' ranges.

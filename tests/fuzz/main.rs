@@ -27,6 +27,9 @@ use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
+use qfi::fuzzy::format::{EngineFormat, ReadOptions, engine_to_string, read_engine};
+use qfi::fuzzy::gallery::{RandomModel, random_engine, random_term};
+use qfi::fuzzy::{Engine, ShapeKind};
 use qfi::link::codec::{HostFrame, RobotFrame, seal};
 use qfi::link::transport::{LineLink, Received, open, port_path, pty_pair};
 use rand::rngs::StdRng;
@@ -321,29 +324,67 @@ fn short_train(ts: &str, out: &str) -> Vec<String> {
     ])
 }
 
+/// Engines written under `corpus` as `.fll` and, where a `.fis` holds them, `.fis`: twelve
+/// random ones (Mamdani and Takagi–Sugeno alternately), `all-terms` (every membership shape
+/// on one input) and the shipped cart-pole KBs.
+fn own_engines(corpus: &Path) -> Vec<PathBuf> {
+    let mut rng = StdRng::seed_from_u64(15);
+    let mut list: Vec<(String, Engine)> = (0..12)
+        .map(|i| {
+            let model = if i % 2 == 0 { RandomModel::Mamdani } else { RandomModel::TakagiSugeno };
+            (format!("random{i}"), random_engine(&mut rng, model, i))
+        })
+        .collect();
+    // A Mamdani frame whose first input holds one term of each shape (its rules name terms by
+    // index, and there are more now than before).
+    let mut all = random_engine(&mut rng, RandomModel::Mamdani, 12);
+    let (lo, hi) = (all.inputs[0].min, all.inputs[0].max);
+    let kinds = ShapeKind::ALL
+        .into_iter()
+        .filter(|k| !matches!(k, ShapeKind::Constant | ShapeKind::Linear | ShapeKind::Function));
+    let mut terms = Vec::new();
+    for kind in kinds {
+        let term = (0..10_000)
+            .map(|_| random_term(&mut rng, format!("T{}", terms.len()), lo, hi))
+            .find(|t| t.kind() == kind)
+            .unwrap_or_else(|| panic!("no {kind:?} drawn"));
+        terms.push(term);
+    }
+    assert!(terms.len() >= all.inputs[0].terms.len());
+    all.inputs[0].terms = terms;
+    all.name = "all_terms".into();
+    all.validate().unwrap();
+    list.push(("all-terms".into(), all));
+    for kb in ["kb/cartpole/kb1.json", "kb/cartpole/kb2.json"] {
+        let e = read_engine(Path::new(kb), ReadOptions::default()).unwrap();
+        list.push((Path::new(kb).file_stem().unwrap().to_string_lossy().into_owned(), e));
+    }
+    let mut paths = Vec::new();
+    for (name, engine) in &list {
+        for format in [EngineFormat::Fll, EngineFormat::Fis] {
+            let text = engine_to_string(engine, format);
+            if text.contains("not expressible") {
+                continue;
+            }
+            let path = corpus.join(format!("{name}.{}", if format == EngineFormat::Fll { "fll" } else { "fis" }));
+            std::fs::write(&path, text).unwrap();
+            paths.push(path);
+        }
+    }
+    assert!(paths.len() >= 20, "{} engine files", paths.len());
+    paths
+}
+
 /// The file targets, their seeds made or found under `corpus`.
 fn file_targets(corpus: &Path) -> Vec<Target> {
     let c = |name: &str| corpus.join(name).to_str().unwrap().to_string();
-    let cases = common::shared_dir().join("fuzzylite-cases");
-    assert!(common::require(&cases, "../shared/fuzzylite-cases"), "no fuzzylite cases to mutate");
-    let mut engines = Vec::new();
-    let mut stack = vec![cases];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p.extension().is_some_and(|x| x == "fll" || x == "fis") {
-                engines.push(p);
-            }
-        }
-    }
-    engines.sort();
-    // Small native KBs: one trained here from a short teaching signal, and AllTerms converted.
+    // Engines of the project's own making in the two foreign formats: random engines of both
+    // models, one with a term of every shape, and the shipped grid KBs.
+    let engines = own_engines(corpus);
+    // Small native KBs: one trained here from a short teaching signal, and all-terms converted.
     common::short_teaching_signal(&corpus.join("ts.csv"));
     make(&short_train(&c("ts.csv"), &c("small.json")));
-    let all_terms =
-        common::shared_dir().join("fuzzylite-cases/fuzzylite-cpp/mamdani/AllTerms.fll").to_str().unwrap().to_string();
+    let all_terms = c("all-terms.fll");
     make(&["kb", "convert", &all_terms, &c("all-terms.json")]);
     make(&["kb", "eval", &all_terms, "--values", "8", "--out", &c("all-terms.fld")]);
     make(&["kb", "eval", &c("small.json"), "--values", "27", "--out", &c("small.fld")]);

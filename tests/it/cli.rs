@@ -3,7 +3,7 @@
 use crate::common;
 
 use common::{qfi, stderr, stdout};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 const DEMO: &str = "kb/demo/gain-schedule.json";
 
@@ -175,19 +175,4 @@ fn bad_input_is_one_line_and_exit_code_2() {
     // Usage errors are clap's, also exit code 2.
     assert_eq!(qfi(&["kb", "frobnicate"]).status.code(), Some(2));
     assert_eq!(qfi(&["kb", "show"]).status.code(), Some(2));
-}
-
-#[test]
-fn check_against_a_debian_example() {
-    let root = Path::new(common::DEBIAN_EXAMPLES);
-    if !common::require(root, "Debian's fuzzylite examples") {
-        return;
-    }
-    let fll = root.join("mamdani/Laundry.fll");
-    let fld = root.join("mamdani/Laundry.fld");
-    let o = qfi(&["kb", "check", fll.to_str().unwrap(), "--against", fld.to_str().unwrap(), "--json"]);
-    assert!(o.status.success(), "{}", stdout(&o));
-    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
-    assert_eq!(v["rows"], 1024);
-    assert!(v["max_abs_error"].as_f64().unwrap() < 1e-6);
 }

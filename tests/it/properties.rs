@@ -3,6 +3,7 @@
 //! formats preserve behaviour.
 
 use crate::common;
+use common::conversions::max_diff;
 
 use proptest::prelude::*;
 use qfi::fuzzy::format::dataset::{parse_csv, parse_fld};
@@ -173,27 +174,6 @@ proptest! {
     }
 }
 
-fn max_diff(a: &Engine, b: &Engine, rows: &[Vec<f64>], grid: bool) -> f64 {
-    let mut ea = if grid { a.evaluator() } else { Evaluator::general(a) };
-    let mut eb = Evaluator::general(b);
-    let mut worst = 0.0f64;
-    for x in rows {
-        let ya = ea.evaluate(x).to_vec();
-        let yb = eb.evaluate(x);
-        for (p, q) in ya.iter().zip(yb) {
-            if p.is_nan() != q.is_nan() {
-                return f64::INFINITY;
-            }
-            if p.is_finite() && q.is_finite() {
-                worst = worst.max((p - q).abs());
-            } else if p != q && !(p.is_nan() && q.is_nan()) {
-                return f64::INFINITY;
-            }
-        }
-    }
-    worst
-}
-
 #[test]
 fn grid_fast_path_equals_general_path() {
     let mut rng = StdRng::seed_from_u64(11);
@@ -243,53 +223,18 @@ fn grid_fast_path_equals_general_path() {
 
 #[test]
 fn conversions_preserve_behaviour() {
-    let root = std::path::Path::new(common::DEBIAN_EXAMPLES);
-    let mut engines: Vec<(String, Engine)> = Vec::new();
-    if common::require(root, "Debian's fuzzylite examples") {
-        for p in common::fll_with_fld(root) {
-            let e = qfi::fuzzy::format::read_engine(&p, ReadOptions::default()).unwrap();
-            engines.push((p.display().to_string(), e));
-        }
-    }
+    // Random engines of both models; fuzzylite's examples go the same way in the `peers`
+    // binary (`formats::fuzzylites_examples_survive_every_conversion`).
     let mut rng = StdRng::seed_from_u64(3);
-    for i in 0..60 {
-        let model = if i % 2 == 0 { RandomModel::Mamdani } else { RandomModel::TakagiSugeno };
-        engines.push((format!("random{i}"), random_engine(&mut rng, model, i)));
-    }
-    let through = |e: &Engine, f: EngineFormat| -> Engine {
-        parse_engine(&engine_to_string(e, f), f, ReadOptions::default()).unwrap_or_else(|err| panic!("{f:?}: {err}"))
-    };
-    let mut via_fis = 0;
-    for (name, original) in &engines {
-        let rows = random_inputs(original, 100, &mut rng);
-        let json = through(original, EngineFormat::Json);
-        // (NaN defaults make `==` on engines useless; the .fll text is a faithful print.)
-        assert_eq!(
-            engine_to_string(&json, EngineFormat::Fll),
-            engine_to_string(original, EngineFormat::Fll),
-            "{name}: json round trip"
-        );
-        let fll = through(&json, EngineFormat::Fll);
-        assert_eq!(max_diff(&fll, original, &rows, false), 0.0, "{name}: fll → json → fll");
-        // .fis holds one block's operators and no chained rules; where it can hold the
-        // engine, fll → json → fis → fll evaluates identically.
-        let fis_text = engine_to_string(&json, EngineFormat::Fis);
-        if fis_text.contains("not expressible") {
-            continue;
-        }
-        // Every method named (#16: Octave refuses `ImpMethod=''`), and the same operators read back.
-        assert!(!fis_text.contains("Method=''"), "{name}: a method left empty\n{fis_text}");
-        let from_fis = through(&json, EngineFormat::Fis);
-        if let ([a], [b]) = (from_fis.blocks.as_slice(), json.blocks.as_slice()) {
-            let ops = |r: &qfi::fuzzy::RuleBlock| (r.conjunction, r.disjunction, r.implication);
-            assert_eq!(ops(a), ops(b), "{name}: the .fis changed the block's operators\n{fis_text}");
-        }
-        let back = through(&from_fis, EngineFormat::Fll);
-        let d = max_diff(&back, original, &rows, false);
-        assert_eq!(d, 0.0, "{name}: fll → json → fis → fll differs by {d}\n{fis_text}");
-        via_fis += 1;
-    }
-    assert!(via_fis >= 30, "only {via_fis} engines went through .fis unchanged");
+    let engines: Vec<(String, Engine)> = (0..60)
+        .map(|i| {
+            let model = if i % 2 == 0 { RandomModel::Mamdani } else { RandomModel::TakagiSugeno };
+            (format!("random{i}"), random_engine(&mut rng, model, i))
+        })
+        .collect();
+    let via_fis = common::conversions::preserve_behaviour(&engines, &mut rng);
+    // 22 of the 60 fit a .fis (one block, no chained rules, operators it can name).
+    assert_eq!(via_fis, 22, "{via_fis} engines went through .fis unchanged");
 }
 
 #[test]

@@ -1,52 +1,19 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 use qfi::fuzzy::Engine;
 use qfi::fuzzy::format::dataset::Dataset;
 
-/// Where Debian's `fuzzylite` package installs its examples.
-pub const DEBIAN_EXAMPLES: &str = "/usr/share/doc/fuzzylite/examples";
+pub mod c;
+pub mod conversions;
+pub mod matlab;
+pub mod peers;
 
-/// The project's shared reference folder (`../shared` beside the repository).
-pub fn shared_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("shared")
-}
-
-/// Panics loudly when reference data that CI must have is missing; otherwise reports and
-/// lets the caller skip.
-pub fn require(path: &Path, what: &str) -> bool {
-    if path.exists() {
-        return true;
-    }
-    let msg = format!("MISSING REFERENCE DATA: {what} not found at {}", path.display());
-    if std::env::var_os("CI").is_some() {
-        panic!("{msg} (CI is set, so this is a failure)");
-    }
-    eprintln!("\n!!!!!!!! {msg}: test NOT run !!!!!!!!\n");
-    false
-}
-
-/// Every `.fll` under `dir` (recursively) that has a `.fld` beside it, sorted.
-pub fn fll_with_fld(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else { continue };
-        for e in entries.flatten() {
-            let p = e.path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p.extension().is_some_and(|x| x == "fll") && p.with_extension("fld").exists() {
-                out.push(p);
-            }
-        }
-    }
-    out.sort();
-    out
-}
+#[allow(unused_imports)]
+pub use peers::{DEBIAN_EXAMPLES, fll_with_fld};
 
 /// Per output column: how many rows differ from the dataset by more than `tol` (NaN matches
 /// NaN, infinities match themselves), and the largest finite difference.

@@ -1,16 +1,19 @@
 //! Conformance with fuzzylite's reference data: every example engine that Debian's `fuzzylite`
 //! package installs with a `.fld` reproduces it to 1e-6, on the general path and on whatever
 //! path `Engine::evaluator` picks. A case that cannot match is pinned to its exact mismatch
-//! counts, with the reason.
+//! counts, with the reason. The one case fuzzylite 7 regenerated comes from pyfuzzylite's wheel,
+//! and the benchmark grid KB is evaluated by the `fuzzylite` command itself.
 
 use crate::common;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+use std::process::Command;
+
 use qfi::fuzzy::Semantics;
-use qfi::fuzzy::format::dataset::read_dataset;
-use qfi::fuzzy::format::{ReadOptions, read_engine};
+use qfi::fuzzy::format::dataset::{read_dataset, to_fld};
+use qfi::fuzzy::format::{EngineFormat, ReadOptions, engine_to_string, read_engine};
 
 const TOLERANCE: f64 = 1e-6;
 
@@ -18,8 +21,9 @@ const TOLERANCE: f64 = 1e-6;
 fn pinned() -> BTreeMap<(&'static str, &'static str), (usize, &'static str)> {
     // Debian ships fuzzylite 6.0, whose Tsukamoto inverses of Sigmoid, SShape/ZShape and
     // Concave were wrong (fixed in fuzzylite 7, commit 06f346b7 "Fix: Bugs in Tsukamoto
-    // terms", Oct 2024). qfi implements the fixed inverses: the fuzzylite-7 copy of this case
-    // in ../shared matches every row (see `shared_cases_match_exactly`). Ramps is unaffected.
+    // terms", Oct 2024). qfi implements the fixed inverses: the fuzzylite-7 copy of this case,
+    // which pyfuzzylite 8 ships, matches every row (`tsukamoto_reproduces_fuzzylite_7`). Ramps
+    // is unaffected.
     const WHY: &str = "fuzzylite 6.0 Tsukamoto inverse bug, fixed in fuzzylite 7";
     BTreeMap::from([
         (("tsukamoto/tsukamoto", "Sigmoids"), (104, WHY)),
@@ -61,37 +65,34 @@ fn check_dir(root: &Path, pins: &BTreeMap<(&str, &str), (usize, &str)>) -> Vec<S
     problems
 }
 
-#[test]
-fn debian_fuzzylite_examples_reproduce_their_fld() {
+/// Needs Debian's fuzzylite examples.
+pub fn debian_fuzzylite_examples_reproduce_their_fld() {
     let root = Path::new(common::DEBIAN_EXAMPLES);
-    if !common::require(root, "Debian's fuzzylite examples (apt-get install fuzzylite)") {
-        return;
-    }
     let cases = common::fll_with_fld(root);
     assert_eq!(cases.len(), 18, "Debian's fuzzylite 6.0 package installs 18 engines with reference data");
     let problems = check_dir(root, &pinned());
     assert!(problems.is_empty(), "conformance failures:\n{}", problems.join("\n"));
 }
 
-#[test]
-fn shared_cases_match_exactly() {
-    // ../shared holds fuzzylite's C++ examples as of fuzzylite 7 (tsukamoto.fld regenerated).
-    let root = common::shared_dir().join("fuzzylite-cases").join("fuzzylite-cpp");
-    if !common::require(&root, "../shared/fuzzylite-cases") {
-        return;
+/// Needs pyfuzzylite's examples: its Tsukamoto case is fuzzylite 7's, made after the fix of
+/// the inverses, and every row of it matches.
+pub fn tsukamoto_reproduces_fuzzylite_7() {
+    let root = common::peers::pyfuzzylite_examples().expect("pyfuzzylite's examples");
+    let fll = root.join("tsukamoto/tsukamoto.fll");
+    let engine = read_engine(&fll, ReadOptions::default()).unwrap();
+    let ds = read_dataset(&fll.with_extension("fld")).unwrap();
+    assert_eq!(ds.rows.len(), 1024);
+    for grid in [false, true] {
+        for (output, count, max_err) in common::mismatches(&engine, &ds, TOLERANCE, grid) {
+            assert_eq!(count, 0, "tsukamoto / {output} (grid {grid}): {count} rows differ (max |Δ| {max_err:.2e})");
+        }
     }
-    let problems = check_dir(&root, &BTreeMap::new());
-    assert!(problems.is_empty(), "conformance failures:\n{}", problems.join("\n"));
 }
 
-#[test]
-fn fis_copies_match_when_given_the_resolution() {
-    // The .fld files were generated from the .fll; a .fis cannot hold the resolution of an
-    // integral defuzzifier, so it is supplied from the .fll.
+/// Needs Debian's fuzzylite examples. The .fld files were generated from the .fll; a .fis
+/// cannot hold the resolution of an integral defuzzifier, so it is supplied from the .fll.
+pub fn fis_copies_match_when_given_the_resolution() {
     let root = Path::new(common::DEBIAN_EXAMPLES);
-    if !common::require(root, "Debian's fuzzylite examples (apt-get install fuzzylite)") {
-        return;
-    }
     // Cases a .fis cannot express, with the reason.
     let unsupported: BTreeMap<&str, &str> = BTreeMap::from([
         ("mamdani/Laundry", "rules read output variables (chained engine)"),
@@ -136,17 +137,28 @@ fn fis_copies_match_when_given_the_resolution() {
     assert!(checked >= 12, "only {checked} .fis cases checked");
 }
 
-#[test]
-fn the_rust_grid_kb_is_the_reference_grid_kb() {
-    // benches/ generate the 729-rule KB in Rust; it must be the engine of
-    // ../shared/bench/make_grid_kb.py 9, whose outputs grid729.fld holds.
-    let fld = common::shared_dir().join("bench").join("grid729.fld");
-    if !common::require(&fld, "../shared/bench/grid729.fld") {
-        return;
-    }
-    let ds = read_dataset(&fld).unwrap();
+/// Needs the fuzzylite command: the benchmark grid KB (`gallery::grid_kb(9)`, the engine of
+/// `benches/README.md`'s speed figures), written as `.fll`, and 10⁴ random inputs of
+/// `gallery::grid_inputs`, evaluated by fuzzylite and by qfi's grid path.
+pub fn the_benchmark_grid_kb_evaluates_as_fuzzylite_does() {
+    let dir = tempfile::tempdir().unwrap();
     let engine = qfi::fuzzy::gallery::grid_kb(9);
     assert!(engine.evaluator().uses_grid());
+    assert_eq!(engine.rule_count(), 729);
+    let fll = dir.path().join("grid729.fll");
+    std::fs::write(&fll, engine_to_string(&engine, EngineFormat::Fll)).unwrap();
+    let inputs = dir.path().join("grid729-inputs.fld");
+    let rows = qfi::fuzzy::gallery::grid_inputs(&engine, 10_000, 1);
+    let names: Vec<String> = engine.inputs.iter().map(|v| v.name.clone()).collect();
+    std::fs::write(&inputs, to_fld(&names, &rows, 9)).unwrap();
+    let out = dir.path().join("grid729.fld");
+    let o = Command::new("fuzzylite")
+        .args(["-i", fll.to_str().unwrap(), "-if", "fll", "-o", out.to_str().unwrap()])
+        .args(["-of", "fld", "-d", inputs.to_str().unwrap(), "-decimals", "9"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "fuzzylite: {}", String::from_utf8_lossy(&o.stderr));
+    let ds = read_dataset(&out).unwrap();
     let report = qfi::fuzzy::batch::check(&engine, &ds, TOLERANCE).unwrap();
     assert_eq!(report.rows, 10_000);
     assert!(report.mismatches.is_empty(), "{} mismatches, max |Δ| {}", report.mismatches.len(), report.max_abs_error);

@@ -2,9 +2,7 @@
 //! slurmd started by the test with a configuration it writes, stopped by PID at the end), the
 //! report and a robustness map each submitted through `scripts/slurm/submit.sh` as four array
 //! tasks and a dependent merge job, and the merged outputs compared with the unsharded ones byte
-//! for byte. Without Slurm
-//! installed (`apt-get install slurm-wlm munge`) the test says so and is skipped; it fails when
-//! `CI` is set.
+//! for byte. It needs Slurm (`apt-get install slurm-wlm munge`).
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -12,15 +10,7 @@ use std::time::{Duration, Instant};
 
 use super::common;
 
-const DAEMONS: [&str; 4] = ["munged", "slurmctld", "slurmd", "sbatch"];
-
-fn find(program: &str) -> Option<PathBuf> {
-    let path = std::env::var_os("PATH").unwrap_or_default();
-    std::env::split_paths(&path)
-        .chain(["/usr/sbin", "/usr/bin", "/sbin"].map(PathBuf::from))
-        .map(|d| d.join(program))
-        .find(|p| p.is_file())
-}
+use common::peers::find_program as find;
 
 /// The daemons of a one-node cluster, stopped (SIGTERM, then waited for) when dropped.
 struct Cluster {
@@ -127,16 +117,8 @@ fn cluster_cmd(dir: &Path, program: &str, args: &[&str]) -> Option<String> {
     o.status.success().then(|| String::from_utf8_lossy(&o.stdout).into_owned())
 }
 
-#[test]
-fn a_report_and_a_map_sharded_on_a_real_slurm_equal_the_unsharded_ones() {
-    if let Some(missing) = DAEMONS.iter().find(|d| find(d).is_none()) {
-        let msg = format!("MISSING: Slurm ({missing}; apt-get install slurm-wlm munge)");
-        if std::env::var_os("CI").is_some() {
-            panic!("{msg} (CI is set, so this is a failure)");
-        }
-        eprintln!("\n!!!!!!!! {msg}: test NOT run !!!!!!!!\n");
-        return;
-    }
+/// Needs Slurm.
+pub fn a_report_and_a_map_sharded_on_a_real_slurm_equal_the_unsharded_ones() {
     let dir = std::env::temp_dir().join(format!("qfi-slurm-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();

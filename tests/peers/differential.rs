@@ -1,9 +1,6 @@
 //! Differential test against the live reference: random engines evaluated by qfi and by
 //! Debian's `fuzzylite` command on the same inputs.
 
-use crate::common;
-
-use std::path::Path;
 use std::process::Command;
 
 use qfi::fuzzy::format::dataset::{parse_fld, to_fld};
@@ -16,11 +13,8 @@ const ENGINES: usize = 400;
 const ROWS: usize = 40;
 const SEED: u64 = 20_261_214;
 
-#[test]
-fn random_engines_agree_with_fuzzylite() {
-    if !common::require(Path::new("/usr/bin/fuzzylite"), "the fuzzylite command (apt-get install fuzzylite)") {
-        return;
-    }
+/// Needs the fuzzylite command.
+pub fn random_engines_agree_with_fuzzylite() {
     // QFI_DIFF_DIR keeps the engines and datasets for inspection.
     let tmp = tempfile::tempdir().unwrap();
     let dir_path =

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Installs every peer the full test suite uses, on Debian, as root. Without them the suite still
+# passes: each test that needs a missing peer is reported as ignored, with the reason (with `CI`
+# set it fails instead). Run once, then the README's test command:
+#
+#   sudo scripts/test-deps.sh [VENV]      (VENV: where pyfuzzylite goes, default /opt/qfi-peers)
+#
+# What each peer is for:
+# - fuzzylite: the reference engine. Its `fuzzylite` command is the oracle of the differential
+#   tests, and its 18 example engines with expected outputs (.fld, under
+#   /usr/share/doc/fuzzylite/examples) are the conformance cases.
+# - pyfuzzylite (PyPI, in a virtual environment): its wheel carries fuzzylite 8's example
+#   engines with their .fld outputs, among them the Tsukamoto case with the inverses fuzzylite 7
+#   fixed. Both fuzzylites are GPL: their files are read where they are installed and never
+#   copied into the repository.
+# - GNU Octave and its fuzzy-logic-toolkit: reads the .fis files qfi writes (tests/matlab/).
+# - slurm-wlm and munge: a one-node Slurm cluster runs a sharded report (tests/peers/slurm.rs).
+# - fonts-dejavu-core: the TrueType font that plot text is drawn with. gcc and libc6-dev build
+#   the reference C firmware and the generated C. procps: `kill`. python3: the import-cycle check.
+set -euo pipefail
+venv=${1:-/opt/qfi-peers}
+export DEBIAN_FRONTEND=noninteractive
+apt-get update -qq
+apt-get install -y -qq fuzzylite fonts-dejavu-core procps gcc libc6-dev python3 python3-venv >/dev/null
+# Without the recommended packages (a GUI, docs) Octave takes about two minutes.
+apt-get install -y -qq --no-install-recommends octave octave-fuzzy-logic-toolkit >/dev/null
+apt-get install -y -qq --no-install-recommends slurm-wlm munge >/dev/null
+# pyfuzzylite's examples: the tests find them through this interpreter ($QFI_PEERS, default
+# /opt/qfi-peers, as the tests' `peers` module reads it).
+if [ ! -x "$venv/bin/python" ]; then
+  python3 -m venv "$venv"
+fi
+"$venv/bin/pip" install -q --disable-pip-version-check 'pyfuzzylite==8.0.6'
+"$venv/bin/python" -c 'import fuzzylite, pathlib; p = pathlib.Path(fuzzylite.__file__).parent / "examples"; n = len(list(p.rglob("*.fld"))); assert n > 0, p; print(f"pyfuzzylite {fuzzylite.__version__}: {n} examples with .fld under {p}")'

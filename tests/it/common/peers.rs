@@ -1,0 +1,116 @@
+//! The programs and data outside the repository that some tests compare qfi with (its peers),
+//! and how a test finds out whether one is installed. `scripts/test-deps.sh` installs them all.
+//!
+//! The tests that need a peer live in the `peers` test binary, whose harness reports a test
+//! whose peer is missing as ignored, with the reason, in the summary `cargo test` prints; with
+//! `CI` set the same test fails instead.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+/// Where Debian's `fuzzylite` package installs its example engines with their `.fld` outputs.
+pub const DEBIAN_EXAMPLES: &str = "/usr/share/doc/fuzzylite/examples";
+
+/// Where `scripts/test-deps.sh` puts the virtual environment with pyfuzzylite, unless
+/// `QFI_PEERS` names another.
+pub const DEFAULT_VENV: &str = "/opt/qfi-peers";
+
+/// One peer a test may need.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Peer {
+    /// Debian's `fuzzylite` command: the reference engine as an oracle.
+    FuzzyliteCli,
+    /// Debian's `fuzzylite` examples with their reference outputs.
+    FuzzyliteExamples,
+    /// The examples in pyfuzzylite's wheel (fuzzylite 8), with their `.fld` outputs.
+    PyfuzzyliteExamples,
+    /// GNU Octave with its fuzzy-logic-toolkit.
+    Octave,
+    /// Slurm's daemons and `sbatch`, with munge.
+    Slurm,
+}
+
+impl Peer {
+    /// What it is and how to install it, for a skip or a failure.
+    pub fn describe(self) -> &'static str {
+        match self {
+            Peer::FuzzyliteCli => "the fuzzylite command (apt-get install fuzzylite)",
+            Peer::FuzzyliteExamples => "Debian's fuzzylite examples (apt-get install fuzzylite)",
+            Peer::PyfuzzyliteExamples => {
+                "pyfuzzylite's examples (pip install pyfuzzylite into $QFI_PEERS, default /opt/qfi-peers)"
+            }
+            Peer::Octave => {
+                "GNU Octave with its fuzzy-logic-toolkit (apt-get install octave octave-fuzzy-logic-toolkit)"
+            }
+            Peer::Slurm => "Slurm (apt-get install slurm-wlm munge)",
+        }
+    }
+
+    /// Whether it is installed here (looked up once per process).
+    pub fn available(self) -> bool {
+        static FOUND: [OnceLock<bool>; 5] = [const { OnceLock::new() }; 5];
+        let slot = match self {
+            Peer::FuzzyliteCli => 0,
+            Peer::FuzzyliteExamples => 1,
+            Peer::PyfuzzyliteExamples => 2,
+            Peer::Octave => 3,
+            Peer::Slurm => 4,
+        };
+        *FOUND[slot].get_or_init(|| match self {
+            Peer::FuzzyliteCli => find_program("fuzzylite").is_some(),
+            Peer::FuzzyliteExamples => !fll_with_fld(Path::new(DEBIAN_EXAMPLES)).is_empty(),
+            Peer::PyfuzzyliteExamples => pyfuzzylite_examples().is_some(),
+            Peer::Octave => Command::new("octave")
+                .args(["--no-gui", "--quiet", "--eval", "pkg load fuzzy-logic-toolkit"])
+                .output()
+                .is_ok_and(|o| o.status.success()),
+            Peer::Slurm => ["munged", "slurmctld", "slurmd", "sbatch"].iter().all(|p| find_program(p).is_some()),
+        })
+    }
+}
+
+/// A program on `PATH` (or in the system's sbin folders, where Debian puts daemons), if it is
+/// a regular file.
+pub fn find_program(program: &str) -> Option<PathBuf> {
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    std::env::split_paths(&path)
+        .chain(["/usr/sbin", "/usr/bin", "/sbin"].map(PathBuf::from))
+        .map(|d| d.join(program))
+        .find(|p| p.is_file())
+}
+
+/// The `examples` folder of the pyfuzzylite installed in `$QFI_PEERS` (default
+/// `/opt/qfi-peers`), if it holds engines with reference outputs.
+pub fn pyfuzzylite_examples() -> Option<PathBuf> {
+    static DIR: OnceLock<Option<PathBuf>> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let venv = std::env::var_os("QFI_PEERS").map_or_else(|| PathBuf::from(DEFAULT_VENV), PathBuf::from);
+        let o = Command::new(venv.join("bin/python"))
+            .args(["-c", "import fuzzylite, pathlib; print(pathlib.Path(fuzzylite.__file__).parent / 'examples')"])
+            .output()
+            .ok()?;
+        let dir = PathBuf::from(String::from_utf8(o.stdout).ok()?.trim());
+        (o.status.success() && !fll_with_fld(&dir).is_empty()).then_some(dir)
+    })
+    .clone()
+}
+
+/// Every `.fll` under `dir` (recursively) that has a `.fld` beside it, sorted.
+pub fn fll_with_fld(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else { continue };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p.extension().is_some_and(|x| x == "fll") && p.with_extension("fld").exists() {
+                out.push(p);
+            }
+        }
+    }
+    out.sort();
+    out
+}
