@@ -12,6 +12,7 @@ mod cli_sco;
 mod cli_sim;
 mod closed_sets;
 mod codec;
+mod design_refs;
 mod export_c;
 mod firmware;
 mod ga;
