@@ -304,6 +304,31 @@ mod tests {
         assert!(b.next_line(Instant::now() + Duration::from_secs(1)).is_err());
     }
 
+    /// A robot whose host died must not wait for it: once the pseudo-terminal's queue is full,
+    /// a write gives up after the write timeout with `TimedOut` (the robot counts the frame as
+    /// unread and goes on), and the bytes it had not written are not counted as sent.
+    #[test]
+    fn a_write_nobody_reads_times_out_and_is_not_counted() {
+        let (master, _slave) = pty_pair().unwrap();
+        let mut robot = LineLink::new(master);
+        robot.set_write_timeout(Duration::from_millis(10));
+        let frame = format!("S 1 5 {}*00\n", "0.123456789 ".repeat(7).trim_end());
+        let mut sent = 0u64;
+        let error = loop {
+            let t0 = Instant::now();
+            match robot.send(&frame) {
+                Ok(()) => sent += 1,
+                Err(e) => break (e, t0.elapsed()),
+            }
+            // A pseudo-terminal holds some 64 KiB; far beyond that the test has failed.
+            assert!(sent < 100_000, "{sent} frames went into a queue nobody reads");
+        };
+        assert_eq!(error.0.kind(), io::ErrorKind::TimedOut, "{}", error.0);
+        assert!(error.1 >= Duration::from_millis(10), "gave up after {:?}", error.1);
+        assert!(sent > 10, "the queue took only {sent} frames");
+        assert_eq!(robot.bytes_out, sent * frame.len() as u64);
+    }
+
     /// A host held up past its deadline (descheduled on a loaded machine) called a robot silent
     /// whose line had been waiting in the port all along: it gave up without looking.
     #[test]

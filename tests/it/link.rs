@@ -589,8 +589,10 @@ fn a_robot_whose_host_died_keeps_serving_the_next_one() {
     std::thread::sleep(Duration::from_millis(500));
     first.kill().unwrap();
     first.wait().unwrap();
-    // Nobody reads the port for longer than a write may wait: the robot's frames are lost, and
-    // the robot goes on.
+    // Nobody reads the port: the robot goes on. (Whether its frames also overflow the
+    // pseudo-terminal's queue in this time depends on what the killed host left unread: on
+    // one run in two they did not, so `frames_unread > 0` is no claim this test can make; the
+    // write that finds nobody reading is tested in `link::transport`.)
     std::thread::sleep(Duration::from_millis(2500));
     let host = remote(
         &port,
@@ -604,7 +606,7 @@ fn a_robot_whose_host_died_keeps_serving_the_next_one() {
     robot.out.read_to_string(&mut rest).unwrap();
     let r: Value = serde_json::from_str(rest.trim()).unwrap();
     assert_eq!(r["sessions"], 2);
-    assert!(r["frames_unread"].as_u64().unwrap() > 0, "{r}");
+    assert_eq!(r["stops"], 1, "{r}");
 }
 
 /// #15: a reboot mid-session made the host integrate across the restart of the robot's time
