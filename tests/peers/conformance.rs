@@ -9,8 +9,6 @@ use crate::common;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use std::process::Command;
-
 use qfi::fuzzy::Semantics;
 use qfi::fuzzy::format::dataset::{read_dataset, to_fld};
 use qfi::fuzzy::format::{EngineFormat, ReadOptions, engine_to_string, read_engine};
@@ -152,12 +150,7 @@ pub fn the_benchmark_grid_kb_evaluates_as_fuzzylite_does() {
     let names: Vec<String> = engine.inputs.iter().map(|v| v.name.clone()).collect();
     std::fs::write(&inputs, to_fld(&names, &rows, 9)).unwrap();
     let out = dir.path().join("grid729.fld");
-    let o = Command::new("fuzzylite")
-        .args(["-i", fll.to_str().unwrap(), "-if", "fll", "-o", out.to_str().unwrap()])
-        .args(["-of", "fld", "-d", inputs.to_str().unwrap(), "-decimals", "9"])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "fuzzylite: {}", String::from_utf8_lossy(&o.stderr));
+    common::peers::fuzzylite_eval(&fll, &inputs, &out);
     let ds = read_dataset(&out).unwrap();
     let report = qfi::fuzzy::batch::check(&engine, &ds, TOLERANCE).unwrap();
     assert_eq!(report.rows, 10_000);

@@ -1,7 +1,7 @@
 //! Differential test against the live reference: random engines evaluated by qfi and by
 //! Debian's `fuzzylite` command on the same inputs.
 
-use std::process::Command;
+use crate::common;
 
 use qfi::fuzzy::format::dataset::{parse_fld, to_fld};
 use qfi::fuzzy::format::{EngineFormat, ReadOptions, engine_to_string, fll, parse_engine};
@@ -46,12 +46,7 @@ pub fn random_engines_agree_with_fuzzylite() {
         let in_path = dir_path.join(format!("e{i}-in.fld"));
         std::fs::write(&in_path, &inputs_text).unwrap();
         let out_path = dir_path.join(format!("e{i}-out.fld"));
-        let status = Command::new("fuzzylite")
-            .args(["-i", fll_path.to_str().unwrap(), "-if", "fll", "-o", out_path.to_str().unwrap()])
-            .args(["-of", "fld", "-d", in_path.to_str().unwrap(), "-decimals", "9"])
-            .output()
-            .unwrap();
-        assert!(status.status.success(), "fuzzylite failed on engine {i}: {}", String::from_utf8_lossy(&status.stderr));
+        common::peers::fuzzylite_eval(&fll_path, &in_path, &out_path);
         let reference = parse_fld(&std::fs::read_to_string(&out_path).unwrap()).unwrap();
         assert_eq!(reference.rows.len(), ROWS, "engine {i}: fuzzylite wrote {} rows", reference.rows.len());
         // The inputs as written with 9 decimals, which is what fuzzylite evaluated.

@@ -114,3 +114,15 @@ pub fn fll_with_fld(dir: &Path) -> Vec<PathBuf> {
     out.sort();
     out
 }
+
+/// Has the `fuzzylite` command evaluate the `.fll` engine at `fll` on the rows of the `.fld`
+/// inputs at `inputs`, writing a `.fld` of inputs and outputs (9 decimals) to `out`; panics
+/// with fuzzylite's own words when it fails.
+pub fn fuzzylite_eval(fll: &Path, inputs: &Path, out: &Path) {
+    let o = Command::new("fuzzylite")
+        .args(["-i", fll.to_str().unwrap(), "-if", "fll", "-o", out.to_str().unwrap()])
+        .args(["-of", "fld", "-d", inputs.to_str().unwrap(), "-decimals", "9"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "fuzzylite on {}: {}", fll.display(), String::from_utf8_lossy(&o.stderr));
+}
