@@ -3,7 +3,11 @@
 # passes: each test that needs a missing peer is reported as ignored, with the reason (with `CI`
 # set it fails instead). Run once, then the README's test command:
 #
-#   sudo scripts/test-deps.sh [VENV]      (VENV: where pyfuzzylite goes, default /opt/qfi-peers)
+#   sudo scripts/test-deps.sh [--download-only] [VENV]
+#
+# VENV is where pyfuzzylite goes (default /opt/qfi-peers, where the tests look unless
+# $QFI_PEERS names another). --download-only fetches the packages and installs nothing (CI
+# does that while the peer-less run goes on).
 #
 # What each peer is for:
 # - fuzzylite: the reference engine. Its `fuzzylite` command is the oracle of the differential
@@ -13,22 +17,38 @@
 #   engines with their .fld outputs, among them the Tsukamoto case with the inverses fuzzylite 7
 #   fixed. Both fuzzylites are GPL: their files are read where they are installed and never
 #   copied into the repository.
-# - GNU Octave and its fuzzy-logic-toolkit: reads the .fis files qfi writes (tests/matlab/).
+# - GNU Octave and its fuzzy-logic-toolkit: reads the .fis files qfi writes (tests/peers/octave.rs).
 # - slurm-wlm and munge: a one-node Slurm cluster runs a sharded report (tests/peers/slurm.rs).
 # - fonts-dejavu-core: the TrueType font that plot text is drawn with. gcc and libc6-dev build
 #   the reference C firmware and the generated C. procps: `kill`. python3: the import-cycle check.
 set -euo pipefail
-venv=${1:-/opt/qfi-peers}
+download_only=false
+if [ "${1:-}" = --download-only ]; then
+  download_only=true
+  shift
+fi
+venv=${1:-${QFI_PEERS:-/opt/qfi-peers}}
 export DEBIAN_FRONTEND=noninteractive
-apt-get update -qq
-apt-get install -y -qq fuzzylite fonts-dejavu-core procps gcc libc6-dev python3 python3-venv >/dev/null
+base=(fuzzylite fonts-dejavu-core procps gcc libc6-dev python3 python3-venv)
 # Without the recommended packages (a GUI, docs) Octave takes about two minutes.
-apt-get install -y -qq --no-install-recommends octave octave-fuzzy-logic-toolkit >/dev/null
-apt-get install -y -qq --no-install-recommends slurm-wlm munge >/dev/null
-# pyfuzzylite's examples: the tests find them through this interpreter ($QFI_PEERS, default
-# /opt/qfi-peers, as the tests' `peers` module reads it).
+lean=(octave octave-fuzzy-logic-toolkit slurm-wlm munge)
+pyfuzzylite='pyfuzzylite==8.0.6'
+wheels=/var/cache/qfi-peers/wheels
+
+apt-get update -qq
+if $download_only; then
+  apt-get install -y -qq --download-only "${base[@]}" >/dev/null
+  apt-get install -y -qq --download-only --no-install-recommends "${lean[@]}" >/dev/null
+  mkdir -p "$wheels"
+  python3 -m pip download -q --disable-pip-version-check -d "$wheels" "$pyfuzzylite" || true
+  exit 0
+fi
+apt-get install -y -qq "${base[@]}" >/dev/null
+apt-get install -y -qq --no-install-recommends "${lean[@]}" >/dev/null
 if [ ! -x "$venv/bin/python" ]; then
   python3 -m venv "$venv"
 fi
-"$venv/bin/pip" install -q --disable-pip-version-check 'pyfuzzylite==8.0.6'
+find_links=()
+if [ -d "$wheels" ]; then find_links=(--find-links "$wheels"); fi
+"$venv/bin/pip" install -q --disable-pip-version-check "${find_links[@]}" "$pyfuzzylite"
 "$venv/bin/python" -c 'import fuzzylite, pathlib; p = pathlib.Path(fuzzylite.__file__).parent / "examples"; n = len(list(p.rglob("*.fld"))); assert n > 0, p; print(f"pyfuzzylite {fuzzylite.__version__}: {n} examples with .fld under {p}")'

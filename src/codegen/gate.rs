@@ -113,7 +113,7 @@ pub fn export(
     let _ = writeln!(c, "#include <math.h>\n#include \"{name}.h\"\n");
     c.push_str(&super::kb::prelude(real));
     c.push_str(&super::kb::helpers(&needs));
-    c.push_str(GATE_HELPERS);
+    c.push_str(gate_helpers());
     c.push_str(&fc_code);
 
     let ranges: Vec<String> = config.ranges.iter().map(|(lo, hi)| format!("{{{}, {}}}", lit(*lo), lit(*hi))).collect();
@@ -274,48 +274,38 @@ pub fn export(
     Ok(CModule { name: name.into(), header: h, source: c })
 }
 
-/// The gate's history rings, encodings and argmax (as `gate::History`, `Gate::encode_register`
-/// and `gate::argmax`).
-const GATE_HELPERS: &str = "
-/* A history of capacity cap in a ring written twice (at i and i + cap), newest last. */
-static void q_hist_push(double *buf, int *head, int *len, int cap, double v) {
-    buf[*head] = v;
-    buf[*head + cap] = v;
-    *head = (*head + 1) % cap;
-    *len = *len + 1 < cap ? *len + 1 : cap;
+/// The gate's C runtime (`gate_runtime.c`): the history rings, encodings and argmax (as
+/// `gate::History`, `Gate::encode_register` and `gate::argmax`), everything after its marker.
+const GATE_RUNTIME: &str = include_str!("gate_runtime.c");
+
+/// What a generated controller copies of [`GATE_RUNTIME`].
+fn gate_helpers() -> &'static str {
+    GATE_RUNTIME.split_once("/*@ gate */\n").map(|(_, code)| code).expect("gate_runtime.c has its marker")
 }
 
-/* The value `back` samples ago (the oldest kept while the history is shorter) and the window
- * of the last `window` values; the qubit's P(|1>) and amplitudes sqrt(1-p), sqrt(p).
- * encoding 0: direct; 1: histogram (mid-rank); 2: ecdf. */
-static void q_encode(const double *buf, int head, int len, int cap, int back, int window, int encoding, q_real *p,
-                     q_real *a0, q_real *a1) {
-    int end = head + cap, n = window < len ? window : len, i, below = 0, equal = 0, at_most = 0;
-    int from = len - 1 - back < 0 ? 0 : len - 1 - back;
-    q_real v = (q_real)buf[end - len + from], x;
-    for (i = end - n; i < end; i++) {
-        x = (q_real)buf[i];
-        below += x < v;
-        equal += x == v;
-        at_most += x <= v;
-    }
-    if (encoding == 1) {
-        x = ((q_real)below + Q_C(0.5) * (q_real)equal) / (q_real)n;
-    } else if (encoding == 2) {
-        x = (q_real)at_most / (q_real)n;
-    } else {
-        x = v;
-    }
-    *p = x;
-    *a0 = Q_SQRT(Q_FMAX(Q_C(1.0) - x, Q_C(0.0)));
-    *a1 = Q_SQRT(Q_FMAX(x, Q_C(0.0)));
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-/* The first state of largest probability, within 1e-15 (the state vector's argmax). */
-static int q_argmax(const q_real *pr, int n) {
-    int best = 0, i;
-    for (i = 0; i < n; i++)
-        if (pr[i] > pr[best] + Q_C(1e-15)) best = i;
-    return best;
+    /// `gate_runtime.c` is C99 on its own after the prelude of either arithmetic.
+    #[test]
+    fn the_gate_runtime_compiles_on_its_own_in_both_arithmetics() {
+        let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+        let dir = std::env::temp_dir().join(format!("qfi-gate-runtime-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        assert!(gate_helpers().starts_with("\n/* A history"), "{}", gate_helpers());
+        for real in [Real::Double, Real::Float] {
+            let file = dir.join(format!("gate-{real:?}.c"));
+            std::fs::write(&file, format!("#include <math.h>\n{}{GATE_RUNTIME}", super::super::kb::prelude(real)))
+                .unwrap();
+            let o = std::process::Command::new(&cc)
+                .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wno-unused-function", "-c", "-o"])
+                .arg(dir.join(format!("gate-{real:?}.o")))
+                .arg(&file)
+                .output()
+                .unwrap_or_else(|e| panic!("cannot run the C compiler `{cc}`: {e}"));
+            assert!(o.status.success(), "gate_runtime.c ({real:?}):\n{}", String::from_utf8_lossy(&o.stderr));
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
 }
-";

@@ -58,15 +58,20 @@ fn c_number(x: f64, debug: String) -> String {
 }
 
 impl std::str::FromStr for Real {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownReal;
+    fn from_str(s: &str) -> Result<Self, UnknownReal> {
         match s {
             "double" => Ok(Real::Double),
             "float" => Ok(Real::Float),
-            _ => Err(format!("expected double or float, found `{s}`")),
+            _ => Err(UnknownReal(s.to_string())),
         }
     }
 }
+
+/// A `--real` that is neither `double` nor `float`.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("expected double or float, found `{0}`")]
+pub struct UnknownReal(pub String);
 
 impl fmt::Display for Real {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -85,15 +90,26 @@ pub struct CModule {
 impl CModule {
     /// Writes `DIR/NAME.h` and `DIR/NAME.c` (the directory made if need be, each file whole or
     /// not at all); returns their paths. An error names the path it failed on.
-    pub fn write(&self, dir: &std::path::Path) -> Result<[std::path::PathBuf; 2], String> {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    pub fn write(&self, dir: &std::path::Path) -> Result<[std::path::PathBuf; 2], WriteError> {
+        let fail = |path: &std::path::Path| {
+            let path = path.to_path_buf();
+            move |source| WriteError { path, source }
+        };
+        std::fs::create_dir_all(dir).map_err(fail(dir))?;
         let paths = [dir.join(format!("{}.h", self.name)), dir.join(format!("{}.c", self.name))];
         for (path, text) in paths.iter().zip([&self.header, &self.source]) {
-            crate::fuzzy::format::write_atomic(path, text.as_bytes())
-                .map_err(|e| format!("{}: {e}", path.display()))?;
+            crate::fuzzy::format::write_atomic(path, text.as_bytes()).map_err(fail(path))?;
         }
         Ok(paths)
     }
+}
+
+/// A module's file (or its directory) that could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("{}: {source}", .path.display())]
+pub struct WriteError {
+    pub path: std::path::PathBuf,
+    pub source: std::io::Error,
 }
 
 /// Why a module could not be generated.

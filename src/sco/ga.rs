@@ -191,7 +191,7 @@ pub enum GaError {
     CheckpointPopulation(PathBuf),
     /// A checkpoint whose state this problem cannot continue from (edited or damaged).
     #[error("{}: checkpoint state: {what}", .path.display())]
-    CheckpointState { path: PathBuf, what: String },
+    CheckpointState { path: PathBuf, what: InvalidState },
     #[error("{}: cannot write checkpoint: {message}", .path.display())]
     CheckpointWrite { path: PathBuf, message: String },
     /// The problem said its evaluations could not be completed ([`Fitness::aborted`]).
@@ -308,31 +308,62 @@ pub struct GaState {
 impl GaState {
     /// Whether a run over `genes` can continue from this state: every genome (and the best)
     /// has one value per gene, each finite and in the gene's range, and no fitness is NaN.
-    pub fn check(&self, genes: &[Gene]) -> Result<(), String> {
-        let genome = |what: &str, x: &[f64]| -> Result<(), String> {
+    pub fn check(&self, genes: &[Gene]) -> Result<(), InvalidState> {
+        let genome = |which: Genome, x: &[f64]| -> Result<(), InvalidState> {
             if x.len() != genes.len() {
-                return Err(format!("{what} has {} genes, expected {}", x.len(), genes.len()));
+                return Err(InvalidState::Length { which, found: x.len(), expected: genes.len() });
             }
-            for (i, (g, v)) in genes.iter().zip(x).enumerate() {
+            for (gene, (g, &value)) in genes.iter().zip(x).enumerate() {
                 let (lo, hi) = g.range();
-                if !(v.is_finite() && (lo..=hi).contains(v)) {
-                    return Err(format!("{what}, gene {i}: {v} outside [{lo}, {hi}]"));
+                if !(value.is_finite() && (lo..=hi).contains(&value)) {
+                    return Err(InvalidState::Gene { which, gene, value, lo, hi });
                 }
             }
             Ok(())
         };
         for (k, x) in self.population.iter().enumerate() {
-            genome(&format!("genome {k}"), x)?;
+            genome(Genome::Member(k), x)?;
         }
-        genome("the best genome", &self.best)?;
+        genome(Genome::Best, &self.best)?;
         if let Some(k) = self.fitness.iter().position(|f| f.is_nan()) {
-            return Err(format!("fitness {k} is not a number"));
+            return Err(InvalidState::Fitness(k));
         }
         if self.best_fitness.is_nan() {
-            return Err("the best fitness is not a number".into());
+            return Err(InvalidState::BestFitness);
         }
         Ok(())
     }
+}
+
+/// Which genome of a [`GaState`] an [`InvalidState`] is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Genome {
+    /// The population's `k`-th.
+    Member(usize),
+    /// The best so far.
+    Best,
+}
+
+impl std::fmt::Display for Genome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Genome::Member(k) => write!(f, "genome {k}"),
+            Genome::Best => f.write_str("the best genome"),
+        }
+    }
+}
+
+/// Why a run cannot continue from a [`GaState`] (an edited or damaged checkpoint).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum InvalidState {
+    #[error("{which} has {found} genes, expected {expected}")]
+    Length { which: Genome, found: usize, expected: usize },
+    #[error("{which}, gene {gene}: {value} outside [{lo}, {hi}]")]
+    Gene { which: Genome, gene: usize, value: f64, lo: f64, hi: f64 },
+    #[error("fitness {0} is not a number")]
+    Fitness(usize),
+    #[error("the best fitness is not a number")]
+    BestFitness,
 }
 
 /// A finished run.
