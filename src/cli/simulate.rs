@@ -160,7 +160,7 @@ pub fn run(a: SimulateArgs) -> Result<(), CliError> {
                 m.max_abs_theta_deg,
                 m.final_abs_theta_deg,
                 m.control_effort,
-                if s.plant.kind() == "wip" { "(N·m)²·s" } else { "N²·s" },
+                s.plant.effort_unit(),
                 m.entropy_plant,
                 m.entropy_controller
             ),

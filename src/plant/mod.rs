@@ -105,6 +105,15 @@ impl PlantParams {
         }
     }
 
+    /// The unit of the control effort ∫u² dt: the cart-pole's force in N, the wheeled robot's
+    /// torque in N·m.
+    pub fn effort_unit(&self) -> &'static str {
+        match self {
+            PlantParams::CartPole(_) => "N²·s",
+            PlantParams::Wip(_) => "(N·m)²·s",
+        }
+    }
+
     /// `cartpole` or `wip`.
     pub fn kind(&self) -> &'static str {
         match self {
