@@ -415,7 +415,7 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
         generations: result.state.generation,
         variant_keys: &a.variants,
     };
-    let ts = problem.signal(&result.best, result.state.best_fitness, &about);
+    let ts = problem.signal(&result.best, result.state.best_fitness, &about).map_err(CliError::bad)?;
     emit(Some(&a.out), &ts.to_csv())?;
     let v = json!({
         "out": a.out.display().to_string(),

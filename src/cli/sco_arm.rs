@@ -119,7 +119,9 @@ pub fn run(a: ArmArgs) -> Result<(), CliError> {
     };
     let outcome = design(&settings, &a.out, StageControl { control: &control, observer: &mut observer }).map_err(
         |e| match e {
-            e @ (DesignError::Ga(_) | DesignError::Train(_) | DesignError::Coding(_)) => CliError::bad(e),
+            e @ (DesignError::Ga(_) | DesignError::Train(_) | DesignError::Coding(_) | DesignError::Signal(_)) => {
+                CliError::bad(e)
+            }
             DesignError::Format(f) => CliError::from(f),
             DesignError::Interrupted { generation } => interrupted(generation, &a.checkpoint),
             e @ (DesignError::Create { .. }

@@ -28,19 +28,31 @@ pub const TS_COLUMNS: [&str; 7] = ["t", "e", "de", "ie", "kp", "kd", "ki"];
 /// The teaching-signal samples of a run's trace: the seven `columns` (named as the trace names
 /// them: `e`, … for one PID, `e3`, … for joint 3) of every control sample. A run that did not
 /// fail ends with a row that repeats the final state without a new sample; it is left out.
-/// `None` when a column is missing.
+/// An error names the first column the trace does not have.
 pub fn samples_of(
     trace_columns: &[String],
     trace_rows: &[Vec<f64>],
     columns: [&str; 7],
     failed: bool,
-) -> Option<Vec<[f64; 7]>> {
+) -> Result<Vec<[f64; 7]>, MissingColumn> {
     let mut idx = [0usize; 7];
     for (k, name) in columns.iter().enumerate() {
-        idx[k] = trace_columns.iter().position(|c| c == name)?;
+        idx[k] = trace_columns
+            .iter()
+            .position(|c| c == name)
+            .ok_or_else(|| MissingColumn { column: name.to_string(), have: trace_columns.join(",") })?;
     }
     let n = trace_rows.len().saturating_sub(usize::from(!failed));
-    Some(trace_rows[..n].iter().map(|r| idx.map(|i| r[i])).collect())
+    Ok(trace_rows[..n].iter().map(|r| idx.map(|i| r[i])).collect())
+}
+
+/// A column a teaching signal reads that a run's trace does not have.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("the run's trace has no column `{column}` (it has {have})")]
+pub struct MissingColumn {
+    pub column: String,
+    /// The trace's columns, comma-separated.
+    pub have: String,
 }
 
 /// Reads the schedule a teaching signal records (one read of the file): a state schedule in its
@@ -199,6 +211,8 @@ mod tests {
         let kept = samples_of(&columns, &rows, TS_COLUMNS, false).unwrap();
         assert_eq!(kept, vec![[0.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0], [10.0, 12.0, 13.0, 14.0, 15.0, 16.0, 17.0]]);
         assert_eq!(samples_of(&columns, &rows, TS_COLUMNS, true).unwrap().len(), 3);
-        assert!(samples_of(&columns, &rows, ["t", "e1", "de", "ie", "kp", "kd", "ki"], false).is_none());
+        let missing = samples_of(&columns, &rows, ["t", "e1", "de", "ie", "kp", "kd", "ki"], false).unwrap_err();
+        assert_eq!(missing.column, "e1");
+        assert_eq!(missing.to_string(), "the run's trace has no column `e1` (it has t,x,e,de,ie,kp,kd,ki)");
     }
 }

@@ -116,6 +116,9 @@ pub enum DesignError {
     /// The teaching schedule's coding was refused.
     #[error(transparent)]
     Coding(#[from] crate::control::ControllerError),
+    /// The teaching runs gave no signal.
+    #[error(transparent)]
+    Signal(#[from] super::teach::SignalError),
     /// A teaching signal did not read back.
     #[error(transparent)]
     Format(#[from] crate::control::DocError),
@@ -266,7 +269,7 @@ pub fn design(
         generations: r_teach.state.generation,
         variant_keys: &[],
     };
-    for (i, ts) in teach.signals(&r_teach.best, r_teach.state.best_fitness, &about).into_iter().enumerate() {
+    for (i, ts) in teach.signals(&r_teach.best, r_teach.state.best_fitness, &about)?.into_iter().enumerate() {
         let path = out.join("ts").join(format!("joint{}.csv", i + 1));
         let csv = ts.to_csv();
         write(&path, &csv)?;

@@ -8,7 +8,18 @@ use std::path::Path;
 use super::criterion::Criterion;
 use super::ga::{Fitness, Gene};
 use super::pid::{GainCoding, mean_score};
-pub use crate::control::teaching::{TS_COLUMNS, TeachingSignal, samples_of};
+pub use crate::control::teaching::{MissingColumn, TS_COLUMNS, TeachingSignal, samples_of};
+
+/// Why a schedule's runs gave no teaching signal: a plant whose scenario records no trace, or
+/// whose trace lacks a column the signal reads (a scenario's own inconsistency, refused rather
+/// than written as a signal without those runs' samples).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SignalError {
+    #[error("{plant}: its runs record no trace, so they give no teaching signal")]
+    NoTrace { plant: String },
+    #[error("{plant}: {missing}")]
+    Column { plant: String, missing: MissingColumn },
+}
 use crate::control::{Gains, StateSchedule, TeachSchedule, TimeSchedule};
 use crate::fuzzy::op::fmt_scalar;
 use crate::sim::report::CartPoleLoop;
@@ -171,25 +182,33 @@ impl<S: Scenario> Teaching<S> {
     /// The teaching signals of a schedule, one per joint: every control sample of its runs in
     /// every situation variant with every seed, and its provenance as metadata (the schedule's
     /// own lines last, which `schedule:TS.csv` replays).
-    pub fn signals(&self, x: &[f64], fitness: f64, about: &SignalProvenance<'_>) -> Vec<TeachingSignal> {
+    pub fn signals(
+        &self,
+        x: &[f64],
+        fitness: f64,
+        about: &SignalProvenance<'_>,
+    ) -> Result<Vec<TeachingSignal>, SignalError> {
         let mut out: Vec<TeachingSignal> = (0..self.joints).map(|j| self.signal_meta(x, j, fitness, about)).collect();
         for s in &self.situations {
             let columns: Vec<[String; 7]> = (0..self.joints).map(|j| S::signal_columns(s, j)).collect();
             for &seed in &self.seeds {
                 let run = self.scenario.run_recorded(s, self.controller(x, s).as_mut(), seed);
-                let Some(tr) = run.trace else { continue };
+                let plant = about.plant.to_string();
+                let tr = run.trace.ok_or_else(|| SignalError::NoTrace { plant: plant.clone() })?;
                 for (ts, names) in out.iter_mut().zip(&columns) {
                     let names = std::array::from_fn(|k| names[k].as_str());
-                    ts.rows.extend(samples_of(&tr.columns, &tr.rows, names, run.metrics.failed()).unwrap_or_default());
+                    let rows = samples_of(&tr.columns, &tr.rows, names, run.metrics.failed())
+                        .map_err(|missing| SignalError::Column { plant: plant.clone(), missing })?;
+                    ts.rows.extend(rows);
                 }
             }
         }
-        out
+        Ok(out)
     }
 
     /// The signal of a schedule with one PID (see [`Teaching::signals`]).
-    pub fn signal(&self, x: &[f64], fitness: f64, about: &SignalProvenance<'_>) -> TeachingSignal {
-        self.signals(x, fitness, about).swap_remove(0)
+    pub fn signal(&self, x: &[f64], fitness: f64, about: &SignalProvenance<'_>) -> Result<TeachingSignal, SignalError> {
+        Ok(self.signals(x, fitness, about)?.swap_remove(0))
     }
 
     fn signal_meta(&self, x: &[f64], joint: usize, fitness: f64, about: &SignalProvenance<'_>) -> TeachingSignal {

@@ -218,3 +218,26 @@ fn the_ga_pid_designs_the_new_plants_pid() {
     assert!(r.state.best_fitness < hand, "GA {} vs hand {hand}", r.state.best_fitness);
     assert_eq!(tuning.score(&[best]), r.state.best_fitness);
 }
+
+#[test]
+fn a_plant_that_records_no_trace_is_refused_a_teaching_signal_not_given_an_empty_one() {
+    use qfi::sco::teach::{Coding, SignalError, SignalProvenance, Teaching};
+    // The pendulum's scenario does not override `run_recorded`: its runs have no trace.
+    let situations = vec![Situation { name: "design".into(), theta0: 0.2, sensor_noise: 0.002 }];
+    let criterion: Criterion<Metrics> = "ise".parse().unwrap();
+    let teach = Teaching::new(
+        PendulumLoop,
+        situations,
+        criterion,
+        vec![1],
+        Coding::Time { segments: 2 },
+        [100.0, 20.0, 20.0],
+        GainCoding::Linear,
+    )
+    .unwrap();
+    let x = teach.constant(&[Gains { kp: 10.0, kd: 1.0, ki: 0.0 }]);
+    let about = SignalProvenance { plant: "pendulum", start_from: None, seed: 1, generations: 0, variant_keys: &[] };
+    let err = teach.signal(&x, 0.0, &about).unwrap_err();
+    assert_eq!(err, SignalError::NoTrace { plant: "pendulum".into() });
+    assert_eq!(err.to_string(), "pendulum: its runs record no trace, so they give no teaching signal");
+}
