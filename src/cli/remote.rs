@@ -420,12 +420,7 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
         (Goal::Kb, ControllerSpec::Fuzzy { kbs, .. }) => Target::kb(kbs[0].clone()).map_err(CliError::bad)?,
         (Goal::QfiScale, ControllerSpec::Qfi { kbs, correlation, config, .. }) => Target::QfiScale {
             kbs: kbs.clone(),
-            config: config.clone().unwrap_or_else(|| {
-                qfi::gate::GateConfig::defaults(
-                    *correlation,
-                    qfi::control::qfi::output_ranges(&kbs.iter().collect::<Vec<_>>()),
-                )
-            }),
+            config: qfi::control::spec::gate_config(kbs, *correlation, config.as_ref()),
         },
         (Goal::Teach, ControllerSpec::Pid { gains, .. }) => {
             let max: [f64; 3] = match a.max_gains.as_slice() {

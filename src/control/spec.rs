@@ -250,12 +250,7 @@ impl ControllerSpec {
                         Some(cfg)
                     }
                 };
-                let probe = config.clone().unwrap_or_else(|| {
-                    crate::gate::GateConfig::defaults(
-                        correlation,
-                        super::qfi::output_ranges(&kbs.iter().collect::<Vec<_>>()),
-                    )
-                });
+                let probe = gate_config(&kbs, correlation, config.as_ref());
                 probe.check_structure(kbs.len()).map_err(|e| bad(e.into()))?;
                 Ok(ControllerSpec::Qfi { kbs, paths, correlation, config, text: spec.to_string() })
             }
@@ -292,9 +287,7 @@ impl ControllerSpec {
             }
             ControllerSpec::Qfi { kbs, correlation, config, .. } => {
                 let refs: Vec<&Engine> = kbs.iter().collect();
-                let cfg = config.clone().unwrap_or_else(|| {
-                    crate::gate::GateConfig::defaults(*correlation, super::qfi::output_ranges(&refs))
-                });
+                let cfg = gate_config(kbs, *correlation, config.as_ref());
                 Box::new(PidController::new(super::QfiGains::new(&refs, cfg, ts)?, ts, u_max))
             }
             ControllerSpec::LinkQfi { .. } => return Err(one_loop()),
@@ -425,4 +418,16 @@ fn collect_seeds(v: &serde_json::Value, out: &mut Vec<u64>) {
         serde_json::Value::Array(a) => a.iter().for_each(|x| collect_seeds(x, out)),
         _ => {}
     }
+}
+
+/// The gate configuration of `qfi:KB1,KB2…[:CORRELATION][@CONFIG]`: the file's, or else the
+/// gate's defaults for `correlation` over the KBs' output ranges (the paper's configuration).
+pub fn gate_config(
+    kbs: &[Engine],
+    correlation: crate::gate::Correlation,
+    config: Option<&crate::gate::GateConfig>,
+) -> crate::gate::GateConfig {
+    config.cloned().unwrap_or_else(|| {
+        crate::gate::GateConfig::defaults(correlation, super::qfi::output_ranges(&kbs.iter().collect::<Vec<_>>()))
+    })
 }
