@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 
 use qfi::fuzzy::format::dataset::to_fld;
-use qfi::fuzzy::format::{EngineFormat, engine_to_string};
+use qfi::fuzzy::format::{EngineFormat, engine_to_string, write_atomic};
 use qfi::fuzzy::gallery::{grid_inputs, grid_kb};
 
 fn main() {
@@ -35,7 +35,7 @@ fn main() {
     let fll = dir.join(format!("{}.fll", engine.name));
     let fld = dir.join(format!("{}-inputs.fld", engine.name));
     for (path, text) in [(&fll, engine_to_string(&engine, EngineFormat::Fll)), (&fld, to_fld(&names, &inputs, 9))] {
-        if let Err(e) = std::fs::write(path, text) {
+        if let Err(e) = write_atomic(path, text.as_bytes()) {
             eprintln!("grid_kb: {}: {e}", path.display());
             std::process::exit(1);
         }

@@ -276,36 +276,9 @@ pub fn export(
 
 /// The gate's C runtime (`gate_runtime.c`): the history rings, encodings and argmax (as
 /// `gate::History`, `Gate::encode_register` and `gate::argmax`), everything after its marker.
-const GATE_RUNTIME: &str = include_str!("gate_runtime.c");
+pub(super) const GATE_RUNTIME: &str = include_str!("gate_runtime.c");
 
 /// What a generated controller copies of [`GATE_RUNTIME`].
-fn gate_helpers() -> &'static str {
+pub(super) fn gate_helpers() -> &'static str {
     GATE_RUNTIME.split_once("/*@ gate */\n").map(|(_, code)| code).expect("gate_runtime.c has its marker")
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// `gate_runtime.c` is C99 on its own after the prelude of either arithmetic.
-    #[test]
-    fn the_gate_runtime_compiles_on_its_own_in_both_arithmetics() {
-        let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
-        let dir = std::env::temp_dir().join(format!("qfi-gate-runtime-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        assert!(gate_helpers().starts_with("\n/* A history"), "{}", gate_helpers());
-        for real in [Real::Double, Real::Float] {
-            let file = dir.join(format!("gate-{real:?}.c"));
-            std::fs::write(&file, format!("#include <math.h>\n{}{GATE_RUNTIME}", super::super::kb::prelude(real)))
-                .unwrap();
-            let o = std::process::Command::new(&cc)
-                .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wno-unused-function", "-c", "-o"])
-                .arg(dir.join(format!("gate-{real:?}.o")))
-                .arg(&file)
-                .output()
-                .unwrap_or_else(|e| panic!("cannot run the C compiler `{cc}`: {e}"));
-            assert!(o.status.success(), "gate_runtime.c ({real:?}):\n{}", String::from_utf8_lossy(&o.stderr));
-        }
-        std::fs::remove_dir_all(&dir).ok();
-    }
 }

@@ -115,7 +115,7 @@ fn unsupported(what: String) -> ExportError {
 /// The C helpers (`runtime.c`), in an order where each comes after those it calls; the
 /// definitions use `q_real`, `Q_C(x)` for a literal and `Q_FABS`, `Q_FMIN`, … for the math
 /// functions, which the prelude defines.
-const RUNTIME: &str = include_str!("runtime.c");
+pub(super) const RUNTIME: &str = include_str!("runtime.c");
 
 /// One helper of the C runtime.
 #[derive(Debug)]
@@ -1136,26 +1136,5 @@ mod tests {
             assert!(!h.code.contains("/*@"), "{}: a marker inside a definition", h.name);
             assert!(defined.insert(h.name), "{} twice", h.name);
         }
-    }
-
-    /// `runtime.c` is C99 on its own, with the prelude of either arithmetic (every helper,
-    /// called or not, strict warnings but for the unused ones).
-    #[test]
-    fn the_runtime_compiles_on_its_own_in_both_arithmetics() {
-        let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
-        let dir = std::env::temp_dir().join(format!("qfi-runtime-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        for real in [Real::Double, Real::Float] {
-            let file = dir.join(format!("runtime-{real:?}.c"));
-            std::fs::write(&file, format!("#include <math.h>\n{}{RUNTIME}", prelude(real))).unwrap();
-            let o = std::process::Command::new(&cc)
-                .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wno-unused-function", "-c", "-o"])
-                .arg(dir.join(format!("runtime-{real:?}.o")))
-                .arg(&file)
-                .output()
-                .unwrap_or_else(|e| panic!("cannot run the C compiler `{cc}`: {e}"));
-            assert!(o.status.success(), "runtime.c ({real:?}):\n{}", String::from_utf8_lossy(&o.stderr));
-        }
-        std::fs::remove_dir_all(&dir).ok();
     }
 }

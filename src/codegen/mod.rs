@@ -200,6 +200,31 @@ pub(crate) fn comment(s: &str) -> String {
 mod tests {
     use super::*;
 
+    /// The C runtimes (`runtime.c`, `gate_runtime.c`) are C99 on their own after the prelude
+    /// of either arithmetic: every helper, called or not, under strict warnings but for the
+    /// unused ones.
+    #[test]
+    fn the_c_runtimes_compile_on_their_own_in_both_arithmetics() {
+        assert!(gate::gate_helpers().starts_with("\n/* A history"), "{}", gate::gate_helpers());
+        let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+        let dir = std::env::temp_dir().join(format!("qfi-runtimes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (name, runtime) in [("runtime", kb::RUNTIME), ("gate_runtime", gate::GATE_RUNTIME)] {
+            for real in [Real::Double, Real::Float] {
+                let file = dir.join(format!("{name}-{real:?}.c"));
+                std::fs::write(&file, format!("#include <math.h>\n{}{runtime}", kb::prelude(real))).unwrap();
+                let o = std::process::Command::new(&cc)
+                    .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-Wno-unused-function", "-c", "-o"])
+                    .arg(dir.join(format!("{name}-{real:?}.o")))
+                    .arg(&file)
+                    .output()
+                    .unwrap_or_else(|e| panic!("cannot run the C compiler `{cc}`: {e}"));
+                assert!(o.status.success(), "{name}.c ({real:?}):\n{}", String::from_utf8_lossy(&o.stderr));
+            }
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
     #[test]
     fn literals_read_back_to_the_same_value() {
         assert_eq!(Real::Double.lit(0.1), "0.1");

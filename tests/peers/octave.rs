@@ -231,18 +231,19 @@ fn inputs_for(e: &Engine, rng: &mut StdRng, n: usize) -> Vec<Vec<f64>> {
 
 /// Needs Octave: the MATLAB suite, 40 random engines and the two cartpole KBs.
 pub fn octave_reads_every_engine_qfi_writes_as_fis_and_gives_its_numbers() {
-    round_trip("own", false);
+    round_trip(false);
 }
 
 /// Needs Octave and Debian's fuzzylite examples: those a `.fis` can hold, converted to
 /// MATLAB's semantics.
 pub fn octave_reads_fuzzylites_examples_as_qfi_converts_them() {
-    round_trip("fuzzylite", true);
+    round_trip(true);
 }
 
 /// Writes engines as `.fis`, has Octave evaluate them (`tests/matlab/reference.m`), and
 /// compares with qfi: its own engines, or (`fuzzylite`) Debian's fuzzylite examples.
-fn round_trip(tag: &str, fuzzylite: bool) {
+fn round_trip(fuzzylite: bool) {
+    let tag = if fuzzylite { "fuzzylite" } else { "own" };
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("octave-round-trip-{tag}"));
     let _ = std::fs::remove_dir_all(&dir);

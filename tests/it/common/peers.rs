@@ -50,14 +50,7 @@ impl Peer {
     /// Whether it is installed here (looked up once per process).
     pub fn available(self) -> bool {
         static FOUND: [OnceLock<bool>; 5] = [const { OnceLock::new() }; 5];
-        let slot = match self {
-            Peer::FuzzyliteCli => 0,
-            Peer::FuzzyliteExamples => 1,
-            Peer::PyfuzzyliteExamples => 2,
-            Peer::Octave => 3,
-            Peer::Slurm => 4,
-        };
-        *FOUND[slot].get_or_init(|| match self {
+        *FOUND[self as usize].get_or_init(|| match self {
             Peer::FuzzyliteCli => find_program("fuzzylite").is_some(),
             Peer::FuzzyliteExamples => !fll_with_fld(Path::new(DEBIAN_EXAMPLES)).is_empty(),
             Peer::PyfuzzyliteExamples => pyfuzzylite_examples().is_some(),
