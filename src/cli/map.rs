@@ -7,22 +7,24 @@ use clap::{Args, Subcommand};
 use serde::{Deserialize, Serialize};
 use serde_json::json;
 
-use super::report::TEST_SEED;
+use super::plant::{PlantCommand, dispatch, load_situation};
 use super::{CliError, emit, shard};
-use qfi::control::{ControllerSpec, Drives};
-use qfi::plant::CartPoleModel;
-use qfi::sim::PlantName;
-use qfi::sim::report::{CartPoleLoop, Row, Sweep, run_jobs, summarise_cells};
-use qfi::sim::situation::Situation;
+use qfi::control::ControllerSpec;
+use qfi::sim::report::{CellStats, Sweep, run_jobs};
+use qfi::sim::scenario::{Catalogue, Swept};
+use qfi::sim::{PlantName, Role};
 
 #[derive(Debug, Args)]
 #[command(args_conflicts_with_subcommands = true)]
 pub struct MapArgs {
     #[command(subcommand)]
     pub command: Option<MapCommand>,
-    /// Plant: cartpole, cartpole-physical or wip.
+    /// Plant: cartpole, cartpole-physical, wip or manipulator.
     #[arg(long, default_value = "cartpole")]
     pub plant: String,
+    /// Manipulator only: the chain from this JSON file in every cell.
+    #[arg(long)]
+    pub chain: Option<PathBuf>,
     /// The situation whose fields the map varies (a preset or a file).
     #[arg(long)]
     pub situation: Option<String>,
@@ -45,8 +47,9 @@ pub struct MapArgs {
     /// Override a situation field in every cell (repeatable).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
-    /// What the heat map's colour shows: failure (the failure rate) or ise (the mean ISE of the
-    /// runs that did not fail).
+    /// What the heat map's colour shows: failure (the failure rate) or the plant's compared
+    /// metric (ise; position_error_m for the manipulator): its mean over the runs that did not
+    /// fail.
     #[arg(long, default_value = "failure")]
     pub metric: String,
     /// Draw the heat maps (.svg or .png), one per controller, with the design situations
@@ -77,7 +80,7 @@ pub struct MergeArgs {
     /// Draw the heat maps.
     #[arg(long)]
     pub plot: Option<PathBuf>,
-    /// The heat maps' colour: failure or ise.
+    /// The heat maps' colour: failure, or the compared metric (ise; position_error_m).
     #[arg(long, default_value = "failure")]
     pub metric: String,
 }
@@ -87,6 +90,8 @@ pub struct MergeArgs {
 #[serde(deny_unknown_fields)]
 struct Work {
     plant: String,
+    #[serde(default)]
+    chain: Option<PathBuf>,
     situation: String,
     controllers: Vec<String>,
     x: String,
@@ -101,21 +106,26 @@ const PART_FORMAT: &str = "qfi-map-part";
 /// The most cells a map may have.
 const MAX_CELLS: usize = 100_000;
 
-struct Plan {
-    model: CartPoleModel,
+struct Plan<S: Catalogue> {
+    scenario: S,
     plant: PlantName,
-    base: Situation,
+    base: S::Situation,
     /// The cells' situations, row-major (`y` outer).
-    situations: Vec<(Situation, Option<(String, f64)>)>,
+    situations: Vec<Swept<S::Situation>>,
     controllers: Vec<ControllerSpec>,
     x: Sweep,
     y: Sweep,
     seeds: Vec<u64>,
+    /// The heat maps show the compared metric's mean, not the failure rate.
+    compared: bool,
 }
 
-impl Plan {
+impl<S: Catalogue> Plan<S> {
     fn fingerprint(&self) -> String {
-        shard::fingerprint(&format!("{:?}|{:?}|{:?}|{:?}", self.model, self.situations, self.controllers, self.seeds))
+        shard::fingerprint(&format!(
+            "{:?}|{:?}|{:?}|{:?}",
+            self.scenario, self.situations, self.controllers, self.seeds
+        ))
     }
 }
 
@@ -123,18 +133,20 @@ fn axis(flag: &str, spec: &str) -> Result<Sweep, CliError> {
     spec.parse::<Sweep>().map_err(|e| CliError::bad(format!("{flag} {e}")))
 }
 
-fn plan(w: &Work, metric: &str, plot: Option<&std::path::Path>) -> Result<Plan, CliError> {
-    if !matches!(metric, "failure" | "ise") {
-        return Err(CliError::bad(format!("--metric: expected failure or ise, found `{metric}`")));
+fn plan<S: Catalogue>(
+    w: &Work,
+    plant: PlantName,
+    scenario: S,
+    metric: &str,
+    plot: Option<&std::path::Path>,
+) -> Result<Plan<S>, CliError> {
+    if metric != "failure" && metric != S::COMPARED {
+        return Err(CliError::bad(format!("--metric: expected failure or {}, found `{metric}`", S::COMPARED)));
     }
     if let Some(p) = plot {
         super::plot::check_extension(p)?;
     }
-    let (plant, model) = super::simulate::plant_model(&w.plant)?;
-    if plant == PlantName::Manipulator {
-        return Err(CliError::bad("--plant manipulator: maps are for the cart-pole and the wheeled robot"));
-    }
-    let first = w.seed.unwrap_or(TEST_SEED);
+    let first = w.seed.unwrap_or(plant.report_first_seed());
     super::report::check_seeds(w.seeds, first)?;
     let (x, y) = (axis("--x", &w.x)?, axis("--y", &w.y)?);
     if x.key == y.key {
@@ -147,37 +159,41 @@ fn plan(w: &Work, metric: &str, plot: Option<&std::path::Path>) -> Result<Plan, 
             y.values.len()
         )));
     }
-    let base = super::simulate::situation(&w.situation, &w.set, None)?;
-    super::simulate::check_plant(plant, &base)?;
+    let base = load_situation(plant, &scenario, "--situation", &w.situation, &w.set, None)?;
     let mut situations = Vec::new();
     for &vy in &y.values {
         for &vx in &x.values {
             let mut s = base.clone();
-            s.set(&format!("{}={vx}", x.key)).map_err(|e| CliError::bad(e.flagged("--x")))?;
-            s.set(&format!("{}={vy}", y.key)).map_err(|e| CliError::bad(e.flagged("--y")))?;
+            S::set(&mut s, &format!("{}={vx}", x.key)).map_err(|e| CliError::bad(e.flagged("--x")))?;
+            S::set(&mut s, &format!("{}={vy}", y.key)).map_err(|e| CliError::bad(e.flagged("--y")))?;
             situations.push((s, None));
         }
     }
     if w.controllers.is_empty() {
         return Err(CliError::bad("--controller: name at least one (e.g. --controller fc:kb/cartpole/kb1.json)"));
     }
+    let drives = S::drives(&base);
     let controllers: Vec<ControllerSpec> =
-        w.controllers.iter().map(|c| ControllerSpec::load(c, Drives::Loop)).collect::<Result<_, _>>()?;
+        w.controllers.iter().map(|c| ControllerSpec::load(c, drives)).collect::<Result<_, _>>()?;
     let runs = situations.len().checked_mul(controllers.len()).and_then(|c| c.checked_mul(w.seeds as usize));
     shard::check_runs(runs, "--seeds × cells × controllers")?;
     let seeds: Vec<u64> = (first..first + w.seeds).collect();
-    Ok(Plan { model, plant, base, situations, controllers, x, y, seeds })
+    Ok(Plan { scenario, plant, base, situations, controllers, x, y, seeds, compared: metric != "failure" })
 }
 
 pub fn run(mut a: MapArgs) -> Result<(), CliError> {
     if let Some(MapCommand::Merge(m)) = a.command.take() {
-        return merge(m);
+        let parts = shard::read_parts::<Work>(&m.parts.parts, PART_FORMAT)?;
+        let work = parts[0].1.work.clone();
+        let (plant, chain) = (work.plant.clone(), work.chain.clone());
+        return dispatch(&plant, chain.as_deref(), Job::Merge(work, parts, m));
     }
     let need = |v: &Option<String>, flag: &str| {
         v.clone().ok_or_else(|| CliError::bad(format!("{flag}: required (or `qfi map merge PART…`)")))
     };
     let work = Work {
         plant: a.plant.clone(),
+        chain: a.chain.clone(),
         situation: need(&a.situation, "--situation")?,
         controllers: a.controllers.clone(),
         x: need(&a.x, "--x")?,
@@ -186,6 +202,31 @@ pub fn run(mut a: MapArgs) -> Result<(), CliError> {
         seed: a.seed,
         set: a.set.clone(),
     };
+    let (plant, chain) = (work.plant.clone(), work.chain.clone());
+    dispatch(&plant, chain.as_deref(), Job::Run(work, Box::new(a)))
+}
+
+/// A map to run, or the parts of one to merge.
+enum Job {
+    Run(Work, Box<MapArgs>),
+    Merge(Work, Vec<(PathBuf, shard::Part<Work>)>, MergeArgs),
+}
+
+impl PlantCommand for Job {
+    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+        match self {
+            Job::Run(work, a) => map(work, *a, plant, scenario),
+            Job::Merge(work, parts, m) => {
+                let plan = plan(&work, plant, scenario, &m.metric, m.plot.as_deref())?;
+                let cells = plan.situations.len() * plan.controllers.len();
+                let runs = shard::join_runs(&parts, &plan.fingerprint(), cells, plan.seeds.len(), S::from_record)?;
+                finish(&work, &plan, &runs, m.parts.json, m.plot.as_deref(), m.parts.out.as_deref())
+            }
+        }
+    }
+}
+
+fn map<S: Catalogue>(work: Work, a: MapArgs, plant: PlantName, scenario: S) -> Result<(), CliError> {
     let shard = a.sharding.shard.as_deref().map(shard::parse_shard).transpose()?;
     if shard.is_some() && a.plot.is_some() {
         return Err(CliError::bad("--shard: the heat maps are drawn by `qfi map merge --plot`"));
@@ -194,55 +235,44 @@ pub fn run(mut a: MapArgs) -> Result<(), CliError> {
         (Some(_), None) => return Err(CliError::bad("--shard: needs --out PART.json, the partial result")),
         (_, out) => out.clone(),
     };
-    let plan = plan(&work, &a.metric, a.plot.as_deref())?;
+    let plan = plan(&work, plant, scenario, &a.metric, a.plot.as_deref())?;
     let total = plan.situations.len() * plan.controllers.len() * plan.seeds.len();
     let jobs = match shard {
         Some((k, n)) => shard::share(k, n, total),
         None => (0..total).collect(),
     };
     let bar = super::progress::RunBar::new("map", jobs.len(), a.quiet).map_err(CliError::failed)?;
-    let runs =
-        run_jobs(&CartPoleLoop { model: plan.model }, &plan.situations, &plan.controllers, &plan.seeds, &jobs, &|| {
-            bar.inc()
-        })
+    let runs = run_jobs(&plan.scenario, &plan.situations, &plan.controllers, &plan.seeds, &jobs, &|| bar.inc())
         .map_err(CliError::bad)?;
     bar.finish(jobs.len());
     if let (Some(k_n), Some(out)) = (shard, &out) {
-        return shard::write_part(out, PART_FORMAT, work, plan.fingerprint(), k_n, total, &jobs, &runs);
+        let records = runs.iter().map(S::to_record);
+        return shard::write_part(out, PART_FORMAT, work, plan.fingerprint(), k_n, total, &jobs, records);
     }
     let mut runs = runs.into_iter();
     let cells = plan.situations.len() * plan.controllers.len();
-    let cells: Vec<_> = (0..cells).map(|_| runs.by_ref().take(plan.seeds.len()).collect()).collect();
-    let rows = summarise_cells::<CartPoleLoop>(&plan.situations, &plan.controllers, &cells, None);
-    finish(&work, &plan, &rows, a.json, a.plot.as_deref(), &a.metric, out.as_deref())
-}
-
-fn merge(m: MergeArgs) -> Result<(), CliError> {
-    let parts = shard::read_parts::<Work>(&m.parts.parts, PART_FORMAT)?;
-    let work = parts[0].1.work.clone();
-    let plan = plan(&work, &m.metric, m.plot.as_deref())?;
-    let cells = plan.situations.len() * plan.controllers.len();
-    let runs = shard::join_runs(&parts, &plan.fingerprint(), cells, plan.seeds.len())?;
-    let rows = summarise_cells::<CartPoleLoop>(&plan.situations, &plan.controllers, &runs, None);
-    finish(&work, &plan, &rows, m.parts.json, m.plot.as_deref(), &m.metric, m.parts.out.as_deref())
+    let cells: Vec<Vec<S::Metrics>> = (0..cells).map(|_| runs.by_ref().take(plan.seeds.len()).collect()).collect();
+    finish(&work, &plan, &cells, a.json, a.plot.as_deref(), out.as_deref())
 }
 
 /// The table or JSON, and the heat maps.
-fn finish(
+fn finish<S: Catalogue>(
     w: &Work,
-    plan: &Plan,
-    rows: &[Row],
+    plan: &Plan<S>,
+    cells: &[Vec<S::Metrics>],
     json: bool,
     plot: Option<&std::path::Path>,
-    metric: &str,
     out: Option<&std::path::Path>,
 ) -> Result<(), CliError> {
     let (nx, nc) = (plan.x.values.len(), plan.controllers.len());
-    // rows[(cell) * nc + c], cell = iy * nx + ix.
-    let at = |c: usize, ix: usize, iy: usize| &rows[(iy * nx + ix) * nc + c];
+    let stats: Vec<CellStats> = cells.iter().map(|runs| CellStats::of::<S>(runs)).collect();
+    // stats[(cell) * nc + c], cell = iy * nx + ix.
+    let at = |c: usize, ix: usize, iy: usize| &stats[(iy * nx + ix) * nc + c];
     let labels: Vec<String> = plan.controllers.iter().map(|c| c.label()).collect();
+    let (name, unit) = S::COMPARED_HEADING;
+    let situation = S::situation_name(&plan.base);
     if let Some(path) = plot {
-        let value = |r: &Row| if metric == "ise" { r.ise_mean } else { r.failures as f64 / r.seeds as f64 };
+        let value = |r: &CellStats| if plan.compared { r.compared_mean } else { r.failure_rate() };
         let panels: Vec<(String, Vec<f64>)> = labels
             .iter()
             .enumerate()
@@ -251,49 +281,56 @@ fn finish(
                 (l.clone(), v.map(|(ix, iy)| value(at(c, ix, iy))).collect())
             })
             .collect();
-        let max = if metric == "ise" {
+        let max = if plan.compared {
             panels.iter().flat_map(|p| &p.1).copied().filter(|v| v.is_finite()).fold(0.0, f64::max)
         } else {
             1.0
         };
         let marks = marks(plan);
         let title = format!(
-            "{} · {} · {} seeds a cell (seeds {}–{})",
+            "{} · {situation} · {} seeds a cell (seeds {}–{})",
             w.plant,
-            plan.base.name,
             plan.seeds.len(),
             plan.seeds[0],
             plan.seeds[plan.seeds.len() - 1]
         );
+        let value_label = if plan.compared {
+            format!("mean {name} ({unit}) of the runs that kept up")
+        } else {
+            "failure rate".to_string()
+        };
         let maps = qfi::sim::plot::HeatMaps {
             title: &title,
             x_label: &plan.x.key,
             y_label: &plan.y.key,
             xs: &plan.x.values,
             ys: &plan.y.values,
-            value_label: if metric == "ise" { "mean ISE (rad²·s) of the runs that kept up" } else { "failure rate" },
+            value_label: &value_label,
             max: (max * 1e6).ceil() / 1e6,
-            cell_text: if metric == "ise" { |v| format!("{v:.3}") } else { |v| format!("{:.0}", 100.0 * v) },
+            cell_text: if plan.compared { |v| format!("{v:.3}") } else { |v| format!("{:.0}", 100.0 * v) },
             marks: &marks,
         };
         qfi::sim::plot::heat_maps(path, &maps, &panels).map_err(CliError::failed)?;
     }
     let text = if json {
+        let (mean_key, ci_key) = (format!("{}_mean", S::COMPARED), format!("{}_ci95", S::COMPARED));
         let cells: Vec<serde_json::Value> = (0..plan.y.values.len())
             .flat_map(|iy| (0..nx).map(move |ix| (ix, iy)))
             .flat_map(|(ix, iy)| (0..nc).map(move |c| (ix, iy, c)))
             .map(|(ix, iy, c)| {
                 let r = at(c, ix, iy);
-                json!({
+                let mut cell = json!({
                     "controller": labels[c], "x": plan.x.values[ix], "y": plan.y.values[iy],
                     "seeds": r.seeds, "failures": r.failures, "failure_ci95": r.failure_ci95,
-                    "ise_mean": r.ise_mean, "ise_ci95": r.ise_ci95,
-                })
+                });
+                cell[&mean_key] = json!(r.compared_mean);
+                cell[&ci_key] = json!(r.compared_ci95);
+                cell
             })
             .collect();
         let v = json!({
             "plant": w.plant,
-            "situation": plan.base.name,
+            "situation": situation,
             "x": {"key": plan.x.key, "values": plan.x.values},
             "y": {"key": plan.y.key, "values": plan.y.values},
             "seeds": plan.seeds.len(),
@@ -304,9 +341,8 @@ fn finish(
         format!("{v}\n")
     } else {
         let mut s = format!(
-            "# {} — map of {} over {} × {} — {} seeds per cell (seeds {}–{})\n",
+            "# {} — map of {situation} over {} × {} — {} seeds per cell (seeds {}–{})\n",
             w.plant,
-            plan.base.name,
             plan.x.key,
             plan.y.key,
             plan.seeds.len(),
@@ -315,7 +351,7 @@ fn finish(
         );
         for (c, label) in labels.iter().enumerate() {
             s.push_str(&format!(
-                "\n## {label}\n\nfailure rate (mean ISE of the runs that did not fail, rad²·s)\n\n| {} \\ {} |",
+                "\n## {label}\n\nfailure rate (mean {name} of the runs that did not fail, {unit})\n\n| {} \\ {} |",
                 plan.y.key, plan.x.key
             ));
             for v in &plan.x.values {
@@ -326,8 +362,9 @@ fn finish(
                 s.push_str(&format!("| {vy} |"));
                 for ix in 0..nx {
                     let r = at(c, ix, iy);
-                    let ise = if r.ise_mean.is_nan() { "—".to_string() } else { format!("{:.5}", r.ise_mean) };
-                    s.push_str(&format!(" {:.1} % ({ise}) |", 100.0 * r.failures as f64 / r.seeds as f64));
+                    let mean =
+                        if r.compared_mean.is_nan() { "—".to_string() } else { format!("{:.5}", r.compared_mean) };
+                    s.push_str(&format!(" {:.1} % ({mean}) |", 100.0 * r.failure_rate()));
                 }
                 s.push('\n');
             }
@@ -339,18 +376,18 @@ fn finish(
 
 /// Where the plant's design situations (circles) and test situations (crosses) fall on the
 /// map's axes, for those inside its ranges.
-fn marks(plan: &Plan) -> Vec<qfi::sim::plot::HeatMark> {
+fn marks<S: Catalogue>(plan: &Plan<S>) -> Vec<qfi::sim::plot::HeatMark> {
     let names = plan.plant.report_situations();
     let (xs, ys) = (&plan.x.values, &plan.y.values);
     let inside = |v: f64, a: &[f64]| v >= a[0] - 1e-12 && v <= a[a.len() - 1] + 1e-12;
     let mut marks: Vec<qfi::sim::plot::HeatMark> = Vec::new();
     for n in names {
-        let Some(s) = Situation::preset(n) else { continue };
-        let (Some(x), Some(y)) = (s.get(&plan.x.key), s.get(&plan.y.key)) else { continue };
+        let Ok(s) = plan.scenario.situation(n) else { continue };
+        let (Some(x), Some(y)) = (S::get(&s, &plan.x.key), S::get(&s, &plan.y.key)) else { continue };
         if !(inside(x, xs) && inside(y, ys)) {
             continue;
         }
-        let design = matches!(s.role, qfi::sim::Role::Design | qfi::sim::Role::Nominal);
+        let design = matches!(S::role(&s), Role::Design | Role::Nominal);
         // Situations at one point share its mark: `S1, S2`.
         match marks.iter_mut().find(|m| m.1 == x && m.2 == y && m.3 == design) {
             Some(m) => m.0 = format!("{}, {n}", m.0),

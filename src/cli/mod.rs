@@ -4,6 +4,7 @@
 pub mod gate;
 pub mod kb;
 pub mod map;
+pub mod plant;
 pub mod plot;
 pub mod progress;
 pub mod quantum;

@@ -3,15 +3,10 @@
 use std::path::Path;
 
 use super::CliError;
-use qfi::sim::Trace;
 
 pub fn check_extension(path: &Path) -> Result<(), CliError> {
     match path.extension().and_then(|e| e.to_str()) {
         Some("svg") | Some("png") => Ok(()),
         _ => Err(CliError::bad(format!("--plot {}: expected a .svg or .png file", path.display()))),
     }
-}
-
-pub fn run_plot(path: &Path, title: &str, trace: &Trace) -> Result<(), qfi::sim::plot::PlotError> {
-    qfi::sim::plot::plot_run(path, title, trace)
 }

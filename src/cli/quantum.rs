@@ -28,7 +28,7 @@ pub struct LockingArgs {
     /// Also measure Bob in this many Haar-random bases and report the largest information.
     #[arg(long, default_value_t = 0)]
     pub random_bases: usize,
-    #[arg(long, default_value_t = super::simulate::DEFAULT_SEED)]
+    #[arg(long, default_value_t = super::plant::DEFAULT_SEED)]
     pub seed: u64,
     #[arg(long)]
     pub json: bool,

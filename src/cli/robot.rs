@@ -34,7 +34,7 @@ pub struct RobotArgs {
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// Seed of the disturbance and sensor noise (a `RESET seed=N` changes it per episode).
-    #[arg(long, default_value_t = super::simulate::DEFAULT_SEED)]
+    #[arg(long, default_value_t = super::plant::DEFAULT_SEED)]
     pub seed: u64,
     /// Do not pace in real time: step as soon as each command arrives.
     #[arg(long)]
@@ -85,10 +85,10 @@ fn rate(name: &str, v: f64) -> Result<f64, CliError> {
 }
 
 pub fn run(a: RobotArgs) -> Result<(), CliError> {
-    let (plant, model) = super::simulate::plant_model(&a.plant)?;
+    let (plant, model) = super::plant::plant_model(&a.plant)?;
     let name = a.situation.clone().unwrap_or_else(|| plant.default_situation().into());
-    let situation = super::simulate::situation(&name, &a.set, None)?;
-    super::simulate::check_plant(plant, &situation)?;
+    let situation = super::plant::situation(&name, &a.set)?;
+    super::plant::check_cartpole_plant(plant, &situation)?;
     if a.baud == 0 {
         return Err(CliError::bad("--baud: expected a positive line speed"));
     }

@@ -15,7 +15,7 @@ use super::progress::Progress;
 use qfi::control::{Gains, GainsFile};
 use qfi::sco::pid::{GainCoding, PidTuning};
 use qfi::sco::{Criterion, GaConfig, RunControl, StopReason};
-use qfi::sim::report::CartPoleLoop;
+use qfi::sim::cartpole::CartPoleLoop;
 
 #[derive(Debug, Subcommand)]
 pub enum ScoCommand {
@@ -109,7 +109,7 @@ pub struct TrainArgs {
     pub stage_generations: Vec<usize>,
     #[arg(long, default_value_t = 30)]
     pub population: usize,
-    #[arg(long, default_value_t = super::simulate::DEFAULT_SEED)]
+    #[arg(long, default_value_t = super::plant::DEFAULT_SEED)]
     pub seed: u64,
     /// TS rows (evenly strided) that score GA candidates.
     #[arg(long, default_value_t = 3000)]
@@ -178,7 +178,7 @@ pub struct GaArgs {
     #[arg(long)]
     pub time_budget: Option<f64>,
     /// Seed of the GA (noise seeds are listed separately).
-    #[arg(long, default_value_t = super::simulate::DEFAULT_SEED)]
+    #[arg(long, default_value_t = super::plant::DEFAULT_SEED)]
     pub seed: u64,
     /// Checkpoint directory: the run resumes from it and saves to it after every generation.
     #[arg(long)]
@@ -292,7 +292,7 @@ impl DesignArgs {
     /// `several`: whether `--situation` may list more than one; `max_default`: the gain bounds
     /// without `--max-gains`.
     fn load(&self, several: bool, max_default: [f64; 3]) -> Result<Design, CliError> {
-        let (plant, model) = super::simulate::plant_model(&self.plant)?;
+        let (plant, model) = super::plant::plant_model(&self.plant)?;
         let names: Vec<&str> = self.situation.split(',').map(str::trim).collect();
         if names.len() > 1 && !several {
             return Err(CliError::bad(format!("--situation `{}`: expected one situation", self.situation)));
@@ -302,8 +302,8 @@ impl DesignArgs {
             if name.is_empty() {
                 return Err(CliError::bad(format!("--situation `{}`: an empty name", self.situation)));
             }
-            let situation = super::simulate::situation(name, &self.set, None)?;
-            super::simulate::check_plant(plant, &situation)?;
+            let situation = super::plant::situation(name, &self.set)?;
+            super::plant::check_cartpole_plant(plant, &situation)?;
             design_only("--situation", &situation.name, situation.role, Some(self.allow_test_situation))?;
             situations.push(situation);
         }
@@ -548,11 +548,11 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
 }
 
 fn qfi(a: QfiArgs) -> Result<(), CliError> {
-    let (plant, model) = super::simulate::plant_model(&a.plant)?;
+    let (plant, model) = super::plant::plant_model(&a.plant)?;
     let mut situations = Vec::new();
     for name in &a.situations {
-        let s = super::simulate::situation(name, &[], None)?;
-        super::simulate::check_plant(plant, &s)?;
+        let s = super::plant::situation(name, &[])?;
+        super::plant::check_cartpole_plant(plant, &s)?;
         design_only("--situations", &s.name, s.role, None)?;
         situations.push(s);
     }

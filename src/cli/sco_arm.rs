@@ -52,7 +52,7 @@ pub struct ArmArgs {
     /// Largest Δt of temporal correlations, in control samples.
     #[arg(long, default_value_t = 20)]
     pub max_lag: i64,
-    #[arg(long, default_value_t = super::simulate::DEFAULT_SEED)]
+    #[arg(long, default_value_t = super::plant::DEFAULT_SEED)]
     pub seed: u64,
     /// Checkpoint directory (one file per GA); the same command resumes.
     #[arg(long)]

@@ -9,7 +9,6 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use super::{CliError, emit};
-use qfi::sim::metrics::Metrics;
 
 /// `--shard` and `--out`, as `report` and `map` take them.
 #[derive(Debug, Args)]
@@ -70,7 +69,8 @@ pub fn share(k: usize, n: usize, total: usize) -> Vec<usize> {
 
 /// A part file: what was run (`work`: the command's flags but the output ones, and a
 /// fingerprint of everything they loaded), which share, and its runs, each as `JOB v₁ v₂ …`
-/// (the job's number, then [`Metrics::to_record`] in Rust's shortest exact notation).
+/// (the job's number, then the scenario's record of the run, [`qfi::sim::scenario::Catalogue::to_record`],
+/// in Rust's shortest exact notation).
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Part<W> {
@@ -93,7 +93,8 @@ pub fn fingerprint(text: &str) -> String {
     h.hex()
 }
 
-/// Writes share `k`/`n` of `total` jobs, whose runs are `runs` (in the share's order), to `out`.
+/// Writes share `k`/`n` of `total` jobs, whose runs' records are `records` (in the share's
+/// order), to `out`.
 #[allow(clippy::too_many_arguments)]
 pub fn write_part<W: Serialize>(
     out: &Path,
@@ -103,13 +104,13 @@ pub fn write_part<W: Serialize>(
     (k, n): (usize, usize),
     total: usize,
     jobs: &[usize],
-    runs: &[Metrics],
+    records: impl Iterator<Item = Vec<f64>>,
 ) -> Result<(), CliError> {
     let runs = jobs
         .iter()
-        .zip(runs)
-        .map(|(j, m)| {
-            let values: Vec<String> = m.to_record().iter().map(|x| format!("{x:?}")).collect();
+        .zip(records)
+        .map(|(j, r)| {
+            let values: Vec<String> = r.iter().map(|x| format!("{x:?}")).collect();
             format!("{j} {}", values.join(" "))
         })
         .collect();
@@ -185,13 +186,15 @@ pub fn read_parts<W: DeserializeOwned + PartialEq>(
 }
 
 /// The runs of all parts in job order, after checking that they are what `fingerprint` (of the
-/// work reloaded now) and `jobs` say: `cells` lists of `per_cell` runs each.
-pub fn join_runs<W>(
+/// work reloaded now) and `jobs` say: `cells` lists of `per_cell` runs each, each read back
+/// with `from_record`.
+pub fn join_runs<W, M>(
     parts: &[(PathBuf, Part<W>)],
     fingerprint: &str,
     cells: usize,
     per_cell: usize,
-) -> Result<Vec<Vec<Metrics>>, CliError> {
+    from_record: impl Fn(&[f64]) -> Option<M>,
+) -> Result<Vec<Vec<M>>, CliError> {
     let (first_path, first) = &parts[0];
     if fingerprint != first.fingerprint {
         return Err(CliError::bad(format!(
@@ -208,7 +211,7 @@ pub fn join_runs<W>(
         )));
     }
     let n = first.shards;
-    let mut runs: Vec<Option<Metrics>> = vec![None; total];
+    let mut runs: Vec<Option<M>> = std::iter::repeat_with(|| None).take(total).collect();
     for (p, part) in parts {
         let count = (part.shard..total).step_by(n).count();
         if part.runs.len() != count {
@@ -231,9 +234,10 @@ pub fn join_runs<W>(
                     part.shard
                 )));
             }
-            runs[j] = Some(Metrics::from_record(&values).ok_or_else(bad)?);
+            runs[j] = Some(from_record(&values).ok_or_else(bad)?);
         }
     }
-    let mut runs = runs.into_iter().map(Option::unwrap_or_default);
+    // Every share has its count of runs, each a job of its own once: every job is filled.
+    let mut runs = runs.into_iter().flatten();
     Ok((0..cells).map(|_| runs.by_ref().take(per_cell).collect()).collect())
 }

@@ -47,7 +47,7 @@ pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
                     },
                 );
             }
-            let s = super::simulate::situation(&a.situation, &a.set, None)?;
+            let s = super::plant::situation(&a.situation, &a.set)?;
             let text = serde_json::to_string_pretty(&s).unwrap_or_default();
             if a.json {
                 emit(None, &format!("{text}\n"))
@@ -55,7 +55,7 @@ pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
                 emit(None, &format!("{} ({}): {}\n{text}\n", s.name, s.role, s.description))
             }
         }
-        SituationCommand::List(a) if super::simulate::plant_name(&a.plant)? == qfi::sim::PlantName::Manipulator => {
+        SituationCommand::List(a) if super::plant::plant_name(&a.plant)? == qfi::sim::PlantName::Manipulator => {
             let all: Vec<qfi::sim::arm::ArmSituation> = qfi::sim::arm::ArmSituation::PRESETS
                 .iter()
                 .filter_map(|n| qfi::sim::arm::ArmSituation::preset(n))
@@ -65,7 +65,7 @@ pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
             list(&rows, a.json)
         }
         SituationCommand::List(a) => {
-            let (plant, _) = super::simulate::plant_model(&a.plant)?;
+            let (plant, _) = super::plant::plant_model(&a.plant)?;
             let rows: Vec<(String, String, String)> = plant
                 .presets()
                 .iter()

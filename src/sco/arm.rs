@@ -226,7 +226,7 @@ pub fn design(
 
     // 1. Per-joint GA-PID.
     let pid = PidTuning::new(
-        ManipulatorLoop,
+        ManipulatorLoop::default(),
         vec![situation.clone()],
         criterion.clone(),
         seeds.clone(),
@@ -251,7 +251,7 @@ pub fn design(
 
     // 2. The teaching signals, from the GA-PID in every segment.
     let teach = Teaching::new(
-        ManipulatorLoop,
+        ManipulatorLoop::default(),
         vec![situation.clone()],
         criterion.clone(),
         seeds.clone(),
@@ -316,7 +316,7 @@ pub fn design(
     let kbs: Vec<Engine> = docs.into_iter().map(|d| d.engine).collect();
     let refs: Vec<&Engine> = kbs.iter().collect();
     let qfi = QfiTuning::new(
-        ManipulatorLoop,
+        ManipulatorLoop::default(),
         refs,
         vec![situation.clone()],
         criterion.clone(),

@@ -1,7 +1,7 @@
 //! The GA-tuned fixed-gain PID, one per joint: the baseline every fuzzy controller is compared
 //! with. Its fitness is the criterion of closed-loop runs in one or several design situations,
 //! averaged over situations and noise seeds (so one PID can be designed on the same situations
-//! and criterion as a QFI controller). Generic over the [`Scenario`]: the cart-pole's one PID
+//! and criterion as a QFI controller). Generic over the [`Design`] part of the seam: the cart-pole's one PID
 //! and the manipulator's one per joint are the same problem.
 
 use serde::Serialize;
@@ -9,8 +9,8 @@ use serde::Serialize;
 use super::criterion::Criterion;
 use super::ga::{Fitness, Gene};
 use crate::control::{Controller, Gains};
-use crate::sim::report::CartPoleLoop;
-use crate::sim::scenario::Scenario;
+use crate::sim::cartpole::CartPoleLoop;
+use crate::sim::scenario::Design;
 
 /// Builds a fresh controller for a situation, or says it cannot (`None`).
 pub type MakeController<'a, 'c, Situation> = dyn Fn(&Situation) -> Option<Box<dyn Controller + 'c>> + 'a;
@@ -18,7 +18,7 @@ pub type MakeController<'a, 'c, Situation> = dyn Fn(&Situation) -> Option<Box<dy
 /// The mean criterion (failures penalised) of the controllers `make` builds, over situations ×
 /// seeds: every candidate sees the same seeds (common random numbers). Infinite when `make`
 /// cannot build one.
-pub fn mean_score<'c, S: Scenario>(
+pub fn mean_score<'c, S: Design>(
     scenario: &S,
     situations: &[S::Situation],
     criterion: &Criterion<S::Metrics>,
@@ -83,7 +83,7 @@ impl GainCoding {
 }
 
 /// Tuning one fixed (kp, kd, ki) per joint on design situations.
-pub struct PidTuning<S: Scenario = CartPoleLoop> {
+pub struct PidTuning<S: Design = CartPoleLoop> {
     pub scenario: S,
     pub situations: Vec<S::Situation>,
     pub criterion: Criterion<S::Metrics>,
@@ -93,7 +93,7 @@ pub struct PidTuning<S: Scenario = CartPoleLoop> {
     pub genes: Vec<Gene>,
 }
 
-impl<S: Scenario> PidTuning<S> {
+impl<S: Design> PidTuning<S> {
     /// Gains of every joint bounded by `max` (`kp ≤ max[0]`, …) in `coding`; `situations` must
     /// not be empty and share one chain (the first says how many joints).
     pub fn new(
@@ -120,7 +120,7 @@ impl<S: Scenario> PidTuning<S> {
     }
 }
 
-impl<S: Scenario + std::fmt::Debug> Fitness for PidTuning<S>
+impl<S: Design + std::fmt::Debug> Fitness for PidTuning<S>
 where
     S::Situation: Serialize,
 {

@@ -9,8 +9,8 @@ use crate::control::{Controller, PidController, QfiGains};
 use crate::fuzzy::Engine;
 use crate::gate::{Correlation, Decoding, Encoding, GateConfig, Measurement};
 use crate::sim::Situation;
-use crate::sim::report::CartPoleLoop;
-use crate::sim::scenario::Scenario;
+use crate::sim::cartpole::CartPoleLoop;
+use crate::sim::scenario::Design;
 
 /// The decodings of the published record.
 pub const PAPER_DECODINGS: [Decoding; 2] = [Decoding::Pmax, Decoding::Classical];
@@ -53,7 +53,7 @@ pub fn gate_options(x: &[f64], ts: f64, correlation: Option<Correlation>, decodi
 /// are and what settings and controller a genome becomes. The cart-pole's one gate fuses every
 /// FC and its genes are the scaling factors Q_g themselves; the manipulator's gate per link
 /// fuses neighbouring joints' FCs and its genes multiply each joint's own range.
-pub trait QfiScenario: Scenario {
+pub trait QfiScenario: Design {
     /// The QFI controller's settings (one gate's config, or one per link).
     type Config: Clone;
     /// The three scaling genes (for kp, kd, ki) and the values the default settings have.

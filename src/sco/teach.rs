@@ -22,8 +22,8 @@ pub enum SignalError {
 }
 use crate::control::{Gains, StateSchedule, TeachSchedule, TimeSchedule};
 use crate::fuzzy::op::fmt_scalar;
-use crate::sim::report::CartPoleLoop;
-use crate::sim::scenario::{RunMetrics, Scenario};
+use crate::sim::cartpole::CartPoleLoop;
+use crate::sim::scenario::{Design, RunMetrics};
 
 /// How the teaching GA's genome codes the gains.
 #[derive(Debug, Clone, PartialEq)]
@@ -73,11 +73,11 @@ impl Coding {
 }
 
 /// Finding the schedule: one gain triple per time segment (or state node) for every joint of
-/// the scenario's PIDs, on its design situations. Generic over the [`Scenario`]: the
+/// the scenario's PIDs, on its design situations. Generic over the [`Design`] part of the seam: the
 /// cart-pole's one PID and the manipulator's one per joint are the same problem. The genome is
 /// segment-major: `[segment 0: joint 1 (kp, kd, ki), joint 2, …], [segment 1: …]`, each triple
 /// in the [`GainCoding`] given.
-pub struct Teaching<S: Scenario = CartPoleLoop> {
+pub struct Teaching<S: Design = CartPoleLoop> {
     pub scenario: S,
     /// The design situation and its variants (initial states, …): every candidate runs in
     /// each, with every noise seed, so the teaching signal covers the states they reach. They
@@ -91,7 +91,7 @@ pub struct Teaching<S: Scenario = CartPoleLoop> {
     genes: Vec<Gene>,
 }
 
-impl<S: Scenario> Teaching<S> {
+impl<S: Design> Teaching<S> {
     /// Gains below `max` in `gain_coding`, scheduled as `coding` says (refused when its nodes
     /// are not [`Coding::check`]ed good); `situations` must not be empty.
     pub fn new(
@@ -259,7 +259,7 @@ pub struct SignalProvenance<'a> {
     pub variant_keys: &'a [String],
 }
 
-impl<S: Scenario + std::fmt::Debug> Fitness for Teaching<S>
+impl<S: Design + std::fmt::Debug> Fitness for Teaching<S>
 where
     S::Situation: serde::Serialize,
 {

@@ -17,11 +17,14 @@ use rand::rngs::StdRng;
 use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
-use super::report::{ci, num, p_value, percent};
-use super::run::{Diagnostics, RunOutput, Trace};
-use super::scenario::{Cell, RunMetrics, Scenario};
-use super::situation::{Role, SituationError};
+use std::path::Path;
+
+use super::plot::PlotError;
+use super::run::{Diagnostics, IntegratorKind, RunOutput, Trace};
+use super::scenario::{Catalogue, Cell, Design, Reporting, RunMetrics, Scenario, SimulateError};
+use super::situation::{Role, SetError, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
+use super::table::{ci, num, p_value, percent};
 use crate::control::{Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains};
 use crate::plant::arm::{Arm, ArmParams};
 use crate::plant::{Integrator, Rk4, StepOutcome};
@@ -123,7 +126,11 @@ impl ArmSituation {
     /// Puts the chain of a chain file in place of this situation's; its joint count must
     /// match the situation's poses.
     pub fn use_chain(&mut self, path: &std::path::Path) -> Result<(), SituationError> {
-        let arm = ArmParams::load(path)?;
+        self.put_chain(path, ArmParams::load(path)?)
+    }
+
+    /// Puts `arm` (read from `path`) in place of this situation's chain, as [`use_chain`](Self::use_chain).
+    pub fn put_chain(&mut self, path: &std::path::Path, arm: ArmParams) -> Result<(), SituationError> {
         if arm.links.len() != self.init_q.len() {
             return Err(SituationError::ChainMismatch {
                 file: path.to_path_buf(),
@@ -134,6 +141,18 @@ impl ArmSituation {
         }
         self.arm = arm;
         self.check()
+    }
+
+    /// Applies `KEY=VALUE` to one field (`control_noise=10`, `duration=5`, `target_q.2=0.5`,
+    /// `arm.links.3.mass=2`: list entries by their number from 1), then checks the result.
+    pub fn set(&mut self, assignment: &str) -> Result<(), SetError> {
+        *self = super::situation::set_field(self, assignment, ArmSituation::check, |_, _, _| Ok(()))?;
+        Ok(())
+    }
+
+    /// The number at `KEY`, as [`set`](Self::set) names fields; `None` when there is none.
+    pub fn get(&self, key: &str) -> Option<f64> {
+        super::situation::get_field(self, key)
     }
 
     pub fn substeps(&self) -> usize {
@@ -199,6 +218,71 @@ pub struct ArmMetrics {
     pub gain_mean: Vec<Gains>,
     pub gain_sd: Vec<Gains>,
     pub qubit_bound_fraction: Option<f64>,
+}
+
+impl ArmMetrics {
+    /// The run as a flat list of numbers, every field exactly (non-finite values included):
+    /// what a sharded report's part file keeps per run ([`from_record`](Self::from_record)
+    /// reads it back). The failure is coded 0 (none) or 1 (`diverged`); lists and `None`s as
+    /// counts.
+    pub fn to_record(&self) -> Vec<f64> {
+        let mut r = vec![
+            self.position_error_m,
+            self.joint_ise,
+            self.overshoot,
+            self.settling_time_s,
+            self.control_effort,
+            f64::from(u8::from(self.failed)),
+            f64::from(u8::from(self.failure.is_some())),
+            self.t_end,
+            self.saturation_fraction,
+        ];
+        for list in [&self.gain_mean, &self.gain_sd] {
+            r.push(list.len() as f64);
+            r.extend(list.iter().flat_map(|g| [g.kp, g.kd, g.ki]));
+        }
+        match self.qubit_bound_fraction {
+            Some(q) => r.extend([1.0, q]),
+            None => r.push(0.0),
+        }
+        r.push(self.no_rule_fraction.len() as f64);
+        r.extend(&self.no_rule_fraction);
+        r
+    }
+
+    /// Reads [`to_record`](Self::to_record)'s list; `None` when it is not one.
+    pub fn from_record(r: &[f64]) -> Option<ArmMetrics> {
+        let mut it = r.iter().copied();
+        let mut next = || it.next();
+        let flag = |x: f64| match x {
+            0.0 => Some(false),
+            1.0 => Some(true),
+            _ => None,
+        };
+        let count = |x: f64| (x >= 0.0 && x.fract() == 0.0 && x <= 1e6).then_some(x as usize);
+        let mut m = ArmMetrics {
+            position_error_m: next()?,
+            joint_ise: next()?,
+            overshoot: next()?,
+            settling_time_s: next()?,
+            control_effort: next()?,
+            ..ArmMetrics::default()
+        };
+        m.failed = flag(next()?)?;
+        m.failure = flag(next()?)?.then(|| "diverged".to_string());
+        m.t_end = next()?;
+        m.saturation_fraction = next()?;
+        let gains = |next: &mut dyn FnMut() -> Option<f64>| -> Option<Vec<Gains>> {
+            let n = count(next()?)?;
+            (0..n).map(|_| Some(Gains { kp: next()?, kd: next()?, ki: next()? })).collect()
+        };
+        m.gain_mean = gains(&mut next)?;
+        m.gain_sd = gains(&mut next)?;
+        m.qubit_bound_fraction = if flag(next()?)? { Some(next()?) } else { None };
+        let n = count(next()?)?;
+        m.no_rule_fraction = (0..n).map(|_| next()).collect::<Option<Vec<f64>>>()?;
+        next().is_none().then_some(m)
+    }
 }
 
 /// Runs the controller `spec` describes in `s` (see [`simulate_arm`]). For `mean-gains:SPEC`
@@ -376,20 +460,24 @@ pub struct ArmRow {
 }
 
 /// The manipulator in its situations, one controller per joint (`joints` of them, from the
-/// situations' chain).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct ManipulatorLoop;
+/// situations' chain). With a chain, every situation it loads by name
+/// ([`Catalogue::situation`]) has that chain in place of its own (`--chain`).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct ManipulatorLoop {
+    pub chain: Option<(std::path::PathBuf, ArmParams)>,
+}
+
+impl ManipulatorLoop {
+    /// The loop whose situations all have the chain of this file.
+    pub fn with_chain(path: &Path) -> Result<ManipulatorLoop, SituationError> {
+        Ok(ManipulatorLoop { chain: Some((path.to_path_buf(), ArmParams::load(path)?)) })
+    }
+}
 
 impl Scenario for ManipulatorLoop {
     type Situation = ArmSituation;
     type Spec = ControllerSpec;
     type Metrics = ArmMetrics;
-    type Row = ArmRow;
-    const COMPARED: &'static str = "position_error_m";
-
-    fn compared(m: &ArmMetrics) -> f64 {
-        m.position_error_m
-    }
 
     fn situation_name(s: &ArmSituation) -> &str {
         &s.name
@@ -401,6 +489,19 @@ impl Scenario for ManipulatorLoop {
 
     fn run(&self, s: &ArmSituation, spec: &ControllerSpec, seed: u64) -> Result<ArmMetrics, ControllerError> {
         Ok(simulate_arm_spec(s, spec, seed, false)?.metrics)
+    }
+
+    fn duration(s: &ArmSituation) -> f64 {
+        s.duration
+    }
+}
+
+impl Reporting for ManipulatorLoop {
+    type Row = ArmRow;
+    const COMPARED: &'static str = "position_error_m";
+
+    fn compared(m: &ArmMetrics) -> f64 {
+        m.position_error_m
     }
 
     fn summarise(cell: Cell<'_, Self>, runs: &[ArmMetrics], reference: Option<Comparison>) -> ArmRow {
@@ -525,13 +626,11 @@ impl Scenario for ManipulatorLoop {
         s.push('\n');
         s
     }
+}
 
+impl Design for ManipulatorLoop {
     fn joints(s: &ArmSituation) -> usize {
         s.arm.links.len()
-    }
-
-    fn duration(s: &ArmSituation) -> f64 {
-        s.duration
     }
 
     fn sample_period(s: &ArmSituation) -> f64 {
@@ -553,6 +652,91 @@ impl Scenario for ManipulatorLoop {
 
     fn pid<'c, G: GainSchedule + 'c>(s: &ArmSituation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {
         Box::new(crate::control::JointPids::new(schedules, &s.joint_loop()))
+    }
+}
+
+impl Catalogue for ManipulatorLoop {
+    const COMPARED_HEADING: (&'static str, &'static str) = ("position error", "m");
+
+    fn situation(&self, name: &str) -> Result<ArmSituation, SituationError> {
+        let mut s = ArmSituation::load(name)?;
+        if let Some((path, arm)) = &self.chain {
+            s.put_chain(path, arm.clone())?;
+        }
+        Ok(s)
+    }
+
+    fn situation_kind(_: &ArmSituation) -> &str {
+        "manipulator"
+    }
+
+    fn role(s: &ArmSituation) -> Role {
+        s.role
+    }
+
+    fn set(s: &mut ArmSituation, assignment: &str) -> Result<(), SetError> {
+        s.set(assignment)
+    }
+
+    fn get(s: &ArmSituation, key: &str) -> Option<f64> {
+        s.get(key)
+    }
+
+    fn drives(s: &ArmSituation) -> Drives {
+        Drives::Chain(s.arm.links.len())
+    }
+
+    fn simulate(
+        &self,
+        s: &ArmSituation,
+        spec: &ControllerSpec,
+        seed: u64,
+        record: bool,
+        integrator: IntegratorKind,
+    ) -> Result<RunOutput<ArmMetrics>, SimulateError> {
+        if integrator != IntegratorKind::Rk4 {
+            return Err(SimulateError::OnlyRk4("manipulator"));
+        }
+        Ok(simulate_arm_spec(s, spec, seed, record)?)
+    }
+
+    fn to_record(m: &ArmMetrics) -> Vec<f64> {
+        m.to_record()
+    }
+
+    fn from_record(record: &[f64]) -> Option<ArmMetrics> {
+        ArmMetrics::from_record(record)
+    }
+
+    fn summary(title: &str, _: &ArmSituation, m: &ArmMetrics) -> String {
+        format!(
+            "{title}: {}\n  position error {:.4} m  joint ISE {:.5} rad²·s  overshoot {:.1} %  settling {:.3} s  effort {:.1} N²·m²·s\n",
+            if m.failed {
+                format!("FAILED (diverged) at t = {:.3} s", m.t_end)
+            } else {
+                format!("ran {:.3} s", m.t_end)
+            },
+            m.position_error_m,
+            m.joint_ise,
+            100.0 * m.overshoot,
+            m.settling_time_s,
+            m.control_effort
+        )
+    }
+
+    fn figure_note(m: &ArmMetrics) -> String {
+        format!(" — error {:.3} m", m.position_error_m)
+    }
+
+    fn plot_run(path: &Path, title: &str, s: &ArmSituation, label: &str, trace: &Trace) -> Result<(), PlotError> {
+        super::plot::arm_figure(path, title, s, &[(label.to_string(), trace)])
+    }
+
+    /// The arm's motion and every run's end-effector distance to the target (the paper's
+    /// Fig. 21).
+    fn figure(path: &Path, title: &str, s: &ArmSituation, runs: &[(String, Trace)]) -> Result<(), PlotError> {
+        let runs: Vec<(String, &Trace)> = runs.iter().map(|(l, t)| (l.clone(), t)).collect();
+        super::plot::arm_figure(path, title, s, &runs)
     }
 }
 
@@ -578,5 +762,54 @@ impl RunMetrics for ArmMetrics {
 
     fn t_end(&self) -> f64 {
         self.t_end
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_record_reads_back_the_same_run_to_the_bit() {
+        let g = |k: f64| Gains { kp: k, kd: -0.0, ki: f64::NAN };
+        let full = ArmMetrics {
+            position_error_m: 0.1 + 0.2,
+            joint_ise: f64::INFINITY,
+            overshoot: 5e-324,
+            settling_time_s: 10.0,
+            control_effort: 2.5e6,
+            failed: true,
+            failure: Some("diverged".into()),
+            t_end: 3.25,
+            no_rule_fraction: vec![0.5, f64::NAN, 0.0],
+            saturation_fraction: 0.01,
+            gain_mean: vec![g(1.0), g(2.0)],
+            gain_sd: vec![g(0.5)],
+            qubit_bound_fraction: Some(0.0),
+        };
+        for m in [full, ArmMetrics::default()] {
+            let text: Vec<String> = m.to_record().iter().map(|x| format!("{x:?}")).collect();
+            let back: Vec<f64> = text.iter().map(|t| t.parse().unwrap()).collect();
+            let r = ArmMetrics::from_record(&back).unwrap();
+            assert_eq!(format!("{r:?}"), format!("{m:?}"));
+            let record = m.to_record();
+            assert!(ArmMetrics::from_record(&record[..record.len() - 1]).is_none());
+            assert!(ArmMetrics::from_record(&[record.clone(), vec![0.0]].concat()).is_none());
+        }
+    }
+
+    #[test]
+    fn set_reaches_list_entries_by_their_number_from_one() {
+        let mut s = ArmSituation::preset("nominal").unwrap();
+        s.set("target_q.2=0.5").unwrap();
+        s.set("arm.links.7.mass=2.5").unwrap();
+        s.set("control_noise=12").unwrap();
+        assert_eq!((s.target_q[1], s.arm.links[6].mass, s.control_noise), (0.5, 2.5, 12.0));
+        assert_eq!((s.get("target_q.2"), s.get("arm.links.7.mass"), s.get("target_q.0")), (Some(0.5), Some(2.5), None));
+        let err = |kv: &str| s.clone().set(kv).unwrap_err().to_string();
+        assert!(err("target_q.0=1").contains("known here: target_q.1,"), "{}", err("target_q.0=1"));
+        assert!(err("target_q=1").contains("is a group"));
+        assert!(err("arm.links.1.mass=-1").contains("mass"));
+        assert!(err("duration=0").contains("duration"));
     }
 }

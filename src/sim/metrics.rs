@@ -15,6 +15,16 @@ pub enum Failure {
     Diverged,
 }
 
+impl Failure {
+    /// The name the JSON uses (`pole_fell`, `diverged`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Failure::PoleFell => "pole_fell",
+            Failure::Diverged => "diverged",
+        }
+    }
+}
+
 /// The metrics of one run (DESIGN §3 keys).
 #[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct Metrics {

@@ -1,10 +1,11 @@
 //! Simulation: situations (what the world does), the closed-loop runners (plant, sensors,
 //! delays, controller, actuator limits) and their metrics, the seam every plant family's loop
-//! implements ([`scenario::Scenario`]: the cart-pole's and the robot's in [`report`], the
+//! implements ([`scenario::Scenario`]: the cart-pole's and the robot's in [`cartpole`], the
 //! manipulator's in [`arm`]), Monte Carlo reports, statistics and plots; [`PlantName`] is the
 //! closed set of plants a command line names.
 
 pub mod arm;
+pub mod cartpole;
 pub mod metrics;
 pub mod plant_name;
 pub mod plot;
@@ -14,6 +15,7 @@ pub mod run;
 pub mod scenario;
 pub mod situation;
 pub mod stats;
+pub mod table;
 
 pub use metrics::{Failure, Metrics};
 pub use plant_name::PlantName;

@@ -67,6 +67,51 @@ impl PlantName {
         }
     }
 
+    /// The controllers a report compares when none are named: for the cart-pole, the GA-PID
+    /// baseline of S1, FC1, FC2, QFI over FC1 and FC2 with each correlation (default gate
+    /// settings) and with the settings `qfi sco qfi` chose on S1 and S2, and the two baselines
+    /// every QFI claim needs: a fixed PID at the tuned QFI's own time-mean gains (same
+    /// situation and seed), and one PID designed by GA on S1 and S2 together with the
+    /// criterion of the QFI design; for the manipulator, the per-joint GA-PID, the seven FCs
+    /// and QFI over neighbouring links, as `qfi sco arm` built them. The wheeled robot has
+    /// none (its controllers are designed for the robot at hand).
+    pub fn report_controllers(self) -> &'static [&'static str] {
+        match self {
+            PlantName::CartPole | PlantName::CartPolePhysical => &CARTPOLE_CONTROLLERS,
+            PlantName::Wip => &[],
+            PlantName::Manipulator => &MANIPULATOR_CONTROLLERS,
+        }
+    }
+
+    /// The seeds a report runs per cell by default: 200; 65 for the manipulator, as in the
+    /// paper.
+    pub fn report_seeds(self) -> u64 {
+        match self {
+            PlantName::Manipulator => 65,
+            _ => 200,
+        }
+    }
+
+    /// A report's first seed by default: [`super::report::TEST_SEED`], past the noise seeds
+    /// every design step uses; 1 for the manipulator, whose shipped results were measured on
+    /// seeds 1–65.
+    pub fn report_first_seed(self) -> u64 {
+        match self {
+            PlantName::Manipulator => 1,
+            _ => super::report::TEST_SEED,
+        }
+    }
+
+    /// The situation a report's figure draws when it is reported (else the first): the test
+    /// situation the paper draws (S3, Fig. 12; the manipulator's control noise, Fig. 21).
+    pub fn figure_situation(self) -> Option<&'static str> {
+        match self {
+            PlantName::CartPole | PlantName::CartPolePhysical => Some("S3"),
+            PlantName::Wip => None,
+            PlantName::Manipulator => Some("control-noise"),
+        }
+    }
+
     /// The situations a report covers by default.
     pub fn report_situations(self) -> &'static [&'static str] {
         match self {
@@ -76,6 +121,26 @@ impl PlantName {
         }
     }
 }
+
+/// The cart-pole's report controllers ([`PlantName::report_controllers`]).
+const CARTPOLE_CONTROLLERS: [&str; 9] = [
+    "pid:kb/cartpole/pid-s1.json",
+    "fc:kb/cartpole/kb1.json",
+    "fc:kb/cartpole/kb2.json",
+    "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json:spatial",
+    "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json:temporal",
+    "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json:spacetime",
+    "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@kb/cartpole/qfi.json",
+    "mean-gains:qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@kb/cartpole/qfi.json",
+    "pid:kb/cartpole/pid-s1s2.json",
+];
+
+/// The manipulator's report controllers.
+const MANIPULATOR_CONTROLLERS: [&str; 3] = [
+    "pid:kb/manipulator/arm-pid.json",
+    "fc:kb/manipulator/arm-fc.json",
+    "qfi:kb/manipulator/arm-fc.json@kb/manipulator/arm-qfi.json",
+];
 
 impl std::fmt::Display for PlantName {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {

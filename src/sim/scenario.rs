@@ -1,29 +1,40 @@
 //! The closed-loop seam: what every plant family's runs share, so that one criterion, one
-//! Monte Carlo report and one set of tests serve the cart-pole, the wheeled robot and the
-//! manipulator alike.
+//! Monte Carlo report, one set of commands and one set of tests serve the cart-pole, the
+//! wheeled robot and the manipulator alike.
 //!
-//! The seam is a trait, not an enum of plant families: a plant family brings its own situation
-//! (what the world does), controller description, metrics and report row as associated types,
-//! so each keeps the fields its engineers read (the cart-pole's ISE and θ, the arm's
-//! positioning error per chain) while everything that only counts, runs in parallel, tests
-//! and penalises is written once, generic over [`Scenario`]: [`super::report::run_report`],
-//! [`super::report::run_cells`], [`crate::sco::Criterion`], [`Comparison`]. An enum would put
-//! every family's fields behind one `match` in every one of those places, and a plant added
-//! outside this crate could not join.
+//! The seam is a set of traits, not an enum of plant families: a plant family brings its own
+//! situation (what the world does), controller description, metrics and report row as
+//! associated types, so each keeps the fields its engineers read (the cart-pole's ISE and θ,
+//! the manipulator's positioning error per joint) while everything that only counts, runs in
+//! parallel, tests and penalises is written once, generic over them. An enum would put every
+//! family's fields behind one `match` in every one of those places, and a plant added outside
+//! this crate could not join.
 //!
+//! The parts, each as small as what uses it (in the spirit of argmin's problem / solver /
+//! observer):
 //! - [`RunMetrics`]: one run's metrics as a design criterion and a report read them: the
 //!   names a criterion may combine, failure, and how long the run lasted.
-//! - [`Scenario`]: one closed-loop run of a (situation, controller, seed), and what a Monte
-//!   Carlo report makes of a cell's runs.
+//! - [`Scenario`] (running): one closed-loop run of a (situation, controller, seed) — what
+//!   [`super::report::run_cells`] and [`super::report::run_jobs`] need.
+//! - [`Design`] (designing and recording): a run of any controller, with its trace, and the
+//!   plant's PIDs — what [`crate::sco`]'s GA problems need.
+//! - [`Reporting`]: a cell's row and the table — what [`super::report::summarise_cells`]
+//!   needs.
+//! - [`Catalogue`]: situations by name and field, a run with its trace, a run as a part file
+//!   keeps it, the figures — what the commands need, so each is written once.
 //!
-//! The implementations: [`super::report::CartPoleLoop`] (the cart-pole in its two forms and
+//! The implementations: [`super::cartpole::CartPoleLoop`] (the cart-pole in its two forms and
 //! the wheeled robot, one plant model for every run) and [`super::arm::ManipulatorLoop`].
 
+use std::path::Path;
+
 use super::metrics::Metrics;
-use super::run::RunOutput;
+use super::plot::PlotError;
+use super::run::{IntegratorKind, RunOutput, Trace};
+use super::situation::{Role, SetError, SituationError};
 use super::stats::Comparison;
 use crate::control::teaching::TS_COLUMNS;
-use crate::control::{Controller, ControllerError, FixedGains, GainSchedule, Gains};
+use crate::control::{Controller, ControllerError, ControllerSpec, Drives, FixedGains, GainSchedule, Gains};
 
 /// One run's metrics, as a criterion ([`crate::sco::Criterion`]) and a report read them.
 pub trait RunMetrics {
@@ -37,23 +48,14 @@ pub trait RunMetrics {
     fn t_end(&self) -> f64;
 }
 
-/// A plant family's closed loop, as a Monte Carlo report runs it.
+/// Running: a plant family's closed loop, one run of a (situation, controller, seed).
 pub trait Scenario: Sync {
     /// What the world does in one run (plant, initial state, disturbances, timing).
-    type Situation: Sync;
+    type Situation: Sync + Clone + std::fmt::Debug;
     /// A controller, as a report names it (fresh instances are made from it per run).
-    type Spec: Sync;
+    type Spec: Sync + std::fmt::Debug;
     /// One run's metrics.
-    type Metrics: RunMetrics + Send;
-    /// One (situation, controller[, sweep value]) row of a report.
-    type Row: serde::Serialize;
-
-    /// The metric a comparison with the reference tests on the seeds both finished (lower is
-    /// better), as the report's JSON names it.
-    const COMPARED: &'static str;
-
-    /// The value of [`Scenario::COMPARED`] in a run.
-    fn compared(metrics: &Self::Metrics) -> f64;
+    type Metrics: RunMetrics + Send + serde::Serialize;
 
     /// The situation's name.
     fn situation_name(situation: &Self::Situation) -> &str;
@@ -64,18 +66,16 @@ pub trait Scenario: Sync {
     /// One run of a fresh controller from `spec` in `situation`, noise drawn from `seed`.
     fn run(&self, situation: &Self::Situation, spec: &Self::Spec, seed: u64) -> Result<Self::Metrics, ControllerError>;
 
-    /// A cell's row from its runs (in seed order), with the comparison against the reference
-    /// (none on the reference's own rows or without one).
-    fn summarise(cell: Cell<'_, Self>, runs: &[Self::Metrics], reference: Option<Comparison>) -> Self::Row;
-
-    /// The rows as a Markdown table with its notes.
-    fn markdown(rows: &[Self::Row]) -> String;
-
-    /// The PIDs (one per joint) a controller drives in `situation`.
-    fn joints(situation: &Self::Situation) -> usize;
-
     /// The run's length (s): a criterion's failure penalty counts the seconds a run lost.
     fn duration(situation: &Self::Situation) -> f64;
+}
+
+/// Designing: what the design steps (GA-PID, teaching signals, QFI tuning) need beyond a run
+/// of a named controller — a run of any controller, recorded, and the PIDs the plant's loop
+/// closes.
+pub trait Design: Scenario {
+    /// The PIDs (one per joint) a controller drives in `situation`.
+    fn joints(situation: &Self::Situation) -> usize;
 
     /// The control sample period (s).
     fn sample_period(situation: &Self::Situation) -> f64;
@@ -86,8 +86,8 @@ pub trait Scenario: Sync {
 
     /// One run of `controller` (reset first) with its trace: every control sample of the
     /// plant's state, the commands and the controller's signals. A teaching signal is read
-    /// from it ([`Scenario::signal_columns`]). Without an override the trace is `None`, and a
-    /// teaching GA on the plant gets no samples.
+    /// from it ([`Design::signal_columns`]). Without an override the trace is `None`, and a
+    /// teaching GA on the plant is refused ([`crate::sco::teach::SignalError`]).
     fn run_recorded(
         &self,
         situation: &Self::Situation,
@@ -98,7 +98,7 @@ pub trait Scenario: Sync {
     }
 
     /// The trace columns `t, e, ė, ∫e, kp, kd, ki` of joint `joint` (from 0): the names a
-    /// PID's signals have in [`Scenario::run_recorded`]'s trace — `e`, … with one joint, `e3`,
+    /// PID's signals have in [`Design::run_recorded`]'s trace — `e`, … with one joint, `e3`,
     /// … for joint 3 of several ([`crate::control::pid::joint_signal_names`]).
     fn signal_columns(situation: &Self::Situation, joint: usize) -> [String; 7] {
         joint_columns((Self::joints(situation) > 1).then_some(joint))
@@ -108,11 +108,105 @@ pub trait Scenario: Sync {
     /// the situation's sample rate, references and limits.
     fn pid<'c, G: GainSchedule + 'c>(situation: &Self::Situation, schedules: Vec<G>) -> Box<dyn Controller + 'c>;
 
-    /// A fixed-gain PID per joint (`gains.len() == joints`): [`Scenario::pid`] with
+    /// A fixed-gain PID per joint (`gains.len() == joints`): [`Design::pid`] with
     /// [`FixedGains`].
     fn fixed_pid(situation: &Self::Situation, gains: &[Gains]) -> Box<dyn Controller> {
         Self::pid(situation, gains.iter().map(|g| FixedGains(*g)).collect())
     }
+}
+
+/// Reporting: what a Monte Carlo report makes of a cell's runs.
+pub trait Reporting: Scenario {
+    /// One (situation, controller[, sweep value]) row of a report.
+    type Row: serde::Serialize;
+
+    /// The metric a comparison with the reference tests on the seeds both finished (lower is
+    /// better), as the report's JSON names it.
+    const COMPARED: &'static str;
+
+    /// The value of [`Reporting::COMPARED`] in a run.
+    fn compared(metrics: &Self::Metrics) -> f64;
+
+    /// A cell's row from its runs (in seed order), with the comparison against the reference
+    /// (none on the reference's own rows or without one).
+    fn summarise(cell: Cell<'_, Self>, runs: &[Self::Metrics], reference: Option<Comparison>) -> Self::Row;
+
+    /// The rows as a Markdown table with its notes.
+    fn markdown(rows: &[Self::Row]) -> String;
+}
+
+/// What the commands (`simulate`, `report` and its shards, `map`) read about a plant family
+/// beyond its runs: situations by name and field, what a controller drives there, a run with
+/// its trace, how a part file keeps a run, and the figures. The command line maps a plant to
+/// its catalogue once ([`crate::sim::PlantName`]) and every command is written once over it.
+pub trait Catalogue: Reporting<Spec = ControllerSpec> + Design + std::fmt::Debug {
+    /// The compared metric as a table heads it: its name and unit (`ISE`, `rad²·s`).
+    const COMPARED_HEADING: (&'static str, &'static str);
+
+    /// A situation by name: a preset, or a `FILE.json`, checked.
+    fn situation(&self, name: &str) -> Result<Self::Situation, SituationError>;
+
+    /// Which plant the situation is of, as [`crate::sim::PlantName::situation_kind`] names it.
+    fn situation_kind(situation: &Self::Situation) -> &str;
+
+    /// Whether the situation is one a design may use or one kept for tests.
+    fn role(situation: &Self::Situation) -> Role;
+
+    /// `KEY=VALUE` on one field of the situation, checked (`--set`, a sweep, a map's axes).
+    fn set(situation: &mut Self::Situation, assignment: &str) -> Result<(), SetError>;
+
+    /// The number at `KEY`, as [`Catalogue::set`] names fields; `None` when there is none.
+    fn get(situation: &Self::Situation, key: &str) -> Option<f64>;
+
+    /// What a controller drives in `situation`: one loop, or a chain of joints.
+    fn drives(situation: &Self::Situation) -> Drives;
+
+    /// One run of a fresh controller from `spec`, with its trace when `record`, integrated
+    /// with `integrator`; a plant that has only one integrator refuses the other.
+    fn simulate(
+        &self,
+        situation: &Self::Situation,
+        spec: &ControllerSpec,
+        seed: u64,
+        record: bool,
+        integrator: IntegratorKind,
+    ) -> Result<RunOutput<Self::Metrics>, SimulateError>;
+
+    /// One run's metrics as a flat list of numbers, every field exactly: what a sharded
+    /// command's part file keeps per run.
+    fn to_record(metrics: &Self::Metrics) -> Vec<f64>;
+
+    /// Reads [`Catalogue::to_record`]'s list; `None` when it is not one.
+    fn from_record(record: &[f64]) -> Option<Self::Metrics>;
+
+    /// `simulate`'s summary of one run.
+    fn summary(title: &str, situation: &Self::Situation, metrics: &Self::Metrics) -> String;
+
+    /// What a figure's legend adds to a run's label (`(fell at 3.1 s)`, `— error 0.022 m`).
+    fn figure_note(metrics: &Self::Metrics) -> String;
+
+    /// One run drawn on its own (`simulate --plot`).
+    fn plot_run(
+        path: &Path,
+        title: &str,
+        situation: &Self::Situation,
+        label: &str,
+        trace: &Trace,
+    ) -> Result<(), PlotError>;
+
+    /// Several controllers' runs in one situation, overlaid (`report --figure`).
+    fn figure(path: &Path, title: &str, situation: &Self::Situation, runs: &[(String, Trace)])
+    -> Result<(), PlotError>;
+}
+
+/// A run `simulate` could not make.
+#[derive(Debug, thiserror::Error)]
+pub enum SimulateError {
+    #[error(transparent)]
+    Controller(#[from] ControllerError),
+    /// The plant runs with the fixed-step RK4 only (its name).
+    #[error("the {0} runs with the rk4 integrator only")]
+    OnlyRk4(&'static str),
 }
 
 /// The teaching-signal columns `t, e, ė, ∫e, kp, kd, ki` as a trace names them: bare for one

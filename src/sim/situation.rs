@@ -409,67 +409,105 @@ impl Situation {
     /// The number at `KEY` (`delay`, `plant.m`, `init.theta0_deg`, …), as [`set`](Self::set)
     /// names fields; `None` when there is none.
     pub fn get(&self, key: &str) -> Option<f64> {
-        let doc = serde_json::to_value(self).ok()?;
-        key.split('.').try_fold(&doc, |v, part| v.get(part))?.as_f64()
+        get_field(self, key)
     }
 
     /// Applies `KEY=VALUE` (`plant.m=0.2`, `init.theta0_deg=5`, `delay=0.01`,
     /// `disturbance.sigma=2`, `disturbance.kind=uniform`, …), then checks the result.
     pub fn set(&mut self, assignment: &str) -> Result<(), SetError> {
-        let (key, value) = assignment.split_once('=').ok_or_else(|| SetError::NotAssignment(assignment.to_string()))?;
-        let invalid = |e: serde_json::Error| SetError::Invalid { key: key.to_string(), message: e.to_string() };
-        let mut doc = serde_json::to_value(&*self).map_err(invalid)?;
-        let mut slot = &mut doc;
-        let parts: Vec<&str> = key.split('.').collect();
-        for (i, part) in parts.iter().enumerate() {
-            let known: Vec<String> = slot.as_object().map(|o| o.keys().cloned().collect()).unwrap_or_default();
-            let next = slot.as_object_mut().and_then(|o| o.get_mut(*part));
-            match next {
-                Some(v) => slot = v,
-                None => {
-                    let prefix = parts[..i].join(".");
-                    let list = known
-                        .iter()
-                        .map(|k| if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") })
-                        .collect::<Vec<_>>();
-                    return Err(SetError::UnknownKey { key: key.to_string(), known: list });
-                }
+        *self = set_field(self, assignment, Situation::check, |key, value, doc| {
+            // Switching the disturbance kind keeps the fields that kind needs, with zero defaults.
+            if key != "disturbance.kind" {
+                return Ok(());
             }
-        }
-        *slot = match slot {
-            serde_json::Value::Number(_) => serde_json::Value::from(
-                value
-                    .parse::<f64>()
-                    .ok()
-                    .filter(|v| v.is_finite())
-                    .ok_or_else(|| SetError::NotNumber { key: key.to_string(), found: value.to_string() })?,
-            ),
-            serde_json::Value::String(_) => serde_json::Value::from(value),
-            serde_json::Value::Object(_) => return Err(SetError::Group(key.to_string())),
-            _ => return Err(SetError::NotSettable(key.to_string())),
-        };
-        // Switching the disturbance kind keeps the fields that kind needs, with zero defaults.
-        if key == "disturbance.kind" {
-            let d = doc.get_mut("disturbance").and_then(|d| d.as_object_mut());
-            if let Some(d) = d {
-                let needed: &[&str] = match value {
-                    "gaussian" => &["sigma"],
-                    "rayleigh" => &["scale"],
-                    "uniform" => &["low", "high"],
-                    "none" => &[],
-                    other => return Err(SetError::DisturbanceKind(other.to_string())),
-                };
-                d.retain(|k, _| k == "kind" || needed.contains(&k.as_str()));
-                for f in needed {
-                    d.entry(f.to_string()).or_insert(serde_json::Value::from(0.0));
-                }
+            let Some(d) = doc.get_mut("disturbance").and_then(|d| d.as_object_mut()) else { return Ok(()) };
+            let needed: &[&str] = match value {
+                "gaussian" => &["sigma"],
+                "rayleigh" => &["scale"],
+                "uniform" => &["low", "high"],
+                "none" => &[],
+                other => return Err(SetError::DisturbanceKind(other.to_string())),
+            };
+            d.retain(|k, _| k == "kind" || needed.contains(&k.as_str()));
+            for f in needed {
+                d.entry(f.to_string()).or_insert(serde_json::Value::from(0.0));
             }
-        }
-        let updated: Situation = serde_json::from_value(doc).map_err(invalid)?;
-        updated.check().map_err(|source| SetError::Check { key: key.into(), value: value.into(), source })?;
-        *self = updated;
+            Ok(())
+        })?;
         Ok(())
     }
+}
+
+/// The number at `KEY` in a situation's JSON form: fields by name, joined with `.`; list
+/// entries by their number from 1 (`init_q.3`). `None` when there is none.
+pub(crate) fn get_field<T: serde::Serialize>(situation: &T, key: &str) -> Option<f64> {
+    let doc = serde_json::to_value(situation).ok()?;
+    key.split('.').try_fold(&doc, |v, part| step(v, part))?.as_f64()
+}
+
+/// Entry `part` of an object (by name) or a list (by its number from 1).
+fn step<'v>(v: &'v serde_json::Value, part: &str) -> Option<&'v serde_json::Value> {
+    match v {
+        serde_json::Value::Array(a) => part.parse::<usize>().ok().filter(|&i| i >= 1).and_then(|i| a.get(i - 1)),
+        _ => v.get(part),
+    }
+}
+
+/// `situation` with `KEY=VALUE` applied to its JSON form (fields as [`get_field`] names them;
+/// numbers and strings can be set), `adjust` run on the document after the assignment (a kind
+/// switch that brings its fields), and the result read back and `check`ed.
+pub(crate) fn set_field<T: serde::Serialize + serde::de::DeserializeOwned>(
+    situation: &T,
+    assignment: &str,
+    check: impl Fn(&T) -> Result<(), SituationError>,
+    adjust: impl FnOnce(&str, &str, &mut serde_json::Value) -> Result<(), SetError>,
+) -> Result<T, SetError> {
+    let (key, value) = assignment.split_once('=').ok_or_else(|| SetError::NotAssignment(assignment.to_string()))?;
+    let invalid = |e: serde_json::Error| SetError::Invalid { key: key.to_string(), message: e.to_string() };
+    let mut doc = serde_json::to_value(situation).map_err(invalid)?;
+    let mut slot = &mut doc;
+    let parts: Vec<&str> = key.split('.').collect();
+    for (i, part) in parts.iter().enumerate() {
+        let known: Vec<String> = match &*slot {
+            serde_json::Value::Object(o) => o.keys().cloned().collect(),
+            serde_json::Value::Array(a) => (1..=a.len()).map(|k| k.to_string()).collect(),
+            _ => Vec::new(),
+        };
+        let next = match slot {
+            serde_json::Value::Object(o) => o.get_mut(*part),
+            serde_json::Value::Array(a) => {
+                part.parse::<usize>().ok().filter(|&k| k >= 1).and_then(move |k| a.get_mut(k - 1))
+            }
+            _ => None,
+        };
+        match next {
+            Some(v) => slot = v,
+            None => {
+                let prefix = parts[..i].join(".");
+                let list = known
+                    .iter()
+                    .map(|k| if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") })
+                    .collect::<Vec<_>>();
+                return Err(SetError::UnknownKey { key: key.to_string(), known: list });
+            }
+        }
+    }
+    *slot = match slot {
+        serde_json::Value::Number(_) => serde_json::Value::from(
+            value
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| SetError::NotNumber { key: key.to_string(), found: value.to_string() })?,
+        ),
+        serde_json::Value::String(_) => serde_json::Value::from(value),
+        serde_json::Value::Object(_) | serde_json::Value::Array(_) => return Err(SetError::Group(key.to_string())),
+        _ => return Err(SetError::NotSettable(key.to_string())),
+    };
+    adjust(key, value, &mut doc)?;
+    let updated: T = serde_json::from_value(doc).map_err(invalid)?;
+    check(&updated).map_err(|source| SetError::Check { key: key.into(), value: value.into(), source })?;
+    Ok(updated)
 }
 
 #[cfg(test)]

@@ -1,13 +1,14 @@
 //! The "adding a plant" recipe of docs/ARCHITECTURE.md, followed outside the crate: a one-link
-//! pendulum balanced upright by a PID joins the closed-loop seam ([`Scenario`]) in this one file
-//! and gets the Monte Carlo report, its intervals and tests, and a design criterion for free.
+//! pendulum balanced upright by a PID joins the closed-loop seam ([`Scenario`] to run,
+//! [`Design`] to design with, [`Reporting`] for its rows) in this one file and gets the Monte
+//! Carlo report, its intervals and tests, and a design criterion for free.
 
 use qfi::control::{Controller, ControllerError, GainSchedule, Gains, PidController};
 use qfi::plant::{Integrator, Plant, Rk4, StepOutcome};
 use qfi::sco::pid::{GainCoding, PidTuning};
 use qfi::sco::{Criterion, GaConfig, RunControl};
 use qfi::sim::report::run_report;
-use qfi::sim::scenario::{Cell, RunMetrics, Scenario};
+use qfi::sim::scenario::{Cell, Design, Reporting, RunMetrics, Scenario};
 use qfi::sim::stats::{Comparison, Verdict, Z95, wilson};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
@@ -36,7 +37,7 @@ impl Plant for Pendulum {
 }
 
 // Step 2: its situation and metrics.
-#[derive(Serialize)]
+#[derive(Debug, Clone, Serialize)]
 struct Situation {
     name: String,
     theta0: f64,
@@ -86,12 +87,7 @@ impl Scenario for PendulumLoop {
     type Situation = Situation;
     type Spec = Gains;
     type Metrics = Metrics;
-    type Row = Row;
-    const COMPARED: &'static str = "ise";
 
-    fn compared(m: &Metrics) -> f64 {
-        m.ise
-    }
     fn situation_name(s: &Situation) -> &str {
         &s.name
     }
@@ -103,6 +99,12 @@ impl Scenario for PendulumLoop {
         Ok(self.run_controller(s, Self::fixed_pid(s, &[*gains]).as_mut(), seed))
     }
 
+    fn duration(_: &Situation) -> f64 {
+        DURATION
+    }
+}
+
+impl Design for PendulumLoop {
     fn run_controller(&self, s: &Situation, controller: &mut dyn Controller, seed: u64) -> Metrics {
         let plant = Pendulum { m: 1.0, l: 0.5, b: 0.01 };
         let noise = Normal::new(0.0, s.sensor_noise).expect("a finite, non-negative sigma");
@@ -134,10 +136,6 @@ impl Scenario for PendulumLoop {
         1
     }
 
-    fn duration(_: &Situation) -> f64 {
-        DURATION
-    }
-
     fn sample_period(_: &Situation) -> f64 {
         TS
     }
@@ -145,6 +143,15 @@ impl Scenario for PendulumLoop {
     fn pid<'c, G: GainSchedule + 'c>(_: &Situation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {
         let Some(g) = schedules.into_iter().next() else { unreachable!("one joint") };
         Box::new(PidController::new(g, TS, U_MAX))
+    }
+}
+
+impl Reporting for PendulumLoop {
+    type Row = Row;
+    const COMPARED: &'static str = "ise";
+
+    fn compared(m: &Metrics) -> f64 {
+        m.ise
     }
 
     fn summarise(cell: Cell<'_, Self>, runs: &[Metrics], reference: Option<Comparison>) -> Row {

@@ -268,3 +268,132 @@ fn a_robustness_map_merges_to_the_unsharded_map_and_draws_it() {
         "--x",
     );
 }
+
+/// The manipulator gets every flag the cart-pole has (issue #33): a sharded report with a
+/// sweep, `--set`, `--chain` and a reference merges to exactly the unsharded one; so does a
+/// map, whose cells are the compared metric of the plant (the positioning error).
+#[test]
+fn the_manipulator_shards_sweeps_and_maps_like_the_cartpole() {
+    let d = dir("shard-manipulator");
+    let link = r#"{"length": 0.5, "mass": 0.8, "friction": 0.5, "torque_max": 500}"#;
+    let chain = d.join("chain.json");
+    std::fs::write(&chain, format!(r#"{{"links": [{}]}}"#, [link; 7].join(", "))).unwrap();
+    let chain = chain.to_str().unwrap();
+    let work: Vec<&str> = vec![
+        "report",
+        "--plant",
+        "manipulator",
+        "--chain",
+        chain,
+        "--situations",
+        "nominal,control-noise",
+        "--set",
+        "duration=1",
+        "--sweep",
+        "control_noise=0:60:30",
+        "--controllers",
+        "pid:kb/manipulator/arm-pid.json",
+        "qfi:kb/manipulator/arm-fc.json@kb/manipulator/arm-qfi.json",
+        "--reference",
+        "pid:kb/manipulator/arm-pid.json",
+        "--seeds",
+        "4",
+        "--seed",
+        "500001",
+        "--quiet",
+    ];
+    let (md, json) = (ok(&work), ok(&[&work[..], &["--json"]].concat()));
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    // 2 situations × 3 noise levels × 2 controllers, each with its swept value.
+    assert_eq!(rows.len(), 12, "{md}");
+    assert_eq!(rows[2]["sweep"], serde_json::json!(["control_noise", 30.0]));
+    let error = |i: usize| rows[i]["position_error_m_mean"].as_f64().unwrap();
+    assert_ne!(error(0), error(2), "the swept noise changes the runs");
+    assert!(rows[1]["reference"]["failures"].is_object() && rows[0].get("reference").is_none());
+    assert!(md.contains("| 60 | control-noise |"), "{md}");
+    let parts: Vec<String> = (0..3)
+        .map(|k| {
+            let p = d.join(format!("arm-{k}.json"));
+            let _ = ok(&[&work[..], &["--shard", &format!("{k}/3"), "--out", p.to_str().unwrap()]].concat());
+            p.to_str().unwrap().to_string()
+        })
+        .collect();
+    let merge = |extra: &[&str]| -> String {
+        ok(&["report", "merge"]
+            .into_iter()
+            .chain(parts.iter().map(String::as_str))
+            .chain(extra.iter().copied())
+            .collect::<Vec<_>>())
+    };
+    assert_eq!(merge(&[]), md);
+    assert_eq!(merge(&["--json"]), json);
+    // The chain is part of what the parts record: a changed chain file is noticed.
+    std::fs::write(chain, format!(r#"{{"links": [{}]}}"#, vec![link.replace("0.8", "0.9"); 7].join(", "))).unwrap();
+    let args: Vec<&str> = ["report", "merge"].into_iter().chain(parts.iter().map(String::as_str)).collect();
+    refused(&args, "changed since the shards ran");
+
+    let map: Vec<&str> = vec![
+        "map",
+        "--plant",
+        "manipulator",
+        "--situation",
+        "nominal",
+        "--set",
+        "duration=1",
+        "--controller",
+        "pid:kb/manipulator/arm-pid.json",
+        "--x",
+        "control_noise=0:60:60",
+        "--y",
+        "measurement_noise=0:0.05:0.05",
+        "--seeds",
+        "3",
+        "--json",
+        "--quiet",
+    ];
+    let whole = ok(&map);
+    let m: serde_json::Value = serde_json::from_str(&whole).unwrap();
+    let cells = m["cells"].as_array().unwrap();
+    assert_eq!(cells.len(), 4);
+    assert!(cells.iter().all(|c| c["position_error_m_mean"].as_f64().is_some_and(|e| e > 0.0)), "{whole}");
+    let parts: Vec<String> = (0..2)
+        .map(|k| {
+            let p = d.join(format!("map-{k}.json"));
+            let _ = ok(&[&map[..], &["--shard", &format!("{k}/2"), "--out", p.to_str().unwrap()]].concat());
+            p.to_str().unwrap().to_string()
+        })
+        .collect();
+    let svg = d.join("arm-map.svg");
+    let merged = ok(&[
+        "map",
+        "merge",
+        &parts[0],
+        &parts[1],
+        "--json",
+        "--metric",
+        "position_error_m",
+        "--plot",
+        svg.to_str().unwrap(),
+    ]);
+    assert_eq!(merged, whole);
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("mean position error (m)"));
+    refused(&[&map[..], &["--metric", "ise"]].concat(), "expected failure or position_error_m");
+    // What the arm cannot do is refused by its scenario, in one line.
+    refused(
+        &[
+            "simulate",
+            "--plant",
+            "manipulator",
+            "--controller",
+            "pid:kb/manipulator/arm-pid.json",
+            "--integrator",
+            "rk45",
+        ],
+        "--integrator: the manipulator runs with the rk4 integrator only",
+    );
+    refused(
+        &["simulate", "--plant", "manipulator", "--controller", "pid:1,1,1", "--set", "target_q.8=1"],
+        "unknown key `target_q.8` (known here: target_q.1, target_q.2",
+    );
+}

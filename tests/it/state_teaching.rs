@@ -228,7 +228,7 @@ fn a_teaching_problem_refuses_bad_state_nodes_instead_of_panicking_later() {
     use qfi::sco::pid::GainCoding;
     use qfi::sco::teach::{Coding, Teaching};
     use qfi::sim::Situation;
-    use qfi::sim::report::CartPoleLoop;
+    use qfi::sim::cartpole::CartPoleLoop;
     let make = |e: Vec<f64>| {
         Teaching::new(
             CartPoleLoop { model: CartPoleModel::Paper },

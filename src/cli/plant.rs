@@ -1,0 +1,108 @@
+//! `--plant`, `--chain`, `--situation`, `--set` and `--seed`, as every command that runs a
+//! plant reads them, and the one place a plant's name becomes its scenario: a command written
+//! once over [`Catalogue`] ([`PlantCommand`]) is called with the scenario `--plant` names
+//! ([`dispatch`]).
+
+use std::path::Path;
+
+use super::CliError;
+use qfi::plant::CartPoleModel;
+use qfi::sim::arm::ManipulatorLoop;
+use qfi::sim::cartpole::CartPoleLoop;
+use qfi::sim::scenario::Catalogue;
+use qfi::sim::{IntegratorKind, PlantName, Situation};
+
+/// The default seed of every random routine (recorded in every output).
+pub const DEFAULT_SEED: u64 = 1;
+
+/// A command written once for every plant family.
+pub trait PlantCommand {
+    /// Runs the command on `plant`, whose runs `scenario` makes.
+    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError>;
+}
+
+/// Runs `command` with the scenario of `--plant` (and `--chain`, the manipulator's chain file,
+/// refused for the other plants).
+pub fn dispatch(plant: &str, chain: Option<&Path>, command: impl PlantCommand) -> Result<(), CliError> {
+    let plant = plant_name(plant)?;
+    match plant.model() {
+        None => {
+            let scenario = match chain {
+                Some(path) => ManipulatorLoop::with_chain(path).map_err(|e| CliError::bad(format!("--chain: {e}")))?,
+                None => ManipulatorLoop::default(),
+            };
+            command.run(plant, scenario)
+        }
+        Some(_) if chain.is_some() => Err(CliError::bad("--chain: only for --plant manipulator")),
+        Some(model) => command.run(plant, CartPoleLoop { model }),
+    }
+}
+
+/// Parses `--plant`.
+pub fn plant_name(name: &str) -> Result<PlantName, CliError> {
+    name.parse().map_err(|e| CliError::bad(format!("--plant: {e}")))
+}
+
+/// Parses `--plant` for a command of the cart-pole's loop only (the cart-pole in either form,
+/// or the wheeled robot, whose situations carry their own plant): its model.
+pub fn plant_model(name: &str) -> Result<(PlantName, CartPoleModel), CliError> {
+    let plant = plant_name(name)?;
+    let model = plant.model().ok_or_else(|| {
+        CliError::bad(format!("--plant {plant}: not for this command (expected cartpole, cartpole-physical or wip)"))
+    })?;
+    Ok((plant, model))
+}
+
+/// Refuses a situation made for another plant than `--plant`.
+pub fn check_plant<S: Catalogue>(plant: PlantName, s: &S::Situation) -> Result<(), CliError> {
+    if S::situation_kind(s) == plant.situation_kind() {
+        return Ok(());
+    }
+    Err(CliError::bad(format!(
+        "--situation {}: a situation of the {} plant, not of --plant {plant} (its situations: {}, or a file)",
+        S::situation_name(s),
+        S::situation_kind(s),
+        plant.presets().join(", ")
+    )))
+}
+
+/// Parses `--integrator`.
+pub fn integrator(name: &str) -> Result<IntegratorKind, CliError> {
+    name.parse().map_err(|e| CliError::bad(format!("--integrator: {e}")))
+}
+
+/// The situation `name` of `--plant`'s scenario (a preset or a file; `flag` names it in an
+/// error), with a duration and the `--set` overrides applied, checked against the plant.
+pub fn load_situation<S: Catalogue>(
+    plant: PlantName,
+    scenario: &S,
+    flag: &str,
+    name: &str,
+    sets: &[String],
+    duration: Option<f64>,
+) -> Result<S::Situation, CliError> {
+    let mut s = scenario.situation(name).map_err(|e| CliError::bad(format!("{flag}: {e}")))?;
+    check_plant::<S>(plant, &s)?;
+    if let Some(d) = duration {
+        S::set(&mut s, &format!("duration={d}")).map_err(|e| CliError::bad(e.flagged("--duration")))?;
+    }
+    for kv in sets {
+        S::set(&mut s, kv).map_err(|e| CliError::bad(e.flagged("--set")))?;
+    }
+    Ok(s)
+}
+
+/// A cart-pole situation (the cart-pole's or the robot's) with `--set` overrides applied, for
+/// the commands of the cart-pole's loop only.
+pub fn situation(name: &str, sets: &[String]) -> Result<Situation, CliError> {
+    let mut s = Situation::load(name).map_err(|e| CliError::bad(format!("--situation: {e}")))?;
+    for kv in sets {
+        s.set(kv).map_err(|e| CliError::bad(e.flagged("--set")))?;
+    }
+    Ok(s)
+}
+
+/// [`check_plant`] for the commands of the cart-pole's loop only.
+pub fn check_cartpole_plant(plant: PlantName, s: &Situation) -> Result<(), CliError> {
+    check_plant::<CartPoleLoop>(plant, s)
+}
