@@ -114,3 +114,38 @@ pub fn throughput(what: &str, runs: usize, seconds: f64, threads: usize) -> Stri
     let plural = if threads == 1 { "" } else { "s" };
     format!("{what}: {runs} runs in {seconds:.2} s on {threads} thread{plural} ({rate:.0} runs/s)")
 }
+
+/// A remote optimisation's bar: one tick per candidate judged (or answered from the evaluation
+/// log), the best fitness so far beside it; hidden when quiet.
+pub struct CandidateBar {
+    bar: indicatif::ProgressBar,
+}
+
+impl CandidateBar {
+    pub fn new(what: &str, expected: usize, quiet: bool) -> CandidateBar {
+        let bar = if quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(expected as u64) };
+        bar.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{prefix} [{bar:30}] {pos}/{len} candidates  {msg}  ({elapsed_precise}, eta {eta})",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
+            .progress_chars("=> "),
+        );
+        bar.set_prefix(format!("remote {what}"));
+        CandidateBar { bar }
+    }
+
+    /// What the optimisation calls after every candidate: `(fitness, from_log)`.
+    pub fn on_eval(&self) -> Box<dyn FnMut(f64, bool) + Send + 'static> {
+        let (tick, mut best) = (self.bar.clone(), f64::INFINITY);
+        Box::new(move |f: f64, recalled: bool| {
+            best = best.min(f);
+            tick.inc(1);
+            tick.set_message(format!("best {best:.6e}{}", if recalled { " (from the log)" } else { "" }));
+        })
+    }
+
+    pub fn finish(&self) {
+        self.bar.finish_and_clear();
+    }
+}

@@ -409,46 +409,36 @@ fn report<T: Transport>(
     }
 }
 
-/// `--optimize kb|qfi-scale`: the GA with candidates judged on the robot.
+/// `--optimize kb|qfi-scale|teach`: the GA with candidates judged on the robot.
 fn optimize(a: RemoteArgs) -> Result<(), CliError> {
-    use qfi::link::tune::{Goal, Judging, OptimizeError, Optimized, Records, Target, kb_document, optimize};
+    use qfi::link::tune::{
+        Judging, OptimizeError, Optimized, Records, RemoteRun, ScheduleShape, Tunable, TunableKind, TuneError, optimize,
+    };
 
     let what = a.optimize.clone().unwrap_or_default();
-    let goal: Goal = what.parse().map_err(|e| CliError::bad(format!("--optimize: {e}")))?;
+    let kind: TunableKind = what.parse().map_err(|e| CliError::bad(format!("--optimize: {e}")))?;
     let spec = ControllerSpec::load(&controller_flag(&a)?, Drives::Loop)?;
-    let target = match (goal, &spec) {
-        (Goal::Kb, ControllerSpec::Fuzzy { kbs, .. }) => Target::kb(kbs[0].clone()).map_err(CliError::bad)?,
-        (Goal::QfiScale, ControllerSpec::Qfi { kbs, correlation, config, .. }) => Target::QfiScale {
-            kbs: kbs.clone(),
-            config: qfi::control::spec::gate_config(kbs, *correlation, config.as_ref()),
-        },
-        (Goal::Teach, ControllerSpec::Pid { gains, .. }) => {
-            let max: [f64; 3] = match a.max_gains.as_slice() {
-                [p, d, i] if [p, d, i].iter().all(|v| v.is_finite() && **v > 0.0) => [*p, *d, *i],
-                _ => {
-                    return Err(CliError::bad(
-                        "--optimize teach: --max-gains KP,KD,KI (three positive numbers) is needed",
-                    ));
-                }
-            };
-            if !a.episodes {
-                return Err(CliError::bad("--optimize teach: a schedule runs from an episode's start: add --episodes"));
+    let mut shape = ScheduleShape { segments: a.segments, max: [0.0; 3] };
+    if kind == TunableKind::Teach {
+        shape.max = match a.max_gains.as_slice() {
+            [p, d, i] if [p, d, i].iter().all(|v| v.is_finite() && **v > 0.0) => [*p, *d, *i],
+            _ => {
+                return Err(CliError::bad("--optimize teach: --max-gains KP,KD,KI (three positive numbers) is needed"));
             }
-            if a.segments == 0 {
-                return Err(CliError::bad("--segments: expected at least 1"));
-            }
-            // The segment length is set once the robot's period is known.
-            Target::Schedule { segments: a.segments, segment: 0.0, max, start: gains[0] }
+        };
+        if !a.episodes {
+            return Err(CliError::bad("--optimize teach: a schedule runs from an episode's start: add --episodes"));
         }
-        (Goal::Teach, _) => {
-            return Err(CliError::bad("--optimize teach: expected --controller pid:KP,KD,KI (the start)"));
+        if a.segments == 0 {
+            return Err(CliError::bad("--segments: expected at least 1"));
         }
-        (Goal::Kb, _) => return Err(CliError::bad("--optimize kb: expected --controller fc:KB.json")),
-        (Goal::QfiScale, _) => {
-            return Err(CliError::bad("--optimize qfi-scale: expected --controller qfi:KB1,KB2[…]"));
+    }
+    let mut target = Tunable::of(kind, &spec, shape).map_err(|e| match e {
+        TuneError::WrongController { kind, expected } => {
+            CliError::bad(format!("--optimize {kind}: expected --controller {expected}"))
         }
-    };
-    let mut target = target;
+        e => CliError::bad(format!("--optimize {e}")),
+    })?;
     let criterion: qfi::sco::Criterion = a.criterion.parse().map_err(CliError::bad)?;
     if a.criterion.contains("entropy_plant") {
         return Err(CliError::bad(
@@ -465,44 +455,23 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
     let control = a.ga.control("remote-ga");
     let mut host = connect(&a.port, a.baud, opts)?;
     let cycles = a.cycles.unwrap_or_else(|| (a.duration / host.period()).round().max(1.0) as u64);
-    if let Target::Schedule { segments, segment, .. } = &mut target {
-        *segment = cycles as f64 * host.period() / *segments as f64;
-    }
+    target.set_length(cycles as f64 * host.period());
     let u_max = u_max_for(a.u_max, &host.info.name)?;
     let judging = Judging { cycles, criterion: criterion.clone(), episode: a.episodes.then(|| reset.clone()), u_max };
     if !a.episodes && !reset.is_empty() {
         host.reset(&reset).map_err(|e| CliError::failed(format!("remote on {}: {e}", a.port)))?;
     }
     let expected = config.population + config.generations * config.population.saturating_sub(config.elitism);
-    let bar = if a.ga.quiet || a.json {
-        indicatif::ProgressBar::hidden()
-    } else {
-        indicatif::ProgressBar::new(expected as u64)
-    };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{prefix} [{bar:30}] {pos}/{len} candidates  {msg}  ({elapsed_precise}, eta {eta})",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar())
-        .progress_chars("=> "),
-    );
-    bar.set_prefix(format!("remote {what}"));
-    let mut best_seen = f64::INFINITY;
-    let tick = bar.clone();
-    let on_eval = Box::new(move |f: f64, recalled: bool| {
-        best_seen = best_seen.min(f);
-        tick.inc(1);
-        tick.set_message(format!("best {best_seen:.6e}{}", if recalled { " (from the log)" } else { "" }));
-    });
+    let bar = super::progress::CandidateBar::new(&what, expected, a.ga.quiet || a.json);
     let log_path = a.ga.checkpoint.as_ref().map(|d| d.join("remote-evaluations.jsonl"));
     // The candidate bar above is the one shown; this one is hidden and writes --log.
     let mut generations =
         super::progress::Progress::new(&format!("remote {what}"), config.generations, true, a.ga.log.as_deref())
             .map_err(CliError::bad)?;
-    let records = Records { log: log_path.as_deref(), on_eval, observer: &mut generations };
+    let records = Records { log: log_path.as_deref(), on_eval: bar.on_eval(), observer: &mut generations };
     let outcome = optimize(&mut host, &target, judging, &config, &control, records);
-    bar.finish_and_clear();
-    let Optimized { result, initial_fitness, judged, recalled } = match outcome {
+    bar.finish();
+    let optimized = match outcome {
         Ok(o) => o,
         Err(OptimizeError::Interrupted { generation }) => {
             host.stop();
@@ -521,57 +490,24 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
             )));
         }
     };
+    let about = RemoteRun {
+        kind,
+        robot: &host.info.name,
+        port: &a.port,
+        controller: &spec.label(),
+        criterion: &criterion,
+        cycles,
+        episodes: a.episodes,
+        reset: &a.reset,
+        seed: config.seed,
+    };
+    let provenance = about.provenance(&optimized);
+    let Optimized { result, initial_fitness, judged, recalled } = optimized;
     let best_fitness = result.state.best_fitness;
     let improved = best_fitness < initial_fitness;
-    let provenance = json!({
-        "tool": format!("qfi {}", env!("CARGO_PKG_VERSION")),
-        "method": format!("remote optimisation ({what}) on robot `{}` over {}", host.info.name, a.port),
-        "controller": spec.label(),
-        "criterion": criterion.to_string(),
-        "cycles_per_candidate": cycles,
-        "episodes": a.episodes,
-        "reset": a.reset,
-        "seed": config.seed,
-        "initial_fitness": initial_fitness,
-        "best_fitness": best_fitness,
-        "improved": improved,
-        "generations": result.state.generation,
-        "evaluations": result.state.evaluations,
-        "stop": result.reason,
-        "history": result.state.history.iter().map(|g| json!([g.generation, g.best, g.mean])).collect::<Vec<_>>(),
-    });
     if let Some(path) = &a.best {
-        let text = match &target {
-            Target::Kb { .. } => {
-                let kb = target.kb_of(&result.best).unwrap_or_else(|| unreachable!());
-                qfi::fuzzy::format::json::to_string(&kb_document(kb, &provenance))
-            }
-            Target::Schedule { .. } => {
-                let fitness = provenance["best_fitness"].to_string();
-                let about = RecordedSignal {
-                    port: &a.port,
-                    criterion: &a.criterion,
-                    reset: &a.reset,
-                    seed: a.ga.seed,
-                    fitness: &fitness,
-                };
-                let ts =
-                    teaching_signal(&mut host, &target, &result.best, &reset, cycles, u_max, &about).map_err(|e| {
-                        match e {
-                            e @ (RecordError::Controller(_) | RecordError::NotASchedule) => CliError::bad(e),
-                            e => CliError::failed(format!("remote on {}: {e}", a.port)),
-                        }
-                    })?;
-                ts.to_csv()
-            }
-            Target::QfiScale { .. } => {
-                let cfg = target.config_of(&result.best).unwrap_or_else(|| unreachable!());
-                let prov_path = path.with_extension("provenance.json");
-                emit(Some(&prov_path), &(serde_json::to_string_pretty(&provenance).unwrap_or_default() + "\n"))?;
-                serde_json::to_string_pretty(&cfg).unwrap_or_default() + "\n"
-            }
-        };
-        emit(Some(path), &text)?;
+        let recording = Recording { reset: &reset, cycles, u_max };
+        write_best(&a, path, &mut host, &target, &result.best, &provenance, recording)?;
     }
     host.stop();
     let s = &host.stats;
@@ -614,4 +550,54 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
             ),
         )
     }
+}
+
+/// How the best schedule's teaching signal is recorded on the robot.
+struct Recording<'a> {
+    reset: &'a [(String, String)],
+    cycles: u64,
+    u_max: f64,
+}
+
+/// `--best FILE`: the best KB (a KB document), the best gate settings (with their provenance
+/// beside them), or the teaching signal of the best schedule, recorded on the robot.
+fn write_best<T: Transport>(
+    a: &RemoteArgs,
+    path: &std::path::Path,
+    host: &mut Host<T>,
+    target: &qfi::link::tune::Tunable,
+    best: &[f64],
+    provenance: &serde_json::Value,
+    recording: Recording<'_>,
+) -> Result<(), CliError> {
+    use qfi::link::tune::{Tunable, kb_document};
+    let text = match target {
+        Tunable::Kb { .. } => {
+            let kb = target.kb_of(best).unwrap_or_else(|| unreachable!("a kb target makes a KB"));
+            qfi::fuzzy::format::json::to_string(&kb_document(kb, provenance))
+        }
+        Tunable::Schedule { .. } => {
+            let fitness = provenance["best_fitness"].to_string();
+            let about = RecordedSignal {
+                port: &a.port,
+                criterion: &a.criterion,
+                reset: &a.reset,
+                seed: a.ga.seed,
+                fitness: &fitness,
+            };
+            let Recording { reset, cycles, u_max } = recording;
+            let signal = teaching_signal(host, target, best, reset, cycles, u_max, &about).map_err(|e| match e {
+                e @ (RecordError::Controller(_) | RecordError::NotASchedule) => CliError::bad(e),
+                e => CliError::failed(format!("remote on {}: {e}", a.port)),
+            })?;
+            signal.to_csv()
+        }
+        Tunable::QfiScale { .. } => {
+            let cfg = target.config_of(best).unwrap_or_else(|| unreachable!("a qfi-scale target makes settings"));
+            let prov_path = path.with_extension("provenance.json");
+            emit(Some(&prov_path), &(serde_json::to_string_pretty(provenance).unwrap_or_default() + "\n"))?;
+            serde_json::to_string_pretty(&cfg).unwrap_or_default() + "\n"
+        }
+    };
+    emit(Some(path), &text)
 }

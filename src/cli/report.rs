@@ -213,7 +213,14 @@ pub(super) fn check_seeds(n: u64, first: u64) -> Result<(), CliError> {
 fn warn_design_seeds(controllers: &[ControllerSpec], seeds: &[u64]) {
     let (Some(&lo), Some(&hi)) = (seeds.first(), seeds.last()) else { return };
     for c in controllers {
-        let overlap: Vec<u64> = c.design_seeds().into_iter().filter(|s| (lo..=hi).contains(s)).collect();
+        let design = match c.design_seeds() {
+            Ok(seeds) => seeds,
+            Err(e) => {
+                eprintln!("warning: {}: cannot tell which seeds its design used: {e}", c.label());
+                continue;
+            }
+        };
+        let overlap: Vec<u64> = design.into_iter().filter(|s| (lo..=hi).contains(s)).collect();
         if !overlap.is_empty() {
             eprintln!(
                 "warning: {}: its design used seeds {overlap:?} among this report's seeds {lo}–{hi}; those runs are not fresh (use --seed past them)",

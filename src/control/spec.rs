@@ -373,51 +373,90 @@ impl ControllerSpec {
     }
 
     /// The noise seeds the design steps behind this controller saw, as their files record them
-    /// (`design_seeds`, or the older `noise_seeds`, anywhere in a file's provenance, and in a
-    /// KB's teaching-signal metadata). Files without provenance add nothing.
-    pub fn design_seeds(&self) -> Vec<u64> {
+    /// (`design_seeds`, or the older `noise_seeds`, anywhere in a JSON file's provenance, in a
+    /// KB's teaching-signal metadata, and in a CSV's `# noise_seeds: [1, 2, 3]` comment lines).
+    /// Files without provenance add nothing; a QFI config's `.provenance.json` beside it may be
+    /// absent. A seed list that is not one is an error, not nothing.
+    pub fn design_seeds(&self) -> Result<Vec<u64>, SeedsError> {
         design_seeds_in(&self.files())
     }
 }
 
-/// The design seeds the JSON files among `files` record (see [`ControllerSpec::design_seeds`]),
-/// sorted and without repeats.
-pub fn design_seeds_in(files: &[PathBuf]) -> Vec<u64> {
+/// A file whose record of design seeds cannot be read.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum SeedsError {
+    #[error(transparent)]
+    Read(#[from] FormatError),
+    #[error("{}: not JSON ({message})", .file.display())]
+    NotJson { file: PathBuf, message: String },
+    #[error("{}: {key}: expected a list of whole-number seeds, found `{found}`", .file.display())]
+    NotSeeds { file: PathBuf, key: String, found: String },
+}
+
+/// The keys under which a file records the noise seeds its design saw.
+const SEED_KEYS: [&str; 2] = ["design_seeds", "noise_seeds"];
+
+/// The design seeds the files record (see [`ControllerSpec::design_seeds`]), sorted and
+/// without repeats.
+pub fn design_seeds_in(files: &[PathBuf]) -> Result<Vec<u64>, SeedsError> {
     let mut seeds = Vec::new();
     for f in files {
-        let Ok(text) = read_text(f) else { continue };
-        let Ok(v) = serde_json::from_str::<serde_json::Value>(&text) else { continue };
-        collect_seeds(&v, &mut seeds);
+        if crate::shipped::get(f).is_none() && !f.exists() {
+            continue;
+        }
+        let text = read_text(f)?;
+        if f.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+            let v = serde_json::from_str::<serde_json::Value>(&text)
+                .map_err(|e| SeedsError::NotJson { file: f.clone(), message: e.to_string() })?;
+            collect_seeds(&v, f, &mut seeds)?;
+        } else {
+            // A CSV's metadata: `# key: value` comment lines.
+            for line in text.lines() {
+                let Some((key, value)) = line.strip_prefix('#').and_then(|l| l.split_once(':')) else { continue };
+                if SEED_KEYS.contains(&key.trim()) {
+                    seed_list(&serde_json::Value::String(value.trim().to_string()), f, key.trim(), &mut seeds)?;
+                }
+            }
+        }
     }
     seeds.sort_unstable();
     seeds.dedup();
-    seeds
+    Ok(seeds)
 }
 
 /// Every `design_seeds` / `noise_seeds` list under `v` (as a JSON array of integers, or as the
 /// text of one, the way a teaching signal's `# noise_seeds: [1, 2, 3]` line is kept).
-fn collect_seeds(v: &serde_json::Value, out: &mut Vec<u64>) {
+fn collect_seeds(v: &serde_json::Value, file: &Path, out: &mut Vec<u64>) -> Result<(), SeedsError> {
     match v {
         serde_json::Value::Object(map) => {
             for (k, x) in map {
-                if k == "design_seeds" || k == "noise_seeds" {
-                    let list = match x {
-                        serde_json::Value::String(s) => {
-                            serde_json::from_str::<serde_json::Value>(s).unwrap_or_default()
-                        }
-                        other => other.clone(),
-                    };
-                    if let Some(a) = list.as_array() {
-                        out.extend(a.iter().filter_map(|n| n.as_u64()));
-                    }
+                if SEED_KEYS.contains(&k.as_str()) {
+                    seed_list(x, file, k, out)?;
                 } else {
-                    collect_seeds(x, out);
+                    collect_seeds(x, file, out)?;
                 }
             }
         }
-        serde_json::Value::Array(a) => a.iter().for_each(|x| collect_seeds(x, out)),
+        serde_json::Value::Array(a) => {
+            for x in a {
+                collect_seeds(x, file, out)?;
+            }
+        }
         _ => {}
     }
+    Ok(())
+}
+
+/// One seed list: a JSON array of whole numbers, or the text of one.
+fn seed_list(x: &serde_json::Value, file: &Path, key: &str, out: &mut Vec<u64>) -> Result<(), SeedsError> {
+    let bad = || SeedsError::NotSeeds { file: file.to_path_buf(), key: key.to_string(), found: x.to_string() };
+    let list = match x {
+        serde_json::Value::String(s) => serde_json::from_str::<serde_json::Value>(s).map_err(|_| bad())?,
+        other => other.clone(),
+    };
+    let seeds: Option<Vec<u64>> = list.as_array().ok_or_else(bad)?.iter().map(|n| n.as_u64()).collect();
+    out.extend(seeds.ok_or_else(bad)?);
+    Ok(())
 }
 
 /// The gate configuration of `qfi:KB1,KB2…[:CORRELATION][@CONFIG]`: the file's, or else the

@@ -54,38 +54,44 @@ pub enum TuneError {
     OtherProblem(PathBuf),
     #[error("{}:{line}: {message}", .path.display())]
     LogLine { path: PathBuf, line: usize, message: String },
+    /// The controller is not one this kind of tuning starts from.
+    #[error("{kind}: expected a controller {expected}")]
+    WrongController { kind: &'static str, expected: &'static str },
 }
 
 /// What a remote optimisation tunes (`--optimize`): a KB's rule consequents, the QFI gate's
 /// scaling factors, or a gain schedule whose run on the robot is a teaching signal.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Goal {
+pub enum TunableKind {
     Kb,
     QfiScale,
     Teach,
 }
 
-impl Goal {
+impl TunableKind {
     pub fn as_str(self) -> &'static str {
         match self {
-            Goal::Kb => "kb",
-            Goal::QfiScale => "qfi-scale",
-            Goal::Teach => "teach",
+            TunableKind::Kb => "kb",
+            TunableKind::QfiScale => "qfi-scale",
+            TunableKind::Teach => "teach",
         }
     }
 }
 
-impl std::str::FromStr for Goal {
+impl std::str::FromStr for TunableKind {
     type Err = crate::choice::UnknownName;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        crate::choice::pick(s, &[("kb", Goal::Kb), ("qfi-scale", Goal::QfiScale), ("teach", Goal::Teach)])
+        crate::choice::pick(
+            s,
+            &[("kb", TunableKind::Kb), ("qfi-scale", TunableKind::QfiScale), ("teach", TunableKind::Teach)],
+        )
     }
 }
 
 /// What the GA may change.
 #[derive(Debug, Clone)]
-pub enum Target {
+pub enum Tunable {
     /// The rule consequents of one KB.
     Kb { base: Engine, slots: Vec<Slot> },
     /// The scaling factors of a QFI controller over these KBs.
@@ -104,10 +110,62 @@ pub enum Slot {
     Choice { block: usize, rule: usize, conclusion: usize },
 }
 
-impl Target {
+/// A gain schedule's shape, for [`Tunable::of`] with [`TunableKind::Teach`]: `segments` gain
+/// triples, each within `[0, max]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScheduleShape {
+    pub segments: usize,
+    pub max: [f64; 3],
+}
+
+impl Tunable {
+    /// What `kind` tunes of the controller `spec` starts from: its KB's consequents (`kb`, an
+    /// `fc:` controller), its gate's scaling factors (`qfi-scale`, a `qfi:` controller, its
+    /// settings the file's or the defaults), or a step-coded schedule starting from its gains
+    /// everywhere (`teach`, a `pid:` controller, shaped by `schedule`; the segment length is
+    /// set once the robot's period is known: [`Tunable::set_length`]).
+    pub fn of(
+        kind: TunableKind,
+        spec: &crate::control::ControllerSpec,
+        schedule: ScheduleShape,
+    ) -> Result<Tunable, TuneError> {
+        use crate::control::ControllerSpec;
+        let wrong = |expected| TuneError::WrongController { kind: kind.as_str(), expected };
+        match (kind, spec) {
+            (TunableKind::Kb, ControllerSpec::Fuzzy { kbs, .. }) => Tunable::kb(kbs[0].clone()),
+            (TunableKind::QfiScale, ControllerSpec::Qfi { kbs, correlation, config, .. }) => Ok(Tunable::QfiScale {
+                kbs: kbs.clone(),
+                config: crate::control::spec::gate_config(kbs, *correlation, config.as_ref()),
+            }),
+            (TunableKind::Teach, ControllerSpec::Pid { gains, .. }) => {
+                Ok(Tunable::Schedule { segments: schedule.segments, segment: 0.0, max: schedule.max, start: gains[0] })
+            }
+            (TunableKind::Kb, _) => Err(wrong("fc:KB.json")),
+            (TunableKind::QfiScale, _) => Err(wrong("qfi:KB1,KB2[…]")),
+            (TunableKind::Teach, _) => Err(wrong("pid:KP,KD,KI (the start)")),
+        }
+    }
+
+    /// Which kind of tuning this is.
+    pub fn kind(&self) -> TunableKind {
+        match self {
+            Tunable::Kb { .. } => TunableKind::Kb,
+            Tunable::QfiScale { .. } => TunableKind::QfiScale,
+            Tunable::Schedule { .. } => TunableKind::Teach,
+        }
+    }
+
+    /// A schedule's segments share `length` seconds (one candidate's run); nothing for the
+    /// other kinds.
+    pub fn set_length(&mut self, length: f64) {
+        if let Tunable::Schedule { segments, segment, .. } = self {
+            *segment = length / *segments as f64;
+        }
+    }
+
     /// The consequents of `kb` as genes: its Constant output terms when every output term is
     /// one (Takagi–Sugeno KBs as `sco train` writes them), else each rule's term choice.
-    pub fn kb(kb: Engine) -> Result<Target, TuneError> {
+    pub fn kb(kb: Engine) -> Result<Tunable, TuneError> {
         let all_constant = kb
             .outputs
             .iter()
@@ -127,13 +185,13 @@ impl Target {
         if slots.is_empty() {
             return Err(TuneError::NoConsequents(kb.name.clone()));
         }
-        Ok(Target::Kb { base: kb, slots })
+        Ok(Tunable::Kb { base: kb, slots })
     }
 
     /// The GA's genes.
     pub fn genes(&self) -> Vec<Gene> {
         match self {
-            Target::Kb { base, slots } => slots
+            Tunable::Kb { base, slots } => slots
                 .iter()
                 .map(|s| match *s {
                     Slot::Constant { output, .. } => {
@@ -146,10 +204,10 @@ impl Target {
                     }
                 })
                 .collect(),
-            Target::QfiScale { config, .. } => {
+            Tunable::QfiScale { config, .. } => {
                 config.ranges.map(|(_, hi)| Gene::Real { lo: 0.0, hi: 2.0 * hi.max(1e-9) }).to_vec()
             }
-            Target::Schedule { segments, max, .. } => {
+            Tunable::Schedule { segments, max, .. } => {
                 (0..*segments).flat_map(|_| max.map(|hi| Gene::Real { lo: 0.0, hi })).collect()
             }
         }
@@ -158,7 +216,7 @@ impl Target {
     /// The genome of the controller as given (the GA's first individual).
     pub fn initial(&self) -> Vec<f64> {
         match self {
-            Target::Kb { base, slots } => slots
+            Tunable::Kb { base, slots } => slots
                 .iter()
                 .map(|s| match *s {
                     Slot::Constant { output, term } => match base.outputs[output].terms[term].shape {
@@ -170,8 +228,8 @@ impl Target {
                     }
                 })
                 .collect(),
-            Target::QfiScale { config, .. } => config.q.to_vec(),
-            Target::Schedule { segments, start, .. } => {
+            Tunable::QfiScale { config, .. } => config.q.to_vec(),
+            Tunable::Schedule { segments, start, .. } => {
                 (0..*segments).flat_map(|_| [start.kp, start.kd, start.ki]).collect()
             }
         }
@@ -179,13 +237,13 @@ impl Target {
 
     /// The gain schedule a genome encodes (`teach` only).
     pub fn schedule_of(&self, x: &[f64]) -> Option<Vec<Gains>> {
-        let Target::Schedule { .. } = self else { return None };
+        let Tunable::Schedule { .. } = self else { return None };
         Some(x.chunks_exact(3).map(|g| Gains { kp: g[0], kd: g[1], ki: g[2] }).collect())
     }
 
     /// The KB a genome encodes (`kb` only).
     pub fn kb_of(&self, x: &[f64]) -> Option<Engine> {
-        let Target::Kb { base, slots } = self else { return None };
+        let Tunable::Kb { base, slots } = self else { return None };
         let mut kb = base.clone();
         for (s, &v) in slots.iter().zip(x) {
             match *s {
@@ -200,7 +258,7 @@ impl Target {
 
     /// The gate config a genome encodes (`qfi-scale` only).
     pub fn config_of(&self, x: &[f64]) -> Option<GateConfig> {
-        let Target::QfiScale { config, .. } = self else { return None };
+        let Tunable::QfiScale { config, .. } = self else { return None };
         let mut c = config.clone();
         c.q = [x[0], x[1], x[2]];
         Some(c)
@@ -215,18 +273,18 @@ impl Target {
         f: impl FnOnce(&mut dyn Controller) -> R,
     ) -> Result<R, ControllerError> {
         match self {
-            Target::Kb { .. } => {
+            Tunable::Kb { .. } => {
                 let kb = self.kb_of(x).unwrap_or_else(|| unreachable!());
                 let mut c = PidController::new(FuzzyGains::new(&kb)?, ts, u_max);
                 Ok(f(&mut c))
             }
-            Target::QfiScale { kbs, .. } => {
+            Tunable::QfiScale { kbs, .. } => {
                 let refs: Vec<&Engine> = kbs.iter().collect();
                 let cfg = self.config_of(x).unwrap_or_else(|| unreachable!());
                 let mut c = PidController::new(QfiGains::new(&refs, cfg, ts)?, ts, u_max);
                 Ok(f(&mut c))
             }
-            Target::Schedule { segment, .. } => {
+            Tunable::Schedule { segment, .. } => {
                 let schedule = self.schedule_of(x).unwrap_or_default();
                 let mut c = PidController::new(TimeSchedule::new(schedule, *segment), ts, u_max);
                 Ok(f(&mut c))
@@ -236,13 +294,13 @@ impl Target {
 
     fn describe(&self) -> String {
         match self {
-            Target::Kb { base, slots } => format!("kb {} with {} consequents", base.name, slots.len()),
-            Target::QfiScale { kbs, config } => format!(
+            Tunable::Kb { base, slots } => format!("kb {} with {} consequents", base.name, slots.len()),
+            Tunable::QfiScale { kbs, config } => format!(
                 "qfi-scale over {} with {:?}",
                 kbs.iter().map(|k| k.name.as_str()).collect::<Vec<_>>().join(","),
                 serde_json::to_string(config).unwrap_or_default()
             ),
-            Target::Schedule { segments, segment, max, start } => {
+            Tunable::Schedule { segments, segment, max, start } => {
                 format!("teach {segments} segments of {segment} s, max {max:?}, start {start:?}")
             }
         }
@@ -360,7 +418,7 @@ pub struct Judging {
 /// The GA problem: candidates judged on the robot.
 pub struct RemoteTuning<'a, T: Transport> {
     host: Mutex<&'a mut Host<T>>,
-    target: &'a Target,
+    target: &'a Tunable,
     judging: Judging,
     genes: Vec<Gene>,
     log: Mutex<EvalLog>,
@@ -378,7 +436,7 @@ pub struct RemoteTuning<'a, T: Transport> {
 impl<'a, T: Transport> RemoteTuning<'a, T> {
     pub fn new(
         host: &'a mut Host<T>,
-        target: &'a Target,
+        target: &'a Tunable,
         judging: Judging,
         log_path: Option<&Path>,
         interrupt: Arc<AtomicBool>,
@@ -570,12 +628,12 @@ pub struct Records<'a> {
 }
 
 /// The remote optimisation: the GA over `target`'s genes, started from the given controller
-/// ([`Target::initial`]), every candidate judged on the robot as `judging` says, one at a time
+/// ([`Tunable::initial`]), every candidate judged on the robot as `judging` says, one at a time
 /// (there is one robot), recorded as `records` says; the interrupt of `control` stops the run
 /// between candidates.
 pub fn optimize<'a, T: Transport>(
     host: &'a mut Host<T>,
-    target: &'a Target,
+    target: &'a Tunable,
     judging: Judging,
     config: &crate::sco::GaConfig,
     control: &crate::sco::RunControl,
@@ -606,6 +664,47 @@ pub fn optimize<'a, T: Transport>(
         judged: problem.judged.load(Ordering::SeqCst),
         recalled: problem.recalled.load(Ordering::SeqCst),
     })
+}
+
+/// What a remote optimisation was, as the files it writes record it.
+#[derive(Debug, Clone, Copy)]
+pub struct RemoteRun<'a> {
+    pub kind: TunableKind,
+    /// The robot's name and the port it is on.
+    pub robot: &'a str,
+    pub port: &'a str,
+    /// The given controller's label.
+    pub controller: &'a str,
+    pub criterion: &'a Criterion,
+    pub cycles: u64,
+    pub episodes: bool,
+    pub reset: &'a [String],
+    pub seed: u64,
+}
+
+impl RemoteRun<'_> {
+    /// The provenance of what `optimized` found: the run, the given controller's score and the
+    /// best, and the GA's history.
+    pub fn provenance(&self, optimized: &Optimized) -> serde_json::Value {
+        let state = &optimized.result.state;
+        json!({
+            "tool": format!("qfi {}", env!("CARGO_PKG_VERSION")),
+            "method": format!("remote optimisation ({}) on robot `{}` over {}", self.kind.as_str(), self.robot, self.port),
+            "controller": self.controller,
+            "criterion": self.criterion.to_string(),
+            "cycles_per_candidate": self.cycles,
+            "episodes": self.episodes,
+            "reset": self.reset,
+            "seed": self.seed,
+            "initial_fitness": optimized.initial_fitness,
+            "best_fitness": state.best_fitness,
+            "improved": state.best_fitness < optimized.initial_fitness,
+            "generations": state.generation,
+            "evaluations": state.evaluations,
+            "stop": optimized.result.reason,
+            "history": state.history.iter().map(|g| json!([g.generation, g.best, g.mean])).collect::<Vec<_>>(),
+        })
+    }
 }
 
 /// The KB document of a `kb` target's best genome: its provenance fields from `provenance`
@@ -658,14 +757,14 @@ pub enum RecordError {
 /// robot ends with a plant failure records nothing.
 pub fn teaching_signal<T: Transport>(
     host: &mut Host<T>,
-    target: &Target,
+    target: &Tunable,
     best: &[f64],
     reset: &[(String, String)],
     cycles: u64,
     u_max: f64,
     about: &RecordedSignal<'_>,
 ) -> Result<TeachingSignal, RecordError> {
-    let Target::Schedule { segment, segments, .. } = *target else {
+    let Tunable::Schedule { segment, segments, .. } = *target else {
         return Err(RecordError::NotASchedule);
     };
     host.reset(reset)?;

@@ -20,7 +20,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 use super::plot::PlotError;
-use super::run::{Diagnostics, IntegratorKind, RunOutput, Trace};
+use super::run::{DiagnosticsRecorder, IntegratorKind, RunOutput, Trace};
 use super::scenario::{Catalogue, Cell, Design, Reporting, RunMetrics, Scenario, SimulateError};
 use super::situation::{Role, SetError, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
@@ -333,7 +333,7 @@ pub fn simulate_arm(
     let mut signals = Vec::new();
     let mut t = 0.0;
     let mut last_outside = 0.0;
-    let mut diagnostics = Diagnostics::default();
+    let mut diagnostics = DiagnosticsRecorder::default();
     let limits: Vec<f64> = s.arm.links.iter().map(|l| l.torque_max).collect();
     'samples: for k in 0..s.samples() {
         t = k as f64 * s.ts;

@@ -21,7 +21,7 @@ pub use metrics::{Failure, Metrics};
 pub use plant_name::PlantName;
 pub use rig::Rig;
 pub use run::{
-    Diagnostics, IntegratorKind, RunOutput, Trace, simulate_cartpole, simulate_cartpole_metrics,
+    DiagnosticsRecorder, IntegratorKind, RunOutput, Trace, simulate_cartpole, simulate_cartpole_metrics,
     simulate_cartpole_with, simulate_spec, simulate_spec_with,
 };
 pub use situation::{Disturbance, Init, Role, Situation};

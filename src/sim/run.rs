@@ -16,7 +16,7 @@ use crate::plant::{AnyPlant, CartPoleModel, Integrator, Rk4, Rk45};
 /// nothing after the first sample. The cart-pole's loop and the arm's share it: one PID or one
 /// per joint, one actuator or one per joint.
 #[derive(Debug, Clone, Default)]
-pub struct Diagnostics {
+pub struct DiagnosticsRecorder {
     probe: SampleProbe,
     samples: usize,
     no_rule: Vec<usize>,
@@ -29,9 +29,9 @@ pub struct Diagnostics {
     qubits_at_bound: usize,
 }
 
-/// What [`Diagnostics`] found over a run.
+/// What [`DiagnosticsRecorder`] found over a run.
 #[derive(Debug, Clone, PartialEq)]
-pub struct RunDiagnostics {
+pub struct Diagnostics {
     pub no_rule_fraction: Vec<f64>,
     pub saturation_fraction: f64,
     /// Per PID (empty without one).
@@ -40,7 +40,7 @@ pub struct RunDiagnostics {
     pub qubit_bound_fraction: Option<f64>,
 }
 
-impl Diagnostics {
+impl DiagnosticsRecorder {
     /// Records one sample: the gains each PID applied (none without a PID), what the
     /// controller's probe says, and the applied commands against their limits.
     #[inline]
@@ -89,12 +89,12 @@ impl Diagnostics {
     }
 
     /// The fractions and gain statistics.
-    pub fn finish(&self) -> RunDiagnostics {
+    pub fn finish(&self) -> Diagnostics {
         let n = self.samples.max(1) as f64;
         let sd = |a: (f64, f64)| {
             if self.gain_samples > 1 { (a.1 / (self.gain_samples - 1) as f64).max(0.0).sqrt() } else { 0.0 }
         };
-        RunDiagnostics {
+        Diagnostics {
             no_rule_fraction: self.no_rule.iter().map(|&c| c as f64 / n).collect(),
             saturation_fraction: self.saturated as f64 / self.actuator_samples.max(1) as f64,
             gain_mean: self.gains.iter().map(|[p, d, i]| Gains { kp: p.0, kd: d.0, ki: i.0 }).collect(),
@@ -106,7 +106,7 @@ impl Diagnostics {
 
 impl Metrics {
     /// Takes a run's diagnostics (one PID).
-    fn set_diagnostics(&mut self, d: RunDiagnostics) {
+    fn set_diagnostics(&mut self, d: Diagnostics) {
         self.no_rule_fraction = d.no_rule_fraction;
         self.saturation_fraction = d.saturation_fraction;
         self.gain_mean = d.gain_mean.first().copied();
@@ -277,7 +277,7 @@ fn run<I: Integrator>(
     });
     let mut signals = Vec::new();
     let mut u = [0.0f64];
-    let mut diagnostics = (detail != Detail::Metrics).then(Diagnostics::default);
+    let mut diagnostics = (detail != Detail::Metrics).then(DiagnosticsRecorder::default);
     let u_max = s.plant.u_max();
     for _ in 0..s.samples() {
         let t = rig.time();

@@ -4,7 +4,7 @@
 use std::str::FromStr;
 
 use qfi::link::host::Sending;
-use qfi::link::tune::Goal;
+use qfi::link::tune::TunableKind;
 use qfi::sco::teach::CodingKind;
 use qfi::sco::train::{Model, Refine};
 use qfi::sim::{IntegratorKind, PlantName};
@@ -19,9 +19,9 @@ fn each_set_reads_its_names_and_lists_them_when_refusing() {
     assert_eq!("gains".parse::<Sending>().unwrap(), Sending::Gains);
     assert_eq!("force".parse::<Sending>().unwrap(), Sending::Force);
     refuses::<Sending, _>("expected force or gains");
-    assert_eq!("qfi-scale".parse::<Goal>().unwrap(), Goal::QfiScale);
-    assert_eq!(Goal::Teach.as_str().parse::<Goal>().unwrap(), Goal::Teach);
-    refuses::<Goal, _>("expected kb, qfi-scale or teach");
+    assert_eq!("qfi-scale".parse::<TunableKind>().unwrap(), TunableKind::QfiScale);
+    assert_eq!(TunableKind::Teach.as_str().parse::<TunableKind>().unwrap(), TunableKind::Teach);
+    refuses::<TunableKind, _>("expected kb, qfi-scale or teach");
     assert_eq!("state".parse::<CodingKind>().unwrap(), CodingKind::State);
     refuses::<CodingKind, _>("expected time or state");
     assert_eq!("tsukamoto".parse::<Model>().unwrap(), Model::Tsukamoto);

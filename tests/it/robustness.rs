@@ -187,6 +187,44 @@ fn report_warns_when_test_seeds_overlap_design_seeds() {
     let o = qfi(&["report", "--situations", "S1", "--seeds", "2", "--controllers", "pid:kb/cartpole/pid-s1.json", QFI]);
     assert!(o.status.success());
     assert!(!stderr(&o).contains("warning"), "{}", stderr(&o));
+
+    // A teaching signal keeps its seeds in a CSV comment line (`# noise_seeds: [1, 2]`); a
+    // schedule replayed from it is checked too (it was not: only JSON files were read).
+    let dir = tempfile::tempdir().unwrap();
+    let ts = dir.path().join("ts.csv");
+    let ts = ts.to_str().unwrap();
+    let o = qfi(&[
+        "sco",
+        "teach",
+        "--segments",
+        "2",
+        "--population",
+        "4",
+        "--generations",
+        "1",
+        "--noise-seeds",
+        "2",
+        "--out",
+        ts,
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::read_to_string(ts).unwrap().contains("# noise_seeds: [1, 2]"));
+    let spec = format!("schedule:{ts}");
+    let o = qfi(&["report", "--situations", "S1", "--seeds", "2", "--seed", "2", "--controllers", &spec]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains(&format!("warning: {spec}: its design used seeds [2]")), "{}", stderr(&o));
+    // A seed list that is not one is said, not taken for none.
+    let bad = dir.path().join("pid.json");
+    let text = std::fs::read_to_string("kb/cartpole/pid-s1.json").unwrap();
+    let broken = text.replacen("\"noise_seeds\": [", "\"noise_seeds\": [\"one\", ", 1);
+    assert_ne!(broken, text);
+    std::fs::write(&bad, broken).unwrap();
+    let spec = format!("pid:{}", bad.display());
+    let o = qfi(&["report", "--situations", "S1", "--seeds", "1", "--controllers", &spec]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("cannot tell which seeds its design used") && e.contains("noise_seeds: expected a list"), "{e}");
 }
 
 #[test]
