@@ -9,12 +9,12 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use qfi::control::Controller;
 use qfi::control::{ControllerSpec, Drives};
-use qfi::plant::arm::{Arm, ArmParams};
+use qfi::plant::manipulator::{Manipulator, ManipulatorParams};
 use qfi::plant::{Integrator, Rk4};
-use qfi::sim::arm::ArmSituation;
+use qfi::sim::manipulator::ManipulatorSituation;
 
 fn arm(c: &mut Criterion) {
-    let arm = Arm::new(ArmParams::default());
+    let arm = Manipulator::new(ManipulatorParams::default());
     let q = [0.2, 0.3, -0.2, 0.1, 0.4, -0.3, 0.2];
     let qd = [0.1, -0.2, 0.3, 0.0, 0.5, -0.1, 0.2];
     c.bench_function("arm7/mass_matrix", |b| b.iter(|| black_box(arm.mass_matrix(black_box(&q)))));
@@ -39,8 +39,8 @@ fn arm(c: &mut Criterion) {
 /// state, then one RK4 step of the arm under its torques. The state is reset every 1000
 /// iterations so the run stays near the arm's working region.
 fn iteration(c: &mut Criterion, name: &str, spec: &ControllerSpec) {
-    let s = ArmSituation::preset("nominal").expect("nominal");
-    let arm = Arm::new(s.arm.clone());
+    let s = ManipulatorSituation::preset("nominal").expect("nominal");
+    let arm = Manipulator::new(s.arm.clone());
     let mut ctl = spec.instantiate_joints(&s.joint_loop()).expect("controller");
     let mut rk4 = Rk4::new(14);
     let mut x = [0.0; 14];
@@ -63,8 +63,9 @@ fn iteration(c: &mut Criterion, name: &str, spec: &ControllerSpec) {
 }
 
 fn control(c: &mut Criterion) {
-    let fcs = ControllerSpec::load("fc:kb/manipulator/arm-fc.json", Drives::Chain(7)).expect("the shipped arm-fc.json");
-    let qfi = ControllerSpec::load("qfi:kb/manipulator/arm-fc.json@kb/manipulator/arm-qfi.json", Drives::Chain(7))
+    let fcs =
+        ControllerSpec::load("fc:kb/manipulator/arm-fc.json", Drives::Joints(7)).expect("the shipped arm-fc.json");
+    let qfi = ControllerSpec::load("qfi:kb/manipulator/arm-fc.json@kb/manipulator/arm-qfi.json", Drives::Joints(7))
         .expect("the shipped arm files");
     iteration(c, "arm7/control_iteration/fc7", &fcs);
     iteration(c, "arm7/control_iteration/qfi7", &qfi);

@@ -9,10 +9,10 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use qfi::control::teaching::TeachingSignal;
-use qfi::sco::arm::{DEFAULT_CRITERION, DesignSettings, design};
+use qfi::sco::manipulator::{DEFAULT_CRITERION, DesignSettings, design};
 use qfi::sco::train::{StageControl, TrainConfig, train};
 use qfi::sco::{RunControl, ga};
-use qfi::sim::arm::ArmSituation;
+use qfi::sim::manipulator::ManipulatorSituation;
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
@@ -58,7 +58,7 @@ fn chain(c: &mut Criterion) {
 }
 
 fn arm_design(c: &mut Criterion) {
-    let situation = ArmSituation::preset("nominal").expect("nominal");
+    let situation = ManipulatorSituation::preset("nominal").expect("nominal");
     let settings = DesignSettings {
         situation,
         criterion: DEFAULT_CRITERION.parse().expect("criterion"),

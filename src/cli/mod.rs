@@ -13,7 +13,7 @@ pub mod report;
 pub mod robot;
 pub mod runs;
 pub mod sco;
-pub mod sco_arm;
+pub mod sco_manipulator;
 pub mod shard;
 pub mod simulate;
 pub mod situation;
@@ -126,7 +126,7 @@ fn outputs(command: &Command) -> Vec<(&'static str, &std::path::Path)> {
         Command::Sco(sco::ScoCommand::Qfi(a)) => vec![opt("--out", &a.out), opt("--log", &a.ga.log)],
         Command::Sco(sco::ScoCommand::Teach(a)) => vec![Some(("--out", a.out.as_path())), opt("--log", &a.ga.log)],
         Command::Sco(sco::ScoCommand::Train(a)) => vec![Some(("--out", a.out.as_path()))],
-        Command::Sco(sco::ScoCommand::Arm(a)) => vec![Some(("--out", a.out.as_path()))],
+        Command::Sco(sco::ScoCommand::Manipulator(a)) => vec![Some(("--out", a.out.as_path()))],
         Command::Quantum(quantum::QuantumCommand::Grover(a)) => vec![opt("--plot", &a.plot)],
         Command::Robot(a) => vec![opt("--log", &a.log)],
         Command::Remote(a) => vec![opt("--out", &a.out), opt("--best", &a.best), opt("--log", &a.ga.log)],
@@ -138,8 +138,9 @@ fn outputs(command: &Command) -> Vec<(&'static str, &std::path::Path)> {
 /// Refuses, before any work, an output that cannot be written: its directory missing or not
 /// writable, or the path a directory (a long run must not fail only at its end).
 fn check_outputs(command: &Command) -> Result<(), CliError> {
-    let arm_dir = matches!(command, Command::Sco(sco::ScoCommand::Arm(_)) | Command::Kb(kb::KbCommand::ExportC(_)))
-        || matches!(command, Command::Gate(g) if g.command.is_some());
+    let arm_dir =
+        matches!(command, Command::Sco(sco::ScoCommand::Manipulator(_)) | Command::Kb(kb::KbCommand::ExportC(_)))
+            || matches!(command, Command::Gate(g) if g.command.is_some());
     for (flag, path) in outputs(command) {
         let dir = match path.parent() {
             Some(d) if !d.as_os_str().is_empty() => d,

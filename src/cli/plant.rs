@@ -7,8 +7,8 @@ use std::path::Path;
 
 use super::CliError;
 use qfi::plant::CartPoleModel;
-use qfi::sim::arm::ManipulatorLoop;
 use qfi::sim::cartpole::CartPoleLoop;
+use qfi::sim::manipulator::ManipulatorLoop;
 use qfi::sim::scenario::Catalogue;
 use qfi::sim::{IntegratorKind, PlantName, Situation};
 

@@ -66,7 +66,7 @@ pub struct RemoteArgs {
     #[arg(long = "reset", value_name = "KEY=VALUE")]
     pub reset: Vec<String>,
     /// Write the per-cycle record (t, episode, seq, sensors, u, controller signals, e,de,ie) as CSV: a
-    /// teaching signal `qfi sco train --ts` reads.
+    /// teaching signal `qfi sco train --signal` reads.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Print one JSON object.

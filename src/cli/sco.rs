@@ -27,8 +27,10 @@ pub enum ScoCommand {
     Train(TrainArgs),
     /// The QFI gate's settings for a set of KBs, by GA on the design situations.
     Qfi(QfiArgs),
-    /// The manipulator's design: per-joint GA-PID, teaching signals, seven KBs, QFI gate.
-    Arm(super::sco_arm::ArmArgs),
+    /// The manipulator's design: per-joint GA-PID, teaching signals, seven KBs, QFI gate
+    /// (`sco arm` is its old name).
+    #[command(alias = "arm")]
+    Manipulator(super::sco_manipulator::ManipulatorArgs),
 }
 
 #[derive(Debug, Args)]
@@ -70,9 +72,10 @@ pub struct QfiArgs {
 #[derive(Debug, Args)]
 pub struct TrainArgs {
     /// Teaching signal CSV (t,e,de,ie,kp,kd,ki), from `sco teach` or measured; several
-    /// (comma-separated) are merged, rows in the order given.
-    #[arg(long, value_delimiter = ',', required = true)]
-    pub ts: Vec<PathBuf>,
+    /// (comma-separated) are merged, rows in the order given. (`--ts` is its old name; elsewhere
+    /// `ts` is the sample period.)
+    #[arg(long = "signal", alias = "ts", value_name = "TS.csv", value_delimiter = ',', required = true)]
+    pub signals: Vec<PathBuf>,
     /// Widen each input range beyond the TS's min/max by this fraction of its width on each
     /// side.
     #[arg(long, default_value_t = 0.0)]
@@ -275,7 +278,7 @@ pub fn run(cmd: ScoCommand) -> Result<(), CliError> {
         ScoCommand::Teach(a) => teach(a),
         ScoCommand::Train(a) => train(a),
         ScoCommand::Qfi(a) => qfi(a),
-        ScoCommand::Arm(a) => super::sco_arm::run(a),
+        ScoCommand::Manipulator(a) => super::sco_manipulator::run(a),
     }
 }
 
@@ -415,8 +418,8 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
         generations: result.state.generation,
         variant_keys: &a.variants,
     };
-    let ts = problem.signal(&result.best, result.state.best_fitness, &about).map_err(CliError::bad)?;
-    emit(Some(&a.out), &ts.to_csv())?;
+    let signal = problem.signal(&result.best, result.state.best_fitness, &about).map_err(CliError::bad)?;
+    emit(Some(&a.out), &signal.to_csv())?;
     let v = json!({
         "out": a.out.display().to_string(),
         "situation": situation.name,
@@ -427,7 +430,7 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
         "segments": a.segments,
         "variants": problem.situations.len(),
         "fitness": result.state.best_fitness,
-        "rows": ts.rows.len(),
+        "rows": signal.rows.len(),
         "stop": result.reason,
         "schedule": problem.schedule(&result.best, 0),
     });
@@ -442,7 +445,7 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
                 criterion,
                 result.state.best_fitness,
                 noise,
-                ts.rows.len(),
+                signal.rows.len(),
                 a.out.display(),
                 config.seed
             ),
@@ -485,7 +488,7 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
         CliError::bad(format!("--{}: {requirement}", e.field().replace('_', "-")))
     })?;
     config.ga.check().map_err(|e| CliError::bad(e.to_string()))?;
-    let (ts, ts_hash) = qfi::control::TeachingSignal::read_all(&a.ts, 10)?;
+    let (signal, signal_hash) = qfi::control::TeachingSignal::read_all(&a.signals, 10)?;
     let interrupt = interrupt_flag();
     let checkpoint = a.checkpoint.clone();
     let control = move |stage: &str| RunControl {
@@ -500,7 +503,7 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
             Err(_) => Box::new(ga::Silent),
         }
     };
-    let outcome = qfi::sco::train::train(&ts, &config, StageControl { control: &control, observer: &mut observer })
+    let outcome = qfi::sco::train::train(&signal, &config, StageControl { control: &control, observer: &mut observer })
         .map_err(|e| match e {
             qfi::sco::train::TrainError::NoRuleKept => CliError::bad("rule rating kept no rule (lower --threshold)"),
             e => CliError::bad(e),
@@ -511,7 +514,7 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
     let name = a.out.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "kb".into());
     engine.name = name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '_', "_");
     engine.validate().map_err(|e| CliError::failed(format!("the trained KB is invalid: {e}")))?;
-    let doc = document(engine, &report, &ts, &ts_hash, &config);
+    let doc = document(engine, &report, &signal, &signal_hash, &config);
     emit(Some(&a.out), &qfi::fuzzy::format::json::to_string(&doc))?;
     let summary = json!({
         "out": a.out.display().to_string(),

@@ -36,7 +36,7 @@ pub struct ListArgs {
 pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
     match cmd {
         SituationCommand::Show(a) => {
-            if let Some(s) = qfi::sim::arm::ArmSituation::preset(&a.situation) {
+            if let Some(s) = qfi::sim::manipulator::ManipulatorSituation::preset(&a.situation) {
                 let text = serde_json::to_string_pretty(&s).unwrap_or_default();
                 return emit(
                     None,
@@ -56,10 +56,11 @@ pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
             }
         }
         SituationCommand::List(a) if super::plant::plant_name(&a.plant)? == qfi::sim::PlantName::Manipulator => {
-            let all: Vec<qfi::sim::arm::ArmSituation> = qfi::sim::arm::ArmSituation::PRESETS
-                .iter()
-                .filter_map(|n| qfi::sim::arm::ArmSituation::preset(n))
-                .collect();
+            let all: Vec<qfi::sim::manipulator::ManipulatorSituation> =
+                qfi::sim::manipulator::ManipulatorSituation::PRESETS
+                    .iter()
+                    .filter_map(|n| qfi::sim::manipulator::ManipulatorSituation::preset(n))
+                    .collect();
             let rows: Vec<(String, String, String)> =
                 all.into_iter().map(|s| (s.name, s.role.to_string(), s.description)).collect();
             list(&rows, a.json)

@@ -38,14 +38,14 @@ pub enum ControllerError {
     NotOneLoop(String),
     /// One loop's controller asked for a chain.
     #[error("controller `{0}`: one loop's controller, not a chain's")]
-    NotAChain(String),
+    NotForJoints(String),
     /// `mean-gains:` is defined by a run and cannot be instantiated on its own.
     #[error(
         "controller `{0}`: a baseline defined by a simulated run of its SPEC; it runs in `qfi simulate` and `qfi report`, not on a robot"
     )]
     MeanGains(String),
     #[error("controller `{0}`: a baseline defined by a simulated run of its SPEC")]
-    MeanGainsInChain(String),
+    MeanGainsForJoints(String),
     /// The run `mean-gains:` averages applied no PID gains.
     #[error("controller `{spec}`: {inner} applied no PID gains")]
     NoGains { spec: String, inner: String },
@@ -88,9 +88,9 @@ pub enum DocProblem {
     #[error("no `schedule` and `segment_s` metadata (not written by `qfi sco teach`)")]
     NoSchedule,
     #[error("teaching signal needs columns {} (missing `{missing}`)", columns.join(","))]
-    TsColumn { missing: &'static str, columns: &'static [&'static str] },
+    SignalColumn { missing: &'static str, columns: &'static [&'static str] },
     #[error("data row {row}: `{column}` is {value} (a teaching signal must be finite)")]
-    TsNotFinite { row: usize, column: &'static str, value: f64 },
+    SignalNotFinite { row: usize, column: &'static str, value: f64 },
     #[error("{rows} rows, a teaching signal needs at least {needs}")]
     TsShort { rows: usize, needs: usize },
 }
@@ -122,7 +122,7 @@ pub enum SpecProblem {
     #[error("`{0}:` drives one loop; {CHAIN_SPECS}", CHAIN_SPECS = CHAIN_SPECS)]
     OneLoop(String),
     #[error("expected qfi:ARM-FC.json@ARM-QFI.json")]
-    ChainQfi,
+    JointsQfi,
     #[error("expected qfi:KB1.json,KB2.json[:correlation][@CONFIG.json]")]
     Qfi,
     /// A correlation name, or a gate config that does not fit the KBs.
@@ -131,7 +131,7 @@ pub enum SpecProblem {
     #[error("a force replay has no PID gains to average")]
     ReplayGains,
     #[error("unknown controller kind `{0}`; {CHAIN_SPECS}", CHAIN_SPECS = CHAIN_SPECS)]
-    UnknownChainKind(String),
+    UnknownJointsKind(String),
     #[error("unknown controller kind `{0}` (expected pid, fc, replay, schedule, qfi or mean-gains)")]
     UnknownKind(String),
 }

@@ -2,16 +2,16 @@
 //! the time-scheduled PID of a teaching signal, the QFI controller, force replay and a remote
 //! robot all sit behind.
 //!
-//! Every PID-based controller shares the fixed measurement chain of [`pid::PidChain`]
+//! Every PID-based controller shares the fixed measurement chain of [`pid::ErrorSignals`]
 //! (error, filtered derivative, integral) and differs only in where its gains come from: a
 //! [`GainSchedule`]. A fuzzy controller is the PID with a knowledge base as its schedule.
 //!
 //! [`ControllerSpec`] reads every controller the command line names, for one loop or a chain of
 //! joints ([`Drives`]); a controller refused at construction is a [`ControllerError`].
 
-pub mod arm;
 pub mod error;
 pub mod fuzzy_pid;
+pub mod manipulator;
 pub mod pid;
 pub mod qfi;
 pub mod replay;
@@ -21,7 +21,7 @@ pub mod teaching;
 
 pub use error::{ControllerError, DocError, DocProblem, SpecProblem};
 pub use fuzzy_pid::FuzzyGains;
-pub use pid::{FixedGains, GainSchedule, Gains, JointLoop, JointPids, PidChain, PidController};
+pub use pid::{ErrorSignals, FixedGains, GainSchedule, Gains, JointLoop, JointPids, PidController};
 pub use qfi::{QfiController, QfiGains};
 pub use replay::Replay;
 pub use schedule::{ScheduledPid, StateSchedule, TeachSchedule, TimeSchedule};

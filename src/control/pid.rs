@@ -21,7 +21,7 @@ pub struct Gains {
 
 /// Error, filtered derivative and integral from the sampled error.
 #[derive(Debug, Clone, PartialEq)]
-pub struct PidChain {
+pub struct ErrorSignals {
     ts: f64,
     tf: f64,
     prev_e: Option<f64>,
@@ -30,15 +30,15 @@ pub struct PidChain {
     pub ie: f64,
 }
 
-impl PidChain {
+impl ErrorSignals {
     /// A chain sampled every `ts` seconds.
     pub fn new(ts: f64) -> Self {
-        PidChain::with_filter(ts, DERIVATIVE_FILTER_TF)
+        ErrorSignals::with_filter(ts, DERIVATIVE_FILTER_TF)
     }
 
     /// A chain whose derivative filter has time constant `tf` (s).
     pub fn with_filter(ts: f64, tf: f64) -> Self {
-        PidChain { ts, tf, prev_e: None, e: 0.0, de: 0.0, ie: 0.0 }
+        ErrorSignals { ts, tf, prev_e: None, e: 0.0, de: 0.0, ie: 0.0 }
     }
 
     /// Takes the next error sample. The derivative is `s/(Tf·s + 1)` discretised by backward
@@ -54,7 +54,7 @@ impl PidChain {
     }
 
     pub fn reset(&mut self) {
-        *self = PidChain::with_filter(self.ts, self.tf);
+        *self = ErrorSignals::with_filter(self.ts, self.tf);
     }
 }
 
@@ -88,7 +88,7 @@ impl GainSchedule for FixedGains {
 #[derive(Debug, Clone)]
 pub struct PidController<G: GainSchedule> {
     pub schedule: G,
-    pub chain: PidChain,
+    pub error: ErrorSignals,
     pub u_max: f64,
     pub reference: f64,
     gains: Gains,
@@ -98,7 +98,7 @@ impl<G: GainSchedule> PidController<G> {
     pub fn new(schedule: G, ts: f64, u_max: f64) -> Self {
         PidController {
             schedule,
-            chain: PidChain::new(ts),
+            error: ErrorSignals::new(ts),
             u_max,
             reference: 0.0,
             gains: Gains { kp: 0.0, kd: 0.0, ki: 0.0 },
@@ -114,8 +114,8 @@ impl<G: GainSchedule> PidController<G> {
 impl<G: GainSchedule> Controller for PidController<G> {
     #[inline]
     fn control(&mut self, t: f64, y: &[f64], u: &mut [f64]) {
-        self.chain.update(self.reference - y[0]);
-        let c = &self.chain;
+        self.error.update(self.reference - y[0]);
+        let c = &self.error;
         let g = self.schedule.gains(t, c.e, c.de, c.ie);
         self.gains = g;
         let raw = g.kp * c.e + g.kd * c.de + g.ki * c.ie;
@@ -125,7 +125,7 @@ impl<G: GainSchedule> Controller for PidController<G> {
     }
 
     fn reset(&mut self) {
-        self.chain.reset();
+        self.error.reset();
         self.schedule.reset();
         self.gains = Gains { kp: 0.0, kd: 0.0, ki: 0.0 };
     }
@@ -143,11 +143,11 @@ impl<G: GainSchedule> Controller for PidController<G> {
     }
 
     fn kd_and_de(&self) -> Option<(f64, f64)> {
-        Some((self.gains.kd, self.chain.de))
+        Some((self.gains.kd, self.error.de))
     }
 
     fn pid_state(&self) -> Option<(Gains, [f64; 3])> {
-        Some((self.gains, [self.chain.e, self.chain.de, self.chain.ie]))
+        Some((self.gains, [self.error.e, self.error.de, self.error.ie]))
     }
 
     fn probe(&self, p: &mut SampleProbe) {
@@ -179,7 +179,7 @@ impl<G: GainSchedule> JointPids<G> {
             .zip(lp.targets.iter().zip(&lp.limits))
             .map(|(g, (&target, &limit))| {
                 let mut p = PidController::new(g, lp.ts, limit);
-                p.chain = PidChain::with_filter(lp.ts, lp.tf);
+                p.error = ErrorSignals::with_filter(lp.ts, lp.tf);
                 p.reference = target;
                 p
             })
@@ -206,7 +206,7 @@ impl<G: GainSchedule> Controller for JointPids<G> {
     fn signals(&self, out: &mut Vec<f64>) {
         out.clear();
         for p in &self.joints {
-            let (g, c) = (p.gains(), &p.chain);
+            let (g, c) = (p.gains(), &p.error);
             out.extend([c.e, c.de, c.ie, g.kp, g.kd, g.ki]);
         }
     }

@@ -18,7 +18,8 @@ use crate::fuzzy::format::{FormatError, FormatProblem, ReadOptions, read_engine,
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Drives {
     Loop,
-    Chain(usize),
+    /// This many joints, one PID each.
+    Joints(usize),
 }
 
 impl Drives {
@@ -26,7 +27,7 @@ impl Drives {
     pub fn joints(self) -> usize {
         match self {
             Drives::Loop => 1,
-            Drives::Chain(n) => n,
+            Drives::Joints(n) => n,
         }
     }
 }
@@ -60,7 +61,7 @@ pub enum ControllerSpec {
     /// run in the same situation with the same seed (the baseline that tells gain scheduling
     /// from gain level). It is defined by a run, so it runs through
     /// [`simulate_spec`](crate::sim::run::simulate_spec) or
-    /// [`simulate_arm_spec`](crate::sim::arm::simulate_arm_spec), not `instantiate`.
+    /// [`simulate_arm_spec`](crate::sim::manipulator::simulate_arm_spec), not `instantiate`.
     MeanGains {
         inner: Box<ControllerSpec>,
     },
@@ -77,7 +78,7 @@ pub enum ControllerSpec {
     /// neighbouring joints' FCs.
     LinkQfi {
         kbs: Vec<Engine>,
-        config: super::arm::ArmQfiConfig,
+        config: super::manipulator::ManipulatorQfiConfig,
         text: String,
     },
 }
@@ -141,7 +142,7 @@ impl ControllerSpec {
     /// Parses `SPEC` for what it drives and loads the files it names. Errors name the spec or
     /// file and what was expected.
     pub fn load(spec: &str, drives: Drives) -> Result<Self, DocError> {
-        let (chain, joints) = (matches!(drives, Drives::Chain(_)), drives.joints());
+        let (per_joint, joints) = (matches!(drives, Drives::Joints(_)), drives.joints());
         let bad = |problem: SpecProblem| DocError::whole(DocProblem::Spec { spec: spec.to_string(), problem });
         let (kind, arg) = spec.split_once(':').ok_or_else(|| bad(SpecProblem::NoKind))?;
         if arg.is_empty() {
@@ -155,7 +156,7 @@ impl ControllerSpec {
                 let gains = if arg.ends_with(".json") {
                     let path = Path::new(arg);
                     let text = read_text(path)?;
-                    match super::arm::joint_gains_in(&text, path)? {
+                    match super::manipulator::joint_gains_in(&text, path)? {
                         Some(gains) => {
                             count(gains.len(), arg)?;
                             gains
@@ -177,8 +178,8 @@ impl ControllerSpec {
                 }
                 Ok(ControllerSpec::Pid { gains, source: arg.to_string() })
             }
-            "fc" if chain => {
-                let kbs = super::arm::read_fc(Path::new(arg))?;
+            "fc" if per_joint => {
+                let kbs = super::manipulator::read_fc(Path::new(arg))?;
                 count(kbs.len(), arg)?;
                 Ok(ControllerSpec::Fuzzy { kbs, path: PathBuf::from(arg) })
             }
@@ -189,7 +190,7 @@ impl ControllerSpec {
                 FuzzyGains::new(&kb).map_err(|e| DocError::whole(e).in_file(&path))?;
                 Ok(ControllerSpec::Fuzzy { kbs: vec![kb], path })
             }
-            "replay" | "schedule" if chain => Err(bad(SpecProblem::OneLoop(kind.into()))),
+            "replay" | "schedule" if per_joint => Err(bad(SpecProblem::OneLoop(kind.into()))),
             "replay" => {
                 let path = PathBuf::from(arg);
                 Ok(ControllerSpec::Replay { replay: Replay::read(&path)?, path })
@@ -199,13 +200,13 @@ impl ControllerSpec {
                 let schedule = super::teaching::read_teach_schedule(&path)?;
                 Ok(ControllerSpec::Schedule { schedule, path })
             }
-            "qfi" if chain => {
+            "qfi" if per_joint => {
                 let Some((fc, cfg)) = arg.split_once('@') else {
-                    return Err(bad(SpecProblem::ChainQfi));
+                    return Err(bad(SpecProblem::JointsQfi));
                 };
-                let kbs = super::arm::read_fc(Path::new(fc))?;
+                let kbs = super::manipulator::read_fc(Path::new(fc))?;
                 count(kbs.len(), fc)?;
-                let config = super::arm::ArmQfiConfig::read(Path::new(cfg))?;
+                let config = super::manipulator::ManipulatorQfiConfig::read(Path::new(cfg))?;
                 // The sample period is checked when the controller is made.
                 if config.links.len() != joints || config.neighbours == 0 || config.neighbours > joints {
                     let (links, neighbours) = (config.links.len(), config.neighbours);
@@ -261,7 +262,7 @@ impl ControllerSpec {
                 }
                 Ok(ControllerSpec::MeanGains { inner: Box::new(inner) })
             }
-            other if chain => Err(bad(SpecProblem::UnknownChainKind(other.into()))),
+            other if per_joint => Err(bad(SpecProblem::UnknownJointsKind(other.into()))),
             other => Err(bad(SpecProblem::UnknownKind(other.into()))),
         }
     }
@@ -308,11 +309,11 @@ impl ControllerSpec {
             }
             ControllerSpec::LinkQfi { kbs, config, .. } => {
                 let refs: Vec<&Engine> = kbs.iter().collect();
-                Box::new(super::arm::ArmQfi::new(&refs, config, lp)?)
+                Box::new(super::manipulator::ManipulatorQfi::new(&refs, config, lp)?)
             }
-            ControllerSpec::MeanGains { .. } => return Err(ControllerError::MeanGainsInChain(self.label())),
+            ControllerSpec::MeanGains { .. } => return Err(ControllerError::MeanGainsForJoints(self.label())),
             ControllerSpec::Replay { .. } | ControllerSpec::Schedule { .. } | ControllerSpec::Qfi { .. } => {
-                return Err(ControllerError::NotAChain(self.label()));
+                return Err(ControllerError::NotForJoints(self.label()));
             }
         })
     }
@@ -330,7 +331,7 @@ impl ControllerSpec {
             let (spec, inner) = (self.label(), inner.label());
             return Err(match drives {
                 Drives::Loop => ControllerError::NoGains { spec, inner },
-                Drives::Chain(_) => ControllerError::NoJointGains { spec, inner },
+                Drives::Joints(_) => ControllerError::NoJointGains { spec, inner },
             });
         }
         Ok(ControllerSpec::Pid { gains: means, source: self.label() })

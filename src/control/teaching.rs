@@ -23,7 +23,7 @@ pub struct TeachingSignal {
 }
 
 /// The columns of a teaching-signal CSV.
-pub const TS_COLUMNS: [&str; 7] = ["t", "e", "de", "ie", "kp", "kd", "ki"];
+pub const SIGNAL_COLUMNS: [&str; 7] = ["t", "e", "de", "ie", "kp", "kd", "ki"];
 
 /// The teaching-signal samples of a run's trace: the seven `columns` (named as the trace names
 /// them: `e`, … for one PID, `e3`, … for joint 3) of every control sample. A run that did not
@@ -86,7 +86,7 @@ impl TeachingSignal {
         for (k, v) in &self.meta {
             let _ = writeln!(s, "# {k}: {v}");
         }
-        s.push_str(&TS_COLUMNS.join(","));
+        s.push_str(&SIGNAL_COLUMNS.join(","));
         s.push('\n');
         for r in &self.rows {
             let fields: Vec<String> = r.iter().map(|v| fmt_scalar(*v)).collect();
@@ -101,16 +101,16 @@ impl TeachingSignal {
     pub fn parse(text: &str, path: &Path, min_rows: usize) -> Result<Self, DocError> {
         let ds = parse_dataset(text, path)?;
         let mut idx = [0usize; 7];
-        for (k, name) in TS_COLUMNS.iter().enumerate() {
+        for (k, name) in SIGNAL_COLUMNS.iter().enumerate() {
             idx[k] = ds.columns.iter().position(|c| c == name).ok_or_else(|| {
-                DocError::at(1, DocProblem::TsColumn { missing: name, columns: &TS_COLUMNS }).in_file(path)
+                DocError::at(1, DocProblem::SignalColumn { missing: name, columns: &SIGNAL_COLUMNS }).in_file(path)
             })?;
         }
         let mut rows = Vec::with_capacity(ds.rows.len());
         for (r, row) in ds.rows.iter().enumerate() {
             let v = idx.map(|i| row[i]);
             if let Some(bad) = v.iter().position(|x| !x.is_finite()) {
-                let problem = DocProblem::TsNotFinite { row: r + 1, column: TS_COLUMNS[bad], value: v[bad] };
+                let problem = DocProblem::SignalNotFinite { row: r + 1, column: SIGNAL_COLUMNS[bad], value: v[bad] };
                 return Err(DocError::whole(problem).in_file(path));
             }
             rows.push(v);
@@ -132,24 +132,24 @@ impl TeachingSignal {
     /// hash of the files' bytes one after another. With several files each needs one row,
     /// with one `min_rows`.
     pub fn read_all(paths: &[PathBuf], min_rows: usize) -> Result<(Self, String), DocError> {
-        let mut ts = TeachingSignal::default();
+        let mut signal = TeachingSignal::default();
         let mut hash = Fnv1a64::default();
         for (k, path) in paths.iter().enumerate() {
             let text = read_text(path)?;
             hash.write(text.as_bytes());
             let part = TeachingSignal::parse(&text, path, if paths.len() == 1 { min_rows } else { 1 })?;
-            ts.rows.extend(part.rows);
+            signal.rows.extend(part.rows);
             if k == 0 {
-                ts.meta = part.meta;
+                signal.meta = part.meta;
             }
         }
         if paths.len() > 1 {
-            ts.meta.push((
+            signal.meta.push((
                 "merged_from".into(),
                 paths.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" "),
             ));
         }
-        Ok((ts, hash.hex()))
+        Ok((signal, hash.hex()))
     }
 
     /// The gain schedule the signal was made with (its `state_schedule`, or its `schedule` and
@@ -178,14 +178,14 @@ mod tests {
     #[test]
     fn a_signal_carries_its_schedule_through_its_csv() {
         let gains = [Gains { kp: 70.0, kd: 7.0, ki: 0.5 }, Gains { kp: 90.0, kd: 9.0, ki: 1.0 }];
-        let ts = signal(&gains);
-        let back = TeachingSignal::parse(&ts.to_csv(), Path::new("ts.csv"), 10).unwrap();
-        assert_eq!(back, ts);
+        let signal = signal(&gains);
+        let back = TeachingSignal::parse(&signal.to_csv(), Path::new("ts.csv"), 10).unwrap();
+        assert_eq!(back, signal);
         match back.schedule(Path::new("ts.csv")).unwrap() {
             TeachSchedule::Time { segments, segment } => assert_eq!((segments, segment), (gains.to_vec(), 0.5)),
             other => panic!("expected a time schedule, found {other:?}"),
         }
-        let bare = TeachingSignal { meta: Vec::new(), ..ts };
+        let bare = TeachingSignal { meta: Vec::new(), ..signal };
         assert!(bare.schedule(Path::new("ts.csv")).unwrap_err().to_string().contains("no `schedule`"));
     }
 
@@ -196,10 +196,10 @@ mod tests {
         let (ta, tb) = (signal(&[Gains { kp: 1.0, kd: 2.0, ki: 3.0 }]).to_csv(), signal(&[]).to_csv());
         std::fs::write(&a, &ta).unwrap();
         std::fs::write(&b, &tb).unwrap();
-        let (ts, hash) = TeachingSignal::read_all(&[a.clone(), b.clone()], 10).unwrap();
+        let (signal, hash) = TeachingSignal::read_all(&[a.clone(), b.clone()], 10).unwrap();
         assert_eq!(hash, fnv1a64(format!("{ta}{tb}").as_bytes()));
-        assert_eq!(ts.rows.len(), 24);
-        assert_eq!(ts.meta.last().unwrap().0, "merged_from");
+        assert_eq!(signal.rows.len(), 24);
+        assert_eq!(signal.meta.last().unwrap().0, "merged_from");
         let (one, one_hash) = TeachingSignal::read_all(std::slice::from_ref(&a), 10).unwrap();
         assert_eq!((one_hash, one.rows.len()), (fnv1a64(ta.as_bytes()), 12));
     }
@@ -208,9 +208,9 @@ mod tests {
     fn samples_skip_the_final_repeat_row_of_a_run_that_did_not_fail() {
         let columns: Vec<String> = ["t", "x", "e", "de", "ie", "kp", "kd", "ki"].map(String::from).to_vec();
         let rows: Vec<Vec<f64>> = (0..3).map(|k| (0..8).map(|c| (10 * k + c) as f64).collect()).collect();
-        let kept = samples_of(&columns, &rows, TS_COLUMNS, false).unwrap();
+        let kept = samples_of(&columns, &rows, SIGNAL_COLUMNS, false).unwrap();
         assert_eq!(kept, vec![[0.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0], [10.0, 12.0, 13.0, 14.0, 15.0, 16.0, 17.0]]);
-        assert_eq!(samples_of(&columns, &rows, TS_COLUMNS, true).unwrap().len(), 3);
+        assert_eq!(samples_of(&columns, &rows, SIGNAL_COLUMNS, true).unwrap().len(), 3);
         let missing = samples_of(&columns, &rows, ["t", "e1", "de", "ie", "kp", "kd", "ki"], false).unwrap_err();
         assert_eq!(missing.column, "e1");
         assert_eq!(missing.to_string(), "the run's trace has no column `e1` (it has t,x,e,de,ie,kp,kd,ki)");

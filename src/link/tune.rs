@@ -768,13 +768,13 @@ pub fn teaching_signal<T: Transport>(
         return Err(RecordError::NotASchedule);
     };
     host.reset(reset)?;
-    let mut ts = TeachingSignal::default();
+    let mut signal = TeachingSignal::default();
     let period = host.period();
     let end = target
         .with_controller(best, period, u_max, |c| {
             host.session(c, cycles, &mut |cy, ctl| {
                 if let Some((g, [e, de, ie])) = ctl.pid_state() {
-                    ts.rows.push([cy.t, e, de, ie, g.kp, g.kd, g.ki]);
+                    signal.rows.push([cy.t, e, de, ie, g.kp, g.kd, g.ki]);
                 }
             })
         })
@@ -783,7 +783,7 @@ pub fn teaching_signal<T: Transport>(
         return Err(RecordError::PlantFailed(why));
     }
     let schedule = target.schedule_of(best).unwrap_or_default();
-    ts.meta = vec![
+    signal.meta = vec![
         (
             "source".into(),
             format!("control object: robot `{}` on {} (qfi remote --optimize teach)", host.info.name, about.port),
@@ -796,5 +796,5 @@ pub fn teaching_signal<T: Transport>(
         ("segment_s".into(), crate::fuzzy::op::fmt_scalar(segment)),
         ("schedule".into(), serde_json::to_string(&schedule).unwrap_or_default()),
     ];
-    Ok(ts)
+    Ok(signal)
 }

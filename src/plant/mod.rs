@@ -4,9 +4,9 @@
 //! loop); an [`Integrator`] advances a state by one step and says whether it could. Plants are
 //! generic parameters of the simulation loop, so each one is compiled into its own loop.
 
-pub mod arm;
 pub mod cartpole;
 pub mod integrator;
+pub mod manipulator;
 pub mod trig;
 pub mod wip;
 

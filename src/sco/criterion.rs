@@ -3,7 +3,7 @@
 //! criterion adds the controller's entropy production, `ise+2e-4*entropy_controller`.
 //! A criterion is parsed once, against the metric names of its scenario's runs
 //! ([`RunMetrics::TERMS`]: the cart-pole's by default, the manipulator's for
-//! `Criterion<ArmMetrics>`); an unknown name is refused then.
+//! `Criterion<ManipulatorMetrics>`); an unknown name is refused then.
 
 use std::fmt;
 use std::marker::PhantomData;

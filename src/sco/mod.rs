@@ -4,9 +4,9 @@
 //! settings ([`qfi`]). The PID, teaching and QFI problems are generic over the closed-loop
 //! seam ([`crate::sim::scenario::Scenario`]); [`arm`] runs them in the manipulator's loop.
 
-pub mod arm;
 pub mod criterion;
 pub mod ga;
+pub mod manipulator;
 pub mod pid;
 pub mod qfi;
 pub mod teach;

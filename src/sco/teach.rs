@@ -8,7 +8,7 @@ use std::path::Path;
 use super::criterion::Criterion;
 use super::ga::{Fitness, Gene};
 use super::pid::{GainCoding, mean_score};
-pub use crate::control::teaching::{MissingColumn, TS_COLUMNS, TeachingSignal, samples_of};
+pub use crate::control::teaching::{MissingColumn, SIGNAL_COLUMNS, TeachingSignal, samples_of};
 
 /// Why a schedule's runs gave no teaching signal: a plant whose scenario records no trace, or
 /// whose trace lacks a column the signal reads (a scenario's own inconsistency, refused rather
@@ -195,11 +195,11 @@ impl<S: Design> Teaching<S> {
                 let run = self.scenario.run_recorded(s, self.controller(x, s).as_mut(), seed);
                 let plant = about.plant.to_string();
                 let tr = run.trace.ok_or_else(|| SignalError::NoTrace { plant: plant.clone() })?;
-                for (ts, names) in out.iter_mut().zip(&columns) {
+                for (signal, names) in out.iter_mut().zip(&columns) {
                     let names = std::array::from_fn(|k| names[k].as_str());
                     let rows = samples_of(&tr.columns, &tr.rows, names, run.metrics.failed())
                         .map_err(|missing| SignalError::Column { plant: plant.clone(), missing })?;
-                    ts.rows.extend(rows);
+                    signal.rows.extend(rows);
                 }
             }
         }

@@ -215,17 +215,17 @@ pub enum TrainError {
 }
 
 impl Data {
-    pub fn new(ts: &TeachingSignal) -> Result<Data, TrainError> {
-        Data::with_margin(ts, 0.0)
+    pub fn new(signal: &TeachingSignal) -> Result<Data, TrainError> {
+        Data::with_margin(signal, 0.0)
     }
 
     /// [`Data::new`] with every input range widened by `margin` of its width on each side.
-    pub fn with_margin(ts: &TeachingSignal, margin: f64) -> Result<Data, TrainError> {
-        if ts.rows.len() < 10 {
-            return Err(TrainError::TooFewRows(ts.rows.len()));
+    pub fn with_margin(signal: &TeachingSignal, margin: f64) -> Result<Data, TrainError> {
+        if signal.rows.len() < 10 {
+            return Err(TrainError::TooFewRows(signal.rows.len()));
         }
-        let x: Vec<[f64; 3]> = ts.rows.iter().map(|r| [r[1], r[2], r[3]]).collect();
-        let y: Vec<[f64; 3]> = ts.rows.iter().map(|r| [r[4], r[5], r[6]]).collect();
+        let x: Vec<[f64; 3]> = signal.rows.iter().map(|r| [r[1], r[2], r[3]]).collect();
+        let y: Vec<[f64; 3]> = signal.rows.iter().map(|r| [r[4], r[5], r[6]]).collect();
         let range = |v: &[[f64; 3]], j: usize| {
             let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| (a.min(r[j]), b.max(r[j])));
             spread(lo, hi)
@@ -755,12 +755,12 @@ pub fn complete_grid(grid: &mut Grid) -> usize {
 /// Runs the chain. `None` when a stage was interrupted (its checkpoint lets the same call
 /// resume).
 pub fn train(
-    ts: &TeachingSignal,
+    signal: &TeachingSignal,
     config: &TrainConfig,
     mut stages: StageControl<'_>,
 ) -> Result<Option<(Engine, TrainReport)>, TrainError> {
     config.check()?;
-    let full = Data::with_margin(ts, config.margin)?;
+    let full = Data::with_margin(signal, config.margin)?;
     let data = full.strided(config.max_rows);
     let stage_config = |k: usize| GaConfig {
         generations: config.generations[k],
@@ -1139,12 +1139,12 @@ pub fn to_engine(g: &Grid, name: &str) -> Engine {
 pub fn document(
     engine: Engine,
     report: &TrainReport,
-    ts: &TeachingSignal,
-    ts_hash: &str,
+    signal: &TeachingSignal,
+    signal_hash: &str,
     config: &TrainConfig,
 ) -> KbDocument {
     let mut extra = serde_json::Map::new();
-    extra.insert("teaching_signal".into(), serde_json::json!({"hash_fnv1a64": ts_hash, "rows": ts.rows.len(), "meta": ts.meta.iter().map(|(k, v)| (k.clone(), v.clone())).collect::<std::collections::BTreeMap<_, _>>()}));
+    extra.insert("teaching_signal".into(), serde_json::json!({"hash_fnv1a64": signal_hash, "rows": signal.rows.len(), "meta": signal.meta.iter().map(|(k, v)| (k.clone(), v.clone())).collect::<std::collections::BTreeMap<_, _>>()}));
     extra.insert("chain".into(), serde_json::to_value(report).unwrap_or_default());
     extra.insert(
         "settings".into(),
@@ -1159,7 +1159,7 @@ pub fn document(
             settings.insert("complete".into(), serde_json::json!("nearest rated rule"));
         }
     }
-    let criterion = ts.meta.iter().find(|(k, _)| k == "criterion").map(|(_, v)| v.clone());
+    let criterion = signal.meta.iter().find(|(k, _)| k == "criterion").map(|(_, v)| v.clone());
     KbDocument {
         provenance: Provenance {
             tool: format!("qfi {}", env!("CARGO_PKG_VERSION")),

@@ -4,8 +4,8 @@
 //! manipulator's in [`arm`]), Monte Carlo reports, statistics and plots; [`PlantName`] is the
 //! closed set of plants a command line names.
 
-pub mod arm;
 pub mod cartpole;
+pub mod manipulator;
 pub mod metrics;
 pub mod plant_name;
 pub mod plot;

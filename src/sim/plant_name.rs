@@ -54,7 +54,7 @@ impl PlantName {
         match self {
             PlantName::CartPole | PlantName::CartPolePhysical => &super::Situation::PRESETS,
             PlantName::Wip => &super::Situation::ROBOT_PRESETS,
-            PlantName::Manipulator => &super::arm::ArmSituation::PRESETS,
+            PlantName::Manipulator => &super::manipulator::ManipulatorSituation::PRESETS,
         }
     }
 
@@ -117,7 +117,7 @@ impl PlantName {
         match self {
             PlantName::CartPole | PlantName::CartPolePhysical => &["S1", "S2", "S3", "S4"],
             PlantName::Wip => &["R1", "R2", "R3"],
-            PlantName::Manipulator => &super::arm::ArmSituation::PRESETS,
+            PlantName::Manipulator => &super::manipulator::ManipulatorSituation::PRESETS,
         }
     }
 }

@@ -208,14 +208,14 @@ fn draw_panels(
 pub fn arm_figure(
     path: &Path,
     title: &str,
-    situation: &super::arm::ArmSituation,
+    situation: &super::manipulator::ManipulatorSituation,
     runs: &[(String, &Trace)],
 ) -> Result<(), PlotError> {
-    let arm = crate::plant::arm::Arm::new(situation.arm.clone());
+    let arm = crate::plant::manipulator::Manipulator::new(situation.arm.clone());
     let n = arm.joints();
     let target = arm.joint_positions(&situation.target_q);
     let goal = target[n];
-    let mut figure = ArmFigure { title, runs: Vec::new(), target: target.iter().map(|p| (p.x, p.y)).collect() };
+    let mut figure = ManipulatorFigure { title, runs: Vec::new(), target: target.iter().map(|p| (p.x, p.y)).collect() };
     for (label, trace) in runs {
         let cols: Option<Vec<usize>> =
             (1..=n).map(|i| trace.columns.iter().position(|c| *c == format!("q{i}"))).collect();
@@ -233,13 +233,13 @@ pub fn arm_figure(
         let ee: Vec<(f64, f64)> = trace.rows.iter().map(|r| arm.end_effector(&q(r))).map(|p| (p.x, p.y)).collect();
         let dist: Vec<(f64, f64)> =
             trace.rows.iter().map(|r| (r[t], (arm.end_effector(&q(r)) - goal).norm())).collect();
-        figure.runs.push(ArmPanel { label: label.clone(), poses, path: ee, distance: dist, t_end });
+        figure.runs.push(ManipulatorPanel { label: label.clone(), poses, path: ee, distance: dist, t_end });
     }
     let size = (560 * runs.len().max(1) as u32, 900);
     save(path, size, &figure)
 }
 
-struct ArmPanel {
+struct ManipulatorPanel {
     label: String,
     /// (t, joint positions from the base to the end effector).
     poses: Vec<(f64, Vec<(f64, f64)>)>,
@@ -248,13 +248,13 @@ struct ArmPanel {
     t_end: f64,
 }
 
-struct ArmFigure<'a> {
+struct ManipulatorFigure<'a> {
     title: &'a str,
-    runs: Vec<ArmPanel>,
+    runs: Vec<ManipulatorPanel>,
     target: Vec<(f64, f64)>,
 }
 
-impl Figure for ArmFigure<'_> {
+impl Figure for ManipulatorFigure<'_> {
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, plotters::coord::Shift>) -> Result<(), PlotError>
     where
         DB::ErrorType: 'static,

@@ -24,7 +24,7 @@
 //!   keeps it, the figures — what the commands need, so each is written once.
 //!
 //! The implementations: [`super::cartpole::CartPoleLoop`] (the cart-pole in its two forms and
-//! the wheeled robot, one plant model for every run) and [`super::arm::ManipulatorLoop`].
+//! the wheeled robot, one plant model for every run) and [`super::manipulator::ManipulatorLoop`].
 
 use std::path::Path;
 
@@ -33,7 +33,7 @@ use super::plot::PlotError;
 use super::run::{IntegratorKind, RunOutput, Trace};
 use super::situation::{Role, SetError, SituationError};
 use super::stats::Comparison;
-use crate::control::teaching::TS_COLUMNS;
+use crate::control::teaching::SIGNAL_COLUMNS;
 use crate::control::{Controller, ControllerError, ControllerSpec, Drives, FixedGains, GainSchedule, Gains};
 
 /// One run's metrics, as a criterion ([`crate::sco::Criterion`]) and a report read them.
@@ -213,8 +213,8 @@ pub enum SimulateError {
 /// PID (`None`), with the joint's number (from 1) for joint `j` of several.
 pub fn joint_columns(joint: Option<usize>) -> [String; 7] {
     std::array::from_fn(|k| match joint {
-        Some(j) if k > 0 => format!("{}{}", TS_COLUMNS[k], j + 1),
-        _ => TS_COLUMNS[k].to_string(),
+        Some(j) if k > 0 => format!("{}{}", SIGNAL_COLUMNS[k], j + 1),
+        _ => SIGNAL_COLUMNS[k].to_string(),
     })
 }
 

@@ -24,7 +24,7 @@ pub enum SituationError {
     #[error(transparent)]
     Param(#[from] crate::plant::ParamError),
     #[error(transparent)]
-    Chain(#[from] crate::plant::arm::ChainError),
+    Chain(#[from] crate::plant::manipulator::ChainError),
     #[error("disturbance: invalid parameters {0:?}")]
     Disturbance(Disturbance),
     #[error("ts: {ts} s is not a whole number of integration steps dt = {dt} s")]

@@ -4,10 +4,8 @@
 
 mod common;
 
-mod arm;
-mod arm_control;
 mod cli;
-mod cli_arm;
+mod cli_manipulator;
 mod cli_sco;
 mod cli_sim;
 mod closed_sets;
@@ -23,6 +21,8 @@ mod hostile;
 mod link;
 mod link_faults;
 mod malformed;
+mod manipulator_control;
+mod manipulator_dynamics;
 mod matlab;
 mod pendulum_scenario;
 mod properties;

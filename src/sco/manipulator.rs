@@ -18,12 +18,12 @@ use super::ga::{Fitness, Gene};
 use super::pid::{GainCoding, PidTuning};
 use super::qfi::{QfiScenario, QfiTuning};
 use super::teach::{Coding, SignalProvenance, Teaching};
-use crate::control::arm::{ArmQfi, ArmQfiConfig};
+use crate::control::manipulator::{ManipulatorQfi, ManipulatorQfiConfig};
 use crate::control::teaching::TeachingSignal;
 use crate::control::{Controller, Gains};
 use crate::fuzzy::Engine;
 use crate::gate::{Decoding, GateConfig};
-use crate::sim::arm::{ArmMetrics, ArmSituation, ManipulatorLoop};
+use crate::sim::manipulator::{ManipulatorLoop, ManipulatorMetrics, ManipulatorSituation};
 
 /// The gains of a 7-link arm span orders of magnitude (joint 1 moves ~100 kg·m², joint 7
 /// ~0.3), so the GAs search their logarithms: a gene is `log₁₀ k` within
@@ -41,8 +41,8 @@ pub const DECODINGS: [Decoding; 3] = [Decoding::Pmax, Decoding::Amplified, Decod
 /// locked (the mass matrix's diagonal), and `kd = min(2ωHᵢᵢ, α·Mᵢ/Ts)`, where `Mᵢ = 1/(H⁻¹)ᵢᵢ`
 /// is the inertia it moves with the others free: for this chain up to 500 times smaller, it
 /// bounds the derivative gain a sampled loop can use. A few bandwidths ω and margins α.
-pub fn model_starts(situation: &ArmSituation) -> Vec<Vec<Gains>> {
-    let arm = crate::plant::arm::Arm::new(situation.arm.clone());
+pub fn model_starts(situation: &ManipulatorSituation) -> Vec<Vec<Gains>> {
+    let arm = crate::plant::manipulator::Manipulator::new(situation.arm.clone());
     let h = arm.mass_matrix(&situation.target_q);
     let Some(inv) = h.clone().try_inverse() else { return Vec::new() };
     let ts = situation.ts;
@@ -67,18 +67,22 @@ pub fn model_starts(situation: &ArmSituation) -> Vec<Vec<Gains>> {
 /// scaling genes multiply, for every link, the top of its own FC's range of each gain, within
 /// `[0, 3]` from 1.
 impl QfiScenario for ManipulatorLoop {
-    type Config = ArmQfiConfig;
+    type Config = ManipulatorQfiConfig;
 
     fn scaling_genes(_: &[&Engine]) -> ([Gene; 3], [f64; 3]) {
         ([Gene::Real { lo: 0.0, hi: 3.0 }; 3], [1.0; 3])
     }
 
-    fn qfi_config(kbs: &[&Engine], base: GateConfig, q: [f64; 3]) -> ArmQfiConfig {
-        ArmQfiConfig::neighbours(kbs, &base, q)
+    fn qfi_config(kbs: &[&Engine], base: GateConfig, q: [f64; 3]) -> ManipulatorQfiConfig {
+        ManipulatorQfiConfig::neighbours(kbs, &base, q)
     }
 
-    fn qfi<'e>(s: &ArmSituation, kbs: &[&'e Engine], config: &ArmQfiConfig) -> Option<Box<dyn Controller + 'e>> {
-        ArmQfi::new(kbs, config, &s.joint_loop()).ok().map(|c| Box::new(c) as Box<dyn Controller>)
+    fn qfi<'e>(
+        s: &ManipulatorSituation,
+        kbs: &[&'e Engine],
+        config: &ManipulatorQfiConfig,
+    ) -> Option<Box<dyn Controller + 'e>> {
+        ManipulatorQfi::new(kbs, config, &s.joint_loop()).ok().map(|c| Box::new(c) as Box<dyn Controller>)
     }
 }
 
@@ -86,8 +90,8 @@ impl QfiScenario for ManipulatorLoop {
 #[derive(Debug, Clone)]
 pub struct DesignSettings {
     /// The design situation (never a test situation: the caller checks its role).
-    pub situation: ArmSituation,
-    pub criterion: Criterion<ArmMetrics>,
+    pub situation: ManipulatorSituation,
+    pub criterion: Criterion<ManipulatorMetrics>,
     /// Every candidate is judged on noise seeds 1..=`noise_seeds`.
     pub noise_seeds: u64,
     /// Upper bounds of every joint's kp, kd, ki.
@@ -145,7 +149,7 @@ pub struct DesignOutcome {
     pub pid_gains: Vec<Gains>,
     /// Per joint: `{joint, kept_rules, grid_cells, error}` of its KB chain.
     pub chains: Vec<serde_json::Value>,
-    pub config: ArmQfiConfig,
+    pub config: ManipulatorQfiConfig,
 }
 
 /// The manipulator's whole design on its design situation, into `out`: per-joint GA-PID →
@@ -238,7 +242,7 @@ pub fn design(
     let pid_gains = pid.gains(&r_pid.best);
     write(
         &out.join("arm-pid.json"),
-        &crate::control::arm::gains_to_string(
+        &crate::control::manipulator::gains_to_string(
             &pid_gains,
             with(json!({
                 "method": "GA-tuned fixed-gain PID per joint (qfi sco arm, stage 1)",
@@ -269,38 +273,41 @@ pub fn design(
         generations: r_teach.state.generation,
         variant_keys: &[],
     };
-    for (i, ts) in teach.signals(&r_teach.best, r_teach.state.best_fitness, &about)?.into_iter().enumerate() {
+    for (i, signal) in teach.signals(&r_teach.best, r_teach.state.best_fitness, &about)?.into_iter().enumerate() {
         let path = out.join("ts").join(format!("joint{}.csv", i + 1));
-        let csv = ts.to_csv();
+        let csv = signal.to_csv();
         write(&path, &csv)?;
         written.push((path, csv));
     }
 
     // 3. One KB per joint, each trained on its TS as written (parsed from the file's text, so
-    //    that `qfi sco train --ts ts/joint<i>.csv` with these settings rebuilds the same KB, and
+    //    that `qfi sco train --signal ts/joint<i>.csv` with these settings rebuilds the same KB, and
     //    the KB's provenance hashes the file's bytes).
     let mut docs = Vec::new();
     let mut chains = Vec::new();
     for (i, (path, csv)) in written.iter().enumerate() {
-        let ts = TeachingSignal::parse(csv, path, 10)?;
+        let signal = TeachingSignal::parse(csv, path, 10)?;
         let config = train_config(i);
         let stage_control = |stage: &str| control(&format!("arm-joint{}-{stage}", i + 1));
         let mut joint_observer =
             |stage: &str, generations: usize| observer(&format!("joint {} {stage}", i + 1), generations);
-        let outcome =
-            super::train::train(&ts, &config, StageControl { control: &stage_control, observer: &mut joint_observer })
-                .map_err(|source| DesignError::Joint { joint: i + 1, source })?;
+        let outcome = super::train::train(
+            &signal,
+            &config,
+            StageControl { control: &stage_control, observer: &mut joint_observer },
+        )
+        .map_err(|source| DesignError::Joint { joint: i + 1, source })?;
         let Some((mut engine, report)) = outcome else {
             return Err(DesignError::Interrupted { generation: None });
         };
         engine.name = format!("joint{}", i + 1);
         engine.validate().map_err(|source| DesignError::InvalidKb { joint: i + 1, source })?;
         chains.push(json!({"joint": i + 1, "kept_rules": report.kept_rules, "grid_cells": report.grid_cells, "error": report.error_engine}));
-        docs.push(document(engine, &report, &ts, &fnv1a64(csv.as_bytes()), &config));
+        docs.push(document(engine, &report, &signal, &fnv1a64(csv.as_bytes()), &config));
     }
     write(
         &out.join("arm-fc.json"),
-        &crate::control::arm::fc_to_string(
+        &crate::control::manipulator::fc_to_string(
             &docs,
             with(json!({
                 "method": "SCO per joint: GA teaching schedule from the GA-PID, then GA1, rule rating, GA2, GA3, BP (qfi sco arm, stages 2-3)",

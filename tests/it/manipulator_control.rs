@@ -1,8 +1,8 @@
 //! The manipulator's QFI controller: link i fuses FC i, i+1, i+2 (wrapping), each FC fed its
 //! own joint's errors.
 
-use qfi::control::arm::{ArmQfi, ArmQfiConfig};
-use qfi::control::pid::PidChain;
+use qfi::control::manipulator::{ManipulatorQfi, ManipulatorQfiConfig};
+use qfi::control::pid::ErrorSignals;
 use qfi::control::{Controller, FuzzyGains, GainSchedule, JointLoop};
 use qfi::fuzzy::Engine;
 use qfi::fuzzy::format::read_engine;
@@ -21,13 +21,13 @@ fn each_link_fuses_its_own_fc_and_the_next_two_with_wrapping() {
     // Five joints with alternating KBs, so neighbours differ.
     let refs: Vec<&Engine> = (0..5).map(|i| &k[i % 2]).collect();
     let base = GateConfig::defaults(Correlation::Spatial, [(0.0, 1.0); 3]);
-    let cfg = ArmQfiConfig::neighbours(&refs, &base, [1.0, 0.5, 2.0]);
+    let cfg = ManipulatorQfiConfig::neighbours(&refs, &base, [1.0, 0.5, 2.0]);
     assert_eq!(cfg.neighbours, 3);
     assert_eq!(cfg.fused(3, 5).collect::<Vec<_>>(), [3, 4, 0]);
     assert_eq!(cfg.fused(4, 5).collect::<Vec<_>>(), [4, 0, 1]);
     let lp = JointLoop { targets: vec![0.1, -0.05, 0.02, 0.08, -0.1], limits: vec![50.0; 5], ts: 0.001, tf: 0.005 };
-    let mut ctl = ArmQfi::new(&refs, &cfg, &lp).unwrap();
-    let mut chains = vec![PidChain::with_filter(0.001, 0.005); 5];
+    let mut ctl = ManipulatorQfi::new(&refs, &cfg, &lp).unwrap();
+    let mut chains = vec![ErrorSignals::with_filter(0.001, 0.005); 5];
     let mut fcs: Vec<FuzzyGains> = refs.iter().map(|kb| FuzzyGains::new(kb).unwrap()).collect();
     let mut gates: Vec<Gate> = cfg.links.iter().map(|c| Gate::new(c.clone(), 3, 0.001)).collect();
     let mut u = [0.0; 5];
@@ -61,14 +61,14 @@ fn a_config_for_another_chain_is_refused() {
     let k = kbs();
     let refs: Vec<&Engine> = (0..4).map(|i| &k[i % 2]).collect();
     let base = GateConfig::defaults(Correlation::Spatial, [(0.0, 1.0); 3]);
-    let cfg = ArmQfiConfig::neighbours(&refs, &base, [1.0; 3]);
+    let cfg = ManipulatorQfiConfig::neighbours(&refs, &base, [1.0; 3]);
     let lp = JointLoop { targets: vec![0.0; 3], limits: vec![1.0; 3], ts: 0.001, tf: 0.005 };
     let three: Vec<&Engine> = refs[..3].to_vec();
-    let err = ArmQfi::new(&three, &cfg, &lp).err().unwrap().to_string();
+    let err = ManipulatorQfi::new(&three, &cfg, &lp).err().unwrap().to_string();
     assert!(err.contains("links: expected 3 gate configs (one per joint), found 4"), "{err}");
     let mut bad = cfg.clone();
     bad.links[2].dt = 0.0015;
     let lp4 = JointLoop { targets: vec![0.0; 4], limits: vec![1.0; 4], ts: 0.001, tf: 0.005 };
-    let err = ArmQfi::new(&refs, &bad, &lp4).err().unwrap().to_string();
+    let err = ManipulatorQfi::new(&refs, &bad, &lp4).err().unwrap().to_string();
     assert!(err.starts_with("links[2]: dt: 0.0015 s is not a whole number"), "{err}");
 }

@@ -26,20 +26,20 @@ use super::situation::{Role, SetError, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
 use super::table::{ci, num, p_value, percent};
 use crate::control::{Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains};
-use crate::plant::arm::{Arm, ArmParams};
+use crate::plant::manipulator::{Manipulator, ManipulatorParams};
 use crate::plant::{Integrator, Rk4, StepOutcome};
 
 /// A manipulator situation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ArmSituation {
+pub struct ManipulatorSituation {
     pub name: String,
     /// `nominal` (design), or `contingency` (test only).
     pub role: Role,
     #[serde(default)]
     pub description: String,
     #[serde(default)]
-    pub arm: ArmParams,
+    pub arm: ManipulatorParams,
     /// Start pose (rad), at rest.
     pub init_q: Vec<f64>,
     /// Target pose (rad).
@@ -55,14 +55,14 @@ pub struct ArmSituation {
     pub derivative_filter: f64,
 }
 
-impl ArmSituation {
-    fn base(name: &str, role: Role, description: &str) -> ArmSituation {
+impl ManipulatorSituation {
+    fn base(name: &str, role: Role, description: &str) -> ManipulatorSituation {
         let half_pi = std::f64::consts::FRAC_PI_2;
-        ArmSituation {
+        ManipulatorSituation {
             name: name.into(),
             role,
             description: description.into(),
-            arm: ArmParams::default(),
+            arm: ManipulatorParams::default(),
             // Hanging straight down, then a raised, curled pose.
             init_q: [-half_pi, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0].to_vec(),
             target_q: [-half_pi + 0.6, 0.3, 0.3, 0.3, 0.3, 0.3, 0.3].to_vec(),
@@ -76,20 +76,22 @@ impl ArmSituation {
     }
 
     /// The built-in situations.
-    pub fn preset(name: &str) -> Option<ArmSituation> {
+    pub fn preset(name: &str) -> Option<ManipulatorSituation> {
         Some(match name {
-            "nominal" => ArmSituation::base("nominal", Role::Nominal, "7-link arm, no noise (the design situation)"),
-            "control-noise" => ArmSituation {
+            "nominal" => {
+                ManipulatorSituation::base("nominal", Role::Nominal, "7-link arm, no noise (the design situation)")
+            }
+            "control-noise" => ManipulatorSituation {
                 control_noise: 30.0,
-                ..ArmSituation::base(
+                ..ManipulatorSituation::base(
                     "control-noise",
                     Role::Contingency,
                     "test only: Gaussian noise sigma 30 N m on every joint's torque, s(t)",
                 )
             },
-            "measurement-noise" => ArmSituation {
+            "measurement-noise" => ManipulatorSituation {
                 measurement_noise: 0.05,
-                ..ArmSituation::base(
+                ..ManipulatorSituation::base(
                     "measurement-noise",
                     Role::Contingency,
                     "test only: Gaussian noise sigma 0.05 rad on every measured joint angle, d(t)",
@@ -102,14 +104,14 @@ impl ArmSituation {
     pub const PRESETS: [&'static str; 3] = ["nominal", "control-noise", "measurement-noise"];
 
     /// A preset or a JSON file.
-    pub fn load(spec: &str) -> Result<ArmSituation, SituationError> {
-        if let Some(s) = ArmSituation::preset(spec) {
+    pub fn load(spec: &str) -> Result<ManipulatorSituation, SituationError> {
+        if let Some(s) = ManipulatorSituation::preset(spec) {
             return Ok(s);
         }
         super::situation::load_file(
             spec,
             "the manipulator's nominal, control-noise, measurement-noise",
-            ArmSituation::check,
+            ManipulatorSituation::check,
         )
     }
 
@@ -126,11 +128,11 @@ impl ArmSituation {
     /// Puts the chain of a chain file in place of this situation's; its joint count must
     /// match the situation's poses.
     pub fn use_chain(&mut self, path: &std::path::Path) -> Result<(), SituationError> {
-        self.put_chain(path, ArmParams::load(path)?)
+        self.put_chain(path, ManipulatorParams::load(path)?)
     }
 
     /// Puts `arm` (read from `path`) in place of this situation's chain, as [`use_chain`](Self::use_chain).
-    pub fn put_chain(&mut self, path: &std::path::Path, arm: ArmParams) -> Result<(), SituationError> {
+    pub fn put_chain(&mut self, path: &std::path::Path, arm: ManipulatorParams) -> Result<(), SituationError> {
         if arm.links.len() != self.init_q.len() {
             return Err(SituationError::ChainMismatch {
                 file: path.to_path_buf(),
@@ -146,7 +148,7 @@ impl ArmSituation {
     /// Applies `KEY=VALUE` to one field (`control_noise=10`, `duration=5`, `target_q.2=0.5`,
     /// `arm.links.3.mass=2`: list entries by their number from 1), then checks the result.
     pub fn set(&mut self, assignment: &str) -> Result<(), SetError> {
-        *self = super::situation::set_field(self, assignment, ArmSituation::check, |_, _, _| Ok(()))?;
+        *self = super::situation::set_field(self, assignment, ManipulatorSituation::check, |_, _, _| Ok(()))?;
         Ok(())
     }
 
@@ -193,7 +195,7 @@ impl ArmSituation {
 
 /// The criteria of a manipulator run (paper §6).
 #[derive(Debug, Clone, PartialEq, Default, Serialize)]
-pub struct ArmMetrics {
+pub struct ManipulatorMetrics {
     /// |end effector − target end effector| at the end (m).
     pub position_error_m: f64,
     /// Σ over joints of ∫(q*ᵢ − qᵢ)² dt (rad²·s).
@@ -220,7 +222,7 @@ pub struct ArmMetrics {
     pub qubit_bound_fraction: Option<f64>,
 }
 
-impl ArmMetrics {
+impl ManipulatorMetrics {
     /// The run as a flat list of numbers, every field exactly (non-finite values included):
     /// what a sharded report's part file keeps per run ([`from_record`](Self::from_record)
     /// reads it back). The failure is coded 0 (none) or 1 (`diverged`); lists and `None`s as
@@ -251,7 +253,7 @@ impl ArmMetrics {
     }
 
     /// Reads [`to_record`](Self::to_record)'s list; `None` when it is not one.
-    pub fn from_record(r: &[f64]) -> Option<ArmMetrics> {
+    pub fn from_record(r: &[f64]) -> Option<ManipulatorMetrics> {
         let mut it = r.iter().copied();
         let mut next = || it.next();
         let flag = |x: f64| match x {
@@ -260,13 +262,13 @@ impl ArmMetrics {
             _ => None,
         };
         let count = |x: f64| (x >= 0.0 && x.fract() == 0.0 && x <= 1e6).then_some(x as usize);
-        let mut m = ArmMetrics {
+        let mut m = ManipulatorMetrics {
             position_error_m: next()?,
             joint_ise: next()?,
             overshoot: next()?,
             settling_time_s: next()?,
             control_effort: next()?,
-            ..ArmMetrics::default()
+            ..ManipulatorMetrics::default()
         };
         m.failed = flag(next()?)?;
         m.failure = flag(next()?)?.then(|| "diverged".to_string());
@@ -289,14 +291,14 @@ impl ArmMetrics {
 /// it first runs SPEC with the same seed, then one fixed PID per joint at the time means of
 /// the gains SPEC applied to that joint.
 pub fn simulate_arm_spec(
-    s: &ArmSituation,
+    s: &ManipulatorSituation,
     spec: &ControllerSpec,
     seed: u64,
     record: bool,
-) -> Result<RunOutput<ArmMetrics>, ControllerError> {
+) -> Result<RunOutput<ManipulatorMetrics>, ControllerError> {
     if let ControllerSpec::MeanGains { inner } = spec {
         let first = simulate_arm_spec(s, inner, seed, false)?;
-        let pid = spec.at_mean_gains(inner, first.metrics.gain_mean, Drives::Chain(s.arm.links.len()))?;
+        let pid = spec.at_mean_gains(inner, first.metrics.gain_mean, Drives::Joints(s.arm.links.len()))?;
         return simulate_arm_spec(s, &pid, seed, record);
     }
     let mut controller = spec.instantiate_joints(&s.joint_loop())?;
@@ -306,12 +308,12 @@ pub fn simulate_arm_spec(
 /// Runs the arm in `s` under `controller` (n inputs: the measured joint angles; n outputs: the
 /// joint torques). `seed` drives s(t); d(t) has its own stream derived from it.
 pub fn simulate_arm(
-    s: &ArmSituation,
+    s: &ManipulatorSituation,
     controller: &mut dyn Controller,
     seed: u64,
     record: bool,
-) -> RunOutput<ArmMetrics> {
-    let arm = Arm::new(s.arm.clone());
+) -> RunOutput<ManipulatorMetrics> {
+    let arm = Manipulator::new(s.arm.clone());
     let n = arm.joints();
     let mut rk4 = Rk4::new(2 * n);
     let mut ctl_rng = StdRng::seed_from_u64(seed);
@@ -321,7 +323,7 @@ pub fn simulate_arm(
     let step: Vec<f64> = s.target_q.iter().zip(&s.init_q).map(|(t, i)| t - i).collect();
     let band: Vec<f64> = step.iter().map(|d| (0.02 * d.abs()).max(0.01)).collect();
     let (mut y, mut u, mut input) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-    let mut m = ArmMetrics::default();
+    let mut m = ManipulatorMetrics::default();
     controller.reset();
     let mut trace = record.then(|| {
         let mut columns = vec!["t".to_string()];
@@ -422,7 +424,7 @@ pub fn simulate_arm(
 
 /// One (situation, controller[, sweep value]) cell of the manipulator's Monte Carlo report.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct ArmRow {
+pub struct ManipulatorRow {
     pub situation: String,
     pub controller: String,
     /// The swept field and its value, when sweeping.
@@ -446,7 +448,7 @@ pub struct ArmRow {
     pub failure_ci95: [f64; 2],
     pub position_error_m_ci95: [f64; 2],
     pub joint_ise_ci95: [f64; 2],
-    /// Diagnostics, means over all runs (see [`ArmMetrics`]).
+    /// Diagnostics, means over all runs (see [`ManipulatorMetrics`]).
     pub no_rule_fraction_mean: Vec<f64>,
     pub saturation_fraction_mean: f64,
     pub qubit_bound_fraction_mean: Option<f64>,
@@ -464,22 +466,22 @@ pub struct ArmRow {
 /// ([`Catalogue::situation`]) has that chain in place of its own (`--chain`).
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct ManipulatorLoop {
-    pub chain: Option<(std::path::PathBuf, ArmParams)>,
+    pub chain: Option<(std::path::PathBuf, ManipulatorParams)>,
 }
 
 impl ManipulatorLoop {
     /// The loop whose situations all have the chain of this file.
     pub fn with_chain(path: &Path) -> Result<ManipulatorLoop, SituationError> {
-        Ok(ManipulatorLoop { chain: Some((path.to_path_buf(), ArmParams::load(path)?)) })
+        Ok(ManipulatorLoop { chain: Some((path.to_path_buf(), ManipulatorParams::load(path)?)) })
     }
 }
 
 impl Scenario for ManipulatorLoop {
-    type Situation = ArmSituation;
+    type Situation = ManipulatorSituation;
     type Spec = ControllerSpec;
-    type Metrics = ArmMetrics;
+    type Metrics = ManipulatorMetrics;
 
-    fn situation_name(s: &ArmSituation) -> &str {
+    fn situation_name(s: &ManipulatorSituation) -> &str {
         &s.name
     }
 
@@ -487,26 +489,31 @@ impl Scenario for ManipulatorLoop {
         spec.label()
     }
 
-    fn run(&self, s: &ArmSituation, spec: &ControllerSpec, seed: u64) -> Result<ArmMetrics, ControllerError> {
+    fn run(
+        &self,
+        s: &ManipulatorSituation,
+        spec: &ControllerSpec,
+        seed: u64,
+    ) -> Result<ManipulatorMetrics, ControllerError> {
         Ok(simulate_arm_spec(s, spec, seed, false)?.metrics)
     }
 
-    fn duration(s: &ArmSituation) -> f64 {
+    fn duration(s: &ManipulatorSituation) -> f64 {
         s.duration
     }
 }
 
 impl Reporting for ManipulatorLoop {
-    type Row = ArmRow;
+    type Row = ManipulatorRow;
     const COMPARED: &'static str = "position_error_m";
 
-    fn compared(m: &ArmMetrics) -> f64 {
+    fn compared(m: &ManipulatorMetrics) -> f64 {
         m.position_error_m
     }
 
-    fn summarise(cell: Cell<'_, Self>, runs: &[ArmMetrics], reference: Option<Comparison>) -> ArmRow {
-        let ok: Vec<&ArmMetrics> = runs.iter().filter(|m| !m.failed).collect();
-        let col = |f: fn(&ArmMetrics) -> f64| -> Vec<f64> { ok.iter().map(|m| f(m)).collect() };
+    fn summarise(cell: Cell<'_, Self>, runs: &[ManipulatorMetrics], reference: Option<Comparison>) -> ManipulatorRow {
+        let ok: Vec<&ManipulatorMetrics> = runs.iter().filter(|m| !m.failed).collect();
+        let col = |f: fn(&ManipulatorMetrics) -> f64| -> Vec<f64> { ok.iter().map(|m| f(m)).collect() };
         let (pe_mean, pe_sd) = mean_sd(&col(|m| m.position_error_m));
         let (ise_mean, ise_sd) = mean_sd(&col(|m| m.joint_ise));
         let mut pe = col(|m| m.position_error_m);
@@ -517,11 +524,12 @@ impl Reporting for ManipulatorLoop {
             n => 0.5 * (pe[n / 2 - 1] + pe[n / 2]),
         };
         let pair = |(a, b): (f64, f64)| [a, b];
-        let all = |f: &dyn Fn(&ArmMetrics) -> f64| -> f64 { mean_sd(&runs.iter().map(f).collect::<Vec<_>>()).0 };
+        let all =
+            |f: &dyn Fn(&ManipulatorMetrics) -> f64| -> f64 { mean_sd(&runs.iter().map(f).collect::<Vec<_>>()).0 };
         let fcs = runs.iter().map(|m| m.no_rule_fraction.len()).min().unwrap_or(0);
         let joints = runs.iter().map(|m| m.gain_mean.len()).min().unwrap_or(0);
         let qubits: Vec<f64> = runs.iter().filter_map(|m| m.qubit_bound_fraction).collect();
-        ArmRow {
+        ManipulatorRow {
             situation: cell.situation.name.clone(),
             controller: cell.spec.label(),
             sweep: cell.sweep.cloned(),
@@ -539,12 +547,12 @@ impl Reporting for ManipulatorLoop {
             failure_ci95: pair(wilson(runs.len() - ok.len(), runs.len(), Z95)),
             position_error_m_ci95: pair(mean_ci95(&col(|m| m.position_error_m))),
             joint_ise_ci95: pair(mean_ci95(&col(|m| m.joint_ise))),
-            no_rule_fraction_mean: (0..fcs).map(|i| all(&|m: &ArmMetrics| m.no_rule_fraction[i])).collect(),
-            saturation_fraction_mean: all(&|m: &ArmMetrics| m.saturation_fraction),
+            no_rule_fraction_mean: (0..fcs).map(|i| all(&|m: &ManipulatorMetrics| m.no_rule_fraction[i])).collect(),
+            saturation_fraction_mean: all(&|m: &ManipulatorMetrics| m.saturation_fraction),
             qubit_bound_fraction_mean: (!qubits.is_empty()).then(|| mean_sd(&qubits).0),
             kp_sd_over_mean: (0..joints)
                 .map(|j| {
-                    all(&|m: &ArmMetrics| {
+                    all(&|m: &ManipulatorMetrics| {
                         m.gain_sd.get(j).zip(m.gain_mean.get(j)).map_or(f64::NAN, |(sd, mean)| sd.kp / mean.kp.abs())
                     })
                 })
@@ -553,7 +561,7 @@ impl Reporting for ManipulatorLoop {
         }
     }
 
-    fn markdown(rows: &[ArmRow]) -> String {
+    fn markdown(rows: &[ManipulatorRow]) -> String {
         let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
         let sweep = rows.iter().find_map(|r| r.sweep.as_ref().map(|(k, _)| k.clone()));
         let reference = rows.iter().find_map(|r| r.reference.as_ref().map(|c| c.controller.clone()));
@@ -629,28 +637,38 @@ impl Reporting for ManipulatorLoop {
 }
 
 impl Design for ManipulatorLoop {
-    fn joints(s: &ArmSituation) -> usize {
+    fn joints(s: &ManipulatorSituation) -> usize {
         s.arm.links.len()
     }
 
-    fn sample_period(s: &ArmSituation) -> f64 {
+    fn sample_period(s: &ManipulatorSituation) -> f64 {
         s.ts
     }
 
-    fn run_controller(&self, s: &ArmSituation, controller: &mut dyn Controller, seed: u64) -> ArmMetrics {
+    fn run_controller(
+        &self,
+        s: &ManipulatorSituation,
+        controller: &mut dyn Controller,
+        seed: u64,
+    ) -> ManipulatorMetrics {
         simulate_arm(s, controller, seed, false).metrics
     }
 
-    fn run_recorded(&self, s: &ArmSituation, controller: &mut dyn Controller, seed: u64) -> RunOutput<ArmMetrics> {
+    fn run_recorded(
+        &self,
+        s: &ManipulatorSituation,
+        controller: &mut dyn Controller,
+        seed: u64,
+    ) -> RunOutput<ManipulatorMetrics> {
         simulate_arm(s, controller, seed, true)
     }
 
     /// Always numbered: a one-link chain's PIDs are `JointPids` too.
-    fn signal_columns(_: &ArmSituation, joint: usize) -> [String; 7] {
+    fn signal_columns(_: &ManipulatorSituation, joint: usize) -> [String; 7] {
         super::scenario::joint_columns(Some(joint))
     }
 
-    fn pid<'c, G: GainSchedule + 'c>(s: &ArmSituation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {
+    fn pid<'c, G: GainSchedule + 'c>(s: &ManipulatorSituation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {
         Box::new(crate::control::JointPids::new(schedules, &s.joint_loop()))
     }
 }
@@ -658,57 +676,57 @@ impl Design for ManipulatorLoop {
 impl Catalogue for ManipulatorLoop {
     const COMPARED_HEADING: (&'static str, &'static str) = ("position error", "m");
 
-    fn situation(&self, name: &str) -> Result<ArmSituation, SituationError> {
-        let mut s = ArmSituation::load(name)?;
+    fn situation(&self, name: &str) -> Result<ManipulatorSituation, SituationError> {
+        let mut s = ManipulatorSituation::load(name)?;
         if let Some((path, arm)) = &self.chain {
             s.put_chain(path, arm.clone())?;
         }
         Ok(s)
     }
 
-    fn situation_kind(_: &ArmSituation) -> &str {
+    fn situation_kind(_: &ManipulatorSituation) -> &str {
         "manipulator"
     }
 
-    fn role(s: &ArmSituation) -> Role {
+    fn role(s: &ManipulatorSituation) -> Role {
         s.role
     }
 
-    fn set(s: &mut ArmSituation, assignment: &str) -> Result<(), SetError> {
+    fn set(s: &mut ManipulatorSituation, assignment: &str) -> Result<(), SetError> {
         s.set(assignment)
     }
 
-    fn get(s: &ArmSituation, key: &str) -> Option<f64> {
+    fn get(s: &ManipulatorSituation, key: &str) -> Option<f64> {
         s.get(key)
     }
 
-    fn drives(s: &ArmSituation) -> Drives {
-        Drives::Chain(s.arm.links.len())
+    fn drives(s: &ManipulatorSituation) -> Drives {
+        Drives::Joints(s.arm.links.len())
     }
 
     fn simulate(
         &self,
-        s: &ArmSituation,
+        s: &ManipulatorSituation,
         spec: &ControllerSpec,
         seed: u64,
         record: bool,
         integrator: IntegratorKind,
-    ) -> Result<RunOutput<ArmMetrics>, SimulateError> {
+    ) -> Result<RunOutput<ManipulatorMetrics>, SimulateError> {
         if integrator != IntegratorKind::Rk4 {
             return Err(SimulateError::OnlyRk4("manipulator"));
         }
         Ok(simulate_arm_spec(s, spec, seed, record)?)
     }
 
-    fn to_record(m: &ArmMetrics) -> Vec<f64> {
+    fn to_record(m: &ManipulatorMetrics) -> Vec<f64> {
         m.to_record()
     }
 
-    fn from_record(record: &[f64]) -> Option<ArmMetrics> {
-        ArmMetrics::from_record(record)
+    fn from_record(record: &[f64]) -> Option<ManipulatorMetrics> {
+        ManipulatorMetrics::from_record(record)
     }
 
-    fn summary(title: &str, _: &ArmSituation, m: &ArmMetrics) -> String {
+    fn summary(title: &str, _: &ManipulatorSituation, m: &ManipulatorMetrics) -> String {
         format!(
             "{title}: {}\n  position error {:.4} m  joint ISE {:.5} rad²·s  overshoot {:.1} %  settling {:.3} s  effort {:.1} N²·m²·s\n",
             if m.failed {
@@ -724,23 +742,29 @@ impl Catalogue for ManipulatorLoop {
         )
     }
 
-    fn figure_note(m: &ArmMetrics) -> String {
+    fn figure_note(m: &ManipulatorMetrics) -> String {
         format!(" — error {:.3} m", m.position_error_m)
     }
 
-    fn plot_run(path: &Path, title: &str, s: &ArmSituation, label: &str, trace: &Trace) -> Result<(), PlotError> {
+    fn plot_run(
+        path: &Path,
+        title: &str,
+        s: &ManipulatorSituation,
+        label: &str,
+        trace: &Trace,
+    ) -> Result<(), PlotError> {
         super::plot::arm_figure(path, title, s, &[(label.to_string(), trace)])
     }
 
     /// The arm's motion and every run's end-effector distance to the target (the paper's
     /// Fig. 21).
-    fn figure(path: &Path, title: &str, s: &ArmSituation, runs: &[(String, Trace)]) -> Result<(), PlotError> {
+    fn figure(path: &Path, title: &str, s: &ManipulatorSituation, runs: &[(String, Trace)]) -> Result<(), PlotError> {
         let runs: Vec<(String, &Trace)> = runs.iter().map(|(l, t)| (l.clone(), t)).collect();
         super::plot::arm_figure(path, title, s, &runs)
     }
 }
 
-impl RunMetrics for ArmMetrics {
+impl RunMetrics for ManipulatorMetrics {
     const TERMS: &'static [&'static str] =
         &["position_error_m", "joint_ise", "overshoot", "settling_time_s", "control_effort"];
 
@@ -772,7 +796,7 @@ mod tests {
     #[test]
     fn a_record_reads_back_the_same_run_to_the_bit() {
         let g = |k: f64| Gains { kp: k, kd: -0.0, ki: f64::NAN };
-        let full = ArmMetrics {
+        let full = ManipulatorMetrics {
             position_error_m: 0.1 + 0.2,
             joint_ise: f64::INFINITY,
             overshoot: 5e-324,
@@ -787,20 +811,20 @@ mod tests {
             gain_sd: vec![g(0.5)],
             qubit_bound_fraction: Some(0.0),
         };
-        for m in [full, ArmMetrics::default()] {
+        for m in [full, ManipulatorMetrics::default()] {
             let text: Vec<String> = m.to_record().iter().map(|x| format!("{x:?}")).collect();
             let back: Vec<f64> = text.iter().map(|t| t.parse().unwrap()).collect();
-            let r = ArmMetrics::from_record(&back).unwrap();
+            let r = ManipulatorMetrics::from_record(&back).unwrap();
             assert_eq!(format!("{r:?}"), format!("{m:?}"));
             let record = m.to_record();
-            assert!(ArmMetrics::from_record(&record[..record.len() - 1]).is_none());
-            assert!(ArmMetrics::from_record(&[record.clone(), vec![0.0]].concat()).is_none());
+            assert!(ManipulatorMetrics::from_record(&record[..record.len() - 1]).is_none());
+            assert!(ManipulatorMetrics::from_record(&[record.clone(), vec![0.0]].concat()).is_none());
         }
     }
 
     #[test]
     fn set_reaches_list_entries_by_their_number_from_one() {
-        let mut s = ArmSituation::preset("nominal").unwrap();
+        let mut s = ManipulatorSituation::preset("nominal").unwrap();
         s.set("target_q.2=0.5").unwrap();
         s.set("arm.links.7.mass=2.5").unwrap();
         s.set("control_noise=12").unwrap();

@@ -1,6 +1,6 @@
 //! The manipulator's rigid-body dynamics (DESIGN §10, issue #7 item 1).
 
-use qfi::plant::arm::{Arm, ArmParams, Link};
+use qfi::plant::manipulator::{Link, Manipulator, ManipulatorParams};
 use qfi::plant::{Integrator, Plant, Rk4};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
@@ -10,8 +10,8 @@ fn random_q(rng: &mut StdRng, n: usize, scale: f64) -> Vec<f64> {
 }
 
 /// A 7-link arm that is not planar and not uniform, for the algebra's sake.
-fn twisted() -> ArmParams {
-    let mut p = ArmParams::default();
+fn twisted() -> ManipulatorParams {
+    let mut p = ManipulatorParams::default();
     for (i, l) in p.links.iter_mut().enumerate() {
         l.length = 0.5 + 0.1 * i as f64;
         l.mass = 1.5 - 0.1 * i as f64;
@@ -23,8 +23,8 @@ fn twisted() -> ArmParams {
 #[test]
 fn the_mass_matrix_is_symmetric_positive_definite() {
     let mut rng = StdRng::seed_from_u64(1);
-    for params in [ArmParams::default(), twisted()] {
-        let arm = Arm::new(params);
+    for params in [ManipulatorParams::default(), twisted()] {
+        let arm = Manipulator::new(params);
         for _ in 0..200 {
             let q = random_q(&mut rng, 7, std::f64::consts::PI);
             let h = arm.mass_matrix(&q);
@@ -39,8 +39,8 @@ fn the_mass_matrix_is_symmetric_positive_definite() {
 #[test]
 fn rnea_inverts_the_forward_dynamics() {
     let mut rng = StdRng::seed_from_u64(2);
-    for params in [ArmParams::default(), twisted()] {
-        let arm = Arm::new(params);
+    for params in [ManipulatorParams::default(), twisted()] {
+        let arm = Manipulator::new(params);
         for _ in 0..200 {
             let q = random_q(&mut rng, 7, std::f64::consts::PI);
             let qd = random_q(&mut rng, 7, 2.0);
@@ -60,7 +60,7 @@ fn the_mass_matrix_is_the_kinetic_energy() {
     let mut p = twisted();
     p.g = 0.0;
     p.links.iter_mut().for_each(|l| l.friction = 0.0);
-    let arm = Arm::new(p);
+    let arm = Manipulator::new(p);
     let q = [0.3, -1.1, 0.7, 2.0, -0.4, 0.1, 1.3];
     let h = arm.mass_matrix(&q);
     for j in 0..7 {
@@ -75,10 +75,10 @@ fn the_mass_matrix_is_the_kinetic_energy() {
 
 #[test]
 fn without_friction_or_torque_the_energy_is_conserved() {
-    for params in [ArmParams::default(), twisted()] {
+    for params in [ManipulatorParams::default(), twisted()] {
         let mut p = params;
         p.links.iter_mut().for_each(|l| l.friction = 0.0);
-        let arm = Arm::new(p);
+        let arm = Manipulator::new(p);
         // From rest, stretched out sideways with a bend: the arm swings through large angles.
         let mut x = vec![0.0; 14];
         x[..7].copy_from_slice(&[0.2, 0.3, -0.2, 0.1, 0.4, -0.3, 0.2]);
@@ -102,7 +102,7 @@ fn without_friction_or_torque_the_energy_is_conserved() {
 fn one_link_is_the_closed_form_pendulum() {
     let (m, l, r, g) = (2.0, 0.8, 0.02, 9.81);
     let link = Link { length: l, mass: m, radius: r, twist: 0.0, friction: 0.3, torque_max: 100.0 };
-    let arm = Arm::new(ArmParams { links: vec![link], g });
+    let arm = Manipulator::new(ManipulatorParams { links: vec![link], g });
     // A rod about one end: I = m (3 r² + l²) / 12 + m (l/2)², torque of gravity −m g (l/2) cos q.
     let inertia = m * (3.0 * r * r + l * l) / 12.0 + m * 0.25 * l * l;
     for (q, qd, tau) in [(0.0, 0.0, 0.0), (0.7, -1.2, 3.0), (-2.0, 0.4, -1.5), (3.0, 2.0, 10.0)] {
@@ -117,7 +117,7 @@ fn one_link_is_the_closed_form_pendulum() {
 
 #[test]
 fn forward_kinematics_of_the_planar_arm() {
-    let arm = Arm::new(ArmParams::default());
+    let arm = Manipulator::new(ManipulatorParams::default());
     // Straight out along x, then every joint at +90°: a square spiral.
     assert!((arm.end_effector(&[0.0; 7]) - nalgebra::Vector3::new(7.0, 0.0, 0.0)).norm() < 1e-12);
     let q = [std::f64::consts::FRAC_PI_2; 7];
@@ -150,7 +150,7 @@ fn bad_chains_are_refused_naming_the_field() {
     for (i, (text, want)) in cases.iter().enumerate() {
         let path = dir.path().join(format!("arm{i}.json"));
         std::fs::write(&path, text).unwrap();
-        let err = ArmParams::load(&path).unwrap_err().to_string();
+        let err = ManipulatorParams::load(&path).unwrap_err().to_string();
         assert!(err.contains(want) && err.contains(&format!("arm{i}.json")), "{err}");
         assert_eq!(err.lines().count(), 1);
     }

@@ -10,13 +10,13 @@ use serde_json::json;
 use super::progress::Progress;
 use super::runs::{design_only, interrupt_flag, interrupted};
 use super::{CliError, emit};
-use qfi::sco::arm::{DesignError, DesignOutcome, DesignSettings, design};
+use qfi::sco::manipulator::{DesignError, DesignOutcome, DesignSettings, design};
 use qfi::sco::train::StageControl;
 use qfi::sco::{Criterion, RunControl, ga};
-use qfi::sim::arm::{ArmMetrics, ArmSituation};
+use qfi::sim::manipulator::{ManipulatorMetrics, ManipulatorSituation};
 
 #[derive(Debug, Args)]
-pub struct ArmArgs {
+pub struct ManipulatorArgs {
     /// Write arm-pid.json, arm-fc.json, arm-qfi.json and `ts/joint<i>.csv` into this directory.
     #[arg(long)]
     pub out: PathBuf,
@@ -28,7 +28,7 @@ pub struct ArmArgs {
     pub chain: Option<PathBuf>,
     /// Criterion to minimise: a sum of position_error_m, joint_ise, overshoot, settling_time_s,
     /// control_effort with optional weights.
-    #[arg(long, default_value = qfi::sco::arm::DEFAULT_CRITERION)]
+    #[arg(long, default_value = qfi::sco::manipulator::DEFAULT_CRITERION)]
     pub criterion: String,
     /// Noise seeds each candidate is judged on (the nominal situation has no noise: 1 suffices).
     #[arg(long, default_value_t = 1)]
@@ -67,13 +67,14 @@ pub struct ArmArgs {
     pub json: bool,
 }
 
-pub fn run(a: ArmArgs) -> Result<(), CliError> {
-    let mut situation = ArmSituation::load(&a.situation).map_err(|e| CliError::bad(format!("--situation: {e}")))?;
+pub fn run(a: ManipulatorArgs) -> Result<(), CliError> {
+    let mut situation =
+        ManipulatorSituation::load(&a.situation).map_err(|e| CliError::bad(format!("--situation: {e}")))?;
     if let Some(c) = &a.chain {
         situation.use_chain(c).map_err(|e| CliError::bad(format!("--chain: {e}")))?;
     }
     design_only("--situation", &situation.name, situation.role, Some(a.allow_test_situation))?;
-    let criterion: Criterion<ArmMetrics> = a.criterion.parse().map_err(CliError::bad)?;
+    let criterion: Criterion<ManipulatorMetrics> = a.criterion.parse().map_err(CliError::bad)?;
     let max: [f64; 3] = match a.max_gains.as_slice() {
         [p, d, i] if [p, d, i].iter().all(|v| v.is_finite() && **v > 0.0) => [*p, *d, *i],
         _ => return Err(CliError::bad("--max-gains: expected three positive numbers KP,KD,KI")),

@@ -43,7 +43,7 @@ fn default_radius() -> f64 {
 /// A chain description (the `--plant manipulator` JSON file).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ArmParams {
+pub struct ManipulatorParams {
     pub links: Vec<Link>,
     /// Gravity (m/s²), along −y of the base frame.
     #[serde(default = "default_g")]
@@ -54,11 +54,11 @@ fn default_g() -> f64 {
     9.81
 }
 
-impl Default for ArmParams {
+impl Default for ManipulatorParams {
     /// The paper's arm: 7 links of 1 m and 1 kg in a vertical plane.
     fn default() -> Self {
         let link = Link { length: 1.0, mass: 1.0, radius: 0.02, twist: 0.0, friction: 0.5, torque_max: 500.0 };
-        ArmParams { links: vec![link; 7], g: 9.81 }
+        ManipulatorParams { links: vec![link; 7], g: 9.81 }
     }
 }
 
@@ -82,7 +82,7 @@ impl From<ChainError> for String {
 /// Most joints a chain may have.
 pub const MAX_JOINTS: usize = 32;
 
-impl ArmParams {
+impl ManipulatorParams {
     /// Every field checked once, each error naming the link and field.
     pub fn check(&self) -> Result<(), ParamError> {
         if self.links.is_empty() || self.links.len() > MAX_JOINTS {
@@ -108,9 +108,9 @@ impl ArmParams {
     }
 
     /// Reads a chain file; errors name the file and the field.
-    pub fn load(path: &std::path::Path) -> Result<ArmParams, ChainError> {
+    pub fn load(path: &std::path::Path) -> Result<ManipulatorParams, ChainError> {
         let text = crate::fuzzy::format::read_text(path)?;
-        let p: ArmParams = serde_json::from_str(&text).map_err(|e| ChainError::Json {
+        let p: ManipulatorParams = serde_json::from_str(&text).map_err(|e| ChainError::Json {
             path: path.to_path_buf(),
             line: e.line(),
             message: e.to_string(),
@@ -337,8 +337,8 @@ fn rot_x(a: f64) -> Matrix3<f64> {
 /// The chain, with each link's spatial inertia about its joint and the fixed part of each
 /// joint's transform precomputed.
 #[derive(Debug)]
-pub struct Arm {
-    params: ArmParams,
+pub struct Manipulator {
+    params: ManipulatorParams,
     inertia: Vec<Matrix6<f64>>,
     /// The same inertias by rows (`inertia_rows[i].data.0[r]` is row r).
     inertia_rows: Vec<Matrix6<f64>>,
@@ -352,13 +352,13 @@ pub struct Arm {
     work: Mutex<Work>,
 }
 
-impl Clone for Arm {
+impl Clone for Manipulator {
     fn clone(&self) -> Self {
-        Arm::new(self.params.clone())
+        Manipulator::new(self.params.clone())
     }
 }
 
-/// The buffers [`Arm`]'s algorithms work in.
+/// The buffers [`Manipulator`]'s algorithms work in.
 #[derive(Debug)]
 struct Work {
     xs: Vec<Xform>,
@@ -395,9 +395,9 @@ impl Work {
     }
 }
 
-impl Arm {
-    /// The chain of `params` (which must have passed [`ArmParams::check`]).
-    pub fn new(params: ArmParams) -> Self {
+impl Manipulator {
+    /// The chain of `params` (which must have passed [`ManipulatorParams::check`]).
+    pub fn new(params: ManipulatorParams) -> Self {
         let inertia: Vec<Matrix6<f64>> = params
             .links
             .iter()
@@ -429,10 +429,10 @@ impl Arm {
         let work = Mutex::new(Work::new(params.links.len()));
         let planar = params.links.iter().all(|l| l.twist == 0.0);
         let inertia_rows = inertia.iter().map(Matrix6::transpose).collect();
-        Arm { params, inertia, inertia_rows, fixed, planar, work }
+        Manipulator { params, inertia, inertia_rows, fixed, planar, work }
     }
 
-    pub fn params(&self) -> &ArmParams {
+    pub fn params(&self) -> &ManipulatorParams {
         &self.params
     }
 
@@ -541,7 +541,7 @@ impl Arm {
         self.with_work(|w| self.forward_dynamics_into(w, q, qd, tau, &mut qdd)).then_some(qdd)
     }
 
-    /// [`Arm::forward_dynamics`] in `w`'s buffers into `qdd`, allocating nothing; `false` (and
+    /// [`Manipulator::forward_dynamics`] in `w`'s buffers into `qdd`, allocating nothing; `false` (and
     /// no solution in `qdd`) if the mass matrix is not positive definite.
     fn forward_dynamics_into(&self, w: &mut Work, q: &[f64], qd: &[f64], tau: &[f64], qdd: &mut [f64]) -> bool {
         let n = self.joints();
@@ -599,7 +599,7 @@ impl Arm {
     }
 }
 
-impl super::Plant for Arm {
+impl super::Plant for Manipulator {
     /// `q₁…qₙ, q̇₁…q̇ₙ`.
     fn state_len(&self) -> usize {
         2 * self.joints()
@@ -642,12 +642,12 @@ mod tests {
         let mut u = |scale: f64| scale * (2.0 * rng.random::<f64>() - 1.0);
         let mut checked = 0;
         for twist in [0.0, std::f64::consts::FRAC_PI_2, 0.7, -2.3] {
-            let mut p = ArmParams::default();
+            let mut p = ManipulatorParams::default();
             p.links.iter_mut().enumerate().for_each(|(i, l)| {
                 l.twist = if i % 2 == 1 { twist } else { 0.0 };
                 l.length = 0.3 + 0.2 * i as f64;
             });
-            let arm = Arm::new(p);
+            let arm = Manipulator::new(p);
             assert_eq!(arm.planar, twist == 0.0);
             for _ in 0..300 {
                 let q: Vec<f64> = (0..7).map(|_| u(4.0)).collect();
@@ -679,7 +679,7 @@ mod tests {
     /// of its own.
     #[test]
     fn an_arm_shared_between_threads_computes_what_one_alone_does() {
-        let arm = Arm::new(ArmParams::default());
+        let arm = Manipulator::new(ManipulatorParams::default());
         let q = |k: usize| -> Vec<f64> { (0..7).map(|i| 0.1 * (k * 7 + i) as f64).collect() };
         let alone: Vec<Option<Vec<f64>>> =
             (0..200).map(|k| arm.forward_dynamics(&q(k), &q(k + 1), &q(k + 2))).collect();
@@ -740,7 +740,7 @@ mod tests {
 
     /// RNEA and CRBA with nalgebra's full products, as the arm computed them before the
     /// structured ones: the reference the fast path must equal.
-    fn reference(arm: &Arm, q: &[f64], qd: &[f64], qdd: &[f64]) -> (Vec<f64>, DMatrix<f64>) {
+    fn reference(arm: &Manipulator, q: &[f64], qd: &[f64], qdd: &[f64]) -> (Vec<f64>, DMatrix<f64>) {
         let n = arm.joints();
         let mut xs = Vec::new();
         arm.transforms(q, &mut xs);
@@ -802,7 +802,7 @@ mod tests {
                     torque_max: u(5.0, 200.0),
                 })
                 .collect();
-            let arm = Arm::new(ArmParams { links, g: u(0.0, 12.0) });
+            let arm = Manipulator::new(ManipulatorParams { links, g: u(0.0, 12.0) });
             assert_eq!(arm.planar, case % 2 == 0);
             for _ in 0..20 {
                 let mut draw = |scale: f64| -> Vec<f64> { (0..n).map(|_| u(-scale, scale)).collect() };

@@ -12,7 +12,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
-use super::pid::{GainSchedule, Gains, JointLoop, PidChain};
+use super::pid::{ErrorSignals, GainSchedule, Gains, JointLoop};
 use super::{Controller, ControllerError, DocError, DocProblem, FuzzyGains};
 use crate::fuzzy::Engine;
 use crate::fuzzy::format::json::KbDocument;
@@ -104,13 +104,13 @@ pub fn read_fc(path: &Path) -> Result<Vec<Engine>, DocError> {
 /// The QFI over neighbouring links: link i fuses FCs `i, i+1, …, i+neighbours−1` (mod n).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct ArmQfiConfig {
+pub struct ManipulatorQfiConfig {
     pub neighbours: usize,
     /// One gate config per link.
     pub links: Vec<GateConfig>,
 }
 
-impl ArmQfiConfig {
+impl ManipulatorQfiConfig {
     /// FC indices link `i` of `n` fuses.
     pub fn fused(&self, i: usize, n: usize) -> impl Iterator<Item = usize> {
         (0..self.neighbours).map(move |k| (i + k) % n)
@@ -118,7 +118,7 @@ impl ArmQfiConfig {
 
     /// Every link with `base`'s options; link i normalises each gain by the union of its fused
     /// FCs' output ranges and scales it by `multiplier × the top of FC i's own range`.
-    pub fn neighbours(kbs: &[&Engine], base: &GateConfig, multiplier: [f64; 3]) -> ArmQfiConfig {
+    pub fn neighbours(kbs: &[&Engine], base: &GateConfig, multiplier: [f64; 3]) -> ManipulatorQfiConfig {
         let n = kbs.len();
         let k = 3.min(n);
         let links = (0..n)
@@ -131,7 +131,7 @@ impl ArmQfiConfig {
                 c
             })
             .collect();
-        ArmQfiConfig { neighbours: k, links }
+        ManipulatorQfiConfig { neighbours: k, links }
     }
 
     /// Checks the config against `joints` FCs sampled every `ts`.
@@ -156,7 +156,7 @@ impl ArmQfiConfig {
         serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"
     }
 
-    pub fn read(path: &Path) -> Result<ArmQfiConfig, FormatError> {
+    pub fn read(path: &Path) -> Result<ManipulatorQfiConfig, FormatError> {
         let mut v = read_doc(path, QFI_FORMAT)?;
         if let Some(o) = v.as_object_mut() {
             for k in ["format", "version", "provenance"] {
@@ -172,11 +172,11 @@ impl ArmQfiConfig {
 
 /// The QFI manipulator controller: every joint's FC on its own `(e, ė, ∫e)`, then link i's
 /// gains from the gate over its neighbours' gains.
-pub struct ArmQfi<'e> {
+pub struct ManipulatorQfi<'e> {
     fcs: Vec<FuzzyGains<'e>>,
     gates: Vec<Gate>,
     groups: Vec<Vec<usize>>,
-    chains: Vec<PidChain>,
+    errors: Vec<ErrorSignals>,
     targets: Vec<f64>,
     limits: Vec<f64>,
     per_fc: Vec<[f64; 3]>,
@@ -184,8 +184,8 @@ pub struct ArmQfi<'e> {
     gains: Vec<Gains>,
 }
 
-impl<'e> ArmQfi<'e> {
-    pub fn new(kbs: &[&'e Engine], config: &ArmQfiConfig, lp: &JointLoop) -> Result<Self, ControllerError> {
+impl<'e> ManipulatorQfi<'e> {
+    pub fn new(kbs: &[&'e Engine], config: &ManipulatorQfiConfig, lp: &JointLoop) -> Result<Self, ControllerError> {
         let n = kbs.len();
         let ts = lp.ts;
         config.check(n, ts)?;
@@ -193,11 +193,11 @@ impl<'e> ArmQfi<'e> {
             return Err(ControllerError::Chain { kbs: n, joints: lp.targets.len() });
         }
         let fcs = kbs.iter().map(|kb| FuzzyGains::new(kb)).collect::<Result<Vec<_>, _>>()?;
-        Ok(ArmQfi {
+        Ok(ManipulatorQfi {
             fcs,
             gates: config.links.iter().map(|c| Gate::new(c.clone(), config.neighbours, ts)).collect(),
             groups: (0..n).map(|i| config.fused(i, n).collect()).collect(),
-            chains: vec![PidChain::with_filter(ts, lp.tf); n],
+            errors: vec![ErrorSignals::with_filter(ts, lp.tf); n],
             targets: lp.targets.clone(),
             limits: lp.limits.clone(),
             per_fc: vec![[0.0; 3]; n],
@@ -207,12 +207,12 @@ impl<'e> ArmQfi<'e> {
     }
 }
 
-impl Controller for ArmQfi<'_> {
+impl Controller for ManipulatorQfi<'_> {
     // Joint i's chain, FC, gate, target and limit are indexed together.
     #[allow(clippy::needless_range_loop)]
     fn control(&mut self, t: f64, y: &[f64], u: &mut [f64]) {
         for i in 0..self.fcs.len() {
-            let c = &mut self.chains[i];
+            let c = &mut self.errors[i];
             c.update(self.targets[i] - y[i]);
             let g = self.fcs[i].gains(t, c.e, c.de, c.ie);
             self.per_fc[i] = [g.kp, g.kd, g.ki];
@@ -223,14 +223,14 @@ impl Controller for ArmQfi<'_> {
             }
             let [kp, kd, ki] = self.gates[i].fuse(&self.fused_in);
             self.gains[i] = Gains { kp, kd, ki };
-            let c = &self.chains[i];
+            let c = &self.errors[i];
             let raw = kp * c.e + kd * c.de + ki * c.ie;
             u[i] = if raw.is_nan() { 0.0 } else { raw.clamp(-self.limits[i], self.limits[i]) };
         }
     }
 
     fn reset(&mut self) {
-        self.chains.iter_mut().for_each(PidChain::reset);
+        self.errors.iter_mut().for_each(ErrorSignals::reset);
         self.fcs.iter_mut().for_each(|f| f.reset());
         self.gates.iter_mut().for_each(Gate::reset);
         self.gains.iter_mut().for_each(|g| *g = Gains { kp: 0.0, kd: 0.0, ki: 0.0 });
@@ -242,7 +242,7 @@ impl Controller for ArmQfi<'_> {
 
     fn signals(&self, out: &mut Vec<f64>) {
         out.clear();
-        for (c, g) in self.chains.iter().zip(&self.gains) {
+        for (c, g) in self.errors.iter().zip(&self.gains) {
             out.extend([c.e, c.de, c.ie, g.kp, g.kd, g.ki]);
         }
     }
