@@ -753,14 +753,14 @@ impl Catalogue for ManipulatorLoop {
         label: &str,
         trace: &Trace,
     ) -> Result<(), PlotError> {
-        super::plot::arm_figure(path, title, s, &[(label.to_string(), trace)])
+        super::plot::manipulator_figure(path, title, &s.arm, &s.target_q, &[(label.to_string(), trace)])
     }
 
     /// The arm's motion and every run's end-effector distance to the target (the paper's
     /// Fig. 21).
     fn figure(path: &Path, title: &str, s: &ManipulatorSituation, runs: &[(String, Trace)]) -> Result<(), PlotError> {
         let runs: Vec<(String, &Trace)> = runs.iter().map(|(l, t)| (l.clone(), t)).collect();
-        super::plot::arm_figure(path, title, s, &runs)
+        super::plot::manipulator_figure(path, title, &s.arm, &s.target_q, &runs)
     }
 }
 

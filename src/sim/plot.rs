@@ -205,15 +205,16 @@ fn draw_panels(
 /// The manipulator's motion, like the paper's Fig. 21: for each run, the arm drawn at a few
 /// instants (lighter earlier) with the end effector's path and the target pose; below, every
 /// run's end-effector distance to its target against time.
-pub fn arm_figure(
+pub fn manipulator_figure(
     path: &Path,
     title: &str,
-    situation: &super::manipulator::ManipulatorSituation,
+    params: &crate::plant::manipulator::ManipulatorParams,
+    target_q: &[f64],
     runs: &[(String, &Trace)],
 ) -> Result<(), PlotError> {
-    let arm = crate::plant::manipulator::Manipulator::new(situation.arm.clone());
+    let arm = crate::plant::manipulator::Manipulator::new(params.clone());
     let n = arm.joints();
-    let target = arm.joint_positions(&situation.target_q);
+    let target = arm.joint_positions(target_q);
     let goal = target[n];
     let mut figure = ManipulatorFigure { title, runs: Vec::new(), target: target.iter().map(|p| (p.x, p.y)).collect() };
     for (label, trace) in runs {
