@@ -7,7 +7,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use qfi::control::{ControllerSpec, Drives};
 use qfi::gate::{Correlation, Gate, GateConfig};
 use qfi::plant::CartPoleModel;
-use qfi::sim::{Situation, simulate_cartpole};
+use qfi::sim::{BalanceSituation, simulate_balance};
 
 fn gate(c: &mut Criterion) {
     for corr in [Correlation::Spatial, Correlation::Temporal] {
@@ -29,11 +29,11 @@ fn qfi_run(c: &mut Criterion) {
         Drives::Loop,
     )
     .unwrap();
-    let s = Situation::preset("S1").unwrap();
+    let s = BalanceSituation::preset("S1").unwrap();
     c.bench_function("qfi/20s_run_S1", |b| {
         b.iter(|| {
             let mut ctl = spec.instantiate(s.ts, s.plant.u_max()).unwrap();
-            black_box(simulate_cartpole(&s, CartPoleModel::Paper, ctl.as_mut(), 1, false).metrics.ise)
+            black_box(simulate_balance(&s, CartPoleModel::Paper, ctl.as_mut(), 1, false).metrics.ise)
         })
     });
 }

@@ -11,7 +11,7 @@ use qfi::control::{ControllerSpec, Drives};
 use qfi::fuzzy::format::{ReadOptions, read_engine};
 use qfi::gate::{Gate, GateConfig};
 use qfi::plant::CartPoleModel;
-use qfi::sim::{Situation, simulate_spec};
+use qfi::sim::{BalanceSituation, simulate_spec};
 
 const PID: &str = "pid:kb/cartpole/pid-s1s2.json";
 const FC: &str = "fc:kb/cartpole/kb2.json";
@@ -23,7 +23,7 @@ fn at_root(spec: &str) -> String {
 }
 
 fn runs(c: &mut Criterion) {
-    let s = Situation::preset("S1").unwrap();
+    let s = BalanceSituation::preset("S1").unwrap();
     for (name, spec) in [("pid", PID), ("fc_kb2", FC), ("qfi_shipped", QFI)] {
         let spec = ControllerSpec::load(&at_root(spec), Drives::Loop).unwrap();
         let mut seed = 100_000;
@@ -39,7 +39,7 @@ fn runs(c: &mut Criterion) {
 
 /// The `(e, ė, ∫e)` of every sample of one KB2 run in S1 (what an FC sees in the loop).
 fn loop_inputs() -> Vec<[f64; 3]> {
-    let s = Situation::preset("S1").unwrap();
+    let s = BalanceSituation::preset("S1").unwrap();
     let spec = ControllerSpec::load(&at_root(FC), Drives::Loop).unwrap();
     let run = simulate_spec(&s, CartPoleModel::Paper, &spec, 1, true).unwrap();
     let trace = run.trace.unwrap();

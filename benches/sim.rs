@@ -7,7 +7,7 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use qfi::control::{FixedGains, Gains, PidController};
 use qfi::plant::{CartPole, CartPoleModel, CartPoleParams, Integrator, Rk4};
-use qfi::sim::{Situation, simulate_cartpole};
+use qfi::sim::{BalanceSituation, simulate_balance};
 
 fn plant_step(c: &mut Criterion) {
     let plant = CartPole::new(CartPoleParams::default(), CartPoleModel::Paper);
@@ -25,12 +25,12 @@ fn plant_step(c: &mut Criterion) {
 
 fn closed_loop(c: &mut Criterion) {
     for name in ["S0", "S3"] {
-        let s = Situation::preset(name).unwrap();
+        let s = BalanceSituation::preset(name).unwrap();
         c.bench_function(&format!("cartpole/20s_pid_run_{name}"), |b| {
             b.iter(|| {
                 let mut pid =
                     PidController::new(FixedGains(Gains { kp: 100.0, kd: 10.0, ki: 5.0 }), s.ts, s.plant.u_max());
-                black_box(simulate_cartpole(&s, CartPoleModel::Paper, &mut pid, 1, false).metrics.ise)
+                black_box(simulate_balance(&s, CartPoleModel::Paper, &mut pid, 1, false).metrics.ise)
             })
         });
     }

@@ -7,10 +7,10 @@ use std::path::Path;
 
 use super::CliError;
 use qfi::plant::CartPoleModel;
-use qfi::sim::cartpole::CartPoleLoop;
+use qfi::sim::balance::BalanceLoop;
 use qfi::sim::manipulator::ManipulatorLoop;
 use qfi::sim::scenario::Catalogue;
-use qfi::sim::{IntegratorKind, PlantName, Situation};
+use qfi::sim::{BalanceSituation, IntegratorKind, PlantName};
 
 /// The default seed of every random routine (recorded in every output).
 pub const DEFAULT_SEED: u64 = 1;
@@ -34,7 +34,7 @@ pub fn dispatch(plant: &str, chain: Option<&Path>, command: impl PlantCommand) -
             command.run(plant, scenario)
         }
         Some(_) if chain.is_some() => Err(CliError::bad("--chain: only for --plant manipulator")),
-        Some(model) => command.run(plant, CartPoleLoop { model }),
+        Some(model) => command.run(plant, BalanceLoop { model }),
     }
 }
 
@@ -94,8 +94,8 @@ pub fn load_situation<S: Catalogue>(
 
 /// A cart-pole situation (the cart-pole's or the robot's) with `--set` overrides applied, for
 /// the commands of the cart-pole's loop only.
-pub fn situation(name: &str, sets: &[String]) -> Result<Situation, CliError> {
-    let mut s = Situation::load(name).map_err(|e| CliError::bad(format!("--situation: {e}")))?;
+pub fn situation(name: &str, sets: &[String]) -> Result<BalanceSituation, CliError> {
+    let mut s = BalanceSituation::load(name).map_err(|e| CliError::bad(format!("--situation: {e}")))?;
     for kv in sets {
         s.set(kv).map_err(|e| CliError::bad(e.flagged("--set")))?;
     }
@@ -103,6 +103,6 @@ pub fn situation(name: &str, sets: &[String]) -> Result<Situation, CliError> {
 }
 
 /// [`check_plant`] for the commands of the cart-pole's loop only.
-pub fn check_cartpole_plant(plant: PlantName, s: &Situation) -> Result<(), CliError> {
-    check_plant::<CartPoleLoop>(plant, s)
+pub fn check_cartpole_plant(plant: PlantName, s: &BalanceSituation) -> Result<(), CliError> {
+    check_plant::<BalanceLoop>(plant, s)
 }

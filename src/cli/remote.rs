@@ -255,7 +255,7 @@ fn plant_failure(outcome: &Result<SessionEnd, LinkError>) -> Option<String> {
 struct Session {
     label: String,
     send: Option<String>,
-    metrics: Option<qfi::sim::Metrics>,
+    metrics: Option<qfi::sim::BalanceMetrics>,
     episodes: u32,
     elapsed: f64,
 }

@@ -15,7 +15,7 @@ use super::progress::Progress;
 use qfi::control::{Gains, GainsFile};
 use qfi::sco::pid::{GainCoding, PidTuning};
 use qfi::sco::{Criterion, GaConfig, RunControl, StopReason};
-use qfi::sim::cartpole::CartPoleLoop;
+use qfi::sim::balance::BalanceLoop;
 
 #[derive(Debug, Subcommand)]
 pub enum ScoCommand {
@@ -285,7 +285,7 @@ pub fn run(cmd: ScoCommand) -> Result<(), CliError> {
 /// The validated design inputs.
 struct Design {
     model: qfi::plant::CartPoleModel,
-    situations: Vec<qfi::sim::Situation>,
+    situations: Vec<qfi::sim::BalanceSituation>,
     criterion: Criterion,
     max: [f64; 3],
     noise: Vec<u64>,
@@ -336,7 +336,7 @@ const TEACH_MAX_GAINS: [f64; 3] = [500.0, 100.0, 100.0];
 const PID_MAX_GAINS: [f64; 3] = [1000.0, 200.0, 100.0];
 
 /// The design situation and every combination of the `--variants` values.
-fn variants(base: qfi::sim::Situation, specs: &[String]) -> Result<Vec<qfi::sim::Situation>, CliError> {
+fn variants(base: qfi::sim::BalanceSituation, specs: &[String]) -> Result<Vec<qfi::sim::BalanceSituation>, CliError> {
     let mut out = vec![base];
     for spec in specs {
         let bad = || CliError::bad(format!("--variants `{spec}`: expected KEY=V1,V2,…"));
@@ -387,7 +387,7 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
     let runs = variants(situation.clone(), &a.variants)?;
     let config = a.ga.config()?;
     let problem = qfi::sco::teach::Teaching::new(
-        CartPoleLoop { model },
+        BalanceLoop { model },
         runs,
         criterion.clone(),
         noise.clone(),
@@ -576,7 +576,7 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
     let noise: Vec<u64> = (1..=a.noise_seeds).collect();
     use qfi::sco::qfi::{ALL_DECODINGS, PAPER_DECODINGS, QfiTuning};
     let problem = QfiTuning::new(
-        CartPoleLoop { model },
+        BalanceLoop { model },
         refs,
         situations.clone(),
         criterion.clone(),
@@ -643,7 +643,7 @@ fn pid(a: PidArgs) -> Result<(), CliError> {
     let names: Vec<String> = situations.iter().map(|s| s.name.clone()).collect();
     let config = a.ga.config()?;
     let problem =
-        PidTuning::new(CartPoleLoop { model }, situations, criterion.clone(), noise.clone(), max, GainCoding::Linear);
+        PidTuning::new(BalanceLoop { model }, situations, criterion.clone(), noise.clone(), max, GainCoding::Linear);
     config.check_for(&problem.genes).map_err(|e| CliError::bad(e.to_string()))?;
     let control = a.ga.control("sco-pid");
     let mut progress = Progress::new("sco pid", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())

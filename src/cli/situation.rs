@@ -3,7 +3,7 @@
 use clap::{Args, Subcommand};
 
 use super::{CliError, emit};
-use qfi::sim::Situation;
+use qfi::sim::BalanceSituation;
 
 #[derive(Debug, Subcommand)]
 pub enum SituationCommand {
@@ -70,7 +70,7 @@ pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
             let rows: Vec<(String, String, String)> = plant
                 .presets()
                 .iter()
-                .filter_map(|n| Situation::preset(n))
+                .filter_map(|n| BalanceSituation::preset(n))
                 .map(|s| (s.name, s.role.to_string(), s.description))
                 .collect();
             list(&rows, a.json)

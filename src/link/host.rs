@@ -10,7 +10,7 @@ use super::robot::ERR_PLANT_FAILED;
 use super::transport::{LineLink, Received, Transport};
 use crate::control::Controller;
 use crate::fuzzy::format::Cause;
-use crate::sim::{Failure, Metrics};
+use crate::sim::{BalanceMetrics, Failure};
 
 /// What the robot said about itself.
 #[derive(Debug, Clone, PartialEq)]
@@ -664,7 +664,7 @@ fn robot_error(code: u32, text: String) -> Result<SessionEnd, LinkError> {
 pub struct SessionMetrics {
     prev: Option<(f64, f64, f64, f64)>,
     abs_theta: Vec<(f64, f64)>,
-    m: Option<Metrics>,
+    m: Option<BalanceMetrics>,
     /// The episode the metrics are of, and how many the session had.
     episode: u32,
     episodes: u32,
@@ -677,7 +677,7 @@ impl SessionMetrics {
         if self.episodes == 0 || c.episode != self.episode {
             *self = SessionMetrics { episode: c.episode, episodes: self.episodes + 1, ..SessionMetrics::default() };
         }
-        let m = self.m.get_or_insert(Metrics { entropy_plant: f64::NAN, ..Metrics::default() });
+        let m = self.m.get_or_insert(BalanceMetrics { entropy_plant: f64::NAN, ..BalanceMetrics::default() });
         let th = c.y[0];
         let dth = c.y.get(1).copied().unwrap_or(0.0);
         if let Some((t0, th0, dth0, u0)) = self.prev {
@@ -710,7 +710,7 @@ impl SessionMetrics {
     }
 
     /// The metrics; `failure` is the robot's report, if any.
-    pub fn finish(&self, failure: Option<&str>) -> Option<Metrics> {
+    pub fn finish(&self, failure: Option<&str>) -> Option<BalanceMetrics> {
         let mut m = self.m.clone()?;
         m.failed = failure.is_some();
         m.failure = match failure {

@@ -38,7 +38,7 @@ use super::transport::{LineLink, Received, Transport};
 use crate::control::{Controller, FixedGains, Gains, PidController};
 use crate::plant::cartpole::{DTHETA, DZ, THETA, Z};
 use crate::plant::{AnyPlant, CartPoleModel, Rk4};
-use crate::sim::{Failure, Metrics, Rig, Situation};
+use crate::sim::{BalanceMetrics, BalanceSituation, Failure, Rig};
 
 /// The `ERR` code of a plant failure (the text says which).
 pub const ERR_PLANT_FAILED: u32 = 2;
@@ -64,7 +64,7 @@ pub struct Faults {
 #[derive(Debug, Clone)]
 pub struct RobotOptions {
     pub name: String,
-    pub situation: Situation,
+    pub situation: BalanceSituation,
     pub model: CartPoleModel,
     /// Seed of the disturbance and sensor noise (a `RESET seed=N` changes it).
     pub seed: u64,
@@ -116,7 +116,7 @@ pub struct RobotStats {
     pub bytes_sent: u64,
     pub bytes_received: u64,
     /// The last episode's metrics, measured on the true plant state (DESIGN §3).
-    pub metrics: Option<Metrics>,
+    pub metrics: Option<BalanceMetrics>,
     /// Stopped by its interrupt, not by the host or the session count.
     pub interrupted: bool,
 }
@@ -288,7 +288,7 @@ impl<T: Transport> Emulator<'_, T> {
     /// One episode: the plant from its initial state, sample after sample. Every episode but a
     /// session's first (whose HELLO answered the host's) starts with a HELLO: after `RESET` it
     /// is the acknowledgement, after a reboot the boot banner; the host knows seq 0 follows.
-    fn run_episode(&mut self, s: &Situation, seed: u64) -> io::Result<EpisodeEnd> {
+    fn run_episode(&mut self, s: &BalanceSituation, seed: u64) -> io::Result<EpisodeEnd> {
         if self.stats.episodes > self.session_first_episode {
             self.send_frame(&self.hello(), false)?;
         }
@@ -551,7 +551,7 @@ impl<T: Transport> Emulator<'_, T> {
 
 /// The rig's metrics; the robot does not know the host's controller, so its entropy production
 /// is NaN (null in JSON): the host reports it.
-fn episode_metrics<I: crate::plant::Integrator>(rig: &Rig<'_, I>) -> Metrics {
+fn episode_metrics<I: crate::plant::Integrator>(rig: &Rig<'_, I>) -> BalanceMetrics {
     let mut m = rig.finish().0;
     m.entropy_controller = f64::NAN;
     m

@@ -9,12 +9,12 @@ use std::fmt;
 use std::marker::PhantomData;
 use std::str::FromStr;
 
-use crate::sim::Metrics;
+use crate::sim::BalanceMetrics;
 use crate::sim::scenario::RunMetrics;
 
 /// `Σ wᵢ·metricᵢ` over the metrics `M` names, parsed once: each term is a weight and an index
 /// into `M::TERMS`.
-pub struct Criterion<M: RunMetrics = Metrics> {
+pub struct Criterion<M: RunMetrics = BalanceMetrics> {
     terms: Vec<(f64, usize)>,
     text: String,
     metrics: PhantomData<fn(&M)>,
@@ -145,7 +145,7 @@ mod tests {
         assert_eq!(c.terms().collect::<Vec<_>>(), vec![(1.0, "ise"), (2e-4, "entropy_controller")]);
         let c: Criterion = "1e+3*iae + control_effort".parse().unwrap();
         assert_eq!(c.terms().collect::<Vec<_>>(), vec![(1e3, "iae"), (1.0, "control_effort")]);
-        let m = Metrics { ise: 2.0, entropy_controller: 100.0, ..Metrics::default() };
+        let m = BalanceMetrics { ise: 2.0, entropy_controller: 100.0, ..BalanceMetrics::default() };
         let c: Criterion = "ise+0.5*entropy_controller".parse().unwrap();
         assert_eq!(c.value(&m), 52.0);
     }

@@ -9,11 +9,11 @@ use serde::Serialize;
 use super::criterion::Criterion;
 use super::ga::{Fitness, Gene};
 use crate::control::{Controller, Gains};
-use crate::sim::cartpole::CartPoleLoop;
+use crate::sim::balance::BalanceLoop;
 use crate::sim::scenario::Design;
 
 /// Builds a fresh controller for a situation, or says it cannot (`None`).
-pub type MakeController<'a, 'c, Situation> = dyn Fn(&Situation) -> Option<Box<dyn Controller + 'c>> + 'a;
+pub type MakeController<'a, 'c, BalanceSituation> = dyn Fn(&BalanceSituation) -> Option<Box<dyn Controller + 'c>> + 'a;
 
 /// The mean criterion (failures penalised) of the controllers `make` builds, over situations ×
 /// seeds: every candidate sees the same seeds (common random numbers). Infinite when `make`
@@ -83,7 +83,7 @@ impl GainCoding {
 }
 
 /// Tuning one fixed (kp, kd, ki) per joint on design situations.
-pub struct PidTuning<S: Design = CartPoleLoop> {
+pub struct PidTuning<S: Design = BalanceLoop> {
     pub scenario: S,
     pub situations: Vec<S::Situation>,
     pub criterion: Criterion<S::Metrics>,

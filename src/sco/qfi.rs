@@ -8,8 +8,8 @@ use super::pid::mean_score;
 use crate::control::{Controller, PidController, QfiGains};
 use crate::fuzzy::Engine;
 use crate::gate::{Correlation, Decoding, Encoding, GateConfig, Measurement};
-use crate::sim::Situation;
-use crate::sim::cartpole::CartPoleLoop;
+use crate::sim::BalanceSituation;
+use crate::sim::balance::BalanceLoop;
 use crate::sim::scenario::Design;
 
 /// The decodings of the published record.
@@ -69,7 +69,7 @@ pub trait QfiScenario: Design {
     ) -> Option<Box<dyn Controller + 'e>>;
 }
 
-impl QfiScenario for CartPoleLoop {
+impl QfiScenario for BalanceLoop {
     type Config = GateConfig;
 
     /// Q_g within `[0, 2·top of gain g's range]`, from the top.
@@ -82,7 +82,7 @@ impl QfiScenario for CartPoleLoop {
         GateConfig { ranges: crate::control::qfi::output_ranges(kbs), q, ..base }
     }
 
-    fn qfi<'e>(s: &Situation, kbs: &[&'e Engine], config: &GateConfig) -> Option<Box<dyn Controller + 'e>> {
+    fn qfi<'e>(s: &BalanceSituation, kbs: &[&'e Engine], config: &GateConfig) -> Option<Box<dyn Controller + 'e>> {
         let gains = QfiGains::new(kbs, config.clone(), s.ts).ok()?;
         Some(Box::new(PidController::new(gains, s.ts, s.plant.u_max())))
     }
@@ -90,7 +90,7 @@ impl QfiScenario for CartPoleLoop {
 
 /// The GA's problem: encoding, correlation (unless fixed), Δt, decoding, and the three scaling
 /// genes of the [`QfiScenario`], on the design situations.
-pub struct QfiTuning<'e, S: QfiScenario = CartPoleLoop> {
+pub struct QfiTuning<'e, S: QfiScenario = BalanceLoop> {
     pub scenario: S,
     pub kbs: Vec<&'e Engine>,
     pub situations: Vec<S::Situation>,

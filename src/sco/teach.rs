@@ -22,7 +22,7 @@ pub enum SignalError {
 }
 use crate::control::{Gains, StateSchedule, TeachSchedule, TimeSchedule};
 use crate::fuzzy::op::fmt_scalar;
-use crate::sim::cartpole::CartPoleLoop;
+use crate::sim::balance::BalanceLoop;
 use crate::sim::scenario::{Design, RunMetrics};
 
 /// How the teaching GA's genome codes the gains.
@@ -77,7 +77,7 @@ impl Coding {
 /// cart-pole's one PID and the manipulator's one per joint are the same problem. The genome is
 /// segment-major: `[segment 0: joint 1 (kp, kd, ki), joint 2, …], [segment 1: …]`, each triple
 /// in the [`GainCoding`] given.
-pub struct Teaching<S: Design = CartPoleLoop> {
+pub struct Teaching<S: Design = BalanceLoop> {
     pub scenario: S,
     /// The design situation and its variants (initial states, …): every candidate runs in
     /// each, with every noise seed, so the teaching signal covers the states they reach. They

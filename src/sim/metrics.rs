@@ -27,7 +27,7 @@ impl Failure {
 
 /// The metrics of one run (DESIGN §3 keys).
 #[derive(Debug, Clone, PartialEq, Default, Serialize)]
-pub struct Metrics {
+pub struct BalanceMetrics {
     /// ∫θ² dt (rad²·s).
     pub ise: f64,
     /// ∫|θ| dt (rad·s).
@@ -67,7 +67,7 @@ pub struct Metrics {
     pub qubit_bound_fraction: Option<f64>,
 }
 
-impl Metrics {
+impl BalanceMetrics {
     /// The run as a flat list of numbers, every field exactly (non-finite values included):
     /// what a sharded report's part file keeps per run ([`from_record`](Self::from_record)
     /// reads it back). `None`s and the list's length are coded as counts.
@@ -109,7 +109,7 @@ impl Metrics {
     }
 
     /// Reads [`to_record`](Self::to_record)'s list; `None` when it is not one.
-    pub fn from_record(r: &[f64]) -> Option<Metrics> {
+    pub fn from_record(r: &[f64]) -> Option<BalanceMetrics> {
         let mut it = r.iter().copied();
         let mut next = || it.next();
         let flag = |x: f64| match x {
@@ -118,7 +118,7 @@ impl Metrics {
             _ => None,
         };
         let count = |x: f64| (x >= 0.0 && x.fract() == 0.0 && x <= 1e9).then_some(x as usize);
-        let mut m = Metrics {
+        let mut m = BalanceMetrics {
             ise: next()?,
             iae: next()?,
             ise_dtheta: next()?,
@@ -128,7 +128,7 @@ impl Metrics {
             control_effort: next()?,
             entropy_plant: next()?,
             entropy_controller: next()?,
-            ..Metrics::default()
+            ..BalanceMetrics::default()
         };
         m.failed = flag(next()?)?;
         m.failure = match next()? {
@@ -159,7 +159,7 @@ mod tests {
 
     #[test]
     fn a_record_reads_back_the_same_run_to_the_bit() {
-        let full = Metrics {
+        let full = BalanceMetrics {
             ise: 0.1 + 0.2,
             iae: f64::NAN,
             ise_dtheta: f64::INFINITY,
@@ -180,21 +180,21 @@ mod tests {
             gain_sd: None,
             qubit_bound_fraction: Some(0.0),
         };
-        for m in [full, Metrics::default()] {
+        for m in [full, BalanceMetrics::default()] {
             let text: Vec<String> = m.to_record().iter().map(|x| format!("{x:?}")).collect();
             let back: Vec<f64> = text.iter().map(|t| t.parse().unwrap()).collect();
-            let r = Metrics::from_record(&back).unwrap();
+            let r = BalanceMetrics::from_record(&back).unwrap();
             assert_eq!(format!("{r:?}"), format!("{m:?}"));
             assert_eq!(
                 r.to_record().iter().map(|x| x.to_bits()).collect::<Vec<_>>(),
                 m.to_record().iter().map(|x| x.to_bits()).collect::<Vec<_>>()
             );
         }
-        let r = Metrics::default().to_record();
-        assert!(Metrics::from_record(&r[..r.len() - 1]).is_none());
-        assert!(Metrics::from_record(&[r.clone(), vec![1.0]].concat()).is_none());
+        let r = BalanceMetrics::default().to_record();
+        assert!(BalanceMetrics::from_record(&r[..r.len() - 1]).is_none());
+        assert!(BalanceMetrics::from_record(&[r.clone(), vec![1.0]].concat()).is_none());
         let mut bad = r.clone();
         bad[9] = 0.5;
-        assert!(Metrics::from_record(&bad).is_none());
+        assert!(BalanceMetrics::from_record(&bad).is_none());
     }
 }

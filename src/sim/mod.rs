@@ -4,7 +4,7 @@
 //! manipulator's in [`arm`]), Monte Carlo reports, statistics and plots; [`PlantName`] is the
 //! closed set of plants a command line names.
 
-pub mod cartpole;
+pub mod balance;
 pub mod manipulator;
 pub mod metrics;
 pub mod plant_name;
@@ -17,11 +17,11 @@ pub mod situation;
 pub mod stats;
 pub mod table;
 
-pub use metrics::{Failure, Metrics};
+pub use metrics::{BalanceMetrics, Failure};
 pub use plant_name::PlantName;
 pub use rig::Rig;
 pub use run::{
-    DiagnosticsRecorder, IntegratorKind, RunOutput, Trace, simulate_cartpole, simulate_cartpole_metrics,
-    simulate_cartpole_with, simulate_spec, simulate_spec_with,
+    DiagnosticsRecorder, IntegratorKind, RunOutput, Trace, simulate_balance, simulate_balance_metrics,
+    simulate_balance_with, simulate_spec, simulate_spec_with,
 };
-pub use situation::{Disturbance, Init, Role, Situation};
+pub use situation::{BalanceSituation, Disturbance, Init, Role};

@@ -52,8 +52,8 @@ impl PlantName {
     /// The built-in situations of the plant.
     pub fn presets(self) -> &'static [&'static str] {
         match self {
-            PlantName::CartPole | PlantName::CartPolePhysical => &super::Situation::PRESETS,
-            PlantName::Wip => &super::Situation::ROBOT_PRESETS,
+            PlantName::CartPole | PlantName::CartPolePhysical => &super::BalanceSituation::PRESETS,
+            PlantName::Wip => &super::BalanceSituation::ROBOT_PRESETS,
             PlantName::Manipulator => &super::manipulator::ManipulatorSituation::PRESETS,
         }
     }

@@ -2,7 +2,7 @@
 //! field), run in parallel, each run seeded on its own so the table does not depend on the
 //! number of threads. The driver ([`run_report`], [`run_cells`], [`run_jobs`],
 //! [`summarise_cells`]) serves every [`Scenario`]; each plant family's rows are its own (the
-//! cart-pole's in [`super::cartpole`], the manipulator's in [`super::manipulator`]).
+//! cart-pole's in [`super::balance`], the manipulator's in [`super::manipulator`]).
 
 use rayon::prelude::*;
 

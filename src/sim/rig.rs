@@ -8,8 +8,8 @@ use rand::SeedableRng;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, StandardNormal};
 
-use super::metrics::{Failure, Metrics};
-use super::situation::Situation;
+use super::metrics::{BalanceMetrics, Failure};
+use super::situation::BalanceSituation;
 use crate::plant::cartpole::{DTHETA, DZ, S_THETA, S_Z, THETA, Z};
 use crate::plant::{AnyPlant, Integrator, StepOutcome};
 
@@ -20,11 +20,11 @@ fn sensor_seed(seed: u64) -> u64 {
 }
 
 /// A plant in a situation, advanced one control sample at a time. The situation must have
-/// passed [`Situation::check`]. Nothing here allocates after [`Rig::new`].
+/// passed [`BalanceSituation::check`]. Nothing here allocates after [`Rig::new`].
 pub struct Rig<'a, I: Integrator> {
     plant: &'a AnyPlant,
     integrator: &'a mut I,
-    s: &'a Situation,
+    s: &'a BalanceSituation,
     dist_rng: StdRng,
     sensor_rng: StdRng,
     /// Ring buffer of the last N+1 measurements.
@@ -34,7 +34,7 @@ pub struct Rig<'a, I: Integrator> {
     t: f64,
     u: f64,
     input: [f64; 1],
-    m: Metrics,
+    m: BalanceMetrics,
     settle_max: f64,
     fail: f64,
     u_max: f64,
@@ -45,9 +45,9 @@ pub struct Rig<'a, I: Integrator> {
 impl<'a, I: Integrator> Rig<'a, I> {
     /// The plant at the situation's initial state; `seed` drives the disturbance and (on its
     /// own stream) the sensor noise.
-    pub fn new(plant: &'a AnyPlant, integrator: &'a mut I, s: &'a Situation, seed: u64) -> Self {
+    pub fn new(plant: &'a AnyPlant, integrator: &'a mut I, s: &'a BalanceSituation, seed: u64) -> Self {
         let x = [s.init.theta0_deg.to_radians(), s.init.dtheta0, s.init.z0, s.init.dz0, 0.0, 0.0];
-        let m = Metrics { max_abs_theta_deg: x[THETA].abs().to_degrees(), ..Metrics::default() };
+        let m = BalanceMetrics { max_abs_theta_deg: x[THETA].abs().to_degrees(), ..BalanceMetrics::default() };
         Rig {
             plant,
             integrator,
@@ -173,7 +173,7 @@ impl<'a, I: Integrator> Rig<'a, I> {
 
     /// The metrics so far (as [`Rig::finish`] would report them now), the final state and the
     /// last applied command.
-    pub fn finish(&self) -> (Metrics, [f64; 6], f64) {
+    pub fn finish(&self) -> (BalanceMetrics, [f64; 6], f64) {
         let mut m = self.m.clone();
         let x = self.x;
         if !m.failed {

@@ -5,9 +5,9 @@
 //! that). A run stops when `|θ|` exceeds the failure angle (`pole_fell`) or the state is not
 //! finite (`diverged`); its metrics then cover what ran, and say so.
 
-use super::metrics::Metrics;
+use super::metrics::BalanceMetrics;
 use super::rig::Rig;
-use super::situation::Situation;
+use super::situation::BalanceSituation;
 use crate::control::{Controller, ControllerError, ControllerSpec, Drives, Gains, SampleProbe};
 use crate::plant::cartpole::{DTHETA, DZ, THETA, Z};
 use crate::plant::{AnyPlant, CartPoleModel, Integrator, Rk4, Rk45};
@@ -104,7 +104,7 @@ impl DiagnosticsRecorder {
     }
 }
 
-impl Metrics {
+impl BalanceMetrics {
     /// Takes a run's diagnostics (one PID).
     fn set_diagnostics(&mut self, d: Diagnostics) {
         self.no_rule_fraction = d.no_rule_fraction;
@@ -131,7 +131,7 @@ impl Trace {
 
 /// A run's result: its metrics (the cart-pole's by default) and, when asked, its trace.
 #[derive(Debug, Clone)]
-pub struct RunOutput<M = Metrics> {
+pub struct RunOutput<M = BalanceMetrics> {
     pub metrics: M,
     pub trace: Option<Trace>,
 }
@@ -164,7 +164,7 @@ impl std::str::FromStr for IntegratorKind {
 /// `mean-gains:SPEC` it first runs SPEC with the same seed and then a fixed PID at the time
 /// means of the gains SPEC applied.
 pub fn simulate_spec(
-    situation: &Situation,
+    situation: &BalanceSituation,
     model: CartPoleModel,
     spec: &ControllerSpec,
     seed: u64,
@@ -175,7 +175,7 @@ pub fn simulate_spec(
 
 /// [`simulate_spec`] with a choice of integrator (used for both runs of `mean-gains:`).
 pub fn simulate_spec_with(
-    situation: &Situation,
+    situation: &BalanceSituation,
     model: CartPoleModel,
     spec: &ControllerSpec,
     seed: u64,
@@ -189,24 +189,24 @@ pub fn simulate_spec_with(
         return simulate_spec_with(situation, model, &pid, seed, record, integrator);
     }
     let mut controller = spec.instantiate(ts, u_max)?;
-    Ok(simulate_cartpole_with(situation, model, controller.as_mut(), seed, record, integrator))
+    Ok(simulate_balance_with(situation, model, controller.as_mut(), seed, record, integrator))
 }
 
 /// Simulates the cart-pole in `situation` under `controller` with RK4; records the trace when
-/// asked. The situation must have passed [`Situation::check`].
-pub fn simulate_cartpole(
-    situation: &Situation,
+/// asked. The situation must have passed [`BalanceSituation::check`].
+pub fn simulate_balance(
+    situation: &BalanceSituation,
     model: CartPoleModel,
     controller: &mut dyn Controller,
     seed: u64,
     record: bool,
 ) -> RunOutput {
-    simulate_cartpole_with(situation, model, controller, seed, record, IntegratorKind::Rk4)
+    simulate_balance_with(situation, model, controller, seed, record, IntegratorKind::Rk4)
 }
 
-/// [`simulate_cartpole`] with a choice of integrator.
-pub fn simulate_cartpole_with(
-    situation: &Situation,
+/// [`simulate_balance`] with a choice of integrator.
+pub fn simulate_balance_with(
+    situation: &BalanceSituation,
     model: CartPoleModel,
     controller: &mut dyn Controller,
     seed: u64,
@@ -219,13 +219,13 @@ pub fn simulate_cartpole_with(
 
 /// The metrics of one RK4 run without the diagnostics or a trace: what a GA's fitness needs
 /// (the diagnostics cost about 2 % of a run, and a fitness never reads them). The metrics are
-/// those [`simulate_cartpole`] gives, bit for bit; the diagnostic fields stay empty.
-pub fn simulate_cartpole_metrics(
-    situation: &Situation,
+/// those [`simulate_balance`] gives, bit for bit; the diagnostic fields stay empty.
+pub fn simulate_balance_metrics(
+    situation: &BalanceSituation,
     model: CartPoleModel,
     controller: &mut dyn Controller,
     seed: u64,
-) -> Metrics {
+) -> BalanceMetrics {
     run_with(situation, model, controller, seed, Detail::Metrics, IntegratorKind::Rk4).metrics
 }
 
@@ -238,7 +238,7 @@ enum Detail {
 }
 
 fn run_with(
-    situation: &Situation,
+    situation: &BalanceSituation,
     model: CartPoleModel,
     controller: &mut dyn Controller,
     seed: u64,
@@ -257,7 +257,7 @@ fn run_with(
 fn run<I: Integrator>(
     plant: &AnyPlant,
     integrator: &mut I,
-    s: &Situation,
+    s: &BalanceSituation,
     controller: &mut dyn Controller,
     seed: u64,
     detail: Detail,

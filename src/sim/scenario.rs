@@ -23,12 +23,12 @@
 //! - [`Catalogue`]: situations by name and field, a run with its trace, a run as a part file
 //!   keeps it, the figures — what the commands need, so each is written once.
 //!
-//! The implementations: [`super::cartpole::CartPoleLoop`] (the cart-pole in its two forms and
+//! The implementations: [`super::balance::BalanceLoop`] (the cart-pole in its two forms and
 //! the wheeled robot, one plant model for every run) and [`super::manipulator::ManipulatorLoop`].
 
 use std::path::Path;
 
-use super::metrics::Metrics;
+use super::metrics::BalanceMetrics;
 use super::plot::PlotError;
 use super::run::{IntegratorKind, RunOutput, Trace};
 use super::situation::{Role, SetError, SituationError};
@@ -231,7 +231,7 @@ pub struct Cell<'a, S: Scenario + ?Sized> {
 
 /// The cart-pole's (and the wheeled robot's) metrics as a criterion reads them (here, beside
 /// the trait, so that `metrics` stays a leaf).
-impl RunMetrics for Metrics {
+impl RunMetrics for BalanceMetrics {
     const TERMS: &'static [&'static str] =
         &["ise", "iae", "ise_dtheta", "iae_dtheta", "control_effort", "entropy_plant", "entropy_controller"];
 

@@ -54,7 +54,7 @@ pub enum SituationError {
     ChainMismatch { file: std::path::PathBuf, links: usize, situation: String, joints: usize },
 }
 
-/// Why a `KEY=VALUE` assignment ([`Situation::set`]) was refused. Its text names the key;
+/// Why a `KEY=VALUE` assignment ([`BalanceSituation::set`]) was refused. Its text names the key;
 /// [`SetError::flagged`] puts the command line's flag in front.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SetError {
@@ -212,7 +212,7 @@ pub(crate) fn check_length(duration: f64, ts: f64, dt: f64) -> Result<(), Situat
 /// A control situation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct Situation {
+pub struct BalanceSituation {
     pub name: String,
     /// `nominal`, `design` (may be used to build controllers) or `contingency` (test only).
     pub role: Role,
@@ -235,10 +235,10 @@ pub struct Situation {
     pub fail_theta_deg: f64,
 }
 
-impl Situation {
+impl BalanceSituation {
     /// The nominal plant with the paper's initial state, no disturbance, delay or noise.
-    fn base(name: &str, role: Role, description: &str) -> Situation {
-        Situation {
+    fn base(name: &str, role: Role, description: &str) -> BalanceSituation {
+        BalanceSituation {
             name: name.into(),
             role,
             description: description.into(),
@@ -255,37 +255,37 @@ impl Situation {
     }
 
     /// The built-in situations S0–S4 (DESIGN §4).
-    pub fn preset(name: &str) -> Option<Situation> {
+    pub fn preset(name: &str) -> Option<BalanceSituation> {
         Some(match name {
-            "S0" => Situation::base("S0", Role::Nominal, "nominal plant, no disturbance, delay or sensor noise"),
-            "S1" => Situation {
+            "S0" => BalanceSituation::base("S0", Role::Nominal, "nominal plant, no disturbance, delay or sensor noise"),
+            "S1" => BalanceSituation {
                 disturbance: Disturbance::Gaussian { sigma: 1.0 },
-                ..Situation::base("S1", Role::Design, "design situation of KB1: Gaussian force, sigma 1 N")
+                ..BalanceSituation::base("S1", Role::Design, "design situation of KB1: Gaussian force, sigma 1 N")
             },
-            "S2" => Situation {
+            "S2" => BalanceSituation {
                 disturbance: Disturbance::Rayleigh { scale: 1.0 },
-                ..Situation::base(
+                ..BalanceSituation::base(
                     "S2",
                     Role::Design,
                     "design situation of KB2: Rayleigh force, scale 1 N (positive, biased)",
                 )
             },
-            "S3" => Situation {
+            "S3" => BalanceSituation {
                 disturbance: Disturbance::Uniform { low: -2.0, high: 2.0 },
                 delay: 0.03,
                 sensor_noise: 0.015,
-                ..Situation::base(
+                ..BalanceSituation::base(
                     "S3",
                     Role::Contingency,
                     "test only: uniform force on [-2, 2] N, control-error delay 0.03 s, angle-sensor noise 0.015",
                 )
             },
             "S4" => {
-                let mut s = Situation {
+                let mut s = BalanceSituation {
                     disturbance: Disturbance::Gaussian { sigma: 1.5 },
                     delay: 0.02,
                     sensor_noise: 0.01,
-                    ..Situation::base(
+                    ..BalanceSituation::base(
                         "S4",
                         Role::Contingency,
                         "test only: Gaussian force sigma 1.5 N, delay 0.02 s, sensor noise 0.01, pole m 0.2 kg, l 0.4 m, k 0.8, theta0 12 deg",
@@ -295,21 +295,21 @@ impl Situation {
                 s.init.theta0_deg = 12.0;
                 s
             }
-            "R1" => Situation::robot(
+            "R1" => BalanceSituation::robot(
                 "R1",
                 Role::Design,
                 "robot, typical: initial angle 1 deg, the standard control delay 0.015 s, torque noise sigma 0.01 N m",
                 1.0,
                 0.015,
             ),
-            "R2" => Situation::robot(
+            "R2" => BalanceSituation::robot(
                 "R2",
                 Role::Contingency,
                 "robot, test only: an unexpected initial angle of 5 deg (delay 0.015 s, torque noise sigma 0.01 N m)",
                 5.0,
                 0.015,
             ),
-            "R3" => Situation::robot(
+            "R3" => BalanceSituation::robot(
                 "R3",
                 Role::Contingency,
                 "robot, test only: an unpredicted control delay of 0.035 s (initial angle 1 deg, torque noise sigma 0.01 N m)",
@@ -322,8 +322,8 @@ impl Situation {
 
     /// The inverted-pendulum robot of Benchmarks 2 and 3 (paper §5 K–L): the paper's initial
     /// angles (1°, 5°) and control delays (0.015 s, 0.035 s), a small random motor torque.
-    fn robot(name: &str, role: Role, description: &str, theta0_deg: f64, delay: f64) -> Situation {
-        Situation {
+    fn robot(name: &str, role: Role, description: &str, theta0_deg: f64, delay: f64) -> BalanceSituation {
+        BalanceSituation {
             name: name.into(),
             role,
             description: description.into(),
@@ -346,11 +346,11 @@ impl Situation {
     pub const ROBOT_PRESETS: [&'static str; 3] = ["R1", "R2", "R3"];
 
     /// A preset by name, or a JSON file.
-    pub fn load(spec: &str) -> Result<Situation, SituationError> {
-        if let Some(s) = Situation::preset(spec) {
+    pub fn load(spec: &str) -> Result<BalanceSituation, SituationError> {
+        if let Some(s) = BalanceSituation::preset(spec) {
             return Ok(s);
         }
-        load_file(spec, "S0, S1, S2, S3, S4, the robot's R1, R2, R3", Situation::check)
+        load_file(spec, "S0, S1, S2, S3, S4, the robot's R1, R2, R3", BalanceSituation::check)
     }
 
     /// Number of integration steps per control sample.
@@ -415,7 +415,7 @@ impl Situation {
     /// Applies `KEY=VALUE` (`plant.m=0.2`, `init.theta0_deg=5`, `delay=0.01`,
     /// `disturbance.sigma=2`, `disturbance.kind=uniform`, …), then checks the result.
     pub fn set(&mut self, assignment: &str) -> Result<(), SetError> {
-        *self = set_field(self, assignment, Situation::check, |key, value, doc| {
+        *self = set_field(self, assignment, BalanceSituation::check, |key, value, doc| {
             // Switching the disturbance kind keeps the fields that kind needs, with zero defaults.
             if key != "disturbance.kind" {
                 return Ok(());
@@ -516,24 +516,24 @@ mod tests {
 
     #[test]
     fn presets_are_valid_and_as_designed() {
-        for name in Situation::PRESETS {
-            let s = Situation::preset(name).unwrap();
+        for name in BalanceSituation::PRESETS {
+            let s = BalanceSituation::preset(name).unwrap();
             s.check().unwrap();
             assert_eq!(s.samples(), 4000);
             assert_eq!(s.substeps(), 5);
         }
-        let s3 = Situation::preset("S3").unwrap();
+        let s3 = BalanceSituation::preset("S3").unwrap();
         assert_eq!(s3.delay_samples(), 6);
         assert_eq!(s3.role, Role::Contingency);
-        let s4 = Situation::preset("S4").unwrap();
+        let s4 = BalanceSituation::preset("S4").unwrap();
         let p = s4.plant.cart_pole().unwrap();
         assert_eq!((p.m, p.l, p.k, s4.init.theta0_deg), (0.2, 0.4, 0.8, 12.0));
-        for name in Situation::ROBOT_PRESETS {
-            let s = Situation::preset(name).unwrap();
+        for name in BalanceSituation::ROBOT_PRESETS {
+            let s = BalanceSituation::preset(name).unwrap();
             s.check().unwrap();
             assert_eq!(s.plant.kind(), "wip");
         }
-        let r = |n| Situation::preset(n).unwrap();
+        let r = |n| BalanceSituation::preset(n).unwrap();
         assert_eq!((r("R1").delay_samples(), r("R2").delay_samples(), r("R3").delay_samples()), (3, 3, 7));
         assert_eq!((r("R1").init.theta0_deg, r("R2").init.theta0_deg, r("R3").init.theta0_deg), (1.0, 5.0, 1.0));
         assert_eq!((r("R1").role, r("R2").role), (Role::Design, Role::Contingency));
@@ -541,7 +541,7 @@ mod tests {
 
     #[test]
     fn set_overrides_and_rejects() {
-        let mut s = Situation::preset("S1").unwrap();
+        let mut s = BalanceSituation::preset("S1").unwrap();
         s.set("plant.m=0.3").unwrap();
         assert_eq!(s.plant.cart_pole().unwrap().m, 0.3);
         s.set("init.theta0_deg=5").unwrap();

@@ -6,7 +6,7 @@
 //!
 //! of a thermally isolated process from `H₀` to `H_T` starting in `ρ₀`, with the α that
 //! maximises it. All entropies are in nats (÷ ln 2 for bits). The cart-pole's entropy
-//! production (paper eq. 5) is computed by the simulator (`sim::Metrics::entropy_plant`).
+//! production (paper eq. 5) is computed by the simulator (`sim::BalanceMetrics::entropy_plant`).
 //!
 //! The maximising α has a closed characterisation used here: writing `S_can,T(α)` for the
 //! entropy of `e^{−αH_T}/Z_T`, `dW_LB/dα = (S(ρ₀) − S_can,T(α))/α²`, so `W_LB` is largest where

@@ -46,7 +46,7 @@ fn hello(sensors: usize, actuators: usize, period_ms: u32) -> RobotFrame {
 }
 
 /// The cycles a session saw (episode, seq, t), its metrics and the host with its counters.
-type Outcome = (Vec<(u32, u32, f64)>, Option<qfi::sim::Metrics>, Host<MemPipe>);
+type Outcome = (Vec<(u32, u32, f64)>, Option<qfi::sim::BalanceMetrics>, Host<MemPipe>);
 
 /// Runs a session of `cycles` against the script; the cycles seen (episode, seq, t), the
 /// metrics and the host's counters.

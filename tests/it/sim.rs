@@ -5,7 +5,7 @@ use nalgebra::{DMatrix, DVector};
 use qfi::control::{Controller, FixedGains, Gains, PidController, Replay};
 use qfi::plant::cartpole::THETA;
 use qfi::plant::{CartPole, CartPoleModel, CartPoleParams, Integrator, Plant, Rk4, Rk45, StepOutcome};
-use qfi::sim::{Disturbance, Situation, simulate_cartpole};
+use qfi::sim::{BalanceSituation, Disturbance, simulate_balance};
 use rand::SeedableRng;
 use rand::rngs::StdRng;
 
@@ -121,17 +121,17 @@ impl Controller for Probe {
 
 #[test]
 fn a_delay_of_n_samples_shifts_the_controller_input_by_n_samples() {
-    let mut s = Situation::preset("S0").unwrap();
+    let mut s = BalanceSituation::preset("S0").unwrap();
     s.duration = 1.0;
     s.fail_theta_deg = 90.0;
     let mut plain = Probe::default();
-    simulate_cartpole(&s, CartPoleModel::Paper, &mut plain, 1, false);
+    simulate_balance(&s, CartPoleModel::Paper, &mut plain, 1, false);
     for n in [1usize, 6, 13] {
         let mut d = s.clone();
         d.delay = n as f64 * d.ts;
         d.check().unwrap();
         let mut probe = Probe::default();
-        simulate_cartpole(&d, CartPoleModel::Paper, &mut probe, 1, false);
+        simulate_balance(&d, CartPoleModel::Paper, &mut probe, 1, false);
         assert_eq!(probe.0.len(), plain.0.len());
         for k in 0..probe.0.len() {
             let expected = plain.0[k.saturating_sub(n)];
@@ -142,10 +142,10 @@ fn a_delay_of_n_samples_shifts_the_controller_input_by_n_samples() {
 
 #[test]
 fn the_same_seed_gives_the_same_bytes() {
-    let s = Situation::preset("S3").unwrap();
+    let s = BalanceSituation::preset("S3").unwrap();
     let csv = |seed: u64| {
         let mut c = PidController::new(FixedGains(Gains { kp: 100.0, kd: 10.0, ki: 5.0 }), s.ts, s.plant.u_max());
-        simulate_cartpole(&s, CartPoleModel::Paper, &mut c, seed, true).trace.unwrap().to_csv()
+        simulate_balance(&s, CartPoleModel::Paper, &mut c, seed, true).trace.unwrap().to_csv()
     };
     let (a, b, c) = (csv(7), csv(7), csv(8));
     assert_eq!(a, b);
@@ -156,11 +156,11 @@ fn the_same_seed_gives_the_same_bytes() {
 
 #[test]
 fn replaying_no_force_from_rest_stays_at_rest() {
-    let mut s = Situation::preset("S0").unwrap();
+    let mut s = BalanceSituation::preset("S0").unwrap();
     s.init.theta0_deg = 0.0;
     s.init.dtheta0 = 0.0;
     let mut replay = Replay::new(vec![(0.0, 0.0)]).unwrap();
-    let out = simulate_cartpole(&s, CartPoleModel::Paper, &mut replay, 1, true);
+    let out = simulate_balance(&s, CartPoleModel::Paper, &mut replay, 1, true);
     let trace = out.trace.unwrap();
     assert!(trace.rows.iter().all(|r| r[1..6].iter().all(|v| *v == 0.0)), "the cart-pole moved");
     assert_eq!(out.metrics.ise, 0.0);
@@ -238,12 +238,12 @@ fn linearised_closed_loop_predicts_the_decay_rate() {
     assert!(rho < 1.0, "the linearised loop must be stable (spectral radius {rho})");
     let predicted = rho.ln() / ts;
     // Simulate from a small angle (no saturation, no noise) and fit the envelope's decay.
-    let mut s = Situation::preset("S0").unwrap();
+    let mut s = BalanceSituation::preset("S0").unwrap();
     s.init.theta0_deg = 0.2;
     s.init.dtheta0 = 0.0;
     s.duration = 80.0;
     let mut c = PidController::new(FixedGains(Gains { kp, kd, ki }), ts, s.plant.u_max());
-    let trace = simulate_cartpole(&s, CartPoleModel::Paper, &mut c, 1, true).trace.unwrap();
+    let trace = simulate_balance(&s, CartPoleModel::Paper, &mut c, 1, true).trace.unwrap();
     assert!(trace.rows.iter().all(|r| r[5].abs() < s.plant.u_max()), "the command saturated: not the linear regime");
     // Peaks of |θ| in the second half of the run, where the slowest mode dominates.
     let th: Vec<(f64, f64)> = trace.rows.iter().map(|r| (r[0], r[THETA + 1].abs())).collect();
@@ -268,11 +268,11 @@ fn linearised_closed_loop_predicts_the_decay_rate() {
 
 #[test]
 fn rk4_and_rk45_closed_loops_agree() {
-    use qfi::sim::{IntegratorKind, simulate_cartpole_with};
-    let s = Situation::preset("S1").unwrap();
+    use qfi::sim::{IntegratorKind, simulate_balance_with};
+    let s = BalanceSituation::preset("S1").unwrap();
     let run = |kind| {
         let mut c = PidController::new(FixedGains(Gains { kp: 100.0, kd: 10.0, ki: 5.0 }), s.ts, s.plant.u_max());
-        simulate_cartpole_with(&s, CartPoleModel::Paper, &mut c, 3, false, kind).metrics
+        simulate_balance_with(&s, CartPoleModel::Paper, &mut c, 3, false, kind).metrics
     };
     let (a, b) = (run(IntegratorKind::Rk4), run(IntegratorKind::Rk45 { rtol: 1e-10, atol: 1e-12 }));
     for (name, x, y) in
@@ -286,16 +286,16 @@ fn rk4_and_rk45_closed_loops_agree() {
 #[test]
 fn metrics_only_runs_equal_full_runs() {
     use qfi::control::{ControllerSpec, Drives};
-    use qfi::sim::{simulate_cartpole_metrics, simulate_spec};
-    let s = Situation::preset("S3").unwrap();
+    use qfi::sim::{simulate_balance_metrics, simulate_spec};
+    let s = BalanceSituation::preset("S3").unwrap();
     let spec = ControllerSpec::load("qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@kb/cartpole/qfi.json", Drives::Loop)
         .unwrap();
     for seed in [100_001, 100_002] {
         let full = simulate_spec(&s, CartPoleModel::Paper, &spec, seed, false).unwrap().metrics;
         let mut c = spec.instantiate(s.ts, s.plant.u_max()).unwrap();
-        let bare = simulate_cartpole_metrics(&s, CartPoleModel::Paper, c.as_mut(), seed);
+        let bare = simulate_balance_metrics(&s, CartPoleModel::Paper, c.as_mut(), seed);
         assert!(!full.no_rule_fraction.is_empty() && bare.no_rule_fraction.is_empty());
-        let strip = |m: &qfi::sim::Metrics| qfi::sim::Metrics {
+        let strip = |m: &qfi::sim::BalanceMetrics| qfi::sim::BalanceMetrics {
             no_rule_fraction: Vec::new(),
             saturation_fraction: 0.0,
             gain_mean: None,

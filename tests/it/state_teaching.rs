@@ -227,12 +227,12 @@ fn a_teaching_problem_refuses_bad_state_nodes_instead_of_panicking_later() {
     use qfi::plant::CartPoleModel;
     use qfi::sco::pid::GainCoding;
     use qfi::sco::teach::{Coding, Teaching};
-    use qfi::sim::Situation;
-    use qfi::sim::cartpole::CartPoleLoop;
+    use qfi::sim::BalanceSituation;
+    use qfi::sim::balance::BalanceLoop;
     let make = |e: Vec<f64>| {
         Teaching::new(
-            CartPoleLoop { model: CartPoleModel::Paper },
-            vec![Situation::preset("S1").unwrap()],
+            BalanceLoop { model: CartPoleModel::Paper },
+            vec![BalanceSituation::preset("S1").unwrap()],
             "ise".parse().unwrap(),
             vec![1],
             Coding::State { e, de: vec![0.0, 1.0] },

@@ -3,26 +3,26 @@
 use qfi::control::{FixedGains, Gains, PidController, TimeSchedule};
 use qfi::plant::CartPoleModel;
 use qfi::sco::teach::TeachingSignal;
-use qfi::sim::{Situation, simulate_cartpole};
+use qfi::sim::{BalanceSituation, simulate_balance};
 use std::process::Command;
 
 #[test]
 fn a_constant_schedule_is_the_fixed_pid() {
-    let s = Situation::preset("S1").unwrap();
+    let s = BalanceSituation::preset("S1").unwrap();
     let g = Gains { kp: 100.0, kd: 10.0, ki: 5.0 };
     let mut fixed = PidController::new(FixedGains(g), s.ts, s.plant.u_max());
     let mut scheduled = PidController::new(TimeSchedule::new(vec![g; 7], s.duration / 7.0), s.ts, s.plant.u_max());
-    let a = simulate_cartpole(&s, CartPoleModel::Paper, &mut fixed, 4, false).metrics;
-    let b = simulate_cartpole(&s, CartPoleModel::Paper, &mut scheduled, 4, false).metrics;
+    let a = simulate_balance(&s, CartPoleModel::Paper, &mut fixed, 4, false).metrics;
+    let b = simulate_balance(&s, CartPoleModel::Paper, &mut scheduled, 4, false).metrics;
     assert_eq!(a, b);
 }
 
 #[test]
 fn a_schedule_switches_gains_at_segment_boundaries() {
-    let s = Situation::preset("S0").unwrap();
+    let s = BalanceSituation::preset("S0").unwrap();
     let segs = vec![Gains { kp: 100.0, kd: 10.0, ki: 5.0 }, Gains { kp: 80.0, kd: 12.0, ki: 1.0 }];
     let mut c = PidController::new(TimeSchedule::new(segs, 10.0), s.ts, s.plant.u_max());
-    let trace = simulate_cartpole(&s, CartPoleModel::Paper, &mut c, 1, true).trace.unwrap();
+    let trace = simulate_balance(&s, CartPoleModel::Paper, &mut c, 1, true).trace.unwrap();
     let kp = trace.columns.iter().position(|c| c == "kp").unwrap();
     for r in &trace.rows[..trace.rows.len() - 1] {
         assert_eq!(r[kp], if r[0] < 10.0 - 1e-9 { 100.0 } else { 80.0 }, "t = {}", r[0]);

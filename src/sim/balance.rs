@@ -1,18 +1,19 @@
-//! The cart-pole (in the paper's form or the physical one) and the wheeled robot in their
-//! loop: one plant model for every run ([`CartPoleLoop`]), and the report's row of their runs
-//! ([`Row`], [`markdown`]).
+//! The balancing plants — the cart-pole (in the paper's form or the physical one) and the
+//! wheeled inverted-pendulum robot: a body kept upright over a moving base, state θ, θ̇, z, ż,
+//! one force or torque — in their loop: one plant model for every run ([`BalanceLoop`]), and
+//! the report's row of their runs ([`BalanceRow`], [`markdown`]).
 
 use std::path::Path;
 
 use serde::Serialize;
 
-use super::metrics::Metrics;
+use super::metrics::BalanceMetrics;
 use super::plot::PlotError;
 use super::run::{
-    IntegratorKind, RunOutput, Trace, simulate_cartpole, simulate_cartpole_metrics, simulate_spec, simulate_spec_with,
+    IntegratorKind, RunOutput, Trace, simulate_balance, simulate_balance_metrics, simulate_spec, simulate_spec_with,
 };
 use super::scenario::{Catalogue, Cell, Design, Reporting, Scenario, SimulateError};
-use super::situation::{Role, SetError, Situation, SituationError};
+use super::situation::{BalanceSituation, Role, SetError, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
 use super::table::{ci, num, p_value, percent};
 use crate::control::{Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains, PidController};
@@ -20,7 +21,7 @@ use crate::plant::CartPoleModel;
 
 /// One (situation, controller[, sweep value]) row.
 #[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Row {
+pub struct BalanceRow {
     pub situation: String,
     pub controller: String,
     /// The swept field and its value, when sweeping.
@@ -57,17 +58,22 @@ pub struct Row {
 }
 
 /// Summarises the runs of one cell.
-pub fn summarise(situation: &str, controller: &str, sweep: Option<(String, f64)>, runs: &[Metrics]) -> Row {
-    let ok: Vec<&Metrics> = runs.iter().filter(|m| !m.failed).collect();
-    let col = |f: fn(&Metrics) -> f64| -> Vec<f64> { ok.iter().map(|m| f(m)).collect() };
+pub fn summarise(
+    situation: &str,
+    controller: &str,
+    sweep: Option<(String, f64)>,
+    runs: &[BalanceMetrics],
+) -> BalanceRow {
+    let ok: Vec<&BalanceMetrics> = runs.iter().filter(|m| !m.failed).collect();
+    let col = |f: fn(&BalanceMetrics) -> f64| -> Vec<f64> { ok.iter().map(|m| f(m)).collect() };
     let (ise, iae) = (col(|m| m.ise), col(|m| m.iae));
     let (ise_mean, ise_sd) = mean_sd(&ise);
     let (iae_mean, iae_sd) = mean_sd(&iae);
     let failures = runs.len() - ok.len();
     let pair = |(a, b): (f64, f64)| [a, b];
-    let all = |f: &dyn Fn(&Metrics) -> f64| -> f64 { mean_sd(&runs.iter().map(f).collect::<Vec<_>>()).0 };
+    let all = |f: &dyn Fn(&BalanceMetrics) -> f64| -> f64 { mean_sd(&runs.iter().map(f).collect::<Vec<_>>()).0 };
     let fcs = runs.iter().map(|m| m.no_rule_fraction.len()).max().unwrap_or(0);
-    let gains = |f: fn(&Metrics) -> Option<Gains>| -> Option<Gains> {
+    let gains = |f: fn(&BalanceMetrics) -> Option<Gains>| -> Option<Gains> {
         let v: Vec<Gains> = runs.iter().filter_map(f).collect();
         (!v.is_empty()).then(|| {
             let m = |g: fn(&Gains) -> f64| mean_sd(&v.iter().map(g).collect::<Vec<_>>()).0;
@@ -75,7 +81,7 @@ pub fn summarise(situation: &str, controller: &str, sweep: Option<(String, f64)>
         })
     };
     let qubits: Vec<f64> = runs.iter().filter_map(|m| m.qubit_bound_fraction).collect();
-    Row {
+    BalanceRow {
         situation: situation.to_string(),
         controller: controller.to_string(),
         sweep,
@@ -94,9 +100,9 @@ pub fn summarise(situation: &str, controller: &str, sweep: Option<(String, f64)>
         entropy_controller_mean: mean_sd(&col(|m| m.entropy_controller)).0,
         control_effort_mean: mean_sd(&col(|m| m.control_effort)).0,
         no_rule_fraction_mean: (0..fcs)
-            .map(|i| all(&|m: &Metrics| m.no_rule_fraction.get(i).copied().unwrap_or(f64::NAN)))
+            .map(|i| all(&|m: &BalanceMetrics| m.no_rule_fraction.get(i).copied().unwrap_or(f64::NAN)))
             .collect(),
-        saturation_fraction_mean: all(&|m: &Metrics| m.saturation_fraction),
+        saturation_fraction_mean: all(&|m: &BalanceMetrics| m.saturation_fraction),
         gain_mean: gains(|m| m.gain_mean),
         gain_sd_mean: gains(|m| m.gain_sd),
         qubit_bound_fraction_mean: (!qubits.is_empty()).then(|| mean_sd(&qubits).0),
@@ -106,16 +112,16 @@ pub fn summarise(situation: &str, controller: &str, sweep: Option<(String, f64)>
 
 /// The cart-pole (in either form) and the wheeled robot: every run with one plant model.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct CartPoleLoop {
+pub struct BalanceLoop {
     pub model: CartPoleModel,
 }
 
-impl Scenario for CartPoleLoop {
-    type Situation = Situation;
+impl Scenario for BalanceLoop {
+    type Situation = BalanceSituation;
     type Spec = ControllerSpec;
-    type Metrics = Metrics;
+    type Metrics = BalanceMetrics;
 
-    fn situation_name(s: &Situation) -> &str {
+    fn situation_name(s: &BalanceSituation) -> &str {
         &s.name
     }
 
@@ -123,87 +129,87 @@ impl Scenario for CartPoleLoop {
         spec.label()
     }
 
-    fn run(&self, s: &Situation, spec: &ControllerSpec, seed: u64) -> Result<Metrics, ControllerError> {
+    fn run(&self, s: &BalanceSituation, spec: &ControllerSpec, seed: u64) -> Result<BalanceMetrics, ControllerError> {
         Ok(simulate_spec(s, self.model, spec, seed, false)?.metrics)
     }
 
-    fn duration(s: &Situation) -> f64 {
+    fn duration(s: &BalanceSituation) -> f64 {
         s.duration
     }
 }
 
-impl Design for CartPoleLoop {
-    fn joints(_: &Situation) -> usize {
+impl Design for BalanceLoop {
+    fn joints(_: &BalanceSituation) -> usize {
         1
     }
 
-    fn sample_period(s: &Situation) -> f64 {
+    fn sample_period(s: &BalanceSituation) -> f64 {
         s.ts
     }
 
-    fn run_controller(&self, s: &Situation, controller: &mut dyn Controller, seed: u64) -> Metrics {
-        simulate_cartpole_metrics(s, self.model, controller, seed)
+    fn run_controller(&self, s: &BalanceSituation, controller: &mut dyn Controller, seed: u64) -> BalanceMetrics {
+        simulate_balance_metrics(s, self.model, controller, seed)
     }
 
-    fn run_recorded(&self, s: &Situation, controller: &mut dyn Controller, seed: u64) -> RunOutput {
-        simulate_cartpole(s, self.model, controller, seed, true)
+    fn run_recorded(&self, s: &BalanceSituation, controller: &mut dyn Controller, seed: u64) -> RunOutput {
+        simulate_balance(s, self.model, controller, seed, true)
     }
 
-    fn pid<'c, G: GainSchedule + 'c>(s: &Situation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {
+    fn pid<'c, G: GainSchedule + 'c>(s: &BalanceSituation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {
         let Some(g) = schedules.into_iter().next() else { unreachable!("the cart-pole has one PID") };
         Box::new(PidController::new(g, s.ts, s.plant.u_max()))
     }
 }
 
-impl Reporting for CartPoleLoop {
-    type Row = Row;
+impl Reporting for BalanceLoop {
+    type Row = BalanceRow;
     const COMPARED: &'static str = "ise";
 
-    fn compared(m: &Metrics) -> f64 {
+    fn compared(m: &BalanceMetrics) -> f64 {
         m.ise
     }
 
-    fn summarise(cell: Cell<'_, Self>, runs: &[Metrics], reference: Option<Comparison>) -> Row {
+    fn summarise(cell: Cell<'_, Self>, runs: &[BalanceMetrics], reference: Option<Comparison>) -> BalanceRow {
         let mut row = summarise(&cell.situation.name, &cell.spec.label(), cell.sweep.cloned(), runs);
         row.reference = reference;
         row
     }
 
-    fn markdown(rows: &[Row]) -> String {
+    fn markdown(rows: &[BalanceRow]) -> String {
         markdown(rows)
     }
 }
 
-impl Catalogue for CartPoleLoop {
+impl Catalogue for BalanceLoop {
     const COMPARED_HEADING: (&'static str, &'static str) = ("ISE", "rad²·s");
 
-    fn situation(&self, name: &str) -> Result<Situation, SituationError> {
-        Situation::load(name)
+    fn situation(&self, name: &str) -> Result<BalanceSituation, SituationError> {
+        BalanceSituation::load(name)
     }
 
-    fn situation_kind(s: &Situation) -> &str {
+    fn situation_kind(s: &BalanceSituation) -> &str {
         s.plant.kind()
     }
 
-    fn role(s: &Situation) -> Role {
+    fn role(s: &BalanceSituation) -> Role {
         s.role
     }
 
-    fn set(s: &mut Situation, assignment: &str) -> Result<(), SetError> {
+    fn set(s: &mut BalanceSituation, assignment: &str) -> Result<(), SetError> {
         s.set(assignment)
     }
 
-    fn get(s: &Situation, key: &str) -> Option<f64> {
+    fn get(s: &BalanceSituation, key: &str) -> Option<f64> {
         s.get(key)
     }
 
-    fn drives(_: &Situation) -> Drives {
+    fn drives(_: &BalanceSituation) -> Drives {
         Drives::Loop
     }
 
     fn simulate(
         &self,
-        s: &Situation,
+        s: &BalanceSituation,
         spec: &ControllerSpec,
         seed: u64,
         record: bool,
@@ -212,15 +218,15 @@ impl Catalogue for CartPoleLoop {
         Ok(simulate_spec_with(s, self.model, spec, seed, record, integrator)?)
     }
 
-    fn to_record(m: &Metrics) -> Vec<f64> {
+    fn to_record(m: &BalanceMetrics) -> Vec<f64> {
         m.to_record()
     }
 
-    fn from_record(record: &[f64]) -> Option<Metrics> {
-        Metrics::from_record(record)
+    fn from_record(record: &[f64]) -> Option<BalanceMetrics> {
+        BalanceMetrics::from_record(record)
     }
 
-    fn summary(title: &str, s: &Situation, m: &Metrics) -> String {
+    fn summary(title: &str, s: &BalanceSituation, m: &BalanceMetrics) -> String {
         let status = match m.failure {
             Some(f) => format!("FAILED ({}) at t = {:.3} s; metrics cover the run up to then", f.as_str(), m.t_end),
             None => format!("ran {:.3} s{}", m.t_end, if m.settled { ", settled" } else { ", not settled" }),
@@ -240,25 +246,25 @@ impl Catalogue for CartPoleLoop {
         )
     }
 
-    fn figure_note(m: &Metrics) -> String {
+    fn figure_note(m: &BalanceMetrics) -> String {
         match m.failure {
             Some(_) => format!(" (fell at {:.1} s)", m.t_end),
             None => String::new(),
         }
     }
 
-    fn plot_run(path: &Path, title: &str, _: &Situation, _: &str, trace: &Trace) -> Result<(), PlotError> {
+    fn plot_run(path: &Path, title: &str, _: &BalanceSituation, _: &str, trace: &Trace) -> Result<(), PlotError> {
         super::plot::plot_run(path, title, trace)
     }
 
     /// θ, z and kp of every run (the paper's Fig. 12).
-    fn figure(path: &Path, title: &str, _: &Situation, runs: &[(String, Trace)]) -> Result<(), PlotError> {
+    fn figure(path: &Path, title: &str, _: &BalanceSituation, runs: &[(String, Trace)]) -> Result<(), PlotError> {
         super::plot::plot_overlay(path, title, runs, &["theta", "z", "kp"])
     }
 }
 
 /// The comparison column: each test's verdict with its p-value.
-fn versus(r: &Row, has_reference: bool) -> String {
+fn versus(r: &BalanceRow, has_reference: bool) -> String {
     let Some(c) = &r.reference else {
         return if has_reference { "reference".into() } else { String::new() };
     };
@@ -271,7 +277,7 @@ fn versus(r: &Row, has_reference: bool) -> String {
 }
 
 /// The report as a Markdown table.
-pub fn markdown(rows: &[Row]) -> String {
+pub fn markdown(rows: &[BalanceRow]) -> String {
     let sweep = rows.iter().find_map(|r| r.sweep.as_ref().map(|(k, _)| k.clone()));
     let reference = rows.iter().find_map(|r| r.reference.as_ref().map(|c| c.controller.clone()));
     let mut s = String::new();
