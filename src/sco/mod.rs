@@ -2,7 +2,7 @@
 //! solves — the GA-tuned PID baseline ([`pid`]), the teaching signal ([`teach`]), the KB chain
 //! ([`train`]: GA1 terms, rule rating, GA2 rules, GA3 refinement, BP) and the QFI gate's
 //! settings ([`qfi`]). The PID, teaching and QFI problems are generic over the closed-loop
-//! seam ([`crate::sim::scenario::Scenario`]); [`arm`] runs them in the manipulator's loop.
+//! seam ([`crate::sim::scenario::Scenario`]); [`manipulator`] runs them in the manipulator's loop.
 
 pub mod criterion;
 pub mod ga;

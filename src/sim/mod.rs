@@ -1,7 +1,7 @@
 //! Simulation: situations (what the world does), the closed-loop runners (plant, sensors,
 //! delays, controller, actuator limits) and their metrics, the seam every plant family's loop
-//! implements ([`scenario::Scenario`]: the cart-pole's and the robot's in [`cartpole`], the
-//! manipulator's in [`arm`]), Monte Carlo reports, statistics and plots; [`PlantName`] is the
+//! implements ([`scenario::Scenario`]: the cart-pole's and the robot's in [`balance`], the
+//! manipulator's in [`manipulator`]), Monte Carlo reports, statistics and plots; [`PlantName`] is the
 //! closed set of plants a command line names.
 
 pub mod balance;
