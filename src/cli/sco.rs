@@ -11,11 +11,14 @@ use super::runs::{design_only, interrupt_flag, interrupted};
 use super::{CliError, emit};
 use qfi::sco::ga;
 
+use super::plant::PlantCommand;
 use super::progress::Progress;
-use qfi::control::{Gains, GainsFile};
-use qfi::sco::pid::{GainCoding, PidTuning};
+use qfi::control::Gains;
+use qfi::sco::pid::{GainCoding, PidDesign, PidTuning};
 use qfi::sco::{Criterion, GaConfig, RunControl, StopReason};
+use qfi::sim::PlantName;
 use qfi::sim::balance::BalanceLoop;
+use qfi::sim::scenario::Catalogue;
 
 #[derive(Debug, Subcommand)]
 pub enum ScoCommand {
@@ -232,17 +235,21 @@ impl GaArgs {
 /// What a design step optimises, and on what.
 #[derive(Debug, Args)]
 pub struct DesignArgs {
-    /// Plant: cartpole or cartpole-physical.
+    /// Plant: cartpole or cartpole-physical (`sco pid`: any plant — wip, manipulator).
     #[arg(long, default_value = "cartpole")]
     pub plant: String,
     /// Design situation (S1 or S2, or a file whose role is not `contingency`); `sco pid` takes
-    /// a comma-separated list (`--situations S1,S2`: one PID, the criterion averaged over both).
-    #[arg(long, visible_alias = "situations", default_value = "S1")]
-    pub situation: String,
-    /// Criterion to minimise: a sum of ise, iae, ise_dtheta, iae_dtheta, control_effort,
-    /// entropy_plant, entropy_controller, with optional weights (`ise+0.01*control_effort`).
-    #[arg(long, default_value = "ise")]
-    pub criterion: String,
+    /// a comma-separated list (`--situations S1,S2`: one PID, the criterion averaged over both)
+    /// [default: the plant's first design situation: S1; R1 for wip; nominal].
+    #[arg(long, visible_alias = "situations")]
+    pub situation: Option<String>,
+    /// Criterion to minimise: a sum of the plant's metrics with optional weights
+    /// (`ise+0.01*control_effort`; the balancing plants' ise, iae, ise_dtheta, iae_dtheta,
+    /// control_effort, entropy_plant, entropy_controller; the manipulator's position_error_m,
+    /// joint_ise, overshoot, settling_time_s, control_effort) [default: the metric its report
+    /// compares: ise; position_error_m for the manipulator].
+    #[arg(long)]
+    pub criterion: Option<String>,
     /// Noise seeds each candidate is judged on.
     #[arg(long, default_value_t = 3)]
     pub noise_seeds: u64,
@@ -283,10 +290,10 @@ pub fn run(cmd: ScoCommand) -> Result<(), CliError> {
 }
 
 /// The validated design inputs.
-struct Design {
-    model: qfi::plant::CartPoleModel,
-    situations: Vec<qfi::sim::BalanceSituation>,
-    criterion: Criterion,
+struct Design<S: Catalogue> {
+    scenario: S,
+    situations: Vec<S::Situation>,
+    criterion: Criterion<S::Metrics>,
     max: [f64; 3],
     noise: Vec<u64>,
 }
@@ -294,29 +301,52 @@ struct Design {
 impl DesignArgs {
     /// `several`: whether `--situation` may list more than one; `max_default`: the gain bounds
     /// without `--max-gains`.
-    fn load(&self, several: bool, max_default: [f64; 3]) -> Result<Design, CliError> {
-        let (plant, model) = super::plant::plant_model(&self.plant)?;
-        let names: Vec<&str> = self.situation.split(',').map(str::trim).collect();
+    fn load<S: Catalogue>(
+        &self,
+        plant: PlantName,
+        scenario: S,
+        several: bool,
+        max_default: [f64; 3],
+    ) -> Result<Design<S>, CliError> {
+        let list = self.situation.as_deref().unwrap_or(plant.design_situation());
+        let names: Vec<&str> = list.split(',').map(str::trim).collect();
         if names.len() > 1 && !several {
-            return Err(CliError::bad(format!("--situation `{}`: expected one situation", self.situation)));
+            return Err(CliError::bad(format!("--situation `{list}`: expected one situation")));
         }
         let mut situations = Vec::new();
         for name in names {
             if name.is_empty() {
-                return Err(CliError::bad(format!("--situation `{}`: an empty name", self.situation)));
+                return Err(CliError::bad(format!("--situation `{list}`: an empty name")));
             }
-            let situation = super::plant::situation(name, &self.set)?;
-            super::plant::check_cartpole_plant(plant, &situation)?;
-            design_only("--situation", &situation.name, situation.role, Some(self.allow_test_situation))?;
+            let situation = super::plant::load_situation(plant, &scenario, "--situation", name, &self.set, None)?;
+            design_only(
+                "--situation",
+                S::situation_name(&situation),
+                S::role(&situation),
+                Some(self.allow_test_situation),
+            )?;
             situations.push(situation);
         }
-        if let Some(s) = situations.iter().find(|s| s.ts != situations[0].ts) {
+        let (first, ts) = (&situations[0], S::sample_period(&situations[0]));
+        if let Some(s) = situations.iter().find(|s| S::sample_period(s) != ts) {
             return Err(CliError::bad(format!(
-                "--situation: {} samples every {} s and {} every {} s; one PID has one sample period",
-                situations[0].name, situations[0].ts, s.name, s.ts
+                "--situation: {} samples every {ts} s and {} every {} s; one PID has one sample period",
+                S::situation_name(first),
+                S::situation_name(s),
+                S::sample_period(s)
             )));
         }
-        let criterion: Criterion = self.criterion.parse().map_err(CliError::bad)?;
+        if let Some(s) = situations.iter().find(|s| S::joints(s) != S::joints(first)) {
+            return Err(CliError::bad(format!(
+                "--situation: {} has {} joints and {} has {}; one design has one chain",
+                S::situation_name(first),
+                S::joints(first),
+                S::situation_name(s),
+                S::joints(s)
+            )));
+        }
+        let criterion: Criterion<S::Metrics> =
+            self.criterion.as_deref().unwrap_or(S::COMPARED).parse().map_err(CliError::bad)?;
         let max: [f64; 3] = match self.max_gains.as_slice() {
             [] => max_default,
             [p, d, i] if [p, d, i].iter().all(|v| v.is_finite() && **v > 0.0) => [*p, *d, *i],
@@ -325,7 +355,7 @@ impl DesignArgs {
         if self.noise_seeds == 0 || self.noise_seeds > 10_000 {
             return Err(CliError::bad("--noise-seeds: expected 1..=10000"));
         }
-        Ok(Design { model, situations, criterion, max, noise: (1..=self.noise_seeds).collect() })
+        Ok(Design { scenario, situations, criterion, max, noise: (1..=self.noise_seeds).collect() })
     }
 }
 
@@ -365,7 +395,9 @@ fn variants(base: qfi::sim::BalanceSituation, specs: &[String]) -> Result<Vec<qf
 
 fn teach(a: TeachArgs) -> Result<(), CliError> {
     use qfi::sco::teach::{Coding, CodingKind};
-    let Design { model, mut situations, criterion, max, noise } = a.design.load(false, TEACH_MAX_GAINS)?;
+    let (plant, model) = super::plant::plant_model(&a.design.plant)?;
+    let Design { scenario, mut situations, criterion, max, noise } =
+        a.design.load(plant, BalanceLoop { model }, false, TEACH_MAX_GAINS)?;
     let situation = situations.remove(0);
     let kind: CodingKind = a.coding.parse().map_err(|e| CliError::bad(format!("--coding: {e}")))?;
     let coding = match kind {
@@ -387,7 +419,7 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
     let runs = variants(situation.clone(), &a.variants)?;
     let config = a.ga.config()?;
     let problem = qfi::sco::teach::Teaching::new(
-        BalanceLoop { model },
+        scenario,
         runs,
         criterion.clone(),
         noise.clone(),
@@ -639,54 +671,52 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
 }
 
 fn pid(a: PidArgs) -> Result<(), CliError> {
-    let Design { model, situations, criterion, max, noise } = a.design.load(true, PID_MAX_GAINS)?;
-    let names: Vec<String> = situations.iter().map(|s| s.name.clone()).collect();
-    let config = a.ga.config()?;
-    let problem =
-        PidTuning::new(BalanceLoop { model }, situations, criterion.clone(), noise.clone(), max, GainCoding::Linear);
-    config.check_for(&problem.genes).map_err(|e| CliError::bad(e.to_string()))?;
-    let control = a.ga.control("sco-pid");
-    let mut progress = Progress::new("sco pid", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
-        .map_err(CliError::bad)?;
-    let result = ga::run(&problem, &config, &[], &control, &mut progress).map_err(CliError::bad)?;
-    let (kp, kd, ki) = (result.best[0], result.best[1], result.best[2]);
-    let doc = GainsFile::new(
-        Gains { kp, kd, ki },
-        json!({
-            "tool": format!("qfi {}", env!("CARGO_PKG_VERSION")),
-            "method": "GA-tuned fixed-gain PID (qfi sco pid)",
-            "plant": a.design.plant,
-            "situation": names.join(","),
-            "situations": names,
-            "criterion": criterion.to_string(),
-            "noise_seeds": noise,
-            "design_seeds": noise,
-            "max_gains": max,
-            "seed": config.seed,
-            "fitness": result.state.best_fitness,
-            "stop": result.reason,
-            "generations": result.state.generation,
-            "evaluations": result.state.evaluations,
-            "ga": config,
-            "history": result.state.history.iter().map(|g| json!([g.generation, g.best, g.mean])).collect::<Vec<_>>(),
-        }),
-    );
-    if result.reason == StopReason::Interrupted {
-        return Err(interrupted(Some(result.state.generation), &a.ga.checkpoint));
-    }
-    if let Some(out) = &a.out {
-        emit(Some(out), &doc.to_text())?;
-    }
-    if a.json {
-        emit(None, &format!("{}\n", serde_json::to_string(&doc).unwrap_or_default()))
-    } else {
+    let plant = a.design.plant.clone();
+    super::plant::dispatch(&plant, None, a)
+}
+
+impl PlantCommand for PidArgs {
+    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+        let a = self;
+        let Design { scenario, situations, criterion, max, noise } =
+            a.design.load(plant, scenario, true, PID_MAX_GAINS)?;
+        let names: Vec<String> = situations.iter().map(|s| S::situation_name(s).to_string()).collect();
+        let config = a.ga.config()?;
+        let problem = PidTuning::new(scenario, situations, criterion, noise, max, GainCoding::Linear);
+        config.check_for(&problem.genes).map_err(|e| CliError::bad(e.to_string()))?;
+        let control = a.ga.control("sco-pid");
+        let mut progress = Progress::new("sco pid", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
+            .map_err(CliError::bad)?;
+        let result = ga::run(&problem, &config, &[], &control, &mut progress).map_err(CliError::bad)?;
+        if result.reason == StopReason::Interrupted {
+            return Err(interrupted(Some(result.state.generation), &a.ga.checkpoint));
+        }
+        let gains = problem.gains(&result.best);
+        let about = PidDesign { plant: &a.design.plant, situations: &names, max_gains: max, config: &config };
+        let doc = S::gains_document(&gains, about.provenance(&problem.criterion, &problem.seeds, &result));
+        if let Some(out) = &a.out {
+            emit(Some(out), &(serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"))?;
+        }
+        if a.json {
+            return emit(None, &format!("{doc}\n"));
+        }
+        let of = |g: &Gains| format!("kp {:.4} kd {:.4} ki {:.4}", g.kp, g.kd, g.ki);
+        let found = match gains.as_slice() {
+            [g] => of(g),
+            joints => joints
+                .iter()
+                .enumerate()
+                .map(|(i, g)| format!("joint {}: {}", i + 1, of(g)))
+                .collect::<Vec<_>>()
+                .join("; "),
+        };
         emit(
             None,
             &format!(
-                "GA-PID on {} / {} / {}: kp {kp:.4} kd {kd:.4} ki {ki:.4}, fitness {:.6e} ({:?} after {} generations, {} evaluations, seed {})\n",
+                "GA-PID on {} / {} / {}: {found}, fitness {:.6e} ({:?} after {} generations, {} evaluations, seed {})\n",
                 a.design.plant,
                 names.join(","),
-                criterion,
+                problem.criterion,
                 result.state.best_fitness,
                 result.reason,
                 result.state.generation,

@@ -39,8 +39,12 @@ fn read_doc(path: &Path, format: &'static str) -> Result<Value, FormatError> {
 
 /// The per-joint gains file.
 pub fn gains_to_string(gains: &[Gains], provenance: Value) -> String {
-    let doc = json!({ "format": GAINS_FORMAT, "version": 1, "joints": gains, "provenance": provenance });
-    serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"
+    serde_json::to_string_pretty(&gains_document(gains, provenance)).unwrap_or_default() + "\n"
+}
+
+/// The `qfi-arm-gains` document of per-joint gains.
+pub fn gains_document(gains: &[Gains], provenance: Value) -> Value {
+    json!({ "format": GAINS_FORMAT, "version": 1, "joints": gains, "provenance": provenance })
 }
 
 pub fn read_gains(path: &Path) -> Result<Vec<Gains>, DocError> {

@@ -82,6 +82,48 @@ impl GainCoding {
     }
 }
 
+/// What a GA-PID design records of its making beside the gains it found.
+#[derive(Debug, Clone, Copy)]
+pub struct PidDesign<'a> {
+    /// The plant as the command line named it.
+    pub plant: &'a str,
+    /// The design situations' names.
+    pub situations: &'a [String],
+    pub max_gains: [f64; 3],
+    pub config: &'a super::GaConfig,
+}
+
+impl PidDesign<'_> {
+    /// The gains file's provenance: the design, the GA's settings and its history, and the
+    /// noise seeds its candidates were judged on (`design_seeds`, which a report checks its test
+    /// seeds against).
+    pub fn provenance<M: crate::sim::scenario::RunMetrics>(
+        &self,
+        criterion: &Criterion<M>,
+        seeds: &[u64],
+        result: &super::GaResult,
+    ) -> serde_json::Value {
+        serde_json::json!({
+            "tool": format!("qfi {}", env!("CARGO_PKG_VERSION")),
+            "method": "GA-tuned fixed-gain PID (qfi sco pid)",
+            "plant": self.plant,
+            "situation": self.situations.join(","),
+            "situations": self.situations,
+            "criterion": criterion.to_string(),
+            "noise_seeds": seeds,
+            "design_seeds": seeds,
+            "max_gains": self.max_gains,
+            "seed": self.config.seed,
+            "fitness": result.state.best_fitness,
+            "stop": result.reason,
+            "generations": result.state.generation,
+            "evaluations": result.state.evaluations,
+            "ga": self.config,
+            "history": result.state.history.iter().map(|g| serde_json::json!([g.generation, g.best, g.mean])).collect::<Vec<_>>(),
+        })
+    }
+}
+
 /// Tuning one fixed (kp, kd, ki) per joint on design situations.
 pub struct PidTuning<S: Design = BalanceLoop> {
     pub scenario: S,

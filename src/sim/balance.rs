@@ -226,6 +226,11 @@ impl Catalogue for BalanceLoop {
         BalanceMetrics::from_record(record)
     }
 
+    fn gains_document(gains: &[Gains], provenance: serde_json::Value) -> serde_json::Value {
+        let Some(g) = gains.first() else { unreachable!("the balancing plants have one PID") };
+        serde_json::to_value(crate::control::GainsFile::new(*g, provenance)).unwrap_or_default()
+    }
+
     fn summary(title: &str, s: &BalanceSituation, m: &BalanceMetrics) -> String {
         let status = match m.failure {
             Some(f) => format!("FAILED ({}) at t = {:.3} s; metrics cover the run up to then", f.as_str(), m.t_end),

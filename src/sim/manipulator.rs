@@ -726,6 +726,10 @@ impl Catalogue for ManipulatorLoop {
         ManipulatorMetrics::from_record(record)
     }
 
+    fn gains_document(gains: &[Gains], provenance: serde_json::Value) -> serde_json::Value {
+        crate::control::manipulator::gains_document(gains, provenance)
+    }
+
     fn summary(title: &str, _: &ManipulatorSituation, m: &ManipulatorMetrics) -> String {
         format!(
             "{title}: {}\n  position error {:.4} m  joint ISE {:.5} rad²·s  overshoot {:.1} %  settling {:.3} s  effort {:.1} N²·m²·s\n",

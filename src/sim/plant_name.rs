@@ -112,6 +112,15 @@ impl PlantName {
         }
     }
 
+    /// The situation a design step uses by default: the plant's first design situation.
+    pub fn design_situation(self) -> &'static str {
+        match self {
+            PlantName::CartPole | PlantName::CartPolePhysical => "S1",
+            PlantName::Wip => "R1",
+            PlantName::Manipulator => "nominal",
+        }
+    }
+
     /// The situations a report covers by default.
     pub fn report_situations(self) -> &'static [&'static str] {
         match self {

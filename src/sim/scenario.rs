@@ -51,7 +51,7 @@ pub trait RunMetrics {
 /// Running: a plant family's closed loop, one run of a (situation, controller, seed).
 pub trait Scenario: Sync {
     /// What the world does in one run (plant, initial state, disturbances, timing).
-    type Situation: Sync + Clone + std::fmt::Debug;
+    type Situation: Sync + Clone + std::fmt::Debug + serde::Serialize;
     /// A controller, as a report names it (fresh instances are made from it per run).
     type Spec: Sync + std::fmt::Debug;
     /// One run's metrics.
@@ -178,6 +178,10 @@ pub trait Catalogue: Reporting<Spec = ControllerSpec> + Design + std::fmt::Debug
 
     /// Reads [`Catalogue::to_record`]'s list; `None` when it is not one.
     fn from_record(record: &[f64]) -> Option<Self::Metrics>;
+
+    /// A gains file of one fixed PID per joint (`gains.len() == joints`) with its provenance:
+    /// what `sco pid` writes and `pid:FILE.json` reads back.
+    fn gains_document(gains: &[Gains], provenance: serde_json::Value) -> serde_json::Value;
 
     /// `simulate`'s summary of one run.
     fn summary(title: &str, situation: &Self::Situation, metrics: &Self::Metrics) -> String;

@@ -423,3 +423,48 @@ fn the_mean_gains_baseline_is_the_time_mean_of_qfcs_fused_gains_on_nominal() {
         }
     }
 }
+
+/// `sco pid` serves every plant (issue #33): on the manipulator it tunes one PID per joint
+/// against the manipulator's own criterion (its compared metric by default), writes the
+/// per-joint gains file, and `simulate` runs what it wrote.
+#[test]
+fn sco_pid_tunes_one_pid_per_joint_of_the_manipulator() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("pid.json");
+    let out = out.to_str().unwrap();
+    let args = [
+        "sco",
+        "pid",
+        "--plant",
+        "manipulator",
+        "--situation",
+        "nominal",
+        "--set",
+        "duration=0.5",
+        "--max-gains",
+        "2000,2000,1000",
+        "--population",
+        "4",
+        "--generations",
+        "1",
+        "--noise-seeds",
+        "1",
+        "--quiet",
+        "--out",
+        out,
+        "--json",
+    ];
+    let v = run(&args);
+    assert_eq!(v["format"], "qfi-arm-gains");
+    assert_eq!(v["joints"].as_array().unwrap().len(), 7);
+    assert_eq!(v["provenance"]["criterion"], "position_error_m");
+    assert_eq!(v["provenance"]["design_seeds"], serde_json::json!([1]));
+    let written: Value = serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap();
+    assert_eq!(written, v);
+    let spec = format!("pid:{out}");
+    let m = run(&["simulate", "--plant", "manipulator", "--controller", &spec, "--set", "duration=0.5", "--json"]);
+    assert_eq!(m["metrics"]["position_error_m"].as_f64().unwrap(), v["provenance"]["fitness"].as_f64().unwrap());
+    let o = qfi(&["sco", "pid", "--plant", "manipulator", "--criterion", "ise", "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("unknown term `ise`") && stderr(&o).contains("position_error_m"), "{}", stderr(&o));
+}
