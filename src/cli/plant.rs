@@ -8,7 +8,7 @@ use std::path::Path;
 use super::CliError;
 use qfi::plant::CartPoleModel;
 use qfi::sim::balance::BalanceLoop;
-use qfi::sim::manipulator::ManipulatorLoop;
+use qfi::sim::plant_name::{ChainFileError, PlantVisitor};
 use qfi::sim::scenario::Catalogue;
 use qfi::sim::{BalanceSituation, IntegratorKind, PlantName};
 
@@ -24,18 +24,18 @@ pub trait PlantCommand {
 /// Runs `command` with the scenario of `--plant` (and `--chain`, the manipulator's chain file,
 /// refused for the other plants).
 pub fn dispatch(plant: &str, chain: Option<&Path>, command: impl PlantCommand) -> Result<(), CliError> {
-    let plant = plant_name(plant)?;
-    match plant.model() {
-        None => {
-            let scenario = match chain {
-                Some(path) => ManipulatorLoop::with_chain(path).map_err(|e| CliError::bad(format!("--chain: {e}")))?,
-                None => ManipulatorLoop::default(),
-            };
-            command.run(plant, scenario)
+    struct Visit<C>(C);
+    impl<C: PlantCommand> PlantVisitor for Visit<C> {
+        type Output = Result<(), CliError>;
+        fn visit<S: Catalogue>(self, plant: PlantName, scenario: S) -> Self::Output {
+            self.0.run(plant, scenario)
         }
-        Some(_) if chain.is_some() => Err(CliError::bad("--chain: only for --plant manipulator")),
-        Some(model) => command.run(plant, BalanceLoop { model }),
     }
+    let plant = plant_name(plant)?;
+    plant.visit(chain, Visit(command)).map_err(|e| match e {
+        ChainFileError::NotForPlant(_) => CliError::bad("--chain: only for --plant manipulator"),
+        e => CliError::bad(format!("--chain: {e}")),
+    })?
 }
 
 /// Parses `--plant`.

@@ -2,8 +2,10 @@
 
 use clap::{Args, Subcommand};
 
+use super::plant::PlantCommand;
 use super::{CliError, emit};
-use qfi::sim::BalanceSituation;
+use qfi::sim::PlantName;
+use qfi::sim::scenario::Catalogue;
 
 #[derive(Debug, Subcommand)]
 pub enum SituationCommand {
@@ -13,10 +15,14 @@ pub enum SituationCommand {
     List(ListArgs),
 }
 
-#[derive(Debug, Args)]
+#[derive(Debug, Clone, Args)]
 pub struct ShowArgs {
-    /// S0..S4 (cart-pole), R1..R3 (robot) or a FILE.json.
+    /// S0..S4 (cart-pole), R1..R3 (robot), the manipulator's nominal, control-noise,
+    /// measurement-noise, or a FILE.json.
     pub situation: String,
+    /// The plant whose situation it is [default: the plant of that preset; cartpole for a file].
+    #[arg(long)]
+    pub plant: Option<String>,
     #[arg(long = "set", value_name = "KEY=VALUE")]
     pub set: Vec<String>,
     /// Print JSON (the situation file format).
@@ -26,7 +32,7 @@ pub struct ShowArgs {
 
 #[derive(Debug, Args)]
 pub struct ListArgs {
-    /// Plant: cartpole (S0–S4), wip (the robot: R1–R3) or manipulator.
+    /// Plant: cartpole (S0–S4), cartpole-physical, wip (the robot: R1–R3) or manipulator.
     #[arg(long, default_value = "cartpole")]
     pub plant: String,
     #[arg(long)]
@@ -36,45 +42,52 @@ pub struct ListArgs {
 pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
     match cmd {
         SituationCommand::Show(a) => {
-            if let Some(s) = qfi::sim::manipulator::ManipulatorSituation::preset(&a.situation) {
-                let text = serde_json::to_string_pretty(&s).unwrap_or_default();
-                return emit(
-                    None,
-                    &if a.json {
-                        format!("{text}\n")
-                    } else {
-                        format!("{} ({}): {}\n{text}\n", s.name, s.role, s.description)
-                    },
-                );
+            // The plant named, else the one whose preset this is; a file, the first plant whose
+            // situation it is (the cart-pole's error when none).
+            if let Some(p) = a.plant.clone() {
+                return super::plant::dispatch(&p, None, a);
             }
-            let s = super::plant::situation(&a.situation, &a.set)?;
-            let text = serde_json::to_string_pretty(&s).unwrap_or_default();
-            if a.json {
-                emit(None, &format!("{text}\n"))
-            } else {
-                emit(None, &format!("{} ({}): {}\n{text}\n", s.name, s.role, s.description))
+            if let Some(p) = PlantName::ALL.into_iter().find(|p| p.presets().contains(&a.situation.as_str())) {
+                return super::plant::dispatch(p.as_str(), None, a);
             }
-        }
-        SituationCommand::List(a) if super::plant::plant_name(&a.plant)? == qfi::sim::PlantName::Manipulator => {
-            let all: Vec<qfi::sim::manipulator::ManipulatorSituation> =
-                qfi::sim::manipulator::ManipulatorSituation::PRESETS
-                    .iter()
-                    .filter_map(|n| qfi::sim::manipulator::ManipulatorSituation::preset(n))
-                    .collect();
-            let rows: Vec<(String, String, String)> =
-                all.into_iter().map(|s| (s.name, s.role.to_string(), s.description)).collect();
-            list(&rows, a.json)
+            let mut first = None;
+            for p in PlantName::ALL {
+                match super::plant::dispatch(p.as_str(), None, a.clone()) {
+                    Ok(()) => return Ok(()),
+                    Err(e) => {
+                        first.get_or_insert(e);
+                    }
+                }
+            }
+            Err(first.unwrap_or_else(|| CliError::bad("--situation: no plant reads it")))
         }
         SituationCommand::List(a) => {
-            let (plant, _) = super::plant::plant_model(&a.plant)?;
-            let rows: Vec<(String, String, String)> = plant
-                .presets()
-                .iter()
-                .filter_map(|n| BalanceSituation::preset(n))
-                .map(|s| (s.name, s.role.to_string(), s.description))
-                .collect();
-            list(&rows, a.json)
+            let plant = a.plant.clone();
+            super::plant::dispatch(&plant, None, a)
         }
+    }
+}
+
+impl PlantCommand for ShowArgs {
+    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+        let s = super::plant::load_situation(plant, &scenario, "--situation", &self.situation, &self.set, None)?;
+        let text = serde_json::to_string_pretty(&s).unwrap_or_default();
+        if self.json {
+            emit(None, &format!("{text}\n"))
+        } else {
+            emit(None, &format!("{} ({}): {}\n{text}\n", S::situation_name(&s), S::role(&s), S::description(&s)))
+        }
+    }
+}
+
+impl PlantCommand for ListArgs {
+    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+        let mut rows = Vec::new();
+        for name in plant.presets() {
+            let s = scenario.situation(name).map_err(CliError::failed)?;
+            rows.push((S::situation_name(&s).to_string(), S::role(&s).to_string(), S::description(&s).to_string()));
+        }
+        list(&rows, self.json)
     }
 }
 

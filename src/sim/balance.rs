@@ -191,6 +191,10 @@ impl Catalogue for BalanceLoop {
         s.plant.kind()
     }
 
+    fn description(s: &BalanceSituation) -> &str {
+        &s.description
+    }
+
     fn role(s: &BalanceSituation) -> Role {
         s.role
     }

@@ -688,6 +688,10 @@ impl Catalogue for ManipulatorLoop {
         "manipulator"
     }
 
+    fn description(s: &ManipulatorSituation) -> &str {
+        &s.description
+    }
+
     fn role(s: &ManipulatorSituation) -> Role {
         s.role
     }

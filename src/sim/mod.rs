@@ -7,6 +7,7 @@
 pub mod balance;
 pub mod manipulator;
 pub mod metrics;
+pub mod pendulum;
 pub mod plant_name;
 pub mod plot;
 pub mod report;

@@ -1,6 +1,29 @@
 //! The plants a command line names (`--plant`), as one closed set.
 
+use std::path::Path;
+
+use super::balance::BalanceLoop;
+use super::manipulator::ManipulatorLoop;
+use super::pendulum::PendulumLoop;
+use super::scenario::Catalogue;
+use super::situation::SituationError;
 use crate::plant::CartPoleModel;
+
+/// A command written once over every plant family: [`PlantName::visit`] calls it with the
+/// scenario of a plant — the one place a plant's name becomes its scenario.
+pub trait PlantVisitor {
+    type Output;
+    fn visit<S: Catalogue>(self, plant: PlantName, scenario: S) -> Self::Output;
+}
+
+/// A kinematic chain file given where it cannot be used, or that cannot be read.
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum ChainFileError {
+    #[error("only for the manipulator, not {0}")]
+    NotForPlant(PlantName),
+    #[error(transparent)]
+    Unreadable(#[from] SituationError),
+}
 
 /// A plant by name: the cart-pole in the paper's form or the physical one, the wheeled
 /// robot, the manipulator.
@@ -10,16 +33,17 @@ pub enum PlantName {
     CartPolePhysical,
     Wip,
     Manipulator,
+    Pendulum,
 }
 
 /// A name that is none of [`PlantName::ALL`].
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("unknown plant `{0}` (expected cartpole, cartpole-physical, wip or manipulator)")]
+#[error("unknown plant `{0}` (expected cartpole, cartpole-physical, wip, manipulator or pendulum)")]
 pub struct UnknownPlant(pub String);
 
 impl PlantName {
-    pub const ALL: [PlantName; 4] =
-        [PlantName::CartPole, PlantName::CartPolePhysical, PlantName::Wip, PlantName::Manipulator];
+    pub const ALL: [PlantName; 5] =
+        [PlantName::CartPole, PlantName::CartPolePhysical, PlantName::Wip, PlantName::Manipulator, PlantName::Pendulum];
 
     pub fn as_str(self) -> &'static str {
         match self {
@@ -27,6 +51,24 @@ impl PlantName {
             PlantName::CartPolePhysical => "cartpole-physical",
             PlantName::Wip => "wip",
             PlantName::Manipulator => "manipulator",
+            PlantName::Pendulum => "pendulum",
+        }
+    }
+
+    /// Calls `visitor` with this plant's scenario; `chain`, a kinematic chain file, replaces the
+    /// chain of every situation the manipulator loads (refused for the other plants).
+    pub fn visit<V: PlantVisitor>(self, chain: Option<&Path>, visitor: V) -> Result<V::Output, ChainFileError> {
+        match (self, chain) {
+            (PlantName::Manipulator, None) => Ok(visitor.visit(self, ManipulatorLoop::default())),
+            (PlantName::Manipulator, Some(path)) => Ok(visitor.visit(self, ManipulatorLoop::with_chain(path)?)),
+            (_, Some(_)) => Err(ChainFileError::NotForPlant(self)),
+            (PlantName::CartPole | PlantName::Wip, None) => {
+                Ok(visitor.visit(self, BalanceLoop { model: CartPoleModel::Paper }))
+            }
+            (PlantName::CartPolePhysical, None) => {
+                Ok(visitor.visit(self, BalanceLoop { model: CartPoleModel::Physical }))
+            }
+            (PlantName::Pendulum, None) => Ok(visitor.visit(self, PendulumLoop)),
         }
     }
 
@@ -36,7 +78,7 @@ impl PlantName {
         match self {
             PlantName::CartPole | PlantName::Wip => Some(CartPoleModel::Paper),
             PlantName::CartPolePhysical => Some(CartPoleModel::Physical),
-            PlantName::Manipulator => None,
+            PlantName::Manipulator | PlantName::Pendulum => None,
         }
     }
 
@@ -46,6 +88,7 @@ impl PlantName {
             PlantName::CartPole | PlantName::CartPolePhysical => "cartpole",
             PlantName::Wip => "wip",
             PlantName::Manipulator => "manipulator",
+            PlantName::Pendulum => "pendulum",
         }
     }
 
@@ -55,6 +98,7 @@ impl PlantName {
             PlantName::CartPole | PlantName::CartPolePhysical => &super::BalanceSituation::PRESETS,
             PlantName::Wip => &super::BalanceSituation::ROBOT_PRESETS,
             PlantName::Manipulator => &super::manipulator::ManipulatorSituation::PRESETS,
+            PlantName::Pendulum => &super::pendulum::PendulumSituation::PRESETS,
         }
     }
 
@@ -64,6 +108,7 @@ impl PlantName {
             PlantName::CartPole | PlantName::CartPolePhysical => "S0",
             PlantName::Wip => "R1",
             PlantName::Manipulator => "nominal",
+            PlantName::Pendulum => "P1",
         }
     }
 
@@ -78,7 +123,7 @@ impl PlantName {
     pub fn report_controllers(self) -> &'static [&'static str] {
         match self {
             PlantName::CartPole | PlantName::CartPolePhysical => &CARTPOLE_CONTROLLERS,
-            PlantName::Wip => &[],
+            PlantName::Wip | PlantName::Pendulum => &[],
             PlantName::Manipulator => &MANIPULATOR_CONTROLLERS,
         }
     }
@@ -107,7 +152,7 @@ impl PlantName {
     pub fn figure_situation(self) -> Option<&'static str> {
         match self {
             PlantName::CartPole | PlantName::CartPolePhysical => Some("S3"),
-            PlantName::Wip => None,
+            PlantName::Wip | PlantName::Pendulum => None,
             PlantName::Manipulator => Some("control-noise"),
         }
     }
@@ -118,6 +163,7 @@ impl PlantName {
             PlantName::CartPole | PlantName::CartPolePhysical => "S1",
             PlantName::Wip => "R1",
             PlantName::Manipulator => "nominal",
+            PlantName::Pendulum => "P1",
         }
     }
 
@@ -127,6 +173,7 @@ impl PlantName {
             PlantName::CartPole | PlantName::CartPolePhysical => &["S1", "S2", "S3", "S4"],
             PlantName::Wip => &["R1", "R2", "R3"],
             PlantName::Manipulator => &super::manipulator::ManipulatorSituation::PRESETS,
+            PlantName::Pendulum => &super::pendulum::PendulumSituation::PRESETS,
         }
     }
 }

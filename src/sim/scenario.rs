@@ -149,6 +149,9 @@ pub trait Catalogue: Reporting<Spec = ControllerSpec> + Design + std::fmt::Debug
     /// Which plant the situation is of, as [`crate::sim::PlantName::situation_kind`] names it.
     fn situation_kind(situation: &Self::Situation) -> &str;
 
+    /// What the situation is, in a line (`situation list`).
+    fn description(situation: &Self::Situation) -> &str;
+
     /// Whether the situation is one a design may use or one kept for tests.
     fn role(situation: &Self::Situation) -> Role;
 

@@ -34,5 +34,5 @@ fn each_set_reads_its_names_and_lists_them_when_refusing() {
     for p in PlantName::ALL {
         assert_eq!(p.to_string().parse::<PlantName>().unwrap(), p);
     }
-    refuses::<PlantName, _>("expected cartpole, cartpole-physical, wip or manipulator");
+    refuses::<PlantName, _>("expected cartpole, cartpole-physical, wip, manipulator or pendulum");
 }

@@ -24,6 +24,7 @@ mod malformed;
 mod manipulator_control;
 mod manipulator_dynamics;
 mod matlab;
+mod pendulum_plant;
 mod pendulum_scenario;
 mod properties;
 mod quantum;
