@@ -15,7 +15,7 @@ use super::run::{
 use super::scenario::{Catalogue, Cell, Design, Reporting, Scenario, SimulateError};
 use super::situation::{BalanceSituation, Role, SetError, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
-use super::table::{ci, num, p_value, percent};
+use super::table::{ci, num, percent};
 use crate::control::{Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains, PidController};
 use crate::plant::CartPoleModel;
 
@@ -274,15 +274,11 @@ impl Catalogue for BalanceLoop {
 
 /// The comparison column: each test's verdict with its p-value.
 fn versus(r: &BalanceRow, has_reference: bool) -> String {
-    let Some(c) = &r.reference else {
-        return if has_reference { "reference".into() } else { String::new() };
-    };
-    let mut s = format!("failures: {} ({})", c.failures.verdict.as_str(), p_value(c.failures.p));
-    match &c.on_metric {
-        Some(t) => s.push_str(&format!("; ISE: {} ({}, {} runs)", t.verdict.as_str(), p_value(t.p), t.runs)),
-        None => s.push_str("; ISE: no seed both kept up"),
+    match &r.reference {
+        Some(c) => super::table::versus(c, "ISE"),
+        None if has_reference => "reference".into(),
+        None => String::new(),
     }
-    s
 }
 
 /// The report as a Markdown table.

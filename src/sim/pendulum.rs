@@ -21,7 +21,7 @@ use super::run::{IntegratorKind, RunOutput, Trace};
 use super::scenario::{Catalogue, Cell, Design, Reporting, RunMetrics, Scenario, SimulateError};
 use super::situation::{Role, SetError, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
-use super::table::{ci, p_value, percent};
+use super::table::{ci, percent};
 use crate::control::{Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains, PidController};
 use crate::plant::{Integrator, Plant, Rk4, StepOutcome};
 
@@ -426,16 +426,7 @@ impl Reporting for PendulumLoop {
             match (&reference, &r.reference) {
                 (None, _) => {}
                 (Some(_), None) => s.push_str(" reference |"),
-                (Some(_), Some(c)) => {
-                    let ise = c.on_metric.as_ref().map_or("no seed both kept up".to_string(), |t| {
-                        format!("{} ({})", t.verdict.as_str(), p_value(t.p))
-                    });
-                    s.push_str(&format!(
-                        " failures: {} ({}); ISE: {ise} |",
-                        c.failures.verdict.as_str(),
-                        p_value(c.failures.p)
-                    ));
-                }
+                (Some(_), Some(c)) => s.push_str(&format!(" {} |", super::table::versus(c, "ISE"))),
             }
             s.push('\n');
         }

@@ -23,3 +23,14 @@ pub fn percent(x: f64) -> String {
 pub fn p_value(p: f64) -> String {
     if p < 0.001 { "p < 0.001".into() } else { format!("p = {p:.3}") }
 }
+
+/// A comparison with the reference as a cell: each test's verdict with its p-value, the
+/// compared metric (`metric`, as the table heads it) with the number of seeds both kept up.
+pub fn versus(c: &super::stats::Comparison, metric: &str) -> String {
+    let mut s = format!("failures: {} ({})", c.failures.verdict.as_str(), p_value(c.failures.p));
+    match &c.on_metric {
+        Some(t) => s.push_str(&format!("; {metric}: {} ({}, {} runs)", t.verdict.as_str(), p_value(t.p), t.runs)),
+        None => s.push_str(&format!("; {metric}: no seed both kept up")),
+    }
+    s
+}
