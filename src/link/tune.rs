@@ -15,7 +15,7 @@
 //! in flight, and with per-episode evaluation ends exactly as an uninterrupted run would.
 
 use std::collections::HashMap;
-use std::io::{BufRead, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::Mutex;
@@ -323,7 +323,8 @@ fn key(x: &[f64]) -> Vec<u64> {
 
 impl EvalLog {
     /// Opens (resuming) or creates the log; refuses one written for another problem. A last
-    /// line cut short by a kill is ignored (that candidate was not finished).
+    /// line cut short by a kill (no newline after it) is cut off the file: that candidate was
+    /// not finished, and the next one is appended on a line of its own.
     pub fn open(path: Option<&Path>, fingerprint: &str) -> Result<EvalLog, TuneError> {
         let Some(path) = path else {
             return Ok(EvalLog { path: PathBuf::new(), file: None, known: HashMap::new() });
@@ -335,12 +336,20 @@ impl EvalLog {
         let at_line = |line: usize, message: String| TuneError::LogLine { path: path.to_path_buf(), line, message };
         let mut known = HashMap::new();
         if path.exists() {
-            let f = std::fs::File::open(path).map_err(io(path))?;
-            let mut lines = std::io::BufReader::new(f).lines();
+            let bytes = std::fs::read(path).map_err(io(path))?;
+            // What follows the last newline is a line a kill cut short (its candidate was not
+            // finished): cut it off, so that the next candidate starts a line of its own.
+            let complete = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+            if complete < bytes.len() {
+                let f = std::fs::OpenOptions::new().write(true).open(path).map_err(io(path))?;
+                f.set_len(complete as u64).map_err(io(path))?;
+                f.sync_data().map_err(io(path))?;
+            }
+            let text = std::str::from_utf8(&bytes[..complete]).map_err(|_| TuneError::NotALog(path.to_path_buf()))?;
+            let mut lines = text.lines();
             let header: serde_json::Value = lines
                 .next()
-                .and_then(|l| l.ok())
-                .and_then(|l| serde_json::from_str(&l).ok())
+                .and_then(|l| serde_json::from_str(l).ok())
                 .ok_or_else(|| TuneError::NotALog(path.to_path_buf()))?;
             if header["format"] != LOG_FORMAT {
                 return Err(TuneError::NotALog(path.to_path_buf()));
@@ -348,13 +357,8 @@ impl EvalLog {
             if header["fingerprint"] != fingerprint {
                 return Err(TuneError::OtherProblem(path.to_path_buf()));
             }
-            let all: Vec<String> = lines.map_while(Result::ok).collect();
-            for (i, line) in all.iter().enumerate() {
-                let v: serde_json::Value = match serde_json::from_str(line) {
-                    Ok(v) => v,
-                    Err(_) if i + 1 == all.len() => break,
-                    Err(e) => return Err(at_line(i + 2, e.to_string())),
-                };
+            for (i, line) in lines.enumerate() {
+                let v: serde_json::Value = serde_json::from_str(line).map_err(|e| at_line(i + 2, e.to_string()))?;
                 let genome: Option<Vec<f64>> =
                     v["genome"].as_array().map(|a| a.iter().filter_map(|x| x.as_f64()).collect());
                 match (genome, v["fitness"].as_f64()) {
@@ -797,4 +801,37 @@ pub fn teaching_signal<T: Transport>(
         ("schedule".into(), serde_json::to_string(&schedule).unwrap_or_default()),
     ];
     Ok(signal)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A kill while a candidate was being appended leaves a last line cut short; the resumed
+    /// run must not write its next candidate onto that fragment (it did: the log then held a
+    /// line that was neither candidate, and the next resume refused it or lost both).
+    #[test]
+    fn a_resume_after_a_torn_last_line_appends_clean_lines() {
+        let dir = std::env::temp_dir().join(format!("qfi-evallog-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let path = dir.join("log.jsonl");
+        let mut log = EvalLog::open(Some(&path), "fp").unwrap();
+        log.append(&[1.0, 2.0], 0.5, json!({})).unwrap();
+        drop(log);
+        // The kill: half of the next line's bytes reached the file.
+        let full = json!({"genome": [3.0, 4.0], "fitness": 0.25, "details": {}}).to_string();
+        let mut f = std::fs::OpenOptions::new().append(true).open(&path).unwrap();
+        f.write_all(&full.as_bytes()[..full.len() / 2]).unwrap();
+        drop(f);
+        let mut log = EvalLog::open(Some(&path), "fp").unwrap();
+        assert_eq!((log.len(), log.get(&[1.0, 2.0])), (1, Some(0.5)));
+        log.append(&[3.0, 4.0], 0.25, json!({})).unwrap();
+        drop(log);
+        let text = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(text.lines().count(), 3, "{text}");
+        assert!(text.lines().skip(1).all(|l| serde_json::from_str::<serde_json::Value>(l).is_ok()), "{text}");
+        let log = EvalLog::open(Some(&path), "fp").unwrap();
+        assert_eq!((log.len(), log.get(&[3.0, 4.0])), (2, Some(0.25)));
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

@@ -227,212 +227,24 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
 }
 
 /// Parses `.fis` text as the tool of `semantics` reads it (its default resolution and
-/// no-rule-fired value), or as [`parse`] does when `None`.
+/// no-rule-fired value), or as [`parse`] does when `None`. In three steps: the lines into their
+/// sections ([`FisDoc::scan`]), the counts the file declares checked against what it holds
+/// ([`FisDoc::check_counts`]), then the engine built from the sections.
 pub fn parse_as(text: &str, semantics: Option<Semantics>) -> Result<Engine, FormatError> {
-    #[derive(PartialEq)]
-    enum Sec {
-        None,
-        System,
-        Input(usize),
-        Output(usize),
-        Rules,
-    }
-    let mut sec = Sec::None;
-    let mut system: Vec<(usize, String, String)> = Vec::new();
-    let mut inputs: Vec<VarDoc> = Vec::new();
-    let mut outputs: Vec<VarDoc> = Vec::new();
-    let mut rule_lines: Vec<(usize, String)> = Vec::new();
-    let mut resolution = None;
-    let mut named_semantics = None;
-    let mut extensions: Vec<(usize, String, String, String)> = Vec::new();
-    let mut saw_system = false;
-    let mut saw_rules = false;
-    for (idx, raw) in text.lines().enumerate() {
-        let ln = idx + 1;
-        if let Some(ext) = raw.trim().strip_prefix(EXT_TAG) {
-            let mut words = ext.split_whitespace();
-            match words.next() {
-                Some(w) if w.starts_with("resolution=") => {
-                    resolution = w["resolution=".len()..].parse::<usize>().ok().filter(|&n| n > 0);
-                }
-                Some(w) if w.starts_with("semantics=") => {
-                    named_semantics =
-                        Some(w["semantics=".len()..].parse::<Semantics>().map_err(|e| FormatError::at(ln, e))?);
-                }
-                Some(section) => {
-                    for kv in words {
-                        if let Some((k, v)) = kv.split_once('=') {
-                            extensions.push((ln, section.to_string(), k.to_string(), v.to_string()));
-                        }
-                    }
-                }
-                None => {}
-            }
-            continue;
-        }
-        let line = raw.split(['#', '%']).next().unwrap_or("").trim();
-        if line.is_empty() {
-            continue;
-        }
-        if line.starts_with('[') {
-            let head = line.trim_start_matches('[').trim_end_matches(']').trim();
-            let index = |prefix: &str| -> Option<usize> {
-                head.strip_prefix(prefix).and_then(|n| n.parse::<usize>().ok()).filter(|&n| n > 0)
-            };
-            sec = if head == "System" {
-                saw_system = true;
-                Sec::System
-            } else if head == "Rules" {
-                saw_rules = true;
-                Sec::Rules
-            } else if let Some(n) = index("Input") {
-                if n != inputs.len() + 1 {
-                    return Err(FormatError::at(
-                        ln,
-                        FormatProblem::SectionOrder {
-                            expected: format!("Input{}", inputs.len() + 1),
-                            found: head.into(),
-                        },
-                    ));
-                }
-                inputs.push(VarDoc { line: ln, ..VarDoc::default() });
-                Sec::Input(n - 1)
-            } else if let Some(n) = index("Output") {
-                if n != outputs.len() + 1 {
-                    return Err(FormatError::at(
-                        ln,
-                        FormatProblem::SectionOrder {
-                            expected: format!("Output{}", outputs.len() + 1),
-                            found: head.into(),
-                        },
-                    ));
-                }
-                outputs.push(VarDoc { line: ln, ..VarDoc::default() });
-                Sec::Output(n - 1)
-            } else {
-                return Err(FormatError::at(ln, FormatProblem::UnknownSection(head.into())));
-            };
-            continue;
-        }
-        if sec == Sec::Rules {
-            rule_lines.push((ln, line.to_string()));
-            continue;
-        }
-        let (key, value) = line.split_once('=').map(|(k, v)| (k.trim(), v.trim())).ok_or_else(|| {
-            FormatError::at(ln, SyntaxError::Found { what: "expected `Key=Value`".into(), found: line.into() })
-        })?;
-        let err = |e: SyntaxError| FormatError::at(ln, e);
-        match sec {
-            Sec::None => return Err(FormatError::at(ln, FormatProblem::BeforeSystem { key: key.into() })),
-            Sec::System => system.push((ln, key.to_string(), unquote(value).to_string())),
-            Sec::Input(i) | Sec::Output(i) => {
-                let var = if let Sec::Input(_) = sec { &mut inputs[i] } else { &mut outputs[i] };
-                match key {
-                    "Name" => var.name = valid_name(unquote(value)),
-                    "Range" => {
-                        let r = numbers(value, "Range").map_err(err)?;
-                        match r.as_slice() {
-                            [a, b] => var.range = Some((*a, *b)),
-                            _ => {
-                                return Err(err(SyntaxError::Expected {
-                                    item: "Range".into(),
-                                    expected: "`[MIN MAX]`",
-                                    found: value.into(),
-                                }));
-                            }
-                        }
-                    }
-                    "NumMFs" => {
-                        let n = value.parse::<usize>().map_err(|_| {
-                            err(SyntaxError::Expected {
-                                item: "NumMFs".into(),
-                                expected: "a count",
-                                found: value.into(),
-                            })
-                        })?;
-                        var.num_mfs = Some((ln, n));
-                    }
-                    k if k.starts_with("MF") => {
-                        let n = k[2..]
-                            .parse::<usize>()
-                            .map_err(|_| err(SyntaxError::Found { what: "expected `MFn=`".into(), found: k.into() }))?;
-                        // 'name':'type',[params]
-                        let (name, rest) = value.split_once(':').ok_or_else(|| {
-                            err(SyntaxError::Missing("`'name':'type',[parameters]`".into()).at(format!("MF{n}")))
-                        })?;
-                        let (kind, params) = rest.split_once(',').ok_or_else(|| {
-                            err(SyntaxError::Missing("`'type',[parameters]` after the name".into())
-                                .at(format!("MF{n}")))
-                        })?;
-                        let term = if unquote(kind) == "function" {
-                            let text = params.trim().trim_start_matches('[').trim_end_matches(']');
-                            Term::function(valid_name(unquote(name)), text)
-                                .map_err(|m| err(SyntaxError::from(m).at(format!("MF{n}"))))?
-                        } else {
-                            let p = numbers(params, &format!("MF{n}")).map_err(err)?;
-                            term_from(valid_name(unquote(name)), unquote(kind), &p)
-                                .map_err(|m| err(m.at(format!("MF{n}"))))?
-                        };
-                        var.mfs.push((n, term));
-                    }
-                    _ => {}
-                }
-            }
-            Sec::Rules => unreachable!("handled above"),
-        }
-    }
-    if !saw_system {
+    let doc = FisDoc::scan(text)?;
+    if !doc.saw_system {
         return Err(FormatError::whole(SyntaxError::Malformed("no [System] section")));
     }
-    let sys = |key: &str| system.iter().find(|(_, k, _)| k == key).map(|(l, _, v)| (*l, v.as_str()));
-    // The counts [System] and the variables declare are the file's: MATLAB trusts them, so a
-    // file where they disagree with its sections is not read one way here and another there.
-    let declared = |key: &'static str, what: &'static str, found: usize| -> Result<(), FormatError> {
-        let Some((ln, v)) = sys(key) else { return Ok(()) };
-        let declared = v.parse::<usize>().map_err(|_| {
-            FormatError::at(ln, SyntaxError::Expected { item: key.into(), expected: "a count", found: v.into() })
-        })?;
-        if declared == found {
-            Ok(())
-        } else {
-            Err(FormatError::at(ln, FormatProblem::Count { key, declared, found, what }))
-        }
-    };
-    declared("NumInputs", "inputs", inputs.len())?;
-    declared("NumOutputs", "outputs", outputs.len())?;
-    for v in inputs.iter().chain(&outputs) {
-        if let Some((ln, declared)) = v.num_mfs
-            && declared != v.mfs.len()
-        {
-            return Err(FormatError::at(
-                ln,
-                FormatProblem::Count { key: "NumMFs", declared, found: v.mfs.len(), what: "MFs" },
-            ));
-        }
-    }
-    let (_, kind) = sys("Type").unwrap_or((0, "mamdani"));
-    let kind = kind.to_ascii_lowercase();
-    if !matches!(kind.as_str(), "mamdani" | "sugeno" | "tsukamoto" | "hybrid" | "larsen") {
-        let ln = sys("Type").map_or(0, |(l, _)| l);
-        return Err(FormatError::at(
-            ln,
-            SyntaxError::Expected {
-                item: "Type".into(),
-                expected: "mamdani, sugeno, tsukamoto or hybrid",
-                found: kind,
-            },
-        ));
-    }
-    let op =
-        |key: &str| -> Result<String, FormatError> { Ok(sys(key).map(|(_, v)| v.to_string()).unwrap_or_default()) };
-    let at = |key: &str, e: SyntaxError| FormatError::at(sys(key).map_or(0, |(l, _)| l), e.at(key));
-    let and = tnorm_from(&op("AndMethod")?).map_err(|m| at("AndMethod", m))?;
-    let or = snorm_from(&op("OrMethod")?).map_err(|m| at("OrMethod", m))?;
-    let imp = tnorm_from(&op("ImpMethod")?).map_err(|m| at("ImpMethod", m))?;
-    let agg = snorm_from(&op("AggMethod")?).map_err(|m| at("AggMethod", m))?;
-    let defuzz = op("DefuzzMethod")?;
-    let semantics = semantics.or(named_semantics).unwrap_or(Semantics::Matlab);
-    let num_points = match sys("NumPoints") {
+    doc.check_counts()?;
+    let kind = doc.system_type()?;
+    let op = |key: &str| doc.sys(key).map(|(_, v)| v.to_string()).unwrap_or_default();
+    let and = tnorm_from(&op("AndMethod")).map_err(|m| doc.at("AndMethod", m))?;
+    let or = snorm_from(&op("OrMethod")).map_err(|m| doc.at("OrMethod", m))?;
+    let imp = tnorm_from(&op("ImpMethod")).map_err(|m| doc.at("ImpMethod", m))?;
+    let agg = snorm_from(&op("AggMethod")).map_err(|m| doc.at("AggMethod", m))?;
+    let defuzz = op("DefuzzMethod");
+    let semantics = semantics.or(doc.named_semantics).unwrap_or(Semantics::Matlab);
+    let num_points = match doc.sys("NumPoints") {
         None => None,
         Some((ln, v)) => Some(v.parse::<usize>().ok().filter(|&n| n >= 2).ok_or_else(|| {
             FormatError::at(
@@ -441,68 +253,25 @@ pub fn parse_as(text: &str, semantics: Option<Semantics>) -> Result<Engine, Form
             )
         })?),
     };
-    let res = resolution.or(num_points).unwrap_or(semantics.default_resolution());
+    let res = doc.resolution.or(num_points).unwrap_or(semantics.default_resolution());
 
-    let mut engine = Engine { name: valid_name(sys("Name").map_or("fis", |(_, v)| v)), semantics, ..Engine::default() };
-    let finish = |v: VarDoc, what: &'static str| -> Result<(String, f64, f64, Vec<Term>), FormatError> {
-        let (min, max) = v
-            .range
-            .ok_or_else(|| FormatError::at(v.line, FormatProblem::NoRange { what, variable: v.name.clone() }))?;
-        let mut mfs = v.mfs;
-        mfs.sort_by_key(|(n, _)| *n);
-        for (k, (n, _)) in mfs.iter().enumerate() {
-            if *n != k + 1 {
-                return Err(FormatError::at(
-                    v.line,
-                    FormatProblem::MfOrder { what, variable: v.name.clone(), expected: k + 1, found: *n },
-                ));
-            }
-        }
-        let name = if v.name.is_empty() { format!("{what}{}", v.line) } else { v.name };
-        Ok((name, min, max, mfs.into_iter().map(|(_, t)| t).collect()))
-    };
+    let name = valid_name(doc.sys("Name").map_or("fis", |(_, v)| v));
+    let mut engine = Engine { name, semantics, ..Engine::default() };
+    let FisDoc { inputs, outputs, rule_lines, extensions, saw_rules, .. } = &doc;
     for v in inputs {
-        let (name, min, max, terms) = finish(v, "input")?;
+        let (name, min, max, terms) = v.finish("input")?;
         let mut var = InputVariable::new(name, min, max);
         var.terms = terms;
         engine.inputs.push(var);
     }
     for v in outputs {
-        let (name, min, max, terms) = finish(v, "output")?;
+        let (name, min, max, terms) = v.finish("output")?;
         let mut var = OutputVariable::new(name, min, max);
         if semantics == Semantics::Matlab {
             var.no_rule_fired = NoRuleFired::MidRange;
         }
         let weighted = terms.iter().all(|t| matches!(t.shape, Shape::Constant(_) | Shape::Linear(_)));
-        let defuzzifier = match (kind.as_str(), defuzz.as_str()) {
-            ("tsukamoto", "wtsum") => Defuzzifier::WeightedSum(WeightedKind::Tsukamoto),
-            ("tsukamoto", _) => Defuzzifier::WeightedAverage(WeightedKind::Tsukamoto),
-            (_, "wtsum") => {
-                Defuzzifier::WeightedSum(if weighted { WeightedKind::TakagiSugeno } else { WeightedKind::Automatic })
-            }
-            ("sugeno", _) | (_, "wtaver") => Defuzzifier::WeightedAverage(if weighted {
-                WeightedKind::TakagiSugeno
-            } else {
-                WeightedKind::Automatic
-            }),
-            // A hybrid .fis keeps one DefuzzMethod; its Takagi–Sugeno outputs are recognised
-            // by their terms.
-            (_, _) if weighted => Defuzzifier::WeightedAverage(WeightedKind::TakagiSugeno),
-            (_, "centroid") => Defuzzifier::Centroid(res),
-            (_, "bisector") => Defuzzifier::Bisector(res),
-            (_, "mom") => Defuzzifier::MeanOfMaximum(res),
-            (_, "som") => Defuzzifier::SmallestOfMaximum(res),
-            (_, "lom") => Defuzzifier::LargestOfMaximum(res),
-            (_, other) => {
-                return Err(at(
-                    "DefuzzMethod",
-                    SyntaxError::Found {
-                        what: "expected centroid, bisector, mom, som, lom, wtaver or wtsum".into(),
-                        found: other.into(),
-                    },
-                ));
-            }
-        };
+        let defuzzifier = defuzzifier_of(&kind, &defuzz, weighted, res).map_err(|m| doc.at("DefuzzMethod", m))?;
         var.aggregation = if defuzzifier.is_integral() { agg.or(Some(SNorm::Maximum)) } else { None };
         var.defuzzifier = Some(defuzzifier);
         var.terms = terms;
@@ -518,15 +287,286 @@ pub fn parse_as(text: &str, semantics: Option<Semantics>) -> Result<Engine, Form
     if !saw_rules {
         return Err(FormatError::whole(SyntaxError::Malformed("no [Rules] section")));
     }
-    declared("NumRules", "rules", rule_lines.len())?;
+    doc.declared("NumRules", "rules", rule_lines.len())?;
     for (ln, line) in rule_lines {
-        block.rules.push(parse_rule(&line, &engine).map_err(|m| FormatError::at(ln, m))?);
+        block.rules.push(parse_rule(line, &engine).map_err(|m| FormatError::at(*ln, m))?);
     }
     engine.blocks.push(block);
     for (ln, section, key, value) in extensions {
-        apply_extension(&mut engine, &section, &key, &value).map_err(|m| FormatError::at(ln, m))?;
+        apply_extension(&mut engine, section, key, value).map_err(|m| FormatError::at(*ln, m))?;
     }
     Ok(engine)
+}
+
+/// The section a `.fis` line is in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Section {
+    None,
+    System,
+    Input(usize),
+    Output(usize),
+    Rules,
+}
+
+/// A `.fis` file's lines sorted into their sections, with their line numbers.
+#[derive(Default)]
+struct FisDoc {
+    /// `[System]`'s `Key=Value` lines (values unquoted).
+    system: Vec<(usize, String, String)>,
+    inputs: Vec<VarDoc>,
+    outputs: Vec<VarDoc>,
+    rule_lines: Vec<(usize, String)>,
+    /// `% qfi: resolution=N` and `% qfi: semantics=S`.
+    resolution: Option<usize>,
+    named_semantics: Option<Semantics>,
+    /// Other `% qfi: SECTION key=value …` lines, one entry a pair.
+    extensions: Vec<(usize, String, String, String)>,
+    saw_system: bool,
+    saw_rules: bool,
+}
+
+impl FisDoc {
+    /// Every line into its section; a line that fits none is an error at its number.
+    fn scan(text: &str) -> Result<FisDoc, FormatError> {
+        let mut doc = FisDoc::default();
+        let mut sec = Section::None;
+        for (idx, raw) in text.lines().enumerate() {
+            let ln = idx + 1;
+            if let Some(ext) = raw.trim().strip_prefix(EXT_TAG) {
+                doc.extension(ln, ext)?;
+                continue;
+            }
+            let line = raw.split(['#', '%']).next().unwrap_or("").trim();
+            if line.is_empty() {
+                continue;
+            }
+            if line.starts_with('[') {
+                sec = doc.section(ln, line.trim_start_matches('[').trim_end_matches(']').trim())?;
+                continue;
+            }
+            if sec == Section::Rules {
+                doc.rule_lines.push((ln, line.to_string()));
+                continue;
+            }
+            let (key, value) = line.split_once('=').map(|(k, v)| (k.trim(), v.trim())).ok_or_else(|| {
+                FormatError::at(ln, SyntaxError::Found { what: "expected `Key=Value`".into(), found: line.into() })
+            })?;
+            match sec {
+                Section::None => return Err(FormatError::at(ln, FormatProblem::BeforeSystem { key: key.into() })),
+                Section::System => doc.system.push((ln, key.to_string(), unquote(value).to_string())),
+                Section::Input(i) => doc.inputs[i].set(ln, key, value)?,
+                Section::Output(i) => doc.outputs[i].set(ln, key, value)?,
+                Section::Rules => unreachable!("handled above"),
+            }
+        }
+        Ok(doc)
+    }
+
+    /// A `% qfi: …` line.
+    fn extension(&mut self, ln: usize, ext: &str) -> Result<(), FormatError> {
+        let mut words = ext.split_whitespace();
+        match words.next() {
+            Some(w) if w.starts_with("resolution=") => {
+                self.resolution = w["resolution=".len()..].parse::<usize>().ok().filter(|&n| n > 0);
+            }
+            Some(w) if w.starts_with("semantics=") => {
+                self.named_semantics =
+                    Some(w["semantics=".len()..].parse::<Semantics>().map_err(|e| FormatError::at(ln, e))?);
+            }
+            Some(section) => {
+                for kv in words {
+                    if let Some((k, v)) = kv.split_once('=') {
+                        self.extensions.push((ln, section.to_string(), k.to_string(), v.to_string()));
+                    }
+                }
+            }
+            None => {}
+        }
+        Ok(())
+    }
+
+    /// A `[HEAD]` line: the section it opens (inputs and outputs numbered in order from 1).
+    fn section(&mut self, ln: usize, head: &str) -> Result<Section, FormatError> {
+        let index = |prefix: &str| -> Option<usize> {
+            head.strip_prefix(prefix).and_then(|n| n.parse::<usize>().ok()).filter(|&n| n > 0)
+        };
+        let out_of_order =
+            |expected: String| FormatError::at(ln, FormatProblem::SectionOrder { expected, found: head.into() });
+        if head == "System" {
+            self.saw_system = true;
+            Ok(Section::System)
+        } else if head == "Rules" {
+            self.saw_rules = true;
+            Ok(Section::Rules)
+        } else if let Some(n) = index("Input") {
+            if n != self.inputs.len() + 1 {
+                return Err(out_of_order(format!("Input{}", self.inputs.len() + 1)));
+            }
+            self.inputs.push(VarDoc { line: ln, ..VarDoc::default() });
+            Ok(Section::Input(n - 1))
+        } else if let Some(n) = index("Output") {
+            if n != self.outputs.len() + 1 {
+                return Err(out_of_order(format!("Output{}", self.outputs.len() + 1)));
+            }
+            self.outputs.push(VarDoc { line: ln, ..VarDoc::default() });
+            Ok(Section::Output(n - 1))
+        } else {
+            Err(FormatError::at(ln, FormatProblem::UnknownSection(head.into())))
+        }
+    }
+
+    /// `[System]`'s value of `key`, with its line.
+    fn sys(&self, key: &str) -> Option<(usize, &str)> {
+        self.system.iter().find(|(_, k, _)| k == key).map(|(l, _, v)| (*l, v.as_str()))
+    }
+
+    /// A problem with `[System]`'s `key`, at its line.
+    fn at(&self, key: &str, e: SyntaxError) -> FormatError {
+        FormatError::at(self.sys(key).map_or(0, |(l, _)| l), e.at(key))
+    }
+
+    /// The count `[System]` declares under `key` is `found` (when it declares one).
+    fn declared(&self, key: &'static str, what: &'static str, found: usize) -> Result<(), FormatError> {
+        let Some((ln, v)) = self.sys(key) else { return Ok(()) };
+        let declared = v.parse::<usize>().map_err(|_| {
+            FormatError::at(ln, SyntaxError::Expected { item: key.into(), expected: "a count", found: v.into() })
+        })?;
+        if declared == found {
+            Ok(())
+        } else {
+            Err(FormatError::at(ln, FormatProblem::Count { key, declared, found, what }))
+        }
+    }
+
+    /// The counts [System] and the variables declare are the file's: MATLAB trusts them, so a
+    /// file where they disagree with its sections is not read one way here and another there.
+    fn check_counts(&self) -> Result<(), FormatError> {
+        self.declared("NumInputs", "inputs", self.inputs.len())?;
+        self.declared("NumOutputs", "outputs", self.outputs.len())?;
+        for v in self.inputs.iter().chain(&self.outputs) {
+            if let Some((ln, declared)) = v.num_mfs
+                && declared != v.mfs.len()
+            {
+                return Err(FormatError::at(
+                    ln,
+                    FormatProblem::Count { key: "NumMFs", declared, found: v.mfs.len(), what: "MFs" },
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// `Type`, lower case: mamdani (the default), sugeno, tsukamoto, hybrid or larsen.
+    fn system_type(&self) -> Result<String, FormatError> {
+        let kind = self.sys("Type").map_or("mamdani", |(_, v)| v).to_ascii_lowercase();
+        if matches!(kind.as_str(), "mamdani" | "sugeno" | "tsukamoto" | "hybrid" | "larsen") {
+            return Ok(kind);
+        }
+        let ln = self.sys("Type").map_or(0, |(l, _)| l);
+        Err(FormatError::at(
+            ln,
+            SyntaxError::Expected {
+                item: "Type".into(),
+                expected: "mamdani, sugeno, tsukamoto or hybrid",
+                found: kind,
+            },
+        ))
+    }
+}
+
+impl VarDoc {
+    /// One `Key=Value` line of an `[InputN]` or `[OutputN]` section (line `ln`).
+    fn set(&mut self, ln: usize, key: &str, value: &str) -> Result<(), FormatError> {
+        let err = |e: SyntaxError| FormatError::at(ln, e);
+        match key {
+            "Name" => self.name = valid_name(unquote(value)),
+            "Range" => match numbers(value, "Range").map_err(err)?.as_slice() {
+                [a, b] => self.range = Some((*a, *b)),
+                _ => {
+                    return Err(err(SyntaxError::Expected {
+                        item: "Range".into(),
+                        expected: "`[MIN MAX]`",
+                        found: value.into(),
+                    }));
+                }
+            },
+            "NumMFs" => {
+                let n = value.parse::<usize>().map_err(|_| {
+                    err(SyntaxError::Expected { item: "NumMFs".into(), expected: "a count", found: value.into() })
+                })?;
+                self.num_mfs = Some((ln, n));
+            }
+            k if k.starts_with("MF") => {
+                let n = k[2..]
+                    .parse::<usize>()
+                    .map_err(|_| err(SyntaxError::Found { what: "expected `MFn=`".into(), found: k.into() }))?;
+                // 'name':'type',[params]
+                let (name, rest) = value.split_once(':').ok_or_else(|| {
+                    err(SyntaxError::Missing("`'name':'type',[parameters]`".into()).at(format!("MF{n}")))
+                })?;
+                let (kind, params) = rest.split_once(',').ok_or_else(|| {
+                    err(SyntaxError::Missing("`'type',[parameters]` after the name".into()).at(format!("MF{n}")))
+                })?;
+                let term = if unquote(kind) == "function" {
+                    let text = params.trim().trim_start_matches('[').trim_end_matches(']');
+                    Term::function(valid_name(unquote(name)), text)
+                        .map_err(|m| err(SyntaxError::from(m).at(format!("MF{n}"))))?
+                } else {
+                    let p = numbers(params, &format!("MF{n}")).map_err(err)?;
+                    term_from(valid_name(unquote(name)), unquote(kind), &p).map_err(|m| err(m.at(format!("MF{n}"))))?
+                };
+                self.mfs.push((n, term));
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// The variable's name (`input<line>` when it has none), range and terms in MF order.
+    fn finish(&self, what: &'static str) -> Result<(String, f64, f64, Vec<Term>), FormatError> {
+        let (min, max) = self
+            .range
+            .ok_or_else(|| FormatError::at(self.line, FormatProblem::NoRange { what, variable: self.name.clone() }))?;
+        let mut mfs = self.mfs.clone();
+        mfs.sort_by_key(|(n, _)| *n);
+        for (k, (n, _)) in mfs.iter().enumerate() {
+            if *n != k + 1 {
+                return Err(FormatError::at(
+                    self.line,
+                    FormatProblem::MfOrder { what, variable: self.name.clone(), expected: k + 1, found: *n },
+                ));
+            }
+        }
+        let name = if self.name.is_empty() { format!("{what}{}", self.line) } else { self.name.clone() };
+        Ok((name, min, max, mfs.into_iter().map(|(_, t)| t).collect()))
+    }
+}
+
+/// An output's defuzzifier from the system's `Type` (`kind`) and `DefuzzMethod` (`defuzz`):
+/// Tsukamoto's weighted forms, weighted sums and averages of Takagi–Sugeno terms (`weighted`:
+/// every term Constant or Linear), the integral ones at resolution `res`.
+fn defuzzifier_of(kind: &str, defuzz: &str, weighted: bool, res: usize) -> Result<Defuzzifier, SyntaxError> {
+    let ts = if weighted { WeightedKind::TakagiSugeno } else { WeightedKind::Automatic };
+    Ok(match (kind, defuzz) {
+        ("tsukamoto", "wtsum") => Defuzzifier::WeightedSum(WeightedKind::Tsukamoto),
+        ("tsukamoto", _) => Defuzzifier::WeightedAverage(WeightedKind::Tsukamoto),
+        (_, "wtsum") => Defuzzifier::WeightedSum(ts),
+        ("sugeno", _) | (_, "wtaver") => Defuzzifier::WeightedAverage(ts),
+        // A hybrid .fis keeps one DefuzzMethod; its Takagi–Sugeno outputs are recognised by
+        // their terms.
+        (_, _) if weighted => Defuzzifier::WeightedAverage(WeightedKind::TakagiSugeno),
+        (_, "centroid") => Defuzzifier::Centroid(res),
+        (_, "bisector") => Defuzzifier::Bisector(res),
+        (_, "mom") => Defuzzifier::MeanOfMaximum(res),
+        (_, "som") => Defuzzifier::SmallestOfMaximum(res),
+        (_, "lom") => Defuzzifier::LargestOfMaximum(res),
+        (_, other) => {
+            return Err(SyntaxError::Found {
+                what: "expected centroid, bisector, mom, som, lom, wtaver or wtsum".into(),
+                found: other.into(),
+            });
+        }
+    })
 }
 
 fn apply_extension(engine: &mut Engine, section: &str, key: &str, value: &str) -> Result<(), SyntaxError> {
