@@ -606,7 +606,7 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
     let refs: Vec<&qfi::fuzzy::Engine> = kbs.iter().collect();
     let config = a.ga.config()?;
     let noise: Vec<u64> = (1..=a.noise_seeds).collect();
-    use qfi::sco::qfi::{ALL_DECODINGS, PAPER_DECODINGS, QfiTuning};
+    use qfi::sco::qfi::{ALL_DECODINGS, PAPER_DECODINGS, QfiDesign, QfiTuning};
     let problem = QfiTuning::new(
         BalanceLoop { model },
         refs,
@@ -638,20 +638,10 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
     if let Some(out) = &a.out {
         // The gate config itself (a valid @CONFIG.json), with provenance beside it.
         emit(Some(out), &(serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"))?;
-        let prov = json!({
-            "tool": format!("qfi {}", env!("CARGO_PKG_VERSION")),
-            "method": "GA over the QFI gate settings (qfi sco qfi)",
-            "kbs": a.kbs.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),
-            "situations": situations.iter().map(|s| s.name.clone()).collect::<Vec<_>>(),
-            "criterion": criterion.to_string(),
-            "noise_seeds": noise,
-            "design_seeds": noise,
-            "extensions": a.extensions,
-            "seed": config.seed,
-            "fitness": result.state.best_fitness,
-            "generations": result.state.generation,
-            "history": result.state.history.iter().map(|g| [g.best, g.mean]).collect::<Vec<_>>(),
-        });
+        let kbs: Vec<String> = a.kbs.iter().map(|p| p.display().to_string()).collect();
+        let names: Vec<String> = situations.iter().map(|s| s.name.clone()).collect();
+        let about = QfiDesign { kbs: &kbs, situations: &names, extensions: a.extensions, seed: config.seed };
+        let prov = about.provenance(&criterion, &noise, &result);
         let prov_path = out.with_extension("provenance.json");
         emit(Some(&prov_path), &(serde_json::to_string_pretty(&prov).unwrap_or_default() + "\n"))?;
     }

@@ -88,6 +88,45 @@ impl QfiScenario for BalanceLoop {
     }
 }
 
+/// What a QFI-settings design records of its making beside the settings it found (the
+/// `.provenance.json` written next to them).
+#[derive(Debug, Clone, Copy)]
+pub struct QfiDesign<'a> {
+    /// The KB files fused, as given.
+    pub kbs: &'a [String],
+    /// The design situations' names.
+    pub situations: &'a [String],
+    /// Whether the GA could choose qfi's extensions (the `amplified` decoding).
+    pub extensions: bool,
+    pub seed: u64,
+}
+
+impl QfiDesign<'_> {
+    /// The provenance: the design, the noise seeds its candidates were judged on
+    /// (`design_seeds`, which a report checks its test seeds against) and the GA's history.
+    pub fn provenance<M: crate::sim::scenario::RunMetrics>(
+        &self,
+        criterion: &Criterion<M>,
+        seeds: &[u64],
+        result: &super::GaResult,
+    ) -> serde_json::Value {
+        serde_json::json!({
+            "tool": format!("qfi {}", env!("CARGO_PKG_VERSION")),
+            "method": "GA over the QFI gate settings (qfi sco qfi)",
+            "kbs": self.kbs,
+            "situations": self.situations,
+            "criterion": criterion.to_string(),
+            "noise_seeds": seeds,
+            "design_seeds": seeds,
+            "extensions": self.extensions,
+            "seed": self.seed,
+            "fitness": result.state.best_fitness,
+            "generations": result.state.generation,
+            "history": result.state.history.iter().map(|g| [g.best, g.mean]).collect::<Vec<_>>(),
+        })
+    }
+}
+
 /// The GA's problem: encoding, correlation (unless fixed), Δt, decoding, and the three scaling
 /// genes of the [`QfiScenario`], on the design situations.
 pub struct QfiTuning<'e, S: QfiScenario = BalanceLoop> {
