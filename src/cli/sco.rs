@@ -235,7 +235,8 @@ impl GaArgs {
 /// What a design step optimises, and on what.
 #[derive(Debug, Args)]
 pub struct DesignArgs {
-    /// Plant: cartpole or cartpole-physical (`sco pid`: any plant — wip, manipulator).
+    /// Plant: cartpole (default), cartpole-physical, wip, manipulator (`sco pid`; `sco teach` for
+    /// plants of one joint), or another the library knows.
     #[arg(long, default_value = "cartpole")]
     pub plant: String,
     /// Design situation (S1 or S2, or a file whose role is not `contingency`); `sco pid` takes
@@ -366,7 +367,7 @@ const TEACH_MAX_GAINS: [f64; 3] = [500.0, 100.0, 100.0];
 const PID_MAX_GAINS: [f64; 3] = [1000.0, 200.0, 100.0];
 
 /// The design situation and every combination of the `--variants` values.
-fn variants(base: qfi::sim::BalanceSituation, specs: &[String]) -> Result<Vec<qfi::sim::BalanceSituation>, CliError> {
+fn variants<S: Catalogue>(base: S::Situation, specs: &[String]) -> Result<Vec<S::Situation>, CliError> {
     let mut out = vec![base];
     for spec in specs {
         let bad = || CliError::bad(format!("--variants `{spec}`: expected KEY=V1,V2,…"));
@@ -379,9 +380,8 @@ fn variants(base: qfi::sim::BalanceSituation, specs: &[String]) -> Result<Vec<qf
         for s in &out {
             for v in &values {
                 let mut s = s.clone();
-                s.set(&format!("{key}={v}")).map_err(|e| CliError::bad(format!("--variants: {e}")))?;
-                s.check().map_err(|e| CliError::bad(format!("--variants {key}={v}: {e}")))?;
-                design_only("--variants", &s.name, s.role, None)?;
+                S::set(&mut s, &format!("{key}={v}")).map_err(|e| CliError::bad(format!("--variants: {e}")))?;
+                design_only("--variants", S::situation_name(&s), S::role(&s), None)?;
                 next.push(s);
             }
         }
@@ -394,94 +394,109 @@ fn variants(base: qfi::sim::BalanceSituation, specs: &[String]) -> Result<Vec<qf
 }
 
 fn teach(a: TeachArgs) -> Result<(), CliError> {
-    use qfi::sco::teach::{Coding, CodingKind};
-    let (plant, model) = super::plant::plant_model(&a.design.plant)?;
-    let Design { scenario, mut situations, criterion, max, noise } =
-        a.design.load(plant, BalanceLoop { model }, false, TEACH_MAX_GAINS)?;
-    let situation = situations.remove(0);
-    let kind: CodingKind = a.coding.parse().map_err(|e| CliError::bad(format!("--coding: {e}")))?;
-    let coding = match kind {
-        CodingKind::Time => {
-            if a.segments == 0 || a.segments > situation.samples() {
-                return Err(CliError::bad(format!("--segments: expected 1..={}", situation.samples())));
+    let plant = a.design.plant.clone();
+    super::plant::dispatch(&plant, None, a)
+}
+
+impl PlantCommand for TeachArgs {
+    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+        use qfi::sco::teach::{Coding, CodingKind};
+        let a = self;
+        let Design { scenario, mut situations, criterion, max, noise } =
+            a.design.load(plant, scenario, false, TEACH_MAX_GAINS)?;
+        let situation = situations.remove(0);
+        let joints = S::joints(&situation);
+        if joints != 1 {
+            return Err(CliError::bad(format!(
+                "--plant {plant}: its {joints} joints have a teaching signal each and `sco teach` writes one (`qfi sco manipulator` designs the manipulator's)"
+            )));
+        }
+        let samples = (S::duration(&situation) / S::sample_period(&situation)).round() as usize;
+        let kind: CodingKind = a.coding.parse().map_err(|e| CliError::bad(format!("--coding: {e}")))?;
+        let coding = match kind {
+            CodingKind::Time => {
+                if a.segments == 0 || a.segments > samples {
+                    return Err(CliError::bad(format!("--segments: expected 1..={samples}")));
+                }
+                Coding::Time { segments: a.segments }
             }
-            Coding::Time { segments: a.segments }
-        }
-        CodingKind::State => {
-            let coding = Coding::State { e: a.e_nodes.clone(), de: a.de_nodes.clone() };
-            coding.check().map_err(|e| CliError::bad(format!("--e-nodes/--de-nodes: {e}")))?;
-            if a.e_nodes.len() * a.de_nodes.len() > 400 {
-                return Err(CliError::bad("--e-nodes/--de-nodes: at most 400 nodes"));
+            CodingKind::State => {
+                let coding = Coding::State { e: a.e_nodes.clone(), de: a.de_nodes.clone() };
+                coding.check().map_err(|e| CliError::bad(format!("--e-nodes/--de-nodes: {e}")))?;
+                if a.e_nodes.len() * a.de_nodes.len() > 400 {
+                    return Err(CliError::bad("--e-nodes/--de-nodes: at most 400 nodes"));
+                }
+                coding
             }
-            coding
-        }
-    };
-    let runs = variants(situation.clone(), &a.variants)?;
-    let config = a.ga.config()?;
-    let problem = qfi::sco::teach::Teaching::new(
-        scenario,
-        runs,
-        criterion.clone(),
-        noise.clone(),
-        coding,
-        max,
-        GainCoding::Linear,
-    )
-    .map_err(|e| CliError::bad(format!("--e-nodes/--de-nodes: {e}")))?;
-    config.check_for(qfi::sco::Fitness::genes(&problem)).map_err(|e| CliError::bad(e.to_string()))?;
-    let control = a.ga.control("sco-teach");
-    let mut progress = Progress::new("sco teach", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
-        .map_err(CliError::bad)?;
-    let mut start = Vec::new();
-    if let Some(path) = &a.start_from {
-        let spec = qfi::control::ControllerSpec::load(&format!("pid:{}", path.display()), qfi::control::Drives::Loop)?;
-        if let qfi::control::ControllerSpec::Pid { gains, .. } = spec {
-            start.push(problem.constant(&gains));
-        }
-    }
-    let result = ga::run(&problem, &config, &start, &control, &mut progress).map_err(CliError::bad)?;
-    if result.reason == StopReason::Interrupted {
-        return Err(interrupted(Some(result.state.generation), &a.ga.checkpoint));
-    }
-    let about = qfi::sco::teach::SignalProvenance {
-        plant: &a.design.plant,
-        start_from: a.start_from.as_deref(),
-        seed: config.seed,
-        generations: result.state.generation,
-        variant_keys: &a.variants,
-    };
-    let signal = problem.signal(&result.best, result.state.best_fitness, &about).map_err(CliError::bad)?;
-    emit(Some(&a.out), &signal.to_csv())?;
-    let v = json!({
-        "out": a.out.display().to_string(),
-        "situation": situation.name,
-        "criterion": criterion.to_string(),
-        "seed": config.seed,
-        "noise_seeds": noise,
-        "coding": a.coding,
-        "segments": a.segments,
-        "variants": problem.situations.len(),
-        "fitness": result.state.best_fitness,
-        "rows": signal.rows.len(),
-        "stop": result.reason,
-        "schedule": problem.schedule(&result.best, 0),
-    });
-    if a.json {
-        emit(None, &format!("{v}\n"))
-    } else {
-        emit(
-            None,
-            &format!(
-                "teaching signal for {} / {}: fitness {:.6e} over noise seeds {:?}; {} samples written to {} (seed {})\n",
-                situation.name,
-                criterion,
-                result.state.best_fitness,
-                noise,
-                signal.rows.len(),
-                a.out.display(),
-                config.seed
-            ),
+        };
+        let runs = variants::<S>(situation.clone(), &a.variants)?;
+        let config = a.ga.config()?;
+        let problem = qfi::sco::teach::Teaching::new(
+            scenario,
+            runs,
+            criterion.clone(),
+            noise.clone(),
+            coding,
+            max,
+            GainCoding::Linear,
         )
+        .map_err(|e| CliError::bad(format!("--e-nodes/--de-nodes: {e}")))?;
+        config.check_for(qfi::sco::Fitness::genes(&problem)).map_err(|e| CliError::bad(e.to_string()))?;
+        let control = a.ga.control("sco-teach");
+        let mut progress = Progress::new("sco teach", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
+            .map_err(CliError::bad)?;
+        let mut start = Vec::new();
+        if let Some(path) = &a.start_from {
+            let spec = qfi::control::ControllerSpec::load(&format!("pid:{}", path.display()), S::drives(&situation))?;
+            if let qfi::control::ControllerSpec::Pid { gains, .. } = spec {
+                start.push(problem.constant(&gains));
+            }
+        }
+        let result = ga::run(&problem, &config, &start, &control, &mut progress).map_err(CliError::bad)?;
+        if result.reason == StopReason::Interrupted {
+            return Err(interrupted(Some(result.state.generation), &a.ga.checkpoint));
+        }
+        let about = qfi::sco::teach::SignalProvenance {
+            plant: &a.design.plant,
+            start_from: a.start_from.as_deref(),
+            seed: config.seed,
+            generations: result.state.generation,
+            variant_keys: &a.variants,
+        };
+        let signal = problem.signal(&result.best, result.state.best_fitness, &about).map_err(CliError::bad)?;
+        emit(Some(&a.out), &signal.to_csv())?;
+        let name = S::situation_name(&situation);
+        let v = json!({
+            "out": a.out.display().to_string(),
+            "situation": name,
+            "criterion": criterion.to_string(),
+            "seed": config.seed,
+            "noise_seeds": noise,
+            "coding": a.coding,
+            "segments": a.segments,
+            "variants": problem.situations.len(),
+            "fitness": result.state.best_fitness,
+            "rows": signal.rows.len(),
+            "stop": result.reason,
+            "schedule": problem.schedule(&result.best, 0),
+        });
+        if a.json {
+            emit(None, &format!("{v}\n"))
+        } else {
+            emit(
+                None,
+                &format!(
+                    "teaching signal for {} / {}: fitness {:.6e} over noise seeds {:?}; {} samples written to {} (seed {})\n",
+                    name,
+                    criterion,
+                    result.state.best_fitness,
+                    noise,
+                    signal.rows.len(),
+                    a.out.display(),
+                    config.seed
+                ),
+            )
+        }
     }
 }
 

@@ -468,3 +468,12 @@ fn sco_pid_tunes_one_pid_per_joint_of_the_manipulator() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("unknown term `ise`") && stderr(&o).contains("position_error_m"), "{}", stderr(&o));
 }
+
+#[test]
+fn sco_teach_refuses_a_plant_of_several_joints_in_one_line() {
+    let o = qfi(&["sco", "teach", "--plant", "manipulator", "--out", "never.csv", "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("its 7 joints have a teaching signal each") && e.trim().lines().count() == 1, "{e}");
+    assert!(!std::path::Path::new("never.csv").exists());
+}

@@ -1,7 +1,8 @@
 //! The built-in plant of the "adding a plant" recipe (docs/ARCHITECTURE.md): the pendulum
 //! (`src/sim/pendulum.rs`, one variant of `PlantName`, one line in `sim/mod.rs`) reaches every
-//! command written over the seam — simulate, sco pid, report with shards and a reference, map,
-//! situation list — with no line of the binary written for it.
+//! command written over the seam — simulate, sco pid, sco teach (and sco train on its signal),
+//! report with shards and a reference, map, situation list — with no line of the binary
+//! written for it.
 
 use super::common::{qfi, stderr, stdout};
 
@@ -100,6 +101,44 @@ fn the_pendulum_reaches_every_command() {
     ]);
     assert!(map.contains("| plant.m \\ disturbance | 0 | 0.2 | 0.4 |"), "{map}");
     assert!(std::fs::read_to_string(&svg).unwrap().contains("P1"));
+    // The fuzzy controller's design: a teaching signal on the pendulum, a KB from it, the KB
+    // driving the pendulum.
+    let ts = path("ts.csv");
+    ok(&[
+        "sco",
+        "teach",
+        "--plant",
+        "pendulum",
+        "--segments",
+        "4",
+        "--population",
+        "6",
+        "--generations",
+        "2",
+        "--quiet",
+        "--out",
+        &ts,
+    ]);
+    assert!(std::fs::read_to_string(&ts).unwrap().contains("# plant: pendulum"));
+    let kb = path("kb.json");
+    ok(&[
+        "sco",
+        "train",
+        "--signal",
+        &ts,
+        "--stage-generations",
+        "2,2,2",
+        "--population",
+        "6",
+        "--bp-epochs",
+        "5",
+        "--quiet",
+        "--out",
+        &kb,
+    ]);
+    let fc = ok(&["simulate", "--plant", "pendulum", "--controller", &format!("fc:{kb}"), "--json"]);
+    let fc: serde_json::Value = serde_json::from_str(&fc).unwrap();
+    assert_eq!(fc["metrics"]["failed"], false, "{fc}");
     // What it cannot do is one line.
     let o = qfi(&["simulate", "--plant", "pendulum", "--controller", &spec, "--integrator", "rk45"]);
     assert_eq!(o.status.code(), Some(2));

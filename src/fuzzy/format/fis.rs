@@ -228,8 +228,8 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
 
 /// Parses `.fis` text as the tool of `semantics` reads it (its default resolution and
 /// no-rule-fired value), or as [`parse`] does when `None`. In three steps: the lines into their
-/// sections ([`FisDoc::scan`]), the counts the file declares checked against what it holds
-/// ([`FisDoc::check_counts`]), then the engine built from the sections.
+/// sections (`FisDoc::scan`), the counts the file declares checked against what it holds
+/// (`FisDoc::check_counts`), then the engine built from the sections.
 pub fn parse_as(text: &str, semantics: Option<Semantics>) -> Result<Engine, FormatError> {
     let doc = FisDoc::scan(text)?;
     if !doc.saw_system {
