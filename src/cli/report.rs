@@ -10,9 +10,9 @@ use super::plant::{PlantCommand, dispatch, load_situation};
 use super::progress::RunBar;
 use super::{CliError, emit, shard};
 use qfi::control::{ControllerSpec, Drives};
-use qfi::sim::PlantName;
 use qfi::sim::report::{CellStats, Sweep, run_cells_observed, run_jobs, summarise_cells};
 use qfi::sim::scenario::{Catalogue, Reporting, Swept};
+use qfi::sim::{IntegratorKind, PlantName};
 
 /// Most seeds a report runs per cell.
 pub const MAX_SEEDS: u64 = 10_000_000;
@@ -374,7 +374,7 @@ fn figure<S: Catalogue>(a: &ReportArgs, plant: PlantName, plan: &Plan<S>) -> Res
     let s = load_situation(plant, &plan.scenario, "--figure-situation", &name, &a.set, None)?;
     let mut runs = Vec::new();
     for c in &plan.controllers {
-        let out = plan.scenario.simulate(&s, c, first, true, Default::default()).map_err(CliError::bad)?;
+        let out = plan.scenario.simulate(&s, c, first, true, IntegratorKind::Rk4).map_err(CliError::bad)?;
         if let Some(t) = out.trace {
             runs.push((format!("{}{}", c.label(), S::figure_note(&out.metrics)), t));
         }

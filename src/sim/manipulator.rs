@@ -20,6 +20,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 use super::plot::PlotError;
+use super::record::{Fields, Record};
 use super::run::{DiagnosticsRecorder, IntegratorKind, RunOutput, Trace};
 use super::scenario::{Catalogue, Cell, Design, Reporting, RunMetrics, Scenario, SimulateError};
 use super::situation::{Role, SetError, SituationError};
@@ -223,67 +224,42 @@ pub struct ManipulatorMetrics {
 }
 
 impl ManipulatorMetrics {
-    /// The run as a flat list of numbers, every field exactly (non-finite values included):
-    /// what a sharded report's part file keeps per run ([`from_record`](Self::from_record)
-    /// reads it back). The failure is coded 0 (none) or 1 (`diverged`); lists and `None`s as
-    /// counts.
+    /// The run as a flat list of numbers, every field exactly ([`super::record`]): what a
+    /// sharded report's part file keeps per run ([`from_record`](Self::from_record) reads it
+    /// back). The failure is a flag: none, or `diverged`.
     pub fn to_record(&self) -> Vec<f64> {
-        let mut r = vec![
-            self.position_error_m,
-            self.joint_ise,
-            self.overshoot,
-            self.settling_time_s,
-            self.control_effort,
-            f64::from(u8::from(self.failed)),
-            f64::from(u8::from(self.failure.is_some())),
-            self.t_end,
-            self.saturation_fraction,
-        ];
-        for list in [&self.gain_mean, &self.gain_sd] {
-            r.push(list.len() as f64);
-            r.extend(list.iter().flat_map(|g| [g.kp, g.kd, g.ki]));
-        }
-        match self.qubit_bound_fraction {
-            Some(q) => r.extend([1.0, q]),
-            None => r.push(0.0),
-        }
-        r.push(self.no_rule_fraction.len() as f64);
-        r.extend(&self.no_rule_fraction);
-        r
+        Record::new()
+            .nums(&[self.position_error_m, self.joint_ise, self.overshoot, self.settling_time_s, self.control_effort])
+            .flag(self.failed)
+            .flag(self.failure.is_some())
+            .num(self.t_end)
+            .num(self.saturation_fraction)
+            .gains_list(&self.gain_mean)
+            .gains_list(&self.gain_sd)
+            .opt_num(self.qubit_bound_fraction)
+            .list(&self.no_rule_fraction)
+            .into_vec()
     }
 
     /// Reads [`to_record`](Self::to_record)'s list; `None` when it is not one.
     pub fn from_record(r: &[f64]) -> Option<ManipulatorMetrics> {
-        let mut it = r.iter().copied();
-        let mut next = || it.next();
-        let flag = |x: f64| match x {
-            0.0 => Some(false),
-            1.0 => Some(true),
-            _ => None,
+        let mut f = Fields::new(r);
+        let m = ManipulatorMetrics {
+            position_error_m: f.num()?,
+            joint_ise: f.num()?,
+            overshoot: f.num()?,
+            settling_time_s: f.num()?,
+            control_effort: f.num()?,
+            failed: f.flag()?,
+            failure: f.flag()?.then(|| "diverged".to_string()),
+            t_end: f.num()?,
+            saturation_fraction: f.num()?,
+            gain_mean: f.gains_list()?,
+            gain_sd: f.gains_list()?,
+            qubit_bound_fraction: f.opt_num()?,
+            no_rule_fraction: f.list()?,
         };
-        let count = |x: f64| (x >= 0.0 && x.fract() == 0.0 && x <= 1e6).then_some(x as usize);
-        let mut m = ManipulatorMetrics {
-            position_error_m: next()?,
-            joint_ise: next()?,
-            overshoot: next()?,
-            settling_time_s: next()?,
-            control_effort: next()?,
-            ..ManipulatorMetrics::default()
-        };
-        m.failed = flag(next()?)?;
-        m.failure = flag(next()?)?.then(|| "diverged".to_string());
-        m.t_end = next()?;
-        m.saturation_fraction = next()?;
-        let gains = |next: &mut dyn FnMut() -> Option<f64>| -> Option<Vec<Gains>> {
-            let n = count(next()?)?;
-            (0..n).map(|_| Some(Gains { kp: next()?, kd: next()?, ki: next()? })).collect()
-        };
-        m.gain_mean = gains(&mut next)?;
-        m.gain_sd = gains(&mut next)?;
-        m.qubit_bound_fraction = if flag(next()?)? { Some(next()?) } else { None };
-        let n = count(next()?)?;
-        m.no_rule_fraction = (0..n).map(|_| next()).collect::<Option<Vec<f64>>>()?;
-        next().is_none().then_some(m)
+        f.end(m)
     }
 }
 

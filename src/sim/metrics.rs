@@ -3,6 +3,7 @@
 
 use serde::Serialize;
 
+use super::record::{Fields, Record};
 use crate::control::Gains;
 
 /// Why a run failed.
@@ -68,88 +69,70 @@ pub struct BalanceMetrics {
 }
 
 impl BalanceMetrics {
-    /// The run as a flat list of numbers, every field exactly (non-finite values included):
+    /// The run as a flat list of numbers, every field exactly ([`super::record`]):
     /// what a sharded report's part file keeps per run ([`from_record`](Self::from_record)
-    /// reads it back). `None`s and the list's length are coded as counts.
+    /// reads it back). The failure is coded 0 (none), 1 (`pole_fell`) or 2 (`diverged`).
     pub fn to_record(&self) -> Vec<f64> {
-        let mut r = vec![
-            self.ise,
-            self.iae,
-            self.ise_dtheta,
-            self.iae_dtheta,
-            self.max_abs_theta_deg,
-            self.final_abs_theta_deg,
-            self.control_effort,
-            self.entropy_plant,
-            self.entropy_controller,
-            f64::from(u8::from(self.failed)),
-            match self.failure {
-                None => 0.0,
-                Some(Failure::PoleFell) => 1.0,
-                Some(Failure::Diverged) => 2.0,
-            },
-            self.t_end,
-            f64::from(u8::from(self.settled)),
-            self.nan_commands as f64,
-            self.saturation_fraction,
-        ];
-        for g in [self.gain_mean, self.gain_sd] {
-            match g {
-                Some(g) => r.extend([1.0, g.kp, g.kd, g.ki]),
-                None => r.push(0.0),
-            }
-        }
-        match self.qubit_bound_fraction {
-            Some(q) => r.extend([1.0, q]),
-            None => r.push(0.0),
-        }
-        r.push(self.no_rule_fraction.len() as f64);
-        r.extend(&self.no_rule_fraction);
-        r
+        let failure = match self.failure {
+            None => 0.0,
+            Some(Failure::PoleFell) => 1.0,
+            Some(Failure::Diverged) => 2.0,
+        };
+        Record::new()
+            .nums(&[
+                self.ise,
+                self.iae,
+                self.ise_dtheta,
+                self.iae_dtheta,
+                self.max_abs_theta_deg,
+                self.final_abs_theta_deg,
+                self.control_effort,
+                self.entropy_plant,
+                self.entropy_controller,
+            ])
+            .flag(self.failed)
+            .num(failure)
+            .num(self.t_end)
+            .flag(self.settled)
+            .count(self.nan_commands)
+            .num(self.saturation_fraction)
+            .opt_gains(self.gain_mean)
+            .opt_gains(self.gain_sd)
+            .opt_num(self.qubit_bound_fraction)
+            .list(&self.no_rule_fraction)
+            .into_vec()
     }
 
     /// Reads [`to_record`](Self::to_record)'s list; `None` when it is not one.
     pub fn from_record(r: &[f64]) -> Option<BalanceMetrics> {
-        let mut it = r.iter().copied();
-        let mut next = || it.next();
-        let flag = |x: f64| match x {
-            0.0 => Some(false),
-            1.0 => Some(true),
-            _ => None,
+        let mut f = Fields::new(r);
+        let m = BalanceMetrics {
+            ise: f.num()?,
+            iae: f.num()?,
+            ise_dtheta: f.num()?,
+            iae_dtheta: f.num()?,
+            max_abs_theta_deg: f.num()?,
+            final_abs_theta_deg: f.num()?,
+            control_effort: f.num()?,
+            entropy_plant: f.num()?,
+            entropy_controller: f.num()?,
+            failed: f.flag()?,
+            failure: match f.num()? {
+                0.0 => None,
+                1.0 => Some(Failure::PoleFell),
+                2.0 => Some(Failure::Diverged),
+                _ => return None,
+            },
+            t_end: f.num()?,
+            settled: f.flag()?,
+            nan_commands: f.count()?,
+            saturation_fraction: f.num()?,
+            gain_mean: f.opt_gains()?,
+            gain_sd: f.opt_gains()?,
+            qubit_bound_fraction: f.opt_num()?,
+            no_rule_fraction: f.list()?,
         };
-        let count = |x: f64| (x >= 0.0 && x.fract() == 0.0 && x <= 1e9).then_some(x as usize);
-        let mut m = BalanceMetrics {
-            ise: next()?,
-            iae: next()?,
-            ise_dtheta: next()?,
-            iae_dtheta: next()?,
-            max_abs_theta_deg: next()?,
-            final_abs_theta_deg: next()?,
-            control_effort: next()?,
-            entropy_plant: next()?,
-            entropy_controller: next()?,
-            ..BalanceMetrics::default()
-        };
-        m.failed = flag(next()?)?;
-        m.failure = match next()? {
-            0.0 => None,
-            1.0 => Some(Failure::PoleFell),
-            2.0 => Some(Failure::Diverged),
-            _ => return None,
-        };
-        m.t_end = next()?;
-        m.settled = flag(next()?)?;
-        m.nan_commands = count(next()?)?;
-        m.saturation_fraction = next()?;
-        let gains = |next: &mut dyn FnMut() -> Option<f64>| -> Option<Option<Gains>> {
-            Some(if flag(next()?)? { Some(Gains { kp: next()?, kd: next()?, ki: next()? }) } else { None })
-        };
-        m.gain_mean = gains(&mut next)?;
-        m.gain_sd = gains(&mut next)?;
-        m.qubit_bound_fraction = if flag(next()?)? { Some(next()?) } else { None };
-        let n = count(next()?)?;
-        m.no_rule_fraction = (0..n).map(|_| next()).collect::<Option<Vec<f64>>>()?;
-        next().is_none().then_some(m)
+        f.end(m)
     }
 }
 

@@ -10,6 +10,7 @@ pub mod metrics;
 pub mod pendulum;
 pub mod plant_name;
 pub mod plot;
+pub mod record;
 pub mod report;
 pub mod rig;
 pub mod run;

@@ -17,6 +17,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 
 use super::plot::PlotError;
+use super::record::{Fields, Record};
 use super::run::{IntegratorKind, RunOutput, Trace};
 use super::scenario::{Catalogue, Cell, Design, Reporting, RunMetrics, Scenario, SimulateError};
 use super::situation::{Role, SetError, SituationError};
@@ -482,38 +483,28 @@ impl Catalogue for PendulumLoop {
     }
 
     fn to_record(m: &PendulumMetrics) -> Vec<f64> {
-        let flag = f64::from(u8::from(m.failed));
-        let mut r = vec![m.ise, m.iae, m.control_effort, m.max_abs_theta_deg, flag, m.t_end, m.saturation_fraction];
-        match m.gain_mean {
-            Some(g) => r.extend([1.0, g.kp, g.kd, g.ki]),
-            None => r.push(0.0),
-        }
-        r
+        Record::new()
+            .nums(&[m.ise, m.iae, m.control_effort, m.max_abs_theta_deg])
+            .flag(m.failed)
+            .num(m.t_end)
+            .num(m.saturation_fraction)
+            .opt_gains(m.gain_mean)
+            .into_vec()
     }
 
     fn from_record(r: &[f64]) -> Option<PendulumMetrics> {
-        let (&[ise, iae, control_effort, max_abs_theta_deg, failed, t_end, saturation_fraction], rest) =
-            r.split_first_chunk::<7>()?;
-        let failed = match failed {
-            0.0 => false,
-            1.0 => true,
-            _ => return None,
+        let mut f = Fields::new(r);
+        let m = PendulumMetrics {
+            ise: f.num()?,
+            iae: f.num()?,
+            control_effort: f.num()?,
+            max_abs_theta_deg: f.num()?,
+            failed: f.flag()?,
+            t_end: f.num()?,
+            saturation_fraction: f.num()?,
+            gain_mean: f.opt_gains()?,
         };
-        let gain_mean = match *rest {
-            [0.0] => None,
-            [1.0, kp, kd, ki] => Some(Gains { kp, kd, ki }),
-            _ => return None,
-        };
-        Some(PendulumMetrics {
-            ise,
-            iae,
-            control_effort,
-            max_abs_theta_deg,
-            failed,
-            t_end,
-            saturation_fraction,
-            gain_mean,
-        })
+        f.end(m)
     }
 
     fn gains_document(gains: &[Gains], provenance: serde_json::Value) -> serde_json::Value {

@@ -164,19 +164,7 @@ pub fn run_report<S: Reporting>(
     seeds: &[u64],
     reference: Option<usize>,
 ) -> Result<Vec<S::Row>, ControllerError> {
-    run_report_observed(scenario, situations, controllers, seeds, reference, &|| {})
-}
-
-/// [`run_report`], calling `done` after each run (a progress bar).
-pub fn run_report_observed<S: Reporting>(
-    scenario: &S,
-    situations: &[Swept<S::Situation>],
-    controllers: &[S::Spec],
-    seeds: &[u64],
-    reference: Option<usize>,
-    done: &(dyn Fn() + Sync),
-) -> Result<Vec<S::Row>, ControllerError> {
-    let cells = run_cells_observed(scenario, situations, controllers, seeds, done)?;
+    let cells = run_cells(scenario, situations, controllers, seeds)?;
     Ok(summarise_cells::<S>(situations, controllers, &cells, reference))
 }
 
