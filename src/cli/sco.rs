@@ -17,7 +17,6 @@ use qfi::control::Gains;
 use qfi::sco::pid::{GainCoding, PidDesign, PidTuning};
 use qfi::sco::{Criterion, GaConfig, RunControl, StopReason};
 use qfi::sim::PlantName;
-use qfi::sim::balance::BalanceLoop;
 use qfi::sim::scenario::Catalogue;
 
 #[derive(Debug, Subcommand)]
@@ -38,19 +37,29 @@ pub enum ScoCommand {
 
 #[derive(Debug, Args)]
 pub struct QfiArgs {
-    /// The knowledge bases to fuse (comma-separated).
+    /// The knowledge bases to fuse: KB1.json,KB2.json,… for one loop; one `qfi-arm-fc` file
+    /// (a KB per joint) for the manipulator.
     #[arg(long, value_delimiter = ',', required = true)]
     pub kbs: Vec<PathBuf>,
-    /// Design situations (never S3/S4).
-    #[arg(long, value_delimiter = ',', default_value = "S1,S2")]
-    pub situations: Vec<String>,
+    /// Design situations, comma-separated (never a test situation such as S3/S4) [default: the
+    /// plant's design situations: S1,S2; R1 for wip; nominal; P1].
+    #[arg(long, visible_alias = "situation")]
+    pub situations: Option<String>,
     #[arg(long, default_value = "cartpole")]
     pub plant: String,
-    /// Criterion to minimise, averaged over situations and noise seeds.
-    #[arg(long, default_value = "ise")]
-    pub criterion: String,
+    /// Criterion to minimise, averaged over situations and noise seeds (see `sco pid
+    /// --criterion`) [default: the metric its report compares: ise; position_error_m for the
+    /// manipulator].
+    #[arg(long)]
+    pub criterion: Option<String>,
     #[arg(long, default_value_t = 3)]
     pub noise_seeds: u64,
+    /// Override situation fields (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// Let the design see a test-only situation (for experiments; never for shipped results).
+    #[arg(long)]
+    pub allow_test_situation: bool,
     /// Fix the correlation (else the GA chooses it).
     #[arg(long)]
     pub correlation: Option<String>,
@@ -65,7 +74,8 @@ pub struct QfiArgs {
     pub extensions: bool,
     #[command(flatten)]
     pub ga: GaArgs,
-    /// Write the gate config here (atomically).
+    /// Write the gate config here (atomically); for one loop its provenance goes beside it
+    /// (`NAME.provenance.json`), for the manipulator inside it.
     #[arg(long)]
     pub out: Option<PathBuf>,
     #[arg(long)]
@@ -598,80 +608,96 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
 }
 
 fn qfi(a: QfiArgs) -> Result<(), CliError> {
-    let (plant, model) = super::plant::plant_model(&a.plant)?;
-    let mut situations = Vec::new();
-    for name in &a.situations {
-        let s = super::plant::situation(name, &[])?;
-        super::plant::check_cartpole_plant(plant, &s)?;
-        design_only("--situations", &s.name, s.role, None)?;
-        situations.push(s);
-    }
-    let criterion: Criterion = a.criterion.parse().map_err(CliError::bad)?;
-    let correlation = a
-        .correlation
-        .as_deref()
-        .map(str::parse::<qfi::gate::Correlation>)
-        .transpose()
-        .map_err(|e| CliError::bad(format!("--correlation: {e}")))?;
-    if a.noise_seeds == 0 || a.max_lag < 1 {
-        return Err(CliError::bad("--noise-seeds and --max-lag: expected at least 1"));
-    }
-    let kbs: Vec<qfi::fuzzy::Engine> =
-        a.kbs.iter().map(|p| qfi::fuzzy::format::read_engine(p, Default::default())).collect::<Result<_, _>>()?;
-    let refs: Vec<&qfi::fuzzy::Engine> = kbs.iter().collect();
-    let config = a.ga.config()?;
-    let noise: Vec<u64> = (1..=a.noise_seeds).collect();
-    use qfi::sco::qfi::{ALL_DECODINGS, PAPER_DECODINGS, QfiDesign, QfiTuning};
-    let problem = QfiTuning::new(
-        BalanceLoop { model },
-        refs,
-        situations.clone(),
-        criterion.clone(),
-        noise.clone(),
-        correlation,
-        a.max_lag,
-        if a.extensions { &ALL_DECODINGS } else { &PAPER_DECODINGS },
-    );
-    // Every correlation the GA may pick must fit the number of KBs.
-    let probe = problem.config(&[0.0, 0.0, 1.0, 0.0, 1.0, 1.0, 1.0]);
-    probe.check_structure(kbs.len()).map_err(CliError::bad)?;
-    if kbs.len() < 2 && correlation.is_none() {
-        return Err(CliError::bad("--kbs: QFI needs at least 2 knowledge bases (or a --correlation that fits one)"));
-    }
-    config.check_for(qfi::sco::Fitness::genes(&problem)).map_err(|e| CliError::bad(e.to_string()))?;
-    let control = a.ga.control("sco-qfi");
-    let mut progress = Progress::new("sco qfi", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
-        .map_err(CliError::bad)?;
-    // Start from the default settings with each correlation.
-    let starts = problem.starts();
-    let result = ga::run(&problem, &config, &starts, &control, &mut progress).map_err(CliError::bad)?;
-    if result.reason == StopReason::Interrupted {
-        return Err(interrupted(Some(result.state.generation), &a.ga.checkpoint));
-    }
-    let best = problem.config(&result.best);
-    let doc = serde_json::to_value(&best).unwrap_or_default();
-    if let Some(out) = &a.out {
-        // The gate config itself (a valid @CONFIG.json), with provenance beside it.
-        emit(Some(out), &(serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"))?;
-        let kbs: Vec<String> = a.kbs.iter().map(|p| p.display().to_string()).collect();
-        let names: Vec<String> = situations.iter().map(|s| s.name.clone()).collect();
-        let about = QfiDesign { kbs: &kbs, situations: &names, extensions: a.extensions, seed: config.seed };
-        let prov = about.provenance(&criterion, &noise, &result);
-        let prov_path = out.with_extension("provenance.json");
-        emit(Some(&prov_path), &(serde_json::to_string_pretty(&prov).unwrap_or_default() + "\n"))?;
-    }
-    if a.json {
-        emit(None, &format!("{}\n", json!({"config": doc, "fitness": result.state.best_fitness, "seed": config.seed})))
-    } else {
-        emit(
-            None,
-            &format!(
-                "QFI settings on {}: {doc}; fitness {:.6e} (seed {})\n",
-                a.situations.join(","),
-                result.state.best_fitness,
-                config.seed
-            ),
-        )
+    let plant = a.plant.clone();
+    super::plant::dispatch(&plant, None, a)
+}
+
+impl PlantCommand for QfiArgs {
+    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+        use qfi::gate::Correlation;
+        use qfi::sco::qfi::{ALL_DECODINGS, CORRELATIONS, PAPER_DECODINGS, QfiDesign, QfiTuning};
+        let a = self;
+        let design = DesignArgs {
+            plant: a.plant.clone(),
+            situation: Some(a.situations.clone().unwrap_or_else(|| plant.design_situations().join(","))),
+            criterion: a.criterion.clone(),
+            noise_seeds: a.noise_seeds,
+            max_gains: Vec::new(),
+            set: a.set.clone(),
+            allow_test_situation: a.allow_test_situation,
+        };
+        let Design { scenario, situations, criterion, noise, .. } =
+            design.load(plant, scenario, true, PID_MAX_GAINS)?;
+        let correlation = a
+            .correlation
+            .as_deref()
+            .map(str::parse::<Correlation>)
+            .transpose()
+            .map_err(|e| CliError::bad(format!("--correlation: {e}")))?;
+        if a.max_lag < 1 {
+            return Err(CliError::bad("--max-lag: expected at least 1"));
+        }
+        let kbs = qfi::control::read_fcs(&a.kbs, S::drives(&situations[0]))?;
+        let refs: Vec<&qfi::fuzzy::Engine> = kbs.iter().collect();
+        let config = a.ga.config()?;
+        let names: Vec<String> = situations.iter().map(|s| S::situation_name(s).to_string()).collect();
+        let ts = S::sample_period(&situations[0]);
+        let problem = QfiTuning::new(
+            scenario,
+            refs,
+            situations,
+            criterion.clone(),
+            noise.clone(),
+            correlation,
+            a.max_lag,
+            if a.extensions { &ALL_DECODINGS } else { &PAPER_DECODINGS },
+        );
+        // Every correlation the GA may pick must fit the KBs.
+        for (i, _) in CORRELATIONS.iter().enumerate().filter(|(_, c)| correlation.is_none_or(|f| f == **c)) {
+            let probe = problem.config(&[0.0, i as f64, 1.0, 0.0, 1.0, 1.0, 1.0]);
+            S::check_qfi(&probe, kbs.len(), ts).map_err(|e| {
+                let fix = if correlation.is_none() { " (a --correlation that fits them fixes it)" } else { "" };
+                CliError::bad(format!("--kbs: {e}{fix}"))
+            })?;
+        }
+        config.check_for(qfi::sco::Fitness::genes(&problem)).map_err(|e| CliError::bad(e.to_string()))?;
+        let control = a.ga.control("sco-qfi");
+        let mut progress = Progress::new("sco qfi", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
+            .map_err(CliError::bad)?;
+        // Start from the default settings with each correlation.
+        let starts = problem.starts();
+        let result = ga::run(&problem, &config, &starts, &control, &mut progress).map_err(CliError::bad)?;
+        if result.reason == StopReason::Interrupted {
+            return Err(interrupted(Some(result.state.generation), &a.ga.checkpoint));
+        }
+        let best = problem.config(&result.best);
+        let doc = serde_json::to_value(&best).unwrap_or_default();
+        if let Some(out) = &a.out {
+            let kbs: Vec<String> = a.kbs.iter().map(|p| p.display().to_string()).collect();
+            let about = QfiDesign { kbs: &kbs, situations: &names, extensions: a.extensions, seed: config.seed };
+            let (file, beside) = S::qfi_file(&best, about.provenance(&criterion, &noise, &result));
+            emit(Some(out), &file)?;
+            if let Some(prov) = beside {
+                let prov_path = out.with_extension("provenance.json");
+                emit(Some(&prov_path), &(serde_json::to_string_pretty(&prov).unwrap_or_default() + "\n"))?;
+            }
+        }
+        if a.json {
+            emit(
+                None,
+                &format!("{}\n", json!({"config": doc, "fitness": result.state.best_fitness, "seed": config.seed})),
+            )
+        } else {
+            emit(
+                None,
+                &format!(
+                    "QFI settings on {}: {doc}; fitness {:.6e} (seed {})\n",
+                    names.join(","),
+                    result.state.best_fitness,
+                    config.seed
+                ),
+            )
+        }
     }
 }
 

@@ -77,6 +77,9 @@ pub enum DocProblem {
     NoKbArray,
     #[error("joints: expected at least one KB")]
     NoKb,
+    /// Several FC files for a chain, whose FCs are one file.
+    #[error("{found} FC files for a chain of {joints} joints: expected one qfi-arm-fc file, a KB per joint")]
+    FcFiles { found: usize, joints: usize },
     /// Joint `joint`'s KB of a chain's FC file.
     #[error("joints[{joint}]: {problem}")]
     Joint { joint: usize, problem: Box<DocProblem> },

@@ -25,7 +25,7 @@ pub use pid::{ErrorSignals, FixedGains, GainSchedule, Gains, JointLoop, JointPid
 pub use qfi::{QfiController, QfiGains};
 pub use replay::Replay;
 pub use schedule::{ScheduledPid, StateSchedule, TeachSchedule, TimeSchedule};
-pub use spec::{ControllerSpec, Drives, GainsFile};
+pub use spec::{ControllerSpec, Drives, GainsFile, read_fcs};
 pub use teaching::TeachingSignal;
 
 /// What a controller says about its last sample for the run's diagnostics (DESIGN §3.1).

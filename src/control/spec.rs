@@ -233,12 +233,7 @@ impl ControllerSpec {
                 if paths.is_empty() {
                     return Err(bad(SpecProblem::Qfi));
                 }
-                let mut kbs = Vec::new();
-                for p in &paths {
-                    let kb = read_engine(p, ReadOptions::default())?;
-                    FuzzyGains::new(&kb).map_err(|e| DocError::whole(e).in_file(p))?;
-                    kbs.push(kb);
-                }
+                let kbs = read_fcs(&paths, Drives::Loop)?;
                 let config = match &config_path {
                     None => None,
                     Some(c) => {
@@ -462,6 +457,29 @@ fn seed_list(x: &serde_json::Value, file: &Path, key: &str, out: &mut Vec<u64>) 
 
 /// The gate configuration of `qfi:KB1,KB2…[:CORRELATION][@CONFIG]`: the file's, or else the
 /// gate's defaults for `correlation` over the KBs' output ranges (the paper's configuration).
+/// The FCs a QFI gate fuses, checked to be gain schedules: a KB per file for one loop (KB1,
+/// KB2, …), one `qfi-arm-fc` file with a KB per joint for a chain.
+pub fn read_fcs(paths: &[PathBuf], drives: Drives) -> Result<Vec<Engine>, DocError> {
+    match (drives, paths) {
+        (Drives::Loop, _) => paths
+            .iter()
+            .map(|p| {
+                let kb = read_engine(p, ReadOptions::default())?;
+                FuzzyGains::new(&kb).map_err(|e| DocError::whole(e).in_file(p))?;
+                Ok(kb)
+            })
+            .collect(),
+        (Drives::Joints(joints), [path]) => {
+            let kbs = super::manipulator::read_fc(path)?;
+            if kbs.len() != joints {
+                return Err(DocError::whole(ControllerError::Chain { kbs: kbs.len(), joints }).in_file(path));
+            }
+            Ok(kbs)
+        }
+        (Drives::Joints(joints), _) => Err(DocError::whole(DocProblem::FcFiles { found: paths.len(), joints })),
+    }
+}
+
 pub fn gate_config(
     kbs: &[Engine],
     correlation: crate::gate::Correlation,

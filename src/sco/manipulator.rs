@@ -8,21 +8,21 @@
 //!    joint together (3n genes per time segment), started from the GA-PID in every segment; the
 //!    TS of joint i is what its PID saw and did, `(e_i, ė_i, ∫e_i) → (kp_i, kd_i, ki_i)`.
 //! 3. **The KB chain** ([`super::train`]) turns each joint's TS into its KB.
-//! 4. **The QFI gate** ([`QfiTuning`], the manipulator's [`QfiScenario`]): its settings on the
+//! 4. **The QFI gate** ([`QfiTuning`], the manipulator's [`crate::sim::scenario::QfiScenario`]): its settings on the
 //!    same design situation.
 //!
 //! [`design`] runs the four stages and writes their files.
 
 use super::criterion::Criterion;
-use super::ga::{Fitness, Gene};
+use super::ga::Fitness;
 use super::pid::{GainCoding, PidTuning};
-use super::qfi::{QfiScenario, QfiTuning};
+use super::qfi::QfiTuning;
 use super::teach::{Coding, SignalProvenance, Teaching};
-use crate::control::manipulator::{ManipulatorQfi, ManipulatorQfiConfig};
+use crate::control::Gains;
+use crate::control::manipulator::ManipulatorQfiConfig;
 use crate::control::teaching::TeachingSignal;
-use crate::control::{Controller, Gains};
 use crate::fuzzy::Engine;
-use crate::gate::{Decoding, GateConfig};
+use crate::gate::Decoding;
 use crate::sim::manipulator::{ManipulatorLoop, ManipulatorMetrics, ManipulatorSituation};
 
 /// The gains of a 7-link arm span orders of magnitude (joint 1 moves ~100 kg·m², joint 7
@@ -61,29 +61,6 @@ pub fn model_starts(situation: &ManipulatorSituation) -> Vec<Vec<Gains>> {
         }
     }
     out
-}
-
-/// The manipulator's QFI: link i's gate fuses the FCs of joints `i, i+1, i+2` (mod n); the
-/// scaling genes multiply, for every link, the top of its own FC's range of each gain, within
-/// `[0, 3]` from 1.
-impl QfiScenario for ManipulatorLoop {
-    type Config = ManipulatorQfiConfig;
-
-    fn scaling_genes(_: &[&Engine]) -> ([Gene; 3], [f64; 3]) {
-        ([Gene::Real { lo: 0.0, hi: 3.0 }; 3], [1.0; 3])
-    }
-
-    fn qfi_config(kbs: &[&Engine], base: GateConfig, q: [f64; 3]) -> ManipulatorQfiConfig {
-        ManipulatorQfiConfig::neighbours(kbs, &base, q)
-    }
-
-    fn qfi<'e>(
-        s: &ManipulatorSituation,
-        kbs: &[&'e Engine],
-        config: &ManipulatorQfiConfig,
-    ) -> Option<Box<dyn Controller + 'e>> {
-        ManipulatorQfi::new(kbs, config, &s.joint_loop()).ok().map(|c| Box::new(c) as Box<dyn Controller>)
-    }
 }
 
 /// The settings of the manipulator's whole design ([`design`]).

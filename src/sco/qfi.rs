@@ -5,12 +5,10 @@
 use super::criterion::Criterion;
 use super::ga::{Fitness, Gene};
 use super::pid::mean_score;
-use crate::control::{Controller, PidController, QfiGains};
 use crate::fuzzy::Engine;
 use crate::gate::{Correlation, Decoding, Encoding, GateConfig, Measurement};
-use crate::sim::BalanceSituation;
 use crate::sim::balance::BalanceLoop;
-use crate::sim::scenario::Design;
+use crate::sim::scenario::QfiScenario;
 
 /// The decodings of the published record.
 pub const PAPER_DECODINGS: [Decoding; 2] = [Decoding::Pmax, Decoding::Classical];
@@ -46,45 +44,6 @@ pub fn gate_options(x: &[f64], ts: f64, correlation: Option<Correlation>, decodi
         ranges: [(0.0, 1.0); 3],
         q: [1.0; 3],
         seed: 1,
-    }
-}
-
-/// A plant family whose PIDs a QFI gate can drive: what the genome's three scaling genes
-/// are and what settings and controller a genome becomes. The cart-pole's one gate fuses every
-/// FC and its genes are the scaling factors Q_g themselves; the manipulator's gate per link
-/// fuses neighbouring joints' FCs and its genes multiply each joint's own range.
-pub trait QfiScenario: Design {
-    /// The QFI controller's settings (one gate's config, or one per link).
-    type Config: Clone;
-    /// The three scaling genes (for kp, kd, ki) and the values the default settings have.
-    fn scaling_genes(kbs: &[&Engine]) -> ([Gene; 3], [f64; 3]);
-    /// The settings of the options `base` ([`gate_options`]) with the scaling genes `q`.
-    fn qfi_config(kbs: &[&Engine], base: GateConfig, q: [f64; 3]) -> Self::Config;
-    /// A fresh QFI controller of `kbs` with `config` in `situation`; `None` when the settings
-    /// do not fit it.
-    fn qfi<'e>(
-        situation: &Self::Situation,
-        kbs: &[&'e Engine],
-        config: &Self::Config,
-    ) -> Option<Box<dyn Controller + 'e>>;
-}
-
-impl QfiScenario for BalanceLoop {
-    type Config = GateConfig;
-
-    /// Q_g within `[0, 2·top of gain g's range]`, from the top.
-    fn scaling_genes(kbs: &[&Engine]) -> ([Gene; 3], [f64; 3]) {
-        let ranges = crate::control::qfi::output_ranges(kbs);
-        (ranges.map(|(_, hi)| Gene::Real { lo: 0.0, hi: 2.0 * hi.max(1e-9) }), ranges.map(|(_, hi)| hi))
-    }
-
-    fn qfi_config(kbs: &[&Engine], base: GateConfig, q: [f64; 3]) -> GateConfig {
-        GateConfig { ranges: crate::control::qfi::output_ranges(kbs), q, ..base }
-    }
-
-    fn qfi<'e>(s: &BalanceSituation, kbs: &[&'e Engine], config: &GateConfig) -> Option<Box<dyn Controller + 'e>> {
-        let gains = QfiGains::new(kbs, config.clone(), s.ts).ok()?;
-        Some(Box::new(PidController::new(gains, s.ts, s.plant.u_max())))
     }
 }
 
@@ -156,14 +115,14 @@ impl<'e, S: QfiScenario> QfiTuning<'e, S> {
         decodings: &'static [Decoding],
     ) -> Self {
         let mut genes = option_genes(max_lag, decodings).to_vec();
-        genes.extend(S::scaling_genes(&kbs).0);
+        genes.extend(S::scaling(&kbs).bounds.map(|(lo, hi)| Gene::Real { lo, hi }));
         QfiTuning { scenario, kbs, situations, criterion, seeds, correlation, decodings, genes }
     }
 
     /// The genomes of the default settings with each correlation: direct encoding, Δt = 10
     /// samples, the first decoding, the default scaling.
     pub fn starts(&self) -> Vec<Vec<f64>> {
-        let q = S::scaling_genes(&self.kbs).1;
+        let q = S::scaling(&self.kbs).defaults;
         (0..CORRELATIONS.len()).map(|c| vec![0.0, c as f64, 10.0, 0.0, q[0], q[1], q[2]]).collect()
     }
 
@@ -175,7 +134,7 @@ impl<'e, S: QfiScenario> QfiTuning<'e, S> {
 
     /// Mean criterion over situations × seeds (failures penalised).
     pub fn score(&self, config: &S::Config) -> f64 {
-        let make = |s: &S::Situation| S::qfi(s, &self.kbs, config);
+        let make = |s: &S::Situation| S::qfi(s, &self.kbs, config).ok();
         mean_score(&self.scenario, &self.situations, &self.criterion, &self.seeds, &make)
     }
 }

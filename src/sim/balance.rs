@@ -12,6 +12,7 @@ use super::plot::PlotError;
 use super::run::{
     IntegratorKind, RunOutput, Trace, simulate_balance, simulate_balance_metrics, simulate_spec, simulate_spec_with,
 };
+use super::scenario::OneGate;
 use super::scenario::{Catalogue, Cell, Design, Reporting, Scenario, SimulateError};
 use super::situation::{BalanceSituation, Role, SetError, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
@@ -160,6 +161,9 @@ impl Design for BalanceLoop {
         Box::new(PidController::new(g, s.ts, s.plant.u_max()))
     }
 }
+
+/// Its QFI: one gate over every FC.
+impl OneGate for BalanceLoop {}
 
 impl Reporting for BalanceLoop {
     type Row = BalanceRow;

@@ -23,10 +23,14 @@ use super::plot::PlotError;
 use super::record::{Fields, Record};
 use super::run::{DiagnosticsRecorder, IntegratorKind, RunOutput, Trace};
 use super::scenario::{Catalogue, Cell, Design, Reporting, RunMetrics, Scenario, SimulateError};
+use super::scenario::{QfiScenario, Scaling};
 use super::situation::{Role, SetError, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
 use super::table::{ci, num, p_value, percent};
+use crate::control::manipulator::{ManipulatorQfi, ManipulatorQfiConfig};
 use crate::control::{Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains};
+use crate::fuzzy::Engine;
+use crate::gate::GateConfig;
 use crate::plant::manipulator::{Manipulator, ManipulatorParams};
 use crate::plant::{Integrator, Rk4, StepOutcome};
 
@@ -646,6 +650,37 @@ impl Design for ManipulatorLoop {
 
     fn pid<'c, G: GainSchedule + 'c>(s: &ManipulatorSituation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {
         Box::new(crate::control::JointPids::new(schedules, &s.joint_loop()))
+    }
+}
+
+/// The manipulator's QFI: link i's gate fuses the FCs of joints `i, i+1, i+2` (mod n); the
+/// scaling genes multiply, for every link, the top of its own FC's range of each gain, within
+/// `[0, 3]` from 1. The settings file carries its provenance inside.
+impl QfiScenario for ManipulatorLoop {
+    type Config = ManipulatorQfiConfig;
+
+    fn scaling(_: &[&Engine]) -> Scaling {
+        Scaling { bounds: [(0.0, 3.0); 3], defaults: [1.0; 3] }
+    }
+
+    fn qfi_config(kbs: &[&Engine], base: GateConfig, q: [f64; 3]) -> ManipulatorQfiConfig {
+        ManipulatorQfiConfig::neighbours(kbs, &base, q)
+    }
+
+    fn check_qfi(config: &ManipulatorQfiConfig, kbs: usize, ts: f64) -> Result<(), ControllerError> {
+        config.check(kbs, ts)
+    }
+
+    fn qfi<'e>(
+        s: &ManipulatorSituation,
+        kbs: &[&'e Engine],
+        config: &ManipulatorQfiConfig,
+    ) -> Result<Box<dyn Controller + 'e>, ControllerError> {
+        Ok(Box::new(ManipulatorQfi::new(kbs, config, &s.joint_loop())?))
+    }
+
+    fn qfi_file(config: &ManipulatorQfiConfig, provenance: serde_json::Value) -> (String, Option<serde_json::Value>) {
+        (config.to_file(provenance), None)
     }
 }
 

@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 use super::plot::PlotError;
 use super::record::{Fields, Record};
 use super::run::{IntegratorKind, RunOutput, Trace};
+use super::scenario::OneGate;
 use super::scenario::{Catalogue, Cell, Design, Reporting, RunMetrics, Scenario, SimulateError};
 use super::situation::{Role, SetError, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
@@ -345,6 +346,9 @@ impl Design for PendulumLoop {
         Box::new(PidController::new(g, s.ts, s.plant.u_max))
     }
 }
+
+/// Its QFI: one gate over every FC.
+impl OneGate for PendulumLoop {}
 
 /// One (situation, controller[, sweep value]) row of the pendulum's report.
 #[derive(Debug, Clone, PartialEq, Serialize)]

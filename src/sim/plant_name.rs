@@ -167,6 +167,16 @@ impl PlantName {
         }
     }
 
+    /// The situations a design judged on several is judged on by default (`sco qfi`).
+    pub fn design_situations(self) -> &'static [&'static str] {
+        match self {
+            PlantName::CartPole | PlantName::CartPolePhysical => &["S1", "S2"],
+            PlantName::Wip => &["R1"],
+            PlantName::Manipulator => &["nominal"],
+            PlantName::Pendulum => &["P1"],
+        }
+    }
+
     /// The situations a report covers by default.
     pub fn report_situations(self) -> &'static [&'static str] {
         match self {

@@ -34,7 +34,9 @@ use super::run::{IntegratorKind, RunOutput, Trace};
 use super::situation::{Role, SetError, SituationError};
 use super::stats::Comparison;
 use crate::control::teaching::SIGNAL_COLUMNS;
-use crate::control::{Controller, ControllerError, ControllerSpec, Drives, FixedGains, GainSchedule, Gains};
+use crate::control::{Controller, ControllerError, ControllerSpec, Drives, FixedGains, GainSchedule, Gains, QfiGains};
+use crate::fuzzy::Engine;
+use crate::gate::GateConfig;
 
 /// One run's metrics, as a criterion ([`crate::sco::Criterion`]) and a report read them.
 pub trait RunMetrics {
@@ -115,6 +117,83 @@ pub trait Design: Scenario {
     }
 }
 
+/// A QFI gate over the plant's FCs (`sco qfi`'s problem, [`crate::sco::qfi::QfiTuning`]): what
+/// its three scaling genes are, what settings a genome becomes and the controller they make,
+/// and the file that keeps them. The balancing plants and the pendulum fuse every FC in one
+/// gate ([`OneGate`]); the manipulator's gate per link fuses
+/// neighbouring joints' FCs.
+pub trait QfiScenario: Design {
+    /// The QFI controller's settings (one gate's config, or one per link).
+    type Config: Clone + std::fmt::Debug + serde::Serialize;
+
+    /// The three scaling genes' bounds (for kp, kd, ki) and the values the default settings
+    /// have.
+    fn scaling(kbs: &[&Engine]) -> Scaling;
+
+    /// The settings of the options `base` with the scaling genes `q`.
+    fn qfi_config(kbs: &[&Engine], base: GateConfig, q: [f64; 3]) -> Self::Config;
+
+    /// Whether `config` fits `kbs` FCs sampled every `ts` (the correlation's FC count, the
+    /// qubits, Δt), checked before a design runs.
+    fn check_qfi(config: &Self::Config, kbs: usize, ts: f64) -> Result<(), ControllerError>;
+
+    /// A fresh QFI controller of `kbs` with `config` in `situation`.
+    fn qfi<'e>(
+        situation: &Self::Situation,
+        kbs: &[&'e Engine],
+        config: &Self::Config,
+    ) -> Result<Box<dyn Controller + 'e>, ControllerError>;
+
+    /// The settings as the file `qfi:KBS@FILE` reads, and what goes beside it: with
+    /// `provenance` inside (`None` returned) or as its own document (returned).
+    fn qfi_file(config: &Self::Config, provenance: serde_json::Value) -> (String, Option<serde_json::Value>);
+}
+
+/// The scaling genes' bounds `[lo, hi]` for kp, kd, ki and their default values.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Scaling {
+    pub bounds: [(f64, f64); 3],
+    pub defaults: [f64; 3],
+}
+
+/// A plant of one PID whose QFI is one gate over every FC: an empty `impl OneGate for YourLoop
+/// {}` makes it a [`QfiScenario`] (Q_g within `[0, 2·top of gain g's range]`, from the top; the
+/// gate normalises each gain by the FCs' output ranges and drives [`Design::pid`]; the config
+/// file is the config alone, with its provenance beside it).
+pub trait OneGate: Design {}
+
+impl<S: OneGate> QfiScenario for S {
+    type Config = GateConfig;
+
+    fn scaling(kbs: &[&Engine]) -> Scaling {
+        let ranges = crate::control::qfi::output_ranges(kbs);
+        Scaling { bounds: ranges.map(|(_, hi)| (0.0, 2.0 * hi.max(1e-9))), defaults: ranges.map(|(_, hi)| hi) }
+    }
+
+    fn qfi_config(kbs: &[&Engine], base: GateConfig, q: [f64; 3]) -> GateConfig {
+        GateConfig { ranges: crate::control::qfi::output_ranges(kbs), q, ..base }
+    }
+
+    fn check_qfi(config: &GateConfig, kbs: usize, ts: f64) -> Result<(), ControllerError> {
+        Ok(config.check(kbs, ts)?)
+    }
+
+    fn qfi<'e>(
+        situation: &S::Situation,
+        kbs: &[&'e Engine],
+        config: &GateConfig,
+    ) -> Result<Box<dyn Controller + 'e>, ControllerError> {
+        let gains = QfiGains::new(kbs, config.clone(), S::sample_period(situation))?;
+        Ok(S::pid(situation, vec![gains]))
+    }
+
+    fn qfi_file(config: &GateConfig, provenance: serde_json::Value) -> (String, Option<serde_json::Value>) {
+        // Through a `Value`, whose keys are in order.
+        let doc = serde_json::to_value(config).unwrap_or_default();
+        (serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n", Some(provenance))
+    }
+}
+
 /// Reporting: what a Monte Carlo report makes of a cell's runs.
 pub trait Reporting: Scenario {
     /// One (situation, controller[, sweep value]) row of a report.
@@ -139,7 +218,7 @@ pub trait Reporting: Scenario {
 /// beyond its runs: situations by name and field, what a controller drives there, a run with
 /// its trace, how a part file keeps a run, and the figures. The command line maps a plant to
 /// its catalogue once ([`crate::sim::PlantName`]) and every command is written once over it.
-pub trait Catalogue: Reporting<Spec = ControllerSpec> + Design + std::fmt::Debug {
+pub trait Catalogue: Reporting<Spec = ControllerSpec> + QfiScenario + std::fmt::Debug {
     /// The compared metric as a table heads it: its name and unit (`ISE`, `rad²·s`).
     const COMPARED_HEADING: (&'static str, &'static str);
 

@@ -477,3 +477,35 @@ fn sco_teach_refuses_a_plant_of_several_joints_in_one_line() {
     assert!(e.contains("its 7 joints have a teaching signal each") && e.trim().lines().count() == 1, "{e}");
     assert!(!std::path::Path::new("never.csv").exists());
 }
+
+/// `sco qfi` serves every plant (issue #33): on the manipulator it chooses the gates' settings
+/// over the shipped FCs (one `qfi-arm-fc` file) against the manipulator's criterion, writes a
+/// settings file `qfi:FC@FILE` reads, its provenance inside, and `simulate` with what it wrote
+/// scores what the GA said.
+#[test]
+fn sco_qfi_chooses_the_manipulators_gate_settings() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("arm-qfi.json");
+    let out = out.to_str().unwrap();
+    let fc = "kb/manipulator/arm-fc.json";
+    let mut args = vec!["sco", "qfi", "--plant", "manipulator", "--kbs", fc, "--set", "duration=0.5"];
+    args.extend(["--population", "4", "--generations", "1", "--noise-seeds", "1", "--quiet", "--out", out, "--json"]);
+    let v = run(&args);
+    assert_eq!(v["config"]["links"].as_array().unwrap().len(), 7);
+    let written: Value = serde_json::from_str(&std::fs::read_to_string(out).unwrap()).unwrap();
+    assert_eq!(written["format"], "qfi-arm-qfi");
+    assert_eq!(written["links"], v["config"]["links"]);
+    let p = &written["provenance"];
+    assert_eq!(p["criterion"], "position_error_m");
+    assert_eq!(p["situations"], serde_json::json!(["nominal"]));
+    assert_eq!(p["design_seeds"], serde_json::json!([1]));
+    assert_eq!(p["fitness"], v["fitness"]);
+    let spec = format!("qfi:{fc}@{out}");
+    let m = run(&["simulate", "--plant", "manipulator", "--controller", &spec, "--set", "duration=0.5", "--json"]);
+    assert_eq!(m["metrics"]["failed"], false);
+    assert_eq!(m["metrics"]["position_error_m"].as_f64().unwrap(), v["fitness"].as_f64().unwrap());
+    // The FCs of a chain are one file.
+    let o = qfi(&["sco", "qfi", "--plant", "manipulator", "--kbs", &format!("{fc},{fc}"), "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("2 FC files for a chain of 7 joints"), "{}", stderr(&o));
+}

@@ -1,6 +1,7 @@
 //! The built-in plant of the "adding a plant" recipe (docs/ARCHITECTURE.md): the pendulum
 //! (`src/sim/pendulum.rs`, one variant of `PlantName`, one line in `sim/mod.rs`) reaches every
 //! command written over the seam — simulate, sco pid, sco teach (and sco train on its signal),
+//! sco qfi,
 //! report with shards and a reference, map, situation list — with no line of the binary
 //! written for it.
 
@@ -139,6 +140,34 @@ fn the_pendulum_reaches_every_command() {
     let fc = ok(&["simulate", "--plant", "pendulum", "--controller", &format!("fc:{kb}"), "--json"]);
     let fc: serde_json::Value = serde_json::from_str(&fc).unwrap();
     assert_eq!(fc["metrics"]["failed"], false, "{fc}");
+    // The QFI gate over two FCs: its settings by GA on P1, and what `simulate` makes of them
+    // scores what the GA said.
+    let config = path("qfi.json");
+    let kbs = format!("{kb},{kb}");
+    let mut args = vec!["sco", "qfi", "--plant", "pendulum", "--kbs", &kbs, "--correlation", "spatial"];
+    args.extend([
+        "--population",
+        "4",
+        "--generations",
+        "1",
+        "--noise-seeds",
+        "1",
+        "--quiet",
+        "--out",
+        &config,
+        "--json",
+    ]);
+    let designed: serde_json::Value = serde_json::from_str(&ok(&args)).unwrap();
+    let written: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&config).unwrap()).unwrap();
+    assert_eq!(written, designed["config"]);
+    let about = std::fs::read_to_string(path("qfi.provenance.json")).unwrap();
+    let about: serde_json::Value = serde_json::from_str(&about).unwrap();
+    assert_eq!((&about["situations"], &about["criterion"]), (&serde_json::json!(["P1"]), &serde_json::json!("ise")));
+    let qfi_spec = format!("qfi:{kbs}@{config}");
+    let run = ok(&["simulate", "--plant", "pendulum", "--controller", &qfi_spec, "--seed", "1", "--json"]);
+    let run: serde_json::Value = serde_json::from_str(&run).unwrap();
+    assert_eq!(run["metrics"]["failed"], false, "{run}");
+    assert_eq!(run["metrics"]["ise"].as_f64().unwrap(), designed["fitness"].as_f64().unwrap());
     // What it cannot do is one line.
     let o = qfi(&["simulate", "--plant", "pendulum", "--controller", &spec, "--integrator", "rk45"]);
     assert_eq!(o.status.code(), Some(2));

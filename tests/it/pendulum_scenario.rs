@@ -1,7 +1,8 @@
 //! The "adding a plant" recipe of docs/ARCHITECTURE.md, followed outside the crate: a one-link
 //! pendulum balanced upright by a PID joins the closed-loop seam ([`Scenario`] to run,
 //! [`Design`] to design with, [`Reporting`] for its rows) in this one file and gets the Monte
-//! Carlo report, its intervals and tests, and a design criterion for free.
+//! Carlo report, its intervals and tests, and a design criterion for free; one more line
+//! ([`qfi::sim::scenario::OneGate`]) gives it the QFI gate's GA.
 
 use qfi::control::{Controller, ControllerError, GainSchedule, Gains, PidController};
 use qfi::plant::{Integrator, Plant, Rk4, StepOutcome};
@@ -247,4 +248,39 @@ fn a_plant_that_records_no_trace_is_refused_a_teaching_signal_not_given_an_empty
     let err = teach.signal(&x, 0.0, &about).unwrap_err();
     assert_eq!(err, SignalError::NoTrace { plant: "pendulum".into() });
     assert_eq!(err.to_string(), "pendulum: its runs record no trace, so they give no teaching signal");
+}
+
+// Step 4 (optional): its QFI is one gate over every FC.
+impl qfi::sim::scenario::OneGate for PendulumLoop {}
+
+#[test]
+fn one_line_gives_the_new_plant_the_qfi_gates_ga() {
+    use qfi::sco::Fitness;
+    use qfi::sco::qfi::{PAPER_DECODINGS, QfiTuning};
+    let read = |p: &str| qfi::fuzzy::format::read_engine(std::path::Path::new(p), Default::default()).unwrap();
+    let kbs = [read("kb/cartpole/kb1.json"), read("kb/cartpole/kb2.json")];
+    let situations = vec![Situation { name: "design".into(), theta0: 0.2, sensor_noise: 0.002 }];
+    let criterion: Criterion<Metrics> = "ise".parse().unwrap();
+    let tuning = QfiTuning::new(
+        PendulumLoop,
+        kbs.iter().collect(),
+        situations,
+        criterion,
+        vec![1, 2],
+        None,
+        10,
+        &PAPER_DECODINGS,
+    );
+    // Four option genes and the three scaling factors, each up to twice the top of its range.
+    let tops = qfi::control::qfi::output_ranges(&kbs.iter().collect::<Vec<_>>()).map(|(_, hi)| hi);
+    assert_eq!(tuning.genes().len(), 7);
+    assert_eq!(tuning.genes()[4..], tops.map(|hi| qfi::sco::Gene::Real { lo: 0.0, hi: 2.0 * hi }));
+    let config = GaConfig { population: 8, generations: 3, seed: 7, ..GaConfig::default() };
+    let starts = tuning.starts();
+    let r = qfi::sco::ga::run(&tuning, &config, &starts, &RunControl::default(), &mut qfi::sco::ga::Silent).unwrap();
+    // The QFI it found holds the pendulum on both seeds, scores what the GA said, and is no
+    // worse than the default settings it started from.
+    assert!(r.state.best_fitness < 1.0, "{}", r.state.best_fitness);
+    assert_eq!(tuning.score(&tuning.config(&r.best)), r.state.best_fitness);
+    assert!(starts.iter().all(|s| tuning.evaluate(s) >= r.state.best_fitness));
 }
