@@ -113,14 +113,6 @@ impl PlantParams {
             PlantParams::Wip(_) => "(N·m)²·s",
         }
     }
-
-    /// `cartpole` or `wip`.
-    pub fn kind(&self) -> &'static str {
-        match self {
-            PlantParams::CartPole(_) => "cartpole",
-            PlantParams::Wip(_) => "wip",
-        }
-    }
 }
 
 /// Any of the plants a situation can hold, as one type (the simulation loop and the robot

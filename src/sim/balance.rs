@@ -12,13 +12,13 @@ use super::plot::PlotError;
 use super::run::{
     IntegratorKind, RunOutput, Trace, simulate_balance, simulate_balance_metrics, simulate_spec, simulate_spec_with,
 };
-use super::scenario::OneGate;
 use super::scenario::{Catalogue, Cell, Design, Reporting, Scenario, SimulateError};
+use super::scenario::{OneGate, SituationKind};
 use super::situation::{BalanceSituation, Role, SetError, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
 use super::table::{ci, num, percent};
 use crate::control::{Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains, PidController};
-use crate::plant::CartPoleModel;
+use crate::plant::{CartPoleModel, PlantParams};
 
 /// One (situation, controller[, sweep value]) row.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -191,8 +191,11 @@ impl Catalogue for BalanceLoop {
         BalanceSituation::load(name)
     }
 
-    fn situation_kind(s: &BalanceSituation) -> &str {
-        s.plant.kind()
+    fn situation_kind(s: &BalanceSituation) -> SituationKind {
+        match s.plant {
+            PlantParams::CartPole(_) => SituationKind::CartPole,
+            PlantParams::Wip(_) => SituationKind::Wip,
+        }
     }
 
     fn description(s: &BalanceSituation) -> &str {

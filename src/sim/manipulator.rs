@@ -23,7 +23,7 @@ use super::plot::PlotError;
 use super::record::{Fields, Record};
 use super::run::{DiagnosticsRecorder, IntegratorKind, RunOutput, Trace};
 use super::scenario::{Catalogue, Cell, Design, Reporting, RunMetrics, Scenario, SimulateError};
-use super::scenario::{QfiScenario, Scaling};
+use super::scenario::{QfiScenario, Scaling, SituationKind};
 use super::situation::{Role, SetError, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
 use super::table::{ci, num, p_value, percent};
@@ -695,8 +695,8 @@ impl Catalogue for ManipulatorLoop {
         Ok(s)
     }
 
-    fn situation_kind(_: &ManipulatorSituation) -> &str {
-        "manipulator"
+    fn situation_kind(_: &ManipulatorSituation) -> SituationKind {
+        SituationKind::Manipulator
     }
 
     fn description(s: &ManipulatorSituation) -> &str {

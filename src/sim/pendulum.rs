@@ -19,8 +19,8 @@ use serde::{Deserialize, Serialize};
 use super::plot::PlotError;
 use super::record::{Fields, Record};
 use super::run::{IntegratorKind, RunOutput, Trace};
-use super::scenario::OneGate;
 use super::scenario::{Catalogue, Cell, Design, Reporting, RunMetrics, Scenario, SimulateError};
+use super::scenario::{OneGate, SituationKind};
 use super::situation::{Role, SetError, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
 use super::table::{ci, percent};
@@ -447,8 +447,8 @@ impl Catalogue for PendulumLoop {
         PendulumSituation::load(name)
     }
 
-    fn situation_kind(_: &PendulumSituation) -> &str {
-        "pendulum"
+    fn situation_kind(_: &PendulumSituation) -> SituationKind {
+        SituationKind::Pendulum
     }
 
     fn description(s: &PendulumSituation) -> &str {

@@ -5,7 +5,7 @@ use std::path::Path;
 use super::balance::BalanceLoop;
 use super::manipulator::ManipulatorLoop;
 use super::pendulum::PendulumLoop;
-use super::scenario::Catalogue;
+use super::scenario::{Catalogue, SituationKind};
 use super::situation::SituationError;
 use crate::plant::CartPoleModel;
 
@@ -82,13 +82,13 @@ impl PlantName {
         }
     }
 
-    /// The kind of plant its situations hold ([`crate::plant::PlantParams::kind`]).
-    pub fn situation_kind(self) -> &'static str {
+    /// The kind of plant its situations hold.
+    pub fn situation_kind(self) -> SituationKind {
         match self {
-            PlantName::CartPole | PlantName::CartPolePhysical => "cartpole",
-            PlantName::Wip => "wip",
-            PlantName::Manipulator => "manipulator",
-            PlantName::Pendulum => "pendulum",
+            PlantName::CartPole | PlantName::CartPolePhysical => SituationKind::CartPole,
+            PlantName::Wip => SituationKind::Wip,
+            PlantName::Manipulator => SituationKind::Manipulator,
+            PlantName::Pendulum => SituationKind::Pendulum,
         }
     }
 

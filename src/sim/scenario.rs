@@ -225,8 +225,9 @@ pub trait Catalogue: Reporting<Spec = ControllerSpec> + QfiScenario + std::fmt::
     /// A situation by name: a preset, or a `FILE.json`, checked.
     fn situation(&self, name: &str) -> Result<Self::Situation, SituationError>;
 
-    /// Which plant the situation is of, as [`crate::sim::PlantName::situation_kind`] names it.
-    fn situation_kind(situation: &Self::Situation) -> &str;
+    /// Which plant the situation is of ([`crate::sim::PlantName::situation_kind`] is the kind
+    /// `--plant` expects).
+    fn situation_kind(situation: &Self::Situation) -> SituationKind;
 
     /// What the situation is, in a line (`situation list`).
     fn description(situation: &Self::Situation) -> &str;
@@ -283,6 +284,27 @@ pub trait Catalogue: Reporting<Spec = ControllerSpec> + QfiScenario + std::fmt::
     /// Several controllers' runs in one situation, overlaid (`report --figure`).
     fn figure(path: &Path, title: &str, situation: &Self::Situation, runs: &[(String, Trace)])
     -> Result<(), PlotError>;
+}
+
+/// The plant a situation is of: the cart-pole (either form), the wheeled robot, the
+/// manipulator, the pendulum. Its name is the one a situation file's `plant` holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SituationKind {
+    CartPole,
+    Wip,
+    Manipulator,
+    Pendulum,
+}
+
+impl std::fmt::Display for SituationKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            SituationKind::CartPole => "cartpole",
+            SituationKind::Wip => "wip",
+            SituationKind::Manipulator => "manipulator",
+            SituationKind::Pendulum => "pendulum",
+        })
+    }
 }
 
 /// A run `simulate` could not make.

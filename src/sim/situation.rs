@@ -531,7 +531,7 @@ mod tests {
         for name in BalanceSituation::ROBOT_PRESETS {
             let s = BalanceSituation::preset(name).unwrap();
             s.check().unwrap();
-            assert_eq!(s.plant.kind(), "wip");
+            assert!(matches!(s.plant, crate::plant::PlantParams::Wip(_)));
         }
         let r = |n| BalanceSituation::preset(n).unwrap();
         assert_eq!((r("R1").delay_samples(), r("R2").delay_samples(), r("R3").delay_samples()), (3, 3, 7));
