@@ -107,6 +107,14 @@ impl PlantParams {
 
     /// The unit of the control effort ∫u² dt: the cart-pole's force in N, the wheeled robot's
     /// torque in N·m.
+    /// The command's unit: a force on the cart, a torque on the wheels.
+    pub fn input_unit(&self) -> &'static str {
+        match self {
+            PlantParams::CartPole(_) => "N",
+            PlantParams::Wip(_) => "N·m",
+        }
+    }
+
     pub fn effort_unit(&self) -> &'static str {
         match self {
             PlantParams::CartPole(_) => "N²·s",

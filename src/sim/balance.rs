@@ -269,13 +269,13 @@ impl Catalogue for BalanceLoop {
         }
     }
 
-    fn plot_run(path: &Path, title: &str, _: &BalanceSituation, _: &str, trace: &Trace) -> Result<(), PlotError> {
-        super::plot::plot_run(path, title, trace)
+    fn plot_run(path: &Path, title: &str, s: &BalanceSituation, _: &str, trace: &Trace) -> Result<(), PlotError> {
+        super::plot::plot_run(path, title, trace, s.plant.input_unit())
     }
 
     /// θ, z and kp of every run (the paper's Fig. 12).
     fn figure(path: &Path, title: &str, _: &BalanceSituation, runs: &[(String, Trace)]) -> Result<(), PlotError> {
-        super::plot::plot_overlay(path, title, runs, &["theta", "z", "kp"])
+        super::plot::plot_overlay(path, title, runs, &[("theta", "θ (deg)"), ("z", "z (m)"), ("kp", "kp")])
     }
 }
 

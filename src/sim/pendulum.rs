@@ -440,6 +440,9 @@ impl Reporting for PendulumLoop {
     }
 }
 
+/// A figure's panels: the angle and the torque.
+const PANELS: &[(&str, &str)] = &[("theta", "θ (deg)"), ("u", "u (N·m)")];
+
 impl Catalogue for PendulumLoop {
     const COMPARED_HEADING: (&'static str, &'static str) = ("ISE", "rad²·s");
 
@@ -533,10 +536,10 @@ impl Catalogue for PendulumLoop {
     }
 
     fn plot_run(path: &Path, title: &str, _: &PendulumSituation, label: &str, trace: &Trace) -> Result<(), PlotError> {
-        super::plot::plot_overlay(path, title, &[(label.to_string(), trace.clone())], &["theta", "u"])
+        super::plot::plot_overlay(path, title, &[(label.to_string(), trace.clone())], PANELS)
     }
 
     fn figure(path: &Path, title: &str, _: &PendulumSituation, runs: &[(String, Trace)]) -> Result<(), PlotError> {
-        super::plot::plot_overlay(path, title, runs, &["theta", "u"])
+        super::plot::plot_overlay(path, title, runs, PANELS)
     }
 }

@@ -86,19 +86,14 @@ fn moving_fraction(points: &[(f64, f64)], window: f64) -> Vec<(f64, f64)> {
     out
 }
 
-fn axis_label(column: &str) -> &str {
-    match column {
-        "theta" => "θ (deg)",
-        "z" => "z (m)",
-        "u" => "u (N)",
-        other => other,
-    }
-}
-
-/// One run: θ, z, u and (when the controller records them) its gain signals, stacked.
-pub fn plot_run(path: &Path, title: &str, trace: &Trace) -> Result<(), PlotError> {
-    let mut panels: Vec<(&str, Curves)> =
-        ["theta", "z", "u"].iter().map(|c| (axis_label(c), vec![(c.to_string(), column(trace, c))])).collect();
+/// One run: θ, z, the command u (in `u_unit`: N for a force, N·m for a torque) and (when the
+/// controller records them) its gain signals, stacked.
+pub fn plot_run(path: &Path, title: &str, trace: &Trace, u_unit: &str) -> Result<(), PlotError> {
+    let u_label = format!("u ({u_unit})");
+    let mut panels: Vec<(&str, Curves)> = [("theta", "θ (deg)"), ("z", "z (m)"), ("u", u_label.as_str())]
+        .iter()
+        .map(|&(c, label)| (label, vec![(c.to_string(), column(trace, c))]))
+        .collect();
     let diagnostic = |c: &str| c == "saturated" || c.starts_with("no_rule");
     let gains: Curves =
         trace.columns.iter().skip(6).filter(|c| !diagnostic(c)).map(|g| (g.clone(), column(trace, g))).collect();
@@ -119,12 +114,17 @@ pub fn plot_run(path: &Path, title: &str, trace: &Trace) -> Result<(), PlotError
     draw_panels(path, title, "t (s)", &panels, false)
 }
 
-/// Several runs overlaid, one panel per column (e.g. θ, z, kp of FC1, FC2 and QFI in S3: the
-/// paper's Fig. 12).
-pub fn plot_overlay(path: &Path, title: &str, runs: &[(String, Trace)], columns: &[&str]) -> Result<(), PlotError> {
+/// Several runs overlaid, one panel per `(column, axis label)` (e.g. θ, z, kp of FC1, FC2 and
+/// QFI in S3: the paper's Fig. 12).
+pub fn plot_overlay(
+    path: &Path,
+    title: &str,
+    runs: &[(String, Trace)],
+    columns: &[(&str, &str)],
+) -> Result<(), PlotError> {
     let panels: Vec<(&str, Curves)> = columns
         .iter()
-        .map(|c| (axis_label(c), runs.iter().map(|(label, t)| (label.clone(), column(t, c))).collect()))
+        .map(|&(c, axis)| (axis, runs.iter().map(|(label, t)| (label.clone(), column(t, c))).collect()))
         .collect();
     draw_panels(path, title, "t (s)", &panels, false)
 }

@@ -102,6 +102,25 @@ fn simulate_writes_csv_and_plots() {
     assert!(names.iter().all(|n| !n.contains(".tmp")), "{names:?}");
 }
 
+/// A figure names the command in its unit: a force on the cart, a torque on the robot's wheels
+/// and at the pendulum's pivot (the robot's and the pendulum's were once labelled in N).
+#[test]
+fn a_figure_labels_the_command_in_its_plants_unit() {
+    let dir = tempfile::tempdir().unwrap();
+    for (plant, situation, unit) in
+        [("cartpole", "S1", "\nu (N)\n"), ("wip", "R1", "\nu (N·m)\n"), ("pendulum", "P1", "\nu (N·m)\n")]
+    {
+        let svg = dir.path().join(format!("{plant}.svg"));
+        let svg = svg.to_str().unwrap();
+        let args = ["simulate", "--plant", plant, "--situation", situation, "--controller", "pid:60,8,1"];
+        let o = qfi(&[&args[..], &["--duration", "1", "--plot", svg]].concat());
+        assert!(o.status.success(), "{plant}: {}", stderr(&o));
+        let text = std::fs::read_to_string(svg).unwrap();
+        assert!(text.contains(unit), "{plant}: no `{unit}` in its figure");
+        assert_eq!(text.contains("\nu (N)\n"), plant == "cartpole", "{plant}");
+    }
+}
+
 #[test]
 fn report_json_rows() {
     let o = qfi(&["report", "--situations", "S1,S3", "--seeds", "3", "--json"]);
