@@ -10,9 +10,13 @@ use super::plant::{PlantCommand, dispatch, load_situation};
 use super::progress::RunBar;
 use super::{CliError, emit, shard};
 use qfi::control::{ControllerSpec, Drives};
+use qfi::sim::family::Family;
 use qfi::sim::report::{CellStats, Sweep, run_cells_observed, run_jobs, summarise_cells};
 use qfi::sim::scenario::{Catalogue, Reporting, Swept};
 use qfi::sim::{IntegratorKind, PlantName};
+
+/// Situations a `--family` report draws without `--count`.
+pub const DEFAULT_FAMILY_COUNT: usize = 40;
 
 /// Most seeds a report runs per cell.
 pub const MAX_SEEDS: u64 = 10_000_000;
@@ -30,8 +34,17 @@ pub struct ReportArgs {
     pub chain: Option<std::path::PathBuf>,
     /// Comma-separated situations (presets or files) [default: S1,S2,S3,S4; R1,R2,R3 for wip;
     /// nominal, control-noise, measurement-noise for the manipulator].
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', conflicts_with = "family")]
     pub situations: Vec<String>,
+    /// Report on the situations a family draws (a `qfi-family` file, e.g.
+    /// kb/families/cartpole-wide.json): each situation's rows, then every controller across the
+    /// family — its failures over all runs, and against `--reference` in how many situations it
+    /// is better or worse (each test at 5 %, and after Holm's correction).
+    #[arg(long, value_name = "FAMILY.json")]
+    pub family: Option<PathBuf>,
+    /// With --family: how many of its situations (the first N it draws) [default: 40].
+    #[arg(long, requires = "family")]
+    pub count: Option<usize>,
     /// Controllers to compare (one SPEC per value; repeat the flag or list them).
     #[arg(long = "controllers", num_args = 1.., value_name = "SPEC")]
     pub controllers: Vec<String>,
@@ -101,6 +114,10 @@ struct Work {
     #[serde(default)]
     chain: Option<PathBuf>,
     situations: Vec<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    family: Option<PathBuf>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    count: Option<usize>,
     controllers: Vec<String>,
     seeds: Option<u64>,
     seed: Option<u64>,
@@ -115,6 +132,8 @@ impl Work {
             plant: a.plant.clone(),
             chain: a.chain.clone(),
             situations: a.situations.clone(),
+            family: a.family.clone(),
+            count: a.count,
             controllers: a.controllers.clone(),
             seeds: a.seeds,
             seed: a.seed,
@@ -130,6 +149,8 @@ impl Work {
             plant: self.plant,
             chain: self.chain,
             situations: self.situations,
+            family: self.family,
+            count: self.count,
             controllers: self.controllers,
             seeds: self.seeds,
             seed: self.seed,
@@ -157,6 +178,8 @@ struct Plan<S: Catalogue> {
     reference: Option<usize>,
     seeds: Vec<u64>,
     sweep: Option<Sweep>,
+    /// The family the situations were drawn from, and how many.
+    family: Option<(Family, usize)>,
 }
 
 impl<S: Catalogue> Plan<S> {
@@ -268,7 +291,7 @@ impl PlantCommand for Job {
                 let cells = plan.situations.len() * plan.controllers.len();
                 let runs = shard::join_runs(&parts, &plan.fingerprint(), cells, plan.seeds.len(), S::from_record)?;
                 let rows = summarise_cells::<S>(&plan.situations, &plan.controllers, &runs, plan.reference);
-                output(&a, &plan, &rows)
+                output(&a, &plan, &rows, &runs)
             }
         }
     }
@@ -305,14 +328,22 @@ fn report<S: Catalogue>(mut a: ReportArgs, plant: PlantName, scenario: S) -> Res
     let rows = summarise_cells::<S>(&plan.situations, &plan.controllers, &runs, plan.reference);
     figure(&a, plant, &plan)?;
     curve(&a, &plan, &runs)?;
-    output(&a, &plan, &rows)
+    output(&a, &plan, &rows, &runs)
 }
 
 /// Loads what the flags name (filling in the plant's default situations), checks the seeds and
 /// the plot paths, and warns where the controllers' design seeds overlap the report's.
 fn plan<S: Catalogue>(a: &mut ReportArgs, plant: PlantName, scenario: S) -> Result<Plan<S>, CliError> {
     let n_seeds = a.seeds.unwrap_or(plant.report_seeds());
-    if a.situations.is_empty() {
+    let family = match &a.family {
+        None => None,
+        Some(path) => {
+            let family = Family::read(path).map_err(CliError::bad)?;
+            let count = a.count.unwrap_or(DEFAULT_FAMILY_COUNT);
+            Some((super::situation::draw_family(plant, &scenario, &family, path, count)?, family, count))
+        }
+    };
+    if a.situations.is_empty() && family.is_none() {
         a.situations = plant.report_situations().iter().map(|s| s.to_string()).collect();
     }
     let names: Vec<String> = if a.controllers.is_empty() {
@@ -332,6 +363,15 @@ fn plan<S: Catalogue>(a: &mut ReportArgs, plant: PlantName, scenario: S) -> Resu
     let mut bases = Vec::new();
     for name in &a.situations {
         bases.push(load_situation(plant, &scenario, "--situations", name, &a.set, None)?);
+    }
+    let family = family.map(|(drawn, family, count)| {
+        bases.extend(drawn);
+        (family, count)
+    });
+    for s in bases.iter_mut().skip(a.situations.len()) {
+        for kv in &a.set {
+            S::set(s, kv).map_err(|e| CliError::bad(e.flagged("--set")))?;
+        }
     }
     let joints = S::joints(&bases[0]);
     if let Some(s) = bases.iter().find(|s| S::joints(s) != joints) {
@@ -360,7 +400,7 @@ fn plan<S: Catalogue>(a: &mut ReportArgs, plant: PlantName, scenario: S) -> Resu
     shard::check_runs(runs, "--seeds × --situations × --controllers")?;
     let seeds: Vec<u64> = (first..first + n_seeds).collect();
     warn_design_seeds(&controllers, &seeds);
-    Ok(Plan { scenario, situations, controllers, reference, seeds, sweep })
+    Ok(Plan { scenario, situations, controllers, reference, seeds, sweep, family })
 }
 
 /// `--figure`: one run (the first seed) of every controller in one situation.
@@ -369,9 +409,13 @@ fn figure<S: Catalogue>(a: &ReportArgs, plant: PlantName, plan: &Plan<S>) -> Res
     let first = plan.seeds[0];
     let name = a.figure_situation.clone().unwrap_or_else(|| match plant.figure_situation() {
         Some(f) if a.situations.iter().any(|s| s == f) => f.to_string(),
-        _ => a.situations[0].clone(),
+        _ => S::situation_name(&plan.situations[0].0).to_string(),
     });
-    let s = load_situation(plant, &plan.scenario, "--figure-situation", &name, &a.set, None)?;
+    // A situation of the report by its name (a family's `NAME#k`), else a preset or file.
+    let s = match plan.situations.iter().find(|(s, sweep)| sweep.is_none() && S::situation_name(s) == name) {
+        Some((s, _)) => s.clone(),
+        None => load_situation(plant, &plan.scenario, "--figure-situation", &name, &a.set, None)?,
+    };
     let mut runs = Vec::new();
     for c in &plan.controllers {
         let out = plan.scenario.simulate(&s, c, first, true, IntegratorKind::Rk4).map_err(CliError::bad)?;
@@ -404,10 +448,19 @@ fn curve<S: Catalogue>(a: &ReportArgs, plan: &Plan<S>, cells: &[Vec<S::Metrics>]
         .map_err(CliError::failed)
 }
 
-/// The table (or JSON) to stdout or `--out`.
-fn output<S: Catalogue>(a: &ReportArgs, plan: &Plan<S>, rows: &[S::Row]) -> Result<(), CliError> {
+/// The table (or JSON) to stdout or `--out`; with a family, its summary after the rows.
+fn output<S: Catalogue>(
+    a: &ReportArgs,
+    plan: &Plan<S>,
+    rows: &[S::Row],
+    cells: &[Vec<S::Metrics>],
+) -> Result<(), CliError> {
+    let family = plan.family.as_ref().map(|(f, count)| {
+        let summary = qfi::sim::family::summarise::<S>(&plan.situations, &plan.controllers, cells, plan.reference);
+        (f, *count, summary)
+    });
     let text = if a.json {
-        let v = json!({
+        let mut v = json!({
             "plant": a.plant,
             "seeds": plan.seeds.len(),
             "first_seed": plan.seeds[0],
@@ -415,9 +468,17 @@ fn output<S: Catalogue>(a: &ReportArgs, plan: &Plan<S>, rows: &[S::Row]) -> Resu
             "reference": plan.reference.map(|r| plan.controllers[r].label()),
             "rows": rows,
         });
+        if let Some((f, count, summary)) = &family {
+            v["family"] = json!({"name": f.name, "seed": f.seed, "count": count, "rows": summary});
+        }
         format!("{v}\n")
     } else {
-        markdown::<S>(&a.plant, &plan.seeds, rows)
+        let mut text = markdown::<S>(&a.plant, &plan.seeds, rows);
+        if let Some((f, count, summary)) = &family {
+            let title = format!("{} ({count} situations drawn with seed {})", f.name, f.seed);
+            text += &qfi::sim::family::markdown(&title, S::COMPARED_HEADING.0, summary);
+        }
+        text
     };
     emit(a.sharding.out.as_deref(), &text)
 }

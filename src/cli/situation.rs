@@ -5,6 +5,7 @@ use clap::{Args, Subcommand};
 use super::plant::PlantCommand;
 use super::{CliError, emit};
 use qfi::sim::PlantName;
+use qfi::sim::family::Family;
 use qfi::sim::scenario::Catalogue;
 
 #[derive(Debug, Subcommand)]
@@ -13,6 +14,24 @@ pub enum SituationCommand {
     Show(ShowArgs),
     /// The built-in situations.
     List(ListArgs),
+    /// The concrete situations a family (a `qfi-family` file: a distribution over situation
+    /// fields with its seed) draws: test-only, named FAMILY#k, the same from the same seed.
+    Family(FamilyArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct FamilyArgs {
+    /// The family file (e.g. kb/families/cartpole-wide.json).
+    pub family: std::path::PathBuf,
+    /// How many situations to draw (the first N of any larger draw).
+    #[arg(long, default_value_t = 40)]
+    pub count: usize,
+    /// Print the situations themselves, as a JSON list of situation files.
+    #[arg(long)]
+    pub json: bool,
+    /// Write each situation to DIR/FAMILY-k.json (a file `--situations` reads).
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<std::path::PathBuf>,
 }
 
 #[derive(Debug, Clone, Args)]
@@ -65,6 +84,11 @@ pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
             let plant = a.plant.clone();
             super::plant::dispatch(&plant, None, a)
         }
+        SituationCommand::Family(a) => {
+            let family = Family::read(&a.family).map_err(CliError::bad)?;
+            let plant = family.plant.clone();
+            super::plant::dispatch(&plant, None, (a, family))
+        }
     }
 }
 
@@ -88,6 +112,53 @@ impl PlantCommand for ListArgs {
             rows.push((S::situation_name(&s).to_string(), S::role(&s).to_string(), S::description(&s).to_string()));
         }
         list(&rows, self.json)
+    }
+}
+
+/// The first `count` situations of `family` (read from `path`), refused when the family is of
+/// another plant than `plant`.
+pub(super) fn draw_family<S: Catalogue>(
+    plant: PlantName,
+    scenario: &S,
+    family: &Family,
+    path: &std::path::Path,
+    count: usize,
+) -> Result<Vec<S::Situation>, CliError> {
+    let wrong = || {
+        CliError::bad(format!(
+            "--family {}: a family of the {} plant; add --plant {}",
+            path.display(),
+            family.plant,
+            family.plant
+        ))
+    };
+    if family.plant.parse::<PlantName>().map_err(|_| wrong())? != plant {
+        return Err(wrong());
+    }
+    let drawn = family.draw(scenario, count).map_err(|e| CliError::bad(format!("{}: {e}", path.display())))?;
+    super::plant::check_plant::<S>(plant, &drawn[0])?;
+    Ok(drawn)
+}
+
+impl PlantCommand for (FamilyArgs, Family) {
+    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+        let (a, family) = self;
+        let drawn = draw_family(plant, &scenario, &family, &a.family, a.count)?;
+        if let Some(dir) = &a.out {
+            for (k, s) in drawn.iter().enumerate() {
+                let path = dir.join(format!("{}-{}.json", family.name, k + 1));
+                emit(Some(&path), &(serde_json::to_string_pretty(s).unwrap_or_default() + "\n"))?;
+            }
+        }
+        if a.json {
+            let all = serde_json::to_value(&drawn).unwrap_or_default();
+            return emit(None, &format!("{}\n", serde_json::to_string_pretty(&all).unwrap_or_default()));
+        }
+        let rows: Vec<(String, String, String)> = drawn
+            .iter()
+            .map(|s| (S::situation_name(s).to_string(), S::role(s).to_string(), S::description(s).to_string()))
+            .collect();
+        list(&rows, false)
     }
 }
 

@@ -5,6 +5,7 @@
 //! closed set of plants a command line names.
 
 pub mod balance;
+pub mod family;
 pub mod manipulator;
 pub mod metrics;
 pub mod pendulum;

@@ -12,6 +12,7 @@ mod closed_sets;
 mod codec;
 mod design_refs;
 mod export_c;
+mod families;
 mod firmware;
 mod ga;
 mod grover;
