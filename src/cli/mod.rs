@@ -4,6 +4,7 @@
 pub mod gate;
 pub mod kb;
 pub mod map;
+pub mod margins;
 pub mod plant;
 pub mod plot;
 pub mod progress;
@@ -46,6 +47,9 @@ pub enum Command {
     Report(report::ReportArgs),
     /// Robustness map: failure rate and mean ISE of controllers on a 2-D grid of situation fields.
     Map(map::MapArgs),
+    /// Robustness margins: per controller and situation field, the largest change in the harder
+    /// direction at which the failure rate stays at or below a level.
+    Margins(margins::MarginsArgs),
     /// The robot firmware emulator behind a serial port or a pseudo-terminal (prints its path).
     Robot(robot::RobotArgs),
     /// The host side of the serial link: on-line control of a robot.
@@ -122,6 +126,7 @@ fn outputs(command: &Command) -> Vec<(&'static str, &std::path::Path)> {
             Some(map::MapCommand::Merge(m)) => vec![opt("--out", &m.parts.out), opt("--plot", &m.plot)],
             None => vec![opt("--out", &a.sharding.out), opt("--plot", &a.plot)],
         },
+        Command::Margins(a) => vec![opt("--out", &a.out), opt("--plot", &a.plot)],
         Command::Sco(sco::ScoCommand::Pid(a)) => vec![opt("--out", &a.out), opt("--log", &a.ga.log)],
         Command::Sco(sco::ScoCommand::Qfi(a)) => vec![opt("--out", &a.out), opt("--log", &a.ga.log)],
         Command::Sco(sco::ScoCommand::Teach(a)) => vec![Some(("--out", a.out.as_path())), opt("--log", &a.ga.log)],
@@ -178,6 +183,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Gate(a) => gate::run(a),
         Command::Report(a) => report::run(a),
         Command::Map(a) => map::run(a),
+        Command::Margins(a) => margins::run(a),
         Command::Sco(cmd) => sco::run(cmd),
         Command::Situation(cmd) => situation::run(cmd),
         Command::Quantum(cmd) => quantum::run(cmd),

@@ -7,6 +7,7 @@
 pub mod balance;
 pub mod family;
 pub mod manipulator;
+pub mod margins;
 pub mod metrics;
 pub mod pendulum;
 pub mod plant_name;

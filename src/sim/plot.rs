@@ -540,3 +540,78 @@ impl Figure for Heat<'_> {
         Ok(())
     }
 }
+
+/// One panel of a bar chart: its axis label and one bar per series (`None`: no bar, e.g. a
+/// controller that fails at the situation itself; drawn as a cross at 0).
+pub type Bars = (String, Vec<Option<f64>>);
+
+/// Bars side by side, one panel per entry of `panels` (each with its own scale), the series
+/// (e.g. controllers) in the same colours in every panel (`qfi margins --plot`).
+pub fn plot_bars(path: &Path, title: &str, series: &[String], panels: &[Bars]) -> Result<(), PlotError> {
+    let size = (900u32, 220 * panels.len().max(1) as u32 + 60 + 18 * series.len() as u32);
+    save(path, size, &BarFigure { title, series, panels })
+}
+
+struct BarFigure<'a> {
+    title: &'a str,
+    series: &'a [String],
+    panels: &'a [Bars],
+}
+
+impl Figure for BarFigure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, plotters::coord::Shift>) -> Result<(), PlotError>
+    where
+        DB::ErrorType: 'static,
+    {
+        let err = |e: DrawingAreaErrorKind<DB::ErrorType>| PlotError::Backend(e.to_string());
+        root.fill(&WHITE).map_err(err)?;
+        let root = root.titled(self.title, ("sans-serif", 18)).map_err(err)?;
+        let legend_height = 18 * self.series.len() as u32 + 10;
+        let (chart_area, legend) = root.split_vertically(root.dim_in_pixel().1.saturating_sub(legend_height));
+        let n = self.series.len().max(1);
+        for (area, (label, bars)) in chart_area.split_evenly((self.panels.len().max(1), 1)).iter().zip(self.panels) {
+            let top = bars.iter().flatten().copied().filter(|v| v.is_finite()).fold(1e-12, f64::max) * 1.1;
+            let mut chart = ChartBuilder::on(area)
+                .margin(10)
+                .x_label_area_size(10)
+                .y_label_area_size(70)
+                .build_cartesian_2d(-0.5..(n as f64 - 0.5), 0.0..top)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(0)
+                .y_desc(label.as_str())
+                .label_style(("sans-serif", 12))
+                .draw()
+                .map_err(err)?;
+            for (i, bar) in bars.iter().enumerate() {
+                let color = PALETTE[i % PALETTE.len()];
+                let x = i as f64;
+                match bar {
+                    Some(v) if v.is_finite() => {
+                        chart
+                            .draw_series(std::iter::once(Rectangle::new(
+                                [(x - 0.35, 0.0), (x + 0.35, *v)],
+                                color.filled(),
+                            )))
+                            .map_err(err)?;
+                    }
+                    _ => {
+                        chart
+                            .draw_series(std::iter::once(Cross::new((x, 0.0), 6, color.stroke_width(2))))
+                            .map_err(err)?;
+                    }
+                }
+            }
+        }
+        for (i, name) in self.series.iter().enumerate() {
+            let color = PALETTE[i % PALETTE.len()];
+            let y = 5 + 18 * i as i32;
+            legend.draw(&Rectangle::new([(20, y), (34, y + 12)], color.filled())).map_err(err)?;
+            legend.draw(&Text::new(name.clone(), (42, y), ("sans-serif", 12))).map_err(err)?;
+        }
+        root.present().map_err(err)?;
+        Ok(())
+    }
+}

@@ -24,6 +24,7 @@ mod link_faults;
 mod malformed;
 mod manipulator_control;
 mod manipulator_dynamics;
+mod margins;
 mod matlab;
 mod pendulum_plant;
 mod pendulum_scenario;
