@@ -325,6 +325,9 @@ fn finish<S: Catalogue>(
                 });
                 cell[&mean_key] = json!(r.compared_mean);
                 cell[&ci_key] = json!(r.compared_ci95);
+                if let Some(tv) = r.kp_variation_mean {
+                    cell["kp_tv_mean"] = json!(tv);
+                }
                 cell
             })
             .collect();

@@ -52,6 +52,8 @@ pub struct BalanceRow {
     pub saturation_fraction_mean: f64,
     pub gain_mean: Option<Gains>,
     pub gain_sd_mean: Option<Gains>,
+    /// The applied gains' total variation per second, mean over all runs.
+    pub gain_tv_mean: Option<Gains>,
     pub qubit_bound_fraction_mean: Option<f64>,
     /// The comparison with `--reference` (absent on the reference's own rows).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -106,6 +108,7 @@ pub fn summarise(
         saturation_fraction_mean: all(&|m: &BalanceMetrics| m.saturation_fraction),
         gain_mean: gains(|m| m.gain_mean),
         gain_sd_mean: gains(|m| m.gain_sd),
+        gain_tv_mean: gains(|m| m.gain_tv),
         qubit_bound_fraction_mean: (!qubits.is_empty()).then(|| mean_sd(&qubits).0),
         reference: None,
     }
@@ -296,7 +299,7 @@ pub fn markdown(rows: &[BalanceRow]) -> String {
     if let Some(k) = &sweep {
         s.push_str(&format!("| {k} "));
     }
-    s.push_str("| situation | controller | failures | failure rate [95 % CI] | settled | ISE (rad²·s) [95 % CI] | IAE (rad·s) [95 % CI] | max \\|θ\\| (°) | entropy plant | entropy controller | effort (N²·s) | no rule fired | saturated | kp sd / mean | qubits at 0 or 1 |");
+    s.push_str("| situation | controller | failures | failure rate [95 % CI] | settled | ISE (rad²·s) [95 % CI] | IAE (rad·s) [95 % CI] | max \\|θ\\| (°) | entropy plant | entropy controller | effort (N²·s) | no rule fired | saturated | kp sd / mean | kp TV (1/s) | qubits at 0 or 1 |");
     if let Some(r) = &reference {
         s.push_str(&format!(" vs {r} |"));
     }
@@ -304,7 +307,7 @@ pub fn markdown(rows: &[BalanceRow]) -> String {
     if sweep.is_some() {
         s.push_str("|---");
     }
-    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+    s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
     if reference.is_some() {
         s.push_str("---|");
     }
@@ -323,7 +326,7 @@ pub fn markdown(rows: &[BalanceRow]) -> String {
             _ => "—".into(),
         };
         s.push_str(&format!(
-            "| {} | {} | {}/{} | {}–{} | {}/{} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {}/{} | {}–{} | {}/{} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             r.situation,
             r.controller,
             r.failures,
@@ -341,6 +344,7 @@ pub fn markdown(rows: &[BalanceRow]) -> String {
             no_rule,
             percent(r.saturation_fraction_mean),
             kp_cv,
+            r.gain_tv_mean.map_or("—".into(), |g| num(g.kp, 1)),
             r.qubit_bound_fraction_mean.map_or("—".into(), percent),
         ));
         if reference.is_some() {
@@ -348,7 +352,7 @@ pub fn markdown(rows: &[BalanceRow]) -> String {
         }
         s.push('\n');
     }
-    s.push_str("\nISE and IAE: means over the runs that did not fail, with the mean's 95 % interval (Student's t); failure rate: the 95 % Wilson interval; settled: |θ| ≤ 1° over the last 20 % of the run. Diagnostics (means over all runs): the fraction of samples at which each FC fired no rule, the fraction with |u| at its limit, the applied kp's within-run standard deviation over its mean, and the QFI gate's qubits with probability 0 or 1.");
+    s.push_str("\nISE and IAE: means over the runs that did not fail, with the mean's 95 % interval (Student's t); failure rate: the 95 % Wilson interval; settled: |θ| ≤ 1° over the last 20 % of the run. Diagnostics (means over all runs): the fraction of samples at which each FC fired no rule, the fraction with |u| at its limit, the applied kp's within-run standard deviation over its mean and its total variation per second (Σ|Δkp| / t: how fast the gain moves; 0 for a fixed PID), and the QFI gate's qubits with probability 0 or 1.");
     if reference.is_some() {
         s.push_str(" Against the reference, on the same seeds: Fisher's exact test on failures, Mann–Whitney U on the ISE of the seeds both kept up, two-sided; `better` or `worse` only where p < 0.05.");
     }

@@ -224,6 +224,8 @@ pub struct ManipulatorMetrics {
     pub saturation_fraction: f64,
     pub gain_mean: Vec<Gains>,
     pub gain_sd: Vec<Gains>,
+    /// Per joint, each applied gain's total variation per second (Σ|Δg| / t_end).
+    pub gain_tv: Vec<Gains>,
     pub qubit_bound_fraction: Option<f64>,
 }
 
@@ -242,6 +244,7 @@ impl ManipulatorMetrics {
             .gains_list(&self.gain_sd)
             .opt_num(self.qubit_bound_fraction)
             .list(&self.no_rule_fraction)
+            .gains_list(&self.gain_tv)
             .into_vec()
     }
 
@@ -262,6 +265,7 @@ impl ManipulatorMetrics {
             gain_sd: f.gains_list()?,
             qubit_bound_fraction: f.opt_num()?,
             no_rule_fraction: f.list()?,
+            gain_tv: f.gains_list()?,
         };
         f.end(m)
     }
@@ -386,6 +390,7 @@ pub fn simulate_arm(
     let d = diagnostics.finish();
     (m.no_rule_fraction, m.saturation_fraction, m.gain_mean, m.gain_sd, m.qubit_bound_fraction) =
         (d.no_rule_fraction, d.saturation_fraction, d.gain_mean, d.gain_sd, d.qubit_bound_fraction);
+    m.gain_tv = d.gain_variation.iter().map(|v| super::run::per_second(*v, m.t_end)).collect();
     let target = arm.end_effector(&s.target_q);
     m.position_error_m =
         if x.iter().all(|v| v.is_finite()) { (arm.end_effector(&x[..n]) - target).norm() } else { f64::NAN };
@@ -806,6 +811,10 @@ impl RunMetrics for ManipulatorMetrics {
     fn t_end(&self) -> f64 {
         self.t_end
     }
+
+    fn kp_variation(&self) -> Option<f64> {
+        (!self.gain_tv.is_empty()).then(|| self.gain_tv.iter().map(|g| g.kp).sum::<f64>() / self.gain_tv.len() as f64)
+    }
 }
 
 #[cfg(test)]
@@ -828,6 +837,7 @@ mod tests {
             saturation_fraction: 0.01,
             gain_mean: vec![g(1.0), g(2.0)],
             gain_sd: vec![g(0.5)],
+            gain_tv: vec![g(0.25), g(4.0), g(1e300)],
             qubit_bound_fraction: Some(0.0),
         };
         for m in [full, ManipulatorMetrics::default()] {

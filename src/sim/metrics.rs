@@ -63,6 +63,9 @@ pub struct BalanceMetrics {
     pub gain_mean: Option<Gains>,
     /// The within-run standard deviations of the applied gains (`None` without a PID).
     pub gain_sd: Option<Gains>,
+    /// Each applied gain's total variation per second, Σ|g(k) − g(k−1)| / t_end: how fast the
+    /// gains move (0 for a fixed PID); `None` without a PID.
+    pub gain_tv: Option<Gains>,
     /// For QFI: the fraction of the gate's qubits whose probability was exactly 0 or 1 (no
     /// superposition); `None` without a gate.
     pub qubit_bound_fraction: Option<f64>,
@@ -100,6 +103,7 @@ impl BalanceMetrics {
             .opt_gains(self.gain_sd)
             .opt_num(self.qubit_bound_fraction)
             .list(&self.no_rule_fraction)
+            .opt_gains(self.gain_tv)
             .into_vec()
     }
 
@@ -131,6 +135,7 @@ impl BalanceMetrics {
             gain_sd: f.opt_gains()?,
             qubit_bound_fraction: f.opt_num()?,
             no_rule_fraction: f.list()?,
+            gain_tv: f.opt_gains()?,
         };
         f.end(m)
     }
@@ -161,6 +166,7 @@ mod tests {
             saturation_fraction: 0.01,
             gain_mean: Some(Gains { kp: 1.0, kd: 2.0, ki: 3.0 }),
             gain_sd: None,
+            gain_tv: Some(Gains { kp: 2838.5, kd: -0.0, ki: f64::NAN }),
             qubit_bound_fraction: Some(0.0),
         };
         for m in [full, BalanceMetrics::default()] {

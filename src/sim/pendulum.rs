@@ -190,6 +190,8 @@ pub struct PendulumMetrics {
     /// The time means of the gains the PID applied (`None` without a PID): the gains of the
     /// `mean-gains:` baseline.
     pub gain_mean: Option<Gains>,
+    /// Each applied gain's total variation per second (Σ|Δg| / t_end; `None` without a PID).
+    pub gain_tv: Option<Gains>,
 }
 
 impl RunMetrics for PendulumMetrics {
@@ -205,6 +207,10 @@ impl RunMetrics for PendulumMetrics {
 
     fn t_end(&self) -> f64 {
         self.t_end
+    }
+
+    fn kp_variation(&self) -> Option<f64> {
+        self.gain_tv.map(|g| g.kp)
     }
 }
 
@@ -236,6 +242,7 @@ pub fn simulate_pendulum(
     let mut m = PendulumMetrics { t_end: s.duration, ..PendulumMetrics::default() };
     let (fail, mut saturated) = (s.fail_theta_deg.to_radians(), 0usize);
     let (mut gain_sum, mut gain_samples) = ([0.0; 3], 0usize);
+    let (mut last_gains, mut variation) = (None::<[f64; 3]>, [0.0; 3]);
     let samples = s.samples();
     'run: for k in 0..samples {
         let t = k as f64 * s.ts;
@@ -243,9 +250,14 @@ pub fn simulate_pendulum(
         let torque = if u[0].is_finite() { u[0].clamp(-s.plant.u_max, s.plant.u_max) } else { 0.0 };
         saturated += usize::from(torque.abs() >= s.plant.u_max);
         if let Some((g, _)) = controller.pid_state() {
-            for (sum, v) in gain_sum.iter_mut().zip([g.kp, g.kd, g.ki]) {
+            let now = [g.kp, g.kd, g.ki];
+            for (sum, v) in gain_sum.iter_mut().zip(now) {
                 *sum += v;
             }
+            for ((tv, last), v) in variation.iter_mut().zip(last_gains.unwrap_or(now)).zip(now) {
+                *tv += (v - last).abs();
+            }
+            last_gains = Some(now);
             gain_samples += 1;
         }
         let w = gauss(&mut disturbance, s.disturbance);
@@ -272,6 +284,8 @@ pub fn simulate_pendulum(
     m.saturation_fraction = saturated as f64 / samples.max(1) as f64;
     let n = gain_samples as f64;
     m.gain_mean = (gain_samples > 0).then(|| Gains { kp: gain_sum[0] / n, kd: gain_sum[1] / n, ki: gain_sum[2] / n });
+    m.gain_tv = (gain_samples > 0)
+        .then(|| super::run::per_second(Gains { kp: variation[0], kd: variation[1], ki: variation[2] }, m.t_end));
     RunOutput { metrics: m, trace }
 }
 
@@ -496,6 +510,7 @@ impl Catalogue for PendulumLoop {
             .num(m.t_end)
             .num(m.saturation_fraction)
             .opt_gains(m.gain_mean)
+            .opt_gains(m.gain_tv)
             .into_vec()
     }
 
@@ -510,6 +525,7 @@ impl Catalogue for PendulumLoop {
             t_end: f.num()?,
             saturation_fraction: f.num()?,
             gain_mean: f.opt_gains()?,
+            gain_tv: f.opt_gains()?,
         };
         f.end(m)
     }

@@ -26,6 +26,8 @@ pub struct CellStats {
     /// NaN when every run failed.
     pub compared_mean: f64,
     pub compared_ci95: [f64; 2],
+    /// The applied kp's total variation per second, mean over every run (`None` without it).
+    pub kp_variation_mean: Option<f64>,
 }
 
 impl CellStats {
@@ -40,6 +42,10 @@ impl CellStats {
             failure_ci95: [lo, hi],
             compared_mean: mean_sd(&kept).0,
             compared_ci95: [a, b],
+            kp_variation_mean: {
+                let v: Vec<f64> = runs.iter().filter_map(RunMetrics::kp_variation).collect();
+                (!v.is_empty()).then(|| mean_sd(&v).0)
+            },
         }
     }
 

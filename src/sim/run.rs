@@ -25,6 +25,9 @@ pub struct DiagnosticsRecorder {
     /// Per PID: Welford's running mean and sum of squared deviations of each gain.
     gains: Vec<[(f64, f64); 3]>,
     gain_samples: usize,
+    /// Per PID: each gain at the last sample, and the sum of its changes' sizes.
+    last_gains: Vec<[f64; 3]>,
+    variation: Vec<[f64; 3]>,
     qubits: usize,
     qubits_at_bound: usize,
 }
@@ -37,6 +40,8 @@ pub struct Diagnostics {
     /// Per PID (empty without one).
     pub gain_mean: Vec<Gains>,
     pub gain_sd: Vec<Gains>,
+    /// Per PID: each applied gain's total variation over the run, Σ|g(k) − g(k−1)|.
+    pub gain_variation: Vec<Gains>,
     pub qubit_bound_fraction: Option<f64>,
 }
 
@@ -57,8 +62,15 @@ impl DiagnosticsRecorder {
         let mut pids = 0;
         let n = (self.gain_samples + 1) as f64;
         for (k, g) in gains.into_iter().enumerate() {
+            let new = [g.kp, g.kd, g.ki];
             if self.gains.len() <= k {
                 self.gains.push([(0.0, 0.0); 3]);
+                self.last_gains.push(new);
+                self.variation.push([0.0; 3]);
+            }
+            for ((sum, last), x) in self.variation[k].iter_mut().zip(self.last_gains[k].iter_mut()).zip(new) {
+                *sum += (x - *last).abs();
+                *last = x;
             }
             for (acc, x) in self.gains[k].iter_mut().zip([g.kp, g.kd, g.ki]) {
                 // Exact for constant gains: the mean of a fixed PID's gains is its gains.
@@ -99,6 +111,7 @@ impl DiagnosticsRecorder {
             saturation_fraction: self.saturated as f64 / self.actuator_samples.max(1) as f64,
             gain_mean: self.gains.iter().map(|[p, d, i]| Gains { kp: p.0, kd: d.0, ki: i.0 }).collect(),
             gain_sd: self.gains.iter().map(|&[p, d, i]| Gains { kp: sd(p), kd: sd(d), ki: sd(i) }).collect(),
+            gain_variation: self.variation.iter().map(|&[kp, kd, ki]| Gains { kp, kd, ki }).collect(),
             qubit_bound_fraction: (self.qubits > 0).then(|| self.qubits_at_bound as f64 / self.qubits as f64),
         }
     }
@@ -111,8 +124,15 @@ impl BalanceMetrics {
         self.saturation_fraction = d.saturation_fraction;
         self.gain_mean = d.gain_mean.first().copied();
         self.gain_sd = d.gain_sd.first().copied();
+        self.gain_tv = d.gain_variation.first().map(|v| per_second(*v, self.t_end));
         self.qubit_bound_fraction = d.qubit_bound_fraction;
     }
+}
+
+/// A total variation over a run of `t_end` seconds, per second.
+pub fn per_second(v: Gains, t_end: f64) -> Gains {
+    let t = if t_end > 0.0 { t_end } else { 1.0 };
+    Gains { kp: v.kp / t, kd: v.kd / t, ki: v.ki / t }
 }
 
 /// The per-sample record of a run (the `--out` CSV).

@@ -48,6 +48,11 @@ pub trait RunMetrics {
     fn failed(&self) -> bool;
     /// Time of failure, or the run's end (s).
     fn t_end(&self) -> f64;
+    /// The applied kp's total variation per second (the mean over joints for several), or
+    /// `None` when the run had no PID or its plant does not record it.
+    fn kp_variation(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// Running: a plant family's closed loop, one run of a (situation, controller, seed).
@@ -355,6 +360,10 @@ impl RunMetrics for BalanceMetrics {
             6 => self.entropy_controller,
             _ => unreachable!("metric {i} is not one of the cart-pole's {} terms", Self::TERMS.len()),
         }
+    }
+
+    fn kp_variation(&self) -> Option<f64> {
+        self.gain_tv.map(|g| g.kp)
     }
 
     fn failed(&self) -> bool {

@@ -269,3 +269,43 @@ fn the_report_matches_its_golden_file() {
         }
     }
 }
+
+/// `gain_tv` (issue #34): each applied gain's total variation per second. A fixed PID's is 0 on
+/// every plant; QFI's is what its trace's kp column says, Σ|Δkp| over the samples / t_end.
+#[test]
+fn gain_tv_is_zero_for_fixed_gains_and_the_traces_variation_for_qfi() {
+    for (plant, spec) in [
+        ("cartpole", "pid:kb/cartpole/pid-s1.json"),
+        ("pendulum", "pid:20,2,1"),
+        ("manipulator", "pid:kb/manipulator/arm-pid.json"),
+    ] {
+        let o = qfi(&["simulate", "--plant", plant, "--controller", spec, "--set", "duration=1", "--json"]);
+        assert!(o.status.success(), "{plant}: {}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+        let tv = &v["metrics"]["gain_tv"];
+        let all: Vec<&serde_json::Value> =
+            if tv.is_array() { tv.as_array().unwrap().iter().collect() } else { vec![tv] };
+        assert!(!all.is_empty(), "{plant}: {v}");
+        for g in all {
+            for k in ["kp", "kd", "ki"] {
+                assert_eq!(g[k].as_f64(), Some(0.0), "{plant}: {g}");
+            }
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("qfi.csv");
+    let spec = "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@kb/cartpole/qfi.json";
+    let o = qfi(&["simulate", "--situation", "S3", "--controller", spec, "--json", "--out", csv.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let kp_col = lines.next().unwrap().split(',').position(|c| c == "kp").unwrap();
+    let kp: Vec<f64> = lines.map(|l| l.split(',').nth(kp_col).unwrap().parse().unwrap()).collect();
+    // The trace's last row repeats the final state with the last gains: no change.
+    let variation: f64 = kp.windows(2).map(|w| (w[1] - w[0]).abs()).sum();
+    let t_end = v["metrics"]["t_end"].as_f64().unwrap();
+    let tv = v["metrics"]["gain_tv"]["kp"].as_f64().unwrap();
+    assert!(tv > 100.0, "{tv}");
+    assert!((tv - variation / t_end).abs() <= 1e-9 * tv, "{tv} vs {}", variation / t_end);
+}

@@ -300,6 +300,7 @@ fn metrics_only_runs_equal_full_runs() {
             saturation_fraction: 0.0,
             gain_mean: None,
             gain_sd: None,
+            gain_tv: None,
             qubit_bound_fraction: None,
             ..m.clone()
         };
