@@ -190,6 +190,9 @@ fn show(a: ShowArgs) -> Result<(), CliError> {
     let active_rules: usize =
         engine.blocks.iter().filter(|b| b.enabled).flat_map(|b| &b.rules).filter(|r| r.weight != 0.0).count();
     let names = engine.names();
+    // What each output attains over the input box (sampled, corners and term points included).
+    let reach = qfi::fuzzy::reach::sample(&engine, qfi::fuzzy::reach::DEFAULT_POINTS);
+    let attained = |i: usize| reach.ranges.get(i).copied().flatten();
     if a.json {
         let terms = |ts: &[qfi::fuzzy::Term]| -> Vec<serde_json::Value> {
             ts.iter()
@@ -207,8 +210,9 @@ fn show(a: ShowArgs) -> Result<(), CliError> {
             "inputs": engine.inputs.iter().map(|v| json!({
                 "name": v.name, "range": [fmt_scalar(v.min), fmt_scalar(v.max)], "terms": terms(&v.terms)
             })).collect::<Vec<_>>(),
-            "outputs": engine.outputs.iter().map(|v| json!({
+            "outputs": engine.outputs.iter().enumerate().map(|(i, v)| json!({
                 "name": v.name, "range": [fmt_scalar(v.min), fmt_scalar(v.max)],
+                "attained": attained(i).map(|(lo, hi)| [lo, hi]),
                 "defuzzifier": v.defuzzifier.map(|d| d.to_string()),
                 "aggregation": v.aggregation.map(|s| s.to_string()),
                 "terms": terms(&v.terms)
@@ -224,6 +228,7 @@ fn show(a: ShowArgs) -> Result<(), CliError> {
             "active_rule_count": active_rules,
             "grid_cells": grid_cells,
             "grid_fast_path": grid.is_some(),
+            "attained_samples": reach.samples,
         });
         return emit(None, &format!("{v}\n"));
     }
@@ -241,7 +246,7 @@ fn show(a: ShowArgs) -> Result<(), CliError> {
         );
         write_terms(&mut s, &v.terms);
     }
-    for v in &engine.outputs {
+    for (i, v) in engine.outputs.iter().enumerate() {
         let _ = writeln!(
             s,
             "  output {:<16} [{}, {}]  {} terms, {}",
@@ -251,6 +256,17 @@ fn show(a: ShowArgs) -> Result<(), CliError> {
             v.terms.len(),
             v.defuzzifier.map_or("no defuzzifier".to_string(), |d| describe_defuzzifier(&engine, d))
         );
+        let _ = match attained(i) {
+            Some((lo, hi)) => writeln!(
+                s,
+                "         attains [{}, {}] over the inputs' box ({} points sampled){}",
+                fmt_scalar(lo),
+                fmt_scalar(hi),
+                reach.samples,
+                if lo < 0.0 { "; negative somewhere" } else { "" }
+            ),
+            None => writeln!(s, "         no finite value over the inputs' box ({} points sampled)", reach.samples),
+        };
         write_terms(&mut s, &v.terms);
     }
     for b in &engine.blocks {

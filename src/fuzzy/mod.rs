@@ -32,6 +32,7 @@ pub mod grid;
 pub mod hedge;
 pub mod norm;
 pub mod op;
+pub mod reach;
 pub mod rule;
 pub mod semantics;
 pub mod syntax;

@@ -176,3 +176,52 @@ fn bad_input_is_one_line_and_exit_code_2() {
     assert_eq!(qfi(&["kb", "frobnicate"]).status.code(), Some(2));
     assert_eq!(qfi(&["kb", "show"]).status.code(), Some(2));
 }
+
+/// `kb show` says what each output attains over the inputs' box (issue #34): for the shipped
+/// cart-pole KBs (Sugeno, triangular partitions, so each output is multilinear between term
+/// peaks and its extremes sit on the sampled points) no input drawn at random gets outside it,
+/// and the sampled extremes are attained; KB2's kp reaches below zero, as the issue found.
+#[test]
+fn kb_show_reports_the_range_each_output_attains() {
+    use rand::{RngExt, SeedableRng};
+    let dir = tempfile::tempdir().unwrap();
+    for kb in ["kb/cartpole/kb1.json", "kb/cartpole/kb2.json"] {
+        let o = qfi(&["kb", "show", kb, "--json"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let ranges: Vec<(f64, f64)> = v["inputs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|i| {
+                (i["range"][0].as_str().unwrap().parse().unwrap(), i["range"][1].as_str().unwrap().parse().unwrap())
+            })
+            .collect();
+        let attained: Vec<(f64, f64)> = v["outputs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|o| (o["attained"][0].as_f64().unwrap(), o["attained"][1].as_f64().unwrap()))
+            .collect();
+        let mut rng = rand::rngs::StdRng::seed_from_u64(34);
+        let mut csv = "e,de,ie\n".to_string();
+        for _ in 0..3000 {
+            let row: Vec<String> = ranges.iter().map(|&(lo, hi)| format!("{}", rng.random_range(lo..=hi))).collect();
+            csv += &(row.join(",") + "\n");
+        }
+        let input = dir.path().join("rows.csv");
+        std::fs::write(&input, csv).unwrap();
+        let o = qfi(&["kb", "eval", kb, "--input", input.to_str().unwrap(), "--decimals", "12"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = String::from_utf8_lossy(&o.stdout).into_owned();
+        for line in text.lines().skip(1) {
+            let y: Vec<f64> = line.split_whitespace().skip(3).map(|t| t.parse().unwrap()).collect();
+            for (g, (&y, &(lo, hi))) in y.iter().zip(&attained).enumerate() {
+                assert!(y >= lo - 1e-9 && y <= hi + 1e-9, "{kb} output {g}: {y} outside [{lo}, {hi}]");
+            }
+        }
+        if kb.ends_with("kb2.json") {
+            assert!(attained[0].0 < 0.0, "{attained:?}");
+        }
+    }
+}
