@@ -445,6 +445,11 @@ fn optimize(a: RemoteArgs) -> Result<(), CliError> {
             "--criterion: entropy_plant is not measured on a remote run (the host does not know the plant)",
         ));
     }
+    if criterion.aggregate() != qfi::sco::criterion::Aggregate::Mean {
+        return Err(CliError::bad(
+            "--criterion: worst(…) and cvar(…) combine a design's runs; a remote candidate is judged on one session",
+        ));
+    }
     let opts = host_options(&a.send, a.timeout_ms, a.handshake_ms, a.spin, a.keep_warm_us)?;
     let reset = reset_params(&a.reset)?;
     if a.cycles == Some(0) || !(a.duration.is_finite() && a.duration > 0.0) {

@@ -1,6 +1,11 @@
 //! Design criteria: weighted sums of run metrics, written `ise+ise_dtheta`,
 //! `iae+iae_dtheta`, `ise+0.01*control_effort`, …, minimised. The paper's thermodynamic
 //! criterion adds the controller's entropy production, `ise+2e-4*entropy_controller`.
+//!
+//! A design judges a candidate over situations × noise seeds (and design variants); by default
+//! the criterion is averaged over them. For a design that must hold in its worst cases,
+//! `worst(EXPR)` takes the largest penalised value and `cvar(A, EXPR)` the mean of the worst
+//! fraction A of them (the conditional value at risk: `cvar(0.2, ise)` averages the worst 20 %).
 //! A criterion is parsed once, against the metric names of its scenario's runs
 //! ([`RunMetrics::TERMS`]: the cart-pole's by default, the manipulator's for
 //! `Criterion<ManipulatorMetrics>`); an unknown name is refused then.
@@ -16,14 +21,50 @@ use crate::sim::scenario::RunMetrics;
 /// into `M::TERMS`.
 pub struct Criterion<M: RunMetrics = BalanceMetrics> {
     terms: Vec<(f64, usize)>,
+    aggregate: Aggregate,
     text: String,
     metrics: PhantomData<fn(&M)>,
+}
+
+/// How a design combines a candidate's penalised values over its runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Aggregate {
+    /// Their mean (the default).
+    Mean,
+    /// The largest.
+    Worst,
+    /// The mean of the largest fraction `alpha` (at least one run), alpha in (0, 1].
+    Cvar(f64),
+}
+
+impl Aggregate {
+    /// Combines `scores` (in run order; reordered by the tail aggregates).
+    pub fn combine(self, scores: &mut [f64]) -> f64 {
+        if scores.is_empty() {
+            return 0.0;
+        }
+        match self {
+            // Summed in run order, as the mean always was.
+            Aggregate::Mean => scores.iter().sum::<f64>() / scores.len() as f64,
+            Aggregate::Worst => scores.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            Aggregate::Cvar(alpha) => {
+                scores.sort_by(|a, b| b.total_cmp(a));
+                let k = ((alpha * scores.len() as f64).ceil() as usize).clamp(1, scores.len());
+                scores[..k].iter().sum::<f64>() / k as f64
+            }
+        }
+    }
 }
 
 impl<M: RunMetrics> Criterion<M> {
     /// The value for a run that did not fail.
     pub fn value(&self, m: &M) -> f64 {
         self.terms.iter().map(|&(w, i)| w * m.term(i)).sum()
+    }
+
+    /// How the design combines the penalised values of a candidate's runs.
+    pub fn aggregate(&self) -> Aggregate {
+        self.aggregate
     }
 
     /// The terms as (weight, metric name).
@@ -46,19 +87,27 @@ impl<M: RunMetrics> Criterion<M> {
 
 impl<M: RunMetrics> Clone for Criterion<M> {
     fn clone(&self) -> Self {
-        Criterion { terms: self.terms.clone(), text: self.text.clone(), metrics: PhantomData }
+        Criterion {
+            terms: self.terms.clone(),
+            aggregate: self.aggregate,
+            text: self.text.clone(),
+            metrics: PhantomData,
+        }
     }
 }
 
 impl<M: RunMetrics> PartialEq for Criterion<M> {
     fn eq(&self, other: &Self) -> bool {
-        self.terms == other.terms && self.text == other.text
+        self.terms == other.terms && self.aggregate == other.aggregate && self.text == other.text
     }
 }
 
 impl<M: RunMetrics> fmt::Debug for Criterion<M> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("Criterion").field("terms", &self.terms().collect::<Vec<_>>()).finish()
+        f.debug_struct("Criterion")
+            .field("terms", &self.terms().collect::<Vec<_>>())
+            .field("aggregate", &self.aggregate)
+            .finish()
     }
 }
 
@@ -71,6 +120,8 @@ pub enum CriterionError {
     Term { criterion: String, term: String, terms: Vec<&'static str> },
     #[error("criterion `{0}`: weights must be finite")]
     NotFinite(String),
+    #[error("criterion `{0}`: expected worst(EXPR) or cvar(A, EXPR) with A in (0, 1]")]
+    Aggregate(String),
 }
 
 /// Parses `w₁*name₁+name₂+…` over `names`: each term's weight (1 when omitted) and index.
@@ -125,7 +176,24 @@ fn split_terms(s: &str) -> Vec<&str> {
 impl<M: RunMetrics> FromStr for Criterion<M> {
     type Err = CriterionError;
     fn from_str(s: &str) -> Result<Self, CriterionError> {
-        Ok(Criterion { terms: parse_terms(s, M::TERMS)?, text: s.to_string(), metrics: PhantomData })
+        let t = s.trim();
+        let bad = || CriterionError::Aggregate(s.to_string());
+        let (aggregate, expr) = if let Some(inner) = t.strip_prefix("worst(") {
+            (Aggregate::Worst, inner.strip_suffix(')').ok_or_else(bad)?)
+        } else if let Some(inner) = t.strip_prefix("cvar(") {
+            let inner = inner.strip_suffix(')').ok_or_else(bad)?;
+            let (alpha, expr) = inner.split_once(',').ok_or_else(bad)?;
+            let alpha: f64 = alpha.trim().parse().map_err(|_| bad())?;
+            if !(alpha > 0.0 && alpha <= 1.0) {
+                return Err(bad());
+            }
+            (Aggregate::Cvar(alpha), expr)
+        } else if t.contains('(') || t.contains(')') {
+            return Err(bad());
+        } else {
+            (Aggregate::Mean, s)
+        };
+        Ok(Criterion { terms: parse_terms(expr, M::TERMS)?, aggregate, text: s.to_string(), metrics: PhantomData })
     }
 }
 
@@ -137,6 +205,35 @@ impl<M: RunMetrics> fmt::Display for Criterion<M> {
 
 #[cfg(test)]
 mod tests {
+    use super::Aggregate;
+
+    #[test]
+    fn the_tail_aggregates_take_the_worst_runs() {
+        let runs = [3.0, 1.0, 4.0, 1.0, 5.0];
+        let of = |a: Aggregate| a.combine(&mut runs.to_vec());
+        assert_eq!(of(Aggregate::Mean), 14.0 / 5.0);
+        assert_eq!(of(Aggregate::Worst), 5.0);
+        // The worst 40 % of five runs: two of them.
+        assert_eq!(of(Aggregate::Cvar(0.4)), 4.5);
+        // At least one run; all of them at 1.
+        assert_eq!(of(Aggregate::Cvar(0.01)), 5.0);
+        assert_eq!(of(Aggregate::Cvar(1.0)), of(Aggregate::Mean));
+    }
+
+    #[test]
+    fn a_criterion_names_its_aggregate() {
+        let c: super::Criterion = "worst(ise+0.01*control_effort)".parse().unwrap();
+        assert_eq!(c.aggregate(), Aggregate::Worst);
+        assert_eq!(c.terms().collect::<Vec<_>>(), vec![(1.0, "ise"), (0.01, "control_effort")]);
+        assert_eq!(c.to_string(), "worst(ise+0.01*control_effort)");
+        let c: super::Criterion = "cvar(0.2, ise)".parse().unwrap();
+        assert_eq!(c.aggregate(), Aggregate::Cvar(0.2));
+        assert_eq!("ise".parse::<super::Criterion>().unwrap().aggregate(), Aggregate::Mean);
+        for bad in ["cvar(0, ise)", "cvar(1.5, ise)", "cvar(ise)", "worst(ise", "mean(ise)", "worst(isee)"] {
+            assert!(bad.parse::<super::Criterion>().is_err(), "{bad}");
+        }
+    }
+
     use super::*;
 
     #[test]

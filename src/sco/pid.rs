@@ -15,9 +15,9 @@ use crate::sim::scenario::Design;
 /// Builds a fresh controller for a situation, or says it cannot (`None`).
 pub type MakeController<'a, 'c, BalanceSituation> = dyn Fn(&BalanceSituation) -> Option<Box<dyn Controller + 'c>> + 'a;
 
-/// The mean criterion (failures penalised) of the controllers `make` builds, over situations ×
-/// seeds: every candidate sees the same seeds (common random numbers). Infinite when `make`
-/// cannot build one.
+/// The criterion (failures penalised) of the controllers `make` builds over situations × seeds,
+/// combined as the criterion says (the mean unless `worst(…)` or `cvar(…)`): every candidate
+/// sees the same seeds (common random numbers). Infinite when `make` cannot build one.
 pub fn mean_score<'c, S: Design>(
     scenario: &S,
     situations: &[S::Situation],
@@ -25,17 +25,15 @@ pub fn mean_score<'c, S: Design>(
     seeds: &[u64],
     make: &MakeController<'_, 'c, S::Situation>,
 ) -> f64 {
-    let mut total = 0.0;
-    let mut n = 0;
+    let mut scores = Vec::with_capacity(situations.len() * seeds.len());
     for s in situations {
         for &seed in seeds {
             let Some(mut c) = make(s) else { return f64::INFINITY };
             let m = scenario.run_controller(s, c.as_mut(), seed);
-            total += criterion.penalised(&m, S::duration(s));
-            n += 1;
+            scores.push(criterion.penalised(&m, S::duration(s)));
         }
     }
-    total / n.max(1) as f64
+    criterion.aggregate().combine(&mut scores)
 }
 
 /// How a genome codes a gain.

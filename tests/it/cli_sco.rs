@@ -135,3 +135,56 @@ fn a_situation_role_outside_the_three_is_refused() {
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(err.contains("Contingency") && err.contains("contingency"), "{err}");
 }
+
+/// A robust criterion (issue #34): `sco pid --criterion 'worst(ise)'` judges a candidate by its
+/// worst noise seed, `cvar(A, ise)` by the mean of its worst fraction A; what `simulate` makes of
+/// the gains found on those seeds says the same.
+#[test]
+fn a_tail_criterion_scores_the_worst_runs_of_a_design() {
+    let dir = tempfile::tempdir().unwrap();
+    let ise_on = |gains: &str, seed: &str| -> f64 {
+        let o =
+            qfi(&["simulate", "--situation", "S1", "--controller", &format!("pid:{gains}"), "--seed", seed, "--json"]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["metrics"]["failed"], false);
+        v["metrics"]["ise"].as_f64().unwrap()
+    };
+    for (criterion, expect) in [("worst(ise)", 1usize), ("cvar(0.5, ise)", 2), ("ise", 4)] {
+        let out = dir.path().join("pid.json");
+        let o = qfi(&[
+            "sco",
+            "pid",
+            "--situation",
+            "S1",
+            "--criterion",
+            criterion,
+            "--noise-seeds",
+            "4",
+            "--population",
+            "6",
+            "--generations",
+            "2",
+            "--quiet",
+            "--json",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["provenance"]["criterion"], criterion);
+        let mut ise: Vec<f64> = ["1", "2", "3", "4"].iter().map(|s| ise_on(out.to_str().unwrap(), s)).collect();
+        ise.sort_by(|a, b| b.total_cmp(a));
+        // The mean of the `expect` worst of the four seeds, summed in the order the tail takes them.
+        let want = ise[..expect].iter().sum::<f64>() / expect as f64;
+        let got = v["provenance"]["fitness"].as_f64().unwrap();
+        if expect == 4 {
+            assert!((got - want).abs() <= 1e-12 * want, "{criterion}: {got} vs {want}");
+        } else {
+            assert_eq!(got, want, "{criterion}");
+        }
+    }
+    let o = qfi(&["sco", "pid", "--criterion", "cvar(2, ise)", "--quiet", "--generations", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("cvar(A, EXPR) with A in (0, 1]"));
+}
