@@ -60,6 +60,12 @@ pub struct QfiArgs {
     /// Let the design see a test-only situation (for experiments; never for shipped results).
     #[arg(long)]
     pub allow_test_situation: bool,
+    /// Variants of each design situation, as `sco pid --variants` (repeatable).
+    #[arg(long = "variants", value_name = "KEY=V1,V2,…")]
+    pub variants: Vec<String>,
+    /// How far a variant may move a plant parameter (a fraction, at most 0.1).
+    #[arg(long, default_value_t = MAX_VARIANT_BAND)]
+    pub variant_band: f64,
     /// Fix the correlation (else the GA chooses it).
     #[arg(long)]
     pub correlation: Option<String>,
@@ -158,12 +164,6 @@ pub struct TeachArgs {
     /// `--coding state`: the |ė| nodes (rad/s), increasing.
     #[arg(long, value_delimiter = ',', default_value = "0,0.1,0.4,1.5")]
     pub de_nodes: Vec<f64>,
-    /// Variants of the design situation, KEY=V1,V2,… (repeatable; every combination is run):
-    /// e.g. `--variants init.theta0_deg=5,10,15 --variants init.dtheta0=-0.3,0.1,0.5`. Every
-    /// candidate is judged on all of them, and the teaching signal records all their runs, so
-    /// it covers more of the states the closed loop visits.
-    #[arg(long = "variants", value_name = "KEY=V1,V2,…")]
-    pub variants: Vec<String>,
     /// Seed the GA's first population with this PID's gains in every segment (a gains file),
     /// so the schedule found is at least as good as that fixed PID.
     #[arg(long)]
@@ -274,7 +274,21 @@ pub struct DesignArgs {
     /// Let a design step see a test-only situation (for experiments; never for shipped results).
     #[arg(long)]
     pub allow_test_situation: bool,
+    /// Variants of each design situation, KEY=V1,V2,… (repeatable; every combination is run):
+    /// e.g. `--variants init.theta0_deg=5,10,15 --variants plant.m=0.095,0.105`. Every
+    /// candidate is judged on all of them (and `sco teach`'s signal records all their runs, so it
+    /// covers more of the states the closed loop visits). A plant parameter (`plant.*`,
+    /// `arm.*`) may move at most --variant-band from the design situation's own value.
+    #[arg(long = "variants", value_name = "KEY=V1,V2,…")]
+    pub variants: Vec<String>,
+    /// How far a variant may move a plant parameter, as a fraction of the design situation's
+    /// value (at most 0.1: every test family goes further); recorded in the provenance.
+    #[arg(long, default_value_t = MAX_VARIANT_BAND)]
+    pub variant_band: f64,
 }
+
+/// The widest band a design variant may move a plant parameter by (±10 %).
+pub const MAX_VARIANT_BAND: f64 = 0.1;
 
 #[derive(Debug, Args)]
 pub struct PidArgs {
@@ -310,6 +324,22 @@ struct Design<S: Catalogue> {
 }
 
 impl DesignArgs {
+    /// Each design situation with every combination of its `--variants`.
+    fn expand<S: Catalogue>(&self, situations: Vec<S::Situation>) -> Result<Vec<S::Situation>, CliError> {
+        let mut out = Vec::new();
+        for s in situations {
+            out.extend(variants::<S>(s, &self.variants, self.variant_band)?);
+        }
+        if out.len() > 1000 {
+            return Err(CliError::bad(format!("--variants: {} design situations (at most 1000)", out.len())));
+        }
+        let ts = out.first().map(S::sample_period);
+        if out.iter().any(|s| Some(S::sample_period(s)) != ts) {
+            return Err(CliError::bad("--variants: every variant must keep the sample period (one PID has one)"));
+        }
+        Ok(out)
+    }
+
     /// `several`: whether `--situation` may list more than one; `max_default`: the gain bounds
     /// without `--max-gains`.
     fn load<S: Catalogue>(
@@ -376,8 +406,13 @@ const TEACH_MAX_GAINS: [f64; 3] = [500.0, 100.0, 100.0];
 /// ki ≤ 33), so the baseline can reach the gains the fuzzy controllers use.
 const PID_MAX_GAINS: [f64; 3] = [1000.0, 200.0, 100.0];
 
-/// The design situation and every combination of the `--variants` values.
-fn variants<S: Catalogue>(base: S::Situation, specs: &[String]) -> Result<Vec<S::Situation>, CliError> {
+/// The design situation and every combination of the `--variants` values; a plant parameter's
+/// values within `band` of the design situation's own.
+fn variants<S: Catalogue>(base: S::Situation, specs: &[String], band: f64) -> Result<Vec<S::Situation>, CliError> {
+    if !(band.is_finite() && (0.0..=MAX_VARIANT_BAND).contains(&band)) {
+        return Err(CliError::bad(format!("--variant-band: expected 0..={MAX_VARIANT_BAND}, found {band}")));
+    }
+    let own = base.clone();
     let mut out = vec![base];
     for spec in specs {
         let bad = || CliError::bad(format!("--variants `{spec}`: expected KEY=V1,V2,…"));
@@ -385,6 +420,21 @@ fn variants<S: Catalogue>(base: S::Situation, specs: &[String]) -> Result<Vec<S:
         let values: Vec<&str> = values.split(',').map(str::trim).filter(|v| !v.is_empty()).collect();
         if values.is_empty() {
             return Err(bad());
+        }
+        if key.starts_with("plant.") || key.starts_with("arm.") {
+            let Some(v0) = S::get(&own, key) else {
+                return Err(CliError::bad(format!("--variants {key}: not a number of {}", S::situation_name(&own))));
+            };
+            for v in &values {
+                let x: f64 = v.parse().map_err(|_| bad())?;
+                if (x - v0).abs() > band * v0.abs() * (1.0 + 1e-12) {
+                    return Err(CliError::bad(format!(
+                        "--variants {key}={v}: {:.1} % from the design situation's {v0}; a design variant may move a plant parameter at most ±{:.0} % (--variant-band; test families go further)",
+                        100.0 * (x - v0).abs() / v0.abs().max(f64::MIN_POSITIVE),
+                        100.0 * band
+                    )));
+                }
+            }
         }
         let mut next = Vec::new();
         for s in &out {
@@ -439,7 +489,7 @@ impl PlantCommand for TeachArgs {
                 coding
             }
         };
-        let runs = variants::<S>(situation.clone(), &a.variants)?;
+        let runs = variants::<S>(situation.clone(), &a.design.variants, a.design.variant_band)?;
         let config = a.ga.config()?;
         let problem = qfi::sco::teach::Teaching::new(
             scenario,
@@ -471,7 +521,7 @@ impl PlantCommand for TeachArgs {
             start_from: a.start_from.as_deref(),
             seed: config.seed,
             generations: result.state.generation,
-            variant_keys: &a.variants,
+            variant_keys: &a.design.variants,
         };
         let signal = problem.signal(&result.best, result.state.best_fitness, &about).map_err(CliError::bad)?;
         emit(Some(&a.out), &signal.to_csv())?;
@@ -625,9 +675,13 @@ impl PlantCommand for QfiArgs {
             max_gains: Vec::new(),
             set: a.set.clone(),
             allow_test_situation: a.allow_test_situation,
+            variants: a.variants.clone(),
+            variant_band: a.variant_band,
         };
         let Design { scenario, situations, criterion, noise, .. } =
             design.load(plant, scenario, true, PID_MAX_GAINS)?;
+        let names: Vec<String> = situations.iter().map(|s| S::situation_name(s).to_string()).collect();
+        let situations = design.expand::<S>(situations)?;
         let correlation = a
             .correlation
             .as_deref()
@@ -640,7 +694,6 @@ impl PlantCommand for QfiArgs {
         let kbs = qfi::control::read_fcs(&a.kbs, S::drives(&situations[0]))?;
         let refs: Vec<&qfi::fuzzy::Engine> = kbs.iter().collect();
         let config = a.ga.config()?;
-        let names: Vec<String> = situations.iter().map(|s| S::situation_name(s).to_string()).collect();
         let ts = S::sample_period(&situations[0]);
         let problem = QfiTuning::new(
             scenario,
@@ -674,7 +727,14 @@ impl PlantCommand for QfiArgs {
         let doc = serde_json::to_value(&best).unwrap_or_default();
         if let Some(out) = &a.out {
             let kbs: Vec<String> = a.kbs.iter().map(|p| p.display().to_string()).collect();
-            let about = QfiDesign { kbs: &kbs, situations: &names, extensions: a.extensions, seed: config.seed };
+            let about = QfiDesign {
+                kbs: &kbs,
+                situations: &names,
+                extensions: a.extensions,
+                seed: config.seed,
+                variants: &a.variants,
+                variant_band: a.variant_band,
+            };
             let (file, beside) = S::qfi_file(&best, about.provenance(&criterion, &noise, &result));
             emit(Some(out), &file)?;
             if let Some(prov) = beside {
@@ -712,6 +772,7 @@ impl PlantCommand for PidArgs {
         let Design { scenario, situations, criterion, max, noise } =
             a.design.load(plant, scenario, true, PID_MAX_GAINS)?;
         let names: Vec<String> = situations.iter().map(|s| S::situation_name(s).to_string()).collect();
+        let situations = a.design.expand::<S>(situations)?;
         let config = a.ga.config()?;
         let problem = PidTuning::new(scenario, situations, criterion, noise, max, GainCoding::Linear);
         config.check_for(&problem.genes).map_err(|e| CliError::bad(e.to_string()))?;
@@ -723,7 +784,14 @@ impl PlantCommand for PidArgs {
             return Err(interrupted(Some(result.state.generation), &a.ga.checkpoint));
         }
         let gains = problem.gains(&result.best);
-        let about = PidDesign { plant: &a.design.plant, situations: &names, max_gains: max, config: &config };
+        let about = PidDesign {
+            plant: &a.design.plant,
+            situations: &names,
+            max_gains: max,
+            config: &config,
+            variants: &a.design.variants,
+            variant_band: a.design.variant_band,
+        };
         let doc = S::gains_document(&gains, about.provenance(&problem.criterion, &problem.seeds, &result));
         if let Some(out) = &a.out {
             emit(Some(out), &(serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"))?;

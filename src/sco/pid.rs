@@ -89,6 +89,10 @@ pub struct PidDesign<'a> {
     pub situations: &'a [String],
     pub max_gains: [f64; 3],
     pub config: &'a super::GaConfig,
+    /// The `--variants` each design situation was judged with, and the band a plant
+    /// parameter's variants kept to (recorded only with variants).
+    pub variants: &'a [String],
+    pub variant_band: f64,
 }
 
 impl PidDesign<'_> {
@@ -101,7 +105,7 @@ impl PidDesign<'_> {
         seeds: &[u64],
         result: &super::GaResult,
     ) -> serde_json::Value {
-        serde_json::json!({
+        let mut p = serde_json::json!({
             "tool": format!("qfi {}", env!("CARGO_PKG_VERSION")),
             "method": "GA-tuned fixed-gain PID (qfi sco pid)",
             "plant": self.plant,
@@ -118,7 +122,12 @@ impl PidDesign<'_> {
             "evaluations": result.state.evaluations,
             "ga": self.config,
             "history": result.state.history.iter().map(|g| serde_json::json!([g.generation, g.best, g.mean])).collect::<Vec<_>>(),
-        })
+        });
+        if !self.variants.is_empty() {
+            p["variants"] = serde_json::json!(self.variants);
+            p["variant_band"] = serde_json::json!(self.variant_band);
+        }
+        p
     }
 }
 

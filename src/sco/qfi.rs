@@ -58,6 +58,10 @@ pub struct QfiDesign<'a> {
     /// Whether the GA could choose qfi's extensions (the `amplified` decoding).
     pub extensions: bool,
     pub seed: u64,
+    /// The `--variants` each design situation was judged with, and the band a plant
+    /// parameter's variants kept to (recorded only with variants).
+    pub variants: &'a [String],
+    pub variant_band: f64,
 }
 
 impl QfiDesign<'_> {
@@ -69,7 +73,7 @@ impl QfiDesign<'_> {
         seeds: &[u64],
         result: &super::GaResult,
     ) -> serde_json::Value {
-        serde_json::json!({
+        let mut p = serde_json::json!({
             "tool": format!("qfi {}", env!("CARGO_PKG_VERSION")),
             "method": "GA over the QFI gate settings (qfi sco qfi)",
             "kbs": self.kbs,
@@ -82,7 +86,12 @@ impl QfiDesign<'_> {
             "fitness": result.state.best_fitness,
             "generations": result.state.generation,
             "history": result.state.history.iter().map(|g| [g.best, g.mean]).collect::<Vec<_>>(),
-        })
+        });
+        if !self.variants.is_empty() {
+            p["variants"] = serde_json::json!(self.variants);
+            p["variant_band"] = serde_json::json!(self.variant_band);
+        }
+        p
     }
 }
 

@@ -188,3 +188,55 @@ fn a_tail_criterion_scores_the_worst_runs_of_a_design() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("cvar(A, EXPR) with A in (0, 1]"));
 }
+
+/// Design variants (issue #34): a design may judge its candidates on its situations' own
+/// plant parameters moved within a declared band of at most ±10 % (every test family goes
+/// further), recorded in the provenance; a variant past the band is refused in one line.
+#[test]
+fn design_variants_keep_a_plant_parameter_within_its_band() {
+    let dir = tempfile::tempdir().unwrap();
+    let ts = dir.path().join("ts.csv").to_str().unwrap().to_string();
+    let o = qfi(&[
+        "sco",
+        "pid",
+        "--variants",
+        "plant.m=0.095,0.105",
+        "--variant-band",
+        "0.05",
+        "--population",
+        "4",
+        "--generations",
+        "1",
+        "--noise-seeds",
+        "1",
+        "--quiet",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["provenance"]["variants"], serde_json::json!(["plant.m=0.095,0.105"]));
+    assert_eq!(v["provenance"]["variant_band"], 0.05);
+    // Without variants the provenance says nothing of them (the shipped files' bytes).
+    let o = qfi(&["sco", "pid", "--population", "4", "--generations", "1", "--noise-seeds", "1", "--quiet", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["provenance"].get("variants").is_none());
+    for (args, expected) in [
+        (
+            vec!["sco", "pid", "--variants", "plant.m=0.106", "--variant-band", "0.05"],
+            "6.0 % from the design situation's 0.1",
+        ),
+        (
+            vec!["sco", "qfi", "--kbs", "kb/cartpole/kb1.json,kb/cartpole/kb2.json", "--variants", "plant.l=0.6"],
+            "at most ±10 %",
+        ),
+        (vec!["sco", "teach", "--variants", "plant.k=0.5", "--out", &ts], "at most ±10 %"),
+        (vec!["sco", "pid", "--variant-band", "0.2"], "--variant-band: expected 0..=0.1"),
+        (vec!["sco", "pid", "--variants", "ts=0.005,0.01"], "keep the sample period"),
+    ] {
+        let o = qfi(&[&args[..], &["--quiet", "--generations", "1", "--population", "4"]].concat());
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(expected), "expected `{expected}` in {err}");
+    }
+}
