@@ -364,15 +364,19 @@ fn plan<S: Catalogue>(a: &mut ReportArgs, plant: PlantName, scenario: S) -> Resu
     for name in &a.situations {
         bases.push(load_situation(plant, &scenario, "--situations", name, &a.set, None)?);
     }
-    let family = family.map(|(drawn, family, count)| {
-        bases.extend(drawn);
-        (family, count)
-    });
-    for s in bases.iter_mut().skip(a.situations.len()) {
-        for kv in &a.set {
-            S::set(s, kv).map_err(|e| CliError::bad(e.flagged("--set")))?;
+    // A family's situations (`--situations` is refused beside it) take `--set` after the draw.
+    let family = match family {
+        None => None,
+        Some((drawn, family, count)) => {
+            for mut s in drawn {
+                for kv in &a.set {
+                    S::set(&mut s, kv).map_err(|e| CliError::bad(e.flagged("--set")))?;
+                }
+                bases.push(s);
+            }
+            Some((family, count))
         }
-    }
+    };
     let joints = S::joints(&bases[0]);
     if let Some(s) = bases.iter().find(|s| S::joints(s) != joints) {
         return Err(CliError::bad(format!(

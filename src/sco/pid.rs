@@ -36,6 +36,15 @@ pub fn mean_score<'c, S: Design>(
     criterion.aggregate().combine(&mut scores)
 }
 
+/// Records a design's `--variants` and their band in its provenance `p` (nothing without
+/// variants, so a design without them keeps its bytes).
+pub fn with_variants(p: &mut serde_json::Value, variants: &[String], band: f64) {
+    if !variants.is_empty() {
+        p["variants"] = serde_json::json!(variants);
+        p["variant_band"] = serde_json::json!(band);
+    }
+}
+
 /// How a genome codes a gain.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum GainCoding {
@@ -123,10 +132,7 @@ impl PidDesign<'_> {
             "ga": self.config,
             "history": result.state.history.iter().map(|g| serde_json::json!([g.generation, g.best, g.mean])).collect::<Vec<_>>(),
         });
-        if !self.variants.is_empty() {
-            p["variants"] = serde_json::json!(self.variants);
-            p["variant_band"] = serde_json::json!(self.variant_band);
-        }
+        with_variants(&mut p, self.variants, self.variant_band);
         p
     }
 }

@@ -87,10 +87,7 @@ impl QfiDesign<'_> {
             "generations": result.state.generation,
             "history": result.state.history.iter().map(|g| [g.best, g.mean]).collect::<Vec<_>>(),
         });
-        if !self.variants.is_empty() {
-            p["variants"] = serde_json::json!(self.variants);
-            p["variant_band"] = serde_json::json!(self.variant_band);
-        }
+        super::pid::with_variants(&mut p, self.variants, self.variant_band);
         p
     }
 }

@@ -168,13 +168,13 @@ impl Family {
             .situation(&self.base)
             .map_err(|e| FamilyError::Base { base: self.base.clone(), message: e.to_string() })?;
         let mut probe = base.clone();
-        check::<S>(&self.draws, &mut probe, "draws")?;
+        walk::<S>(&self.draws, &mut probe, None, &mut Vec::new(), "draws")?;
         let mut rng = StdRng::seed_from_u64(self.seed);
         let mut out = Vec::with_capacity(count);
         for k in 1..=count {
             let mut s = base.clone();
             let mut drawn = Vec::new();
-            apply::<S>(&self.draws, &mut s, &mut rng, &mut drawn, "draws")?;
+            walk::<S>(&self.draws, &mut s, Some(&mut rng), &mut drawn, "draws")?;
             let about = format!(
                 "drawn from family {} (seed {}, #{k}) on {}: {}",
                 self.name,
@@ -338,11 +338,14 @@ fn value<S: Catalogue>(
     })
 }
 
-/// Applies every draw with `rng`, noting `key=value` of each in `drawn`.
-fn apply<S: Catalogue>(
+/// Applies every draw to `s`, noting `key=value` of each in `drawn`: with `rng`, one draw of
+/// the family; without, every draw at its low end and every group of every `one_of` in turn
+/// (going on from the first), so that an unknown field or an impossible value is refused
+/// before any run.
+fn walk<S: Catalogue>(
     list: &[Draw],
     s: &mut S::Situation,
-    rng: &mut StdRng,
+    mut rng: Option<&mut StdRng>,
     drawn: &mut Vec<String>,
     at: &str,
 ) -> Result<(), FamilyError> {
@@ -350,40 +353,27 @@ fn apply<S: Catalogue>(
         let at = format!("{at}[{i}]");
         match d {
             Draw::Set { key, from } => {
-                let v = value::<S>(s, key, from, Some(rng), &at)?;
+                let v = value::<S>(s, key, from, rng.as_deref_mut(), &at)?;
                 set::<S>(s, key, &v, &at)?;
                 drawn.push(format!("{key}={v}"));
             }
-            Draw::OneOf(groups) => {
-                let g = rng.random_range(0..groups.len());
-                apply::<S>(&groups[g], s, rng, drawn, &format!("{at}.one_of[{g}]"))?;
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Tries every draw at its low end on `s`, and every group of every `one_of` (going on from
-/// the first), so that an unknown field or an impossible value is refused before any run.
-fn check<S: Catalogue>(list: &[Draw], s: &mut S::Situation, at: &str) -> Result<(), FamilyError> {
-    for (i, d) in list.iter().enumerate() {
-        let at = format!("{at}[{i}]");
-        match d {
-            Draw::Set { key, from } => {
-                let v = value::<S>(s, key, from, None, &at)?;
-                set::<S>(s, key, &v, &at)?;
-            }
-            Draw::OneOf(groups) => {
-                let mut first = None;
-                for (g, group) in groups.iter().enumerate() {
-                    let mut probe = s.clone();
-                    check::<S>(group, &mut probe, &format!("{at}.one_of[{g}]"))?;
-                    first.get_or_insert(probe);
+            Draw::OneOf(groups) => match rng.as_deref_mut() {
+                Some(r) => {
+                    let g = r.random_range(0..groups.len());
+                    walk::<S>(&groups[g], s, Some(r), drawn, &format!("{at}.one_of[{g}]"))?;
                 }
-                if let Some(p) = first {
-                    *s = p;
+                None => {
+                    let mut first = None;
+                    for (g, group) in groups.iter().enumerate() {
+                        let mut probe = s.clone();
+                        walk::<S>(group, &mut probe, None, drawn, &format!("{at}.one_of[{g}]"))?;
+                        first.get_or_insert(probe);
+                    }
+                    if let Some(p) = first {
+                        *s = p;
+                    }
                 }
-            }
+            },
         }
     }
     Ok(())

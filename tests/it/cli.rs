@@ -179,8 +179,8 @@ fn bad_input_is_one_line_and_exit_code_2() {
 
 /// `kb show` says what each output attains over the inputs' box (issue #34): for the shipped
 /// cart-pole KBs (Sugeno, triangular partitions, so each output is multilinear between term
-/// peaks and its extremes sit on the sampled points) no input drawn at random gets outside it,
-/// and the sampled extremes are attained; KB2's kp reaches below zero, as the issue found.
+/// peaks and its extremes sit on the sampled points) no input drawn at random gets outside it;
+/// KB2's kp reaches below zero, as the issue found.
 #[test]
 fn kb_show_reports_the_range_each_output_attains() {
     use rand::{RngExt, SeedableRng};
