@@ -78,6 +78,11 @@ pub struct QfiArgs {
     /// value).
     #[arg(long)]
     pub extensions: bool,
+    /// Let the GA choose a first-order low-pass on each fused gain among these time constants
+    /// (seconds; 0: none) — qfi's extension, not the paper's: the gains then follow the state,
+    /// not the sensor noise that reaches them through the FCs. Default: none (the paper's gate).
+    #[arg(long, value_name = "TAU,…", value_delimiter = ',')]
+    pub gain_filters: Vec<f64>,
     #[command(flatten)]
     pub ga: GaArgs,
     /// Write the gate config here (atomically); for one loop its provenance goes beside it
@@ -104,6 +109,11 @@ pub struct TrainArgs {
     /// none fires, its KB outputs the TS's mean gains, a constant). Sugeno only.
     #[arg(long)]
     pub complete: bool,
+    /// Each gain's stated maximum KP,KD,KI: every stage keeps every gain the KB can output in
+    /// [0, max] [default: the bounds the teaching signal records (`# max_gains:`, as `sco teach`
+    /// writes them), else its largest value of each gain].
+    #[arg(long, value_name = "KP,KD,KI", value_delimiter = ',')]
+    pub gain_max: Vec<f64>,
     /// Write the KB (native JSON) here, atomically, only when the whole chain finished.
     #[arg(long)]
     pub out: PathBuf,
@@ -585,6 +595,11 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
         max_rows: a.max_rows,
         margin: a.margin,
         complete: a.complete,
+        gain_max: match a.gain_max.as_slice() {
+            [] => None,
+            [p, d, i] => Some([*p, *d, *i]),
+            _ => return Err(CliError::bad("--gain-max: expected three positive numbers KP,KD,KI")),
+        },
     };
     config.check().map_err(|e| {
         // Each setting by the flag the user typed.
@@ -664,7 +679,7 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
 
 impl PlantCommand for QfiArgs {
     fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
-        use qfi::gate::Correlation;
+        use qfi::gate::{Correlation, MAX_GAIN_FILTER_S};
         use qfi::sco::qfi::{ALL_DECODINGS, CORRELATIONS, PAPER_DECODINGS, QfiDesign, QfiTuning};
         let a = self;
         let design = DesignArgs {
@@ -704,10 +719,16 @@ impl PlantCommand for QfiArgs {
             correlation,
             a.max_lag,
             if a.extensions { &ALL_DECODINGS } else { &PAPER_DECODINGS },
-        );
+        )
+        .with_gain_filters(a.gain_filters.clone());
+        if let Some(bad) = a.gain_filters.iter().find(|t| !(t.is_finite() && (0.0..=MAX_GAIN_FILTER_S).contains(*t))) {
+            return Err(CliError::bad(format!(
+                "--gain-filters: expected time constants in [0, {MAX_GAIN_FILTER_S}] s, found {bad}"
+            )));
+        }
         // Every correlation the GA may pick must fit the KBs.
         for (i, _) in CORRELATIONS.iter().enumerate().filter(|(_, c)| correlation.is_none_or(|f| f == **c)) {
-            let probe = problem.config(&[0.0, i as f64, 1.0, 0.0, 1.0, 1.0, 1.0]);
+            let probe = problem.config(&[0.0, i as f64, 1.0, 0.0, 1.0, 1.0, 1.0, 0.0]);
             S::check_qfi(&probe, kbs.len(), ts).map_err(|e| {
                 let fix = if correlation.is_none() { " (a --correlation that fits them fixes it)" } else { "" };
                 CliError::bad(format!("--kbs: {e}{fix}"))
@@ -734,6 +755,7 @@ impl PlantCommand for QfiArgs {
                 seed: config.seed,
                 variants: &a.variants,
                 variant_band: a.variant_band,
+                gain_filters: problem.gain_filters(),
             };
             let (file, beside) = S::qfi_file(&best, about.provenance(&criterion, &noise, &result));
             emit(Some(out), &file)?;

@@ -100,6 +100,10 @@ pub fn export(
     let _ = writeln!(h, "    int head[3][{fcs}], len[3][{fcs}];");
     let _ = writeln!(h, "    double kp, kd, ki;     /* the fused gains of the last step */");
     let _ = writeln!(h, "    double fc[{fcs}][3];      /* each FC's (kp, kd, ki) at the last step */");
+    let filter = (config.gain_filter_s > 0.0).then(|| ts / (config.gain_filter_s + ts));
+    if filter.is_some() {
+        let _ = writeln!(h, "    int filtered;          /* the gains' low-pass holds a value */");
+    }
     let _ = writeln!(h, "}} {name}_state;\n");
     let _ = writeln!(h, "/* Starts (or restarts) the controller at rest. */\nvoid {name}_init({name}_state *s);");
     let _ = writeln!(
@@ -127,6 +131,9 @@ pub fn export(
     let _ = writeln!(c, "void {name}_init({name}_state *s) {{");
     let _ = writeln!(c, "    int g, k;\n    s->started = 0;\n    s->prev_e = 0.0;\n    s->de = 0.0;\n    s->ie = 0.0;");
     let _ = writeln!(c, "    s->kp = 0.0;\n    s->kd = 0.0;\n    s->ki = 0.0;");
+    if filter.is_some() {
+        let _ = writeln!(c, "    s->filtered = 0;");
+    }
     let _ = writeln!(
         c,
         "    for (g = 0; g < 3; g++)\n        for (k = 0; k < {fcs}; k++) {{\n            s->head[g][k] = 0;\n            s->len[g][k] = 0;\n            s->fc[k][g] = 0.0;\n        }}\n}}\n"
@@ -261,6 +268,18 @@ pub fn export(
         }
     }
     let _ = writeln!(c, "        gains[g] = q_q[g] * out;\n    }}");
+    if let Some(a) = filter {
+        let _ = writeln!(
+            c,
+            "    /* qfi's extension: the fused gains' first-order low-pass (tau = {} s), from the last step's. */",
+            config.gain_filter_s
+        );
+        let _ = writeln!(
+            c,
+            "    if (s->filtered) {{\n        const q_real prev[3] = {{(q_real)s->kp, (q_real)s->kd, (q_real)s->ki}};\n        for (g = 0; g < 3; g++) gains[g] = prev[g] + {} * (gains[g] - prev[g]);\n    }}\n    s->filtered = 1;",
+            lit(a)
+        );
+    }
     let _ = writeln!(c, "    s->kp = (double)gains[0];\n    s->kd = (double)gains[1];\n    s->ki = (double)gains[2];");
     let _ = writeln!(c, "    /* The PID: a NaN command applies no force. */");
     let _ = writeln!(c, "    raw = gains[0] * e + gains[1] * de + gains[2] * ie;");

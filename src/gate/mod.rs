@@ -54,13 +54,14 @@ pub enum Correlation {
     SpaceTime4,
 }
 
+/// The longest time constant of the fused gains' low-pass ([`GateConfig::gain_filter_s`]).
+pub const MAX_GAIN_FILTER_S: f64 = 10.0;
+
 /// Why a gate config was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GateError {
     #[error("unknown correlation `{0}` (expected spatial, temporal, spacetime or spacetime4)")]
     UnknownCorrelation(String),
-    #[error("dt: {dt} s is not a whole number of control samples ({ts} s)")]
-    Lag { dt: f64, ts: f64 },
     #[error("the QFI gate needs at least one FC")]
     NoFc,
     #[error("{correlation:?} correlation needs at least 2 FCs, found {fcs}")]
@@ -75,6 +76,8 @@ pub enum GateError {
     Range { gain: usize, lo: f64, hi: f64 },
     #[error("q: scaling factors must be finite and non-negative")]
     Scaling,
+    #[error("gain_filter_s: expected a time constant in [0, {MAX_GAIN_FILTER_S}] s, found {0}")]
+    GainFilter(f64),
     #[error("ts: expected a positive number of seconds, found {0}")]
     SamplePeriod(f64),
     /// A window or lag longer than [`crate::limits::MAX_GATE_HISTORY`] samples.
@@ -133,7 +136,10 @@ pub struct GateConfig {
     #[serde(default = "default_window")]
     pub window: usize,
     pub correlation: Correlation,
-    /// Δt of the temporal correlations, in seconds (a whole number of control samples).
+    /// Δt of the temporal correlations, in seconds; the gate realises it as the nearest whole
+    /// number of control samples (half-way rounds up), so the same config runs at any sample
+    /// period (a design's own Δt is a whole number of its samples). Spatial correlation reads
+    /// no lag.
     pub dt: f64,
     pub measurement: Measurement,
     pub decoding: Decoding,
@@ -144,6 +150,16 @@ pub struct GateConfig {
     /// Seed of sampled measurements.
     #[serde(default)]
     pub seed: u64,
+    /// Time constant τ (s) of a first-order low-pass on each fused gain — qfi's extension, not
+    /// the paper's: `k ← k + a·(k_fused − k)` with `a = ts / (τ + ts)`, started at the first
+    /// fused value; 0 (the default, the paper's gate): none. It keeps the gains following the
+    /// state rather than the sensor noise that reaches them through the FCs.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub gain_filter_s: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 fn default_window() -> usize {
@@ -164,6 +180,7 @@ impl GateConfig {
             q: ranges.map(|r| r.1),
             ranges,
             seed: 1,
+            gain_filter_s: 0.0,
         }
     }
 
@@ -173,10 +190,9 @@ impl GateConfig {
         if !(ts.is_finite() && ts > 0.0) {
             return Err(GateError::SamplePeriod(ts));
         }
+        // Δt is realised as the nearest whole number of samples (Gate::new), so a gate designed
+        // at one sample period runs at another.
         let steps = self.dt / ts;
-        if (steps - steps.round()).abs() > 1e-9 {
-            return Err(GateError::Lag { dt: self.dt, ts });
-        }
         if steps.round() > crate::limits::MAX_GATE_HISTORY as f64 {
             return Err(GateError::History { what: "dt / ts", samples: steps.round() });
         }
@@ -212,6 +228,9 @@ impl GateConfig {
         if !self.q.iter().all(|q| q.is_finite() && *q >= 0.0) {
             return Err(GateError::Scaling);
         }
+        if !(self.gain_filter_s.is_finite() && (0.0..=MAX_GAIN_FILTER_S).contains(&self.gain_filter_s)) {
+            return Err(GateError::GainFilter(self.gain_filter_s));
+        }
         Ok(())
     }
 
@@ -246,6 +265,10 @@ pub struct Stage {
 pub struct Gate {
     pub config: GateConfig,
     lag: usize,
+    /// The fused gains' low-pass: its coefficient `ts / (τ + ts)` (`None`: no filter) and the
+    /// gains it holds (`None` until the first fusion).
+    filter: Option<f64>,
+    filtered: Option<[f64; 3]>,
     /// Per gain, per FC: the past normalised gains, newest last.
     history: [Vec<History>; 3],
     rng: StdRng,
@@ -273,8 +296,11 @@ impl Gate {
         let rng = StdRng::seed_from_u64(config.seed);
         let history = std::array::from_fn(|_| vec![History::new(keep); fcs]);
         let states = 1usize << config.qubits(fcs).min(16);
+        let filter = (config.gain_filter_s > 0.0).then(|| ts / (config.gain_filter_s + ts));
         Gate {
             lag,
+            filter,
+            filtered: None,
             history,
             rng,
             last_qubits: (0, 0),
@@ -292,6 +318,18 @@ impl Gate {
         self.history.iter_mut().for_each(|h| h.iter_mut().for_each(History::clear));
         self.rng = StdRng::seed_from_u64(self.config.seed);
         self.last_qubits = (0, 0);
+        self.filtered = None;
+    }
+
+    /// The fused gains through the low-pass, when the config has one.
+    fn smooth(&mut self, out: [f64; 3]) -> [f64; 3] {
+        let Some(a) = self.filter else { return out };
+        let k = match self.filtered {
+            Some(prev) => [0, 1, 2].map(|g| prev[g] + a * (out[g] - prev[g])),
+            None => out,
+        };
+        self.filtered = Some(k);
+        k
     }
 
     /// The qubits the last fusion encoded (all gains) and how many had p exactly 0 or 1.
@@ -315,7 +353,7 @@ impl Gate {
             *o = self.config.q[g] * self.decide(&p, &qubit);
             (self.p, self.qubit) = (p, qubit);
         }
-        out
+        self.smooth(out)
     }
 
     /// [`Gate::fuse`] recording every stage, on the state vector (the reference path).
@@ -332,7 +370,7 @@ impl Gate {
             out[g] = stage.output;
             stages[g] = Some(stage);
         }
-        (out, stages.map(|s| s.unwrap_or_else(unreachable_stage)))
+        (self.smooth(out), stages.map(|s| s.unwrap_or_else(unreachable_stage)))
     }
 
     /// Step 1: normalises gain `g` of every FC into its history.

@@ -195,8 +195,10 @@ impl Tunable {
                 .iter()
                 .map(|s| match *s {
                     Slot::Constant { output, .. } => {
+                        // A gain: within its output's range, never below 0.
                         let o = &base.outputs[output];
-                        Gene::Real { lo: o.min, hi: o.max }
+                        let lo = o.min.max(0.0);
+                        Gene::Real { lo, hi: o.max.max(lo) }
                     }
                     Slot::Choice { block, rule, conclusion } => {
                         let c = &base.blocks[block].rules[rule].consequent[conclusion];

@@ -44,6 +44,7 @@ pub fn gate_options(x: &[f64], ts: f64, correlation: Option<Correlation>, decodi
         ranges: [(0.0, 1.0); 3],
         q: [1.0; 3],
         seed: 1,
+        gain_filter_s: 0.0,
     }
 }
 
@@ -62,6 +63,8 @@ pub struct QfiDesign<'a> {
     /// parameter's variants kept to (recorded only with variants).
     pub variants: &'a [String],
     pub variant_band: f64,
+    /// The low-pass time constants the GA chose among (recorded when not the paper's `[0]`).
+    pub gain_filters: &'a [f64],
 }
 
 impl QfiDesign<'_> {
@@ -88,6 +91,9 @@ impl QfiDesign<'_> {
             "history": result.state.history.iter().map(|g| [g.best, g.mean]).collect::<Vec<_>>(),
         });
         super::pid::with_variants(&mut p, self.variants, self.variant_band);
+        if self.gain_filters != [0.0] && !self.gain_filters.is_empty() {
+            p["gain_filters_s"] = serde_json::json!(self.gain_filters);
+        }
         p
     }
 }
@@ -104,6 +110,9 @@ pub struct QfiTuning<'e, S: QfiScenario = BalanceLoop> {
     pub correlation: Option<Correlation>,
     /// The decodings the GA chooses among.
     pub decodings: &'static [Decoding],
+    /// The time constants of the fused gains' low-pass the GA chooses among
+    /// ([`GateConfig::gain_filter_s`]; `[0]`, the paper's gate: none, and no gene).
+    gain_filters: Vec<f64>,
     genes: Vec<Gene>,
 }
 
@@ -122,20 +131,63 @@ impl<'e, S: QfiScenario> QfiTuning<'e, S> {
     ) -> Self {
         let mut genes = option_genes(max_lag, decodings).to_vec();
         genes.extend(S::scaling(&kbs).bounds.map(|(lo, hi)| Gene::Real { lo, hi }));
-        QfiTuning { scenario, kbs, situations, criterion, seeds, correlation, decodings, genes }
+        QfiTuning {
+            scenario,
+            kbs,
+            situations,
+            criterion,
+            seeds,
+            correlation,
+            decodings,
+            gain_filters: vec![0.0],
+            genes,
+        }
+    }
+
+    /// Lets the GA choose the fused gains' low-pass among `filters` (time constants in s, 0:
+    /// none; qfi's extension): one more gene when there are several. Empty keeps the paper's.
+    pub fn with_gain_filters(mut self, filters: Vec<f64>) -> Self {
+        if filters.is_empty() {
+            return self;
+        }
+        if self.gain_filters.len() > 1 {
+            self.genes.pop();
+        }
+        if filters.len() > 1 {
+            self.genes.push(Gene::Int { lo: 0, hi: filters.len() as i64 - 1 });
+        }
+        self.gain_filters = filters;
+        self
+    }
+
+    /// The low-pass time constants the GA chooses among.
+    pub fn gain_filters(&self) -> &[f64] {
+        &self.gain_filters
     }
 
     /// The genomes of the default settings with each correlation: direct encoding, Δt = 10
     /// samples, the first decoding, the default scaling.
     pub fn starts(&self) -> Vec<Vec<f64>> {
         let q = S::scaling(&self.kbs).defaults;
-        (0..CORRELATIONS.len()).map(|c| vec![0.0, c as f64, 10.0, 0.0, q[0], q[1], q[2]]).collect()
+        let filter = self.gain_filters.len() > 1;
+        (0..CORRELATIONS.len())
+            .map(|c| {
+                let mut x = vec![0.0, c as f64, 10.0, 0.0, q[0], q[1], q[2]];
+                x.extend(filter.then_some(0.0));
+                x
+            })
+            .collect()
     }
 
     /// The settings a genome encodes.
     pub fn config(&self, x: &[f64]) -> S::Config {
         let ts = self.situations.first().map_or(0.005, S::sample_period);
-        S::qfi_config(&self.kbs, gate_options(x, ts, self.correlation, self.decodings), [x[4], x[5], x[6]])
+        let mut options = gate_options(x, ts, self.correlation, self.decodings);
+        options.gain_filter_s = match self.gain_filters.as_slice() {
+            [one] => *one,
+            many => many[(x[7] as usize).min(many.len() - 1)],
+        };
+        S::qfi_config(&self.kbs, options, [x[4], x[5], x[6]])
     }
 
     /// Mean criterion over situations × seeds (failures penalised).
@@ -158,8 +210,10 @@ where
     }
 
     fn fingerprint(&self) -> String {
+        let filters =
+            if self.gain_filters == [0.0] { String::new() } else { format!(" gain_filters={:?}", self.gain_filters) };
         format!(
-            "qfi-tuning {:?} kbs={} situations={:?} criterion={} seeds={:?} correlation={:?} decodings={:?} genes={:?}",
+            "qfi-tuning {:?} kbs={} situations={:?} criterion={} seeds={:?} correlation={:?} decodings={:?} genes={:?}{filters}",
             self.scenario,
             self.kbs.iter().map(|k| k.name.as_str()).collect::<Vec<_>>().join(","),
             self.situations.iter().map(|s| serde_json::to_string(s).unwrap_or_default()).collect::<Vec<_>>(),

@@ -87,6 +87,9 @@ pub struct Teaching<S: Design = BalanceLoop> {
     pub seeds: Vec<u64>,
     pub coding: Coding,
     pub gain_coding: GainCoding,
+    /// Each gain's upper bound (the schedule's gains are in `[0, max]`; the signal records it as
+    /// `max_gains`, the KB chain's default bound).
+    pub max: [f64; 3],
     joints: usize,
     genes: Vec<Gene>,
 }
@@ -106,7 +109,7 @@ impl<S: Design> Teaching<S> {
         coding.check()?;
         let joints = situations.first().map_or(1, S::joints);
         let genes = (0..coding.triples() * joints).flat_map(|_| gain_coding.genes(max)).collect();
-        Ok(Teaching { scenario, situations, criterion, seeds, coding, gain_coding, joints, genes })
+        Ok(Teaching { scenario, situations, criterion, seeds, coding, gain_coding, max, joints, genes })
     }
 
     /// The PIDs the schedule drives.
@@ -240,6 +243,7 @@ impl<S: Design> Teaching<S> {
         if !about.variant_keys.is_empty() {
             meta.push(("variant_keys".into(), about.variant_keys.join(" ")));
         }
+        meta.push(("max_gains".into(), self.max.map(fmt_scalar).join(",")));
         meta.extend(self.schedule_meta(x, joint));
         TeachingSignal { rows: Vec::new(), meta }
     }

@@ -97,6 +97,11 @@ pub struct TrainConfig {
     /// completes the grid, giving every cell the consequents of the nearest rated rule, so
     /// that some rule fires for every input (inputs are locked to their ranges).
     pub complete: bool,
+    /// Each gain's stated maximum (`None`: the bounds the teaching signal records as `max_gains`,
+    /// else its own largest value of each gain). Every
+    /// stage keeps every consequent, and so every gain the KB can output, in `[0, max]`: a gain
+    /// schedule with a negative gain is not a physical PID.
+    pub gain_max: Option<[f64; 3]>,
 }
 
 impl Default for TrainConfig {
@@ -113,6 +118,7 @@ impl Default for TrainConfig {
             max_rows: 3000,
             margin: 0.0,
             complete: false,
+            gain_max: None,
         }
     }
 }
@@ -128,6 +134,8 @@ pub enum TrainConfigError {
     Margin(f64),
     /// `complete` is only for the Sugeno model.
     CompleteNeedsSugeno,
+    /// A stated gain maximum that is not a positive number.
+    GainMax(f64),
 }
 
 impl TrainConfigError {
@@ -140,6 +148,7 @@ impl TrainConfigError {
             TrainConfigError::MaxRows(_) => "max_rows",
             TrainConfigError::Margin(_) => "margin",
             TrainConfigError::CompleteNeedsSugeno => "complete",
+            TrainConfigError::GainMax(_) => "gain_max",
         }
     }
 
@@ -152,6 +161,7 @@ impl TrainConfigError {
             TrainConfigError::MaxRows(n) => format!("expected at least 10, found {n}"),
             TrainConfigError::Margin(m) => format!("expected a fraction in [0, 10], found {m}"),
             TrainConfigError::CompleteNeedsSugeno => "only for the sugeno model".into(),
+            TrainConfigError::GainMax(v) => format!("expected three positive numbers, found {v}"),
         }
     }
 }
@@ -186,6 +196,9 @@ impl TrainConfig {
         if self.complete && self.model != Model::Sugeno {
             return Err(TrainConfigError::CompleteNeedsSugeno);
         }
+        if let Some(v) = self.gain_max.into_iter().flatten().find(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(TrainConfigError::GainMax(v));
+        }
         Ok(())
     }
 }
@@ -198,6 +211,9 @@ pub struct Data {
     pub x_range: [(f64, f64); 3],
     pub y_range: [(f64, f64); 3],
     pub y_mean: [f64; 3],
+    /// The interval each gain of the KB stays in: `[0, stated maximum]`, by default `[0, the
+    /// TS's largest value]` ([`Data::with_gain_max`]).
+    pub gain_bounds: [(f64, f64); 3],
 }
 
 /// Why the KB chain stopped.
@@ -210,6 +226,9 @@ pub enum TrainError {
     /// Stage 2 kept no rule at the threshold (a lower threshold keeps more).
     #[error("rule rating kept no rule (lower the threshold)")]
     NoRuleKept,
+    /// The signal's `# max_gains:` line is not three positive numbers.
+    #[error("the teaching signal's `# max_gains: {0}`: expected three positive numbers KP,KD,KI")]
+    RecordedMaxGains(String),
     #[error(transparent)]
     Ga(#[from] GaError),
 }
@@ -231,16 +250,38 @@ impl Data {
             spread(lo, hi)
         };
         let n = y.len() as f64;
+        let y_range = [0, 1, 2].map(|j| range(&y, j));
         let widen = |(lo, hi): (f64, f64)| {
             if margin > 0.0 { (lo - margin * (hi - lo), hi + margin * (hi - lo)) } else { (lo, hi) }
         };
         Ok(Data {
             x_range: [0, 1, 2].map(|j| widen(range(&x, j))),
-            y_range: [0, 1, 2].map(|j| range(&y, j)),
+            y_range,
             y_mean: [0, 1, 2].map(|j| y.iter().map(|r| r[j]).sum::<f64>() / n),
+            gain_bounds: y_range.map(|(_, hi)| (0.0, hi.max(MIN_GAIN_SPAN))),
             x,
             y,
         })
+    }
+
+    /// The data with each gain bounded by `[0, max]` (a stated maximum) instead of the TS's
+    /// largest value.
+    pub fn with_gain_max(mut self, max: [f64; 3]) -> Data {
+        self.gain_bounds = max.map(|m| (0.0, m.max(MIN_GAIN_SPAN)));
+        self
+    }
+
+    /// The range the consequent levels and GA3's genes span for output `j`: the TS's range of
+    /// it within the gain's bounds (of positive width).
+    pub fn level_range(&self, j: usize) -> (f64, f64) {
+        let (blo, bhi) = self.gain_bounds[j];
+        let (lo, hi) = (self.y_range[j].0.clamp(blo, bhi), self.y_range[j].1.clamp(blo, bhi));
+        if hi - lo < 1e-9 { ((lo - 1e-3).max(blo), (hi + 1e-3).min(bhi)) } else { (lo, hi) }
+    }
+
+    /// `v` within output `j`'s gain bounds.
+    pub fn bound(&self, j: usize, v: f64) -> f64 {
+        v.clamp(self.gain_bounds[j].0, self.gain_bounds[j].1)
     }
 
     /// FNV-1a (64-bit) of every row's values (their bits): what a checkpoint of a GA on these
@@ -259,6 +300,23 @@ impl Data {
         Data { x: pick(&self.x), y: pick(&self.y), ..self.clone() }
     }
 }
+
+/// The gains' upper bounds a teaching signal records (`max_gains: KP,KD,KI`, as `sco teach`
+/// writes them: the bounds its schedule's gains were found in), when it records three positive
+/// numbers (refused otherwise).
+pub fn recorded_max_gains(signal: &TeachingSignal) -> Result<Option<[f64; 3]>, TrainError> {
+    let Some((_, text)) = signal.meta.iter().find(|(k, _)| k == "max_gains") else { return Ok(None) };
+    let bad = || TrainError::RecordedMaxGains(text.clone());
+    let v: Vec<f64> = text.split(',').map(|x| x.trim().parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad())?;
+    match v.as_slice() {
+        [p, d, i] if v.iter().all(|x| x.is_finite() && *x > 0.0) => Ok(Some([*p, *d, *i])),
+        _ => Err(bad()),
+    }
+}
+
+/// The narrowest bounds a gain may have: a TS whose largest gain is (about) zero still leaves
+/// the KB an interval of positive width.
+const MIN_GAIN_SPAN: f64 = 2e-3;
 
 /// A grid KB under construction: term peaks per input, kept cells and their consequents.
 #[derive(Debug, Clone, PartialEq)]
@@ -488,7 +546,7 @@ fn place_peaks(g: &mut Grid, base: &Grid, x: &[f64]) -> usize {
 
 /// The index of the consequent level nearest to `v` for output `j`.
 fn nearest_level(data: &Data, levels: usize, j: usize, v: f64) -> f64 {
-    let (lo, hi) = data.y_range[j];
+    let (lo, hi) = data.level_range(j);
     (((v - lo) / (hi - lo) * (levels - 1) as f64).round()).clamp(0.0, (levels - 1) as f64)
 }
 
@@ -571,8 +629,8 @@ pub fn mutual_information(g: &Grid, data: &Data) -> f64 {
     total
 }
 
-/// Adam on the consequents of the kept cells (the Sugeno parameters); returns the error after
-/// each epoch.
+/// Adam on the consequents of the kept cells (the Sugeno parameters), each step projected onto
+/// the gains' bounds ([`Data::gain_bounds`]); returns the error after each epoch.
 pub fn backprop(g: &mut Grid, cells: &[usize], data: &Data, epochs: usize) -> Vec<f64> {
     let n = data.x.len() as f64;
     let scale = data.y_range.map(|(lo, hi)| hi - lo);
@@ -604,7 +662,8 @@ pub fn backprop(g: &mut Grid, cells: &[usize], data: &Data, epochs: usize) -> Ve
                 v[k][j] = b2 * v[k][j] + (1.0 - b2) * gr * gr;
                 let mh = m[k][j] / (1.0 - b1.powi(epoch as i32));
                 let vh = v[k][j] / (1.0 - b2.powi(epoch as i32));
-                g.z[c][j] -= lr * scale[j] * mh / (vh.sqrt() + eps);
+                // Projected onto the gain's bounds: a KB's gains stay physical.
+                g.z[c][j] = data.bound(j, g.z[c][j] - lr * scale[j] * mh / (vh.sqrt() + eps));
             }
         }
     }
@@ -761,6 +820,11 @@ pub fn train(
 ) -> Result<Option<(Engine, TrainReport)>, TrainError> {
     config.check()?;
     let full = Data::with_margin(signal, config.margin)?;
+    let recorded = if config.gain_max.is_some() { None } else { recorded_max_gains(signal)? };
+    let full = match config.gain_max.or(recorded) {
+        Some(max) => full.with_gain_max(max),
+        None => full,
+    };
     let data = full.strided(config.max_rows);
     let stage_config = |k: usize| GaConfig {
         generations: config.generations[k],
@@ -787,7 +851,11 @@ pub fn train(
     let error_ga1 = grid1.error(&data);
 
     // Rule rating on the whole TS.
-    let (rating, means) = grid1.rate(&full);
+    let (rating, mut means) = grid1.rate(&full);
+    // A TS measured elsewhere may hold a gain outside the bounds; the KB's do not.
+    for z in &mut means {
+        *z = [0, 1, 2].map(|j| full.bound(j, z[j]));
+    }
     let best = rating.iter().copied().fold(0.0, f64::max);
     let threshold = match config.threshold {
         Some(t) => t,
@@ -813,7 +881,8 @@ pub fn train(
     if cells.is_empty() {
         return Err(TrainError::NoRuleKept);
     }
-    let mut grid = Grid { kept: Some(kept), z: means, ..grid1 };
+    let default = [0, 1, 2].map(|j| full.bound(j, grid1.default[j]));
+    let mut grid = Grid { kept: Some(kept), z: means, default, ..grid1 };
     let error_rating = grid.error(&data);
     if config.model != Model::Sugeno {
         let mut stages = stages;
@@ -834,7 +903,11 @@ pub fn train(
 
     // GA2: consequent levels.
     let levels: Vec<[f64; 3]> = (0..config.levels)
-        .map(|k| full.y_range.map(|(lo, hi)| lo + (hi - lo) * k as f64 / (config.levels - 1) as f64))
+        .map(|k| {
+            [0, 1, 2]
+                .map(|j| full.level_range(j))
+                .map(|(lo, hi)| lo + (hi - lo) * k as f64 / (config.levels - 1) as f64)
+        })
         .collect();
     let nearest = |j: usize, v: f64| nearest_level(&full, config.levels, j, v);
     let ga2 = Ga2 {
@@ -857,7 +930,8 @@ pub fn train(
     let mut genes3 = vec![Gene::Real { lo: 0.05, hi: 0.95 }; interior];
     for _ in &cells {
         for j in 0..3 {
-            genes3.push(Gene::Real { lo: full.y_range[j].0, hi: full.y_range[j].1 });
+            let (lo, hi) = full.level_range(j);
+            genes3.push(Gene::Real { lo, hi });
         }
     }
     let ga3 = Ga3 { data: &data, base: grid.clone(), cells: cells.clone(), refine: config.refine, genes: genes3 };
@@ -1012,7 +1086,7 @@ pub fn to_level_engine(
     let mut engine =
         to_engine(&Grid { kept: Some((0..g.cells()).map(|c| cells.contains(&c)).collect()), ..g.clone() }, "kb");
     for j in 0..3 {
-        let (lo, hi) = data.y_range[j];
+        let (lo, hi) = data.level_range(j);
         let step = (hi - lo) / (levels - 1) as f64;
         let out = &mut engine.outputs[j];
         out.terms.clear();
@@ -1035,7 +1109,7 @@ pub fn to_level_engine(
                 for k in 0..levels {
                     out.terms.push(Term::new(
                         format!("L{k}"),
-                        Shape::Ramp { start: data.y_mean[j], end: lo + step * k as f64 },
+                        Shape::Ramp { start: data.bound(j, data.y_mean[j]), end: lo + step * k as f64 },
                     ));
                 }
             }
@@ -1157,6 +1231,9 @@ pub fn document(
         }
         if config.complete {
             settings.insert("complete".into(), serde_json::json!("nearest rated rule"));
+        }
+        if let Some(max) = config.gain_max {
+            settings.insert("gain_max".into(), serde_json::json!(max));
         }
     }
     let criterion = signal.meta.iter().find(|(k, _)| k == "criterion").map(|(_, v)| v.clone());

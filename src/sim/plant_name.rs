@@ -189,7 +189,7 @@ impl PlantName {
 }
 
 /// The cart-pole's report controllers ([`PlantName::report_controllers`]).
-const CARTPOLE_CONTROLLERS: [&str; 9] = [
+const CARTPOLE_CONTROLLERS: [&str; 10] = [
     "pid:kb/cartpole/pid-s1.json",
     "fc:kb/cartpole/kb1.json",
     "fc:kb/cartpole/kb2.json",
@@ -199,6 +199,7 @@ const CARTPOLE_CONTROLLERS: [&str; 9] = [
     "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@kb/cartpole/qfi.json",
     "mean-gains:qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@kb/cartpole/qfi.json",
     "pid:kb/cartpole/pid-s1s2.json",
+    "pid:kb/cartpole/pid-s1s2-cvar.json",
 ];
 
 /// The manipulator's report controllers.

@@ -220,8 +220,42 @@ fn kb_show_reports_the_range_each_output_attains() {
                 assert!(y >= lo - 1e-9 && y <= hi + 1e-9, "{kb} output {g}: {y} outside [{lo}, {hi}]");
             }
         }
-        if kb.ends_with("kb2.json") {
-            assert!(attained[0].0 < 0.0, "{attained:?}");
+    }
+    // A KB whose gain goes below zero somewhere is flagged (the demo schedule with one
+    // consequent made negative).
+    let mut doc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string("kb/demo/gain-schedule.json").unwrap()).unwrap();
+    let out = &mut doc["engine"]["outputs"][2];
+    assert_eq!(out["terms"][0]["shape"], "Constant");
+    out["range"][0] = serde_json::json!(-50.0);
+    out["terms"][0]["params"] = serde_json::json!([-40.0]);
+    let neg = dir.path().join("negative.json");
+    std::fs::write(&neg, doc.to_string()).unwrap();
+    let o = qfi(&["kb", "show", neg.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("negative somewhere"), "{text}");
+}
+
+/// Every gain schedule the project ships, sampled densely over its inputs' box (corners and every
+/// term parameter included, [`qfi::fuzzy::reach`]), outputs no negative gain: the cart-pole's
+/// KBs and each joint's KB of the arm.
+#[test]
+fn no_shipped_kb_yields_a_negative_gain() {
+    use qfi::control::{Drives, read_fcs};
+    let mut engines = Vec::new();
+    for kb in ["kb/cartpole/kb1.json", "kb/cartpole/kb2.json", "kb/demo/gain-schedule.json"] {
+        engines.extend(read_fcs(&[kb.into()], Drives::Loop).unwrap().into_iter().map(|e| (kb.to_string(), e)));
+    }
+    let arm = read_fcs(&["kb/manipulator/arm-fc.json".into()], Drives::Joints(7)).unwrap();
+    assert_eq!(arm.len(), 7);
+    engines.extend(arm.into_iter().enumerate().map(|(j, e)| (format!("arm joint {}", j + 1), e)));
+    for (name, engine) in &engines {
+        let reach = qfi::fuzzy::reach::sample(engine, qfi::fuzzy::reach::DEFAULT_POINTS);
+        assert!(reach.samples > 1000, "{name}: {} samples", reach.samples);
+        for (out, r) in engine.outputs.iter().zip(&reach.ranges) {
+            let (lo, _) = r.unwrap_or_else(|| panic!("{name} {}: no finite value", out.name));
+            assert!(lo >= 0.0, "{name}: {} reaches {lo}", out.name);
         }
     }
 }

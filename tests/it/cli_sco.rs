@@ -240,3 +240,55 @@ fn design_variants_keep_a_plant_parameter_within_its_band() {
         assert!(err.contains(expected), "expected `{expected}` in {err}");
     }
 }
+
+/// The fused gains' low-pass (issue #34, qfi's extension): `sco qfi --gain-filters` lets the GA
+/// choose its time constant among the listed ones on the design situations, records the list in
+/// the provenance, and the written config's `gain_filter_s` is one of them; `simulate` with it
+/// scores exactly the GA's fitness. Without the flag the config has no such field (the paper's
+/// gate); a time constant out of [0, 10] s is refused.
+#[test]
+fn sco_qfi_chooses_the_fused_gains_low_pass_among_the_listed_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("q.json");
+    let both = "kb/cartpole/kb1.json,kb/cartpole/kb2.json";
+    let common = ["sco", "qfi", "--kbs", both, "--situations", "S1", "--noise-seeds", "1", "--criterion", "ise"];
+    let mut args = common.to_vec();
+    args.extend(["--set", "duration=2", "--gain-filters", "0.05,0.2", "--population", "6", "--generations", "2"]);
+    args.extend(["--quiet", "--json", "--out", out.to_str().unwrap()]);
+    let o = qfi(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let printed: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let config: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    let tau = config["gain_filter_s"].as_f64().unwrap();
+    assert!(tau == 0.05 || tau == 0.2, "{tau}");
+    let prov: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.with_extension("provenance.json")).unwrap()).unwrap();
+    assert_eq!(prov["gain_filters_s"], serde_json::json!([0.05, 0.2]));
+    let spec = format!("qfi:{both}@{}", out.display());
+    let o =
+        qfi(&["simulate", "--situation", "S1", "--controller", &spec, "--set", "duration=2", "--seed", "1", "--json"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let ise = run["metrics"]["ise"].as_f64().unwrap();
+    let fitness = printed["fitness"].as_f64().unwrap();
+    assert!((ise - fitness).abs() <= 1e-12 * fitness.abs().max(1e-12), "simulate {ise} vs GA {fitness}");
+    // Without the flag: no field, no provenance entry.
+    let plain = dir.path().join("p.json");
+    let mut args = common.to_vec();
+    args.extend(["--set", "duration=1", "--population", "4", "--generations", "1", "--quiet", "--out"]);
+    args.push(plain.to_str().unwrap());
+    assert!(qfi(&args).status.success());
+    let text = std::fs::read_to_string(&plain).unwrap();
+    assert!(!text.contains("gain_filter_s"), "{text}");
+    let prov = std::fs::read_to_string(plain.with_extension("provenance.json")).unwrap();
+    assert!(!prov.contains("gain_filters_s"), "{prov}");
+    for bad in ["-0.1", "11", "nan"] {
+        let flag = format!("--gain-filters={bad}");
+        let mut args = common.to_vec();
+        args.extend([flag.as_str(), "--generations", "1", "--quiet"]);
+        let o = qfi(&args);
+        assert_eq!(o.status.code(), Some(2), "--gain-filters {bad}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("--gain-filters") && err.lines().count() == 1, "{err}");
+    }
+}

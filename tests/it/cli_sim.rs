@@ -127,7 +127,7 @@ fn report_json_rows() {
     assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     let rows = v["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 18);
+    assert_eq!(rows.len(), 20);
     for r in rows {
         for key in [
             "situation",
@@ -166,7 +166,7 @@ fn report_json_rows() {
     let o = qfi(&["report", "--situations", "S1", "--seeds", "1", "--curve", curve.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "--curve without --sweep");
     let md = stdout(&qfi(&["report", "--situations", "S1", "--seeds", "2", "--sweep", "delay=0:0.01:0.005"]));
-    assert_eq!(md.lines().filter(|l| l.starts_with("| 0")).count(), 27, "{md}");
+    assert_eq!(md.lines().filter(|l| l.starts_with("| 0")).count(), 30, "{md}");
 }
 
 #[test]

@@ -272,17 +272,21 @@ fn the_generated_qfi_controller_steps_as_the_librarys() {
     let text = std::fs::read_to_string(&shipped).unwrap();
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("export-c-configs-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    for (tag, from, to) in [
-        ("temporal-classical", ["\"spatial\"", "\"pmax\""], ["\"temporal\"", "\"classical\""]),
-        ("spacetime4-ecdf-amplified", ["\"spatial\"", "\"histogram\""], ["\"spacetime4\"", "\"ecdf\""]),
-        ("spacetime-direct-pmax-after-diffusion", ["\"spatial\"", "\"histogram\""], ["\"spacetime\"", "\"direct\""]),
+    let base: serde_json::Value = serde_json::from_str(&text).unwrap();
+    for (tag, correlation, encoding, decoding, filter) in [
+        ("temporal-histogram-classical", "temporal", "histogram", "classical", 0.0),
+        ("spatial-histogram-pmax", "spatial", "histogram", "pmax", 0.0),
+        ("spacetime4-ecdf-amplified", "spacetime4", "ecdf", "amplified", 0.0),
+        ("spacetime-direct-pmax-after-diffusion", "spacetime", "direct", "pmax", 0.0),
+        ("temporal-direct-pmax-gain-filter", "temporal", "direct", "pmax", 0.05),
     ] {
-        let mut t = text.replace(from[0], to[0]).replace(from[1], to[1]);
-        if tag.contains("amplified") {
-            t = t.replace("\"pmax\"", "\"amplified\"");
-        }
+        let mut v = base.clone();
+        v["correlation"] = correlation.into();
+        v["encoding"] = encoding.into();
+        v["decoding"] = decoding.into();
+        v["gain_filter_s"] = filter.into();
         let p = dir.join(format!("{tag}.json"));
-        std::fs::write(&p, t).unwrap();
+        std::fs::write(&p, v.to_string()).unwrap();
         configs.push((tag.to_string(), p));
     }
     for (tag, config) in &configs {

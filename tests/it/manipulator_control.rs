@@ -67,8 +67,8 @@ fn a_config_for_another_chain_is_refused() {
     let err = ManipulatorQfi::new(&three, &cfg, &lp).err().unwrap().to_string();
     assert!(err.contains("links: expected 3 gate configs (one per joint), found 4"), "{err}");
     let mut bad = cfg.clone();
-    bad.links[2].dt = 0.0015;
+    bad.links[2].gain_filter_s = -0.5;
     let lp4 = JointLoop { targets: vec![0.0; 4], limits: vec![1.0; 4], ts: 0.001, tf: 0.005 };
     let err = ManipulatorQfi::new(&refs, &bad, &lp4).err().unwrap().to_string();
-    assert!(err.starts_with("links[2]: dt: 0.0015 s is not a whole number"), "{err}");
+    assert!(err.starts_with("links[2]: gain_filter_s: expected a time constant"), "{err}");
 }

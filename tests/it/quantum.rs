@@ -104,6 +104,7 @@ fn config(correlation: Correlation, decoding: Decoding) -> GateConfig {
         ranges: [(0.0, 10.0); 3],
         q: [2.0, 3.0, 4.0],
         seed: 1,
+        gain_filter_s: 0.0,
     }
 }
 
@@ -228,7 +229,6 @@ fn bad_gate_configs_are_refused() {
     let c = config(Correlation::Spatial, Decoding::Pmax);
     assert!(c.check(1, 0.005).unwrap_err().to_string().contains("needs at least 2 FCs"));
     assert!(GateConfig { dt: -1.0, ..c.clone() }.check(2, 0.005).unwrap_err().to_string().contains("dt"));
-    assert!(GateConfig { dt: 0.0123, ..c.clone() }.check(2, 0.005).unwrap_err().to_string().contains("whole number"));
     assert!(
         GateConfig { ranges: [(1.0, 1.0); 3], ..c.clone() }
             .check(2, 0.005)
@@ -299,4 +299,70 @@ fn the_gates_fast_path_is_the_state_vector_path_to_the_bit() {
         }
     }
     assert!(compared > 40_000, "{compared} samples compared");
+}
+
+#[test]
+fn a_gate_runs_at_any_sample_period_with_its_lag_the_nearest_whole_number_of_samples() {
+    // Δt = 0.085 s is 17 samples of 5 ms and 8.5 of 10 ms (a test family's sample period): the
+    // gate runs at both, its lag at 10 ms being 9 samples (half-way rounds up).
+    let dt = |c: Correlation, dt: f64| GateConfig { dt, ..config(c, Decoding::Pmax) };
+    for c in [Correlation::Spatial, Correlation::Temporal, Correlation::SpaceTime] {
+        for ts in [0.005, 0.01, 0.003] {
+            assert_eq!(dt(c, 0.085).check(2, ts), Ok(()), "{c:?} ts {ts}");
+        }
+    }
+    // The lag is what the rounded Δt gives: fusing a history with Δt 0.085 s at 10 ms equals
+    // fusing it with 0.09 s, and differs from 0.08 s.
+    let fc: Vec<[[f64; 3]; 2]> =
+        (0..30).map(|k| [[k as f64 % 7.0, 5.0, (k * k) as f64 % 10.0], [6.0, k as f64 % 4.0, 9.0]]).collect();
+    let run = |d: f64| {
+        let mut g = Gate::new(dt(Correlation::Temporal, d), 2, 0.01);
+        fc.iter().map(|x| g.fuse(x)).collect::<Vec<_>>()
+    };
+    assert_eq!(run(0.085), run(0.09));
+    assert_ne!(run(0.085), run(0.08));
+    // Spatial correlation reads no lag: its Δt changes nothing.
+    let spatial = |d: f64| {
+        let mut g = Gate::new(dt(Correlation::Spatial, d), 2, 0.01);
+        fc.iter().map(|x| g.fuse(x)).collect::<Vec<_>>()
+    };
+    assert_eq!(spatial(0.085), spatial(0.01));
+}
+
+#[test]
+fn the_fused_gains_low_pass_follows_its_recurrence() {
+    // τ = 0.02 s at ts = 0.005: a = 0.2. Its first output is the fused value itself, each next
+    // one k + a·(fused − k), on the unfiltered gate's outputs; reset starts it again.
+    let fc: Vec<[[f64; 3]; 2]> =
+        (0..20).map(|k| [[(k % 5) as f64 * 2.0, 5.0, 1.0], [6.0, (k % 3) as f64, 9.0]]).collect();
+    let plain: Vec<[f64; 3]> = {
+        let mut g = Gate::new(config(Correlation::Spatial, Decoding::Pmax), 2, 0.005);
+        fc.iter().map(|x| g.fuse(x)).collect()
+    };
+    let filtered_config = GateConfig { gain_filter_s: 0.02, ..config(Correlation::Spatial, Decoding::Pmax) };
+    let mut g = Gate::new(filtered_config.clone(), 2, 0.005);
+    let a = 0.005 / (0.02 + 0.005);
+    let mut k = plain[0];
+    for (i, x) in fc.iter().enumerate() {
+        if i > 0 {
+            k = [0, 1, 2].map(|j| k[j] + a * (plain[i][j] - k[j]));
+        }
+        assert_eq!(g.fuse(x), k, "sample {i}");
+    }
+    // The plain gate's kp moves; the filtered one moves less (total variation).
+    let tv = |v: &[[f64; 3]]| v.windows(2).map(|w| (w[1][0] - w[0][0]).abs()).sum::<f64>();
+    let mut g2 = Gate::new(filtered_config.clone(), 2, 0.005);
+    let smooth: Vec<[f64; 3]> = fc.iter().map(|x| g2.fuse(x)).collect();
+    assert!(tv(&plain) > 0.0 && tv(&smooth) < 0.5 * tv(&plain), "{} vs {}", tv(&smooth), tv(&plain));
+    g2.reset();
+    assert_eq!(g2.fuse(&fc[0]), plain[0]);
+    // The traced path filters the same way.
+    let mut g3 = Gate::new(filtered_config.clone(), 2, 0.005);
+    let traced: Vec<[f64; 3]> = fc.iter().map(|x| g3.fuse_traced(x).0).collect();
+    assert_eq!(traced, smooth);
+    // And a time constant out of range is refused with its field.
+    for bad in [-0.1, f64::NAN, 11.0] {
+        let e = GateConfig { gain_filter_s: bad, ..filtered_config.clone() }.check(2, 0.005).unwrap_err();
+        assert!(e.to_string().starts_with("gain_filter_s:"), "{e}");
+    }
 }

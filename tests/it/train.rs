@@ -269,3 +269,103 @@ fn an_interrupted_train_exits_1_and_leaves_only_its_checkpoint() {
     let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&checkpoint).unwrap()).unwrap();
     assert!(saved["state"]["generation"].as_u64().unwrap() >= 1);
 }
+
+/// A TS whose gains are at least 5 everywhere but jump to 100 on a narrow band of e: the
+/// least-squares consequents of a coarse triangular grid overshoot it and go below zero beside
+/// the band (the hat functions' mass matrix has alternating signs).
+fn spike_ts() -> TeachingSignal {
+    let mut rows = Vec::new();
+    for a in 0..401 {
+        let e = -1.0 + a as f64 * 0.005;
+        for b in 0..3 {
+            let de = -1.0 + b as f64;
+            let k = if (e - 0.1).abs() < 0.06 { 100.0 } else { 5.0 };
+            rows.push([0.0, e, de, 0.0, k, 0.5 * k, 0.2 * k]);
+        }
+    }
+    TeachingSignal { rows, meta: vec![] }
+}
+
+#[test]
+fn bp_keeps_every_consequent_within_the_gain_bounds() {
+    let data = Data::new(&spike_ts()).unwrap();
+    assert_eq!(data.gain_bounds, [(0.0, 100.0), (0.0, 50.0), (0.0, 20.0)]);
+    let mut g = Grid::uniform(&data, [7, 2, 2]);
+    // The mean consequents are within the TS's range (5 … 100): nothing but BP can reach 0.
+    assert!(g.z.iter().all(|z| z[0] >= 5.0 - 1e-9));
+    let cells: Vec<usize> = (0..g.cells()).collect();
+    backprop(&mut g, &cells, &data, 400);
+    for z in &g.z {
+        for (j, &(lo, hi)) in data.gain_bounds.iter().enumerate() {
+            assert!(z[j] >= lo && z[j] <= hi, "consequent {j} = {} outside [{lo}, {hi}]", z[j]);
+        }
+    }
+    // The bound was active: unconstrained, BP takes these consequents below zero.
+    assert!(g.z.iter().any(|z| z[0] == 0.0), "{:?}", g.z.iter().map(|z| z[0]).collect::<Vec<_>>());
+    // And the engine written from it outputs no gain outside the bounds anywhere.
+    let reach = qfi::fuzzy::reach::sample(&to_engine(&g, "t"), 33);
+    for (j, r) in reach.ranges.iter().enumerate() {
+        let (lo, hi) = r.unwrap();
+        assert!(lo >= 0.0 && hi <= data.gain_bounds[j].1, "output {j} attains [{lo}, {hi}]");
+    }
+    // A stated maximum replaces the TS's.
+    let capped = Data::new(&spike_ts()).unwrap().with_gain_max([60.0, 50.0, 20.0]);
+    let mut g = Grid::uniform(&capped, [7, 2, 2]);
+    backprop(&mut g, &cells, &capped, 400);
+    assert!(g.z.iter().all(|z| (0.0..=60.0).contains(&z[0])));
+}
+
+#[test]
+fn sco_train_keeps_every_gain_in_zero_to_its_stated_maximum() {
+    let dir = tempfile::tempdir().unwrap();
+    let ts = dir.path().join("spike.csv");
+    let mut csv = "t,e,de,ie,kp,kd,ki\n".to_string();
+    for r in spike_ts().rows {
+        csv += &(r.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(",") + "\n");
+    }
+    std::fs::write(&ts, csv).unwrap();
+    for (extra, max) in [(vec![], [100.0, 50.0, 20.0]), (vec!["--gain-max", "80,50,20"], [80.0, 50.0, 20.0])] {
+        let kb = dir.path().join("kb.json");
+        let mut args = vec!["sco", "train", "--signal", ts.to_str().unwrap(), "--complete", "--margin", "0.25"];
+        args.extend(["--stage-generations", "5,5,5", "--population", "8", "--out", kb.to_str().unwrap()]);
+        args.extend(&extra);
+        let o = qfi(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let o = qfi(&["kb", "show", kb.to_str().unwrap(), "--json"]);
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        for (j, out) in v["outputs"].as_array().unwrap().iter().enumerate() {
+            let (lo, hi) = (out["attained"][0].as_f64().unwrap(), out["attained"][1].as_f64().unwrap());
+            assert!(lo >= 0.0 && hi <= max[j] + 1e-9, "{extra:?}: output {j} attains [{lo}, {hi}]");
+        }
+        let doc: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&kb).unwrap()).unwrap();
+        assert_eq!(doc["provenance"]["settings"].get("gain_max").is_some(), !extra.is_empty());
+    }
+    // The bounds a signal records (`sco teach` writes the bounds its GA searched) are the
+    // default; a malformed line is refused.
+    for (line, ok) in [("# max_gains: 60,50,20\n", true), ("# max_gains: 60,50\n", false)] {
+        let recorded = dir.path().join("recorded.csv");
+        std::fs::write(&recorded, format!("{line}{}", std::fs::read_to_string(&ts).unwrap())).unwrap();
+        let kb = dir.path().join("rec.json");
+        let args = ["sco", "train", "--signal", recorded.to_str().unwrap(), "--stage-generations", "5,5,5"];
+        let o = qfi(&[&args[..], &["--population", "8", "--out", kb.to_str().unwrap()]].concat());
+        assert_eq!(o.status.success(), ok, "{line}: {}", String::from_utf8_lossy(&o.stderr));
+        if ok {
+            let o = qfi(&["kb", "show", kb.to_str().unwrap(), "--json"]);
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            let kp = &v["outputs"][0]["attained"];
+            assert!(kp[0].as_f64().unwrap() >= 0.0 && kp[1].as_f64().unwrap() <= 60.0 + 1e-9, "{kp}");
+        } else {
+            assert_eq!(o.status.code(), Some(2));
+            assert!(String::from_utf8_lossy(&o.stderr).contains("max_gains"));
+        }
+    }
+    for bad in ["1,2", "0,1,1", "5,nan,1"] {
+        let kb = dir.path().join("bad.json");
+        let o =
+            qfi(&["sco", "train", "--signal", ts.to_str().unwrap(), "--gain-max", bad, "--out", kb.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "--gain-max {bad}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("--gain-max") && err.lines().count() == 1, "{err}");
+        assert!(!kb.exists());
+    }
+}
