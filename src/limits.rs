@@ -46,3 +46,13 @@ pub const MAX_PERIOD_MS: u32 = 60_000;
 /// table is made, about 250 bytes each, and a merge holds the parts' text as well): past it,
 /// a cluster's shares are the way, and the merge of so many runs would not fit either.
 pub const MAX_RUNS: usize = 10_000_000;
+
+/// Candidates in one GA generation (every candidate's genome and fitness stay in memory; the
+/// paper's designs use a few dozen).
+pub const MAX_POPULATION: usize = 100_000;
+
+/// Genes times candidates in one GA generation (10⁷ values are 80 MB).
+pub const MAX_POPULATION_GENES: usize = 10_000_000;
+
+/// Worker threads `RAYON_NUM_THREADS` may ask for (0 or unset: one per core).
+pub const MAX_THREADS: usize = 1024;

@@ -8,6 +8,10 @@ use clap::Parser;
 mod cli;
 
 fn main() -> ExitCode {
+    if let Err(message) = threads() {
+        eprintln!("qfi: {message}");
+        return ExitCode::from(2);
+    }
     let cli = cli::Cli::parse();
     match cli::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
@@ -16,4 +20,23 @@ fn main() -> ExitCode {
             ExitCode::from(e.code)
         }
     }
+}
+
+/// Builds the worker pool from `RAYON_NUM_THREADS` read here, not by rayon on first use (which
+/// panics on a value it cannot build and hangs spawning billions): unset, empty or 0 is one
+/// thread per core; otherwise a whole number up to [`qfi::limits::MAX_THREADS`], else refused.
+fn threads() -> Result<(), String> {
+    let Some(raw) = std::env::var_os("RAYON_NUM_THREADS") else { return Ok(()) };
+    let text = raw.to_string_lossy();
+    let max = qfi::limits::MAX_THREADS;
+    let n = match text.trim() {
+        "" => 0,
+        t => t.parse::<usize>().ok().filter(|n| *n <= max).ok_or_else(|| {
+            format!("RAYON_NUM_THREADS: expected a whole number of threads 0..={max} (0: one per core), found `{text}`")
+        })?,
+    };
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build_global()
+        .map_err(|e| format!("RAYON_NUM_THREADS={text}: cannot start the worker threads: {e}"))
 }

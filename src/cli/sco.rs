@@ -231,6 +231,8 @@ impl GaArgs {
             time_budget: self.time_budget.map(std::time::Duration::from_secs_f64),
             seed: self.seed,
             elitism: 2.min(self.population.saturating_sub(1)),
+            // The default tournament, within a small population.
+            tournament: GaConfig::default().tournament.min(self.population.max(1)),
             ..GaConfig::default()
         })
     }
@@ -590,6 +592,7 @@ fn train(a: TrainArgs) -> Result<(), CliError> {
             population: a.population,
             seed: a.seed,
             elitism: 2.min(a.population.saturating_sub(1)),
+            tournament: GaConfig::default().tournament.min(a.population.max(1)),
             ..GaConfig::default()
         },
         max_rows: a.max_rows,

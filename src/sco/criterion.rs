@@ -120,6 +120,12 @@ pub enum CriterionError {
     Term { criterion: String, term: String, terms: Vec<&'static str> },
     #[error("criterion `{0}`: weights must be finite")]
     NotFinite(String),
+    /// A weight of zero, below zero or too small to be a normal number (`0*ise`, `1e-400*ise`,
+    /// `-1*ise`): the GA would "optimise" to 0 or maximise the metric.
+    #[error(
+        "criterion `{criterion}`: weight `{weight}` must be a positive normal number (leave out a term not to count it; a design minimises every term)"
+    )]
+    NotPositive { criterion: String, weight: String },
     #[error("criterion `{0}`: expected worst(EXPR) or cvar(A, EXPR) with A in (0, 1]")]
     Aggregate(String),
 }
@@ -143,6 +149,10 @@ fn parse_terms(s: &str, names: &[&'static str]) -> Result<Vec<(f64, usize)>, Cri
         };
         if !w.is_finite() {
             return Err(CriterionError::NotFinite(s.into()));
+        }
+        if !(w.is_normal() && w > 0.0) {
+            let weight = part.split_once('*').map_or("1", |(w, _)| w).trim().to_string();
+            return Err(CriterionError::NotPositive { criterion: s.into(), weight });
         }
         terms.push((w, i));
     }

@@ -161,8 +161,13 @@ impl Default for GaConfig {
 /// A GA setting or a genome refused before any evaluation, with the offending value.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum GaError {
-    #[error("population: expected at least 2, found {0}")]
+    #[error("population: expected 2..={max}, found {0}", max = crate::limits::MAX_POPULATION)]
     Population(usize),
+    #[error(
+        "population × genes: {population} × {genes} candidates' genes, at most {} in one generation",
+        crate::limits::MAX_POPULATION_GENES
+    )]
+    PopulationGenes { population: usize, genes: usize },
     #[error("tournament: expected 1..={population}, found {found}")]
     Tournament { population: usize, found: usize },
     #[error("elitism: expected fewer than the population ({population}), found {found}")]
@@ -214,7 +219,7 @@ impl GaConfig {
     /// Checks the parameters once, before any evaluation (the genome is checked by
     /// [`check_genes`], when a problem is run).
     pub fn check(&self) -> Result<ValidGaConfig, GaError> {
-        if self.population < 2 {
+        if !(2..=crate::limits::MAX_POPULATION).contains(&self.population) {
             return Err(GaError::Population(self.population));
         }
         if self.tournament == 0 || self.tournament > self.population {
@@ -248,6 +253,9 @@ impl GaConfig {
     pub fn check_for(&self, genes: &[Gene]) -> Result<ValidGaConfig, GaError> {
         let valid = self.check()?;
         check_genes(genes)?;
+        if self.population.saturating_mul(genes.len()) > crate::limits::MAX_POPULATION_GENES {
+            return Err(GaError::PopulationGenes { population: self.population, genes: genes.len() });
+        }
         Ok(valid)
     }
 }

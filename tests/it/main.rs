@@ -19,6 +19,7 @@ mod grover;
 #[cfg(feature = "hardware-tests")]
 mod hardware;
 mod hostile;
+mod hostile2;
 mod link;
 mod link_faults;
 mod malformed;

@@ -1,0 +1,103 @@
+//! Hostile input, round two (issue #35): each case as the issue reports it, refused with one
+//! line and exit 2 where it once aborted, panicked, hung or said the wrong thing.
+
+use std::process::Command;
+
+use super::common::{qfi, stderr};
+
+fn refused_in_one_line(o: &std::process::Output, expected: &str) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains(expected), "expected `{expected}` in `{err}`");
+}
+
+/// Item 7: `--population 100000000` aborted allocating 3 GB in `sco pid`, `sco train`, `sco qfi`;
+/// the limit is checked before anything is allocated, and so is population × genes.
+#[test]
+fn a_population_past_the_limit_is_refused_before_it_is_allocated() {
+    let dir = tempfile::tempdir().unwrap();
+    let ts = dir.path().join("ts.csv");
+    super::common::short_teaching_signal(&ts);
+    let kbs = "kb/cartpole/kb1.json,kb/cartpole/kb2.json";
+    let out = dir.path().join("out.json");
+    let out = out.to_str().unwrap();
+    for args in [
+        vec!["sco", "pid", "--situation", "S1", "--population", "100000000", "--quiet"],
+        vec!["sco", "train", "--signal", ts.to_str().unwrap(), "--population", "100000000", "--out", out],
+        vec!["sco", "qfi", "--kbs", kbs, "--population", "100000000", "--quiet"],
+        vec!["sco", "teach", "--situation", "S1", "--population", "100000000", "--out", out, "--quiet"],
+    ] {
+        let o = qfi(&args);
+        refused_in_one_line(&o, "population");
+        assert!(stderr(&o).contains("100000"), "{}", stderr(&o));
+    }
+    // Within the population limit but past population × genes: a 60-segment schedule (180 genes)
+    // with 100,000 candidates.
+    let o = qfi(&["sco", "teach", "--situation", "S1", "--segments", "60", "--population", "100000", "--out", out]);
+    refused_in_one_line(&o, "population × genes");
+    assert!(!std::path::Path::new(out).exists());
+}
+
+/// Smaller: `--population 2` said "tournament: expected 1..=2, found 3" (a default the user never
+/// set); the default tournament now fits a small population.
+#[test]
+fn a_population_of_two_runs_with_the_default_tournament() {
+    let o =
+        qfi(&["sco", "pid", "--situation", "S1", "--population", "2", "--generations", "1", "--set", "duration=0.5"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = qfi(&["sco", "pid", "--situation", "S1", "--population", "1", "--generations", "1"]);
+    refused_in_one_line(&o, "population: expected 2..=");
+}
+
+/// Item 8: `RAYON_NUM_THREADS=10000` panicked (exit 101) and `=99999999999` hung; the variable is
+/// read by qfi itself: a whole number up to the documented limit, else one line and exit 2.
+#[test]
+fn rayon_num_threads_is_checked_before_any_thread_starts() {
+    let run = |value: &str| {
+        Command::new(env!("CARGO_BIN_EXE_qfi"))
+            .args(["report", "--situations", "S1", "--seeds", "2", "--quiet"])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .env("RAYON_NUM_THREADS", value)
+            .output()
+            .unwrap()
+    };
+    for bad in ["10000", "99999999999", "-1", "two", "1e3"] {
+        let o = run(bad);
+        refused_in_one_line(&o, "RAYON_NUM_THREADS");
+        assert!(stderr(&o).contains(bad), "{}", stderr(&o));
+    }
+    // The same report from 1 thread, 3 threads and one per core (0, empty) gives the same bytes.
+    let reference = run("1");
+    assert!(reference.status.success(), "{}", stderr(&reference));
+    for ok in ["3", "0", "", " 2 "] {
+        let o = run(ok);
+        assert!(o.status.success(), "RAYON_NUM_THREADS={ok:?}: {}", stderr(&o));
+        assert_eq!(o.stdout, reference.stdout, "RAYON_NUM_THREADS={ok:?}");
+    }
+}
+
+/// Item 11: `0*ise` and `1e-400*ise` (0 after underflow) were accepted and "optimised" to fitness
+/// 0, `-1*ise` maximised the ISE; a weight must be a positive normal number, in every design step
+/// and inside a tail criterion too.
+#[test]
+fn criterion_weights_that_are_zero_negative_or_subnormal_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let ts = dir.path().join("ts.csv");
+    let ts = ts.to_str().unwrap();
+    for criterion in ["0*ise", "1e-400*ise", "-1*ise", "ise+0*iae", "ise+-2*iae", "5e-324*ise", "cvar(0.2, -1*ise)"] {
+        for step in [vec!["sco", "pid", "--situation", "S1"], vec!["sco", "teach", "--situation", "S1", "--out", ts]] {
+            let flag = format!("--criterion={criterion}");
+            let mut args = step.clone();
+            args.extend([flag.as_str(), "--generations", "1", "--quiet"]);
+            let o = qfi(&args);
+            refused_in_one_line(&o, "must be a positive normal number");
+            assert!(!std::path::Path::new(ts).exists());
+        }
+    }
+    // A small but normal weight is a weight.
+    let args = ["sco", "pid", "--situation", "S1", "--criterion", "1e-300*ise+0.5*ise_dtheta"];
+    let o =
+        qfi(&[&args[..], &["--population", "4", "--generations", "1", "--set", "duration=0.5", "--quiet"]].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+}
