@@ -240,7 +240,7 @@ fn settings_are_checked_apart_from_the_genome() {
     assert_eq!(valid.population, GaConfig::default().population);
     let bad = GaConfig { population: 1, ..GaConfig::default() };
     assert_eq!(bad.check().unwrap_err(), GaError::Population(1));
-    assert_eq!(bad.check().unwrap_err().to_string(), "population: expected at least 2, found 1");
+    assert_eq!(bad.check().unwrap_err().to_string(), "population: expected 2..=100000, found 1");
     let e = GaConfig { elitism: 40, ..GaConfig::default() }.check().unwrap_err();
     assert_eq!(e, GaError::Elitism { population: 40, found: 40 });
     assert_eq!(check_genes(&[]), Err(GaError::NoGenes));
