@@ -79,20 +79,21 @@ import json, sys
 out, first, fname = sys.argv[1:]
 def fmt(p): return "p < 0.001" if p < 0.001 else f"p = {p:.3f}"
 def short(v): return {"better": "better", "worse": "worse", "no_difference": "same"}.get(v, v)
-print(f"| design | S3 failures (of {first}–) | S3 ISE | vs mean-gains PID | vs GA-PID thermo | vs GA-PID cvar | S4 ISE | family failed runs | family vs mean-gains (fail b/w; ISE b/w) | vs GA-PID thermo | vs GA-PID cvar |")
+def ci(lo, hi, scale=1.0, digits=5): return f"[{scale * lo:.{digits}f}, {scale * hi:.{digits}f}]"
+print(f"| design | S3 failures (seeds {first}–) [95 % CI, %] | S3 ISE [95 % CI] | S3, PID at its mean gains: failures; verdicts | GA-PID thermo | GA-PID cvar | S4 ISE [95 % CI] | family failed runs [95 % CI] | family vs mean-gains (failures better/worse; ISE better/worse) | vs GA-PID thermo | vs GA-PID cvar |")
 print("|---|---|---|---|---|---|---|---|---|---|---|")
 for d in ["G", "G2", "H", "H2"]:
     row = [d]
     s = {tag: json.load(open(f"{out}/s-{d}-{tag}-{first}.json"))["rows"] for tag in ["mean", "thermo", "cvar"]}
     q3 = next(r for r in s["mean"] if r["situation"] == "S3" and r["controller"].startswith("qfi:"))
     q4 = next(r for r in s["mean"] if r["situation"] == "S4" and r["controller"].startswith("qfi:"))
-    row += [f"{q3['failures']}/{q3['seeds']}", f"{q3['ise_mean']:.5f}"]
+    row += [f"{q3['failures']}/{q3['seeds']} {ci(*q3['failure_ci95'], 100, 1)}", f"{q3['ise_mean']:.5f} {ci(*q3['ise_ci95'])}"]
     for tag in ["mean", "thermo", "cvar"]:
         r = next(r for r in s[tag] if r["situation"] == "S3" and r["controller"].startswith("qfi:"))
         b = next(r for r in s[tag] if r["situation"] == "S3" and not r["controller"].startswith("qfi:"))
         ref = r["reference"]
-        row.append(f"{b['failures']}: {short(ref['failures']['verdict'])}; {short((ref.get('ise') or {}).get('verdict', '—'))}")
-    row.append(f"{q4['ise_mean']:.5f}")
+        row.append(f"{b['failures']} {ci(*b['failure_ci95'], 100, 1)}: {short(ref['failures']['verdict'])}; {short((ref.get('ise') or {}).get('verdict', '—'))}")
+    row.append(f"{q4['ise_mean']:.5f} {ci(*q4['ise_ci95'])}")
     for i, tag in enumerate(["mean", "thermo", "cvar"]):
         f = json.load(open(f"{out}/f-{d}-{tag}-{fname}.json"))["family"]["rows"]
         q = next(r for r in f if r["controller"].startswith("qfi:"))

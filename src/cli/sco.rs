@@ -713,6 +713,11 @@ impl PlantCommand for QfiArgs {
         let refs: Vec<&qfi::fuzzy::Engine> = kbs.iter().collect();
         let config = a.ga.config()?;
         let ts = S::sample_period(&situations[0]);
+        if let Some(bad) = a.gain_filters.iter().find(|t| !(t.is_finite() && (0.0..=MAX_GAIN_FILTER_S).contains(*t))) {
+            return Err(CliError::bad(format!(
+                "--gain-filters: expected time constants in [0, {MAX_GAIN_FILTER_S}] s, found {bad}"
+            )));
+        }
         let problem = QfiTuning::new(
             scenario,
             refs,
@@ -724,11 +729,6 @@ impl PlantCommand for QfiArgs {
             if a.extensions { &ALL_DECODINGS } else { &PAPER_DECODINGS },
         )
         .with_gain_filters(a.gain_filters.clone());
-        if let Some(bad) = a.gain_filters.iter().find(|t| !(t.is_finite() && (0.0..=MAX_GAIN_FILTER_S).contains(*t))) {
-            return Err(CliError::bad(format!(
-                "--gain-filters: expected time constants in [0, {MAX_GAIN_FILTER_S}] s, found {bad}"
-            )));
-        }
         // Every correlation the GA may pick must fit the KBs.
         for (i, _) in CORRELATIONS.iter().enumerate().filter(|(_, c)| correlation.is_none_or(|f| f == **c)) {
             let probe = problem.config(&[0.0, i as f64, 1.0, 0.0, 1.0, 1.0, 1.0, 0.0]);

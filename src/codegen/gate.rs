@@ -100,7 +100,7 @@ pub fn export(
     let _ = writeln!(h, "    int head[3][{fcs}], len[3][{fcs}];");
     let _ = writeln!(h, "    double kp, kd, ki;     /* the fused gains of the last step */");
     let _ = writeln!(h, "    double fc[{fcs}][3];      /* each FC's (kp, kd, ki) at the last step */");
-    let filter = (config.gain_filter_s > 0.0).then(|| ts / (config.gain_filter_s + ts));
+    let filter = config.gain_filter_coefficient(ts);
     if filter.is_some() {
         let _ = writeln!(h, "    int filtered;          /* the gains' low-pass holds a value */");
     }

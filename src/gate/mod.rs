@@ -234,6 +234,12 @@ impl GateConfig {
         Ok(())
     }
 
+    /// The fused gains' low-pass coefficient `ts / (τ + ts)` at sample period `ts` (`None`: no
+    /// filter); the gate and its C export both take it from here.
+    pub fn gain_filter_coefficient(&self, ts: f64) -> Option<f64> {
+        (self.gain_filter_s > 0.0).then(|| ts / (self.gain_filter_s + ts))
+    }
+
     /// Register size for `fcs` controllers.
     pub fn qubits(&self, fcs: usize) -> usize {
         match self.correlation {
@@ -296,7 +302,7 @@ impl Gate {
         let rng = StdRng::seed_from_u64(config.seed);
         let history = std::array::from_fn(|_| vec![History::new(keep); fcs]);
         let states = 1usize << config.qubits(fcs).min(16);
-        let filter = (config.gain_filter_s > 0.0).then(|| ts / (config.gain_filter_s + ts));
+        let filter = config.gain_filter_coefficient(ts);
         Gate {
             lag,
             filter,

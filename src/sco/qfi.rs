@@ -48,6 +48,12 @@ pub fn gate_options(x: &[f64], ts: f64, correlation: Option<Correlation>, decodi
     }
 }
 
+/// Whether `filters` is the paper's gate: no low-pass (`[0]`, or none listed). Only another
+/// choice is recorded, so the designs made without one keep their bytes.
+fn paper_gate_filter(filters: &[f64]) -> bool {
+    filters.is_empty() || filters == [0.0]
+}
+
 /// What a QFI-settings design records of its making beside the settings it found (the
 /// `.provenance.json` written next to them).
 #[derive(Debug, Clone, Copy)]
@@ -91,7 +97,7 @@ impl QfiDesign<'_> {
             "history": result.state.history.iter().map(|g| [g.best, g.mean]).collect::<Vec<_>>(),
         });
         super::pid::with_variants(&mut p, self.variants, self.variant_band);
-        if self.gain_filters != [0.0] && !self.gain_filters.is_empty() {
+        if !paper_gate_filter(self.gain_filters) {
             p["gain_filters_s"] = serde_json::json!(self.gain_filters);
         }
         p
@@ -210,8 +216,11 @@ where
     }
 
     fn fingerprint(&self) -> String {
-        let filters =
-            if self.gain_filters == [0.0] { String::new() } else { format!(" gain_filters={:?}", self.gain_filters) };
+        let filters = if paper_gate_filter(&self.gain_filters) {
+            String::new()
+        } else {
+            format!(" gain_filters={:?}", self.gain_filters)
+        };
         format!(
             "qfi-tuning {:?} kbs={} situations={:?} criterion={} seeds={:?} correlation={:?} decodings={:?} genes={:?}{filters}",
             self.scenario,

@@ -286,9 +286,6 @@ fn sco_qfi_chooses_the_fused_gains_low_pass_among_the_listed_ones() {
         let flag = format!("--gain-filters={bad}");
         let mut args = common.to_vec();
         args.extend([flag.as_str(), "--generations", "1", "--quiet"]);
-        let o = qfi(&args);
-        assert_eq!(o.status.code(), Some(2), "--gain-filters {bad}");
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(err.contains("--gain-filters") && err.lines().count() == 1, "{err}");
+        super::common::assert_refused(&qfi(&args), "--gain-filters");
     }
 }

@@ -3,14 +3,7 @@
 
 use std::process::Command;
 
-use super::common::{qfi, stderr};
-
-fn refused_in_one_line(o: &std::process::Output, expected: &str) {
-    let err = stderr(o);
-    assert_eq!(o.status.code(), Some(2), "{err}");
-    assert_eq!(err.lines().count(), 1, "{err}");
-    assert!(err.contains(expected), "expected `{expected}` in `{err}`");
-}
+use super::common::{assert_refused, qfi, stderr};
 
 /// Item 7: `--population 100000000` aborted allocating 3 GB in `sco pid`, `sco train`, `sco qfi`;
 /// the limit is checked before anything is allocated, and so is population × genes.
@@ -29,13 +22,13 @@ fn a_population_past_the_limit_is_refused_before_it_is_allocated() {
         vec!["sco", "teach", "--situation", "S1", "--population", "100000000", "--out", out, "--quiet"],
     ] {
         let o = qfi(&args);
-        refused_in_one_line(&o, "population");
+        assert_refused(&o, "population");
         assert!(stderr(&o).contains("100000"), "{}", stderr(&o));
     }
     // Within the population limit but past population × genes: a 60-segment schedule (180 genes)
     // with 100,000 candidates.
     let o = qfi(&["sco", "teach", "--situation", "S1", "--segments", "60", "--population", "100000", "--out", out]);
-    refused_in_one_line(&o, "population × genes");
+    assert_refused(&o, "population × genes");
     assert!(!std::path::Path::new(out).exists());
 }
 
@@ -47,7 +40,7 @@ fn a_population_of_two_runs_with_the_default_tournament() {
         qfi(&["sco", "pid", "--situation", "S1", "--population", "2", "--generations", "1", "--set", "duration=0.5"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let o = qfi(&["sco", "pid", "--situation", "S1", "--population", "1", "--generations", "1"]);
-    refused_in_one_line(&o, "population: expected 2..=");
+    assert_refused(&o, "population: expected 2..=");
 }
 
 /// Item 8: `RAYON_NUM_THREADS=10000` panicked (exit 101) and `=99999999999` hung; the variable is
@@ -64,7 +57,7 @@ fn rayon_num_threads_is_checked_before_any_thread_starts() {
     };
     for bad in ["10000", "99999999999", "-1", "two", "1e3"] {
         let o = run(bad);
-        refused_in_one_line(&o, "RAYON_NUM_THREADS");
+        assert_refused(&o, "RAYON_NUM_THREADS");
         assert!(stderr(&o).contains(bad), "{}", stderr(&o));
     }
     // The same report from 1 thread, 3 threads and one per core (0, empty) gives the same bytes.
@@ -91,7 +84,7 @@ fn criterion_weights_that_are_zero_negative_or_subnormal_are_refused() {
             let mut args = step.clone();
             args.extend([flag.as_str(), "--generations", "1", "--quiet"]);
             let o = qfi(&args);
-            refused_in_one_line(&o, "must be a positive normal number");
+            assert_refused(&o, "must be a positive normal number");
             assert!(!std::path::Path::new(ts).exists());
         }
     }

@@ -363,9 +363,7 @@ fn sco_train_keeps_every_gain_in_zero_to_its_stated_maximum() {
         let kb = dir.path().join("bad.json");
         let o =
             qfi(&["sco", "train", "--signal", ts.to_str().unwrap(), "--gain-max", bad, "--out", kb.to_str().unwrap()]);
-        assert_eq!(o.status.code(), Some(2), "--gain-max {bad}");
-        let err = String::from_utf8_lossy(&o.stderr);
-        assert!(err.contains("--gain-max") && err.lines().count() == 1, "{err}");
+        common::assert_refused(&o, "--gain-max");
         assert!(!kb.exists());
     }
 }
