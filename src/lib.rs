@@ -19,7 +19,8 @@
 //!   optimisation.
 //! - [`codegen`]: a knowledge base, or the whole QFI controller, as portable C99 for the
 //!   robot's board.
-//! - [`shipped`]: the shipped `kb/` files, built in; [`choice`]: the error of a name outside a
+//! - [`fsio`]: how files are read (size caps) and written (exclusive temporaries, renames,
+//!   the rule for links and special files); [`shipped`]: the shipped `kb/` files, built in; [`choice`]: the error of a name outside a
 //!   closed set.
 //!
 //! The binary `qfi` (`src/main.rs`, `src/cli/`) is a thin layer over this library: it parses,
@@ -28,6 +29,7 @@
 pub mod choice;
 pub mod codegen;
 pub mod control;
+pub mod fsio;
 pub mod fuzzy;
 pub mod gate;
 pub mod hash;

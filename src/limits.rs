@@ -56,3 +56,21 @@ pub const MAX_POPULATION_GENES: usize = 10_000_000;
 
 /// Worker threads `RAYON_NUM_THREADS` may ask for (0 or unset: one per core).
 pub const MAX_THREADS: usize = 1024;
+
+/// The largest knowledge base, gate config, situation, family, controller spec or gains file
+/// read (any format): 64 MiB. A larger file, or a device, is refused at this size.
+pub const MAX_DOCUMENT_BYTES: u64 = 64 << 20;
+
+/// The largest data file read: an input table (`kb eval --input`, `.fld`), a teaching signal,
+/// a force replay: 1 GiB.
+pub const MAX_DATA_BYTES: u64 = 1 << 30;
+
+/// The largest part file of a sharded run `merge` reads: 1 GiB (about four million runs; a run
+/// of more is cut into more shares).
+pub const MAX_PART_BYTES: u64 = 1 << 30;
+
+/// The largest GA checkpoint read back: 1 GiB (a population of 10⁷ genes in text).
+pub const MAX_CHECKPOINT_BYTES: u64 = 1 << 30;
+
+/// The largest evaluation log `qfi remote --log` reads back: 1 GiB.
+pub const MAX_LOG_BYTES: u64 = 1 << 30;

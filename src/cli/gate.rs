@@ -65,7 +65,7 @@ pub struct ExportCArgs {
 }
 
 fn export_c(a: ExportCArgs) -> Result<(), CliError> {
-    let text = std::fs::read_to_string(&a.config).map_err(|e| CliError::bad(format!("{}: {e}", a.config.display())))?;
+    let text = qfi::fuzzy::format::read_text(&a.config)?;
     let config: GateConfig =
         serde_json::from_str(&text).map_err(|e| CliError::bad(format!("{}: {e}", a.config.display())))?;
     let mut kbs = Vec::with_capacity(a.kbs.len());

@@ -445,16 +445,7 @@ fn bench(a: BenchArgs) -> Result<(), CliError> {
 
 fn convert(a: ConvertArgs) -> Result<(), CliError> {
     let target = EngineFormat::from_path(&a.output)?;
-    // The same file (by any name or link): converting it onto itself would replace it with a
-    // rewrite that keeps none of its comments or layout.
-    if let (Ok(i), Ok(o)) = (std::fs::canonicalize(&a.input), std::fs::canonicalize(&a.output))
-        && i == o
-    {
-        return Err(CliError::bad(format!(
-            "OUTPUT: {} is the input file; convert to another file",
-            a.output.display()
-        )));
-    }
+    // The same file (by any name or link) as the input is refused before (`check_outputs`).
     let src = KbFile { file: a.input.clone(), resolution: a.resolution, semantics: a.semantics };
     let source = src.load()?;
     let engine = match target {

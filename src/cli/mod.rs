@@ -140,35 +140,178 @@ fn outputs(command: &Command) -> Vec<(&'static str, &std::path::Path)> {
     all.into_iter().flatten().collect()
 }
 
-/// Refuses, before any work, an output that cannot be written: its directory missing or not
-/// writable, or the path a directory (a long run must not fail only at its end).
+/// The files a string names: itself, and for a controller spec (`fc:A,B`, `qfi:CONFIG:…`,
+/// `mean-gains:SPEC`) each path in it.
+fn named_files(s: &str) -> Vec<std::path::PathBuf> {
+    let mut names = vec![s.to_string()];
+    let mut rest = s;
+    while let Some((_, tail)) = rest.split_once(':') {
+        names.extend(tail.split([',', ':']).map(str::to_string));
+        rest = tail;
+    }
+    names.into_iter().filter(|n| !n.is_empty()).map(std::path::PathBuf::from).collect()
+}
+
+/// The files a command reads that it might be asked to overwrite (the files its specs name
+/// included), with the flag that names each; the checkpoint, which a run both reads and
+/// writes, among them.
+fn inputs(command: &Command) -> Vec<(&'static str, std::path::PathBuf)> {
+    use std::path::PathBuf;
+    let mut v: Vec<(&'static str, PathBuf)> = Vec::new();
+    fn add(v: &mut Vec<(&'static str, PathBuf)>, flag: &'static str, p: Option<&std::path::Path>) {
+        if let Some(p) = p {
+            v.push((flag, p.to_path_buf()));
+        }
+    }
+    fn specs<'a>(v: &mut Vec<(&'static str, PathBuf)>, flag: &'static str, s: impl IntoIterator<Item = &'a String>) {
+        for s in s {
+            v.extend(named_files(s).into_iter().map(|p| (flag, p)));
+        }
+    }
+    match command {
+        Command::Kb(kb::KbCommand::Eval(a)) => {
+            add(&mut v, "KB", Some(&a.kb.file));
+            add(&mut v, "--input", a.input.as_deref());
+        }
+        Command::Kb(kb::KbCommand::Convert(a)) => add(&mut v, "INPUT", Some(&a.input)),
+        Command::Kb(kb::KbCommand::ExportC(a)) => add(&mut v, "KB", Some(&a.kb.file)),
+        Command::Gate(a) => match &a.command {
+            Some(gate::GateCommand::ExportC(e)) => {
+                add(&mut v, "CONFIG", Some(&e.config));
+                e.kbs.iter().for_each(|k| add(&mut v, "--kbs", Some(k)));
+            }
+            None => {
+                add(&mut v, "--input", a.input.as_deref());
+                add(&mut v, "--config", a.config.as_deref());
+            }
+        },
+        Command::Simulate(a) => {
+            add(&mut v, "--chain", a.chain.as_deref());
+            specs(&mut v, "--controller", [&a.controller]);
+            specs(&mut v, "--situation", a.situation.as_ref());
+        }
+        Command::Report(a) => match &a.command {
+            Some(report::ReportCommand::Merge(m)) => m.parts.parts.iter().for_each(|p| add(&mut v, "PARTS", Some(p))),
+            None => {
+                add(&mut v, "--chain", a.chain.as_deref());
+                add(&mut v, "--family", a.family.as_deref());
+                specs(&mut v, "--controllers", &a.controllers);
+                specs(&mut v, "--reference", a.reference.as_ref());
+                specs(&mut v, "--situations", &a.situations);
+            }
+        },
+        Command::Map(a) => match &a.command {
+            Some(map::MapCommand::Merge(m)) => m.parts.parts.iter().for_each(|p| add(&mut v, "PARTS", Some(p))),
+            None => {
+                add(&mut v, "--chain", a.chain.as_deref());
+                specs(&mut v, "--controllers", &a.controllers);
+                specs(&mut v, "--situation", a.situation.as_ref());
+            }
+        },
+        Command::Margins(a) => {
+            specs(&mut v, "--controllers", &a.controllers);
+            specs(&mut v, "--situation", a.situation.as_ref());
+        }
+        Command::Sco(sco::ScoCommand::Pid(a)) => {
+            specs(&mut v, "--situation", a.design.situation.as_ref());
+            add(&mut v, "--checkpoint", a.ga.checkpoint.as_deref());
+        }
+        Command::Sco(sco::ScoCommand::Teach(a)) => {
+            specs(&mut v, "--situation", a.design.situation.as_ref());
+            add(&mut v, "--start-from", a.start_from.as_deref());
+            add(&mut v, "--checkpoint", a.ga.checkpoint.as_deref());
+        }
+        Command::Sco(sco::ScoCommand::Qfi(a)) => {
+            a.kbs.iter().for_each(|k| add(&mut v, "--kbs", Some(k)));
+            add(&mut v, "--checkpoint", a.ga.checkpoint.as_deref());
+        }
+        Command::Sco(sco::ScoCommand::Train(a)) => {
+            a.signals.iter().for_each(|k| add(&mut v, "--signal", Some(k)));
+            add(&mut v, "--checkpoint", a.checkpoint.as_deref());
+        }
+        Command::Sco(sco::ScoCommand::Manipulator(a)) => {
+            add(&mut v, "--chain", a.chain.as_deref());
+            add(&mut v, "--checkpoint", a.checkpoint.as_deref());
+        }
+        Command::Remote(a) => {
+            specs(&mut v, "--controller", a.controller.as_ref());
+            add(&mut v, "--checkpoint", a.ga.checkpoint.as_deref());
+        }
+        _ => {}
+    }
+    v
+}
+
+/// The identity (device, inode) of the file a path ends at, when it exists.
+fn identity(p: &std::path::Path) -> Option<(u64, u64)> {
+    use std::os::unix::fs::MetadataExt;
+    std::fs::metadata(p).ok().filter(|m| m.is_file()).map(|m| (m.dev(), m.ino()))
+}
+
+/// Refuses, before any work, an output that cannot be written or must not be: its directory
+/// missing or not writable, the path a directory, a device or FIFO, a name too long
+/// ([`qfi::fsio`]'s rule), the same file as one of the command's inputs or another of its
+/// outputs (through links and hard links). A long run must not fail only at its end. Nothing
+/// that exists is created or truncated to find out.
 fn check_outputs(command: &Command) -> Result<(), CliError> {
-    let arm_dir =
+    let dir_out =
         matches!(command, Command::Sco(sco::ScoCommand::Manipulator(_)) | Command::Kb(kb::KbCommand::ExportC(_)))
             || matches!(command, Command::Gate(g) if g.command.is_some());
-    for (flag, path) in outputs(command) {
-        let dir = match path.parent() {
+    let outs = outputs(command);
+    let ins = inputs(command);
+    for (i, &(flag, path)) in outs.iter().enumerate() {
+        if dir_out {
+            // A directory, made if need be: the nearest folder that exists must take files.
+            if path.exists() && !path.is_dir() {
+                return Err(CliError::bad(format!("{flag}: {} exists and is not a directory", path.display())));
+            }
+            let mut dir = path;
+            while !dir.is_dir() {
+                dir = match dir.parent() {
+                    Some(d) if !d.as_os_str().is_empty() => d,
+                    _ => std::path::Path::new("."),
+                };
+            }
+            qfi::fsio::probe_dir(dir).map_err(|e| {
+                CliError::bad(format!("{flag}: {}: cannot write in {}: {e}", path.display(), dir.display()))
+            })?;
+            continue;
+        }
+        let target =
+            qfi::fsio::output_target(path).map_err(|e| CliError::bad(format!("{flag}: {}: {e}", path.display())))?;
+        let dir = match target.parent() {
             Some(d) if !d.as_os_str().is_empty() => d,
             _ => std::path::Path::new("."),
         };
-        if !arm_dir && path.is_dir() {
-            return Err(CliError::bad(format!("{flag}: {} is a directory", path.display())));
-        }
         if !dir.is_dir() {
             return Err(CliError::bad(format!("{flag}: {}: no directory {}", path.display(), dir.display())));
         }
-        let probe = dir.join(format!(".qfi-probe-{}", std::process::id()));
-        match std::fs::File::create(&probe) {
-            Ok(_) => {
-                let _ = std::fs::remove_file(&probe);
-            }
-            Err(e) => {
-                return Err(CliError::bad(format!(
-                    "{flag}: {}: cannot write in {}: {e}",
-                    path.display(),
-                    dir.display()
-                )));
-            }
+        qfi::fsio::probe_dir(dir).map_err(|e| {
+            CliError::bad(format!("{flag}: {}: cannot write in {}: {e}", path.display(), dir.display()))
+        })?;
+        if let Some((other, p)) =
+            outs[..i].iter().find(|(_, p)| qfi::fsio::final_target(p).ok().as_ref() == Some(&target))
+        {
+            return Err(CliError::bad(format!(
+                "{flag}: {} is the file {other} {} writes; give each output its own file",
+                path.display(),
+                p.display()
+            )));
+        }
+        let Some(id) = identity(path) else { continue };
+        if let Some((in_flag, p)) = ins.iter().find(|(_, p)| identity(p) == Some(id)) {
+            return Err(CliError::bad(format!(
+                "{flag}: {} is the file {in_flag} {} names (the same file, by its name or a link); write to another file",
+                path.display(),
+                p.display()
+            )));
+        }
+        if let Some((other, p)) = outs[..i].iter().find(|(_, p)| identity(p) == Some(id)) {
+            return Err(CliError::bad(format!(
+                "{flag}: {} is the file {other} {} writes; give each output its own file",
+                path.display(),
+                p.display()
+            )));
         }
     }
     Ok(())
@@ -195,8 +338,14 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
 /// Writes `text` to `path` atomically, or to stdout when `path` is `None`.
 pub fn emit(path: Option<&std::path::Path>, text: &str) -> Result<(), CliError> {
     match path {
-        Some(p) => qfi::fuzzy::format::write_atomic(p, text.as_bytes())
-            .map_err(|e| CliError::failed(format!("{}: cannot write: {e}", p.display()))),
+        Some(p) => qfi::fsio::write_atomic(p, text.as_bytes()).map_err(|e| {
+            let message = format!("{}: cannot write: {e}", p.display());
+            if e.kind() == std::io::ErrorKind::InvalidInput {
+                CliError::bad(message)
+            } else {
+                CliError::failed(message)
+            }
+        }),
         None => {
             use std::io::Write;
             let mut out = std::io::stdout().lock();

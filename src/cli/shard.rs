@@ -139,7 +139,7 @@ pub fn read_parts<W: DeserializeOwned + PartialEq>(
 ) -> Result<Vec<(PathBuf, Part<W>)>, CliError> {
     let mut parts: Vec<(PathBuf, Part<W>)> = Vec::new();
     for p in paths {
-        let text = qfi::fuzzy::format::read_text(p)?;
+        let text = qfi::fuzzy::format::read_text_capped(p, qfi::limits::MAX_PART_BYTES)?;
         let value: serde_json::Value = serde_json::from_str(&text)
             .map_err(|e| CliError::bad(format!("{}:{}: invalid JSON: {e}", p.display(), e.line())))?;
         qfi::fuzzy::format::json::check_header(&value, format, u64::from(PART_VERSION))

@@ -135,7 +135,7 @@ impl TeachingSignal {
         let mut signal = TeachingSignal::default();
         let mut hash = Fnv1a64::default();
         for (k, path) in paths.iter().enumerate() {
-            let text = read_text(path)?;
+            let text = crate::fuzzy::format::read_text_capped(path, crate::limits::MAX_DATA_BYTES)?;
             hash.write(text.as_bytes());
             let part = TeachingSignal::parse(&text, path, if paths.len() == 1 { min_rows } else { 1 })?;
             signal.rows.extend(part.rows);

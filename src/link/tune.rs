@@ -338,7 +338,7 @@ impl EvalLog {
         let at_line = |line: usize, message: String| TuneError::LogLine { path: path.to_path_buf(), line, message };
         let mut known = HashMap::new();
         if path.exists() {
-            let bytes = std::fs::read(path).map_err(io(path))?;
+            let bytes = crate::fsio::read_capped(path, crate::limits::MAX_LOG_BYTES, false).map_err(io(path))?;
             // What follows the last newline is a line a kill cut short (its candidate was not
             // finished): cut it off, so that the next candidate starts a line of its own.
             let complete = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);

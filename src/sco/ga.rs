@@ -424,8 +424,10 @@ pub fn read_checkpoint(
     if !path.exists() {
         return Ok(None);
     }
-    let text = std::fs::read_to_string(path)
+    let bytes = crate::fsio::read_capped(path, crate::limits::MAX_CHECKPOINT_BYTES, false)
         .map_err(|e| GaError::CheckpointRead { path: path.to_path_buf(), message: e.to_string() })?;
+    let text = String::from_utf8(bytes)
+        .map_err(|_| GaError::CheckpointRead { path: path.to_path_buf(), message: "not UTF-8 text".into() })?;
     let c: Checkpoint = serde_json::from_str(&text).map_err(|e| GaError::NotACheckpoint {
         path: path.to_path_buf(),
         line: e.line(),

@@ -147,31 +147,30 @@ trait Figure {
         DB::ErrorType: 'static;
 }
 
-/// Draws `figure` to `path` (`.svg` or `.png`) through a temporary file and a rename.
+/// Draws `figure` to `path` (`.svg` or `.png`): in memory, then written whole or not at all
+/// ([`crate::fsio::write_atomic`]).
 fn save<F: Figure>(path: &Path, size: (u32, u32), figure: &F) -> Result<(), PlotError> {
     ensure_font()?;
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     if ext != "svg" && ext != "png" {
         return Err(PlotError::Extension(path.to_path_buf()));
     }
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "plot".into());
-    let tmp = dir.join(format!(".{stem}.tmp{}.{ext}", std::process::id()));
-    let drawn = if ext == "svg" {
-        figure.draw(SVGBackend::new(&tmp, size).into_drawing_area())
+    let write_error = |message: String| PlotError::Write { path: path.to_path_buf(), message };
+    let bytes = if ext == "svg" {
+        let mut svg = String::new();
+        figure.draw(SVGBackend::with_string(&mut svg, size).into_drawing_area())?;
+        svg.into_bytes()
     } else {
-        figure.draw(BitMapBackend::new(&tmp, size).into_drawing_area())
+        use image::ImageEncoder;
+        let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
+        figure.draw(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area())?;
+        let mut png = Vec::new();
+        image::codecs::png::PngEncoder::new(&mut png)
+            .write_image(&rgb, size.0, size.1, image::ColorType::Rgb8)
+            .map_err(|e| write_error(e.to_string()))?;
+        png
     };
-    let renamed = |()| {
-        std::fs::rename(&tmp, path).map_err(|e| PlotError::Write { path: path.to_path_buf(), message: e.to_string() })
-    };
-    match drawn.and_then(renamed) {
-        Ok(()) => Ok(()),
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(e)
-        }
-    }
+    crate::fsio::write_atomic(path, &bytes).map_err(|e| write_error(e.to_string()))
 }
 
 struct Panels<'a> {

@@ -270,14 +270,14 @@ fn outputs_are_checked_first_and_written_tidily() {
     for out in [&kb, &link] {
         let o = qfi(&["kb", "convert", kb.to_str().unwrap(), out.to_str().unwrap()]);
         assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-        assert!(stderr(&o).contains("is the input file"), "{}", stderr(&o));
+        assert!(stderr(&o).contains("is the file INPUT"), "{}", stderr(&o));
     }
     assert_eq!(std::fs::read(&kb).unwrap(), before);
 
     let real = d.join("real.fll");
     let via = d.join("via.fll");
     std::os::unix::fs::symlink("real.fll", &via).unwrap();
-    let stale = d.join(".real.fll.tmp999999999");
+    let stale = d.join(".real.fll.qfi-999999999-0123456789abcdef.tmp");
     std::fs::write(&stale, "half").unwrap();
     let o = qfi(&["kb", "convert", kb.to_str().unwrap(), via.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));

@@ -94,3 +94,31 @@ fn criterion_weights_that_are_zero_negative_or_subnormal_are_refused() {
         qfi(&[&args[..], &["--population", "4", "--generations", "1", "--set", "duration=0.5", "--quiet"]].concat());
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+/// Item 10: readers had no size cap — `/dev/zero` as a part grew to 2.1 GB before failing, the
+/// same for `kb show` and `simulate --controller fc:`, and a sparse 3 GiB part took 13 s and
+/// 3.1 GB to be refused. Each reader now reads at most its documented size (`limits.rs`) and a
+/// NUL byte ends a text file's read where it is met.
+#[test]
+fn readers_stop_at_their_documented_size() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = qfi(&["report", "merge", "/dev/zero", "--json"]);
+    assert_refused(&o, "/dev/zero");
+    assert!(stderr(&o).contains("NUL byte at byte 1"), "{}", stderr(&o));
+    let zero = dir.path().join("zero.fll");
+    std::os::unix::fs::symlink("/dev/zero", &zero).unwrap();
+    let zero = zero.to_str().unwrap();
+    assert_refused(&qfi(&["kb", "show", zero]), "not a text file");
+    let fc = format!("fc:{zero}");
+    assert_refused(&qfi(&["simulate", "--situation", "S1", "--controller", &fc]), "not a text file");
+    assert_refused(&qfi(&["map", "merge", "/dev/zero"]), "not a text file");
+    // A sparse part of 3 GiB is refused from its size, before a byte of it is read.
+    let sparse = dir.path().join("sparse.json");
+    std::fs::File::create(&sparse).unwrap().set_len(3 << 30).unwrap();
+    let o = qfi(&["report", "merge", sparse.to_str().unwrap()]);
+    assert_refused(&o, "larger than the 1 GiB qfi reads from such a file");
+    // A KB past its 64 MiB: a real file of spaces, refused from its size too.
+    let big = dir.path().join("big.fll");
+    std::fs::File::create(&big).unwrap().set_len(65 << 20).unwrap();
+    assert_refused(&qfi(&["kb", "show", big.to_str().unwrap()]), "larger than the 64 MiB");
+}

@@ -20,6 +20,7 @@ mod grover;
 mod hardware;
 mod hostile;
 mod hostile2;
+mod hostile_files;
 mod link;
 mod link_faults;
 mod malformed;

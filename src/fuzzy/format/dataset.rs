@@ -4,7 +4,7 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use super::{FormatError, FormatProblem, read_text};
+use super::{FormatError, FormatProblem};
 use crate::fuzzy::engine::Engine;
 use crate::fuzzy::op::{fmt_fixed, parse_scalar};
 
@@ -127,7 +127,7 @@ fn push_row(ds: &mut Dataset, row: Vec<f64>, ln: usize) -> Result<(), FormatErro
 
 /// Reads a dataset: CSV for `.csv`, else `.fld`.
 pub fn read_dataset(path: &Path) -> Result<Dataset, FormatError> {
-    parse_dataset(&read_text(path)?, path)
+    parse_dataset(&super::read_text_capped(path, crate::limits::MAX_DATA_BYTES)?, path)
 }
 
 /// Parses a dataset's text as [`read_dataset`] reads its file: CSV when `path` ends in `.csv`,

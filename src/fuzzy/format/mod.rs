@@ -235,13 +235,19 @@ pub fn engine_to_string(engine: &Engine, format: EngineFormat) -> String {
 }
 
 /// Reads a whole file as UTF-8 text, without a byte-order mark (a shipped `kb/` file not on
-/// disk from the built-in copy: [`crate::shipped`]).
+/// disk from the built-in copy: [`crate::shipped`]), at most
+/// [`MAX_DOCUMENT_BYTES`](crate::limits::MAX_DOCUMENT_BYTES).
 pub fn read_text(path: &Path) -> Result<String, FormatError> {
+    read_text_capped(path, crate::limits::MAX_DOCUMENT_BYTES)
+}
+
+/// [`read_text`] of a file that may be as large as `cap` bytes (and is refused past it).
+pub fn read_text_capped(path: &Path, cap: u64) -> Result<String, FormatError> {
     if let Some(text) = crate::shipped::get(path) {
         return Ok(text.to_string());
     }
-    let bytes =
-        std::fs::read(path).map_err(|e| FormatError::whole(FormatProblem::Unreadable(e.into())).in_file(path))?;
+    let bytes = crate::fsio::read_bytes(path, cap)
+        .map_err(|e| FormatError::whole(FormatProblem::Unreadable(e.into())).in_file(path))?;
     // A UTF-8 byte-order mark (as some editors and spreadsheets write) is not text.
     let bytes = match bytes.strip_prefix(b"\xef\xbb\xbf") {
         Some(rest) => rest.to_vec(),
@@ -254,96 +260,4 @@ pub fn read_text(path: &Path) -> Result<String, FormatError> {
     })
 }
 
-/// Writes `contents` to `path` through a temporary file in the same directory and a rename,
-/// so readers see either the old file or the whole new one. A symbolic link stays a link: the
-/// file it points to is the one replaced. Temporary files that writers killed before their
-/// rename left beside it (of processes no longer running) are removed.
-pub fn write_atomic(path: &Path, contents: &[u8]) -> std::io::Result<()> {
-    use std::io::Write;
-    let mut f = AtomicFile::create(path)?;
-    f.write_all(contents)?;
-    f.commit()
-}
-
-/// A file written in a stream and seen whole or not at all: the bytes go to a temporary
-/// `.NAME.tmpPID` beside `path`, which [`commit`](Self::commit) syncs and renames onto it (as
-/// [`write_atomic`] does, symbolic links included). Dropped without a commit (an error, an
-/// unwinding panic), the temporary is removed; one a killed writer left is removed by the next
-/// commit beside it.
-pub struct AtomicFile {
-    out: Option<std::io::BufWriter<std::fs::File>>,
-    tmp: PathBuf,
-    path: PathBuf,
-}
-
-impl AtomicFile {
-    pub fn create(path: &Path) -> std::io::Result<AtomicFile> {
-        let path = match std::fs::symlink_metadata(path) {
-            Ok(m) if m.file_type().is_symlink() => {
-                let link = std::fs::read_link(path)?;
-                if link.is_absolute() { link } else { path.parent().unwrap_or(Path::new(".")).join(link) }
-            }
-            _ => path.to_path_buf(),
-        };
-        let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
-        let tmp = path.with_file_name(format!(".{name}.tmp{}", std::process::id()));
-        let out = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
-        Ok(AtomicFile { out: Some(out), tmp, path })
-    }
-
-    /// Flushes, syncs and renames the temporary onto the path.
-    pub fn commit(mut self) -> std::io::Result<()> {
-        let Some(out) = self.out.take() else { return Ok(()) };
-        let result = out
-            .into_inner()
-            .map_err(|e| e.into_error())
-            .and_then(|f| f.sync_all())
-            .and_then(|()| std::fs::rename(&self.tmp, &self.path));
-        if result.is_err() {
-            let _ = std::fs::remove_file(&self.tmp);
-        } else {
-            let dir = match self.path.parent() {
-                Some(d) if !d.as_os_str().is_empty() => d,
-                _ => Path::new("."),
-            };
-            if let Some(name) = self.path.file_name() {
-                remove_stale_temporaries(dir, &name.to_string_lossy());
-            }
-        }
-        result
-    }
-}
-
-impl std::io::Write for AtomicFile {
-    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
-        self.out.as_mut().map_or(Ok(0), |o| o.write(buf))
-    }
-
-    fn flush(&mut self) -> std::io::Result<()> {
-        self.out.as_mut().map_or(Ok(()), |o| o.flush())
-    }
-}
-
-impl Drop for AtomicFile {
-    fn drop(&mut self) {
-        if self.out.take().is_some() {
-            let _ = std::fs::remove_file(&self.tmp);
-        }
-    }
-}
-
-/// Removes `.NAME.tmpPID` files in `dir` whose process is gone (Linux: no `/proc/PID`).
-fn remove_stale_temporaries(dir: &Path, name: &str) {
-    if !Path::new("/proc/self").exists() {
-        return;
-    }
-    let prefix = format!(".{name}.tmp");
-    let Ok(entries) = std::fs::read_dir(dir) else { return };
-    for e in entries.flatten() {
-        let file = e.file_name();
-        let Some(pid) = file.to_str().and_then(|f| f.strip_prefix(&prefix)) else { continue };
-        if !pid.is_empty() && pid.bytes().all(|b| b.is_ascii_digit()) && !Path::new("/proc").join(pid).exists() {
-            let _ = std::fs::remove_file(e.path());
-        }
-    }
-}
+pub use crate::fsio::{AtomicFile, write_atomic};
