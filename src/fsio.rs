@@ -148,7 +148,7 @@ pub fn read_capped(path: &Path, cap: u64, note: bool) -> std::io::Result<Vec<u8>
     if let Some(e) = expected
         && e != d
     {
-        return Err(refused("changed since the shards read it (its digest differs); rerun them".into()));
+        return Err(refused("changed since the shards ran (its digest differs); rerun them".into()));
     }
     if note && tracking() {
         let mut read = lock(&READ);

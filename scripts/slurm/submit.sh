@@ -25,13 +25,27 @@ while [ $# -gt 0 ]; do
     *) usage ;;
   esac
 done
-[ -n "$out" ] && [ -n "$qfi" ] && [ $# -ge 1 ] || usage
-case "$shards" in ''|*[!0-9]*|0) echo "$0: --shards: expected a positive count, found '$shards'" >&2; exit 2 ;; esac
+# Every argument is checked before anything is made, removed or submitted.
+fail() { echo "$0: $*" >&2; exit 2; }
+[ -n "$out" ] && [ $# -ge 1 ] || usage
+[ -n "$qfi" ] || fail "--qfi: no qfi on PATH; give the binary's path"
+# A count in decimal (010 is ten, as qfi reads it, not octal eight), 1 to qfi's 1,000,000.
+case "$shards" in
+  ''|*[!0-9]*) fail "--shards: expected a whole number of shares 1..=1000000, found '$shards'" ;;
+esac
+shards="${shards#"${shards%%[!0]*}"}"
+{ [ -n "$shards" ] && [ "${#shards}" -le 7 ] && [ "$shards" -le 1000000 ]; } \
+  || fail "--shards: expected a whole number of shares 1..=1000000, found '${shards:-0}'"
 command="$1"
-case "$command" in report|map) ;; *) echo "$0: expected report or map, found '$command'" >&2; exit 2 ;; esac
-qfi="$(cd "$(dirname "$qfi")" && pwd)/$(basename "$qfi")"
-mkdir -p "$out"
+case "$command" in report|map) ;; *) fail "expected report or map, found '$command'" ;; esac
+[ -f "$qfi" ] && [ -x "$qfi" ] || fail "--qfi: $qfi is not an executable file"
+qfi_dir="$(cd "$(dirname "$qfi")" && pwd)" || fail "--qfi: cannot resolve $qfi"
+qfi="$qfi_dir/$(basename "$qfi")"
+command -v sbatch >/dev/null || fail "sbatch: not found (is this a Slurm login node?)"
+[ ! -e "$out" ] || [ -d "$out" ] || fail "--out: $out exists and is not a directory"
+mkdir -p "$out" || fail "--out: cannot make $out"
 out="$(cd "$out" && pwd)"
+[ -w "$out" ] || fail "--out: $out is not writable"
 rm -f "$out"/part-*.json
 part=(); [ -n "$partition" ] && part=(--partition="$partition")
 array=$(QFI="$qfi" QFI_OUT="$out" QFI_SHARDS="$shards" sbatch --parsable "${part[@]}" \

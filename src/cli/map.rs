@@ -219,7 +219,10 @@ impl PlantCommand for Job {
             Job::Merge(work, parts, m) => {
                 let plan = plan(&work, plant, scenario, &m.metric, m.plot.as_deref())?;
                 let cells = plan.situations.len() * plan.controllers.len();
-                let runs = shard::join_runs(&parts, &plan.fingerprint(), cells, plan.seeds.len(), S::from_record)?;
+                let n = plan.controllers.len();
+                let problem = |cell: usize, m: &S::Metrics| S::record_problem(m, &plan.controllers[cell % n]);
+                let runs =
+                    shard::join_runs(&parts, &plan.fingerprint(), cells, plan.seeds.len(), S::from_record, problem)?;
                 finish(&work, &plan, &runs, m.parts.json, m.plot.as_deref(), m.parts.out.as_deref())
             }
         }

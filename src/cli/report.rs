@@ -289,7 +289,10 @@ impl PlantCommand for Job {
             Job::Merge(mut a, parts) => {
                 let plan = plan(&mut a, plant, scenario)?;
                 let cells = plan.situations.len() * plan.controllers.len();
-                let runs = shard::join_runs(&parts, &plan.fingerprint(), cells, plan.seeds.len(), S::from_record)?;
+                let n = plan.controllers.len();
+                let problem = |cell: usize, m: &S::Metrics| S::record_problem(m, &plan.controllers[cell % n]);
+                let runs =
+                    shard::join_runs(&parts, &plan.fingerprint(), cells, plan.seeds.len(), S::from_record, problem)?;
                 let rows = summarise_cells::<S>(&plan.situations, &plan.controllers, &runs, plan.reference);
                 output(&a, &plan, &rows, &runs)
             }

@@ -68,9 +68,16 @@ pub fn share(k: usize, n: usize, total: usize) -> Vec<usize> {
 }
 
 /// A part file: what was run (`work`: the command's flags but the output ones, and a
-/// fingerprint of everything they loaded), which share, and its runs, each as `JOB v₁ v₂ …`
-/// (the job's number, then the scenario's record of the run, [`qfi::sim::scenario::Catalogue::to_record`],
-/// in Rust's shortest exact notation).
+/// fingerprint of everything they loaded), the files the share read (each path as given, its
+/// size and digest), which share, its runs, each as `JOB v₁ v₂ …` (the job's number, then the
+/// scenario's record of the run, [`qfi::sim::scenario::Catalogue::to_record`], in Rust's
+/// shortest exact notation), and a digest over all of it.
+///
+/// The digest finds a part edited by hand or damaged in transit; it is no signature (whoever
+/// edits a part can recompute it), so a merge also checks every run against what a run can be
+/// ([`qfi::sim::scenario::Catalogue::record_problem`]) and opens only the files the part lists,
+/// each checked against its digest before it is parsed ([`qfi::fsio::only_files`]): a forged
+/// part cannot make a merge read a file its shards did not.
 #[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Part<W> {
@@ -78,13 +85,35 @@ pub struct Part<W> {
     pub version: u32,
     pub work: W,
     pub fingerprint: String,
+    pub files: Vec<PartFile>,
     pub shard: usize,
     pub shards: usize,
     pub jobs: usize,
     pub runs: Vec<String>,
+    pub digest: String,
 }
 
-pub const PART_VERSION: u32 = 1;
+/// A file a share read.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PartFile {
+    pub path: PathBuf,
+    pub bytes: u64,
+    pub digest: String,
+}
+
+/// Version 2 added the files read and the digest.
+pub const PART_VERSION: u32 = 2;
+
+/// A part's digest: FNV-1a 64 of its JSON without the `digest` field (as serde_json writes a
+/// parsed value, so that the writer and the reader compute it alike).
+pub fn part_digest(part: &serde_json::Value) -> String {
+    let mut v = part.clone();
+    if let Some(o) = v.as_object_mut() {
+        o.remove("digest");
+    }
+    fingerprint(&v.to_string())
+}
 
 /// A digest of what the runs depend on.
 pub fn fingerprint(text: &str) -> String {
@@ -114,16 +143,26 @@ pub fn write_part<W: Serialize>(
             format!("{j} {}", values.join(" "))
         })
         .collect();
-    let part = Part {
+    let mut files: Vec<PartFile> = qfi::fsio::read_files()
+        .into_iter()
+        .map(|f| PartFile { path: f.path, bytes: f.bytes, digest: f.digest })
+        .collect();
+    files.sort_by(|a, b| a.path.cmp(&b.path));
+    files.dedup_by(|a, b| a.path == b.path);
+    let mut part = Part {
         format: format.into(),
         version: PART_VERSION,
         work,
         fingerprint,
+        files,
         shard: k,
         shards: n,
         jobs: total,
         runs,
+        digest: String::new(),
     };
+    let value = serde_json::to_value(&part).map_err(|e| CliError::failed(e.to_string()))?;
+    part.digest = part_digest(&value);
     let mut text = serde_json::to_string(&part).map_err(|e| CliError::failed(e.to_string()))?;
     text.push('\n');
     emit(Some(out), &text)?;
@@ -131,8 +170,10 @@ pub fn write_part<W: Serialize>(
     Ok(())
 }
 
-/// Reads the parts and checks that they are the shares of one command (same work,
-/// fingerprint and share count), each exactly once. Returns them with their paths.
+/// Reads the parts and checks that they are the shares of one command (same work, files,
+/// fingerprint and share count), each exactly once, each whole (its digest). Returns them with
+/// their paths. From then on, only the files the parts list can be read
+/// ([`qfi::fsio::only_files`]): reloading the work cannot open anything else.
 pub fn read_parts<W: DeserializeOwned + PartialEq>(
     paths: &[PathBuf],
     format: &'static str,
@@ -144,8 +185,15 @@ pub fn read_parts<W: DeserializeOwned + PartialEq>(
             .map_err(|e| CliError::bad(format!("{}:{}: invalid JSON: {e}", p.display(), e.line())))?;
         qfi::fuzzy::format::json::check_header(&value, format, u64::from(PART_VERSION))
             .map_err(|e| CliError::bad(format!("{}: {e}", p.display())))?;
+        let digest = part_digest(&value);
         let part: Part<W> =
             serde_json::from_value(value).map_err(|e| CliError::bad(format!("{}: {e}", p.display())))?;
+        if part.digest != digest {
+            return Err(CliError::bad(format!(
+                "{}: digest: the part's contents do not match its digest (edited or damaged since its share wrote it)",
+                p.display()
+            )));
+        }
         parts.push((p.clone(), part));
     }
     let Some((first_path, first)) = parts.first() else {
@@ -156,6 +204,7 @@ pub fn read_parts<W: DeserializeOwned + PartialEq>(
     for (p, part) in &parts {
         if part.fingerprint != first.fingerprint
             || part.work != first.work
+            || part.files != first.files
             || part.shards != n
             || part.jobs != first.jobs
         {
@@ -182,18 +231,20 @@ pub fn read_parts<W: DeserializeOwned + PartialEq>(
         let missing = seen.iter().filter(|s| s.is_none()).count();
         return Err(CliError::bad(format!("shard {k}/{n} is missing ({missing} of {n} shares not given)")));
     }
+    qfi::fsio::only_files(Some(first.files.iter().map(|f| (f.path.clone(), f.digest.clone())).collect()));
     Ok(parts)
 }
 
 /// The runs of all parts in job order, after checking that they are what `fingerprint` (of the
 /// work reloaded now) and `jobs` say: `cells` lists of `per_cell` runs each, each read back
-/// with `from_record`.
+/// with `from_record` and checked by `problem` (given the run's cell).
 pub fn join_runs<W, M>(
     parts: &[(PathBuf, Part<W>)],
     fingerprint: &str,
     cells: usize,
     per_cell: usize,
     from_record: impl Fn(&[f64]) -> Option<M>,
+    problem: impl Fn(usize, &M) -> Option<String>,
 ) -> Result<Vec<Vec<M>>, CliError> {
     let (first_path, first) = &parts[0];
     if fingerprint != first.fingerprint {
@@ -234,7 +285,14 @@ pub fn join_runs<W, M>(
                     part.shard
                 )));
             }
-            runs[j] = Some(from_record(&values).ok_or_else(bad)?);
+            let m = from_record(&values).ok_or_else(bad)?;
+            if let Some(why) = problem(j / per_cell, &m) {
+                return Err(CliError::bad(format!(
+                    "{}: runs[{r}] (job {j}): {why}: not a run qfi can produce",
+                    p.display()
+                )));
+            }
+            runs[j] = Some(m);
         }
     }
     // Every share has its count of runs, each a job of its own once: every job is filled.

@@ -344,6 +344,27 @@ impl ControllerSpec {
         }
     }
 
+    /// The fuzzy controllers it runs: a run's metrics hold one no-rule fraction per FC.
+    pub fn fc_count(&self) -> usize {
+        match self {
+            ControllerSpec::Fuzzy { kbs, .. }
+            | ControllerSpec::Qfi { kbs, .. }
+            | ControllerSpec::LinkQfi { kbs, .. } => kbs.len(),
+            _ => 0,
+        }
+    }
+
+    /// Whether it runs a QFI gate (a run's metrics then hold its qubits' bound fraction).
+    pub fn has_gate(&self) -> bool {
+        matches!(self, ControllerSpec::Qfi { .. } | ControllerSpec::LinkQfi { .. })
+    }
+
+    /// Whether it applies PID gains (a run's metrics then hold their means): all but a force
+    /// replay.
+    pub fn applies_gains(&self) -> bool {
+        !matches!(self, ControllerSpec::Replay { .. })
+    }
+
     /// The files this spec reads (for provenance look-ups).
     pub fn files(&self) -> Vec<PathBuf> {
         match self {

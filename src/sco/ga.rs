@@ -339,6 +339,9 @@ impl GaState {
         if self.best_fitness.is_nan() {
             return Err(InvalidState::BestFitness);
         }
+        if let Some((k, &fitness)) = self.fitness.iter().enumerate().find(|(_, f)| **f < self.best_fitness) {
+            return Err(InvalidState::BestNotLeast { best: self.best_fitness, k, fitness });
+        }
         Ok(())
     }
 }
@@ -372,6 +375,12 @@ pub enum InvalidState {
     Fitness(usize),
     #[error("the best fitness is not a number")]
     BestFitness,
+    #[error("the best fitness {best} is worse than genome {k}'s {fitness} (the best is the least so far)")]
+    BestNotLeast { best: f64, k: usize, fitness: f64 },
+    #[error("the best fitness {claimed} is not its genome's, which evaluates to {actual}")]
+    BestMismatch { claimed: f64, actual: f64 },
+    #[error("its contents do not match its digest (edited or damaged since the run wrote it)")]
+    Digest,
 }
 
 /// A finished run.
@@ -402,13 +411,34 @@ pub struct RunControl {
     pub stop_after: Option<usize>,
 }
 
+/// A checkpoint file (version 2): the run's problem, settings and state, and a digest over
+/// them (FNV-1a 64 of its JSON without the `digest` field), which finds a checkpoint edited or
+/// damaged; it is no signature, so a resumed run also re-evaluates the best genome of a
+/// repeatable problem and checks its fitness, and every state is checked for what a run can
+/// hold ([`GaState::check`]).
 #[derive(Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 struct Checkpoint {
     format: String,
     version: u32,
     fingerprint: String,
     config: GaConfig,
     state: GaState,
+    #[serde(default)]
+    digest: String,
+}
+
+const CHECKPOINT_VERSION: u32 = 2;
+
+/// FNV-1a 64 of a checkpoint's JSON without its `digest` field.
+fn checkpoint_digest(v: &serde_json::Value) -> String {
+    let mut v = v.clone();
+    if let Some(o) = v.as_object_mut() {
+        o.remove("digest");
+    }
+    let mut h = crate::hash::Fnv1a64::default();
+    h.write(v.to_string().as_bytes());
+    h.hex()
 }
 
 const CHECKPOINT_FORMAT: &str = "qfi-ga-checkpoint";
@@ -428,13 +458,19 @@ pub fn read_checkpoint(
         .map_err(|e| GaError::CheckpointRead { path: path.to_path_buf(), message: e.to_string() })?;
     let text = String::from_utf8(bytes)
         .map_err(|_| GaError::CheckpointRead { path: path.to_path_buf(), message: "not UTF-8 text".into() })?;
-    let c: Checkpoint = serde_json::from_str(&text).map_err(|e| GaError::NotACheckpoint {
+    let not_one = |e: serde_json::Error| GaError::NotACheckpoint {
         path: path.to_path_buf(),
         line: e.line(),
         message: e.to_string(),
-    })?;
-    if c.format != CHECKPOINT_FORMAT || c.version != 1 {
+    };
+    let value: serde_json::Value = serde_json::from_str(&text).map_err(not_one)?;
+    let digest = checkpoint_digest(&value);
+    let c: Checkpoint = serde_json::from_value(value).map_err(not_one)?;
+    if c.format != CHECKPOINT_FORMAT || c.version != CHECKPOINT_VERSION {
         return Err(GaError::CheckpointFormat { path: path.to_path_buf(), format: c.format, version: c.version });
+    }
+    if c.digest != digest {
+        return Err(GaError::CheckpointState { path: path.to_path_buf(), what: InvalidState::Digest });
     }
     if c.fingerprint != problem {
         return Err(GaError::OtherProblem {
@@ -466,12 +502,15 @@ fn write_checkpoint(path: &Path, problem: &str, config: &GaConfig, state: &GaSta
     let failed = |message: String| GaError::CheckpointWrite { path: path.to_path_buf(), message };
     let c = Checkpoint {
         format: CHECKPOINT_FORMAT.into(),
-        version: 1,
+        version: CHECKPOINT_VERSION,
         fingerprint: problem.to_string(),
         config: config.clone(),
         state: state.clone(),
+        digest: String::new(),
     };
-    let text = serde_json::to_string(&c).map_err(|e| failed(e.to_string()))?;
+    let mut value = serde_json::to_value(&c).map_err(|e| failed(e.to_string()))?;
+    value["digest"] = serde_json::Value::String(checkpoint_digest(&value));
+    let text = value.to_string();
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(|e| failed(format!("{}: {e}", dir.display())))?;
     }
@@ -623,7 +662,18 @@ pub fn run<F: Fitness>(
     let fingerprint = problem.fingerprint();
     let started = Instant::now();
     let resumed = match &control.checkpoint {
-        Some(p) => read_checkpoint(p, &fingerprint, config, genes)?,
+        Some(p) => match read_checkpoint(p, &fingerprint, config, genes)? {
+            // A repeatable problem gives the best genome its fitness again, bit for bit.
+            Some(s) if problem.repeatable() && s.generation > 0 => {
+                let actual = problem.evaluate(&decode(genes, &s.best));
+                if actual.to_bits() != s.best_fitness.to_bits() && !(actual.is_nan() && s.best_fitness.is_nan()) {
+                    let what = InvalidState::BestMismatch { claimed: s.best_fitness, actual };
+                    return Err(GaError::CheckpointState { path: p.clone(), what });
+                }
+                Some(s)
+            }
+            s => s,
+        },
         None => None,
     };
     let mut state = match resumed {

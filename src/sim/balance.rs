@@ -240,6 +240,10 @@ impl Catalogue for BalanceLoop {
         BalanceMetrics::from_record(record)
     }
 
+    fn record_problem(m: &BalanceMetrics, spec: &ControllerSpec) -> Option<String> {
+        m.problem(spec)
+    }
+
     fn gains_document(gains: &[Gains], provenance: serde_json::Value) -> serde_json::Value {
         let Some(g) = gains.first() else { unreachable!("the balancing plants have one PID") };
         serde_json::to_value(crate::control::GainsFile::new(*g, provenance)).unwrap_or_default()

@@ -248,6 +248,47 @@ impl ManipulatorMetrics {
             .into_vec()
     }
 
+    /// What no run of `spec` can give ([`Catalogue::record_problem`]).
+    pub fn problem(&self, spec: &ControllerSpec) -> Option<String> {
+        let joints = self.gain_mean.len();
+        let mut c = super::record::Checks::new()
+            .nonneg("position_error_m", self.position_error_m)
+            .nonneg("joint_ise", self.joint_ise)
+            .nonneg("overshoot", self.overshoot)
+            .nonneg("settling_time_s", self.settling_time_s)
+            .nonneg("control_effort", self.control_effort)
+            .nonneg("t_end", self.t_end)
+            .fraction("saturation_fraction", self.saturation_fraction)
+            .holds(self.failed == self.failure.is_some(), || {
+                "a failure flag without its kind (or a kind without it)".into()
+            })
+            .holds(self.no_rule_fraction.len() == spec.fc_count(), || {
+                format!("{} no-rule fractions for a controller of {} FCs", self.no_rule_fraction.len(), spec.fc_count())
+            })
+            .holds(self.qubit_bound_fraction.is_some() == spec.has_gate(), || {
+                "a gate's qubit fraction that the controller does not have (or none where it has a gate)".into()
+            })
+            .holds(self.gain_sd.len() == joints && self.gain_tv.len() == joints, || {
+                "gain means, spreads and variations for different numbers of joints".into()
+            })
+            .holds((joints > 0) == spec.applies_gains(), || {
+                "gains where the controller applies none (or none where it does)".into()
+            });
+        for x in &self.no_rule_fraction {
+            c = c.fraction("no_rule_fraction", *x);
+        }
+        if let Some(q) = self.qubit_bound_fraction {
+            c = c.fraction("qubit_bound_fraction", q);
+        }
+        for g in &self.gain_mean {
+            c = c.gains("gain_mean", g, false);
+        }
+        for g in self.gain_sd.iter().chain(&self.gain_tv) {
+            c = c.gains("gain_sd/gain_tv", g, true);
+        }
+        c.problem()
+    }
+
     /// Reads [`to_record`](Self::to_record)'s list; `None` when it is not one.
     pub fn from_record(r: &[f64]) -> Option<ManipulatorMetrics> {
         let mut f = Fields::new(r);
@@ -744,6 +785,10 @@ impl Catalogue for ManipulatorLoop {
 
     fn from_record(record: &[f64]) -> Option<ManipulatorMetrics> {
         ManipulatorMetrics::from_record(record)
+    }
+
+    fn record_problem(m: &ManipulatorMetrics, spec: &ControllerSpec) -> Option<String> {
+        m.problem(spec)
     }
 
     fn gains_document(gains: &[Gains], provenance: serde_json::Value) -> serde_json::Value {

@@ -107,6 +107,51 @@ impl BalanceMetrics {
             .into_vec()
     }
 
+    /// What no run of `spec` can give ([`crate::sim::scenario::Catalogue::record_problem`]).
+    pub fn problem(&self, spec: &crate::control::ControllerSpec) -> Option<String> {
+        let mut c = super::record::Checks::new()
+            .nonneg("ise", self.ise)
+            .nonneg("iae", self.iae)
+            .nonneg("ise_dtheta", self.ise_dtheta)
+            .nonneg("iae_dtheta", self.iae_dtheta)
+            .nonneg("max_abs_theta_deg", self.max_abs_theta_deg)
+            .nonneg("final_abs_theta_deg", self.final_abs_theta_deg)
+            .nonneg("control_effort", self.control_effort)
+            .finite("entropy_plant", self.entropy_plant)
+            .finite("entropy_controller", self.entropy_controller)
+            .nonneg("t_end", self.t_end)
+            .fraction("saturation_fraction", self.saturation_fraction)
+            .holds(self.failed == self.failure.is_some(), || {
+                "a failure flag without its kind (or a kind without it)".into()
+            })
+            .holds(!(self.failed && self.settled), || "a run both failed and settled".into())
+            .holds(self.no_rule_fraction.len() == spec.fc_count(), || {
+                format!("{} no-rule fractions for a controller of {} FCs", self.no_rule_fraction.len(), spec.fc_count())
+            })
+            .holds(self.qubit_bound_fraction.is_some() == spec.has_gate(), || {
+                "a gate's qubit fraction that the controller does not have (or none where it has a gate)".into()
+            })
+            .holds(
+                self.gain_mean.is_some() == spec.applies_gains()
+                    && self.gain_sd.is_some() == self.gain_mean.is_some()
+                    && self.gain_tv.is_some() == self.gain_mean.is_some(),
+                || "gains where the controller applies none (or none where it does)".into(),
+            );
+        for x in &self.no_rule_fraction {
+            c = c.fraction("no_rule_fraction", *x);
+        }
+        if let Some(q) = self.qubit_bound_fraction {
+            c = c.fraction("qubit_bound_fraction", q);
+        }
+        if let Some(g) = &self.gain_mean {
+            c = c.gains("gain_mean", g, false);
+        }
+        for g in self.gain_sd.iter().chain(&self.gain_tv) {
+            c = c.gains("gain_sd/gain_tv", g, true);
+        }
+        c.problem()
+    }
+
     /// Reads [`to_record`](Self::to_record)'s list; `None` when it is not one.
     pub fn from_record(r: &[f64]) -> Option<BalanceMetrics> {
         let mut f = Fields::new(r);

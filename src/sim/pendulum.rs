@@ -514,6 +514,27 @@ impl Catalogue for PendulumLoop {
             .into_vec()
     }
 
+    fn record_problem(m: &PendulumMetrics, spec: &ControllerSpec) -> Option<String> {
+        let mut c = crate::sim::record::Checks::new()
+            .nonneg("ise", m.ise)
+            .nonneg("iae", m.iae)
+            .nonneg("control_effort", m.control_effort)
+            .nonneg("max_abs_theta_deg", m.max_abs_theta_deg)
+            .nonneg("t_end", m.t_end)
+            .fraction("saturation_fraction", m.saturation_fraction)
+            .holds(
+                m.gain_mean.is_some() == spec.applies_gains() && m.gain_tv.is_some() == m.gain_mean.is_some(),
+                || "gains where the controller applies none (or none where it does)".into(),
+            );
+        if let Some(g) = &m.gain_mean {
+            c = c.gains("gain_mean", g, false);
+        }
+        if let Some(g) = &m.gain_tv {
+            c = c.gains("gain_tv", g, true);
+        }
+        c.problem()
+    }
+
     fn from_record(r: &[f64]) -> Option<PendulumMetrics> {
         let mut f = Fields::new(r);
         let m = PendulumMetrics {

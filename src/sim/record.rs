@@ -132,6 +132,62 @@ impl<'r> Fields<'r> {
     }
 }
 
+/// The problems of a run's numbers read back from a part file: what no real run can give
+/// (`Checks::problem` is the first, as one phrase).
+#[derive(Debug, Default)]
+pub struct Checks(Vec<String>);
+
+impl Checks {
+    pub fn new() -> Checks {
+        Checks::default()
+    }
+
+    /// A finite number ≥ 0 (an integral of squares or magnitudes, a time, a spread).
+    pub fn nonneg(mut self, name: &str, x: f64) -> Checks {
+        if !(x.is_finite() && x >= 0.0) {
+            self.0.push(format!("{name} {x:?} is not a finite number ≥ 0"));
+        }
+        self
+    }
+
+    pub fn finite(mut self, name: &str, x: f64) -> Checks {
+        if !x.is_finite() {
+            self.0.push(format!("{name} {x:?} is not finite"));
+        }
+        self
+    }
+
+    /// A fraction in [0, 1].
+    pub fn fraction(mut self, name: &str, x: f64) -> Checks {
+        if !(0.0..=1.0).contains(&x) {
+            self.0.push(format!("{name} {x:?} is not a fraction in [0, 1]"));
+        }
+        self
+    }
+
+    pub fn gains(self, name: &str, g: &Gains, spread: bool) -> Checks {
+        let check = |c: Checks, part: &str, x: f64| {
+            let n = format!("{name}.{part}");
+            if spread { c.nonneg(&n, x) } else { c.finite(&n, x) }
+        };
+        let c = check(self, "kp", g.kp);
+        let c = check(c, "kd", g.kd);
+        check(c, "ki", g.ki)
+    }
+
+    /// `what` must hold, else `problem`.
+    pub fn holds(mut self, what: bool, problem: impl FnOnce() -> String) -> Checks {
+        if !what {
+            self.0.push(problem());
+        }
+        self
+    }
+
+    pub fn problem(self) -> Option<String> {
+        self.0.into_iter().next()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -267,6 +267,11 @@ pub trait Catalogue: Reporting<Spec = ControllerSpec> + QfiScenario + std::fmt::
     /// Reads [`Catalogue::to_record`]'s list; `None` when it is not one.
     fn from_record(record: &[f64]) -> Option<Self::Metrics>;
 
+    /// What makes `metrics` impossible for a run of `spec` (a part file's record read back):
+    /// a negative or non-finite integral, a fraction outside [0, 1], a failure flag without its
+    /// kind, a count of FCs or a gate that `spec` does not have. `None` when it could be real.
+    fn record_problem(metrics: &Self::Metrics, spec: &ControllerSpec) -> Option<String>;
+
     /// A gains file of one fixed PID per joint (`gains.len() == joints`) with its provenance:
     /// what `sco pid` writes and `pid:FILE.json` reads back.
     fn gains_document(gains: &[Gains], provenance: serde_json::Value) -> serde_json::Value;

@@ -192,9 +192,15 @@ fn a_damaged_checkpoint_state_is_refused() {
     ga::run(&p, &config, &[], &first, &mut Silent).unwrap();
     let saved: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&checkpoint).unwrap()).unwrap();
     let resume = RunControl { checkpoint: Some(checkpoint.clone()), interrupt: None, stop_after: None };
+    // Each edit with the digest recomputed as qfi computes it (FNV-1a 64 of the JSON without
+    // `digest`), so that the state's own checks are what refuses it.
     let damaged = |edit: &dyn Fn(&mut serde_json::Value)| {
         let mut v = saved.clone();
         edit(&mut v);
+        v.as_object_mut().unwrap().remove("digest");
+        let mut h = qfi::hash::Fnv1a64::default();
+        h.write(v.to_string().as_bytes());
+        v["digest"] = serde_json::Value::String(h.hex());
         std::fs::write(&checkpoint, v.to_string()).unwrap();
         ga::run(&p, &config, &[], &resume, &mut Silent).unwrap_err().to_string()
     };
@@ -206,6 +212,23 @@ fn a_damaged_checkpoint_state_is_refused() {
     assert!(e.ends_with("checkpoint state: genome 0, gene 1: 7.5 outside [-5.12, 5.12]"), "{e}");
     let e = damaged(&|v| v["state"]["best"] = serde_json::json!([0.0]));
     assert!(e.ends_with("the best genome has 1 genes, expected 3"), "{e}");
+    // #35 item 6: `best_fitness: -1` resumed and wrote those gains. The best genome is evaluated
+    // again on resume; a population fitness below the best is not a state a run can reach.
+    let e = damaged(&|v| v["state"]["best_fitness"] = serde_json::json!(-1.0));
+    assert!(e.contains("checkpoint state: the best fitness -1 is not its genome's, which evaluates to"), "{e}");
+    let e = damaged(&|v| v["state"]["fitness"][2] = serde_json::json!(-3.0));
+    assert!(e.contains("is worse than genome 2's -3"), "{e}");
+    // Edited without a new digest: refused as such.
+    let mut v = saved.clone();
+    v["state"]["generation"] = serde_json::json!(0);
+    std::fs::write(&checkpoint, v.to_string()).unwrap();
+    let e = ga::run(&p, &config, &[], &resume, &mut Silent).unwrap_err().to_string();
+    assert!(
+        e.ends_with(
+            "checkpoint state: its contents do not match its digest (edited or damaged since the run wrote it)"
+        ),
+        "{e}"
+    );
     // The undamaged checkpoint still resumes.
     std::fs::write(&checkpoint, saved.to_string()).unwrap();
     assert_eq!(ga::run(&p, &config, &[], &resume, &mut Silent).unwrap().state.generation, 2);

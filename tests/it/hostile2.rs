@@ -122,3 +122,113 @@ fn readers_stop_at_their_documented_size() {
     std::fs::File::create(&big).unwrap().set_len(65 << 20).unwrap();
     assert_refused(&qfi(&["kb", "show", big.to_str().unwrap()]), "larger than the 64 MiB");
 }
+
+/// Item 6: a GA checkpoint edited to `best_fitness: -1` resumed and wrote those gains. With its
+/// digest recomputed (what a forger can do), the resumed run evaluates the best genome again and
+/// refuses the claim; without, the digest refuses it.
+#[test]
+fn an_edited_checkpoint_does_not_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let ck_dir = dir.path().join("ck");
+    let out = dir.path().join("pid.json");
+    let run = |generations: &str| {
+        qfi(&[
+            "sco",
+            "pid",
+            "--situation",
+            "S1",
+            "--set",
+            "duration=0.5",
+            "--noise-seeds",
+            "1",
+            "--population",
+            "4",
+            "--generations",
+            generations,
+            "--checkpoint",
+            ck_dir.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+    };
+    assert!(run("1").status.success());
+    let files: Vec<_> = std::fs::read_dir(&ck_dir).unwrap().map(|e| e.unwrap().path()).collect();
+    assert_eq!(files.len(), 1, "{files:?}");
+    let ck = &files[0];
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(ck).unwrap()).unwrap();
+    v["state"]["best_fitness"] = serde_json::json!(-1.0);
+    std::fs::write(ck, v.to_string()).unwrap();
+    assert_refused(&run("2"), "do not match its digest");
+    v.as_object_mut().unwrap().remove("digest");
+    let mut h = qfi::hash::Fnv1a64::default();
+    h.write(v.to_string().as_bytes());
+    v["digest"] = serde_json::Value::String(h.hex());
+    std::fs::write(ck, v.to_string()).unwrap();
+    assert_refused(&run("2"), "the best fitness -1 is not its genome's");
+}
+
+/// Item 16: `scripts/slurm/submit.sh --shards 010` was read as octal (tasks 0–7 of ten shares),
+/// `--shards 08` failed in bash after the previous parts were deleted, and `--qfi
+/// /nonexistent/qfi` submitted `QFI=/qfi`. Every argument is checked before anything is
+/// touched; a count is decimal. Run against a stub `sbatch` that records what it was given (the
+/// real cluster runs in the peers' Slurm test).
+#[test]
+fn slurm_submit_checks_every_argument_before_touching_anything() {
+    let dir = tempfile::tempdir().unwrap();
+    let bin = dir.path().join("bin");
+    std::fs::create_dir(&bin).unwrap();
+    let log = dir.path().join("sbatch.log");
+    let stub = bin.join("sbatch");
+    std::fs::write(
+        &stub,
+        format!("#!/bin/sh\necho \"QFI_SHARDS=$QFI_SHARDS QFI=$QFI $*\" >> {}\necho 4242\n", log.display()),
+    )
+    .unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&stub, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let out = dir.path().join("out");
+    std::fs::create_dir(&out).unwrap();
+    let previous = out.join("part-0.json");
+    let submit = |shards: &str, qfi: &str| {
+        std::fs::write(&previous, "previous").unwrap();
+        let _ = std::fs::remove_file(&log);
+        let path = format!("{}:{}", bin.display(), std::env::var("PATH").unwrap_or_default());
+        Command::new(concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/slurm/submit.sh"))
+            .args(["--out", out.to_str().unwrap(), "--shards", shards, "--qfi", qfi, "--", "report", "--seeds", "2"])
+            .env("PATH", path)
+            .output()
+            .unwrap()
+    };
+    let qfi_bin = env!("CARGO_BIN_EXE_qfi");
+    for (shards, array, n) in [("010", "--array=0-9", "10"), ("08", "--array=0-7", "8"), ("1", "--array=0-0", "1")] {
+        let o = submit(shards, qfi_bin);
+        assert!(o.status.success(), "{shards}: {}", stderr(&o));
+        let said = std::fs::read_to_string(&log).unwrap();
+        let array_call = said.lines().next().unwrap();
+        assert!(
+            array_call.contains(array) && array_call.starts_with(&format!("QFI_SHARDS={n} QFI={qfi_bin} ")),
+            "{said}"
+        );
+        assert!(!previous.exists(), "a successful submission starts from no parts");
+    }
+    for (shards, qfi, expected) in [
+        ("1", "/nonexistent/qfi", "--qfi: /nonexistent/qfi is not an executable file"),
+        ("abc", qfi_bin, "--shards: expected a whole number"),
+        ("0", qfi_bin, "--shards: expected a whole number"),
+        ("000", qfi_bin, "found '0'"),
+        ("1000001", qfi_bin, "1..=1000000"),
+        ("99999999999999999999999", qfi_bin, "1..=1000000"),
+        ("-3", qfi_bin, "--shards"),
+    ] {
+        let o = submit(shards, qfi);
+        assert_eq!(o.status.code(), Some(2), "{shards} {qfi}: {}", stderr(&o));
+        assert!(stderr(&o).contains(expected), "{shards} {qfi}: {}", stderr(&o));
+        assert_eq!(
+            std::fs::read_to_string(&previous).unwrap(),
+            "previous",
+            "{shards}: the previous parts were deleted"
+        );
+        assert!(!log.exists(), "{shards}: sbatch was called");
+    }
+}

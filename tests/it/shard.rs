@@ -26,6 +26,118 @@ fn refused(args: &[&str], what: &str) {
     assert!(err.starts_with("qfi: ") && err.trim_end().lines().count() == 1 && err.contains(what), "{args:?}: {err}");
 }
 
+/// A part's text with its digest recomputed as qfi computes it (FNV-1a 64 of its JSON without
+/// the `digest` field): what a forger who knows the format can do.
+fn redigest(text: &str) -> String {
+    let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
+    v.as_object_mut().unwrap().remove("digest");
+    let mut h = qfi::hash::Fnv1a64::default();
+    h.write(v.to_string().as_bytes());
+    v["digest"] = serde_json::Value::String(h.hex());
+    v.to_string()
+}
+
+/// Issue #35 item 5: `report merge` printed whatever a part said — an ISE of 0.5, NaN, inf or
+/// −1, a saturation fraction of 5, a no-rule fraction of 7, `failed` without a failure kind, an
+/// FC run claiming three FCs, a PID's metrics in the FC's cell — and a forged controller
+/// `replay:/etc/shadow` made it read and print that file's first line. A part now carries a
+/// digest over its contents, every run is checked against what a run of its controller can be,
+/// and the merge opens only the files the shards read, checked against their digests first.
+#[test]
+fn a_merge_refuses_forged_parts_and_reads_no_file_the_shards_did_not() {
+    let d = dir("shard-forged");
+    let part = d.join("p.json");
+    ok(&[
+        "report",
+        "--situations",
+        "S1",
+        "--controllers",
+        "pid:40,10,1",
+        "fc:kb/cartpole/kb1.json",
+        "--seeds",
+        "2",
+        "--shard",
+        "0/1",
+        "--out",
+        part.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let text = std::fs::read_to_string(&part).unwrap();
+    let good = ok(&["report", "merge", part.to_str().unwrap()]);
+    assert!(good.contains("fc:kb/cartpole/kb1.json"), "{good}");
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let runs: Vec<String> = v["runs"].as_array().unwrap().iter().map(|r| r.as_str().unwrap().to_string()).collect();
+    assert_eq!(runs.len(), 4, "two controllers × two seeds");
+    // Jobs 0, 1: the PID; 2, 3: the FC. A run's words: the job, ise iae ise_dθ iae_dθ max final
+    // effort S_plant S_u, failed, failure kind, t_end, settled, NaN commands, saturation, …
+    let forged = |job: usize, edit: &dyn Fn(&mut Vec<String>)| {
+        let mut v = v.clone();
+        let mut words: Vec<String> = runs[job].split(' ').map(str::to_string).collect();
+        edit(&mut words);
+        v["runs"][job] = serde_json::Value::String(words.join(" "));
+        let f = d.join(format!("forged-{job}.json"));
+        std::fs::write(&f, redigest(&v.to_string())).unwrap();
+        f.to_str().unwrap().to_string()
+    };
+    // Edited without a new digest: a plausible ISE of 0.5.
+    let mut plausible = v.clone();
+    let mut w: Vec<String> = runs[0].split(' ').map(str::to_string).collect();
+    w[1] = "0.5".into();
+    plausible["runs"][0] = serde_json::Value::String(w.join(" "));
+    let f = d.join("plausible.json");
+    std::fs::write(&f, plausible.to_string()).unwrap();
+    refused(&["report", "merge", f.to_str().unwrap()], "do not match its digest");
+    // Re-digested, each impossible record is refused.
+    for (value, why) in [("NaN", "ise NaN"), ("inf", "ise inf"), ("-1.0", "ise -1.0")] {
+        let f = forged(0, &|w| w[1] = value.into());
+        refused(&["report", "merge", &f], why);
+    }
+    refused(&["report", "merge", &forged(0, &|w| w[15] = "5.0".into())], "saturation_fraction 5.0");
+    let failed_without_kind = |w: &mut Vec<String>| {
+        w[10] = "1".into();
+        w[11] = "0".into();
+    };
+    refused(&["report", "merge", &forged(1, &failed_without_kind)], "failure flag without its kind");
+    let no_rule = |w: &mut Vec<String>| {
+        let n = w.len();
+        w[n - 5] = "7.0".into();
+    };
+    refused(&["report", "merge", &forged(2, &no_rule)], "no_rule_fraction 7.0");
+    let three_fcs = |w: &mut Vec<String>| {
+        let n = w.len();
+        let f = w[n - 5].clone();
+        w.splice(n - 6..n - 4, ["3".to_string(), f.clone(), f.clone(), f]);
+    };
+    refused(&["report", "merge", &forged(3, &three_fcs)], "3 no-rule fractions for a controller of 1 FCs");
+    let pid_in_fc_cell = |w: &mut Vec<String>| {
+        let pid: Vec<String> = runs[0].split(' ').map(str::to_string).collect();
+        w.splice(1.., pid[1..].iter().cloned());
+    };
+    refused(&["report", "merge", &forged(2, &pid_in_fc_cell)], "0 no-rule fractions for a controller of 1 FCs");
+
+    // A controller the shards never ran, naming a secret file: refused, and nothing of it shown.
+    let secret = d.join("secret.csv");
+    std::fs::write(&secret, "TOPSECRET,LINE\n1,2\n").unwrap();
+    let mut spy = v.clone();
+    spy["work"]["controllers"][1] = serde_json::Value::String(format!("replay:{}", secret.display()));
+    let f = d.join("spy.json");
+    std::fs::write(&f, redigest(&spy.to_string())).unwrap();
+    let o = common::qfi(&["report", "merge", f.to_str().unwrap()]);
+    let err = common::stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("not a file the shards read"), "{err}");
+    assert!(!err.contains("TOPSECRET"), "{err}");
+    // Listing the file too does not help: its digest is not the one the part claims.
+    let files = spy["files"].as_array_mut().unwrap();
+    files.push(serde_json::json!({"path": secret, "bytes": 20, "digest": "0123456789abcdef"}));
+    std::fs::write(&f, redigest(&spy.to_string())).unwrap();
+    let o = common::qfi(&["report", "merge", f.to_str().unwrap()]);
+    let err = common::stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("changed since the shards ran"), "{err}");
+    assert!(!err.contains("TOPSECRET"), "{err}");
+}
+
 #[test]
 fn merged_shards_print_exactly_the_unsharded_report() {
     let d = dir("shard-report");
@@ -104,7 +216,10 @@ fn merged_shards_print_exactly_the_unsharded_report() {
     // A damaged part: one line, exit 2.
     let broken = d.join("broken.json");
     let text = std::fs::read_to_string(&p31).unwrap();
-    std::fs::write(&broken, text.replacen(r#""runs":[""#, r#""runs":["x"#, 1)).unwrap();
+    let damaged = text.replacen(r#""runs":[""#, r#""runs":["x"#, 1);
+    std::fs::write(&broken, &damaged).unwrap();
+    refused(&["report", "merge", &p30, broken.to_str().unwrap(), &p32], "do not match its digest");
+    std::fs::write(&broken, redigest(&damaged)).unwrap();
     refused(&["report", "merge", &p30, broken.to_str().unwrap(), &p32], "runs[0]");
     std::fs::write(&broken, &text[..text.len() / 2]).unwrap();
     refused(&["report", "merge", &p30, broken.to_str().unwrap(), &p32], "invalid JSON");
@@ -396,4 +511,38 @@ fn the_manipulator_shards_sweeps_and_maps_like_the_cartpole() {
         &["simulate", "--plant", "manipulator", "--controller", "pid:1,1,1", "--set", "target_q.8=1"],
         "unknown key `target_q.8` (known here: target_q.1, target_q.2",
     );
+}
+
+/// The record checks of a merge accept every run qfi makes: each kind of controller (PID, FC,
+/// QFI, mean gains, force replay, gain schedule) on each plant, sharded and merged.
+#[test]
+fn a_merge_accepts_the_runs_of_every_kind_of_controller_on_every_plant() {
+    let d = dir("shard-every-kind");
+    let ts = d.join("ts.csv");
+    common::short_teaching_signal(&ts);
+    let replay = d.join("replay.csv");
+    std::fs::write(&replay, "t,u\n0,0.5\n0.5,-0.5\n1,0\n").unwrap();
+    let (schedule, replay) = (format!("schedule:{}", ts.display()), format!("replay:{}", replay.display()));
+    let cartpole: Vec<&str> = qfi::sim::PlantName::CartPole
+        .report_controllers()
+        .iter()
+        .copied()
+        .chain([schedule.as_str(), replay.as_str()])
+        .collect();
+    let arm: Vec<&str> = qfi::sim::PlantName::Manipulator.report_controllers().to_vec();
+    let cases: Vec<(&str, Vec<&str>, &str)> = vec![
+        ("cartpole", cartpole, "duration=1"),
+        ("wip", vec!["pid:40,10,1", "mean-gains:pid:40,10,1"], "duration=1"),
+        ("pendulum", vec!["pid:20,2,1", "mean-gains:pid:20,2,1"], "duration=1"),
+        ("manipulator", arm, "duration=0.5"),
+    ];
+    for (plant, controllers, set) in cases {
+        let part = d.join(format!("{plant}.json"));
+        let mut args = vec!["report", "--plant", plant, "--seeds", "1", "--set", set, "--controllers"];
+        args.extend(&controllers);
+        args.extend(["--shard", "0/1", "--out", part.to_str().unwrap(), "--quiet"]);
+        ok(&args);
+        let merged = ok(&["report", "merge", part.to_str().unwrap()]);
+        assert!(merged.contains(controllers[0]), "{plant}: {merged}");
+    }
 }
