@@ -39,6 +39,10 @@ pub const MAX_GROVER_ITERATIONS: usize = 10_000_000;
 /// Sensors or actuators a robot may announce in its `HELLO`.
 pub const MAX_CHANNELS: usize = 64;
 
+/// The longest sample period a controller, gate or generated C module is given (s): an hour;
+/// a longer one is a unit mistake, not a control loop.
+pub const MAX_SAMPLE_PERIOD_S: f64 = 3600.0;
+
 /// The longest control period a robot may announce (ms).
 pub const MAX_PERIOD_MS: u32 = 60_000;
 
@@ -74,3 +78,33 @@ pub const MAX_CHECKPOINT_BYTES: u64 = 1 << 30;
 
 /// The largest evaluation log `qfi remote --log` reads back: 1 GiB.
 pub const MAX_LOG_BYTES: u64 = 1 << 30;
+
+/// The memory this process may still allocate, in bytes, as far as the system says: the least
+/// of the machine's available memory (`MemAvailable` in `/proc/meminfo`), the address-space limit
+/// (`ulimit -v`, less what is mapped already) and the control group's limit (`memory.max` less
+/// `memory.current`, cgroup v2). `None` where none of them can be read.
+pub fn available_memory() -> Option<u64> {
+    let read = |p: &str| std::fs::read_to_string(p).ok();
+    let mut limits: Vec<u64> = Vec::new();
+    if let Some(m) = read("/proc/meminfo")
+        && let Some(kb) = m.lines().find_map(|l| l.strip_prefix("MemAvailable:"))
+        && let Some(kb) = kb.split_whitespace().next().and_then(|k| k.parse::<u64>().ok())
+    {
+        limits.push(kb.saturating_mul(1024));
+    }
+    let mut rl = libc::rlimit { rlim_cur: 0, rlim_max: 0 };
+    // SAFETY: getrlimit writes the struct it is given.
+    if unsafe { libc::getrlimit(libc::RLIMIT_AS, &mut rl) } == 0 && rl.rlim_cur != libc::RLIM_INFINITY {
+        let mapped = read("/proc/self/status")
+            .and_then(|s| s.lines().find_map(|l| l.strip_prefix("VmSize:")).map(str::to_string))
+            .and_then(|v| v.split_whitespace().next().and_then(|k| k.parse::<u64>().ok()))
+            .map_or(0, |kb| kb.saturating_mul(1024));
+        limits.push(rl.rlim_cur.saturating_sub(mapped));
+    }
+    if let (Some(max), Some(current)) = (read("/sys/fs/cgroup/memory.max"), read("/sys/fs/cgroup/memory.current"))
+        && let (Ok(max), Ok(current)) = (max.trim().parse::<u64>(), current.trim().parse::<u64>())
+    {
+        limits.push(max.saturating_sub(current));
+    }
+    limits.into_iter().min()
+}

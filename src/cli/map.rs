@@ -385,7 +385,10 @@ fn finish<S: Catalogue>(
 fn marks<S: Catalogue>(plan: &Plan<S>) -> Vec<qfi::sim::plot::HeatMark> {
     let names = plan.plant.report_situations();
     let (xs, ys) = (&plan.x.values, &plan.y.values);
-    let inside = |v: f64, a: &[f64]| v >= a[0] - 1e-12 && v <= a[a.len() - 1] + 1e-12;
+    let inside = |v: f64, a: &[f64]| {
+        let tol = 1e-9 * (a[a.len() - 1] - a[0]).abs().max(a[0].abs()).max(f64::MIN_POSITIVE);
+        v >= a[0] - tol && v <= a[a.len() - 1] + tol
+    };
     let mut marks: Vec<qfi::sim::plot::HeatMark> = Vec::new();
     for n in names {
         let Ok(s) = plan.scenario.situation(n) else { continue };

@@ -178,6 +178,22 @@ fn grover(a: GroverArgs) -> Result<(), CliError> {
     };
     // The library names the setting (`qubits: …`); the command line names its flag.
     let g = Grover::new(a.qubits, a.marked.clone(), method).map_err(|e| CliError::bad(format!("--{e}")))?;
+    if method == Method::Full {
+        // One state vector of 2ⁿ complex amplitudes, 16 bytes each.
+        let needed = 16u64 << a.qubits;
+        if let Some(free) = qfi::limits::available_memory()
+            && needed > free
+        {
+            let gib = |b: u64| b as f64 / f64::from(1u32 << 30);
+            return Err(CliError::bad(format!(
+                "--qubits: {} qubits on the full state vector need {:.1} GiB (2^{} amplitudes of 16 bytes), and this process may allocate {:.1} GiB; use --method reduced, which has no such limit",
+                a.qubits,
+                gib(needed),
+                a.qubits,
+                gib(free)
+            )));
+        }
+    }
     let iterations = a.iterations.unwrap_or_else(|| g.optimal_iterations());
     if iterations > qfi::limits::MAX_GROVER_ITERATIONS {
         return Err(CliError::bad(format!(

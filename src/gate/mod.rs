@@ -54,6 +54,18 @@ pub enum Correlation {
     SpaceTime4,
 }
 
+impl std::fmt::Display for Correlation {
+    /// As configs and the command line name it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Correlation::Spatial => "spatial",
+            Correlation::Temporal => "temporal",
+            Correlation::SpaceTime => "spacetime",
+            Correlation::SpaceTime4 => "spacetime4",
+        })
+    }
+}
+
 /// The longest time constant of the fused gains' low-pass ([`GateConfig::gain_filter_s`]).
 pub const MAX_GAIN_FILTER_S: f64 = 10.0;
 
@@ -78,8 +90,14 @@ pub enum GateError {
     Scaling,
     #[error("gain_filter_s: expected a time constant in [0, {MAX_GAIN_FILTER_S}] s, found {0}")]
     GainFilter(f64),
-    #[error("ts: expected a positive number of seconds, found {0}")]
+    #[error("ts: expected a sample period in (0, {max}] s, found {0:?}", max = crate::limits::MAX_SAMPLE_PERIOD_S)]
     SamplePeriod(f64),
+    /// A correlation over time whose Δt is under half a sample: it would read each sample
+    /// against itself.
+    #[error(
+        "dt: Δt = {dt} s is under half the sample period ({ts} s), so the {correlation} correlation would compare each sample with itself; use a Δt of at least one sample, or spatial"
+    )]
+    LagUnderOneSample { dt: f64, ts: f64, correlation: Correlation },
     /// A window or lag longer than [`crate::limits::MAX_GATE_HISTORY`] samples.
     #[error("{what}: {samples} samples, over the limit of {max}", max = crate::limits::MAX_GATE_HISTORY)]
     History { what: &'static str, samples: f64 },
@@ -187,7 +205,7 @@ impl GateConfig {
     /// Checks the options for `fcs` controllers sampled every `ts` seconds.
     pub fn check(&self, fcs: usize, ts: f64) -> Result<(), GateError> {
         self.check_structure(fcs)?;
-        if !(ts.is_finite() && ts > 0.0) {
+        if !(ts.is_finite() && ts > 0.0 && ts <= crate::limits::MAX_SAMPLE_PERIOD_S) {
             return Err(GateError::SamplePeriod(ts));
         }
         // Δt is realised as the nearest whole number of samples (Gate::new), so a gate designed
@@ -195,6 +213,9 @@ impl GateConfig {
         let steps = self.dt / ts;
         if steps.round() > crate::limits::MAX_GATE_HISTORY as f64 {
             return Err(GateError::History { what: "dt / ts", samples: steps.round() });
+        }
+        if self.correlation != Correlation::Spatial && self.dt > 0.0 && steps.round() < 1.0 {
+            return Err(GateError::LagUnderOneSample { dt: self.dt, ts, correlation: self.correlation });
         }
         Ok(())
     }

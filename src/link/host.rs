@@ -263,6 +263,9 @@ pub struct Host<T: Transport> {
     /// The episode (a count of mid-session `HELLO`s), and its last accepted frame's seq and time.
     episode: u32,
     last_frame: Option<(u32, u64)>,
+    /// The episode's first accepted `t_ms`: the controller's time is the robot's clock from it,
+    /// in whole milliseconds modulo 2⁶⁴ (so a clock that starts anywhere, or wraps, reads alike).
+    origin_ms: Option<u64>,
     /// The `RESET` awaiting its acknowledgement, and how often it was sent: until the robot's
     /// acknowledging `HELLO`, sensor frames are leftovers of the old episode.
     pending_reset: Option<(Vec<(String, String)>, u32)>,
@@ -306,6 +309,7 @@ impl<T: Transport> Host<T> {
                                 expected: 0,
                                 episode: 0,
                                 last_frame: None,
+                                origin_ms: None,
                                 pending_reset: None,
                                 interrupt: None,
                                 out: String::with_capacity(64),
@@ -408,11 +412,12 @@ impl<T: Transport> Host<T> {
                 return Err(LinkError::Interrupted { cycle });
             }
             let deadline = last_good + self.silence();
+            let origin = self.origin_ms;
             let received = match (every, shadow.as_deref_mut()) {
                 (Some(every), Some(sh)) if !last_text.is_empty() => {
                     let mut warm = || {
                         if let Ok(RobotFrame::Sensors { seq, t_ms, y }) = RobotFrame::decode(&last_text) {
-                            sh.control(t_ms as f64 / 1000.0, &y, &mut shadow_u);
+                            sh.control(origin.map_or(0.0, |o| seconds(t_ms, o)), &y, &mut shadow_u);
                             command_into(&mut shadow_out, seq, &shadow_u);
                         }
                     };
@@ -431,7 +436,7 @@ impl<T: Transport> Host<T> {
                         continue;
                     }
                     last_good = t0;
-                    let t = t_ms as f64 / 1000.0;
+                    let t = self.time_s(t_ms);
                     controller.control(t, &y, &mut u);
                     match (self.opts.send, controller.pid_state()) {
                         (Sending::Gains, Some((g, _))) => gains_into(&mut self.out, seq, g.kp, g.kd, g.ki),
@@ -518,7 +523,8 @@ impl<T: Transport> Host<T> {
                     board = OnBoard { u, kp, kd, ki };
                     self.stats.cycles += 1;
                     done += 1;
-                    on_cycle(&Cycle { episode: self.episode, seq, t: t_ms as f64 / 1000.0, y: &y, u }, &board);
+                    let t = self.time_s(t_ms);
+                    on_cycle(&Cycle { episode: self.episode, seq, t, y: &y, u }, &board);
                 }
                 Ok(RobotFrame::Hello { name, sensors, actuators, .. }) => {
                     self.new_episode(name, sensors, actuators)?;
@@ -597,6 +603,11 @@ impl<T: Transport> Host<T> {
         }
     }
 
+    /// The controller's time (s) of an accepted frame's `t_ms`: from the episode's first frame.
+    fn time_s(&self, t_ms: u64) -> f64 {
+        seconds(t_ms, self.origin_ms.unwrap_or(t_ms))
+    }
+
     /// Whether a sensor frame moves the session on (counting why not); if so, the session
     /// expects the next seq.
     fn accept_sensors(&mut self, seq: u32, t_ms: u64, y: &[f64]) -> bool {
@@ -619,12 +630,16 @@ impl<T: Transport> Host<T> {
         if let Some((s0, t0)) = self.last_frame {
             let steps = u64::from(seq.wrapping_sub(s0));
             let most = steps.saturating_mul(self.info.period_ms as u64).saturating_add(CLOCK_SLACK_MS);
-            if t_ms <= t0 || t_ms - t0 > most {
+            // Modulo 2⁶⁴, as seq is modulo 2³²: a clock that wraps runs on; one that runs back
+            // gives a difference near 2⁶⁴, far past `most`.
+            let dt = t_ms.wrapping_sub(t0);
+            if dt == 0 || dt > most {
                 self.stats.bad_times += 1;
                 return false;
             }
         }
         self.last_frame = Some((seq, t_ms));
+        self.origin_ms.get_or_insert(t_ms);
         self.stats.missed += u64::from(gap);
         self.expected = seq.wrapping_add(1);
         true
@@ -641,6 +656,7 @@ impl<T: Transport> Host<T> {
         }
         self.expected = 0;
         self.last_frame = None;
+        self.origin_ms = None;
         self.episode += 1;
         Ok(())
     }
@@ -773,4 +789,8 @@ impl Record {
     pub fn csv(&self) -> String {
         crate::fuzzy::format::dataset::to_csv(&self.columns, &self.rows)
     }
+}
+/// Seconds from `origin_ms` to `t_ms` on a clock of whole milliseconds modulo 2⁶⁴.
+fn seconds(t_ms: u64, origin_ms: u64) -> f64 {
+    t_ms.wrapping_sub(origin_ms) as f64 / 1000.0
 }

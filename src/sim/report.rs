@@ -82,12 +82,14 @@ impl Sweep {
 }
 
 /// A sweep that did not parse.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SweepError {
     #[error("`{0}`: expected KEY=START:END:STEP with STEP > 0")]
     Syntax(String),
     #[error("`{spec}`: {values} values is too many")]
     TooMany { spec: String, values: usize },
+    #[error("`{spec}`: points {k} and {next} are both {value} (the step is below the values' precision)", next = .k + 1)]
+    Collide { spec: String, k: usize, value: f64 },
 }
 
 impl std::str::FromStr for Sweep {
@@ -99,14 +101,24 @@ impl std::str::FromStr for Sweep {
         let parts: Vec<f64> =
             range.split(':').map(|p| p.parse::<f64>()).collect::<Result<_, _>>().map_err(|_| bad())?;
         let [a, b, step] = parts[..] else { return Err(bad()) };
-        if !(step > 0.0 && a.is_finite() && b.is_finite() && b >= a) {
+        if !(step > 0.0 && step.is_finite() && a.is_finite() && b.is_finite() && b >= a) {
             return Err(bad());
         }
-        let n = ((b - a) / step + 1e-9).floor() as usize;
-        if n > Self::MAX_VALUES {
-            return Err(SweepError::TooMany { spec: s.to_string(), values: n });
+        let n = ((b - a) / step + 1e-9).floor();
+        if n > Self::MAX_VALUES as f64 {
+            return Err(SweepError::TooMany { spec: s.to_string(), values: n.min(usize::MAX as f64) as usize });
         }
-        let values = (0..=n).map(|k| ((a + k as f64 * step) * 1e12).round() / 1e12).collect();
+        let n = n as usize;
+        // a + k·step, cleaned of the float noise of the sum (0.1 + 2·0.1 is 0.3) at a precision
+        // relative to the step: a billionth of it, and never coarser than 10⁻¹².
+        let scale = 10f64.powi((9 - step.log10().floor() as i32).max(12));
+        let clean = |x: f64| {
+            if scale <= 1e22 && (x * scale).abs() < 9.0e15 { (x * scale).round() / scale } else { x }
+        };
+        let values: Vec<f64> = (0..=n).map(|k| clean(a + k as f64 * step)).collect();
+        if let Some(k) = values.windows(2).position(|w| w[1] <= w[0]) {
+            return Err(SweepError::Collide { spec: s.to_string(), k, value: values[k] });
+        }
         Ok(Sweep { key: key.to_string(), values })
     }
 }

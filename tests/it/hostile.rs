@@ -202,7 +202,7 @@ fn unbounded_sizes_and_bad_periods_are_refused_up_front() {
         ([&pid[..], &["duration=1e9"]].concat(), "over the limit of 2000000 samples or 100000000 steps per run"),
         ([&pid[..], &["dt=1e-12"]].concat(), "20000000000000 integration steps, over the limit"),
         ([&pid[..], &["duration=0.004"]].concat(), "duration: 0.004 s is shorter than one control sample"),
-        (vec!["gate", "--input", g, "--ts", "0"], "ts: expected a positive number of seconds, found 0"),
+        (vec!["gate", "--input", g, "--ts", "0"], "ts: expected a sample period in (0, 3600] s, found 0.0"),
         (vec!["gate", "--input", g, "--ts", "nan"], "found NaN"),
         (vec!["gate", "--input", g, "--ts", "1e-12"], "dt / ts: 50000000000 samples, over the limit of 100000"),
         (vec!["gate", "--input", g2], "g2.csv: data row 2: `kp1` is NaN (expected finite FC outputs)"),

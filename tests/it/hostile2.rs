@@ -232,3 +232,85 @@ fn slurm_submit_checks_every_argument_before_touching_anything() {
         assert!(!log.exists(), "{shards}: sbatch was called");
     }
 }
+
+/// Item 9: `quantum grover --qubits 28 --method full` aborted allocating 4 GiB. The memory the
+/// state vector needs is checked against what the process may allocate (here an address-space
+/// limit of about 2 GB, so that the test allocates nothing large on any machine) and refused with
+/// both numbers; the reduced method runs the same register.
+#[test]
+fn a_full_grover_register_the_memory_cannot_hold_is_refused_with_the_numbers() {
+    let run = |method: &str| {
+        let script = format!(
+            "ulimit -v 2000000; exec {} quantum grover --qubits 28 --marked 3 --iterations 2 --method {method}",
+            env!("CARGO_BIN_EXE_qfi")
+        );
+        Command::new("sh").arg("-c").arg(script).output().unwrap()
+    };
+    let o = run("full");
+    assert_refused(&o, "28 qubits on the full state vector need 4.0 GiB");
+    assert!(stderr(&o).contains("--method reduced"), "{}", stderr(&o));
+    let o = run("reduced");
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// Item 13 and "Smaller": sweep and map values were rounded to an absolute 1e-12 (`--x
+/// sensor_noise=0:1e-12:1e-13` gave 11 columns of 2 distinct values), a step `inf` was reported
+/// as NaN, a grid whose points collide ran; the gate's Δt under half a sample silently ran as
+/// Δt = 0 (`gate --ts 1e8 --correlation temporal`) and `gate export-c --ts 1e300` was accepted.
+#[test]
+fn grids_keep_their_points_apart_and_sample_periods_are_bounded() {
+    let map = |x: &str| {
+        qfi(&[
+            "map",
+            "--situation",
+            "S1",
+            "--x",
+            x,
+            "--y",
+            "plant.l=0.5:0.6:0.1",
+            "--controller",
+            "pid:40,10,1",
+            "--seeds",
+            "1",
+            "--set",
+            "duration=0.2",
+            "--json",
+            "--quiet",
+        ])
+    };
+    let o = map("sensor_noise=0:1e-12:1e-13");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&super::common::stdout(&o)).unwrap();
+    let mut xs: Vec<f64> = v["cells"].as_array().unwrap().iter().map(|c| c["x"].as_f64().unwrap()).collect();
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    assert_eq!(xs.len(), 11, "{xs:?}");
+    assert_eq!(xs[7], 7e-13);
+    assert_refused(&map("sensor_noise=1e16:1.00000000000004e16:1"), "points 0 and 1 are both");
+    assert_refused(&map("sensor_noise=0:1:inf"), "with STEP > 0");
+    let report = qfi(&["report", "--situations", "S1", "--sweep", "delay=0:1:inf", "--seeds", "1", "--quiet"]);
+    assert_refused(&report, "with STEP > 0");
+
+    let dir = tempfile::tempdir().unwrap();
+    let fc = dir.path().join("fc.csv");
+    std::fs::write(&fc, "kp1,kd1,ki1,kp2,kd2,ki2\n1,2,3,4,5,6\n2,3,4,5,6,7\n").unwrap();
+    let fc = fc.to_str().unwrap();
+    let gate = |ts: &str, correlation: &str| qfi(&["gate", "--input", fc, "--ts", ts, "--correlation", correlation]);
+    assert_refused(&gate("1e8", "temporal"), "ts: expected a sample period in (0, 3600] s, found 100000000.0");
+    assert_refused(&gate("1", "temporal"), "under half the sample period (1 s), so the temporal correlation");
+    assert!(gate("1", "spatial").status.success());
+    assert!(gate("0.01", "temporal").status.success());
+    let out = dir.path().join("c");
+    let o = qfi(&[
+        "gate",
+        "export-c",
+        "kb/cartpole/qfi.json",
+        "--kbs",
+        "kb/cartpole/kb1.json,kb/cartpole/kb2.json",
+        "--ts",
+        "1e300",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_refused(&o, "found 1e300");
+}

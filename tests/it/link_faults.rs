@@ -129,3 +129,25 @@ fn a_hello_that_asks_for_the_impossible_is_refused_at_once() {
         drop(robot);
     }
 }
+
+/// #35 item 12: a robot whose clock started near 2⁶⁴ gave ISE 0.0400 where the same frames from 0
+/// gave 0.01495. The controller's time is the robot's clock from the episode's first frame, in
+/// whole milliseconds modulo 2⁶⁴ (the wrap-around rule of the seq numbers): a clock that starts
+/// anywhere, or wraps during the run, gives the same cycles and metrics, bit for bit.
+#[test]
+fn a_robot_clock_near_two_to_the_64_reads_as_one_from_zero() {
+    let theta = |s: u32| 0.2 * (f64::from(s) * 0.3).sin();
+    let from = |start: u64| -> Vec<(u32, u64, f64)> {
+        (0..40).map(|s| (s, start.wrapping_add(u64::from(s) * u64::from(PERIOD_MS)), theta(s))).collect()
+    };
+    let (seen0, m0, h0) = session(from(0), 40);
+    for start in [u64::MAX - 60, u64::MAX, 1 << 63, 123_456_789] {
+        let (seen, m, h) = session(from(start), 40);
+        assert_eq!(h.stats.bad_times, 0, "start {start}: {:?}", h.stats);
+        assert_eq!(seen, seen0, "start {start}");
+        let (a, b) = (m.as_ref().unwrap(), m0.as_ref().unwrap());
+        assert_eq!(a.ise.to_bits(), b.ise.to_bits(), "start {start}: ISE {} against {}", a.ise, b.ise);
+    }
+    assert_eq!(h0.stats.bad_times, 0);
+    assert!((seen0[39].2 - 0.195).abs() < 1e-12, "{:?}", seen0[39]);
+}
