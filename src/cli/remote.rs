@@ -101,13 +101,15 @@ pub struct RemoteArgs {
 
 /// Turns `KEY=VALUE` flags into RESET parameters.
 pub fn reset_params(flags: &[String]) -> Result<Vec<(String, String)>, CliError> {
-    flags
+    let params = flags
         .iter()
         .map(|kv| match kv.split_once('=') {
-            Some((k, v)) if !k.is_empty() && !v.is_empty() && !kv.contains([' ', '*']) => Ok((k.into(), v.into())),
-            _ => Err(CliError::bad(format!("--reset `{kv}`: expected KEY=VALUE without spaces"))),
+            Some((k, v)) => Ok((k.to_string(), v.to_string())),
+            _ => Err(CliError::bad(format!("--reset `{}`: expected KEY=VALUE", kv.escape_debug()))),
         })
-        .collect()
+        .collect::<Result<Vec<_>, _>>()?;
+    qfi::link::codec::check_reset_params(&params).map_err(|e| CliError::bad(format!("--reset: {e}")))?;
+    Ok(params)
 }
 
 /// The host options from the shared flags.
@@ -150,8 +152,13 @@ fn u_max_for(flag: Option<f64>, robot: &str) -> Result<f64, CliError> {
 
 /// Opens the port and shakes hands.
 pub fn connect(port: &str, baud: u32, opts: HostOptions) -> Result<Host<impl Transport>, CliError> {
-    if baud == 0 {
-        return Err(CliError::bad("--baud: expected a positive line speed"));
+    let bauds = qfi::link::robot::BAUD_RANGE;
+    if !bauds.contains(&baud) {
+        return Err(CliError::bad(format!(
+            "--baud: expected a line speed of {}..={} baud, found {baud}",
+            bauds.start(),
+            bauds.end()
+        )));
     }
     let p = transport::open(port, baud).map_err(CliError::bad)?;
     Host::connect(p, opts).map_err(|e| CliError::failed(format!("remote on {port}: {e}")))

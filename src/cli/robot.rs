@@ -89,8 +89,14 @@ pub fn run(a: RobotArgs) -> Result<(), CliError> {
     let name = a.situation.clone().unwrap_or_else(|| plant.default_situation().into());
     let situation = super::plant::situation(&name, &a.set)?;
     super::plant::check_cartpole_plant(plant, &situation)?;
-    if a.baud == 0 {
-        return Err(CliError::bad("--baud: expected a positive line speed"));
+    let bauds = qfi::link::robot::BAUD_RANGE;
+    if !bauds.contains(&a.baud) {
+        return Err(CliError::bad(format!(
+            "--baud: expected a line speed of {}..={} baud, found {}",
+            bauds.start(),
+            bauds.end(),
+            a.baud
+        )));
     }
     let reply_timeout = match a.reply_timeout_ms {
         Some(ms) if ms.is_finite() && ms > 0.0 => Duration::from_secs_f64(ms / 1000.0),

@@ -88,6 +88,9 @@ const RESET_TRIES: u32 = 5;
 /// Why a session could not go on.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LinkError {
+    /// `RESET` parameters that cannot go on the wire ([`super::codec::check_reset_params`]).
+    #[error("--reset: {0}")]
+    BadReset(super::codec::FrameError),
     /// A `HELLO` the host cannot work with.
     #[error(
         "handshake failed: the robot announced period_ms {period_ms}, {sensors} sensors and {actuators} actuators (expected 1..={} ms and 1..={} of each)",
@@ -355,6 +358,7 @@ impl<T: Transport> Host<T> {
     /// at seq 0.
     pub fn reset(&mut self, params: &[(String, String)]) -> Result<(), LinkError> {
         let cycle = self.stats.cycles;
+        super::codec::check_reset_params(params).map_err(LinkError::BadReset)?;
         self.link
             .send(&HostFrame::Reset { params: params.to_vec() }.encode())
             .map_err(|e| LinkError::Closed { cycle, cause: e.into() })?;

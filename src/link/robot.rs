@@ -408,7 +408,7 @@ impl<T: Transport> Emulator<'_, T> {
                 return self.wait_after_failure();
             }
             if !self.o.fast {
-                sleep_until(start + period.mul_f64((seq + 1) as f64));
+                self.pause_until(start + period.mul_f64((seq + 1) as f64))?;
             }
         }
     }
@@ -478,7 +478,7 @@ impl<T: Transport> Emulator<'_, T> {
         };
         self.stats.lines_received += 1;
         if let Some(baud) = self.o.wire_baud {
-            std::thread::sleep(wire_time(line.len() + 1, baud));
+            self.pause_until(Instant::now() + wire_time(line.len() + 1, baud))?;
         }
         let f = &self.o.faults;
         // In lockstep the faults hit the data (the host's commands and gains), not the frames
@@ -543,9 +543,26 @@ impl<T: Transport> Emulator<'_, T> {
             Err(e) => return Err(e),
         }
         if let Some(baud) = self.o.wire_baud {
-            sleep_until(t0 + wire_time(bytes.len(), baud));
+            self.pause_until(t0 + wire_time(bytes.len(), baud))?;
         }
         Ok(what)
+    }
+
+    /// Sleeps until `t` in slices of at most [`PAUSE_SLICE`], so that the interrupt (Ctrl-C,
+    /// SIGTERM) is honoured within a slice however long a frame's wire time is; interrupted,
+    /// it stops as a wait for a frame does.
+    fn pause_until(&mut self, t: Instant) -> io::Result<()> {
+        loop {
+            if self.o.interrupt.as_ref().is_some_and(|f| f.load(Ordering::SeqCst)) {
+                self.stats.interrupted = true;
+                return Err(io::Error::other("interrupted"));
+            }
+            let now = Instant::now();
+            if now >= t {
+                return Ok(());
+            }
+            std::thread::sleep((t - now).min(PAUSE_SLICE));
+        }
     }
 }
 
@@ -557,16 +574,17 @@ fn episode_metrics<I: crate::plant::Integrator>(rig: &Rig<'_, I>) -> BalanceMetr
     m
 }
 
+/// The longest sleep between two looks at the interrupt.
+const PAUSE_SLICE: Duration = Duration::from_millis(20);
+
+/// The slowest and fastest line speeds the emulator and the serial ports take (baud): 50 is
+/// the slowest standard UART speed (a 512-byte line takes 102 s), 4,000,000 the fastest common
+/// USB-serial one.
+pub const BAUD_RANGE: std::ops::RangeInclusive<u32> = 50..=4_000_000;
+
 /// The time `bytes` take on an 8N1 wire (10 bits each).
 pub fn wire_time(bytes: usize, baud: u32) -> Duration {
     Duration::from_secs_f64(bytes as f64 * 10.0 / baud as f64)
-}
-
-fn sleep_until(t: Instant) {
-    let now = Instant::now();
-    if t > now {
-        std::thread::sleep(t - now);
-    }
 }
 
 /// Flips one bit of one byte so that it stays a byte of the same line (never `\n` or `\r`).

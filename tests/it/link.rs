@@ -703,3 +703,63 @@ fn a_paced_session_at_the_readme_fault_rates_completes() {
     assert_eq!(json(&host)["cycles"], 2000);
     robot.finish();
 }
+
+/// #35 item 15: `robot --pty --fast --wire --baud 1` ignored SIGTERM while it slept through a
+/// frame's wire time. The line speed is at least 50 baud, and the emulator looks at its
+/// interrupt every 20 ms of any wait: at 50 baud a 400-byte line's 80 s of wire time ends on
+/// SIGTERM at once.
+#[test]
+fn sigterm_ends_the_emulator_within_a_frame_at_any_baud() {
+    let _g = lock();
+    let o = qfi(&["robot", "--pty", "--fast", "--wire", "--baud", "1"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--baud: expected a line speed of 50..=4000000 baud, found 1"), "{}", stderr(&o));
+    let mut robot = Robot::serve(&["--wire", "--baud", "50"]);
+    let mut port = std::fs::OpenOptions::new().write(true).open(&robot.port).unwrap();
+    use std::io::Write;
+    writeln!(port, "{}", "x".repeat(400)).unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    let sent = Instant::now();
+    // SAFETY: kill sends a signal to the child this test started.
+    assert_eq!(unsafe { libc::kill(robot.child.id() as i32, libc::SIGTERM) }, 0);
+    let deadline = sent + Duration::from_secs(3);
+    let status = loop {
+        if let Some(s) = robot.child.try_wait().unwrap() {
+            break Some(s);
+        }
+        if Instant::now() > deadline {
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    assert!(status.is_some(), "the robot was still running 3 s after SIGTERM");
+}
+
+/// #35 item 14: `remote --reset $'seed=1d\nSTOP'` put a newline on the wire (its checksum valid,
+/// so the robot received an injected `STOP`), and a 5,000-digit seed gave "robot went silent".
+/// Keys and values that go into a frame are checked first: one line, exit 2, nothing sent.
+#[test]
+fn reset_parameters_that_cannot_go_on_the_wire_are_refused_before_anything_is_sent() {
+    let long = format!("seed={}", "9".repeat(5000));
+    for (reset, expected) in [
+        ("seed=1d\nSTOP", "seed: value `1d\\nSTOP`"),
+        ("seed=1\r", "seed: value `1\\r`"),
+        ("seed=\u{202e}1", "printable ASCII"),
+        ("seed=1*FF", "without spaces, `=` or `*`"),
+        (long.as_str(), "(5000 bytes)"),
+        ("se ed=1", "key `se ed`"),
+        ("=1", "key ``"),
+        ("seed", "expected KEY=VALUE"),
+    ] {
+        let o = remote("/nonexistent/port", &["--controller", "pid:1,1,1", "--reset", reset]);
+        assert_eq!(o.status.code(), Some(2), "{reset:?}: {}", stderr(&o));
+        let err = stderr(&o);
+        assert!(err.contains(expected) && err.trim_end().lines().count() == 1, "{reset:?}: {err}");
+    }
+    // Many good parameters whose frame would not fit a line.
+    let many: Vec<String> = (0..20).map(|k| format!("--reset=key{k}={}", "7".repeat(30))).collect();
+    let mut args = vec!["remote", "--port", "/nonexistent/port", "--controller", "pid:1,1,1"];
+    args.extend(many.iter().map(String::as_str));
+    let o = qfi(&args);
+    assert!(stderr(&o).contains("over a line's 512"), "{}", stderr(&o));
+}
