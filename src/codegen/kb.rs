@@ -36,6 +36,15 @@ pub fn export(engine: &Engine, name: Option<&str>, real: Real) -> Result<CModule
     if !is_c_identifier(&name) {
         return Err(ExportError::Name(name));
     }
+    super::check_name_length("engine", &engine.name)?;
+    let variables =
+        engine.inputs.iter().map(|v| (&v.name, &v.terms)).chain(engine.outputs.iter().map(|v| (&v.name, &v.terms)));
+    for (v, terms) in variables {
+        super::check_name_length("variable", v)?;
+        for t in terms {
+            super::check_name_length("term", &t.name)?;
+        }
+    }
     let g = generate(engine, "", real)?;
     let header = g.header(&name);
     let source = g.source(&name);
@@ -283,7 +292,12 @@ impl Generator<'_> {
         for (k, &(i, t)) in slots.iter().enumerate() {
             let term = &e.inputs[i].terms[t];
             let call = self.membership(term, &format!("x[{i}]"));
-            let _ = writeln!(b, "    m[{k}] = isnan(x[{i}]) ? NAN : {call}; /* {}.{} */", e.inputs[i].name, term.name);
+            let _ = writeln!(
+                b,
+                "    m[{k}] = isnan(x[{i}]) ? NAN : {call}; /* {}.{} */",
+                comment(&e.inputs[i].name),
+                comment(&term.name)
+            );
         }
         // Per output: Σ w·z, Σ w and the number of activations.
         let concluded: Vec<bool> = (0..e.outputs.len())
@@ -959,7 +973,7 @@ impl Generator<'_> {
 
     fn header(&self, name: &str) -> String {
         let e = self.engine;
-        let guard = format!("{}_H", name.to_ascii_uppercase());
+        let guard = super::header_guard(name);
         let mut h = String::new();
         let _ = writeln!(
             h,

@@ -116,7 +116,8 @@ pub struct WriteError {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ExportError {
     #[error(
-        "`{0}` is not a C identifier (letters, digits and `_`, not starting with a digit, no C keyword): give one with --name"
+        "`{}` is not a name the module can take: expected a C identifier of at most 31 characters (a letter, then letters, digits and `_`; no C keyword; not starting with `_`, which C reserves): give one with --name",
+        .0.escape_debug().take(64).collect::<String>()
     )]
     Name(String),
     /// A feature of the engine the generator does not express, named.
@@ -164,11 +165,36 @@ const C_KEYWORDS: &[&str] = &[
     "_Imaginary",
 ];
 
-/// Whether `name` can prefix the module's identifiers (`NAME_eval`, `NAME_INPUTS`).
+/// Whether `name` can prefix the module's identifiers (`NAME_eval`, `NAME_INPUTS`): a C
+/// identifier of at most 31 characters (C99's guaranteed significant length of an external
+/// name), no keyword, and not starting with `_` (identifiers of file scope that do are
+/// reserved to the implementation: `_math` would be glibc's).
 pub fn is_c_identifier(name: &str) -> bool {
     let mut chars = name.chars();
-    let first_ok = chars.next().is_some_and(|c| c.is_ascii_alphabetic() || c == '_');
+    let first_ok = chars.next().is_some_and(|c| c.is_ascii_alphabetic());
     first_ok && chars.all(|c| c.is_ascii_alphanumeric() || c == '_') && !C_KEYWORDS.contains(&name) && name.len() <= 31
+}
+
+/// The header guard of module `name`: `QFI_` and the name as it is (C is case-sensitive, so
+/// `ctl` and `CTL` get guards of their own), outside the names C reserves.
+pub(crate) fn header_guard(name: &str) -> String {
+    format!("QFI_{name}_H")
+}
+
+/// The longest engine, variable or term name a generated module holds (a string literal of it,
+/// escaped, stays within C99's 4,095 characters of a literal and of a source line).
+pub const MAX_C_NAME_BYTES: usize = 512;
+
+/// Refuses a name longer than [`MAX_C_NAME_BYTES`] (`what` says whose).
+pub(crate) fn check_name_length(what: &str, name: &str) -> Result<(), ExportError> {
+    if name.len() > MAX_C_NAME_BYTES {
+        return Err(ExportError::Unsupported(format!(
+            "{what} `{}…`: a name of {} bytes (a generated module holds names up to {MAX_C_NAME_BYTES} bytes)",
+            comment(name),
+            name.len()
+        )));
+    }
+    Ok(())
 }
 
 /// A C string literal of `s` (names are identifiers, but escape anyway).
@@ -191,9 +217,26 @@ pub(crate) fn c_string(s: &str) -> String {
     out
 }
 
-/// Text for a C comment (no `*/` inside, one line).
+/// Text for a C comment: printable ASCII only (any other character, bidirectional controls
+/// among them, written as `<U+202E>`, so that no comment hides code: Trojan Source), no `/*` or
+/// `*/` inside, one line, at most 80 characters of the name (then `…`).
 pub(crate) fn comment(s: &str) -> String {
-    s.replace("*/", "* /").replace(['\n', '\r'], " ")
+    let mut out = String::new();
+    let mut prev = ' ';
+    for (k, c) in s.chars().enumerate() {
+        if k == 80 {
+            out.push_str("...");
+            break;
+        }
+        match c {
+            '/' if prev == '*' => out.push_str(" /"),
+            '*' if prev == '/' => out.push_str(" *"),
+            c if c.is_ascii_graphic() || c == ' ' => out.push(c),
+            c => out.push_str(&format!("<U+{:04X}>", c as u32)),
+        }
+        prev = c;
+    }
+    out
 }
 
 #[cfg(test)]
@@ -243,10 +286,14 @@ mod tests {
     #[test]
     fn c_identifiers() {
         assert!(is_c_identifier("kb2"));
-        assert!(is_c_identifier("_x9"));
-        for bad in ["", "9kb", "kb.2", "double", "a-b", "kb é"] {
+        assert!(is_c_identifier("x_9"));
+        assert!(is_c_identifier(&"n".repeat(31)));
+        // `_x9` and `_math` are reserved at file scope; 32 characters are past C99's guarantee.
+        for bad in ["", "9kb", "kb.2", "double", "a-b", "kb é", "_x9", "_math", &"n".repeat(32)] {
             assert!(!is_c_identifier(bad), "{bad}");
         }
         assert_eq!(c_string("a\"b"), "\"a\\\"b\"");
+        assert_eq!(comment("a/*b*/c\u{202e}"), "a/ *b* /c<U+202E>");
+        assert_eq!(header_guard("ctl"), "QFI_ctl_H");
     }
 }

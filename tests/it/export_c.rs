@@ -73,7 +73,7 @@ fn what_c_cannot_express_is_refused_on_one_line() {
         let err = stderr(&o);
         assert_eq!(o.status.code(), Some(2), "{file} {name:?}: {err}");
         assert_eq!(err.trim().lines().count(), 1, "{err}");
-        let expected = if name.is_some() { "is not a C identifier" } else { "output `kp`: lock-previous" };
+        let expected = if name.is_some() { "is not a name the module can take" } else { "output `kp`: lock-previous" };
         assert!(err.contains(expected), "{err}");
         assert!(!dir.join("9bad.c").exists() && !dir.join("double.c").exists());
     }
@@ -303,4 +303,94 @@ fn the_generated_qfi_controller_steps_as_the_librarys() {
         assert!(saturated > 0 && saturated < ys.len(), "{tag}: {saturated} saturated samples");
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The shipped KB1 with its engine name, first term name and first output's name replaced
+/// (the rules follow the renamed output), written as native JSON in `dir`.
+fn renamed_kb1(dir: &Path, file: &str, engine: &str, output: &str) -> PathBuf {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/kb/cartpole/kb1.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    v["engine"]["name"] = engine.into();
+    v["engine"]["outputs"][0]["name"] = output.into();
+    for rule in v["engine"]["blocks"][0]["rules"].as_array_mut().unwrap() {
+        let words: Vec<String> = rule
+            .as_str()
+            .unwrap()
+            .split(' ')
+            .map(|w| if w == "kp" { output.to_string() } else { w.to_string() })
+            .collect();
+        *rule = words.join(" ").into();
+    }
+    let p = dir.join(file);
+    std::fs::write(&p, v.to_string()).unwrap();
+    p
+}
+
+/// Compiles `sources` (with a `main` that includes `headers`) under C99's strictest warnings.
+fn compiles_strictly(dir: &Path, headers: &[&str], sources: &[&str]) {
+    let includes: String = headers.iter().map(|h| format!("#include \"{h}\"\n")).collect();
+    std::fs::write(dir.join("main.c"), format!("{includes}int main(void) {{ return 0; }}\n")).unwrap();
+    let cc = std::env::var("CC").unwrap_or_else(|_| "cc".into());
+    let o = Command::new(&cc)
+        .args(["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-o", "main", "main.c"])
+        .args(sources)
+        .arg("-lm")
+        .current_dir(dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "does not build:\n{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// #35 item 17: the generated C failed `cc -std=c99 -Wall -Wextra -Werror -pedantic` for an
+/// engine named `dimmer /* v2` (a nested comment), for bidirectional controls in a name (and put
+/// a Trojan-Source vector into the comments), for a 5,000-character variable name (a string
+/// longer than C99's 4,095), for `--name ctl` and `--name CTL` in one program (one header
+/// guard), for `--name _math` (glibc's `_MATH_H`); `gate export-c` wrote `#define …_U_MAX 5`
+/// (so `U_MAX / 2` was 2 in C) and, for `--u-max 1e300`, a 301-digit integer.
+#[test]
+fn names_and_constants_reach_c_escaped_guarded_and_as_doubles() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let hostile = "dimmer /* v2 \u{202e}\u{202a}\u{2067} */ int x; /*";
+    let kb = renamed_kb1(d, "hostile.json", hostile, "kp");
+    for name in ["ctl", "CTL"] {
+        let o = qfi(&["kb", "export-c", kb.to_str().unwrap(), "--name", name, "--out", d.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let header = std::fs::read_to_string(d.join("ctl.h")).unwrap();
+    let source = std::fs::read_to_string(d.join("ctl.c")).unwrap();
+    assert!(header.is_ascii() && source.is_ascii(), "non-ASCII characters in the generated C");
+    assert!(header.contains("dimmer / * v2 <U+202E><U+202A><U+2067> * / int x; / *"), "{header:.400}");
+    assert!(header.contains("#ifndef QFI_ctl_H"), "{header:.600}");
+    compiles_strictly(d, &["ctl.h", "CTL.h"], &["ctl.c", "CTL.c"]);
+
+    // A 5,000-byte name is refused by name, with the limit; `_math` and 32 characters by the rule.
+    let long = renamed_kb1(d, "long.json", "kb1", &"v".repeat(5000));
+    let o = qfi(&["kb", "export-c", long.to_str().unwrap(), "--out", d.join("long").to_str().unwrap()]);
+    common::assert_refused(&o, "a name of 5000 bytes (a generated module holds names up to 512 bytes)");
+    let kb1 = concat!(env!("CARGO_MANIFEST_DIR"), "/kb/cartpole/kb1.json");
+    for name in ["_math".to_string(), "n".repeat(32)] {
+        let o = qfi(&["kb", "export-c", kb1, "--name", &name, "--out", d.join("x").to_str().unwrap()]);
+        common::assert_refused(&o, "a C identifier of at most 31 characters");
+    }
+
+    // The gate's constants are double literals.
+    let root = env!("CARGO_MANIFEST_DIR");
+    for (u_max, literal) in [("5", "5.0"), ("1e300", "1e300")] {
+        let out = d.join(format!("gate-{u_max}"));
+        let o = Command::new(env!("CARGO_BIN_EXE_qfi"))
+            .args(["gate", "export-c", "kb/cartpole/qfi.json", "--kbs", "kb/cartpole/kb1.json,kb/cartpole/kb2.json"])
+            .args(["--name", "ctl", "--u-max", u_max, "--out", out.to_str().unwrap()])
+            .current_dir(root)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        let h = std::fs::read_to_string(out.join("ctl.h")).unwrap();
+        assert!(h.contains(&format!("#define ctl_U_MAX {literal}\n")), "{h:.800}");
+        assert!(h.contains("#define ctl_TS 0.005\n"), "{h:.800}");
+    }
+    let gate = d.join("gate-5");
+    std::fs::write(gate.join("half.c"), "#include \"ctl.h\"\ndouble ctl_half(void) { return ctl_U_MAX / 2; }\n")
+        .unwrap();
+    compiles_strictly(&gate, &["ctl.h"], &["ctl.c", "half.c"]);
 }
