@@ -36,7 +36,9 @@ pub const FILES: &[(&str, &str)] = &[
 /// The built-in copy of `path` under the rule above, or `None` (not a `kb/` path, not shipped,
 /// or a file of that name exists on disk).
 pub fn get(path: &Path) -> Option<&'static str> {
-    if path.exists() {
+    // Anything at the path (a file, or a link, even one that leads nowhere) is what the user
+    // gave: it is read, or its error reported, never silently replaced by the built-in copy.
+    if std::fs::symlink_metadata(path).is_ok() {
         return None;
     }
     let parts: Vec<&str> = path

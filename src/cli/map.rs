@@ -177,7 +177,7 @@ fn plan<S: Catalogue>(
         w.controllers.iter().map(|c| ControllerSpec::load(c, drives)).collect::<Result<_, _>>()?;
     let runs = situations.len().checked_mul(controllers.len()).and_then(|c| c.checked_mul(w.seeds as usize));
     shard::check_runs(runs, "--seeds × cells × controllers")?;
-    let seeds: Vec<u64> = (first..first + w.seeds).collect();
+    let seeds: Vec<u64> = (first..=first + (w.seeds - 1)).collect();
     Ok(Plan { scenario, plant, base, situations, controllers, x, y, seeds, compared: metric != "failure" })
 }
 
@@ -250,6 +250,8 @@ fn map<S: Catalogue>(work: Work, a: MapArgs, plant: PlantName, scenario: S) -> R
     bar.finish(jobs.len());
     if let (Some(k_n), Some(out)) = (shard, &out) {
         let records = runs.iter().map(S::to_record);
+        // The first seed as run, so that `--seed 100001` and the default are one work.
+        let work = Work { seed: plan.seeds.first().copied(), ..work };
         return shard::write_part(out, PART_FORMAT, work, plan.fingerprint(), k_n, total, &jobs, records);
     }
     let mut runs = runs.into_iter();
@@ -357,8 +359,10 @@ fn finish<S: Catalogue>(
         );
         for (c, label) in labels.iter().enumerate() {
             s.push_str(&format!(
-                "\n## {label}\n\nfailure rate (mean {name} of the runs that did not fail, {unit})\n\n| {} \\ {} |",
-                plan.y.key, plan.x.key
+                "\n## {}\n\nfailure rate (mean {name} of the runs that did not fail, {unit})\n\n| {} \\ {} |",
+                qfi::sim::table::cell(label),
+                plan.y.key,
+                plan.x.key
             ));
             for v in &plan.x.values {
                 s.push_str(&format!(" {v} |"));

@@ -85,7 +85,7 @@ impl PlantCommand for MarginsArgs {
         if let Some(p) = &a.plot {
             super::plot::check_extension(p)?;
         }
-        let seeds: Vec<u64> = (first..first + a.seeds).collect();
+        let seeds: Vec<u64> = (first..=first + (a.seeds - 1)).collect();
         let labels: Vec<String> = controllers.iter().map(|c| c.label()).collect();
         // Every (controller, field) search at once; each runs its seeds in parallel too.
         let pairs: Vec<(usize, usize)> =

@@ -226,7 +226,7 @@ pub(super) fn check_seeds(n: u64, first: u64) -> Result<(), CliError> {
     if n == 0 || n > MAX_SEEDS {
         return Err(CliError::bad(format!("--seeds: expected 1..={MAX_SEEDS}, found {n}")));
     }
-    if first.checked_add(n).is_none() {
+    if first.checked_add(n - 1).is_none() {
         return Err(CliError::bad(format!("--seed {first} with --seeds {n}: the seeds run past 2^64 − 1")));
     }
     Ok(())
@@ -310,8 +310,10 @@ fn report<S: Catalogue>(mut a: ReportArgs, plant: PlantName, scenario: S) -> Res
             return Err(CliError::bad("--shard: needs --out PART.json, the partial result"));
         }
     }
-    let work = Work::of(&a);
     let plan = plan(&mut a, plant, scenario)?;
+    // The work as run (the default situations, seed count and first seed filled in), so that
+    // flags left to their defaults and the same values given are one work.
+    let work = Work { seeds: Some(plan.seeds.len() as u64), seed: plan.seeds.first().copied(), ..Work::of(&a) };
     let cells = plan.situations.len() * plan.controllers.len();
     let total = cells * plan.seeds.len();
     if let (Some((k, n)), Some(out)) = (shard, &a.sharding.out) {
@@ -405,7 +407,7 @@ fn plan<S: Catalogue>(a: &mut ReportArgs, plant: PlantName, scenario: S) -> Resu
     }
     let runs = situations.len().checked_mul(controllers.len()).and_then(|c| c.checked_mul(n_seeds as usize));
     shard::check_runs(runs, "--seeds × --situations × --controllers")?;
-    let seeds: Vec<u64> = (first..first + n_seeds).collect();
+    let seeds: Vec<u64> = (first..=first + (n_seeds - 1)).collect();
     warn_design_seeds(&controllers, &seeds);
     Ok(Plan { scenario, situations, controllers, reference, seeds, sweep, family })
 }

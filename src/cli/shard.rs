@@ -200,6 +200,12 @@ pub fn read_parts<W: DeserializeOwned + PartialEq>(
         return Err(CliError::bad("expected at least one part file"));
     };
     let n = first.shards;
+    if n == 0 || n > MAX_SHARDS {
+        return Err(CliError::bad(format!(
+            "{}: shards {n}: expected a share count 1..={MAX_SHARDS}",
+            first_path.display()
+        )));
+    }
     let mut seen: Vec<Option<&PathBuf>> = vec![None; n.min(MAX_SHARDS)];
     for (p, part) in &parts {
         if part.fingerprint != first.fingerprint

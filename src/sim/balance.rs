@@ -305,7 +305,7 @@ pub fn markdown(rows: &[BalanceRow]) -> String {
     }
     s.push_str("| situation | controller | failures | failure rate [95 % CI] | settled | ISE (rad²·s) [95 % CI] | IAE (rad·s) [95 % CI] | max \\|θ\\| (°) | entropy plant | entropy controller | effort (N²·s) | no rule fired | saturated | kp sd / mean | kp TV (1/s) | qubits at 0 or 1 |");
     if let Some(r) = &reference {
-        s.push_str(&format!(" vs {r} |"));
+        s.push_str(&format!(" vs {} |", super::table::cell(r)));
     }
     s.push('\n');
     if sweep.is_some() {
@@ -331,8 +331,8 @@ pub fn markdown(rows: &[BalanceRow]) -> String {
         };
         s.push_str(&format!(
             "| {} | {} | {}/{} | {}–{} | {}/{} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            r.situation,
-            r.controller,
+            super::table::cell(&r.situation),
+            super::table::cell(&r.controller),
             r.failures,
             r.seeds,
             percent(r.failure_ci95[0]),

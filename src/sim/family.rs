@@ -532,7 +532,7 @@ pub fn markdown(family: &str, metric: &str, rows: &[FamilyRow]) -> String {
         let rate = if r.runs == 0 { 0.0 } else { r.failures as f64 / r.runs as f64 };
         out += &format!(
             "| {} | {} | {}/{} = {} [{}, {}] | {} |",
-            r.controller,
+            super::table::cell(&r.controller),
             r.situations,
             r.failures,
             r.runs,

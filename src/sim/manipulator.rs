@@ -599,7 +599,7 @@ impl Reporting for ManipulatorLoop {
             "| situation | controller | failures | position error (m) [95 % CI] | median / worst (m) | joint ISE (rad²·s) [95 % CI] | overshoot (%) | settling (s) | effort (N²·m²·s) | no rule fired | saturated | kp sd / mean | qubits at 0 or 1 |",
         );
         if let Some(r) = &reference {
-            s.push_str(&format!(" vs {r} |"));
+            s.push_str(&format!(" vs {} |", super::table::cell(r)));
         }
         s.push('\n');
         if sweep.is_some() {
@@ -616,8 +616,8 @@ impl Reporting for ManipulatorLoop {
             }
             s.push_str(&format!(
                 "| {} | {} | {}/{} | {} | {} / {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-                r.situation,
-                r.controller,
+                super::table::cell(&r.situation),
+                super::table::cell(&r.controller),
                 r.failures,
                 r.seeds,
                 ci(r.position_error_m_mean, r.position_error_m_ci95, 4),

@@ -210,7 +210,7 @@ pub fn margin<S: Catalogue>(
 pub fn markdown(title: &str, controllers: &[String], fields: &[MarginField], margins: &[Vec<Margin>]) -> String {
     let mut out = format!("# {title}\n\n| field (harder) |");
     for c in controllers {
-        out += &format!(" {c} |");
+        out += &format!(" {} |", super::table::cell(c));
     }
     out += "\n|---|";
     out += &"---|".repeat(controllers.len());

@@ -421,7 +421,7 @@ impl Reporting for PendulumLoop {
         }
         s.push_str("| situation | controller | failures | failure rate [95 % CI] | ISE (rad²·s) [95 % CI] | effort (N²·m²·s) | saturated |");
         if let Some(r) = &reference {
-            s.push_str(&format!(" vs {r} |"));
+            s.push_str(&format!(" vs {} |", super::table::cell(r)));
         }
         s.push('\n');
         s.push_str(if sweep.is_some() { "|---|---|---|---|---|---|---|---|" } else { "|---|---|---|---|---|---|---|" });
@@ -432,8 +432,8 @@ impl Reporting for PendulumLoop {
             }
             s.push_str(&format!(
                 "| {} | {} | {}/{} | {}–{} | {} | {} | {} |",
-                r.situation,
-                r.controller,
+                super::table::cell(&r.situation),
+                super::table::cell(&r.controller),
                 r.failures,
                 r.seeds,
                 percent(r.failure_ci95[0]),

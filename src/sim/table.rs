@@ -2,6 +2,20 @@
 //! with its interval, a number, a percentage, a p-value; `—` for what was not measured (NaN).
 
 /// A mean with its interval, `d` decimals; `—` for NaN.
+/// Text for a Markdown table cell: `|` escaped and control characters (a newline, a tab)
+/// shown as `\n`, `\t`, so that a name from a file or a path cannot break the table.
+pub fn cell(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '|' => out.push_str("\\|"),
+            c if c.is_control() => out.extend(c.escape_default()),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
 pub fn ci(mean: f64, ci: [f64; 2], d: usize) -> String {
     if mean.is_nan() {
         "—".into()

@@ -314,3 +314,55 @@ fn grids_keep_their_points_apart_and_sample_periods_are_bounded() {
     ]);
     assert_refused(&o, "found 1e300");
 }
+
+/// "Smaller": a controller path holding `|` or a newline broke the Markdown table; a dangling
+/// link at `kb/cartpole/kb1.json` silently selected the built-in KB; `--seeds 1 --seed
+/// 18446744073709551615` was refused though it is one run.
+#[test]
+fn names_paths_and_seeds_at_their_edges() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let kb1 = concat!(env!("CARGO_MANIFEST_DIR"), "/kb/cartpole/kb1.json");
+    let mut specs = Vec::new();
+    for name in ["a|b.json", "a\nb.json"] {
+        std::fs::copy(kb1, d.join(name)).unwrap();
+        specs.push(format!("fc:{}", d.join(name).display()));
+    }
+    let mut args =
+        vec!["report", "--situations", "S1", "--seeds", "2", "--set", "duration=1", "--quiet", "--controllers"];
+    args.extend(specs.iter().map(String::as_str));
+    let o = qfi(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = super::common::stdout(&o);
+    let table: Vec<&str> = out.lines().filter(|l| l.starts_with('|')).collect();
+    assert_eq!(table.len(), 4, "a header, a rule and two rows: {out}");
+    let bars = |l: &str| l.replace("\\|", "").matches('|').count();
+    assert!(table.iter().all(|l| bars(l) == bars(table[0])), "{out}");
+    assert!(out.contains("a\\|b.json") && out.contains("a\\nb.json"), "{out}");
+
+    // A dangling link where a shipped KB would be is an error about that link, not the built-in.
+    std::fs::create_dir_all(d.join("kb/cartpole")).unwrap();
+    let spec = ["simulate", "--situation", "S1", "--set", "duration=0.2", "--controller", "fc:kb/cartpole/kb1.json"];
+    assert!(super::common::qfi_in(d, &spec).status.success(), "the built-in KB where nothing is on disk");
+    std::os::unix::fs::symlink("nowhere.json", d.join("kb/cartpole/kb1.json")).unwrap();
+    assert_refused(&super::common::qfi_in(d, &spec), "kb/cartpole/kb1.json");
+
+    let o = qfi(&[
+        "report",
+        "--situations",
+        "S1",
+        "--seeds",
+        "1",
+        "--seed",
+        "18446744073709551615",
+        "--controllers",
+        "pid:40,10,1",
+        "--set",
+        "duration=0.2",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(super::common::stdout(&o).contains("seeds 18446744073709551615–18446744073709551615"));
+    let o = qfi(&["report", "--situations", "S1", "--seeds", "2", "--seed", "18446744073709551615", "--quiet"]);
+    assert_refused(&o, "run past 2^64 − 1");
+}

@@ -546,3 +546,29 @@ fn a_merge_accepts_the_runs_of_every_kind_of_controller_on_every_plant() {
         assert!(merged.contains(controllers[0]), "{plant}: {merged}");
     }
 }
+
+/// #35 "Smaller": `--seed 100001` given was "another run" than the same default left implicit,
+/// and a part claiming 10¹⁸ shares printed "999998 of 10^18 shares not given".
+#[test]
+fn the_defaults_given_or_not_are_one_run_and_share_counts_are_bounded() {
+    let d = dir("shard-defaults");
+    let part = |k: usize| d.join(format!("p{k}.json")).to_str().unwrap().to_string();
+    let base = ["report", "--situations", "S1", "--controllers", "pid:40,10,1", "--set", "duration=0.5", "--quiet"];
+    let mut a: Vec<String> = base.iter().map(|s| s.to_string()).collect();
+    a.extend(["--seed", "100001", "--seeds", "200", "--shard", "0/2", "--out", &part(0)].map(String::from));
+    ok(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    let mut b: Vec<String> = base.iter().map(|s| s.to_string()).collect();
+    b.extend(["--shard", "1/2", "--out", &part(1)].map(String::from));
+    ok(&b.iter().map(String::as_str).collect::<Vec<_>>());
+    let merged = ok(&["report", "merge", &part(0), &part(1)]);
+    assert!(merged.contains("200 seeds per cell (seeds 100001–100200)"), "{merged}");
+
+    let mut v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(part(0)).unwrap()).unwrap();
+    v["shards"] = serde_json::json!(1_000_000_000_000_000_000u64);
+    let forged = d.join("forged.json");
+    std::fs::write(&forged, redigest(&v.to_string())).unwrap();
+    refused(
+        &["report", "merge", forged.to_str().unwrap()],
+        "shards 1000000000000000000: expected a share count 1..=1000000",
+    );
+}
