@@ -40,3 +40,15 @@ pub fn splitmix64(mut z: u64) -> u64 {
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
 }
+/// The digest part files and checkpoints carry: FNV-1a 64 (hex) of a JSON document as
+/// serde_json writes it, without its field `skip` (the digest itself), so that the writer and a
+/// reader of the parsed file compute it alike.
+pub fn json_digest_without(document: &serde_json::Value, skip: &str) -> String {
+    let mut v = document.clone();
+    if let Some(o) = v.as_object_mut() {
+        o.remove(skip);
+    }
+    let mut h = Fnv1a64::default();
+    h.write(v.to_string().as_bytes());
+    h.hex()
+}

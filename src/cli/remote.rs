@@ -108,7 +108,7 @@ pub fn reset_params(flags: &[String]) -> Result<Vec<(String, String)>, CliError>
             _ => Err(CliError::bad(format!("--reset `{}`: expected KEY=VALUE", kv.escape_debug()))),
         })
         .collect::<Result<Vec<_>, _>>()?;
-    qfi::link::codec::check_reset_params(&params).map_err(|e| CliError::bad(format!("--reset: {e}")))?;
+    qfi::link::host::check_reset_params(&params).map_err(|e| CliError::bad(format!("--reset: {e}")))?;
     Ok(params)
 }
 

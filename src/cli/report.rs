@@ -287,7 +287,7 @@ impl PlantCommand for Job {
         match self {
             Job::Run(a) => report(a, plant, scenario),
             Job::Merge(mut a, parts) => {
-                let plan = plan(&mut a, plant, scenario)?;
+                let plan = plan(&mut a, plant, scenario, false)?;
                 let cells = plan.situations.len() * plan.controllers.len();
                 let n = plan.controllers.len();
                 let problem = |cell: usize, m: &S::Metrics| S::record_problem(m, &plan.controllers[cell % n]);
@@ -310,7 +310,7 @@ fn report<S: Catalogue>(mut a: ReportArgs, plant: PlantName, scenario: S) -> Res
             return Err(CliError::bad("--shard: needs --out PART.json, the partial result"));
         }
     }
-    let plan = plan(&mut a, plant, scenario)?;
+    let plan = plan(&mut a, plant, scenario, true)?;
     // The work as run (the default situations, seed count and first seed filled in), so that
     // flags left to their defaults and the same values given are one work.
     let work = Work { seeds: Some(plan.seeds.len() as u64), seed: plan.seeds.first().copied(), ..Work::of(&a) };
@@ -338,7 +338,8 @@ fn report<S: Catalogue>(mut a: ReportArgs, plant: PlantName, scenario: S) -> Res
 
 /// Loads what the flags name (filling in the plant's default situations), checks the seeds and
 /// the plot paths, and warns where the controllers' design seeds overlap the report's.
-fn plan<S: Catalogue>(a: &mut ReportArgs, plant: PlantName, scenario: S) -> Result<Plan<S>, CliError> {
+/// `warn`: whether to warn of overlapping design seeds (the shards of a merge have warned).
+fn plan<S: Catalogue>(a: &mut ReportArgs, plant: PlantName, scenario: S, warn: bool) -> Result<Plan<S>, CliError> {
     let n_seeds = a.seeds.unwrap_or(plant.report_seeds());
     let family = match &a.family {
         None => None,
@@ -408,7 +409,9 @@ fn plan<S: Catalogue>(a: &mut ReportArgs, plant: PlantName, scenario: S) -> Resu
     let runs = situations.len().checked_mul(controllers.len()).and_then(|c| c.checked_mul(n_seeds as usize));
     shard::check_runs(runs, "--seeds × --situations × --controllers")?;
     let seeds: Vec<u64> = (first..=first + (n_seeds - 1)).collect();
-    warn_design_seeds(&controllers, &seeds);
+    if warn {
+        warn_design_seeds(&controllers, &seeds);
+    }
     Ok(Plan { scenario, situations, controllers, reference, seeds, sweep, family })
 }
 

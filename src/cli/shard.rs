@@ -108,11 +108,7 @@ pub const PART_VERSION: u32 = 2;
 /// A part's digest: FNV-1a 64 of its JSON without the `digest` field (as serde_json writes a
 /// parsed value, so that the writer and the reader compute it alike).
 pub fn part_digest(part: &serde_json::Value) -> String {
-    let mut v = part.clone();
-    if let Some(o) = v.as_object_mut() {
-        o.remove("digest");
-    }
-    fingerprint(&v.to_string())
+    qfi::hash::json_digest_without(part, "digest")
 }
 
 /// A digest of what the runs depend on.

@@ -79,44 +79,6 @@ impl std::fmt::Display for FrameError {
 
 impl std::error::Error for FrameError {}
 
-/// The longest key of a `RESET` parameter.
-pub const MAX_RESET_KEY: usize = 32;
-/// The longest value of a `RESET` parameter.
-pub const MAX_RESET_VALUE: usize = 64;
-
-/// Checks `RESET` parameters before they go on the wire: each key a name (a letter or `_`,
-/// then letters, digits, `_`, `.`; at most [`MAX_RESET_KEY`] bytes), each value printable
-/// ASCII without a space, `=` or `*` (at most [`MAX_RESET_VALUE`] bytes), and the whole
-/// frame within a line ([`super::transport::MAX_LINE`]). A newline in a value would put a
-/// frame of its own on the wire, with a valid checksum.
-pub fn check_reset_params(params: &[(String, String)]) -> Result<(), FrameError> {
-    let bad = |what: String| Err(FrameError::Field { kind: "RESET", what });
-    let shown = |s: &str| s.escape_debug().take(40).collect::<String>();
-    for (k, v) in params {
-        let name = k.bytes().next().is_some_and(|b| b.is_ascii_alphabetic() || b == b'_')
-            && k.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'.');
-        if !name || k.len() > MAX_RESET_KEY {
-            return bad(format!(
-                "key `{}`: expected a name of letters, digits, `_` and `.` (at most {MAX_RESET_KEY} bytes)",
-                shown(k)
-            ));
-        }
-        let printable = v.bytes().all(|b| b.is_ascii_graphic() && !matches!(b, b'=' | b'*'));
-        if v.is_empty() || !printable || v.len() > MAX_RESET_VALUE {
-            return bad(format!(
-                "{k}: value `{}` ({} bytes): expected 1..={MAX_RESET_VALUE} printable ASCII characters without spaces, `=` or `*`",
-                shown(v),
-                v.len()
-            ));
-        }
-    }
-    let frame = HostFrame::Reset { params: params.to_vec() }.encode();
-    if frame.len() > super::transport::MAX_LINE {
-        return bad(format!("{} bytes on the wire, over a line's {}", frame.len(), super::transport::MAX_LINE));
-    }
-    Ok(())
-}
-
 /// XOR of the bytes.
 pub fn checksum(body: &[u8]) -> u8 {
     body.iter().fold(0, |a, b| a ^ b)

@@ -88,7 +88,7 @@ const RESET_TRIES: u32 = 5;
 /// Why a session could not go on.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LinkError {
-    /// `RESET` parameters that cannot go on the wire ([`super::codec::check_reset_params`]).
+    /// `RESET` parameters that cannot go on the wire ([`check_reset_params`]).
     #[error("--reset: {0}")]
     BadReset(super::codec::FrameError),
     /// A `HELLO` the host cannot work with.
@@ -358,7 +358,7 @@ impl<T: Transport> Host<T> {
     /// at seq 0.
     pub fn reset(&mut self, params: &[(String, String)]) -> Result<(), LinkError> {
         let cycle = self.stats.cycles;
-        super::codec::check_reset_params(params).map_err(LinkError::BadReset)?;
+        check_reset_params(params).map_err(LinkError::BadReset)?;
         self.link
             .send(&HostFrame::Reset { params: params.to_vec() }.encode())
             .map_err(|e| LinkError::Closed { cycle, cause: e.into() })?;
@@ -794,6 +794,44 @@ impl Record {
         crate::fuzzy::format::dataset::to_csv(&self.columns, &self.rows)
     }
 }
+/// The longest key of a `RESET` parameter.
+pub const MAX_RESET_KEY: usize = 32;
+/// The longest value of a `RESET` parameter.
+pub const MAX_RESET_VALUE: usize = 64;
+
+/// Checks `RESET` parameters before they go on the wire: each key a name (a letter or `_`,
+/// then letters, digits, `_`, `.`; at most [`MAX_RESET_KEY`] bytes), each value printable
+/// ASCII without a space, `=` or `*` (at most [`MAX_RESET_VALUE`] bytes), and the whole
+/// frame within a line ([`super::transport::MAX_LINE`]). A newline in a value would put a
+/// frame of its own on the wire, with a valid checksum.
+pub fn check_reset_params(params: &[(String, String)]) -> Result<(), super::codec::FrameError> {
+    let bad = |what: String| Err(super::codec::FrameError::Field { kind: "RESET", what });
+    let shown = |s: &str| s.escape_debug().take(40).collect::<String>();
+    for (k, v) in params {
+        let name = k.bytes().next().is_some_and(|b| b.is_ascii_alphabetic() || b == b'_')
+            && k.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'.');
+        if !name || k.len() > MAX_RESET_KEY {
+            return bad(format!(
+                "key `{}`: expected a name of letters, digits, `_` and `.` (at most {MAX_RESET_KEY} bytes)",
+                shown(k)
+            ));
+        }
+        let printable = v.bytes().all(|b| b.is_ascii_graphic() && !matches!(b, b'=' | b'*'));
+        if v.is_empty() || !printable || v.len() > MAX_RESET_VALUE {
+            return bad(format!(
+                "{k}: value `{}` ({} bytes): expected 1..={MAX_RESET_VALUE} printable ASCII characters without spaces, `=` or `*`",
+                shown(v),
+                v.len()
+            ));
+        }
+    }
+    let frame = super::codec::HostFrame::Reset { params: params.to_vec() }.encode();
+    if frame.len() > super::transport::MAX_LINE {
+        return bad(format!("{} bytes on the wire, over a line's {}", frame.len(), super::transport::MAX_LINE));
+    }
+    Ok(())
+}
+
 /// Seconds from `origin_ms` to `t_ms` on a clock of whole milliseconds modulo 2⁶⁴.
 fn seconds(t_ms: u64, origin_ms: u64) -> f64 {
     t_ms.wrapping_sub(origin_ms) as f64 / 1000.0

@@ -432,13 +432,7 @@ const CHECKPOINT_VERSION: u32 = 2;
 
 /// FNV-1a 64 of a checkpoint's JSON without its `digest` field.
 fn checkpoint_digest(v: &serde_json::Value) -> String {
-    let mut v = v.clone();
-    if let Some(o) = v.as_object_mut() {
-        o.remove("digest");
-    }
-    let mut h = crate::hash::Fnv1a64::default();
-    h.write(v.to_string().as_bytes());
-    h.hex()
+    crate::hash::json_digest_without(v, "digest")
 }
 
 const CHECKPOINT_FORMAT: &str = "qfi-ga-checkpoint";

@@ -1,8 +1,12 @@
 //! Mutation fuzzing of every reader (#15). Valid inputs of each kind — knowledge bases in the
 //! three formats, `.fld` and CSV rows, situations, gate configs and gate inputs, gains, chains,
-//! the arm's FC and QFI files, ρ and H, teaching signals, force replays, GA checkpoints, and the
-//! link's frames in both directions — are mutated by a seeded RNG, and each mutation is read by
-//! the `qfi` binary in a child process under a memory limit and a CPU limit.
+//! the arm's FC and QFI files, ρ and H, teaching signals, force replays, GA checkpoints, report
+//! and map part files (these and checkpoints also with their digest recomputed), evaluation
+//! logs, and the link's frames in both directions — are mutated by a seeded RNG, and each
+//! mutation is read by the `qfi` binary in a child process under a memory limit and a CPU
+//! limit (the evaluation logs by the library, in this process). A last pass gives every command
+//! that writes a file a FIFO, a loop of links, a directory, a name too long and a chain of
+//! links as its output.
 //!
 //! A run fails when the child is killed by a signal (an abort: a failed allocation, a stack
 //! overflow; the CPU limit), exits with a code other than 0, 1 or 2 (101: a panic), outlives
@@ -405,6 +409,45 @@ fn file_targets(corpus: &Path) -> Vec<Target> {
     ]);
     std::fs::create_dir(corpus.join("ck")).unwrap();
     make(&short_pid("1", &c("ck")));
+    // Part files of a sharded report (a PID, an FC and QFI, two situations) and map.
+    make(&[
+        "report",
+        "--situations",
+        "S1,S3",
+        "--seeds",
+        "3",
+        "--set",
+        "duration=0.5",
+        "--controllers",
+        "pid:kb/cartpole/pid-s1.json",
+        "fc:kb/cartpole/kb1.json",
+        "qfi:kb/cartpole/kb1.json,kb/cartpole/kb2.json@kb/cartpole/qfi.json",
+        "--shard",
+        "0/1",
+        "--out",
+        &c("report-part.json"),
+        "--quiet",
+    ]);
+    make(&[
+        "map",
+        "--situation",
+        "S1",
+        "--x",
+        "delay=0:0.02:0.01",
+        "--y",
+        "sensor_noise=0:0.01:0.01",
+        "--controller",
+        "pid:40,10,1",
+        "--seeds",
+        "2",
+        "--set",
+        "duration=0.5",
+        "--shard",
+        "0/1",
+        "--out",
+        &c("map-part.json"),
+        "--quiet",
+    ]);
     let situations: Vec<(String, Vec<u8>)> = ["S1", "S3", "R1", "nominal"]
         .iter()
         .map(|s| {
@@ -638,7 +681,52 @@ fn file_targets(corpus: &Path) -> Vec<Target> {
             file_name: Some(PID_CHECKPOINT.into()),
             args: Box::new(|_, dir, _| short_pid("2", dir)),
         },
+        // The same mutations with the digest made right again (REDIGESTED): what the state's own
+        // checks see when a forger recomputes it.
+        Target {
+            name: "checkpoint-redigested",
+            seeds: vec![seed_of(&checkpoint)],
+            runs: 300,
+            file_name: Some(PID_CHECKPOINT.into()),
+            args: Box::new(|_, dir, _| short_pid("2", dir)),
+        },
+        Target {
+            name: "report-part",
+            seeds: vec![seed_of(corpus.join("report-part.json"))],
+            runs: 300,
+            file_name: None,
+            args: Box::new(|m, _, _| strings(&["report", "merge", m])),
+        },
+        Target {
+            name: "report-part-redigested",
+            seeds: vec![seed_of(corpus.join("report-part.json"))],
+            runs: 400,
+            file_name: None,
+            args: Box::new(|m, _, _| strings(&["report", "merge", m, "--json"])),
+        },
+        Target {
+            name: "map-part-redigested",
+            seeds: vec![seed_of(corpus.join("map-part.json"))],
+            runs: 300,
+            file_name: None,
+            args: Box::new(|m, _, _| strings(&["map", "merge", m])),
+        },
     ]
+}
+
+/// The targets whose mutations, when still JSON objects, get their `digest` recomputed as qfi
+/// computes it (FNV-1a 64 of the JSON without the field), so that the checks behind the digest
+/// are fuzzed too.
+const REDIGESTED: &[&str] = &["checkpoint-redigested", "report-part-redigested", "map-part-redigested"];
+
+fn redigest(input: Vec<u8>) -> Vec<u8> {
+    let Ok(mut v) = serde_json::from_slice::<serde_json::Value>(&input) else { return input };
+    let Some(o) = v.as_object_mut() else { return input };
+    o.remove("digest");
+    let mut h = qfi::hash::Fnv1a64::default();
+    h.write(v.to_string().as_bytes());
+    v["digest"] = serde_json::Value::String(h.hex());
+    v.to_string().into_bytes()
 }
 
 /// Exit codes seen per target: 0, 1, 2 (what a mutation led to; printed with `--nocapture`).
@@ -734,6 +822,7 @@ fn every_file_reader_survives_mutations() {
         let mut rng = per_run_rng(seed, target.name, i);
         let (ext, valid) = &target.seeds[rng.random_range(0..target.seeds.len())];
         let input = mutate(valid, &mut rng);
+        let input = if REDIGESTED.contains(&target.name) { redigest(input) } else { input };
         let dir = runs.join(format!("{}-{i}", target.name));
         std::fs::create_dir_all(&dir).unwrap();
         let file = dir.join(target.file_name.clone().unwrap_or_else(|| format!("input.{ext}")));
@@ -961,4 +1050,315 @@ fn both_ends_of_the_link_survive_mutated_frames() {
         (2.0 * sessions as f64 * FRAMES as f64 * FRAME_FAULT) as usize,
         tally_text(tally)
     );
+}
+
+/// The evaluation log `qfi remote --optimize --log` resumes from (`qfi::link::tune::EvalLog`),
+/// in this process: every mutation of a valid log is opened as a resumed log, which must give
+/// a log or an error, never a panic, and keeps only candidates with a genome and a fitness.
+#[test]
+fn the_evaluation_log_reader_survives_mutations() {
+    use qfi::link::tune::EvalLog;
+    let seed = the_seed();
+    let dir = tempfile::tempdir().unwrap();
+    let valid = dir.path().join("valid.jsonl");
+    {
+        let mut log = EvalLog::open(Some(&valid), "fuzz-problem").unwrap();
+        for k in 0..12 {
+            let x = [k as f64 * 0.1, 1.0 - k as f64 * 0.05, 2.5];
+            log.append(&x, 0.01 * k as f64, serde_json::json!({"cycles": 400, "ise": 0.01 * k as f64})).unwrap();
+        }
+    }
+    let text = std::fs::read(&valid).unwrap();
+    let runs = (2000.0 * scale()).ceil() as usize;
+    let mut opened = 0;
+    for i in 0..runs {
+        let mut rng = per_run_rng(seed, "evaluation-log", i);
+        let input = mutate(&text, &mut rng);
+        let file = dir.path().join(format!("log-{i}.jsonl"));
+        std::fs::write(&file, &input).unwrap();
+        let result = std::panic::catch_unwind(|| EvalLog::open(Some(&file), "fuzz-problem").map(|l| l.len()));
+        match result {
+            Err(_) => panic!("evaluation log mutation {i} (seed {seed}) panicked; input kept at {}", file.display()),
+            Ok(Ok(n)) => {
+                opened += 1;
+                assert!(n <= input.iter().filter(|&&b| b == b'\n').count(), "mutation {i}: {n} candidates");
+            }
+            Ok(Err(e)) => assert!(!e.to_string().is_empty()),
+        }
+        let _ = std::fs::remove_file(&file);
+    }
+    eprintln!("{runs} mutated evaluation logs, seed {seed}: {opened} opened, the rest refused, no panic");
+}
+
+/// Every command that writes a file, with its output a FIFO, a link to a FIFO, a loop of links,
+/// a directory and a name of 256 bytes: each is refused before any work with one line and exit
+/// 2, and the FIFO is still a FIFO; and with its output a chain of links to a file, the file at
+/// the end of the chain is written and the links stay links.
+#[test]
+fn every_command_that_writes_a_file_keeps_to_the_output_rule() {
+    use std::os::unix::fs::FileTypeExt;
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let c = |name: &str| d.join(name).to_str().unwrap().to_string();
+    common::short_teaching_signal(&d.join("ts.csv"));
+    let kbs = "kb/cartpole/kb1.json,kb/cartpole/kb2.json";
+    let quick_ga = ["--population", "4", "--generations", "1", "--quiet"];
+    // (the command with OUT where the output goes, whether it is cheap enough to run through).
+    let commands: Vec<(Vec<String>, bool)> = vec![
+        (strings(&["kb", "eval", "kb/cartpole/kb1.json", "--values", "3", "--out", "OUT"]), true),
+        (strings(&["kb", "convert", "kb/cartpole/kb1.json", "OUT.fll"]), true),
+        (strings(&["gate", "--input", &c("g.csv"), "--out", "OUT"]), true),
+        (
+            strings(&[
+                "simulate",
+                "--situation",
+                "S1",
+                "--duration",
+                "0.2",
+                "--controller",
+                "pid:40,10,1",
+                "--out",
+                "OUT",
+            ]),
+            true,
+        ),
+        (
+            strings(&[
+                "simulate",
+                "--situation",
+                "S1",
+                "--duration",
+                "0.2",
+                "--controller",
+                "pid:40,10,1",
+                "--plot",
+                "OUT.svg",
+            ]),
+            true,
+        ),
+        (
+            strings(&[
+                "report",
+                "--situations",
+                "S1",
+                "--seeds",
+                "2",
+                "--set",
+                "duration=0.2",
+                "--controllers",
+                "pid:40,10,1",
+                "--quiet",
+                "--out",
+                "OUT",
+            ]),
+            true,
+        ),
+        (
+            strings(&[
+                "report",
+                "--situations",
+                "S1",
+                "--seeds",
+                "2",
+                "--set",
+                "duration=0.2",
+                "--controllers",
+                "pid:40,10,1",
+                "--quiet",
+                "--figure",
+                "OUT.svg",
+            ]),
+            false,
+        ),
+        (
+            strings(&[
+                "report",
+                "--situations",
+                "S1",
+                "--seeds",
+                "2",
+                "--set",
+                "duration=0.2",
+                "--controllers",
+                "pid:40,10,1",
+                "--quiet",
+                "--shard",
+                "0/1",
+                "--out",
+                "OUT",
+            ]),
+            true,
+        ),
+        (strings(&["report", "merge", &c("part.json"), "--out", "OUT"]), true),
+        (
+            strings(&[
+                "map",
+                "--situation",
+                "S1",
+                "--x",
+                "delay=0:0.01:0.01",
+                "--y",
+                "sensor_noise=0:0.01:0.01",
+                "--controller",
+                "pid:40,10,1",
+                "--seeds",
+                "1",
+                "--set",
+                "duration=0.2",
+                "--quiet",
+                "--out",
+                "OUT",
+            ]),
+            true,
+        ),
+        (
+            strings(&[
+                "map",
+                "--situation",
+                "S1",
+                "--x",
+                "delay=0:0.01:0.01",
+                "--y",
+                "sensor_noise=0:0.01:0.01",
+                "--controller",
+                "pid:40,10,1",
+                "--seeds",
+                "1",
+                "--set",
+                "duration=0.2",
+                "--quiet",
+                "--plot",
+                "OUT.svg",
+            ]),
+            false,
+        ),
+        (
+            strings(&[
+                "margins",
+                "--situation",
+                "S1",
+                "--controllers",
+                "pid:40,10,1",
+                "--field",
+                "sensor_noise",
+                "--seeds",
+                "2",
+                "--set",
+                "duration=0.2",
+                "--out",
+                "OUT",
+            ]),
+            false,
+        ),
+        (
+            [
+                strings(&["sco", "pid", "--situation", "S1", "--set", "duration=0.2", "--out", "OUT"]),
+                strings(&quick_ga),
+            ]
+            .concat(),
+            true,
+        ),
+        (
+            [
+                strings(&["sco", "pid", "--situation", "S1", "--set", "duration=0.2", "--log", "OUT"]),
+                strings(&quick_ga),
+            ]
+            .concat(),
+            false,
+        ),
+        (
+            [
+                strings(&[
+                    "sco",
+                    "teach",
+                    "--situation",
+                    "S1",
+                    "--set",
+                    "duration=0.2",
+                    "--segments",
+                    "2",
+                    "--out",
+                    "OUT",
+                ]),
+                strings(&quick_ga),
+            ]
+            .concat(),
+            false,
+        ),
+        (strings(&["sco", "train", "--signal", &c("ts.csv"), "--out", "OUT"]), false),
+        (
+            [strings(&["sco", "qfi", "--kbs", kbs, "--set", "duration=0.2", "--out", "OUT"]), strings(&quick_ga)]
+                .concat(),
+            false,
+        ),
+        (strings(&["quantum", "grover", "--qubits", "3", "--marked", "1", "--plot", "OUT.svg"]), true),
+        (strings(&["robot", "--pty", "--sessions", "0", "--log", "OUT"]), false),
+        (strings(&["remote", "--port", "/nonexistent", "--controller", "pid:1,1,1", "--out", "OUT"]), false),
+    ];
+    std::fs::write(d.join("g.csv"), "kp1,kd1,ki1,kp2,kd2,ki2\n1,2,3,4,5,6\n2,3,4,5,6,7\n").unwrap();
+    make(&[
+        "report",
+        "--situations",
+        "S1",
+        "--seeds",
+        "2",
+        "--set",
+        "duration=0.2",
+        "--controllers",
+        "pid:40,10,1",
+        "--quiet",
+        "--shard",
+        "0/1",
+        "--out",
+        &c("part.json"),
+    ]);
+    // The special files, for each extension an output may need ("", ".fll", ".svg").
+    for ext in ["", ".fll", ".svg"] {
+        let p = |base: &str| d.join(format!("{base}{ext}"));
+        assert!(Command::new("mkfifo").arg(p("fifo")).status().unwrap().success());
+        std::os::unix::fs::symlink(p("fifo"), p("to-fifo")).unwrap();
+        std::os::unix::fs::symlink(p("loop-b"), p("loop-a")).unwrap();
+        std::os::unix::fs::symlink(p("loop-a"), p("loop-b")).unwrap();
+        std::fs::create_dir(p("folder")).unwrap();
+    }
+    for (args, cheap) in &commands {
+        let at = args.iter().position(|a| a.starts_with("OUT")).unwrap();
+        let ext = args[at]["OUT".len()..].to_string();
+        let with_out = |base: &str| -> Vec<String> {
+            let mut v = args.clone();
+            v[at] = format!("{}{ext}", c(base));
+            v
+        };
+        let long = "n".repeat(256 - ext.len());
+        for (base, expected) in [
+            ("fifo", "is a FIFO"),
+            ("to-fifo", "is a FIFO"),
+            ("loop-a", "symbolic links"),
+            ("folder", "directory"),
+            (long.as_str(), "file name of 256 bytes"),
+        ] {
+            let full = with_out(base);
+            let r = run(&os(full.clone()), d);
+            assert_eq!(r.status.and_then(|s| s.code()), Some(2), "{full:?}: {}", r.stderr);
+            assert!(r.stderr.contains(expected) && r.stderr.trim_end().lines().count() == 1, "{full:?}: {}", r.stderr);
+        }
+        let fifo = d.join(format!("fifo{ext}"));
+        assert!(std::fs::symlink_metadata(&fifo).unwrap().file_type().is_fifo(), "{args:?} replaced the FIFO");
+        if *cheap {
+            // l1 → l2 → end: end is written, the links stay links.
+            let (l1, l2, end) = (d.join(format!("l1{ext}")), d.join(format!("l2{ext}")), d.join(format!("end{ext}")));
+            for p in [&l1, &l2, &end] {
+                let _ = std::fs::remove_file(p);
+            }
+            std::os::unix::fs::symlink(&end, &l2).unwrap();
+            std::os::unix::fs::symlink(&l2, &l1).unwrap();
+            let full = with_out("l1");
+            let r = run(&os(full.clone()), d);
+            assert_eq!(r.status.and_then(|s| s.code()), Some(0), "{full:?}: {}", r.stderr);
+            assert!(std::fs::metadata(&end).is_ok_and(|m| m.is_file() && m.len() > 0), "{full:?}: not written");
+            for l in [&l1, &l2] {
+                assert!(std::fs::symlink_metadata(l).unwrap().file_type().is_symlink(), "{full:?}: {}", l.display());
+            }
+        }
+    }
 }
