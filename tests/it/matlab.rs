@@ -175,3 +175,30 @@ fn a_controller_built_from_a_kb_evaluates_it_by_its_semantics() {
     let (x, y) = (a["ise"].as_f64().unwrap(), c["ise"].as_f64().unwrap());
     assert!((x - y).abs() < 1e-6 * y, "{x} vs {y}");
 }
+
+/// #36 item 4: `kb convert t.fll back.fis` warned, for every file converted that way, that
+/// `back.fis` holds "a value where no rule fires other than the middle of the range" when the
+/// value it wrote is the middle (`default: 15` for a range [0, 30]). Another value still warns.
+#[test]
+fn a_no_rule_value_at_the_middle_of_the_range_is_not_a_gap() {
+    let dir = tempfile::tempdir().unwrap();
+    let fll = |default: &str| {
+        format!(
+            "Engine: t\nInputVariable: x\n  enabled: true\n  range: 0.000 30.000\n  term: lo Triangle 0.000 0.000 30.000\n  term: hi Triangle 0.000 30.000 30.000\nOutputVariable: y\n  enabled: true\n  range: 0.000 30.000\n  aggregation: Maximum\n  defuzzifier: Centroid 100\n  default: {default}\n  lock-previous: false\n  term: a Triangle 0.000 0.000 30.000\n  term: b Triangle 0.000 30.000 30.000\nRuleBlock: r\n  enabled: true\n  conjunction: Minimum\n  disjunction: Maximum\n  implication: Minimum\n  activation: General\n  rule: if x is lo then y is a\n  rule: if x is hi then y is b\n"
+        )
+    };
+    let gap = "a value where no rule fires other than the middle of the range";
+    // NaN (fuzzylite's default) becomes MATLAB's mid-range in the conversion, which the
+    // semantics warning says; it is no gap of the written file.
+    for (default, warned) in [("15.000", false), ("12.000", true), ("nan", false)] {
+        let src = dir.path().join("t.fll");
+        std::fs::write(&src, fll(default)).unwrap();
+        let out = dir.path().join("back.fis");
+        let _ = std::fs::remove_file(&out);
+        let o = common::qfi(&["kb", "convert", src.to_str().unwrap(), out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", common::stderr(&o));
+        assert_eq!(common::stderr(&o).contains(gap), warned, "default {default}: {}", common::stderr(&o));
+        let nan_said = common::stderr(&o).contains("mid-range where no rule fires (was NaN)");
+        assert_eq!(nan_said, default == "nan", "{}", common::stderr(&o));
+    }
+}

@@ -986,7 +986,10 @@ pub fn not_matlab(engine: &Engine) -> Vec<String> {
         if o.lock_range {
             found.push(format!("output `{}` locked to its range (a qfi comment)", o.name));
         }
-        if !matches!(o.no_rule_fired, NoRuleFired::MidRange) {
+        // MATLAB gives the middle of the range where no rule fires; a fixed value there is the
+        // same thing.
+        let middle = 0.5 * (o.min + o.max);
+        if !matches!(o.no_rule_fired, NoRuleFired::MidRange) && o.no_rule_fired != NoRuleFired::Value(middle) {
             found.push(format!(
                 "output `{}`: a value where no rule fires other than the middle of the range (a qfi comment)",
                 o.name
