@@ -106,17 +106,14 @@ fn size_text(bytes: u64) -> String {
 /// it is met. The file is noted ([`read_files`]) unless it is qfi's own (`note`
 /// false: a checkpoint or log the same run rewrites).
 pub fn read_capped(path: &Path, cap: u64, note: bool) -> std::io::Result<Vec<u8>> {
-    let only = lock(&ONLY).clone();
-    let expected = match &only {
+    let expected = match lock(&ONLY).as_ref().map(|list| list.iter().find(|(p, _)| p == path)) {
         None => None,
-        Some(list) => match list.iter().find(|(p, _)| p == path) {
-            Some((_, d)) => Some(d.clone()),
-            None => {
-                return Err(refused(
-                    "not a file the shards read (a part can name only the files its shards fingerprinted)".into(),
-                ));
-            }
-        },
+        Some(Some((_, d))) => Some(d.clone()),
+        Some(None) => {
+            return Err(refused(
+                "not a file the shards read (a part can name only the files its shards fingerprinted)".into(),
+            ));
+        }
     };
     let file = std::fs::File::open(path)?;
     let meta = file.metadata()?;

@@ -105,12 +105,6 @@ pub struct PartFile {
 /// Version 2 added the files read and the digest.
 pub const PART_VERSION: u32 = 2;
 
-/// A part's digest: FNV-1a 64 of its JSON without the `digest` field (as serde_json writes a
-/// parsed value, so that the writer and the reader compute it alike).
-pub fn part_digest(part: &serde_json::Value) -> String {
-    qfi::hash::json_digest_without(part, "digest")
-}
-
 /// A digest of what the runs depend on.
 pub fn fingerprint(text: &str) -> String {
     let mut h = qfi::hash::Fnv1a64::default();
@@ -145,7 +139,7 @@ pub fn write_part<W: Serialize>(
         .collect();
     files.sort_by(|a, b| a.path.cmp(&b.path));
     files.dedup_by(|a, b| a.path == b.path);
-    let mut part = Part {
+    let part = Part {
         format: format.into(),
         version: PART_VERSION,
         work,
@@ -157,10 +151,9 @@ pub fn write_part<W: Serialize>(
         runs,
         digest: String::new(),
     };
-    let value = serde_json::to_value(&part).map_err(|e| CliError::failed(e.to_string()))?;
-    part.digest = part_digest(&value);
-    let mut text = serde_json::to_string(&part).map_err(|e| CliError::failed(e.to_string()))?;
-    text.push('\n');
+    let mut value = serde_json::to_value(&part).map_err(|e| CliError::failed(e.to_string()))?;
+    value["digest"] = qfi::hash::json_digest_without(&value, "digest").into();
+    let text = format!("{value}\n");
     emit(Some(out), &text)?;
     eprintln!("qfi: shard {k}/{n}: {} of {total} runs written to {}", jobs.len(), out.display());
     Ok(())
@@ -181,7 +174,7 @@ pub fn read_parts<W: DeserializeOwned + PartialEq>(
             .map_err(|e| CliError::bad(format!("{}:{}: invalid JSON: {e}", p.display(), e.line())))?;
         qfi::fuzzy::format::json::check_header(&value, format, u64::from(PART_VERSION))
             .map_err(|e| CliError::bad(format!("{}: {e}", p.display())))?;
-        let digest = part_digest(&value);
+        let digest = qfi::hash::json_digest_without(&value, "digest");
         let part: Part<W> =
             serde_json::from_value(value).map_err(|e| CliError::bad(format!("{}: {e}", p.display())))?;
         if part.digest != digest {

@@ -430,11 +430,6 @@ struct Checkpoint {
 
 const CHECKPOINT_VERSION: u32 = 2;
 
-/// FNV-1a 64 of a checkpoint's JSON without its `digest` field.
-fn checkpoint_digest(v: &serde_json::Value) -> String {
-    crate::hash::json_digest_without(v, "digest")
-}
-
 const CHECKPOINT_FORMAT: &str = "qfi-ga-checkpoint";
 
 /// Reads a checkpoint, refusing one of another problem or configuration, or whose state a run
@@ -458,7 +453,7 @@ pub fn read_checkpoint(
         message: e.to_string(),
     };
     let value: serde_json::Value = serde_json::from_str(&text).map_err(not_one)?;
-    let digest = checkpoint_digest(&value);
+    let digest = crate::hash::json_digest_without(&value, "digest");
     let c: Checkpoint = serde_json::from_value(value).map_err(not_one)?;
     if c.format != CHECKPOINT_FORMAT || c.version != CHECKPOINT_VERSION {
         return Err(GaError::CheckpointFormat { path: path.to_path_buf(), format: c.format, version: c.version });
@@ -503,7 +498,7 @@ fn write_checkpoint(path: &Path, problem: &str, config: &GaConfig, state: &GaSta
         digest: String::new(),
     };
     let mut value = serde_json::to_value(&c).map_err(|e| failed(e.to_string()))?;
-    value["digest"] = serde_json::Value::String(checkpoint_digest(&value));
+    value["digest"] = crate::hash::json_digest_without(&value, "digest").into();
     let text = value.to_string();
     if let Some(dir) = path.parent() {
         std::fs::create_dir_all(dir).map_err(|e| failed(format!("{}: {e}", dir.display())))?;

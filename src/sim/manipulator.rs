@@ -262,24 +262,10 @@ impl ManipulatorMetrics {
             .holds(self.failed == self.failure.is_some(), || {
                 "a failure flag without its kind (or a kind without it)".into()
             })
-            .holds(self.no_rule_fraction.len() == spec.fc_count(), || {
-                format!("{} no-rule fractions for a controller of {} FCs", self.no_rule_fraction.len(), spec.fc_count())
-            })
-            .holds(self.qubit_bound_fraction.is_some() == spec.has_gate(), || {
-                "a gate's qubit fraction that the controller does not have (or none where it has a gate)".into()
-            })
             .holds(self.gain_sd.len() == joints && self.gain_tv.len() == joints, || {
                 "gain means, spreads and variations for different numbers of joints".into()
             })
-            .holds((joints > 0) == spec.applies_gains(), || {
-                "gains where the controller applies none (or none where it does)".into()
-            });
-        for x in &self.no_rule_fraction {
-            c = c.fraction("no_rule_fraction", *x);
-        }
-        if let Some(q) = self.qubit_bound_fraction {
-            c = c.fraction("qubit_bound_fraction", q);
-        }
+            .controller(spec, &self.no_rule_fraction, self.qubit_bound_fraction, joints > 0);
         for g in &self.gain_mean {
             c = c.gains("gain_mean", g, false);
         }

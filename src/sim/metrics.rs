@@ -125,24 +125,12 @@ impl BalanceMetrics {
                 "a failure flag without its kind (or a kind without it)".into()
             })
             .holds(!(self.failed && self.settled), || "a run both failed and settled".into())
-            .holds(self.no_rule_fraction.len() == spec.fc_count(), || {
-                format!("{} no-rule fractions for a controller of {} FCs", self.no_rule_fraction.len(), spec.fc_count())
-            })
-            .holds(self.qubit_bound_fraction.is_some() == spec.has_gate(), || {
-                "a gate's qubit fraction that the controller does not have (or none where it has a gate)".into()
-            })
             .holds(
-                self.gain_mean.is_some() == spec.applies_gains()
-                    && self.gain_sd.is_some() == self.gain_mean.is_some()
+                self.gain_sd.is_some() == self.gain_mean.is_some()
                     && self.gain_tv.is_some() == self.gain_mean.is_some(),
-                || "gains where the controller applies none (or none where it does)".into(),
-            );
-        for x in &self.no_rule_fraction {
-            c = c.fraction("no_rule_fraction", *x);
-        }
-        if let Some(q) = self.qubit_bound_fraction {
-            c = c.fraction("qubit_bound_fraction", q);
-        }
+                || "gain means without their spreads or variations".into(),
+            )
+            .controller(spec, &self.no_rule_fraction, self.qubit_bound_fraction, self.gain_mean.is_some());
         if let Some(g) = &self.gain_mean {
             c = c.gains("gain_mean", g, false);
         }

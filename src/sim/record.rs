@@ -175,6 +175,36 @@ impl Checks {
         check(c, "ki", g.ki)
     }
 
+    /// What a run of `spec` records about the controller: one no-rule fraction per FC, a
+    /// qubit fraction exactly when it has a gate, applied gains exactly when it applies some
+    /// (`gains`: whether the record holds them); every fraction in [0, 1].
+    pub fn controller(
+        self,
+        spec: &crate::control::ControllerSpec,
+        no_rule: &[f64],
+        qubits: Option<f64>,
+        gains: bool,
+    ) -> Checks {
+        let fcs = spec.fc_count();
+        let mut c = self
+            .holds(no_rule.len() == fcs, || {
+                format!("{} no-rule fractions for a controller of {fcs} FCs", no_rule.len())
+            })
+            .holds(qubits.is_some() == spec.has_gate(), || {
+                "a gate's qubit fraction that the controller does not have (or none where it has a gate)".into()
+            })
+            .holds(gains == spec.applies_gains(), || {
+                "gains where the controller applies none (or none where it does)".into()
+            });
+        for x in no_rule {
+            c = c.fraction("no_rule_fraction", *x);
+        }
+        if let Some(q) = qubits {
+            c = c.fraction("qubit_bound_fraction", q);
+        }
+        c
+    }
+
     /// `what` must hold, else `problem`.
     pub fn holds(mut self, what: bool, problem: impl FnOnce() -> String) -> Checks {
         if !what {

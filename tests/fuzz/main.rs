@@ -721,11 +721,10 @@ const REDIGESTED: &[&str] = &["checkpoint-redigested", "report-part-redigested",
 
 fn redigest(input: Vec<u8>) -> Vec<u8> {
     let Ok(mut v) = serde_json::from_slice::<serde_json::Value>(&input) else { return input };
-    let Some(o) = v.as_object_mut() else { return input };
-    o.remove("digest");
-    let mut h = qfi::hash::Fnv1a64::default();
-    h.write(v.to_string().as_bytes());
-    v["digest"] = serde_json::Value::String(h.hex());
+    if !v.is_object() {
+        return input;
+    }
+    v["digest"] = qfi::hash::json_digest_without(&v, "digest").into();
     v.to_string().into_bytes()
 }
 

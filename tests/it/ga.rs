@@ -197,10 +197,7 @@ fn a_damaged_checkpoint_state_is_refused() {
     let damaged = |edit: &dyn Fn(&mut serde_json::Value)| {
         let mut v = saved.clone();
         edit(&mut v);
-        v.as_object_mut().unwrap().remove("digest");
-        let mut h = qfi::hash::Fnv1a64::default();
-        h.write(v.to_string().as_bytes());
-        v["digest"] = serde_json::Value::String(h.hex());
+        v["digest"] = qfi::hash::json_digest_without(&v, "digest").into();
         std::fs::write(&checkpoint, v.to_string()).unwrap();
         ga::run(&p, &config, &[], &resume, &mut Silent).unwrap_err().to_string()
     };

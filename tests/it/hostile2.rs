@@ -160,10 +160,7 @@ fn an_edited_checkpoint_does_not_resume() {
     v["state"]["best_fitness"] = serde_json::json!(-1.0);
     std::fs::write(ck, v.to_string()).unwrap();
     assert_refused(&run("2"), "do not match its digest");
-    v.as_object_mut().unwrap().remove("digest");
-    let mut h = qfi::hash::Fnv1a64::default();
-    h.write(v.to_string().as_bytes());
-    v["digest"] = serde_json::Value::String(h.hex());
+    v["digest"] = qfi::hash::json_digest_without(&v, "digest").into();
     std::fs::write(ck, v.to_string()).unwrap();
     assert_refused(&run("2"), "the best fitness -1 is not its genome's");
 }

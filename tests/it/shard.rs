@@ -30,10 +30,7 @@ fn refused(args: &[&str], what: &str) {
 /// the `digest` field): what a forger who knows the format can do.
 fn redigest(text: &str) -> String {
     let mut v: serde_json::Value = serde_json::from_str(text).unwrap();
-    v.as_object_mut().unwrap().remove("digest");
-    let mut h = qfi::hash::Fnv1a64::default();
-    h.write(v.to_string().as_bytes());
-    v["digest"] = serde_json::Value::String(h.hex());
+    v["digest"] = qfi::hash::json_digest_without(&v, "digest").into();
     v.to_string()
 }
 
