@@ -521,6 +521,13 @@ fn semantics_change(from: &Engine, to: &Engine, src: &Path, dst: &Path) -> Strin
             changes.push(format!("{}: mid-range where no rule fires (was NaN)", o.name));
         }
     }
+    let hedged = from.blocks.iter().flat_map(|b| &b.rules).flat_map(|r| &r.consequent).any(|c| !c.hedges.is_empty());
+    if hedged {
+        changes.push(match to.semantics {
+            Semantics::Matlab => "a hedge in a conclusion modifies the output set (modified the degree)".to_string(),
+            Semantics::Fuzzylite => "a hedge in a conclusion modifies the degree (modified the output set)".to_string(),
+        });
+    }
     changes.push(match to.semantics {
         Semantics::Matlab => "rules fire above 0 (were above 1e-6)".to_string(),
         Semantics::Fuzzylite => "rules fire above 1e-6 (were above 0)".to_string(),

@@ -341,7 +341,7 @@ impl Generator<'_> {
                 let _ = writeln!(b, "    int n{j} = 0;");
             }
         }
-        let mut tabled: BTreeSet<(usize, usize)> = BTreeSet::new();
+        let mut tabled: BTreeSet<(usize, usize, String)> = BTreeSet::new();
         // The terms of outputs that rules read (chained inference): their running degree.
         let mut read_sets: BTreeSet<(usize, usize)> = BTreeSet::new();
         for block in e.blocks.iter().filter(|b| b.enabled) {
@@ -371,19 +371,36 @@ impl Generator<'_> {
                 } else {
                     format!("{} * {antecedent}", self.lit(r.weight))
                 });
-                // The rule's conclusions at degree `d` (fuzzylite's `Rule::trigger`).
+                // The rule's conclusions at degree `d` (fuzzylite's `Rule::trigger`: a
+                // conclusion's hedges modify `d` for it and the ones after it; under MATLAB's
+                // semantics each conclusion is independent, and its hedges modify the set of
+                // an integral output or the degree `dh` of a weighted one).
                 let mut t = String::new();
                 for c in &r.consequent {
                     let out = &e.outputs[c.output];
                     if !out.enabled {
                         continue;
                     }
-                    for h in c.hedges.iter().rev() {
-                        self.need(hedge_fn(*h));
-                        let _ = writeln!(t, "        d = {}(d);", hedge_fn(*h));
-                    }
                     let j = c.output;
-                    if read_sets.contains(&(j, c.term)) {
+                    let integral = matches!(kinds[j], Some(Weighted::Integral(_)));
+                    let matlab = e.semantics == Semantics::Matlab;
+                    let (restore, set_hedges): (bool, &[Hedge]) = if !matlab {
+                        for h in c.hedges.iter().rev() {
+                            self.need(hedge_fn(*h));
+                            let _ = writeln!(t, "        d = {}(d);", hedge_fn(*h));
+                        }
+                        (false, &[])
+                    } else if c.hedges.is_empty() {
+                        (false, &[])
+                    } else if integral {
+                        (false, &c.hedges)
+                    } else {
+                        // The degree hedged for this conclusion only.
+                        let dh = self.hedged(&c.hedges, "d".into());
+                        let _ = writeln!(t, "        {{ const q_real d_rule = d; d = {dh};");
+                        (true, &[])
+                    };
+                    if read_sets.contains(&(j, c.term)) && set_hedges.is_empty() {
                         let term = c.term;
                         let update = match out.aggregation {
                             Some(agg) => {
@@ -395,13 +412,16 @@ impl Generator<'_> {
                         };
                         let _ = writeln!(t, "        {update}");
                     }
-                    if let Some(Weighted::Integral(_)) = kinds[j] {
-                        let acc = self.accumulate(j, c.term, block.implication, &samples[j], &mut tabled);
+                    if integral {
+                        let acc = self.accumulate(j, c.term, set_hedges, block.implication, &samples[j], &mut tabled);
                         let _ = writeln!(t, "        {acc}");
-                        continue;
+                    } else {
+                        let z = self.conclusion(&out.terms[c.term], kinds[j])?;
+                        let _ = writeln!(t, "        s{j} += d * {z}; w{j} += d; n{j}++;");
                     }
-                    let z = self.conclusion(&out.terms[c.term], kinds[j])?;
-                    let _ = writeln!(t, "        s{j} += d * {z}; w{j} += d; n{j}++;");
+                    if restore {
+                        let _ = writeln!(t, "        d = d_rule; }}");
+                    }
                 }
                 triggers.push(t);
             }
@@ -520,9 +540,10 @@ impl Generator<'_> {
         &mut self,
         j: usize,
         t: usize,
+        hedges: &[Hedge],
         implication: Option<TNorm>,
         xs: &[f64],
-        tabled: &mut BTreeSet<(usize, usize)>,
+        tabled: &mut BTreeSet<(usize, usize, String)>,
     ) -> String {
         let out = &self.engine.outputs[j];
         let n = xs.len();
@@ -534,13 +555,22 @@ impl Generator<'_> {
             return format!("n{j}++;");
         }
         let term = &out.terms[t];
-        let values: Vec<f64> = xs.iter().map(|&x| term.membership(x)).collect();
+        // The set a MATLAB conclusion's hedges modify (`not`: 1 − μ) is tabled apart.
+        let values: Vec<f64> = xs.iter().map(|&x| Hedge::apply_all(hedges, term.membership(x))).collect();
         let start = values.iter().position(|&m| m != 0.0).unwrap_or(n);
         let end = values.iter().rposition(|&m| m != 0.0).map_or(start, |i| i + 1);
-        if tabled.insert((j, t)) {
+        let suffix: String = hedges.iter().map(|h| format!("_{h}")).collect();
+        if tabled.insert((j, t, suffix.clone())) {
             let list = values.iter().map(|&v| self.lit(v)).collect::<Vec<_>>().join(", ");
-            let _ = writeln!(self.tables, "/* {}.{} at the sample points */", comment(&out.name), comment(&term.name));
-            let _ = writeln!(self.tables, "static const q_real q_{p}mt{j}_{t}[{n}] = {{{list}}};", p = self.prefix);
+            let modified: String = hedges.iter().map(|h| format!("{h} ")).collect();
+            let _ = writeln!(
+                self.tables,
+                "/* {}.{modified}{} at the sample points */",
+                comment(&out.name),
+                comment(&term.name)
+            );
+            let _ =
+                writeln!(self.tables, "static const q_real q_{p}mt{j}_{t}{suffix}[{n}] = {{{list}}};", p = self.prefix);
         }
         let (imp_f, agg_f) = (tnorm_fn(imp), snorm_fn(agg));
         self.need(imp_f);
@@ -548,7 +578,7 @@ impl Generator<'_> {
         let (s, e) = if agg == SNorm::NilpotentMaximum { (0, n) } else { (start, end) };
         format!(
             "{{ int s = isnan(d) ? 0 : {s}, e = isnan(d) ? {n} : {e}, k; n{j}++; if (s < lo{j}) lo{j} = s; if (e > hi{j}) hi{j} = e; \
-             for (k = s; k < e; k++) ys{j}[k] = {agg_f}(ys{j}[k], {imp_f}(q_{p}mt{j}_{t}[k], d)); }}",
+             for (k = s; k < e; k++) ys{j}[k] = {agg_f}(ys{j}[k], {imp_f}(q_{p}mt{j}_{t}{suffix}[k], d)); }}",
             p = self.prefix
         )
     }

@@ -339,6 +339,10 @@ pub fn is_identifier(s: &str) -> bool {
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Activated {
     pub term: usize,
+    /// The set implied: the term's own (`set == term`), or under MATLAB's semantics the term
+    /// modified by a conclusion's hedges (`set` ≥ the output's term count: see
+    /// [`Evaluator`]'s `modified`).
+    pub set: usize,
     pub degree: f64,
     pub implication: Option<TNorm>,
 }
@@ -361,6 +365,10 @@ pub struct Evaluator<'e> {
     /// memberships there.
     samples: Vec<Vec<f64>>,
     tables: Vec<Vec<Option<TermTable>>>,
+    /// Per output under MATLAB's semantics with an integral defuzzifier: the term and hedges
+    /// of each modified set a conclusion implies (`not lo` is the set `1 − μ_lo(y)`), in the
+    /// order of `tables[j]` after the terms' own.
+    modified: Vec<Vec<(usize, Vec<Hedge>)>>,
     /// Scratch for integral defuzzification: the aggregated set and one activated term.
     ys: Vec<f64>,
     ms: Vec<f64>,
@@ -399,6 +407,7 @@ impl<'e> Evaluator<'e> {
                 })
                 .collect(),
             tables: Vec::new(),
+            modified: modified_sets(engine),
             ys: Vec::new(),
             ms: Vec::new(),
             grid: None,
@@ -421,7 +430,11 @@ impl<'e> Evaluator<'e> {
             .outputs
             .iter()
             .zip(&ev.samples)
-            .map(|(o, xs)| o.terms.iter().map(|t| TermTable::build(t, xs)).collect())
+            .zip(&ev.modified)
+            .map(|((o, xs), modified)| {
+                let own = o.terms.iter().map(|t| TermTable::build(t, xs, &[]));
+                own.chain(modified.iter().map(|(t, hedges)| TermTable::build(&o.terms[*t], xs, hedges))).collect()
+            })
             .collect();
         ev
     }
@@ -636,6 +649,26 @@ impl<'e> Evaluator<'e> {
         if !self.engine.semantics.fires(degree) {
             return;
         }
+        if self.engine.semantics == Semantics::Matlab {
+            // MATLAB's conclusions are independent: each implies its output's set at the
+            // rule's degree, a NOT (or another hedge) modifying the set of an integral output
+            // (`1 − μ(y)`) and, on a weighted one, the degree.
+            for c in &rule.consequent {
+                if !self.engine.outputs[c.output].enabled {
+                    continue;
+                }
+                let (set, d) = if c.hedges.is_empty() {
+                    (c.term, degree)
+                } else if let Some(k) = self.modified[c.output].iter().position(|(t, h)| *t == c.term && *h == c.hedges)
+                {
+                    (self.engine.outputs[c.output].terms.len() + k, degree)
+                } else {
+                    (c.term, Hedge::apply_all(&c.hedges, degree))
+                };
+                self.fuzzy[c.output].push(Activated { term: c.term, set, degree: d, implication: block.implication });
+            }
+            return;
+        }
         // fuzzylite applies each conclusion's hedges to the running degree, so the hedges of
         // one conclusion carry over to the next ones (`Consequent::modify`); the reference
         // data (sugeno_tip_calculator) depends on it.
@@ -645,7 +678,12 @@ impl<'e> Evaluator<'e> {
                 continue;
             }
             d = Hedge::apply_all(&c.hedges, d);
-            self.fuzzy[c.output].push(Activated { term: c.term, degree: d, implication: block.implication });
+            self.fuzzy[c.output].push(Activated {
+                term: c.term,
+                set: c.term,
+                degree: d,
+                implication: block.implication,
+            });
         }
     }
 
@@ -671,7 +709,7 @@ impl<'e> Evaluator<'e> {
                         }
                         // The degree of a term in the output's current fuzzy set.
                         let mut r = 0.0;
-                        for act in self.fuzzy[i].iter().filter(|a| a.term == term) {
+                        for act in self.fuzzy[i].iter().filter(|a| a.set == term) {
                             r = match var.aggregation {
                                 Some(s) => s.compute(r, act.degree),
                                 None => r + act.degree,
@@ -786,18 +824,22 @@ impl Evaluator<'_> {
                 valid = false;
                 break;
             };
-            let (values, range): (&[f64], std::ops::Range<usize>) = match &self.tables[j][a.term] {
+            let (values, range): (&[f64], std::ops::Range<usize>) = match &self.tables[j][a.set] {
                 Some(t) => (&t.values, if skip_zeros && !a.degree.is_nan() { t.nonzero.clone() } else { 0..n }),
                 None => {
+                    let hedges = match a.set.checked_sub(out.terms.len()) {
+                        Some(k) => self.modified[j][k].1.as_slice(),
+                        None => &[],
+                    };
                     ms.clear();
-                    ms.extend(xs.iter().map(|&x| self.membership(&out.terms[a.term], x)));
+                    ms.extend(xs.iter().map(|&x| Hedge::apply_all(hedges, self.membership(&out.terms[a.term], x))));
                     (&ms, 0..n)
                 }
             };
             let plain = clean
                 && a.degree > 0.0
                 && a.degree.is_finite()
-                && self.tables[j][a.term].as_ref().is_some_and(|t| t.plain);
+                && self.tables[j][a.set].as_ref().is_some_and(|t| t.plain);
             if plain {
                 accumulate_plain(&mut ys[range.clone()], &values[range.clone()], a.degree, imp, agg);
             } else {
@@ -816,6 +858,24 @@ impl Evaluator<'_> {
         self.ms = ms;
         result
     }
+}
+
+/// Per output, the modified sets its conclusions imply (see [`Evaluator`]'s `modified`):
+/// under MATLAB's semantics, each distinct term and hedges of a hedged conclusion on an output
+/// with an integral defuzzifier; none under fuzzylite's, whose hedges modify the degree.
+fn modified_sets(engine: &Engine) -> Vec<Vec<(usize, Vec<Hedge>)>> {
+    let mut sets = vec![Vec::new(); engine.outputs.len()];
+    if engine.semantics != Semantics::Matlab {
+        return sets;
+    }
+    for c in engine.blocks.iter().flat_map(|b| &b.rules).flat_map(|r| &r.consequent) {
+        let integral = engine.outputs.get(c.output).and_then(|o| o.defuzzifier).is_some_and(|d| d.is_integral());
+        let set = (c.term, c.hedges.clone());
+        if integral && !c.hedges.is_empty() && !sets[c.output].contains(&set) {
+            sets[c.output].push(set);
+        }
+    }
+    sets
 }
 
 /// `y = S(y, T(m, d))` over the samples, monomorphised for every operator pair so the loop
@@ -905,11 +965,12 @@ impl TermTable {
     /// Tables up to this many samples per term (larger resolutions are sampled on the fly).
     const MAX_SAMPLES: usize = 1 << 16;
 
-    fn build(term: &super::term::Term, xs: &[f64]) -> Option<TermTable> {
+    /// The term's memberships, modified by `hedges` (none: the term's own set).
+    fn build(term: &super::term::Term, xs: &[f64], hedges: &[Hedge]) -> Option<TermTable> {
         if xs.is_empty() || xs.len() > Self::MAX_SAMPLES || term.formula().is_some() {
             return None;
         }
-        Some(Self::build_from(xs.iter().map(|&x| term.membership(x)).collect()))
+        Some(Self::build_from(xs.iter().map(|&x| Hedge::apply_all(hedges, term.membership(x))).collect()))
     }
 
     fn build_from(values: Vec<f64>) -> TermTable {

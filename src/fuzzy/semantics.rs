@@ -12,6 +12,7 @@
 //! | smallest / largest of maximum | the first / last maximising sample (within 1e-6) | the maximising point of smallest / largest absolute value |
 //! | a rule fires when its degree is | above 1e-6 | above 0 |
 //! | an output no rule fired (or whose set is empty) | its `default` (NaN unless set) | the middle of its range |
+//! | a hedge in a conclusion (`then y is not lo`; `.fis`: `-1`) | modifies the rule's degree, for this conclusion and the ones after it | modifies the output set (`not lo` is `1 − μ_lo(y)`) of an integral output, the degree of a weighted one, this conclusion only (a `.fis` NOT of a Sugeno output is refused, as MATLAB does) |
 //!
 //! Fuzzification, the operators, implication and aggregation are the same in both: the
 //! membership functions are fuzzylite's, whose comparisons at a vertex are tolerant to 1e-6 (a

@@ -53,9 +53,11 @@ pub enum SyntaxError {
     /// A `.fis` hedge code outside the table.
     #[error("unknown hedge code .{code:02} in `{value}` (expected .05, .2, .3, .4, .01 or .99)")]
     HedgeCode { code: i64, value: f64 },
-    /// A `.fis` output index with a hedge code.
-    #[error("rule: hedge code in output index `{0}` is not allowed in a consequent")]
-    ConsequentHedge(f64),
+    /// A `.fis` output index with a hedge code that has no meaning in a consequent: `any`
+    /// (`.99`) anywhere, or a NOT (negative index) of a Sugeno output under MATLAB's semantics,
+    /// which MATLAB refuses too.
+    #[error("rule: output index `{index}` of `{output}`: {why}")]
+    ConsequentHedge { index: f64, output: String, why: &'static str },
     /// Hedges the `.fis` format has no code for (as the rule lists them: `[Very, Seldom]`).
     #[error("hedges {0} have no .fis code")]
     NoFisCode(String),

@@ -33,6 +33,7 @@ mod pendulum_scenario;
 mod properties;
 mod quantum;
 mod quantum_checks;
+mod real_fis;
 mod robustness;
 mod shard;
 mod sim;

@@ -1,15 +1,19 @@
 #!/usr/bin/env python3
 """Writes engines/NAME.in.csv for every engines/NAME.fis: a 21 x 21 grid of the two input
 ranges (201 points for one input), ends and vertices included, then 60 seeded uniform points
-(seed 16, over the engines in name order)."""
+(seed 16, over the first eight engines in name order; an engine added later draws from its own
+generator, seeded by "16:NAME", so that the earlier files keep their rows)."""
 import glob
 import os
 import random
 import re
 
 here = os.path.dirname(os.path.abspath(__file__))
-rng = random.Random(16)
+FIRST = {"bisector", "lom", "maxima", "points", "som", "sugeno", "tipper", "wtsum"}
+shared = random.Random(16)
 for fis in sorted(glob.glob(os.path.join(here, "engines", "*.fis"))):
+    name = os.path.basename(fis)[: -len(".fis")]
+    rng = shared if name in FIRST else random.Random("16:" + name)
     text = open(fis).read()
     ranges = []
     for section in re.split(r"\n\[", text):

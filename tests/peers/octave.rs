@@ -47,7 +47,9 @@ fn octave_cannot(e: &Engine) -> Option<String> {
                 Antecedent::And(l, r) | Antecedent::Or(l, r) => stack.extend([&**l, &**r]),
             }
         }
-        if r.consequent.iter().any(|c| !c.hedges.is_empty()) {
+        // A NOT of a Mamdani output is MATLAB's complemented set; any other hedge is not MATLAB's.
+        let integral = |o: usize| e.outputs[o].defuzzifier.is_some_and(|d| d.is_integral());
+        if r.consequent.iter().any(|c| !(c.hedges.is_empty() || (c.hedges == [Hedge::Not] && integral(c.output)))) {
             return Some("a hedge in a conclusion".into());
         }
     }
@@ -107,8 +109,8 @@ fn octave_cannot(e: &Engine) -> Option<String> {
 
 /// A random engine with MATLAB's features only, as `.fis` text: 1–3 inputs of 2–4 terms of the
 /// eleven MATLAB shapes, Mamdani (the five defuzzifiers, max/sum/probor, min/prod) or Sugeno
-/// (constant and linear, wtaver/wtsum); rules with NOT, index 0, OR, weights, conclusions on
-/// some outputs only.
+/// (constant and linear, wtaver/wtsum); rules with NOT (in Mamdani conclusions too), index 0,
+/// OR, weights, conclusions on some outputs only.
 fn random_fis(rng: &mut StdRng, index: usize) -> String {
     let pick = |rng: &mut StdRng, xs: &[&'static str]| xs[rng.random_range(0..xs.len())];
     let n_in = rng.random_range(1..=3usize);
@@ -189,6 +191,7 @@ fn random_fis(rng: &mut StdRng, index: usize) -> String {
         terms_out.push(n);
     }
     s.push_str("\n[Rules]\n");
+    let mut signs: Vec<Vec<Option<bool>>> = terms_out.iter().map(|&n| vec![None; n]).collect();
     for _ in 0..n_rules {
         let mut ins: Vec<i64> = terms_in
             .iter()
@@ -203,8 +206,19 @@ fn random_fis(rng: &mut StdRng, index: usize) -> String {
         if ins.iter().all(|&x| x == 0) {
             ins[0] = 1;
         }
-        let mut outs: Vec<i64> =
-            terms_out.iter().map(|&n| if rng.random_bool(0.25) { 0 } else { rng.random_range(1..=n as i64) }).collect();
+        // NOT (a negative index) concludes the complemented set of a Mamdani output. A term is
+        // concluded either plainly or negated throughout: both, summed, make 1 − μ + μ, a flat
+        // maximum whose points rounding decides, which the reference's ties cannot see.
+        let mut outs: Vec<i64> = Vec::new();
+        for (o, &n) in terms_out.iter().enumerate() {
+            if rng.random_bool(0.25) {
+                outs.push(0);
+                continue;
+            }
+            let t = rng.random_range(1..=n);
+            let negated = *signs[o][t - 1].get_or_insert_with(|| mamdani && rng.random_bool(0.15));
+            outs.push(t as i64 * if negated { -1 } else { 1 });
+        }
         if outs.iter().all(|&x| x == 0) {
             outs[0] = 1;
         }
@@ -277,6 +291,8 @@ fn round_trip(fuzzylite: bool) {
     let mut list = String::new();
     let mut skipped: BTreeMap<String, Vec<String>> = BTreeMap::new();
     let mut cases = Vec::new();
+    // Engines with a NOT conclusion (MATLAB's complemented output set).
+    let mut negated = 0;
     for (k, (label, e, must)) in engines.into_iter().enumerate() {
         if let Some(why) = octave_cannot(&e) {
             assert!(!must, "{label}: {why}");
@@ -292,6 +308,7 @@ fn round_trip(fuzzylite: bool) {
         let csv = dir.join(format!("e{k}.in.csv"));
         write_rows(&csv, &rows);
         let _ = writeln!(list, "{} {}", fis.display(), csv.display());
+        negated += back.blocks[0].rules.iter().any(|r| r.consequent.iter().any(|c| c.hedges == [Hedge::Not])) as usize;
         cases.push((label, back, rows, dir.join(format!("e{k}.out.csv"))));
     }
     std::fs::write(dir.join("list.txt"), &list).unwrap();
@@ -328,4 +345,5 @@ fn round_trip(fuzzylite: bool) {
     assert!(tie_count * 20 <= values, "{tie_count} of {values} values decided by rounding");
     // The suite, the random engines and two KBs; or six of fuzzylite's examples.
     assert!(cases.len() >= if fuzzylite { 6 } else { 50 }, "{} engines round-tripped", cases.len());
+    assert!(fuzzylite || negated >= 10, "{negated} engines with a NOT conclusion round-tripped");
 }

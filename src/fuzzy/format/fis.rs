@@ -752,8 +752,17 @@ fn parse_rule(line: &str, engine: &Engine) -> Result<Rule, SyntaxError> {
                 index: t,
             });
         }
-        if hedges.contains(&Hedge::Any) || hedges.contains(&Hedge::Not) {
-            return Err(SyntaxError::ConsequentHedge(*x));
+        let refuse = |why| SyntaxError::ConsequentHedge { index: *x, output: engine.outputs[o].name.clone(), why };
+        if hedges.contains(&Hedge::Any) {
+            return Err(refuse("`any` (.99) is no conclusion"));
+        }
+        // MATLAB complements the output set of a Mamdani rule's NOT consequent and refuses
+        // one in a Sugeno rule; fuzzylite applies it to the rule's degree in both.
+        let weighted = !engine.outputs[o].defuzzifier.is_some_and(|d| d.is_integral());
+        if hedges.contains(&Hedge::Not) && weighted && engine.semantics == Semantics::Matlab {
+            return Err(refuse(
+                "a NOT consequent in a Sugeno rule has no meaning under MATLAB's semantics (MATLAB refuses it too)",
+            ));
         }
         consequent.push(Conclusion { output: o, hedges, term: t - 1 });
     }
@@ -1021,7 +1030,11 @@ pub fn not_matlab(engine: &Engine) -> Vec<String> {
     }
     for r in engine.blocks.iter().flat_map(|b| &b.rules) {
         let hedged = r.antecedent.propositions().iter().any(|p| p.hedges.iter().any(|h| *h != Hedge::Not))
-            || r.consequent.iter().any(|c| !c.hedges.is_empty());
+            || r.consequent.iter().any(|c| {
+                // A lone NOT on a Mamdani output is MATLAB's complemented set.
+                let integral = engine.outputs[c.output].defuzzifier.is_some_and(|d| d.is_integral());
+                !(c.hedges.is_empty() || (integral && c.hedges == [Hedge::Not]))
+            });
         if hedged {
             found.push(format!("rule `{}`: a hedge", r.to_text(&engine.names())));
         }
