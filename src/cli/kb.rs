@@ -9,7 +9,7 @@ use serde_json::json;
 use super::{CliError, emit};
 use qfi::fuzzy::batch;
 use qfi::fuzzy::format::dataset::{self, Dataset};
-use qfi::fuzzy::format::{EngineFormat, ReadOptions, engine_to_string, json as kbjson, read_engine};
+use qfi::fuzzy::format::{Encoding, EngineFormat, ReadOptions, engine_to_string, json as kbjson, read_engine_decoded};
 use qfi::fuzzy::grid::GridIndex;
 use qfi::fuzzy::op::fmt_scalar;
 use qfi::fuzzy::{Defuzzifier, Engine, Evaluator, NoRuleFired, Semantics};
@@ -67,10 +67,16 @@ fn parse_semantics(s: &str) -> Result<Semantics, String> {
 
 impl KbFile {
     fn load(&self) -> Result<Engine, CliError> {
+        Ok(self.load_decoded()?.0)
+    }
+
+    /// [`KbFile::load`], with the encoding the file's text was read in.
+    fn load_decoded(&self) -> Result<(Engine, Encoding), CliError> {
         if self.resolution == Some(0) {
             return Err(CliError::bad("--resolution: expected a positive number of samples"));
         }
-        Ok(read_engine(&self.file, ReadOptions { resolution: self.resolution, semantics: self.semantics })?)
+        let opts = ReadOptions { resolution: self.resolution, semantics: self.semantics };
+        Ok(read_engine_decoded(&self.file, opts)?)
     }
 }
 
@@ -184,7 +190,8 @@ fn export_c(a: ExportCArgs) -> Result<(), CliError> {
 }
 
 fn show(a: ShowArgs) -> Result<(), CliError> {
-    let engine = a.kb.load()?;
+    let (engine, encoding) = a.kb.load_decoded()?;
+    let renamed = qfi::fuzzy::names::renamed(&engine);
     let grid = GridIndex::build(&engine.inputs, &engine.outputs, &engine.blocks);
     let grid_cells: usize = engine.inputs.iter().map(|v| v.terms.len()).product();
     let active_rules: usize =
@@ -197,8 +204,8 @@ fn show(a: ShowArgs) -> Result<(), CliError> {
         let terms = |ts: &[qfi::fuzzy::Term]| -> Vec<serde_json::Value> {
             ts.iter()
                 .map(|t| match t.formula() {
-                    Some(f) => json!({"name": t.name, "shape": t.kind().name(), "formula": f.text()}),
-                    None => json!({"name": t.name, "shape": t.kind().name(), "params": t.params().iter().map(|p| fmt_scalar(*p)).collect::<Vec<_>>()}),
+                    Some(f) => json!({"name": t.name, "original": t.original, "shape": t.kind().name(), "formula": f.text()}),
+                    None => json!({"name": t.name, "original": t.original, "shape": t.kind().name(), "params": t.params().iter().map(|p| fmt_scalar(*p)).collect::<Vec<_>>()}),
                 })
                 .collect()
         };
@@ -207,11 +214,12 @@ fn show(a: ShowArgs) -> Result<(), CliError> {
             "name": engine.name,
             "engine_type": engine.kind().to_string(),
             "semantics": engine.semantics.name(),
+            "encoding": encoding.to_string(),
             "inputs": engine.inputs.iter().map(|v| json!({
-                "name": v.name, "range": [fmt_scalar(v.min), fmt_scalar(v.max)], "terms": terms(&v.terms)
+                "name": v.name, "original": v.original, "range": [fmt_scalar(v.min), fmt_scalar(v.max)], "terms": terms(&v.terms)
             })).collect::<Vec<_>>(),
             "outputs": engine.outputs.iter().enumerate().map(|(i, v)| json!({
-                "name": v.name, "range": [fmt_scalar(v.min), fmt_scalar(v.max)],
+                "name": v.name, "original": v.original, "range": [fmt_scalar(v.min), fmt_scalar(v.max)],
                 "attained": attained(i).map(|(lo, hi)| [lo, hi]),
                 "defuzzifier": v.defuzzifier.map(|d| d.to_string()),
                 "aggregation": v.aggregation.map(|s| s.to_string()),
@@ -235,26 +243,40 @@ fn show(a: ShowArgs) -> Result<(), CliError> {
     let mut s = String::new();
     let _ = writeln!(s, "{}: {} engine `{}`", a.kb.file.display(), engine.kind(), engine.name);
     let _ = writeln!(s, "  semantics: {}", describe_semantics(&engine));
+    let _ = writeln!(
+        s,
+        "  text: {encoding}{}",
+        if encoding == Encoding::Windows1252 { " (the file is not valid UTF-8)" } else { "" }
+    );
+    if !renamed.is_empty() {
+        let _ = writeln!(
+            s,
+            "  names: {} of the file's are no identifiers and are used as shown (rules and --input headers may use either; conversions keep the file's)",
+            renamed.len()
+        );
+    }
     for v in &engine.inputs {
         let _ = writeln!(
             s,
-            "  input  {:<16} [{}, {}]  {} terms",
+            "  input  {:<16} [{}, {}]  {} terms{}",
             v.name,
             fmt_scalar(v.min),
             fmt_scalar(v.max),
-            v.terms.len()
+            v.terms.len(),
+            was(&v.original)
         );
         write_terms(&mut s, &v.terms);
     }
     for (i, v) in engine.outputs.iter().enumerate() {
         let _ = writeln!(
             s,
-            "  output {:<16} [{}, {}]  {} terms, {}",
+            "  output {:<16} [{}, {}]  {} terms, {}{}",
             v.name,
             fmt_scalar(v.min),
             fmt_scalar(v.max),
             v.terms.len(),
-            v.defuzzifier.map_or("no defuzzifier".to_string(), |d| describe_defuzzifier(&engine, d))
+            v.defuzzifier.map_or("no defuzzifier".to_string(), |d| describe_defuzzifier(&engine, d)),
+            was(&v.original)
         );
         let _ = match attained(i) {
             Some((lo, hi)) => writeln!(
@@ -318,8 +340,13 @@ fn describe_defuzzifier(engine: &Engine, d: Defuzzifier) -> String {
 
 fn write_terms(s: &mut String, terms: &[qfi::fuzzy::Term]) {
     for t in terms {
-        let _ = writeln!(s, "         {:<16} {} {}", t.name, t.kind(), term_params(t));
+        let _ = writeln!(s, "         {:<16} {} {}{}", t.name, t.kind(), term_params(t), was(&t.original));
     }
+}
+
+/// `  (in the file: 'far left')` after a renamed variable or term in `kb show`.
+fn was(original: &Option<String>) -> String {
+    original.as_ref().map_or(String::new(), |o| format!("  (in the file: '{o}')"))
 }
 
 fn term_params(t: &qfi::fuzzy::Term) -> String {

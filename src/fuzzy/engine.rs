@@ -66,6 +66,9 @@ pub enum InvalidEngine {
     VariableName(String),
     #[error("variable `{0}` is defined twice")]
     DuplicateVariable(String),
+    /// The name a source file gave a variable (`{name}`) or term (`{name}.{term}`).
+    #[error("`{name}`: the original name {original:?} {problem}")]
+    OriginalName { name: String, original: String, problem: &'static str },
     #[error("variable `{variable}`: range [{min}, {max}] is not an interval (expected finite min < max)")]
     Range { variable: String, min: f64, max: f64 },
     #[error("variable `{variable}`: term `{term}`: {problem}")]
@@ -141,6 +144,22 @@ impl Engine {
             }
             if !seen.insert(name.as_str()) {
                 return Err(InvalidEngine::DuplicateVariable(name.clone()));
+            }
+        }
+        let originals = self
+            .inputs
+            .iter()
+            .map(|v| (&v.name, &v.original, &v.terms))
+            .chain(self.outputs.iter().map(|v| (&v.name, &v.original, &v.terms)))
+            .flat_map(|(name, original, terms)| {
+                std::iter::once((name.clone(), original))
+                    .chain(terms.iter().map(move |t| (format!("{name}.{}", t.name), &t.original)))
+            });
+        for (name, original) in originals {
+            if let Some(o) = original
+                && let Some(problem) = original_problem(o)
+            {
+                return Err(InvalidEngine::OriginalName { name, original: o.clone(), problem });
             }
         }
         let ranges = self
@@ -323,6 +342,18 @@ impl Engine {
         e.grid = GridIndex::build(&self.inputs, &self.outputs, &self.blocks);
         e
     }
+}
+
+/// Why a variable's or term's original name (the file's, see [`names`](super::names)) cannot
+/// be kept: a control character breaks every line format.
+fn original_problem(original: &str) -> Option<&'static str> {
+    if original.is_empty() {
+        return Some("is empty");
+    }
+    if original.chars().any(char::is_control) {
+        return Some("holds a control character");
+    }
+    None
 }
 
 /// Letters, digits, `_` and `.`, not starting with a digit (fuzzylite's valid names).

@@ -30,6 +30,7 @@ pub mod function;
 pub mod gallery;
 pub mod grid;
 pub mod hedge;
+pub mod names;
 pub mod norm;
 pub mod op;
 pub mod reach;

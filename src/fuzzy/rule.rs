@@ -248,6 +248,15 @@ fn write_group(a: &Antecedent, parens: bool, names: &Names<'_>, s: &mut String) 
     }
 }
 
+/// The index of the item called `token`: by its identifier, else by the name the source file
+/// gave it (a `.fis` name without spaces such as `Posição`).
+fn find<T>(items: &[T], token: &str, names: impl Fn(&T) -> (&String, &Option<String>)) -> Option<usize> {
+    items
+        .iter()
+        .position(|x| names(x).0 == token)
+        .or_else(|| items.iter().position(|x| names(x).1.as_deref() == Some(token)))
+}
+
 struct AntecedentParser<'t, 'n> {
     tokens: &'t [&'t str],
     pos: usize,
@@ -298,9 +307,9 @@ impl<'t> AntecedentParser<'t, '_> {
             }
             Some(name) => {
                 self.pos += 1;
-                let (var, terms) = if let Some(i) = self.names.inputs.iter().position(|v| v.name == name) {
+                let (var, terms) = if let Some(i) = find(self.names.inputs, name, |v| (&v.name, &v.original)) {
                     (VarRef::Input(i), &self.names.inputs[i].terms)
-                } else if let Some(i) = self.names.outputs.iter().position(|v| v.name == name) {
+                } else if let Some(i) = find(self.names.outputs, name, |v| (&v.name, &v.original)) {
                     (VarRef::Output(i), &self.names.outputs[i].terms)
                 } else {
                     return Err(SyntaxError::UnknownHere {
@@ -331,7 +340,7 @@ impl<'t> AntecedentParser<'t, '_> {
                         }
                         continue;
                     }
-                    let t = terms.iter().position(|t| t.name == tok).ok_or_else(|| SyntaxError::UnknownHere {
+                    let t = find(terms, tok, |t| (&t.name, &t.original)).ok_or_else(|| SyntaxError::UnknownHere {
                         what: "term",
                         found: tok.into(),
                         place: format!("of variable `{name}`"),
@@ -353,7 +362,7 @@ fn parse_consequent(tokens: &[&str], names: &Names<'_>) -> Result<Vec<Conclusion
     loop {
         let name =
             tokens.get(pos).ok_or(SyntaxError::Malformed("consequent ends where an output variable was expected"))?;
-        let output = names.outputs.iter().position(|v| v.name == *name).ok_or_else(|| SyntaxError::UnknownHere {
+        let output = find(names.outputs, name, |v| (&v.name, &v.original)).ok_or_else(|| SyntaxError::UnknownHere {
             what: "output variable",
             found: name.to_string(),
             place: "in consequent".into(),
@@ -374,7 +383,7 @@ fn parse_consequent(tokens: &[&str], names: &Names<'_>) -> Result<Vec<Conclusion
                 Ok(Hedge::Any) => return Err(SyntaxError::Malformed("hedge `any` cannot be used in a consequent")),
                 Ok(h) => hedges.push(h),
                 Err(_) => {
-                    break names.outputs[output].terms.iter().position(|t| t.name == *tok).ok_or_else(|| {
+                    break find(&names.outputs[output].terms, tok, |t| (&t.name, &t.original)).ok_or_else(|| {
                         SyntaxError::UnknownHere {
                             what: "term",
                             found: tok.to_string(),

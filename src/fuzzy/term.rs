@@ -223,6 +223,8 @@ pub enum Shape {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Term {
     pub name: String,
+    /// The name as the file spelt it, when that is no identifier (see [`names`](super::names)).
+    pub original: Option<String>,
     pub shape: Shape,
     /// Scales the membership function (1 unless written otherwise).
     pub height: f64,
@@ -267,9 +269,14 @@ fn plural(n: usize) -> &'static str {
 }
 
 impl Term {
+    /// The name as the file spelt it, else the identifier.
+    pub fn label(&self) -> &str {
+        self.original.as_deref().unwrap_or(&self.name)
+    }
+
     /// A term of height 1.
     pub fn new(name: impl Into<String>, shape: Shape) -> Self {
-        Term { name: name.into(), shape, height: 1.0 }
+        Term { name: name.into(), original: None, shape, height: 1.0 }
     }
 
     /// Builds a term from the flat parameter list of the file formats: the shape's
@@ -339,12 +346,12 @@ impl Term {
                 Shape::Discrete(xy)
             }
         };
-        Ok(Term { name: name.into(), shape, height })
+        Ok(Term { name: name.into(), original: None, shape, height })
     }
 
     /// A `Function` term from its formula text.
     pub fn function(name: impl Into<String>, formula: &str) -> Result<Self, super::function::FormulaError> {
-        Ok(Term { name: name.into(), shape: Shape::Function(Formula::parse(formula)?), height: 1.0 })
+        Ok(Term { name: name.into(), original: None, shape: Shape::Function(Formula::parse(formula)?), height: 1.0 })
     }
 
     /// The formula of a `Function` term.

@@ -10,6 +10,8 @@ use super::term::Term;
 #[derive(Debug, Clone, PartialEq)]
 pub struct InputVariable {
     pub name: String,
+    /// The name as the file spelt it, when that is no identifier (see [`names`](super::names)).
+    pub original: Option<String>,
     pub description: String,
     pub enabled: bool,
     pub min: f64,
@@ -24,6 +26,7 @@ impl InputVariable {
     pub fn new(name: impl Into<String>, min: f64, max: f64) -> Self {
         InputVariable {
             name: name.into(),
+            original: None,
             description: String::new(),
             enabled: true,
             min,
@@ -36,6 +39,11 @@ impl InputVariable {
     /// Index of the term called `name`.
     pub fn term_index(&self, name: &str) -> Option<usize> {
         self.terms.iter().position(|t| t.name == name)
+    }
+
+    /// The name as the file spelt it, else the identifier.
+    pub fn label(&self) -> &str {
+        self.original.as_deref().unwrap_or(&self.name)
     }
 }
 
@@ -65,6 +73,8 @@ impl NoRuleFired {
 #[derive(Debug, Clone, PartialEq)]
 pub struct OutputVariable {
     pub name: String,
+    /// The name as the file spelt it, when that is no identifier (see [`names`](super::names)).
+    pub original: Option<String>,
     pub description: String,
     pub enabled: bool,
     pub min: f64,
@@ -84,6 +94,7 @@ impl OutputVariable {
     pub fn new(name: impl Into<String>, min: f64, max: f64) -> Self {
         OutputVariable {
             name: name.into(),
+            original: None,
             description: String::new(),
             enabled: true,
             min,
@@ -99,5 +110,10 @@ impl OutputVariable {
     /// Index of the term called `name`.
     pub fn term_index(&self, name: &str) -> Option<usize> {
         self.terms.iter().position(|t| t.name == name)
+    }
+
+    /// The name as the file spelt it, else the identifier.
+    pub fn label(&self) -> &str {
+        self.original.as_deref().unwrap_or(&self.name)
     }
 }

@@ -10,6 +10,7 @@ use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 
 use crate::common;
+use common::fis_gen;
 use common::matlab::{compare, read_rows, suite, ties, write_rows};
 use qfi::fuzzy::format::{EngineFormat, ReadOptions, engine_to_string, parse_engine, read_engine};
 use qfi::fuzzy::{Antecedent, Defuzzifier, Engine, Hedge, NoRuleFired, SNorm, Semantics, Shape, TNorm, WeightedKind};
@@ -110,9 +111,12 @@ fn octave_cannot(e: &Engine) -> Option<String> {
 /// A random engine with MATLAB's features only, as `.fis` text: 1–3 inputs of 2–4 terms of the
 /// eleven MATLAB shapes, Mamdani (the five defuzzifiers, max/sum/probor, min/prod) or Sugeno
 /// (constant and linear, wtaver/wtsum); rules with NOT (in Mamdani conclusions too), index 0,
-/// OR, weights, conclusions on some outputs only.
+/// OR, weights, conclusions on some outputs only; every fourth with names that are no
+/// identifiers.
 fn random_fis(rng: &mut StdRng, index: usize) -> String {
-    let pick = |rng: &mut StdRng, xs: &[&'static str]| xs[rng.random_range(0..xs.len())];
+    // Every fourth engine is named as MATLAB users name things (what Octave's toolkit reads:
+    // no spaces, `:` or `,`): names qfi must give identifiers and write back as they were.
+    let hostile = index % 4 == 1;
     let n_in = rng.random_range(1..=3usize);
     let n_out = rng.random_range(1..=2usize);
     let mamdani = rng.random_bool(0.6);
@@ -124,49 +128,21 @@ fn random_fis(rng: &mut StdRng, index: usize) -> String {
     );
     let n_rules = rng.random_range(3..=8usize);
     let _ = writeln!(s, "NumInputs={n_in}\nNumOutputs={n_out}\nNumRules={n_rules}");
-    let _ = writeln!(
-        s,
-        "AndMethod='{}'\nOrMethod='{}'\nImpMethod='{}'\nAggMethod='{}'\nDefuzzMethod='{}'",
-        pick(rng, &["min", "prod"]),
-        pick(rng, &["max", "probor"]),
-        pick(rng, &["min", "prod"]),
-        if mamdani { pick(rng, &["max", "sum", "probor"]) } else { "sum" },
-        if mamdani {
-            pick(rng, &["centroid", "bisector", "mom", "som", "lom"])
-        } else {
-            pick(rng, &["wtaver", "wtsum"])
-        }
-    );
-    let mf = |rng: &mut StdRng, lo: f64, hi: f64| -> String {
-        let w = hi - lo;
-        let mut p: Vec<f64> = (0..4).map(|_| lo - 0.1 * w + 1.2 * w * rng.random::<f64>()).collect();
-        p.sort_by(f64::total_cmp);
-        let r = |x: f64| (x * 1000.0).round() / 1000.0;
-        let (a, b, c, d) = (r(p[0]), r(p[1]) + 0.001, r(p[2]) + 0.002, r(p[3]) + 0.003);
-        let sd = r(0.05 * w + 0.2 * w * rng.random::<f64>());
-        let slope = r((4.0 + 20.0 * rng.random::<f64>()) / w);
-        match rng.random_range(0..11) {
-            0 => format!("'trimf',[{a} {b} {c}]"),
-            1 => format!("'trapmf',[{a} {b} {c} {d}]"),
-            2 => format!("'gaussmf',[{sd} {b}]"),
-            3 => format!("'gauss2mf',[{sd} {b} {} {c}]", r(sd * 1.5)),
-            4 => format!("'gbellmf',[{} {} {b}]", r(0.1 * w + 0.2 * w * rng.random::<f64>()), rng.random_range(1..=4)),
-            5 => format!("'sigmf',[{} {b}]", if rng.random_bool(0.5) { slope } else { -slope }),
-            6 => format!("'dsigmf',[{slope} {a} {slope} {d}]"),
-            7 => format!("'psigmf',[{slope} {a} {} {d}]", -slope),
-            8 => format!("'pimf',[{a} {b} {c} {d}]"),
-            9 => format!("'smf',[{a} {c}]"),
-            _ => format!("'zmf',[{b} {d}]"),
-        }
-    };
+    let _ = writeln!(s, "{}", fis_gen::methods(rng, mamdani));
     let mut terms_in = Vec::new();
     for i in 0..n_in {
         let lo = rng.random_range(-10..=5) as f64;
         let hi = lo + rng.random_range(1..=10) as f64;
         let n = rng.random_range(2..=4usize);
-        let _ = writeln!(s, "\n[Input{}]\nName='in{i}'\nRange=[{lo} {hi}]\nNumMFs={n}", i + 1);
+        let name = if hostile { ["dV", "dV*", "Posição"][i].to_string() } else { format!("in{i}") };
+        let _ = writeln!(s, "\n[Input{}]\nName='{name}'\nRange=[{lo} {hi}]\nNumMFs={n}", i + 1);
         for k in 0..n {
-            let _ = writeln!(s, "MF{}='A{k}':{}", k + 1, mf(rng, lo, hi));
+            let term = if hostile {
+                ["-ve_{soft}", "+ve_{soft}", "ve_soft", "zéro*"][k].to_string()
+            } else {
+                format!("A{k}")
+            };
+            let _ = writeln!(s, "MF{}='{term}':{}", k + 1, fis_gen::mf(rng, lo, hi));
         }
         terms_in.push(n);
     }
@@ -174,10 +150,11 @@ fn random_fis(rng: &mut StdRng, index: usize) -> String {
     for o in 0..n_out {
         let (lo, hi) = (rng.random_range(-10..=0) as f64, rng.random_range(1..=20) as f64);
         let n = rng.random_range(2..=4usize);
-        let _ = writeln!(s, "\n[Output{}]\nName='out{o}'\nRange=[{lo} {hi}]\nNumMFs={n}", o + 1);
+        let name = if hostile { ["força", "Größe"][o].to_string() } else { format!("out{o}") };
+        let _ = writeln!(s, "\n[Output{}]\nName='{name}'\nRange=[{lo} {hi}]\nNumMFs={n}", o + 1);
         for k in 0..n {
             let shape = if mamdani {
-                mf(rng, lo, hi)
+                fis_gen::mf(rng, lo, hi)
             } else if rng.random_bool(0.5) {
                 format!("'constant',[{}]", (lo + (hi - lo) * rng.random::<f64>() * 1000.0).round() / 1000.0)
             } else {
@@ -293,6 +270,8 @@ fn round_trip(fuzzylite: bool) {
     let mut cases = Vec::new();
     // Engines with a NOT conclusion (MATLAB's complemented output set).
     let mut negated = 0;
+    // Engines with names that are no identifiers (written back as the file had them).
+    let mut renamed = 0;
     for (k, (label, e, must)) in engines.into_iter().enumerate() {
         if let Some(why) = octave_cannot(&e) {
             assert!(!must, "{label}: {why}");
@@ -309,6 +288,8 @@ fn round_trip(fuzzylite: bool) {
         write_rows(&csv, &rows);
         let _ = writeln!(list, "{} {}", fis.display(), csv.display());
         negated += back.blocks[0].rules.iter().any(|r| r.consequent.iter().any(|c| c.hedges == [Hedge::Not])) as usize;
+        renamed += !qfi::fuzzy::names::renamed(&back).is_empty() as usize;
+        assert_eq!(qfi::fuzzy::names::renamed(&back), qfi::fuzzy::names::renamed(&e), "{label}: names written back");
         cases.push((label, back, rows, dir.join(format!("e{k}.out.csv"))));
     }
     std::fs::write(dir.join("list.txt"), &list).unwrap();
@@ -346,4 +327,5 @@ fn round_trip(fuzzylite: bool) {
     // The suite, the random engines and two KBs; or six of fuzzylite's examples.
     assert!(cases.len() >= if fuzzylite { 6 } else { 50 }, "{} engines round-tripped", cases.len());
     assert!(fuzzylite || negated >= 10, "{negated} engines with a NOT conclusion round-tripped");
+    assert!(fuzzylite || renamed >= 10, "{renamed} engines with names that are no identifiers round-tripped");
 }

@@ -22,28 +22,30 @@ impl Dataset {
         if self.columns.is_empty() { self.rows.first().map_or(0, Vec::len) } else { self.columns.len() }
     }
 
-    /// For each engine input, the column that holds it: by name when the file has a header,
+    /// For each engine input, the column that holds it: by name when the file has a header
+    /// (the identifier, or the name the KB's source file gave it: `far left` for `far_left`),
     /// else the first columns in input order.
     pub fn input_columns(&self, engine: &Engine) -> Result<Vec<usize>, FormatError> {
-        self.columns_for(engine.inputs.iter().map(|v| v.name.as_str()), 0, "input")
+        self.columns_for(engine.inputs.iter().map(|v| (v.name.as_str(), v.original.as_deref())), 0, "input")
     }
 
-    /// For each engine output, the column that holds its expected value: by name, else the
-    /// columns after the inputs.
+    /// For each engine output, the column that holds its expected value: by name (as for
+    /// inputs), else the columns after the inputs.
     pub fn output_columns(&self, engine: &Engine) -> Result<Vec<usize>, FormatError> {
-        self.columns_for(engine.outputs.iter().map(|v| v.name.as_str()), engine.inputs.len(), "output")
+        let names = engine.outputs.iter().map(|v| (v.name.as_str(), v.original.as_deref()));
+        self.columns_for(names, engine.inputs.len(), "output")
     }
 
     fn columns_for<'a>(
         &self,
-        names: impl Iterator<Item = &'a str>,
+        names: impl Iterator<Item = (&'a str, Option<&'a str>)>,
         offset: usize,
         what: &'static str,
     ) -> Result<Vec<usize>, FormatError> {
         let width = self.width();
         names
             .enumerate()
-            .map(|(k, name)| {
+            .map(|(k, (name, original))| {
                 if self.columns.is_empty() {
                     if offset + k < width {
                         Ok(offset + k)
@@ -51,7 +53,8 @@ impl Dataset {
                         Err(FormatError::whole(FormatProblem::TooFewColumns { width, what, name: name.to_string() }))
                     }
                 } else {
-                    self.columns.iter().position(|c| c == name).ok_or_else(|| {
+                    let by = |n: &str| self.columns.iter().position(|c| c == n);
+                    by(name).or_else(|| original.and_then(by)).ok_or_else(|| {
                         FormatError::at(
                             1,
                             FormatProblem::NoColumnFor { what, name: name.to_string(), columns: self.columns.clone() },
@@ -125,9 +128,10 @@ fn push_row(ds: &mut Dataset, row: Vec<f64>, ln: usize) -> Result<(), FormatErro
     Ok(())
 }
 
-/// Reads a dataset: CSV for `.csv`, else `.fld`.
+/// Reads a dataset: CSV for `.csv`, else `.fld`; UTF-8, else Windows-1252 (as a spreadsheet on
+/// Windows saves CSV: [`decode`](super::decode)).
 pub fn read_dataset(path: &Path) -> Result<Dataset, FormatError> {
-    parse_dataset(&super::read_text_capped(path, crate::limits::MAX_DATA_BYTES)?, path)
+    parse_dataset(&super::read_text_decoded(path, crate::limits::MAX_DATA_BYTES)?.0, path)
 }
 
 /// Parses a dataset's text as [`read_dataset`] reads its file: CSV when `path` ends in `.csv`,

@@ -186,13 +186,36 @@ fn term_to(t: &Term) -> (&'static str, Vec<f64>) {
     }
 }
 
-/// Keeps the characters fuzzylite keeps in a name (letters, digits, `_`, `.`).
-fn valid_name(s: &str) -> String {
-    let mut n: String = s.chars().filter(|c| c.is_ascii_alphanumeric() || *c == '_' || *c == '.').collect();
-    if n.is_empty() || n.starts_with(|c: char| c.is_ascii_digit()) {
-        n.insert(0, '_');
+/// The line without its comment: from the first `%` or `#` outside single quotes (a name
+/// such as `'50% duty'` keeps its `%`).
+fn without_comment(line: &str) -> &str {
+    let mut quoted = false;
+    for (i, c) in line.char_indices() {
+        match c {
+            '\'' => quoted = !quoted,
+            '%' | '#' if !quoted => return &line[..i],
+            _ => {}
+        }
     }
-    n
+    line
+}
+
+/// An `MFn=` value split into its name and the rest (`'type',[parameters]`): a quoted name
+/// ends at its closing quote, an unquoted one at the first `:`.
+fn split_mf(value: &str) -> Option<(&str, &str)> {
+    let v = value.trim();
+    if let Some(inner) = v.strip_prefix('\'') {
+        let end = inner.find('\'')?;
+        let rest = inner[end + 1..].trim_start().strip_prefix(':')?;
+        return Some((&v[..end + 2], rest));
+    }
+    v.split_once(':')
+}
+
+/// How a name is written between the quotes of a `.fis`: the file's original unless it holds
+/// a quote (which would end it), else the identifier.
+fn quoted_name<'a>(original: Option<&'a str>, name: &'a str) -> &'a str {
+    original.filter(|o| !o.contains('\'')).unwrap_or(name)
 }
 
 fn unquote(s: &str) -> &str {
@@ -255,7 +278,10 @@ pub fn parse_as(text: &str, semantics: Option<Semantics>) -> Result<Engine, Form
     };
     let res = doc.resolution.or(num_points).unwrap_or(semantics.default_resolution());
 
-    let name = valid_name(doc.sys("Name").map_or("fis", |(_, v)| v));
+    let name = match doc.sys("Name").map(|(_, v)| crate::fuzzy::names::identifier(v)) {
+        Some(n) if n != "_" => n,
+        _ => "fis".to_string(),
+    };
     let mut engine = Engine { name, semantics, ..Engine::default() };
     let FisDoc { inputs, outputs, rule_lines, extensions, saw_rules, .. } = &doc;
     for v in inputs {
@@ -277,6 +303,7 @@ pub fn parse_as(text: &str, semantics: Option<Semantics>) -> Result<Engine, Form
         var.terms = terms;
         engine.outputs.push(var);
     }
+    crate::fuzzy::names::assign_engine(&mut engine);
     let integral = engine.outputs.iter().any(|o| o.defuzzifier.is_some_and(|d| d.is_integral()));
     let mut block = RuleBlock {
         conjunction: and,
@@ -336,7 +363,7 @@ impl FisDoc {
                 doc.extension(ln, ext)?;
                 continue;
             }
-            let line = raw.split(['#', '%']).next().unwrap_or("").trim();
+            let line = without_comment(raw).trim();
             if line.is_empty() {
                 continue;
             }
@@ -479,7 +506,7 @@ impl VarDoc {
     fn set(&mut self, ln: usize, key: &str, value: &str) -> Result<(), FormatError> {
         let err = |e: SyntaxError| FormatError::at(ln, e);
         match key {
-            "Name" => self.name = valid_name(unquote(value)),
+            "Name" => self.name = unquote(value).to_string(),
             "Range" => match numbers(value, "Range").map_err(err)?.as_slice() {
                 [a, b] => self.range = Some((*a, *b)),
                 _ => {
@@ -500,8 +527,8 @@ impl VarDoc {
                 let n = k[2..]
                     .parse::<usize>()
                     .map_err(|_| err(SyntaxError::Found { what: "expected `MFn=`".into(), found: k.into() }))?;
-                // 'name':'type',[params]
-                let (name, rest) = value.split_once(':').ok_or_else(|| {
+                // 'name':'type',[params] (the name in quotes may hold a `:`)
+                let (name, rest) = split_mf(value).ok_or_else(|| {
                     err(SyntaxError::Missing("`'name':'type',[parameters]`".into()).at(format!("MF{n}")))
                 })?;
                 let (kind, params) = rest.split_once(',').ok_or_else(|| {
@@ -509,11 +536,10 @@ impl VarDoc {
                 })?;
                 let term = if unquote(kind) == "function" {
                     let text = params.trim().trim_start_matches('[').trim_end_matches(']');
-                    Term::function(valid_name(unquote(name)), text)
-                        .map_err(|m| err(SyntaxError::from(m).at(format!("MF{n}"))))?
+                    Term::function(unquote(name), text).map_err(|m| err(SyntaxError::from(m).at(format!("MF{n}"))))?
                 } else {
                     let p = numbers(params, &format!("MF{n}")).map_err(err)?;
-                    term_from(valid_name(unquote(name)), unquote(kind), &p).map_err(|m| err(m.at(format!("MF{n}"))))?
+                    term_from(unquote(name).to_string(), unquote(kind), &p).map_err(|m| err(m.at(format!("MF{n}"))))?
                 };
                 self.mfs.push((n, term));
             }
@@ -537,8 +563,7 @@ impl VarDoc {
                 ));
             }
         }
-        let name = if self.name.is_empty() { format!("{what}{}", self.line) } else { self.name.clone() };
-        Ok((name, min, max, mfs.into_iter().map(|(_, t)| t).collect()))
+        Ok((self.name.clone(), min, max, mfs.into_iter().map(|(_, t)| t).collect()))
     }
 }
 
@@ -916,14 +941,22 @@ pub fn to_string(engine: &Engine) -> String {
             if let Some(f) = t.formula() {
                 p = vec![f.to_string()];
             }
-            let _ = writeln!(s, "MF{}='{}':'{mf}',[{}]", k + 1, t.name, p.join(" "));
+            let _ =
+                writeln!(s, "MF{}='{}':'{mf}',[{}]", k + 1, quoted_name(t.original.as_deref(), &t.name), p.join(" "));
         }
     };
-    for (i, v) in engine.inputs.iter().enumerate() {
-        write_var(&mut s, format!("Input{}", i + 1), &v.name, v.min, v.max, &v.terms);
-    }
-    for (i, v) in engine.outputs.iter().enumerate() {
-        write_var(&mut s, format!("Output{}", i + 1), &v.name, v.min, v.max, &v.terms);
+    let inputs = engine
+        .inputs
+        .iter()
+        .enumerate()
+        .map(|(i, v)| (format!("Input{}", i + 1), &v.name, &v.original, v.min, v.max, &v.terms));
+    let outputs = engine
+        .outputs
+        .iter()
+        .enumerate()
+        .map(|(i, v)| (format!("Output{}", i + 1), &v.name, &v.original, v.min, v.max, &v.terms));
+    for (head, name, original, min, max, terms) in inputs.chain(outputs) {
+        write_var(&mut s, head, quoted_name(original.as_deref(), name), min, max, terms);
     }
     let mut rules_ext = String::new();
     if let Some(b) = engine.blocks.iter().find(|b| b.activation != crate::fuzzy::activation::Activation::General) {

@@ -49,6 +49,19 @@ enum Section {
 /// comment).
 const SEMANTICS_TAG: &str = "# qfi: semantics=";
 
+/// qfi's comment after a variable or term line keeping the name the source file gave it
+/// (see [`names`](crate::fuzzy::names)).
+const ORIGINAL_TAG: &str = "# qfi: original=";
+
+/// The variable or term a `# qfi: original=` line follows.
+#[derive(Clone, Copy)]
+enum Named {
+    Input(usize),
+    Output(usize),
+    InputTerm(usize),
+    OutputTerm(usize),
+}
+
 /// Parses `.fll` text (fuzzylite's semantics unless a `# qfi: semantics=matlab` line says
 /// otherwise).
 pub fn parse(text: &str) -> Result<Engine, FormatError> {
@@ -58,10 +71,35 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
     let mut lock_previous: Vec<bool> = Vec::new();
     let mut default_value: Vec<f64> = Vec::new();
     let mut seen_engine = false;
+    let mut named: Option<Named> = None;
     for (idx, raw_line) in text.lines().enumerate() {
         let ln = idx + 1;
         if let Some(value) = raw_line.trim().strip_prefix(SEMANTICS_TAG) {
             engine.semantics = value.trim().parse::<Semantics>().map_err(|e| FormatError::at(ln, e))?;
+            continue;
+        }
+        if let Some(value) = raw_line.trim().strip_prefix(ORIGINAL_TAG) {
+            let original = Some(value.to_string());
+            match named {
+                Some(Named::Input(i)) => engine.inputs[i].original = original,
+                Some(Named::Output(o)) => engine.outputs[o].original = original,
+                Some(Named::InputTerm(i)) => {
+                    if let Some(t) = engine.inputs[i].terms.last_mut() {
+                        t.original = original;
+                    }
+                }
+                Some(Named::OutputTerm(o)) => {
+                    if let Some(t) = engine.outputs[o].terms.last_mut() {
+                        t.original = original;
+                    }
+                }
+                None => {
+                    return Err(FormatError::at(
+                        ln,
+                        SyntaxError::Malformed("`# qfi: original=` must follow a variable or term line"),
+                    ));
+                }
+            }
             continue;
         }
         let line = raw_line.split('#').next().unwrap_or("").trim();
@@ -92,6 +130,7 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
             "InputVariable" => {
                 engine.inputs.push(InputVariable::new(value, f64::NEG_INFINITY, f64::INFINITY));
                 section = Section::Input(engine.inputs.len() - 1);
+                named = Some(Named::Input(engine.inputs.len() - 1));
                 continue;
             }
             "OutputVariable" => {
@@ -99,10 +138,12 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                 lock_previous.push(false);
                 default_value.push(f64::NAN);
                 section = Section::Output(engine.outputs.len() - 1);
+                named = Some(Named::Output(engine.outputs.len() - 1));
                 continue;
             }
             "RuleBlock" => {
                 engine.blocks.push(RuleBlock { name: value.to_string(), ..RuleBlock::default() });
+                named = None;
                 section = Section::Block(engine.blocks.len() - 1);
                 continue;
             }
@@ -129,7 +170,10 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                     "enabled" => v.enabled = parse_bool(value).map_err(bad)?,
                     "range" => (v.min, v.max) = parse_range(value).map_err(bad)?,
                     "lock-range" => v.lock_range = parse_bool(value).map_err(bad)?,
-                    "term" => v.terms.push(parse_term(value).map_err(bad)?),
+                    "term" => {
+                        v.terms.push(parse_term(value).map_err(bad)?);
+                        named = Some(Named::InputTerm(i));
+                    }
                     _ => {
                         return Err(bad(SyntaxError::NotOneOf {
                             what: "InputVariable key",
@@ -161,7 +205,10 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
                         })?
                     }
                     "lock-previous" | "lock-valid" => lock_previous[o] = parse_bool(value).map_err(bad)?,
-                    "term" => v.terms.push(parse_term(value).map_err(bad)?),
+                    "term" => {
+                        v.terms.push(parse_term(value).map_err(bad)?);
+                        named = Some(Named::OutputTerm(o));
+                    }
                     _ => {
                         return Err(bad(SyntaxError::NotOneOf {
                             what: "OutputVariable key",
@@ -211,6 +258,8 @@ pub fn parse(text: &str) -> Result<Engine, FormatError> {
             NoRuleFired::Value(default_value[o])
         };
     }
+    // Names that are no identifiers (an old file's accents) get one; rules may use either.
+    crate::fuzzy::names::assign_engine(&mut engine);
     for (ln, b, text) in pending_rules {
         let rule = Rule::parse(&text, &engine.names()).map_err(|m| FormatError::at(ln, m))?;
         engine.blocks[b].rules.push(rule);
@@ -279,6 +328,13 @@ fn write_term(s: &mut String, t: &Term) {
         let _ = write!(s, " {}", fmt_scalar(p));
     }
     s.push('\n');
+    write_original(s, &t.original);
+}
+
+fn write_original(s: &mut String, original: &Option<String>) {
+    if let Some(o) = original {
+        let _ = writeln!(s, "  {ORIGINAL_TAG}{}", one_line(o));
+    }
 }
 
 /// Writes `.fll` text.
@@ -293,6 +349,7 @@ pub fn to_string(engine: &Engine) -> String {
     }
     for v in &engine.inputs {
         let _ = writeln!(s, "InputVariable: {}", v.name);
+        write_original(&mut s, &v.original);
         if !v.description.is_empty() {
             let _ = writeln!(s, "  description: {}", one_line(&v.description));
         }
@@ -303,6 +360,7 @@ pub fn to_string(engine: &Engine) -> String {
     }
     for v in &engine.outputs {
         let _ = writeln!(s, "OutputVariable: {}", v.name);
+        write_original(&mut s, &v.original);
         if !v.description.is_empty() {
             let _ = writeln!(s, "  description: {}", one_line(&v.description));
         }

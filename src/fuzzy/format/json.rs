@@ -122,6 +122,9 @@ struct EngineDoc {
 #[serde(deny_unknown_fields)]
 struct TermDoc {
     name: String,
+    /// The name as the source file spelt it, when that is no identifier.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    original: Option<String>,
     shape: String,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     params: Vec<Num>,
@@ -139,6 +142,9 @@ fn yes() -> bool {
 #[serde(deny_unknown_fields)]
 struct InputDoc {
     name: String,
+    /// The name as the source file spelt it, when that is no identifier.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    original: Option<String>,
     #[serde(default, skip_serializing_if = "String::is_empty")]
     description: String,
     #[serde(default = "yes")]
@@ -153,6 +159,9 @@ struct InputDoc {
 #[serde(deny_unknown_fields)]
 struct OutputDoc {
     name: String,
+    /// The name as the source file spelt it, when that is no identifier.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    original: Option<String>,
     #[serde(default, skip_serializing_if = "String::is_empty")]
     description: String,
     #[serde(default = "yes")]
@@ -234,7 +243,10 @@ fn terms_from(docs: Vec<TermDoc>, field: &str) -> Result<Vec<Term>, SyntaxError>
                 let formula = t.formula.as_deref().ok_or_else(|| {
                     SyntaxError::Malformed("a Function term needs a formula").at(format!("{f}.formula"))
                 })?;
-                return Term::function(t.name, formula).map_err(|e| SyntaxError::from(e).at(format!("{f}.formula")));
+                let mut term =
+                    Term::function(t.name, formula).map_err(|e| SyntaxError::from(e).at(format!("{f}.formula")))?;
+                term.original = t.original;
+                return Ok(term);
             }
             let mut params = t.params.iter().map(|p| p.get(&format!("{f}.params"))).collect::<Result<Vec<_>, _>>()?;
             // In this format the height has its own field, so an odd count is a lost value.
@@ -244,7 +256,9 @@ fn terms_from(docs: Vec<TermDoc>, field: &str) -> Result<Vec<Term>, SyntaxError>
             if let Some(h) = &t.height {
                 params.push(h.get(&format!("{f}.height"))?);
             }
-            Term::from_params(t.name, kind, &params).map_err(|e| SyntaxError::from(e).at(f))
+            let mut term = Term::from_params(t.name, kind, &params).map_err(|e| SyntaxError::from(e).at(f))?;
+            term.original = t.original;
+            Ok(term)
         })
         .collect()
 }
@@ -260,6 +274,7 @@ fn from_doc(doc: Doc) -> Result<KbDocument, SyntaxError> {
         let f = format!("engine.inputs[{i}]");
         let mut var =
             InputVariable::new(v.name, v.range[0].get(&format!("{f}.range"))?, v.range[1].get(&format!("{f}.range"))?);
+        var.original = v.original;
         var.description = v.description;
         var.enabled = v.enabled;
         var.lock_range = v.lock_range;
@@ -270,6 +285,7 @@ fn from_doc(doc: Doc) -> Result<KbDocument, SyntaxError> {
         let f = format!("engine.outputs[{i}]");
         let mut var =
             OutputVariable::new(v.name, v.range[0].get(&format!("{f}.range"))?, v.range[1].get(&format!("{f}.range"))?);
+        var.original = v.original;
         var.description = v.description;
         var.enabled = v.enabled;
         var.lock_range = v.lock_range;
@@ -325,6 +341,7 @@ fn terms_doc(terms: &[Term]) -> Vec<TermDoc> {
             let height = if has_height { params.pop().map(Num::of) } else { None };
             TermDoc {
                 name: t.name.clone(),
+                original: t.original.clone(),
                 shape: t.kind().to_string(),
                 params: params.into_iter().map(Num::of).collect(),
                 formula: t.formula().map(|f| f.to_string()),
@@ -347,6 +364,7 @@ pub fn to_string(doc: &KbDocument) -> String {
             .iter()
             .map(|v| InputDoc {
                 name: v.name.clone(),
+                original: v.original.clone(),
                 description: v.description.clone(),
                 enabled: v.enabled,
                 range: [Num::of(v.min), Num::of(v.max)],
@@ -365,6 +383,7 @@ pub fn to_string(doc: &KbDocument) -> String {
                 };
                 OutputDoc {
                     name: v.name.clone(),
+                    original: v.original.clone(),
                     description: v.description.clone(),
                     enabled: v.enabled,
                     range: [Num::of(v.min), Num::of(v.max)],

@@ -220,9 +220,78 @@ pub fn parse_engine(text: &str, format: EngineFormat, opts: ReadOptions) -> Resu
 
 /// Reads an engine file, the format chosen by extension.
 pub fn read_engine(path: &Path, opts: ReadOptions) -> Result<Engine, FormatError> {
+    read_engine_decoded(path, opts).map(|(engine, _)| engine)
+}
+
+/// [`read_engine`], with the encoding its text was read in: a `.fis` or `.fll` by
+/// [`decode`]'s rule (MATLAB on Windows and fuzzylite 5 wrote Windows-1252), a `.json` as
+/// UTF-8 only (as JSON is).
+pub fn read_engine_decoded(path: &Path, opts: ReadOptions) -> Result<(Engine, Encoding), FormatError> {
     let format = EngineFormat::from_path(path)?;
-    let text = read_text(path)?;
-    parse_engine(&text, format, opts).map_err(|e| e.in_file(path))
+    let (text, encoding) = match format {
+        EngineFormat::Json => (read_text(path)?, Encoding::Utf8),
+        EngineFormat::Fll | EngineFormat::Fis => read_text_decoded(path, crate::limits::MAX_DOCUMENT_BYTES)?,
+    };
+    let engine = parse_engine(&text, format, opts).map_err(|e| e.in_file(path))?;
+    Ok((engine, encoding))
+}
+
+/// The character encoding a text file was read in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Encoding {
+    Utf8,
+    Windows1252,
+}
+
+impl std::fmt::Display for Encoding {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Encoding::Utf8 => "UTF-8",
+            Encoding::Windows1252 => "Windows-1252",
+        })
+    }
+}
+
+/// Text from bytes by one rule: valid UTF-8 (a byte-order mark dropped) is UTF-8; anything
+/// else is Windows-1252, which gives every byte a character (Latin-1's, and in 0x80–0x9F the
+/// typographic ones: `€`, `–`, `’`, …; the five it leaves undefined become the C1 controls of
+/// the same number, as browsers read them). A Latin-1 or Windows-1252 file is almost never
+/// valid UTF-8 (an accented letter is one byte with the top bit set, which UTF-8 only allows
+/// within a multi-byte sequence), so the rule decides right in practice.
+pub fn decode(bytes: Vec<u8>) -> (String, Encoding) {
+    let bytes = match bytes.strip_prefix(b"\xef\xbb\xbf") {
+        Some(rest) => rest.to_vec(),
+        None => bytes,
+    };
+    match String::from_utf8(bytes) {
+        Ok(text) => (text, Encoding::Utf8),
+        Err(e) => (e.as_bytes().iter().map(|&b| windows_1252(b)).collect(), Encoding::Windows1252),
+    }
+}
+
+/// The character of a Windows-1252 byte.
+fn windows_1252(b: u8) -> char {
+    const HIGH: [char; 32] = [
+        '\u{20AC}', '\u{81}', '\u{201A}', '\u{192}', '\u{201E}', '\u{2026}', '\u{2020}', '\u{2021}', '\u{2C6}',
+        '\u{2030}', '\u{160}', '\u{2039}', '\u{152}', '\u{8D}', '\u{17D}', '\u{8F}', '\u{90}', '\u{2018}', '\u{2019}',
+        '\u{201C}', '\u{201D}', '\u{2022}', '\u{2013}', '\u{2014}', '\u{2DC}', '\u{2122}', '\u{161}', '\u{203A}',
+        '\u{153}', '\u{9D}', '\u{17E}', '\u{178}',
+    ];
+    match b {
+        0x80..=0x9F => HIGH[usize::from(b - 0x80)],
+        _ => char::from(b),
+    }
+}
+
+/// A text file read by [`decode`]'s rule, at most `cap` bytes (a shipped `kb/` file from the
+/// built-in copy, as [`read_text`]).
+pub fn read_text_decoded(path: &Path, cap: u64) -> Result<(String, Encoding), FormatError> {
+    if let Some(text) = crate::shipped::get(path) {
+        return Ok((text.to_string(), Encoding::Utf8));
+    }
+    let bytes = crate::fsio::read_bytes(path, cap)
+        .map_err(|e| FormatError::whole(FormatProblem::Unreadable(e.into())).in_file(path))?;
+    Ok(decode(bytes))
 }
 
 /// Writes an engine in the given format.

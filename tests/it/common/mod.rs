@@ -9,6 +9,7 @@ use qfi::fuzzy::format::dataset::Dataset;
 
 pub mod c;
 pub mod conversions;
+pub mod fis_gen;
 pub mod matlab;
 pub mod peers;
 
