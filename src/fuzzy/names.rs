@@ -18,7 +18,7 @@
 //! `.fll` a `# qfi: original=` comment), `--input` headers and rule text may use it, and `kb
 //! show` lists every name changed.
 
-use std::collections::HashSet;
+use std::collections::{HashMap, HashSet};
 
 use super::engine::{Engine, is_identifier};
 use super::term::Term;
@@ -62,6 +62,7 @@ pub fn assign<'a>(
 ) -> Vec<(String, Option<String>)> {
     let raws: Vec<&str> = raws.into_iter().collect();
     let mut taken: HashSet<String> = raws.iter().filter(|r| is_identifier(r)).map(|r| r.to_string()).collect();
+    let mut next: HashMap<String, usize> = HashMap::new();
     raws.iter()
         .enumerate()
         .map(|(k, &raw)| {
@@ -73,11 +74,12 @@ pub fn assign<'a>(
                 id if id == "_" => fallback(k + 1),
                 id => id,
             };
+            // The suffix to try next for each base, so that n names on one base cost O(n).
+            let n = next.entry(base.clone()).or_insert(2);
             let mut id = base.clone();
-            let mut n = 2;
             while taken.contains(&id) {
                 id = format!("{base}_{n}");
-                n += 1;
+                *n += 1;
             }
             taken.insert(id.clone());
             (id, Some(raw.to_string()))
@@ -226,6 +228,10 @@ mod tests {
         assert_eq!(got[0].1.as_deref(), Some("dV*"));
         assert_eq!(got[1].1, None);
         assert_eq!(got[4].1, None);
+        // Many names on one base are numbered in one pass (a hostile file of 10⁵ terms).
+        let many: Vec<String> = (0..100_000).map(|k| format!("t{}", "*".repeat(1 + k % 3))).collect();
+        let got = assign(many.iter().map(String::as_str), |k| format!("mf{k}"));
+        assert_eq!(got[99_999].0, "t_100000");
         // A repeated identifier stays repeated (validation refuses it by name).
         assert_eq!(assign(["a", "a"], |_| unreachable!()), [("a".to_string(), None), ("a".to_string(), None)]);
     }

@@ -311,6 +311,25 @@ fn names_that_are_one_identifier_once_cleaned_stay_apart_and_keep_the_files_spel
     let a = read_engine(&fll, ReadOptions::default()).unwrap();
     let b = read_engine(&edited_path, ReadOptions::default()).unwrap();
     assert_eq!(a, b);
+    // Apostrophes in names, and comments after the values, as files have them.
+    let apostrophes = NAMED
+        .replace("'far left'", "'driver's seat'")
+        .replace("Name='dV'", "Name='dV' % the error")
+        .replace("'trimf',[-1 0 1]", "'trimf',[-1 0 1] % left");
+    let ap = write(dir.path(), "apostrophes.fis", apostrophes.as_bytes());
+    let ae = read_engine(&ap, ReadOptions::default()).unwrap();
+    assert_eq!(ae.inputs[0].name, "dV");
+    assert_eq!(
+        (ae.inputs[0].terms[0].name.as_str(), ae.inputs[0].terms[0].original.as_deref()),
+        ("driver_s_seat", Some("driver's seat"))
+    );
+    assert_eq!(outputs(&ae, &rows), outputs(&e, &rows));
+    let again = write(
+        dir.path(),
+        "again.fis",
+        qfi::fuzzy::format::engine_to_string(&ae, qfi::fuzzy::format::EngineFormat::Fis).as_bytes(),
+    );
+    assert_eq!(read_engine(&again, ReadOptions::default()).unwrap().inputs, ae.inputs);
     // An original no line format can hold is refused by name.
     let json_text = std::fs::read_to_string(&json).unwrap();
     let broken = json_text.replace("\"original\": \"dV*\"", "\"original\": \"dV\\n*\"");

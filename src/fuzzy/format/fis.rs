@@ -186,26 +186,34 @@ fn term_to(t: &Term) -> (&'static str, Vec<f64>) {
     }
 }
 
-/// The line without its comment: from the first `%` or `#` outside single quotes (a name
-/// such as `'50% duty'` keeps its `%`).
+/// The line without its comment. A `%` or `#` starts one where the quotes before it are
+/// balanced (so `'50% duty'` keeps its `%`); on a line whose quotes do not balance (a name
+/// with an apostrophe, `'driver's seat'`), the first one after the last quote does.
 fn without_comment(line: &str) -> &str {
-    let mut quoted = false;
+    let mut quotes = 0;
     for (i, c) in line.char_indices() {
         match c {
-            '\'' => quoted = !quoted,
-            '%' | '#' if !quoted => return &line[..i],
+            '\'' => quotes += 1,
+            '%' | '#' if quotes % 2 == 0 => return &line[..i],
             _ => {}
+        }
+    }
+    if quotes % 2 == 1 {
+        let last = line.rfind('\'').unwrap_or(0);
+        if let Some(k) = line[last..].find(['%', '#']) {
+            return &line[..last + k];
         }
     }
     line
 }
 
 /// An `MFn=` value split into its name and the rest (`'type',[parameters]`): a quoted name
-/// ends at its closing quote, an unquoted one at the first `:`.
+/// ends at the `':` that MATLAB writes after it (a name may hold `:` or `'`), an unquoted one
+/// at the first `:`.
 fn split_mf(value: &str) -> Option<(&str, &str)> {
     let v = value.trim();
     if let Some(inner) = v.strip_prefix('\'') {
-        let end = inner.find('\'')?;
+        let end = inner.find("':").or_else(|| inner.find('\''))?;
         let rest = inner[end + 1..].trim_start().strip_prefix(':')?;
         return Some((&v[..end + 2], rest));
     }
@@ -213,9 +221,9 @@ fn split_mf(value: &str) -> Option<(&str, &str)> {
 }
 
 /// How a name is written between the quotes of a `.fis`: the file's original unless it holds
-/// a quote (which would end it), else the identifier.
+/// `':` (which would end it), else the identifier.
 fn quoted_name<'a>(original: Option<&'a str>, name: &'a str) -> &'a str {
-    original.filter(|o| !o.contains('\'')).unwrap_or(name)
+    original.filter(|o| !o.contains("':")).unwrap_or(name)
 }
 
 fn unquote(s: &str) -> &str {
