@@ -560,3 +560,39 @@ fn a_corpus_of_matlab_users_files_reads_evaluates_and_writes_back_to_the_same_nu
         "renamed {renamed}, NOT conclusions {negated}, Windows-1252 {latin}"
     );
 }
+
+#[test]
+fn matlabs_linear_shoulders_read_as_matlab_defines_them_and_write_back() {
+    let dir = tempfile::tempdir().unwrap();
+    // MATLAB R2022b's linsmf [a b] (0 to a, 1 from b) and linzmf [a b] (1 to a, 0 from b).
+    let text = NOT_LO
+        .replace("MF1='hi':'trimf',[0 1 2]", "MF1='hi':'linsmf',[0.2 0.8]")
+        .replace("MF2='never':'trimf',[5 6 7]", "MF2='never':'linzmf',[0.3 0.6]")
+        .replace("1, -1 (1) : 1", "1, 1 (1) : 1");
+    let fis = write(dir.path(), "lin.fis", text.as_bytes());
+    let e = read_engine(&fis, ReadOptions::default()).unwrap();
+    let linsmf = |x: f64, a: f64, b: f64| {
+        if x <= a {
+            0.0
+        } else if x >= b {
+            1.0
+        } else {
+            (x - a) / (b - a)
+        }
+    };
+    let linzmf = |x: f64, a: f64, b: f64| 1.0 - linsmf(x, a, b);
+    for k in 0..=50 {
+        let x = k as f64 / 50.0;
+        // Away from the vertices, where fuzzylite's comparisons are tolerant to 1e-6.
+        if [0.2, 0.3, 0.6, 0.8].iter().any(|v| (x - v).abs() < 1e-6) {
+            continue;
+        }
+        assert!((e.inputs[0].terms[0].membership(x) - linsmf(x, 0.2, 0.8)).abs() < 1e-15, "linsmf at {x}");
+        assert!((e.inputs[0].terms[1].membership(x) - linzmf(x, 0.3, 0.6)).abs() < 1e-15, "linzmf at {x}");
+    }
+    let back = qfi::fuzzy::format::engine_to_string(&e, qfi::fuzzy::format::EngineFormat::Fis);
+    assert!(back.contains("'linsmf',[0.2 0.8]") && back.contains("'linzmf',[0.3 0.6]"), "{back}");
+    assert!(qfi::fuzzy::format::fis::not_matlab(&e).is_empty(), "{:?}", qfi::fuzzy::format::fis::not_matlab(&e));
+    let bad = write(dir.path(), "step.fis", text.replace("[0.2 0.8]", "[0.5 0.5]").as_bytes());
+    common::assert_refused(&common::qfi(&["kb", "show", bad.to_str().unwrap()]), "linsmf needs [a b] with a < b");
+}

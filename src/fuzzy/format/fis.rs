@@ -4,6 +4,10 @@
 //! of a rule's term index (`.05` somewhat, `.2` very, `.3` extremely, `.4` very very, `.01`
 //! seldom, `.99` any; a negative index means `not`).
 //!
+//! MATLAB R2022b's `linsmf` / `linzmf` read as a Ramp, written back by those names when the
+//! engine has MATLAB's semantics. Names that are no identifiers are given one and kept as
+//! originals ([`names`](crate::fuzzy::names)).
+//!
 //! A `.fis` is evaluated as MATLAB evaluates it ([`Semantics::Matlab`]): output sets sampled at
 //! `NumPoints` points (a `[System]` key some writers add; MATLAB's 101 without it), the middle of
 //! an output's range when no rule fires. Read as fuzzylite reads it (`--semantics fuzzylite`), a
@@ -135,6 +139,19 @@ fn term_from(name: String, mf: &str, p: &[f64]) -> Result<Term, SyntaxError> {
         "smf" => (ShapeKind::SShape, p.to_vec()),
         "zmf" => (ShapeKind::ZShape, p.to_vec()),
         "rampmf" => (ShapeKind::Ramp, p.to_vec()),
+        // MATLAB R2022b's linear shoulders: 0 up to a, 1 from b (linsmf); 1 up to a, 0 from b
+        // (linzmf). fuzzylite's Ramp is 0 at its start and 1 at its end.
+        "linsmf" | "linzmf" => {
+            need(2)?;
+            if p[0].partial_cmp(&p[1]) != Some(std::cmp::Ordering::Less) {
+                return Err(SyntaxError::Found {
+                    what: format!("{mf} needs [a b] with a < b"),
+                    found: format!("[{} {}]", fmt_scalar(p[0]), fmt_scalar(p[1])),
+                });
+            }
+            let (start, end) = if mf == "linsmf" { (p[0], p[1]) } else { (p[1], p[0]) };
+            (ShapeKind::Ramp, [vec![start, end], height(2)].concat())
+        }
         "cosinemf" => (ShapeKind::Cosine, p.to_vec()),
         "spikemf" => (ShapeKind::Spike, p.to_vec()),
         "concavemf" => (ShapeKind::Concave, p.to_vec()),
@@ -145,15 +162,16 @@ fn term_from(name: String, mf: &str, p: &[f64]) -> Result<Term, SyntaxError> {
             return Err(SyntaxError::Unsupported {
                 what: "membership function",
                 found: other.into(),
-                expected: "trimf, trapmf, rectmf, gaussmf, gauss2mf, gbellmf, sigmf, dsigmf, psigmf, pimf, smf, zmf, rampmf, cosinemf, spikemf, concavemf, discretemf, constant or linear",
+                expected: "trimf, trapmf, rectmf, gaussmf, gauss2mf, gbellmf, sigmf, dsigmf, psigmf, pimf, smf, zmf, linsmf, linzmf, rampmf, cosinemf, spikemf, concavemf, discretemf, constant or linear",
             });
         }
     };
     Ok(Term::from_params(name, kind, &params)?)
 }
 
-/// fuzzylite's → MATLAB's parameter order.
-fn term_to(t: &Term) -> (&'static str, Vec<f64>) {
+/// fuzzylite's → MATLAB's parameter order. A Ramp of height 1 is MATLAB's `linsmf` / `linzmf`
+/// in a `.fis` for MATLAB (`matlab`), else fuzzylite's `rampmf`.
+fn term_to(t: &Term, matlab: bool) -> (&'static str, Vec<f64>) {
     let h = if t.height != 1.0 { vec![t.height] } else { vec![] };
     let with_h = |v: Vec<f64>| [v, h.clone()].concat();
     match &t.shape {
@@ -175,6 +193,13 @@ fn term_to(t: &Term) -> (&'static str, Vec<f64>) {
         Shape::PiShape { .. } => ("pimf", t.params()),
         Shape::SShape { .. } => ("smf", t.params()),
         Shape::ZShape { .. } => ("zmf", t.params()),
+        Shape::Ramp { start, end } if matlab && t.height == 1.0 && start != end => {
+            if start < end {
+                ("linsmf", vec![*start, *end])
+            } else {
+                ("linzmf", vec![*end, *start])
+            }
+        }
         Shape::Ramp { .. } => ("rampmf", t.params()),
         Shape::Cosine { .. } => ("cosinemf", t.params()),
         Shape::Spike { .. } => ("spikemf", t.params()),
@@ -944,7 +969,7 @@ pub fn to_string(engine: &Engine) -> String {
             terms.len()
         );
         for (k, t) in terms.iter().enumerate() {
-            let (mf, p) = term_to(t);
+            let (mf, p) = term_to(t, engine.semantics == Semantics::Matlab);
             let mut p: Vec<String> = p.iter().map(|x| fmt_scalar(*x)).collect();
             if let Some(f) = t.formula() {
                 p = vec![f.to_string()];
@@ -1053,7 +1078,7 @@ pub fn not_matlab(engine: &Engine) -> Vec<String> {
     }
     let matlab_mfs = [
         "trimf", "trapmf", "gaussmf", "gauss2mf", "gbellmf", "sigmf", "dsigmf", "psigmf", "pimf", "smf", "zmf",
-        "constant", "linear",
+        "linsmf", "linzmf", "constant", "linear",
     ];
     let terms = engine
         .inputs
@@ -1062,7 +1087,7 @@ pub fn not_matlab(engine: &Engine) -> Vec<String> {
         .chain(engine.outputs.iter().map(|v| (&v.name, &v.terms)))
         .flat_map(|(v, ts)| ts.iter().map(move |t| (v, t)));
     for (v, t) in terms {
-        let (mf, _) = term_to(t);
+        let (mf, _) = term_to(t, engine.semantics == Semantics::Matlab);
         if !matlab_mfs.contains(&mf) {
             found.push(format!("`{v}` term `{}` ({mf})", t.name));
         } else if t.height != 1.0 {
