@@ -27,8 +27,9 @@ impl fmt::Display for Formula {
     }
 }
 
+/// A parsed expression (what [`crate::plant::expr`] compiles).
 #[derive(Debug, Clone)]
-enum Expr {
+pub(crate) enum Expr {
     Num(f64),
     Var(String),
     Neg(Box<Expr>),
@@ -37,7 +38,8 @@ enum Expr {
     Call(&'static str, Vec<Expr>),
 }
 
-const FUNCTIONS: &[(&str, usize)] = &[
+/// fuzzylite's functions (those of `<cmath>` and its comparisons) with their arity.
+pub(crate) const FUNCTIONS: &[(&str, usize)] = &[
     ("abs", 1),
     ("fabs", 1),
     ("acos", 1),
@@ -106,24 +108,7 @@ pub enum FormulaError {
 impl Formula {
     /// Parses a formula.
     pub fn parse(text: &str) -> Result<Formula, FormulaError> {
-        let tokens = tokenize(text)?;
-        if tokens.is_empty() {
-            return Err(FormulaError::Empty);
-        }
-        // Bounded before parsing: the tree is no deeper than the formula has tokens, and the
-        // parser recurses on `(`.
-        if tokens.len() > MAX_FORMULA_TOKENS {
-            return Err(FormulaError::Limit { what: "tokens", found: tokens.len(), max: MAX_FORMULA_TOKENS });
-        }
-        let nesting = super::op::paren_depth(&tokens);
-        if nesting > MAX_NESTING {
-            return Err(FormulaError::Limit { what: "nesting of parentheses", found: nesting, max: MAX_NESTING });
-        }
-        let mut p = Parser { tokens: &tokens, pos: 0 };
-        let expr = p.logical()?;
-        if p.pos != tokens.len() {
-            return Err(FormulaError::Trailing { token: tokens[p.pos].clone(), text: text.to_string() });
-        }
+        let expr = parse_expr(text, &[])?;
         Ok(Formula { text: text.trim().to_string(), expr })
     }
 
@@ -131,7 +116,32 @@ impl Formula {
     pub fn text(&self) -> &str {
         &self.text
     }
+}
 
+/// Parses an expression of the grammar, with `extra` functions beside [`FUNCTIONS`].
+pub(crate) fn parse_expr(text: &str, extra: &'static [(&'static str, usize)]) -> Result<Expr, FormulaError> {
+    let tokens = tokenize(text)?;
+    if tokens.is_empty() {
+        return Err(FormulaError::Empty);
+    }
+    // Bounded before parsing: the tree is no deeper than the formula has tokens, and the
+    // parser recurses on `(`.
+    if tokens.len() > MAX_FORMULA_TOKENS {
+        return Err(FormulaError::Limit { what: "tokens", found: tokens.len(), max: MAX_FORMULA_TOKENS });
+    }
+    let nesting = super::op::paren_depth(&tokens);
+    if nesting > MAX_NESTING {
+        return Err(FormulaError::Limit { what: "nesting of parentheses", found: nesting, max: MAX_NESTING });
+    }
+    let mut p = Parser { tokens: &tokens, pos: 0, extra };
+    let expr = p.logical()?;
+    if p.pos != tokens.len() {
+        return Err(FormulaError::Trailing { token: tokens[p.pos].clone(), text: text.to_string() });
+    }
+    Ok(expr)
+}
+
+impl Formula {
     /// The names of the variables it reads (other than `x`, `pi`, `e`).
     pub fn variables(&self) -> Vec<&str> {
         let mut out = Vec::new();
@@ -285,6 +295,8 @@ fn tokenize(text: &str) -> Result<Vec<Token>, FormulaError> {
 struct Parser<'t> {
     tokens: &'t [String],
     pos: usize,
+    /// Functions beside [`FUNCTIONS`].
+    extra: &'static [(&'static str, usize)],
 }
 
 impl Parser<'_> {
@@ -381,8 +393,11 @@ impl Parser<'_> {
         }
         if tok.starts_with(|c: char| c.is_ascii_alphabetic() || c == '_') {
             if self.peek() == Some("(") {
-                let &(name, arity) =
-                    FUNCTIONS.iter().find(|(n, _)| *n == tok).ok_or_else(|| FormulaError::Function(tok.clone()))?;
+                let &(name, arity) = FUNCTIONS
+                    .iter()
+                    .chain(self.extra)
+                    .find(|(n, _)| *n == tok)
+                    .ok_or_else(|| FormulaError::Function(tok.clone()))?;
                 self.pos += 1;
                 let mut args = Vec::new();
                 if !self.eat(")") {

@@ -5,6 +5,7 @@
 //! generic parameters of the simulation loop, so each one is compiled into its own loop.
 
 pub mod cartpole;
+pub mod expr;
 pub mod integrator;
 pub mod manipulator;
 pub mod trig;
