@@ -82,9 +82,15 @@ pub fn assign<'a>(
                 *n += 1;
             }
             taken.insert(id.clone());
-            (id, Some(raw.to_string()))
+            (id, keepable(raw))
         })
         .collect()
+}
+
+/// What of a name the formats can keep as its original: its text with each control character
+/// (a tab, which no line format holds) as a space; nothing for a blank name.
+fn keepable(raw: &str) -> Option<String> {
+    (!raw.trim().is_empty()).then(|| raw.chars().map(|c| if c.is_control() { ' ' } else { c }).collect())
 }
 
 /// Gives an engine's variables (one namespace) and each variable's terms identifiers by the

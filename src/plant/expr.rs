@@ -131,11 +131,6 @@ impl Program {
         }
         stack[0]
     }
-
-    /// The slots the program reads.
-    pub fn reads(&self) -> impl Iterator<Item = u32> + '_ {
-        self.ops.iter().filter_map(|op| if let Op::Load(i) = op { Some(*i) } else { None })
-    }
 }
 
 /// Appends `e`'s instructions, folding what is constant.
@@ -328,7 +323,6 @@ mod tests {
         let p = Program::compile("theta + (omega * (u - (m_c / 2)))", &resolve).unwrap();
         assert_eq!(p.depth(), 5);
         assert_eq!(p.eval(&[1.0, 2.0, 3.0, 4.0], &mut [0.0; 5]), 3.0);
-        assert_eq!(p.reads().collect::<Vec<_>>(), [0, 1, 2, 3]);
     }
 
     #[test]

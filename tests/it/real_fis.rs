@@ -56,14 +56,21 @@ fn eval_rows(engine: &Engine, xs: &[f64]) -> Vec<f64> {
 /// MATLAB's value of [`NOT_LO`] at `x`: the set min(μ_hi(x), 1 − μ_lo(y)) at 101 points of
 /// [0, 1], its centroid Σμy/Σμ (MATLAB's middle of the range if empty).
 fn matlab_not_lo(x: f64) -> f64 {
-    let tri = |v: f64, a: f64, b: f64, c: f64| ((v - a) / (b - a)).min((c - v) / (c - b)).max(0.0);
     let w = tri(x, 0.0, 1.0, 2.0);
+    matlab_centroid(|y| w.min(1.0 - tri(y, -1.0, 0.0, 1.0)))
+}
+
+fn tri(v: f64, a: f64, b: f64, c: f64) -> f64 {
+    ((v - a) / (b - a)).min((c - v) / (c - b)).max(0.0)
+}
+
+/// MATLAB's centroid of the set `mu` at 101 points of [0, 1]: Σμy/Σμ, the middle if empty.
+fn matlab_centroid(mu: impl Fn(f64) -> f64) -> f64 {
     let (mut num, mut den) = (0.0, 0.0);
     for i in 0..=100 {
         let y = i as f64 / 100.0;
-        let mu = w.min(1.0 - tri(y, -1.0, 0.0, 1.0));
-        num += mu * y;
-        den += mu;
+        num += mu(y) * y;
+        den += mu(y);
     }
     if den == 0.0 { 0.5 } else { num / den }
 }
@@ -137,15 +144,8 @@ fn conclusions_under_matlab_semantics_are_independent_and_a_sugeno_not_is_refuse
     let one = read_engine(&write(dir.path(), "one.fis", NOT_LO.as_bytes()), ReadOptions::default()).unwrap();
     // z is `lo` at degree μ_hi(x): min(w, 1 − y) over the points.
     let plain = |x: f64| {
-        let w = (1.0 - (x - 1.0).abs()).max(0.0);
-        let (mut num, mut den) = (0.0, 0.0);
-        for i in 0..=100 {
-            let y = i as f64 / 100.0;
-            let mu = w.min(1.0 - y);
-            num += mu * y;
-            den += mu;
-        }
-        num / den
+        let w = tri(x, 0.0, 1.0, 2.0);
+        matlab_centroid(|y| w.min(tri(y, -1.0, 0.0, 1.0)))
     };
     let mut ev = e.evaluator();
     let mut ev1 = one.evaluator();
@@ -330,6 +330,15 @@ fn names_that_are_one_identifier_once_cleaned_stay_apart_and_keep_the_files_spel
         qfi::fuzzy::format::engine_to_string(&ae, qfi::fuzzy::format::EngineFormat::Fis).as_bytes(),
     );
     assert_eq!(read_engine(&again, ReadOptions::default()).unwrap().inputs, ae.inputs);
+    // An empty name, and one with a tab, read: the identifier stands alone (nothing to keep)
+    // or keeps the text a line can hold.
+    let odd = NAMED.replace("Name='dV*'", "Name=''").replace("'far left'", "'far\tleft'");
+    let oe = read_engine(&write(dir.path(), "odd.fis", odd.as_bytes()), ReadOptions::default()).unwrap();
+    assert_eq!((oe.inputs[1].name.as_str(), oe.inputs[1].original.as_deref()), ("input2", None));
+    assert_eq!(
+        (oe.inputs[0].terms[0].name.as_str(), oe.inputs[0].terms[0].original.as_deref()),
+        ("far_left", Some("far left"))
+    );
     // An original no line format can hold is refused by name.
     let json_text = std::fs::read_to_string(&json).unwrap();
     let broken = json_text.replace("\"original\": \"dV*\"", "\"original\": \"dV\\n*\"");

@@ -259,14 +259,19 @@ impl std::fmt::Display for Encoding {
 /// valid UTF-8 (an accented letter is one byte with the top bit set, which UTF-8 only allows
 /// within a multi-byte sequence), so the rule decides right in practice.
 pub fn decode(bytes: Vec<u8>) -> (String, Encoding) {
-    let bytes = match bytes.strip_prefix(b"\xef\xbb\xbf") {
-        Some(rest) => rest.to_vec(),
-        None => bytes,
-    };
-    match String::from_utf8(bytes) {
+    match String::from_utf8(without_bom(bytes)) {
         Ok(text) => (text, Encoding::Utf8),
         Err(e) => (e.as_bytes().iter().map(|&b| windows_1252(b)).collect(), Encoding::Windows1252),
     }
+}
+
+/// The bytes without a UTF-8 byte-order mark (as some editors and spreadsheets write), which is
+/// not text.
+fn without_bom(mut bytes: Vec<u8>) -> Vec<u8> {
+    if bytes.starts_with(b"\xef\xbb\xbf") {
+        bytes.drain(..3);
+    }
+    bytes
 }
 
 /// The character of a Windows-1252 byte.
@@ -317,12 +322,7 @@ pub fn read_text_capped(path: &Path, cap: u64) -> Result<String, FormatError> {
     }
     let bytes = crate::fsio::read_bytes(path, cap)
         .map_err(|e| FormatError::whole(FormatProblem::Unreadable(e.into())).in_file(path))?;
-    // A UTF-8 byte-order mark (as some editors and spreadsheets write) is not text.
-    let bytes = match bytes.strip_prefix(b"\xef\xbb\xbf") {
-        Some(rest) => rest.to_vec(),
-        None => bytes,
-    };
-    String::from_utf8(bytes).map_err(|e| {
+    String::from_utf8(without_bom(bytes)).map_err(|e| {
         let upto = &e.as_bytes()[..e.utf8_error().valid_up_to()];
         let line = upto.iter().filter(|&&b| b == b'\n').count() + 1;
         FormatError::at(line, FormatProblem::NotUtf8).in_file(path)
