@@ -1,6 +1,8 @@
 //! Simulator speed: one RK4 step of the cart-pole, and a whole 20-s closed-loop run with a
 //! fixed-gain PID (20,000 integration steps, 4,000 control samples). `benches/vs_gymnasium.sh`
-//! compares the plant step with gymnasium's CartPole.
+//! compares the plant step with gymnasium's CartPole. `file_plant/*`: the same 20-s run of the
+//! cart-pole defined in `examples/plants/cartpole.json` beside the built-in one, then both
+//! timed in turns on the same work and the ratio printed.
 
 use std::hint::black_box;
 
@@ -36,11 +38,49 @@ fn closed_loop(c: &mut Criterion) {
     }
 }
 
+/// The built-in cart-pole's 20-s PID run in S1, and the file's.
+fn file_plant(c: &mut Criterion) {
+    use qfi::sim::file_plant::FileLoop;
+    use qfi::sim::scenario::Design;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/plants/cartpole.json");
+    let file = FileLoop::read(&path).expect("the shipped plant file");
+    let fs = file.situations().iter().find(|s| s.name == "S1").expect("S1").clone();
+    let s = BalanceSituation::preset("S1").unwrap();
+    let gains = Gains { kp: 100.0, kd: 10.0, ki: 5.0 };
+    let builtin = || {
+        let mut pid = PidController::new(FixedGains(gains), s.ts, s.plant.u_max());
+        black_box(simulate_balance(&s, CartPoleModel::Paper, &mut pid, 1, false).metrics.ise)
+    };
+    let from_file = || {
+        let mut pid = PidController::new(FixedGains(gains), fs.ts, fs.u_max());
+        black_box(file.run_controller(&fs, &mut pid, 1).ise)
+    };
+    assert_eq!(builtin(), from_file(), "the file's run is the built-in's");
+    c.bench_function("file_plant/builtin_20s_pid_run_S1", |b| b.iter(builtin));
+    c.bench_function("file_plant/file_20s_pid_run_S1", |b| b.iter(from_file));
+    // Both in turns, so that a change in the machine's speed meets both alike.
+    let (mut tb, mut tf) = (std::time::Duration::ZERO, std::time::Duration::ZERO);
+    for _ in 0..40 {
+        let t = std::time::Instant::now();
+        builtin();
+        tb += t.elapsed();
+        let t = std::time::Instant::now();
+        from_file();
+        tf += t.elapsed();
+    }
+    println!(
+        "file_plant: 40 runs each in turns: built-in {:.2} ms, file {:.2} ms a run: file / built-in = {:.2}",
+        tb.as_secs_f64() * 25.0,
+        tf.as_secs_f64() * 25.0,
+        tf.as_secs_f64() / tb.as_secs_f64()
+    );
+}
+
 criterion_group! {
     name = benches;
     // No HTML plots: criterion would draw them with this crate's plotters build, whose text
     // needs a registered font.
     config = Criterion::default().without_plots();
-    targets = plant_step, closed_loop
+    targets = plant_step, closed_loop, file_plant
 }
 criterion_main!(benches);

@@ -17,7 +17,10 @@ fn main() -> ExitCode {
     match cli::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("qfi: {}", e.message);
+            // One line per problem (a plant file's problems are several).
+            for line in e.message.lines() {
+                eprintln!("qfi: {line}");
+            }
             ExitCode::from(e.code)
         }
     }

@@ -10,9 +10,10 @@ use serde_json::json;
 use super::plant::{PlantCommand, dispatch, load_situation};
 use super::{CliError, emit, shard};
 use qfi::control::ControllerSpec;
+use qfi::sim::Role;
+use qfi::sim::plant_name::PlantId;
 use qfi::sim::report::{CellStats, Sweep, run_jobs};
 use qfi::sim::scenario::{Catalogue, Swept};
-use qfi::sim::{PlantName, Role};
 
 #[derive(Debug, Args)]
 #[command(args_conflicts_with_subcommands = true)]
@@ -108,7 +109,7 @@ const MAX_CELLS: usize = 100_000;
 
 struct Plan<S: Catalogue> {
     scenario: S,
-    plant: PlantName,
+    plant: PlantId,
     base: S::Situation,
     /// The cells' situations, row-major (`y` outer).
     situations: Vec<Swept<S::Situation>>,
@@ -135,7 +136,7 @@ fn axis(flag: &str, spec: &str) -> Result<Sweep, CliError> {
 
 fn plan<S: Catalogue>(
     w: &Work,
-    plant: PlantName,
+    plant: &PlantId,
     scenario: S,
     metric: &str,
     plot: Option<&std::path::Path>,
@@ -178,7 +179,17 @@ fn plan<S: Catalogue>(
     let runs = situations.len().checked_mul(controllers.len()).and_then(|c| c.checked_mul(w.seeds as usize));
     shard::check_runs(runs, "--seeds × cells × controllers")?;
     let seeds: Vec<u64> = (first..=first + (w.seeds - 1)).collect();
-    Ok(Plan { scenario, plant, base, situations, controllers, x, y, seeds, compared: metric != "failure" })
+    Ok(Plan {
+        scenario,
+        plant: plant.clone(),
+        base,
+        situations,
+        controllers,
+        x,
+        y,
+        seeds,
+        compared: metric != "failure",
+    })
 }
 
 pub fn run(mut a: MapArgs) -> Result<(), CliError> {
@@ -213,7 +224,7 @@ enum Job {
 }
 
 impl PlantCommand for Job {
-    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+    fn run<S: Catalogue>(self, plant: &PlantId, scenario: S) -> Result<(), CliError> {
         match self {
             Job::Run(work, a) => map(work, *a, plant, scenario),
             Job::Merge(work, parts, m) => {
@@ -229,7 +240,7 @@ impl PlantCommand for Job {
     }
 }
 
-fn map<S: Catalogue>(work: Work, a: MapArgs, plant: PlantName, scenario: S) -> Result<(), CliError> {
+fn map<S: Catalogue>(work: Work, a: MapArgs, plant: &PlantId, scenario: S) -> Result<(), CliError> {
     let shard = a.sharding.shard.as_deref().map(shard::parse_shard).transpose()?;
     if shard.is_some() && a.plot.is_some() {
         return Err(CliError::bad("--shard: the heat maps are drawn by `qfi map merge --plot`"));
@@ -274,7 +285,7 @@ fn finish<S: Catalogue>(
     // stats[(cell) * nc + c], cell = iy * nx + ix.
     let at = |c: usize, ix: usize, iy: usize| &stats[(iy * nx + ix) * nc + c];
     let labels: Vec<String> = plan.controllers.iter().map(|c| c.label()).collect();
-    let (name, unit) = S::COMPARED_HEADING;
+    let (name, unit) = (S::COMPARED_HEADING.0, plan.scenario.compared_unit());
     let situation = S::situation_name(&plan.base);
     if let Some(path) = plot {
         let value = |r: &CellStats| if plan.compared { r.compared_mean } else { r.failure_rate() };
@@ -395,7 +406,7 @@ fn marks<S: Catalogue>(plan: &Plan<S>) -> Vec<qfi::sim::plot::HeatMark> {
     };
     let mut marks: Vec<qfi::sim::plot::HeatMark> = Vec::new();
     for n in names {
-        let Ok(s) = plan.scenario.situation(n) else { continue };
+        let Ok(s) = plan.scenario.situation(&n) else { continue };
         let (Some(x), Some(y)) = (S::get(&s, &plan.x.key), S::get(&s, &plan.y.key)) else { continue };
         if !(inside(x, xs) && inside(y, ys)) {
             continue;

@@ -10,8 +10,8 @@ use serde_json::json;
 use super::plant::{PlantCommand, dispatch, load_situation};
 use super::{CliError, emit};
 use qfi::control::ControllerSpec;
-use qfi::sim::PlantName;
 use qfi::sim::margins::{Margin, MarginField, margin, markdown};
+use qfi::sim::plant_name::PlantId;
 use qfi::sim::scenario::Catalogue;
 
 #[derive(Debug, Args)]
@@ -63,7 +63,7 @@ pub fn run(a: MarginsArgs) -> Result<(), CliError> {
 }
 
 impl PlantCommand for MarginsArgs {
-    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+    fn run<S: Catalogue>(self, plant: &PlantId, scenario: S) -> Result<(), CliError> {
         let a = self;
         let name = a.situation.clone().unwrap_or_else(|| plant.design_situation().to_string());
         let situation = load_situation(plant, &scenario, "--situation", &name, &a.set, None)?;

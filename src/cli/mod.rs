@@ -6,6 +6,7 @@ pub mod kb;
 pub mod map;
 pub mod margins;
 pub mod plant;
+pub mod plant_file;
 pub mod plot;
 pub mod progress;
 pub mod quantum;
@@ -60,6 +61,9 @@ pub enum Command {
     /// Situations: show a definition, list the built-in ones.
     #[command(subcommand)]
     Situation(situation::SituationCommand),
+    /// Plants defined in a file: show one, or check it (every problem at once).
+    #[command(subcommand)]
+    Plant(plant_file::PlantCommand),
 }
 
 /// A command's failure: the message (one line) and the exit code.
@@ -75,6 +79,18 @@ impl CliError {
         CliError { code: 2, message: one_line(message.to_string()) }
     }
 
+    /// Bad input with several problems, one per line (exit code 2); each line is held to the
+    /// length of one message, and past [`MAX_PROBLEM_LINES`] the rest are counted.
+    pub fn problems(message: impl std::fmt::Display) -> Self {
+        let text = message.to_string();
+        let lines: Vec<&str> = text.lines().collect();
+        let mut out: Vec<String> = lines.iter().take(MAX_PROBLEM_LINES).map(|l| one_line(l.to_string())).collect();
+        if lines.len() > MAX_PROBLEM_LINES {
+            out.push(format!("… and {} more problems", lines.len() - MAX_PROBLEM_LINES));
+        }
+        CliError { code: 2, message: out.join("\n") }
+    }
+
     /// The command ran but its outcome is a failure (exit code 1).
     pub fn failed(message: impl std::fmt::Display) -> Self {
         CliError { code: 1, message: one_line(message.to_string()) }
@@ -84,6 +100,9 @@ impl CliError {
 /// The most characters of an error message printed: a message quoting what it found (a line of
 /// a file, a token) stays readable when that is megabytes long.
 const MESSAGE_CHARS: usize = 600;
+
+/// The most problems of one file an error prints.
+const MAX_PROBLEM_LINES: usize = 100;
 
 /// `message` on one line, its middle elided past [`MESSAGE_CHARS`].
 fn one_line(message: String) -> String {
@@ -163,6 +182,12 @@ fn inputs(command: &Command) -> Vec<(&'static str, std::path::PathBuf)> {
             v.push((flag, p.to_path_buf()));
         }
     }
+    // A plant file (`--plant FILE.json`).
+    fn plant(v: &mut Vec<(&'static str, PathBuf)>, name: &str) {
+        if name.ends_with(".json") {
+            v.push(("--plant", PathBuf::from(name)));
+        }
+    }
     fn specs<'a>(v: &mut Vec<(&'static str, PathBuf)>, flag: &'static str, s: impl IntoIterator<Item = &'a String>) {
         for s in s {
             v.extend(named_files(s).into_iter().map(|p| (flag, p)));
@@ -186,6 +211,7 @@ fn inputs(command: &Command) -> Vec<(&'static str, std::path::PathBuf)> {
             }
         },
         Command::Simulate(a) => {
+            plant(&mut v, &a.plant);
             add(&mut v, "--chain", a.chain.as_deref());
             specs(&mut v, "--controller", [&a.controller]);
             specs(&mut v, "--situation", a.situation.as_ref());
@@ -193,6 +219,7 @@ fn inputs(command: &Command) -> Vec<(&'static str, std::path::PathBuf)> {
         Command::Report(a) => match &a.command {
             Some(report::ReportCommand::Merge(m)) => m.parts.parts.iter().for_each(|p| add(&mut v, "PARTS", Some(p))),
             None => {
+                plant(&mut v, &a.plant);
                 add(&mut v, "--chain", a.chain.as_deref());
                 add(&mut v, "--family", a.family.as_deref());
                 specs(&mut v, "--controllers", &a.controllers);
@@ -203,25 +230,30 @@ fn inputs(command: &Command) -> Vec<(&'static str, std::path::PathBuf)> {
         Command::Map(a) => match &a.command {
             Some(map::MapCommand::Merge(m)) => m.parts.parts.iter().for_each(|p| add(&mut v, "PARTS", Some(p))),
             None => {
+                plant(&mut v, &a.plant);
                 add(&mut v, "--chain", a.chain.as_deref());
                 specs(&mut v, "--controllers", &a.controllers);
                 specs(&mut v, "--situation", a.situation.as_ref());
             }
         },
         Command::Margins(a) => {
+            plant(&mut v, &a.plant);
             specs(&mut v, "--controllers", &a.controllers);
             specs(&mut v, "--situation", a.situation.as_ref());
         }
         Command::Sco(sco::ScoCommand::Pid(a)) => {
+            plant(&mut v, &a.design.plant);
             specs(&mut v, "--situation", a.design.situation.as_ref());
             add(&mut v, "--checkpoint", a.ga.checkpoint.as_deref());
         }
         Command::Sco(sco::ScoCommand::Teach(a)) => {
+            plant(&mut v, &a.design.plant);
             specs(&mut v, "--situation", a.design.situation.as_ref());
             add(&mut v, "--start-from", a.start_from.as_deref());
             add(&mut v, "--checkpoint", a.ga.checkpoint.as_deref());
         }
         Command::Sco(sco::ScoCommand::Qfi(a)) => {
+            plant(&mut v, &a.plant);
             a.kbs.iter().for_each(|k| add(&mut v, "--kbs", Some(k)));
             add(&mut v, "--checkpoint", a.ga.checkpoint.as_deref());
         }
@@ -332,6 +364,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Quantum(cmd) => quantum::run(cmd),
         Command::Robot(a) => robot::run(a),
         Command::Remote(a) => remote::run(a),
+        Command::Plant(cmd) => plant_file::run(cmd),
     }
 }
 

@@ -8,7 +8,8 @@ use std::path::Path;
 use super::CliError;
 use qfi::plant::CartPoleModel;
 use qfi::sim::balance::BalanceLoop;
-use qfi::sim::plant_name::{ChainFileError, PlantVisitor};
+use qfi::sim::plant_name::PlantId;
+use qfi::sim::plant_name::{ChainFileError, PlantIdError, PlantVisitor};
 use qfi::sim::scenario::Catalogue;
 use qfi::sim::{BalanceSituation, IntegratorKind, PlantName};
 
@@ -18,7 +19,7 @@ pub const DEFAULT_SEED: u64 = 1;
 /// A command written once for every plant family.
 pub trait PlantCommand {
     /// Runs the command on `plant`, whose runs `scenario` makes.
-    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError>;
+    fn run<S: Catalogue>(self, plant: &PlantId, scenario: S) -> Result<(), CliError>;
 }
 
 /// Runs `command` with the scenario of `--plant` (and `--chain`, the manipulator's chain file,
@@ -27,25 +28,40 @@ pub fn dispatch(plant: &str, chain: Option<&Path>, command: impl PlantCommand) -
     struct Visit<C>(C);
     impl<C: PlantCommand> PlantVisitor for Visit<C> {
         type Output = Result<(), CliError>;
-        fn visit<S: Catalogue>(self, plant: PlantName, scenario: S) -> Self::Output {
+        fn visit<S: Catalogue>(self, plant: &PlantId, scenario: S) -> Self::Output {
             self.0.run(plant, scenario)
         }
     }
-    let plant = plant_name(plant)?;
+    let plant = plant_id(plant)?;
     plant.visit(chain, Visit(command)).map_err(|e| match e {
-        ChainFileError::NotForPlant(_) => CliError::bad("--chain: only for --plant manipulator"),
+        ChainFileError::NotForPlant(_) | ChainFileError::NotForFile => {
+            CliError::bad("--chain: only for --plant manipulator")
+        }
         e => CliError::bad(format!("--chain: {e}")),
     })?
 }
 
-/// Parses `--plant`.
+/// Parses `--plant` naming a built-in plant.
 pub fn plant_name(name: &str) -> Result<PlantName, CliError> {
     name.parse().map_err(|e| CliError::bad(format!("--plant: {e}")))
+}
+
+/// Parses `--plant`: a built-in plant's name or a plant file (its problems one per line).
+pub fn plant_id(name: &str) -> Result<PlantId, CliError> {
+    PlantId::parse(name).map_err(|e| match e {
+        PlantIdError::Unknown(e) => CliError::bad(format!("--plant: {e} or a plant FILE.json")),
+        PlantIdError::File(problems) => CliError::problems(problems),
+    })
 }
 
 /// Parses `--plant` for a command of the cart-pole's loop only (the cart-pole in either form,
 /// or the wheeled robot, whose situations carry their own plant): its model.
 pub fn plant_model(name: &str) -> Result<(PlantName, CartPoleModel), CliError> {
+    if name.ends_with(".json") {
+        return Err(CliError::bad(format!(
+            "--plant {name}: a plant file is not for this command (expected cartpole, cartpole-physical or wip)"
+        )));
+    }
     let plant = plant_name(name)?;
     let model = plant.model().ok_or_else(|| {
         CliError::bad(format!("--plant {plant}: not for this command (expected cartpole, cartpole-physical or wip)"))
@@ -54,7 +70,7 @@ pub fn plant_model(name: &str) -> Result<(PlantName, CartPoleModel), CliError> {
 }
 
 /// Refuses a situation made for another plant than `--plant`.
-pub fn check_plant<S: Catalogue>(plant: PlantName, s: &S::Situation) -> Result<(), CliError> {
+pub fn check_plant<S: Catalogue>(plant: &PlantId, s: &S::Situation) -> Result<(), CliError> {
     if S::situation_kind(s) == plant.situation_kind() {
         return Ok(());
     }
@@ -74,7 +90,7 @@ pub fn integrator(name: &str) -> Result<IntegratorKind, CliError> {
 /// The situation `name` of `--plant`'s scenario (a preset or a file; `flag` names it in an
 /// error), with a duration and the `--set` overrides applied, checked against the plant.
 pub fn load_situation<S: Catalogue>(
-    plant: PlantName,
+    plant: &PlantId,
     scenario: &S,
     flag: &str,
     name: &str,
@@ -104,5 +120,5 @@ pub fn situation(name: &str, sets: &[String]) -> Result<BalanceSituation, CliErr
 
 /// [`check_plant`] for the commands of the cart-pole's loop only.
 pub fn check_cartpole_plant(plant: PlantName, s: &BalanceSituation) -> Result<(), CliError> {
-    check_plant::<BalanceLoop>(plant, s)
+    check_plant::<BalanceLoop>(&plant.into(), s)
 }

@@ -10,10 +10,11 @@ use super::plant::{PlantCommand, dispatch, load_situation};
 use super::progress::RunBar;
 use super::{CliError, emit, shard};
 use qfi::control::{ControllerSpec, Drives};
+use qfi::sim::IntegratorKind;
 use qfi::sim::family::Family;
+use qfi::sim::plant_name::PlantId;
 use qfi::sim::report::{CellStats, Sweep, run_cells_observed, run_jobs, summarise_cells};
 use qfi::sim::scenario::{Catalogue, Reporting, Swept};
-use qfi::sim::{IntegratorKind, PlantName};
 
 /// Situations a `--family` report draws without `--count`.
 pub const DEFAULT_FAMILY_COUNT: usize = 40;
@@ -283,7 +284,7 @@ impl Job {
 }
 
 impl PlantCommand for Job {
-    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+    fn run<S: Catalogue>(self, plant: &PlantId, scenario: S) -> Result<(), CliError> {
         match self {
             Job::Run(a) => report(a, plant, scenario),
             Job::Merge(mut a, parts) => {
@@ -300,7 +301,7 @@ impl PlantCommand for Job {
     }
 }
 
-fn report<S: Catalogue>(mut a: ReportArgs, plant: PlantName, scenario: S) -> Result<(), CliError> {
+fn report<S: Catalogue>(mut a: ReportArgs, plant: &PlantId, scenario: S) -> Result<(), CliError> {
     let shard = a.sharding.shard.as_deref().map(shard::parse_shard).transpose()?;
     if shard.is_some() {
         if a.figure.is_some() || a.curve.is_some() {
@@ -339,7 +340,7 @@ fn report<S: Catalogue>(mut a: ReportArgs, plant: PlantName, scenario: S) -> Res
 /// Loads what the flags name (filling in the plant's default situations), checks the seeds and
 /// the plot paths, and warns where the controllers' design seeds overlap the report's.
 /// `warn`: whether to warn of overlapping design seeds (the shards of a merge have warned).
-fn plan<S: Catalogue>(a: &mut ReportArgs, plant: PlantName, scenario: S, warn: bool) -> Result<Plan<S>, CliError> {
+fn plan<S: Catalogue>(a: &mut ReportArgs, plant: &PlantId, scenario: S, warn: bool) -> Result<Plan<S>, CliError> {
     let n_seeds = a.seeds.unwrap_or(plant.report_seeds());
     let family = match &a.family {
         None => None,
@@ -416,11 +417,11 @@ fn plan<S: Catalogue>(a: &mut ReportArgs, plant: PlantName, scenario: S, warn: b
 }
 
 /// `--figure`: one run (the first seed) of every controller in one situation.
-fn figure<S: Catalogue>(a: &ReportArgs, plant: PlantName, plan: &Plan<S>) -> Result<(), CliError> {
+fn figure<S: Catalogue>(a: &ReportArgs, plant: &PlantId, plan: &Plan<S>) -> Result<(), CliError> {
     let Some(path) = &a.figure else { return Ok(()) };
     let first = plan.seeds[0];
     let name = a.figure_situation.clone().unwrap_or_else(|| match plant.figure_situation() {
-        Some(f) if a.situations.iter().any(|s| s == f) => f.to_string(),
+        Some(f) if a.situations.contains(&f) => f,
         _ => S::situation_name(&plan.situations[0].0).to_string(),
     });
     // A situation of the report by its name (a family's `NAME#k`), else a preset or file.

@@ -16,7 +16,7 @@ use super::progress::Progress;
 use qfi::control::Gains;
 use qfi::sco::pid::{GainCoding, PidDesign, PidTuning};
 use qfi::sco::{Criterion, GaConfig, RunControl, StopReason};
-use qfi::sim::PlantName;
+use qfi::sim::plant_name::PlantId;
 use qfi::sim::scenario::Catalogue;
 
 #[derive(Debug, Subcommand)]
@@ -356,12 +356,13 @@ impl DesignArgs {
     /// without `--max-gains`.
     fn load<S: Catalogue>(
         &self,
-        plant: PlantName,
+        plant: &PlantId,
         scenario: S,
         several: bool,
         max_default: [f64; 3],
     ) -> Result<Design<S>, CliError> {
-        let list = self.situation.as_deref().unwrap_or(plant.design_situation());
+        let default = plant.design_situation();
+        let list = self.situation.as_deref().unwrap_or(&default);
         let names: Vec<&str> = list.split(',').map(str::trim).collect();
         if names.len() > 1 && !several {
             return Err(CliError::bad(format!("--situation `{list}`: expected one situation")));
@@ -471,7 +472,7 @@ fn teach(a: TeachArgs) -> Result<(), CliError> {
 }
 
 impl PlantCommand for TeachArgs {
-    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+    fn run<S: Catalogue>(self, plant: &PlantId, scenario: S) -> Result<(), CliError> {
         use qfi::sco::teach::{Coding, CodingKind};
         let a = self;
         let Design { scenario, mut situations, criterion, max, noise } =
@@ -681,7 +682,7 @@ fn qfi(a: QfiArgs) -> Result<(), CliError> {
 }
 
 impl PlantCommand for QfiArgs {
-    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+    fn run<S: Catalogue>(self, plant: &PlantId, scenario: S) -> Result<(), CliError> {
         use qfi::gate::{Correlation, MAX_GAIN_FILTER_S};
         use qfi::sco::qfi::{ALL_DECODINGS, CORRELATIONS, PAPER_DECODINGS, QfiDesign, QfiTuning};
         let a = self;
@@ -792,7 +793,7 @@ fn pid(a: PidArgs) -> Result<(), CliError> {
 }
 
 impl PlantCommand for PidArgs {
-    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+    fn run<S: Catalogue>(self, plant: &PlantId, scenario: S) -> Result<(), CliError> {
         let a = self;
         let Design { scenario, situations, criterion, max, noise } =
             a.design.load(plant, scenario, true, PID_MAX_GAINS)?;

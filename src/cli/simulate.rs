@@ -8,7 +8,7 @@ use serde_json::json;
 use super::plant::{DEFAULT_SEED, PlantCommand, dispatch, integrator, load_situation};
 use super::{CliError, emit};
 use qfi::control::ControllerSpec;
-use qfi::sim::PlantName;
+use qfi::sim::plant_name::PlantId;
 use qfi::sim::scenario::{Catalogue, SimulateError};
 
 #[derive(Debug, Args)]
@@ -59,9 +59,9 @@ pub fn run(a: SimulateArgs) -> Result<(), CliError> {
 }
 
 impl PlantCommand for SimulateArgs {
-    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+    fn run<S: Catalogue>(self, plant: &PlantId, scenario: S) -> Result<(), CliError> {
         let a = self;
-        let name = a.situation.clone().unwrap_or_else(|| plant.default_situation().into());
+        let name = a.situation.clone().unwrap_or_else(|| plant.default_situation());
         let s = load_situation(plant, &scenario, "--situation", &name, &a.set, a.duration)?;
         let spec = ControllerSpec::load(&a.controller, S::drives(&s))?;
         if let Some(p) = &a.plot {

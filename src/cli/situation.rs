@@ -6,6 +6,7 @@ use super::plant::PlantCommand;
 use super::{CliError, emit};
 use qfi::sim::PlantName;
 use qfi::sim::family::Family;
+use qfi::sim::plant_name::PlantId;
 use qfi::sim::scenario::Catalogue;
 
 #[derive(Debug, Subcommand)]
@@ -86,14 +87,19 @@ pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
         }
         SituationCommand::Family(a) => {
             let family = Family::read(&a.family).map_err(CliError::bad)?;
-            let plant = family.plant.clone();
+            // A plant file, relative to the family's file.
+            let plant = if family.plant.ends_with(".json") {
+                a.family.parent().unwrap_or(std::path::Path::new("")).join(&family.plant).display().to_string()
+            } else {
+                family.plant.clone()
+            };
             super::plant::dispatch(&plant, None, (a, family))
         }
     }
 }
 
 impl PlantCommand for ShowArgs {
-    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+    fn run<S: Catalogue>(self, plant: &PlantId, scenario: S) -> Result<(), CliError> {
         let s = super::plant::load_situation(plant, &scenario, "--situation", &self.situation, &self.set, None)?;
         let text = serde_json::to_string_pretty(&s).unwrap_or_default();
         if self.json {
@@ -105,10 +111,10 @@ impl PlantCommand for ShowArgs {
 }
 
 impl PlantCommand for ListArgs {
-    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+    fn run<S: Catalogue>(self, plant: &PlantId, scenario: S) -> Result<(), CliError> {
         let mut rows = Vec::new();
         for name in plant.presets() {
-            let s = scenario.situation(name).map_err(CliError::failed)?;
+            let s = scenario.situation(&name).map_err(CliError::failed)?;
             rows.push((S::situation_name(&s).to_string(), S::role(&s).to_string(), S::description(&s).to_string()));
         }
         list(&rows, self.json)
@@ -118,7 +124,7 @@ impl PlantCommand for ListArgs {
 /// The first `count` situations of `family` (read from `path`), refused when the family is of
 /// another plant than `plant`.
 pub(super) fn draw_family<S: Catalogue>(
-    plant: PlantName,
+    plant: &PlantId,
     scenario: &S,
     family: &Family,
     path: &std::path::Path,
@@ -132,7 +138,7 @@ pub(super) fn draw_family<S: Catalogue>(
             family.plant
         ))
     };
-    if family.plant.parse::<PlantName>().map_err(|_| wrong())? != plant {
+    if family.plant != plant.family_name() && !same_file(&family.plant, path, plant) {
         return Err(wrong());
     }
     let drawn = family.draw(scenario, count).map_err(|e| CliError::bad(format!("{}: {e}", path.display())))?;
@@ -141,7 +147,7 @@ pub(super) fn draw_family<S: Catalogue>(
 }
 
 impl PlantCommand for (FamilyArgs, Family) {
-    fn run<S: Catalogue>(self, plant: PlantName, scenario: S) -> Result<(), CliError> {
+    fn run<S: Catalogue>(self, plant: &PlantId, scenario: S) -> Result<(), CliError> {
         let (a, family) = self;
         let drawn = draw_family(plant, &scenario, &family, &a.family, a.count)?;
         if let Some(dir) = &a.out {
@@ -159,6 +165,17 @@ impl PlantCommand for (FamilyArgs, Family) {
             .map(|s| (S::situation_name(s).to_string(), S::role(s).to_string(), S::description(s).to_string()))
             .collect();
         list(&rows, false)
+    }
+}
+
+/// Whether a family's `plant`, a file relative to the family's file, is the plant file
+/// `--plant` read.
+fn same_file(name: &str, family: &std::path::Path, plant: &PlantId) -> bool {
+    let PlantId::File(l) = plant else { return false };
+    let given = family.parent().unwrap_or(std::path::Path::new("")).join(name);
+    match (given.canonicalize(), std::path::Path::new(&l.model().file).canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
     }
 }
 

@@ -6,8 +6,10 @@
 
 pub mod cartpole;
 pub mod expr;
+pub mod file;
 pub mod integrator;
 pub mod manipulator;
+pub mod tape;
 pub mod trig;
 pub mod wip;
 

@@ -6,6 +6,7 @@
 
 pub mod balance;
 pub mod family;
+pub mod file_plant;
 pub mod manipulator;
 pub mod margins;
 pub mod metrics;

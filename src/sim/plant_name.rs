@@ -1,19 +1,184 @@
-//! The plants a command line names (`--plant`), as one closed set.
+//! The plants a command line names (`--plant`): the built-in ones, as one closed set, and a
+//! plant read from a file.
 
 use std::path::Path;
 
 use super::balance::BalanceLoop;
+use super::file_plant::FileLoop;
 use super::manipulator::ManipulatorLoop;
 use super::pendulum::PendulumLoop;
 use super::scenario::{Catalogue, SituationKind};
-use super::situation::SituationError;
+use super::situation::{Role, SituationError};
 use crate::plant::CartPoleModel;
 
-/// A command written once over every plant family: [`PlantName::visit`] calls it with the
+/// A command written once over every plant family: [`PlantId::visit`] calls it with the
 /// scenario of a plant — the one place a plant's name becomes its scenario.
 pub trait PlantVisitor {
     type Output;
-    fn visit<S: Catalogue>(self, plant: PlantName, scenario: S) -> Self::Output;
+    fn visit<S: Catalogue>(self, plant: &PlantId, scenario: S) -> Self::Output;
+}
+
+/// A plant as a command line gives it: one built in, by name, or one read from a file
+/// (`--plant FILE.json`) with its situations.
+#[derive(Debug, Clone)]
+pub enum PlantId {
+    Builtin(PlantName),
+    File(Box<FileLoop>),
+}
+
+impl From<PlantName> for PlantId {
+    fn from(p: PlantName) -> PlantId {
+        PlantId::Builtin(p)
+    }
+}
+
+/// A `--plant` that names no plant: an unknown name, or a plant file with problems (one line
+/// each).
+#[derive(Debug, Clone, thiserror::Error)]
+pub enum PlantIdError {
+    #[error(transparent)]
+    Unknown(#[from] UnknownPlant),
+    #[error("{0}")]
+    File(crate::plant::file::json::Problems),
+}
+
+impl PlantId {
+    /// A built-in plant's name, or a plant file (a name ending in `.json`), read and checked.
+    pub fn parse(s: &str) -> Result<PlantId, PlantIdError> {
+        if s.ends_with(".json") {
+            return FileLoop::read(Path::new(s)).map(|l| PlantId::File(Box::new(l))).map_err(PlantIdError::File);
+        }
+        Ok(PlantId::Builtin(s.parse()?))
+    }
+
+    /// The built-in plant, if it is one.
+    pub fn builtin(&self) -> Option<PlantName> {
+        match self {
+            PlantId::Builtin(p) => Some(*p),
+            PlantId::File(_) => None,
+        }
+    }
+
+    /// Calls `visitor` with this plant's scenario; `chain`, a kinematic chain file, replaces the
+    /// chain of every situation the manipulator loads (refused for the other plants and for a
+    /// file plant).
+    pub fn visit<V: PlantVisitor>(&self, chain: Option<&Path>, visitor: V) -> Result<V::Output, ChainFileError> {
+        match self {
+            PlantId::Builtin(p) => p.visit(self, chain, visitor),
+            PlantId::File(_) if chain.is_some() => Err(ChainFileError::NotForFile),
+            PlantId::File(l) => Ok(visitor.visit(self, (**l).clone())),
+        }
+    }
+
+    /// The kind of plant its situations hold.
+    pub fn situation_kind(&self) -> SituationKind {
+        match self {
+            PlantId::Builtin(p) => p.situation_kind(),
+            PlantId::File(_) => SituationKind::File,
+        }
+    }
+
+    /// The model the cart-pole's loop runs (see [`PlantName::model`]); `None` for a file.
+    pub fn model(&self) -> Option<CartPoleModel> {
+        self.builtin().and_then(PlantName::model)
+    }
+
+    /// A file plant's situations of `role`s, by name.
+    fn file_situations(l: &FileLoop, roles: &[Role]) -> Vec<String> {
+        l.situations().iter().filter(|s| roles.contains(&s.role)).map(|s| s.name.clone()).collect()
+    }
+
+    /// Its situations by name: a built-in plant's presets, a file's situations.
+    pub fn presets(&self) -> Vec<String> {
+        match self {
+            PlantId::Builtin(p) => p.presets().iter().map(|s| s.to_string()).collect(),
+            PlantId::File(l) => l.situations().iter().map(|s| s.name.clone()).collect(),
+        }
+    }
+
+    /// The situation a single run uses by default (a file's first).
+    pub fn default_situation(&self) -> String {
+        match self {
+            PlantId::Builtin(p) => p.default_situation().to_string(),
+            PlantId::File(l) => l.situations()[0].name.clone(),
+        }
+    }
+
+    /// The situation a design step uses by default (a file's first design situation, else its
+    /// first nominal one, else its first).
+    pub fn design_situation(&self) -> String {
+        match self {
+            PlantId::Builtin(p) => p.design_situation().to_string(),
+            PlantId::File(_) => self.design_situations()[0].clone(),
+        }
+    }
+
+    /// The situations a design judged on several is judged on by default (a file's design
+    /// situations; without any, its nominal ones; without those, its first).
+    pub fn design_situations(&self) -> Vec<String> {
+        match self {
+            PlantId::Builtin(p) => p.design_situations().iter().map(|s| s.to_string()).collect(),
+            PlantId::File(l) => {
+                let design = PlantId::file_situations(l, &[Role::Design]);
+                let nominal = PlantId::file_situations(l, &[Role::Nominal]);
+                [design, nominal].into_iter().find(|v| !v.is_empty()).unwrap_or_else(|| vec![self.default_situation()])
+            }
+        }
+    }
+
+    /// The situations a report covers by default (all of a file's).
+    pub fn report_situations(&self) -> Vec<String> {
+        match self {
+            PlantId::Builtin(p) => p.report_situations().iter().map(|s| s.to_string()).collect(),
+            PlantId::File(_) => self.presets(),
+        }
+    }
+
+    /// The controllers a report compares when none are named (none for a file plant: its
+    /// controllers are designed for it).
+    pub fn report_controllers(&self) -> Vec<String> {
+        match self {
+            PlantId::Builtin(p) => p.report_controllers().iter().map(|s| s.to_string()).collect(),
+            PlantId::File(_) => Vec::new(),
+        }
+    }
+
+    /// See [`PlantName::report_seeds`] (200 for a file plant).
+    pub fn report_seeds(&self) -> u64 {
+        self.builtin().map_or(200, PlantName::report_seeds)
+    }
+
+    /// See [`PlantName::report_first_seed`] ([`super::report::TEST_SEED`] for a file plant).
+    pub fn report_first_seed(&self) -> u64 {
+        self.builtin().map_or(super::report::TEST_SEED, PlantName::report_first_seed)
+    }
+
+    /// The situation a report's figure draws when it is reported (a file's first test
+    /// situation).
+    pub fn figure_situation(&self) -> Option<String> {
+        match self {
+            PlantId::Builtin(p) => p.figure_situation().map(String::from),
+            PlantId::File(l) => PlantId::file_situations(l, &[Role::Contingency]).into_iter().next(),
+        }
+    }
+
+    /// The plant's name as a family file names it: a built-in's name, a file plant's `name`.
+    pub fn family_name(&self) -> String {
+        match self {
+            PlantId::Builtin(p) => p.as_str().to_string(),
+            PlantId::File(l) => l.model().name.clone(),
+        }
+    }
+}
+
+impl std::fmt::Display for PlantId {
+    /// A built-in's name, or the file as given.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PlantId::Builtin(p) => write!(f, "{p}"),
+            PlantId::File(l) => f.write_str(&l.model().file),
+        }
+    }
 }
 
 /// A kinematic chain file given where it cannot be used, or that cannot be read.
@@ -21,6 +186,8 @@ pub trait PlantVisitor {
 pub enum ChainFileError {
     #[error("only for the manipulator, not {0}")]
     NotForPlant(PlantName),
+    #[error("only for the manipulator, not a plant file")]
+    NotForFile,
     #[error(transparent)]
     Unreadable(#[from] SituationError),
 }
@@ -57,18 +224,23 @@ impl PlantName {
 
     /// Calls `visitor` with this plant's scenario; `chain`, a kinematic chain file, replaces the
     /// chain of every situation the manipulator loads (refused for the other plants).
-    pub fn visit<V: PlantVisitor>(self, chain: Option<&Path>, visitor: V) -> Result<V::Output, ChainFileError> {
+    fn visit<V: PlantVisitor>(
+        self,
+        id: &PlantId,
+        chain: Option<&Path>,
+        visitor: V,
+    ) -> Result<V::Output, ChainFileError> {
         match (self, chain) {
-            (PlantName::Manipulator, None) => Ok(visitor.visit(self, ManipulatorLoop::default())),
-            (PlantName::Manipulator, Some(path)) => Ok(visitor.visit(self, ManipulatorLoop::with_chain(path)?)),
+            (PlantName::Manipulator, None) => Ok(visitor.visit(id, ManipulatorLoop::default())),
+            (PlantName::Manipulator, Some(path)) => Ok(visitor.visit(id, ManipulatorLoop::with_chain(path)?)),
             (_, Some(_)) => Err(ChainFileError::NotForPlant(self)),
             (PlantName::CartPole | PlantName::Wip, None) => {
-                Ok(visitor.visit(self, BalanceLoop { model: CartPoleModel::Paper }))
+                Ok(visitor.visit(id, BalanceLoop { model: CartPoleModel::Paper }))
             }
             (PlantName::CartPolePhysical, None) => {
-                Ok(visitor.visit(self, BalanceLoop { model: CartPoleModel::Physical }))
+                Ok(visitor.visit(id, BalanceLoop { model: CartPoleModel::Physical }))
             }
-            (PlantName::Pendulum, None) => Ok(visitor.visit(self, PendulumLoop)),
+            (PlantName::Pendulum, None) => Ok(visitor.visit(id, PendulumLoop)),
         }
     }
 

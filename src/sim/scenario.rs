@@ -227,6 +227,11 @@ pub trait Catalogue: Reporting<Spec = ControllerSpec> + QfiScenario + std::fmt::
     /// The compared metric as a table heads it: its name and unit (`ISE`, `rad²·s`).
     const COMPARED_HEADING: (&'static str, &'static str);
 
+    /// The unit of the compared metric for this plant (a file plant's depends on its output).
+    fn compared_unit(&self) -> String {
+        Self::COMPARED_HEADING.1.to_string()
+    }
+
     /// A situation by name: a preset, or a `FILE.json`, checked.
     fn situation(&self, name: &str) -> Result<Self::Situation, SituationError>;
 
@@ -304,6 +309,8 @@ pub enum SituationKind {
     Wip,
     Manipulator,
     Pendulum,
+    /// A plant read from a file.
+    File,
 }
 
 impl std::fmt::Display for SituationKind {
@@ -313,6 +320,7 @@ impl std::fmt::Display for SituationKind {
             SituationKind::Wip => "wip",
             SituationKind::Manipulator => "manipulator",
             SituationKind::Pendulum => "pendulum",
+            SituationKind::File => "file",
         })
     }
 }

@@ -13,6 +13,12 @@ use crate::plant::{CartPoleParams, PlantParams, WipParams};
 pub enum SituationError {
     #[error("unknown situation `{name}` (expected {presets}, or a FILE.json)")]
     Unknown { name: String, presets: &'static str },
+    /// A name that is none of a file plant's situations.
+    #[error("unknown situation `{name}` (expected {presets}, or a FILE.json)")]
+    UnknownOf { name: String, presets: String },
+    /// A file plant's situation with problems (each with its place).
+    #[error("{0}")]
+    Problems(String),
     /// The file could not be read.
     #[error(transparent)]
     Read(#[from] crate::fuzzy::format::FormatError),
@@ -142,7 +148,7 @@ impl Disturbance {
         }
     }
 
-    fn check(&self) -> Result<(), SituationError> {
+    pub(crate) fn check(&self) -> Result<(), SituationError> {
         let ok = match *self {
             Disturbance::None => true,
             Disturbance::Gaussian { sigma } => sigma.is_finite() && sigma >= 0.0,
@@ -415,27 +421,30 @@ impl BalanceSituation {
     /// Applies `KEY=VALUE` (`plant.m=0.2`, `init.theta0_deg=5`, `delay=0.01`,
     /// `disturbance.sigma=2`, `disturbance.kind=uniform`, …), then checks the result.
     pub fn set(&mut self, assignment: &str) -> Result<(), SetError> {
-        *self = set_field(self, assignment, BalanceSituation::check, |key, value, doc| {
-            // Switching the disturbance kind keeps the fields that kind needs, with zero defaults.
-            if key != "disturbance.kind" {
-                return Ok(());
-            }
-            let Some(d) = doc.get_mut("disturbance").and_then(|d| d.as_object_mut()) else { return Ok(()) };
-            let needed: &[&str] = match value {
-                "gaussian" => &["sigma"],
-                "rayleigh" => &["scale"],
-                "uniform" => &["low", "high"],
-                "none" => &[],
-                other => return Err(SetError::DisturbanceKind(other.to_string())),
-            };
-            d.retain(|k, _| k == "kind" || needed.contains(&k.as_str()));
-            for f in needed {
-                d.entry(f.to_string()).or_insert(serde_json::Value::from(0.0));
-            }
-            Ok(())
-        })?;
+        *self = set_field(self, assignment, BalanceSituation::check, switch_disturbance_kind)?;
         Ok(())
     }
+}
+
+/// After `disturbance.kind=VALUE`: the disturbance keeps the fields that kind needs, with zero
+/// defaults (other keys leave `doc` as it is).
+pub(crate) fn switch_disturbance_kind(key: &str, value: &str, doc: &mut serde_json::Value) -> Result<(), SetError> {
+    if key != "disturbance.kind" {
+        return Ok(());
+    }
+    let Some(d) = doc.get_mut("disturbance").and_then(|d| d.as_object_mut()) else { return Ok(()) };
+    let needed: &[&str] = match value {
+        "gaussian" => &["sigma"],
+        "rayleigh" => &["scale"],
+        "uniform" => &["low", "high"],
+        "none" => &[],
+        other => return Err(SetError::DisturbanceKind(other.to_string())),
+    };
+    d.retain(|k, _| k == "kind" || needed.contains(&k.as_str()));
+    for f in needed {
+        d.entry(f.to_string()).or_insert(serde_json::Value::from(0.0));
+    }
+    Ok(())
 }
 
 /// The number at `KEY` in a situation's JSON form: fields by name, joined with `.`; list
@@ -453,19 +462,10 @@ fn step<'v>(v: &'v serde_json::Value, part: &str) -> Option<&'v serde_json::Valu
     }
 }
 
-/// `situation` with `KEY=VALUE` applied to its JSON form (fields as [`get_field`] names them;
-/// numbers and strings can be set), `adjust` run on the document after the assignment (a kind
-/// switch that brings its fields), and the result read back and `check`ed.
-pub(crate) fn set_field<T: serde::Serialize + serde::de::DeserializeOwned>(
-    situation: &T,
-    assignment: &str,
-    check: impl Fn(&T) -> Result<(), SituationError>,
-    adjust: impl FnOnce(&str, &str, &mut serde_json::Value) -> Result<(), SetError>,
-) -> Result<T, SetError> {
-    let (key, value) = assignment.split_once('=').ok_or_else(|| SetError::NotAssignment(assignment.to_string()))?;
-    let invalid = |e: serde_json::Error| SetError::Invalid { key: key.to_string(), message: e.to_string() };
-    let mut doc = serde_json::to_value(situation).map_err(invalid)?;
-    let mut slot = &mut doc;
+/// Sets the field at `key` of a situation's JSON form to `value` (a number where a number is,
+/// a string where a string is); an unknown key names the keys known where it went astray.
+pub(crate) fn assign(doc: &mut serde_json::Value, key: &str, value: &str) -> Result<(), SetError> {
+    let mut slot = doc;
     let parts: Vec<&str> = key.split('.').collect();
     for (i, part) in parts.iter().enumerate() {
         let known: Vec<String> = match &*slot {
@@ -504,6 +504,22 @@ pub(crate) fn set_field<T: serde::Serialize + serde::de::DeserializeOwned>(
         serde_json::Value::Object(_) | serde_json::Value::Array(_) => return Err(SetError::Group(key.to_string())),
         _ => return Err(SetError::NotSettable(key.to_string())),
     };
+    Ok(())
+}
+
+/// `situation` with `KEY=VALUE` applied to its JSON form (fields as [`get_field`] names them;
+/// numbers and strings can be set), `adjust` run on the document after the assignment (a kind
+/// switch that brings its fields), and the result read back and `check`ed.
+pub(crate) fn set_field<T: serde::Serialize + serde::de::DeserializeOwned>(
+    situation: &T,
+    assignment: &str,
+    check: impl Fn(&T) -> Result<(), SituationError>,
+    adjust: impl FnOnce(&str, &str, &mut serde_json::Value) -> Result<(), SetError>,
+) -> Result<T, SetError> {
+    let (key, value) = assignment.split_once('=').ok_or_else(|| SetError::NotAssignment(assignment.to_string()))?;
+    let invalid = |e: serde_json::Error| SetError::Invalid { key: key.to_string(), message: e.to_string() };
+    let mut doc = serde_json::to_value(situation).map_err(invalid)?;
+    assign(&mut doc, key, value)?;
     adjust(key, value, &mut doc)?;
     let updated: T = serde_json::from_value(doc).map_err(invalid)?;
     check(&updated).map_err(|source| SetError::Check { key: key.into(), value: value.into(), source })?;

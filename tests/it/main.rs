@@ -30,6 +30,7 @@ mod margins;
 mod matlab;
 mod pendulum_plant;
 mod pendulum_scenario;
+mod plant_file;
 mod properties;
 mod quantum;
 mod quantum_checks;

@@ -1,0 +1,1056 @@
+//! A plant defined in a file ([`crate::plant::file`]) in its closed loop: its situations, one
+//! run of a controller, the metrics and the report's row — a [`Catalogue`] like the built-in
+//! plants', so every command serves it (`--plant FILE.json`).
+//!
+//! The loop is the cart-pole's (DESIGN §4 timing, [`super::rig`]): RK4 at `dt`; the
+//! controller samples every `ts`, its command held and limited to `±limit`; the disturbance
+//! drawn once per sample from the run's seed; the output measured with Gaussian noise from
+//! the sensor stream, `delay` late. The controller regulates `output − set_point` to zero (its
+//! error is `set_point − output`). A run fails when the failure condition holds after an
+//! integration step, or diverges when the state or the output stops being finite; its metrics
+//! then cover what ran. With the same arithmetic in the file, a run is the built-in's bit for
+//! bit (`examples/plants/cartpole.json`).
+//!
+//! Situations are the file's (`situations`, in its order) or situation files of the same
+//! fields: `name`, `role`, `description`, `plant` (parameter values by name; the rest keep the
+//! file's), `init` (initial states by name), `disturbance`, `delay`, `sensor_noise`,
+//! `duration`, `dt`, `ts`.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use rand::SeedableRng;
+use rand::rngs::StdRng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::Serialize;
+use serde::ser::{SerializeMap, SerializeStruct, Serializer};
+
+use super::plot::PlotError;
+use super::record::{Fields, Record};
+use super::run::{DiagnosticsRecorder, IntegratorKind, RunOutput, Trace, per_second};
+use super::scenario::{
+    Catalogue, Cell, Design, OneGate, Reporting, RunMetrics, Scenario, SimulateError, SituationKind,
+};
+use super::situation::{Disturbance, Role, SetError, SituationError};
+use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
+use super::table::{ci, num, percent};
+use crate::control::{
+    Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains, PidController, SampleProbe,
+};
+use crate::plant::file::json::{Document, Json, Problems, Reader};
+use crate::plant::file::{PlantModel, range_problem};
+use crate::plant::{Integrator, Plant, Rk4, StepOutcome};
+
+/// The seed of the sensor-noise stream (the rig's rule: the disturbance uses the seed itself).
+fn sensor_seed(seed: u64) -> u64 {
+    seed ^ 0x9E37_79B9_7F4A_7C15
+}
+
+/// What the world does in one run of a file plant.
+#[derive(Clone)]
+pub struct FileSituation {
+    pub name: String,
+    pub role: Role,
+    pub description: String,
+    /// The parameters' values, in the file's order.
+    pub plant: Vec<f64>,
+    /// The initial states, in the file's order.
+    pub init: Vec<f64>,
+    pub disturbance: Disturbance,
+    /// Delay of the measurement (s): a whole number of control samples.
+    pub delay: f64,
+    /// σ of the Gaussian noise on the measured output.
+    pub sensor_noise: f64,
+    pub duration: f64,
+    pub dt: f64,
+    pub ts: f64,
+    /// The input limit at these parameters.
+    u_max: f64,
+    model: Arc<PlantModel>,
+}
+
+impl std::fmt::Debug for FileSituation {
+    /// Its fields, and its plant by name (the loop's debug form holds the whole model).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FileSituation")
+            .field("name", &self.name)
+            .field("role", &self.role)
+            .field("description", &self.description)
+            .field("plant", &self.plant)
+            .field("init", &self.init)
+            .field("disturbance", &self.disturbance)
+            .field("delay", &self.delay)
+            .field("sensor_noise", &self.sensor_noise)
+            .field("duration", &self.duration)
+            .field("dt", &self.dt)
+            .field("ts", &self.ts)
+            .field("model", &self.model.name)
+            .finish()
+    }
+}
+
+/// An ordered map of names to values, as JSON writes it.
+struct Named<'a>(&'a [String], &'a [f64]);
+
+impl Serialize for Named<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in self.0.iter().zip(self.1) {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
+}
+
+impl Serialize for FileSituation {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let params: Vec<String> = self.model.parameters.iter().map(|p| p.name.clone()).collect();
+        let states: Vec<String> = self.model.states.iter().map(|p| p.name.clone()).collect();
+        let mut st = s.serialize_struct("FileSituation", 11)?;
+        st.serialize_field("name", &self.name)?;
+        st.serialize_field("role", &self.role)?;
+        st.serialize_field("description", &self.description)?;
+        st.serialize_field("plant", &Named(&params, &self.plant))?;
+        st.serialize_field("init", &Named(&states, &self.init))?;
+        st.serialize_field("disturbance", &self.disturbance)?;
+        st.serialize_field("delay", &self.delay)?;
+        st.serialize_field("sensor_noise", &self.sensor_noise)?;
+        st.serialize_field("duration", &self.duration)?;
+        st.serialize_field("dt", &self.dt)?;
+        st.serialize_field("ts", &self.ts)?;
+        st.end()
+    }
+}
+
+const SITUATION_FIELDS: [&str; 11] =
+    ["name", "role", "description", "plant", "init", "disturbance", "delay", "sensor_noise", "duration", "dt", "ts"];
+
+impl FileSituation {
+    pub fn model(&self) -> &PlantModel {
+        &self.model
+    }
+
+    /// The input limit at this situation's parameters.
+    pub fn u_max(&self) -> f64 {
+        self.u_max
+    }
+
+    fn substeps(&self) -> usize {
+        (self.ts / self.dt).round() as usize
+    }
+
+    fn samples(&self) -> usize {
+        (self.duration / self.ts).round() as usize
+    }
+
+    fn delay_samples(&self) -> usize {
+        (self.delay / self.ts).round() as usize
+    }
+
+    /// Reads a situation of `model` at `path` of `r`'s document (problems recorded there).
+    fn read(r: &mut Reader<'_>, j: &Json, path: &str, model: &Arc<PlantModel>) -> Option<FileSituation> {
+        let before = r.problems.len();
+        let f = r.fields(j, path, &SITUATION_FIELDS);
+        if !f.is_object() {
+            return None;
+        }
+        let required = |r: &mut Reader<'_>, key: &str| -> Option<f64> {
+            match f.get(key) {
+                Some(v) => r.number(v, &f.path(key)),
+                None => {
+                    r.problem(path, format!("no `{key}`"));
+                    None
+                }
+            }
+        };
+        let optional = |r: &mut Reader<'_>, key: &str| f.get(key).map_or(Some(0.0), |v| r.number(v, &f.path(key)));
+        let name = match f.get("name") {
+            Some(v) => r.string(v, &f.path("name")),
+            None => {
+                r.problem(path, "no `name`");
+                None
+            }
+        };
+        let role = match f.get("role") {
+            Some(Json::Str(s)) => match s.as_str() {
+                "nominal" => Some(Role::Nominal),
+                "design" => Some(Role::Design),
+                "contingency" => Some(Role::Contingency),
+                other => {
+                    r.problem(&f.path("role"), format!("expected nominal, design or contingency, found `{other}`"));
+                    None
+                }
+            },
+            Some(other) => {
+                r.problem(&f.path("role"), format!("expected nominal, design or contingency, found {}", other.kind()));
+                None
+            }
+            None => {
+                r.problem(path, "no `role` (nominal, design, or contingency for a test situation)");
+                None
+            }
+        };
+        let description = f.get("description").and_then(|v| r.string(v, &f.path("description"))).unwrap_or_default();
+        let mut plant = model.defaults();
+        if let Some(v) = f.get("plant") {
+            let base = f.path("plant");
+            for (k, x, p, occurrence) in r.members(v, &base) {
+                let Some(x) = r.number(x, &p) else { continue };
+                match model.parameter(k) {
+                    Some(i) => match range_problem(&model.parameters[i], x) {
+                        Some(why) => r.problem_at(&p, occurrence, why),
+                        None => plant[i] = x,
+                    },
+                    None => r.problem_at(
+                        &p,
+                        occurrence,
+                        format!(
+                            "`{k}` is no parameter of the plant (its parameters: {})",
+                            names(model.parameters.iter().map(|p| &p.name))
+                        ),
+                    ),
+                }
+            }
+        }
+        let mut init = model.initial();
+        if let Some(v) = f.get("init") {
+            let base = f.path("init");
+            for (k, x, p, occurrence) in r.members(v, &base) {
+                let Some(x) = r.number(x, &p) else { continue };
+                match model.state(k) {
+                    Some(i) => init[i] = x,
+                    None => r.problem_at(
+                        &p,
+                        occurrence,
+                        format!(
+                            "`{k}` is no state of the plant (its states: {})",
+                            names(model.states.iter().map(|s| &s.name))
+                        ),
+                    ),
+                }
+            }
+        }
+        let disturbance = match f.get("disturbance") {
+            None => Some(Disturbance::None),
+            Some(v) => match serde_json::from_value::<Disturbance>(v.to_value()) {
+                Ok(d) => Some(d),
+                Err(e) => {
+                    r.problem(&f.path("disturbance"), e.to_string());
+                    None
+                }
+            },
+        };
+        let (delay, sensor_noise) = (optional(r, "delay"), optional(r, "sensor_noise"));
+        let (duration, dt, ts) = (required(r, "duration"), required(r, "dt"), required(r, "ts"));
+        if r.problems.len() > before {
+            return None;
+        }
+        let mut s = FileSituation {
+            name: name?,
+            role: role?,
+            description,
+            plant,
+            init,
+            disturbance: disturbance?,
+            delay: delay?,
+            sensor_noise: sensor_noise?,
+            duration: duration?,
+            dt: dt?,
+            ts: ts?,
+            u_max: f64::NAN,
+            model: model.clone(),
+        };
+        for (field, message) in s.problems() {
+            r.problem(&super::super::plant::file::json::join(path, &field), message);
+        }
+        if r.problems.len() > before {
+            return None;
+        }
+        s.u_max = model.plant(&s.plant).limit();
+        Some(s)
+    }
+
+    /// What is wrong with the situation's values, by field: the timing, the disturbance, the
+    /// sensor noise, and what the model finds at its initial state.
+    fn problems(&self) -> Vec<(String, String)> {
+        let mut out = Vec::new();
+        let mut no = |field: &str, message: String| out.push((field.to_string(), message));
+        for (field, v) in [("dt", self.dt), ("ts", self.ts), ("duration", self.duration)] {
+            if !(v.is_finite() && v > 0.0) {
+                no(field, format!("expected a positive number, found {v}"));
+            }
+        }
+        if !(self.sensor_noise.is_finite() && self.sensor_noise >= 0.0) {
+            no("sensor_noise", format!("expected a non-negative number, found {}", self.sensor_noise));
+        }
+        if let Err(e) = self.disturbance.check() {
+            no("disturbance", e.to_string());
+        }
+        if self.model.disturbance.is_none() && self.disturbance != Disturbance::None {
+            no("disturbance", "the plant has no disturbance input (declare `disturbance` in the plant file)".into());
+        }
+        if out.is_empty() {
+            let whole = |v: f64| (v - v.round()).abs() < 1e-9 * v.abs().max(1.0);
+            if !whole(self.ts / self.dt) || self.substeps() == 0 {
+                out.push(("ts".into(), SituationError::Substeps { ts: self.ts, dt: self.dt }.to_string()));
+            } else if !(self.delay.is_finite() && self.delay >= 0.0 && whole(self.delay / self.ts)) {
+                out.push(("delay".into(), SituationError::Delay { delay: self.delay, ts: self.ts }.to_string()));
+            } else if let Err(e) = super::situation::check_length(self.duration, self.ts, self.dt) {
+                out.push(("duration".into(), e.to_string()));
+            } else if self.delay >= self.duration {
+                out.push((
+                    "delay".into(),
+                    SituationError::DelayPastEnd { delay: self.delay, duration: self.duration }.to_string(),
+                ));
+            }
+        }
+        for (field, message) in self.model.problems_at(&self.plant, &self.init) {
+            out.push((format!("(the plant's {field})"), message));
+        }
+        out
+    }
+
+    /// Reads a situation file for `model`.
+    pub fn load_file(path: &str, model: &Arc<PlantModel>) -> Result<FileSituation, SituationError> {
+        let text = crate::fuzzy::format::read_text(Path::new(path))?;
+        let doc = Document::parse(&text).map_err(|e| SituationError::Json {
+            file: path.into(),
+            line: e.line,
+            message: e.message,
+        })?;
+        let mut r = Reader::new(&doc);
+        let s = FileSituation::read(&mut r, &doc.root, "", model);
+        match s {
+            Some(s) if r.problems.is_empty() => Ok(s),
+            _ => Err(SituationError::Problems(Problems { file: path.into(), list: r.problems }.to_string())),
+        }
+    }
+
+    /// `KEY=VALUE` on one field (`plant.m=0.2`, `init.theta=0.1`, `delay=0.01`,
+    /// `disturbance.sigma=2`, `disturbance.kind=uniform`, …), then checked.
+    pub fn set(&mut self, assignment: &str) -> Result<(), SetError> {
+        let (key, value) = assignment.split_once('=').ok_or_else(|| SetError::NotAssignment(assignment.to_string()))?;
+        let mut doc =
+            serde_json::to_value(&*self).map_err(|e| SetError::Invalid { key: key.into(), message: e.to_string() })?;
+        super::situation::assign(&mut doc, key, value)?;
+        super::situation::switch_disturbance_kind(key, value, &mut doc)?;
+        let tree = Json::from_value(&doc);
+        let d = Document::from_tree(tree);
+        let mut r = Reader::new(&d);
+        let back = FileSituation::read(&mut r, &d.root, "", &self.model);
+        match back {
+            Some(s) if r.problems.is_empty() => {
+                *self = s;
+                Ok(())
+            }
+            _ => {
+                let message = r
+                    .problems
+                    .iter()
+                    .map(|p| if p.path.is_empty() { p.message.clone() } else { format!("{}: {}", p.path, p.message) })
+                    .collect::<Vec<_>>()
+                    .join("; ");
+                Err(SetError::Check { key: key.into(), value: value.into(), source: SituationError::Problems(message) })
+            }
+        }
+    }
+}
+
+fn names<'a>(it: impl Iterator<Item = &'a String>) -> String {
+    it.map(String::as_str).collect::<Vec<_>>().join(", ")
+}
+
+/// Why a run of a file plant failed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Failure {
+    /// The failure condition held.
+    Condition,
+    /// The state or the output stopped being finite.
+    Diverged,
+}
+
+/// One run's metrics. The error is `output − set_point`.
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct FileMetrics {
+    /// ∫e² dt.
+    pub ise: f64,
+    /// ∫|e| dt.
+    pub iae: f64,
+    pub max_abs_error: f64,
+    pub final_abs_error: f64,
+    /// ∫u² dt of the limited command.
+    pub control_effort: f64,
+    /// The entropy terms' integrals, summed.
+    pub entropy_plant: f64,
+    /// ∫kd·ė² dt.
+    pub entropy_controller: f64,
+    pub failed: bool,
+    pub failure: Option<Failure>,
+    /// Time of failure, or the run's end (s).
+    pub t_end: f64,
+    /// |e| within the output's settle band over the last 20 % of the run (`None` without a
+    /// band).
+    pub settled: Option<bool>,
+    /// Samples at which the controller gave no finite command (applied as 0).
+    pub nan_commands: usize,
+    pub no_rule_fraction: Vec<f64>,
+    pub saturation_fraction: f64,
+    pub gain_mean: Option<Gains>,
+    pub gain_sd: Option<Gains>,
+    pub gain_tv: Option<Gains>,
+    pub qubit_bound_fraction: Option<f64>,
+}
+
+impl RunMetrics for FileMetrics {
+    const TERMS: &'static [&'static str] = &["ise", "iae", "control_effort", "entropy_plant", "entropy_controller"];
+
+    #[inline]
+    fn term(&self, i: usize) -> f64 {
+        match i {
+            0 => self.ise,
+            1 => self.iae,
+            2 => self.control_effort,
+            3 => self.entropy_plant,
+            4 => self.entropy_controller,
+            _ => unreachable!("metric {i} is not one of a file plant's {} terms", Self::TERMS.len()),
+        }
+    }
+
+    fn failed(&self) -> bool {
+        self.failed
+    }
+
+    fn t_end(&self) -> f64 {
+        self.t_end
+    }
+
+    fn kp_variation(&self) -> Option<f64> {
+        self.gain_tv.map(|g| g.kp)
+    }
+}
+
+/// How much a run records besides its metrics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Detail {
+    Metrics,
+    Diagnostics,
+    Trace,
+}
+
+/// One run of `controller` (reset first) in `s`.
+fn run(s: &FileSituation, controller: &mut dyn Controller, seed: u64, detail: Detail) -> RunOutput<FileMetrics> {
+    let model = s.model();
+    let plant = model.plant(&s.plant);
+    let ns = model.states.len();
+    let mut x = vec![0.0; plant.state_len()];
+    x[..ns].copy_from_slice(&s.init);
+    let mut rk4 = Rk4::new(x.len());
+    let mut dist_rng = StdRng::seed_from_u64(seed);
+    let mut sensor_rng = StdRng::seed_from_u64(sensor_seed(seed));
+    let mut delay_line = vec![0.0f64; s.delay_samples() + 1];
+    let (u_max, dt, ts, substeps) = (s.u_max, s.dt, s.ts, s.substeps());
+    let settle_from = 0.8 * s.duration;
+    let mut input = vec![0.0; plant.input_len()];
+    controller.reset();
+    let mut obs = plant.observe(0.0, &x);
+    let mut e = obs.output - obs.set_point;
+    let mut m = FileMetrics { max_abs_error: e.abs(), ..FileMetrics::default() };
+    let mut settle_max = 0.0f64;
+    let mut trace = (detail == Detail::Trace).then(|| {
+        let mut columns = vec!["t".to_string()];
+        columns.extend(model.states.iter().map(|st| st.name.clone()));
+        columns.extend(["output".to_string(), "set_point".to_string(), model.input.name.clone()]);
+        columns.extend(controller.signal_names());
+        columns.push("saturated".into());
+        let mut probe = SampleProbe::default();
+        controller.probe(&mut probe);
+        columns.extend((1..=probe.fired.len()).map(|i| format!("no_rule{i}")));
+        Trace { columns, rows: Vec::with_capacity(s.samples() + 1) }
+    });
+    let row = |t: f64, x: &[f64], obs: &crate::plant::file::Observation, u: f64, signals: &[f64], fired: &[bool]| {
+        let mut row = Vec::with_capacity(ns + 6 + signals.len() + fired.len());
+        row.push(t);
+        row.extend_from_slice(&x[..ns]);
+        row.extend([obs.output, obs.set_point, u]);
+        row.extend_from_slice(signals);
+        row.push(f64::from(u8::from(u.abs() >= u_max)));
+        row.extend(fired.iter().map(|&f| f64::from(u8::from(!f))));
+        row
+    };
+    let mut signals = Vec::new();
+    let mut u = [0.0f64];
+    let mut diagnostics = (detail != Detail::Metrics).then(DiagnosticsRecorder::default);
+    let (mut t_run, mut applied) = (0.0f64, 0.0f64);
+    'run: for k in 0..s.samples() {
+        let t = k as f64 * ts;
+        // The set-point at the sample's own time (the state is the last step's).
+        obs = plant.observe(t, &x);
+        let noise: f64 = if s.sensor_noise > 0.0 {
+            s.sensor_noise * Distribution::<f64>::sample(&StandardNormal, &mut sensor_rng)
+        } else {
+            0.0
+        };
+        let measured = obs.output + noise - obs.set_point;
+        let n = delay_line.len();
+        if k == 0 {
+            delay_line.iter_mut().for_each(|slot| *slot = measured);
+        }
+        delay_line[k % n] = measured;
+        let y = delay_line[(k + 1) % n];
+        controller.control(t, &[y], &mut u);
+        applied = if u[0].is_finite() {
+            u[0]
+        } else {
+            m.nan_commands += 1;
+            0.0
+        }
+        .clamp(-u_max, u_max);
+        if let Some(d) = diagnostics.as_mut() {
+            d.record(controller, controller.pid_state().map(|(g, _)| g), &[applied], &[u_max]);
+        }
+        if let Some((kd, de)) = controller.kd_and_de() {
+            let rate = kd * de * de;
+            if rate.is_finite() {
+                m.entropy_controller += rate * ts;
+            }
+        }
+        if let Some(tr) = trace.as_mut() {
+            controller.signals(&mut signals);
+            let fired = diagnostics.as_ref().map_or(&[][..], |d| &d.probe().fired[..]);
+            tr.rows.push(row(t, &x, &obs, applied, &signals, fired));
+        }
+        t_run = k as f64 * ts;
+        input[0] = applied;
+        let d = s.disturbance.sample(&mut dist_rng);
+        if let Some(slot) = input.get_mut(1) {
+            *slot = d;
+        }
+        for j in 0..substeps {
+            let t0 = t_run + j as f64 * dt;
+            let outcome = rk4.step(&plant, t0, &mut x, &input, dt);
+            let t1 = t0 + dt;
+            if outcome != StepOutcome::Ok {
+                (m.failed, m.failure, m.t_end) = (true, Some(Failure::Diverged), t0);
+                break 'run;
+            }
+            obs = plant.observe(t1, &x);
+            let e1 = obs.output - obs.set_point;
+            if !e1.is_finite() {
+                (m.failed, m.failure, m.t_end) = (true, Some(Failure::Diverged), t1);
+                break 'run;
+            }
+            m.ise += 0.5 * dt * (e * e + e1 * e1);
+            m.iae += 0.5 * dt * (e.abs() + e1.abs());
+            m.control_effort += dt * applied * applied;
+            m.max_abs_error = m.max_abs_error.max(e1.abs());
+            if t1 >= settle_from - 1e-12 {
+                settle_max = settle_max.max(e1.abs());
+            }
+            e = e1;
+            if obs.failed {
+                (m.failed, m.failure, m.t_end) = (true, Some(Failure::Condition), t1);
+                break 'run;
+            }
+        }
+        t_run += ts;
+    }
+    if !m.failed {
+        m.t_end = t_run;
+    }
+    m.final_abs_error = e.abs();
+    m.entropy_plant = x[ns..].iter().sum();
+    m.settled = model.output.settle_band.map(|band| !m.failed && settle_max <= band);
+    if let Some(d) = &diagnostics {
+        let d = d.finish();
+        m.no_rule_fraction = d.no_rule_fraction;
+        m.saturation_fraction = d.saturation_fraction;
+        m.gain_mean = d.gain_mean.first().copied();
+        m.gain_sd = d.gain_sd.first().copied();
+        m.gain_tv = d.gain_variation.first().map(|v| per_second(*v, m.t_end));
+        m.qubit_bound_fraction = d.qubit_bound_fraction;
+    }
+    if let Some(tr) = trace.as_mut()
+        && !m.failed
+    {
+        controller.signals(&mut signals);
+        let fired = diagnostics.as_ref().map_or(&[][..], |d| &d.probe().fired[..]);
+        tr.rows.push(row(m.t_end, &x, &obs, applied, &signals, fired));
+    }
+    RunOutput { metrics: m, trace }
+}
+
+/// Runs the controller `spec` describes in `s`; `mean-gains:SPEC` first runs SPEC with the
+/// same seed, then a fixed PID at the time means of the gains SPEC applied.
+pub fn simulate_spec(
+    s: &FileSituation,
+    spec: &ControllerSpec,
+    seed: u64,
+    record: bool,
+) -> Result<RunOutput<FileMetrics>, ControllerError> {
+    if let ControllerSpec::MeanGains { inner } = spec {
+        let first = simulate_spec(s, inner, seed, false)?;
+        let pid = spec.at_mean_gains(inner, first.metrics.gain_mean.into_iter().collect(), Drives::Loop)?;
+        return simulate_spec(s, &pid, seed, record);
+    }
+    let mut c = spec.instantiate(s.ts, s.u_max)?;
+    let detail = if record { Detail::Trace } else { Detail::Diagnostics };
+    Ok(run(s, c.as_mut(), seed, detail))
+}
+
+/// A file plant and its situations, under one PID.
+#[derive(Debug, Clone)]
+pub struct FileLoop {
+    model: Arc<PlantModel>,
+    situations: Vec<FileSituation>,
+}
+
+impl FileLoop {
+    /// Reads a plant file and its situations; every problem of the file at once.
+    pub fn read(path: &Path) -> Result<FileLoop, Problems> {
+        let model = PlantModel::read(path)?;
+        FileLoop::new(model)
+    }
+
+    /// The loop of a model read from its file, its situations read and checked.
+    pub fn new(model: PlantModel) -> Result<FileLoop, Problems> {
+        let model = Arc::new(model);
+        let doc = model.document();
+        let mut r = Reader::new(doc);
+        let mut situations: Vec<FileSituation> = Vec::new();
+        for (j, path) in &model.situations {
+            if let Some(s) = FileSituation::read(&mut r, j, path, &model) {
+                if situations.iter().any(|o| o.name == s.name) {
+                    r.problem(&format!("{path}.name"), format!("a second situation named `{}`", s.name));
+                } else if s.name.ends_with(".json") || s.name.is_empty() {
+                    r.problem(&format!("{path}.name"), "a situation's name may not be empty or end in .json");
+                } else {
+                    situations.push(s);
+                }
+            }
+        }
+        if !r.problems.is_empty() {
+            return Err(Problems { file: model.file.clone(), list: r.problems });
+        }
+        Ok(FileLoop { model, situations })
+    }
+
+    pub fn model(&self) -> &PlantModel {
+        &self.model
+    }
+
+    /// The file's situations, in its order.
+    pub fn situations(&self) -> &[FileSituation] {
+        &self.situations
+    }
+}
+
+impl Scenario for FileLoop {
+    type Situation = FileSituation;
+    type Spec = ControllerSpec;
+    type Metrics = FileMetrics;
+
+    fn situation_name(s: &FileSituation) -> &str {
+        &s.name
+    }
+
+    fn label(spec: &ControllerSpec) -> String {
+        spec.label()
+    }
+
+    fn run(&self, s: &FileSituation, spec: &ControllerSpec, seed: u64) -> Result<FileMetrics, ControllerError> {
+        Ok(simulate_spec(s, spec, seed, false)?.metrics)
+    }
+
+    fn duration(s: &FileSituation) -> f64 {
+        s.duration
+    }
+}
+
+impl Design for FileLoop {
+    fn joints(_: &FileSituation) -> usize {
+        1
+    }
+
+    fn sample_period(s: &FileSituation) -> f64 {
+        s.ts
+    }
+
+    fn run_controller(&self, s: &FileSituation, controller: &mut dyn Controller, seed: u64) -> FileMetrics {
+        run(s, controller, seed, Detail::Metrics).metrics
+    }
+
+    fn run_recorded(&self, s: &FileSituation, controller: &mut dyn Controller, seed: u64) -> RunOutput<FileMetrics> {
+        run(s, controller, seed, Detail::Trace)
+    }
+
+    fn pid<'c, G: GainSchedule + 'c>(s: &FileSituation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {
+        let Some(g) = schedules.into_iter().next() else { unreachable!("a file plant has one PID") };
+        Box::new(PidController::new(g, s.ts, s.u_max))
+    }
+}
+
+/// Its QFI: one gate over every FC.
+impl OneGate for FileLoop {}
+
+/// One (situation, controller[, sweep value]) row of a file plant's report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FileRow {
+    pub situation: String,
+    pub controller: String,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<(String, f64)>,
+    pub seeds: usize,
+    pub failures: usize,
+    pub failure_ci95: [f64; 2],
+    /// Runs that settled (`None` without a settle band).
+    pub settled: Option<usize>,
+    /// Over the runs that did not fail (NaN when all failed), with the mean's 95 % interval.
+    pub ise_mean: f64,
+    pub ise_ci95: [f64; 2],
+    pub iae_mean: f64,
+    pub iae_ci95: [f64; 2],
+    pub max_abs_error_mean: f64,
+    pub entropy_plant_mean: f64,
+    pub entropy_controller_mean: f64,
+    pub control_effort_mean: f64,
+    /// Means over all runs.
+    pub no_rule_fraction_mean: Vec<f64>,
+    pub saturation_fraction_mean: f64,
+    pub gain_mean: Option<Gains>,
+    pub gain_tv_mean: Option<Gains>,
+    pub qubit_bound_fraction_mean: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reference: Option<Comparison>,
+    /// The units of the output and the input, for the table.
+    #[serde(skip)]
+    units: (String, String),
+}
+
+impl Reporting for FileLoop {
+    type Row = FileRow;
+    const COMPARED: &'static str = "ise";
+
+    fn compared(m: &FileMetrics) -> f64 {
+        m.ise
+    }
+
+    fn summarise(cell: Cell<'_, Self>, runs: &[FileMetrics], reference: Option<Comparison>) -> FileRow {
+        let ok: Vec<&FileMetrics> = runs.iter().filter(|m| !m.failed).collect();
+        let col = |f: fn(&FileMetrics) -> f64| -> Vec<f64> { ok.iter().map(|m| f(m)).collect() };
+        let all = |f: &dyn Fn(&FileMetrics) -> f64| -> f64 { mean_sd(&runs.iter().map(f).collect::<Vec<_>>()).0 };
+        let (ise, iae) = (col(|m| m.ise), col(|m| m.iae));
+        let failures = runs.len() - ok.len();
+        let pair = |(a, b): (f64, f64)| [a, b];
+        let fcs = runs.iter().map(|m| m.no_rule_fraction.len()).max().unwrap_or(0);
+        let gains = |f: fn(&FileMetrics) -> Option<Gains>| -> Option<Gains> {
+            let v: Vec<Gains> = runs.iter().filter_map(f).collect();
+            (!v.is_empty()).then(|| {
+                let m = |g: fn(&Gains) -> f64| mean_sd(&v.iter().map(g).collect::<Vec<_>>()).0;
+                Gains { kp: m(|g| g.kp), kd: m(|g| g.kd), ki: m(|g| g.ki) }
+            })
+        };
+        let qubits: Vec<f64> = runs.iter().filter_map(|m| m.qubit_bound_fraction).collect();
+        let model = cell.situation.model();
+        FileRow {
+            situation: cell.situation.name.clone(),
+            controller: cell.spec.label(),
+            sweep: cell.sweep.cloned(),
+            seeds: runs.len(),
+            failures,
+            failure_ci95: pair(wilson(failures, runs.len(), Z95)),
+            settled: model.output.settle_band.map(|_| runs.iter().filter(|m| m.settled == Some(true)).count()),
+            ise_mean: mean_sd(&ise).0,
+            ise_ci95: pair(mean_ci95(&ise)),
+            iae_mean: mean_sd(&iae).0,
+            iae_ci95: pair(mean_ci95(&iae)),
+            max_abs_error_mean: mean_sd(&col(|m| m.max_abs_error)).0,
+            entropy_plant_mean: mean_sd(&col(|m| m.entropy_plant)).0,
+            entropy_controller_mean: mean_sd(&col(|m| m.entropy_controller)).0,
+            control_effort_mean: mean_sd(&col(|m| m.control_effort)).0,
+            no_rule_fraction_mean: (0..fcs)
+                .map(|i| all(&|m: &FileMetrics| m.no_rule_fraction.get(i).copied().unwrap_or(f64::NAN)))
+                .collect(),
+            saturation_fraction_mean: all(&|m: &FileMetrics| m.saturation_fraction),
+            gain_mean: gains(|m| m.gain_mean),
+            gain_tv_mean: gains(|m| m.gain_tv),
+            qubit_bound_fraction_mean: (!qubits.is_empty()).then(|| mean_sd(&qubits).0),
+            reference,
+            units: (model.output.unit.clone(), model.input.unit.clone()),
+        }
+    }
+
+    fn markdown(rows: &[FileRow]) -> String {
+        let sweep = rows.iter().find_map(|r| r.sweep.as_ref().map(|(k, _)| k.clone()));
+        let reference = rows.iter().find_map(|r| r.reference.as_ref().map(|c| c.controller.clone()));
+        let (y, u) = rows.first().map_or((String::new(), String::new()), |r| r.units.clone());
+        let unit = |u: &str, power: &str| if u.is_empty() { String::new() } else { format!(" ({u}{power}·s)") };
+        let mut s = String::new();
+        if let Some(k) = &sweep {
+            s.push_str(&format!("| {k} "));
+        }
+        s.push_str(&format!(
+            "| situation | controller | failures | failure rate [95 % CI] | settled | ISE{} [95 % CI] | IAE{} [95 % CI] | max \\|e\\| | entropy plant | entropy controller | effort{} | no rule fired | saturated | kp TV (1/s) | qubits at 0 or 1 |",
+            unit(&y, "²"),
+            unit(&y, ""),
+            unit(&u, "²")
+        ));
+        if let Some(r) = &reference {
+            s.push_str(&format!(" vs {} |", super::table::cell(r)));
+        }
+        s.push('\n');
+        if sweep.is_some() {
+            s.push_str("|---");
+        }
+        s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        s.push_str(if reference.is_some() { "---|\n" } else { "\n" });
+        for r in rows {
+            if let Some((_, v)) = &r.sweep {
+                s.push_str(&format!("| {v} "));
+            }
+            let no_rule = if r.no_rule_fraction_mean.is_empty() {
+                "—".to_string()
+            } else {
+                r.no_rule_fraction_mean.iter().map(|&f| percent(f)).collect::<Vec<_>>().join(", ")
+            };
+            s.push_str(&format!(
+                "| {} | {} | {}/{} | {}–{} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                super::table::cell(&r.situation),
+                super::table::cell(&r.controller),
+                r.failures,
+                r.seeds,
+                percent(r.failure_ci95[0]),
+                percent(r.failure_ci95[1]),
+                r.settled.map_or("—".into(), |n| format!("{n}/{}", r.seeds)),
+                ci(r.ise_mean, r.ise_ci95, 5),
+                ci(r.iae_mean, r.iae_ci95, 5),
+                num(r.max_abs_error_mean, 4),
+                num(r.entropy_plant_mean, 4),
+                num(r.entropy_controller_mean, 4),
+                num(r.control_effort_mean, 3),
+                no_rule,
+                percent(r.saturation_fraction_mean),
+                r.gain_tv_mean.map_or("—".into(), |g| num(g.kp, 1)),
+                r.qubit_bound_fraction_mean.map_or("—".into(), percent),
+            ));
+            match (&reference, &r.reference) {
+                (None, _) => {}
+                (Some(_), None) => s.push_str(" reference |"),
+                (Some(_), Some(c)) => s.push_str(&format!(" {} |", super::table::versus(c, "ISE"))),
+            }
+            s.push('\n');
+        }
+        s.push_str("\ne is the output minus its set-point. ISE and IAE: means over the runs that did not fail, with the mean's 95 % interval (Student's t); failure rate: the 95 % Wilson interval; settled: |e| within the output's settle band over the last 20 % of the run. Diagnostics (means over all runs): the fraction of samples at which each FC fired no rule, the fraction with |u| at its limit, the applied kp's total variation per second, and the QFI gate's qubits with probability 0 or 1.");
+        if reference.is_some() {
+            s.push_str(" Against the reference, on the same seeds: Fisher's exact test on failures, Mann–Whitney U on the ISE of the seeds both kept up, two-sided; `better` or `worse` only where p < 0.05.");
+        }
+        s.push('\n');
+        s
+    }
+}
+
+impl Catalogue for FileLoop {
+    const COMPARED_HEADING: (&'static str, &'static str) = ("ISE", "output²·s");
+
+    fn compared_unit(&self) -> String {
+        let y = &self.model.output.unit;
+        if y.is_empty() { "output²·s".into() } else { format!("{y}²·s") }
+    }
+
+    fn situation(&self, name: &str) -> Result<FileSituation, SituationError> {
+        if let Some(s) = self.situations.iter().find(|s| s.name == name) {
+            return Ok(s.clone());
+        }
+        if !name.ends_with(".json") {
+            return Err(SituationError::UnknownOf {
+                name: name.to_string(),
+                presets: self.situations.iter().map(|s| s.name.clone()).collect::<Vec<_>>().join(", "),
+            });
+        }
+        FileSituation::load_file(name, &self.model)
+    }
+
+    fn situation_kind(_: &FileSituation) -> SituationKind {
+        SituationKind::File
+    }
+
+    fn description(s: &FileSituation) -> &str {
+        &s.description
+    }
+
+    fn role(s: &FileSituation) -> Role {
+        s.role
+    }
+
+    fn set(s: &mut FileSituation, assignment: &str) -> Result<(), SetError> {
+        s.set(assignment)
+    }
+
+    fn get(s: &FileSituation, key: &str) -> Option<f64> {
+        super::situation::get_field(s, key)
+    }
+
+    fn drives(_: &FileSituation) -> Drives {
+        Drives::Loop
+    }
+
+    fn simulate(
+        &self,
+        s: &FileSituation,
+        spec: &ControllerSpec,
+        seed: u64,
+        record: bool,
+        integrator: IntegratorKind,
+    ) -> Result<RunOutput<FileMetrics>, SimulateError> {
+        if integrator != IntegratorKind::Rk4 {
+            return Err(SimulateError::OnlyRk4("file plant"));
+        }
+        Ok(simulate_spec(s, spec, seed, record)?)
+    }
+
+    fn to_record(m: &FileMetrics) -> Vec<f64> {
+        let failure = match m.failure {
+            None => 0.0,
+            Some(Failure::Condition) => 1.0,
+            Some(Failure::Diverged) => 2.0,
+        };
+        Record::new()
+            .nums(&[
+                m.ise,
+                m.iae,
+                m.max_abs_error,
+                m.final_abs_error,
+                m.control_effort,
+                m.entropy_plant,
+                m.entropy_controller,
+            ])
+            .flag(m.failed)
+            .num(failure)
+            .num(m.t_end)
+            .opt_num(m.settled.map(|b| f64::from(u8::from(b))))
+            .count(m.nan_commands)
+            .list(&m.no_rule_fraction)
+            .num(m.saturation_fraction)
+            .opt_gains(m.gain_mean)
+            .opt_gains(m.gain_sd)
+            .opt_gains(m.gain_tv)
+            .opt_num(m.qubit_bound_fraction)
+            .into_vec()
+    }
+
+    fn from_record(r: &[f64]) -> Option<FileMetrics> {
+        let mut f = Fields::new(r);
+        let m = FileMetrics {
+            ise: f.num()?,
+            iae: f.num()?,
+            max_abs_error: f.num()?,
+            final_abs_error: f.num()?,
+            control_effort: f.num()?,
+            entropy_plant: f.num()?,
+            entropy_controller: f.num()?,
+            failed: f.flag()?,
+            failure: match f.num()? {
+                0.0 => None,
+                1.0 => Some(Failure::Condition),
+                2.0 => Some(Failure::Diverged),
+                _ => return None,
+            },
+            t_end: f.num()?,
+            settled: match f.opt_num()? {
+                None => None,
+                Some(0.0) => Some(false),
+                Some(1.0) => Some(true),
+                Some(_) => return None,
+            },
+            nan_commands: f.count()?,
+            no_rule_fraction: f.list()?,
+            saturation_fraction: f.num()?,
+            gain_mean: f.opt_gains()?,
+            gain_sd: f.opt_gains()?,
+            gain_tv: f.opt_gains()?,
+            qubit_bound_fraction: f.opt_num()?,
+        };
+        f.end(m)
+    }
+
+    fn record_problem(m: &FileMetrics, spec: &ControllerSpec) -> Option<String> {
+        let mut c = super::record::Checks::new()
+            .nonneg("ise", m.ise)
+            .nonneg("iae", m.iae)
+            .nonneg("max_abs_error", m.max_abs_error)
+            .nonneg("final_abs_error", m.final_abs_error)
+            .nonneg("control_effort", m.control_effort)
+            .finite("entropy_plant", m.entropy_plant)
+            .finite("entropy_controller", m.entropy_controller)
+            .nonneg("t_end", m.t_end)
+            .fraction("saturation_fraction", m.saturation_fraction)
+            .holds(m.failed == m.failure.is_some(), || "a failure flag without its kind (or a kind without it)".into())
+            .holds(!(m.failed && m.settled == Some(true)), || "a run both failed and settled".into())
+            .holds(m.gain_sd.is_some() == m.gain_mean.is_some() && m.gain_tv.is_some() == m.gain_mean.is_some(), || {
+                "gain means without their spreads or variations".into()
+            })
+            .controller(spec, &m.no_rule_fraction, m.qubit_bound_fraction, m.gain_mean.is_some());
+        if let Some(g) = &m.gain_mean {
+            c = c.gains("gain_mean", g, false);
+        }
+        for g in m.gain_sd.iter().chain(&m.gain_tv) {
+            c = c.gains("gain_sd/gain_tv", g, true);
+        }
+        c.problem()
+    }
+
+    fn gains_document(gains: &[Gains], provenance: serde_json::Value) -> serde_json::Value {
+        let Some(g) = gains.first() else { unreachable!("a file plant has one PID") };
+        serde_json::to_value(crate::control::GainsFile::new(*g, provenance)).unwrap_or_default()
+    }
+
+    fn summary(title: &str, s: &FileSituation, m: &FileMetrics) -> String {
+        let model = s.model();
+        let status = match m.failure {
+            Some(Failure::Condition) => {
+                format!("FAILED (the failure condition held) at t = {:.3} s; metrics cover the run up to then", m.t_end)
+            }
+            Some(Failure::Diverged) => {
+                format!("FAILED (diverged) at t = {:.3} s; metrics cover the run up to then", m.t_end)
+            }
+            None => format!(
+                "ran {:.3} s{}",
+                m.t_end,
+                match m.settled {
+                    Some(true) => ", settled",
+                    Some(false) => ", not settled",
+                    None => "",
+                }
+            ),
+        };
+        let (y, u) = (&model.output.unit, &model.input.unit);
+        format!(
+            "{title}: {status}\n  ISE {:.6} {y}²·s  IAE {:.6} {y}·s  max |e| {:.6} {y}  final |e| {:.6} {y}\n  effort {:.4} {u}²·s  entropy plant {:.6}  controller {:.6}\n",
+            m.ise, m.iae, m.max_abs_error, m.final_abs_error, m.control_effort, m.entropy_plant, m.entropy_controller
+        )
+    }
+
+    fn figure_note(m: &FileMetrics) -> String {
+        match m.failure {
+            Some(_) => format!(" (failed at {:.1} s)", m.t_end),
+            None => String::new(),
+        }
+    }
+
+    fn plot_run(path: &Path, title: &str, s: &FileSituation, label: &str, trace: &Trace) -> Result<(), PlotError> {
+        FileLoop::figure(path, title, s, &[(label.to_string(), trace.clone())])
+    }
+
+    /// The output, the command and kp of every run.
+    fn figure(path: &Path, title: &str, s: &FileSituation, runs: &[(String, Trace)]) -> Result<(), PlotError> {
+        let model = s.model();
+        let with = |what: &str, unit: &str| if unit.is_empty() { what.to_string() } else { format!("{what} ({unit})") };
+        let y = with("output", &model.output.unit);
+        let u = with(&model.input.name, &model.input.unit);
+        let mut panels = vec![("output", y.as_str()), (model.input.name.as_str(), u.as_str())];
+        if runs.iter().any(|(_, t)| t.columns.iter().any(|c| c == "kp")) {
+            panels.push(("kp", "kp"));
+        }
+        super::plot::plot_overlay(path, title, runs, &panels)
+    }
+}
