@@ -49,7 +49,7 @@ fn summary(plant: &FileLoop) -> String {
     let m = plant.model();
     let (per_call, per_run) = m.cost();
     format!(
-        "{}: plant `{}`: {} parameters, {} states, {} definitions, {} entropy terms, {} situations; no problem. One derivative runs {per_call} instructions ({per_run} once per run).\n",
+        "{}: plant `{}`: {} parameters, {} states, {} definitions, {} entropy terms, {} situations; no problem. One derivative is {per_call} operations ({per_run} once per run).\n",
         m.file,
         m.name,
         m.parameters.len(),
@@ -120,8 +120,16 @@ fn text(plant: &FileLoop) -> String {
         s += &format!("  {:<width$} {:<12} {}\n", x.name, x.role.as_str(), x.description);
     }
     let (per_call, per_run) = m.cost();
-    s += &format!("compiled: {per_call} instructions per derivative, {per_run} once per run\n");
+    s += &format!("compiled: {per_call} operations per derivative, {per_run} once per run; {}\n", runs_as(m));
     s
+}
+
+/// How the model's programs run.
+fn runs_as(m: &qfi::plant::file::PlantModel) -> String {
+    match m.native() {
+        Ok(_) => "runs as native code (built with the host's C compiler)".into(),
+        Err(why) => format!("interpreted ({why})"),
+    }
 }
 
 fn described(d: &str) -> String {
@@ -145,6 +153,6 @@ fn document(plant: &FileLoop) -> serde_json::Value {
         "failure": m.failure,
         "entropy": m.entropy.iter().map(|(n, e)| json!({"name": n, "value": e})).collect::<Vec<_>>(),
         "situations": plant.situations(),
-        "compiled": {"per_derivative": per_call, "per_run": per_run},
+        "compiled": {"per_derivative": per_call, "per_run": per_run, "native": m.native().is_ok(), "runs_as": runs_as(m)},
     })
 }

@@ -9,6 +9,7 @@ pub mod expr;
 pub mod file;
 pub mod integrator;
 pub mod manipulator;
+pub mod native;
 pub mod tape;
 pub mod trig;
 pub mod wip;

@@ -14,7 +14,7 @@
 
 use std::collections::HashMap;
 
-use super::expr::{Fun, function, truth};
+use super::expr::{Fun, ONE, TWO, function, truth};
 use crate::fuzzy::function::Expr;
 
 /// A node's operation.
@@ -25,8 +25,10 @@ enum Node {
     Neg(u32),
     Not(u32),
     Bin(Bin, u32, u32),
-    F1(fn(f64) -> f64, u32),
-    F2(fn(f64, f64) -> f64, u32, u32),
+    /// A function of [`ONE`] by index.
+    F1(usize, u32),
+    /// A function of [`TWO`] by index.
+    F2(usize, u32, u32),
     /// `sin` of the operand; the next node is its `cos`.
     Sin(u32),
     /// `cos` of the `Sin` node's operand, computed by that node (the one before it).
@@ -96,11 +98,11 @@ enum Ins {
     NegA(u32),
     NotR(u32, u32),
     NotA(u32),
-    F1R(fn(f64) -> f64, u32, u32),
-    F1A(fn(f64) -> f64, u32),
-    F2RR(fn(f64, f64) -> f64, u32, u32, u32),
-    F2AR(fn(f64, f64) -> f64, u32, u32),
-    F2RA(fn(f64, f64) -> f64, u32, u32),
+    F1R(usize, u32, u32),
+    F1A(usize, u32),
+    F2RR(usize, u32, u32, u32),
+    F2AR(usize, u32, u32),
+    F2RA(usize, u32, u32),
     /// `(d, d + 1) = sin_cos(operand)`; the accumulator keeps the sine.
     SinCosR(u32, u32),
     SinCosA(u32),
@@ -240,13 +242,13 @@ impl Builder {
                         if *name == "sin" { s } else { s + 1 }
                     }
                     ("pow", _, &[a, b]) => self.binary(Bin::Pow, a, b),
-                    (_, Some(Fun::One(f)), &[a]) => match constants {
-                        Some(c) => self.constant(f(c[0])),
-                        None => self.node(Key::Call(name, a, u32::MAX), &[a], Node::F1(f, a)),
+                    (_, Some(Fun::One(k)), &[a]) => match constants {
+                        Some(c) => self.constant((ONE[k].f)(c[0])),
+                        None => self.node(Key::Call(name, a, u32::MAX), &[a], Node::F1(k, a)),
                     },
-                    (_, Some(Fun::Two(f)), &[a, b]) => match constants {
-                        Some(c) => self.constant(f(c[0], c[1])),
-                        None => self.node(Key::Call(name, a, b), &[a, b], Node::F2(f, a, b)),
+                    (_, Some(Fun::Two(k)), &[a, b]) => match constants {
+                        Some(c) => self.constant((TWO[k].f)(c[0], c[1])),
+                        None => self.node(Key::Call(name, a, b), &[a, b], Node::F2(k, a, b)),
                     },
                     // The parser checked every call's function and arity.
                     _ => self.constant(f64::NAN),
@@ -362,7 +364,8 @@ impl Builder {
                 self.emit(&order)
             })
             .collect();
-        Program { image, prepare, programs }
+        let roots = lists.iter().map(|l| l.to_vec()).collect();
+        Program { image, prepare, programs, roots }
     }
 }
 
@@ -373,6 +376,8 @@ pub struct Program {
     image: Vec<f64>,
     prepare: Vec<Ins>,
     programs: Vec<Vec<Ins>>,
+    /// Each per-call program's roots, in the order given.
+    roots: Vec<Vec<NodeId>>,
 }
 
 impl Program {
@@ -401,6 +406,107 @@ impl Program {
     /// Instructions run once per run.
     pub fn prepared(&self) -> usize {
         self.prepare.len()
+    }
+}
+
+impl Program {
+    /// The per-call programs `which` as C99, one function each, `void qfi_pK(double t, const
+    /// double *x, const double *u, double *out, const double *r, F1 f1, F2 f2, SC sc)`: the
+    /// varying inputs read from `t`, `x` and `u` as `inputs` maps their nodes (to `t`, `x[i]`,
+    /// `u[i]`), everything fixed within a run from the prepared register file `r` (read only),
+    /// and program K's roots written to `out` in order. Every operation is one statement on a
+    /// local (no reassociation: C evaluates what is written): `+ − · /`, negation, comparisons
+    /// and `and` / `or` inline, every function through the tables of `expr::ONE` and `TWO`'s C
+    /// wrappers of the same Rust code, `sin`-`cos` through `sc`. With FP contraction off it
+    /// computes the interpreter's bits.
+    pub fn c_source(&self, which: &[usize], inputs: &[(NodeId, String)]) -> String {
+        let mut s = String::from(
+            "/* A qfi plant model, generated. */\ntypedef double (*qfi_f1)(double);\ntypedef double (*qfi_f2)(double, double);\ntypedef void (*qfi_sc)(double, double *, double *);\n",
+        );
+        let input: std::collections::HashMap<u32, &str> = inputs.iter().map(|(n, e)| (*n, e.as_str())).collect();
+        for &k in which {
+            s += &format!(
+                "\nvoid qfi_p{k}(double t, const double *restrict x, const double *restrict u, double *restrict out, const double *restrict r, const qfi_f1 *f1, const qfi_f2 *f2, qfi_sc sc) {{\n    (void)t; (void)x; (void)u; (void)f1; (void)f2; (void)sc;\n"
+            );
+            let mut local = std::collections::HashSet::new();
+            let mut prev = 0u32;
+            let reg = |local: &std::collections::HashSet<u32>, a: u32| match input.get(&a) {
+                _ if local.contains(&a) => format!("v{a}"),
+                Some(e) => e.to_string(),
+                None => format!("r[{a}]"),
+            };
+            for ins in &self.programs[k] {
+                let acc = format!("v{prev}");
+                let r = |a: u32| reg(&local, a);
+                let (d, expr) = match *ins {
+                    Ins::AddRR(a, b, d) => (d, format!("{} + {}", r(a), r(b))),
+                    Ins::AddAR(b, d) => (d, format!("{acc} + {}", r(b))),
+                    Ins::SubRR(a, b, d) => (d, format!("{} - {}", r(a), r(b))),
+                    Ins::SubAR(b, d) => (d, format!("{acc} - {}", r(b))),
+                    Ins::SubRA(a, d) => (d, format!("{} - {acc}", r(a))),
+                    Ins::MulRR(a, b, d) => (d, format!("{} * {}", r(a), r(b))),
+                    Ins::MulAR(b, d) => (d, format!("{acc} * {}", r(b))),
+                    Ins::DivRR(a, b, d) => (d, format!("{} / {}", r(a), r(b))),
+                    Ins::DivAR(b, d) => (d, format!("{acc} / {}", r(b))),
+                    Ins::DivRA(a, d) => (d, format!("{} / {acc}", r(a))),
+                    Ins::BinRR(op, a, b, d) => (d, c_bin(op, &r(a), &r(b))),
+                    Ins::BinAR(op, b, d) => (d, c_bin(op, &acc, &r(b))),
+                    Ins::BinRA(op, a, d) => (d, c_bin(op, &r(a), &acc)),
+                    Ins::NegR(a, d) => (d, format!("-{}", r(a))),
+                    Ins::NegA(d) => (d, format!("-{acc}")),
+                    Ins::NotR(a, d) => (d, format!("({} == 0.0 ? 1.0 : 0.0)", r(a))),
+                    Ins::NotA(d) => (d, format!("({acc} == 0.0 ? 1.0 : 0.0)")),
+                    Ins::F1R(f, a, d) => (d, format!("f1[{f}]({})", r(a))),
+                    Ins::F1A(f, d) => (d, format!("f1[{f}]({acc})")),
+                    Ins::F2RR(f, a, b, d) => (d, format!("f2[{f}]({}, {})", r(a), r(b))),
+                    Ins::F2AR(f, b, d) => (d, format!("f2[{f}]({acc}, {})", r(b))),
+                    Ins::F2RA(f, a, d) => (d, format!("f2[{f}]({}, {acc})", r(a))),
+                    Ins::SinCosR(..) | Ins::SinCosA(..) => {
+                        let (x, d) = match *ins {
+                            Ins::SinCosR(a, d) => (r(a), d),
+                            Ins::SinCosA(d) => (acc.clone(), d),
+                            _ => unreachable!("matched above"),
+                        };
+                        s += &format!("    double v{d}, v{}; sc({x}, &v{d}, &v{});\n", d + 1, d + 1);
+                        local.extend([d, d + 1]);
+                        prev = d;
+                        continue;
+                    }
+                };
+                s += &format!("    const double v{d} = {expr};\n");
+                local.insert(d);
+                prev = d;
+            }
+            for (i, &root) in self.roots[k].iter().enumerate() {
+                s += &format!("    out[{i}] = {};\n", reg(&local, root));
+            }
+            s += "}\n";
+        }
+        s
+    }
+
+    /// The number of per-call programs.
+    pub fn programs(&self) -> usize {
+        self.programs.len()
+    }
+
+    /// The register file's length.
+    pub fn registers_len(&self) -> usize {
+        self.image.len()
+    }
+}
+
+/// A binary operation other than `+ − · /` as C.
+fn c_bin(op: Bin, a: &str, b: &str) -> String {
+    match op {
+        Bin::Add => format!("{a} + {b}"),
+        Bin::Sub => format!("{a} - {b}"),
+        Bin::Mul => format!("{a} * {b}"),
+        Bin::Div => format!("{a} / {b}"),
+        Bin::Rem => format!("f2[{}]({a}, {b})", super::expr::two("fmod")),
+        Bin::Pow => format!("f2[{}]({a}, {b})", super::expr::two("pow")),
+        Bin::And => format!("(({a}) != 0.0 && ({b}) != 0.0 ? 1.0 : 0.0)"),
+        Bin::Or => format!("(({a}) != 0.0 || ({b}) != 0.0 ? 1.0 : 0.0)"),
     }
 }
 
@@ -489,23 +595,23 @@ fn run(program: &[Ins], r: &mut [f64], len: usize) {
                 d
             }
             Ins::F1R(f, a, d) => {
-                acc = f(get(a));
+                acc = (ONE[f].f)(get(a));
                 d
             }
             Ins::F1A(f, d) => {
-                acc = f(acc);
+                acc = (ONE[f].f)(acc);
                 d
             }
             Ins::F2RR(f, a, b, d) => {
-                acc = f(get(a), get(b));
+                acc = (TWO[f].f)(get(a), get(b));
                 d
             }
             Ins::F2AR(f, b, d) => {
-                acc = f(acc, get(b));
+                acc = (TWO[f].f)(acc, get(b));
                 d
             }
             Ins::F2RA(f, a, d) => {
-                acc = f(get(a), acc);
+                acc = (TWO[f].f)(get(a), acc);
                 d
             }
             Ins::SinCosR(a, d) => {

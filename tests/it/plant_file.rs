@@ -427,3 +427,55 @@ fn a_file_plant_reaches_every_command() {
     let o = qfi(&["simulate", "--plant", &plant, "--controller", &spec, "--chain", "kb/manipulator/arm7.json"]);
     assert!(stderr(&o).contains("--chain: only for --plant manipulator"), "{}", stderr(&o));
 }
+
+/// A plant reading every function and operator of the grammar, bounded so that it runs.
+const EVERY_FUNCTION: &str = r#"{"format": "qfi-plant", "version": 1, "name": "every-function",
+  "parameters": {"a": 0.3, "u_max": 2},
+  "states": {"x": 0.2, "v": 0.1},
+  "input": {"name": "u", "limit": "u_max"},
+  "disturbance": {"name": "w"},
+  "define": {
+    "s": "abs(x) + fabs(v) + acos(tanh(x)) + asin(tanh(v)) + atan(x) + ceil(x) + cos(x) + cosh(tanh(v)) + exp(tanh(x))",
+    "q": "floor(v) + log(1 + x*x) + log10(2 + v*v) + log1p(x*x) + expm1(tanh(v)) + round(3*x) + sin(v) + sinh(tanh(x)) + sqrt(1 + v*v)",
+    "p": "tan(tanh(x)) + acosh(1 + x*x) + asinh(v) + atanh(tanh(x)/2) + sign(v) + atan2(x, v) + pow(1 + x*x, a) + fmod(v, 0.7)",
+    "c": "min(x, v) + max(x, v) + gt(x, v) + ge(x, v) + eq(x, v) + neq(x, v) + le(x, v) + lt(x, v) + (gt(x, 0) and lt(v, 0)) + (x or v) + !x + x % 0.3 + (1 + x*x)^a - -v"
+  },
+  "derivatives": {"x": "v", "v": "-4*x - v + 0.01*(s + q + p + c) + u + w + 0*t"},
+  "output": {"signal": "x"},
+  "failure": "gt(abs(x), 5)",
+  "entropy": {"all": "v*v"},
+  "situations": [{"name": "A", "role": "nominal", "disturbance": {"kind": "uniform", "low": -1, "high": 1}, "sensor_noise": 0.01, "duration": 5, "dt": 0.001, "ts": 0.01}]}"#;
+
+#[test]
+fn native_code_and_the_interpreter_give_the_same_bits() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, text) in [("every.json", EVERY_FUNCTION), ("pendulum.json", PENDULUM)] {
+        let plant = write(dir.path(), name, text);
+        let run = |native: &str, out: &str| {
+            let out = dir.path().join(out);
+            let o = std::process::Command::new(env!("CARGO_BIN_EXE_qfi"))
+                .args(["simulate", "--plant", &plant, "--controller", "pid:20,2,1", "--json", "--out"])
+                .arg(&out)
+                .env("QFI_NATIVE", native)
+                .current_dir(env!("CARGO_MANIFEST_DIR"))
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", stderr(&o));
+            (stdout(&o), std::fs::read_to_string(out).unwrap())
+        };
+        let (native, interpreted) = (run("1", "n.csv"), run("0", "i.csv"));
+        assert!(native.1.lines().count() > 400, "{name}: {}", native.1.lines().count());
+        assert_eq!(native, interpreted, "{name}");
+    }
+    // When the host has a C compiler, the model runs as native code, and says so.
+    let has_cc = std::process::Command::new(std::env::var("CC").unwrap_or_else(|_| "cc".into()))
+        .arg("--version")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    let shown = ok(&["plant", "show", &write(dir.path(), "every.json", EVERY_FUNCTION)]);
+    if has_cc {
+        assert!(shown.contains("runs as native code"), "{shown}");
+    } else {
+        assert!(shown.contains("interpreted ("), "{shown}");
+    }
+}

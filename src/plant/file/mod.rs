@@ -31,7 +31,9 @@ use json::{Document, Json, Problem, Problems, Reader};
 
 use super::Plant;
 use super::expr::ExprError;
+use super::native::{Inputs, Native, Shape};
 use super::tape::{Builder, NodeId, Program};
+use std::sync::{Arc, OnceLock};
 
 /// The format tag of a plant file.
 pub const FORMAT: &str = "qfi-plant";
@@ -139,6 +141,8 @@ pub struct PlantModel {
     document: Document,
     program: Program,
     layout: Layout,
+    /// The native form, built on the first run (shared by the model's clones).
+    native: Arc<OnceLock<Result<Native, String>>>,
 }
 
 impl std::fmt::Debug for PlantModel {
@@ -295,14 +299,50 @@ impl PlantModel {
         self.states.iter().position(|s| s.name == name)
     }
 
-    /// The plant for one run with these parameter values (in order).
+    /// The plant for one run with these parameter values (in order): native code when the
+    /// host can compile it ([`PlantModel::native`]), else the interpreter; the same bits.
     pub fn plant(&self, params: &[f64]) -> FilePlant<'_> {
+        let native = self.native().ok();
+        FilePlant { native, ..self.interpreted(params) }
+    }
+
+    /// The varying inputs as the native code reads them, and per program the lengths of `x`,
+    /// `u` and `out`.
+    fn native_signature(&self) -> (Inputs, [Shape; 2]) {
+        let l = &self.layout;
+        let mut inputs = vec![(l.t, "t".to_string()), (l.u, "u[0]".to_string())];
+        inputs.extend(l.states.iter().enumerate().map(|(i, &n)| (n, format!("x[{i}]"))));
+        inputs.extend(l.d.map(|d| (d, "u[1]".to_string())));
+        let (nx, nu) = (l.states.len(), 1 + usize::from(l.d.is_some()));
+        let observed = 2 + usize::from(l.failure.is_some());
+        (inputs, [(nx, nu, l.derivatives.len() + l.entropy.len()), (nx, 0, observed)])
+    }
+
+    /// The plant for one run evaluated by the interpreter.
+    pub fn interpreted(&self, params: &[f64]) -> FilePlant<'_> {
         let mut regs = self.program.registers();
         for (&slot, &v) in self.layout.params.iter().zip(params) {
             regs[slot as usize] = v;
         }
         self.program.prepare(&mut regs);
-        FilePlant { model: self, regs: RefCell::new(regs) }
+        FilePlant { model: self, scratch: RefCell::new(regs.clone()), regs, native: None }
+    }
+
+    /// The native form of the model's programs, compiled on first use ([`super::native`]),
+    /// or why there is none (no C compiler, `QFI_NATIVE=0`).
+    pub fn native(&self) -> Result<&Native, &str> {
+        self.native
+            .get_or_init(|| {
+                let (inputs, shapes) = self.native_signature();
+                Native::build(&self.program, &[DERIVATIVE, OBSERVE], &inputs, &shapes)
+            })
+            .as_ref()
+            .map_err(String::as_str)
+    }
+
+    /// The C the native form is compiled from.
+    pub fn c_source(&self) -> String {
+        self.program.c_source(&[DERIVATIVE, OBSERVE], &self.native_signature().0)
     }
 
     /// Instructions one derivative evaluation runs, and those run once per run.
@@ -313,8 +353,8 @@ impl PlantModel {
     /// What is not finite (or out of range) at `init` with `params`, `u = 0`, no disturbance,
     /// `t = 0`: one message per expression, in the file's order, each naming its path.
     pub fn problems_at(&self, params: &[f64], init: &[f64]) -> Vec<(String, String)> {
-        let plant = self.plant(params);
-        let mut r = plant.regs.borrow_mut();
+        let plant = self.interpreted(params);
+        let mut r = plant.scratch.borrow_mut();
         r[self.layout.t as usize] = 0.0;
         for (&slot, &v) in self.layout.states.iter().zip(init) {
             r[slot as usize] = v;
@@ -834,6 +874,7 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
         document: r.doc.clone(),
         program,
         layout,
+        native: Arc::new(OnceLock::new()),
     };
     for (path, message) in model.problems_at(&model.defaults(), &model.initial()) {
         r.problem(&path, message);
@@ -870,7 +911,11 @@ fn show(j: &Json) -> String {
 #[derive(Debug)]
 pub struct FilePlant<'m> {
     model: &'m PlantModel,
-    regs: RefCell<Vec<f64>>,
+    /// The register file with the run's parameters and what is computed from them alone.
+    regs: Vec<f64>,
+    /// The interpreter's working copy of it.
+    scratch: RefCell<Vec<f64>>,
+    native: Option<&'m Native>,
 }
 
 /// What the plant's output does at a state.
@@ -885,14 +930,19 @@ pub struct Observation {
 impl FilePlant<'_> {
     /// |u| ≤ this.
     pub fn limit(&self) -> f64 {
-        self.regs.borrow()[self.model.layout.limit as usize]
+        self.regs[self.model.layout.limit as usize]
     }
 
     /// The output, set-point and failure at time `t` and state `x`.
     #[inline]
     pub fn observe(&self, t: f64, x: &[f64]) -> Observation {
         let l = &self.model.layout;
-        let mut r = self.regs.borrow_mut();
+        if let Some(n) = self.native {
+            let mut out = [0.0; 3];
+            n.run(1, t, x, &[], &mut out, &self.regs);
+            return Observation { output: out[0], set_point: out[1], failed: l.failure.is_some() && out[2] != 0.0 };
+        }
+        let mut r = self.scratch.borrow_mut();
         r[l.t as usize] = t;
         for (&slot, &v) in l.states.iter().zip(x) {
             r[slot as usize] = v;
@@ -921,8 +971,12 @@ impl Plant for FilePlant<'_> {
 
     #[inline]
     fn derivative(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
+        if let Some(n) = self.native {
+            n.run(0, t, x, u, dx, &self.regs);
+            return;
+        }
         let l = &self.model.layout;
-        let mut r = self.regs.borrow_mut();
+        let mut r = self.scratch.borrow_mut();
         r[l.t as usize] = t;
         for (&slot, &v) in l.states.iter().zip(x) {
             r[slot as usize] = v;
