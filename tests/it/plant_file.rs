@@ -479,3 +479,29 @@ fn native_code_and_the_interpreter_give_the_same_bits() {
         assert!(shown.contains("interpreted ("), "{shown}");
     }
 }
+
+#[test]
+fn the_ball_and_beams_design_gives_the_readmes_test_rows() {
+    // README "A whole design on a plant of your own": T1 over the 200 seeds from 100001.
+    let d = "examples/plants/ballbeam";
+    let q = format!("qfi:{d}/kb1.json,{d}/kb2.json@{d}/qfi.json");
+    let (mean, pid) = (format!("mean-gains:{q}"), format!("pid:{d}/pid-b1b2.json"));
+    let json = ok(&[
+        "report",
+        "--plant",
+        "examples/plants/ballbeam.json",
+        "--situations",
+        "T1",
+        "--controllers",
+        &q,
+        &mean,
+        &pid,
+        "--json",
+        "--quiet",
+    ]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let rows = v["rows"].as_array().unwrap();
+    let failures: Vec<u64> = rows.iter().map(|r| r["failures"].as_u64().unwrap()).collect();
+    assert_eq!(failures, [60, 22, 200], "{json}");
+    assert!(rows.iter().all(|r| r["seeds"] == 200));
+}
