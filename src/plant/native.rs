@@ -27,6 +27,10 @@ type CProgram = unsafe extern "C" fn(
     SinCos,
 );
 
+/// The longest per-call program compiled to native code: a C compiler's time grows faster
+/// than a function's length; the interpreter takes longer ones.
+pub const MAX_NATIVE: usize = 20_000;
+
 /// A program's array lengths: of `x` and `u` it reads and of `out` it writes.
 pub type Shape = (usize, usize, usize);
 
@@ -115,6 +119,10 @@ impl Native {
     ) -> Result<Native, String> {
         if std::env::var_os("QFI_NATIVE").is_some_and(|v| v == "0") {
             return Err("QFI_NATIVE=0".into());
+        }
+        let longest = which.iter().map(|&k| program.len(k)).max().unwrap_or(0);
+        if longest > MAX_NATIVE {
+            return Err(format!("{longest} operations a call, over the {MAX_NATIVE} compiled to native code"));
         }
         let dir = private_dir().map_err(|e| format!("no private directory: {e}"))?;
         let result = Native::build_in(&dir, &program.c_source(which, inputs), which, program.registers_len());

@@ -132,6 +132,16 @@ impl Builder {
         self.push(Node::Input, class)
     }
 
+    /// The number of nodes so far.
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Whether there is no node.
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
     /// The classes of varying input node `n` reads (0: fixed within a run).
     pub fn reads(&self, n: NodeId) -> u32 {
         self.reads[n as usize]

@@ -505,3 +505,38 @@ fn the_ball_and_beams_design_gives_the_readmes_test_rows() {
     assert_eq!(failures, [60, 22, 200], "{json}");
     assert!(rows.iter().all(|r| r["seeds"] == 200));
 }
+
+#[test]
+fn plant_files_past_the_limits_are_refused_with_one_line_not_a_long_wait() {
+    let dir = tempfile::tempdir().unwrap();
+    let plant = |parameters: String, define: String, derivative: &str| {
+        format!(
+            r#"{{"format": "qfi-plant", "version": 1, "name": "big", "parameters": {{{parameters}}},
+              "states": {{"x": 0}}, "input": {{"name": "u", "limit": 1}}, "define": {{{define}}},
+              "derivatives": {{"x": "{derivative}"}}, "output": {{"signal": "x"}},
+              "situations": [{{"name": "A", "role": "nominal", "duration": 1, "dt": 0.01, "ts": 0.01}}]}}"#
+        )
+    };
+    // 20,000 parameters: over the 10,000 a file may declare.
+    let many: Vec<String> = (0..20_000).map(|i| format!("\"p{i}\": {i}")).collect();
+    let path = write(dir.path(), "many.json", &plant(many.join(", "), String::new(), "-x + u"));
+    let o = qfi(&["plant", "check", &path]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("20000 parameters, over the limit of 10000"), "{}", stderr(&o));
+    // 200 definitions of 750 operations each (constants of their own, so that none is shared):
+    // over the 100,000 operations a model may make.
+    let long = |j: usize| (0..250).map(|i| format!("x*{j}.{i} + ")).collect::<String>() + "x";
+    let defs: Vec<String> = (0..200).map(|j| format!("\"d{j}\": \"{}\"", long(j))).collect();
+    let path = write(dir.path(), "long.json", &plant(String::new(), defs.join(", "), "d199 - x + u"));
+    let o = qfi(&["plant", "check", &path]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("operations, over the limit"), "{}", stderr(&o));
+    // 9,000 names, 500 of them misspelt in one expression: the problems stop at 100 lines.
+    let names: Vec<String> = (0..9_000).map(|i| format!("\"name{i}\": 1")).collect();
+    let wrong: String = (0..500).map(|i| format!("nome{i} + ")).collect::<String>() + "x";
+    let path = write(dir.path(), "wrong.json", &plant(names.join(", "), String::new(), &wrong));
+    let o = qfi(&["plant", "check", &path]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.lines().count() <= 101 && e.contains("unknown symbol `nome0` (did you mean `name0`?)"), "{e}");
+}

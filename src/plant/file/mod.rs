@@ -43,6 +43,17 @@ pub const VERSION: u32 = 1;
 /// Most states, parameters, definitions or entropy terms a plant file declares.
 pub const MAX_SYMBOLS: usize = 10_000;
 
+/// Most operations (nodes of the compiled graph, inputs and constants included) a model
+/// makes: a hundred times a large model's, and what every check of every situation evaluates
+/// in well under a second.
+pub const MAX_OPERATIONS: usize = 100_000;
+
+/// Most situations a plant file declares.
+pub const MAX_SITUATIONS: usize = 1000;
+
+/// Most problems one reading reports (the rest would repeat them).
+pub const MAX_PROBLEMS: usize = 100;
+
 /// A parameter: a number fixed within a run, which a situation may set (`plant.NAME=`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Parameter {
@@ -442,7 +453,9 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
     };
     let description = f.get("description").and_then(|j| r.string(j, "description")).unwrap_or_default();
     let mut declared: Vec<Declared> = Vec::new();
-    let mut declare = |r: &mut Reader<'_>, name: &str, kind: Kind, index: usize, path: &str, occurrence: usize| {
+    // Each name's place in `declared`: a lookup per name a file mentions, not a search.
+    let mut index: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
+    let mut declare = |r: &mut Reader<'_>, name: &str, kind: Kind, position: usize, path: &str, occurrence: usize| {
         if !is_identifier(name) {
             r.problem_at(
                 path,
@@ -452,7 +465,7 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
         } else if let Some(why) = reserved(name) {
             r.problem_at(path, occurrence, format!("`{name}` {why}"));
         }
-        if let Some(first) = declared.iter().find(|d| d.name == name) {
+        if let Some(first) = index.get(name).map(|&i| &declared[i]) {
             let at = r.line(&first.path).map_or(String::new(), |l| format!(" at line {l}"));
             r.problem_at(
                 path,
@@ -460,7 +473,8 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
                 format!("`{name}` is declared twice (first as {}{at})", first.kind.as_str()),
             );
         } else {
-            declared.push(Declared { name: name.to_string(), kind, index, path: path.to_string() });
+            index.insert(name.to_string(), declared.len());
+            declared.push(Declared { name: name.to_string(), kind, index: position, path: path.to_string() });
         }
     };
 
@@ -635,7 +649,7 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
         Some(j) => {
             for (k, v, path, occurrence) in r.members(j, "derivatives") {
                 let Some(text) = r.string(v, &path) else { continue };
-                match declared.iter().find(|d| d.name == k) {
+                match index.get(k).map(|&i| &declared[i]) {
                     Some(d) if d.kind == Kind::State => {
                         if derivatives[d.index].is_some() {
                             r.problem_at(&path, occurrence, format!("a second derivative for state `{k}`"));
@@ -710,6 +724,9 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
     }
     let mut situations = Vec::new();
     match f.get("situations") {
+        Some(Json::Arr(list)) if list.len() > MAX_SITUATIONS => {
+            r.problem("situations", format!("{} situations, over the limit of {MAX_SITUATIONS}", list.len()))
+        }
         Some(Json::Arr(list)) if !list.is_empty() => {
             for (i, s) in list.iter().enumerate() {
                 situations.push((s.clone(), format!("situations[{}]", i + 1)));
@@ -747,7 +764,7 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
         if name == "t" {
             return Some(t);
         }
-        let d_ = declared.iter().find(|x| x.name == name)?;
+        let d_ = &declared[*index.get(name)?];
         match d_.kind {
             Kind::Parameter => Some(param_slots[d_.index]),
             Kind::State => Some(state_slots[d_.index]),
@@ -767,7 +784,10 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
         let mut unknown = Vec::new();
         let n = b.expr(&expr, &|name| lookup(name, defined), &mut unknown);
         for name in unknown {
-            let later = declared.iter().find(|x| x.name == name && x.kind == Kind::Definition);
+            if r.problems.len() >= MAX_PROBLEMS {
+                break;
+            }
+            let later = index.get(&name).map(|&i| &declared[i]).filter(|x| x.kind == Kind::Definition);
             let message = match later {
                 Some(x) => format!(
                     "`{name}` is defined below{} (a definition may use only those above it)",
@@ -790,6 +810,16 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
     for def in &definitions {
         let n = compile(r, &mut b, &def.text, &format!("define.{}", def.name), &define_slots);
         define_slots.push(n);
+        if b.len() > MAX_OPERATIONS || r.problems.len() >= MAX_PROBLEMS {
+            break;
+        }
+    }
+    if b.len() > MAX_OPERATIONS {
+        r.problem("define", format!("the definitions make more than {MAX_OPERATIONS} operations, over the limit"));
+        return None;
+    }
+    if r.problems.len() >= MAX_PROBLEMS {
+        return None;
     }
     let all = &define_slots;
     let derivative_slots: Vec<NodeId> =
@@ -800,6 +830,13 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
     let set_point_slot = compile(r, &mut b, &output.set_point, "output.set_point", all);
     let failure_slot = failure.as_ref().map(|text| compile(r, &mut b, text, "failure", all));
     let limit_slot = compile(r, &mut b, &limit, "input.limit", all);
+    if b.len() > MAX_OPERATIONS {
+        r.problem(
+            "",
+            format!("the model's expressions make {} operations, over the limit of {MAX_OPERATIONS}", b.len()),
+        );
+        return None;
+    }
     // What each may read.
     let (input_name, d_name) = (input.name.clone(), disturbance.as_ref().map_or(String::new(), |s| s.name.clone()));
     let signals = |reads: u32| -> String {
