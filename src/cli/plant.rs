@@ -57,11 +57,6 @@ pub fn plant_id(name: &str) -> Result<PlantId, CliError> {
 /// Parses `--plant` for a command of the cart-pole's loop only (the cart-pole in either form,
 /// or the wheeled robot, whose situations carry their own plant): its model.
 pub fn plant_model(name: &str) -> Result<(PlantName, CartPoleModel), CliError> {
-    if name.ends_with(".json") {
-        return Err(CliError::bad(format!(
-            "--plant {name}: a plant file is not for this command (expected cartpole, cartpole-physical or wip)"
-        )));
-    }
     let plant = plant_name(name)?;
     let model = plant.model().ok_or_else(|| {
         CliError::bad(format!("--plant {plant}: not for this command (expected cartpole, cartpole-physical or wip)"))

@@ -8,8 +8,9 @@ use clap::Args;
 use serde_json::json;
 
 use super::{CliError, emit};
-use qfi::link::robot::{Faults, RobotOptions, run_robot};
+use qfi::link::robot::{Faults, RobotOptions, RobotPlant, run_robot};
 use qfi::link::transport::{self, DEFAULT_BAUD};
+use qfi::sim::plant_name::PlantId;
 
 #[derive(Debug, Args)]
 pub struct RobotArgs {
@@ -22,8 +23,9 @@ pub struct RobotArgs {
     /// Line speed of --port, and of the wire timing with --wire.
     #[arg(long, default_value_t = DEFAULT_BAUD)]
     pub baud: u32,
-    /// Plant: cartpole (the paper's equations), cartpole-physical, or wip (the inverted-pendulum
-    /// robot of Benchmarks 2–3).
+    /// Plant: cartpole (the paper's equations), cartpole-physical, wip (the inverted-pendulum
+    /// robot of Benchmarks 2–3), or a plant FILE.json (its one sensor: the measured error,
+    /// output − set-point).
     #[arg(long, default_value = "cartpole")]
     pub plant: String,
     /// Situation: S0..S4 (cart-pole), R1..R3 (robot) or a FILE.json: the robot's world
@@ -85,10 +87,20 @@ fn rate(name: &str, v: f64) -> Result<f64, CliError> {
 }
 
 pub fn run(a: RobotArgs) -> Result<(), CliError> {
-    let (plant, model) = super::plant::plant_model(&a.plant)?;
-    let name = a.situation.clone().unwrap_or_else(|| plant.default_situation().into());
-    let situation = super::plant::situation(&name, &a.set)?;
-    super::plant::check_cartpole_plant(plant, &situation)?;
+    let (robot_plant, robot_name) = if a.plant.ends_with(".json") {
+        // A plant read from a file, in one of its situations (or a situation file of it).
+        let id = super::plant::plant_id(&a.plant)?;
+        let PlantId::File(l) = &id else { unreachable!("a name ending in .json is a plant file") };
+        let name = a.situation.clone().unwrap_or_else(|| id.default_situation());
+        let s = super::plant::load_situation(&id, &**l, "--situation", &name, &a.set, None)?;
+        (RobotPlant::File(Box::new(s)), l.model().name.clone())
+    } else {
+        let (plant, model) = super::plant::plant_model(&a.plant)?;
+        let name = a.situation.clone().unwrap_or_else(|| plant.default_situation().into());
+        let situation = super::plant::situation(&name, &a.set)?;
+        super::plant::check_cartpole_plant(plant, &situation)?;
+        (RobotPlant::Balance { situation: Box::new(situation), model }, a.plant.clone())
+    };
     let bauds = qfi::link::robot::BAUD_RANGE;
     if !bauds.contains(&a.baud) {
         return Err(CliError::bad(format!(
@@ -105,9 +117,8 @@ pub fn run(a: RobotArgs) -> Result<(), CliError> {
         None => Duration::from_secs(1),
     };
     let o = RobotOptions {
-        name: a.plant.clone(),
-        situation,
-        model,
+        name: robot_name,
+        plant: robot_plant,
         seed: a.seed,
         fast: a.fast,
         wire_baud: a.wire.then_some(a.baud),
@@ -156,7 +167,7 @@ pub fn run(a: RobotArgs) -> Result<(), CliError> {
         let mut v = serde_json::to_value(&stats).unwrap_or_default();
         v["port"] = json!(path);
         v["plant"] = json!(a.plant);
-        v["situation"] = json!(o.situation.name);
+        v["situation"] = json!(o.plant.situation_name());
         emit(None, &format!("{v}\n"))
     } else {
         emit(

@@ -38,6 +38,7 @@ use super::transport::{LineLink, Received, Transport};
 use crate::control::{Controller, FixedGains, Gains, PidController};
 use crate::plant::cartpole::{DTHETA, DZ, THETA, Z};
 use crate::plant::{AnyPlant, CartPoleModel, Rk4};
+use crate::sim::file_plant::{FileMetrics, FileRig, FileSituation};
 use crate::sim::{BalanceMetrics, BalanceSituation, Failure, Rig};
 
 /// The `ERR` code of a plant failure (the text says which).
@@ -60,12 +61,164 @@ pub struct Faults {
     pub seed: u64,
 }
 
+/// The plant a robot's firmware drives: a balancing plant (the cart-pole in either form, the
+/// wheeled robot) in its situation, sending `θ, θ̇, z, ż`; or a plant read from a file in one of
+/// its situations, sending its measured error (output − set-point).
+#[derive(Debug, Clone)]
+pub enum RobotPlant {
+    Balance { situation: Box<BalanceSituation>, model: CartPoleModel },
+    File(Box<FileSituation>),
+}
+
+impl RobotPlant {
+    /// The control period (s).
+    pub fn ts(&self) -> f64 {
+        match self {
+            RobotPlant::Balance { situation, .. } => situation.ts,
+            RobotPlant::File(s) => s.ts,
+        }
+    }
+
+    /// The situation's name.
+    pub fn situation_name(&self) -> &str {
+        match self {
+            RobotPlant::Balance { situation, .. } => &situation.name,
+            RobotPlant::File(s) => &s.name,
+        }
+    }
+
+    fn u_max(&self) -> f64 {
+        match self {
+            RobotPlant::Balance { situation, .. } => situation.plant.u_max(),
+            RobotPlant::File(s) => s.u_max(),
+        }
+    }
+
+    fn check(&self) -> Result<(), crate::sim::situation::SituationError> {
+        match self {
+            RobotPlant::Balance { situation, .. } => situation.check(),
+            // Checked when it was read, and by every `set`.
+            RobotPlant::File(_) => Ok(()),
+        }
+    }
+
+    /// `KEY=VALUE` on the situation (a `RESET` parameter).
+    fn set(&mut self, assignment: &str) -> Result<(), String> {
+        match self {
+            RobotPlant::Balance { situation, .. } => situation.set(assignment),
+            RobotPlant::File(s) => s.set(assignment),
+        }
+        .map_err(|e| e.to_string())
+    }
+
+    fn sensors(&self) -> usize {
+        match self {
+            RobotPlant::Balance { .. } => 4,
+            RobotPlant::File(_) => 1,
+        }
+    }
+
+    /// The per-cycle log's columns.
+    pub fn log_columns(&self) -> String {
+        match self {
+            RobotPlant::Balance { .. } => LOG_COLUMNS.to_string(),
+            RobotPlant::File(s) => {
+                let states: Vec<&str> = s.model().states.iter().map(|x| x.name.as_str()).collect();
+                format!("session,episode,seq,t,{},y_error,sent,u,source", states.join(","))
+            }
+        }
+    }
+}
+
+/// An episode's metrics, measured on the true plant: the balancing plants' or a file plant's.
+#[derive(Debug, Clone, Serialize)]
+#[serde(untagged)]
+pub enum EpisodeMetrics {
+    Balance(BalanceMetrics),
+    File(FileMetrics),
+}
+
+/// A plant in its situation, stepped a sample at a time by the emulator.
+trait Bench {
+    fn sample(&self) -> usize;
+    fn time(&self) -> f64;
+    /// This sample's measurement (call once per sample).
+    fn measure(&mut self) -> Vec<f64>;
+    fn saturate(&mut self, u: f64) -> f64;
+    /// Holds `u` over the sample; the failure's text when the run ended in it.
+    fn step(&mut self, u: f64) -> Option<&'static str>;
+    /// The true state as the log writes it.
+    fn state_row(&self) -> Vec<f64>;
+    /// The episode's metrics; the robot does not know the host's controller, so its entropy
+    /// production is NaN (null in JSON): the host reports it.
+    fn metrics(&self) -> EpisodeMetrics;
+}
+
+impl<I: crate::plant::Integrator> Bench for Rig<'_, I> {
+    fn sample(&self) -> usize {
+        Rig::sample(self)
+    }
+    fn time(&self) -> f64 {
+        Rig::time(self)
+    }
+    fn measure(&mut self) -> Vec<f64> {
+        Rig::measure(self).to_vec()
+    }
+    fn saturate(&mut self, u: f64) -> f64 {
+        Rig::saturate(self, u)
+    }
+    fn step(&mut self, u: f64) -> Option<&'static str> {
+        Rig::step(self, u).map(|f| match f {
+            Failure::PoleFell => "pole_fell",
+            Failure::Diverged => "diverged",
+        })
+    }
+    fn state_row(&self) -> Vec<f64> {
+        let x = self.state();
+        vec![x[THETA], x[DTHETA], x[Z], x[DZ]]
+    }
+    fn metrics(&self) -> EpisodeMetrics {
+        let mut m = self.finish().0;
+        m.entropy_controller = f64::NAN;
+        EpisodeMetrics::Balance(m)
+    }
+}
+
+impl Bench for FileRig<'_> {
+    fn sample(&self) -> usize {
+        FileRig::sample(self)
+    }
+    fn time(&self) -> f64 {
+        FileRig::time(self)
+    }
+    fn measure(&mut self) -> Vec<f64> {
+        vec![FileRig::measure(self)]
+    }
+    fn saturate(&mut self, u: f64) -> f64 {
+        FileRig::saturate(self, u)
+    }
+    fn step(&mut self, u: f64) -> Option<&'static str> {
+        FileRig::step(self, u).map(|f| match f {
+            crate::sim::file_plant::Failure::Condition => "failed",
+            crate::sim::file_plant::Failure::Diverged => "diverged",
+        })
+    }
+    fn state_row(&self) -> Vec<f64> {
+        let n = self.state().len() - self.situation().model().entropy.len();
+        self.state()[..n].to_vec()
+    }
+    fn metrics(&self) -> EpisodeMetrics {
+        let mut m = self.finish().0;
+        m.entropy_controller = f64::NAN;
+        EpisodeMetrics::File(m)
+    }
+}
+
 /// How the emulator runs.
 #[derive(Debug, Clone)]
 pub struct RobotOptions {
     pub name: String,
-    pub situation: BalanceSituation,
-    pub model: CartPoleModel,
+    pub plant: RobotPlant,
     /// Seed of the disturbance and sensor noise (a `RESET seed=N` changes it).
     pub seed: u64,
     pub fast: bool,
@@ -116,7 +269,7 @@ pub struct RobotStats {
     pub bytes_sent: u64,
     pub bytes_received: u64,
     /// The last episode's metrics, measured on the true plant state (DESIGN §3).
-    pub metrics: Option<BalanceMetrics>,
+    pub metrics: Option<EpisodeMetrics>,
     /// Stopped by its interrupt, not by the host or the session count.
     pub interrupted: bool,
 }
@@ -182,14 +335,15 @@ pub fn run_robot<'o, T: Transport>(
     o: &'o RobotOptions,
     log: Option<&'o mut dyn Write>,
 ) -> Result<RobotStats, RobotError> {
-    o.situation.check()?;
-    let period_ms = o.situation.ts * 1000.0;
+    o.plant.check()?;
+    let ts = o.plant.ts();
+    let period_ms = ts * 1000.0;
     if (period_ms - period_ms.round()).abs() > 1e-9 || period_ms.round() < 1.0 {
-        return Err(RobotError::Period(o.situation.ts));
+        return Err(RobotError::Period(ts));
     }
     let mut link = LineLink::new(port);
     // A frame nobody takes within two periods is lost, as on a wire with no one listening.
-    link.set_write_timeout(Duration::from_secs_f64((2.0 * o.situation.ts).max(0.01)));
+    link.set_write_timeout(Duration::from_secs_f64((2.0 * ts).max(0.01)));
     let mut e = Emulator {
         link,
         o,
@@ -202,7 +356,7 @@ pub fn run_robot<'o, T: Transport>(
         rebooted_at: None,
     };
     if let Some(w) = e.log.as_mut() {
-        writeln!(w, "{LOG_COLUMNS}").map_err(RobotError::Log)?;
+        writeln!(w, "{}", o.plant.log_columns()).map_err(RobotError::Log)?;
     }
     let outcome = e.serve();
     e.stats.bytes_sent = e.link.bytes_out;
@@ -221,9 +375,9 @@ impl<T: Transport> Emulator<'_, T> {
         RobotFrame::Hello {
             name: self.o.name.clone(),
             version: env!("CARGO_PKG_VERSION").into(),
-            sensors: 4,
+            sensors: self.o.plant.sensors(),
             actuators: 1,
-            period_ms: (self.o.situation.ts * 1000.0).round() as u32,
+            period_ms: (self.o.plant.ts() * 1000.0).round() as u32,
         }
     }
 
@@ -256,7 +410,7 @@ impl<T: Transport> Emulator<'_, T> {
 
     /// Episodes until `STOP` or a new `HELLO`.
     fn run_session(&mut self) -> io::Result<SessionEnd> {
-        let mut situation = self.o.situation.clone();
+        let mut situation = self.o.plant.clone();
         let mut seed = self.o.seed;
         loop {
             let params = match self.run_episode(&situation, seed)? {
@@ -264,20 +418,20 @@ impl<T: Transport> Emulator<'_, T> {
                 EpisodeEnd::Restart(params) => params,
             };
             // Every RESET starts from the robot's own situation, changed by its parameters.
-            situation = self.o.situation.clone();
+            situation = self.o.plant.clone();
             seed = self.o.seed;
             for (k, v) in params {
                 let applied = if k == "seed" {
                     v.parse().map(|s| seed = s).map_err(|_| format!("seed={v}: expected a whole number"))
                 } else {
-                    situation.set(&format!("{k}={v}")).map_err(|e| e.to_string())
+                    situation.set(&format!("{k}={v}"))
                 };
                 if let Err(err) = applied {
                     self.send_frame(
                         &RobotFrame::Error { code: ERR_BAD_RESET, text: format!("bad RESET: {err}") },
                         false,
                     )?;
-                    situation = self.o.situation.clone();
+                    situation = self.o.plant.clone();
                     seed = self.o.seed;
                     break;
                 }
@@ -288,12 +442,11 @@ impl<T: Transport> Emulator<'_, T> {
     /// One episode: the plant from its initial state, sample after sample. Every episode but a
     /// session's first (whose HELLO answered the host's) starts with a HELLO: after `RESET` it
     /// is the acknowledgement, after a reboot the boot banner; the host knows seq 0 follows.
-    fn run_episode(&mut self, s: &BalanceSituation, seed: u64) -> io::Result<EpisodeEnd> {
+    fn run_episode(&mut self, p: &RobotPlant, seed: u64) -> io::Result<EpisodeEnd> {
         if self.stats.episodes > self.session_first_episode {
             self.send_frame(&self.hello(), false)?;
         }
         self.stats.episodes += 1;
-        let episode = self.stats.episodes;
         // The faults of an episode follow from the fault seed, the episode's seed and its place
         // in the session: two sessions asked for the same thing meet the same faults, whatever
         // ran on this robot before and however long the host took to say RESET.
@@ -302,12 +455,26 @@ impl<T: Transport> Emulator<'_, T> {
             seed,
             self.stats.episodes - self.session_first_episode,
         ));
-        let plant = AnyPlant::new(&s.plant, self.o.model);
-        let mut rk4 = Rk4::new(6);
-        let mut rig = Rig::new(&plant, &mut rk4, s, seed);
-        let mut onboard = PidController::new(FixedGains(Gains { kp: 0.0, kd: 0.0, ki: 0.0 }), s.ts, s.plant.u_max());
-        let period = Duration::from_secs_f64(s.ts);
-        let period_ms = (s.ts * 1000.0).round() as u64;
+        match p {
+            RobotPlant::Balance { situation: s, model } => {
+                let plant = AnyPlant::new(&s.plant, *model);
+                let mut rk4 = Rk4::new(6);
+                let mut rig = Rig::new(&plant, &mut rk4, s, seed);
+                self.episode(&mut rig, s.ts, s.plant.u_max())
+            }
+            RobotPlant::File(s) => {
+                let mut rig = FileRig::new(s, seed);
+                self.episode(&mut rig, s.ts, p.u_max())
+            }
+        }
+    }
+
+    /// An episode's samples on `rig` (period `ts`, command limit `u_max`).
+    fn episode(&mut self, rig: &mut dyn Bench, ts: f64, u_max: f64) -> io::Result<EpisodeEnd> {
+        let episode = self.stats.episodes;
+        let mut onboard = PidController::new(FixedGains(Gains { kp: 0.0, kd: 0.0, ki: 0.0 }), ts, u_max);
+        let period = Duration::from_secs_f64(ts);
+        let period_ms = (ts * 1000.0).round() as u64;
         let start = Instant::now();
         let (mut held, mut missing) = (0.0f64, 0u32);
         let mut uo = [0.0f64];
@@ -317,7 +484,7 @@ impl<T: Transport> Emulator<'_, T> {
             let due = if self.o.fast { Instant::now() } else { start + period.mul_f64(seq as f64) };
             if self.o.faults.hang_at == Some(cycle) && !self.hung {
                 self.hung = true;
-                self.stats.metrics = Some(episode_metrics(&rig));
+                self.stats.metrics = Some(rig.metrics());
                 return self.hang(due);
             }
             // (The rebooted robot's first sample is at the same cycle: once per cycle.)
@@ -325,7 +492,7 @@ impl<T: Transport> Emulator<'_, T> {
                 // A reboot: a fresh episode (no RESET parameters), announced by the boot banner.
                 self.rebooted_at = Some(cycle);
                 self.stats.reboots += 1;
-                self.stats.metrics = Some(episode_metrics(&rig));
+                self.stats.metrics = Some(rig.metrics());
                 return Ok(EpisodeEnd::Restart(Vec::new()));
             }
             let y = rig.measure();
@@ -348,7 +515,7 @@ impl<T: Transport> Emulator<'_, T> {
                     None
                 }
                 Heard::Stop | Heard::Reset(_) | Heard::Hello => {
-                    self.stats.metrics = Some(episode_metrics(&rig));
+                    self.stats.metrics = Some(rig.metrics());
                     return Ok(match heard {
                         Heard::Stop => {
                             self.stats.stops += 1;
@@ -383,12 +550,12 @@ impl<T: Transport> Emulator<'_, T> {
                 1 => self.stats.commands_held += 1,
                 _ => self.stats.watchdog_zero += 1,
             }
-            let x = *rig.state();
+            let x = rig.state_row();
             let applied = rig.saturate(u);
             let failure = rig.step(applied);
             self.stats.cycles += 1;
             if let Some(w) = self.log.as_mut() {
-                let row = [x[THETA], x[DTHETA], x[Z], x[DZ], y[0], y[1], y[2], y[3]].map(number).join(",");
+                let row = x.iter().chain(&y).map(|&v| number(v)).collect::<Vec<_>>().join(",");
                 writeln!(
                     w,
                     "{},{episode},{seq},{},{row},{sent},{},{source}",
@@ -397,13 +564,9 @@ impl<T: Transport> Emulator<'_, T> {
                     number(applied)
                 )?;
             }
-            if let Some(f) = failure {
+            if let Some(text) = failure {
                 self.stats.plant_failures += 1;
-                self.stats.metrics = Some(episode_metrics(&rig));
-                let text = match f {
-                    Failure::PoleFell => "pole_fell",
-                    Failure::Diverged => "diverged",
-                };
+                self.stats.metrics = Some(rig.metrics());
                 self.send_frame(&RobotFrame::Error { code: ERR_PLANT_FAILED, text: text.into() }, false)?;
                 return self.wait_after_failure();
             }
@@ -564,14 +727,6 @@ impl<T: Transport> Emulator<'_, T> {
             std::thread::sleep((t - now).min(PAUSE_SLICE));
         }
     }
-}
-
-/// The rig's metrics; the robot does not know the host's controller, so its entropy production
-/// is NaN (null in JSON): the host reports it.
-fn episode_metrics<I: crate::plant::Integrator>(rig: &Rig<'_, I>) -> BalanceMetrics {
-    let mut m = rig.finish().0;
-    m.entropy_controller = f64::NAN;
-    m
 }
 
 /// The longest sleep between two looks at the interrupt.

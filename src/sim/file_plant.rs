@@ -438,25 +438,193 @@ enum Detail {
     Trace,
 }
 
+/// A file plant in a situation, advanced one control sample at a time (as
+/// [`super::rig::Rig`] advances the balancing plants): the measurement with its noise and
+/// delay, the limited command, the disturbance drawn once per sample, the integration
+/// sub-steps, the metrics and the failure checks. The closed-loop runner drives it from a
+/// controller, the robot emulator from commands over the serial link; both see the same plant,
+/// bit for bit. Nothing allocates after [`FileRig::new`].
+pub struct FileRig<'s> {
+    s: &'s FileSituation,
+    plant: crate::plant::file::FilePlant<'s>,
+    rk4: Rk4,
+    dist_rng: StdRng,
+    sensor_rng: StdRng,
+    delay_line: Vec<f64>,
+    x: Vec<f64>,
+    input: Vec<f64>,
+    obs: crate::plant::file::Observation,
+    /// The error at the state, as the last step left it.
+    e: f64,
+    k: usize,
+    t: f64,
+    u: f64,
+    m: FileMetrics,
+    settle_max: f64,
+}
+
+impl<'s> FileRig<'s> {
+    /// The plant at the situation's initial state; `seed` drives the disturbance and (on its
+    /// own stream) the sensor noise.
+    pub fn new(s: &'s FileSituation, seed: u64) -> Self {
+        let model = s.model();
+        let plant = model.plant(&s.plant);
+        let mut x = vec![0.0; plant.state_len()];
+        x[..model.states.len()].copy_from_slice(&s.init);
+        let obs = plant.observe(0.0, &x);
+        let e = obs.output - obs.set_point;
+        FileRig {
+            s,
+            rk4: Rk4::new(x.len()),
+            input: vec![0.0; plant.input_len()],
+            plant,
+            dist_rng: StdRng::seed_from_u64(seed),
+            sensor_rng: StdRng::seed_from_u64(sensor_seed(seed)),
+            delay_line: vec![0.0f64; s.delay_samples() + 1],
+            x,
+            obs,
+            e,
+            k: 0,
+            t: 0.0,
+            u: 0.0,
+            m: FileMetrics { max_abs_error: e.abs(), ..FileMetrics::default() },
+            settle_max: 0.0,
+        }
+    }
+
+    /// The time of the current sample (s).
+    pub fn time(&self) -> f64 {
+        self.k as f64 * self.s.ts
+    }
+
+    /// The index of the current sample.
+    pub fn sample(&self) -> usize {
+        self.k
+    }
+
+    /// The true state (the model's states, then the integrated entropy terms).
+    pub fn state(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// The situation it runs.
+    pub fn situation(&self) -> &FileSituation {
+        self.s
+    }
+
+    /// The output, set-point and failure at the current sample's time.
+    pub fn observation(&self) -> crate::plant::file::Observation {
+        self.obs
+    }
+
+    /// The measurement the controller gets at this sample: output − set-point with sensor
+    /// noise, from N samples ago (the first measurement, before that). Call once per sample.
+    pub fn measure(&mut self) -> f64 {
+        let t = self.time();
+        // The set-point at the sample's own time (the state is the last step's).
+        self.obs = self.plant.observe(t, &self.x);
+        let noise: f64 = if self.s.sensor_noise > 0.0 {
+            self.s.sensor_noise * Distribution::<f64>::sample(&StandardNormal, &mut self.sensor_rng)
+        } else {
+            0.0
+        };
+        let measured = self.obs.output + noise - self.obs.set_point;
+        let (k, n) = (self.k, self.delay_line.len());
+        if k == 0 {
+            self.delay_line.iter_mut().for_each(|slot| *slot = measured);
+        }
+        self.delay_line[k % n] = measured;
+        self.delay_line[(k + 1) % n]
+    }
+
+    /// The command the actuator applies: a non-finite one counts and becomes 0; then the limit.
+    pub fn saturate(&mut self, u: f64) -> f64 {
+        let u = if u.is_finite() {
+            u
+        } else {
+            self.m.nan_commands += 1;
+            0.0
+        };
+        u.clamp(-self.s.u_max, self.s.u_max)
+    }
+
+    /// Adds the controller's entropy production rate `kd·ė²` over this sample (when finite).
+    pub fn add_controller_entropy(&mut self, rate: f64) {
+        if rate.is_finite() {
+            self.m.entropy_controller += rate * self.s.ts;
+        }
+    }
+
+    /// Holds the (already limited) command `u` over one sample with this sample's
+    /// disturbance; returns the failure if the run ended inside it.
+    pub fn step(&mut self, u: f64) -> Option<Failure> {
+        if self.m.failed {
+            return self.m.failure;
+        }
+        let (s, dt) = (self.s, self.s.dt);
+        let settle_from = 0.8 * s.duration;
+        self.t = self.k as f64 * s.ts;
+        self.u = u;
+        self.input[0] = u;
+        let d = s.disturbance.sample(&mut self.dist_rng);
+        if let Some(slot) = self.input.get_mut(1) {
+            *slot = d;
+        }
+        let m = &mut self.m;
+        for j in 0..s.substeps() {
+            let t0 = self.t + j as f64 * dt;
+            let outcome = self.rk4.step(&self.plant, t0, &mut self.x, &self.input, dt);
+            let t1 = t0 + dt;
+            if outcome != StepOutcome::Ok {
+                (m.failed, m.failure, m.t_end) = (true, Some(Failure::Diverged), t0);
+                return m.failure;
+            }
+            self.obs = self.plant.observe(t1, &self.x);
+            let (e0, e1) = (self.e, self.obs.output - self.obs.set_point);
+            if !e1.is_finite() {
+                (m.failed, m.failure, m.t_end) = (true, Some(Failure::Diverged), t1);
+                return m.failure;
+            }
+            m.ise += 0.5 * dt * (e0 * e0 + e1 * e1);
+            m.iae += 0.5 * dt * (e0.abs() + e1.abs());
+            m.control_effort += dt * u * u;
+            m.max_abs_error = m.max_abs_error.max(e1.abs());
+            if t1 >= settle_from - 1e-12 {
+                self.settle_max = self.settle_max.max(e1.abs());
+            }
+            self.e = e1;
+            if self.obs.failed {
+                (m.failed, m.failure, m.t_end) = (true, Some(Failure::Condition), t1);
+                return m.failure;
+            }
+        }
+        self.t += s.ts;
+        self.k += 1;
+        None
+    }
+
+    /// The metrics so far (as the run's end would report them now) and the last applied
+    /// command.
+    pub fn finish(&self) -> (FileMetrics, f64) {
+        let mut m = self.m.clone();
+        if !m.failed {
+            m.t_end = self.t;
+        }
+        let ns = self.s.model().states.len();
+        m.final_abs_error = self.e.abs();
+        m.entropy_plant = self.x[ns..].iter().sum();
+        m.settled = self.s.model().output.settle_band.map(|band| !m.failed && self.settle_max <= band);
+        (m, self.u)
+    }
+}
+
 /// One run of `controller` (reset first) in `s`.
 fn run(s: &FileSituation, controller: &mut dyn Controller, seed: u64, detail: Detail) -> RunOutput<FileMetrics> {
     let model = s.model();
-    let plant = model.plant(&s.plant);
     let ns = model.states.len();
-    let mut x = vec![0.0; plant.state_len()];
-    x[..ns].copy_from_slice(&s.init);
-    let mut rk4 = Rk4::new(x.len());
-    let mut dist_rng = StdRng::seed_from_u64(seed);
-    let mut sensor_rng = StdRng::seed_from_u64(sensor_seed(seed));
-    let mut delay_line = vec![0.0f64; s.delay_samples() + 1];
-    let (u_max, dt, ts, substeps) = (s.u_max, s.dt, s.ts, s.substeps());
-    let settle_from = 0.8 * s.duration;
-    let mut input = vec![0.0; plant.input_len()];
+    let mut rig = FileRig::new(s, seed);
+    let u_max = s.u_max;
     controller.reset();
-    let mut obs = plant.observe(0.0, &x);
-    let mut e = obs.output - obs.set_point;
-    let mut m = FileMetrics { max_abs_error: e.abs(), ..FileMetrics::default() };
-    let mut settle_max = 0.0f64;
     let mut trace = (detail == Detail::Trace).then(|| {
         let mut columns = vec!["t".to_string()];
         columns.extend(model.states.iter().map(|st| st.name.clone()));
@@ -481,86 +649,27 @@ fn run(s: &FileSituation, controller: &mut dyn Controller, seed: u64, detail: De
     let mut signals = Vec::new();
     let mut u = [0.0f64];
     let mut diagnostics = (detail != Detail::Metrics).then(DiagnosticsRecorder::default);
-    let (mut t_run, mut applied) = (0.0f64, 0.0f64);
-    'run: for k in 0..s.samples() {
-        let t = k as f64 * ts;
-        // The set-point at the sample's own time (the state is the last step's).
-        obs = plant.observe(t, &x);
-        let noise: f64 = if s.sensor_noise > 0.0 {
-            s.sensor_noise * Distribution::<f64>::sample(&StandardNormal, &mut sensor_rng)
-        } else {
-            0.0
-        };
-        let measured = obs.output + noise - obs.set_point;
-        let n = delay_line.len();
-        if k == 0 {
-            delay_line.iter_mut().for_each(|slot| *slot = measured);
-        }
-        delay_line[k % n] = measured;
-        let y = delay_line[(k + 1) % n];
+    for _ in 0..s.samples() {
+        let t = rig.time();
+        let y = rig.measure();
         controller.control(t, &[y], &mut u);
-        applied = if u[0].is_finite() {
-            u[0]
-        } else {
-            m.nan_commands += 1;
-            0.0
-        }
-        .clamp(-u_max, u_max);
+        let applied = rig.saturate(u[0]);
         if let Some(d) = diagnostics.as_mut() {
             d.record(controller, controller.pid_state().map(|(g, _)| g), &[applied], &[u_max]);
         }
         if let Some((kd, de)) = controller.kd_and_de() {
-            let rate = kd * de * de;
-            if rate.is_finite() {
-                m.entropy_controller += rate * ts;
-            }
+            rig.add_controller_entropy(kd * de * de);
         }
         if let Some(tr) = trace.as_mut() {
             controller.signals(&mut signals);
             let fired = diagnostics.as_ref().map_or(&[][..], |d| &d.probe().fired[..]);
-            tr.rows.push(row(t, &x, &obs, applied, &signals, fired));
+            tr.rows.push(row(t, rig.state(), &rig.observation(), applied, &signals, fired));
         }
-        t_run = k as f64 * ts;
-        input[0] = applied;
-        let d = s.disturbance.sample(&mut dist_rng);
-        if let Some(slot) = input.get_mut(1) {
-            *slot = d;
+        if rig.step(applied).is_some() {
+            break;
         }
-        for j in 0..substeps {
-            let t0 = t_run + j as f64 * dt;
-            let outcome = rk4.step(&plant, t0, &mut x, &input, dt);
-            let t1 = t0 + dt;
-            if outcome != StepOutcome::Ok {
-                (m.failed, m.failure, m.t_end) = (true, Some(Failure::Diverged), t0);
-                break 'run;
-            }
-            obs = plant.observe(t1, &x);
-            let e1 = obs.output - obs.set_point;
-            if !e1.is_finite() {
-                (m.failed, m.failure, m.t_end) = (true, Some(Failure::Diverged), t1);
-                break 'run;
-            }
-            m.ise += 0.5 * dt * (e * e + e1 * e1);
-            m.iae += 0.5 * dt * (e.abs() + e1.abs());
-            m.control_effort += dt * applied * applied;
-            m.max_abs_error = m.max_abs_error.max(e1.abs());
-            if t1 >= settle_from - 1e-12 {
-                settle_max = settle_max.max(e1.abs());
-            }
-            e = e1;
-            if obs.failed {
-                (m.failed, m.failure, m.t_end) = (true, Some(Failure::Condition), t1);
-                break 'run;
-            }
-        }
-        t_run += ts;
     }
-    if !m.failed {
-        m.t_end = t_run;
-    }
-    m.final_abs_error = e.abs();
-    m.entropy_plant = x[ns..].iter().sum();
-    m.settled = model.output.settle_band.map(|band| !m.failed && settle_max <= band);
+    let (mut m, last_u) = rig.finish();
     if let Some(d) = &diagnostics {
         let d = d.finish();
         m.no_rule_fraction = d.no_rule_fraction;
@@ -575,7 +684,7 @@ fn run(s: &FileSituation, controller: &mut dyn Controller, seed: u64, detail: De
     {
         controller.signals(&mut signals);
         let fired = diagnostics.as_ref().map_or(&[][..], |d| &d.probe().fired[..]);
-        tr.rows.push(row(m.t_end, &x, &obs, applied, &signals, fired));
+        tr.rows.push(row(m.t_end, rig.state(), &rig.observation(), last_u, &signals, fired));
     }
     RunOutput { metrics: m, trace }
 }

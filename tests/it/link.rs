@@ -520,6 +520,39 @@ fn the_inverted_pendulum_robot_runs_behind_the_link_as_in_the_simulator() {
 }
 
 #[test]
+fn a_plant_read_from_a_file_runs_behind_the_link_as_in_the_simulator() {
+    let _g = lock();
+    // The ball and beam in a design and a test situation: the robot sends its measured error,
+    // one sensor; the host's PID closes the loop; the robot's plant sees what the simulator's
+    // does, to the bit.
+    let (p, c) = ("examples/plants/ballbeam.json", "pid:examples/plants/ballbeam/pid-b1.json");
+    for s in ["B1", "T2"] {
+        let sim = qfi(&["simulate", "--plant", p, "--situation", s, "--controller", c, "--json"]);
+        let sim = json(&sim)["metrics"].clone();
+        let log = tempfile::NamedTempFile::new().unwrap();
+        let log = log.path().to_str().unwrap().to_string();
+        let robot =
+            Robot::start(&["--plant", p, "--situation", s, "--fast", "--reply-timeout-ms", "2000", "--log", &log]);
+        // The host does not know this plant's servo limit: it is told.
+        let args = ["--controller", c, "--u-max", "0.35", "--cycles", "1000", "--timeout-ms", "3000", "--json"];
+        let host = remote(&robot.port, &args);
+        assert!(host.status.success(), "{}", stderr(&host));
+        let (h, r) = (json(&host), robot.finish());
+        assert_eq!(
+            (&h["robot"]["name"], &h["robot"]["sensors"]),
+            (&serde_json::json!("ballbeam"), &serde_json::json!(1))
+        );
+        assert_eq!(r["situation"], s);
+        for key in ["ise", "iae", "control_effort", "max_abs_error", "failed", "t_end", "entropy_plant"] {
+            assert_eq!(r["metrics"][key], sim[key], "{s}: {key}");
+        }
+        let rows = csv_rows(Path::new(&log));
+        assert_eq!(rows.len(), 1000);
+        assert!(["r", "dr", "alpha", "y_error", "u"].iter().all(|k| rows[0].contains_key(*k)), "{:?}", rows[0].keys());
+    }
+}
+
+#[test]
 fn a_teaching_signal_found_on_the_robot_trains_a_kb() {
     let _g = lock();
     let dir = tempfile::tempdir().unwrap();
