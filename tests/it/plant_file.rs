@@ -32,8 +32,9 @@ fn the_shipped_file_cartpoles_are_the_built_in_ones_sample_for_sample() {
         [("cartpole", "examples/plants/cartpole.json"), ("cartpole-physical", "examples/plants/cartpole-physical.json")]
     {
         for spec in specs {
-            // S3 has every kind of noise (force, delay, sensor); S4 other parameters and θ0.
-            for situation in ["S3", "S4"] {
+            // S1: the whole 20 s (no controller loses the pole); S3 has every kind of noise
+            // (force, delay, sensor); S4 other parameters and θ0.
+            for situation in ["S1", "S3", "S4"] {
                 let run = |plant: &str, name: &str| {
                     let out = dir.path().join(name);
                     let json = ok(&[
@@ -78,7 +79,7 @@ fn the_shipped_file_cartpoles_are_the_built_in_ones_sample_for_sample() {
             }
         }
     }
-    assert!(compared > 100_000, "{compared} values compared");
+    assert!(compared > 200_000, "{compared} values compared");
 }
 
 /// A plant file with `broken` replacing `good` in a valid pendulum.
