@@ -495,11 +495,6 @@ impl Program {
         s
     }
 
-    /// The number of per-call programs.
-    pub fn programs(&self) -> usize {
-        self.programs.len()
-    }
-
     /// The register file's length.
     pub fn registers_len(&self) -> usize {
         self.image.len()

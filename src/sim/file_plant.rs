@@ -27,6 +27,7 @@ use serde::ser::{SerializeMap, SerializeStruct, Serializer};
 
 use super::plot::PlotError;
 use super::record::{Fields, Record};
+use super::rig::sensor_seed;
 use super::run::{DiagnosticsRecorder, IntegratorKind, RunOutput, Trace, per_second};
 use super::scenario::{
     Catalogue, Cell, Design, OneGate, Reporting, RunMetrics, Scenario, SimulateError, SituationKind,
@@ -40,11 +41,6 @@ use crate::control::{
 use crate::plant::file::json::{Document, Json, Problems, Reader};
 use crate::plant::file::{PlantModel, range_problem};
 use crate::plant::{Integrator, Plant, Rk4, StepOutcome};
-
-/// The seed of the sensor-noise stream (the rig's rule: the disturbance uses the seed itself).
-fn sensor_seed(seed: u64) -> u64 {
-    seed ^ 0x9E37_79B9_7F4A_7C15
-}
 
 /// What the world does in one run of a file plant.
 #[derive(Clone)]

@@ -78,11 +78,6 @@ impl PlantId {
         }
     }
 
-    /// The model the cart-pole's loop runs (see [`PlantName::model`]); `None` for a file.
-    pub fn model(&self) -> Option<CartPoleModel> {
-        self.builtin().and_then(PlantName::model)
-    }
-
     /// A file plant's situations of `role`s, by name.
     fn file_situations(l: &FileLoop, roles: &[Role]) -> Vec<String> {
         l.situations().iter().filter(|s| roles.contains(&s.role)).map(|s| s.name.clone()).collect()

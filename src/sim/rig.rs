@@ -15,7 +15,7 @@ use crate::plant::{AnyPlant, Integrator, StepOutcome};
 
 /// The seed of the sensor-noise stream, derived from the run's seed (the disturbance stream
 /// uses the seed itself), so that noise in one does not shift the other.
-fn sensor_seed(seed: u64) -> u64 {
+pub(crate) fn sensor_seed(seed: u64) -> u64 {
     seed ^ 0x9E37_79B9_7F4A_7C15
 }
 

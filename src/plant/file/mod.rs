@@ -351,11 +351,6 @@ impl PlantModel {
             .map_err(String::as_str)
     }
 
-    /// The C the native form is compiled from.
-    pub fn c_source(&self) -> String {
-        self.program.c_source(&[DERIVATIVE, OBSERVE], &self.native_signature().0)
-    }
-
     /// Instructions one derivative evaluation runs, and those run once per run.
     pub fn cost(&self) -> (usize, usize) {
         (self.program.len(DERIVATIVE), self.program.prepared())
