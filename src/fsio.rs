@@ -106,6 +106,17 @@ fn size_text(bytes: u64) -> String {
 /// it is met. The file is noted ([`read_files`]) unless it is qfi's own (`note`
 /// false: a checkpoint or log the same run rewrites).
 pub fn read_capped(path: &Path, cap: u64, note: bool) -> std::io::Result<Vec<u8>> {
+    read_checked(path, cap, note, true)
+}
+
+/// Reads the whole of the binary file `path` (an FMU), at most `cap` bytes, noted as
+/// [`read_bytes`] notes a text file.
+pub fn read_binary(path: &Path, cap: u64) -> std::io::Result<Vec<u8>> {
+    read_checked(path, cap, true, false)
+}
+
+/// [`read_capped`]; a NUL byte refused when `text`.
+fn read_checked(path: &Path, cap: u64, note: bool, text: bool) -> std::io::Result<Vec<u8>> {
     let expected = match lock(&ONLY).as_ref().map(|list| list.iter().find(|(p, _)| p == path)) {
         None => None,
         Some(Some((_, d))) => Some(d.clone()),
@@ -133,7 +144,7 @@ pub fn read_capped(path: &Path, cap: u64, note: bool) -> std::io::Result<Vec<u8>
             Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
             Err(e) => return Err(e),
         };
-        if let Some(i) = chunk[..n].iter().position(|&b| b == 0) {
+        if let Some(i) = chunk[..n].iter().position(|&b| b == 0).filter(|_| text) {
             return Err(refused(format!("a NUL byte at byte {}: not a text file", bytes.len() + i + 1)));
         }
         if (bytes.len() + n) as u64 > cap {
@@ -456,5 +467,43 @@ mod tests {
         let mode = std::fs::metadata(d.join("fresh")).unwrap().permissions().mode() & 0o777;
         assert_eq!(mode, 0o666 & !umask());
         let _ = std::fs::remove_dir_all(&d);
+    }
+}
+
+/// A directory only this process can use, under the system's temporary directory: created
+/// exclusively (never one that exists, a link included) with mode 0700, named
+/// `qfi-WHAT-PID-N`, and removed with everything in it when dropped. Where qfi builds code and
+/// unpacks archives: nothing another user planted is read, nothing written is seen.
+#[derive(Debug)]
+pub struct PrivateDir {
+    path: PathBuf,
+}
+
+impl PrivateDir {
+    pub fn new(what: &str) -> std::io::Result<PrivateDir> {
+        use std::os::unix::fs::DirBuilderExt;
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        static COUNT: AtomicUsize = AtomicUsize::new(0);
+        let base = std::env::temp_dir();
+        let mut last = None;
+        for _ in 0..100 {
+            let n = COUNT.fetch_add(1, Ordering::Relaxed);
+            let dir = base.join(format!("qfi-{what}-{}-{n}", std::process::id()));
+            match std::fs::DirBuilder::new().mode(0o700).create(&dir) {
+                Ok(()) => return Ok(PrivateDir { path: dir }),
+                Err(e) => last = Some(e),
+            }
+        }
+        Err(last.unwrap_or_else(|| std::io::Error::other("no directory name")))
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Drop for PrivateDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.path);
     }
 }

@@ -29,6 +29,7 @@
 pub mod choice;
 pub mod codegen;
 pub mod control;
+pub mod fmi;
 pub mod fsio;
 pub mod fuzzy;
 pub mod gate;

@@ -38,6 +38,58 @@ pub enum GateCommand {
     /// Generate the whole QFI controller (FCs, gate, PID chain) as portable C99:
     /// `DIR/NAME.h`, `DIR/NAME.c` with `NAME_init`, `NAME_step(state, measurement) -> u`.
     ExportC(ExportCArgs),
+    /// Build the whole QFI controller as an FMI 2.0 Co-Simulation FMU (linux64 binary and C
+    /// sources): the error e in; the command u, the fused and each FC's gains out; sampled
+    /// every --ts; u_max a tunable parameter.
+    ExportFmu(ExportFmuArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ExportFmuArgs {
+    /// The gate config (JSON), e.g. kb/cartpole/qfi.json.
+    pub config: PathBuf,
+    /// The FCs' KBs, comma-separated, in the gate's order.
+    #[arg(long, value_delimiter = ',', required = true)]
+    pub kbs: Vec<PathBuf>,
+    /// The FMU file to write (NAME.fmu).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The model identifier (default: the --out file's name without .fmu).
+    #[arg(long)]
+    pub name: Option<String>,
+    /// Control sample period (s).
+    #[arg(long, default_value_t = 0.005)]
+    pub ts: f64,
+    /// The command's limit (the tunable parameter u_max's start).
+    #[arg(long, default_value_t = 5.0)]
+    pub u_max: f64,
+    /// Arithmetic of the generated code (the interface stays double).
+    #[arg(long, default_value = "double")]
+    pub real: qfi::codegen::Real,
+}
+
+fn export_fmu(a: ExportFmuArgs) -> Result<(), CliError> {
+    let id = super::fmu::identifier(&a.out, a.name.as_deref())?;
+    let (config, kbs) = load_controller(&a.config, &a.kbs)?;
+    let refs: Vec<&qfi::fuzzy::Engine> = kbs.iter().collect();
+    let slave = qfi::fmi::export::Slave::qfi(&config, &refs, &id, a.ts, a.u_max, a.real)
+        .map_err(|e| CliError::bad(format!("{}: {e}", a.config.display())))?;
+    emit(None, &super::fmu::write(&slave, &a.out)?)
+}
+
+/// The gate config and the FCs' KBs of a whole QFI controller.
+fn load_controller(
+    path: &std::path::Path,
+    kb_paths: &[PathBuf],
+) -> Result<(GateConfig, Vec<qfi::fuzzy::Engine>), CliError> {
+    let text = qfi::fuzzy::format::read_text(path)?;
+    let config: GateConfig =
+        serde_json::from_str(&text).map_err(|e| CliError::bad(format!("{}:{}: {e}", path.display(), e.line())))?;
+    let mut kbs = Vec::with_capacity(kb_paths.len());
+    for p in kb_paths {
+        kbs.push(qfi::fuzzy::format::read_engine(p, qfi::fuzzy::format::ReadOptions::default())?);
+    }
+    Ok((config, kbs))
 }
 
 #[derive(Debug, Args)]
@@ -65,13 +117,7 @@ pub struct ExportCArgs {
 }
 
 fn export_c(a: ExportCArgs) -> Result<(), CliError> {
-    let text = qfi::fuzzy::format::read_text(&a.config)?;
-    let config: GateConfig =
-        serde_json::from_str(&text).map_err(|e| CliError::bad(format!("{}: {e}", a.config.display())))?;
-    let mut kbs = Vec::with_capacity(a.kbs.len());
-    for p in &a.kbs {
-        kbs.push(qfi::fuzzy::format::read_engine(p, qfi::fuzzy::format::ReadOptions::default())?);
-    }
+    let (config, kbs) = load_controller(&a.config, &a.kbs)?;
     let refs: Vec<&qfi::fuzzy::Engine> = kbs.iter().collect();
     let module = qfi::codegen::gate::export(&config, &refs, &a.name, a.ts, a.u_max, a.real)
         .map_err(|e| CliError::bad(format!("{}: {e}", a.config.display())))?;
@@ -91,8 +137,10 @@ fn export_c(a: ExportCArgs) -> Result<(), CliError> {
 }
 
 pub fn run(a: GateArgs) -> Result<(), CliError> {
-    if let Some(GateCommand::ExportC(e)) = a.command {
-        return export_c(e);
+    match a.command {
+        Some(GateCommand::ExportC(e)) => return export_c(e),
+        Some(GateCommand::ExportFmu(e)) => return export_fmu(e),
+        None => {}
     }
     let Some(input) = a.input.clone() else {
         return Err(CliError::bad("--input: expected the CSV of FC outputs"));

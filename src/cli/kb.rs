@@ -29,6 +29,34 @@ pub enum KbCommand {
     /// Generate portable C99 (`DIR/NAME.h`, `DIR/NAME.c`) that evaluates the KB on a
     /// microcontroller: `void NAME_eval(const double in[], double out[])`.
     ExportC(ExportCArgs),
+    /// Build an FMI 2.0 Co-Simulation FMU (linux64 binary and C sources): the FC alone (its
+    /// inputs in, its outputs out), or with --controller the whole fuzzy PID (the error e in;
+    /// the command u and the gains out; sampled every --ts).
+    ExportFmu(ExportFmuArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct ExportFmuArgs {
+    #[command(flatten)]
+    pub kb: KbFile,
+    /// The FMU file to write (NAME.fmu).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The model identifier (default: the --out file's name without .fmu).
+    #[arg(long)]
+    pub name: Option<String>,
+    /// The whole fuzzy PID over the FC instead of the FC alone.
+    #[arg(long)]
+    pub controller: bool,
+    /// With --controller: the control sample period (s).
+    #[arg(long, default_value_t = 0.005, requires = "controller")]
+    pub ts: f64,
+    /// With --controller: the command's limit (the tunable parameter u_max's start).
+    #[arg(long, default_value_t = 5.0, requires = "controller")]
+    pub u_max: f64,
+    /// Arithmetic of the generated code (the interface stays double).
+    #[arg(long, default_value = "double")]
+    pub real: qfi::codegen::Real,
 }
 
 #[derive(Debug, Args)]
@@ -166,7 +194,20 @@ pub fn run(cmd: KbCommand) -> Result<(), CliError> {
         KbCommand::Bench(a) => bench(a),
         KbCommand::Convert(a) => convert(a),
         KbCommand::ExportC(a) => export_c(a),
+        KbCommand::ExportFmu(a) => export_fmu(a),
     }
+}
+
+fn export_fmu(a: ExportFmuArgs) -> Result<(), CliError> {
+    let id = super::fmu::identifier(&a.out, a.name.as_deref())?;
+    let engine = a.kb.load()?;
+    let slave = if a.controller {
+        qfi::fmi::export::Slave::fuzzy_pid(&engine, &id, a.ts, a.u_max, a.real)
+    } else {
+        qfi::fmi::export::Slave::fc(&engine, &id, a.real)
+    }
+    .map_err(|e| CliError::bad(format!("{}: {e}", a.kb.file.display())))?;
+    emit(None, &super::fmu::write(&slave, &a.out)?)
 }
 
 fn export_c(a: ExportCArgs) -> Result<(), CliError> {

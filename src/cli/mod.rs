@@ -1,6 +1,7 @@
 //! Command-line definitions and dispatch, one file per subcommand. No algorithm lives here:
 //! each command turns its flags into library calls and prints the result.
 
+pub mod fmu;
 pub mod gate;
 pub mod kb;
 pub mod map;
@@ -64,6 +65,10 @@ pub enum Command {
     /// Plants defined in a file: show one, or check it (every problem at once).
     #[command(subcommand)]
     Plant(plant_file::PlantCommand),
+    /// FMI 2.0 FMUs: show one (its interfaces, variables and how qfi maps it as a plant), or
+    /// build one from a source directory.
+    #[command(subcommand)]
+    Fmu(fmu::FmuCommand),
 }
 
 /// A command's failure: the message (one line) and the exit code.
@@ -132,8 +137,11 @@ fn outputs(command: &Command) -> Vec<(&'static str, &std::path::Path)> {
         Command::Kb(kb::KbCommand::Eval(a)) => vec![opt("--out", &a.out)],
         Command::Kb(kb::KbCommand::Convert(a)) => vec![Some(("OUTPUT", a.output.as_path()))],
         Command::Kb(kb::KbCommand::ExportC(a)) => vec![Some(("--out", a.out.as_path()))],
+        Command::Kb(kb::KbCommand::ExportFmu(a)) => vec![Some(("--out", a.out.as_path()))],
+        Command::Fmu(fmu::FmuCommand::Build(a)) => vec![Some(("--out", a.out.as_path()))],
         Command::Gate(a) => match &a.command {
             Some(gate::GateCommand::ExportC(e)) => vec![Some(("--out", e.out.as_path()))],
+            Some(gate::GateCommand::ExportFmu(e)) => vec![Some(("--out", e.out.as_path()))],
             None => vec![opt("--out", &a.out)],
         },
         Command::Simulate(a) => vec![opt("--out", &a.out), opt("--plot", &a.plot)],
@@ -200,8 +208,13 @@ fn inputs(command: &Command) -> Vec<(&'static str, std::path::PathBuf)> {
         }
         Command::Kb(kb::KbCommand::Convert(a)) => add(&mut v, "INPUT", Some(&a.input)),
         Command::Kb(kb::KbCommand::ExportC(a)) => add(&mut v, "KB", Some(&a.kb.file)),
+        Command::Kb(kb::KbCommand::ExportFmu(a)) => add(&mut v, "KB", Some(&a.kb.file)),
         Command::Gate(a) => match &a.command {
             Some(gate::GateCommand::ExportC(e)) => {
+                add(&mut v, "CONFIG", Some(&e.config));
+                e.kbs.iter().for_each(|k| add(&mut v, "--kbs", Some(k)));
+            }
+            Some(gate::GateCommand::ExportFmu(e)) => {
                 add(&mut v, "CONFIG", Some(&e.config));
                 e.kbs.iter().for_each(|k| add(&mut v, "--kbs", Some(k)));
             }
@@ -288,7 +301,7 @@ fn identity(p: &std::path::Path) -> Option<(u64, u64)> {
 fn check_outputs(command: &Command) -> Result<(), CliError> {
     let dir_out =
         matches!(command, Command::Sco(sco::ScoCommand::Manipulator(_)) | Command::Kb(kb::KbCommand::ExportC(_)))
-            || matches!(command, Command::Gate(g) if g.command.is_some());
+            || matches!(command, Command::Gate(g) if matches!(g.command, Some(gate::GateCommand::ExportC(_))));
     let outs = outputs(command);
     let ins = inputs(command);
     for (i, &(flag, path)) in outs.iter().enumerate() {
@@ -365,6 +378,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Robot(a) => robot::run(a),
         Command::Remote(a) => remote::run(a),
         Command::Plant(cmd) => plant_file::run(cmd),
+        Command::Fmu(cmd) => fmu::run(cmd),
     }
 }
 

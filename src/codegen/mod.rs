@@ -8,10 +8,16 @@
 //! every shipped KB and fuzzylite's examples). In `float` the same code runs in single
 //! precision.
 
+pub mod fuzzy_pid;
 pub mod gate;
 pub mod kb;
 
 use std::fmt;
+
+/// The host's C compiler: `$CC` when set (and not blank), else `cc`.
+pub fn c_compiler() -> String {
+    std::env::var("CC").ok().filter(|c| !c.trim().is_empty()).unwrap_or_else(|| "cc".into())
+}
 
 /// The floating-point type of the generated arithmetic.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

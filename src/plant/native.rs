@@ -9,8 +9,7 @@
 //! runs ([`super::file::PlantModel::native`] says which).
 
 use std::ffi::{CStr, CString, c_void};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::path::Path;
 
 use super::expr::{ONE, TWO};
 use super::tape::Program;
@@ -88,24 +87,6 @@ impl Drop for Native {
     }
 }
 
-/// A private directory for one build: created exclusively (never one that exists, a link
-/// included) with mode 0700 under the system's temporary directory.
-fn private_dir() -> std::io::Result<PathBuf> {
-    use std::os::unix::fs::DirBuilderExt;
-    static COUNT: AtomicUsize = AtomicUsize::new(0);
-    let base = std::env::temp_dir();
-    let mut last = None;
-    for _ in 0..100 {
-        let n = COUNT.fetch_add(1, Ordering::Relaxed);
-        let dir = base.join(format!("qfi-plant-{}-{n}", std::process::id()));
-        match std::fs::DirBuilder::new().mode(0o700).create(&dir) {
-            Ok(()) => return Ok(dir),
-            Err(e) => last = Some(e),
-        }
-    }
-    Err(last.unwrap_or_else(|| std::io::Error::other("no directory name")))
-}
-
 impl Native {
     /// Compiles and loads `program`'s per-call programs `which` (see [`Program::c_source`]
     /// for `inputs`: each varying input node as `t`, `x[i]` or `u[i]`); `shapes` gives per
@@ -124,10 +105,8 @@ impl Native {
         if longest > MAX_NATIVE {
             return Err(format!("{longest} operations a call, over the {MAX_NATIVE} compiled to native code"));
         }
-        let dir = private_dir().map_err(|e| format!("no private directory: {e}"))?;
-        let result = Native::build_in(&dir, &program.c_source(which, inputs), which, program.registers_len());
-        let _ = std::fs::remove_dir_all(&dir);
-        result.map(|mut n| {
+        let dir = crate::fsio::PrivateDir::new("plant").map_err(|e| format!("no private directory: {e}"))?;
+        Native::build_in(dir.path(), &program.c_source(which, inputs), which, program.registers_len()).map(|mut n| {
             n.shapes = shapes.to_vec();
             n
         })
@@ -139,7 +118,7 @@ impl Native {
         let mut f = std::fs::File::create_new(&source).map_err(|e| e.to_string())?;
         f.write_all(c.as_bytes()).map_err(|e| e.to_string())?;
         drop(f);
-        let cc = std::env::var("CC").ok().filter(|c| !c.trim().is_empty()).unwrap_or_else(|| "cc".into());
+        let cc = crate::codegen::c_compiler();
         let out = std::process::Command::new(&cc)
             .args(["-std=c99", "-O2", "-ffp-contract=off", "-fPIC", "-shared", "-o"])
             .arg(&library)

@@ -14,6 +14,7 @@ mod design_refs;
 mod export_c;
 mod families;
 mod firmware;
+mod fmi;
 mod ga;
 mod grover;
 #[cfg(feature = "hardware-tests")]
