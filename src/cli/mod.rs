@@ -194,6 +194,8 @@ fn inputs(command: &Command) -> Vec<(&'static str, std::path::PathBuf)> {
     fn plant(v: &mut Vec<(&'static str, PathBuf)>, name: &str) {
         if name.ends_with(".json") {
             v.push(("--plant", PathBuf::from(name)));
+        } else if let Some((path, _, _)) = qfi::sim::plant_name::fmu_plant(name) {
+            v.push(("--plant", PathBuf::from(path)));
         }
     }
     fn specs<'a>(v: &mut Vec<(&'static str, PathBuf)>, flag: &'static str, s: impl IntoIterator<Item = &'a String>) {

@@ -49,7 +49,9 @@ pub fn plant_name(name: &str) -> Result<PlantName, CliError> {
 /// Parses `--plant`: a built-in plant's name or a plant file (its problems one per line).
 pub fn plant_id(name: &str) -> Result<PlantId, CliError> {
     PlantId::parse(name).map_err(|e| match e {
-        PlantIdError::Unknown(e) => CliError::bad(format!("--plant: {e} or a plant FILE.json")),
+        PlantIdError::Unknown(e) => {
+            CliError::bad(format!("--plant: {e}, a plant FILE.json or an FMU NAME.fmu[:me|:cs|:cs-sample]"))
+        }
         PlantIdError::File(problems) => CliError::problems(problems),
     })
 }

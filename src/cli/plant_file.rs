@@ -21,7 +21,8 @@ pub enum PlantCommand {
 
 #[derive(Debug, Clone, Args)]
 pub struct PlantArgs {
-    /// The plant file (`qfi-plant`, version 1).
+    /// The plant file (`qfi-plant`, version 1), or an FMU (`NAME.fmu[:me|:cs|:cs-sample]`)
+    /// with the mapping it carries or the one qfi makes for it.
     pub file: PathBuf,
     /// JSON instead of text (`show` only).
     #[arg(long)]
@@ -33,7 +34,12 @@ pub fn run(cmd: PlantCommand) -> Result<(), CliError> {
         PlantCommand::Show(a) => (a, true),
         PlantCommand::Check(a) => (a, false),
     };
-    let plant = FileLoop::read(&a.file).map_err(CliError::problems)?;
+    let name = a.file.to_string_lossy();
+    let plant = match qfi::sim::plant_name::fmu_plant(&name) {
+        Some((path, kind, step)) => FileLoop::from_fmu(std::path::Path::new(path), kind, step),
+        None => FileLoop::read(&a.file),
+    }
+    .map_err(CliError::problems)?;
     let text = if !show {
         summary(&plant)
     } else if a.json {

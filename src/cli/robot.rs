@@ -87,10 +87,12 @@ fn rate(name: &str, v: f64) -> Result<f64, CliError> {
 }
 
 pub fn run(a: RobotArgs) -> Result<(), CliError> {
-    let (robot_plant, robot_name) = if a.plant.ends_with(".json") {
-        // A plant read from a file, in one of its situations (or a situation file of it).
+    let from_file = a.plant.ends_with(".json") || qfi::sim::plant_name::fmu_plant(&a.plant).is_some();
+    let (robot_plant, robot_name) = if from_file {
+        // A plant read from a file (or an FMU), in one of its situations (or a situation file
+        // of it).
         let id = super::plant::plant_id(&a.plant)?;
-        let PlantId::File(l) = &id else { unreachable!("a name ending in .json is a plant file") };
+        let PlantId::File(l) = &id else { unreachable!("a plant file or an FMU is a file plant") };
         let name = a.situation.clone().unwrap_or_else(|| id.default_situation());
         let s = super::plant::load_situation(&id, &**l, "--situation", &name, &a.set, None)?;
         (RobotPlant::File(Box::new(s)), l.model().name.clone())

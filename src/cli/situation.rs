@@ -88,7 +88,7 @@ pub fn run(cmd: SituationCommand) -> Result<(), CliError> {
         SituationCommand::Family(a) => {
             let family = Family::read(&a.family).map_err(CliError::bad)?;
             // A plant file, relative to the family's file.
-            let plant = if family.plant.ends_with(".json") {
+            let plant = if family.plant.ends_with(".json") || qfi::sim::plant_name::fmu_plant(&family.plant).is_some() {
                 a.family.parent().unwrap_or(std::path::Path::new("")).join(&family.plant).display().to_string()
             } else {
                 family.plant.clone()

@@ -78,6 +78,8 @@ pub struct Interface {
     pub can_get_and_set_state: bool,
     /// Co-Simulation: steps of any size.
     pub variable_step: bool,
+    /// Model Exchange: `fmi2CompletedIntegratorStep` need not be called.
+    pub completed_step_not_needed: bool,
 }
 
 /// The `DefaultExperiment`.
@@ -210,6 +212,7 @@ impl ModelDescription {
                         only_once_per_process: boolean(child, "canBeInstantiatedOnlyOncePerProcess")?,
                         can_get_and_set_state: boolean(child, "canGetAndSetFMUstate")?,
                         variable_step: boolean(child, "canHandleVariableCommunicationStepSize")?,
+                        completed_step_not_needed: boolean(child, "completedIntegratorStepNotNeeded")?,
                     };
                     if kind == "ModelExchange" {
                         md.model_exchange = Some(i);

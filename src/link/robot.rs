@@ -201,6 +201,7 @@ impl Bench for FileRig<'_> {
         FileRig::step(self, u).map(|f| match f {
             crate::sim::file_plant::Failure::Condition => "failed",
             crate::sim::file_plant::Failure::Diverged => "diverged",
+            crate::sim::file_plant::Failure::Fmu => "fmu error",
         })
     }
     fn state_row(&self) -> Vec<f64> {

@@ -40,7 +40,7 @@ use crate::control::{
 };
 use crate::plant::file::json::{Document, Json, Problems, Reader};
 use crate::plant::file::{PlantModel, range_problem};
-use crate::plant::{Integrator, Plant, Rk4, StepOutcome};
+use crate::plant::{Plant, Rk4, StepOutcome};
 
 /// What the world does in one run of a file plant.
 #[derive(Clone)]
@@ -132,7 +132,21 @@ impl FileSituation {
     }
 
     fn substeps(&self) -> usize {
-        (self.ts / self.dt).round() as usize
+        (self.ts / self.step_dt()).round() as usize
+    }
+
+    /// The step the plant advances by: `dt`, or `ts` for a Co-Simulation FMU stepped once per
+    /// sample.
+    fn step_dt(&self) -> f64 {
+        match &self.model.fmu {
+            Some(f)
+                if f.fmu.kind == crate::fmi::import::Kind::CoSimulation
+                    && f.step == crate::plant::file::fmu::CsStep::Sample =>
+            {
+                self.ts
+            }
+            _ => self.dt,
+        }
     }
 
     fn samples(&self) -> usize {
@@ -364,6 +378,8 @@ pub enum Failure {
     Condition,
     /// The state or the output stopped being finite.
     Diverged,
+    /// The plant's FMU returned an error (its message is the metrics' `fmu_error`).
+    Fmu,
 }
 
 /// One run's metrics. The error is `output − set_point`.
@@ -396,6 +412,9 @@ pub struct FileMetrics {
     pub gain_sd: Option<Gains>,
     pub gain_tv: Option<Gains>,
     pub qubit_bound_fraction: Option<f64>,
+    /// What the plant's FMU said when it ended the run with an error.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fmu_error: Option<String>,
 }
 
 impl RunMetrics for FileMetrics {
@@ -467,6 +486,7 @@ impl<'s> FileRig<'s> {
         let plant = model.plant(&s.plant);
         let mut x = vec![0.0; plant.state_len()];
         x[..model.states.len()].copy_from_slice(&s.init);
+        plant.begin(&mut x);
         let obs = plant.observe(0.0, &x);
         let e = obs.output - obs.set_point;
         FileRig {
@@ -557,7 +577,7 @@ impl<'s> FileRig<'s> {
         if self.m.failed {
             return self.m.failure;
         }
-        let (s, dt) = (self.s, self.s.dt);
+        let (s, dt) = (self.s, self.s.step_dt());
         let settle_from = 0.8 * s.duration;
         self.t = self.k as f64 * s.ts;
         self.u = u;
@@ -569,10 +589,12 @@ impl<'s> FileRig<'s> {
         let m = &mut self.m;
         for j in 0..s.substeps() {
             let t0 = self.t + j as f64 * dt;
-            let outcome = self.rk4.step(&self.plant, t0, &mut self.x, &self.input, dt);
+            let outcome = self.plant.advance(&mut self.rk4, t0, &mut self.x, &self.input, dt);
             let t1 = t0 + dt;
             if outcome != StepOutcome::Ok {
-                (m.failed, m.failure, m.t_end) = (true, Some(Failure::Diverged), t0);
+                let error = self.plant.fmu_error();
+                let failure = if error.is_some() { Failure::Fmu } else { Failure::Diverged };
+                (m.failed, m.failure, m.t_end, m.fmu_error) = (true, Some(failure), t0, error);
                 return m.failure;
             }
             self.obs = self.plant.observe(t1, &self.x);
@@ -715,6 +737,36 @@ impl FileLoop {
     pub fn read(path: &Path) -> Result<FileLoop, Problems> {
         let model = PlantModel::read(path)?;
         FileLoop::new(model)
+    }
+
+    /// An FMU as a plant (`--plant NAME.fmu[:me|:cs|:cs-sample]`): its interface (`kind`;
+    /// `None`, Model Exchange when it has it) with the mapping it carries
+    /// (`resources/qfi-plant.json`), else the one [`default_mapping`] makes.
+    ///
+    /// [`default_mapping`]: crate::plant::file::fmu::default_mapping
+    pub fn from_fmu(
+        path: &Path,
+        kind: Option<crate::fmi::import::Kind>,
+        step: Option<crate::plant::file::fmu::CsStep>,
+    ) -> Result<FileLoop, Problems> {
+        let file = path.display().to_string();
+        let whole = |file: &str, message: String| Problems {
+            file: file.to_string(),
+            list: vec![crate::plant::file::json::Problem { line: None, path: String::new(), message }],
+        };
+        let fmu = crate::fmi::import::Fmu::open(path, kind).map_err(|e| {
+            let m = e.to_string();
+            whole(&file, m.strip_prefix(&format!("{file}: ")).unwrap_or(&m).to_string())
+        })?;
+        let (text, label) = match &fmu.qfi_plant {
+            Some(t) => (t.clone(), format!("{file}/resources/qfi-plant.json")),
+            None => (
+                crate::plant::file::fmu::default_mapping(&fmu).map_err(|m| whole(&file, m))?,
+                format!("{file} (qfi's mapping)"),
+            ),
+        };
+        let embedded = crate::plant::file::fmu::Embedded { fmu, chosen: kind.is_some(), step };
+        FileLoop::new(PlantModel::for_fmu(&text, &label, &embedded)?)
     }
 
     /// The loop of a model read from its file, its situations read and checked.
@@ -1018,6 +1070,7 @@ impl Catalogue for FileLoop {
             None => 0.0,
             Some(Failure::Condition) => 1.0,
             Some(Failure::Diverged) => 2.0,
+            Some(Failure::Fmu) => 3.0,
         };
         Record::new()
             .nums(&[
@@ -1058,6 +1111,7 @@ impl Catalogue for FileLoop {
                 0.0 => None,
                 1.0 => Some(Failure::Condition),
                 2.0 => Some(Failure::Diverged),
+                3.0 => Some(Failure::Fmu),
                 _ => return None,
             },
             t_end: f.num()?,
@@ -1074,6 +1128,8 @@ impl Catalogue for FileLoop {
             gain_sd: f.opt_gains()?,
             gain_tv: f.opt_gains()?,
             qubit_bound_fraction: f.opt_num()?,
+            // A record keeps the failure, not the FMU's words.
+            fmu_error: None,
         };
         f.end(m)
     }
@@ -1118,6 +1174,11 @@ impl Catalogue for FileLoop {
             Some(Failure::Diverged) => {
                 format!("FAILED (diverged) at t = {:.3} s; metrics cover the run up to then", m.t_end)
             }
+            Some(Failure::Fmu) => format!(
+                "FAILED (the plant's FMU: {}) at t = {:.3} s; metrics cover the run up to then",
+                m.fmu_error.as_deref().unwrap_or("an error"),
+                m.t_end
+            ),
             None => format!(
                 "ran {:.3} s{}",
                 m.t_end,

@@ -42,11 +42,36 @@ pub enum PlantIdError {
     File(crate::plant::file::json::Problems),
 }
 
+/// `NAME.fmu[:me|:cs|:cs-sample]`: the FMU's path, the interface chosen and how a
+/// Co-Simulation FMU is stepped.
+pub fn fmu_plant(s: &str) -> Option<(&str, Option<crate::fmi::import::Kind>, Option<crate::plant::file::fmu::CsStep>)> {
+    use crate::fmi::import::Kind;
+    use crate::plant::file::fmu::CsStep;
+    if s.ends_with(".fmu") {
+        return Some((s, None, None));
+    }
+    let (path, suffix) = s.rsplit_once(':')?;
+    if !path.ends_with(".fmu") {
+        return None;
+    }
+    match suffix {
+        "me" => Some((path, Some(Kind::ModelExchange), None)),
+        "cs" => Some((path, Some(Kind::CoSimulation), Some(CsStep::Dt))),
+        "cs-sample" => Some((path, Some(Kind::CoSimulation), Some(CsStep::Sample))),
+        _ => None,
+    }
+}
+
 impl PlantId {
     /// A built-in plant's name, or a plant file (a name ending in `.json`), read and checked.
     pub fn parse(s: &str) -> Result<PlantId, PlantIdError> {
         if s.ends_with(".json") {
             return FileLoop::read(Path::new(s)).map(|l| PlantId::File(Box::new(l))).map_err(PlantIdError::File);
+        }
+        if let Some((path, kind, step)) = fmu_plant(s) {
+            return FileLoop::from_fmu(Path::new(path), kind, step)
+                .map(|l| PlantId::File(Box::new(l)))
+                .map_err(PlantIdError::File);
         }
         Ok(PlantId::Builtin(s.parse()?))
     }

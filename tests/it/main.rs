@@ -15,6 +15,7 @@ mod export_c;
 mod families;
 mod firmware;
 mod fmi;
+mod fmi_plant;
 mod ga;
 mod grover;
 #[cfg(feature = "hardware-tests")]

@@ -22,6 +22,7 @@
 //! value ([`json::Problems`]). The situations are read by the loop that runs them
 //! ([`crate::sim::file_plant`]), which knows their fields.
 
+pub mod fmu;
 pub mod json;
 
 use std::cell::RefCell;
@@ -154,6 +155,8 @@ pub struct PlantModel {
     layout: Layout,
     /// The native form, built on the first run (shared by the model's clones).
     native: Arc<OnceLock<Result<Native, String>>>,
+    /// The FMU whose equations these are, when the file names one (`fmu`).
+    pub fmu: Option<Arc<fmu::FmuSource>>,
 }
 
 impl std::fmt::Debug for PlantModel {
@@ -172,6 +175,7 @@ impl std::fmt::Debug for PlantModel {
             .field("output", &self.output)
             .field("failure", &self.failure)
             .field("entropy", &self.entropy)
+            .field("fmu", &self.fmu.as_ref().map(|f| (&f.fmu.digest, f.fmu.kind, f.step)))
             .finish()
     }
 }
@@ -266,6 +270,16 @@ impl PlantModel {
 
     /// Reads and compiles the text of a plant file named `file`.
     pub fn from_text(text: &str, file: &str) -> Result<PlantModel, Problems> {
+        PlantModel::from_text_of(text, file, None)
+    }
+
+    /// Reads and compiles `text`, the mapping an FMU carries (`resources/qfi-plant.json`) or
+    /// one made for it, whose `fmu` is `fmu` itself.
+    pub fn for_fmu(text: &str, file: &str, fmu: &fmu::Embedded) -> Result<PlantModel, Problems> {
+        PlantModel::from_text_of(text, file, Some(fmu))
+    }
+
+    fn from_text_of(text: &str, file: &str, embedded: Option<&fmu::Embedded>) -> Result<PlantModel, Problems> {
         let doc = Document::parse(text).map_err(|e| Problems {
             file: file.to_string(),
             list: vec![Problem {
@@ -275,7 +289,7 @@ impl PlantModel {
             }],
         })?;
         let mut r = Reader::new(&doc);
-        let model = read_model(&mut r, file);
+        let model = read_model(&mut r, file, embedded);
         let mut problems = std::mem::take(&mut r.problems);
         // In the file's order (a problem without a line last).
         problems.sort_by_key(|p| p.line.unwrap_or(usize::MAX));
@@ -336,7 +350,19 @@ impl PlantModel {
             regs[slot as usize] = v;
         }
         self.program.prepare(&mut regs);
-        FilePlant { model: self, scratch: RefCell::new(regs.clone()), regs, native: None }
+        FilePlant {
+            model: self,
+            scratch: RefCell::new(regs.clone()),
+            regs,
+            native: None,
+            params: if self.fmu.is_some() { params.to_vec() } else { Vec::new() },
+            fmu: RefCell::new(FmuRun::NotYet),
+            entropy_rates: RefCell::new(if self.fmu.is_some() {
+                vec![0.0; 2 * self.entropy.len()]
+            } else {
+                Vec::new()
+            }),
+        }
     }
 
     /// The native form of the model's programs, compiled on first use ([`super::native`]),
@@ -398,14 +424,20 @@ impl PlantModel {
         if !(limit.is_finite() && limit > 0.0) {
             out.push(("input.limit".into(), format!("expected a positive limit, found {limit}")));
         }
+        drop(r);
+        if let Some(src) = &self.fmu
+            && let Err(e) = fmu::probe(src, params, init, &self.initial(), self.disturbance.is_some())
+        {
+            out.push(("fmu".into(), format!("{}: {e}", src.fmu.file)));
+        }
         out
     }
 }
 
 /// Reads the whole model; `None` when a problem stops the compilation (the problems are in
 /// `r`).
-fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
-    const FIELDS: [&str; 14] = [
+fn read_model(r: &mut Reader<'_>, file: &str, embedded: Option<&fmu::Embedded>) -> Option<PlantModel> {
+    const FIELDS: [&str; 15] = [
         "format",
         "version",
         "name",
@@ -420,6 +452,7 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
         "failure",
         "entropy",
         "situations",
+        "fmu",
     ];
     let doc = r.doc;
     let f = r.fields(&doc.root, "", &FIELDS);
@@ -447,6 +480,19 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
         }
     };
     let description = f.get("description").and_then(|j| r.string(j, "description")).unwrap_or_default();
+    let plan = match (f.get("fmu"), embedded) {
+        (Some(j), _) => {
+            let plan = fmu::read_block(r, j, file, embedded);
+            // Nothing else compiles without the FMU's declarations.
+            plan.as_ref()?;
+            plan
+        }
+        (None, Some(_)) => {
+            r.problem("", "no `fmu` (the mapping of an FMU: \"fmu\": {})");
+            return None;
+        }
+        (None, None) => None,
+    };
     let mut declared: Vec<Declared> = Vec::new();
     // Each name's place in `declared`: a lookup per name a file mentions, not a search.
     let mut index: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
@@ -516,9 +562,48 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
         }
     }
 
+    // The FMU's parameters: its own, or a file's of the same name (whose value and range it
+    // keeps).
+    let mut parameter_vr: Vec<Option<u32>> = vec![None; parameters.len()];
+    if let Some(plan) = &plan {
+        for d in &plan.parameters {
+            match parameters.iter().position(|p: &Parameter| p.name == d.name) {
+                Some(i) => parameter_vr[i] = Some(d.vr),
+                None => {
+                    let p = Parameter {
+                        name: d.name.clone(),
+                        value: d.value,
+                        unit: d.unit.clone(),
+                        description: d.description.clone(),
+                        min: d.min,
+                        max: d.max,
+                    };
+                    declare(r, &d.name, Kind::Parameter, parameters.len(), "fmu", 0);
+                    parameters.push(p);
+                    parameter_vr.push(Some(d.vr));
+                }
+            }
+        }
+    }
+
     // States.
     let mut states = Vec::new();
+    if let Some(plan) = &plan {
+        if f.get("states").is_some() {
+            r.problem("states", "the states are the FMU's: a plant file of an FMU declares none");
+        }
+        for d in &plan.states {
+            declare(r, &d.name, Kind::State, states.len(), "fmu", 0);
+            states.push(State {
+                name: d.name.clone(),
+                initial: d.value,
+                unit: d.unit.clone(),
+                description: d.description.clone(),
+            });
+        }
+    }
     match f.get("states") {
+        _ if plan.is_some() => {}
         Some(j) => {
             for (k, v, path, occurrence) in r.members(j, "states") {
                 let s = match v {
@@ -640,7 +725,11 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
 
     // Derivatives, by state.
     let mut derivatives: Vec<Option<(String, String)>> = vec![None; states.len()];
+    if plan.is_some() && f.get("derivatives").is_some() {
+        r.problem("derivatives", "the derivatives are the FMU's: a plant file of an FMU gives none");
+    }
     match f.get("derivatives") {
+        _ if plan.is_some() => {}
         Some(j) => {
             for (k, v, path, occurrence) in r.members(j, "derivatives") {
                 let Some(text) = r.string(v, &path) else { continue };
@@ -743,8 +832,54 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
     }
     // The expressions are compiled even when a declaration had a problem, so that theirs
     // are reported too; a model is made only of a file without any.
+    // The FMU's side: its input, its disturbance, its states.
+    let source = match &plan {
+        None => None,
+        Some(plan) => {
+            let md = &plan.fmu.description;
+            let real_input = |r: &mut Reader<'_>, name: &str, path: &str| -> Option<u32> {
+                let found = md.variable(name).map(|i| &md.variables[i]);
+                match found {
+                    Some(v) if v.causality == crate::fmi::description::Causality::Input && v.is_real() => {
+                        Some(v.value_reference)
+                    }
+                    Some(v) => {
+                        r.problem(path, format!("the FMU's `{}` is not a real input", v.name));
+                        None
+                    }
+                    None => {
+                        let inputs: Vec<&str> = md
+                            .variables
+                            .iter()
+                            .filter(|v| v.causality == crate::fmi::description::Causality::Input && v.is_real())
+                            .map(|v| v.name.as_str())
+                            .collect();
+                        r.problem(
+                            path,
+                            format!("the FMU has no input `{name}` (its real inputs: {})", inputs.join(", ")),
+                        );
+                        None
+                    }
+                }
+            };
+            let input_vr = input.as_ref().and_then(|i| real_input(r, &i.name, "input.name"));
+            let disturbance_vr = disturbance.as_ref().map(|d| real_input(r, &d.name, "disturbance.name"));
+            let state_vr = match plan.fmu.kind {
+                crate::fmi::import::Kind::CoSimulation => plan.states.iter().map(|s| s.vr).collect(),
+                crate::fmi::import::Kind::ModelExchange => Vec::new(),
+            };
+            match (input_vr, disturbance_vr) {
+                (Some(input_vr), None) => Some((input_vr, None, state_vr)),
+                (Some(input_vr), Some(Some(d))) => Some((input_vr, Some(d), state_vr)),
+                _ => None,
+            }
+        }
+    };
     let (input, limit, output) = (input?, limit?, output?);
-    let complete = derivatives.iter().all(Option::is_some);
+    if plan.is_some() && source.is_none() {
+        return None;
+    }
+    let complete = plan.is_some() || derivatives.iter().all(Option::is_some);
     let derivatives: Vec<(String, String)> = derivatives.into_iter().flatten().collect();
 
     // Compile.
@@ -898,7 +1033,10 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
         limit,
         disturbance,
         definitions,
-        derivatives: derivatives.into_iter().map(|(t, _)| t).collect(),
+        derivatives: match &plan {
+            Some(p) => p.states.iter().map(|_| format!("(the FMU's, {})", p.fmu.kind.name())).collect(),
+            None => derivatives.into_iter().map(|(t, _)| t).collect(),
+        },
         output,
         failure,
         entropy,
@@ -907,6 +1045,18 @@ fn read_model(r: &mut Reader<'_>, file: &str) -> Option<PlantModel> {
         program,
         layout,
         native: Arc::new(OnceLock::new()),
+        fmu: plan.zip(source).map(|(plan, (input_vr, disturbance_vr, state_vr))| {
+            let completed_step = !plan.fmu.interface().completed_step_not_needed;
+            Arc::new(fmu::FmuSource {
+                fmu: plan.fmu,
+                step: plan.step,
+                parameter_vr,
+                state_vr,
+                input_vr,
+                disturbance_vr,
+                completed_step,
+            })
+        }),
     };
     for (path, message) in model.problems_at(&model.defaults(), &model.initial()) {
         r.problem(&path, message);
@@ -929,7 +1079,7 @@ fn number_text(v: f64) -> String {
 }
 
 /// A value in a message.
-fn show(j: &Json) -> String {
+pub(crate) fn show(j: &Json) -> String {
     match j {
         Json::Str(s) => format!("\"{s}\""),
         Json::Num(v) => format!("{v}"),
@@ -948,6 +1098,20 @@ pub struct FilePlant<'m> {
     /// The interpreter's working copy of it.
     scratch: RefCell<Vec<f64>>,
     native: Option<&'m Native>,
+    /// The run's parameters (for an FMU's instance).
+    params: Vec<f64>,
+    /// An FMU plant's instance for this run, made on first use, or the error that ended it.
+    fmu: RefCell<FmuRun>,
+    /// A Co-Simulation plant's entropy rates at a step's two ends.
+    entropy_rates: RefCell<Vec<f64>>,
+}
+
+/// The state of a run's FMU instance.
+#[derive(Debug)]
+enum FmuRun {
+    NotYet,
+    Live(Box<fmu::Run>),
+    Failed(String),
 }
 
 /// What the plant's output does at a state.
@@ -990,6 +1154,92 @@ impl FilePlant<'_> {
     pub fn model(&self) -> &PlantModel {
         self.model
     }
+
+    /// Calls `f` on the run's FMU instance (made on first use); the first error ends it: it
+    /// is kept ([`FilePlant::fmu_error`]) and every later call fails at once.
+    fn with_fmu<T>(&self, f: impl FnOnce(&mut fmu::Run) -> Result<T, crate::fmi::import::FmuError>) -> Option<T> {
+        let src = self.model.fmu.as_ref()?;
+        let mut state = self.fmu.borrow_mut();
+        if matches!(*state, FmuRun::NotYet) {
+            *state = match fmu::Run::new(src, &self.params, self.model.disturbance.is_some(), None) {
+                Ok(r) => FmuRun::Live(Box::new(r)),
+                Err(e) => FmuRun::Failed(format!("{}: {e}", src.fmu.file)),
+            };
+        }
+        let FmuRun::Live(run) = &mut *state else { return None };
+        match f(run) {
+            Ok(v) => Some(v),
+            Err(e) => {
+                *state = FmuRun::Failed(format!("{}: {e}", src.fmu.file));
+                None
+            }
+        }
+    }
+
+    /// What ended the run's FMU, if something did.
+    pub fn fmu_error(&self) -> Option<String> {
+        match &*self.fmu.borrow() {
+            FmuRun::Failed(m) => Some(m.clone()),
+            _ => None,
+        }
+    }
+
+    /// Starts the run at the state `x`: an FMU plant's instance is made (a Co-Simulation
+    /// FMU's outputs, its states, read into `x`).
+    pub fn begin(&self, x: &mut [f64]) {
+        let Some(src) = &self.model.fmu else { return };
+        let ns = self.model.states.len();
+        let defaults = self.model.initial();
+        let made = fmu::Run::new(src, &self.params, self.model.disturbance.is_some(), Some((&x[..ns], &defaults)));
+        *self.fmu.borrow_mut() = match made {
+            Ok(r) => FmuRun::Live(Box::new(r)),
+            Err(e) => FmuRun::Failed(format!("{}: {e}", src.fmu.file)),
+        };
+        if src.fmu.kind == crate::fmi::import::Kind::CoSimulation {
+            self.with_fmu(|run| run.outputs(&mut x[..ns]));
+        }
+    }
+
+    /// Advances the state `x` from `t` by `dt` with the inputs `u`: RK4 on the equations or a
+    /// Model Exchange FMU's derivatives, or a Co-Simulation FMU's own step.
+    #[inline]
+    pub fn advance(&self, rk4: &mut super::Rk4, t: f64, x: &mut [f64], u: &[f64], dt: f64) -> super::StepOutcome {
+        use super::{Integrator, StepOutcome};
+        let Some(src) = &self.model.fmu else { return rk4.step(self, t, x, u, dt) };
+        let ns = self.model.states.len();
+        match src.fmu.kind {
+            crate::fmi::import::Kind::ModelExchange => {
+                let outcome = rk4.step(self, t, x, u, dt);
+                if outcome == StepOutcome::Ok
+                    && src.completed_step
+                    && self.with_fmu(|run| run.completed(t + dt, &mut x[..ns])).is_none()
+                {
+                    return StepOutcome::NonFinite;
+                }
+                if self.fmu_error().is_some() { StepOutcome::NonFinite } else { outcome }
+            }
+            crate::fmi::import::Kind::CoSimulation => {
+                // The entropy rates by the trapezoid rule over the step (the FMU's own solver
+                // integrates the states).
+                let ne = self.model.entropy.len();
+                let mut rates = self.entropy_rates.borrow_mut();
+                let (r0, r1) = rates.split_at_mut(ne);
+                if ne > 0 {
+                    self.rates(t, x, u, r0);
+                }
+                if self.with_fmu(|run| run.step(t, dt, u, &mut x[..ns])).is_none() {
+                    return StepOutcome::NonFinite;
+                }
+                if ne > 0 {
+                    self.rates(t + dt, x, u, r1);
+                    for ((e, a), b) in x[ns..].iter_mut().zip(r0.iter()).zip(r1.iter()) {
+                        *e += 0.5 * dt * (a + b);
+                    }
+                }
+                if x.iter().all(|v| v.is_finite()) { StepOutcome::Ok } else { StepOutcome::NonFinite }
+            }
+        }
+    }
 }
 
 impl Plant for FilePlant<'_> {
@@ -1003,6 +1253,27 @@ impl Plant for FilePlant<'_> {
 
     #[inline]
     fn derivative(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
+        // An FMU's states' derivatives are its own; the entropy rates follow them.
+        let dx = match &self.model.fmu {
+            None => dx,
+            Some(_) => {
+                let ns = self.model.states.len();
+                let (states, rest) = dx.split_at_mut(ns);
+                if self.with_fmu(|run| run.derivatives(t, &x[..ns], u, states)).is_none() {
+                    states.fill(f64::NAN);
+                }
+                rest
+            }
+        };
+        self.rates(t, x, u, dx);
+    }
+}
+
+impl FilePlant<'_> {
+    /// The equations' derivatives and the entropy rates (an FMU plant's: the rates only) at
+    /// (`t`, `x`, `u`), into `out`.
+    #[inline]
+    fn rates(&self, t: f64, x: &[f64], u: &[f64], dx: &mut [f64]) {
         if let Some(n) = self.native {
             n.run(0, t, x, u, dx, &self.regs);
             return;

@@ -7,8 +7,10 @@
  * the derivatives; Co-Simulation integrates them itself by the classical Runge-Kutta method in
  * sub-steps of at most `solver_step` seconds, the inputs held over each communication step.
  *
- * The arithmetic is qfi's built-in plant's, operation for operation (its sine and cosine are
- * the C library's). Build: `qfi fmu build examples/fmu/cartpole --out cartpole.fmu`. */
+ * The arithmetic is qfi's built-in plant's, operation for operation, its sine and cosine
+ * included (qfi's: the same reduction and kernels, so that a run gives qfi's bits; the C
+ * library's may differ by an ulp, which a controller's discrete choices can amplify).
+ * Build: `qfi fmu build examples/fmu/cartpole --out cartpole.fmu`. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -51,14 +53,53 @@ static fmi2Status fail(model *m, const char *message) {
     return fmi2Error;
 }
 
+/* sin x and cos x together, as qfi computes them: Cody-Waite reduction by pi/2 (pi/2 in three
+ * pieces of 33 bits) and fdlibm's minimax kernels on [-pi/4, pi/4]; the C library's beyond
+ * |x| = 823550. */
+static void sin_cos(double x, double *s, double *c) {
+    static const double pio2_1 = 1.57079632673412561417e+00, pio2_2 = 6.07710050630396597660e-11,
+                        pio2_3 = 2.02226624871116645580e-21, two_over_pi = 6.36619772367581382433e-01;
+    static const double s1 = -1.66666666666666324348e-01, s2 = 8.33333333332248946124e-03,
+                        s3 = -1.98412698298579493134e-04, s4 = 2.75573137070700676789e-06,
+                        s5 = -2.50507602534068634195e-08, s6 = 1.58969099521155010221e-10;
+    static const double c1 = 4.16666666666666019037e-02, c2 = -1.38888888888741095749e-03,
+                        c3 = 2.48015872894767294178e-05, c4 = -2.75573143513906633035e-07,
+                        c5 = 2.08757232129817482790e-09, c6 = -1.13596475577881948265e-11;
+    double k = 0.0, r = x, z, ks, kc, qx, hz, a;
+    long long quadrant;
+    if (isnan(x) || fabs(x) >= 823550.0) {
+        *s = sin(x);
+        *c = cos(x);
+        return;
+    }
+    if (fabs(x) > 0.78539816339744830962) {
+        k = round(x * two_over_pi);
+        r = ((x - k * pio2_1) - k * pio2_2) - k * pio2_3;
+    }
+    z = r * r;
+    ks = r + z * r * (s1 + z * (s2 + z * (s3 + z * (s4 + z * (s5 + z * s6)))));
+    a = z * (c1 + z * (c2 + z * (c3 + z * (c4 + z * (c5 + z * c6)))));
+    qx = fabs(r) < 0.3 ? 0.0 : (fabs(r) > 0.78125 ? 0.28125 : 0.25 * z);
+    hz = 0.5 * z - qx;
+    kc = (1.0 - qx) - (hz - z * a);
+    quadrant = ((long long)k % 4 + 4) % 4;
+    switch (quadrant) {
+    case 0: *s = ks; *c = kc; break;
+    case 1: *s = kc; *c = -ks; break;
+    case 2: *s = -ks; *c = -kc; break;
+    default: *s = -kc; *c = ks; break;
+    }
+}
+
 /* The derivatives at the state x[4] with the force F on the cart, as qfi's plant. */
 static void derivatives(const model *m, const double x[4], double force, double dx[4]) {
     const double *r = m->r;
     const double mass = r[VR_M_C] + r[VR_M];
     const double inv_mass = 1.0 / mass, m_over_mass = r[VR_M] / mass, ml = r[VR_M] * r[VR_L];
     const double th = x[0], dth = x[1], z = x[2], dz = x[3];
-    const double s = sin(th), c = cos(th);
-    const double inv_denom = 1.0 / (r[VR_L] * (4.0 / 3.0 - m_over_mass * c * c));
+    double s, c, inv_denom;
+    sin_cos(th, &s, &c);
+    inv_denom = 1.0 / (r[VR_L] * (4.0 / 3.0 - m_over_mass * c * c));
     const double ddth =
         (r[VR_G] * s + c * (force + r[VR_A1] * dz + r[VR_A2] * z - ml * dth * dth * s) * inv_mass - r[VR_K] * dth) *
         inv_denom;
