@@ -19,6 +19,9 @@
 #   copied into the repository.
 # - GNU Octave and its fuzzy-logic-toolkit: reads the .fis files qfi writes (tests/peers/octave.rs).
 # - slurm-wlm and munge: a one-node Slurm cluster runs a sharded report (tests/peers/slurm.rs).
+# - FMPy (PyPI, in a virtual environment of its own, VENV/fmpy: it needs NumPy 2, pyfuzzylite
+#   NumPy 1): the independent FMI implementation that validates and runs the FMUs qfi writes
+#   and builds, and whose FMI headers the FMUs' C is compiled against (tests/peers/fmi.rs).
 # - fonts-dejavu-core: the TrueType font that plot text is drawn with. gcc and libc6-dev build
 #   the reference C firmware and the generated C. procps: `kill`. python3: the import-cycle check.
 set -euo pipefail
@@ -33,6 +36,7 @@ base=(fuzzylite fonts-dejavu-core procps gcc libc6-dev python3 python3-venv)
 # Without the recommended packages (a GUI, docs) Octave takes about two minutes.
 lean=(octave octave-fuzzy-logic-toolkit slurm-wlm munge)
 pyfuzzylite='pyfuzzylite==8.0.6'
+fmpy='fmpy==0.3.32'
 wheels=/var/cache/qfi-peers/wheels
 
 apt-get update -qq
@@ -41,6 +45,7 @@ if $download_only; then
   apt-get install -y -qq --download-only --no-install-recommends "${lean[@]}" >/dev/null
   mkdir -p "$wheels"
   python3 -m pip download -q --disable-pip-version-check -d "$wheels" "$pyfuzzylite" || true
+  python3 -m pip download -q --disable-pip-version-check -d "$wheels/fmpy" "$fmpy" || true
   exit 0
 fi
 apt-get install -y -qq "${base[@]}" >/dev/null
@@ -52,3 +57,10 @@ find_links=()
 if [ -d "$wheels" ]; then find_links=(--find-links "$wheels"); fi
 "$venv/bin/pip" install -q --disable-pip-version-check "${find_links[@]}" "$pyfuzzylite"
 "$venv/bin/python" -c 'import fuzzylite, pathlib; p = pathlib.Path(fuzzylite.__file__).parent / "examples"; n = len(list(p.rglob("*.fld"))); assert n > 0, p; print(f"pyfuzzylite {fuzzylite.__version__}: {n} examples with .fld under {p}")'
+if [ ! -x "$venv/fmpy/bin/python" ]; then
+  python3 -m venv "$venv/fmpy"
+fi
+fmpy_links=()
+if [ -d "$wheels/fmpy" ]; then fmpy_links=(--find-links "$wheels/fmpy"); fi
+"$venv/fmpy/bin/pip" install -q --disable-pip-version-check "${fmpy_links[@]}" "$fmpy"
+"$venv/fmpy/bin/python" -c 'import fmpy, pathlib; h = pathlib.Path(fmpy.__file__).parent / "c-code" / "fmi2Functions.h"; assert h.is_file(), h; print(f"FMPy {fmpy.__version__}: FMI headers in {h.parent}")'

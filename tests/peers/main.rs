@@ -1,5 +1,5 @@
 //! The tests that compare qfi with a program or data outside the repository (its peers:
-//! fuzzylite and its examples, pyfuzzylite's examples, GNU Octave, Slurm), one binary with its
+//! fuzzylite and its examples, pyfuzzylite's examples, GNU Octave, Slurm, FMPy), one binary with its
 //! own harness (libtest-mimic): a test whose peer is not installed is reported as ignored, with
 //! the peer and how to install it, and counted in the summary line; with `CI` set it fails
 //! instead. `scripts/test-deps.sh` installs every peer.
@@ -12,6 +12,7 @@ mod common;
 mod conformance;
 mod differential;
 mod export_c;
+mod fmi;
 mod formats;
 mod octave;
 mod slurm;
@@ -101,6 +102,22 @@ fn main() {
             "octave::octave_reads_fuzzylites_examples_as_qfi_converts_them",
             &[Octave, FuzzyliteExamples],
             octave::octave_reads_fuzzylites_examples_as_qfi_converts_them,
+        ),
+        needs("fmi::fmpy_validates_every_fmu_qfi_writes", &[Fmpy], fmi::fmpy_validates_every_fmu_qfi_writes),
+        needs(
+            "fmi::fmpy_runs_the_exported_controllers_as_qfi_does",
+            &[Fmpy],
+            fmi::fmpy_runs_the_exported_controllers_as_qfi_does,
+        ),
+        needs(
+            "fmi::fmpy_closes_the_loop_of_qfis_controller_and_cartpole_fmus_as_qfi_simulate_does",
+            &[Fmpy],
+            fmi::fmpy_closes_the_loop_of_qfis_controller_and_cartpole_fmus_as_qfi_simulate_does,
+        ),
+        needs(
+            "fmi::the_fmus_c_compiles_against_the_standards_own_headers",
+            &[Fmpy],
+            fmi::the_fmus_c_compiles_against_the_standards_own_headers,
         ),
         needs(
             "slurm::a_report_and_a_map_sharded_on_a_real_slurm_equal_the_unsharded_ones",

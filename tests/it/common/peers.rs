@@ -29,6 +29,8 @@ pub enum Peer {
     Octave,
     /// Slurm's daemons and `sbatch`, with munge.
     Slurm,
+    /// FMPy (PyPI `fmpy`, in `$QFI_PEERS/fmpy`): FMI validation and simulation.
+    Fmpy,
 }
 
 impl Peer {
@@ -44,12 +46,13 @@ impl Peer {
                 "GNU Octave with its fuzzy-logic-toolkit (apt-get install octave octave-fuzzy-logic-toolkit)"
             }
             Peer::Slurm => "Slurm (apt-get install slurm-wlm munge)",
+            Peer::Fmpy => "FMPy (pip install fmpy into $QFI_PEERS/fmpy, default /opt/qfi-peers/fmpy)",
         }
     }
 
     /// Whether it is installed here (looked up once per process).
     pub fn available(self) -> bool {
-        static FOUND: [OnceLock<bool>; 5] = [const { OnceLock::new() }; 5];
+        static FOUND: [OnceLock<bool>; 6] = [const { OnceLock::new() }; 6];
         *FOUND[self as usize].get_or_init(|| match self {
             Peer::FuzzyliteCli => find_program("fuzzylite").is_some(),
             Peer::FuzzyliteExamples => !fll_with_fld(Path::new(DEBIAN_EXAMPLES)).is_empty(),
@@ -59,6 +62,7 @@ impl Peer {
                 .output()
                 .is_ok_and(|o| o.status.success()),
             Peer::Slurm => ["munged", "slurmctld", "slurmd", "sbatch"].iter().all(|p| find_program(p).is_some()),
+            Peer::Fmpy => fmpy_headers().is_some(),
         })
     }
 }
@@ -85,6 +89,25 @@ pub fn pyfuzzylite_examples() -> Option<PathBuf> {
             .ok()?;
         let dir = PathBuf::from(String::from_utf8(o.stdout).ok()?.trim());
         (o.status.success() && !fll_with_fld(&dir).is_empty()).then_some(dir)
+    })
+    .clone()
+}
+
+/// FMPy's virtual environment: `$QFI_PEERS/fmpy` (default `/opt/qfi-peers/fmpy`).
+pub fn fmpy_venv() -> PathBuf {
+    std::env::var_os("QFI_PEERS").map_or_else(|| PathBuf::from(DEFAULT_VENV), PathBuf::from).join("fmpy")
+}
+
+/// The FMI headers FMPy ships (its `c-code` folder), if FMPy is installed.
+pub fn fmpy_headers() -> Option<PathBuf> {
+    static DIR: OnceLock<Option<PathBuf>> = OnceLock::new();
+    DIR.get_or_init(|| {
+        let o = Command::new(fmpy_venv().join("bin/python"))
+            .args(["-c", "import fmpy, pathlib; print(pathlib.Path(fmpy.__file__).parent / 'c-code')"])
+            .output()
+            .ok()?;
+        let dir = PathBuf::from(String::from_utf8(o.stdout).ok()?.trim());
+        (o.status.success() && dir.join("fmi2Functions.h").is_file()).then_some(dir)
     })
     .clone()
 }
