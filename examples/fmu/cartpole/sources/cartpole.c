@@ -36,7 +36,8 @@ typedef struct {
     double r[N_REALS];
     double time;
     int phase;
-    int me; /* Model Exchange (else Co-Simulation) */
+    int me;    /* Model Exchange (else Co-Simulation) */
+    int dirty; /* a state or an input changed since the derivatives were computed */
     int logging;
     char name[128];
     fmi2CallbackLogger logger;
@@ -110,9 +111,11 @@ static void derivatives(const model *m, const double x[4], double force, double 
     dx[3] = ddz;
 }
 
-/* The derivative variables at the current state and inputs. */
+/* The derivative variables at the current state and inputs, when these changed. */
 static void update(model *m) {
+    if (!m->dirty) return;
     derivatives(m, &m->r[VR_THETA], m->r[VR_U] + m->r[VR_XI], &m->r[VR_DER_THETA]);
+    m->dirty = 0;
 }
 
 /* Every value at its start, before initialization. */
@@ -130,6 +133,7 @@ static void start(model *m) {
     m->r[VR_SOLVER_STEP] = 0.001;
     m->time = 0.0;
     m->phase = INSTANTIATED;
+    m->dirty = 1;
 }
 
 static int finite4(const double x[4]) { return isfinite(x[0]) && isfinite(x[1]) && isfinite(x[2]) && isfinite(x[3]); }
@@ -214,6 +218,8 @@ fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
     model *m = (model *)c;
     size_t i;
     if (m == NULL) return fmi2Error;
+    for (i = 0; i < n; i++)
+        if (vr[i] >= VR_DER_THETA && vr[i] <= VR_DER_DZ && m->phase != INSTANTIATED) update(m);
     for (i = 0; i < n; i++) {
         if (vr[i] >= N_REALS) return fail(m, "fmi2GetReal: no such value reference");
         value[i] = m->r[vr[i]];
@@ -234,7 +240,7 @@ fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n,
         if (r >= VR_M_C && !isfinite(value[i])) return fail(m, "fmi2SetReal: a parameter that is not finite");
     }
     for (i = 0; i < n; i++) m->r[vr[i]] = value[i];
-    if (m->phase == RUNNING && m->me) update(m);
+    m->dirty = 1;
     return fmi2OK;
 }
 
@@ -352,7 +358,7 @@ fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n
     if (m == NULL || x == NULL) return fmi2Error;
     if (n != 4) return fail(m, "fmi2SetContinuousStates: the cart-pole has 4 states");
     memcpy(&m->r[VR_THETA], x, 4 * sizeof x[0]);
-    update(m);
+    m->dirty = 1;
     return fmi2OK;
 }
 
@@ -431,13 +437,14 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean no_se
         for (i = 0; i < 4; i++) tmp[i] = x[i] + dt * k3[i];
         derivatives(m, tmp, force, k4);
         for (i = 0; i < 4; i++) x[i] += h6 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        m->dirty = 1;
         if (!finite4(x)) {
             m->time = t + (double)(j + 1) * dt;
             return fail(m, "fmi2DoStep: the state is no longer finite (the pole's equations diverged)");
         }
     }
     m->time = t + h;
-    update(m);
+    m->dirty = 1;
     return fmi2OK;
 }
 
