@@ -48,8 +48,7 @@ pub fn export(kb: &Engine, name: &str, ts: f64, u_max: f64, real: Real) -> Resul
         writeln!(h, "#define {name}_TS {}\n#define {name}_U_MAX {}\n", Real::Double.lit(ts), Real::Double.lit(u_max));
     let _ = writeln!(h, "/* The controller's memory: the PID chain and the last gains. Owned by the caller. */");
     let _ = writeln!(h, "typedef struct {{");
-    let _ = writeln!(h, "    int started;           /* a first error has been seen */");
-    let _ = writeln!(h, "    double prev_e, de, ie; /* the chain: last error, filtered derivative, integral */");
+    super::chain_fields(&mut h);
     let _ = writeln!(h, "    double kp, kd, ki;     /* the FC's gains at the last step */");
     let _ = writeln!(h, "}} {name}_state;\n");
     let _ = writeln!(h, "/* Starts (or restarts) the controller at rest. */\nvoid {name}_init({name}_state *s);");
@@ -72,14 +71,7 @@ pub fn export(kb: &Engine, name: &str, ts: f64, u_max: f64, real: Real) -> Resul
     let _ = writeln!(c, "    const q_real ts = {}, tf = {};", lit(ts), lit(crate::control::pid::DERIVATIVE_FILTER_TF));
     let _ = writeln!(c, "    q_real e = Q_C(0.0) - (q_real)measurement, prev, de, ie, raw, u;");
     let _ = writeln!(c, "    double x[{}], y[{}];\n    int i;", kb.inputs.len(), kb.outputs.len());
-    let _ = writeln!(c, "    /* The PID chain: backward-Euler derivative filter, rectangle-rule integral. */");
-    let _ = writeln!(c, "    prev = s->started ? (q_real)s->prev_e : e;");
-    let _ = writeln!(c, "    de = (tf * (q_real)s->de + (e - prev)) / (tf + ts);");
-    let _ = writeln!(c, "    ie = (q_real)s->ie + ts * e;");
-    let _ = writeln!(
-        c,
-        "    s->de = (double)de;\n    s->ie = (double)ie;\n    s->prev_e = (double)e;\n    s->started = 1;"
-    );
+    super::chain_step(&mut c);
     let _ = writeln!(c, "    /* The FC's gains at (e, de, ie). */");
     let _ = writeln!(c, "    for (i = 0; i < {}; i++) x[i] = NAN;", kb.inputs.len());
     let _ =
@@ -88,12 +80,7 @@ pub fn export(kb: &Engine, name: &str, ts: f64, u_max: f64, real: Real) -> Resul
     let _ = writeln!(c, "    s->kp = y[{}];\n    s->kd = y[{}];\n    s->ki = y[{}];", outs[0], outs[1], outs[2]);
     let _ = writeln!(c, "    /* The PID: a NaN command applies no force. */");
     let _ = writeln!(c, "    raw = (q_real)s->kp * e + (q_real)s->kd * de + (q_real)s->ki * ie;");
-    let _ = writeln!(
-        c,
-        "    u = isnan(raw) ? Q_C(0.0) : (raw < {neg} ? {neg} : (raw > {pos} ? {pos} : raw));",
-        neg = lit(-u_max),
-        pos = lit(u_max)
-    );
+    super::clip(&mut c, real, u_max);
     let _ = writeln!(c, "    return (double)u;\n}}");
     Ok(CModule { name: name.into(), header: h, source: c })
 }

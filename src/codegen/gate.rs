@@ -92,8 +92,7 @@ pub fn export(
     let _ = writeln!(h, "#define {name}_FCS {fcs}\n#define {name}_TS {ts_lit}\n#define {name}_U_MAX {u_max_lit}\n");
     let _ = writeln!(h, "/* The controller's memory: the PID chain and the gate's histories. Owned by the caller. */");
     let _ = writeln!(h, "typedef struct {{");
-    let _ = writeln!(h, "    int started;           /* a first error has been seen */");
-    let _ = writeln!(h, "    double prev_e, de, ie; /* the chain: last error, filtered derivative, integral */");
+    super::chain_fields(&mut h);
     let _ = writeln!(
         h,
         "    double hist[3][{fcs}][{}]; /* per gain, per FC: normalised gains, a ring written twice */",
@@ -150,14 +149,7 @@ pub fn export(
     );
     let _ = writeln!(c, "    int g, k, i, idx, n, marked;");
     let _ = writeln!(c, "    (void)after;\n    (void)amps;");
-    let _ = writeln!(c, "    /* The PID chain: backward-Euler derivative filter, rectangle-rule integral. */");
-    let _ = writeln!(c, "    prev = s->started ? (q_real)s->prev_e : e;");
-    let _ = writeln!(c, "    de = (tf * (q_real)s->de + (e - prev)) / (tf + ts);");
-    let _ = writeln!(c, "    ie = (q_real)s->ie + ts * e;");
-    let _ = writeln!(
-        c,
-        "    s->de = (double)de;\n    s->ie = (double)ie;\n    s->prev_e = (double)e;\n    s->started = 1;"
-    );
+    super::chain_step(&mut c);
     let _ = writeln!(c, "    /* Every FC's gains at (e, de, ie). */");
     for (k, (n_in, n_out, ins, outs)) in wiring.iter().enumerate() {
         let _ = writeln!(c, "    {{\n        double x[{n_in}], y[{n_out}];");
@@ -285,12 +277,7 @@ pub fn export(
     let _ = writeln!(c, "    s->kp = (double)gains[0];\n    s->kd = (double)gains[1];\n    s->ki = (double)gains[2];");
     let _ = writeln!(c, "    /* The PID: a NaN command applies no force. */");
     let _ = writeln!(c, "    raw = gains[0] * e + gains[1] * de + gains[2] * ie;");
-    let _ = writeln!(
-        c,
-        "    u = isnan(raw) ? Q_C(0.0) : (raw < {neg} ? {neg} : (raw > {pos} ? {pos} : raw));",
-        neg = lit(-u_max),
-        pos = lit(u_max)
-    );
+    super::clip(&mut c, real, u_max);
     let _ = writeln!(c, "    return (double)u;\n}}");
     Ok(CModule { name: name.into(), header: h, source: c })
 }

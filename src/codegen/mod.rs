@@ -14,6 +14,28 @@ pub mod kb;
 
 use std::fmt;
 
+/// The PID chain's fields of a controller's state struct (in its header).
+pub(crate) fn chain_fields(h: &mut String) {
+    h.push_str("    int started;           /* a first error has been seen */\n");
+    h.push_str("    double prev_e, de, ie; /* the chain: last error, filtered derivative, integral */\n");
+}
+
+/// The PID chain's sample (what `control::pid::ErrorSignals::update` computes): from `e`, `ts`
+/// and `tf` in scope, `de` and `ie`, and the state `s` updated.
+pub(crate) fn chain_step(c: &mut String) {
+    c.push_str("    /* The PID chain: backward-Euler derivative filter, rectangle-rule integral. */\n");
+    c.push_str("    prev = s->started ? (q_real)s->prev_e : e;\n");
+    c.push_str("    de = (tf * (q_real)s->de + (e - prev)) / (tf + ts);\n");
+    c.push_str("    ie = (q_real)s->ie + ts * e;\n");
+    c.push_str("    s->de = (double)de;\n    s->ie = (double)ie;\n    s->prev_e = (double)e;\n    s->started = 1;\n");
+}
+
+/// The command `u` of `raw` clipped to `±u_max`, a NaN applying no force (as the PID does).
+pub(crate) fn clip(c: &mut String, real: Real, u_max: f64) {
+    let (neg, pos) = (real.lit(-u_max), real.lit(u_max));
+    c.push_str(&format!("    u = isnan(raw) ? Q_C(0.0) : (raw < {neg} ? {neg} : (raw > {pos} ? {pos} : raw));\n"));
+}
+
 /// The host's C compiler: `$CC` when set (and not blank), else `cc`.
 pub fn c_compiler() -> String {
     std::env::var("CC").ok().filter(|c| !c.trim().is_empty()).unwrap_or_else(|| "cc".into())

@@ -15,52 +15,11 @@
 
 use std::fmt::Write;
 
+pub use super::description::{Causality, Variability};
 use super::{PLATFORM, xml_attr, xml_real};
 use crate::codegen::{CModule, ExportError, Real, c_string};
 use crate::fuzzy::Engine;
 use crate::gate::GateConfig;
-
-/// What a variable is to the FMU's environment (FMI 2.0 `causality`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Causality {
-    Input,
-    Output,
-    Parameter,
-    Local,
-}
-
-/// When a variable's value may change (FMI 2.0 `variability`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Variability {
-    Constant,
-    Fixed,
-    Tunable,
-    Discrete,
-    Continuous,
-}
-
-impl Causality {
-    fn name(self) -> &'static str {
-        match self {
-            Causality::Input => "input",
-            Causality::Output => "output",
-            Causality::Parameter => "parameter",
-            Causality::Local => "local",
-        }
-    }
-}
-
-impl Variability {
-    fn name(self) -> &'static str {
-        match self {
-            Variability::Constant => "constant",
-            Variability::Fixed => "fixed",
-            Variability::Tunable => "tunable",
-            Variability::Discrete => "discrete",
-            Variability::Continuous => "continuous",
-        }
-    }
-}
 
 /// One real variable of an exported FMU; its value reference is its position.
 #[derive(Debug, Clone, PartialEq)]
@@ -110,7 +69,7 @@ impl Variable {
             (Causality::Parameter, Variability::Tunable) => "Q_TUNABLE",
             (Causality::Parameter, _) => "Q_FIXED",
             (Causality::Local, Variability::Constant) => "Q_CONSTANT",
-            (Causality::Local, _) => "Q_LOCAL",
+            (Causality::Local | Causality::CalculatedParameter | Causality::Independent, _) => "Q_LOCAL",
         }
     }
 }

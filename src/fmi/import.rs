@@ -7,7 +7,7 @@
 //! The loader is qfi's own over `dlopen` and the standard's C types (declared here from the
 //! specification). An FMU runs in qfi's process, as in every importer: an error status ends
 //! the run that met it with the FMU's message, but a library that crashes takes the process
-//! with it.
+//! with it ([`super::guard`] makes that one line and exit code 2).
 //!
 //! The FMU's logger is called with a format string and arguments; qfi's takes the format
 //! alone (Rust cannot read C's variable arguments), so a message with `%` conversions is
@@ -296,9 +296,12 @@ impl Fmu {
         let resources = CString::new(uri).map_err(|_| fail("a temporary path with a NUL byte".into()))?;
         let path_c =
             CString::new(library.as_os_str().as_encoded_bytes()).map_err(|_| fail("a NUL in a path".into()))?;
+        super::guard::install();
+        let call = super::guard::Call::enter();
         // SAFETY: loading the FMU's library runs its initialisers: running the FMU's code is
         // what opening an FMU means. The file is in a directory only this process can write.
         let handle = unsafe { libc::dlopen(path_c.as_ptr(), libc::RTLD_NOW | libc::RTLD_LOCAL) };
+        drop(call);
         if handle.is_null() {
             return Err(fail(format!("cannot load {binary}: {}", dl_error())));
         }
@@ -487,6 +490,7 @@ unsafe impl Send for Instance {}
 impl Instance {
     /// Instantiates `fmu` named `name` (no logging asked for; errors are logged anyway).
     pub fn new(fmu: &Arc<Fmu>, name: &str) -> Result<Instance, FmuError> {
+        let _call = super::guard::Call::enter();
         let once = fmu.interface().only_once_per_process;
         if once {
             let (busy, freed) = &fmu.once;
@@ -550,6 +554,7 @@ impl Instance {
 
     /// Sets real variables (by value reference).
     pub fn set_real(&mut self, vr: &[u32], values: &[f64]) -> Result<(), FmuError> {
+        let _call = super::guard::Call::enter();
         assert_eq!(vr.len(), values.len());
         // SAFETY: arrays of the length passed.
         let s = unsafe { (self.fmu.api.set_real)(self.c, vr.as_ptr(), vr.len(), values.as_ptr()) };
@@ -558,6 +563,7 @@ impl Instance {
 
     /// Gets real variables (by value reference) into `values`.
     pub fn get_real(&mut self, vr: &[u32], values: &mut [f64]) -> Result<(), FmuError> {
+        let _call = super::guard::Call::enter();
         assert_eq!(vr.len(), values.len());
         // SAFETY: arrays of the length passed.
         let s = unsafe { (self.fmu.api.get_real)(self.c, vr.as_ptr(), vr.len(), values.as_mut_ptr()) };
@@ -568,6 +574,7 @@ impl Instance {
     /// initialises; for Model Exchange, then settles the first events and enters continuous
     /// time.
     pub fn initialize(&mut self, start: f64, vr: &[u32], values: &[f64]) -> Result<(), FmuError> {
+        let _call = super::guard::Call::enter();
         let fmu = self.fmu.clone();
         let api = &fmu.api;
         // SAFETY: the standard's calls on a live instance.
@@ -591,6 +598,7 @@ impl Instance {
 
     /// Model Exchange: the event iteration, then continuous time.
     fn settle_events(&mut self) -> Result<(), FmuError> {
+        let _call = super::guard::Call::enter();
         let me = self.fmu.api.me.as_ref().expect("a Model Exchange instance");
         for _ in 0..1000 {
             let mut info = EventInfo { new_discrete_states_needed: 1, ..EventInfo::default() };
@@ -616,6 +624,7 @@ impl Instance {
 
     /// Model Exchange: the continuous states.
     pub fn continuous_states(&mut self, x: &mut [f64]) -> Result<(), FmuError> {
+        let _call = super::guard::Call::enter();
         let me = self.fmu.api.me.as_ref().expect("a Model Exchange instance");
         // SAFETY: an array of the length passed.
         let s = unsafe { (me.get_continuous_states)(self.c, x.as_mut_ptr(), x.len()) };
@@ -625,6 +634,7 @@ impl Instance {
     /// Model Exchange: the derivatives at time `t`, state `x` and the inputs `vr` = `u`.
     #[inline]
     pub fn derivatives(&mut self, t: f64, x: &[f64], vr: &[u32], u: &[f64], dx: &mut [f64]) -> Result<(), FmuError> {
+        let _call = super::guard::Call::enter();
         let me = self.fmu.api.me.as_ref().expect("a Model Exchange instance");
         // SAFETY: the standard's calls on a live instance with arrays of the lengths passed.
         unsafe {
@@ -651,6 +661,7 @@ impl Instance {
     /// Model Exchange: tells the FMU a step ended at (`t`, `x`); handles an event it asks for
     /// there (its new states into `x`).
     pub fn completed_step(&mut self, t: f64, x: &mut [f64]) -> Result<(), FmuError> {
+        let _call = super::guard::Call::enter();
         let me = self.fmu.api.me.as_ref().expect("a Model Exchange instance");
         let (mut enter, mut terminate) = (0, 0);
         // SAFETY: the standard's calls on a live instance.
@@ -677,6 +688,7 @@ impl Instance {
 
     /// Model Exchange: the event indicators into `z`.
     pub fn event_indicators(&mut self, z: &mut [f64]) -> Result<(), FmuError> {
+        let _call = super::guard::Call::enter();
         let me = self.fmu.api.me.as_ref().expect("a Model Exchange instance");
         // SAFETY: an array of the length passed.
         let s = unsafe { (me.get_event_indicators)(self.c, z.as_mut_ptr(), z.len()) };
@@ -686,6 +698,7 @@ impl Instance {
     /// Co-Simulation: one step from `t` of `h`.
     #[inline]
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), FmuError> {
+        let _call = super::guard::Call::enter();
         let cs = self.fmu.api.cs.as_ref().expect("a Co-Simulation instance");
         // SAFETY: the standard's call on a live instance.
         let s = unsafe { (cs.do_step)(self.c, t, h, 1) };
@@ -699,6 +712,7 @@ impl Instance {
 
 impl Drop for Instance {
     fn drop(&mut self) {
+        let _call = super::guard::Call::enter();
         if !self.c.is_null() {
             // SAFETY: a live instance, freed once; terminated first when it was initialised.
             unsafe {

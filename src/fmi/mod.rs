@@ -14,6 +14,7 @@ pub mod archive;
 pub mod build;
 pub mod description;
 pub mod export;
+pub mod guard;
 pub mod import;
 
 /// The FMI 2.0 interface as qfi declares it, shipped in every FMU's sources.

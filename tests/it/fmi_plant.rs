@@ -353,3 +353,47 @@ fn an_fmu_that_fails_during_a_run_ends_that_run_with_its_message() {
         assert!(String::from_utf8_lossy(&o.stdout).contains("| 2/2 |"), "{}", String::from_utf8_lossy(&o.stdout));
     }
 }
+
+#[test]
+fn an_fmu_that_crashes_ends_qfi_with_one_line_not_a_bare_signal() {
+    let dir = tempfile::tempdir().unwrap();
+    // A bad memory access in its derivatives once t > 0.5 s.
+    let fmu = cartpole_fmu(dir.path(), "crashes", |c| {
+        c.replace(
+            "    update(m);\n    memcpy(dx, &m->r[VR_DER_THETA], 4 * sizeof dx[0]);",
+            "    if (m->time > 0.5) {\n        volatile double *nowhere = NULL;\n        *nowhere = 1.0;\n    }\n    update(m);\n    memcpy(dx, &m->r[VR_DER_THETA], 4 * sizeof dx[0]);",
+        )
+    });
+    let plant = fmu.display().to_string();
+    for args in [
+        &["simulate", "--plant", &plant, "--situation", "S1", "--controller", "pid:kb/cartpole/pid-s1.json"][..],
+        &[
+            "report",
+            "--plant",
+            &plant,
+            "--situations",
+            "S1",
+            "--controllers",
+            "pid:kb/cartpole/pid-s1.json",
+            "--seeds",
+            "4",
+            "--quiet",
+        ][..],
+    ] {
+        assert_refused(&qfi(args), "the FMU's code crashed (SIGSEGV, a bad memory access)");
+    }
+    // A fault outside any FMU's code is still the process's own (the handler passes it on):
+    // the same FMU's runs that end before 0.5 s are fine.
+    let o = qfi(&[
+        "simulate",
+        "--plant",
+        &plant,
+        "--situation",
+        "S1",
+        "--duration",
+        "0.4",
+        "--controller",
+        "pid:kb/cartpole/pid-s1.json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
