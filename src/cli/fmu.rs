@@ -28,6 +28,19 @@ pub fn identifier(out: &Path, name: Option<&str>) -> Result<String, CliError> {
     Ok(id)
 }
 
+/// `slave` with the units `--units E,U` names, if it does.
+pub fn units(slave: Slave, units: Option<&str>) -> Result<Slave, CliError> {
+    let Some(text) = units else { return Ok(slave) };
+    let ok = |u: &str| !u.is_empty() && u.len() <= 40 && u.chars().all(|c| c.is_ascii_graphic() && c != ',');
+    match text.split_once(',') {
+        Some((e, u)) if ok(e) && ok(u) => Ok(slave.with_units(e, u)),
+        _ => Err(CliError::bad(format!(
+            "--units: expected the error's and the command's units, E,U (e.g. rad,N: printable ASCII, no spaces), found `{}`",
+            text.escape_debug().take(60).collect::<String>()
+        ))),
+    }
+}
+
 /// Builds `slave` and writes it to `out`, whole or not at all; a line saying what it holds.
 pub fn write(slave: &Slave, out: &Path) -> Result<String, CliError> {
     let bytes = slave.build().map_err(|e| match e {

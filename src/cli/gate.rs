@@ -63,6 +63,10 @@ pub struct ExportFmuArgs {
     /// The command's limit (the tunable parameter u_max's start).
     #[arg(long, default_value_t = 5.0)]
     pub u_max: f64,
+    /// The units of the error and of the command (e.g. `rad,N`), from which the gains'
+    /// follow; without, the FMU declares none but the period's.
+    #[arg(long, value_name = "E,U")]
+    pub units: Option<String>,
     /// Arithmetic of the generated code (the interface stays double).
     #[arg(long, default_value = "double")]
     pub real: qfi::codegen::Real,
@@ -74,6 +78,7 @@ fn export_fmu(a: ExportFmuArgs) -> Result<(), CliError> {
     let refs: Vec<&qfi::fuzzy::Engine> = kbs.iter().collect();
     let slave = qfi::fmi::export::Slave::qfi(&config, &refs, &id, a.ts, a.u_max, a.real)
         .map_err(|e| CliError::bad(format!("{}: {e}", a.config.display())))?;
+    let slave = super::fmu::units(slave, a.units.as_deref())?;
     emit(None, &super::fmu::write(&slave, &a.out)?)
 }
 

@@ -54,6 +54,10 @@ pub struct ExportFmuArgs {
     /// With --controller: the command's limit (the tunable parameter u_max's start).
     #[arg(long, default_value_t = 5.0, requires = "controller")]
     pub u_max: f64,
+    /// With --controller: the units of the error and of the command (e.g. `rad,N`), from
+    /// which the gains' follow; without, the FMU declares none but the period's.
+    #[arg(long, value_name = "E,U", requires = "controller")]
+    pub units: Option<String>,
     /// Arithmetic of the generated code (the interface stays double).
     #[arg(long, default_value = "double")]
     pub real: qfi::codegen::Real,
@@ -207,6 +211,7 @@ fn export_fmu(a: ExportFmuArgs) -> Result<(), CliError> {
         qfi::fmi::export::Slave::fc(&engine, &id, a.real)
     }
     .map_err(|e| CliError::bad(format!("{}: {e}", a.kb.file.display())))?;
+    let slave = super::fmu::units(slave, a.units.as_deref())?;
     emit(None, &super::fmu::write(&slave, &a.out)?)
 }
 

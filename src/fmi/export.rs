@@ -277,6 +277,27 @@ impl Slave {
         })
     }
 
+    /// A sampled controller's variables with units: the error's `e` (e.g. `rad`) and the
+    /// command's `u` (e.g. `N`); the gains, the derivative and the integral get theirs from
+    /// them (`N/rad`, `N.s/rad`, `N/(rad.s)`, `rad/s`, `rad.s`).
+    pub fn with_units(mut self, e: &str, u: &str) -> Slave {
+        for v in &mut self.variables {
+            let name = v.name.as_str();
+            let gain = name.rsplit('_').next().unwrap_or(name);
+            v.unit = match (name, gain) {
+                ("e", _) => Some(e.to_string()),
+                ("u" | "u_max", _) => Some(u.to_string()),
+                ("de", _) => Some(format!("{e}/s")),
+                ("ie", _) => Some(format!("{e}.s")),
+                (_, "kp") => Some(format!("{u}/{e}")),
+                (_, "kd") => Some(format!("{u}.s/{e}")),
+                (_, "ki") => Some(format!("{u}/({e}.s)")),
+                _ => v.unit.take(),
+            };
+        }
+        self
+    }
+
     /// `qfi_fmu_model.h`: the model the interface runs, with `guid`.
     fn model_header(&self, guid: &str) -> String {
         let id = &self.identifier;

@@ -211,6 +211,34 @@ fn an_exported_fmu_is_the_same_bytes_twice_and_holds_its_description_binary_and_
     assert_eq!(u_max.real_start(), Some(4.0));
     let outputs: Vec<&str> = md.outputs.iter().map(|&i| md.variables[i].name.as_str()).collect();
     assert_eq!(outputs, ["u", "kp", "kd", "ki", "fc1_kp", "fc1_kd", "fc1_ki", "fc2_kp", "fc2_kd", "fc2_ki"]);
+    let unit = |md: &qfi::fmi::description::ModelDescription, n: &str| {
+        md.variables[md.variable(n).unwrap()].unit().map(str::to_string)
+    };
+    assert_eq!(unit(&md, "ts").as_deref(), Some("s"));
+    assert_eq!(unit(&md, "e"), None, "no unit was given");
+    // With the error's and the command's units, every variable's follows.
+    let c = dir.join("c.fmu");
+    let o =
+        qfi(&["kb", "export-fmu", &kb("kb1.json"), "--controller", "--units", "rad,N", "--out", c.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let md = qfi::fmi::import::read_description(&c).unwrap();
+    for (n, u) in [
+        ("e", "rad"),
+        ("u", "N"),
+        ("u_max", "N"),
+        ("kp", "N/rad"),
+        ("kd", "N.s/rad"),
+        ("ki", "N/(rad.s)"),
+        ("de", "rad/s"),
+        ("ie", "rad.s"),
+        ("ts", "s"),
+    ] {
+        assert_eq!(unit(&md, n).as_deref(), Some(u), "{n}");
+    }
+    assert_refused(
+        &qfi(&["kb", "export-fmu", &kb("kb1.json"), "--controller", "--units", "rad", "--out", c.to_str().unwrap()]),
+        "--units",
+    );
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -31,7 +31,7 @@ fn fmus(dir: &Path) -> Vec<PathBuf> {
     ok(&["kb", "export-fmu", &kb("kb1.json"), "--out", &out("fc1.fmu")]);
     ok(&["kb", "export-fmu", &kb("kb2.json"), "--real", "float", "--out", &out("fc2_float.fmu")]);
     ok(&["kb", "export-fmu", &kb("kb2.json"), "--controller", "--out", &out("fpid.fmu")]);
-    ok(&["gate", "export-fmu", &kb("qfi.json"), "--kbs", &kbs, "--out", &out("qfi_cartpole.fmu")]);
+    ok(&["gate", "export-fmu", &kb("qfi.json"), "--kbs", &kbs, "--units", "rad,N", "--out", &out("qfi_cartpole.fmu")]);
     ok(&["gate", "export-fmu", &kb("qfi.json"), "--kbs", &kbs, "--real", "float", "--out", &out("qfi_float.fmu")]);
     let src = root().join("examples/fmu/cartpole").display().to_string();
     ok(&["fmu", "build", &src, "--out", &out("cartpole.fmu")]);
@@ -112,6 +112,27 @@ pub fn fmpy_runs_the_exported_controllers_as_qfi_does() {
             assert!(w <= 1e-12, "{fmu} {var}: FMPy's run differs from qfi simulate by {w:e}");
         }
         assert_eq!(v["state_roundtrip"].as_f64(), Some(0.0), "{fmu}: a restored FMU state steps otherwise: {v}");
+    }
+    // The QFI controller rebuilt from the C it carries by FMPy (`fmpy compile`: CMake and the
+    // host's compiler), as a user on another platform would, gives the same numbers.
+    let rebuilt = path("rebuilt.fmu");
+    std::fs::copy(path("qfi_cartpole.fmu"), &rebuilt).unwrap();
+    let venv_bin = fmpy_venv().join("bin");
+    let search = format!("{}:{}", venv_bin.display(), std::env::var("PATH").unwrap_or_default());
+    let o = Command::new(venv_bin.join("fmpy")).args(["compile", &rebuilt]).env("PATH", search).output().unwrap();
+    assert!(
+        o.status.success(),
+        "fmpy compile: {}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let record = path("S1.csv");
+    let v: serde_json::Value =
+        serde_json::from_str(&fmpy_script("replay.py", &["controller", &rebuilt, &record, "0.005", "u=u", "kp=kp"]))
+            .unwrap();
+    eprintln!("qfi_cartpole.fmu rebuilt by fmpy compile: {v}");
+    for var in ["u", "kp"] {
+        assert!(v[var].as_f64().unwrap() <= 1e-12, "the rebuilt FMU's {var} differs: {v}");
     }
     // The FC alone against kb eval on a grid.
     let fld = path("grid.fld");
