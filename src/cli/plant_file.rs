@@ -77,6 +77,9 @@ fn text(plant: &FileLoop) -> String {
     if !m.description.is_empty() {
         s += &format!("  {}\n", m.description);
     }
+    if let Some(f) = &m.fmu {
+        s += &format!("fmu: {}\n", fmu_line(f));
+    }
     s += "parameters:\n";
     for p in &m.parameters {
         let range = match (p.min, p.max) {
@@ -142,11 +145,24 @@ fn described(d: &str) -> String {
     if d.is_empty() { String::new() } else { format!("  — {d}") }
 }
 
+/// The FMU a plant's equations come from: file, model, interface and how it is stepped.
+fn fmu_line(f: &qfi::plant::file::fmu::FmuSource) -> String {
+    use qfi::fmi::import::Kind;
+    use qfi::plant::file::fmu::CsStep;
+    let how = match (f.fmu.kind, f.step) {
+        (Kind::ModelExchange, _) => "Model Exchange: qfi's RK4 on its derivatives",
+        (Kind::CoSimulation, CsStep::Dt) => "Co-Simulation: its own solver, stepped at dt",
+        (Kind::CoSimulation, CsStep::Sample) => "Co-Simulation: its own solver, stepped once per sample",
+    };
+    format!("{} (model `{}`, guid {}), {how}", f.fmu.file, f.fmu.description.model_name, f.fmu.description.guid)
+}
+
 fn document(plant: &FileLoop) -> serde_json::Value {
     let m = plant.model();
     let (per_call, per_run) = m.cost();
     json!({
         "file": m.file,
+        "fmu": m.fmu.as_ref().map(|f| fmu_line(f)),
         "name": m.name,
         "description": m.description,
         "parameters": m.parameters.iter().map(|p| json!({"name": p.name, "value": p.value, "unit": p.unit, "description": p.description, "min": p.min, "max": p.max})).collect::<Vec<_>>(),

@@ -397,3 +397,49 @@ fn an_fmu_that_crashes_ends_qfi_with_one_line_not_a_bare_signal() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+#[test]
+fn an_fmu_without_a_mapping_gets_one_from_its_variables() {
+    let dir = tempfile::tempdir().unwrap();
+    let from = root().join("examples/fmu/cartpole");
+    let build = |name: &str, edit: &dyn Fn(String) -> String| -> String {
+        let src = dir.path().join(name);
+        std::fs::create_dir_all(src.join("sources")).unwrap();
+        let md = std::fs::read_to_string(from.join("modelDescription.xml")).unwrap();
+        std::fs::write(src.join("modelDescription.xml"), edit(md)).unwrap();
+        std::fs::copy(from.join("sources/cartpole.c"), src.join("sources/cartpole.c")).unwrap();
+        let out = dir.path().join(format!("{name}.fmu"));
+        ok(&["fmu", "build", src.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        out.display().to_string()
+    };
+    // No limit anywhere: qfi asks for a mapping.
+    let bare = build("bare", &|md| md);
+    let o = qfi(&["simulate", "--plant", &bare, "--controller", "pid:kb/cartpole/pid-s1.json"]);
+    assert_refused(
+        &o,
+        "the input `u` has no limit (no max attribute, no parameter u_max): name the FMU in a plant file",
+    );
+    // The command's range declared: u the input, xi the disturbance, θ (the first output that
+    // is a state) the output, one nominal situation over the default experiment: the
+    // built-in cart-pole's S0.
+    let ranged = build("ranged", &|md| {
+        md.replace(
+            "<Real unit=\"N\" start=\"0.0\"/>\n    </ScalarVariable>\n    <!-- index 10 -->",
+            "<Real unit=\"N\" start=\"0.0\" min=\"-5.0\" max=\"5.0\"/>\n    </ScalarVariable>\n    <!-- index 10 -->",
+        )
+    });
+    let shown = ok(&["plant", "show", &ranged]);
+    for expected in ["input: u (N), |u| <= 5", "disturbance: xi", "nominal"] {
+        assert!(shown.contains(expected), "no `{expected}` in:\n{shown}");
+    }
+    let (b, f) = (dir.path().join("b.csv"), dir.path().join("f.csv"));
+    ok(&["simulate", "--situation", "S0", "--controller", "pid:kb/cartpole/pid-s1.json", "--out", b.to_str().unwrap()]);
+    ok(&["simulate", "--plant", &ranged, "--controller", "pid:kb/cartpole/pid-s1.json", "--out", f.to_str().unwrap()]);
+    let ((cb, rb), (cf, rf)) = (trace(&b), trace(&f));
+    assert_eq!(rb.len(), rf.len());
+    for c in ["t", "theta", "dtheta", "z", "dz", "u"] {
+        let (j, k) = (cb.iter().position(|x| x == c).unwrap(), cf.iter().position(|x| x == c).unwrap());
+        let worst = rb.iter().zip(&rf).map(|(a, b)| (a[j] - b[k]).abs()).fold(0.0, f64::max);
+        assert!(worst <= 1e-9, "{c}: {worst:e}");
+    }
+}
