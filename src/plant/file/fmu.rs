@@ -76,11 +76,15 @@ pub struct FmuSource {
 }
 
 /// An FMU variable's name as a plant file's name: letters, digits and `_` (`der(x)` →
-/// `der_x_`, `body.v` → `body_v`).
+/// `der_x_`, `body.v` → `body_v`), and `fmu_` before a name the grammar reserves (`t`, `e`,
+/// `pi`, a function's: `fmu_t`).
 pub fn symbol(name: &str) -> String {
     let mut s: String = name.chars().map(|c| if c.is_ascii_alphanumeric() || c == '_' { c } else { '_' }).collect();
     if s.is_empty() || s.starts_with(|c: char| c.is_ascii_digit()) {
         s.insert(0, '_');
+    }
+    if super::reserved(&s).is_some() {
+        s.insert_str(0, "fmu_");
     }
     s
 }
@@ -422,4 +426,20 @@ pub fn default_mapping(fmu: &Fmu) -> Result<String, String> {
         doc["disturbance"] = json!({"name": d.name, "unit": d.unit().unwrap_or_default()});
     }
     Ok(serde_json::to_string_pretty(&doc).unwrap_or_default())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::symbol;
+
+    #[test]
+    fn fmu_names_become_plant_file_names() {
+        assert_eq!(symbol("theta"), "theta");
+        assert_eq!(symbol("der(theta)"), "der_theta_");
+        assert_eq!(symbol("body.frame_a.r_0[1]"), "body_frame_a_r_0_1_");
+        assert_eq!(symbol("2x"), "_2x");
+        assert_eq!(symbol("t"), "fmu_t");
+        assert_eq!(symbol("e"), "fmu_e");
+        assert_eq!(symbol("sin"), "fmu_sin");
+    }
 }

@@ -187,7 +187,7 @@ const INPUT: u32 = 4;
 const DISTURBANCE: u32 = 8;
 
 /// Names no declaration may take: time, the grammar's constants and words, its functions.
-fn reserved(name: &str) -> Option<&'static str> {
+pub(crate) fn reserved(name: &str) -> Option<&'static str> {
     if matches!(name, "t" | "pi" | "e") {
         return Some("is reserved (time, or one of the constants pi and e)");
     }
