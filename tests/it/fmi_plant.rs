@@ -300,8 +300,14 @@ fn broken_fmus_and_mappings_are_refused_on_one_line() {
 #[test]
 fn an_fmu_that_fails_during_a_run_ends_that_run_with_its_message() {
     let dir = tempfile::tempdir().unwrap();
-    // Its derivatives fail once the pole is past 0.15 rad on the way back (t ≈ 0.1 s under
-    // a saturated command), and its step likewise.
+    // Its derivatives fail once t > 0.5 s, and its step from t = 0.5 s on; a second FMU's
+    // step then returns fmi2Fatal (the standard's "the FMU cannot go on").
+    let fatal = cartpole_fmu(dir.path(), "fatal", |c| {
+        c.replace(
+            "    n = (long)ceil(h / m->r[VR_SOLVER_STEP] - 1e-9);",
+            "    if (t >= 0.5) {\n        report(m, fmi2Fatal, \"fmi2DoStep: the model is beyond repair at t >= 0.5\");\n        return fmi2Fatal;\n    }\n    n = (long)ceil(h / m->r[VR_SOLVER_STEP] - 1e-9);",
+        )
+    });
     let fmu = cartpole_fmu(dir.path(), "fails", |c| {
         c.replace(
             "    update(m);\n    memcpy(dx, &m->r[VR_DER_THETA], 4 * sizeof dx[0]);",
@@ -318,6 +324,10 @@ fn an_fmu_that_fails_during_a_run_ends_that_run_with_its_message() {
             "fmi2GetDerivatives returned fmi2Error: fmi2GetDerivatives: the model broke at t > 0.5",
         ),
         (format!("{}:cs", fmu.display()), "fmi2DoStep returned fmi2Error: fmi2DoStep: the model broke at t >= 0.5"),
+        (
+            format!("{}:cs", fatal.display()),
+            "fmi2DoStep returned fmi2Fatal: fmi2DoStep: the model is beyond repair at t >= 0.5",
+        ),
     ] {
         let o = qfi(&[
             "simulate",
