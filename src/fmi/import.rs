@@ -112,7 +112,6 @@ struct MeApi {
     set_time: unsafe extern "C" fn(Component, f64) -> Status,
     set_continuous_states: unsafe extern "C" fn(Component, *const f64, usize) -> Status,
     get_derivatives: unsafe extern "C" fn(Component, *mut f64, usize) -> Status,
-    get_event_indicators: unsafe extern "C" fn(Component, *mut f64, usize) -> Status,
     get_continuous_states: unsafe extern "C" fn(Component, *mut f64, usize) -> Status,
 }
 
@@ -388,7 +387,6 @@ impl Api {
                     set_time: symbol(handle, "fmi2SetTime")?,
                     set_continuous_states: symbol(handle, "fmi2SetContinuousStates")?,
                     get_derivatives: symbol(handle, "fmi2GetDerivatives")?,
-                    get_event_indicators: symbol(handle, "fmi2GetEventIndicators")?,
                     get_continuous_states: symbol(handle, "fmi2GetContinuousStates")?,
                 }),
                 Kind::CoSimulation => None,
@@ -473,8 +471,6 @@ pub struct Instance {
     /// It holds the FMU's only instance (see [`Fmu`]'s `once`).
     once: bool,
     initialized: bool,
-    /// ME: the number of continuous states.
-    nx: usize,
 }
 
 impl std::fmt::Debug for Instance {
@@ -519,15 +515,7 @@ impl Instance {
         let c = unsafe {
             (fmu.api.instantiate)(name_c.as_ptr(), kind, guid.as_ptr(), fmu.resources.as_ptr(), &*callbacks, 0, 0)
         };
-        let mut i = Instance {
-            fmu: fmu.clone(),
-            c,
-            _callbacks: callbacks,
-            log,
-            once,
-            initialized: false,
-            nx: fmu.description.states.len(),
-        };
+        let mut i = Instance { fmu: fmu.clone(), c, _callbacks: callbacks, log, once, initialized: false };
         if c.is_null() {
             i.c = std::ptr::null_mut();
             return Err(FmuError(format!("fmi2Instantiate failed{}", i.logged())));
@@ -617,11 +605,6 @@ impl Instance {
         Err(FmuError("the FMU's event iteration did not end in 1000 rounds".into()))
     }
 
-    /// Model Exchange: the number of continuous states.
-    pub fn states(&self) -> usize {
-        self.nx
-    }
-
     /// Model Exchange: the continuous states.
     pub fn continuous_states(&mut self, x: &mut [f64]) -> Result<(), FmuError> {
         let _call = super::guard::Call::enter();
@@ -631,21 +614,30 @@ impl Instance {
         self.check("fmi2GetContinuousStates", s)
     }
 
+    /// Model Exchange: the time and the continuous states the FMU's next call sees.
+    #[inline]
+    fn set_state(&self, me: &MeApi, t: f64, x: &[f64]) -> Result<(), FmuError> {
+        // SAFETY: the standard's calls on a live instance with an array of the length passed.
+        let s = unsafe { (me.set_time)(self.c, t) };
+        if s > WARNING {
+            return self.check("fmi2SetTime", s);
+        }
+        // SAFETY: as above.
+        let s = unsafe { (me.set_continuous_states)(self.c, x.as_ptr(), x.len()) };
+        if s > WARNING {
+            return self.check("fmi2SetContinuousStates", s);
+        }
+        Ok(())
+    }
+
     /// Model Exchange: the derivatives at time `t`, state `x` and the inputs `vr` = `u`.
     #[inline]
     pub fn derivatives(&mut self, t: f64, x: &[f64], vr: &[u32], u: &[f64], dx: &mut [f64]) -> Result<(), FmuError> {
         let _call = super::guard::Call::enter();
         let me = self.fmu.api.me.as_ref().expect("a Model Exchange instance");
         // SAFETY: the standard's calls on a live instance with arrays of the lengths passed.
+        self.set_state(me, t, x)?;
         unsafe {
-            let s = (me.set_time)(self.c, t);
-            if s > WARNING {
-                return self.check("fmi2SetTime", s);
-            }
-            let s = (me.set_continuous_states)(self.c, x.as_ptr(), x.len());
-            if s > WARNING {
-                return self.check("fmi2SetContinuousStates", s);
-            }
             let s = (self.fmu.api.set_real)(self.c, vr.as_ptr(), vr.len(), u.as_ptr());
             if s > WARNING {
                 return self.check("fmi2SetReal", s);
@@ -664,15 +656,10 @@ impl Instance {
         let _call = super::guard::Call::enter();
         let me = self.fmu.api.me.as_ref().expect("a Model Exchange instance");
         let (mut enter, mut terminate) = (0, 0);
-        // SAFETY: the standard's calls on a live instance.
-        unsafe {
-            let s = (me.set_time)(self.c, t);
-            self.check("fmi2SetTime", s)?;
-            let s = (me.set_continuous_states)(self.c, x.as_ptr(), x.len());
-            self.check("fmi2SetContinuousStates", s)?;
-            let s = (me.completed_integrator_step)(self.c, 1, &mut enter, &mut terminate);
-            self.check("fmi2CompletedIntegratorStep", s)?;
-        }
+        self.set_state(me, t, x)?;
+        // SAFETY: the standard's call on a live instance.
+        let s = unsafe { (me.completed_integrator_step)(self.c, 1, &mut enter, &mut terminate) };
+        self.check("fmi2CompletedIntegratorStep", s)?;
         if terminate != 0 {
             return Err(FmuError(format!("the FMU asked to terminate the simulation{}", self.logged())));
         }
@@ -686,15 +673,6 @@ impl Instance {
         Ok(())
     }
 
-    /// Model Exchange: the event indicators into `z`.
-    pub fn event_indicators(&mut self, z: &mut [f64]) -> Result<(), FmuError> {
-        let _call = super::guard::Call::enter();
-        let me = self.fmu.api.me.as_ref().expect("a Model Exchange instance");
-        // SAFETY: an array of the length passed.
-        let s = unsafe { (me.get_event_indicators)(self.c, z.as_mut_ptr(), z.len()) };
-        self.check("fmi2GetEventIndicators", s)
-    }
-
     /// Co-Simulation: one step from `t` of `h`.
     #[inline]
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), FmuError> {
@@ -703,10 +681,6 @@ impl Instance {
         // SAFETY: the standard's call on a live instance.
         let s = unsafe { (cs.do_step)(self.c, t, h, 1) };
         self.check("fmi2DoStep", s)
-    }
-
-    pub fn fmu(&self) -> &Arc<Fmu> {
-        &self.fmu
     }
 }
 

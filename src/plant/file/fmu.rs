@@ -15,6 +15,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 use super::json::{Json, Reader};
+use super::{Parameter, State};
 use crate::fmi::description::{Causality, Type, Variability};
 use crate::fmi::import::{Fmu, FmuError, Instance, Kind};
 
@@ -38,25 +39,16 @@ pub struct Embedded {
     pub step: Option<CsStep>,
 }
 
-/// A declaration the FMU makes for the plant: a parameter or a state.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Declared {
-    pub name: String,
-    pub value: f64,
-    pub unit: String,
-    pub description: String,
-    pub min: Option<f64>,
-    pub max: Option<f64>,
-    pub vr: u32,
-}
-
 /// What a plant file takes from its FMU.
 #[derive(Debug)]
 pub struct Plan {
     pub fmu: Arc<Fmu>,
     pub step: CsStep,
-    pub parameters: Vec<Declared>,
-    pub states: Vec<Declared>,
+    /// The FMU's real parameters as the plant's, each with its value reference.
+    pub parameters: Vec<(Parameter, u32)>,
+    /// Its continuous states (Model Exchange) or real outputs (Co-Simulation) as the plant's
+    /// states, each with its value reference.
+    pub states: Vec<(State, u32)>,
 }
 
 /// The FMU a plant runs, and how its variables map.
@@ -161,18 +153,18 @@ pub fn read_block(r: &mut Reader<'_>, j: &Json, file: &str, embedded: Option<&Em
             Type::Real { start, unit, min, max, .. },
         ) = (v.causality, v.variability, &v.kind)
         {
-            parameters.push(Declared {
+            let p = Parameter {
                 name: symbol(&v.name),
                 value: start.unwrap_or(f64::NAN),
                 unit: unit.clone().unwrap_or_default(),
                 description: v.description.clone(),
                 min: *min,
                 max: *max,
-                vr: v.value_reference,
-            });
+            };
+            parameters.push((p, v.value_reference));
         }
     }
-    let states: Vec<Declared> = match fmu.kind {
+    let states: Vec<(State, u32)> = match fmu.kind {
         Kind::ModelExchange => md.states.iter().map(|&(x, _)| declared_state(&md.variables[x])).collect(),
         Kind::CoSimulation => {
             md.outputs.iter().map(|&o| &md.variables[o]).filter(|v| v.is_real()).map(declared_state).collect()
@@ -193,16 +185,14 @@ pub fn read_block(r: &mut Reader<'_>, j: &Json, file: &str, embedded: Option<&Em
     initial_values(r, Plan { fmu, step, parameters, states })
 }
 
-fn declared_state(v: &crate::fmi::description::ScalarVariable) -> Declared {
-    Declared {
+fn declared_state(v: &crate::fmi::description::ScalarVariable) -> (State, u32) {
+    let s = State {
         name: symbol(&v.name),
-        value: v.real_start().unwrap_or(f64::NAN),
+        initial: v.real_start().unwrap_or(f64::NAN),
         unit: v.unit().unwrap_or_default().to_string(),
         description: v.description.clone(),
-        min: None,
-        max: None,
-        vr: v.value_reference,
-    }
+    };
+    (s, v.value_reference)
 }
 
 /// The states' and parameters' values after an initialisation at the FMU's defaults.
@@ -214,21 +204,21 @@ fn initial_values(r: &mut Reader<'_>, mut plan: Plan) -> Option<Plan> {
         match plan.fmu.kind {
             Kind::ModelExchange => inst.continuous_states(&mut x)?,
             Kind::CoSimulation => {
-                let vr: Vec<u32> = plan.states.iter().map(|s| s.vr).collect();
+                let vr: Vec<u32> = plan.states.iter().map(|(_, vr)| *vr).collect();
                 inst.get_real(&vr, &mut x)?;
             }
         }
-        let vr: Vec<u32> = plan.parameters.iter().map(|p| p.vr).collect();
+        let vr: Vec<u32> = plan.parameters.iter().map(|(_, vr)| *vr).collect();
         let mut p = vec![0.0; vr.len()];
         inst.get_real(&vr, &mut p)?;
         Ok((x, p))
     };
     match run() {
         Ok((x, p)) => {
-            for (s, v) in plan.states.iter_mut().zip(x) {
-                s.value = v;
+            for ((s, _), v) in plan.states.iter_mut().zip(x) {
+                s.initial = v;
             }
-            for (d, v) in plan.parameters.iter_mut().zip(p) {
+            for ((d, _), v) in plan.parameters.iter_mut().zip(p) {
                 d.value = v;
             }
             Some(plan)

@@ -566,21 +566,13 @@ fn read_model(r: &mut Reader<'_>, file: &str, embedded: Option<&fmu::Embedded>) 
     // keeps).
     let mut parameter_vr: Vec<Option<u32>> = vec![None; parameters.len()];
     if let Some(plan) = &plan {
-        for d in &plan.parameters {
-            match parameters.iter().position(|p: &Parameter| p.name == d.name) {
-                Some(i) => parameter_vr[i] = Some(d.vr),
+        for (p, vr) in &plan.parameters {
+            match parameters.iter().position(|q: &Parameter| q.name == p.name) {
+                Some(i) => parameter_vr[i] = Some(*vr),
                 None => {
-                    let p = Parameter {
-                        name: d.name.clone(),
-                        value: d.value,
-                        unit: d.unit.clone(),
-                        description: d.description.clone(),
-                        min: d.min,
-                        max: d.max,
-                    };
-                    declare(r, &d.name, Kind::Parameter, parameters.len(), "fmu", 0);
-                    parameters.push(p);
-                    parameter_vr.push(Some(d.vr));
+                    declare(r, &p.name, Kind::Parameter, parameters.len(), "fmu", 0);
+                    parameters.push(p.clone());
+                    parameter_vr.push(Some(*vr));
                 }
             }
         }
@@ -592,14 +584,9 @@ fn read_model(r: &mut Reader<'_>, file: &str, embedded: Option<&fmu::Embedded>) 
         if f.get("states").is_some() {
             r.problem("states", "the states are the FMU's: a plant file of an FMU declares none");
         }
-        for d in &plan.states {
-            declare(r, &d.name, Kind::State, states.len(), "fmu", 0);
-            states.push(State {
-                name: d.name.clone(),
-                initial: d.value,
-                unit: d.unit.clone(),
-                description: d.description.clone(),
-            });
+        for (st, _) in &plan.states {
+            declare(r, &st.name, Kind::State, states.len(), "fmu", 0);
+            states.push(st.clone());
         }
     }
     match f.get("states") {
@@ -865,7 +852,7 @@ fn read_model(r: &mut Reader<'_>, file: &str, embedded: Option<&fmu::Embedded>) 
             let input_vr = input.as_ref().and_then(|i| real_input(r, &i.name, "input.name"));
             let disturbance_vr = disturbance.as_ref().map(|d| real_input(r, &d.name, "disturbance.name"));
             let state_vr = match plan.fmu.kind {
-                crate::fmi::import::Kind::CoSimulation => plan.states.iter().map(|s| s.vr).collect(),
+                crate::fmi::import::Kind::CoSimulation => plan.states.iter().map(|(_, vr)| *vr).collect(),
                 crate::fmi::import::Kind::ModelExchange => Vec::new(),
             };
             match (input_vr, disturbance_vr) {
