@@ -70,6 +70,7 @@ fn arm_design(c: &mut Criterion) {
         stage_generations: [2, 2, 2],
         max_lag: 20,
         seed: 1,
+        core: Default::default(),
     };
     let dir = tempfile::tempdir().expect("a temporary directory");
     c.bench_function("design/sco_arm_short", |b| {

@@ -22,6 +22,10 @@
 # - FMPy (PyPI, in a virtual environment of its own, VENV/fmpy: it needs NumPy 2, pyfuzzylite
 #   NumPy 1): the independent FMI implementation that validates and runs the FMUs qfi writes
 #   and builds, and whose FMI headers the FMUs' C is compiled against (tests/peers/fmi.rs).
+# - python-control (PyPI `control`, in a virtual environment of its own, VENV/control): the
+#   control engineer's peer. Its exact zero-order-hold discretisation of a linear plant file
+#   (`c2d`) closes the loop with the PID as qfi documents it, for every option of the PID core
+#   (tests/peers/control.rs).
 # - fonts-dejavu-core: the TrueType font that plot text is drawn with. gcc and libc6-dev build
 #   the reference C firmware and the generated C. procps: `kill`. python3: the import-cycle check.
 set -euo pipefail
@@ -37,6 +41,7 @@ base=(fuzzylite fonts-dejavu-core procps gcc libc6-dev python3 python3-venv)
 lean=(octave octave-fuzzy-logic-toolkit slurm-wlm munge)
 pyfuzzylite='pyfuzzylite==8.0.6'
 fmpy='fmpy==0.3.32'
+control='control==0.10.2'
 wheels=/var/cache/qfi-peers/wheels
 
 apt-get update -qq
@@ -46,21 +51,22 @@ if $download_only; then
   mkdir -p "$wheels"
   python3 -m pip download -q --disable-pip-version-check -d "$wheels" "$pyfuzzylite" || true
   python3 -m pip download -q --disable-pip-version-check -d "$wheels/fmpy" "$fmpy" || true
+  python3 -m pip download -q --disable-pip-version-check -d "$wheels/control" "$control" || true
   exit 0
 fi
 apt-get install -y -qq "${base[@]}" >/dev/null
 apt-get install -y -qq --no-install-recommends "${lean[@]}" >/dev/null
-if [ ! -x "$venv/bin/python" ]; then
-  python3 -m venv "$venv"
-fi
-find_links=()
-if [ -d "$wheels" ]; then find_links=(--find-links "$wheels"); fi
-"$venv/bin/pip" install -q --disable-pip-version-check "${find_links[@]}" "$pyfuzzylite"
-"$venv/bin/python" -c 'import fuzzylite, pathlib; p = pathlib.Path(fuzzylite.__file__).parent / "examples"; n = len(list(p.rglob("*.fld"))); assert n > 0, p; print(f"pyfuzzylite {fuzzylite.__version__}: {n} examples with .fld under {p}")'
-if [ ! -x "$venv/fmpy/bin/python" ]; then
-  python3 -m venv "$venv/fmpy"
-fi
-fmpy_links=()
-if [ -d "$wheels/fmpy" ]; then fmpy_links=(--find-links "$wheels/fmpy"); fi
-"$venv/fmpy/bin/pip" install -q --disable-pip-version-check "${fmpy_links[@]}" "$fmpy"
-"$venv/fmpy/bin/python" -c 'import fmpy, pathlib; h = pathlib.Path(fmpy.__file__).parent / "c-code" / "fmi2Functions.h"; assert h.is_file(), h; print(f"FMPy {fmpy.__version__}: FMI headers in {h.parent}")'
+# A virtual environment DIR with the package SPEC from the wheels fetched for it (WHEELS, when
+# there), then CHECK run by its Python.
+python_peer() {
+  local dir=$1 spec=$2 from=$3 check=$4 links=()
+  if [ ! -x "$dir/bin/python" ]; then
+    python3 -m venv "$dir"
+  fi
+  if [ -d "$from" ]; then links=(--find-links "$from"); fi
+  "$dir/bin/pip" install -q --disable-pip-version-check "${links[@]}" "$spec"
+  "$dir/bin/python" -c "$check"
+}
+python_peer "$venv" "$pyfuzzylite" "$wheels" 'import fuzzylite, pathlib; p = pathlib.Path(fuzzylite.__file__).parent / "examples"; n = len(list(p.rglob("*.fld"))); assert n > 0, p; print(f"pyfuzzylite {fuzzylite.__version__}: {n} examples with .fld under {p}")'
+python_peer "$venv/fmpy" "$fmpy" "$wheels/fmpy" 'import fmpy, pathlib; h = pathlib.Path(fmpy.__file__).parent / "c-code" / "fmi2Functions.h"; assert h.is_file(), h; print(f"FMPy {fmpy.__version__}: FMI headers in {h.parent}")'
+python_peer "$venv/control" "$control" "$wheels/control" 'import control, scipy; print(f"python-control {control.__version__} (SciPy {scipy.__version__})")'

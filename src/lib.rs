@@ -21,7 +21,7 @@
 //!   robot's board.
 //! - [`fsio`]: how files are read (size caps) and written (exclusive temporaries, renames,
 //!   the rule for links and special files); [`shipped`]: the shipped `kb/` files, built in; [`choice`]: the error of a name outside a
-//!   closed set.
+//!   closed set; [`pid_core`]: the settings of the PID inside every controller (filter, derivative, anti-windup).
 //!
 //! The binary `qfi` (`src/main.rs`, `src/cli/`) is a thin layer over this library: it parses,
 //! validates, calls the library and prints.
@@ -36,6 +36,7 @@ pub mod gate;
 pub mod hash;
 pub mod limits;
 pub mod link;
+pub mod pid_core;
 pub mod plant;
 pub mod quantum;
 pub mod sco;

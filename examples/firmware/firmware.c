@@ -1,14 +1,17 @@
 /* The firmware's control loop: see firmware.h. */
 #include "firmware.h"
 
+#include <math.h>
 #include <string.h>
 
-/* The PID of DESIGN §4: e = -theta, derivative through 1/(Tf s + 1) with Tf = 0.05 s (backward
- * Euler), integral by the rectangle rule, u clipped to +-u_max. */
+/* The PID of DESIGN §4.2: e = -theta, derivative through 1/(Tf s + 1) (backward Euler; Tf
+ * 0.05 s unless the config's core states another), integral by the rectangle rule, u clipped to
+ * +-u_max, with the core's anti-windup. */
 typedef struct {
     double ts, de, ie, prev;
     int started;
     double kp, kd, ki;
+    fw_pid_core core;
 } pid;
 
 /* NaN to 0, then +-u_max. */
@@ -18,14 +21,25 @@ static double clip(double u, double u_max) {
 }
 
 static double pid_step(pid *p, double theta, double u_max) {
-    const double tf = 0.05;
-    double e = 0.0 - theta, prev = p->started ? p->prev : e, u;
+    const double tf = p->core.tf;
+    double e = 0.0 - theta, prev = p->started ? p->prev : e, ie0 = p->ie, raw, u;
     p->de = (tf * p->de + (e - prev)) / (tf + p->ts);
     p->ie += p->ts * e;
     p->prev = e;
     p->started = 1;
-    u = p->kp * e + p->kd * p->de + p->ki * p->ie;
-    return clip(u, u_max);
+    raw = p->kp * e + p->kd * p->de + p->ki * p->ie;
+    if (p->core.anti_windup == FW_AW_CONDITIONAL && fabs(raw) > u_max && raw * (p->ki * e) > 0.0) {
+        /* Conditional integration: no integration that pushes the command past its limit. */
+        p->ie = ie0;
+        raw = p->kp * e + p->kd * p->de + p->ki * p->ie;
+    }
+    u = clip(raw, u_max);
+    if (p->core.anti_windup == FW_AW_BACK_CALCULATION && p->ki != 0.0 && isfinite(p->ki) && isfinite(raw)) {
+        /* Back-calculation: the integral tracks the limit with the time constant tt. */
+        double corrected = p->ie + (p->ts / p->core.tt) * (u - raw) / p->ki;
+        if (isfinite(corrected)) p->ie = corrected;
+    }
+    return u;
 }
 
 static void send(const fw_hal *h, const char *buf, size_t n) {
@@ -63,6 +77,12 @@ static void new_episode(fw *f) {
     f->held = 0.0;
     memset(&f->onboard, 0, sizeof f->onboard);
     f->onboard.ts = f->c->period_ms / 1000.0;
+    if (f->c->pid) {
+        f->onboard.core = *f->c->pid;
+    } else {
+        f->onboard.core.tf = 0.05;
+        f->onboard.core.anti_windup = FW_AW_NONE;
+    }
     if (f->pid_mode) {
         /* K's gains hold through RESET until the next session. */
         f->onboard.kp = kp;

@@ -48,6 +48,16 @@ typedef struct {
     void *state;
 } fw_onboard;
 
+/* The PID core of the board's own PID (DESIGN §4.2): the derivative filter's time constant (s),
+ * the anti-windup and back-calculation's tracking time constant (s). Its derivative acts on
+ * the error, which here is the same number as on the measurement (the set-point is 0). */
+enum { FW_AW_NONE, FW_AW_CONDITIONAL, FW_AW_BACK_CALCULATION };
+typedef struct {
+    double tf;
+    int anti_windup;    /* FW_AW_NONE, FW_AW_CONDITIONAL or FW_AW_BACK_CALCULATION */
+    double tt;          /* with FW_AW_BACK_CALCULATION: > 0 */
+} fw_pid_core;
+
 typedef struct {
     const char *name;
     int n_sensors;
@@ -59,6 +69,7 @@ typedef struct {
     int once;           /* host builds: return after the first STOP */
     const fw_onboard *onboard; /* NULL: the host sends the commands */
     unsigned log_every; /* with onboard: report every this many samples (0 or 1: every one) */
+    const fw_pid_core *pid; /* the board's own PID (after K); NULL: the default core (Tf 0.05 s, no anti-windup) */
 } fw_config;
 
 typedef struct {

@@ -295,6 +295,7 @@ int main(int argc, char **argv) {
     int i, slave;
     const char *path, *onboard_name = NULL;
     double duration = 20.0;
+    fw_pid_core core;
 #ifdef QFI_ONBOARD
     static onboard_state ob_state;
     fw_onboard ob;
@@ -312,6 +313,10 @@ int main(int argc, char **argv) {
     c.watchdog = 2;
     c.u_max = 5.0;
     h.theta0_deg = 10.0;
+    core.tf = 0.05;
+    core.anti_windup = FW_AW_NONE;
+    core.tt = 0.0;
+    c.pid = &core;
     for (i = 1; i < argc; i++) {
         if (strcmp(argv[i], "--fast") == 0) c.fast = 1;
         else if (strcmp(argv[i], "--once") == 0) c.once = 1;
@@ -321,6 +326,18 @@ int main(int argc, char **argv) {
         else if (strcmp(argv[i], "--watchdog") == 0 && i + 1 < argc) c.watchdog = (unsigned)atoi(argv[++i]);
         else if (strcmp(argv[i], "--log-every") == 0 && i + 1 < argc) c.log_every = (unsigned)atoi(argv[++i]);
         else if (strcmp(argv[i], "--duration") == 0 && i + 1 < argc) duration = atof(argv[++i]);
+        else if (strcmp(argv[i], "--pid-tf") == 0 && i + 1 < argc) core.tf = atof(argv[++i]);
+        else if (strcmp(argv[i], "--pid-tt") == 0 && i + 1 < argc) core.tt = atof(argv[++i]);
+        else if (strcmp(argv[i], "--pid-anti-windup") == 0 && i + 1 < argc) {
+            const char *aw = argv[++i];
+            if (strcmp(aw, "none") == 0) core.anti_windup = FW_AW_NONE;
+            else if (strcmp(aw, "conditional") == 0) core.anti_windup = FW_AW_CONDITIONAL;
+            else if (strcmp(aw, "back-calculation") == 0) core.anti_windup = FW_AW_BACK_CALCULATION;
+            else {
+                fprintf(stderr, "firmware-host: --pid-anti-windup: expected none, conditional or back-calculation\n");
+                return 2;
+            }
+        }
         else {
             fprintf(stderr, "firmware-host: unknown argument `%s`\n", argv[i]);
             return 2;
@@ -328,6 +345,10 @@ int main(int argc, char **argv) {
     }
     if (c.period_ms == 0 || c.period_ms > 1000) {
         fprintf(stderr, "firmware-host: --period-ms: expected 1..1000\n");
+        return 2;
+    }
+    if (!(core.tf >= 0.0 && core.tf <= 1e4) || (core.anti_windup == FW_AW_BACK_CALCULATION && !(core.tt > 0.0 && core.tt <= 1e4))) {
+        fprintf(stderr, "firmware-host: --pid-tf: expected 0..1e4 s; --pid-tt: expected (0, 1e4] s with back-calculation\n");
         return 2;
     }
     if (!(duration > 0.0 && duration <= 1e6)) {

@@ -67,6 +67,12 @@ pub struct ExportFmuArgs {
     /// follow; without, the FMU declares none but the period's.
     #[arg(long, value_name = "E,U")]
     pub units: Option<String>,
+    /// The PID core, over the one the gate config (or else the FCs) states (DESIGN §4.2): KEY=VALUE,… of tf (the
+    /// derivative filter's time constant, s; default 0.05), anti_windup (none, conditional or
+    /// back-calculation), tt (back-calculation's tracking time constant, s), derivative (error or
+    /// measurement: the same numbers here, where the input is regulated to 0).
+    #[arg(long = "pid", value_name = "KEY=VALUE,…", value_delimiter = ',')]
+    pub pid: Vec<String>,
     /// Arithmetic of the generated code (the interface stays double).
     #[arg(long, default_value = "double")]
     pub real: qfi::codegen::Real,
@@ -74,27 +80,31 @@ pub struct ExportFmuArgs {
 
 fn export_fmu(a: ExportFmuArgs) -> Result<(), CliError> {
     let id = super::fmu::identifier(&a.out, a.name.as_deref())?;
-    let (config, kbs) = load_controller(&a.config, &a.kbs)?;
+    let (config, kbs, core) = load_controller(&a.config, &a.kbs, &a.pid)?;
     let refs: Vec<&qfi::fuzzy::Engine> = kbs.iter().collect();
-    let slave = qfi::fmi::export::Slave::qfi(&config, &refs, &id, a.ts, a.u_max, a.real)
+    let slave = qfi::fmi::export::Slave::qfi(&config, &refs, &id, a.ts, a.u_max, &core, a.real)
         .map_err(|e| CliError::bad(format!("{}: {e}", a.config.display())))?;
     let slave = super::fmu::units(slave, a.units.as_deref())?;
     emit(None, &super::fmu::write(&slave, &a.out)?)
 }
 
-/// The gate config and the FCs' KBs of a whole QFI controller.
+/// The gate config, the FCs' KBs and the PID core of a whole QFI controller (the config's, or
+/// the one the FCs state, with `--pid`'s settings over it).
 fn load_controller(
     path: &std::path::Path,
     kb_paths: &[PathBuf],
-) -> Result<(GateConfig, Vec<qfi::fuzzy::Engine>), CliError> {
+    pid: &[String],
+) -> Result<(GateConfig, Vec<qfi::fuzzy::Engine>, qfi::control::PidCore), CliError> {
     let text = qfi::fuzzy::format::read_text(path)?;
     let config: GateConfig =
         serde_json::from_str(&text).map_err(|e| CliError::bad(format!("{}:{}: {e}", path.display(), e.line())))?;
-    let mut kbs = Vec::with_capacity(kb_paths.len());
-    for p in kb_paths {
-        kbs.push(qfi::fuzzy::format::read_engine(p, qfi::fuzzy::format::ReadOptions::default())?);
-    }
-    Ok((config, kbs))
+    let (kbs, cores) = qfi::control::spec::read_fcs_with_cores(kb_paths)?;
+    let stated = match config.pid {
+        Some(core) => core,
+        None => qfi::control::spec::fcs_core(kb_paths, &cores).map_err(|e| CliError::bad(format!("--kbs: {e}")))?,
+    };
+    let core = super::sco::core_over(stated, pid)?;
+    Ok((config, kbs, core))
 }
 
 #[derive(Debug, Args)]
@@ -116,15 +126,21 @@ pub struct ExportCArgs {
     /// Force limit (N): the command is clipped to ±U_MAX.
     #[arg(long, default_value_t = 5.0)]
     pub u_max: f64,
+    /// The PID core, over the one the gate config (or else the FCs) states (DESIGN §4.2): KEY=VALUE,… of tf (the
+    /// derivative filter's time constant, s; default 0.05), anti_windup (none, conditional or
+    /// back-calculation), tt (back-calculation's tracking time constant, s), derivative (error or
+    /// measurement: the same numbers here, where the input is regulated to 0).
+    #[arg(long = "pid", value_name = "KEY=VALUE,…", value_delimiter = ',')]
+    pub pid: Vec<String>,
     /// Arithmetic of the generated code (the interface stays double).
     #[arg(long, default_value = "double")]
     pub real: qfi::codegen::Real,
 }
 
 fn export_c(a: ExportCArgs) -> Result<(), CliError> {
-    let (config, kbs) = load_controller(&a.config, &a.kbs)?;
+    let (config, kbs, core) = load_controller(&a.config, &a.kbs, &a.pid)?;
     let refs: Vec<&qfi::fuzzy::Engine> = kbs.iter().collect();
-    let module = qfi::codegen::gate::export(&config, &refs, &a.name, a.ts, a.u_max, a.real)
+    let module = qfi::codegen::gate::export(&config, &refs, &a.name, a.ts, a.u_max, &core, a.real)
         .map_err(|e| CliError::bad(format!("{}: {e}", a.config.display())))?;
     let [h, c] = module.write(&a.out).map_err(|e| CliError::failed(format!("--out: {e}")))?;
     emit(

@@ -58,6 +58,12 @@ pub struct ExportFmuArgs {
     /// which the gains' follow; without, the FMU declares none but the period's.
     #[arg(long, value_name = "E,U", requires = "controller")]
     pub units: Option<String>,
+    /// With --controller: the PID core, over the one the KB states (DESIGN §4.2): KEY=VALUE,… of tf (the
+    /// derivative filter's time constant, s; default 0.05), anti_windup (none, conditional or
+    /// back-calculation), tt (back-calculation's tracking time constant, s), derivative (error or
+    /// measurement: the same numbers here, where the input is regulated to 0).
+    #[arg(long = "pid", value_name = "KEY=VALUE,…", value_delimiter = ',', requires = "controller")]
+    pub pid: Vec<String>,
     /// Arithmetic of the generated code (the interface stays double).
     #[arg(long, default_value = "double")]
     pub real: qfi::codegen::Real,
@@ -206,7 +212,10 @@ fn export_fmu(a: ExportFmuArgs) -> Result<(), CliError> {
     let id = super::fmu::identifier(&a.out, a.name.as_deref())?;
     let engine = a.kb.load()?;
     let slave = if a.controller {
-        qfi::fmi::export::Slave::fuzzy_pid(&engine, &id, a.ts, a.u_max, a.real)
+        let (_, stated) =
+            qfi::fuzzy::format::read_engine_with_core(&a.kb.file, qfi::fuzzy::format::ReadOptions::default())?;
+        let core = super::sco::core_over(stated.unwrap_or_default(), &a.pid)?;
+        qfi::fmi::export::Slave::fuzzy_pid(&engine, &id, a.ts, a.u_max, &core, a.real)
     } else {
         qfi::fmi::export::Slave::fc(&engine, &id, a.real)
     }

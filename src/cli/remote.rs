@@ -584,9 +584,11 @@ fn write_best<T: Transport>(
 ) -> Result<(), CliError> {
     use qfi::link::tune::{Tunable, kb_document};
     let text = match target {
-        Tunable::Kb { .. } => {
+        Tunable::Kb { core, .. } => {
             let kb = target.kb_of(best).unwrap_or_else(|| unreachable!("a kb target makes a KB"));
-            qfi::fuzzy::format::json::to_string(&kb_document(kb, provenance))
+            let mut doc = kb_document(kb, provenance);
+            doc.pid = (!core.is_default()).then_some(*core);
+            qfi::fuzzy::format::json::to_string(&doc)
         }
         Tunable::Schedule { .. } => {
             let fitness = provenance["best_fitness"].to_string();
@@ -604,8 +606,11 @@ fn write_best<T: Transport>(
             })?;
             signal.to_csv()
         }
-        Tunable::QfiScale { .. } => {
-            let cfg = target.config_of(best).unwrap_or_else(|| unreachable!("a qfi-scale target makes settings"));
+        Tunable::QfiScale { core, .. } => {
+            let mut cfg = target.config_of(best).unwrap_or_else(|| unreachable!("a qfi-scale target makes settings"));
+            if cfg.pid.is_none() && !core.is_default() {
+                cfg.pid = Some(*core);
+            }
             let prov_path = path.with_extension("provenance.json");
             emit(Some(&prov_path), &(serde_json::to_string_pretty(provenance).unwrap_or_default() + "\n"))?;
             serde_json::to_string_pretty(&cfg).unwrap_or_default() + "\n"

@@ -55,6 +55,12 @@ pub struct RobotArgs {
     /// Exit after this many sessions (default: serve until killed).
     #[arg(long)]
     pub sessions: Option<u64>,
+    /// The PID core of the robot's own PID, whose gains `K` frames set (DESIGN §4.2):
+    /// KEY=VALUE,… of tf (s; default 0.05), anti_windup (none, conditional or
+    /// back-calculation), tt (s) and derivative (error or measurement). State the one of the
+    /// controller `qfi remote --send gains` runs.
+    #[arg(long = "pid", value_name = "KEY=VALUE,…", value_delimiter = ',')]
+    pub pid: Vec<String>,
     /// Fault injection: probability that a frame (either way) gets one corrupted byte.
     #[arg(long, default_value_t = 0.0)]
     pub corrupt_rate: f64,
@@ -135,6 +141,7 @@ pub fn run(a: RobotArgs) -> Result<(), CliError> {
             seed: a.fault_seed,
         },
         interrupt: Some(super::runs::interrupt_flag()),
+        pid: super::sco::core_over(Default::default(), &a.pid)?,
     };
     // The log appears whole when the robot stops (after its sessions, when the port goes
     // away, or on Ctrl-C/SIGTERM), never half-written.

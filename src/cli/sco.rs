@@ -66,6 +66,13 @@ pub struct QfiArgs {
     /// How far a variant may move a plant parameter (a fraction, at most 0.1).
     #[arg(long, default_value_t = MAX_VARIANT_BAND)]
     pub variant_band: f64,
+    /// The PID core the QFI controller runs with, written into its settings (`pid`)
+    /// (DESIGN §4.2): KEY=VALUE,… of tf (the derivative filter's time constant, s), anti_windup
+    /// (none, conditional or back-calculation), tt (back-calculation's tracking time constant,
+    /// s) and derivative (error or measurement) [default: the
+    /// one the FCs state; the default core when they state none].
+    #[arg(long = "pid", value_name = "KEY=VALUE,…", value_delimiter = ',')]
+    pub pid: Vec<String>,
     /// Fix the correlation (else the GA chooses it).
     #[arg(long)]
     pub correlation: Option<String>,
@@ -297,6 +304,18 @@ pub struct DesignArgs {
     /// value (at most 0.1: every test family goes further); recorded in the provenance.
     #[arg(long, default_value_t = MAX_VARIANT_BAND)]
     pub variant_band: f64,
+    /// The PID core every candidate runs with, written into the file the design makes
+    /// (DESIGN §4.2): KEY=VALUE,… of tf (the derivative filter's time constant, s), anti_windup
+    /// (none, conditional or back-calculation), tt (back-calculation's tracking time constant,
+    /// s) and derivative (error or measurement) [default: Tf 0.05 s on the error, no
+    /// anti-windup].
+    #[arg(long = "pid", value_name = "KEY=VALUE,…", value_delimiter = ',')]
+    pub pid: Vec<String>,
+}
+
+/// The PID core `--pid` states over `base`.
+pub fn core_over(base: qfi::control::PidCore, items: &[String]) -> Result<qfi::control::PidCore, CliError> {
+    base.with_items(items.iter().map(String::as_str)).map_err(|e| CliError::bad(format!("--pid: {e}")))
 }
 
 /// The widest band a design variant may move a plant parameter by (±10 %).
@@ -513,7 +532,8 @@ impl PlantCommand for TeachArgs {
             max,
             GainCoding::Linear,
         )
-        .map_err(|e| CliError::bad(format!("--e-nodes/--de-nodes: {e}")))?;
+        .map_err(|e| CliError::bad(format!("--e-nodes/--de-nodes: {e}")))?
+        .with_core(core_over(Default::default(), &a.design.pid)?);
         config.check_for(qfi::sco::Fitness::genes(&problem)).map_err(|e| CliError::bad(e.to_string()))?;
         let control = a.ga.control("sco-teach");
         let mut progress = Progress::new("sco teach", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
@@ -696,6 +716,7 @@ impl PlantCommand for QfiArgs {
             allow_test_situation: a.allow_test_situation,
             variants: a.variants.clone(),
             variant_band: a.variant_band,
+            pid: Vec::new(),
         };
         let Design { scenario, situations, criterion, noise, .. } =
             design.load(plant, scenario, true, PID_MAX_GAINS)?;
@@ -710,7 +731,23 @@ impl PlantCommand for QfiArgs {
         if a.max_lag < 1 {
             return Err(CliError::bad("--max-lag: expected at least 1"));
         }
-        let kbs = qfi::control::read_fcs(&a.kbs, S::drives(&situations[0]))?;
+        let (kbs, fc_core) = match S::drives(&situations[0]) {
+            qfi::control::Drives::Loop => {
+                let (kbs, cores) = qfi::control::spec::read_fcs_with_cores(&a.kbs)?;
+                let core =
+                    qfi::control::spec::fcs_core(&a.kbs, &cores).map_err(|e| CliError::bad(format!("--kbs: {e}")))?;
+                (kbs, core)
+            }
+            joints => {
+                let kbs = qfi::control::read_fcs(&a.kbs, joints)?;
+                let core = match a.kbs.as_slice() {
+                    [one] => qfi::control::manipulator::read_fc(one)?.1,
+                    _ => Default::default(),
+                };
+                (kbs, core)
+            }
+        };
+        let core = core_over(fc_core, &a.pid)?;
         let refs: Vec<&qfi::fuzzy::Engine> = kbs.iter().collect();
         let config = a.ga.config()?;
         let ts = S::sample_period(&situations[0]);
@@ -729,7 +766,8 @@ impl PlantCommand for QfiArgs {
             a.max_lag,
             if a.extensions { &ALL_DECODINGS } else { &PAPER_DECODINGS },
         )
-        .with_gain_filters(a.gain_filters.clone());
+        .with_gain_filters(a.gain_filters.clone())
+        .with_core(core);
         // Every correlation the GA may pick must fit the KBs.
         for (i, _) in CORRELATIONS.iter().enumerate().filter(|(_, c)| correlation.is_none_or(|f| f == **c)) {
             let probe = problem.config(&[0.0, i as f64, 1.0, 0.0, 1.0, 1.0, 1.0, 0.0]);
@@ -800,7 +838,8 @@ impl PlantCommand for PidArgs {
         let names: Vec<String> = situations.iter().map(|s| S::situation_name(s).to_string()).collect();
         let situations = a.design.expand::<S>(situations)?;
         let config = a.ga.config()?;
-        let problem = PidTuning::new(scenario, situations, criterion, noise, max, GainCoding::Linear);
+        let core = core_over(Default::default(), &a.design.pid)?;
+        let problem = PidTuning::new(scenario, situations, criterion, noise, max, GainCoding::Linear).with_core(core);
         config.check_for(&problem.genes).map_err(|e| CliError::bad(e.to_string()))?;
         let control = a.ga.control("sco-pid");
         let mut progress = Progress::new("sco pid", config.generations, a.ga.quiet || a.json, a.ga.log.as_deref())
@@ -818,7 +857,7 @@ impl PlantCommand for PidArgs {
             variants: &a.design.variants,
             variant_band: a.design.variant_band,
         };
-        let doc = S::gains_document(&gains, about.provenance(&problem.criterion, &problem.seeds, &result));
+        let doc = S::gains_document(&gains, &core, about.provenance(&problem.criterion, &problem.seeds, &result));
         if let Some(out) = &a.out {
             emit(Some(out), &(serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"))?;
         }

@@ -60,6 +60,11 @@ pub struct ManipulatorArgs {
     /// Let the design see a test-only situation (for experiments; never for shipped results).
     #[arg(long)]
     pub allow_test_situation: bool,
+    /// Every joint's PID core in every stage, written into the files (DESIGN §4.2): KEY=VALUE,…
+    /// of tf (s; default the situation's derivative_filter), anti_windup (none, conditional or
+    /// back-calculation), tt (s) and derivative (error or measurement).
+    #[arg(long = "pid", value_name = "KEY=VALUE,…", value_delimiter = ',')]
+    pub pid: Vec<String>,
     #[arg(long)]
     pub quiet: bool,
     /// Print one JSON object.
@@ -104,6 +109,7 @@ pub fn run(a: ManipulatorArgs) -> Result<(), CliError> {
         stage_generations,
         max_lag: a.max_lag,
         seed: a.seed,
+        core: super::sco::core_over(Default::default(), &a.pid)?,
     };
     let interrupt = interrupt_flag();
     let control = |name: &str| RunControl {

@@ -26,8 +26,11 @@ pub struct SimulateArgs {
     #[arg(long)]
     pub chain: Option<std::path::PathBuf>,
     /// Controller: `pid:KP,KD,KI`, `pid:GAINS.json`, `fc:KB.json`, `replay:FORCES.csv`,
-    /// `schedule:TS.csv`, `qfi:KB1,KB2[:corr][@CONFIG]`; for the manipulator `pid:KP,KD,KI`,
-    /// `pid:ARM-GAINS.json`, `fc:ARM-FC.json`, `qfi:ARM-FC.json@ARM-QFI.json`.
+    /// `schedule:TS.csv`, `qfi:KB1,KB2[:corr][@CONFIG]`, `mean-gains:SPEC`; for the manipulator
+    /// `pid:KP,KD,KI`, `pid:ARM-GAINS.json`, `fc:ARM-FC.json`, `qfi:ARM-FC.json@ARM-QFI.json`. A
+    /// `pid:` takes the PID core's settings after its gains: `pid:30,5,1,tf=0.02,
+    /// anti_windup=conditional` (tf, anti_windup none|conditional|back-calculation, tt,
+    /// derivative error|measurement; DESIGN §4.2).
     #[arg(long)]
     pub controller: String,
     /// Override the situation's duration (s).

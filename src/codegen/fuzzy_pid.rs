@@ -10,10 +10,18 @@ use std::fmt::Write;
 
 use super::{CModule, ExportError, Real, comment, is_c_identifier};
 use crate::fuzzy::Engine;
+use crate::pid_core::PidCore;
 
 /// Generates the module `name` for the fuzzy PID over `kb`, sampled every `ts` seconds with
-/// its command clipped to `±u_max`.
-pub fn export(kb: &Engine, name: &str, ts: f64, u_max: f64, real: Real) -> Result<CModule, ExportError> {
+/// its command clipped to `±u_max`, its PID core `core` (DESIGN §4.2).
+pub fn export(
+    kb: &Engine,
+    name: &str,
+    ts: f64,
+    u_max: f64,
+    core: &PidCore,
+    real: Real,
+) -> Result<CModule, ExportError> {
     if !is_c_identifier(name) {
         return Err(ExportError::Name(name.into()));
     }
@@ -48,7 +56,7 @@ pub fn export(kb: &Engine, name: &str, ts: f64, u_max: f64, real: Real) -> Resul
         writeln!(h, "#define {name}_TS {}\n#define {name}_U_MAX {}\n", Real::Double.lit(ts), Real::Double.lit(u_max));
     let _ = writeln!(h, "/* The controller's memory: the PID chain and the last gains. Owned by the caller. */");
     let _ = writeln!(h, "typedef struct {{");
-    super::chain_fields(&mut h);
+    super::chain_fields(&mut h, core);
     let _ = writeln!(h, "    double kp, kd, ki;     /* the FC's gains at the last step */");
     let _ = writeln!(h, "}} {name}_state;\n");
     let _ = writeln!(h, "/* Starts (or restarts) the controller at rest. */\nvoid {name}_init({name}_state *s);");
@@ -66,12 +74,17 @@ pub fn export(kb: &Engine, name: &str, ts: f64, u_max: f64, real: Real) -> Resul
     c.push_str(&fc);
     let _ = writeln!(c, "\nvoid {name}_init({name}_state *s) {{");
     let _ = writeln!(c, "    s->started = 0;\n    s->prev_e = 0.0;\n    s->de = 0.0;\n    s->ie = 0.0;");
+    super::chain_init(&mut c, core, u_max);
     let _ = writeln!(c, "    s->kp = 0.0;\n    s->kd = 0.0;\n    s->ki = 0.0;\n}}\n");
     let _ = writeln!(c, "double {name}_step({name}_state *s, double measurement) {{");
-    let _ = writeln!(c, "    const q_real ts = {}, tf = {};", lit(ts), lit(crate::control::pid::DERIVATIVE_FILTER_TF));
-    let _ = writeln!(c, "    q_real e = Q_C(0.0) - (q_real)measurement, prev, de, ie, raw, u;");
+    let _ = writeln!(c, "    const q_real ts = {}, tf = {};", lit(ts), lit(super::chain_tf(core)));
+    let _ = writeln!(
+        c,
+        "    q_real e = Q_C(0.0) - (q_real)measurement, prev, de, ie, raw, u{};",
+        super::chain_locals(core)
+    );
     let _ = writeln!(c, "    double x[{}], y[{}];\n    int i;", kb.inputs.len(), kb.outputs.len());
-    super::chain_step(&mut c);
+    super::chain_step(&mut c, core);
     let _ = writeln!(c, "    /* The FC's gains at (e, de, ie). */");
     let _ = writeln!(c, "    for (i = 0; i < {}; i++) x[i] = NAN;", kb.inputs.len());
     let _ =
@@ -79,8 +92,8 @@ pub fn export(kb: &Engine, name: &str, ts: f64, u_max: f64, real: Real) -> Resul
     let _ = writeln!(c, "    q_fc_eval(x, y);");
     let _ = writeln!(c, "    s->kp = y[{}];\n    s->kd = y[{}];\n    s->ki = y[{}];", outs[0], outs[1], outs[2]);
     let _ = writeln!(c, "    /* The PID: a NaN command applies no force. */");
-    let _ = writeln!(c, "    raw = (q_real)s->kp * e + (q_real)s->kd * de + (q_real)s->ki * ie;");
-    super::clip(&mut c, real, u_max);
+    let raw = "(q_real)s->kp * e + (q_real)s->kd * de + (q_real)s->ki * ie";
+    super::command(&mut c, real, u_max, core, raw, "(q_real)s->ki");
     let _ = writeln!(c, "    return (double)u;\n}}");
     Ok(CModule { name: name.into(), header: h, source: c })
 }

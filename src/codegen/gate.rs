@@ -15,18 +15,20 @@ use std::fmt::Write;
 use super::{CModule, ExportError, Real, comment, is_c_identifier};
 use crate::fuzzy::Engine;
 use crate::gate::{Correlation, Decoding, Encoding, GateConfig, Measurement};
+use crate::pid_core::PidCore;
 
 /// The largest register generated (its amplitudes are 2^qubits values on the stack).
 const MAX_C_QUBITS: usize = 10;
 
 /// Generates the module `name` for the QFI controller over `kbs` with `config`, sampled every
-/// `ts` seconds with its force clipped to `±u_max`.
+/// `ts` seconds with its force clipped to `±u_max`, its PID core `core` (DESIGN §4.2).
 pub fn export(
     config: &GateConfig,
     kbs: &[&Engine],
     name: &str,
     ts: f64,
     u_max: f64,
+    core: &PidCore,
     real: Real,
 ) -> Result<CModule, ExportError> {
     if !is_c_identifier(name) {
@@ -92,7 +94,7 @@ pub fn export(
     let _ = writeln!(h, "#define {name}_FCS {fcs}\n#define {name}_TS {ts_lit}\n#define {name}_U_MAX {u_max_lit}\n");
     let _ = writeln!(h, "/* The controller's memory: the PID chain and the gate's histories. Owned by the caller. */");
     let _ = writeln!(h, "typedef struct {{");
-    super::chain_fields(&mut h);
+    super::chain_fields(&mut h, core);
     let _ = writeln!(
         h,
         "    double hist[3][{fcs}][{}]; /* per gain, per FC: normalised gains, a ring written twice */",
@@ -131,6 +133,7 @@ pub fn export(
 
     let _ = writeln!(c, "void {name}_init({name}_state *s) {{");
     let _ = writeln!(c, "    int g, k;\n    s->started = 0;\n    s->prev_e = 0.0;\n    s->de = 0.0;\n    s->ie = 0.0;");
+    super::chain_init(&mut c, core, u_max);
     let _ = writeln!(c, "    s->kp = 0.0;\n    s->kd = 0.0;\n    s->ki = 0.0;");
     if filter.is_some() {
         let _ = writeln!(c, "    s->filtered = 0;");
@@ -141,15 +144,19 @@ pub fn export(
     );
 
     let _ = writeln!(c, "double {name}_step({name}_state *s, double measurement) {{");
-    let _ = writeln!(c, "    const q_real ts = {}, tf = {};", lit(ts), lit(crate::control::pid::DERIVATIVE_FILTER_TF));
-    let _ = writeln!(c, "    q_real e = Q_C(0.0) - (q_real)measurement, prev, de, ie, raw, u, gains[3];");
+    let _ = writeln!(c, "    const q_real ts = {}, tf = {};", lit(ts), lit(super::chain_tf(core)));
+    let _ = writeln!(
+        c,
+        "    q_real e = Q_C(0.0) - (q_real)measurement, prev, de, ie, raw, u{}, gains[3];",
+        super::chain_locals(core)
+    );
     let _ = writeln!(
         c,
         "    q_real p[{qubits}], a0[{qubits}], a1[{qubits}], amps[{states}], before[{states}], after[{states}];"
     );
     let _ = writeln!(c, "    int g, k, i, idx, n, marked;");
     let _ = writeln!(c, "    (void)after;\n    (void)amps;");
-    super::chain_step(&mut c);
+    super::chain_step(&mut c, core);
     let _ = writeln!(c, "    /* Every FC's gains at (e, de, ie). */");
     for (k, (n_in, n_out, ins, outs)) in wiring.iter().enumerate() {
         let _ = writeln!(c, "    {{\n        double x[{n_in}], y[{n_out}];");
@@ -276,8 +283,7 @@ pub fn export(
     }
     let _ = writeln!(c, "    s->kp = (double)gains[0];\n    s->kd = (double)gains[1];\n    s->ki = (double)gains[2];");
     let _ = writeln!(c, "    /* The PID: a NaN command applies no force. */");
-    let _ = writeln!(c, "    raw = gains[0] * e + gains[1] * de + gains[2] * ie;");
-    super::clip(&mut c, real, u_max);
+    super::command(&mut c, real, u_max, core, "gains[0] * e + gains[1] * de + gains[2] * ie", "gains[2]");
     let _ = writeln!(c, "    return (double)u;\n}}");
     Ok(CModule { name: name.into(), header: h, source: c })
 }

@@ -14,24 +14,80 @@ pub mod kb;
 
 use std::fmt;
 
-/// The PID chain's fields of a controller's state struct (in its header).
-pub(crate) fn chain_fields(h: &mut String) {
+use crate::pid_core::{AntiWindup, PidCore};
+
+/// The PID chain's fields of a controller's state struct (in its header); with an anti-windup,
+/// the limit it acts at (set by `_init` to the generated limit, by an FMU to its parameter).
+pub(crate) fn chain_fields(h: &mut String, core: &PidCore) {
     h.push_str("    int started;           /* a first error has been seen */\n");
     h.push_str("    double prev_e, de, ie; /* the chain: last error, filtered derivative, integral */\n");
+    if core.anti_windup != AntiWindup::None {
+        h.push_str("    double u_max;          /* the command's limit, at which the anti-windup acts */\n");
+    }
+}
+
+/// The chain's part of `_init` (after `s->ie = 0.0;`): with an anti-windup, the limit.
+pub(crate) fn chain_init(c: &mut String, core: &PidCore, u_max: f64) {
+    if core.anti_windup != AntiWindup::None {
+        c.push_str(&format!("    s->u_max = {};\n", Real::Double.lit(u_max)));
+    }
+}
+
+/// The locals the chain's sample declares beyond `prev, de, ie, raw, u` (`, ie0`: the integral
+/// before this sample, for conditional integration).
+pub(crate) fn chain_locals(core: &PidCore) -> &'static str {
+    if core.anti_windup == AntiWindup::Conditional { ", ie0" } else { "" }
+}
+
+/// The derivative filter's time constant a generated controller with `core` runs with.
+pub(crate) fn chain_tf(core: &PidCore) -> f64 {
+    core.tf_or(crate::control::pid::DERIVATIVE_FILTER_TF)
 }
 
 /// The PID chain's sample (what `control::pid::ErrorSignals::update` computes): from `e`, `ts`
-/// and `tf` in scope, `de` and `ie`, and the state `s` updated.
-pub(crate) fn chain_step(c: &mut String) {
+/// and `tf` in scope, `de` and `ie`, and the state `s` updated. The derivative acts on the
+/// error: the generated controllers regulate their input to 0 (`e = 0 − y`), where the
+/// derivative of the measurement is the same number (DESIGN §4.2).
+pub(crate) fn chain_step(c: &mut String, core: &PidCore) {
     c.push_str("    /* The PID chain: backward-Euler derivative filter, rectangle-rule integral. */\n");
     c.push_str("    prev = s->started ? (q_real)s->prev_e : e;\n");
     c.push_str("    de = (tf * (q_real)s->de + (e - prev)) / (tf + ts);\n");
+    if core.anti_windup == AntiWindup::Conditional {
+        c.push_str("    ie0 = (q_real)s->ie;\n");
+    }
     c.push_str("    ie = (q_real)s->ie + ts * e;\n");
     c.push_str("    s->de = (double)de;\n    s->ie = (double)ie;\n    s->prev_e = (double)e;\n    s->started = 1;\n");
 }
 
+/// The PID's command (what `control::pid::ErrorSignals::command` computes): `raw` from the
+/// expression `raw` (the gains `ki` among it), the core's anti-windup on the integral, and `u`
+/// of `raw` clipped to `±u_max` (to the state's limit with an anti-windup), a NaN applying no
+/// force.
+pub(crate) fn command(c: &mut String, real: Real, u_max: f64, core: &PidCore, raw: &str, ki: &str) {
+    c.push_str(&format!("    raw = {raw};\n"));
+    match core.anti_windup {
+        AntiWindup::None => return clip(c, real, u_max),
+        AntiWindup::Conditional => {
+            c.push_str("    /* Conditional integration: no integration that pushes the command past its limit. */\n");
+            c.push_str(&format!(
+                "    if (fabs((double)raw) > s->u_max && raw * ({ki} * e) > Q_C(0.0)) {{\n        ie = ie0;\n        s->ie = (double)ie;\n        raw = {raw};\n    }}\n"
+            ));
+        }
+        AntiWindup::BackCalculation { .. } => {}
+    }
+    c.push_str("    {\n        const q_real lim = (q_real)s->u_max;\n");
+    c.push_str("        u = isnan(raw) ? Q_C(0.0) : (raw < -lim ? -lim : (raw > lim ? lim : raw));\n    }\n");
+    if let AntiWindup::BackCalculation { tt } = core.anti_windup {
+        c.push_str("    /* Back-calculation: the integral tracks the limit with the time constant tt. */\n");
+        c.push_str(&format!(
+            "    if ({ki} != Q_C(0.0) && isfinite({ki}) && isfinite(raw)) {{\n        const q_real corrected = ie + (ts / {}) * (u - raw) / {ki};\n        if (isfinite(corrected)) s->ie = (double)corrected;\n    }}\n",
+            real.lit(tt)
+        ));
+    }
+}
+
 /// The command `u` of `raw` clipped to `±u_max`, a NaN applying no force (as the PID does).
-pub(crate) fn clip(c: &mut String, real: Real, u_max: f64) {
+fn clip(c: &mut String, real: Real, u_max: f64) {
     let (neg, pos) = (real.lit(-u_max), real.lit(u_max));
     c.push_str(&format!("    u = isnan(raw) ? Q_C(0.0) : (raw < {neg} ? {neg} : (raw > {pos} ? {pos} : raw));\n"));
 }

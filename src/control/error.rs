@@ -15,6 +15,9 @@ pub enum ControllerError {
     /// Link `link`'s gate of a chain's QFI.
     #[error("links[{link}]: {source}")]
     Link { link: usize, source: GateError },
+    /// A link's gate config in the arm's QFI file that states a PID core.
+    #[error("links[{0}].pid: the arm's PID core is stated once, as the file's `pid`, not per link")]
+    LinkCore(usize),
     #[error("links: expected {joints} gate configs (one per joint), found {found}")]
     Links { joints: usize, found: usize },
     #[error("neighbours: expected 1..={joints}, found {found}")]
@@ -75,6 +78,15 @@ pub enum DocProblem {
     NonFiniteJoint(usize),
     #[error("joints: expected an array of KB documents, one per joint")]
     NoKbArray,
+    /// A teaching signal merged with one recorded under another PID core.
+    #[error("recorded under the PID core `{this}`, the first signal under `{first}`: one KB learns one core's gains")]
+    SignalCores { first: String, this: String },
+    /// A key a document does not have.
+    #[error("unknown key `{key}` (expected {expected})")]
+    UnknownKey { key: String, expected: String },
+    /// A joint's KB document in an arm file that states a PID core of its own.
+    #[error("pid: the arm's PID core is stated once, at the file's top, not per joint")]
+    JointCore,
     #[error("joints: expected at least one KB")]
     NoKb,
     /// Several FC files for a chain, whose FCs are one file.
@@ -117,8 +129,16 @@ pub enum SpecProblem {
     /// A file for another number of joints than the chain has.
     #[error("{file}: {found} joints for a chain of {joints}")]
     Joints { file: String, found: usize, joints: usize },
-    #[error("expected pid:KP,KD,KI (three numbers) or pid:GAINS.json, found `{0}`")]
+    #[error(
+        "expected pid:KP,KD,KI (three numbers) or pid:GAINS.json, then optionally the PID core's ,KEY=VALUE (tf, anti_windup, tt, derivative), found `{0}`"
+    )]
     PidArgument(String),
+    /// The PID core's settings after the gains (DESIGN §4.2).
+    #[error(transparent)]
+    PidCore(#[from] crate::pid_core::CoreError),
+    /// FCs fused by one gate that state different PID cores, with no core in the gate config.
+    #[error("the FCs state different PID cores ({0}); state the QFI controller's in the gate config's `pid`")]
+    FcCores(String),
     #[error("gains must be finite numbers")]
     NonFinite,
     /// `replay:` or `schedule:` for a chain.

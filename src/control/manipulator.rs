@@ -12,7 +12,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 use serde_json::{Value, json};
 
-use super::pid::{ErrorSignals, GainSchedule, Gains, JointLoop};
+use super::pid::{ErrorSignals, GainSchedule, Gains, JointLoop, PidCore};
 use super::{Controller, ControllerError, DocError, DocProblem, FuzzyGains};
 use crate::fuzzy::Engine;
 use crate::fuzzy::format::json::KbDocument;
@@ -38,28 +38,65 @@ fn read_doc(path: &Path, format: &'static str) -> Result<Value, FormatError> {
 }
 
 /// The per-joint gains file.
-pub fn gains_to_string(gains: &[Gains], provenance: Value) -> String {
-    serde_json::to_string_pretty(&gains_document(gains, provenance)).unwrap_or_default() + "\n"
+pub fn gains_to_string(gains: &[Gains], core: &PidCore, provenance: Value) -> String {
+    serde_json::to_string_pretty(&gains_document(gains, core, provenance)).unwrap_or_default() + "\n"
 }
 
-/// The `qfi-arm-gains` document of per-joint gains.
-pub fn gains_document(gains: &[Gains], provenance: Value) -> Value {
-    json!({ "format": GAINS_FORMAT, "version": 1, "joints": gains, "provenance": provenance })
+/// The `qfi-arm-gains` document of per-joint gains, with their PID core when it is not the
+/// default (`pid`, DESIGN §4.2).
+pub fn gains_document(gains: &[Gains], core: &PidCore, provenance: Value) -> Value {
+    let mut doc = json!({ "format": GAINS_FORMAT, "version": 1, "joints": gains, "provenance": provenance });
+    with_core(&mut doc, core);
+    doc
 }
 
-pub fn read_gains(path: &Path) -> Result<Vec<Gains>, DocError> {
-    gains_from_doc(&read_doc(path, GAINS_FORMAT)?, path)
+/// Puts `core` into `doc` as its `pid` when it is not the default.
+fn with_core(doc: &mut Value, core: &PidCore) {
+    if let (false, Some(o)) = (core.is_default(), doc.as_object_mut()) {
+        o.insert("pid".into(), serde_json::to_value(core).unwrap_or_default());
+    }
 }
 
-/// The per-joint gains in `text` (of `path`) when it is a `qfi-arm-gains` file (`None` for any
-/// other text, which a gains reader for one loop then reads).
-pub fn joint_gains_in(text: &str, path: &Path) -> Result<Option<Vec<Gains>>, DocError> {
+/// The keys a document of the arm's may hold at its top: `keys`, and `format`, `version`,
+/// `provenance` and `pid`; any other is refused by name.
+fn known_keys(v: &Value, keys: &[&str], path: &Path) -> Result<(), DocError> {
+    let Some(o) = v.as_object() else { return Ok(()) };
+    for k in o.keys() {
+        if !keys.contains(&k.as_str()) && !["format", "version", "provenance", "pid"].contains(&k.as_str()) {
+            let expected = format!("{}, format, version, provenance or pid", keys.join(", "));
+            return Err(DocError::whole(DocProblem::UnknownKey { key: k.clone(), expected }).in_file(path));
+        }
+    }
+    Ok(())
+}
+
+/// The PID core a document of the arm's states (`pid`; the default core without one).
+fn core_in(v: &Value, path: &Path) -> Result<PidCore, DocError> {
+    match v.get("pid") {
+        None => Ok(PidCore::default()),
+        Some(p) => serde_json::from_value(p.clone()).map_err(|e| {
+            DocError::whole(FormatProblem::ShapeOf { expected: "pid: the PID core's settings", cause: e.into() })
+                .in_file(path)
+        }),
+    }
+}
+
+pub fn read_gains(path: &Path) -> Result<(Vec<Gains>, PidCore), DocError> {
+    let v = read_doc(path, GAINS_FORMAT)?;
+    known_keys(&v, &["joints"], path)?;
+    Ok((gains_from_doc(&v, path)?, core_in(&v, path)?))
+}
+
+/// The per-joint gains in `text` (of `path`) and their PID core when it is a `qfi-arm-gains`
+/// file (`None` for any other text, which a gains reader for one loop then reads).
+pub fn joint_gains_in(text: &str, path: &Path) -> Result<Option<(Vec<Gains>, PidCore)>, DocError> {
     let Ok(v) = serde_json::from_str::<Value>(text) else { return Ok(None) };
     if v.get("format").and_then(Value::as_str) != Some(GAINS_FORMAT) {
         return Ok(None);
     }
     check_header(&v, GAINS_FORMAT, 1).map_err(|p| DocError::whole(p).in_file(path))?;
-    gains_from_doc(&v, path).map(Some)
+    known_keys(&v, &["joints"], path)?;
+    Ok(Some((gains_from_doc(&v, path)?, core_in(&v, path)?)))
 }
 
 /// The joints of a gains document already read (and its format checked).
@@ -73,19 +110,23 @@ fn gains_from_doc(v: &Value, path: &Path) -> Result<Vec<Gains>, DocError> {
 }
 
 /// The seven-KB file: `{"format": "qfi-arm-fc", "version": 1, "joints": [KB document, …],
-/// "provenance": {…}}`.
-pub fn fc_to_string(docs: &[KbDocument], provenance: Value) -> String {
+/// "provenance": {…}}`, and `"pid"` when the joints' PID core is not the default.
+pub fn fc_to_string(docs: &[KbDocument], core: &PidCore, provenance: Value) -> String {
     let joints: Vec<Value> = docs
         .iter()
         .map(|d| serde_json::from_str(&crate::fuzzy::format::json::to_string(d)).unwrap_or(Value::Null))
         .collect();
-    let doc = json!({ "format": FC_FORMAT, "version": 1, "joints": joints, "provenance": provenance });
+    let mut doc = json!({ "format": FC_FORMAT, "version": 1, "joints": joints, "provenance": provenance });
+    with_core(&mut doc, core);
     serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"
 }
 
-/// The KBs of a seven-KB file, each checked as a fuzzy PID.
-pub fn read_fc(path: &Path) -> Result<Vec<Engine>, DocError> {
+/// The KBs of a seven-KB file, each checked as a fuzzy PID, and the joints' PID core (the
+/// file's `pid`; the joints' KB documents state none of their own).
+pub fn read_fc(path: &Path) -> Result<(Vec<Engine>, PidCore), DocError> {
     let v = read_doc(path, FC_FORMAT)?;
+    known_keys(&v, &["joints"], path)?;
+    let core = core_in(&v, path)?;
     let bad = |p: DocProblem| DocError::whole(p).in_file(path);
     let Some(joints) = v.get("joints").and_then(Value::as_array) else {
         return Err(bad(DocProblem::NoKbArray));
@@ -100,9 +141,13 @@ pub fn read_fc(path: &Path) -> Result<Vec<Engine>, DocError> {
             let in_joint = |p: DocProblem| bad(DocProblem::Joint { joint: i, problem: Box::new(p) });
             let doc = crate::fuzzy::format::json::parse(&j.to_string()).map_err(|e| in_joint((*e.problem).into()))?;
             FuzzyGains::new(&doc.engine).map_err(|e| in_joint(e.into()))?;
+            if doc.pid.is_some() {
+                return Err(in_joint(DocProblem::JointCore));
+            }
             Ok(doc.engine)
         })
-        .collect()
+        .collect::<Result<Vec<_>, _>>()
+        .map(|kbs| (kbs, core))
 }
 
 /// The QFI over neighbouring links: link i fuses FCs `i, i+1, …, i+neighbours−1` (mod n).
@@ -110,8 +155,11 @@ pub fn read_fc(path: &Path) -> Result<Vec<Engine>, DocError> {
 #[serde(deny_unknown_fields)]
 pub struct ManipulatorQfiConfig {
     pub neighbours: usize,
-    /// One gate config per link.
+    /// One gate config per link (none of which states a PID core: the arm's is `pid`).
     pub links: Vec<GateConfig>,
+    /// The PID core of every joint under this QFI (DESIGN §4.2); absent: the FC file's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pid: Option<PidCore>,
 }
 
 impl ManipulatorQfiConfig {
@@ -135,7 +183,7 @@ impl ManipulatorQfiConfig {
                 c
             })
             .collect();
-        ManipulatorQfiConfig { neighbours: k, links }
+        ManipulatorQfiConfig { neighbours: k, links, pid: None }
     }
 
     /// Checks the config against `joints` FCs sampled every `ts`.
@@ -148,15 +196,21 @@ impl ManipulatorQfiConfig {
         }
         for (link, c) in self.links.iter().enumerate() {
             c.check(self.neighbours, ts).map_err(|source| ControllerError::Link { link, source })?;
+            if c.pid.is_some() {
+                return Err(ControllerError::LinkCore(link));
+            }
         }
         Ok(())
     }
 
     pub fn to_file(&self, provenance: Value) -> String {
-        let doc = json!({
+        let mut doc = json!({
             "format": QFI_FORMAT, "version": 1, "neighbours": self.neighbours, "links": self.links,
             "provenance": provenance,
         });
+        if let Some(core) = &self.pid {
+            with_core(&mut doc, core);
+        }
         serde_json::to_string_pretty(&doc).unwrap_or_default() + "\n"
     }
 
@@ -168,7 +222,7 @@ impl ManipulatorQfiConfig {
             }
         }
         serde_json::from_value(v).map_err(|e| {
-            let expected = "{\"neighbours\": K, \"links\": [gate config, …]}";
+            let expected = "{\"neighbours\": K, \"links\": [gate config, …], \"pid\": {…} (optional)}";
             FormatError::whole(FormatProblem::ShapeOf { expected, cause: e.into() }).in_file(path)
         })
     }
@@ -201,7 +255,7 @@ impl<'e> ManipulatorQfi<'e> {
             fcs,
             gates: config.links.iter().map(|c| Gate::new(c.clone(), config.neighbours, ts)).collect(),
             groups: (0..n).map(|i| config.fused(i, n).collect()).collect(),
-            errors: vec![ErrorSignals::with_filter(ts, lp.tf); n],
+            errors: vec![lp.chain(); n],
             targets: lp.targets.clone(),
             limits: lp.limits.clone(),
             per_fc: vec![[0.0; 3]; n],
@@ -217,7 +271,7 @@ impl Controller for ManipulatorQfi<'_> {
     fn control(&mut self, t: f64, y: &[f64], u: &mut [f64]) {
         for i in 0..self.fcs.len() {
             let c = &mut self.errors[i];
-            c.update(self.targets[i] - y[i]);
+            c.update_measured(self.targets[i], y[i]);
             let g = self.fcs[i].gains(t, c.e, c.de, c.ie);
             self.per_fc[i] = [g.kp, g.kd, g.ki];
         }
@@ -227,9 +281,7 @@ impl Controller for ManipulatorQfi<'_> {
             }
             let [kp, kd, ki] = self.gates[i].fuse(&self.fused_in);
             self.gains[i] = Gains { kp, kd, ki };
-            let c = &self.errors[i];
-            let raw = kp * c.e + kd * c.de + ki * c.ie;
-            u[i] = if raw.is_nan() { 0.0 } else { raw.clamp(-self.limits[i], self.limits[i]) };
+            u[i] = self.errors[i].command(self.gains[i], self.limits[i]);
         }
     }
 

@@ -21,7 +21,9 @@ pub mod teaching;
 
 pub use error::{ControllerError, DocError, DocProblem, SpecProblem};
 pub use fuzzy_pid::FuzzyGains;
-pub use pid::{ErrorSignals, FixedGains, GainSchedule, Gains, JointLoop, JointPids, PidController};
+pub use pid::{
+    AntiWindup, Derivative, ErrorSignals, FixedGains, GainSchedule, Gains, JointLoop, JointPids, PidController, PidCore,
+};
 pub use qfi::{QfiController, QfiGains};
 pub use replay::Replay;
 pub use schedule::{ScheduledPid, StateSchedule, TeachSchedule, TimeSchedule};
@@ -55,6 +57,11 @@ pub trait Controller {
     fn control(&mut self, t: f64, y: &[f64], u: &mut [f64]);
     /// Back to the initial state (integrators, filters, previous values).
     fn reset(&mut self);
+    /// The reference (set-point) of each loop for the next [`Controller::control`], for a
+    /// plant whose set-point is not 0 (a plant file's `output.set_point`): the PID's error is
+    /// `r − y`, and a derivative on the measurement does not see `r` step. Without a call the
+    /// reference stays what it was (0 for one loop, the targets for a chain).
+    fn set_reference(&mut self, _r: &[f64]) {}
     /// Names of the internal signals recorded with each sample (e.g. `kp,kd,ki`).
     fn signal_names(&self) -> Vec<String> {
         Vec::new()
@@ -83,6 +90,9 @@ impl<C: Controller + ?Sized> Controller for Box<C> {
     }
     fn reset(&mut self) {
         (**self).reset()
+    }
+    fn set_reference(&mut self, r: &[f64]) {
+        (**self).set_reference(r)
     }
     fn signal_names(&self) -> Vec<String> {
         (**self).signal_names()

@@ -7,11 +7,11 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::pid::{FixedGains, Gains, PidController};
+use super::pid::{FixedGains, Gains, PidController, PidCore};
 use super::{Controller, ControllerError, FuzzyGains, Replay};
 use super::{DocError, DocProblem, SpecProblem};
 use crate::fuzzy::Engine;
-use crate::fuzzy::format::{FormatError, FormatProblem, ReadOptions, read_engine, read_text};
+use crate::fuzzy::format::{FormatError, FormatProblem, ReadOptions, read_engine_with_core, read_text};
 
 /// What a controller drives: one loop (the cart-pole, the wheeled robot) or a chain of joints
 /// (the manipulator, one PID per joint).
@@ -41,11 +41,13 @@ pub enum ControllerSpec {
     Pid {
         gains: Vec<Gains>,
         source: String,
+        core: PidCore,
     },
     /// `fc:KB.json` (one loop) or `fc:ARM-FC.json` (a `qfi-arm-fc` file: one KB per joint).
     Fuzzy {
         kbs: Vec<Engine>,
         path: PathBuf,
+        core: PidCore,
     },
     Replay {
         replay: Replay,
@@ -56,6 +58,7 @@ pub enum ControllerSpec {
     Schedule {
         schedule: super::TeachSchedule,
         path: PathBuf,
+        core: PidCore,
     },
     /// `mean-gains:SPEC`: a fixed PID (per joint) at the time-mean gains SPEC applied over a
     /// run in the same situation with the same seed (the baseline that tells gain scheduling
@@ -73,6 +76,7 @@ pub enum ControllerSpec {
         correlation: crate::gate::Correlation,
         config: Option<crate::gate::GateConfig>,
         text: String,
+        core: PidCore,
     },
     /// `qfi:ARM-FC.json@ARM-QFI.json`, for a chain: an FC per joint and a gate per link over
     /// neighbouring joints' FCs.
@@ -80,14 +84,22 @@ pub enum ControllerSpec {
         kbs: Vec<Engine>,
         config: super::manipulator::ManipulatorQfiConfig,
         text: String,
+        core: PidCore,
     },
 }
 
 /// The fixed-gain PID file (`qfi-gains`, version 1) that `qfi sco pid` writes and `pid:FILE.json`
 /// reads. Fields are declared in the order they are written (alphabetical, as the files have
-/// always been); a reader needs only `kp`, `kd`, `ki`.
+/// always been); a reader needs only `kp`, `kd`, `ki`, and refuses a key it does not know. The
+/// PID core's settings (`anti_windup`, `derivative`, `tf`, `tt`: DESIGN §4.2) are written only
+/// where they differ from the default core.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct GainsFile {
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub anti_windup: Option<String>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub derivative: Option<String>,
     #[serde(default = "gains_format")]
     pub format: String,
     pub kd: f64,
@@ -96,6 +108,10 @@ pub struct GainsFile {
     /// How the gains were found (free JSON).
     #[serde(default)]
     pub provenance: serde_json::Value,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tf: Option<f64>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tt: Option<f64>,
     #[serde(default = "one")]
     pub version: u32,
 }
@@ -111,12 +127,35 @@ fn one() -> u32 {
 impl GainsFile {
     pub const FORMAT: &'static str = "qfi-gains";
 
-    pub fn new(gains: Gains, provenance: serde_json::Value) -> Self {
-        GainsFile { format: Self::FORMAT.into(), kd: gains.kd, ki: gains.ki, kp: gains.kp, provenance, version: 1 }
+    pub fn new(gains: Gains, core: &PidCore, provenance: serde_json::Value) -> Self {
+        let c = crate::pid_core::CoreDoc::from(*core);
+        GainsFile {
+            anti_windup: c.anti_windup,
+            derivative: c.derivative,
+            format: Self::FORMAT.into(),
+            kd: gains.kd,
+            ki: gains.ki,
+            kp: gains.kp,
+            provenance,
+            tf: c.tf,
+            tt: c.tt,
+            version: 1,
+        }
     }
 
     pub fn gains(&self) -> Gains {
         Gains { kp: self.kp, kd: self.kd, ki: self.ki }
+    }
+
+    /// The PID core the file states.
+    pub fn core(&self) -> Result<PidCore, crate::pid_core::CoreError> {
+        let doc = crate::pid_core::CoreDoc {
+            tf: self.tf,
+            anti_windup: self.anti_windup.clone(),
+            tt: self.tt,
+            derivative: self.derivative.clone(),
+        };
+        PidCore::try_from(doc)
     }
 
     /// The file's text: pretty JSON and a final newline.
@@ -129,12 +168,15 @@ impl GainsFile {
         Self::parse(&read_text(path)?, path)
     }
 
-    /// A gains file's text (of `path`, which errors name).
+    /// A gains file's text (of `path`, which errors name), its core checked.
     pub fn parse(text: &str, path: &Path) -> Result<Self, FormatError> {
-        serde_json::from_str(text).map_err(|e| {
-            let expected = "{\"kp\": …, \"kd\": …, \"ki\": …}";
+        let file: GainsFile = serde_json::from_str(text).map_err(|e| {
+            let expected =
+                "{\"kp\": …, \"kd\": …, \"ki\": …} and optionally the PID core's tf, anti_windup, tt, derivative";
             FormatError::at(e.line(), FormatProblem::ShapeOf { expected, cause: e.into() }).in_file(path)
-        })
+        })?;
+        file.core().map_err(|e| FormatError::whole(FormatProblem::PidCore(e)).in_file(path))?;
+        Ok(file)
     }
 }
 
@@ -153,21 +195,32 @@ impl ControllerSpec {
         };
         match kind {
             "pid" => {
-                let gains = if arg.ends_with(".json") {
-                    let path = Path::new(arg);
+                // `KP,KD,KI` or `GAINS.json`, then the core's `,KEY=VALUE` items.
+                let parts: Vec<&str> = arg.split(',').collect();
+                let first_item = parts.iter().position(|p| p.contains('=')).unwrap_or(parts.len());
+                if parts[first_item..].iter().any(|p| !p.contains('=')) {
+                    return Err(bad(SpecProblem::PidArgument(arg.into())));
+                }
+                let (head, items) = (parts[..first_item].join(","), &parts[first_item..]);
+                let (gains, file_core) = if head.ends_with(".json") {
+                    let path = Path::new(&head);
                     let text = read_text(path)?;
                     match super::manipulator::joint_gains_in(&text, path)? {
-                        Some(gains) => {
-                            count(gains.len(), arg)?;
-                            gains
+                        Some((gains, core)) => {
+                            count(gains.len(), &head)?;
+                            (gains, core)
                         }
-                        None => vec![GainsFile::parse(&text, path)?.gains(); joints],
+                        None => {
+                            let file = GainsFile::parse(&text, path)?;
+                            let core = file.core().map_err(|e| bad(e.into()))?;
+                            (vec![file.gains(); joints], core)
+                        }
                     }
                 } else {
-                    let parts: Vec<&str> = arg.split(',').collect();
-                    let nums: Option<Vec<f64>> = parts.iter().map(|p| p.trim().parse::<f64>().ok()).collect();
+                    let nums: Option<Vec<f64>> =
+                        parts[..first_item].iter().map(|p| p.trim().parse::<f64>().ok()).collect();
                     match nums.as_deref() {
-                        Some([kp, kd, ki]) => vec![Gains { kp: *kp, kd: *kd, ki: *ki }; joints],
+                        Some([kp, kd, ki]) => (vec![Gains { kp: *kp, kd: *kd, ki: *ki }; joints], PidCore::default()),
                         _ => {
                             return Err(bad(SpecProblem::PidArgument(arg.into())));
                         }
@@ -176,19 +229,20 @@ impl ControllerSpec {
                 if !gains.iter().all(|g| [g.kp, g.kd, g.ki].iter().all(|v| v.is_finite())) {
                     return Err(bad(SpecProblem::NonFinite));
                 }
-                Ok(ControllerSpec::Pid { gains, source: arg.to_string() })
+                let core = file_core.with_items(items.iter().copied()).map_err(|e| bad(e.into()))?;
+                Ok(ControllerSpec::Pid { gains, source: arg.to_string(), core })
             }
             "fc" if per_joint => {
-                let kbs = super::manipulator::read_fc(Path::new(arg))?;
+                let (kbs, core) = super::manipulator::read_fc(Path::new(arg))?;
                 count(kbs.len(), arg)?;
-                Ok(ControllerSpec::Fuzzy { kbs, path: PathBuf::from(arg) })
+                Ok(ControllerSpec::Fuzzy { kbs, path: PathBuf::from(arg), core })
             }
             "fc" => {
                 let path = PathBuf::from(arg);
-                let kb = read_engine(&path, ReadOptions::default())?;
+                let (kb, core) = read_engine_with_core(&path, ReadOptions::default())?;
                 // Check it can be a gain schedule now rather than in the loop.
                 FuzzyGains::new(&kb).map_err(|e| DocError::whole(e).in_file(&path))?;
-                Ok(ControllerSpec::Fuzzy { kbs: vec![kb], path })
+                Ok(ControllerSpec::Fuzzy { kbs: vec![kb], path, core: core.unwrap_or_default() })
             }
             "replay" | "schedule" if per_joint => Err(bad(SpecProblem::OneLoop(kind.into()))),
             "replay" => {
@@ -197,16 +251,17 @@ impl ControllerSpec {
             }
             "schedule" => {
                 let path = PathBuf::from(arg);
-                let schedule = super::teaching::read_teach_schedule(&path)?;
-                Ok(ControllerSpec::Schedule { schedule, path })
+                let (schedule, core) = super::teaching::read_teach_schedule(&path)?;
+                Ok(ControllerSpec::Schedule { schedule, path, core })
             }
             "qfi" if per_joint => {
                 let Some((fc, cfg)) = arg.split_once('@') else {
                     return Err(bad(SpecProblem::JointsQfi));
                 };
-                let kbs = super::manipulator::read_fc(Path::new(fc))?;
+                let (kbs, fc_core) = super::manipulator::read_fc(Path::new(fc))?;
                 count(kbs.len(), fc)?;
                 let config = super::manipulator::ManipulatorQfiConfig::read(Path::new(cfg))?;
+                let core = config.pid.unwrap_or(fc_core);
                 // The sample period is checked when the controller is made.
                 if config.links.len() != joints || config.neighbours == 0 || config.neighbours > joints {
                     let (links, neighbours) = (config.links.len(), config.neighbours);
@@ -218,7 +273,7 @@ impl ControllerSpec {
                         DocError::whole(ControllerError::Link { link: i, source }).in_file(Path::new(cfg))
                     })?;
                 }
-                Ok(ControllerSpec::LinkQfi { kbs, config, text: spec.to_string() })
+                Ok(ControllerSpec::LinkQfi { kbs, config, text: spec.to_string(), core })
             }
             "qfi" => {
                 let (rest, config_path) = match arg.split_once('@') {
@@ -233,7 +288,7 @@ impl ControllerSpec {
                 if paths.is_empty() {
                     return Err(bad(SpecProblem::Qfi));
                 }
-                let kbs = read_fcs(&paths, Drives::Loop)?;
+                let (kbs, cores) = read_fcs_with_cores(&paths)?;
                 let config = match &config_path {
                     None => None,
                     Some(c) => {
@@ -248,7 +303,11 @@ impl ControllerSpec {
                 };
                 let probe = gate_config(&kbs, correlation, config.as_ref());
                 probe.check_structure(kbs.len()).map_err(|e| bad(e.into()))?;
-                Ok(ControllerSpec::Qfi { kbs, paths, correlation, config, text: spec.to_string() })
+                let core = match config.as_ref().and_then(|c| c.pid) {
+                    Some(core) => core,
+                    None => fcs_core(&paths, &cores).map_err(bad)?,
+                };
+                Ok(ControllerSpec::Qfi { kbs, paths, correlation, config, text: spec.to_string(), core })
             }
             "mean-gains" => {
                 let inner = ControllerSpec::load(arg, drives)?;
@@ -266,25 +325,26 @@ impl ControllerSpec {
     pub fn instantiate(&self, ts: f64, u_max: f64) -> Result<Box<dyn Controller + '_>, ControllerError> {
         let one_loop = || ControllerError::NotOneLoop(self.label());
         Ok(match self {
-            ControllerSpec::Pid { gains, .. } => match gains.as_slice() {
-                [g] => Box::new(PidController::new(FixedGains(*g), ts, u_max)),
+            ControllerSpec::Pid { gains, core, .. } => match gains.as_slice() {
+                [g] => Box::new(PidController::with_core(FixedGains(*g), ts, u_max, core)),
                 _ => return Err(one_loop()),
             },
-            ControllerSpec::Fuzzy { kbs, .. } => match kbs.as_slice() {
-                [kb] => Box::new(PidController::new(FuzzyGains::new(kb)?, ts, u_max)),
+            ControllerSpec::Fuzzy { kbs, core, .. } => match kbs.as_slice() {
+                [kb] => Box::new(PidController::with_core(FuzzyGains::new(kb)?, ts, u_max, core)),
                 _ => return Err(one_loop()),
             },
             ControllerSpec::Replay { replay, .. } => Box::new(replay.clone()),
-            ControllerSpec::Schedule { schedule: super::TeachSchedule::Time { segments, segment }, .. } => {
-                Box::new(PidController::new(super::TimeSchedule::new(segments.clone(), *segment), ts, u_max))
+            ControllerSpec::Schedule { schedule: super::TeachSchedule::Time { segments, segment }, core, .. } => {
+                let schedule = super::TimeSchedule::new(segments.clone(), *segment);
+                Box::new(PidController::with_core(schedule, ts, u_max, core))
             }
-            ControllerSpec::Schedule { schedule: super::TeachSchedule::State(s), .. } => {
-                Box::new(PidController::new(s.clone(), ts, u_max))
+            ControllerSpec::Schedule { schedule: super::TeachSchedule::State(s), core, .. } => {
+                Box::new(PidController::with_core(s.clone(), ts, u_max, core))
             }
-            ControllerSpec::Qfi { kbs, correlation, config, .. } => {
+            ControllerSpec::Qfi { kbs, correlation, config, core, .. } => {
                 let refs: Vec<&Engine> = kbs.iter().collect();
                 let cfg = gate_config(kbs, *correlation, config.as_ref());
-                Box::new(PidController::new(super::QfiGains::new(&refs, cfg, ts)?, ts, u_max))
+                Box::new(PidController::with_core(super::QfiGains::new(&refs, cfg, ts)?, ts, u_max, core))
             }
             ControllerSpec::LinkQfi { .. } => return Err(one_loop()),
             ControllerSpec::MeanGains { .. } => return Err(ControllerError::MeanGains(self.label())),
@@ -295,16 +355,16 @@ impl ControllerSpec {
     /// neighbouring links).
     pub fn instantiate_joints(&self, lp: &super::JointLoop) -> Result<Box<dyn Controller + '_>, ControllerError> {
         Ok(match self {
-            ControllerSpec::Pid { gains, .. } => {
-                Box::new(super::JointPids::new(gains.iter().map(|g| FixedGains(*g)).collect(), lp))
+            ControllerSpec::Pid { gains, core, .. } => {
+                Box::new(super::JointPids::new(gains.iter().map(|g| FixedGains(*g)).collect(), &lp.with_core(*core)))
             }
-            ControllerSpec::Fuzzy { kbs, .. } => {
+            ControllerSpec::Fuzzy { kbs, core, .. } => {
                 let fcs = kbs.iter().map(FuzzyGains::new).collect::<Result<Vec<_>, _>>()?;
-                Box::new(super::JointPids::new(fcs, lp))
+                Box::new(super::JointPids::new(fcs, &lp.with_core(*core)))
             }
-            ControllerSpec::LinkQfi { kbs, config, .. } => {
+            ControllerSpec::LinkQfi { kbs, config, core, .. } => {
                 let refs: Vec<&Engine> = kbs.iter().collect();
-                Box::new(super::manipulator::ManipulatorQfi::new(&refs, config, lp)?)
+                Box::new(super::manipulator::ManipulatorQfi::new(&refs, config, &lp.with_core(*core))?)
             }
             ControllerSpec::MeanGains { .. } => return Err(ControllerError::MeanGainsForJoints(self.label())),
             ControllerSpec::Replay { .. } | ControllerSpec::Schedule { .. } | ControllerSpec::Qfi { .. } => {
@@ -329,7 +389,20 @@ impl ControllerSpec {
                 Drives::Joints(_) => ControllerError::NoJointGains { spec, inner },
             });
         }
-        Ok(ControllerSpec::Pid { gains: means, source: self.label() })
+        Ok(ControllerSpec::Pid { gains: means, source: self.label(), core: inner.core().unwrap_or_default() })
+    }
+
+    /// The PID core it runs with (DESIGN §4.2); `None` for a force replay.
+    pub fn core(&self) -> Option<PidCore> {
+        match self {
+            ControllerSpec::Pid { core, .. }
+            | ControllerSpec::Fuzzy { core, .. }
+            | ControllerSpec::Schedule { core, .. }
+            | ControllerSpec::Qfi { core, .. }
+            | ControllerSpec::LinkQfi { core, .. } => Some(*core),
+            ControllerSpec::Replay { .. } => None,
+            ControllerSpec::MeanGains { inner } => inner.core(),
+        }
     }
 
     /// A short label (`pid:…`, `fc:kb1.json`, …) for reports.
@@ -476,22 +549,13 @@ fn seed_list(x: &serde_json::Value, file: &Path, key: &str, out: &mut Vec<u64>) 
     Ok(())
 }
 
-/// The gate configuration of `qfi:KB1,KB2…[:CORRELATION][@CONFIG]`: the file's, or else the
-/// gate's defaults for `correlation` over the KBs' output ranges (the paper's configuration).
 /// The FCs a QFI gate fuses, checked to be gain schedules: a KB per file for one loop (KB1,
 /// KB2, …), one `qfi-arm-fc` file with a KB per joint for a chain.
 pub fn read_fcs(paths: &[PathBuf], drives: Drives) -> Result<Vec<Engine>, DocError> {
     match (drives, paths) {
-        (Drives::Loop, _) => paths
-            .iter()
-            .map(|p| {
-                let kb = read_engine(p, ReadOptions::default())?;
-                FuzzyGains::new(&kb).map_err(|e| DocError::whole(e).in_file(p))?;
-                Ok(kb)
-            })
-            .collect(),
+        (Drives::Loop, _) => read_fcs_with_cores(paths).map(|(kbs, _)| kbs),
         (Drives::Joints(joints), [path]) => {
-            let kbs = super::manipulator::read_fc(path)?;
+            let (kbs, _) = super::manipulator::read_fc(path)?;
             if kbs.len() != joints {
                 return Err(DocError::whole(ControllerError::Chain { kbs: kbs.len(), joints }).in_file(path));
             }
@@ -501,6 +565,35 @@ pub fn read_fcs(paths: &[PathBuf], drives: Drives) -> Result<Vec<Engine>, DocErr
     }
 }
 
+/// The FCs of one loop with the PID core each states (`None`: none stated).
+pub fn read_fcs_with_cores(paths: &[PathBuf]) -> Result<(Vec<Engine>, Vec<Option<PidCore>>), DocError> {
+    let mut kbs = Vec::with_capacity(paths.len());
+    let mut cores = Vec::with_capacity(paths.len());
+    for p in paths {
+        let (kb, core) = read_engine_with_core(p, ReadOptions::default())?;
+        FuzzyGains::new(&kb).map_err(|e| DocError::whole(e).in_file(p))?;
+        kbs.push(kb);
+        cores.push(core);
+    }
+    Ok((kbs, cores))
+}
+
+/// The PID core of FCs fused by one gate whose config states none: the one they all state
+/// (the default core for one that states none), refused when they differ.
+pub fn fcs_core(paths: &[PathBuf], cores: &[Option<PidCore>]) -> Result<PidCore, SpecProblem> {
+    let all: Vec<PidCore> = cores.iter().map(|c| c.unwrap_or_default()).collect();
+    match all.split_first() {
+        None => Ok(PidCore::default()),
+        Some((first, rest)) if rest.iter().all(|c| c == first) => Ok(*first),
+        Some(_) => {
+            let each: Vec<String> = paths.iter().zip(&all).map(|(p, c)| format!("{}: {c}", p.display())).collect();
+            Err(SpecProblem::FcCores(each.join("; ")))
+        }
+    }
+}
+
+/// The gate configuration of `qfi:KB1,KB2…[:CORRELATION][@CONFIG]`: the file's, or else the
+/// gate's defaults for `correlation` over the KBs' output ranges (the paper's configuration).
 pub fn gate_config(
     kbs: &[Engine],
     correlation: crate::gate::Correlation,

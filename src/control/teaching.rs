@@ -57,9 +57,25 @@ pub struct MissingColumn {
 
 /// Reads the schedule a teaching signal records (one read of the file): a state schedule in its
 /// `# state_schedule:` line, else a time schedule in its `# schedule:` and `# segment_s:` lines.
-pub fn read_teach_schedule(path: &Path) -> Result<TeachSchedule, DocError> {
+/// With it, the PID core the signal was recorded under (its `# pid:` line, DESIGN §4.2; the
+/// default core without one).
+pub fn read_teach_schedule(path: &Path) -> Result<(TeachSchedule, crate::pid_core::PidCore), DocError> {
     let text = read_text(path)?;
-    teach_schedule_in(&header_meta(&text), path)
+    let meta = header_meta(&text);
+    Ok((teach_schedule_in(&meta, path)?, core_in_meta(&meta, path)?))
+}
+
+/// The key of a teaching signal's line that records the PID core it was recorded under.
+pub const CORE_KEY: &str = "pid";
+
+/// The PID core a teaching signal's `# pid: tf=…,anti_windup=…` line states (the default core
+/// without one).
+pub fn core_in_meta(meta: &[(String, String)], path: &Path) -> Result<crate::pid_core::PidCore, DocError> {
+    match meta.iter().find(|(k, _)| k == CORE_KEY) {
+        None => Ok(crate::pid_core::PidCore::default()),
+        Some((_, v)) => crate::pid_core::PidCore::from_items(v.split(',').filter(|i| !i.trim().is_empty()))
+            .map_err(|e| DocError::whole(crate::fuzzy::format::FormatProblem::PidCore(e)).in_file(path)),
+    }
 }
 
 /// FNV-1a (64-bit) of bytes, as hex: a teaching signal's identity in a KB's provenance.
@@ -134,10 +150,21 @@ impl TeachingSignal {
     pub fn read_all(paths: &[PathBuf], min_rows: usize) -> Result<(Self, String), DocError> {
         let mut signal = TeachingSignal::default();
         let mut hash = Fnv1a64::default();
+        let mut first_core = None;
         for (k, path) in paths.iter().enumerate() {
             let text = crate::fuzzy::format::read_text_capped(path, crate::limits::MAX_DATA_BYTES)?;
             hash.write(text.as_bytes());
             let part = TeachingSignal::parse(&text, path, if paths.len() == 1 { min_rows } else { 1 })?;
+            // Signals recorded under different PID cores are not one signal.
+            let core = core_in_meta(&part.meta, path)?;
+            match first_core {
+                None => first_core = Some(core),
+                Some(first) if first != core => {
+                    let problem = DocProblem::SignalCores { first: first.to_string(), this: core.to_string() };
+                    return Err(DocError::whole(problem).in_file(path));
+                }
+                Some(_) => {}
+            }
             signal.rows.extend(part.rows);
             if k == 0 {
                 signal.meta = part.meta;

@@ -15,6 +15,8 @@
 
 use std::fmt::Write;
 
+use crate::pid_core::{AntiWindup, PidCore};
+
 pub use super::description::{Causality, Variability};
 use super::{PLATFORM, xml_attr, xml_real};
 use crate::codegen::{CModule, ExportError, Real, c_string};
@@ -147,10 +149,12 @@ fn check_sampling(identifier: &str, ts: f64, u_max: f64) -> Result<(), ExportErr
 }
 
 /// The sample of a controller module `id` with input `e`: its step at the measurement `0 − e`
-/// (the module computes `e = 0 − y`), the command clipped to the parameter.
-fn sampled_step(id: &str) -> String {
+/// (the module computes `e = 0 − y`), the command clipped to the parameter. With an anti-windup
+/// the module's own limit is the parameter too (the anti-windup acts where u is clipped).
+fn sampled_step(id: &str, core: &PidCore) -> String {
+    let limit = if core.anti_windup != AntiWindup::None { "    m->s.u_max = m->u_max;\n" } else { "" };
     format!(
-        "    double raw = {id}_step(&m->s, 0.0 - m->e);\n    m->u = raw < -m->u_max ? -m->u_max : (raw > m->u_max ? m->u_max : raw);\n"
+        "{limit}    double raw = {id}_step(&m->s, 0.0 - m->e);\n    m->u = raw < -m->u_max ? -m->u_max : (raw > m->u_max ? m->u_max : raw);\n"
     )
 }
 
@@ -210,9 +214,16 @@ impl Slave {
 
     /// The whole fuzzy PID over the FC `kb`, sampled every `ts` (s), its command limited to
     /// `±u_max` (the parameter's start).
-    pub fn fuzzy_pid(kb: &Engine, identifier: &str, ts: f64, u_max: f64, real: Real) -> Result<Slave, ExportError> {
+    pub fn fuzzy_pid(
+        kb: &Engine,
+        identifier: &str,
+        ts: f64,
+        u_max: f64,
+        core: &PidCore,
+        real: Real,
+    ) -> Result<Slave, ExportError> {
         check_sampling(identifier, ts, u_max)?;
-        let module = crate::codegen::fuzzy_pid::export(kb, identifier, ts, f64::MAX, real)?;
+        let module = crate::codegen::fuzzy_pid::export(kb, identifier, ts, f64::MAX, core, real)?;
         let mut variables = command_variables();
         variables.extend(chain_variables(u_max, ts));
         Ok(Slave {
@@ -228,7 +239,7 @@ impl Slave {
             module,
             fields: sampled_fields(identifier),
             start: sampled_start(identifier, u_max, ts),
-            sample: sampled_step(identifier),
+            sample: sampled_step(identifier, core),
         })
     }
 
@@ -240,10 +251,11 @@ impl Slave {
         identifier: &str,
         ts: f64,
         u_max: f64,
+        core: &PidCore,
         real: Real,
     ) -> Result<Slave, ExportError> {
         check_sampling(identifier, ts, u_max)?;
-        let module = crate::codegen::gate::export(config, kbs, identifier, ts, f64::MAX, real)?;
+        let module = crate::codegen::gate::export(config, kbs, identifier, ts, f64::MAX, core, real)?;
         let mut variables = command_variables();
         for (k, kb) in kbs.iter().enumerate() {
             for (g, gain) in ["kp", "kd", "ki"].iter().enumerate() {
@@ -273,7 +285,7 @@ impl Slave {
             module,
             fields: sampled_fields(identifier),
             start: sampled_start(identifier, u_max, ts),
-            sample: sampled_step(identifier),
+            sample: sampled_step(identifier, core),
         })
     }
 

@@ -174,6 +174,11 @@ pub struct GateConfig {
     /// state rather than the sensor noise that reaches them through the FCs.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub gain_filter_s: f64,
+    /// The PID core the QFI controller's PID runs with (DESIGN §4.2); absent: the one its FCs
+    /// state (the default core when they state none). The manipulator's gate per link takes
+    /// the arm file's instead.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pid: Option<crate::pid_core::PidCore>,
 }
 
 fn is_zero(v: &f64) -> bool {
@@ -199,6 +204,7 @@ impl GateConfig {
             ranges,
             seed: 1,
             gain_filter_s: 0.0,
+            pid: None,
         }
     }
 

@@ -234,6 +234,8 @@ pub struct RobotOptions {
     pub faults: Faults,
     /// Set (Ctrl-C, SIGTERM), the emulator stops within a wait and returns what it counted.
     pub interrupt: Option<Arc<AtomicBool>>,
+    /// The PID core of the robot's own PID, which `K` frames set the gains of (DESIGN §4.2).
+    pub pid: crate::control::PidCore,
 }
 
 /// What the emulator counted.
@@ -473,7 +475,8 @@ impl<T: Transport> Emulator<'_, T> {
     /// An episode's samples on `rig` (period `ts`, command limit `u_max`).
     fn episode(&mut self, rig: &mut dyn Bench, ts: f64, u_max: f64) -> io::Result<EpisodeEnd> {
         let episode = self.stats.episodes;
-        let mut onboard = PidController::new(FixedGains(Gains { kp: 0.0, kd: 0.0, ki: 0.0 }), ts, u_max);
+        let zero = FixedGains(Gains { kp: 0.0, kd: 0.0, ki: 0.0 });
+        let mut onboard = PidController::with_core(zero, ts, u_max, &self.o.pid);
         let period = Duration::from_secs_f64(ts);
         let period_ms = (ts * 1000.0).round() as u64;
         let start = Instant::now();

@@ -26,7 +26,7 @@ use serde_json::json;
 use super::host::{Host, LinkError, SessionEnd, SessionMetrics};
 use super::transport::Transport;
 use crate::control::{
-    Controller, ControllerError, FuzzyGains, Gains, PidController, QfiGains, TeachingSignal, TimeSchedule,
+    Controller, ControllerError, FuzzyGains, Gains, PidController, PidCore, QfiGains, TeachingSignal, TimeSchedule,
 };
 use crate::fuzzy::Engine;
 use crate::fuzzy::term::Shape;
@@ -93,12 +93,12 @@ impl std::str::FromStr for TunableKind {
 #[derive(Debug, Clone)]
 pub enum Tunable {
     /// The rule consequents of one KB.
-    Kb { base: Engine, slots: Vec<Slot> },
+    Kb { base: Engine, slots: Vec<Slot>, core: PidCore },
     /// The scaling factors of a QFI controller over these KBs.
-    QfiScale { kbs: Vec<Engine>, config: GateConfig },
+    QfiScale { kbs: Vec<Engine>, config: GateConfig, core: PidCore },
     /// A gain schedule: `segments` triples `(kp, kd, ki)`, each held `segment` seconds, within
     /// `[0, max]`, starting from `start` everywhere.
-    Schedule { segments: usize, segment: f64, max: [f64; 3], start: Gains },
+    Schedule { segments: usize, segment: f64, max: [f64; 3], start: Gains, core: PidCore },
 }
 
 /// One consequent the GA sets.
@@ -132,14 +132,27 @@ impl Tunable {
         use crate::control::ControllerSpec;
         let wrong = |expected| TuneError::WrongController { kind: kind.as_str(), expected };
         match (kind, spec) {
-            (TunableKind::Kb, ControllerSpec::Fuzzy { kbs, .. }) => Tunable::kb(kbs[0].clone()),
-            (TunableKind::QfiScale, ControllerSpec::Qfi { kbs, correlation, config, .. }) => Ok(Tunable::QfiScale {
-                kbs: kbs.clone(),
-                config: crate::control::spec::gate_config(kbs, *correlation, config.as_ref()),
-            }),
-            (TunableKind::Teach, ControllerSpec::Pid { gains, .. }) => {
-                Ok(Tunable::Schedule { segments: schedule.segments, segment: 0.0, max: schedule.max, start: gains[0] })
+            (TunableKind::Kb, ControllerSpec::Fuzzy { kbs, core, .. }) => {
+                let mut t = Tunable::kb(kbs[0].clone())?;
+                if let Tunable::Kb { core: c, .. } = &mut t {
+                    *c = *core;
+                }
+                Ok(t)
             }
+            (TunableKind::QfiScale, ControllerSpec::Qfi { kbs, correlation, config, core, .. }) => {
+                Ok(Tunable::QfiScale {
+                    kbs: kbs.clone(),
+                    config: crate::control::spec::gate_config(kbs, *correlation, config.as_ref()),
+                    core: *core,
+                })
+            }
+            (TunableKind::Teach, ControllerSpec::Pid { gains, core, .. }) => Ok(Tunable::Schedule {
+                segments: schedule.segments,
+                segment: 0.0,
+                max: schedule.max,
+                start: gains[0],
+                core: *core,
+            }),
             (TunableKind::Kb, _) => Err(wrong("fc:KB.json")),
             (TunableKind::QfiScale, _) => Err(wrong("qfi:KB1,KB2[…]")),
             (TunableKind::Teach, _) => Err(wrong("pid:KP,KD,KI (the start)")),
@@ -185,13 +198,13 @@ impl Tunable {
         if slots.is_empty() {
             return Err(TuneError::NoConsequents(kb.name.clone()));
         }
-        Ok(Tunable::Kb { base: kb, slots })
+        Ok(Tunable::Kb { base: kb, slots, core: PidCore::default() })
     }
 
     /// The GA's genes.
     pub fn genes(&self) -> Vec<Gene> {
         match self {
-            Tunable::Kb { base, slots } => slots
+            Tunable::Kb { base, slots, .. } => slots
                 .iter()
                 .map(|s| match *s {
                     Slot::Constant { output, .. } => {
@@ -218,7 +231,7 @@ impl Tunable {
     /// The genome of the controller as given (the GA's first individual).
     pub fn initial(&self) -> Vec<f64> {
         match self {
-            Tunable::Kb { base, slots } => slots
+            Tunable::Kb { base, slots, .. } => slots
                 .iter()
                 .map(|s| match *s {
                     Slot::Constant { output, term } => match base.outputs[output].terms[term].shape {
@@ -245,7 +258,7 @@ impl Tunable {
 
     /// The KB a genome encodes (`kb` only).
     pub fn kb_of(&self, x: &[f64]) -> Option<Engine> {
-        let Tunable::Kb { base, slots } = self else { return None };
+        let Tunable::Kb { base, slots, .. } = self else { return None };
         let mut kb = base.clone();
         for (s, &v) in slots.iter().zip(x) {
             match *s {
@@ -275,20 +288,20 @@ impl Tunable {
         f: impl FnOnce(&mut dyn Controller) -> R,
     ) -> Result<R, ControllerError> {
         match self {
-            Tunable::Kb { .. } => {
+            Tunable::Kb { core, .. } => {
                 let kb = self.kb_of(x).unwrap_or_else(|| unreachable!());
-                let mut c = PidController::new(FuzzyGains::new(&kb)?, ts, u_max);
+                let mut c = PidController::with_core(FuzzyGains::new(&kb)?, ts, u_max, core);
                 Ok(f(&mut c))
             }
-            Tunable::QfiScale { kbs, .. } => {
+            Tunable::QfiScale { kbs, core, .. } => {
                 let refs: Vec<&Engine> = kbs.iter().collect();
                 let cfg = self.config_of(x).unwrap_or_else(|| unreachable!());
-                let mut c = PidController::new(QfiGains::new(&refs, cfg, ts)?, ts, u_max);
+                let mut c = PidController::with_core(QfiGains::new(&refs, cfg, ts)?, ts, u_max, core);
                 Ok(f(&mut c))
             }
-            Tunable::Schedule { segment, .. } => {
+            Tunable::Schedule { segment, core, .. } => {
                 let schedule = self.schedule_of(x).unwrap_or_default();
-                let mut c = PidController::new(TimeSchedule::new(schedule, *segment), ts, u_max);
+                let mut c = PidController::with_core(TimeSchedule::new(schedule, *segment), ts, u_max, core);
                 Ok(f(&mut c))
             }
         }
@@ -296,13 +309,13 @@ impl Tunable {
 
     fn describe(&self) -> String {
         match self {
-            Tunable::Kb { base, slots } => format!("kb {} with {} consequents", base.name, slots.len()),
-            Tunable::QfiScale { kbs, config } => format!(
+            Tunable::Kb { base, slots, .. } => format!("kb {} with {} consequents", base.name, slots.len()),
+            Tunable::QfiScale { kbs, config, .. } => format!(
                 "qfi-scale over {} with {:?}",
                 kbs.iter().map(|k| k.name.as_str()).collect::<Vec<_>>().join(","),
                 serde_json::to_string(config).unwrap_or_default()
             ),
-            Tunable::Schedule { segments, segment, max, start } => {
+            Tunable::Schedule { segments, segment, max, start, .. } => {
                 format!("teach {segments} segments of {segment} s, max {max:?}, start {start:?}")
             }
         }
@@ -802,6 +815,13 @@ pub fn teaching_signal<T: Transport>(
         ("segment_s".into(), crate::fuzzy::op::fmt_scalar(segment)),
         ("schedule".into(), serde_json::to_string(&schedule).unwrap_or_default()),
     ];
+    if let Tunable::Schedule { core, .. } = target
+        && !core.is_default()
+    {
+        // Before the schedule's own lines, as `sco teach` writes it.
+        let at = signal.meta.len() - 2;
+        signal.meta.insert(at, (crate::control::teaching::CORE_KEY.into(), core.items().join(",")));
+    }
     Ok(signal)
 }
 

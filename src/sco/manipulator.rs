@@ -84,6 +84,9 @@ pub struct DesignSettings {
     pub max_lag: i64,
     /// The GAs' seeds derive from it.
     pub seed: u64,
+    /// The PID core of every joint in every stage (DESIGN §4.2), written into the files when
+    /// it is not the default.
+    pub core: crate::control::PidCore,
 }
 
 /// Why [`design`] stopped short.
@@ -213,7 +216,8 @@ pub fn design(
         seeds.clone(),
         settings.max_gains,
         GAIN_CODING,
-    );
+    )
+    .with_core(settings.core);
     let starts: Vec<Vec<f64>> = model_starts(situation).iter().map(|g| GAIN_CODING.encode(g)).collect();
     let r_pid = run_ga(observer, "arm-pid", "arm GA-PID", &pid, &ga_config(g_pid, 0), &starts)?;
     let pid_gains = pid.gains(&r_pid.best);
@@ -221,6 +225,7 @@ pub fn design(
         &out.join("arm-pid.json"),
         &crate::control::manipulator::gains_to_string(
             &pid_gains,
+            &settings.core,
             with(json!({
                 "method": "GA-tuned fixed-gain PID per joint (qfi sco arm, stage 1)",
                 "fitness": r_pid.state.best_fitness,
@@ -239,7 +244,8 @@ pub fn design(
         Coding::Time { segments: settings.segments },
         settings.max_gains,
         GAIN_CODING,
-    )?;
+    )?
+    .with_core(settings.core);
     let r_teach =
         run_ga(observer, "arm-teach", "arm teaching", &teach, &ga_config(g_teach, 1), &[teach.constant(&pid_gains)])?;
     let mut written = Vec::new();
@@ -286,6 +292,7 @@ pub fn design(
         &out.join("arm-fc.json"),
         &crate::control::manipulator::fc_to_string(
             &docs,
+            &settings.core,
             with(json!({
                 "method": "SCO per joint: GA teaching schedule from the GA-PID, then GA1, rule rating, GA2, GA3, BP (qfi sco arm, stages 2-3)",
                 "segments": settings.segments,
@@ -308,7 +315,8 @@ pub fn design(
         None,
         settings.max_lag,
         &DECODINGS,
-    );
+    )
+    .with_core(settings.core);
     let r_qfi = run_ga(observer, "arm-qfi", "arm QFI", &qfi, &ga_config(g_qfi, 2), &qfi.starts())?;
     let config = qfi.config(&r_qfi.best);
     write(

@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use super::criterion::Criterion;
 use super::ga::{Fitness, Gene};
-use crate::control::{Controller, Gains};
+use crate::control::{Controller, Gains, PidCore};
 use crate::sim::balance::BalanceLoop;
 use crate::sim::scenario::Design;
 
@@ -146,6 +146,9 @@ pub struct PidTuning<S: Design = BalanceLoop> {
     pub seeds: Vec<u64>,
     pub coding: GainCoding,
     pub genes: Vec<Gene>,
+    /// The PID core every candidate runs with (DESIGN §4.2; the default unless
+    /// [`PidTuning::with_core`]).
+    pub core: PidCore,
 }
 
 impl<S: Design> PidTuning<S> {
@@ -161,7 +164,13 @@ impl<S: Design> PidTuning<S> {
     ) -> Self {
         let joints = situations.first().map_or(1, S::joints);
         let genes = (0..joints).flat_map(|_| coding.genes(max)).collect();
-        PidTuning { scenario, situations, criterion, seeds, coding, genes }
+        PidTuning { scenario, situations, criterion, seeds, coding, genes, core: PidCore::default() }
+    }
+
+    /// The candidates run with `core`.
+    pub fn with_core(mut self, core: PidCore) -> Self {
+        self.core = core;
+        self
     }
 
     /// The gains a genome encodes, one per joint.
@@ -171,7 +180,9 @@ impl<S: Design> PidTuning<S> {
 
     /// The criterion of `gains` averaged over situations × seeds (failures penalised).
     pub fn score(&self, gains: &[Gains]) -> f64 {
-        mean_score(&self.scenario, &self.situations, &self.criterion, &self.seeds, &|s| Some(S::fixed_pid(s, gains)))
+        mean_score(&self.scenario, &self.situations, &self.criterion, &self.seeds, &|s| {
+            Some(S::fixed_pid(s, gains, &self.core))
+        })
     }
 }
 
@@ -199,6 +210,20 @@ where
             self.coding,
             self.genes,
             defs.join(" ")
-        )
+        ) + &core_fingerprint(&self.core)
+    }
+}
+
+/// What a design's fingerprint adds for its PID core: nothing for the default (so that the
+/// checkpoints of designs made before the core could be set still resume), else the core.
+pub fn core_fingerprint(core: &PidCore) -> String {
+    if core.is_default() { String::new() } else { format!(" pid={}", core.items().join(",")) }
+}
+
+/// Records a design's PID core in its provenance `p` (nothing for the default core, so a
+/// design without one keeps its bytes).
+pub fn with_core(p: &mut serde_json::Value, core: &PidCore) {
+    if !core.is_default() {
+        p["pid"] = serde_json::to_value(core).unwrap_or_default();
     }
 }

@@ -45,6 +45,7 @@ pub fn gate_options(x: &[f64], ts: f64, correlation: Option<Correlation>, decodi
         q: [1.0; 3],
         seed: 1,
         gain_filter_s: 0.0,
+        pid: None,
     }
 }
 
@@ -119,6 +120,9 @@ pub struct QfiTuning<'e, S: QfiScenario = BalanceLoop> {
     /// The time constants of the fused gains' low-pass the GA chooses among
     /// ([`GateConfig::gain_filter_s`]; `[0]`, the paper's gate: none, and no gene).
     gain_filters: Vec<f64>,
+    /// The PID core the QFI controller runs with (DESIGN §4.2), written into its settings
+    /// (`pid`) when it is not the default.
+    pub core: crate::control::PidCore,
     genes: Vec<Gene>,
 }
 
@@ -146,8 +150,15 @@ impl<'e, S: QfiScenario> QfiTuning<'e, S> {
             correlation,
             decodings,
             gain_filters: vec![0.0],
+            core: crate::control::PidCore::default(),
             genes,
         }
+    }
+
+    /// The controller runs with `core`.
+    pub fn with_core(mut self, core: crate::control::PidCore) -> Self {
+        self.core = core;
+        self
     }
 
     /// Lets the GA choose the fused gains' low-pass among `filters` (time constants in s, 0:
@@ -193,6 +204,7 @@ impl<'e, S: QfiScenario> QfiTuning<'e, S> {
             [one] => *one,
             many => many[(x[7] as usize).min(many.len() - 1)],
         };
+        options.pid = (!self.core.is_default()).then_some(self.core);
         S::qfi_config(&self.kbs, options, [x[4], x[5], x[6]])
     }
 
@@ -231,6 +243,6 @@ where
             self.correlation,
             self.decodings,
             self.genes
-        )
+        ) + &super::pid::core_fingerprint(&self.core)
     }
 }

@@ -90,6 +90,9 @@ pub struct Teaching<S: Design = BalanceLoop> {
     /// Each gain's upper bound (the schedule's gains are in `[0, max]`; the signal records it as
     /// `max_gains`, the KB chain's default bound).
     pub max: [f64; 3],
+    /// The PID core the schedules run with (DESIGN §4.2), recorded in the signal's `# pid:`
+    /// line when it is not the default.
+    pub core: crate::control::PidCore,
     joints: usize,
     genes: Vec<Gene>,
 }
@@ -109,7 +112,14 @@ impl<S: Design> Teaching<S> {
         coding.check()?;
         let joints = situations.first().map_or(1, S::joints);
         let genes = (0..coding.triples() * joints).flat_map(|_| gain_coding.genes(max)).collect();
-        Ok(Teaching { scenario, situations, criterion, seeds, coding, gain_coding, max, joints, genes })
+        let core = crate::control::PidCore::default();
+        Ok(Teaching { scenario, situations, criterion, seeds, coding, gain_coding, max, core, joints, genes })
+    }
+
+    /// The schedules run with `core`.
+    pub fn with_core(mut self, core: crate::control::PidCore) -> Self {
+        self.core = core;
+        self
     }
 
     /// The PIDs the schedule drives.
@@ -176,9 +186,11 @@ impl<S: Design> Teaching<S> {
         match &self.coding {
             Coding::Time { .. } => {
                 let segment = self.segment();
-                S::pid(s, joints.map(|j| TimeSchedule::new(self.schedule(x, j), segment)).collect())
+                S::pid(s, joints.map(|j| TimeSchedule::new(self.schedule(x, j), segment)).collect(), &self.core)
             }
-            Coding::State { e, de } => S::pid(s, joints.map(|j| self.state_schedule(e, de, x, j)).collect()),
+            Coding::State { e, de } => {
+                S::pid(s, joints.map(|j| self.state_schedule(e, de, x, j)).collect(), &self.core)
+            }
         }
     }
 
@@ -244,6 +256,9 @@ impl<S: Design> Teaching<S> {
             meta.push(("variant_keys".into(), about.variant_keys.join(" ")));
         }
         meta.push(("max_gains".into(), self.max.map(fmt_scalar).join(",")));
+        if !self.core.is_default() {
+            meta.push((crate::control::teaching::CORE_KEY.into(), self.core.items().join(",")));
+        }
         meta.extend(self.schedule_meta(x, joint));
         TeachingSignal { rows: Vec::new(), meta }
     }
@@ -290,6 +305,6 @@ where
             self.gain_coding,
             self.genes,
             defs.join(" ")
-        )
+        ) + &super::pid::core_fingerprint(&self.core)
     }
 }

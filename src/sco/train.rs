@@ -1246,6 +1246,10 @@ pub fn document(
             extra,
         },
         engine,
+        // The core the signal was recorded under (read_all checked it).
+        pid: crate::control::teaching::core_in_meta(&signal.meta, std::path::Path::new(""))
+            .ok()
+            .filter(|c| !c.is_default()),
     }
 }
 

@@ -17,7 +17,9 @@ use super::scenario::{OneGate, SituationKind};
 use super::situation::{BalanceSituation, Role, SetError, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
 use super::table::{ci, num, percent};
-use crate::control::{Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains, PidController};
+use crate::control::{
+    Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains, PidController, PidCore,
+};
 use crate::plant::{CartPoleModel, PlantParams};
 
 /// One (situation, controller[, sweep value]) row.
@@ -159,9 +161,13 @@ impl Design for BalanceLoop {
         simulate_balance(s, self.model, controller, seed, true)
     }
 
-    fn pid<'c, G: GainSchedule + 'c>(s: &BalanceSituation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {
+    fn pid<'c, G: GainSchedule + 'c>(
+        s: &BalanceSituation,
+        schedules: Vec<G>,
+        core: &PidCore,
+    ) -> Box<dyn Controller + 'c> {
         let Some(g) = schedules.into_iter().next() else { unreachable!("the cart-pole has one PID") };
-        Box::new(PidController::new(g, s.ts, s.plant.u_max()))
+        Box::new(PidController::with_core(g, s.ts, s.plant.u_max(), core))
     }
 }
 
@@ -244,9 +250,9 @@ impl Catalogue for BalanceLoop {
         m.problem(spec)
     }
 
-    fn gains_document(gains: &[Gains], provenance: serde_json::Value) -> serde_json::Value {
+    fn gains_document(gains: &[Gains], core: &PidCore, provenance: serde_json::Value) -> serde_json::Value {
         let Some(g) = gains.first() else { unreachable!("the balancing plants have one PID") };
-        serde_json::to_value(crate::control::GainsFile::new(*g, provenance)).unwrap_or_default()
+        serde_json::to_value(crate::control::GainsFile::new(*g, core, provenance)).unwrap_or_default()
     }
 
     fn summary(title: &str, s: &BalanceSituation, m: &BalanceMetrics) -> String {

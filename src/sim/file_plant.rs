@@ -36,7 +36,7 @@ use super::situation::{Disturbance, Role, SetError, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
 use super::table::{ci, num, percent};
 use crate::control::{
-    Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains, PidController, SampleProbe,
+    Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains, PidController, PidCore, SampleProbe,
 };
 use crate::plant::file::json::{Document, Json, Problems, Reader};
 use crate::plant::file::{PlantModel, range_problem};
@@ -465,7 +465,8 @@ pub struct FileRig<'s> {
     rk4: Rk4,
     dist_rng: StdRng,
     sensor_rng: StdRng,
-    delay_line: Vec<f64>,
+    /// The last N+1 measured outputs and set-points.
+    delay_line: Vec<(f64, f64)>,
     x: Vec<f64>,
     input: Vec<f64>,
     obs: crate::plant::file::Observation,
@@ -496,7 +497,7 @@ impl<'s> FileRig<'s> {
             plant,
             dist_rng: StdRng::seed_from_u64(seed),
             sensor_rng: StdRng::seed_from_u64(sensor_seed(seed)),
-            delay_line: vec![0.0f64; s.delay_samples() + 1],
+            delay_line: vec![(0.0, 0.0); s.delay_samples() + 1],
             x,
             obs,
             e,
@@ -534,8 +535,17 @@ impl<'s> FileRig<'s> {
     }
 
     /// The measurement the controller gets at this sample: output − set-point with sensor
-    /// noise, from N samples ago (the first measurement, before that). Call once per sample.
+    /// noise, from N samples ago (the first measurement, before that). Call once per sample
+    /// (or [`FileRig::measure_output`] instead).
     pub fn measure(&mut self) -> f64 {
+        let (y, r) = self.measure_output();
+        y - r
+    }
+
+    /// The measured output with sensor noise and the set-point, from N samples ago (the first
+    /// measurement, before that): what a controller that knows the set-point gets. Call once
+    /// per sample (or [`FileRig::measure`] instead).
+    pub fn measure_output(&mut self) -> (f64, f64) {
         let t = self.time();
         // The set-point at the sample's own time (the state is the last step's).
         self.obs = self.plant.observe(t, &self.x);
@@ -544,7 +554,7 @@ impl<'s> FileRig<'s> {
         } else {
             0.0
         };
-        let measured = self.obs.output + noise - self.obs.set_point;
+        let measured = (self.obs.output + noise, self.obs.set_point);
         let (k, n) = (self.k, self.delay_line.len());
         if k == 0 {
             self.delay_line.iter_mut().for_each(|slot| *slot = measured);
@@ -669,7 +679,9 @@ fn run(s: &FileSituation, controller: &mut dyn Controller, seed: u64, detail: De
     let mut diagnostics = (detail != Detail::Metrics).then(DiagnosticsRecorder::default);
     for _ in 0..s.samples() {
         let t = rig.time();
-        let y = rig.measure();
+        // The PID's error is set-point − output: the same number as 0 − (output − set-point).
+        let (y, r) = rig.measure_output();
+        controller.set_reference(&[r]);
         controller.control(t, &[y], &mut u);
         let applied = rig.saturate(u[0]);
         if let Some(d) = diagnostics.as_mut() {
@@ -841,9 +853,9 @@ impl Design for FileLoop {
         run(s, controller, seed, Detail::Trace)
     }
 
-    fn pid<'c, G: GainSchedule + 'c>(s: &FileSituation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {
+    fn pid<'c, G: GainSchedule + 'c>(s: &FileSituation, schedules: Vec<G>, core: &PidCore) -> Box<dyn Controller + 'c> {
         let Some(g) = schedules.into_iter().next() else { unreachable!("a file plant has one PID") };
-        Box::new(PidController::new(g, s.ts, s.u_max))
+        Box::new(PidController::with_core(g, s.ts, s.u_max, core))
     }
 }
 
@@ -1160,9 +1172,9 @@ impl Catalogue for FileLoop {
         c.problem()
     }
 
-    fn gains_document(gains: &[Gains], provenance: serde_json::Value) -> serde_json::Value {
+    fn gains_document(gains: &[Gains], core: &PidCore, provenance: serde_json::Value) -> serde_json::Value {
         let Some(g) = gains.first() else { unreachable!("a file plant has one PID") };
-        serde_json::to_value(crate::control::GainsFile::new(*g, provenance)).unwrap_or_default()
+        serde_json::to_value(crate::control::GainsFile::new(*g, core, provenance)).unwrap_or_default()
     }
 
     fn summary(title: &str, s: &FileSituation, m: &FileMetrics) -> String {

@@ -28,7 +28,7 @@ use super::situation::{Role, SetError, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
 use super::table::{ci, num, p_value, percent};
 use crate::control::manipulator::{ManipulatorQfi, ManipulatorQfiConfig};
-use crate::control::{Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains};
+use crate::control::{Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains, PidCore};
 use crate::fuzzy::Engine;
 use crate::gate::GateConfig;
 use crate::plant::manipulator::{Manipulator, ManipulatorParams};
@@ -127,6 +127,7 @@ impl ManipulatorSituation {
             limits: self.arm.links.iter().map(|l| l.torque_max).collect(),
             ts: self.ts,
             tf: self.derivative_filter,
+            core: crate::control::PidCore::default(),
         }
     }
 
@@ -680,8 +681,12 @@ impl Design for ManipulatorLoop {
         super::scenario::joint_columns(Some(joint))
     }
 
-    fn pid<'c, G: GainSchedule + 'c>(s: &ManipulatorSituation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {
-        Box::new(crate::control::JointPids::new(schedules, &s.joint_loop()))
+    fn pid<'c, G: GainSchedule + 'c>(
+        s: &ManipulatorSituation,
+        schedules: Vec<G>,
+        core: &PidCore,
+    ) -> Box<dyn Controller + 'c> {
+        Box::new(crate::control::JointPids::new(schedules, &s.joint_loop().with_core(*core)))
     }
 }
 
@@ -696,7 +701,11 @@ impl QfiScenario for ManipulatorLoop {
     }
 
     fn qfi_config(kbs: &[&Engine], base: GateConfig, q: [f64; 3]) -> ManipulatorQfiConfig {
-        ManipulatorQfiConfig::neighbours(kbs, &base, q)
+        // The arm's core is the file's, not a link's.
+        let pid = base.pid;
+        let mut config = ManipulatorQfiConfig::neighbours(kbs, &GateConfig { pid: None, ..base }, q);
+        config.pid = pid;
+        config
     }
 
     fn check_qfi(config: &ManipulatorQfiConfig, kbs: usize, ts: f64) -> Result<(), ControllerError> {
@@ -708,7 +717,8 @@ impl QfiScenario for ManipulatorLoop {
         kbs: &[&'e Engine],
         config: &ManipulatorQfiConfig,
     ) -> Result<Box<dyn Controller + 'e>, ControllerError> {
-        Ok(Box::new(ManipulatorQfi::new(kbs, config, &s.joint_loop())?))
+        let lp = s.joint_loop().with_core(config.pid.unwrap_or_default());
+        Ok(Box::new(ManipulatorQfi::new(kbs, config, &lp)?))
     }
 
     fn qfi_file(config: &ManipulatorQfiConfig, provenance: serde_json::Value) -> (String, Option<serde_json::Value>) {
@@ -777,8 +787,8 @@ impl Catalogue for ManipulatorLoop {
         m.problem(spec)
     }
 
-    fn gains_document(gains: &[Gains], provenance: serde_json::Value) -> serde_json::Value {
-        crate::control::manipulator::gains_document(gains, provenance)
+    fn gains_document(gains: &[Gains], core: &PidCore, provenance: serde_json::Value) -> serde_json::Value {
+        crate::control::manipulator::gains_document(gains, core, provenance)
     }
 
     fn summary(title: &str, _: &ManipulatorSituation, m: &ManipulatorMetrics) -> String {

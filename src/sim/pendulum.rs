@@ -24,7 +24,9 @@ use super::scenario::{OneGate, SituationKind};
 use super::situation::{Role, SetError, SituationError};
 use super::stats::{Comparison, Z95, mean_ci95, mean_sd, wilson};
 use super::table::{ci, percent};
-use crate::control::{Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains, PidController};
+use crate::control::{
+    Controller, ControllerError, ControllerSpec, Drives, GainSchedule, Gains, PidController, PidCore,
+};
 use crate::plant::{Integrator, Plant, Rk4, StepOutcome};
 
 /// The pole and its motor.
@@ -355,9 +357,13 @@ impl Design for PendulumLoop {
         simulate_pendulum(s, controller, seed, true)
     }
 
-    fn pid<'c, G: GainSchedule + 'c>(s: &PendulumSituation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {
+    fn pid<'c, G: GainSchedule + 'c>(
+        s: &PendulumSituation,
+        schedules: Vec<G>,
+        core: &PidCore,
+    ) -> Box<dyn Controller + 'c> {
         let Some(g) = schedules.into_iter().next() else { unreachable!("the pendulum has one PID") };
-        Box::new(PidController::new(g, s.ts, s.plant.u_max))
+        Box::new(PidController::with_core(g, s.ts, s.plant.u_max, core))
     }
 }
 
@@ -551,9 +557,9 @@ impl Catalogue for PendulumLoop {
         f.end(m)
     }
 
-    fn gains_document(gains: &[Gains], provenance: serde_json::Value) -> serde_json::Value {
+    fn gains_document(gains: &[Gains], core: &PidCore, provenance: serde_json::Value) -> serde_json::Value {
         let Some(g) = gains.first() else { unreachable!("the pendulum has one PID") };
-        serde_json::to_value(crate::control::GainsFile::new(*g, provenance)).unwrap_or_default()
+        serde_json::to_value(crate::control::GainsFile::new(*g, core, provenance)).unwrap_or_default()
     }
 
     fn summary(title: &str, _: &PendulumSituation, m: &PendulumMetrics) -> String {

@@ -34,7 +34,9 @@ use super::run::{IntegratorKind, RunOutput, Trace};
 use super::situation::{Role, SetError, SituationError};
 use super::stats::Comparison;
 use crate::control::teaching::SIGNAL_COLUMNS;
-use crate::control::{Controller, ControllerError, ControllerSpec, Drives, FixedGains, GainSchedule, Gains, QfiGains};
+use crate::control::{
+    Controller, ControllerError, ControllerSpec, Drives, FixedGains, GainSchedule, Gains, PidCore, QfiGains,
+};
 use crate::fuzzy::Engine;
 use crate::gate::GateConfig;
 
@@ -112,13 +114,18 @@ pub trait Design: Scenario {
     }
 
     /// A PID per joint (`schedules.len() == joints`), joint i's gains from `schedules[i]`, at
-    /// the situation's sample rate, references and limits.
-    fn pid<'c, G: GainSchedule + 'c>(situation: &Self::Situation, schedules: Vec<G>) -> Box<dyn Controller + 'c>;
+    /// the situation's sample rate, references and limits, each with the PID core `core`
+    /// (its filter the loop's when the core states none).
+    fn pid<'c, G: GainSchedule + 'c>(
+        situation: &Self::Situation,
+        schedules: Vec<G>,
+        core: &PidCore,
+    ) -> Box<dyn Controller + 'c>;
 
     /// A fixed-gain PID per joint (`gains.len() == joints`): [`Design::pid`] with
     /// [`FixedGains`].
-    fn fixed_pid(situation: &Self::Situation, gains: &[Gains]) -> Box<dyn Controller> {
-        Self::pid(situation, gains.iter().map(|g| FixedGains(*g)).collect())
+    fn fixed_pid(situation: &Self::Situation, gains: &[Gains], core: &PidCore) -> Box<dyn Controller> {
+        Self::pid(situation, gains.iter().map(|g| FixedGains(*g)).collect(), core)
     }
 }
 
@@ -189,7 +196,7 @@ impl<S: OneGate> QfiScenario for S {
         config: &GateConfig,
     ) -> Result<Box<dyn Controller + 'e>, ControllerError> {
         let gains = QfiGains::new(kbs, config.clone(), S::sample_period(situation))?;
-        Ok(S::pid(situation, vec![gains]))
+        Ok(S::pid(situation, vec![gains], &config.pid.unwrap_or_default()))
     }
 
     fn qfi_file(config: &GateConfig, provenance: serde_json::Value) -> (String, Option<serde_json::Value>) {
@@ -277,9 +284,9 @@ pub trait Catalogue: Reporting<Spec = ControllerSpec> + QfiScenario + std::fmt::
     /// kind, a count of FCs or a gate that `spec` does not have. `None` when it could be real.
     fn record_problem(metrics: &Self::Metrics, spec: &ControllerSpec) -> Option<String>;
 
-    /// A gains file of one fixed PID per joint (`gains.len() == joints`) with its provenance:
-    /// what `sco pid` writes and `pid:FILE.json` reads back.
-    fn gains_document(gains: &[Gains], provenance: serde_json::Value) -> serde_json::Value;
+    /// A gains file of one fixed PID per joint (`gains.len() == joints`), their PID core and
+    /// the provenance: what `sco pid` writes and `pid:FILE.json` reads back.
+    fn gains_document(gains: &[Gains], core: &PidCore, provenance: serde_json::Value) -> serde_json::Value;
 
     /// `simulate`'s summary of one run.
     fn summary(title: &str, situation: &Self::Situation, metrics: &Self::Metrics) -> String;

@@ -273,22 +273,33 @@ fn the_generated_qfi_controller_steps_as_the_librarys() {
     let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(format!("export-c-configs-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let base: serde_json::Value = serde_json::from_str(&text).unwrap();
-    for (tag, correlation, encoding, decoding, filter) in [
-        ("temporal-histogram-classical", "temporal", "histogram", "classical", 0.0),
-        ("spatial-histogram-pmax", "spatial", "histogram", "pmax", 0.0),
-        ("spacetime4-ecdf-amplified", "spacetime4", "ecdf", "amplified", 0.0),
-        ("spacetime-direct-pmax-after-diffusion", "spacetime", "direct", "pmax", 0.0),
-        ("temporal-direct-pmax-gain-filter", "temporal", "direct", "pmax", 0.05),
+    // And the PID cores (DESIGN §4.2): another filter, each anti-windup.
+    let conditional = serde_json::json!({"anti_windup": "conditional"});
+    let back = serde_json::json!({"anti_windup": "back-calculation", "tt": 0.03});
+    let derivative = serde_json::json!({"tf": 0.1, "derivative": "measurement"});
+    for (tag, correlation, encoding, decoding, filter, pid) in [
+        ("temporal-histogram-classical", "temporal", "histogram", "classical", 0.0, None),
+        ("spatial-histogram-pmax", "spatial", "histogram", "pmax", 0.0, None),
+        ("spacetime4-ecdf-amplified", "spacetime4", "ecdf", "amplified", 0.0, None),
+        ("spacetime-direct-pmax-after-diffusion", "spacetime", "direct", "pmax", 0.0, None),
+        ("temporal-direct-pmax-gain-filter", "temporal", "direct", "pmax", 0.05, None),
+        ("shipped-conditional-integration", "temporal", "histogram", "pmax", 0.1, Some(&conditional)),
+        ("shipped-back-calculation", "temporal", "histogram", "pmax", 0.1, Some(&back)),
+        ("spatial-derivative-of-the-measurement", "spatial", "direct", "pmax", 0.0, Some(&derivative)),
     ] {
         let mut v = base.clone();
         v["correlation"] = correlation.into();
         v["encoding"] = encoding.into();
         v["decoding"] = decoding.into();
         v["gain_filter_s"] = filter.into();
+        if let Some(pid) = pid {
+            v["pid"] = pid.clone();
+        }
         let p = dir.join(format!("{tag}.json"));
         std::fs::write(&p, v.to_string()).unwrap();
         configs.push((tag.to_string(), p));
     }
+    let mut outputs = std::collections::BTreeMap::new();
     for (tag, config) in &configs {
         let (c, rust) = controller_outputs(config, &ys, tag);
         assert_eq!(c.len(), rust.len(), "{tag}");
@@ -301,6 +312,12 @@ fn the_generated_qfi_controller_steps_as_the_librarys() {
             saturated += usize::from(b[0].abs() == 5.0);
         }
         assert!(saturated > 0 && saturated < ys.len(), "{tag}: {saturated} saturated samples");
+        outputs.insert(tag.clone(), rust);
+    }
+    // The anti-windups act: the commands leave the shipped controller's where it saturated.
+    for tag in ["shipped-conditional-integration", "shipped-back-calculation"] {
+        let differ = outputs[tag].iter().zip(&outputs["shipped"]).filter(|(a, b)| a[0] != b[0]).count();
+        assert!(differ > 100, "{tag}: {differ} samples differ from the shipped controller's");
     }
     std::fs::remove_dir_all(&dir).ok();
 }

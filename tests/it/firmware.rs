@@ -145,6 +145,34 @@ fn the_c_firmware_and_qfi_remote_control_the_cart_pole_together() {
 }
 
 #[test]
+fn the_boards_own_pid_runs_the_core_it_is_built_with() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    // FC1 stating conditional integration (DESIGN §4.2): the host's fuzzy PID when it sends the
+    // force, the board's PID at the gains it sends otherwise.
+    let dir = tempfile_dir("fw-core");
+    let mut doc: Value = serde_json::from_str(&std::fs::read_to_string("kb/cartpole/kb1.json").unwrap()).unwrap();
+    doc["pid"] = serde_json::json!({"anti_windup": "conditional"});
+    let kb = dir.join("kb1-conditional.json");
+    std::fs::write(&kb, doc.to_string()).unwrap();
+    let spec = format!("fc:{}", kb.display());
+    let session = |board: &[&str], send: &str| {
+        let mut args = vec!["--fast", "--reply-timeout-ms", "2000"];
+        args.extend_from_slice(board);
+        let fw = Firmware::start(&args);
+        let h = remote(&fw.port, &["--controller", &spec, "--cycles", "4000", "--send", send]);
+        let f = fw.finish();
+        assert_eq!(f["applied"], 4000, "{board:?} {send}: {f}");
+        h["metrics"]["ise"].as_f64().unwrap()
+    };
+    let host = session(&[], "force");
+    let board = session(&["--pid-anti-windup", "conditional"], "gains");
+    let default_board = session(&[], "gains");
+    assert_eq!(board, host, "the board's conditional integration is the host's");
+    assert_ne!(default_board, host, "the default core's board is another loop");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
 fn the_c_firmware_rejects_bad_frames_and_its_watchdog_zeroes_the_actuator() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     // 100-ms periods: the test answers well inside a period even on a loaded machine (the pole,

@@ -295,3 +295,59 @@ fn what_an_fmu_cannot_be_exported_as_is_refused_on_one_line() {
     assert!(!dir.join("ok.fmu").exists());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn an_exported_fuzzy_pid_with_a_pid_core_gives_simulates_commands_and_gains() {
+    // The KB stating its PID core (DESIGN §4.2), run by simulate at a limit it meets, and the
+    // FMU built from it with that limit as u_max's start: the anti-windup acts where the FMU
+    // clips to its parameter.
+    let dir = scratch("fpid-core");
+    let text = std::fs::read_to_string(kb("kb2.json")).unwrap();
+    let mut doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    doc["pid"] = serde_json::json!({"anti_windup": "conditional"});
+    let stated = dir.join("kb2-core.json");
+    std::fs::write(&stated, doc.to_string()).unwrap();
+    let fmu = dir.join("fpid_core.fmu");
+    let o = qfi(&[
+        "kb",
+        "export-fmu",
+        stated.to_str().unwrap(),
+        "--controller",
+        "--u-max",
+        "3.5",
+        "--out",
+        fmu.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut saturated = Vec::new();
+    for (tag, kb_file) in [("core", stated.to_str().unwrap().to_string()), ("default", kb("kb2.json"))] {
+        let record = dir.join(format!("s2-{tag}.csv"));
+        let o = qfi(&[
+            "simulate",
+            "--situation",
+            "S2",
+            "--set",
+            "plant.u_max=3.5",
+            "--controller",
+            &format!("fc:{kb_file}"),
+            "--out",
+            record.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let (header, rows) = read_csv(&record);
+        let u = column(&header, "u");
+        saturated.push(rows.iter().map(|r| r[u]).collect::<Vec<f64>>());
+        if tag == "core" {
+            let pairs = [("u", "u"), ("kp", "kp"), ("kd", "kd"), ("ki", "ki")];
+            let worst = replay(&fmu, &record, &pairs);
+            for ((v, _), w) in pairs.iter().zip(&worst) {
+                eprintln!("{v}: largest difference {w:e}");
+                assert!(*w <= 1e-12, "{v}: the FMU differs from simulate by {w:e}");
+            }
+        }
+    }
+    // The core changed the run: the FMU's agreement is not the default chain's.
+    let differ = saturated[0].iter().zip(&saturated[1]).filter(|(a, b)| a != b).count();
+    assert!(differ > 1000, "only {differ} commands differ between the stated core and the default");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -131,6 +131,35 @@ fn a_lockstep_session_reproduces_the_simulator_bit_for_bit() {
 }
 
 #[test]
+fn the_emulated_robots_own_pid_runs_the_core_it_is_given() {
+    let _g = lock();
+    // FC1 stating conditional integration (DESIGN §4.2), its gains sent in K frames: the robot's
+    // PID with that core is the simulator's fuzzy PID, bit for bit; with the default it is not.
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("kb/cartpole/kb1.json")).unwrap();
+    let mut doc: Value = serde_json::from_str(&text).unwrap();
+    doc["pid"] = serde_json::json!({"anti_windup": "conditional"});
+    let kb = dir.path().join("kb1-conditional.json");
+    std::fs::write(&kb, doc.to_string()).unwrap();
+    let spec = format!("fc:{}", kb.display());
+    let sim = json(&qfi(&["simulate", "--situation", "S1", "--controller", &spec, "--json"]))["metrics"].clone();
+    let mut ise = Vec::new();
+    for core in ["anti_windup=conditional", "tf=0.05"] {
+        let robot = Robot::start(&["--situation", "S1", "--fast", "--reply-timeout-ms", "2000", "--pid", core]);
+        let host = remote(
+            &robot.port,
+            &["--controller", &spec, "--cycles", "4000", "--timeout-ms", "3000", "--send", "gains", "--json"],
+        );
+        assert!(host.status.success(), "{}", stderr(&host));
+        let r = robot.finish();
+        assert_eq!(r["commands_applied"], 4000, "{core}");
+        ise.push(r["metrics"]["ise"].clone());
+    }
+    assert_eq!(ise[0], sim["ise"]);
+    assert_ne!(ise[1], sim["ise"]);
+}
+
+#[test]
 fn ten_thousand_cycles_with_corrupted_and_dropped_frames() {
     let _g = lock();
     let dir = tempfile::tempdir().unwrap();

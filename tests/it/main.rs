@@ -32,6 +32,7 @@ mod margins;
 mod matlab;
 mod pendulum_plant;
 mod pendulum_scenario;
+mod pid_core;
 mod plant_file;
 mod properties;
 mod quantum;

@@ -25,7 +25,13 @@ fn each_link_fuses_its_own_fc_and_the_next_two_with_wrapping() {
     assert_eq!(cfg.neighbours, 3);
     assert_eq!(cfg.fused(3, 5).collect::<Vec<_>>(), [3, 4, 0]);
     assert_eq!(cfg.fused(4, 5).collect::<Vec<_>>(), [4, 0, 1]);
-    let lp = JointLoop { targets: vec![0.1, -0.05, 0.02, 0.08, -0.1], limits: vec![50.0; 5], ts: 0.001, tf: 0.005 };
+    let lp = JointLoop {
+        targets: vec![0.1, -0.05, 0.02, 0.08, -0.1],
+        limits: vec![50.0; 5],
+        ts: 0.001,
+        tf: 0.005,
+        core: Default::default(),
+    };
     let mut ctl = ManipulatorQfi::new(&refs, &cfg, &lp).unwrap();
     let mut chains = vec![ErrorSignals::with_filter(0.001, 0.005); 5];
     let mut fcs: Vec<FuzzyGains> = refs.iter().map(|kb| FuzzyGains::new(kb).unwrap()).collect();
@@ -62,13 +68,13 @@ fn a_config_for_another_chain_is_refused() {
     let refs: Vec<&Engine> = (0..4).map(|i| &k[i % 2]).collect();
     let base = GateConfig::defaults(Correlation::Spatial, [(0.0, 1.0); 3]);
     let cfg = ManipulatorQfiConfig::neighbours(&refs, &base, [1.0; 3]);
-    let lp = JointLoop { targets: vec![0.0; 3], limits: vec![1.0; 3], ts: 0.001, tf: 0.005 };
+    let lp = JointLoop { targets: vec![0.0; 3], limits: vec![1.0; 3], ts: 0.001, tf: 0.005, core: Default::default() };
     let three: Vec<&Engine> = refs[..3].to_vec();
     let err = ManipulatorQfi::new(&three, &cfg, &lp).err().unwrap().to_string();
     assert!(err.contains("links: expected 3 gate configs (one per joint), found 4"), "{err}");
     let mut bad = cfg.clone();
     bad.links[2].gain_filter_s = -0.5;
-    let lp4 = JointLoop { targets: vec![0.0; 4], limits: vec![1.0; 4], ts: 0.001, tf: 0.005 };
+    let lp4 = JointLoop { targets: vec![0.0; 4], limits: vec![1.0; 4], ts: 0.001, tf: 0.005, core: Default::default() };
     let err = ManipulatorQfi::new(&refs, &bad, &lp4).err().unwrap().to_string();
     assert!(err.starts_with("links[2]: gain_filter_s: expected a time constant"), "{err}");
 }

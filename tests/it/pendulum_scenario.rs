@@ -4,7 +4,7 @@
 //! Carlo report, its intervals and tests, and a design criterion for free; one more line
 //! ([`qfi::sim::scenario::OneGate`]) gives it the QFI gate's GA.
 
-use qfi::control::{Controller, ControllerError, GainSchedule, Gains, PidController};
+use qfi::control::{Controller, ControllerError, GainSchedule, Gains, PidController, PidCore};
 use qfi::plant::{Integrator, Plant, Rk4, StepOutcome};
 use qfi::sco::pid::{GainCoding, PidTuning};
 use qfi::sco::{Criterion, GaConfig, RunControl};
@@ -97,7 +97,7 @@ impl Scenario for PendulumLoop {
     }
 
     fn run(&self, s: &Situation, gains: &Gains, seed: u64) -> Result<Metrics, ControllerError> {
-        Ok(self.run_controller(s, Self::fixed_pid(s, &[*gains]).as_mut(), seed))
+        Ok(self.run_controller(s, Self::fixed_pid(s, &[*gains], &PidCore::default()).as_mut(), seed))
     }
 
     fn duration(_: &Situation) -> f64 {
@@ -141,9 +141,9 @@ impl Design for PendulumLoop {
         TS
     }
 
-    fn pid<'c, G: GainSchedule + 'c>(_: &Situation, schedules: Vec<G>) -> Box<dyn Controller + 'c> {
+    fn pid<'c, G: GainSchedule + 'c>(_: &Situation, schedules: Vec<G>, core: &PidCore) -> Box<dyn Controller + 'c> {
         let Some(g) = schedules.into_iter().next() else { unreachable!("one joint") };
-        Box::new(PidController::new(g, TS, U_MAX))
+        Box::new(PidController::with_core(g, TS, U_MAX, core))
     }
 }
 

@@ -105,6 +105,7 @@ fn config(correlation: Correlation, decoding: Decoding) -> GateConfig {
         q: [2.0, 3.0, 4.0],
         seed: 1,
         gain_filter_s: 0.0,
+        pid: None,
     }
 }
 

@@ -1,5 +1,5 @@
 //! The tests that compare qfi with a program or data outside the repository (its peers:
-//! fuzzylite and its examples, pyfuzzylite's examples, GNU Octave, Slurm, FMPy), one binary with its
+//! fuzzylite and its examples, pyfuzzylite's examples, GNU Octave, Slurm, FMPy, python-control), one binary with its
 //! own harness (libtest-mimic): a test whose peer is not installed is reported as ignored, with
 //! the peer and how to install it, and counted in the summary line; with `CI` set it fails
 //! instead. `scripts/test-deps.sh` installs every peer.
@@ -10,6 +10,7 @@
 mod common;
 
 mod conformance;
+mod control;
 mod differential;
 mod export_c;
 mod fmi;
@@ -118,6 +119,11 @@ fn main() {
             "fmi::the_fmus_c_compiles_against_the_standards_own_headers",
             &[Fmpy],
             fmi::the_fmus_c_compiles_against_the_standards_own_headers,
+        ),
+        needs(
+            "control::qfis_discrete_pid_is_the_documented_loop_over_python_controls_c2d",
+            &[PythonControl],
+            control::qfis_discrete_pid_is_the_documented_loop_over_python_controls_c2d,
         ),
         needs(
             "slurm::a_report_and_a_map_sharded_on_a_real_slurm_equal_the_unsharded_ones",

@@ -50,11 +50,13 @@ pub struct Provenance {
     pub extra: serde_json::Map<String, serde_json::Value>,
 }
 
-/// A native KB file: an engine and its provenance.
+/// A native KB file: an engine and its provenance, and the PID core the fuzzy PID over it
+/// runs with when the file states one (`"pid": {"tf": …, "anti_windup": …}`, DESIGN §4.2).
 #[derive(Debug, Clone, PartialEq)]
 pub struct KbDocument {
     pub provenance: Provenance,
     pub engine: Engine,
+    pub pid: Option<crate::pid_core::PidCore>,
 }
 
 impl KbDocument {
@@ -63,6 +65,7 @@ impl KbDocument {
         KbDocument {
             provenance: Provenance { tool: format!("qfi {}", env!("CARGO_PKG_VERSION")), ..Provenance::default() },
             engine,
+            pid: None,
         }
     }
 }
@@ -95,6 +98,8 @@ impl Num {
 struct Doc {
     format: String,
     version: u32,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pid: Option<crate::pid_core::PidCore>,
     #[serde(default)]
     provenance: Provenance,
     engine: EngineDoc,
@@ -326,7 +331,7 @@ fn from_doc(doc: Doc) -> Result<KbDocument, SyntaxError> {
         }
         engine.blocks.push(rb);
     }
-    Ok(KbDocument { provenance: doc.provenance, engine })
+    Ok(KbDocument { provenance: doc.provenance, engine, pid: doc.pid })
 }
 
 fn terms_doc(terms: &[Term]) -> Vec<TermDoc> {
@@ -411,7 +416,7 @@ pub fn to_string(doc: &KbDocument) -> String {
             })
             .collect(),
     };
-    let d = Doc { format: FORMAT.into(), version: VERSION, provenance: doc.provenance.clone(), engine };
+    let d = Doc { format: FORMAT.into(), version: VERSION, pid: doc.pid, provenance: doc.provenance.clone(), engine };
     let mut s = serde_json::to_string_pretty(&d).unwrap_or_default();
     s.push('\n');
     s

@@ -104,6 +104,9 @@ pub enum FormatProblem {
     NotUtf8,
     #[error("unknown knowledge-base format (expected a .json, .fll or .fis file)")]
     UnknownFormat,
+    /// A PID core's settings that are not one (DESIGN §4.2).
+    #[error("{0}")]
+    PidCore(#[from] crate::pid_core::CoreError),
     /// Text that is not JSON.
     #[error("invalid JSON: {0}")]
     Json(Cause<serde_json::Error>),
@@ -201,10 +204,23 @@ pub struct ReadOptions {
 
 /// Reads an engine from text in the given format.
 pub fn parse_engine(text: &str, format: EngineFormat, opts: ReadOptions) -> Result<Engine, FormatError> {
-    let mut engine = match format {
-        EngineFormat::Json => json::parse(text)?.engine,
-        EngineFormat::Fll => fll::parse(text)?,
-        EngineFormat::Fis => fis::parse_as(text, opts.semantics)?,
+    parse_engine_with_core(text, format, opts).map(|(engine, _)| engine)
+}
+
+/// [`parse_engine`], with the PID core a native KB states (`.fll` and `.fis` have no place
+/// for one).
+fn parse_engine_with_core(
+    text: &str,
+    format: EngineFormat,
+    opts: ReadOptions,
+) -> Result<(Engine, Option<crate::pid_core::PidCore>), FormatError> {
+    let (mut engine, core) = match format {
+        EngineFormat::Json => {
+            let doc = json::parse(text)?;
+            (doc.engine, doc.pid)
+        }
+        EngineFormat::Fll => (fll::parse(text)?, None),
+        EngineFormat::Fis => (fis::parse_as(text, opts.semantics)?, None),
     };
     if let Some(s) = opts.semantics {
         engine = engine.with_semantics(s);
@@ -215,7 +231,7 @@ pub fn parse_engine(text: &str, format: EngineFormat, opts: ReadOptions) -> Resu
         }
     }
     engine.validate().map_err(FormatError::whole)?;
-    Ok(engine)
+    Ok((engine, core))
 }
 
 /// Reads an engine file, the format chosen by extension.
@@ -227,13 +243,29 @@ pub fn read_engine(path: &Path, opts: ReadOptions) -> Result<Engine, FormatError
 /// [`decode`]'s rule (MATLAB on Windows and fuzzylite 5 wrote Windows-1252), a `.json` as
 /// UTF-8 only (as JSON is).
 pub fn read_engine_decoded(path: &Path, opts: ReadOptions) -> Result<(Engine, Encoding), FormatError> {
+    read_engine_full(path, opts).map(|(engine, encoding, _)| (engine, encoding))
+}
+
+/// [`read_engine`], with the PID core the file states (a native KB's `pid`; `None` when it
+/// states none, and for `.fll` and `.fis`).
+pub fn read_engine_with_core(
+    path: &Path,
+    opts: ReadOptions,
+) -> Result<(Engine, Option<crate::pid_core::PidCore>), FormatError> {
+    read_engine_full(path, opts).map(|(engine, _, core)| (engine, core))
+}
+
+fn read_engine_full(
+    path: &Path,
+    opts: ReadOptions,
+) -> Result<(Engine, Encoding, Option<crate::pid_core::PidCore>), FormatError> {
     let format = EngineFormat::from_path(path)?;
     let (text, encoding) = match format {
         EngineFormat::Json => (read_text(path)?, Encoding::Utf8),
         EngineFormat::Fll | EngineFormat::Fis => read_text_decoded(path, crate::limits::MAX_DOCUMENT_BYTES)?,
     };
-    let engine = parse_engine(&text, format, opts).map_err(|e| e.in_file(path))?;
-    Ok((engine, encoding))
+    let (engine, core) = parse_engine_with_core(&text, format, opts).map_err(|e| e.in_file(path))?;
+    Ok((engine, encoding, core))
 }
 
 /// The character encoding a text file was read in.

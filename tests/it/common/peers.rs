@@ -31,6 +31,8 @@ pub enum Peer {
     Slurm,
     /// FMPy (PyPI `fmpy`, in `$QFI_PEERS/fmpy`): FMI validation and simulation.
     Fmpy,
+    /// python-control (PyPI `control`, in `$QFI_PEERS/control`): state space, `c2d`, `dlqr`.
+    PythonControl,
 }
 
 impl Peer {
@@ -47,12 +49,15 @@ impl Peer {
             }
             Peer::Slurm => "Slurm (apt-get install slurm-wlm munge)",
             Peer::Fmpy => "FMPy (pip install fmpy into $QFI_PEERS/fmpy, default /opt/qfi-peers/fmpy)",
+            Peer::PythonControl => {
+                "python-control (pip install control into $QFI_PEERS/control, default /opt/qfi-peers/control)"
+            }
         }
     }
 
     /// Whether it is installed here (looked up once per process).
     pub fn available(self) -> bool {
-        static FOUND: [OnceLock<bool>; 6] = [const { OnceLock::new() }; 6];
+        static FOUND: [OnceLock<bool>; 7] = [const { OnceLock::new() }; 7];
         *FOUND[self as usize].get_or_init(|| match self {
             Peer::FuzzyliteCli => find_program("fuzzylite").is_some(),
             Peer::FuzzyliteExamples => !fll_with_fld(Path::new(DEBIAN_EXAMPLES)).is_empty(),
@@ -63,6 +68,10 @@ impl Peer {
                 .is_ok_and(|o| o.status.success()),
             Peer::Slurm => ["munged", "slurmctld", "slurmd", "sbatch"].iter().all(|p| find_program(p).is_some()),
             Peer::Fmpy => fmpy_headers().is_some(),
+            Peer::PythonControl => Command::new(control_venv().join("bin/python"))
+                .args(["-c", "import control"])
+                .output()
+                .is_ok_and(|o| o.status.success()),
         })
     }
 }
@@ -96,6 +105,12 @@ pub fn pyfuzzylite_examples() -> Option<PathBuf> {
 /// FMPy's virtual environment: `$QFI_PEERS/fmpy` (default `/opt/qfi-peers/fmpy`).
 pub fn fmpy_venv() -> PathBuf {
     std::env::var_os("QFI_PEERS").map_or_else(|| PathBuf::from(DEFAULT_VENV), PathBuf::from).join("fmpy")
+}
+
+/// python-control's virtual environment: `$QFI_PEERS/control` (default
+/// `/opt/qfi-peers/control`).
+pub fn control_venv() -> PathBuf {
+    std::env::var_os("QFI_PEERS").map_or_else(|| PathBuf::from(DEFAULT_VENV), PathBuf::from).join("control")
 }
 
 /// The FMI headers FMPy ships (its `c-code` folder), if FMPy is installed.
