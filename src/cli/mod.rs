@@ -4,6 +4,7 @@
 pub mod fmu;
 pub mod gate;
 pub mod kb;
+pub mod lqr;
 pub mod map;
 pub mod margins;
 pub mod plant;
@@ -69,6 +70,10 @@ pub enum Command {
     /// build one from a source directory.
     #[command(subcommand)]
     Fmu(fmu::FmuCommand),
+    /// The linear-quadratic regulator `lqr:Q1,…,Qn/R` of a plant's linearisation: its gains
+    /// and poles (a reference that measures the whole state).
+    #[command(subcommand)]
+    Lqr(lqr::LqrCommand),
 }
 
 /// A command's failure: the message (one line) and the exit code.
@@ -381,6 +386,7 @@ pub fn run(cli: Cli) -> Result<(), CliError> {
         Command::Remote(a) => remote::run(a),
         Command::Plant(cmd) => plant_file::run(cmd),
         Command::Fmu(cmd) => fmu::run(cmd),
+        Command::Lqr(cmd) => lqr::run(cmd),
     }
 }
 

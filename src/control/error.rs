@@ -36,6 +36,14 @@ pub enum ControllerError {
     GainCount { found: usize, e: usize, de: usize },
     #[error("state schedule: gains must be finite")]
     GainsNotFinite,
+    /// An LQR asked for where its plant is not known, or on a plant without a linearisation.
+    #[error(
+        "controller `{0}`: the plant has no linearisation here (the LQR serves the balancing plants and plant files with equations or a Model Exchange FMU)"
+    )]
+    NoLinearisation(String),
+    /// The LQR's design failed on the plant.
+    #[error(transparent)]
+    Lqr(#[from] super::lqr::LqrError),
     /// A chain's controller asked for one loop.
     #[error("controller `{0}`: a chain's controller, not one loop's")]
     NotOneLoop(String),
@@ -122,7 +130,7 @@ pub const CHAIN_SPECS: &str = "for a chain of joints expected pid:KP,KD,KI, pid:
 /// Why a controller spec (`KIND:ARGUMENT`) was refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum SpecProblem {
-    #[error("expected KIND:ARGUMENT with KIND one of pid, fc, replay, schedule, qfi, mean-gains")]
+    #[error("expected KIND:ARGUMENT with KIND one of pid, fc, replay, schedule, qfi, mean-gains, lqr")]
     NoKind,
     #[error("nothing after `{0}:`")]
     NoArgument(String),
@@ -133,6 +141,9 @@ pub enum SpecProblem {
         "expected pid:KP,KD,KI (three numbers) or pid:GAINS.json, then optionally the PID core's ,KEY=VALUE (tf, anti_windup, tt, derivative), found `{0}`"
     )]
     PidArgument(String),
+    /// The LQR's weights.
+    #[error(transparent)]
+    Lqr(#[from] super::lqr::LqrError),
     /// The PID core's settings after the gains (DESIGN §4.2).
     #[error(transparent)]
     PidCore(#[from] crate::pid_core::CoreError),
@@ -151,10 +162,11 @@ pub enum SpecProblem {
     /// A correlation name, or a gate config that does not fit the KBs.
     #[error(transparent)]
     Gate(#[from] GateError),
-    #[error("a force replay has no PID gains to average")]
-    ReplayGains,
+    /// `mean-gains:` of a controller that applies no PID gains (a force replay, the LQR).
+    #[error("`{0}:` applies no PID gains to average")]
+    NoGainsToAverage(String),
     #[error("unknown controller kind `{0}`; {CHAIN_SPECS}", CHAIN_SPECS = CHAIN_SPECS)]
     UnknownJointsKind(String),
-    #[error("unknown controller kind `{0}` (expected pid, fc, replay, schedule, qfi or mean-gains)")]
+    #[error("unknown controller kind `{0}` (expected pid, fc, replay, schedule, qfi, mean-gains or lqr)")]
     UnknownKind(String),
 }

@@ -11,6 +11,7 @@
 
 pub mod error;
 pub mod fuzzy_pid;
+pub mod lqr;
 pub mod manipulator;
 pub mod pid;
 pub mod qfi;
@@ -62,6 +63,10 @@ pub trait Controller {
     /// `r − y`, and a derivative on the measurement does not see `r` step. Without a call the
     /// reference stays what it was (0 for one loop, the targets for a chain).
     fn set_reference(&mut self, _r: &[f64]) {}
+    /// The plant's states for the next [`Controller::control`], for a controller that feeds
+    /// the whole state back (the LQR) on a loop whose measurement is its output alone (a plant
+    /// file). Others ignore it.
+    fn observe_state(&mut self, _x: &[f64]) {}
     /// Names of the internal signals recorded with each sample (e.g. `kp,kd,ki`).
     fn signal_names(&self) -> Vec<String> {
         Vec::new()
@@ -93,6 +98,9 @@ impl<C: Controller + ?Sized> Controller for Box<C> {
     }
     fn set_reference(&mut self, r: &[f64]) {
         (**self).set_reference(r)
+    }
+    fn observe_state(&mut self, x: &[f64]) {
+        (**self).observe_state(x)
     }
     fn signal_names(&self) -> Vec<String> {
         (**self).signal_names()

@@ -78,6 +78,13 @@ pub enum ControllerSpec {
         text: String,
         core: PidCore,
     },
+    /// `lqr:Q1,…,Qn/R`: the linear-quadratic regulator of the plant's nominal linearisation
+    /// (DESIGN §3.5). It is designed for a plant, so it runs through the plant's loop
+    /// ([`crate::sim::run::simulate_spec`], the file plants'), not `instantiate`.
+    Lqr {
+        weights: super::lqr::LqrWeights,
+        text: String,
+    },
     /// `qfi:ARM-FC.json@ARM-QFI.json`, for a chain: an FC per joint and a gate per link over
     /// neighbouring joints' FCs.
     LinkQfi {
@@ -309,10 +316,16 @@ impl ControllerSpec {
                 };
                 Ok(ControllerSpec::Qfi { kbs, paths, correlation, config, text: spec.to_string(), core })
             }
+            "lqr" if per_joint => Err(bad(SpecProblem::OneLoop(kind.into()))),
+            "lqr" => {
+                let weights = super::lqr::LqrWeights::parse(arg).map_err(|e| bad(e.into()))?;
+                Ok(ControllerSpec::Lqr { weights, text: spec.to_string() })
+            }
             "mean-gains" => {
                 let inner = ControllerSpec::load(arg, drives)?;
-                if matches!(inner, ControllerSpec::Replay { .. }) {
-                    return Err(bad(SpecProblem::ReplayGains));
+                if matches!(inner, ControllerSpec::Replay { .. } | ControllerSpec::Lqr { .. }) {
+                    let kind = arg.split(':').next().unwrap_or_default().to_string();
+                    return Err(bad(SpecProblem::NoGainsToAverage(kind)));
                 }
                 Ok(ControllerSpec::MeanGains { inner: Box::new(inner) })
             }
@@ -348,6 +361,7 @@ impl ControllerSpec {
             }
             ControllerSpec::LinkQfi { .. } => return Err(one_loop()),
             ControllerSpec::MeanGains { .. } => return Err(ControllerError::MeanGains(self.label())),
+            ControllerSpec::Lqr { .. } => return Err(ControllerError::NoLinearisation(self.label())),
         })
     }
 
@@ -367,7 +381,10 @@ impl ControllerSpec {
                 Box::new(super::manipulator::ManipulatorQfi::new(&refs, config, &lp.with_core(*core))?)
             }
             ControllerSpec::MeanGains { .. } => return Err(ControllerError::MeanGainsForJoints(self.label())),
-            ControllerSpec::Replay { .. } | ControllerSpec::Schedule { .. } | ControllerSpec::Qfi { .. } => {
+            ControllerSpec::Replay { .. }
+            | ControllerSpec::Schedule { .. }
+            | ControllerSpec::Qfi { .. }
+            | ControllerSpec::Lqr { .. } => {
                 return Err(ControllerError::NotForJoints(self.label()));
             }
         })
@@ -400,7 +417,7 @@ impl ControllerSpec {
             | ControllerSpec::Schedule { core, .. }
             | ControllerSpec::Qfi { core, .. }
             | ControllerSpec::LinkQfi { core, .. } => Some(*core),
-            ControllerSpec::Replay { .. } => None,
+            ControllerSpec::Replay { .. } | ControllerSpec::Lqr { .. } => None,
             ControllerSpec::MeanGains { inner } => inner.core(),
         }
     }
@@ -412,7 +429,9 @@ impl ControllerSpec {
             ControllerSpec::Fuzzy { path, .. } => format!("fc:{}", path.display()),
             ControllerSpec::Replay { path, .. } => format!("replay:{}", path.display()),
             ControllerSpec::Schedule { path, .. } => format!("schedule:{}", path.display()),
-            ControllerSpec::Qfi { text, .. } | ControllerSpec::LinkQfi { text, .. } => text.clone(),
+            ControllerSpec::Qfi { text, .. }
+            | ControllerSpec::LinkQfi { text, .. }
+            | ControllerSpec::Lqr { text, .. } => text.clone(),
             ControllerSpec::MeanGains { inner } => format!("mean-gains:{}", inner.label()),
         }
     }
@@ -435,14 +454,14 @@ impl ControllerSpec {
     /// Whether it applies PID gains (a run's metrics then hold their means): all but a force
     /// replay.
     pub fn applies_gains(&self) -> bool {
-        !matches!(self, ControllerSpec::Replay { .. })
+        !matches!(self, ControllerSpec::Replay { .. } | ControllerSpec::Lqr { .. })
     }
 
     /// The files this spec reads (for provenance look-ups).
     pub fn files(&self) -> Vec<PathBuf> {
         match self {
             ControllerSpec::Pid { source, .. } if source.ends_with(".json") => vec![PathBuf::from(source)],
-            ControllerSpec::Pid { .. } => Vec::new(),
+            ControllerSpec::Pid { .. } | ControllerSpec::Lqr { .. } => Vec::new(),
             ControllerSpec::Fuzzy { path, .. }
             | ControllerSpec::Replay { path, .. }
             | ControllerSpec::Schedule { path, .. } => vec![path.clone()],

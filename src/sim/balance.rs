@@ -238,6 +238,15 @@ impl Catalogue for BalanceLoop {
         Ok(simulate_spec_with(s, self.model, spec, seed, record, integrator)?)
     }
 
+    fn lqr(
+        &self,
+        s: &BalanceSituation,
+        weights: &crate::control::lqr::LqrWeights,
+    ) -> Result<(crate::control::lqr::LqrDesign, Vec<String>), ControllerError> {
+        let design = super::run::balance_lqr(s, self.model, weights)?;
+        Ok((design, super::run::BALANCE_STATES.map(String::from).to_vec()))
+    }
+
     fn to_record(m: &BalanceMetrics) -> Vec<f64> {
         m.to_record()
     }

@@ -467,6 +467,9 @@ pub struct FileRig<'s> {
     sensor_rng: StdRng,
     /// The last N+1 measured outputs and set-points.
     delay_line: Vec<(f64, f64)>,
+    /// The last N+1 states of the model (N+1 rows of its states), delayed as the output is:
+    /// what a controller that feeds the state back gets.
+    state_line: Vec<f64>,
     x: Vec<f64>,
     input: Vec<f64>,
     obs: crate::plant::file::Observation,
@@ -498,6 +501,7 @@ impl<'s> FileRig<'s> {
             dist_rng: StdRng::seed_from_u64(seed),
             sensor_rng: StdRng::seed_from_u64(sensor_seed(seed)),
             delay_line: vec![(0.0, 0.0); s.delay_samples() + 1],
+            state_line: vec![0.0; (s.delay_samples() + 1) * model.states.len()],
             x,
             obs,
             e,
@@ -556,11 +560,24 @@ impl<'s> FileRig<'s> {
         };
         let measured = (self.obs.output + noise, self.obs.set_point);
         let (k, n) = (self.k, self.delay_line.len());
+        let ns = self.s.model().states.len();
         if k == 0 {
             self.delay_line.iter_mut().for_each(|slot| *slot = measured);
+            for row in self.state_line.chunks_exact_mut(ns.max(1)) {
+                row.copy_from_slice(&self.x[..ns]);
+            }
         }
         self.delay_line[k % n] = measured;
+        self.state_line[(k % n) * ns..(k % n + 1) * ns].copy_from_slice(&self.x[..ns]);
         self.delay_line[(k + 1) % n]
+    }
+
+    /// The model's states at the sample [`FileRig::measure_output`] last measured (N samples
+    /// ago, as the output), without sensor noise (which the situation puts on the output).
+    pub fn measured_states(&self) -> &[f64] {
+        let (n, ns) = (self.delay_line.len(), self.s.model().states.len());
+        let at = (self.k + 1) % n;
+        &self.state_line[at * ns..(at + 1) * ns]
     }
 
     /// The command the actuator applies: a non-finite one counts and becomes 0; then the limit.
@@ -682,6 +699,7 @@ fn run(s: &FileSituation, controller: &mut dyn Controller, seed: u64, detail: De
         // The PID's error is set-point − output: the same number as 0 − (output − set-point).
         let (y, r) = rig.measure_output();
         controller.set_reference(&[r]);
+        controller.observe_state(rig.measured_states());
         controller.control(t, &[y], &mut u);
         let applied = rig.saturate(u[0]);
         if let Some(d) = diagnostics.as_mut() {
@@ -732,9 +750,80 @@ pub fn simulate_spec(
         let pid = spec.at_mean_gains(inner, first.metrics.gain_mean.into_iter().collect(), Drives::Loop)?;
         return simulate_spec(s, &pid, seed, record);
     }
-    let mut c = spec.instantiate(s.ts, s.u_max)?;
     let detail = if record { Detail::Trace } else { Detail::Diagnostics };
+    if let ControllerSpec::Lqr { weights, .. } = spec {
+        let (design, linear) = file_lqr(s, weights)?;
+        let r0 = design_set_point(&linear, s);
+        let (x_eq, u_eq) = (design.x_eq.clone(), design.u_eq);
+        let mut c = crate::control::lqr::LqrController::new(design, r0, s.u_max)
+            .following(|r| crate::control::lqr::equilibrium(&linear, r, &x_eq, u_eq));
+        return Ok(run(s, &mut c, seed, detail));
+    }
+    let mut c = spec.instantiate(s.ts, s.u_max)?;
     Ok(run(s, c.as_mut(), seed, detail))
+}
+
+/// A plant file's model as the LQR linearises it (DESIGN §3.5): its states (the entropy
+/// integrals left at 0), its input with no disturbance, at `t = 0`, and its output.
+pub struct FileLinear<'m> {
+    plant: crate::plant::file::FilePlant<'m>,
+    states: usize,
+    entropy: usize,
+    inputs: usize,
+}
+
+impl crate::control::lqr::Linearisable for FileLinear<'_> {
+    fn states(&self) -> usize {
+        self.states
+    }
+
+    fn f(&self, x: &[f64], u: f64, dx: &mut [f64]) {
+        use crate::plant::Plant;
+        let mut full = x.to_vec();
+        full.resize(self.states + self.entropy, 0.0);
+        let mut input = vec![0.0; self.inputs];
+        input[0] = u;
+        let mut d = vec![0.0; full.len()];
+        self.plant.derivative(0.0, &full, &input, &mut d);
+        dx.copy_from_slice(&d[..self.states]);
+    }
+
+    fn output(&self, x: &[f64]) -> f64 {
+        let mut full = x.to_vec();
+        full.resize(self.states + self.entropy, 0.0);
+        self.plant.observe(0.0, &full).output
+    }
+}
+
+/// The set-point a plant file's LQR is designed at: its value at `t = 0` on the nominal
+/// parameters at the situation's initial state.
+fn design_set_point(linear: &FileLinear<'_>, s: &FileSituation) -> f64 {
+    let mut full = s.init.clone();
+    full.resize(linear.states + linear.entropy, 0.0);
+    linear.plant.observe(0.0, &full).set_point
+}
+
+/// A plant file's LQR for `s`: its model at the file's own parameter values (the nominal
+/// plant, not the situation's), linearised at the equilibrium whose output is the set-point
+/// at `t = 0` (searched from the situation's initial state), sampled every `s.ts`. A
+/// Co-Simulation FMU has no derivatives to linearise.
+pub fn file_lqr<'m>(
+    s: &'m FileSituation,
+    weights: &crate::control::lqr::LqrWeights,
+) -> Result<(crate::control::lqr::LqrDesign, FileLinear<'m>), ControllerError> {
+    let model = s.model();
+    if model.fmu.as_ref().is_some_and(|f| f.fmu.kind == crate::fmi::import::Kind::CoSimulation) {
+        return Err(ControllerError::NoLinearisation(format!("lqr:… on {} (a Co-Simulation FMU)", model.name)));
+    }
+    let names: Vec<&str> = model.states.iter().map(|st| st.name.as_str()).collect();
+    crate::sim::run::check_weights(weights, &names)?;
+    let plant = model.plant(&model.defaults());
+    use crate::plant::Plant;
+    let linear =
+        FileLinear { inputs: plant.input_len(), plant, states: model.states.len(), entropy: model.entropy.len() };
+    let r0 = design_set_point(&linear, s);
+    let design = crate::control::lqr::LqrDesign::new(&linear, r0, &s.init, s.ts, weights)?;
+    Ok((design, linear))
 }
 
 /// A file plant and its situations, under one PID.
@@ -1075,6 +1164,15 @@ impl Catalogue for FileLoop {
             return Err(SimulateError::OnlyRk4("file plant"));
         }
         Ok(simulate_spec(s, spec, seed, record)?)
+    }
+
+    fn lqr(
+        &self,
+        s: &FileSituation,
+        weights: &crate::control::lqr::LqrWeights,
+    ) -> Result<(crate::control::lqr::LqrDesign, Vec<String>), ControllerError> {
+        let (design, _) = file_lqr(s, weights)?;
+        Ok((design, s.model().states.iter().map(|st| st.name.clone()).collect()))
     }
 
     fn to_record(m: &FileMetrics) -> Vec<f64> {

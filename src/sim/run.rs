@@ -203,6 +203,11 @@ pub fn simulate_spec_with(
     integrator: IntegratorKind,
 ) -> Result<RunOutput, ControllerError> {
     let (ts, u_max) = (situation.ts, situation.plant.u_max());
+    if let ControllerSpec::Lqr { weights, .. } = spec {
+        let design = balance_lqr(situation, model, weights)?;
+        let mut controller = crate::control::lqr::LqrController::new(design, 0.0, u_max);
+        return Ok(simulate_balance_with(situation, model, &mut controller, seed, record, integrator));
+    }
     if let ControllerSpec::MeanGains { inner } = spec {
         let first = simulate_spec_with(situation, model, inner, seed, false, integrator)?;
         let pid = spec.at_mean_gains(inner, first.metrics.gain_mean.into_iter().collect(), Drives::Loop)?;
@@ -210,6 +215,59 @@ pub fn simulate_spec_with(
     }
     let mut controller = spec.instantiate(ts, u_max)?;
     Ok(simulate_balance_with(situation, model, controller.as_mut(), seed, record, integrator))
+}
+
+/// The balancing plant's LQR for `situation` (DESIGN §3.5): its model at the nominal parameters
+/// (the defaults of the situation's plant, not the situation's own: an uncertainty a design did
+/// not see stays unseen), linearised upright at rest, sampled every `situation.ts`. It feeds back
+/// the measured `θ, θ̇, z, ż`.
+pub fn balance_lqr(
+    situation: &BalanceSituation,
+    model: CartPoleModel,
+    weights: &crate::control::lqr::LqrWeights,
+) -> Result<crate::control::lqr::LqrDesign, ControllerError> {
+    use crate::plant::PlantParams;
+    let nominal = match situation.plant {
+        PlantParams::CartPole(_) => PlantParams::CartPole(Default::default()),
+        PlantParams::Wip(_) => PlantParams::Wip(Default::default()),
+    };
+    let plant = BalanceLinear(AnyPlant::new(&nominal, model));
+    check_weights(weights, &BALANCE_STATES)?;
+    Ok(crate::control::lqr::LqrDesign::new(&plant, 0.0, &[0.0; 4], situation.ts, weights)?)
+}
+
+/// The states the balancing plants' LQR feeds back.
+pub const BALANCE_STATES: [&str; 4] = ["theta", "dtheta", "z", "dz"];
+
+/// Refuses weights that are not one per state.
+pub fn check_weights(weights: &crate::control::lqr::LqrWeights, states: &[&str]) -> Result<(), ControllerError> {
+    if weights.q.len() != states.len() {
+        let (found, names) = (weights.q.len(), states.join(", "));
+        return Err(crate::control::lqr::LqrError::Weights { found, states: states.len(), names }.into());
+    }
+    Ok(())
+}
+
+/// A balancing plant as the LQR linearises it: `θ, θ̇, z, ż` (the entropy states left at 0),
+/// the force, and `θ`.
+struct BalanceLinear(AnyPlant);
+
+impl crate::control::lqr::Linearisable for BalanceLinear {
+    fn states(&self) -> usize {
+        4
+    }
+
+    fn f(&self, x: &[f64], u: f64, dx: &mut [f64]) {
+        use crate::plant::Plant;
+        let full = [x[0], x[1], x[2], x[3], 0.0, 0.0];
+        let mut d = [0.0; 6];
+        self.0.derivative(0.0, &full, &[u], &mut d);
+        dx.copy_from_slice(&d[..4]);
+    }
+
+    fn output(&self, x: &[f64]) -> f64 {
+        x[0]
+    }
 }
 
 /// Simulates the cart-pole in `situation` under `controller` with RK4; records the trace when

@@ -272,6 +272,18 @@ pub trait Catalogue: Reporting<Spec = ControllerSpec> + QfiScenario + std::fmt::
         integrator: IntegratorKind,
     ) -> Result<RunOutput<Self::Metrics>, SimulateError>;
 
+    /// The LQR of `weights` that `lqr:` runs in `situation` (DESIGN §3.5): designed on the
+    /// plant's nominal parameters at the situation's sample period, with the names of the states
+    /// it feeds back. Without an override the plant has no linearisation.
+    fn lqr(
+        &self,
+        situation: &Self::Situation,
+        weights: &crate::control::lqr::LqrWeights,
+    ) -> Result<(crate::control::lqr::LqrDesign, Vec<String>), ControllerError> {
+        let _ = (situation, weights);
+        Err(ControllerError::NoLinearisation(format!("lqr:… on {}", Self::situation_name(situation))))
+    }
+
     /// One run's metrics as a flat list of numbers, every field exactly: what a sharded
     /// command's part file keeps per run.
     fn to_record(metrics: &Self::Metrics) -> Vec<f64>;

@@ -25,6 +25,7 @@ mod hostile2;
 mod hostile_files;
 mod link;
 mod link_faults;
+mod lqr;
 mod malformed;
 mod manipulator_control;
 mod manipulator_dynamics;

@@ -116,3 +116,81 @@ pub fn qfis_discrete_pid_is_the_documented_loop_over_python_controls_c2d() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// python-control's `dlqr.py` with `args` (stdin `input`): its JSON.
+fn dlqr(args: &[&str], input: Option<&[u8]>) -> serde_json::Value {
+    use std::io::Write;
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/peers/control/dlqr.py");
+    let mut child = Command::new(control_venv().join("bin/python"))
+        .arg(&script)
+        .args(args)
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(input.unwrap_or_default()).unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "dlqr.py: {}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+fn numbers(v: &serde_json::Value) -> Vec<f64> {
+    match v {
+        serde_json::Value::Array(a) => a.iter().flat_map(numbers).collect(),
+        x => vec![x.as_f64().unwrap()],
+    }
+}
+
+/// The largest difference of `a` and `b`, each relative to the largest of `b`'s magnitudes.
+fn relative(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max) / scale
+}
+
+pub fn qfis_lqr_gains_are_python_controls_dlqr() {
+    // The motor: python-control's own state space from the file's parameters, c2d and dlqr.
+    let plant = plant();
+    for (q, r) in [(["1", "0.1"], "0.01"), (["100", "0"], "1")] {
+        let spec = format!("lqr:{},{}/{r}", q[0], q[1]);
+        let o = qfi(&["lqr", "show", &spec, "--plant", plant.to_str().unwrap(), "--json"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let ours: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let theirs = dlqr(&["motor", plant.to_str().unwrap(), "0.01", r, q[0], q[1]], None);
+        for key in ["k", "ad", "bd"] {
+            let d = relative(&numbers(&ours[key]), &numbers(&theirs[key]));
+            println!("motor {spec}: {key} differs by {d:.2e} (relative)");
+            assert!(d <= 1e-9, "motor {spec}: {key}: qfi {} against python-control {}", ours[key], theirs[key]);
+        }
+    }
+    // The balancing plants: their linearisation is qfi's (the paper's equations have no state
+    // space of python-control's); the sampling and the Riccati equation are python-control's.
+    for (plant, spec) in [
+        ("cartpole", "lqr:100,1,10,1/0.01"),
+        ("cartpole", "lqr:1,0,0.1,0/1"),
+        ("cartpole-physical", "lqr:100,1,10,1/0.01"),
+        ("wip", "lqr:100,1,10,1/1"),
+    ] {
+        let o = qfi(&["lqr", "show", spec, "--plant", plant, "--json"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let ours: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let theirs = dlqr(&["given"], Some(&o.stdout));
+        for key in ["k", "ad", "bd"] {
+            let d = relative(&numbers(&ours[key]), &numbers(&theirs[key]));
+            println!("{plant} {spec}: {key} differs by {d:.2e} (relative)");
+            assert!(d <= 1e-9, "{plant} {spec}: {key}: qfi {} against python-control {}", ours[key], theirs[key]);
+        }
+        // The closed loop's poles, as sets.
+        let mut ours_z: Vec<[f64; 2]> = ours["closed_loop_poles"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| [p["z"][0].as_f64().unwrap(), p["z"][1].as_f64().unwrap()])
+            .collect();
+        ours_z.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        let theirs_z = numbers(&theirs["poles"]);
+        let flat: Vec<f64> = ours_z.iter().flatten().copied().collect();
+        assert!(relative(&flat, &theirs_z) <= 1e-9, "{plant}: poles {flat:?} against {theirs_z:?}");
+    }
+}

@@ -126,6 +126,11 @@ fn main() {
             control::qfis_discrete_pid_is_the_documented_loop_over_python_controls_c2d,
         ),
         needs(
+            "control::qfis_lqr_gains_are_python_controls_dlqr",
+            &[PythonControl],
+            control::qfis_lqr_gains_are_python_controls_dlqr,
+        ),
+        needs(
             "slurm::a_report_and_a_map_sharded_on_a_real_slurm_equal_the_unsharded_ones",
             &[Slurm],
             slurm::a_report_and_a_map_sharded_on_a_real_slurm_equal_the_unsharded_ones,
