@@ -61,6 +61,8 @@ fn arm_design(c: &mut Criterion) {
     let situation = ManipulatorSituation::preset("nominal").expect("nominal");
     let settings = DesignSettings {
         situation,
+        more: Vec::new(),
+        design_family: None,
         criterion: DEFAULT_CRITERION.parse().expect("criterion"),
         noise_seeds: 1,
         max_gains: [10000.0, 3000.0, 3000.0],

@@ -233,6 +233,72 @@ pub(super) fn check_seeds(n: u64, first: u64) -> Result<(), CliError> {
     Ok(())
 }
 
+/// Refuses a test family that designed one of the controllers (their files record it as their
+/// `design_family`, or it states "role": "design"), and warns (stderr, when `warn`) for each
+/// situation that is one of a controller's design draws: its runs test nothing.
+fn check_design_families<S: Catalogue>(
+    controllers: &[ControllerSpec],
+    family: Option<&Family>,
+    path: Option<&std::path::Path>,
+    situations: &[S::Situation],
+    warn: bool,
+) -> Result<(), CliError> {
+    if let (Some(f), Some(path)) = (family, path)
+        && f.role == qfi::sim::Role::Design
+    {
+        return Err(CliError::bad(format!(
+            "--family {}: `{}` is a design family (role design): a report tests on a test family, drawn with another seed",
+            path.display(),
+            f.name
+        )));
+    }
+    for c in controllers {
+        let designs = match c.design_families() {
+            Ok(d) => d,
+            Err(e) => {
+                if warn {
+                    eprintln!("warning: {}: cannot tell which design family it was made on: {e}", c.label());
+                }
+                continue;
+            }
+        };
+        for d in &designs {
+            if let (Some(f), Some(path)) = (family, path)
+                && f.designed(d)
+            {
+                return Err(CliError::bad(format!(
+                    "--family {}: `{}` designed {} (its first {} draws; seed {}): test on a family drawn with another seed",
+                    path.display(),
+                    f.name,
+                    c.label(),
+                    d.count,
+                    d.seed
+                )));
+            }
+            if !warn {
+                continue;
+            }
+            for s in situations {
+                let name = S::situation_name(s);
+                let drawn = name
+                    .rsplit_once('#')
+                    .filter(|(n, _)| *n == d.name)
+                    .and_then(|(_, k)| k.parse::<usize>().ok())
+                    .is_some_and(|k| (1..=d.count).contains(&k));
+                if drawn {
+                    eprintln!(
+                        "warning: {name} is one of {}'s design situations (the first {} draws of the design family {}): its runs are not a test",
+                        c.label(),
+                        d.count,
+                        d.name
+                    );
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
 /// Warns (stderr) for each controller whose files record design seeds among the test seeds.
 fn warn_design_seeds(controllers: &[ControllerSpec], seeds: &[u64]) {
     let (Some(&lo), Some(&hi)) = (seeds.first(), seeds.last()) else { return };
@@ -394,6 +460,7 @@ fn plan<S: Catalogue>(a: &mut ReportArgs, plant: &PlantId, scenario: S, warn: bo
         )));
     }
     let (controllers, reference) = controllers_and_reference(&names, a.reference.as_deref(), S::drives(&bases[0]))?;
+    check_design_families::<S>(&controllers, family.as_ref().map(|(f, _)| f), a.family.as_deref(), &bases, warn)?;
     let mut situations = Vec::new();
     for base in bases {
         match &sweep {

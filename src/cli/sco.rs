@@ -66,6 +66,16 @@ pub struct QfiArgs {
     /// How far a variant may move a plant parameter (a fraction, at most 0.1).
     #[arg(long, default_value_t = MAX_VARIANT_BAND)]
     pub variant_band: f64,
+    /// Design on a family's first --count draws as well (a `qfi-family` file stating
+    /// "role": "design": a test family is refused): beside the situations named, or instead of
+    /// the plant's default ones. Every candidate is judged on each draw (a criterion's
+    /// `cvar(…)` or `worst(…)` then takes the family's tail); the family is recorded in the
+    /// provenance, and a report refuses to test on it.
+    #[arg(long, value_name = "FAMILY.json")]
+    pub design_family: Option<PathBuf>,
+    /// With --design-family: how many of its draws (the first N) [default: 20].
+    #[arg(long, requires = "design_family")]
+    pub count: Option<usize>,
     /// The PID core the QFI controller runs with, written into its settings (`pid`)
     /// (DESIGN §4.2): KEY=VALUE,… of tf (the derivative filter's time constant, s), anti_windup
     /// (none, conditional or back-calculation), tt (back-calculation's tracking time constant,
@@ -304,6 +314,16 @@ pub struct DesignArgs {
     /// value (at most 0.1: every test family goes further); recorded in the provenance.
     #[arg(long, default_value_t = MAX_VARIANT_BAND)]
     pub variant_band: f64,
+    /// Design on a family's first --count draws as well (a `qfi-family` file stating
+    /// "role": "design": a test family is refused): beside the situations named, or instead of
+    /// the plant's default ones. Every candidate is judged on each draw (a criterion's
+    /// `cvar(…)` or `worst(…)` then takes the family's tail); the family is recorded in the
+    /// provenance, and a report refuses to test on it.
+    #[arg(long, value_name = "FAMILY.json")]
+    pub design_family: Option<PathBuf>,
+    /// With --design-family: how many of its draws (the first N) [default: 20].
+    #[arg(long, requires = "design_family")]
+    pub count: Option<usize>,
     /// The PID core every candidate runs with, written into the file the design makes
     /// (DESIGN §4.2): KEY=VALUE,… of tf (the derivative filter's time constant, s), anti_windup
     /// (none, conditional or back-calculation), tt (back-calculation's tracking time constant,
@@ -352,7 +372,43 @@ struct Design<S: Catalogue> {
     criterion: Criterion<S::Metrics>,
     max: [f64; 3],
     noise: Vec<u64>,
+    /// The design family the situations include the first draws of.
+    family: Option<qfi::control::spec::DesignDraws>,
 }
+
+/// The most design situations (named, drawn and their variants) one design judges on.
+pub const MAX_DESIGN_SITUATIONS: usize = 1000;
+
+/// A design family's first `count` draws (default 20) for `plant`, checked: a family stating
+/// "role": "design", of this plant, a count within the limit.
+pub fn design_draws<S: Catalogue>(
+    plant: &PlantId,
+    scenario: &S,
+    path: &std::path::Path,
+    count: Option<usize>,
+) -> Result<(Vec<S::Situation>, qfi::control::spec::DesignDraws), CliError> {
+    let family = qfi::sim::family::Family::read(path).map_err(CliError::bad)?;
+    if family.role != qfi::sim::Role::Design {
+        return Err(CliError::bad(format!(
+            "--design-family {}: `{}` is a test family (role {}): no design step may see its draws; a design family states \"role\": \"design\" and a seed no test family shares",
+            path.display(),
+            family.name,
+            family.role
+        )));
+    }
+    let count = count.unwrap_or(DEFAULT_DESIGN_DRAWS);
+    if count == 0 || count > MAX_DESIGN_SITUATIONS {
+        return Err(CliError::bad(format!(
+            "--count: expected 1..={MAX_DESIGN_SITUATIONS} design draws, found {count}"
+        )));
+    }
+    let drawn = super::situation::draw_family(plant, scenario, &family, path, count)
+        .map_err(|e| CliError::bad(e.message.replacen("--family", "--design-family", 1)))?;
+    Ok((drawn, family.design_draws(count)))
+}
+
+/// The draws a design takes of its `--design-family` without `--count`.
+pub const DEFAULT_DESIGN_DRAWS: usize = 20;
 
 impl DesignArgs {
     /// Each design situation with every combination of its `--variants`.
@@ -361,8 +417,11 @@ impl DesignArgs {
         for s in situations {
             out.extend(variants::<S>(s, &self.variants, self.variant_band)?);
         }
-        if out.len() > 1000 {
-            return Err(CliError::bad(format!("--variants: {} design situations (at most 1000)", out.len())));
+        if out.len() > MAX_DESIGN_SITUATIONS {
+            return Err(CliError::bad(format!(
+                "--variants: {} design situations (at most {MAX_DESIGN_SITUATIONS})",
+                out.len()
+            )));
         }
         let ts = out.first().map(S::sample_period);
         if out.iter().any(|s| Some(S::sample_period(s)) != ts) {
@@ -380,10 +439,19 @@ impl DesignArgs {
         several: bool,
         max_default: [f64; 3],
     ) -> Result<Design<S>, CliError> {
+        let drawn = match &self.design_family {
+            None => None,
+            Some(path) => Some(design_draws(plant, &scenario, path, self.count)?),
+        };
         let default = plant.design_situation();
-        let list = self.situation.as_deref().unwrap_or(&default);
-        let names: Vec<&str> = list.split(',').map(str::trim).collect();
-        if names.len() > 1 && !several {
+        // With a design family and no situation named, its draws alone.
+        let list = match (&self.situation, &drawn) {
+            (Some(l), _) => l.as_str(),
+            (None, Some(_)) => "",
+            (None, None) => &default,
+        };
+        let names: Vec<&str> = if list.is_empty() { Vec::new() } else { list.split(',').map(str::trim).collect() };
+        if names.len() > 1 && !several && drawn.is_none() {
             return Err(CliError::bad(format!("--situation `{list}`: expected one situation")));
         }
         let mut situations = Vec::new();
@@ -400,6 +468,10 @@ impl DesignArgs {
             )?;
             situations.push(situation);
         }
+        let family = drawn.map(|(draws, family)| {
+            situations.extend(draws);
+            family
+        });
         let (first, ts) = (&situations[0], S::sample_period(&situations[0]));
         if let Some(s) = situations.iter().find(|s| S::sample_period(s) != ts) {
             return Err(CliError::bad(format!(
@@ -428,7 +500,7 @@ impl DesignArgs {
         if self.noise_seeds == 0 || self.noise_seeds > 10_000 {
             return Err(CliError::bad("--noise-seeds: expected 1..=10000"));
         }
-        Ok(Design { scenario, situations, criterion, max, noise: (1..=self.noise_seeds).collect() })
+        Ok(Design { scenario, situations, criterion, max, noise: (1..=self.noise_seeds).collect(), family })
     }
 }
 
@@ -494,9 +566,9 @@ impl PlantCommand for TeachArgs {
     fn run<S: Catalogue>(self, plant: &PlantId, scenario: S) -> Result<(), CliError> {
         use qfi::sco::teach::{Coding, CodingKind};
         let a = self;
-        let Design { scenario, mut situations, criterion, max, noise } =
+        let Design { scenario, situations, criterion, max, noise, family } =
             a.design.load(plant, scenario, false, TEACH_MAX_GAINS)?;
-        let situation = situations.remove(0);
+        let situation = situations[0].clone();
         let joints = S::joints(&situation);
         if joints != 1 {
             return Err(CliError::bad(format!(
@@ -521,7 +593,8 @@ impl PlantCommand for TeachArgs {
                 coding
             }
         };
-        let runs = variants::<S>(situation.clone(), &a.design.variants, a.design.variant_band)?;
+        // Every design situation (the named one, a design family's draws) with its variants.
+        let runs = a.design.expand::<S>(situations)?;
         let config = a.ga.config()?;
         let problem = qfi::sco::teach::Teaching::new(
             scenario,
@@ -555,6 +628,7 @@ impl PlantCommand for TeachArgs {
             seed: config.seed,
             generations: result.state.generation,
             variant_keys: &a.design.variants,
+            design_family: family.as_ref(),
         };
         let signal = problem.signal(&result.best, result.state.best_fitness, &about).map_err(CliError::bad)?;
         emit(Some(&a.out), &signal.to_csv())?;
@@ -708,7 +782,10 @@ impl PlantCommand for QfiArgs {
         let a = self;
         let design = DesignArgs {
             plant: a.plant.clone(),
-            situation: Some(a.situations.clone().unwrap_or_else(|| plant.design_situations().join(","))),
+            situation: a
+                .situations
+                .clone()
+                .or_else(|| a.design_family.is_none().then(|| plant.design_situations().join(","))),
             criterion: a.criterion.clone(),
             noise_seeds: a.noise_seeds,
             max_gains: Vec::new(),
@@ -716,9 +793,11 @@ impl PlantCommand for QfiArgs {
             allow_test_situation: a.allow_test_situation,
             variants: a.variants.clone(),
             variant_band: a.variant_band,
+            design_family: a.design_family.clone(),
+            count: a.count,
             pid: Vec::new(),
         };
-        let Design { scenario, situations, criterion, noise, .. } =
+        let Design { scenario, situations, criterion, noise, family, .. } =
             design.load(plant, scenario, true, PID_MAX_GAINS)?;
         let names: Vec<String> = situations.iter().map(|s| S::situation_name(s).to_string()).collect();
         let situations = design.expand::<S>(situations)?;
@@ -798,6 +877,7 @@ impl PlantCommand for QfiArgs {
                 variants: &a.variants,
                 variant_band: a.variant_band,
                 gain_filters: problem.gain_filters(),
+                design_family: family.as_ref(),
             };
             let (file, beside) = S::qfi_file(&best, about.provenance(&criterion, &noise, &result));
             emit(Some(out), &file)?;
@@ -833,7 +913,7 @@ fn pid(a: PidArgs) -> Result<(), CliError> {
 impl PlantCommand for PidArgs {
     fn run<S: Catalogue>(self, plant: &PlantId, scenario: S) -> Result<(), CliError> {
         let a = self;
-        let Design { scenario, situations, criterion, max, noise } =
+        let Design { scenario, situations, criterion, max, noise, family } =
             a.design.load(plant, scenario, true, PID_MAX_GAINS)?;
         let names: Vec<String> = situations.iter().map(|s| S::situation_name(s).to_string()).collect();
         let situations = a.design.expand::<S>(situations)?;
@@ -856,6 +936,7 @@ impl PlantCommand for PidArgs {
             config: &config,
             variants: &a.design.variants,
             variant_band: a.design.variant_band,
+            design_family: family.as_ref(),
         };
         let doc = S::gains_document(&gains, &core, about.provenance(&problem.criterion, &problem.seeds, &result));
         if let Some(out) = &a.out {

@@ -13,7 +13,7 @@ use super::{CliError, emit};
 use qfi::sco::manipulator::{DesignError, DesignOutcome, DesignSettings, design};
 use qfi::sco::train::StageControl;
 use qfi::sco::{Criterion, RunControl, ga};
-use qfi::sim::manipulator::{ManipulatorMetrics, ManipulatorSituation};
+use qfi::sim::manipulator::{ManipulatorLoop, ManipulatorMetrics, ManipulatorSituation};
 
 #[derive(Debug, Args)]
 pub struct ManipulatorArgs {
@@ -60,6 +60,14 @@ pub struct ManipulatorArgs {
     /// Let the design see a test-only situation (for experiments; never for shipped results).
     #[arg(long)]
     pub allow_test_situation: bool,
+    /// Design on a family's first --count draws beside --situation (a `qfi-family` file of
+    /// the manipulator stating "role": "design"; a test family is refused), recorded in every
+    /// file's provenance.
+    #[arg(long, value_name = "FAMILY.json")]
+    pub design_family: Option<PathBuf>,
+    /// With --design-family: how many of its draws (the first N) [default: 20].
+    #[arg(long, requires = "design_family")]
+    pub count: Option<usize>,
     /// Every joint's PID core in every stage, written into the files (DESIGN §4.2): KEY=VALUE,…
     /// of tf (s; default the situation's derivative_filter), anti_windup (none, conditional or
     /// back-calculation), tt (s) and derivative (error or measurement).
@@ -98,8 +106,28 @@ pub fn run(a: ManipulatorArgs) -> Result<(), CliError> {
     if a.segments == 0 || a.segments > situation.samples() {
         return Err(CliError::bad(format!("--segments: expected 1..={}", situation.samples())));
     }
+    let (more, design_family) = match &a.design_family {
+        None => (Vec::new(), None),
+        Some(path) => {
+            let scenario = match &a.chain {
+                Some(c) => ManipulatorLoop::with_chain(c).map_err(|e| CliError::bad(format!("--chain: {e}")))?,
+                None => ManipulatorLoop::default(),
+            };
+            let plant = qfi::sim::plant_name::PlantId::from(qfi::sim::PlantName::Manipulator);
+            let (drawn, family) = super::sco::design_draws(&plant, &scenario, path, a.count)?;
+            (drawn, Some(family))
+        }
+    };
+    if let Some(s) = more.iter().find(|s| s.ts != situation.ts || s.target_q.len() != situation.target_q.len()) {
+        return Err(CliError::bad(format!(
+            "--design-family: {} has another sample period or chain than {}; one design has one",
+            s.name, situation.name
+        )));
+    }
     let settings = DesignSettings {
         situation: situation.clone(),
+        more,
+        design_family,
         criterion: criterion.clone(),
         noise_seeds: a.noise_seeds,
         max_gains: max,

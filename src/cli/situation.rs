@@ -123,7 +123,7 @@ impl PlantCommand for ListArgs {
 
 /// The first `count` situations of `family` (read from `path`), refused when the family is of
 /// another plant than `plant`.
-pub(super) fn draw_family<S: Catalogue>(
+pub(crate) fn draw_family<S: Catalogue>(
     plant: &PlantId,
     scenario: &S,
     family: &Family,

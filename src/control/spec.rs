@@ -489,6 +489,82 @@ impl ControllerSpec {
     pub fn design_seeds(&self) -> Result<Vec<u64>, SeedsError> {
         design_seeds_in(&self.files())
     }
+
+    /// The design families whose draws the design steps behind this controller saw, as their
+    /// files record them (`design_family`, in a JSON file's provenance, a KB's teaching-signal
+    /// metadata or a CSV's `# design_family:` line; DESIGN §3.2).
+    pub fn design_families(&self) -> Result<Vec<DesignDraws>, SeedsError> {
+        design_families_in(&self.files())
+    }
+}
+
+/// What a design records of the design family it was made on, and what a report reads back:
+/// the family's name, seed and the digest of its distribution, and how many draws it took.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DesignDraws {
+    pub name: String,
+    pub seed: u64,
+    /// FNV-1a (64-bit, hex) of the distribution (plant, base, seed and draws as the family
+    /// states them): the same family under another name is still it.
+    pub digest: String,
+    pub count: usize,
+}
+
+/// The key under which a file records the design family its design drew on.
+pub const FAMILY_KEY: &str = "design_family";
+
+/// The design families the files record (see [`ControllerSpec::design_families`]), without
+/// repeats.
+pub fn design_families_in(files: &[PathBuf]) -> Result<Vec<DesignDraws>, SeedsError> {
+    let mut out = Vec::new();
+    for f in files {
+        if crate::shipped::get(f).is_none() && !f.exists() {
+            continue;
+        }
+        let text = read_text(f)?;
+        let mut found = Vec::new();
+        if f.extension().is_some_and(|e| e.eq_ignore_ascii_case("json")) {
+            let v = serde_json::from_str::<serde_json::Value>(&text)
+                .map_err(|e| SeedsError::NotJson { file: f.clone(), message: e.to_string() })?;
+            collect_key(&v, FAMILY_KEY, &mut found);
+        } else {
+            for line in text.lines() {
+                let Some((key, value)) = line.strip_prefix('#').and_then(|l| l.split_once(':')) else { continue };
+                if key.trim() == FAMILY_KEY {
+                    found.push(serde_json::Value::String(value.trim().to_string()));
+                }
+            }
+        }
+        for v in found {
+            let bad = || SeedsError::NotSeeds { file: f.clone(), key: FAMILY_KEY.into(), found: v.to_string() };
+            let v = match &v {
+                serde_json::Value::String(s) => serde_json::from_str::<serde_json::Value>(s).map_err(|_| bad())?,
+                other => other.clone(),
+            };
+            let d: DesignDraws = serde_json::from_value(v.clone()).map_err(|_| bad())?;
+            if !out.contains(&d) {
+                out.push(d);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Every value under `key` anywhere in `v`.
+fn collect_key(v: &serde_json::Value, key: &str, out: &mut Vec<serde_json::Value>) {
+    match v {
+        serde_json::Value::Object(map) => {
+            for (k, x) in map {
+                if k == key {
+                    out.push(x.clone());
+                } else {
+                    collect_key(x, key, out);
+                }
+            }
+        }
+        serde_json::Value::Array(a) => a.iter().for_each(|x| collect_key(x, key, out)),
+        _ => {}
+    }
 }
 
 /// A file whose record of design seeds cannot be read.

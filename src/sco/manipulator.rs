@@ -68,6 +68,10 @@ pub fn model_starts(situation: &ManipulatorSituation) -> Vec<Vec<Gains>> {
 pub struct DesignSettings {
     /// The design situation (never a test situation: the caller checks its role).
     pub situation: ManipulatorSituation,
+    /// More design situations every stage judges on beside it (a design family's draws).
+    pub more: Vec<ManipulatorSituation>,
+    /// The design family `more` was drawn from, recorded in every file's provenance.
+    pub design_family: Option<crate::control::spec::DesignDraws>,
     pub criterion: Criterion<ManipulatorMetrics>,
     /// Every candidate is judged on noise seeds 1..=`noise_seeds`.
     pub noise_seeds: u64,
@@ -176,6 +180,7 @@ pub fn design(
         .map_err(|e| DesignError::Create { path: out.to_path_buf(), message: e.to_string() })?;
 
     let (situation, criterion) = (&settings.situation, &settings.criterion);
+    let situations: Vec<ManipulatorSituation> = std::iter::once(situation).chain(&settings.more).cloned().collect();
     let seeds: Vec<u64> = (1..=settings.noise_seeds).collect();
     let run_ga = |observer: &mut dyn FnMut(&str, usize) -> Box<dyn super::Observer>,
                   name: &str,
@@ -199,6 +204,11 @@ pub fn design(
         "noise_seeds": seeds,
         "seed": settings.seed,
     });
+    let mut common = common;
+    if !settings.more.is_empty() {
+        common["situations"] = json!(situations.iter().map(|s| s.name.as_str()).collect::<Vec<_>>());
+    }
+    super::pid::with_family(&mut common, settings.design_family.as_ref());
     let with = |extra: Value| {
         let mut p = common.clone();
         if let (Some(o), Some(e)) = (p.as_object_mut(), extra.as_object()) {
@@ -211,7 +221,7 @@ pub fn design(
     // 1. Per-joint GA-PID.
     let pid = PidTuning::new(
         ManipulatorLoop::default(),
-        vec![situation.clone()],
+        situations.clone(),
         criterion.clone(),
         seeds.clone(),
         settings.max_gains,
@@ -238,7 +248,7 @@ pub fn design(
     // 2. The teaching signals, from the GA-PID in every segment.
     let teach = Teaching::new(
         ManipulatorLoop::default(),
-        vec![situation.clone()],
+        situations.clone(),
         criterion.clone(),
         seeds.clone(),
         Coding::Time { segments: settings.segments },
@@ -250,6 +260,7 @@ pub fn design(
         run_ga(observer, "arm-teach", "arm teaching", &teach, &ga_config(g_teach, 1), &[teach.constant(&pid_gains)])?;
     let mut written = Vec::new();
     let about = SignalProvenance {
+        design_family: settings.design_family.as_ref(),
         plant: "manipulator",
         start_from: None,
         seed: settings.seed,
@@ -309,7 +320,7 @@ pub fn design(
     let qfi = QfiTuning::new(
         ManipulatorLoop::default(),
         refs,
-        vec![situation.clone()],
+        situations.clone(),
         criterion.clone(),
         seeds.clone(),
         None,

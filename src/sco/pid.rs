@@ -102,6 +102,8 @@ pub struct PidDesign<'a> {
     /// parameter's variants kept to (recorded only with variants).
     pub variants: &'a [String],
     pub variant_band: f64,
+    /// The design family whose first draws were among the design situations.
+    pub design_family: Option<&'a crate::control::spec::DesignDraws>,
 }
 
 impl PidDesign<'_> {
@@ -133,7 +135,16 @@ impl PidDesign<'_> {
             "history": result.state.history.iter().map(|g| serde_json::json!([g.generation, g.best, g.mean])).collect::<Vec<_>>(),
         });
         with_variants(&mut p, self.variants, self.variant_band);
+        with_family(&mut p, self.design_family);
         p
+    }
+}
+
+/// Records the design family a design drew on in its provenance `p` (`design_family`: name,
+/// seed, digest and count; nothing without one, so other designs keep their bytes).
+pub fn with_family(p: &mut serde_json::Value, family: Option<&crate::control::spec::DesignDraws>) {
+    if let Some(f) = family {
+        p[crate::control::spec::FAMILY_KEY] = serde_json::to_value(f).unwrap_or_default();
     }
 }
 

@@ -72,6 +72,8 @@ pub struct QfiDesign<'a> {
     pub variant_band: f64,
     /// The low-pass time constants the GA chose among (recorded when not the paper's `[0]`).
     pub gain_filters: &'a [f64],
+    /// The design family whose first draws were among the design situations.
+    pub design_family: Option<&'a crate::control::spec::DesignDraws>,
 }
 
 impl QfiDesign<'_> {
@@ -101,6 +103,7 @@ impl QfiDesign<'_> {
         if !paper_gate_filter(self.gain_filters) {
             p["gain_filters_s"] = serde_json::json!(self.gain_filters);
         }
+        super::pid::with_family(&mut p, self.design_family);
         p
     }
 }

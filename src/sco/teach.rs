@@ -255,6 +255,9 @@ impl<S: Design> Teaching<S> {
         if !about.variant_keys.is_empty() {
             meta.push(("variant_keys".into(), about.variant_keys.join(" ")));
         }
+        if let Some(f) = about.design_family {
+            meta.push((crate::control::spec::FAMILY_KEY.into(), serde_json::to_string(f).unwrap_or_default()));
+        }
         meta.push(("max_gains".into(), self.max.map(fmt_scalar).join(",")));
         if !self.core.is_default() {
             meta.push((crate::control::teaching::CORE_KEY.into(), self.core.items().join(",")));
@@ -276,6 +279,8 @@ pub struct SignalProvenance<'a> {
     pub generations: usize,
     /// The `--variants` specs the situations were made from.
     pub variant_keys: &'a [String],
+    /// The design family whose first draws were among the design situations.
+    pub design_family: Option<&'a crate::control::spec::DesignDraws>,
 }
 
 impl<S: Design + std::fmt::Debug> Fitness for Teaching<S>

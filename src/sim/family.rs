@@ -29,9 +29,11 @@
 //!   own fields).
 //!
 //! Drawn numbers keep four significant digits. Situation k (from 1) is named `NAME#k`, has the
-//! role `contingency` (no design step may use it) and a description of what was drawn. One RNG
-//! seeded with the family's seed draws the situations in order, so the first N of a larger
-//! draw are the N of a smaller one.
+//! family's role — `contingency` (the default: a test family, no design step may use it) or
+//! `design` (`"role": "design"`: a design family, whose draws a design step takes with
+//! `--design-family`, and which a report refuses to test on) — and a description of what was
+//! drawn. One RNG seeded with the family's seed draws the situations in order, so the first N of
+//! a larger draw are the N of a smaller one.
 
 use std::path::Path;
 
@@ -61,8 +63,12 @@ pub struct Family {
     pub base: String,
     pub seed: u64,
     pub description: String,
+    /// `contingency` (a test family, the default) or `design` (a design family).
+    pub role: super::Role,
     pub draws: Vec<Draw>,
 }
+
+pub use crate::control::spec::DesignDraws;
 
 /// One step of a draw.
 #[derive(Debug, Clone, PartialEq)]
@@ -127,10 +133,12 @@ impl Family {
     pub fn from_json(doc: &Value) -> Result<Family, FamilyError> {
         let o = doc.as_object().ok_or_else(|| shape("the file", "a JSON object"))?;
         for k in o.keys() {
-            if !["format", "version", "name", "plant", "base", "seed", "description", "draws"].contains(&k.as_str()) {
+            if !["format", "version", "name", "plant", "base", "seed", "description", "role", "draws"]
+                .contains(&k.as_str())
+            {
                 return Err(shape(
                     k.clone(),
-                    "one of format, version, name, plant, base, seed, description, draws (an unknown key)",
+                    "one of format, version, name, plant, base, seed, description, role, draws (an unknown key)",
                 ));
             }
         }
@@ -152,9 +160,41 @@ impl Family {
             None => String::new(),
             Some(_) => text("description")?,
         };
+        let role = match o.get("role") {
+            None => super::Role::Contingency,
+            Some(_) => match text("role")?.as_str() {
+                "design" => super::Role::Design,
+                "contingency" => super::Role::Contingency,
+                _ => {
+                    return Err(shape(
+                        "role",
+                        "\"design\" (a design family) or \"contingency\" (a test family, the default)",
+                    ));
+                }
+            },
+        };
         let mut count = 0;
         let draws = draws(o.get("draws").ok_or_else(|| shape("draws", "a list of draws"))?, "draws", &mut count)?;
-        Ok(Family { name, plant: text("plant")?, base: text("base")?, seed, description, draws })
+        Ok(Family { name, plant: text("plant")?, base: text("base")?, seed, description, role, draws })
+    }
+
+    /// The digest of the distribution: plant, base (its file name), seed and draws.
+    pub fn digest(&self) -> String {
+        let base = Path::new(&self.base).file_name().map_or(self.base.clone(), |n| n.to_string_lossy().into_owned());
+        let mut h = crate::hash::Fnv1a64::default();
+        h.write(format!("{}|{}|{}|{:?}", self.plant, base, self.seed, self.draws).as_bytes());
+        h.hex()
+    }
+
+    /// What a design on its first `count` draws records.
+    pub fn design_draws(&self, count: usize) -> DesignDraws {
+        DesignDraws { name: self.name.clone(), seed: self.seed, digest: self.digest(), count }
+    }
+
+    /// Whether `d` records a design on this family (the same name and seed, or the same
+    /// distribution).
+    pub fn designed(&self, d: &DesignDraws) -> bool {
+        (d.name == self.name && d.seed == self.seed) || d.digest == self.digest()
     }
 
     /// Situations 1..=`count` of the family in `scenario`'s plant. Every branch of every
@@ -182,8 +222,7 @@ impl Family {
                 self.base,
                 if drawn.is_empty() { "nothing changed".to_string() } else { drawn.join(", ") }
             );
-            for kv in
-                [format!("name={}#{k}", self.name), "role=contingency".to_string(), format!("description={about}")]
+            for kv in [format!("name={}#{k}", self.name), format!("role={}", self.role), format!("description={about}")]
             {
                 S::set(&mut s, &kv)
                     .map_err(|source| FamilyError::Set { at: format!("situation {k}"), source: Box::new(source) })?;

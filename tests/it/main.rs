@@ -10,6 +10,7 @@ mod cli_sco;
 mod cli_sim;
 mod closed_sets;
 mod codec;
+mod design_family;
 mod design_refs;
 mod export_c;
 mod families;

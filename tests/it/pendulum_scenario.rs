@@ -244,7 +244,14 @@ fn a_plant_that_records_no_trace_is_refused_a_teaching_signal_not_given_an_empty
     )
     .unwrap();
     let x = teach.constant(&[Gains { kp: 10.0, kd: 1.0, ki: 0.0 }]);
-    let about = SignalProvenance { plant: "pendulum", start_from: None, seed: 1, generations: 0, variant_keys: &[] };
+    let about = SignalProvenance {
+        plant: "pendulum",
+        start_from: None,
+        seed: 1,
+        generations: 0,
+        variant_keys: &[],
+        design_family: None,
+    };
     let err = teach.signal(&x, 0.0, &about).unwrap_err();
     assert_eq!(err, SignalError::NoTrace { plant: "pendulum".into() });
     assert_eq!(err.to_string(), "pendulum: its runs record no trace, so they give no teaching signal");
