@@ -100,6 +100,15 @@ pub struct QfiArgs {
     /// not the sensor noise that reaches them through the FCs. Default: none (the paper's gate).
     #[arg(long, value_name = "TAU,…", value_delimiter = ',')]
     pub gain_filters: Vec<f64>,
+    /// Hold the fused gains near this fixed PID's (a gains file, e.g. the GA-PID designed on
+    /// the same situations): each within a relative band δ the GA chooses in [0, --delta-max]
+    /// per gain — qfi's extension, not the paper's. δ = 0 is exactly that PID, and the GA starts
+    /// from it too, so the design can always fall back to the gains that hold.
+    #[arg(long, value_name = "GAINS.json")]
+    pub anchor: Option<PathBuf>,
+    /// With --anchor: the widest band the GA may choose (a fraction of each gain).
+    #[arg(long, default_value_t = 0.5, requires = "anchor")]
+    pub delta_max: f64,
     #[command(flatten)]
     pub ga: GaArgs,
     /// Write the gate config here (atomically); for one loop its provenance goes beside it
@@ -810,7 +819,8 @@ impl PlantCommand for QfiArgs {
         if a.max_lag < 1 {
             return Err(CliError::bad("--max-lag: expected at least 1"));
         }
-        let (kbs, fc_core) = match S::drives(&situations[0]) {
+        let drives = S::drives(&situations[0]);
+        let (kbs, fc_core) = match drives {
             qfi::control::Drives::Loop => {
                 let (kbs, cores) = qfi::control::spec::read_fcs_with_cores(&a.kbs)?;
                 let core =
@@ -835,7 +845,7 @@ impl PlantCommand for QfiArgs {
                 "--gain-filters: expected time constants in [0, {MAX_GAIN_FILTER_S}] s, found {bad}"
             )));
         }
-        let problem = QfiTuning::new(
+        let mut problem = QfiTuning::new(
             scenario,
             refs,
             situations,
@@ -847,9 +857,34 @@ impl PlantCommand for QfiArgs {
         )
         .with_gain_filters(a.gain_filters.clone())
         .with_core(core);
+        let anchor = match &a.anchor {
+            None => None,
+            Some(path) => {
+                if !(a.delta_max.is_finite() && (0.0..=qfi::gate::MAX_ANCHOR_DELTA).contains(&a.delta_max)) {
+                    return Err(CliError::bad(format!(
+                        "--delta-max: expected a fraction in [0, {}], found {}",
+                        qfi::gate::MAX_ANCHOR_DELTA,
+                        a.delta_max
+                    )));
+                }
+                let spec = qfi::control::ControllerSpec::load(&format!("pid:{}", path.display()), drives)
+                    .map_err(|e| CliError::bad(format!("--anchor: {e}")))?;
+                let qfi::control::ControllerSpec::Pid { gains, core: pid_core, .. } = spec else { unreachable!() };
+                if pid_core != core {
+                    return Err(CliError::bad(format!(
+                        "--anchor {}: its PID runs the core `{pid_core}`, the QFI controller `{core}`: at δ = 0 the QFI would not be that PID (state the same core: --pid, or the gains file's)",
+                        path.display()
+                    )));
+                }
+                problem = problem.with_anchor(gains.clone(), a.delta_max);
+                Some((path.display().to_string(), gains))
+            }
+        };
         // Every correlation the GA may pick must fit the KBs.
         for (i, _) in CORRELATIONS.iter().enumerate().filter(|(_, c)| correlation.is_none_or(|f| f == **c)) {
-            let probe = problem.config(&[0.0, i as f64, 1.0, 0.0, 1.0, 1.0, 1.0, 0.0]);
+            let mut x = vec![0.0, i as f64, 1.0, 0.0, 1.0, 1.0, 1.0];
+            x.resize(qfi::sco::Fitness::genes(&problem).len(), 0.0);
+            let probe = problem.config(&x);
             S::check_qfi(&probe, kbs.len(), ts).map_err(|e| {
                 let fix = if correlation.is_none() { " (a --correlation that fits them fixes it)" } else { "" };
                 CliError::bad(format!("--kbs: {e}{fix}"))
@@ -878,6 +913,7 @@ impl PlantCommand for QfiArgs {
                 variant_band: a.variant_band,
                 gain_filters: problem.gain_filters(),
                 design_family: family.as_ref(),
+                anchor: anchor.as_ref().map(|(file, gains)| (file.as_str(), gains.as_slice(), a.delta_max)),
             };
             let (file, beside) = S::qfi_file(&best, about.provenance(&criterion, &noise, &result));
             emit(Some(out), &file)?;

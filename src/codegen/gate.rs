@@ -281,6 +281,24 @@ pub fn export(
             lit(a)
         );
     }
+    if let Some(a) = &config.anchor {
+        let bands = a.bands();
+        let _ = writeln!(
+            c,
+            "    /* qfi's extension: the gains held to their bands around the fixed PID's (delta {:?}); one not finite is the PID's. */",
+            a.delta_max
+        );
+        let _ = writeln!(
+            c,
+            "    {{\n        static const q_real band[3][2] = {{{}}};\n        static const q_real pid[3] = {{{}}};",
+            bands.iter().map(|(lo, hi)| format!("{{{}, {}}}", lit(*lo), lit(*hi))).collect::<Vec<_>>().join(", "),
+            a.gains.iter().map(|&k| lit(k)).collect::<Vec<_>>().join(", ")
+        );
+        let _ = writeln!(
+            c,
+            "        for (g = 0; g < 3; g++)\n            gains[g] = !isfinite(gains[g]) ? pid[g] : (gains[g] < band[g][0] ? band[g][0] : (gains[g] > band[g][1] ? band[g][1] : gains[g]));\n    }}"
+        );
+    }
     let _ = writeln!(c, "    s->kp = (double)gains[0];\n    s->kd = (double)gains[1];\n    s->ki = (double)gains[2];");
     let _ = writeln!(c, "    /* The PID: a NaN command applies no force. */");
     super::command(&mut c, real, u_max, core, "gains[0] * e + gains[1] * de + gains[2] * ie", "gains[2]");

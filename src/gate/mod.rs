@@ -90,6 +90,10 @@ pub enum GateError {
     Scaling,
     #[error("gain_filter_s: expected a time constant in [0, {MAX_GAIN_FILTER_S}] s, found {0}")]
     GainFilter(f64),
+    #[error(
+        "anchor: expected finite gains and each delta_max in [0, {MAX_ANCHOR_DELTA}], found gains {gains:?}, delta_max {delta_max:?}"
+    )]
+    Anchor { gains: [f64; 3], delta_max: [f64; 3] },
     #[error("ts: expected a sample period in (0, {max}] s, found {0:?}", max = crate::limits::MAX_SAMPLE_PERIOD_S)]
     SamplePeriod(f64),
     /// A correlation over time whose Δt is under half a sample: it would read each sample
@@ -179,6 +183,43 @@ pub struct GateConfig {
     /// the arm file's instead.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pid: Option<crate::pid_core::PidCore>,
+    /// qfi's extension, absent by default (the paper's gate): the fused gains as a bounded
+    /// correction of a fixed PID's, so that a design can always fall back to the gains that
+    /// hold (DESIGN §7, step 9).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub anchor: Option<Anchor>,
+}
+
+/// A fixed PID the fused gains stay near: each output gain `k` is held to the band
+/// `[k_g·(1 − δ_g), k_g·(1 + δ_g)]` around the PID's gain `k_g` (a gain that is not finite
+/// becomes `k_g`), after the low-pass. `δ = 0` is exactly that PID; the GA of `sco qfi
+/// --anchor` chooses `δ`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Anchor {
+    /// The fixed PID's gains (kp, kd, ki).
+    pub gains: [f64; 3],
+    /// Each gain's largest relative correction δ, in [0, MAX_ANCHOR_DELTA].
+    pub delta_max: [f64; 3],
+}
+
+/// The widest relative band an anchor allows (δ ≤ 10: the gain within [−9, 11]·k_g).
+pub const MAX_ANCHOR_DELTA: f64 = 10.0;
+
+impl Anchor {
+    /// Each gain's band `[lo, hi]`.
+    pub fn bands(&self) -> [(f64, f64); 3] {
+        std::array::from_fn(|g| {
+            let (a, b) = (self.gains[g] * (1.0 - self.delta_max[g]), self.gains[g] * (1.0 + self.delta_max[g]));
+            (a.min(b), a.max(b))
+        })
+    }
+
+    /// `k` held to the bands (a non-finite gain to the PID's).
+    #[inline]
+    pub fn hold(&self, bands: &[(f64, f64); 3], k: [f64; 3]) -> [f64; 3] {
+        std::array::from_fn(|g| if k[g].is_finite() { k[g].clamp(bands[g].0, bands[g].1) } else { self.gains[g] })
+    }
 }
 
 fn is_zero(v: &f64) -> bool {
@@ -205,6 +246,7 @@ impl GateConfig {
             seed: 1,
             gain_filter_s: 0.0,
             pid: None,
+            anchor: None,
         }
     }
 
@@ -258,6 +300,12 @@ impl GateConfig {
         if !(self.gain_filter_s.is_finite() && (0.0..=MAX_GAIN_FILTER_S).contains(&self.gain_filter_s)) {
             return Err(GateError::GainFilter(self.gain_filter_s));
         }
+        if let Some(a) = &self.anchor
+            && !(a.gains.iter().all(|k| k.is_finite())
+                && a.delta_max.iter().all(|d| (0.0..=MAX_ANCHOR_DELTA).contains(d)))
+        {
+            return Err(GateError::Anchor { gains: a.gains, delta_max: a.delta_max });
+        }
         Ok(())
     }
 
@@ -302,6 +350,8 @@ pub struct Gate {
     /// gains it holds (`None` until the first fusion).
     filter: Option<f64>,
     filtered: Option<[f64; 3]>,
+    /// The anchor's bands, when the config has one.
+    bands: Option<[(f64, f64); 3]>,
     /// Per gain, per FC: the past normalised gains, newest last.
     history: [Vec<History>; 3],
     rng: StdRng,
@@ -334,6 +384,7 @@ impl Gate {
             lag,
             filter,
             filtered: None,
+            bands: config.anchor.as_ref().map(Anchor::bands),
             history,
             rng,
             last_qubits: (0, 0),
@@ -354,14 +405,19 @@ impl Gate {
         self.filtered = None;
     }
 
-    /// The fused gains through the low-pass, when the config has one.
+    /// The fused gains through the low-pass, when the config has one, then held to the
+    /// anchor's bands, when it has one (the low-pass goes on from the gains held).
     fn smooth(&mut self, out: [f64; 3]) -> [f64; 3] {
-        let Some(a) = self.filter else { return out };
-        let k = match self.filtered {
-            Some(prev) => [0, 1, 2].map(|g| prev[g] + a * (out[g] - prev[g])),
-            None => out,
+        let mut k = match (self.filter, self.filtered) {
+            (Some(a), Some(prev)) => [0, 1, 2].map(|g| prev[g] + a * (out[g] - prev[g])),
+            _ => out,
         };
-        self.filtered = Some(k);
+        if let (Some(a), Some(bands)) = (&self.config.anchor, &self.bands) {
+            k = a.hold(bands, k);
+        }
+        if self.filter.is_some() {
+            self.filtered = Some(k);
+        }
         k
     }
 

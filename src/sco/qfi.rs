@@ -46,6 +46,7 @@ pub fn gate_options(x: &[f64], ts: f64, correlation: Option<Correlation>, decodi
         seed: 1,
         gain_filter_s: 0.0,
         pid: None,
+        anchor: None,
     }
 }
 
@@ -74,6 +75,9 @@ pub struct QfiDesign<'a> {
     pub gain_filters: &'a [f64],
     /// The design family whose first draws were among the design situations.
     pub design_family: Option<&'a crate::control::spec::DesignDraws>,
+    /// The fixed PID the fused gains were held near (its file and gains) and the widest band
+    /// the GA could choose.
+    pub anchor: Option<(&'a str, &'a [crate::control::Gains], f64)>,
 }
 
 impl QfiDesign<'_> {
@@ -104,6 +108,9 @@ impl QfiDesign<'_> {
             p["gain_filters_s"] = serde_json::json!(self.gain_filters);
         }
         super::pid::with_family(&mut p, self.design_family);
+        if let Some((file, gains, max)) = self.anchor {
+            p["anchor"] = serde_json::json!({"file": file, "gains": gains, "max_delta": max});
+        }
         p
     }
 }
@@ -126,6 +133,9 @@ pub struct QfiTuning<'e, S: QfiScenario = BalanceLoop> {
     /// The PID core the QFI controller runs with (DESIGN §4.2), written into its settings
     /// (`pid`) when it is not the default.
     pub core: crate::control::PidCore,
+    /// The fixed PID (per joint) the fused gains are held near, and the largest δ the GA may
+    /// choose for each gain (qfi's extension; `None`: the paper's gate).
+    anchor: Option<(Vec<crate::control::Gains>, f64)>,
     genes: Vec<Gene>,
 }
 
@@ -154,8 +164,29 @@ impl<'e, S: QfiScenario> QfiTuning<'e, S> {
             decodings,
             gain_filters: vec![0.0],
             core: crate::control::PidCore::default(),
+            anchor: None,
             genes,
         }
+    }
+
+    /// Holds the fused gains near the fixed PID `gains` (one per joint): three more genes, the
+    /// relative bands δ of kp, kd, ki in `[0, max_delta]` (qfi's extension). δ = 0 is exactly
+    /// that PID, and [`QfiTuning::starts`] includes it, so the design is never worse than the
+    /// PID on its own criterion.
+    pub fn with_anchor(mut self, gains: Vec<crate::control::Gains>, max_delta: f64) -> Self {
+        if self.anchor.is_none() {
+            self.genes.extend([Gene::Real { lo: 0.0, hi: max_delta }; 3]);
+        } else {
+            let n = self.genes.len();
+            self.genes[n - 3..].fill(Gene::Real { lo: 0.0, hi: max_delta });
+        }
+        self.anchor = Some((gains, max_delta));
+        self
+    }
+
+    /// The anchor's genes' place in a genome (after the options, the scaling and the filter's).
+    fn anchor_genes(&self) -> Option<usize> {
+        self.anchor.as_ref().map(|_| self.genes.len() - 3)
     }
 
     /// The controller runs with `core`.
@@ -170,11 +201,13 @@ impl<'e, S: QfiScenario> QfiTuning<'e, S> {
         if filters.is_empty() {
             return self;
         }
+        // The filter's gene is the eighth, after the options and the scaling (before an
+        // anchor's).
         if self.gain_filters.len() > 1 {
-            self.genes.pop();
+            self.genes.remove(7);
         }
         if filters.len() > 1 {
-            self.genes.push(Gene::Int { lo: 0, hi: filters.len() as i64 - 1 });
+            self.genes.insert(7, Gene::Int { lo: 0, hi: filters.len() as i64 - 1 });
         }
         self.gain_filters = filters;
         self
@@ -190,13 +223,24 @@ impl<'e, S: QfiScenario> QfiTuning<'e, S> {
     pub fn starts(&self) -> Vec<Vec<f64>> {
         let q = S::scaling(&self.kbs).defaults;
         let filter = self.gain_filters.len() > 1;
-        (0..CORRELATIONS.len())
+        let mut starts: Vec<Vec<f64>> = (0..CORRELATIONS.len())
             .map(|c| {
                 let mut x = vec![0.0, c as f64, 10.0, 0.0, q[0], q[1], q[2]];
                 x.extend(filter.then_some(0.0));
                 x
             })
-            .collect()
+            .collect();
+        if let Some((_, max)) = &self.anchor {
+            // Each default with the widest band, and one at δ = 0: the anchor's PID itself.
+            for x in &mut starts {
+                x.extend([*max; 3]);
+            }
+            let mut pid = starts[0].clone();
+            let n = pid.len();
+            pid[n - 3..].fill(0.0);
+            starts.push(pid);
+        }
+        starts
     }
 
     /// The settings a genome encodes.
@@ -208,7 +252,11 @@ impl<'e, S: QfiScenario> QfiTuning<'e, S> {
             many => many[(x[7] as usize).min(many.len() - 1)],
         };
         options.pid = (!self.core.is_default()).then_some(self.core);
-        S::qfi_config(&self.kbs, options, [x[4], x[5], x[6]])
+        let config = S::qfi_config(&self.kbs, options, [x[4], x[5], x[6]]);
+        match (&self.anchor, self.anchor_genes()) {
+            (Some((gains, _)), Some(at)) => S::anchored(config, gains, [x[at], x[at + 1], x[at + 2]]),
+            _ => config,
+        }
     }
 
     /// Mean criterion over situations × seeds (failures penalised).
@@ -231,11 +279,14 @@ where
     }
 
     fn fingerprint(&self) -> String {
-        let filters = if paper_gate_filter(&self.gain_filters) {
+        let mut filters = if paper_gate_filter(&self.gain_filters) {
             String::new()
         } else {
             format!(" gain_filters={:?}", self.gain_filters)
         };
+        if let Some((gains, max)) = &self.anchor {
+            filters += &format!(" anchor={gains:?} max_delta={max}");
+        }
         format!(
             "qfi-tuning {:?} kbs={} situations={:?} criterion={} seeds={:?} correlation={:?} decodings={:?} genes={:?}{filters}",
             self.scenario,

@@ -708,6 +708,14 @@ impl QfiScenario for ManipulatorLoop {
         config
     }
 
+    fn anchored(mut config: ManipulatorQfiConfig, gains: &[Gains], delta: [f64; 3]) -> ManipulatorQfiConfig {
+        // Link i's gate drives joint i: its anchor is joint i's PID.
+        for (link, g) in config.links.iter_mut().zip(gains) {
+            link.anchor = Some(crate::gate::Anchor { gains: [g.kp, g.kd, g.ki], delta_max: delta });
+        }
+        config
+    }
+
     fn check_qfi(config: &ManipulatorQfiConfig, kbs: usize, ts: f64) -> Result<(), ControllerError> {
         config.check(kbs, ts)
     }

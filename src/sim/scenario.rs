@@ -145,6 +145,10 @@ pub trait QfiScenario: Design {
     /// The settings of the options `base` with the scaling genes `q`.
     fn qfi_config(kbs: &[&Engine], base: GateConfig, q: [f64; 3]) -> Self::Config;
 
+    /// The settings with their fused gains held within `delta` (relative, per gain) of the
+    /// fixed PID `gains` (one per joint; [`crate::gate::Anchor`]).
+    fn anchored(config: Self::Config, gains: &[Gains], delta: [f64; 3]) -> Self::Config;
+
     /// Whether `config` fits `kbs` FCs sampled every `ts` (the correlation's FC count, the
     /// qubits, Δt), checked before a design runs.
     fn check_qfi(config: &Self::Config, kbs: usize, ts: f64) -> Result<(), ControllerError>;
@@ -184,6 +188,11 @@ impl<S: OneGate> QfiScenario for S {
 
     fn qfi_config(kbs: &[&Engine], base: GateConfig, q: [f64; 3]) -> GateConfig {
         GateConfig { ranges: crate::control::qfi::output_ranges(kbs), q, ..base }
+    }
+
+    fn anchored(config: GateConfig, gains: &[Gains], delta: [f64; 3]) -> GateConfig {
+        let Some(g) = gains.first() else { return config };
+        GateConfig { anchor: Some(crate::gate::Anchor { gains: [g.kp, g.kd, g.ki], delta_max: delta }), ..config }
     }
 
     fn check_qfi(config: &GateConfig, kbs: usize, ts: f64) -> Result<(), ControllerError> {

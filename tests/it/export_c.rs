@@ -299,6 +299,12 @@ fn the_generated_qfi_controller_steps_as_the_librarys() {
         std::fs::write(&p, v.to_string()).unwrap();
         configs.push((tag.to_string(), p));
     }
+    // The anchor (qfi's extension): the gains held to a band around a fixed PID's, a NaN to it.
+    let mut v = base.clone();
+    v["anchor"] = serde_json::json!({"gains": [150.0, 20.0, 5.0], "delta_max": [0.3, 0.1, 0.5]});
+    let p = dir.join("shipped-anchored.json");
+    std::fs::write(&p, v.to_string()).unwrap();
+    configs.push(("shipped-anchored".to_string(), p));
     let mut outputs = std::collections::BTreeMap::new();
     for (tag, config) in &configs {
         let (c, rust) = controller_outputs(config, &ys, tag);
@@ -315,7 +321,7 @@ fn the_generated_qfi_controller_steps_as_the_librarys() {
         outputs.insert(tag.clone(), rust);
     }
     // The anti-windups act: the commands leave the shipped controller's where it saturated.
-    for tag in ["shipped-conditional-integration", "shipped-back-calculation"] {
+    for tag in ["shipped-conditional-integration", "shipped-back-calculation", "shipped-anchored"] {
         let differ = outputs[tag].iter().zip(&outputs["shipped"]).filter(|(a, b)| a[0] != b[0]).count();
         assert!(differ > 100, "{tag}: {differ} samples differ from the shipped controller's");
     }

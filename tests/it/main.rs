@@ -4,6 +4,7 @@
 
 mod common;
 
+mod anchored_gate;
 mod cli;
 mod cli_manipulator;
 mod cli_sco;

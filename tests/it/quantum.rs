@@ -106,6 +106,7 @@ fn config(correlation: Correlation, decoding: Decoding) -> GateConfig {
         seed: 1,
         gain_filter_s: 0.0,
         pid: None,
+        anchor: None,
     }
 }
 
