@@ -73,6 +73,7 @@ fn arm_design(c: &mut Criterion) {
         max_lag: 20,
         seed: 1,
         core: Default::default(),
+        anchor: None,
     };
     let dir = tempfile::tempdir().expect("a temporary directory");
     c.bench_function("design/sco_arm_short", |b| {

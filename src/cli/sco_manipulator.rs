@@ -73,6 +73,11 @@ pub struct ManipulatorArgs {
     /// back-calculation), tt (s) and derivative (error or measurement).
     #[arg(long = "pid", value_name = "KEY=VALUE,…", value_delimiter = ',')]
     pub pid: Vec<String>,
+    /// Hold each link's fused gains near its joint's GA-PID of stage 1, within a band δ the
+    /// QFI GA chooses in [0, D] per gain (qfi's anchor; δ = 0 is that PID, and the GA starts
+    /// from it too).
+    #[arg(long, value_name = "D")]
+    pub anchor_delta_max: Option<f64>,
     #[arg(long)]
     pub quiet: bool,
     /// Print one JSON object.
@@ -138,6 +143,15 @@ pub fn run(a: ManipulatorArgs) -> Result<(), CliError> {
         max_lag: a.max_lag,
         seed: a.seed,
         core: super::sco::core_over(Default::default(), &a.pid)?,
+        anchor: match a.anchor_delta_max {
+            Some(d) if !(d.is_finite() && (0.0..=qfi::gate::MAX_ANCHOR_DELTA).contains(&d)) => {
+                return Err(CliError::bad(format!(
+                    "--anchor-delta-max: expected a fraction in [0, {}], found {d}",
+                    qfi::gate::MAX_ANCHOR_DELTA
+                )));
+            }
+            d => d,
+        },
     };
     let interrupt = interrupt_flag();
     let control = |name: &str| RunControl {

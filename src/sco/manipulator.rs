@@ -91,6 +91,9 @@ pub struct DesignSettings {
     /// The PID core of every joint in every stage (DESIGN §4.2), written into the files when
     /// it is not the default.
     pub core: crate::control::PidCore,
+    /// Hold each link's fused gains near stage 1's GA-PID of its joint, within a band δ the QFI
+    /// GA chooses in `[0, this]` (qfi's anchor, DESIGN §7 step 9); `None`: the paper's gate.
+    pub anchor: Option<f64>,
 }
 
 /// Why [`design`] stopped short.
@@ -328,11 +331,26 @@ pub fn design(
         &DECODINGS,
     )
     .with_core(settings.core);
+    let qfi = match settings.anchor {
+        Some(max) => qfi.with_anchor(pid_gains.clone(), max),
+        None => qfi,
+    };
     let r_qfi = run_ga(observer, "arm-qfi", "arm QFI", &qfi, &ga_config(g_qfi, 2), &qfi.starts())?;
     let config = qfi.config(&r_qfi.best);
+    let mut extra = json!({});
+    if let Some(max) = settings.anchor {
+        extra["anchor"] = json!({"to": "arm-pid.json", "max_delta": max});
+    }
+    let with_anchor = |v: Value| {
+        let mut p = with(v);
+        if let (Some(o), Some(e)) = (p.as_object_mut(), extra.as_object()) {
+            o.extend(e.clone());
+        }
+        p
+    };
     write(
         &out.join("arm-qfi.json"),
-        &config.to_file(with(json!({
+        &config.to_file(with_anchor(json!({
             "method": "GA over the QFI gate settings of every link: encoding, correlation, dt, decoding, Q multipliers (qfi sco arm, stage 4)",
             "fitness": r_qfi.state.best_fitness,
             "multipliers": &r_qfi.best[4..7],

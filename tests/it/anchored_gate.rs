@@ -143,6 +143,9 @@ fn an_anchor_that_cannot_be_is_refused() {
     g["anti_windup"] = "conditional".into();
     std::fs::write(&conditional, g.to_string()).unwrap();
     assert_refused(&sco(&["--anchor", conditional.to_str().unwrap()]), "at δ = 0 the QFI would not be that PID");
+    let arm = dir.join("arm");
+    let o = qfi(&["sco", "manipulator", "--anchor-delta-max", "11", "--out", arm.to_str().unwrap()]);
+    assert_refused(&o, "--anchor-delta-max: expected a fraction in [0, 10]");
     // With the core stated for the QFI controller too, it runs.
     let o = sco(&["--anchor", conditional.to_str().unwrap(), "--pid", "anti_windup=conditional", "--noise-seeds", "1"]);
     assert!(o.status.success(), "{}", stderr(&o));
