@@ -43,6 +43,9 @@ pub const FILES: &[(&str, &str)] = &[
     ("kb/manipulator/arm-pid.json", include_str!("../kb/manipulator/arm-pid.json")),
     ("kb/manipulator/arm-qfc-mean-gains.json", include_str!("../kb/manipulator/arm-qfc-mean-gains.json")),
     ("kb/manipulator/arm-qfi.json", include_str!("../kb/manipulator/arm-qfi.json")),
+    ("kb/manipulator/robust/arm-fc.json", include_str!("../kb/manipulator/robust/arm-fc.json")),
+    ("kb/manipulator/robust/arm-pid.json", include_str!("../kb/manipulator/robust/arm-pid.json")),
+    ("kb/manipulator/robust/arm-qfi.json", include_str!("../kb/manipulator/robust/arm-qfi.json")),
 ];
 
 /// The built-in copy of `path` under the rule above, or `None` (not a `kb/` path, not shipped,
