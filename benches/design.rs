@@ -86,11 +86,54 @@ fn arm_design(c: &mut Criterion) {
     });
 }
 
+/// Issue #48: what `sco qfi --design-family … --count 20` and `sco pid` pay per genome — the
+/// shipped robust QFI controller and its GA-PID judged over the design family's first 20 draws
+/// × 3 noise seeds (60 runs) — and the LQR's design on the cart-pole (linearisation, zero-order
+/// hold, Riccati equation).
+fn on_design_draws(c: &mut Criterion) {
+    use qfi::control::ControllerSpec;
+    use qfi::sim::balance::BalanceLoop;
+    use qfi::sim::scenario::Scenario;
+    let scenario = BalanceLoop { model: qfi::plant::CartPoleModel::Paper };
+    let family = qfi::sim::family::Family::read(std::path::Path::new("kb/families/cartpole-moderate-design.json"))
+        .expect("the design family");
+    let draws = family.draw(&scenario, 20).expect("its draws");
+    let criterion: qfi::sco::Criterion = "cvar(0.2, ise+2e-4*entropy_controller)".parse().expect("criterion");
+    for (name, spec) in [
+        (
+            "design/qfi_genome_on_20_draws_x3_seeds",
+            "qfi:kb/cartpole/robust/kb1.json,kb/cartpole/robust/kb2.json@kb/cartpole/robust/qfi.json",
+        ),
+        ("design/pid_genome_on_20_draws_x3_seeds", "pid:kb/cartpole/robust/pid.json"),
+    ] {
+        let spec = ControllerSpec::load(spec, qfi::control::Drives::Loop).expect("the shipped controller");
+        c.bench_function(name, |b| {
+            b.iter(|| {
+                let mut scores = Vec::with_capacity(60);
+                for s in &draws {
+                    for seed in 1..=3 {
+                        let m = scenario.run(s, &spec, seed).expect("a run");
+                        scores.push(criterion.penalised(&m, 20.0));
+                    }
+                }
+                black_box(criterion.aggregate().combine(&mut scores))
+            })
+        });
+    }
+    let s1 = qfi::sim::situation::BalanceSituation::preset("S1").expect("S1");
+    let weights = qfi::control::lqr::LqrWeights::parse("25,1,4,1/0.04").expect("weights");
+    c.bench_function("design/lqr_cartpole", |b| {
+        b.iter(|| {
+            black_box(qfi::sim::run::balance_lqr(&s1, qfi::plant::CartPoleModel::Paper, &weights).expect("lqr").k)
+        })
+    });
+}
+
 criterion_group! {
     name = benches;
     // No HTML plots: criterion would draw them with this crate's plotters build, whose text
     // needs a registered font.
     config = Criterion::default().without_plots().sample_size(10);
-    targets = chain, arm_design
+    targets = chain, arm_design, on_design_draws
 }
 criterion_main!(benches);
